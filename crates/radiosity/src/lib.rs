@@ -61,6 +61,7 @@ pub mod quadrature;
 mod query;
 mod refine;
 mod solver;
+pub mod texture;
 pub mod visibility;
 
 #[cfg(feature = "scene")]
@@ -70,5 +71,6 @@ pub use error::{Error, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
-pub use params::{Method, Norm, Settings};
+pub use params::{Basis, Method, Norm, Settings};
 pub use solver::{EnergyBalance, IterationReport, Solver, Stats};
+pub use texture::{Atlas, Image, TextureSettings, Tile};

@@ -21,6 +21,17 @@ pub enum Norm {
     Radiosity,
 }
 
+/// The Galerkin basis of element radiosity (issue #3 item 4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Basis {
+    /// One constant function per element (piecewise-constant radiosity).
+    #[default]
+    Constant,
+    /// Constant plus two linear functions, orthonormal on the element (piecewise-linear,
+    /// discontinuous radiosity).
+    Linear,
+}
+
 /// Settings of [`crate::Solver`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
@@ -71,6 +82,8 @@ pub struct Settings {
     /// and with budget left the largest errors are always split, so every iteration
     /// progresses. Point-light links are not budgeted.
     pub refine_budget: usize,
+    /// Galerkin basis.
+    pub basis: Basis,
 }
 
 impl Default for Settings {
@@ -92,6 +105,7 @@ impl Default for Settings {
             max_iterations: 200,
             max_links: 20_000_000,
             refine_budget: 0,
+            basis: Basis::Constant,
         }
     }
 }
@@ -107,6 +121,9 @@ impl Settings {
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return bad("tolerance", "must be finite and positive");
+        }
+        if self.basis == Basis::Linear {
+            return bad("basis", "the linear basis is not implemented yet");
         }
         Ok(())
     }

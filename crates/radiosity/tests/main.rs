@@ -14,4 +14,5 @@ mod lights;
 #[cfg(feature = "scene")]
 mod scenes;
 mod solver;
+mod texture;
 mod util;

@@ -1,0 +1,201 @@
+//! Radiosity textures: every pyramid level is a valid image of the solution, the finest
+//! level follows the element hierarchy, atlases pack tiles without overlap.
+
+use glam::Vec3;
+use radiosity::geometry::Polygon;
+use radiosity::{Input, InputPatch, Settings, Solver, TextureSettings};
+
+use crate::util::{patch, rect};
+
+/// A 2 × 1 m floor (quad) and a triangle lit by a small emitter 1 m above, plus a
+/// two-sided panel; objects 0 (floor, triangle), 1 (emitter), 2 (panel).
+fn scene() -> Input {
+    let floor = rect(
+        Vec3::ZERO,
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    );
+    let tri = Polygon::new(&[
+        Vec3::new(2.2, 0.0, 0.0),
+        Vec3::new(3.2, 0.0, 0.0),
+        Vec3::new(2.2, 1.0, 0.0),
+    ]);
+    let lamp = rect(
+        Vec3::new(0.4, 0.4, 1.0),
+        Vec3::new(0.0, 0.2, 0.0),
+        Vec3::new(0.2, 0.0, 0.0),
+    );
+    let panel = rect(
+        Vec3::new(1.0, 1.2, 0.0),
+        Vec3::new(0.0, 0.0, 0.8),
+        Vec3::new(0.6, 0.0, 0.0),
+    );
+    let mut p = patch(&panel, 0.6, 0.0, 2);
+    p.two_sided = true;
+    let patches: Vec<InputPatch> = vec![
+        patch(&floor, 0.5, 0.0, 0),
+        patch(&tri, 0.5, 0.0, 0),
+        patch(&lamp, 0.0, 5000.0, 1),
+        p,
+    ];
+    Input {
+        patches,
+        point_lights: vec![],
+    }
+}
+
+fn solved() -> Solver {
+    let mut s = Solver::new(&scene(), Settings::default()).unwrap();
+    s.solve();
+    s
+}
+
+/// Area-weighted mean of an image over a patch's parameter domain: quads weight texels
+/// by the bilinear Jacobian (uniform here: parallelograms), triangles use only the texels
+/// of the lower half (diagonal texels count half).
+fn mean(img: &radiosity::Image, triangle: bool, c: usize) -> f64 {
+    let (mut sum, mut w) = (0.0f64, 0.0f64);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let wt = if !triangle || x + y + 1 < img.width {
+                1.0
+            } else if x + y + 1 == img.width {
+                0.5
+            } else {
+                0.0
+            };
+            sum += wt * img.get(x, y)[c] as f64;
+            w += wt;
+        }
+    }
+    sum / w
+}
+
+#[test]
+fn every_level_is_a_valid_image() {
+    let s = solved();
+    let ts = TextureSettings::default();
+    for (patch, triangle) in [(0usize, false), (1, true)] {
+        let b = s.patch_radiosity(patch, false).unwrap()[0] as f64;
+        assert!(b > 1.0, "patch {patch} is lit: {b}");
+        let pyr = s.radiosity_pyramid(patch, false, &ts).unwrap();
+        assert_eq!(pyr[0].width, 1);
+        assert_eq!(pyr[0].height, 1);
+        for (k, img) in pyr.iter().enumerate() {
+            let m = mean(img, triangle, 0);
+            // Triangles' diagonal texels average two sub-triangles unequally weighted by
+            // `mean`: allow a little more.
+            let tol = if triangle { 2e-2 } else { 1e-4 };
+            assert!(
+                (m - b).abs() <= tol * b,
+                "patch {patch} level {k} ({}×{}): mean {m} vs B {b}",
+                img.width,
+                img.height
+            );
+        }
+        // The floor is 2 × 1 m: 32 × 16 texels at 16 per metre.
+        if patch == 0 {
+            let f = pyr.last().unwrap();
+            assert_eq!((f.width, f.height), (32, 16));
+        }
+        // Levels refine: the finest level varies (light falls off), level 0 does not.
+        let f = pyr.last().unwrap();
+        let (lo, hi) = f.texels.iter().fold((f32::MAX, 0.0f32), |(lo, hi), t| {
+            (lo.min(t[0]), hi.max(t[0]))
+        });
+        assert!(hi > 1.2 * lo, "patch {patch}: {lo}..{hi}");
+    }
+}
+
+#[test]
+fn finest_level_follows_the_elements() {
+    let s = solved();
+    // A coarse texture (4 texels per metre): each texel is the mean of the leaf
+    // radiosity over it (sampled finely with `radiosity_at`).
+    let ts = TextureSettings {
+        texels_per_metre: 4.0,
+        max_size: 256,
+    };
+    let pyr = s.radiosity_pyramid(0, false, &ts).unwrap();
+    let f = pyr.last().unwrap();
+    assert_eq!((f.width, f.height), (8, 4));
+    for y in 0..f.height {
+        for x in 0..f.width {
+            // 64 × 64 samples of the leaf function over the texel.
+            let mut sum = 0.0f64;
+            let n = 64;
+            for j in 0..n {
+                for i in 0..n {
+                    let u = (x as f32 + (i as f32 + 0.5) / n as f32) / f.width as f32;
+                    let v = (y as f32 + (j as f32 + 0.5) / n as f32) / f.height as f32;
+                    sum += s.radiosity_at(0, false, u, v).unwrap()[0] as f64;
+                }
+            }
+            let want = sum / (n * n) as f64;
+            let got = f.get(x, y)[0] as f64;
+            assert!(
+                (got - want).abs() <= 1e-3 * want.max(1.0),
+                "texel ({x},{y}): {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn atlases_pack_every_side_once() {
+    let s = solved();
+    let ts = TextureSettings::default();
+    let atlases = s.atlases(&ts);
+    assert_eq!(
+        atlases.iter().map(|a| a.object).collect::<Vec<_>>(),
+        [0, 1, 2]
+    );
+    // The two-sided panel has two tiles, the back one marked.
+    let panel = &atlases[2];
+    assert_eq!(panel.tiles.len(), 2);
+    assert!(!panel.tiles[0].back && panel.tiles[1].back);
+    assert_eq!(atlases[0].tiles.len(), 2);
+    for a in &atlases {
+        assert!(a.image.width.is_power_of_two());
+        assert_eq!(
+            a.image.texels.len(),
+            (a.image.width * a.image.height) as usize
+        );
+        for (i, t) in a.tiles.iter().enumerate() {
+            // Inside the image with the gutter; no overlap with another tile's gutter box.
+            assert!(t.x >= 1 && t.y >= 1);
+            assert!(t.x + t.width < a.image.width && t.y + t.height < a.image.height);
+            for u in &a.tiles[i + 1..] {
+                let sep = t.x + t.width < u.x - 1
+                    || u.x + u.width < t.x - 1
+                    || t.y + t.height < u.y - 1
+                    || u.y + u.height < t.y - 1;
+                assert!(sep, "tiles {t:?} and {u:?} overlap");
+            }
+            // The tile holds the side's finest level; the gutter replicates its border.
+            let pyr = s.radiosity_pyramid(t.patch as usize, t.back, &ts).unwrap();
+            let f = pyr.last().unwrap();
+            assert_eq!((f.width, f.height), (t.width, t.height));
+            for y in 0..t.height {
+                for x in 0..t.width {
+                    assert_eq!(a.image.get(t.x + x, t.y + y), f.get(x, y));
+                }
+                assert_eq!(a.image.get(t.x - 1, t.y + y), f.get(0, y));
+                assert_eq!(a.image.get(t.x + t.width, t.y + y), f.get(t.width - 1, y));
+            }
+            // UVs of the vertices are the tile's corners.
+            let (w, h) = (a.image.width as f32, a.image.height as f32);
+            let corner = |x: u32, y: u32| [x as f32 / w, y as f32 / h];
+            if !t.back {
+                assert_eq!(t.uv[0], corner(t.x, t.y));
+                assert_eq!(t.uv[1], corner(t.x + t.width, t.y));
+            } else {
+                // Back face: input vertex k is side vertex len−1−k.
+                assert_eq!(t.uv[3], corner(t.x, t.y));
+                assert_eq!(t.uv[2], corner(t.x + t.width, t.y));
+            }
+        }
+    }
+    // Deterministic layout.
+    assert_eq!(s.atlases(&ts), atlases);
+}
