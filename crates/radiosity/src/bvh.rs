@@ -125,6 +125,40 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
+    pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
+        if self.prims.is_empty() {
+            return;
+        }
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if !node.bounds.overlaps(b, tol) {
+                continue;
+            }
+            if node.count > 0 {
+                let s = node.first as usize;
+                for p in &self.prims[s..s + node.count as usize] {
+                    let mut pb = Aabb::EMPTY;
+                    for v in &p.v[..p.len as usize] {
+                        pb.grow(*v);
+                    }
+                    if pb.overlaps(b, tol) {
+                        f(p.id);
+                    }
+                }
+            } else if sp + 2 <= STACK {
+                stack[sp] = node.first;
+                stack[sp + 1] = node.first + 1;
+                sp += 2;
+            }
+        }
+    }
+}
+
 fn build_node(
     nodes: &mut Vec<Node>,
     at: usize,

@@ -58,6 +58,15 @@ pub enum Warning {
     NonPlanarQuads(Vec<usize>),
     /// Refinement stopped at the link budget.
     LinkBudget(usize),
+    /// Leaves whose reflected form-factor row sum `ρ ΣK` exceeded
+    /// [`crate::ROW_SUM_LIMIT`] (some area seen twice: interpenetrating geometry) had
+    /// their irradiance capped, in the last iteration.
+    RowSumClamped {
+        /// Leaves normalised.
+        leaves: usize,
+        /// The largest row sum `ΣK` among them.
+        worst: f32,
+    },
     /// The iteration limit was reached before convergence.
     NotConverged {
         /// Iterations done.

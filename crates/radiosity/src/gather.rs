@@ -30,6 +30,17 @@ impl Solver {
     pub(crate) fn cluster_transfer(
         &self,
         l: &Link,
+        deposit: impl FnMut(ElementId, [f32; 3]),
+    ) -> [f32; 3] {
+        self.cluster_transfer_with(l, |e| e.b, deposit)
+    }
+
+    /// [`Solver::cluster_transfer`] with the source radiosity given by `b_of` (a unit
+    /// radiosity gives the link's form factors).
+    pub(crate) fn cluster_transfer_with(
+        &self,
+        l: &Link,
+        b_of: impl Fn(&crate::element::Element) -> [f32; 3],
         mut deposit: impl FnMut(ElementId, [f32; 3]),
     ) -> [f32; 3] {
         let ps = self.node_point(l.source);
@@ -46,8 +57,9 @@ impl Solver {
             if cos > 0.0 {
                 let a = e.polygon.area * cos;
                 proj_s += a;
+                let b = b_of(e);
                 for (c, i) in intensity.iter_mut().enumerate() {
-                    *i += e.b[c] * a;
+                    *i += b[c] * a;
                 }
             }
         });

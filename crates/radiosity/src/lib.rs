@@ -72,5 +72,5 @@ pub use error::{Error, Warning};
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
-pub use solver::{EnergyBalance, IterationReport, Solver, Stats};
+pub use solver::{EnergyBalance, IterationReport, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};

@@ -16,10 +16,12 @@ struct Acc {
     total: f64,
 }
 
-/// `PushPull(p, H_down)`: a leaf takes `B = E + ρ (H_down + H_p)`; an inner node takes
-/// `B = Σ_c (A_c / A_p) PushPull(c, H_down + H_p)`.
+/// `PushPull(p, H_down)`: a leaf takes `B = E + ρ s (H_down + H_p)`; an inner node takes
+/// `B = Σ_c (A_c / A_p) PushPull(c, H_down + H_p)`. `s` is the leaf's row scale, 1
+/// unless its reflected row sum exceeds [`crate::ROW_SUM_LIMIT`].
 fn push_pull(
     el: &mut [Element],
+    row_scale: &[f32],
     id: u32,
     down: [f32; 3],
     rho: [f32; 3],
@@ -29,6 +31,8 @@ fn push_pull(
     let n = el[id as usize];
     let irr = [down[0] + n.h[0], down[1] + n.h[1], down[2] + n.h[2]];
     let b = if n.is_leaf() {
+        let sc = row_scale.get(id as usize).copied().unwrap_or(1.0);
+        let irr = irr.map(|h| h * sc);
         let b = [
             e[0] + rho[0] * irr[0],
             e[1] + rho[1] * irr[1],
@@ -46,7 +50,7 @@ fn push_pull(
         let mut b = [0.0f32; 3];
         let inv = 1.0 / n.polygon.area;
         for c in n.children() {
-            let cb = push_pull(el, c, irr, rho, e, acc);
+            let cb = push_pull(el, row_scale, c, irr, rho, e, acc);
             let w = el[c as usize].polygon.area * inv;
             for k in 0..3 {
                 b[k] += w * cb[k];
@@ -63,7 +67,15 @@ impl Solver {
         let s = &self.sides[side];
         let (rho, e) = (s.rho, s.e);
         let root = self.side_info[side].root.0;
-        push_pull(&mut self.elements.elements, root, [0.0; 3], rho, e, acc);
+        push_pull(
+            &mut self.elements.elements,
+            &self.row_scale,
+            root,
+            [0.0; 3],
+            rho,
+            e,
+            acc,
+        );
     }
 
     /// Gather and push–pull (Jacobi or Gauss–Seidel, [`Method`]); sets the residual and

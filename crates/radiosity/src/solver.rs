@@ -4,7 +4,6 @@
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::bvh::Bvh;
 use crate::cluster::{ClusterTree, SideInfo};
 use crate::element::{Element, ElementId, ElementSet};
 use crate::error::{Error, Warning};
@@ -54,6 +53,8 @@ pub struct IterationReport {
     pub elements: usize,
     /// Shadow rays cast so far.
     pub rays: u64,
+    /// Leaves whose reflected row sum exceeded [`ROW_SUM_LIMIT`] and was capped.
+    pub clamped: usize,
     /// Power balance.
     pub energy: EnergyBalance,
 }
@@ -116,7 +117,26 @@ pub struct Solver {
     pub(crate) max_depth: u8,
     /// Reused buffer of cluster-link deposits (no allocation in the gather loop).
     pub(crate) scratch: Vec<(u32, [f32; 3])>,
+    /// Per element, the factor applied to a leaf's irradiance: `LIMIT/(ρ ΣK)` where its
+    /// reflected row sum exceeds [`ROW_SUM_LIMIT`], else 1 (empty: all 1).
+    pub(crate) row_scale: Vec<f32>,
 }
+
+/// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
+/// irradiance scaled down to it.
+///
+/// Physically `ΣK ≤ 1` at every point (the hemisphere is seen once), so `ρ ΣK < 1` and
+/// the iteration contracts. Estimated rows exceed that in two ways: visibility measured
+/// with a few shadow rays between elements that are at the minimum area and therefore
+/// never refined — in practice tiny polygons of interpenetrating objects (office3's chair
+/// tubes and their rings: element links alone sum to 1.8) — and the oriented (α)
+/// transfer of cluster links near such geometry, which treats a cluster as a point.
+/// A row with `ρ ΣK > 1` makes the iteration diverge (office3 did, slowly). Capping
+/// every row at `ρ ΣK ≤` this bounds the ∞-norm of the transport operator below 1, so
+/// Jacobi and Gauss–Seidel converge whatever the geometry; rows of sound geometry
+/// (`ΣK ≈ 1`, `ρ < 0.98`) are never touched. Counted in [`IterationReport::clamped`]
+/// and [`Warning::RowSumClamped`].
+pub const ROW_SUM_LIMIT: f32 = 0.98;
 
 impl Solver {
     /// Validates the input and builds the element roots, the BVH, the cluster hierarchy
@@ -171,9 +191,14 @@ impl Solver {
         let mut s = Solver {
             settings,
             lights: input.point_lights.clone(),
-            visibility: Visibility {
-                bvh: Bvh::build(&v.prims),
-            },
+            visibility: Visibility::new(
+                &v.prims,
+                &input
+                    .patches
+                    .iter()
+                    .map(|p| p.two_sided)
+                    .collect::<Vec<_>>(),
+            ),
             sides: v.sides,
             side_info,
             side_of_input,
@@ -196,6 +221,7 @@ impl Solver {
             budget_hit: false,
             max_depth: 30,
             scratch: Vec::new(),
+            row_scale: Vec::new(),
         };
         if phi > 0.0 {
             s.initial_links();
@@ -479,6 +505,7 @@ impl Solver {
         if self.phi > 0.0 {
             (report.refined, report.pending) = self.refine();
             self.sort_links();
+            report.clamped = self.update_row_scale();
             report.energy = self.gather_and_push_pull(&mut report.residual);
         }
         report.links = self.links.len();
@@ -552,6 +579,69 @@ impl Solver {
     /// Settings in use.
     pub fn settings(&self) -> &Settings {
         &self.settings
+    }
+
+    /// Pairs of coincident polygons where one hides part of the other
+    /// ([`crate::visibility`]).
+    pub fn coincident_pairs(&self) -> usize {
+        self.visibility.coincident_pairs()
+    }
+
+    /// Per element: for a leaf, the sum of the form factors of the links that reach it
+    /// and its ancestors (`ΣK` of its row of the transport operator; a cluster link
+    /// counts with its oriented transfer of a unit radiosity); 0 for inner elements. Energy conservation needs `ΣK ≤ 1` up to
+    /// the kernel error: a larger value means some area is seen twice (a geometry or
+    /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
+    pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
+        let els = &self.elements.elements;
+        let mut k = vec![0.0f32; els.len()];
+        for l in &self.links {
+            if let (Node::Element(r), Node::Element(_)) = (l.receiver, l.source) {
+                k[r.0 as usize] += l.k;
+            } else {
+                // A cluster link's form factor to each receiving surface: its deposit
+                // for a unit source radiosity.
+                self.cluster_transfer_with(l, |_| [1.0; 3], |id, h| k[id.0 as usize] += h[0]);
+            }
+        }
+        // Parents come before children in the arena: accumulate top-down.
+        for i in 0..els.len() {
+            let p = els[i].parent;
+            if p != crate::element::NONE {
+                k[i] += k[p as usize];
+            }
+        }
+        for (i, e) in els.iter().enumerate() {
+            if !e.is_leaf() {
+                k[i] = 0.0;
+            }
+        }
+        k
+    }
+
+    /// Recomputes `row_scale` after refinement; returns the number of leaves capped.
+    fn update_row_scale(&mut self) -> usize {
+        let sums = self.leaf_form_factor_sums();
+        let (mut n, mut worst) = (0usize, 0.0f32);
+        self.row_scale.clear();
+        for (k, e) in sums.iter().zip(&self.elements.elements) {
+            let rho = self.sides[e.side as usize].rho;
+            let rk = k * rho[0].max(rho[1]).max(rho[2]);
+            self.row_scale.push(if rk > ROW_SUM_LIMIT {
+                n += 1;
+                worst = worst.max(*k);
+                ROW_SUM_LIMIT / rk
+            } else {
+                1.0
+            });
+        }
+        if n > 0 {
+            self.warnings
+                .retain(|w| !matches!(w, Warning::RowSumClamped { .. }));
+            self.warnings
+                .push(Warning::RowSumClamped { leaves: n, worst });
+        }
+        n
     }
 
     /// Counts.

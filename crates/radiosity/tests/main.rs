@@ -8,6 +8,7 @@
 //! - `scenes`: the `scene` adapter on the example Cornell box; RenderPark benchmark.
 
 mod clustering;
+mod coincident;
 mod contact;
 mod howell;
 mod lights;

@@ -97,3 +97,39 @@ fn benchmark_renderpark_scenes() {
         }
     }
 }
+
+/// office3 (LBNL Building 90): coincident surfaces and interpenetrating tubes made it
+/// diverge (`ρ ΣK > 1`); with the coverage of coincident polygons and the row-sum guard
+/// it converges. Minutes in release, so `#[ignore]`d.
+#[test]
+#[ignore = "office3 on shared/scenes; run in release (about a minute)"]
+fn office3_converges() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes/mgf/office3/office.mgf");
+    let Some((s, secs)) = solve_file(&path, Settings::default()) else {
+        eprintln!(
+            "{}: not available (shared/ absent), skipped",
+            path.display()
+        );
+        return;
+    };
+    let st = s.stats();
+    eprintln!(
+        "office3: {secs:.1} s, {} iterations, {} links, {} elements, {} coincident pairs, warnings {:?}",
+        st.iterations,
+        st.links,
+        st.elements,
+        s.coincident_pairs(),
+        s.warnings()
+            .iter()
+            .filter(|w| !matches!(w, radiosity::Warning::NonPlanarQuads(_)))
+            .collect::<Vec<_>>()
+    );
+    assert!(s.converged(), "office3 did not converge");
+    let last = s.reports().last().unwrap();
+    assert!(last.residual < 1e-4);
+    // The power leaving the surfaces stays bounded (it grew without limit when diverging).
+    let ratio = last.energy.leaving_before[0] / last.energy.emitted[0];
+    assert!(ratio > 1.0 && ratio < 2.0, "leaving/emitted {ratio}");
+    assert!(s.coincident_pairs() > 1000);
+}

@@ -1,0 +1,133 @@
+//! Coincident surfaces (decals, duplicated faces): the hidden part of the lower polygon
+//! neither receives nor sends light, so closed scenes keep `B = E/(1 − ρ)` and no
+//! receiver sees an area twice (office3's divergence, crates/radiosity/README.md).
+
+use glam::Vec3;
+use radiosity::{Settings, Solver};
+
+use crate::util::{box_faces, input, rect};
+
+/// Furnace box with extra polygons lying on its floor (face 0, facing +z inwards):
+/// `B = E/(1 − ρ)` on every visible surface; returns the worst relative error over the
+/// box's faces other than the floor, the decals, and the floor's visible part.
+fn furnace_with(extra: Vec<radiosity::geometry::Polygon>, rho: f32) -> (f32, Solver) {
+    let mut faces = box_faces(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.5), true);
+    faces.extend(extra);
+    let inp = input(&faces, rho, |_| 100.0, |_| 0);
+    let mut s = Solver::new(
+        &inp,
+        Settings {
+            tolerance: 1e-6,
+            max_iterations: 300,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    s.solve();
+    assert!(s.converged(), "{:?}", s.warnings());
+    let exact = 100.0 / (1.0 - rho);
+    let mut worst = 0.0f32;
+    for i in 1..faces.len() {
+        let b = s.patch_radiosity(i, false).unwrap()[0];
+        worst = worst.max((b - exact).abs() / exact);
+    }
+    (worst, s)
+}
+
+#[test]
+fn duplicated_face_is_seen_once() {
+    // The floor twice: the copy (later index) lies on top and hides the original.
+    let floor = box_faces(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.5), true)[0];
+    let (worst, s) = furnace_with(vec![floor], 0.8);
+    eprintln!("duplicated floor: worst visible side error {worst:.2e}");
+    assert!(worst < 0.005, "{worst}");
+    // The hidden original receives nothing: B = E.
+    let hidden = s.patch_radiosity(0, false).unwrap()[0];
+    assert!((hidden - 100.0).abs() < 0.5, "hidden floor B = {hidden}");
+}
+
+#[test]
+fn decals_on_a_floor_are_seen_once() {
+    // A paper lying on the floor, facing up like it, over exactly one depth-2 cell of
+    // the floor's quadtree (so no element is partly hidden).
+    let paper = rect(
+        Vec3::new(0.25, 0.5, 0.0),
+        Vec3::new(0.25, 0.0, 0.0),
+        Vec3::new(0.0, 0.5, 0.0),
+    );
+    let (worst, s) = furnace_with(vec![paper], 0.8);
+    eprintln!("decal: worst error over walls, ceiling and decal {worst:.2e}");
+    assert!(worst < 0.005, "{worst}");
+    assert_eq!(s.coincident_pairs(), 1);
+    // The ceiling sees the floor's and the paper's areas once.
+    let exact = 100.0 / 0.2;
+    let q = s.illuminance(Vec3::new(0.5, 1.0, 1.5), Vec3::NEG_Z)[0];
+    assert!((q - exact).abs() / exact < 0.005, "ceiling irradiance {q}");
+    // The floor's visible part is exact; its hidden part gets nothing, so its average is
+    // weighted by the hidden fraction.
+    let floor = s.patch_radiosity(0, false).unwrap()[0];
+    let hidden = 0.25 * 0.5 / 2.0;
+    let want = hidden * 100.0 + (1.0 - hidden) * exact;
+    assert!(
+        (floor - want).abs() / want < 0.005,
+        "floor {floor} vs {want}"
+    );
+}
+
+#[test]
+fn partly_hidden_elements_converge_with_refinement() {
+    // A triangle on the floor cuts across elements: partly hidden elements emit their
+    // mean radiosity from their visible part only, a discretisation error that shrinks
+    // as the minimum area does.
+    let tri = radiosity::geometry::Polygon::new(&[
+        Vec3::new(0.3, 1.2, 0.0),
+        Vec3::new(0.8, 1.2, 0.0),
+        Vec3::new(0.3, 1.7, 0.0),
+    ]);
+    let (worst, _) = furnace_with(vec![tri], 0.8);
+    eprintln!("triangle decal: worst error {worst:.2e}");
+    assert!(worst < 0.02, "{worst}");
+}
+
+#[test]
+fn opposite_faces_and_other_planes_do_not_cover() {
+    // A one-sided polygon in the floor's plane facing down (out of the box) hides
+    // nothing of the floor, and a paper 5 cm above the floor is not coincident.
+    let down = rect(
+        Vec3::new(0.2, 0.3, 0.0),
+        Vec3::new(0.0, 0.5, 0.0),
+        Vec3::new(0.4, 0.0, 0.0),
+    );
+    assert!(down.normal.z < 0.0);
+    let above = rect(
+        Vec3::new(0.2, 1.0, 0.05),
+        Vec3::new(0.4, 0.0, 0.0),
+        Vec3::new(0.0, 0.5, 0.0),
+    );
+    let mut faces = box_faces(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.5), true);
+    let floor = faces[0];
+    faces.extend([down, above]);
+    let inp = input(&faces, 0.8, |i| if i == 6 { 0.0 } else { 100.0 }, |_| 0);
+    let mut s = Solver::new(
+        &inp,
+        Settings {
+            tolerance: 1e-6,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    s.solve();
+    // Parallel coplanar pairs are recorded (floor and `down`), but a ray leaving the
+    // floor upwards is never blocked by a polygon facing down.
+    assert_eq!(s.coincident_pairs(), 1);
+    let probe = floor.centroid();
+    let up_blocked = s.illuminance(probe + Vec3::new(0.0, -0.2, 0.01), Vec3::NEG_Z)[0];
+    assert!(up_blocked > 0.0);
+    // The floor under `down` is lit like the rest of the floor next to it.
+    let under = s.radiosity_at(0, false, 0.4, 0.275).unwrap()[0];
+    let beside = s.radiosity_at(0, false, 0.8, 0.275).unwrap()[0];
+    assert!(
+        (under - beside).abs() / beside < 0.02,
+        "{under} vs {beside}"
+    );
+}
