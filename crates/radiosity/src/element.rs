@@ -26,12 +26,35 @@ pub struct Element {
     pub b: [f32; 3],
     /// Irradiance gathered at this level during the current iteration (lm/m²), before ρ.
     pub h: [f32; 3],
+    /// Linear-basis coefficients `b₁, b₂` of the radiosity (per channel; zero with the
+    /// constant basis), [`crate::basis`]. `b` is `b₀`.
+    pub b_lin: [[f32; 3]; 2],
+    /// Linear-basis coefficients of the gathered irradiance.
+    pub h_lin: [[f32; 3]; 2],
 }
 
 impl Element {
     /// True for a leaf.
     pub fn is_leaf(&self) -> bool {
         self.first_child == NONE
+    }
+
+    /// All radiosity coefficients `[b₀, b₁, b₂]`.
+    pub fn coefficients(&self) -> [[f32; 3]; 3] {
+        [self.b, self.b_lin[0], self.b_lin[1]]
+    }
+
+    /// Radiosity at the element's own parameters `(s, t)` (its mean with the constant
+    /// basis).
+    pub fn radiosity_at(&self, s: f32, t: f32) -> [f32; 3] {
+        let phi = crate::basis::linear_basis(self.polygon.is_triangle(), s, t);
+        let mut b = self.b;
+        for j in 0..2 {
+            for c in 0..3 {
+                b[c] += phi[j + 1] * self.b_lin[j][c];
+            }
+        }
+        b
     }
 
     /// Child ids (empty for a leaf).
@@ -62,27 +85,35 @@ impl ElementSet {
             depth: 0,
             b,
             h: [0.0; 3],
+            b_lin: [[0.0; 3]; 2],
+            h_lin: [[0.0; 3]; 2],
         });
         ElementId(self.elements.len() as u32 - 1)
     }
 
     /// Splits a leaf into its four midpoint children (lazy: a no-op if already split);
-    /// children start with the parent's radiosity. Returns the first child.
+    /// children start with the parent's radiosity function (pushed exactly,
+    /// [`crate::basis`]). Returns the first child.
     pub fn subdivide(&mut self, id: ElementId) -> u32 {
         let e = self.elements[id.0 as usize];
         if !e.is_leaf() {
             return e.first_child;
         }
         let first = self.elements.len() as u32;
-        for polygon in e.polygon.split() {
+        let p = crate::basis::push_matrices(e.polygon.is_triangle());
+        let coeffs = e.coefficients();
+        for (k, polygon) in e.polygon.split().into_iter().enumerate() {
+            let b = crate::basis::push(&p[k], &coeffs);
             self.elements.push(Element {
                 polygon,
                 side: e.side,
                 parent: id.0,
                 first_child: NONE,
                 depth: e.depth.saturating_add(1),
-                b: e.b,
+                b: b[0],
                 h: [0.0; 3],
+                b_lin: [b[1], b[2]],
+                h_lin: [[0.0; 3]; 2],
             });
         }
         self.elements[id.0 as usize].first_child = first;

@@ -146,11 +146,24 @@ impl Solver {
         }
     }
 
-    /// Gathers one link into its receiver(s): `h_r += K·B_s` (Eq. (9), constant basis).
+    /// Gathers one link into its receiver(s): `h_r += K·B_s` (Eq. (9)); with the linear
+    /// basis `h_{r,i} += Σ_j K_ij b_{s,j}` for the three functions of each end.
     pub(crate) fn gather_link(&mut self, i: usize) {
         let l = self.links[i];
         if let (Node::Element(r), Node::Element(s)) = (l.receiver, l.source) {
-            let b = self.elements.get(s).b;
+            let src = self.elements.get(s);
+            let b = src.b;
+            if self.settings.basis == crate::Basis::Linear {
+                let bl = src.b_lin;
+                let k = &l.k_lin;
+                let e = &mut self.elements.elements[r.0 as usize];
+                for c in 0..3 {
+                    e.h[c] += l.k * b[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
+                    e.h_lin[0][c] += k[2] * b[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
+                    e.h_lin[1][c] += k[5] * b[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
+                }
+                return;
+            }
             let h = &mut self.elements.elements[r.0 as usize].h;
             for c in 0..3 {
                 h[c] += l.k * b[c];
@@ -174,9 +187,11 @@ impl Solver {
         for i in 0..self.light_links.len() {
             let l = self.light_links[i];
             let flux = self.lights[l.light as usize].flux;
-            let h = &mut self.elements.elements[l.receiver.0 as usize].h;
+            let e = &mut self.elements.elements[l.receiver.0 as usize];
             for c in 0..3 {
-                h[c] += l.k * flux[c];
+                e.h[c] += l.k * flux[c];
+                e.h_lin[0][c] += l.k_lin[0] * flux[c];
+                e.h_lin[1][c] += l.k_lin[1] * flux[c];
             }
         }
     }

@@ -44,6 +44,7 @@
     reason = "per-channel RGB loops `for c in 0..3` index several arrays at once"
 )]
 
+pub mod basis;
 pub mod bvh;
 pub mod cluster;
 pub mod dense;

@@ -38,6 +38,10 @@ pub struct Link {
     /// Error estimate over the source end (reciprocity); see
     /// [`crate::form_factor::FormFactorEstimate::error_source`].
     pub error_source: f32,
+    /// Linear basis: the other coefficients `K_ij` (receiver function i, source function
+    /// j; row-major without `K_00 = k`: `K_01, K_02, K_10, K_11, K_12, K_20, K_21, K_22`),
+    /// normalised like `k`; zero with the constant basis.
+    pub k_lin: [f32; 8],
 }
 
 impl Link {
@@ -51,6 +55,7 @@ impl Link {
             visibility_uncertainty: 0.0,
             error: 0.0,
             error_source: 0.0,
+            k_lin: [0.0; 8],
         }
     }
 
@@ -74,4 +79,7 @@ pub struct LightLink {
     pub k: f32,
     /// Spread of the point irradiance over the receiver's nodes (1/m²).
     pub error: f32,
+    /// Linear basis: the projections on `φ₁, φ₂` of the irradiance per lumen (zero with
+    /// the constant basis).
+    pub k_lin: [f32; 2],
 }

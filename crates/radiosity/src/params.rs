@@ -122,9 +122,6 @@ impl Settings {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return bad("tolerance", "must be finite and positive");
         }
-        if self.basis == Basis::Linear {
-            return bad("basis", "the linear basis is not implemented yet");
-        }
         Ok(())
     }
 }

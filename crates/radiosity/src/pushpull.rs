@@ -62,11 +62,82 @@ fn push_pull(
     b
 }
 
+/// Push–pull with the linear basis ([`crate::basis`]): irradiance coefficients are
+/// pushed with the exact two-scale filters `P_c`, `B = E + ρ s H` applies per coefficient
+/// at the leaves (`E` is constant: it only enters `b₀`), and radiosity is pulled with
+/// `b_p = Σ_c (A_c/A_p) P_cᵀ b_c`.
+fn push_pull_linear(
+    el: &mut [Element],
+    row_scale: &[f32],
+    id: u32,
+    down: [[f32; 3]; 3],
+    rho: [f32; 3],
+    e: [f32; 3],
+    acc: &mut Acc,
+) -> [[f32; 3]; 3] {
+    let n = el[id as usize];
+    let own = [n.h, n.h_lin[0], n.h_lin[1]];
+    let mut irr = down;
+    for i in 0..3 {
+        for c in 0..3 {
+            irr[i][c] += own[i][c];
+        }
+    }
+    let b = if n.is_leaf() {
+        let sc = row_scale.get(id as usize).copied().unwrap_or(1.0);
+        let mut b = [[0.0f32; 3]; 3];
+        for i in 0..3 {
+            for c in 0..3 {
+                b[i][c] = rho[c] * sc * irr[i][c];
+            }
+        }
+        for c in 0..3 {
+            b[0][c] += e[c];
+        }
+        let a = n.polygon.area as f64;
+        for c in 0..3 {
+            let h0 = sc * irr[0][c];
+            acc.received[c] += a * h0 as f64;
+            acc.reflected[c] += a * (rho[c] * h0) as f64;
+            acc.delta += a * (b[0][c] - n.b[c]).abs() as f64;
+            acc.total += a * b[0][c].abs() as f64;
+        }
+        b
+    } else {
+        let p = crate::basis::push_matrices(n.polygon.is_triangle());
+        let mut b = [[0.0f32; 3]; 3];
+        let inv = 1.0 / n.polygon.area;
+        for (k, c) in n.children().enumerate() {
+            let child_down = crate::basis::push(&p[k], &irr);
+            let cb = push_pull_linear(el, row_scale, c, child_down, rho, e, acc);
+            let w = el[c as usize].polygon.area * inv;
+            crate::basis::pull_add(&p[k], &cb, w, &mut b);
+        }
+        b
+    };
+    let node = &mut el[id as usize];
+    node.b = b[0];
+    node.b_lin = [b[1], b[2]];
+    b
+}
+
 impl Solver {
     fn push_pull_side(&mut self, side: usize, acc: &mut Acc) {
         let s = &self.sides[side];
         let (rho, e) = (s.rho, s.e);
         let root = self.side_info[side].root.0;
+        if self.settings.basis == crate::Basis::Linear {
+            push_pull_linear(
+                &mut self.elements.elements,
+                &self.row_scale,
+                root,
+                [[0.0; 3]; 3],
+                rho,
+                e,
+                acc,
+            );
+            return;
+        }
         push_pull(
             &mut self.elements.elements,
             &self.row_scale,
@@ -99,6 +170,7 @@ impl Solver {
         }
         for e in &mut self.elements.elements {
             e.h = [0.0; 3];
+            e.h_lin = [[0.0; 3]; 2];
         }
         self.gather_lights();
         for i in 0..self.cluster_links_end as usize {

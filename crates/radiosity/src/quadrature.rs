@@ -67,6 +67,8 @@ pub struct PolygonNodes {
     pub p: [Vec3; MAX_NODES],
     /// Area weights (m²).
     pub w: [f32; MAX_NODES],
+    /// Parameters `(s, t)` of each node ([`Polygon::point`]).
+    pub st: [[f32; 2]; MAX_NODES],
 }
 
 impl PolygonNodes {
@@ -77,6 +79,7 @@ impl PolygonNodes {
             len: 0,
             p: [Vec3::ZERO; MAX_NODES],
             w: [0.0; MAX_NODES],
+            st: [[0.0; 2]; MAX_NODES],
         };
         let n = rule.order;
         let mut sum = 0.0f64;
@@ -84,16 +87,22 @@ impl PolygonNodes {
             for j in 0..n {
                 let (s, t) = (rule.x[i], rule.x[j]);
                 let ww = rule.w[i] * rule.w[j];
-                let (p, jac) = if poly.is_triangle() {
+                let (p, jac, st) = if poly.is_triangle() {
                     let (b1, b2) = (s * (1.0 - t), s * t);
-                    (poly.point(b1 as f32, b2 as f32), 2.0 * poly.area as f64 * s)
+                    (
+                        poly.point(b1 as f32, b2 as f32),
+                        2.0 * poly.area as f64 * s,
+                        [b1 as f32, b2 as f32],
+                    )
                 } else {
                     (
                         poly.point(s as f32, t as f32),
                         poly.jacobian(s as f32, t as f32) as f64,
+                        [s as f32, t as f32],
                     )
                 };
                 out.p[out.len] = p;
+                out.st[out.len] = st;
                 out.w[out.len] = (ww * jac) as f32;
                 sum += ww * jac;
                 out.len += 1;

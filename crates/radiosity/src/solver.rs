@@ -7,10 +7,12 @@ use serde::Serialize;
 use crate::cluster::{ClusterTree, SideInfo};
 use crate::element::{Element, ElementId, ElementSet};
 use crate::error::{Error, Warning};
-use crate::form_factor::{form_factor_polygon_polygon, FormFactorEstimate};
+use crate::form_factor::{
+    form_factor_polygon_polygon, form_factor_polygon_polygon_linear, FormFactorEstimate,
+};
 use crate::input::{Input, PointLight, Side};
 use crate::link::{LightLink, Link, Node};
-use crate::params::Settings;
+use crate::params::{Basis, Settings};
 use crate::quadrature::{GaussLegendre, PolygonNodes};
 use crate::visibility::Visibility;
 
@@ -257,6 +259,7 @@ impl Solver {
                         receiver: ElementId(si as u32),
                         k: 0.0,
                         error: 0.0,
+                        k_lin: [0.0; 2],
                     });
                 }
             }
@@ -269,7 +272,7 @@ impl Solver {
     /// the thread count) and drops element links that carry nothing.
     pub(crate) fn evaluate_new(&mut self, mut new: Vec<Link>) -> Vec<Link> {
         use rayon::prelude::*;
-        let est: Vec<Option<FormFactorEstimate>> = new
+        let est: Vec<Option<(FormFactorEstimate, [f32; 8])>> = new
             .par_iter()
             .with_min_len(8)
             .map(|l| match (l.receiver, l.source) {
@@ -298,8 +301,9 @@ impl Solver {
             }
         }
         for (l, e) in new.iter_mut().zip(&est) {
-            if let Some(e) = e {
+            if let Some((e, k_lin)) = e {
                 l.k = e.f;
+                l.k_lin = *k_lin;
                 l.visibility = e.visibility;
                 l.visibility_uncertainty = e.visibility_uncertainty;
                 l.error = e.error;
@@ -356,7 +360,9 @@ impl Solver {
         (vis as f32 / rays.max(1) as f32, rays)
     }
 
-    fn element_form_factor(&self, r: ElementId, s: ElementId) -> FormFactorEstimate {
+    /// The form factor of an element link, and its linear-basis coefficients (zero with
+    /// the constant basis).
+    fn element_form_factor(&self, r: ElementId, s: ElementId) -> (FormFactorEstimate, [f32; 8]) {
         let er = self.elements.get(r);
         let es = self.elements.get(s);
         let pr = self.sides[er.side as usize].input;
@@ -364,30 +370,45 @@ impl Solver {
         let vis = &self.visibility;
         let occ = move |y: Vec3, x: Vec3| vis.occluded(y, x, ps, pr);
         let occ_ref: &dyn Fn(Vec3, Vec3) -> bool = &occ;
-        form_factor_polygon_polygon(
-            &er.polygon,
-            &es.polygon,
-            &self.rule_r,
-            &self.rule_s,
-            Some(&self.rule_near),
-            if self.settings.shadows {
-                Some(occ_ref)
-            } else {
-                None
-            },
-        )
+        let occ = if self.settings.shadows {
+            Some(occ_ref)
+        } else {
+            None
+        };
+        match self.settings.basis {
+            Basis::Constant => (
+                form_factor_polygon_polygon(
+                    &er.polygon,
+                    &es.polygon,
+                    &self.rule_r,
+                    &self.rule_s,
+                    Some(&self.rule_near),
+                    occ,
+                ),
+                [0.0; 8],
+            ),
+            Basis::Linear => form_factor_polygon_polygon_linear(
+                &er.polygon,
+                &es.polygon,
+                &self.rule_r,
+                &self.rule_s,
+                Some(&self.rule_near),
+                occ,
+            ),
+        }
     }
 
     /// Evaluates point-light links (parallel, deterministic); drops empty ones.
     pub(crate) fn evaluate_light_links(&mut self, mut new: Vec<LightLink>) -> Vec<LightLink> {
         use rayon::prelude::*;
-        let est: Vec<(f32, f32, u32)> = new
+        let est: Vec<(f32, f32, u32, [f32; 2])> = new
             .par_iter()
             .with_min_len(8)
             .map(|l| self.light_irradiance(l.light, l.receiver))
             .collect();
-        for (l, &(k, err, rays)) in new.iter_mut().zip(&est) {
+        for (l, &(k, err, rays, k_lin)) in new.iter_mut().zip(&est) {
             l.k = k;
+            l.k_lin = k_lin;
             l.error = err;
             self.rays += rays as u64;
         }
@@ -398,7 +419,10 @@ impl Solver {
     /// Mean irradiance per lumen over an element from a point light, by Gauss–Legendre
     /// cubature with one shadow ray per node: `E(x) = I(ω) cosθ V / d²` (inverse-square
     /// cosine law), and the spread of `E(x)` over the nodes.
-    fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32) {
+    ///
+    /// Returns the mean, its error, the rays cast and (linear basis) the projections of
+    /// `E(x)` on `φ₁, φ₂`.
+    fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32, [f32; 2]) {
         let l = &self.lights[light as usize];
         let e = self.elements.get(r);
         let prim = self.sides[e.side as usize].input;
@@ -417,7 +441,9 @@ impl Solver {
         let (mut sum, mut sum_unocc, mut lo, mut hi, mut rays) =
             (0.0f64, 0.0f64, f32::INFINITY, 0.0f32, 0u32);
         let mut any_visible = false;
-        for (x, w) in nodes.iter() {
+        let linear = self.settings.basis == Basis::Linear;
+        let mut lin = [0.0f64; 2];
+        for (q, (x, w)) in nodes.iter().enumerate() {
             let mut irr = unoccluded(x);
             sum_unocc += (w * irr) as f64;
             if irr > 0.0 && self.settings.shadows {
@@ -429,10 +455,17 @@ impl Solver {
                 }
             }
             sum += (w * irr) as f64;
+            if linear {
+                let st = nodes.st[q];
+                let phi = crate::basis::linear_basis(e.polygon.is_triangle(), st[0], st[1]);
+                lin[0] += (w * irr * phi[1]) as f64;
+                lin[1] += (w * irr * phi[2]) as f64;
+            }
             lo = lo.min(irr);
             hi = hi.max(irr);
         }
         let k = (sum / e.polygon.area as f64) as f32;
+        let k_lin = lin.map(|v| (v / e.polygon.area as f64) as f32);
         // Peaks the nodes may miss: the foot of the perpendicular from the light and the
         // spot axis's hit on the plane (inside the element), and the vertices.
         let p0 = e.polygon.vertices[0];
@@ -462,11 +495,12 @@ impl Solver {
         if rays > 0 && !any_visible {
             err += (sum_unocc / e.polygon.area as f64) as f32 / rays as f32;
         }
-        (k, err, rays)
+        (k, err, rays, k_lin)
     }
 
     pub(crate) fn light_irradiance_pub(&self, light: u32, r: ElementId) -> (f32, f32, u32) {
-        self.light_irradiance(light, r)
+        let (k, err, rays, _) = self.light_irradiance(light, r);
+        (k, err, rays)
     }
 
     /// Sorts links by receiver (cluster receivers first, then by side) and records each
@@ -693,7 +727,8 @@ impl Solver {
     }
 
     /// Radiosity (lm/m²) at parameters `(s, t)` of a side of an input polygon (see
-    /// [`crate::geometry::Polygon::point`]), from the deepest element containing it.
+    /// [`crate::geometry::Polygon::point`]), from the deepest element containing it (its
+    /// mean with the constant basis, its linear function with the linear basis).
     pub fn radiosity_at(&self, patch: usize, back: bool, s: f32, t: f32) -> Option<[f32; 3]> {
         let mut e = self.elements.get(self.side(patch, back)?);
         let (mut s, mut t) = (s, t);
@@ -703,6 +738,6 @@ impl Solver {
             s = s2;
             t = t2;
         }
-        Some(e.b)
+        Some(e.radiosity_at(s, t))
     }
 }

@@ -1,6 +1,9 @@
 //! Radiosity textures (the paper's §3.2.4): an image pyramid per side of every input
 //! polygon, and per-object atlases of the finest level.
 //!
+//! With the linear basis a cell takes the mean of its element's linear function over
+//! it (its value at the cell's centroid).
+//!
 //! Each side gets an image whose size follows its extent (`texels_per_metre`, rounded to
 //! a power of two per direction, at most `max_size`). Level `k` of its pyramid samples
 //! the element quadtree at depth `k`: a texel is the area-weighted mean of the depth-`k`
@@ -126,8 +129,17 @@ fn pow2_near(x: f32, max: u32) -> u32 {
     (1u32 << e.min(31)).min(max)
 }
 
-/// The deepest element at most `depth` levels below `el` that contains `(s, t)`.
-fn element_at(elements: &[Element], mut id: u32, mut s: f32, mut t: f32, depth: u32) -> &Element {
+/// The radiosity at `(s, t)` of the deepest element at most `depth` levels below `id`
+/// that contains it: its mean (constant basis) or its linear function there — the mean
+/// over any sub-cell whose centroid is `(s, t)`, the parametrisation of a cell being
+/// affine in its element's.
+fn radiosity_at_depth(
+    elements: &[Element],
+    mut id: u32,
+    mut s: f32,
+    mut t: f32,
+    depth: u32,
+) -> [f32; 3] {
     for _ in 0..depth {
         let e = &elements[id as usize];
         if e.is_leaf() {
@@ -138,7 +150,7 @@ fn element_at(elements: &[Element], mut id: u32, mut s: f32, mut t: f32, depth: 
         s = s2;
         t = t2;
     }
-    &elements[id as usize]
+    elements[id as usize].radiosity_at(s, t)
 }
 
 impl Solver {
@@ -182,7 +194,7 @@ impl Solver {
                     };
                     let c = |a: f32, b: f32| {
                         let (s, t) = ((i as f32 + a) / nf, (j as f32 + b) / nf);
-                        element_at(el, root, s, t, depth).b
+                        radiosity_at_depth(el, root, s, t, depth)
                     };
                     let lower = c(1.0 / 3.0, 1.0 / 3.0);
                     let v = if i + j + 1 < n {
@@ -209,7 +221,7 @@ impl Solver {
                             let s = ((x * cx + a) as f32 + 0.5) / nf;
                             let t = ((y * cy + b) as f32 + 0.5) / nf;
                             let wgt = poly.jacobian(s, t) as f64;
-                            let v = element_at(el, root, s, t, depth).b;
+                            let v = radiosity_at_depth(el, root, s, t, depth);
                             for k in 0..3 {
                                 sum[k] += wgt * v[k] as f64;
                             }

@@ -12,6 +12,7 @@ mod coincident;
 mod contact;
 mod howell;
 mod lights;
+mod linear;
 #[cfg(feature = "scene")]
 mod scenes;
 mod solver;

@@ -64,6 +64,11 @@ fn benchmark_renderpark_scenes() {
         max_iterations: env("RADIOSITY_ITERS", 200.0) as usize,
         clustering: env("RADIOSITY_CLUSTERING", 1.0) > 0.0,
         shadows: env("RADIOSITY_SHADOWS", 1.0) > 0.0,
+        basis: if env("RADIOSITY_LINEAR", 0.0) > 0.0 {
+            radiosity::Basis::Linear
+        } else {
+            radiosity::Basis::Constant
+        },
         method: if env("RADIOSITY_JACOBI", 0.0) > 0.0 {
             radiosity::Method::Jacobi
         } else {

@@ -46,37 +46,126 @@ pub fn form_factor_polygon_polygon(
     near_order: Option<&GaussLegendre>,
     occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
 ) -> FormFactorEstimate {
+    estimate(
+        receiver,
+        source,
+        receiver_order,
+        source_order,
+        near_order,
+        occluded,
+        None,
+    )
+}
+
+/// [`form_factor_polygon_polygon`] plus the linear-basis coefficients
+/// `K_ij = (1/A_r) ∫_r ∫_s φᵢ(x) φⱼ(y) G(x, y) V(x, y) dy dx` ([`crate::basis`]; `K_00`
+/// is `f`), returned row-major without `K_00` (`K_01, K_02, K_10, …, K_22`). The inner
+/// integral of `φⱼ G V` is the exact unoccluded `F(x)` times the kernel-weighted mean of
+/// `φⱼ V` over the source's shadow-ray nodes (the same ratio that gives `V(x)` for
+/// `j = 0`); the outer one is the receiver cubature weighted by `φᵢ(x)`.
+pub fn form_factor_polygon_polygon_linear(
+    receiver: &Polygon,
+    source: &Polygon,
+    receiver_order: &GaussLegendre,
+    source_order: &GaussLegendre,
+    near_order: Option<&GaussLegendre>,
+    occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
+) -> (FormFactorEstimate, [f32; 8]) {
+    let mut k = [0.0f32; 8];
+    let e = estimate(
+        receiver,
+        source,
+        receiver_order,
+        source_order,
+        near_order,
+        occluded,
+        Some(&mut k),
+    );
+    (e, k)
+}
+
+fn estimate(
+    receiver: &Polygon,
+    source: &Polygon,
+    receiver_order: &GaussLegendre,
+    source_order: &GaussLegendre,
+    near_order: Option<&GaussLegendre>,
+    occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
+    linear: Option<&mut [f32; 8]>,
+) -> FormFactorEstimate {
     if receiver.area <= 0.0 || source.area <= 0.0 {
         return FormFactorEstimate::default();
     }
     let rn = PolygonNodes::new(receiver, receiver_order);
     let sn_all = PolygonNodes::new(source, source_order);
-    let sn = occluded.map(|_| &sn_all);
+    let sn = (occluded.is_some() || linear.is_some()).then_some(&sn_all);
+    let (rtri, stri) = (receiver.is_triangle(), source.is_triangle());
+    // Linear basis: source functions at the source nodes, sums of φᵢ(x) F(x) Rⱼ(x).
+    let mut phi_s = [[0.0f32; 3]; crate::quadrature::MAX_NODES];
+    if linear.is_some() {
+        for (k, st) in sn_all.st[..sn_all.len].iter().enumerate() {
+            phi_s[k] = crate::basis::linear_basis(stri, st[0], st[1]);
+        }
+    }
+    let mut kij = [[0.0f64; 3]; 3];
     let (mut sum, mut fmin, mut fmax) = (0.0f64, f32::INFINITY, 0.0f32);
     let mut sum_unoccluded = 0.0f64;
     let mut unsampled = 0.0f64;
     let (mut vis_num, mut vis_den) = (0.0f64, 0.0f64);
     let (mut any_visible, mut any_blocked) = (false, false);
     let mut rays = 0u32;
-    for (x, wx) in rn.iter() {
+    for (q, (x, wx)) in rn.iter().enumerate() {
         let mut f = form_factor_point_polygon(x, receiver.normal, source.verts(), source.normal);
         sum_unoccluded += (wx * f) as f64;
-        if let (Some(occ), Some(sn)) = (occluded, sn) {
+        if let Some(sn) = sn {
             if f > 0.0 {
                 let (mut num, mut den, mut cnt, mut vis) = (0.0f32, 0.0f32, 0u32, 0u32);
-                for (y, wy) in sn.iter() {
+                let mut num_lin = [0.0f32; 2];
+                for (k, (y, wy)) in sn.iter().enumerate() {
                     let d = x - y;
                     let r2 = d.length_squared();
                     let g = (receiver.normal.dot(-d) * source.normal.dot(d)).max(0.0)
                         / (r2 * r2 + f32::MIN_POSITIVE);
                     let w = wy * g;
-                    rays += 1;
-                    cnt += 1;
-                    if !occ(y, x) {
+                    let visible = match occluded {
+                        Some(occ) => {
+                            rays += 1;
+                            cnt += 1;
+                            !occ(y, x)
+                        }
+                        None => true,
+                    };
+                    if visible {
                         num += w;
                         vis += 1;
+                        num_lin[0] += w * phi_s[k][1];
+                        num_lin[1] += w * phi_s[k][2];
                     }
                     den += w;
+                }
+                if linear.is_some() {
+                    let st = rn.st[q];
+                    let phi_r = crate::basis::linear_basis(rtri, st[0], st[1]);
+                    let r = if den > 0.0 {
+                        [
+                            if occluded.is_some() { num / den } else { 1.0 },
+                            num_lin[0] / den,
+                            num_lin[1] / den,
+                        ]
+                    } else {
+                        [0.5, 0.0, 0.0]
+                    };
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            kij[i][j] += (wx * phi_r[i] * f * r[j]) as f64;
+                        }
+                    }
+                }
+                if occluded.is_none() {
+                    sum += (wx * f) as f64;
+                    fmin = fmin.min(f);
+                    fmax = fmax.max(f);
+                    continue;
                 }
                 let v = if den > 0.0 {
                     num / den
@@ -99,6 +188,7 @@ pub fn form_factor_polygon_polygon(
         fmax = fmax.max(f);
     }
     let mut f = (sum / receiver.area as f64) as f32;
+    let f_raw = f;
     // Near (touching or adjacent) elements: the outer integrand varies fast near the
     // contact, so the unoccluded mean is recomputed with a high-order rule (analytic inner
     // integral, no rays) and the low-order visibility ratio applied to it.
@@ -170,6 +260,20 @@ pub fn form_factor_polygon_polygon(
         0.0
     };
     let blocked = blocked + (unsampled / receiver.area as f64) as f32;
+    if let Some(k) = linear {
+        // The near-pair correction of `f` scales every coefficient alike.
+        let scale = if f_raw > 0.0 { f / f_raw } else { 0.0 };
+        let inv = scale as f64 / receiver.area as f64;
+        let mut n = 0;
+        for (i, row) in kij.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                if i + j > 0 {
+                    k[n] = (v * inv) as f32;
+                    n += 1;
+                }
+            }
+        }
+    }
     FormFactorEstimate {
         f,
         visibility,

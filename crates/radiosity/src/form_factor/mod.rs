@@ -4,7 +4,8 @@
 //!   integral), clipped to the receiver's horizon.
 //! - [`form_factor_polygon_polygon`]: element to element, Gauss–Legendre cubature over
 //!   the receiver with the exact inner integral at each node, weighted by visibility
-//!   measured with shadow rays to Gauss–Legendre nodes of the source.
+//!   measured with shadow rays to Gauss–Legendre nodes of the source;
+//!   [`form_factor_polygon_polygon_linear`] adds the linear-basis coefficients.
 //! - [`form_factor_polygon_polygon_cubature`]: the same double integral by product
 //!   cubature on both ends, with the bounded disc kernel of [HSA91] near contacts.
 
@@ -13,5 +14,6 @@ mod form_factor_polygon_polygon;
 
 pub use form_factor_point_polygon::form_factor_point_polygon;
 pub use form_factor_polygon_polygon::{
-    form_factor_polygon_polygon, form_factor_polygon_polygon_cubature, FormFactorEstimate,
+    form_factor_polygon_polygon, form_factor_polygon_polygon_cubature,
+    form_factor_polygon_polygon_linear, FormFactorEstimate,
 };
