@@ -14,14 +14,16 @@ use crate::geometry::Aabb;
 use crate::link::Node;
 
 /// Index of a [`Cluster`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct ClusterId(pub u32);
 
 /// Most children of a leaf cluster (surfaces); inner clusters are binary.
 pub const LEAF: usize = 4;
 
 /// A group of surfaces.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Cluster {
     /// Bounding box of its surfaces.
     pub bounds: Aabb,
@@ -36,7 +38,7 @@ pub struct Cluster {
 }
 
 /// Per-side facts the hierarchy needs.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub(crate) struct SideInfo {
     pub bounds: Aabb,
     pub area: f32,
@@ -46,7 +48,7 @@ pub(crate) struct SideInfo {
 }
 
 /// All clusters.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ClusterTree {
     /// Clusters; the root is the last one.
     pub clusters: Vec<Cluster>,

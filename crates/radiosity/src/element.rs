@@ -3,14 +3,16 @@
 use crate::geometry::Polygon;
 
 /// Index of an [`Element`] in its [`ElementSet`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct ElementId(pub u32);
 
 /// "No element".
 pub(crate) const NONE: u32 = u32::MAX;
 
 /// A quadtree node of one side of an input polygon [HSA91].
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Element {
     /// Its geometry (a quarter of its parent's, by midpoint split).
     pub polygon: Polygon,
@@ -45,7 +47,7 @@ impl Element {
 }
 
 /// The arena of all elements.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ElementSet {
     /// Elements; roots first, one per side in side order.
     pub elements: Vec<Element>,

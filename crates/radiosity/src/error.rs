@@ -44,10 +44,13 @@ pub enum Error {
         /// What is wrong.
         what: &'static str,
     },
+    /// A solution file that cannot be read or does not belong to this input.
+    #[error("solution file: {0}")]
+    Solution(#[from] crate::solution::SolutionError),
 }
 
 /// Something the engine tolerated but the user should know about.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub enum Warning {
     /// Nothing emits light: the solution is zero.

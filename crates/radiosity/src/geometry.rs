@@ -7,7 +7,7 @@ use glam::Vec3;
 ///
 /// Quads are parametrised bilinearly, `P(u, v) = (1−u)(1−v)v₀ + u(1−v)v₁ + uv·v₂ + (1−u)v·v₃`;
 /// triangles barycentrically, `P(b₁, b₂) = v₀ + b₁(v₁ − v₀) + b₂(v₂ − v₀)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Polygon {
     /// Vertices; only the first `len` are used.
     pub vertices: [Vec3; 4],
@@ -179,7 +179,7 @@ pub fn newell(v: &[Vec3]) -> (Vec3, f32) {
 }
 
 /// Axis-aligned bounding box.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Aabb {
     /// Minimum corner.
     pub min: Vec3,

@@ -24,7 +24,7 @@ pub struct InputPatch {
 }
 
 /// A cone restriction of a point light (VRML `SpotLight`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Spot {
     /// Unit axis direction.
     pub direction: Vec3,
@@ -35,7 +35,7 @@ pub struct Spot {
 }
 
 /// An isotropic point light, optionally restricted to a cone.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PointLight {
     /// World position.
     pub position: Vec3,
@@ -96,7 +96,7 @@ pub struct Input {
 
 /// A validated input side: one element quadtree root per front face and one per back
 /// face of a two-sided polygon.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Side {
     pub polygon: Polygon,
     pub input: u32,

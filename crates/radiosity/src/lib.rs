@@ -60,6 +60,7 @@ mod pushpull;
 pub mod quadrature;
 mod query;
 mod refine;
+mod solution;
 mod solver;
 pub mod visibility;
 
@@ -71,4 +72,5 @@ pub use error::{Error, Warning};
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Method, Norm, Settings};
+pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, Solver, Stats};

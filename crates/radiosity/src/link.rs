@@ -4,7 +4,9 @@ use crate::cluster::ClusterId;
 use crate::element::ElementId;
 
 /// A link end: an element of a patch quadtree or a cluster.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum Node {
     /// A surface element.
     Element(ElementId),
@@ -19,7 +21,7 @@ pub enum Node {
 /// that Eq. (9) gathers `h_r += k · B_s`. A link with a cluster at either end carries no
 /// stored coefficient: it transfers with oriented (α) bounds evaluated at gather time
 /// ([`crate::gather`]), and its error is the power it carries.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Link {
     /// Receiving node.
     pub receiver: Node,
@@ -64,7 +66,7 @@ impl Link {
 }
 
 /// A link from a point or spot light to a receiving element: `h_r += k · Φ_light`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LightLink {
     /// Light index in [`crate::Input::point_lights`].
     pub light: u32,

@@ -16,7 +16,7 @@ use crate::quadrature::{GaussLegendre, PolygonNodes};
 use crate::visibility::Visibility;
 
 /// Power bookkeeping of one iteration, lumens per channel.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct EnergyBalance {
     /// Self-emitted power of surfaces plus the flux of point lights.
     pub emitted: [f64; 3],
@@ -36,7 +36,7 @@ pub struct EnergyBalance {
 }
 
 /// What one iteration did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct IterationReport {
     /// 1-based iteration number.
     pub iteration: usize,
@@ -82,6 +82,7 @@ pub struct Stats {
 }
 
 /// A hierarchical radiosity solution in progress.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Solver {
     pub(crate) settings: Settings,
     pub(crate) lights: Vec<PointLight>,
@@ -96,10 +97,14 @@ pub struct Solver {
     /// links come first, before `cluster_links_end`.
     pub(crate) side_ranges: Vec<(u32, u32)>,
     pub(crate) cluster_links_end: u32,
+    #[serde(skip, default = "crate::solution::unbuilt_visibility")]
     pub(crate) visibility: Visibility,
+    #[serde(skip, default = "crate::solution::unbuilt_rule")]
     pub(crate) rule_r: GaussLegendre,
+    #[serde(skip, default = "crate::solution::unbuilt_rule")]
     pub(crate) rule_s: GaussLegendre,
     /// Outer rule for near element pairs.
+    #[serde(skip, default = "crate::solution::unbuilt_rule")]
     pub(crate) rule_near: GaussLegendre,
     /// Emitted power Φ (max over channels), lm.
     pub(crate) phi: f32,
@@ -115,6 +120,7 @@ pub struct Solver {
     /// Elements are never split deeper than this.
     pub(crate) max_depth: u8,
     /// Reused buffer of cluster-link deposits (no allocation in the gather loop).
+    #[serde(skip)]
     pub(crate) scratch: Vec<(u32, [f32; 3])>,
 }
 

@@ -6,6 +6,7 @@
 //! - `contact`: touching boxes, corners, two-sided coplanar panels converge.
 //! - `lights`: point and spot lights against the inverse-square cosine law, illuminance.
 //! - `scenes`: the `scene` adapter on the example Cornell box; RenderPark benchmark.
+//! - `solution`: solution files (save, load, resume, bad files).
 
 mod clustering;
 mod contact;
@@ -13,5 +14,6 @@ mod howell;
 mod lights;
 #[cfg(feature = "scene")]
 mod scenes;
+mod solution;
 mod solver;
 mod util;
