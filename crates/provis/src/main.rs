@@ -5,10 +5,15 @@
 
 mod bench;
 mod convert;
+mod illuminance;
 mod inspect;
+mod output;
+mod solve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+pub(crate) use output::write_outputs;
 
 use clap::{Parser, Subcommand};
 
@@ -48,6 +53,43 @@ enum Command {
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
+    /// Solve the radiosity of a scene: statistics (elements, links, iterations, residual,
+    /// rays, seconds) and, with `-o DIR`, DIR/solution.bin, DIR/textures/*.png and *.exr,
+    /// DIR/scene.glb and DIR/scene.wrl.
+    Solve {
+        /// Scene file (.wrl, .wrl.gz or .mgf).
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(short, long, value_name = "DIR")]
+        output: Option<PathBuf>,
+        #[command(flatten)]
+        solve: solve::SolveOptions,
+        /// One JSON object of statistics on standard output (no progress bar).
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: inspect::ReadOptions,
+    },
+    /// Illuminance (lux) at points: FILE has CSV rows x,y,z,nx,ny,nz (metres; a header
+    /// line, blank lines and `#` comments are allowed); prints x,y,z,lux per row, in order.
+    Illuminance {
+        /// Scene file (.wrl, .wrl.gz or .mgf).
+        scene: PathBuf,
+        /// CSV file of points and normals.
+        #[arg(long, value_name = "FILE")]
+        points: PathBuf,
+        /// A solution written by `provis solve -o DIR` (DIR/solution.bin) for this scene,
+        /// used instead of solving.
+        #[arg(long, value_name = "FILE")]
+        solution: Option<PathBuf>,
+        #[command(flatten)]
+        solve: solve::SolveOptions,
+        /// A JSON object with the points and the solve's statistics.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: inspect::ReadOptions,
+    },
     /// Benchmarks (results belong in BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -75,6 +117,21 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             format,
             read,
         } => convert::run(&input, &output, format, &read),
+        Command::Solve {
+            scene,
+            output,
+            solve,
+            json,
+            read,
+        } => solve::run(&scene, output.as_deref(), &solve, json, &read),
+        Command::Illuminance {
+            scene,
+            points,
+            solution,
+            solve,
+            json,
+            read,
+        } => illuminance::run(&scene, &points, solution.as_deref(), &solve, json, &read),
         Command::Bench { which } => bench::run(which),
     }
 }

@@ -46,7 +46,7 @@ pub enum Error {
     },
     /// A solution file that cannot be read or does not belong to this input.
     #[error("solution file: {0}")]
-    Solution(#[from] crate::solution::SolutionError),
+    Solution(crate::solution::SolutionError),
 }
 
 /// Something the engine tolerated but the user should know about.

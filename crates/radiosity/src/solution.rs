@@ -87,6 +87,12 @@ impl From<std::io::Error> for SolutionError {
     }
 }
 
+impl From<SolutionError> for Error {
+    fn from(e: SolutionError) -> Error {
+        Error::Solution(e)
+    }
+}
+
 /// Placeholder for the skipped BVH field while deserialising (replaced on load).
 pub(crate) fn unbuilt_visibility() -> Visibility {
     Visibility {

@@ -1,0 +1,182 @@
+//! End-to-end tests of `provis solve` and `provis illuminance` (DESIGN §5) with the real
+//! binary on the bundled Cornell box.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn provis(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_provis"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("run provis")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("provis-solve-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Fails with exit status 1, a message containing `what`, and no panic.
+fn fails_with(out: &Output, what: &str) {
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(out));
+    let e = stderr(out);
+    assert!(e.contains(what), "expected {what:?} in {e:?}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+const BOX: &str = "examples/cornell-box.wrl";
+
+#[test]
+fn solve_json_stats_and_solution_reuse() {
+    let dir = tmp("cornell");
+    let d = dir.to_str().unwrap();
+    let out = provis(&["solve", BOX, "-o", d, "--json", "--accuracy", "1e-3"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let lines: Vec<&str> = std::str::from_utf8(&out.stdout).unwrap().lines().collect();
+    assert_eq!(lines.len(), 1, "one JSON object");
+    let r: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(r["converged"], true, "{r}");
+    assert!(r["elements"].as_u64().unwrap() >= 32, "{r}");
+    assert!(r["links"].as_u64().unwrap() > 100, "{r}");
+    assert!(r["iterations"].as_u64().unwrap() >= 2, "{r}");
+    assert!(r["rays"].as_u64().unwrap() > 0, "{r}");
+    assert!(r["residual"].as_f64().unwrap() < 1e-4, "{r}");
+    assert!(r["seconds"].as_f64().unwrap() > 0.0, "{r}");
+    let ratio = r["energy_balance"]["transfer_ratio"].as_f64().unwrap();
+    assert!(ratio > 0.1 && ratio < 2.0, "{r}");
+    let solution = dir.join("solution.bin");
+    assert!(solution.is_file());
+
+    // Illuminance from the saved solution equals a fresh solve's with the same settings.
+    let pts = tmp("points.csv");
+    std::fs::write(
+        &pts,
+        "x,y,z,nx,ny,nz\n# floor, and mid-air facing the ceiling light\n0.5,0.01,0.5,0,1,0\n\n0.278,0.3,0.28,0,1,0\n",
+    )
+    .unwrap();
+    let p = pts.to_str().unwrap();
+    let loaded = provis(&[
+        "illuminance",
+        BOX,
+        "--points",
+        p,
+        "--solution",
+        solution.to_str().unwrap(),
+    ]);
+    assert!(loaded.status.success(), "{}", stderr(&loaded));
+    let fresh = provis(&["illuminance", BOX, "--points", p, "--accuracy", "1e-3"]);
+    assert!(fresh.status.success(), "{}", stderr(&fresh));
+    assert_eq!(stdout(&loaded), stdout(&fresh));
+    let rows: Vec<Vec<f64>> = stdout(&loaded)
+        .lines()
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(&rows[0][..3], &[0.5, 0.01, 0.5]);
+    assert_eq!(&rows[1][..3], &[0.278, 0.3, 0.28]);
+    assert!(rows.iter().all(|r| r[3] > 1.0), "lit: {rows:?}");
+
+    // --json: the points and statistics.
+    let j = provis(&[
+        "illuminance",
+        BOX,
+        "--points",
+        p,
+        "--solution",
+        solution.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(j.status.success(), "{}", stderr(&j));
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
+    assert_eq!(v["points"].as_array().unwrap().len(), 2);
+    assert!((v["points"][0]["lux"].as_f64().unwrap() - rows[0][3]).abs() < 1e-3);
+    assert_eq!(v["stats"]["points"], 2);
+
+    // The solution of another scene is refused.
+    let office = provis(&[
+        "illuminance",
+        "examples/office.wrl",
+        "--points",
+        p,
+        "--solution",
+        solution.to_str().unwrap(),
+    ]);
+    fails_with(&office, "another scene");
+}
+
+#[test]
+fn solve_bad_input_is_an_error() {
+    fails_with(&provis(&["solve", "no-such-file.wrl"]), "no-such-file.wrl");
+    fails_with(&provis(&["solve", BOX, "--accuracy=-1"]), "--accuracy");
+    fails_with(&provis(&["solve", BOX, "--accuracy", "NaN"]), "--accuracy");
+    fails_with(&provis(&["solve", BOX, "--budget", "0"]), "--budget");
+    fails_with(&provis(&["solve", BOX, "--threads", "0"]), "--threads");
+    let bad = tmp("bad.wrl");
+    std::fs::write(
+        &bad,
+        "#VRML V2.0 utf8\nShape { geometry Box { size 1 1 } }\n",
+    )
+    .unwrap();
+    fails_with(&provis(&["solve", bad.to_str().unwrap()]), "bad.wrl:2:");
+}
+
+#[test]
+fn solve_without_emitter_warns() {
+    let dark = tmp("dark.wrl");
+    std::fs::write(
+        &dark,
+        "#VRML V2.0 utf8\nDEF B Shape { appearance Appearance { material Material {} } geometry Box {} }\n",
+    )
+    .unwrap();
+    let out = provis(&["solve", dark.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("nothing emits light"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn illuminance_bad_points_name_the_line() {
+    let pts = tmp("bad-points.csv");
+    std::fs::write(&pts, "x,y,z,nx,ny,nz\n0,0,0,0,1,0\n0,0,0,0,0,0\n").unwrap();
+    fails_with(
+        &provis(&["illuminance", BOX, "--points", pts.to_str().unwrap()]),
+        "bad-points.csv:line 3: the normal is zero",
+    );
+    std::fs::write(&pts, "0,0,0,0,1\n").unwrap();
+    fails_with(
+        &provis(&["illuminance", BOX, "--points", pts.to_str().unwrap()]),
+        "line 1: expected 6 values",
+    );
+    let junk = tmp("junk.bin");
+    std::fs::write(&junk, b"PROVISOL but not really a solution").unwrap();
+    let pts_ok = tmp("ok.csv");
+    std::fs::write(&pts_ok, "0.5,0.01,0.5,0,1,0\n").unwrap();
+    fails_with(
+        &provis(&[
+            "illuminance",
+            BOX,
+            "--points",
+            pts_ok.to_str().unwrap(),
+            "--solution",
+            junk.to_str().unwrap(),
+        ]),
+        "solution file",
+    );
+}
