@@ -153,7 +153,7 @@ pub fn run(
         None => {
             let mut s = radiosity::Solver::new(&input, settings).with_context(|| {
                 format!(
-                    "{}: the lighting engine refused the scene",
+                    "{}: the lighting engine refused the scene or the settings",
                     scene_path.display()
                 )
             })?;

@@ -78,12 +78,10 @@ pub fn settings(o: &SolveOptions) -> anyhow::Result<radiosity::Settings> {
             bail!("--budget {b}: must be a positive number of seconds");
         }
     }
-    match o.basis {
-        BasisArg::Constant => {}
-        BasisArg::Linear => {
-            bail!("--basis linear: the linear basis is not implemented in the engine yet")
-        }
-    }
+    s.basis = match o.basis {
+        BasisArg::Constant => radiosity::Basis::Constant,
+        BasisArg::Linear => radiosity::Basis::Linear,
+    };
     Ok(s)
 }
 
@@ -220,7 +218,7 @@ pub fn run(
     let input = radiosity::from_scene(&scene);
     let mut solver = radiosity::Solver::new(&input, settings).with_context(|| {
         format!(
-            "{}: the lighting engine refused the scene",
+            "{}: the lighting engine refused the scene or the settings",
             scene_path.display()
         )
     })?;

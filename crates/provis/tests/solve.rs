@@ -125,6 +125,7 @@ fn solve_bad_input_is_an_error() {
     fails_with(&provis(&["solve", BOX, "--accuracy", "NaN"]), "--accuracy");
     fails_with(&provis(&["solve", BOX, "--budget", "0"]), "--budget");
     fails_with(&provis(&["solve", BOX, "--threads", "0"]), "--threads");
+    fails_with(&provis(&["solve", BOX, "--basis", "linear"]), "basis");
     let bad = tmp("bad.wrl");
     std::fs::write(
         &bad,

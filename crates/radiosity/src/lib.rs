@@ -62,6 +62,7 @@ mod query;
 mod refine;
 mod solution;
 mod solver;
+pub mod texture;
 pub mod visibility;
 
 #[cfg(feature = "scene")]
@@ -71,6 +72,7 @@ pub use error::{Error, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
-pub use params::{Method, Norm, Settings};
+pub use params::{Basis, Method, Norm, Settings};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, Solver, Stats};
+pub use texture::{Atlas, Image, TextureSettings, Tile};

@@ -16,4 +16,5 @@ mod lights;
 mod scenes;
 mod solution;
 mod solver;
+mod texture;
 mod util;
