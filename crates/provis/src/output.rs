@@ -10,8 +10,8 @@ use anyhow::Context;
 /// written.
 pub fn write_outputs(
     dir: &Path,
-    _scene: &scene::Scene,
-    _input: &radiosity::Input,
+    scene: &scene::Scene,
+    input: &radiosity::Input,
     solver: &radiosity::Solver,
 ) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -23,5 +23,8 @@ pub fn write_outputs(
         .write_solution(&mut BufWriter::new(file))
         .with_context(|| format!("cannot write {}", path.display()))?;
     written.push(path);
+    let atlases = solver.atlases(&radiosity::TextureSettings::default());
+    let export = provis::export::Export::new(scene, input, atlases, None);
+    written.extend(export.write_all(dir)?);
     Ok(written)
 }

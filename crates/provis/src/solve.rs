@@ -287,8 +287,20 @@ fn print_human(
         max(e.absorbed),
         e.transfer_ratio
     )?;
+    let textures = outputs
+        .iter()
+        .filter(|p| p.parent().and_then(Path::file_name) == Some("textures".as_ref()))
+        .count();
     for p in outputs {
-        writeln!(out, "  wrote           {}", p.display())?;
+        if p.parent().and_then(Path::file_name) != Some("textures".as_ref()) {
+            writeln!(out, "  wrote           {}", p.display())?;
+        }
+    }
+    if textures > 0 {
+        writeln!(
+            out,
+            "  wrote           {textures} files in textures/ (PNG, EXR, index.json)"
+        )?;
     }
     Ok(())
 }
