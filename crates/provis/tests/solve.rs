@@ -181,3 +181,26 @@ fn illuminance_bad_points_name_the_line() {
         "solution file",
     );
 }
+
+#[test]
+fn budget_stops_early_and_threads_do_not_change_the_result() {
+    let run = |extra: &[&str]| {
+        let mut args = vec!["solve", BOX, "--json"];
+        args.extend_from_slice(extra);
+        let out = provis(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    // A budget spent by the first iteration: one iteration, not converged.
+    let r = run(&["--budget", "0.000001"]);
+    assert_eq!(r["iterations"], 1, "{r}");
+    assert_eq!(r["budget_exhausted"], true, "{r}");
+    assert_eq!(r["converged"], false, "{r}");
+    // One thread or two: the same solution (the engine reduces in a fixed order).
+    let one = run(&["--threads", "1", "--accuracy", "1e-3"]);
+    let two = run(&["--threads", "2", "--accuracy", "1e-3"]);
+    for k in ["elements", "links", "iterations", "residual", "rays"] {
+        assert_eq!(one[k], two[k], "{k}");
+    }
+    assert_eq!(one["energy_balance"], two["energy_balance"]);
+}
