@@ -8,7 +8,7 @@
 //! (lux, cd/m²) use the luminance weights of Rec. 709"). For white light the three
 //! channels are equal and Y is that value.
 
-use std::io::{BufReader, Write};
+use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -137,19 +137,7 @@ pub fn run(
     let input = radiosity::from_scene(&scene);
     let mut outcome = None;
     let solver = match solution {
-        Some(path) => {
-            let file = std::fs::File::open(path)
-                .with_context(|| format!("cannot open {}", path.display()))?;
-            radiosity::Solver::read_solution(&input, &mut BufReader::new(file)).with_context(
-                || {
-                    format!(
-                        "{}: cannot use this solution for {}",
-                        path.display(),
-                        scene_path.display()
-                    )
-                },
-            )?
-        }
+        Some(path) => solve::read_solution(path, scene_path, &input)?,
         None => {
             let mut s = radiosity::Solver::new(&input, settings).with_context(|| {
                 format!(

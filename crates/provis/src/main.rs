@@ -64,6 +64,12 @@ enum Command {
         output: Option<PathBuf>,
         #[command(flatten)]
         solve: solve::SolveOptions,
+        /// Continue from a solution written by an earlier `solve -o DIR` of this scene
+        /// (DIR/solution.bin) instead of starting from scratch; it keeps its settings.
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
+        #[command(flatten)]
+        export: output::ExportOptions,
         /// One JSON object of statistics on standard output (no progress bar).
         #[arg(long)]
         json: bool,
@@ -121,9 +127,21 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             scene,
             output,
             solve,
+            resume,
+            export,
             json,
             read,
-        } => solve::run(&scene, output.as_deref(), &solve, json, &read),
+        } => solve::run(
+            &scene,
+            output.as_deref(),
+            &solve::Run {
+                options: solve,
+                resume,
+                export,
+            },
+            json,
+            &read,
+        ),
         Command::Illuminance {
             scene,
             points,

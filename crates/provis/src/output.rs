@@ -4,7 +4,45 @@
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{bail, Context};
+
+/// Texture and display options of `provis solve -o DIR`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct ExportOptions {
+    /// Texture resolution: texels per metre along each side of a polygon (rounded to a
+    /// power of two).
+    #[arg(long, value_name = "T", default_value_t = radiosity::TextureSettings::default().texels_per_metre)]
+    pub texels_per_metre: f32,
+    /// Largest texture side per polygon, texels.
+    #[arg(long, value_name = "N", default_value_t = radiosity::TextureSettings::default().max_size)]
+    pub max_texture_size: u32,
+    /// Display exposure k of the PNG textures: texel = sRGB(clamp(k × B)), B in lm/m²
+    /// (default: 0.18 / the log-average luminance).
+    #[arg(long, value_name = "K")]
+    pub exposure: Option<f32>,
+}
+
+impl ExportOptions {
+    /// Refuses values out of range.
+    pub fn check(&self) -> anyhow::Result<()> {
+        let t = self.texels_per_metre;
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--texels-per-metre {t}: must be a positive number");
+        }
+        if self.max_texture_size == 0 || self.max_texture_size > 8192 {
+            bail!(
+                "--max-texture-size {}: must be 1 to 8192",
+                self.max_texture_size
+            );
+        }
+        if let Some(k) = self.exposure {
+            if !(k.is_finite() && k > 0.0) {
+                bail!("--exposure {k}: must be a positive number");
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Writes every output of a solve into `dir` (created if needed); returns the paths
 /// written.
@@ -13,6 +51,7 @@ pub fn write_outputs(
     scene: &scene::Scene,
     input: &radiosity::Input,
     solver: &radiosity::Solver,
+    options: &ExportOptions,
 ) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut written = Vec::new();
@@ -23,8 +62,11 @@ pub fn write_outputs(
         .write_solution(&mut BufWriter::new(file))
         .with_context(|| format!("cannot write {}", path.display()))?;
     written.push(path);
-    let atlases = solver.atlases(&radiosity::TextureSettings::default());
-    let export = provis::export::Export::new(scene, input, atlases, None);
+    let atlases = solver.atlases(&radiosity::TextureSettings {
+        texels_per_metre: options.texels_per_metre,
+        max_size: options.max_texture_size,
+    });
+    let export = provis::export::Export::new(scene, input, atlases, options.exposure);
     written.extend(export.write_all(dir)?);
     Ok(written)
 }

@@ -204,24 +204,64 @@ struct Report<'a> {
     outputs: Vec<PathBuf>,
 }
 
+/// Everything `provis solve` was asked besides the scene and output folder.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Solver options.
+    pub options: SolveOptions,
+    /// A solution file to continue from.
+    pub resume: Option<PathBuf>,
+    /// Texture and display options of the exports.
+    pub export: crate::output::ExportOptions,
+}
+
+/// Reads a solution file for `input` (the scene at `scene_path`).
+pub fn read_solution(
+    path: &Path,
+    scene_path: &Path,
+    input: &radiosity::Input,
+) -> anyhow::Result<radiosity::Solver> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    radiosity::Solver::read_solution(input, &mut std::io::BufReader::new(file)).with_context(|| {
+        format!(
+            "{}: cannot use this solution for {}",
+            path.display(),
+            scene_path.display()
+        )
+    })
+}
+
 /// Runs `provis solve`.
 pub fn run(
     scene_path: &Path,
     out_dir: Option<&Path>,
-    options: &SolveOptions,
+    run: &Run,
     json: bool,
     read: &ReadOptions,
 ) -> anyhow::Result<ExitCode> {
+    let options = &run.options;
     let settings = settings(options)?;
+    run.export.check()?;
     init_threads(options)?;
     let scene = load_scene(scene_path, read)?;
     let input = radiosity::from_scene(&scene);
-    let mut solver = radiosity::Solver::new(&input, settings).with_context(|| {
-        format!(
-            "{}: the lighting engine refused the scene or the settings",
-            scene_path.display()
-        )
-    })?;
+    let mut solver = match &run.resume {
+        Some(path) => {
+            if options.accuracy.is_some() || options.basis != BasisArg::Constant {
+                eprintln!(
+                    "warning: --accuracy and --basis are ignored with --resume (the solution keeps its settings)"
+                );
+            }
+            read_solution(path, scene_path, &input)?
+        }
+        None => radiosity::Solver::new(&input, settings).with_context(|| {
+            format!(
+                "{}: the lighting engine refused the scene or the settings",
+                scene_path.display()
+            )
+        })?,
+    };
     let pb = progress(json);
     let outcome = iterate(
         &mut solver,
@@ -231,7 +271,7 @@ pub fn run(
     pb.finish_and_clear();
     let mut outputs = Vec::new();
     if let Some(dir) = out_dir {
-        outputs = crate::write_outputs(dir, &scene, &input, &solver)?;
+        outputs = crate::write_outputs(dir, &scene, &input, &solver, &run.export)?;
     }
     if !json {
         print_warnings(&solver);

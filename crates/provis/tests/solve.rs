@@ -204,3 +204,72 @@ fn budget_stops_early_and_threads_do_not_change_the_result() {
     }
     assert_eq!(one["energy_balance"], two["energy_balance"]);
 }
+
+#[test]
+fn resume_from_a_saved_solution() {
+    let dir = tmp("resume");
+    let d = dir.to_str().unwrap();
+    let first = provis(&["solve", BOX, "-o", d, "--json"]);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let a: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    let sol = dir.join("solution.bin");
+    let again = provis(&["solve", BOX, "--resume", sol.to_str().unwrap(), "--json"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    let b: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    // Converged already: one more iteration confirms it, nothing is refined.
+    assert_eq!(b["converged"], true, "{b}");
+    assert_eq!(
+        b["iterations"].as_u64().unwrap(),
+        a["iterations"].as_u64().unwrap() + 1
+    );
+    assert_eq!(a["elements"], b["elements"]);
+    assert_eq!(a["links"], b["links"]);
+    // A solution of another scene is refused.
+    fails_with(
+        &provis(&[
+            "solve",
+            "examples/office.wrl",
+            "--resume",
+            sol.to_str().unwrap(),
+        ]),
+        "another scene",
+    );
+}
+
+#[test]
+fn export_options() {
+    let dir = tmp("exposure");
+    let d = dir.to_str().unwrap();
+    let out = provis(&[
+        "solve",
+        BOX,
+        "-o",
+        d,
+        "--accuracy",
+        "1e-2",
+        "--exposure",
+        "0.002",
+        "--texels-per-metre",
+        "32",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let index: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("textures/index.json")).unwrap()).unwrap();
+    assert_eq!(index["exposure"].as_f64().unwrap() as f32, 0.002);
+    // The 0.556 m floor at 32 texels/m: 16 texels (nearest power of two of 17.8).
+    let floor = index["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["object"] == "Floor")
+        .unwrap();
+    assert!(floor["width"].as_u64().unwrap() >= 16 + 2, "{floor}");
+    fails_with(
+        &provis(&["solve", BOX, "-o", d, "--exposure=-1"]),
+        "--exposure",
+    );
+    fails_with(
+        &provis(&["solve", BOX, "-o", d, "--texels-per-metre", "0"]),
+        "--texels-per-metre",
+    );
+}
