@@ -29,4 +29,4 @@ for (const file of process.argv.slice(2)) {
     failed = true;
   }
 }
-process.exit(failed ? 1 : 0);
+process.exitCode = failed ? 1 : 0; // not process.exit: it would cut piped output

@@ -109,17 +109,18 @@ fn check_glb_names(scene: &str, dir: &Path) {
     assert!(k > 0.0 && k.is_finite());
 }
 
-/// Runs the Khronos validator; `None` (skipped) when it is not installed, except on CI.
-fn validate(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+/// Runs a node script of tools/gltf-validator on `files`, one JSON line each; `None`
+/// (skipped) when its npm packages are not installed, except on CI.
+fn node_tool(script: &str, package: &str, files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
     let tool = repo().join("tools/gltf-validator");
-    if !tool.join("node_modules/gltf-validator").is_dir() {
-        let msg = "gltf-validator not installed (run `npm ci --prefix tools/gltf-validator`)";
+    if !tool.join("node_modules").join(package).is_dir() {
+        let msg = format!("{package} not installed (run `npm ci --prefix tools/gltf-validator`)");
         assert!(std::env::var("CI").as_deref() != Ok("true"), "on CI: {msg}");
         eprintln!("skipped: {msg}");
         return None;
     }
     let out = Command::new("node")
-        .arg(tool.join("validate.mjs"))
+        .arg(tool.join(script))
         .args(files)
         .output()
         .expect("run node");
@@ -136,6 +137,75 @@ fn validate(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
     Some(reports)
 }
 
+/// The Khronos glTF validator's reports.
+fn validate(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+    node_tool("validate.mjs", "gltf-validator", files)
+}
+
+/// Texels of an EXR file as the `exr` crate reads them (row 0 first).
+fn read_exr(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
+            |px: &mut (usize, Vec<[f32; 3]>), pos, (r, g, b): (f32, f32, f32)| {
+                let w = px.0;
+                px.1[pos.y() * w + pos.x()] = [r, g, b];
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .unwrap();
+    let size = image.layer_data.size;
+    (
+        size.width(),
+        size.height(),
+        image.layer_data.channel_data.pixels.1,
+    )
+}
+
+/// three.js's EXRLoader reads every texture with the values the `exr` crate reads, rows
+/// in the opposite order.
+fn check_exr_in_three(dir: &Path) {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("textures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "exr"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    let Some(reports) = node_tool("exr.mjs", "three", &files) else {
+        return;
+    };
+    for (f, r) in files.iter().zip(&reports) {
+        assert!(r.get("error").is_none(), "{r}");
+        let (w, h, texels) = read_exr(f);
+        assert_eq!(
+            (r["width"].as_u64(), r["height"].as_u64()),
+            (Some(w as u64), Some(h as u64))
+        );
+        let rgb: Vec<f32> = r["rgb"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap() as f32)
+            .collect();
+        // EXRLoader returns rows bottom-first (OpenGL's convention): our last row first.
+        let ours: Vec<f32> = texels
+            .chunks(w)
+            .rev()
+            .flatten()
+            .flatten()
+            .copied()
+            .collect();
+        assert_eq!(rgb, ours, "{}", f.display());
+        assert!(ours.iter().any(|&v| v > 0.0), "{}: lit", f.display());
+    }
+}
+
 #[test]
 fn cornell_box_and_office_exports() {
     let mut glbs = Vec::new();
@@ -146,6 +216,7 @@ fn cornell_box_and_office_exports() {
         let dir = export(scene, tag);
         check_vrml_round_trip(scene, &dir);
         check_glb_names(scene, &dir);
+        check_exr_in_three(&dir);
         glbs.push(dir.join("scene.glb"));
     }
     if let Some(reports) = validate(&glbs) {

@@ -79,7 +79,10 @@ pub fn write_png(image: &Image, k: f32, w: impl Write) -> anyhow::Result<()> {
 }
 
 /// Encodes `image` as a scan-line, ZIP-compressed (lossless) float32 RGB OpenEXR, the
-/// kind three.js's `EXRLoader` reads; values are the radiosity in lm/m².
+/// kind three.js's `EXRLoader` reads; values are the radiosity in lm/m². Scan line 0 is
+/// the image's row 0 (the top, where glTF's `v = 0` is); `EXRLoader` hands the rows over
+/// bottom-first (OpenGL's convention), so a viewer that swaps the glb's PNG for the EXR
+/// samples it at `1 − v` (or uploads it with `flipY`).
 pub fn write_exr(image: &Image, w: impl Write + Seek) -> anyhow::Result<()> {
     use exr::prelude::*;
     let (width, height) = (image.width.max(1) as usize, image.height.max(1) as usize);
