@@ -159,7 +159,7 @@ pub fn progress(hidden: bool) -> indicatif::ProgressBar {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
     pb.enable_steady_tick(Duration::from_millis(120));
-    pb.set_message("building links…");
+    pb.set_message("first iteration…");
     pb
 }
 
