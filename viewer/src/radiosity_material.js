@@ -1,0 +1,169 @@
+// Display of radiosity textures: a three.js ShaderMaterial that reads the linear HDR atlas
+// (radiosity B in lm/m² per channel), and shows either the luminance the eye would see,
+// tone-mapped with an exposure, or the illuminance in lux in false colour.
+import * as THREE from 'three';
+
+/** Display modes. */
+export const MODE_TONE_MAPPED = 0;
+export const MODE_FALSE_COLOUR_LUX = 1;
+
+/** The false-colour scale: log10 of lux from `LUX_MIN` to `LUX_MAX`. */
+export const LUX_MIN = 10;
+export const LUX_MAX = 3000;
+
+/** Uniforms shared by every radiosity material (one slider moves them all). */
+export const sharedUniforms = {
+  // Luminance (cd/m²) that maps to 1 before tone mapping: exposure = 2^EV / referenceLuminance.
+  exposure: { value: 1 / 100 },
+  mode: { value: MODE_TONE_MAPPED },
+  luxMin: { value: Math.log10(LUX_MIN) },
+  luxMax: { value: Math.log10(LUX_MAX) },
+};
+
+const vertexShader = /* glsl */ `
+attribute vec3 reflectance;
+attribute vec3 exitance;
+varying vec2 vUv;
+varying vec3 vReflectance;
+varying vec3 vExitance;
+varying vec3 vNormal;
+void main() {
+  vUv = uv;
+  vReflectance = reflectance;
+  vExitance = exitance;
+  vNormal = normalize(mat3(modelMatrix) * normal);
+  gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+}
+`;
+
+// Tone mapping: ACES filmic, the fit of Narkowicz (2015), "ACES Filmic Tone Mapping Curve".
+// Luminance: B / π cd/m² for a Lambertian surface of radiosity B (DESIGN §4).
+// Illuminance: E = (B − M) / ρ per channel (radiosity equation B = M + ρE), weighted with
+// the Rec. 709 luminance weights (0.2126, 0.7152, 0.0722).
+const fragmentShader = /* glsl */ `
+uniform sampler2D map;
+uniform bool hasMap;
+uniform float exposure;
+uniform int mode;
+uniform float luxMin;
+uniform float luxMax;
+uniform vec3 highlight;
+varying vec2 vUv;
+varying vec3 vReflectance;
+varying vec3 vExitance;
+varying vec3 vNormal;
+
+const float PI = 3.141592653589793;
+const vec3 REC709 = vec3(0.2126, 0.7152, 0.0722);
+
+vec3 aces(vec3 x) {
+  return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+}
+vec3 srgb(vec3 c) {
+  return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
+}
+// A perceptual rainbow (blue → cyan → green → yellow → red), t in [0, 1].
+vec3 falseColour(float t) {
+  t = clamp(t, 0.0, 1.0);
+  vec3 c = vec3(
+    smoothstep(0.5, 0.75, t),
+    smoothstep(0.0, 0.25, t) * (1.0 - smoothstep(0.75, 1.0, t)),
+    1.0 - smoothstep(0.25, 0.5, t));
+  return c * (0.35 + 0.65 * smoothstep(0.0, 0.08, t)) ;
+}
+void main() {
+  vec3 B;
+  if (hasMap) {
+    B = texture2D(map, vUv).rgb;
+  } else {
+    // No solution yet: a flat, lit-from-above look from the reflectance.
+    float shade = 0.55 + 0.45 * max(vNormal.y, 0.0);
+    B = vExitance + vReflectance * 300.0 * shade;
+  }
+  vec3 colour;
+  if (mode == 1) {
+    float rho = dot(vReflectance, REC709);
+    if (rho < 1e-3 || !hasMap) {
+      colour = vec3(0.25);
+    } else {
+      float E = max(dot(max(B - vExitance, vec3(0.0)), REC709) / rho, 1e-6);
+      float t = (log(E) / log(10.0) - luxMin) / (luxMax - luxMin);
+      colour = srgb(falseColour(t));
+    }
+  } else {
+    colour = srgb(aces(B / PI * exposure));
+  }
+  colour = mix(colour, highlight, length(highlight) > 0.0 ? 0.25 : 0.0);
+  gl_FragColor = vec4(colour, 1.0);
+}
+`;
+
+/** A radiosity material for one object; `setTexture` swaps its atlas. */
+export function createRadiosityMaterial() {
+  const material = new THREE.ShaderMaterial({
+    uniforms: {
+      map: { value: null },
+      hasMap: { value: false },
+      highlight: { value: new THREE.Color(0, 0, 0) },
+      exposure: sharedUniforms.exposure,
+      mode: sharedUniforms.mode,
+      luxMin: sharedUniforms.luxMin,
+      luxMax: sharedUniforms.luxMax,
+    },
+    vertexShader,
+    fragmentShader,
+    side: THREE.FrontSide,
+  });
+  return material;
+}
+
+/** Error in a texture payload (bad magic, truncated, unknown format). */
+export class TextureFormatError extends Error {}
+
+/**
+ * Decodes a `/textures/{name}/{version}` payload (viewer/SERVER_API.md: `PVTX`, width,
+ * height, format 1 = RGBA float32 or 2 = RGBA float16, little-endian) into a DataTexture.
+ * Float32 data is converted to half floats when float32 linear filtering is unavailable.
+ */
+export function decodeTexture(buffer, floatLinear) {
+  if (buffer.byteLength < 16) throw new TextureFormatError('texture shorter than its header');
+  const h = new DataView(buffer);
+  const magic = String.fromCharCode(h.getUint8(0), h.getUint8(1), h.getUint8(2), h.getUint8(3));
+  if (magic !== 'PVTX') throw new TextureFormatError(`bad texture magic '${magic}'`);
+  const width = h.getUint32(4, true);
+  const height = h.getUint32(8, true);
+  const format = h.getUint32(12, true);
+  const count = width * height * 4;
+  if (width === 0 || height === 0 || width > 16384 || height > 16384) {
+    throw new TextureFormatError(`bad texture size ${width}×${height}`);
+  }
+  let data;
+  let type;
+  if (format === 1) {
+    if (buffer.byteLength < 16 + count * 4) throw new TextureFormatError('truncated float32 texture');
+    const f32 = new Float32Array(buffer, 16, count);
+    if (floatLinear) {
+      data = f32;
+      type = THREE.FloatType;
+    } else {
+      data = new Uint16Array(count);
+      for (let i = 0; i < count; i++) data[i] = THREE.DataUtils.toHalfFloat(Math.min(f32[i], 65504));
+      type = THREE.HalfFloatType;
+    }
+  } else if (format === 2) {
+    if (buffer.byteLength < 16 + count * 2) throw new TextureFormatError('truncated float16 texture');
+    data = new Uint16Array(buffer, 16, count);
+    type = THREE.HalfFloatType;
+  } else {
+    throw new TextureFormatError(`unknown texture format ${format}`);
+  }
+  const tex = new THREE.DataTexture(data, width, height, THREE.RGBAFormat, type);
+  tex.colorSpace = THREE.NoColorSpace;
+  tex.magFilter = THREE.LinearFilter;
+  tex.minFilter = THREE.LinearFilter;
+  tex.generateMipmaps = false;
+  tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;
+  tex.flipY = false;
+  tex.needsUpdate = true;
+  return tex;
+}

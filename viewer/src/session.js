@@ -1,0 +1,253 @@
+// The client side of the Provis session protocol, version 1 (docs/protocol.md): one
+// WebSocket, JSON text frames. `Session` keeps the session's state as the protocol defines
+// it (the `welcome` snapshot, then every event in revision order) and turns orders into
+// promises settled by `accepted` or `error`.
+
+/** The protocol version this viewer speaks. */
+export const PROTOCOL_VERSION = 1;
+
+/** The roles, weakest first (docs/protocol.md, "Rights"). */
+export const ROLES = ['viewer', 'participant', 'designer', 'admin'];
+
+/** An order the server refused: `code` is the protocol's error code, `reason` for people. */
+export class OrderError extends Error {
+  constructor(code, reason) {
+    super(`${code}: ${reason}`);
+    this.code = code;
+    this.reason = reason;
+  }
+}
+
+/**
+ * Whether `role` may move (and lease) an object of class `cls` (the rights table: furniture
+ * and luminaires from participant up, structure from designer up).
+ */
+export function canMove(role, cls) {
+  const rank = ROLES.indexOf(role);
+  if (cls === 'structure') return rank >= ROLES.indexOf('designer');
+  return rank >= ROLES.indexOf('participant');
+}
+
+/** The session state and the socket that keeps it. */
+export class Session {
+  /**
+   * @param {string} url ws:// URL of the server's `/ws`
+   * @param {string} name the user's name
+   * @param {string} role the role asked for
+   */
+  constructor(url, name, role) {
+    this.url = url;
+    this.askedName = name;
+    this.askedRole = role;
+    this.user = null;
+    this.role = null;
+    this.revision = 0;
+    this.sceneRevision = 0;
+    this.objects = new Map(); // name -> {name, parent, class}
+    this.users = new Map(); // id -> avatar {id, name, role, colour, camera, joined_at}
+    this.leases = new Map(); // object -> {object, holder, holder_name, expires}
+    this.textures = new Map(); // logical name -> latest version
+    this.chat = []; // {from, name, text, at}
+    this.connected = false;
+    this.listeners = new Map();
+    this.pending = new Map(); // order id -> {resolve, reject}
+    this.nextId = 1;
+    this.ws = null;
+  }
+
+  /** Registers `fn` for `kind`: 'welcome', 'event' (every event), an event body type, 'error', 'close'. */
+  on(kind, fn) {
+    if (!this.listeners.has(kind)) this.listeners.set(kind, []);
+    this.listeners.get(kind).push(fn);
+  }
+
+  emit(kind, ...args) {
+    for (const fn of this.listeners.get(kind) || []) {
+      try {
+        fn(...args);
+      } catch (e) {
+        console.error(`provis: a '${kind}' listener failed`, e);
+      }
+    }
+  }
+
+  /** Opens the socket and joins; resolves with the welcome message. */
+  connect() {
+    return new Promise((resolve, reject) => {
+      const ws = new WebSocket(this.url);
+      this.ws = ws;
+      let welcomed = false;
+      ws.onopen = () => {
+        this.connected = true;
+        const hello = { type: 'hello', v: PROTOCOL_VERSION, name: this.askedName };
+        if (this.askedRole) hello.role = this.askedRole;
+        ws.send(JSON.stringify(hello));
+      };
+      ws.onmessage = (ev) => {
+        let msg;
+        try {
+          msg = JSON.parse(ev.data);
+        } catch (e) {
+          console.error('provis: a server frame is not JSON', e);
+          return;
+        }
+        if (msg.type === 'welcome') {
+          welcomed = true;
+          this.applyWelcome(msg);
+          resolve(msg);
+        } else if (!welcomed && msg.type === 'error') {
+          reject(new OrderError(msg.code, msg.reason));
+        } else {
+          this.handle(msg);
+        }
+      };
+      ws.onclose = (ev) => {
+        this.connected = false;
+        for (const { reject: rej } of this.pending.values()) rej(new OrderError('closed', 'the connection closed'));
+        this.pending.clear();
+        if (!welcomed) reject(new Error(`the connection closed before welcome (code ${ev.code})`));
+        this.emit('close', ev);
+      };
+      ws.onerror = () => {
+        if (!welcomed) reject(new Error(`cannot connect to ${this.url}`));
+      };
+    });
+  }
+
+  applyWelcome(msg) {
+    const s = msg.snapshot;
+    this.user = msg.user;
+    this.role = msg.role;
+    this.revision = s.revision;
+    this.sceneRevision = s.scene_revision;
+    this.objects = new Map(s.objects.map((o) => [o.name, o]));
+    this.users = new Map(s.users.map((a) => [a.id, a]));
+    this.leases = new Map(s.leases.map((l) => [l.object, l]));
+    this.textures = new Map(Object.entries(s.textures));
+    this.chat = s.chat.slice();
+    this.vrml = s.vrml;
+    this.emit('welcome', msg);
+  }
+
+  handle(msg) {
+    switch (msg.type) {
+      case 'event':
+        this.applyEvent(msg.event);
+        break;
+      case 'accepted': {
+        const p = this.pending.get(msg.id);
+        if (p) {
+          this.pending.delete(msg.id);
+          p.resolve(msg.revision);
+        }
+        break;
+      }
+      case 'error': {
+        const p = msg.id != null ? this.pending.get(msg.id) : null;
+        if (p) {
+          this.pending.delete(msg.id);
+          p.reject(new OrderError(msg.code, msg.reason));
+        } else {
+          console.warn(`provis: server error ${msg.code}: ${msg.reason}`);
+        }
+        this.emit('error', msg);
+        break;
+      }
+      case 'pong':
+        break;
+      default:
+        this.emit(msg.type, msg);
+    }
+  }
+
+  applyEvent(event) {
+    if (event.revision !== this.revision + 1) {
+      console.warn(`provis: revision gap: had ${this.revision}, got ${event.revision}`);
+    }
+    this.revision = event.revision;
+    const b = event.body;
+    switch (b.type) {
+      case 'joined':
+        this.users.set(b.avatar.id, b.avatar);
+        break;
+      case 'left':
+        this.users.delete(b.user);
+        break;
+      case 'camera': {
+        const a = this.users.get(b.user);
+        if (a) a.camera = b.pose;
+        break;
+      }
+      case 'chat':
+        this.chat.push(b.line);
+        if (this.chat.length > 200) this.chat.shift();
+        break;
+      case 'lease-acquired':
+        this.leases.set(b.lease.object, b.lease);
+        break;
+      case 'lease-released':
+        this.leases.delete(b.object);
+        break;
+      case 'role-changed': {
+        const a = this.users.get(b.user);
+        if (a) a.role = b.role;
+        if (b.user === this.user) this.role = b.role;
+        break;
+      }
+      case 'texture':
+        if ((this.textures.get(b.name) ?? -1) < b.version) this.textures.set(b.name, b.version);
+        break;
+      case 'applied':
+        this.sceneRevision = b.scene_revision;
+        break;
+      default:
+        break;
+    }
+    this.emit(b.type, b, event);
+    this.emit('event', event);
+  }
+
+  /** Sends an order; resolves with its revision on `accepted`, rejects with an OrderError. */
+  order(order) {
+    if (!this.ws || this.ws.readyState !== WebSocket.OPEN) {
+      return Promise.reject(new OrderError('closed', 'not connected'));
+    }
+    const id = this.nextId++;
+    return new Promise((resolve, reject) => {
+      this.pending.set(id, { resolve, reject });
+      this.ws.send(JSON.stringify({ type: 'order', id, order }));
+    });
+  }
+
+  /** The lease on `object` or on an ancestor or descendant held by someone else, if any. */
+  blockingLease(object) {
+    for (const lease of this.leases.values()) {
+      if (lease.holder === this.user) continue;
+      if (this.related(lease.object, object)) return lease;
+    }
+    return null;
+  }
+
+  /** Whether `a` and `b` are the same object, or one is an ancestor of the other. */
+  related(a, b) {
+    return this.isAncestorOrSelf(a, b) || this.isAncestorOrSelf(b, a);
+  }
+
+  isAncestorOrSelf(ancestor, name) {
+    let n = name;
+    for (let guard = 0; n != null && guard < 10000; guard++) {
+      if (n === ancestor) return true;
+      const o = this.objects.get(n);
+      n = o ? o.parent : null;
+    }
+    return false;
+  }
+
+  /** Leaves the session. */
+  close() {
+    if (this.ws && this.ws.readyState === WebSocket.OPEN) {
+      this.ws.send(JSON.stringify({ type: 'bye' }));
+      this.ws.close();
+    }
+  }
+}
