@@ -1,0 +1,90 @@
+// Radiosity textures, fetched live: the server announces `texture` events carrying only a
+// logical name and a version (the paper's §3.1.2); the pixels are at
+// /textures/{name}/{version}. One fetch at a time per name; versions announced meanwhile
+// are skipped to the latest.
+import { decodeTexture } from './radiosity_material.js';
+
+/** The displayed radiosity textures, by logical name. */
+export class Textures {
+  /**
+   * @param {(name: string) => import('three').ShaderMaterial | undefined} materialOf
+   * @param {boolean} floatLinear whether float32 textures can be filtered linearly
+   */
+  constructor(materialOf, floatLinear) {
+    this.materialOf = materialOf;
+    this.floatLinear = floatLinear;
+    this.latest = new Map(); // name -> newest version announced
+    this.shown = new Map(); // name -> version displayed
+    this.textures = new Map(); // name -> DataTexture
+    this.busy = new Set();
+    this.failures = 0;
+    this.onChange = () => {};
+  }
+
+  /** The server has `version` of `name`. */
+  announce(name, version) {
+    if ((this.latest.get(name) ?? -1) >= version) return;
+    this.latest.set(name, version);
+    if (!this.busy.has(name)) this.pump(name);
+  }
+
+  async pump(name) {
+    this.busy.add(name);
+    try {
+      while ((this.shown.get(name) ?? -1) < this.latest.get(name)) {
+        const version = this.latest.get(name);
+        let response;
+        try {
+          response = await fetch(`/textures/${encodeURIComponent(name)}/${version}`);
+        } catch (e) {
+          this.failures++;
+          console.warn(`provis: texture ${name}/${version}: ${e}`);
+          break;
+        }
+        if (!response.ok) {
+          // 404: the version was dropped already (only the last few are kept); a newer
+          // one is announced or will be.
+          this.failures++;
+          console.warn(`provis: texture ${name}/${version}: HTTP ${response.status}`);
+          if (this.latest.get(name) === version) break;
+          continue;
+        }
+        const buffer = await response.arrayBuffer();
+        let tex;
+        try {
+          tex = decodeTexture(buffer, this.floatLinear);
+        } catch (e) {
+          this.failures++;
+          console.warn(`provis: texture ${name}/${version}: ${e.message}`);
+          break;
+        }
+        const old = this.textures.get(name);
+        this.textures.set(name, tex);
+        this.shown.set(name, version);
+        this.apply(name);
+        if (old) old.dispose();
+        this.onChange(name, version);
+      }
+    } finally {
+      this.busy.delete(name);
+    }
+  }
+
+  /** Gives `name`'s material its texture (after the meshes were rebuilt, say). */
+  apply(name) {
+    const material = this.materialOf(name);
+    const tex = this.textures.get(name);
+    if (!material) return;
+    material.uniforms.map.value = tex || null;
+    material.uniforms.hasMap.value = !!tex;
+  }
+
+  applyAll(names) {
+    for (const name of names) this.apply(name);
+  }
+
+  /** Versions displayed, by name. */
+  versions() {
+    return Object.fromEntries(this.shown);
+  }
+}

@@ -1,0 +1,140 @@
+// The viewer's panels: users and chat, the selected object, the lighting status bar, the
+// false-colour legend, and toasts. Text from users always goes through textContent.
+
+/** document.getElementById, failing loudly when the page lacks an element. */
+export function byId(id) {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`viewer page lacks #${id}`);
+  return el;
+}
+
+function el(tag, cls, text) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (text != null) e.textContent = text;
+  return e;
+}
+
+function safeColour(c) {
+  return /^#[0-9a-fA-F]{6}$/.test(c || '') ? c : '#888888';
+}
+
+/** Shows a message for a few seconds. */
+export function toast(text) {
+  const box = byId('toasts');
+  const t = el('div', null, text);
+  box.appendChild(t);
+  setTimeout(() => t.remove(), 5000);
+}
+
+/** The present users, oneself marked. */
+export function renderUsers(session) {
+  const box = byId('users');
+  box.replaceChildren();
+  for (const a of session.users.values()) {
+    const u = el('span', 'user', `${a.name}${a.id === session.user ? ' (you)' : ''} · ${a.role}`);
+    u.style.setProperty('--c', safeColour(a.colour));
+    box.appendChild(u);
+  }
+}
+
+/** The chat log, newest at the bottom. */
+export function renderChat(lines, users) {
+  const log = byId('chat-log');
+  log.replaceChildren();
+  for (const line of lines.slice(-100)) {
+    const row = el('div', 'line');
+    const who = el('b', null, `${line.name}: `);
+    const colour = users && users.get(line.from) ? users.get(line.from).colour : null;
+    if (colour) who.style.setProperty('--c', safeColour(colour));
+    row.appendChild(who);
+    row.appendChild(document.createTextNode(line.text));
+    log.appendChild(row);
+  }
+  log.scrollTop = log.scrollHeight;
+}
+
+const docsKnown = new Map(); // url -> Promise<boolean>
+
+/** The object panel for `info` ({name, cls, path, materials, lease, blocked, hint, docs}) or null. */
+export function renderObject(info) {
+  byId('object-name').textContent = info ? info.name : 'No selection';
+  byId('object-class').textContent = info ? info.cls : '–';
+  byId('object-path').textContent = info ? info.path : '–';
+  byId('object-material').textContent = info && info.materials.length ? info.materials.join(', ') : '–';
+  const lease = byId('object-lease');
+  lease.textContent = info ? info.lease : '–';
+  lease.className = info && info.lease.startsWith('held by') && info.lease !== 'held by you' ? 'blocked' : '';
+  const hint = byId('object-hint');
+  hint.textContent = info ? info.hint : 'Click an object to select it; click again to select the part under it.';
+  hint.className = info && info.blocked ? 'hint blocked' : 'hint';
+  const docs = byId('object-docs');
+  docs.replaceChildren(document.createTextNode(info ? 'checking…' : '–'));
+  if (!info) return;
+  const url = info.docs;
+  if (!docsKnown.has(url)) {
+    docsKnown.set(url, fetch(url, { method: 'HEAD' }).then((r) => r.ok, () => false));
+  }
+  docsKnown.get(url).then((ok) => {
+    if (byId('object-name').textContent !== info.name) return;
+    if (ok) {
+      const a = el('a', null, 'documentation');
+      a.href = url;
+      a.target = '_blank';
+      a.rel = 'noopener';
+      docs.replaceChildren(a);
+    } else {
+      docs.replaceChildren(document.createTextNode('none'));
+    }
+  });
+}
+
+function fmt(x, digits = 2) {
+  if (x == null || !Number.isFinite(x)) return '–';
+  if (x !== 0 && (Math.abs(x) < 1e-2 || Math.abs(x) >= 1e5)) return x.toExponential(digits - 1);
+  return x.toFixed(digits);
+}
+
+/** The status bar: connection, revisions, lighting (state, error estimate, work). */
+export function renderStatus({ session, lighting, geometryRevision }) {
+  byId('status-connection').textContent = session.connected ? 'connected' : session.user == null ? 'connecting…' : 'disconnected';
+  byId('status-user').textContent = session.user != null ? `${session.askedName} (user ${session.user} · ${session.role})` : '';
+  byId('status-revision').textContent = `revision ${session.revision} · scene ${session.sceneRevision}${geometryRevision >= 0 && geometryRevision !== session.sceneRevision ? ` (shown ${geometryRevision})` : ''}`;
+  const light = byId('status-lighting');
+  if (!lighting) {
+    light.textContent = 'lighting: no solution yet';
+    light.className = '';
+    return;
+  }
+  const parts = [`lighting: ${lighting.state}`];
+  if (lighting.scene_revision != null) parts.push(`of scene ${lighting.scene_revision}`);
+  parts.push(`error ${fmt(lighting.error)}`);
+  if (lighting.iterations != null) parts.push(`${lighting.iterations} iterations`);
+  if (lighting.elements != null) parts.push(`${lighting.elements} elements`);
+  if (lighting.links != null) parts.push(`${lighting.links} links`);
+  if (lighting.seconds != null) parts.push(`${fmt(lighting.seconds)} s`);
+  if (lighting.message) parts.push(lighting.message);
+  light.textContent = parts.join(' · ');
+  light.className = lighting.state;
+}
+
+/** The false-colour legend (log scale of lux), shown in the lux mode only. */
+export function renderLegend(show, luxMin, luxMax) {
+  const box = byId('legend');
+  box.hidden = !show;
+  if (!show || box.childElementCount) return;
+  const wrap = el('div');
+  const bar = el('div', 'bar');
+  bar.style.background = 'linear-gradient(to right, #2020a0, #00c0ff, #00e060, #ffe000, #ff2000)';
+  const ticks = el('div', 'ticks');
+  const lo = Math.log10(luxMin);
+  const hi = Math.log10(luxMax);
+  for (const v of [10, 30, 100, 300, 1000, 3000]) {
+    if (Math.log10(v) < lo - 1e-9 || Math.log10(v) > hi + 1e-9) continue;
+    ticks.appendChild(el('span', null, String(v)));
+  }
+  wrap.appendChild(bar);
+  wrap.appendChild(ticks);
+  box.appendChild(el('span', null, 'lux'));
+  box.appendChild(wrap);
+}
