@@ -1,0 +1,341 @@
+// End-to-end test of the viewer with the real server in a real browser (issue #5):
+// starts `provis serve examples/office.wrl`, opens two pages in Debian's Chromium (WebGL on
+// SwiftShader) as users Ana and Bob, and checks that
+//   1. both join and show the office with its radiosity textures,
+//   2. Bob sees Ana's avatar,
+//   3. a lease Ana holds blocks Bob (his move is refused, his panel names her),
+//   4. Ana moves the desk lamp (DeskLamp) through the viewer's drag path, and Bob sees the
+//      lamp at its new place and the lighting change (pixels of the lit desk region differ
+//      between his screenshots before and after, above a threshold),
+//   5. Bob receives Ana's chat line, typed in her chat panel,
+//   6. a viewer-role user cannot move anything.
+// Exit status 0 when all hold; otherwise 1 with a message saying which failed.
+//
+// Environment: PROVIS_BIN (default target/debug/provis), CHROMIUM (default
+// /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
+// development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
+// viewer/test/output).
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import { decodePng } from './png.mjs';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const repo = path.resolve(here, '..', '..');
+const bin = process.env.PROVIS_BIN || path.join(repo, 'target', 'debug', 'provis');
+const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
+const outDir = process.env.E2E_OUTPUT || path.join(here, 'output');
+const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 300) * 1000;
+const sceneFile = path.join(repo, 'examples', 'office.wrl');
+
+const LAMP = 'DeskLamp';
+const LAMP_TO = [2.6, 0.75, 1.75]; // on Desk1 (top at y = 0.75, x 1.45–2.95, z 1.2–2.0)
+const DESK_TOP = 'Desk1/Top';
+// Bob looks down at Desk1 from the side.
+const BOB_EYE = [2.2, 2.3, 3.4];
+const BOB_TARGET = [2.2, 0.75, 1.6];
+// Mean absolute luma difference (0–255) over the lit region, outside the lamp's own
+// footprint, that counts as "the lighting changed".
+const MIN_MEAN_DIFFERENCE = 0.5;
+const CHAT = 'la lampe est trop basse';
+const MIN_MESHES = Number(process.env.E2E_MIN_MESHES || 10); // the office has dozens
+
+const started = Date.now();
+let server = null;
+let context = null;
+let profile = null;
+const serverLog = [];
+
+class TestFailure extends Error {}
+
+function fail(message) {
+  throw new TestFailure(message);
+}
+
+function log(message) {
+  console.log(`e2e [${((Date.now() - started) / 1000).toFixed(1)} s] ${message}`);
+}
+
+function startServer() {
+  if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
+  return new Promise((resolve, reject) => {
+    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0'], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    let found = false;
+    const timer = setTimeout(() => {
+      if (!found) reject(new TestFailure(`the server printed no URL within 60 s:\n${serverLog.join('')}`));
+    }, 60000);
+    const onData = (chunk) => {
+      const text = chunk.toString();
+      serverLog.push(text);
+      const m = !found && serverLog.join('').match(/https?:\/\/(?:127\.0\.0\.1|localhost|\[::1\]|0\.0\.0\.0):(\d+)/);
+      if (m) {
+        found = true;
+        clearTimeout(timer);
+        resolve(`http://127.0.0.1:${m[1]}`);
+      }
+    };
+    server.stdout.on('data', onData);
+    server.stderr.on('data', onData);
+    server.on('exit', (code, signal) => {
+      if (!found) {
+        clearTimeout(timer);
+        reject(new TestFailure(`the server exited (code ${code}, signal ${signal}) before printing its URL:\n${serverLog.join('')}`));
+      }
+    });
+  });
+}
+
+async function openUser(base, name, role) {
+  const page = await context.newPage();
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  page.on('console', (m) => {
+    if (m.type() === 'error' && !/favicon|Failed to load resource/.test(m.text())) errors.push(m.text());
+  });
+  page.userErrors = errors;
+  await page.goto(`${base}/?name=${encodeURIComponent(name)}${role ? `&role=${role}` : ''}`);
+  try {
+    await page.waitForFunction(() => window.provis && (window.provis.ready || window.provis.failed), null, { timeout: 60000 });
+  } catch {
+    fail(`${name}'s viewer did not get ready in 60 s (page errors: ${errors.join(' | ') || 'none'})`);
+  }
+  const failed = await page.evaluate(() => window.provis.failed || null);
+  if (failed) fail(`${name}'s viewer could not join: ${failed}`);
+  return page;
+}
+
+/** Waits until every texture the session announced is displayed, and the lighting has settled. */
+async function waitForLighting(page, who, minSceneRevision, timeoutMs) {
+  try {
+    await page.waitForFunction(
+      (min) => {
+        const p = window.provis;
+        const s = p.state;
+        const names = Object.keys(s.textures);
+        const shown = names.length > 0 && names.every((n) => (p.textureVersions[n] ?? -1) >= s.textures[n]);
+        const l = p.lighting;
+        const settled = l && (l.state === 'converged' || l.state === 'not-converged') && l.scene_revision >= min;
+        return shown && settled;
+      },
+      minSceneRevision,
+      { timeout: timeoutMs, polling: 250 },
+    );
+  } catch {
+    const state = await page.evaluate(() => ({ lighting: window.provis.lighting, textures: window.provis.state.textures, shown: window.provis.textureVersions }));
+    fail(`${who}: the lighting of scene revision ${minSceneRevision} was not shown within ${timeoutMs / 1000} s: ${JSON.stringify(state).slice(0, 800)}`);
+  }
+}
+
+async function screenshot(page, file) {
+  await page.evaluate(() => window.provis.frame());
+  await page.evaluate(() => window.provis.frame());
+  const png = await page.screenshot({ path: path.join(outDir, file) });
+  return decodePng(png);
+}
+
+/** Mean absolute luma difference inside `rect`, outside every rectangle of `holes`. */
+function meanDifference(a, b, rect, holes) {
+  if (a.width !== b.width || a.height !== b.height) fail('screenshots of different sizes');
+  const x0 = Math.max(0, Math.floor(rect.x));
+  const y0 = Math.max(0, Math.floor(rect.y));
+  const x1 = Math.min(a.width, Math.ceil(rect.x + rect.width));
+  const y1 = Math.min(a.height, Math.ceil(rect.y + rect.height));
+  let sum = 0;
+  let n = 0;
+  let changed = 0;
+  for (let y = y0; y < y1; y++) {
+    for (let x = x0; x < x1; x++) {
+      if (holes.some((h) => x >= h.x && x < h.x + h.width && y >= h.y && y < h.y + h.height)) continue;
+      const o = (y * a.width + x) * 4;
+      const la = 0.2126 * a.rgba[o] + 0.7152 * a.rgba[o + 1] + 0.0722 * a.rgba[o + 2];
+      const lb = 0.2126 * b.rgba[o] + 0.7152 * b.rgba[o + 1] + 0.0722 * b.rgba[o + 2];
+      const d = Math.abs(la - lb);
+      sum += d;
+      if (d > 2) changed++;
+      n++;
+    }
+  }
+  if (n < 100) fail(`the lit region has only ${n} pixels outside the lamp (rect ${JSON.stringify(rect)})`);
+  return { mean: sum / n, changed: changed / n, pixels: n };
+}
+
+function grow(r, px) {
+  return r ? { x: r.x - px, y: r.y - px, width: r.width + 2 * px, height: r.height + 2 * px } : null;
+}
+
+function near(a, b, eps) {
+  return a && b && a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) <= eps);
+}
+
+async function run() {
+  fs.mkdirSync(outDir, { recursive: true });
+  if (!fs.existsSync(chromiumPath)) fail(`no Chromium at ${chromiumPath} (apt-get install -y chromium)`);
+  const base = process.env.PROVIS_URL ? process.env.PROVIS_URL.replace(/\/$/, '') : await startServer();
+  log(`server at ${base}`);
+  profile = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-chromium-'));
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: chromiumPath,
+    headless: true,
+    viewport: { width: 1024, height: 700 },
+    args: [
+      '--no-sandbox',
+      '--disable-gpu',
+      '--disable-quic',
+      '--no-first-run',
+      '--disable-background-networking',
+      '--disable-component-update',
+      '--disable-sync',
+      '--enable-unsafe-swiftshader',
+      '--use-angle=swiftshader',
+    ],
+  });
+
+  // 1. Both join and show the office lit.
+  const ana = await openUser(base, 'Ana');
+  const bob = await openUser(base, 'Bob');
+  const anaState = await ana.evaluate(() => window.provis.state);
+  const bobState = await bob.evaluate(() => window.provis.state);
+  log(`Ana is user ${anaState.user} (${anaState.role}), Bob is user ${bobState.user} (${bobState.role}); ${bobState.meshes} meshes`);
+  if (anaState.role !== 'participant' || bobState.role !== 'participant') fail(`expected two participants, got ${anaState.role} and ${bobState.role}`);
+  if (bobState.meshes < MIN_MESHES) fail(`Bob's viewer shows only ${bobState.meshes} meshes of the office`);
+  if (bobState.mismatches) fail(`Bob's viewer placed ${bobState.mismatches} objects elsewhere than the server's world matrices`);
+  for (const name of [LAMP, DESK_TOP]) {
+    if (!(await bob.evaluate((n) => window.provis.world.nodes.has(n), name))) fail(`Bob's scene has no object '${name}'`);
+  }
+  await waitForLighting(bob, 'Bob', 0, 180000);
+  log('Bob shows the initial lighting');
+
+  // 2. Bob sees Ana's avatar (she sends her camera pose when it changes).
+  await ana.evaluate(() => window.provis.setCamera([0.9, 1.6, 4.3], [2.2, 0.8, 1.6]));
+  try {
+    await bob.waitForFunction((id) => window.provis.avatarPosition(id) !== null, anaState.user, { timeout: 10000 });
+    await bob.waitForFunction(
+      (id) => {
+        const p = window.provis.avatarPosition(id);
+        return p && Math.abs(p[0] - 0.9) < 0.01 && Math.abs(p[2] - 4.3) < 0.01;
+      },
+      anaState.user,
+      { timeout: 10000 },
+    );
+  } catch {
+    fail(`Bob does not see Ana's avatar at her camera (${JSON.stringify(await bob.evaluate((id) => window.provis.avatarPosition(id), anaState.user))})`);
+  }
+  log("Bob sees Ana's avatar where her camera is");
+
+  // 3. A lease Ana holds blocks Bob.
+  await ana.evaluate((n) => window.provis.session.order({ type: 'acquire', object: n }), LAMP);
+  await bob.waitForFunction((n) => window.provis.session.blockingLease(n) !== null, LAMP, { timeout: 10000 });
+  const refused = await bob.evaluate((n) => window.provis.moveObject(n, [2, 0.75, 1.5]).then(() => null, (e) => e.code || e.message), LAMP);
+  if (refused !== 'leased') fail(`Bob's move of the lamp Ana holds was not refused as leased (got ${refused})`);
+  await bob.evaluate((n) => window.provis.select(n), LAMP);
+  const leaseText = await bob.textContent('#object-lease');
+  if (!/Ana/.test(leaseText || '')) fail(`Bob's object panel does not say who holds the lamp: '${leaseText}'`);
+  await bob.evaluate(() => window.provis.select(null));
+  await ana.evaluate((n) => window.provis.session.order({ type: 'release', object: n }), LAMP);
+  await bob.waitForFunction((n) => window.provis.session.blockingLease(n) === null, LAMP, { timeout: 10000 });
+  log(`a lease held by Ana blocks Bob (panel: '${leaseText}')`);
+
+  // 4. Ana moves the lamp; Bob sees it move and the lighting change.
+  await bob.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [BOB_EYE, BOB_TARGET]);
+  await waitForLighting(bob, 'Bob', 0, 60000);
+  const before = await screenshot(bob, 'bob-before.png');
+  const lampBefore = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
+  const lampFrom = await bob.evaluate((n) => window.provis.objectPosition(n), LAMP);
+  const deskRect = await bob.evaluate((n) => window.provis.screenRect(n), DESK_TOP);
+  if (!deskRect || !lampBefore) fail(`Bob's view has no desk or lamp on screen (${JSON.stringify({ deskRect, lampBefore })})`);
+
+  let moved;
+  try {
+    moved = await ana.evaluate(([n, to]) => window.provis.moveObject(n, to), [LAMP, LAMP_TO]);
+  } catch (e) {
+    fail(`Ana's move of the lamp failed: ${e.message}`);
+  }
+  const sceneRevision = await ana.evaluate(() => window.provis.state.sceneRevision);
+  log(`Ana moved the lamp from ${JSON.stringify(lampFrom)} to ${JSON.stringify(moved.translation)} (scene revision ${sceneRevision})`);
+  try {
+    await bob.waitForFunction(([n, to]) => {
+      const p = window.provis.objectPosition(n);
+      return p && p.every((v, i) => Math.abs(v - to[i]) < 1e-4);
+    }, [LAMP, LAMP_TO], { timeout: 10000 });
+  } catch {
+    fail(`Bob does not see the lamp at ${JSON.stringify(LAMP_TO)} (he has ${JSON.stringify(await bob.evaluate((n) => window.provis.objectPosition(n), LAMP))})`);
+  }
+  const bobCentre = await bob.evaluate((n) => window.provis.worldCentre(n), LAMP);
+  log(`Bob sees the lamp at ${JSON.stringify(LAMP_TO)} (world centre of its meshes ${JSON.stringify(bobCentre.map((v) => +v.toFixed(3)))})`);
+  if (!near([bobCentre[0], bobCentre[2]], [LAMP_TO[0], LAMP_TO[2]], 0.05)) fail(`Bob's lamp meshes are not at the new place: ${JSON.stringify(bobCentre)}`);
+
+  await waitForLighting(bob, 'Bob', sceneRevision, 180000);
+  const after = await screenshot(bob, 'bob-after.png');
+  const lampAfter = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
+  const diff = meanDifference(before, after, deskRect, [grow(lampBefore, 6), grow(lampAfter, 6)]);
+  log(`lit region ${deskRect.width.toFixed(0)}×${deskRect.height.toFixed(0)} px: mean luma difference ${diff.mean.toFixed(2)}, ${(100 * diff.changed).toFixed(1)} % of ${diff.pixels} pixels changed by more than 2`);
+  if (!(diff.mean > MIN_MEAN_DIFFERENCE)) fail(`the lighting Bob sees did not change after the move: mean difference ${diff.mean.toFixed(3)} ≤ ${MIN_MEAN_DIFFERENCE} (screenshots in ${outDir})`);
+
+  // 5. Ana chats through her panel; Bob receives it.
+  await ana.fill('#chat-input', CHAT);
+  await ana.press('#chat-input', 'Enter');
+  try {
+    await bob.waitForFunction((text) => window.provis.lastChat && window.provis.lastChat.text === text, CHAT, { timeout: 10000 });
+  } catch {
+    fail(`Bob did not receive Ana's chat line (last: ${JSON.stringify(await bob.evaluate(() => window.provis.lastChat))})`);
+  }
+  const line = await bob.evaluate(() => window.provis.lastChat);
+  if (line.name !== 'Ana') fail(`the chat line is from '${line.name}', not Ana`);
+  if (!((await bob.textContent('#chat-log')) || '').includes(CHAT)) fail("Bob's chat panel does not show Ana's line");
+  log(`Bob received "${line.text}" from ${line.name}`);
+
+  // 6. A viewer cannot move.
+  const carl = await openUser(base, 'Carl', 'viewer');
+  const carlRole = await carl.evaluate(() => window.provis.state.role);
+  if (carlRole !== 'viewer') fail(`Carl asked for the viewer role and got ${carlRole}`);
+  const carlMove = await carl.evaluate((n) => window.provis.moveObject(n, [2, 0.75, 1.5]).then(() => null, (e) => e.code || e.message), LAMP);
+  if (carlMove !== 'forbidden') fail(`a viewer's move was not refused as forbidden (got ${carlMove})`);
+  const direct = await carl.evaluate((n) => window.provis.session.order({ type: 'acquire', object: n }).then(() => null, (e) => e.code), LAMP);
+  if (direct !== 'forbidden') fail(`the server let a viewer take a lease (got ${direct})`);
+  await carl.screenshot({ path: path.join(outDir, 'carl.png') });
+  log('a viewer cannot move (refused by the viewer and by the server)');
+
+  for (const [who, page] of [['Ana', ana], ['Bob', bob], ['Carl', carl]]) {
+    if (page.userErrors.length) fail(`${who}'s page had errors: ${page.userErrors.join(' | ')}`);
+  }
+}
+
+async function cleanup() {
+  if (context) await context.close().catch(() => {});
+  if (server && server.exitCode === null) {
+    server.kill('SIGTERM');
+    await new Promise((r) => {
+      const t = setTimeout(() => {
+        server.kill('SIGKILL');
+        r();
+      }, 3000);
+      server.on('exit', () => {
+        clearTimeout(t);
+        r();
+      });
+    });
+  }
+  if (profile) fs.rmSync(profile, { recursive: true, force: true });
+}
+
+const watchdog = setTimeout(() => {
+  console.error(`e2e FAILED: timed out after ${overallTimeout / 1000} s`);
+  cleanup().finally(() => process.exit(1));
+}, overallTimeout);
+
+try {
+  await run();
+  log('PASSED');
+  await cleanup();
+  clearTimeout(watchdog);
+  process.exit(0);
+} catch (e) {
+  console.error(`e2e FAILED: ${e instanceof TestFailure ? e.message : e.stack || e}`);
+  if (serverLog.length) console.error(`--- server output (last 4000 chars) ---\n${serverLog.join('').slice(-4000)}`);
+  await cleanup();
+  clearTimeout(watchdog);
+  process.exit(1);
+}
