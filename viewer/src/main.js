@@ -129,6 +129,9 @@ async function loadScene() {
   world.setGeometry(payload);
   textures.applyAll(world.materials.keys());
   refreshSelection();
+  // Geometry older than the transforms already applied from events would be brought into
+  // the wrong local frames: fetch again.
+  if (payload.scene_revision < session.sceneRevision) setTimeout(() => reloadScene(), 0);
   return payload;
 }
 
