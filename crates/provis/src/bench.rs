@@ -24,12 +24,44 @@ pub enum Which {
         #[arg(long)]
         json: bool,
     },
+    /// Session latency: a real server on 127.0.0.1 and real WebSocket clients; user A
+    /// moves an object N times, and for each move the time from A's order to user B
+    /// receiving the new texture versions (the first lighting publication of that scene
+    /// revision) and to the converged textures; p50 and p95, alone and with idle
+    /// clients connected.
+    Session {
+        /// Scene file (the bundled office by default).
+        scene: Option<PathBuf>,
+        /// The object A moves.
+        #[arg(long, default_value = "DeskLamp")]
+        object: String,
+        /// Moves per configuration.
+        #[arg(long, default_value_t = 30)]
+        moves: usize,
+        /// Idle clients connected besides A and B, one configuration per value.
+        #[arg(long, value_delimiter = ',', default_value = "0,20")]
+        clients: Vec<usize>,
+        /// Lighting budget, ms (as `provis serve --budget-ms`).
+        #[arg(long, default_value_t = 200)]
+        budget_ms: u64,
+        /// One JSON object per configuration.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Runs a benchmark.
 pub fn run(which: Which) -> anyhow::Result<ExitCode> {
     match which {
         Which::Load { files, runs, json } => load(&files, runs.max(1), json),
+        Which::Session {
+            scene,
+            object,
+            moves,
+            clients,
+            budget_ms,
+            json,
+        } => crate::bench_session::run(scene, &object, moves.max(1), &clients, budget_ms, json),
     }
 }
 

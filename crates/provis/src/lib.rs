@@ -1,6 +1,9 @@
-//! The Provis application as a library: the authoritative collaborative [`session`] and the
-//! WebSocket [`protocol`]. The `provis` binary (`main.rs`) is the command line; the server
+//! The Provis application as a library: the authoritative collaborative [`session`], the
+//! WebSocket [`protocol`], the [`lighting`] entity (the éclairagiste) and the HTTP +
+//! WebSocket [`server`]. The `provis` binary (`main.rs`) is the command line; the server
 //! and its integration tests build on this library.
 
+pub mod lighting;
 pub mod protocol;
+pub mod server;
 pub mod session;

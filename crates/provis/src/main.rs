@@ -4,8 +4,10 @@
 //! failure, as DESIGN §4 asks ("every error exits with status 1").
 
 mod bench;
+mod bench_session;
 mod convert;
 mod inspect;
+mod serve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +50,9 @@ enum Command {
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
+    /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
+    /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
+    Serve(serve::ServeArgs),
     /// Benchmarks (results belong in BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -75,6 +80,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             format,
             read,
         } => convert::run(&input, &output, format, &read),
+        Command::Serve(args) => serve::run(args),
         Command::Bench { which } => bench::run(which),
     }
 }

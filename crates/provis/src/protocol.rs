@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::lighting::LightingStatus;
 use crate::session::{Event, Order, RejectCode, Role, Snapshot, UserId};
 
 /// The protocol version this build speaks.
@@ -86,6 +87,12 @@ pub enum ServerMessage {
     Pong {
         /// Echoed.
         id: u64,
+    },
+    /// The lighting entity's status: after every solution it publishes, when a solve
+    /// starts, and right after `welcome`. Not an event: it has no session revision.
+    Lighting {
+        /// The status.
+        status: LightingStatus,
     },
 }
 

@@ -143,6 +143,10 @@ pub enum EventBody {
         name: String,
         /// New version.
         version: u64,
+        /// The scene revision the lighting solution behind this version is of (absent
+        /// when the texture did not come from the lighting entity).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        scene_revision: Option<u64>,
     },
 }
 

@@ -349,6 +349,18 @@ impl Session {
     /// Records a new version of a radiosity texture (from the lighting entity). Older or
     /// equal versions are ignored (`None`).
     pub fn record_texture(&mut self, name: &str, version: u64, now: Millis) -> Option<Event> {
+        self.record_lit_texture(name, version, None, now)
+    }
+
+    /// [`Session::record_texture`] for a texture of the lighting solution of scene revision
+    /// `scene_revision` (carried by the event, so clients know which change it shows).
+    pub fn record_lit_texture(
+        &mut self,
+        name: &str,
+        version: u64,
+        scene_revision: Option<u64>,
+        now: Millis,
+    ) -> Option<Event> {
         let known = self.textures.get(name).copied();
         if known.is_some_and(|v| v >= version) {
             return None;
@@ -359,6 +371,7 @@ impl Session {
             EventBody::Texture {
                 name: name.to_string(),
                 version,
+                scene_revision,
             },
         ))
     }

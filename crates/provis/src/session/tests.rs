@@ -1268,7 +1268,7 @@ fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
             .expect("a new version");
     assert!(matches!(
         &event.body,
-        EventBody::Texture { name, version: 1 } if name == "TableTop#0"
+        EventBody::Texture { name, version: 1, .. } if name == "TableTop#0"
     ));
     assert_eq!(c.s.snapshot().textures.get("TableTop#0"), Some(&1));
     assert!(

@@ -1,0 +1,456 @@
+//! The lighting entity, the paper's *éclairagiste* (§3.1.1–§3.1.2, fig. 10): an autonomous
+//! entity on the viper bus that owns a [`radiosity::Solver`]. Its **shape sensor** takes
+//! the whole scene once and then the modification batches the session accepted; its
+//! **shape effector** emits texture stimuli — only a logical name and a version travel
+//! (§3.1.2) — and a lighting status. The pixels go to a [`TextureStore`] that the HTTP
+//! server reads (the paper's textures are fetched by name).
+//!
+//! Scheduling (R5, fig. 10): the entity runs on its own thread; pending stimuli are always
+//! handled before its next idle slice, and one idle slice is one solver iteration, so a
+//! change arriving mid-solve restarts the solve on the newest scene at once (changes have
+//! priority over refinement, and a burst of moves is coalesced into one solve). The
+//! solve is from scratch for now — the incremental engine of issue #4 will replace it.
+//! When the time budget runs out before convergence, the best textures so far are
+//! published; refinement then goes on and the converged textures follow.
+//!
+//! A texture's version bumps only when its atlas changed by more than
+//! [`LightingConfig::change_threshold`] (relative to the atlas's brightest texel), so a
+//! move that does not change an object's lighting costs its viewers no download.
+
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::sync::{Arc, RwLock};
+use std::time::{Duration, Instant};
+
+use radiosity::{Atlas, Image, Settings, Solver, TextureSettings};
+use scene::Scene;
+use serde::{Deserialize, Serialize};
+use viper::{Activity, StimulusKind};
+use viper::{Effector, Entity, EntityKind, Envelope, Sensors, ShapeStimulus, Stimulus};
+
+/// The verb of the [`Stimulus::Order`] that carries a [`LightingStatus`] (its `args`).
+pub const STATUS_VERB: &str = "lighting-status";
+
+/// How many versions of each texture the store keeps (older ones are 404).
+pub const KEPT_VERSIONS: usize = 4;
+
+/// Where a solve stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LightingState {
+    /// A solve of `scene_revision` is under way; the figures are the previous solution's.
+    Converging,
+    /// The solution of `scene_revision` met the solver's stopping rule.
+    Converged,
+    /// The time budget ran out first: the textures are the best so far and refinement
+    /// goes on.
+    Budget,
+    /// The iteration limit was reached without meeting the stopping rule.
+    NotConverged,
+    /// The scene could not be lit (`message` says why); textures unchanged.
+    Failed,
+}
+
+/// The lighting entity's report, sent to clients as the `lighting` message.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightingStatus {
+    /// The scene revision the figures (and the latest textures) are of.
+    pub scene_revision: u64,
+    /// Where the solve stands.
+    pub state: LightingState,
+    /// Relative L1 change of leaf radiosity in the last iteration, `Σ A|ΔB| / Σ A·B`:
+    /// the engine's error estimate for now (`None` before any iteration).
+    pub residual: Option<f32>,
+    /// Links above the oracle's threshold still waiting to be refined.
+    pub pending: usize,
+    /// Iterations of this solve.
+    pub iterations: usize,
+    /// Elements in the hierarchy.
+    pub elements: usize,
+    /// Links.
+    pub links: usize,
+    /// Wall time of this solve so far, seconds.
+    pub seconds: f64,
+    /// Why it failed, or a warning.
+    #[serde(default)]
+    pub message: Option<String>,
+}
+
+/// How the lighting entity solves.
+#[derive(Clone, Debug)]
+pub struct LightingConfig {
+    /// Time after a change by which the best textures so far are published even if the
+    /// solve has not converged.
+    pub budget: Duration,
+    /// Engine settings.
+    pub settings: Settings,
+    /// Texture resolution.
+    pub textures: TextureSettings,
+    /// A new version is published when `max |ΔB| > change_threshold × max B` over the
+    /// atlas's texels (or its size changed).
+    pub change_threshold: f32,
+}
+
+impl Default for LightingConfig {
+    fn default() -> Self {
+        LightingConfig {
+            budget: Duration::from_millis(200),
+            // Coarser than the engine's default (ε = 1e-4): the office example then
+            // converges in about 0.3 s from scratch on a loaded 2-core machine instead of
+            // 30 s (BENCHMARKS.md, session latency).
+            settings: Settings {
+                epsilon: 3e-3,
+                ..Settings::default()
+            },
+            textures: TextureSettings::default(),
+            change_threshold: 2e-3,
+        }
+    }
+}
+
+/// One side of a polygon, named stably across moves: the shape object's name, the
+/// polygon's index in that shape's mesh, and the face.
+pub type SideKey = (String, u32, bool);
+
+/// Texture coordinates of every side in an atlas layout ([`radiosity::Tile::uv`]).
+pub type Layout = HashMap<SideKey, [[f32; 2]; 4]>;
+
+/// The textures the lighting entity produced: every kept version of every atlas, the
+/// texture coordinates of the latest layout, and the latest status. Shared between the
+/// entity (writer) and the HTTP server (readers).
+#[derive(Debug, Default)]
+pub struct TextureStore {
+    inner: RwLock<StoreInner>,
+}
+
+#[derive(Debug, Default)]
+struct StoreInner {
+    textures: HashMap<String, VecDeque<(u64, Arc<Image>)>>,
+    layout: Arc<Layout>,
+    layout_version: u64,
+    status: Option<LightingStatus>,
+}
+
+impl TextureStore {
+    /// An empty store.
+    pub fn new() -> TextureStore {
+        TextureStore::default()
+    }
+
+    fn read(&self) -> std::sync::RwLockReadGuard<'_, StoreInner> {
+        self.inner.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn write(&self) -> std::sync::RwLockWriteGuard<'_, StoreInner> {
+        self.inner.write().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The image of texture `name` at `version`, if kept.
+    pub fn get(&self, name: &str, version: u64) -> Option<Arc<Image>> {
+        let inner = self.read();
+        let versions = inner.textures.get(name)?;
+        versions
+            .iter()
+            .find(|(v, _)| *v == version)
+            .map(|(_, i)| i.clone())
+    }
+
+    /// The latest version of every texture.
+    pub fn versions(&self) -> BTreeMap<String, u64> {
+        self.read()
+            .textures
+            .iter()
+            .filter_map(|(n, v)| v.back().map(|(v, _)| (n.clone(), *v)))
+            .collect()
+    }
+
+    /// Texture coordinates of every side in the latest layout, and the layout's version
+    /// (bumped whenever a publication changed any coordinate).
+    pub fn layout(&self) -> (Arc<Layout>, u64) {
+        let inner = self.read();
+        (inner.layout.clone(), inner.layout_version)
+    }
+
+    /// The latest status.
+    pub fn status(&self) -> Option<LightingStatus> {
+        self.read().status.clone()
+    }
+
+    fn insert(&self, name: &str, version: u64, image: Arc<Image>) {
+        let mut inner = self.write();
+        let versions = inner.textures.entry(name.to_string()).or_default();
+        versions.push_back((version, image));
+        while versions.len() > KEPT_VERSIONS {
+            versions.pop_front();
+        }
+    }
+
+    fn set_layout(&self, layout: Layout) {
+        let mut inner = self.write();
+        if *inner.layout != layout {
+            inner.layout = Arc::new(layout);
+            inner.layout_version += 1;
+        }
+    }
+
+    fn set_status(&self, status: LightingStatus) {
+        self.write().status = Some(status);
+    }
+}
+
+/// A solve in progress.
+struct Job {
+    solver: Solver,
+    revision: u64,
+    started: Instant,
+    iterations: usize,
+    published: bool,
+}
+
+/// The lighting entity (module docs).
+pub struct LightingEntity {
+    scene: Scene,
+    config: LightingConfig,
+    store: Arc<TextureStore>,
+    dirty: bool,
+    job: Option<Job>,
+    last: BTreeMap<String, (u64, Arc<Image>)>,
+    status: Option<LightingStatus>,
+}
+
+impl LightingEntity {
+    /// The entity, starting from `scene` (its initial solution is computed on start,
+    /// R7), publishing into `store`.
+    pub fn new(scene: Scene, config: LightingConfig, store: Arc<TextureStore>) -> Self {
+        LightingEntity {
+            scene,
+            config,
+            store,
+            dirty: true,
+            job: None,
+            last: BTreeMap::new(),
+            status: None,
+        }
+    }
+
+    fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
+        self.store.set_status(status.clone());
+        let args = serde_json::to_value(&status).unwrap_or(serde_json::Value::Null);
+        self.status = Some(status);
+        effector.emit(Stimulus::Order {
+            verb: STATUS_VERB.to_string(),
+            target: None,
+            args,
+        });
+    }
+
+    fn fail(&mut self, message: String, effector: &mut Effector) {
+        let mut status = self.status.clone().unwrap_or(LightingStatus {
+            scene_revision: self.scene.revision,
+            state: LightingState::Failed,
+            residual: None,
+            pending: 0,
+            iterations: 0,
+            elements: 0,
+            links: 0,
+            seconds: 0.0,
+            message: None,
+        });
+        status.scene_revision = self.scene.revision;
+        status.state = LightingState::Failed;
+        status.message = Some(message);
+        self.emit_status(status, effector);
+    }
+
+    /// Starts a from-scratch solve of the current scene.
+    fn start(&mut self, effector: &mut Effector) {
+        self.dirty = false;
+        self.job = None;
+        let input = radiosity::from_scene(&self.scene);
+        let started = Instant::now();
+        match Solver::new(&input, self.config.settings) {
+            Ok(solver) => {
+                let mut status = self.status.clone().unwrap_or(LightingStatus {
+                    scene_revision: self.scene.revision,
+                    state: LightingState::Converging,
+                    residual: None,
+                    pending: 0,
+                    iterations: 0,
+                    elements: 0,
+                    links: 0,
+                    seconds: 0.0,
+                    message: None,
+                });
+                status.scene_revision = self.scene.revision;
+                status.state = LightingState::Converging;
+                status.message = None;
+                self.emit_status(status, effector);
+                self.job = Some(Job {
+                    solver,
+                    revision: self.scene.revision,
+                    started,
+                    iterations: 0,
+                    published: false,
+                });
+            }
+            Err(e) => self.fail(format!("the scene cannot be lit: {e}"), effector),
+        }
+    }
+
+    /// One solver iteration; publishes at the budget and at the end.
+    fn step(&mut self, effector: &mut Effector) -> Activity {
+        let Some(job) = self.job.as_mut() else {
+            return Activity::Wait;
+        };
+        let report = job.solver.iterate();
+        job.iterations += 1;
+        let settings = job.solver.settings();
+        // The solver's own stopping rule (`Solver::solve`).
+        // A scene that emits nothing is solved by its first iteration (no energy moves).
+        let dark = report.energy.emitted == [0.0; 3];
+        let converged = dark
+            || (report.residual < settings.tolerance && report.refined == 0 && report.pending == 0);
+        let at_limit = job.iterations >= settings.max_iterations;
+        let over_budget = job.started.elapsed() >= self.config.budget;
+        let state = if converged {
+            LightingState::Converged
+        } else if at_limit {
+            LightingState::NotConverged
+        } else {
+            LightingState::Budget
+        };
+        let finished = converged || at_limit;
+        if finished || (over_budget && !job.published) {
+            job.published = true;
+            let status = LightingStatus {
+                scene_revision: job.revision,
+                state,
+                residual: Some(report.residual),
+                pending: report.pending,
+                iterations: job.iterations,
+                elements: report.elements,
+                links: report.links,
+                seconds: job.started.elapsed().as_secs_f64(),
+                message: None,
+            };
+            self.publish(effector);
+            self.emit_status(status, effector);
+        }
+        if finished {
+            self.job = None;
+            Activity::Wait
+        } else {
+            Activity::Busy
+        }
+    }
+
+    /// Computes the atlases, stores the changed ones under new versions and emits their
+    /// names and versions.
+    fn publish(&mut self, effector: &mut Effector) {
+        let Some(job) = self.job.as_ref() else {
+            return;
+        };
+        let atlases = job.solver.atlases(&self.config.textures);
+        let polygons = self.scene.world_polygons();
+        let mut layout = HashMap::new();
+        for atlas in atlases {
+            let Some(object) = self.scene.get(scene::ObjectId(atlas.object)) else {
+                continue;
+            };
+            let name = object.name.clone();
+            for tile in &atlas.tiles {
+                if let Some(p) = polygons.get(tile.patch as usize) {
+                    layout.insert((name.clone(), p.index, tile.back), tile.uv);
+                }
+            }
+            let Atlas { image, .. } = atlas;
+            let changed = match self.last.get(&name) {
+                None => true,
+                Some((_, old)) => changed(old, &image, self.config.change_threshold),
+            };
+            if changed {
+                let version = self.last.get(&name).map_or(1, |(v, _)| v + 1);
+                let image = Arc::new(image);
+                self.store.insert(&name, version, image.clone());
+                self.last.insert(name.clone(), (version, image));
+                effector.emit(Stimulus::Texture { name, version });
+            }
+        }
+        self.store.set_layout(layout);
+    }
+}
+
+/// `max |a − b| > threshold × max(a, b)` over texels and channels, or different sizes.
+fn changed(a: &Image, b: &Image, threshold: f32) -> bool {
+    if a.width != b.width || a.height != b.height {
+        return true;
+    }
+    let mut delta = 0.0f32;
+    let mut peak = 0.0f32;
+    for (x, y) in a.texels.iter().zip(&b.texels) {
+        for c in 0..3 {
+            delta = delta.max((x[c] - y[c]).abs());
+            peak = peak.max(x[c].abs()).max(y[c].abs());
+        }
+    }
+    delta > threshold * peak
+}
+
+impl Entity for LightingEntity {
+    fn name(&self) -> &str {
+        "eclairagiste"
+    }
+
+    fn kind(&self) -> EntityKind {
+        EntityKind::AutonomousObject
+    }
+
+    fn sensors(&self) -> Sensors {
+        Sensors::of(&[StimulusKind::Shape])
+    }
+
+    fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
+        let Stimulus::Shape(shape) = &envelope.stimulus else {
+            return;
+        };
+        match shape {
+            ShapeStimulus::WholeTree { revision, vrml } => {
+                let mut options = scene::vrml::VrmlOptions::default();
+                options.load.sandboxed = true;
+                let loaded = vrml97::load_str("session.wrl", vrml, &options.load)
+                    .map_err(|e| e.to_string())
+                    .and_then(|world| {
+                        scene::vrml::from_world(&world, None, &options).map_err(|e| e.to_string())
+                    });
+                match loaded {
+                    Ok(mut scene) => {
+                        scene.revision = *revision;
+                        self.scene = scene;
+                        self.dirty = true;
+                    }
+                    Err(e) => self.fail(format!("cannot read the scene: {e}"), effector),
+                }
+            }
+            ShapeStimulus::Modifications { revision, batch } => {
+                if *revision <= self.scene.revision {
+                    return; // Already seen (a whole tree sent after it).
+                }
+                match self.scene.apply(batch) {
+                    Ok(_) => {
+                        self.scene.revision = *revision;
+                        self.dirty = true;
+                    }
+                    Err(e) => self.fail(format!("cannot apply a change: {e}"), effector),
+                }
+            }
+        }
+    }
+
+    fn on_idle(&mut self, effector: &mut Effector) -> Activity {
+        if self.dirty {
+            self.start(effector);
+            return Activity::Busy;
+        }
+        self.step(effector)
+    }
+}

@@ -1,0 +1,115 @@
+//! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR]` (DESIGN §5): the
+//! collaborative session; the viewer is at http://ADDR/.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use provis::server::{default_viewer_dir, Server, ServerConfig};
+use provis::session::Role;
+
+/// The options of `provis serve`.
+#[derive(clap::Args, Debug)]
+pub struct ServeArgs {
+    /// Scene file (VRML97 or MGF); the bundled office example by default.
+    pub scene: Option<PathBuf>,
+    /// Address to listen on (port 0: any free port).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// Data folder: object documentation in DIR/docs/ (served at /docs/).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// The viewer's folder (default: viewer/ of this repository).
+    #[arg(long)]
+    pub viewer: Option<PathBuf>,
+    /// Time budget of the lighting entity after a change, ms: the best textures so far are
+    /// published then, and the converged ones when they are ready.
+    #[arg(long, default_value_t = 200)]
+    pub budget_ms: u64,
+    /// Refinement threshold ε of the lighting engine (radiosity::Settings::epsilon):
+    /// larger is coarser and faster.
+    #[arg(long, default_value_t = provis::lighting::LightingConfig::default().settings.epsilon)]
+    pub accuracy: f32,
+    /// The highest role a user may ask for (viewer, participant, designer, admin).
+    #[arg(long, default_value = "designer")]
+    pub max_role: RoleArg,
+}
+
+/// A role on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum RoleArg {
+    /// See and chat.
+    Viewer,
+    /// Also move furniture and switch lights.
+    Participant,
+    /// Also change the building and materials.
+    Designer,
+    /// Also moderate.
+    Admin,
+}
+
+impl From<RoleArg> for Role {
+    fn from(r: RoleArg) -> Role {
+        match r {
+            RoleArg::Viewer => Role::Viewer,
+            RoleArg::Participant => Role::Participant,
+            RoleArg::Designer => Role::Designer,
+            RoleArg::Admin => Role::Admin,
+        }
+    }
+}
+
+/// The bundled example office (examples/office.wrl of this repository, or of the current
+/// folder).
+pub fn default_scene() -> PathBuf {
+    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/office.wrl");
+    if built.is_file() {
+        built
+    } else {
+        PathBuf::from("examples/office.wrl")
+    }
+}
+
+/// A tokio runtime for the server (the engine has its own rayon threads).
+pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+/// Runs `provis serve`.
+pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    let path = args.scene.clone().unwrap_or_else(default_scene);
+    let scene = crate::inspect::load(&path, &Default::default())
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot load {}", path.display()))?;
+    let mut config = ServerConfig {
+        addr: args.addr,
+        data_dir: args.data,
+        viewer_dir: args.viewer.unwrap_or_else(default_viewer_dir),
+        max_role: args.max_role.into(),
+        ..ServerConfig::default()
+    };
+    config.lighting.budget = Duration::from_millis(args.budget_ms);
+    config.lighting.settings.epsilon = args.accuracy;
+    if !config.viewer_dir.join("node_modules/three").is_dir() {
+        eprintln!(
+            "warning: {} has no node_modules/three: run `npm ci` there (scripts/serve.sh does)",
+            config.viewer_dir.display()
+        );
+    }
+    runtime()?.block_on(async move {
+        let server = Server::start(scene, config).await?;
+        println!(
+            "Provis session on {}: {}  (Ctrl-C stops)",
+            path.display(),
+            server.url()
+        );
+        server.run_until_ctrl_c().await
+    })?;
+    Ok(ExitCode::SUCCESS)
+}

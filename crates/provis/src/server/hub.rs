@@ -1,0 +1,215 @@
+//! The hub: the one authoritative [`Session`] and the joined connections. Every change
+//! goes through it under one lock, so every client sees the same events in the same
+//! order, and the events an order causes reach its sender before its `accepted`.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, Weak};
+use std::time::{Duration, Instant};
+
+use tokio::sync::{mpsc, Notify};
+use viper::{Port, Stimulus};
+
+use crate::lighting::{LightingStatus, STATUS_VERB};
+use crate::protocol::{encode_server, ServerMessage};
+use crate::session::{Event, EventBody, LeaveReason, Millis, Session, UserId};
+
+/// Messages queued for one connection before it counts as too slow and is dropped.
+pub(crate) const OUTBOX_CAPACITY: usize = 4096;
+
+/// What a connection's writer sends.
+#[derive(Debug)]
+pub(crate) enum Outgoing {
+    /// A text frame (an encoded server message).
+    Text(Arc<str>),
+    /// Close the connection (after an error that ends it, or a kick).
+    Close,
+}
+
+/// One joined connection.
+pub(crate) struct Client {
+    pub user: UserId,
+    pub tx: mpsc::Sender<Outgoing>,
+    /// Wakes the connection's reader when the hub drops it (too slow, kicked).
+    pub dropped: Arc<Notify>,
+}
+
+/// The session and its audience.
+pub(crate) struct Hub {
+    pub session: Session,
+    clients: HashMap<u64, Client>,
+    clock: Instant,
+    shapes: Port,
+    lighting: Option<LightingStatus>,
+}
+
+/// Locks the hub, even if a handler panicked while holding it (the session's state is
+/// changed transactionally, so it is consistent).
+pub(crate) fn lock(hub: &Mutex<Hub>) -> std::sync::MutexGuard<'_, Hub> {
+    hub.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl Hub {
+    pub fn new(session: Session, shapes: Port, clock: Instant) -> Hub {
+        Hub {
+            session,
+            clients: HashMap::new(),
+            clock,
+            shapes,
+            lighting: None,
+        }
+    }
+
+    /// Now on the session clock.
+    pub fn now(&self) -> Millis {
+        Millis(self.clock.elapsed().as_millis() as u64)
+    }
+
+    /// The latest lighting status.
+    pub fn lighting(&self) -> Option<&LightingStatus> {
+        self.lighting.as_ref()
+    }
+
+    /// Registers a joined connection (after its `welcome` was queued).
+    pub fn register(&mut self, connection: u64, client: Client) {
+        self.clients.insert(connection, client);
+    }
+
+    /// Forgets a connection; returns its user, if it had joined.
+    pub fn unregister(&mut self, connection: u64) -> Option<UserId> {
+        self.clients.remove(&connection).map(|c| c.user)
+    }
+
+    /// Queues a message for every joined connection except `except`.
+    pub fn send_all(&mut self, message: &ServerMessage, except: Option<u64>) {
+        let text: Arc<str> = encode_server(message).into();
+        let mut slow = Vec::new();
+        for (id, c) in &self.clients {
+            if Some(*id) == except {
+                continue;
+            }
+            if c.tx.try_send(Outgoing::Text(text.clone())).is_err() {
+                slow.push(*id);
+            }
+        }
+        for id in slow {
+            // Too slow (or gone): drop it; its reader ends the connection and leaves.
+            if let Some(c) = self.clients.remove(&id) {
+                c.dropped.notify_one();
+            }
+        }
+    }
+
+    /// Broadcasts events (to every joined connection but `except`), forwards scene changes
+    /// to the shape sensors on the bus, and ends the connections of kicked users.
+    pub fn broadcast(&mut self, events: &[Event], except: Option<u64>) {
+        for event in events {
+            self.send_all(
+                &ServerMessage::Event {
+                    event: event.clone(),
+                },
+                except,
+            );
+            if let Some(shape) = event.shape_stimulus() {
+                // A bus that has stopped only means the server is stopping.
+                let _ = self.shapes.emit(shape);
+            }
+            if let EventBody::Left {
+                user,
+                reason: LeaveReason::Kicked,
+            } = &event.body
+            {
+                let gone: Vec<u64> = self
+                    .clients
+                    .iter()
+                    .filter(|(_, c)| c.user == *user)
+                    .map(|(id, _)| *id)
+                    .collect();
+                for id in gone {
+                    if let Some(c) = self.clients.remove(&id) {
+                        let _ = c.tx.try_send(Outgoing::Close);
+                        c.dropped.notify_one();
+                    }
+                }
+            }
+        }
+    }
+
+    /// A connection closed: its user leaves (their leases end).
+    pub fn disconnect(&mut self, connection: u64) {
+        if let Some(user) = self.unregister(connection) {
+            let now = self.now();
+            let events = self.session.leave(user, now);
+            self.broadcast(&events, None);
+        }
+    }
+
+    /// A lighting solution arrived: its textures' new versions, then the status.
+    fn lit(&mut self, textures: Vec<(String, u64)>, status: LightingStatus) {
+        let now = self.now();
+        let mut events = Vec::new();
+        for (name, version) in textures {
+            events.extend(self.session.record_lit_texture(
+                &name,
+                version,
+                Some(status.scene_revision),
+                now,
+            ));
+        }
+        self.broadcast(&events, None);
+        self.send_all(
+            &ServerMessage::Lighting {
+                status: status.clone(),
+            },
+            None,
+        );
+        self.lighting = Some(status);
+    }
+}
+
+/// Announces lapsed leases.
+pub(crate) fn tick(hub: &Mutex<Hub>) {
+    let mut hub = lock(hub);
+    let now = hub.now();
+    let events = hub.session.tick(now);
+    if !events.is_empty() {
+        hub.broadcast(&events, None);
+    }
+}
+
+/// The session's shape-effector side: a thread that takes the lighting entity's texture
+/// and status stimuli from the bus. Texture stimuli are held until the status that
+/// follows them (same sender, so in order) says which scene revision they light. Ends
+/// when the hub is gone.
+pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
+    let hub: Weak<Mutex<Hub>> = Arc::downgrade(&hub);
+    let spawned = std::thread::Builder::new()
+        .name("session-sensor".into())
+        .spawn(move || {
+            let mut textures = Vec::new();
+            loop {
+                let Some(envelope) = port.recv_timeout(Duration::from_millis(250)) else {
+                    if hub.strong_count() == 0 {
+                        return;
+                    }
+                    continue;
+                };
+                match &envelope.stimulus {
+                    Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
+                    Stimulus::Order { verb, args, .. } if verb == STATUS_VERB => {
+                        let Ok(status) = serde_json::from_value::<LightingStatus>(args.clone())
+                        else {
+                            continue;
+                        };
+                        let Some(hub) = hub.upgrade() else {
+                            return;
+                        };
+                        lock(&hub).lit(std::mem::take(&mut textures), status);
+                    }
+                    _ => {}
+                }
+            }
+        });
+    if let Err(e) = spawned {
+        eprintln!("provis serve: cannot start the session's sensor: {e}");
+    }
+}

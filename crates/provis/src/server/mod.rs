@@ -1,0 +1,275 @@
+//! `provis serve` (DESIGN §5, issue #5): one authoritative [`Session`] behind HTTP and a
+//! WebSocket (axum on tokio), and the lighting entity on a viper bus beside it.
+//!
+//! ```text
+//!  browser ──ws──▶ connection task ──order──▶ Hub (Session) ──events──▶ every connection
+//!                                                │ shape stimuli (bus)
+//!                                                ▼
+//!                                   LightingEntity (own thread, Solver)
+//!                                                │ texture stimuli: name + version
+//!  browser ◀──http /textures/{name}/{version}── TextureStore ◀── pixels
+//! ```
+//!
+//! Routes (viewer/SERVER_API.md has the formats): `/` and the viewer's files (including
+//! `viewer/node_modules/`, for the import map), `/ws` (docs/protocol.md), `/api/scene`,
+//! `/api/lighting`, `/textures/{name}/{version}` (immutable), `/docs/{path}`.
+
+pub mod client;
+mod http;
+mod hub;
+mod ws;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use axum::routing::get;
+use axum::Router;
+use scene::Scene;
+use tokio::sync::oneshot;
+use tower_http::services::ServeDir;
+use viper::{Bus, EntityKind, Port, Sensors, StimulusKind};
+
+use crate::lighting::{LightingConfig, LightingEntity, TextureStore};
+use crate::session::{Role, Session, SessionConfig};
+
+pub use http::{
+    encode_png, encode_texture, f16_bits, scene_mesh, MeshObject, SceneMesh, TextureFormat,
+    TEXTURE_MAGIC,
+};
+
+use hub::Hub;
+
+/// How a server is set up.
+#[derive(Clone, Debug)]
+pub struct ServerConfig {
+    /// Address to bind (port 0: any free port; see [`Server::local_addr`]).
+    pub addr: SocketAddr,
+    /// The viewer's files (`viewer/` of the repository by default).
+    pub viewer_dir: PathBuf,
+    /// The data folder (`--data`): object documentation in `DIR/docs/`.
+    pub data_dir: Option<PathBuf>,
+    /// The highest role granted to a `hello` that asks for it (the policy: a user gets
+    /// the role asked for or this, whichever is lower).
+    pub max_role: Role,
+    /// Session limits.
+    pub session: SessionConfig,
+    /// The lighting entity's budget and settings.
+    pub lighting: LightingConfig,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            viewer_dir: default_viewer_dir(),
+            data_dir: None,
+            max_role: Role::Designer,
+            session: SessionConfig::default(),
+            lighting: LightingConfig::default(),
+        }
+    }
+}
+
+/// `viewer/` beside the workspace root of this build, else `./viewer`.
+pub fn default_viewer_dir() -> PathBuf {
+    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../viewer");
+    if built.is_dir() {
+        built
+    } else {
+        PathBuf::from("viewer")
+    }
+}
+
+/// What every route handler shares.
+#[derive(Clone)]
+pub(crate) struct AppState {
+    pub hub: Arc<Mutex<Hub>>,
+    pub store: Arc<TextureStore>,
+    pub max_role: Role,
+    pub next_connection: Arc<std::sync::atomic::AtomicU64>,
+}
+
+/// A running server. Dropping it stops it (the listener, every connection, the lighting
+/// entity).
+pub struct Server {
+    addr: SocketAddr,
+    shutdown: Option<oneshot::Sender<()>>,
+    task: Option<tokio::task::JoinHandle<()>>,
+    bus: Option<BusThread>,
+    store: Arc<TextureStore>,
+}
+
+/// The viper bus lives on a thread of its own (entities are not `Send` futures); dropping
+/// the sender stops it, which joins the lighting entity.
+struct BusThread {
+    stop: std::sync::mpsc::Sender<()>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for BusThread {
+    fn drop(&mut self) {
+        let _ = self.stop.send(());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Starts the bus thread with the lighting entity; returns the session's two ports (one to
+/// send shape stimuli, one to receive texture and status stimuli).
+fn start_bus(
+    scene: Scene,
+    lighting: LightingConfig,
+    store: Arc<TextureStore>,
+) -> anyhow::Result<(BusThread, Port, Port)> {
+    let (stop, stopped) = std::sync::mpsc::channel::<()>();
+    let (ready_tx, ready) = std::sync::mpsc::channel();
+    let thread = std::thread::Builder::new()
+        .name("viper-bus".into())
+        .spawn(move || {
+            let mut bus = Bus::in_process();
+            let ports = (|| {
+                let out = bus.port("session", EntityKind::InvisibleService, Sensors::of(&[]))?;
+                let inbox = bus.port(
+                    "session-sensor",
+                    EntityKind::InvisibleService,
+                    Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+                )?;
+                bus.spawn(LightingEntity::new(scene, lighting, store))?;
+                Ok::<_, viper::TransportError>((out, inbox))
+            })();
+            let _ = ready_tx.send(ports);
+            // Park until the server stops; dropping the bus joins the lighting entity.
+            let _ = stopped.recv();
+            drop(bus);
+        })
+        .context("cannot start the entity bus")?;
+    let (out, inbox) = ready
+        .recv()
+        .context("the entity bus stopped at start")?
+        .context("cannot attach to the entity bus")?;
+    Ok((
+        BusThread {
+            stop,
+            thread: Some(thread),
+        },
+        out,
+        inbox,
+    ))
+}
+
+impl Server {
+    /// Binds, starts the session, the lighting entity (its initial solution starts at
+    /// once) and the routes. Must be called inside a tokio runtime.
+    pub async fn start(scene: Scene, config: ServerConfig) -> anyhow::Result<Server> {
+        let store = Arc::new(TextureStore::new());
+        let session = Session::new(scene.clone(), config.session.clone());
+        let (bus, out, inbox) = start_bus(scene, config.lighting.clone(), store.clone())?;
+        let hub = Arc::new(Mutex::new(Hub::new(session, out, Instant::now())));
+        hub::spawn_sensor(hub.clone(), inbox);
+        let state = AppState {
+            hub: hub.clone(),
+            store: store.clone(),
+            max_role: config.max_role,
+            next_connection: Arc::default(),
+        };
+        let mut app = Router::new()
+            .route("/ws", get(ws::route))
+            .route("/api/scene", get(http::scene))
+            .route("/api/lighting", get(http::lighting))
+            .route("/textures/{name}/{version}", get(http::texture));
+        app = match &config.data_dir {
+            Some(dir) => app.nest_service("/docs", ServeDir::new(dir.join("docs"))),
+            None => app.route("/docs/{*path}", get(http::not_found)),
+        };
+        let app = app
+            .fallback_service(ServeDir::new(&config.viewer_dir))
+            .with_state(state);
+        let listener = tokio::net::TcpListener::bind(config.addr)
+            .await
+            .with_context(|| format!("cannot listen on {}", config.addr))?;
+        let addr = listener.local_addr()?;
+        let (shutdown, stop) = oneshot::channel::<()>();
+        let ticker = hub.clone();
+        let task = tokio::spawn(async move {
+            // Leases lapse on the session clock: announce them twice a second.
+            let tick = tokio::spawn(async move {
+                let mut every = tokio::time::interval(Duration::from_millis(500));
+                loop {
+                    every.tick().await;
+                    hub::tick(&ticker);
+                }
+            });
+            let served = axum::serve(listener, app)
+                .with_graceful_shutdown(async {
+                    let _ = stop.await;
+                })
+                .await;
+            tick.abort();
+            if let Err(e) = served {
+                eprintln!("provis serve: {e}");
+            }
+        });
+        Ok(Server {
+            addr,
+            shutdown: Some(shutdown),
+            task: Some(task),
+            bus: Some(bus),
+            store,
+        })
+    }
+
+    /// The address it listens on.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// `http://ADDR/`.
+    pub fn url(&self) -> String {
+        format!("http://{}/", self.addr)
+    }
+
+    /// The textures the lighting entity published.
+    pub fn store(&self) -> &Arc<TextureStore> {
+        &self.store
+    }
+
+    /// Serves until the process gets Ctrl-C, then stops.
+    pub async fn run_until_ctrl_c(mut self) -> anyhow::Result<()> {
+        let task = self.task.take();
+        tokio::select! {
+            r = tokio::signal::ctrl_c() => r.context("cannot wait for Ctrl-C")?,
+            _ = async { if let Some(t) = task { let _ = t.await; } } => {}
+        }
+        self.stop().await;
+        Ok(())
+    }
+
+    /// Stops serving and joins the lighting entity.
+    pub async fn stop(mut self) {
+        if let Some(s) = self.shutdown.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.task.take() {
+            t.abort();
+            let _ = t.await;
+        }
+        if let Some(bus) = self.bus.take() {
+            let _ = tokio::task::spawn_blocking(move || drop(bus)).await;
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(s) = self.shutdown.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.task.take() {
+            t.abort();
+        }
+    }
+}

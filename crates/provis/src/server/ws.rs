@@ -1,0 +1,209 @@
+//! One WebSocket connection (docs/protocol.md): a task reading client messages and a task
+//! writing what the hub queued. Nothing a client sends ends the connection except what
+//! the protocol says: `bye`, an `unsupported-version` or refused `hello`, a kick.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::State;
+use axum::response::Response;
+use futures_util::{SinkExt, StreamExt};
+use tokio::sync::{mpsc, Notify};
+
+use super::hub::{lock, Client, Outgoing, OUTBOX_CAPACITY};
+use super::AppState;
+use crate::protocol::{decode_client, encode_server, ClientMessage, ErrorCode, ServerMessage};
+use crate::protocol::{MAX_MESSAGE_BYTES, VERSION};
+use crate::session::{Role, UserId};
+
+/// Frames larger than this close the connection (the WebSocket layer's own limit);
+/// messages between [`MAX_MESSAGE_BYTES`] and it get a `too-large` error and the
+/// connection goes on.
+pub(crate) const MAX_FRAME_BYTES: usize = 4 * MAX_MESSAGE_BYTES;
+
+/// `GET /ws`.
+pub(crate) async fn route(ws: WebSocketUpgrade, State(app): State<AppState>) -> Response {
+    ws.max_message_size(MAX_FRAME_BYTES)
+        .max_frame_size(MAX_FRAME_BYTES)
+        .on_upgrade(move |socket| connection(socket, app))
+}
+
+/// The reader's state.
+struct Connection {
+    id: u64,
+    user: Option<UserId>,
+    tx: mpsc::Sender<Outgoing>,
+    dropped: Arc<Notify>,
+}
+
+impl Connection {
+    /// Queues a reply to this connection only. A full queue means the client reads
+    /// nothing: the reply is dropped (the hub drops such clients on the next broadcast).
+    fn reply(&self, message: &ServerMessage) {
+        let _ = self
+            .tx
+            .try_send(Outgoing::Text(encode_server(message).into()));
+    }
+
+    fn error(&self, id: Option<u64>, code: ErrorCode, reason: impl Into<String>) {
+        self.reply(&ServerMessage::Error {
+            id,
+            code,
+            reason: reason.into(),
+        });
+    }
+}
+
+/// Whether to go on reading.
+#[derive(PartialEq, Eq)]
+enum Flow {
+    Continue,
+    Close,
+}
+
+async fn connection(socket: WebSocket, app: AppState) {
+    let (mut sink, mut stream) = socket.split();
+    let (tx, mut rx) = mpsc::channel::<Outgoing>(OUTBOX_CAPACITY);
+    let writer = tokio::spawn(async move {
+        while let Some(out) = rx.recv().await {
+            match out {
+                Outgoing::Text(text) => {
+                    if sink
+                        .send(Message::Text(text.as_ref().into()))
+                        .await
+                        .is_err()
+                    {
+                        break;
+                    }
+                }
+                Outgoing::Close => {
+                    let _ = sink.send(Message::Close(None)).await;
+                    break;
+                }
+            }
+        }
+    });
+    let mut conn = Connection {
+        id: app.next_connection.fetch_add(1, Ordering::Relaxed),
+        user: None,
+        tx,
+        dropped: Arc::new(Notify::new()),
+    };
+    loop {
+        let dropped = conn.dropped.clone();
+        let frame = tokio::select! {
+            frame = stream.next() => frame,
+            _ = dropped.notified() => break,
+        };
+        let flow = match frame {
+            Some(Ok(Message::Text(text))) => on_text(&app, &mut conn, text.as_str()),
+            Some(Ok(Message::Binary(_))) => {
+                conn.error(
+                    None,
+                    ErrorCode::Malformed,
+                    "binary frames are not part of the Provis protocol: send JSON in text frames",
+                );
+                Flow::Continue
+            }
+            Some(Ok(Message::Ping(_) | Message::Pong(_))) => Flow::Continue,
+            Some(Ok(Message::Close(_))) | Some(Err(_)) | None => Flow::Close,
+        };
+        if flow == Flow::Close {
+            break;
+        }
+    }
+    lock(&app.hub).disconnect(conn.id);
+    let _ = conn.tx.try_send(Outgoing::Close);
+    drop(conn);
+    let _ = writer.await;
+}
+
+fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
+    let message = match decode_client(text) {
+        Ok(m) => m,
+        Err(e) => {
+            conn.reply(&e.reply());
+            return if e.code == ErrorCode::UnsupportedVersion {
+                let _ = conn.tx.try_send(Outgoing::Close);
+                Flow::Close
+            } else {
+                Flow::Continue
+            };
+        }
+    };
+    match message {
+        ClientMessage::Hello { name, role, .. } => {
+            if conn.user.is_some() {
+                conn.error(None, ErrorCode::AlreadyJoined, "this connection has joined");
+                return Flow::Continue;
+            }
+            let role = role.unwrap_or(Role::Participant).min(app.max_role);
+            let mut hub = lock(&app.hub);
+            let now = hub.now();
+            match hub.session.join(&name, role, now) {
+                Ok((user, events)) => {
+                    conn.user = Some(user);
+                    conn.reply(&ServerMessage::Welcome {
+                        v: VERSION,
+                        user,
+                        role,
+                        snapshot: Box::new(hub.session.snapshot()),
+                    });
+                    if let Some(status) = hub.lighting() {
+                        conn.reply(&ServerMessage::Lighting {
+                            status: status.clone(),
+                        });
+                    }
+                    // The snapshot holds the join; the others get the event.
+                    hub.broadcast(&events, Some(conn.id));
+                    hub.register(
+                        conn.id,
+                        Client {
+                            user,
+                            tx: conn.tx.clone(),
+                            dropped: conn.dropped.clone(),
+                        },
+                    );
+                    Flow::Continue
+                }
+                Err(reject) => {
+                    conn.error(None, reject.code.into(), reject.reason);
+                    let _ = conn.tx.try_send(Outgoing::Close);
+                    Flow::Close
+                }
+            }
+        }
+        ClientMessage::Order { id, order } => {
+            let Some(user) = conn.user else {
+                conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
+                return Flow::Continue;
+            };
+            let mut hub = lock(&app.hub);
+            let now = hub.now();
+            match hub.session.submit(user, order, now) {
+                Ok(accepted) => {
+                    hub.broadcast(&accepted.events, None);
+                    conn.reply(&ServerMessage::Accepted {
+                        id,
+                        revision: accepted.revision,
+                    });
+                }
+                Err(reject) => conn.error(Some(id), reject.code.into(), reject.reason),
+            }
+            Flow::Continue
+        }
+        ClientMessage::Ping { id } => {
+            conn.reply(&ServerMessage::Pong { id });
+            Flow::Continue
+        }
+        ClientMessage::Bye => {
+            if conn.user.is_none() {
+                conn.error(None, ErrorCode::NotJoined, "bye before hello");
+                return Flow::Continue;
+            }
+            let _ = conn.tx.try_send(Outgoing::Close);
+            Flow::Close
+        }
+    }
+}
