@@ -283,12 +283,18 @@ pub(crate) struct TextureQuery {
     format: Option<String>,
 }
 
-/// `GET /textures/{name}/{version}` (and `{version}.png`).
+/// `GET /textures/{name}/{version}` (and `{version}.png`). Object names may hold `/`
+/// (`Desk1/Top/Shape1`): the version is the last segment, the name everything before it,
+/// percent-encoded or not.
 pub(crate) async fn texture(
     State(app): State<AppState>,
-    Path((name, version)): Path<(String, String)>,
+    Path(path): Path<String>,
     Query(query): Query<TextureQuery>,
 ) -> Response {
+    let Some((name, version)) = path.rsplit_once('/') else {
+        return (StatusCode::NOT_FOUND, "/textures/{name}/{version}").into_response();
+    };
+    let (name, version) = (name.to_string(), version.to_string());
     let (number, png) = match version.strip_suffix(".png") {
         Some(v) => (v, true),
         None => (version.as_str(), false),

@@ -180,7 +180,7 @@ impl Server {
             .route("/ws", get(ws::route))
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
-            .route("/textures/{name}/{version}", get(http::texture));
+            .route("/textures/{*path}", get(http::texture));
         app = match &config.data_dir {
             Some(dir) => app.nest_service("/docs", ServeDir::new(dir.join("docs"))),
             None => app.route("/docs/{*path}", get(http::not_found)),

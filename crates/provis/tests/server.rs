@@ -1,0 +1,543 @@
+//! The session server end to end: a real `Server` bound to 127.0.0.1:0, real WebSocket
+//! clients (tokio-tungstenite), real HTTP requests, the bundled office example and the
+//! lighting entity solving it (coarse settings so the debug build is quick).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use provis::server::client::WsClient;
+use provis::server::{Server, ServerConfig, TEXTURE_MAGIC};
+use serde_json::{json, Value};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+const WAIT: Duration = Duration::from_secs(120);
+const SHORT: Duration = Duration::from_secs(10);
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn office() -> scene::Scene {
+    scene::load(&repo().join("examples/office.wrl")).expect("the office example loads")
+}
+
+fn config() -> ServerConfig {
+    let mut config = ServerConfig {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        ..ServerConfig::default()
+    };
+    config.lighting.settings.epsilon = 1e-2;
+    config
+}
+
+async fn server() -> Server {
+    Server::start(office(), config())
+        .await
+        .expect("server starts")
+}
+
+/// A move order of `object` to `translation` (the rest of the transform neutral).
+fn move_to(object: &str, translation: [f32; 3], rotation: [f32; 4]) -> Value {
+    json!({"type": "move", "object": object, "transform": {
+        "translation": translation, "rotation": rotation, "scale": [1, 1, 1],
+        "scale_orientation": [0, 0, 0, 1], "center": [0, 0, 0]}})
+}
+
+/// Waits for the `lighting` message saying the solution of `revision` (or later)
+/// converged; returns the texture versions announced on the way (name → version).
+async fn converged(c: &mut WsClient, revision: u64) -> (Value, Vec<(String, u64, Value)>) {
+    let mut textures = Vec::new();
+    loop {
+        let m = c.recv(WAIT).await.expect("a message before convergence");
+        let body = &m["event"]["body"];
+        if m["type"] == "event" && body["type"] == "texture" {
+            textures.push((
+                body["name"].as_str().unwrap().to_string(),
+                body["version"].as_u64().unwrap(),
+                body["scene_revision"].clone(),
+            ));
+        }
+        if m["type"] == "lighting"
+            && m["status"]["scene_revision"].as_u64() >= Some(revision)
+            && m["status"]["state"] == "converged"
+        {
+            return (m, textures);
+        }
+    }
+}
+
+async fn error_code(c: &mut WsClient) -> Value {
+    let m = c.recv_type("error", SHORT).await.expect("an error reply");
+    m["code"].clone()
+}
+
+async fn still_usable(c: &mut WsClient, id: u64) {
+    c.send_json(&json!({"type": "ping", "id": id}))
+        .await
+        .unwrap();
+    let pong = c
+        .recv_type("pong", SHORT)
+        .await
+        .expect("pong after an error");
+    assert_eq!(pong["id"], id);
+}
+
+/// A plain HTTP/1.1 GET: status, headers (lower-case names), body.
+async fn get(addr: std::net::SocketAddr, path: &str) -> (u16, Vec<(String, String)>, Vec<u8>) {
+    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let request = format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
+    s.write_all(request.as_bytes()).await.unwrap();
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).await.unwrap();
+    let split = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("an HTTP head");
+    let head = String::from_utf8_lossy(&raw[..split]).to_string();
+    let mut body = raw[split + 4..].to_vec();
+    let mut lines = head.lines();
+    let status = lines
+        .next()
+        .unwrap()
+        .split(' ')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, v)| (k.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    if headers
+        .iter()
+        .any(|(k, v)| k == "transfer-encoding" && v == "chunked")
+    {
+        let mut out = Vec::new();
+        let mut rest = &body[..];
+        loop {
+            let eol = rest.windows(2).position(|w| w == b"\r\n").unwrap();
+            let n = usize::from_str_radix(std::str::from_utf8(&rest[..eol]).unwrap().trim(), 16)
+                .unwrap();
+            if n == 0 {
+                break;
+            }
+            out.extend_from_slice(&rest[eol + 2..eol + 2 + n]);
+            rest = &rest[eol + 2 + n + 2..];
+        }
+        body = out;
+    }
+    (status, headers, body)
+}
+
+fn header<'a>(headers: &'a [(String, String)], name: &str) -> Option<&'a str> {
+    headers
+        .iter()
+        .find(|(k, _)| k == name)
+        .map(|(_, v)| v.as_str())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn join_move_broadcast_and_revisions() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let (mut a, wa) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    assert_eq!(wa["v"], 1);
+    assert_eq!(wa["role"], "participant");
+    let (mut b, wb) = WsClient::join(addr, "Bob", "participant").await.unwrap();
+    let users: Vec<&str> = wb["snapshot"]["users"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|u| u["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(users, ["Ana", "Bob"], "Bob's snapshot has both avatars");
+    let joined = a
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "joined")
+        .await
+        .unwrap();
+    assert_eq!(joined["event"]["body"]["avatar"]["name"], "Bob");
+    let before = wb["snapshot"]["revision"].as_u64().unwrap();
+
+    a.order(7, move_to("Chair1", [1.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]))
+        .await
+        .unwrap();
+    let applied = b
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "applied")
+        .await
+        .unwrap();
+    let body = &applied["event"]["body"];
+    assert_eq!(body["by"], wa["user"]);
+    assert_eq!(body["verb"], "move");
+    assert_eq!(body["changes"]["changed"], json!(["Chair1"]));
+    assert_eq!(body["scene_revision"], 1);
+    let revision = applied["event"]["revision"].as_u64().unwrap();
+    assert_eq!(revision, before + 1, "one event, one revision");
+    let accepted = a.recv_type("accepted", SHORT).await.unwrap();
+    assert_eq!(accepted["id"], 7);
+    assert_eq!(accepted["revision"], revision);
+
+    a.order(8, move_to("Chair1", [1.5, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]))
+        .await
+        .unwrap();
+    let accepted = a.recv_type("accepted", SHORT).await.unwrap();
+    assert_eq!(accepted["revision"], revision + 1);
+
+    // The scene route follows the moves: Chair1's seat now sits around x = 1.5.
+    let (status, headers, body) = get(addr, "/api/scene").await;
+    assert_eq!(status, 200);
+    assert_eq!(header(&headers, "content-type"), Some("application/json"));
+    let mesh: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(mesh["scene_revision"], 2);
+    let seat = mesh["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["name"] == "Chair1/Seat/Shape1")
+        .expect("the seat is listed");
+    let xs: Vec<f64> = seat["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .step_by(3)
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+    assert!(
+        (mean - 1.5).abs() < 0.3,
+        "seat centred near x = 1.5: {mean}"
+    );
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn leases_conflict_and_release() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let (mut a, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let (mut b, _) = WsClient::join(addr, "Bob", "participant").await.unwrap();
+    a.order(1, json!({"type": "acquire", "object": "DeskLamp"}))
+        .await
+        .unwrap();
+    a.recv_type("accepted", SHORT).await.unwrap();
+    let lease = b
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "lease-acquired")
+        .await
+        .unwrap();
+    assert_eq!(lease["event"]["body"]["lease"]["holder_name"], "Ana");
+
+    b.order(
+        2,
+        move_to("DeskLamp", [1.0, 0.75, 1.45], [0.0, 0.0, 0.0, 1.0]),
+    )
+    .await
+    .unwrap();
+    let e = b.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(e["code"], "leased");
+    assert_eq!(e["id"], 2);
+    assert!(e["reason"].as_str().unwrap().contains("Ana"), "{e}");
+    // A lease covers ancestors and descendants: the lamp's stem is held too.
+    b.order(3, json!({"type": "acquire", "object": "LampStem"}))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut b).await, "leased");
+    b.order(4, json!({"type": "release", "object": "DeskLamp"}))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut b).await, "not-holder");
+
+    a.order(5, json!({"type": "release", "object": "DeskLamp"}))
+        .await
+        .unwrap();
+    a.recv_type("accepted", SHORT).await.unwrap();
+    b.order(
+        6,
+        move_to("DeskLamp", [1.0, 0.75, 1.45], [0.0, 0.0, 0.0, 1.0]),
+    )
+    .await
+    .unwrap();
+    let ok = b.recv_type("accepted", SHORT).await.unwrap();
+    assert_eq!(ok["id"], 6);
+
+    // A lease ends when its holder disconnects.
+    a.order(7, json!({"type": "acquire", "object": "Chair2"}))
+        .await
+        .unwrap();
+    a.recv_type("accepted", SHORT).await.unwrap();
+    drop(a);
+    let released = b
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "lease-released")
+        .await
+        .unwrap();
+    assert_eq!(released["event"]["body"]["reason"], "disconnected");
+    assert_eq!(released["event"]["body"]["object"], "Chair2");
+    let left = b
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "left")
+        .await
+        .unwrap();
+    assert_eq!(left["event"]["body"]["reason"], "disconnected");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn access_rights() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let (mut v, w) = WsClient::join(addr, "Vera", "viewer").await.unwrap();
+    assert_eq!(w["role"], "viewer");
+    v.order(1, move_to("Chair1", [1.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]))
+        .await
+        .unwrap();
+    let e = v.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(
+        (e["id"].clone(), e["code"].clone()),
+        (json!(1), json!("forbidden"))
+    );
+    v.order(2, json!({"type": "acquire", "object": "Chair1"}))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut v).await, "forbidden");
+    // A viewer may still chat.
+    v.order(3, json!({"type": "chat", "text": "bonjour"}))
+        .await
+        .unwrap();
+    assert_eq!(v.recv_type("accepted", SHORT).await.unwrap()["id"], 3);
+
+    // A participant may not move structure.
+    let (mut p, _) = WsClient::join(addr, "Paul", "participant").await.unwrap();
+    p.order(
+        4,
+        move_to("NorthWall", [0.0, 0.0, 0.1], [0.0, 0.0, 0.0, 1.0]),
+    )
+    .await
+    .unwrap();
+    assert_eq!(error_code(&mut p).await, "forbidden");
+
+    // The server grants at most designer (its default policy): admin is not given.
+    let (_, w) = WsClient::join(addr, "Ada", "admin").await.unwrap();
+    assert_eq!(w["role"], "designer");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_messages_get_errors_and_the_connection_stays() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let mut c = WsClient::connect(addr).await.unwrap();
+    // Before hello.
+    c.order(1, json!({"type": "chat", "text": "hi"}))
+        .await
+        .unwrap();
+    let e = c.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(
+        (e["id"].clone(), e["code"].clone()),
+        (json!(1), json!("not-joined"))
+    );
+    c.send_json(&json!({"type": "hello", "v": 1, "name": "Ana"}))
+        .await
+        .unwrap();
+    let welcome = c.recv_type("welcome", SHORT).await.unwrap();
+    assert_eq!(welcome["role"], "participant", "no role asked: participant");
+
+    c.send_text("this is not JSON").await.unwrap();
+    let e = c.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(e["code"], "malformed");
+    assert_eq!(e["id"], Value::Null);
+    still_usable(&mut c, 10).await;
+
+    c.send_text(r#"{"type":"dance","id":3}"#).await.unwrap();
+    assert_eq!(error_code(&mut c).await, "malformed");
+    still_usable(&mut c, 11).await;
+
+    c.send_text(r#"{"type":"order","id":4,"order":{"type":"move","object":"Chair1"}}"#)
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut c).await, "malformed");
+
+    c.order(5, move_to("NoSuchThing", [0.0; 3], [0.0, 0.0, 0.0, 1.0]))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut c).await, "unknown-object");
+
+    c.send_json(&json!({"type": "hello", "v": 1, "name": "Ana"}))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut c).await, "already-joined");
+
+    // Over 1 MiB: refused before parsing; the connection goes on.
+    let big = format!(
+        r#"{{"type":"order","id":6,"order":{{"type":"chat","text":"{}"}}}}"#,
+        "a".repeat(1024 * 1024 + 10)
+    );
+    c.send_text(big).await.unwrap();
+    let e = c.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(e["code"], "too-large");
+    still_usable(&mut c, 12).await;
+
+    c.send_binary(vec![1, 2, 3]).await.unwrap();
+    let e = c.recv_type("error", SHORT).await.unwrap();
+    assert_eq!(e["code"], "malformed");
+    assert!(e["reason"].as_str().unwrap().contains("binary"), "{e}");
+    still_usable(&mut c, 13).await;
+
+    // A version the server does not speak: error, then the server closes.
+    let mut old = WsClient::connect(addr).await.unwrap();
+    old.send_json(&json!({"type": "hello", "v": 99, "name": "Old"}))
+        .await
+        .unwrap();
+    assert_eq!(error_code(&mut old).await, "unsupported-version");
+    assert!(
+        old.closed_within(SHORT).await,
+        "closed after unsupported-version"
+    );
+
+    // bye closes; the others see the user leave.
+    c.send_json(&json!({"type": "bye"})).await.unwrap();
+    assert!(c.closed_within(SHORT).await, "closed after bye");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn desk_lamp_move_bumps_textures_and_late_joiner_sees_it() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let (mut a, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let (_, initial) = converged(&mut a, 0).await;
+    assert!(
+        initial.len() > 10,
+        "the first solution announces a texture per object: {initial:?}"
+    );
+    // Version 1 at the time budget, maybe 2 at convergence; all of scene revision 0.
+    assert!(initial
+        .iter()
+        .all(|(_, v, r)| (1..=2).contains(v) && *r == 0));
+    let desk = "Desk1/Top/Shape1";
+    assert!(initial.iter().any(|(n, _, _)| n == desk));
+
+    a.order(
+        1,
+        move_to("DeskLamp", [1.1, 0.75, 1.45], [0.0, 0.0, 0.0, 1.0]),
+    )
+    .await
+    .unwrap();
+    let (status, textures) = converged(&mut a, 1).await;
+    assert_eq!(status["status"]["scene_revision"], 1);
+    assert!(status["status"]["residual"].as_f64().unwrap() < 1e-3);
+    let desk_version = textures
+        .iter()
+        .filter(|(n, _, _)| n == desk)
+        .map(|(_, v, _)| *v)
+        .max()
+        .expect("the desk top under the lamp changed");
+    assert!(desk_version >= 2, "{desk_version}");
+    assert!(textures
+        .iter()
+        .all(|(_, v, r)| *v >= 2 && r.as_u64() == Some(1)));
+    // A far wall hardly changes: not every texture is re-sent.
+    assert!(
+        textures.len() < initial.len() * 3,
+        "{} versions for {} textures",
+        textures.len(),
+        initial.len()
+    );
+
+    // A late joiner: the moved lamp, the current texture versions, the presence.
+    let (_, welcome) = WsClient::join(addr, "Late", "viewer").await.unwrap();
+    let snap = &welcome["snapshot"];
+    assert_eq!(snap["scene_revision"], 1);
+    assert_eq!(snap["textures"][desk], desk_version);
+    assert_eq!(snap["users"].as_array().unwrap().len(), 2);
+    let world = vrml97::load_str(
+        "snapshot.wrl",
+        snap["vrml"].as_str().unwrap(),
+        &Default::default(),
+    )
+    .unwrap();
+    let late = scene::vrml::from_world(&world, None, &Default::default()).unwrap();
+    let lamp = late.get(late.find("DeskLamp").unwrap()).unwrap();
+    assert!((lamp.transform.translation.x - 1.1).abs() < 1e-5);
+
+    // The texture route: the announced version's pixels; 404 for what is not there.
+    let (code, headers, body) = get(addr, &format!("/textures/{desk}/{desk_version}")).await;
+    assert_eq!(code, 200);
+    assert_eq!(
+        header(&headers, "cache-control"),
+        Some("public, max-age=31536000, immutable")
+    );
+    assert_eq!(&body[..4], TEXTURE_MAGIC);
+    let w = u32::from_le_bytes(body[4..8].try_into().unwrap()) as usize;
+    let h = u32::from_le_bytes(body[8..12].try_into().unwrap()) as usize;
+    assert_eq!(u32::from_le_bytes(body[12..16].try_into().unwrap()), 1);
+    assert_eq!(body.len(), 16 + w * h * 16);
+    let texel = |i: usize| -> [f32; 4] {
+        std::array::from_fn(|c| {
+            let at = 16 + 16 * i + 4 * c;
+            f32::from_le_bytes(body[at..at + 4].try_into().unwrap())
+        })
+    };
+    let peak = (0..w * h).map(|i| texel(i)[0]).fold(0.0f32, f32::max);
+    assert!(peak > 10.0, "the lit desk top is bright: {peak} lm/m²");
+    assert!((0..w * h).all(|i| texel(i)[3] == 1.0 && texel(i)[0].is_finite()));
+    let (code, _, half) = get(addr, &format!("/textures/{desk}/{desk_version}?format=f16")).await;
+    assert_eq!(code, 200);
+    assert_eq!(half.len(), 16 + w * h * 8);
+    let (code, headers, png) = get(addr, &format!("/textures/{desk}/{desk_version}.png")).await;
+    assert_eq!(code, 200);
+    assert_eq!(header(&headers, "content-type"), Some("image/png"));
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let encoded = desk.replace('/', "%2F");
+    let (code, _, same) = get(addr, &format!("/textures/{encoded}/{desk_version}")).await;
+    assert_eq!(
+        (code, same.len()),
+        (200, body.len()),
+        "percent-encoded names work too"
+    );
+    assert_eq!(get(addr, "/textures/NoSuchObject/1").await.0, 404);
+    assert_eq!(get(addr, "/textures/1").await.0, 404);
+    assert_eq!(get(addr, &format!("/textures/{desk}/999")).await.0, 404);
+    assert_eq!(get(addr, &format!("/textures/{desk}/latest")).await.0, 404);
+    assert_eq!(get(addr, "/docs/DeskLamp").await.0, 404);
+
+    // The status route matches what the clients were told.
+    let (code, _, body) = get(addr, "/api/lighting").await;
+    assert_eq!(code, 200);
+    let lighting: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(lighting["scene_revision"], 1);
+    assert_eq!(lighting["state"], "converged");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn serves_the_viewer_files_and_node_modules() {
+    let dir = std::env::temp_dir().join(format!("provis-viewer-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("node_modules/three/build")).unwrap();
+    std::fs::write(
+        dir.join("index.html"),
+        "<!doctype html><title>Provis</title>",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("node_modules/three/build/three.module.js"),
+        "export const REVISION = 'test';",
+    )
+    .unwrap();
+    let mut config = config();
+    config.viewer_dir = dir.clone();
+    let server = Server::start(office(), config).await.unwrap();
+    let addr = server.local_addr();
+    let (code, headers, body) = get(addr, "/").await;
+    assert_eq!(code, 200);
+    assert!(header(&headers, "content-type")
+        .unwrap()
+        .starts_with("text/html"));
+    assert!(String::from_utf8_lossy(&body).contains("<title>Provis</title>"));
+    let (code, headers, body) = get(addr, "/node_modules/three/build/three.module.js").await;
+    assert_eq!(code, 200);
+    assert!(header(&headers, "content-type")
+        .unwrap()
+        .contains("javascript"));
+    assert_eq!(body, b"export const REVISION = 'test';");
+    assert_eq!(get(addr, "/missing.js").await.0, 404);
+    assert_eq!(get(addr, "/../Cargo.toml").await.0 / 100, 4);
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
