@@ -33,5 +33,8 @@ fi
 echo "== cargo build -p provis"
 cargo build -p provis --locked
 
+echo "== viewer unit tests (node --test)"
+node --test viewer/test/unit.test.mjs
+
 echo "== viewer e2e (Chromium)"
 node viewer/test/e2e.mjs

@@ -15,7 +15,7 @@ import * as ui from './ui.js';
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 const MOVE_INTERVAL_MS = 100; // drag updates at most 10 Hz
 const LEASE_RENEW_MS = 5000; // leases lapse after 10 s: renew well before
-const REFERENCE_LUMINANCE = 100; // cd/m² that maps to 1 before tone mapping at 0 EV
+const REFERENCE_LUMINANCE = 250; // cd/m² that maps to 1 before tone mapping at 0 EV
 
 const params = new URLSearchParams(location.search);
 const userName = (params.get('name') || `Guest ${Math.floor(Math.random() * 900 + 100)}`).slice(0, 40);
@@ -185,6 +185,7 @@ session.on('applied', (b) => {
     if (selected && !world.nodes.has(selected)) select(null);
   }
   if (refetch || (c.added && c.added.length) || (c.materials && c.materials.length)) reloadScene();
+  else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
   refreshSelection();
   updateStatus();
 });

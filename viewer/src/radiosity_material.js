@@ -14,7 +14,7 @@ export const LUX_MAX = 3000;
 /** Uniforms shared by every radiosity material (one slider moves them all). */
 export const sharedUniforms = {
   // Luminance (cd/m²) that maps to 1 before tone mapping: exposure = 2^EV / referenceLuminance.
-  exposure: { value: 1 / 100 },
+  exposure: { value: 1 / 250 },
   mode: { value: MODE_TONE_MAPPED },
   luxMin: { value: Math.log10(LUX_MIN) },
   luxMax: { value: Math.log10(LUX_MAX) },

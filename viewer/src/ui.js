@@ -108,7 +108,8 @@ export function renderStatus({ session, lighting, geometryRevision }) {
   }
   const parts = [`lighting: ${lighting.state}`];
   if (lighting.scene_revision != null) parts.push(`of scene ${lighting.scene_revision}`);
-  parts.push(`error ${fmt(lighting.error)}`);
+  if (lighting.error != null) parts.push(`error ${fmt(lighting.error)}`);
+  else if (lighting.residual != null) parts.push(`residual ${fmt(lighting.residual)}`);
   if (lighting.iterations != null) parts.push(`${lighting.iterations} iterations`);
   if (lighting.elements != null) parts.push(`${lighting.elements} elements`);
   if (lighting.links != null) parts.push(`${lighting.links} links`);

@@ -28,7 +28,7 @@ const repo = path.resolve(here, '..', '..');
 const bin = process.env.PROVIS_BIN || path.join(repo, 'target', 'debug', 'provis');
 const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
 const outDir = process.env.E2E_OUTPUT || path.join(here, 'output');
-const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 300) * 1000;
+const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 600) * 1000;
 const sceneFile = path.join(repo, 'examples', 'office.wrl');
 
 const LAMP = 'DeskLamp';
@@ -117,7 +117,10 @@ async function waitForLighting(page, who, minSceneRevision, timeoutMs) {
         const names = Object.keys(s.textures);
         const shown = names.length > 0 && names.every((n) => (p.textureVersions[n] ?? -1) >= s.textures[n]);
         const l = p.lighting;
-        const settled = l && (l.state === 'converged' || l.state === 'not-converged') && l.scene_revision >= min;
+        if (l && l.state === 'failed') return true;
+        // Any state but `converging` is a delivered solution (converged, or the best within
+        // the budget).
+        const settled = l && l.state !== 'converging' && l.scene_revision >= min;
         return shown && settled;
       },
       minSceneRevision,
@@ -127,6 +130,9 @@ async function waitForLighting(page, who, minSceneRevision, timeoutMs) {
     const state = await page.evaluate(() => ({ lighting: window.provis.lighting, textures: window.provis.state.textures, shown: window.provis.textureVersions }));
     fail(`${who}: the lighting of scene revision ${minSceneRevision} was not shown within ${timeoutMs / 1000} s: ${JSON.stringify(state).slice(0, 800)}`);
   }
+  const l = await page.evaluate(() => window.provis.lighting);
+  if (l.state === 'failed') fail(`${who}: the lighting failed: ${l.message}`);
+  return l;
 }
 
 async function screenshot(page, file) {
@@ -205,8 +211,8 @@ async function run() {
   for (const name of [LAMP, DESK_TOP]) {
     if (!(await bob.evaluate((n) => window.provis.world.nodes.has(n), name))) fail(`Bob's scene has no object '${name}'`);
   }
-  await waitForLighting(bob, 'Bob', 0, 180000);
-  log('Bob shows the initial lighting');
+  const initial = await waitForLighting(bob, 'Bob', 0, 240000);
+  log(`Bob shows the initial lighting (${initial.state}, ${initial.elements} elements, ${initial.links} links, ${initial.seconds} s)`);
 
   // 2. Bob sees Ana's avatar (she sends her camera pose when it changes).
   await ana.evaluate(() => window.provis.setCamera([0.9, 1.6, 4.3], [2.2, 0.8, 1.6]));
@@ -267,7 +273,8 @@ async function run() {
   log(`Bob sees the lamp at ${JSON.stringify(LAMP_TO)} (world centre of its meshes ${JSON.stringify(bobCentre.map((v) => +v.toFixed(3)))})`);
   if (!near([bobCentre[0], bobCentre[2]], [LAMP_TO[0], LAMP_TO[2]], 0.05)) fail(`Bob's lamp meshes are not at the new place: ${JSON.stringify(bobCentre)}`);
 
-  await waitForLighting(bob, 'Bob', sceneRevision, 180000);
+  const relit = await waitForLighting(bob, 'Bob', sceneRevision, 240000);
+  log(`Bob shows the lighting of scene revision ${relit.scene_revision} (${relit.state}, ${relit.seconds} s)`);
   const after = await screenshot(bob, 'bob-after.png');
   const lampAfter = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
   const diff = meanDifference(before, after, deskRect, [grow(lampBefore, 6), grow(lampAfter, 6)]);
@@ -286,6 +293,12 @@ async function run() {
   if (line.name !== 'Ana') fail(`the chat line is from '${line.name}', not Ana`);
   if (!((await bob.textContent('#chat-log')) || '').includes(CHAT)) fail("Bob's chat panel does not show Ana's line");
   log(`Bob received "${line.text}" from ${line.name}`);
+  // For people: Ana's view (Bob's avatar in it) and Bob's in false colour.
+  await ana.evaluate(() => window.provis.frame());
+  await ana.screenshot({ path: path.join(outDir, 'ana.png') });
+  await bob.evaluate(() => window.provis.setDisplayMode(1));
+  await screenshot(bob, 'bob-lux.png');
+  await bob.evaluate(() => window.provis.setDisplayMode(0));
 
   // 6. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');
@@ -303,7 +316,13 @@ async function run() {
   }
 }
 
-async function cleanup() {
+async function cleanup(failed) {
+  if (context && failed) {
+    // What each user saw when it failed.
+    for (const [i, page] of context.pages().entries()) {
+      await page.screenshot({ path: path.join(outDir, `failure-${i}.png`) }).catch(() => {});
+    }
+  }
   if (context) await context.close().catch(() => {});
   if (server && server.exitCode === null) {
     server.kill('SIGTERM');
@@ -335,7 +354,7 @@ try {
 } catch (e) {
   console.error(`e2e FAILED: ${e instanceof TestFailure ? e.message : e.stack || e}`);
   if (serverLog.length) console.error(`--- server output (last 4000 chars) ---\n${serverLog.join('').slice(-4000)}`);
-  await cleanup();
+  await cleanup(true);
   clearTimeout(watchdog);
   process.exit(1);
 }

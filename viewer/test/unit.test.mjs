@@ -1,0 +1,174 @@
+// Unit tests of the viewer's pure parts, run by `node --test viewer/test/` (scripts/e2e.sh):
+// the snapshot VRML reader, the rights check, the texture decoder, the PNG decoder.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import zlib from 'node:zlib';
+import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
+import { canMove } from '../src/session.js';
+import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
+import { decodePng } from './png.mjs';
+
+const SNAPSHOT = `#VRML V2.0 utf8
+# a comment { with braces }
+DEF Entrance Viewpoint { position 0.8 1.6 4.4 orientation 0 -1 0 0.87 fieldOfView 0.9 description "Entrance {" }
+DEF Desk2 Transform {
+  translation 4.2 0 3.4
+  rotation 0 1 0 3.14159265
+  scale 2 1 1
+  scaleOrientation 1 0 0 1.5707963
+  center 0.5 0 0
+  children [
+    DEF Desk2/Top Transform {
+      translation 0 0.735 0
+      children [ DEF Desk2/Top/Shape1 Shape { appearance Appearance { material DEF Wood Material { diffuseColor 0.7 0.7 0.68 } } } ]
+    }
+    DEF Desk2/Leg Shape { appearance Appearance { material USE Wood } }
+  ]
+}
+DEF Lamp Transform { translation 1 2 3 }
+`;
+
+test('tokenizer skips comments and keeps strings whole', () => {
+  const t = tokenize('# x { y\nDEF A Transform { } "a { b"');
+  assert.deepEqual(t.slice(0, 5), ['DEF', 'A', 'Transform', '{', '}']);
+  assert.deepEqual(t[5], { string: 'a { b' });
+});
+
+test('reads every DEF Transform with its decomposition, materials and the viewpoint', () => {
+  const s = readScene(SNAPSHOT);
+  const d = s.transforms.get('Desk2');
+  assert.deepEqual(d.translation, [4.2, 0, 3.4]);
+  assert.deepEqual(d.scale, [2, 1, 1]);
+  assert.deepEqual(d.center, [0.5, 0, 0]);
+  assert.ok(Math.abs(d.rotation[1] - 1) < 1e-8 && Math.abs(d.rotation[3]) < 1e-8, `rotation ${d.rotation}`);
+  assert.ok(Math.abs(d.scale_orientation[0] - Math.SQRT1_2) < 1e-7, `scale orientation ${d.scale_orientation}`);
+  assert.deepEqual(s.transforms.get('Desk2/Top').translation, [0, 0.735, 0]);
+  assert.deepEqual(s.transforms.get('Desk2/Top').rotation, [0, 0, 0, 1]);
+  assert.deepEqual(s.transforms.get('Lamp').translation, [1, 2, 3]);
+  assert.equal(s.materials.get('Desk2/Top/Shape1'), 'Wood');
+  assert.equal(s.materials.get('Desk2/Leg'), 'Wood');
+  assert.deepEqual(s.viewpoint.position, [0.8, 1.6, 4.4]);
+  assert.equal(s.viewpoint.fieldOfView, 0.9);
+});
+
+test('reading never throws on garbage', () => {
+  for (const text of ['', '{{{{', 'DEF', 'DEF A Transform { translation x y z }', '}}} ]]] DEF B Transform {']) {
+    const s = readScene(text);
+    assert.ok(s.transforms instanceof Map);
+  }
+  assert.deepEqual(readScene('DEF A Transform { translation x y z }').transforms.get('A').translation, [0, 0, 0]);
+});
+
+test('axis-angle to quaternion: unit, identity for a zero axis', () => {
+  const q = axisAngleToQuaternion([0, 2, 0, Math.PI / 2]);
+  assert.ok(Math.abs(Math.hypot(...q) - 1) < 1e-12);
+  assert.ok(Math.abs(q[1] - Math.SQRT1_2) < 1e-12);
+  assert.deepEqual(axisAngleToQuaternion([0, 0, 0, 1]), [0, 0, 0, 1]);
+});
+
+test('rights: viewers move nothing, participants furniture and luminaires, designers structure', () => {
+  assert.equal(canMove('viewer', 'furniture'), false);
+  assert.equal(canMove('participant', 'luminaire'), true);
+  assert.equal(canMove('participant', 'structure'), false);
+  assert.equal(canMove('designer', 'structure'), true);
+  assert.equal(canMove('admin', 'structure'), true);
+});
+
+function pvtx(width, height, format, values) {
+  const bytes = format === 1 ? 4 : 2;
+  const buf = new ArrayBuffer(16 + width * height * 4 * bytes);
+  const h = new DataView(buf);
+  'PVTX'.split('').forEach((c, i) => h.setUint8(i, c.charCodeAt(0)));
+  h.setUint32(4, width, true);
+  h.setUint32(8, height, true);
+  h.setUint32(12, format, true);
+  values.forEach((v, i) => (format === 1 ? h.setFloat32(16 + 4 * i, v, true) : h.setUint16(16 + 2 * i, v, true)));
+  return buf;
+}
+
+test('texture decoder: float32 as is or as half floats, float16, and typed errors', () => {
+  const values = [1, 2, 3, 1, 100000, 0.5, 0, 1];
+  const f = decodeTexture(pvtx(2, 1, 1, values), true);
+  assert.equal(f.image.width, 2);
+  assert.deepEqual([...f.image.data], [1, 2, 3, 1, 100000, 0.5, 0, 1]);
+  const h = decodeTexture(pvtx(2, 1, 1, values), false);
+  assert.ok(h.image.data instanceof Uint16Array);
+  assert.equal(h.image.data[0], 0x3c00); // 1.0 in binary16
+  assert.equal(h.image.data[4], 0x7bff); // clamped to 65504, the largest binary16
+  const g = decodeTexture(pvtx(1, 1, 2, [0x3c00, 0x4000, 0, 0x3c00]), true);
+  assert.equal(g.image.data[1], 0x4000);
+  assert.throws(() => decodeTexture(new ArrayBuffer(8), true), TextureFormatError);
+  assert.throws(() => decodeTexture(pvtx(2, 2, 1, []).slice(0, 40), true), TextureFormatError);
+  assert.throws(() => decodeTexture(pvtx(1, 1, 7, []), true), TextureFormatError);
+  const bad = pvtx(1, 1, 1, [0, 0, 0, 0]);
+  new DataView(bad).setUint8(0, 0x51);
+  assert.throws(() => decodeTexture(bad, true), TextureFormatError);
+});
+
+function crcTable() {
+  const t = [];
+  for (let n = 0; n < 256; n++) {
+    let c = n;
+    for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+    t.push(c >>> 0);
+  }
+  return t;
+}
+const CRC = crcTable();
+function chunk(type, data) {
+  const len = Buffer.alloc(4);
+  len.writeUInt32BE(data.length);
+  const td = Buffer.concat([Buffer.from(type, 'latin1'), data]);
+  let c = 0xffffffff;
+  for (const b of td) c = CRC[(c ^ b) & 255] ^ (c >>> 8);
+  const crc = Buffer.alloc(4);
+  crc.writeUInt32BE((c ^ 0xffffffff) >>> 0);
+  return Buffer.concat([len, td, crc]);
+}
+
+test('PNG decoder undoes every filter type', () => {
+  // 3×5 RGB, one row per filter type 0–4, each pixel (x·40 + y, 200 − x·30, y·50).
+  const w = 3;
+  const h = 5;
+  const px = (x, y) => [x * 40 + y, 200 - x * 30, y * 50];
+  const rows = [];
+  let prev = new Array(w * 3).fill(0);
+  for (let y = 0; y < h; y++) {
+    const cur = [];
+    for (let x = 0; x < w; x++) cur.push(...px(x, y));
+    const filtered = cur.map((v, i) => {
+      const a = i >= 3 ? cur[i - 3] : 0;
+      const b = prev[i];
+      const c = i >= 3 ? prev[i - 3] : 0;
+      const pred = [0, a, b, (a + b) >> 1, (() => {
+        const p = a + b - c;
+        const pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c);
+        return pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+      })()][y];
+      return (v - pred) & 255;
+    });
+    rows.push(Buffer.from([y, ...filtered]));
+    prev = cur;
+  }
+  const ihdr = Buffer.alloc(13);
+  ihdr.writeUInt32BE(w, 0);
+  ihdr.writeUInt32BE(h, 4);
+  ihdr[8] = 8;
+  ihdr[9] = 2;
+  const png = Buffer.concat([
+    Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]),
+    chunk('IHDR', ihdr),
+    chunk('IDAT', zlib.deflateSync(Buffer.concat(rows))),
+    chunk('IEND', Buffer.alloc(0)),
+  ]);
+  const img = decodePng(png);
+  assert.equal(img.width, w);
+  assert.equal(img.height, h);
+  for (let y = 0; y < h; y++) {
+    for (let x = 0; x < w; x++) {
+      const o = (y * w + x) * 4;
+      assert.deepEqual([...img.rgba.slice(o, o + 4)], [...px(x, y), 255], `pixel ${x},${y}`);
+    }
+  }
+  assert.throws(() => decodePng(Buffer.from('not a png')), /not a PNG/);
+});
