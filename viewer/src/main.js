@@ -93,6 +93,8 @@ const provis = {
   moveObject: (name, position, rotation) => moveObject(name, position, rotation),
   /** An object's local translation [x, y, z]. */
   objectPosition: (name) => world.transformOf(name)?.translation ?? null,
+  /** World position of an object's pivot (its translation + centre), where the gizmo sits. */
+  pivotPosition: (name) => world.nodes.get(name)?.pivot.getWorldPosition(new THREE.Vector3()).toArray() ?? null,
   /** World-space centre of an object's bounds. */
   worldCentre: (name) => {
     const b = world.boundsOf(name);
@@ -113,6 +115,10 @@ const provis = {
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
   avatarPosition: (id) => avatars.positionOf(id),
+  /** The gizmo: the object it is on, the handle under the pointer, whether it drags. */
+  get gizmo() {
+    return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode };
+  },
 };
 window.provis = provis;
 const frameWaiters = [];
@@ -414,8 +420,8 @@ function select(name) {
 
 function refreshSelection() {
   const name = selected;
-  gizmo.detach();
   if (!name) {
+    gizmo.detach();
     selectionBox.visible = false;
     ui.renderObject(null);
     return;
@@ -435,7 +441,12 @@ function refreshSelection() {
   } else {
     hint = 'Drag the gizmo to move it (T: move, R: rotate).';
   }
-  if (allowed && !blocking && node) gizmo.attach(node.pivot);
+  // Attach or detach only on a change: a detach in the middle of a drag would end it.
+  const target = allowed && !blocking && node ? node.pivot : null;
+  if (gizmo.object !== target) {
+    if (target) gizmo.attach(target);
+    else gizmo.detach();
+  }
   const materials = new Set();
   if (node) {
     node.pivot.traverse((o) => {

@@ -37,6 +37,7 @@ const DESK_TOP = 'Desk1/Top';
 // Bob looks down at Desk1 from the side.
 const BOB_EYE = [2.2, 2.3, 3.4];
 const BOB_TARGET = [2.2, 0.75, 1.6];
+const ANA_EYE = [2.0, 1.9, 3.3];
 // Mean absolute luma difference (0–255) over the lit region, outside the lamp's own
 // footprint, that counts as "the lighting changed".
 const MIN_MEAN_DIFFERENCE = 0.5;
@@ -232,11 +233,16 @@ async function run() {
   log("Bob sees Ana's avatar where her camera is");
 
   // 3. A lease Ana holds blocks Bob.
+  await bob.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [BOB_EYE, BOB_TARGET]);
   await ana.evaluate((n) => window.provis.session.order({ type: 'acquire', object: n }), LAMP);
   await bob.waitForFunction((n) => window.provis.session.blockingLease(n) !== null, LAMP, { timeout: 10000 });
   const refused = await bob.evaluate((n) => window.provis.moveObject(n, [2, 0.75, 1.5]).then(() => null, (e) => e.code || e.message), LAMP);
   if (refused !== 'leased') fail(`Bob's move of the lamp Ana holds was not refused as leased (got ${refused})`);
-  await bob.evaluate((n) => window.provis.select(n), LAMP);
+  // Bob selects the lamp by clicking its shade (the viewer picks the outermost object).
+  const shade = await bob.evaluate(() => window.provis.project(window.provis.worldCentre('LampShade')));
+  await bob.mouse.click(shade[0], shade[1]);
+  const picked = await bob.evaluate(() => window.provis.state.selected);
+  if (picked !== LAMP) fail(`Bob's click on the lamp shade at ${shade.map(Math.round)} selected ${picked}, not ${LAMP}`);
   const leaseText = await bob.textContent('#object-lease');
   if (!/Ana/.test(leaseText || '')) fail(`Bob's object panel does not say who holds the lamp: '${leaseText}'`);
   await bob.evaluate(() => window.provis.select(null));
@@ -244,14 +250,50 @@ async function run() {
   await bob.waitForFunction((n) => window.provis.session.blockingLease(n) === null, LAMP, { timeout: 10000 });
   log(`a lease held by Ana blocks Bob (panel: '${leaseText}')`);
 
-  // 4. Ana moves the lamp; Bob sees it move and the lighting change.
-  await bob.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [BOB_EYE, BOB_TARGET]);
+  // 4. Bob's view before Ana moves the lamp.
   await waitForLighting(bob, 'Bob', 0, 60000);
   const before = await screenshot(bob, 'bob-before.png');
   const lampBefore = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
   const lampFrom = await bob.evaluate((n) => window.provis.objectPosition(n), LAMP);
   const deskRect = await bob.evaluate((n) => window.provis.screenRect(n), DESK_TOP);
   if (!deskRect || !lampBefore) fail(`Bob's view has no desk or lamp on screen (${JSON.stringify({ deskRect, lampBefore })})`);
+
+  // 4a. Ana drags the lamp with the gizmo along its X handle (the mouse, as a user would).
+  await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
+  await ana.evaluate((n) => window.provis.select(n), LAMP);
+  await ana.evaluate(() => window.provis.frame());
+  const gizmoOn = await ana.evaluate(() => window.provis.gizmo.object);
+  if (gizmoOn !== LAMP) fail(`Ana selected the lamp but the gizmo is on ${gizmoOn}`);
+  const xBefore = (await ana.evaluate((n) => window.provis.objectPosition(n), LAMP))[0];
+  const [o, ox] = await ana.evaluate((n) => {
+    const p = window.provis.pivotPosition(n);
+    return [window.provis.project(p), window.provis.project([p[0] + 0.3, p[1], p[2]])];
+  }, LAMP);
+  const dir = [ox[0] - o[0], ox[1] - o[1]];
+  const len = Math.hypot(dir[0], dir[1]);
+  let grip = null;
+  for (let t = 8; t <= 160 && !grip; t += 4) {
+    const at = [o[0] + (dir[0] / len) * t, o[1] + (dir[1] / len) * t];
+    await ana.mouse.move(at[0], at[1]);
+    if ((await ana.evaluate(() => window.provis.gizmo.axis)) === 'X') grip = at;
+  }
+  if (!grip) fail("Ana's pointer found no X handle on the gizmo along the lamp's X axis");
+  await ana.mouse.down();
+  for (let k = 1; k <= 5; k++) await ana.mouse.move(grip[0] + (dir[0] / len) * 12 * k, grip[1] + (dir[1] / len) * 12 * k);
+  await ana.mouse.up();
+  const xAfter = (await ana.evaluate((n) => window.provis.objectPosition(n), LAMP))[0];
+  if (!(xAfter > xBefore + 0.01)) fail(`Ana's gizmo drag did not move the lamp along +X (${xBefore} → ${xAfter})`);
+  try {
+    await bob.waitForFunction(([n, x]) => Math.abs(window.provis.objectPosition(n)[0] - x) < 1e-4, [LAMP, xAfter], { timeout: 10000 });
+  } catch {
+    fail(`Bob does not see the lamp where Ana's gizmo put it (x ${xAfter}; he has ${JSON.stringify(await bob.evaluate((n) => window.provis.objectPosition(n), LAMP))})`);
+  }
+  await ana.waitForFunction((n) => !window.provis.session.leases.has(n), LAMP, { timeout: 10000 }).catch(() => fail('the lease of the gizmo drag was not released'));
+  await ana.evaluate(() => window.provis.select(null));
+  log(`Ana dragged the lamp with the gizmo from x = ${xBefore.toFixed(3)} to ${xAfter.toFixed(3)}; Bob sees it`);
+
+  // 4b. Ana moves the lamp to its place (the test hook, through the same orders); Bob sees
+  // it move and the lighting change.
 
   let moved;
   try {
