@@ -42,7 +42,7 @@ pub enum Which {
         #[arg(long, value_delimiter = ',', default_value = "0,20")]
         clients: Vec<usize>,
         /// Lighting budget, ms (as `provis serve --budget-ms`).
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 100)]
         budget_ms: u64,
         /// One JSON object per configuration.
         #[arg(long)]

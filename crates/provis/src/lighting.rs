@@ -80,7 +80,7 @@ pub struct LightingStatus {
 #[derive(Clone, Debug)]
 pub struct LightingConfig {
     /// Time after a change by which the best textures so far are published even if the
-    /// solve has not converged.
+    /// solve has not converged (issue #4's default, 100 ms).
     pub budget: Duration,
     /// Engine settings.
     pub settings: Settings,
@@ -94,7 +94,7 @@ pub struct LightingConfig {
 impl Default for LightingConfig {
     fn default() -> Self {
         LightingConfig {
-            budget: Duration::from_millis(200),
+            budget: Duration::from_millis(100),
             // Coarser than the engine's default (ε = 1e-4): the office example then
             // converges in about 0.3 s from scratch on a loaded 2-core machine instead of
             // 30 s (BENCHMARKS.md, session latency).
@@ -302,7 +302,9 @@ impl LightingEntity {
         let Some(job) = self.job.as_mut() else {
             return Activity::Wait;
         };
+        let t = Instant::now();
         let report = job.solver.iterate();
+        let took = t.elapsed();
         job.iterations += 1;
         let settings = job.solver.settings();
         // The solver's own stopping rule (`Solver::solve`).
@@ -311,7 +313,9 @@ impl LightingEntity {
         let converged = dark
             || (report.residual < settings.tolerance && report.refined == 0 && report.pending == 0);
         let at_limit = job.iterations >= settings.max_iterations;
-        let over_budget = job.started.elapsed() >= self.config.budget;
+        // Publish now if the next iteration (assumed as long as this one) would end past
+        // the budget: the textures then land within it, not one iteration after it.
+        let over_budget = job.started.elapsed() + took >= self.config.budget;
         let state = if converged {
             LightingState::Converged
         } else if at_limit {

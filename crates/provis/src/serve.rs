@@ -26,7 +26,7 @@ pub struct ServeArgs {
     pub viewer: Option<PathBuf>,
     /// Time budget of the lighting entity after a change, ms: the best textures so far are
     /// published then, and the converged ones when they are ready.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 100)]
     pub budget_ms: u64,
     /// Refinement threshold ε of the lighting engine (radiosity::Settings::epsilon):
     /// larger is coarser and faster.
