@@ -103,7 +103,7 @@ impl Default for LightingConfig {
                 ..Settings::default()
             },
             textures: TextureSettings::default(),
-            change_threshold: 2e-3,
+            change_threshold: 5e-3,
         }
     }
 }
@@ -456,5 +456,179 @@ impl Entity for LightingEntity {
             return Activity::Busy;
         }
         self.step(effector)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use viper::Bus;
+
+    fn office() -> Scene {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/office.wrl");
+        scene::load(&path).expect("the office example loads")
+    }
+
+    fn coarse() -> LightingConfig {
+        let mut c = LightingConfig::default();
+        c.settings.epsilon = 1e-2;
+        c
+    }
+
+    /// Steps the bus until the entity reports a final state for `revision`; returns the
+    /// texture stimuli and statuses seen on the way.
+    fn run(
+        bus: &mut Bus,
+        port: &viper::Port,
+        revision: u64,
+    ) -> (Vec<(String, u64)>, Vec<LightingStatus>) {
+        let (mut textures, mut statuses) = (Vec::new(), Vec::new());
+        for _ in 0..10_000 {
+            bus.step();
+            while let Some(e) = port.try_recv() {
+                match &e.stimulus {
+                    Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
+                    Stimulus::Order { verb, args, .. } if verb == STATUS_VERB => {
+                        let s: LightingStatus = serde_json::from_value(args.clone()).unwrap();
+                        let done = s.scene_revision == revision
+                            && !matches!(
+                                s.state,
+                                LightingState::Converging | LightingState::Budget
+                            );
+                        statuses.push(s);
+                        if done {
+                            return (textures, statuses);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        panic!("no final status for revision {revision}: {statuses:?}");
+    }
+
+    #[test]
+    fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
+        let scene = office();
+        let store = Arc::new(TextureStore::new());
+        let mut bus = Bus::in_process();
+        let port = bus
+            .port(
+                "probe",
+                EntityKind::InvisibleService,
+                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+            )
+            .unwrap();
+        let lamp = scene.find("DeskLamp").unwrap();
+        let mut transform = scene.get(lamp).unwrap().transform;
+        let mut moved = scene.clone();
+        bus.add(LightingEntity::new(scene, coarse(), store.clone()))
+            .unwrap();
+
+        let (first, statuses) = run(&mut bus, &port, 0);
+        let last = statuses.last().unwrap();
+        assert_eq!(last.state, LightingState::Converged, "{statuses:?}");
+        assert_eq!(statuses[0].state, LightingState::Converging);
+        let objects = moved
+            .world_polygons()
+            .iter()
+            .map(|p| p.object)
+            .collect::<std::collections::BTreeSet<_>>();
+        let named: std::collections::BTreeSet<_> = first.iter().map(|(n, _)| n.clone()).collect();
+        assert_eq!(
+            named.len(),
+            objects.len(),
+            "one texture per object with polygons"
+        );
+        assert_eq!(store.versions().len(), objects.len());
+        let (layout, _) = store.layout();
+        let sides: usize = moved
+            .world_polygons()
+            .iter()
+            .map(|p| 1 + p.two_sided as usize)
+            .sum();
+        assert_eq!(layout.len(), sides, "every side has texture coordinates");
+
+        // Move the lamp as the session would: the batch and the revision it leads to.
+        transform.translation.x -= 0.6;
+        let batch = vec![scene::Modification::SetTransform {
+            object: "DeskLamp".into(),
+            transform,
+        }];
+        moved.apply(&batch).unwrap();
+        port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+            revision: moved.revision,
+            batch,
+        }))
+        .unwrap();
+        let before = store.versions();
+        let (bumped, statuses) = run(&mut bus, &port, moved.revision);
+        assert_eq!(statuses.last().unwrap().state, LightingState::Converged);
+        let after = store.versions();
+        let desk = "Desk1/Top/Shape1";
+        assert!(
+            after[desk] > before[desk],
+            "the desk under the lamp changed"
+        );
+        assert!(bumped.iter().all(|(n, v)| after[n] >= *v && *v > before[n]));
+        let unchanged = after.iter().filter(|(n, v)| before[*n] == **v).count();
+        eprintln!(
+            "{} of {} textures unchanged after the lamp move",
+            unchanged,
+            after.len()
+        );
+        assert!(unchanged > 0, "far objects keep their version");
+        // Versions name what the store holds.
+        for (name, version) in &after {
+            let image = store
+                .get(name, *version)
+                .expect("the announced version is kept");
+            assert!(image
+                .texels
+                .iter()
+                .all(|t| t.iter().all(|x| x.is_finite() && *x >= 0.0)));
+        }
+        assert!(store.get(desk, 999).is_none());
+
+        // A batch that does not apply: a failed status, nothing else changes.
+        let bad = vec![scene::Modification::Remove {
+            object: "NoSuchObject".into(),
+        }];
+        port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+            revision: moved.revision + 1,
+            batch: bad,
+        }))
+        .unwrap();
+        let (none, statuses) = run(&mut bus, &port, moved.revision);
+        assert!(none.is_empty());
+        let s = statuses.last().unwrap();
+        assert_eq!(s.state, LightingState::Failed);
+        assert!(
+            s.message.as_deref().unwrap_or("").contains("cannot apply"),
+            "{s:?}"
+        );
+        assert_eq!(store.versions(), after);
+    }
+
+    #[test]
+    fn change_threshold_is_relative_to_the_brightest_texel() {
+        let a = Image {
+            width: 2,
+            height: 1,
+            texels: vec![[100.0; 3], [1.0; 3]],
+        };
+        let mut b = a.clone();
+        b.texels[1][0] = 1.1; // 0.1 lm/m² on a 100 lm/m² atlas: 0.1 %
+        assert!(!changed(&a, &b, 2e-3));
+        b.texels[1][0] = 1.5; // 0.5 %
+        assert!(changed(&a, &b, 2e-3));
+        let c = Image {
+            width: 1,
+            height: 2,
+            texels: a.texels.clone(),
+        };
+        assert!(changed(&a, &c, 2e-3), "a new size is a change");
+        assert!(!changed(&a, &a, 0.0));
     }
 }
