@@ -106,7 +106,14 @@ export function renderStatus({ session, lighting, geometryRevision }) {
     light.className = '';
     return;
   }
-  const parts = [`lighting: ${lighting.state}`];
+  const words = {
+    converging: 'solving…',
+    converged: 'converged',
+    budget: 'best so far, refining…',
+    'not-converged': 'not converged (iteration limit)',
+    failed: 'failed',
+  };
+  const parts = [`lighting: ${words[lighting.state] || lighting.state}`];
   if (lighting.scene_revision != null) parts.push(`of scene ${lighting.scene_revision}`);
   if (lighting.error != null) parts.push(`error ${fmt(lighting.error)}`);
   else if (lighting.residual != null) parts.push(`residual ${fmt(lighting.residual)}`);

@@ -37,7 +37,7 @@ const DESK_TOP = 'Desk1/Top';
 // Bob looks down at Desk1 from the side.
 const BOB_EYE = [2.2, 2.3, 3.4];
 const BOB_TARGET = [2.2, 0.75, 1.6];
-const ANA_EYE = [2.0, 1.9, 3.3];
+const ANA_EYE = [1.2, 1.7, 2.7];
 // Mean absolute luma difference (0–255) over the lit region, outside the lamp's own
 // footprint, that counts as "the lighting changed".
 const MIN_MEAN_DIFFERENCE = 0.5;
@@ -119,9 +119,10 @@ async function waitForLighting(page, who, minSceneRevision, timeoutMs) {
         const shown = names.length > 0 && names.every((n) => (p.textureVersions[n] ?? -1) >= s.textures[n]);
         const l = p.lighting;
         if (l && l.state === 'failed') return true;
-        // Any state but `converging` is a delivered solution (converged, or the best within
-        // the budget).
-        const settled = l && l.state !== 'converging' && l.scene_revision >= min;
+        // A final solution: converged, or stopped at the iteration limit. (`budget` is the
+        // anytime delivery of the best so far while refinement goes on; `converging` a
+        // solve under way.)
+        const settled = l && (l.state === 'converged' || l.state === 'not-converged') && l.scene_revision >= min;
         return shown && settled;
       },
       minSceneRevision,
@@ -250,7 +251,12 @@ async function run() {
   await bob.waitForFunction((n) => window.provis.session.blockingLease(n) === null, LAMP, { timeout: 10000 });
   log(`a lease held by Ana blocks Bob (panel: '${leaseText}')`);
 
-  // 4. Bob's view before Ana moves the lamp.
+  // 4. Bob's view before Ana moves the lamp (Ana's avatar already where it stays).
+  await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
+  await bob.waitForFunction(([id, eye]) => {
+    const p = window.provis.avatarPosition(id);
+    return p && p.every((v, i) => Math.abs(v - eye[i]) < 1e-3);
+  }, [anaState.user, ANA_EYE], { timeout: 10000 }).catch(() => fail("Bob does not see Ana's avatar move"));
   await waitForLighting(bob, 'Bob', 0, 60000);
   const before = await screenshot(bob, 'bob-before.png');
   const lampBefore = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
@@ -259,7 +265,6 @@ async function run() {
   if (!deskRect || !lampBefore) fail(`Bob's view has no desk or lamp on screen (${JSON.stringify({ deskRect, lampBefore })})`);
 
   // 4a. Ana drags the lamp with the gizmo along its X handle (the mouse, as a user would).
-  await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
   await ana.evaluate((n) => window.provis.select(n), LAMP);
   await ana.evaluate(() => window.provis.frame());
   const gizmoOn = await ana.evaluate(() => window.provis.gizmo.object);
