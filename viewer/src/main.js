@@ -115,6 +115,10 @@ const provis = {
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
   avatarPosition: (id) => avatars.positionOf(id),
+  /** One's own camera pose {position, orientation} and navigation mode. */
+  get camera() {
+    return { position: camera.position.toArray(), orientation: camera.quaternion.toArray(), mode: nav.mode };
+  },
   /** The gizmo: the object it is on, the handle under the pointer, whether it drags. */
   get gizmo() {
     return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode };

@@ -3,12 +3,15 @@
 // SwiftShader) as users Ana and Bob, and checks that
 //   1. both join and show the office with its radiosity textures,
 //   2. Bob sees Ana's avatar,
-//   3. a lease Ana holds blocks Bob (his move is refused, his panel names her),
-//   4. Ana moves the desk lamp (DeskLamp) through the viewer's drag path, and Bob sees the
+//   3. Bob selects the lamp by a click, and a lease Ana holds blocks him (his move is
+//      refused, his object panel names her),
+//   4. Ana drags the desk lamp (DeskLamp) with the gizmo's X handle (the mouse), then moves
+//      it through the test hook (the same acquire/move/release orders), and Bob sees the
 //      lamp at its new place and the lighting change (pixels of the lit desk region differ
 //      between his screenshots before and after, above a threshold),
 //   5. Bob receives Ana's chat line, typed in her chat panel,
-//   6. a viewer-role user cannot move anything.
+//   6. Bob walks with W in the walk mode and Ana sees his avatar follow,
+//   7. a viewer-role user cannot move anything.
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
 // Environment: PROVIS_BIN (default target/debug/provis), CHROMIUM (default
@@ -347,7 +350,30 @@ async function run() {
   await screenshot(bob, 'bob-lux.png');
   await bob.evaluate(() => window.provis.setDisplayMode(0));
 
-  // 6. A viewer cannot move.
+  // 6. Bob walks (the walk mode of the toolbar, W held): Ana sees his avatar follow.
+  await bob.selectOption('#nav-mode', 'walk');
+  const walkFrom = await bob.evaluate(() => window.provis.camera);
+  if (walkFrom.mode !== 'walk') fail(`Bob's navigation mode is ${walkFrom.mode}, not walk`);
+  await bob.evaluate(() => document.activeElement && document.activeElement.blur());
+  await bob.keyboard.down('KeyW');
+  await bob.waitForTimeout(700);
+  await bob.keyboard.up('KeyW');
+  const walkTo = await bob.evaluate(() => window.provis.camera);
+  const walked = Math.hypot(walkTo.position[0] - walkFrom.position[0], walkTo.position[2] - walkFrom.position[2]);
+  if (!(walked > 0.2) || Math.abs(walkTo.position[1] - walkFrom.position[1]) > 1e-6) {
+    fail(`W did not walk Bob forward on the floor plane (${JSON.stringify(walkFrom.position)} → ${JSON.stringify(walkTo.position)})`);
+  }
+  try {
+    await ana.waitForFunction(([id, p]) => {
+      const a = window.provis.avatarPosition(id);
+      return a && a.every((v, i) => Math.abs(v - p[i]) < 1e-3);
+    }, [bobState.user, walkTo.position], { timeout: 10000 });
+  } catch {
+    fail(`Ana does not see Bob's avatar where he walked (${JSON.stringify(await ana.evaluate((id) => window.provis.avatarPosition(id), bobState.user))} vs ${JSON.stringify(walkTo.position)})`);
+  }
+  log(`Bob walked ${walked.toFixed(2)} m; Ana sees his avatar there`);
+
+  // 7. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');
   const carlRole = await carl.evaluate(() => window.provis.state.role);
   if (carlRole !== 'viewer') fail(`Carl asked for the viewer role and got ${carlRole}`);
