@@ -108,12 +108,10 @@ impl Default for LightingConfig {
     }
 }
 
-/// One side of a polygon, named stably across moves: the shape object's name, the
-/// polygon's index in that shape's mesh, and the face.
-pub type SideKey = (String, u32, bool);
-
-/// Texture coordinates of every side in an atlas layout ([`radiosity::Tile::uv`]).
-pub type Layout = HashMap<SideKey, [[f32; 2]; 4]>;
+/// Texture coordinates of every side in an atlas layout ([`radiosity::Tile::uv`]), by
+/// keys that stay valid across moves: the shape object's name, then the polygon's index in
+/// that shape's mesh and the face (`true`: the back of a two-sided polygon).
+pub type Layout = HashMap<String, HashMap<(u32, bool), [[f32; 2]; 4]>>;
 
 /// The textures the lighting entity produced: every kept version of every atlas, the
 /// texture coordinates of the latest layout, and the latest status. Shared between the
@@ -356,15 +354,17 @@ impl LightingEntity {
         };
         let atlases = job.solver.atlases(&self.config.textures);
         let polygons = self.scene.world_polygons();
-        let mut layout = HashMap::new();
+        let mut layout = Layout::new();
         for atlas in atlases {
             let Some(object) = self.scene.get(scene::ObjectId(atlas.object)) else {
                 continue;
             };
             let name = object.name.clone();
+            let sides: &mut HashMap<(u32, bool), [[f32; 2]; 4]> =
+                layout.entry(name.clone()).or_default();
             for tile in &atlas.tiles {
                 if let Some(p) = polygons.get(tile.patch as usize) {
-                    layout.insert((name.clone(), p.index, tile.back), tile.uv);
+                    sides.insert((p.index, tile.back), tile.uv);
                 }
             }
             let Atlas { image, .. } = atlas;
@@ -548,7 +548,8 @@ mod tests {
             .iter()
             .map(|p| 1 + p.two_sided as usize)
             .sum();
-        assert_eq!(layout.len(), sides, "every side has texture coordinates");
+        let laid: usize = layout.values().map(HashMap::len).sum();
+        assert_eq!(laid, sides, "every side has texture coordinates");
 
         // Move the lamp as the session would: the batch and the revision it leads to.
         transform.translation.x -= 0.6;

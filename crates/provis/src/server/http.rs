@@ -84,6 +84,7 @@ pub fn scene_mesh(scene: &Scene, layout: &Layout) -> SceneMesh {
             objects.len() - 1
         });
         let mesh = &mut objects[slot];
+        let sides_uv = layout.get(&object.name);
         let material = scene.material(p.material);
         let len = p.len as usize;
         let sides: &[bool] = if p.two_sided {
@@ -92,8 +93,8 @@ pub fn scene_mesh(scene: &Scene, layout: &Layout) -> SceneMesh {
             &[false]
         };
         for &back in sides {
-            let uv = layout
-                .get(&(object.name.clone(), p.index, back))
+            let uv = sides_uv
+                .and_then(|m| m.get(&(p.index, back)))
                 .copied()
                 .unwrap_or_default();
             // The back face: input vertices in reverse order, each keeping its coordinates
