@@ -203,6 +203,7 @@ session.on('applied', (b) => {
 session.on('texture', (b) => textures.announce(b.name, b.version));
 textures.onChange = () => {
   provis.textureVersions = textures.versions();
+  updateStatus();
 };
 
 session.on('joined', () => {
@@ -233,6 +234,7 @@ session.on('event', () => updateStatus());
 session.on('close', () => {
   updateStatus();
   toast('disconnected from the session');
+  ui.showReconnect(() => location.reload());
 });
 
 function setLighting(status) {
@@ -242,7 +244,7 @@ function setLighting(status) {
 }
 
 function updateStatus() {
-  ui.renderStatus({ session, lighting, geometryRevision: world.sceneRevision });
+  ui.renderStatus({ session, lighting, geometryRevision: world.sceneRevision, textures });
 }
 
 // --- leases and dragging -----------------------------------------------------------------

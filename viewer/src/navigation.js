@@ -19,6 +19,8 @@ export class Navigation {
     this.last = null;
     this.listeners = [];
     this.euler = new THREE.Euler(0, 0, 0, 'YXZ');
+    this.dir = new THREE.Vector3(); // scratch vectors of update(), which runs every frame
+    this.side = new THREE.Vector3();
     window.addEventListener('keydown', (e) => {
       if (isTyping(e)) return;
       this.keys.add(e.code);
@@ -88,12 +90,12 @@ export class Navigation {
     const up = (k.has('KeyE') ? 1 : 0) - (k.has('KeyQ') ? 1 : 0);
     if (!forward && !right && !up) return;
     const speed = WALK_SPEED * (k.has('ShiftLeft') || k.has('ShiftRight') ? 3 : 1) * dt;
-    const dir = new THREE.Vector3();
+    const dir = this.dir;
     this.camera.getWorldDirection(dir);
     dir.y = 0;
     if (dir.lengthSq() < 1e-8) dir.set(0, 0, -1);
     dir.normalize();
-    const side = new THREE.Vector3(-dir.z, 0, dir.x);
+    const side = this.side.set(-dir.z, 0, dir.x);
     this.camera.position.addScaledVector(dir, forward * speed);
     this.camera.position.addScaledVector(side, right * speed);
     this.camera.position.y += up * speed;

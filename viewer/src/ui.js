@@ -96,10 +96,15 @@ function fmt(x, digits = 2) {
 }
 
 /** The status bar: connection, revisions, lighting (state, error estimate, work). */
-export function renderStatus({ session, lighting, geometryRevision }) {
+export function renderStatus({ session, lighting, geometryRevision, textures }) {
   byId('status-connection').textContent = session.connected ? 'connected' : session.user == null ? 'connecting…' : 'disconnected';
   byId('status-user').textContent = session.user != null ? `${session.askedName} (user ${session.user} · ${session.role})` : '';
   byId('status-revision').textContent = `revision ${session.revision} · scene ${session.sceneRevision}${geometryRevision >= 0 && geometryRevision !== session.sceneRevision ? ` (shown ${geometryRevision})` : ''}`;
+  if (textures) {
+    let current = 0;
+    for (const [name, version] of session.textures) if ((textures.shown.get(name) ?? -1) >= version) current++;
+    byId('status-textures').textContent = `textures ${current}/${session.textures.size}`;
+  }
   const light = byId('status-lighting');
   if (!lighting) {
     light.textContent = 'lighting: no solution yet';
@@ -145,4 +150,13 @@ export function renderLegend(show, luxMin, luxMax) {
   wrap.appendChild(ticks);
   box.appendChild(el('span', null, 'lux'));
   box.appendChild(wrap);
+}
+
+/** Offers to join again after the connection closed. */
+export function showReconnect(onClick) {
+  const bar = byId('status');
+  if (bar.querySelector('button.reconnect')) return;
+  const b = el('button', 'reconnect', 'Reconnect');
+  b.addEventListener('click', onClick);
+  bar.prepend(b);
 }
