@@ -122,6 +122,7 @@ export function renderStatus({ session, lighting, geometryRevision, textures }) 
   if (lighting.scene_revision != null) parts.push(`of scene ${lighting.scene_revision}`);
   if (lighting.error != null) parts.push(`error ${fmt(lighting.error)}`);
   else if (lighting.residual != null) parts.push(`residual ${fmt(lighting.residual)}`);
+  if (lighting.pending) parts.push(`${lighting.pending} links to refine`);
   if (lighting.iterations != null) parts.push(`${lighting.iterations} iterations`);
   if (lighting.elements != null) parts.push(`${lighting.elements} elements`);
   if (lighting.links != null) parts.push(`${lighting.links} links`);
