@@ -10,8 +10,11 @@
 //! change arriving mid-solve restarts the solve on the newest scene at once (changes have
 //! priority over refinement, and a burst of moves is coalesced into one solve). The
 //! solve is from scratch for now — the incremental engine of issue #4 will replace it.
-//! When the time budget runs out before convergence, the best textures so far are
-//! published; refinement then goes on and the converged textures follow.
+//! It is coarse to fine: a solve at a larger refinement threshold
+//! ([`LightingConfig::preview_epsilon`]) is published first (state `budget`), then the
+//! solve at the configured threshold (`converged`). When the time budget runs out before a
+//! stage ends, the best textures so far are published; refinement then goes on and the
+//! converged textures follow.
 //!
 //! A texture's version bumps only when its atlas changed by more than
 //! [`LightingConfig::change_threshold`] (relative to the atlas's brightest texel), so a
@@ -89,6 +92,11 @@ pub struct LightingConfig {
     /// A new version is published when `max |ΔB| > change_threshold × max B` over the
     /// atlas's texels (or its size changed).
     pub change_threshold: f32,
+    /// Coarse-to-fine (anytime): first solve with this larger refinement threshold ε and
+    /// publish it (state `budget`), then solve at `settings.epsilon`. A converged coarse
+    /// solution is a better first answer than a few iterations of the fine one. `None`
+    /// (or a value not above `settings.epsilon`): one solve.
+    pub preview_epsilon: Option<f32>,
 }
 
 impl Default for LightingConfig {
@@ -104,6 +112,7 @@ impl Default for LightingConfig {
             },
             textures: TextureSettings::default(),
             change_threshold: 5e-3,
+            preview_epsilon: Some(1e-2),
         }
     }
 }
@@ -203,6 +212,8 @@ struct Job {
     started: Instant,
     iterations: usize,
     published: bool,
+    /// The coarse stage of a coarse-to-fine solve.
+    preview: bool,
 }
 
 /// The lighting entity (module docs).
@@ -264,9 +275,17 @@ impl LightingEntity {
     fn start(&mut self, effector: &mut Effector) {
         self.dirty = false;
         self.job = None;
+        let preview = self
+            .config
+            .preview_epsilon
+            .filter(|e| *e > self.config.settings.epsilon);
+        let mut settings = self.config.settings;
+        if let Some(e) = preview {
+            settings.epsilon = e;
+        }
         let input = radiosity::from_scene(&self.scene);
         let started = Instant::now();
-        match Solver::new(&input, self.config.settings) {
+        match Solver::new(&input, settings) {
             Ok(solver) => {
                 let mut status = self.status.clone().unwrap_or(LightingStatus {
                     scene_revision: self.scene.revision,
@@ -289,10 +308,26 @@ impl LightingEntity {
                     started,
                     iterations: 0,
                     published: false,
+                    preview: preview.is_some(),
                 });
             }
             Err(e) => self.fail(format!("the scene cannot be lit: {e}"), effector),
         }
+    }
+
+    /// After the coarse stage: the fine solve of the same scene, timed from the change.
+    fn refine(&mut self, started: Instant, iterations: usize) -> Result<(), radiosity::Error> {
+        let input = radiosity::from_scene(&self.scene);
+        let solver = Solver::new(&input, self.config.settings)?;
+        self.job = Some(Job {
+            solver,
+            revision: self.scene.revision,
+            started,
+            iterations,
+            published: true,
+            preview: false,
+        });
+        Ok(())
     }
 
     /// One solver iteration; publishes at the budget and at the end.
@@ -314,7 +349,10 @@ impl LightingEntity {
         // Publish now if the next iteration (assumed as long as this one) would end past
         // the budget: the textures then land within it, not one iteration after it.
         let over_budget = job.started.elapsed() + took >= self.config.budget;
-        let state = if converged {
+        let (preview, started, iterations) = (job.preview, job.started, job.iterations);
+        let state = if preview {
+            LightingState::Budget
+        } else if converged {
             LightingState::Converged
         } else if at_limit {
             LightingState::NotConverged
@@ -338,7 +376,14 @@ impl LightingEntity {
             self.publish(effector);
             self.emit_status(status, effector);
         }
-        if finished {
+        if finished && preview {
+            if let Err(e) = self.refine(started, iterations) {
+                self.job = None;
+                self.fail(format!("the scene cannot be lit: {e}"), effector);
+                return Activity::Wait;
+            }
+            Activity::Busy
+        } else if finished {
             self.job = None;
             Activity::Wait
         } else {
@@ -610,6 +655,41 @@ mod tests {
             "{s:?}"
         );
         assert_eq!(store.versions(), after);
+    }
+
+    #[test]
+    fn coarse_to_fine_publishes_a_coarse_solution_first() {
+        let mut config = coarse();
+        config.preview_epsilon = Some(5e-2);
+        config.budget = Duration::from_secs(3600); // only the stages publish
+        let store = Arc::new(TextureStore::new());
+        let mut bus = Bus::in_process();
+        let port = bus
+            .port(
+                "probe",
+                EntityKind::InvisibleService,
+                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+            )
+            .unwrap();
+        bus.add(LightingEntity::new(office(), config, store.clone()))
+            .unwrap();
+        let (textures, statuses) = run(&mut bus, &port, 0);
+        let states: Vec<LightingState> = statuses.iter().map(|s| s.state).collect();
+        assert_eq!(
+            states,
+            [
+                LightingState::Converging,
+                LightingState::Budget,
+                LightingState::Converged
+            ]
+        );
+        let (coarse, fine) = (&statuses[1], &statuses[2]);
+        assert!(fine.elements > coarse.elements, "{coarse:?} {fine:?}");
+        assert!(fine.iterations > coarse.iterations, "iterations add up");
+        assert!(fine.seconds >= coarse.seconds, "timed from the change");
+        // Every object got a version from the coarse stage; most change again.
+        assert!(textures.iter().any(|(_, v)| *v == 2));
+        assert!(textures.iter().all(|(_, v)| *v <= 2));
     }
 
     #[test]
