@@ -355,8 +355,14 @@ async function run() {
   const walkFrom = await bob.evaluate(() => window.provis.camera);
   if (walkFrom.mode !== 'walk') fail(`Bob's navigation mode is ${walkFrom.mode}, not walk`);
   await bob.evaluate(() => document.activeElement && document.activeElement.blur());
+  // Hold W until Bob has walked 0.3 m (at 1.4 m/s; slow frames on a loaded machine take longer).
   await bob.keyboard.down('KeyW');
-  await bob.waitForTimeout(700);
+  await bob
+    .waitForFunction((from) => {
+      const p = window.provis.camera.position;
+      return Math.hypot(p[0] - from[0], p[2] - from[2]) > 0.3;
+    }, walkFrom.position, { timeout: 10000, polling: 50 })
+    .catch(() => {});
   await bob.keyboard.up('KeyW');
   const walkTo = await bob.evaluate(() => window.provis.camera);
   const walked = Math.hypot(walkTo.position[0] - walkFrom.position[0], walkTo.position[2] - walkFrom.position[2]);
