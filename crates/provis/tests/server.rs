@@ -441,7 +441,14 @@ async fn desk_lamp_move_bumps_textures_and_late_joiner_sees_it() {
     );
 
     // A late joiner: the moved lamp, the current texture versions, the presence.
-    let (_, welcome) = WsClient::join(addr, "Late", "viewer").await.unwrap();
+    let (mut late_client, welcome) = WsClient::join(addr, "Late", "viewer").await.unwrap();
+    let next = late_client.recv(SHORT).await.unwrap();
+    assert_eq!(
+        next["type"], "lighting",
+        "the status follows the welcome: {next}"
+    );
+    assert_eq!(next["status"]["scene_revision"], 1);
+    assert_eq!(next["status"]["state"], "converged");
     let snap = &welcome["snapshot"];
     assert_eq!(snap["scene_revision"], 1);
     assert_eq!(snap["textures"][desk], desk_version);
@@ -540,4 +547,44 @@ async fn serves_the_viewer_files_and_node_modules() {
     assert_eq!(get(addr, "/../Cargo.toml").await.0 / 100, 4);
     server.stop().await;
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_kicked_user_is_disconnected_and_their_leases_end() {
+    let mut config = config();
+    config.max_role = provis::session::Role::Admin;
+    let server = Server::start(office(), config).await.unwrap();
+    let addr = server.local_addr();
+    let (mut admin, _) = WsClient::join(addr, "Ada", "admin").await.unwrap();
+    let (mut bob, wb) = WsClient::join(addr, "Bob", "participant").await.unwrap();
+    bob.order(1, json!({"type": "acquire", "object": "Chair1"}))
+        .await
+        .unwrap();
+    bob.recv_type("accepted", SHORT).await.unwrap();
+    admin
+        .order(2, json!({"type": "kick", "user": wb["user"]}))
+        .await
+        .unwrap();
+    let released = admin
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "lease-released")
+        .await
+        .unwrap();
+    assert_eq!(released["event"]["body"]["object"], "Chair1");
+    let left = admin
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "left")
+        .await
+        .unwrap();
+    assert_eq!(left["event"]["body"]["reason"], "kicked");
+    assert_eq!(admin.recv_type("accepted", SHORT).await.unwrap()["id"], 2);
+    assert!(
+        bob.closed_within(SHORT).await,
+        "the kicked user's connection is closed"
+    );
+    // The chair is free again for the others.
+    admin
+        .order(3, json!({"type": "acquire", "object": "Chair1"}))
+        .await
+        .unwrap();
+    assert_eq!(admin.recv_type("accepted", SHORT).await.unwrap()["id"], 3);
+    server.stop().await;
 }
