@@ -14,7 +14,8 @@
 //   7. a viewer-role user cannot move anything.
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
-// Environment: PROVIS_BIN (default target/debug/provis), CHROMIUM (default
+// Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
+// --accuracy, default 0.01), CHROMIUM (default
 // /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
 // development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
 // viewer/test/output).
@@ -46,6 +47,9 @@ const ANA_EYE = [1.2, 1.7, 2.7];
 const MIN_MEAN_DIFFERENCE = 0.5;
 const CHAT = 'la lampe est trop basse';
 const MIN_MESHES = Number(process.env.E2E_MIN_MESHES || 10); // the office has dozens
+// The lighting engine's ε: 0.01 (coarser than the default 0.003) keeps the debug build's
+// solves to seconds and gives one converged stage per change (viewer/SERVER_API.md).
+const ACCURACY = process.env.E2E_ACCURACY || '0.01';
 
 const started = Date.now();
 let server = null;
@@ -66,7 +70,7 @@ function log(message) {
 function startServer() {
   if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
   return new Promise((resolve, reject) => {
-    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0'], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     let found = false;
     const timer = setTimeout(() => {
       if (!found) reject(new TestFailure(`the server printed no URL within 60 s:\n${serverLog.join('')}`));
@@ -329,6 +333,30 @@ async function run() {
   const lampAfter = await bob.evaluate((n) => window.provis.screenRect(n), LAMP);
   const diff = meanDifference(before, after, deskRect, [grow(lampBefore, 6), grow(lampAfter, 6)]);
   log(`lit region ${deskRect.width.toFixed(0)}×${deskRect.height.toFixed(0)} px: mean luma difference ${diff.mean.toFixed(2)}, ${(100 * diff.changed).toFixed(1)} % of ${diff.pixels} pixels changed by more than 2`);
+  // For people (logged, not asserted: it depends on the engine's resolution): the mean luma
+  // of the desk in a ring 0.12–0.3 m around the lamp's old and new places.
+  const ringAt = async (c) => bob.evaluate(([x, y, z]) => {
+    const pts = [];
+    for (let r = 0.12; r <= 0.3; r += 0.03) for (let a = 0; a < 2 * Math.PI; a += Math.PI / 12) pts.push(window.provis.project([x + r * Math.cos(a), y + 0.002, z + r * Math.sin(a)]));
+    return pts;
+  }, c);
+  const ringLuma = (img, pts, holes) => {
+    let sum = 0;
+    let n = 0;
+    for (const [px, py] of pts) {
+      const x = Math.round(px);
+      const y = Math.round(py);
+      if (x < 0 || y < 0 || x >= img.width || y >= img.height || holes.some((h) => x >= h.x && x < h.x + h.width && y >= h.y && y < h.y + h.height)) continue;
+      const o = (y * img.width + x) * 4;
+      sum += 0.2126 * img.rgba[o] + 0.7152 * img.rgba[o + 1] + 0.0722 * img.rgba[o + 2];
+      n++;
+    }
+    return n ? sum / n : NaN;
+  };
+  const holes = [grow(lampBefore, 4), grow(lampAfter, 4)];
+  const oldRing = await ringAt([lampFrom[0], 0.75, lampFrom[2]]);
+  const newRing = await ringAt([LAMP_TO[0], 0.75, LAMP_TO[2]]);
+  log(`desk luma around the lamp's old place ${ringLuma(before, oldRing, holes).toFixed(1)} → ${ringLuma(after, oldRing, holes).toFixed(1)}, around its new place ${ringLuma(before, newRing, holes).toFixed(1)} → ${ringLuma(after, newRing, holes).toFixed(1)}`);
   if (!(diff.mean > MIN_MEAN_DIFFERENCE)) fail(`the lighting Bob sees did not change after the move: mean difference ${diff.mean.toFixed(3)} ≤ ${MIN_MEAN_DIFFERENCE} (screenshots in ${outDir})`);
 
   // 5. Ana chats through her panel; Bob receives it.
