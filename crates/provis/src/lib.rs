@@ -1,8 +1,11 @@
 //! The Provis application as a library: the authoritative collaborative [`session`], the
-//! WebSocket [`protocol`] and the [`export`] of radiosity solutions (textures, glTF,
+//! WebSocket [`protocol`], the [`lighting`] entity (the éclairagiste), the HTTP +
+//! WebSocket [`server`] and the [`export`] of radiosity solutions (textures, glTF,
 //! VRML97). The `provis` binary (`main.rs`) is the command line; the server and its
 //! integration tests build on this library.
 
 pub mod export;
+pub mod lighting;
 pub mod protocol;
+pub mod server;
 pub mod session;

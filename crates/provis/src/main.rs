@@ -4,11 +4,13 @@
 //! failure, as DESIGN §4 asks ("every error exits with status 1").
 
 mod bench;
+mod bench_session;
 mod convert;
 mod illuminance;
 mod inspect;
 mod output;
 mod solve;
+mod serve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -96,6 +98,9 @@ enum Command {
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
+    /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
+    /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
+    Serve(serve::ServeArgs),
     /// Benchmarks (results belong in BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -150,6 +155,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             json,
             read,
         } => illuminance::run(&scene, &points, solution.as_deref(), &solve, json, &read),
+        Command::Serve(args) => serve::run(args),
         Command::Bench { which } => bench::run(which),
     }
 }
