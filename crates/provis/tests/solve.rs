@@ -125,7 +125,6 @@ fn solve_bad_input_is_an_error() {
     fails_with(&provis(&["solve", BOX, "--accuracy", "NaN"]), "--accuracy");
     fails_with(&provis(&["solve", BOX, "--budget", "0"]), "--budget");
     fails_with(&provis(&["solve", BOX, "--threads", "0"]), "--threads");
-    fails_with(&provis(&["solve", BOX, "--basis", "linear"]), "basis");
     let bad = tmp("bad.wrl");
     std::fs::write(
         &bad,
@@ -203,6 +202,26 @@ fn budget_stops_early_and_threads_do_not_change_the_result() {
         assert_eq!(one[k], two[k], "{k}");
     }
     assert_eq!(one["energy_balance"], two["energy_balance"]);
+}
+
+#[test]
+fn linear_basis() {
+    let out = provis(&[
+        "solve",
+        BOX,
+        "--basis",
+        "linear",
+        "--accuracy",
+        "1e-3",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["converged"], true, "{r}");
+    // An unknown basis is a usage error (clap's status 2).
+    let bad = provis(&["solve", BOX, "--basis", "quadratic"]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("possible values: constant, linear"));
 }
 
 #[test]

@@ -44,6 +44,7 @@
     reason = "per-channel RGB loops `for c in 0..3` index several arrays at once"
 )]
 
+pub mod basis;
 pub mod bvh;
 pub mod cluster;
 pub mod dense;
@@ -74,5 +75,5 @@ pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
-pub use solver::{EnergyBalance, IterationReport, Solver, Stats};
+pub use solver::{EnergyBalance, IterationReport, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};

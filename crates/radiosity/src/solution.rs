@@ -1,8 +1,9 @@
 //! Solution files (DESIGN R7: "at start it computes the initial solution or loads it from a
 //! file"): the complete state of a [`Solver`] — settings, element quadtrees, clusters,
 //! links, light links, radiosities, iteration count, reports and warnings — so that a
-//! later run resumes without recomputing anything. The BVH and the quadrature rules are
-//! not stored: they are rebuilt from the [`Input`] and the settings on load.
+//! later run resumes without recomputing anything. The visibility structures (BVH,
+//! coverage of coincident surfaces) and the quadrature rules are not stored: they are
+//! rebuilt from the [`Input`] and the settings on load.
 //!
 //! Layout (all integers little-endian):
 //!
@@ -21,7 +22,6 @@
 
 use std::io::{Read, Write};
 
-use crate::bvh::Bvh;
 use crate::error::Error;
 use crate::input::{Input, PointLight, Side};
 use crate::link::Node;
@@ -95,9 +95,7 @@ impl From<SolutionError> for Error {
 
 /// Placeholder for the skipped BVH field while deserialising (replaced on load).
 pub(crate) fn unbuilt_visibility() -> Visibility {
-    Visibility {
-        bvh: Bvh::build(&[]),
-    }
+    Visibility::new(&[], &[])
 }
 
 /// Placeholder for the skipped quadrature rules while deserialising (replaced on load).
@@ -235,9 +233,8 @@ impl Solver {
             .map_err(|e| SolutionError::Corrupt(format!("stored settings: {e}")))?;
         s.check_consistency(input, &v.sides)
             .map_err(SolutionError::Corrupt)?;
-        s.visibility = Visibility {
-            bvh: Bvh::build(&v.prims),
-        };
+        let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
+        s.visibility = Visibility::new(&v.prims, &two_sided);
         s.rule_r = GaussLegendre::new(s.settings.receiver_order);
         s.rule_s = GaussLegendre::new(s.settings.visibility_order);
         s.rule_near = GaussLegendre::new(s.settings.near_order);

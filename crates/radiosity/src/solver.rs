@@ -4,14 +4,15 @@
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::bvh::Bvh;
 use crate::cluster::{ClusterTree, SideInfo};
 use crate::element::{Element, ElementId, ElementSet};
 use crate::error::{Error, Warning};
-use crate::form_factor::{form_factor_polygon_polygon, FormFactorEstimate};
+use crate::form_factor::{
+    form_factor_polygon_polygon, form_factor_polygon_polygon_linear, FormFactorEstimate,
+};
 use crate::input::{Input, PointLight, Side};
 use crate::link::{LightLink, Link, Node};
-use crate::params::Settings;
+use crate::params::{Basis, Settings};
 use crate::quadrature::{GaussLegendre, PolygonNodes};
 use crate::visibility::Visibility;
 
@@ -54,6 +55,8 @@ pub struct IterationReport {
     pub elements: usize,
     /// Shadow rays cast so far.
     pub rays: u64,
+    /// Leaves whose reflected row sum exceeded [`ROW_SUM_LIMIT`] and was capped.
+    pub clamped: usize,
     /// Power balance.
     pub energy: EnergyBalance,
 }
@@ -122,7 +125,26 @@ pub struct Solver {
     /// Reused buffer of cluster-link deposits (no allocation in the gather loop).
     #[serde(skip)]
     pub(crate) scratch: Vec<(u32, [f32; 3])>,
+    /// Per element, the factor applied to a leaf's irradiance: `LIMIT/(ρ ΣK)` where its
+    /// reflected row sum exceeds [`ROW_SUM_LIMIT`], else 1 (empty: all 1).
+    pub(crate) row_scale: Vec<f32>,
 }
+
+/// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
+/// irradiance scaled down to it.
+///
+/// Physically `ΣK ≤ 1` at every point (the hemisphere is seen once), so `ρ ΣK < 1` and
+/// the iteration contracts. Estimated rows exceed that in two ways: visibility measured
+/// with a few shadow rays between elements that are at the minimum area and therefore
+/// never refined — in practice tiny polygons of interpenetrating objects (office3's chair
+/// tubes and their rings: element links alone sum to 1.8) — and the oriented (α)
+/// transfer of cluster links near such geometry, which treats a cluster as a point.
+/// A row with `ρ ΣK > 1` makes the iteration diverge (office3 did, slowly). Capping
+/// every row at `ρ ΣK ≤` this bounds the ∞-norm of the transport operator below 1, so
+/// Jacobi and Gauss–Seidel converge whatever the geometry; rows of sound geometry
+/// (`ΣK ≈ 1`, `ρ < 0.98`) are never touched. Counted in [`IterationReport::clamped`]
+/// and [`Warning::RowSumClamped`].
+pub const ROW_SUM_LIMIT: f32 = 0.98;
 
 impl Solver {
     /// Validates the input and builds the element roots, the BVH, the cluster hierarchy
@@ -177,9 +199,14 @@ impl Solver {
         let mut s = Solver {
             settings,
             lights: input.point_lights.clone(),
-            visibility: Visibility {
-                bvh: Bvh::build(&v.prims),
-            },
+            visibility: Visibility::new(
+                &v.prims,
+                &input
+                    .patches
+                    .iter()
+                    .map(|p| p.two_sided)
+                    .collect::<Vec<_>>(),
+            ),
             sides: v.sides,
             side_info,
             side_of_input,
@@ -202,6 +229,7 @@ impl Solver {
             budget_hit: false,
             max_depth: 30,
             scratch: Vec::new(),
+            row_scale: Vec::new(),
         };
         if phi > 0.0 {
             s.initial_links();
@@ -237,6 +265,7 @@ impl Solver {
                         receiver: ElementId(si as u32),
                         k: 0.0,
                         error: 0.0,
+                        k_lin: [0.0; 2],
                     });
                 }
             }
@@ -249,7 +278,7 @@ impl Solver {
     /// the thread count) and drops element links that carry nothing.
     pub(crate) fn evaluate_new(&mut self, mut new: Vec<Link>) -> Vec<Link> {
         use rayon::prelude::*;
-        let est: Vec<Option<FormFactorEstimate>> = new
+        let est: Vec<Option<(FormFactorEstimate, [f32; 8])>> = new
             .par_iter()
             .with_min_len(8)
             .map(|l| match (l.receiver, l.source) {
@@ -278,8 +307,9 @@ impl Solver {
             }
         }
         for (l, e) in new.iter_mut().zip(&est) {
-            if let Some(e) = e {
+            if let Some((e, k_lin)) = e {
                 l.k = e.f;
+                l.k_lin = *k_lin;
                 l.visibility = e.visibility;
                 l.visibility_uncertainty = e.visibility_uncertainty;
                 l.error = e.error;
@@ -336,7 +366,9 @@ impl Solver {
         (vis as f32 / rays.max(1) as f32, rays)
     }
 
-    fn element_form_factor(&self, r: ElementId, s: ElementId) -> FormFactorEstimate {
+    /// The form factor of an element link, and its linear-basis coefficients (zero with
+    /// the constant basis).
+    fn element_form_factor(&self, r: ElementId, s: ElementId) -> (FormFactorEstimate, [f32; 8]) {
         let er = self.elements.get(r);
         let es = self.elements.get(s);
         let pr = self.sides[er.side as usize].input;
@@ -344,30 +376,45 @@ impl Solver {
         let vis = &self.visibility;
         let occ = move |y: Vec3, x: Vec3| vis.occluded(y, x, ps, pr);
         let occ_ref: &dyn Fn(Vec3, Vec3) -> bool = &occ;
-        form_factor_polygon_polygon(
-            &er.polygon,
-            &es.polygon,
-            &self.rule_r,
-            &self.rule_s,
-            Some(&self.rule_near),
-            if self.settings.shadows {
-                Some(occ_ref)
-            } else {
-                None
-            },
-        )
+        let occ = if self.settings.shadows {
+            Some(occ_ref)
+        } else {
+            None
+        };
+        match self.settings.basis {
+            Basis::Constant => (
+                form_factor_polygon_polygon(
+                    &er.polygon,
+                    &es.polygon,
+                    &self.rule_r,
+                    &self.rule_s,
+                    Some(&self.rule_near),
+                    occ,
+                ),
+                [0.0; 8],
+            ),
+            Basis::Linear => form_factor_polygon_polygon_linear(
+                &er.polygon,
+                &es.polygon,
+                &self.rule_r,
+                &self.rule_s,
+                Some(&self.rule_near),
+                occ,
+            ),
+        }
     }
 
     /// Evaluates point-light links (parallel, deterministic); drops empty ones.
     pub(crate) fn evaluate_light_links(&mut self, mut new: Vec<LightLink>) -> Vec<LightLink> {
         use rayon::prelude::*;
-        let est: Vec<(f32, f32, u32)> = new
+        let est: Vec<(f32, f32, u32, [f32; 2])> = new
             .par_iter()
             .with_min_len(8)
             .map(|l| self.light_irradiance(l.light, l.receiver))
             .collect();
-        for (l, &(k, err, rays)) in new.iter_mut().zip(&est) {
+        for (l, &(k, err, rays, k_lin)) in new.iter_mut().zip(&est) {
             l.k = k;
+            l.k_lin = k_lin;
             l.error = err;
             self.rays += rays as u64;
         }
@@ -378,7 +425,10 @@ impl Solver {
     /// Mean irradiance per lumen over an element from a point light, by Gauss–Legendre
     /// cubature with one shadow ray per node: `E(x) = I(ω) cosθ V / d²` (inverse-square
     /// cosine law), and the spread of `E(x)` over the nodes.
-    fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32) {
+    ///
+    /// Returns the mean, its error, the rays cast and (linear basis) the projections of
+    /// `E(x)` on `φ₁, φ₂`.
+    fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32, [f32; 2]) {
         let l = &self.lights[light as usize];
         let e = self.elements.get(r);
         let prim = self.sides[e.side as usize].input;
@@ -397,7 +447,9 @@ impl Solver {
         let (mut sum, mut sum_unocc, mut lo, mut hi, mut rays) =
             (0.0f64, 0.0f64, f32::INFINITY, 0.0f32, 0u32);
         let mut any_visible = false;
-        for (x, w) in nodes.iter() {
+        let linear = self.settings.basis == Basis::Linear;
+        let mut lin = [0.0f64; 2];
+        for (q, (x, w)) in nodes.iter().enumerate() {
             let mut irr = unoccluded(x);
             sum_unocc += (w * irr) as f64;
             if irr > 0.0 && self.settings.shadows {
@@ -409,10 +461,17 @@ impl Solver {
                 }
             }
             sum += (w * irr) as f64;
+            if linear {
+                let st = nodes.st[q];
+                let phi = crate::basis::linear_basis(e.polygon.is_triangle(), st[0], st[1]);
+                lin[0] += (w * irr * phi[1]) as f64;
+                lin[1] += (w * irr * phi[2]) as f64;
+            }
             lo = lo.min(irr);
             hi = hi.max(irr);
         }
         let k = (sum / e.polygon.area as f64) as f32;
+        let k_lin = lin.map(|v| (v / e.polygon.area as f64) as f32);
         // Peaks the nodes may miss: the foot of the perpendicular from the light and the
         // spot axis's hit on the plane (inside the element), and the vertices.
         let p0 = e.polygon.vertices[0];
@@ -442,11 +501,12 @@ impl Solver {
         if rays > 0 && !any_visible {
             err += (sum_unocc / e.polygon.area as f64) as f32 / rays as f32;
         }
-        (k, err, rays)
+        (k, err, rays, k_lin)
     }
 
     pub(crate) fn light_irradiance_pub(&self, light: u32, r: ElementId) -> (f32, f32, u32) {
-        self.light_irradiance(light, r)
+        let (k, err, rays, _) = self.light_irradiance(light, r);
+        (k, err, rays)
     }
 
     /// Sorts links by receiver (cluster receivers first, then by side) and records each
@@ -485,6 +545,7 @@ impl Solver {
         if self.phi > 0.0 {
             (report.refined, report.pending) = self.refine();
             self.sort_links();
+            report.clamped = self.update_row_scale();
             report.energy = self.gather_and_push_pull(&mut report.residual);
         }
         report.links = self.links.len();
@@ -560,6 +621,69 @@ impl Solver {
         &self.settings
     }
 
+    /// Pairs of coincident polygons where one hides part of the other
+    /// ([`crate::visibility`]).
+    pub fn coincident_pairs(&self) -> usize {
+        self.visibility.coincident_pairs()
+    }
+
+    /// Per element: for a leaf, the sum of the form factors of the links that reach it
+    /// and its ancestors (`ΣK` of its row of the transport operator; a cluster link
+    /// counts with its oriented transfer of a unit radiosity); 0 for inner elements. Energy conservation needs `ΣK ≤ 1` up to
+    /// the kernel error: a larger value means some area is seen twice (a geometry or
+    /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
+    pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
+        let els = &self.elements.elements;
+        let mut k = vec![0.0f32; els.len()];
+        for l in &self.links {
+            if let (Node::Element(r), Node::Element(_)) = (l.receiver, l.source) {
+                k[r.0 as usize] += l.k;
+            } else {
+                // A cluster link's form factor to each receiving surface: its deposit
+                // for a unit source radiosity.
+                self.cluster_transfer_with(l, |_| [1.0; 3], |id, h| k[id.0 as usize] += h[0]);
+            }
+        }
+        // Parents come before children in the arena: accumulate top-down.
+        for i in 0..els.len() {
+            let p = els[i].parent;
+            if p != crate::element::NONE {
+                k[i] += k[p as usize];
+            }
+        }
+        for (i, e) in els.iter().enumerate() {
+            if !e.is_leaf() {
+                k[i] = 0.0;
+            }
+        }
+        k
+    }
+
+    /// Recomputes `row_scale` after refinement; returns the number of leaves capped.
+    fn update_row_scale(&mut self) -> usize {
+        let sums = self.leaf_form_factor_sums();
+        let (mut n, mut worst) = (0usize, 0.0f32);
+        self.row_scale.clear();
+        for (k, e) in sums.iter().zip(&self.elements.elements) {
+            let rho = self.sides[e.side as usize].rho;
+            let rk = k * rho[0].max(rho[1]).max(rho[2]);
+            self.row_scale.push(if rk > ROW_SUM_LIMIT {
+                n += 1;
+                worst = worst.max(*k);
+                ROW_SUM_LIMIT / rk
+            } else {
+                1.0
+            });
+        }
+        if n > 0 {
+            self.warnings
+                .retain(|w| !matches!(w, Warning::RowSumClamped { .. }));
+            self.warnings
+                .push(Warning::RowSumClamped { leaves: n, worst });
+        }
+        n
+    }
+
     /// Counts.
     pub fn stats(&self) -> Stats {
         Stats {
@@ -609,7 +733,8 @@ impl Solver {
     }
 
     /// Radiosity (lm/m²) at parameters `(s, t)` of a side of an input polygon (see
-    /// [`crate::geometry::Polygon::point`]), from the deepest element containing it.
+    /// [`crate::geometry::Polygon::point`]), from the deepest element containing it (its
+    /// mean with the constant basis, its linear function with the linear basis).
     pub fn radiosity_at(&self, patch: usize, back: bool, s: f32, t: f32) -> Option<[f32; 3]> {
         let mut e = self.elements.get(self.side(patch, back)?);
         let (mut s, mut t) = (s, t);
@@ -619,6 +744,6 @@ impl Solver {
             s = s2;
             t = t2;
         }
-        Some(e.b)
+        Some(e.radiosity_at(s, t))
     }
 }

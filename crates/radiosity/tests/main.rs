@@ -9,9 +9,11 @@
 //! - `solution`: solution files (save, load, resume, bad files).
 
 mod clustering;
+mod coincident;
 mod contact;
 mod howell;
 mod lights;
+mod linear;
 #[cfg(feature = "scene")]
 mod scenes;
 mod solution;

@@ -2,7 +2,7 @@
 //! are refused with typed errors.
 
 use glam::Vec3;
-use radiosity::{Error, Input, PointLight, Settings, SolutionError, Solver};
+use radiosity::{Basis, Error, Input, PointLight, Settings, SolutionError, Solver};
 
 use crate::util::{box_faces, input, rect};
 
@@ -65,8 +65,17 @@ fn probes() -> Vec<(Vec3, Vec3)> {
 
 #[test]
 fn save_load_is_bit_identical_and_resumes() {
+    for basis in [Basis::Constant, Basis::Linear] {
+        save_load_resume(Settings {
+            basis,
+            ..settings()
+        });
+    }
+}
+
+fn save_load_resume(settings: Settings) {
     let inp = scene();
-    let mut a = Solver::new(&inp, settings()).unwrap();
+    let mut a = Solver::new(&inp, settings).unwrap();
     for _ in 0..3 {
         a.iterate();
     }
