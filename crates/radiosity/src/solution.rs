@@ -14,7 +14,7 @@
 //! | 8 | FNV-1a 64 hash of the input (geometry, ρ, E, object ids, lights) |
 //! | 8 | payload length in bytes |
 //! | 8 | FNV-1a 64 checksum of the payload |
-//! | n | payload: the solver state in `postcard` (serde, varint integers, raw `f32`) |
+//! | n | payload: the solver state in `postcard` (serde, varint integers, raw `f32`), deflated (zlib, fast level) |
 //!
 //! Floats are stored bit for bit, so a loaded solution gives the same radiosities and
 //! illuminances, and its next [`Solver::iterate`] the same result, as the saved solver.
@@ -33,7 +33,7 @@ use crate::visibility::Visibility;
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
 /// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 1;
+pub const SOLUTION_FORMAT_VERSION: u32 = 2;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
@@ -169,8 +169,13 @@ impl Solver {
     /// layout). A hash of the input it was built from goes into the header so that
     /// [`Solver::read_solution`] refuses the file for another scene.
     pub fn write_solution(&self, w: &mut impl Write) -> Result<(), Error> {
-        let payload = postcard::to_stdvec(self)
+        let state = postcard::to_stdvec(self)
             .map_err(|e| SolutionError::Corrupt(format!("cannot encode the state: {e}")))?;
+        // Deflate: links of the constant basis carry zero linear coefficients, and ids
+        // repeat; this shrinks office.wrl's solution about threefold.
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+        z.write_all(&state).map_err(SolutionError::from)?;
+        let payload = z.finish().map_err(SolutionError::from)?;
         let mut header = Vec::with_capacity(HEADER_LEN);
         header.extend_from_slice(&SOLUTION_MAGIC);
         header.extend_from_slice(&SOLUTION_FORMAT_VERSION.to_le_bytes());
@@ -226,7 +231,20 @@ impl Solver {
         if checksum(&payload) != sum {
             return Err(SolutionError::Corrupt("payload checksum mismatch".into()).into());
         }
-        let mut s: Solver = postcard::from_bytes(&payload)
+        // Inflate at most 256 × the payload (real states deflate about 3×), so a crafted
+        // file cannot claim unbounded memory.
+        let limit = 256 * payload.len() as u64 + (1 << 20);
+        let mut state = Vec::new();
+        flate2::read::ZlibDecoder::new(payload.as_slice())
+            .take(limit + 1)
+            .read_to_end(&mut state)
+            .map_err(|e| SolutionError::Corrupt(format!("cannot inflate the state: {e}")))?;
+        if state.len() as u64 > limit {
+            return Err(
+                SolutionError::Corrupt("the state inflates beyond its bound".into()).into(),
+            );
+        }
+        let mut s: Solver = postcard::from_bytes(&state)
             .map_err(|e| SolutionError::Corrupt(format!("cannot decode the state: {e}")))?;
         s.settings
             .check()
