@@ -9,8 +9,8 @@ mod convert;
 mod illuminance;
 mod inspect;
 mod output;
-mod solve;
 mod serve;
+mod solve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
