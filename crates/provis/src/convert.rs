@@ -1,4 +1,5 @@
-//! `provis convert IN OUT`: VRML97 → normalised VRML97, MGF → VRML97.
+//! `provis convert IN OUT`: VRML97 → normalised VRML97, MGF → VRML97, any scene →
+//! Radiance `.rad` (`--format radiance`, or an output ending in `.rad`).
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -12,6 +13,25 @@ pub enum Format {
     Scene,
     /// The parsed VRML97 file pretty-printed (VRML input only).
     Ast,
+    /// A Radiance scene description for `oconv`/`rtrace` (`scene::export_radiance`).
+    Radiance,
+}
+
+impl Format {
+    /// The format asked for, or the one the output's extension implies (`.rad`: Radiance;
+    /// anything else: the scene as VRML97).
+    pub fn resolve(asked: Option<Format>, output: &Path) -> Format {
+        asked.unwrap_or_else(|| {
+            if output
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("rad"))
+            {
+                Format::Radiance
+            } else {
+                Format::Scene
+            }
+        })
+    }
 }
 
 /// Converts `input` into `output`.
@@ -25,6 +45,10 @@ pub fn run(
         Format::Scene => {
             let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
             scene::export_vrml::to_vrml(&s)
+        }
+        Format::Radiance => {
+            let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
+            scene::export_radiance::to_radiance(&s)
         }
         Format::Ast => {
             if input

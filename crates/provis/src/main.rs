@@ -34,17 +34,19 @@ enum Command {
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
-    /// Convert a scene: VRML97 → normalised VRML97, MGF → VRML97.
+    /// Convert a scene: VRML97 → normalised VRML97, MGF → VRML97, any → Radiance (.rad).
     Convert {
         /// Input scene (.wrl, .wrl.gz or .mgf).
         input: PathBuf,
-        /// Output VRML97 file (`-` for standard output).
+        /// Output file (`-` for standard output): VRML97, or Radiance when it ends in `.rad`.
         output: PathBuf,
         /// `scene`: what Provis sees (PROTOs expanded, geometry tessellated into planar
         /// polygons, photometric units in a WorldInfo). `ast`: the parsed VRML97 file
-        /// pretty-printed, PROTOs and ROUTEs kept (VRML input only).
-        #[arg(long, default_value = "scene")]
-        format: convert::Format,
+        /// pretty-printed, PROTOs and ROUTEs kept (VRML input only). `radiance`: a Radiance
+        /// scene description (units: see `scene::export_radiance`). Default: `radiance` when
+        /// OUTPUT ends in `.rad`, else `scene`.
+        #[arg(long)]
+        format: Option<convert::Format>,
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
@@ -74,7 +76,12 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             output,
             format,
             read,
-        } => convert::run(&input, &output, format, &read),
+        } => convert::run(
+            &input,
+            &output,
+            convert::Format::resolve(format, &output),
+            &read,
+        ),
         Command::Bench { which } => bench::run(which),
     }
 }

@@ -1,51 +1,148 @@
-//! Solves an MGF scene at default settings and prints one line per iteration.
+//! Solves a scene (MGF or VRML97) and prints one line per iteration, then a summary.
 //!
-//! `cargo run --release -p radiosity --example solve_mgf -- <scene.mgf> [max_iterations]
-//! [refine_budget]`
+//! `cargo run --release -p radiosity --example solve_mgf -- <scene> [max_iterations]
+//! [refine_budget] [--threads N] [--epsilon E] [--tolerance T] [--quiet]`
+//!
+//! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
+//! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
+//! links, elements, rays, residual, converged) that scripts can parse; measure peak memory
+//! from outside, e.g. with `/usr/bin/time -v`.
 
+use std::process::ExitCode;
 use std::time::Instant;
 
-use radiosity::{from_scene, Settings, Solver};
+use radiosity::{from_scene, Settings, Solver, Warning};
 
-fn main() {
+const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [refine_budget] \
+                     [--threads N] [--epsilon E] [--tolerance T] [--quiet]";
+
+/// Command-line options of this example.
+struct Options {
+    path: String,
+    settings: Settings,
+    threads: Option<usize>,
+    quiet: bool,
+}
+
+fn parse() -> Result<Options, String> {
+    let mut settings = Settings::default();
+    let mut path = None;
+    let mut positional = 0;
+    let mut threads = None;
+    let mut quiet = false;
     let mut args = std::env::args().skip(1);
-    let path = args
-        .next()
-        .expect("usage: solve_mgf <scene.mgf> [max_iterations]");
-    let max_iterations = args.next().map_or(200, |s| s.parse().expect("a number"));
-    let refine_budget = args.next().map_or(0, |s| s.parse().expect("a number"));
-    let scene = scene::load(std::path::Path::new(&path)).expect("scene loads");
+    fn value<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
+        let v = v.ok_or_else(|| format!("{flag} needs a value"))?;
+        v.parse().map_err(|_| format!("{flag}: not a number: {v}"))
+    }
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--threads" => threads = Some(value("--threads", args.next())?),
+            "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
+            "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
+            "--quiet" => quiet = true,
+            _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
+            _ => {
+                match positional {
+                    0 => path = Some(a),
+                    1 => settings.max_iterations = value("max_iterations", Some(a))?,
+                    2 => settings.refine_budget = value("refine_budget", Some(a))?,
+                    _ => return Err(format!("unexpected argument {a}")),
+                }
+                positional += 1;
+            }
+        }
+    }
+    Ok(Options {
+        path: path.ok_or("missing scene")?,
+        settings,
+        threads,
+        quiet,
+    })
+}
+
+/// A warning in one short phrase (patch lists are summarised by their length).
+fn brief(w: &Warning) -> String {
+    match w {
+        Warning::DegeneratePatches(p) => format!("{} degenerate patches", p.len()),
+        Warning::NonPlanarQuads(p) => format!("{} non-planar quads", p.len()),
+        other => format!("{other:?}"),
+    }
+}
+
+fn main() -> ExitCode {
+    let o = match parse() {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("{e}\n{USAGE}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Some(n) = o.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
+            eprintln!("--threads: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    let path = &o.path;
+    let scene = match scene::load(std::path::Path::new(path)) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{path}: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
     let input = from_scene(&scene);
     let t = Instant::now();
-    let settings = Settings {
-        max_iterations,
-        refine_budget,
-        ..Settings::default()
+    let mut s = match Solver::new(&input, o.settings) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{path}: {e}");
+            return ExitCode::FAILURE;
+        }
     };
-    let mut s = Solver::new(&input, settings).expect("valid input");
     s.solve();
     let secs = t.elapsed().as_secs_f64();
-    for r in s.reports() {
-        println!(
-            "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4}",
-            r.iteration,
-            r.residual,
-            r.refined,
-            r.pending,
-            r.links,
-            r.elements,
-            r.energy.transfer_ratio,
-            r.energy.leaving_before[0] / r.energy.emitted[0]
-        );
+    if !o.quiet {
+        for r in s.reports() {
+            println!(
+                "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4}",
+                r.iteration,
+                r.residual,
+                r.refined,
+                r.pending,
+                r.links,
+                r.elements,
+                r.energy.transfer_ratio,
+                r.energy.leaving_before[0] / r.energy.emitted[0]
+            );
+        }
     }
     let st = s.stats();
+    let residual = s.reports().last().map_or(0.0, |r| r.residual);
     println!(
-        "{path}: {secs:.2} s, {} iterations, {} links, {} elements, residual {:.2e}, converged {}, warnings {:?}",
+        "{path}: {secs:.2} s, {} iterations, {} links, {} elements, residual {residual:.2e}, converged {}, warnings [{}]",
         st.iterations,
         st.links,
         st.elements,
-        s.reports().last().map_or(0.0, |r| r.residual),
         s.converged(),
         s.warnings()
+            .iter()
+            .map(brief)
+            .collect::<Vec<_>>()
+            .join(", ")
     );
+    println!(
+        "summary seconds={secs:.3} iterations={} links={} elements={} rays={} residual={residual:.3e} converged={} threads={}",
+        st.iterations,
+        st.links,
+        st.elements,
+        st.rays,
+        s.converged(),
+        rayon::current_num_threads()
+    );
+    ExitCode::SUCCESS
 }

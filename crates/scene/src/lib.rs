@@ -7,6 +7,7 @@
 //! transactionally and report which objects changed.
 
 pub mod error;
+pub mod export_radiance;
 pub mod export_vrml;
 pub mod mgf;
 pub mod model;
