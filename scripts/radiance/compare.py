@@ -44,7 +44,10 @@ def radiance_bin():
         import pyradiance  # noqa: F401
     except ImportError:
         print("installing pyradiance with pip", file=sys.stderr)
-        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "pyradiance"], check=True)
+        pip = [sys.executable, "-m", "pip", "install", "--quiet", "pyradiance"]
+        if subprocess.run(pip).returncode != 0:
+            # Debian's system Python refuses pip installs (PEP 668) unless told otherwise.
+            subprocess.run(pip + ["--user", "--break-system-packages"], check=True)
     import pyradiance
 
     d = os.path.dirname(pyradiance.__file__)

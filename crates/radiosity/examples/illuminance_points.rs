@@ -4,7 +4,7 @@
 //! ```sh
 //! cargo run --release -p radiosity --example illuminance_points -- SCENE \
 //!     (--points FILE | --grid N [--height H]) [--epsilon E] [--tolerance T] \
-//!     [--max-iterations K]
+//!     [--max-iterations K] [--min-area-fraction F]
 //! ```
 //!
 //! `--points FILE`: CSV rows `x,y,z,nx,ny,nz` (metres, unit normal; lines starting with
@@ -24,7 +24,7 @@ use radiosity::{from_scene, Input, Settings, Solver};
 const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 const USAGE: &str = "usage: illuminance_points SCENE (--points FILE | --grid N [--height H]) \
-                     [--epsilon E] [--tolerance T] [--max-iterations K]";
+                     [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F]";
 
 enum Where {
     Points(String),
@@ -56,6 +56,9 @@ fn parse() -> Result<Options, String> {
             "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
             "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
             "--max-iterations" => settings.max_iterations = value("--max-iterations", args.next())?,
+            "--min-area-fraction" => {
+                settings.min_area_fraction = value("--min-area-fraction", args.next())?
+            }
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
             _ if scene.is_none() => scene = Some(a),
             _ => return Err(format!("unexpected argument {a}")),

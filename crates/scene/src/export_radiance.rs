@@ -23,7 +23,8 @@
 //! - A directional light of illuminance `D` lux: a `source` of angular diameter
 //!   [`SUN_DIAMETER_DEG`] with `light` of radiance `D/Ω`, Ω its solid angle.
 //! - Radiance surfaces are seen from both faces; ours only from the front unless they are
-//!   two-sided. In closed rooms the difference is invisible (back faces face outwards).
+//!   two-sided: a one-sided polygon gets a black, reversed copy [`BACK_OFFSET`] behind it
+//!   (its back absorbs, as in the engine), a two-sided emitter a reversed emitting copy.
 //!
 //! Geometry is written in world coordinates (our frame: metres, +Y up); Radiance does not
 //! care about the up axis.
@@ -35,6 +36,12 @@ use crate::model::*;
 
 /// Radius of the sphere standing for a point or spot light, m.
 pub const LIGHT_RADIUS: f64 = 0.01;
+
+/// Distance behind a polygon of its back face (black for one-sided polygons), m.
+pub const BACK_OFFSET: f32 = 1e-4;
+
+/// Material of the back faces of one-sided polygons.
+const BLACK: &str = "provis_back";
 
 /// Angular diameter of the source standing for a directional light, degrees (the sun's).
 pub const SUN_DIAMETER_DEG: f64 = 0.533;
@@ -82,7 +89,10 @@ pub fn to_radiance(scene: &Scene) -> String {
             );
         }
     }
-    out.push('\n');
+    let _ = writeln!(
+        out,
+        "\n# back faces of one-sided polygons\nvoid plastic {BLACK}\n0\n0\n5 0 0 0 0 0\n"
+    );
     for (n, p) in polygons.iter().enumerate() {
         let len = usize::from(p.len.min(4));
         let _ = write!(out, "m{} polygon p{n}\n0\n0\n{}", p.material.0, 3 * len);
@@ -96,12 +106,18 @@ pub fn to_radiance(scene: &Scene) -> String {
             );
         }
         out.push('\n');
-        let exitance = scene.material(p.material).exitance;
-        if p.two_sided && exitance.iter().any(|&e| e > 0.0) {
-            // Radiance emitters are one-sided: the back face gets its own reversed copy,
-            // 0.1 mm behind the front one.
-            let off = p.normal * -1e-4;
-            let _ = write!(out, "m{} polygon p{n}b\n0\n0\n{}", p.material.0, 3 * len);
+        let emitter = scene.material(p.material).exitance.iter().any(|&e| e > 0.0);
+        // The back face: Radiance sees both faces of a surface and emitters only from the
+        // front. A one-sided polygon gets a black back (our engine neither reflects nor
+        // emits from it), a two-sided emitter a reversed emitting copy; both 0.1 mm behind.
+        let back = match (p.two_sided, emitter) {
+            (false, _) => Some(BLACK.to_owned()),
+            (true, true) => Some(format!("m{}", p.material.0)),
+            (true, false) => None,
+        };
+        if let Some(back) = back {
+            let off = p.normal * -BACK_OFFSET;
+            let _ = write!(out, "{back} polygon p{n}b\n0\n0\n{}", 3 * len);
             for v in p.vertices[..len].iter().rev() {
                 let w = *v + off;
                 let _ = write!(
@@ -327,8 +343,11 @@ DEF Bulb PointLight { location 0.5 1 0.5 intensity 0.5 }
     fn every_polygon_is_written_with_its_vertices() {
         let s = scene();
         let text = to_radiance(&s);
+        // Both test polygons are one-sided: each has a black back.
         let n = text.lines().filter(|l| l.contains(" polygon ")).count();
-        assert_eq!(n, s.world_polygons().len());
+        assert_eq!(n, 2 * s.world_polygons().len());
+        let backs = text.lines().filter(|l| l.starts_with("provis_back polygon")).count();
+        assert_eq!(backs, s.world_polygons().len());
         assert!(text.contains("\n12 0 0 0 0 0 1 1 0 1 1 0 0\n"), "{text}");
         assert!(text.contains("\n9 0 2 0 1 2 0 1 2 1\n"), "{text}");
     }
