@@ -30,6 +30,17 @@ impl Solver {
     pub(crate) fn cluster_transfer(
         &self,
         l: &Link,
+        deposit: impl FnMut(ElementId, [f32; 3]),
+    ) -> [f32; 3] {
+        self.cluster_transfer_with(l, |e| e.b, deposit)
+    }
+
+    /// [`Solver::cluster_transfer`] with the source radiosity given by `b_of` (a unit
+    /// radiosity gives the link's form factors).
+    pub(crate) fn cluster_transfer_with(
+        &self,
+        l: &Link,
+        b_of: impl Fn(&crate::element::Element) -> [f32; 3],
         mut deposit: impl FnMut(ElementId, [f32; 3]),
     ) -> [f32; 3] {
         let ps = self.node_point(l.source);
@@ -46,8 +57,9 @@ impl Solver {
             if cos > 0.0 {
                 let a = e.polygon.area * cos;
                 proj_s += a;
+                let b = b_of(e);
                 for (c, i) in intensity.iter_mut().enumerate() {
-                    *i += e.b[c] * a;
+                    *i += b[c] * a;
                 }
             }
         });
@@ -134,11 +146,24 @@ impl Solver {
         }
     }
 
-    /// Gathers one link into its receiver(s): `h_r += K·B_s` (Eq. (9), constant basis).
+    /// Gathers one link into its receiver(s): `h_r += K·B_s` (Eq. (9)); with the linear
+    /// basis `h_{r,i} += Σ_j K_ij b_{s,j}` for the three functions of each end.
     pub(crate) fn gather_link(&mut self, i: usize) {
         let l = self.links[i];
         if let (Node::Element(r), Node::Element(s)) = (l.receiver, l.source) {
-            let b = self.elements.get(s).b;
+            let src = self.elements.get(s);
+            let b = src.b;
+            if self.settings.basis == crate::Basis::Linear {
+                let bl = src.b_lin;
+                let k = &l.k_lin;
+                let e = &mut self.elements.elements[r.0 as usize];
+                for c in 0..3 {
+                    e.h[c] += l.k * b[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
+                    e.h_lin[0][c] += k[2] * b[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
+                    e.h_lin[1][c] += k[5] * b[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
+                }
+                return;
+            }
             let h = &mut self.elements.elements[r.0 as usize].h;
             for c in 0..3 {
                 h[c] += l.k * b[c];
@@ -162,9 +187,11 @@ impl Solver {
         for i in 0..self.light_links.len() {
             let l = self.light_links[i];
             let flux = self.lights[l.light as usize].flux;
-            let h = &mut self.elements.elements[l.receiver.0 as usize].h;
+            let e = &mut self.elements.elements[l.receiver.0 as usize];
             for c in 0..3 {
-                h[c] += l.k * flux[c];
+                e.h[c] += l.k * flux[c];
+                e.h_lin[0][c] += l.k_lin[0] * flux[c];
+                e.h_lin[1][c] += l.k_lin[1] * flux[c];
             }
         }
     }

@@ -44,6 +44,7 @@
     reason = "per-channel RGB loops `for c in 0..3` index several arrays at once"
 )]
 
+pub mod basis;
 pub mod bvh;
 pub mod cluster;
 pub mod dense;
@@ -61,6 +62,7 @@ pub mod quadrature;
 mod query;
 mod refine;
 mod solver;
+pub mod texture;
 pub mod visibility;
 
 #[cfg(feature = "scene")]
@@ -70,5 +72,6 @@ pub use error::{Error, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
-pub use params::{Method, Norm, Settings};
-pub use solver::{EnergyBalance, IterationReport, Solver, Stats};
+pub use params::{Basis, Method, Norm, Settings};
+pub use solver::{EnergyBalance, IterationReport, Solver, Stats, ROW_SUM_LIMIT};
+pub use texture::{Atlas, Image, TextureSettings, Tile};

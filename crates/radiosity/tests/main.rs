@@ -8,10 +8,13 @@
 //! - `scenes`: the `scene` adapter on the example Cornell box; RenderPark benchmark.
 
 mod clustering;
+mod coincident;
 mod contact;
 mod howell;
 mod lights;
+mod linear;
 #[cfg(feature = "scene")]
 mod scenes;
 mod solver;
+mod texture;
 mod util;
