@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! cargo run --release -p radiosity --example illuminance_points -- SCENE \
-//!     (--points FILE | --grid N [--height H]) [--epsilon E] [--tolerance T] \
+//!     (--points FILE | --grid N [--height H]) [--basis constant|linear] [--epsilon E] [--tolerance T] \
 //!     [--max-iterations K] [--min-area-fraction F]
 //! ```
 //!
@@ -18,13 +18,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use glam::Vec3;
-use radiosity::{from_scene, Input, Settings, Solver};
+use radiosity::{from_scene, Basis, Input, Settings, Solver};
 
 /// Rec. 709 luminance weights (DESIGN §4).
 const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 const USAGE: &str = "usage: illuminance_points SCENE (--points FILE | --grid N [--height H]) \
-                     [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F]";
+                     [--basis constant|linear] [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F]";
 
 enum Where {
     Points(String),
@@ -54,6 +54,13 @@ fn parse() -> Result<Options, String> {
             "--grid" => grid = Some(value::<usize>("--grid", args.next())?),
             "--height" => height = value("--height", args.next())?,
             "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
+            "--basis" => {
+                settings.basis = match args.next().as_deref() {
+                    Some("constant") => Basis::Constant,
+                    Some("linear") => Basis::Linear,
+                    other => return Err(format!("--basis: constant or linear, not {other:?}")),
+                }
+            }
             "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
             "--max-iterations" => settings.max_iterations = value("--max-iterations", args.next())?,
             "--min-area-fraction" => {

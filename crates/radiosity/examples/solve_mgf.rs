@@ -1,7 +1,7 @@
 //! Solves a scene (MGF or VRML97) and prints one line per iteration, then a summary.
 //!
 //! `cargo run --release -p radiosity --example solve_mgf -- <scene> [max_iterations]
-//! [refine_budget] [--threads N] [--epsilon E] [--tolerance T] [--quiet]`
+//! [refine_budget] [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--quiet]`
 //!
 //! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
 //! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
@@ -11,10 +11,10 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use radiosity::{from_scene, Settings, Solver, Warning};
+use radiosity::{from_scene, Basis, Settings, Solver, Warning};
 
 const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [refine_budget] \
-                     [--threads N] [--epsilon E] [--tolerance T] [--quiet]";
+                     [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--quiet]";
 
 /// Command-line options of this example.
 struct Options {
@@ -39,6 +39,13 @@ fn parse() -> Result<Options, String> {
         match a.as_str() {
             "--threads" => threads = Some(value("--threads", args.next())?),
             "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
+            "--basis" => {
+                settings.basis = match args.next().as_deref() {
+                    Some("constant") => Basis::Constant,
+                    Some("linear") => Basis::Linear,
+                    other => return Err(format!("--basis: constant or linear, not {other:?}")),
+                }
+            }
             "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
             "--quiet" => quiet = true,
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
@@ -136,13 +143,14 @@ fn main() -> ExitCode {
             .join(", ")
     );
     println!(
-        "summary seconds={secs:.3} iterations={} links={} elements={} rays={} residual={residual:.3e} converged={} threads={}",
+        "summary seconds={secs:.3} iterations={} links={} elements={} rays={} residual={residual:.3e} converged={} threads={} basis={:?}",
         st.iterations,
         st.links,
         st.elements,
         st.rays,
         s.converged(),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        o.settings.basis
     );
     ExitCode::SUCCESS
 }

@@ -97,13 +97,7 @@ pub fn to_radiance(scene: &Scene) -> String {
         let len = usize::from(p.len.min(4));
         let _ = write!(out, "m{} polygon p{n}\n0\n0\n{}", p.material.0, 3 * len);
         for v in &p.vertices[..len] {
-            let _ = write!(
-                out,
-                " {} {} {}",
-                n32(v.x),
-                n32(v.y),
-                n32(v.z)
-            );
+            let _ = write!(out, " {} {} {}", n32(v.x), n32(v.y), n32(v.z));
         }
         out.push('\n');
         let emitter = scene.material(p.material).exitance.iter().any(|&e| e > 0.0);
@@ -120,13 +114,7 @@ pub fn to_radiance(scene: &Scene) -> String {
             let _ = write!(out, "{back} polygon p{n}b\n0\n0\n{}", 3 * len);
             for v in p.vertices[..len].iter().rev() {
                 let w = *v + off;
-                let _ = write!(
-                    out,
-                    " {} {} {}",
-                    n32(w.x),
-                    n32(w.y),
-                    n32(w.z)
-                );
+                let _ = write!(out, " {} {} {}", n32(w.x), n32(w.y), n32(w.z));
             }
             out.push('\n');
         }
@@ -346,7 +334,10 @@ DEF Bulb PointLight { location 0.5 1 0.5 intensity 0.5 }
         // Both test polygons are one-sided: each has a black back.
         let n = text.lines().filter(|l| l.contains(" polygon ")).count();
         assert_eq!(n, 2 * s.world_polygons().len());
-        let backs = text.lines().filter(|l| l.starts_with("provis_back polygon")).count();
+        let backs = text
+            .lines()
+            .filter(|l| l.starts_with("provis_back polygon"))
+            .count();
         assert_eq!(backs, s.world_polygons().len());
         assert!(text.contains("\n12 0 0 0 0 0 1 1 0 1 1 0 0\n"), "{text}");
         assert!(text.contains("\n9 0 2 0 1 2 0 1 2 1\n"), "{text}");
