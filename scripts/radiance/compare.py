@@ -9,7 +9,8 @@ computes the illuminance at the same points and normals. Reports the RMS and the
 the relative difference (ours - Radiance) / Radiance, over points whose Radiance illuminance
 is at least 5 % of the median (points inside furniture are dropped).
 
-Usage (from the repository root):
+Our side is `provis illuminance SCENE --points FILE` (DESIGN §5) when the binary has that
+command, else the example (`--ours` chooses). Usage (from the repository root):
 
     python3 scripts/radiance/compare.py [--scene examples/office.wrl:0.8 ...] [--grid 8]
         [--ab 12] [--ad 4096] [--tolerance 0.05] [--release] [--keep DIR]
@@ -22,6 +23,7 @@ the two binaries with cargo. Exit status 1 when a scene's RMS difference exceeds
 import argparse
 import csv
 import io
+import json
 import math
 import os
 import shutil
@@ -67,8 +69,38 @@ def cargo_bins(release):
     return os.path.join(d, "provis"), os.path.join(d, "examples", "illuminance_points")
 
 
+def has_provis_illuminance(provis):
+    """Whether this `provis` has the `illuminance` command (DESIGN §5)."""
+    r = subprocess.run([provis, "illuminance", "--help"], capture_output=True, text=True)
+    return r.returncode == 0
+
+
+def ours_provis(provis, scene, grid, height, work):
+    """Rows (x, y, z, nx, ny, nz, lux) from `provis illuminance SCENE --points FILE`, on
+    the same cell-centred grid as the example, over `provis inspect --json`'s bbox."""
+    info = subprocess.run([provis, "inspect", scene, "--json"], check=True, capture_output=True, text=True)
+    box = json.loads(info.stdout.splitlines()[0])["bbox"]
+    lo, hi = box["min"], box["max"]
+    pts = []
+    for k in range(grid):
+        for i in range(grid):
+            x = lo[0] + (i + 0.5) / grid * (hi[0] - lo[0])
+            z = lo[2] + (k + 0.5) / grid * (hi[2] - lo[2])
+            pts.append((x, lo[1] + height, z, 0.0, 1.0, 0.0))
+    path = os.path.join(work, os.path.basename(scene) + ".points.csv")
+    with open(path, "w") as f:
+        f.write("x,y,z,nx,ny,nz\n")
+        f.writelines("%r,%r,%r,%r,%r,%r\n" % p for p in pts)
+    out = subprocess.run([provis, "illuminance", scene, "--points", path], check=True, capture_output=True, text=True)
+    sys.stderr.write(out.stderr)
+    lux = [float(line.split(",")[3]) for line in out.stdout.splitlines() if line.strip()]
+    if len(lux) != len(pts):
+        raise RuntimeError("provis illuminance returned %d rows for %d points" % (len(lux), len(pts)))
+    return [p + (e,) for p, e in zip(pts, lux)]
+
+
 def ours(example, scene, grid, height):
-    """Rows (x, y, z, nx, ny, nz, lux) from our solver."""
+    """Rows (x, y, z, nx, ny, nz, lux) from our solver (the `illuminance_points` example)."""
     out = subprocess.run(
         [example, scene, "--grid", str(grid), "--height", str(height)],
         check=True,
@@ -135,18 +167,26 @@ def main():
     ap.add_argument("--tolerance", type=float, default=0.05, help="RMS relative limit")
     ap.add_argument("--release", action="store_true", help="build with --release")
     ap.add_argument("--keep", help="keep the .rad/.oct files and CSVs in this folder")
+    ap.add_argument("--ours", choices=["auto", "provis", "example"], default="auto",
+                    help="our side: `provis illuminance` or the illuminance_points example "
+                         "(auto: provis when it has the command)")
     args = ap.parse_args()
     bindir, libdir = radiance_bin()
     provis, example = cargo_bins(args.release)
     work = args.keep or tempfile.mkdtemp(prefix="provis-radiance-")
     os.makedirs(work, exist_ok=True)
     failed = False
+    use_provis = args.ours == "provis" or (args.ours == "auto" and has_provis_illuminance(provis))
+    print("ours: %s" % ("provis illuminance" if use_provis else "illuminance_points example"))
     try:
         for spec in args.scene or DEFAULT_SCENES:
             scene, _, h = spec.partition(":")
             height = float(h) if h else 0.8
             path = os.path.join(ROOT, scene) if not os.path.isabs(scene) else scene
-            rows = ours(example, path, args.grid, height)
+            if use_provis:
+                rows = ours_provis(provis, path, args.grid, height, work)
+            else:
+                rows = ours(example, path, args.grid, height)
             ref, cmd = radiance(provis, bindir, libdir, path, rows, args, work)
             with open(os.path.join(work, os.path.basename(scene) + ".csv"), "w") as f:
                 f.write("x,y,z,nx,ny,nz,ours_lux,radiance_lux\n")
