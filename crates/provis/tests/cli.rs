@@ -164,6 +164,47 @@ fn convert_office_round_trips_through_normalised_vrml() {
     }
 }
 
+/// `convert OUT.rad` writes Radiance (the extension picks the format): one polygon and one
+/// back face per one-sided polygon, `glow` emitters of radiance M/π (DESIGN §4 units).
+#[test]
+fn convert_to_radiance_by_extension() {
+    let out_path = tmp("cornell-box.rad");
+    let out = provis(&[
+        "convert",
+        "examples/cornell-box.wrl",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    let polygons = scene::load(&repo().join("examples/cornell-box.wrl"))
+        .unwrap()
+        .world_polygons();
+    let written = text.lines().filter(|l| l.contains(" polygon ")).count();
+    let one_sided = polygons.iter().filter(|p| !p.two_sided).count();
+    assert_eq!(written, polygons.len() + one_sided);
+    assert!(text.contains(" glow "), "no emitter in {text}");
+    assert!(text.contains("void plastic m0"), "no material in {text}");
+    // `--format scene` overrides the extension: VRML97 text.
+    let out = provis(&[
+        "convert",
+        "examples/cornell-box.wrl",
+        out_path.to_str().unwrap(),
+        "--format",
+        "scene",
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    assert!(
+        text.starts_with("#VRML V2.0 utf8"),
+        "{}",
+        &text[..40.min(text.len())]
+    );
+}
+
 #[test]
 fn convert_mgf_to_vrml() {
     let Some(shared) = shared() else { return };
