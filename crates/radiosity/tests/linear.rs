@@ -67,7 +67,10 @@ fn linear_basis_beats_constant_on_the_same_mesh() {
         // Convergence orders: halving the element size halves the constant basis's error
         // (O(h)) and quarters the linear basis's (O(h²)).
         if let Some((pc, pl)) = last {
-            assert!(pc / ec > 1.7 && pc / ec < 2.5, "constant order: {pc} -> {ec}");
+            assert!(
+                pc / ec > 1.7 && pc / ec < 2.5,
+                "constant order: {pc} -> {ec}"
+            );
             assert!(pl / el > 3.3, "linear order: {pl} -> {el}");
         }
         last = Some((ec, el));
