@@ -454,7 +454,7 @@ impl Solver {
             sum_unocc += (w * irr) as f64;
             if irr > 0.0 && self.settings.shadows {
                 rays += 1;
-                if self.visibility.occluded(l.position, x, prim, u32::MAX) {
+                if self.visibility.occluded(l.position, x, u32::MAX, prim) {
                     irr = 0.0;
                 } else {
                     any_visible = true;

@@ -1,16 +1,23 @@
 //! Shadow rays between points of two patches, through the BVH of the whole scene, and
 //! the coverage of coincident surfaces.
 //!
-//! **Coincident surfaces.** Models often lay polygons on top of others in the same plane
-//! (papers on a desk, a rug on a floor, duplicated faces). Coplanar surfaces do not
-//! occlude each other along rays, and every shadow ray excludes its own end polygons, so a
-//! receiver facing both would see the overlapped area twice: along its leaves the form
-//! factors summed to 1.79 in office3 (`ρ ΣK > 1`, a diverging solution). Here each polygon
-//! knows the coplanar, parallel polygons that lie *on top* of it — the smaller one, or
-//! the later one of two of equal area (a duplicate) — and a ray leaving a point of a
-//! polygon through a face that a covering polygon also presents is blocked when the point
-//! lies inside that covering polygon. The hidden part then neither receives nor sends
-//! light, as in reality.
+//! **Coincident and stacked surfaces.** Models often lay polygons on top of others in the
+//! same plane or a hair above it (papers on a desk, a rug on a floor, duplicated faces, a
+//! luminaire 0.8 mm under the ceiling in RenderPark's `cornell.mgf`). Such surfaces do not
+//! occlude each other along rays — every shadow ray excludes its own end polygons and is
+//! shortened at both ends — so a receiver facing both saw the overlapped area twice (form
+//! factors along office3's leaves summed to 1.79: `ρ ΣK > 1`, a diverging solution), and
+//! light trapped in the gap leaked into the room through the larger surface (the ceiling
+//! around the Cornell box's light glowed: 60 % too much light on its work plane).
+//!
+//! So each polygon `Q` knows the parallel polygons `P` lying within a gap of at most 1 % of
+//! `P`'s size of its plane (plus round-off) and overlapping it. A ray leaving a point `x`
+//! of `Q` through its face `f` is blocked when `x` lies inside such a `P` that presents a
+//! face against `f` (`P` two-sided, or facing along `f`) and lies *in front of* that face
+//! (offset along `f` beyond round-off) — or, for exactly coincident polygons, when `P` is
+//! the one on top: the smaller, or of two of equal area the later (a duplicate hides the
+//! original). The hidden part neither receives nor sends light, as in reality, where a
+//! gap that narrow lets through a negligible fraction of it.
 
 use glam::Vec3;
 
@@ -30,36 +37,54 @@ pub struct Visibility {
     pub bvh: Bvh,
     /// Per primitive, `cover_start[i]..cover_start[i + 1]` indexes its coverers in `cover`.
     cover_start: Vec<u32>,
-    /// Covering polygons: (its plane normal, both faces?, vertices).
+    /// Covering polygons.
     cover: Vec<Cover>,
+    /// Per primitive, its normal.
+    normals: Vec<Vec3>,
 }
 
 #[derive(Clone, Copy, Debug)]
 struct Cover {
     polygon: Polygon,
     two_sided: bool,
+    /// Signed offset of the covering polygon's plane along the covered one's normal, m.
+    offset: f32,
+    /// Below this |offset| the two are coincident and `wins_tie` decides.
+    coincident: f32,
+    /// Coincident: the covering polygon is the one on top (smaller, or later if equal).
+    wins_tie: bool,
 }
 
-/// Tolerance of "in the plane": `1e-3` of the size plus 16 ulps of the coordinates
-/// (the same as the link culling of `refine.rs`).
-fn plane_tolerance(a: &Polygon, b: &Polygon) -> f32 {
-    let scale = a.aabb().union(&b.aabb()).diagonal();
+/// Round-off of coordinates of this magnitude: 16 ulps.
+fn round_off(a: &Polygon, b: &Polygon) -> f32 {
     let magnitude = a
         .verts()
         .iter()
         .chain(b.verts())
         .map(|q| q.abs().max_element())
         .fold(0.0, f32::max);
-    1e-3 * scale + 16.0 * f32::EPSILON * magnitude
+    16.0 * f32::EPSILON * magnitude + 1e-6 * a.aabb().diagonal().min(b.aabb().diagonal())
 }
 
-fn coplanar(a: &Polygon, b: &Polygon) -> bool {
-    if a.normal.dot(b.normal).abs() < 1.0 - PARALLEL {
-        return false;
+/// Widest gap between stacked polygons that counts as covering: 1 % of the covering
+/// polygon's size.
+const GAP: f32 = 1e-2;
+
+/// If `p` is parallel to `q` and every vertex of `p` lies within the gap of `q`'s plane,
+/// the signed offset of `p` along `q`'s normal.
+fn stacked_offset(q: &Polygon, p: &Polygon) -> Option<f32> {
+    if q.normal.dot(p.normal).abs() < 1.0 - PARALLEL {
+        return None;
     }
-    let tol = plane_tolerance(a, b);
-    let p = a.vertices[0];
-    b.verts().iter().all(|q| a.normal.dot(*q - p).abs() <= tol)
+    let tol = GAP * p.aabb().diagonal() + round_off(q, p);
+    let o = q.vertices[0];
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for v in p.verts() {
+        let d = q.normal.dot(*v - o);
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    (lo >= -tol && hi <= tol).then_some(0.5 * (lo + hi))
 }
 
 /// Is `x` (in the plane of convex `p`) inside `p`?
@@ -86,18 +111,28 @@ impl Visibility {
                 continue;
             }
             found.clear();
-            let tol = plane_tolerance(pq, pq);
-            bvh.for_each_overlapping(&pq.aabb(), tol, |p| {
+            // The widest gap any covering polygon may leave is 1 % of its size, at most
+            // 1 % of this box's diagonal grown by that: query the box grown by 2 %.
+            let grow = 2.0 * GAP * pq.aabb().diagonal() + round_off(pq, pq);
+            bvh.for_each_overlapping(&pq.aabb(), grow, |p| {
                 let pp = &prims[p as usize];
-                let on_top = pp.area < pq.area || (pp.area == pq.area && p as usize > q);
-                if p as usize != q && pp.area > 0.0 && on_top && coplanar(pq, pp) {
-                    found.push(p);
+                if p as usize == q || pp.area <= 0.0 {
+                    return;
+                }
+                if let Some(offset) = stacked_offset(pq, pp) {
+                    found.push((p, offset));
                 }
             });
-            found.sort_unstable();
-            cover.extend(found.iter().map(|&p| Cover {
-                polygon: prims[p as usize],
-                two_sided: two_sided.get(p as usize).copied().unwrap_or(false),
+            found.sort_unstable_by_key(|&(p, _)| p);
+            cover.extend(found.iter().map(|&(p, offset)| {
+                let pp = &prims[p as usize];
+                Cover {
+                    polygon: *pp,
+                    two_sided: two_sided.get(p as usize).copied().unwrap_or(false),
+                    offset,
+                    coincident: round_off(pq, pp),
+                    wins_tie: pp.area < pq.area || (pp.area == pq.area && p as usize > q),
+                }
             }));
         }
         cover_start.push(cover.len() as u32);
@@ -105,21 +140,45 @@ impl Visibility {
             bvh,
             cover_start,
             cover,
+            normals: prims.iter().map(|p| p.normal).collect(),
         }
     }
 
     /// Is point `x` of primitive `prim`, seen along `d` (pointing away from `prim`),
-    /// hidden under a coincident polygon on top of it?
+    /// hidden under a polygon stacked on that face (module docs)?
     pub fn covered(&self, prim: u32, x: Vec3, d: Vec3) -> bool {
         let Some(range) = self.cover_start.get(prim as usize..prim as usize + 2) else {
             return false;
         };
         self.cover[range[0] as usize..range[1] as usize]
             .iter()
-            .any(|c| (c.two_sided || c.polygon.normal.dot(d) > 0.0) && inside(&c.polygon, x))
+            .any(|c| {
+                // Offset of the covering polygon towards the side of `prim` the ray leaves
+                // through (the stored offset is along `prim`'s normal).
+                let towards = if self.normal_sign(prim, d) {
+                    c.offset
+                } else {
+                    -c.offset
+                };
+                let blocks = if towards.abs() <= c.coincident {
+                    // Coincident: the one on top hides the other where it presents a face.
+                    c.wins_tie && (c.two_sided || c.polygon.normal.dot(d) > 0.0)
+                } else {
+                    // Stacked in front of that face: an opaque polygon blocks either way.
+                    towards > 0.0
+                };
+                blocks && inside(&c.polygon, x)
+            })
     }
 
-    /// Number of (covered, covering) pairs of coincident polygons.
+    /// Does `d` point along primitive `prim`'s normal?
+    fn normal_sign(&self, prim: u32, d: Vec3) -> bool {
+        self.normals
+            .get(prim as usize)
+            .is_none_or(|n| n.dot(d) >= 0.0)
+    }
+
+    /// Number of (covered, covering) candidate pairs of stacked polygons.
     pub fn coincident_pairs(&self) -> usize {
         self.cover.len()
     }

@@ -58,7 +58,8 @@ fn decals_on_a_floor_are_seen_once() {
     let (worst, s) = furnace_with(vec![paper], 0.8);
     eprintln!("decal: worst error over walls, ceiling and decal {worst:.2e}");
     assert!(worst < 0.005, "{worst}");
-    assert_eq!(s.coincident_pairs(), 1);
+    // Each of the floor and the paper lists the other as stacked on it.
+    assert_eq!(s.coincident_pairs(), 2);
     // The ceiling sees the floor's and the paper's areas once.
     let exact = 100.0 / 0.2;
     let q = s.illuminance(Vec3::new(0.5, 1.0, 1.5), Vec3::NEG_Z)[0];
@@ -117,9 +118,9 @@ fn opposite_faces_and_other_planes_do_not_cover() {
     )
     .unwrap();
     s.solve();
-    // Parallel coplanar pairs are recorded (floor and `down`), but a ray leaving the
-    // floor upwards is never blocked by a polygon facing down.
-    assert_eq!(s.coincident_pairs(), 1);
+    // Parallel coplanar pairs are recorded (floor and `down`, both ways), but a ray
+    // leaving the floor upwards is never blocked by a coincident polygon facing down.
+    assert_eq!(s.coincident_pairs(), 2);
     let probe = floor.centroid();
     let up_blocked = s.illuminance(probe + Vec3::new(0.0, -0.2, 0.01), Vec3::NEG_Z)[0];
     assert!(up_blocked > 0.0);
@@ -130,4 +131,95 @@ fn opposite_faces_and_other_planes_do_not_cover() {
         (under - beside).abs() / beside < 0.02,
         "{under} vs {beside}"
     );
+}
+
+/// A closed box lit by a two-sided luminaire hanging 0.8 mm under the ceiling (as in
+/// RenderPark's `cornell.mgf`): its back face shines into the gap, and without the
+/// stacking rule the ceiling elements around it re-emitted that light into the room.
+/// The room must be lit as by a one-sided luminaire.
+#[test]
+fn luminaire_just_under_the_ceiling_does_not_leak() {
+    // The proportions of `cornell.mgf`: a 0.55 m box, a 13 × 10.5 cm lamp.
+    let solve = |two_sided: bool| {
+        let size = Vec3::splat(0.55);
+        let faces = box_faces(Vec3::ZERO, size, true);
+        let lamp = rect(
+            Vec3::new(0.21, 0.22, 0.55 - 0.0008),
+            Vec3::new(0.0, 0.105, 0.0),
+            Vec3::new(0.13, 0.0, 0.0),
+        );
+        assert!(lamp.normal.z < 0.0);
+        let mut all = faces.clone();
+        all.push(lamp);
+        let mut inp = input(
+            &all,
+            0.7,
+            |i| if i == 6 { 1000.0 } else { 0.0 },
+            |i| i as u32,
+        );
+        for p in &mut inp.patches {
+            p.two_sided = two_sided;
+        }
+        let mut s = Solver::new(&inp, Settings::default()).unwrap();
+        s.solve();
+        assert!(s.converged());
+        // Work plane: illuminance at a few points 0.3 m above the floor.
+        let mut e = 0.0;
+        for (x, y) in [(0.1, 0.1), (0.27, 0.27), (0.4, 0.15), (0.15, 0.45)] {
+            e += s.illuminance(Vec3::new(x, y, 0.2), Vec3::Z)[0];
+        }
+        (e / 4.0, s)
+    };
+    let (one, _) = solve(false);
+    let (two, s) = solve(true);
+    eprintln!("work plane: one-sided lamp {one:.2} lx, two-sided {two:.2} lx");
+    assert!((two - one).abs() / one < 0.02, "{two} vs {one}");
+    // The ceiling's inner face right above the lamp is hidden: it receives nothing.
+    let above = s.radiosity_at(1, false, 0.5, 0.5).unwrap()[0];
+    let beside = s.radiosity_at(1, false, 0.1, 0.1).unwrap()[0];
+    assert!(
+        above <= beside,
+        "ceiling above the lamp {above} vs beside {beside}"
+    );
+}
+
+/// A thin two-sided board (faces 1 mm apart): each face is in front of the other's inner
+/// face, so only the inner faces are hidden; the outer faces are lit normally.
+#[test]
+fn thin_two_sided_board_keeps_its_outer_faces() {
+    let mut faces = box_faces(Vec3::ZERO, Vec3::new(2.0, 2.0, 2.0), true);
+    let top = rect(
+        Vec3::new(0.5, 0.5, 1.001),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    );
+    let bottom = rect(
+        Vec3::new(0.5, 0.5, 1.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+    );
+    faces.push(top);
+    faces.push(bottom);
+    // The box's ceiling emits.
+    let mut inp = input(
+        &faces,
+        0.5,
+        |i| if i == 1 { 1000.0 } else { 0.0 },
+        |i| i as u32,
+    );
+    inp.patches[6].two_sided = true;
+    inp.patches[7].two_sided = true;
+    let mut s = Solver::new(&inp, Settings::default()).unwrap();
+    s.solve();
+    let top_out = s.patch_radiosity(6, false).unwrap()[0];
+    let top_in = s.patch_radiosity(6, true).unwrap()[0];
+    let bottom_out = s.patch_radiosity(7, false).unwrap()[0];
+    eprintln!("board: top outer {top_out:.1}, top inner {top_in:.1}, bottom outer {bottom_out:.1}");
+    // The top face faces the emitting ceiling 1 m away: B ≈ ρ E F with F of order 0.3.
+    assert!(top_out > 50.0, "top face lit: {top_out}");
+    assert!(
+        bottom_out > 1.0,
+        "bottom face lit by the floor: {bottom_out}"
+    );
+    assert!(top_in < 0.05 * top_out, "inner face hidden: {top_in}");
 }
