@@ -140,9 +140,11 @@ pub struct Solver {
 /// tubes and their rings: element links alone sum to 1.8) — and the oriented (α)
 /// transfer of cluster links near such geometry, which treats a cluster as a point.
 /// A row with `ρ ΣK > 1` makes the iteration diverge (office3 did, slowly). Capping
-/// every row at `ρ ΣK ≤` this bounds the ∞-norm of the transport operator below 1, so
-/// Jacobi and Gauss–Seidel converge whatever the geometry; rows of sound geometry
-/// (`ΣK ≈ 1`, `ρ < 0.98`) are never touched. Counted in [`IterationReport::clamped`]
+/// every row with `ΣK > 1.01` at `ρ ΣK ≤` this bounds the ∞-norm of the transport
+/// operator below 1 (rows with `ΣK ≤ 1.01` have `ρ ΣK < 1` for `ρ ≤ 0.99`, as the
+/// importers clamp it), so Jacobi
+/// and Gauss–Seidel converge whatever the geometry; rows of sound geometry (`ΣK ≤ 1.01`)
+/// are never touched. Counted in [`IterationReport::clamped`]
 /// and [`Warning::RowSumClamped`].
 pub const ROW_SUM_LIMIT: f32 = 0.98;
 
@@ -667,7 +669,9 @@ impl Solver {
         for (k, e) in sums.iter().zip(&self.elements.elements) {
             let rho = self.sides[e.side as usize].rho;
             let rk = k * rho[0].max(rho[1]).max(rho[2]);
-            self.row_scale.push(if rk > ROW_SUM_LIMIT {
+            // Only unphysical rows (ΣK above 1 beyond the kernel error) are capped: a
+            // sound row with a very high ρ still contracts.
+            self.row_scale.push(if rk > ROW_SUM_LIMIT && *k > 1.01 {
                 n += 1;
                 worst = worst.max(*k);
                 ROW_SUM_LIMIT / rk
