@@ -171,7 +171,7 @@ async fn join_move_broadcast_and_revisions() {
     assert_eq!(body["changes"]["changed"], json!(["Chair1"]));
     assert_eq!(body["scene_revision"], 1);
     let revision = applied["event"]["revision"].as_u64().unwrap();
-    assert_eq!(revision, before + 1, "one event, one revision");
+    assert!(revision > before, "the move comes after the snapshot");
     let accepted = a.recv_type("accepted", SHORT).await.unwrap();
     assert_eq!(accepted["id"], 7);
     assert_eq!(accepted["revision"], revision);
@@ -180,7 +180,17 @@ async fn join_move_broadcast_and_revisions() {
         .await
         .unwrap();
     let accepted = a.recv_type("accepted", SHORT).await.unwrap();
-    assert_eq!(accepted["revision"], revision + 1);
+    // Later than the first move; texture events of the lighting entity may come between
+    // the two moves (each takes a revision), so not necessarily the next one.
+    let second = accepted["revision"].as_u64().unwrap();
+    assert!(second > revision, "{second} after {revision}");
+    let applied = b
+        .recv_until(SHORT, |m| {
+            m["event"]["body"]["type"] == "applied" && m["event"]["body"]["scene_revision"] == 2
+        })
+        .await
+        .unwrap();
+    assert_eq!(applied["event"]["revision"].as_u64(), Some(second));
 
     // The scene route follows the moves: Chair1's seat now sits around x = 1.5.
     let (status, headers, body) = get(addr, "/api/scene").await;
