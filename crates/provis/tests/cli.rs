@@ -1,19 +1,10 @@
 //! End-to-end tests of the `provis` command line (DESIGN §5): the real binary, real files.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+use std::process::Output;
 
-fn provis(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_provis"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("run provis")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{provis, repo};
 
 fn shared() -> Option<PathBuf> {
     let p = repo().join("../shared");

@@ -3,19 +3,10 @@
 //! the textured VRML97 loads back in our reader, the textures decode.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn provis(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_provis"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("run provis")
-}
+mod common;
+use common::{provis, repo};
 
 /// Solves `scene` coarsely into a fresh folder; returns it.
 fn export(scene: &str, tag: &str) -> PathBuf {

@@ -1,20 +1,11 @@
 //! End-to-end tests of `provis solve` and `provis illuminance` (DESIGN §5) with the real
 //! binary on the bundled Cornell box.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+use std::process::Output;
 
-fn provis(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_provis"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("run provis")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::provis;
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("provis-solve-{}", std::process::id()));

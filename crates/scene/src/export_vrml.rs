@@ -368,16 +368,9 @@ fn rotation(q: glam::Quat) -> String {
     format!("{} {}", vec3(axis.to_array()), num(angle))
 }
 
+/// A VRML string literal (the reader's own writer escapes the same way).
 fn string(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        if c == '"' || c == '\\' {
-            out.push('\\');
-        }
-        out.push(c);
-    }
-    out.push('"');
-    out
+    vrml97::fmt_string(s)
 }
 
 #[cfg(test)]

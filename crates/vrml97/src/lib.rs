@@ -72,6 +72,7 @@ pub use expander::type_default;
 pub use diagnostics::{Diagnostic, Severity};
 pub use expand::{NodeRef, XField, XNode, XValue};
 pub use source::{FileId, Location, Origin, SourceFile, SourceMap, Span};
+pub use writer::fmt_string;
 
 use std::path::Path;
 

@@ -21,17 +21,9 @@ fn num(x: f32) -> String {
     }
 }
 
+/// A VRML string literal (the reader's own writer escapes the same way).
 fn string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        if c == '"' || c == '\\' {
-            out.push('\\');
-        }
-        out.push(c);
-    }
-    out.push('"');
-    out
+    vrml97::fmt_string(s)
 }
 
 /// The VRML97 text of `export`.
