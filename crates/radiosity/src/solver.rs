@@ -128,6 +128,10 @@ pub struct Solver {
     /// Per element, the factor applied to a leaf's irradiance: `LIMIT/(ρ ΣK)` where its
     /// reflected row sum exceeds [`ROW_SUM_LIMIT`], else 1 (empty: all 1).
     pub(crate) row_scale: Vec<f32>,
+    /// Iterations since `row_scale` was last computed from all links, links refined
+    /// since, and the leaves it capped then.
+    #[serde(skip)]
+    row_scale_age: (u32, usize, usize),
 }
 
 /// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
@@ -232,6 +236,7 @@ impl Solver {
             max_depth: 30,
             scratch: Vec::new(),
             row_scale: Vec::new(),
+            row_scale_age: (0, 0, 0),
         };
         if phi > 0.0 {
             s.initial_links();
@@ -547,7 +552,7 @@ impl Solver {
         if self.phi > 0.0 {
             (report.refined, report.pending) = self.refine();
             self.sort_links();
-            report.clamped = self.update_row_scale();
+            report.clamped = self.update_row_scale(report.refined);
             report.energy = self.gather_and_push_pull(&mut report.residual);
         }
         report.links = self.links.len();
@@ -662,7 +667,24 @@ impl Solver {
     }
 
     /// Recomputes `row_scale` after refinement; returns the number of leaves capped.
-    fn update_row_scale(&mut self) -> usize {
+    ///
+    /// Row sums depend on the links only (not on radiosity), and a full recomputation
+    /// visits every cluster link's receiving surfaces: it is redone when more than 1 % of
+    /// the links were refined since the last one, or every 8 iterations. In between, new
+    /// elements inherit their parent's scale.
+    fn update_row_scale(&mut self, refined: usize) -> usize {
+        let (age, changed, clamped) = self.row_scale_age;
+        let changed = changed + refined;
+        let fresh = !self.row_scale.is_empty() && age < 8 && changed * 100 <= self.links.len();
+        if fresh {
+            for i in self.row_scale.len()..self.elements.len() {
+                let p = self.elements.elements[i].parent as usize;
+                let inherited = self.row_scale.get(p).copied().unwrap_or(1.0);
+                self.row_scale.push(inherited);
+            }
+            self.row_scale_age = (age + 1, changed, clamped);
+            return clamped;
+        }
         let sums = self.leaf_form_factor_sums();
         let (mut n, mut worst) = (0usize, 0.0f32);
         self.row_scale.clear();
@@ -685,6 +707,7 @@ impl Solver {
             self.warnings
                 .push(Warning::RowSumClamped { leaves: n, worst });
         }
+        self.row_scale_age = (0, 0, n);
         n
     }
 
