@@ -1,0 +1,19 @@
+//! Helpers shared by the end-to-end tests of the `provis` binary.
+#![allow(dead_code, reason = "each test binary uses a subset")]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root (the binary runs from there, like a user following the README).
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Runs the real `provis` binary with `args` from the repository root.
+pub fn provis(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_provis"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("run provis")
+}
