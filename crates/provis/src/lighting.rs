@@ -223,6 +223,8 @@ pub struct LightingEntity {
     store: Arc<TextureStore>,
     dirty: bool,
     job: Option<Job>,
+    /// The last solver (finished or interrupted): the warm start of the next solve.
+    previous: Option<Solver>,
     last: BTreeMap<String, (u64, Arc<Image>)>,
     status: Option<LightingStatus>,
 }
@@ -237,6 +239,7 @@ impl LightingEntity {
             store,
             dirty: true,
             job: None,
+            previous: None,
             last: BTreeMap::new(),
             status: None,
         }
@@ -274,7 +277,9 @@ impl LightingEntity {
     /// Starts a from-scratch solve of the current scene.
     fn start(&mut self, effector: &mut Effector) {
         self.dirty = false;
-        self.job = None;
+        if let Some(job) = self.job.take() {
+            self.previous = Some(job.solver);
+        }
         let preview = self
             .config
             .preview_epsilon
@@ -286,7 +291,12 @@ impl LightingEntity {
         let input = radiosity::from_scene(&self.scene);
         let started = Instant::now();
         match Solver::new(&input, settings) {
-            Ok(solver) => {
+            Ok(mut solver) => {
+                // The previous solution is the initial guess (issue #4's warm start): the
+                // first delivery after a move keeps the indirect light.
+                if let Some(prev) = &self.previous {
+                    solver.warm_start(prev);
+                }
                 let mut status = self.status.clone().unwrap_or(LightingStatus {
                     scene_revision: self.scene.revision,
                     state: LightingState::Converging,
@@ -318,7 +328,10 @@ impl LightingEntity {
     /// After the coarse stage: the fine solve of the same scene, timed from the change.
     fn refine(&mut self, started: Instant, iterations: usize) -> Result<(), radiosity::Error> {
         let input = radiosity::from_scene(&self.scene);
-        let solver = Solver::new(&input, self.config.settings)?;
+        let mut solver = Solver::new(&input, self.config.settings)?;
+        if let Some(coarse) = &self.job {
+            solver.warm_start(&coarse.solver);
+        }
         self.job = Some(Job {
             solver,
             revision: self.scene.revision,
@@ -384,7 +397,7 @@ impl LightingEntity {
             }
             Activity::Busy
         } else if finished {
-            self.job = None;
+            self.previous = self.job.take().map(|j| j.solver);
             Activity::Wait
         } else {
             Activity::Busy

@@ -601,6 +601,37 @@ impl Solver {
             .any(|w| matches!(w, Warning::NotConverged { .. }))
     }
 
+    /// Warm start (issue #4): takes the side radiosities of `previous`, a solution of the
+    /// same polygons (e.g. before an object moved), as the initial guess, so that the
+    /// first gather already carries the indirect light instead of starting from the
+    /// emitters alone. Only when both have the same sides from the same input polygons
+    /// (else returns false and changes nothing). Call it before the first iteration.
+    pub fn warm_start(&mut self, previous: &Solver) -> bool {
+        let same = previous.sides.len() == self.sides.len()
+            && previous
+                .sides
+                .iter()
+                .zip(&self.sides)
+                .all(|(a, b)| a.input == b.input);
+        if !same || self.iterations > 0 {
+            return false;
+        }
+        // Roots come first in both arenas, one per side in side order.
+        for side in 0..self.sides.len() {
+            let (a, b) = (
+                previous.side_info[side].root.0 as usize,
+                self.side_info[side].root.0 as usize,
+            );
+            let old = previous.elements.elements[a];
+            let e = &mut self.elements.elements[b];
+            e.b = old.b;
+            if self.settings.basis == previous.settings.basis {
+                e.b_lin = old.b_lin;
+            }
+        }
+        true
+    }
+
     /// Caps the quadtree depth (in addition to the minimum area), e.g. to compare with a
     /// uniform mesh of that depth.
     pub fn set_max_depth(&mut self, depth: u8) {

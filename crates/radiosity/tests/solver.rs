@@ -269,3 +269,39 @@ fn bad_input() {
     .err();
     assert!(matches!(e, Some(Error::Settings { .. })));
 }
+
+/// Warm start (issue #4): a solve started from the solution of the same polygons before a
+/// small change is close to converged after one iteration, where a cold one has only
+/// the direct light; a solution of other polygons is refused.
+#[test]
+fn warm_start_from_a_previous_solution() {
+    let faces = box_faces(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.5), true);
+    let inp = input(&faces, 0.7, |i| if i == 1 { 500.0 } else { 0.0 }, |_| 0);
+    let mut old = Solver::new(&inp, Settings::default()).unwrap();
+    old.solve();
+    // The same room with the emitter a little dimmer.
+    let dimmer = input(&faces, 0.7, |i| if i == 1 { 450.0 } else { 0.0 }, |_| 0);
+    let mut reference = Solver::new(&dimmer, Settings::default()).unwrap();
+    reference.solve();
+    let floor = |s: &Solver| s.patch_radiosity(0, false).unwrap()[0];
+    let mut cold = Solver::new(&dimmer, Settings::default()).unwrap();
+    let mut warm = Solver::new(&dimmer, Settings::default()).unwrap();
+    assert!(warm.warm_start(&old));
+    cold.iterate();
+    warm.iterate();
+    let (r, c, w) = (floor(&reference), floor(&cold), floor(&warm));
+    eprintln!("floor after one iteration: cold {c:.2}, warm {w:.2}, converged {r:.2}");
+    assert!(
+        (w - r).abs() < 0.5 * (c - r).abs(),
+        "warm {w} cold {c} ref {r}"
+    );
+    // And it converges in fewer iterations, to the same solution.
+    let (nc, nw) = (cold.solve().len() + 1, warm.solve().len() + 1);
+    eprintln!("iterations to converge: cold {nc}, warm {nw}");
+    assert!(nw < nc, "warm {nw} vs cold {nc}");
+    assert!((floor(&warm) - r).abs() / r < 2e-3);
+    // Other polygons: refused.
+    let other = input(&faces[..5], 0.7, |_| 100.0, |_| 0);
+    let mut s = Solver::new(&other, Settings::default()).unwrap();
+    assert!(!s.warm_start(&old));
+}
