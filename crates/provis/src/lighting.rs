@@ -257,9 +257,16 @@ impl LightingEntity {
     }
 
     fn fail(&mut self, message: String, effector: &mut Effector) {
+        let status = self.status_now(LightingState::Failed, Some(message));
+        self.emit_status(status, effector);
+    }
+
+    /// The last status (its figures kept; zero before the first one) moved to the current
+    /// scene revision with a new state and message.
+    fn status_now(&self, state: LightingState, message: Option<String>) -> LightingStatus {
         let mut status = self.status.clone().unwrap_or(LightingStatus {
             scene_revision: self.scene.revision,
-            state: LightingState::Failed,
+            state,
             residual: None,
             pending: 0,
             iterations: 0,
@@ -269,9 +276,9 @@ impl LightingEntity {
             message: None,
         });
         status.scene_revision = self.scene.revision;
-        status.state = LightingState::Failed;
-        status.message = Some(message);
-        self.emit_status(status, effector);
+        status.state = state;
+        status.message = message;
+        status
     }
 
     /// Starts a from-scratch solve of the current scene.
@@ -297,20 +304,7 @@ impl LightingEntity {
                 if let Some(prev) = &self.previous {
                     solver.warm_start(prev);
                 }
-                let mut status = self.status.clone().unwrap_or(LightingStatus {
-                    scene_revision: self.scene.revision,
-                    state: LightingState::Converging,
-                    residual: None,
-                    pending: 0,
-                    iterations: 0,
-                    elements: 0,
-                    links: 0,
-                    seconds: 0.0,
-                    message: None,
-                });
-                status.scene_revision = self.scene.revision;
-                status.state = LightingState::Converging;
-                status.message = None;
+                let status = self.status_now(LightingState::Converging, None);
                 self.emit_status(status, effector);
                 self.job = Some(Job {
                     solver,
