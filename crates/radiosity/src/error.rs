@@ -44,6 +44,14 @@ pub enum Error {
         /// What is wrong.
         what: &'static str,
     },
+    /// [`crate::Solver::update`] was given an input whose polygons differ in number,
+    /// order, vertex count or object from the solver's (objects added or removed): build
+    /// a new solver and warm-start it instead.
+    #[error("the scene's structure changed ({what}): solve it anew")]
+    Structural {
+        /// What differs.
+        what: &'static str,
+    },
     /// A solution file that cannot be read or does not belong to this input.
     #[error("solution file: {0}")]
     Solution(crate::solution::SolutionError),

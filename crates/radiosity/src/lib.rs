@@ -61,9 +61,11 @@ mod pushpull;
 pub mod quadrature;
 mod query;
 mod refine;
+pub mod shaft;
 mod solution;
 mod solver;
 pub mod texture;
+mod update;
 pub mod visibility;
 
 #[cfg(feature = "scene")]
@@ -77,3 +79,4 @@ pub use params::{Basis, Method, Norm, Settings};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};
+pub use update::{LinkAudit, UpdateReport};

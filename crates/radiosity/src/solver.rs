@@ -91,7 +91,7 @@ pub struct Solver {
     pub(crate) lights: Vec<PointLight>,
     pub(crate) sides: Vec<Side>,
     pub(crate) side_info: Vec<SideInfo>,
-    side_of_input: Vec<[u32; 2]>,
+    pub(crate) side_of_input: Vec<[u32; 2]>,
     pub(crate) elements: ElementSet,
     pub(crate) clusters: ClusterTree,
     pub(crate) links: Vec<Link>,
@@ -117,7 +117,7 @@ pub struct Solver {
     pub(crate) min_area: f32,
     pub(crate) rays: u64,
     iterations: usize,
-    warnings: Vec<Warning>,
+    pub(crate) warnings: Vec<Warning>,
     reports: Vec<IterationReport>,
     pub(crate) budget_hit: bool,
     /// Elements are never split deeper than this.
@@ -131,7 +131,7 @@ pub struct Solver {
     /// Iterations since `row_scale` was last computed from all links, links refined
     /// since, and the leaves it capped then.
     #[serde(skip)]
-    row_scale_age: (u32, usize, usize),
+    pub(crate) row_scale_age: (u32, usize, usize),
 }
 
 /// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
@@ -350,7 +350,7 @@ impl Solver {
 
     /// Fraction of unblocked shadow rays between representative surface centroids of the
     /// two ends of a cluster link (each ray excludes its own two polygons).
-    fn cluster_visibility(&self, l: &Link) -> (f32, u32) {
+    pub(crate) fn cluster_visibility(&self, l: &Link) -> (f32, u32) {
         let (src, ns) = self.sample_surfaces(l.source);
         let (rcv, nr) = self.sample_surfaces(l.receiver);
         let (mut vis, mut rays) = (0u32, 0u32);
@@ -375,7 +375,11 @@ impl Solver {
 
     /// The form factor of an element link, and its linear-basis coefficients (zero with
     /// the constant basis).
-    fn element_form_factor(&self, r: ElementId, s: ElementId) -> (FormFactorEstimate, [f32; 8]) {
+    pub(crate) fn element_form_factor(
+        &self,
+        r: ElementId,
+        s: ElementId,
+    ) -> (FormFactorEstimate, [f32; 8]) {
         let er = self.elements.get(r);
         let es = self.elements.get(s);
         let pr = self.sides[er.side as usize].input;
@@ -435,7 +439,7 @@ impl Solver {
     ///
     /// Returns the mean, its error, the rays cast and (linear basis) the projections of
     /// `E(x)` on `φ₁, φ₂`.
-    fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32, [f32; 2]) {
+    pub(crate) fn light_irradiance(&self, light: u32, r: ElementId) -> (f32, f32, u32, [f32; 2]) {
         let l = &self.lights[light as usize];
         let e = self.elements.get(r);
         let prim = self.sides[e.side as usize].input;

@@ -7,6 +7,7 @@
 //! - `lights`: point and spot lights against the inverse-square cosine law, illuminance.
 //! - `scenes`: the `scene` adapter on the example Cornell box; RenderPark benchmark.
 //! - `solution`: solution files (save, load, resume, bad files).
+//! - `update`: incremental updates against from-scratch solves (issue #4).
 
 mod clustering;
 mod coincident;
@@ -19,4 +20,5 @@ mod scenes;
 mod solution;
 mod solver;
 mod texture;
+mod update;
 mod util;

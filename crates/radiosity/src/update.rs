@@ -1,0 +1,622 @@
+//! Incremental updates after scene changes (issue #4; the paper's §3.2.2–3.2.3; Drettakis
+//! & Sillion 1997, *Interactive update of global illumination using a line-space
+//! hierarchy*; Shaw 1997, *Hierarchical radiosity for dynamic environments*).
+//!
+//! [`Solver::update`] brings a solver to a new [`Input`] of the same polygons: vertices
+//! moved (an object moved, rotated or reshaped), reflectance or exitance changed (a
+//! material, a luminaire switched or dimmed), point lights moved, dimmed, added or
+//! removed. It keeps everything still valid and the current radiosity as the initial
+//! guess (warm start), so the following iterations only do the work the change needs:
+//!
+//! 1. **Material and emission changes** keep every link: only ρ, E, the clusters' ρ_max
+//!    and the oracle's reference power change, and the next gather uses them.
+//! 2. **Moved polygons**: their element quadtrees keep their subdivision and are re-split
+//!    from the new vertices (children are midpoint splits of their parents, so the
+//!    hierarchy stays valid for any new shape); the clusters' boxes are refitted bottom
+//!    up; the BVH (and the coverage of stacked surfaces) is rebuilt.
+//! 3. **Links with an end inside a moved object** (a *moved node*: a maximal cluster or
+//!    element all of whose surfaces moved) are removed, and the moved nodes are linked
+//!    again from the top of the hierarchy. The links left form a partition of the pairs
+//!    (receiving surface point, source surface point) minus the moved nodes' rows and
+//!    columns. Those are covered again by coarse links: `N ← X` for every maximal node `X`
+//!    not already a source of a link into an ancestor cluster of `N`, and `X ← N` for every
+//!    maximal static `X` not already a receiver of a link out of an ancestor of `N`. Lazy
+//!    refinement then grows them to the accuracy the oracle wants, so pairs that were
+//!    culled before the move (facing away) are linked again after it.
+//! 4. **Links whose visibility may change**: a link between static ends whose shaft
+//!    ([`crate::shaft`], the convex hull of its two ends' boxes) meets a moved object's
+//!    old or new bounding box gets its form factor and visibility re-evaluated; so do
+//!    cluster links with an end that contains both moved and static surfaces (its
+//!    representative shadow rays and box changed), and point-light links whose shaft
+//!    (light position to receiver) meets a moved box. Every other link keeps its
+//!    coefficients: an object outside a link's shaft cannot block it.
+//!
+//! Unlike Drettakis & Sillion, the active links are scanned as one flat array (testing a
+//! link's extent box first, then its bridge planes) rather than descending a tree of
+//! refined links: on a million links the scan takes a few milliseconds on two cores and
+//! needs no passive links in memory.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cluster::ClusterId;
+use crate::element::{ElementId, NONE};
+use crate::error::{Error, Warning};
+use crate::geometry::Aabb;
+use crate::input::Input;
+use crate::link::{LightLink, Link, Node};
+use crate::shaft::Shaft;
+use crate::solver::Solver;
+use crate::visibility::Visibility;
+
+/// What [`Solver::update`] found and did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct UpdateReport {
+    /// Input patches whose vertices changed.
+    pub moved_patches: usize,
+    /// Input patches whose reflectance or exitance changed.
+    pub material_patches: usize,
+    /// Point lights added, removed, moved, re-aimed or re-dimmed.
+    pub lights_changed: usize,
+    /// Links whose shaft was tested against the moved boxes.
+    pub links_visited: usize,
+    /// Links with an end inside a moved object, removed.
+    pub links_removed: usize,
+    /// Links whose form factor or visibility was recomputed.
+    pub links_reevaluated: usize,
+    /// Coarse links created to link the moved objects again.
+    pub links_created: usize,
+    /// Point-light links recomputed, removed or created.
+    pub light_links_changed: usize,
+}
+
+impl UpdateReport {
+    /// True when the input was the same: nothing was touched.
+    pub fn is_empty(&self) -> bool {
+        self.moved_patches == 0 && self.material_patches == 0 && self.lights_changed == 0
+    }
+}
+
+/// What happens to one link.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Fate {
+    Keep,
+    Reevaluate,
+    Remove,
+}
+
+impl Solver {
+    /// Brings the solver to `input`, a new version of the input it was built from with
+    /// the same polygons (module docs). Errors: the input is invalid (as for
+    /// [`Solver::new`]), or its polygons differ in number, order, vertex count,
+    /// two-sidedness or object — adding or removing objects — ([`Error::Structural`]: build
+    /// a new solver and [`Solver::warm_start`] it). On error nothing is changed.
+    ///
+    /// The radiosity stays as it was (the initial guess of the next iterations); call
+    /// [`Solver::iterate`] or [`Solver::solve`] afterwards. An identical input changes
+    /// nothing at all.
+    pub fn update(&mut self, input: &Input) -> Result<UpdateReport, Error> {
+        let v = input.validate()?;
+        if v.sides.len() != self.sides.len() {
+            return Err(Error::Structural {
+                what: "the number of surfaces changed",
+            });
+        }
+        for (a, b) in self.sides.iter().zip(&v.sides) {
+            if a.input != b.input
+                || a.object != b.object
+                || a.polygon.is_triangle() != b.polygon.is_triangle()
+            {
+                return Err(Error::Structural {
+                    what: "the polygons changed in number, order, shape or object",
+                });
+            }
+        }
+        let mut report = UpdateReport::default();
+
+        // What changed.
+        let n = self.sides.len();
+        let moved: Vec<bool> = (0..n)
+            .map(|s| self.sides[s].polygon.verts() != v.sides[s].polygon.verts())
+            .collect();
+        let material: Vec<bool> = (0..n)
+            .map(|s| self.sides[s].rho != v.sides[s].rho || self.sides[s].e != v.sides[s].e)
+            .collect();
+        let count_patches = |flags: &[bool]| {
+            let mut p: Vec<u32> = (0..n)
+                .filter(|&s| flags[s])
+                .map(|s| self.sides[s].input)
+                .collect();
+            p.dedup();
+            p.len()
+        };
+        report.moved_patches = count_patches(&moved);
+        report.material_patches = count_patches(&material);
+        let nl = input.point_lights.len();
+        let light_moved: Vec<bool> = (0..nl.max(self.lights.len()))
+            .map(|i| match (self.lights.get(i), input.point_lights.get(i)) {
+                (Some(a), Some(b)) => a.position != b.position || a.spot != b.spot,
+                _ => true,
+            })
+            .collect();
+        report.lights_changed = (0..light_moved.len())
+            .filter(|&i| {
+                light_moved[i]
+                    || self.lights.get(i).map(|l| l.flux)
+                        != input.point_lights.get(i).map(|l| l.flux)
+            })
+            .count();
+        if report.is_empty() {
+            return Ok(report);
+        }
+
+        // Bounding boxes of every moved object before and after.
+        let mut boxes: Vec<(u32, Aabb, Aabb)> = Vec::new();
+        for s in (0..n).filter(|&s| moved[s]) {
+            let (old, new) = (self.sides[s].polygon.aabb(), v.sides[s].polygon.aabb());
+            let obj = self.sides[s].object;
+            match boxes.iter_mut().find(|b| b.0 == obj) {
+                Some(b) => {
+                    b.1 = b.1.union(&old);
+                    b.2 = b.2.union(&new);
+                }
+                None => boxes.push((obj, old, new)),
+            }
+        }
+        let moved_boxes: Vec<Aabb> = boxes.iter().flat_map(|b| [b.1, b.2]).collect();
+
+        // Materials, emission and the oracle's references.
+        for s in 0..n {
+            self.sides[s].rho = v.sides[s].rho;
+            self.sides[s].e = v.sides[s].e;
+            self.side_info[s].rho = v.sides[s].rho;
+        }
+        self.lights = input.point_lights.clone();
+        self.recompute_references();
+
+        // Geometry: re-split the moved quadtrees, refit the clusters, rebuild the BVH.
+        for s in (0..n).filter(|&s| moved[s]) {
+            self.sides[s].polygon = v.sides[s].polygon;
+            self.side_info[s].bounds = v.sides[s].polygon.aabb();
+            let root = self.side_info[s].root.0;
+            self.elements.elements[root as usize].polygon = v.sides[s].polygon;
+            let mut stack = vec![root];
+            while let Some(id) = stack.pop() {
+                let e = self.elements.elements[id as usize];
+                if e.first_child != NONE {
+                    for (k, p) in e.polygon.split().into_iter().enumerate() {
+                        let c = e.first_child + k as u32;
+                        self.elements.elements[c as usize].polygon = p;
+                        stack.push(c);
+                    }
+                }
+            }
+        }
+        self.refit_clusters();
+        if !moved_boxes.is_empty() {
+            let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
+            self.visibility = Visibility::new(&v.prims, &two_sided);
+        }
+
+        // Links.
+        let has_moved = moved.iter().any(|&m| m);
+        if has_moved {
+            self.relink_moved(&moved, &moved_boxes, &mut report);
+        }
+        self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
+        self.sort_links();
+        // The row-sum guard is recomputed from all links at the next iteration.
+        self.row_scale_age.0 = u32::MAX;
+        self.warnings
+            .retain(|w| !matches!(w, Warning::NotConverged { .. } | Warning::LinkBudget(_)));
+        self.budget_hit = false;
+        Ok(report)
+    }
+
+    /// Emitted power Φ and the reference radiosity, as in [`Solver::new`].
+    fn recompute_references(&mut self) {
+        let total_area: f32 = self.sides.iter().map(|s| s.polygon.area).sum();
+        let mut emitted = [0.0f64; 3];
+        for s in &self.sides {
+            for (c, em) in emitted.iter_mut().enumerate() {
+                *em += (s.e[c] * s.polygon.area) as f64;
+            }
+        }
+        for l in &self.lights {
+            for (c, em) in emitted.iter_mut().enumerate() {
+                *em += l.flux[c] as f64;
+            }
+        }
+        self.phi = emitted.iter().copied().fold(0.0, f64::max) as f32;
+        let e_max = self.sides.iter().flat_map(|s| s.e).fold(0.0f32, f32::max);
+        let light_flux = self
+            .lights
+            .iter()
+            .flat_map(|l| l.flux)
+            .fold(0.0f32, f32::max);
+        self.b_ref = e_max.max(light_flux / total_area.max(f32::MIN_POSITIVE));
+    }
+
+    /// Recomputes every cluster's box and largest reflectance from its children
+    /// (children come before their parents in the arena).
+    fn refit_clusters(&mut self) {
+        for c in 0..self.clusters.clusters.len() {
+            let (mut bounds, mut rho) = (Aabb::EMPTY, [0.0f32; 3]);
+            for &ch in self.clusters.children_of(ClusterId(c as u32)) {
+                let (b, r) = match ch {
+                    Node::Element(e) => {
+                        let s = &self.side_info[self.elements.get(e).side as usize];
+                        (s.bounds, s.rho)
+                    }
+                    Node::Cluster(k) => {
+                        let k = &self.clusters.clusters[k.0 as usize];
+                        (k.bounds, k.rho_max)
+                    }
+                };
+                bounds = bounds.union(&b);
+                for k in 0..3 {
+                    rho[k] = rho[k].max(r[k]);
+                }
+            }
+            let cl = &mut self.clusters.clusters[c];
+            cl.bounds = bounds;
+            cl.rho_max = rho;
+        }
+    }
+
+    /// Steps 3 and 4 of the module docs for the surface and cluster links.
+    fn relink_moved(&mut self, moved: &[bool], boxes: &[Aabb], report: &mut UpdateReport) {
+        // Per cluster: how many of its sides moved (all: inside a moved node; some: a
+        // mixed cluster, an ancestor of a moved node).
+        let nc = self.clusters.clusters.len();
+        let moved_in: Vec<(usize, usize)> = (0..nc)
+            .map(|c| {
+                let sides = self.clusters.sides_of(ClusterId(c as u32));
+                let m = sides.iter().filter(|&&s| moved[s as usize]).count();
+                (m, sides.len())
+            })
+            .collect();
+        let inside = |n: Node, els: &crate::element::ElementSet| match n {
+            Node::Element(e) => moved[els.get(e).side as usize],
+            Node::Cluster(c) => {
+                let (m, t) = moved_in[c.0 as usize];
+                m == t && t > 0
+            }
+        };
+        let mixed = |n: Node| match n {
+            Node::Element(_) => false,
+            Node::Cluster(c) => {
+                let (m, t) = moved_in[c.0 as usize];
+                m > 0 && m < t
+            }
+        };
+        let fates: Vec<Fate> = self
+            .links
+            .par_iter()
+            .with_min_len(1024)
+            .map(|l| {
+                if inside(l.receiver, &self.elements) || inside(l.source, &self.elements) {
+                    Fate::Remove
+                } else if mixed(l.receiver) || mixed(l.source) {
+                    Fate::Reevaluate
+                } else {
+                    let shaft =
+                        Shaft::between(&self.node_bounds(l.receiver), &self.node_bounds(l.source));
+                    if boxes.iter().any(|b| shaft.overlaps(b)) {
+                        Fate::Reevaluate
+                    } else {
+                        Fate::Keep
+                    }
+                }
+            })
+            .collect();
+        report.links_visited += self.links.len();
+
+        // The maximal moved nodes, top down.
+        let mut moved_nodes = Vec::new();
+        let mut stack: Vec<Node> = self.top_nodes();
+        while let Some(x) = stack.pop() {
+            if inside(x, &self.elements) {
+                moved_nodes.push(x);
+            } else if mixed(x) {
+                if let Node::Cluster(c) = x {
+                    stack.extend_from_slice(self.clusters.children_of(c));
+                }
+            }
+        }
+        moved_nodes.sort();
+
+        // Re-evaluate in place (in parallel), then remove.
+        let re: Vec<usize> = (0..self.links.len())
+            .filter(|&i| fates[i] == Fate::Reevaluate)
+            .collect();
+        report.links_reevaluated += re.len();
+        let fresh: Vec<(Link, u32)> = re
+            .par_iter()
+            .with_min_len(8)
+            .map(|&i| self.reevaluate(self.links[i]))
+            .collect();
+        for (&i, (l, rays)) in re.iter().zip(&fresh) {
+            self.links[i] = *l;
+            self.rays += *rays as u64;
+        }
+        let parents = self.cluster_parents();
+        let mut k = 0;
+        self.links.retain(|_| {
+            k += 1;
+            fates[k - 1] != Fate::Remove
+        });
+        report.links_removed += fates.iter().filter(|&&f| f == Fate::Remove).count();
+
+        // Link the moved nodes again (module docs, step 3).
+        let mut new = Vec::new();
+        for &m in &moved_nodes {
+            let mut is_ancestor = vec![false; self.clusters.clusters.len()];
+            for c in self.ancestors(m, &parents) {
+                is_ancestor[c.0 as usize] = true;
+            }
+            let ancestors = |n: Node| matches!(n, Node::Cluster(c) if is_ancestor[c.0 as usize]);
+            // As receiver: sources not yet gathered by an ancestor of `m`.
+            let covered: Vec<Node> = self
+                .links
+                .iter()
+                .filter(|l| ancestors(l.receiver))
+                .map(|l| l.source)
+                .collect();
+            for x in self.uncovered(&covered, &parents) {
+                self.push_candidate(&mut new, m, x);
+            }
+            // As source: receivers (outside every moved node) not yet gathering from an
+            // ancestor of `m`.
+            let mut covered: Vec<Node> = self
+                .links
+                .iter()
+                .filter(|l| ancestors(l.source))
+                .map(|l| l.receiver)
+                .collect();
+            covered.extend_from_slice(&moved_nodes);
+            for x in self.uncovered(&covered, &parents) {
+                self.push_candidate(&mut new, x, m);
+            }
+        }
+        let new = self.evaluate_new(new);
+        report.links_created += new.len();
+        self.links.extend(new);
+    }
+
+    /// A link evaluated again with the current geometry (its ends unchanged); returns
+    /// it and the rays cast.
+    fn reevaluate(&self, mut l: Link) -> (Link, u32) {
+        match (l.receiver, l.source) {
+            (Node::Element(r), Node::Element(s)) => {
+                let (e, k_lin) = self.element_form_factor(r, s);
+                l.k = e.f;
+                l.k_lin = k_lin;
+                l.visibility = e.visibility;
+                l.visibility_uncertainty = e.visibility_uncertainty;
+                l.error = e.error;
+                l.error_source = e.error_source;
+                (l, e.rays)
+            }
+            _ => {
+                let (v, rays) = if self.settings.shadows {
+                    self.cluster_visibility(&l)
+                } else {
+                    (1.0, 0)
+                };
+                l.visibility = v;
+                l.visibility_uncertainty = v.min(1.0 - v);
+                (l, rays)
+            }
+        }
+    }
+
+    /// The nodes the hierarchy starts from: the root cluster, or every side root without
+    /// clustering.
+    fn top_nodes(&self) -> Vec<Node> {
+        match self.clusters.root {
+            Some(r) => vec![r],
+            None => (0..self.sides.len())
+                .map(|s| Node::Element(self.side_info[s].root))
+                .collect(),
+        }
+    }
+
+    /// The parent cluster of every cluster (`u32::MAX` for the root) and of every side
+    /// root, indexed `[clusters…, sides…]`.
+    fn cluster_parents(&self) -> Vec<u32> {
+        let nc = self.clusters.clusters.len();
+        let mut p = vec![u32::MAX; nc + self.sides.len()];
+        for c in 0..nc {
+            for &ch in self.clusters.children_of(ClusterId(c as u32)) {
+                match ch {
+                    Node::Cluster(k) => p[k.0 as usize] = c as u32,
+                    Node::Element(e) => p[nc + self.elements.get(e).side as usize] = c as u32,
+                }
+            }
+        }
+        p
+    }
+
+    /// The parent of a node in the combined hierarchy (element quadtrees under the
+    /// cluster tree).
+    fn parent(&self, n: Node, parents: &[u32]) -> Option<Node> {
+        let nc = self.clusters.clusters.len();
+        let up = |c: u32| (c != u32::MAX).then_some(Node::Cluster(ClusterId(c)));
+        match n {
+            Node::Element(e) => {
+                let el = self.elements.get(e);
+                if el.parent != NONE {
+                    Some(Node::Element(ElementId(el.parent)))
+                } else {
+                    up(parents[nc + el.side as usize])
+                }
+            }
+            Node::Cluster(c) => up(parents[c.0 as usize]),
+        }
+    }
+
+    /// The strict ancestor clusters of a node.
+    fn ancestors(&self, n: Node, parents: &[u32]) -> Vec<ClusterId> {
+        let mut out = Vec::new();
+        let mut x = n;
+        while let Some(p) = self.parent(x, parents) {
+            if let Node::Cluster(c) = p {
+                out.push(c);
+            }
+            x = p;
+        }
+        out
+    }
+
+    /// The maximal nodes of the hierarchy that neither are nor lie inside nor contain
+    /// a node of `covered` — with `covered` the nodes some links already reach, the
+    /// nodes still to be linked.
+    fn uncovered(&self, covered: &[Node], parents: &[u32]) -> Vec<Node> {
+        use std::collections::HashSet;
+        let hit: HashSet<Node> = covered.iter().copied().collect();
+        let mut below: HashSet<Node> = HashSet::new();
+        for &c in covered {
+            let mut x = c;
+            while let Some(p) = self.parent(x, parents) {
+                if !below.insert(p) {
+                    break;
+                }
+                x = p;
+            }
+        }
+        let mut out = Vec::new();
+        let mut stack = self.top_nodes();
+        while let Some(x) = stack.pop() {
+            if hit.contains(&x) {
+                continue;
+            }
+            if !below.contains(&x) {
+                out.push(x);
+                continue;
+            }
+            match x {
+                Node::Cluster(c) => stack.extend_from_slice(self.clusters.children_of(c)),
+                Node::Element(e) => {
+                    for c in self.elements.get(e).children() {
+                        stack.push(Node::Element(ElementId(c)));
+                    }
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// Point-light links after lights or polygons changed: the links of moved lights and
+    /// of moved surfaces start again from the side roots; the others are re-evaluated
+    /// where their shaft meets a moved box.
+    fn update_light_links(
+        &mut self,
+        moved: &[bool],
+        light_moved: &[bool],
+        boxes: &[Aabb],
+        report: &mut UpdateReport,
+    ) {
+        let nl = self.lights.len() as u32;
+        let before = self.light_links.len();
+        let els = &self.elements;
+        self.light_links.retain(|l| {
+            l.light < nl
+                && !light_moved[l.light as usize]
+                && !moved[els.get(l.receiver).side as usize]
+        });
+        let removed = before - self.light_links.len();
+        // Shadows of moved objects on static receivers.
+        let re: Vec<usize> = (0..self.light_links.len())
+            .filter(|&i| {
+                let l = &self.light_links[i];
+                let shaft = Shaft::from_point(
+                    self.lights[l.light as usize].position,
+                    &self.elements.get(l.receiver).polygon.aabb(),
+                );
+                boxes.iter().any(|b| shaft.overlaps(b))
+            })
+            .collect();
+        let fresh: Vec<(f32, f32, u32, [f32; 2])> = re
+            .par_iter()
+            .with_min_len(8)
+            .map(|&i| {
+                let l = &self.light_links[i];
+                self.light_irradiance(l.light, l.receiver)
+            })
+            .collect();
+        for (&i, &(k, err, rays, k_lin)) in re.iter().zip(&fresh) {
+            let l = &mut self.light_links[i];
+            l.k = k;
+            l.error = err;
+            l.k_lin = k_lin;
+            self.rays += rays as u64;
+        }
+        // Root links of moved lights and of moved surfaces.
+        let mut new = Vec::new();
+        for (li, l) in self.lights.iter().enumerate() {
+            for (si, s) in self.sides.iter().enumerate() {
+                if !(light_moved[li] || moved[si]) {
+                    continue;
+                }
+                if s.polygon.normal.dot(l.position - s.polygon.vertices[0]) > 0.0 {
+                    new.push(LightLink {
+                        light: li as u32,
+                        receiver: self.side_info[si].root,
+                        k: 0.0,
+                        error: 0.0,
+                        k_lin: [0.0; 2],
+                    });
+                }
+            }
+        }
+        let new = self.evaluate_light_links(new);
+        report.light_links_changed += removed + re.len() + new.len();
+        self.light_links.extend(new);
+    }
+}
+
+/// The result of [`Solver::audit_links`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct LinkAudit {
+    /// Links and point-light links evaluated again.
+    pub checked: usize,
+    /// Those whose stored coefficient differs from the fresh one beyond round-off.
+    pub stale: usize,
+    /// The largest difference found (form factor or visibility, absolute).
+    pub worst: f32,
+}
+
+impl Solver {
+    /// Evaluates every link and point-light link again with the current geometry and
+    /// counts those whose stored form factor (element links), visibility (cluster links)
+    /// or irradiance per lumen (light links) differs from the fresh value: after
+    /// [`Solver::update`] there must be none, or a change of visibility was missed. As
+    /// expensive as the initial linking: a diagnostic and a test oracle.
+    pub fn audit_links(&self) -> LinkAudit {
+        let close = |a: f32, b: f32| (a - b).abs() <= 1e-6 + 1e-4 * a.abs().max(b.abs());
+        let diffs: Vec<Option<f32>> = self
+            .links
+            .par_iter()
+            .map(|l| {
+                let (fresh, _) = self.reevaluate(*l);
+                let (a, b) = if l.is_element_link() {
+                    (l.k, fresh.k)
+                } else {
+                    (l.visibility, fresh.visibility)
+                };
+                (!close(a, b)).then_some((a - b).abs())
+            })
+            .chain(self.light_links.par_iter().map(|l| {
+                let (k, ..) = self.light_irradiance(l.light, l.receiver);
+                (!close(l.k, k)).then_some((l.k - k).abs())
+            }))
+            .collect();
+        LinkAudit {
+            checked: diffs.len(),
+            stale: diffs.iter().flatten().count(),
+            worst: diffs.iter().flatten().copied().fold(0.0, f32::max),
+        }
+    }
+}

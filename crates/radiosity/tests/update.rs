@@ -1,0 +1,260 @@
+//! Incremental updates (issue #4): after any sequence of changes, the converged
+//! incremental solution equals a from-scratch solve of the final scene within the
+//! oracle's tolerance; an identical input changes nothing; links whose shaft misses
+//! the moved object keep exact coefficients.
+
+use crate::util::{self, box_faces, patch};
+use glam::{Quat, Vec3};
+use radiosity::{Basis, Error, Input, PointLight, Settings, Solver};
+
+/// A 4 × 3 × 2.5 m room (object 0) with a ceiling luminaire (object 1), a fixed table
+/// block (object 2) and a movable crate (object 3) whose pose is `(offset, angle about
+/// z)`.
+fn room(crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
+    let mut patches = Vec::new();
+    for p in box_faces(Vec3::ZERO, Vec3::new(4.0, 3.0, 2.5), true) {
+        patches.push(patch(&p, 0.6, 0.0, 0));
+    }
+    let lum = util::rect(
+        Vec3::new(1.5, 1.2, 2.49),
+        Vec3::new(0.0, 0.6, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+    );
+    patches.push(patch(&lum, 0.0, 3000.0, 1));
+    for p in box_faces(Vec3::new(2.6, 0.4, 0.0), Vec3::new(3.6, 1.4, 0.75), false) {
+        patches.push(patch(&p, 0.5, 0.0, 2));
+    }
+    let (offset, angle) = crate_pose;
+    let rot = Quat::from_rotation_z(angle);
+    let centre = Vec3::new(0.3, 0.25, 0.0);
+    for p in box_faces(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.5), false) {
+        let mut q = patch(&p, 0.4, 0.0, 3);
+        for v in &mut q.vertices[..q.len as usize] {
+            *v = rot * (*v - centre) + centre + offset;
+        }
+        patches.push(q);
+    }
+    Input {
+        patches,
+        point_lights: lamp
+            .map(|position| PointLight {
+                position,
+                flux: [400.0; 3],
+                spot: None,
+            })
+            .into_iter()
+            .collect(),
+    }
+}
+
+fn settings() -> Settings {
+    Settings {
+        epsilon: 2e-3,
+        ..Settings::default()
+    }
+}
+
+/// Area-weighted relative L1 difference of radiosity sampled on a 4 × 4 grid of every
+/// side of every patch.
+fn difference(a: &Solver, b: &Solver, input: &Input) -> f32 {
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for (i, p) in input.patches.iter().enumerate() {
+        let poly = radiosity::geometry::Polygon::new(&p.vertices[..p.len as usize]);
+        for back in [false, true] {
+            for u in 0..4 {
+                for v in 0..4 {
+                    let (s, t) = ((u as f32 + 0.5) / 4.0, (v as f32 + 0.5) / 4.0);
+                    let (Some(x), Some(y)) =
+                        (a.radiosity_at(i, back, s, t), b.radiosity_at(i, back, s, t))
+                    else {
+                        continue;
+                    };
+                    for c in 0..3 {
+                        num += (poly.area * (x[c] - y[c]).abs()) as f64;
+                        den += (poly.area * y[c].abs()) as f64;
+                    }
+                }
+            }
+        }
+    }
+    (num / den.max(1e-30)) as f32
+}
+
+/// The incremental solution is as close to a tightly converged one (ε/10) as a
+/// from-scratch solve at the same ε, and close to that solve.
+fn as_accurate_as_from_scratch(inc: &Solver, input: &Input, s: Settings, what: &str) {
+    let reference = scratch(input, s);
+    let tight = scratch(
+        input,
+        Settings {
+            epsilon: s.epsilon / 10.0,
+            ..s
+        },
+    );
+    let (d, di, ds) = (
+        difference(inc, &reference, input),
+        difference(inc, &tight, input),
+        difference(&reference, &tight, input),
+    );
+    eprintln!("{what}: to from-scratch {d:.4}; to the ε/10 solve: incremental {di:.4}, from scratch {ds:.4}");
+    assert!(d < 0.04, "{what}: {d}");
+    assert!(di <= 1.25 * ds + 0.005, "{what}: {di} vs {ds}");
+}
+
+fn scratch(input: &Input, s: Settings) -> Solver {
+    let mut r = Solver::new(input, s).unwrap();
+    r.solve();
+    assert!(r.converged());
+    r
+}
+
+/// A deterministic generator for the move sequences.
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    /// A crate pose on the free part of the floor.
+    fn pose(&mut self) -> (Vec3, f32) {
+        (
+            Vec3::new(0.2 + 1.6 * self.f(), 0.2 + 2.0 * self.f(), 0.0),
+            self.f() * std::f32::consts::TAU,
+        )
+    }
+}
+
+#[test]
+fn identical_input_changes_nothing() {
+    let input = room(
+        (Vec3::new(0.5, 0.5, 0.0), 0.3),
+        Some(Vec3::new(1.0, 2.0, 2.0)),
+    );
+    let mut s = scratch(&input, settings());
+    let (links, elements) = (s.links().to_vec(), s.elements().len());
+    let b: Vec<[f32; 3]> = s.elements().iter().map(|e| e.b).collect();
+    let r = s.update(&input).unwrap();
+    assert!(r.is_empty(), "{r:?}");
+    assert_eq!(r.links_visited, 0);
+    assert_eq!(s.links(), &links[..]);
+    assert_eq!(s.elements().len(), elements);
+    assert!(s.elements().iter().zip(&b).all(|(e, b)| e.b == *b));
+}
+
+#[test]
+fn structural_changes_are_refused_and_change_nothing() {
+    let input = room((Vec3::new(0.5, 0.5, 0.0), 0.0), None);
+    let mut s = scratch(&input, settings());
+    let links = s.links().to_vec();
+    let mut fewer = input.clone();
+    fewer.patches.pop();
+    assert!(matches!(s.update(&fewer), Err(Error::Structural { .. })));
+    let mut bad = input.clone();
+    bad.patches[3].reflectance = [1.5; 3];
+    assert!(matches!(s.update(&bad), Err(Error::Reflectance { .. })));
+    assert_eq!(s.links(), &links[..]);
+}
+
+#[test]
+fn material_and_emission_changes_keep_every_link() {
+    let input = room(
+        (Vec3::new(0.5, 0.5, 0.0), 0.0),
+        Some(Vec3::new(1.0, 2.0, 2.0)),
+    );
+    let mut s = scratch(&input, settings());
+    let mut changed = input.clone();
+    for p in changed.patches.iter_mut().filter(|p| p.object == 2) {
+        p.reflectance = [0.8, 0.2, 0.1];
+    }
+    changed.patches[6].exitance = [1500.0; 3]; // the luminaire dimmed
+    changed.point_lights[0].flux = [800.0; 3];
+    let links = s.links().len();
+    let r = s.update(&changed).unwrap();
+    assert_eq!(
+        (r.material_patches, r.lights_changed, r.moved_patches),
+        (7, 1, 0)
+    );
+    assert_eq!(r.links_removed + r.links_reevaluated + r.links_created, 0);
+    assert_eq!(s.links().len(), links, "no link is touched");
+    s.solve();
+    assert!(s.converged());
+    as_accurate_as_from_scratch(&s, &changed, settings(), "material + emission");
+}
+
+/// The property test of issue #4: random move sequences of the crate (and of the point
+/// light), each step converged incrementally and compared with a from-scratch solve of
+/// the same configuration.
+fn random_moves(seed: u64, steps: usize, s: Settings, lamp: bool) {
+    let mut rng = Rng(seed);
+    let light =
+        |rng: &mut Rng| lamp.then(|| Vec3::new(0.5 + 3.0 * rng.f(), 0.5 + 2.0 * rng.f(), 2.0));
+    let mut input = room(rng.pose(), light(&mut rng));
+    let mut inc = scratch(&input, s);
+    let mut worst = 0.0f32;
+    for step in 0..steps {
+        input = room(
+            rng.pose(),
+            if step % 2 == 0 {
+                light(&mut rng)
+            } else {
+                input.point_lights.first().map(|l| l.position)
+            },
+        );
+        let r = inc.update(&input).unwrap();
+        assert_eq!(r.moved_patches, 6);
+        assert!(r.links_removed > 0 && r.links_created > 0, "{r:?}");
+        assert!(r.links_visited >= r.links_removed + r.links_reevaluated);
+        inc.solve();
+        assert!(inc.converged(), "step {step}");
+        // Every link, kept or re-evaluated, carries the coefficients a fresh evaluation
+        // gives in the new configuration: the shaft test missed no changed visibility.
+        let audit = inc.audit_links();
+        assert_eq!(audit.stale, 0, "step {step}: {audit:?}");
+        let reference = scratch(&input, s);
+        let d = difference(&inc, &reference, &input);
+        worst = worst.max(d);
+        eprintln!(
+            "seed {seed} step {step}: {r:?}; links {} vs {} from scratch; difference {d:.4}",
+            inc.links().len(),
+            reference.links().len()
+        );
+        assert!(d < 0.03, "seed {seed} step {step}: difference {d}");
+    }
+    eprintln!("seed {seed}: worst difference {worst:.4}");
+    as_accurate_as_from_scratch(&inc, &input, s, &format!("seed {seed}, last step"));
+}
+
+#[test]
+fn random_moves_match_from_scratch_solves() {
+    for seed in [1, 2, 3] {
+        random_moves(seed, 4, settings(), seed == 2);
+    }
+}
+
+#[test]
+fn random_moves_match_with_the_linear_basis() {
+    random_moves(
+        7,
+        3,
+        Settings {
+            basis: Basis::Linear,
+            ..settings()
+        },
+        true,
+    );
+}
+
+#[test]
+fn random_moves_match_without_clustering() {
+    random_moves(
+        11,
+        3,
+        Settings {
+            clustering: false,
+            ..settings()
+        },
+        false,
+    );
+}
