@@ -50,6 +50,7 @@ pub mod cluster;
 pub mod dense;
 pub mod element;
 mod error;
+mod fold;
 pub mod form_factor;
 mod gather;
 pub mod geometry;

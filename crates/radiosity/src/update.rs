@@ -31,6 +31,12 @@
 //!    (light position to receiver) meets a moved box. Every other link keeps its
 //!    coefficients: an object outside a link's shaft cannot block it.
 //!
+//! 5. **Folding** ([`crate::fold`]'s rules): the sibling groups of the re-evaluated links
+//!    are folded back into their parent where the parent now passes the oracle with
+//!    hysteresis (a shadow left), and [`Solver::compact`] drops subdivision no link
+//!    reaches. Memory follows the current configuration: back-and-forth motion does
+//!    not accumulate links or elements (tested).
+//!
 //! Unlike Drettakis & Sillion, the active links are scanned as one flat array (testing a
 //! link's extent box first, then its bridge planes) rather than descending a tree of
 //! refined links: on a million links the scan takes a few milliseconds on two cores and
@@ -68,6 +74,11 @@ pub struct UpdateReport {
     pub links_created: usize,
     /// Point-light links recomputed, removed or created.
     pub light_links_changed: usize,
+    /// Links (and point-light links) removed net by folding refinement a change made
+    /// unnecessary ([`crate::Solver::compact`], `fold`).
+    pub links_folded: usize,
+    /// Elements dropped because no link reaches them any more.
+    pub elements_removed: usize,
 }
 
 impl UpdateReport {
@@ -200,10 +211,17 @@ impl Solver {
 
         // Links.
         let has_moved = moved.iter().any(|&m| m);
-        if has_moved {
-            self.relink_moved(&moved, &moved_boxes, &mut report);
-        }
-        self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
+        let touched = if has_moved {
+            self.relink_moved(&moved, &moved_boxes, &mut report)
+        } else {
+            Vec::new()
+        };
+        let touched_light =
+            self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
+        // Shadows that left: fold their refinement, then drop unreached subdivision.
+        let (folded, folded_light) = self.fold(&touched, &touched_light);
+        report.links_folded = folded + folded_light;
+        report.elements_removed = self.compact();
         self.sort_links();
         // The row-sum guard is recomputed from all links at the next iteration.
         self.row_scale_age.0 = u32::MAX;
@@ -265,7 +283,14 @@ impl Solver {
     }
 
     /// Steps 3 and 4 of the module docs for the surface and cluster links.
-    fn relink_moved(&mut self, moved: &[bool], boxes: &[Aabb], report: &mut UpdateReport) {
+    ///
+    /// Returns, per link after the change, whether it was re-evaluated.
+    fn relink_moved(
+        &mut self,
+        moved: &[bool],
+        boxes: &[Aabb],
+        report: &mut UpdateReport,
+    ) -> Vec<bool> {
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
         // mixed cluster, an ancestor of a moved node).
         let nc = self.clusters.clusters.len();
@@ -346,6 +371,11 @@ impl Solver {
             k += 1;
             fates[k - 1] != Fate::Remove
         });
+        let mut touched: Vec<bool> = fates
+            .iter()
+            .filter(|&&f| f != Fate::Remove)
+            .map(|&f| f == Fate::Reevaluate)
+            .collect();
         report.links_removed += fates.iter().filter(|&&f| f == Fate::Remove).count();
 
         // Link the moved nodes again (module docs, step 3).
@@ -381,12 +411,14 @@ impl Solver {
         }
         let new = self.evaluate_new(new);
         report.links_created += new.len();
+        touched.resize(touched.len() + new.len(), false);
         self.links.extend(new);
+        touched
     }
 
     /// A link evaluated again with the current geometry (its ends unchanged); returns
     /// it and the rays cast.
-    fn reevaluate(&self, mut l: Link) -> (Link, u32) {
+    pub(crate) fn reevaluate(&self, mut l: Link) -> (Link, u32) {
         match (l.receiver, l.source) {
             (Node::Element(r), Node::Element(s)) => {
                 let (e, k_lin) = self.element_form_factor(r, s);
@@ -424,7 +456,7 @@ impl Solver {
 
     /// The parent cluster of every cluster (`u32::MAX` for the root) and of every side
     /// root, indexed `[clusters…, sides…]`.
-    fn cluster_parents(&self) -> Vec<u32> {
+    pub(crate) fn cluster_parents(&self) -> Vec<u32> {
         let nc = self.clusters.clusters.len();
         let mut p = vec![u32::MAX; nc + self.sides.len()];
         for c in 0..nc {
@@ -440,7 +472,7 @@ impl Solver {
 
     /// The parent of a node in the combined hierarchy (element quadtrees under the
     /// cluster tree).
-    fn parent(&self, n: Node, parents: &[u32]) -> Option<Node> {
+    pub(crate) fn parent(&self, n: Node, parents: &[u32]) -> Option<Node> {
         let nc = self.clusters.clusters.len();
         let up = |c: u32| (c != u32::MAX).then_some(Node::Cluster(ClusterId(c)));
         match n {
@@ -510,14 +542,15 @@ impl Solver {
 
     /// Point-light links after lights or polygons changed: the links of moved lights and
     /// of moved surfaces start again from the side roots; the others are re-evaluated
-    /// where their shaft meets a moved box.
+    /// where their shaft meets a moved box. Returns, per light link after the change,
+    /// whether it was re-evaluated.
     fn update_light_links(
         &mut self,
         moved: &[bool],
         light_moved: &[bool],
         boxes: &[Aabb],
         report: &mut UpdateReport,
-    ) {
+    ) -> Vec<bool> {
         let nl = self.lights.len() as u32;
         let before = self.light_links.len();
         let els = &self.elements;
@@ -573,7 +606,12 @@ impl Solver {
         }
         let new = self.evaluate_light_links(new);
         report.light_links_changed += removed + re.len() + new.len();
+        let mut touched = vec![false; self.light_links.len() + new.len()];
+        for &i in &re {
+            touched[i] = true;
+        }
         self.light_links.extend(new);
+        touched
     }
 }
 

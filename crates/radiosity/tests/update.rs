@@ -258,3 +258,38 @@ fn random_moves_match_without_clustering() {
         false,
     );
 }
+
+/// Memory stays bounded under back-and-forth motion (issue #4): the links and elements
+/// after each return to the first pose do not grow, and stay close to what a
+/// from-scratch solve of that pose needs.
+#[test]
+fn back_and_forth_motion_keeps_memory_bounded() {
+    let a = (Vec3::new(0.4, 0.5, 0.0), 0.2);
+    let b = (Vec3::new(1.6, 1.9, 0.0), 1.3);
+    let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
+    let mut s = scratch(&room(a, lamp), settings());
+    let fresh = (s.links().len(), s.elements().len());
+    let mut at_a = Vec::new();
+    for trip in 0..8 {
+        for pose in [b, a] {
+            let r = s.update(&room(pose, lamp)).unwrap();
+            s.solve();
+            assert!(s.converged());
+            if pose == a {
+                eprintln!(
+                    "trip {trip}: links {}, light links {}, elements {} ({r:?})",
+                    s.links().len(),
+                    s.light_links().len(),
+                    s.elements().len()
+                );
+                at_a.push((s.links().len(), s.elements().len()));
+            }
+        }
+    }
+    eprintln!("from scratch: {fresh:?}; at A: {at_a:?}");
+    let (first, last) = (at_a[1], at_a[at_a.len() - 1]);
+    assert!(last.0 * 10 <= first.0 * 11, "links grew: {at_a:?}");
+    assert!(last.1 * 10 <= first.1 * 11, "elements grew: {at_a:?}");
+    assert!(last.0 * 10 <= fresh.0 * 15, "links {} vs {} from scratch", last.0, fresh.0);
+    assert!(last.1 * 10 <= fresh.1 * 15, "elements {} vs {} from scratch", last.1, fresh.1);
+}

@@ -1,0 +1,346 @@
+//! Folding: undoing refinement that a change made unnecessary (Shaw 1997's *mesh
+//! folding*; Drettakis & Sillion 1997's *cleanup of subdivision no longer required*).
+//!
+//! When a blocker leaves a link's shaft, the links refined to resolve its shadow are no
+//! longer needed: their parent would now pass the oracle. The link arrays keep no
+//! refined (passive) links, but a link's parent is implied by its ends: the links
+//! `c ← s` for every child `c` of a node `P` came from `P ← s` (a receiver split), and
+//! `r ← c` for every child of `Q` from `r ← Q` (a source split). [`Solver::fold`]
+//! looks at the sibling groups of the links a change touched; when a group is complete
+//! (every sibling present, or ruled out by geometry as when it was split) and the
+//! parent, evaluated afresh, passes the oracle at **half** the threshold — hysteresis, so
+//! that a link is not folded and split again at every step of a back-and-forth motion —
+//! the siblings are replaced by their parent, and the parent's own group is examined
+//! next. Point-light links fold the same way over the four children of an element.
+//!
+//! [`Solver::compact`] then drops element subdivisions no link reaches any more. They
+//! carry no information: below the deepest link a node's radiosity is the push of its
+//! parent's (exact for both bases), so folding them is lossless.
+
+use std::collections::{HashMap, HashSet};
+
+use rayon::prelude::*;
+
+use crate::element::{Element, ElementId, NONE};
+use crate::link::{LightLink, Link, Node};
+use crate::oracle::Action;
+use crate::params::Norm;
+use crate::solver::Solver;
+
+/// A candidate fold: the parent link and the indices of the siblings it replaces.
+struct Group {
+    parent: Link,
+    members: Vec<u32>,
+}
+
+impl Solver {
+    /// The refinement threshold `ε·Φ` (or `ε·B_ref`) in the oracle's norm.
+    pub(crate) fn threshold(&self) -> f32 {
+        self.settings.epsilon
+            * match self.settings.norm {
+                Norm::Power => self.phi,
+                Norm::Radiosity => self.b_ref,
+            }
+    }
+
+    /// Folds the sibling groups of the links flagged in `touched` (indexed like
+    /// `self.links`) and of the point-light links flagged in `touched_light`, round after
+    /// round up the hierarchy (module docs). Returns the links and light links removed
+    /// (net).
+    pub(crate) fn fold(&mut self, touched: &[bool], touched_light: &[bool]) -> (usize, usize) {
+        let parents = self.cluster_parents();
+        let half = 0.5 * self.threshold();
+        let before = self.links.len();
+        let mut touched: Vec<bool> = touched.to_vec();
+        touched.resize(self.links.len(), false);
+        loop {
+            let groups = self.fold_groups(&touched, &parents);
+            if groups.is_empty() {
+                break;
+            }
+            let candidates: Vec<Link> = groups.iter().map(|g| g.parent).collect();
+            let evaluated: Vec<(Link, u32)> = candidates
+                .par_iter()
+                .with_min_len(8)
+                .map(|l| self.reevaluate(*l))
+                .collect();
+            let mut dead = vec![false; self.links.len()];
+            let mut new = Vec::new();
+            for (g, (parent, rays)) in groups.iter().zip(&evaluated) {
+                self.rays += *rays as u64;
+                if g.members.iter().any(|&m| dead[m as usize]) {
+                    continue;
+                }
+                if self.decide(parent, half) != Action::Keep {
+                    continue;
+                }
+                for &m in &g.members {
+                    dead[m as usize] = true;
+                }
+                new.push(*parent);
+            }
+            if new.is_empty() {
+                break;
+            }
+            let mut k = 0;
+            self.links.retain(|_| {
+                k += 1;
+                !dead[k - 1]
+            });
+            // Only the new parents are examined in the next round.
+            touched = vec![false; self.links.len()];
+            touched.extend(std::iter::repeat_n(true, new.len()));
+            self.links.extend(new);
+        }
+        let removed_light = self.fold_light_links(touched_light);
+        (before.saturating_sub(self.links.len()), removed_light)
+    }
+
+    /// The complete sibling groups of the touched links, each once.
+    fn fold_groups(&self, touched: &[bool], parents: &[u32]) -> Vec<Group> {
+        // Parents of the touched links' ends: only links under them can be siblings.
+        let mut rparents: HashSet<Node> = HashSet::new();
+        let mut sparents: HashSet<Node> = HashSet::new();
+        for (l, _) in self.links.iter().zip(touched).filter(|(_, t)| **t) {
+            if l.receiver == l.source {
+                continue;
+            }
+            if let Some(p) = self.parent(l.receiver, parents) {
+                rparents.insert(p);
+            }
+            if let Some(p) = self.parent(l.source, parents) {
+                sparents.insert(p);
+            }
+        }
+        if rparents.is_empty() && sparents.is_empty() {
+            return Vec::new();
+        }
+        let index: HashMap<(Node, Node), u32> = self
+            .links
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| {
+                let rp = self.parent(l.receiver, parents);
+                let sp = self.parent(l.source, parents);
+                rp.is_some_and(|p| rparents.contains(&p))
+                    || sp.is_some_and(|p| sparents.contains(&p))
+            })
+            .map(|(i, l)| ((l.receiver, l.source), i as u32))
+            .collect();
+        let mut seen: HashSet<(Node, Node)> = HashSet::new();
+        let mut groups = Vec::new();
+        let mut scratch = Vec::new();
+        for (l, _) in self.links.iter().zip(touched).filter(|(_, t)| **t) {
+            if l.receiver == l.source {
+                continue;
+            }
+            // Receiver split `P ← s`, then source split `r ← Q`.
+            let options = [
+                self.parent(l.receiver, parents)
+                    .map(|p| (p, l.source, true)),
+                self.parent(l.source, parents)
+                    .map(|q| (l.receiver, q, false)),
+            ];
+            for (r, s, receiver_side) in options.into_iter().flatten() {
+                if r == s || !seen.insert((r, s)) {
+                    continue;
+                }
+                let split = if receiver_side { r } else { s };
+                let mut members = Vec::new();
+                let mut complete = true;
+                for c in self.node_children(split) {
+                    let (cr, cs) = if receiver_side { (c, s) } else { (r, c) };
+                    match index.get(&(cr, cs)) {
+                        Some(&i) => members.push(i),
+                        None => {
+                            // Absent: complete only if geometry rules the pair out.
+                            scratch.clear();
+                            self.push_candidate(&mut scratch, cr, cs);
+                            if !scratch.is_empty() {
+                                complete = false;
+                                break;
+                            }
+                        }
+                    }
+                }
+                if complete && !members.is_empty() {
+                    let mut parent = Link::new(r, s);
+                    parent.k = 0.0;
+                    groups.push(Group { parent, members });
+                }
+            }
+        }
+        groups
+    }
+
+    /// Children of a node in the combined hierarchy (none for a leaf element).
+    fn node_children(&self, n: Node) -> Vec<Node> {
+        match n {
+            Node::Cluster(c) => self.clusters.children_of(c).to_vec(),
+            Node::Element(e) => self
+                .elements
+                .get(e)
+                .children()
+                .map(|c| Node::Element(ElementId(c)))
+                .collect(),
+        }
+    }
+
+    /// Folds the four point-light links under an element when the parent's error (with
+    /// hysteresis) is small; returns the light links removed (net).
+    fn fold_light_links(&mut self, touched: &[bool]) -> usize {
+        let before = self.light_links.len();
+        let half = 0.5 * self.threshold();
+        let mut touched: Vec<bool> = touched.to_vec();
+        touched.resize(self.light_links.len(), false);
+        loop {
+            let mut index: HashMap<(u32, u32), u32> = HashMap::new();
+            for (i, l) in self.light_links.iter().enumerate() {
+                index.insert((l.light, l.receiver.0), i as u32);
+            }
+            let mut seen = HashSet::new();
+            let mut groups: Vec<(LightLink, Vec<u32>)> = Vec::new();
+            for (l, _) in self.light_links.iter().zip(&touched).filter(|(_, t)| **t) {
+                let p = self.elements.get(l.receiver).parent;
+                if p == NONE || !seen.insert((l.light, p)) {
+                    continue;
+                }
+                let members: Option<Vec<u32>> = self
+                    .elements
+                    .get(ElementId(p))
+                    .children()
+                    .map(|c| index.get(&(l.light, c)).copied())
+                    .collect();
+                if let Some(members) = members {
+                    groups.push((
+                        LightLink {
+                            receiver: ElementId(p),
+                            ..*l
+                        },
+                        members,
+                    ));
+                }
+            }
+            if groups.is_empty() {
+                break;
+            }
+            let fresh: Vec<(f32, f32, u32, [f32; 2])> = groups
+                .par_iter()
+                .with_min_len(8)
+                .map(|(l, _)| self.light_irradiance(l.light, l.receiver))
+                .collect();
+            let mut dead = vec![false; self.light_links.len()];
+            let mut new = Vec::new();
+            for ((l, members), &(k, err, rays, k_lin)) in groups.iter().zip(&fresh) {
+                self.rays += rays as u64;
+                let e = self.elements.get(l.receiver);
+                let rho = self.sides[e.side as usize].rho;
+                let flux = self.lights[l.light as usize].flux;
+                let power =
+                    (0..3).map(|c| rho[c] * flux[c]).fold(0.0, f32::max) * err * e.polygon.area;
+                if power > half || members.iter().any(|&m| dead[m as usize]) {
+                    continue;
+                }
+                for &m in members {
+                    dead[m as usize] = true;
+                }
+                new.push(LightLink {
+                    k,
+                    error: err,
+                    k_lin,
+                    ..*l
+                });
+            }
+            if new.is_empty() {
+                break;
+            }
+            let mut k = 0;
+            self.light_links.retain(|_| {
+                k += 1;
+                !dead[k - 1]
+            });
+            touched = vec![false; self.light_links.len()];
+            touched.extend(std::iter::repeat_n(true, new.len()));
+            self.light_links.extend(new);
+        }
+        before.saturating_sub(self.light_links.len())
+    }
+
+    /// Drops the subdivision below every element that no link or point-light link
+    /// reaches at or below it (module docs), renumbering the arena (roots first, parents
+    /// before their contiguous children). Returns the elements removed.
+    pub fn compact(&mut self) -> usize {
+        let els = &self.elements.elements;
+        let n = els.len();
+        // Referenced at or below: mark link ends, then propagate to the ancestors
+        // (children come after their parents: walk backwards).
+        let mut used = vec![false; n];
+        for l in &self.links {
+            for end in [l.receiver, l.source] {
+                if let Node::Element(e) = end {
+                    used[e.0 as usize] = true;
+                }
+            }
+        }
+        for l in &self.light_links {
+            used[l.receiver.0 as usize] = true;
+        }
+        let mut below = vec![false; n];
+        for i in (0..n).rev() {
+            if used[i] || below[i] {
+                let p = els[i].parent;
+                if p != NONE {
+                    below[p as usize] = true;
+                }
+            }
+        }
+        // Keep: roots, and children of an element with something used below it.
+        let roots = self.sides.len();
+        let mut remap = vec![NONE; n];
+        let mut out: Vec<Element> = Vec::with_capacity(n);
+        // The old id of every element of `out`.
+        let mut old_ids: Vec<u32> = Vec::with_capacity(n);
+        for (i, r) in remap.iter_mut().enumerate().take(roots) {
+            *r = i as u32;
+            out.push(els[i]);
+            old_ids.push(i as u32);
+        }
+        let mut head = 0;
+        while head < out.len() {
+            let old = out[head];
+            let keep_children = !old.is_leaf() && below[old_ids[head] as usize];
+            if keep_children {
+                let first = out.len() as u32;
+                for c in old.children() {
+                    remap[c as usize] = out.len() as u32;
+                    let mut e = els[c as usize];
+                    e.parent = head as u32;
+                    out.push(e);
+                    old_ids.push(c);
+                }
+                out[head].first_child = first;
+            } else {
+                out[head].first_child = NONE;
+            }
+            head += 1;
+        }
+        let removed = n - out.len();
+        if removed == 0 {
+            return 0;
+        }
+        for l in &mut self.links {
+            for end in [&mut l.receiver, &mut l.source] {
+                if let Node::Element(e) = end {
+                    e.0 = remap[e.0 as usize];
+                }
+            }
+        }
+        for l in &mut self.light_links {
+            l.receiver.0 = remap[l.receiver.0 as usize];
+        }
+        self.elements.elements = out;
+        self.row_scale.clear();
+        self.row_scale_age.0 = u32::MAX;
+        removed
+    }
+}
