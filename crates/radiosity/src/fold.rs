@@ -47,25 +47,62 @@ impl Solver {
     /// `self.links`) and of the point-light links flagged in `touched_light`, round after
     /// round up the hierarchy (module docs). Returns the links and light links removed
     /// (net).
+    ///
+    /// One scan of the links indexes every link that can be a sibling in any round: those
+    /// whose receiver's parent is an ancestor of a touched link's receiver, or whose
+    /// source's parent is an ancestor of a touched link's source. The rounds then work on
+    /// that index; dead links are dropped once at the end.
     pub(crate) fn fold(&mut self, touched: &[bool], touched_light: &[bool]) -> (usize, usize) {
+        let removed_light = self.fold_light_links(touched_light);
+        let mut frontier: Vec<u32> = (0..self.links.len().min(touched.len()))
+            .filter(|&i| touched[i] && self.links[i].receiver != self.links[i].source)
+            .map(|i| i as u32)
+            .collect();
+        if frontier.is_empty() {
+            return (0, removed_light);
+        }
         let parents = self.cluster_parents();
         let half = 0.5 * self.threshold();
         let before = self.links.len();
-        let mut touched: Vec<bool> = touched.to_vec();
-        touched.resize(self.links.len(), false);
-        loop {
-            let groups = self.fold_groups(&touched, &parents);
-            if groups.is_empty() {
-                break;
+        // Ancestors of the touched links' ends.
+        let (mut rset, mut sset): (HashSet<Node>, HashSet<Node>) = Default::default();
+        for &i in &frontier {
+            let l = self.links[i as usize];
+            for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
+                let mut x = end;
+                while let Some(p) = self.parent(x, &parents) {
+                    if !set.insert(p) {
+                        break;
+                    }
+                    x = p;
+                }
             }
-            let candidates: Vec<Link> = groups.iter().map(|g| g.parent).collect();
-            let evaluated: Vec<(Link, u32)> = candidates
+        }
+        let mut index: HashMap<(Node, Node), u32> = self
+            .links
+            .par_iter()
+            .enumerate()
+            .with_min_len(4096)
+            .filter(|(_, l)| {
+                self.parent(l.receiver, &parents)
+                    .is_some_and(|p| rset.contains(&p))
+                    || self
+                        .parent(l.source, &parents)
+                        .is_some_and(|p| sset.contains(&p))
+            })
+            .map(|(i, l)| ((l.receiver, l.source), i as u32))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .collect();
+        let mut dead = vec![false; self.links.len()];
+        while !frontier.is_empty() {
+            let groups = self.fold_groups(&frontier, &index, &parents);
+            let evaluated: Vec<(Link, u32)> = groups
                 .par_iter()
                 .with_min_len(8)
-                .map(|l| self.reevaluate(*l))
+                .map(|g| self.reevaluate(g.parent))
                 .collect();
-            let mut dead = vec![false; self.links.len()];
-            let mut new = Vec::new();
+            frontier.clear();
             for (g, (parent, rays)) in groups.iter().zip(&evaluated) {
                 self.rays += *rays as u64;
                 if g.members.iter().any(|&m| dead[m as usize]) {
@@ -76,64 +113,36 @@ impl Solver {
                 }
                 for &m in &g.members {
                     dead[m as usize] = true;
+                    let l = &self.links[m as usize];
+                    index.remove(&(l.receiver, l.source));
                 }
-                new.push(*parent);
+                let at = self.links.len() as u32;
+                index.insert((parent.receiver, parent.source), at);
+                self.links.push(*parent);
+                dead.push(false);
+                frontier.push(at);
             }
-            if new.is_empty() {
-                break;
-            }
-            let mut k = 0;
-            self.links.retain(|_| {
-                k += 1;
-                !dead[k - 1]
-            });
-            // Only the new parents are examined in the next round.
-            touched = vec![false; self.links.len()];
-            touched.extend(std::iter::repeat_n(true, new.len()));
-            self.links.extend(new);
         }
-        let removed_light = self.fold_light_links(touched_light);
+        let mut k = 0;
+        self.links.retain(|_| {
+            k += 1;
+            !dead[k - 1]
+        });
         (before.saturating_sub(self.links.len()), removed_light)
     }
 
-    /// The complete sibling groups of the touched links, each once.
-    fn fold_groups(&self, touched: &[bool], parents: &[u32]) -> Vec<Group> {
-        // Parents of the touched links' ends: only links under them can be siblings.
-        let mut rparents: HashSet<Node> = HashSet::new();
-        let mut sparents: HashSet<Node> = HashSet::new();
-        for (l, _) in self.links.iter().zip(touched).filter(|(_, t)| **t) {
-            if l.receiver == l.source {
-                continue;
-            }
-            if let Some(p) = self.parent(l.receiver, parents) {
-                rparents.insert(p);
-            }
-            if let Some(p) = self.parent(l.source, parents) {
-                sparents.insert(p);
-            }
-        }
-        if rparents.is_empty() && sparents.is_empty() {
-            return Vec::new();
-        }
-        let index: HashMap<(Node, Node), u32> = self
-            .links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| {
-                let rp = self.parent(l.receiver, parents);
-                let sp = self.parent(l.source, parents);
-                rp.is_some_and(|p| rparents.contains(&p))
-                    || sp.is_some_and(|p| sparents.contains(&p))
-            })
-            .map(|(i, l)| ((l.receiver, l.source), i as u32))
-            .collect();
+    /// The complete sibling groups of the frontier links, each once.
+    fn fold_groups(
+        &self,
+        frontier: &[u32],
+        index: &HashMap<(Node, Node), u32>,
+        parents: &[u32],
+    ) -> Vec<Group> {
         let mut seen: HashSet<(Node, Node)> = HashSet::new();
         let mut groups = Vec::new();
         let mut scratch = Vec::new();
-        for (l, _) in self.links.iter().zip(touched).filter(|(_, t)| **t) {
-            if l.receiver == l.source {
-                continue;
-            }
+        for &i in frontier {
+            let l = self.links[i as usize];
             // Receiver split `P ← s`, then source split `r ← Q`.
             let options = [
                 self.parent(l.receiver, parents)
@@ -151,7 +160,7 @@ impl Solver {
                 for c in self.node_children(split) {
                     let (cr, cs) = if receiver_side { (c, s) } else { (r, c) };
                     match index.get(&(cr, cs)) {
-                        Some(&i) => members.push(i),
+                        Some(&m) => members.push(m),
                         None => {
                             // Absent: complete only if geometry rules the pair out.
                             scratch.clear();
@@ -164,9 +173,10 @@ impl Solver {
                     }
                 }
                 if complete && !members.is_empty() {
-                    let mut parent = Link::new(r, s);
-                    parent.k = 0.0;
-                    groups.push(Group { parent, members });
+                    groups.push(Group {
+                        parent: Link::new(r, s),
+                        members,
+                    });
                 }
             }
         }
@@ -339,8 +349,18 @@ impl Solver {
             l.receiver.0 = remap[l.receiver.0 as usize];
         }
         self.elements.elements = out;
-        self.row_scale.clear();
-        self.row_scale_age.0 = u32::MAX;
+        if !self.checked.0.is_empty() {
+            self.checked.0 = old_ids
+                .iter()
+                .map(|&o| self.checked.0.get(o as usize).copied().unwrap_or(0.0))
+                .collect();
+        }
+        if !self.row_scale.is_empty() {
+            self.row_scale = old_ids
+                .iter()
+                .map(|&o| self.row_scale.get(o as usize).copied().unwrap_or(1.0))
+                .collect();
+        }
         removed
     }
 }

@@ -182,6 +182,106 @@ impl Solver {
         }
     }
 
+    /// Gathers the links with a cluster receiver (the first `cluster_links_end`), in
+    /// parallel and deterministically: in fixed chunks whose deposits are added in chunk
+    /// order, so the result does not depend on the thread count.
+    pub(crate) fn gather_cluster_receivers(&mut self) {
+        use rayon::prelude::*;
+        let end = (self.cluster_links_end as usize).min(self.links.len());
+        let deposits: Vec<Vec<(u32, [f32; 3])>> = self.links[..end]
+            .par_chunks(16)
+            .map(|chunk| {
+                let mut out = Vec::new();
+                for l in chunk {
+                    self.cluster_transfer(l, |id, h| out.push((id.0, h)));
+                }
+                out
+            })
+            .collect();
+        for d in &deposits {
+            for &(id, h) in d {
+                let e = &mut self.elements.elements[id as usize].h;
+                for c in 0..3 {
+                    e[c] += h[c];
+                }
+            }
+        }
+    }
+
+    /// Gathers the links `a..b`, all with element receivers and sorted by receiver, in
+    /// parallel by receiver run (each run summed in link order: deterministic). Small
+    /// ranges are gathered serially.
+    pub(crate) fn gather_element_range(&mut self, a: usize, b: usize) {
+        use rayon::prelude::*;
+        if b - a < 2048 {
+            for i in a..b {
+                self.gather_link(i);
+            }
+            return;
+        }
+        // Runs of links with the same receiving element.
+        let links = &self.links[a..b];
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        let mut i = 0;
+        while i < links.len() {
+            let r = links[i].receiver;
+            let start = i;
+            while i < links.len() && links[i].receiver == r {
+                i += 1;
+            }
+            runs.push((start as u32, i as u32));
+        }
+        let linear = self.settings.basis == crate::Basis::Linear;
+        let sums: Vec<(u32, [[f32; 3]; 3])> = runs
+            .par_iter()
+            .with_min_len(16)
+            .map(|&(a, b)| {
+                let mut h = [[0.0f32; 3]; 3];
+                let mut receiver = 0;
+                for l in &links[a as usize..b as usize] {
+                    match (l.receiver, l.source) {
+                        (Node::Element(r), Node::Element(s)) => {
+                            receiver = r.0;
+                            let src = self.elements.get(s);
+                            let (b0, bl) = (src.b, src.b_lin);
+                            if linear {
+                                let k = &l.k_lin;
+                                for c in 0..3 {
+                                    h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
+                                    h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
+                                    h[2][c] += k[5] * b0[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
+                                }
+                            } else {
+                                for c in 0..3 {
+                                    h[0][c] += l.k * b0[c];
+                                }
+                            }
+                        }
+                        (Node::Element(r), Node::Cluster(_)) => {
+                            receiver = r.0;
+                            self.cluster_transfer(l, |_, d| {
+                                for c in 0..3 {
+                                    h[0][c] += d[c];
+                                }
+                            });
+                        }
+                        // Sorted: cluster receivers come before `end`.
+                        (Node::Cluster(_), _) => {}
+                    }
+                }
+                (receiver, h)
+            })
+            .collect();
+        for (r, h) in sums {
+            let e = &mut self.elements.elements[r as usize];
+            for c in 0..3 {
+                e.h[c] += h[0][c];
+                e.h_lin[0][c] += h[1][c];
+                e.h_lin[1][c] += h[2][c];
+            }
+        }
+    }
+
     /// Gathers every point-light link: `h_r += k·Φ_light`.
     pub(crate) fn gather_lights(&mut self) {
         for i in 0..self.light_links.len() {

@@ -44,6 +44,10 @@ pub struct Link {
     /// j; row-major without `K_00 = k`: `K_01, K_02, K_10, K_11, K_12, K_20, K_21, K_22`),
     /// normalised like `k`; zero with the constant basis.
     pub k_lin: [f32; 8],
+    /// The oracle has not examined the link since it was created or re-evaluated: the
+    /// next refinement looks at it whether or not its source's radiosity grew
+    /// ([`crate::Solver::iterate`]).
+    pub stale: bool,
 }
 
 impl Link {
@@ -58,6 +62,7 @@ impl Link {
             error: 0.0,
             error_source: 0.0,
             k_lin: [0.0; 8],
+            stale: true,
         }
     }
 

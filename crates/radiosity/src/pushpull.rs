@@ -173,25 +173,20 @@ impl Solver {
             e.h_lin = [[0.0; 3]; 2];
         }
         self.gather_lights();
-        for i in 0..self.cluster_links_end as usize {
-            self.gather_link(i);
-        }
         let mut acc = Acc::default();
         match self.settings.method {
             Method::Jacobi => {
-                for i in self.cluster_links_end as usize..self.links.len() {
-                    self.gather_link(i);
-                }
+                self.gather_cluster_receivers();
+                self.gather_element_range(self.cluster_links_end as usize, self.links.len());
                 for side in 0..self.sides.len() {
                     self.push_pull_side(side, &mut acc);
                 }
             }
             Method::GaussSeidel => {
+                self.gather_cluster_receivers();
                 for side in 0..self.sides.len() {
                     let (a, b) = self.side_ranges[side];
-                    for i in a as usize..b as usize {
-                        self.gather_link(i);
-                    }
+                    self.gather_element_range(a as usize, b as usize);
                     self.push_pull_side(side, &mut acc);
                 }
             }

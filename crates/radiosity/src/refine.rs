@@ -3,13 +3,14 @@
 
 use rayon::prelude::*;
 
+use crate::cluster::ClusterId;
 use crate::element::ElementId;
 use crate::error::Warning;
 use crate::geometry::Aabb;
 use crate::link::{LightLink, Link, Node};
 use crate::oracle::Action;
 use crate::params::Norm;
-use crate::solver::Solver;
+use crate::solver::{Solver, RECHECK_GROWTH};
 
 impl Solver {
     /// Runs the oracle on all links and splits, level by level, until every link is
@@ -24,8 +25,39 @@ impl Solver {
         let mut refined = 0usize;
         let mut deferred = 0usize;
         let budget = self.settings.refine_budget;
-        // Surface and cluster links.
-        let mut pending: Vec<usize> = (0..self.links.len()).collect();
+        // Surface and cluster links: the stale ones and those whose source brightened by
+        // more than RECHECK_GROWTH since they were accepted.
+        let now = self.source_levels();
+        let (el_now, cl_now) = (&now.0, &now.1);
+        let full = self.checked.0.is_empty();
+        let triggered = |n: Node, checked: &(Vec<f32>, Vec<f32>)| {
+            full || match n {
+                Node::Element(e) => {
+                    el_now[e.0 as usize]
+                        > RECHECK_GROWTH * checked.0.get(e.0 as usize).copied().unwrap_or(0.0)
+                }
+                Node::Cluster(c) => {
+                    cl_now[c.0 as usize]
+                        > RECHECK_GROWTH * checked.1.get(c.0 as usize).copied().unwrap_or(0.0)
+                }
+            }
+        };
+        let el_triggered: Vec<bool> = (0..el_now.len())
+            .map(|e| triggered(Node::Element(ElementId(e as u32)), &self.checked))
+            .collect();
+        let cl_triggered: Vec<bool> = (0..cl_now.len())
+            .map(|c| triggered(Node::Cluster(ClusterId(c as u32)), &self.checked))
+            .collect();
+        let is_triggered = |n: Node| match n {
+            Node::Element(e) => el_triggered[e.0 as usize],
+            Node::Cluster(c) => cl_triggered[c.0 as usize],
+        };
+        let mut pending: Vec<usize> = (0..self.links.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| self.links[i].stale || is_triggered(self.links[i].source))
+            .collect();
+        let mut accepted_sources: Vec<Node> = Vec::new();
         let mut dead = vec![false; self.links.len()];
         while !pending.is_empty() {
             if self.links.len() >= self.settings.max_links {
@@ -38,6 +70,7 @@ impl Solver {
                 .with_min_len(64)
                 .map(|&i| self.decide(&self.links[i], threshold))
                 .collect();
+            let wanted: Vec<bool> = actions.iter().map(|a| *a != Action::Keep).collect();
             if budget > 0 {
                 deferred += self.apply_budget(
                     &pending,
@@ -47,8 +80,13 @@ impl Solver {
                 );
             }
             let mut new = Vec::new();
-            for (&i, &a) in pending.iter().zip(&actions) {
+            for ((&i, &a), &w) in pending.iter().zip(&actions).zip(&wanted) {
                 if a == Action::Keep {
+                    // Accepted, or deferred by the budget (then still stale).
+                    self.links[i].stale = w;
+                    if !w {
+                        accepted_sources.push(self.links[i].source);
+                    }
                     continue;
                 }
                 dead[i] = true;
@@ -98,7 +136,75 @@ impl Solver {
                 !dead[i - 1]
             });
         }
+        self.record_checked(&now, &el_triggered, &cl_triggered, &accepted_sources);
         (refined + self.refine_light_links(threshold), deferred)
+    }
+
+    /// The level of every source for the re-examination rule: an element's radiosity and
+    /// a cluster's power `Σ B A` (max channel).
+    fn source_levels(&self) -> (Vec<f32>, Vec<f32>) {
+        let els = &self.elements.elements;
+        let el: Vec<f32> = els.iter().map(|e| e.b[0].max(e.b[1]).max(e.b[2])).collect();
+        // Children come before their parents among clusters.
+        let mut power = vec![[0.0f32; 3]; self.clusters.clusters.len()];
+        for c in 0..power.len() {
+            let mut p = [0.0f32; 3];
+            for &ch in self.clusters.children_of(ClusterId(c as u32)) {
+                let q = match ch {
+                    Node::Element(e) => {
+                        let x = &els[e.0 as usize];
+                        x.b.map(|b| b * x.polygon.area)
+                    }
+                    Node::Cluster(k) => power[k.0 as usize],
+                };
+                for k in 0..3 {
+                    p[k] += q[k];
+                }
+            }
+            power[c] = p;
+        }
+        (el, power.iter().map(|p| p[0].max(p[1]).max(p[2])).collect())
+    }
+
+    /// After a refinement: triggered sources were re-examined in full (their level is
+    /// now the current one); other sources of accepted links keep the lower of the two.
+    fn record_checked(
+        &mut self,
+        now: &(Vec<f32>, Vec<f32>),
+        el_triggered: &[bool],
+        cl_triggered: &[bool],
+        accepted: &[Node],
+    ) {
+        let (el, cl) = &mut self.checked;
+        el.resize(now.0.len(), f32::INFINITY);
+        cl.resize(now.1.len(), f32::INFINITY);
+        for (i, t) in el_triggered.iter().enumerate() {
+            if *t {
+                el[i] = now.0[i];
+            }
+        }
+        for (i, t) in cl_triggered.iter().enumerate() {
+            if *t {
+                cl[i] = now.1[i];
+            }
+        }
+        // Elements created by this refinement: their links are new and were examined.
+        let els = &self.elements.elements;
+        el.resize(els.len(), f32::INFINITY);
+        for &s in accepted {
+            match s {
+                Node::Element(e) => {
+                    let x = &els[e.0 as usize];
+                    let level = x.b[0].max(x.b[1]).max(x.b[2]);
+                    let v = &mut el[e.0 as usize];
+                    *v = v.min(level);
+                }
+                Node::Cluster(c) => {
+                    let v = &mut cl[c.0 as usize];
+                    *v = v.min(now.1[c.0 as usize]);
+                }
+            }
+        }
     }
 
     /// Progressive multigridding [SD95 §6.2]: if more than `budget` links want a split,

@@ -47,12 +47,25 @@ pub struct Shaft {
     tol: f32,
 }
 
+/// The slack of the tests of a shaft with this extent box (round-off of coordinates).
+fn slack(extent: &Aabb) -> f32 {
+    let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
+    16.0 * f32::EPSILON * magnitude + 1e-6 * extent.diagonal()
+}
+
+/// The cheap first stage of [`Shaft::overlaps`] without building the shaft: can any of
+/// `boxes` meet the extent box of `a` and `b`? When false, none meets their shaft.
+pub fn extent_meets_any(a: &Aabb, b: &Aabb, boxes: &[Aabb]) -> bool {
+    let extent = a.union(b);
+    let tol = slack(&extent);
+    boxes.iter().any(|c| extent.overlaps(c, tol))
+}
+
 impl Shaft {
     /// The shaft between boxes `a` and `b` (either may be a point, `min == max`).
     pub fn between(a: &Aabb, b: &Aabb) -> Shaft {
         let extent = a.union(b);
-        let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
-        let tol = 16.0 * f32::EPSILON * magnitude + 1e-6 * extent.diagonal();
+        let tol = slack(&extent);
         let mut s = Shaft {
             extent,
             planes: [Plane {

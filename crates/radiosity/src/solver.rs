@@ -132,7 +132,20 @@ pub struct Solver {
     /// since, and the leaves it capped then.
     #[serde(skip)]
     pub(crate) row_scale_age: (u32, usize, usize),
+    /// Per element and per cluster: a radiosity (max channel; for a cluster its emitted
+    /// power `Σ B A`) at or below which the oracle accepted every non-stale link from it
+    /// (see `refine`). Empty: unknown, every link is examined. Saved, so that a resumed
+    /// solve examines the same links.
+    pub(crate) checked: (Vec<f32>, Vec<f32>),
 }
+
+/// The oracle looks again at the accepted links of a source once its radiosity (or a
+/// cluster's power) has grown by this factor since they were accepted. A link's error is
+/// proportional to its source's radiosity, so an accepted link stays within this factor of
+/// the threshold; links whose sources did not brighten are not re-examined at every
+/// iteration (issue #3: the tail iterations of office3 re-ran the oracle on all 960k
+/// links to split a few hundred).
+pub const RECHECK_GROWTH: f32 = 1.05;
 
 /// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
 /// irradiance scaled down to it.
@@ -237,6 +250,7 @@ impl Solver {
             scratch: Vec::new(),
             row_scale: Vec::new(),
             row_scale_age: (0, 0, 0),
+            checked: (Vec::new(), Vec::new()),
         };
         if phi > 0.0 {
             s.initial_links();
@@ -528,7 +542,9 @@ impl Solver {
             Node::Element(e) => el.get(e).side + 1,
         };
         let el = &self.elements;
-        self.links.sort_by_key(|l| key(l, el));
+        // By side, then by receiver (runs of one receiver for the parallel gather); the
+        // sort is stable, so links of one receiver keep their order.
+        self.links.sort_by_key(|l| (key(l, el), l.receiver));
         let n = self.sides.len();
         self.side_ranges = vec![(0, 0); n];
         let mut i = 0usize;
@@ -555,7 +571,9 @@ impl Solver {
         };
         if self.phi > 0.0 {
             (report.refined, report.pending) = self.refine();
-            self.sort_links();
+            if report.refined > 0 {
+                self.sort_links();
+            }
             report.clamped = self.update_row_scale(report.refined);
             report.energy = self.gather_and_push_pull(&mut report.residual);
         }

@@ -31,7 +31,7 @@
 //!    (light position to receiver) meets a moved box. Every other link keeps its
 //!    coefficients: an object outside a link's shaft cannot block it.
 //!
-//! 5. **Folding** ([`crate::fold`]'s rules): the sibling groups of the re-evaluated links
+//! 5. **Folding** (the `fold` module): the sibling groups of the re-evaluated links
 //!    are folded back into their parent where the parent now passes the oracle with
 //!    hysteresis (a shadow left), and [`Solver::compact`] drops subdivision no link
 //!    reaches. Memory follows the current configuration: back-and-forth motion does
@@ -51,7 +51,7 @@ use crate::error::{Error, Warning};
 use crate::geometry::Aabb;
 use crate::input::Input;
 use crate::link::{LightLink, Link, Node};
-use crate::shaft::Shaft;
+use crate::shaft::{extent_meets_any, Shaft};
 use crate::solver::Solver;
 use crate::visibility::Visibility;
 
@@ -183,7 +183,13 @@ impl Solver {
             self.side_info[s].rho = v.sides[s].rho;
         }
         self.lights = input.point_lights.clone();
+        let phi = self.phi;
         self.recompute_references();
+        if report.material_patches > 0 || self.phi != phi {
+            // Receivers' ρ or the threshold changed: the oracle examines every link.
+            self.checked.0.clear();
+            self.checked.1.clear();
+        }
 
         // Geometry: re-split the moved quadtrees, refit the clusters, rebuild the BVH.
         for s in (0..n).filter(|&s| moved[s]) {
@@ -223,8 +229,12 @@ impl Solver {
         report.links_folded = folded + folded_light;
         report.elements_removed = self.compact();
         self.sort_links();
-        // The row-sum guard is recomputed from all links at the next iteration.
-        self.row_scale_age.0 = u32::MAX;
+        // The row-sum guard is recomputed from all links once the changes add up to 1 %
+        // of them (`update_row_scale`); new elements inherit their parent's scale.
+        self.row_scale_age.1 += report.links_removed
+            + report.links_reevaluated
+            + report.links_created
+            + report.links_folded;
         self.warnings
             .retain(|w| !matches!(w, Warning::NotConverged { .. } | Warning::LinkBudget(_)));
         self.budget_hit = false;
@@ -325,8 +335,11 @@ impl Solver {
                 } else if mixed(l.receiver) || mixed(l.source) {
                     Fate::Reevaluate
                 } else {
-                    let shaft =
-                        Shaft::between(&self.node_bounds(l.receiver), &self.node_bounds(l.source));
+                    let (rb, sb) = (self.node_bounds(l.receiver), self.node_bounds(l.source));
+                    if !extent_meets_any(&rb, &sb, boxes) {
+                        return Fate::Keep;
+                    }
+                    let shaft = Shaft::between(&rb, &sb);
                     if boxes.iter().any(|b| shaft.overlaps(b)) {
                         Fate::Reevaluate
                     } else {
@@ -362,7 +375,7 @@ impl Solver {
             .map(|&i| self.reevaluate(self.links[i]))
             .collect();
         for (&i, (l, rays)) in re.iter().zip(&fresh) {
-            self.links[i] = *l;
+            self.links[i] = Link { stale: true, ..*l };
             self.rays += *rays as u64;
         }
         let parents = self.cluster_parents();
@@ -562,12 +575,17 @@ impl Solver {
         let removed = before - self.light_links.len();
         // Shadows of moved objects on static receivers.
         let re: Vec<usize> = (0..self.light_links.len())
+            .into_par_iter()
+            .with_min_len(1024)
             .filter(|&i| {
                 let l = &self.light_links[i];
-                let shaft = Shaft::from_point(
-                    self.lights[l.light as usize].position,
-                    &self.elements.get(l.receiver).polygon.aabb(),
-                );
+                let p = self.lights[l.light as usize].position;
+                let rb = self.elements.get(l.receiver).polygon.aabb();
+                let pb = Aabb { min: p, max: p };
+                if !extent_meets_any(&pb, &rb, boxes) {
+                    return false;
+                }
+                let shaft = Shaft::from_point(p, &rb);
                 boxes.iter().any(|b| shaft.overlaps(b))
             })
             .collect();

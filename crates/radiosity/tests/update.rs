@@ -290,6 +290,16 @@ fn back_and_forth_motion_keeps_memory_bounded() {
     let (first, last) = (at_a[1], at_a[at_a.len() - 1]);
     assert!(last.0 * 10 <= first.0 * 11, "links grew: {at_a:?}");
     assert!(last.1 * 10 <= first.1 * 11, "elements grew: {at_a:?}");
-    assert!(last.0 * 10 <= fresh.0 * 15, "links {} vs {} from scratch", last.0, fresh.0);
-    assert!(last.1 * 10 <= fresh.1 * 15, "elements {} vs {} from scratch", last.1, fresh.1);
+    assert!(
+        last.0 * 10 <= fresh.0 * 15,
+        "links {} vs {} from scratch",
+        last.0,
+        fresh.0
+    );
+    assert!(
+        last.1 * 10 <= fresh.1 * 15,
+        "elements {} vs {} from scratch",
+        last.1,
+        fresh.1
+    );
 }

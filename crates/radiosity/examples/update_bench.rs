@@ -1,0 +1,115 @@
+//! Incremental update timings on a real scene (issue #4): solve, then move one object
+//! step by step; per step the time of `Solver::update`, of the first iteration after it
+//! (the first updated solution), and to convergence, with the update's counts.
+//!
+//! `cargo run --release -p radiosity --example update_bench -- <scene> <object> \
+//!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--scratch]`
+//!
+//! `<object>` is a scene object name (its subtree moves); `--scratch` also times a
+//! from-scratch solve of the last configuration for the ratio.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use glam::Vec3;
+use radiosity::{from_scene, Settings, Solver};
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("update_bench: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), String> {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().ok_or("missing scene")?;
+    let object = args.next().ok_or("missing object name")?;
+    let (mut steps, mut d, mut settings, mut scratch) = (
+        10usize,
+        Vec3::new(0.05, 0.0, 0.0),
+        Settings::default(),
+        false,
+    );
+    while let Some(a) = args.next() {
+        let mut num = |flag: &str| -> Result<f32, String> {
+            let v = args.next().ok_or(format!("{flag} needs a value"))?;
+            v.parse().map_err(|_| format!("{flag}: not a number: {v}"))
+        };
+        match a.as_str() {
+            "--steps" => steps = num("--steps")? as usize,
+            "--dx" => d.x = num("--dx")?,
+            "--dy" => d.y = num("--dy")?,
+            "--dz" => d.z = num("--dz")?,
+            "--epsilon" => settings.epsilon = num("--epsilon")?,
+            "--scratch" => scratch = true,
+            _ => return Err(format!("unknown argument {a}")),
+        }
+    }
+    let mut scene = scene::load(std::path::Path::new(&path)).map_err(|e| format!("{path}: {e}"))?;
+    let id = scene.find(&object).ok_or(format!("no object {object}"))?;
+    let t = Instant::now();
+    let mut s = Solver::new(&from_scene(&scene), settings).map_err(|e| e.to_string())?;
+    s.solve();
+    println!(
+        "initial solve: {:.2} s, {} links, {} elements",
+        t.elapsed().as_secs_f64(),
+        s.links().len(),
+        s.elements().len()
+    );
+    let mut rows = Vec::new();
+    for step in 1..=steps {
+        if let Some(o) = scene.get_mut(id) {
+            o.transform.translation += d;
+        }
+        let input = from_scene(&scene);
+        let t = Instant::now();
+        let r = s.update(&input).map_err(|e| e.to_string())?;
+        let t_update = t.elapsed().as_secs_f64();
+        s.iterate();
+        let t_first = t.elapsed().as_secs_f64();
+        let iterations = s.solve().len() + 1;
+        let t_conv = t.elapsed().as_secs_f64();
+        println!(
+            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} created {} folded {} | elements -{}",
+            1e3 * t_update,
+            1e3 * t_first,
+            1e3 * t_conv,
+            s.links().len(),
+            r.links_visited,
+            r.links_removed,
+            r.links_reevaluated,
+            r.links_created,
+            r.links_folded,
+            r.elements_removed,
+        );
+        rows.push((t_update, t_first, t_conv));
+    }
+    let median = |k: usize| {
+        let mut v: Vec<f64> = rows.iter().map(|r| [r.0, r.1, r.2][k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "median: update {:.1} ms, first {:.1} ms, converged {:.1} ms",
+        1e3 * median(0),
+        1e3 * median(1),
+        1e3 * median(2)
+    );
+    if scratch {
+        let t = Instant::now();
+        let mut f = Solver::new(&from_scene(&scene), settings).map_err(|e| e.to_string())?;
+        f.solve();
+        let ts = t.elapsed().as_secs_f64();
+        println!(
+            "from scratch: {:.2} s ({} links); ratio scratch / converged update {:.1}×",
+            ts,
+            f.links().len(),
+            ts / median(2)
+        );
+    }
+    Ok(())
+}
