@@ -44,6 +44,7 @@
     reason = "per-channel RGB loops `for c in 0..3` index several arrays at once"
 )]
 
+mod anytime;
 pub mod basis;
 pub mod bvh;
 pub mod cluster;
@@ -72,6 +73,7 @@ pub mod visibility;
 #[cfg(feature = "scene")]
 mod from_scene;
 
+pub use anytime::Progress;
 pub use error::{Error, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;

@@ -210,3 +210,80 @@ impl Solver {
         bal
     }
 }
+
+impl Solver {
+    /// A local Gauss–Seidel pass over the `dirty` sides only (issue #4, the first
+    /// updated solution after a change): their irradiance is gathered again from every
+    /// link that reaches them — element links of their ranges, cluster-receiver links
+    /// (depositing on the dirty sides only) and point-light links — with the current
+    /// radiosity of all sources, and they are pushed and pulled. The other sides keep
+    /// their values. Exact for the first bounce of the change; the next global
+    /// iterations carry its indirect light. Links must be sorted. Returns the sides done.
+    pub(crate) fn gather_and_push_pull_local(&mut self, dirty: &[bool]) -> usize {
+        let n = self.sides.len().min(dirty.len());
+        let count = dirty[..n].iter().filter(|&&d| d).count();
+        if count == 0 || self.phi <= 0.0 {
+            return 0;
+        }
+        // Reset the dirty sides' irradiance (their whole quadtrees).
+        for s in (0..n).filter(|&s| dirty[s]) {
+            let mut stack = vec![self.side_info[s].root.0];
+            while let Some(id) = stack.pop() {
+                let e = &mut self.elements.elements[id as usize];
+                e.h = [0.0; 3];
+                e.h_lin = [[0.0; 3]; 2];
+                stack.extend(e.children());
+            }
+        }
+        for i in 0..self.light_links.len() {
+            let l = self.light_links[i];
+            if !dirty[self.elements.get(l.receiver).side as usize] {
+                continue;
+            }
+            let flux = self.lights[l.light as usize].flux;
+            let e = &mut self.elements.elements[l.receiver.0 as usize];
+            for c in 0..3 {
+                e.h[c] += l.k * flux[c];
+                e.h_lin[0][c] += l.k_lin[0] * flux[c];
+                e.h_lin[1][c] += l.k_lin[1] * flux[c];
+            }
+        }
+        // Cluster-receiver links reaching a dirty side.
+        let cluster_dirty: Vec<bool> = (0..self.clusters.clusters.len())
+            .map(|c| {
+                self.clusters
+                    .sides_of(crate::cluster::ClusterId(c as u32))
+                    .iter()
+                    .any(|&s| dirty[s as usize])
+            })
+            .collect();
+        let mut deposits = std::mem::take(&mut self.scratch);
+        for i in 0..(self.cluster_links_end as usize).min(self.links.len()) {
+            let l = self.links[i];
+            let crate::link::Node::Cluster(c) = l.receiver else {
+                continue;
+            };
+            if !cluster_dirty[c.0 as usize] {
+                continue;
+            }
+            deposits.clear();
+            self.cluster_transfer(&l, |id, h| deposits.push((id.0, h)));
+            for &(id, h) in &deposits {
+                let e = &mut self.elements.elements[id as usize];
+                if dirty[e.side as usize] {
+                    for c in 0..3 {
+                        e.h[c] += h[c];
+                    }
+                }
+            }
+        }
+        self.scratch = deposits;
+        let mut acc = Acc::default();
+        for s in (0..n).filter(|&s| dirty[s]) {
+            let (a, b) = self.side_ranges[s];
+            self.gather_element_range(a as usize, b as usize);
+            self.push_pull_side(s, &mut acc);
+        }
+        count
+    }
+}

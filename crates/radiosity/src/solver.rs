@@ -137,6 +137,16 @@ pub struct Solver {
     /// (see `refine`). Empty: unknown, every link is examined. Saved, so that a resumed
     /// solve examines the same links.
     pub(crate) checked: (Vec<f32>, Vec<f32>),
+    /// The last iteration met the stopping rule and nothing changed since.
+    #[serde(default)]
+    pub(crate) settled: bool,
+    /// Duration of the last iteration run by [`Solver::run_for`].
+    #[serde(skip)]
+    pub(crate) last_iteration_time: std::time::Duration,
+    /// Reports recorded before the last change (the iteration limit of
+    /// [`Solver::run_for`] counts from there).
+    #[serde(default)]
+    pub(crate) iterations_at_change: usize,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -251,6 +261,9 @@ impl Solver {
             row_scale: Vec::new(),
             row_scale_age: (0, 0, 0),
             checked: (Vec::new(), Vec::new()),
+            settled: false,
+            last_iteration_time: std::time::Duration::ZERO,
+            iterations_at_change: 0,
         };
         if phi > 0.0 {
             s.initial_links();
@@ -580,6 +593,10 @@ impl Solver {
         report.links = self.links.len();
         report.elements = self.elements.len();
         report.rays = self.rays;
+        self.settled = self.phi <= 0.0
+            || (report.residual < self.settings.tolerance
+                && report.refined == 0
+                && report.pending == 0);
         self.reports.push(report);
         report
     }

@@ -79,6 +79,8 @@ pub struct UpdateReport {
     pub links_folded: usize,
     /// Elements dropped because no link reaches them any more.
     pub elements_removed: usize,
+    /// Sides gathered and pushed–pulled again for the first updated solution.
+    pub sides_updated: usize,
 }
 
 impl UpdateReport {
@@ -222,7 +224,7 @@ impl Solver {
         } else {
             Vec::new()
         };
-        let touched_light =
+        let (touched_light, dirty_light) =
             self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
         // Shadows that left: fold their refinement, then drop unreached subdivision.
         let (folded, folded_light) = self.fold(&touched, &touched_light);
@@ -238,6 +240,26 @@ impl Solver {
         self.warnings
             .retain(|w| !matches!(w, Warning::NotConverged { .. } | Warning::LinkBudget(_)));
         self.budget_hit = false;
+        self.settled = false;
+        self.iterations_at_change = self.reports().len();
+
+        // The first updated solution: the sides reached by a changed link, the moved ones
+        // and those whose material changed gather again and are pushed and pulled.
+        let mut dirty: Vec<bool> = (0..n).map(|s| moved[s] || material[s]).collect();
+        for s in dirty_light {
+            dirty[s as usize] = true;
+        }
+        for l in self.links.iter().filter(|l| l.stale) {
+            match l.receiver {
+                Node::Element(e) => dirty[self.elements.get(e).side as usize] = true,
+                Node::Cluster(c) => {
+                    for &s in self.clusters.sides_of(c) {
+                        dirty[s as usize] = true;
+                    }
+                }
+            }
+        }
+        report.sides_updated = self.gather_and_push_pull_local(&dirty);
         Ok(report)
     }
 
@@ -556,21 +578,26 @@ impl Solver {
     /// Point-light links after lights or polygons changed: the links of moved lights and
     /// of moved surfaces start again from the side roots; the others are re-evaluated
     /// where their shaft meets a moved box. Returns, per light link after the change,
-    /// whether it was re-evaluated.
+    /// whether it was re-evaluated, and the sides whose light links changed.
     fn update_light_links(
         &mut self,
         moved: &[bool],
         light_moved: &[bool],
         boxes: &[Aabb],
         report: &mut UpdateReport,
-    ) -> Vec<bool> {
+    ) -> (Vec<bool>, Vec<u32>) {
         let nl = self.lights.len() as u32;
         let before = self.light_links.len();
         let els = &self.elements;
+        let mut dirty = Vec::new();
         self.light_links.retain(|l| {
-            l.light < nl
+            let keep = l.light < nl
                 && !light_moved[l.light as usize]
-                && !moved[els.get(l.receiver).side as usize]
+                && !moved[els.get(l.receiver).side as usize];
+            if !keep {
+                dirty.push(els.get(l.receiver).side);
+            }
+            keep
         });
         let removed = before - self.light_links.len();
         // Shadows of moved objects on static receivers.
@@ -627,9 +654,11 @@ impl Solver {
         let mut touched = vec![false; self.light_links.len() + new.len()];
         for &i in &re {
             touched[i] = true;
+            dirty.push(self.elements.get(self.light_links[i].receiver).side);
         }
+        dirty.extend(new.iter().map(|l| self.elements.get(l.receiver).side));
         self.light_links.extend(new);
-        touched
+        (touched, dirty)
     }
 }
 

@@ -303,3 +303,95 @@ fn back_and_forth_motion_keeps_memory_bounded() {
         fresh.1
     );
 }
+
+/// Radiosity of the floor (patch 0) at the point nearest to `(x, y)`.
+fn floor_radiosity(s: &Solver, input: &Input, x: f32, y: f32) -> f32 {
+    let p = &input.patches[0];
+    let poly = radiosity::geometry::Polygon::new(&p.vertices[..p.len as usize]);
+    let target = Vec3::new(x, y, 0.0);
+    let mut best = (f32::INFINITY, 0.0, 0.0);
+    for i in 0..64 {
+        for j in 0..64 {
+            let (u, v) = ((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0);
+            let d = (poly.point(u, v) - target).length();
+            if d < best.0 {
+                best = (d, u, v);
+            }
+        }
+    }
+    s.radiosity_at(0, false, best.1, best.2).unwrap()[0]
+}
+
+/// The solution right after `update`, before any iteration, already shows the direct
+/// light and the shadow at their new places (the local gather of the changed sides).
+#[test]
+fn first_update_shows_direct_light_and_shadows() {
+    let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
+    let (a, b) = (
+        (Vec3::new(1.2, 1.0, 0.0), 0.0),
+        (Vec3::new(0.2, 2.2, 0.0), 0.0),
+    );
+    let before = room(a, lamp);
+    let after = room(b, lamp);
+    let mut s = scratch(&before, settings());
+    // The crate's footprint at A (centre 1.5, 1.25) and at B (0.5, 2.45).
+    let (old_spot, new_spot) = ((1.5, 1.25), (0.5, 2.45));
+    let dark_before = floor_radiosity(&s, &before, old_spot.0, old_spot.1);
+    let lit_before = floor_radiosity(&s, &before, new_spot.0, new_spot.1);
+    let r = s.update(&after).unwrap();
+    assert!(r.sides_updated > 0, "{r:?}");
+    let first = (
+        floor_radiosity(&s, &after, old_spot.0, old_spot.1),
+        floor_radiosity(&s, &after, new_spot.0, new_spot.1),
+    );
+    let converged = scratch(&after, settings());
+    let reference = (
+        floor_radiosity(&converged, &after, old_spot.0, old_spot.1),
+        floor_radiosity(&converged, &after, new_spot.0, new_spot.1),
+    );
+    eprintln!("before: {dark_before:.1} / {lit_before:.1}; first update: {first:.1?}; converged: {reference:.1?}");
+    assert!(
+        dark_before < 0.2 * reference.0,
+        "the old footprint was dark"
+    );
+    assert!(
+        first.0 > 0.7 * reference.0 && first.0 < 1.3 * reference.0,
+        "lit at once"
+    );
+    // The new shadow appears at once at the resolution of the existing mesh (refinement
+    // sharpens it in the following iterations).
+    assert!(
+        first.1 < 0.6 * lit_before,
+        "the new footprint darkens at once"
+    );
+}
+
+/// Anytime solving: `run_for` returns after about its budget with the best solution so
+/// far; repeated calls converge to what `solve` gives, then return at once until the
+/// next change.
+#[test]
+fn run_for_is_anytime_and_settles() {
+    let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
+    let a = room((Vec3::new(0.4, 0.5, 0.0), 0.2), lamp);
+    let b = room((Vec3::new(1.6, 1.9, 0.0), 1.3), lamp);
+    let mut s = scratch(&a, settings());
+    let mut t = scratch(&a, settings());
+    assert!(s.is_settled() && s.run_for(std::time::Duration::ZERO).iterations == 0);
+    s.update(&b).unwrap();
+    t.update(&b).unwrap();
+    assert!(!s.is_settled());
+    // A zero budget still does one iteration.
+    let p = s.run_for(std::time::Duration::ZERO);
+    assert_eq!(p.iterations, 1);
+    let mut calls = 1;
+    while !s.run_for(std::time::Duration::from_millis(2)).converged {
+        calls += 1;
+        assert!(calls < 200, "does not settle");
+    }
+    assert!(s.is_settled());
+    assert_eq!(s.run_for(std::time::Duration::from_secs(1)).iterations, 0);
+    t.solve();
+    assert!(t.converged());
+    // The same iterations in the same order: the same solution.
+    assert_eq!(difference(&s, &t, &b), 0.0);
+}
