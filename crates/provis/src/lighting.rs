@@ -7,14 +7,17 @@
 //!
 //! Scheduling (R5, fig. 10): the entity runs on its own thread; pending stimuli are always
 //! handled before its next idle slice, and one idle slice is one solver iteration, so a
-//! change arriving mid-solve restarts the solve on the newest scene at once (changes have
-//! priority over refinement, and a burst of moves is coalesced into one solve). The
-//! solve is from scratch for now — the incremental engine of issue #4 will replace it.
-//! It is coarse to fine: a solve at a larger refinement threshold
+//! change arriving mid-solve is taken at once (changes have priority over refinement, and
+//! a burst of moves is coalesced into one update). A change that keeps the scene's
+//! polygons — moves, materials, lights — goes to [`Solver::update`] (issue #4): links
+//! still valid are kept, the changed sides gather again at once and that first updated
+//! solution is published (state `budget`), then iterations carry the indirect light to
+//! convergence (`converged`). Adding or removing objects starts a new solve, coarse to
+//! fine: a solve at a larger refinement threshold
 //! ([`LightingConfig::preview_epsilon`]) is published first (state `budget`), then the
-//! solve at the configured threshold (`converged`). When the time budget runs out before a
-//! stage ends, the best textures so far are published; refinement then goes on and the
-//! converged textures follow.
+//! solve at the configured threshold (`converged`), warm-started from the last solution.
+//! When the time budget runs out before a stage ends, the best textures so far are
+//! published; refinement then goes on and the converged textures follow.
 //!
 //! A texture's version bumps only when its atlas changed by more than
 //! [`LightingConfig::change_threshold`] (relative to the atlas's brightest texel), so a
@@ -281,11 +284,65 @@ impl LightingEntity {
         status
     }
 
-    /// Starts a from-scratch solve of the current scene.
+    /// Starts solving the current scene: incrementally when a solver at the configured
+    /// settings exists and the change kept the polygons (moves, materials, lights:
+    /// [`Solver::update`], whose local gather is published at once as the first updated
+    /// solution), else from scratch, warm-started from the last solution.
     fn start(&mut self, effector: &mut Effector) {
         self.dirty = false;
-        if let Some(job) = self.job.take() {
-            self.previous = Some(job.solver);
+        let input = radiosity::from_scene(&self.scene);
+        let (fine, warm) = match self.job.take() {
+            Some(job) if !job.preview => (Some(job.solver), None),
+            Some(job) => (self.previous.take(), Some(job.solver)),
+            None => (self.previous.take(), None),
+        };
+        let mut warm = warm;
+        let fine = match fine {
+            Some(s) if *s.settings() == self.config.settings => Some(s),
+            other => {
+                warm = warm.or(other);
+                None
+            }
+        };
+        if let Some(mut solver) = fine {
+            let started = Instant::now();
+            match solver.update(&input) {
+                Ok(_) => {
+                    let report = solver.reports().last().copied().unwrap_or_default();
+                    let stats = solver.stats();
+                    self.job = Some(Job {
+                        solver,
+                        revision: self.scene.revision,
+                        started,
+                        iterations: 0,
+                        published: true,
+                        preview: false,
+                    });
+                    self.publish(effector);
+                    let status = LightingStatus {
+                        scene_revision: self.scene.revision,
+                        state: LightingState::Budget,
+                        residual: Some(report.residual),
+                        pending: 0,
+                        iterations: 0,
+                        elements: stats.elements,
+                        links: stats.links,
+                        seconds: started.elapsed().as_secs_f64(),
+                        message: None,
+                    };
+                    self.emit_status(status, effector);
+                    return;
+                }
+                // Objects added or removed: solve anew, from this solution.
+                Err(radiosity::Error::Structural { .. }) => warm = Some(solver),
+                Err(e) => {
+                    self.fail(format!("the scene cannot be lit: {e}"), effector);
+                    return;
+                }
+            }
+        }
+        if warm.is_some() {
+            self.previous = warm;
         }
         let preview = self
             .config
@@ -295,7 +352,6 @@ impl LightingEntity {
         if let Some(e) = preview {
             settings.epsilon = e;
         }
-        let input = radiosity::from_scene(&self.scene);
         let started = Instant::now();
         match Solver::new(&input, settings) {
             Ok(mut solver) => {
@@ -618,6 +674,17 @@ mod tests {
         let before = store.versions();
         let (bumped, statuses) = run(&mut bus, &port, moved.revision);
         assert_eq!(statuses.last().unwrap().state, LightingState::Converged);
+        // Incremental (issue #4): the first status of the move is the update's own first
+        // solution, published before any iteration.
+        let first_of_move = statuses
+            .iter()
+            .find(|s| s.scene_revision == moved.revision)
+            .unwrap();
+        assert_eq!(
+            (first_of_move.state, first_of_move.iterations),
+            (LightingState::Budget, 0),
+            "{statuses:?}"
+        );
         let after = store.versions();
         let desk = "Desk1/Top/Shape1";
         assert!(
