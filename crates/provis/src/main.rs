@@ -9,6 +9,7 @@ mod convert;
 mod illuminance;
 mod inspect;
 mod output;
+mod replay;
 mod serve;
 mod solve;
 
@@ -100,6 +101,12 @@ enum Command {
         #[command(flatten)]
         read: inspect::ReadOptions,
     },
+    /// Replay a scripted sequence of scene changes and measure, per step, the
+    /// incremental lighting update (time to the first updated solution, time to
+    /// convergence, links visited and changed) against a from-scratch solve of the same
+    /// configuration (time ratio, area-weighted relative L1 error). See docs/replay.md.
+    #[command(long_about = REPLAY_ABOUT)]
+    Replay(replay::ReplayArgs),
     /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
     /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
     Serve(serve::ServeArgs),
@@ -109,6 +116,33 @@ enum Command {
         which: bench::Which,
     },
 }
+
+/// `provis replay --help`: what a step measures.
+const REPLAY_ABOUT: &str = "\
+Replay a scripted sequence of scene changes and measure the incremental lighting update.
+
+The scene is solved from scratch first. Then, for every step of CHANGES:
+  1. its orders are applied to the scene (as the session applies clients' orders) and the
+     engine input is rebuilt (apply ms, not counted below);
+  2. first update = the incremental update of the previous solution + one iteration
+     (first ms; with --budget MS, whether it took at most MS);
+  3. converged = further iterations until the stopping rule of `provis solve` (conv ms
+     counts from the start of the update, first update included; iter counts them all);
+  4. from scratch (unless --no-reference) = a new solve of the same configuration
+     (scratch ms); ratio = scratch ms / conv ms; error = area-weighted relative L1
+     difference (luminance-weighted channels, 16 samples per polygon side) of the
+     incremental solution from the from-scratch one, after the first update (err first)
+     and converged (error).
+Columns moved/visited/removed/reeval/created: patches and lights changed, links whose
+shaft was tested, removed, re-evaluated, created (0 while updates are warm-started
+rebuilds). A summary of medians follows; --json prints one JSON document instead.
+
+CHANGES is a JSON list of steps. A step is a list of session orders, the JSON of
+docs/protocol.md (move, set-material, set-light, remove, edit; other orders are refused),
+or a generator of N steps of relative moves:
+  {\"object\": \"Chair1\", \"steps\": 30, \"translate\": [0.02, 0, 0], \"rotate_deg\": [0, 3, 0]}
+(\"objects\": [..] moves several together; \"pivot\": [x, y, z] is the centre of rotation in
+the parent frame, default the object's own centre). Examples: examples/replay/*.json.";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -162,6 +196,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             json,
             read,
         } => illuminance::run(&scene, &points, solution.as_deref(), &solve, json, &read),
+        Command::Replay(args) => replay::run(&args),
         Command::Serve(args) => serve::run(args),
         Command::Bench { which } => bench::run(which),
     }
