@@ -28,7 +28,7 @@ use serde_json::value::RawValue;
 #[derive(Debug, thiserror::Error)]
 pub enum ChangesError {
     /// The file cannot be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read", path.display())]
     Read {
         /// The file.
         path: PathBuf,
@@ -158,6 +158,14 @@ pub fn read(path: &Path) -> Result<Vec<Step>, ChangesError> {
     parse(path, &text)
 }
 
+/// serde_json's message without its trailing " at line L column C" (the position is
+/// given in front, made absolute).
+fn message(e: &serde_json::Error) -> String {
+    let text = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    text.strip_suffix(&suffix).unwrap_or(&text).to_string()
+}
+
 /// 1-based (line, column) of byte `offset` in `text`.
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text.as_bytes()[..offset.min(text.len())];
@@ -179,9 +187,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Step>, ChangesError> {
     };
     let entries: Vec<&RawValue> = serde_json::from_str(text).map_err(|e| {
         let message = if e.is_data() {
-            format!("expected a JSON list of steps: {e}")
+            format!("expected a JSON list of steps: {}", message(&e))
         } else {
-            e.to_string()
+            message(&e)
         };
         syntax((e.line(), e.column().max(1)), message)
     })?;
@@ -202,8 +210,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Step>, ChangesError> {
         };
         let entry = index + 1;
         if src.starts_with('[') {
-            let orders: Vec<Order> = serde_json::from_str(src)
-                .map_err(|e| syntax(inner(&e), format!("entry {entry} (a step): {e}")))?;
+            let orders: Vec<Order> = serde_json::from_str(src).map_err(|e| {
+                syntax(
+                    inner(&e),
+                    format!("entry {entry} (a step): {}", message(&e)),
+                )
+            })?;
             if orders.is_empty() {
                 return Err(syntax(at, format!("entry {entry}: a step needs an order")));
             }
@@ -224,8 +236,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Step>, ChangesError> {
                 action: Action::Orders(orders),
             });
         } else if src.starts_with('{') {
-            let g: Generator = serde_json::from_str(src)
-                .map_err(|e| syntax(inner(&e), format!("entry {entry} (a generator): {e}")))?;
+            let g: Generator = serde_json::from_str(src).map_err(|e| {
+                syntax(
+                    inner(&e),
+                    format!("entry {entry} (a generator): {}", message(&e)),
+                )
+            })?;
             let mut objects = g.objects;
             objects.extend(g.object);
             if objects.is_empty() {
@@ -392,6 +408,7 @@ mod tests {
         let e = err("[\n  [ { \"type\": \"teleport\", \"object\": \"A\" } ]\n]");
         assert!(e.starts_with("c.json:2:"), "{e}");
         assert!(e.contains("teleport"), "{e}");
+        assert!(!e.contains("at line"), "one position, in front: {e}");
         let e = err("[\n  { \"object\": \"A\", \"steps\": 3, \"spin\": 1 }\n]");
         assert!(e.starts_with("c.json:2:") && e.contains("spin"), "{e}");
         assert!(err("{}").contains("list of steps"));
