@@ -279,10 +279,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Step>, ChangesError> {
                     * Quat::from_rotation_x(ax),
                 pivot: g.pivot.map(Vec3::from),
             };
-            for _ in 0..g.steps {
+            for k in 0..g.steps {
+                // The pivot is a point of the moving objects: it travels with them.
+                let pivot = m.pivot.map(|p| p + k as f32 * m.translate);
                 steps.push(Step {
                     at,
-                    action: Action::Move(m.clone()),
+                    action: Action::Move(RelativeMove { pivot, ..m.clone() }),
                 });
             }
         } else {
@@ -435,6 +437,11 @@ mod tests {
         let Action::Move(m) = &steps[0].action else {
             panic!("a generator gives moves")
         };
+        // The pivot travels with the translation: step 3's is 2 Δ further.
+        let Action::Move(m3) = &steps[2].action else {
+            panic!("a generator gives moves")
+        };
+        assert_eq!(m3.pivot, Some(Vec3::new(2.0, 0.0, 0.0)));
         let old = Transform {
             translation: Vec3::new(2.0, 0.0, 0.0),
             center: Vec3::new(0.0, 1.0, 0.0),

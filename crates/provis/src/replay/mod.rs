@@ -55,6 +55,9 @@ pub struct ReplayArgs {
     /// One JSON document (initial solve, steps, summary) instead of the table.
     #[arg(long)]
     json: bool,
+    /// Replay only the first N steps of CHANGES (all are still checked).
+    #[arg(long, value_name = "N")]
+    steps: Option<usize>,
     /// Skip the from-scratch solve of every step (no ratio, no error): it is the slow
     /// part on large scenes.
     #[arg(long)]
@@ -205,6 +208,11 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         check.apply(k + 1, step)?;
     }
     drop(check);
+    let steps = match args.steps {
+        Some(0) => anyhow::bail!("--steps 0: give at least one step"),
+        Some(n) => &steps[..n.min(steps.len())],
+        None => &steps[..],
+    };
 
     let pb = solve::progress(false);
     pb.set_message("initial solve…");
