@@ -198,3 +198,53 @@ fn a_chat_order_is_refused() {
     let out = provis(&["replay", OFFICE, bad.to_str().unwrap()]);
     fails_with(&out, &["step 2", "`chat`", "does not change the scene"]);
 }
+
+#[test]
+fn material_light_and_structural_steps() {
+    // A material change (oak: the door leaf and the bookshelf, 6 faces each), the desk
+    // lamp dimmed through its emissive material, then a removal (fewer polygons: a new
+    // solver).
+    let changes = tmp(
+        "material.json",
+        r#"[
+  [ { "type": "set-material", "target": "Oak", "patch": { "reflectance": [0.3, 0.2, 0.1] } } ],
+  [ { "type": "set-material", "target": "LampLight", "patch": { "emissive_color": [0.5, 0.45, 0.4] } } ],
+  [ { "type": "remove", "object": "Cabinet" } ]
+]"#,
+    );
+    let out = provis(&[
+        "replay",
+        OFFICE,
+        changes.to_str().unwrap(),
+        "--json",
+        "--accuracy",
+        "0.01",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let steps = r["steps"].as_array().unwrap();
+    let u = |k: usize| &steps[k]["update"];
+    assert_eq!(u(0)["material_patches"], 12, "{}", steps[0]);
+    assert_eq!(u(0)["moved_patches"], 0, "{}", steps[0]);
+    assert_eq!(u(1)["material_patches"], 1, "{}", steps[1]);
+    assert_eq!(u(2)["structural"], true, "{}", steps[2]);
+    let removed = steps[2]["changed"].as_array().unwrap();
+    assert!(
+        removed.contains(&serde_json::json!("Cabinet")),
+        "{removed:?}"
+    );
+    assert!(steps[2]["links"].as_u64().unwrap() > 100, "{}", steps[2]);
+    for s in &steps[..2] {
+        let error = s["error"].as_f64().unwrap();
+        assert!(error > 0.0 && error < 0.02, "{s}");
+    }
+    // After a removal the warm start cannot map the old solution onto the new polygons
+    // (yet): the rebuild is then a cold solve, equal to the reference, and its first
+    // iteration far from it.
+    assert!(steps[2]["error"].as_f64().unwrap() < 0.02, "{}", steps[2]);
+    assert!(
+        steps[2]["error_first"].as_f64().unwrap() > 0.0,
+        "{}",
+        steps[2]
+    );
+}
