@@ -123,6 +123,7 @@ struct Summary {
     links_visited: f64,
     links_changed: f64,
     scratch_ms: Option<f64>,
+    scratch_iterations: Option<f64>,
     ratio: Option<f64>,
     ratio_first: Option<f64>,
     error_first: Option<f64>,
@@ -344,6 +345,7 @@ fn summarise(steps: &[StepReport]) -> Summary {
         })
         .unwrap_or(0.0),
         scratch_ms: some(&|s| s.scratch.map(|x| x.ms)),
+        scratch_iterations: some(&|s| s.scratch.map(|x| x.iterations as f64)),
         ratio: some(&|s| s.ratio),
         ratio_first: some(&|s| s.ratio_first),
         error_first: some(&|s| s.error_first),
@@ -450,8 +452,9 @@ fn print_summary(out: &mut impl Write, s: &Summary, budget: Option<f64>) -> std:
     )?;
     writeln!(
         out,
-        "  from scratch    {}",
-        opt(s.scratch_ms, |v| format!("{v:.1} ms"))
+        "  from scratch    {}{}",
+        opt(s.scratch_ms, |v| format!("{v:.1} ms")),
+        opt(s.scratch_iterations, |v| format!(" ({v} iterations)"))
     )?;
     writeln!(
         out,
