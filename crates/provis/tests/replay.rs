@@ -202,15 +202,16 @@ fn a_chat_order_is_refused() {
 #[test]
 fn material_light_and_structural_steps() {
     // A material change (oak: the door leaf and the bookshelf, 6 faces each), the desk
-    // lamp dimmed through its emissive material, then a removal (fewer polygons: a new
-    // solver).
+    // lamp dimmed through its emissive material, a modification tree, then a removal
+    // (fewer polygons: a new solver).
     let changes = tmp(
         "material.json",
-        r#"[
+        r##"[
   [ { "type": "set-material", "target": "Oak", "patch": { "reflectance": [0.3, 0.2, 0.1] } } ],
   [ { "type": "set-material", "target": "LampLight", "patch": { "emissive_color": [0.5, 0.45, 0.4] } } ],
+  [ { "type": "edit", "tree": "#VRML V2.0 utf8\nDEF Bookshelf Transform { translation 1.5 1.0 4.8 }\n" } ],
   [ { "type": "remove", "object": "Cabinet" } ]
-]"#,
+]"##,
     );
     let out = provis(&[
         "replay",
@@ -227,24 +228,27 @@ fn material_light_and_structural_steps() {
     assert_eq!(u(0)["material_patches"], 12, "{}", steps[0]);
     assert_eq!(u(0)["moved_patches"], 0, "{}", steps[0]);
     assert_eq!(u(1)["material_patches"], 1, "{}", steps[1]);
-    assert_eq!(u(2)["structural"], true, "{}", steps[2]);
-    let removed = steps[2]["changed"].as_array().unwrap();
+    // A modification tree moving the bookshelf (one box).
+    assert_eq!(u(2)["moved_patches"], 6, "{}", steps[2]);
+    assert_eq!(steps[2]["changed"], serde_json::json!(["Bookshelf"]));
+    assert_eq!(u(3)["structural"], true, "{}", steps[3]);
+    let removed = steps[3]["changed"].as_array().unwrap();
     assert!(
         removed.contains(&serde_json::json!("Cabinet")),
         "{removed:?}"
     );
-    assert!(steps[2]["links"].as_u64().unwrap() > 100, "{}", steps[2]);
-    for s in &steps[..2] {
+    assert!(steps[3]["links"].as_u64().unwrap() > 100, "{}", steps[3]);
+    for s in &steps[..3] {
         let error = s["error"].as_f64().unwrap();
         assert!(error > 0.0 && error < 0.02, "{s}");
     }
     // After a removal the warm start cannot map the old solution onto the new polygons
     // (yet): the rebuild is then a cold solve, equal to the reference, and its first
     // iteration far from it.
-    assert!(steps[2]["error"].as_f64().unwrap() < 0.02, "{}", steps[2]);
+    assert!(steps[3]["error"].as_f64().unwrap() < 0.02, "{}", steps[3]);
     assert!(
-        steps[2]["error_first"].as_f64().unwrap() > 0.0,
+        steps[3]["error_first"].as_f64().unwrap() > 0.0,
         "{}",
-        steps[2]
+        steps[3]
     );
 }
