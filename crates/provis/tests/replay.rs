@@ -75,14 +75,19 @@ fn replay_json_reports_every_step() {
         assert_eq!(u["material_patches"], 0, "{s}");
         assert_eq!(u["lights_changed"], 0, "{s}");
         assert_eq!(u["structural"], false, "{s}");
+        // The engine's own update (issue #4): every link's shaft tested, the moved
+        // object's links removed and re-linked from coarse ones, the changed sides
+        // gathered at once.
         for f in [
             "links_visited",
             "links_removed",
-            "links_reevaluated",
             "links_created",
+            "sides_updated",
         ] {
-            assert!(u[f].is_u64(), "{f}: {s}");
+            assert!(u[f].as_u64().unwrap() > 0, "{f}: {s}");
         }
+        assert!(u["links_visited"].as_u64().unwrap() > 100, "{s}");
+        assert!(u["links_reevaluated"].is_u64(), "{s}");
         let scratch = &s["scratch"];
         assert!(scratch["ms"].as_f64().unwrap() > 0.0, "{s}");
         assert!(scratch["links"].as_u64().unwrap() > 100, "{s}");

@@ -1,33 +1,14 @@
 //! Every call `provis replay` makes into the engine for one incremental step, and the
 //! comparison of two solutions.
 
-use radiosity::{Input, InputPatch, Solver};
+use radiosity::{Input, Solver};
 use serde::Serialize;
 
 /// How [`incremental_update`] brings a solution to a new input (reported by `provis
 /// replay`, so figures say what they measured).
-// LEAD: "incremental (Solver::update)" after the swap.
-pub const ENGINE: &str = "warm-started rebuild (Solver::new + warm_start)";
+pub const ENGINE: &str = "incremental (Solver::update)";
 
-/// What an incremental update did (the engine's `radiosity::UpdateReport` of issue #4,
-/// field for field, so that the swap to `Solver::update` is one line).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct UpdateReport {
-    /// Input patches whose vertices changed.
-    pub moved_patches: usize,
-    /// Input patches whose reflectance or exitance changed.
-    pub material_patches: usize,
-    /// Point and spot lights changed (moved, dimmed, switched, added or removed).
-    pub lights_changed: usize,
-    /// Links whose shaft was tested.
-    pub links_visited: usize,
-    /// Links with a moved end, removed (re-grown by refinement).
-    pub links_removed: usize,
-    /// Links whose visibility or form factor was recomputed.
-    pub links_reevaluated: usize,
-    /// Coarse links created to re-link moved objects.
-    pub links_created: usize,
-}
+pub use radiosity::UpdateReport;
 
 /// An update and how it was done.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
@@ -40,61 +21,30 @@ pub struct Update {
     pub structural: bool,
 }
 
-/// Same polygons (count, vertex count, sidedness): an update can keep the hierarchy.
-fn same_structure(a: &Input, b: &Input) -> bool {
-    a.patches.len() == b.patches.len()
-        && a.patches
-            .iter()
-            .zip(&b.patches)
-            .all(|(p, q)| p.len == q.len && p.two_sided == q.two_sided)
-}
-
-/// What changed from `previous` to `input`, by diffing them.
-fn diff(previous: &Input, input: &Input) -> UpdateReport {
-    let moved = |p: &InputPatch, q: &InputPatch| {
-        let n = (p.len as usize).min(4);
-        p.vertices[..n] != q.vertices[..n]
-    };
-    let material =
-        |p: &InputPatch, q: &InputPatch| p.reflectance != q.reflectance || p.exitance != q.exitance;
-    let pairs = || previous.patches.iter().zip(&input.patches);
-    let (a, b) = (&previous.point_lights, &input.point_lights);
-    UpdateReport {
-        moved_patches: pairs().filter(|(p, q)| moved(p, q)).count(),
-        material_patches: pairs().filter(|(p, q)| material(p, q)).count(),
-        lights_changed: a.iter().zip(b).filter(|(l, m)| l != m).count() + a.len().abs_diff(b.len()),
-        ..UpdateReport::default()
-    }
-}
-
-/// Brings `solver` (a solution of `previous`) to `input`: ALL the engine calls of an
-/// incremental step are here.
+/// Brings `solver` to `input`: ALL the engine calls of an incremental step are here.
 ///
-/// For now a warm-started rebuild: a new solver of `input` with the same settings whose
-/// initial guess is the old solution ([`Solver::warm_start`], same polygons only); the
-/// link counts are 0 (no link is kept) and the patch and light counts come from diffing
-/// the two inputs.
-pub fn incremental_update(
-    solver: &mut Solver,
-    previous: &Input,
-    input: &Input,
-) -> Result<Update, radiosity::Error> {
-    // LEAD: swap for Solver::update:
-    //     match solver.update(input) {
-    //         Ok(report) => Ok(Update { report, structural: false }),
-    //         Err(radiosity::Error::Structural) => { /* the rebuild below */ }
-    //         Err(e) => Err(e),
-    //     }
-    let structural = !same_structure(previous, input);
-    let report = if structural {
-        UpdateReport::default()
-    } else {
-        diff(previous, input)
-    };
-    let mut fresh = Solver::new(input, *solver.settings())?;
-    fresh.warm_start(solver);
-    *solver = fresh;
-    Ok(Update { report, structural })
+/// [`Solver::update`] keeps the hierarchy and every link still valid and ends with the
+/// local gather of the changed sides; when objects were added or removed
+/// ([`radiosity::Error::Structural`]) a new solver of `input` with the same settings is
+/// built instead, its initial guess the old solution where the polygons match
+/// ([`Solver::warm_start`]).
+pub fn incremental_update(solver: &mut Solver, input: &Input) -> Result<Update, radiosity::Error> {
+    match solver.update(input) {
+        Ok(report) => Ok(Update {
+            report,
+            structural: false,
+        }),
+        Err(radiosity::Error::Structural { .. }) => {
+            let mut fresh = Solver::new(input, *solver.settings())?;
+            fresh.warm_start(solver);
+            *solver = fresh;
+            Ok(Update {
+                report: UpdateReport::default(),
+                structural: true,
+            })
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Radiosity samples per side of a polygon: a 4 × 4 grid of sub-cells (quads) or the 16

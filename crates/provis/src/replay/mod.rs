@@ -7,8 +7,11 @@
 //! 1. its orders are applied to the scene by the session ([`changes::Replay`]), then
 //!    `radiosity::from_scene` gives the new engine input (`apply_ms`, not in the
 //!    lighting times);
-//! 2. **first update**: [`engine::incremental_update`] + one `iterate()`, timed
-//!    (`first_ms`); with `--budget MS`, `within_budget` says whether it took at most MS;
+//! 2. **first update**: [`engine::incremental_update`] (`Solver::update`, which ends
+//!    with a local gather and push–pull of the changed sides: the solution the lighting
+//!    entity publishes first; one `iterate()` more when objects were added or removed
+//!    and a new solver was built), timed (`first_ms`); with `--budget MS`,
+//!    `within_budget` says whether it took at most MS;
 //! 3. **converged**: further iterations until `Solver::solve`'s stopping rule (residual
 //!    below the tolerance, no link split or pending) or its iteration limit;
 //!    `converged_ms` is the wall time from the start of the update, first update
@@ -245,26 +248,34 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
 
         // First update, then convergence.
         let t = Instant::now();
-        let update =
-            engine::incremental_update(&mut solver, &input, &next).with_context(engine_failed)?;
-        let r = solver.iterate();
+        let update = engine::incremental_update(&mut solver, &next).with_context(engine_failed)?;
+        // A new solver (objects added or removed) has no solution before an iteration;
+        // an update's own local gather is its first updated solution.
+        let mut iterations = 0;
+        let r = update.structural.then(|| {
+            iterations += 1;
+            solver.iterate()
+        });
         let first_ms = ms(t);
         // Sampled outside the timings (the rest is timed by `solve::iterate`).
         if !args.no_reference {
             first_samples.take(&solver, &next);
         }
-        let mut iterations = 1;
         let no_emitter = solver
             .warnings()
             .iter()
             .any(|w| matches!(w, radiosity::Warning::NoEmitter));
-        let (converged, residual, rest_ms) =
-            if no_emitter || (r.residual < tolerance && r.refined == 0 && r.pending == 0) {
-                (true, r.residual, 0.0)
-            } else {
+        let done = |r: &radiosity::IterationReport| {
+            r.residual < tolerance && r.refined == 0 && r.pending == 0
+        };
+        let (converged, residual, rest_ms) = match r {
+            Some(r) if no_emitter || done(&r) => (true, r.residual, 0.0),
+            _ if no_emitter => (true, 0.0, 0.0),
+            _ => {
                 let o = solve::iterate(&mut solver, None, |_| iterations += 1);
                 (o.converged, o.residual, o.seconds * 1e3)
-            };
+            }
+        };
         let converged_ms = first_ms + rest_ms;
         input = next;
         let st = solver.stats();
