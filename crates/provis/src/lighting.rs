@@ -230,6 +230,51 @@ pub struct LightingEntity {
     previous: Option<Solver>,
     last: BTreeMap<String, (u64, Arc<Image>)>,
     status: Option<LightingStatus>,
+    /// The users' camera poses (presence stimuli), for the view importance.
+    views: BTreeMap<String, viper::Pose>,
+    /// Per input patch, 1 when some camera sees it, else 0 (recomputed on a camera move
+    /// or a scene change).
+    importance: Vec<f32>,
+}
+
+/// Half-angle of the view cone of a user's camera for the view importance (a generous
+/// horizontal field of view).
+pub const VIEW_HALF_ANGLE_DEG: f32 = 60.0;
+
+/// The view importance of every world polygon of `scene` (input patch order): 1 when
+/// its centroid lies within [`VIEW_HALF_ANGLE_DEG`] of some camera's view direction
+/// (cameras look along their local −Z, as in VRML97 and three.js) and it faces that
+/// camera (either face of a two-sided polygon), else 0. Occlusion is not considered: a
+/// conservative over-estimate of what is seen.
+pub fn view_importance(scene: &Scene, views: &BTreeMap<String, viper::Pose>) -> Vec<f32> {
+    let cos = VIEW_HALF_ANGLE_DEG.to_radians().cos();
+    let cams: Vec<(glam::Vec3, glam::Vec3)> = views
+        .values()
+        .map(|p| {
+            let q = glam::Quat::from_array(p.orientation).normalize();
+            (glam::Vec3::from(p.position), q * glam::Vec3::NEG_Z)
+        })
+        .filter(|(pos, dir)| pos.is_finite() && dir.is_finite())
+        .collect();
+    scene
+        .world_polygons()
+        .iter()
+        .map(|p| {
+            let n = p.len as usize;
+            let c = p.vertices[..n].iter().copied().sum::<glam::Vec3>() / n.max(1) as f32;
+            let seen = cams.iter().any(|(pos, dir)| {
+                let v = c - *pos;
+                let d = v.length();
+                let facing = p.normal.dot(-v);
+                d > 0.0 && v.dot(*dir) >= cos * d && (facing > 0.0 || p.two_sided)
+            });
+            if seen {
+                1.0
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 impl LightingEntity {
@@ -245,6 +290,20 @@ impl LightingEntity {
             previous: None,
             last: BTreeMap::new(),
             status: None,
+            views: BTreeMap::new(),
+            importance: Vec::new(),
+        }
+    }
+
+    /// Recomputes the view importance and gives it to the current solver.
+    fn refresh_importance(&mut self) {
+        self.importance = if self.views.is_empty() {
+            Vec::new()
+        } else {
+            view_importance(&self.scene, &self.views)
+        };
+        if let Some(job) = self.job.as_mut() {
+            job.solver.set_view_importance(&self.importance);
         }
     }
 
@@ -308,6 +367,9 @@ impl LightingEntity {
             let started = Instant::now();
             match solver.update(&input) {
                 Ok(_) => {
+                    if !self.views.is_empty() {
+                        solver.set_view_importance(&view_importance(&self.scene, &self.views));
+                    }
                     let report = solver.reports().last().copied().unwrap_or_default();
                     let stats = solver.stats();
                     self.job = Some(Job {
@@ -360,6 +422,9 @@ impl LightingEntity {
                 if let Some(prev) = &self.previous {
                     solver.warm_start(prev);
                 }
+                if !self.views.is_empty() {
+                    solver.set_view_importance(&view_importance(&self.scene, &self.views));
+                }
                 let status = self.status_now(LightingState::Converging, None);
                 self.emit_status(status, effector);
                 self.job = Some(Job {
@@ -381,6 +446,9 @@ impl LightingEntity {
         let mut solver = Solver::new(&input, self.config.settings)?;
         if let Some(coarse) = &self.job {
             solver.warm_start(&coarse.solver);
+        }
+        if !self.views.is_empty() {
+            solver.set_view_importance(&view_importance(&self.scene, &self.views));
         }
         self.job = Some(Job {
             solver,
@@ -518,10 +586,19 @@ impl Entity for LightingEntity {
     }
 
     fn sensors(&self) -> Sensors {
-        Sensors::of(&[StimulusKind::Shape])
+        Sensors::of(&[StimulusKind::Shape, StimulusKind::Presence])
     }
 
     fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
+        if let Stimulus::Presence(p) = &envelope.stimulus {
+            if p.present {
+                self.views.insert(p.user.clone(), p.pose);
+            } else {
+                self.views.remove(&p.user);
+            }
+            self.refresh_importance();
+            return;
+        }
         let Stimulus::Shape(shape) = &envelope.stimulus else {
             return;
         };
@@ -729,6 +806,50 @@ mod tests {
             "{s:?}"
         );
         assert_eq!(store.versions(), after);
+    }
+
+    #[test]
+    fn view_importance_marks_what_a_camera_sees() {
+        let scene = office();
+        let polygons = scene.world_polygons();
+        let none = view_importance(&scene, &BTreeMap::new());
+        assert!(none.iter().all(|&w| w == 0.0));
+        // Standing in the room at eye height, looking down −Z, then turned around.
+        let mut views = BTreeMap::new();
+        let pose = |yaw: f32| viper::Pose {
+            position: [3.0, 1.6, 2.5],
+            orientation: glam::Quat::from_rotation_y(yaw).to_array(),
+        };
+        views.insert("user#1".to_string(), pose(0.0));
+        let ahead = view_importance(&scene, &views);
+        views.insert("user#1".to_string(), pose(std::f32::consts::PI));
+        let behind = view_importance(&scene, &views);
+        assert_eq!(ahead.len(), polygons.len());
+        let count = |w: &[f32]| w.iter().filter(|&&x| x == 1.0).count();
+        assert!(
+            count(&ahead) > 0 && count(&ahead) < polygons.len(),
+            "{}",
+            count(&ahead)
+        );
+        assert!(count(&behind) > 0 && count(&behind) < polygons.len());
+        // What is seen ahead faces the camera and lies in front of it.
+        for (p, w) in polygons.iter().zip(&ahead) {
+            let c = p.vertices[..p.len as usize]
+                .iter()
+                .copied()
+                .sum::<glam::Vec3>()
+                / p.len as f32;
+            if *w == 1.0 {
+                assert!(c.z < 2.5, "in front (−Z): {c}");
+            }
+        }
+        // Two opposite views (cones of ±60°) share no surface: the orientation counts.
+        let both = ahead
+            .iter()
+            .zip(&behind)
+            .filter(|(a, b)| **a == 1.0 && **b == 1.0)
+            .count();
+        assert_eq!(both, 0);
     }
 
     #[test]

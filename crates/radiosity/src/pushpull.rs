@@ -184,11 +184,20 @@ impl Solver {
             }
             Method::GaussSeidel => {
                 self.gather_cluster_receivers();
-                for side in 0..self.sides.len() {
+                // By decreasing view importance when set (`Solver::set_view_importance`).
+                let order = std::mem::take(&mut self.sweep_order);
+                let n = self.sides.len();
+                for k in 0..n {
+                    let side = if order.len() == n {
+                        order[k] as usize
+                    } else {
+                        k
+                    };
                     let (a, b) = self.side_ranges[side];
                     self.gather_element_range(a as usize, b as usize);
                     self.push_pull_side(side, &mut acc);
                 }
+                self.sweep_order = order;
             }
         }
         *residual = if acc.total > 0.0 {

@@ -147,6 +147,12 @@ pub struct Solver {
     /// [`Solver::run_for`] counts from there).
     #[serde(default)]
     pub(crate) iterations_at_change: usize,
+    /// View importance per side ([`Solver::set_view_importance`]); empty: none.
+    #[serde(skip)]
+    pub(crate) importance: Vec<f32>,
+    /// Gauss–Seidel order of the sides (by decreasing importance); empty: side order.
+    #[serde(skip)]
+    pub(crate) sweep_order: Vec<u32>,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -264,6 +270,8 @@ impl Solver {
             settled: false,
             last_iteration_time: std::time::Duration::ZERO,
             iterations_at_change: 0,
+            importance: Vec::new(),
+            sweep_order: Vec::new(),
         };
         if phi > 0.0 {
             s.initial_links();

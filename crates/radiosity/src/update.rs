@@ -70,9 +70,12 @@ pub struct UpdateReport {
     pub links_removed: usize,
     /// Links whose form factor or visibility was recomputed.
     pub links_reevaluated: usize,
+    /// Of those, the links whose coefficients changed (the others' shadow rays all gave
+    /// the same answer).
+    pub links_changed: usize,
     /// Coarse links created to link the moved objects again.
     pub links_created: usize,
-    /// Point-light links recomputed, removed or created.
+    /// Point-light links removed, created, or recomputed with a different value.
     pub light_links_changed: usize,
     /// Links (and point-light links) removed net by folding refinement a change made
     /// unnecessary ([`crate::Solver::compact`], `fold`).
@@ -396,8 +399,26 @@ impl Solver {
             .with_min_len(8)
             .map(|&i| self.reevaluate(self.links[i]))
             .collect();
+        // A re-evaluated link whose coefficients came out the same (its shaft met a
+        // moved box but no shadow ray changed) is left alone: not stale, its receiver
+        // not re-gathered, its group not examined for folding. Links with a mixed end
+        // always changed (their transfer depends on the moved surfaces).
+        let mut changed = vec![false; self.links.len()];
         for (&i, (l, rays)) in re.iter().zip(&fresh) {
-            self.links[i] = Link { stale: true, ..*l };
+            let old = self.links[i];
+            let same = old.k == l.k
+                && old.k_lin == l.k_lin
+                && old.visibility == l.visibility
+                && old.error == l.error
+                && old.error_source == l.error_source
+                && !mixed(old.receiver)
+                && !mixed(old.source);
+            changed[i] = !same;
+            report.links_changed += !same as usize;
+            self.links[i] = Link {
+                stale: old.stale || !same,
+                ..*l
+            };
             self.rays += *rays as u64;
         }
         let parents = self.cluster_parents();
@@ -406,10 +427,9 @@ impl Solver {
             k += 1;
             fates[k - 1] != Fate::Remove
         });
-        let mut touched: Vec<bool> = fates
-            .iter()
-            .filter(|&&f| f != Fate::Remove)
-            .map(|&f| f == Fate::Reevaluate)
+        let mut touched: Vec<bool> = (0..fates.len())
+            .filter(|&i| fates[i] != Fate::Remove)
+            .map(|i| changed[i])
             .collect();
         report.links_removed += fates.iter().filter(|&&f| f == Fate::Remove).count();
 
@@ -624,8 +644,12 @@ impl Solver {
                 self.light_irradiance(l.light, l.receiver)
             })
             .collect();
+        let mut changed = Vec::with_capacity(re.len());
         for (&i, &(k, err, rays, k_lin)) in re.iter().zip(&fresh) {
             let l = &mut self.light_links[i];
+            if l.k != k || l.error != err || l.k_lin != k_lin {
+                changed.push(i);
+            }
             l.k = k;
             l.error = err;
             l.k_lin = k_lin;
@@ -650,9 +674,9 @@ impl Solver {
             }
         }
         let new = self.evaluate_light_links(new);
-        report.light_links_changed += removed + re.len() + new.len();
+        report.light_links_changed += removed + changed.len() + new.len();
         let mut touched = vec![false; self.light_links.len() + new.len()];
-        for &i in &re {
+        for &i in &changed {
             touched[i] = true;
             dirty.push(self.elements.get(self.light_links[i].receiver).side);
         }

@@ -395,3 +395,36 @@ fn run_for_is_anytime_and_settles() {
     // The same iterations in the same order: the same solution.
     assert_eq!(difference(&s, &t, &b), 0.0);
 }
+
+/// View importance orders the work, not the answer: a solve whose Gauss–Seidel sweep
+/// visits the seen surfaces first converges to the same solution, and when a full
+/// iteration does not fit in the budget the seen surfaces get a local pass.
+#[test]
+fn view_importance_orders_work_not_the_result() {
+    let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
+    let input = room((Vec3::new(0.4, 0.5, 0.0), 0.2), lamp);
+    // A user looking at the crate and the floor: patches 0 (floor) and 13.. (crate).
+    let seen: Vec<f32> = (0..input.patches.len())
+        .map(|i| if i == 0 || i >= 13 { 1.0 } else { 0.0 })
+        .collect();
+    let mut s = Solver::new(&input, settings()).unwrap();
+    s.set_view_importance(&seen);
+    assert_eq!(s.view_importance().len(), 19);
+    s.solve();
+    assert!(s.converged());
+    let plain = scratch(&input, settings());
+    let d = difference(&s, &plain, &input);
+    eprintln!("importance-ordered vs plain sweep: {d:.4}");
+    assert!(d < 0.02, "{d}");
+    // After a move, a zero budget: one iteration, then the local pass of the seen sides.
+    let moved = room((Vec3::new(1.6, 1.9, 0.0), 1.3), lamp);
+    s.update(&moved).unwrap();
+    let p = s.run_for(std::time::Duration::ZERO);
+    assert_eq!(p.iterations, 1);
+    assert_eq!(p.local_sides, 7, "the floor and the crate's six faces");
+    // Clearing it: no local pass.
+    s.set_view_importance(&[]);
+    assert!(s.view_importance().is_empty());
+    let p = s.run_for(std::time::Duration::ZERO);
+    assert_eq!(p.local_sides, 0);
+}

@@ -113,6 +113,9 @@ impl Hub {
                 // A bus that has stopped only means the server is stopping.
                 let _ = self.shapes.emit(shape);
             }
+            if let Some(presence) = event.presence_stimulus() {
+                let _ = self.shapes.emit(presence);
+            }
             if let EventBody::Left {
                 user,
                 reason: LeaveReason::Kicked,

@@ -2,7 +2,7 @@
 //! (§3.1.2: the whole tree once, then modification batches) and what it takes from its
 //! shape effector (texture names and versions).
 
-use viper::{ShapeStimulus, Stimulus};
+use viper::{Presence, ShapeStimulus, Stimulus};
 
 use super::event::{Event, EventBody};
 use super::{Millis, Session};
@@ -38,6 +38,25 @@ impl Event {
             } => Some(Stimulus::Shape(ShapeStimulus::Modifications {
                 revision: *scene_revision,
                 batch: batch.clone(),
+            })),
+            _ => None,
+        }
+    }
+
+    /// The presence stimulus a camera move or a departure means for entities that follow
+    /// the users' views (the lighting entity's view importance, issue #4). `None` for
+    /// other events.
+    pub fn presence_stimulus(&self) -> Option<Stimulus> {
+        match &self.body {
+            EventBody::Camera { user, pose } => Some(Stimulus::Presence(Presence {
+                user: user.to_string(),
+                pose: *pose,
+                present: true,
+            })),
+            EventBody::Left { user, .. } => Some(Stimulus::Presence(Presence {
+                user: user.to_string(),
+                pose: viper::Pose::default(),
+                present: false,
             })),
             _ => None,
         }

@@ -262,6 +262,17 @@ fn viewers_look_and_talk_but_change_nothing() {
     let ok = c.s.submit(v, Order::Camera { pose }, t(3)).unwrap();
     assert!(matches!(ok.events[0].body, EventBody::Camera { user, .. } if user == v));
     assert_eq!(c.s.avatar(v).unwrap().camera, pose);
+    // A camera move reaches the entities that follow views (the lighting entity's view
+    // importance) as a presence stimulus; scene changes do not.
+    match ok.events[0].presence_stimulus() {
+        Some(viper::Stimulus::Presence(p)) => {
+            assert!(p.present);
+            assert_eq!(p.pose, pose);
+            assert_eq!(p.user, v.to_string());
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(ok.events[0].shape_stimulus().is_none());
 }
 
 #[test]
