@@ -74,7 +74,7 @@ fn run() -> Result<(), String> {
         let iterations = s.solve().len() + 1;
         let t_conv = t.elapsed().as_secs_f64();
         println!(
-            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} created {} folded {} | elements -{}",
+            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | elements -{} | sides {} | {:?}",
             1e3 * t_update,
             1e3 * t_first,
             1e3 * t_conv,
@@ -82,9 +82,12 @@ fn run() -> Result<(), String> {
             r.links_visited,
             r.links_removed,
             r.links_reevaluated,
+            r.links_changed,
             r.links_created,
             r.links_folded,
             r.elements_removed,
+            r.sides_updated,
+            r.timings,
         );
         rows.push((t_update, t_first, t_conv));
     }

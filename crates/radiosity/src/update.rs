@@ -56,7 +56,7 @@ use crate::solver::Solver;
 use crate::visibility::Visibility;
 
 /// What [`Solver::update`] found and did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct UpdateReport {
     /// Input patches whose vertices changed.
     pub moved_patches: usize,
@@ -84,6 +84,23 @@ pub struct UpdateReport {
     pub elements_removed: usize,
     /// Sides gathered and pushed–pulled again for the first updated solution.
     pub sides_updated: usize,
+    /// Where the time went, ms (wall clock; not part of the solution).
+    pub timings: UpdateTimings,
+}
+
+/// Wall time of the phases of one [`crate::Solver::update`], milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct UpdateTimings {
+    /// Diffing, materials, moved quadtrees, cluster refit, BVH rebuild.
+    pub geometry: f32,
+    /// Shaft tests, re-evaluation, removal and re-linking of surface and cluster links.
+    pub links: f32,
+    /// Point-light links.
+    pub lights: f32,
+    /// Folding and compaction.
+    pub fold: f32,
+    /// Sorting the links and the local gather and push–pull of the changed sides.
+    pub local: f32,
 }
 
 impl UpdateReport {
@@ -112,6 +129,16 @@ impl Solver {
     /// [`Solver::iterate`] or [`Solver::solve`] afterwards. An identical input changes
     /// nothing at all.
     pub fn update(&mut self, input: &Input) -> Result<UpdateReport, Error> {
+        let clock = std::time::Instant::now();
+        let mut lap = {
+            let mut last = clock;
+            move || {
+                let now = std::time::Instant::now();
+                let ms = (now - last).as_secs_f32() * 1e3;
+                last = now;
+                ms
+            }
+        };
         let v = input.validate()?;
         if v.sides.len() != self.sides.len() {
             return Err(Error::Structural {
@@ -221,18 +248,22 @@ impl Solver {
         }
 
         // Links.
+        report.timings.geometry = lap();
         let has_moved = moved.iter().any(|&m| m);
         let touched = if has_moved {
             self.relink_moved(&moved, &moved_boxes, &mut report)
         } else {
             Vec::new()
         };
+        report.timings.links = lap();
         let (touched_light, dirty_light) =
             self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
         // Shadows that left: fold their refinement, then drop unreached subdivision.
+        report.timings.lights = lap();
         let (folded, folded_light) = self.fold(&touched, &touched_light);
         report.links_folded = folded + folded_light;
         report.elements_removed = self.compact();
+        report.timings.fold = lap();
         self.sort_links();
         // The row-sum guard is recomputed from all links once the changes add up to 1 %
         // of them (`update_row_scale`); new elements inherit their parent's scale.
@@ -247,12 +278,28 @@ impl Solver {
         self.iterations_at_change = self.reports().len();
 
         // The first updated solution: the sides reached by a changed link, the moved ones
-        // and those whose material changed gather again and are pushed and pulled.
+        // and those whose material changed gather again and are pushed and pulled. A
+        // link with a mixed cluster end (static surfaces and moved ones) changed only by
+        // the moved surfaces inside that cluster's oriented bound — second order next to
+        // the moved object's own links and the shadows it casts; its receivers wait for
+        // the next full iteration (else a chair in office3 re-gathers half the scene).
+        let mixed = |x: Node| match x {
+            Node::Element(_) => false,
+            Node::Cluster(c) => {
+                let sides = self.clusters.sides_of(c);
+                let m = sides.iter().filter(|&&s| moved[s as usize]).count();
+                m > 0 && m < sides.len()
+            }
+        };
         let mut dirty: Vec<bool> = (0..n).map(|s| moved[s] || material[s]).collect();
         for s in dirty_light {
             dirty[s as usize] = true;
         }
-        for l in self.links.iter().filter(|l| l.stale) {
+        for l in self
+            .links
+            .iter()
+            .filter(|l| l.stale && !mixed(l.receiver) && !mixed(l.source))
+        {
             match l.receiver {
                 Node::Element(e) => dirty[self.elements.get(e).side as usize] = true,
                 Node::Cluster(c) => {
@@ -263,6 +310,7 @@ impl Solver {
             }
         }
         report.sides_updated = self.gather_and_push_pull_local(&dirty);
+        report.timings.local = lap();
         Ok(report)
     }
 
