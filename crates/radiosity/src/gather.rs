@@ -284,8 +284,16 @@ impl Solver {
 
     /// Gathers every point-light link: `h_r += k·Φ_light`.
     pub(crate) fn gather_lights(&mut self) {
+        self.gather_lights_into(|_| true);
+    }
+
+    /// Gathers the point-light links whose receiver's side passes `side`.
+    pub(crate) fn gather_lights_into(&mut self, side: impl Fn(u32) -> bool) {
         for i in 0..self.light_links.len() {
             let l = self.light_links[i];
+            if !side(self.elements.get(l.receiver).side) {
+                continue;
+            }
             let flux = self.lights[l.light as usize].flux;
             let e = &mut self.elements.elements[l.receiver.0 as usize];
             for c in 0..3 {

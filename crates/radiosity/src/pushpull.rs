@@ -244,19 +244,7 @@ impl Solver {
                 stack.extend(e.children());
             }
         }
-        for i in 0..self.light_links.len() {
-            let l = self.light_links[i];
-            if !dirty[self.elements.get(l.receiver).side as usize] {
-                continue;
-            }
-            let flux = self.lights[l.light as usize].flux;
-            let e = &mut self.elements.elements[l.receiver.0 as usize];
-            for c in 0..3 {
-                e.h[c] += l.k * flux[c];
-                e.h_lin[0][c] += l.k_lin[0] * flux[c];
-                e.h_lin[1][c] += l.k_lin[1] * flux[c];
-            }
-        }
+        self.gather_lights_into(|s| dirty[s as usize]);
         // Cluster-receiver links reaching a dirty side.
         let cluster_dirty: Vec<bool> = (0..self.clusters.clusters.len())
             .map(|c| {

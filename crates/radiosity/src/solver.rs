@@ -181,6 +181,31 @@ pub const RECHECK_GROWTH: f32 = 1.05;
 /// and [`Warning::RowSumClamped`].
 pub const ROW_SUM_LIMIT: f32 = 0.98;
 
+/// The emitted power Φ (max over channels, lm) and the reference radiosity of the
+/// radiosity norm (the largest self-emitted exitance, or the lights' flux spread over the
+/// whole surface if larger).
+pub(crate) fn references(sides: &[Side], lights: &[PointLight]) -> (f32, f32) {
+    let total_area: f32 = sides.iter().map(|s| s.polygon.area).sum();
+    let mut emitted = [0.0f64; 3];
+    for s in sides {
+        for (c, em) in emitted.iter_mut().enumerate() {
+            *em += (s.e[c] * s.polygon.area) as f64;
+        }
+    }
+    for l in lights {
+        for (c, em) in emitted.iter_mut().enumerate() {
+            *em += l.flux[c] as f64;
+        }
+    }
+    let phi = emitted.iter().copied().fold(0.0, f64::max) as f32;
+    let e_max = sides.iter().flat_map(|s| s.e).fold(0.0f32, f32::max);
+    let light_flux = lights.iter().flat_map(|l| l.flux).fold(0.0f32, f32::max);
+    (
+        phi,
+        e_max.max(light_flux / total_area.max(f32::MIN_POSITIVE)),
+    )
+}
+
 impl Solver {
     /// Validates the input and builds the element roots, the BVH, the cluster hierarchy
     /// and the initial links (the root cluster's self-link when clustering).
@@ -206,26 +231,8 @@ impl Solver {
                 root,
             });
         }
+        let (phi, b_ref) = references(&v.sides, &input.point_lights);
         let total_area: f32 = v.sides.iter().map(|s| s.polygon.area).sum();
-        let mut emitted = [0.0f64; 3];
-        for s in &v.sides {
-            for (c, em) in emitted.iter_mut().enumerate() {
-                *em += (s.e[c] * s.polygon.area) as f64;
-            }
-        }
-        for l in &input.point_lights {
-            for (c, em) in emitted.iter_mut().enumerate() {
-                *em += l.flux[c] as f64;
-            }
-        }
-        let phi = emitted.iter().copied().fold(0.0, f64::max) as f32;
-        let e_max = v.sides.iter().flat_map(|s| s.e).fold(0.0f32, f32::max);
-        let light_flux = input
-            .point_lights
-            .iter()
-            .flat_map(|l| l.flux)
-            .fold(0.0f32, f32::max);
-        let b_ref = e_max.max(light_flux / total_area.max(f32::MIN_POSITIVE));
         let clusters = if settings.clustering {
             ClusterTree::build(&side_info)
         } else {

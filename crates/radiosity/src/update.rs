@@ -295,11 +295,29 @@ impl Solver {
         for s in dirty_light {
             dirty[s as usize] = true;
         }
-        for l in self
-            .links
+        // Likewise a new or changed link into a cluster from a source that emits nothing
+        // carries indirect light only (e.g. a moved chair's reflection onto a whole
+        // room cluster): the next iteration has it. Links into elements (shadows on a
+        // surface, the moved object's own light) and from emitters always count.
+        let emitting: Vec<bool> = self
+            .sides
             .iter()
-            .filter(|l| l.stale && !mixed(l.receiver) && !mixed(l.source))
-        {
+            .map(|s| s.e.iter().any(|&e| e > 0.0))
+            .collect();
+        let emits = |x: Node| match x {
+            Node::Element(e) => emitting[self.elements.get(e).side as usize],
+            Node::Cluster(c) => self
+                .clusters
+                .sides_of(c)
+                .iter()
+                .any(|&s| emitting[s as usize]),
+        };
+        for l in self.links.iter().filter(|l| {
+            l.stale
+                && !mixed(l.receiver)
+                && !mixed(l.source)
+                && (matches!(l.receiver, Node::Element(_)) || emits(l.source))
+        }) {
             match l.receiver {
                 Node::Element(e) => dirty[self.elements.get(e).side as usize] = true,
                 Node::Cluster(c) => {
@@ -316,26 +334,7 @@ impl Solver {
 
     /// Emitted power Φ and the reference radiosity, as in [`Solver::new`].
     fn recompute_references(&mut self) {
-        let total_area: f32 = self.sides.iter().map(|s| s.polygon.area).sum();
-        let mut emitted = [0.0f64; 3];
-        for s in &self.sides {
-            for (c, em) in emitted.iter_mut().enumerate() {
-                *em += (s.e[c] * s.polygon.area) as f64;
-            }
-        }
-        for l in &self.lights {
-            for (c, em) in emitted.iter_mut().enumerate() {
-                *em += l.flux[c] as f64;
-            }
-        }
-        self.phi = emitted.iter().copied().fold(0.0, f64::max) as f32;
-        let e_max = self.sides.iter().flat_map(|s| s.e).fold(0.0f32, f32::max);
-        let light_flux = self
-            .lights
-            .iter()
-            .flat_map(|l| l.flux)
-            .fold(0.0f32, f32::max);
-        self.b_ref = e_max.max(light_flux / total_area.max(f32::MIN_POSITIVE));
+        (self.phi, self.b_ref) = crate::solver::references(&self.sides, &self.lights);
     }
 
     /// Recomputes every cluster's box and largest reflectance from its children
