@@ -7,6 +7,26 @@ use crate::element::ElementId;
 use crate::link::{Link, Node};
 use crate::solver::Solver;
 
+/// What the oriented transfer needs of a surface, packed (32 bytes).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Surface {
+    normal: Vec3,
+    area: f32,
+    b: [f32; 3],
+    id: u32,
+}
+
+impl Surface {
+    fn of(id: ElementId, e: &crate::element::Element) -> Surface {
+        Surface {
+            normal: e.polygon.normal,
+            area: e.polygon.area,
+            b: e.b,
+            id: id.0,
+        }
+    }
+}
+
 impl Solver {
     /// Representative point of a node: element centroid or cluster box centre.
     fn node_point(&self, n: Node) -> Vec3 {
@@ -171,7 +191,11 @@ impl Solver {
         } else {
             let mut deposits = std::mem::take(&mut self.scratch);
             deposits.clear();
-            self.cluster_transfer(&l, |id, h| deposits.push((id.0, h)));
+            if self.surfaces.len() == self.clusters.side_order.len() {
+                self.cluster_transfer_surfaces(&l, &self.surfaces, |id, h| deposits.push((id, h)));
+            } else {
+                self.cluster_transfer(&l, |id, h| deposits.push((id.0, h)));
+            }
             for &(id, h) in &deposits {
                 let e = &mut self.elements.elements[id as usize].h;
                 for c in 0..3 {
@@ -188,12 +212,17 @@ impl Solver {
     pub(crate) fn gather_cluster_receivers(&mut self) {
         use rayon::prelude::*;
         let end = (self.cluster_links_end as usize).min(self.links.len());
+        if end == 0 {
+            return;
+        }
+        self.refresh_surfaces();
+        let surfaces = &self.surfaces;
         let deposits: Vec<Vec<(u32, [f32; 3])>> = self.links[..end]
             .par_chunks(16)
             .map(|chunk| {
                 let mut out = Vec::new();
                 for l in chunk {
-                    self.cluster_transfer(l, |id, h| out.push((id.0, h)));
+                    self.cluster_transfer_surfaces(l, surfaces, |id, h| out.push((id, h)));
                 }
                 out
             })
@@ -204,6 +233,124 @@ impl Solver {
                 for c in 0..3 {
                     e[c] += h[c];
                 }
+            }
+        }
+    }
+
+    /// Rebuilds the packed side-root surfaces (normals, areas, radiosities in the
+    /// clusters' side order, so that a cluster's surfaces are one contiguous slice) and
+    /// the position of every side in them. O(sides); done at the start of every gather.
+    pub(crate) fn refresh_surfaces(&mut self) {
+        let mut surfaces = std::mem::take(&mut self.surfaces);
+        surfaces.clear();
+        surfaces.extend(self.clusters.side_order.iter().map(|&s| {
+            let id = self.side_info[s as usize].root;
+            Surface::of(id, self.elements.get(id))
+        }));
+        self.surface_of_side.clear();
+        self.surface_of_side.resize(self.sides.len(), u32::MAX);
+        for (k, &s) in self.clusters.side_order.iter().enumerate() {
+            self.surface_of_side[s as usize] = k as u32;
+        }
+        self.surfaces = surfaces;
+    }
+
+    /// After a side's push–pull: its root's new radiosity into the packed surfaces, so
+    /// that later transfers of the same sweep read it (Gauss–Seidel).
+    pub(crate) fn sync_surface(&mut self, side: usize) {
+        if let Some(&k) = self.surface_of_side.get(side) {
+            if let Some(x) = self.surfaces.get_mut(k as usize) {
+                x.b = self.elements.elements[self.side_info[side].root.0 as usize].b;
+            }
+        }
+    }
+
+    /// [`Solver::cluster_transfer`], reading the surfaces of cluster ends from `surfaces`
+    /// (side roots in side order, [`Solver::refresh_surfaces`]): the same arithmetic in
+    /// the same order, hence the same result, over contiguous memory.
+    fn cluster_transfer_surfaces(
+        &self,
+        l: &Link,
+        surfaces: &[Surface],
+        mut deposit: impl FnMut(u32, [f32; 3]),
+    ) {
+        let one = |n: Node| match n {
+            Node::Element(e) => Some(Surface::of(e, self.elements.get(e))),
+            Node::Cluster(_) => None,
+        };
+        let slice = |n: Node| match n {
+            Node::Cluster(c) => {
+                let (a, b) = self.clusters.clusters[c.0 as usize].sides;
+                &surfaces[a as usize..b as usize]
+            }
+            Node::Element(_) => &[],
+        };
+        let (src_one, rcv_one) = (one(l.source), one(l.receiver));
+        let src = match &src_one {
+            Some(s) => std::slice::from_ref(s),
+            None => slice(l.source),
+        };
+        let rcv = match &rcv_one {
+            Some(s) => std::slice::from_ref(s),
+            None => slice(l.receiver),
+        };
+        let ps = self.node_point(l.source);
+        let pr = self.node_point(l.receiver);
+        let d = pr - ps;
+        let d2 = d.length_squared();
+        if d2 <= 0.0 {
+            return;
+        }
+        let w = d / d2.sqrt();
+        let (mut intensity, mut proj_s) = ([0.0f32; 3], 0.0f32);
+        for e in src {
+            let cos = e.normal.dot(w);
+            if cos > 0.0 {
+                let a = e.area * cos;
+                proj_s += a;
+                for (c, i) in intensity.iter_mut().enumerate() {
+                    *i += e.b[c] * a;
+                }
+            }
+        }
+        if proj_s <= 0.0 {
+            return;
+        }
+        if let Node::Cluster(c) = l.source {
+            let lim = self.clusters.clusters[c.0 as usize]
+                .bounds
+                .projected_area(w);
+            if proj_s > lim {
+                let k = lim / proj_s;
+                intensity.iter_mut().for_each(|i| *i *= k);
+                proj_s = lim;
+            }
+        }
+        let inv = 1.0 / (std::f32::consts::PI * (d2 + proj_s / std::f32::consts::PI));
+        let mut proj_r = 0.0f32;
+        for e in rcv {
+            proj_r += e.area * (-e.normal.dot(w)).max(0.0);
+        }
+        let mut scale = inv * l.visibility;
+        if let Node::Cluster(c) = l.receiver {
+            let lim = self.clusters.clusters[c.0 as usize]
+                .bounds
+                .projected_area(w);
+            if proj_r > lim {
+                scale *= lim / proj_r;
+            }
+        }
+        for e in rcv {
+            let cos = (-e.normal.dot(w)).max(0.0);
+            if cos > 0.0 {
+                deposit(
+                    e.id,
+                    [
+                        intensity[0] * cos * scale,
+                        intensity[1] * cos * scale,
+                        intensity[2] * cos * scale,
+                    ],
+                );
             }
         }
     }
@@ -259,11 +406,16 @@ impl Solver {
                         }
                         (Node::Element(r), Node::Cluster(_)) => {
                             receiver = r.0;
-                            self.cluster_transfer(l, |_, d| {
+                            let mut add = |d: [f32; 3]| {
                                 for c in 0..3 {
                                     h[0][c] += d[c];
                                 }
-                            });
+                            };
+                            if self.surfaces.len() == self.clusters.side_order.len() {
+                                self.cluster_transfer_surfaces(l, &self.surfaces, |_, d| add(d));
+                            } else {
+                                self.cluster_transfer(l, |_, d| add(d));
+                            }
                         }
                         // Sorted: cluster receivers come before `end`.
                         (Node::Cluster(_), _) => {}

@@ -180,6 +180,7 @@ impl Solver {
                 self.gather_element_range(self.cluster_links_end as usize, self.links.len());
                 for side in 0..self.sides.len() {
                     self.push_pull_side(side, &mut acc);
+                    self.sync_surface(side);
                 }
             }
             Method::GaussSeidel => {
@@ -196,6 +197,7 @@ impl Solver {
                     let (a, b) = self.side_ranges[side];
                     self.gather_element_range(a as usize, b as usize);
                     self.push_pull_side(side, &mut acc);
+                    self.sync_surface(side);
                 }
                 self.sweep_order = order;
             }
@@ -234,6 +236,8 @@ impl Solver {
         if count == 0 || self.phi <= 0.0 {
             return 0;
         }
+        // Geometry and radiosity may have changed since the last gather.
+        self.refresh_surfaces();
         // Reset the dirty sides' irradiance (their whole quadtrees).
         for s in (0..n).filter(|&s| dirty[s]) {
             let mut stack = vec![self.side_info[s].root.0];
@@ -280,6 +284,7 @@ impl Solver {
             let (a, b) = self.side_ranges[s];
             self.gather_element_range(a as usize, b as usize);
             self.push_pull_side(s, &mut acc);
+            self.sync_surface(s);
         }
         count
     }

@@ -153,6 +153,13 @@ pub struct Solver {
     /// Gauss–Seidel order of the sides (by decreasing importance); empty: side order.
     #[serde(skip)]
     pub(crate) sweep_order: Vec<u32>,
+    /// The side roots packed for the oriented transfer (`gather::Surface`), in the
+    /// clusters' side order; rebuilt at the start of every gather.
+    #[serde(skip)]
+    pub(crate) surfaces: Vec<crate::gather::Surface>,
+    /// Per side, its position in `surfaces`.
+    #[serde(skip)]
+    pub(crate) surface_of_side: Vec<u32>,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -279,6 +286,8 @@ impl Solver {
             iterations_at_change: 0,
             importance: Vec::new(),
             sweep_order: Vec::new(),
+            surfaces: Vec::new(),
+            surface_of_side: Vec::new(),
         };
         if phi > 0.0 {
             s.initial_links();
