@@ -480,34 +480,41 @@ impl Solver {
             .collect();
         report.links_removed += fates.iter().filter(|&&f| f == Fate::Remove).count();
 
-        // Link the moved nodes again (module docs, step 3).
-        let mut new = Vec::new();
-        for &m in &moved_nodes {
-            let mut is_ancestor = vec![false; self.clusters.clusters.len()];
+        // Link the moved nodes again (module docs, step 3). One scan of the links
+        // collects, for every moved node, the sources of the links into its ancestor
+        // clusters and the receivers of the links out of them.
+        let nc = self.clusters.clusters.len();
+        let mut ancestor_of: Vec<Vec<u32>> = vec![Vec::new(); nc];
+        for (k, &m) in moved_nodes.iter().enumerate() {
             for c in self.ancestors(m, &parents) {
-                is_ancestor[c.0 as usize] = true;
+                ancestor_of[c.0 as usize].push(k as u32);
             }
-            let ancestors = |n: Node| matches!(n, Node::Cluster(c) if is_ancestor[c.0 as usize]);
+        }
+        let of = |n: Node| match n {
+            Node::Cluster(c) => ancestor_of[c.0 as usize].as_slice(),
+            Node::Element(_) => &[],
+        };
+        let mut sources: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
+        let mut receivers: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
+        for l in &self.links {
+            for &k in of(l.receiver) {
+                sources[k as usize].push(l.source);
+            }
+            for &k in of(l.source) {
+                receivers[k as usize].push(l.receiver);
+            }
+        }
+        let mut new = Vec::new();
+        for (k, &m) in moved_nodes.iter().enumerate() {
             // As receiver: sources not yet gathered by an ancestor of `m`.
-            let covered: Vec<Node> = self
-                .links
-                .iter()
-                .filter(|l| ancestors(l.receiver))
-                .map(|l| l.source)
-                .collect();
-            for x in self.uncovered(&covered, &parents) {
+            for x in self.uncovered(&sources[k], &parents) {
                 self.push_candidate(&mut new, m, x);
             }
             // As source: receivers (outside every moved node) not yet gathering from an
             // ancestor of `m`.
-            let mut covered: Vec<Node> = self
-                .links
-                .iter()
-                .filter(|l| ancestors(l.source))
-                .map(|l| l.receiver)
-                .collect();
+            let covered = &mut receivers[k];
             covered.extend_from_slice(&moved_nodes);
-            for x in self.uncovered(&covered, &parents) {
+            for x in self.uncovered(covered, &parents) {
                 self.push_candidate(&mut new, x, m);
             }
         }
