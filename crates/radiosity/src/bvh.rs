@@ -126,6 +126,37 @@ impl Bvh {
 }
 
 impl Bvh {
+    /// Refits the hierarchy to `polygons` (the same primitives, moved): the topology is
+    /// kept and every box recomputed bottom-up (children come after their parents in the
+    /// node array). Queries stay exact; only the tree's quality degrades with large moves.
+    pub fn refit(&mut self, polygons: &[Polygon]) {
+        for p in &mut self.prims {
+            if let Some(q) = polygons.get(p.id as usize) {
+                p.v = q.vertices;
+                p.len = q.len;
+            }
+        }
+        for i in (0..self.nodes.len()).rev() {
+            let n = self.nodes[i];
+            let bounds = if n.count > 0 {
+                let s = n.first as usize;
+                let mut b = Aabb::EMPTY;
+                for p in &self.prims[s..s + n.count as usize] {
+                    for v in &p.v[..p.len as usize] {
+                        b.grow(*v);
+                    }
+                }
+                b
+            } else if (n.first as usize) + 1 < self.nodes.len() && n.first as usize > i {
+                let (l, r) = (n.first as usize, n.first as usize + 1);
+                self.nodes[l].bounds.union(&self.nodes[r].bounds)
+            } else {
+                n.bounds
+            };
+            self.nodes[i].bounds = bounds;
+        }
+    }
+
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
     pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
         if self.prims.is_empty() {

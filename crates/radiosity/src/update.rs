@@ -12,8 +12,9 @@
 //!    and the oracle's reference power change, and the next gather uses them.
 //! 2. **Moved polygons**: their element quadtrees keep their subdivision and are re-split
 //!    from the new vertices (children are midpoint splits of their parents, so the
-//!    hierarchy stays valid for any new shape); the clusters' boxes are refitted bottom
-//!    up; the BVH (and the coverage of stacked surfaces) is rebuilt.
+//!    hierarchy stays valid for any new shape); the clusters' boxes and the BVH are
+//!    refitted bottom up and the coverage of stacked surfaces is recomputed near the
+//!    moved polygons ([`crate::visibility::Visibility::update`]).
 //! 3. **Links with an end inside a moved object** (a *moved node*: a maximal cluster or
 //!    element all of whose surfaces moved) are removed, and the moved nodes are linked
 //!    again from the top of the hierarchy. The links left form a partition of the pairs
@@ -223,7 +224,7 @@ impl Solver {
             self.checked.1.clear();
         }
 
-        // Geometry: re-split the moved quadtrees, refit the clusters, rebuild the BVH.
+        // Geometry: re-split the moved quadtrees, refit the clusters and the BVH.
         for s in (0..n).filter(|&s| moved[s]) {
             self.sides[s].polygon = v.sides[s].polygon;
             self.side_info[s].bounds = v.sides[s].polygon.aabb();
@@ -244,7 +245,17 @@ impl Solver {
         self.refit_clusters();
         if !moved_boxes.is_empty() {
             let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
-            self.visibility = Visibility::new(&v.prims, &two_sided);
+            let mut prims: Vec<u32> = (0..n)
+                .filter(|&s| moved[s])
+                .map(|s| self.sides[s].input)
+                .collect();
+            prims.dedup();
+            // Refit the BVH and recompute the coverage near the moved polygons (the
+            // same answers as a rebuild; only the tree's quality degrades with large
+            // moves).
+            if !self.visibility.update(&v.prims, &two_sided, &prims) {
+                self.visibility = Visibility::new(&v.prims, &two_sided);
+            }
         }
 
         // Links.

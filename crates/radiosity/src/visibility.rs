@@ -46,6 +46,8 @@ pub struct Visibility {
 #[derive(Clone, Copy, Debug)]
 struct Cover {
     polygon: Polygon,
+    /// Its primitive id.
+    id: u32,
     two_sided: bool,
     /// Signed offset of the covering polygon's plane along the covered one's normal, m.
     offset: f32,
@@ -87,6 +89,46 @@ fn stacked_offset(q: &Polygon, p: &Polygon) -> Option<f32> {
     (lo >= -tol && hi <= tol).then_some(0.5 * (lo + hi))
 }
 
+/// Appends to `cover` the polygons covering primitive `q` (module docs), sorted by id.
+fn covers_of(
+    bvh: &Bvh,
+    prims: &[Polygon],
+    two_sided: &[bool],
+    q: usize,
+    found: &mut Vec<(u32, f32)>,
+    cover: &mut Vec<Cover>,
+) {
+    let pq = &prims[q];
+    if pq.area <= 0.0 {
+        return;
+    }
+    found.clear();
+    // The widest gap any covering polygon may leave is 1 % of its size, at most 1 % of
+    // this box's diagonal grown by that: query the box grown by 2 %.
+    let grow = 2.0 * GAP * pq.aabb().diagonal() + round_off(pq, pq);
+    bvh.for_each_overlapping(&pq.aabb(), grow, |p| {
+        let pp = &prims[p as usize];
+        if p as usize == q || pp.area <= 0.0 {
+            return;
+        }
+        if let Some(offset) = stacked_offset(pq, pp) {
+            found.push((p, offset));
+        }
+    });
+    found.sort_unstable_by_key(|&(p, _)| p);
+    cover.extend(found.iter().map(|&(p, offset)| {
+        let pp = &prims[p as usize];
+        Cover {
+            polygon: *pp,
+            id: p,
+            two_sided: two_sided.get(p as usize).copied().unwrap_or(false),
+            offset,
+            coincident: round_off(pq, pp),
+            wins_tie: pp.area < pq.area || (pp.area == pq.area && p as usize > q),
+        }
+    }));
+}
+
 /// Is `x` (in the plane of convex `p`) inside `p`?
 fn inside(p: &Polygon, x: Vec3) -> bool {
     let v = p.verts();
@@ -105,35 +147,9 @@ impl Visibility {
         let mut cover_start = Vec::with_capacity(prims.len() + 1);
         let mut cover = Vec::new();
         let mut found = Vec::new();
-        for (q, pq) in prims.iter().enumerate() {
+        for q in 0..prims.len() {
             cover_start.push(cover.len() as u32);
-            if pq.area <= 0.0 {
-                continue;
-            }
-            found.clear();
-            // The widest gap any covering polygon may leave is 1 % of its size, at most
-            // 1 % of this box's diagonal grown by that: query the box grown by 2 %.
-            let grow = 2.0 * GAP * pq.aabb().diagonal() + round_off(pq, pq);
-            bvh.for_each_overlapping(&pq.aabb(), grow, |p| {
-                let pp = &prims[p as usize];
-                if p as usize == q || pp.area <= 0.0 {
-                    return;
-                }
-                if let Some(offset) = stacked_offset(pq, pp) {
-                    found.push((p, offset));
-                }
-            });
-            found.sort_unstable_by_key(|&(p, _)| p);
-            cover.extend(found.iter().map(|&(p, offset)| {
-                let pp = &prims[p as usize];
-                Cover {
-                    polygon: *pp,
-                    two_sided: two_sided.get(p as usize).copied().unwrap_or(false),
-                    offset,
-                    coincident: round_off(pq, pp),
-                    wins_tie: pp.area < pq.area || (pp.area == pq.area && p as usize > q),
-                }
-            }));
+            covers_of(&bvh, prims, two_sided, q, &mut found, &mut cover);
         }
         cover_start.push(cover.len() as u32);
         Visibility {
@@ -142,6 +158,81 @@ impl Visibility {
             cover,
             normals: prims.iter().map(|p| p.normal).collect(),
         }
+    }
+
+    /// After the primitives listed in `moved` changed (same count, same order): refits
+    /// the BVH to `prims` (its topology kept, every box recomputed) and recomputes the
+    /// coverage of stacked surfaces for the moved primitives and for every primitive a
+    /// moved one covered or may now cover. Shadow-ray answers and coverage are then the
+    /// same as those of [`Visibility::new`] on `prims` (tested); only the tree's quality
+    /// degrades as objects move far. Returns false (and does nothing) when the count
+    /// differs.
+    pub fn update(&mut self, prims: &[Polygon], two_sided: &[bool], moved: &[u32]) -> bool {
+        if prims.len() + 1 != self.cover_start.len() {
+            return false;
+        }
+        if moved.is_empty() {
+            return true;
+        }
+        self.bvh.refit(prims);
+        for &m in moved {
+            if let (Some(n), Some(p)) = (self.normals.get_mut(m as usize), prims.get(m as usize)) {
+                *n = p.normal;
+            }
+        }
+        // Affected: the moved primitives, those whose list names one, and those a moved
+        // one may cover now (within the query box of `covers_of`, around the moved box).
+        let mut affected = vec![false; prims.len()];
+        let mut is_moved = vec![false; prims.len()];
+        for &m in moved {
+            if let Some(a) = affected.get_mut(m as usize) {
+                *a = true;
+                is_moved[m as usize] = true;
+            }
+        }
+        for q in 0..prims.len() {
+            let (a, b) = (
+                self.cover_start[q] as usize,
+                self.cover_start[q + 1] as usize,
+            );
+            if self.cover[a..b].iter().any(|c| is_moved[c.id as usize]) {
+                affected[q] = true;
+            }
+        }
+        // A primitive q finds its candidates within its box grown by 2 % of its diagonal
+        // plus round-off (`covers_of`): grow the moved boxes by the largest such margin.
+        let largest = prims
+            .iter()
+            .filter(|p| p.area > 0.0)
+            .map(|p| 2.0 * GAP * p.aabb().diagonal() + round_off(p, p))
+            .fold(0.0f32, f32::max);
+        for &m in moved {
+            let Some(pm) = prims.get(m as usize) else {
+                continue;
+            };
+            let grow = largest + round_off(pm, pm);
+            self.bvh
+                .for_each_overlapping(&pm.aabb(), grow, |q| affected[q as usize] = true);
+        }
+        let mut cover_start = Vec::with_capacity(prims.len() + 1);
+        let mut cover = Vec::with_capacity(self.cover.len());
+        let mut found = Vec::new();
+        for q in 0..prims.len() {
+            cover_start.push(cover.len() as u32);
+            if affected[q] {
+                covers_of(&self.bvh, prims, two_sided, q, &mut found, &mut cover);
+            } else {
+                let (a, b) = (
+                    self.cover_start[q] as usize,
+                    self.cover_start[q + 1] as usize,
+                );
+                cover.extend_from_slice(&self.cover[a..b]);
+            }
+        }
+        cover_start.push(cover.len() as u32);
+        self.cover_start = cover_start;
+        self.cover = cover;
+        true
     }
 
     /// Is point `x` of primitive `prim`, seen along `d` (pointing away from `prim`),
@@ -194,5 +285,77 @@ impl Visibility {
             return true;
         }
         self.bvh.occluded(from, d, SHORTEN, 1.0 - SHORTEN, [a, b])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad(o: Vec3, u: Vec3, v: Vec3) -> Polygon {
+        Polygon::new(&[o, o + u, o + u + v, o + v])
+    }
+
+    /// A floor, a rug 1 mm above it, a crate (5 faces), a wall; `shift` moves the rug and
+    /// the crate.
+    fn scene(shift: Vec3) -> Vec<Polygon> {
+        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+        let mut p = vec![
+            quad(Vec3::ZERO, 4.0 * x, 3.0 * y),
+            quad(Vec3::new(0.5, 0.5, 0.001) + shift, x, 0.8 * y),
+            quad(Vec3::new(0.0, 3.0, 0.0), 4.0 * x, 2.5 * z),
+        ];
+        let c = Vec3::new(2.0, 1.0, 0.0) + shift;
+        p.push(quad(c + 0.5 * z, 0.5 * x, 0.5 * y));
+        p.push(quad(c, 0.5 * x, 0.5 * z));
+        p.push(quad(c + 0.5 * y, 0.5 * z, 0.5 * x));
+        p.push(quad(c, 0.5 * z, 0.5 * y));
+        p.push(quad(c + 0.5 * x, 0.5 * y, 0.5 * z));
+        p
+    }
+
+    #[test]
+    fn update_answers_like_a_rebuild() {
+        let two = vec![false; 8];
+        let moved: Vec<u32> = vec![1, 3, 4, 5, 6, 7];
+        let mut v = Visibility::new(&scene(Vec3::ZERO), &two);
+        assert_eq!(
+            v.coincident_pairs(),
+            2,
+            "the rug and the floor, each in the other's list"
+        );
+        for shift in [
+            Vec3::new(1.5, 1.2, 0.0),
+            Vec3::new(-0.4, 0.3, 0.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ] {
+            let prims = scene(shift);
+            assert!(v.update(&prims, &two, &moved));
+            let fresh = Visibility::new(&prims, &two);
+            assert_eq!(v.coincident_pairs(), fresh.coincident_pairs(), "{shift}");
+            // Shadow rays from floor points to wall points, and cover tests on the floor.
+            for i in 0..20 {
+                for j in 0..10 {
+                    let a = Vec3::new(0.1 + 0.19 * i as f32, 0.1 + 0.14 * j as f32, 0.0);
+                    let b = Vec3::new(0.2 * j as f32 + 0.1, 3.0, 0.1 + 0.12 * i as f32);
+                    assert_eq!(
+                        v.occluded(a, b, 0, 2),
+                        fresh.occluded(a, b, 0, 2),
+                        "{a} {b}"
+                    );
+                    assert_eq!(
+                        v.covered(0, a, Vec3::Z),
+                        fresh.covered(0, a, Vec3::Z),
+                        "{a}"
+                    );
+                }
+            }
+        }
+        // The rug lifted 1 m no longer covers the floor.
+        assert_eq!(v.coincident_pairs(), 0);
+        assert!(
+            !v.update(&scene(Vec3::ZERO)[..5], &two, &moved),
+            "count changed"
+        );
     }
 }
