@@ -7,7 +7,8 @@
 #   bash scripts/bench-replay.sh [EXTRA PROVIS REPLAY OPTIONS…]      e.g. --json
 #
 # Environment: OFFICE_ACCURACY (default 3e-3, the session's), OFFICE3_ACCURACY (default:
-# the engine's, 1e-4), OFFICE3_STEPS (default 3: a from-scratch office3 solve is ~1 min).
+# the engine's, 1e-4), OFFICE3_STEPS (default 30). On office3 the steps run without a
+# from-scratch reference (one is ~35 s); one referenced step per object follows.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p provis
@@ -26,6 +27,9 @@ accuracy=()
 if [ -n "${OFFICE3_ACCURACY:-}" ]; then accuracy=(--accuracy "$OFFICE3_ACCURACY"); fi
 for f in chair lamp drawer; do
   echo "== office3: $f (office3 has no door: its top drawer slides out instead)"
+  nice "$bin" replay "$office3" "examples/replay/office3-$f.json" --no-reference \
+    --steps "${OFFICE3_STEPS:-30}" --budget 50 "${accuracy[@]}" "$@"
+  echo "== office3: $f, first step against a from-scratch solve"
   nice "$bin" replay "$office3" "examples/replay/office3-$f.json" \
-    --steps "${OFFICE3_STEPS:-3}" --budget 50 "${accuracy[@]}" "$@"
+    --steps 1 --budget 50 "${accuracy[@]}" "$@"
 done
