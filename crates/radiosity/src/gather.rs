@@ -267,7 +267,9 @@ impl Solver {
 
     /// [`Solver::cluster_transfer`], reading the surfaces of cluster ends from `surfaces`
     /// (side roots in side order, [`Solver::refresh_surfaces`]): the same arithmetic in
-    /// the same order, hence the same result, over contiguous memory.
+    /// the same order, hence the same result, over contiguous memory. A second copy of
+    /// the formula, kept for the hot path; the test `packed_and_element_transfers_agree`
+    /// holds the two to the same bits.
     fn cluster_transfer_surfaces(
         &self,
         l: &Link,
@@ -454,5 +456,54 @@ impl Solver {
                 e.h_lin[1][c] += l.k_lin[1] * flux[c];
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Input, InputPatch, Settings};
+
+    /// The packed transfer (hot path of the gather) and the element-reading one (row
+    /// sums, local passes) are two copies of one formula: they must agree bit for bit.
+    #[test]
+    fn packed_and_element_transfers_agree() {
+        let quad = |o: Vec3, u: Vec3, v: Vec3, e: f32, object: u32| InputPatch {
+            vertices: [o, o + u, o + u + v, o + v],
+            len: 4,
+            reflectance: [0.6, 0.5, 0.4],
+            exitance: [e; 3],
+            two_sided: false,
+            object,
+        };
+        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+        let mut patches = vec![
+            quad(Vec3::ZERO, 4.0 * y, 4.0 * x, 0.0, 0),
+            quad(Vec3::new(0.0, 0.0, 3.0), 4.0 * x, 4.0 * y, 0.0, 0),
+            quad(Vec3::new(1.5, 1.5, 2.99), y, x, 2000.0, 1),
+        ];
+        for k in 0..6 {
+            let o = Vec3::new(0.5 + 0.5 * k as f32, 1.0, 0.0);
+            patches.push(quad(o, 0.3 * x, 0.6 * z, 0.0, 2 + k));
+            patches.push(quad(o + 0.3 * y, 0.6 * z, 0.3 * x, 0.0, 2 + k));
+        }
+        let input = Input {
+            patches,
+            point_lights: vec![],
+        };
+        let mut s = Solver::new(&input, Settings::default()).unwrap();
+        for _ in 0..3 {
+            s.iterate();
+        }
+        s.refresh_surfaces();
+        let mut cluster_links = 0;
+        for l in s.links.iter().filter(|l| !l.is_element_link()) {
+            cluster_links += 1;
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            s.cluster_transfer(l, |id, h| a.push((id.0, h.map(f32::to_bits))));
+            s.cluster_transfer_surfaces(l, &s.surfaces, |id, h| b.push((id, h.map(f32::to_bits))));
+            assert_eq!(a, b, "{l:?}");
+        }
+        assert!(cluster_links > 10, "{cluster_links}");
     }
 }
