@@ -294,14 +294,25 @@ impl Solver {
         // the moved surfaces inside that cluster's oriented bound — second order next to
         // the moved object's own links and the shadows it casts; its receivers wait for
         // the next full iteration (else a chair in office3 re-gathers half the scene).
-        let mixed = |x: Node| match x {
-            Node::Element(_) => false,
-            Node::Cluster(c) => {
-                let sides = self.clusters.sides_of(c);
-                let m = sides.iter().filter(|&&s| moved[s as usize]).count();
-                m > 0 && m < sides.len()
-            }
-        };
+        // Per cluster, once (not per link): mixed (some but not all sides moved), and
+        // containing an emitter.
+        let emitting: Vec<bool> = self
+            .sides
+            .iter()
+            .map(|s| s.e.iter().any(|&e| e > 0.0))
+            .collect();
+        let (cluster_mixed, cluster_emits): (Vec<bool>, Vec<bool>) =
+            (0..self.clusters.clusters.len())
+                .map(|c| {
+                    let sides = self.clusters.sides_of(ClusterId(c as u32));
+                    let m = sides.iter().filter(|&&s| moved[s as usize]).count();
+                    (
+                        m > 0 && m < sides.len(),
+                        sides.iter().any(|&s| emitting[s as usize]),
+                    )
+                })
+                .unzip();
+        let mixed = |x: Node| matches!(x, Node::Cluster(c) if cluster_mixed[c.0 as usize]);
         let mut dirty: Vec<bool> = (0..n).map(|s| moved[s] || material[s]).collect();
         for s in dirty_light {
             dirty[s as usize] = true;
@@ -310,18 +321,9 @@ impl Solver {
         // carries indirect light only (e.g. a moved chair's reflection onto a whole
         // room cluster): the next iteration has it. Links into elements (shadows on a
         // surface, the moved object's own light) and from emitters always count.
-        let emitting: Vec<bool> = self
-            .sides
-            .iter()
-            .map(|s| s.e.iter().any(|&e| e > 0.0))
-            .collect();
         let emits = |x: Node| match x {
             Node::Element(e) => emitting[self.elements.get(e).side as usize],
-            Node::Cluster(c) => self
-                .clusters
-                .sides_of(c)
-                .iter()
-                .any(|&s| emitting[s as usize]),
+            Node::Cluster(c) => cluster_emits[c.0 as usize],
         };
         for l in self.links.iter().filter(|l| {
             l.stale
