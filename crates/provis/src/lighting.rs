@@ -474,8 +474,7 @@ impl LightingEntity {
         // The solver's own stopping rule (`Solver::solve`).
         // A scene that emits nothing is solved by its first iteration (no energy moves).
         let dark = report.energy.emitted == [0.0; 3];
-        let converged = dark
-            || (report.residual < settings.tolerance && report.refined == 0 && report.pending == 0);
+        let converged = dark || report.meets_stopping_rule(settings.tolerance);
         let at_limit = job.iterations >= settings.max_iterations;
         // Publish now if the next iteration (assumed as long as this one) would end past
         // the budget: the textures then land within it, not one iteration after it.

@@ -122,7 +122,7 @@ pub fn iterate(
         let r = solver.iterate();
         done += 1;
         on_iteration(&r);
-        if no_emitter || (r.residual < tolerance && r.refined == 0 && r.pending == 0) {
+        if no_emitter || r.meets_stopping_rule(tolerance) {
             converged = true;
             break r;
         }

@@ -1,7 +1,7 @@
 //! Solves a scene (MGF or VRML97) and prints one line per iteration, then a summary.
 //!
 //! `cargo run --release -p radiosity --example solve_mgf -- <scene> [max_iterations]
-//! [refine_budget] [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--quiet]`
+//! [refine_budget] [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--regather R] [--quiet]`
 //!
 //! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
 //! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
@@ -14,7 +14,7 @@ use std::time::Instant;
 use radiosity::{from_scene, Basis, Settings, Solver, Warning};
 
 const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [refine_budget] \
-                     [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--quiet]";
+                     [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--regather R] [--quiet]";
 
 /// Command-line options of this example.
 struct Options {
@@ -47,6 +47,7 @@ fn parse() -> Result<Options, String> {
                 }
             }
             "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
+            "--regather" => settings.regather = value("--regather", args.next())?,
             "--quiet" => quiet = true,
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
             _ => {

@@ -3,10 +3,12 @@
 //! (the first updated solution), and to convergence, with the update's counts.
 //!
 //! `cargo run --release -p radiosity --example update_bench -- <scene> <object> \
-//!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--scratch]`
+//!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--regather R] [--scratch] \
+//!  [--solution FILE]`
 //!
 //! `<object>` is a scene object name (its subtree moves); `--scratch` also times a
-//! from-scratch solve of the last configuration for the ratio.
+//! from-scratch solve of the last configuration for the ratio; `--solution FILE` loads the
+//! initial solution from FILE if it exists (else solves and saves it there).
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -34,6 +36,7 @@ fn run() -> Result<(), String> {
         Settings::default(),
         false,
     );
+    let mut solution: Option<String> = None;
     while let Some(a) = args.next() {
         let mut num = |flag: &str| -> Result<f32, String> {
             let v = args.next().ok_or(format!("{flag} needs a value"))?;
@@ -45,17 +48,40 @@ fn run() -> Result<(), String> {
             "--dy" => d.y = num("--dy")?,
             "--dz" => d.z = num("--dz")?,
             "--epsilon" => settings.epsilon = num("--epsilon")?,
+            "--regather" => settings.regather = num("--regather")?,
             "--scratch" => scratch = true,
+            "--solution" => solution = Some(args.next().ok_or("--solution needs a file")?),
             _ => return Err(format!("unknown argument {a}")),
         }
     }
     let mut scene = scene::load(std::path::Path::new(&path)).map_err(|e| format!("{path}: {e}"))?;
     let id = scene.find(&object).ok_or(format!("no object {object}"))?;
     let t = Instant::now();
-    let mut s = Solver::new(&from_scene(&scene), settings).map_err(|e| e.to_string())?;
-    s.solve();
+    let input = from_scene(&scene);
+    let loaded = solution
+        .as_ref()
+        .and_then(|f| std::fs::File::open(f).ok())
+        .and_then(|f| Solver::read_solution(&input, &mut std::io::BufReader::new(f)).ok())
+        .map(|mut s| {
+            s.set_regather(settings.regather);
+            s
+        })
+        .filter(|s| s.settings() == &settings);
+    let mut s = match loaded {
+        Some(s) => s,
+        None => {
+            let mut s = Solver::new(&input, settings).map_err(|e| e.to_string())?;
+            s.solve();
+            if let Some(f) = &solution {
+                let file = std::fs::File::create(f).map_err(|e| format!("{f}: {e}"))?;
+                s.write_solution(&mut std::io::BufWriter::new(file))
+                    .map_err(|e| format!("{f}: {e}"))?;
+            }
+            s
+        }
+    };
     println!(
-        "initial solve: {:.2} s, {} links, {} elements",
+        "initial solve (or load): {:.2} s, {} links, {} elements",
         t.elapsed().as_secs_f64(),
         s.links().len(),
         s.elements().len()
@@ -69,10 +95,15 @@ fn run() -> Result<(), String> {
         let t = Instant::now();
         let r = s.update(&input).map_err(|e| e.to_string())?;
         let t_update = t.elapsed().as_secs_f64();
-        s.iterate();
+        let first = s.iterate();
         let t_first = t.elapsed().as_secs_f64();
-        let iterations = s.solve().len() + 1;
+        let rest = s.solve();
+        let iterations = rest.len() + 1;
         let t_conv = t.elapsed().as_secs_f64();
+        let gathered: Vec<usize> = std::iter::once(first.gathered)
+            .chain(rest.iter().map(|r| r.gathered))
+            .collect();
+        println!("  links gathered afresh per iteration: {gathered:?}");
         println!(
             "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | elements -{} | sides {} | {:?}",
             1e3 * t_update,

@@ -349,6 +349,7 @@ impl Solver {
             l.receiver.0 = remap[l.receiver.0 as usize];
         }
         self.elements.elements = out;
+        self.gather_cache.remap_elements(&old_ids);
         if !self.checked.0.is_empty() {
             self.checked.0 = old_ids
                 .iter()

@@ -166,49 +166,12 @@ impl Solver {
         }
     }
 
-    /// Gathers one link into its receiver(s): `h_r += K·B_s` (Eq. (9)); with the linear
-    /// basis `h_{r,i} += Σ_j K_ij b_{s,j}` for the three functions of each end.
-    pub(crate) fn gather_link(&mut self, i: usize) {
-        let l = self.links[i];
-        if let (Node::Element(r), Node::Element(s)) = (l.receiver, l.source) {
-            let src = self.elements.get(s);
-            let b = src.b;
-            if self.settings.basis == crate::Basis::Linear {
-                let bl = src.b_lin;
-                let k = &l.k_lin;
-                let e = &mut self.elements.elements[r.0 as usize];
-                for c in 0..3 {
-                    e.h[c] += l.k * b[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
-                    e.h_lin[0][c] += k[2] * b[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
-                    e.h_lin[1][c] += k[5] * b[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
-                }
-                return;
-            }
-            let h = &mut self.elements.elements[r.0 as usize].h;
-            for c in 0..3 {
-                h[c] += l.k * b[c];
-            }
-        } else {
-            let mut deposits = std::mem::take(&mut self.scratch);
-            deposits.clear();
-            if self.surfaces.len() == self.clusters.side_order.len() {
-                self.cluster_transfer_surfaces(&l, &self.surfaces, |id, h| deposits.push((id, h)));
-            } else {
-                self.cluster_transfer(&l, |id, h| deposits.push((id.0, h)));
-            }
-            for &(id, h) in &deposits {
-                let e = &mut self.elements.elements[id as usize].h;
-                for c in 0..3 {
-                    e[c] += h[c];
-                }
-            }
-            self.scratch = deposits;
-        }
-    }
-
-    /// Gathers the links with a cluster receiver (the first `cluster_links_end`), in
-    /// parallel and deterministically: in fixed chunks whose deposits are added in chunk
-    /// order, so the result does not depend on the thread count.
+    /// Gathers the links with a cluster receiver (the first `cluster_links_end`, sorted by
+    /// receiver), in parallel by receiving cluster and deterministically: each cluster's
+    /// deposits are summed per surface in link order, then added in cluster order, so the
+    /// result does not depend on the thread count. A cluster whose links and sources did
+    /// not change significantly since its last gather reuses its deposits
+    /// ([`crate::selective`]).
     pub(crate) fn gather_cluster_receivers(&mut self) {
         use rayon::prelude::*;
         let end = (self.cluster_links_end as usize).min(self.links.len());
@@ -216,19 +179,62 @@ impl Solver {
             return;
         }
         self.refresh_surfaces();
+        // Runs of links with the same receiving cluster.
+        let links = &self.links[..end];
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        let mut i = 0;
+        while i < links.len() {
+            let r = links[i].receiver;
+            let start = i;
+            while i < links.len() && links[i].receiver == r {
+                i += 1;
+            }
+            runs.push((start as u32, i as u32));
+        }
+        let linear = self.settings.basis == crate::Basis::Linear;
+        let cache = &self.gather_cache;
         let surfaces = &self.surfaces;
-        let deposits: Vec<Vec<(u32, [f32; 3])>> = self.links[..end]
-            .par_chunks(16)
-            .map(|chunk| {
-                let mut out = Vec::new();
-                for l in chunk {
-                    self.cluster_transfer_surfaces(l, surfaces, |id, h| out.push((id, h)));
+        // Per run: the receiving cluster, its fingerprint, fresh deposits (None: cached).
+        type Run = (u32, u64, Option<Vec<[f32; 3]>>);
+        let fresh: Vec<Run> = runs
+            .par_iter()
+            .map(|&(a, b)| {
+                let run = &links[a as usize..b as usize];
+                let Node::Cluster(c) = run[0].receiver else {
+                    return (u32::MAX, 0, None);
+                };
+                let (fp, newest) = cache.key(run, linear);
+                if cache.cluster_valid(c.0, fp, newest) {
+                    return (c.0, fp, None);
                 }
-                out
+                let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
+                let mut acc = vec![[0.0f32; 3]; (hi - lo) as usize];
+                for l in run {
+                    self.cluster_transfer_surfaces(l, surfaces, |k, _, h| {
+                        let x = &mut acc[k];
+                        for c in 0..3 {
+                            x[c] += h[c];
+                        }
+                    });
+                }
+                (c.0, fp, Some(acc))
             })
             .collect();
-        for d in &deposits {
-            for &(id, h) in d {
+        let step = self.gather_cache.step;
+        for ((c, fp, acc), &(a, b)) in fresh.into_iter().zip(&runs) {
+            if c == u32::MAX {
+                continue;
+            }
+            let k = c as usize;
+            if let Some(acc) = acc {
+                self.gather_cache.c_h[k] = acc;
+                self.gather_cache.c_fp[k] = fp;
+                self.gather_cache.c_gathered[k] = step;
+                self.gather_cache.fresh_links += (b - a) as usize;
+            }
+            let lo = self.clusters.clusters[k].sides.0 as usize;
+            for (j, h) in self.gather_cache.c_h[k].iter().enumerate() {
+                let id = self.surfaces[lo + j].id;
                 let e = &mut self.elements.elements[id as usize].h;
                 for c in 0..3 {
                     e[c] += h[c];
@@ -274,7 +280,7 @@ impl Solver {
         &self,
         l: &Link,
         surfaces: &[Surface],
-        mut deposit: impl FnMut(u32, [f32; 3]),
+        mut deposit: impl FnMut(usize, u32, [f32; 3]),
     ) {
         let one = |n: Node| match n {
             Node::Element(e) => Some(Surface::of(e, self.elements.get(e))),
@@ -342,10 +348,11 @@ impl Solver {
                 scale *= lim / proj_r;
             }
         }
-        for e in rcv {
+        for (k, e) in rcv.iter().enumerate() {
             let cos = (-e.normal.dot(w)).max(0.0);
             if cos > 0.0 {
                 deposit(
+                    k,
                     e.id,
                     [
                         intensity[0] * cos * scale,
@@ -357,82 +364,130 @@ impl Solver {
         }
     }
 
-    /// Gathers the links `a..b`, all with element receivers and sorted by receiver, in
-    /// parallel by receiver run (each run summed in link order: deterministic). Small
-    /// ranges are gathered serially.
+    /// The irradiance coefficients one element receives over `run` (links of that
+    /// receiver, with element receivers): `h_r += K·B_s` (Eq. (9)); with the linear
+    /// basis `h_{r,i} += Σ_j K_ij b_{s,j}` for the three functions of each end; cluster
+    /// sources by oriented transfer. Summed in link order.
+    fn gather_run(&self, run: &[Link], linear: bool) -> crate::selective::Coefficients {
+        let mut h = [[0.0f32; 3]; 3];
+        for l in run {
+            match l.source {
+                Node::Element(s) => {
+                    let src = self.elements.get(s);
+                    let (b0, bl) = (src.b, src.b_lin);
+                    if linear {
+                        let k = &l.k_lin;
+                        for c in 0..3 {
+                            h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
+                            h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
+                            h[2][c] += k[5] * b0[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
+                        }
+                    } else {
+                        for c in 0..3 {
+                            h[0][c] += l.k * b0[c];
+                        }
+                    }
+                }
+                Node::Cluster(_) => {
+                    let mut add = |d: [f32; 3]| {
+                        for c in 0..3 {
+                            h[0][c] += d[c];
+                        }
+                    };
+                    if self.surfaces.len() == self.clusters.side_order.len() {
+                        self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| add(d));
+                    } else {
+                        self.cluster_transfer(l, |_, d| add(d));
+                    }
+                }
+            }
+        }
+        h
+    }
+
+    /// One receiver run of [`Solver::gather_element_range`]: its cached gather when its
+    /// links and sources allow ([`crate::selective`]), else a fresh one (`Some(fp)`).
+    fn element_run(
+        &self,
+        run: &[Link],
+        linear: bool,
+    ) -> (u32, crate::selective::Coefficients, Option<u64>) {
+        let Node::Element(r) = run[0].receiver else {
+            return (u32::MAX, [[0.0; 3]; 3], None);
+        };
+        let (fp, newest) = self.gather_cache.key(run, linear);
+        if self.gather_cache.element_valid(r.0, fp, newest) {
+            return (r.0, self.gather_cache.e_h[r.0 as usize], None);
+        }
+        (r.0, self.gather_run(run, linear), Some(fp))
+    }
+
+    /// Adds one run's result to its receiver and caches a fresh one.
+    fn apply_run(
+        &mut self,
+        r: u32,
+        h: crate::selective::Coefficients,
+        fresh: Option<u64>,
+        n: usize,
+    ) {
+        if r == u32::MAX {
+            return;
+        }
+        let e = &mut self.elements.elements[r as usize];
+        for c in 0..3 {
+            e.h[c] += h[0][c];
+            e.h_lin[0][c] += h[1][c];
+            e.h_lin[1][c] += h[2][c];
+        }
+        if let Some(fp) = fresh {
+            let cache = &mut self.gather_cache;
+            let k = r as usize;
+            cache.e_h[k] = h;
+            cache.e_fp[k] = fp;
+            cache.e_gathered[k] = cache.step;
+            cache.fresh_links += n;
+        }
+    }
+
+    /// Gathers the links `a..b`, all with element receivers and sorted by receiver, run
+    /// by run (each run summed in link order: deterministic); in parallel for large
+    /// ranges. Receivers whose links and sources did not change significantly since
+    /// their last gather reuse it ([`crate::selective`]).
     pub(crate) fn gather_element_range(&mut self, a: usize, b: usize) {
         use rayon::prelude::*;
+        let linear = self.settings.basis == crate::Basis::Linear;
+        let run_end = |links: &[Link], i: usize| {
+            let r = links[i].receiver;
+            let mut j = i;
+            while j < links.len() && links[j].receiver == r {
+                j += 1;
+            }
+            j
+        };
         if b - a < 2048 {
-            for i in a..b {
-                self.gather_link(i);
+            let mut i = a;
+            while i < b {
+                let j = run_end(&self.links[..b], i);
+                let (r, h, fresh) = self.element_run(&self.links[i..j], linear);
+                self.apply_run(r, h, fresh, j - i);
+                i = j;
             }
             return;
         }
-        // Runs of links with the same receiving element.
-        let links = &self.links[a..b];
         let mut runs: Vec<(u32, u32)> = Vec::new();
-        let mut i = 0;
-        while i < links.len() {
-            let r = links[i].receiver;
-            let start = i;
-            while i < links.len() && links[i].receiver == r {
-                i += 1;
-            }
-            runs.push((start as u32, i as u32));
+        let mut i = a;
+        while i < b {
+            let j = run_end(&self.links[..b], i);
+            runs.push((i as u32, j as u32));
+            i = j;
         }
-        let linear = self.settings.basis == crate::Basis::Linear;
-        let sums: Vec<(u32, [[f32; 3]; 3])> = runs
+        let results: Vec<_> = runs
             .par_iter()
             .with_min_len(16)
-            .map(|&(a, b)| {
-                let mut h = [[0.0f32; 3]; 3];
-                let mut receiver = 0;
-                for l in &links[a as usize..b as usize] {
-                    match (l.receiver, l.source) {
-                        (Node::Element(r), Node::Element(s)) => {
-                            receiver = r.0;
-                            let src = self.elements.get(s);
-                            let (b0, bl) = (src.b, src.b_lin);
-                            if linear {
-                                let k = &l.k_lin;
-                                for c in 0..3 {
-                                    h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
-                                    h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
-                                    h[2][c] += k[5] * b0[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
-                                }
-                            } else {
-                                for c in 0..3 {
-                                    h[0][c] += l.k * b0[c];
-                                }
-                            }
-                        }
-                        (Node::Element(r), Node::Cluster(_)) => {
-                            receiver = r.0;
-                            let mut add = |d: [f32; 3]| {
-                                for c in 0..3 {
-                                    h[0][c] += d[c];
-                                }
-                            };
-                            if self.surfaces.len() == self.clusters.side_order.len() {
-                                self.cluster_transfer_surfaces(l, &self.surfaces, |_, d| add(d));
-                            } else {
-                                self.cluster_transfer(l, |_, d| add(d));
-                            }
-                        }
-                        // Sorted: cluster receivers come before `end`.
-                        (Node::Cluster(_), _) => {}
-                    }
-                }
-                (receiver, h)
-            })
+            .map(|&(i, j)| self.element_run(&self.links[i as usize..j as usize], linear))
             .collect();
-        for (r, h) in sums {
-            let e = &mut self.elements.elements[r as usize];
-            for c in 0..3 {
-                e.h[c] += h[0][c];
-                e.h_lin[0][c] += h[1][c];
-                e.h_lin[1][c] += h[2][c];
-            }
+        for ((r, h, fresh), (i, j)) in results.into_iter().zip(runs) {
+            self.apply_run(r, h, fresh, (j - i) as usize);
         }
     }
 
@@ -501,7 +556,9 @@ mod tests {
             cluster_links += 1;
             let (mut a, mut b) = (Vec::new(), Vec::new());
             s.cluster_transfer(l, |id, h| a.push((id.0, h.map(f32::to_bits))));
-            s.cluster_transfer_surfaces(l, &s.surfaces, |id, h| b.push((id, h.map(f32::to_bits))));
+            s.cluster_transfer_surfaces(l, &s.surfaces, |_, id, h| {
+                b.push((id, h.map(f32::to_bits)))
+            });
             assert_eq!(a, b, "{l:?}");
         }
         assert!(cluster_links > 10, "{cluster_links}");

@@ -63,6 +63,7 @@ mod pushpull;
 pub mod quadrature;
 mod query;
 mod refine;
+mod selective;
 pub mod shaft;
 mod solution;
 mod solver;

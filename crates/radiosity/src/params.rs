@@ -84,6 +84,13 @@ pub struct Settings {
     pub refine_budget: usize,
     /// Galerkin basis.
     pub basis: Basis,
+    /// Selective gathering ([`crate::Solver::iterate`]): a receiver gathers again only
+    /// when one of its links changed or one of its sources changed by more than
+    /// `regather × tolerance` (relative) since its last gather; otherwise it reuses that
+    /// gather. The converged solution stays within about `2 regather × tolerance ×
+    /// ρ/(1−ρ)` of a full Gauss–Seidel one. `0`: only receivers whose sources did not
+    /// change at all reuse their gather (exact).
+    pub regather: f32,
 }
 
 impl Default for Settings {
@@ -106,6 +113,7 @@ impl Default for Settings {
             max_links: 20_000_000,
             refine_budget: 0,
             basis: Basis::Constant,
+            regather: 1.0,
         }
     }
 }
@@ -121,6 +129,9 @@ impl Settings {
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return bad("tolerance", "must be finite and positive");
+        }
+        if !(self.regather.is_finite() && self.regather >= 0.0) {
+            return bad("regather", "must be finite and non-negative");
         }
         Ok(())
     }

@@ -149,6 +149,49 @@ impl Solver {
         );
     }
 
+    /// [`Solver::push_pull_side`], then the side's changes are noted for selective
+    /// gathering ([`crate::selective`]).
+    fn push_pull_noted(&mut self, side: usize, acc: &mut Acc) {
+        let root = self.side_info[side].root.0;
+        let old = self.elements.elements[root as usize].b;
+        self.push_pull_side(side, acc);
+        let area = self.elements.elements[root as usize].polygon.area;
+        let delta = self.settings.tolerance * self.settings.regather;
+        self.gather_cache.note_side(
+            &self.elements.elements,
+            &self.clusters.clusters,
+            side,
+            root,
+            area,
+            old,
+            delta,
+        );
+    }
+
+    /// Sizes the selective-gathering state to the current arenas.
+    pub(crate) fn ensure_gather_cache(&mut self) {
+        let mut cache = std::mem::take(&mut self.gather_cache);
+        cache.ensure(
+            &self.elements.elements,
+            || {
+                (0..self.clusters.clusters.len())
+                    .map(|c| {
+                        self.clusters
+                            .sides_of(crate::cluster::ClusterId(c as u32))
+                            .iter()
+                            .map(|&s| {
+                                let e = self.elements.get(self.side_info[s as usize].root);
+                                e.polygon.area * e.b.iter().sum::<f32>()
+                            })
+                            .sum()
+                    })
+                    .collect()
+            },
+            || self.cluster_parents(),
+        );
+        self.gather_cache = cache;
+    }
+
     /// Gather and push–pull (Jacobi or Gauss–Seidel, [`Method`]); sets the residual and
     /// returns the energy balance.
     pub(crate) fn gather_and_push_pull(&mut self, residual: &mut f32) -> EnergyBalance {
@@ -172,19 +215,23 @@ impl Solver {
             e.h = [0.0; 3];
             e.h_lin = [[0.0; 3]; 2];
         }
+        self.ensure_gather_cache();
+        self.gather_cache.fresh_links = 0;
         self.gather_lights();
         let mut acc = Acc::default();
         match self.settings.method {
             Method::Jacobi => {
                 self.gather_cluster_receivers();
                 self.gather_element_range(self.cluster_links_end as usize, self.links.len());
+                self.gather_cache.step += 1;
                 for side in 0..self.sides.len() {
-                    self.push_pull_side(side, &mut acc);
+                    self.push_pull_noted(side, &mut acc);
                     self.sync_surface(side);
                 }
             }
             Method::GaussSeidel => {
                 self.gather_cluster_receivers();
+                self.gather_cache.step += 1;
                 // By decreasing view importance when set (`Solver::set_view_importance`).
                 let order = std::mem::take(&mut self.sweep_order);
                 let n = self.sides.len();
@@ -196,11 +243,16 @@ impl Solver {
                     };
                     let (a, b) = self.side_ranges[side];
                     self.gather_element_range(a as usize, b as usize);
-                    self.push_pull_side(side, &mut acc);
+                    self.gather_cache.step += 1;
+                    self.push_pull_noted(side, &mut acc);
                     self.sync_surface(side);
                 }
                 self.sweep_order = order;
             }
+        }
+        let area: f64 = self.side_info.iter().map(|s| s.area as f64).sum();
+        if area > 0.0 {
+            self.gather_cache.mean_b = (acc.total / area) as f32;
         }
         *residual = if acc.total > 0.0 {
             (acc.delta / acc.total) as f32
@@ -238,6 +290,7 @@ impl Solver {
         }
         // Geometry and radiosity may have changed since the last gather.
         self.refresh_surfaces();
+        self.ensure_gather_cache();
         // Reset the dirty sides' irradiance (their whole quadtrees).
         for s in (0..n).filter(|&s| dirty[s]) {
             let mut stack = vec![self.side_info[s].root.0];
@@ -283,7 +336,8 @@ impl Solver {
         for s in (0..n).filter(|&s| dirty[s]) {
             let (a, b) = self.side_ranges[s];
             self.gather_element_range(a as usize, b as usize);
-            self.push_pull_side(s, &mut acc);
+            self.gather_cache.step += 1;
+            self.push_pull_noted(s, &mut acc);
             self.sync_surface(s);
         }
         count

@@ -59,6 +59,27 @@ pub struct IterationReport {
     pub clamped: usize,
     /// Power balance.
     pub energy: EnergyBalance,
+    /// Links gathered afresh; the others' receivers reused their last gather, their
+    /// sources having changed by less than [`Settings::regather`] × the tolerance
+    /// ([`crate::selective`]).
+    pub gathered: usize,
+}
+
+impl IterationReport {
+    /// The stopping rule of [`Solver::solve`]: the residual is below `tolerance`, no
+    /// link is pending, and the links split by this iteration's refinement are a
+    /// negligible part of the hierarchy (at most `tolerance × links`).
+    ///
+    /// An iteration examines every link it creates with the current radiosity and then
+    /// gathers over them, so its residual already contains the effect of its splits:
+    /// requiring none at all would run on while the slowly growing radiosity pushes a
+    /// few links a time over the threshold (the tail of office3 split 1–9 links an
+    /// iteration for dozens of iterations, each changing the solution by about 1e-6).
+    pub fn meets_stopping_rule(&self, tolerance: f32) -> bool {
+        self.residual < tolerance
+            && self.pending == 0
+            && self.refined as f64 <= tolerance as f64 * self.links as f64
+    }
 }
 
 /// Counts describing the current hierarchy.
@@ -160,6 +181,10 @@ pub struct Solver {
     /// Per side, its position in `surfaces`.
     #[serde(skip)]
     pub(crate) surface_of_side: Vec<u32>,
+    /// Selective gathering: what each receiver last gathered and when each source last
+    /// changed ([`crate::selective`]). Saved, so that a resumed solve reuses the same
+    /// gathers.
+    pub(crate) gather_cache: crate::selective::GatherCache,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -288,6 +313,7 @@ impl Solver {
             sweep_order: Vec::new(),
             surfaces: Vec::new(),
             surface_of_side: Vec::new(),
+            gather_cache: Default::default(),
         };
         if phi > 0.0 {
             s.initial_links();
@@ -574,14 +600,43 @@ impl Solver {
     /// Sorts links by receiver (cluster receivers first, then by side) and records each
     /// side's range, for the Gauss–Seidel sweep.
     pub(crate) fn sort_links(&mut self) {
-        let key = |l: &Link, el: &ElementSet| match l.receiver {
+        // Every element's side + 1, packed (the keys are read a few times per link).
+        let side1: Vec<u32> = self.elements.elements.iter().map(|e| e.side + 1).collect();
+        let key = |l: &Link, side1: &[u32]| match l.receiver {
             Node::Cluster(_) => 0u32,
-            Node::Element(e) => el.get(e).side + 1,
+            Node::Element(e) => side1[e.0 as usize],
         };
-        let el = &self.elements;
+        let el = &side1[..];
         // By side, then by receiver (runs of one receiver for the parallel gather); the
         // sort is stable, so links of one receiver keep their order.
-        self.links.sort_by_key(|l| (key(l, el), l.receiver));
+        let full = |l: &Link| (key(l, el), l.receiver);
+        // Refinement and updates keep the surviving links in order and append the new
+        // ones: sort the appended tail alone and merge it in from the back (the same
+        // order as a stable sort of everything, in O(n) instead of O(n log n)).
+        let n = self.links.len();
+        let mut p = 1.min(n);
+        while p < n && full(&self.links[p - 1]) <= full(&self.links[p]) {
+            p += 1;
+        }
+        if n - p > n / 8 {
+            self.links.sort_by_key(full);
+        } else if p < n {
+            let mut tail = self.links.split_off(p);
+            tail.sort_by_key(full);
+            self.links.extend_from_slice(&tail);
+            let (mut i, mut j, mut k) = (p, tail.len(), n);
+            while j > 0 {
+                // Equal keys: the tail's links come after the old ones (stability).
+                if i > 0 && full(&self.links[i - 1]) > full(&tail[j - 1]) {
+                    self.links[k - 1] = self.links[i - 1];
+                    i -= 1;
+                } else {
+                    self.links[k - 1] = tail[j - 1];
+                    j -= 1;
+                }
+                k -= 1;
+            }
+        }
         let n = self.sides.len();
         self.side_ranges = vec![(0, 0); n];
         let mut i = 0usize;
@@ -613,14 +668,12 @@ impl Solver {
             }
             report.clamped = self.update_row_scale(report.refined);
             report.energy = self.gather_and_push_pull(&mut report.residual);
+            report.gathered = self.gather_cache.fresh_links;
         }
         report.links = self.links.len();
         report.elements = self.elements.len();
         report.rays = self.rays;
-        self.settled = self.phi <= 0.0
-            || (report.residual < self.settings.tolerance
-                && report.refined == 0
-                && report.pending == 0);
+        self.settled = self.phi <= 0.0 || report.meets_stopping_rule(self.settings.tolerance);
         self.reports.push(report);
         report
     }
@@ -628,10 +681,11 @@ impl Solver {
     /// Iterates until the stopping rule holds or the iteration limit is reached; returns
     /// the reports of the iterations done by this call.
     ///
-    /// Stopping rule: the residual is below [`Settings::tolerance`] **and** the oracle
-    /// found no refinable link above its threshold (none split, none pending). Links
-    /// that cannot be split further (both ends at the minimum area or depth) are accepted
-    /// by the oracle and do not hold the solve up. At the limit a
+    /// Stopping rule ([`IterationReport::meets_stopping_rule`]): the residual is below
+    /// [`Settings::tolerance`] **and** the oracle deferred no link and split at most a
+    /// negligible fraction of them. Links that cannot be split further (both ends at
+    /// the minimum area or depth) are accepted by the oracle and do not hold the solve
+    /// up. At the limit a
     /// [`Warning::NotConverged`] is recorded ([`Solver::converged`] is then false).
     pub fn solve(&mut self) -> Vec<IterationReport> {
         let first = self.reports.len();
@@ -641,7 +695,7 @@ impl Solver {
         }
         loop {
             let r = self.iterate();
-            let done = r.residual < self.settings.tolerance && r.refined == 0 && r.pending == 0;
+            let done = r.meets_stopping_rule(self.settings.tolerance);
             if done {
                 break;
             }
@@ -693,6 +747,14 @@ impl Solver {
             }
         }
         true
+    }
+
+    /// Sets [`Settings::regather`] (selective gathering) for the next iterations.
+    /// Ignored unless finite and non-negative.
+    pub fn set_regather(&mut self, regather: f32) {
+        if regather.is_finite() && regather >= 0.0 {
+            self.settings.regather = regather;
+        }
     }
 
     /// Caps the quadtree depth (in addition to the minimum area), e.g. to compare with a

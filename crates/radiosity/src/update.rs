@@ -276,6 +276,18 @@ impl Solver {
         report.elements_removed = self.compact();
         report.timings.fold = lap();
         self.sort_links();
+        // Selective gathering: what moved gathers again and counts as changed, and so
+        // does every cluster above it (boxes and surfaces changed).
+        if has_moved {
+            self.ensure_gather_cache();
+            self.gather_cache.step += 1;
+            let nc = self.clusters.clusters.len();
+            for s in (0..n).filter(|&s| moved[s]) {
+                let root = self.side_info[s].root.0;
+                self.gather_cache
+                    .invalidate_side(&self.elements.elements, nc, s, root);
+            }
+        }
         // The row-sum guard is recomputed from all links once the changes add up to 1 %
         // of them (`update_row_scale`); new elements inherit their parent's scale.
         self.row_scale_age.1 += report.links_removed

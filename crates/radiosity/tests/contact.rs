@@ -74,7 +74,7 @@ fn contact_geometry_converges_with_bounded_links() {
         s.converged()
     );
     assert!(s.converged(), "{:?}", s.warnings());
-    assert!(last.residual < s.settings().tolerance && last.refined == 0);
+    assert!(last.meets_stopping_rule(s.settings().tolerance), "{last:?}");
     assert!(reports.len() <= 40, "{} iterations", reports.len());
     assert!(st.links <= 200_000, "{} links", st.links);
     // No link between back-to-back coplanar elements (the two faces of a polygon).

@@ -428,3 +428,41 @@ fn view_importance_orders_work_not_the_result() {
     let p = s.run_for(std::time::Duration::ZERO);
     assert_eq!(p.local_sides, 0);
 }
+
+/// Selective gathering (`Settings::regather`): receivers whose sources barely changed
+/// keep their gathers, in the tail of a solve and after a move, and the converged
+/// answer stays within the stopping rule's accuracy of gathering everything
+/// (`regather = 0`).
+#[test]
+fn selective_gathering_reuses_gathers_and_keeps_the_answer() {
+    let full = Settings {
+        regather: 0.0,
+        ..settings()
+    };
+    let selective = settings();
+    assert!(selective.regather > 0.0);
+    let mut pose = (Vec3::new(0.8, 1.0, 0.0), 0.3);
+    let input = room(pose, Some(Vec3::new(1.0, 2.0, 2.0)));
+    let mut a = scratch(&input, selective);
+    let mut b = scratch(&input, full);
+    let mut fresh = 0;
+    let mut links = 0;
+    for step in 0..4 {
+        pose.0.x += 0.1;
+        pose.1 += 0.05;
+        let moved = room(pose, Some(Vec3::new(1.0, 2.0, 2.0)));
+        a.update(&moved).unwrap();
+        b.update(&moved).unwrap();
+        for r in a.solve() {
+            fresh += r.gathered;
+            links += r.links;
+        }
+        b.solve();
+        assert!(a.converged() && b.converged());
+        let d = difference(&a, &b, &moved);
+        eprintln!("step {step}: selective vs full gathers {d:.2e}");
+        assert!(d < 2e-3, "step {step}: {d}");
+    }
+    eprintln!("after the moves: {fresh} of {links} link gathers done afresh");
+    assert!(fresh < links * 9 / 10, "{fresh} of {links}");
+}

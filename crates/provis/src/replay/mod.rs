@@ -265,9 +265,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             .warnings()
             .iter()
             .any(|w| matches!(w, radiosity::Warning::NoEmitter));
-        let done = |r: &radiosity::IterationReport| {
-            r.residual < tolerance && r.refined == 0 && r.pending == 0
-        };
+        let done = |r: &radiosity::IterationReport| r.meets_stopping_rule(tolerance);
         let (converged, residual, rest_ms) = match r {
             Some(r) if no_emitter || done(&r) => (true, r.residual, 0.0),
             _ if no_emitter => (true, 0.0, 0.0),

@@ -86,12 +86,28 @@ impl WsClient {
         mut want: impl FnMut(&Value) -> bool,
     ) -> anyhow::Result<Value> {
         let deadline = tokio::time::Instant::now() + timeout;
+        // What was skipped, for the error (a test that times out says what it saw).
+        let mut skipped: Vec<String> = Vec::new();
         loop {
             let left = deadline.saturating_duration_since(tokio::time::Instant::now());
-            let m = self.recv(left).await?;
+            let m = match self.recv(left).await {
+                Ok(m) => m,
+                Err(e) => {
+                    let n = skipped.len();
+                    let tail = skipped[n.saturating_sub(8)..].join(", ");
+                    return Err(e.context(format!(
+                        "waiting {timeout:?} for a message; skipped {n}, the last: [{tail}]"
+                    )));
+                }
+            };
             if want(&m) {
                 return Ok(m);
             }
+            let kind = m["type"].as_str().unwrap_or("?");
+            skipped.push(match m["event"]["body"]["type"].as_str() {
+                Some(body) => format!("{kind}/{body}"),
+                None => kind.to_string(),
+            });
         }
     }
 
