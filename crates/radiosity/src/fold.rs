@@ -64,14 +64,21 @@ impl Solver {
         let parents = self.cluster_parents();
         let half = 0.5 * self.threshold();
         let before = self.links.len();
-        // Ancestors of the touched links' ends.
-        let (mut rset, mut sset): (HashSet<Node>, HashSet<Node>) = Default::default();
+        // Ancestors of the touched links' ends, as flags over all nodes (elements, then
+        // clusters): the scan below tests two per link.
+        let ne = self.elements.len();
+        let slot = |n: Node| match n {
+            Node::Element(e) => e.0 as usize,
+            Node::Cluster(c) => ne + c.0 as usize,
+        };
+        let nodes = ne + self.clusters.clusters.len();
+        let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
         for &i in &frontier {
             let l = self.links[i as usize];
             for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
                 let mut x = end;
                 while let Some(p) = self.parent(x, &parents) {
-                    if !set.insert(p) {
+                    if std::mem::replace(&mut set[slot(p)], true) {
                         break;
                     }
                     x = p;
@@ -85,10 +92,10 @@ impl Solver {
             .with_min_len(4096)
             .filter(|(_, l)| {
                 self.parent(l.receiver, &parents)
-                    .is_some_and(|p| rset.contains(&p))
+                    .is_some_and(|p| rset[slot(p)])
                     || self
                         .parent(l.source, &parents)
-                        .is_some_and(|p| sset.contains(&p))
+                        .is_some_and(|p| sset[slot(p)])
             })
             .map(|(i, l)| ((l.receiver, l.source), i as u32))
             .collect::<Vec<_>>()

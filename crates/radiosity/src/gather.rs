@@ -261,6 +261,54 @@ impl Solver {
         self.surfaces = surfaces;
     }
 
+    /// The packed side roots (as [`Solver::refresh_surfaces`]) with a unit radiosity.
+    pub(crate) fn unit_surfaces(&self) -> Vec<Surface> {
+        self.clusters
+            .side_order
+            .iter()
+            .map(|&s| {
+                let id = self.side_info[s as usize].root;
+                let mut x = Surface::of(id, self.elements.get(id));
+                x.b = [1.0; 3];
+                x
+            })
+            .collect()
+    }
+
+    /// Per element, the sum of the form factors of the links it receives directly
+    /// (element links' `K`; a cluster link's deposit for a unit source radiosity),
+    /// in parallel over fixed chunks of links added in chunk order (deterministic).
+    pub(crate) fn direct_form_factor_sums(&self) -> Vec<f32> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 1 << 16;
+        let n = self.elements.len();
+        let unit = self.unit_surfaces();
+        let parts: Vec<Vec<f32>> = self
+            .links
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let mut k = vec![0.0f32; n];
+                for l in chunk {
+                    if let (Node::Element(r), Node::Element(_)) = (l.receiver, l.source) {
+                        k[r.0 as usize] += l.k;
+                    } else {
+                        self.cluster_transfer_packed(l, &unit, true, |_, id, h| {
+                            k[id as usize] += h[0]
+                        });
+                    }
+                }
+                k
+            })
+            .collect();
+        let mut k = vec![0.0f32; n];
+        for p in &parts {
+            for (a, b) in k.iter_mut().zip(p) {
+                *a += b;
+            }
+        }
+        k
+    }
+
     /// After a side's push–pull: its root's new radiosity into the packed surfaces, so
     /// that later transfers of the same sweep read it (Gauss–Seidel).
     pub(crate) fn sync_surface(&mut self, side: usize) {
@@ -276,14 +324,32 @@ impl Solver {
     /// the same order, hence the same result, over contiguous memory. A second copy of
     /// the formula, kept for the hot path; the test `packed_and_element_transfers_agree`
     /// holds the two to the same bits.
-    fn cluster_transfer_surfaces(
+    pub(crate) fn cluster_transfer_surfaces(
         &self,
         l: &Link,
         surfaces: &[Surface],
         mut deposit: impl FnMut(usize, u32, [f32; 3]),
     ) {
+        self.cluster_transfer_packed(l, surfaces, false, &mut deposit)
+    }
+
+    /// [`Solver::cluster_transfer_surfaces`]; with `unit`, an element end radiates a unit
+    /// radiosity (for form factors: `surfaces` must then be [`Solver::unit_surfaces`]).
+    fn cluster_transfer_packed(
+        &self,
+        l: &Link,
+        surfaces: &[Surface],
+        unit: bool,
+        mut deposit: impl FnMut(usize, u32, [f32; 3]),
+    ) {
         let one = |n: Node| match n {
-            Node::Element(e) => Some(Surface::of(e, self.elements.get(e))),
+            Node::Element(e) => {
+                let mut x = Surface::of(e, self.elements.get(e));
+                if unit {
+                    x.b = [1.0; 3];
+                }
+                Some(x)
+            }
             Node::Cluster(_) => None,
         };
         let slice = |n: Node| match n {

@@ -797,16 +797,9 @@ impl Solver {
     /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
     pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
         let els = &self.elements.elements;
-        let mut k = vec![0.0f32; els.len()];
-        for l in &self.links {
-            if let (Node::Element(r), Node::Element(_)) = (l.receiver, l.source) {
-                k[r.0 as usize] += l.k;
-            } else {
-                // A cluster link's form factor to each receiving surface: its deposit
-                // for a unit source radiosity.
-                self.cluster_transfer_with(l, |_| [1.0; 3], |id, h| k[id.0 as usize] += h[0]);
-            }
-        }
+        // A cluster link's form factor to each receiving surface is its deposit for a
+        // unit source radiosity.
+        let mut k = self.direct_form_factor_sums();
         // Parents come before children in the arena: accumulate top-down.
         for i in 0..els.len() {
             let p = els[i].parent;

@@ -422,6 +422,18 @@ impl Solver {
                 m > 0 && m < t
             }
         };
+        // Element boxes, computed once (the scan reads two per link).
+        let el_box: Vec<Aabb> = self
+            .elements
+            .elements
+            .par_iter()
+            .with_min_len(4096)
+            .map(|e| e.polygon.aabb())
+            .collect();
+        let bounds = |n: Node| match n {
+            Node::Element(e) => el_box[e.0 as usize],
+            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
+        };
         let fates: Vec<Fate> = self
             .links
             .par_iter()
@@ -432,7 +444,7 @@ impl Solver {
                 } else if mixed(l.receiver) || mixed(l.source) {
                     Fate::Reevaluate
                 } else {
-                    let (rb, sb) = (self.node_bounds(l.receiver), self.node_bounds(l.source));
+                    let (rb, sb) = (bounds(l.receiver), bounds(l.source));
                     if !extent_meets_any(&rb, &sb, boxes) {
                         return Fate::Keep;
                     }
