@@ -105,7 +105,7 @@ fn run() -> Result<(), String> {
             .collect();
         println!("  links gathered afresh per iteration: {gathered:?}");
         println!(
-            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | elements -{} | sides {} | {:?}",
+            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | sides {} | {:?}",
             1e3 * t_update,
             1e3 * t_first,
             1e3 * t_conv,
@@ -115,8 +115,7 @@ fn run() -> Result<(), String> {
             r.links_reevaluated,
             r.links_changed,
             r.links_created,
-            r.links_folded,
-            r.elements_removed,
+            r.links_folded + first.folded,
             r.sides_updated,
             r.timings,
         );

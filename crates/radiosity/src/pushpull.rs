@@ -302,36 +302,54 @@ impl Solver {
             }
         }
         self.gather_lights_into(|s| dirty[s as usize]);
-        // Cluster-receiver links reaching a dirty side.
-        let cluster_dirty: Vec<bool> = (0..self.clusters.clusters.len())
-            .map(|c| {
-                self.clusters
-                    .sides_of(crate::cluster::ClusterId(c as u32))
-                    .iter()
-                    .any(|&s| dirty[s as usize])
-            })
-            .collect();
-        let mut deposits = std::mem::take(&mut self.scratch);
-        for i in 0..(self.cluster_links_end as usize).min(self.links.len()) {
-            let l = self.links[i];
-            let crate::link::Node::Cluster(c) = l.receiver else {
-                continue;
-            };
-            if !cluster_dirty[c.0 as usize] {
-                continue;
-            }
-            deposits.clear();
-            self.cluster_transfer(&l, |id, h| deposits.push((id.0, h)));
-            for &(id, h) in &deposits {
-                let e = &mut self.elements.elements[id as usize];
-                if dirty[e.side as usize] {
-                    for c in 0..3 {
-                        e.h[c] += h[c];
-                    }
+        // Cluster-receiver links reaching a dirty side: the clusters above a dirty side
+        // (walked up from the sides), then their links in parallel over fixed chunks,
+        // deposits kept for the dirty sides and added in link order (deterministic).
+        let nc = self.clusters.clusters.len();
+        let mut cluster_dirty = vec![false; nc];
+        {
+            let parents = self.gather_cache.parents();
+            for s in (0..n).filter(|&s| dirty[s]) {
+                let mut p = parents.get(nc + s).copied().unwrap_or(u32::MAX);
+                while p != u32::MAX && !std::mem::replace(&mut cluster_dirty[p as usize], true) {
+                    p = parents[p as usize];
                 }
             }
         }
-        self.scratch = deposits;
+        let end = (self.cluster_links_end as usize).min(self.links.len());
+        let parts: Vec<Vec<(u32, [f32; 3])>> = {
+            use rayon::prelude::*;
+            let (surfaces, els) = (&self.surfaces, &self.elements.elements);
+            let cluster_dirty = &cluster_dirty;
+            self.links[..end]
+                .par_chunks(64)
+                .map(|chunk| {
+                    let mut out = Vec::new();
+                    for l in chunk {
+                        let crate::link::Node::Cluster(c) = l.receiver else {
+                            continue;
+                        };
+                        if !cluster_dirty[c.0 as usize] {
+                            continue;
+                        }
+                        self.cluster_transfer_surfaces(l, surfaces, |_, id, h| {
+                            if dirty[els[id as usize].side as usize] {
+                                out.push((id, h));
+                            }
+                        });
+                    }
+                    out
+                })
+                .collect()
+        };
+        for part in &parts {
+            for &(id, h) in part {
+                let e = &mut self.elements.elements[id as usize];
+                for c in 0..3 {
+                    e.h[c] += h[c];
+                }
+            }
+        }
         let mut acc = Acc::default();
         for s in (0..n).filter(|&s| dirty[s]) {
             let (a, b) = self.side_ranges[s];

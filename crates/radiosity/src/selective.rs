@@ -137,6 +137,12 @@ impl GatherCache {
         }
     }
 
+    /// Parent cluster of every cluster, then of every side (`u32::MAX`: none); empty
+    /// before the first [`GatherCache::ensure`].
+    pub fn parents(&self) -> &[u32] {
+        &self.parents
+    }
+
     /// Forgets the per-element state (every element then counts as new).
     fn reset_elements(&mut self) {
         self.uid.clear();

@@ -59,6 +59,9 @@ pub struct IterationReport {
     pub clamped: usize,
     /// Power balance.
     pub energy: EnergyBalance,
+    /// Links folded back into their parents at the start of this iteration (after a
+    /// [`Solver::update`], [`crate::UpdateReport::links_folded`]).
+    pub folded: usize,
     /// Links gathered afresh; the others' receivers reused their last gather, their
     /// sources having changed by less than [`Settings::regather`] × the tolerance
     /// ([`crate::selective`]).
@@ -143,9 +146,6 @@ pub struct Solver {
     pub(crate) budget_hit: bool,
     /// Elements are never split deeper than this.
     pub(crate) max_depth: u8,
-    /// Reused buffer of cluster-link deposits (no allocation in the gather loop).
-    #[serde(skip)]
-    pub(crate) scratch: Vec<(u32, [f32; 3])>,
     /// Per element, the factor applied to a leaf's irradiance: `LIMIT/(ρ ΣK)` where its
     /// reflected row sum exceeds [`ROW_SUM_LIMIT`], else 1 (empty: all 1).
     pub(crate) row_scale: Vec<f32>,
@@ -185,6 +185,10 @@ pub struct Solver {
     /// changed ([`crate::selective`]). Saved, so that a resumed solve reuses the same
     /// gathers.
     pub(crate) gather_cache: crate::selective::GatherCache,
+    /// [`Solver::update`] changed links: the next iteration folds the sibling groups of
+    /// the stale links and compacts the elements before refining.
+    #[serde(default)]
+    pub(crate) fold_pending: bool,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -302,7 +306,6 @@ impl Solver {
             reports: Vec::new(),
             budget_hit: false,
             max_depth: 30,
-            scratch: Vec::new(),
             row_scale: Vec::new(),
             row_scale_age: (0, 0, 0),
             checked: (Vec::new(), Vec::new()),
@@ -314,6 +317,7 @@ impl Solver {
             surfaces: Vec::new(),
             surface_of_side: Vec::new(),
             gather_cache: Default::default(),
+            fold_pending: false,
         };
         if phi > 0.0 {
             s.initial_links();
@@ -662,6 +666,16 @@ impl Solver {
             ..Default::default()
         };
         if self.phi > 0.0 {
+            if std::mem::take(&mut self.fold_pending) {
+                let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
+                let (folded, _) = self.fold(&stale, &[]);
+                let removed = self.compact();
+                if folded > 0 || removed > 0 {
+                    self.sort_links();
+                }
+                self.row_scale_age.1 += folded;
+                report.folded = folded;
+            }
             (report.refined, report.pending) = self.refine();
             if report.refined > 0 {
                 self.sort_links();

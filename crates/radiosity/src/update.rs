@@ -35,8 +35,9 @@
 //! 5. **Folding** (the `fold` module): the sibling groups of the re-evaluated links
 //!    are folded back into their parent where the parent now passes the oracle with
 //!    hysteresis (a shadow left), and [`Solver::compact`] drops subdivision no link
-//!    reaches. Memory follows the current configuration: back-and-forth motion does
-//!    not accumulate links or elements (tested).
+//!    reaches — for surface links at the start of the next [`Solver::iterate`], after
+//!    the first updated solution is out. Memory follows the current configuration:
+//!    back-and-forth motion does not accumulate links or elements (tested).
 //!
 //! Unlike Drettakis & Sillion, the active links are scanned as one flat array (testing a
 //! link's extent box first, then its bridge planes) rather than descending a tree of
@@ -78,11 +79,11 @@ pub struct UpdateReport {
     pub links_created: usize,
     /// Point-light links removed, created, or recomputed with a different value.
     pub light_links_changed: usize,
-    /// Links (and point-light links) removed net by folding refinement a change made
-    /// unnecessary ([`crate::Solver::compact`], `fold`).
+    /// Point-light links removed net by folding refinement a change made unnecessary.
+    /// Surface links are folded, and elements no link reaches dropped
+    /// ([`crate::Solver::compact`]), at the start of the next iteration
+    /// ([`crate::IterationReport::folded`]), after the first updated solution.
     pub links_folded: usize,
-    /// Elements dropped because no link reaches them any more.
-    pub elements_removed: usize,
     /// Sides gathered and pushed–pulled again for the first updated solution.
     pub sides_updated: usize,
     /// Where the time went, ms (wall clock; not part of the solution).
@@ -98,7 +99,7 @@ pub struct UpdateTimings {
     pub links: f32,
     /// Point-light links.
     pub lights: f32,
-    /// Folding and compaction.
+    /// Folding point-light links (surface links fold at the next iteration).
     pub fold: f32,
     /// Sorting the links and the local gather and push–pull of the changed sides.
     pub local: f32,
@@ -271,9 +272,12 @@ impl Solver {
             self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
         // Shadows that left: fold their refinement, then drop unreached subdivision.
         report.timings.lights = lap();
-        let (folded, folded_light) = self.fold(&touched, &touched_light);
-        report.links_folded = folded + folded_light;
-        report.elements_removed = self.compact();
+        // Point-light links now; surface links, and the compaction, at the start of the
+        // next iteration (`Solver::iterate`), after the first solution is out: folding is
+        // memory housekeeping, not light. The changed links are the stale ones then.
+        let (_, folded_light) = self.fold(&[], &touched_light);
+        report.links_folded = folded_light;
+        self.fold_pending |= folded_light > 0 || touched.iter().any(|&t| t);
         report.timings.fold = lap();
         self.sort_links();
         // Selective gathering: what moved gathers again and counts as changed, and so
