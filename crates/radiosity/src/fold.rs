@@ -284,8 +284,9 @@ impl Solver {
     }
 
     /// Drops the subdivision below every element that no link or point-light link
-    /// reaches at or below it (module docs), renumbering the arena (roots first, parents
-    /// before their contiguous children). Returns the elements removed.
+    /// reaches at or below it (module docs), renumbering the arena in the same order
+    /// (roots first, parents before their contiguous children). Returns the elements
+    /// removed.
     pub fn compact(&mut self) -> usize {
         let els = &self.elements.elements;
         let n = els.len();
@@ -311,36 +312,40 @@ impl Solver {
                 }
             }
         }
-        // Keep: roots, and children of an element with something used below it.
+        // Keep: roots, and children of a kept element with something used below it
+        // (parents come before children: one forward pass). The kept elements keep their
+        // relative order (a monotone renumbering), so links sorted by receiver stay
+        // sorted and children stay contiguous.
         let roots = self.sides.len();
+        let mut keep = vec![false; n];
+        for i in 0..n {
+            let p = els[i].parent;
+            keep[i] = i < roots || (p != NONE && keep[p as usize] && below[p as usize]);
+        }
         let mut remap = vec![NONE; n];
-        let mut out: Vec<Element> = Vec::with_capacity(n);
         // The old id of every element of `out`.
         let mut old_ids: Vec<u32> = Vec::with_capacity(n);
-        for (i, r) in remap.iter_mut().enumerate().take(roots) {
-            *r = i as u32;
-            out.push(els[i]);
+        for i in (0..n).filter(|&i| keep[i]) {
+            remap[i] = old_ids.len() as u32;
             old_ids.push(i as u32);
         }
-        let mut head = 0;
-        while head < out.len() {
-            let old = out[head];
-            let keep_children = !old.is_leaf() && below[old_ids[head] as usize];
-            if keep_children {
-                let first = out.len() as u32;
-                for c in old.children() {
-                    remap[c as usize] = out.len() as u32;
-                    let mut e = els[c as usize];
-                    e.parent = head as u32;
-                    out.push(e);
-                    old_ids.push(c);
+        let out: Vec<Element> = old_ids
+            .iter()
+            .map(|&o| {
+                let mut e = els[o as usize];
+                if e.parent != NONE {
+                    e.parent = remap[e.parent as usize];
                 }
-                out[head].first_child = first;
-            } else {
-                out[head].first_child = NONE;
-            }
-            head += 1;
-        }
+                if !e.is_leaf() {
+                    e.first_child = if below[o as usize] {
+                        remap[e.first_child as usize]
+                    } else {
+                        NONE
+                    };
+                }
+                e
+            })
+            .collect();
         let removed = n - out.len();
         if removed == 0 {
             return 0;

@@ -355,6 +355,45 @@ mod tests {
             .collect()
     }
 
+    /// The merge of appended links in `sort_links` gives the order of a full stable sort.
+    #[test]
+    fn sort_links_merge_matches_a_full_stable_sort() {
+        let mut s = Solver::new(&scene(0.0), Settings::default()).unwrap();
+        for _ in 0..3 {
+            s.iterate();
+        }
+        let key = |l: &crate::link::Link, s: &Solver| {
+            let side = match l.receiver {
+                crate::link::Node::Cluster(_) => 0,
+                crate::link::Node::Element(e) => s.elements.get(e).side + 1,
+            };
+            (side, l.receiver)
+        };
+        // Move every 13th link to the end (out of order), then sort.
+        let n = s.links.len();
+        assert!(n > 200, "{n}");
+        let (mut keep, mut moved): (Vec<_>, Vec<_>) = (Vec::new(), Vec::new());
+        for (i, l) in s.links.iter().enumerate() {
+            if i % 13 == 5 {
+                moved.push(*l);
+            } else {
+                keep.push(*l);
+            }
+        }
+        moved.reverse();
+        keep.extend(moved);
+        let mut expected = keep.clone();
+        expected.sort_by_key(|l| key(l, &s));
+        s.links = keep;
+        s.sort_links();
+        assert_eq!(s.links, expected);
+        for (side, &(a, b)) in s.side_ranges.iter().enumerate() {
+            assert!(s.links[a as usize..b as usize]
+                .iter()
+                .all(|l| key(l, &s).0 == side as u32 + 1));
+        }
+    }
+
     /// With `regather = 0` a reused gather is the gather that would have been done: the
     /// same bits as a solver whose cache is emptied before every iteration, through
     /// refinement and an update (a move), for both bases.

@@ -628,17 +628,15 @@ impl Solver {
             let mut tail = self.links.split_off(p);
             tail.sort_by_key(full);
             self.links.extend_from_slice(&tail);
-            let (mut i, mut j, mut k) = (p, tail.len(), n);
-            while j > 0 {
-                // Equal keys: the tail's links come after the old ones (stability).
-                if i > 0 && full(&self.links[i - 1]) > full(&tail[j - 1]) {
-                    self.links[k - 1] = self.links[i - 1];
-                    i -= 1;
-                } else {
-                    self.links[k - 1] = tail[j - 1];
-                    j -= 1;
-                }
-                k -= 1;
+            // From the back: each tail link goes after the old links with keys up to its
+            // own (stability); the old links after it move up as one block.
+            let mut i = p;
+            for j in (0..tail.len()).rev() {
+                let t = full(&tail[j]);
+                let q = self.links[..i].partition_point(|l| full(l) <= t);
+                self.links.copy_within(q..i, q + j + 1);
+                self.links[q + j] = tail[j];
+                i = q;
             }
         }
         let n = self.sides.len();
@@ -666,18 +664,18 @@ impl Solver {
             ..Default::default()
         };
         if self.phi > 0.0 {
+            // Folding, compaction and refinement need no order: one sort after them.
+            let mut unsorted = false;
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
                 let removed = self.compact();
-                if folded > 0 || removed > 0 {
-                    self.sort_links();
-                }
+                unsorted = folded > 0 || removed > 0;
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }
             (report.refined, report.pending) = self.refine();
-            if report.refined > 0 {
+            if unsorted || report.refined > 0 {
                 self.sort_links();
             }
             report.clamped = self.update_row_scale(report.refined);

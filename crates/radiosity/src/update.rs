@@ -655,25 +655,38 @@ impl Solver {
     /// a node of `covered` — with `covered` the nodes some links already reach, the
     /// nodes still to be linked.
     fn uncovered(&self, covered: &[Node], parents: &[u32]) -> Vec<Node> {
-        use std::collections::HashSet;
-        let hit: HashSet<Node> = covered.iter().copied().collect();
-        let mut below: HashSet<Node> = HashSet::new();
+        // Flags per node (elements, then clusters): HIT (in `covered`), BELOW (an
+        // ancestor of a covered node).
+        const HIT: u8 = 1;
+        const BELOW: u8 = 2;
+        let ne = self.elements.len();
+        let slot = |n: Node| match n {
+            Node::Element(e) => e.0 as usize,
+            Node::Cluster(c) => ne + c.0 as usize,
+        };
+        let mut flags = vec![0u8; ne + self.clusters.clusters.len()];
+        for &c in covered {
+            flags[slot(c)] |= HIT;
+        }
         for &c in covered {
             let mut x = c;
             while let Some(p) = self.parent(x, parents) {
-                if !below.insert(p) {
+                let f = &mut flags[slot(p)];
+                if *f & BELOW != 0 {
                     break;
                 }
+                *f |= BELOW;
                 x = p;
             }
         }
         let mut out = Vec::new();
         let mut stack = self.top_nodes();
         while let Some(x) = stack.pop() {
-            if hit.contains(&x) {
+            let f = flags[slot(x)];
+            if f & HIT != 0 {
                 continue;
             }
-            if !below.contains(&x) {
+            if f & BELOW == 0 {
                 out.push(x);
                 continue;
             }
