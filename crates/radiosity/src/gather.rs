@@ -583,35 +583,13 @@ impl Solver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Input, InputPatch, Settings};
+    use crate::Settings;
 
     /// The packed transfer (hot path of the gather) and the element-reading one (row
     /// sums, local passes) are two copies of one formula: they must agree bit for bit.
     #[test]
     fn packed_and_element_transfers_agree() {
-        let quad = |o: Vec3, u: Vec3, v: Vec3, e: f32, object: u32| InputPatch {
-            vertices: [o, o + u, o + u + v, o + v],
-            len: 4,
-            reflectance: [0.6, 0.5, 0.4],
-            exitance: [e; 3],
-            two_sided: false,
-            object,
-        };
-        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
-        let mut patches = vec![
-            quad(Vec3::ZERO, 4.0 * y, 4.0 * x, 0.0, 0),
-            quad(Vec3::new(0.0, 0.0, 3.0), 4.0 * x, 4.0 * y, 0.0, 0),
-            quad(Vec3::new(1.5, 1.5, 2.99), y, x, 2000.0, 1),
-        ];
-        for k in 0..6 {
-            let o = Vec3::new(0.5 + 0.5 * k as f32, 1.0, 0.0);
-            patches.push(quad(o, 0.3 * x, 0.6 * z, 0.0, 2 + k));
-            patches.push(quad(o + 0.3 * y, 0.6 * z, 0.3 * x, 0.0, 2 + k));
-        }
-        let input = Input {
-            patches,
-            point_lights: vec![],
-        };
+        let input = crate::test_scenes::panel_room(0.0);
         let mut s = Solver::new(&input, Settings::default()).unwrap();
         for _ in 0..3 {
             s.iterate();

@@ -67,6 +67,8 @@ mod selective;
 pub mod shaft;
 mod solution;
 mod solver;
+#[cfg(test)]
+mod test_scenes;
 pub mod texture;
 mod update;
 pub mod visibility;

@@ -310,41 +310,11 @@ impl GatherCache {
 
 #[cfg(test)]
 mod tests {
-    use glam::Vec3;
-
     use super::GatherCache;
-    use crate::{Input, InputPatch, Settings, Solver};
+    use crate::{Settings, Solver};
 
-    fn quad(o: Vec3, u: Vec3, v: Vec3, e: f32, object: u32) -> InputPatch {
-        InputPatch {
-            vertices: [o, o + u, o + u + v, o + v],
-            len: 4,
-            reflectance: [0.6, 0.5, 0.4],
-            exitance: [e; 3],
-            two_sided: false,
-            object,
-        }
-    }
-
-    /// A floor, a ceiling with a luminaire and six standing panels; the panels of the
-    /// first object shifted by `dx`.
-    fn scene(dx: f32) -> Input {
-        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
-        let mut patches = vec![
-            quad(Vec3::ZERO, 4.0 * y, 4.0 * x, 0.0, 0),
-            quad(Vec3::new(0.0, 0.0, 3.0), 4.0 * x, 4.0 * y, 0.0, 0),
-            quad(Vec3::new(1.5, 1.5, 2.99), y, x, 2000.0, 1),
-        ];
-        for k in 0..6 {
-            let shift = if k == 0 { dx } else { 0.0 };
-            let o = Vec3::new(0.5 + 0.5 * k as f32 + shift, 1.0, 0.0);
-            patches.push(quad(o, 0.3 * x, 0.6 * z, 0.0, 2 + k));
-            patches.push(quad(o + 0.3 * y, 0.6 * z, 0.3 * x, 0.0, 2 + k));
-        }
-        Input {
-            patches,
-            point_lights: vec![],
-        }
+    fn scene(dx: f32) -> crate::Input {
+        crate::test_scenes::panel_room(dx)
     }
 
     fn bits(s: &Solver) -> Vec<[u32; 3]> {
