@@ -36,99 +36,6 @@ impl Solver {
         }
     }
 
-    /// Oriented transfer of a link with a cluster at one or both ends; calls
-    /// `deposit(element, irradiance)` for every receiving surface and returns the power
-    /// received per channel (lm).
-    ///
-    /// The source acts as a point of intensity `I(ω) = Σ B_p A_p max(0, n_p·ω)/π` (sum
-    /// over its surfaces, [SAG94]) seen from the receiver's representative point; each
-    /// receiving surface gets `I cosθ_q / (d² + A_proj/π)` (the disc bound of [HSA91]
-    /// keeps it finite). So that a cluster never creates energy by ignoring the
-    /// occlusion inside it, its projected area `Σ A cos` is bounded by the silhouette of
-    /// its bounding box, on the source side (emitted intensity) and on the receiver side
-    /// (intercepted power).
-    pub(crate) fn cluster_transfer(
-        &self,
-        l: &Link,
-        deposit: impl FnMut(ElementId, [f32; 3]),
-    ) -> [f32; 3] {
-        self.cluster_transfer_with(l, |e| e.b, deposit)
-    }
-
-    /// [`Solver::cluster_transfer`] with the source radiosity given by `b_of` (a unit
-    /// radiosity gives the link's form factors).
-    pub(crate) fn cluster_transfer_with(
-        &self,
-        l: &Link,
-        b_of: impl Fn(&crate::element::Element) -> [f32; 3],
-        mut deposit: impl FnMut(ElementId, [f32; 3]),
-    ) -> [f32; 3] {
-        let ps = self.node_point(l.source);
-        let pr = self.node_point(l.receiver);
-        let d = pr - ps;
-        let d2 = d.length_squared();
-        if d2 <= 0.0 {
-            return [0.0; 3];
-        }
-        let w = d / d2.sqrt();
-        let (mut intensity, mut proj_s) = ([0.0f32; 3], 0.0f32);
-        self.for_surfaces(l.source, |_, e| {
-            let cos = e.polygon.normal.dot(w);
-            if cos > 0.0 {
-                let a = e.polygon.area * cos;
-                proj_s += a;
-                let b = b_of(e);
-                for (c, i) in intensity.iter_mut().enumerate() {
-                    *i += b[c] * a;
-                }
-            }
-        });
-        if proj_s <= 0.0 {
-            return [0.0; 3];
-        }
-        if let Node::Cluster(c) = l.source {
-            let lim = self.clusters.clusters[c.0 as usize]
-                .bounds
-                .projected_area(w);
-            if proj_s > lim {
-                let k = lim / proj_s;
-                intensity.iter_mut().for_each(|i| *i *= k);
-                proj_s = lim;
-            }
-        }
-        let inv = 1.0 / (std::f32::consts::PI * (d2 + proj_s / std::f32::consts::PI));
-        let mut proj_r = 0.0f32;
-        self.for_surfaces(l.receiver, |_, e| {
-            proj_r += e.polygon.area * (-e.polygon.normal.dot(w)).max(0.0);
-        });
-        // Visibility between the ends, measured once at link creation.
-        let mut scale = inv * l.visibility;
-        if let Node::Cluster(c) = l.receiver {
-            let lim = self.clusters.clusters[c.0 as usize]
-                .bounds
-                .projected_area(w);
-            if proj_r > lim {
-                scale *= lim / proj_r;
-            }
-        }
-        let mut power = [0.0f32; 3];
-        self.for_surfaces(l.receiver, |id, e| {
-            let cos = (-e.polygon.normal.dot(w)).max(0.0);
-            if cos > 0.0 {
-                let h = [
-                    intensity[0] * cos * scale,
-                    intensity[1] * cos * scale,
-                    intensity[2] * cos * scale,
-                ];
-                for c in 0..3 {
-                    power[c] += h[c] * e.polygon.area;
-                }
-                deposit(id, h);
-            }
-        });
-        power
-    }
-
     /// Upper bound of the power (per channel) a cluster link can carry: the source's
     /// surfaces all facing the receiver (`Σ B A / π`), the receiver's surfaces all facing
     /// the source (area bounded by half its box's surface area), at the distance between
@@ -174,11 +81,12 @@ impl Solver {
     /// ([`crate::selective`]).
     pub(crate) fn gather_cluster_receivers(&mut self) {
         use rayon::prelude::*;
+        // Every cluster transfer of this gather reads the packed surfaces.
+        self.refresh_surfaces();
         let end = (self.cluster_links_end as usize).min(self.links.len());
         if end == 0 {
             return;
         }
-        self.refresh_surfaces();
         // Runs of links with the same receiving cluster.
         let links = &self.links[..end];
         let mut runs: Vec<(u32, u32)> = Vec::new();
@@ -319,11 +227,19 @@ impl Solver {
         }
     }
 
-    /// [`Solver::cluster_transfer`], reading the surfaces of cluster ends from `surfaces`
-    /// (side roots in side order, [`Solver::refresh_surfaces`]): the same arithmetic in
-    /// the same order, hence the same result, over contiguous memory. A second copy of
-    /// the formula, kept for the hot path; the test `packed_and_element_transfers_agree`
-    /// holds the two to the same bits.
+    /// Oriented transfer of a link with a cluster at one or both ends; calls
+    /// `deposit(k, element, irradiance)` for every receiving surface (`k`: its position
+    /// in the receiving end's surfaces). The surfaces of cluster ends are read from
+    /// `surfaces` (side roots packed in the clusters' side order,
+    /// [`Solver::refresh_surfaces`]).
+    ///
+    /// The source acts as a point of intensity `I(ω) = Σ B_p A_p max(0, n_p·ω)/π` (sum
+    /// over its surfaces, [SAG94]) seen from the receiver's representative point; each
+    /// receiving surface gets `I cosθ_q / (d² + A_proj/π)` (the disc bound of [HSA91]
+    /// keeps it finite). So that a cluster never creates energy by ignoring the
+    /// occlusion inside it, its projected area `Σ A cos` is bounded by the silhouette of
+    /// its bounding box, on the source side (emitted intensity) and on the receiver side
+    /// (intercepted power).
     pub(crate) fn cluster_transfer_surfaces(
         &self,
         l: &Link,
@@ -460,11 +376,7 @@ impl Solver {
                             h[0][c] += d[c];
                         }
                     };
-                    if self.surfaces.len() == self.clusters.side_order.len() {
-                        self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| add(d));
-                    } else {
-                        self.cluster_transfer(l, |_, d| add(d));
-                    }
+                    self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| add(d));
                 }
             }
         }
@@ -577,34 +489,5 @@ impl Solver {
                 e.h_lin[1][c] += l.k_lin[1] * flux[c];
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::Settings;
-
-    /// The packed transfer (hot path of the gather) and the element-reading one (row
-    /// sums, local passes) are two copies of one formula: they must agree bit for bit.
-    #[test]
-    fn packed_and_element_transfers_agree() {
-        let input = crate::test_scenes::panel_room(0.0);
-        let mut s = Solver::new(&input, Settings::default()).unwrap();
-        for _ in 0..3 {
-            s.iterate();
-        }
-        s.refresh_surfaces();
-        let mut cluster_links = 0;
-        for l in s.links.iter().filter(|l| !l.is_element_link()) {
-            cluster_links += 1;
-            let (mut a, mut b) = (Vec::new(), Vec::new());
-            s.cluster_transfer(l, |id, h| a.push((id.0, h.map(f32::to_bits))));
-            s.cluster_transfer_surfaces(l, &s.surfaces, |_, id, h| {
-                b.push((id, h.map(f32::to_bits)))
-            });
-            assert_eq!(a, b, "{l:?}");
-        }
-        assert!(cluster_links > 10, "{cluster_links}");
     }
 }
