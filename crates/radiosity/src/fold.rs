@@ -66,12 +66,8 @@ impl Solver {
         let before = self.links.len();
         // Ancestors of the touched links' ends, as flags over all nodes (elements, then
         // clusters): the scan below tests two per link.
-        let ne = self.elements.len();
-        let slot = |n: Node| match n {
-            Node::Element(e) => e.0 as usize,
-            Node::Cluster(c) => ne + c.0 as usize,
-        };
-        let nodes = ne + self.clusters.clusters.len();
+        let slot = |n: Node| self.node_slot(n);
+        let nodes = self.node_count();
         let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
         for &i in &frontier {
             let l = self.links[i as usize];

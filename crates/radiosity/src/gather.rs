@@ -87,18 +87,8 @@ impl Solver {
         if end == 0 {
             return;
         }
-        // Runs of links with the same receiving cluster.
         let links = &self.links[..end];
-        let mut runs: Vec<(u32, u32)> = Vec::new();
-        let mut i = 0;
-        while i < links.len() {
-            let r = links[i].receiver;
-            let start = i;
-            while i < links.len() && links[i].receiver == r {
-                i += 1;
-            }
-            runs.push((start as u32, i as u32));
-        }
+        let runs = receiver_runs(links, 0, end);
         let linear = self.settings.basis == crate::Basis::Linear;
         let cache = &self.gather_cache;
         let surfaces = &self.surfaces;
@@ -434,14 +424,6 @@ impl Solver {
     pub(crate) fn gather_element_range(&mut self, a: usize, b: usize) {
         use rayon::prelude::*;
         let linear = self.settings.basis == crate::Basis::Linear;
-        let run_end = |links: &[Link], i: usize| {
-            let r = links[i].receiver;
-            let mut j = i;
-            while j < links.len() && links[j].receiver == r {
-                j += 1;
-            }
-            j
-        };
         if b - a < 2048 {
             let mut i = a;
             while i < b {
@@ -452,13 +434,7 @@ impl Solver {
             }
             return;
         }
-        let mut runs: Vec<(u32, u32)> = Vec::new();
-        let mut i = a;
-        while i < b {
-            let j = run_end(&self.links[..b], i);
-            runs.push((i as u32, j as u32));
-            i = j;
-        }
+        let runs = receiver_runs(&self.links, a, b);
         let results: Vec<_> = runs
             .par_iter()
             .with_min_len(16)
@@ -490,4 +466,26 @@ impl Solver {
             }
         }
     }
+}
+
+/// The end of the run of links with the receiver of `links[i]`.
+fn run_end(links: &[Link], i: usize) -> usize {
+    let r = links[i].receiver;
+    let mut j = i;
+    while j < links.len() && links[j].receiver == r {
+        j += 1;
+    }
+    j
+}
+
+/// The runs `[start, end)` of links with the same receiver within `links[a..b]`.
+fn receiver_runs(links: &[Link], a: usize, b: usize) -> Vec<(u32, u32)> {
+    let mut runs = Vec::new();
+    let mut i = a;
+    while i < b {
+        let j = run_end(&links[..b], i);
+        runs.push((i as u32, j as u32));
+        i = j;
+    }
+    runs
 }

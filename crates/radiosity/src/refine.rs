@@ -336,6 +336,20 @@ impl Solver {
         }
     }
 
+    /// A dense index of a node among all nodes (elements, then clusters), for flag
+    /// arrays of [`Solver::node_count`] entries.
+    pub(crate) fn node_slot(&self, n: Node) -> usize {
+        match n {
+            Node::Element(e) => e.0 as usize,
+            Node::Cluster(c) => self.elements.len() + c.0 as usize,
+        }
+    }
+
+    /// Elements plus clusters.
+    pub(crate) fn node_count(&self) -> usize {
+        self.elements.len() + self.clusters.clusters.len()
+    }
+
     /// Bounding box of a node.
     pub(crate) fn node_bounds(&self, n: Node) -> Aabb {
         match n {

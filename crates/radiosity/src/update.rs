@@ -659,12 +659,8 @@ impl Solver {
         // ancestor of a covered node).
         const HIT: u8 = 1;
         const BELOW: u8 = 2;
-        let ne = self.elements.len();
-        let slot = |n: Node| match n {
-            Node::Element(e) => e.0 as usize,
-            Node::Cluster(c) => ne + c.0 as usize,
-        };
-        let mut flags = vec![0u8; ne + self.clusters.clusters.len()];
+        let slot = |n: Node| self.node_slot(n);
+        let mut flags = vec![0u8; self.node_count()];
         for &c in covered {
             flags[slot(c)] |= HIT;
         }
