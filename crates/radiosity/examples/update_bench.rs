@@ -6,7 +6,8 @@
 //!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--regather R] [--scratch] \
 //!  [--solution FILE]`
 //!
-//! `<object>` is a scene object name (its subtree moves); `--scratch` also times a
+//! `<object>` is a scene object name (its subtree moves, and so do the objects named
+//! `<object>.…`); `--scratch` also times a
 //! from-scratch solve of the last configuration for the ratio; `--solution FILE` loads the
 //! initial solution from FILE if it exists (else solves and saves it there).
 
@@ -55,7 +56,17 @@ fn run() -> Result<(), String> {
         }
     }
     let mut scene = scene::load(std::path::Path::new(&path)).map_err(|e| format!("{path}: {e}"))?;
-    let id = scene.find(&object).ok_or(format!("no object {object}"))?;
+    // The object and every object named `object.…` (MGF files such as office3's name the
+    // parts of a chair `chair1.seat`, `chair1.leg.45`, … beside a `chair1` of their own).
+    let prefix = format!("{object}.");
+    let ids: Vec<_> = scene
+        .objects()
+        .filter(|(_, o)| o.name == object || o.name.starts_with(&prefix))
+        .map(|(id, _)| id)
+        .collect();
+    if ids.is_empty() {
+        return Err(format!("no object {object}"));
+    }
     let t = Instant::now();
     let input = from_scene(&scene);
     let loaded = solution
@@ -88,8 +99,10 @@ fn run() -> Result<(), String> {
     );
     let mut rows = Vec::new();
     for step in 1..=steps {
-        if let Some(o) = scene.get_mut(id) {
-            o.transform.translation += d;
+        for &id in &ids {
+            if let Some(o) = scene.get_mut(id) {
+                o.transform.translation += d;
+            }
         }
         let input = from_scene(&scene);
         let t = Instant::now();
