@@ -1,8 +1,14 @@
-//! A compact bounding volume hierarchy over the scene's polygons (triangles and planar
-//! convex quads) for any-hit shadow-ray queries.
+//! A bounding volume hierarchy over the scene's polygons (triangles and planar convex
+//! quads) for any-hit shadow-ray queries.
 //!
-//! Built top-down with the surface area heuristic (SAH) over sorted centroids; traversal
-//! uses a fixed-size stack, so queries allocate nothing.
+//! Built top-down as a binary tree with the surface area heuristic (SAH) over sorted
+//! centroids, then collapsed into a **four-wide** tree (every node holds the boxes of up
+//! to four children side by side, structure of arrays), so that one node visit tests
+//! four boxes in a few vector instructions and a ray visits about half as many nodes
+//! (Wald, Benthin and Boulos 2008, "Getting rid of packets"; Dammertz et al. 2008,
+//! "Shallow bounding volume hierarchies"). Triangles keep their edge vectors for the
+//! Möller–Trumbore test. Traversal is any-hit with a fixed-size stack: queries allocate
+//! nothing. The answers are those of a test of every primitive (`occlusion_matches_brute_force`).
 
 use glam::Vec3;
 
@@ -10,11 +16,18 @@ use crate::geometry::{Aabb, Polygon};
 
 /// Leaves hold at most this many primitives.
 const MAX_LEAF: usize = 4;
-/// Traversal stack depth (the build never gets deeper than this).
-const STACK: usize = 64;
+/// Depth limit of the binary build (its leaves then take what is left).
+const DEPTH: usize = 64;
+/// Traversal stack: at most three siblings wait per level of the four-wide tree.
+const STACK: usize = 3 * DEPTH + 4;
+/// A child reference with this bit is a leaf (an index into `leaves`).
+const LEAF: u32 = 1 << 31;
+/// An unused child lane.
+const EMPTY: u32 = u32::MAX;
 
+/// Node of the binary tree the build makes (collapsed afterwards).
 #[derive(Clone, Copy, Debug)]
-struct Node {
+struct BinaryNode {
     bounds: Aabb,
     /// Leaf: first primitive in `order`; inner: index of the left child (right = left + 1).
     first: u32,
@@ -22,7 +35,79 @@ struct Node {
     count: u32,
 }
 
-/// One primitive as stored for intersection: its vertices and its id (the caller's index).
+/// A node of the four-wide tree: its children's boxes by axis and lane, and the
+/// children (`LEAF | leaf index`, a node index, or `EMPTY`).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Node4 {
+    min: [[f32; 4]; 3],
+    max: [[f32; 4]; 3],
+    child: [u32; 4],
+}
+
+impl Node4 {
+    const NONE: Node4 = Node4 {
+        min: [[f32::INFINITY; 4]; 3],
+        max: [[f32::NEG_INFINITY; 4]; 3],
+        child: [EMPTY; 4],
+    };
+
+    fn set(&mut self, lane: usize, b: &Aabb) {
+        for k in 0..3 {
+            self.min[k][lane] = b.min[k];
+            self.max[k][lane] = b.max[k];
+        }
+    }
+
+    fn lane(&self, lane: usize) -> Aabb {
+        Aabb {
+            min: Vec3::new(self.min[0][lane], self.min[1][lane], self.min[2][lane]),
+            max: Vec3::new(self.max[0][lane], self.max[1][lane], self.max[2][lane]),
+        }
+    }
+
+    /// The union of the children's boxes.
+    fn bounds(&self) -> Aabb {
+        (0..4)
+            .filter(|&i| self.child[i] != EMPTY)
+            .fold(Aabb::EMPTY, |b, i| b.union(&self.lane(i)))
+    }
+
+    /// Slab test of the four children against `o + t·d`, `t` in `(t_min, t_max)`, with
+    /// `inv = 1/d`; an axis with `par[k]` (the ray parallel to its slabs) is passed when
+    /// the origin lies within the slab, faces included. Returns a lane mask.
+    #[inline(always)]
+    fn hit(&self, o: [f32; 3], inv: [f32; 3], par: [bool; 3], t_min: f32, t_max: f32) -> u32 {
+        let mut enter = [t_min; 4];
+        let mut exit = [t_max; 4];
+        for k in 0..3 {
+            if par[k] {
+                for i in 0..4 {
+                    if !(self.min[k][i] <= o[k] && o[k] <= self.max[k][i]) {
+                        exit[i] = f32::NEG_INFINITY;
+                    }
+                }
+            } else {
+                for i in 0..4 {
+                    let t0 = (self.min[k][i] - o[k]) * inv[k];
+                    let t1 = (self.max[k][i] - o[k]) * inv[k];
+                    let (lo, hi) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
+                    enter[i] = if lo > enter[i] { lo } else { enter[i] };
+                    exit[i] = if hi < exit[i] { hi } else { exit[i] };
+                }
+            }
+        }
+        let mut mask = 0u32;
+        for i in 0..4 {
+            let pass = enter[i] <= exit[i] + 4.0 * f32::EPSILON * exit[i].abs();
+            mask |= ((pass && self.child[i] != EMPTY) as u32) << i;
+        }
+        mask
+    }
+}
+
+/// One primitive as stored for box queries and refits: its vertices and its id (the
+/// caller's index).
 #[derive(Clone, Copy, Debug)]
 struct Prim {
     v: [Vec3; 4],
@@ -30,15 +115,52 @@ struct Prim {
     id: u32,
 }
 
+/// One primitive as the ray test reads it: the first vertex and the edges to the others
+/// (a quad `v0 v1 v2 v3` is the triangles `v0 v1 v2` and `v0 v2 v3`).
+#[derive(Clone, Copy, Debug)]
+struct Tri {
+    a: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    e3: Vec3,
+    quad: bool,
+    id: u32,
+}
+
+impl Tri {
+    fn of(p: &Prim) -> Tri {
+        let a = p.v[0];
+        Tri {
+            a,
+            e1: p.v[1] - a,
+            e2: p.v[2] - a,
+            e3: if p.len == 4 { p.v[3] - a } else { Vec3::ZERO },
+            quad: p.len == 4,
+            id: p.id,
+        }
+    }
+
+    #[inline(always)]
+    fn hit(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
+        hit_edges(self.a, self.e1, self.e2, o, d, t_min, t_max)
+            || (self.quad && hit_edges(self.a, self.e2, self.e3, o, d, t_min, t_max))
+    }
+}
+
 /// BVH over polygons; primitive ids are the indices of the slice given to [`Bvh::build`].
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    /// The four-wide tree, parents before children; node 0 is the root.
+    nodes: Vec<Node4>,
+    /// Leaves: `(first primitive, count)`.
+    leaves: Vec<(u32, u32)>,
     prims: Vec<Prim>,
+    tris: Vec<Tri>,
 }
 
 impl Bvh {
-    /// Builds the hierarchy (SAH on each axis over the sorted centroids).
+    /// Builds the hierarchy (SAH on each axis over the sorted centroids, then collapsed
+    /// four-wide).
     pub fn build(polygons: &[Polygon]) -> Bvh {
         let mut items: Vec<(Aabb, Vec3, u32)> = polygons
             .iter()
@@ -48,17 +170,28 @@ impl Bvh {
                 (b, b.center(), i as u32)
             })
             .collect();
-        let mut nodes = Vec::with_capacity(2 * items.len().max(1));
-        nodes.push(Node {
+        let mut binary = Vec::with_capacity(2 * items.len().max(1));
+        binary.push(BinaryNode {
             bounds: Aabb::EMPTY,
             first: 0,
             count: 0,
         });
+        let (mut nodes, mut leaves) = (Vec::new(), Vec::new());
         if !items.is_empty() {
             let n = items.len();
-            build_node(&mut nodes, 0, &mut items, 0, n, 0);
+            build_node(&mut binary, 0, &mut items, 0, n, 0);
+            if binary[0].count > 0 {
+                // A single leaf: a root with one lane.
+                let mut root = Node4::NONE;
+                root.set(0, &binary[0].bounds);
+                root.child[0] = LEAF;
+                leaves.push((binary[0].first, binary[0].count));
+                nodes.push(root);
+            } else {
+                collapse(&binary, 0, &mut nodes, &mut leaves);
+            }
         }
-        let prims = items
+        let prims: Vec<Prim> = items
             .iter()
             .map(|&(_, _, id)| {
                 let p = &polygons[id as usize];
@@ -69,7 +202,13 @@ impl Bvh {
                 }
             })
             .collect();
-        Bvh { nodes, prims }
+        let tris = prims.iter().map(Tri::of).collect();
+        Bvh {
+            nodes,
+            leaves,
+            prims,
+            tris,
+        }
     }
 
     /// Number of primitives.
@@ -92,33 +231,41 @@ impl Bvh {
         t_max: f32,
         exclude: [u32; 2],
     ) -> bool {
-        if self.prims.is_empty() {
+        if self.nodes.is_empty() {
             return false;
         }
         let inv = Vec3::ONE / dir;
+        let par = [
+            inv.x.is_infinite(),
+            inv.y.is_infinite(),
+            inv.z.is_infinite(),
+        ];
+        let (o, inv) = (origin.to_array(), inv.to_array());
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;
-        stack[0] = 0;
         while sp > 0 {
             sp -= 1;
             let node = &self.nodes[stack[sp] as usize];
-            if !slab(&node.bounds, origin, inv, t_min, t_max) {
-                continue;
-            }
-            if node.count > 0 {
-                let s = node.first as usize;
-                for p in &self.prims[s..s + node.count as usize] {
-                    if p.id == exclude[0] || p.id == exclude[1] {
-                        continue;
+            let mut mask = node.hit(o, inv, par, t_min, t_max);
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let c = node.child[i];
+                if c & LEAF != 0 {
+                    let (first, count) = self.leaves[(c & !LEAF) as usize];
+                    let s = first as usize;
+                    for t in &self.tris[s..s + count as usize] {
+                        if t.id != exclude[0]
+                            && t.id != exclude[1]
+                            && t.hit(origin, dir, t_min, t_max)
+                        {
+                            return true;
+                        }
                     }
-                    if hit_polygon(p, origin, dir, t_min, t_max) {
-                        return true;
-                    }
+                } else if sp < STACK {
+                    stack[sp] = c;
+                    sp += 1;
                 }
-            } else if sp + 2 <= STACK {
-                stack[sp] = node.first;
-                stack[sp + 1] = node.first + 1;
-                sp += 2;
             }
         }
         false
@@ -130,36 +277,39 @@ impl Bvh {
     /// kept and every box recomputed bottom-up (children come after their parents in the
     /// node array). Queries stay exact; only the tree's quality degrades with large moves.
     pub fn refit(&mut self, polygons: &[Polygon]) {
-        for p in &mut self.prims {
+        for (p, t) in self.prims.iter_mut().zip(self.tris.iter_mut()) {
             if let Some(q) = polygons.get(p.id as usize) {
                 p.v = q.vertices;
                 p.len = q.len;
+                *t = Tri::of(p);
             }
         }
         for i in (0..self.nodes.len()).rev() {
-            let n = self.nodes[i];
-            let bounds = if n.count > 0 {
-                let s = n.first as usize;
-                let mut b = Aabb::EMPTY;
-                for p in &self.prims[s..s + n.count as usize] {
-                    for v in &p.v[..p.len as usize] {
-                        b.grow(*v);
-                    }
+            for lane in 0..4 {
+                let c = self.nodes[i].child[lane];
+                if c == EMPTY {
+                    continue;
                 }
-                b
-            } else if (n.first as usize) + 1 < self.nodes.len() && n.first as usize > i {
-                let (l, r) = (n.first as usize, n.first as usize + 1);
-                self.nodes[l].bounds.union(&self.nodes[r].bounds)
-            } else {
-                n.bounds
-            };
-            self.nodes[i].bounds = bounds;
+                let b = if c & LEAF != 0 {
+                    let (first, count) = self.leaves[(c & !LEAF) as usize];
+                    let mut b = Aabb::EMPTY;
+                    for p in &self.prims[first as usize..(first + count) as usize] {
+                        for v in &p.v[..p.len as usize] {
+                            b.grow(*v);
+                        }
+                    }
+                    b
+                } else {
+                    self.nodes[c as usize].bounds()
+                };
+                self.nodes[i].set(lane, &b);
+            }
         }
     }
 
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
     pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
-        if self.prims.is_empty() {
+        if self.nodes.is_empty() {
             return;
         }
         let mut stack = [0u32; STACK];
@@ -167,31 +317,78 @@ impl Bvh {
         while sp > 0 {
             sp -= 1;
             let node = &self.nodes[stack[sp] as usize];
-            if !node.bounds.overlaps(b, tol) {
-                continue;
-            }
-            if node.count > 0 {
-                let s = node.first as usize;
-                for p in &self.prims[s..s + node.count as usize] {
-                    let mut pb = Aabb::EMPTY;
-                    for v in &p.v[..p.len as usize] {
-                        pb.grow(*v);
-                    }
-                    if pb.overlaps(b, tol) {
-                        f(p.id);
-                    }
+            for lane in 0..4 {
+                let c = node.child[lane];
+                if c == EMPTY || !node.lane(lane).overlaps(b, tol) {
+                    continue;
                 }
-            } else if sp + 2 <= STACK {
-                stack[sp] = node.first;
-                stack[sp + 1] = node.first + 1;
-                sp += 2;
+                if c & LEAF != 0 {
+                    let (first, count) = self.leaves[(c & !LEAF) as usize];
+                    for p in &self.prims[first as usize..(first + count) as usize] {
+                        let mut pb = Aabb::EMPTY;
+                        for v in &p.v[..p.len as usize] {
+                            pb.grow(*v);
+                        }
+                        if pb.overlaps(b, tol) {
+                            f(p.id);
+                        }
+                    }
+                } else if sp < STACK {
+                    stack[sp] = c;
+                    sp += 1;
+                }
             }
         }
     }
 }
 
+/// Collapses the binary subtree at `b` (an inner node) into four-wide nodes appended to
+/// `nodes` (parents first); returns the index of its node. Each node takes up to four
+/// descendants, opening the inner child of largest surface area first.
+fn collapse(
+    binary: &[BinaryNode],
+    b: usize,
+    nodes: &mut Vec<Node4>,
+    leaves: &mut Vec<(u32, u32)>,
+) -> u32 {
+    let at = nodes.len();
+    nodes.push(Node4::NONE);
+    let left = binary[b].first as usize;
+    let mut kids: Vec<usize> = vec![left, left + 1];
+    while kids.len() < 4 {
+        let open = kids
+            .iter()
+            .enumerate()
+            .filter(|(_, &k)| binary[k].count == 0)
+            .max_by(|a, b| {
+                binary[*a.1]
+                    .bounds
+                    .surface_area()
+                    .total_cmp(&binary[*b.1].bounds.surface_area())
+            })
+            .map(|(i, _)| i);
+        let Some(i) = open else { break };
+        let k = kids.remove(i);
+        let l = binary[k].first as usize;
+        kids.insert(i, l + 1);
+        kids.insert(i, l);
+    }
+    let mut node = Node4::NONE;
+    for (lane, &k) in kids.iter().enumerate() {
+        node.set(lane, &binary[k].bounds);
+        node.child[lane] = if binary[k].count > 0 {
+            leaves.push((binary[k].first, binary[k].count));
+            LEAF | (leaves.len() - 1) as u32
+        } else {
+            collapse(binary, k, nodes, leaves)
+        };
+    }
+    nodes[at] = node;
+    at as u32
+}
+
 fn build_node(
-    nodes: &mut Vec<Node>,
+    nodes: &mut Vec<BinaryNode>,
     at: usize,
     items: &mut [(Aabb, Vec3, u32)],
     start: usize,
@@ -201,8 +398,8 @@ fn build_node(
     let slice = &mut items[start..end];
     let bounds = slice.iter().fold(Aabb::EMPTY, |b, it| b.union(&it.0));
     let n = slice.len();
-    if n <= MAX_LEAF || depth + 2 >= STACK {
-        nodes[at] = Node {
+    if n <= MAX_LEAF || depth + 2 >= DEPTH {
+        nodes[at] = BinaryNode {
             bounds,
             first: start as u32,
             count: n as u32,
@@ -232,14 +429,14 @@ fn build_node(
     slice.sort_by(|a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.2.cmp(&b.2)));
     let mid = start + best.2;
     let left = nodes.len();
-    let empty = Node {
+    let empty = BinaryNode {
         bounds: Aabb::EMPTY,
         first: 0,
         count: 0,
     };
     nodes.push(empty);
     nodes.push(empty);
-    nodes[at] = Node {
+    nodes[at] = BinaryNode {
         bounds,
         first: left as u32,
         count: 0,
@@ -248,33 +445,14 @@ fn build_node(
     build_node(nodes, left + 1, items, mid, end, depth + 1);
 }
 
-fn slab(b: &Aabb, o: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> bool {
-    let (mut enter, mut exit) = (t_min, t_max);
-    for k in 0..3 {
-        if inv[k].is_infinite() {
-            // Parallel to this slab: inside it or never (also for an origin on its face).
-            if o[k] < b.min[k] || o[k] > b.max[k] {
-                return false;
-            }
-            continue;
-        }
-        let t0 = (b.min[k] - o[k]) * inv[k];
-        let t1 = (b.max[k] - o[k]) * inv[k];
-        enter = enter.max(t0.min(t1));
-        exit = exit.min(t0.max(t1));
-    }
-    enter <= exit + 4.0 * f32::EPSILON * exit.abs()
-}
-
-fn hit_polygon(p: &Prim, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
-    hit_triangle(p.v[0], p.v[1], p.v[2], o, d, t_min, t_max)
-        || (p.len == 4 && hit_triangle(p.v[0], p.v[2], p.v[3], o, d, t_min, t_max))
-}
-
 /// Möller–Trumbore ray–triangle test, two-sided.
 pub fn hit_triangle(a: Vec3, b: Vec3, c: Vec3, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
-    let e1 = b - a;
-    let e2 = c - a;
+    hit_edges(a, b - a, c - a, o, d, t_min, t_max)
+}
+
+/// [`hit_triangle`] of the triangle `a, a + e1, a + e2` given by its edges.
+#[inline(always)]
+fn hit_edges(a: Vec3, e1: Vec3, e2: Vec3, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
     let p = d.cross(e2);
     let det = e1.dot(p);
     if det.abs() <= f32::MIN_POSITIVE {
@@ -324,12 +502,10 @@ mod tests {
                 -4.0,
             );
             let brute = polys.iter().enumerate().any(|(i, p)| {
-                let pr = Prim {
-                    v: p.vertices,
-                    len: p.len,
-                    id: i as u32,
-                };
-                i != 3 && hit_polygon(&pr, o, d, 1e-4, 1.0)
+                let v = p.vertices;
+                i != 3
+                    && (hit_triangle(v[0], v[1], v[2], o, d, 1e-4, 1.0)
+                        || (p.len == 4 && hit_triangle(v[0], v[2], v[3], o, d, 1e-4, 1.0)))
             });
             assert_eq!(
                 bvh.occluded(o, d, 1e-4, 1.0, [3, u32::MAX]),
