@@ -113,10 +113,13 @@ fn run() -> Result<(), String> {
         let rest = s.solve();
         let iterations = rest.len() + 1;
         let t_conv = t.elapsed().as_secs_f64();
-        let gathered: Vec<usize> = std::iter::once(first.gathered)
-            .chain(rest.iter().map(|r| r.gathered))
-            .collect();
-        println!("  links gathered afresh per iteration: {gathered:?}");
+        for r in std::iter::once(&first).chain(&rest) {
+            let t = r.timings;
+            println!(
+                "  iteration: fold {:5.1} refine {:6.1} ({:5} split) sort {:5.1} rows {:5.1} gather {:6.1} ms, residual {:.2e}, {} links gathered afresh",
+                t.fold, t.refine, r.refined, t.sort, t.rows, t.gather, r.residual, r.gathered
+            );
+        }
         println!(
             "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | sides {} | {:?}",
             1e3 * t_update,

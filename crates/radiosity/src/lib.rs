@@ -83,6 +83,6 @@ pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
-pub use solver::{EnergyBalance, IterationReport, Solver, Stats, ROW_SUM_LIMIT};
+pub use solver::{EnergyBalance, IterationReport, IterationTimings, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};
 pub use update::{LinkAudit, UpdateReport, UpdateTimings};

@@ -66,22 +66,49 @@ pub struct IterationReport {
     /// sources having changed by less than [`Settings::regather`] × the tolerance
     /// ([`crate::selective`]).
     pub gathered: usize,
+    /// Where the time went (wall clock).
+    #[serde(skip)]
+    pub timings: IterationTimings,
 }
 
 impl IterationReport {
-    /// The stopping rule of [`Solver::solve`]: the residual is below `tolerance`, no
-    /// link is pending, and the links split by this iteration's refinement are a
-    /// negligible part of the hierarchy (at most `tolerance × links`).
+    /// The stopping rule of [`Solver::solve`]: the residual is below `tolerance` and no
+    /// link is pending (deferred by the refinement budget).
     ///
-    /// An iteration examines every link it creates with the current radiosity and then
-    /// gathers over them, so its residual already contains the effect of its splits:
-    /// requiring none at all would run on while the slowly growing radiosity pushes a
-    /// few links a time over the threshold (the tail of office3 split 1–9 links an
-    /// iteration for dozens of iterations, each changing the solution by about 1e-6).
+    /// The refinement runs before the gather and examines every link it creates in the
+    /// same call, so after it every link satisfies the oracle, and the iteration then
+    /// gathers over the new links: its residual already contains the effect of its
+    /// splits on the receivers. Requiring no split at all ran the tail of office3 on for
+    /// dozens of iterations that each split 1–9 links whose source had crept past the
+    /// re-examination threshold (each changing the solution by about 1e-6); requiring at
+    /// most `tolerance × links` splits (the rule before) still kept an office3 update
+    /// iterating twice more after its residual was below tolerance.
     pub fn meets_stopping_rule(&self, tolerance: f32) -> bool {
-        self.residual < tolerance
-            && self.pending == 0
-            && self.refined as f64 <= tolerance as f64 * self.links as f64
+        self.residual < tolerance && self.pending == 0
+    }
+}
+
+/// Wall time of the phases of one [`Solver::iterate`], milliseconds (not part of the
+/// solution: not saved, and never what makes two reports differ).
+#[derive(Clone, Copy, Debug, Default, Serialize, serde::Deserialize)]
+pub struct IterationTimings {
+    /// Folding the links an update left too fine, and compacting the elements.
+    pub fold: f32,
+    /// The oracle and the link splits (with their form factors and shadow rays).
+    pub refine: f32,
+    /// Sorting the links by receiver.
+    pub sort: f32,
+    /// The row-sum guard (`ROW_SUM_LIMIT`).
+    pub rows: f32,
+    /// Gathering, push–pull, residual and energy balance.
+    pub gather: f32,
+}
+
+impl PartialEq for IterationTimings {
+    /// Always true: timings measure the run, not the solution, so a resumed solve's
+    /// reports equal the saved ones ([`IterationReport`] derives its equality).
+    fn eq(&self, _: &IterationTimings) -> bool {
+        true
     }
 }
 
@@ -665,6 +692,15 @@ impl Solver {
         };
         if self.phi > 0.0 {
             // Folding, compaction and refinement need no order: one sort after them.
+            let mut lap = {
+                let mut last = std::time::Instant::now();
+                move || {
+                    let now = std::time::Instant::now();
+                    let ms = (now - last).as_secs_f32() * 1e3;
+                    last = now;
+                    ms
+                }
+            };
             let mut unsorted = false;
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
@@ -674,12 +710,17 @@ impl Solver {
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }
+            report.timings.fold = lap();
             (report.refined, report.pending) = self.refine();
+            report.timings.refine = lap();
             if unsorted || report.refined > 0 {
                 self.sort_links();
             }
+            report.timings.sort = lap();
             report.clamped = self.update_row_scale(report.refined);
+            report.timings.rows = lap();
             report.energy = self.gather_and_push_pull(&mut report.residual);
+            report.timings.gather = lap();
             report.gathered = self.gather_cache.fresh_links;
         }
         report.links = self.links.len();
