@@ -493,7 +493,8 @@ impl Solver {
         let pr = self.sides[er.side as usize].input;
         let ps = self.sides[es.side as usize].input;
         let vis = &self.visibility;
-        let occ = move |y: Vec3, x: Vec3| vis.occluded(y, x, ps, pr);
+        let memo = crate::visibility::CoverMemo::default();
+        let occ = |y: Vec3, x: Vec3| vis.occluded_memo(y, x, ps, pr, &memo);
         let occ_ref: &dyn Fn(Vec3, Vec3) -> bool = &occ;
         let occ = if self.settings.shadows {
             Some(occ_ref)
@@ -735,8 +736,7 @@ impl Solver {
     /// the reports of the iterations done by this call.
     ///
     /// Stopping rule ([`IterationReport::meets_stopping_rule`]): the residual is below
-    /// [`Settings::tolerance`] **and** the oracle deferred no link and split at most a
-    /// negligible fraction of them. Links that cannot be split further (both ends at
+    /// [`Settings::tolerance`] **and** the oracle deferred no link. Links that cannot be split further (both ends at
     /// the minimum area or depth) are accepted by the oracle and do not hold the solve
     /// up. At the limit a
     /// [`Warning::NotConverged`] is recorded ([`Solver::converged`] is then false).

@@ -30,6 +30,29 @@ pub const SHORTEN: f32 = 1e-4;
 /// Normals of coincident polygons agree to this (|n₁·n₂| ≥ 1 − it).
 const PARALLEL: f32 = 1e-4;
 
+/// Entries of a [`CoverMemo`].
+const MEMO: usize = 16;
+
+/// Which covering polygons contain a point, for the last few points tested
+/// ([`Visibility::covered_memo`]); one per form factor evaluation (not shared between
+/// threads).
+#[derive(Debug)]
+pub struct CoverMemo {
+    /// `(primitive, point bits, mask of its covers containing the point)`; primitive
+    /// `u32::MAX`: unused.
+    slots: [std::cell::Cell<(u32, [u32; 3], u64)>; MEMO],
+    next: std::cell::Cell<u32>,
+}
+
+impl Default for CoverMemo {
+    fn default() -> CoverMemo {
+        CoverMemo {
+            slots: std::array::from_fn(|_| std::cell::Cell::new((u32::MAX, [0; 3], 0))),
+            next: std::cell::Cell::new(0),
+        }
+    }
+}
+
 /// Occlusion tester over the scene's BVH.
 #[derive(Clone, Debug)]
 pub struct Visibility {
@@ -243,23 +266,71 @@ impl Visibility {
         };
         self.cover[range[0] as usize..range[1] as usize]
             .iter()
-            .any(|c| {
-                // Offset of the covering polygon towards the side of `prim` the ray leaves
-                // through (the stored offset is along `prim`'s normal).
-                let towards = if self.normal_sign(prim, d) {
-                    c.offset
-                } else {
-                    -c.offset
-                };
-                let blocks = if towards.abs() <= c.coincident {
-                    // Coincident: the one on top hides the other where it presents a face.
-                    c.wins_tie && (c.two_sided || c.polygon.normal.dot(d) > 0.0)
-                } else {
-                    // Stacked in front of that face: an opaque polygon blocks either way.
-                    towards > 0.0
-                };
-                blocks && inside(&c.polygon, x)
-            })
+            .any(|c| self.blocks(prim, c, d) && inside(&c.polygon, x))
+    }
+
+    /// [`Visibility::covered`], with the point-in-polygon tests of `x` remembered in
+    /// `memo`: a form factor casts rays from each cubature node to every node of the
+    /// other end, so the same point is tested again and again (the tests were 15 % of
+    /// office2's solve). The same answers.
+    pub fn covered_memo(&self, prim: u32, x: Vec3, d: Vec3, memo: &CoverMemo) -> bool {
+        let Some(range) = self.cover_start.get(prim as usize..prim as usize + 2) else {
+            return false;
+        };
+        let covers = &self.cover[range[0] as usize..range[1] as usize];
+        if covers.is_empty() {
+            return false;
+        }
+        if covers.len() > 64 {
+            return self.covered(prim, x, d);
+        }
+        let key = (prim, x.to_array().map(f32::to_bits));
+        let mut mask = None;
+        for slot in &memo.slots {
+            let (p, bits, m) = slot.get();
+            if p == key.0 && bits == key.1 {
+                mask = Some(m);
+                break;
+            }
+        }
+        let mut mask = mask.unwrap_or_else(|| {
+            let m = covers
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| inside(&c.polygon, x))
+                .fold(0u64, |m, (i, _)| m | 1 << i);
+            let k = memo.next.get();
+            memo.slots[k as usize % MEMO].set((key.0, key.1, m));
+            memo.next.set(k.wrapping_add(1));
+            m
+        });
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if self.blocks(prim, &covers[i], d) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Does covering polygon `c` of `prim` hide `prim`'s points from direction `d` (where
+    /// it overlaps them)?
+    fn blocks(&self, prim: u32, c: &Cover, d: Vec3) -> bool {
+        // Offset of the covering polygon towards the side of `prim` the ray leaves
+        // through (the stored offset is along `prim`'s normal).
+        let towards = if self.normal_sign(prim, d) {
+            c.offset
+        } else {
+            -c.offset
+        };
+        if towards.abs() <= c.coincident {
+            // Coincident: the one on top hides the other where it presents a face.
+            c.wins_tie && (c.two_sided || c.polygon.normal.dot(d) > 0.0)
+        } else {
+            // Stacked in front of that face: an opaque polygon blocks either way.
+            towards > 0.0
+        }
     }
 
     /// Does `d` point along primitive `prim`'s normal?
@@ -282,6 +353,19 @@ impl Visibility {
     pub fn occluded(&self, from: Vec3, to: Vec3, a: u32, b: u32) -> bool {
         let d = to - from;
         if !self.cover.is_empty() && (self.covered(a, from, d) || self.covered(b, to, -d)) {
+            return true;
+        }
+        self.bvh.occluded(from, d, SHORTEN, 1.0 - SHORTEN, [a, b])
+    }
+
+    /// [`Visibility::occluded`] for the many rays between the cubature nodes of two
+    /// patches: the coverage tests of their end points go through `memo`
+    /// ([`Visibility::covered_memo`]).
+    pub fn occluded_memo(&self, from: Vec3, to: Vec3, a: u32, b: u32, memo: &CoverMemo) -> bool {
+        let d = to - from;
+        if !self.cover.is_empty()
+            && (self.covered_memo(a, from, d, memo) || self.covered_memo(b, to, -d, memo))
+        {
             return true;
         }
         self.bvh.occluded(from, d, SHORTEN, 1.0 - SHORTEN, [a, b])
@@ -312,6 +396,40 @@ mod tests {
         p.push(quad(c, 0.5 * z, 0.5 * y));
         p.push(quad(c + 0.5 * x, 0.5 * y, 0.5 * z));
         p
+    }
+
+    /// The memoised coverage test answers as the plain one, for points and directions
+    /// that repeat (as between cubature nodes) and a memo shared by all of them.
+    #[test]
+    fn covered_memo_answers_like_covered() {
+        let two = vec![false; 8];
+        let v = Visibility::new(&scene(Vec3::ZERO), &two);
+        let memo = CoverMemo::default();
+        let (mut blocked, mut open) = (0, 0);
+        for round in 0..3 {
+            for i in 0..24 {
+                for j in 0..12 {
+                    let a = Vec3::new(0.05 + 0.17 * i as f32, 0.05 + 0.1 * j as f32, 0.0);
+                    for d in [Vec3::Z, -Vec3::Z, Vec3::new(0.3, -0.2, 1.0), Vec3::X] {
+                        let d = d + 0.01 * round as f32 * Vec3::Y;
+                        let plain = v.covered(0, a, d);
+                        assert_eq!(v.covered_memo(0, a, d, &memo), plain, "{a} {d}");
+                        let b = Vec3::new(0.2 * j as f32 + 0.1, 3.0, 0.1 + 0.1 * i as f32);
+                        assert_eq!(
+                            v.occluded_memo(a, b, 0, 2, &memo),
+                            v.occluded(a, b, 0, 2),
+                            "{a} {b}"
+                        );
+                        if plain {
+                            blocked += 1;
+                        } else {
+                            open += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(blocked > 0 && open > 0, "{blocked} blocked, {open} open");
     }
 
     #[test]
