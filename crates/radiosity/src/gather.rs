@@ -445,6 +445,33 @@ impl Solver {
         }
     }
 
+    /// [`Solver::gather_element_range`] over several ranges at once (a block of the
+    /// Gauss–Seidel sweep): every receiver run of every range in parallel, then applied
+    /// in order (deterministic).
+    pub(crate) fn gather_element_ranges(&mut self, ranges: &[(usize, usize)]) {
+        use rayon::prelude::*;
+        let total: usize = ranges.iter().map(|&(a, b)| b - a).sum();
+        if ranges.len() == 1 || total < 2048 {
+            for &(a, b) in ranges {
+                self.gather_element_range(a, b);
+            }
+            return;
+        }
+        let linear = self.settings.basis == crate::Basis::Linear;
+        let runs: Vec<(u32, u32)> = ranges
+            .iter()
+            .flat_map(|&(a, b)| receiver_runs(&self.links, a, b))
+            .collect();
+        let results: Vec<_> = runs
+            .par_iter()
+            .with_min_len(16)
+            .map(|&(i, j)| self.element_run(&self.links[i as usize..j as usize], linear))
+            .collect();
+        for ((r, h, fresh), (i, j)) in results.into_iter().zip(runs) {
+            self.apply_run(r, h, fresh, (j - i) as usize);
+        }
+    }
+
     /// Gathers every point-light link: `h_r += k·Φ_light`.
     pub(crate) fn gather_lights(&mut self) {
         self.gather_lights_into(|_| true);

@@ -121,6 +121,9 @@ fn push_pull_linear(
     b
 }
 
+/// Links per block of the Gauss–Seidel sweep (see [`Solver::gather_and_push_pull`]).
+const GS_BLOCK_LINKS: usize = 8192;
+
 impl Solver {
     fn push_pull_side(&mut self, side: usize, acc: &mut Acc) {
         let s = &self.sides[side];
@@ -235,17 +238,44 @@ impl Solver {
                 // By decreasing view importance when set (`Solver::set_view_importance`).
                 let order = std::mem::take(&mut self.sweep_order);
                 let n = self.sides.len();
-                for k in 0..n {
-                    let side = if order.len() == n {
+                let side_at = |k: usize| {
+                    if order.len() == n {
                         order[k] as usize
                     } else {
                         k
-                    };
-                    let (a, b) = self.side_ranges[side];
-                    self.gather_element_range(a as usize, b as usize);
+                    }
+                };
+                // Blocks of consecutive sides of the sweep, up to `GS_BLOCK_LINKS` links:
+                // a block gathers in parallel (Jacobi inside it: its sides read each
+                // other's radiosity from before the block), then pushes and pulls side by
+                // side (Gauss–Seidel from block to block). One side per block is the
+                // plain sweep; a block is a hundredth of office3's sides or less.
+                let mut k = 0;
+                while k < n {
+                    let start = k;
+                    let mut links = 0usize;
+                    while k < n {
+                        let (a, b) = self.side_ranges[side_at(k)];
+                        let m = (b - a) as usize;
+                        if k > start && links + m > GS_BLOCK_LINKS {
+                            break;
+                        }
+                        links += m;
+                        k += 1;
+                    }
+                    let block: Vec<(usize, usize)> = (start..k)
+                        .map(|j| {
+                            let (a, b) = self.side_ranges[side_at(j)];
+                            (a as usize, b as usize)
+                        })
+                        .collect();
+                    self.gather_element_ranges(&block);
                     self.gather_cache.step += 1;
-                    self.push_pull_noted(side, &mut acc);
-                    self.sync_surface(side);
+                    for j in start..k {
+                        let side = side_at(j);
+                        self.push_pull_noted(side, &mut acc);
+                        self.sync_surface(side);
+                    }
                 }
                 self.sweep_order = order;
             }
