@@ -123,7 +123,7 @@ impl Solver {
                     }
                 }
             }
-            let new = self.evaluate_new(new);
+            let new = self.evaluate_new_with(new, false);
             let start = self.links.len();
             self.links.extend(new);
             dead.resize(self.links.len(), false);
@@ -135,6 +135,11 @@ impl Solver {
                 i += 1;
                 !dead[i - 1]
             });
+        }
+        // Shadow rays only for the cluster links that stay (most created ones are split
+        // again within the same call).
+        if refined > 0 {
+            self.measure_cluster_visibility();
         }
         self.record_checked(&now, &el_triggered, &cl_triggered, &accepted_sources);
         (refined + self.refine_light_links(threshold), deferred)

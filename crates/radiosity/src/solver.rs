@@ -391,7 +391,19 @@ impl Solver {
 
     /// Evaluates the coefficients of new links (in parallel; the result does not depend on
     /// the thread count) and drops element links that carry nothing.
-    pub(crate) fn evaluate_new(&mut self, mut new: Vec<Link>) -> Vec<Link> {
+    pub(crate) fn evaluate_new(&mut self, new: Vec<Link>) -> Vec<Link> {
+        self.evaluate_new_with(new, true)
+    }
+
+    /// [`Solver::evaluate_new`]; without `cluster_visibility` the visibility of cluster
+    /// links is left unmeasured (`NaN`) for [`Solver::measure_cluster_visibility`]: the
+    /// refinement decides cluster links without it (their error is a bound over every
+    /// visibility), so only the links it keeps need their shadow rays.
+    pub(crate) fn evaluate_new_with(
+        &mut self,
+        mut new: Vec<Link>,
+        cluster_visibility: bool,
+    ) -> Vec<Link> {
         use rayon::prelude::*;
         let est: Vec<Option<(FormFactorEstimate, [f32; 8])>> = new
             .par_iter()
@@ -409,6 +421,8 @@ impl Solver {
             .map(|l| {
                 if l.is_element_link() || !self.settings.shadows {
                     (1.0, 0)
+                } else if !cluster_visibility {
+                    (f32::NAN, 0)
                 } else {
                     self.cluster_visibility(l)
                 }
@@ -437,6 +451,28 @@ impl Solver {
             .filter(|(l, e)| e.is_none() || l.k > 0.0 || l.error > 0.0 || l.error_source > 0.0)
             .map(|(l, _)| l)
             .collect()
+    }
+
+    /// Measures the visibility of the cluster links left unmeasured by
+    /// [`Solver::evaluate_new_with`] (in parallel, in link order: deterministic).
+    pub(crate) fn measure_cluster_visibility(&mut self) {
+        use rayon::prelude::*;
+        let todo: Vec<usize> = (0..self.links.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| self.links[i].visibility.is_nan())
+            .collect();
+        let vis: Vec<(f32, u32)> = todo
+            .par_iter()
+            .with_min_len(8)
+            .map(|&i| self.cluster_visibility(&self.links[i]))
+            .collect();
+        for (&i, &(v, rays)) in todo.iter().zip(&vis) {
+            let l = &mut self.links[i];
+            l.visibility = v;
+            l.visibility_uncertainty = v.min(1.0 - v);
+            self.rays += rays as u64;
+        }
     }
 
     /// Up to four representative surfaces of a node (spread over its side order).

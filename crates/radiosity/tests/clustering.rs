@@ -92,6 +92,18 @@ fn clustered_agrees_with_unclustered() {
     for r in a.reports() {
         assert!(r.energy.transfer_ratio <= 1.0 + 1e-3, "{r:?}");
     }
+    // The refinement measures the visibility of the cluster links it keeps (only those):
+    // every cluster link has one, in [0, 1], and the cubes shadow some of them.
+    let cluster_links: Vec<_> = a.links().iter().filter(|l| !l.is_element_link()).collect();
+    assert!(
+        cluster_links.len() > 10,
+        "{} cluster links",
+        cluster_links.len()
+    );
+    for l in &cluster_links {
+        assert!((0.0..=1.0).contains(&l.visibility), "{l:?}");
+    }
+    assert!(cluster_links.iter().any(|l| l.visibility < 1.0));
 }
 
 #[test]
