@@ -117,7 +117,7 @@ fn main() -> ExitCode {
     if !o.quiet {
         for r in s.reports() {
             println!(
-                "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4}",
+                "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4} | ms: refine {:.0}, sort {:.0}, rows {:.0}, gather {:.0}",
                 r.iteration,
                 r.residual,
                 r.refined,
@@ -125,7 +125,11 @@ fn main() -> ExitCode {
                 r.links,
                 r.elements,
                 r.energy.transfer_ratio,
-                r.energy.leaving_before[0] / r.energy.emitted[0]
+                r.energy.leaving_before[0] / r.energy.emitted[0],
+                r.timings.refine,
+                r.timings.sort,
+                r.timings.rows,
+                r.timings.gather,
             );
         }
     }

@@ -156,6 +156,8 @@ pub struct Bvh {
     leaves: Vec<(u32, u32)>,
     prims: Vec<Prim>,
     tris: Vec<Tri>,
+    /// Per primitive id, its index in `prims` and `tris`.
+    position: Vec<u32>,
 }
 
 impl Bvh {
@@ -203,11 +205,16 @@ impl Bvh {
             })
             .collect();
         let tris = prims.iter().map(Tri::of).collect();
+        let mut position = vec![u32::MAX; polygons.len()];
+        for (k, p) in prims.iter().enumerate() {
+            position[p.id as usize] = k as u32;
+        }
         Bvh {
             nodes,
             leaves,
             prims,
             tris,
+            position,
         }
     }
 
@@ -231,8 +238,30 @@ impl Bvh {
         t_max: f32,
         exclude: [u32; 2],
     ) -> bool {
+        self.occluder(origin, dir, t_min, t_max, exclude).is_some()
+    }
+
+    /// Does primitive `id` (an index of the slice given to [`Bvh::build`]) meet
+    /// `origin + t·dir` for `t` in `(t_min, t_max)`? The test of [`Bvh::occluded`] for one
+    /// primitive: a shadow cache tries the last occluder first.
+    pub fn hits(&self, id: u32, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        match self.position.get(id as usize) {
+            Some(&k) => self.tris[k as usize].hit(origin, dir, t_min, t_max),
+            None => false,
+        }
+    }
+
+    /// [`Bvh::occluded`], returning the id of a primitive hit (the first found).
+    pub fn occluder(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f32,
+        t_max: f32,
+        exclude: [u32; 2],
+    ) -> Option<u32> {
         if self.nodes.is_empty() {
-            return false;
+            return None;
         }
         let inv = Vec3::ONE / dir;
         let par = [
@@ -259,7 +288,7 @@ impl Bvh {
                             && t.id != exclude[1]
                             && t.hit(origin, dir, t_min, t_max)
                         {
-                            return true;
+                            return Some(t.id);
                         }
                     }
                 } else if sp < STACK {
@@ -268,7 +297,7 @@ impl Bvh {
                 }
             }
         }
-        false
+        None
     }
 }
 
@@ -512,6 +541,11 @@ mod tests {
                 brute,
                 "ray {k}"
             );
+            // The occluder it reports is a primitive the ray meets, not an excluded one.
+            if let Some(id) = bvh.occluder(o, d, 1e-4, 1.0, [3, u32::MAX]) {
+                assert_ne!(id, 3);
+                assert!(bvh.hits(id, o, d, 1e-4, 1.0), "ray {k}, primitive {id}");
+            }
             hits += brute as u32;
         }
         assert!(hits > 50 && hits < 400);

@@ -42,6 +42,10 @@ pub struct CoverMemo {
     /// `u32::MAX`: unused.
     slots: [std::cell::Cell<(u32, [u32; 3], u64)>; MEMO],
     next: std::cell::Cell<u32>,
+    /// Shadow cache: the primitive that blocked the last blocked ray (`u32::MAX`: none);
+    /// rays between the same two patches are often blocked by the same polygon, and one
+    /// ray–polygon test is much cheaper than a traversal.
+    last_occluder: std::cell::Cell<u32>,
 }
 
 impl Default for CoverMemo {
@@ -49,6 +53,7 @@ impl Default for CoverMemo {
         CoverMemo {
             slots: std::array::from_fn(|_| std::cell::Cell::new((u32::MAX, [0; 3], 0))),
             next: std::cell::Cell::new(0),
+            last_occluder: std::cell::Cell::new(u32::MAX),
         }
     }
 }
@@ -360,7 +365,8 @@ impl Visibility {
 
     /// [`Visibility::occluded`] for the many rays between the cubature nodes of two
     /// patches: the coverage tests of their end points go through `memo`
-    /// ([`Visibility::covered_memo`]).
+    /// ([`Visibility::covered_memo`]), and the polygon that blocked the last blocked ray
+    /// is tried before the BVH (a shadow cache, as RenderPark's). The same answers.
     pub fn occluded_memo(&self, from: Vec3, to: Vec3, a: u32, b: u32, memo: &CoverMemo) -> bool {
         let d = to - from;
         if !self.cover.is_empty()
@@ -368,7 +374,21 @@ impl Visibility {
         {
             return true;
         }
-        self.bvh.occluded(from, d, SHORTEN, 1.0 - SHORTEN, [a, b])
+        let last = memo.last_occluder.get();
+        if last != u32::MAX
+            && last != a
+            && last != b
+            && self.bvh.hits(last, from, d, SHORTEN, 1.0 - SHORTEN)
+        {
+            return true;
+        }
+        match self.bvh.occluder(from, d, SHORTEN, 1.0 - SHORTEN, [a, b]) {
+            Some(p) => {
+                memo.last_occluder.set(p);
+                true
+            }
+            None => false,
+        }
     }
 }
 
