@@ -498,6 +498,7 @@ impl Solver {
         let (src, ns) = self.sample_surfaces(l.source);
         let (rcv, nr) = self.sample_surfaces(l.receiver);
         let (mut vis, mut rays) = (0u32, 0u32);
+        let memo = crate::visibility::CoverMemo::default();
         for s in &src[..ns] {
             let es = self.elements.get(*s);
             let ys = es.polygon.centroid();
@@ -509,7 +510,7 @@ impl Solver {
                     self.sides[es.side as usize].input,
                     self.sides[er.side as usize].input,
                 );
-                if !self.visibility.occluded(ys, xr, ps, pr) {
+                if !self.visibility.occluded_memo(ys, xr, ps, pr, &memo) {
                     vis += 1;
                 }
             }
