@@ -209,6 +209,17 @@ impl Solver {
             }
         }
         let moved_boxes: Vec<Aabb> = boxes.iter().flat_map(|b| [b.1, b.2]).collect();
+        // The boxes of the moved polygons themselves, old and new, per entry of
+        // `moved_boxes` (a chair's box is mostly air: a shaft through the box between
+        // its legs meets none of them).
+        let mut moved_parts: Vec<Vec<Aabb>> = vec![Vec::new(); moved_boxes.len()];
+        for s in (0..n).filter(|&s| moved[s]) {
+            let obj = self.sides[s].object;
+            if let Some(k) = boxes.iter().position(|b| b.0 == obj) {
+                moved_parts[2 * k].push(self.sides[s].polygon.aabb());
+                moved_parts[2 * k + 1].push(v.sides[s].polygon.aabb());
+            }
+        }
 
         // Materials, emission and the oracle's references.
         for s in 0..n {
@@ -263,7 +274,7 @@ impl Solver {
         report.timings.geometry = lap();
         let has_moved = moved.iter().any(|&m| m);
         let touched = if has_moved {
-            self.relink_moved(&moved, &moved_boxes, &mut report)
+            self.relink_moved(&moved, &moved_boxes, &moved_parts, &mut report)
         } else {
             Vec::new()
         };
@@ -400,6 +411,7 @@ impl Solver {
         &mut self,
         moved: &[bool],
         boxes: &[Aabb],
+        parts: &[Vec<Aabb>],
         report: &mut UpdateReport,
     ) -> Vec<bool> {
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
@@ -438,22 +450,47 @@ impl Solver {
             Node::Element(e) => el_box[e.0 as usize],
             Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
         };
+        // Per node (`node_slot`): 1 inside a moved object, 2 mixed, 0 neither — one byte
+        // read per link end instead of the element's side and the cluster's counts.
+        const INSIDE: u8 = 1;
+        const MIXED: u8 = 2;
+        let class: Vec<u8> = (0..self.elements.len())
+            .map(|e| Node::Element(ElementId(e as u32)))
+            .chain((0..nc).map(|c| Node::Cluster(ClusterId(c as u32))))
+            .map(|x| {
+                if inside(x, &self.elements) {
+                    INSIDE
+                } else if mixed(x) {
+                    MIXED
+                } else {
+                    0
+                }
+            })
+            .collect();
+        // The box of all moved boxes: a link whose extent misses it misses each of them.
+        let all = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
         let fates: Vec<Fate> = self
             .links
             .par_iter()
             .with_min_len(1024)
             .map(|l| {
-                if inside(l.receiver, &self.elements) || inside(l.source, &self.elements) {
+                let c = class[self.node_slot(l.receiver)] | class[self.node_slot(l.source)];
+                if c & INSIDE != 0 {
                     Fate::Remove
-                } else if mixed(l.receiver) || mixed(l.source) {
+                } else if c & MIXED != 0 {
                     Fate::Reevaluate
                 } else {
                     let (rb, sb) = (bounds(l.receiver), bounds(l.source));
-                    if !extent_meets_any(&rb, &sb, boxes) {
+                    if !extent_meets_any(&rb, &sb, std::slice::from_ref(&all))
+                        || !extent_meets_any(&rb, &sb, boxes)
+                    {
                         return Fate::Keep;
                     }
                     let shaft = Shaft::between(&rb, &sb);
-                    if boxes.iter().any(|b| shaft.overlaps(b)) {
+                    let meets = boxes.iter().zip(parts).any(|(b, p)| {
+                        shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
+                    });
+                    if meets {
                         Fate::Reevaluate
                     } else {
                         Fate::Keep
