@@ -282,16 +282,14 @@ impl Solver {
             return;
         }
         let w = d / d2.sqrt();
+        // Branch-free (surfaces facing away add zero), so that the loop vectorises.
         let (mut intensity, mut proj_s) = ([0.0f32; 3], 0.0f32);
         for e in src {
-            let cos = e.normal.dot(w);
-            if cos > 0.0 {
-                let a = e.area * cos;
-                proj_s += a;
-                for (c, i) in intensity.iter_mut().enumerate() {
-                    *i += e.b[c] * a;
-                }
-            }
+            let a = e.area * e.normal.dot(w).max(0.0);
+            proj_s += a;
+            intensity[0] += e.b[0] * a;
+            intensity[1] += e.b[1] * a;
+            intensity[2] += e.b[2] * a;
         }
         if proj_s <= 0.0 {
             return;
