@@ -58,6 +58,7 @@ impl Solver {
             .filter(|&i| self.links[i].stale || is_triggered(self.links[i].source))
             .collect();
         let mut accepted_sources: Vec<Node> = Vec::new();
+        let old_len = self.links.len();
         let mut dead = vec![false; self.links.len()];
         while !pending.is_empty() {
             if self.links.len() >= self.settings.max_links {
@@ -129,6 +130,8 @@ impl Solver {
             dead.resize(self.links.len(), false);
             pending = (start..self.links.len()).collect();
         }
+        // The links created by this call start here once the split ones are gone.
+        let created_from = old_len - dead[..old_len].iter().filter(|&&d| d).count();
         if dead.iter().any(|&d| d) {
             let mut i = 0;
             self.links.retain(|_| {
@@ -139,7 +142,7 @@ impl Solver {
         // Shadow rays only for the cluster links that stay (most created ones are split
         // again within the same call).
         if refined > 0 {
-            self.measure_cluster_visibility();
+            self.measure_cluster_visibility(created_from);
         }
         self.record_checked(&now, &el_triggered, &cl_triggered, &accepted_sources);
         (refined + self.refine_light_links(threshold), deferred)

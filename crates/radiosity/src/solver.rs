@@ -454,10 +454,11 @@ impl Solver {
     }
 
     /// Measures the visibility of the cluster links left unmeasured by
-    /// [`Solver::evaluate_new_with`] (in parallel, in link order: deterministic).
-    pub(crate) fn measure_cluster_visibility(&mut self) {
+    /// [`Solver::evaluate_new_with`] among `links[from..]` (in parallel, in link order:
+    /// deterministic).
+    pub(crate) fn measure_cluster_visibility(&mut self, from: usize) {
         use rayon::prelude::*;
-        let todo: Vec<usize> = (0..self.links.len())
+        let todo: Vec<usize> = (from..self.links.len())
             .into_par_iter()
             .with_min_len(4096)
             .filter(|&i| self.links[i].visibility.is_nan())
