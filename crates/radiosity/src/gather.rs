@@ -318,19 +318,16 @@ impl Solver {
                 scale *= lim / proj_r;
             }
         }
+        // Every receiving surface, those facing away with a zero deposit (adding zero
+        // changes no sum: the same bits, and no branch in the loop).
+        let i = [
+            intensity[0] * scale,
+            intensity[1] * scale,
+            intensity[2] * scale,
+        ];
         for (k, e) in rcv.iter().enumerate() {
             let cos = (-e.normal.dot(w)).max(0.0);
-            if cos > 0.0 {
-                deposit(
-                    k,
-                    e.id,
-                    [
-                        intensity[0] * cos * scale,
-                        intensity[1] * cos * scale,
-                        intensity[2] * cos * scale,
-                    ],
-                );
-            }
+            deposit(k, e.id, [i[0] * cos, i[1] * cos, i[2] * cos]);
         }
     }
 
