@@ -27,6 +27,10 @@ use crate::oracle::Action;
 use crate::params::Norm;
 use crate::solver::Solver;
 
+/// [`Solver::compact`] drops unreached subdivision once it is at least this fraction of
+/// the element arena.
+pub(crate) const COMPACT_FRACTION: f64 = 0.01;
+
 /// A candidate fold: the parent link and the indices of the siblings it replaces.
 struct Group {
     parent: Link,
@@ -281,8 +285,8 @@ impl Solver {
 
     /// Drops the subdivision below every element that no link or point-light link
     /// reaches at or below it (module docs), renumbering the arena in the same order
-    /// (roots first, parents before their contiguous children). Returns the elements
-    /// removed.
+    /// (roots first, parents before their contiguous children), once such elements make
+    /// up `COMPACT_FRACTION` (1 %) of the arena. Returns the elements removed.
     pub fn compact(&mut self) -> usize {
         let els = &self.elements.elements;
         let n = els.len();
@@ -317,6 +321,13 @@ impl Solver {
         for i in 0..n {
             let p = els[i].parent;
             keep[i] = i < roots || (p != NONE && keep[p as usize] && below[p as usize]);
+        }
+        // Compaction rewrites every link (tens of ms on office3's 956k links): it waits
+        // until the unreached elements are at least `COMPACT_FRACTION` of the arena
+        // (memory stays within that of what the configuration needs).
+        let unreached = keep.iter().filter(|&&k| !k).count();
+        if unreached == 0 || (unreached as f64) < COMPACT_FRACTION * n as f64 {
+            return 0;
         }
         let mut remap = vec![NONE; n];
         // The old id of every element of `out`.
