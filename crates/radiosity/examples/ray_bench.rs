@@ -1,7 +1,11 @@
 //! Shadow-ray throughput of the BVH on a real scene (issue #3: "the rays per second, so we
 //! know how far we are from the ray-casting limit").
 //!
-//! `cargo run --release -p radiosity --example ray_bench -- <scene> [--rays N] [--repeat K]`
+//! `cargo run --release -p radiosity --example ray_bench -- <scene> [--rays N] [--repeat K] [--brute]`
+//!
+//! `--brute` also tests every segment against every polygon and counts the segments on
+//! which the BVH and the brute force disagree (rounding at box faces and triangle edges
+//! lets a grazing hit go either way).
 //!
 //! Segments join points of pseudo-random pairs of the scene's polygons (a fixed
 //! generator, so every run casts the same rays) with both end polygons excluded, as the
@@ -44,7 +48,7 @@ impl Rng {
 fn run() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
     let path = args.next().ok_or("missing scene")?;
-    let (mut rays, mut repeat) = (2_000_000usize, 5usize);
+    let (mut rays, mut repeat, mut brute) = (2_000_000usize, 5usize, false);
     while let Some(a) = args.next() {
         let mut num = |flag: &str| -> Result<usize, String> {
             let v = args.next().ok_or(format!("{flag} needs a value"))?;
@@ -53,6 +57,7 @@ fn run() -> Result<(), String> {
         match a.as_str() {
             "--rays" => rays = num("--rays")?,
             "--repeat" => repeat = num("--repeat")?.max(1),
+            "--brute" => brute = true,
             _ => return Err(format!("unknown argument {a}")),
         }
     }
@@ -97,6 +102,24 @@ fn run() -> Result<(), String> {
         rates.push(rays as f64 / t.elapsed().as_secs_f64());
     }
     rates.sort_by(f64::total_cmp);
+    if brute {
+        use radiosity::bvh::hit_triangle;
+        let (lo, hi) = (1e-4, 1.0 - 1e-4);
+        let disagree = segments
+            .iter()
+            .filter(|(o, d, ex)| {
+                let b = polygons.iter().enumerate().any(|(i, p)| {
+                    let v = p.vertices;
+                    !ex.contains(&(i as u32))
+                        && (hit_triangle(v[0], v[1], v[2], *o, *d, lo, hi)
+                            || (p.len == 4 && hit_triangle(v[0], v[2], v[3], *o, *d, lo, hi)))
+                });
+                let v = bvh.occluded(*o, *d, lo, hi, *ex);
+                b != v
+            })
+            .count();
+        println!("brute force: {disagree} of {rays} segments disagree with the BVH");
+    }
     println!(
         "{path}: {} polygons, build {:.1} ms; {rays} segments: median {:.2} M rays/s on one thread (min {:.2}, max {:.2}), {blocked} blocked",
         polygons.len(),

@@ -8,14 +8,20 @@
 //! (Wald, Benthin and Boulos 2008, "Getting rid of packets"; Dammertz et al. 2008,
 //! "Shallow bounding volume hierarchies"). Triangles keep their edge vectors for the
 //! Möller–Trumbore test. Traversal is any-hit with a fixed-size stack: queries allocate
-//! nothing. The answers are those of a test of every primitive (`occlusion_matches_brute_force`).
+//! nothing. The answers are those of a test of every primitive
+//! (`occlusion_matches_brute_force`), up to rounding on segments that graze a box face
+//! along a polygon's edge (`ray_bench --brute`: 3e-4 of random segments across the
+//! office example's axis-aligned furniture, with this tree and with the binary one).
 
 use glam::Vec3;
 
 use crate::geometry::{Aabb, Polygon};
 
-/// Leaves hold at most this many primitives.
-const MAX_LEAF: usize = 4;
+/// Leaves of the binary build hold at most this many primitives. One: tight leaf boxes
+/// cull more rays than the triangle tests they save cost (office3's first iteration
+/// 17.5 s with 4, 14.6 s with 1, single-thread; the four-wide collapse keeps the tree
+/// shallow).
+const MAX_LEAF: usize = 1;
 /// Depth limit of the binary build (its leaves then take what is left).
 const DEPTH: usize = 64;
 /// Traversal stack: at most three siblings wait per level of the four-wide tree.
