@@ -275,7 +275,11 @@ DEF Bulb PointLight { location 0.5 1 0.5 intensity 0.5 }
 "#;
 
     fn scene() -> Scene {
-        let dir = std::env::temp_dir().join(format!("provis-rad-{}", std::process::id()));
+        // One directory per call: the tests run in parallel threads of one process, and
+        // a shared directory was removed by one test while another wrote into it.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("provis-rad-{}-{k}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let path = dir.join("room.wrl");
         std::fs::write(&path, ROOM).expect("write");
