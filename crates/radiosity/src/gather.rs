@@ -417,7 +417,6 @@ impl Solver {
     /// ranges. Receivers whose links and sources did not change significantly since
     /// their last gather reuse it ([`crate::selective`]).
     pub(crate) fn gather_element_range(&mut self, a: usize, b: usize) {
-        use rayon::prelude::*;
         let linear = self.settings.basis == crate::Basis::Linear;
         if b - a < 2048 {
             let mut i = a;
@@ -429,7 +428,13 @@ impl Solver {
             }
             return;
         }
-        let runs = receiver_runs(&self.links, a, b);
+        self.gather_runs(receiver_runs(&self.links, a, b), linear);
+    }
+
+    /// Gathers receiver runs (`[start, end)` of element-receiver links) in parallel and
+    /// applies them in order (deterministic).
+    fn gather_runs(&mut self, runs: Vec<(u32, u32)>, linear: bool) {
+        use rayon::prelude::*;
         let results: Vec<_> = runs
             .par_iter()
             .with_min_len(16)
@@ -444,7 +449,6 @@ impl Solver {
     /// Gauss–Seidel sweep): every receiver run of every range in parallel, then applied
     /// in order (deterministic).
     pub(crate) fn gather_element_ranges(&mut self, ranges: &[(usize, usize)]) {
-        use rayon::prelude::*;
         let total: usize = ranges.iter().map(|&(a, b)| b - a).sum();
         if ranges.len() == 1 || total < 2048 {
             for &(a, b) in ranges {
@@ -457,14 +461,7 @@ impl Solver {
             .iter()
             .flat_map(|&(a, b)| receiver_runs(&self.links, a, b))
             .collect();
-        let results: Vec<_> = runs
-            .par_iter()
-            .with_min_len(16)
-            .map(|&(i, j)| self.element_run(&self.links[i as usize..j as usize], linear))
-            .collect();
-        for ((r, h, fresh), (i, j)) in results.into_iter().zip(runs) {
-            self.apply_run(r, h, fresh, (j - i) as usize);
-        }
+        self.gather_runs(runs, linear);
     }
 
     /// Gathers every point-light link: `h_r += k·Φ_light`.
