@@ -4,7 +4,7 @@
 //! ```sh
 //! cargo run --release -p radiosity --example illuminance_points -- SCENE \
 //!     (--points FILE | --grid N [--height H]) [--basis constant|linear] [--epsilon E] [--tolerance T] \
-//!     [--max-iterations K] [--min-area-fraction F]
+//!     [--max-iterations K] [--min-area-fraction F] [--near-order N]
 //! ```
 //!
 //! `--points FILE`: CSV rows `x,y,z,nx,ny,nz` (metres, unit normal; lines starting with
@@ -24,7 +24,7 @@ use radiosity::{from_scene, Basis, Input, Settings, Solver};
 const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 const USAGE: &str = "usage: illuminance_points SCENE (--points FILE | --grid N [--height H]) \
-                     [--basis constant|linear] [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F]";
+                     [--basis constant|linear] [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F] [--near-order N]";
 
 enum Where {
     Points(String),
@@ -66,6 +66,7 @@ fn parse() -> Result<Options, String> {
             "--min-area-fraction" => {
                 settings.min_area_fraction = value("--min-area-fraction", args.next())?
             }
+            "--near-order" => settings.near_order = value("--near-order", args.next())?,
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
             _ if scene.is_none() => scene = Some(a),
             _ => return Err(format!("unexpected argument {a}")),

@@ -104,7 +104,7 @@ impl Default for Settings {
             min_area_max: 0.01,
             receiver_order: 3,
             visibility_order: 2,
-            near_order: 8,
+            near_order: 4,
             shadows: true,
             clustering: true,
             method: Method::GaussSeidel,

@@ -76,14 +76,15 @@ fn hybrid(r: &Polygon, s: &Polygon, order: usize) -> f64 {
     .f as f64
 }
 
-/// As the solver evaluates it: order 3, order 8 for near pairs.
+/// As the solver evaluates it (the default settings' orders: 3, near pairs 4).
 fn solver_kernel(r: &Polygon, s: &Polygon) -> f64 {
-    let (g3, g2, g8) = (
-        GaussLegendre::new(3),
-        GaussLegendre::new(2),
-        GaussLegendre::new(8),
+    let d = radiosity::Settings::default();
+    let (gr, gs, gn) = (
+        GaussLegendre::new(d.receiver_order),
+        GaussLegendre::new(d.visibility_order),
+        GaussLegendre::new(d.near_order),
     );
-    form_factor_polygon_polygon(r, s, &g3, &g2, Some(&g8), None).f as f64
+    form_factor_polygon_polygon(r, s, &gr, &gs, Some(&gn), None).f as f64
 }
 
 fn fmt(v: &[f64]) -> String {
@@ -140,10 +141,11 @@ fn parallel_rectangles_c11() {
         // One element pair: order 5 within 1 %, converging; the solver subdivides
         // (see `solver_default_accuracy`).
         let default = rel(solver_kernel(&lower, &upper), exact);
-        eprintln!("   solver's kernel (order 3, near pairs order 8): {default:.2e}");
+        eprintln!("   solver's kernel (default orders): {default:.2e}");
         assert!(default < 0.01);
         assert!(errs[3] < 0.01, "order 5: {}", errs[3]);
-        assert!(errs[4] < errs[2] && errs[2] < errs[1] && errs[4] < 1e-4);
+        // Converging down to the `f32` round-off of the kernel (~1e-7 relative).
+        assert!(errs[4] < errs[2].max(1e-6) && errs[2] < errs[1] && errs[4] < 1e-4);
         assert!(cub[3] < cub[0] && cub[3] < 0.03);
     }
 }
@@ -166,7 +168,7 @@ fn perpendicular_rectangles_c14() {
             fmt(&errs)
         );
         let default = rel(solver_kernel(&horiz, &vert), exact);
-        eprintln!("   solver's kernel (order 3, near pairs order 8): {default:.2e}");
+        eprintln!("   solver's kernel (default orders): {default:.2e}");
         assert!(default < 0.01);
         assert!(errs[2] < 0.01, "order 3: {}", errs[2]);
         assert!(errs[5] < errs[3] && errs[3] < errs[1] && errs[5] < 2e-4);

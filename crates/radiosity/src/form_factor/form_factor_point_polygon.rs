@@ -101,9 +101,189 @@ pub fn form_factor_point_polygon(x: Vec3, n: Vec3, poly: &[Vec3], src_normal: Ve
     ((-sum / (2.0 * std::f64::consts::PI)) as f32).clamp(0.0, 1.0)
 }
 
+/// Points evaluated together by [`form_factor_point_polygon_many`] (four `f32` lanes:
+/// one SSE register, the x86-64 baseline).
+const LANES: usize = 4;
+
+/// [`angle_atan2`] on four lanes in `f32` (the same polynomial and reduction, written
+/// without branches so that the lanes run side by side).
+#[inline(always)]
+fn angle_atan2_x4(y: [f32; LANES], x: [f32; LANES]) -> [f32; LANES] {
+    let c = ATAN.map(|c| c as f32);
+    let mut out = [0.0f32; LANES];
+    for l in 0..LANES {
+        let ax = x[l].abs();
+        // Plain comparisons (not `f32::min`, whose NaN rules keep the lanes apart).
+        let (lo, hi) = if y[l] < ax { (y[l], ax) } else { (ax, y[l]) };
+        let t = lo / if hi > 0.0 { hi } else { 1.0 };
+        let u = t * t;
+        let (u2, u4) = (u * u, u * u * (u * u));
+        let p01 = c[0] + c[1] * u;
+        let p23 = c[2] + c[3] * u;
+        let p45 = c[4] + c[5] * u;
+        let p67 = c[6] + c[7] * u;
+        let p89 = c[8] + c[9] * u;
+        let p = (p01 + u2 * p23) + u4 * ((p45 + u2 * p67) + u4 * p89);
+        let a = t * p;
+        let a = if y[l] > ax {
+            std::f32::consts::FRAC_PI_2 - a
+        } else {
+            a
+        };
+        out[l] = if x[l] < 0.0 {
+            std::f32::consts::PI - a
+        } else {
+            a
+        };
+    }
+    out
+}
+
+/// [`form_factor_point_polygon`] at each of the points `xs` (all with normal `n`) to one
+/// polygon, written to `out[..xs.len()]`: the receiver cubature of an element pair
+/// evaluates the same source polygon at every node.
+///
+/// Four points at a time, on four `f32` lanes side by side: the contour integral
+/// `F = −1/(2π) Σᵢ γᵢ n·(Rᵢ × Rᵢ₊₁)/|Rᵢ × Rᵢ₊₁|` over the polygon clipped to the points'
+/// horizon. Points of one planar receiver share their tangent plane up to round-off, so
+/// the polygon is clipped once per four points when their planes agree within
+/// `PLANE_SLACK` of the coordinates' magnitude (a vertex that far below the horizon
+/// changes `F` by as little), and per point otherwise. The two agree to `f32` round-off
+/// (unit test).
+pub fn form_factor_point_polygon_many(
+    xs: &[Vec3],
+    n: Vec3,
+    poly: &[Vec3],
+    src_normal: Vec3,
+    out: &mut [f32],
+) {
+    if !(3..=4).contains(&poly.len()) {
+        for (x, o) in xs.iter().zip(out.iter_mut()) {
+            *o = form_factor_point_polygon(*x, n, poly, src_normal);
+        }
+        return;
+    }
+    let heights: [f32; 4] = std::array::from_fn(|i| n.dot(poly[i.min(poly.len() - 1)]));
+    let lowest = heights.iter().fold(f32::INFINITY, |a, &b| a.min(b));
+    let magnitude = poly
+        .iter()
+        .fold(0.0f32, |m, v| m.max(v.abs().max_element()));
+    let src_plane = src_normal.dot(poly[0]);
+    for (xs, out) in xs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        let mut p = [[0.0f32; LANES]; 3];
+        let mut front = [false; LANES];
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut scale = magnitude;
+        for l in 0..LANES {
+            let x = xs[l.min(xs.len() - 1)];
+            for a in 0..3 {
+                p[a][l] = x[a];
+            }
+            front[l] = src_normal.dot(x) - src_plane > 0.0;
+            if front[l] {
+                let h = n.dot(x);
+                lo = lo.min(h);
+                hi = hi.max(h);
+                scale = scale.max(x.abs().max_element());
+            }
+        }
+        if lo > hi {
+            // Every point behind the source.
+            out.fill(0.0);
+            continue;
+        }
+        let slack = PLANE_SLACK * scale.max(1.0);
+        let f = if lowest >= hi - slack {
+            // Wholly above every horizon: no clipping.
+            contour_x4(&p, n, poly)
+        } else if hi - lo <= slack {
+            // One horizon for the four points: clip once (Sutherland–Hodgman, at most
+            // five vertices).
+            let plane = 0.5 * (lo + hi);
+            let (mut clipped, mut m) = ([Vec3::ZERO; 8], 0usize);
+            let k = poly.len();
+            for i in 0..k {
+                let (da, db) = (heights[i] - plane, heights[(i + 1) % k] - plane);
+                if da >= 0.0 {
+                    clipped[m] = poly[i];
+                    m += 1;
+                }
+                if (da >= 0.0) != (db >= 0.0) {
+                    let t = da / (da - db);
+                    clipped[m] = poly[i] + t * (poly[(i + 1) % k] - poly[i]);
+                    m += 1;
+                }
+            }
+            if m < 3 {
+                [0.0; LANES]
+            } else {
+                contour_x4(&p, n, &clipped[..m])
+            }
+        } else {
+            for (x, o) in xs.iter().zip(out.iter_mut()) {
+                *o = form_factor_point_polygon(*x, n, poly, src_normal);
+            }
+            continue;
+        };
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = if front[l] { f[l] } else { 0.0 };
+        }
+    }
+}
+
+/// Relative slack of the shared horizon of [`form_factor_point_polygon_many`]: a few
+/// units of `f32` round-off of the coordinates.
+const PLANE_SLACK: f32 = 4e-6;
+
+/// Lambert's contour integral at four points (lanes of `p`, by axis) to the polygon
+/// `verts` (at most 8 vertices, all above the points' horizon), clamped to [0, 1].
+#[inline(always)]
+fn contour_x4(p: &[[f32; LANES]; 3], n: Vec3, verts: &[Vec3]) -> [f32; LANES] {
+    let k = verts.len();
+    // Rᵢ = vᵢ − x per lane.
+    let mut r = [[[0.0f32; LANES]; 3]; 8];
+    for (i, v) in verts.iter().enumerate() {
+        for a in 0..3 {
+            for l in 0..LANES {
+                r[i][a][l] = v[a] - p[a][l];
+            }
+        }
+    }
+    let mut sum = [0.0f32; LANES];
+    for i in 0..k {
+        let (ra, rb) = (&r[i], &r[(i + 1) % k]);
+        let mut c = [[0.0f32; LANES]; 3];
+        let mut s = [0.0f32; LANES];
+        let mut d = [0.0f32; LANES];
+        for l in 0..LANES {
+            c[0][l] = ra[1][l] * rb[2][l] - ra[2][l] * rb[1][l];
+            c[1][l] = ra[2][l] * rb[0][l] - ra[0][l] * rb[2][l];
+            c[2][l] = ra[0][l] * rb[1][l] - ra[1][l] * rb[0][l];
+            s[l] = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
+            d[l] = ra[0][l] * rb[0][l] + ra[1][l] * rb[1][l] + ra[2][l] * rb[2][l];
+        }
+        let gamma = angle_atan2_x4(s, d);
+        for l in 0..LANES {
+            let nc = n.x * c[0][l] + n.y * c[1][l] + n.z * c[2][l];
+            let ok = s[l] > 1e-30;
+            sum[l] += gamma[l] * nc / if ok { s[l] } else { 1.0 } * if ok { 1.0 } else { 0.0 };
+        }
+    }
+    sum.map(|v| {
+        let f = -v * (0.5 * std::f32::consts::FRAC_1_PI);
+        if f > 1.0 {
+            1.0
+        } else if f > 0.0 {
+            f
+        } else {
+            0.0
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
-    use super::angle_atan2;
+    use super::*;
 
     /// The polynomial angle agrees with libm's `atan2` to a relative 4e-9 over the
     /// upper half-plane, near the axes and the diagonals too.
@@ -137,5 +317,92 @@ mod tests {
             );
         }
         assert!(worst > 0.0, "the comparison ran");
+    }
+}
+
+#[cfg(test)]
+mod many_tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift).
+    struct Rng(u64);
+    impl Rng {
+        fn f(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn v(&mut self, s: f32) -> Vec3 {
+            Vec3::new(self.f() - 0.5, self.f() - 0.5, self.f() - 0.5) * s
+        }
+    }
+
+    /// The four-lane evaluation agrees with the one-point kernel: random receivers and
+    /// polygons (triangles and quads, near and far, straddling horizons and seen from
+    /// behind), any number of points.
+    #[test]
+    fn many_agrees_with_one_at_a_time() {
+        let mut rng = Rng(0x2545f4914f6cdd1d);
+        let (mut fast, mut worst) = (0usize, 0.0f32);
+        for case in 0..400 {
+            let c = rng.v(4.0);
+            let (u, v) = (rng.v(1.0), rng.v(1.0));
+            let normal = u.cross(v).normalize();
+            let mut poly = vec![c, c + u, c + u + v, c + v];
+            if case % 3 == 0 {
+                poly.pop();
+            }
+            let n = rng.v(1.0).normalize();
+            let count = 1 + case % 11;
+            let base = rng.v(6.0);
+            let xs: Vec<Vec3> = (0..count).map(|_| base + rng.v(0.5)).collect();
+            let mut out = vec![f32::NAN; count];
+            form_factor_point_polygon_many(&xs, n, &poly, normal, &mut out);
+            for (x, o) in xs.iter().zip(&out) {
+                let one = form_factor_point_polygon(*x, n, &poly, normal);
+                let err = (o - one).abs();
+                assert!(err <= 2e-5 * one.max(1e-2), "{x} {poly:?}: {o} vs {one}");
+                worst = worst.max(err);
+                fast += (o.to_bits() != one.to_bits()) as usize;
+            }
+        }
+        assert!(fast > 100, "the four-lane path ran ({fast} points)");
+        assert!(worst > 0.0);
+    }
+
+    /// Points of one receiver plane and a polygon straddling that plane (a wall standing
+    /// on a floor, a T-junction): the polygon is clipped once for four points, and the
+    /// answers agree with the per-point clipping.
+    #[test]
+    fn shared_horizon_clipping_agrees() {
+        let mut rng = Rng(0x9e3779b97f4a7c15);
+        let n = Vec3::Z;
+        let mut clipped = 0usize;
+        for case in 0..300 {
+            // A polygon crossing z = 0, tilted, facing the points (towards −x).
+            let base = Vec3::new(1.0 + rng.f(), rng.f() - 0.5, -0.3 - rng.f());
+            let up = Vec3::new(rng.f() * 0.3, 0.0, 1.0 + rng.f());
+            let side = Vec3::new(0.0, 1.0 + rng.f(), 0.0);
+            let mut poly = vec![base, base + up, base + side + up, base + side];
+            if case % 2 == 0 {
+                poly.pop();
+            }
+            let normal = (poly[1] - poly[0]).cross(poly[2] - poly[0]).normalize();
+            let xs: Vec<Vec3> = (0..9)
+                .map(|_| Vec3::new(rng.f(), rng.f() - 0.5, 0.0))
+                .collect();
+            let mut out = vec![f32::NAN; xs.len()];
+            form_factor_point_polygon_many(&xs, n, &poly, normal, &mut out);
+            for (x, o) in xs.iter().zip(&out) {
+                let one = form_factor_point_polygon(*x, n, &poly, normal);
+                assert!(
+                    (o - one).abs() <= 2e-5 * one.max(1e-2),
+                    "{x} {poly:?}: {o} vs {one}"
+                );
+                clipped += (one > 0.0) as usize;
+            }
+        }
+        assert!(clipped > 1000, "the polygons were seen ({clipped} points)");
     }
 }

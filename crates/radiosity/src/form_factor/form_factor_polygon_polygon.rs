@@ -1,8 +1,8 @@
 use glam::Vec3;
 
-use super::form_factor_point_polygon;
+use super::form_factor_point_polygon_many;
 use crate::geometry::Polygon;
-use crate::quadrature::{GaussLegendre, PolygonNodes};
+use crate::quadrature::{GaussLegendre, PolygonNodes, MAX_NODES};
 
 /// An element-to-element form factor with what the refinement oracle needs.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -114,8 +114,16 @@ fn estimate(
     let (mut vis_num, mut vis_den) = (0.0f64, 0.0f64);
     let (mut any_visible, mut any_blocked) = (false, false);
     let mut rays = 0u32;
+    let mut f_nodes = [0.0f32; MAX_NODES];
+    form_factor_point_polygon_many(
+        &rn.p[..rn.len],
+        receiver.normal,
+        source.verts(),
+        source.normal,
+        &mut f_nodes,
+    );
     for (q, (x, wx)) in rn.iter().enumerate() {
-        let mut f = form_factor_point_polygon(x, receiver.normal, source.verts(), source.normal);
+        let mut f = f_nodes[q];
         sum_unoccluded += (wx * f) as f64;
         if let Some(sn) = sn {
             if f > 0.0 {
@@ -195,12 +203,19 @@ fn estimate(
     let near = near_order.filter(|n| n.order > receiver_order.order && is_near(receiver, source));
     if let Some(near) = near {
         let hi = PolygonNodes::new(receiver, near);
-        let mut fhi = 0.0f64;
-        for (x, w) in hi.iter() {
-            fhi +=
-                (w * form_factor_point_polygon(x, receiver.normal, source.verts(), source.normal))
-                    as f64;
-        }
+        let mut f_hi = [0.0f32; MAX_NODES];
+        form_factor_point_polygon_many(
+            &hi.p[..hi.len],
+            receiver.normal,
+            source.verts(),
+            source.normal,
+            &mut f_hi,
+        );
+        let fhi: f64 = hi.w[..hi.len]
+            .iter()
+            .zip(&f_hi)
+            .map(|(w, f)| (w * f) as f64)
+            .sum();
         let fhi = (fhi / receiver.area as f64) as f32;
         let ratio = if vis_den > 0.0 {
             (vis_num / vis_den) as f32
@@ -223,9 +238,16 @@ fn estimate(
     } else {
         1.0
     };
-    for &v in receiver.verts() {
-        let fv =
-            form_factor_point_polygon(v, receiver.normal, source.verts(), source.normal) * vmean;
+    let mut f_verts = [0.0f32; 4];
+    form_factor_point_polygon_many(
+        receiver.verts(),
+        receiver.normal,
+        source.verts(),
+        source.normal,
+        &mut f_verts,
+    );
+    for fv in &f_verts[..receiver.verts().len()] {
+        let fv = fv * vmean;
         fmin = fmin.min(fv);
         fmax = fmax.max(fv);
     }
@@ -235,10 +257,20 @@ fn estimate(
     // whose radiosity varies, and says which end to split.
     let fbar_s = receiver.area * f / source.area;
     let mut dev_s = 0.0f32;
-    for y in sn_all.p[..sn_all.len].iter().chain(source.verts()) {
-        let fy =
-            form_factor_point_polygon(*y, source.normal, receiver.verts(), receiver.normal) * vmean;
-        dev_s = dev_s.max((fy - fbar_s).abs());
+    let mut ys = [Vec3::ZERO; MAX_NODES + 4];
+    let count = sn_all.len + source.verts().len();
+    ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
+    ys[sn_all.len..count].copy_from_slice(source.verts());
+    let mut f_ys = [0.0f32; MAX_NODES + 4];
+    form_factor_point_polygon_many(
+        &ys[..count],
+        source.normal,
+        receiver.verts(),
+        receiver.normal,
+        &mut f_ys,
+    );
+    for fy in &f_ys[..count] {
+        dev_s = dev_s.max((fy * vmean - fbar_s).abs());
     }
     let error_source = dev_s * source.area / receiver.area;
     let visibility = if vis_den > 0.0 {
