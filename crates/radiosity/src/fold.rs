@@ -57,6 +57,7 @@ impl Solver {
     /// source's parent is an ancestor of a touched link's source. The rounds then work on
     /// that index; dead links are dropped once at the end.
     pub(crate) fn fold(&mut self, touched: &[bool], touched_light: &[bool]) -> (usize, usize) {
+        self.refresh_cluster_power();
         let removed_light = self.fold_light_links(touched_light);
         let mut frontier: Vec<u32> = (0..self.links.len().min(touched.len()))
             .filter(|&i| touched[i] && self.links[i].receiver != self.links[i].source)

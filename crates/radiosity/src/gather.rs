@@ -44,16 +44,34 @@ impl Solver {
         let (bs, br) = (self.node_bounds(l.source), self.node_bounds(l.receiver));
         let gap = (bs.min - br.max).max(br.min - bs.max).max(Vec3::ZERO);
         let d2 = gap.length_squared();
-        let mut src = [0.0f32; 3];
-        let mut a_src = 0.0f32;
-        self.for_surfaces(l.source, |_, e| {
-            a_src += e.polygon.area;
-            for c in 0..3 {
-                src[c] += e.b[c] * e.polygon.area;
+        // `Σ B A` and `Σ A` of each end: a cluster's from the sums made at the start of
+        // the fold or refinement ([`Solver::refresh_cluster_power`]).
+        let sums = |n: Node| match n {
+            Node::Element(e) => {
+                let x = self.elements.get(e);
+                (x.b.map(|b| b * x.polygon.area), x.polygon.area)
             }
-        });
-        let mut a_rcv = 0.0f32;
-        self.for_surfaces(l.receiver, |_, e| a_rcv += e.polygon.area);
+            Node::Cluster(c) => match self.cluster_power.get(c.0 as usize) {
+                Some(p) if self.cluster_power.len() == self.clusters.clusters.len() => {
+                    (*p, self.clusters.clusters[c.0 as usize].area)
+                }
+                _ => {
+                    let (mut p, mut a) = ([0.0f32; 3], 0.0f32);
+                    self.for_surfaces(n, |_, e| {
+                        a += e.polygon.area;
+                        for c in 0..3 {
+                            p[c] += e.b[c] * e.polygon.area;
+                        }
+                    });
+                    (p, a)
+                }
+            },
+        };
+        let (src, a_src) = sums(l.source);
+        let mut a_rcv = match l.receiver {
+            Node::Element(e) => self.elements.get(e).polygon.area,
+            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].area,
+        };
         if let Node::Cluster(_) = l.receiver {
             a_rcv = a_rcv.min(0.5 * br.surface_area());
         }

@@ -194,6 +194,20 @@ impl Aabb {
         max: Vec3::splat(f32::NEG_INFINITY),
     };
 
+    /// The box of `points`.
+    pub fn from_points(points: &[Vec3]) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for p in points {
+            b.grow(*p);
+        }
+        b
+    }
+
+    /// Distance from `p` to the box (0 inside).
+    pub fn distance(&self, p: Vec3) -> f32 {
+        (self.min - p).max(p - self.max).max(Vec3::ZERO).length()
+    }
+
     /// Adds a point.
     pub fn grow(&mut self, p: Vec3) {
         self.min = self.min.min(p);

@@ -30,7 +30,8 @@ impl Solver {
     /// orientations and visibility inside the two ends (every source surface facing every
     /// receiving surface across the gap between their boxes, [SAG94]); divided by `A_r` in
     /// the radiosity norm. The α estimate itself is not an error bound: seen along one
-    /// direction a side face gets nothing.
+    /// direction a side face gets nothing. A cluster end's `Σ B A` is the one summed at
+    /// the start of the last fold or refinement (the radiosities the oracle judges).
     pub fn link_error(&self, l: &Link) -> f32 {
         match (l.receiver, l.source) {
             (Node::Element(r), Node::Element(s)) => {

@@ -27,6 +27,7 @@ impl Solver {
         let budget = self.settings.refine_budget;
         // Surface and cluster links: the stale ones and those whose source brightened by
         // more than RECHECK_GROWTH since they were accepted.
+        self.refresh_cluster_power();
         let now = self.source_levels();
         let (el_now, cl_now) = (&now.0, &now.1);
         let full = self.checked.0.is_empty();
@@ -153,8 +154,18 @@ impl Solver {
     fn source_levels(&self) -> (Vec<f32>, Vec<f32>) {
         let els = &self.elements.elements;
         let el: Vec<f32> = els.iter().map(|e| e.b[0].max(e.b[1]).max(e.b[2])).collect();
-        // Children come before their parents among clusters.
-        let mut power = vec![[0.0f32; 3]; self.clusters.clusters.len()];
+        let power = &self.cluster_power;
+        (el, power.iter().map(|p| p[0].max(p[1]).max(p[2])).collect())
+    }
+
+    /// Every cluster's power `Σ B A` per channel (lm), from its children (children come
+    /// before their parents among clusters), for the oracle's cluster bounds and the
+    /// re-examination rule; made at the start of each fold and refinement.
+    pub(crate) fn refresh_cluster_power(&mut self) {
+        let els = &self.elements.elements;
+        let mut power = std::mem::take(&mut self.cluster_power);
+        power.clear();
+        power.resize(self.clusters.clusters.len(), [0.0f32; 3]);
         for c in 0..power.len() {
             let mut p = [0.0f32; 3];
             for &ch in self.clusters.children_of(ClusterId(c as u32)) {
@@ -171,7 +182,7 @@ impl Solver {
             }
             power[c] = p;
         }
-        (el, power.iter().map(|p| p[0].max(p[1]).max(p[2])).collect())
+        self.cluster_power = power;
     }
 
     /// After a refinement: triggered sources were re-examined in full (their level is

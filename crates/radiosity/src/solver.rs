@@ -208,6 +208,9 @@ pub struct Solver {
     /// Per side, its position in `surfaces`.
     #[serde(skip)]
     pub(crate) surface_of_side: Vec<u32>,
+    /// Per cluster, `Σ B A` per channel ([`Solver::refresh_cluster_power`]).
+    #[serde(skip)]
+    pub(crate) cluster_power: Vec<[f32; 3]>,
     /// Selective gathering: what each receiver last gathered and when each source last
     /// changed ([`crate::selective`]). Saved, so that a resumed solve reuses the same
     /// gathers.
@@ -343,6 +346,7 @@ impl Solver {
             sweep_order: Vec::new(),
             surfaces: Vec::new(),
             surface_of_side: Vec::new(),
+            cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
         };

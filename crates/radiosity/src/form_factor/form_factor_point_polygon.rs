@@ -165,6 +165,8 @@ pub fn form_factor_point_polygon_many(
     }
     let heights: [f32; 4] = std::array::from_fn(|i| n.dot(poly[i.min(poly.len() - 1)]));
     let lowest = heights.iter().fold(f32::INFINITY, |a, &b| a.min(b));
+    let highest = heights.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+    let bounds = crate::geometry::Aabb::from_points(poly);
     let magnitude = poly
         .iter()
         .fold(0.0f32, |m, v| m.max(v.abs().max_element()));
@@ -172,6 +174,7 @@ pub fn form_factor_point_polygon_many(
     for (xs, out) in xs.chunks(LANES).zip(out.chunks_mut(LANES)) {
         let mut p = [[0.0f32; LANES]; 3];
         let mut front = [false; LANES];
+        let mut height = [0.0f32; LANES];
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let mut scale = magnitude;
         for l in 0..LANES {
@@ -182,6 +185,7 @@ pub fn form_factor_point_polygon_many(
             front[l] = src_normal.dot(x) - src_plane > 0.0;
             if front[l] {
                 let h = n.dot(x);
+                height[l] = h;
                 lo = lo.min(h);
                 hi = hi.max(h);
                 scale = scale.max(x.abs().max_element());
@@ -193,12 +197,21 @@ pub fn form_factor_point_polygon_many(
             continue;
         }
         let slack = PLANE_SLACK * scale.max(1.0);
+        let nearest = (0..xs.len())
+            .filter(|&l| front[l])
+            .map(|l| bounds.distance(xs[l]))
+            .fold(f32::INFINITY, f32::min);
+        if highest < lo - slack {
+            // Wholly under every horizon.
+            out.fill(0.0);
+            continue;
+        }
         let f = if lowest >= hi - slack {
             // Wholly above every horizon: no clipping.
             contour_x4(&p, n, poly)
-        } else if hi - lo <= slack {
-            // One horizon for the four points: clip once (Sutherland–Hodgman, at most
-            // five vertices).
+        } else if hi - lo <= slack || hi - lo <= DIP * nearest {
+            // One horizon for the four points (up to round-off, or to `DIP` of their
+            // distance): clip once (Sutherland–Hodgman, at most five vertices).
             let plane = 0.5 * (lo + hi);
             let (mut clipped, mut m) = ([Vec3::ZERO; 8], 0usize);
             let k = poly.len();
@@ -220,8 +233,30 @@ pub fn form_factor_point_polygon_many(
                 contour_x4(&p, n, &clipped[..m])
             }
         } else {
-            for (x, o) in xs.iter().zip(out.iter_mut()) {
-                *o = form_factor_point_polygon(*x, n, poly, src_normal);
+            // Horizons apart (a receiver that is not quite planar): the points above
+            // whose horizon the polygon lies wholly take the four-lane values, the others
+            // the clipping path.
+            // The points whose horizon the polygon lies wholly under get zero; a polygon
+            // dipping under a point's horizon by at most `DIP` of its distance is taken
+            // whole (module docs of `DIP`).
+            let above = |l: usize| {
+                let dip = height[l] - lowest;
+                dip <= slack || dip <= DIP * bounds.distance(xs[l])
+            };
+            let below = |l: usize| highest < height[l] - slack;
+            let f = if (0..xs.len()).any(|l| front[l] && above(l)) {
+                contour_x4(&p, n, poly)
+            } else {
+                [0.0; LANES]
+            };
+            for (l, (x, o)) in xs.iter().zip(out.iter_mut()).enumerate() {
+                *o = if !front[l] || below(l) {
+                    0.0
+                } else if above(l) {
+                    f[l]
+                } else {
+                    form_factor_point_polygon(*x, n, poly, src_normal)
+                };
             }
             continue;
         };
@@ -234,6 +269,13 @@ pub fn form_factor_point_polygon_many(
 /// Relative slack of the shared horizon of [`form_factor_point_polygon_many`]: a few
 /// units of `f32` round-off of the coordinates.
 const PLANE_SLACK: f32 = 4e-6;
+
+/// A polygon that dips under a point's horizon by at most this fraction of its distance
+/// from the point is integrated whole, without clipping: the part under the horizon is
+/// a sliver seen at grazing angle, and it changes `F` by about `(dip/distance)²/2`
+/// relative (5e-5 here; a wall meeting a slightly warped floor quad puts most of the
+/// points of a pair on this path).
+const DIP: f32 = 0.01;
 
 /// Lambert's contour integral at four points (lanes of `p`, by axis) to the polygon
 /// `verts` (at most 8 vertices, all above the points' horizon), clamped to [0, 1].
@@ -362,7 +404,7 @@ mod many_tests {
             for (x, o) in xs.iter().zip(&out) {
                 let one = form_factor_point_polygon(*x, n, &poly, normal);
                 let err = (o - one).abs();
-                assert!(err <= 2e-5 * one.max(1e-2), "{x} {poly:?}: {o} vs {one}");
+                assert!(err <= 1e-4 * one.max(1e-2), "{x} {poly:?}: {o} vs {one}");
                 worst = worst.max(err);
                 fast += (o.to_bits() != one.to_bits()) as usize;
             }
