@@ -1,7 +1,8 @@
 //! Form factors: one kernel per file, named `form_factor_<receiver>_<source>`.
 //!
 //! - [`form_factor_point_polygon`]: differential area to polygon, exact (Lambert's contour
-//!   integral), clipped to the receiver's horizon.
+//!   integral), clipped to the receiver's horizon; [`form_factor_point_polygon_many`]
+//!   evaluates it at many points of one receiver, four at a time.
 //! - [`form_factor_polygon_polygon`]: element to element, Gauss–Legendre cubature over
 //!   the receiver with the exact inner integral at each node, weighted by visibility
 //!   measured with shadow rays to Gauss–Legendre nodes of the source;
