@@ -236,27 +236,59 @@ pub fn form_factor_point_polygon_many(
             // Horizons apart (a receiver that is not quite planar): the points above
             // whose horizon the polygon lies wholly take the four-lane values, the others
             // the clipping path.
-            // The points whose horizon the polygon lies wholly under get zero; a polygon
-            // dipping under a point's horizon by at most `DIP` of its distance is taken
-            // whole (module docs of `DIP`).
-            let above = |l: usize| {
+            // Each point's own horizon: the polygon is clipped per point (a point whose
+            // horizon it lies wholly under gets zero; one it dips under by at most `DIP`
+            // of its distance takes it whole, module docs of `DIP`), and the four
+            // contours are summed side by side, the shorter ones padded by repeating
+            // their last vertex.
+            let mut r = [[[0.0f32; LANES]; 3]; 8];
+            let mut count = [0usize; LANES];
+            for l in 0..xs.len() {
+                let below = highest < height[l] - slack;
+                if !front[l] || below {
+                    continue;
+                }
                 let dip = height[l] - lowest;
-                dip <= slack || dip <= DIP * bounds.distance(xs[l])
-            };
-            let below = |l: usize| highest < height[l] - slack;
-            let f = if (0..xs.len()).any(|l| front[l] && above(l)) {
-                contour_x4(&p, n, poly)
+                let whole = dip <= slack || dip <= DIP * bounds.distance(xs[l]);
+                let mut m = 0usize;
+                let mut put = |v: Vec3, m: &mut usize| {
+                    for a in 0..3 {
+                        r[*m][a][l] = v[a] - p[a][l];
+                    }
+                    *m += 1;
+                };
+                let k = poly.len();
+                for i in 0..k {
+                    if whole {
+                        put(poly[i], &mut m);
+                        continue;
+                    }
+                    let (da, db) = (heights[i] - height[l], heights[(i + 1) % k] - height[l]);
+                    if da >= 0.0 {
+                        put(poly[i], &mut m);
+                    }
+                    if (da >= 0.0) != (db >= 0.0) {
+                        let t = da / (da - db);
+                        put(poly[i] + t * (poly[(i + 1) % k] - poly[i]), &mut m);
+                    }
+                }
+                count[l] = m;
+            }
+            let most = count.iter().copied().max().unwrap_or(0);
+            for (l, &c) in count.iter().enumerate() {
+                for i in c.max(1)..most {
+                    for a in 0..3 {
+                        r[i][a][l] = r[c.max(1) - 1][a][l];
+                    }
+                }
+            }
+            let f = if most >= 3 {
+                contour_sum(&r, most, n)
             } else {
                 [0.0; LANES]
             };
-            for (l, (x, o)) in xs.iter().zip(out.iter_mut()).enumerate() {
-                *o = if !front[l] || below(l) {
-                    0.0
-                } else if above(l) {
-                    f[l]
-                } else {
-                    form_factor_point_polygon(*x, n, poly, src_normal)
-                };
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = if count[l] >= 3 { f[l] } else { 0.0 };
             }
             continue;
         };
@@ -291,6 +323,14 @@ fn contour_x4(p: &[[f32; LANES]; 3], n: Vec3, verts: &[Vec3]) -> [f32; LANES] {
             }
         }
     }
+    contour_sum(&r, k, n)
+}
+
+/// The contour sum of [`contour_x4`] over the polygons `Rᵢ = vᵢ − x` of four points
+/// (`r[i][axis][lane]`, `k` vertices; a repeated vertex adds a zero-length edge, which
+/// adds nothing), clamped to [0, 1].
+#[inline(always)]
+fn contour_sum(r: &[[[f32; LANES]; 3]; 8], k: usize, n: Vec3) -> [f32; LANES] {
     let mut sum = [0.0f32; LANES];
     for i in 0..k {
         let (ra, rb) = (&r[i], &r[(i + 1) % k]);
@@ -414,8 +454,9 @@ mod many_tests {
     }
 
     /// Points of one receiver plane and a polygon straddling that plane (a wall standing
-    /// on a floor, a T-junction): the polygon is clipped once for four points, and the
-    /// answers agree with the per-point clipping.
+    /// on a floor, a T-junction): the polygon is clipped once for four points; on a warped
+    /// receiver (points at different heights) once per point, the four contours summed
+    /// side by side. The answers agree with the one-point kernel.
     #[test]
     fn shared_horizon_clipping_agrees() {
         let mut rng = Rng(0x9e3779b97f4a7c15);
@@ -431,8 +472,10 @@ mod many_tests {
                 poly.pop();
             }
             let normal = (poly[1] - poly[0]).cross(poly[2] - poly[0]).normalize();
+            // Half the cases on a warped receiver: each point its own horizon.
+            let warp = if case % 4 < 2 { 0.0 } else { 0.1 };
             let xs: Vec<Vec3> = (0..9)
-                .map(|_| Vec3::new(rng.f(), rng.f() - 0.5, 0.0))
+                .map(|_| Vec3::new(rng.f(), rng.f() - 0.5, warp * (rng.f() - 0.5)))
                 .collect();
             let mut out = vec![f32::NAN; xs.len()];
             form_factor_point_polygon_many(&xs, n, &poly, normal, &mut out);
