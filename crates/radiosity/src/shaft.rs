@@ -169,15 +169,10 @@ mod tests {
         }
     }
 
-    /// A small deterministic generator (xorshift) for the randomised checks.
-    struct Rng(u64);
+    use crate::test_scenes::Rng;
+
+    /// Random boxes and points for the randomised checks.
     impl Rng {
-        fn f(&mut self) -> f32 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 40) as f32 / (1u64 << 24) as f32
-        }
         fn boxed(&mut self, scale: f32) -> Aabb {
             let c = Vec3::new(self.f(), self.f(), self.f()) * 10.0 - 5.0;
             let h = Vec3::new(self.f(), self.f(), self.f()) * scale;

@@ -4,6 +4,19 @@ use glam::Vec3;
 
 use crate::{Input, InputPatch};
 
+/// A small deterministic generator (xorshift) for the randomised unit tests.
+pub(crate) struct Rng(pub u64);
+
+impl Rng {
+    /// The next number in [0, 1).
+    pub fn f(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
 fn quad(o: Vec3, u: Vec3, v: Vec3, e: f32, object: u32) -> InputPatch {
     InputPatch {
         vertices: [o, o + u, o + u + v, o + v],

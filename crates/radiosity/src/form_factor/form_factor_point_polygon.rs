@@ -17,6 +17,21 @@ const ATAN: [f64; 10] = [
     -0.001_787_358_587_280_480_5,
 ];
 
+/// `atan(t)/t` for `t²` = `$u`, by the coefficients `$c` of [`ATAN`] (`f64` or `f32`) in
+/// Estrin's scheme: a dependency chain of four multiply–adds instead of nine.
+macro_rules! atan_over_t {
+    ($c:expr, $u:expr) => {{
+        let (c, u) = ($c, $u);
+        let (u2, u4) = (u * u, u * u * (u * u));
+        let p01 = c[0] + c[1] * u;
+        let p23 = c[2] + c[3] * u;
+        let p45 = c[4] + c[5] * u;
+        let p67 = c[6] + c[7] * u;
+        let p89 = c[8] + c[9] * u;
+        (p01 + u2 * p23) + u4 * ((p45 + u2 * p67) + u4 * p89)
+    }};
+}
+
 /// `atan2(y, x)` for `y ≥ 0` (an angle in `[0, π]`), by the polynomial [`ATAN`] after
 /// reduction to `[0, 1]`: `atan(t)` with `t = min/max` of `y, |x|`, reflected about π/4
 /// and π/2. A fifth of libm's cost; the contour integral calls it once per edge (libm's
@@ -29,17 +44,7 @@ pub(crate) fn angle_atan2(y: f64, x: f64) -> f64 {
         return 0.0;
     }
     let t = lo / hi;
-    // Estrin's scheme: a dependency chain of four multiply–adds instead of nine.
-    let c = &ATAN;
-    let u = t * t;
-    let (u2, u4) = (u * u, u * u * (u * u));
-    let p01 = c[0] + c[1] * u;
-    let p23 = c[2] + c[3] * u;
-    let p45 = c[4] + c[5] * u;
-    let p67 = c[6] + c[7] * u;
-    let p89 = c[8] + c[9] * u;
-    let p = (p01 + u2 * p23) + u4 * ((p45 + u2 * p67) + u4 * p89);
-    let mut a = t * p;
+    let mut a = t * atan_over_t!(&ATAN, t * t);
     if y > ax {
         a = std::f64::consts::FRAC_PI_2 - a;
     }
@@ -116,15 +121,7 @@ fn angle_atan2_x4(y: [f32; LANES], x: [f32; LANES]) -> [f32; LANES] {
         // Plain comparisons (not `f32::min`, whose NaN rules keep the lanes apart).
         let (lo, hi) = if y[l] < ax { (y[l], ax) } else { (ax, y[l]) };
         let t = lo / if hi > 0.0 { hi } else { 1.0 };
-        let u = t * t;
-        let (u2, u4) = (u * u, u * u * (u * u));
-        let p01 = c[0] + c[1] * u;
-        let p23 = c[2] + c[3] * u;
-        let p45 = c[4] + c[5] * u;
-        let p67 = c[6] + c[7] * u;
-        let p89 = c[8] + c[9] * u;
-        let p = (p01 + u2 * p23) + u4 * ((p45 + u2 * p67) + u4 * p89);
-        let a = t * p;
+        let a = t * atan_over_t!(&c, t * t);
         let a = if y[l] > ax {
             std::f32::consts::FRAC_PI_2 - a
         } else {
@@ -406,18 +403,10 @@ mod tests {
 mod many_tests {
     use super::*;
 
-    /// A small deterministic generator (xorshift).
-    struct Rng(u64);
-    impl Rng {
-        fn f(&mut self) -> f32 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn v(&mut self, s: f32) -> Vec3 {
-            Vec3::new(self.f() - 0.5, self.f() - 0.5, self.f() - 0.5) * s
-        }
+    use crate::test_scenes::Rng;
+
+    fn vector(rng: &mut Rng, s: f32) -> Vec3 {
+        Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * s
     }
 
     /// The four-lane evaluation agrees with the one-point kernel: random receivers and
@@ -428,17 +417,17 @@ mod many_tests {
         let mut rng = Rng(0x2545f4914f6cdd1d);
         let (mut fast, mut worst) = (0usize, 0.0f32);
         for case in 0..400 {
-            let c = rng.v(4.0);
-            let (u, v) = (rng.v(1.0), rng.v(1.0));
+            let c = vector(&mut rng, 4.0);
+            let (u, v) = (vector(&mut rng, 1.0), vector(&mut rng, 1.0));
             let normal = u.cross(v).normalize();
             let mut poly = vec![c, c + u, c + u + v, c + v];
             if case % 3 == 0 {
                 poly.pop();
             }
-            let n = rng.v(1.0).normalize();
+            let n = vector(&mut rng, 1.0).normalize();
             let count = 1 + case % 11;
-            let base = rng.v(6.0);
-            let xs: Vec<Vec3> = (0..count).map(|_| base + rng.v(0.5)).collect();
+            let base = vector(&mut rng, 6.0);
+            let xs: Vec<Vec3> = (0..count).map(|_| base + vector(&mut rng, 0.5)).collect();
             let mut out = vec![f32::NAN; count];
             form_factor_point_polygon_many(&xs, n, &poly, normal, &mut out);
             for (x, o) in xs.iter().zip(&out) {
