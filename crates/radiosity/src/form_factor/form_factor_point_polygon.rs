@@ -194,10 +194,12 @@ pub fn form_factor_point_polygon_many(
             continue;
         }
         let slack = PLANE_SLACK * scale.max(1.0);
-        let nearest = (0..xs.len())
-            .filter(|&l| front[l])
-            .map(|l| bounds.distance(xs[l]))
-            .fold(f32::INFINITY, f32::min);
+        let nearest = || {
+            (0..xs.len())
+                .filter(|&l| front[l])
+                .map(|l| bounds.distance(xs[l]))
+                .fold(f32::INFINITY, f32::min)
+        };
         if highest < lo - slack {
             // Wholly under every horizon.
             out.fill(0.0);
@@ -206,34 +208,17 @@ pub fn form_factor_point_polygon_many(
         let f = if lowest >= hi - slack {
             // Wholly above every horizon: no clipping.
             contour_x4(&p, n, poly)
-        } else if hi - lo <= slack || hi - lo <= DIP * nearest {
+        } else if hi - lo <= slack || hi - lo <= DIP * nearest() {
             // One horizon for the four points (up to round-off, or to `DIP` of their
-            // distance): clip once (Sutherland–Hodgman, at most five vertices).
-            let plane = 0.5 * (lo + hi);
-            let (mut clipped, mut m) = ([Vec3::ZERO; 8], 0usize);
-            let k = poly.len();
-            for i in 0..k {
-                let (da, db) = (heights[i] - plane, heights[(i + 1) % k] - plane);
-                if da >= 0.0 {
-                    clipped[m] = poly[i];
-                    m += 1;
-                }
-                if (da >= 0.0) != (db >= 0.0) {
-                    let t = da / (da - db);
-                    clipped[m] = poly[i] + t * (poly[(i + 1) % k] - poly[i]);
-                    m += 1;
-                }
-            }
+            // distance): clip once.
+            let (clipped, m) = clip_to_horizon(poly, &heights, 0.5 * (lo + hi));
             if m < 3 {
                 [0.0; LANES]
             } else {
                 contour_x4(&p, n, &clipped[..m])
             }
         } else {
-            // Horizons apart (a receiver that is not quite planar): the points above
-            // whose horizon the polygon lies wholly take the four-lane values, the others
-            // the clipping path.
-            // Each point's own horizon: the polygon is clipped per point (a point whose
+            // Horizons apart (a receiver that is not quite planar). Each point's own horizon: the polygon is clipped per point (a point whose
             // horizon it lies wholly under gets zero; one it dips under by at most `DIP`
             // of its distance takes it whole, module docs of `DIP`), and the four
             // contours are summed side by side, the shorter ones padded by repeating
@@ -247,26 +232,16 @@ pub fn form_factor_point_polygon_many(
                 }
                 let dip = height[l] - lowest;
                 let whole = dip <= slack || dip <= DIP * bounds.distance(xs[l]);
-                let mut m = 0usize;
-                let mut put = |v: Vec3, m: &mut usize| {
-                    for a in 0..3 {
-                        r[*m][a][l] = v[a] - p[a][l];
-                    }
-                    *m += 1;
+                let (clipped, m) = if whole {
+                    let mut v = [Vec3::ZERO; 8];
+                    v[..poly.len()].copy_from_slice(poly);
+                    (v, poly.len())
+                } else {
+                    clip_to_horizon(poly, &heights, height[l])
                 };
-                let k = poly.len();
-                for i in 0..k {
-                    if whole {
-                        put(poly[i], &mut m);
-                        continue;
-                    }
-                    let (da, db) = (heights[i] - height[l], heights[(i + 1) % k] - height[l]);
-                    if da >= 0.0 {
-                        put(poly[i], &mut m);
-                    }
-                    if (da >= 0.0) != (db >= 0.0) {
-                        let t = da / (da - db);
-                        put(poly[i] + t * (poly[(i + 1) % k] - poly[i]), &mut m);
+                for (i, v) in clipped[..m].iter().enumerate() {
+                    for a in 0..3 {
+                        r[i][a][l] = v[a] - p[a][l];
                     }
                 }
                 count[l] = m;
@@ -293,6 +268,26 @@ pub fn form_factor_point_polygon_many(
             *o = if front[l] { f[l] } else { 0.0 };
         }
     }
+}
+
+/// Sutherland–Hodgman: the part of `poly` (vertex heights `heights` along the receiver
+/// normal) at or above height `plane`; at most five vertices for a quad.
+fn clip_to_horizon(poly: &[Vec3], heights: &[f32; 4], plane: f32) -> ([Vec3; 8], usize) {
+    let (mut clipped, mut m) = ([Vec3::ZERO; 8], 0usize);
+    let k = poly.len();
+    for i in 0..k {
+        let (da, db) = (heights[i] - plane, heights[(i + 1) % k] - plane);
+        if da >= 0.0 {
+            clipped[m] = poly[i];
+            m += 1;
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            clipped[m] = poly[i] + t * (poly[(i + 1) % k] - poly[i]);
+            m += 1;
+        }
+    }
+    (clipped, m)
 }
 
 /// Relative slack of the shared horizon of [`form_factor_point_polygon_many`]: a few

@@ -114,14 +114,12 @@ fn estimate(
     let (mut vis_num, mut vis_den) = (0.0f64, 0.0f64);
     let (mut any_visible, mut any_blocked) = (false, false);
     let mut rays = 0u32;
+    // F(x) from receiver points x to the source, on the four-lane kernel.
+    let to_source = |xs: &[Vec3], out: &mut [f32]| {
+        form_factor_point_polygon_many(xs, receiver.normal, source.verts(), source.normal, out)
+    };
     let mut f_nodes = [0.0f32; MAX_NODES];
-    form_factor_point_polygon_many(
-        &rn.p[..rn.len],
-        receiver.normal,
-        source.verts(),
-        source.normal,
-        &mut f_nodes,
-    );
+    to_source(&rn.p[..rn.len], &mut f_nodes);
     for (q, (x, wx)) in rn.iter().enumerate() {
         let mut f = f_nodes[q];
         sum_unoccluded += (wx * f) as f64;
@@ -204,13 +202,7 @@ fn estimate(
     if let Some(near) = near {
         let hi = PolygonNodes::new(receiver, near);
         let mut f_hi = [0.0f32; MAX_NODES];
-        form_factor_point_polygon_many(
-            &hi.p[..hi.len],
-            receiver.normal,
-            source.verts(),
-            source.normal,
-            &mut f_hi,
-        );
+        to_source(&hi.p[..hi.len], &mut f_hi);
         let fhi: f64 = hi.w[..hi.len]
             .iter()
             .zip(&f_hi)
@@ -239,13 +231,7 @@ fn estimate(
         1.0
     };
     let mut f_verts = [0.0f32; 4];
-    form_factor_point_polygon_many(
-        receiver.verts(),
-        receiver.normal,
-        source.verts(),
-        source.normal,
-        &mut f_verts,
-    );
+    to_source(receiver.verts(), &mut f_verts);
     for fv in &f_verts[..receiver.verts().len()] {
         let fv = fv * vmean;
         fmin = fmin.min(fv);
