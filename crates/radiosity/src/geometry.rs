@@ -163,11 +163,17 @@ impl Polygon {
 }
 
 /// Newell's normal and area of a planar polygon.
+///
+/// The sum of `vᵢ × vᵢ₊₁` is taken about the first vertex: with absolute coordinates its
+/// terms grow with the distance from the origin while the result grows with the
+/// polygon's area, and in `f32` a 5 mm triangle 10 m away got a normal 0.01 rad off
+/// (the hospital's small polygons: coincident faces then missed each other's coverage).
 pub fn newell(v: &[Vec3]) -> (Vec3, f32) {
     let mut n = Vec3::ZERO;
+    let o = v.first().copied().unwrap_or(Vec3::ZERO);
     for i in 0..v.len() {
-        let a = v[i];
-        let b = v[(i + 1) % v.len()];
+        let a = v[i] - o;
+        let b = v[(i + 1) % v.len()] - o;
         n += a.cross(b);
     }
     let len = n.length();
@@ -284,5 +290,41 @@ mod tests {
                 assert!((c[k].point(s2, t2) - x).length() < 1e-5, "{k}");
             }
         }
+    }
+
+    /// The hospital's triangle from the commit that fixed `newell`: 5 mm across, 10 m
+    /// from the origin. Its normal (against the `f64` cross product of its edges) and
+    /// area stay accurate, as do a quad's far out.
+    #[test]
+    fn newell_is_accurate_far_from_the_origin() {
+        let v = [
+            [4.2096553, 0.064526506, -9.502816],
+            [4.210617, 0.064526506, -9.497981],
+            [4.197981, 0.06704, -9.497981],
+        ];
+        let d = |i: usize, j: usize| {
+            glam::DVec3::from(v[j].map(f64::from)) - glam::DVec3::from(v[i].map(f64::from))
+        };
+        let exact = d(0, 1).cross(d(0, 2));
+        let p = Polygon::new(&v.map(Vec3::from));
+        assert!(
+            p.normal.as_dvec3().dot(exact.normalize()) > 1.0 - 1e-8,
+            "{}",
+            p.normal
+        );
+        assert!(
+            (p.area as f64 / (0.5 * exact.length()) - 1.0).abs() < 1e-3,
+            "{}",
+            p.area
+        );
+        let o = Vec3::new(-250.0, 130.0, 75.0);
+        let q = Polygon::new(&[
+            o,
+            o + 1e-3 * Vec3::X,
+            o + 1e-3 * (Vec3::X + Vec3::Z),
+            o + 1e-3 * Vec3::Z,
+        ]);
+        assert!(q.normal.dot(-Vec3::Y) > 1.0 - 1e-6, "{}", q.normal);
+        assert!((q.area / 1e-6 - 1.0).abs() < 1e-2, "{}", q.area);
     }
 }
