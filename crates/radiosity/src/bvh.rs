@@ -13,9 +13,10 @@
 //! along a polygon's edge (`ray_bench --brute`: 3e-4 of random segments across the
 //! office example's axis-aligned furniture, with this tree and with the binary one).
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::geometry::{Aabb, Polygon};
+use crate::hull::ConvexHull;
 
 /// Leaves of the binary build hold at most this many primitives. One: tight leaf boxes
 /// cull more rays than the triangle tests they save cost (office3's first iteration
@@ -46,15 +47,15 @@ struct BinaryNode {
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
 struct Node4 {
-    min: [[f32; 4]; 3],
-    max: [[f32; 4]; 3],
+    min: [Vec4; 3],
+    max: [Vec4; 3],
     child: [u32; 4],
 }
 
 impl Node4 {
     const NONE: Node4 = Node4 {
-        min: [[f32::INFINITY; 4]; 3],
-        max: [[f32::NEG_INFINITY; 4]; 3],
+        min: [Vec4::INFINITY; 3],
+        max: [Vec4::NEG_INFINITY; 3],
         child: [EMPTY; 4],
     };
 
@@ -80,35 +81,31 @@ impl Node4 {
     }
 
     /// Slab test of the four children against `o + t·d`, `t` in `(t_min, t_max)`, with
-    /// `inv = 1/d`; an axis with `par[k]` (the ray parallel to its slabs) is passed when
-    /// the origin lies within the slab, faces included. Returns a lane mask.
+    /// `inv = 1/d`, on four SIMD lanes (one per child box); an axis with `par[k]` (the ray
+    /// parallel to its slabs) is passed when the origin lies within the slab, faces
+    /// included. Returns a lane mask.
     #[inline(always)]
-    fn hit(&self, o: [f32; 3], inv: [f32; 3], par: [bool; 3], t_min: f32, t_max: f32) -> u32 {
-        let mut enter = [t_min; 4];
-        let mut exit = [t_max; 4];
+    fn hit(&self, o: [Vec4; 3], inv: [Vec4; 3], par: [bool; 3], t_min: f32, t_max: f32) -> u32 {
+        let mut enter = Vec4::splat(t_min);
+        let mut exit = Vec4::splat(t_max);
         for k in 0..3 {
+            let (lo, hi) = (self.min[k], self.max[k]);
             if par[k] {
-                for i in 0..4 {
-                    if !(self.min[k][i] <= o[k] && o[k] <= self.max[k][i]) {
-                        exit[i] = f32::NEG_INFINITY;
-                    }
-                }
+                let inside = lo.cmple(o[k]) & o[k].cmple(hi);
+                exit = Vec4::select(inside, exit, Vec4::NEG_INFINITY);
             } else {
-                for i in 0..4 {
-                    let t0 = (self.min[k][i] - o[k]) * inv[k];
-                    let t1 = (self.max[k][i] - o[k]) * inv[k];
-                    let (lo, hi) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
-                    enter[i] = if lo > enter[i] { lo } else { enter[i] };
-                    exit[i] = if hi < exit[i] { hi } else { exit[i] };
-                }
+                let t0 = (lo - o[k]) * inv[k];
+                let t1 = (hi - o[k]) * inv[k];
+                enter = enter.max(t0.min(t1));
+                exit = exit.min(t0.max(t1));
             }
         }
-        let mut mask = 0u32;
-        for i in 0..4 {
-            let pass = enter[i] <= exit[i] + 4.0 * f32::EPSILON * exit[i].abs();
-            mask |= ((pass && self.child[i] != EMPTY) as u32) << i;
-        }
-        mask
+        let pass = enter.cmple(exit + exit.abs() * (4.0 * f32::EPSILON));
+        let live = (self.child[0] != EMPTY) as u32
+            | ((self.child[1] != EMPTY) as u32) << 1
+            | ((self.child[2] != EMPTY) as u32) << 2
+            | ((self.child[3] != EMPTY) as u32) << 3;
+        pass.bitmask() & live
     }
 }
 
@@ -275,7 +272,12 @@ impl Bvh {
             inv.y.is_infinite(),
             inv.z.is_infinite(),
         ];
-        let (o, inv) = (origin.to_array(), inv.to_array());
+        let o = [
+            Vec4::splat(origin.x),
+            Vec4::splat(origin.y),
+            Vec4::splat(origin.z),
+        ];
+        let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;
         while sp > 0 {
@@ -340,6 +342,48 @@ impl Bvh {
                 self.nodes[i].set(lane, &b);
             }
         }
+    }
+
+    /// Can a primitive other than those in `exclude` enter the interior of `hull`? False
+    /// proves that no segment inside the hull is blocked ([`crate::hull`]); true may be
+    /// returned for a primitive that only passes near an edge of the hull.
+    pub fn meets_hull(&self, hull: &ConvexHull, exclude: [u32; 2]) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            let mut mask = hull.overlaps_boxes(&node.min, &node.max);
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let c = node.child[lane];
+                if c == EMPTY {
+                    continue;
+                }
+                if c & LEAF != 0 {
+                    let (first, count) = self.leaves[(c & !LEAF) as usize];
+                    for p in &self.prims[first as usize..(first + count) as usize] {
+                        if p.id == exclude[0] || p.id == exclude[1] {
+                            continue;
+                        }
+                        let v = &p.v;
+                        if hull.meets_triangle([v[0], v[1], v[2]])
+                            || (p.len == 4 && hull.meets_triangle([v[0], v[2], v[3]]))
+                        {
+                            return true;
+                        }
+                    }
+                } else if sp < STACK {
+                    stack[sp] = c;
+                    sp += 1;
+                }
+            }
+        }
+        false
     }
 
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
@@ -555,5 +599,60 @@ mod tests {
             hits += brute as u32;
         }
         assert!(hits > 50 && hits < 400);
+    }
+
+    /// A pair whose hull no primitive enters has no blocked segment: random pairs of a
+    /// cluttered scene (tilted plates at random), every segment between random points of
+    /// the two checked against the tree; both outcomes occur.
+    #[test]
+    fn an_empty_hull_proves_visibility() {
+        let mut rng = crate::test_scenes::Rng(0x51f15e);
+        let mut polys = Vec::new();
+        for _ in 0..120 {
+            let o = Vec3::new(rng.f(), rng.f(), rng.f()) * 6.0;
+            let u = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.8;
+            let w = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.8;
+            polys.push(Polygon::new(&[o, o + u, o + u + w, o + w]));
+            if rng.f() < 0.3 {
+                polys.push(Polygon::new(&[o, o + u, o + w]));
+            }
+        }
+        let bvh = Bvh::build(&polys);
+        let (mut proved, mut refused) = (0, 0);
+        for _ in 0..600 {
+            let a = (rng.f() * polys.len() as f32) as usize % polys.len();
+            let b = (rng.f() * polys.len() as f32) as usize % polys.len();
+            let (pa, pb) = (&polys[a], &polys[b]);
+            if a == b || pa.area < 1e-3 || pb.area < 1e-3 {
+                continue;
+            }
+            let Some(h) = ConvexHull::of(pa, pb) else {
+                continue;
+            };
+            if bvh.meets_hull(&h, [a as u32, b as u32]) {
+                refused += 1;
+                continue;
+            }
+            proved += 1;
+            let point = |p: &Polygon, s: f32, t: f32| {
+                if p.is_triangle() && s + t > 1.0 {
+                    p.point(1.0 - s, 1.0 - t)
+                } else {
+                    p.point(s, t)
+                }
+            };
+            for _ in 0..100 {
+                let x = point(pa, rng.f(), rng.f());
+                let y = point(pb, rng.f(), rng.f());
+                assert!(
+                    !bvh.occluded(x, y - x, 1e-4, 1.0 - 1e-4, [a as u32, b as u32]),
+                    "pair {a} {b}"
+                );
+            }
+        }
+        assert!(
+            proved > 20 && refused > 20,
+            "{proved} proved, {refused} refused"
+        );
     }
 }

@@ -17,9 +17,13 @@ pub(crate) struct Surface {
 }
 
 impl Surface {
-    fn of(id: ElementId, e: &crate::element::Element) -> Surface {
+    /// Element `e` as a surface of an oriented transfer; a side hidden under a stacked
+    /// polygon ([`crate::visibility::Visibility::hidden`]) gets a zero normal: it faces
+    /// no direction, so it neither radiates nor receives.
+    fn of(id: ElementId, e: &crate::element::Element, hidden: &[bool]) -> Surface {
+        let hidden = hidden.get(e.side as usize).copied().unwrap_or(false);
         Surface {
-            normal: e.polygon.normal,
+            normal: if hidden { Vec3::ZERO } else { e.polygon.normal },
             area: e.polygon.area,
             b: e.b,
             id: id.0,
@@ -167,7 +171,7 @@ impl Solver {
         surfaces.clear();
         surfaces.extend(self.clusters.side_order.iter().map(|&s| {
             let id = self.side_info[s as usize].root;
-            Surface::of(id, self.elements.get(id))
+            Surface::of(id, self.elements.get(id), &self.hidden)
         }));
         self.surface_of_side.clear();
         self.surface_of_side.resize(self.sides.len(), u32::MAX);
@@ -184,7 +188,7 @@ impl Solver {
             .iter()
             .map(|&s| {
                 let id = self.side_info[s as usize].root;
-                let mut x = Surface::of(id, self.elements.get(id));
+                let mut x = Surface::of(id, self.elements.get(id), &self.hidden);
                 x.b = [1.0; 3];
                 x
             })
@@ -268,7 +272,7 @@ impl Solver {
     ) {
         let one = |n: Node| match n {
             Node::Element(e) => {
-                let mut x = Surface::of(e, self.elements.get(e));
+                let mut x = Surface::of(e, self.elements.get(e), &self.hidden);
                 if unit {
                     x.b = [1.0; 3];
                 }

@@ -55,6 +55,7 @@ mod fold;
 pub mod form_factor;
 mod gather;
 pub mod geometry;
+pub mod hull;
 mod input;
 pub mod link;
 pub mod oracle;

@@ -385,9 +385,14 @@ impl Solver {
         }
     }
 
+    /// Is side `s` hidden under a stacked polygon ([`crate::visibility::Visibility::hidden`])?
+    fn is_hidden(&self, s: u32) -> bool {
+        self.hidden.get(s as usize).copied().unwrap_or(false)
+    }
+
     /// Adds the link `r ← s` unless geometry alone rules it out: same side, the two
-    /// faces of one two-sided polygon, or one end entirely behind (or in) the other's
-    /// plane (one-sided surfaces).
+    /// faces of one two-sided polygon, one end hidden under a stacked polygon, or one end
+    /// entirely behind (or in) the other's plane (one-sided surfaces).
     ///
     /// Coplanar pairs must be culled robustly: for a receiver point lying on a coplanar
     /// source, the contour integral of the point-to-polygon form factor sees the whole
@@ -401,6 +406,10 @@ impl Solver {
         match (r, s) {
             (Node::Element(a), Node::Element(b)) => {
                 let (ea, eb) = (self.elements.get(a), self.elements.get(b));
+                // A hidden side sends and receives nothing ([`Visibility::hidden`]).
+                if self.is_hidden(ea.side) || self.is_hidden(eb.side) {
+                    return;
+                }
                 if ea.side == eb.side
                     || self.sides[ea.side as usize].input == self.sides[eb.side as usize].input
                 {
@@ -420,6 +429,9 @@ impl Solver {
             }
             (Node::Element(e), Node::Cluster(c)) | (Node::Cluster(c), Node::Element(e)) => {
                 let el = self.elements.get(e);
+                if self.is_hidden(el.side) {
+                    return;
+                }
                 let b = self.clusters.clusters[c.0 as usize].bounds;
                 if behind(&el.polygon.normal, el.polygon.vertices[0], &corners(&b)) {
                     return;

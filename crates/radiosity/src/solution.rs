@@ -253,6 +253,7 @@ impl Solver {
             .map_err(SolutionError::Corrupt)?;
         let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
         s.visibility = Visibility::new(&v.prims, &two_sided);
+        s.hidden = s.find_hidden_sides();
         s.rule_r = GaussLegendre::new(s.settings.receiver_order);
         s.rule_s = GaussLegendre::new(s.settings.visibility_order);
         s.rule_near = GaussLegendre::new(s.settings.near_order);

@@ -219,6 +219,11 @@ pub struct Solver {
     /// the stale links and compacts the elements before refining.
     #[serde(default)]
     pub(crate) fold_pending: bool,
+    /// Per side: hidden under a polygon stacked on it ([`Visibility::hidden`]); such a
+    /// side gets no element links (every ray from or to it is blocked). Made from the
+    /// visibility, like it not stored.
+    #[serde(skip)]
+    pub(crate) hidden: Vec<bool>,
 }
 
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
@@ -349,7 +354,9 @@ impl Solver {
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
+            hidden: Vec::new(),
         };
+        s.hidden = s.find_hidden_sides();
         if phi > 0.0 {
             s.initial_links();
         }
@@ -378,7 +385,9 @@ impl Solver {
         let mut ll = Vec::new();
         for (li, l) in self.lights.iter().enumerate() {
             for (si, s) in self.sides.iter().enumerate() {
-                if s.polygon.normal.dot(l.position - s.polygon.vertices[0]) > 0.0 {
+                if !self.hidden[si]
+                    && s.polygon.normal.dot(l.position - s.polygon.vertices[0]) > 0.0
+                {
                     ll.push(LightLink {
                         light: li as u32,
                         receiver: ElementId(si as u32),
@@ -480,17 +489,24 @@ impl Solver {
         }
     }
 
-    /// Up to four representative surfaces of a node (spread over its side order).
+    /// Up to four representative surfaces of a node (spread over its side order, hidden
+    /// sides skipped: their rays are all blocked).
     fn sample_surfaces(&self, n: Node) -> ([ElementId; 4], usize) {
         match n {
             Node::Element(e) => ([e; 4], 1),
             Node::Cluster(c) => {
                 let sides = self.clusters.sides_of(c);
-                let k = sides.len().min(4);
+                let seen = |s: &&u32| !self.hidden.get(**s as usize).copied().unwrap_or(false);
+                let count = sides.iter().filter(seen).count();
+                let k = count.min(4);
                 let mut out = [ElementId(0); 4];
-                for (i, o) in out.iter_mut().enumerate().take(k) {
-                    let s = sides[i * (sides.len() - 1) / (k - 1).max(1)];
-                    *o = self.side_info[s as usize].root;
+                let mut next = 0;
+                for (j, &s) in sides.iter().filter(seen).enumerate() {
+                    // The i-th of k picks is visible side number i (count − 1)/(k − 1).
+                    if next < k && j == next * (count - 1) / (k - 1).max(1) {
+                        out[next] = self.side_info[s as usize].root;
+                        next += 1;
+                    }
                 }
                 (out, k)
             }
@@ -535,15 +551,15 @@ impl Solver {
         let pr = self.sides[er.side as usize].input;
         let ps = self.sides[es.side as usize].input;
         let vis = &self.visibility;
-        let memo = crate::visibility::CoverMemo::default();
-        let occ = |y: Vec3, x: Vec3| vis.occluded_memo(y, x, ps, pr, &memo);
+        let rays = crate::visibility::PairRays::new(vis, &er.polygon, &es.polygon, pr, ps);
+        let occ = |y: Vec3, x: Vec3| rays.occluded(y, x);
         let occ_ref: &dyn Fn(Vec3, Vec3) -> bool = &occ;
         let occ = if self.settings.shadows {
             Some(occ_ref)
         } else {
             None
         };
-        match self.settings.basis {
+        let mut out = match self.settings.basis {
             Basis::Constant => (
                 form_factor_polygon_polygon(
                     &er.polygon,
@@ -563,7 +579,18 @@ impl Solver {
                 Some(&self.rule_near),
                 occ,
             ),
-        }
+        };
+        // Count the rays traced, not those the hull answered.
+        out.0.rays -= rays.skipped();
+        out
+    }
+
+    /// Per side, whether it is hidden under a stacked polygon ([`Visibility::hidden`]).
+    pub(crate) fn find_hidden_sides(&self) -> Vec<bool> {
+        self.sides
+            .iter()
+            .map(|s| self.visibility.hidden(s.input, &s.polygon))
+            .collect()
     }
 
     /// Evaluates point-light links (parallel, deterministic); drops empty ones.

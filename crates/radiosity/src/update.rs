@@ -269,6 +269,12 @@ impl Solver {
                 self.visibility = Visibility::new(&v.prims, &two_sided);
             }
         }
+        // Sides a moved polygon hid and no longer hides have no links: they are linked
+        // again like moved ones. (Sides it now hides keep theirs; their rays are blocked.)
+        let hidden = self.find_hidden_sides();
+        let uncovered: Vec<bool> = (0..n).map(|s| self.hidden[s] && !hidden[s]).collect();
+        self.hidden = hidden;
+        let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
 
         // Links.
         report.timings.geometry = lap();
@@ -800,7 +806,7 @@ impl Solver {
         let mut new = Vec::new();
         for (li, l) in self.lights.iter().enumerate() {
             for (si, s) in self.sides.iter().enumerate() {
-                if !(light_moved[li] || moved[si]) {
+                if !(light_moved[li] || moved[si]) || self.hidden[si] {
                     continue;
                 }
                 if s.polygon.normal.dot(l.position - s.polygon.vertices[0]) > 0.0 {

@@ -23,6 +23,7 @@ use glam::Vec3;
 
 use crate::bvh::Bvh;
 use crate::geometry::Polygon;
+use crate::hull::ConvexHull;
 
 /// Relative shortening of a shadow segment at each end (RenderPark's (1 − ε)).
 pub const SHORTEN: f32 = 1e-4;
@@ -345,6 +346,34 @@ impl Visibility {
             .is_none_or(|n| n.dot(d) >= 0.0)
     }
 
+    /// Does primitive `prim` have polygons stacked on it (whose coverage tests may block
+    /// rays leaving it)?
+    pub fn has_covers(&self, prim: u32) -> bool {
+        self.cover_start
+            .get(prim as usize..prim as usize + 2)
+            .is_some_and(|r| r[1] > r[0])
+    }
+
+    /// Is all of `polygon` (on primitive `prim`, facing its normal) hidden under one
+    /// polygon stacked on that face? Then every ray leaving it through that face is
+    /// blocked by [`Visibility::covered`] (the covering polygon contains all its vertices,
+    /// so, being convex, all its points; whether it blocks depends on the direction only
+    /// through the face it leaves by, and on its own facing for directions within the
+    /// 1e-4 of the planes' normals allowed between coincident polygons: grazing ones).
+    /// The hospital's walls are pairs of coincident two-sided polygons: one of each pair
+    /// is hidden on both sides, half of its sides.
+    pub fn hidden(&self, prim: u32, polygon: &Polygon) -> bool {
+        let Some(range) = self.cover_start.get(prim as usize..prim as usize + 2) else {
+            return false;
+        };
+        self.cover[range[0] as usize..range[1] as usize]
+            .iter()
+            .any(|c| {
+                self.blocks(prim, c, polygon.normal)
+                    && polygon.verts().iter().all(|v| inside(&c.polygon, *v))
+            })
+    }
+
     /// Number of (covered, covering) candidate pairs of stacked polygons.
     pub fn coincident_pairs(&self) -> usize {
         self.cover.len()
@@ -389,6 +418,91 @@ impl Visibility {
             }
             None => false,
         }
+    }
+}
+
+/// Rays cast before a pair's visibility is proved with its hull, when all were unblocked
+/// (the first receiver node's rays at the default orders).
+const PROOF_AFTER: u32 = 4;
+
+/// The shadow rays of one element pair, with a proof of visibility.
+///
+/// Rays go through [`Visibility::occluded_memo`]. When the first few are all unblocked
+/// and neither end has polygons stacked on it, the pair's convex hull is tested against
+/// the scene ([`crate::hull`]): if no primitive enters it, no ray between the two can be
+/// blocked and the remaining ones are answered "unblocked" without being traced (44 % of
+/// office3's element links are fully visible; their rays are the ones that traverse the
+/// whole tree). Pairs with a blocked ray among the first never pay for the proof.
+#[derive(Debug)]
+pub struct PairRays<'a> {
+    vis: &'a Visibility,
+    receiver: &'a Polygon,
+    source: &'a Polygon,
+    /// Source and receiver primitives.
+    ends: [u32; 2],
+    memo: CoverMemo,
+    traced: std::cell::Cell<u32>,
+    blocked: std::cell::Cell<bool>,
+    /// `None`: not tried yet; `Some(true)`: proved visible; `Some(false)`: not proved.
+    proved: std::cell::Cell<Option<bool>>,
+    skipped: std::cell::Cell<u32>,
+}
+
+impl<'a> PairRays<'a> {
+    /// The rays from `source` (on primitive `ps`) to `receiver` (on primitive `pr`).
+    pub fn new(
+        vis: &'a Visibility,
+        receiver: &'a Polygon,
+        source: &'a Polygon,
+        pr: u32,
+        ps: u32,
+    ) -> PairRays<'a> {
+        PairRays {
+            vis,
+            receiver,
+            source,
+            ends: [ps, pr],
+            memo: CoverMemo::default(),
+            traced: std::cell::Cell::new(0),
+            blocked: std::cell::Cell::new(false),
+            proved: std::cell::Cell::new(None),
+            skipped: std::cell::Cell::new(0),
+        }
+    }
+
+    /// Is the segment from `y` (on the source) to `x` (on the receiver) blocked? The
+    /// answer of [`Visibility::occluded_memo`].
+    pub fn occluded(&self, y: Vec3, x: Vec3) -> bool {
+        if self.proved.get().is_none() && self.traced.get() >= PROOF_AFTER && !self.blocked.get() {
+            self.proved.set(Some(self.prove()));
+        }
+        if self.proved.get() == Some(true) {
+            self.skipped.set(self.skipped.get() + 1);
+            return false;
+        }
+        let b = self
+            .vis
+            .occluded_memo(y, x, self.ends[0], self.ends[1], &self.memo);
+        self.traced.set(self.traced.get() + 1);
+        self.blocked.set(self.blocked.get() | b);
+        b
+    }
+
+    /// Does no primitive (other than the two ends) enter the pair's hull?
+    fn prove(&self) -> bool {
+        let [ps, pr] = self.ends;
+        if self.vis.has_covers(ps) || self.vis.has_covers(pr) {
+            return false;
+        }
+        match ConvexHull::of(self.receiver, self.source) {
+            Some(h) => !self.vis.bvh.meets_hull(&h, self.ends),
+            None => false,
+        }
+    }
+
+    /// Rays answered by the proof instead of traced.
+    pub fn skipped(&self) -> u32 {
+        self.skipped.get()
     }
 }
 
@@ -450,6 +564,44 @@ mod tests {
             }
         }
         assert!(blocked > 0 && open > 0, "{blocked} blocked, {open} open");
+    }
+
+    /// The rays of a pair answer as [`Visibility::occluded`] whether they are traced or
+    /// answered by the proof; the proof is used on a pair nothing stands between (the
+    /// wall and the face of the crate towards it) and refused on the floor (the rug lies
+    /// on it).
+    #[test]
+    fn pair_rays_answer_like_occluded() {
+        let prims = scene(Vec3::ZERO);
+        let v = Visibility::new(&prims, &[false; 8]);
+        let mut skipped = 0;
+        for (r, s) in [
+            (2usize, 5usize),
+            (5, 2),
+            (2, 3),
+            (0, 2),
+            (2, 0),
+            (0, 3),
+            (4, 2),
+        ] {
+            let rays = PairRays::new(&v, &prims[r], &prims[s], r as u32, s as u32);
+            for i in 0..9 {
+                for j in 0..4 {
+                    let x = prims[r].point(0.1 + 0.1 * i as f32, 0.2 + 0.07 * i as f32);
+                    let y = prims[s].point(0.15 + 0.2 * j as f32, 0.8 - 0.2 * j as f32);
+                    assert_eq!(
+                        rays.occluded(y, x),
+                        v.occluded(y, x, s as u32, r as u32),
+                        "{r} {s} {i} {j}"
+                    );
+                }
+            }
+            if r == 0 || s == 0 {
+                assert_eq!(rays.skipped(), 0, "the floor has a rug on it");
+            }
+            skipped += rays.skipped();
+        }
+        assert!(skipped >= 32, "{skipped}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! receiver sees an area twice (office3's divergence, crates/radiosity/README.md).
 
 use glam::Vec3;
+use radiosity::link::Node;
 use radiosity::{Settings, Solver};
 
 use crate::util::{box_faces, input, rect};
@@ -44,6 +45,17 @@ fn duplicated_face_is_seen_once() {
     // The hidden original receives nothing: B = E.
     let hidden = s.patch_radiosity(0, false).unwrap()[0];
     assert!((hidden - 100.0).abs() < 0.5, "hidden floor B = {hidden}");
+    // It gets no element link at all (every ray from or to it would be blocked), while
+    // its copy does.
+    let on_side = |side: u32| {
+        s.links()
+            .iter()
+            .flat_map(|l| [l.receiver, l.source])
+            .filter(|n| matches!(n, Node::Element(e) if s.elements()[e.0 as usize].side == side))
+            .count()
+    };
+    assert_eq!(on_side(0), 0, "links on the hidden floor");
+    assert!(on_side(6) > 0, "links on the floor's copy");
 }
 
 #[test]

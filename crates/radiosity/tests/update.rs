@@ -466,3 +466,65 @@ fn selective_gathering_reuses_gathers_and_keeps_the_answer() {
     eprintln!("after the moves: {fresh} of {links} link gathers done afresh");
     assert!(fresh < links * 9 / 10, "{fresh} of {links}");
 }
+
+/// A tile that exactly covers a static floor tile (a duplicate, later in the input, so
+/// on top) hides it: the hidden one has no links. Moving the cover away uncovers it: it
+/// is linked again, and the converged update matches a solve from scratch.
+#[test]
+fn uncovering_a_hidden_side_links_it_again() {
+    let scene = |cover: Vec3| {
+        let mut input = room((Vec3::new(2.8, 1.8, 0.0), 0.0), None);
+        let tile = util::rect(
+            Vec3::new(0.5, 1.5, 0.0),
+            Vec3::new(0.5, 0.0, 0.0),
+            Vec3::new(0.0, 0.5, 0.0),
+        );
+        input.patches.push(patch(&tile, 0.7, 0.0, 4));
+        let mut top = patch(&tile, 0.2, 0.0, 5);
+        for v in &mut top.vertices[..4] {
+            *v += cover;
+        }
+        input.patches.push(top);
+        input
+    };
+    let hidden_tile = scene(Vec3::ZERO).patches.len() as u32 - 2;
+    let links_on = |s: &Solver, input: u32| {
+        s.links()
+            .iter()
+            .flat_map(|l| [l.receiver, l.source])
+            .filter(|n| {
+                matches!(n, radiosity::link::Node::Element(e)
+                    if s.elements()[e.0 as usize].side == input)
+            })
+            .count()
+    };
+    // One-sided patches: side i is patch i.
+    let covered = scene(Vec3::ZERO);
+    let mut s = scratch(&covered, settings());
+    assert_eq!(links_on(&s, hidden_tile), 0);
+    let dark = s
+        .radiosity_at(hidden_tile as usize, false, 0.5, 0.5)
+        .unwrap()[0];
+    assert_eq!(dark, 0.0, "a hidden tile receives nothing");
+    let moved = scene(Vec3::new(0.0, -1.0, 0.0));
+    s.update(&moved).unwrap();
+    s.solve();
+    assert!(s.converged());
+    assert!(
+        links_on(&s, hidden_tile) > 0,
+        "the uncovered tile is linked"
+    );
+    let lit = s
+        .radiosity_at(hidden_tile as usize, false, 0.5, 0.5)
+        .unwrap()[0];
+    assert!(lit > 1.0, "the uncovered tile is lit: {lit}");
+    as_accurate_as_from_scratch(&s, &moved, settings(), "uncovered tile");
+    // And back: covered again, as dark as before.
+    s.update(&covered).unwrap();
+    s.solve();
+    let again = s
+        .radiosity_at(hidden_tile as usize, false, 0.5, 0.5)
+        .unwrap()[0];
+    assert!(again < 1e-3 * lit, "covered again: {again}");
+    as_accurate_as_from_scratch(&s, &covered, settings(), "covered again");
+}

@@ -1,0 +1,290 @@
+//! The convex hull of two polygons: the exact shaft of an element pair.
+//!
+//! Every shadow ray of a link joins a point of its source to a point of its receiver, so
+//! it lies inside the convex hull of the two polygons (cubature nodes are convex
+//! combinations of a polygon's vertices, also on warped quads). When no primitive of the
+//! scene enters that hull, every ray is unblocked and none need be cast [Haines &
+//! Wallace 1991, "Shaft culling for efficient ray-cast radiosity": the shaft as a proof
+//! of visibility]. [`crate::shaft::Shaft`] bounds the segments between two *boxes* (for
+//! scene updates); this hull is tighter for polygons that are not axis-aligned, and its
+//! test of a primitive is exact up to a slack, not only a box test.
+//!
+//! The hull is found by brute force over the (at most 8) vertices: a plane through three
+//! of them bounds the hull when every vertex lies on one side of it (within the slack).
+//! A primitive misses the hull's interior when one of the hull's planes or its own plane
+//! separates them (the separating-axis test restricted to face normals: it may say
+//! "meets" for a primitive that misses, near an edge of both, never the reverse). A
+//! primitive that only touches the hull's boundary — a neighbour sharing an edge with an
+//! end, a floor around a floor element — does not enter it.
+
+use glam::{Vec3, Vec4};
+
+use crate::geometry::{Aabb, Polygon};
+
+/// At most this many bounding planes (the hull of 8 points has at most 12 faces).
+const MAX_PLANES: usize = 16;
+
+/// The convex hull of two polygons as bounding planes `n · x ≤ d`.
+#[derive(Clone, Copy, Debug)]
+pub struct ConvexHull {
+    /// Its bounding box.
+    pub extent: Aabb,
+    points: [Vec3; 8],
+    len: u8,
+    normals: [Vec3; MAX_PLANES],
+    offsets: [f32; MAX_PLANES],
+    count: u8,
+    /// Slack of the tests (round-off of the coordinates), m.
+    pub tol: f32,
+}
+
+impl ConvexHull {
+    /// The hull of `a` and `b`; `None` when it is flat (the two polygons coplanar) or has
+    /// more faces than the fixed capacity (then cast the rays).
+    ///
+    /// A face of the hull of two planar convex polygons is the plane of one of them or
+    /// holds an edge of one and a vertex of the other, so only those planes are tried
+    /// (34 for two quads); a warped quad makes every triple of vertices a candidate.
+    pub fn of(a: &Polygon, b: &Polygon) -> Option<ConvexHull> {
+        let mut points = [Vec3::ZERO; 8];
+        let (na, nb) = (a.verts().len(), b.verts().len());
+        let len = na + nb;
+        points[..na].copy_from_slice(a.verts());
+        points[na..len].copy_from_slice(b.verts());
+        let extent = Aabb::from_points(&points[..len]);
+        let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
+        let diagonal = extent.diagonal();
+        let tol = 16.0 * f32::EPSILON * magnitude + 1e-6 * diagonal;
+        let mut h = ConvexHull {
+            extent,
+            points,
+            len: len as u8,
+            normals: [Vec3::ZERO; MAX_PLANES],
+            offsets: [0.0; MAX_PLANES],
+            count: 0,
+            tol,
+        };
+        // Triples whose normal is shorter than this (relative) are collinear.
+        let tiny = 1e-6 * diagonal * diagonal;
+        let planar =
+            |p: &Polygon| p.len == 3 || p.normal.dot(p.vertices[3] - p.vertices[0]).abs() <= tol;
+        if planar(a) && planar(b) {
+            h.face(0, 1, 2, tiny)?;
+            h.face(na, na + 1, na + 2, tiny)?;
+            for (first, n, other, m) in [(0, na, na, nb), (na, nb, 0, na)] {
+                for e in 0..n {
+                    let (i, j) = (first + e, first + (e + 1) % n);
+                    for k in other..other + m {
+                        h.face(i, j, k, tiny)?;
+                    }
+                }
+            }
+        } else {
+            for i in 0..len {
+                for j in i + 1..len {
+                    for k in j + 1..len {
+                        h.face(i, j, k, tiny)?;
+                    }
+                }
+            }
+        }
+        (h.count >= 4).then_some(h)
+    }
+
+    /// Adds the plane through points `i, j, k` if it bounds the hull (every point on one
+    /// side) and is new. `None`: every point lies in it (a flat hull), or no room is left.
+    fn face(&mut self, i: usize, j: usize, k: usize, tiny: f32) -> Option<()> {
+        let p = &self.points[..self.len as usize];
+        let n = (p[j] - p[i]).cross(p[k] - p[i]);
+        let l = n.length();
+        if l <= tiny {
+            return Some(());
+        }
+        let n = n / l;
+        let d = n.dot(p[i]);
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for q in p {
+            let s = n.dot(*q) - d;
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+        let tol = self.tol;
+        let (n, d) = if hi <= tol && lo < -tol {
+            (n, d)
+        } else if lo >= -tol && hi > tol {
+            (-n, -d)
+        } else if hi <= tol && lo >= -tol {
+            return None;
+        } else {
+            return Some(());
+        };
+        let c = self.count as usize;
+        let seen = (0..c)
+            .any(|m| self.normals[m].dot(n) >= 1.0 - 1e-6 && (self.offsets[m] - d).abs() <= tol);
+        if !seen {
+            if c == MAX_PLANES {
+                return None;
+            }
+            self.normals[c] = n;
+            self.offsets[c] = d;
+            self.count += 1;
+        }
+        Some(())
+    }
+
+    /// Which of four boxes (`min[axis][lane]`, `max[axis][lane]`, a node of the BVH) can
+    /// meet the hull: a mask of lanes, clear where a box is outside the extent box or
+    /// wholly outside one bounding plane.
+    pub fn overlaps_boxes(&self, min: &[Vec4; 3], max: &[Vec4; 3]) -> u32 {
+        let t = self.tol;
+        let mut inside = glam::BVec4A::splat(true);
+        for k in 0..3 {
+            let (lo, hi) = (self.extent.min[k] - t, self.extent.max[k] + t);
+            inside &= min[k].cmple(Vec4::splat(hi)) & max[k].cmpge(Vec4::splat(lo));
+        }
+        for m in 0..self.count as usize {
+            let n = self.normals[m];
+            // The corner of each box furthest inside (smallest n · x).
+            let mut v = Vec4::ZERO;
+            for k in 0..3 {
+                let c = if n[k] >= 0.0 { min[k] } else { max[k] };
+                v += c * n[k];
+            }
+            inside &= v.cmple(Vec4::splat(self.offsets[m] + t));
+        }
+        inside.bitmask()
+    }
+
+    /// Number of bounding planes.
+    pub fn planes(&self) -> usize {
+        self.count as usize
+    }
+
+    /// Is `x` inside (within the slack)?
+    pub fn contains(&self, x: Vec3) -> bool {
+        (0..self.count as usize).all(|m| self.normals[m].dot(x) <= self.offsets[m] + self.tol)
+    }
+
+    /// Can the triangle `v` enter the hull's interior (deeper than the slack)? False when
+    /// one of the hull's planes has the whole triangle on or outside it, or the
+    /// triangle's plane has the whole hull on or to one side of it.
+    pub fn meets_triangle(&self, v: [Vec3; 3]) -> bool {
+        let t = self.tol;
+        for m in 0..self.count as usize {
+            let (n, d) = (self.normals[m], self.offsets[m]);
+            if v.iter().all(|x| n.dot(*x) >= d - t) {
+                return false;
+            }
+        }
+        let n = (v[1] - v[0]).cross(v[2] - v[0]);
+        let l = n.length();
+        if l > 0.0 {
+            let n = n / l;
+            let d = n.dot(v[0]);
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for q in &self.points[..self.len as usize] {
+                let s = n.dot(*q) - d;
+                lo = lo.min(s);
+                hi = hi.max(s);
+            }
+            if lo >= -t || hi <= t {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_scenes::Rng;
+
+    fn quad(o: Vec3, u: Vec3, v: Vec3) -> Polygon {
+        Polygon::new(&[o, o + u, o + u + v, o + v])
+    }
+
+    /// [`ConvexHull::overlaps_boxes`] for one box (in every lane).
+    fn overlaps_box(h: &ConvexHull, min: Vec3, max: Vec3) -> bool {
+        let lanes = |p: Vec3| [Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z)];
+        let mask = h.overlaps_boxes(&lanes(min), &lanes(max));
+        assert!(mask == 0 || mask == 0b1111);
+        mask != 0
+    }
+
+    impl Rng {
+        fn point(&mut self) -> Vec3 {
+            Vec3::new(self.f(), self.f(), self.f()) * 4.0 - 2.0
+        }
+    }
+
+    /// Every segment between points of the two polygons lies inside; points well outside
+    /// the polygons' hull (beyond a sampled face) are outside.
+    #[test]
+    fn segments_between_the_polygons_lie_inside() {
+        let mut rng = Rng(0x2545f4914f6cdd1d);
+        let mut built = 0;
+        for _ in 0..300 {
+            let a = Polygon::new(&[rng.point(), rng.point(), rng.point()]);
+            let o = rng.point();
+            let b = quad(o, rng.point() * 0.5, rng.point() * 0.5);
+            if a.area <= 1e-3 || b.area <= 1e-3 {
+                continue;
+            }
+            let Some(h) = ConvexHull::of(&a, &b) else {
+                continue;
+            };
+            built += 1;
+            for _ in 0..40 {
+                let (mut s, mut t, u) = (rng.f(), rng.f(), rng.f());
+                if s + t > 1.0 {
+                    (s, t) = (1.0 - s, 1.0 - t);
+                }
+                let x = a.point(s, t);
+                let y = b.point(rng.f(), rng.f());
+                assert!(h.contains(x + (y - x) * u), "{a:?} {b:?}");
+            }
+            // The centroid pushed out along each face normal is outside.
+            let c = 0.5 * (a.centroid() + b.centroid());
+            for m in 0..h.planes() {
+                let far = c + h.normals[m] * (h.offsets[m] - h.normals[m].dot(c) + 0.1);
+                assert!(!h.contains(far));
+            }
+        }
+        assert!(built > 200, "{built}");
+    }
+
+    /// A floor tile and a wall tile meeting at an edge: the floor around the tile, the
+    /// wall around the wall tile and a far wall do not enter; a box on the floor between
+    /// them does, and a triangle across the hull does.
+    #[test]
+    fn neighbours_touch_and_occluders_enter() {
+        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+        let floor_tile = quad(Vec3::new(1.0, 1.0, 0.0), x, y);
+        let wall_tile = quad(Vec3::new(1.0, 3.0, 0.5), z, x);
+        let h = ConvexHull::of(&floor_tile, &wall_tile).expect("a solid hull");
+        let tri = |p: &Polygon| [p.vertices[0], p.vertices[1], p.vertices[2]];
+        let tri2 = |p: &Polygon| [p.vertices[0], p.vertices[2], p.vertices[3]];
+        let floor = quad(Vec3::ZERO, 4.0 * x, 3.0 * y);
+        let wall = quad(Vec3::new(0.0, 3.0, 0.0), 2.5 * z, 4.0 * x);
+        let far = quad(Vec3::new(4.0, 0.0, 0.0), 3.0 * y, 2.5 * z);
+        for p in [&floor, &wall, &far, &floor_tile, &wall_tile] {
+            assert!(!h.meets_triangle(tri(p)) && !h.meets_triangle(tri2(p)));
+        }
+        // The top of a crate standing between the tiles.
+        let top = quad(Vec3::new(1.2, 2.0, 0.4), 0.5 * x, 0.5 * y);
+        assert!(h.meets_triangle(tri(&top)) || h.meets_triangle(tri2(&top)));
+        assert!(overlaps_box(
+            &h,
+            Vec3::new(1.2, 2.0, 0.0),
+            Vec3::new(1.7, 2.5, 0.4)
+        ));
+        assert!(!overlaps_box(
+            &h,
+            Vec3::new(3.0, 0.0, 1.0),
+            Vec3::new(3.5, 0.5, 2.0)
+        ));
+        // Coplanar polygons have a flat hull.
+        assert!(ConvexHull::of(&floor_tile, &quad(Vec3::new(3.0, 0.0, 0.0), x, y)).is_none());
+    }
+}
