@@ -27,6 +27,9 @@ const MAX_LEAF: usize = 1;
 const DEPTH: usize = 64;
 /// Traversal stack: at most three siblings wait per level of the four-wide tree.
 const STACK: usize = 3 * DEPTH + 4;
+/// The shadow rays' stack for trees at most `(SHORT_STACK − 4) / 3` levels deep (office3
+/// and the hospital: 13 and 14): zeroing the full one for every ray was 2 % of a solve.
+const SHORT_STACK: usize = 52;
 /// A child reference with this bit is a leaf (an index into `leaves`).
 const LEAF: u32 = 1 << 31;
 /// An unused child lane.
@@ -161,6 +164,8 @@ pub struct Bvh {
     tris: Vec<Tri>,
     /// Per primitive id, its index in `prims` and `tris`.
     position: Vec<u32>,
+    /// Levels of the four-wide tree.
+    depth: usize,
 }
 
 impl Bvh {
@@ -208,6 +213,16 @@ impl Bvh {
             })
             .collect();
         let tris = prims.iter().map(Tri::of).collect();
+        // Parents come before their children.
+        let mut level = vec![1usize; nodes.len()];
+        for i in 0..nodes.len() {
+            for &c in &nodes[i].child {
+                if c != EMPTY && c & LEAF == 0 {
+                    level[c as usize] = level[i] + 1;
+                }
+            }
+        }
+        let depth = level.into_iter().max().unwrap_or(0);
         let mut position = vec![u32::MAX; polygons.len()];
         for (k, p) in prims.iter().enumerate() {
             position[p.id as usize] = k as u32;
@@ -218,6 +233,7 @@ impl Bvh {
             prims,
             tris,
             position,
+            depth,
         }
     }
 
@@ -263,6 +279,22 @@ impl Bvh {
         t_max: f32,
         exclude: [u32; 2],
     ) -> Option<u32> {
+        if 3 * self.depth + 4 <= SHORT_STACK {
+            self.occluder_with::<SHORT_STACK>(origin, dir, t_min, t_max, exclude)
+        } else {
+            self.occluder_with::<STACK>(origin, dir, t_min, t_max, exclude)
+        }
+    }
+
+    /// [`Bvh::occluder`] with a traversal stack of `N` entries.
+    fn occluder_with<const N: usize>(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f32,
+        t_max: f32,
+        exclude: [u32; 2],
+    ) -> Option<u32> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -278,7 +310,7 @@ impl Bvh {
             Vec4::splat(origin.z),
         ];
         let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
-        let mut stack = [0u32; STACK];
+        let mut stack = [0u32; N];
         let mut sp = 1usize;
         while sp > 0 {
             sp -= 1;
@@ -299,7 +331,7 @@ impl Bvh {
                             return Some(t.id);
                         }
                     }
-                } else if sp < STACK {
+                } else if sp < N {
                     stack[sp] = c;
                     sp += 1;
                 }
@@ -348,9 +380,24 @@ impl Bvh {
     /// proves that no segment inside the hull is blocked ([`crate::hull`]); true may be
     /// returned for a primitive that only passes near an edge of the hull.
     pub fn meets_hull(&self, hull: &ConvexHull, exclude: [u32; 2]) -> bool {
+        self.hull_candidates(hull, exclude, &mut []).is_none()
+    }
+
+    /// The primitives other than those in `exclude` that may enter the interior of `hull`
+    /// (as for [`Bvh::meets_hull`]), written to `out` as candidates for
+    /// [`Bvh::occluder_among`]; returns their number, or `None` (having stopped) when
+    /// there are more than `out` holds. Every segment inside the hull that some primitive
+    /// blocks is blocked by a candidate.
+    pub fn hull_candidates(
+        &self,
+        hull: &ConvexHull,
+        exclude: [u32; 2],
+        out: &mut [u32],
+    ) -> Option<usize> {
         if self.nodes.is_empty() {
-            return false;
+            return Some(0);
         }
+        let mut n = 0;
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;
         while sp > 0 {
@@ -366,15 +413,14 @@ impl Bvh {
                 }
                 if c & LEAF != 0 {
                     let (first, count) = self.leaves[(c & !LEAF) as usize];
-                    for p in &self.prims[first as usize..(first + count) as usize] {
+                    for k in first..first + count {
+                        let p = &self.prims[k as usize];
                         if p.id == exclude[0] || p.id == exclude[1] {
                             continue;
                         }
-                        let v = &p.v;
-                        if hull.meets_triangle([v[0], v[1], v[2]])
-                            || (p.len == 4 && hull.meets_triangle([v[0], v[2], v[3]]))
-                        {
-                            return true;
+                        if hull.meets_polygon(&p.v[..p.len as usize]) {
+                            *out.get_mut(n)? = k;
+                            n += 1;
                         }
                     }
                 } else if sp < STACK {
@@ -383,7 +429,24 @@ impl Bvh {
                 }
             }
         }
-        false
+        Some(n)
+    }
+
+    /// [`Bvh::occluder`] restricted to `candidates` (from [`Bvh::hull_candidates`]): the
+    /// same test of each, no traversal.
+    pub fn occluder_among(
+        &self,
+        candidates: &[u32],
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<u32> {
+        candidates
+            .iter()
+            .map(|&k| &self.tris[k as usize])
+            .find(|t| t.hit(origin, dir, t_min, t_max))
+            .map(|t| t.id)
     }
 
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
@@ -601,9 +664,10 @@ mod tests {
         assert!(hits > 50 && hits < 400);
     }
 
-    /// A pair whose hull no primitive enters has no blocked segment: random pairs of a
-    /// cluttered scene (tilted plates at random), every segment between random points of
-    /// the two checked against the tree; both outcomes occur.
+    /// A pair whose hull no primitive enters has no blocked segment, and a pair with few
+    /// candidates has its segments blocked exactly when one of them blocks: random pairs
+    /// of a cluttered scene (tilted plates at random), segments between random points of
+    /// the two checked against the tree; every outcome occurs.
     #[test]
     fn an_empty_hull_proves_visibility() {
         let mut rng = crate::test_scenes::Rng(0x51f15e);
@@ -618,7 +682,7 @@ mod tests {
             }
         }
         let bvh = Bvh::build(&polys);
-        let (mut proved, mut refused) = (0, 0);
+        let (mut proved, mut among, mut refused, mut blocked_among) = (0, 0, 0, 0);
         for _ in 0..600 {
             let a = (rng.f() * polys.len() as f32) as usize % polys.len();
             let b = (rng.f() * polys.len() as f32) as usize % polys.len();
@@ -629,11 +693,15 @@ mod tests {
             let Some(h) = ConvexHull::of(pa, pb) else {
                 continue;
             };
-            if bvh.meets_hull(&h, [a as u32, b as u32]) {
-                refused += 1;
-                continue;
+            let ends = [a as u32, b as u32];
+            let mut candidates = [0u32; 4];
+            let found = bvh.hull_candidates(&h, ends, &mut candidates);
+            assert_eq!(bvh.meets_hull(&h, ends), found != Some(0));
+            match found {
+                Some(0) => proved += 1,
+                Some(_) => among += 1,
+                None => refused += 1,
             }
-            proved += 1;
             let point = |p: &Polygon, s: f32, t: f32| {
                 if p.is_triangle() && s + t > 1.0 {
                     p.point(1.0 - s, 1.0 - t)
@@ -644,15 +712,20 @@ mod tests {
             for _ in 0..100 {
                 let x = point(pa, rng.f(), rng.f());
                 let y = point(pb, rng.f(), rng.f());
-                assert!(
-                    !bvh.occluded(x, y - x, 1e-4, 1.0 - 1e-4, [a as u32, b as u32]),
-                    "pair {a} {b}"
-                );
+                let blocked = bvh.occluded(x, y - x, 1e-4, 1.0 - 1e-4, ends);
+                if let Some(n) = found {
+                    // The candidates answer as the whole tree (none: unblocked).
+                    let c = &candidates[..n];
+                    let hit = bvh.occluder_among(c, x, y - x, 1e-4, 1.0 - 1e-4);
+                    assert_eq!(hit.is_some(), blocked, "pair {a} {b}");
+                    blocked_among += blocked as u32;
+                }
             }
         }
         assert!(
-            proved > 20 && refused > 20,
-            "{proved} proved, {refused} refused"
+            proved > 20 && among > 20 && refused > 5 && blocked_among > 100,
+            "{proved} proved, {among} with candidates ({blocked_among} blocked rays), \
+             {refused} refused"
         );
     }
 }

@@ -31,8 +31,17 @@ pub struct ConvexHull {
     pub extent: Aabb,
     points: [Vec3; 8],
     len: u8,
+    /// The points by coordinate, four per lane group (padded with the first point).
+    px: [Vec4; 2],
+    py: [Vec4; 2],
+    pz: [Vec4; 2],
     normals: [Vec3; MAX_PLANES],
     offsets: [f32; MAX_PLANES],
+    /// The planes by coordinate, four per lane group (padded with `0 · x ≤ f32::MAX`).
+    nx: [Vec4; MAX_PLANES / 4],
+    ny: [Vec4; MAX_PLANES / 4],
+    nz: [Vec4; MAX_PLANES / 4],
+    d: [Vec4; MAX_PLANES / 4],
     count: u8,
     /// Slack of the tests (round-off of the coordinates), m.
     pub tol: f32,
@@ -55,12 +64,26 @@ impl ConvexHull {
         let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
         let diagonal = extent.diagonal();
         let tol = 16.0 * f32::EPSILON * magnitude + 1e-6 * diagonal;
+        let lanes = |k: usize| {
+            let c = |i: usize| points[if i < len { i } else { 0 }][k];
+            [
+                Vec4::new(c(0), c(1), c(2), c(3)),
+                Vec4::new(c(4), c(5), c(6), c(7)),
+            ]
+        };
         let mut h = ConvexHull {
             extent,
             points,
             len: len as u8,
+            px: lanes(0),
+            py: lanes(1),
+            pz: lanes(2),
             normals: [Vec3::ZERO; MAX_PLANES],
             offsets: [0.0; MAX_PLANES],
+            nx: [Vec4::ZERO; MAX_PLANES / 4],
+            ny: [Vec4::ZERO; MAX_PLANES / 4],
+            nz: [Vec4::ZERO; MAX_PLANES / 4],
+            d: [Vec4::splat(f32::MAX); MAX_PLANES / 4],
             count: 0,
             tol,
         };
@@ -88,7 +111,21 @@ impl ConvexHull {
                 }
             }
         }
+        for m in 0..h.count as usize {
+            let (g, lane) = (m / 4, m % 4);
+            h.nx[g][lane] = h.normals[m].x;
+            h.ny[g][lane] = h.normals[m].y;
+            h.nz[g][lane] = h.normals[m].z;
+            h.d[g][lane] = h.offsets[m];
+        }
         (h.count >= 4).then_some(h)
+    }
+
+    /// The smallest and largest of `n · p − d` over the points `p`.
+    fn spread(&self, n: Vec3, d: f32) -> (f32, f32) {
+        let s = |g: usize| self.px[g] * n.x + self.py[g] * n.y + self.pz[g] * n.z - Vec4::splat(d);
+        let (a, b) = (s(0), s(1));
+        (a.min(b).min_element(), a.max(b).max_element())
     }
 
     /// Adds the plane through points `i, j, k` if it bounds the hull (every point on one
@@ -102,12 +139,7 @@ impl ConvexHull {
         }
         let n = n / l;
         let d = n.dot(p[i]);
-        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        for q in p {
-            let s = n.dot(*q) - d;
-            lo = lo.min(s);
-            hi = hi.max(s);
-        }
+        let (lo, hi) = self.spread(n, d);
         let tol = self.tol;
         let (n, d) = if hi <= tol && lo < -tol {
             (n, d)
@@ -165,33 +197,43 @@ impl ConvexHull {
         (0..self.count as usize).all(|m| self.normals[m].dot(x) <= self.offsets[m] + self.tol)
     }
 
-    /// Can the triangle `v` enter the hull's interior (deeper than the slack)? False when
-    /// one of the hull's planes has the whole triangle on or outside it, or the
-    /// triangle's plane has the whole hull on or to one side of it.
-    pub fn meets_triangle(&self, v: [Vec3; 3]) -> bool {
-        let t = self.tol;
-        for m in 0..self.count as usize {
-            let (n, d) = (self.normals[m], self.offsets[m]);
-            if v.iter().all(|x| n.dot(*x) >= d - t) {
+    /// Can the polygon `v` (a triangle, or a quad taken as the triangles `v₀v₁v₂` and
+    /// `v₀v₂v₃`, warped or not) enter the hull's interior (deeper than the slack)? False
+    /// when one of the hull's planes has all of it on or outside it, or each triangle's
+    /// plane has the whole hull on or to one side of it.
+    pub fn meets_polygon(&self, v: &[Vec3]) -> bool {
+        let t = Vec4::splat(self.tol);
+        for g in 0..(self.count as usize).div_ceil(4) {
+            // Per plane, the vertex furthest inside.
+            let inner = v
+                .iter()
+                .map(|x| self.nx[g] * x.x + self.ny[g] * x.y + self.nz[g] * x.z)
+                .reduce(Vec4::min)
+                .unwrap_or(Vec4::ZERO);
+            if inner.cmpge(self.d[g] - t).any() {
                 return false;
             }
         }
-        let n = (v[1] - v[0]).cross(v[2] - v[0]);
-        let l = n.length();
-        if l > 0.0 {
+        let splits: &[[usize; 3]] = if v.len() == 4 {
+            &[[0, 1, 2], [0, 2, 3]]
+        } else {
+            &[[0, 1, 2]]
+        };
+        splits.iter().any(|&[a, b, c]| {
+            let n = (v[b] - v[a]).cross(v[c] - v[a]);
+            let l = n.length();
+            if l <= 0.0 {
+                return true;
+            }
             let n = n / l;
-            let d = n.dot(v[0]);
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            for q in &self.points[..self.len as usize] {
-                let s = n.dot(*q) - d;
-                lo = lo.min(s);
-                hi = hi.max(s);
-            }
-            if lo >= -t || hi <= t {
-                return false;
-            }
-        }
-        true
+            let (lo, hi) = self.spread(n, n.dot(v[a]));
+            !(lo >= -self.tol || hi <= self.tol)
+        })
+    }
+
+    /// [`ConvexHull::meets_polygon`] for a triangle.
+    pub fn meets_triangle(&self, v: [Vec3; 3]) -> bool {
+        self.meets_polygon(&v)
     }
 }
 

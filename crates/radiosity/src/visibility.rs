@@ -421,18 +421,38 @@ impl Visibility {
     }
 }
 
-/// Rays cast before a pair's visibility is proved with its hull, when all were unblocked
-/// (the first receiver node's rays at the default orders).
+/// Rays cast before a pair's hull is tested (the first receiver node's rays at the
+/// default orders).
 const PROOF_AFTER: u32 = 4;
+
+/// Most candidate occluders a pair's rays test instead of traversing the tree.
+const MAX_CANDIDATES: usize = 16;
+
+/// What a pair's hull said.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Hull {
+    /// Not tested yet.
+    Untested,
+    /// No primitive enters it: every ray unblocked.
+    Empty,
+    /// This many candidates (in `PairRays::candidates`) may block rays.
+    Candidates(u8),
+    /// Too many candidates, stacked polygons on an end, or a flat hull: trace.
+    Trace,
+}
 
 /// The shadow rays of one element pair, with a proof of visibility.
 ///
-/// Rays go through [`Visibility::occluded_memo`]. When the first few are all unblocked
-/// and neither end has polygons stacked on it, the pair's convex hull is tested against
-/// the scene ([`crate::hull`]): if no primitive enters it, no ray between the two can be
-/// blocked and the remaining ones are answered "unblocked" without being traced (44 % of
-/// office3's element links are fully visible; their rays are the ones that traverse the
-/// whole tree). Pairs with a blocked ray among the first never pay for the proof.
+/// Rays go through [`Visibility::occluded_memo`] until [`PROOF_AFTER`] have been traced.
+/// Then, unless all of them were blocked (the shadow cache answers such pairs cheaply)
+/// or an end has polygons stacked on it, the primitives entering the pair's convex hull
+/// are collected ([`crate::hull`], [`Bvh::hull_candidates`]): none proves that no ray
+/// between the two can be blocked, and the remaining ones are answered "unblocked"
+/// without being traced (44 % of office3's element links are fully visible; their rays
+/// are the ones that traverse the whole tree); up to [`MAX_CANDIDATES`], the remaining
+/// rays test only those (the hull holds every segment between the two, so any blocking
+/// primitive is among them). Either way the answers are those of
+/// [`Visibility::occluded_memo`].
 #[derive(Debug)]
 pub struct PairRays<'a> {
     vis: &'a Visibility,
@@ -442,9 +462,9 @@ pub struct PairRays<'a> {
     ends: [u32; 2],
     memo: CoverMemo,
     traced: std::cell::Cell<u32>,
-    blocked: std::cell::Cell<bool>,
-    /// `None`: not tried yet; `Some(true)`: proved visible; `Some(false)`: not proved.
-    proved: std::cell::Cell<Option<bool>>,
+    open: std::cell::Cell<bool>,
+    hull: std::cell::Cell<Hull>,
+    candidates: std::cell::Cell<[u32; MAX_CANDIDATES]>,
     skipped: std::cell::Cell<u32>,
 }
 
@@ -464,8 +484,9 @@ impl<'a> PairRays<'a> {
             ends: [ps, pr],
             memo: CoverMemo::default(),
             traced: std::cell::Cell::new(0),
-            blocked: std::cell::Cell::new(false),
-            proved: std::cell::Cell::new(None),
+            open: std::cell::Cell::new(false),
+            hull: std::cell::Cell::new(Hull::Untested),
+            candidates: std::cell::Cell::new([0; MAX_CANDIDATES]),
             skipped: std::cell::Cell::new(0),
         }
     }
@@ -473,30 +494,61 @@ impl<'a> PairRays<'a> {
     /// Is the segment from `y` (on the source) to `x` (on the receiver) blocked? The
     /// answer of [`Visibility::occluded_memo`].
     pub fn occluded(&self, y: Vec3, x: Vec3) -> bool {
-        if self.proved.get().is_none() && self.traced.get() >= PROOF_AFTER && !self.blocked.get() {
-            self.proved.set(Some(self.prove()));
+        if self.hull.get() == Hull::Untested && self.traced.get() >= PROOF_AFTER {
+            self.hull.set(if self.open.get() {
+                self.test_hull()
+            } else {
+                Hull::Trace
+            });
         }
-        if self.proved.get() == Some(true) {
-            self.skipped.set(self.skipped.get() + 1);
-            return false;
-        }
-        let b = self
-            .vis
-            .occluded_memo(y, x, self.ends[0], self.ends[1], &self.memo);
+        let [ps, pr] = self.ends;
+        let b = match self.hull.get() {
+            Hull::Empty => {
+                self.skipped.set(self.skipped.get() + 1);
+                return false;
+            }
+            Hull::Candidates(n) => {
+                // The ends carry no stacked polygons (else no candidates).
+                let d = x - y;
+                let last = self.memo.last_occluder.get();
+                let bvh = &self.vis.bvh;
+                if last != u32::MAX && bvh.hits(last, y, d, SHORTEN, 1.0 - SHORTEN) {
+                    true
+                } else {
+                    let c = self.candidates.get();
+                    match bvh.occluder_among(&c[..n as usize], y, d, SHORTEN, 1.0 - SHORTEN) {
+                        Some(p) => {
+                            self.memo.last_occluder.set(p);
+                            true
+                        }
+                        None => false,
+                    }
+                }
+            }
+            Hull::Untested | Hull::Trace => self.vis.occluded_memo(y, x, ps, pr, &self.memo),
+        };
         self.traced.set(self.traced.get() + 1);
-        self.blocked.set(self.blocked.get() | b);
+        self.open.set(self.open.get() | !b);
         b
     }
 
-    /// Does no primitive (other than the two ends) enter the pair's hull?
-    fn prove(&self) -> bool {
+    /// The primitives entering the pair's hull, if few enough to test instead of the tree.
+    fn test_hull(&self) -> Hull {
         let [ps, pr] = self.ends;
         if self.vis.has_covers(ps) || self.vis.has_covers(pr) {
-            return false;
+            return Hull::Trace;
         }
-        match ConvexHull::of(self.receiver, self.source) {
-            Some(h) => !self.vis.bvh.meets_hull(&h, self.ends),
-            None => false,
+        let Some(h) = ConvexHull::of(self.receiver, self.source) else {
+            return Hull::Trace;
+        };
+        let mut c = [0u32; MAX_CANDIDATES];
+        match self.vis.bvh.hull_candidates(&h, self.ends, &mut c) {
+            Some(0) => Hull::Empty,
+            Some(n) => {
+                self.candidates.set(c);
+                Hull::Candidates(n as u8)
+            }
+            None => Hull::Trace,
         }
     }
 
