@@ -71,16 +71,32 @@ pub struct PolygonNodes {
     pub st: [[f32; 2]; MAX_NODES],
 }
 
-impl PolygonNodes {
-    /// Product Gauss–Legendre nodes over `poly`: bilinear map for quads, the collapsed
-    /// (Duffy) map `(b₁, b₂) = (s(1−t), st)` with Jacobian `2A·s` for triangles.
-    pub fn new(poly: &Polygon, rule: &GaussLegendre) -> PolygonNodes {
-        let mut out = PolygonNodes {
+impl Default for PolygonNodes {
+    fn default() -> PolygonNodes {
+        PolygonNodes {
             len: 0,
             p: [Vec3::ZERO; MAX_NODES],
             w: [0.0; MAX_NODES],
             st: [[0.0; 2]; MAX_NODES],
-        };
+        }
+    }
+}
+
+impl PolygonNodes {
+    /// Product Gauss–Legendre nodes over `poly`: bilinear map for quads, the collapsed
+    /// (Duffy) map `(b₁, b₂) = (s(1−t), st)` with Jacobian `2A·s` for triangles.
+    pub fn new(poly: &Polygon, rule: &GaussLegendre) -> PolygonNodes {
+        let mut out = PolygonNodes::default();
+        out.fill(poly, rule);
+        out
+    }
+
+    /// [`PolygonNodes::new`] in place: only the first `len` entries are written (the
+    /// arrays hold up to [`MAX_NODES`]; form factors reuse one set per thread instead of
+    /// zeroing and copying 3.5 kB a node set for every element pair).
+    pub fn fill(&mut self, poly: &Polygon, rule: &GaussLegendre) {
+        let out = self;
+        out.len = 0;
         let n = rule.order;
         let mut sum = 0.0f64;
         for i in 0..n {
@@ -116,7 +132,6 @@ impl PolygonNodes {
                 *w = (*w as f64 * k) as f32;
             }
         }
-        out
     }
 
     /// Iterates `(point, weight)`.

@@ -84,6 +84,33 @@ pub fn form_factor_polygon_polygon_linear(
     (e, k)
 }
 
+/// The node sets and per-node values of one evaluation, kept per thread: their arrays
+/// hold up to [`MAX_NODES`], and zeroing and copying ~15 kB for every element pair was 5 %
+/// of office3's first iteration.
+struct Scratch {
+    rn: PolygonNodes,
+    sn_all: PolygonNodes,
+    hi: PolygonNodes,
+    phi_s: [[f32; 3]; MAX_NODES],
+    f_nodes: [f32; MAX_NODES],
+    f_hi: [f32; MAX_NODES],
+    ys: [Vec3; MAX_NODES + 4],
+    f_ys: [f32; MAX_NODES + 4],
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Box<Scratch>> = std::cell::RefCell::new(Box::new(Scratch {
+        rn: PolygonNodes::default(),
+        sn_all: PolygonNodes::default(),
+        hi: PolygonNodes::default(),
+        phi_s: [[0.0; 3]; MAX_NODES],
+        f_nodes: [0.0; MAX_NODES],
+        f_hi: [0.0; MAX_NODES],
+        ys: [Vec3::ZERO; MAX_NODES + 4],
+        f_ys: [0.0; MAX_NODES + 4],
+    }));
+}
+
 fn estimate(
     receiver: &Polygon,
     source: &Polygon,
@@ -96,12 +123,48 @@ fn estimate(
     if receiver.area <= 0.0 || source.area <= 0.0 {
         return FormFactorEstimate::default();
     }
-    let rn = PolygonNodes::new(receiver, receiver_order);
-    let sn_all = PolygonNodes::new(source, source_order);
-    let sn = (occluded.is_some() || linear.is_some()).then_some(&sn_all);
+    SCRATCH.with(|cell| {
+        let mut scratch = cell.borrow_mut();
+        estimate_in(
+            &mut scratch,
+            receiver,
+            source,
+            receiver_order,
+            source_order,
+            near_order,
+            occluded,
+            linear,
+        )
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn estimate_in(
+    scratch: &mut Scratch,
+    receiver: &Polygon,
+    source: &Polygon,
+    receiver_order: &GaussLegendre,
+    source_order: &GaussLegendre,
+    near_order: Option<&GaussLegendre>,
+    occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
+    linear: Option<&mut [f32; 8]>,
+) -> FormFactorEstimate {
+    let Scratch {
+        rn,
+        sn_all,
+        hi,
+        phi_s,
+        f_nodes,
+        f_hi,
+        ys,
+        f_ys,
+    } = scratch;
+    rn.fill(receiver, receiver_order);
+    sn_all.fill(source, source_order);
+    let (rn, sn_all) = (&*rn, &*sn_all);
+    let sn = (occluded.is_some() || linear.is_some()).then_some(sn_all);
     let (rtri, stri) = (receiver.is_triangle(), source.is_triangle());
     // Linear basis: source functions at the source nodes, sums of φᵢ(x) F(x) Rⱼ(x).
-    let mut phi_s = [[0.0f32; 3]; crate::quadrature::MAX_NODES];
     if linear.is_some() {
         for (k, st) in sn_all.st[..sn_all.len].iter().enumerate() {
             phi_s[k] = crate::basis::linear_basis(stri, st[0], st[1]);
@@ -118,8 +181,7 @@ fn estimate(
     let to_source = |xs: &[Vec3], out: &mut [f32]| {
         form_factor_point_polygon_many(xs, receiver.normal, source.verts(), source.normal, out)
     };
-    let mut f_nodes = [0.0f32; MAX_NODES];
-    to_source(&rn.p[..rn.len], &mut f_nodes);
+    to_source(&rn.p[..rn.len], &mut f_nodes[..rn.len]);
     for (q, (x, wx)) in rn.iter().enumerate() {
         let mut f = f_nodes[q];
         sum_unoccluded += (wx * f) as f64;
@@ -200,12 +262,11 @@ fn estimate(
     // integral, no rays) and the low-order visibility ratio applied to it.
     let near = near_order.filter(|n| n.order > receiver_order.order && is_near(receiver, source));
     if let Some(near) = near {
-        let hi = PolygonNodes::new(receiver, near);
-        let mut f_hi = [0.0f32; MAX_NODES];
-        to_source(&hi.p[..hi.len], &mut f_hi);
+        hi.fill(receiver, near);
+        to_source(&hi.p[..hi.len], &mut f_hi[..hi.len]);
         let fhi: f64 = hi.w[..hi.len]
             .iter()
-            .zip(&f_hi)
+            .zip(&f_hi[..hi.len])
             .map(|(w, f)| (w * f) as f64)
             .sum();
         let fhi = (fhi / receiver.area as f64) as f32;
@@ -243,17 +304,15 @@ fn estimate(
     // whose radiosity varies, and says which end to split.
     let fbar_s = receiver.area * f / source.area;
     let mut dev_s = 0.0f32;
-    let mut ys = [Vec3::ZERO; MAX_NODES + 4];
     let count = sn_all.len + source.verts().len();
     ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
     ys[sn_all.len..count].copy_from_slice(source.verts());
-    let mut f_ys = [0.0f32; MAX_NODES + 4];
     form_factor_point_polygon_many(
         &ys[..count],
         source.normal,
         receiver.verts(),
         receiver.normal,
-        &mut f_ys,
+        &mut f_ys[..count],
     );
     for fy in &f_ys[..count] {
         dev_s = dev_s.max((fy * vmean - fbar_s).abs());
