@@ -489,26 +489,28 @@ impl Solver {
         }
     }
 
-    /// Up to four representative surfaces of a node (spread over its side order, hidden
-    /// sides skipped: their rays are all blocked).
+    /// Up to four representative surfaces of a node (spread over its side order; a pick
+    /// that falls on a hidden side takes the next visible one: a hidden side's rays are
+    /// all blocked).
     fn sample_surfaces(&self, n: Node) -> ([ElementId; 4], usize) {
         match n {
             Node::Element(e) => ([e; 4], 1),
             Node::Cluster(c) => {
                 let sides = self.clusters.sides_of(c);
-                let seen = |s: &&u32| !self.hidden.get(**s as usize).copied().unwrap_or(false);
-                let count = sides.iter().filter(seen).count();
-                let k = count.min(4);
+                let k = sides.len().min(4);
                 let mut out = [ElementId(0); 4];
-                let mut next = 0;
-                for (j, &s) in sides.iter().filter(seen).enumerate() {
-                    // The i-th of k picks is visible side number i (count − 1)/(k − 1).
-                    if next < k && j == next * (count - 1) / (k - 1).max(1) {
-                        out[next] = self.side_info[s as usize].root;
-                        next += 1;
+                let mut found = 0;
+                for i in 0..k {
+                    let first = i * (sides.len() - 1) / (k - 1).max(1);
+                    let visible = sides[first..]
+                        .iter()
+                        .find(|&&s| !self.hidden.get(s as usize).copied().unwrap_or(false));
+                    if let Some(&s) = visible {
+                        out[found] = self.side_info[s as usize].root;
+                        found += 1;
                     }
                 }
-                (out, k)
+                (out, found)
             }
         }
     }
