@@ -261,6 +261,8 @@ fn estimate_in(
     // contact, so the unoccluded mean is recomputed with a high-order rule (analytic inner
     // integral, no rays) and the low-order visibility ratio applied to it.
     let near = near_order.filter(|n| n.order > receiver_order.order && is_near(receiver, source));
+    // A pair with every ray blocked (a third of office3's) has nothing to correct.
+    let near = near.filter(|_| f > 0.0 && (vis_den <= 0.0 || vis_num > 0.0));
     if let Some(near) = near {
         hi.fill(receiver, near);
         to_source(&hi.p[..hi.len], &mut f_hi[..hi.len]);
@@ -291,12 +293,18 @@ fn estimate_in(
     } else {
         1.0
     };
-    let mut f_verts = [0.0f32; 4];
-    to_source(receiver.verts(), &mut f_verts);
-    for fv in &f_verts[..receiver.verts().len()] {
-        let fv = fv * vmean;
-        fmin = fmin.min(fv);
-        fmax = fmax.max(fv);
+    if vmean > 0.0 {
+        let mut f_verts = [0.0f32; 4];
+        to_source(receiver.verts(), &mut f_verts);
+        for fv in &f_verts[..receiver.verts().len()] {
+            let fv = fv * vmean;
+            fmin = fmin.min(fv);
+            fmax = fmax.max(fv);
+        }
+    } else {
+        // Every ray blocked: the vertices' values are all 0 (form factors are finite).
+        fmin = fmin.min(0.0);
+        fmax = fmax.max(0.0);
     }
     // Source side, by reciprocity: the receiver's mean irradiance gets
     // `k(y) = F(dy → r)/A_r` from each source point; its deviation from uniform,
@@ -304,18 +312,23 @@ fn estimate_in(
     // whose radiosity varies, and says which end to split.
     let fbar_s = receiver.area * f / source.area;
     let mut dev_s = 0.0f32;
-    let count = sn_all.len + source.verts().len();
-    ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
-    ys[sn_all.len..count].copy_from_slice(source.verts());
-    form_factor_point_polygon_many(
-        &ys[..count],
-        source.normal,
-        receiver.verts(),
-        receiver.normal,
-        &mut f_ys[..count],
-    );
-    for fy in &f_ys[..count] {
-        dev_s = dev_s.max((fy * vmean - fbar_s).abs());
+    if vmean > 0.0 {
+        let count = sn_all.len + source.verts().len();
+        ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
+        ys[sn_all.len..count].copy_from_slice(source.verts());
+        form_factor_point_polygon_many(
+            &ys[..count],
+            source.normal,
+            receiver.verts(),
+            receiver.normal,
+            &mut f_ys[..count],
+        );
+        for fy in &f_ys[..count] {
+            dev_s = dev_s.max((fy * vmean - fbar_s).abs());
+        }
+    } else {
+        // Every ray blocked: each `F(y)` counts 0, and its deviation is `|F̄|`.
+        dev_s = fbar_s.abs();
     }
     let error_source = dev_s * source.area / receiver.area;
     let visibility = if vis_den > 0.0 {
