@@ -27,9 +27,6 @@ const MAX_LEAF: usize = 1;
 const DEPTH: usize = 64;
 /// Traversal stack: at most three siblings wait per level of the four-wide tree.
 const STACK: usize = 3 * DEPTH + 4;
-/// The shadow rays' stack for trees at most `(SHORT_STACK − 4) / 3` levels deep (office3
-/// and the hospital: 13 and 14): zeroing the full one for every ray was 2 % of a solve.
-const SHORT_STACK: usize = 52;
 /// A child reference with this bit is a leaf (an index into `leaves`).
 const LEAF: u32 = 1 << 31;
 /// An unused child lane.
@@ -164,8 +161,6 @@ pub struct Bvh {
     tris: Vec<Tri>,
     /// Per primitive id, its index in `prims` and `tris`.
     position: Vec<u32>,
-    /// Levels of the four-wide tree.
-    depth: usize,
 }
 
 impl Bvh {
@@ -213,16 +208,6 @@ impl Bvh {
             })
             .collect();
         let tris = prims.iter().map(Tri::of).collect();
-        // Parents come before their children.
-        let mut level = vec![1usize; nodes.len()];
-        for i in 0..nodes.len() {
-            for &c in &nodes[i].child {
-                if c != EMPTY && c & LEAF == 0 {
-                    level[c as usize] = level[i] + 1;
-                }
-            }
-        }
-        let depth = level.into_iter().max().unwrap_or(0);
         let mut position = vec![u32::MAX; polygons.len()];
         for (k, p) in prims.iter().enumerate() {
             position[p.id as usize] = k as u32;
@@ -233,7 +218,6 @@ impl Bvh {
             prims,
             tris,
             position,
-            depth,
         }
     }
 
@@ -279,22 +263,6 @@ impl Bvh {
         t_max: f32,
         exclude: [u32; 2],
     ) -> Option<u32> {
-        if 3 * self.depth + 4 <= SHORT_STACK {
-            self.occluder_with::<SHORT_STACK>(origin, dir, t_min, t_max, exclude)
-        } else {
-            self.occluder_with::<STACK>(origin, dir, t_min, t_max, exclude)
-        }
-    }
-
-    /// [`Bvh::occluder`] with a traversal stack of `N` entries.
-    fn occluder_with<const N: usize>(
-        &self,
-        origin: Vec3,
-        dir: Vec3,
-        t_min: f32,
-        t_max: f32,
-        exclude: [u32; 2],
-    ) -> Option<u32> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -310,7 +278,7 @@ impl Bvh {
             Vec4::splat(origin.z),
         ];
         let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
-        let mut stack = [0u32; N];
+        let mut stack = [0u32; STACK];
         let mut sp = 1usize;
         while sp > 0 {
             sp -= 1;
@@ -331,7 +299,7 @@ impl Bvh {
                             return Some(t.id);
                         }
                     }
-                } else if sp < N {
+                } else if sp < STACK {
                     stack[sp] = c;
                     sp += 1;
                 }

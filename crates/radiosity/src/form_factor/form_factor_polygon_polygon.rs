@@ -46,15 +46,10 @@ pub fn form_factor_polygon_polygon(
     near_order: Option<&GaussLegendre>,
     occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
 ) -> FormFactorEstimate {
-    estimate(
-        receiver,
-        source,
-        receiver_order,
-        source_order,
-        near_order,
-        occluded,
-        None,
-    )
+    with_scratch(|s| {
+        let (r, o) = (receiver_order, source_order);
+        estimate(s, receiver, source, r, o, near_order, occluded, None)
+    })
 }
 
 /// [`form_factor_polygon_polygon`] plus the linear-basis coefficients
@@ -72,15 +67,19 @@ pub fn form_factor_polygon_polygon_linear(
     occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
 ) -> (FormFactorEstimate, [f32; 8]) {
     let mut k = [0.0f32; 8];
-    let e = estimate(
-        receiver,
-        source,
-        receiver_order,
-        source_order,
-        near_order,
-        occluded,
-        Some(&mut k),
-    );
+    let e = with_scratch(|s| {
+        let (r, o) = (receiver_order, source_order);
+        estimate(
+            s,
+            receiver,
+            source,
+            r,
+            o,
+            near_order,
+            occluded,
+            Some(&mut k),
+        )
+    });
     (e, k)
 }
 
@@ -111,7 +110,14 @@ thread_local! {
     }));
 }
 
+/// Runs `f` with this thread's scratch space.
+fn with_scratch<T>(f: impl FnOnce(&mut Scratch) -> T) -> T {
+    SCRATCH.with(|cell| f(&mut cell.borrow_mut()))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn estimate(
+    scratch: &mut Scratch,
     receiver: &Polygon,
     source: &Polygon,
     receiver_order: &GaussLegendre,
@@ -123,32 +129,6 @@ fn estimate(
     if receiver.area <= 0.0 || source.area <= 0.0 {
         return FormFactorEstimate::default();
     }
-    SCRATCH.with(|cell| {
-        let mut scratch = cell.borrow_mut();
-        estimate_in(
-            &mut scratch,
-            receiver,
-            source,
-            receiver_order,
-            source_order,
-            near_order,
-            occluded,
-            linear,
-        )
-    })
-}
-
-#[allow(clippy::too_many_arguments)]
-fn estimate_in(
-    scratch: &mut Scratch,
-    receiver: &Polygon,
-    source: &Polygon,
-    receiver_order: &GaussLegendre,
-    source_order: &GaussLegendre,
-    near_order: Option<&GaussLegendre>,
-    occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
-    linear: Option<&mut [f32; 8]>,
-) -> FormFactorEstimate {
     let Scratch {
         rn,
         sn_all,
