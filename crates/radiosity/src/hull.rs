@@ -9,8 +9,10 @@
 //! scene updates); this hull is tighter for polygons that are not axis-aligned, and its
 //! test of a primitive is exact up to a slack, not only a box test.
 //!
-//! The hull is found by brute force over the (at most 8) vertices: a plane through three
-//! of them bounds the hull when every vertex lies on one side of it (within the slack).
+//! The hull's faces are found among the planes through three of the (at most 8)
+//! vertices — the two polygons' own planes and those through an edge of one and a vertex
+//! of the other — a plane bounding the hull when every vertex lies on one side of it
+//! (within the slack).
 //! A primitive misses the hull's interior when one of the hull's planes or its own plane
 //! separates them (the separating-axis test restricted to face normals: it may say
 //! "meets" for a primitive that misses, near an edge of both, never the reverse). A
@@ -230,11 +232,6 @@ impl ConvexHull {
             !(lo >= -self.tol || hi <= self.tol)
         })
     }
-
-    /// [`ConvexHull::meets_polygon`] for a triangle.
-    pub fn meets_triangle(&self, v: [Vec3; 3]) -> bool {
-        self.meets_polygon(&v)
-    }
 }
 
 #[cfg(test)]
@@ -311,11 +308,11 @@ mod tests {
         let wall = quad(Vec3::new(0.0, 3.0, 0.0), 2.5 * z, 4.0 * x);
         let far = quad(Vec3::new(4.0, 0.0, 0.0), 3.0 * y, 2.5 * z);
         for p in [&floor, &wall, &far, &floor_tile, &wall_tile] {
-            assert!(!h.meets_triangle(tri(p)) && !h.meets_triangle(tri2(p)));
+            assert!(!h.meets_polygon(&tri(p)) && !h.meets_polygon(&tri2(p)));
         }
         // The top of a crate standing between the tiles.
         let top = quad(Vec3::new(1.2, 2.0, 0.4), 0.5 * x, 0.5 * y);
-        assert!(h.meets_triangle(tri(&top)) || h.meets_triangle(tri2(&top)));
+        assert!(h.meets_polygon(&tri(&top)) || h.meets_polygon(&tri2(&top)));
         assert!(overlaps_box(
             &h,
             Vec3::new(1.2, 2.0, 0.0),

@@ -386,7 +386,7 @@ impl Solver {
     }
 
     /// Is side `s` hidden under a stacked polygon ([`crate::visibility::Visibility::hidden`])?
-    fn is_hidden(&self, s: u32) -> bool {
+    pub(crate) fn is_hidden(&self, s: u32) -> bool {
         self.hidden.get(s as usize).copied().unwrap_or(false)
     }
 

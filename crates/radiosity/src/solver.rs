@@ -502,9 +502,7 @@ impl Solver {
                 let mut found = 0;
                 for i in 0..k {
                     let first = i * (sides.len() - 1) / (k - 1).max(1);
-                    let visible = sides[first..]
-                        .iter()
-                        .find(|&&s| !self.hidden.get(s as usize).copied().unwrap_or(false));
+                    let visible = sides[first..].iter().find(|&&s| !self.is_hidden(s));
                     if let Some(&s) = visible {
                         out[found] = self.side_info[s as usize].root;
                         found += 1;

@@ -397,6 +397,21 @@ impl Visibility {
     /// ([`Visibility::covered_memo`]), and the polygon that blocked the last blocked ray
     /// is tried before the BVH (a shadow cache, as RenderPark's). The same answers.
     pub fn occluded_memo(&self, from: Vec3, to: Vec3, a: u32, b: u32, memo: &CoverMemo) -> bool {
+        self.occluded_among(from, to, a, b, memo, None)
+    }
+
+    /// [`Visibility::occluded_memo`]; with `among`, the tree's traversal is replaced by a
+    /// test of those primitives (candidates of [`Bvh::hull_candidates`]: every primitive
+    /// that can block the segment).
+    fn occluded_among(
+        &self,
+        from: Vec3,
+        to: Vec3,
+        a: u32,
+        b: u32,
+        memo: &CoverMemo,
+        among: Option<&[u32]>,
+    ) -> bool {
         let d = to - from;
         if !self.cover.is_empty()
             && (self.covered_memo(a, from, d, memo) || self.covered_memo(b, to, -d, memo))
@@ -411,7 +426,11 @@ impl Visibility {
         {
             return true;
         }
-        match self.bvh.occluder(from, d, SHORTEN, 1.0 - SHORTEN, [a, b]) {
+        let hit = match among {
+            Some(c) => self.bvh.occluder_among(c, from, d, SHORTEN, 1.0 - SHORTEN),
+            None => self.bvh.occluder(from, d, SHORTEN, 1.0 - SHORTEN, [a, b]),
+        };
+        match hit {
             Some(p) => {
                 memo.last_occluder.set(p);
                 true
@@ -508,22 +527,9 @@ impl<'a> PairRays<'a> {
                 return false;
             }
             Hull::Candidates(n) => {
-                // The ends carry no stacked polygons (else no candidates).
-                let d = x - y;
-                let last = self.memo.last_occluder.get();
-                let bvh = &self.vis.bvh;
-                if last != u32::MAX && bvh.hits(last, y, d, SHORTEN, 1.0 - SHORTEN) {
-                    true
-                } else {
-                    let c = self.candidates.get();
-                    match bvh.occluder_among(&c[..n as usize], y, d, SHORTEN, 1.0 - SHORTEN) {
-                        Some(p) => {
-                            self.memo.last_occluder.set(p);
-                            true
-                        }
-                        None => false,
-                    }
-                }
+                let c = self.candidates.get();
+                let among = Some(&c[..n as usize]);
+                self.vis.occluded_among(y, x, ps, pr, &self.memo, among)
             }
             Hull::Untested | Hull::Trace => self.vis.occluded_memo(y, x, ps, pr, &self.memo),
         };
