@@ -27,7 +27,8 @@ const MAX_LEAF: usize = 1;
 const DEPTH: usize = 64;
 /// Traversal stack: at most three siblings wait per level of the four-wide tree.
 const STACK: usize = 3 * DEPTH + 4;
-/// A child reference with this bit is a leaf (an index into `leaves`).
+/// A child reference with this bit is a leaf: the index of its first primitive (the
+/// leaf runs to the primitive marked `last`).
 const LEAF: u32 = 1 << 31;
 /// An unused child lane.
 const EMPTY: u32 = u32::MAX;
@@ -53,9 +54,11 @@ struct Node4 {
 }
 
 impl Node4 {
+    /// No children. An unused lane's box lies at infinity (`min = max = +∞`), where no
+    /// segment reaches and no finite box overlaps it, so the tests need no lane mask.
     const NONE: Node4 = Node4 {
         min: [Vec4::INFINITY; 3],
-        max: [Vec4::NEG_INFINITY; 3],
+        max: [Vec4::INFINITY; 3],
         child: [EMPTY; 4],
     };
 
@@ -100,12 +103,10 @@ impl Node4 {
                 exit = exit.min(t0.max(t1));
             }
         }
+        // An unused lane (at infinity) enters at +∞ or exits at −∞ (NaN after the
+        // slack): it never passes.
         let pass = enter.cmple(exit + exit.abs() * (4.0 * f32::EPSILON));
-        let live = (self.child[0] != EMPTY) as u32
-            | ((self.child[1] != EMPTY) as u32) << 1
-            | ((self.child[2] != EMPTY) as u32) << 2
-            | ((self.child[3] != EMPTY) as u32) << 3;
-        pass.bitmask() & live
+        pass.bitmask()
     }
 }
 
@@ -127,6 +128,8 @@ struct Tri {
     e2: Vec3,
     e3: Vec3,
     quad: bool,
+    /// The last primitive of its leaf.
+    last: bool,
     id: u32,
 }
 
@@ -139,6 +142,7 @@ impl Tri {
             e2: p.v[2] - a,
             e3: if p.len == 4 { p.v[3] - a } else { Vec3::ZERO },
             quad: p.len == 4,
+            last: false,
             id: p.id,
         }
     }
@@ -155,8 +159,6 @@ impl Tri {
 pub struct Bvh {
     /// The four-wide tree, parents before children; node 0 is the root.
     nodes: Vec<Node4>,
-    /// Leaves: `(first primitive, count)`.
-    leaves: Vec<(u32, u32)>,
     prims: Vec<Prim>,
     tris: Vec<Tri>,
     /// Per primitive id, its index in `prims` and `tris`.
@@ -189,7 +191,7 @@ impl Bvh {
                 // A single leaf: a root with one lane.
                 let mut root = Node4::NONE;
                 root.set(0, &binary[0].bounds);
-                root.child[0] = LEAF;
+                root.child[0] = LEAF | binary[0].first;
                 leaves.push((binary[0].first, binary[0].count));
                 nodes.push(root);
             } else {
@@ -207,14 +209,16 @@ impl Bvh {
                 }
             })
             .collect();
-        let tris = prims.iter().map(Tri::of).collect();
+        let mut tris: Vec<Tri> = prims.iter().map(Tri::of).collect();
+        for &(first, count) in &leaves {
+            tris[(first + count - 1) as usize].last = true;
+        }
         let mut position = vec![u32::MAX; polygons.len()];
         for (k, p) in prims.iter().enumerate() {
             position[p.id as usize] = k as u32;
         }
         Bvh {
             nodes,
-            leaves,
             prims,
             tris,
             position,
@@ -254,6 +258,16 @@ impl Bvh {
         }
     }
 
+    /// The primitives of leaf `c` (a child reference with [`LEAF`]).
+    fn leaf(&self, c: u32) -> std::ops::Range<usize> {
+        let first = (c & !LEAF) as usize;
+        let mut end = first;
+        while !self.tris[end].last {
+            end += 1;
+        }
+        first..end + 1
+    }
+
     /// [`Bvh::occluded`], returning the id of a primitive hit (the first found).
     pub fn occluder(
         &self,
@@ -289,15 +303,19 @@ impl Bvh {
                 mask &= mask - 1;
                 let c = node.child[i];
                 if c & LEAF != 0 {
-                    let (first, count) = self.leaves[(c & !LEAF) as usize];
-                    let s = first as usize;
-                    for t in &self.tris[s..s + count as usize] {
+                    let mut k = (c & !LEAF) as usize;
+                    loop {
+                        let t = &self.tris[k];
                         if t.id != exclude[0]
                             && t.id != exclude[1]
                             && t.hit(origin, dir, t_min, t_max)
                         {
                             return Some(t.id);
                         }
+                        if t.last {
+                            break;
+                        }
+                        k += 1;
                     }
                 } else if sp < STACK {
                     stack[sp] = c;
@@ -318,7 +336,10 @@ impl Bvh {
             if let Some(q) = polygons.get(p.id as usize) {
                 p.v = q.vertices;
                 p.len = q.len;
-                *t = Tri::of(p);
+                *t = Tri {
+                    last: t.last,
+                    ..Tri::of(p)
+                };
             }
         }
         for i in (0..self.nodes.len()).rev() {
@@ -328,9 +349,8 @@ impl Bvh {
                     continue;
                 }
                 let b = if c & LEAF != 0 {
-                    let (first, count) = self.leaves[(c & !LEAF) as usize];
                     let mut b = Aabb::EMPTY;
-                    for p in &self.prims[first as usize..(first + count) as usize] {
+                    for p in &self.prims[self.leaf(c)] {
                         for v in &p.v[..p.len as usize] {
                             b.grow(*v);
                         }
@@ -380,14 +400,13 @@ impl Bvh {
                     continue;
                 }
                 if c & LEAF != 0 {
-                    let (first, count) = self.leaves[(c & !LEAF) as usize];
-                    for k in first..first + count {
-                        let p = &self.prims[k as usize];
+                    for k in self.leaf(c) {
+                        let p = &self.prims[k];
                         if p.id == exclude[0] || p.id == exclude[1] {
                             continue;
                         }
                         if hull.meets_polygon(&p.v[..p.len as usize]) {
-                            *out.get_mut(n)? = k;
+                            *out.get_mut(n)? = k as u32;
                             n += 1;
                         }
                     }
@@ -433,8 +452,7 @@ impl Bvh {
                     continue;
                 }
                 if c & LEAF != 0 {
-                    let (first, count) = self.leaves[(c & !LEAF) as usize];
-                    for p in &self.prims[first as usize..(first + count) as usize] {
+                    for p in &self.prims[self.leaf(c)] {
                         let mut pb = Aabb::EMPTY;
                         for v in &p.v[..p.len as usize] {
                             pb.grow(*v);
@@ -488,7 +506,7 @@ fn collapse(
         node.set(lane, &binary[k].bounds);
         node.child[lane] = if binary[k].count > 0 {
             leaves.push((binary[k].first, binary[k].count));
-            LEAF | (leaves.len() - 1) as u32
+            LEAF | binary[k].first
         } else {
             collapse(binary, k, nodes, leaves)
         };
