@@ -117,7 +117,7 @@ fn main() -> ExitCode {
     if !o.quiet {
         for r in s.reports() {
             println!(
-                "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4} | ms: refine {:.0}, sort {:.0}, rows {:.0}, gather {:.0}",
+                "it {:3}: residual {:.2e}, refined {:6}, pending {:6}, links {:8}, elements {:7}, transfer ratio {:.4}, leaving/emitted {:.4} | ms: refine {:.0}, sort {:.0}, rows {:.0}, gather {:.0} ({} links gathered)",
                 r.iteration,
                 r.residual,
                 r.refined,
@@ -130,6 +130,7 @@ fn main() -> ExitCode {
                 r.timings.sort,
                 r.timings.rows,
                 r.timings.gather,
+                r.gathered,
             );
         }
     }

@@ -15,8 +15,9 @@ use crate::solver::{Solver, RECHECK_GROWTH};
 impl Solver {
     /// Runs the oracle on all links and splits, level by level, until every link is
     /// accepted (or at the minimum area), within the per-iteration budget. Returns the
-    /// number of links split and the number deferred by the budget.
-    pub(crate) fn refine(&mut self) -> (usize, usize) {
+    /// number of links split, the number deferred by the budget, and where the links it
+    /// created start (those before keep their order).
+    pub(crate) fn refine(&mut self) -> (usize, usize, usize) {
         let threshold = self.settings.epsilon
             * match self.settings.norm {
                 Norm::Power => self.phi,
@@ -146,7 +147,11 @@ impl Solver {
             self.measure_cluster_visibility(created_from);
         }
         self.record_checked(&now, &el_triggered, &cl_triggered, &accepted_sources);
-        (refined + self.refine_light_links(threshold), deferred)
+        (
+            refined + self.refine_light_links(threshold),
+            deferred,
+            created_from,
+        )
     }
 
     /// The level of every source for the re-examination rule: an element's radiosity and

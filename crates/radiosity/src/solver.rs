@@ -701,56 +701,86 @@ impl Solver {
     /// Sorts links by receiver (cluster receivers first, then by side) and records each
     /// side's range, for the Gauss–Seidel sweep.
     pub(crate) fn sort_links(&mut self) {
+        self.sort_links_after(None)
+    }
+
+    /// [`Solver::sort_links`], told that `links[..sorted]` already is in order (refinement
+    /// keeps the surviving links in order and appends the new ones); `None`: found by a
+    /// scan.
+    pub(crate) fn sort_links_after(&mut self, sorted: Option<usize>) {
         // Every element's side + 1, packed (the keys are read a few times per link).
         let side1: Vec<u32> = self.elements.elements.iter().map(|e| e.side + 1).collect();
-        let key = |l: &Link, side1: &[u32]| match l.receiver {
-            Node::Cluster(_) => 0u32,
-            Node::Element(e) => side1[e.0 as usize],
-        };
         let el = &side1[..];
-        // By side, then by receiver (runs of one receiver for the parallel gather); the
-        // sort is stable, so links of one receiver keep their order.
-        let full = |l: &Link| (key(l, el), l.receiver);
-        // Refinement and updates keep the surviving links in order and append the new
-        // ones: sort the appended tail alone and merge it in from the back (the same
-        // order as a stable sort of everything, in O(n) instead of O(n log n)).
+        // By side (0 for cluster receivers), then by receiver (runs of one receiver for
+        // the parallel gather), packed in one integer ordered as `(side + 1, Node)`.
+        let key = |l: &Link| -> u64 {
+            match l.receiver {
+                Node::Cluster(c) => (1u64 << 32) | c.0 as u64,
+                Node::Element(e) => ((el[e.0 as usize] as u64) << 33) | e.0 as u64,
+            }
+        };
+        let side_of = |k: u64| (k >> 33) as u32;
         let n = self.links.len();
-        let mut p = 1.min(n);
-        while p < n && full(&self.links[p - 1]) <= full(&self.links[p]) {
-            p += 1;
-        }
+        let p = match sorted {
+            Some(p) => {
+                debug_assert!(self.links[..p.min(n)]
+                    .windows(2)
+                    .all(|w| key(&w[0]) <= key(&w[1])));
+                p.min(n)
+            }
+            None => {
+                let mut p = 1.min(n);
+                while p < n && key(&self.links[p - 1]) <= key(&self.links[p]) {
+                    p += 1;
+                }
+                p
+            }
+        };
         if n - p > n / 8 {
-            self.links.sort_by_key(full);
+            // A stable sort: keys with their positions, then one permutation (moving the
+            // 72-byte links once instead of at every merge level).
+            self.links.sort_by_cached_key(key);
         } else if p < n {
             let mut tail = self.links.split_off(p);
-            tail.sort_by_key(full);
+            tail.sort_by_key(key);
             self.links.extend_from_slice(&tail);
-            // From the back: each tail link goes after the old links with keys up to its
-            // own (stability); the old links after it move up as one block.
+            // Refinement and updates keep the surviving links in order and append the
+            // new ones: merge the sorted tail in from the back (the same order as a
+            // stable sort of everything, in O(n)). Each tail link goes after the old
+            // links with keys up to its own; the old links after it move up as a block.
             let mut i = p;
             for j in (0..tail.len()).rev() {
-                let t = full(&tail[j]);
-                let q = self.links[..i].partition_point(|l| full(l) <= t);
+                let t = key(&tail[j]);
+                let q = self.links[..i].partition_point(|l| key(l) <= t);
                 self.links.copy_within(q..i, q + j + 1);
                 self.links[q + j] = tail[j];
                 i = q;
             }
         }
-        let n = self.sides.len();
-        self.side_ranges = vec![(0, 0); n];
-        let mut i = 0usize;
-        while i < self.links.len() && key(&self.links[i], el) == 0 {
-            i += 1;
-        }
-        self.cluster_links_end = i as u32;
-        while i < self.links.len() {
-            let k = key(&self.links[i], el);
-            let start = i;
-            while i < self.links.len() && key(&self.links[i], el) == k {
-                i += 1;
+        // The side ranges by galloping from one range to the next (a side has a few
+        // dozen links: the probes stay near, instead of a pass over every link).
+        let links = &self.links;
+        let end_of = |from: usize, side: u32| -> usize {
+            // First position at or after `from` whose side exceeds `side`.
+            let mut step = 1usize;
+            let mut lo = from;
+            while lo + step <= links.len() && side_of(key(&links[lo + step - 1])) <= side {
+                lo += step;
+                step *= 2;
             }
-            self.side_ranges[(k - 1) as usize] = (start as u32, i as u32);
+            let hi = (lo + step).min(links.len());
+            lo + links[lo..hi].partition_point(|l| side_of(key(l)) <= side)
+        };
+        self.cluster_links_end = end_of(0, 0) as u32;
+        let mut ranges = vec![(0u32, 0u32); self.sides.len()];
+        let mut i = self.cluster_links_end as usize;
+        while i < links.len() {
+            let side = side_of(key(&links[i]));
+            let j = end_of(i, side);
+            ranges[(side - 1) as usize] = (i as u32, j as u32);
+            i = j;
         }
+        self.side_ranges = ranges;
     }
 
     /// One iteration: lazy refinement with the current radiosity, gather, push–pull.
@@ -781,10 +811,12 @@ impl Solver {
                 report.folded = folded;
             }
             report.timings.fold = lap();
-            (report.refined, report.pending) = self.refine();
+            let created_from;
+            (report.refined, report.pending, created_from) = self.refine();
             report.timings.refine = lap();
             if unsorted || report.refined > 0 {
-                self.sort_links();
+                // Sorted before refinement, unless folding or compaction moved links.
+                self.sort_links_after((!unsorted).then_some(created_from));
             }
             report.timings.sort = lap();
             report.clamped = self.update_row_scale(report.refined);

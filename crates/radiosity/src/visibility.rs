@@ -472,6 +472,13 @@ enum Hull {
 /// rays test only those (the hull holds every segment between the two, so any blocking
 /// primitive is among them). Either way the answers are those of
 /// [`Visibility::occluded_memo`].
+///
+/// Ends with stacked polygons are always traced: a coverer lies within the hull's slack
+/// of an end's face, where the hull does not count it, yet a grazing ray can meet it;
+/// and even with the coverers added as candidates, the hospital's millimetre patches
+/// 7 m from the origin (all of them doubled) had rays the tree found blocked by a
+/// neighbour the hull did not count (212 of 13.9 M rays in three iterations, against
+/// none on ends without coverers).
 #[derive(Debug)]
 pub struct PairRays<'a> {
     vis: &'a Visibility,
