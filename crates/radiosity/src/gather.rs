@@ -1,13 +1,13 @@
 //! Gathering over links: element links by their coefficient, cluster links by oriented
 //! (α) transfer bounds [SAG94; SILL95 §III-C].
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::element::ElementId;
 use crate::link::{Link, Node};
 use crate::solver::Solver;
 
-/// What the oriented transfer needs of a surface, packed (32 bytes).
+/// What the oriented transfer needs of a surface.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Surface {
     normal: Vec3,
@@ -29,6 +29,179 @@ impl Surface {
             id: id.0,
         }
     }
+}
+
+/// Surfaces for the oriented transfer, structure of arrays: the sums over a cluster's
+/// surfaces run on [`LANES`] independent partial sums, which the compiler keeps in
+/// vector registers (a running scalar sum waits on every addition).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Surfaces {
+    nx: Vec<f32>,
+    ny: Vec<f32>,
+    nz: Vec<f32>,
+    area: Vec<f32>,
+    b: [Vec<f32>; 3],
+    id: Vec<u32>,
+}
+
+/// Partial sums of the transfer's loops, as two groups of four SIMD lanes (their order
+/// is fixed: the results do not depend on the machine).
+const LANES: usize = 8;
+
+impl Surfaces {
+    fn clear(&mut self) {
+        for v in [&mut self.nx, &mut self.ny, &mut self.nz, &mut self.area] {
+            v.clear();
+        }
+        self.b.iter_mut().for_each(Vec::clear);
+        self.id.clear();
+    }
+
+    fn push(&mut self, s: Surface) {
+        self.nx.push(s.normal.x);
+        self.ny.push(s.normal.y);
+        self.nz.push(s.normal.z);
+        self.area.push(s.area);
+        for c in 0..3 {
+            self.b[c].push(s.b[c]);
+        }
+        self.id.push(s.id);
+    }
+
+    /// Number of surfaces.
+    pub(crate) fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// The element of surface `k`.
+    pub(crate) fn id(&self, k: usize) -> u32 {
+        self.id[k]
+    }
+
+    /// Sets the radiosity of surface `k`.
+    fn set_b(&mut self, k: usize, b: [f32; 3]) {
+        for c in 0..3 {
+            self.b[c][k] = b[c];
+        }
+    }
+
+    /// Over surfaces `lo..hi`: `Σ A max(0, n·w)` and `Σ B A max(0, n·w)` per channel (the
+    /// projected area and the intensity ×π of [SAG94] seen along `w`).
+    fn emitted(&self, lo: usize, hi: usize, w: Vec3) -> (f32, [f32; 3]) {
+        let (nx, ny, nz, area) = (
+            &self.nx[lo..hi],
+            &self.ny[lo..hi],
+            &self.nz[lo..hi],
+            &self.area[lo..hi],
+        );
+        let (b0, b1, b2) = (&self.b[0][lo..hi], &self.b[1][lo..hi], &self.b[2][lo..hi]);
+        let n = hi - lo;
+        let (wx, wy, wz) = (Vec4::splat(w.x), Vec4::splat(w.y), Vec4::splat(w.z));
+        let (mut p, mut i0, mut i1, mut i2) = (
+            [Vec4::ZERO; 2],
+            [Vec4::ZERO; 2],
+            [Vec4::ZERO; 2],
+            [Vec4::ZERO; 2],
+        );
+        let full = n - n % LANES;
+        for o in (0..full).step_by(LANES) {
+            for h in 0..2 {
+                let k = o + 4 * h;
+                let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
+                let a = v4(area, k) * cos;
+                p[h] += a;
+                i0[h] += v4(b0, k) * a;
+                i1[h] += v4(b1, k) * a;
+                i2[h] += v4(b2, k) * a;
+            }
+        }
+        let (mut ps, mut s) = (0.0f32, [0.0f32; 3]);
+        for k in full..n {
+            let a = area[k] * (nx[k] * w.x + ny[k] * w.y + nz[k] * w.z).max(0.0);
+            ps += a;
+            s[0] += b0[k] * a;
+            s[1] += b1[k] * a;
+            s[2] += b2[k] * a;
+        }
+        let sum = |v: [Vec4; 2], r: f32| (v[0] + v[1]).element_sum() + r;
+        (sum(p, ps), [sum(i0, s[0]), sum(i1, s[1]), sum(i2, s[2])])
+    }
+
+    /// Over surfaces `lo..hi`: `Σ A max(0, −n·w)`, the area they turn towards a
+    /// source in direction `−w`.
+    fn projected(&self, lo: usize, hi: usize, w: Vec3) -> f32 {
+        let (nx, ny, nz, area) = (
+            &self.nx[lo..hi],
+            &self.ny[lo..hi],
+            &self.nz[lo..hi],
+            &self.area[lo..hi],
+        );
+        let n = hi - lo;
+        let (wx, wy, wz) = (Vec4::splat(-w.x), Vec4::splat(-w.y), Vec4::splat(-w.z));
+        let mut p = [Vec4::ZERO; 2];
+        let full = n - n % LANES;
+        for o in (0..full).step_by(LANES) {
+            for h in 0..2 {
+                let k = o + 4 * h;
+                let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
+                p[h] += v4(area, k) * cos;
+            }
+        }
+        let mut r = 0.0f32;
+        for k in full..n {
+            r += area[k] * (-(nx[k] * w.x + ny[k] * w.y + nz[k] * w.z)).max(0.0);
+        }
+        (p[0] + p[1]).element_sum() + r
+    }
+
+    /// The cosine `max(0, −n·w)` of surface `k`.
+    fn cos_towards(&self, k: usize, w: Vec3) -> f32 {
+        (-(self.nx[k] * w.x + self.ny[k] * w.y + self.nz[k] * w.z)).max(0.0)
+    }
+
+    /// Adds `i · max(0, −n·w)` for surfaces `lo..hi` to `acc` (one entry per surface,
+    /// by channel).
+    fn deposit(&self, lo: usize, hi: usize, w: Vec3, i: [f32; 3], acc: &mut [Vec<f32>; 3]) {
+        let (nx, ny, nz) = (&self.nx[lo..hi], &self.ny[lo..hi], &self.nz[lo..hi]);
+        let [a0, a1, a2] = acc;
+        let n = hi - lo;
+        let (a0, a1, a2) = (&mut a0[..n], &mut a1[..n], &mut a2[..n]);
+        let (wx, wy, wz) = (Vec4::splat(-w.x), Vec4::splat(-w.y), Vec4::splat(-w.z));
+        let (j0, j1, j2) = (Vec4::splat(i[0]), Vec4::splat(i[1]), Vec4::splat(i[2]));
+        let full = n - n % 4;
+        for k in (0..full).step_by(4) {
+            let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
+            (v4(a0, k) + j0 * cos).write_to_slice(&mut a0[k..k + 4]);
+            (v4(a1, k) + j1 * cos).write_to_slice(&mut a1[k..k + 4]);
+            (v4(a2, k) + j2 * cos).write_to_slice(&mut a2[k..k + 4]);
+        }
+        for k in full..n {
+            let cos = (-(nx[k] * w.x + ny[k] * w.y + nz[k] * w.z)).max(0.0);
+            a0[k] += i[0] * cos;
+            a1[k] += i[1] * cos;
+            a2[k] += i[2] * cos;
+        }
+    }
+}
+
+/// Four consecutive values of `s` from `k`.
+#[inline(always)]
+fn v4(s: &[f32], k: usize) -> Vec4 {
+    Vec4::from_slice(&s[k..k + 4])
+}
+
+/// One end of an oriented transfer: a single element, or a cluster's surfaces
+/// `lo..hi` in [`Surfaces`].
+enum End {
+    One(Surface),
+    Range(usize, usize),
+}
+
+/// An oriented transfer, up to the receiving surfaces' cosines: each receiving surface
+/// gets `i · max(0, −n·w)`.
+pub(crate) struct Transfer {
+    w: Vec3,
+    i: [f32; 3],
 }
 
 impl Solver {
@@ -128,15 +301,21 @@ impl Solver {
                     return (c.0, fp, None);
                 }
                 let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
-                let mut acc = vec![[0.0f32; 3]; (hi - lo) as usize];
+                let (lo, hi) = (lo as usize, hi as usize);
+                // Per channel, one entry per surface (the deposit loop vectorises).
+                let mut acc = [
+                    vec![0.0f32; hi - lo],
+                    vec![0.0; hi - lo],
+                    vec![0.0; hi - lo],
+                ];
                 for l in run {
-                    self.cluster_transfer_surfaces(l, surfaces, |k, _, h| {
-                        let x = &mut acc[k];
-                        for c in 0..3 {
-                            x[c] += h[c];
-                        }
-                    });
+                    if let Some((t, End::Range(..))) = self.transfer(l, surfaces, false) {
+                        surfaces.deposit(lo, hi, t.w, t.i, &mut acc);
+                    }
                 }
+                let acc = (0..hi - lo)
+                    .map(|k| [acc[0][k], acc[1][k], acc[2][k]])
+                    .collect();
                 (c.0, fp, Some(acc))
             })
             .collect();
@@ -154,7 +333,7 @@ impl Solver {
             }
             let lo = self.clusters.clusters[k].sides.0 as usize;
             for (j, h) in self.gather_cache.c_h[k].iter().enumerate() {
-                let id = self.surfaces[lo + j].id;
+                let id = self.surfaces.id(lo + j);
                 let e = &mut self.elements.elements[id as usize].h;
                 for c in 0..3 {
                     e[c] += h[c];
@@ -169,10 +348,10 @@ impl Solver {
     pub(crate) fn refresh_surfaces(&mut self) {
         let mut surfaces = std::mem::take(&mut self.surfaces);
         surfaces.clear();
-        surfaces.extend(self.clusters.side_order.iter().map(|&s| {
+        for &s in &self.clusters.side_order {
             let id = self.side_info[s as usize].root;
-            Surface::of(id, self.elements.get(id), &self.hidden)
-        }));
+            surfaces.push(Surface::of(id, self.elements.get(id), &self.hidden));
+        }
         self.surface_of_side.clear();
         self.surface_of_side.resize(self.sides.len(), u32::MAX);
         for (k, &s) in self.clusters.side_order.iter().enumerate() {
@@ -182,17 +361,15 @@ impl Solver {
     }
 
     /// The packed side roots (as [`Solver::refresh_surfaces`]) with a unit radiosity.
-    pub(crate) fn unit_surfaces(&self) -> Vec<Surface> {
-        self.clusters
-            .side_order
-            .iter()
-            .map(|&s| {
-                let id = self.side_info[s as usize].root;
-                let mut x = Surface::of(id, self.elements.get(id), &self.hidden);
-                x.b = [1.0; 3];
-                x
-            })
-            .collect()
+    pub(crate) fn unit_surfaces(&self) -> Surfaces {
+        let mut surfaces = Surfaces::default();
+        for &s in &self.clusters.side_order {
+            let id = self.side_info[s as usize].root;
+            let mut x = Surface::of(id, self.elements.get(id), &self.hidden);
+            x.b = [1.0; 3];
+            surfaces.push(x);
+        }
+        surfaces
     }
 
     /// Per element, the sum of the form factors of the links it receives directly
@@ -233,8 +410,9 @@ impl Solver {
     /// that later transfers of the same sweep read it (Gauss–Seidel).
     pub(crate) fn sync_surface(&mut self, side: usize) {
         if let Some(&k) = self.surface_of_side.get(side) {
-            if let Some(x) = self.surfaces.get_mut(k as usize) {
-                x.b = self.elements.elements[self.side_info[side].root.0 as usize].b;
+            if (k as usize) < self.surfaces.len() {
+                let b = self.elements.elements[self.side_info[side].root.0 as usize].b;
+                self.surfaces.set_b(k as usize, b);
             }
         }
     }
@@ -255,7 +433,7 @@ impl Solver {
     pub(crate) fn cluster_transfer_surfaces(
         &self,
         l: &Link,
-        surfaces: &[Surface],
+        surfaces: &Surfaces,
         mut deposit: impl FnMut(usize, u32, [f32; 3]),
     ) {
         self.cluster_transfer_packed(l, surfaces, false, &mut deposit)
@@ -266,55 +444,68 @@ impl Solver {
     fn cluster_transfer_packed(
         &self,
         l: &Link,
-        surfaces: &[Surface],
+        surfaces: &Surfaces,
         unit: bool,
         mut deposit: impl FnMut(usize, u32, [f32; 3]),
     ) {
-        let one = |n: Node| match n {
+        let Some((t, rcv)) = self.transfer(l, surfaces, unit) else {
+            return;
+        };
+        let i = t.i;
+        match rcv {
+            End::One(e) => {
+                let cos = (-e.normal.dot(t.w)).max(0.0);
+                deposit(0, e.id, [i[0] * cos, i[1] * cos, i[2] * cos]);
+            }
+            End::Range(lo, hi) => {
+                // Every receiving surface, those facing away with a zero deposit.
+                for k in lo..hi {
+                    let cos = surfaces.cos_towards(k, t.w);
+                    deposit(k - lo, surfaces.id(k), [i[0] * cos, i[1] * cos, i[2] * cos]);
+                }
+            }
+        }
+    }
+
+    /// The end `n` of a transfer: an element (a unit radiosity with `unit`), or its
+    /// cluster's surfaces in `surfaces`.
+    fn end(&self, n: Node, unit: bool) -> End {
+        match n {
             Node::Element(e) => {
                 let mut x = Surface::of(e, self.elements.get(e), &self.hidden);
                 if unit {
                     x.b = [1.0; 3];
                 }
-                Some(x)
+                End::One(x)
             }
-            Node::Cluster(_) => None,
-        };
-        let slice = |n: Node| match n {
             Node::Cluster(c) => {
                 let (a, b) = self.clusters.clusters[c.0 as usize].sides;
-                &surfaces[a as usize..b as usize]
+                End::Range(a as usize, b as usize)
             }
-            Node::Element(_) => &[],
-        };
-        let (src_one, rcv_one) = (one(l.source), one(l.receiver));
-        let src = match &src_one {
-            Some(s) => std::slice::from_ref(s),
-            None => slice(l.source),
-        };
-        let rcv = match &rcv_one {
-            Some(s) => std::slice::from_ref(s),
-            None => slice(l.receiver),
-        };
+        }
+    }
+
+    /// The oriented transfer of cluster link `l` up to the receiving surfaces' cosines
+    /// (the model of [`Solver::cluster_transfer_surfaces`]), and its receiving end;
+    /// `None` when it carries nothing.
+    fn transfer(&self, l: &Link, surfaces: &Surfaces, unit: bool) -> Option<(Transfer, End)> {
         let ps = self.node_point(l.source);
         let pr = self.node_point(l.receiver);
         let d = pr - ps;
         let d2 = d.length_squared();
         if d2 <= 0.0 {
-            return;
+            return None;
         }
         let w = d / d2.sqrt();
-        // Branch-free (surfaces facing away add zero), so that the loop vectorises.
-        let (mut intensity, mut proj_s) = ([0.0f32; 3], 0.0f32);
-        for e in src {
-            let a = e.area * e.normal.dot(w).max(0.0);
-            proj_s += a;
-            intensity[0] += e.b[0] * a;
-            intensity[1] += e.b[1] * a;
-            intensity[2] += e.b[2] * a;
-        }
+        let (mut proj_s, mut intensity) = match self.end(l.source, unit) {
+            End::One(e) => {
+                let a = e.area * e.normal.dot(w).max(0.0);
+                (a, [e.b[0] * a, e.b[1] * a, e.b[2] * a])
+            }
+            End::Range(lo, hi) => surfaces.emitted(lo, hi, w),
+        };
         if proj_s <= 0.0 {
-            return;
+            return None;
         }
         if let Node::Cluster(c) = l.source {
             let lim = self.clusters.clusters[c.0 as usize]
@@ -327,12 +518,10 @@ impl Solver {
             }
         }
         let inv = 1.0 / (std::f32::consts::PI * (d2 + proj_s / std::f32::consts::PI));
-        let mut proj_r = 0.0f32;
-        for e in rcv {
-            proj_r += e.area * (-e.normal.dot(w)).max(0.0);
-        }
+        let rcv = self.end(l.receiver, unit);
         let mut scale = inv * l.visibility;
-        if let Node::Cluster(c) = l.receiver {
+        if let (Node::Cluster(c), End::Range(lo, hi)) = (l.receiver, &rcv) {
+            let proj_r = surfaces.projected(*lo, *hi, w);
             let lim = self.clusters.clusters[c.0 as usize]
                 .bounds
                 .projected_area(w);
@@ -340,17 +529,12 @@ impl Solver {
                 scale *= lim / proj_r;
             }
         }
-        // Every receiving surface, those facing away with a zero deposit (adding zero
-        // changes no sum: the same bits, and no branch in the loop).
         let i = [
             intensity[0] * scale,
             intensity[1] * scale,
             intensity[2] * scale,
         ];
-        for (k, e) in rcv.iter().enumerate() {
-            let cos = (-e.normal.dot(w)).max(0.0);
-            deposit(k, e.id, [i[0] * cos, i[1] * cos, i[2] * cos]);
-        }
+        Some((Transfer { w, i }, rcv))
     }
 
     /// The irradiance coefficients one element receives over `run` (links of that

@@ -201,10 +201,10 @@ pub struct Solver {
     /// Gauss–Seidel order of the sides (by decreasing importance); empty: side order.
     #[serde(skip)]
     pub(crate) sweep_order: Vec<u32>,
-    /// The side roots packed for the oriented transfer (`gather::Surface`), in the
+    /// The side roots packed for the oriented transfer (`gather::Surfaces`), in the
     /// clusters' side order; rebuilt at the start of every gather.
     #[serde(skip)]
-    pub(crate) surfaces: Vec<crate::gather::Surface>,
+    pub(crate) surfaces: crate::gather::Surfaces,
     /// Per side, its position in `surfaces`.
     #[serde(skip)]
     pub(crate) surface_of_side: Vec<u32>,
@@ -349,7 +349,7 @@ impl Solver {
             iterations_at_change: 0,
             importance: Vec::new(),
             sweep_order: Vec::new(),
-            surfaces: Vec::new(),
+            surfaces: Default::default(),
             surface_of_side: Vec::new(),
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
