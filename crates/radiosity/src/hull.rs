@@ -39,6 +39,9 @@ pub struct ConvexHull {
     pz: [Vec4; 2],
     normals: [Vec3; MAX_PLANES],
     offsets: [f32; MAX_PLANES],
+    /// Per plane, `max(n, 0)` and `min(n, 0)` by component.
+    positive: [Vec3; MAX_PLANES],
+    negative: [Vec3; MAX_PLANES],
     /// The planes by coordinate, four per lane group (padded with `0 · x ≤ f32::MAX`).
     nx: [Vec4; MAX_PLANES / 4],
     ny: [Vec4; MAX_PLANES / 4],
@@ -82,6 +85,8 @@ impl ConvexHull {
             pz: lanes(2),
             normals: [Vec3::ZERO; MAX_PLANES],
             offsets: [0.0; MAX_PLANES],
+            positive: [Vec3::ZERO; MAX_PLANES],
+            negative: [Vec3::ZERO; MAX_PLANES],
             nx: [Vec4::ZERO; MAX_PLANES / 4],
             ny: [Vec4::ZERO; MAX_PLANES / 4],
             nz: [Vec4::ZERO; MAX_PLANES / 4],
@@ -119,6 +124,8 @@ impl ConvexHull {
             h.ny[g][lane] = h.normals[m].y;
             h.nz[g][lane] = h.normals[m].z;
             h.d[g][lane] = h.offsets[m];
+            h.positive[m] = h.normals[m].max(Vec3::ZERO);
+            h.negative[m] = h.normals[m].min(Vec3::ZERO);
         }
         (h.count >= 4).then_some(h)
     }
@@ -177,13 +184,14 @@ impl ConvexHull {
             inside &= min[k].cmple(Vec4::splat(hi)) & max[k].cmpge(Vec4::splat(lo));
         }
         for m in 0..self.count as usize {
-            let n = self.normals[m];
-            // The corner of each box furthest inside (smallest n · x).
-            let mut v = Vec4::ZERO;
-            for k in 0..3 {
-                let c = if n[k] >= 0.0 { min[k] } else { max[k] };
-                v += c * n[k];
-            }
+            // The corner of each box furthest inside (smallest n · x), without a branch:
+            // the positive part of the normal meets the box's minimum, the negative part
+            // its maximum.
+            let (p, q) = (self.positive[m], self.negative[m]);
+            let v = min[0] * p.x
+                + max[0] * q.x
+                + (min[1] * p.y + max[1] * q.y)
+                + (min[2] * p.z + max[2] * q.z);
             inside &= v.cmple(Vec4::splat(self.offsets[m] + t));
         }
         inside.bitmask()
