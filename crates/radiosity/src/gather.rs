@@ -149,7 +149,7 @@ impl Surfaces {
         }
         let mut r = 0.0f32;
         for k in full..n {
-            r += area[k] * (-(nx[k] * w.x + ny[k] * w.y + nz[k] * w.z)).max(0.0);
+            r += area[k] * self.cos_towards(lo + k, w);
         }
         (p[0] + p[1]).element_sum() + r
     }
@@ -176,7 +176,7 @@ impl Surfaces {
             (v4(a2, k) + j2 * cos).write_to_slice(&mut a2[k..k + 4]);
         }
         for k in full..n {
-            let cos = (-(nx[k] * w.x + ny[k] * w.y + nz[k] * w.z)).max(0.0);
+            let cos = self.cos_towards(lo + k, w);
             a0[k] += i[0] * cos;
             a1[k] += i[1] * cos;
             a2[k] += i[2] * cos;
@@ -199,7 +199,7 @@ enum End {
 
 /// An oriented transfer, up to the receiving surfaces' cosines: each receiving surface
 /// gets `i · max(0, −n·w)`.
-pub(crate) struct Transfer {
+struct Transfer {
     w: Vec3,
     i: [f32; 3],
 }
