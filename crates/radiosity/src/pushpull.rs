@@ -312,7 +312,15 @@ impl Solver {
     /// radiosity of all sources, and they are pushed and pulled. The other sides keep
     /// their values. Exact for the first bounce of the change; the next global
     /// iterations carry its indirect light. Links must be sorted. Returns the sides done.
-    pub(crate) fn gather_and_push_pull_local(&mut self, dirty: &[bool]) -> usize {
+    ///
+    /// `tail`: the ranges of links an update appended and sorted apart
+    /// ([`Solver::sort_appended`]), gathered with the sorted ones; empty when every link
+    /// is sorted.
+    pub(crate) fn gather_and_push_pull_local(
+        &mut self,
+        dirty: &[bool],
+        tail: &crate::solver::LinkRanges,
+    ) -> usize {
         let n = self.sides.len().min(dirty.len());
         let count = dirty[..n].iter().filter(|&&d| d).count();
         if count == 0 || self.phi <= 0.0 {
@@ -347,12 +355,14 @@ impl Solver {
             }
         }
         let end = (self.cluster_links_end as usize).min(self.links.len());
+        let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
         let parts: Vec<Vec<(u32, [f32; 3])>> = {
             use rayon::prelude::*;
             let (surfaces, els) = (&self.surfaces, &self.elements.elements);
             let cluster_dirty = &cluster_dirty;
             self.links[..end]
                 .par_chunks(64)
+                .chain(self.links[ta..tb.max(ta)].par_chunks(64))
                 .map(|chunk| {
                     let mut out = Vec::new();
                     for l in chunk {
@@ -384,6 +394,9 @@ impl Solver {
         for s in (0..n).filter(|&s| dirty[s]) {
             let (a, b) = self.side_ranges[s];
             self.gather_element_range(a as usize, b as usize);
+            if let Some(&(a, b)) = tail.sides.get(s) {
+                self.gather_element_range(a as usize, b as usize);
+            }
             self.gather_cache.step += 1;
             self.push_pull_noted(s, &mut acc);
             self.sync_surface(s);

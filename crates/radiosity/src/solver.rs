@@ -66,6 +66,10 @@ pub struct IterationReport {
     /// sources having changed by less than [`Settings::regather`] × the tolerance
     /// ([`crate::selective`]).
     pub gathered: usize,
+    /// Links re-evaluated at the start of this iteration: those from non-emitting
+    /// sources whose shaft meets a box an update moved an object through (the update
+    /// itself re-evaluates the links that carry direct light, [`crate::UpdateReport`]).
+    pub reevaluated: usize,
     /// Where the time went (wall clock).
     #[serde(skip)]
     pub timings: IterationTimings,
@@ -219,6 +223,14 @@ pub struct Solver {
     /// the stale links and compacts the elements before refining.
     #[serde(default)]
     pub(crate) fold_pending: bool,
+    /// An update appended links out of order ([`Solver::sort_appended`]): the next
+    /// iteration sorts them in.
+    #[serde(default)]
+    pub(crate) links_unsorted: bool,
+    /// Boxes moved by updates whose links from non-emitting sources the next iteration
+    /// examines ([`crate::update`], step 4).
+    #[serde(default)]
+    pub(crate) deferred_moves: Vec<crate::update::MovedBoxes>,
     /// Per side: hidden under a polygon stacked on it ([`Visibility::hidden`]); such a
     /// side gets no element links (every ray from or to it is blocked). Made from the
     /// visibility, like it not stored.
@@ -354,6 +366,8 @@ impl Solver {
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
+            links_unsorted: false,
+            deferred_moves: Vec::new(),
             hidden: Vec::new(),
         };
         s.hidden = s.find_hidden_sides();
@@ -708,18 +722,8 @@ impl Solver {
     /// keeps the surviving links in order and appends the new ones); `None`: found by a
     /// scan.
     pub(crate) fn sort_links_after(&mut self, sorted: Option<usize>) {
-        // Every element's side + 1, packed (the keys are read a few times per link).
-        let side1: Vec<u32> = self.elements.elements.iter().map(|e| e.side + 1).collect();
-        let el = &side1[..];
-        // By side (0 for cluster receivers), then by receiver (runs of one receiver for
-        // the parallel gather), packed in one integer ordered as `(side + 1, Node)`.
-        let key = |l: &Link| -> u64 {
-            match l.receiver {
-                Node::Cluster(c) => (1u64 << 32) | c.0 as u64,
-                Node::Element(e) => ((el[e.0 as usize] as u64) << 33) | e.0 as u64,
-            }
-        };
-        let side_of = |k: u64| (k >> 33) as u32;
+        let keys = LinkKeys::new(self);
+        let key = |l: &Link| keys.key(l);
         let n = self.links.len();
         let p = match sorted {
             Some(p) => {
@@ -757,30 +761,27 @@ impl Solver {
                 i = q;
             }
         }
-        // The side ranges by galloping from one range to the next (a side has a few
-        // dozen links: the probes stay near, instead of a pass over every link).
-        let links = &self.links;
-        let end_of = |from: usize, side: u32| -> usize {
-            // First position at or after `from` whose side exceeds `side`.
-            let mut step = 1usize;
-            let mut lo = from;
-            while lo + step <= links.len() && side_of(key(&links[lo + step - 1])) <= side {
-                lo += step;
-                step *= 2;
-            }
-            let hi = (lo + step).min(links.len());
-            lo + links[lo..hi].partition_point(|l| side_of(key(l)) <= side)
-        };
-        self.cluster_links_end = end_of(0, 0) as u32;
-        let mut ranges = vec![(0u32, 0u32); self.sides.len()];
-        let mut i = self.cluster_links_end as usize;
-        while i < links.len() {
-            let side = side_of(key(&links[i]));
-            let j = end_of(i, side);
-            ranges[(side - 1) as usize] = (i as u32, j as u32);
-            i = j;
+        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, n);
+        self.links_unsorted = false;
+    }
+
+    /// After an update removed links (keeping the others in order) and appended
+    /// `links[p..]`: sorts only those and returns their ranges, with the ranges of the
+    /// sorted prefix `links[..p]` in `side_ranges`. The links stay out of order (two
+    /// sorted runs) until the next iteration merges them ([`Solver::iterate`]): the
+    /// first updated solution gathers both runs ([`Solver::gather_and_push_pull_local`])
+    /// instead of moving every link once more.
+    pub(crate) fn sort_appended(&mut self, p: usize) -> LinkRanges {
+        let keys = LinkKeys::new(self);
+        let n = self.links.len();
+        self.links[p..].sort_by_key(|l| keys.key(l));
+        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, p);
+        let (cluster_end, sides) = keys.ranges(&self.links, p, n);
+        self.links_unsorted |= p < n;
+        LinkRanges {
+            clusters: (p as u32, cluster_end),
+            sides,
         }
-        self.side_ranges = ranges;
     }
 
     /// One iteration: lazy refinement with the current radiosity, gather, push–pull.
@@ -801,7 +802,8 @@ impl Solver {
                     ms
                 }
             };
-            let mut unsorted = false;
+            let mut unsorted = std::mem::take(&mut self.links_unsorted);
+            report.reevaluated = self.reevaluate_deferred();
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
@@ -1075,5 +1077,69 @@ impl Solver {
             t = t2;
         }
         Some(e.radiosity_at(s, t))
+    }
+}
+
+/// Where the links of each receiver lie in a run of links sorted by receiver.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LinkRanges {
+    /// The links with a cluster receiver, `[start, end)`.
+    pub clusters: (u32, u32),
+    /// Per side, its element receivers' links `[start, end)` (empty: none).
+    pub sides: Vec<(u32, u32)>,
+}
+
+/// The order of the links for the Gauss–Seidel sweep: by side (cluster receivers
+/// first), then by receiver (runs of one receiver for the parallel gather), packed in
+/// one integer ordered as `(side + 1, Node)`.
+struct LinkKeys {
+    /// Every element's side + 1 (the keys are read a few times per link).
+    side1: Vec<u32>,
+    sides: usize,
+}
+
+impl LinkKeys {
+    fn new(s: &Solver) -> LinkKeys {
+        LinkKeys {
+            side1: s.elements.elements.iter().map(|e| e.side + 1).collect(),
+            sides: s.sides.len(),
+        }
+    }
+
+    #[inline]
+    fn key(&self, l: &Link) -> u64 {
+        match l.receiver {
+            Node::Cluster(c) => (1u64 << 32) | c.0 as u64,
+            Node::Element(e) => ((self.side1[e.0 as usize] as u64) << 33) | e.0 as u64,
+        }
+    }
+
+    /// The end of the cluster-receiver links and every side's range in the sorted
+    /// `links[lo..hi]` (absolute positions), by galloping from one range to the next (a
+    /// side has a few dozen links: the probes stay near, instead of a pass over every
+    /// link).
+    fn ranges(&self, links: &[Link], lo: usize, hi: usize) -> (u32, Vec<(u32, u32)>) {
+        let side_of = |l: &Link| (self.key(l) >> 33) as u32;
+        let end_of = |from: usize, side: u32| -> usize {
+            // First position at or after `from` whose side exceeds `side`.
+            let mut step = 1usize;
+            let mut lo = from;
+            while lo + step <= hi && side_of(&links[lo + step - 1]) <= side {
+                lo += step;
+                step *= 2;
+            }
+            let end = (lo + step).min(hi);
+            lo + links[lo..end].partition_point(|l| side_of(l) <= side)
+        };
+        let cluster_end = end_of(lo, 0);
+        let mut ranges = vec![(0u32, 0u32); self.sides];
+        let mut i = cluster_end;
+        while i < hi {
+            let side = side_of(&links[i]);
+            let j = end_of(i, side);
+            ranges[(side - 1) as usize] = (i as u32, j as u32);
+            i = j;
+        }
+        (cluster_end as u32, ranges)
     }
 }

@@ -30,7 +30,12 @@
 //!    cluster links with an end that contains both moved and static surfaces (its
 //!    representative shadow rays and box changed), and point-light links whose shaft
 //!    (light position to receiver) meets a moved box. Every other link keeps its
-//!    coefficients: an object outside a link's shaft cannot block it.
+//!    coefficients: an object outside a link's shaft cannot block it. **Direct light
+//!    first**: the update itself examines only the links whose source emits (`E > 0`:
+//!    5 % of office3's links, the direct light and its shadows); the links from
+//!    non-emitting sources carry indirect light and are examined against the moved
+//!    boxes at the start of the next [`Solver::iterate`] ([`MovedBoxes`], kept across
+//!    several updates until then), after the first updated solution is out.
 //!
 //! 5. **Folding** (the `fold` module): the sibling groups of the re-evaluated links
 //!    are folded back into their parent where the parent now passes the oracle with
@@ -70,7 +75,9 @@ pub struct UpdateReport {
     pub links_visited: usize,
     /// Links with an end inside a moved object, removed.
     pub links_removed: usize,
-    /// Links whose form factor or visibility was recomputed.
+    /// Links whose form factor or visibility was recomputed: those from emitting
+    /// sources; the links from the others are re-evaluated at the start of the next
+    /// iteration ([`crate::IterationReport::reevaluated`]).
     pub links_reevaluated: usize,
     /// Of those, the links whose coefficients changed (the others' shadow rays all gave
     /// the same answer).
@@ -101,7 +108,7 @@ pub struct UpdateTimings {
     pub lights: f32,
     /// Folding point-light links (surface links fold at the next iteration).
     pub fold: f32,
-    /// Sorting the links and the local gather and push–pull of the changed sides.
+    /// Sorting the new links and the local gather and push–pull of the changed sides.
     pub local: f32,
 }
 
@@ -109,6 +116,44 @@ impl UpdateReport {
     /// True when the input was the same: nothing was touched.
     pub fn is_empty(&self) -> bool {
         self.moved_patches == 0 && self.material_patches == 0 && self.lights_changed == 0
+    }
+}
+
+/// The class bit of a node whose surfaces include an emitter (`relink_moved`).
+const EMITS: u8 = 4;
+
+/// The boxes an update moved objects through, kept until the links from non-emitting
+/// sources have been examined against them ([`Solver::reevaluate_deferred`]).
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub(crate) struct MovedBoxes {
+    /// Per moved object, its bounding box before the move, then after it.
+    boxes: Vec<Aabb>,
+    /// Per entry of `boxes`, the boxes of the object's polygons then (a chair's box is
+    /// mostly air: a shaft through the box between its legs meets none of them).
+    parts: Vec<Vec<Aabb>>,
+    /// The union of `boxes`: a link whose extent misses it misses each of them.
+    all: Aabb,
+}
+
+impl MovedBoxes {
+    fn new(boxes: Vec<Aabb>, parts: Vec<Vec<Aabb>>) -> MovedBoxes {
+        let all = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+        MovedBoxes { boxes, parts, all }
+    }
+
+    /// Can one of the moved polygons lie in the shaft between boxes `rb` and `sb`? The
+    /// extent of the two boxes against the union of the moved boxes first, then against
+    /// each, then the shaft's planes against each box and its polygons' boxes.
+    fn meet_shaft(&self, rb: &Aabb, sb: &Aabb) -> bool {
+        if !extent_meets_any(rb, sb, std::slice::from_ref(&self.all))
+            || !extent_meets_any(rb, sb, &self.boxes)
+        {
+            return false;
+        }
+        let shaft = Shaft::between(rb, sb);
+        self.boxes.iter().zip(&self.parts).any(|(b, p)| {
+            shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
+        })
     }
 }
 
@@ -296,7 +341,8 @@ impl Solver {
         report.links_folded = folded_light;
         self.fold_pending |= folded_light > 0 || touched.iter().any(|&t| t);
         report.timings.fold = lap();
-        self.sort_links();
+        // The links kept are in order; the new ones are sorted apart (`sort_appended`).
+        let tail = self.sort_appended(self.links.len() - report.links_created);
         // Selective gathering: what moved gathers again and counts as changed, and so
         // does every cluster above it (boxes and surfaces changed).
         if has_moved {
@@ -373,7 +419,7 @@ impl Solver {
                 }
             }
         }
-        report.sides_updated = self.gather_and_push_pull_local(&dirty);
+        report.sides_updated = self.gather_and_push_pull_local(&dirty, &tail);
         report.timings.local = lap();
         Ok(report)
     }
@@ -445,66 +491,58 @@ impl Solver {
             }
         };
         // Element boxes, computed once (the scan reads two per link).
-        let el_box: Vec<Aabb> = self
-            .elements
-            .elements
-            .par_iter()
-            .with_min_len(4096)
-            .map(|e| e.polygon.aabb())
-            .collect();
+        let el_box = self.element_boxes();
         let bounds = |n: Node| match n {
             Node::Element(e) => el_box[e.0 as usize],
             Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
         };
-        // Per node (`node_slot`): 1 inside a moved object, 2 mixed, 0 neither — one byte
-        // read per link end instead of the element's side and the cluster's counts.
+        // Per node (`node_slot`): inside a moved object, mixed, emitting — one byte read
+        // per link end instead of the element's side and the cluster's counts.
         const INSIDE: u8 = 1;
         const MIXED: u8 = 2;
+        let emits = self.emitting_nodes();
         let class: Vec<u8> = (0..self.elements.len())
             .map(|e| Node::Element(ElementId(e as u32)))
             .chain((0..nc).map(|c| Node::Cluster(ClusterId(c as u32))))
-            .map(|x| {
-                if inside(x, &self.elements) {
+            .zip(&emits)
+            .map(|(x, &emits)| {
+                let place = if inside(x, &self.elements) {
                     INSIDE
                 } else if mixed(x) {
                     MIXED
                 } else {
                     0
-                }
+                };
+                place | if emits { EMITS } else { 0 }
             })
             .collect();
-        // The box of all moved boxes: a link whose extent misses it misses each of them.
-        let all = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+        let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec());
         let fates: Vec<Fate> = self
             .links
             .par_iter()
             .with_min_len(1024)
             .map(|l| {
-                let c = class[self.node_slot(l.receiver)] | class[self.node_slot(l.source)];
-                if c & INSIDE != 0 {
+                let (r, s) = (
+                    class[self.node_slot(l.receiver)],
+                    class[self.node_slot(l.source)],
+                );
+                if (r | s) & INSIDE != 0 {
                     Fate::Remove
-                } else if c & MIXED != 0 {
+                } else if s & EMITS == 0 {
+                    // Indirect light only: its visibility waits for the next iteration
+                    // (`Solver::reevaluate_deferred`), after the first updated solution.
+                    Fate::Keep
+                } else if (r | s) & MIXED != 0
+                    || moves.meet_shaft(&bounds(l.receiver), &bounds(l.source))
+                {
                     Fate::Reevaluate
                 } else {
-                    let (rb, sb) = (bounds(l.receiver), bounds(l.source));
-                    if !extent_meets_any(&rb, &sb, std::slice::from_ref(&all))
-                        || !extent_meets_any(&rb, &sb, boxes)
-                    {
-                        return Fate::Keep;
-                    }
-                    let shaft = Shaft::between(&rb, &sb);
-                    let meets = boxes.iter().zip(parts).any(|(b, p)| {
-                        shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
-                    });
-                    if meets {
-                        Fate::Reevaluate
-                    } else {
-                        Fate::Keep
-                    }
+                    Fate::Keep
                 }
             })
             .collect();
         report.links_visited += self.links.len();
+        self.deferred_moves.push(moves);
 
         // The maximal moved nodes, top down.
         let mut moved_nodes = Vec::new();
@@ -607,6 +645,92 @@ impl Solver {
         touched.resize(touched.len() + new.len(), false);
         self.links.extend(new);
         touched
+    }
+
+    /// Per node (`node_slot` order): its surfaces include an emitter (`E > 0`).
+    fn emitting_nodes(&self) -> Vec<bool> {
+        let side_emits: Vec<bool> = self
+            .sides
+            .iter()
+            .map(|s| s.e.iter().any(|&e| e > 0.0))
+            .collect();
+        let nc = self.clusters.clusters.len();
+        self.elements
+            .elements
+            .iter()
+            .map(|e| side_emits[e.side as usize])
+            .chain((0..nc).map(|c| {
+                self.clusters
+                    .sides_of(ClusterId(c as u32))
+                    .iter()
+                    .any(|&s| side_emits[s as usize])
+            }))
+            .collect()
+    }
+
+    /// Step 4 of the module docs for the links an update deferred: every link from a
+    /// source that emits nothing whose shaft meets a box moved since it was last
+    /// examined gets its form factor and visibility evaluated again. Called at the
+    /// start of [`Solver::iterate`]; returns the links re-evaluated.
+    pub(crate) fn reevaluate_deferred(&mut self) -> usize {
+        if self.deferred_moves.is_empty() {
+            return 0;
+        }
+        let moves = std::mem::take(&mut self.deferred_moves);
+        let merged = MovedBoxes::new(
+            moves.iter().flat_map(|m| m.boxes.iter().copied()).collect(),
+            moves.iter().flat_map(|m| m.parts.iter().cloned()).collect(),
+        );
+        let emits = self.emitting_nodes();
+        let el_box = self.element_boxes();
+        let bounds = |n: Node| match n {
+            Node::Element(e) => el_box[e.0 as usize],
+            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
+        };
+        let re: Vec<usize> = self
+            .links
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .filter(|(_, l)| {
+                !emits[self.node_slot(l.source)]
+                    && merged.meet_shaft(&bounds(l.receiver), &bounds(l.source))
+            })
+            .map(|(i, _)| i)
+            .collect();
+        let fresh: Vec<(Link, u32)> = re
+            .par_iter()
+            .with_min_len(8)
+            .map(|&i| self.reevaluate(self.links[i]))
+            .collect();
+        let mut changed = 0;
+        for (&i, (l, rays)) in re.iter().zip(&fresh) {
+            let old = self.links[i];
+            let same = old.k == l.k
+                && old.k_lin == l.k_lin
+                && old.visibility == l.visibility
+                && old.error == l.error
+                && old.error_source == l.error_source;
+            changed += !same as usize;
+            self.links[i] = Link {
+                stale: old.stale || !same,
+                ..*l
+            };
+            self.rays += *rays as u64;
+        }
+        self.fold_pending |= changed > 0;
+        self.row_scale_age.1 += changed;
+        re.len()
+    }
+
+    /// Every element's bounding box, in parallel.
+    fn element_boxes(&self) -> Vec<Aabb> {
+        self.elements
+            .elements
+            .par_iter()
+            .with_min_len(4096)
+            .map(|e| e.polygon.aabb())
+            .collect()
     }
 
     /// A link evaluated again with the current geometry (its ends unchanged); returns

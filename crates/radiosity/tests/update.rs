@@ -323,7 +323,8 @@ fn floor_radiosity(s: &Solver, input: &Input, x: f32, y: f32) -> f32 {
 }
 
 /// The solution right after `update`, before any iteration, already shows the direct
-/// light and the shadow at their new places (the local gather of the changed sides).
+/// light and its shadow at their new places (the local gather of the changed sides);
+/// the first iteration adds the indirect light's changes.
 #[test]
 fn first_update_shows_direct_light_and_shadows() {
     let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
@@ -358,11 +359,29 @@ fn first_update_shows_direct_light_and_shadows() {
         first.0 > 0.7 * reference.0 && first.0 < 1.3 * reference.0,
         "lit at once"
     );
-    // The new shadow appears at once at the resolution of the existing mesh (refinement
-    // sharpens it in the following iterations).
+    // The new shadow of the direct light appears at once at the resolution of the
+    // existing mesh (refinement sharpens it in the following iterations): the floor's
+    // radiosity there loses its direct part, the radiosity of the same floor lit with
+    // every other surface black (most of it: the element under the new footprint
+    // reaches beyond the crate until refinement splits it).
+    let mut black = before.clone();
+    for p in &mut black.patches[1..] {
+        p.reflectance = [0.0; 3];
+    }
+    let direct = floor_radiosity(&scratch(&black, settings()), &black, new_spot.0, new_spot.1);
+    eprintln!("direct part at the new footprint before the move: {direct:.1}");
+    assert!(direct > 0.3 * lit_before, "the footprint was lit directly");
     assert!(
-        first.1 < 0.6 * lit_before,
-        "the new footprint darkens at once"
+        first.1 < lit_before - 0.6 * direct,
+        "the new footprint loses its direct light at once"
+    );
+    // Its indirect light (links from non-emitting surfaces, re-evaluated at the start of
+    // the next iteration) follows with the first iteration.
+    s.iterate();
+    let next = floor_radiosity(&s, &after, new_spot.0, new_spot.1);
+    assert!(
+        next < 0.5 * lit_before,
+        "the indirect shadow follows: {next:.1}"
     );
 }
 
