@@ -704,7 +704,7 @@ fn run_end(links: &[Link], i: usize) -> usize {
 }
 
 /// The runs `[start, end)` of links with the same receiver within `links[a..b]`.
-fn receiver_runs(links: &[Link], a: usize, b: usize) -> Vec<(u32, u32)> {
+pub(crate) fn receiver_runs(links: &[Link], a: usize, b: usize) -> Vec<(u32, u32)> {
     let mut runs = Vec::new();
     let mut i = a;
     while i < b {

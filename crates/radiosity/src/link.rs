@@ -48,6 +48,10 @@ pub struct Link {
     /// next refinement looks at it whether or not its source's radiosity grew
     /// ([`crate::Solver::iterate`]).
     pub stale: bool,
+    /// Removed by an update (an end moved) and left in place, inert (all coefficients
+    /// and the visibility zero), so that the other links keep their positions and their
+    /// receivers' ranges; the next iteration drops it ([`crate::Solver::iterate`]).
+    pub dead: bool,
 }
 
 impl Link {
@@ -63,6 +67,22 @@ impl Link {
             error_source: 0.0,
             k_lin: [0.0; 8],
             stale: true,
+            dead: false,
+        }
+    }
+
+    /// The link made inert, in place of its removal ([`Link::dead`]).
+    pub(crate) fn killed(self) -> Link {
+        Link {
+            k: 0.0,
+            visibility: 0.0,
+            visibility_uncertainty: 0.0,
+            error: 0.0,
+            error_source: 0.0,
+            k_lin: [0.0; 8],
+            stale: false,
+            dead: true,
+            ..self
         }
     }
 

@@ -4,6 +4,7 @@
 //! §III-A].
 
 use crate::element::Element;
+use crate::link::{Link, Node};
 use crate::params::Method;
 use crate::solver::{EnergyBalance, Solver};
 
@@ -316,10 +317,16 @@ impl Solver {
     /// `tail`: the ranges of links an update appended and sorted apart
     /// ([`Solver::sort_appended`]), gathered with the sorted ones; empty when every link
     /// is sorted.
+    ///
+    /// A cluster receiver above a dirty side reuses the deposits of its last gather when
+    /// they still hold ([`crate::selective`]); `moved` (after an update: per cluster, it
+    /// contains a moved surface) relaxes that to "the same links, no moved surface": the
+    /// change of a source cluster by the moved surfaces inside it is second order.
     pub(crate) fn gather_and_push_pull_local(
         &mut self,
         dirty: &[bool],
         tail: &crate::solver::LinkRanges,
+        moved: Option<&[bool]>,
     ) -> usize {
         let n = self.sides.len().min(dirty.len());
         let count = dirty[..n].iter().filter(|&&d| d).count();
@@ -356,30 +363,69 @@ impl Solver {
         }
         let end = (self.cluster_links_end as usize).min(self.links.len());
         let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
+        let runs = crate::gather::receiver_runs(&self.links, 0, end);
+        let linear = self.settings.basis == crate::Basis::Linear;
         let parts: Vec<Vec<(u32, [f32; 3])>> = {
             use rayon::prelude::*;
             let (surfaces, els) = (&self.surfaces, &self.elements.elements);
+            let (cache, clusters) = (&self.gather_cache, &self.clusters.clusters);
             let cluster_dirty = &cluster_dirty;
-            self.links[..end]
-                .par_chunks(64)
-                .chain(self.links[ta..tb.max(ta)].par_chunks(64))
-                .map(|chunk| {
-                    let mut out = Vec::new();
-                    for l in chunk {
-                        let crate::link::Node::Cluster(c) = l.receiver else {
-                            continue;
-                        };
-                        if !cluster_dirty[c.0 as usize] {
-                            continue;
+            let transfer = |run: &[Link], out: &mut Vec<(u32, [f32; 3])>| {
+                for l in run {
+                    if let Node::Cluster(c) = l.receiver {
+                        if cluster_dirty[c.0 as usize] {
+                            self.cluster_transfer_surfaces(l, surfaces, |_, id, h| {
+                                if dirty[els[id as usize].side as usize] {
+                                    out.push((id, h));
+                                }
+                            });
                         }
-                        self.cluster_transfer_surfaces(l, surfaces, |_, id, h| {
+                    }
+                }
+            };
+            runs.par_iter()
+                .map(|&(a, b)| {
+                    let run = &self.links[a as usize..b as usize];
+                    let mut out = Vec::new();
+                    let Node::Cluster(c) = run[0].receiver else {
+                        return out;
+                    };
+                    let k = c.0 as usize;
+                    if !cluster_dirty[k] {
+                        return out;
+                    }
+                    // The deposits of the last gather still hold when the cluster's
+                    // links are the same (`moved`: and none of its surfaces moved; its
+                    // sources' changes are second order, as above), or when neither its
+                    // links nor its sources changed.
+                    let (fp, newest) = cache.key(run, linear);
+                    let reuse = match moved {
+                        Some(m) => {
+                            !m[k]
+                                && cache.c_gathered[k] != 0
+                                && cache.c_fp[k] == fp
+                                && !cache.c_h[k].is_empty()
+                        }
+                        None => cache.cluster_valid(c.0, fp, newest),
+                    };
+                    if reuse {
+                        let lo = clusters[k].sides.0 as usize;
+                        for (j, h) in cache.c_h[k].iter().enumerate() {
+                            let id = surfaces.id(lo + j);
                             if dirty[els[id as usize].side as usize] {
-                                out.push((id, h));
+                                out.push((id, *h));
                             }
-                        });
+                        }
+                    } else {
+                        transfer(run, &mut out);
                     }
                     out
                 })
+                .chain(self.links[ta..tb.max(ta)].par_chunks(64).map(|chunk| {
+                    let mut out = Vec::new();
+                    transfer(chunk, &mut out);
+                    out
+                }))
                 .collect()
         };
         for part in &parts {

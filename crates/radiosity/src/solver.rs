@@ -227,6 +227,9 @@ pub struct Solver {
     /// iteration sorts them in.
     #[serde(default)]
     pub(crate) links_unsorted: bool,
+    /// Links killed in place by an update ([`Link::dead`]), dropped by the next iteration.
+    #[serde(default)]
+    pub(crate) dead_links: usize,
     /// Boxes moved by updates whose links from non-emitting sources the next iteration
     /// examines ([`crate::update`], step 4).
     #[serde(default)]
@@ -367,6 +370,7 @@ impl Solver {
             gather_cache: Default::default(),
             fold_pending: false,
             links_unsorted: false,
+            dead_links: 0,
             deferred_moves: Vec::new(),
             hidden: Vec::new(),
         };
@@ -771,17 +775,34 @@ impl Solver {
     /// sorted runs) until the next iteration merges them ([`Solver::iterate`]): the
     /// first updated solution gathers both runs ([`Solver::gather_and_push_pull_local`])
     /// instead of moving every link once more.
+    ///
+    /// The prefix must be what the last sort left, less links killed in place
+    /// ([`Link::dead`]): its ranges stand. After an earlier update whose links are not
+    /// merged yet, everything is sorted instead.
     pub(crate) fn sort_appended(&mut self, p: usize) -> LinkRanges {
-        let keys = LinkKeys::new(self);
         let n = self.links.len();
+        if self.links_unsorted {
+            self.sort_links_after(None);
+            return LinkRanges::default();
+        }
+        let keys = LinkKeys::new(self);
         self.links[p..].sort_by_key(|l| keys.key(l));
-        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, p);
         let (cluster_end, sides) = keys.ranges(&self.links, p, n);
-        self.links_unsorted |= p < n;
+        self.links_unsorted = p < n || self.dead_links > 0;
         LinkRanges {
             clusters: (p as u32, cluster_end),
             sides,
         }
+    }
+
+    /// Drops the links an update killed ([`Link::dead`]), keeping the others' order;
+    /// returns how many.
+    pub(crate) fn drop_dead_links(&mut self) -> usize {
+        let n = std::mem::take(&mut self.dead_links);
+        if n > 0 {
+            self.links.retain(|l| !l.dead);
+        }
+        n
     }
 
     /// One iteration: lazy refinement with the current radiosity, gather, push–pull.
@@ -803,6 +824,7 @@ impl Solver {
                 }
             };
             let mut unsorted = std::mem::take(&mut self.links_unsorted);
+            unsorted |= self.drop_dead_links() > 0;
             report.reevaluated = self.reevaluate_deferred();
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
@@ -1028,8 +1050,12 @@ impl Solver {
                 .filter(|e| e.is_leaf())
                 .count(),
             clusters: self.clusters.clusters.len(),
-            links: self.links.len(),
-            cluster_links: self.links.iter().filter(|l| !l.is_element_link()).count(),
+            links: self.links.len() - self.dead_links,
+            cluster_links: self
+                .links
+                .iter()
+                .filter(|l| !l.is_element_link() && !l.dead)
+                .count(),
             light_links: self.light_links.len(),
             iterations: self.iterations,
             rays: self.rays,
@@ -1041,7 +1067,8 @@ impl Solver {
         &self.elements.elements
     }
 
-    /// All links.
+    /// All links; between an update and the next iteration also the links the update
+    /// removed, inert and marked [`Link::dead`].
     pub fn links(&self) -> &[Link] {
         &self.links
     }

@@ -16,7 +16,9 @@
 //!    refitted bottom up and the coverage of stacked surfaces is recomputed near the
 //!    moved polygons ([`crate::visibility::Visibility::update`]).
 //! 3. **Links with an end inside a moved object** (a *moved node*: a maximal cluster or
-//!    element all of whose surfaces moved) are removed, and the moved nodes are linked
+//!    element all of whose surfaces moved) are removed — lazily: killed in place, inert
+//!    ([`Link::dead`]), so that the other links keep their positions and their
+//!    receivers' ranges, and dropped by the next iteration — and the moved nodes are linked
 //!    again from the top of the hierarchy. The links left form a partition of the pairs
 //!    (receiving surface point, source surface point) minus the moved nodes' rows and
 //!    columns. Those are covered again by coarse links: `N ← X` for every maximal node `X`
@@ -404,9 +406,10 @@ impl Solver {
             Node::Element(e) => emitting[self.elements.get(e).side as usize],
             Node::Cluster(c) => cluster_emits[c.0 as usize],
         };
-        for l in self.links.iter().filter(|l| {
-            l.stale
-                && !mixed(l.receiver)
+        // The links this update changed or created (`touched`), not a scan of all.
+        let changed = (0..self.links.len().min(touched.len())).filter(|&i| touched[i]);
+        for l in changed.map(|i| &self.links[i]).filter(|l| {
+            !mixed(l.receiver)
                 && !mixed(l.source)
                 && (matches!(l.receiver, Node::Element(_)) || emits(l.source))
         }) {
@@ -419,7 +422,16 @@ impl Solver {
                 }
             }
         }
-        report.sides_updated = self.gather_and_push_pull_local(&dirty, &tail);
+        let moved_clusters: Vec<bool> = (0..self.clusters.clusters.len())
+            .map(|c| {
+                self.clusters
+                    .sides_of(ClusterId(c as u32))
+                    .iter()
+                    .any(|&s| moved[s as usize])
+            })
+            .collect();
+        report.sides_updated =
+            self.gather_and_push_pull_local(&dirty, &tail, Some(&moved_clusters));
         report.timings.local = lap();
         Ok(report)
     }
@@ -517,7 +529,9 @@ impl Solver {
             })
             .collect();
         let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec());
-        let fates: Vec<Fate> = self
+        // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
+        // of a moved node: the re-linking below reads those links only).
+        let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
             .links
             .par_iter()
             .with_min_len(1024)
@@ -526,21 +540,23 @@ impl Solver {
                     class[self.node_slot(l.receiver)],
                     class[self.node_slot(l.source)],
                 );
-                if (r | s) & INSIDE != 0 {
-                    Fate::Remove
+                let mixed = (r | s) & MIXED != 0;
+                if l.dead {
+                    // Killed by an earlier update not yet followed by an iteration.
+                    (Fate::Keep, false)
+                } else if (r | s) & INSIDE != 0 {
+                    (Fate::Remove, false)
                 } else if s & EMITS == 0 {
                     // Indirect light only: its visibility waits for the next iteration
                     // (`Solver::reevaluate_deferred`), after the first updated solution.
-                    Fate::Keep
-                } else if (r | s) & MIXED != 0
-                    || moves.meet_shaft(&bounds(l.receiver), &bounds(l.source))
-                {
-                    Fate::Reevaluate
+                    (Fate::Keep, mixed)
+                } else if mixed || moves.meet_shaft(&bounds(l.receiver), &bounds(l.source)) {
+                    (Fate::Reevaluate, mixed)
                 } else {
-                    Fate::Keep
+                    (Fate::Keep, false)
                 }
             })
-            .collect();
+            .unzip();
         report.links_visited += self.links.len();
         self.deferred_moves.push(moves);
 
@@ -591,16 +607,18 @@ impl Solver {
             self.rays += *rays as u64;
         }
         let parents = self.cluster_parents();
-        let mut k = 0;
-        self.links.retain(|_| {
-            k += 1;
-            fates[k - 1] != Fate::Remove
-        });
-        let mut touched: Vec<bool> = (0..fates.len())
-            .filter(|&i| fates[i] != Fate::Remove)
-            .map(|i| changed[i])
-            .collect();
-        report.links_removed += fates.iter().filter(|&&f| f == Fate::Remove).count();
+        // Removal is lazy: the links stay where they are, inert, so that the others keep
+        // their positions (and their receivers' ranges); the next iteration drops them.
+        let mut removed = 0;
+        for (l, f) in self.links.iter_mut().zip(&fates) {
+            if *f == Fate::Remove {
+                *l = l.killed();
+                removed += 1;
+            }
+        }
+        self.dead_links += removed;
+        let mut touched = changed;
+        report.links_removed += removed;
 
         // Link the moved nodes again (module docs, step 3). One scan of the links
         // collects, for every moved node, the sources of the links into its ancestor
@@ -618,7 +636,10 @@ impl Solver {
         };
         let mut sources: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
         let mut receivers: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
-        for l in &self.links {
+        // The strict ancestors of moved nodes are the mixed clusters: only links with a
+        // mixed end can reach them.
+        let with_mixed_end = (0..mixed_end.len()).filter(|&i| mixed_end[i]);
+        for l in with_mixed_end.map(|i| &self.links[i]) {
             for &k in of(l.receiver) {
                 sources[k as usize].push(l.source);
             }
@@ -642,7 +663,8 @@ impl Solver {
         }
         let new = self.evaluate_new(new);
         report.links_created += new.len();
-        touched.resize(touched.len() + new.len(), false);
+        // The new links count as changed (the first updated solution gathers them).
+        touched.resize(touched.len() + new.len(), true);
         self.links.extend(new);
         touched
     }
@@ -693,7 +715,8 @@ impl Solver {
             .enumerate()
             .with_min_len(1024)
             .filter(|(_, l)| {
-                !emits[self.node_slot(l.source)]
+                !l.dead
+                    && !emits[self.node_slot(l.source)]
                     && merged.meet_shaft(&bounds(l.receiver), &bounds(l.source))
             })
             .map(|(i, _)| i)
@@ -979,6 +1002,7 @@ impl Solver {
         let diffs: Vec<Option<f32>> = self
             .links
             .par_iter()
+            .filter(|l| !l.dead)
             .map(|l| {
                 let (fresh, _) = self.reevaluate(*l);
                 let (a, b) = if l.is_element_link() {

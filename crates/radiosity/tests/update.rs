@@ -385,6 +385,54 @@ fn first_update_shows_direct_light_and_shadows() {
     );
 }
 
+/// Updates in a row with no iteration between them (the lighting entity applies every
+/// change before it iterates): the links the first update removed stay in place, inert
+/// (`Link::dead`), its new links are not merged yet, and its moved boxes wait for the
+/// next iteration; the second update must see all of that. The first updated solution
+/// after both shows the direct shadow at the last place, and the converged solution is
+/// as accurate as a from-scratch solve, with no stale link.
+#[test]
+fn updates_in_a_row_without_iterating() {
+    let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
+    let poses = [
+        (Vec3::new(1.2, 1.0, 0.0), 0.0),
+        (Vec3::new(0.6, 1.8, 0.0), 0.4),
+        (Vec3::new(0.2, 2.2, 0.0), 0.0),
+    ];
+    let mut s = scratch(&room(poses[0], lamp), settings());
+    let spot = (0.5, 2.45);
+    let lit_before = floor_radiosity(&s, &room(poses[0], lamp), spot.0, spot.1);
+    let mut removed = 0;
+    for &pose in &poses[1..] {
+        let r = s.update(&room(pose, lamp)).unwrap();
+        assert!(r.links_removed > 0 && r.links_created > 0, "{r:?}");
+        removed += r.links_removed;
+        // Removed links are inert until the next iteration drops them.
+        let dead: Vec<_> = s.links().iter().filter(|l| l.dead).collect();
+        assert_eq!(dead.len(), removed, "every removed link is marked");
+        assert!(dead
+            .iter()
+            .all(|l| l.k == 0.0 && l.visibility == 0.0 && !l.stale));
+        assert_eq!(s.stats().links, s.links().len() - removed);
+    }
+    let last = room(poses[2], lamp);
+    let first = floor_radiosity(&s, &last, spot.0, spot.1);
+    assert!(
+        first < 0.8 * lit_before,
+        "{first} vs {lit_before}: shadowed at once"
+    );
+    let reports = s.solve();
+    assert!(s.converged());
+    assert!(
+        reports[0].reevaluated > 0,
+        "the deferred links are examined"
+    );
+    assert!(s.links().iter().all(|l| !l.dead), "dead links dropped");
+    let audit = s.audit_links();
+    assert_eq!(audit.stale, 0, "{audit:?}");
+    as_accurate_as_from_scratch(&s, &last, settings(), "two updates in a row");
+}
+
 /// Anytime solving: `run_for` returns after about its budget with the best solution so
 /// far; repeated calls converge to what `solve` gives, then return at once until the
 /// next change.
