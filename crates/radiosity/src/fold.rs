@@ -289,6 +289,7 @@ impl Solver {
     /// (roots first, parents before their contiguous children), once such elements make
     /// up `COMPACT_FRACTION` (1 %) of the arena. Returns the elements removed.
     pub fn compact(&mut self) -> usize {
+        self.ends.clear();
         let els = &self.elements.elements;
         let n = els.len();
         // Referenced at or below: mark link ends, then propagate to the ancestors

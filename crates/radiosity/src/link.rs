@@ -110,3 +110,79 @@ pub struct LightLink {
     /// the constant basis).
     pub k_lin: [f32; 2],
 }
+
+/// Both ends of a link packed in one word, `receiver << 32 | source`, each end its
+/// element index or its cluster index with the top bit set: what the scans of an update
+/// read for every link (8 bytes instead of the link's 72). [`DEAD_ENDS`] marks a link
+/// killed in place.
+pub(crate) type Ends = u64;
+
+/// The [`Ends`] of a link killed by an update ([`Link::dead`]).
+pub(crate) const DEAD_ENDS: Ends = u64::MAX;
+
+const CLUSTER_BIT: u32 = 1 << 31;
+
+impl Node {
+    /// The node as one word (see [`Ends`]).
+    #[inline]
+    pub(crate) fn code(self) -> u32 {
+        match self {
+            Node::Element(e) => e.0,
+            Node::Cluster(c) => c.0 | CLUSTER_BIT,
+        }
+    }
+
+    /// The node of a [`Node::code`].
+    #[inline]
+    pub(crate) fn from_code(code: u32) -> Node {
+        if code & CLUSTER_BIT != 0 {
+            Node::Cluster(ClusterId(code & !CLUSTER_BIT))
+        } else {
+            Node::Element(ElementId(code))
+        }
+    }
+}
+
+impl Link {
+    /// Its packed [`Ends`].
+    #[inline]
+    pub(crate) fn ends(&self) -> Ends {
+        if self.dead {
+            DEAD_ENDS
+        } else {
+            ((self.receiver.code() as u64) << 32) | self.source.code() as u64
+        }
+    }
+}
+
+/// The receiver and the source of packed [`Ends`] (not [`DEAD_ENDS`]).
+#[inline]
+pub(crate) fn unpack(e: Ends) -> (Node, Node) {
+    (Node::from_code((e >> 32) as u32), Node::from_code(e as u32))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packed_ends_round_trip_and_mark_dead_links() {
+        let nodes = [
+            Node::Element(ElementId(0)),
+            Node::Element(ElementId(123_456)),
+            Node::Cluster(ClusterId(0)),
+            Node::Cluster(ClusterId(98_765)),
+        ];
+        for &r in &nodes {
+            for &s in &nodes {
+                let l = Link::new(r, s);
+                assert_eq!(unpack(l.ends()), (r, s));
+                assert_ne!(l.ends(), DEAD_ENDS);
+                let dead = l.killed();
+                assert_eq!(dead.ends(), DEAD_ENDS);
+                assert_eq!((dead.receiver, dead.source), (r, s));
+                assert!(dead.k == 0.0 && dead.visibility == 0.0 && !dead.stale);
+            }
+        }
+    }
+}

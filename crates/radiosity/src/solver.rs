@@ -230,6 +230,12 @@ pub struct Solver {
     /// Links killed in place by an update ([`Link::dead`]), dropped by the next iteration.
     #[serde(default)]
     pub(crate) dead_links: usize,
+    /// Per link, its packed ends ([`crate::link::Ends`]), for the scans of an update;
+    /// valid when as long as `links`. Rebuilt after every iteration of a solver that has
+    /// seen an update, kept up to date by the update itself, cleared by everything else
+    /// that changes links.
+    #[serde(skip)]
+    pub(crate) ends: Vec<crate::link::Ends>,
     /// Boxes moved by updates whose links from non-emitting sources the next iteration
     /// examines ([`crate::update`], step 4).
     #[serde(default)]
@@ -371,6 +377,7 @@ impl Solver {
             fold_pending: false,
             links_unsorted: false,
             dead_links: 0,
+            ends: Vec::new(),
             deferred_moves: Vec::new(),
             hidden: Vec::new(),
         };
@@ -726,6 +733,7 @@ impl Solver {
     /// keeps the surviving links in order and appends the new ones); `None`: found by a
     /// scan.
     pub(crate) fn sort_links_after(&mut self, sorted: Option<usize>) {
+        self.ends.clear();
         let keys = LinkKeys::new(self);
         let key = |l: &Link| keys.key(l);
         let n = self.links.len();
@@ -787,11 +795,29 @@ impl Solver {
         }
         let keys = LinkKeys::new(self);
         self.links[p..].sort_by_key(|l| keys.key(l));
+        if self.ends.len() == n {
+            for i in p..n {
+                self.ends[i] = self.links[i].ends();
+            }
+        }
         let (cluster_end, sides) = keys.ranges(&self.links, p, n);
         self.links_unsorted = p < n || self.dead_links > 0;
         LinkRanges {
             clusters: (p as u32, cluster_end),
             sides,
+        }
+    }
+
+    /// Makes [`Solver::ends`] valid (a parallel pass over the links when it is not).
+    pub(crate) fn refresh_ends(&mut self) {
+        use rayon::prelude::*;
+        if self.ends.len() != self.links.len() {
+            self.ends = self
+                .links
+                .par_iter()
+                .with_min_len(4096)
+                .map(Link::ends)
+                .collect();
         }
     }
 
@@ -824,8 +850,9 @@ impl Solver {
                 }
             };
             let mut unsorted = std::mem::take(&mut self.links_unsorted);
-            unsorted |= self.drop_dead_links() > 0;
             report.reevaluated = self.reevaluate_deferred();
+            self.ends.clear();
+            unsorted |= self.drop_dead_links() > 0;
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
@@ -848,6 +875,11 @@ impl Solver {
             report.energy = self.gather_and_push_pull(&mut report.residual);
             report.timings.gather = lap();
             report.gathered = self.gather_cache.fresh_links;
+        }
+        self.ends.clear();
+        if self.iterations_at_change > 0 {
+            // A solver that is updated: the next update's scans read the packed ends.
+            self.refresh_ends();
         }
         report.links = self.links.len();
         report.elements = self.elements.len();

@@ -59,7 +59,7 @@ use crate::element::{ElementId, NONE};
 use crate::error::{Error, Warning};
 use crate::geometry::Aabb;
 use crate::input::Input;
-use crate::link::{LightLink, Link, Node};
+use crate::link::{unpack, LightLink, Link, Node, DEAD_ENDS};
 use crate::shaft::{extent_meets_any, Shaft};
 use crate::solver::Solver;
 use crate::visibility::Visibility;
@@ -478,6 +478,7 @@ impl Solver {
         parts: &[Vec<Aabb>],
         report: &mut UpdateReport,
     ) -> Vec<bool> {
+        self.refresh_ends();
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
         // mixed cluster, an ancestor of a moved node).
         let nc = self.clusters.clusters.len();
@@ -532,25 +533,24 @@ impl Solver {
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only).
         let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
-            .links
+            .ends
             .par_iter()
             .with_min_len(1024)
-            .map(|l| {
-                let (r, s) = (
-                    class[self.node_slot(l.receiver)],
-                    class[self.node_slot(l.source)],
-                );
-                let mixed = (r | s) & MIXED != 0;
-                if l.dead {
+            .map(|&e| {
+                if e == DEAD_ENDS {
                     // Killed by an earlier update not yet followed by an iteration.
-                    (Fate::Keep, false)
-                } else if (r | s) & INSIDE != 0 {
+                    return (Fate::Keep, false);
+                }
+                let (rn, sn) = unpack(e);
+                let (r, s) = (class[self.node_slot(rn)], class[self.node_slot(sn)]);
+                let mixed = (r | s) & MIXED != 0;
+                if (r | s) & INSIDE != 0 {
                     (Fate::Remove, false)
                 } else if s & EMITS == 0 {
                     // Indirect light only: its visibility waits for the next iteration
                     // (`Solver::reevaluate_deferred`), after the first updated solution.
                     (Fate::Keep, mixed)
-                } else if mixed || moves.meet_shaft(&bounds(l.receiver), &bounds(l.source)) {
+                } else if mixed || moves.meet_shaft(&bounds(rn), &bounds(sn)) {
                     (Fate::Reevaluate, mixed)
                 } else {
                     (Fate::Keep, false)
@@ -610,9 +610,10 @@ impl Solver {
         // Removal is lazy: the links stay where they are, inert, so that the others keep
         // their positions (and their receivers' ranges); the next iteration drops them.
         let mut removed = 0;
-        for (l, f) in self.links.iter_mut().zip(&fates) {
+        for (i, f) in fates.iter().enumerate() {
             if *f == Fate::Remove {
-                *l = l.killed();
+                self.links[i] = self.links[i].killed();
+                self.ends[i] = DEAD_ENDS;
                 removed += 1;
             }
         }
@@ -665,6 +666,7 @@ impl Solver {
         report.links_created += new.len();
         // The new links count as changed (the first updated solution gathers them).
         touched.resize(touched.len() + new.len(), true);
+        self.ends.extend(new.iter().map(Link::ends));
         self.links.extend(new);
         touched
     }
@@ -703,6 +705,7 @@ impl Solver {
             moves.iter().flat_map(|m| m.boxes.iter().copied()).collect(),
             moves.iter().flat_map(|m| m.parts.iter().cloned()).collect(),
         );
+        self.refresh_ends();
         let emits = self.emitting_nodes();
         let el_box = self.element_boxes();
         let bounds = |n: Node| match n {
@@ -710,14 +713,16 @@ impl Solver {
             Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
         };
         let re: Vec<usize> = self
-            .links
+            .ends
             .par_iter()
             .enumerate()
             .with_min_len(1024)
-            .filter(|(_, l)| {
-                !l.dead
-                    && !emits[self.node_slot(l.source)]
-                    && merged.meet_shaft(&bounds(l.receiver), &bounds(l.source))
+            .filter(|&(_, &e)| {
+                if e == DEAD_ENDS {
+                    return false;
+                }
+                let (r, s) = unpack(e);
+                !emits[self.node_slot(s)] && merged.meet_shaft(&bounds(r), &bounds(s))
             })
             .map(|(i, _)| i)
             .collect();
