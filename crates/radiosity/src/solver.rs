@@ -821,6 +821,21 @@ impl Solver {
         }
     }
 
+    /// True when the links are in the order of the Gauss–Seidel sweep and every side's
+    /// recorded range is where its links are (a check for tests; a pass over the links).
+    #[doc(hidden)]
+    pub fn links_in_gather_order(&self) -> bool {
+        let keys = LinkKeys::new(self);
+        let sorted = self
+            .links
+            .windows(2)
+            .all(|w| keys.key(&w[0]) <= keys.key(&w[1]));
+        sorted
+            && !self.links_unsorted
+            && keys.ranges(&self.links, 0, self.links.len())
+                == (self.cluster_links_end, self.side_ranges.clone())
+    }
+
     /// Drops the links an update killed ([`Link::dead`]), keeping the others' order;
     /// returns how many.
     pub(crate) fn drop_dead_links(&mut self) -> usize {
@@ -857,7 +872,7 @@ impl Solver {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
                 let removed = self.compact();
-                unsorted = folded > 0 || removed > 0;
+                unsorted |= folded > 0 || removed > 0;
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }

@@ -206,6 +206,11 @@ fn random_moves(seed: u64, steps: usize, s: Settings, lamp: bool) {
         assert_eq!(r.moved_patches, 6);
         assert!(r.links_removed > 0 && r.links_created > 0, "{r:?}");
         assert!(r.links_visited >= r.links_removed + r.links_reevaluated);
+        inc.iterate();
+        assert!(
+            inc.links_in_gather_order(),
+            "step {step}: links out of order"
+        );
         inc.solve();
         assert!(inc.converged(), "step {step}");
         // Every link, kept or re-evaluated, carries the coefficients a fresh evaluation
@@ -421,12 +426,14 @@ fn updates_in_a_row_without_iterating() {
         first < 0.8 * lit_before,
         "{first} vs {lit_before}: shadowed at once"
     );
-    let reports = s.solve();
-    assert!(s.converged());
+    let first = s.iterate();
     assert!(
-        reports[0].reevaluated > 0,
-        "the deferred links are examined"
+        s.links_in_gather_order(),
+        "one iteration merges the new links in"
     );
+    s.solve();
+    assert!(s.converged());
+    assert!(first.reevaluated > 0, "the deferred links are examined");
     assert!(s.links().iter().all(|l| !l.dead), "dead links dropped");
     let audit = s.audit_links();
     assert_eq!(audit.stale, 0, "{audit:?}");
