@@ -436,14 +436,21 @@ impl Solver {
                 }
             }
         }
+        // The dirty sides' element links, all at once in parallel (Jacobi among the
+        // dirty sides: the first bounce of the change), then push–pull side by side.
+        let ranges: Vec<(usize, usize)> = (0..n)
+            .filter(|&s| dirty[s])
+            .flat_map(|s| {
+                let (a, b) = self.side_ranges[s];
+                let (c, d) = tail.sides.get(s).copied().unwrap_or((0, 0));
+                [(a as usize, b as usize), (c as usize, d as usize)]
+            })
+            .filter(|&(a, b)| a < b)
+            .collect();
+        self.gather_element_ranges(&ranges);
+        self.gather_cache.step += 1;
         let mut acc = Acc::default();
         for s in (0..n).filter(|&s| dirty[s]) {
-            let (a, b) = self.side_ranges[s];
-            self.gather_element_range(a as usize, b as usize);
-            if let Some(&(a, b)) = tail.sides.get(s) {
-                self.gather_element_range(a as usize, b as usize);
-            }
-            self.gather_cache.step += 1;
             self.push_pull_noted(s, &mut acc);
             self.sync_surface(s);
         }

@@ -382,17 +382,16 @@ impl Solver {
             .iter()
             .map(|s| s.e.iter().any(|&e| e > 0.0))
             .collect();
-        let (cluster_mixed, cluster_emits): (Vec<bool>, Vec<bool>) =
-            (0..self.clusters.clusters.len())
-                .map(|c| {
-                    let sides = self.clusters.sides_of(ClusterId(c as u32));
-                    let m = sides.iter().filter(|&&s| moved[s as usize]).count();
-                    (
-                        m > 0 && m < sides.len(),
-                        sides.iter().any(|&s| emitting[s as usize]),
-                    )
-                })
-                .unzip();
+        let moved_count = self.count_sides(&moved);
+        let emit_count = self.count_sides(&emitting);
+        let cluster_mixed: Vec<bool> = moved_count
+            .iter()
+            .enumerate()
+            .map(|(c, &m)| {
+                m > 0 && (m as usize) < self.clusters.sides_of(ClusterId(c as u32)).len()
+            })
+            .collect();
+        let cluster_emits: Vec<bool> = emit_count.iter().map(|&k| k > 0).collect();
         let mixed = |x: Node| matches!(x, Node::Cluster(c) if cluster_mixed[c.0 as usize]);
         let mut dirty: Vec<bool> = (0..n).map(|s| moved[s] || material[s]).collect();
         for s in dirty_light {
@@ -422,14 +421,7 @@ impl Solver {
                 }
             }
         }
-        let moved_clusters: Vec<bool> = (0..self.clusters.clusters.len())
-            .map(|c| {
-                self.clusters
-                    .sides_of(ClusterId(c as u32))
-                    .iter()
-                    .any(|&s| moved[s as usize])
-            })
-            .collect();
+        let moved_clusters: Vec<bool> = moved_count.iter().map(|&m| m > 0).collect();
         report.sides_updated =
             self.gather_and_push_pull_local(&dirty, &tail, Some(&moved_clusters));
         report.timings.local = lap();
@@ -482,11 +474,15 @@ impl Solver {
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
         // mixed cluster, an ancestor of a moved node).
         let nc = self.clusters.clusters.len();
-        let moved_in: Vec<(usize, usize)> = (0..nc)
-            .map(|c| {
-                let sides = self.clusters.sides_of(ClusterId(c as u32));
-                let m = sides.iter().filter(|&&s| moved[s as usize]).count();
-                (m, sides.len())
+        let moved_in: Vec<(usize, usize)> = self
+            .count_sides(moved)
+            .iter()
+            .enumerate()
+            .map(|(c, &m)| {
+                (
+                    m as usize,
+                    self.clusters.sides_of(ClusterId(c as u32)).len(),
+                )
             })
             .collect();
         let inside = |n: Node, els: &crate::element::ElementSet| match n {
@@ -671,6 +667,26 @@ impl Solver {
         touched
     }
 
+    /// Per cluster, how many of its sides have `flag` set: summed bottom up over the
+    /// cluster tree (children come before their parents in the arena), O(clusters +
+    /// sides) instead of a walk over every cluster's sides.
+    pub(crate) fn count_sides(&self, flag: &[bool]) -> Vec<u32> {
+        let nc = self.clusters.clusters.len();
+        let mut count = vec![0u32; nc];
+        for c in 0..nc {
+            count[c] = self
+                .clusters
+                .children_of(ClusterId(c as u32))
+                .iter()
+                .map(|&ch| match ch {
+                    Node::Element(e) => flag[self.elements.get(e).side as usize] as u32,
+                    Node::Cluster(k) => count[k.0 as usize],
+                })
+                .sum();
+        }
+        count
+    }
+
     /// Per node (`node_slot` order): its surfaces include an emitter (`E > 0`).
     fn emitting_nodes(&self) -> Vec<bool> {
         let side_emits: Vec<bool> = self
@@ -678,17 +694,12 @@ impl Solver {
             .iter()
             .map(|s| s.e.iter().any(|&e| e > 0.0))
             .collect();
-        let nc = self.clusters.clusters.len();
+        let in_cluster = self.count_sides(&side_emits);
         self.elements
             .elements
             .iter()
             .map(|e| side_emits[e.side as usize])
-            .chain((0..nc).map(|c| {
-                self.clusters
-                    .sides_of(ClusterId(c as u32))
-                    .iter()
-                    .any(|&s| side_emits[s as usize])
-            }))
+            .chain(in_cluster.iter().map(|&k| k > 0))
             .collect()
     }
 
