@@ -301,18 +301,8 @@ impl Solver {
                     return (c.0, fp, None);
                 }
                 let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
+                let acc = self.cluster_deposits(c, run, surfaces);
                 let (lo, hi) = (lo as usize, hi as usize);
-                // Per channel, one entry per surface (the deposit loop vectorises).
-                let mut acc = [
-                    vec![0.0f32; hi - lo],
-                    vec![0.0; hi - lo],
-                    vec![0.0; hi - lo],
-                ];
-                for l in run {
-                    if let Some((t, End::Range(..))) = self.transfer(l, surfaces, false) {
-                        surfaces.deposit(lo, hi, t.w, t.i, &mut acc);
-                    }
-                }
                 let acc = (0..hi - lo)
                     .map(|k| [acc[0][k], acc[1][k], acc[2][k]])
                     .collect();
@@ -340,6 +330,30 @@ impl Solver {
                 }
             }
         }
+    }
+
+    /// The deposits of `run` (links into cluster `c`) on each of its surfaces, per
+    /// channel (the cluster's slice of `surfaces`, in order), summed in link order.
+    pub(crate) fn cluster_deposits(
+        &self,
+        c: crate::cluster::ClusterId,
+        run: &[Link],
+        surfaces: &Surfaces,
+    ) -> [Vec<f32>; 3] {
+        let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
+        let (lo, hi) = (lo as usize, hi as usize);
+        // Per channel, one entry per surface (the deposit loop vectorises).
+        let mut acc = [
+            vec![0.0f32; hi - lo],
+            vec![0.0; hi - lo],
+            vec![0.0; hi - lo],
+        ];
+        for l in run {
+            if let Some((t, End::Range(..))) = self.transfer(l, surfaces, false) {
+                surfaces.deposit(lo, hi, t.w, t.i, &mut acc);
+            }
+        }
+        acc
     }
 
     /// Rebuilds the packed side-root surfaces (normals, areas, radiosities in the

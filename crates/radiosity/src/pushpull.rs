@@ -370,17 +370,30 @@ impl Solver {
             let (surfaces, els) = (&self.surfaces, &self.elements.elements);
             let (cache, clusters) = (&self.gather_cache, &self.clusters.clusters);
             let cluster_dirty = &cluster_dirty;
-            let transfer = |run: &[Link], out: &mut Vec<(u32, [f32; 3])>| {
-                for l in run {
-                    if let Node::Cluster(c) = l.receiver {
+            // The deposits of links into dirty clusters, kept for the dirty sides: per
+            // run of one receiver, summed over the cluster's surfaces like the full
+            // gather, then picked.
+            let transfer = |links: &[Link], out: &mut Vec<(u32, [f32; 3])>| {
+                let mut i = 0;
+                while i < links.len() {
+                    let r = links[i].receiver;
+                    let mut j = i + 1;
+                    while j < links.len() && links[j].receiver == r {
+                        j += 1;
+                    }
+                    if let Node::Cluster(c) = r {
                         if cluster_dirty[c.0 as usize] {
-                            self.cluster_transfer_surfaces(l, surfaces, |_, id, h| {
+                            let acc = self.cluster_deposits(c, &links[i..j], surfaces);
+                            let lo = clusters[c.0 as usize].sides.0 as usize;
+                            for k in 0..acc[0].len() {
+                                let id = surfaces.id(lo + k);
                                 if dirty[els[id as usize].side as usize] {
-                                    out.push((id, h));
+                                    out.push((id, [acc[0][k], acc[1][k], acc[2][k]]));
                                 }
-                            });
+                            }
                         }
                     }
+                    i = j;
                 }
             };
             runs.par_iter()
