@@ -18,6 +18,7 @@
 //! parent's (exact for both bases), so folding them is lossless.
 
 use std::collections::{HashMap, HashSet};
+use std::hash::{BuildHasherDefault, Hasher};
 
 use rayon::prelude::*;
 
@@ -30,6 +31,34 @@ use crate::solver::Solver;
 /// [`Solver::compact`] drops unreached subdivision once it is at least this fraction of
 /// the element arena.
 pub(crate) const COMPACT_FRACTION: f64 = 0.01;
+
+/// Hashes the packed link ends ([`Node::code`] pairs) of the fold's index with one
+/// multiply–rotate per word (the keys are ours, not an adversary's: the default SipHash
+/// spent most of the index's time).
+#[derive(Default)]
+struct PairHasher(u64);
+
+impl Hasher for PairHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7C_C1_B7_27_22_0A_95);
+    }
+}
+
+/// The fold's index: packed link ends to the link's position.
+type PairIndex = HashMap<u64, u32, BuildHasherDefault<PairHasher>>;
+
+/// The index key of the link `r ← s`.
+fn pair(r: Node, s: Node) -> u64 {
+    ((r.code() as u64) << 32) | s.code() as u64
+}
 
 /// A candidate fold: the parent link and the indices of the siblings it replaces.
 struct Group {
@@ -86,22 +115,33 @@ impl Solver {
                 }
             }
         }
-        let mut index: HashMap<(Node, Node), u32> = self
+        // Per node, the flags of its parent (one byte read per link end instead of the
+        // element and the flag sets): 1 the parent is in `rset`, 2 in `sset`.
+        let mut parent_in = vec![0u8; nodes];
+        for i in 0..self.elements.len() {
+            let n = Node::Element(crate::element::ElementId(i as u32));
+            if let Some(p) = self.parent(n, &parents) {
+                parent_in[i] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            }
+        }
+        for c in 0..self.clusters.clusters.len() {
+            let n = Node::Cluster(crate::cluster::ClusterId(c as u32));
+            if let Some(p) = self.parent(n, &parents) {
+                parent_in[slot(n)] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            }
+        }
+        let entries: Vec<(u64, u32)> = self
             .links
             .par_iter()
             .enumerate()
             .with_min_len(4096)
             .filter(|(_, l)| {
-                self.parent(l.receiver, &parents)
-                    .is_some_and(|p| rset[slot(p)])
-                    || self
-                        .parent(l.source, &parents)
-                        .is_some_and(|p| sset[slot(p)])
+                parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0
             })
-            .map(|(i, l)| ((l.receiver, l.source), i as u32))
-            .collect::<Vec<_>>()
-            .into_iter()
+            .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
             .collect();
+        let mut index = PairIndex::with_capacity_and_hasher(2 * entries.len(), Default::default());
+        index.extend(entries);
         let mut dead = vec![false; self.links.len()];
         while !frontier.is_empty() {
             let groups = self.fold_groups(&frontier, &index, &parents);
@@ -122,10 +162,10 @@ impl Solver {
                 for &m in &g.members {
                     dead[m as usize] = true;
                     let l = &self.links[m as usize];
-                    index.remove(&(l.receiver, l.source));
+                    index.remove(&pair(l.receiver, l.source));
                 }
                 let at = self.links.len() as u32;
-                index.insert((parent.receiver, parent.source), at);
+                index.insert(pair(parent.receiver, parent.source), at);
                 self.links.push(*parent);
                 dead.push(false);
                 frontier.push(at);
@@ -140,12 +180,7 @@ impl Solver {
     }
 
     /// The complete sibling groups of the frontier links, each once.
-    fn fold_groups(
-        &self,
-        frontier: &[u32],
-        index: &HashMap<(Node, Node), u32>,
-        parents: &[u32],
-    ) -> Vec<Group> {
+    fn fold_groups(&self, frontier: &[u32], index: &PairIndex, parents: &[u32]) -> Vec<Group> {
         let mut seen: HashSet<(Node, Node)> = HashSet::new();
         let mut groups = Vec::new();
         let mut scratch = Vec::new();
@@ -167,7 +202,7 @@ impl Solver {
                 let mut complete = true;
                 for c in self.node_children(split) {
                     let (cr, cs) = if receiver_side { (c, s) } else { (r, c) };
-                    match index.get(&(cr, cs)) {
+                    match index.get(&pair(cr, cs)) {
                         Some(&m) => members.push(m),
                         None => {
                             // Absent: complete only if geometry rules the pair out.
