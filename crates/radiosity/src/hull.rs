@@ -60,40 +60,14 @@ impl ConvexHull {
     /// holds an edge of one and a vertex of the other, so only those planes are tried
     /// (34 for two quads); a warped quad makes every triple of vertices a candidate.
     pub fn of(a: &Polygon, b: &Polygon) -> Option<ConvexHull> {
-        let mut points = [Vec3::ZERO; 8];
         let (na, nb) = (a.verts().len(), b.verts().len());
         let len = na + nb;
+        let mut points = [Vec3::ZERO; 8];
         points[..na].copy_from_slice(a.verts());
         points[na..len].copy_from_slice(b.verts());
-        let extent = Aabb::from_points(&points[..len]);
-        let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
-        let diagonal = extent.diagonal();
-        let tol = 16.0 * f32::EPSILON * magnitude + 1e-6 * diagonal;
-        let lanes = |k: usize| {
-            let c = |i: usize| points[if i < len { i } else { 0 }][k];
-            [
-                Vec4::new(c(0), c(1), c(2), c(3)),
-                Vec4::new(c(4), c(5), c(6), c(7)),
-            ]
-        };
-        let mut h = ConvexHull {
-            extent,
-            points,
-            len: len as u8,
-            px: lanes(0),
-            py: lanes(1),
-            pz: lanes(2),
-            normals: [Vec3::ZERO; MAX_PLANES],
-            offsets: [0.0; MAX_PLANES],
-            positive: [Vec3::ZERO; MAX_PLANES],
-            negative: [Vec3::ZERO; MAX_PLANES],
-            nx: [Vec4::ZERO; MAX_PLANES / 4],
-            ny: [Vec4::ZERO; MAX_PLANES / 4],
-            nz: [Vec4::ZERO; MAX_PLANES / 4],
-            d: [Vec4::splat(f32::MAX); MAX_PLANES / 4],
-            count: 0,
-            tol,
-        };
+        let mut h = ConvexHull::empty(&points[..len]);
+        let tol = h.tol;
+        let diagonal = h.extent.diagonal();
         // Triples whose normal is shorter than this (relative) are collinear.
         let tiny = 1e-6 * diagonal * diagonal;
         let planar =
@@ -110,24 +84,83 @@ impl ConvexHull {
                 }
             }
         } else {
-            for i in 0..len {
-                for j in i + 1..len {
-                    for k in j + 1..len {
-                        h.face(i, j, k, tiny)?;
-                    }
+            h.all_faces(len, tiny)?;
+        }
+        h.finish()
+    }
+
+    /// The hull of up to 8 points (every plane through three of them that bounds the
+    /// others is a face); `None` when flat, or for fewer than 4 points.
+    pub fn of_points(points: &[Vec3]) -> Option<ConvexHull> {
+        if points.len() < 4 || points.len() > 8 {
+            return None;
+        }
+        let mut h = ConvexHull::empty(points);
+        let diagonal = h.extent.diagonal();
+        h.all_faces(points.len(), 1e-6 * diagonal * diagonal)?;
+        h.finish()
+    }
+
+    /// Every plane through three of the first `len` points that bounds them all.
+    fn all_faces(&mut self, len: usize, tiny: f32) -> Option<()> {
+        for i in 0..len {
+            for j in i + 1..len {
+                for k in j + 1..len {
+                    self.face(i, j, k, tiny)?;
                 }
             }
         }
-        for m in 0..h.count as usize {
+        Some(())
+    }
+
+    /// The planes by lanes; `None` for fewer than four (a flat hull).
+    fn finish(mut self) -> Option<ConvexHull> {
+        for m in 0..self.count as usize {
             let (g, lane) = (m / 4, m % 4);
-            h.nx[g][lane] = h.normals[m].x;
-            h.ny[g][lane] = h.normals[m].y;
-            h.nz[g][lane] = h.normals[m].z;
-            h.d[g][lane] = h.offsets[m];
-            h.positive[m] = h.normals[m].max(Vec3::ZERO);
-            h.negative[m] = h.normals[m].min(Vec3::ZERO);
+            self.nx[g][lane] = self.normals[m].x;
+            self.ny[g][lane] = self.normals[m].y;
+            self.nz[g][lane] = self.normals[m].z;
+            self.d[g][lane] = self.offsets[m];
+            self.positive[m] = self.normals[m].max(Vec3::ZERO);
+            self.negative[m] = self.normals[m].min(Vec3::ZERO);
         }
-        (h.count >= 4).then_some(h)
+        (self.count >= 4).then_some(self)
+    }
+
+    /// The points (at most 8) with no plane yet.
+    fn empty(pts: &[Vec3]) -> ConvexHull {
+        let mut points = [Vec3::ZERO; 8];
+        let len = pts.len().min(8);
+        points[..len].copy_from_slice(&pts[..len]);
+        let extent = Aabb::from_points(&points[..len]);
+        let magnitude = extent.min.abs().max(extent.max.abs()).max_element();
+        let diagonal = extent.diagonal();
+        let tol = 16.0 * f32::EPSILON * magnitude + 1e-6 * diagonal;
+        let lanes = |k: usize| {
+            let c = |i: usize| points[if i < len { i } else { 0 }][k];
+            [
+                Vec4::new(c(0), c(1), c(2), c(3)),
+                Vec4::new(c(4), c(5), c(6), c(7)),
+            ]
+        };
+        ConvexHull {
+            extent,
+            points,
+            len: len as u8,
+            px: lanes(0),
+            py: lanes(1),
+            pz: lanes(2),
+            normals: [Vec3::ZERO; MAX_PLANES],
+            offsets: [0.0; MAX_PLANES],
+            positive: [Vec3::ZERO; MAX_PLANES],
+            negative: [Vec3::ZERO; MAX_PLANES],
+            nx: [Vec4::ZERO; MAX_PLANES / 4],
+            ny: [Vec4::ZERO; MAX_PLANES / 4],
+            nz: [Vec4::ZERO; MAX_PLANES / 4],
+            d: [Vec4::splat(f32::MAX); MAX_PLANES / 4],
+            count: 0,
+            tol,
+        }
     }
 
     /// The smallest and largest of `n · p − d` over the points `p`.
@@ -333,5 +366,44 @@ mod tests {
         ));
         // Coplanar polygons have a flat hull.
         assert!(ConvexHull::of(&floor_tile, &quad(Vec3::new(3.0, 0.0, 0.0), x, y)).is_none());
+    }
+
+    /// The hull of a point set holds every segment between its points and no point
+    /// beyond; a polygon across it enters it, one beside it does not; flat or too small
+    /// sets have none.
+    #[test]
+    fn hull_of_points_holds_the_segments_between_them() {
+        let mut rng = Rng(17);
+        for _ in 0..50 {
+            let n = 4 + (rng.f() * 4.0) as usize % 5;
+            let points: Vec<Vec3> = (0..n).map(|_| rng.point()).collect();
+            let Some(h) = ConvexHull::of_points(&points) else {
+                continue;
+            };
+            for _ in 0..20 {
+                let (a, b) = (
+                    points[(rng.f() * n as f32) as usize % n],
+                    points[(rng.f() * n as f32) as usize % n],
+                );
+                let t = rng.f();
+                assert!(h.contains(a + (b - a) * t));
+            }
+            // A point far beyond the extent is outside.
+            assert!(!h.contains(h.extent.max + Vec3::splat(1.0)));
+        }
+        let tetra = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        let h = ConvexHull::of_points(&tetra).unwrap();
+        let across = [
+            Vec3::new(-1.0, -1.0, 0.2),
+            Vec3::new(2.0, -1.0, 0.2),
+            Vec3::new(2.0, 2.0, 0.2),
+            Vec3::new(-1.0, 2.0, 0.2),
+        ];
+        assert!(h.meets_polygon(&across));
+        let beside = across.map(|v| v + Vec3::new(0.0, 0.0, 1.5));
+        assert!(!h.meets_polygon(&beside));
+        assert!(ConvexHull::of_points(&tetra[..3]).is_none());
+        let flat = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        assert!(ConvexHull::of_points(&flat).is_none());
     }
 }

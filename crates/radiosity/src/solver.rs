@@ -517,7 +517,7 @@ impl Solver {
     /// Up to four representative surfaces of a node (spread over its side order; a pick
     /// that falls on a hidden side takes the next visible one: a hidden side's rays are
     /// all blocked).
-    fn sample_surfaces(&self, n: Node) -> ([ElementId; 4], usize) {
+    pub(crate) fn sample_surfaces(&self, n: Node) -> ([ElementId; 4], usize) {
         match n {
             Node::Element(e) => ([e; 4], 1),
             Node::Cluster(c) => {
@@ -534,6 +534,33 @@ impl Solver {
                     }
                 }
                 (out, found)
+            }
+        }
+    }
+
+    /// Could the representative surfaces of `n` ([`Solver::sample_surfaces`]) or their
+    /// pick depend on a side flagged in `changed` (per side)? True when a flagged side is
+    /// among the sides each pick scans (from its spread position to the first visible
+    /// side), so a change of a flagged side's place or of its hiding cannot move a ray of
+    /// the cluster visibility otherwise.
+    pub(crate) fn samples_may_change(&self, n: Node, changed: &[bool]) -> bool {
+        match n {
+            Node::Element(e) => changed[self.elements.get(e).side as usize],
+            Node::Cluster(c) => {
+                let sides = self.clusters.sides_of(c);
+                let k = sides.len().min(4);
+                (0..k).any(|i| {
+                    let first = i * (sides.len() - 1) / (k - 1).max(1);
+                    for &s in &sides[first..] {
+                        if changed[s as usize] {
+                            return true;
+                        }
+                        if !self.is_hidden(s) {
+                            return false;
+                        }
+                    }
+                    false
+                })
             }
         }
     }

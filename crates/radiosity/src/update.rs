@@ -57,7 +57,8 @@ use serde::Serialize;
 use crate::cluster::ClusterId;
 use crate::element::{ElementId, NONE};
 use crate::error::{Error, Warning};
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, Polygon};
+use crate::hull::ConvexHull;
 use crate::input::Input;
 use crate::link::{unpack, LightLink, Link, Node, DEAD_ENDS};
 use crate::shaft::{extent_meets_any, Shaft};
@@ -133,14 +134,102 @@ pub(crate) struct MovedBoxes {
     /// Per entry of `boxes`, the boxes of the object's polygons then (a chair's box is
     /// mostly air: a shaft through the box between its legs meets none of them).
     parts: Vec<Vec<Aabb>>,
+    /// Per entry of `parts`, the polygons themselves.
+    polygons: Vec<Vec<Polygon>>,
+    /// The sides whose own rays may change (moved, uncovered, newly hidden, or with a
+    /// moved coverer), sorted.
+    sides: Vec<u32>,
     /// The union of `boxes`: a link whose extent misses it misses each of them.
     all: Aabb,
 }
 
 impl MovedBoxes {
-    fn new(boxes: Vec<Aabb>, parts: Vec<Vec<Aabb>>) -> MovedBoxes {
+    fn new(boxes: Vec<Aabb>, polygons: Vec<Vec<Polygon>>, sides: Vec<u32>) -> MovedBoxes {
         let all = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-        MovedBoxes { boxes, parts, all }
+        let parts = polygons
+            .iter()
+            .map(|p| p.iter().map(Polygon::aabb).collect())
+            .collect();
+        MovedBoxes {
+            boxes,
+            parts,
+            polygons,
+            sides,
+            all,
+        }
+    }
+
+    /// Per side, whether it is one of `sides` (for [`MovedBoxes::meets`]).
+    fn exact(&self, solver: &Solver) -> Vec<bool> {
+        let mut flag = vec![false; solver.sides.len()];
+        for &s in &self.sides {
+            flag[s as usize] = true;
+        }
+        flag
+    }
+
+    /// Can a moved polygon change a shadow ray of the link `r ← s` (ends with boxes
+    /// `rb`, `sb`; `changed` from [`MovedBoxes::exact`])? First the shaft of the two
+    /// boxes; then, for ends whose own rays cannot change otherwise (no changed side
+    /// among an element's or a cluster's representative surfaces), the convex hull
+    /// that holds every ray of the link ([`ConvexHull`]): of the two polygons for an
+    /// element pair, of the representative surfaces' centroids the cluster visibility
+    /// joins ([`Solver::cluster_visibility`]) otherwise. A moved polygon changes a ray
+    /// only by entering that hull. (A chair's box meets the box shaft of 13k links of
+    /// office3; 3 % of them change.)
+    fn meets(
+        &self,
+        solver: &Solver,
+        changed: &[bool],
+        r: Node,
+        s: Node,
+        rb: &Aabb,
+        sb: &Aabb,
+    ) -> bool {
+        if !self.meet_shaft(rb, sb) {
+            return false;
+        }
+        if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed) {
+            return true;
+        }
+        let hull = match (r, s) {
+            (Node::Element(a), Node::Element(b)) => ConvexHull::of(
+                &solver.elements.get(a).polygon,
+                &solver.elements.get(b).polygon,
+            ),
+            _ => {
+                let mut points = [glam::Vec3::ZERO; 8];
+                let mut n = 0;
+                for end in [s, r] {
+                    let (samples, k) = solver.sample_surfaces(end);
+                    for e in &samples[..k] {
+                        points[n] = solver.elements.get(*e).polygon.centroid();
+                        n += 1;
+                    }
+                }
+                ConvexHull::of_points(&points[..n])
+            }
+        };
+        let Some(hull) = hull else {
+            return true;
+        };
+        self.enter_hull(&hull, rb, sb)
+    }
+
+    /// Does a moved polygon whose box meets the shaft of `ab` and `bb` enter `hull`?
+    fn enter_hull(&self, hull: &ConvexHull, ab: &Aabb, bb: &Aabb) -> bool {
+        let shaft = Shaft::between(ab, bb);
+        self.boxes
+            .iter()
+            .zip(&self.parts)
+            .zip(&self.polygons)
+            .any(|((bx, parts), polys)| {
+                shaft.overlaps(bx)
+                    && parts
+                        .iter()
+                        .zip(polys)
+                        .any(|(q, p)| shaft.overlaps(q) && hull.meets_polygon(p.verts()))
+            })
     }
 
     /// Can one of the moved polygons lie in the shaft between boxes `rb` and `sb`? The
@@ -259,12 +348,12 @@ impl Solver {
         // The boxes of the moved polygons themselves, old and new, per entry of
         // `moved_boxes` (a chair's box is mostly air: a shaft through the box between
         // its legs meets none of them).
-        let mut moved_parts: Vec<Vec<Aabb>> = vec![Vec::new(); moved_boxes.len()];
+        let mut moved_parts: Vec<Vec<Polygon>> = vec![Vec::new(); moved_boxes.len()];
         for s in (0..n).filter(|&s| moved[s]) {
             let obj = self.sides[s].object;
             if let Some(k) = boxes.iter().position(|b| b.0 == obj) {
-                moved_parts[2 * k].push(self.sides[s].polygon.aabb());
-                moved_parts[2 * k + 1].push(v.sides[s].polygon.aabb());
+                moved_parts[2 * k].push(self.sides[s].polygon);
+                moved_parts[2 * k + 1].push(v.sides[s].polygon);
             }
         }
 
@@ -302,6 +391,23 @@ impl Solver {
             }
         }
         self.refit_clusters();
+        // Sides whose coverage by stacked polygons may change: a moved polygon is among
+        // their coverers before or after (their rays' answers change without a moved
+        // polygon entering a link's hull: a rug slid over a floor).
+        let moved_prim: Vec<bool> = {
+            let mut f = vec![false; input.patches.len()];
+            for s in (0..n).filter(|&s| moved[s]) {
+                f[self.sides[s].input as usize] = true;
+            }
+            f
+        };
+        let covered_by_moved = |vis: &Visibility, sides: &[crate::input::Side]| -> Vec<bool> {
+            sides
+                .iter()
+                .map(|s| vis.covered_by_any(s.input, &moved_prim))
+                .collect()
+        };
+        let mut recovered = covered_by_moved(&self.visibility, &self.sides);
         if !moved_boxes.is_empty() {
             let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
             let mut prims: Vec<u32> = (0..n)
@@ -320,14 +426,32 @@ impl Solver {
         // again like moved ones. (Sides it now hides keep theirs; their rays are blocked.)
         let hidden = self.find_hidden_sides();
         let uncovered: Vec<bool> = (0..n).map(|s| self.hidden[s] && !hidden[s]).collect();
+        for (s, c) in covered_by_moved(&self.visibility, &self.sides)
+            .into_iter()
+            .enumerate()
+        {
+            recovered[s] |= c || hidden[s] != self.hidden[s];
+        }
         self.hidden = hidden;
         let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
+        // Every side whose own rays may change: moved, uncovered, newly hidden, or with a
+        // moved coverer (`MovedBoxes::meets` is conservative for their links).
+        let changed_sides: Vec<u32> = (0..n)
+            .filter(|&s| moved[s] || recovered[s])
+            .map(|s| s as u32)
+            .collect();
 
         // Links.
         report.timings.geometry = lap();
         let has_moved = moved.iter().any(|&m| m);
         let touched = if has_moved {
-            self.relink_moved(&moved, &moved_boxes, &moved_parts, &mut report)
+            self.relink_moved(
+                &moved,
+                &moved_boxes,
+                &moved_parts,
+                changed_sides,
+                &mut report,
+            )
         } else {
             Vec::new()
         };
@@ -467,7 +591,8 @@ impl Solver {
         &mut self,
         moved: &[bool],
         boxes: &[Aabb],
-        parts: &[Vec<Aabb>],
+        parts: &[Vec<Polygon>],
+        changed_sides: Vec<u32>,
         report: &mut UpdateReport,
     ) -> Vec<bool> {
         self.refresh_ends();
@@ -525,7 +650,8 @@ impl Solver {
                 place | if emits { EMITS } else { 0 }
             })
             .collect();
-        let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec());
+        let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec(), changed_sides);
+        let exact = moves.exact(self);
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only).
         let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
@@ -546,7 +672,7 @@ impl Solver {
                     // Indirect light only: its visibility waits for the next iteration
                     // (`Solver::reevaluate_deferred`), after the first updated solution.
                     (Fate::Keep, mixed)
-                } else if mixed || moves.meet_shaft(&bounds(rn), &bounds(sn)) {
+                } else if mixed || moves.meets(self, &exact, rn, sn, &bounds(rn), &bounds(sn)) {
                     (Fate::Reevaluate, mixed)
                 } else {
                     (Fate::Keep, false)
@@ -712,10 +838,18 @@ impl Solver {
             return 0;
         }
         let moves = std::mem::take(&mut self.deferred_moves);
+        let mut sides: Vec<u32> = moves.iter().flat_map(|m| m.sides.iter().copied()).collect();
+        sides.sort_unstable();
+        sides.dedup();
         let merged = MovedBoxes::new(
             moves.iter().flat_map(|m| m.boxes.iter().copied()).collect(),
-            moves.iter().flat_map(|m| m.parts.iter().cloned()).collect(),
+            moves
+                .iter()
+                .flat_map(|m| m.polygons.iter().cloned())
+                .collect(),
+            sides,
         );
+        let exact = merged.exact(self);
         self.refresh_ends();
         let emits = self.emitting_nodes();
         let el_box = self.element_boxes();
@@ -733,7 +867,8 @@ impl Solver {
                     return false;
                 }
                 let (r, s) = unpack(e);
-                !emits[self.node_slot(s)] && merged.meet_shaft(&bounds(r), &bounds(s))
+                !emits[self.node_slot(s)]
+                    && merged.meets(self, &exact, r, s, &bounds(r), &bounds(s))
             })
             .map(|(i, _)| i)
             .collect();

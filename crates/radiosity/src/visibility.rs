@@ -374,6 +374,17 @@ impl Visibility {
             })
     }
 
+    /// Does a primitive flagged in `flag` cover (stack on) primitive `prim`? Its cover
+    /// list names the candidates ([`Visibility::covered`]).
+    pub fn covered_by_any(&self, prim: u32, flag: &[bool]) -> bool {
+        let Some(range) = self.cover_start.get(prim as usize..prim as usize + 2) else {
+            return false;
+        };
+        self.cover[range[0] as usize..range[1] as usize]
+            .iter()
+            .any(|c| flag.get(c.id as usize).copied().unwrap_or(false))
+    }
+
     /// Number of (covered, covering) candidate pairs of stacked polygons.
     pub fn coincident_pairs(&self) -> usize {
         self.cover.len()
