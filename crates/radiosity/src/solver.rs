@@ -231,9 +231,9 @@ pub struct Solver {
     #[serde(default)]
     pub(crate) dead_links: usize,
     /// Per link, its packed ends ([`crate::link::Ends`]), for the scans of an update;
-    /// valid when as long as `links`. Rebuilt after every iteration of a solver that has
-    /// seen an update, kept up to date by the update itself, cleared by everything else
-    /// that changes links.
+    /// valid when as long as `links`. Rebuilt when a solver that has seen an update
+    /// converges (else by the next update), kept up to date by the update itself,
+    /// cleared by everything else that changes links.
     #[serde(skip)]
     pub(crate) ends: Vec<crate::link::Ends>,
     /// Boxes moved by updates whose links from non-emitting sources the next iteration
@@ -919,14 +919,15 @@ impl Solver {
             report.gathered = self.gather_cache.fresh_links;
         }
         self.ends.clear();
-        if self.iterations_at_change > 0 {
-            // A solver that is updated: the next update's scans read the packed ends.
-            self.refresh_ends();
-        }
         report.links = self.links.len();
         report.elements = self.elements.len();
         report.rays = self.rays;
         self.settled = self.phi <= 0.0 || report.meets_stopping_rule(self.settings.tolerance);
+        if self.settled && self.iterations_at_change > 0 {
+            // A solver that is updated, converged: the next update's scans read the
+            // packed ends (an update that comes before convergence packs them itself).
+            self.refresh_ends();
+        }
         self.reports.push(report);
         report
     }
