@@ -37,7 +37,11 @@
 //!    5 % of office3's links, the direct light and its shadows); the links from
 //!    non-emitting sources carry indirect light and are examined against the moved
 //!    boxes at the start of the next [`Solver::iterate`] ([`MovedBoxes`], kept across
-//!    several updates until then), after the first updated solution is out.
+//!    several updates until then), after the first updated solution is out. A link whose box
+//!    shaft meets a moved box is re-evaluated only when a moved polygon also enters the
+//!    convex hull of its rays ([`crate::hull::ConvexHull`]: of the two polygons of an
+//!    element pair, of the representative centroids of a cluster link), unless a
+//!    representative surface of an end moved, changed its hiding or has a moved coverer.
 //!
 //! 5. **Folding** (the `fold` module): the sibling groups of the re-evaluated links
 //!    are folded back into their parent where the parent now passes the oracle with
