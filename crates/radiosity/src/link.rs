@@ -86,6 +86,16 @@ impl Link {
         }
     }
 
+    /// The same coefficients, visibility and errors as `other`, bit for bit (a link
+    /// evaluated again that no shadow ray changed).
+    pub(crate) fn same_evaluation(&self, other: &Link) -> bool {
+        self.k == other.k
+            && self.k_lin == other.k_lin
+            && self.visibility == other.visibility
+            && self.error == other.error
+            && self.error_source == other.error_source
+    }
+
     /// True when both ends are elements.
     pub fn is_element_link(&self) -> bool {
         matches!(

@@ -505,11 +505,7 @@ impl Solver {
         // the next full iteration (else a chair in office3 re-gathers half the scene).
         // Per cluster, once (not per link): mixed (some but not all sides moved), and
         // containing an emitter.
-        let emitting: Vec<bool> = self
-            .sides
-            .iter()
-            .map(|s| s.e.iter().any(|&e| e > 0.0))
-            .collect();
+        let emitting = self.emitting_sides();
         let moved_count = self.count_sides(&moved);
         let emit_count = self.count_sides(&emitting);
         let cluster_mixed: Vec<bool> = moved_count
@@ -717,13 +713,7 @@ impl Solver {
         let mut changed = vec![false; self.links.len()];
         for (&i, (l, rays)) in re.iter().zip(&fresh) {
             let old = self.links[i];
-            let same = old.k == l.k
-                && old.k_lin == l.k_lin
-                && old.visibility == l.visibility
-                && old.error == l.error
-                && old.error_source == l.error_source
-                && !mixed(old.receiver)
-                && !mixed(old.source);
+            let same = old.same_evaluation(l) && !mixed(old.receiver) && !mixed(old.source);
             changed[i] = !same;
             report.links_changed += !same as usize;
             self.links[i] = Link {
@@ -817,13 +807,17 @@ impl Solver {
         count
     }
 
-    /// Per node (`node_slot` order): its surfaces include an emitter (`E > 0`).
-    fn emitting_nodes(&self) -> Vec<bool> {
-        let side_emits: Vec<bool> = self
-            .sides
+    /// Per side: it emits (`E > 0` in some channel).
+    fn emitting_sides(&self) -> Vec<bool> {
+        self.sides
             .iter()
             .map(|s| s.e.iter().any(|&e| e > 0.0))
-            .collect();
+            .collect()
+    }
+
+    /// Per node (`node_slot` order): its surfaces include an emitter (`E > 0`).
+    fn emitting_nodes(&self) -> Vec<bool> {
+        let side_emits = self.emitting_sides();
         let in_cluster = self.count_sides(&side_emits);
         self.elements
             .elements
@@ -884,11 +878,7 @@ impl Solver {
         let mut changed = 0;
         for (&i, (l, rays)) in re.iter().zip(&fresh) {
             let old = self.links[i];
-            let same = old.k == l.k
-                && old.k_lin == l.k_lin
-                && old.visibility == l.visibility
-                && old.error == l.error
-                && old.error_source == l.error_source;
+            let same = old.same_evaluation(l);
             changed += !same as usize;
             self.links[i] = Link {
                 stale: old.stale || !same,
