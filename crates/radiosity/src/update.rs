@@ -164,7 +164,7 @@ impl MovedBoxes {
     }
 
     /// Per side, whether it is one of `sides` (for [`MovedBoxes::meets`]).
-    fn exact(&self, solver: &Solver) -> Vec<bool> {
+    fn changed_flags(&self, solver: &Solver) -> Vec<bool> {
         let mut flag = vec![false; solver.sides.len()];
         for &s in &self.sides {
             flag[s as usize] = true;
@@ -173,7 +173,7 @@ impl MovedBoxes {
     }
 
     /// Can a moved polygon change a shadow ray of the link `r ← s` (ends with boxes
-    /// `rb`, `sb`; `changed` from [`MovedBoxes::exact`])? First the shaft of the two
+    /// `rb`, `sb`; `changed` from [`MovedBoxes::changed_flags`])? First the shaft of the two
     /// boxes; then, for ends whose own rays cannot change otherwise (no changed side
     /// among an element's or a cluster's representative surfaces), the convex hull
     /// that holds every ray of the link ([`ConvexHull`]): of the two polygons for an
@@ -190,9 +190,9 @@ impl MovedBoxes {
         rb: &Aabb,
         sb: &Aabb,
     ) -> bool {
-        if !self.meet_shaft(rb, sb) {
+        let Some(shaft) = self.shaft_meeting(rb, sb) else {
             return false;
-        }
+        };
         if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed) {
             return true;
         }
@@ -217,12 +217,11 @@ impl MovedBoxes {
         let Some(hull) = hull else {
             return true;
         };
-        self.enter_hull(&hull, rb, sb)
+        self.enter_hull(&hull, &shaft)
     }
 
-    /// Does a moved polygon whose box meets the shaft of `ab` and `bb` enter `hull`?
-    fn enter_hull(&self, hull: &ConvexHull, ab: &Aabb, bb: &Aabb) -> bool {
-        let shaft = Shaft::between(ab, bb);
+    /// Does a moved polygon whose box meets `shaft` enter `hull`?
+    fn enter_hull(&self, hull: &ConvexHull, shaft: &Shaft) -> bool {
         self.boxes
             .iter()
             .zip(&self.parts)
@@ -239,16 +238,21 @@ impl MovedBoxes {
     /// Can one of the moved polygons lie in the shaft between boxes `rb` and `sb`? The
     /// extent of the two boxes against the union of the moved boxes first, then against
     /// each, then the shaft's planes against each box and its polygons' boxes.
-    fn meet_shaft(&self, rb: &Aabb, sb: &Aabb) -> bool {
+    /// Returns that shaft when it does.
+    fn shaft_meeting(&self, rb: &Aabb, sb: &Aabb) -> Option<Shaft> {
         if !extent_meets_any(rb, sb, std::slice::from_ref(&self.all))
             || !extent_meets_any(rb, sb, &self.boxes)
         {
-            return false;
+            return None;
         }
         let shaft = Shaft::between(rb, sb);
-        self.boxes.iter().zip(&self.parts).any(|(b, p)| {
-            shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
-        })
+        self.boxes
+            .iter()
+            .zip(&self.parts)
+            .any(|(b, p)| {
+                shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
+            })
+            .then_some(shaft)
     }
 }
 
@@ -651,7 +655,7 @@ impl Solver {
             })
             .collect();
         let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec(), changed_sides);
-        let exact = moves.exact(self);
+        let changed_flags = moves.changed_flags(self);
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only).
         let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
@@ -672,7 +676,9 @@ impl Solver {
                     // Indirect light only: its visibility waits for the next iteration
                     // (`Solver::reevaluate_deferred`), after the first updated solution.
                     (Fate::Keep, mixed)
-                } else if mixed || moves.meets(self, &exact, rn, sn, &bounds(rn), &bounds(sn)) {
+                } else if mixed
+                    || moves.meets(self, &changed_flags, rn, sn, &bounds(rn), &bounds(sn))
+                {
                     (Fate::Reevaluate, mixed)
                 } else {
                     (Fate::Keep, false)
@@ -847,7 +853,7 @@ impl Solver {
                 .collect(),
             sides,
         );
-        let exact = merged.exact(self);
+        let changed_flags = merged.changed_flags(self);
         self.refresh_ends();
         let emits = self.emitting_nodes();
         let el_box = self.element_boxes();
@@ -866,7 +872,7 @@ impl Solver {
                 }
                 let (r, s) = unpack(e);
                 !emits[self.node_slot(s)]
-                    && merged.meets(self, &exact, r, s, &bounds(r), &bounds(s))
+                    && merged.meets(self, &changed_flags, r, s, &bounds(r), &bounds(s))
             })
             .map(|(i, _)| i)
             .collect();
