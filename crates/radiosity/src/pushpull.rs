@@ -3,6 +3,7 @@
 //! radiosity is pulled up as the area-weighted mean of the children [HSA91; SILL95
 //! §III-A].
 
+use crate::cluster::ClusterId;
 use crate::element::Element;
 use crate::link::{Link, Node};
 use crate::params::Method;
@@ -370,75 +371,58 @@ impl Solver {
             let (surfaces, els) = (&self.surfaces, &self.elements.elements);
             let (cache, clusters) = (&self.gather_cache, &self.clusters.clusters);
             let cluster_dirty = &cluster_dirty;
-            // The deposits of links into dirty clusters, kept for the dirty sides: per
-            // run of one receiver, summed over the cluster's surfaces like the full
-            // gather, then picked.
-            let transfer = |links: &[Link], out: &mut Vec<(u32, [f32; 3])>| {
-                let mut i = 0;
-                while i < links.len() {
-                    let r = links[i].receiver;
-                    let mut j = i + 1;
-                    while j < links.len() && links[j].receiver == r {
-                        j += 1;
-                    }
-                    if let Node::Cluster(c) = r {
-                        if cluster_dirty[c.0 as usize] {
-                            let acc = self.cluster_deposits(c, &links[i..j], surfaces);
-                            let lo = clusters[c.0 as usize].sides.0 as usize;
-                            for k in 0..acc[0].len() {
-                                let id = surfaces.id(lo + k);
-                                if dirty[els[id as usize].side as usize] {
-                                    out.push((id, [acc[0][k], acc[1][k], acc[2][k]]));
-                                }
-                            }
-                        }
-                    }
-                    i = j;
-                }
+            // The deposits of a run of links into a dirty cluster, kept for the dirty
+            // sides: summed over the cluster's surfaces like the full gather, then picked.
+            let transfer = |c: ClusterId, run: &[Link]| {
+                let acc = self.cluster_deposits(c, run, surfaces);
+                let lo = clusters[c.0 as usize].sides.0 as usize;
+                (0..acc[0].len())
+                    .filter_map(|k| {
+                        let id = surfaces.id(lo + k);
+                        dirty[els[id as usize].side as usize]
+                            .then(|| (id, [acc[0][k], acc[1][k], acc[2][k]]))
+                    })
+                    .collect::<Vec<_>>()
             };
-            runs.par_iter()
-                .map(|&(a, b)| {
+            // The sorted runs, then the update's new links (always gathered afresh).
+            let tail_runs = crate::gather::receiver_runs(&self.links, ta, tb.max(ta));
+            let cached = runs.iter().map(|&r| (r, true));
+            cached
+                .chain(tail_runs.iter().map(|&r| (r, false)))
+                .collect::<Vec<_>>()
+                .par_iter()
+                .map(|&((a, b), may_reuse)| {
                     let run = &self.links[a as usize..b as usize];
-                    let mut out = Vec::new();
                     let Node::Cluster(c) = run[0].receiver else {
-                        return out;
+                        return Vec::new();
                     };
                     let k = c.0 as usize;
                     if !cluster_dirty[k] {
-                        return out;
+                        return Vec::new();
                     }
                     // The deposits of the last gather still hold when the cluster's
                     // links are the same (`moved`: and none of its surfaces moved; its
                     // sources' changes are second order, as above), or when neither its
                     // links nor its sources changed.
                     let (fp, newest) = cache.key(run, linear);
-                    let reuse = match moved {
-                        Some(m) => {
-                            !m[k]
-                                && cache.c_gathered[k] != 0
-                                && cache.c_fp[k] == fp
-                                && !cache.c_h[k].is_empty()
-                        }
-                        None => cache.cluster_valid(c.0, fp, newest),
-                    };
-                    if reuse {
-                        let lo = clusters[k].sides.0 as usize;
-                        for (j, h) in cache.c_h[k].iter().enumerate() {
-                            let id = surfaces.id(lo + j);
-                            if dirty[els[id as usize].side as usize] {
-                                out.push((id, *h));
-                            }
-                        }
-                    } else {
-                        transfer(run, &mut out);
+                    let reuse = may_reuse
+                        && match moved {
+                            Some(m) => !m[k] && cache.cluster_same_links(c.0, fp),
+                            None => cache.cluster_valid(c.0, fp, newest),
+                        };
+                    if !reuse {
+                        return transfer(c, run);
                     }
-                    out
+                    let lo = clusters[k].sides.0 as usize;
+                    cache.c_h[k]
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(j, h)| {
+                            let id = surfaces.id(lo + j);
+                            dirty[els[id as usize].side as usize].then_some((id, *h))
+                        })
+                        .collect()
                 })
-                .chain(self.links[ta..tb.max(ta)].par_chunks(64).map(|chunk| {
-                    let mut out = Vec::new();
-                    transfer(chunk, &mut out);
-                    out
-                }))
                 .collect()
         };
         for part in &parts {

@@ -209,9 +209,14 @@ impl GatherCache {
 
     /// True when cluster receiver `c` may reuse its cached deposits.
     pub fn cluster_valid(&self, c: u32, fp: u64, newest: u64) -> bool {
+        self.cluster_same_links(c, fp) && newest <= self.c_gathered[c as usize]
+    }
+
+    /// True when cluster receiver `c` has cached deposits made over links of
+    /// fingerprint `fp` (whatever its sources did since).
+    pub fn cluster_same_links(&self, c: u32, fp: u64) -> bool {
         let c = c as usize;
-        let g = self.c_gathered[c];
-        g != 0 && self.c_fp[c] == fp && newest <= g && !self.c_h[c].is_empty()
+        self.c_gathered[c] != 0 && self.c_fp[c] == fp && !self.c_h[c].is_empty()
     }
 
     /// After a side's push–pull: stamps the elements of its quadtree (rooted at `root`)

@@ -4,7 +4,7 @@
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::cluster::{ClusterTree, SideInfo};
+use crate::cluster::{ClusterId, ClusterTree, SideInfo};
 use crate::element::{Element, ElementId, ElementSet};
 use crate::error::{Error, Warning};
 use crate::form_factor::{
@@ -231,7 +231,7 @@ pub struct Solver {
     #[serde(default)]
     pub(crate) dead_links: usize,
     /// Per link, its packed ends ([`crate::link::Ends`]), for the scans of an update;
-    /// valid when as long as `links`. Rebuilt when a solver that has seen an update
+    /// valid when it is as long as `links`. Rebuilt when a solver that has seen an update
     /// converges (else by the next update), kept up to date by the update itself,
     /// cleared by everything else that changes links.
     #[serde(skip)]
@@ -521,14 +521,10 @@ impl Solver {
         match n {
             Node::Element(e) => ([e; 4], 1),
             Node::Cluster(c) => {
-                let sides = self.clusters.sides_of(c);
-                let k = sides.len().min(4);
                 let mut out = [ElementId(0); 4];
                 let mut found = 0;
-                for i in 0..k {
-                    let first = i * (sides.len() - 1) / (k - 1).max(1);
-                    let visible = sides[first..].iter().find(|&&s| !self.is_hidden(s));
-                    if let Some(&s) = visible {
+                for scan in self.sample_scans(c) {
+                    if let Some(&s) = scan.last().filter(|&&s| !self.is_hidden(s)) {
                         out[found] = self.side_info[s as usize].root;
                         found += 1;
                     }
@@ -538,30 +534,33 @@ impl Solver {
         }
     }
 
+    /// The sides each pick of [`Solver::sample_surfaces`] looks at in cluster `c`: from
+    /// its spread position in the side order up to the first visible side (the pick),
+    /// or to the end when all are hidden.
+    fn sample_scans(&self, c: ClusterId) -> impl Iterator<Item = &[u32]> + '_ {
+        let sides = self.clusters.sides_of(c);
+        let k = sides.len().min(4);
+        (0..k).map(move |i| {
+            let first = i * (sides.len() - 1) / (k - 1).max(1);
+            let rest = &sides[first..];
+            let end = rest
+                .iter()
+                .position(|&s| !self.is_hidden(s))
+                .map_or(rest.len(), |p| p + 1);
+            &rest[..end]
+        })
+    }
+
     /// Could the representative surfaces of `n` ([`Solver::sample_surfaces`]) or their
     /// pick depend on a side flagged in `changed` (per side)? True when a flagged side is
-    /// among the sides each pick scans (from its spread position to the first visible
-    /// side), so a change of a flagged side's place or of its hiding cannot move a ray of
-    /// the cluster visibility otherwise.
+    /// among the sides a pick looks at, so a change of a flagged side's place or of its
+    /// hiding cannot move a ray of the cluster visibility otherwise.
     pub(crate) fn samples_may_change(&self, n: Node, changed: &[bool]) -> bool {
         match n {
             Node::Element(e) => changed[self.elements.get(e).side as usize],
-            Node::Cluster(c) => {
-                let sides = self.clusters.sides_of(c);
-                let k = sides.len().min(4);
-                (0..k).any(|i| {
-                    let first = i * (sides.len() - 1) / (k - 1).max(1);
-                    for &s in &sides[first..] {
-                        if changed[s as usize] {
-                            return true;
-                        }
-                        if !self.is_hidden(s) {
-                            return false;
-                        }
-                    }
-                    false
-                })
-            }
+            Node::Cluster(c) => self
+                .sample_scans(c)
+                .any(|scan| scan.iter().any(|&s| changed[s as usize])),
         }
     }
 
@@ -804,16 +803,15 @@ impl Solver {
         self.links_unsorted = false;
     }
 
-    /// After an update removed links (keeping the others in order) and appended
-    /// `links[p..]`: sorts only those and returns their ranges, with the ranges of the
-    /// sorted prefix `links[..p]` in `side_ranges`. The links stay out of order (two
+    /// After an update killed links in place ([`Link::dead`]) and appended `links[p..]`:
+    /// sorts only those and returns their ranges; the ranges of the sorted prefix
+    /// `links[..p]` in `side_ranges` still stand. The links stay out of order (two
     /// sorted runs) until the next iteration merges them ([`Solver::iterate`]): the
     /// first updated solution gathers both runs ([`Solver::gather_and_push_pull_local`])
     /// instead of moving every link once more.
     ///
-    /// The prefix must be what the last sort left, less links killed in place
-    /// ([`Link::dead`]): its ranges stand. After an earlier update whose links are not
-    /// merged yet, everything is sorted instead.
+    /// After an earlier update whose links are not merged yet, everything is sorted
+    /// instead.
     pub(crate) fn sort_appended(&mut self, p: usize) -> LinkRanges {
         let n = self.links.len();
         if self.links_unsorted {

@@ -509,9 +509,8 @@ impl Solver {
         // the next full iteration (else a chair in office3 re-gathers half the scene).
         // Per cluster, once (not per link): mixed (some but not all sides moved), and
         // containing an emitter.
-        let emitting = self.emitting_sides();
+        let node_emits = self.emitting_nodes();
         let moved_count = self.count_sides(&moved);
-        let emit_count = self.count_sides(&emitting);
         let cluster_mixed: Vec<bool> = moved_count
             .iter()
             .enumerate()
@@ -519,7 +518,6 @@ impl Solver {
                 m > 0 && (m as usize) < self.clusters.sides_of(ClusterId(c as u32)).len()
             })
             .collect();
-        let cluster_emits: Vec<bool> = emit_count.iter().map(|&k| k > 0).collect();
         let mixed = |x: Node| matches!(x, Node::Cluster(c) if cluster_mixed[c.0 as usize]);
         let mut dirty: Vec<bool> = (0..n).map(|s| moved[s] || material[s]).collect();
         for s in dirty_light {
@@ -529,10 +527,7 @@ impl Solver {
         // carries indirect light only (e.g. a moved chair's reflection onto a whole
         // room cluster): the next iteration has it. Links into elements (shadows on a
         // surface, the moved object's own light) and from emitters always count.
-        let emits = |x: Node| match x {
-            Node::Element(e) => emitting[self.elements.get(e).side as usize],
-            Node::Cluster(c) => cluster_emits[c.0 as usize],
-        };
+        let emits = |x: Node| node_emits[self.node_slot(x)];
         // The links this update changed or created (`touched`), not a scan of all.
         let changed = (0..self.links.len().min(touched.len())).filter(|&i| touched[i]);
         for l in changed.map(|i| &self.links[i]).filter(|l| {
