@@ -61,6 +61,54 @@ pub fn extent_meets_any(a: &Aabb, b: &Aabb, boxes: &[Aabb]) -> bool {
     boxes.iter().any(|c| extent.overlaps(c, tol))
 }
 
+/// A sieve for the extent test of many pairs of boxes against one box (an update's
+/// scan of every link against the moved objects' bounds): each box is reduced once to six
+/// bits — per axis, does its min side reach below the target's max, does its max side
+/// reach above the target's min — and the extent box of a pair can meet the target only
+/// when the two boxes' bits together cover all six. Per link the scan then reads one byte
+/// per end instead of two boxes.
+///
+/// Conservative: the bits use the slack of the whole world box, at least the slack of any
+/// pair's extent inside it, so a pair that [`extent_meets_any`] accepts always passes;
+/// a pair that passes still takes the exact test.
+#[derive(Clone, Copy, Debug)]
+pub struct ExtentSieve {
+    target: Aabb,
+    tol: f32,
+}
+
+impl ExtentSieve {
+    /// All six bits: both sides of the three axes reach the target.
+    pub const ALL: u8 = 0b11_1111;
+
+    /// The sieve for pairs of boxes lying in `world` against `target`.
+    pub fn new(target: Aabb, world: &Aabb) -> ExtentSieve {
+        // Slack grows with the extent's magnitude and diagonal: the world's bounds both.
+        ExtentSieve {
+            target,
+            tol: 1.001 * slack(world),
+        }
+    }
+
+    /// The six bits of box `b` (which must lie in the world box).
+    #[inline]
+    pub fn bits(&self, b: &Aabb) -> u8 {
+        let (t, tol) = (&self.target, self.tol);
+        let mut m = 0u8;
+        for axis in 0..3 {
+            m |= ((b.min[axis] <= t.max[axis] + tol) as u8) << (2 * axis);
+            m |= ((t.min[axis] <= b.max[axis] + tol) as u8) << (2 * axis + 1);
+        }
+        m
+    }
+
+    /// Can the extent box of two boxes with bits `a` and `b` meet the target?
+    #[inline]
+    pub fn passes(a: u8, b: u8) -> bool {
+        (a | b) & Self::ALL == Self::ALL
+    }
+}
+
 impl Shaft {
     /// The shaft between boxes `a` and `b` (either may be a point, `min == max`).
     pub fn between(a: &Aabb, b: &Aabb) -> Shaft {
@@ -251,6 +299,37 @@ mod tests {
             }
         }
         assert!(missed > 100 && 2 * culled > missed, "{culled}/{missed}");
+    }
+
+    #[test]
+    fn the_extent_sieve_keeps_every_pair_the_extent_test_keeps() {
+        // Boxes touching the target within round-off included: pairs the sieve rejects
+        // are rejected by the exact test; it still rejects most pairs far from it.
+        let mut rng = Rng(0x5eed);
+        let world = bx([-6.0, -6.0, -6.0], [6.0, 6.0, 6.0]);
+        let (mut kept, mut rejected) = (0, 0);
+        for _ in 0..100 {
+            let target = rng.boxed(0.3);
+            let sieve = ExtentSieve::new(target, &world);
+            let near = bx(
+                (target.max + Vec3::new(0.0, -0.1, -0.1)).into(),
+                (target.max + 0.5).into(),
+            );
+            for k in 0..200 {
+                let a = if k == 0 { near } else { rng.boxed(0.5) };
+                let b = rng.boxed(0.5);
+                let exact = extent_meets_any(&a, &b, &[target]);
+                let sieved = ExtentSieve::passes(sieve.bits(&a), sieve.bits(&b));
+                assert!(sieved || !exact, "{a:?} {b:?} {target:?}");
+                kept += (sieved && !exact) as usize;
+                rejected += !sieved as usize;
+            }
+        }
+        // Conservative only by the slack: nearly every pair it keeps is met.
+        assert!(
+            rejected > 5_000 && kept < 100,
+            "{rejected} rejected, {kept} kept wrongly"
+        );
     }
 
     #[test]

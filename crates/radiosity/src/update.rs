@@ -65,7 +65,7 @@ use crate::geometry::{Aabb, Polygon};
 use crate::hull::ConvexHull;
 use crate::input::Input;
 use crate::link::{unpack, LightLink, Link, Node, DEAD_ENDS};
-use crate::shaft::{extent_meets_any, Shaft};
+use crate::shaft::{extent_meets_any, ExtentSieve, Shaft};
 use crate::solver::Solver;
 use crate::visibility::Visibility;
 
@@ -161,6 +161,19 @@ impl MovedBoxes {
             sides,
             all,
         }
+    }
+
+    /// Per node (in `node_boxes`' order), its [`ExtentSieve`] bits against the union of
+    /// the moved boxes: a link whose two ends' bits do not pass misses every moved box,
+    /// and the scans skip [`MovedBoxes::meets`] for it (one byte read per end).
+    fn sieve_bits(&self, node_boxes: &[Aabb]) -> Vec<u8> {
+        let world = node_boxes.iter().fold(self.all, |w, b| w.union(b));
+        let sieve = ExtentSieve::new(self.all, &world);
+        node_boxes
+            .par_iter()
+            .with_min_len(4096)
+            .map(|b| sieve.bits(b))
+            .collect()
     }
 
     /// Per side, whether it is one of `sides` (for [`MovedBoxes::meets`]).
@@ -589,7 +602,7 @@ impl Solver {
     fn relink_moved(
         &mut self,
         moved: &[bool],
-        boxes: &[Aabb],
+        moved_boxes: &[Aabb],
         parts: &[Vec<Polygon>],
         changed_sides: Vec<u32>,
         report: &mut UpdateReport,
@@ -623,12 +636,8 @@ impl Solver {
                 m > 0 && m < t
             }
         };
-        // Element boxes, computed once (the scan reads two per link).
-        let el_box = self.element_boxes();
-        let bounds = |n: Node| match n {
-            Node::Element(e) => el_box[e.0 as usize],
-            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
-        };
+        // Node boxes, computed once (the scan reads two per link it tests).
+        let boxes = self.node_boxes();
         // Per node (`node_slot`): inside a moved object, mixed, emitting — one byte read
         // per link end instead of the element's side and the cluster's counts.
         const INSIDE: u8 = 1;
@@ -649,8 +658,9 @@ impl Solver {
                 place | if emits { EMITS } else { 0 }
             })
             .collect();
-        let moves = MovedBoxes::new(boxes.to_vec(), parts.to_vec(), changed_sides);
+        let moves = MovedBoxes::new(moved_boxes.to_vec(), parts.to_vec(), changed_sides);
         let changed_flags = moves.changed_flags(self);
+        let sieve = moves.sieve_bits(&boxes);
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only).
         let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
@@ -663,7 +673,8 @@ impl Solver {
                     return (Fate::Keep, false);
                 }
                 let (rn, sn) = unpack(e);
-                let (r, s) = (class[self.node_slot(rn)], class[self.node_slot(sn)]);
+                let (rs, ss) = (self.node_slot(rn), self.node_slot(sn));
+                let (r, s) = (class[rs], class[ss]);
                 let mixed = (r | s) & MIXED != 0;
                 if (r | s) & INSIDE != 0 {
                     (Fate::Remove, false)
@@ -672,7 +683,8 @@ impl Solver {
                     // (`Solver::reevaluate_deferred`), after the first updated solution.
                     (Fate::Keep, mixed)
                 } else if mixed
-                    || moves.meets(self, &changed_flags, rn, sn, &bounds(rn), &bounds(sn))
+                    || (ExtentSieve::passes(sieve[rs], sieve[ss])
+                        && moves.meets(self, &changed_flags, rn, sn, &boxes[rs], &boxes[ss]))
                 {
                     (Fate::Reevaluate, mixed)
                 } else {
@@ -851,11 +863,8 @@ impl Solver {
         let changed_flags = merged.changed_flags(self);
         self.refresh_ends();
         let emits = self.emitting_nodes();
-        let el_box = self.element_boxes();
-        let bounds = |n: Node| match n {
-            Node::Element(e) => el_box[e.0 as usize],
-            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].bounds,
-        };
+        let boxes = self.node_boxes();
+        let sieve = merged.sieve_bits(&boxes);
         let re: Vec<usize> = self
             .ends
             .par_iter()
@@ -866,8 +875,10 @@ impl Solver {
                     return false;
                 }
                 let (r, s) = unpack(e);
-                !emits[self.node_slot(s)]
-                    && merged.meets(self, &changed_flags, r, s, &bounds(r), &bounds(s))
+                let (rs, ss) = (self.node_slot(r), self.node_slot(s));
+                !emits[ss]
+                    && ExtentSieve::passes(sieve[rs], sieve[ss])
+                    && merged.meets(self, &changed_flags, r, s, &boxes[rs], &boxes[ss])
             })
             .map(|(i, _)| i)
             .collect();
@@ -892,14 +903,18 @@ impl Solver {
         re.len()
     }
 
-    /// Every element's bounding box, in parallel.
-    fn element_boxes(&self) -> Vec<Aabb> {
-        self.elements
+    /// Every node's bounding box by [`Solver::node_slot`]: the elements' (in parallel),
+    /// then the clusters'.
+    fn node_boxes(&self) -> Vec<Aabb> {
+        let mut boxes: Vec<Aabb> = self
+            .elements
             .elements
             .par_iter()
             .with_min_len(4096)
             .map(|e| e.polygon.aabb())
-            .collect()
+            .collect();
+        boxes.extend(self.clusters.clusters.iter().map(|c| c.bounds));
+        boxes
     }
 
     /// A link evaluated again with the current geometry (its ends unchanged); returns
