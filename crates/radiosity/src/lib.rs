@@ -86,4 +86,4 @@ pub use params::{Basis, Method, Norm, Settings};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, IterationTimings, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};
-pub use update::{LinkAudit, UpdateReport, UpdateTimings};
+pub use update::{LinkAudit, PairAudit, UpdateReport, UpdateTimings};

@@ -5,12 +5,38 @@
 
 use crate::util::{self, box_faces, patch};
 use glam::{Quat, Vec3};
+use radiosity::geometry::Polygon;
 use radiosity::{Basis, Error, Input, PointLight, Settings, Solver};
 
 /// A 4 × 3 × 2.5 m room (object 0) with a ceiling luminaire (object 1), a fixed table
 /// block (object 2) and a movable crate (object 3) whose pose is `(offset, angle about
 /// z)`.
 fn room(crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
+    room_with(crate_faces(), crate_pose, lamp)
+}
+
+/// The crate: a 0.6 × 0.5 × 0.5 m box, convex (no two of its faces see each other).
+fn crate_faces() -> Vec<Polygon> {
+    box_faces(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.5), false)
+}
+
+/// A chair in the crate's place: a seat, a back and two side panels as legs — faces
+/// that see each other, so the moved object has links of its own.
+fn chair_faces() -> Vec<Polygon> {
+    [
+        (Vec3::new(0.0, 0.0, 0.42), Vec3::new(0.6, 0.5, 0.5)),
+        (Vec3::new(0.0, 0.44, 0.5), Vec3::new(0.6, 0.5, 1.0)),
+        (Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.05, 0.5, 0.42)),
+        (Vec3::new(0.55, 0.0, 0.0), Vec3::new(0.6, 0.5, 0.42)),
+    ]
+    .iter()
+    .flat_map(|&(lo, hi)| box_faces(lo, hi, false))
+    .collect()
+}
+
+/// The room of [`room`] with `faces` (within the crate's footprint) as the movable
+/// object.
+fn room_with(faces: Vec<Polygon>, crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
     let mut patches = Vec::new();
     for p in box_faces(Vec3::ZERO, Vec3::new(4.0, 3.0, 2.5), true) {
         patches.push(patch(&p, 0.6, 0.0, 0));
@@ -27,7 +53,7 @@ fn room(crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
     let (offset, angle) = crate_pose;
     let rot = Quat::from_rotation_z(angle);
     let centre = Vec3::new(0.3, 0.25, 0.0);
-    for p in box_faces(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.5), false) {
+    for p in faces {
         let mut q = patch(&p, 0.4, 0.0, 3);
         for v in &mut q.vertices[..q.len as usize] {
             *v = rot * (*v - centre) + centre + offset;
@@ -187,14 +213,27 @@ fn material_and_emission_changes_keep_every_link() {
 /// light), each step converged incrementally and compared with a from-scratch solve of
 /// the same configuration.
 fn random_moves(seed: u64, steps: usize, s: Settings, lamp: bool) {
+    random_moves_of(crate_faces, seed, steps, s, lamp);
+}
+
+/// [`random_moves`] of the object `shape` gives; returns the updates' reports.
+fn random_moves_of(
+    shape: fn() -> Vec<Polygon>,
+    seed: u64,
+    steps: usize,
+    s: Settings,
+    lamp: bool,
+) -> Vec<radiosity::UpdateReport> {
     let mut rng = Rng(seed);
     let light =
         |rng: &mut Rng| lamp.then(|| Vec3::new(0.5 + 3.0 * rng.f(), 0.5 + 2.0 * rng.f(), 2.0));
-    let mut input = room(rng.pose(), light(&mut rng));
+    let mut input = room_with(shape(), rng.pose(), light(&mut rng));
     let mut inc = scratch(&input, s);
     let mut worst = 0.0f32;
+    let mut reports = Vec::new();
     for step in 0..steps {
-        input = room(
+        input = room_with(
+            shape(),
             rng.pose(),
             if step % 2 == 0 {
                 light(&mut rng)
@@ -203,9 +242,17 @@ fn random_moves(seed: u64, steps: usize, s: Settings, lamp: bool) {
             },
         );
         let r = inc.update(&input).unwrap();
-        assert_eq!(r.moved_patches, 6);
+        assert_eq!(r.moved_patches, shape().len());
         assert!(r.links_removed > 0 && r.links_created > 0, "{r:?}");
         assert!(r.links_visited >= r.links_removed + r.links_reevaluated);
+        // The links still partition the interactions: no light counted twice or lost
+        // by what the update removed, kept and linked again.
+        let pairs = inc.audit_pairs();
+        assert!(
+            pairs.doubled == 0 && pairs.missing == 0,
+            "step {step}: {pairs:?}"
+        );
+        reports.push(r);
         inc.iterate();
         assert!(
             inc.links_in_gather_order(),
@@ -227,14 +274,28 @@ fn random_moves(seed: u64, steps: usize, s: Settings, lamp: bool) {
         );
         assert!(d < 0.03, "seed {seed} step {step}: difference {d}");
     }
+    let pairs = inc.audit_pairs();
+    assert!(
+        pairs.doubled == 0 && pairs.missing == 0,
+        "converged: {pairs:?}"
+    );
     eprintln!("seed {seed}: worst difference {worst:.4}");
     as_accurate_as_from_scratch(&inc, &input, s, &format!("seed {seed}, last step"));
+    reports
 }
 
 #[test]
 fn random_moves_match_from_scratch_solves() {
     for seed in [1, 2, 3] {
         random_moves(seed, 4, settings(), seed == 2);
+    }
+}
+
+#[test]
+fn random_chair_moves_match_from_scratch_solves() {
+    // A moved object whose faces see each other (seat, back, legs).
+    for seed in [4, 5] {
+        random_moves_of(chair_faces, seed, 3, settings(), seed == 5);
     }
 }
 
