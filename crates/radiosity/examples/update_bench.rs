@@ -67,6 +67,22 @@ fn run() -> Result<(), String> {
     if ids.is_empty() {
         return Err(format!("no object {object}"));
     }
+    // Moved once each: not the parts whose parent moves them already (office3's
+    // `chair1.leg.45.l` inside `chair1.leg.45`), or the object would be torn apart.
+    let ids: Vec<_> = ids
+        .iter()
+        .copied()
+        .filter(|&id| {
+            let mut p = scene.get(id).and_then(|o| o.parent);
+            while let Some(q) = p {
+                if ids.contains(&q) {
+                    return false;
+                }
+                p = scene.get(q).and_then(|o| o.parent);
+            }
+            true
+        })
+        .collect();
     let t = Instant::now();
     let input = from_scene(&scene);
     let loaded = solution
@@ -116,18 +132,19 @@ fn run() -> Result<(), String> {
         for r in std::iter::once(&first).chain(&rest) {
             let t = r.timings;
             println!(
-                "  iteration: fold {:5.1} refine {:6.1} ({:5} split) sort {:5.1} rows {:5.1} gather {:6.1} ms, residual {:.2e}, {} links gathered afresh",
-                t.fold, t.refine, r.refined, t.sort, t.rows, t.gather, r.residual, r.gathered
+                "  iteration: fold {:5.1} ({} re-evaluated) refine {:6.1} ({:5} split) sort {:5.1} rows {:5.1} gather {:6.1} ms, residual {:.2e}, {} links gathered afresh",
+                t.fold, r.reevaluated, t.refine, r.refined, t.sort, t.rows, t.gather, r.residual, r.gathered
             );
         }
         println!(
-            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} re-evaluated {} (changed {}) created {} folded {} | sides {} | {:?}",
+            "step {step:2}: update {:7.1} ms, first {:7.1} ms, converged {:8.1} ms ({iterations} it), links {} | visited {} removed {} kept inside {} re-evaluated {} (changed {}) created {} folded {} | sides {} | {:?}",
             1e3 * t_update,
             1e3 * t_first,
             1e3 * t_conv,
             s.links().len(),
             r.links_visited,
             r.links_removed,
+            r.links_kept_inside,
             r.links_reevaluated,
             r.links_changed,
             r.links_created,

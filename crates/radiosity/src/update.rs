@@ -26,6 +26,19 @@
 //!    maximal static `X` not already a receiver of a link out of an ancestor of `N`. Lazy
 //!    refinement then grows them to the accuracy the oracle wants, so pairs that were
 //!    culled before the move (facing away) are linked again after it.
+//!
+//!    **A rigid motion** (every moved vertex carried by one rotation and translation,
+//!    [`Rigid`]: an object moved or turned, not reshaped) keeps the links *inside* the
+//!    moved object — both ends moved with it — with their refinement and coefficients:
+//!    the form factor between two of its elements does not change, nor does a ray
+//!    between them unless a static polygon near the object (before or after) enters
+//!    its shaft, or an end's coverage changed ([`RigidMove`]: those are re-evaluated,
+//!    by the next iteration unless their source emits). A removed link between a node
+//!    inside and a mixed cluster is replaced by links to (or from) the moved nodes in
+//!    that cluster at the inside end's level, so the pairs between moved points stay
+//!    covered exactly once (checked by [`Solver::audit_pairs`] in the tests). In
+//!    office3, 13.4k of the chair's 21.2k links are inside it: a move removes 7.8k
+//!    links and refinement regrows 4.3k splits instead of 18.6k.
 //! 4. **Links whose visibility may change**: a link between static ends whose shaft
 //!    ([`crate::shaft`], the convex hull of its two ends' boxes) meets a moved object's
 //!    old or new bounding box gets its form factor and visibility re-evaluated; so do
@@ -91,6 +104,11 @@ pub struct UpdateReport {
     pub links_changed: usize,
     /// Coarse links created to link the moved objects again.
     pub links_created: usize,
+    /// Links with both ends inside an object moved rigidly, kept with their refinement
+    /// and coefficients (those a static polygon comes near are re-evaluated: now if
+    /// their source emits, else by the next iteration).
+    #[serde(default)]
+    pub links_kept_inside: usize,
     /// Point-light links removed, created, or recomputed with a different value.
     pub light_links_changed: usize,
     /// Point-light links removed net by folding refinement a change made unnecessary.
@@ -145,6 +163,38 @@ pub(crate) struct MovedBoxes {
     sides: Vec<u32>,
     /// The union of `boxes`: a link whose extent misses it misses each of them.
     all: Aabb,
+    /// When every moved side moved by one rigid motion: the links between two of them
+    /// are examined against the static polygons near them instead of these boxes.
+    #[serde(default)]
+    rigid: Option<RigidMove>,
+}
+
+/// What the links inside a rigidly moved object are examined against
+/// ([`MovedBoxes::rigid`]): their ends moved along, so only a static polygon near the
+/// object, or a change of an end's coverage, can change one of their rays.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub(crate) struct RigidMove {
+    /// Per side: moved by the motion.
+    moved: Vec<bool>,
+    /// Per side: moved, and its coverage by stacked polygons changed.
+    recovered: Vec<bool>,
+    /// The boxes of the static polygons near the object before (carried into the
+    /// object's new frame by the motion) and after the move.
+    near: Vec<Aabb>,
+}
+
+impl RigidMove {
+    /// Can a ray of the link `r ← s` (ends with boxes `rb`, `sb`), both ends moved
+    /// with the object, have changed?
+    fn meets(&self, solver: &Solver, r: Node, s: Node, rb: &Aabb, sb: &Aabb) -> bool {
+        if solver.samples_may_change(r, &self.recovered)
+            || solver.samples_may_change(s, &self.recovered)
+        {
+            return true;
+        }
+        let shaft = Shaft::between(rb, sb);
+        self.near.iter().any(|b| shaft.overlaps(b))
+    }
 }
 
 impl MovedBoxes {
@@ -160,6 +210,7 @@ impl MovedBoxes {
             polygons,
             sides,
             all,
+            rigid: None,
         }
     }
 
@@ -275,6 +326,87 @@ enum Fate {
     Keep,
     Reevaluate,
     Remove,
+    /// Both ends inside the rigidly moved object: kept as is (examined against the
+    /// static polygons near it, [`RigidMove`], by the next iteration unless its source
+    /// emits).
+    KeepInside,
+}
+
+/// A rigid motion `x ↦ R x + t` (rotation and translation) that carries every moved
+/// vertex to its new place: the moved object keeps its shape, so the form factors
+/// between two of its elements do not change.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rigid {
+    r: glam::Mat3,
+    t: glam::Vec3,
+}
+
+impl Rigid {
+    /// The motion carrying each old vertex list onto the new one, if one rigid motion
+    /// does within round-off (1e-4 of the object's size): found from three vertices far
+    /// apart (an orthonormal frame before and after), then checked on every vertex.
+    pub(crate) fn of<'a>(
+        pairs: impl Iterator<Item = (&'a [glam::Vec3], &'a [glam::Vec3])> + Clone,
+    ) -> Option<Rigid> {
+        use glam::{Mat3, Vec3};
+        let points = || {
+            pairs
+                .clone()
+                .flat_map(|(a, b)| a.iter().copied().zip(b.iter().copied()))
+        };
+        let (p0, q0) = points().next()?;
+        let (p1, q1) = points().max_by(|x, y| {
+            (x.0 - p0)
+                .length_squared()
+                .total_cmp(&(y.0 - p0).length_squared())
+        })?;
+        let e1 = (p1 - p0).normalize_or_zero();
+        let off = |p: Vec3| (p - p0) - e1 * e1.dot(p - p0);
+        let (p2, q2) = points().max_by(|x, y| {
+            off(x.0)
+                .length_squared()
+                .total_cmp(&off(y.0).length_squared())
+        })?;
+        let size = (p1 - p0).length();
+        if size <= 0.0 || off(p2).length() <= 1e-3 * size {
+            return None;
+        }
+        let frame = |a: Vec3, b: Vec3, c: Vec3| {
+            let u = (b - a).normalize();
+            let w = (c - a) - u * u.dot(c - a);
+            let v = w.normalize();
+            Mat3::from_cols(u, v, u.cross(v))
+        };
+        let r = frame(q0, q1, q2) * frame(p0, p1, p2).transpose();
+        let t = q0 - r * p0;
+        let tol = 1e-4 * size + 16.0 * f32::EPSILON * (p0.abs().max_element() + t.length());
+        points()
+            .all(|(p, q)| (r * p + t - q).length() <= tol)
+            .then_some(Rigid { r, t })
+    }
+
+    /// Does it turn (not a translation)?
+    pub(crate) fn turns(&self) -> bool {
+        (self.r - glam::Mat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .any(|x| x.abs() > 1e-6)
+    }
+
+    /// The box of `b` carried by the motion (the box of its carried corners).
+    pub(crate) fn carry(&self, b: &Aabb) -> Aabb {
+        let mut out = Aabb::EMPTY;
+        for k in 0..8 {
+            let c = glam::Vec3::new(
+                if k & 1 == 0 { b.min.x } else { b.max.x },
+                if k & 2 == 0 { b.min.y } else { b.max.y },
+                if k & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            let p = self.r * c + self.t;
+            out = out.union(&Aabb { min: p, max: p });
+        }
+        out
+    }
 }
 
 impl Solver {
@@ -378,6 +510,14 @@ impl Solver {
             }
         }
 
+        // One rigid motion for every moved polygon (an object moved or turned): the
+        // links inside the moved object keep their coefficients (step 3).
+        let rigid = Rigid::of(
+            (0..n)
+                .filter(|&s| moved[s])
+                .map(|s| (self.sides[s].polygon.verts(), v.sides[s].polygon.verts())),
+        );
+
         // Materials, emission and the oracle's references.
         for s in 0..n {
             self.sides[s].rho = v.sides[s].rho;
@@ -465,12 +605,16 @@ impl Solver {
         // Links.
         report.timings.geometry = lap();
         let has_moved = moved.iter().any(|&m| m);
+        // Sides uncovered were not moved by the motion: the moved nodes are then not
+        // rigid as a whole.
+        let rigid = rigid.filter(|_| !uncovered.iter().any(|&u| u));
         let touched = if has_moved {
             self.relink_moved(
                 &moved,
                 &moved_boxes,
                 &moved_parts,
                 changed_sides,
+                rigid.map(|r| (r, recovered.as_slice())),
                 &mut report,
             )
         } else {
@@ -599,12 +743,17 @@ impl Solver {
     /// Steps 3 and 4 of the module docs for the surface and cluster links.
     ///
     /// Returns, per link after the change, whether it was re-evaluated.
+    ///
+    /// `rigid`: every moved side moved by this one rigid motion, with the sides whose
+    /// coverage by stacked polygons changed (`recovered`): links between two moved nodes
+    /// are then kept, re-evaluated only where a static polygon comes near them.
     fn relink_moved(
         &mut self,
         moved: &[bool],
         moved_boxes: &[Aabb],
         parts: &[Vec<Polygon>],
         changed_sides: Vec<u32>,
+        rigid: Option<(Rigid, &[bool])>,
         report: &mut UpdateReport,
     ) -> Vec<bool> {
         self.refresh_ends();
@@ -658,9 +807,32 @@ impl Solver {
                 place | if emits { EMITS } else { 0 }
             })
             .collect();
-        let moves = MovedBoxes::new(moved_boxes.to_vec(), parts.to_vec(), changed_sides);
+        let mut moves = MovedBoxes::new(moved_boxes.to_vec(), parts.to_vec(), changed_sides);
         let changed_flags = moves.changed_flags(self);
         let sieve = moves.sieve_bits(&boxes);
+        // A rigid motion: the static polygons near the moved object, before (carried
+        // into the object's new frame) and after, are all that can change a ray between
+        // two of its points.
+        moves.rigid = rigid.map(|(motion, recovered)| {
+            let mut near = Vec::new();
+            for s in (0..moved.len()).filter(|&s| !moved[s]) {
+                let b = self.side_info[s].bounds;
+                for pair in moved_boxes.chunks(2) {
+                    if b.overlaps(&pair[1], 0.0) {
+                        near.push(b);
+                    }
+                    if b.overlaps(&pair[0], 0.0) {
+                        near.push(motion.carry(&b));
+                    }
+                }
+            }
+            RigidMove {
+                moved: moved.to_vec(),
+                recovered: (0..moved.len()).map(|s| moved[s] && recovered[s]).collect(),
+                near,
+            }
+        });
+        let turned = rigid.is_some_and(|(motion, _)| motion.turns());
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only).
         let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
@@ -676,7 +848,17 @@ impl Solver {
                 let (rs, ss) = (self.node_slot(rn), self.node_slot(sn));
                 let (r, s) = (class[rs], class[ss]);
                 let mixed = (r | s) & MIXED != 0;
-                if (r | s) & INSIDE != 0 {
+                if let (true, Some(rigid)) = (r & s & INSIDE != 0, &moves.rigid) {
+                    // Both ends moved with the object: the same form factor; the same
+                    // visibility unless a static polygon comes into its shaft or an
+                    // end's coverage changed — examined now for direct light, by the
+                    // next iteration otherwise (`reevaluate_deferred`).
+                    if s & EMITS != 0 && rigid.meets(self, rn, sn, &boxes[rs], &boxes[ss]) {
+                        (Fate::Reevaluate, false)
+                    } else {
+                        (Fate::KeepInside, false)
+                    }
+                } else if (r | s) & INSIDE != 0 {
                     (Fate::Remove, false)
                 } else if s & EMITS == 0 {
                     // Indirect light only: its visibility waits for the next iteration
@@ -749,6 +931,14 @@ impl Solver {
         self.dead_links += removed;
         let mut touched = changed;
         report.links_removed += removed;
+        for (i, f) in fates.iter().enumerate() {
+            if *f == Fate::KeepInside {
+                report.links_kept_inside += 1;
+                // Turned: a cluster end's box changed shape, the oracle looks again.
+                let l = &mut self.links[i];
+                l.stale |= turned && !l.is_element_link();
+            }
+        }
 
         // Link the moved nodes again (module docs, step 3). One scan of the links
         // collects, for every moved node, the sources of the links into its ancestor
@@ -766,6 +956,44 @@ impl Solver {
         };
         let mut sources: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
         let mut receivers: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
+        let mut new = Vec::new();
+        if rigid.is_some() {
+            // The pairs between two moved nodes are covered by the links kept inside,
+            // and by those removed links between a node inside and a mixed one: each of
+            // these is replaced by links from (or to) the moved nodes in the mixed end,
+            // at the inside end's level (its static part is linked again below).
+            for s in &mut sources {
+                s.extend_from_slice(&moved_nodes);
+            }
+            let inside_of = |x: Node| -> Vec<Node> {
+                let mut out = Vec::new();
+                let mut stack = vec![x];
+                while let Some(y) = stack.pop() {
+                    if moved_nodes.binary_search(&y).is_ok() {
+                        out.push(y);
+                    } else if let (true, Node::Cluster(c)) = (mixed(y), y) {
+                        stack.extend_from_slice(self.clusters.children_of(c));
+                    }
+                }
+                out
+            };
+            for (i, _) in fates.iter().enumerate().filter(|(_, &f)| f == Fate::Remove) {
+                let l = self.links[i];
+                let (r_in, s_in) = (
+                    inside(l.receiver, &self.elements),
+                    inside(l.source, &self.elements),
+                );
+                if r_in && mixed(l.source) {
+                    for m in inside_of(l.source) {
+                        self.push_candidate(&mut new, l.receiver, m);
+                    }
+                } else if s_in && mixed(l.receiver) {
+                    for m in inside_of(l.receiver) {
+                        self.push_candidate(&mut new, m, l.source);
+                    }
+                }
+            }
+        }
         // The strict ancestors of moved nodes are the mixed clusters: only links with a
         // mixed end can reach them.
         let with_mixed_end = (0..mixed_end.len()).filter(|&i| mixed_end[i]);
@@ -777,7 +1005,6 @@ impl Solver {
                 receivers[k as usize].push(l.receiver);
             }
         }
-        let mut new = Vec::new();
         for (k, &m) in moved_nodes.iter().enumerate() {
             // As receiver: sources not yet gathered by an ancestor of `m`.
             for x in self.uncovered(&sources[k], &parents) {
@@ -852,7 +1079,14 @@ impl Solver {
         let mut sides: Vec<u32> = moves.iter().flat_map(|m| m.sides.iter().copied()).collect();
         sides.sort_unstable();
         sides.dedup();
-        let merged = MovedBoxes::new(
+        // The links inside a rigidly moved object are examined against the static
+        // polygons near it after a single update; after several (their near polygons
+        // in different frames), against the moved boxes like the others.
+        let rigid = match moves.as_slice() {
+            [one] => one.rigid.clone(),
+            _ => None,
+        };
+        let mut merged = MovedBoxes::new(
             moves.iter().flat_map(|m| m.boxes.iter().copied()).collect(),
             moves
                 .iter()
@@ -860,11 +1094,27 @@ impl Solver {
                 .collect(),
             sides,
         );
+        merged.rigid = rigid;
         let changed_flags = merged.changed_flags(self);
         self.refresh_ends();
         let emits = self.emitting_nodes();
         let boxes = self.node_boxes();
         let sieve = merged.sieve_bits(&boxes);
+        // Per node: every side of it moved rigidly.
+        let rigid_node: Vec<bool> = match &merged.rigid {
+            Some(rigid) => {
+                let count = self.count_sides(&rigid.moved);
+                self.elements
+                    .elements
+                    .iter()
+                    .map(|e| rigid.moved[e.side as usize])
+                    .chain(count.iter().enumerate().map(|(c, &k)| {
+                        k > 0 && k as usize == self.clusters.sides_of(ClusterId(c as u32)).len()
+                    }))
+                    .collect()
+            }
+            None => Vec::new(),
+        };
         let re: Vec<usize> = self
             .ends
             .par_iter()
@@ -876,6 +1126,14 @@ impl Solver {
                 }
                 let (r, s) = unpack(e);
                 let (rs, ss) = (self.node_slot(r), self.node_slot(s));
+                if let Some(rigid) = merged
+                    .rigid
+                    .as_ref()
+                    .filter(|_| rigid_node[rs] && rigid_node[ss])
+                {
+                    // Moved along with the object (`Fate::KeepInside`).
+                    return !emits[ss] && rigid.meets(self, r, s, &boxes[rs], &boxes[ss]);
+                }
                 !emits[ss]
                     && ExtentSieve::passes(sieve[rs], sieve[ss])
                     && merged.meets(self, &changed_flags, r, s, &boxes[rs], &boxes[ss])
@@ -1270,6 +1528,63 @@ impl Solver {
 mod tests {
     use crate::test_scenes::panel_room;
     use crate::{Settings, Solver};
+
+    #[test]
+    fn a_rigid_motion_is_found_and_a_reshaping_is_not() {
+        use super::Rigid;
+        use glam::{Mat3, Vec3};
+        let old = [
+            vec![
+                Vec3::new(1.0, 2.0, 0.0),
+                Vec3::new(1.5, 2.0, 0.0),
+                Vec3::new(1.5, 2.4, 0.0),
+            ],
+            vec![
+                Vec3::new(1.0, 2.0, 0.8),
+                Vec3::new(1.2, 2.3, 0.9),
+                Vec3::new(1.1, 2.1, 0.3),
+            ],
+        ];
+        let (r, t) = (Mat3::from_rotation_z(0.4), Vec3::new(0.3, -0.2, 0.0));
+        let new: Vec<Vec<Vec3>> = old
+            .iter()
+            .map(|p| p.iter().map(|&v| r * v + t).collect())
+            .collect();
+        let pairs = || {
+            old.iter()
+                .zip(&new)
+                .map(|(a, b)| (a.as_slice(), b.as_slice()))
+        };
+        let m = Rigid::of(pairs()).expect("a turn and a shift are rigid");
+        assert!(m.turns());
+        for v in old.iter().flatten() {
+            assert!((m.r * *v + m.t - (r * *v + t)).length() < 1e-5);
+        }
+        // One polygon shifted twice as far as the other: torn apart, not rigid.
+        let torn: Vec<Vec<Vec3>> = old
+            .iter()
+            .enumerate()
+            .map(|(k, p)| p.iter().map(|&v| v + t * (1 + k) as f32).collect())
+            .collect();
+        assert!(Rigid::of(
+            old.iter()
+                .zip(&torn)
+                .map(|(a, b)| (a.as_slice(), b.as_slice()))
+        )
+        .is_none());
+        // A pure shift does not turn.
+        let shifted: Vec<Vec<Vec3>> = old
+            .iter()
+            .map(|p| p.iter().map(|&v| v + t).collect())
+            .collect();
+        let m = Rigid::of(
+            old.iter()
+                .zip(&shifted)
+                .map(|(a, b)| (a.as_slice(), b.as_slice())),
+        )
+        .unwrap();
+        assert!(!m.turns());
+    }
 
     #[test]
     fn the_pair_audit_sees_light_counted_twice_or_lost() {

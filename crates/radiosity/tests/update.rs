@@ -295,7 +295,12 @@ fn random_moves_match_from_scratch_solves() {
 fn random_chair_moves_match_from_scratch_solves() {
     // A moved object whose faces see each other (seat, back, legs).
     for seed in [4, 5] {
-        random_moves_of(chair_faces, seed, 3, settings(), seed == 5);
+        let reports = random_moves_of(chair_faces, seed, 3, settings(), seed == 5);
+        // Moved and turned rigidly: the chair's own links are kept, not linked again
+        // (the partition audit of every step found no pair lost or doubled).
+        for r in &reports {
+            assert!(r.links_kept_inside > 0, "{r:?}");
+        }
     }
 }
 
