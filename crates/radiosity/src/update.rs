@@ -920,25 +920,26 @@ impl Solver {
         let parents = self.cluster_parents();
         // Removal is lazy: the links stay where they are, inert, so that the others keep
         // their positions (and their receivers' ranges); the next iteration drops them.
-        let mut removed = 0;
+        let mut removed_at = Vec::new();
         for (i, f) in fates.iter().enumerate() {
-            if *f == Fate::Remove {
-                self.links[i] = self.links[i].killed();
-                self.ends[i] = DEAD_ENDS;
-                removed += 1;
+            match f {
+                Fate::Remove => {
+                    self.links[i] = self.links[i].killed();
+                    self.ends[i] = DEAD_ENDS;
+                    removed_at.push(i);
+                }
+                Fate::KeepInside => {
+                    report.links_kept_inside += 1;
+                    // Turned: a cluster end's box changed shape, the oracle looks again.
+                    let l = &mut self.links[i];
+                    l.stale |= turned && !l.is_element_link();
+                }
+                _ => {}
             }
         }
-        self.dead_links += removed;
+        self.dead_links += removed_at.len();
         let mut touched = changed;
-        report.links_removed += removed;
-        for (i, f) in fates.iter().enumerate() {
-            if *f == Fate::KeepInside {
-                report.links_kept_inside += 1;
-                // Turned: a cluster end's box changed shape, the oracle looks again.
-                let l = &mut self.links[i];
-                l.stale |= turned && !l.is_element_link();
-            }
-        }
+        report.links_removed += removed_at.len();
 
         // Link the moved nodes again (module docs, step 3). One scan of the links
         // collects, for every moved node, the sources of the links into its ancestor
@@ -977,7 +978,8 @@ impl Solver {
                 }
                 out
             };
-            for (i, _) in fates.iter().enumerate().filter(|(_, &f)| f == Fate::Remove) {
+            for &i in &removed_at {
+                // Killed in place, its ends kept.
                 let l = self.links[i];
                 let (r_in, s_in) = (
                     inside(l.receiver, &self.elements),
