@@ -455,7 +455,7 @@ impl Solver {
 
     /// [`Solver::cluster_transfer_surfaces`]; with `unit`, an element end radiates a unit
     /// radiosity (for form factors: `surfaces` must then be [`Solver::unit_surfaces`]).
-    fn cluster_transfer_packed(
+    pub(crate) fn cluster_transfer_packed(
         &self,
         l: &Link,
         surfaces: &Surfaces,

@@ -64,6 +64,7 @@ mod pushpull;
 pub mod quadrature;
 mod query;
 mod refine;
+mod rows;
 mod selective;
 pub mod shaft;
 mod solution;

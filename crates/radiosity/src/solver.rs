@@ -212,6 +212,9 @@ pub struct Solver {
     /// Per side, its position in `surfaces`.
     #[serde(skip)]
     pub(crate) surface_of_side: Vec<u32>,
+    /// The row sums' cluster parts per receiver run (`rows`).
+    #[serde(skip)]
+    pub(crate) row_cache: crate::rows::RowCache,
     /// Per cluster, `Σ B A` per channel ([`Solver::refresh_cluster_power`]).
     #[serde(skip)]
     pub(crate) cluster_power: Vec<[f32; 3]>,
@@ -372,6 +375,7 @@ impl Solver {
             sweep_order: Vec::new(),
             surfaces: Default::default(),
             surface_of_side: Vec::new(),
+            row_cache: Default::default(),
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
@@ -897,6 +901,10 @@ impl Solver {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
                 let removed = self.compact();
+                if removed > 0 {
+                    // Element ids moved: the row sums' fingerprints name elements.
+                    self.row_cache.forget();
+                }
                 unsorted |= folded > 0 || removed > 0;
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
@@ -1047,10 +1055,14 @@ impl Solver {
     /// the kernel error: a larger value means some area is seen twice (a geometry or
     /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
     pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
-        let els = &self.elements.elements;
         // A cluster link's form factor to each receiving surface is its deposit for a
         // unit source radiosity.
-        let mut k = self.direct_form_factor_sums();
+        self.leaf_sums(self.direct_form_factor_sums())
+    }
+
+    /// The leaves' row sums from every element's direct sums `k`.
+    fn leaf_sums(&self, mut k: Vec<f32>) -> Vec<f32> {
+        let els = &self.elements.elements;
         // Parents come before children in the arena: accumulate top-down.
         for i in 0..els.len() {
             let p = els[i].parent;
@@ -1085,7 +1097,10 @@ impl Solver {
             self.row_scale_age = (age + 1, changed, clamped);
             return clamped;
         }
-        let sums = self.leaf_form_factor_sums();
+        // The cluster links' part cached per receiver run (`rows`): after an update or a
+        // few hundred splits most runs reuse theirs.
+        let direct = self.direct_form_factor_sums_cached();
+        let sums = self.leaf_sums(direct);
         let (mut n, mut worst) = (0usize, 0.0f32);
         self.row_scale.clear();
         for (k, e) in sums.iter().zip(&self.elements.elements) {

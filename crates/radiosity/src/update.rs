@@ -593,6 +593,13 @@ impl Solver {
         {
             recovered[s] |= c || hidden[s] != self.hidden[s];
         }
+        // The geometry the row sums' cached transfers depend on (`rows`).
+        let reshaped: Vec<bool> = (0..n)
+            .map(|s| moved[s] || hidden[s] != self.hidden[s])
+            .collect();
+        let reshaped_clusters: Vec<bool> =
+            self.count_sides(&reshaped).iter().map(|&k| k > 0).collect();
+        self.row_cache.moved(&reshaped, &reshaped_clusters);
         self.hidden = hidden;
         let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
         // Every side whose own rays may change: moved, uncovered, newly hidden, or with a

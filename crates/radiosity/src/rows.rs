@@ -1,0 +1,263 @@
+//! The row sums of the transport operator (`ΣK` per leaf, the row-sum guard of
+//! [`crate::ROW_SUM_LIMIT`]), with the cluster links' part cached per receiver run.
+//!
+//! A cluster link's form factor to each receiving surface is its oriented transfer of a
+//! unit radiosity ([`Solver::cluster_transfer_surfaces`]): a sum over every surface of
+//! both ends, the expensive part of the row sums (office3: 266k cluster links, 21M
+//! surface terms). It depends on the links of a receiver (their ends and visibility)
+//! and on the geometry of their ends only, so each receiver run keeps what it gave with a
+//! fingerprint of those: after an update moved a chair, or after a few hundred splits,
+//! the runs whose fingerprint is unchanged reuse their sums and only the others are
+//! transferred again. The geometry enters the fingerprint through epochs, bumped by
+//! [`Solver::update`] for every side that moved or changed its hiding and every cluster
+//! holding one. The sums are the same, bit for bit, whether a run's are reused or made
+//! again: they are made in link order either way and added in run order.
+
+use rayon::prelude::*;
+
+use crate::element::ElementId;
+use crate::link::{Link, Node};
+use crate::solver::Solver;
+
+/// Per-run sums of the cluster links' unit transfers (module docs).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct RowCache {
+    /// Per cluster receiver: fingerprint of its run when last summed (0: none).
+    c_fp: Vec<u64>,
+    /// Per cluster receiver: that run's unit deposits on its surfaces (slice order).
+    c_k: Vec<Vec<f32>>,
+    /// Per element receiver: fingerprint of the cluster-source links of its run.
+    e_fp: Vec<u64>,
+    /// Per element receiver: their unit deposits, summed in link order.
+    e_k: Vec<f32>,
+    /// Per side: its geometry epoch.
+    side_epoch: Vec<u32>,
+    /// Per cluster: its geometry epoch.
+    cluster_epoch: Vec<u32>,
+}
+
+/// Mixes one word into a fingerprint (multiply–rotate, as [`crate::selective`]).
+#[inline]
+fn mix(h: u64, x: u64) -> u64 {
+    (h ^ x).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(27)
+}
+
+impl RowCache {
+    /// Forgets every cached sum (element ids changed: the arena was compacted).
+    pub(crate) fn forget(&mut self) {
+        self.c_fp.clear();
+        self.e_fp.clear();
+    }
+
+    /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
+    /// so every run with an end among them is summed again.
+    pub(crate) fn moved(&mut self, sides: &[bool], clusters: &[bool]) {
+        self.side_epoch.resize(sides.len(), 0);
+        self.cluster_epoch.resize(clusters.len(), 0);
+        for (e, _) in self.side_epoch.iter_mut().zip(sides).filter(|(_, &m)| m) {
+            *e = e.wrapping_add(1);
+        }
+        for (e, _) in self
+            .cluster_epoch
+            .iter_mut()
+            .zip(clusters)
+            .filter(|(_, &m)| m)
+        {
+            *e = e.wrapping_add(1);
+        }
+    }
+}
+
+impl Solver {
+    /// A node's code and geometry epoch, one word for the fingerprints.
+    fn row_word(&self, n: Node) -> u64 {
+        let epoch = match n {
+            Node::Element(e) => {
+                let side = self.elements.get(e).side as usize;
+                self.row_cache.side_epoch.get(side).copied().unwrap_or(0)
+            }
+            Node::Cluster(c) => self
+                .row_cache
+                .cluster_epoch
+                .get(c.0 as usize)
+                .copied()
+                .unwrap_or(0),
+        };
+        ((epoch as u64) << 32) | n.code() as u64
+    }
+
+    /// The fingerprint of the `links` into `receiver`: their ends' codes and epochs,
+    /// their visibility (never 0).
+    fn row_fingerprint<'a>(&self, receiver: Node, links: impl Iterator<Item = &'a Link>) -> u64 {
+        let mut fp = mix(0x243F_6A88_85A3_08D3, self.row_word(receiver));
+        for l in links {
+            fp = mix(fp, self.row_word(l.source));
+            fp = mix(fp, l.visibility.to_bits() as u64);
+        }
+        fp.max(1)
+    }
+
+    /// Per element, the sum of the form factors of the links it receives directly
+    /// (element links' `K`; a cluster link's deposit for a unit source radiosity, cached
+    /// per receiver run: module docs). The same values as
+    /// [`Solver::direct_form_factor_sums`] up to the order of the additions.
+    pub(crate) fn direct_form_factor_sums_cached(&mut self) -> Vec<f32> {
+        let n = self.elements.len();
+        let nc = self.clusters.clusters.len();
+        let mut cache = std::mem::take(&mut self.row_cache);
+        if self.links_unsorted {
+            // A receiver's links may be in two runs: nothing reused (each run's sums are
+            // stored and added at once).
+            cache.forget();
+        }
+        cache.c_fp.resize(nc, 0);
+        cache.c_k.resize(nc, Vec::new());
+        cache.e_fp.resize(n, 0);
+        cache.e_k.resize(n, 0.0);
+        self.row_cache = cache;
+        let unit = self.unit_surfaces();
+        // Sorted links: the cluster receivers' runs first, then the element receivers'
+        // (else every run anywhere).
+        let cle = if self.links_unsorted {
+            0
+        } else {
+            (self.cluster_links_end as usize).min(self.links.len())
+        };
+        let cluster_runs: Vec<(u32, u32)> = if self.links_unsorted {
+            crate::gather::receiver_runs(&self.links, 0, self.links.len())
+                .into_iter()
+                .filter(|&(a, _)| matches!(self.links[a as usize].receiver, Node::Cluster(_)))
+                .collect()
+        } else {
+            crate::gather::receiver_runs(&self.links, 0, cle)
+        };
+        // One pass over the element receivers' links: element links summed in link
+        // order, the positions of those from clusters kept, grouped by receiver.
+        let mut k = vec![0.0f32; n];
+        let mut from_clusters: Vec<(u32, u32)> = Vec::new();
+        let mut at: Vec<u32> = Vec::new();
+        for (i, l) in self.links.iter().enumerate().skip(cle) {
+            match (l.receiver, l.source) {
+                (Node::Element(r), Node::Element(_)) => k[r.0 as usize] += l.k,
+                (Node::Element(r), Node::Cluster(_)) => {
+                    let same = at
+                        .last()
+                        .is_some_and(|&j| self.links[j as usize].receiver == l.receiver);
+                    if !same {
+                        from_clusters.push((r.0, at.len() as u32));
+                    }
+                    at.push(i as u32);
+                }
+                _ => {}
+            }
+        }
+        let groups: Vec<(u32, &[u32])> = (0..from_clusters.len())
+            .map(|g| {
+                let (r, a) = from_clusters[g];
+                let b = from_clusters.get(g + 1).map_or(at.len() as u32, |x| x.1);
+                (r, &at[a as usize..b as usize])
+            })
+            .collect();
+        let cache = &self.row_cache;
+        // Per cluster run: its fingerprint and, when it changed, fresh deposits.
+        let cluster_sums: Vec<(u32, u64, Option<Vec<f32>>)> = cluster_runs
+            .par_iter()
+            .with_min_len(16)
+            .map(|&(a, b)| {
+                let run = &self.links[a as usize..b as usize];
+                let Node::Cluster(c) = run[0].receiver else {
+                    unreachable!("cluster runs only")
+                };
+                let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
+                let fp = self.row_fingerprint(run[0].receiver, run.iter());
+                let j = c.0 as usize;
+                if cache.c_fp[j] == fp && cache.c_k[j].len() == (hi - lo) as usize {
+                    return (c.0, fp, None);
+                }
+                let mut acc = vec![0.0f32; (hi - lo) as usize];
+                for l in run {
+                    self.cluster_transfer_packed(l, &unit, true, |j, _, h| acc[j] += h[0]);
+                }
+                (c.0, fp, Some(acc))
+            })
+            .collect();
+        // Per element receiver with links from clusters: the same for their sum.
+        let element_sums: Vec<(u32, u64, Option<f32>)> = groups
+            .par_iter()
+            .with_min_len(16)
+            .map(|&(r, at)| {
+                let links = at.iter().map(|&i| &self.links[i as usize]);
+                let fp = self.row_fingerprint(Node::Element(ElementId(r)), links.clone());
+                if cache.e_fp[r as usize] == fp {
+                    return (r, fp, None);
+                }
+                let mut k = 0.0f32;
+                for l in links {
+                    self.cluster_transfer_packed(l, &unit, true, |_, _, h| k += h[0]);
+                }
+                (r, fp, Some(k))
+            })
+            .collect();
+        // The cluster links' sums, run by run.
+        for (c, fp, fresh) in cluster_sums {
+            let c = c as usize;
+            if let Some(acc) = fresh {
+                self.row_cache.c_fp[c] = fp;
+                self.row_cache.c_k[c] = acc;
+            }
+            let lo = self.clusters.clusters[c].sides.0 as usize;
+            for (j, x) in self.row_cache.c_k[c].iter().enumerate() {
+                k[unit.id(lo + j) as usize] += x;
+            }
+        }
+        for (r, fp, fresh) in element_sums {
+            let r = r as usize;
+            if let Some(x) = fresh {
+                self.row_cache.e_fp[r] = fp;
+                self.row_cache.e_k[r] = x;
+            }
+            k[r] += self.row_cache.e_k[r];
+        }
+        k
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::test_scenes::panel_room;
+    use crate::{Settings, Solver};
+
+    /// The cached sums against sums made afresh (bit for bit) and against the uncached
+    /// computation (up to the order of the additions).
+    fn check(s: &mut Solver, what: &str) -> usize {
+        let cached = s.direct_form_factor_sums_cached();
+        let reused = s.row_cache.c_fp.iter().filter(|&&f| f != 0).count();
+        s.row_cache.forget();
+        let fresh = s.direct_form_factor_sums_cached();
+        assert_eq!(cached, fresh, "{what}: reused sums differ from fresh ones");
+        let plain = s.direct_form_factor_sums();
+        for (a, b) in fresh.iter().zip(&plain) {
+            assert!(
+                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                "{what}: {a} vs {b}"
+            );
+        }
+        reused
+    }
+
+    #[test]
+    fn cached_row_sums_follow_moves_and_refinement() {
+        let mut s = Solver::new(&panel_room(0.0), Settings::default()).unwrap();
+        s.solve();
+        assert!(check(&mut s, "solved") > 0);
+        // A panel pair moves: the runs with an end in it, or in a cluster holding it,
+        // are summed again (a stale epoch would reuse a sum of the old geometry).
+        for (k, dx) in [0.4f32, 0.9, 0.2].iter().enumerate() {
+            s.direct_form_factor_sums_cached();
+            s.update(&panel_room(*dx)).unwrap();
+            check(&mut s, &format!("move {k}"));
+            s.iterate();
+            check(&mut s, &format!("move {k}, iterated"));
+        }
+    }
+}
