@@ -639,8 +639,6 @@ impl Solver {
         report.links_folded = folded_light;
         self.fold_pending |= folded_light > 0 || touched.iter().any(|&t| t);
         report.timings.fold = lap();
-        // The links kept are in order; the new ones are sorted apart (`sort_appended`).
-        let tail = self.sort_appended(self.links.len() - report.links_created);
         // Selective gathering: what moved gathers again and counts as changed, and so
         // does every cluster above it (boxes and surfaces changed).
         if has_moved {
@@ -709,6 +707,10 @@ impl Solver {
             }
         }
         let moved_clusters: Vec<bool> = moved_count.iter().map(|&m| m > 0).collect();
+        // The links kept are in order; the new ones are sorted apart (`sort_appended`).
+        // (After the dirty sides: `touched` is by position, which a full sort — after an
+        // earlier update not yet merged — changes.)
+        let tail = self.sort_appended(self.links.len() - report.links_created);
         report.sides_updated =
             self.gather_and_push_pull_local(&dirty, &tail, Some(&moved_clusters));
         report.timings.local = lap();
