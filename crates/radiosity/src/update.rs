@@ -843,46 +843,52 @@ impl Solver {
         });
         let turned = rigid.is_some_and(|(motion, _)| motion.turns());
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
-        // of a moved node: the re-linking below reads those links only).
-        let (fates, mixed_end): (Vec<Fate>, Vec<bool>) = self
+        // of a moved node: the re-linking below reads those links only) — listed for the
+        // links with something to do only (3 % of office3's for a chair), in link order.
+        let fate_of = |e: crate::link::Ends| -> (Fate, bool) {
+            if e == DEAD_ENDS {
+                // Killed by an earlier update not yet followed by an iteration.
+                return (Fate::Keep, false);
+            }
+            let (rn, sn) = unpack(e);
+            let (rs, ss) = (self.node_slot(rn), self.node_slot(sn));
+            let (r, s) = (class[rs], class[ss]);
+            let mixed = (r | s) & MIXED != 0;
+            if let (true, Some(rigid)) = (r & s & INSIDE != 0, &moves.rigid) {
+                // Both ends moved with the object: the same form factor; the same
+                // visibility unless a static polygon comes into its shaft or an
+                // end's coverage changed — examined now for direct light, by the
+                // next iteration otherwise (`reevaluate_deferred`).
+                if s & EMITS != 0 && rigid.meets(self, rn, sn, &boxes[rs], &boxes[ss]) {
+                    (Fate::Reevaluate, false)
+                } else {
+                    (Fate::KeepInside, false)
+                }
+            } else if (r | s) & INSIDE != 0 {
+                (Fate::Remove, false)
+            } else if s & EMITS == 0 {
+                // Indirect light only: its visibility waits for the next iteration
+                // (`Solver::reevaluate_deferred`), after the first updated solution.
+                (Fate::Keep, mixed)
+            } else if mixed
+                || (ExtentSieve::passes(sieve[rs], sieve[ss])
+                    && moves.meets(self, &changed_flags, rn, sn, &boxes[rs], &boxes[ss]))
+            {
+                (Fate::Reevaluate, mixed)
+            } else {
+                (Fate::Keep, false)
+            }
+        };
+        let marked: Vec<(u32, Fate, bool)> = self
             .ends
             .par_iter()
-            .with_min_len(1024)
-            .map(|&e| {
-                if e == DEAD_ENDS {
-                    // Killed by an earlier update not yet followed by an iteration.
-                    return (Fate::Keep, false);
-                }
-                let (rn, sn) = unpack(e);
-                let (rs, ss) = (self.node_slot(rn), self.node_slot(sn));
-                let (r, s) = (class[rs], class[ss]);
-                let mixed = (r | s) & MIXED != 0;
-                if let (true, Some(rigid)) = (r & s & INSIDE != 0, &moves.rigid) {
-                    // Both ends moved with the object: the same form factor; the same
-                    // visibility unless a static polygon comes into its shaft or an
-                    // end's coverage changed — examined now for direct light, by the
-                    // next iteration otherwise (`reevaluate_deferred`).
-                    if s & EMITS != 0 && rigid.meets(self, rn, sn, &boxes[rs], &boxes[ss]) {
-                        (Fate::Reevaluate, false)
-                    } else {
-                        (Fate::KeepInside, false)
-                    }
-                } else if (r | s) & INSIDE != 0 {
-                    (Fate::Remove, false)
-                } else if s & EMITS == 0 {
-                    // Indirect light only: its visibility waits for the next iteration
-                    // (`Solver::reevaluate_deferred`), after the first updated solution.
-                    (Fate::Keep, mixed)
-                } else if mixed
-                    || (ExtentSieve::passes(sieve[rs], sieve[ss])
-                        && moves.meets(self, &changed_flags, rn, sn, &boxes[rs], &boxes[ss]))
-                {
-                    (Fate::Reevaluate, mixed)
-                } else {
-                    (Fate::Keep, false)
-                }
+            .enumerate()
+            .with_min_len(4096)
+            .filter_map(|(i, &e)| {
+                let (fate, mixed) = fate_of(e);
+                (fate != Fate::Keep || mixed).then_some((i as u32, fate, mixed))
             })
-            .unzip();
+            .collect();
         report.links_visited += self.links.len();
         self.deferred_moves.push(moves);
 
@@ -901,8 +907,10 @@ impl Solver {
         moved_nodes.sort();
 
         // Re-evaluate in place (in parallel), then remove.
-        let re: Vec<usize> = (0..self.links.len())
-            .filter(|&i| fates[i] == Fate::Reevaluate)
+        let re: Vec<usize> = marked
+            .iter()
+            .filter(|m| m.1 == Fate::Reevaluate)
+            .map(|m| m.0 as usize)
             .collect();
         report.links_reevaluated += re.len();
         let fresh: Vec<(Link, u32)> = re
@@ -930,7 +938,8 @@ impl Solver {
         // Removal is lazy: the links stay where they are, inert, so that the others keep
         // their positions (and their receivers' ranges); the next iteration drops them.
         let mut removed_at = Vec::new();
-        for (i, f) in fates.iter().enumerate() {
+        for &(i, f, _) in &marked {
+            let i = i as usize;
             match f {
                 Fate::Remove => {
                     self.links[i] = self.links[i].killed();
@@ -1007,7 +1016,7 @@ impl Solver {
         }
         // The strict ancestors of moved nodes are the mixed clusters: only links with a
         // mixed end can reach them.
-        let with_mixed_end = (0..mixed_end.len()).filter(|&i| mixed_end[i]);
+        let with_mixed_end = marked.iter().filter(|m| m.2).map(|m| m.0 as usize);
         for l in with_mixed_end.map(|i| &self.links[i]) {
             for &k in of(l.receiver) {
                 sources[k as usize].push(l.source);
