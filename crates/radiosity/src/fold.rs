@@ -136,7 +136,9 @@ impl Solver {
             .enumerate()
             .with_min_len(4096)
             .filter(|(_, l)| {
-                parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0
+                // Links killed by an update are absent (the pair is not covered).
+                !l.dead
+                    && (parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0)
             })
             .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
             .collect();
@@ -172,11 +174,16 @@ impl Solver {
             }
         }
         let mut k = 0;
-        self.links.retain(|_| {
+        // The links an update killed go in the same pass (`Solver::drop_dead_links`).
+        let killed = std::mem::take(&mut self.dead_links);
+        self.links.retain(|l| {
             k += 1;
-            !dead[k - 1]
+            !dead[k - 1] && !l.dead
         });
-        (before.saturating_sub(self.links.len()), removed_light)
+        (
+            before.saturating_sub(self.links.len() + killed),
+            removed_light,
+        )
     }
 
     /// The complete sibling groups of the frontier links, each once.

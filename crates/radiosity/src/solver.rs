@@ -896,10 +896,13 @@ impl Solver {
             let mut unsorted = std::mem::take(&mut self.links_unsorted);
             report.reevaluated = self.reevaluate_deferred();
             self.ends.clear();
-            unsorted |= self.drop_dead_links() > 0;
+            // The links an update killed are dropped by the fold's pass over the links
+            // when it folds anything, else here (either way the receivers' ranges move).
+            unsorted |= self.dead_links > 0;
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
+                self.drop_dead_links();
                 let removed = self.compact();
                 if removed > 0 {
                     // Element ids moved: the row sums' fingerprints name elements.
@@ -909,6 +912,7 @@ impl Solver {
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }
+            self.drop_dead_links();
             report.timings.fold = lap();
             let created_from;
             (report.refined, report.pending, created_from) = self.refine();
