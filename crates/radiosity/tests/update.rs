@@ -305,6 +305,27 @@ fn random_chair_moves_match_from_scratch_solves() {
 }
 
 #[test]
+fn random_chair_moves_match_without_clustering_and_with_the_linear_basis() {
+    // The chair's own links kept between side roots and elements only (no cluster to
+    // mix moved and static surfaces), and with the linear basis's coefficients.
+    let flat = Settings {
+        clustering: false,
+        ..settings()
+    };
+    let linear = Settings {
+        basis: Basis::Linear,
+        ..settings()
+    };
+    for (seed, s) in [(6, flat), (8, linear)] {
+        let reports = random_moves_of(chair_faces, seed, 2, s, false);
+        assert!(
+            reports.iter().all(|r| r.links_kept_inside > 0),
+            "{reports:?}"
+        );
+    }
+}
+
+#[test]
 fn random_moves_match_with_the_linear_basis() {
     random_moves(
         7,
