@@ -226,14 +226,20 @@ fn resume_from_a_saved_solution() {
     let again = provis(&["solve", BOX, "--resume", sol.to_str().unwrap(), "--json"]);
     assert!(again.status.success(), "{}", stderr(&again));
     let b: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
-    // Converged already: one more iteration confirms it, nothing is refined.
+    // Converged already: one more iteration confirms it. It refines next to nothing —
+    // the stopping rule allows a link whose source crept past the oracle's re-examination
+    // threshold to split in a later iteration (the resumed state itself is the saved one
+    // bit for bit: radiosity's tests/solution.rs).
     assert_eq!(b["converged"], true, "{b}");
     assert_eq!(
         b["iterations"].as_u64().unwrap(),
         a["iterations"].as_u64().unwrap() + 1
     );
-    assert_eq!(a["elements"], b["elements"]);
-    assert_eq!(a["links"], b["links"]);
+    let near = |k: &str| {
+        let (x, y) = (a[k].as_u64().unwrap(), b[k].as_u64().unwrap());
+        x.abs_diff(y) * 1000 <= x
+    };
+    assert!(near("elements") && near("links"), "{a} vs {b}");
     // A solution of another scene is refused.
     fails_with(
         &provis(&[

@@ -174,7 +174,7 @@ impl Solver {
             }
         }
         let mut k = 0;
-        // The links an update killed go in the same pass (`Solver::drop_dead_links`).
+        // The killed links go in the same pass (`Solver::drop_dead_links`).
         let killed = std::mem::take(&mut self.dead_links);
         self.links.retain(|l| {
             k += 1;

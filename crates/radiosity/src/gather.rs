@@ -348,7 +348,7 @@ impl Solver {
             vec![0.0; hi - lo],
             vec![0.0; hi - lo],
         ];
-        for l in run {
+        for l in run.iter().filter(|l| !l.dead) {
             if let Some((t, End::Range(..))) = self.transfer(l, surfaces, false) {
                 surfaces.deposit(lo, hi, t.w, t.i, &mut acc);
             }
@@ -557,7 +557,9 @@ impl Solver {
     /// sources by oriented transfer. Summed in link order.
     fn gather_run(&self, run: &[Link], linear: bool) -> crate::selective::Coefficients {
         let mut h = [[0.0f32; 3]; 3];
-        for l in run {
+        // Killed links (inert) are skipped: a cluster source's transfer costs a sum over
+        // its surfaces even at zero visibility.
+        for l in run.iter().filter(|l| !l.dead) {
             match l.source {
                 Node::Element(s) => {
                     let src = self.elements.get(s);

@@ -48,9 +48,11 @@ pub struct Link {
     /// next refinement looks at it whether or not its source's radiosity grew
     /// ([`crate::Solver::iterate`]).
     pub stale: bool,
-    /// Removed by an update (an end moved) and left in place, inert (all coefficients
-    /// and the visibility zero), so that the other links keep their positions and their
-    /// receivers' ranges; the next iteration drops it ([`crate::Solver::iterate`]).
+    /// Removed — by an update (an end moved), or split by refinement — and left in
+    /// place, inert (all coefficients and the visibility zero), so that the other links
+    /// keep their positions and their receivers' ranges; dropped by the next pass that
+    /// moves the links anyway, or once such links are a noticeable share
+    /// ([`crate::Solver::iterate`]).
     pub dead: bool,
 }
 

@@ -57,7 +57,10 @@ impl Solver {
         let mut pending: Vec<usize> = (0..self.links.len())
             .into_par_iter()
             .with_min_len(4096)
-            .filter(|&i| self.links[i].stale || is_triggered(self.links[i].source))
+            .filter(|&i| {
+                let l = &self.links[i];
+                !l.dead && (l.stale || is_triggered(l.source))
+            })
             .collect();
         let mut accepted_sources: Vec<Node> = Vec::new();
         let old_len = self.links.len();
@@ -132,14 +135,15 @@ impl Solver {
             dead.resize(self.links.len(), false);
             pending = (start..self.links.len()).collect();
         }
-        // The links created by this call start here once the split ones are gone.
-        let created_from = old_len - dead[..old_len].iter().filter(|&&d| d).count();
-        if dead.iter().any(|&d| d) {
-            let mut i = 0;
-            self.links.retain(|_| {
-                i += 1;
-                !dead[i - 1]
-            });
+        // The split links are killed in place (inert, `Link::dead`) rather than removed:
+        // removing ~100 links moves every link after the first of them (office3: ~10 ms
+        // an iteration), so they wait for a pass that moves the links anyway, or until
+        // they are a noticeable part (`Solver::iterate`). They keep their receivers, so
+        // the links stay in order; the links created by this call start at `old_len`.
+        let created_from = old_len;
+        for (i, _) in dead.iter().enumerate().filter(|(_, &d)| d) {
+            self.links[i] = self.links[i].killed();
+            self.dead_links += 1;
         }
         // Shadow rays only for the cluster links that stay (most created ones are split
         // again within the same call).

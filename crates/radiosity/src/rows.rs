@@ -139,7 +139,7 @@ impl Solver {
         for (i, l) in self.links.iter().enumerate().skip(cle) {
             match (l.receiver, l.source) {
                 (Node::Element(r), Node::Element(_)) => k[r.0 as usize] += l.k,
-                (Node::Element(r), Node::Cluster(_)) => {
+                (Node::Element(r), Node::Cluster(_)) if !l.dead => {
                     let same = at
                         .last()
                         .is_some_and(|&j| self.links[j as usize].receiver == l.receiver);
@@ -175,7 +175,7 @@ impl Solver {
                     return (c.0, fp, None);
                 }
                 let mut acc = vec![0.0f32; (hi - lo) as usize];
-                for l in run {
+                for l in run.iter().filter(|l| !l.dead) {
                     self.cluster_transfer_packed(l, &unit, true, |j, _, h| acc[j] += h[0]);
                 }
                 (c.0, fp, Some(acc))

@@ -394,7 +394,12 @@ mod tests {
                     b.gather_cache = GatherCache::default();
                     let (ra, rb) = (a.iterate(), b.iterate());
                     assert_eq!(bits(&a), bits(&b), "{basis:?}, step {step}");
-                    assert_eq!(rb.gathered, rb.links, "an empty cache gathers everything");
+                    // (Killed links waiting in place count with their receivers' runs.)
+                    assert_eq!(
+                        rb.gathered,
+                        b.links().len(),
+                        "an empty cache gathers everything"
+                    );
                     reused += ra.links - ra.gathered;
                 }
             }

@@ -250,6 +250,10 @@ pub struct Solver {
     pub(crate) hidden: Vec<bool>,
 }
 
+/// Killed links wait in place until they are more than one in this many links
+/// ([`Solver::iterate`]).
+const DEAD_LINKS_SHARE: usize = 64;
+
 /// The oracle looks again at the accepted links of a source once its radiosity (or a
 /// cluster's power) has grown by this factor since they were accepted. A link's error is
 /// proportional to its source's radiosity, so an accepted link stays within this factor of
@@ -865,8 +869,8 @@ impl Solver {
                 == (self.cluster_links_end, self.side_ranges.clone())
     }
 
-    /// Drops the links an update killed ([`Link::dead`]), keeping the others' order;
-    /// returns how many.
+    /// Drops the links killed in place ([`Link::dead`]: by an update, or split by
+    /// refinement), keeping the others' order; returns how many.
     pub(crate) fn drop_dead_links(&mut self) -> usize {
         let n = std::mem::take(&mut self.dead_links);
         if n > 0 {
@@ -896,13 +900,19 @@ impl Solver {
             let mut unsorted = std::mem::take(&mut self.links_unsorted);
             report.reevaluated = self.reevaluate_deferred();
             self.ends.clear();
-            // The links an update killed are dropped by the fold's pass over the links
-            // when it folds anything, else here (either way the receivers' ranges move).
-            unsorted |= self.dead_links > 0;
+            // Killed links (an update's removals, refinement's splits) are dropped after an
+            // update — by the fold's pass over the links when it folds anything, else
+            // here — or once they are more than 1/64 of the links; until then they stay
+            // in place, inert (either way the receivers' ranges move when they go).
+            let drop = self.dead_links > 0
+                && (self.fold_pending || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
+            unsorted |= drop;
             if std::mem::take(&mut self.fold_pending) {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
-                self.drop_dead_links();
+                if drop {
+                    self.drop_dead_links();
+                }
                 let removed = self.compact();
                 if removed > 0 {
                     // Element ids moved: the row sums' fingerprints name elements.
@@ -912,7 +922,9 @@ impl Solver {
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }
-            self.drop_dead_links();
+            if drop {
+                self.drop_dead_links();
+            }
             report.timings.fold = lap();
             let created_from;
             (report.refined, report.pending, created_from) = self.refine();
@@ -929,7 +941,7 @@ impl Solver {
             report.gathered = self.gather_cache.fresh_links;
         }
         self.ends.clear();
-        report.links = self.links.len();
+        report.links = self.links.len() - self.dead_links;
         report.elements = self.elements.len();
         report.rays = self.rays;
         self.settled = self.phi <= 0.0 || report.meets_stopping_rule(self.settings.tolerance);
@@ -1159,8 +1171,9 @@ impl Solver {
         &self.elements.elements
     }
 
-    /// All links; between an update and the next iteration also the links the update
-    /// removed, inert and marked [`Link::dead`].
+    /// All links, and among them links removed in place, inert and marked
+    /// [`Link::dead`]: an update's until the next iteration, refinement's split links
+    /// until they are 1/64 of the links or an update follows.
     pub fn links(&self) -> &[Link] {
         &self.links
     }

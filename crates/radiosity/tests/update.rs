@@ -494,7 +494,8 @@ fn updates_in_a_row_without_iterating() {
     let mut s = scratch(&room(poses[0], lamp), settings());
     let spot = (0.5, 2.45);
     let lit_before = floor_radiosity(&s, &room(poses[0], lamp), spot.0, spot.1);
-    let mut removed = 0;
+    // Links split by the solve's last refinements may wait in place (inert).
+    let mut removed = s.links().iter().filter(|l| l.dead).count();
     for &pose in &poses[1..] {
         let r = s.update(&room(pose, lamp)).unwrap();
         assert!(r.links_removed > 0 && r.links_created > 0, "{r:?}");
@@ -521,7 +522,11 @@ fn updates_in_a_row_without_iterating() {
     s.solve();
     assert!(s.converged());
     assert!(first.reevaluated > 0, "the deferred links are examined");
-    assert!(s.links().iter().all(|l| !l.dead), "dead links dropped");
+    // The updates' removed links are gone; refinement's split links may wait in place
+    // (inert), a small share.
+    let dead = s.links().iter().filter(|l| l.dead).count();
+    assert!(64 * dead <= s.links().len(), "{dead} dead links left");
+    assert_eq!(s.stats().links, s.links().len() - dead);
     let audit = s.audit_links();
     assert_eq!(audit.stale, 0, "{audit:?}");
     as_accurate_as_from_scratch(&s, &last, settings(), "two updates in a row");
