@@ -105,8 +105,9 @@ pub struct UpdateReport {
     /// Coarse links created to link the moved objects again.
     pub links_created: usize,
     /// Links with both ends inside an object moved rigidly, kept with their refinement
-    /// and coefficients (those a static polygon comes near are re-evaluated: now if
-    /// their source emits, else by the next iteration).
+    /// and coefficients (those a static polygon comes near are re-evaluated by the next
+    /// iteration; those among them whose source emits are re-evaluated now instead, and
+    /// counted in `links_reevaluated`).
     #[serde(default)]
     pub links_kept_inside: usize,
     /// Point-light links removed, created, or recomputed with a different value.
