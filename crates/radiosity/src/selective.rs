@@ -400,7 +400,8 @@ mod tests {
                         b.links().len(),
                         "an empty cache gathers everything"
                     );
-                    reused += ra.links - ra.gathered;
+                    // (`gathered` counts the killed links waiting in runs too.)
+                    reused += a.links().len() - ra.gathered;
                 }
             }
             assert!(reused > 0, "{basis:?}: some gathers were reused");

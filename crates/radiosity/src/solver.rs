@@ -64,7 +64,8 @@ pub struct IterationReport {
     pub folded: usize,
     /// Links gathered afresh; the others' receivers reused their last gather, their
     /// sources having changed by less than [`Settings::regather`] × the tolerance
-    /// ([`crate::selective`]).
+    /// ([`crate::selective`]). Killed links waiting in place ([`Link::dead`]) count with
+    /// their receivers' runs, so this may exceed `links`.
     pub gathered: usize,
     /// Links re-evaluated at the start of this iteration: those from non-emitting
     /// sources whose shaft meets a box an update moved an object through (the update
