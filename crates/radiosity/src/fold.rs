@@ -136,7 +136,8 @@ impl Solver {
             .enumerate()
             .with_min_len(4096)
             .filter(|(_, l)| {
-                // Links killed by an update are absent (the pair is not covered).
+                // Killed links (an update's, refinement's) are absent: the pair is not
+                // covered by them.
                 !l.dead
                     && (parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0)
             })

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::element::ElementId;
 use crate::link::{Link, Node};
+use crate::selective::mix;
 use crate::solver::Solver;
 
 /// Per-run sums of the cluster links' unit transfers (module docs).
@@ -34,12 +35,6 @@ pub(crate) struct RowCache {
     side_epoch: Vec<u32>,
     /// Per cluster: its geometry epoch.
     cluster_epoch: Vec<u32>,
-}
-
-/// Mixes one word into a fingerprint (multiply–rotate, as [`crate::selective`]).
-#[inline]
-fn mix(h: u64, x: u64) -> u64 {
-    (h ^ x).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(27)
 }
 
 impl RowCache {
@@ -163,22 +158,22 @@ impl Solver {
         let cluster_sums: Vec<(u32, u64, Option<Vec<f32>>)> = cluster_runs
             .par_iter()
             .with_min_len(16)
-            .map(|&(a, b)| {
+            .filter_map(|&(a, b)| {
                 let run = &self.links[a as usize..b as usize];
                 let Node::Cluster(c) = run[0].receiver else {
-                    unreachable!("cluster runs only")
+                    return None;
                 };
                 let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
                 let fp = self.row_fingerprint(run[0].receiver, run.iter());
                 let j = c.0 as usize;
                 if cache.c_fp[j] == fp && cache.c_k[j].len() == (hi - lo) as usize {
-                    return (c.0, fp, None);
+                    return Some((c.0, fp, None));
                 }
                 let mut acc = vec![0.0f32; (hi - lo) as usize];
                 for l in run.iter().filter(|l| !l.dead) {
                     self.cluster_transfer_packed(l, &unit, true, |j, _, h| acc[j] += h[0]);
                 }
-                (c.0, fp, Some(acc))
+                Some((c.0, fp, Some(acc)))
             })
             .collect();
         // Per element receiver with links from clusters: the same for their sum.

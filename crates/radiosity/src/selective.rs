@@ -90,7 +90,7 @@ pub(crate) struct GatherCache {
 
 /// Mixes one word into a fingerprint (multiply–rotate; not cryptographic, 64 bits).
 #[inline]
-fn mix(h: u64, x: u64) -> u64 {
+pub(crate) fn mix(h: u64, x: u64) -> u64 {
     (h ^ x).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(27)
 }
 
