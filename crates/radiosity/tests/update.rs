@@ -325,6 +325,57 @@ fn random_chair_moves_match_without_clustering_and_with_the_linear_basis() {
     }
 }
 
+/// Two panels facing each other 0.5 m apart, like the inner faces of a chair's legs.
+fn panel_faces() -> Vec<Polygon> {
+    let (y, z) = (Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.0, 0.0, 0.42));
+    vec![
+        util::rect(Vec3::new(0.05, 0.0, 0.0), y, z),
+        util::rect(Vec3::new(0.55, 0.0, 0.0), z, y),
+    ]
+}
+
+/// A block standing between two static panels moves away: the pairs of their elements
+/// it hid completely (every shadow ray of weight blocked) are still linked — with no
+/// light, and an error that says so — and carry light again after the update. (Rays
+/// that weigh nothing, from behind a plane, counted as visible: such pairs came out
+/// exact zeros, were dropped, and their light was lost for good once the block left.)
+#[test]
+fn an_occluder_leaving_gives_the_light_it_hid_back() {
+    let with_block = |x: f32| {
+        let block = box_faces(Vec3::new(0.1, 0.1, 0.0), Vec3::new(0.4, 0.4, 0.3), false);
+        let mut input = room_with(block, (Vec3::new(x, 1.0, 0.0), 0.0), None);
+        for p in panel_faces() {
+            let mut q = patch(&p, 0.5, 0.0, 4);
+            for v in &mut q.vertices[..q.len as usize] {
+                *v += Vec3::new(1.0, 1.0, 0.0);
+            }
+            input.patches.push(q);
+        }
+        input
+    };
+    let s = settings();
+    // The block between the panels (at x = 1.05 and 1.55), then clear of them.
+    let (before, after) = (with_block(1.0), with_block(0.2));
+    let mut inc = scratch(&before, s);
+    let pairs = inc.audit_pairs();
+    assert!(
+        pairs.doubled == 0 && pairs.missing == 0,
+        "from scratch: {pairs:?}"
+    );
+    inc.update(&after).unwrap();
+    inc.solve();
+    assert!(inc.converged());
+    let pairs = inc.audit_pairs();
+    assert!(
+        pairs.doubled == 0 && pairs.missing == 0,
+        "updated: {pairs:?}"
+    );
+    let audit = inc.audit_links();
+    assert_eq!(audit.stale, 0, "{audit:?}");
+    let d = difference(&inc, &scratch(&after, s), &after);
+    assert!(d < 0.03, "difference {d}");
+}
+
 #[test]
 fn random_moves_match_with_the_linear_basis() {
     random_moves(

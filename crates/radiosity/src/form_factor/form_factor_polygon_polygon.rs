@@ -175,6 +175,13 @@ fn estimate(
                     let g = (receiver.normal.dot(-d) * source.normal.dot(d)).max(0.0)
                         / (r2 * r2 + f32::MIN_POSITIVE);
                     let w = wy * g;
+                    if w <= 0.0 {
+                        // Behind one of the planes: no ray, it would weigh nothing (and a
+                        // ray that counts as visible would hide that every ray of weight
+                        // was blocked, which drops the link: light lost for good when
+                        // the occluder moves away).
+                        continue;
+                    }
                     let visible = match occluded {
                         Some(occ) => {
                             rays += 1;
