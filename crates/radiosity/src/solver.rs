@@ -573,6 +573,31 @@ impl Solver {
         }
     }
 
+    /// The convex hull holding every shadow ray of the link `r ← s`: of the two polygons
+    /// for an element pair, of the representative surfaces' centroids
+    /// [`Solver::cluster_visibility`] joins otherwise (`None`: degenerate, no hull). A
+    /// polygon changes one of the link's rays only by entering it.
+    pub(crate) fn ray_hull(&self, r: Node, s: Node) -> Option<crate::hull::ConvexHull> {
+        use crate::hull::ConvexHull;
+        match (r, s) {
+            (Node::Element(a), Node::Element(b)) => {
+                ConvexHull::of(&self.elements.get(a).polygon, &self.elements.get(b).polygon)
+            }
+            _ => {
+                let mut points = [glam::Vec3::ZERO; 8];
+                let mut n = 0;
+                for end in [s, r] {
+                    let (samples, k) = self.sample_surfaces(end);
+                    for e in &samples[..k] {
+                        points[n] = self.elements.get(*e).polygon.centroid();
+                        n += 1;
+                    }
+                }
+                ConvexHull::of_points(&points[..n])
+            }
+        }
+    }
+
     /// Fraction of unblocked shadow rays between representative surface centroids of the
     /// two ends of a cluster link (each ray excludes its own two polygons).
     pub(crate) fn cluster_visibility(&self, l: &Link) -> (f32, u32) {

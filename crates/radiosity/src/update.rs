@@ -32,8 +32,9 @@
 //!    moved object — both ends moved with it — with their refinement and coefficients:
 //!    the form factor between two of its elements does not change, nor does a ray
 //!    between them unless a static polygon near the object (before or after) enters
-//!    its shaft, or an end's coverage changed ([`RigidMove`]: those are re-evaluated,
-//!    by the next iteration unless their source emits). A removed link between a node
+//!    the convex hull of its rays, or an end's coverage changed ([`RigidMove`]: those are
+//!    re-evaluated, by the next iteration unless their source emits; the near polygons
+//!    are searched through a BVH of their own — office3's desk lamp has 600 of them). A removed link between a node
 //!    inside and a mixed cluster is replaced by links to (or from) the moved nodes in
 //!    that cluster at the inside end's level, so the pairs between moved points stay
 //!    covered exactly once (checked by [`Solver::audit_pairs`] in the tests). In
@@ -52,9 +53,10 @@
 //!    boxes at the start of the next [`Solver::iterate`] ([`MovedBoxes`], kept across
 //!    several updates until then), after the first updated solution is out. A link whose box
 //!    shaft meets a moved box is re-evaluated only when a moved polygon also enters the
-//!    convex hull of its rays ([`crate::hull::ConvexHull`]: of the two polygons of an
-//!    element pair, of the representative centroids of a cluster link), unless a
-//!    representative surface of an end moved, changed its hiding or has a moved coverer.
+//!    convex hull of its rays ([`Solver::ray_hull`]: of the two polygons of an element
+//!    pair, of the representative centroids of a cluster link; the moved polygons are
+//!    searched through a BVH of their own), unless a representative surface of an end
+//!    moved, changed its hiding or has a moved coverer.
 //!
 //! 5. **Folding** (the `fold` module): the sibling groups of the re-evaluated links
 //!    are folded back into their parent where the parent now passes the oracle with
@@ -71,11 +73,11 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::bvh::Bvh;
 use crate::cluster::ClusterId;
 use crate::element::{ElementId, NONE};
 use crate::error::{Error, Warning};
 use crate::geometry::{Aabb, Polygon};
-use crate::hull::ConvexHull;
 use crate::input::Input;
 use crate::link::{unpack, LightLink, Link, Node, DEAD_ENDS};
 use crate::shaft::{extent_meets_any, ExtentSieve, Shaft};
@@ -179,22 +181,26 @@ pub(crate) struct RigidMove {
     moved: Vec<bool>,
     /// Per side: moved, and its coverage by stacked polygons changed.
     recovered: Vec<bool>,
-    /// The boxes of the static polygons near the object before (carried into the
-    /// object's new frame by the motion) and after the move.
-    near: Vec<Aabb>,
+    /// The static polygons near the object before (carried into the object's new frame
+    /// by the motion) and after the move.
+    near: Vec<Polygon>,
 }
 
 impl RigidMove {
-    /// Can a ray of the link `r ← s` (ends with boxes `rb`, `sb`), both ends moved
-    /// with the object, have changed?
-    fn meets(&self, solver: &Solver, r: Node, s: Node, rb: &Aabb, sb: &Aabb) -> bool {
+    /// Can a ray of the link `r ← s`, both ends moved with the object, have changed?
+    /// `near` is the hierarchy of [`RigidMove::near`]: only a near polygon entering the
+    /// hull of the link's rays can (a desk's top is near every link of the lamp standing
+    /// on it, and in the hull of the few between its base and its top).
+    fn meets(&self, solver: &Solver, near: &Bvh, r: Node, s: Node) -> bool {
         if solver.samples_may_change(r, &self.recovered)
             || solver.samples_may_change(s, &self.recovered)
         {
             return true;
         }
-        let shaft = Shaft::between(rb, sb);
-        self.near.iter().any(|b| shaft.overlaps(b))
+        match solver.ray_hull(r, s) {
+            Some(hull) => near.meets_hull(&hull, [u32::MAX; 2]),
+            None => true,
+        }
     }
 }
 
@@ -237,87 +243,54 @@ impl MovedBoxes {
         flag
     }
 
+    /// The hierarchy of every moved polygon, before and after, for
+    /// [`MovedBoxes::meets`].
+    fn polygon_bvh(&self) -> Bvh {
+        let all: Vec<Polygon> = self.polygons.iter().flatten().copied().collect();
+        Bvh::build(&all)
+    }
+
     /// Can a moved polygon change a shadow ray of the link `r ← s` (ends with boxes
-    /// `rb`, `sb`; `changed` from [`MovedBoxes::changed_flags`])? First the shaft of the two
+    /// `rb`, `sb`; `changed` from [`MovedBoxes::changed_flags`]; `moved` from
+    /// [`MovedBoxes::polygon_bvh`])? First the shaft of the two boxes against the moved
     /// boxes; then, for ends whose own rays cannot change otherwise (no changed side
-    /// among an element's or a cluster's representative surfaces), the convex hull
-    /// that holds every ray of the link ([`ConvexHull`]): of the two polygons for an
-    /// element pair, of the representative surfaces' centroids the cluster visibility
-    /// joins ([`Solver::cluster_visibility`]) otherwise. A moved polygon changes a ray
-    /// only by entering that hull. (A chair's box meets the box shaft of 13k links of
-    /// office3; 3 % of them change.)
+    /// among an element's or a cluster's representative surfaces), the convex hull that
+    /// holds every ray of the link ([`Solver::ray_hull`]) against the moved polygons'
+    /// hierarchy: a moved polygon changes a ray only by entering that hull. Ends whose
+    /// own rays may change are re-evaluated when the shaft meets a moved polygon's box.
+    /// (A chair's box meets the box shaft of 13k links of office3; 3 % of them change.)
+    #[allow(clippy::too_many_arguments)]
     fn meets(
         &self,
         solver: &Solver,
         changed: &[bool],
+        moved: &Bvh,
         r: Node,
         s: Node,
         rb: &Aabb,
         sb: &Aabb,
     ) -> bool {
-        let Some(shaft) = self.shaft_meeting(rb, sb) else {
-            return false;
-        };
-        if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed) {
-            return true;
-        }
-        let hull = match (r, s) {
-            (Node::Element(a), Node::Element(b)) => ConvexHull::of(
-                &solver.elements.get(a).polygon,
-                &solver.elements.get(b).polygon,
-            ),
-            _ => {
-                let mut points = [glam::Vec3::ZERO; 8];
-                let mut n = 0;
-                for end in [s, r] {
-                    let (samples, k) = solver.sample_surfaces(end);
-                    for e in &samples[..k] {
-                        points[n] = solver.elements.get(*e).polygon.centroid();
-                        n += 1;
-                    }
-                }
-                ConvexHull::of_points(&points[..n])
-            }
-        };
-        let Some(hull) = hull else {
-            return true;
-        };
-        self.enter_hull(&hull, &shaft)
-    }
-
-    /// Does a moved polygon whose box meets `shaft` enter `hull`?
-    fn enter_hull(&self, hull: &ConvexHull, shaft: &Shaft) -> bool {
-        self.boxes
-            .iter()
-            .zip(&self.parts)
-            .zip(&self.polygons)
-            .any(|((bx, parts), polys)| {
-                shaft.overlaps(bx)
-                    && parts
-                        .iter()
-                        .zip(polys)
-                        .any(|(q, p)| shaft.overlaps(q) && hull.meets_polygon(p.verts()))
-            })
-    }
-
-    /// Can one of the moved polygons lie in the shaft between boxes `rb` and `sb`? The
-    /// extent of the two boxes against the union of the moved boxes first, then against
-    /// each, then the shaft's planes against each box and its polygons' boxes.
-    /// Returns that shaft when it does.
-    fn shaft_meeting(&self, rb: &Aabb, sb: &Aabb) -> Option<Shaft> {
         if !extent_meets_any(rb, sb, std::slice::from_ref(&self.all))
             || !extent_meets_any(rb, sb, &self.boxes)
         {
-            return None;
+            return false;
         }
         let shaft = Shaft::between(rb, sb);
-        self.boxes
-            .iter()
-            .zip(&self.parts)
-            .any(|(b, p)| {
+        if !self.boxes.iter().any(|b| shaft.overlaps(b)) {
+            return false;
+        }
+        let hull = if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed)
+        {
+            None
+        } else {
+            solver.ray_hull(r, s)
+        };
+        match hull {
+            Some(hull) => moved.meets_hull(&hull, [u32::MAX; 2]),
+            None => self.boxes.iter().zip(&self.parts).any(|(b, p)| {
                 shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
-            })
-            .then_some(shaft)
+            }),
+        }
     }
 }
 
@@ -394,19 +367,13 @@ impl Rigid {
             .any(|x| x.abs() > 1e-6)
     }
 
-    /// The box of `b` carried by the motion (the box of its carried corners).
-    pub(crate) fn carry(&self, b: &Aabb) -> Aabb {
-        let mut out = Aabb::EMPTY;
-        for k in 0..8 {
-            let c = glam::Vec3::new(
-                if k & 1 == 0 { b.min.x } else { b.max.x },
-                if k & 2 == 0 { b.min.y } else { b.max.y },
-                if k & 4 == 0 { b.min.z } else { b.max.z },
-            );
-            let p = self.r * c + self.t;
-            out = out.union(&Aabb { min: p, max: p });
+    /// The polygon `p` carried by the motion.
+    pub(crate) fn carry_polygon(&self, p: &Polygon) -> Polygon {
+        let mut v = [glam::Vec3::ZERO; 4];
+        for (w, x) in v.iter_mut().zip(p.verts()) {
+            *w = self.r * *x + self.t;
         }
-        out
+        Polygon::new(&v[..p.verts().len()])
     }
 }
 
@@ -827,13 +794,13 @@ impl Solver {
             let mut near = Vec::new();
             for s in (0..moved.len()).filter(|&s| !moved[s]) {
                 let b = self.side_info[s].bounds;
-                for pair in moved_boxes.chunks(2) {
-                    if b.overlaps(&pair[1], 0.0) {
-                        near.push(b);
-                    }
-                    if b.overlaps(&pair[0], 0.0) {
-                        near.push(motion.carry(&b));
-                    }
+                let p = self.sides[s].polygon;
+                let pairs = || moved_boxes.chunks(2);
+                if pairs().any(|pair| b.overlaps(&pair[1], 0.0)) {
+                    near.push(p);
+                }
+                if pairs().any(|pair| b.overlaps(&pair[0], 0.0)) {
+                    near.push(motion.carry_polygon(&p));
                 }
             }
             RigidMove {
@@ -843,6 +810,8 @@ impl Solver {
             }
         });
         let turned = rigid.is_some_and(|(motion, _)| motion.turns());
+        let near = Bvh::build(moves.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
+        let moved_bvh = moves.polygon_bvh();
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only) — listed for the
         // links with something to do only (3 % of office3's for a chair), in link order.
@@ -860,7 +829,7 @@ impl Solver {
                 // visibility unless a static polygon comes into its shaft or an
                 // end's coverage changed — examined now for direct light, by the
                 // next iteration otherwise (`reevaluate_deferred`).
-                if s & EMITS != 0 && rigid.meets(self, rn, sn, &boxes[rs], &boxes[ss]) {
+                if s & EMITS != 0 && rigid.meets(self, &near, rn, sn) {
                     (Fate::Reevaluate, false)
                 } else {
                     (Fate::KeepInside, false)
@@ -873,7 +842,15 @@ impl Solver {
                 (Fate::Keep, mixed)
             } else if mixed
                 || (ExtentSieve::passes(sieve[rs], sieve[ss])
-                    && moves.meets(self, &changed_flags, rn, sn, &boxes[rs], &boxes[ss]))
+                    && moves.meets(
+                        self,
+                        &changed_flags,
+                        &moved_bvh,
+                        rn,
+                        sn,
+                        &boxes[rs],
+                        &boxes[ss],
+                    ))
             {
                 (Fate::Reevaluate, mixed)
             } else {
@@ -1136,6 +1113,8 @@ impl Solver {
             }
             None => Vec::new(),
         };
+        let near = Bvh::build(merged.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
+        let moved_bvh = merged.polygon_bvh();
         let re: Vec<usize> = self
             .ends
             .par_iter()
@@ -1153,11 +1132,19 @@ impl Solver {
                     .filter(|_| rigid_node[rs] && rigid_node[ss])
                 {
                     // Moved along with the object (`Fate::KeepInside`).
-                    return !emits[ss] && rigid.meets(self, r, s, &boxes[rs], &boxes[ss]);
+                    return !emits[ss] && rigid.meets(self, &near, r, s);
                 }
                 !emits[ss]
                     && ExtentSieve::passes(sieve[rs], sieve[ss])
-                    && merged.meets(self, &changed_flags, r, s, &boxes[rs], &boxes[ss])
+                    && merged.meets(
+                        self,
+                        &changed_flags,
+                        &moved_bvh,
+                        r,
+                        s,
+                        &boxes[rs],
+                        &boxes[ss],
+                    )
             })
             .map(|(i, _)| i)
             .collect();

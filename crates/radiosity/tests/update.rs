@@ -334,6 +334,36 @@ fn panel_faces() -> Vec<Polygon> {
     ]
 }
 
+/// The panels slide over a low static block that ends up between them: the links
+/// between them keep their form factors, but the block now blocks their rays — the
+/// rigid motion's own links are examined against the static polygons near it, and
+/// none may be missed.
+#[test]
+fn a_static_block_entering_between_moved_panels_changes_their_own_links() {
+    let with_block = |x: f32| {
+        let mut input = room_with(panel_faces(), (Vec3::new(x, 1.0, 0.0), 0.0), None);
+        for p in box_faces(Vec3::new(1.15, 1.1, 0.0), Vec3::new(1.45, 1.4, 0.3), false) {
+            input.patches.push(patch(&p, 0.5, 0.0, 4));
+        }
+        input
+    };
+    let s = settings();
+    // The panels at x = 0.25 and 0.75 (the block clear of them), then at 1.05 and 1.55
+    // (the block between them).
+    let (before, after) = (with_block(0.2), with_block(1.0));
+    let mut inc = scratch(&before, s);
+    let r = inc.update(&after).unwrap();
+    assert!(r.links_kept_inside > 0, "{r:?}");
+    inc.solve();
+    assert!(inc.converged());
+    let audit = inc.audit_links();
+    assert_eq!(audit.stale, 0, "{audit:?}");
+    let pairs = inc.audit_pairs();
+    assert!(pairs.doubled == 0 && pairs.missing == 0, "{pairs:?}");
+    let d = difference(&inc, &scratch(&after, s), &after);
+    assert!(d < 0.03, "difference {d}");
+}
+
 /// A block standing between two static panels moves away: the pairs of their elements
 /// it hid completely (every shadow ray of weight blocked) are still linked — with no
 /// light, and an error that says so — and carry light again after the update. (Rays
