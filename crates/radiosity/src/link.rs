@@ -88,14 +88,30 @@ impl Link {
         }
     }
 
-    /// The same coefficients, visibility and errors as `other`, bit for bit (a link
-    /// evaluated again that no shadow ray changed).
+    /// The same coefficients, visibility and errors as `other` within round-off (a link
+    /// evaluated again that no shadow ray changed). Between two static ends a fresh
+    /// evaluation repeats the old one bit for bit; between two ends carried by one rigid
+    /// motion it does in exact arithmetic only: `f32` vertices a few metres from the
+    /// origin move the form factor of centimetre elements by up to ~1e-4 of itself
+    /// (allowed: 1e-3 of the coefficients and errors).
+    /// Such a link is not a change (no re-examination by the oracle, no fold, no
+    /// gather); a shadow ray that changed moves its visibility by far more than 1e-5.
     pub(crate) fn same_evaluation(&self, other: &Link) -> bool {
-        self.k == other.k
-            && self.k_lin == other.k_lin
-            && self.visibility == other.visibility
-            && self.error == other.error
-            && self.error_source == other.error_source
+        let close = |a: f32, b: f32, scale: f32| (a - b).abs() <= 1e-3 * scale + f32::MIN_POSITIVE;
+        let k = self.k.abs().max(other.k.abs());
+        (self.visibility - other.visibility).abs() <= 1e-5
+            && close(self.k, other.k, k)
+            && self
+                .k_lin
+                .iter()
+                .zip(&other.k_lin)
+                .all(|(&a, &b)| close(a, b, k + a.abs().max(b.abs())))
+            && close(self.error, other.error, self.error.max(other.error))
+            && close(
+                self.error_source,
+                other.error_source,
+                self.error_source.max(other.error_source),
+            )
     }
 
     /// True when both ends are elements.
