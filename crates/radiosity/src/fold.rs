@@ -148,13 +148,13 @@ impl Solver {
         let mut dead = vec![false; self.links.len()];
         while !frontier.is_empty() {
             let groups = self.fold_groups(&frontier, &index, &parents);
-            let evaluated: Vec<(Link, u32)> = groups
+            let evaluated: Vec<(Link, u32, [f32; 8])> = groups
                 .par_iter()
                 .with_min_len(8)
                 .map(|g| self.reevaluate(g.parent))
                 .collect();
             frontier.clear();
-            for (g, (parent, rays)) in groups.iter().zip(&evaluated) {
+            for (g, (parent, rays, k_lin)) in groups.iter().zip(&evaluated) {
                 self.rays += *rays as u64;
                 if g.members.iter().any(|&m| dead[m as usize]) {
                     continue;
@@ -169,7 +169,9 @@ impl Solver {
                 }
                 let at = self.links.len() as u32;
                 index.insert(pair(parent.receiver, parent.source), at);
-                self.links.push(*parent);
+                let mut parent = *parent;
+                self.store_k_lin(&mut parent, *k_lin);
+                self.links.push(parent);
                 dead.push(false);
                 frontier.push(at);
             }
@@ -181,6 +183,7 @@ impl Solver {
             k += 1;
             !dead[k - 1] && !l.dead
         });
+        self.collect_k_lin();
         (
             before.saturating_sub(self.links.len() + killed),
             removed_light,

@@ -296,7 +296,7 @@ impl Solver {
                 let Node::Cluster(c) = run[0].receiver else {
                     return (u32::MAX, 0, None);
                 };
-                let (fp, newest) = cache.key(run, linear);
+                let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
                 if cache.cluster_valid(c.0, fp, newest) {
                     return (c.0, fp, None);
                 }
@@ -565,7 +565,7 @@ impl Solver {
                     let src = self.elements.get(s);
                     let (b0, bl) = (src.b, src.b_lin);
                     if linear {
-                        let k = &l.k_lin;
+                        let k = &self.k_lin(l);
                         for c in 0..3 {
                             h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
                             h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
@@ -600,7 +600,9 @@ impl Solver {
         let Node::Element(r) = run[0].receiver else {
             return (u32::MAX, [[0.0; 3]; 3], None);
         };
-        let (fp, newest) = self.gather_cache.key(run, linear);
+        let (fp, newest) = self
+            .gather_cache
+            .key(run, linear.then_some(&self.link_lin[..]));
         if self.gather_cache.element_valid(r.0, fp, newest) {
             return (r.0, self.gather_cache.e_h[r.0 as usize], None);
         }

@@ -3,6 +3,9 @@
 use crate::cluster::ClusterId;
 use crate::element::ElementId;
 
+/// [`Link::lin`] of a link with no linear coefficients stored (all zero).
+pub const NO_LIN: u32 = u32::MAX;
+
 /// A link end: an element of a patch quadtree or a cluster.
 #[derive(
     Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
@@ -40,10 +43,13 @@ pub struct Link {
     /// Error estimate over the source end (reciprocity); see
     /// [`crate::form_factor::FormFactorEstimate::error_source`].
     pub error_source: f32,
-    /// Linear basis: the other coefficients `K_ij` (receiver function i, source function
-    /// j; row-major without `K_00 = k`: `K_01, K_02, K_10, K_11, K_12, K_20, K_21, K_22`),
-    /// normalised like `k`; zero with the constant basis.
-    pub k_lin: [f32; 8],
+    /// Linear basis: where the other coefficients `K_ij` are (receiver function i,
+    /// source function j; row-major without `K_00 = k`: `K_01, K_02, K_10, K_11, K_12,
+    /// K_20, K_21, K_22`, normalised like `k`) in the solver's arena
+    /// ([`crate::Solver::k_lin`]); [`NO_LIN`]: all zero (the constant basis, cluster
+    /// links). Out of the link: 32 bytes of zeros per link in the constant basis made
+    /// every pass over a million links 70 % longer.
+    pub lin: u32,
     /// The oracle has not examined the link since it was created or re-evaluated: the
     /// next refinement looks at it whether or not its source's radiosity grew
     /// ([`crate::Solver::iterate`]).
@@ -67,7 +73,7 @@ impl Link {
             visibility_uncertainty: 0.0,
             error: 0.0,
             error_source: 0.0,
-            k_lin: [0.0; 8],
+            lin: NO_LIN,
             stale: true,
             dead: false,
         }
@@ -81,7 +87,7 @@ impl Link {
             visibility_uncertainty: 0.0,
             error: 0.0,
             error_source: 0.0,
-            k_lin: [0.0; 8],
+            lin: NO_LIN,
             stale: false,
             dead: true,
             ..self
@@ -96,15 +102,20 @@ impl Link {
     /// (allowed: 1e-3 of the coefficients and errors).
     /// Such a link is not a change (no re-examination by the oracle, no fold, no
     /// gather); a shadow ray that changed moves its visibility by far more than 1e-5.
-    pub(crate) fn same_evaluation(&self, other: &Link) -> bool {
+    /// `lin`, `other_lin`: the two links' linear coefficients.
+    pub(crate) fn same_evaluation(
+        &self,
+        other: &Link,
+        lin: &[f32; 8],
+        other_lin: &[f32; 8],
+    ) -> bool {
         let close = |a: f32, b: f32, scale: f32| (a - b).abs() <= 1e-3 * scale + f32::MIN_POSITIVE;
         let k = self.k.abs().max(other.k.abs());
         (self.visibility - other.visibility).abs() <= 1e-5
             && close(self.k, other.k, k)
-            && self
-                .k_lin
+            && lin
                 .iter()
-                .zip(&other.k_lin)
+                .zip(other_lin)
                 .all(|(&a, &b)| close(a, b, k + a.abs().max(b.abs())))
             && close(self.error, other.error, self.error.max(other.error))
             && close(
@@ -212,5 +223,16 @@ mod tests {
                 assert!(dead.k == 0.0 && dead.visibility == 0.0 && !dead.stale);
             }
         }
+    }
+
+    #[test]
+    fn a_link_stays_small() {
+        // Every iteration passes over the million links of office3 several times
+        // (refinement, sort, gathers): their size is memory traffic.
+        assert!(
+            std::mem::size_of::<Link>() <= 44,
+            "{}",
+            std::mem::size_of::<Link>()
+        );
     }
 }

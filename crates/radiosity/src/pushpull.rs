@@ -404,7 +404,7 @@ impl Solver {
                     // links are the same (`moved`: and none of its surfaces moved; its
                     // sources' changes are second order, as above), or when neither its
                     // links nor its sources changed.
-                    let (fp, newest) = cache.key(run, linear);
+                    let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
                     let reuse = may_reuse
                         && match moved {
                             Some(m) => !m[k] && cache.cluster_same_links(c.0, fp),

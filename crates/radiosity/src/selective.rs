@@ -175,8 +175,10 @@ impl GatherCache {
         remap(&mut self.e_h, old_ids);
     }
 
-    /// The fingerprint of a receiver's links and the newest stamp of their sources.
-    pub fn key(&self, links: &[Link], linear: bool) -> (u64, u64) {
+    /// The fingerprint of a receiver's links and the newest stamp of their sources;
+    /// `lin`: the solver's linear coefficients ([`crate::Solver::k_lin`]), with the
+    /// linear basis.
+    pub fn key(&self, links: &[Link], lin: Option<&[[f32; 8]]>) -> (u64, u64) {
         let mut fp = FP_SEED;
         let mut newest = 0u64;
         for l in links {
@@ -190,8 +192,8 @@ impl GatherCache {
                 fp,
                 ((l.k.to_bits() as u64) << 32) | l.visibility.to_bits() as u64,
             );
-            if linear {
-                for p in l.k_lin.chunks_exact(2) {
+            if let Some(k) = lin.and_then(|lin| lin.get(l.lin as usize)) {
+                for p in k.chunks_exact(2) {
                     fp = mix(fp, ((p[0].to_bits() as u64) << 32) | p[1].to_bits() as u64);
                 }
             }

@@ -33,7 +33,7 @@ use crate::visibility::Visibility;
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
 /// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 8;
+pub const SOLUTION_FORMAT_VERSION: u32 = 9;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
@@ -340,6 +340,13 @@ impl Solver {
             .all(|l| node_ok(&l.receiver) && node_ok(&l.source))
         {
             return Err("link end out of range".into());
+        }
+        if self
+            .links
+            .iter()
+            .any(|l| l.lin != crate::link::NO_LIN && l.lin as usize >= self.link_lin.len())
+        {
+            return Err("link coefficients out of range".into());
         }
         if self
             .light_links

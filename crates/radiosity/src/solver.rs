@@ -151,6 +151,10 @@ pub struct Solver {
     pub(crate) elements: ElementSet,
     pub(crate) clusters: ClusterTree,
     pub(crate) links: Vec<Link>,
+    /// Linear basis: the element links' coefficients other than `K_00`, by
+    /// [`Link::lin`] (an arena: a link re-evaluated writes its slot again, a new one takes
+    /// a new slot, and [`Solver::collect_k_lin`] drops the slots of links gone).
+    pub(crate) link_lin: Vec<[f32; 8]>,
     pub(crate) light_links: Vec<LightLink>,
     /// Per side, the range of its links in `links` (sorted by receiver side); clusters'
     /// links come first, before `cluster_links_end`.
@@ -355,6 +359,7 @@ impl Solver {
             elements,
             clusters,
             links: Vec::new(),
+            link_lin: Vec::new(),
             light_links: Vec::new(),
             side_ranges: Vec::new(),
             cluster_links_end: 0,
@@ -483,9 +488,8 @@ impl Solver {
             }
         }
         for (l, e) in new.iter_mut().zip(&est) {
-            if let Some((e, k_lin)) = e {
+            if let Some((e, _)) = e {
                 l.k = e.f;
-                l.k_lin = *k_lin;
                 l.visibility = e.visibility;
                 l.visibility_uncertainty = e.visibility_uncertainty;
                 l.error = e.error;
@@ -493,11 +497,65 @@ impl Solver {
                 self.rays += e.rays as u64;
             }
         }
-        new.into_iter()
-            .zip(est)
-            .filter(|(l, e)| e.is_none() || l.k > 0.0 || l.error > 0.0 || l.error_source > 0.0)
-            .map(|(l, _)| l)
-            .collect()
+        let mut kept = Vec::with_capacity(new.len());
+        for (mut l, e) in new.into_iter().zip(est) {
+            if e.is_none() || l.k > 0.0 || l.error > 0.0 || l.error_source > 0.0 {
+                if let Some((_, k_lin)) = e {
+                    self.store_k_lin(&mut l, k_lin);
+                }
+                kept.push(l);
+            }
+        }
+        kept
+    }
+
+    /// The linear-basis coefficients of element link `l` other than `K_00`
+    /// (`K_01, K_02, K_10, K_11, K_12, K_20, K_21, K_22`, normalised like [`Link::k`]);
+    /// all zero with the constant basis and for cluster links.
+    pub fn k_lin(&self, l: &Link) -> [f32; 8] {
+        self.link_lin
+            .get(l.lin as usize)
+            .copied()
+            .unwrap_or([0.0; 8])
+    }
+
+    /// Slots of the linear coefficients' arena, live and left behind (a test of
+    /// [`Solver::collect_k_lin`]: memory follows the links).
+    #[doc(hidden)]
+    pub fn k_lin_slots(&self) -> usize {
+        self.link_lin.len()
+    }
+
+    /// Stores the linear coefficients of `l` (in its slot, or a new one; none while they
+    /// are all zero).
+    pub(crate) fn store_k_lin(&mut self, l: &mut Link, k_lin: [f32; 8]) {
+        match self.link_lin.get_mut(l.lin as usize) {
+            Some(slot) => *slot = k_lin,
+            None if k_lin == [0.0; 8] => l.lin = crate::link::NO_LIN,
+            None => {
+                l.lin = self.link_lin.len() as u32;
+                self.link_lin.push(k_lin);
+            }
+        }
+    }
+
+    /// Drops the slots of [`Solver::link_lin`] no link holds once they are more than
+    /// twice the links (links split, folded or removed leave theirs behind), keeping the
+    /// others' values: memory follows the links.
+    pub(crate) fn collect_k_lin(&mut self) {
+        if self.link_lin.len() <= 2 * self.links.len() + 1024 {
+            return;
+        }
+        let mut packed = Vec::with_capacity(self.links.len());
+        for l in &mut self.links {
+            if let Some(k) = self.link_lin.get(l.lin as usize) {
+                l.lin = packed.len() as u32;
+                packed.push(*k);
+            } else {
+                l.lin = crate::link::NO_LIN;
+            }
+        }
+        self.link_lin = packed;
     }
 
     /// Measures the visibility of the cluster links left unmeasured by
@@ -901,6 +959,7 @@ impl Solver {
         let n = std::mem::take(&mut self.dead_links);
         if n > 0 {
             self.links.retain(|l| !l.dead);
+            self.collect_k_lin();
         }
         n
     }

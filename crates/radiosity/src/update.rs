@@ -891,7 +891,7 @@ impl Solver {
             .map(|m| m.0 as usize)
             .collect();
         report.links_reevaluated += re.len();
-        let fresh: Vec<(Link, u32)> = re
+        let fresh: Vec<(Link, u32, [f32; 8])> = re
             .par_iter()
             .with_min_len(8)
             .map(|&i| self.reevaluate(self.links[i]))
@@ -901,15 +901,19 @@ impl Solver {
         // not re-gathered, its group not examined for folding. Links with a mixed end
         // always changed (their transfer depends on the moved surfaces).
         let mut changed = vec![false; self.links.len()];
-        for (&i, (l, rays)) in re.iter().zip(&fresh) {
+        for (&i, (l, rays, k_lin)) in re.iter().zip(&fresh) {
             let old = self.links[i];
-            let same = old.same_evaluation(l) && !mixed(old.receiver) && !mixed(old.source);
+            let same = old.same_evaluation(l, &self.k_lin(&old), k_lin)
+                && !mixed(old.receiver)
+                && !mixed(old.source);
             changed[i] = !same;
             report.links_changed += !same as usize;
-            self.links[i] = Link {
+            let mut l = Link {
                 stale: old.stale || !same,
                 ..*l
             };
+            self.store_k_lin(&mut l, *k_lin);
+            self.links[i] = l;
             self.rays += *rays as u64;
         }
         let parents = self.cluster_parents();
@@ -1148,20 +1152,22 @@ impl Solver {
             })
             .map(|(i, _)| i)
             .collect();
-        let fresh: Vec<(Link, u32)> = re
+        let fresh: Vec<(Link, u32, [f32; 8])> = re
             .par_iter()
             .with_min_len(8)
             .map(|&i| self.reevaluate(self.links[i]))
             .collect();
         let mut changed = 0;
-        for (&i, (l, rays)) in re.iter().zip(&fresh) {
+        for (&i, (l, rays, k_lin)) in re.iter().zip(&fresh) {
             let old = self.links[i];
-            let same = old.same_evaluation(l);
+            let same = old.same_evaluation(l, &self.k_lin(&old), k_lin);
             changed += !same as usize;
-            self.links[i] = Link {
+            let mut l = Link {
                 stale: old.stale || !same,
                 ..*l
             };
+            self.store_k_lin(&mut l, *k_lin);
+            self.links[i] = l;
             self.rays += *rays as u64;
         }
         self.fold_pending |= changed > 0;
@@ -1184,18 +1190,17 @@ impl Solver {
     }
 
     /// A link evaluated again with the current geometry (its ends unchanged); returns
-    /// it and the rays cast.
-    pub(crate) fn reevaluate(&self, mut l: Link) -> (Link, u32) {
+    /// it, the rays cast and its linear coefficients (for [`Solver::store_k_lin`]).
+    pub(crate) fn reevaluate(&self, mut l: Link) -> (Link, u32, [f32; 8]) {
         match (l.receiver, l.source) {
             (Node::Element(r), Node::Element(s)) => {
                 let (e, k_lin) = self.element_form_factor(r, s);
                 l.k = e.f;
-                l.k_lin = k_lin;
                 l.visibility = e.visibility;
                 l.visibility_uncertainty = e.visibility_uncertainty;
                 l.error = e.error;
                 l.error_source = e.error_source;
-                (l, e.rays)
+                (l, e.rays, k_lin)
             }
             _ => {
                 let (v, rays) = if self.settings.shadows {
@@ -1205,7 +1210,7 @@ impl Solver {
                 };
                 l.visibility = v;
                 l.visibility_uncertainty = v.min(1.0 - v);
-                (l, rays)
+                (l, rays, [0.0; 8])
             }
         }
     }
@@ -1431,7 +1436,7 @@ impl Solver {
             .par_iter()
             .filter(|l| !l.dead)
             .map(|l| {
-                let (fresh, _) = self.reevaluate(*l);
+                let (fresh, ..) = self.reevaluate(*l);
                 let (a, b) = if l.is_element_link() {
                     (l.k, fresh.k)
                 } else {

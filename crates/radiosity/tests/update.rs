@@ -264,6 +264,15 @@ fn random_moves_of(
         // gives in the new configuration: the shaft test missed no changed visibility.
         let audit = inc.audit_links();
         assert_eq!(audit.stale, 0, "step {step}: {audit:?}");
+        // The linear coefficients' arena follows the links (slots of links gone are
+        // collected).
+        assert_eq!(inc.k_lin_slots() > 0, s.basis == Basis::Linear);
+        assert!(
+            inc.k_lin_slots() <= 2 * inc.links().len() + 1024,
+            "step {step}: {} slots for {} links",
+            inc.k_lin_slots(),
+            inc.links().len()
+        );
         let reference = scratch(&input, s);
         let d = difference(&inc, &reference, &input);
         worst = worst.max(d);
