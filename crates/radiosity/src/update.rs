@@ -187,15 +187,22 @@ pub(crate) struct RigidMove {
 }
 
 impl RigidMove {
-    /// Can a ray of the link `r ← s`, both ends moved with the object, have changed?
-    /// `near` is the hierarchy of [`RigidMove::near`]: only a near polygon entering the
-    /// hull of the link's rays can (a desk's top is near every link of the lamp standing
-    /// on it, and in the hull of the few between its base and its top).
-    fn meets(&self, solver: &Solver, near: &Bvh, r: Node, s: Node) -> bool {
+    /// Can a ray of the link `r ← s` (ends with boxes `rb`, `sb`), both ends moved with
+    /// the object, have changed? `near` is the hierarchy of [`RigidMove::near`]: only a
+    /// near polygon entering the hull of the link's rays can (a desk's top is near every
+    /// link of the lamp standing on it, and in the hull of the few between its base and
+    /// its top) — one whose box meets the box of the two ends, first (most of a chair's
+    /// own links are far from the floor it stands on: no hull to build).
+    fn meets(&self, solver: &Solver, near: &Bvh, r: Node, s: Node, rb: &Aabb, sb: &Aabb) -> bool {
         if solver.samples_may_change(r, &self.recovered)
             || solver.samples_may_change(s, &self.recovered)
         {
             return true;
+        }
+        let mut close = false;
+        near.for_each_overlapping(&rb.union(sb), 0.0, |_| close = true);
+        if !close {
+            return false;
         }
         match solver.ray_hull(r, s) {
             Some(hull) => near.meets_hull(&hull, [u32::MAX; 2]),
@@ -829,7 +836,7 @@ impl Solver {
                 // visibility unless a static polygon comes into its shaft or an
                 // end's coverage changed — examined now for direct light, by the
                 // next iteration otherwise (`reevaluate_deferred`).
-                if s & EMITS != 0 && rigid.meets(self, &near, rn, sn) {
+                if s & EMITS != 0 && rigid.meets(self, &near, rn, sn, &boxes[rs], &boxes[ss]) {
                     (Fate::Reevaluate, false)
                 } else {
                     (Fate::KeepInside, false)
@@ -1136,7 +1143,7 @@ impl Solver {
                     .filter(|_| rigid_node[rs] && rigid_node[ss])
                 {
                     // Moved along with the object (`Fate::KeepInside`).
-                    return !emits[ss] && rigid.meets(self, &near, r, s);
+                    return !emits[ss] && rigid.meets(self, &near, r, s, &boxes[rs], &boxes[ss]);
                 }
                 !emits[ss]
                     && ExtentSieve::passes(sieve[rs], sieve[ss])
