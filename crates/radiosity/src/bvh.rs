@@ -169,6 +169,18 @@ impl Bvh {
     /// Builds the hierarchy (SAH on each axis over the sorted centroids, then collapsed
     /// four-wide).
     pub fn build(polygons: &[Polygon]) -> Bvh {
+        Bvh::build_with(polygons, true)
+    }
+
+    /// [`Bvh::build`] splitting at the median centroid along the longest axis instead of
+    /// the SAH: O(n log n) instead of O(n log² n) (4.9k polygons: about 1 instead of
+    /// 6 ms), for the short-lived hierarchies of an update's moved and near polygons,
+    /// which answer a few thousand hull and shaft queries rather than millions of rays.
+    pub fn build_median(polygons: &[Polygon]) -> Bvh {
+        Bvh::build_with(polygons, false)
+    }
+
+    fn build_with(polygons: &[Polygon], sah: bool) -> Bvh {
         let mut items: Vec<(Aabb, Vec3, u32)> = polygons
             .iter()
             .enumerate()
@@ -186,7 +198,7 @@ impl Bvh {
         let (mut nodes, mut leaves) = (Vec::new(), Vec::new());
         if !items.is_empty() {
             let n = items.len();
-            build_node(&mut binary, 0, &mut items, 0, n, 0);
+            build_node(&mut binary, 0, &mut items, 0, n, 0, sah);
             if binary[0].count > 0 {
                 // A single leaf: a root with one lane.
                 let mut root = Node4::NONE;
@@ -436,6 +448,45 @@ impl Bvh {
             .map(|t| t.id)
     }
 
+    /// Does the box of a primitive meet `shaft` ([`crate::shaft::Shaft::overlaps`])? The
+    /// tree's boxes are tested on the way down.
+    pub fn meets_shaft(&self, shaft: &crate::shaft::Shaft) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            for lane in 0..4 {
+                let c = node.child[lane];
+                if c == EMPTY || !shaft.overlaps(&node.lane(lane)) {
+                    continue;
+                }
+                if c & LEAF != 0 {
+                    for p in &self.prims[self.leaf(c)] {
+                        let mut pb = Aabb::EMPTY;
+                        for v in &p.v[..p.len as usize] {
+                            pb.grow(*v);
+                        }
+                        if shaft.overlaps(&pb) {
+                            return true;
+                        }
+                    }
+                } else if sp < STACK {
+                    stack[sp] = c;
+                    sp += 1;
+                } else {
+                    // Deeper than the stack (never with the builds here): assume it
+                    // does.
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
     pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
         if self.nodes.is_empty() {
@@ -522,6 +573,7 @@ fn build_node(
     start: usize,
     end: usize,
     depth: usize,
+    sah: bool,
 ) {
     let slice = &mut items[start..end];
     let bounds = slice.iter().fold(Aabb::EMPTY, |b, it| b.union(&it.0));
@@ -533,6 +585,36 @@ fn build_node(
             count: n as u32,
         };
         return;
+    }
+    if !sah {
+        let centres = slice.iter().fold(Aabb::EMPTY, |b, it| {
+            b.union(&Aabb {
+                min: it.1,
+                max: it.1,
+            })
+        });
+        let d = centres.max - centres.min;
+        let axis = if d.x >= d.y && d.x >= d.z {
+            0
+        } else if d.y >= d.z {
+            1
+        } else {
+            2
+        };
+        slice.select_nth_unstable_by(n / 2, |a, b| {
+            a.1[axis].total_cmp(&b.1[axis]).then(a.2.cmp(&b.2))
+        });
+        return split(
+            nodes,
+            at,
+            items,
+            start,
+            start + n / 2,
+            end,
+            depth,
+            bounds,
+            sah,
+        );
     }
     // SAH over sorted centroids on each axis; keep the best (axis, split).
     let mut best = (f32::INFINITY, 0usize, n / 2);
@@ -555,7 +637,32 @@ fn build_node(
     }
     let axis = best.1;
     slice.sort_by(|a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.2.cmp(&b.2)));
-    let mid = start + best.2;
+    split(
+        nodes,
+        at,
+        items,
+        start,
+        start + best.2,
+        end,
+        depth,
+        bounds,
+        sah,
+    );
+}
+
+/// Makes node `at` (with `bounds`) the parent of `items[start..mid]` and `items[mid..end]`.
+#[allow(clippy::too_many_arguments)]
+fn split(
+    nodes: &mut Vec<BinaryNode>,
+    at: usize,
+    items: &mut [(Aabb, Vec3, u32)],
+    start: usize,
+    mid: usize,
+    end: usize,
+    depth: usize,
+    bounds: Aabb,
+    sah: bool,
+) {
     let left = nodes.len();
     let empty = BinaryNode {
         bounds: Aabb::EMPTY,
@@ -569,8 +676,8 @@ fn build_node(
         first: left as u32,
         count: 0,
     };
-    build_node(nodes, left, items, start, mid, depth + 1);
-    build_node(nodes, left + 1, items, mid, end, depth + 1);
+    build_node(nodes, left, items, start, mid, depth + 1, sah);
+    build_node(nodes, left + 1, items, mid, end, depth + 1, sah);
 }
 
 /// Möller–Trumbore ray–triangle test, two-sided.
@@ -620,7 +727,13 @@ mod tests {
                 ]));
             }
         }
-        let bvh = Bvh::build(&polys);
+        // Both builds give the same answers.
+        for bvh in [Bvh::build(&polys), Bvh::build_median(&polys)] {
+            occlusion_matches_brute_force_with(&bvh, &polys);
+        }
+    }
+
+    fn occlusion_matches_brute_force_with(bvh: &Bvh, polys: &[Polygon]) {
         let mut hits = 0;
         for k in 0..400 {
             let o = Vec3::new((k % 20) as f32 * 0.3, (k / 20) as f32 * 0.3, 3.0);
@@ -648,6 +761,40 @@ mod tests {
             hits += brute as u32;
         }
         assert!(hits > 50 && hits < 400);
+    }
+
+    /// [`Bvh::meets_shaft`] is the brute-force test of every primitive's box, with both
+    /// builds, on shafts between random boxes of a cluttered scene; both outcomes occur.
+    #[test]
+    fn shaft_query_matches_brute_force() {
+        let mut rng = crate::test_scenes::Rng(0x5aaf7);
+        let mut polys = Vec::new();
+        for _ in 0..300 {
+            let o = Vec3::new(rng.f(), rng.f(), rng.f()) * 8.0;
+            let u = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.5;
+            let w = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.5;
+            polys.push(Polygon::new(&[o, o + u, o + u + w, o + w]));
+        }
+        let trees = [Bvh::build(&polys), Bvh::build_median(&polys)];
+        let mut met = 0;
+        for _ in 0..500 {
+            let small = |rng: &mut crate::test_scenes::Rng| {
+                let c = Vec3::new(rng.f(), rng.f(), rng.f()) * 8.0;
+                let h = Vec3::splat(0.05 + 0.2 * rng.f());
+                Aabb {
+                    min: c - h,
+                    max: c + h,
+                }
+            };
+            let (a, b) = (small(&mut rng), small(&mut rng));
+            let shaft = crate::shaft::Shaft::between(&a, &b);
+            let brute = polys.iter().any(|p| shaft.overlaps(&p.aabb()));
+            for t in &trees {
+                assert_eq!(t.meets_shaft(&shaft), brute);
+            }
+            met += brute as u32;
+        }
+        assert!(met > 20 && met < 480, "{met}");
     }
 
     /// A pair whose hull no primitive enters has no blocked segment, and a pair with few

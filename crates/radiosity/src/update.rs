@@ -156,10 +156,8 @@ const EMITS: u8 = 4;
 pub(crate) struct MovedBoxes {
     /// Per moved object, its bounding box before the move, then after it.
     boxes: Vec<Aabb>,
-    /// Per entry of `boxes`, the boxes of the object's polygons then (a chair's box is
-    /// mostly air: a shaft through the box between its legs meets none of them).
-    parts: Vec<Vec<Aabb>>,
-    /// Per entry of `parts`, the polygons themselves.
+    /// Per entry of `boxes`, the object's polygons then (a chair's box is mostly air: a
+    /// shaft through the box between its legs meets none of them).
     polygons: Vec<Vec<Polygon>>,
     /// The sides whose own rays may change (moved, uncovered, newly hidden, or with a
     /// moved coverer), sorted.
@@ -214,13 +212,8 @@ impl RigidMove {
 impl MovedBoxes {
     fn new(boxes: Vec<Aabb>, polygons: Vec<Vec<Polygon>>, sides: Vec<u32>) -> MovedBoxes {
         let all = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-        let parts = polygons
-            .iter()
-            .map(|p| p.iter().map(Polygon::aabb).collect())
-            .collect();
         MovedBoxes {
             boxes,
-            parts,
             polygons,
             sides,
             all,
@@ -254,13 +247,14 @@ impl MovedBoxes {
     /// [`MovedBoxes::meets`].
     fn polygon_bvh(&self) -> Bvh {
         let all: Vec<Polygon> = self.polygons.iter().flatten().copied().collect();
-        Bvh::build(&all)
+        Bvh::build_median(&all)
     }
 
     /// Can a moved polygon change a shadow ray of the link `r ← s` (ends with boxes
     /// `rb`, `sb`; `changed` from [`MovedBoxes::changed_flags`]; `moved` from
     /// [`MovedBoxes::polygon_bvh`])? First the shaft of the two boxes against the moved
-    /// boxes; then, for ends whose own rays cannot change otherwise (no changed side
+    /// boxes, then against the moved polygons' boxes (through `moved`: a chair's box is
+    /// mostly air); then, for ends whose own rays cannot change otherwise (no changed side
     /// among an element's or a cluster's representative surfaces), the convex hull that
     /// holds every ray of the link ([`Solver::ray_hull`]) against the moved polygons'
     /// hierarchy: a moved polygon changes a ray only by entering that hull. Ends whose
@@ -283,20 +277,15 @@ impl MovedBoxes {
             return false;
         }
         let shaft = Shaft::between(rb, sb);
-        if !self.boxes.iter().any(|b| shaft.overlaps(b)) {
+        if !self.boxes.iter().any(|b| shaft.overlaps(b)) || !moved.meets_shaft(&shaft) {
             return false;
         }
-        let hull = if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed)
-        {
-            None
-        } else {
-            solver.ray_hull(r, s)
-        };
-        match hull {
+        if solver.samples_may_change(r, changed) || solver.samples_may_change(s, changed) {
+            return true;
+        }
+        match solver.ray_hull(r, s) {
             Some(hull) => moved.meets_hull(&hull, [u32::MAX; 2]),
-            None => self.boxes.iter().zip(&self.parts).any(|(b, p)| {
-                shaft.overlaps(b) && (p.is_empty() || p.iter().any(|q| shaft.overlaps(q)))
-            }),
+            None => true,
         }
     }
 }
@@ -817,7 +806,7 @@ impl Solver {
             }
         });
         let turned = rigid.is_some_and(|(motion, _)| motion.turns());
-        let near = Bvh::build(moves.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
+        let near = Bvh::build_median(moves.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
         let moved_bvh = moves.polygon_bvh();
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only) — listed for the
@@ -1124,7 +1113,7 @@ impl Solver {
             }
             None => Vec::new(),
         };
-        let near = Bvh::build(merged.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
+        let near = Bvh::build_median(merged.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
         let moved_bvh = merged.polygon_bvh();
         let re: Vec<usize> = self
             .ends
