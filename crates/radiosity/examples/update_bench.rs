@@ -6,8 +6,8 @@
 //!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--regather R] [--scratch] \
 //!  [--solution FILE]`
 //!
-//! `<object>` is a scene object name (its subtree moves, and so do the objects named
-//! `<object>.…`); `--scratch` also times a
+//! `<object>` is a scene object name, or several separated by commas (each subtree moves,
+//! and so do the objects named `<object>.…`); `--scratch` also times a
 //! from-scratch solve of the last configuration for the ratio; `--solution FILE` loads the
 //! initial solution from FILE if it exists (else solves and saves it there).
 
@@ -58,10 +58,16 @@ fn run() -> Result<(), String> {
     let mut scene = scene::load(std::path::Path::new(&path)).map_err(|e| format!("{path}: {e}"))?;
     // The object and every object named `object.…` (MGF files such as office3's name the
     // parts of a chair `chair1.seat`, `chair1.leg.45`, … beside a `chair1` of their own).
-    let prefix = format!("{object}.");
+    // Several objects: names separated by commas (office3's desk lamp is `lamp` and
+    // `lamp_2`).
+    let names: Vec<&str> = object.split(',').collect();
     let ids: Vec<_> = scene
         .objects()
-        .filter(|(_, o)| o.name == object || o.name.starts_with(&prefix))
+        .filter(|(_, o)| {
+            names
+                .iter()
+                .any(|n| o.name == *n || o.name.starts_with(&format!("{n}.")))
+        })
         .map(|(id, _)| id)
         .collect();
     if ids.is_empty() {
