@@ -872,7 +872,7 @@ impl Solver {
         };
         if n - p > n / 8 {
             // A stable sort: keys with their positions, then one permutation (moving the
-            // 72-byte links once instead of at every merge level).
+            // links once instead of at every merge level).
             self.links.sort_by_cached_key(key);
         } else if p < n {
             let mut tail = self.links.split_off(p);
