@@ -451,6 +451,24 @@ impl Bvh {
     /// Does the box of a primitive meet `shaft` ([`crate::shaft::Shaft::overlaps`])? The
     /// tree's boxes are tested on the way down.
     pub fn meets_shaft(&self, shaft: &crate::shaft::Shaft) -> bool {
+        self.walk_boxes(|b| shaft.overlaps(b), |_| true)
+    }
+
+    /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
+    pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
+        self.walk_boxes(
+            |x| x.overlaps(b, tol),
+            |id| {
+                f(id);
+                false
+            },
+        );
+    }
+
+    /// Walks down the lanes whose box passes `test` and calls `f` with the id of every
+    /// primitive whose box passes it too, until `f` returns true; returns whether it did
+    /// (or the tree was deeper than the stack, which the builds here never make).
+    fn walk_boxes(&self, test: impl Fn(&Aabb) -> bool, mut f: impl FnMut(u32) -> bool) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
@@ -461,7 +479,7 @@ impl Bvh {
             let node = &self.nodes[stack[sp] as usize];
             for lane in 0..4 {
                 let c = node.child[lane];
-                if c == EMPTY || !shaft.overlaps(&node.lane(lane)) {
+                if c == EMPTY || !test(&node.lane(lane)) {
                     continue;
                 }
                 if c & LEAF != 0 {
@@ -470,7 +488,7 @@ impl Bvh {
                         for v in &p.v[..p.len as usize] {
                             pb.grow(*v);
                         }
-                        if shaft.overlaps(&pb) {
+                        if test(&pb) && f(p.id) {
                             return true;
                         }
                     }
@@ -478,46 +496,11 @@ impl Bvh {
                     stack[sp] = c;
                     sp += 1;
                 } else {
-                    // Deeper than the stack (never with the builds here): assume it
-                    // does.
                     return true;
                 }
             }
         }
         false
-    }
-
-    /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
-    pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
-        if self.nodes.is_empty() {
-            return;
-        }
-        let mut stack = [0u32; STACK];
-        let mut sp = 1usize;
-        while sp > 0 {
-            sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
-            for lane in 0..4 {
-                let c = node.child[lane];
-                if c == EMPTY || !node.lane(lane).overlaps(b, tol) {
-                    continue;
-                }
-                if c & LEAF != 0 {
-                    for p in &self.prims[self.leaf(c)] {
-                        let mut pb = Aabb::EMPTY;
-                        for v in &p.v[..p.len as usize] {
-                            pb.grow(*v);
-                        }
-                        if pb.overlaps(b, tol) {
-                            f(p.id);
-                        }
-                    }
-                } else if sp < STACK {
-                    stack[sp] = c;
-                    sp += 1;
-                }
-            }
-        }
     }
 }
 
@@ -763,18 +746,27 @@ mod tests {
         assert!(hits > 50 && hits < 400);
     }
 
+    /// A corner in `[0, spread)³` and two edges of up to `size / 2` per axis, tilted at
+    /// random.
+    fn random_plate(rng: &mut crate::test_scenes::Rng, spread: f32, size: f32) -> [Vec3; 3] {
+        let mut v = || Vec3::new(rng.f(), rng.f(), rng.f());
+        let o = v() * spread;
+        let u = (v() - Vec3::splat(0.5)) * size;
+        let w = (v() - Vec3::splat(0.5)) * size;
+        [o, u, w]
+    }
+
     /// [`Bvh::meets_shaft`] is the brute-force test of every primitive's box, with both
     /// builds, on shafts between random boxes of a cluttered scene; both outcomes occur.
     #[test]
     fn shaft_query_matches_brute_force() {
         let mut rng = crate::test_scenes::Rng(0x5aaf7);
-        let mut polys = Vec::new();
-        for _ in 0..300 {
-            let o = Vec3::new(rng.f(), rng.f(), rng.f()) * 8.0;
-            let u = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.5;
-            let w = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.5;
-            polys.push(Polygon::new(&[o, o + u, o + u + w, o + w]));
-        }
+        let polys: Vec<Polygon> = (0..300)
+            .map(|_| {
+                let [o, u, w] = random_plate(&mut rng, 8.0, 0.5);
+                Polygon::new(&[o, o + u, o + u + w, o + w])
+            })
+            .collect();
         let trees = [Bvh::build(&polys), Bvh::build_median(&polys)];
         let mut met = 0;
         for _ in 0..500 {
@@ -806,9 +798,7 @@ mod tests {
         let mut rng = crate::test_scenes::Rng(0x51f15e);
         let mut polys = Vec::new();
         for _ in 0..120 {
-            let o = Vec3::new(rng.f(), rng.f(), rng.f()) * 6.0;
-            let u = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.8;
-            let w = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.8;
+            let [o, u, w] = random_plate(&mut rng, 6.0, 0.8);
             polys.push(Polygon::new(&[o, o + u, o + u + w, o + w]));
             if rng.f() < 0.3 {
                 polys.push(Polygon::new(&[o, o + u, o + w]));
