@@ -47,8 +47,8 @@ pub struct Link {
     /// source function j; row-major without `K_00 = k`: `K_01, K_02, K_10, K_11, K_12,
     /// K_20, K_21, K_22`, normalised like `k`) in the solver's arena
     /// ([`crate::Solver::k_lin`]); [`NO_LIN`]: all zero (the constant basis, cluster
-    /// links). Out of the link: 32 bytes of zeros per link in the constant basis made
-    /// every pass over a million links 70 % longer.
+    /// links). Out of the link: with them a link took 72 bytes instead of 44, zeros in
+    /// the constant basis, read by every pass over a million links.
     pub lin: u32,
     /// The oracle has not examined the link since it was created or re-evaluated: the
     /// next refinement looks at it whether or not its source's radiosity grew

@@ -34,12 +34,12 @@
 //!    between them unless a static polygon near the object (before or after) enters
 //!    the convex hull of its rays, or an end's coverage changed ([`RigidMove`]: those are
 //!    re-evaluated, by the next iteration unless their source emits; the near polygons
-//!    are searched through a BVH of their own — office3's desk lamp has 600 of them). A removed link between a node
-//!    inside and a mixed cluster is replaced by links to (or from) the moved nodes in
-//!    that cluster at the inside end's level, so the pairs between moved points stay
-//!    covered exactly once (checked by [`Solver::audit_pairs`] in the tests). In
-//!    office3, 13.4k of the chair's 21.2k links are inside it: a move removes 7.8k
-//!    links and refinement regrows 4.3k splits instead of 18.6k.
+//!    are searched through a BVH of their own — office3's desk lamp has 600 of them). A
+//!    removed link between a node inside and a mixed cluster is replaced by links to (or
+//!    from) the moved nodes in that cluster at the inside end's level, so the pairs
+//!    between moved points stay covered exactly once (checked by [`Solver::audit_pairs`]
+//!    in the tests). In office3, 13.4k of the chair's 21.2k links are inside it: a move
+//!    removes 7.8k links and refinement regrows 4.3k splits instead of 18.6k.
 //! 4. **Links whose visibility may change**: a link between static ends whose shaft
 //!    ([`crate::shaft`], the convex hull of its two ends' boxes) meets a moved object's
 //!    old or new bounding box gets its form factor and visibility re-evaluated; so do
