@@ -897,20 +897,10 @@ impl Solver {
         // not re-gathered, its group not examined for folding. Links with a mixed end
         // always changed (their transfer depends on the moved surfaces).
         let mut changed = vec![false; self.links.len()];
-        for (&i, (l, rays, k_lin)) in re.iter().zip(&fresh) {
+        for (&i, f) in re.iter().zip(&fresh) {
             let old = self.links[i];
-            let same = old.same_evaluation(l, &self.k_lin(&old), k_lin)
-                && !mixed(old.receiver)
-                && !mixed(old.source);
-            changed[i] = !same;
-            report.links_changed += !same as usize;
-            let mut l = Link {
-                stale: old.stale || !same,
-                ..*l
-            };
-            self.store_k_lin(&mut l, *k_lin);
-            self.links[i] = l;
-            self.rays += *rays as u64;
+            changed[i] = self.store_reevaluated(i, f, mixed(old.receiver) || mixed(old.source));
+            report.links_changed += changed[i] as usize;
         }
         let parents = self.cluster_parents();
         // Removal is lazy: the links stay where they are, inert, so that the others keep
@@ -1154,17 +1144,8 @@ impl Solver {
             .map(|&i| self.reevaluate(self.links[i]))
             .collect();
         let mut changed = 0;
-        for (&i, (l, rays, k_lin)) in re.iter().zip(&fresh) {
-            let old = self.links[i];
-            let same = old.same_evaluation(l, &self.k_lin(&old), k_lin);
-            changed += !same as usize;
-            let mut l = Link {
-                stale: old.stale || !same,
-                ..*l
-            };
-            self.store_k_lin(&mut l, *k_lin);
-            self.links[i] = l;
-            self.rays += *rays as u64;
+        for (&i, f) in re.iter().zip(&fresh) {
+            changed += self.store_reevaluated(i, f, false) as usize;
         }
         self.fold_pending |= changed > 0;
         self.row_scale_age.1 += changed;
@@ -1183,6 +1164,23 @@ impl Solver {
             .collect();
         boxes.extend(self.clusters.clusters.iter().map(|c| c.bounds));
         boxes
+    }
+
+    /// Stores the fresh evaluation `f` of link `i` ([`Solver::reevaluate`]) and counts its
+    /// rays; returns whether it changed — beyond round-off ([`Link::same_evaluation`]),
+    /// or `changed` given — which leaves the link stale for the oracle.
+    fn store_reevaluated(&mut self, i: usize, f: &(Link, u32, [f32; 8]), changed: bool) -> bool {
+        let (l, rays, k_lin) = f;
+        let old = self.links[i];
+        let changed = changed || !old.same_evaluation(l, &self.k_lin(&old), k_lin);
+        let mut l = Link {
+            stale: old.stale || changed,
+            ..*l
+        };
+        self.store_k_lin(&mut l, *k_lin);
+        self.links[i] = l;
+        self.rays += *rays as u64;
+        changed
     }
 
     /// A link evaluated again with the current geometry (its ends unchanged); returns

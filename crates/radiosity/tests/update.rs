@@ -363,13 +363,20 @@ fn a_static_block_entering_between_moved_panels_changes_their_own_links() {
     let mut inc = scratch(&before, s);
     let r = inc.update(&after).unwrap();
     assert!(r.links_kept_inside > 0, "{r:?}");
+    settles_like_a_fresh_solve(&mut inc, &after, s);
+}
+
+/// Solves the updated `inc` to convergence: every link carries its fresh coefficients,
+/// the links still partition the interactions, and the radiosity is a from-scratch
+/// solve's of `input`.
+fn settles_like_a_fresh_solve(inc: &mut Solver, input: &Input, s: Settings) {
     inc.solve();
     assert!(inc.converged());
     let audit = inc.audit_links();
     assert_eq!(audit.stale, 0, "{audit:?}");
     let pairs = inc.audit_pairs();
     assert!(pairs.doubled == 0 && pairs.missing == 0, "{pairs:?}");
-    let d = difference(&inc, &scratch(&after, s), &after);
+    let d = difference(inc, &scratch(input, s), input);
     assert!(d < 0.03, "difference {d}");
 }
 
@@ -402,17 +409,7 @@ fn an_occluder_leaving_gives_the_light_it_hid_back() {
         "from scratch: {pairs:?}"
     );
     inc.update(&after).unwrap();
-    inc.solve();
-    assert!(inc.converged());
-    let pairs = inc.audit_pairs();
-    assert!(
-        pairs.doubled == 0 && pairs.missing == 0,
-        "updated: {pairs:?}"
-    );
-    let audit = inc.audit_links();
-    assert_eq!(audit.stale, 0, "{audit:?}");
-    let d = difference(&inc, &scratch(&after, s), &after);
-    assert!(d < 0.03, "difference {d}");
+    settles_like_a_fresh_solve(&mut inc, &after, s);
 }
 
 #[test]
