@@ -417,6 +417,7 @@ impl Solver {
         }
         self.elements.elements = out;
         self.gather_cache.remap_elements(&old_ids);
+        self.row_cache.remap_elements(&old_ids);
         if !self.checked.0.is_empty() {
             self.checked.0 = old_ids
                 .iter()

@@ -310,6 +310,9 @@ impl Solver {
             })
             .collect();
         let step = self.gather_cache.step;
+        // Summed per packed surface in cluster order (sequential slices), then added to
+        // the side roots once.
+        let mut packed = vec![[0.0f32; 3]; self.surfaces.len()];
         for ((c, fp, acc), &(a, b)) in fresh.into_iter().zip(&runs) {
             if c == u32::MAX {
                 continue;
@@ -322,12 +325,16 @@ impl Solver {
                 self.gather_cache.fresh_links += (b - a) as usize;
             }
             let lo = self.clusters.clusters[k].sides.0 as usize;
-            for (j, h) in self.gather_cache.c_h[k].iter().enumerate() {
-                let id = self.surfaces.id(lo + j);
-                let e = &mut self.elements.elements[id as usize].h;
+            for (p, h) in packed[lo..].iter_mut().zip(&self.gather_cache.c_h[k]) {
                 for c in 0..3 {
-                    e[c] += h[c];
+                    p[c] += h[c];
                 }
+            }
+        }
+        for (k, p) in packed.iter().enumerate() {
+            let e = &mut self.elements.elements[self.surfaces.id(k) as usize].h;
+            for c in 0..3 {
+                e[c] += p[c];
             }
         }
     }
@@ -340,6 +347,16 @@ impl Solver {
         run: &[Link],
         surfaces: &Surfaces,
     ) -> [Vec<f32>; 3] {
+        self.cluster_deposits_of(c, run.iter(), surfaces)
+    }
+
+    /// [`Solver::cluster_deposits`] of any links into cluster `c`, in the given order.
+    pub(crate) fn cluster_deposits_of<'a>(
+        &self,
+        c: crate::cluster::ClusterId,
+        links: impl Iterator<Item = &'a Link>,
+        surfaces: &Surfaces,
+    ) -> [Vec<f32>; 3] {
         let (lo, hi) = self.clusters.clusters[c.0 as usize].sides;
         let (lo, hi) = (lo as usize, hi as usize);
         // Per channel, one entry per surface (the deposit loop vectorises).
@@ -348,7 +365,7 @@ impl Solver {
             vec![0.0; hi - lo],
             vec![0.0; hi - lo],
         ];
-        for l in run.iter().filter(|l| !l.dead) {
+        for l in links.filter(|l| !l.dead) {
             if let Some((t, End::Range(..))) = self.transfer(l, surfaces, false) {
                 surfaces.deposit(lo, hi, t.w, t.i, &mut acc);
             }
@@ -592,10 +609,13 @@ impl Solver {
 
     /// One receiver run of [`Solver::gather_element_range`]: its cached gather when its
     /// links and sources allow ([`crate::selective`]), else a fresh one (`Some(fp)`).
+    /// `same_links`: the links alone decide (the first updated solution,
+    /// [`Solver::gather_and_push_pull_local`]).
     fn element_run(
         &self,
         run: &[Link],
         linear: bool,
+        same_links: bool,
     ) -> (u32, crate::selective::Coefficients, Option<u64>) {
         let Node::Element(r) = run[0].receiver else {
             return (u32::MAX, [[0.0; 3]; 3], None);
@@ -603,7 +623,12 @@ impl Solver {
         let (fp, newest) = self
             .gather_cache
             .key(run, linear.then_some(&self.link_lin[..]));
-        if self.gather_cache.element_valid(r.0, fp, newest) {
+        let valid = if same_links {
+            self.gather_cache.element_same_links(r.0, fp)
+        } else {
+            self.gather_cache.element_valid(r.0, fp, newest)
+        };
+        if valid {
             return (r.0, self.gather_cache.e_h[r.0 as usize], None);
         }
         (r.0, self.gather_run(run, linear), Some(fp))
@@ -646,23 +671,25 @@ impl Solver {
             let mut i = a;
             while i < b {
                 let j = run_end(&self.links[..b], i);
-                let (r, h, fresh) = self.element_run(&self.links[i..j], linear);
+                let (r, h, fresh) = self.element_run(&self.links[i..j], linear, false);
                 self.apply_run(r, h, fresh, j - i);
                 i = j;
             }
             return;
         }
-        self.gather_runs(receiver_runs(&self.links, a, b), linear);
+        self.gather_runs(receiver_runs(&self.links, a, b), linear, false);
     }
 
     /// Gathers receiver runs (`[start, end)` of element-receiver links) in parallel and
     /// applies them in order (deterministic).
-    fn gather_runs(&mut self, runs: Vec<(u32, u32)>, linear: bool) {
+    fn gather_runs(&mut self, runs: Vec<(u32, u32)>, linear: bool, same_links: bool) {
         use rayon::prelude::*;
         let results: Vec<_> = runs
             .par_iter()
             .with_min_len(16)
-            .map(|&(i, j)| self.element_run(&self.links[i as usize..j as usize], linear))
+            .map(|&(i, j)| {
+                self.element_run(&self.links[i as usize..j as usize], linear, same_links)
+            })
             .collect();
         for ((r, h, fresh), (i, j)) in results.into_iter().zip(runs) {
             self.apply_run(r, h, fresh, (j - i) as usize);
@@ -673,8 +700,19 @@ impl Solver {
     /// Gauss–Seidel sweep): every receiver run of every range in parallel, then applied
     /// in order (deterministic).
     pub(crate) fn gather_element_ranges(&mut self, ranges: &[(usize, usize)]) {
+        self.gather_element_ranges_with(ranges, false);
+    }
+
+    /// [`Solver::gather_element_ranges`]; with `same_links`, a receiver whose links are
+    /// those of its cached gather reuses it whatever its sources did since (the first
+    /// updated solution: [`Solver::gather_and_push_pull_local`]).
+    pub(crate) fn gather_element_ranges_with(
+        &mut self,
+        ranges: &[(usize, usize)],
+        same_links: bool,
+    ) {
         let total: usize = ranges.iter().map(|&(a, b)| b - a).sum();
-        if ranges.len() == 1 || total < 2048 {
+        if !same_links && (ranges.len() == 1 || total < 2048) {
             for &(a, b) in ranges {
                 self.gather_element_range(a, b);
             }
@@ -685,7 +723,7 @@ impl Solver {
             .iter()
             .flat_map(|&(a, b)| receiver_runs(&self.links, a, b))
             .collect();
-        self.gather_runs(runs, linear);
+        self.gather_runs(runs, linear, same_links);
     }
 
     /// Gathers every point-light link: `h_r += k·Φ_light`.

@@ -159,7 +159,7 @@ pub(crate) type Ends = u64;
 /// The [`Ends`] of a link killed by an update ([`Link::dead`]).
 pub(crate) const DEAD_ENDS: Ends = u64::MAX;
 
-const CLUSTER_BIT: u32 = 1 << 31;
+pub(crate) const CLUSTER_BIT: u32 = 1 << 31;
 
 impl Node {
     /// The node as one word (see [`Ends`]).

@@ -306,6 +306,31 @@ impl Solver {
     }
 }
 
+/// The deposits of one run of links on its receiving cluster's surfaces (the local
+/// pass of [`Solver::gather_and_push_pull_local`]).
+enum Deposits {
+    /// Not needed: the cluster is above no dirty side.
+    None,
+    /// Those cached for cluster `k` ([`crate::selective::GatherCache::c_h`]).
+    Cached(usize),
+    /// Computed now.
+    Fresh(Vec<[f32; 3]>),
+    /// Cached, corrected by the links an update changed.
+    Corrected(Vec<[f32; 3]>),
+}
+
+/// What an update tells its first updated solution
+/// ([`Solver::gather_and_push_pull_local`]).
+pub(crate) struct Moved<'a> {
+    /// Per cluster: it contains a moved surface.
+    pub clusters: &'a [bool],
+    /// The links the update changed in place, as they were, by position.
+    pub before: &'a [crate::update::Before],
+    /// No correction: every cluster whose links changed gathers them all again (a test
+    /// of the corrections, [`Solver::exact_first_update`]).
+    pub exact: bool,
+}
+
 impl Solver {
     /// A local Gauss–Seidel pass over the `dirty` sides only (issue #4, the first
     /// updated solution after a change): their irradiance is gathered again from every
@@ -319,20 +344,25 @@ impl Solver {
     /// ([`Solver::sort_appended`]), gathered with the sorted ones; empty when every link
     /// is sorted.
     ///
-    /// A cluster receiver above a dirty side reuses the deposits of its last gather when
-    /// they still hold ([`crate::selective`]); `moved` (after an update: per cluster, it
-    /// contains a moved surface) relaxes that to "the same links, no moved surface": the
-    /// change of a source cluster by the moved surfaces inside it is second order.
+    /// A receiver of a dirty side reuses its last gather when it still holds
+    /// ([`crate::selective`]); `moved` (after an update) relaxes that to "the same links"
+    /// for an element, "the same links, no moved surface" for a cluster: the change of
+    /// the sources since that gather is the indirect light the next iterations bring
+    /// (and that of a source cluster by the moved surfaces inside it is second order).
+    /// A cluster whose links the update changed in place corrects its cached deposits by
+    /// the difference of the changed links (`Moved::before`) instead of gathering all its
+    /// links again: a lamp's few links into a room's clusters. Returns the sides done and
+    /// the clusters so corrected.
     pub(crate) fn gather_and_push_pull_local(
         &mut self,
         dirty: &[bool],
         tail: &crate::solver::LinkRanges,
-        moved: Option<&[bool]>,
-    ) -> usize {
+        moved: Option<Moved<'_>>,
+    ) -> (usize, usize) {
         let n = self.sides.len().min(dirty.len());
         let count = dirty[..n].iter().filter(|&&d| d).count();
         if count == 0 || self.phi <= 0.0 {
-            return 0;
+            return (0, 0);
         }
         // Geometry and radiosity may have changed since the last gather.
         self.refresh_surfaces();
@@ -366,23 +396,55 @@ impl Solver {
         let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
         let runs = crate::gather::receiver_runs(&self.links, 0, end);
         let linear = self.settings.basis == crate::Basis::Linear;
-        let parts: Vec<Vec<(u32, [f32; 3])>> = {
+        let parts: Vec<(usize, Deposits)> = {
             use rayon::prelude::*;
-            let (surfaces, els) = (&self.surfaces, &self.elements.elements);
+            let surfaces = &self.surfaces;
             let (cache, clusters) = (&self.gather_cache, &self.clusters.clusters);
             let cluster_dirty = &cluster_dirty;
-            // The deposits of a run of links into a dirty cluster, kept for the dirty
-            // sides: summed over the cluster's surfaces like the full gather, then picked.
+            // The deposits of a run of links into a dirty cluster, on all its surfaces
+            // like the full gather (only the dirty sides' are kept below).
             let transfer = |c: ClusterId, run: &[Link]| {
                 let acc = self.cluster_deposits(c, run, surfaces);
-                let lo = clusters[c.0 as usize].sides.0 as usize;
-                (0..acc[0].len())
-                    .filter_map(|k| {
-                        let id = surfaces.id(lo + k);
-                        dirty[els[id as usize].side as usize]
-                            .then(|| (id, [acc[0][k], acc[1][k], acc[2][k]]))
-                    })
-                    .collect::<Vec<_>>()
+                Deposits::Fresh(
+                    (0..acc[0].len())
+                        .map(|k| [acc[0][k], acc[1][k], acc[2][k]])
+                        .collect(),
+                )
+            };
+            // A cluster run whose links the update changed in place, the cluster's
+            // surfaces unmoved: when the links before the change are those of its cached
+            // deposits, these plus the changed links' new deposits minus their old ones
+            // (with the sources' current radiosity: the difference is second order, as
+            // above; clamped at zero).
+            let corrected = |c: ClusterId, (a, b): (u32, u32), m: &Moved<'_>| {
+                let k = c.0 as usize;
+                let before = m.before;
+                let changed = &before
+                    [before.partition_point(|x| x.0 < a)..before.partition_point(|x| x.0 < b)];
+                if changed.is_empty() || m.clusters[k] || m.exact {
+                    return None;
+                }
+                let cached = cache.cluster_cached_fp(c.0)?;
+                let run = &self.links[a as usize..b as usize];
+                let lin = |l: &Link| linear.then(|| self.link_lin.get(l.lin as usize)).flatten();
+                let mut next = changed.iter().peekable();
+                let (old_fp, _) = cache.key_of(run.iter().enumerate().map(|(t, l)| {
+                    match next.next_if(|x| x.0 as usize == a as usize + t) {
+                        Some(x) => (&x.1, x.2.as_ref()),
+                        None => (l, lin(l)),
+                    }
+                }));
+                if old_fp != cached {
+                    return None;
+                }
+                let now = changed.iter().map(|x| &self.links[x.0 as usize]);
+                let new = self.cluster_deposits_of(c, now, surfaces);
+                let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.1), surfaces);
+                let h = cache.c_h[k].iter().enumerate().map(|(j, h)| {
+                    let d = |ch: usize| (h[ch] + new[ch][j] - old[ch][j]).max(0.0);
+                    [d(0), d(1), d(2)]
+                });
+                Some(Deposits::Corrected(h.collect()))
             };
             // The sorted runs, then the update's new links (always gathered afresh).
             let tail_runs = crate::gather::receiver_runs(&self.links, ta, tb.max(ta));
@@ -394,42 +456,60 @@ impl Solver {
                 .map(|&((a, b), may_reuse)| {
                     let run = &self.links[a as usize..b as usize];
                     let Node::Cluster(c) = run[0].receiver else {
-                        return Vec::new();
+                        return (0, Deposits::None);
                     };
                     let k = c.0 as usize;
                     if !cluster_dirty[k] {
-                        return Vec::new();
+                        return (0, Deposits::None);
                     }
+                    let lo = clusters[k].sides.0 as usize;
                     // The deposits of the last gather still hold when the cluster's
                     // links are the same (`moved`: and none of its surfaces moved; its
                     // sources' changes are second order, as above), or when neither its
                     // links nor its sources changed.
                     let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
                     let reuse = may_reuse
-                        && match moved {
-                            Some(m) => !m[k] && cache.cluster_same_links(c.0, fp),
+                        && match &moved {
+                            Some(m) => !m.clusters[k] && cache.cluster_same_links(c.0, fp),
                             None => cache.cluster_valid(c.0, fp, newest),
                         };
-                    if !reuse {
-                        return transfer(c, run);
+                    if reuse {
+                        return (lo, Deposits::Cached(k));
                     }
-                    let lo = clusters[k].sides.0 as usize;
-                    cache.c_h[k]
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(j, h)| {
-                            let id = surfaces.id(lo + j);
-                            dirty[els[id as usize].side as usize].then_some((id, *h))
-                        })
-                        .collect()
+                    if let (true, Some(m)) = (may_reuse, &moved) {
+                        if let Some(h) = corrected(c, (a, b), m) {
+                            return (lo, h);
+                        }
+                    }
+                    (lo, transfer(c, run))
                 })
                 .collect()
         };
-        for part in &parts {
-            for &(id, h) in part {
-                let e = &mut self.elements.elements[id as usize];
+        // Summed per packed surface in run order (deterministic), then added to the
+        // dirty sides' roots.
+        let mut packed = vec![[0.0f32; 3]; self.surfaces.len()];
+        let mut corrected = 0;
+        for (lo, part) in &parts {
+            let h: &[[f32; 3]] = match part {
+                Deposits::None => continue,
+                Deposits::Cached(k) => &self.gather_cache.c_h[*k],
+                Deposits::Fresh(h) => h,
+                Deposits::Corrected(h) => {
+                    corrected += 1;
+                    h
+                }
+            };
+            for (p, h) in packed[*lo..].iter_mut().zip(h) {
                 for c in 0..3 {
-                    e.h[c] += h[c];
+                    p[c] += h[c];
+                }
+            }
+        }
+        for (k, p) in packed.iter().enumerate() {
+            let e = &mut self.elements.elements[self.surfaces.id(k) as usize];
+            if dirty[e.side as usize] {
+                for c in 0..3 {
+                    e.h[c] += p[c];
                 }
             }
         }
@@ -444,13 +524,13 @@ impl Solver {
             })
             .filter(|&(a, b)| a < b)
             .collect();
-        self.gather_element_ranges(&ranges);
+        self.gather_element_ranges_with(&ranges, moved.is_some());
         self.gather_cache.step += 1;
         let mut acc = Acc::default();
         for s in (0..n).filter(|&s| dirty[s]) {
             self.push_pull_noted(s, &mut acc);
             self.sync_surface(s);
         }
-        count
+        (count, corrected)
     }
 }

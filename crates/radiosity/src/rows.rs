@@ -38,10 +38,23 @@ pub(crate) struct RowCache {
 }
 
 impl RowCache {
-    /// Forgets every cached sum (element ids changed: the arena was compacted).
+    /// Forgets every cached sum.
     pub(crate) fn forget(&mut self) {
         self.c_fp.clear();
         self.e_fp.clear();
+    }
+
+    /// After the element arena was compacted: `old_ids[i]` is the old id of new element
+    /// `i`; every per-element sum follows its element (the fingerprints name elements by
+    /// their stable ids, [`crate::selective::GatherCache::uid`]).
+    pub(crate) fn remap_elements(&mut self, old_ids: &[u32]) {
+        if old_ids.iter().any(|&o| o as usize >= self.e_fp.len()) {
+            self.e_fp.clear();
+            self.e_k.clear();
+            return;
+        }
+        self.e_fp = old_ids.iter().map(|&o| self.e_fp[o as usize]).collect();
+        self.e_k = old_ids.iter().map(|&o| self.e_k[o as usize]).collect();
     }
 
     /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
@@ -64,21 +77,29 @@ impl RowCache {
 }
 
 impl Solver {
-    /// A node's code and geometry epoch, one word for the fingerprints.
+    /// A node's code and geometry epoch, one word for the fingerprints; an element by
+    /// its stable id ([`crate::selective::GatherCache::uid`]: the sums survive the
+    /// arena's compaction).
     fn row_word(&self, n: Node) -> u64 {
-        let epoch = match n {
+        let (epoch, code) = match n {
             Node::Element(e) => {
                 let side = self.elements.get(e).side as usize;
-                self.row_cache.side_epoch.get(side).copied().unwrap_or(0)
+                let epoch = self.row_cache.side_epoch.get(side).copied().unwrap_or(0);
+                (
+                    epoch,
+                    self.gather_cache.uid(e.0) & !crate::link::CLUSTER_BIT,
+                )
             }
-            Node::Cluster(c) => self
-                .row_cache
-                .cluster_epoch
-                .get(c.0 as usize)
-                .copied()
-                .unwrap_or(0),
+            Node::Cluster(c) => (
+                self.row_cache
+                    .cluster_epoch
+                    .get(c.0 as usize)
+                    .copied()
+                    .unwrap_or(0),
+                n.code(),
+            ),
         };
-        ((epoch as u64) << 32) | n.code() as u64
+        ((epoch as u64) << 32) | code as u64
     }
 
     /// The fingerprint of the `links` into `receiver`: their ends' codes and epochs,
@@ -97,6 +118,8 @@ impl Solver {
     /// per receiver run: module docs). The same values as
     /// [`Solver::direct_form_factor_sums`] up to the order of the additions.
     pub(crate) fn direct_form_factor_sums_cached(&mut self) -> Vec<f32> {
+        // Stable element ids for the fingerprints.
+        self.ensure_gather_cache();
         let n = self.elements.len();
         let nc = self.clusters.clusters.len();
         let mut cache = std::mem::take(&mut self.row_cache);
@@ -219,14 +242,18 @@ impl Solver {
 
 #[cfg(test)]
 mod tests {
-    use crate::test_scenes::panel_room;
+    use crate::test_scenes::cluttered_panel_room;
     use crate::{Settings, Solver};
 
     /// The cached sums against sums made afresh (bit for bit) and against the uncached
     /// computation (up to the order of the additions).
-    fn check(s: &mut Solver, what: &str) -> usize {
+    fn check(s: &mut Solver, what: &str) -> (usize, usize) {
+        let e_before = s.row_cache.e_fp.clone();
         let cached = s.direct_form_factor_sums_cached();
         let reused = s.row_cache.c_fp.iter().filter(|&&f| f != 0).count();
+        let e_reused = (s.row_cache.e_fp.iter().zip(&e_before))
+            .filter(|&(a, b)| a == b && *a != 0)
+            .count();
         s.row_cache.forget();
         let fresh = s.direct_form_factor_sums_cached();
         assert_eq!(cached, fresh, "{what}: reused sums differ from fresh ones");
@@ -237,22 +264,47 @@ mod tests {
                 "{what}: {a} vs {b}"
             );
         }
-        reused
+        (reused, e_reused)
     }
 
     #[test]
     fn cached_row_sums_follow_moves_and_refinement() {
-        let mut s = Solver::new(&panel_room(0.0), Settings::default()).unwrap();
+        let room = |dx: f32| cluttered_panel_room(dx, 0.0);
+        let mut s = Solver::new(&room(0.0), Settings::default()).unwrap();
         s.solve();
-        assert!(check(&mut s, "solved") > 0);
+        assert!(check(&mut s, "solved").0 > 0);
         // A panel pair moves: the runs with an end in it, or in a cluster holding it,
-        // are summed again (a stale epoch would reuse a sum of the old geometry).
+        // are summed again (a stale epoch would reuse a sum of the old geometry); the
+        // iteration after it compacts the element arena, and the element receivers'
+        // sums follow their elements.
         for (k, dx) in [0.4f32, 0.9, 0.2].iter().enumerate() {
             s.direct_form_factor_sums_cached();
-            s.update(&panel_room(*dx)).unwrap();
+            s.update(&room(*dx)).unwrap();
             check(&mut s, &format!("move {k}"));
             s.iterate();
-            check(&mut s, &format!("move {k}, iterated"));
+            let (_, e_reused) = check(&mut s, &format!("move {k}, iterated"));
+            assert!(
+                e_reused > 0,
+                "move {k}: no element receiver's sum was reused"
+            );
         }
+    }
+
+    /// The per-element sums follow a compaction of the arena; a map naming elements the
+    /// cache never held forgets them.
+    #[test]
+    fn row_sums_follow_a_compaction() {
+        let mut c = super::RowCache {
+            e_fp: vec![10, 11, 12, 13],
+            e_k: vec![0.5, 1.5, 2.5, 3.5],
+            ..Default::default()
+        };
+        c.remap_elements(&[0, 2, 3]);
+        assert_eq!(
+            (c.e_fp.clone(), c.e_k.clone()),
+            (vec![10, 12, 13], vec![0.5, 2.5, 3.5])
+        );
+        c.remap_elements(&[0, 5]);
+        assert!(c.e_fp.is_empty() && c.e_k.is_empty());
     }
 }

@@ -143,6 +143,12 @@ impl GatherCache {
         &self.parents
     }
 
+    /// The stable id of element `e` (it survives the arena's compaction); call
+    /// [`GatherCache::ensure`] first.
+    pub fn uid(&self, e: u32) -> u32 {
+        self.uid[e as usize]
+    }
+
     /// Forgets the per-element state (every element then counts as new).
     fn reset_elements(&mut self) {
         self.uid.clear();
@@ -179,9 +185,24 @@ impl GatherCache {
     /// `lin`: the solver's linear coefficients ([`crate::Solver::k_lin`]), with the
     /// linear basis.
     pub fn key(&self, links: &[Link], lin: Option<&[[f32; 8]]>) -> (u64, u64) {
+        self.key_of(
+            links
+                .iter()
+                .map(|l| (l, lin.and_then(|lin| lin.get(l.lin as usize)))),
+        )
+    }
+
+    /// [`GatherCache::key`] of links given with their linear coefficients (`None`:
+    /// constant basis, or none stored).
+    pub fn key_of<'a>(
+        &self,
+        links: impl Iterator<Item = (&'a Link, Option<&'a [f32; 8]>)>,
+    ) -> (u64, u64) {
         let mut fp = FP_SEED;
         let mut newest = 0u64;
-        for l in links {
+        let mut n = 0u64;
+        for (l, k_lin) in links {
+            n += 1;
             let (src, changed) = match l.source {
                 Node::Element(e) => (self.uid[e.0 as usize] as u64, self.e_changed[e.0 as usize]),
                 Node::Cluster(c) => ((1 << 32) | c.0 as u64, self.c_changed[c.0 as usize]),
@@ -192,13 +213,13 @@ impl GatherCache {
                 fp,
                 ((l.k.to_bits() as u64) << 32) | l.visibility.to_bits() as u64,
             );
-            if let Some(k) = lin.and_then(|lin| lin.get(l.lin as usize)) {
+            if let Some(k) = k_lin {
                 for p in k.chunks_exact(2) {
                     fp = mix(fp, ((p[0].to_bits() as u64) << 32) | p[1].to_bits() as u64);
                 }
             }
         }
-        fp = mix(fp, links.len() as u64);
+        fp = mix(fp, n);
         (fp.max(1), newest)
     }
 
@@ -209,9 +230,22 @@ impl GatherCache {
         g != 0 && self.e_fp[r] == fp && newest <= g
     }
 
+    /// True when element receiver `r` has a cached gather made over links of
+    /// fingerprint `fp` (whatever its sources did since).
+    pub fn element_same_links(&self, r: u32, fp: u64) -> bool {
+        let r = r as usize;
+        self.e_gathered[r] != 0 && self.e_fp[r] == fp
+    }
+
     /// True when cluster receiver `c` may reuse its cached deposits.
     pub fn cluster_valid(&self, c: u32, fp: u64, newest: u64) -> bool {
         self.cluster_same_links(c, fp) && newest <= self.c_gathered[c as usize]
+    }
+
+    /// The fingerprint of cluster receiver `c`'s cached deposits (`None`: none cached).
+    pub fn cluster_cached_fp(&self, c: u32) -> Option<u64> {
+        let c = c as usize;
+        (self.c_gathered[c] != 0 && !self.c_h[c].is_empty()).then_some(self.c_fp[c])
     }
 
     /// True when cluster receiver `c` has cached deposits made over links of

@@ -231,6 +231,10 @@ pub struct Solver {
     /// the stale links and compacts the elements before refining.
     #[serde(default)]
     pub(crate) fold_pending: bool,
+    /// The first updated solution gathers every cluster whose links an update changed
+    /// afresh instead of correcting its cached deposits (a test of the corrections).
+    #[serde(skip)]
+    pub(crate) exact_first_update: bool,
     /// An update appended links out of order ([`Solver::sort_appended`]): the next
     /// iteration sorts them in.
     #[serde(default)]
@@ -389,6 +393,7 @@ impl Solver {
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
+            exact_first_update: false,
             links_unsorted: false,
             dead_links: 0,
             ends: Vec::new(),
@@ -999,10 +1004,6 @@ impl Solver {
                     self.drop_dead_links();
                 }
                 let removed = self.compact();
-                if removed > 0 {
-                    // Element ids moved: the row sums' fingerprints name elements.
-                    self.row_cache.forget();
-                }
                 unsorted |= folded > 0 || removed > 0;
                 self.row_scale_age.1 += folded;
                 report.folded = folded;

@@ -48,3 +48,25 @@ pub(crate) fn panel_room(dx: f32) -> Input {
         point_lights: vec![],
     }
 }
+
+/// [`panel_room`] with the luminaire shifted by `lamp_dx` along x and a clutter of
+/// sixteen small tilted tiles (objects 10–25) in a far corner: a cluster the luminaire
+/// lights, and that lights the floor, through cluster links.
+pub(crate) fn cluttered_panel_room(dx: f32, lamp_dx: f32) -> Input {
+    let mut input = panel_room(dx);
+    for v in &mut input.patches[2].vertices {
+        v.x += lamp_dx;
+    }
+    let (u, v) = (Vec3::new(0.1, 0.0, 0.02), Vec3::new(0.0, 0.1, 0.03));
+    for i in 0..4 {
+        for j in 0..4 {
+            let o = Vec3::new(3.3 + 0.15 * i as f32, 3.3 + 0.15 * j as f32, 0.3);
+            input.patches.push(InputPatch {
+                vertices: [o, o + u, o + u + v, o + v],
+                object: 10 + 4 * i + j,
+                ..input.patches[3]
+            });
+        }
+    }
+    input
+}

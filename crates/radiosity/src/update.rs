@@ -121,6 +121,10 @@ pub struct UpdateReport {
     pub links_folded: usize,
     /// Sides gathered and pushed–pulled again for the first updated solution.
     pub sides_updated: usize,
+    /// Cluster receivers above those sides whose cached deposits were corrected by the
+    /// links the update changed, instead of gathering all their links again.
+    #[serde(default)]
+    pub clusters_corrected: usize,
     /// Where the time went, ms (wall clock; not part of the solution).
     pub timings: UpdateTimings,
 }
@@ -289,6 +293,12 @@ impl MovedBoxes {
         }
     }
 }
+
+/// A link as it was before an update changed it in place (removed it, or re-evaluated
+/// it with a different result): its position, the link and its linear coefficients
+/// (with the linear basis). The first updated solution corrects a cluster receiver's
+/// cached deposits by these ([`Solver::gather_and_push_pull_local`]).
+pub(crate) type Before = (u32, Link, Option<[f32; 8]>);
 
 /// What happens to one link.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -579,7 +589,7 @@ impl Solver {
         // Sides uncovered were not moved by the motion: the moved nodes are then not
         // rigid as a whole.
         let rigid = rigid.filter(|_| !uncovered.iter().any(|&u| u));
-        let touched = if has_moved {
+        let (touched, before) = if has_moved {
             self.relink_moved(
                 &moved,
                 &moved_boxes,
@@ -589,7 +599,7 @@ impl Solver {
                 &mut report,
             )
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         report.timings.links = lap();
         let (touched_light, dirty_light) =
@@ -672,11 +682,24 @@ impl Solver {
         }
         let moved_clusters: Vec<bool> = moved_count.iter().map(|&m| m > 0).collect();
         // The links kept are in order; the new ones are sorted apart (`sort_appended`).
-        // (After the dirty sides: `touched` is by position, which a full sort — after an
-        // earlier update not yet merged — changes.)
+        // (After the dirty sides: `touched` and `before` are by position, which a full
+        // sort — after an earlier update not yet merged — changes; the links' earlier
+        // versions are then of no use.)
+        let before = if self.links_unsorted {
+            Vec::new()
+        } else {
+            before
+        };
         let tail = self.sort_appended(self.links.len() - report.links_created);
-        report.sides_updated =
-            self.gather_and_push_pull_local(&dirty, &tail, Some(&moved_clusters));
+        (report.sides_updated, report.clusters_corrected) = self.gather_and_push_pull_local(
+            &dirty,
+            &tail,
+            Some(crate::pushpull::Moved {
+                clusters: &moved_clusters,
+                before: &before,
+                exact: self.exact_first_update,
+            }),
+        );
         report.timings.local = lap();
         Ok(report)
     }
@@ -715,7 +738,9 @@ impl Solver {
 
     /// Steps 3 and 4 of the module docs for the surface and cluster links.
     ///
-    /// Returns, per link after the change, whether it was re-evaluated.
+    /// Returns, per link after the change, whether it was re-evaluated with a different
+    /// result or created; and what every link changed in place (removed, or re-evaluated
+    /// with a different result) was before, by position.
     ///
     /// `rigid`: every moved side moved by this one rigid motion, with the sides whose
     /// coverage by stacked polygons changed (`recovered`): links between two moved nodes
@@ -728,7 +753,7 @@ impl Solver {
         changed_sides: Vec<u32>,
         rigid: Option<(Rigid, &[bool])>,
         report: &mut UpdateReport,
-    ) -> Vec<bool> {
+    ) -> (Vec<bool>, Vec<Before>) {
         self.refresh_ends();
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
         // mixed cluster, an ancestor of a moved node).
@@ -897,10 +922,22 @@ impl Solver {
         // not re-gathered, its group not examined for folding. Links with a mixed end
         // always changed (their transfer depends on the moved surfaces).
         let mut changed = vec![false; self.links.len()];
+        let linear = self.settings.basis == crate::Basis::Linear;
+        let before_of = |s: &Solver, i: usize| -> Before {
+            let l = s.links[i];
+            let k_lin = linear
+                .then(|| s.link_lin.get(l.lin as usize).copied())
+                .flatten();
+            (i as u32, l, k_lin)
+        };
+        let mut before = Vec::new();
         for (&i, f) in re.iter().zip(&fresh) {
-            let old = self.links[i];
-            changed[i] = self.store_reevaluated(i, f, mixed(old.receiver) || mixed(old.source));
+            let old = before_of(self, i);
+            changed[i] = self.store_reevaluated(i, f, mixed(old.1.receiver) || mixed(old.1.source));
             report.links_changed += changed[i] as usize;
+            if changed[i] {
+                before.push(old);
+            }
         }
         let parents = self.cluster_parents();
         // Removal is lazy: the links stay where they are, inert, so that the others keep
@@ -910,6 +947,7 @@ impl Solver {
             let i = i as usize;
             match f {
                 Fate::Remove => {
+                    before.push(before_of(self, i));
                     self.links[i] = self.links[i].killed();
                     self.ends[i] = DEAD_ENDS;
                     removed_at.push(i);
@@ -924,6 +962,7 @@ impl Solver {
             }
         }
         self.dead_links += removed_at.len();
+        before.sort_unstable_by_key(|b| b.0);
         let mut touched = changed;
         report.links_removed += removed_at.len();
 
@@ -1012,7 +1051,7 @@ impl Solver {
         touched.resize(touched.len() + new.len(), true);
         self.ends.extend(new.iter().map(Link::ends));
         self.links.extend(new);
-        touched
+        (touched, before)
     }
 
     /// Per cluster, how many of its sides have `flag` set: summed bottom up over the
@@ -1591,6 +1630,52 @@ mod tests {
         )
         .unwrap();
         assert!(!m.turns());
+    }
+
+    /// The first updated solution after a luminaire moved corrects the cached deposits
+    /// of the clusters it lights by the difference of their changed links
+    /// (`gather_and_push_pull_local`): the radiosity it gives is that of gathering those
+    /// clusters' links afresh, within the second-order change of the other sources.
+    #[test]
+    fn corrected_cluster_deposits_match_a_fresh_gather() {
+        let lamp_at = |dx: f32| crate::test_scenes::cluttered_panel_room(0.0, dx);
+        let solved = || {
+            let mut s = Solver::new(&lamp_at(0.0), Settings::default()).unwrap();
+            s.solve();
+            s
+        };
+        let (mut a, mut b) = (solved(), solved());
+        b.exact_first_update = true;
+        let (ra, rb) = (
+            a.update(&lamp_at(0.3)).unwrap(),
+            b.update(&lamp_at(0.3)).unwrap(),
+        );
+        assert!(ra.clusters_corrected > 0, "{ra:?}");
+        assert_eq!(rb.clusters_corrected, 0, "{rb:?}");
+        assert_eq!(ra.sides_updated, rb.sides_updated);
+        let (mut worst, mut sum, mut total) = (0.0f32, 0.0f32, 0.0f32);
+        for (ea, eb) in a.elements.elements.iter().zip(&b.elements.elements) {
+            let (x, y) = (ea.b.iter().sum::<f32>(), eb.b.iter().sum::<f32>());
+            worst = worst.max((x - y).abs() / y.max(1.0));
+            sum += (x - y).abs() * ea.polygon.area;
+            total += y * ea.polygon.area;
+        }
+        assert!(
+            sum / total < 1e-5,
+            "mean relative difference {}",
+            sum / total
+        );
+        assert!(worst < 5e-3, "largest relative difference {worst}");
+        // The light did move: the first updated solution differs from the one before.
+        let c = solved();
+        let moved: f32 = a
+            .elements
+            .elements
+            .iter()
+            .zip(&c.elements.elements)
+            .map(|(x, y)| (x.b[0] - y.b[0]).abs() * x.polygon.area)
+            .sum();
+        assert!(moved > 100.0 * sum / 3.0, "{moved} vs {sum}");
     }
 
     #[test]
