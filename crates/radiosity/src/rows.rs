@@ -47,14 +47,14 @@ impl RowCache {
     /// After the element arena was compacted: `old_ids[i]` is the old id of new element
     /// `i`; every per-element sum follows its element (the fingerprints name elements by
     /// their stable ids, [`crate::selective::GatherCache::uid`]).
+    /// Elements created since the last sums have none.
     pub(crate) fn remap_elements(&mut self, old_ids: &[u32]) {
-        if old_ids.iter().any(|&o| o as usize >= self.e_fp.len()) {
-            self.e_fp.clear();
-            self.e_k.clear();
-            return;
-        }
-        self.e_fp = old_ids.iter().map(|&o| self.e_fp[o as usize]).collect();
-        self.e_k = old_ids.iter().map(|&o| self.e_k[o as usize]).collect();
+        let at = |v: &[u64], o: u32| v.get(o as usize).copied().unwrap_or(0);
+        self.e_fp = old_ids.iter().map(|&o| at(&self.e_fp, o)).collect();
+        self.e_k = old_ids
+            .iter()
+            .map(|&o| self.e_k.get(o as usize).copied().unwrap_or(0.0))
+            .collect();
     }
 
     /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
@@ -290,8 +290,8 @@ mod tests {
         }
     }
 
-    /// The per-element sums follow a compaction of the arena; a map naming elements the
-    /// cache never held forgets them.
+    /// The per-element sums follow a compaction of the arena; elements the cache never
+    /// held (created since) have none.
     #[test]
     fn row_sums_follow_a_compaction() {
         let mut c = super::RowCache {
@@ -304,7 +304,7 @@ mod tests {
             (c.e_fp.clone(), c.e_k.clone()),
             (vec![10, 12, 13], vec![0.5, 2.5, 3.5])
         );
-        c.remap_elements(&[0, 5]);
-        assert!(c.e_fp.is_empty() && c.e_k.is_empty());
+        c.remap_elements(&[2, 5]);
+        assert_eq!((c.e_fp, c.e_k), (vec![13, 0], vec![3.5, 0.0]));
     }
 }
