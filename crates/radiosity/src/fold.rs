@@ -55,6 +55,28 @@ impl Hasher for PairHasher {
 /// The fold's index: packed link ends to the link's position.
 type PairIndex = HashMap<u64, u32, BuildHasherDefault<PairHasher>>;
 
+/// At most this many sorted runs of the links are searched by receiver instead of
+/// indexing the candidate siblings in a hash map.
+const MAX_SEARCHED_RUNS: usize = 4;
+
+/// Tests: the index even for sorted runs.
+#[cfg(test)]
+use tests::force_index;
+#[cfg(not(test))]
+fn force_index() -> bool {
+    false
+}
+
+/// How [`Solver::fold`] finds a link by its ends.
+enum Pairs {
+    /// The links form a few runs sorted by receiver (the sweep order, with an update's
+    /// new links sorted apart, [`Solver::sort_appended`]): the start of each run, each
+    /// searched by the receiver's key, then along the receiver's links.
+    Runs(Vec<usize>, crate::solver::LinkKeys),
+    /// Out of order: the candidate siblings indexed by their ends.
+    Index(PairIndex),
+}
+
 /// The index key of the link `r ← s`.
 fn pair(r: Node, s: Node) -> u64 {
     ((r.code() as u64) << 32) | s.code() as u64
@@ -81,10 +103,12 @@ impl Solver {
     /// round up the hierarchy (module docs). Returns the links and light links removed
     /// (net).
     ///
-    /// One scan of the links indexes every link that can be a sibling in any round: those
-    /// whose receiver's parent is an ancestor of a touched link's receiver, or whose
-    /// source's parent is an ancestor of a touched link's source. The rounds then work on
-    /// that index; dead links are dropped once at the end.
+    /// A sibling is found by its ends: searched by receiver in the links' sorted runs (the
+    /// sweep order, an update's new links sorted apart), or, when the links are out of
+    /// order, in an index of every link that can be a sibling in any round (those whose
+    /// receiver's parent is an ancestor of a touched link's receiver, or whose source's
+    /// parent is an ancestor of a touched link's source), built by one scan. Dead links
+    /// are dropped once at the end.
     pub(crate) fn fold(&mut self, touched: &[bool], touched_light: &[bool]) -> (usize, usize) {
         self.refresh_cluster_power();
         let removed_light = self.fold_light_links(touched_light);
@@ -98,56 +122,95 @@ impl Solver {
         let parents = self.cluster_parents();
         let half = 0.5 * self.threshold();
         let before = self.links.len();
-        // Ancestors of the touched links' ends, as flags over all nodes (elements, then
-        // clusters): the scan below tests two per link.
-        let slot = |n: Node| self.node_slot(n);
-        let nodes = self.node_count();
-        let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
-        for &i in &frontier {
-            let l = self.links[i as usize];
-            for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
-                let mut x = end;
-                while let Some(p) = self.parent(x, &parents) {
-                    if std::mem::replace(&mut set[slot(p)], true) {
-                        break;
+        // Sorted runs of the links: searched in place (no index to build).
+        let keys = crate::solver::LinkKeys::new(self);
+        let mut starts: Vec<usize> = (1..self.links.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| keys.key(&self.links[i - 1]) > keys.key(&self.links[i]))
+            .collect();
+        starts.insert(0, 0);
+        let pairs = if starts.len() <= MAX_SEARCHED_RUNS && !force_index() {
+            Pairs::Runs(starts, keys)
+        } else {
+            // Ancestors of the touched links' ends, as flags over all nodes (elements, then
+            // clusters): the scan below tests two per link.
+            let slot = |n: Node| self.node_slot(n);
+            let nodes = self.node_count();
+            let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
+            for &i in &frontier {
+                let l = self.links[i as usize];
+                for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
+                    let mut x = end;
+                    while let Some(p) = self.parent(x, &parents) {
+                        if std::mem::replace(&mut set[slot(p)], true) {
+                            break;
+                        }
+                        x = p;
                     }
-                    x = p;
                 }
             }
-        }
-        // Per node, the flags of its parent (one byte read per link end instead of the
-        // element and the flag sets): 1 the parent is in `rset`, 2 in `sset`.
-        let mut parent_in = vec![0u8; nodes];
-        for i in 0..self.elements.len() {
-            let n = Node::Element(crate::element::ElementId(i as u32));
-            if let Some(p) = self.parent(n, &parents) {
-                parent_in[i] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            // Per node, the flags of its parent (one byte read per link end instead of the
+            // element and the flag sets): 1 the parent is in `rset`, 2 in `sset`.
+            let mut parent_in = vec![0u8; nodes];
+            for i in 0..self.elements.len() {
+                let n = Node::Element(crate::element::ElementId(i as u32));
+                if let Some(p) = self.parent(n, &parents) {
+                    parent_in[i] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+                }
             }
-        }
-        for c in 0..self.clusters.clusters.len() {
-            let n = Node::Cluster(crate::cluster::ClusterId(c as u32));
-            if let Some(p) = self.parent(n, &parents) {
-                parent_in[slot(n)] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            for c in 0..self.clusters.clusters.len() {
+                let n = Node::Cluster(crate::cluster::ClusterId(c as u32));
+                if let Some(p) = self.parent(n, &parents) {
+                    parent_in[slot(n)] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+                }
             }
-        }
-        let entries: Vec<(u64, u32)> = self
-            .links
-            .par_iter()
-            .enumerate()
-            .with_min_len(4096)
-            .filter(|(_, l)| {
-                // Killed links (an update's, refinement's) are absent: the pair is not
-                // covered by them.
-                !l.dead
-                    && (parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0)
-            })
-            .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
-            .collect();
-        let mut index = PairIndex::with_capacity_and_hasher(2 * entries.len(), Default::default());
-        index.extend(entries);
+            let entries: Vec<(u64, u32)> = self
+                .links
+                .par_iter()
+                .enumerate()
+                .with_min_len(4096)
+                .filter(|(_, l)| {
+                    // Killed links (an update's, refinement's) are absent: the pair is
+                    // not covered by them.
+                    !l.dead
+                        && (parent_in[slot(l.receiver)] & 1 != 0
+                            || parent_in[slot(l.source)] & 2 != 0)
+                })
+                .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
+                .collect();
+            let mut index =
+                PairIndex::with_capacity_and_hasher(2 * entries.len(), Default::default());
+            index.extend(entries);
+            Pairs::Index(index)
+        };
+        // The parents folded so far, appended after the links searched.
+        let searched = self.links.len();
+        let mut added = PairIndex::default();
         let mut dead = vec![false; self.links.len()];
         while !frontier.is_empty() {
-            let groups = self.fold_groups(&frontier, &index, &parents);
+            let find = |r: Node, s: Node| -> Option<u32> {
+                let live = |i: u32| !dead[i as usize] && !self.links[i as usize].dead;
+                if let Some(&i) = added.get(&pair(r, s)).filter(|&&i| live(i)) {
+                    return Some(i);
+                }
+                match &pairs {
+                    Pairs::Index(index) => index.get(&pair(r, s)).copied().filter(|&i| live(i)),
+                    Pairs::Runs(starts, keys) => {
+                        let k = keys.receiver_key(r);
+                        let ends = starts.iter().skip(1).copied().chain([searched]);
+                        starts.iter().zip(ends).find_map(|(&a, b)| {
+                            let run = &self.links[a..b];
+                            let from = a + run.partition_point(|l| keys.key(l) < k);
+                            (from..b)
+                                .take_while(|&i| self.links[i].receiver == r)
+                                .find(|&i| self.links[i].source == s && live(i as u32))
+                                .map(|i| i as u32)
+                        })
+                    }
+                }
+            };
+            let groups = self.fold_groups(&frontier, find, &parents);
             let evaluated: Vec<(Link, u32, [f32; 8])> = groups
                 .par_iter()
                 .with_min_len(8)
@@ -164,11 +227,9 @@ impl Solver {
                 }
                 for &m in &g.members {
                     dead[m as usize] = true;
-                    let l = &self.links[m as usize];
-                    index.remove(&pair(l.receiver, l.source));
                 }
                 let at = self.links.len() as u32;
-                index.insert(pair(parent.receiver, parent.source), at);
+                added.insert(pair(parent.receiver, parent.source), at);
                 let mut parent = *parent;
                 self.store_k_lin(&mut parent, *k_lin);
                 self.links.push(parent);
@@ -191,7 +252,12 @@ impl Solver {
     }
 
     /// The complete sibling groups of the frontier links, each once.
-    fn fold_groups(&self, frontier: &[u32], index: &PairIndex, parents: &[u32]) -> Vec<Group> {
+    fn fold_groups(
+        &self,
+        frontier: &[u32],
+        find: impl Fn(Node, Node) -> Option<u32>,
+        parents: &[u32],
+    ) -> Vec<Group> {
         let mut seen: HashSet<(Node, Node)> = HashSet::new();
         let mut groups = Vec::new();
         let mut scratch = Vec::new();
@@ -213,8 +279,8 @@ impl Solver {
                 let mut complete = true;
                 for c in self.node_children(split) {
                     let (cr, cs) = if receiver_side { (c, s) } else { (r, c) };
-                    match index.get(&pair(cr, cs)) {
-                        Some(&m) => members.push(m),
+                    match find(cr, cs) {
+                        Some(m) => members.push(m),
                         None => {
                             // Absent: complete only if geometry rules the pair out.
                             scratch.clear();
@@ -431,5 +497,65 @@ impl Solver {
                 .collect();
         }
         removed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Input, InputPatch, Settings, Solver};
+    use glam::Vec3;
+
+    thread_local! {
+        static FORCE_INDEX: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    /// The fold indexes the links by their ends even when they are in sorted runs.
+    pub(super) fn force_index() -> bool {
+        FORCE_INDEX.with(|f| f.get())
+    }
+
+    /// Searching the sorted runs of the links finds the same siblings as the index: the
+    /// same links folded by the iterations after a panel pair moved away from the shadows
+    /// it cast.
+    #[test]
+    fn searching_sorted_runs_folds_like_the_index() {
+        // A floor under a luminaire and a plate between them that leaves.
+        let scene = |dx: f32| {
+            let quad = |o: Vec3, u: Vec3, v: Vec3, e: f32, object: u32| InputPatch {
+                vertices: [o, o + u, o + u + v, o + v],
+                len: 4,
+                reflectance: [0.5; 3],
+                exitance: [e; 3],
+                two_sided: false,
+                object,
+            };
+            let (x, y) = (Vec3::X, Vec3::Y);
+            Input {
+                patches: vec![
+                    quad(Vec3::ZERO, 3.0 * x, 3.0 * y, 0.0, 0),
+                    quad(Vec3::new(1.2, 1.2, 2.0), 0.6 * y, 0.6 * x, 5000.0, 1),
+                    quad(Vec3::new(1.3 + dx, 1.3, 1.0), 0.4 * y, 0.4 * x, 0.0, 2),
+                ],
+                point_lights: vec![],
+            }
+        };
+        let run = |index: bool| {
+            let mut s = Solver::new(&scene(0.0), Settings::default()).unwrap();
+            s.solve();
+            FORCE_INDEX.with(|f| f.set(index));
+            let mut folded = 0;
+            for dx in [0.3f32, 1.0, 2.5] {
+                s.update(&scene(dx)).unwrap();
+                for _ in 0..3 {
+                    folded += s.iterate().folded;
+                }
+            }
+            FORCE_INDEX.with(|f| f.set(false));
+            (folded, s.links)
+        };
+        let (searched, index) = (run(false), run(true));
+        assert!(searched.0 > 0, "something folds");
+        assert_eq!(searched.0, index.0);
+        assert_eq!(searched.1, index.1);
     }
 }

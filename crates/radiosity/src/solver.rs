@@ -1310,14 +1310,14 @@ pub(crate) struct LinkRanges {
 /// The order of the links for the Gauss–Seidel sweep: by side (cluster receivers
 /// first), then by receiver (runs of one receiver for the parallel gather), packed in
 /// one integer ordered as `(side + 1, Node)`.
-struct LinkKeys {
+pub(crate) struct LinkKeys {
     /// Every element's side + 1 (the keys are read a few times per link).
     side1: Vec<u32>,
     sides: usize,
 }
 
 impl LinkKeys {
-    fn new(s: &Solver) -> LinkKeys {
+    pub(crate) fn new(s: &Solver) -> LinkKeys {
         LinkKeys {
             side1: s.elements.elements.iter().map(|e| e.side + 1).collect(),
             sides: s.sides.len(),
@@ -1325,8 +1325,14 @@ impl LinkKeys {
     }
 
     #[inline]
-    fn key(&self, l: &Link) -> u64 {
-        match l.receiver {
+    pub(crate) fn key(&self, l: &Link) -> u64 {
+        self.receiver_key(l.receiver)
+    }
+
+    /// The key of every link into `receiver`.
+    #[inline]
+    pub(crate) fn receiver_key(&self, receiver: Node) -> u64 {
+        match receiver {
             Node::Cluster(c) => (1u64 << 32) | c.0 as u64,
             Node::Element(e) => ((self.side1[e.0 as usize] as u64) << 33) | e.0 as u64,
         }
