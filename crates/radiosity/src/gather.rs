@@ -719,10 +719,14 @@ impl Solver {
             return;
         }
         let linear = self.settings.basis == crate::Basis::Linear;
-        let runs: Vec<(u32, u32)> = ranges
-            .iter()
-            .flat_map(|&(a, b)| receiver_runs(&self.links, a, b))
-            .collect();
+        let runs: Vec<(u32, u32)> = {
+            use rayon::prelude::*;
+            ranges
+                .par_iter()
+                .with_min_len(64)
+                .flat_map_iter(|&(a, b)| receiver_runs(&self.links, a, b))
+                .collect()
+        };
         self.gather_runs(runs, linear, same_links);
     }
 

@@ -368,8 +368,9 @@ impl Solver {
         self.refresh_surfaces();
         self.ensure_gather_cache();
         // Reset the dirty sides' irradiance (their whole quadtrees).
+        let mut stack = Vec::new();
         for s in (0..n).filter(|&s| dirty[s]) {
-            let mut stack = vec![self.side_info[s].root.0];
+            stack.push(self.side_info[s].root.0);
             while let Some(id) = stack.pop() {
                 let e = &mut self.elements.elements[id as usize];
                 e.h = [0.0; 3];
