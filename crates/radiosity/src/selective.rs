@@ -31,6 +31,13 @@
 //! invalidates the receivers and sources whose geometry moved; the element arena's
 //! compaction carries the per-element state along ([`GatherCache::remap_elements`]).
 //!
+//! The first updated solution after a change (the local pass of
+//! [`crate::Solver::update`]) relaxes reuse to "the same links": its sources' change since
+//! the last gather is the indirect light the next iterations bring. A cluster receiver
+//! whose links the update changed in place (a moved lamp's few links into a room's
+//! clusters) corrects its cached deposits by the difference of those links, with their
+//! earlier versions kept by the update, instead of gathering all its links again.
+//!
 //! The cache is part of the solver's state and is saved in solution files, so that a
 //! resumed solve reuses the same gathers as the saved one (bit-identical resumption).
 
