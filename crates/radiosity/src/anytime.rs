@@ -55,9 +55,8 @@ impl Solver {
                 // No room for another sweep: the seen surfaces get the latest values.
                 if !self.importance.is_empty() {
                     let seen: Vec<bool> = self.importance.iter().map(|&w| w >= 0.5).collect();
-                    p.local_sides = self
-                        .gather_and_push_pull_local(&seen, &Default::default(), None)
-                        .0;
+                    let tail = self.tail.clone().unwrap_or_default();
+                    p.local_sides = self.gather_and_push_pull_local(&seen, &tail, None).0;
                 }
                 break;
             }

@@ -279,11 +279,16 @@ impl Solver {
         // Every cluster transfer of this gather reads the packed surfaces.
         self.refresh_surfaces();
         let end = (self.cluster_links_end as usize).min(self.links.len());
-        if end == 0 {
+        // The sweep order's cluster runs, then refinement's newest (`Solver::tail`).
+        let mut runs = receiver_runs(&self.links, 0, end);
+        if let Some(t) = &self.tail {
+            let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
+            runs.extend(receiver_runs(&self.links, a, b.min(self.links.len())));
+        }
+        if runs.is_empty() {
             return;
         }
-        let links = &self.links[..end];
-        let runs = receiver_runs(links, 0, end);
+        let links = &self.links[..];
         let linear = self.settings.basis == crate::Basis::Linear;
         let cache = &self.gather_cache;
         let surfaces = &self.surfaces;
@@ -311,24 +316,31 @@ impl Solver {
             .collect();
         let step = self.gather_cache.step;
         // Summed per packed surface in cluster order (sequential slices), then added to
-        // the side roots once.
+        // the side roots once. The fresh deposits are cached after all are summed (a
+        // cluster with links in both runs reads its cache before either is stored).
         let mut packed = vec![[0.0f32; 3]; self.surfaces.len()];
-        for ((c, fp, acc), &(a, b)) in fresh.into_iter().zip(&runs) {
-            if c == u32::MAX {
+        for ((c, _, acc), &(a, b)) in fresh.iter().zip(&runs) {
+            if *c == u32::MAX {
                 continue;
             }
-            let k = c as usize;
-            if let Some(acc) = acc {
-                self.gather_cache.c_h[k] = acc;
-                self.gather_cache.c_fp[k] = fp;
-                self.gather_cache.c_gathered[k] = step;
-                self.gather_cache.fresh_links += (b - a) as usize;
-            }
+            let k = *c as usize;
+            let h = acc.as_ref().unwrap_or(&self.gather_cache.c_h[k]);
             let lo = self.clusters.clusters[k].sides.0 as usize;
-            for (p, h) in packed[lo..].iter_mut().zip(&self.gather_cache.c_h[k]) {
+            for (p, h) in packed[lo..].iter_mut().zip(h) {
                 for c in 0..3 {
                     p[c] += h[c];
                 }
+            }
+            if acc.is_some() {
+                self.gather_cache.fresh_links += (b - a) as usize;
+            }
+        }
+        for (c, fp, acc) in fresh {
+            if let (Some(acc), true) = (acc, c != u32::MAX) {
+                let k = c as usize;
+                self.gather_cache.c_h[k] = acc;
+                self.gather_cache.c_fp[k] = fp;
+                self.gather_cache.c_gathered[k] = step;
             }
         }
         for (k, p) in packed.iter().enumerate() {

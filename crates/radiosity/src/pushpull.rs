@@ -257,8 +257,11 @@ impl Solver {
                     let start = k;
                     let mut links = 0usize;
                     while k < n {
-                        let (a, b) = self.side_ranges[side_at(k)];
-                        let m = (b - a) as usize;
+                        let m: usize = self
+                            .side_link_ranges(side_at(k))
+                            .iter()
+                            .map(|&(a, b)| b - a)
+                            .sum();
                         if k > start && links + m > GS_BLOCK_LINKS {
                             break;
                         }
@@ -266,10 +269,8 @@ impl Solver {
                         k += 1;
                     }
                     let block: Vec<(usize, usize)> = (start..k)
-                        .map(|j| {
-                            let (a, b) = self.side_ranges[side_at(j)];
-                            (a as usize, b as usize)
-                        })
+                        .flat_map(|j| self.side_link_ranges(side_at(j)))
+                        .filter(|&(a, b)| a < b)
                         .collect();
                     self.gather_element_ranges(&block);
                     self.gather_cache.step += 1;
@@ -440,6 +441,9 @@ impl Solver {
                 }
                 let now = changed.iter().map(|x| &self.links[x.0 as usize]);
                 let new = self.cluster_deposits_of(c, now, surfaces);
+                if new[0].len() != cache.c_h[k].len() {
+                    return None;
+                }
                 let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.1), surfaces);
                 let h = cache.c_h[k].iter().enumerate().map(|(j, h)| {
                     let d = |ch: usize| (h[ch] + new[ch][j] - old[ch][j]).max(0.0);

@@ -147,7 +147,13 @@ impl Solver {
                 .filter(|&(a, _)| matches!(self.links[a as usize].receiver, Node::Cluster(_)))
                 .collect()
         } else {
-            crate::gather::receiver_runs(&self.links, 0, cle)
+            // And refinement's newest links, sorted apart (`Solver::tail`).
+            let mut runs = crate::gather::receiver_runs(&self.links, 0, cle);
+            if let Some(t) = &self.tail {
+                let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
+                runs.extend(crate::gather::receiver_runs(&self.links, a, b));
+            }
+            runs
         };
         // One pass over the element receivers' links: element links summed in link
         // order, the positions of those from clusters kept, grouped by receiver.
@@ -216,25 +222,35 @@ impl Solver {
                 (r, fp, Some(k))
             })
             .collect();
-        // The cluster links' sums, run by run.
-        for (c, fp, fresh) in cluster_sums {
-            let c = c as usize;
-            if let Some(acc) = fresh {
-                self.row_cache.c_fp[c] = fp;
-                self.row_cache.c_k[c] = acc;
-            }
+        // The cluster links' sums, run by run, then the element receivers'; the fresh
+        // ones are cached after all are added (a receiver with links in both sorted runs,
+        // `Solver::tail`, reads its cache before either is stored).
+        for (c, _, fresh) in &cluster_sums {
+            let c = *c as usize;
             let lo = self.clusters.clusters[c].sides.0 as usize;
-            for (j, x) in self.row_cache.c_k[c].iter().enumerate() {
+            for (j, x) in fresh
+                .as_ref()
+                .unwrap_or(&self.row_cache.c_k[c])
+                .iter()
+                .enumerate()
+            {
                 k[unit.id(lo + j) as usize] += x;
             }
         }
-        for (r, fp, fresh) in element_sums {
-            let r = r as usize;
-            if let Some(x) = fresh {
-                self.row_cache.e_fp[r] = fp;
-                self.row_cache.e_k[r] = x;
+        for &(r, _, fresh) in &element_sums {
+            k[r as usize] += fresh.unwrap_or(self.row_cache.e_k[r as usize]);
+        }
+        for (c, fp, fresh) in cluster_sums {
+            if let Some(acc) = fresh {
+                self.row_cache.c_fp[c as usize] = fp;
+                self.row_cache.c_k[c as usize] = acc;
             }
-            k[r] += self.row_cache.e_k[r];
+        }
+        for (r, fp, fresh) in element_sums {
+            if let Some(x) = fresh {
+                self.row_cache.e_fp[r as usize] = fp;
+                self.row_cache.e_k[r as usize] = x;
+            }
         }
         k
     }

@@ -412,6 +412,81 @@ mod tests {
         }
     }
 
+    /// Links sorted apart at the end (`Solver::tail`, refinement's newest) are gathered
+    /// like merged ones: the same radiosity, up to the order of the additions, as the
+    /// same links in one sorted run, through iterations and a move.
+    #[test]
+    fn links_sorted_apart_gather_like_merged_ones() {
+        let room = |dx: f32| crate::test_scenes::cluttered_panel_room(dx, 0.0);
+        let solved = || {
+            let mut s = Solver::new(&room(0.0), Settings::default()).unwrap();
+            s.solve();
+            // (Refinement's killed links waiting in place would make the next
+            // iteration sort everything.)
+            s.drop_dead_links();
+            s.sort_links();
+            s
+        };
+        let (mut apart, mut merged) = (solved(), solved());
+        // Every 97th link moved to the end and sorted apart, and some of the cluster
+        // receivers'.
+        let (mut keep, mut moved) = (Vec::new(), Vec::new());
+        let cluster_links = apart.cluster_links_end as usize;
+        assert!(cluster_links > 10, "{cluster_links} cluster-receiver links");
+        for (i, l) in apart.links.iter().enumerate() {
+            if i % 97 == 7 || (i < cluster_links && i % 23 == 3) {
+                moved.push(*l);
+            } else {
+                keep.push(*l);
+            }
+        }
+        let p = keep.len();
+        apart.links = keep;
+        apart.sort_links();
+        apart.links.extend(moved);
+        apart.sort_refined(p);
+        assert!(apart.tail.is_some(), "the moved links are sorted apart");
+        assert!(apart.links_in_gather_order());
+        // The row sums see both runs.
+        let (cached, plain) = (
+            apart.direct_form_factor_sums_cached(),
+            apart.direct_form_factor_sums(),
+        );
+        for (a, b) in cached.iter().zip(&plain) {
+            assert!(
+                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                "row sum {a} vs {b}"
+            );
+        }
+        let compare = |a: &Solver, b: &Solver, what: &str| {
+            for p in 0..room(0.0).patches.len() {
+                let (x, y) = (
+                    a.patch_radiosity(p, false).unwrap(),
+                    b.patch_radiosity(p, false).unwrap(),
+                );
+                for c in 0..3 {
+                    assert!(
+                        (x[c] - y[c]).abs() <= 1e-4 * y[c].abs().max(1.0),
+                        "{what}, patch {p}: {x:?} vs {y:?}"
+                    );
+                }
+            }
+        };
+        for k in 0..3 {
+            apart.iterate();
+            merged.iterate();
+            assert!(apart.tail.is_some(), "iteration {k}: still apart");
+            compare(&apart, &merged, &format!("iteration {k}"));
+        }
+        // A move merges everything (`sort_appended`), then both solve alike.
+        apart.update(&room(0.2)).unwrap();
+        merged.update(&room(0.2)).unwrap();
+        assert!(apart.tail.is_none());
+        apart.solve();
+        merged.solve();
+        compare(&apart, &merged, "after a move");
+    }
+
     /// With `regather = 0` a reused gather is the gather that would have been done: the
     /// same bits as a solver whose cache is emptied before every iteration, through
     /// refinement and an update (a move), for both bases.

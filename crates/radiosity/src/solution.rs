@@ -33,7 +33,7 @@ use crate::visibility::Visibility;
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
 /// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 10;
+pub const SOLUTION_FORMAT_VERSION: u32 = 11;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
@@ -359,6 +359,12 @@ impl Solver {
         if self.side_ranges.len() != n_sides
             || self.cluster_links_end > n_links
             || self.side_ranges.iter().any(|&(a, b)| a > b || b > n_links)
+            || self.tail.as_ref().is_some_and(|t| {
+                t.clusters.0 > t.clusters.1
+                    || t.clusters.1 > n_links
+                    || t.sides.len() != n_sides
+                    || t.sides.iter().any(|&(a, b)| a > b || b > n_links)
+            })
         {
             return Err("link ranges out of bounds".into());
         }

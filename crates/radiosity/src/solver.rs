@@ -235,6 +235,10 @@ pub struct Solver {
     /// afresh instead of correcting its cached deposits (a test of the corrections).
     #[serde(skip)]
     pub(crate) exact_first_update: bool,
+    /// Refinement's newest links, sorted apart at the end of the links instead of merged
+    /// into the sweep order ([`Solver::sort_refined`]): their ranges (`clusters.0` is
+    /// where they start). The gathers read both runs.
+    pub(crate) tail: Option<LinkRanges>,
     /// An update appended links out of order ([`Solver::sort_appended`]): the next
     /// iteration sorts them in.
     #[serde(default)]
@@ -288,6 +292,24 @@ pub const RECHECK_GROWTH: f32 = 1.05;
 /// are never touched. Counted in [`IterationReport::clamped`]
 /// and [`Warning::RowSumClamped`].
 pub const ROW_SUM_LIMIT: f32 = 0.98;
+
+/// Refinement's new links stay sorted apart ([`Solver::sort_refined`]) while they are at
+/// most this fraction (`1/TAIL_SHARE`) of the links.
+pub(crate) const TAIL_SHARE: usize = 32;
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: refinement's new links are always merged in.
+    pub(crate) static MERGE_REFINED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Tests: refinement's new links are always merged in ([`MERGE_REFINED`]).
+fn tail_merged() -> bool {
+    #[cfg(test)]
+    return MERGE_REFINED.with(|m| m.get());
+    #[cfg(not(test))]
+    false
+}
 
 /// The emitted power Φ (max over channels, lm) and the reference radiosity of the
 /// radiosity norm (the largest self-emitted exitance, or the lights' flux spread over the
@@ -394,6 +416,7 @@ impl Solver {
             gather_cache: Default::default(),
             fold_pending: false,
             exact_first_update: false,
+            tail: None,
             links_unsorted: false,
             dead_links: 0,
             ends: Vec::new(),
@@ -898,6 +921,45 @@ impl Solver {
         }
         (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, n);
         self.links_unsorted = false;
+        self.tail = None;
+    }
+
+    /// After refinement appended `links[created_from..]` to sorted links (and to
+    /// refinement's earlier links kept apart, [`Solver::tail`]): sorts those apart, with
+    /// their own ranges, instead of merging them in — a merge moves every link after the
+    /// first new one (office3: 41 MB for fifty splits). Once they are more than
+    /// `1/TAIL_SHARE` of the links, everything is merged.
+    pub(crate) fn sort_refined(&mut self, created_from: usize) {
+        let n = self.links.len();
+        let from = self
+            .tail
+            .as_ref()
+            .map_or(created_from, |t| t.clusters.0 as usize)
+            .min(created_from);
+        if (n - from) * TAIL_SHARE > n || tail_merged() {
+            self.sort_links_after(Some(from));
+            return;
+        }
+        self.ends.clear();
+        let keys = LinkKeys::new(self);
+        self.links[from..].sort_by_key(|l| keys.key(l));
+        let (cluster_end, sides) = keys.ranges(&self.links, from, n);
+        self.tail = Some(LinkRanges {
+            clusters: (from as u32, cluster_end),
+            sides,
+        });
+    }
+
+    /// The ranges of side `side`'s links: in the sweep order, then among refinement's
+    /// newest ([`Solver::tail`]; empty when none).
+    pub(crate) fn side_link_ranges(&self, side: usize) -> [(usize, usize); 2] {
+        let (a, b) = self.side_ranges[side];
+        let (c, d) = self
+            .tail
+            .as_ref()
+            .and_then(|t| t.sides.get(side).copied())
+            .unwrap_or((0, 0));
+        [(a as usize, b as usize), (c as usize, d as usize)]
     }
 
     /// After an update killed links in place ([`Link::dead`]) and appended `links[p..]`:
@@ -907,14 +969,16 @@ impl Solver {
     /// first updated solution gathers both runs ([`Solver::gather_and_push_pull_local`])
     /// instead of moving every link once more.
     ///
-    /// After an earlier update whose links are not merged yet, everything is sorted
-    /// instead.
+    /// Refinement's links kept apart ([`Solver::tail`]) join them (the sorted prefix
+    /// keeps its positions). After an earlier update whose links are not merged yet,
+    /// everything is sorted instead.
     pub(crate) fn sort_appended(&mut self, p: usize) -> LinkRanges {
         let n = self.links.len();
         if self.links_unsorted {
             self.sort_links_after(None);
             return LinkRanges::default();
         }
+        let p = self.tail.take().map_or(p, |t| t.clusters.0 as usize).min(p);
         let keys = LinkKeys::new(self);
         self.links[p..].sort_by_key(|l| keys.key(l));
         if self.ends.len() == n {
@@ -948,13 +1012,20 @@ impl Solver {
     #[doc(hidden)]
     pub fn links_in_gather_order(&self) -> bool {
         let keys = LinkKeys::new(self);
-        let sorted = self
-            .links
-            .windows(2)
-            .all(|w| keys.key(&w[0]) <= keys.key(&w[1]));
-        sorted
+        let n = self.links.len();
+        let from = self.tail.as_ref().map_or(n, |t| t.clusters.0 as usize);
+        let sorted = |links: &[Link]| links.windows(2).all(|w| keys.key(&w[0]) <= keys.key(&w[1]));
+        let tail_ok = self.tail.as_ref().is_none_or(|t| {
+            from <= n && {
+                let (cluster_end, sides) = keys.ranges(&self.links, from, n);
+                t.clusters.1 == cluster_end && t.sides == sides
+            }
+        });
+        sorted(&self.links[..from])
+            && sorted(&self.links[from..])
+            && tail_ok
             && !self.links_unsorted
-            && keys.ranges(&self.links, 0, self.links.len())
+            && keys.ranges(&self.links, 0, from)
                 == (self.cluster_links_end, self.side_ranges.clone())
     }
 
@@ -1015,9 +1086,12 @@ impl Solver {
             let created_from;
             (report.refined, report.pending, created_from) = self.refine();
             report.timings.refine = lap();
-            if unsorted || report.refined > 0 {
-                // Sorted before refinement, unless folding or compaction moved links.
-                self.sort_links_after((!unsorted).then_some(created_from));
+            if unsorted {
+                // Folding, compaction or an update moved links.
+                self.sort_links_after(None);
+            } else if report.refined > 0 {
+                // Sorted before refinement: the new links are sorted apart.
+                self.sort_refined(created_from);
             }
             report.timings.sort = lap();
             report.clamped = self.update_row_scale(report.refined);
@@ -1299,7 +1373,7 @@ impl Solver {
 }
 
 /// Where the links of each receiver lie in a run of links sorted by receiver.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct LinkRanges {
     /// The links with a cluster receiver, `[start, end)`.
     pub clusters: (u32, u32),

@@ -684,7 +684,8 @@ impl Solver {
         // The links kept are in order; the new ones are sorted apart (`sort_appended`).
         // (After the dirty sides: `touched` and `before` are by position, which a full
         // sort — after an earlier update not yet merged — changes; the links' earlier
-        // versions are then of no use.)
+        // versions are then of no use. Refinement's links sorted apart join the new ones:
+        // the sorted prefix keeps its positions.)
         let before = if self.links_unsorted {
             Vec::new()
         } else {
