@@ -157,7 +157,8 @@ pub struct Solver {
     pub(crate) link_lin: Vec<[f32; 8]>,
     pub(crate) light_links: Vec<LightLink>,
     /// Per side, the range of its links in `links` (sorted by receiver side); clusters'
-    /// links come first, before `cluster_links_end`.
+    /// links come first, before `cluster_links_end` (refinement's newest links may be
+    /// sorted apart after them, [`Solver::tail`]).
     pub(crate) side_ranges: Vec<(u32, u32)>,
     pub(crate) cluster_links_end: u32,
     #[serde(skip, default = "crate::solution::unbuilt_visibility")]
@@ -1008,7 +1009,9 @@ impl Solver {
     }
 
     /// True when the links are in the order of the Gauss–Seidel sweep and every side's
-    /// recorded range is where its links are (a check for tests; a pass over the links).
+    /// recorded range is where its links are — refinement's newest, when sorted apart
+    /// (`Solver::tail`), in their own run with their own ranges (a check for tests; a
+    /// pass over the links).
     #[doc(hidden)]
     pub fn links_in_gather_order(&self) -> bool {
         let keys = LinkKeys::new(self);
