@@ -327,9 +327,21 @@ pub(crate) struct Moved<'a> {
     pub clusters: &'a [bool],
     /// The links the update changed in place, as they were, by position.
     pub before: &'a [crate::update::Before],
-    /// No correction: every cluster whose links changed gathers them all again (a test
-    /// of the corrections, [`Solver::exact_first_update`]).
-    pub exact: bool,
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: no correction — every cluster whose links changed gathers them all again.
+    pub(crate) static EXACT_FIRST_UPDATE: std::cell::Cell<bool> =
+        const { std::cell::Cell::new(false) };
+}
+
+/// Tests: the first updated solution corrects no cluster ([`EXACT_FIRST_UPDATE`]).
+fn exact_first_update() -> bool {
+    #[cfg(test)]
+    return EXACT_FIRST_UPDATE.with(|e| e.get());
+    #[cfg(not(test))]
+    false
 }
 
 impl Solver {
@@ -398,6 +410,8 @@ impl Solver {
         let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
         let runs = crate::gather::receiver_runs(&self.links, 0, end);
         let linear = self.settings.basis == crate::Basis::Linear;
+        // (Read here: the runs are done on other threads.)
+        let exact = exact_first_update();
         let parts: Vec<(usize, Deposits)> = {
             use rayon::prelude::*;
             let surfaces = &self.surfaces;
@@ -423,12 +437,12 @@ impl Solver {
                 let before = m.before;
                 let changed = &before
                     [before.partition_point(|x| x.0 < a)..before.partition_point(|x| x.0 < b)];
-                if changed.is_empty() || m.clusters[k] || m.exact {
+                if changed.is_empty() || m.clusters[k] || exact {
                     return None;
                 }
                 let cached = cache.cluster_cached_fp(c.0)?;
                 let run = &self.links[a as usize..b as usize];
-                let lin = |l: &Link| linear.then(|| self.link_lin.get(l.lin as usize)).flatten();
+                let lin = |l: &Link| linear.then(|| self.stored_k_lin(l)).flatten();
                 let mut next = changed.iter().peekable();
                 let (old_fp, _) = cache.key_of(run.iter().enumerate().map(|(t, l)| {
                     match next.next_if(|x| x.0 as usize == a as usize + t) {

@@ -232,10 +232,6 @@ pub struct Solver {
     /// the stale links and compacts the elements before refining.
     #[serde(default)]
     pub(crate) fold_pending: bool,
-    /// The first updated solution gathers every cluster whose links an update changed
-    /// afresh instead of correcting its cached deposits (a test of the corrections).
-    #[serde(skip)]
-    pub(crate) exact_first_update: bool,
     /// Refinement's newest links, sorted apart at the end of the links instead of merged
     /// into the sweep order ([`Solver::sort_refined`]): their ranges (`clusters.0` is
     /// where they start). The gathers read both runs.
@@ -297,20 +293,6 @@ pub const ROW_SUM_LIMIT: f32 = 0.98;
 /// Refinement's new links stay sorted apart ([`Solver::sort_refined`]) while they are at
 /// most this fraction (`1/TAIL_SHARE`) of the links.
 pub(crate) const TAIL_SHARE: usize = 32;
-
-#[cfg(test)]
-thread_local! {
-    /// Tests: refinement's new links are always merged in.
-    pub(crate) static MERGE_REFINED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Tests: refinement's new links are always merged in ([`MERGE_REFINED`]).
-fn tail_merged() -> bool {
-    #[cfg(test)]
-    return MERGE_REFINED.with(|m| m.get());
-    #[cfg(not(test))]
-    false
-}
 
 /// The emitted power Φ (max over channels, lm) and the reference radiosity of the
 /// radiosity norm (the largest self-emitted exitance, or the lights' flux spread over the
@@ -416,7 +398,6 @@ impl Solver {
             cluster_power: Vec::new(),
             gather_cache: Default::default(),
             fold_pending: false,
-            exact_first_update: false,
             tail: None,
             links_unsorted: false,
             dead_links: 0,
@@ -546,6 +527,11 @@ impl Solver {
             .get(l.lin as usize)
             .copied()
             .unwrap_or([0.0; 8])
+    }
+
+    /// The linear coefficients stored for `l` (`None`: all zero, none stored).
+    pub(crate) fn stored_k_lin(&self, l: &Link) -> Option<&[f32; 8]> {
+        self.link_lin.get(l.lin as usize)
     }
 
     /// Slots of the linear coefficients' arena, live and left behind (a test of
@@ -937,7 +923,7 @@ impl Solver {
             .as_ref()
             .map_or(created_from, |t| t.clusters.0 as usize)
             .min(created_from);
-        if (n - from) * TAIL_SHARE > n || tail_merged() {
+        if (n - from) * TAIL_SHARE > n {
             self.sort_links_after(Some(from));
             return;
         }

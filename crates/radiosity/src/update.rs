@@ -698,7 +698,6 @@ impl Solver {
             Some(crate::pushpull::Moved {
                 clusters: &moved_clusters,
                 before: &before,
-                exact: self.exact_first_update,
             }),
         );
         report.timings.local = lap();
@@ -926,9 +925,7 @@ impl Solver {
         let linear = self.settings.basis == crate::Basis::Linear;
         let before_of = |s: &Solver, i: usize| -> Before {
             let l = s.links[i];
-            let k_lin = linear
-                .then(|| s.link_lin.get(l.lin as usize).copied())
-                .flatten();
+            let k_lin = linear.then(|| s.stored_k_lin(&l).copied()).flatten();
             (i as u32, l, k_lin)
         };
         let mut before = Vec::new();
@@ -1646,11 +1643,11 @@ mod tests {
             s
         };
         let (mut a, mut b) = (solved(), solved());
-        b.exact_first_update = true;
-        let (ra, rb) = (
-            a.update(&lamp_at(0.3)).unwrap(),
-            b.update(&lamp_at(0.3)).unwrap(),
-        );
+        let ra = a.update(&lamp_at(0.3)).unwrap();
+        use crate::pushpull::EXACT_FIRST_UPDATE;
+        EXACT_FIRST_UPDATE.with(|e| e.set(true));
+        let rb = b.update(&lamp_at(0.3)).unwrap();
+        EXACT_FIRST_UPDATE.with(|e| e.set(false));
         assert!(ra.clusters_corrected > 0, "{ra:?}");
         assert_eq!(rb.clusters_corrected, 0, "{rb:?}");
         assert_eq!(ra.sides_updated, rb.sides_updated);
