@@ -133,56 +133,7 @@ impl Solver {
         let pairs = if starts.len() <= MAX_SEARCHED_RUNS && !force_index() {
             Pairs::Runs(starts, keys)
         } else {
-            // Ancestors of the touched links' ends, as flags over all nodes (elements, then
-            // clusters): the scan below tests two per link.
-            let slot = |n: Node| self.node_slot(n);
-            let nodes = self.node_count();
-            let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
-            for &i in &frontier {
-                let l = self.links[i as usize];
-                for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
-                    let mut x = end;
-                    while let Some(p) = self.parent(x, &parents) {
-                        if std::mem::replace(&mut set[slot(p)], true) {
-                            break;
-                        }
-                        x = p;
-                    }
-                }
-            }
-            // Per node, the flags of its parent (one byte read per link end instead of the
-            // element and the flag sets): 1 the parent is in `rset`, 2 in `sset`.
-            let mut parent_in = vec![0u8; nodes];
-            for i in 0..self.elements.len() {
-                let n = Node::Element(crate::element::ElementId(i as u32));
-                if let Some(p) = self.parent(n, &parents) {
-                    parent_in[i] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
-                }
-            }
-            for c in 0..self.clusters.clusters.len() {
-                let n = Node::Cluster(crate::cluster::ClusterId(c as u32));
-                if let Some(p) = self.parent(n, &parents) {
-                    parent_in[slot(n)] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
-                }
-            }
-            let entries: Vec<(u64, u32)> = self
-                .links
-                .par_iter()
-                .enumerate()
-                .with_min_len(4096)
-                .filter(|(_, l)| {
-                    // Killed links (an update's, refinement's) are absent: the pair is
-                    // not covered by them.
-                    !l.dead
-                        && (parent_in[slot(l.receiver)] & 1 != 0
-                            || parent_in[slot(l.source)] & 2 != 0)
-                })
-                .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
-                .collect();
-            let mut index =
-                PairIndex::with_capacity_and_hasher(2 * entries.len(), Default::default());
-            index.extend(entries);
-            Pairs::Index(index)
+            Pairs::Index(self.fold_index(&frontier, &parents))
         };
         // The parents folded so far, appended after the links searched.
         let searched = self.links.len();
@@ -249,6 +200,59 @@ impl Solver {
             before.saturating_sub(self.links.len() + killed),
             removed_light,
         )
+    }
+
+    /// The fold's index for links out of order: every link that can be a sibling in any
+    /// round of [`Solver::fold`] from `frontier`, by its ends.
+    fn fold_index(&self, frontier: &[u32], parents: &[u32]) -> PairIndex {
+        // Ancestors of the touched links' ends, as flags over all nodes (elements, then
+        // clusters): the scan below tests two per link.
+        let slot = |n: Node| self.node_slot(n);
+        let nodes = self.node_count();
+        let (mut rset, mut sset) = (vec![false; nodes], vec![false; nodes]);
+        for &i in frontier {
+            let l = self.links[i as usize];
+            for (end, set) in [(l.receiver, &mut rset), (l.source, &mut sset)] {
+                let mut x = end;
+                while let Some(p) = self.parent(x, parents) {
+                    if std::mem::replace(&mut set[slot(p)], true) {
+                        break;
+                    }
+                    x = p;
+                }
+            }
+        }
+        // Per node, the flags of its parent (one byte read per link end instead of the
+        // element and the flag sets): 1 the parent is in `rset`, 2 in `sset`.
+        let mut parent_in = vec![0u8; nodes];
+        for i in 0..self.elements.len() {
+            let n = Node::Element(crate::element::ElementId(i as u32));
+            if let Some(p) = self.parent(n, parents) {
+                parent_in[i] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            }
+        }
+        for c in 0..self.clusters.clusters.len() {
+            let n = Node::Cluster(crate::cluster::ClusterId(c as u32));
+            if let Some(p) = self.parent(n, parents) {
+                parent_in[slot(n)] = rset[slot(p)] as u8 | (sset[slot(p)] as u8) << 1;
+            }
+        }
+        let entries: Vec<(u64, u32)> = self
+            .links
+            .par_iter()
+            .enumerate()
+            .with_min_len(4096)
+            .filter(|(_, l)| {
+                // Killed links (an update's, refinement's) are absent: the pair is
+                // not covered by them.
+                !l.dead
+                    && (parent_in[slot(l.receiver)] & 1 != 0 || parent_in[slot(l.source)] & 2 != 0)
+            })
+            .map(|(i, l)| (pair(l.receiver, l.source), i as u32))
+            .collect();
+        let mut index = PairIndex::with_capacity_and_hasher(2 * entries.len(), Default::default());
+        index.extend(entries);
+        index
     }
 
     /// The complete sibling groups of the frontier links, each once.
