@@ -412,6 +412,87 @@ mod tests {
         }
     }
 
+    /// Links an iteration finds out of order (`Solver::sort_moved_links`): a few are
+    /// sorted apart behind the sorted prefix, which keeps its place; more than
+    /// `1/TAIL_SHARE` of the links are merged in, in the order of a full stable sort.
+    #[test]
+    fn moved_links_are_sorted_apart_or_merged() {
+        let room = crate::test_scenes::cluttered_panel_room(0.0, 0.0);
+        let mut s = Solver::new(&room, Settings::default()).unwrap();
+        for _ in 0..3 {
+            s.iterate();
+        }
+        s.drop_dead_links();
+        s.sort_links();
+        let sorted = s.links.clone();
+        let n = sorted.len();
+        assert!(s.links_in_gather_order());
+        assert!(n > 300, "{n}");
+        let keys = crate::solver::LinkKeys::new(&s);
+        let moved_every = |every: usize| {
+            let (mut keep, mut moved): (Vec<_>, Vec<_>) = (Vec::new(), Vec::new());
+            for (i, l) in sorted.iter().enumerate() {
+                if i % every == every / 2 {
+                    moved.push(*l);
+                } else {
+                    keep.push(*l);
+                }
+            }
+            moved.reverse();
+            (keep, moved)
+        };
+        // A few: sorted apart.
+        let (keep, moved) = moved_every(2 * crate::solver::TAIL_SHARE);
+        let p = keep.len();
+        let mut apart = moved.clone();
+        apart.sort_by_key(|l| keys.key(l));
+        s.links = keep.clone();
+        s.links.extend(&moved);
+        s.sort_moved_links();
+        assert_eq!(s.tail.as_ref().map(|t| t.clusters.0 as usize), Some(p));
+        assert!(s.links[..p] == keep[..], "the sorted prefix stays");
+        assert!(s.links[p..] == apart[..], "the others sorted apart");
+        assert!(s.links_in_gather_order());
+        // Many: merged.
+        let (keep, moved) = moved_every(13);
+        s.links = keep;
+        s.links.extend(moved);
+        let mut expected = s.links.clone();
+        expected.sort_by_key(|l| keys.key(l));
+        s.sort_moved_links();
+        assert!(s.tail.is_none());
+        assert!(s.links == expected, "the order of a stable sort");
+        assert!(s.links_in_gather_order());
+    }
+
+    /// The merge's galloping search finds the partition point a binary search does.
+    #[test]
+    fn galloping_from_the_end_finds_the_partition_point() {
+        let mut s = Solver::new(&scene(0.0), Settings::default()).unwrap();
+        s.iterate();
+        s.drop_dead_links();
+        s.sort_links();
+        let keys = crate::solver::LinkKeys::new(&s);
+        let links = &s.links;
+        let n = links.len();
+        let mut probes = 0;
+        for end in [0, 1, 2, n / 3, n] {
+            for j in (0..n).step_by(7).chain([0, n - 1]) {
+                let t = keys.key(&links[j]);
+                for t in [t - 1, t, t + 1] {
+                    let pred = |l: &crate::link::Link| keys.key(l) <= t;
+                    assert_eq!(
+                        crate::solver::gallop_back(&links[..end], pred),
+                        links[..end].partition_point(pred),
+                        "end {end}, key {t}"
+                    );
+                    probes += 1;
+                }
+            }
+        }
+        assert!(probes > 100);
+    }
+
     /// Links sorted apart at the end (`Solver::tail`, refinement's newest) are gathered
     /// like merged ones: the same radiosity, up to the order of the additions, as the
     /// same links in one sorted run, through iterations and a move.

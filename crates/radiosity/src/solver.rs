@@ -232,9 +232,10 @@ pub struct Solver {
     /// the stale links and compacts the elements before refining.
     #[serde(default)]
     pub(crate) fold_pending: bool,
-    /// Refinement's newest links, sorted apart at the end of the links instead of merged
-    /// into the sweep order ([`Solver::sort_refined`]): their ranges (`clusters.0` is
-    /// where they start). The gathers read both runs.
+    /// The newest links — refinement's, and those an update or a fold added —, sorted
+    /// apart at the end of the links instead of merged into the sweep order
+    /// ([`Solver::sort_refined`], [`Solver::sort_moved_links`]): their ranges
+    /// (`clusters.0` is where they start). The gathers read both runs.
     pub(crate) tail: Option<LinkRanges>,
     /// An update appended links out of order ([`Solver::sort_appended`]): the next
     /// iteration sorts them in.
@@ -877,13 +878,7 @@ impl Solver {
                     .all(|w| key(&w[0]) <= key(&w[1])));
                 p.min(n)
             }
-            None => {
-                let mut p = 1.min(n);
-                while p < n && key(&self.links[p - 1]) <= key(&self.links[p]) {
-                    p += 1;
-                }
-                p
-            }
+            None => keys.sorted_prefix(&self.links),
         };
         if n - p > n / 8 {
             // A stable sort: keys with their positions, then one permutation (moving the
@@ -891,7 +886,7 @@ impl Solver {
             self.links.sort_by_cached_key(key);
         } else if p < n {
             let mut tail = self.links.split_off(p);
-            tail.sort_by_key(key);
+            tail.sort_by_cached_key(key);
             self.links.extend_from_slice(&tail);
             // Refinement and updates keep the surviving links in order and append the
             // new ones: merge the sorted tail in from the back (the same order as a
@@ -900,7 +895,7 @@ impl Solver {
             let mut i = p;
             for j in (0..tail.len()).rev() {
                 let t = key(&tail[j]);
-                let q = self.links[..i].partition_point(|l| key(l) <= t);
+                let q = gallop_back(&self.links[..i], |l| key(l) <= t);
                 self.links.copy_within(q..i, q + j + 1);
                 self.links[q + j] = tail[j];
                 i = q;
@@ -909,6 +904,32 @@ impl Solver {
         (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, n);
         self.links_unsorted = false;
         self.tail = None;
+    }
+
+    /// After folding, compaction, dropped links or an update's new links moved links
+    /// ([`Solver::iterate`]): the longest sorted prefix keeps its place and the rest is
+    /// sorted apart as the tail ([`Solver::tail`]) while it is at most `1/TAIL_SHARE` of
+    /// the links — merging a few thousand links into a million moves every link after
+    /// the first of them — else everything is merged ([`Solver::sort_links_after`]).
+    pub(crate) fn sort_moved_links(&mut self) {
+        self.ends.clear();
+        let keys = LinkKeys::new(self);
+        let n = self.links.len();
+        let p = keys.sorted_prefix(&self.links);
+        if (n - p) * TAIL_SHARE > n {
+            self.sort_links_after(Some(p));
+            return;
+        }
+        self.links[p..].sort_by_cached_key(|l| keys.key(l));
+        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, p);
+        self.tail = (p < n).then(|| {
+            let (cluster_end, sides) = keys.ranges(&self.links, p, n);
+            LinkRanges {
+                clusters: (p as u32, cluster_end),
+                sides,
+            }
+        });
+        self.links_unsorted = false;
     }
 
     /// After refinement appended `links[created_from..]` to sorted links (and to
@@ -1077,7 +1098,7 @@ impl Solver {
             report.timings.refine = lap();
             if unsorted {
                 // Folding, compaction or an update moved links.
-                self.sort_links_after(None);
+                self.sort_moved_links();
             } else if report.refined > 0 {
                 // Sorted before refinement: the new links are sorted apart.
                 self.sort_refined(created_from);
@@ -1370,6 +1391,29 @@ pub(crate) struct LinkRanges {
     pub sides: Vec<(u32, u32)>,
 }
 
+/// The partition point of `links` (sorted: `pred` holds on a prefix) by galloping
+/// from the end: a merge's next insertion point is near its last one, so a few probes
+/// near the end replace a binary search over everything (a cache miss per level).
+pub(crate) fn gallop_back(links: &[Link], pred: impl Fn(&Link) -> bool) -> usize {
+    // Invariant: `pred` fails on `links[hi..]`.
+    let mut hi = links.len();
+    let mut step = 1usize;
+    while hi > 0 {
+        if pred(&links[hi - 1]) {
+            return hi;
+        }
+        let lo = hi.saturating_sub(step);
+        if !pred(&links[lo]) {
+            hi = lo;
+            step *= 2;
+        } else {
+            // The point is in `lo + 1..hi`.
+            return lo + 1 + links[lo + 1..hi].partition_point(&pred);
+        }
+    }
+    0
+}
+
 /// The order of the links for the Gauss–Seidel sweep: by side (cluster receivers
 /// first), then by receiver (runs of one receiver for the parallel gather), packed in
 /// one integer ordered as `(side + 1, Node)`.
@@ -1390,6 +1434,16 @@ impl LinkKeys {
     #[inline]
     pub(crate) fn key(&self, l: &Link) -> u64 {
         self.receiver_key(l.receiver)
+    }
+
+    /// The length of the longest prefix of `links` in key order.
+    fn sorted_prefix(&self, links: &[Link]) -> usize {
+        let n = links.len();
+        let mut p = 1.min(n);
+        while p < n && self.key(&links[p - 1]) <= self.key(&links[p]) {
+            p += 1;
+        }
+        p
     }
 
     /// The key of every link into `receiver`.
