@@ -411,7 +411,7 @@ impl Solver {
         // Referenced at or below: mark link ends, then propagate to the ancestors
         // (children come after their parents: walk backwards).
         let mut used = vec![false; n];
-        for l in &self.links {
+        for l in self.links.iter().filter(|l| !l.dead) {
             for end in [l.receiver, l.source] {
                 if let Node::Element(e) = end {
                     used[e.0 as usize] = true;

@@ -229,7 +229,7 @@ pub struct Solver {
     /// gathers.
     pub(crate) gather_cache: crate::selective::GatherCache,
     /// [`Solver::update`] changed links: the next iteration folds the sibling groups of
-    /// the stale links and compacts the elements before refining.
+    /// the stale links before refining and compacts the elements after.
     #[serde(default)]
     pub(crate) fold_pending: bool,
     /// The newest links — refinement's, and those an update or a fold added —, sorted
@@ -1078,14 +1078,11 @@ impl Solver {
             let drop = self.dead_links > 0
                 && (self.fold_pending || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
             unsorted |= drop;
-            if std::mem::take(&mut self.fold_pending) {
+            let compact = std::mem::take(&mut self.fold_pending);
+            if compact {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
-                if drop {
-                    self.drop_dead_links();
-                }
-                let removed = self.compact();
-                unsorted |= folded > 0 || removed > 0;
+                unsorted |= folded > 0;
                 self.row_scale_age.1 += folded;
                 report.folded = folded;
             }
@@ -1096,6 +1093,14 @@ impl Solver {
             let created_from;
             (report.refined, report.pending, created_from) = self.refine();
             report.timings.refine = lap();
+            if compact {
+                // After refinement, which links again the subdivision of a moved object's
+                // elements (the update removed their links): compacted before, it would
+                // be dropped and split again.
+                let removed = self.compact();
+                unsorted |= removed > 0;
+                report.timings.fold += lap();
+            }
             if unsorted {
                 // Folding, compaction or an update moved links.
                 self.sort_moved_links();
