@@ -70,6 +70,11 @@ pub struct Visibility {
     cover: Vec<Cover>,
     /// Per primitive, its normal.
     normals: Vec<Vec3>,
+    /// The largest query margin of [`covers_of`] over the primitives (`2 GAP` of the
+    /// diagonal plus round-off): kept as the primitives move, so that an update need
+    /// not visit them all. It only grows (a moved primitive's earlier margin stays):
+    /// conservative.
+    cover_margin: f32,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -118,6 +123,16 @@ fn stacked_offset(q: &Polygon, p: &Polygon) -> Option<f32> {
     (lo >= -tol && hi <= tol).then_some(0.5 * (lo + hi))
 }
 
+/// How far around its box [`covers_of`] looks for the polygons covering `p`: 2 % of
+/// its diagonal plus round-off (0 for a degenerate polygon, which has none).
+fn cover_margin(p: &Polygon) -> f32 {
+    if p.area > 0.0 {
+        2.0 * GAP * p.aabb().diagonal() + round_off(p, p)
+    } else {
+        0.0
+    }
+}
+
 /// Appends to `cover` the polygons covering primitive `q` (module docs), sorted by id.
 fn covers_of(
     bvh: &Bvh,
@@ -134,7 +149,7 @@ fn covers_of(
     found.clear();
     // The widest gap any covering polygon may leave is 1 % of its size, at most 1 % of
     // this box's diagonal grown by that: query the box grown by 2 %.
-    let grow = 2.0 * GAP * pq.aabb().diagonal() + round_off(pq, pq);
+    let grow = cover_margin(pq);
     bvh.for_each_overlapping(&pq.aabb(), grow, |p| {
         let pp = &prims[p as usize];
         if p as usize == q || pp.area <= 0.0 {
@@ -186,6 +201,7 @@ impl Visibility {
             cover_start,
             cover,
             normals: prims.iter().map(|p| p.normal).collect(),
+            cover_margin: prims.iter().map(cover_margin).fold(0.0f32, f32::max),
         }
     }
 
@@ -230,11 +246,12 @@ impl Visibility {
         }
         // A primitive q finds its candidates within its box grown by 2 % of its diagonal
         // plus round-off (`covers_of`): grow the moved boxes by the largest such margin.
-        let largest = prims
-            .iter()
-            .filter(|p| p.area > 0.0)
-            .map(|p| 2.0 * GAP * p.aabb().diagonal() + round_off(p, p))
-            .fold(0.0f32, f32::max);
+        for &m in moved {
+            if let Some(p) = prims.get(m as usize) {
+                self.cover_margin = self.cover_margin.max(cover_margin(p));
+            }
+        }
+        let largest = self.cover_margin;
         for &m in moved {
             let Some(pm) = prims.get(m as usize) else {
                 continue;
