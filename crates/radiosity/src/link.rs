@@ -194,6 +194,15 @@ impl Link {
     }
 }
 
+/// The [`crate::Solver::node_slot`]s of the receiver and the source of packed [`Ends`]
+/// (not [`DEAD_ENDS`]) in a solver of `elements` elements, without a branch on the kind
+/// of either end (the scans over every link would mispredict it).
+#[inline]
+pub(crate) fn slots(e: Ends, elements: usize) -> (usize, usize) {
+    let slot = |code: u32| (code & !CLUSTER_BIT) as usize + (code >> 31) as usize * elements;
+    (slot((e >> 32) as u32), slot(e as u32))
+}
+
 /// The receiver and the source of packed [`Ends`] (not [`DEAD_ENDS`]).
 #[inline]
 pub(crate) fn unpack(e: Ends) -> (Node, Node) {
@@ -217,6 +226,12 @@ mod tests {
                 let l = Link::new(r, s);
                 assert_eq!(unpack(l.ends()), (r, s));
                 assert_ne!(l.ends(), DEAD_ENDS);
+                // The slots of a solver with 200,000 elements (`Solver::node_slot`).
+                let slot = |n: Node| match n {
+                    Node::Element(e) => e.0 as usize,
+                    Node::Cluster(c) => 200_000 + c.0 as usize,
+                };
+                assert_eq!(slots(l.ends(), 200_000), (slot(r), slot(s)));
                 let dead = l.killed();
                 assert_eq!(dead.ends(), DEAD_ENDS);
                 assert_eq!((dead.receiver, dead.source), (r, s));

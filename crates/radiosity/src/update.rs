@@ -79,7 +79,7 @@ use crate::element::{ElementId, NONE};
 use crate::error::{Error, Warning};
 use crate::geometry::{Aabb, Polygon};
 use crate::input::Input;
-use crate::link::{unpack, LightLink, Link, Node, DEAD_ENDS};
+use crate::link::{slots, unpack, LightLink, Link, Node, DEAD_ENDS};
 use crate::shaft::{extent_meets_any, ExtentSieve, Shaft};
 use crate::solver::Solver;
 use crate::visibility::Visibility;
@@ -836,14 +836,19 @@ impl Solver {
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
         // of a moved node: the re-linking below reads those links only) — listed for the
         // links with something to do only (3 % of office3's for a chair), in link order.
+        let n_elements = self.elements.len();
         let fate_of = |e: crate::link::Ends| -> (Fate, bool) {
             if e == DEAD_ENDS {
                 // Killed by an earlier update not yet followed by an iteration.
                 return (Fate::Keep, false);
             }
-            let (rn, sn) = unpack(e);
-            let (rs, ss) = (self.node_slot(rn), self.node_slot(sn));
+            let (rs, ss) = slots(e, n_elements);
             let (r, s) = (class[rs], class[ss]);
+            if (r | s) & (INSIDE | MIXED) == 0 && s & EMITS == 0 {
+                // Most links: static ends, indirect light (the common case first).
+                return (Fate::Keep, false);
+            }
+            let (rn, sn) = unpack(e);
             let mixed = (r | s) & MIXED != 0;
             if let (true, Some(rigid)) = (r & s & INSIDE != 0, &moves.rigid) {
                 // Both ends moved with the object: the same form factor; the same
@@ -1142,6 +1147,7 @@ impl Solver {
         };
         let near = Bvh::build_median(merged.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
         let moved_bvh = merged.polygon_bvh();
+        let n_elements = self.elements.len();
         let re: Vec<usize> = self
             .ends
             .par_iter()
@@ -1151,18 +1157,21 @@ impl Solver {
                 if e == DEAD_ENDS {
                     return false;
                 }
+                // Links from emitters were examined by the update itself.
+                let (rs, ss) = slots(e, n_elements);
+                if emits[ss] {
+                    return false;
+                }
                 let (r, s) = unpack(e);
-                let (rs, ss) = (self.node_slot(r), self.node_slot(s));
                 if let Some(rigid) = merged
                     .rigid
                     .as_ref()
                     .filter(|_| rigid_node[rs] && rigid_node[ss])
                 {
                     // Moved along with the object (`Fate::KeepInside`).
-                    return !emits[ss] && rigid.meets(self, &near, r, s, &boxes[rs], &boxes[ss]);
+                    return rigid.meets(self, &near, r, s, &boxes[rs], &boxes[ss]);
                 }
-                !emits[ss]
-                    && ExtentSieve::passes(sieve[rs], sieve[ss])
+                ExtentSieve::passes(sieve[rs], sieve[ss])
                     && merged.meets(
                         self,
                         &changed_flags,
