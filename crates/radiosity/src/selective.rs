@@ -412,59 +412,6 @@ mod tests {
         }
     }
 
-    /// Links an iteration finds out of order (`Solver::sort_moved_links`): a few are
-    /// sorted apart behind the sorted prefix, which keeps its place; more than
-    /// `1/TAIL_SHARE` of the links are merged in, in the order of a full stable sort.
-    #[test]
-    fn moved_links_are_sorted_apart_or_merged() {
-        let room = crate::test_scenes::cluttered_panel_room(0.0, 0.0);
-        let mut s = Solver::new(&room, Settings::default()).unwrap();
-        for _ in 0..3 {
-            s.iterate();
-        }
-        s.drop_dead_links();
-        s.sort_links();
-        let sorted = s.links.clone();
-        let n = sorted.len();
-        assert!(s.links_in_gather_order());
-        assert!(n > 300, "{n}");
-        let keys = crate::solver::LinkKeys::new(&s);
-        let moved_every = |every: usize| {
-            let (mut keep, mut moved): (Vec<_>, Vec<_>) = (Vec::new(), Vec::new());
-            for (i, l) in sorted.iter().enumerate() {
-                if i % every == every / 2 {
-                    moved.push(*l);
-                } else {
-                    keep.push(*l);
-                }
-            }
-            moved.reverse();
-            (keep, moved)
-        };
-        // A few: sorted apart.
-        let (keep, moved) = moved_every(2 * crate::solver::TAIL_SHARE);
-        let p = keep.len();
-        let mut apart = moved.clone();
-        apart.sort_by_key(|l| keys.key(l));
-        s.links = keep.clone();
-        s.links.extend(&moved);
-        s.sort_moved_links();
-        assert_eq!(s.tail.as_ref().map(|t| t.clusters.0 as usize), Some(p));
-        assert!(s.links[..p] == keep[..], "the sorted prefix stays");
-        assert!(s.links[p..] == apart[..], "the others sorted apart");
-        assert!(s.links_in_gather_order());
-        // Many: merged.
-        let (keep, moved) = moved_every(13);
-        s.links = keep;
-        s.links.extend(moved);
-        let mut expected = s.links.clone();
-        expected.sort_by_key(|l| keys.key(l));
-        s.sort_moved_links();
-        assert!(s.tail.is_none());
-        assert!(s.links == expected, "the order of a stable sort");
-        assert!(s.links_in_gather_order());
-    }
-
     /// The merge's galloping search finds the partition point a binary search does.
     #[test]
     fn galloping_from_the_end_finds_the_partition_point() {

@@ -232,10 +232,12 @@ pub struct Solver {
     /// the stale links before refining and compacts the elements after.
     #[serde(default)]
     pub(crate) fold_pending: bool,
-    /// The newest links — refinement's, and those an update or a fold added —, sorted
-    /// apart at the end of the links instead of merged into the sweep order
-    /// ([`Solver::sort_refined`], [`Solver::sort_moved_links`]): their ranges
-    /// (`clusters.0` is where they start). The gathers read both runs.
+    /// Refinement's newest links, sorted apart at the end of the links instead of merged
+    /// into the sweep order ([`Solver::sort_refined`]): their ranges (`clusters.0` is
+    /// where they start). The gathers read both runs. (Links an update, a fold or the
+    /// dropping of killed links moved are merged in: sorted apart too, their receivers'
+    /// cached gathers would not survive to the next update, whose first solution
+    /// gathers a tail afresh.)
     pub(crate) tail: Option<LinkRanges>,
     /// An update appended links out of order ([`Solver::sort_appended`]): the next
     /// iteration sorts them in.
@@ -906,32 +908,6 @@ impl Solver {
         self.tail = None;
     }
 
-    /// After folding, compaction, dropped links or an update's new links moved links
-    /// ([`Solver::iterate`]): the longest sorted prefix keeps its place and the rest is
-    /// sorted apart as the tail ([`Solver::tail`]) while it is at most `1/TAIL_SHARE` of
-    /// the links — merging a few thousand links into a million moves every link after
-    /// the first of them — else everything is merged ([`Solver::sort_links_after`]).
-    pub(crate) fn sort_moved_links(&mut self) {
-        self.ends.clear();
-        let keys = LinkKeys::new(self);
-        let n = self.links.len();
-        let p = keys.sorted_prefix(&self.links);
-        if (n - p) * TAIL_SHARE > n {
-            self.sort_links_after(Some(p));
-            return;
-        }
-        self.links[p..].sort_by_cached_key(|l| keys.key(l));
-        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, p);
-        self.tail = (p < n).then(|| {
-            let (cluster_end, sides) = keys.ranges(&self.links, p, n);
-            LinkRanges {
-                clusters: (p as u32, cluster_end),
-                sides,
-            }
-        });
-        self.links_unsorted = false;
-    }
-
     /// After refinement appended `links[created_from..]` to sorted links (and to
     /// refinement's earlier links kept apart, [`Solver::tail`]): sorts those apart, with
     /// their own ranges, instead of merging them in — a merge moves every link after the
@@ -1103,7 +1079,7 @@ impl Solver {
             }
             if unsorted {
                 // Folding, compaction or an update moved links.
-                self.sort_moved_links();
+                self.sort_links_after(None);
             } else if report.refined > 0 {
                 // Sorted before refinement: the new links are sorted apart.
                 self.sort_refined(created_from);

@@ -604,7 +604,7 @@ fn updates_in_a_row_without_iterating() {
     let first = s.iterate();
     assert!(
         s.links_in_gather_order(),
-        "one iteration puts the new links in gather order"
+        "one iteration merges the new links in"
     );
     s.solve();
     assert!(s.converged());
