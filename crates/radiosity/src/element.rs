@@ -11,6 +11,16 @@ pub struct ElementId(pub u32);
 /// "No element".
 pub(crate) const NONE: u32 = u32::MAX;
 
+/// A per-element array after the arena's compaction ([`crate::Solver::compact`]): entry
+/// `i` is the old entry of element `old_ids[i]`, `missing` for an element the array did
+/// not cover (created since it was last filled).
+pub(crate) fn follow_compaction<T: Copy>(v: &[T], old_ids: &[u32], missing: T) -> Vec<T> {
+    old_ids
+        .iter()
+        .map(|&o| v.get(o as usize).copied().unwrap_or(missing))
+        .collect()
+}
+
 /// A quadtree node of one side of an input polygon [HSA91].
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Element {

@@ -59,11 +59,17 @@ type PairIndex = HashMap<u64, u32, BuildHasherDefault<PairHasher>>;
 /// indexing the candidate siblings in a hash map.
 const MAX_SEARCHED_RUNS: usize = 4;
 
-/// Tests: the index even for sorted runs.
 #[cfg(test)]
-use tests::force_index;
-#[cfg(not(test))]
+thread_local! {
+    /// Tests: the fold indexes the links by their ends even when they are in sorted runs.
+    static FORCE_INDEX: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Tests: the index even for sorted runs ([`FORCE_INDEX`]).
 fn force_index() -> bool {
+    #[cfg(test)]
+    return FORCE_INDEX.with(|f| f.get());
+    #[cfg(not(test))]
     false
 }
 
@@ -488,17 +494,12 @@ impl Solver {
         self.elements.elements = out;
         self.gather_cache.remap_elements(&old_ids);
         self.row_cache.remap_elements(&old_ids);
+        use crate::element::follow_compaction;
         if !self.checked.0.is_empty() {
-            self.checked.0 = old_ids
-                .iter()
-                .map(|&o| self.checked.0.get(o as usize).copied().unwrap_or(0.0))
-                .collect();
+            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
         }
         if !self.row_scale.is_empty() {
-            self.row_scale = old_ids
-                .iter()
-                .map(|&o| self.row_scale.get(o as usize).copied().unwrap_or(1.0))
-                .collect();
+            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
         }
         removed
     }
@@ -506,17 +507,9 @@ impl Solver {
 
 #[cfg(test)]
 mod tests {
+    use super::FORCE_INDEX;
     use crate::{Input, InputPatch, Settings, Solver};
     use glam::Vec3;
-
-    thread_local! {
-        static FORCE_INDEX: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    }
-
-    /// The fold indexes the links by their ends even when they are in sorted runs.
-    pub(super) fn force_index() -> bool {
-        FORCE_INDEX.with(|f| f.get())
-    }
 
     /// Searching the sorted runs of the links finds the same siblings as the index: the
     /// same links folded by the iterations after a panel pair moved away from the shadows

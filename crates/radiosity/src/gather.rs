@@ -278,13 +278,7 @@ impl Solver {
         use rayon::prelude::*;
         // Every cluster transfer of this gather reads the packed surfaces.
         self.refresh_surfaces();
-        let end = (self.cluster_links_end as usize).min(self.links.len());
-        // The sweep order's cluster runs, then refinement's newest (`Solver::tail`).
-        let mut runs = receiver_runs(&self.links, 0, end);
-        if let Some(t) = &self.tail {
-            let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
-            runs.extend(receiver_runs(&self.links, a, b.min(self.links.len())));
-        }
+        let runs = self.cluster_receiver_runs();
         if runs.is_empty() {
             return;
         }
@@ -349,6 +343,18 @@ impl Solver {
                 e[c] += p[c];
             }
         }
+    }
+
+    /// The runs of links into each cluster receiver, the links sorted: the sweep
+    /// order's, then those of refinement's newest links sorted apart ([`Solver::tail`]).
+    pub(crate) fn cluster_receiver_runs(&self) -> Vec<(u32, u32)> {
+        let n = self.links.len();
+        let mut runs = receiver_runs(&self.links, 0, (self.cluster_links_end as usize).min(n));
+        if let Some(t) = &self.tail {
+            let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
+            runs.extend(receiver_runs(&self.links, a.min(n), b.min(n)));
+        }
+        runs
     }
 
     /// The deposits of `run` (links into cluster `c`) on each of its surfaces, per

@@ -49,12 +49,9 @@ impl RowCache {
     /// their stable ids, [`crate::selective::GatherCache::uid`]).
     /// Elements created since the last sums have none.
     pub(crate) fn remap_elements(&mut self, old_ids: &[u32]) {
-        let at = |v: &[u64], o: u32| v.get(o as usize).copied().unwrap_or(0);
-        self.e_fp = old_ids.iter().map(|&o| at(&self.e_fp, o)).collect();
-        self.e_k = old_ids
-            .iter()
-            .map(|&o| self.e_k.get(o as usize).copied().unwrap_or(0.0))
-            .collect();
+        use crate::element::follow_compaction;
+        self.e_fp = follow_compaction(&self.e_fp, old_ids, 0);
+        self.e_k = follow_compaction(&self.e_k, old_ids, 0.0);
     }
 
     /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
@@ -147,13 +144,7 @@ impl Solver {
                 .filter(|&(a, _)| matches!(self.links[a as usize].receiver, Node::Cluster(_)))
                 .collect()
         } else {
-            // And refinement's newest links, sorted apart (`Solver::tail`).
-            let mut runs = crate::gather::receiver_runs(&self.links, 0, cle);
-            if let Some(t) = &self.tail {
-                let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
-                runs.extend(crate::gather::receiver_runs(&self.links, a, b));
-            }
-            runs
+            self.cluster_receiver_runs()
         };
         // One pass over the element receivers' links: element links summed in link
         // order, the positions of those from clusters kept, grouped by receiver.

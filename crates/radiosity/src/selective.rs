@@ -172,8 +172,8 @@ impl GatherCache {
         if self.uid.is_empty() {
             return;
         }
-        fn remap<T: Copy>(v: &mut Vec<T>, old_ids: &[u32]) {
-            *v = old_ids.iter().map(|&o| v[o as usize]).collect();
+        fn remap<T: Copy + Default>(v: &mut Vec<T>, old_ids: &[u32]) {
+            *v = crate::element::follow_compaction(v, old_ids, T::default());
         }
         if old_ids.iter().any(|&o| o as usize >= self.uid.len()) {
             // Elements the cache never saw: start the element state afresh.
