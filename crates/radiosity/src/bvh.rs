@@ -454,6 +454,11 @@ impl Bvh {
         self.walk_boxes(|b| shaft.overlaps(b), |_| true)
     }
 
+    /// Does the box of some primitive overlap `b` (grown by `tol`)? Stops at the first.
+    pub fn any_overlapping(&self, b: &Aabb, tol: f32) -> bool {
+        self.walk_boxes(|x| x.overlaps(b, tol), |_| true)
+    }
+
     /// Calls `f` with the id of every primitive whose box overlaps `b` (grown by `tol`).
     pub fn for_each_overlapping(&self, b: &Aabb, tol: f32, mut f: impl FnMut(u32)) {
         self.walk_boxes(

@@ -201,9 +201,7 @@ impl RigidMove {
         {
             return true;
         }
-        let mut close = false;
-        near.for_each_overlapping(&rb.union(sb), 0.0, |_| close = true);
-        if !close {
+        if !near.any_overlapping(&rb.union(sb), 0.0) {
             return false;
         }
         match solver.ray_hull(r, s) {
@@ -883,14 +881,37 @@ impl Solver {
                 (Fate::Keep, false)
             }
         };
-        let marked: Vec<(u32, Fate, bool)> = self
+        // Two passes: a tight loop over the packed ends picks the links with an end
+        // inside or mixed or an emitting source (a tenth of office3's after a lamp move),
+        // then their fates (the scan of every link through a call each was twice as
+        // long).
+        let may_change = |e: crate::link::Ends| {
+            if e == DEAD_ENDS {
+                return false;
+            }
+            let (rs, ss) = slots(e, n_elements);
+            (class[rs] | class[ss]) & (INSIDE | MIXED) != 0 || class[ss] & EMITS != 0
+        };
+        const SCAN: usize = 1 << 14;
+        let candidates: Vec<u32> = self
             .ends
-            .par_iter()
+            .par_chunks(SCAN)
             .enumerate()
-            .with_min_len(4096)
-            .filter_map(|(i, &e)| {
-                let (fate, mixed) = fate_of(e);
-                (fate != Fate::Keep || mixed).then_some((i as u32, fate, mixed))
+            .flat_map_iter(|(k, chunk)| {
+                let may_change = &may_change;
+                chunk
+                    .iter()
+                    .enumerate()
+                    .filter(move |&(_, &e)| may_change(e))
+                    .map(move |(j, _)| (k * SCAN + j) as u32)
+            })
+            .collect();
+        let marked: Vec<(u32, Fate, bool)> = candidates
+            .par_iter()
+            .with_min_len(1024)
+            .filter_map(|&i| {
+                let (fate, mixed) = fate_of(self.ends[i as usize]);
+                (fate != Fate::Keep || mixed).then_some((i, fate, mixed))
             })
             .collect();
         report.links_visited += self.links.len();
@@ -945,27 +966,56 @@ impl Solver {
         let parents = self.cluster_parents();
         // Removal is lazy: the links stay where they are, inert, so that the others keep
         // their positions (and their receivers' ranges); the next iteration drops them.
-        let mut removed_at = Vec::new();
+        // Their earlier versions kept, they are killed in parallel over fixed chunks of
+        // the links (a lamp's 21k links scattered over the million: a cache miss each).
+        let removed_at: Vec<usize> = marked
+            .iter()
+            .filter(|m| m.1 == Fate::Remove)
+            .map(|m| m.0 as usize)
+            .collect();
+        let removed_before: Vec<Before> = removed_at
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&i| before_of(self, i))
+            .collect();
+        const CHUNK: usize = 1 << 14;
+        self.links
+            .par_chunks_mut(CHUNK)
+            .zip(self.ends.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(k, (links, ends))| {
+                let lo = k * CHUNK;
+                let a = removed_at.partition_point(|&i| i < lo);
+                let b = removed_at.partition_point(|&i| i < lo + links.len());
+                for &i in &removed_at[a..b] {
+                    links[i - lo] = links[i - lo].killed();
+                    ends[i - lo] = DEAD_ENDS;
+                }
+            });
         for &(i, f, _) in &marked {
-            let i = i as usize;
-            match f {
-                Fate::Remove => {
-                    before.push(before_of(self, i));
-                    self.links[i] = self.links[i].killed();
-                    self.ends[i] = DEAD_ENDS;
-                    removed_at.push(i);
+            if f == Fate::KeepInside {
+                report.links_kept_inside += 1;
+                // Turned: a cluster end's box changed shape, the oracle looks again.
+                if turned {
+                    let l = &mut self.links[i as usize];
+                    l.stale |= !l.is_element_link();
                 }
-                Fate::KeepInside => {
-                    report.links_kept_inside += 1;
-                    // Turned: a cluster end's box changed shape, the oracle looks again.
-                    let l = &mut self.links[i];
-                    l.stale |= turned && !l.is_element_link();
-                }
-                _ => {}
             }
         }
         self.dead_links += removed_at.len();
-        before.sort_unstable_by_key(|b| b.0);
+        // Two runs in link order, the changed and the removed: merged.
+        let before = {
+            let mut merged = Vec::with_capacity(before.len() + removed_before.len());
+            let mut removed = removed_before.into_iter().peekable();
+            for b in before {
+                while let Some(r) = removed.next_if(|r| r.0 < b.0) {
+                    merged.push(r);
+                }
+                merged.push(b);
+            }
+            merged.extend(removed);
+            merged
+        };
         let mut touched = changed;
         report.links_removed += removed_at.len();
 

@@ -22,7 +22,7 @@
 use glam::Vec3;
 
 use crate::bvh::Bvh;
-use crate::geometry::Polygon;
+use crate::geometry::{Aabb, Polygon};
 use crate::hull::ConvexHull;
 
 /// Relative shortening of a shadow segment at each end (RenderPark's (1 − ε)).
@@ -251,22 +251,49 @@ impl Visibility {
                 self.cover_margin = self.cover_margin.max(cover_margin(p));
             }
         }
+        // One query of the scene's tree with the moved primitives' joint box, then each
+        // static primitive found against a tree of the moved ones alone: a query per
+        // moved primitive met the whole moved object every time (office3's desk lamp,
+        // 736 primitives: 5–6 ms). Grown by the largest round-off: a superset, recomputed
+        // exactly below.
         let largest = self.cover_margin;
+        let (mut joint, mut grow) = (Aabb::EMPTY, largest);
+        let mut moved_polygons = Vec::with_capacity(moved.len());
         for &m in moved {
-            let Some(pm) = prims.get(m as usize) else {
-                continue;
-            };
-            let grow = largest + round_off(pm, pm);
-            self.bvh
-                .for_each_overlapping(&pm.aabb(), grow, |q| affected[q as usize] = true);
+            if let Some(pm) = prims.get(m as usize) {
+                joint = joint.union(&pm.aabb());
+                grow = grow.max(largest + round_off(pm, pm));
+                moved_polygons.push(*pm);
+            }
         }
+        let moved_tree = Bvh::build_median(&moved_polygons);
+        self.bvh.for_each_overlapping(&joint, grow, |q| {
+            let q = q as usize;
+            if !affected[q] && moved_tree.any_overlapping(&prims[q].aabb(), grow) {
+                affected[q] = true;
+            }
+        });
+        // The affected primitives' lists in parallel, then all lists in order.
+        let fresh: Vec<(usize, Vec<Cover>)> = {
+            use rayon::prelude::*;
+            let affected: Vec<usize> = (0..prims.len()).filter(|&q| affected[q]).collect();
+            affected
+                .par_iter()
+                .with_min_len(64)
+                .map_init(Vec::new, |found, &q| {
+                    let mut list = Vec::new();
+                    covers_of(&self.bvh, prims, two_sided, q, found, &mut list);
+                    (q, list)
+                })
+                .collect()
+        };
+        let mut fresh = fresh.into_iter().peekable();
         let mut cover_start = Vec::with_capacity(prims.len() + 1);
         let mut cover = Vec::with_capacity(self.cover.len());
-        let mut found = Vec::new();
         for q in 0..prims.len() {
             cover_start.push(cover.len() as u32);
-            if affected[q] {
-                covers_of(&self.bvh, prims, two_sided, q, &mut found, &mut cover);
+            if let Some((_, list)) = fresh.next_if(|f| f.0 == q) {
+                cover.extend(list);
             } else {
                 let (a, b) = (
                     self.cover_start[q] as usize,
