@@ -592,37 +592,51 @@ impl Solver {
     /// sources by oriented transfer. Summed in link order.
     fn gather_run(&self, run: &[Link], linear: bool) -> crate::selective::Coefficients {
         let mut h = [[0.0f32; 3]; 3];
-        // Killed links (inert) are skipped: a cluster source's transfer costs a sum over
-        // its surfaces even at zero visibility.
-        for l in run.iter().filter(|l| !l.dead) {
-            match l.source {
-                Node::Element(s) => {
-                    let src = self.elements.get(s);
-                    let (b0, bl) = (src.b, src.b_lin);
-                    if linear {
-                        let k = &self.k_lin(l);
-                        for c in 0..3 {
-                            h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
-                            h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
-                            h[2][c] += k[5] * b0[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
-                        }
-                    } else {
-                        for c in 0..3 {
-                            h[0][c] += l.k * b0[c];
-                        }
-                    }
-                }
-                Node::Cluster(_) => {
-                    let mut add = |d: [f32; 3]| {
-                        for c in 0..3 {
-                            h[0][c] += d[c];
-                        }
-                    };
-                    self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| add(d));
-                }
-            }
+        for l in run {
+            let k = linear.then(|| self.k_lin(l));
+            self.gather_link(l, k.as_ref(), &mut h);
         }
         h
+    }
+
+    /// One link's share of [`Solver::gather_run`], added to `h`: `k_lin` its linear
+    /// coefficients with the linear basis (`None`: the constant basis). Killed links
+    /// (inert) are skipped: a cluster source's transfer costs a sum over its surfaces
+    /// even at zero visibility.
+    #[inline]
+    pub(crate) fn gather_link(
+        &self,
+        l: &Link,
+        k_lin: Option<&[f32; 8]>,
+        h: &mut crate::selective::Coefficients,
+    ) {
+        if l.dead {
+            return;
+        }
+        match l.source {
+            Node::Element(s) => {
+                let src = self.elements.get(s);
+                let (b0, bl) = (src.b, src.b_lin);
+                if let Some(k) = k_lin {
+                    for c in 0..3 {
+                        h[0][c] += l.k * b0[c] + k[0] * bl[0][c] + k[1] * bl[1][c];
+                        h[1][c] += k[2] * b0[c] + k[3] * bl[0][c] + k[4] * bl[1][c];
+                        h[2][c] += k[5] * b0[c] + k[6] * bl[0][c] + k[7] * bl[1][c];
+                    }
+                } else {
+                    for c in 0..3 {
+                        h[0][c] += l.k * b0[c];
+                    }
+                }
+            }
+            Node::Cluster(_) => {
+                self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| {
+                    for c in 0..3 {
+                        h[0][c] += d[c];
+                    }
+                });
+            }
+        }
     }
 
     /// One receiver run of [`Solver::gather_element_range`]: its cached gather when its

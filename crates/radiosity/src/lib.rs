@@ -48,6 +48,7 @@ mod anytime;
 pub mod basis;
 pub mod bvh;
 pub mod cluster;
+mod delta;
 pub mod dense;
 pub mod element;
 mod error;

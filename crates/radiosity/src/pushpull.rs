@@ -292,6 +292,7 @@ impl Solver {
         } else {
             0.0
         };
+        self.h_gathered = true;
         bal.received = acc.received;
         bal.reflected = acc.reflected;
         let mut ratio = 0.0f64;
@@ -327,6 +328,8 @@ pub(crate) struct Moved<'a> {
     pub clusters: &'a [bool],
     /// The links the update changed in place, as they were, by position.
     pub before: &'a [crate::update::Before],
+    /// The update's changes for a first solution by differences ([`crate::delta`]).
+    pub deltas: Option<&'a crate::delta::Deltas>,
 }
 
 #[cfg(test)]
@@ -364,22 +367,72 @@ impl Solver {
     /// (and that of a source cluster by the moved surfaces inside it is second order).
     /// A cluster whose links the update changed in place corrects its cached deposits by
     /// the difference of the changed links (`Moved::before`) instead of gathering all its
-    /// links again: a lamp's few links into a room's clusters. Returns the sides done and
-    /// the clusters so corrected.
+    /// links again: a lamp's few links into a room's clusters.
+    ///
+    /// After an update whose `h` are their links' gathers ([`Solver::h_gathered`],
+    /// `Moved::deltas`), only the sides that moved or changed otherwise
+    /// (`Deltas::full`) gather again; every other receiver of a changed link takes its
+    /// difference ([`crate::delta`]), and the dirty ones among them are pushed and
+    /// pulled. Returns the sides done, the clusters corrected and the links applied by
+    /// differences.
     pub(crate) fn gather_and_push_pull_local(
         &mut self,
         dirty: &[bool],
         tail: &crate::solver::LinkRanges,
         moved: Option<Moved<'_>>,
-    ) -> (usize, usize) {
+    ) -> (usize, usize, usize) {
         let n = self.sides.len().min(dirty.len());
         let count = dirty[..n].iter().filter(|&&d| d).count();
-        if count == 0 || self.phi <= 0.0 {
-            return (0, 0);
+        let changes = moved
+            .as_ref()
+            .and_then(|m| m.deltas)
+            .is_some_and(|d| !d.before.is_empty() || !d.new.is_empty());
+        let deltas = moved.as_ref().and_then(|m| m.deltas).filter(|_| {
+            self.h_gathered && !exact_first_update() && !crate::delta::gathered_first_update()
+        });
+        if (count == 0 && !(changes && deltas.is_some())) || self.phi <= 0.0 {
+            // Links changed and no side gathered them.
+            self.h_gathered &= !changes;
+            return (0, 0, 0);
         }
         // Geometry and radiosity may have changed since the last gather.
         self.refresh_surfaces();
         self.ensure_gather_cache();
+        let Some(d) = deltas else {
+            let corrected = self.regather_local(dirty, tail, moved.as_ref());
+            if moved.is_some() {
+                // The changed links of the sides not gathered are not in their `h`.
+                self.h_gathered = false;
+            }
+            return (count, corrected, 0);
+        };
+        // By differences (`crate::delta`): computed with the radiosity before any side
+        // is pushed and pulled, the full sides gathered again, then the differences
+        // added and the other dirty sides pushed and pulled.
+        let diff = self.link_differences(d);
+        let full: Vec<bool> = (0..n).map(|s| dirty[s] && d.full[s]).collect();
+        let corrected = self.regather_local(&full, tail, moved.as_ref());
+        self.apply_differences(diff, &d.full);
+        let mut acc = Acc::default();
+        for s in (0..n).filter(|&s| dirty[s] && !d.full[s]) {
+            self.push_pull_noted(s, &mut acc);
+            self.sync_surface(s);
+        }
+        (count, corrected, d.before.len() + d.new.len())
+    }
+
+    /// The gathering pass of [`Solver::gather_and_push_pull_local`] over the `dirty`
+    /// sides (the packed surfaces refreshed); returns the clusters corrected.
+    fn regather_local(
+        &mut self,
+        dirty: &[bool],
+        tail: &crate::solver::LinkRanges,
+        moved: Option<&Moved<'_>>,
+    ) -> usize {
+        let n = self.sides.len().min(dirty.len());
+        if !dirty[..n].iter().any(|&d| d) {
+            return 0;
+        }
         // Reset the dirty sides' irradiance (their whole quadtrees).
         let mut stack = Vec::new();
         for s in (0..n).filter(|&s| dirty[s]) {
@@ -488,14 +541,14 @@ impl Solver {
                     // links nor its sources changed.
                     let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
                     let reuse = may_reuse
-                        && match &moved {
+                        && match moved {
                             Some(m) => !m.clusters[k] && cache.cluster_same_links(c.0, fp),
                             None => cache.cluster_valid(c.0, fp, newest),
                         };
                     if reuse {
                         return (lo, Deposits::Cached(k));
                     }
-                    if let (true, Some(m)) = (may_reuse, &moved) {
+                    if let (true, Some(m)) = (may_reuse, moved) {
                         if let Some(h) = corrected(c, (a, b), m) {
                             return (lo, h);
                         }
@@ -550,6 +603,6 @@ impl Solver {
             self.push_pull_noted(s, &mut acc);
             self.sync_surface(s);
         }
-        (count, corrected)
+        corrected
     }
 }

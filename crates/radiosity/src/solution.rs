@@ -33,7 +33,7 @@ use crate::visibility::Visibility;
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
 /// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 11;
+pub const SOLUTION_FORMAT_VERSION: u32 = 12;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 

@@ -243,6 +243,11 @@ pub struct Solver {
     /// iteration sorts them in.
     #[serde(default)]
     pub(crate) links_unsorted: bool,
+    /// Every element's irradiance `h` is the sum of its links' gathers (after a full
+    /// gather, and kept by an update's first solution by differences, [`crate::delta`]);
+    /// false while links changed since (refinement, an update gathered otherwise).
+    #[serde(default)]
+    pub(crate) h_gathered: bool,
     /// Links killed in place by an update ([`Link::dead`]), dropped by the next iteration.
     #[serde(default)]
     pub(crate) dead_links: usize,
@@ -403,6 +408,7 @@ impl Solver {
             fold_pending: false,
             tail: None,
             links_unsorted: false,
+            h_gathered: false,
             dead_links: 0,
             ends: Vec::new(),
             deferred_moves: Vec::new(),
@@ -1029,6 +1035,8 @@ impl Solver {
     /// One iteration: lazy refinement with the current radiosity, gather, push–pull.
     pub fn iterate(&mut self) -> IterationReport {
         self.iterations += 1;
+        // Folding and refinement change links: consistent again after the gather.
+        self.h_gathered = false;
         let mut report = IterationReport {
             iteration: self.iterations,
             ..Default::default()

@@ -125,6 +125,11 @@ pub struct UpdateReport {
     /// links the update changed, instead of gathering all their links again.
     #[serde(default)]
     pub clusters_corrected: usize,
+    /// Changed links the first updated solution applied to their receivers by
+    /// differences ([`crate::delta`]) instead of gathering those sides again (0 when it
+    /// gathered).
+    #[serde(default)]
+    pub links_by_differences: usize,
     /// Where the time went, ms (wall clock; not part of the solution).
     pub timings: UpdateTimings,
 }
@@ -151,8 +156,21 @@ impl UpdateReport {
     }
 }
 
-/// The class bit of a node whose surfaces include an emitter (`relink_moved`).
-const EMITS: u8 = 4;
+/// The class bits of a node ([`Solver::scan_link_ends`]): inside a moved node (every
+/// surface of it moved), mixed (some), its surfaces include an emitter.
+pub(crate) const INSIDE: u8 = 1;
+pub(crate) const MIXED: u8 = 2;
+pub(crate) const EMITS: u8 = 4;
+
+/// The links an update has something to do with, found from the node classes alone
+/// (before anything moves, [`Solver::scan_link_ends`]).
+pub(crate) struct LinkScan {
+    /// Per node ([`Solver::node_slot`]): [`INSIDE`], [`MIXED`], [`EMITS`].
+    pub class: Vec<u8>,
+    /// The positions of the links with an end inside or mixed or an emitting source (a
+    /// tenth of office3's after a desk lamp moved), increasing.
+    pub candidates: Vec<u32>,
+}
 
 /// The boxes an update moved objects through, kept until the links from non-emitting
 /// sources have been examined against them ([`Solver::reevaluate_deferred`]).
@@ -455,6 +473,18 @@ impl Solver {
         if report.is_empty() {
             return Ok(report);
         }
+        // The first solution by differences (`crate::delta`) reads the old shares of the
+        // links with a moved end: taken now, before anything moves. (Not when materials
+        // change with the motion: emission decides which links change.)
+        let mut by_differences =
+            self.h_gathered && (report.material_patches == 0 || report.moved_patches == 0);
+        let (scan, old_shares) = if by_differences && report.moved_patches > 0 {
+            let scan = self.scan_link_ends(&moved);
+            let old = self.old_shares(&scan);
+            (Some(scan), old)
+        } else {
+            (None, Default::default())
+        };
 
         // Bounding boxes of every moved object before and after.
         let mut boxes: Vec<(u32, Aabb, Aabb)> = Vec::new();
@@ -572,6 +602,8 @@ impl Solver {
         let reshaped_clusters: Vec<bool> =
             self.count_sides(&reshaped).iter().map(|&k| k > 0).collect();
         self.row_cache.moved(&reshaped, &reshaped_clusters);
+        // A side hidden or shown changes the transfers of the clusters above it.
+        by_differences &= hidden == self.hidden;
         self.hidden = hidden;
         let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
         // Every side whose own rays may change: moved, uncovered, newly hidden, or with a
@@ -590,10 +622,10 @@ impl Solver {
         let (touched, before) = if has_moved {
             self.relink_moved(
                 &moved,
-                &moved_boxes,
-                &moved_parts,
-                changed_sides,
+                MovedBoxes::new(moved_boxes.clone(), moved_parts, changed_sides),
                 rigid.map(|r| (r, recovered.as_slice())),
+                // Made before the move, for the same moved sides.
+                scan.filter(|_| !uncovered.iter().any(|&u| u)),
                 &mut report,
             )
         } else {
@@ -657,6 +689,9 @@ impl Solver {
         for s in dirty_light {
             dirty[s as usize] = true;
         }
+        // Gathered in full by the first solution by differences (`crate::delta`): these,
+        // and the sides newly hidden.
+        let full: Vec<bool> = (0..n).map(|s| dirty[s] || reshaped[s]).collect();
         // Likewise a new or changed link into a cluster from a source that emits nothing
         // carries indirect light only (e.g. a moved chair's reflection onto a whole
         // room cluster): the next iteration has it. Links into elements (shadows on a
@@ -682,20 +717,31 @@ impl Solver {
         // The links kept are in order; the new ones are sorted apart (`sort_appended`).
         // (After the dirty sides: `touched` and `before` are by position, which a full
         // sort — after an earlier update not yet merged — changes; the links' earlier
-        // versions are then of no use. Refinement's links sorted apart join the new ones:
-        // the sorted prefix keeps its positions.)
-        let before = if self.links_unsorted {
-            Vec::new()
-        } else {
-            before
+        // versions are then of no use to the clusters' corrections. Refinement's links
+        // sorted apart join the new ones: the sorted prefix keeps its positions.) The
+        // differences read the changed links after the update and the new ones before
+        // that sort.
+        let keep_before = !self.links_unsorted;
+        let created = self.links.len() - report.links_created;
+        let deltas = crate::delta::Deltas {
+            now: before.iter().map(|b| self.links[b.0 as usize]).collect(),
+            new: self.links[created..].to_vec(),
+            before,
+            full,
+            old: old_shares,
         };
-        let tail = self.sort_appended(self.links.len() - report.links_created);
-        (report.sides_updated, report.clusters_corrected) = self.gather_and_push_pull_local(
+        let tail = self.sort_appended(created);
+        (
+            report.sides_updated,
+            report.clusters_corrected,
+            report.links_by_differences,
+        ) = self.gather_and_push_pull_local(
             &dirty,
             &tail,
             Some(crate::pushpull::Moved {
                 clusters: &moved_clusters,
-                before: &before,
+                before: if keep_before { &deltas.before } else { &[] },
+                deltas: by_differences.then_some(&deltas),
             }),
         );
         report.timings.local = lap();
@@ -742,20 +788,20 @@ impl Solver {
     ///
     /// `rigid`: every moved side moved by this one rigid motion, with the sides whose
     /// coverage by stacked polygons changed (`recovered`): links between two moved nodes
-    /// are then kept, re-evaluated only where a static polygon comes near them.
+    /// are then kept, re-evaluated only where a static polygon comes near them. `moves`:
+    /// the moved boxes and polygons; `scan`: the links to look at, found before the move
+    /// for the same moved sides (`None`: found here).
     fn relink_moved(
         &mut self,
         moved: &[bool],
-        moved_boxes: &[Aabb],
-        parts: &[Vec<Polygon>],
-        changed_sides: Vec<u32>,
+        mut moves: MovedBoxes,
         rigid: Option<(Rigid, &[bool])>,
+        scan: Option<LinkScan>,
         report: &mut UpdateReport,
     ) -> (Vec<bool>, Vec<Before>) {
         self.refresh_ends();
         // Per cluster: how many of its sides moved (all: inside a moved node; some: a
         // mixed cluster, an ancestor of a moved node).
-        let nc = self.clusters.clusters.len();
         let moved_in: Vec<(usize, usize)> = self
             .count_sides(moved)
             .iter()
@@ -783,27 +829,11 @@ impl Solver {
         };
         // Node boxes, computed once (the scan reads two per link it tests).
         let boxes = self.node_boxes();
-        // Per node (`node_slot`): inside a moved object, mixed, emitting — one byte read
-        // per link end instead of the element's side and the cluster's counts.
-        const INSIDE: u8 = 1;
-        const MIXED: u8 = 2;
-        let emits = self.emitting_nodes();
-        let class: Vec<u8> = (0..self.elements.len())
-            .map(|e| Node::Element(ElementId(e as u32)))
-            .chain((0..nc).map(|c| Node::Cluster(ClusterId(c as u32))))
-            .zip(&emits)
-            .map(|(x, &emits)| {
-                let place = if inside(x, &self.elements) {
-                    INSIDE
-                } else if mixed(x) {
-                    MIXED
-                } else {
-                    0
-                };
-                place | if emits { EMITS } else { 0 }
-            })
-            .collect();
-        let mut moves = MovedBoxes::new(moved_boxes.to_vec(), parts.to_vec(), changed_sides);
+        let LinkScan { class, candidates } = match scan {
+            Some(scan) => scan,
+            None => self.scan_link_ends(moved),
+        };
+        let moved_boxes = moves.boxes.clone();
         let changed_flags = moves.changed_flags(self);
         let sieve = moves.sieve_bits(&boxes);
         // A rigid motion: the static polygons near the moved object, before (carried
@@ -881,31 +911,6 @@ impl Solver {
                 (Fate::Keep, false)
             }
         };
-        // Two passes: a tight loop over the packed ends picks the links with an end
-        // inside or mixed or an emitting source (a tenth of office3's after a lamp move),
-        // then their fates (the scan of every link through a call each was twice as
-        // long).
-        let may_change = |e: crate::link::Ends| {
-            if e == DEAD_ENDS {
-                return false;
-            }
-            let (rs, ss) = slots(e, n_elements);
-            (class[rs] | class[ss]) & (INSIDE | MIXED) != 0 || class[ss] & EMITS != 0
-        };
-        const SCAN: usize = 1 << 14;
-        let candidates: Vec<u32> = self
-            .ends
-            .par_chunks(SCAN)
-            .enumerate()
-            .flat_map_iter(|(k, chunk)| {
-                let may_change = &may_change;
-                chunk
-                    .iter()
-                    .enumerate()
-                    .filter(move |&(_, &e)| may_change(e))
-                    .map(move |(j, _)| (k * SCAN + j) as u32)
-            })
-            .collect();
         let marked: Vec<(u32, Fate, bool)> = candidates
             .par_iter()
             .with_min_len(1024)
@@ -1107,6 +1112,51 @@ impl Solver {
         (touched, before)
     }
 
+    /// The node classes for the sides flagged `moved` and the links with something to
+    /// do ([`LinkScan`]): a tight loop over the packed ends (through a call per link,
+    /// twice as long).
+    pub(crate) fn scan_link_ends(&mut self, moved: &[bool]) -> LinkScan {
+        self.refresh_ends();
+        let count = self.count_sides(moved);
+        let emits = self.emitting_nodes();
+        let class: Vec<u8> = (self.elements.elements.iter())
+            .map(|e| if moved[e.side as usize] { INSIDE } else { 0 })
+            .chain(count.iter().enumerate().map(|(c, &m)| {
+                let t = self.clusters.sides_of(ClusterId(c as u32)).len() as u32;
+                match m {
+                    0 => 0,
+                    m if m == t => INSIDE,
+                    _ => MIXED,
+                }
+            }))
+            .zip(&emits)
+            .map(|(place, &emits)| place | if emits { EMITS } else { 0 })
+            .collect();
+        let n_elements = self.elements.len();
+        let may_change = |e: crate::link::Ends| {
+            if e == DEAD_ENDS {
+                return false;
+            }
+            let (rs, ss) = slots(e, n_elements);
+            (class[rs] | class[ss]) & (INSIDE | MIXED) != 0 || class[ss] & EMITS != 0
+        };
+        const SCAN: usize = 1 << 14;
+        let candidates: Vec<u32> = self
+            .ends
+            .par_chunks(SCAN)
+            .enumerate()
+            .flat_map_iter(|(k, chunk)| {
+                let may_change = &may_change;
+                chunk
+                    .iter()
+                    .enumerate()
+                    .filter(move |&(_, &e)| may_change(e))
+                    .map(move |(j, _)| (k * SCAN + j) as u32)
+            })
+            .collect();
+        LinkScan { class, candidates }
+    }
+
     /// Per cluster, how many of its sides have `flag` set: summed bottom up over the
     /// cluster tree (children come before their parents in the arena), O(clusters +
     /// sides) instead of a walk over every cluster's sides.
@@ -1136,7 +1186,7 @@ impl Solver {
     }
 
     /// Per node (`node_slot` order): its surfaces include an emitter (`E > 0`).
-    fn emitting_nodes(&self) -> Vec<bool> {
+    pub(crate) fn emitting_nodes(&self) -> Vec<bool> {
         let side_emits = self.emitting_sides();
         let in_cluster = self.count_sides(&side_emits);
         self.elements
@@ -1702,11 +1752,15 @@ mod tests {
             s
         };
         let (mut a, mut b) = (solved(), solved());
-        let ra = a.update(&lamp_at(0.3)).unwrap();
+        // Gathered (not by differences, `crate::delta`), with corrections or without.
+        use crate::delta::GATHERED_FIRST_UPDATE;
         use crate::pushpull::EXACT_FIRST_UPDATE;
+        GATHERED_FIRST_UPDATE.with(|e| e.set(true));
+        let ra = a.update(&lamp_at(0.3)).unwrap();
         EXACT_FIRST_UPDATE.with(|e| e.set(true));
         let rb = b.update(&lamp_at(0.3)).unwrap();
         EXACT_FIRST_UPDATE.with(|e| e.set(false));
+        GATHERED_FIRST_UPDATE.with(|e| e.set(false));
         assert!(ra.clusters_corrected > 0, "{ra:?}");
         assert_eq!(rb.clusters_corrected, 0, "{rb:?}");
         assert_eq!(ra.sides_updated, rb.sides_updated);
@@ -1733,6 +1787,56 @@ mod tests {
             .map(|(x, y)| (x.b[0] - y.b[0]).abs() * x.polygon.area)
             .sum();
         assert!(moved > 100.0 * sum / 3.0, "{moved} vs {sum}");
+    }
+
+    /// The first updated solution by differences (`crate::delta`: the changed links'
+    /// new minus old gathers added to their receivers' irradiance) gives the radiosity
+    /// of gathering the sides they reach afresh, within the second-order change of the
+    /// other sources — after a luminaire moved, and again after a second move with no
+    /// iteration between (the irradiance stays the sum of the links' gathers).
+    #[test]
+    fn differences_match_a_fresh_gather() {
+        let lamp_at = |dx: f32| crate::test_scenes::cluttered_panel_room(0.0, dx);
+        let solved = || {
+            let mut s = Solver::new(&lamp_at(0.0), Settings::default()).unwrap();
+            s.solve();
+            s
+        };
+        let compare = |a: &Solver, b: &Solver| {
+            let (mut worst, mut sum, mut total) = (0.0f32, 0.0f32, 0.0f32);
+            for (ea, eb) in a.elements.elements.iter().zip(&b.elements.elements) {
+                let (x, y) = (ea.b.iter().sum::<f32>(), eb.b.iter().sum::<f32>());
+                worst = worst.max((x - y).abs() / y.max(1.0));
+                sum += (x - y).abs() * ea.polygon.area;
+                total += y * ea.polygon.area;
+            }
+            (sum / total, worst)
+        };
+        let (mut a, mut b) = (solved(), solved());
+        use crate::pushpull::EXACT_FIRST_UPDATE;
+        for (step, dx) in [0.3, 0.5].into_iter().enumerate() {
+            let ra = a.update(&lamp_at(dx)).unwrap();
+            EXACT_FIRST_UPDATE.with(|e| e.set(true));
+            let rb = b.update(&lamp_at(dx)).unwrap();
+            EXACT_FIRST_UPDATE.with(|e| e.set(false));
+            assert!(ra.links_by_differences > 0, "step {step}: {ra:?}");
+            assert_eq!(rb.links_by_differences, 0, "step {step}: {rb:?}");
+            assert_eq!(ra.sides_updated, rb.sides_updated);
+            let (mean, worst) = compare(&a, &b);
+            assert!(mean < 1e-5, "step {step}: mean relative difference {mean}");
+            assert!(
+                worst < 2e-3,
+                "step {step}: largest relative difference {worst}"
+            );
+            // The light did move: the first updated solution differs from the one before.
+            let (moved, _) = compare(&a, &solved());
+            assert!(moved > 30.0 * mean, "step {step}: {moved} vs {mean}");
+        }
+        // An iteration after them gathers everything again.
+        a.iterate();
+        b.iterate();
+        let (mean, _) = compare(&a, &b);
+        assert!(mean < 1e-4, "after an iteration: {mean}");
     }
 
     #[test]
