@@ -988,12 +988,12 @@ impl Solver {
     pub(crate) fn refresh_ends(&mut self) {
         use rayon::prelude::*;
         if self.ends.len() != self.links.len() {
-            self.ends = self
-                .links
-                .par_iter()
-                .with_min_len(4096)
-                .map(Link::ends)
-                .collect();
+            // With room for the links an update appends (`Solver::update` extends both
+            // arrays: without it, a copy of the million ends each time).
+            let n = self.links.len();
+            let mut ends = Vec::with_capacity(n + n / 16 + 1024);
+            ends.par_extend(self.links.par_iter().with_min_len(4096).map(Link::ends));
+            self.ends = ends;
         }
     }
 
