@@ -64,6 +64,12 @@
 //!    reaches — for surface links at the start of the next [`Solver::iterate`], after
 //!    the first updated solution is out. Memory follows the current configuration:
 //!    back-and-forth motion does not accumulate links or elements (tested).
+//! 6. **The first updated solution** ([`Solver::gather_and_push_pull_local`]): before
+//!    `update` returns, the sides the changed links reach have their light brought up
+//!    to date and are pushed and pulled — by differences ([`crate::delta`]: each changed
+//!    link's new gather minus its old one added to its receiver) while every element's
+//!    irradiance is the sum of its links' gathers, the moved, uncovered and
+//!    re-materialled sides gathered in full.
 //!
 //! Unlike Drettakis & Sillion, the active links are scanned as one flat array (testing a
 //! link's extent box first, then its bridge planes) rather than descending a tree of
