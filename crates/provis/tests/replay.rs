@@ -247,13 +247,11 @@ fn material_light_and_structural_steps() {
         let error = s["error"].as_f64().unwrap();
         assert!(error > 0.0 && error < 0.02, "{s}");
     }
-    // After a removal the warm start cannot map the old solution onto the new polygons
-    // (yet): the rebuild is then a cold solve, equal to the reference, and its first
-    // iteration far from it.
+    // After a removal the new solver is warm-started from the sides whose polygons
+    // stayed (`Solver::warm_start`): its first iteration already carries their indirect
+    // light (a cold one, direct light only, is 23 % off here), and it converges to the
+    // reference.
     assert!(steps[3]["error"].as_f64().unwrap() < 0.02, "{}", steps[3]);
-    assert!(
-        steps[3]["error_first"].as_f64().unwrap() > 0.0,
-        "{}",
-        steps[3]
-    );
+    let first = steps[3]["error_first"].as_f64().unwrap();
+    assert!(first > 0.0 && first < 0.05, "{}", steps[3]);
 }

@@ -286,7 +286,7 @@ fn warm_start_from_a_previous_solution() {
     let floor = |s: &Solver| s.patch_radiosity(0, false).unwrap()[0];
     let mut cold = Solver::new(&dimmer, Settings::default()).unwrap();
     let mut warm = Solver::new(&dimmer, Settings::default()).unwrap();
-    assert!(warm.warm_start(&old));
+    assert_eq!(warm.warm_start(&old), 6);
     cold.iterate();
     warm.iterate();
     let (r, c, w) = (floor(&reference), floor(&cold), floor(&warm));
@@ -300,8 +300,70 @@ fn warm_start_from_a_previous_solution() {
     eprintln!("iterations to converge: cold {nc}, warm {nw}");
     assert!(nw < nc, "warm {nw} vs cold {nc}");
     assert!((floor(&warm) - r).abs() / r < 2e-3);
-    // Other polygons: refused.
-    let other = input(&faces[..5], 0.7, |_| 100.0, |_| 0);
+    // Other polygons (the room moved, one face fewer: not the same sides): nothing to
+    // take, nothing changed. (The same sides moved take theirs side by side.)
+    let moved = box_faces(Vec3::splat(0.5), Vec3::new(1.5, 2.5, 2.0), true);
+    let other = input(
+        &moved[..5],
+        0.7,
+        |i| if i == 1 { 500.0 } else { 0.0 },
+        |_| 0,
+    );
     let mut s = Solver::new(&other, Settings::default()).unwrap();
-    assert!(!s.warm_start(&old));
+    let fresh = Solver::new(&other, Settings::default()).unwrap();
+    assert_eq!(s.warm_start(&old), 0);
+    for k in 0..5 {
+        assert_eq!(s.patch_radiosity(k, false), fresh.patch_radiosity(k, false));
+    }
+    // And after the first iteration, never.
+    let mut late = Solver::new(&dimmer, Settings::default()).unwrap();
+    late.iterate();
+    assert_eq!(late.warm_start(&old), 0);
+}
+
+/// Warm start after an object was removed or added (issue #4): the sides whose polygons
+/// stayed take their radiosity from the earlier solution, found by their vertices; the
+/// new ones start from their emission. After one iteration the warm solve is much
+/// closer to the converged one than a cold solve, and it converges to the same answer.
+#[test]
+fn warm_start_after_an_object_was_removed_maps_the_polygons_that_stayed() {
+    // A room (six faces, the ceiling emits) with a crate on its floor (five faces).
+    let room = box_faces(Vec3::ZERO, Vec3::new(4.0, 4.0, 3.0), true);
+    let crate_faces = box_faces(Vec3::new(1.0, 1.0, 0.0), Vec3::new(2.5, 2.0, 1.2), false);
+    let with_crate: Vec<_> = room.iter().chain(&crate_faces[1..]).copied().collect();
+    let ceiling = |i: usize| if i == 1 { 300.0 } else { 0.0 };
+    let furnished = input(&with_crate, 0.6, ceiling, |i| (i >= 6) as u32);
+    let empty = input(&room, 0.6, ceiling, |_| 0);
+    let mut old = Solver::new(&furnished, Settings::default()).unwrap();
+    old.solve();
+    let mut reference = Solver::new(&empty, Settings::default()).unwrap();
+    reference.solve();
+
+    // The crate removed: the room's six sides are found.
+    let mut cold = Solver::new(&empty, Settings::default()).unwrap();
+    let mut warm = Solver::new(&empty, Settings::default()).unwrap();
+    assert_eq!(warm.warm_start(&old), 6);
+    cold.iterate();
+    warm.iterate();
+    // The walls (their indirect light is most of theirs).
+    let wall = |s: &Solver| s.patch_radiosity(2, false).unwrap()[0];
+    let (r, c, w) = (wall(&reference), wall(&cold), wall(&warm));
+    eprintln!("wall after one iteration: cold {c:.2}, warm {w:.2}, converged {r:.2}");
+    assert!(
+        (w - r).abs() < 0.3 * (c - r).abs(),
+        "warm {w} cold {c} ref {r}"
+    );
+    let (nc, nw) = (cold.solve().len() + 1, warm.solve().len() + 1);
+    eprintln!("iterations to converge: cold {nc}, warm {nw}");
+    assert!(nw < nc, "warm {nw} vs cold {nc}");
+    assert!((wall(&warm) - r).abs() / r < 2e-3);
+
+    // The crate added back: the room's sides are found, the crate's five are new.
+    let mut again = Solver::new(&furnished, Settings::default()).unwrap();
+    assert_eq!(again.warm_start(&reference), 6);
+    assert_eq!(again.patch_radiosity(6, false).unwrap(), [0.0; 3]);
+    assert_eq!(
+        again.patch_radiosity(2, false).unwrap(),
+        reference.patch_radiosity(2, false).unwrap()
+    );
 }
