@@ -1163,24 +1163,24 @@ impl Solver {
         LinkScan { class, candidates }
     }
 
-    /// Per cluster, how many of its sides have `flag` set: summed bottom up over the
-    /// cluster tree (children come before their parents in the arena), O(clusters +
-    /// sides) instead of a walk over every cluster's sides.
+    /// Per cluster, how many of its sides have `flag` set: a cluster's sides are one
+    /// run of the packed side order, so the count is a difference of prefix sums over
+    /// that order, O(clusters + sides) in one sequential pass (no walk over the
+    /// clusters' children and the elements they name).
     pub(crate) fn count_sides(&self, flag: &[bool]) -> Vec<u32> {
-        let nc = self.clusters.clusters.len();
-        let mut count = vec![0u32; nc];
-        for c in 0..nc {
-            count[c] = self
-                .clusters
-                .children_of(ClusterId(c as u32))
-                .iter()
-                .map(|&ch| match ch {
-                    Node::Element(e) => flag[self.elements.get(e).side as usize] as u32,
-                    Node::Cluster(k) => count[k.0 as usize],
-                })
-                .sum();
+        let order = &self.clusters.side_order;
+        let mut prefix = Vec::with_capacity(order.len() + 1);
+        let mut sum = 0u32;
+        prefix.push(0);
+        for &s in order {
+            sum += flag[s as usize] as u32;
+            prefix.push(sum);
         }
-        count
+        self.clusters
+            .clusters
+            .iter()
+            .map(|c| prefix[c.sides.1 as usize] - prefix[c.sides.0 as usize])
+            .collect()
     }
 
     /// Per side: it emits (`E > 0` in some channel).
@@ -1743,6 +1743,43 @@ mod tests {
         )
         .unwrap();
         assert!(!m.turns());
+    }
+
+    /// `count_sides` (prefix sums over the packed side order) counts what a walk of the
+    /// cluster tree down to its side roots counts, for every cluster.
+    #[test]
+    fn side_counts_match_a_walk_of_the_cluster_tree() {
+        use crate::cluster::ClusterId;
+        use crate::link::Node;
+        let s = Solver::new(
+            &crate::test_scenes::cluttered_panel_room(0.0, 0.0),
+            Settings::default(),
+        )
+        .unwrap();
+        let n = s.sides.len();
+        eprintln!("{} clusters, {n} sides", s.clusters.clusters.len());
+        assert!(s.clusters.clusters.len() > 3 && n > 10);
+        let walk = |c: ClusterId, flag: &[bool]| {
+            let mut stack = vec![Node::Cluster(c)];
+            let mut count = 0;
+            while let Some(x) = stack.pop() {
+                match x {
+                    Node::Cluster(k) => stack.extend_from_slice(s.clusters.children_of(k)),
+                    Node::Element(e) => count += flag[s.elements.get(e).side as usize] as u32,
+                }
+            }
+            count
+        };
+        for flag in [
+            vec![true; n],
+            (0..n).map(|k| k % 3 == 1).collect::<Vec<_>>(),
+            (0..n).map(|k| k == n - 1).collect(),
+        ] {
+            let counts = s.count_sides(&flag);
+            for c in 0..s.clusters.clusters.len() {
+                assert_eq!(counts[c], walk(ClusterId(c as u32), &flag), "cluster {c}");
+            }
+        }
     }
 
     /// The first updated solution after a luminaire moved corrects the cached deposits
