@@ -1686,7 +1686,7 @@ impl Solver {
 #[cfg(test)]
 mod tests {
     use crate::test_scenes::panel_room;
-    use crate::{Settings, Solver};
+    use crate::{Input, Settings, Solver};
 
     #[test]
     fn a_rigid_motion_is_found_and_a_reshaping_is_not() {
@@ -1782,19 +1782,39 @@ mod tests {
         }
     }
 
+    /// The cluttered panel room with its lamp moved by `dx`.
+    fn lamp_at(dx: f32) -> Input {
+        crate::test_scenes::cluttered_panel_room(0.0, dx)
+    }
+
+    /// The room with its lamp in place, solved.
+    fn solved_lamp_room() -> Solver {
+        let mut s = Solver::new(&lamp_at(0.0), Settings::default()).unwrap();
+        s.solve();
+        s
+    }
+
+    /// The area-weighted mean and the largest relative difference of the elements'
+    /// radiosity (summed over channels) between two solvers of the same elements, `b`
+    /// the reference.
+    fn radiosity_difference(a: &Solver, b: &Solver) -> (f32, f32) {
+        let (mut worst, mut sum, mut total) = (0.0f32, 0.0f32, 0.0f32);
+        for (ea, eb) in a.elements.elements.iter().zip(&b.elements.elements) {
+            let (x, y) = (ea.b.iter().sum::<f32>(), eb.b.iter().sum::<f32>());
+            worst = worst.max((x - y).abs() / y.max(1.0));
+            sum += (x - y).abs() * ea.polygon.area;
+            total += y * ea.polygon.area;
+        }
+        (sum / total, worst)
+    }
+
     /// The first updated solution after a luminaire moved corrects the cached deposits
     /// of the clusters it lights by the difference of their changed links
     /// (`gather_and_push_pull_local`): the radiosity it gives is that of gathering those
     /// clusters' links afresh, within the second-order change of the other sources.
     #[test]
     fn corrected_cluster_deposits_match_a_fresh_gather() {
-        let lamp_at = |dx: f32| crate::test_scenes::cluttered_panel_room(0.0, dx);
-        let solved = || {
-            let mut s = Solver::new(&lamp_at(0.0), Settings::default()).unwrap();
-            s.solve();
-            s
-        };
-        let (mut a, mut b) = (solved(), solved());
+        let (mut a, mut b) = (solved_lamp_room(), solved_lamp_room());
         // Gathered (not by differences, `crate::delta`), with corrections or without.
         use crate::delta::GATHERED_FIRST_UPDATE;
         use crate::pushpull::EXACT_FIRST_UPDATE;
@@ -1807,29 +1827,12 @@ mod tests {
         assert!(ra.clusters_corrected > 0, "{ra:?}");
         assert_eq!(rb.clusters_corrected, 0, "{rb:?}");
         assert_eq!(ra.sides_updated, rb.sides_updated);
-        let (mut worst, mut sum, mut total) = (0.0f32, 0.0f32, 0.0f32);
-        for (ea, eb) in a.elements.elements.iter().zip(&b.elements.elements) {
-            let (x, y) = (ea.b.iter().sum::<f32>(), eb.b.iter().sum::<f32>());
-            worst = worst.max((x - y).abs() / y.max(1.0));
-            sum += (x - y).abs() * ea.polygon.area;
-            total += y * ea.polygon.area;
-        }
-        assert!(
-            sum / total < 1e-5,
-            "mean relative difference {}",
-            sum / total
-        );
+        let (mean, worst) = radiosity_difference(&a, &b);
+        assert!(mean < 1e-5, "mean relative difference {mean}");
         assert!(worst < 5e-3, "largest relative difference {worst}");
         // The light did move: the first updated solution differs from the one before.
-        let c = solved();
-        let moved: f32 = a
-            .elements
-            .elements
-            .iter()
-            .zip(&c.elements.elements)
-            .map(|(x, y)| (x.b[0] - y.b[0]).abs() * x.polygon.area)
-            .sum();
-        assert!(moved > 100.0 * sum / 3.0, "{moved} vs {sum}");
+        let (moved, _) = radiosity_difference(&a, &solved_lamp_room());
+        assert!(moved > 30.0 * mean, "{moved} vs {mean}");
     }
 
     /// The first updated solution by differences (`crate::delta`: the changed links'
@@ -1839,23 +1842,8 @@ mod tests {
     /// iteration between (the irradiance stays the sum of the links' gathers).
     #[test]
     fn differences_match_a_fresh_gather() {
-        let lamp_at = |dx: f32| crate::test_scenes::cluttered_panel_room(0.0, dx);
-        let solved = || {
-            let mut s = Solver::new(&lamp_at(0.0), Settings::default()).unwrap();
-            s.solve();
-            s
-        };
-        let compare = |a: &Solver, b: &Solver| {
-            let (mut worst, mut sum, mut total) = (0.0f32, 0.0f32, 0.0f32);
-            for (ea, eb) in a.elements.elements.iter().zip(&b.elements.elements) {
-                let (x, y) = (ea.b.iter().sum::<f32>(), eb.b.iter().sum::<f32>());
-                worst = worst.max((x - y).abs() / y.max(1.0));
-                sum += (x - y).abs() * ea.polygon.area;
-                total += y * ea.polygon.area;
-            }
-            (sum / total, worst)
-        };
-        let (mut a, mut b) = (solved(), solved());
+        let compare = radiosity_difference;
+        let (mut a, mut b) = (solved_lamp_room(), solved_lamp_room());
         use crate::pushpull::EXACT_FIRST_UPDATE;
         for (step, dx) in [0.3, 0.5].into_iter().enumerate() {
             let ra = a.update(&lamp_at(dx)).unwrap();
@@ -1872,7 +1860,7 @@ mod tests {
                 "step {step}: largest relative difference {worst}"
             );
             // The light did move: the first updated solution differs from the one before.
-            let (moved, _) = compare(&a, &solved());
+            let (moved, _) = compare(&a, &solved_lamp_room());
             assert!(moved > 30.0 * mean, "step {step}: {moved} vs {mean}");
         }
         // An iteration after them gathers everything again.
