@@ -113,78 +113,112 @@ pub(crate) struct Validated {
     pub warnings: Vec<Warning>,
 }
 
+/// One input polygon checked ([`check_patch`]).
+enum Checked {
+    /// Of zero area: a placeholder primitive, never hit, and no side.
+    Degenerate(Polygon),
+    /// A polygon, whether it is planar (quads), and its back face when two-sided.
+    Polygon {
+        poly: Polygon,
+        planar: bool,
+        back: Option<Polygon>,
+    },
+}
+
+/// Checks input polygon `i` (errors for NaN or out-of-range values) and builds it.
+fn check_patch(i: usize, p: &InputPatch) -> Result<Checked, Error> {
+    if p.len != 3 && p.len != 4 {
+        return Err(Error::Geometry {
+            patch: i,
+            what: "a polygon has 3 or 4 vertices",
+        });
+    }
+    if p.vertices[..p.len as usize].iter().any(|v| !v.is_finite()) {
+        return Err(Error::Geometry {
+            patch: i,
+            what: "vertex coordinates must be finite",
+        });
+    }
+    if p.reflectance.iter().any(|r| !(0.0..1.0).contains(r)) {
+        return Err(Error::Reflectance {
+            patch: i,
+            value: p.reflectance,
+        });
+    }
+    if p.exitance.iter().any(|e| !(e.is_finite() && *e >= 0.0)) {
+        return Err(Error::Exitance {
+            patch: i,
+            value: p.exitance,
+        });
+    }
+    let poly = Polygon::new(&p.vertices[..p.len as usize]);
+    let size = poly.aabb().diagonal();
+    if !(poly.area > 1e-10 * size * size && poly.area > 0.0) {
+        return Ok(Checked::Degenerate(Polygon { area: 0.0, ..poly }));
+    }
+    let planar = !(p.len == 4 && {
+        let d = poly.normal.dot(p.vertices[3] - p.vertices[0]).abs()
+            + poly.normal.dot(p.vertices[2] - p.vertices[0]).abs()
+            + poly.normal.dot(p.vertices[1] - p.vertices[0]).abs();
+        d > 0.01 * size
+    });
+    let back = p.two_sided.then(|| {
+        let mut v = [Vec3::ZERO; 4];
+        for (k, vk) in p.vertices[..p.len as usize].iter().rev().enumerate() {
+            v[k] = *vk;
+        }
+        Polygon::new(&v[..p.len as usize])
+    });
+    Ok(Checked::Polygon { poly, planar, back })
+}
+
 impl Input {
     /// Checks the input: errors for NaN or out-of-range values, warnings (and skipping)
     /// for zero-area polygons, warnings for non-planar quads and for a scene without
     /// emitter.
     pub(crate) fn validate(&self) -> Result<Validated, Error> {
+        use rayon::prelude::*;
+        // The polygons checked and built in parallel (a scene's tens of thousands), then
+        // gathered in order: the first error by index is the one reported.
+        let checked: Vec<Result<Checked, Error>> = self
+            .patches
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, p)| check_patch(i, p))
+            .collect();
         let mut prims = Vec::with_capacity(self.patches.len());
         let mut sides = Vec::with_capacity(self.patches.len());
         let mut degenerate = Vec::new();
         let mut nonplanar = Vec::new();
         let mut emits = false;
-        for (i, p) in self.patches.iter().enumerate() {
-            if p.len != 3 && p.len != 4 {
-                return Err(Error::Geometry {
-                    patch: i,
-                    what: "a polygon has 3 or 4 vertices",
-                });
-            }
-            if p.vertices[..p.len as usize].iter().any(|v| !v.is_finite()) {
-                return Err(Error::Geometry {
-                    patch: i,
-                    what: "vertex coordinates must be finite",
-                });
-            }
-            if p.reflectance.iter().any(|r| !(0.0..1.0).contains(r)) {
-                return Err(Error::Reflectance {
-                    patch: i,
-                    value: p.reflectance,
-                });
-            }
-            if p.exitance.iter().any(|e| !(e.is_finite() && *e >= 0.0)) {
-                return Err(Error::Exitance {
-                    patch: i,
-                    value: p.exitance,
-                });
-            }
-            let poly = Polygon::new(&p.vertices[..p.len as usize]);
-            let size = poly.aabb().diagonal();
-            if !(poly.area > 1e-10 * size * size && poly.area > 0.0) {
-                degenerate.push(i);
-                prims.push(Polygon { area: 0.0, ..poly });
-                continue;
-            }
-            if p.len == 4 {
-                let d = poly.normal.dot(p.vertices[3] - p.vertices[0]).abs()
-                    + poly.normal.dot(p.vertices[2] - p.vertices[0]).abs()
-                    + poly.normal.dot(p.vertices[1] - p.vertices[0]).abs();
-                if d > 0.01 * size {
-                    nonplanar.push(i);
+        for (i, c) in checked.into_iter().enumerate() {
+            let p = &self.patches[i];
+            let (poly, back) = match c? {
+                Checked::Degenerate(poly) => {
+                    degenerate.push(i);
+                    prims.push(poly);
+                    continue;
                 }
-            }
+                Checked::Polygon { poly, planar, back } => {
+                    if !planar {
+                        nonplanar.push(i);
+                    }
+                    (poly, back)
+                }
+            };
             emits |= p.exitance.iter().any(|&e| e > 0.0);
             prims.push(poly);
-            sides.push(Side {
-                polygon: poly,
+            let side = |polygon: Polygon| Side {
+                polygon,
                 input: i as u32,
                 object: p.object,
                 rho: p.reflectance,
                 e: p.exitance,
-            });
-            if p.two_sided {
-                let mut v = [Vec3::ZERO; 4];
-                for (k, vk) in p.vertices[..p.len as usize].iter().rev().enumerate() {
-                    v[k] = *vk;
-                }
-                let back = Polygon::new(&v[..p.len as usize]);
-                sides.push(Side {
-                    polygon: back,
-                    input: i as u32,
-                    object: p.object,
-                    rho: p.reflectance,
-                    e: p.exitance,
-                });
+            };
+            sides.push(side(poly));
+            if let Some(back) = back {
+                sides.push(side(back));
             }
         }
         for (i, l) in self.point_lights.iter().enumerate() {
@@ -235,6 +269,45 @@ impl Input {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Validation runs over the polygons in parallel but reports the first bad one by
+    /// index, and keeps the sides, the degenerate and the non-planar in input order.
+    #[test]
+    fn validation_reports_the_first_bad_polygon_and_keeps_the_order() {
+        let quad = |k: usize| InputPatch {
+            vertices: [
+                Vec3::new(k as f32, 0.0, 0.0),
+                Vec3::new(k as f32 + 1.0, 0.0, 0.0),
+                Vec3::new(k as f32 + 1.0, 1.0, 0.0),
+                Vec3::new(k as f32, 1.0, 0.0),
+            ],
+            len: 4,
+            reflectance: [0.5; 3],
+            exitance: [if k == 0 { 10.0 } else { 0.0 }; 3],
+            two_sided: k % 2 == 1,
+            object: (k / 10) as u32,
+        };
+        let mut input = Input {
+            patches: (0..5000).map(quad).collect(),
+            point_lights: vec![],
+        };
+        input.patches[301].vertices = [Vec3::splat(301.0); 4]; // zero area
+        input.patches[302].vertices[3].z = 0.5; // not planar
+        let v = input.validate().unwrap();
+        assert_eq!(v.prims.len(), 5000);
+        // One side each, two for the odd (two-sided) ones, none for the degenerate 301.
+        assert_eq!(v.sides.len(), 2500 + 2 * 2500 - 2);
+        assert!(v.sides.windows(2).all(|w| w[0].input <= w[1].input));
+        assert!(v.warnings.contains(&Warning::DegeneratePatches(vec![301])));
+        assert!(v.warnings.contains(&Warning::NonPlanarQuads(vec![302])));
+        // Two bad polygons far apart (in different parallel chunks): the first is named.
+        input.patches[4000].reflectance = [1.5; 3];
+        input.patches[1200].vertices[1].x = f32::NAN;
+        match input.validate() {
+            Err(Error::Geometry { patch, .. }) => assert_eq!(patch, 1200),
+            other => panic!("{:?}", other.map(|v| v.sides.len())),
+        }
+    }
 
     #[test]
     fn spot_profile_is_normalised() {
