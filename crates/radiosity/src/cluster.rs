@@ -73,8 +73,23 @@ impl ClusterTree {
         if sides.is_empty() {
             return t;
         }
+        let all: Vec<u32> = (0..sides.len() as u32).collect();
+        let root = t.build_subtree(sides, &all);
+        t.root = Some(root);
+        // Depth-first side order and ranges.
+        let mut order = Vec::with_capacity(sides.len());
+        t.assign_sides(root, &mut order);
+        t.side_order = order;
+        t
+    }
+
+    /// The clusters over the sides `of` (not empty): each object with several sides
+    /// its own subtree, then the objects by median splits. Returns its top node (side
+    /// ranges not assigned).
+    pub(crate) fn build_subtree(&mut self, sides: &[SideInfo], of: &[u32]) -> Node {
         let mut by_object: BTreeMap<u32, Vec<Item>> = BTreeMap::new();
-        for s in sides {
+        for &k in of {
+            let s = &sides[k as usize];
             by_object.entry(s.object).or_default().push(Item {
                 center: s.bounds.center(),
                 bounds: s.bounds,
@@ -83,7 +98,7 @@ impl ClusterTree {
         }
         let mut objects: Vec<Item> = Vec::with_capacity(by_object.len());
         for (_, mut items) in by_object {
-            let node = t.build_rec(&mut items, sides);
+            let node = self.build_rec(&mut items, sides);
             let bounds = items.iter().fold(Aabb::EMPTY, |b, i| b.union(&i.bounds));
             objects.push(Item {
                 center: bounds.center(),
@@ -91,13 +106,22 @@ impl ClusterTree {
                 node,
             });
         }
-        let root = t.build_rec(&mut objects, sides);
-        t.root = Some(root);
-        // Depth-first side order and ranges.
-        let mut order = Vec::with_capacity(sides.len());
-        t.assign_sides(root, &mut order);
-        t.side_order = order;
-        t
+        self.build_rec(&mut objects, sides)
+    }
+
+    /// A new cluster over the nodes `a` and `b`, whose sides are two adjacent runs of
+    /// the side order (`a`'s first), up to its end.
+    pub(crate) fn join(&mut self, a: Node, b: Node, sides: &[SideInfo]) -> Node {
+        let joined = self.cluster_of(&[a, b], sides);
+        let start = match a {
+            Node::Cluster(c) => self.clusters[c.0 as usize].sides.0,
+            Node::Element(_) => 0,
+        };
+        let Node::Cluster(j) = joined else {
+            unreachable!("cluster_of makes a cluster")
+        };
+        self.clusters[j.0 as usize].sides = (start, self.side_order.len() as u32);
+        joined
     }
 
     fn build_rec(&mut self, items: &mut [Item], sides: &[SideInfo]) -> Node {
@@ -129,10 +153,16 @@ impl ClusterTree {
             let (l, r) = items.split_at_mut(mid);
             vec![self.build_rec(l, sides), self.build_rec(r, sides)]
         };
+        self.cluster_of(&children, sides)
+    }
+
+    /// A new cluster over `children`, its box, area and reflectance from theirs (side
+    /// range not assigned).
+    fn cluster_of(&mut self, children: &[Node], sides: &[SideInfo]) -> Node {
         let mut bounds = Aabb::EMPTY;
         let mut area = 0.0;
         let mut rho_max = [0.0f32; 3];
-        for c in &children {
+        for c in children {
             let (b, a, r) = match *c {
                 Node::Element(e) => {
                     // Side roots are the first elements: root id = side index.
@@ -151,7 +181,7 @@ impl ClusterTree {
             }
         }
         let start = self.children.len() as u32;
-        self.children.extend_from_slice(&children);
+        self.children.extend_from_slice(children);
         self.clusters.push(Cluster {
             bounds,
             area,
@@ -162,7 +192,7 @@ impl ClusterTree {
         Node::Cluster(ClusterId(self.clusters.len() as u32 - 1))
     }
 
-    fn assign_sides(&mut self, node: Node, order: &mut Vec<u32>) {
+    pub(crate) fn assign_sides(&mut self, node: Node, order: &mut Vec<u32>) {
         match node {
             Node::Element(e) => {
                 // Side roots are the first elements: root id = side index.

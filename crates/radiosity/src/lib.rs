@@ -70,6 +70,7 @@ mod selective;
 pub mod shaft;
 mod solution;
 mod solver;
+mod structural;
 #[cfg(test)]
 mod test_scenes;
 pub mod texture;

@@ -23,7 +23,7 @@ impl Solver {
         let mut e = [0.0f32; 3];
         let rule = GaussLegendre::new(2);
         let mut stack: Vec<u32> = Vec::with_capacity(64);
-        for side in 0..self.sides.len() {
+        for side in (0..self.sides.len()).filter(|&s| !self.is_removed(s)) {
             let root = self.side_info[side].root.0;
             stack.clear();
             stack.push(root);

@@ -394,6 +394,16 @@ impl Solver {
         }
     }
 
+    /// Is `n` a cluster of removed surfaces only ([`crate::structural`]: its area, of
+    /// live surfaces, is zero)?
+    #[inline]
+    pub(crate) fn is_dead(&self, n: Node) -> bool {
+        match n {
+            Node::Cluster(c) => self.clusters.clusters[c.0 as usize].area <= 0.0,
+            Node::Element(_) => false,
+        }
+    }
+
     /// Is side `s` hidden under a stacked polygon ([`crate::visibility::Visibility::hidden`])?
     pub(crate) fn is_hidden(&self, s: u32) -> bool {
         self.hidden.get(s as usize).copied().unwrap_or(false)
@@ -412,6 +422,10 @@ impl Solver {
     /// radiosity kept pushing cluster-link bounds over the threshold, which is the
     /// endless refinement that was seen.
     pub(crate) fn push_candidate(&self, out: &mut Vec<Link>, r: Node, s: Node) {
+        if self.is_dead(r) || self.is_dead(s) {
+            // Only removed surfaces inside (`crate::structural`): nothing to link.
+            return;
+        }
         match (r, s) {
             (Node::Element(a), Node::Element(b)) => {
                 let (ea, eb) = (self.elements.get(a), self.elements.get(b));

@@ -188,6 +188,63 @@ impl GatherCache {
         remap(&mut self.e_h, old_ids);
     }
 
+    /// After elements were inserted into the arena ([`crate::Solver::update`] adding
+    /// objects): `old_ids[i]` is the old id of element `i`, [`crate::element::NONE`] for a
+    /// new one — which gets a fresh uid and has never gathered, like an element created
+    /// by refinement.
+    pub fn insert_elements(&mut self, old_ids: &[u32], elements: &[crate::element::Element]) {
+        if self.uid.is_empty() {
+            return;
+        }
+        if old_ids
+            .iter()
+            .any(|&o| o != crate::element::NONE && o as usize >= self.uid.len())
+        {
+            self.reset_elements();
+            return;
+        }
+        let mut uid = Vec::with_capacity(old_ids.len());
+        let mut e_ref = Vec::with_capacity(old_ids.len());
+        let mut e_changed = Vec::with_capacity(old_ids.len());
+        let mut e_gathered = Vec::with_capacity(old_ids.len());
+        let mut e_fp = Vec::with_capacity(old_ids.len());
+        let mut e_h = Vec::with_capacity(old_ids.len());
+        for (i, &o) in old_ids.iter().enumerate() {
+            if o == crate::element::NONE {
+                uid.push(self.next_uid);
+                self.next_uid = self.next_uid.wrapping_add(1);
+                e_ref.push(elements[i].coefficients());
+                e_changed.push(self.step);
+                e_gathered.push(0);
+                e_fp.push(0);
+                e_h.push([[0.0; 3]; 3]);
+            } else {
+                let o = o as usize;
+                uid.push(self.uid[o]);
+                e_ref.push(self.e_ref[o]);
+                e_changed.push(self.e_changed[o]);
+                e_gathered.push(self.e_gathered[o]);
+                e_fp.push(self.e_fp[o]);
+                e_h.push(self.e_h[o]);
+            }
+        }
+        (
+            self.uid,
+            self.e_ref,
+            self.e_changed,
+            self.e_gathered,
+            self.e_fp,
+            self.e_h,
+        ) = (uid, e_ref, e_changed, e_gathered, e_fp, e_h);
+    }
+
+    /// The cluster tree changed shape (clusters added): the per-cluster state starts
+    /// afresh at the next [`GatherCache::ensure`] (every cluster receiver gathers once).
+    pub fn clusters_changed(&mut self) {
+        self.c_power.clear();
+        self.parents.clear();
+    }
+
     /// The fingerprint of a receiver's links and the newest stamp of their sources;
     /// `lin`: the solver's linear coefficients ([`crate::Solver::k_lin`]), with the
     /// linear basis.

@@ -33,7 +33,7 @@ use crate::visibility::Visibility;
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
 /// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 12;
+pub const SOLUTION_FORMAT_VERSION: u32 = 13;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
@@ -179,7 +179,9 @@ impl Solver {
         let mut header = Vec::with_capacity(HEADER_LEN);
         header.extend_from_slice(&SOLUTION_MAGIC);
         header.extend_from_slice(&SOLUTION_FORMAT_VERSION.to_le_bytes());
-        header.extend_from_slice(&input_hash(&self.sides, &self.lights).to_le_bytes());
+        header.extend_from_slice(
+            &input_hash(&self.sides_in_input_order(), &self.lights).to_le_bytes(),
+        );
         header.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         header.extend_from_slice(&checksum(&payload).to_le_bytes());
         w.write_all(&header).map_err(SolutionError::from)?;
@@ -264,18 +266,34 @@ impl Solver {
     /// decoded state cannot make later queries or iterations index out of bounds.
     fn check_consistency(&self, input: &Input, sides: &[crate::input::Side]) -> Result<(), String> {
         let n_sides = self.sides.len();
-        if n_sides != sides.len() || self.side_info.len() != n_sides {
+        let live = n_sides - self.removed_count();
+        if live != sides.len()
+            || self.side_info.len() != n_sides
+            || !(self.removed.is_empty() || self.removed.len() == n_sides)
+            || self.side_of_input.len() != input.patches.len()
+        {
             return Err(format!(
                 "{} sides stored, the input has {}",
-                n_sides,
+                live,
                 sides.len()
             ));
         }
         if self
-            .sides
+            .side_of_input
             .iter()
-            .zip(sides)
-            .any(|(a, b)| a.polygon != b.polygon || a.input != b.input)
+            .flatten()
+            .any(|&s| s != u32::MAX && s as usize >= n_sides)
+        {
+            return Err("side out of range".into());
+        }
+        // The live sides, by input patch (objects added and removed by updates leave
+        // them out of patch order).
+        let stored = self.sides_in_input_order();
+        if stored.len() != sides.len()
+            || stored
+                .iter()
+                .zip(sides)
+                .any(|(a, b)| a.polygon != b.polygon || a.input != b.input)
         {
             return Err("stored sides differ from the input's".into());
         }

@@ -266,6 +266,10 @@ pub struct Solver {
     /// visibility, like it not stored.
     #[serde(skip)]
     pub(crate) hidden: Vec<bool>,
+    /// Per side: a tombstone, its object removed by an update ([`crate::structural`]);
+    /// empty: none.
+    #[serde(default)]
+    pub(crate) removed: Vec<bool>,
 }
 
 /// Killed links wait in place until they are more than one in this many links
@@ -328,8 +332,12 @@ fn same_polygons(old: &[Side], new: &[Side]) -> Vec<Option<usize>> {
         .collect()
 }
 
-pub(crate) fn references(sides: &[Side], lights: &[PointLight]) -> (f32, f32) {
-    let total_area: f32 = sides.iter().map(|s| s.polygon.area).sum();
+pub(crate) fn references(sides: &[Side], removed: &[bool], lights: &[PointLight]) -> (f32, f32) {
+    let live = |k: usize| !removed.get(k).copied().unwrap_or(false);
+    let total_area: f32 = (sides.iter().enumerate())
+        .filter(|&(k, _)| live(k))
+        .map(|(_, s)| s.polygon.area)
+        .sum();
     let mut emitted = [0.0f64; 3];
     for s in sides {
         for (c, em) in emitted.iter_mut().enumerate() {
@@ -375,7 +383,7 @@ impl Solver {
                 root,
             });
         }
-        let (phi, b_ref) = references(&v.sides, &input.point_lights);
+        let (phi, b_ref) = references(&v.sides, &[], &input.point_lights);
         let total_area: f32 = v.sides.iter().map(|s| s.polygon.area).sum();
         let clusters = if settings.clustering {
             ClusterTree::build(&side_info)
@@ -436,6 +444,7 @@ impl Solver {
             ends: Vec::new(),
             deferred_moves: Vec::new(),
             hidden: Vec::new(),
+            removed: Vec::new(),
         };
         s.hidden = s.find_hidden_sides();
         if phi > 0.0 {
@@ -779,7 +788,8 @@ impl Solver {
     pub(crate) fn find_hidden_sides(&self) -> Vec<bool> {
         self.sides
             .iter()
-            .map(|s| self.visibility.hidden(s.input, &s.polygon))
+            .enumerate()
+            .map(|(k, s)| self.is_removed(k) || self.visibility.hidden(s.input, &s.polygon))
             .collect()
     }
 
@@ -1197,7 +1207,15 @@ impl Solver {
         let from: Vec<Option<usize>> = if same {
             (0..self.sides.len()).map(Some).collect()
         } else {
-            same_polygons(&previous.sides, &self.sides)
+            // The previous solver's live sides only (not its tombstones).
+            let live: Vec<usize> = (0..previous.sides.len())
+                .filter(|&k| !previous.is_removed(k))
+                .collect();
+            let sides: Vec<Side> = live.iter().map(|&k| previous.sides[k].clone()).collect();
+            same_polygons(&sides, &self.sides)
+                .into_iter()
+                .map(|k| k.map(|k| live[k]))
+                .collect()
         };
         let mut taken = 0;
         // Roots come first in both arenas, one per side in side order.

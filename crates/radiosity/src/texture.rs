@@ -265,10 +265,11 @@ impl Solver {
     /// atlas whose width is a power of two; each tile has a 1-texel gutter replicating
     /// its border, so bilinear filtering stays inside the tile.
     pub fn atlases(&self, ts: &TextureSettings) -> Vec<Atlas> {
-        // Sides grouped by object, in patch order (sides are stored in patch order).
+        // Live sides grouped by object, in patch order (objects removed by an update
+        // have none).
         let mut by_object: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
-        for (i, s) in self.sides.iter().enumerate() {
-            by_object.entry(s.object).or_default().push(i);
+        for i in self.side_order_of_input() {
+            by_object.entry(self.sides[i].object).or_default().push(i);
         }
         by_object
             .into_iter()

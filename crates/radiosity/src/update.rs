@@ -88,6 +88,7 @@ use crate::input::Input;
 use crate::link::{slots, unpack, LightLink, Link, Node, DEAD_ENDS};
 use crate::shaft::{extent_meets_any, ExtentSieve, Shaft};
 use crate::solver::Solver;
+use crate::structural::NO_INPUT;
 use crate::visibility::Visibility;
 
 /// What [`Solver::update`] found and did.
@@ -97,6 +98,13 @@ pub struct UpdateReport {
     pub moved_patches: usize,
     /// Input patches whose reflectance or exitance changed.
     pub material_patches: usize,
+    /// Sides added (objects added, or reshaped into other polygons:
+    /// [`crate::Solver::update`]).
+    #[serde(default)]
+    pub sides_added: usize,
+    /// Sides removed (objects removed or reshaped), left as tombstones.
+    #[serde(default)]
+    pub sides_removed: usize,
     /// Point lights added, removed, moved, re-aimed or re-dimmed.
     pub lights_changed: usize,
     /// Links whose shaft was tested against the moved boxes.
@@ -158,7 +166,11 @@ pub struct UpdateTimings {
 impl UpdateReport {
     /// True when the input was the same: nothing was touched.
     pub fn is_empty(&self) -> bool {
-        self.moved_patches == 0 && self.material_patches == 0 && self.lights_changed == 0
+        self.moved_patches == 0
+            && self.material_patches == 0
+            && self.lights_changed == 0
+            && self.sides_added == 0
+            && self.sides_removed == 0
     }
 }
 
@@ -258,6 +270,14 @@ impl MovedBoxes {
             .with_min_len(4096)
             .map(|b| sieve.bits(b))
             .collect()
+    }
+
+    /// Sides were appended (objects added): the per-side flags cover them, unset.
+    pub(crate) fn grow_sides(&mut self, sides: usize) {
+        if let Some(r) = &mut self.rigid {
+            r.moved.resize(sides, false);
+            r.recovered.resize(sides, false);
+        }
     }
 
     /// Per side, whether it is one of `sides` (for [`MovedBoxes::meets`]).
@@ -427,36 +447,58 @@ impl Solver {
             }
         };
         let v = input.validate()?;
-        if v.sides.len() != self.sides.len() {
-            return Err(Error::Structural {
-                what: "the number of surfaces changed",
-            });
-        }
-        for (a, b) in self.sides.iter().zip(&v.sides) {
-            if a.input != b.input
-                || a.object != b.object
-                || a.polygon.is_triangle() != b.polygon.is_triangle()
-            {
-                return Err(Error::Structural {
-                    what: "the polygons changed in number, order, shape or object",
-                });
+        // Per current side, its side in the new input (`None`: removed); the new input's
+        // sides no current side takes (added: objects added, or reshaped into other
+        // polygons).
+        let (old_to_new, added) = match self.same_structure(&v.sides, input.patches.len()) {
+            Some(map) => (map, Vec::new()),
+            None => {
+                if !self.settings.clustering {
+                    return Err(Error::Structural {
+                        what: "objects added or removed without clustering",
+                    });
+                }
+                let plan = self.plan_structure(&v.sides);
+                (plan.old_to_new, plan.added)
             }
-        }
-        let mut report = UpdateReport::default();
-
-        // What changed.
-        let n = self.sides.len();
-        let moved: Vec<bool> = (0..n)
-            .map(|s| self.sides[s].polygon.verts() != v.sides[s].polygon.verts())
+        };
+        let n_old = self.sides.len();
+        let removing: Vec<bool> = (0..n_old)
+            .map(|s| old_to_new[s].is_none() && !self.is_removed(s))
             .collect();
-        let material: Vec<bool> = (0..n)
-            .map(|s| self.sides[s].rho != v.sides[s].rho || self.sides[s].e != v.sides[s].e)
+        let structural = !added.is_empty() || removing.iter().any(|&r| r);
+        let mut report = UpdateReport {
+            sides_added: added.len(),
+            sides_removed: removing.iter().filter(|&&r| r).count(),
+            ..UpdateReport::default()
+        };
+        // What every side becomes: its new-input side; a tombstone stays as it is.
+        let mut target: Vec<crate::input::Side> = (0..n_old)
+            .map(|s| match old_to_new[s] {
+                Some(j) => v.sides[j as usize].clone(),
+                None => self.sides[s].clone(),
+            })
+            .collect();
+
+        // What changed (sides added move from nowhere, sides removed to nowhere).
+        let live_moved = |s: usize, target: &[crate::input::Side]| {
+            old_to_new[s].is_some() && self.sides[s].polygon.verts() != target[s].polygon.verts()
+        };
+        let mut moved: Vec<bool> = (0..n_old)
+            .map(|s| removing[s] || live_moved(s, &target))
+            .collect();
+        let material: Vec<bool> = (0..n_old)
+            .map(|s| {
+                old_to_new[s].is_some()
+                    && (self.sides[s].rho != target[s].rho || self.sides[s].e != target[s].e)
+            })
             .collect();
         let count_patches = |flags: &[bool]| {
-            let mut p: Vec<u32> = (0..n)
-                .filter(|&s| flags[s])
+            let mut p: Vec<u32> = (0..n_old)
+                .filter(|&s| flags[s] && !removing[s])
                 .map(|s| self.sides[s].input)
                 .collect();
+            p.sort_unstable();
             p.dedup();
             p.len()
         };
@@ -479,23 +521,60 @@ impl Solver {
         if report.is_empty() {
             return Ok(report);
         }
+        // Sides added: appended, with their element roots and clusters (the element ids
+        // above the old roots move up), before anything reads node ids.
+        let first_added = if added.is_empty() {
+            n_old
+        } else {
+            let new_sides: Vec<crate::input::Side> =
+                added.iter().map(|&j| v.sides[j as usize].clone()).collect();
+            target.extend(new_sides.iter().cloned());
+            moved.resize(n_old + added.len(), true);
+            self.hidden.resize(n_old + added.len(), false);
+            self.append_sides(&new_sides)
+        };
+        let n = self.sides.len();
+        let material: Vec<bool> = (0..n).map(|s| s < n_old && material[s]).collect();
+        let is_added = |s: usize| s >= first_added;
         // The first solution by differences (`crate::delta`) reads the old shares of the
         // links with a moved end: taken now, before anything moves. (Not when materials
         // change with the motion: emission decides which links change.)
         let mut by_differences =
-            self.h_gathered && (report.material_patches == 0 || report.moved_patches == 0);
-        let (scan, old_shares) = if by_differences && report.moved_patches > 0 {
+            self.h_gathered && (report.material_patches == 0 || !moved.iter().any(|&m| m));
+        let (scan, old_shares) = if by_differences && moved.iter().any(|&m| m) {
             let scan = self.scan_link_ends(&moved);
             let old = self.old_shares(&scan);
             (Some(scan), old)
         } else {
             (None, Default::default())
         };
+        // Sides removed become tombstones (`crate::structural`) once their links' old
+        // shares are known; their radiosity goes with the next push–pull.
+        for s in (0..n_old).filter(|&s| removing[s]) {
+            self.tombstone(s);
+            target[s] = self.sides[s].clone();
+        }
 
-        // Bounding boxes of every moved object before and after.
+        // Bounding boxes of every moved object before and after (a side added has no
+        // before, a side removed no after).
+        let gone = |s: usize| s < n_old && removing[s];
+        let before_box = |s: &Solver, k: usize| {
+            if is_added(k) {
+                Aabb::EMPTY
+            } else {
+                s.sides[k].polygon.aabb()
+            }
+        };
+        let after_box = |k: usize| {
+            if gone(k) {
+                Aabb::EMPTY
+            } else {
+                target[k].polygon.aabb()
+            }
+        };
         let mut boxes: Vec<(u32, Aabb, Aabb)> = Vec::new();
         for s in (0..n).filter(|&s| moved[s]) {
-            let (old, new) = (self.sides[s].polygon.aabb(), v.sides[s].polygon.aabb());
+            let (old, new) = (before_box(self, s), after_box(s));
             let obj = self.sides[s].object;
             match boxes.iter_mut().find(|b| b.0 == obj) {
                 Some(b) => {
@@ -513,24 +592,30 @@ impl Solver {
         for s in (0..n).filter(|&s| moved[s]) {
             let obj = self.sides[s].object;
             if let Some(k) = boxes.iter().position(|b| b.0 == obj) {
-                moved_parts[2 * k].push(self.sides[s].polygon);
-                moved_parts[2 * k + 1].push(v.sides[s].polygon);
+                if !is_added(s) {
+                    moved_parts[2 * k].push(self.sides[s].polygon);
+                }
+                if !gone(s) {
+                    moved_parts[2 * k + 1].push(target[s].polygon);
+                }
             }
         }
 
         // One rigid motion for every moved polygon (an object moved or turned): the
-        // links inside the moved object keep their coefficients (step 3).
+        // links inside the moved object keep their coefficients (step 3). (Not when
+        // objects come or go.)
         let rigid = Rigid::of(
             (0..n)
                 .filter(|&s| moved[s])
-                .map(|s| (self.sides[s].polygon.verts(), v.sides[s].polygon.verts())),
-        );
+                .map(|s| (self.sides[s].polygon.verts(), target[s].polygon.verts())),
+        )
+        .filter(|_| !structural);
 
         // Materials, emission and the oracle's references.
         for s in 0..n {
-            self.sides[s].rho = v.sides[s].rho;
-            self.sides[s].e = v.sides[s].e;
-            self.side_info[s].rho = v.sides[s].rho;
+            self.sides[s].rho = target[s].rho;
+            self.sides[s].e = target[s].e;
+            self.side_info[s].rho = target[s].rho;
         }
         self.lights = input.point_lights.clone();
         let phi = self.phi;
@@ -542,11 +627,12 @@ impl Solver {
         }
 
         // Geometry: re-split the moved quadtrees, refit the clusters and the BVH.
-        for s in (0..n).filter(|&s| moved[s]) {
-            self.sides[s].polygon = v.sides[s].polygon;
-            self.side_info[s].bounds = v.sides[s].polygon.aabb();
+        for s in (0..n).filter(|&s| moved[s] && !gone(s) && !is_added(s)) {
+            self.sides[s].polygon = target[s].polygon;
+            self.side_info[s].bounds = target[s].polygon.aabb();
+            self.side_info[s].area = target[s].polygon.area;
             let root = self.side_info[s].root.0;
-            self.elements.elements[root as usize].polygon = v.sides[s].polygon;
+            self.elements.elements[root as usize].polygon = target[s].polygon;
             let mut stack = vec![root];
             while let Some(id) = stack.pop() {
                 let e = self.elements.elements[id as usize];
@@ -562,27 +648,48 @@ impl Solver {
         self.refit_clusters();
         // Sides whose coverage by stacked polygons may change: a moved polygon is among
         // their coverers before or after (their rays' answers change without a moved
-        // polygon entering a link's hull: a rug slid over a floor).
-        let moved_prim: Vec<bool> = {
-            let mut f = vec![false; input.patches.len()];
-            for s in (0..n).filter(|&s| moved[s]) {
-                f[self.sides[s].input as usize] = true;
+        // polygon entering a link's hull: a rug slid over a floor). Before: in the old
+        // input's numbering of the patches, for the sides that were there.
+        let moved_prims = |s: &Solver, patches: usize, before: bool| -> Vec<bool> {
+            let mut f = vec![false; patches];
+            let there = |k: usize| s.sides[k].input != NO_INPUT && !(before && is_added(k));
+            for k in (0..n).filter(|&k| moved[k] && there(k)) {
+                f[s.sides[k].input as usize] = true;
             }
             f
         };
-        let covered_by_moved = |vis: &Visibility, sides: &[crate::input::Side]| -> Vec<bool> {
-            sides
-                .iter()
-                .map(|s| vis.covered_by_any(s.input, &moved_prim))
-                .collect()
+        let covered_by_moved = |s: &Solver, moved_prim: &[bool], live: &dyn Fn(usize) -> bool| {
+            (0..n)
+                .map(|k| live(k) && s.visibility.covered_by_any(s.sides[k].input, moved_prim))
+                .collect::<Vec<bool>>()
         };
-        let mut recovered = covered_by_moved(&self.visibility, &self.sides);
-        if !moved_boxes.is_empty() {
-            let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
+        let mut recovered = {
+            let f = moved_prims(self, self.side_of_input.len(), true);
+            covered_by_moved(self, &f, &|k| {
+                !is_added(k) && self.sides[k].input != NO_INPUT
+            })
+        };
+        let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
+        if structural {
+            // The patches are numbered anew: the maps follow, and the BVH is rebuilt
+            // over the new input's polygons (a removed one must not cast shadows).
+            let new_side: Vec<Option<u32>> = (0..n)
+                .map(|s| {
+                    if is_added(s) {
+                        Some(added[s - first_added])
+                    } else {
+                        old_to_new[s]
+                    }
+                })
+                .collect();
+            self.remap_inputs(&new_side, &v.sides, input.patches.len());
+            self.visibility = Visibility::new(&v.prims, &two_sided);
+        } else if !moved_boxes.is_empty() {
             let mut prims: Vec<u32> = (0..n)
                 .filter(|&s| moved[s])
                 .map(|s| self.sides[s].input)
                 .collect();
+            prims.sort_unstable();
             prims.dedup();
             // Refit the BVH and recompute the coverage near the moved polygons (the
             // same answers as a rebuild; only the tree's quality degrades with large
@@ -595,7 +702,8 @@ impl Solver {
         // again like moved ones. (Sides it now hides keep theirs; their rays are blocked.)
         let hidden = self.find_hidden_sides();
         let uncovered: Vec<bool> = (0..n).map(|s| self.hidden[s] && !hidden[s]).collect();
-        for (s, c) in covered_by_moved(&self.visibility, &self.sides)
+        let after = moved_prims(self, input.patches.len(), false);
+        for (s, c) in covered_by_moved(self, &after, &|k| self.sides[k].input != NO_INPUT)
             .into_iter()
             .enumerate()
         {
@@ -608,8 +716,10 @@ impl Solver {
         let reshaped_clusters: Vec<bool> =
             self.count_sides(&reshaped).iter().map(|&k| k > 0).collect();
         self.row_cache.moved(&reshaped, &reshaped_clusters);
-        // A side hidden or shown changes the transfers of the clusters above it.
-        by_differences &= hidden == self.hidden;
+        // A side hidden or shown changes the transfers of the clusters above it. (Sides
+        // added or removed are inside moved nodes: the old shares of their clusters'
+        // links were taken.)
+        by_differences &= (0..n).all(|s| hidden[s] == self.hidden[s] || gone(s) || is_added(s));
         self.hidden = hidden;
         let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
         // Every side whose own rays may change: moved, uncovered, newly hidden, or with a
@@ -756,32 +866,36 @@ impl Solver {
 
     /// Emitted power Φ and the reference radiosity, as in [`Solver::new`].
     fn recompute_references(&mut self) {
-        (self.phi, self.b_ref) = crate::solver::references(&self.sides, &self.lights);
+        (self.phi, self.b_ref) =
+            crate::solver::references(&self.sides, &self.removed, &self.lights);
     }
 
-    /// Recomputes every cluster's box and largest reflectance from its children
-    /// (children come before their parents in the arena).
+    /// Recomputes every cluster's box, area and largest reflectance from its children
+    /// (children come before their parents in the arena; removed sides count for
+    /// nothing, [`crate::structural`]).
     fn refit_clusters(&mut self) {
         for c in 0..self.clusters.clusters.len() {
-            let (mut bounds, mut rho) = (Aabb::EMPTY, [0.0f32; 3]);
+            let (mut bounds, mut area, mut rho) = (Aabb::EMPTY, 0.0f32, [0.0f32; 3]);
             for &ch in self.clusters.children_of(ClusterId(c as u32)) {
-                let (b, r) = match ch {
+                let (b, a, r) = match ch {
                     Node::Element(e) => {
                         let s = &self.side_info[self.elements.get(e).side as usize];
-                        (s.bounds, s.rho)
+                        (s.bounds, s.area, s.rho)
                     }
                     Node::Cluster(k) => {
                         let k = &self.clusters.clusters[k.0 as usize];
-                        (k.bounds, k.rho_max)
+                        (k.bounds, k.area, k.rho_max)
                     }
                 };
                 bounds = bounds.union(&b);
+                area += a;
                 for k in 0..3 {
                     rho[k] = rho[k].max(r[k]);
                 }
             }
             let cl = &mut self.clusters.clusters[c];
             cl.bounds = bounds;
+            cl.area = area;
             cl.rho_max = rho;
         }
     }
@@ -865,6 +979,8 @@ impl Solver {
             }
         });
         let turned = rigid.is_some_and(|(motion, _)| motion.turns());
+        // Surfaces removed now (`crate::structural`).
+        let removal = (0..moved.len()).any(|s| moved[s] && self.is_removed(s));
         let near = Bvh::build_median(moves.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
         let moved_bvh = moves.polygon_bvh();
         // Per link its fate, and whether it is kept with a mixed end (an ancestor cluster
@@ -896,6 +1012,10 @@ impl Solver {
                 }
             } else if (r | s) & INSIDE != 0 {
                 (Fate::Remove, false)
+            } else if mixed && removal {
+                // A cluster end lost surfaces: its box and representative surfaces
+                // shrank away from the moved boxes, which no longer tell (now).
+                (Fate::Reevaluate, true)
             } else if s & EMITS == 0 {
                 // Indirect light only: its visibility waits for the next iteration
                 // (`Solver::reevaluate_deferred`), after the first updated solution.
@@ -933,7 +1053,14 @@ impl Solver {
         let mut stack: Vec<Node> = self.top_nodes();
         while let Some(x) = stack.pop() {
             if inside(x, &self.elements) {
-                moved_nodes.push(x);
+                // Nodes of removed surfaces only are not linked again.
+                let removed = match x {
+                    Node::Element(e) => self.is_removed(self.elements.get(e).side as usize),
+                    Node::Cluster(_) => self.is_dead(x),
+                };
+                if !removed {
+                    moved_nodes.push(x);
+                }
             } else if mixed(x) {
                 if let Node::Cluster(c) = x {
                     stack.extend_from_slice(self.clusters.children_of(c));

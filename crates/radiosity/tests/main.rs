@@ -8,6 +8,7 @@
 //! - `scenes`: the `scene` adapter on the example Cornell box; RenderPark benchmark.
 //! - `solution`: solution files (save, load, resume, bad files).
 //! - `update`: incremental updates against from-scratch solves (issue #4).
+//! - `structural`: objects added and removed as updates (issue #4).
 
 mod clustering;
 mod coincident;
@@ -19,6 +20,7 @@ mod linear;
 mod scenes;
 mod solution;
 mod solver;
+mod structural;
 mod texture;
 mod update;
 mod util;

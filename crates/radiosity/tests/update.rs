@@ -11,18 +11,18 @@ use radiosity::{Basis, Error, Input, PointLight, Settings, Solver};
 /// A 4 × 3 × 2.5 m room (object 0) with a ceiling luminaire (object 1), a fixed table
 /// block (object 2) and a movable crate (object 3) whose pose is `(offset, angle about
 /// z)`.
-fn room(crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
+pub(crate) fn room(crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
     room_with(crate_faces(), crate_pose, lamp)
 }
 
 /// The crate: a 0.6 × 0.5 × 0.5 m box, convex (no two of its faces see each other).
-fn crate_faces() -> Vec<Polygon> {
+pub(crate) fn crate_faces() -> Vec<Polygon> {
     box_faces(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.5), false)
 }
 
 /// A chair in the crate's place: a seat, a back and two side panels as legs — faces
 /// that see each other, so the moved object has links of its own.
-fn chair_faces() -> Vec<Polygon> {
+pub(crate) fn chair_faces() -> Vec<Polygon> {
     [
         (Vec3::new(0.0, 0.0, 0.42), Vec3::new(0.6, 0.5, 0.5)),
         (Vec3::new(0.0, 0.44, 0.5), Vec3::new(0.6, 0.5, 1.0)),
@@ -36,7 +36,7 @@ fn chair_faces() -> Vec<Polygon> {
 
 /// The room of [`room`] with `faces` (within the crate's footprint) as the movable
 /// object.
-fn room_with(faces: Vec<Polygon>, crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
+pub(crate) fn room_with(faces: Vec<Polygon>, crate_pose: (Vec3, f32), lamp: Option<Vec3>) -> Input {
     let mut patches = Vec::new();
     for p in box_faces(Vec3::ZERO, Vec3::new(4.0, 3.0, 2.5), true) {
         patches.push(patch(&p, 0.6, 0.0, 0));
@@ -73,7 +73,7 @@ fn room_with(faces: Vec<Polygon>, crate_pose: (Vec3, f32), lamp: Option<Vec3>) -
     }
 }
 
-fn settings() -> Settings {
+pub(crate) fn settings() -> Settings {
     Settings {
         epsilon: 2e-3,
         ..Settings::default()
@@ -82,7 +82,7 @@ fn settings() -> Settings {
 
 /// Area-weighted relative L1 difference of radiosity sampled on a 4 × 4 grid of every
 /// side of every patch.
-fn difference(a: &Solver, b: &Solver, input: &Input) -> f32 {
+pub(crate) fn difference(a: &Solver, b: &Solver, input: &Input) -> f32 {
     let (mut num, mut den) = (0.0f64, 0.0f64);
     for (i, p) in input.patches.iter().enumerate() {
         let poly = radiosity::geometry::Polygon::new(&p.vertices[..p.len as usize]);
@@ -108,7 +108,7 @@ fn difference(a: &Solver, b: &Solver, input: &Input) -> f32 {
 
 /// The incremental solution is as close to a tightly converged one (ε/10) as a
 /// from-scratch solve at the same ε, and close to that solve.
-fn as_accurate_as_from_scratch(inc: &Solver, input: &Input, s: Settings, what: &str) {
+pub(crate) fn as_accurate_as_from_scratch(inc: &Solver, input: &Input, s: Settings, what: &str) {
     let reference = scratch(input, s);
     let tight = scratch(
         input,
@@ -127,7 +127,7 @@ fn as_accurate_as_from_scratch(inc: &Solver, input: &Input, s: Settings, what: &
     assert!(di <= 1.25 * ds + 0.005, "{what}: {di} vs {ds}");
 }
 
-fn scratch(input: &Input, s: Settings) -> Solver {
+pub(crate) fn scratch(input: &Input, s: Settings) -> Solver {
     let mut r = Solver::new(input, s).unwrap();
     r.solve();
     assert!(r.converged());
@@ -170,16 +170,24 @@ fn identical_input_changes_nothing() {
 }
 
 #[test]
-fn structural_changes_are_refused_and_change_nothing() {
+fn bad_input_and_structure_without_clustering_are_refused_and_change_nothing() {
     let input = room((Vec3::new(0.5, 0.5, 0.0), 0.0), None);
+    let mut bad = input.clone();
+    bad.patches[3].reflectance = [1.5; 3];
     let mut s = scratch(&input, settings());
+    let links = s.links().to_vec();
+    assert!(matches!(s.update(&bad), Err(Error::Reflectance { .. })));
+    assert_eq!(s.links(), &links[..]);
+    // Objects added and removed need the cluster tree (`tests/structural.rs`).
+    let flat = Settings {
+        clustering: false,
+        ..settings()
+    };
+    let mut s = scratch(&input, flat);
     let links = s.links().to_vec();
     let mut fewer = input.clone();
     fewer.patches.pop();
     assert!(matches!(s.update(&fewer), Err(Error::Structural { .. })));
-    let mut bad = input.clone();
-    bad.patches[3].reflectance = [1.5; 3];
-    assert!(matches!(s.update(&bad), Err(Error::Reflectance { .. })));
     assert_eq!(s.links(), &links[..]);
 }
 
@@ -484,7 +492,7 @@ fn back_and_forth_motion_keeps_memory_bounded() {
 }
 
 /// Radiosity of the floor (patch 0) at the point nearest to `(x, y)`.
-fn floor_radiosity(s: &Solver, input: &Input, x: f32, y: f32) -> f32 {
+pub(crate) fn floor_radiosity(s: &Solver, input: &Input, x: f32, y: f32) -> f32 {
     let p = &input.patches[0];
     let poly = radiosity::geometry::Polygon::new(&p.vertices[..p.len as usize]);
     let target = Vec3::new(x, y, 0.0);

@@ -1,0 +1,350 @@
+//! Objects added and removed as updates (issue #4, item 1): the structure of the
+//! solver — its sides, element roots and cluster tree — grows and shrinks without a
+//! rebuild, so that [`Solver::update`] treats a removed object as one moved to nowhere
+//! and an added one as one moved from nowhere (Drettakis & Sillion 1997, §5: insertion
+//! and deletion are the two halves of a move).
+//!
+//! - **Sides are slots.** A removed object's sides stay in every per-side array as
+//!   *tombstones* ([`Solver::removed`]): hidden for good (no element links, no rays, a
+//!   zero normal in the cluster transfers), reflectance and exitance zero, out of the
+//!   clusters' boxes and areas, out of the outputs; their input patch is
+//!   [`NO_INPUT`]. The links with an end inside them are removed like those of a moved
+//!   object and nothing links them again.
+//! - **Additions are appended.** New sides go at the end of the sides; their element
+//!   roots are inserted after the existing roots (every other element id moves up by the
+//!   number added, keeping "root id = side index" and the arena's parents-first order);
+//!   the new objects get a cluster subtree of their own, and a new root joins it to the
+//!   old one ([`crate::cluster::ClusterTree::graft`]). Every per-element and per-cluster
+//!   cache follows. The update then links the new subtree like a moved node: with no
+//!   link above it, it is linked against the whole scene by two coarse links that lazy
+//!   refinement grows.
+//! - **Matching.** The new input's sides are matched to the solver's by object: an
+//!   object whose sides keep their number and shapes (triangle or quad, one- or
+//!   two-sided) keeps its sides, whatever its vertices do (a move); any other object is
+//!   removed and added. The maps between sides and input patches are rewritten for the
+//!   new input's numbering.
+//!
+//! Tombstones cost a side, a root element and their share of the per-side arrays; they
+//! are dropped when a solver is built anew (reading a solution keeps them).
+
+use std::collections::BTreeMap;
+
+use crate::cluster::{ClusterTree, SideInfo};
+use crate::element::{Element, NONE};
+use crate::geometry::Aabb;
+use crate::input::Side;
+use crate::link::Node;
+use crate::solver::Solver;
+
+/// The input patch of a removed side (a tombstone has none).
+pub(crate) const NO_INPUT: u32 = u32::MAX;
+
+/// How the sides of a new input map onto a solver's ([`Solver::plan_structure`]).
+#[derive(Debug, Default)]
+pub(crate) struct Plan {
+    /// Per current side: the index of its side in the new input's validated sides;
+    /// `None` for a side removed now or earlier.
+    pub old_to_new: Vec<Option<u32>>,
+    /// The new input's sides matched by no current side, in input order: added.
+    pub added: Vec<u32>,
+}
+
+/// The shape of an object's run of sides that a move keeps: per side, a triangle or a
+/// quad, and whether it is the back face of the previous one (same patch).
+fn shape(sides: &[&Side]) -> Vec<(bool, bool)> {
+    sides
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let back = k > 0 && sides[k - 1].input == s.input;
+            (s.polygon.is_triangle(), back)
+        })
+        .collect()
+}
+
+impl Solver {
+    /// Is side `s` a tombstone (its object removed)?
+    #[inline]
+    pub(crate) fn is_removed(&self, s: usize) -> bool {
+        self.removed.get(s).copied().unwrap_or(false)
+    }
+
+    /// The number of tombstones.
+    pub(crate) fn removed_count(&self) -> usize {
+        self.removed.iter().filter(|&&r| r).count()
+    }
+
+    /// When the new input has the current structure — the same patches, each with
+    /// the same sides of the same object and shape — the index of every current side
+    /// among its validated sides `new` (`None`: a tombstone). One pass, the common case
+    /// of [`Solver::update`].
+    pub(crate) fn same_structure(&self, new: &[Side], patches: usize) -> Option<Vec<Option<u32>>> {
+        if patches != self.side_of_input.len()
+            || new.len() + self.removed_count() != self.sides.len()
+        {
+            return None;
+        }
+        let mut map = vec![None; self.sides.len()];
+        let mut j = 0;
+        while j < new.len() {
+            let p = new[j].input as usize;
+            let two = j + 1 < new.len() && new[j + 1].input as usize == p;
+            let slot = self.side_of_input[p];
+            if (slot[1] != u32::MAX) != two {
+                return None;
+            }
+            for k in 0..1 + two as usize {
+                let s = slot[k] as usize;
+                let (a, b) = (self.sides.get(s)?, &new[j + k]);
+                if a.input as usize != p
+                    || a.object != b.object
+                    || a.polygon.is_triangle() != b.polygon.is_triangle()
+                    || map[s].is_some()
+                {
+                    return None;
+                }
+                map[s] = Some((j + k) as u32);
+            }
+            j += 1 + two as usize;
+        }
+        Some(map)
+    }
+
+    /// Matches the validated sides `new` of a new input to the current sides (module
+    /// docs): by object, keeping an object's sides when their number and shapes stay.
+    pub(crate) fn plan_structure(&self, new: &[Side]) -> Plan {
+        let mut old_by_object: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+        for (s, side) in self.sides.iter().enumerate() {
+            if !self.is_removed(s) {
+                old_by_object.entry(side.object).or_default().push(s);
+            }
+        }
+        let mut new_by_object: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+        for (j, side) in new.iter().enumerate() {
+            new_by_object.entry(side.object).or_default().push(j);
+        }
+        let mut old_to_new = vec![None; self.sides.len()];
+        let mut matched = vec![false; new.len()];
+        for (object, old) in &old_by_object {
+            let Some(now) = new_by_object.get(object) else {
+                continue;
+            };
+            let a: Vec<&Side> = old.iter().map(|&s| &self.sides[s]).collect();
+            let b: Vec<&Side> = now.iter().map(|&j| &new[j]).collect();
+            if shape(&a) != shape(&b) {
+                continue;
+            }
+            for (&s, &j) in old.iter().zip(now) {
+                old_to_new[s] = Some(j as u32);
+                matched[j] = true;
+            }
+        }
+        Plan {
+            old_to_new,
+            added: (0..new.len())
+                .filter(|&j| !matched[j])
+                .map(|j| j as u32)
+                .collect(),
+        }
+    }
+
+    /// Appends `new` (sides of the new input, in input order) as sides, with their
+    /// element roots after the existing roots and their cluster subtree under a new root
+    /// (module docs). Returns the first new side. Every element id at or above the old
+    /// side count moves up by `new.len()`: in the links, the point-light links, the
+    /// arena's own parent and child indices, the cluster tree and every per-element
+    /// cache; the packed link ends are dropped (rebuilt by the next scan).
+    pub(crate) fn append_sides(&mut self, new: &[Side]) -> usize {
+        let n = self.sides.len();
+        let k = new.len() as u32;
+        if k == 0 {
+            return n;
+        }
+        // Element renumbering: roots stay, every other element moves up by k.
+        let shift = |e: u32| {
+            if e == NONE || e < n as u32 {
+                e
+            } else {
+                e + k
+            }
+        };
+        for e in &mut self.elements.elements {
+            e.parent = shift(e.parent);
+            e.first_child = shift(e.first_child);
+        }
+        for l in &mut self.links {
+            for end in [&mut l.receiver, &mut l.source] {
+                if let Node::Element(e) = end {
+                    e.0 = shift(e.0);
+                }
+            }
+        }
+        for l in &mut self.light_links {
+            l.receiver.0 = shift(l.receiver.0);
+        }
+        for c in &mut self.clusters.children {
+            if let Node::Element(e) = c {
+                e.0 = shift(e.0);
+            }
+        }
+        self.ends.clear();
+        let roots: Vec<Element> = new
+            .iter()
+            .enumerate()
+            .map(|(i, s)| Element {
+                polygon: s.polygon,
+                side: n as u32 + i as u32,
+                parent: NONE,
+                first_child: NONE,
+                depth: 0,
+                b: s.e,
+                h: [0.0; 3],
+                b_lin: [[0.0; 3]; 2],
+                h_lin: [[0.0; 3]; 2],
+            })
+            .collect();
+        let n_el = self.elements.len();
+        self.elements.elements.splice(n..n, roots);
+        // The old id of every element now (`NONE`: new), for the caches.
+        let old_ids: Vec<u32> = (0..n as u32)
+            .chain(std::iter::repeat_n(NONE, k as usize))
+            .chain(n as u32..n_el as u32)
+            .collect();
+        self.gather_cache
+            .insert_elements(&old_ids, &self.elements.elements);
+        self.row_cache.remap_elements(&old_ids);
+        use crate::element::follow_compaction;
+        if !self.checked.0.is_empty() {
+            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        }
+        if !self.row_scale.is_empty() {
+            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        }
+        // Sides.
+        for (i, s) in new.iter().enumerate() {
+            self.side_info.push(SideInfo {
+                bounds: s.polygon.aabb(),
+                area: s.polygon.area,
+                rho: s.rho,
+                object: s.object,
+                root: crate::element::ElementId(n as u32 + i as u32),
+            });
+            self.sides.push(s.clone());
+        }
+        let total = self.sides.len();
+        if !self.removed.is_empty() {
+            self.removed.resize(total, false);
+        }
+        self.side_ranges.resize(total, (0, 0));
+        if !self.importance.is_empty() {
+            self.importance.resize(total, 0.0);
+        }
+        if !self.sweep_order.is_empty() {
+            self.sweep_order.extend(n as u32..total as u32);
+        }
+        for m in &mut self.deferred_moves {
+            m.grow_sides(total);
+        }
+        // Clusters.
+        if self.settings.clustering {
+            let added: Vec<u32> = (n as u32..total as u32).collect();
+            self.clusters.graft(&self.side_info, &added);
+            if !self.checked.1.is_empty() {
+                self.checked.1.resize(self.clusters.clusters.len(), 0.0);
+            }
+        }
+        self.gather_cache.clusters_changed();
+        self.cluster_power.clear();
+        n
+    }
+
+    /// Rewrites the maps between sides and input patches for a new input of
+    /// `patches` patches, `new_side[s]` being side `s`'s index in its validated sides
+    /// `new` (`None`: removed).
+    pub(crate) fn remap_inputs(&mut self, new_side: &[Option<u32>], new: &[Side], patches: usize) {
+        let mut side_of_new = vec![u32::MAX; new.len()];
+        for (s, j) in new_side.iter().enumerate() {
+            match j {
+                Some(j) => {
+                    self.sides[s].input = new[*j as usize].input;
+                    side_of_new[*j as usize] = s as u32;
+                }
+                None => self.sides[s].input = NO_INPUT,
+            }
+        }
+        // The validated sides are in input order, a patch's front before its back.
+        let mut side_of_input = vec![[u32::MAX; 2]; patches];
+        for (j, &s) in side_of_new.iter().enumerate() {
+            let slot = &mut side_of_input[new[j].input as usize];
+            if slot[0] == u32::MAX {
+                slot[0] = s;
+            } else {
+                slot[1] = s;
+            }
+        }
+        self.side_of_input = side_of_input;
+    }
+
+    /// Makes side `s` a tombstone (module docs): its material zeroed, its box empty.
+    /// (Hidden by [`Solver::find_hidden_sides`]; its links are removed by the update.)
+    pub(crate) fn tombstone(&mut self, s: usize) {
+        if self.removed.is_empty() {
+            self.removed = vec![false; self.sides.len()];
+        }
+        self.removed[s] = true;
+        self.sides[s].rho = [0.0; 3];
+        self.sides[s].e = [0.0; 3];
+        let info = &mut self.side_info[s];
+        info.rho = [0.0; 3];
+        info.bounds = Aabb::EMPTY;
+        info.area = 0.0;
+        let root = info.root.0 as usize;
+        let mut stack = vec![root as u32];
+        while let Some(id) = stack.pop() {
+            let e = &mut self.elements.elements[id as usize];
+            e.b = [0.0; 3];
+            e.b_lin = [[0.0; 3]; 2];
+            e.h = [0.0; 3];
+            e.h_lin = [[0.0; 3]; 2];
+            stack.extend(e.children());
+        }
+    }
+
+    /// The live sides in the order a fresh validation of the current input lists them
+    /// (by input patch, front before back): what solution files hash and check.
+    pub(crate) fn sides_in_input_order(&self) -> Vec<Side> {
+        self.side_order_of_input()
+            .map(|s| self.sides[s].clone())
+            .collect()
+    }
+
+    /// The indices of the live sides, by input patch, front before back.
+    pub(crate) fn side_order_of_input(&self) -> impl Iterator<Item = usize> + '_ {
+        self.side_of_input
+            .iter()
+            .flat_map(|slot| slot.iter().filter(|&&s| s != u32::MAX))
+            .map(|&s| s as usize)
+    }
+}
+
+impl ClusterTree {
+    /// Joins the sides `added` (their roots already in the arena, root id = side index)
+    /// to the tree: a subtree over them, built like the tree itself (by object, then by
+    /// median splits), and a new root over the old root and that subtree. Their sides
+    /// take the end of the side order; every existing cluster keeps its id, children and
+    /// side range, and children still come before their parents.
+    pub(crate) fn graft(&mut self, sides: &[SideInfo], added: &[u32]) {
+        if added.is_empty() {
+            return;
+        }
+        let sub = self.build_subtree(sides, added);
+        let mut order = std::mem::take(&mut self.side_order);
+        self.assign_sides(sub, &mut order);
+        self.side_order = order;
+        let root = match self.root {
+            None => sub,
+            Some(old) => self.join(old, sub, sides),
+        };
+        self.root = Some(root);
+    }
+}
