@@ -207,15 +207,16 @@ fn a_chat_order_is_refused() {
 #[test]
 fn material_light_and_structural_steps() {
     // A material change (oak: the door leaf and the bookshelf, 6 faces each), the desk
-    // lamp dimmed through its emissive material, a modification tree, then a removal
-    // (fewer polygons: a new solver).
+    // lamp dimmed through its emissive material, a modification tree, a removal, and an
+    // addition (a new node of a modification tree): all updates of the same solver.
     let changes = tmp(
         "material.json",
         r##"[
   [ { "type": "set-material", "target": "Oak", "patch": { "reflectance": [0.3, 0.2, 0.1] } } ],
   [ { "type": "set-material", "target": "LampLight", "patch": { "emissive_color": [0.5, 0.45, 0.4] } } ],
   [ { "type": "edit", "tree": "#VRML V2.0 utf8\nDEF Bookshelf Transform { translation 1.5 1.0 4.8 }\n" } ],
-  [ { "type": "remove", "object": "Cabinet" } ]
+  [ { "type": "remove", "object": "Cabinet" } ],
+  [ { "type": "edit", "tree": "#VRML V2.0 utf8\nDEF Crate Transform { translation 2.0 0.25 2.0 children [ Shape { appearance Appearance { material Material { diffuseColor 0.5 0.5 0.5 } } geometry Box { size 0.5 0.5 0.5 } } ] }\n" } ]
 ]"##,
     );
     let out = provis(&[
@@ -236,22 +237,28 @@ fn material_light_and_structural_steps() {
     // A modification tree moving the bookshelf (one box).
     assert_eq!(u(2)["moved_patches"], 6, "{}", steps[2]);
     assert_eq!(steps[2]["changed"], serde_json::json!(["Bookshelf"]));
-    assert_eq!(u(3)["structural"], true, "{}", steps[3]);
+    // Objects removed and added are updates too (`radiosity::Solver::update`): the
+    // cabinet's six faces become tombstones, the crate's six are appended.
+    assert_eq!(u(3)["structural"], false, "{}", steps[3]);
+    assert_eq!(u(3)["sides_removed"], 6, "{}", steps[3]);
+    assert_eq!(u(3)["sides_added"], 0, "{}", steps[3]);
     let removed = steps[3]["changed"].as_array().unwrap();
     assert!(
         removed.contains(&serde_json::json!("Cabinet")),
         "{removed:?}"
     );
+    assert_eq!(u(4)["structural"], false, "{}", steps[4]);
+    assert_eq!(u(4)["sides_added"], 6, "{}", steps[4]);
+    assert!(u(4)["links_created"].as_u64().unwrap() > 0, "{}", steps[4]);
     assert!(steps[3]["links"].as_u64().unwrap() > 100, "{}", steps[3]);
-    for s in &steps[..3] {
+    for s in steps {
         let error = s["error"].as_f64().unwrap();
         assert!(error > 0.0 && error < 0.02, "{s}");
     }
-    // After a removal the new solver is warm-started from the sides whose polygons
-    // stayed (`Solver::warm_start`): its first iteration already carries their indirect
-    // light (a cold one, direct light only, is 23 % off here), and it converges to the
-    // reference.
-    assert!(steps[3]["error"].as_f64().unwrap() < 0.02, "{}", steps[3]);
-    let first = steps[3]["error_first"].as_f64().unwrap();
-    assert!(first > 0.0 && first < 0.05, "{}", steps[3]);
+    // The first updated solution after a removal or an addition keeps the light of
+    // what stayed (a cold solve, direct light only, is 23 % off here).
+    for s in &steps[3..] {
+        let first = s["error_first"].as_f64().unwrap();
+        assert!(first > 0.0 && first < 0.05, "{s}");
+    }
 }
