@@ -395,7 +395,8 @@ impl LightingEntity {
                     self.emit_status(status, effector);
                     return;
                 }
-                // Objects added or removed: solve anew, from this solution.
+                // Refused as an update (objects added or removed without clustering):
+                // solve anew, from this solution.
                 Err(radiosity::Error::Structural { .. }) => warm = Some(solver),
                 Err(e) => {
                     self.fail(format!("the scene cannot be lit: {e}"), effector);

@@ -262,3 +262,35 @@ fn material_light_and_structural_steps() {
         assert!(first > 0.0 && first < 0.05, "{s}");
     }
 }
+
+#[test]
+fn bundled_removal_and_addition_are_updates() {
+    let out = provis(&[
+        "replay",
+        OFFICE,
+        "examples/replay/office-remove-add.json",
+        "--json",
+        "--accuracy",
+        "0.02",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let steps = r["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 2);
+    let (removed, added) = (&steps[0]["update"], &steps[1]["update"]);
+    assert_eq!(removed["structural"], false, "{}", steps[0]);
+    assert!(
+        removed["sides_removed"].as_u64().unwrap() > 0,
+        "{}",
+        steps[0]
+    );
+    assert!(
+        removed["links_removed"].as_u64().unwrap() > 0,
+        "{}",
+        steps[0]
+    );
+    assert_eq!(added["sides_added"], 6, "{}", steps[1]);
+    for s in steps {
+        assert!(s["error"].as_f64().unwrap() < 0.02, "{s}");
+    }
+}

@@ -2,11 +2,14 @@
 //! & Sillion 1997, *Interactive update of global illumination using a line-space
 //! hierarchy*; Shaw 1997, *Hierarchical radiosity for dynamic environments*).
 //!
-//! [`Solver::update`] brings a solver to a new [`Input`] of the same polygons: vertices
-//! moved (an object moved, rotated or reshaped), reflectance or exitance changed (a
-//! material, a luminaire switched or dimmed), point lights moved, dimmed, added or
-//! removed. It keeps everything still valid and the current radiosity as the initial
-//! guess (warm start), so the following iterations only do the work the change needs:
+//! [`Solver::update`] brings a solver to a new [`Input`]: vertices moved (an object moved,
+//! rotated or reshaped), reflectance or exitance changed (a material, a luminaire switched
+//! or dimmed), point lights moved, dimmed, added or removed, and objects added or removed
+//! ([`crate::structural`]: a removed object's sides become tombstones, moved to nowhere;
+//! an added object's sides are appended under a grafted cluster subtree, moved from
+//! nowhere — the steps below then treat them as moved). It keeps everything still valid
+//! and the current radiosity as the initial guess (warm start), so the following
+//! iterations only do the work the change needs:
 //!
 //! 1. **Material and emission changes** keep every link: only ρ, E, the clusters' ρ_max
 //!    and the oracle's reference power change, and the next gather uses them.
@@ -426,11 +429,13 @@ impl Rigid {
 }
 
 impl Solver {
-    /// Brings the solver to `input`, a new version of the input it was built from with
-    /// the same polygons (module docs). Errors: the input is invalid (as for
-    /// [`Solver::new`]), or its polygons differ in number, order, vertex count,
-    /// two-sidedness or object — adding or removing objects — ([`Error::Structural`]: build
-    /// a new solver and [`Solver::warm_start`] it). On error nothing is changed.
+    /// Brings the solver to `input`, a new version of the input it was built from
+    /// (module docs): objects moved, reshaped, re-materialled, added or removed, lights
+    /// changed. An object (`InputPatch::object`) whose sides keep their number and shapes
+    /// keeps its sides; any other is removed and added ([`crate::structural`]). Errors:
+    /// the input is invalid (as for [`Solver::new`]), or objects come or go without
+    /// clustering ([`Error::Structural`]: build a new solver and
+    /// [`Solver::warm_start`] it). On error nothing is changed.
     ///
     /// The radiosity stays as it was (the initial guess of the next iterations); call
     /// [`Solver::iterate`] or [`Solver::solve`] afterwards. An identical input changes

@@ -16,18 +16,20 @@ pub struct Update {
     /// What the engine reported.
     #[serde(flatten)]
     pub report: UpdateReport,
-    /// The polygons changed in number or shape (objects added or removed): a new
-    /// solver was built, warm-started from the old one where it could be.
+    /// The engine refused the change as an update (objects added or removed without
+    /// clustering): a new solver was built, warm-started from the old one where it
+    /// could be. (Otherwise additions and removals are updates: `sides_added`,
+    /// `sides_removed`.)
     pub structural: bool,
 }
 
 /// Brings `solver` to `input`: ALL the engine calls of an incremental step are here.
 ///
 /// [`Solver::update`] keeps the hierarchy and every link still valid and ends with the
-/// local gather of the changed sides; when objects were added or removed
-/// ([`radiosity::Error::Structural`]) a new solver of `input` with the same settings is
-/// built instead, its initial guess the old solution where the polygons match
-/// ([`Solver::warm_start`]).
+/// local gather of the changed sides — objects added and removed included; only when the
+/// engine refuses the change ([`radiosity::Error::Structural`]: objects added or removed
+/// without clustering) a new solver of `input` with the same settings is built instead,
+/// its initial guess the old solution where the polygons match ([`Solver::warm_start`]).
 pub fn incremental_update(solver: &mut Solver, input: &Input) -> Result<Update, radiosity::Error> {
     match solver.update(input) {
         Ok(report) => Ok(Update {
