@@ -1092,8 +1092,13 @@ impl Solver {
             // update — by the fold's pass over the links when it folds anything, else
             // here — or once they are more than 1/64 of the links; until then they stay
             // in place, inert (either way the receivers' ranges move when they go).
+            // Objects removed by updates leave tombstones (`crate::structural`), dropped
+            // once they are a share of the sides — with the killed links first.
+            let tombstones = self.tombstones_due();
             let drop = self.dead_links > 0
-                && (self.fold_pending || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
+                && (tombstones
+                    || self.fold_pending
+                    || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
             unsorted |= drop;
             let compact = std::mem::take(&mut self.fold_pending);
             if compact {
@@ -1105,6 +1110,10 @@ impl Solver {
             }
             if drop {
                 self.drop_dead_links();
+            }
+            if tombstones {
+                self.drop_tombstones();
+                unsorted = true;
             }
             report.timings.fold = lap();
             let created_from;

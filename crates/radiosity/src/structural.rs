@@ -24,8 +24,12 @@
 //!   removed and added. The maps between sides and input patches are rewritten for the
 //!   new input's numbering.
 //!
-//! Tombstones cost a side, a root element and their share of the per-side arrays; they
-//! are dropped when a solver is built anew (reading a solution keeps them).
+//! Tombstones cost a side, a root element and their share of the per-side arrays; once
+//! they are one in [`TOMBSTONE_SHARE`] sides, an iteration drops them
+//! ([`Solver::drop_tombstones`]: every side, element and cluster renumbered in its old
+//! order, the clusters left empty dropped, a cluster left with one child cluster
+//! replaced by it — the levels of additions whose objects left), so memory follows the
+//! objects present however often they come and go (tested).
 
 use std::collections::BTreeMap;
 
@@ -346,5 +350,185 @@ impl ClusterTree {
             Some(old) => self.join(old, sub, sides),
         };
         self.root = Some(root);
+    }
+}
+
+/// Tombstones are dropped once they are at least one in this many sides
+/// ([`Solver::drop_tombstones`]).
+pub(crate) const TOMBSTONE_SHARE: usize = 8;
+
+impl Solver {
+    /// Are there enough tombstones to drop them ([`TOMBSTONE_SHARE`])?
+    pub(crate) fn tombstones_due(&self) -> bool {
+        let k = self.removed_count();
+        k > 0 && k * TOMBSTONE_SHARE >= self.sides.len() && self.deferred_moves.is_empty()
+    }
+
+    /// Drops the tombstones (module docs) and what only they needed: every side, element
+    /// and cluster is renumbered in its old order, without the removed sides, their
+    /// elements and the clusters left with no live surface; a cluster left with a
+    /// single child cluster gives way to it (the levels added by additions whose
+    /// objects were removed again). Memory then follows the objects present, whatever
+    /// was added and removed before. Called by [`Solver::iterate`] with no killed
+    /// link left; the per-cluster caches start afresh.
+    pub(crate) fn drop_tombstones(&mut self) {
+        debug_assert_eq!(self.dead_links, 0);
+        let n = self.sides.len();
+        if self.removed.len() != n {
+            return;
+        }
+        // Sides.
+        let mut side_new = vec![u32::MAX; n];
+        let mut kept_sides = Vec::with_capacity(n);
+        for s in (0..n).filter(|&s| !self.removed[s]) {
+            side_new[s] = kept_sides.len() as u32;
+            kept_sides.push(s);
+        }
+        let m = kept_sides.len();
+        // Elements: the kept roots first (root id = side index), then the other
+        // elements of kept sides in their order (a monotone renumbering: children stay
+        // contiguous and after their parents).
+        let els = &self.elements.elements;
+        let mut old_ids: Vec<u32> = kept_sides.iter().map(|&s| s as u32).collect();
+        old_ids.extend(
+            (n as u32..els.len() as u32).filter(|&e| !self.removed[els[e as usize].side as usize]),
+        );
+        let mut el_new = vec![NONE; els.len()];
+        for (i, &o) in old_ids.iter().enumerate() {
+            el_new[o as usize] = i as u32;
+        }
+        let map_el = |e: u32| if e == NONE { NONE } else { el_new[e as usize] };
+        let elements: Vec<Element> = old_ids
+            .iter()
+            .map(|&o| {
+                let mut e = els[o as usize];
+                e.side = side_new[e.side as usize];
+                e.parent = map_el(e.parent);
+                e.first_child = map_el(e.first_child);
+                e
+            })
+            .collect();
+        // Clusters: without the dead ones; a cluster whose only child is a cluster
+        // stands for it.
+        let nc = self.clusters.clusters.len();
+        let mut stands_for: Vec<Option<Node>> = vec![None; nc];
+        let mut cl_new = vec![u32::MAX; nc];
+        let mut clusters = Vec::with_capacity(nc);
+        let mut children = Vec::with_capacity(self.clusters.children.len());
+        let live_child = |x: Node, stands_for: &[Option<Node>], cl_new: &[u32]| -> Option<Node> {
+            match x {
+                Node::Element(e) => {
+                    let k = el_new[e.0 as usize];
+                    (k != NONE).then_some(Node::Element(crate::element::ElementId(k)))
+                }
+                Node::Cluster(c) => stands_for[c.0 as usize].or_else(|| {
+                    let k = cl_new[c.0 as usize];
+                    (k != u32::MAX).then_some(Node::Cluster(crate::cluster::ClusterId(k)))
+                }),
+            }
+        };
+        for c in 0..nc {
+            let kids: Vec<Node> = self
+                .clusters
+                .children_of(crate::cluster::ClusterId(c as u32))
+                .iter()
+                .filter_map(|&x| live_child(x, &stands_for, &cl_new))
+                .collect();
+            match kids.as_slice() {
+                [] => {}
+                [only @ Node::Cluster(_)] => stands_for[c] = Some(*only),
+                _ => {
+                    let mut cl = self.clusters.clusters[c];
+                    let start = children.len() as u32;
+                    children.extend_from_slice(&kids);
+                    cl.children = (start, children.len() as u32);
+                    cl_new[c] = clusters.len() as u32;
+                    clusters.push(cl);
+                }
+            }
+        }
+        let root = self
+            .clusters
+            .root
+            .and_then(|r| live_child(r, &stands_for, &cl_new));
+        let map_node = |x: Node| -> Node {
+            live_child(x, &stands_for, &cl_new).expect("links reach live nodes only")
+        };
+        // Links (none has a removed end: the update removed them, and killed links are
+        // gone) and point-light links.
+        for l in &mut self.links {
+            l.receiver = map_node(l.receiver);
+            l.source = map_node(l.source);
+        }
+        for l in &mut self.light_links {
+            l.receiver.0 = el_new[l.receiver.0 as usize];
+        }
+        // Per-element state follows its element, per-cluster state starts afresh.
+        let old_clusters: Vec<u32> = {
+            let mut v = vec![u32::MAX; clusters.len()];
+            for (c, &k) in cl_new.iter().enumerate() {
+                if k != u32::MAX {
+                    v[k as usize] = c as u32;
+                }
+            }
+            v
+        };
+        self.elements.elements = elements;
+        self.gather_cache.remap_elements(&old_ids);
+        self.gather_cache.clusters_changed();
+        self.row_cache.remap_elements(&old_ids);
+        self.row_cache.forget();
+        use crate::element::follow_compaction;
+        if !self.checked.0.is_empty() {
+            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        }
+        if !self.checked.1.is_empty() {
+            self.checked.1 = follow_compaction(&self.checked.1, &old_clusters, 0.0);
+        }
+        if !self.row_scale.is_empty() {
+            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        }
+        self.cluster_power.clear();
+        self.surfaces = Default::default();
+        self.surface_of_side.clear();
+        self.ends.clear();
+        // Sides and their maps.
+        self.hidden = (kept_sides.iter())
+            .map(|&s| self.hidden.get(s).copied().unwrap_or(false))
+            .collect();
+        if !self.importance.is_empty() {
+            self.importance = kept_sides.iter().map(|&s| self.importance[s]).collect();
+        }
+        self.sweep_order = (self.sweep_order.iter())
+            .filter(|&&s| !self.removed[s as usize])
+            .map(|&s| side_new[s as usize])
+            .collect();
+        self.sides = kept_sides.iter().map(|&s| self.sides[s].clone()).collect();
+        self.side_info = kept_sides
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| SideInfo {
+                root: crate::element::ElementId(i as u32),
+                ..self.side_info[s]
+            })
+            .collect();
+        for slot in &mut self.side_of_input {
+            for s in slot.iter_mut().filter(|s| **s != u32::MAX) {
+                *s = side_new[*s as usize];
+            }
+        }
+        self.removed.clear();
+        self.side_ranges = vec![(0, 0); m];
+        self.tail = None;
+        // The tree, its side order and ranges.
+        self.clusters.clusters = clusters;
+        self.clusters.children = children;
+        self.clusters.root = root;
+        let mut order = Vec::with_capacity(m);
+        if let Some(r) = root {
+            self.clusters.assign_sides(r, &mut order);
+        }
+        self.clusters.side_order = order;
+        self.links_unsorted = true;
     }
 }

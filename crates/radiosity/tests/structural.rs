@@ -126,9 +126,9 @@ fn objects_added_removed_reshaped_and_moved_in_a_row() {
         }
     }
     let last = s.stats();
-    // Appended: a crate's 6 sides, a chair's 24, a crate's 6; tombstones: two crates'
-    // and the chair's; live: the last crate.
-    assert_eq!(last.sides, fresh.sides + 6 + 24 + 6);
+    // The tombstones of the removed crates and chair were dropped by the iterations
+    // (they are more than one in eight sides here): the sides are the scene's.
+    assert_eq!(last.sides, fresh.sides);
     assert!(
         last.links * 10 <= fresh.links * 15,
         "links {} vs {} from scratch",
@@ -166,4 +166,44 @@ fn a_solver_built_after_a_removal_warm_starts_from_the_live_sides_only() {
     s.solve();
     let mut fresh = Solver::new(&without, Settings { ..settings() }).unwrap();
     assert_eq!(fresh.warm_start(&s), fresh.stats().sides);
+}
+
+/// Memory follows the objects present (issue #4, item 7): a crate removed and added
+/// again, over and over, leaves no tombstones, levels or links behind once they are
+/// dropped, and each step ends at the from-scratch answer.
+#[test]
+fn adding_and_removing_again_and_again_keeps_memory_bounded() {
+    let with = room((Vec3::new(0.5, 0.5, 0.0), 0.3), LAMP);
+    let without = without_crate(&with);
+    let mut s = scratch(&with, settings());
+    let fresh = s.stats();
+    let mut at_with = Vec::new();
+    for trip in 0..6 {
+        let r = s.update(&without).unwrap();
+        assert_eq!(r.sides_removed, 6);
+        // The tombstones stay until an iteration drops them.
+        assert_eq!(s.stats().sides, fresh.sides, "trip {trip}");
+        s.solve();
+        assert_eq!(s.stats().sides, fresh.sides - 6, "trip {trip}");
+        let r = s.update(&with).unwrap();
+        assert_eq!(r.sides_added, 6);
+        s.solve();
+        assert!(s.converged());
+        let st = s.stats();
+        eprintln!("trip {trip}: {st:?}");
+        at_with.push((st.sides, st.elements, st.clusters, st.links));
+    }
+    check_after(&mut s, &with, "after six trips");
+    let (first, last) = (at_with[0], at_with[at_with.len() - 1]);
+    assert_eq!(last.0, fresh.sides);
+    // No level left by the additions: the clusters are those of the first trip.
+    assert_eq!(last.2, first.2, "{at_with:?}");
+    assert!(last.1 * 10 <= first.1 * 11, "elements grew: {at_with:?}");
+    assert!(last.3 * 10 <= first.3 * 11, "links grew: {at_with:?}");
+    assert!(
+        last.3 * 10 <= fresh.links * 15,
+        "links {} vs {}",
+        last.3,
+        fresh.links
+    );
 }
