@@ -163,6 +163,11 @@ pub struct Bvh {
     tris: Vec<Tri>,
     /// Per primitive id, its index in `prims` and `tris`.
     position: Vec<u32>,
+    /// Subtrees joined under a new root by [`Bvh::restructure`] since the build (each one
+    /// level deeper).
+    grafts: u32,
+    /// Primitives left in the arrays, out of the tree, by [`Bvh::restructure`].
+    dead: u32,
 }
 
 impl Bvh {
@@ -234,7 +239,123 @@ impl Bvh {
             prims,
             tris,
             position,
+            grafts: 0,
+            dead: 0,
         }
+    }
+
+    /// After primitives were removed and added (objects taken out of the scene and put
+    /// in, [`crate::Solver::update`]): `new_id[k]` is the new id of primitive `k`
+    /// (`u32::MAX`: removed), `polygons` the primitives by new id, `added` the new ids
+    /// with no old primitive. The removed primitives leave the tree (their leaves' lanes
+    /// emptied; they stay in the arrays, unreachable), the added ones join it as a
+    /// subtree of their own beside the old root under a new one, and every box is
+    /// refitted to `polygons` (moved primitives included). Queries are then exact, as
+    /// after a build; the tree is one level deeper and looser. Returns false, changing
+    /// nothing, when a removed primitive shares its leaf (build anew then).
+    pub fn restructure(&mut self, new_id: &[u32], polygons: &[Polygon], added: &[u32]) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let removed = |id: u32| new_id.get(id as usize).is_none_or(|&k| k == u32::MAX);
+        // The leaf lanes of removed primitives (leaves hold one primitive unless the
+        // depth limit was reached).
+        let mut clear = Vec::new();
+        for (i, node) in self.nodes.iter().enumerate() {
+            for lane in 0..4 {
+                let c = node.child[lane];
+                if c == EMPTY || c & LEAF == 0 {
+                    continue;
+                }
+                let range = self.leaf(c);
+                let gone = self.prims[range.clone()]
+                    .iter()
+                    .filter(|p| removed(p.id))
+                    .count();
+                if gone == 0 {
+                    continue;
+                }
+                if gone < range.len() {
+                    return false;
+                }
+                clear.push((i, lane));
+            }
+        }
+        for &(i, lane) in &clear {
+            let node = &mut self.nodes[i];
+            for k in 0..3 {
+                node.min[k][lane] = f32::INFINITY;
+                node.max[k][lane] = f32::INFINITY;
+            }
+            node.child[lane] = EMPTY;
+        }
+        self.dead += clear.len() as u32;
+        for (p, t) in self.prims.iter_mut().zip(self.tris.iter_mut()) {
+            let id = if removed(p.id) {
+                u32::MAX
+            } else {
+                new_id[p.id as usize]
+            };
+            p.id = id;
+            t.id = id;
+        }
+        if !added.is_empty() {
+            let polys: Vec<Polygon> = added.iter().map(|&k| polygons[k as usize]).collect();
+            let sub = Bvh::build(&polys);
+            // Every node one place down (the new root takes node 0), then the
+            // subtree's nodes and primitives after the old ones.
+            let (node_offset, prim_offset) = (1 + self.nodes.len() as u32, self.prims.len() as u32);
+            let shift = |c: u32, nodes: u32, prims: u32| {
+                if c == EMPTY {
+                    c
+                } else if c & LEAF != 0 {
+                    LEAF | ((c & !LEAF) + prims)
+                } else {
+                    c + nodes
+                }
+            };
+            for node in &mut self.nodes {
+                for c in &mut node.child {
+                    *c = shift(*c, 1, 0);
+                }
+            }
+            let mut root = Node4::NONE;
+            root.set(0, &self.nodes[0].bounds());
+            root.child[0] = 1;
+            root.set(1, &sub.nodes[0].bounds());
+            root.child[1] = node_offset;
+            self.nodes.insert(0, root);
+            self.nodes.extend(sub.nodes.iter().map(|n| {
+                let mut n = *n;
+                for c in &mut n.child {
+                    *c = shift(*c, node_offset, prim_offset);
+                }
+                n
+            }));
+            let id_of = |local: u32| added[local as usize];
+            self.prims.extend(sub.prims.iter().map(|p| Prim {
+                id: id_of(p.id),
+                ..*p
+            }));
+            self.tris.extend(sub.tris.iter().map(|t| Tri {
+                id: id_of(t.id),
+                ..*t
+            }));
+            self.grafts += 1;
+        }
+        self.position = vec![u32::MAX; polygons.len()];
+        for (k, p) in self.prims.iter().enumerate() {
+            if p.id != u32::MAX {
+                self.position[p.id as usize] = k as u32;
+            }
+        }
+        self.refit(polygons);
+        true
+    }
+
+    /// Subtrees grafted and primitives dropped by [`Bvh::restructure`] since the build.
+    pub fn restructured(&self) -> (u32, u32) {
+        (self.grafts, self.dead)
     }
 
     /// Number of primitives.

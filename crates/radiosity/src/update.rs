@@ -687,8 +687,24 @@ impl Solver {
                     }
                 })
                 .collect();
+            // Per old patch its new index (`u32::MAX`: gone), and the kept patches that
+            // moved, from the sides matched.
+            let mut new_id = vec![u32::MAX; self.side_of_input.len()];
+            let mut moved_new = Vec::new();
+            for s in (0..n_old).filter(|&s| self.sides[s].input != NO_INPUT) {
+                if let Some(j) = old_to_new[s] {
+                    let q = v.sides[j as usize].input;
+                    new_id[self.sides[s].input as usize] = q;
+                    if moved[s] {
+                        moved_new.push(q);
+                    }
+                }
+            }
+            moved_new.sort_unstable();
+            moved_new.dedup();
             self.remap_inputs(&new_side, &v.sides, input.patches.len());
-            self.visibility = Visibility::new(&v.prims, &two_sided);
+            self.visibility
+                .restructure(&v.prims, &two_sided, &new_id, &moved_new);
         } else if !moved_boxes.is_empty() {
             let mut prims: Vec<u32> = (0..n)
                 .filter(|&s| moved[s])

@@ -91,6 +91,9 @@ struct Cover {
     wins_tie: bool,
 }
 
+/// Subtrees [`Visibility::restructure`] grafts onto the BVH before it builds it anew.
+pub const MAX_GRAFTS: u32 = 8;
+
 /// Round-off of coordinates of this magnitude: 16 ulps.
 fn round_off(a: &Polygon, b: &Polygon) -> f32 {
     let magnitude = a
@@ -187,13 +190,28 @@ impl Visibility {
     /// and the coverage of coincident surfaces (module docs). `two_sided[i]`: both faces
     /// of primitive `i` are surfaces.
     pub fn new(prims: &[Polygon], two_sided: &[bool]) -> Visibility {
+        use rayon::prelude::*;
         let bvh = Bvh::build(prims);
+        // The coverage lists in parallel over fixed chunks, joined in order (office3's
+        // 12.6k primitives: half of the build on one thread).
+        const CHUNK: usize = 512;
+        let chunks: Vec<(Vec<u32>, Vec<Cover>)> = (0..prims.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|k| {
+                let (mut starts, mut cover, mut found) = (Vec::new(), Vec::new(), Vec::new());
+                for q in k * CHUNK..((k + 1) * CHUNK).min(prims.len()) {
+                    starts.push(cover.len() as u32);
+                    covers_of(&bvh, prims, two_sided, q, &mut found, &mut cover);
+                }
+                (starts, cover)
+            })
+            .collect();
         let mut cover_start = Vec::with_capacity(prims.len() + 1);
         let mut cover = Vec::new();
-        let mut found = Vec::new();
-        for q in 0..prims.len() {
-            cover_start.push(cover.len() as u32);
-            covers_of(&bvh, prims, two_sided, q, &mut found, &mut cover);
+        for (starts, list) in chunks {
+            let base = cover.len() as u32;
+            cover_start.extend(starts.iter().map(|&a| base + a));
+            cover.extend(list);
         }
         cover_start.push(cover.len() as u32);
         Visibility {
@@ -256,37 +274,9 @@ impl Visibility {
         // moved primitive met the whole moved object every time (office3's desk lamp,
         // 736 primitives: 5–6 ms). Grown by the largest round-off: a superset, recomputed
         // exactly below.
-        let largest = self.cover_margin;
-        let (mut joint, mut grow) = (Aabb::EMPTY, largest);
-        let mut moved_polygons = Vec::with_capacity(moved.len());
-        for &m in moved {
-            if let Some(pm) = prims.get(m as usize) {
-                joint = joint.union(&pm.aabb());
-                grow = grow.max(largest + round_off(pm, pm));
-                moved_polygons.push(*pm);
-            }
-        }
-        let moved_tree = Bvh::build_median(&moved_polygons);
-        self.bvh.for_each_overlapping(&joint, grow, |q| {
-            let q = q as usize;
-            if !affected[q] && moved_tree.any_overlapping(&prims[q].aabb(), grow) {
-                affected[q] = true;
-            }
-        });
+        self.mark_near(prims, moved, &mut affected);
         // The affected primitives' lists in parallel, then all lists in order.
-        let fresh: Vec<(usize, Vec<Cover>)> = {
-            use rayon::prelude::*;
-            let affected: Vec<usize> = (0..prims.len()).filter(|&q| affected[q]).collect();
-            affected
-                .par_iter()
-                .with_min_len(64)
-                .map_init(Vec::new, |found, &q| {
-                    let mut list = Vec::new();
-                    covers_of(&self.bvh, prims, two_sided, q, found, &mut list);
-                    (q, list)
-                })
-                .collect()
-        };
+        let fresh = self.lists_of(prims, two_sided, &affected);
         let mut fresh = fresh.into_iter().peekable();
         let mut cover_start = Vec::with_capacity(prims.len() + 1);
         let mut cover = Vec::with_capacity(self.cover.len());
@@ -306,6 +296,144 @@ impl Visibility {
         self.cover_start = cover_start;
         self.cover = cover;
         true
+    }
+
+    /// After patches were added and removed ([`crate::Solver::update`]): `prims`,
+    /// `two_sided` the new input's, `new_id[k]` the new index of old primitive `k`
+    /// (`u32::MAX`: removed), `moved` the new indices of kept primitives that moved. The
+    /// BVH follows ([`Bvh::restructure`]; built anew once it has had [`MAX_GRAFTS`]
+    /// subtrees grafted or lost an eighth of its primitives), the coverage lists of the
+    /// primitives untouched are kept (renumbered), and those of the added and moved
+    /// ones, of those a removed or moved one covered and of those an added or moved one
+    /// may now cover are recomputed. The same answers as [`Visibility::new`] on
+    /// `prims` (tested).
+    pub fn restructure(
+        &mut self,
+        prims: &[Polygon],
+        two_sided: &[bool],
+        new_id: &[u32],
+        moved: &[u32],
+    ) {
+        let n = prims.len();
+        let mut old_of = vec![u32::MAX; n];
+        for (k, &q) in new_id.iter().enumerate() {
+            if q != u32::MAX {
+                old_of[q as usize] = k as u32;
+            }
+        }
+        let added: Vec<u32> = (0..n as u32)
+            .filter(|&q| old_of[q as usize] == u32::MAX)
+            .collect();
+        let (grafts, dead) = self.bvh.restructured();
+        let gone = new_id.iter().filter(|&&q| q == u32::MAX).count() as u32;
+        if new_id.len() + 1 != self.cover_start.len()
+            || grafts >= MAX_GRAFTS
+            || (dead + gone) as usize * 8 > n
+            || !self.bvh.restructure(new_id, prims, &added)
+        {
+            *self = Visibility::new(prims, two_sided);
+            return;
+        }
+        // Primitives whose lists change: the added and moved ones, those whose list
+        // names a removed or moved one, those near an added or moved one.
+        let mut changed: Vec<u32> = added.clone();
+        changed.extend_from_slice(moved);
+        let mut affected = vec![false; n];
+        for &q in &changed {
+            affected[q as usize] = true;
+        }
+        let mut is_moved_old = vec![false; new_id.len()];
+        for &q in moved {
+            is_moved_old[old_of[q as usize] as usize] = true;
+        }
+        for q in 0..n {
+            let o = old_of[q];
+            if o == u32::MAX {
+                continue;
+            }
+            let (a, b) = (
+                self.cover_start[o as usize] as usize,
+                self.cover_start[o as usize + 1] as usize,
+            );
+            if self.cover[a..b]
+                .iter()
+                .any(|c| new_id[c.id as usize] == u32::MAX || is_moved_old[c.id as usize])
+            {
+                affected[q] = true;
+            }
+        }
+        for &q in &changed {
+            self.cover_margin = self.cover_margin.max(cover_margin(&prims[q as usize]));
+        }
+        self.mark_near(prims, &changed, &mut affected);
+        let fresh = self.lists_of(prims, two_sided, &affected);
+        let mut fresh = fresh.into_iter().peekable();
+        let mut cover_start = Vec::with_capacity(n + 1);
+        let mut cover = Vec::with_capacity(self.cover.len());
+        for q in 0..n {
+            cover_start.push(cover.len() as u32);
+            if let Some((_, list)) = fresh.next_if(|f| f.0 == q) {
+                cover.extend(list);
+            } else {
+                let o = old_of[q] as usize;
+                let (a, b) = (
+                    self.cover_start[o] as usize,
+                    self.cover_start[o + 1] as usize,
+                );
+                cover.extend(self.cover[a..b].iter().map(|c| Cover {
+                    id: new_id[c.id as usize],
+                    ..*c
+                }));
+            }
+        }
+        cover_start.push(cover.len() as u32);
+        self.cover_start = cover_start;
+        self.cover = cover;
+        self.normals = prims.iter().map(|p| p.normal).collect();
+    }
+
+    /// Flags in `affected` every primitive a primitive of `changed` may cover or be
+    /// covered by: within the query box of `covers_of` around them (one query of the
+    /// scene's tree with their joint box, then each primitive found against a tree of
+    /// the changed ones alone).
+    fn mark_near(&self, prims: &[Polygon], changed: &[u32], affected: &mut [bool]) {
+        let largest = self.cover_margin;
+        let (mut joint, mut grow) = (Aabb::EMPTY, largest);
+        let mut polygons = Vec::with_capacity(changed.len());
+        for &m in changed {
+            if let Some(pm) = prims.get(m as usize) {
+                joint = joint.union(&pm.aabb());
+                grow = grow.max(largest + round_off(pm, pm));
+                polygons.push(*pm);
+            }
+        }
+        let tree = Bvh::build_median(&polygons);
+        self.bvh.for_each_overlapping(&joint, grow, |q| {
+            let q = q as usize;
+            if !affected[q] && tree.any_overlapping(&prims[q].aabb(), grow) {
+                affected[q] = true;
+            }
+        });
+    }
+
+    /// The coverage lists of the `affected` primitives, in parallel, in order.
+    fn lists_of(
+        &self,
+        prims: &[Polygon],
+        two_sided: &[bool],
+        affected: &[bool],
+    ) -> Vec<(usize, Vec<Cover>)> {
+        use rayon::prelude::*;
+        let affected: Vec<usize> = (0..prims.len()).filter(|&q| affected[q]).collect();
+        affected
+            .par_iter()
+            .with_min_len(64)
+            .map_init(Vec::new, |found, &q| {
+                let mut list = Vec::new();
+                covers_of(&self.bvh, prims, two_sided, q, found, &mut list);
+                (q, list)
+            })
+            .collect()
     }
 
     /// Is point `x` of primitive `prim`, seen along `d` (pointing away from `prim`),
@@ -722,6 +850,77 @@ mod tests {
             skipped += rays.skipped();
         }
         assert!(skipped >= 32, "{skipped}");
+    }
+
+    /// Shadow rays from floor points to wall points and cover tests on the floor answer
+    /// alike in both (the floor is primitive 0, the wall `wall`).
+    fn assert_same_answers(
+        v: &Visibility,
+        fresh: &Visibility,
+        wall: u32,
+        what: &str,
+    ) -> (usize, usize) {
+        assert_eq!(v.coincident_pairs(), fresh.coincident_pairs(), "{what}");
+        let (mut blocked, mut covered) = (0, 0);
+        for i in 0..20 {
+            for j in 0..10 {
+                let a = Vec3::new(0.1 + 0.19 * i as f32, 0.1 + 0.14 * j as f32, 0.0);
+                let b = Vec3::new(0.2 * j as f32 + 0.1, 3.0, 0.1 + 0.12 * i as f32);
+                let o = fresh.occluded(a, b, 0, wall);
+                assert_eq!(v.occluded(a, b, 0, wall), o, "{what}: {a} {b}");
+                let c = fresh.covered(0, a, Vec3::Z);
+                assert_eq!(v.covered(0, a, Vec3::Z), c, "{what}: {a}");
+                blocked += o as usize;
+                covered += c as usize;
+            }
+        }
+        (blocked, covered)
+    }
+
+    /// Primitives removed, added and moved in one change: the restructured visibility
+    /// answers as one built anew, the renumbered lists and the grafted subtree included.
+    #[test]
+    fn restructure_answers_like_a_rebuild() {
+        // Quads far from the room (enough primitives that three removed are no reason
+        // to build anew).
+        let far: Vec<Polygon> = (0..40)
+            .map(|k| {
+                quad(
+                    Vec3::new(6.0 + 0.1 * k as f32, 0.0, 1.0),
+                    0.05 * Vec3::X,
+                    0.05 * Vec3::Y,
+                )
+            })
+            .collect();
+        let mut all = scene(Vec3::ZERO);
+        all.extend_from_slice(&far);
+        let mut v = Visibility::new(&all, &[false; 48]);
+        // The rug and two crate faces go: floor, wall, three crate faces are left.
+        let mut kept: Vec<Polygon> = [0, 2, 5, 6, 7].iter().map(|&k| all[k]).collect();
+        kept.extend_from_slice(&far);
+        let mut new_id = vec![0, u32::MAX, 1, u32::MAX, u32::MAX, 2, 3, 4];
+        new_id.extend(5..45);
+        v.restructure(&kept, &[false; 45], &new_id, &[]);
+        assert_eq!(v.bvh.restructured(), (0, 3), "restructured, not built anew");
+        let fresh = Visibility::new(&kept, &[false; 45]);
+        let (blocked, covered) = assert_same_answers(&v, &fresh, 1, "removed");
+        assert!(blocked > 0 && covered == 0, "{blocked} {covered}");
+        // The rug back elsewhere, a box top added, the crate's faces moved.
+        let shift = Vec3::new(0.6, 0.4, 0.0);
+        let moved_scene = scene(shift);
+        let mut next = kept.clone();
+        for (k, j) in [(2, 5), (3, 6), (4, 7)] {
+            next[k] = moved_scene[j];
+        }
+        next.push(moved_scene[1]);
+        next.push(quad(Vec3::new(0.3, 2.0, 0.8), 0.6 * Vec3::X, 0.6 * Vec3::Y));
+        let two = [false; 47];
+        let identity: Vec<u32> = (0..45).collect();
+        v.restructure(&next, &two, &identity, &[2, 3, 4]);
+        assert_eq!(v.bvh.restructured(), (1, 3));
+        let fresh = Visibility::new(&next, &two);
+        let (blocked, covered) = assert_same_answers(&v, &fresh, 1, "added and moved");
+        assert!(blocked > 0 && covered > 0, "{blocked} {covered}");
     }
 
     #[test]
