@@ -158,7 +158,7 @@ impl ClusterTree {
 
     /// A new cluster over `children`, its box, area and reflectance from theirs (side
     /// range not assigned).
-    fn cluster_of(&mut self, children: &[Node], sides: &[SideInfo]) -> Node {
+    pub(crate) fn cluster_of(&mut self, children: &[Node], sides: &[SideInfo]) -> Node {
         let mut bounds = Aabb::EMPTY;
         let mut area = 0.0;
         let mut rho_max = [0.0f32; 3];

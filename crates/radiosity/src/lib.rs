@@ -65,6 +65,7 @@ mod pushpull;
 pub mod quadrature;
 mod query;
 mod refine;
+mod reinsert;
 mod rows;
 mod selective;
 pub mod shaft;

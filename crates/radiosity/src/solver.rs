@@ -62,6 +62,11 @@ pub struct IterationReport {
     /// Links folded back into their parents at the start of this iteration (after a
     /// [`Solver::update`], [`crate::UpdateReport::links_folded`]).
     pub folded: usize,
+    /// Moved objects re-inserted in the cluster hierarchy at the start of this iteration
+    /// (they had left their clusters, [`crate::Solver::update`]), and the links that
+    /// took over their share of their old ancestors' links.
+    #[serde(default)]
+    pub reinserted: (usize, usize),
     /// Links gathered afresh; the others' receivers reused their last gather, their
     /// sources having changed by less than [`Settings::regather`] × the tolerance
     /// ([`crate::selective`]). Killed links waiting in place ([`Link::dead`]) count with
@@ -270,6 +275,10 @@ pub struct Solver {
     /// empty: none.
     #[serde(default)]
     pub(crate) removed: Vec<bool>,
+    /// Clusters of moved objects to re-insert in the hierarchy at the start of the next
+    /// iteration ([`crate::reinsert`]).
+    #[serde(default)]
+    pub(crate) reinsert_pending: Vec<u32>,
 }
 
 /// Killed links wait in place until they are more than one in this many links
@@ -445,6 +454,7 @@ impl Solver {
             deferred_moves: Vec::new(),
             hidden: Vec::new(),
             removed: Vec::new(),
+            reinsert_pending: Vec::new(),
         };
         s.hidden = s.find_hidden_sides();
         if phi > 0.0 {
@@ -1095,8 +1105,10 @@ impl Solver {
             // Objects removed by updates leave tombstones (`crate::structural`), dropped
             // once they are a share of the sides — with the killed links first.
             let tombstones = self.tombstones_due();
+            let reinsert = std::mem::take(&mut self.reinsert_pending);
             let drop = self.dead_links > 0
                 && (tombstones
+                    || !reinsert.is_empty()
                     || self.fold_pending
                     || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
             unsorted |= drop;
@@ -1110,6 +1122,12 @@ impl Solver {
             }
             if drop {
                 self.drop_dead_links();
+            }
+            // Moved objects that left their clusters (`crate::reinsert`), then the
+            // tombstones of removed ones (`crate::structural`).
+            if !reinsert.is_empty() {
+                report.reinserted = self.reinsert(&reinsert);
+                unsorted = true;
             }
             if tombstones {
                 self.drop_tombstones();

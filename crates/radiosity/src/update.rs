@@ -882,6 +882,15 @@ impl Solver {
             }),
         );
         report.timings.local = lap();
+        // Moved objects that left their place in the hierarchy are re-inserted by the
+        // next iteration (`crate::reinsert`).
+        if has_moved && self.settings.clustering {
+            for c in self.clusters_to_reinsert(&moved) {
+                if !self.reinsert_pending.contains(&c) {
+                    self.reinsert_pending.push(c);
+                }
+            }
+        }
         Ok(report)
     }
 
@@ -894,7 +903,7 @@ impl Solver {
     /// Recomputes every cluster's box, area and largest reflectance from its children
     /// (children come before their parents in the arena; removed sides count for
     /// nothing, [`crate::structural`]).
-    fn refit_clusters(&mut self) {
+    pub(crate) fn refit_clusters(&mut self) {
         for c in 0..self.clusters.clusters.len() {
             let (mut bounds, mut area, mut rho) = (Aabb::EMPTY, 0.0f32, [0.0f32; 3]);
             for &ch in self.clusters.children_of(ClusterId(c as u32)) {
@@ -1469,7 +1478,12 @@ impl Solver {
     /// Stores the fresh evaluation `f` of link `i` ([`Solver::reevaluate`]) and counts its
     /// rays; returns whether it changed — beyond round-off ([`Link::same_evaluation`]),
     /// or `changed` given — which leaves the link stale for the oracle.
-    fn store_reevaluated(&mut self, i: usize, f: &(Link, u32, [f32; 8]), changed: bool) -> bool {
+    pub(crate) fn store_reevaluated(
+        &mut self,
+        i: usize,
+        f: &(Link, u32, [f32; 8]),
+        changed: bool,
+    ) -> bool {
         let (l, rays, k_lin) = f;
         let old = self.links[i];
         let changed = changed || !old.same_evaluation(l, &self.k_lin(&old), k_lin);
