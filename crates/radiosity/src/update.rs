@@ -17,7 +17,9 @@
 //!    from the new vertices (children are midpoint splits of their parents, so the
 //!    hierarchy stays valid for any new shape); the clusters' boxes and the BVH are
 //!    refitted bottom up and the coverage of stacked surfaces is recomputed near the
-//!    moved polygons ([`crate::visibility::Visibility::update`]).
+//!    moved polygons ([`crate::visibility::Visibility::update`]). A moved object whose
+//!    box has left its siblings' is re-inserted in the cluster hierarchy by the next
+//!    iteration ([`crate::reinsert`]).
 //! 3. **Links with an end inside a moved object** (a *moved node*: a maximal cluster or
 //!    element all of whose surfaces moved) are removed — lazily: killed in place, inert
 //!    ([`Link::dead`]), so that the other links keep their positions and their
