@@ -125,7 +125,8 @@ impl PartialEq for IterationTimings {
 /// Counts describing the current hierarchy.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Stats {
-    /// Sides (one per face of each input polygon; two-sided polygons count twice).
+    /// Sides (one per face of each input polygon; two-sided polygons count twice),
+    /// with the tombstones of objects removed by updates not yet dropped.
     pub sides: usize,
     /// Elements (all quadtree nodes).
     pub elements: usize,

@@ -473,7 +473,15 @@ impl Solver {
         let removing: Vec<bool> = (0..n_old)
             .map(|s| old_to_new[s].is_none() && !self.is_removed(s))
             .collect();
-        let structural = !added.is_empty() || removing.iter().any(|&r| r);
+        // Objects come or go, or the patches were numbered anew (an object without
+        // sides removed, patches reordered): the maps and the BVH follow.
+        let renumbered = (0..n_old).any(|s| {
+            old_to_new[s].is_some_and(|j| v.sides[j as usize].input != self.sides[s].input)
+        });
+        let structural = !added.is_empty()
+            || removing.iter().any(|&r| r)
+            || renumbered
+            || self.side_of_input.len() != input.patches.len();
         let mut report = UpdateReport {
             sides_added: added.len(),
             sides_removed: removing.iter().filter(|&&r| r).count(),
@@ -525,7 +533,7 @@ impl Solver {
                         != input.point_lights.get(i).map(|l| l.flux)
             })
             .count();
-        if report.is_empty() {
+        if report.is_empty() && !structural {
             return Ok(report);
         }
         // Sides added: appended, with their element roots and clusters (the element ids

@@ -207,3 +207,45 @@ fn adding_and_removing_again_and_again_keeps_memory_bounded() {
         fresh.links
     );
 }
+
+/// The same scene with its patches in another order (the crate's first): every side is
+/// kept, the maps follow the new numbering, and nothing else changes.
+#[test]
+fn patches_numbered_anew_keep_every_side() {
+    let with = room((Vec3::new(0.5, 0.5, 0.0), 0.3), LAMP);
+    let mut s = scratch(&with, settings());
+    let crate_first = Input {
+        patches: (with.patches.iter().filter(|p| p.object == 3))
+            .chain(with.patches.iter().filter(|p| p.object != 3))
+            .copied()
+            .collect(),
+        point_lights: with.point_lights.clone(),
+    };
+    let before: Vec<[f32; 3]> = (0..with.patches.len())
+        .map(|i| s.patch_radiosity(i, false).unwrap())
+        .collect();
+    let links = s.stats().links;
+    let r = s.update(&crate_first).unwrap();
+    assert_eq!(
+        (r.sides_added, r.sides_removed, r.moved_patches),
+        (0, 0, 0),
+        "{r:?}"
+    );
+    assert_eq!(s.stats().links, links);
+    let crate_patches = with.patches.iter().filter(|p| p.object == 3).count();
+    let old_index = |i: usize| {
+        if i < crate_patches {
+            with.patches.len() - crate_patches + i
+        } else {
+            i - crate_patches
+        }
+    };
+    for i in 0..crate_first.patches.len() {
+        assert_eq!(
+            s.patch_radiosity(i, false).unwrap(),
+            before[old_index(i)],
+            "patch {i}"
+        );
+    }
+    check_after(&mut s, &crate_first, "numbered anew");
+}
