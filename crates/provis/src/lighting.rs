@@ -808,6 +808,81 @@ mod tests {
         assert_eq!(store.versions(), after);
     }
 
+    /// Objects removed and added are updates of the entity's solver (issue #4): the
+    /// first status of each change is the update's own first solution, before any
+    /// iteration, as for a move; the removed object's shapes leave the texture layout
+    /// and the added one's join it.
+    #[test]
+    fn removals_and_additions_are_updates() {
+        let scene = office();
+        let store = Arc::new(TextureStore::new());
+        let mut bus = Bus::in_process();
+        let port = bus
+            .port(
+                "probe",
+                EntityKind::InvisibleService,
+                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+            )
+            .unwrap();
+        let mut next = scene.clone();
+        bus.add(LightingEntity::new(scene, coarse(), store.clone()))
+            .unwrap();
+        run(&mut bus, &port, 0);
+        let laid = |store: &TextureStore, prefix: &str| {
+            store
+                .layout()
+                .0
+                .keys()
+                .filter(|k| k.starts_with(prefix))
+                .count()
+        };
+        assert!(laid(&store, "Cabinet") > 0);
+        let crate_tree = "#VRML V2.0 utf8\nDEF Crate Transform { translation 2.0 0.25 2.0 \
+            children [ Shape { appearance Appearance { material Material { diffuseColor \
+            0.5 0.5 0.5 } } geometry Box { size 0.5 0.5 0.5 } } ] }\n";
+        for (what, batch) in [
+            (
+                "removed",
+                vec![scene::Modification::Remove {
+                    object: "Cabinet".into(),
+                }],
+            ),
+            (
+                "added",
+                scene::modification_tree::parse(
+                    &next,
+                    std::path::Path::new("crate.wrl"),
+                    crate_tree,
+                )
+                .unwrap(),
+            ),
+        ] {
+            next.apply(&batch).unwrap();
+            port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+                revision: next.revision,
+                batch,
+            }))
+            .unwrap();
+            let (_, statuses) = run(&mut bus, &port, next.revision);
+            assert_eq!(
+                statuses.last().unwrap().state,
+                LightingState::Converged,
+                "{what}"
+            );
+            let first = statuses
+                .iter()
+                .find(|s| s.scene_revision == next.revision)
+                .unwrap();
+            assert_eq!(
+                (first.state, first.iterations),
+                (LightingState::Budget, 0),
+                "{what}: {statuses:?}"
+            );
+        }
+        assert_eq!(laid(&store, "Cabinet"), 0);
+        assert!(laid(&store, "Crate") > 0);
+    }
+
     #[test]
     fn view_importance_marks_what_a_camera_sees() {
         let scene = office();
