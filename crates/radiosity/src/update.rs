@@ -453,7 +453,7 @@ impl Solver {
                 ms
             }
         };
-        let v = input.validate()?;
+        let mut v = input.validate()?;
         // Per current side, its side in the new input (`None`: removed); the new input's
         // sides no current side takes (added: objects added, or reshaped into other
         // polygons).
@@ -488,12 +488,20 @@ impl Solver {
             ..UpdateReport::default()
         };
         // What every side becomes: its new-input side; a tombstone stays as it is.
-        let mut target: Vec<crate::input::Side> = (0..n_old)
-            .map(|s| match old_to_new[s] {
-                Some(j) => v.sides[j as usize].clone(),
-                None => self.sides[s].clone(),
-            })
-            .collect();
+        // (The common case, side for side: the new input's sides themselves.)
+        let identity = !structural
+            && old_to_new.len() == v.sides.len()
+            && (old_to_new.iter().enumerate()).all(|(s, j)| *j == Some(s as u32));
+        let mut target: Vec<crate::input::Side> = if identity {
+            std::mem::take(&mut v.sides)
+        } else {
+            (0..n_old)
+                .map(|s| match old_to_new[s] {
+                    Some(j) => v.sides[j as usize].clone(),
+                    None => self.sides[s].clone(),
+                })
+                .collect()
+        };
 
         // What changed (sides added move from nowhere, sides removed to nowhere).
         let live_moved = |s: usize, target: &[crate::input::Side]| {
