@@ -175,11 +175,17 @@ impl Solver {
             .expect("a child of its parent");
         kids.copy_within(k as usize + 1..b as usize, k as usize);
         self.clusters.clusters[parent as usize].children = (a, b - 1);
-        // A parent left with one child cluster gives way to it.
-        if let [only @ Node::Cluster(_)] = self.clusters.children_of(ClusterId(parent)) {
+        // A parent left with one child cluster gives way to it (unless that child holds
+        // removed surfaces only, or the parent itself was taken out before).
+        let up = parents[parent as usize];
+        if let ([only @ Node::Cluster(_)], true) =
+            (self.clusters.children_of(ClusterId(parent)), up != u32::MAX)
+        {
             let only = *only;
+            if self.is_dead(only) {
+                return true;
+            }
             let gone = Node::Cluster(ClusterId(parent));
-            let up = parents[parent as usize];
             let (a, b) = self.clusters.clusters[up as usize].children;
             for k in a..b {
                 if self.clusters.children[k as usize] == gone {
@@ -327,5 +333,70 @@ mod tests {
         fresh.solve();
         let d = difference(&s, &fresh, &away);
         assert!(d < 0.02, "{d}");
+    }
+
+    /// A cluster waiting to be re-inserted and, from a later update, one inside it: both
+    /// are taken out (the inner one from the outer one, which stays whole), the links
+    /// still a partition.
+    #[test]
+    fn nested_reinsertions_keep_the_partition() {
+        let settings = Settings {
+            epsilon: 2e-3,
+            ..Settings::default()
+        };
+        let shifted = |moves: &[(u32, f32, f32)]| {
+            let mut input = panel_room(0.0);
+            for &(object, dx, dy) in moves {
+                for p in input.patches.iter_mut().filter(|p| p.object == object) {
+                    for v in &mut p.vertices {
+                        v.x += dx;
+                        v.y += dy;
+                    }
+                }
+            }
+            input
+        };
+        let mut nested = 0;
+        for k in 2..7 {
+            let mut s = Solver::new(&panel_room(0.0), settings).unwrap();
+            s.solve();
+            s.update(&shifted(&[(k, 0.0, 2.5), (k + 1, 0.0, 2.5)]))
+                .unwrap();
+            let last = shifted(&[(k, -0.4, 2.5), (k + 1, 0.0, 2.5)]);
+            s.update(&last).unwrap();
+            let parents = s.cluster_parents();
+            let pending = s.reinsert_pending.clone();
+            let inside = |c: u32, of: u32| {
+                let mut p = parents[c as usize];
+                while p != u32::MAX {
+                    if p == of {
+                        return true;
+                    }
+                    p = parents[p as usize];
+                }
+                false
+            };
+            if pending
+                .iter()
+                .any(|&c| pending.iter().any(|&o| inside(c, o)))
+            {
+                nested += 1;
+            }
+            s.iterate();
+            let pairs = s.audit_pairs();
+            assert_eq!(
+                (pairs.doubled, pairs.missing),
+                (0, 0),
+                "objects {k}, {}: {pairs:?}",
+                k + 1
+            );
+            s.solve();
+            assert_eq!(s.audit_links().stale, 0);
+            let mut fresh = Solver::new(&last, settings).unwrap();
+            fresh.solve();
+            let d = difference(&s, &fresh, &last);
+            assert!(d < 0.02, "objects {k}, {}: {d}", k + 1);
+        }
+        assert!(nested > 0, "no nested re-insertion was tried");
     }
 }

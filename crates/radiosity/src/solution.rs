@@ -286,6 +286,14 @@ impl Solver {
         {
             return Err("side out of range".into());
         }
+        let n_clusters = self.clusters.clusters.len();
+        if self
+            .reinsert_pending
+            .iter()
+            .any(|&c| c as usize >= n_clusters)
+        {
+            return Err("cluster to re-insert out of range".into());
+        }
         // The live sides, by input patch (objects added and removed by updates leave
         // them out of patch order).
         let stored = self.sides_in_input_order();

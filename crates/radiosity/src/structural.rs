@@ -451,14 +451,20 @@ impl Solver {
             .clusters
             .root
             .and_then(|r| live_child(r, &stands_for, &cl_new));
-        let map_node = |x: Node| -> Node {
-            live_child(x, &stands_for, &cl_new).expect("links reach live nodes only")
-        };
-        // Links (none has a removed end: the update removed them, and killed links are
-        // gone) and point-light links.
+        // Links: a link can still end at a cluster all of whose surfaces went in
+        // several updates (each time it was mixed, and kept with a zero transfer): it
+        // carries nothing and goes. The others (the update removed those with a removed
+        // end, and killed links are gone) follow their ends.
+        let map = |x: Node| live_child(x, &stands_for, &cl_new);
+        let before = self.links.len();
+        self.links
+            .retain(|l| map(l.receiver).is_some() && map(l.source).is_some());
+        if self.links.len() < before {
+            self.collect_k_lin();
+        }
         for l in &mut self.links {
-            l.receiver = map_node(l.receiver);
-            l.source = map_node(l.source);
+            l.receiver = map(l.receiver).expect("kept above");
+            l.source = map(l.source).expect("kept above");
         }
         for l in &mut self.light_links {
             l.receiver.0 = el_new[l.receiver.0 as usize];

@@ -460,12 +460,15 @@ impl Solver {
         let (old_to_new, added) = match self.same_structure(&v.sides, input.patches.len()) {
             Some(map) => (map, Vec::new()),
             None => {
-                if !self.settings.clustering {
+                let plan = self.plan_structure(&v.sides);
+                let comes_or_goes = !plan.added.is_empty()
+                    || (0..self.sides.len())
+                        .any(|s| plan.old_to_new[s].is_none() && !self.is_removed(s));
+                if comes_or_goes && !self.settings.clustering {
                     return Err(Error::Structural {
                         what: "objects added or removed without clustering",
                     });
                 }
-                let plan = self.plan_structure(&v.sides);
                 (plan.old_to_new, plan.added)
             }
         };

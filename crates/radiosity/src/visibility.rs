@@ -326,7 +326,12 @@ impl Visibility {
             .collect();
         let (grafts, dead) = self.bvh.restructured();
         let gone = new_id.iter().filter(|&&q| q == u32::MAX).count() as u32;
+        // The kept primitives in their old order (coincident ties are decided by that
+        // order, `Cover::wins_tie`): else built anew.
+        let kept = || new_id.iter().filter(|&&q| q != u32::MAX);
+        let kept_in_order = kept().zip(kept().skip(1)).all(|(a, b)| a < b);
         if new_id.len() + 1 != self.cover_start.len()
+            || !kept_in_order
             || grafts >= MAX_GRAFTS
             || (dead + gone) as usize * 8 > n
             || !self.bvh.restructure(new_id, prims, &added)

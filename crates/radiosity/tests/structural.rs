@@ -249,3 +249,42 @@ fn patches_numbered_anew_keep_every_side() {
     }
     check_after(&mut s, &crate_first, "numbered anew");
 }
+
+/// Two objects removed by two updates with no iteration between (the second leaves a
+/// cluster with nothing live inside, its links carrying nothing): the tombstones are
+/// dropped with those links, and the answer is a from-scratch solve's.
+#[test]
+fn objects_removed_one_after_the_other_without_iterating() {
+    removed_one_after_the_other(&[(2, 3), (1, 3)]);
+}
+
+/// The luminaire and the table removed (together or one after the other): the next
+/// refinement makes four links from the ceiling around the luminaire's place into the
+/// crate's cluster with a zero visibility where a fresh evaluation finds 0.5–0.75
+/// (`audit_links`; moving both away and switching the luminaire off instead gives none).
+/// Known defect, open in issue #4: `cargo test -p radiosity -- --ignored luminaire_and`.
+#[test]
+#[ignore = "known defect (issue #4): four links created after the removal are stale"]
+fn the_luminaire_and_the_table_removed() {
+    removed_one_after_the_other(&[(1, 2)]);
+}
+
+fn removed_one_after_the_other(pairs: &[(u32, u32)]) {
+    let with = room((Vec3::new(0.5, 0.5, 0.0), 0.3), LAMP);
+    let without = |gone: &[u32]| Input {
+        patches: (with.patches.iter())
+            .filter(|p| !gone.contains(&p.object))
+            .copied()
+            .collect(),
+        point_lights: with.point_lights.clone(),
+    };
+    for &(a, b) in pairs {
+        let mut s = scratch(&with, settings());
+        let sides = s.stats().sides;
+        s.update(&without(&[a])).unwrap();
+        let last = without(&[a, b]);
+        s.update(&last).unwrap();
+        check_after(&mut s, &last, &format!("objects {a} then {b} removed"));
+        assert!(s.stats().sides < sides, "tombstones dropped");
+    }
+}
