@@ -99,17 +99,7 @@ impl Solver {
         // The links through the old ancestors, evaluated again in place.
         through.sort_unstable();
         through.dedup();
-        let fresh: Vec<(Link, u32, [f32; 8])> = {
-            use rayon::prelude::*;
-            through
-                .par_iter()
-                .with_min_len(8)
-                .map(|&i| self.reevaluate(self.links[i]))
-                .collect()
-        };
-        for (&i, f) in through.iter().zip(&fresh) {
-            self.store_reevaluated(i, f, true);
-        }
+        self.reevaluate_at(&through);
         let new = self.evaluate_new(new);
         let created = new.len();
         self.links.extend(new);
@@ -190,6 +180,12 @@ impl Solver {
             for k in a..b {
                 if self.clusters.children[k as usize] == gone {
                     self.clusters.children[k as usize] = only;
+                }
+            }
+            // (Same surfaces, other representatives: the kept ones are evaluated again.)
+            for (i, l) in self.links.iter_mut().enumerate() {
+                if l.receiver == gone || l.source == gone {
+                    through.push(i);
                 }
             }
             for l in self.links.iter_mut().chain(new.iter_mut()) {

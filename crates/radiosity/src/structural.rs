@@ -462,7 +462,16 @@ impl Solver {
         if self.links.len() < before {
             self.collect_k_lin();
         }
-        for l in &mut self.links {
+        // A link whose end gave way to its only child cluster keeps the same surfaces
+        // but other representative ones ([`Solver::sample_surfaces`]): evaluated again
+        // below.
+        let gave_way =
+            |x: Node| matches!(x, Node::Cluster(c) if stands_for[c.0 as usize].is_some());
+        let mut renamed = Vec::new();
+        for (i, l) in self.links.iter_mut().enumerate() {
+            if gave_way(l.receiver) || gave_way(l.source) {
+                renamed.push(i);
+            }
             l.receiver = map(l.receiver).expect("kept above");
             l.source = map(l.source).expect("kept above");
         }
@@ -536,5 +545,20 @@ impl Solver {
         }
         self.clusters.side_order = order;
         self.links_unsorted = true;
+        self.reevaluate_at(&renamed);
+    }
+
+    /// Evaluates the links at `positions` again in place (their ends' surfaces or
+    /// representatives changed), stale for the oracle.
+    pub(crate) fn reevaluate_at(&mut self, positions: &[usize]) {
+        use rayon::prelude::*;
+        let fresh: Vec<(crate::link::Link, u32, [f32; 8])> = positions
+            .par_iter()
+            .with_min_len(8)
+            .map(|&i| self.reevaluate(self.links[i]))
+            .collect();
+        for (&i, f) in positions.iter().zip(&fresh) {
+            self.store_reevaluated(i, f, true);
+        }
     }
 }

@@ -253,23 +253,13 @@ fn patches_numbered_anew_keep_every_side() {
 /// Two objects removed by two updates with no iteration between (the second leaves a
 /// cluster with nothing live inside, its links carrying nothing): the tombstones are
 /// dropped with those links, and the answer is a from-scratch solve's.
+///
+/// (With the luminaire and the table gone, the crate's parent cluster holds nothing else
+/// live and gives way to it when the tombstones are dropped: its links keep their
+/// surfaces but get other representative ones, and are evaluated again — without that,
+/// four of them were stale.)
 #[test]
 fn objects_removed_one_after_the_other_without_iterating() {
-    removed_one_after_the_other(&[(2, 3), (1, 3)]);
-}
-
-/// The luminaire and the table removed (together or one after the other): the next
-/// refinement makes four links from the ceiling around the luminaire's place into the
-/// crate's cluster with a zero visibility where a fresh evaluation finds 0.5–0.75
-/// (`audit_links`; moving both away and switching the luminaire off instead gives none).
-/// Known defect, open in issue #4: `cargo test -p radiosity -- --ignored luminaire_and`.
-#[test]
-#[ignore = "known defect (issue #4): four links created after the removal are stale"]
-fn the_luminaire_and_the_table_removed() {
-    removed_one_after_the_other(&[(1, 2)]);
-}
-
-fn removed_one_after_the_other(pairs: &[(u32, u32)]) {
     let with = room((Vec3::new(0.5, 0.5, 0.0), 0.3), LAMP);
     let without = |gone: &[u32]| Input {
         patches: (with.patches.iter())
@@ -278,7 +268,7 @@ fn removed_one_after_the_other(pairs: &[(u32, u32)]) {
             .collect(),
         point_lights: with.point_lights.clone(),
     };
-    for &(a, b) in pairs {
+    for (a, b) in [(2, 3), (1, 3), (1, 2)] {
         let mut s = scratch(&with, settings());
         let sides = s.stats().sides;
         s.update(&without(&[a])).unwrap();
