@@ -661,6 +661,19 @@ mod tests {
         c
     }
 
+    /// An in-process bus with a probe that senses textures and orders.
+    fn probed_bus() -> (Bus, viper::Port) {
+        let mut bus = Bus::in_process();
+        let port = bus
+            .port(
+                "probe",
+                EntityKind::InvisibleService,
+                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+            )
+            .unwrap();
+        (bus, port)
+    }
+
     /// Steps the bus until the entity reports a final state for `revision`; returns the
     /// texture stimuli and statuses seen on the way.
     fn run(
@@ -697,14 +710,7 @@ mod tests {
     fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
         let scene = office();
         let store = Arc::new(TextureStore::new());
-        let mut bus = Bus::in_process();
-        let port = bus
-            .port(
-                "probe",
-                EntityKind::InvisibleService,
-                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
-            )
-            .unwrap();
+        let (mut bus, port) = probed_bus();
         let lamp = scene.find("DeskLamp").unwrap();
         let mut transform = scene.get(lamp).unwrap().transform;
         let mut moved = scene.clone();
@@ -816,14 +822,7 @@ mod tests {
     fn removals_and_additions_are_updates() {
         let scene = office();
         let store = Arc::new(TextureStore::new());
-        let mut bus = Bus::in_process();
-        let port = bus
-            .port(
-                "probe",
-                EntityKind::InvisibleService,
-                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
-            )
-            .unwrap();
+        let (mut bus, port) = probed_bus();
         let mut next = scene.clone();
         bus.add(LightingEntity::new(scene, coarse(), store.clone()))
             .unwrap();
@@ -933,14 +932,7 @@ mod tests {
         config.preview_epsilon = Some(5e-2);
         config.budget = Duration::from_secs(3600); // only the stages publish
         let store = Arc::new(TextureStore::new());
-        let mut bus = Bus::in_process();
-        let port = bus
-            .port(
-                "probe",
-                EntityKind::InvisibleService,
-                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
-            )
-            .unwrap();
+        let (mut bus, port) = probed_bus();
         bus.add(LightingEntity::new(office(), config, store.clone()))
             .unwrap();
         let (textures, statuses) = run(&mut bus, &port, 0);
