@@ -663,7 +663,7 @@ mod tests {
 
     /// An in-process bus with a probe that senses textures and orders.
     fn probed_bus() -> (Bus, viper::Port) {
-        let mut bus = Bus::in_process();
+        let bus = Bus::in_process();
         let port = bus
             .port(
                 "probe",
