@@ -302,16 +302,8 @@ impl Solver {
         info.rho = [0.0; 3];
         info.bounds = Aabb::EMPTY;
         info.area = 0.0;
-        let root = info.root.0 as usize;
-        let mut stack = vec![root as u32];
-        while let Some(id) = stack.pop() {
-            let e = &mut self.elements.elements[id as usize];
-            e.b = [0.0; 3];
-            e.b_lin = [[0.0; 3]; 2];
-            e.h = [0.0; 3];
-            e.h_lin = [[0.0; 3]; 2];
-            stack.extend(e.children());
-        }
+        // Its radiosity stays until the update's push–pull of it (ρ = E = 0): the first
+        // solution by differences reads it to take the light of its links away.
     }
 
     /// The live sides in the order a fresh validation of the current input lists them
