@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Error of our solution at given settings against ours at a much tighter epsilon
+"""Error of our solution at given settings against ours at a much tighter accuracy
 (issue #3 validation): illuminance on an N x N work-plane grid, RMS and max relative
 difference over points lit to at least 5 % of the reference median.
 
@@ -7,7 +7,7 @@ Usage (from the repository root, after
 `cargo build --release -p radiosity --example illuminance_points`):
 
     python3 scripts/convergence.py SCENE[:HEIGHT] [--grid 8]
-        [--epsilon 1e-4] [--reference-epsilon 1e-6] [--reference-tolerance 1e-6]
+        [--accuracy 1e-4] [--reference-accuracy 1e-6] [--reference-tolerance 1e-6]
         [--reference-min-area-fraction 1e-5]
 """
 
@@ -41,9 +41,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scene", help="SCENE[:HEIGHT]")
     ap.add_argument("--grid", type=int, default=8)
-    ap.add_argument("--epsilon", default="1e-4")
+    ap.add_argument("--accuracy", default="1e-4")
     ap.add_argument("--tolerance", default="1e-4")
-    ap.add_argument("--reference-epsilon", default="1e-6")
+    ap.add_argument("--reference-accuracy", default="1e-6")
     ap.add_argument("--reference-tolerance", default="1e-6")
     ap.add_argument("--max-iterations", default="200")
     ap.add_argument("--reference-min-area-fraction", default="1e-5",
@@ -54,10 +54,10 @@ def main():
     scene, _, h = args.scene.partition(":")
     height = float(h) if h else 0.8
     test, t_test = run(example, scene, args.grid, height,
-                       ["--epsilon", args.epsilon, "--tolerance", args.tolerance,
+                       ["--accuracy", args.accuracy, "--tolerance", args.tolerance,
                         "--max-iterations", args.max_iterations])
     ref, t_ref = run(example, scene, args.grid, height,
-                     ["--epsilon", args.reference_epsilon, "--tolerance", args.reference_tolerance,
+                     ["--accuracy", args.reference_accuracy, "--tolerance", args.reference_tolerance,
                       "--max-iterations", args.max_iterations,
                       "--min-area-fraction", args.reference_min_area_fraction])
     median = statistics.median(ref)
@@ -65,9 +65,9 @@ def main():
     rms = math.sqrt(sum(d * d for d in rel) / len(rel))
     worst = max(rel, key=abs)
     print(
-        "%s: %d points (%d compared); epsilon %s vs %s: mean lux %.2f vs %.2f; relative "
+        "%s: %d points (%d compared); accuracy %s vs %s: mean lux %.2f vs %.2f; relative "
         "difference RMS %.3f %%, mean %+.3f %%, max %+.3f %%; wall %.1f s vs %.1f s"
-        % (scene, len(ref), len(rel), args.epsilon, args.reference_epsilon,
+        % (scene, len(ref), len(rel), args.accuracy, args.reference_accuracy,
            statistics.mean(test), statistics.mean(ref), 100 * rms,
            100 * statistics.mean(rel), 100 * worst, t_test, t_ref)
     )

@@ -96,9 +96,9 @@ pub struct LightingConfig {
     /// atlas's texels (or its size changed).
     pub change_threshold: f32,
     /// Coarse-to-fine (anytime): first solve with this larger refinement threshold ε and
-    /// publish it (state `budget`), then solve at `settings.epsilon`. A converged coarse
+    /// publish it (state `budget`), then solve at `settings.accuracy`. A converged coarse
     /// solution is a better first answer than a few iterations of the fine one. `None`
-    /// (or a value not above `settings.epsilon`): one solve.
+    /// (or a value not above `settings.accuracy`): one solve.
     pub preview_epsilon: Option<f32>,
 }
 
@@ -110,7 +110,7 @@ impl Default for LightingConfig {
             // converges in about 0.3 s from scratch on a loaded 2-core machine instead of
             // 30 s (BENCHMARKS.md, session latency).
             settings: Settings {
-                epsilon: 3e-3,
+                accuracy: 3e-3,
                 ..Settings::default()
             },
             textures: TextureSettings::default(),
@@ -410,10 +410,10 @@ impl LightingEntity {
         let preview = self
             .config
             .preview_epsilon
-            .filter(|e| *e > self.config.settings.epsilon);
+            .filter(|e| *e > self.config.settings.accuracy);
         let mut settings = self.config.settings;
         if let Some(e) = preview {
-            settings.epsilon = e;
+            settings.accuracy = e;
         }
         let started = Instant::now();
         match Solver::new(&input, settings) {
@@ -657,7 +657,7 @@ mod tests {
 
     fn coarse() -> LightingConfig {
         let mut c = LightingConfig::default();
-        c.settings.epsilon = 1e-2;
+        c.settings.accuracy = 1e-2;
         c
     }
 

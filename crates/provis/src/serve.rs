@@ -28,9 +28,9 @@ pub struct ServeArgs {
     /// published then, and the converged ones when they are ready.
     #[arg(long, default_value_t = 100)]
     pub budget_ms: u64,
-    /// Refinement threshold ε of the lighting engine (radiosity::Settings::epsilon):
+    /// Refinement threshold ε of the lighting engine (radiosity::Settings::accuracy):
     /// larger is coarser and faster.
-    #[arg(long, default_value_t = provis::lighting::LightingConfig::default().settings.epsilon)]
+    #[arg(long, default_value_t = provis::lighting::LightingConfig::default().settings.accuracy)]
     pub accuracy: f32,
     /// The highest role a user may ask for (viewer, participant, designer, admin).
     #[arg(long, default_value = "designer")]
@@ -95,7 +95,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         ..ServerConfig::default()
     };
     config.lighting.budget = Duration::from_millis(args.budget_ms);
-    config.lighting.settings.epsilon = args.accuracy;
+    config.lighting.settings.accuracy = args.accuracy;
     if !config.viewer_dir.join("node_modules/three").is_dir() {
         eprintln!(
             "warning: {} has no node_modules/three: run `npm ci` there (scripts/serve.sh does)",

@@ -71,7 +71,7 @@ pub fn settings(o: &SolveOptions) -> anyhow::Result<radiosity::Settings> {
         if !(e.is_finite() && e > 0.0) {
             bail!("--accuracy {e}: must be a positive number");
         }
-        s.epsilon = e;
+        s.accuracy = e;
     }
     if let Some(b) = o.budget {
         if !(b.is_finite() && b > 0.0) {

@@ -26,7 +26,7 @@ fn config() -> ServerConfig {
         addr: "127.0.0.1:0".parse().unwrap(),
         ..ServerConfig::default()
     };
-    config.lighting.settings.epsilon = 1e-2;
+    config.lighting.settings.accuracy = 1e-2;
     config
 }
 

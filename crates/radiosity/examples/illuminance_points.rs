@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! cargo run --release -p radiosity --example illuminance_points -- SCENE \
-//!     (--points FILE | --grid N [--height H]) [--basis constant|linear] [--epsilon E] [--tolerance T] \
+//!     (--points FILE | --grid N [--height H]) [--basis constant|linear] [--accuracy E] [--tolerance T] \
 //!     [--max-iterations K] [--min-area-fraction F] [--near-order N]
 //! ```
 //!
@@ -24,7 +24,7 @@ use radiosity::{from_scene, Basis, Input, Settings, Solver};
 const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 const USAGE: &str = "usage: illuminance_points SCENE (--points FILE | --grid N [--height H]) \
-                     [--basis constant|linear] [--epsilon E] [--tolerance T] [--max-iterations K] [--min-area-fraction F] [--near-order N]";
+                     [--basis constant|linear] [--accuracy E] [--tolerance T] [--max-iterations K] [--min-area-fraction F] [--near-order N]";
 
 enum Where {
     Points(String),
@@ -53,7 +53,7 @@ fn parse() -> Result<Options, String> {
             "--points" => points = Some(value::<String>("--points", args.next())?),
             "--grid" => grid = Some(value::<usize>("--grid", args.next())?),
             "--height" => height = value("--height", args.next())?,
-            "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
+            "--accuracy" => settings.accuracy = value("--accuracy", args.next())?,
             "--basis" => {
                 settings.basis = match args.next().as_deref() {
                     Some("constant") => Basis::Constant,
@@ -174,9 +174,9 @@ fn main() -> ExitCode {
     solver.solve();
     let st = solver.stats();
     eprintln!(
-        "{}: epsilon {:e}, {:.2} s, {} iterations, {} links, {} elements, residual {:.2e}, converged {}",
+        "{}: accuracy {:e}, {:.2} s, {} iterations, {} links, {} elements, residual {:.2e}, converged {}",
         o.scene,
-        o.settings.epsilon,
+        o.settings.accuracy,
         t.elapsed().as_secs_f64(),
         st.iterations,
         st.links,

@@ -1,7 +1,7 @@
 //! Solves a scene (MGF or VRML97) and prints one line per iteration, then a summary.
 //!
 //! `cargo run --release -p radiosity --example solve_mgf -- <scene> [max_iterations]
-//! [refine_budget] [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--regather R] [--quiet]`
+//! [max_splits_per_iteration] [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet]`
 //!
 //! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
 //! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
@@ -13,8 +13,8 @@ use std::time::Instant;
 
 use radiosity::{from_scene, Basis, Settings, Solver, Warning};
 
-const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [refine_budget] \
-                     [--threads N] [--basis constant|linear] [--epsilon E] [--tolerance T] [--regather R] [--quiet]";
+const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [max_splits_per_iteration] \
+                     [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet]";
 
 /// Command-line options of this example.
 struct Options {
@@ -38,7 +38,7 @@ fn parse() -> Result<Options, String> {
     while let Some(a) = args.next() {
         match a.as_str() {
             "--threads" => threads = Some(value("--threads", args.next())?),
-            "--epsilon" => settings.epsilon = value("--epsilon", args.next())?,
+            "--accuracy" => settings.accuracy = value("--accuracy", args.next())?,
             "--basis" => {
                 settings.basis = match args.next().as_deref() {
                     Some("constant") => Basis::Constant,
@@ -54,7 +54,10 @@ fn parse() -> Result<Options, String> {
                 match positional {
                     0 => path = Some(a),
                     1 => settings.max_iterations = value("max_iterations", Some(a))?,
-                    2 => settings.refine_budget = value("refine_budget", Some(a))?,
+                    2 => {
+                        settings.max_splits_per_iteration =
+                            value("max_splits_per_iteration", Some(a))?
+                    }
                     _ => return Err(format!("unexpected argument {a}")),
                 }
                 positional += 1;

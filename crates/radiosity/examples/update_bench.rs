@@ -3,7 +3,7 @@
 //! (the first updated solution), and to convergence, with the update's counts.
 //!
 //! `cargo run --release -p radiosity --example update_bench -- <scene> <object> \
-//!  [--steps N] [--dx X --dy Y --dz Z] [--epsilon E] [--regather R] [--scratch] \
+//!  [--steps N] [--dx X --dy Y --dz Z] [--accuracy E] [--regather R] [--scratch] \
 //!  [--solution FILE]`
 //!
 //! `<object>` is a scene object name, or several separated by commas (each subtree moves,
@@ -48,7 +48,7 @@ fn run() -> Result<(), String> {
             "--dx" => d.x = num("--dx")?,
             "--dy" => d.y = num("--dy")?,
             "--dz" => d.z = num("--dz")?,
-            "--epsilon" => settings.epsilon = num("--epsilon")?,
+            "--accuracy" => settings.accuracy = num("--accuracy")?,
             "--regather" => settings.regather = num("--regather")?,
             "--scratch" => scratch = true,
             "--solution" => solution = Some(args.next().ok_or("--solution needs a file")?),

@@ -97,7 +97,7 @@ struct Group {
 impl Solver {
     /// The refinement threshold `ε·Φ` (or `ε·B_ref`) in the oracle's norm.
     pub(crate) fn threshold(&self) -> f32 {
-        self.settings.epsilon
+        self.settings.accuracy
             * match self.settings.norm {
                 Norm::Power => self.phi,
                 Norm::Radiosity => self.b_ref,

@@ -73,7 +73,7 @@ impl Solver {
         let rho = self.sides[er.side as usize].rho;
         let e = (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max) * l.error.max(l.error_source);
         let limit = match self.settings.norm {
-            Norm::Power => self.settings.relative_floor * self.settings.epsilon * self.b_ref,
+            Norm::Power => self.settings.relative_floor * self.settings.accuracy * self.b_ref,
             Norm::Radiosity => self.settings.relative_floor * threshold,
         };
         e <= limit
@@ -104,7 +104,7 @@ impl Solver {
             let e =
                 (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max) * l.error.max(l.error_source);
             let limit = match self.settings.norm {
-                Norm::Power => self.settings.relative_floor * self.settings.epsilon * self.b_ref,
+                Norm::Power => self.settings.relative_floor * self.settings.accuracy * self.b_ref,
                 Norm::Radiosity => self.settings.relative_floor * threshold,
             };
             p = p.max(e / limit.max(f32::MIN_POSITIVE));

@@ -21,7 +21,7 @@ pub enum Norm {
     Radiosity,
 }
 
-/// The Galerkin basis of element radiosity (issue #3 item 4).
+/// The Galerkin basis of element radiosity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Basis {
     /// One constant function per element (piecewise-constant radiosity).
@@ -35,10 +35,12 @@ pub enum Basis {
 /// Settings of [`crate::Solver`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
-    /// Refinement threshold ε: a link is accepted when the power error it may cause at its
-    /// receiver is at most `ε · Φ`, Φ the scene's emitted power (BF refinement relative to
-    /// emitted power).
-    pub epsilon: f32,
+    /// The accuracy ε of the refinement oracle (`--accuracy` on every command): a link is
+    /// accepted when the error it may cause at its receiver is at most ε relative to the
+    /// emitted power — `ε · Φ` in the power norm (Φ the scene's emitted power; BF
+    /// refinement [HSA91]), `ε · B_ref` in the radiosity norm ([`Norm`]). Smaller is finer
+    /// and slower.
+    pub accuracy: f32,
     /// δ: element links must also have a relative kernel error `ΔK ≤ δ·K` (unless their
     /// error is below `relative_floor · ε`). Per-link errors along a leaf's chain of
     /// ancestors then sum to at most δ of its irradiance instead of growing with the
@@ -81,7 +83,7 @@ pub struct Settings {
     /// Forced splits (cluster self-links, overlapping cluster ends) are never deferred,
     /// and with budget left the largest errors are always split, so every iteration
     /// progresses. Point-light links are not budgeted.
-    pub refine_budget: usize,
+    pub max_splits_per_iteration: usize,
     /// Galerkin basis.
     pub basis: Basis,
     /// Selective gathering ([`crate::Solver::iterate`]): a receiver gathers again only
@@ -96,7 +98,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Settings {
         Settings {
-            epsilon: 1e-4,
+            accuracy: 1e-4,
             norm: Norm::Power,
             relative_error: 0.1,
             relative_floor: 1.0,
@@ -111,7 +113,7 @@ impl Default for Settings {
             tolerance: 1e-4,
             max_iterations: 200,
             max_links: 20_000_000,
-            refine_budget: 0,
+            max_splits_per_iteration: 0,
             basis: Basis::Constant,
             regather: 1.0,
         }
@@ -121,8 +123,8 @@ impl Default for Settings {
 impl Settings {
     pub(crate) fn check(&self) -> Result<(), crate::Error> {
         let bad = |name, what| Err(crate::Error::Settings { name, what });
-        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
-            return bad("epsilon", "must be finite and positive");
+        if !(self.accuracy.is_finite() && self.accuracy > 0.0) {
+            return bad("accuracy", "must be finite and positive");
         }
         if !(self.min_area_fraction.is_finite() && self.min_area_fraction >= 0.0) {
             return bad("min_area_fraction", "must be finite and non-negative");

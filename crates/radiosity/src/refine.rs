@@ -18,14 +18,14 @@ impl Solver {
     /// number of links split, the number deferred by the budget, and where the links it
     /// created start (those before keep their order).
     pub(crate) fn refine(&mut self) -> (usize, usize, usize) {
-        let threshold = self.settings.epsilon
+        let threshold = self.settings.accuracy
             * match self.settings.norm {
                 Norm::Power => self.phi,
                 Norm::Radiosity => self.b_ref,
             };
         let mut refined = 0usize;
         let mut deferred = 0usize;
-        let budget = self.settings.refine_budget;
+        let budget = self.settings.max_splits_per_iteration;
         // Surface and cluster links: the stale ones and those whose source brightened by
         // more than RECHECK_GROWTH since they were accepted.
         self.refresh_cluster_power();

@@ -243,7 +243,7 @@ mod tests {
     #[test]
     fn an_object_that_left_its_cluster_is_reinserted() {
         let settings = Settings {
-            epsilon: 2e-3,
+            accuracy: 2e-3,
             ..Settings::default()
         };
         let mut reinserted = 0;
@@ -303,7 +303,7 @@ mod tests {
     #[test]
     fn two_objects_are_reinserted_under_one_root() {
         let settings = Settings {
-            epsilon: 2e-3,
+            accuracy: 2e-3,
             ..Settings::default()
         };
         let mut s = Solver::new(&panel_room(0.0), settings).unwrap();
@@ -337,7 +337,7 @@ mod tests {
     #[test]
     fn nested_reinsertions_keep_the_partition() {
         let settings = Settings {
-            epsilon: 2e-3,
+            accuracy: 2e-3,
             ..Settings::default()
         };
         let shifted = |moves: &[(u32, f32, f32)]| {

@@ -580,7 +580,7 @@ mod tests {
         for basis in [crate::Basis::Constant, crate::Basis::Linear] {
             let settings = Settings {
                 regather: 0.0,
-                epsilon: 1e-3,
+                accuracy: 1e-3,
                 basis,
                 ..Settings::default()
             };

@@ -46,7 +46,7 @@ pub struct IterationReport {
     /// Links refined (split) during this iteration's lazy refinement.
     pub refined: usize,
     /// Links above the oracle's threshold that could be split but were deferred by the
-    /// per-iteration budget ([`Settings::refine_budget`]). Links whose split end is at
+    /// per-iteration budget ([`Settings::max_splits_per_iteration`]). Links whose split end is at
     /// the minimum area are accepted, never pending.
     pub pending: usize,
     /// Links after refinement.

@@ -34,12 +34,12 @@ fn cubes(k: usize) -> Input {
     }
 }
 
-fn solve(input: &Input, clustering: bool, epsilon: f32) -> Solver {
+fn solve(input: &Input, clustering: bool, accuracy: f32) -> Solver {
     let mut s = Solver::new(
         input,
         Settings {
             clustering,
-            epsilon,
+            accuracy,
             tolerance: 1e-5,
             // Jacobi, so that the transfer ratio is a conservation check.
             method: radiosity::Method::Jacobi,

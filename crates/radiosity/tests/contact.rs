@@ -131,7 +131,7 @@ fn refinement_budget_bounds_each_iteration() {
     let mut s = Solver::new(
         &inp,
         Settings {
-            refine_budget: budget,
+            max_splits_per_iteration: budget,
             ..Settings::default()
         },
     )

@@ -27,7 +27,7 @@ fn offset_plates(basis: Basis, depth: u8) -> (f64, f64) {
         &inp,
         Settings {
             basis,
-            epsilon: 1e-9,
+            accuracy: 1e-9,
             relative_error: 1e-6,
             min_area_fraction: 0.0,
             min_area_max: 0.0,

@@ -24,7 +24,7 @@ fn cornell_box_from_vrml() {
     let input = from_scene(&scene);
     assert!(!input.patches.is_empty());
     let settings = Settings {
-        epsilon: 1e-2,
+        accuracy: 1e-2,
         ..Settings::default()
     };
     let mut s = Solver::new(&input, settings).expect("valid input");
@@ -59,7 +59,7 @@ fn benchmark_renderpark_scenes() {
             .unwrap_or(d)
     };
     let settings = Settings {
-        epsilon: env("RADIOSITY_EPS", 1e-4),
+        accuracy: env("RADIOSITY_EPS", 1e-4),
         relative_error: env("RADIOSITY_REL", 0.1),
         max_iterations: env("RADIOSITY_ITERS", 200.0) as usize,
         clustering: env("RADIOSITY_CLUSTERING", 1.0) > 0.0,

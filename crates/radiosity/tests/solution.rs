@@ -39,7 +39,7 @@ fn scene() -> Input {
 
 fn settings() -> Settings {
     Settings {
-        epsilon: 1e-3,
+        accuracy: 1e-3,
         ..Settings::default()
     }
 }

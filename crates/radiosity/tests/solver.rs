@@ -157,7 +157,7 @@ fn hierarchical_agrees_with_dense_matrix() {
             let mut s = Solver::new(
                 &inp,
                 Settings {
-                    epsilon: eps,
+                    accuracy: eps,
                     min_area_fraction: 0.0,
                     clustering,
                     ..base
@@ -262,7 +262,7 @@ fn bad_input() {
     let e = Solver::new(
         &inp,
         Settings {
-            epsilon: f32::NAN,
+            accuracy: f32::NAN,
             ..Settings::default()
         },
     )

@@ -75,7 +75,7 @@ pub(crate) fn room_with(faces: Vec<Polygon>, crate_pose: (Vec3, f32), lamp: Opti
 
 pub(crate) fn settings() -> Settings {
     Settings {
-        epsilon: 2e-3,
+        accuracy: 2e-3,
         ..Settings::default()
     }
 }
@@ -113,7 +113,7 @@ pub(crate) fn as_accurate_as_from_scratch(inc: &Solver, input: &Input, s: Settin
     let tight = scratch(
         input,
         Settings {
-            epsilon: s.epsilon / 10.0,
+            accuracy: s.accuracy / 10.0,
             ..s
         },
     );

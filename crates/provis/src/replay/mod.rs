@@ -319,7 +319,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             scene: &args.scene,
             changes: &args.changes,
             engine: engine::ENGINE,
-            accuracy: settings.epsilon,
+            accuracy: settings.accuracy,
             basis: match settings.basis {
                 radiosity::Basis::Constant => "constant",
                 radiosity::Basis::Linear => "linear",
