@@ -67,6 +67,7 @@ mod query;
 mod refine;
 mod reinsert;
 mod rows;
+mod run;
 mod selective;
 pub mod shaft;
 mod solution;
@@ -81,12 +82,12 @@ pub mod visibility;
 #[cfg(feature = "scene")]
 mod from_scene;
 
-pub use anytime::Progress;
 pub use error::{Error, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
+pub use run::{Progress, Stop, Until};
 pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, IterationTimings, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};

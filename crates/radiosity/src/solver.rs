@@ -204,11 +204,8 @@ pub struct Solver {
     /// The last iteration met the stopping rule and nothing changed since.
     #[serde(default)]
     pub(crate) settled: bool,
-    /// Duration of the last iteration run by [`Solver::run_for`].
-    #[serde(skip)]
-    pub(crate) last_iteration_time: std::time::Duration,
     /// Reports recorded before the last change (the iteration limit of
-    /// [`Solver::run_for`] counts from there).
+    /// [`Solver::run`] counts from there).
     #[serde(default)]
     pub(crate) iterations_at_change: usize,
     /// View importance per side ([`Solver::set_view_importance`]); empty: none.
@@ -437,7 +434,6 @@ impl Solver {
             row_scale_age: (0, 0, 0),
             checked: (Vec::new(), Vec::new()),
             settled: false,
-            last_iteration_time: std::time::Duration::ZERO,
             iterations_at_change: 0,
             importance: Vec::new(),
             sweep_order: Vec::new(),
@@ -1172,37 +1168,6 @@ impl Solver {
         }
         self.reports.push(report);
         report
-    }
-
-    /// Iterates until the stopping rule holds or the iteration limit is reached; returns
-    /// the reports of the iterations done by this call.
-    ///
-    /// Stopping rule ([`IterationReport::meets_stopping_rule`]): the residual is below
-    /// [`Settings::tolerance`] **and** the oracle deferred no link. Links that cannot be split further (both ends at
-    /// the minimum area or depth) are accepted by the oracle and do not hold the solve
-    /// up. At the limit a
-    /// [`Warning::NotConverged`] is recorded ([`Solver::converged`] is then false).
-    pub fn solve(&mut self) -> Vec<IterationReport> {
-        let first = self.reports.len();
-        if self.phi <= 0.0 {
-            self.iterate();
-            return self.reports[first..].to_vec();
-        }
-        loop {
-            let r = self.iterate();
-            let done = r.meets_stopping_rule(self.settings.tolerance);
-            if done {
-                break;
-            }
-            if self.reports.len() - first >= self.settings.max_iterations {
-                self.warnings.push(Warning::NotConverged {
-                    iterations: self.reports.len() - first,
-                    residual: r.residual,
-                });
-                break;
-            }
-        }
-        self.reports[first..].to_vec()
     }
 
     /// True when the last [`Solver::solve`] met its stopping rule.

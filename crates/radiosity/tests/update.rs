@@ -627,30 +627,40 @@ fn updates_in_a_row_without_iterating() {
     as_accurate_as_from_scratch(&s, &last, settings(), "two updates in a row");
 }
 
-/// Anytime solving: `run_for` returns after about its budget with the best solution so
+/// Anytime solving: a run with a budget returns after about it with the best solution so
 /// far; repeated calls converge to what `solve` gives, then return at once until the
 /// next change.
+/// [`Solver::run`] within `budget`, every iteration let through.
+fn run_for(s: &mut Solver, budget: std::time::Duration) -> radiosity::Progress {
+    s.run(&radiosity::Until::budget(budget), |_, _| {
+        std::ops::ControlFlow::Continue(())
+    })
+}
+
 #[test]
-fn run_for_is_anytime_and_settles() {
+fn a_run_with_a_budget_is_anytime_and_settles() {
     let lamp = Some(Vec3::new(2.0, 1.5, 2.0));
     let a = room((Vec3::new(0.4, 0.5, 0.0), 0.2), lamp);
     let b = room((Vec3::new(1.6, 1.9, 0.0), 1.3), lamp);
     let mut s = scratch(&a, settings());
     let mut t = scratch(&a, settings());
-    assert!(s.is_settled() && s.run_for(std::time::Duration::ZERO).iterations == 0);
+    assert!(s.is_settled() && run_for(&mut s, std::time::Duration::ZERO).iterations == 0);
     s.update(&b).unwrap();
     t.update(&b).unwrap();
     assert!(!s.is_settled());
     // A zero budget still does one iteration.
-    let p = s.run_for(std::time::Duration::ZERO);
+    let p = run_for(&mut s, std::time::Duration::ZERO);
     assert_eq!(p.iterations, 1);
     let mut calls = 1;
-    while !s.run_for(std::time::Duration::from_millis(2)).converged {
+    while !run_for(&mut s, std::time::Duration::from_millis(2)).converged {
         calls += 1;
         assert!(calls < 200, "does not settle");
     }
     assert!(s.is_settled());
-    assert_eq!(s.run_for(std::time::Duration::from_secs(1)).iterations, 0);
+    assert_eq!(
+        run_for(&mut s, std::time::Duration::from_secs(1)).iterations,
+        0
+    );
     t.solve();
     assert!(t.converged());
     // The same iterations in the same order: the same solution.
@@ -680,13 +690,13 @@ fn view_importance_orders_work_not_the_result() {
     // After a move, a zero budget: one iteration, then the local pass of the seen sides.
     let moved = room((Vec3::new(1.6, 1.9, 0.0), 1.3), lamp);
     s.update(&moved).unwrap();
-    let p = s.run_for(std::time::Duration::ZERO);
+    let p = run_for(&mut s, std::time::Duration::ZERO);
     assert_eq!(p.iterations, 1);
     assert_eq!(p.local_sides, 7, "the floor and the crate's six faces");
     // Clearing it: no local pass.
     s.set_view_importance(&[]);
     assert!(s.view_importance().is_empty());
-    let p = s.run_for(std::time::Duration::ZERO);
+    let p = run_for(&mut s, std::time::Duration::ZERO);
     assert_eq!(p.local_sides, 0);
 }
 
