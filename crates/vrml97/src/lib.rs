@@ -43,7 +43,14 @@
 //! - PROTO field defaults may USE names DEFined before the PROTO in its enclosing scope;
 //!   each default has its own namespace for its own DEFs.
 //! - A ROUTE may name an eventOut `x_changed` as `x` and an eventIn `set_x` as `x`.
-//! - Invalid UTF-8 is an error (`invalid-utf8`, with its line and column), not replaced.
+//! - Invalid UTF-8 is an error (`invalid-utf8`, with its line and column), not replaced,
+//!   except inside comments, where the bytes carry no meaning: they are read as U+FFFD with
+//!   one `invalid-utf8-comment` warning per file (when the file is read by this crate, as
+//!   [`load_path`] does; [`decode()`] stays strict, having no way to warn).
+//! - A ROUTE written inside an MFNode list (`children [ … ROUTE a.b TO c.d … ]`, as many
+//!   exporters write) is checked like any ROUTE and kept, with a `route-in-list` warning, as
+//!   a ROUTE of the body of the node whose field the list is (dropped in a PROTO field
+//!   default, which no node holds).
 //!
 //! ```
 //! let world = vrml97::load_str("box.wrl", "#VRML V2.0 utf8\nDEF B Shape { geometry Box {} }",

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::ast::*;
-use crate::decode::{decode_bytes, DecodeError};
+use crate::decode::{decode_lenient, DecodeError, Decoded};
 use crate::diagnostics::{Diagnostic, Severity};
 use crate::expander::{Expander, ExternKey, ExternTarget};
 use crate::parser::{builtin_urn, parse_document};
@@ -36,37 +36,42 @@ impl Loader<'_> {
     fn add_text(
         &mut self,
         path: &Path,
-        text: Result<String, DecodeError>,
+        decoded: Result<Decoded, DecodeError>,
     ) -> Result<FileId, Vec<Diagnostic>> {
-        let (text, decode_err) = match text {
-            Ok(t) => (t, None),
-            Err(DecodeError::Utf8 { offset, lossy }) => {
-                let e = DecodeError::Utf8 {
-                    offset,
-                    lossy: String::new(),
-                };
-                // Map the raw offset into the lossy text (each bad sequence is 3 bytes there).
-                let off = lossy
-                    .char_indices()
-                    .find(|(_, c)| *c == '\u{fffd}')
-                    .map(|(i, _)| i)
-                    .unwrap_or(0);
-                let _ = offset;
-                (lossy, Some((e, off)))
+        let (decoded, decode_err) = match decoded {
+            Ok(d) => {
+                let invalid = d.invalid.map(|(offset, at)| {
+                    let e = DecodeError::Utf8 {
+                        offset,
+                        lossy: String::new(),
+                    };
+                    (e, at)
+                });
+                (d, invalid)
             }
-            Err(e) => (String::new(), Some((e, 0))),
+            Err(e) => (Decoded::from(String::new()), Some((e, 0))),
         };
-        let id = self.sources.add(SourceFile::new(path, text));
+        let id = self.sources.add(SourceFile::new(path, decoded.text));
         self.docs.push(None);
-        if let Some((e, off)) = decode_err {
-            return Err(vec![Diagnostic::error(
-                e.code(),
-                e.to_string(),
-                Some(Origin {
-                    file: id,
-                    span: Span::new(off, off + 1),
-                }),
-            )]);
+        let origin = |at: usize| {
+            Some(Origin {
+                file: id,
+                span: Span::new(at, at + 1),
+            })
+        };
+        if let Some((e, at)) = decode_err {
+            return Err(vec![Diagnostic::error(e.code(), e.to_string(), origin(at))]);
+        }
+        if let Some(&first) = decoded.in_comments.first() {
+            self.warnings.push(Diagnostic::warning(
+                "invalid-utf8-comment",
+                format!(
+                    "invalid UTF-8 in {} comment{} (the first here) read as U+FFFD; comment bytes carry no meaning",
+                    decoded.comments,
+                    if decoded.comments == 1 { "" } else { "s" }
+                ),
+                origin(first),
+            ));
         }
         let text = &self.sources.get(id).text;
         match parse_document(text, id, self.opts) {
@@ -87,7 +92,7 @@ impl Loader<'_> {
 
     fn read(&mut self, path: &Path) -> Result<FileId, Vec<Diagnostic>> {
         let text = match std::fs::read(path) {
-            Ok(bytes) => decode_bytes(&bytes, &self.opts.limits),
+            Ok(bytes) => decode_lenient(&bytes, &self.opts.limits),
             Err(e) => {
                 return Err(vec![Diagnostic::error(
                     "io",
@@ -368,7 +373,7 @@ fn load_here(path: &Path, text: Option<&str>, opts: &LoadOptions) -> Result<Worl
             let r = if t.len() > opts.limits.max_bytes {
                 Err(DecodeError::TooLarge(opts.limits.max_bytes))
             } else {
-                Ok(t.to_string())
+                Ok(Decoded::from(t.to_string()))
             };
             l.add_text(path, r)
         }
@@ -443,7 +448,7 @@ fn parse_here(
     let r = if text.len() > opts.limits.max_bytes {
         Err(DecodeError::TooLarge(opts.limits.max_bytes))
     } else {
-        Ok(text.to_string())
+        Ok(Decoded::from(text.to_string()))
     };
     match l.add_text(path, r) {
         Ok(id) => {

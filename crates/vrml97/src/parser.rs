@@ -94,6 +94,12 @@ struct Parser<'a, 'o> {
     defining: Vec<String>,
     /// Interface of the PROTO whose body we are in (`None` inside field defaults).
     iface: Vec<Option<Iface>>,
+    /// ROUTEs found inside an MFNode list, waiting to be given to the node whose field the
+    /// list is.
+    list_routes: Vec<Route>,
+    /// Whether a node owns the values being read: true in node bodies, false in PROTO
+    /// field defaults (whose list ROUTEs are dropped).
+    owned_values: Vec<bool>,
 }
 
 /// Parses a whole file's text: header, then statements.
@@ -119,6 +125,8 @@ pub(crate) fn parse_document(
         see_outer: vec![false],
         defining: Vec::new(),
         iface: vec![None],
+        list_routes: Vec::new(),
+        owned_values: vec![true],
     };
     if let Some((code, msg, span)) = info.warning {
         p.warnings
@@ -450,8 +458,14 @@ impl<'a> Parser<'a, '_> {
     fn node_body(&mut self, ntype: &NType, node: &mut Node) -> PResult<()> {
         let is_script = matches!(ntype, NType::Builtin(s) if s.name == "Script");
         let type_label = node.type_name.name.clone();
+        let first_list_route = self.list_routes.len();
+        self.owned_values.push(true);
         loop {
+            // ROUTEs read in the list of the previous field belong to this node's body.
+            node.routes
+                .extend(self.list_routes.drain(first_list_route..));
             if self.c.tok.kind != Tok::Ident {
+                self.owned_values.pop();
                 return Ok(());
             }
             let word = self.c.cur();
@@ -607,9 +621,15 @@ impl<'a> Parser<'a, '_> {
         }
     }
 
-    /// Skips the `{ … }` body of an unknown node. DEF names inside it are recorded as
-    /// skipped, so that a later USE of one is skipped too rather than reported undefined.
+    /// Skips the `{ … }` body of an unknown node (or a `[ … ]` list of an unknown field).
+    /// DEF names inside it are recorded as skipped, so that a later USE of one is skipped
+    /// too rather than reported undefined.
     fn skip_unknown_body(&mut self) -> PResult<()> {
+        let closing = if self.c.tok.kind == Tok::LBracket {
+            "a closing bracket"
+        } else {
+            "'}' closing the unknown node"
+        };
         let mut depth = 0usize;
         loop {
             match self.c.tok.kind {
@@ -631,7 +651,7 @@ impl<'a> Parser<'a, '_> {
                     }
                     continue;
                 }
-                Tok::Eof => return Err(self.c.expected("'}' closing the unknown node")),
+                Tok::Eof => return Err(self.c.expected(closing)),
                 Tok::Error => return Err(self.c.expected("a token")),
                 _ if depth == 0 => return Err(self.c.expected("'{'")),
                 _ => {}
@@ -640,10 +660,11 @@ impl<'a> Parser<'a, '_> {
         }
     }
 
-    /// A value for an unknown field in an X3D file, skipped without knowing its type.
+    /// A value for an unknown field in an X3D file (or an extension field), skipped without
+    /// knowing its type. DEF names in it are recorded as skipped, lists included.
     fn skip_unknown_value(&mut self) -> PResult<()> {
         match self.c.tok.kind {
-            Tok::LBracket => self.c.skip_balanced(),
+            Tok::LBracket => self.skip_unknown_body(),
             Tok::Str => {
                 self.c.bump();
                 Ok(())
@@ -770,6 +791,10 @@ impl<'a> Parser<'a, '_> {
                         if self.c.tok.kind != Tok::Ident {
                             return Err(self.c.expected("a node or ']'"));
                         }
+                        if self.c.at_kw("ROUTE") {
+                            self.list_route()?;
+                            continue;
+                        }
                         if let Some(n) = self.node_statement(class, context)? {
                             v.push(n);
                         }
@@ -812,7 +837,9 @@ impl<'a> Parser<'a, '_> {
         self.defs.push(HashMap::new());
         self.see_outer.push(true);
         self.iface.push(None);
+        self.owned_values.push(false);
         let v = self.value(ty, None, &format!("the default of `{name}`"));
+        self.owned_values.pop();
         self.iface.pop();
         self.see_outer.pop();
         self.defs.pop();
@@ -1004,6 +1031,26 @@ impl<'a> Parser<'a, '_> {
             urls,
             span: start.to(end),
         })
+    }
+
+    /// A ROUTE written inside an MFNode list, where VRML97 allows only nodes but many
+    /// exporters write ROUTEs among the children. Checked like any ROUTE and, with a
+    /// warning, kept as a ROUTE of the body of the node whose field the list is: a ROUTE is
+    /// a statement of its scope wherever it is written, so that is what it means. A PROTO
+    /// field default has no such node; a ROUTE there is dropped with the warning.
+    fn list_route(&mut self) -> PResult<()> {
+        let Some(r) = self.route()? else {
+            return Ok(());
+        };
+        if self.owned_values.last() == Some(&true) {
+            let msg = "ROUTE inside a node list (VRML97 allows only nodes there); read as a ROUTE of the node that has the list";
+            self.warn("route-in-list", msg.into(), r.span);
+            self.list_routes.push(r);
+        } else {
+            let msg = "ROUTE inside the node list of a PROTO field default (VRML97 allows only nodes there); dropped";
+            self.warn("route-in-list", msg.into(), r.span);
+        }
+        Ok(())
     }
 
     /// A ROUTE; `None` (with a warning) when it connects a skipped unknown node.

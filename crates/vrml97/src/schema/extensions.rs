@@ -26,6 +26,11 @@ const EXTENSION_FIELDS: &[(&str, &str)] = &[
     ("Appearance", "effects"),
     ("Appearance", "alphaMode"),
     ("Appearance", "alphaChannel"),
+    ("Appearance", "alphaCutoff"),
+    ("Appearance", "backMaterial"),
+    ("Appearance", "pointProperties"),
+    ("Appearance", "receiveShadows"),
+    ("Appearance", "shadowCaster"),
     // Castle: Shape extensions; X3D: Shape bounding box.
     ("Shape", "shading"),
     ("Shape", "bboxCenter"),
@@ -78,6 +83,24 @@ const EXTENSION_FIELDS: &[(&str, &str)] = &[
     ("*", "fogCoord"),
     ("*", "attrib"),
     ("*", "radianceTransfer"),
+    // X3D 4 (written by Castle Game Engine and glTF converters): Material texture maps,
+    // each with its texture-coordinate mapping name, and their scale factors.
+    ("Material", "ambientTexture"),
+    ("Material", "ambientTextureMapping"),
+    ("Material", "diffuseTexture"),
+    ("Material", "diffuseTextureMapping"),
+    ("Material", "emissiveTexture"),
+    ("Material", "emissiveTextureMapping"),
+    ("Material", "normalTexture"),
+    ("Material", "normalTextureMapping"),
+    ("Material", "normalScale"),
+    ("Material", "occlusionTexture"),
+    ("Material", "occlusionTextureMapping"),
+    ("Material", "occlusionStrength"),
+    ("Material", "shininessTexture"),
+    ("Material", "shininessTextureMapping"),
+    ("Material", "specularTexture"),
+    ("Material", "specularTextureMapping"),
     // Castle (from its VRML 1.0 heritage): physical material terms.
     ("Material", "mirror"),
     ("Material", "reflSpecular"),
@@ -89,6 +112,11 @@ const EXTENSION_FIELDS: &[(&str, &str)] = &[
     // X3D: TimeSensor pause/resume.
     ("TimeSensor", "pauseTime"),
     ("TimeSensor", "resumeTime"),
+    // X3D: a description on every sensor (pointing-device sensors since X3D 3.2, all
+    // sensors since X3D 4), and the axis rotation of the drag sensors.
+    ("*Sensor", "description"),
+    ("PlaneSensor", "axisRotation"),
+    ("CylinderSensor", "axisRotation"),
 ];
 
 /// X3D renamed two VRML97 fields (ISO/IEC 19775-1 §10.4.4, §25.4.2): `Switch.choice` and
@@ -134,5 +162,11 @@ mod tests {
         assert!(is_extension_field("Group", "metadata"));
         assert!(!is_extension_field("Shape", "apperance"));
         assert!(!is_extension_field("Material", "solid"));
+        assert!(is_extension_field("Material", "normalTexture"));
+        assert!(is_extension_field("Appearance", "backMaterial"));
+        assert!(!is_extension_field("Appearance", "normalTexture"));
+        assert!(is_extension_field("TouchSensor", "description"));
+        assert!(is_extension_field("ProximitySensor", "description"));
+        assert!(!is_extension_field("Transform", "description"));
     }
 }
