@@ -3,7 +3,8 @@
 //! The tree is what the file says, typed by the node schema (field values are parsed into
 //! their declared types) but not expanded: PROTO instances, USE references and ROUTEs are as
 //! written. Every node, field, declaration and route carries the byte [`Span`] it came from.
-//! [`crate::expand`] turns a [`Document`] into a tree of built-in nodes.
+//! Expansion (in [`crate::load_path`]) turns a [`Document`] into a tree of built-in nodes
+//! ([`crate::graph`]).
 //!
 //! The writer ([`crate::write`]) prints a tree so that parsing its output gives an equal tree
 //! (spans aside: equality here ignores spans, see [`Spanless`]).
@@ -223,7 +224,7 @@ pub struct Image {
 }
 
 /// A typed field value. `N` is the node representation: [`NodeStatement`] in the AST,
-/// [`crate::expand::NodeRef`] after expansion.
+/// [`crate::NodeRef`] after expansion.
 #[derive(Clone, Debug, PartialEq)]
 #[allow(missing_docs)]
 pub enum FieldValue<N> {

@@ -1,9 +1,9 @@
 //! # vrml97 — a reader and writer for VRML97 (ISO/IEC 14772-1:1997)
 //!
 //! Pipeline: bytes → [`decode()`] (gzip detected by content, UTF-8 with or without BOM, CRLF)
-//! → lexer → schema-driven parser → [`ast::Document`] (spans everywhere) → [`expand`]
+//! → lexer → schema-driven parser → [`ast::Document`] (spans everywhere) → expansion
 //! (PROTO/EXTERNPROTO instances expanded, `IS` bound, `USE` resolved, ROUTEs type-checked)
-//! → [`World`], a tree of built-in nodes that the `scene` crate turns into geometry.
+//! → [`World`], a tree of built-in nodes ([`graph`]) that the `scene` crate turns into geometry.
 //! [`write()`] prints a [`ast::Document`] back so that parse → write → parse is the identity.
 //!
 //! Errors carry a file, line and column ([`Diagnostic::render`]); no input makes this crate
@@ -21,7 +21,8 @@
 //! | [`schema`] | the 54 built-in nodes, node classes, extension fields | clause 6, §4.6.5 |
 //! | `parser` | schema-driven recursive descent, DEF/USE, PROTO, IS, ROUTE checks | clause 4, A.3 |
 //! | `loader` | EXTERNPROTO URL resolution, files read once | §4.9 |
-//! | `expander` | PROTO expansion, IS substitution, USE sharing, defaults | §4.8, §4.6.2 |
+//! | `expand` | PROTO expansion, IS substitution, USE sharing, defaults | §4.8, §4.6.2 |
+//! | [`graph`] | the expanded scene graph: [`XNode`], [`XField`], [`NodeRef`] | |
 //! | `writer` | pretty printer that reads back identically | |
 //! | `spanless` | [`ast::Spanless`] equality for round-trip tests | |
 //!
@@ -62,8 +63,8 @@
 pub mod ast;
 pub mod decode;
 pub mod diagnostics;
-pub mod expand;
-mod expander;
+mod expand;
+pub mod graph;
 mod header;
 pub mod lexer;
 mod loader;
@@ -74,10 +75,10 @@ mod spanless;
 pub mod values;
 mod writer;
 
-pub use expander::type_default;
+pub use expand::type_default;
 
 pub use diagnostics::{Diagnostic, Severity};
-pub use expand::{NodeRef, XField, XNode, XValue};
+pub use graph::{NodeRef, XField, XNode, XValue};
 pub use source::{FileId, Location, Origin, SourceFile, SourceMap, Span};
 pub use writer::fmt_string;
 

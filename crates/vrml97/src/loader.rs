@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use crate::ast::*;
 use crate::decode::{decode_lenient, DecodeError, Decoded};
 use crate::diagnostics::{Diagnostic, Severity};
-use crate::expander::{Expander, ExternKey, ExternTarget};
+use crate::expand::{Expander, ExternKey, ExternTarget};
 use crate::parser::{builtin_urn, parse_document};
 use crate::source::{FileId, Origin, SourceFile, SourceMap, Span};
 use crate::{LoadError, LoadOptions, World};

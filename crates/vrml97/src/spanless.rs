@@ -1,7 +1,7 @@
 //! [`Spanless`] equality for the AST: the same tree, wherever it was written.
 
 use crate::ast::*;
-use crate::expander::map_plain;
+use crate::expand::map_plain;
 
 fn all<T: Spanless>(a: &[T], b: &[T]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.spanless_eq(y))

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::sync::OnceLock;
 
 use crate::ast::{Access, FieldType};
-use crate::expand::XValue;
+use crate::graph::XValue;
 use crate::values::Cursor;
 
 /// What role a node type plays, which decides where it may appear.
