@@ -73,7 +73,8 @@ pub struct Node {
     pub fields: Vec<FieldAssign>,
     /// For `Script` nodes only: the interface declarations of its body, in file order.
     pub script_interface: Vec<InterfaceDecl>,
-    /// ROUTEs written inside the node body (legal in VRML97), in file order.
+    /// ROUTEs written inside the node body (legal in VRML97), or inside the node lists of
+    /// its fields (read with a `route-in-list` warning), in file order.
     pub routes: Vec<Route>,
     /// PROTO and EXTERNPROTO declarations written inside the node body, in file order.
     pub protos: Vec<Statement>,
