@@ -2,7 +2,9 @@
 //! compression). Gzip is recognised by its magic bytes `1f 8b` (RFC 1952 §2.3.1), not by
 //! the file name. A UTF-8 byte-order mark is removed. Invalid UTF-8 is rejected with the
 //! offset (and, through [`DecodeError::Utf8`], the line) of the first bad byte: silently
-//! replacing characters would change names and strings without telling anyone.
+//! replacing characters would change names and strings without telling anyone. Only
+//! inside comments, whose bytes carry no meaning, does the loader accept it, replaced by
+//! U+FFFD with a warning (`decode_lenient`).
 
 use std::borrow::Cow;
 use std::io::Read;

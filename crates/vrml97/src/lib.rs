@@ -1,6 +1,6 @@
 //! # vrml97 — a reader and writer for VRML97 (ISO/IEC 14772-1:1997)
 //!
-//! Pipeline: bytes → [`decode()`] (gzip detected by content, UTF-8 with or without BOM, CRLF)
+//! Pipeline: bytes → [`mod@decode`] (gzip detected by content, UTF-8 with or without BOM, CRLF)
 //! → lexer → schema-driven parser → [`ast::Document`] (spans everywhere) → expansion
 //! (PROTO/EXTERNPROTO instances expanded, `IS` bound, `USE` resolved, ROUTEs type-checked)
 //! → [`World`], a tree of built-in nodes ([`graph`]) that the `scene` crate turns into geometry.
