@@ -86,6 +86,13 @@ Shape {
     assert_eq!(material.sfvec3f("diffuseColor", [0.0; 3]), [1.0, 0.0, 0.0]);
     assert_eq!(material.sffloat("shininess", 0.0), 0.5);
     assert!(appearance.sfnode("texture").is_some());
+    // DEF names inside a skipped value, lists included, are skipped: a later USE of one
+    // is dropped, not reported undefined.
+    let w = load(
+        "#VRML V2.0 utf8\nAppearance { shaders [ DEF S ComposedShader {} ] }\nGroup { children [ USE S Shape {} ] }",
+    );
+    assert_eq!(warnings(&w), [("extension-field", 2, 14)]);
+    assert_eq!(w.roots[1].mfnode("children").len(), 1);
     // A misspelt VRML97 field is still an error.
     let e = load_str(
         "t.wrl",
