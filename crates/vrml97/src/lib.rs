@@ -1,9 +1,9 @@
 //! # vrml97 — a reader and writer for VRML97 (ISO/IEC 14772-1:1997)
 //!
-//! Pipeline: bytes → [`decode()`] (gzip detected by content, UTF-8 with or without BOM, CRLF)
-//! → lexer → schema-driven parser → [`ast::Document`] (spans everywhere) → [`expand`]
+//! Pipeline: bytes → [`mod@decode`] (gzip detected by content, UTF-8 with or without BOM, CRLF)
+//! → lexer → schema-driven parser → [`ast::Document`] (spans everywhere) → expansion
 //! (PROTO/EXTERNPROTO instances expanded, `IS` bound, `USE` resolved, ROUTEs type-checked)
-//! → [`World`], a tree of built-in nodes that the `scene` crate turns into geometry.
+//! → [`World`], a tree of built-in nodes ([`graph`]) that the `scene` crate turns into geometry.
 //! [`write()`] prints a [`ast::Document`] back so that parse → write → parse is the identity.
 //!
 //! Errors carry a file, line and column ([`Diagnostic::render`]); no input makes this crate
@@ -21,7 +21,8 @@
 //! | [`schema`] | the 54 built-in nodes, node classes, extension fields | clause 6, §4.6.5 |
 //! | `parser` | schema-driven recursive descent, DEF/USE, PROTO, IS, ROUTE checks | clause 4, A.3 |
 //! | `loader` | EXTERNPROTO URL resolution, files read once | §4.9 |
-//! | `expander` | PROTO expansion, IS substitution, USE sharing, defaults | §4.8, §4.6.2 |
+//! | `expand` | PROTO expansion, IS substitution, USE sharing, defaults | §4.8, §4.6.2 |
+//! | [`graph`] | the expanded scene graph: [`XNode`], [`XField`], [`NodeRef`] | |
 //! | `writer` | pretty printer that reads back identically | |
 //! | `spanless` | [`ast::Spanless`] equality for round-trip tests | |
 //!
@@ -43,7 +44,14 @@
 //! - PROTO field defaults may USE names DEFined before the PROTO in its enclosing scope;
 //!   each default has its own namespace for its own DEFs.
 //! - A ROUTE may name an eventOut `x_changed` as `x` and an eventIn `set_x` as `x`.
-//! - Invalid UTF-8 is an error (`invalid-utf8`, with its line and column), not replaced.
+//! - Invalid UTF-8 is an error (`invalid-utf8`, with its line and column), not replaced,
+//!   except inside comments, where the bytes carry no meaning: they are read as U+FFFD with
+//!   one `invalid-utf8-comment` warning per file (when the file is read by this crate, as
+//!   [`load_path`] does; [`decode()`] stays strict, having no way to warn).
+//! - A ROUTE written inside an MFNode list (`children [ … ROUTE a.b TO c.d … ]`, as many
+//!   exporters write) is checked like any ROUTE and kept, with a `route-in-list` warning, as
+//!   a ROUTE of the body of the node whose field the list is (dropped in a PROTO field
+//!   default, which no node holds).
 //!
 //! ```
 //! let world = vrml97::load_str("box.wrl", "#VRML V2.0 utf8\nDEF B Shape { geometry Box {} }",
@@ -55,8 +63,8 @@
 pub mod ast;
 pub mod decode;
 pub mod diagnostics;
-pub mod expand;
-mod expander;
+mod expand;
+pub mod graph;
 mod header;
 pub mod lexer;
 mod loader;
@@ -67,10 +75,10 @@ mod spanless;
 pub mod values;
 mod writer;
 
-pub use expander::type_default;
+pub use expand::type_default;
 
 pub use diagnostics::{Diagnostic, Severity};
-pub use expand::{NodeRef, XField, XNode, XValue};
+pub use graph::{NodeRef, XField, XNode, XValue};
 pub use source::{FileId, Location, Origin, SourceFile, SourceMap, Span};
 pub use writer::fmt_string;
 
