@@ -20,19 +20,19 @@ impl Solver {
         let imp: Vec<f32> = self.sides.iter().map(|s| w(s.input)).collect();
         let uniform = imp.windows(2).all(|x| x[0] == x[1]);
         if per_patch.is_empty() || uniform {
-            self.importance.clear();
-            self.sweep_order.clear();
+            self.view.per_side.clear();
+            self.view.sweep_order.clear();
             return;
         }
         let mut order: Vec<u32> = (0..imp.len() as u32).collect();
         // Stable: equal importance keeps side order (deterministic).
         order.sort_by(|a, b| imp[*b as usize].total_cmp(&imp[*a as usize]));
-        self.importance = imp;
-        self.sweep_order = order;
+        self.view.per_side = imp;
+        self.view.sweep_order = order;
     }
 
     /// The view importance per side (empty: none set).
     pub fn view_importance(&self) -> &[f32] {
-        &self.importance
+        &self.view.per_side
     }
 }

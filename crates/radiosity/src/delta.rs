@@ -103,7 +103,7 @@ impl Solver {
     /// again) — into receivers outside the moved nodes ([`OldShares`]). Element-to-
     /// element links keep their coefficients: their old share is computed afterwards.
     pub(crate) fn old_shares(&mut self, scan: &LinkScan) -> OldShares {
-        if self.surfaces.len() != self.clusters.side_order.len() {
+        if self.gather.surfaces.len() != self.clusters.side_order.len() {
             self.refresh_surfaces();
         }
         let ne = self.elements.len();
@@ -114,7 +114,7 @@ impl Solver {
             .with_min_len(4096)
             .copied()
             .filter(|&i| {
-                let (rs, ss) = crate::link::slots(self.ends[i as usize], ne);
+                let (rs, ss) = crate::link::slots(self.changes.ends[i as usize], ne);
                 let (r, s) = (class[rs], class[ss]);
                 r & INSIDE == 0
                     && (rs >= ne || ss >= ne)
@@ -135,7 +135,8 @@ impl Solver {
                         Share::Element(h)
                     }
                     Node::Cluster(c) => {
-                        let d = self.cluster_deposits_of(c, std::iter::once(l), &self.surfaces);
+                        let d =
+                            self.cluster_deposits_of(c, std::iter::once(l), &self.gather.surfaces);
                         Share::Cluster(
                             (0..d[0].len())
                                 .map(|j| [d[0][j], d[1][j], d[2][j]])
@@ -213,9 +214,10 @@ impl Solver {
                 // Those taken before the move, the others computed now.
                 let (taken, now): (Vec<&Before>, Vec<&Before>) =
                     olds.partition(|b| d.old.get(b.0).is_some());
-                let old = self.cluster_deposits_of(c, now.iter().map(|b| &b.1), &self.surfaces);
+                let old =
+                    self.cluster_deposits_of(c, now.iter().map(|b| &b.1), &self.gather.surfaces);
                 let news = group.iter().map(|&(_, k)| pairs[k].1);
-                let new = self.cluster_deposits_of(c, news, &self.surfaces);
+                let new = self.cluster_deposits_of(c, news, &self.gather.surfaces);
                 let lo = self.clusters.clusters[c.0 as usize].sides.0 as usize;
                 let mut change: Vec<[f32; 3]> = (0..old[0].len())
                     .map(|j| [0, 1, 2].map(|ch| new[ch][j] - old[ch][j]))
@@ -253,7 +255,7 @@ impl Solver {
                 if full[side] {
                     continue;
                 }
-                let e = &mut self.elements.elements[self.surfaces.id(lo + j) as usize];
+                let e = &mut self.elements.elements[self.gather.surfaces.id(lo + j) as usize];
                 for c in 0..3 {
                     e.h[c] = (e.h[c] + dh[c]).max(0.0);
                 }

@@ -54,7 +54,7 @@ pub enum Error {
     },
     /// A solution file that cannot be read or does not belong to this input.
     #[error("solution file: {0}")]
-    Solution(crate::solution::SolutionError),
+    Solution(SolutionError),
 }
 
 /// Something the engine tolerated but the user should know about.
@@ -85,4 +85,60 @@ pub enum Warning {
         /// Last residual.
         residual: f32,
     },
+}
+
+/// Why a solution file was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SolutionError {
+    /// Reading or writing failed.
+    #[error("I/O error ({kind:?}): {message}")]
+    Io {
+        /// The I/O error kind.
+        kind: std::io::ErrorKind,
+        /// Its message.
+        message: String,
+    },
+    /// The data does not start with [`crate::SOLUTION_MAGIC`].
+    #[error("not a Provis solution file (bad magic number)")]
+    NotASolution,
+    /// Written by another version of the format.
+    #[error("format version {found}, this build reads version {expected}")]
+    Version {
+        /// Version in the file.
+        found: u32,
+        /// Version this build reads and writes.
+        expected: u32,
+    },
+    /// The solution belongs to another scene (or the scene changed since).
+    #[error(
+        "it was computed for another scene (input hash {found:016x}, this scene {expected:016x})"
+    )]
+    ForeignInput {
+        /// Hash in the file.
+        found: u64,
+        /// Hash of the given input.
+        expected: u64,
+    },
+    /// The file ends early.
+    #[error("truncated: {0}")]
+    Truncated(&'static str),
+    /// The payload is damaged or inconsistent.
+    #[error("corrupt: {0}")]
+    Corrupt(String),
+}
+
+impl From<std::io::Error> for SolutionError {
+    fn from(e: std::io::Error) -> SolutionError {
+        SolutionError::Io {
+            kind: e.kind(),
+            message: e.to_string(),
+        }
+    }
+}
+
+impl From<SolutionError> for Error {
+    fn from(e: SolutionError) -> Error {
+        Error::Solution(e)
+    }
 }

@@ -196,7 +196,7 @@ impl Solver {
         }
         let mut k = 0;
         // The killed links go in the same pass (`Solver::drop_dead_links`).
-        let killed = std::mem::take(&mut self.dead_links);
+        let killed = std::mem::take(&mut self.order.dead);
         self.links.retain(|l| {
             k += 1;
             !dead[k - 1] && !l.dead
@@ -411,7 +411,7 @@ impl Solver {
     /// (roots first, parents before their contiguous children), once such elements make
     /// up `COMPACT_FRACTION` (1 %) of the arena. Returns the elements removed.
     pub fn compact(&mut self) -> usize {
-        self.ends.clear();
+        self.changes.ends.clear();
         let els = &self.elements.elements;
         let n = els.len();
         // Referenced at or below: mark link ends, then propagate to the ancestors
@@ -492,14 +492,15 @@ impl Solver {
             l.receiver.0 = remap[l.receiver.0 as usize];
         }
         self.elements.elements = out;
-        self.gather_cache.remap_elements(&old_ids);
-        self.row_cache.remap_elements(&old_ids);
+        self.gather.cache.remap_elements(&old_ids);
+        self.rows.cache.remap_elements(&old_ids);
         use crate::element::follow_compaction;
-        if !self.checked.0.is_empty() {
-            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        if !self.refine.checked.elements.is_empty() {
+            self.refine.checked.elements =
+                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
         }
-        if !self.row_scale.is_empty() {
-            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        if !self.rows.scale.is_empty() {
+            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
         }
         removed
     }

@@ -1,194 +1,12 @@
 //! Gathering over links: element links by their coefficient, cluster links by oriented
 //! (α) transfer bounds [SAG94; SILL95 §III-C].
 
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 
 use crate::element::ElementId;
 use crate::link::{Link, Node};
 use crate::solver::Solver;
-
-/// What the oriented transfer needs of a surface.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Surface {
-    normal: Vec3,
-    area: f32,
-    b: [f32; 3],
-    id: u32,
-}
-
-impl Surface {
-    /// Element `e` as a surface of an oriented transfer; a side hidden under a stacked
-    /// polygon ([`crate::visibility::Visibility::hidden`]) gets a zero normal: it faces
-    /// no direction, so it neither radiates nor receives.
-    fn of(id: ElementId, e: &crate::element::Element, hidden: &[bool]) -> Surface {
-        let hidden = hidden.get(e.side as usize).copied().unwrap_or(false);
-        Surface {
-            normal: if hidden { Vec3::ZERO } else { e.polygon.normal },
-            area: e.polygon.area,
-            b: e.b,
-            id: id.0,
-        }
-    }
-}
-
-/// Surfaces for the oriented transfer, structure of arrays: the sums over a cluster's
-/// surfaces run on [`LANES`] independent partial sums, which the compiler keeps in
-/// vector registers (a running scalar sum waits on every addition).
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Surfaces {
-    nx: Vec<f32>,
-    ny: Vec<f32>,
-    nz: Vec<f32>,
-    area: Vec<f32>,
-    b: [Vec<f32>; 3],
-    id: Vec<u32>,
-}
-
-/// Partial sums of the transfer's loops, as two groups of four SIMD lanes (their order
-/// is fixed: the results do not depend on the machine).
-const LANES: usize = 8;
-
-impl Surfaces {
-    fn clear(&mut self) {
-        for v in [&mut self.nx, &mut self.ny, &mut self.nz, &mut self.area] {
-            v.clear();
-        }
-        self.b.iter_mut().for_each(Vec::clear);
-        self.id.clear();
-    }
-
-    fn push(&mut self, s: Surface) {
-        self.nx.push(s.normal.x);
-        self.ny.push(s.normal.y);
-        self.nz.push(s.normal.z);
-        self.area.push(s.area);
-        for c in 0..3 {
-            self.b[c].push(s.b[c]);
-        }
-        self.id.push(s.id);
-    }
-
-    /// Number of surfaces.
-    pub(crate) fn len(&self) -> usize {
-        self.id.len()
-    }
-
-    /// The element of surface `k`.
-    pub(crate) fn id(&self, k: usize) -> u32 {
-        self.id[k]
-    }
-
-    /// Sets the radiosity of surface `k`.
-    fn set_b(&mut self, k: usize, b: [f32; 3]) {
-        for c in 0..3 {
-            self.b[c][k] = b[c];
-        }
-    }
-
-    /// Over surfaces `lo..hi`: `Σ A max(0, n·w)` and `Σ B A max(0, n·w)` per channel (the
-    /// projected area and the intensity ×π of [SAG94] seen along `w`).
-    fn emitted(&self, lo: usize, hi: usize, w: Vec3) -> (f32, [f32; 3]) {
-        let (nx, ny, nz, area) = (
-            &self.nx[lo..hi],
-            &self.ny[lo..hi],
-            &self.nz[lo..hi],
-            &self.area[lo..hi],
-        );
-        let (b0, b1, b2) = (&self.b[0][lo..hi], &self.b[1][lo..hi], &self.b[2][lo..hi]);
-        let n = hi - lo;
-        let (wx, wy, wz) = (Vec4::splat(w.x), Vec4::splat(w.y), Vec4::splat(w.z));
-        let (mut p, mut i0, mut i1, mut i2) = (
-            [Vec4::ZERO; 2],
-            [Vec4::ZERO; 2],
-            [Vec4::ZERO; 2],
-            [Vec4::ZERO; 2],
-        );
-        let full = n - n % LANES;
-        for o in (0..full).step_by(LANES) {
-            for h in 0..2 {
-                let k = o + 4 * h;
-                let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
-                let a = v4(area, k) * cos;
-                p[h] += a;
-                i0[h] += v4(b0, k) * a;
-                i1[h] += v4(b1, k) * a;
-                i2[h] += v4(b2, k) * a;
-            }
-        }
-        let (mut ps, mut s) = (0.0f32, [0.0f32; 3]);
-        for k in full..n {
-            let a = area[k] * (nx[k] * w.x + ny[k] * w.y + nz[k] * w.z).max(0.0);
-            ps += a;
-            s[0] += b0[k] * a;
-            s[1] += b1[k] * a;
-            s[2] += b2[k] * a;
-        }
-        let sum = |v: [Vec4; 2], r: f32| (v[0] + v[1]).element_sum() + r;
-        (sum(p, ps), [sum(i0, s[0]), sum(i1, s[1]), sum(i2, s[2])])
-    }
-
-    /// Over surfaces `lo..hi`: `Σ A max(0, −n·w)`, the area they turn towards a
-    /// source in direction `−w`.
-    fn projected(&self, lo: usize, hi: usize, w: Vec3) -> f32 {
-        let (nx, ny, nz, area) = (
-            &self.nx[lo..hi],
-            &self.ny[lo..hi],
-            &self.nz[lo..hi],
-            &self.area[lo..hi],
-        );
-        let n = hi - lo;
-        let (wx, wy, wz) = (Vec4::splat(-w.x), Vec4::splat(-w.y), Vec4::splat(-w.z));
-        let mut p = [Vec4::ZERO; 2];
-        let full = n - n % LANES;
-        for o in (0..full).step_by(LANES) {
-            for h in 0..2 {
-                let k = o + 4 * h;
-                let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
-                p[h] += v4(area, k) * cos;
-            }
-        }
-        let mut r = 0.0f32;
-        for k in full..n {
-            r += area[k] * self.cos_towards(lo + k, w);
-        }
-        (p[0] + p[1]).element_sum() + r
-    }
-
-    /// The cosine `max(0, −n·w)` of surface `k`.
-    fn cos_towards(&self, k: usize, w: Vec3) -> f32 {
-        (-(self.nx[k] * w.x + self.ny[k] * w.y + self.nz[k] * w.z)).max(0.0)
-    }
-
-    /// Adds `i · max(0, −n·w)` for surfaces `lo..hi` to `acc` (one entry per surface,
-    /// by channel).
-    fn deposit(&self, lo: usize, hi: usize, w: Vec3, i: [f32; 3], acc: &mut [Vec<f32>; 3]) {
-        let (nx, ny, nz) = (&self.nx[lo..hi], &self.ny[lo..hi], &self.nz[lo..hi]);
-        let [a0, a1, a2] = acc;
-        let n = hi - lo;
-        let (a0, a1, a2) = (&mut a0[..n], &mut a1[..n], &mut a2[..n]);
-        let (wx, wy, wz) = (Vec4::splat(-w.x), Vec4::splat(-w.y), Vec4::splat(-w.z));
-        let (j0, j1, j2) = (Vec4::splat(i[0]), Vec4::splat(i[1]), Vec4::splat(i[2]));
-        let full = n - n % 4;
-        for k in (0..full).step_by(4) {
-            let cos = (v4(nx, k) * wx + v4(ny, k) * wy + v4(nz, k) * wz).max(Vec4::ZERO);
-            (v4(a0, k) + j0 * cos).write_to_slice(&mut a0[k..k + 4]);
-            (v4(a1, k) + j1 * cos).write_to_slice(&mut a1[k..k + 4]);
-            (v4(a2, k) + j2 * cos).write_to_slice(&mut a2[k..k + 4]);
-        }
-        for k in full..n {
-            let cos = self.cos_towards(lo + k, w);
-            a0[k] += i[0] * cos;
-            a1[k] += i[1] * cos;
-            a2[k] += i[2] * cos;
-        }
-    }
-}
-
-/// Four consecutive values of `s` from `k`.
-#[inline(always)]
-fn v4(s: &[f32], k: usize) -> Vec4 {
-    Vec4::from_slice(&s[k..k + 4])
-}
+use crate::surfaces::{Surface, Surfaces};
 
 /// One end of an oriented transfer: a single element, or a cluster's surfaces
 /// `lo..hi` in [`Surfaces`].
@@ -228,8 +46,8 @@ impl Solver {
                 let x = self.elements.get(e);
                 (x.b.map(|b| b * x.polygon.area), x.polygon.area)
             }
-            Node::Cluster(c) => match self.cluster_power.get(c.0 as usize) {
-                Some(p) if self.cluster_power.len() == self.clusters.clusters.len() => {
+            Node::Cluster(c) => match self.gather.cluster_power.get(c.0 as usize) {
+                Some(p) if self.gather.cluster_power.len() == self.clusters.clusters.len() => {
                     (*p, self.clusters.clusters[c.0 as usize].area)
                 }
                 _ => {
@@ -284,8 +102,8 @@ impl Solver {
         }
         let links = &self.links[..];
         let linear = self.settings.basis == crate::Basis::Linear;
-        let cache = &self.gather_cache;
-        let surfaces = &self.surfaces;
+        let cache = &self.gather.cache;
+        let surfaces = &self.gather.surfaces;
         // Per run: the receiving cluster, its fingerprint, fresh deposits (None: cached).
         type Run = (u32, u64, Option<Vec<[f32; 3]>>);
         let fresh: Vec<Run> = runs
@@ -308,17 +126,17 @@ impl Solver {
                 (c.0, fp, Some(acc))
             })
             .collect();
-        let step = self.gather_cache.step;
+        let step = self.gather.cache.step;
         // Summed per packed surface in cluster order (sequential slices), then added to
         // the side roots once. The fresh deposits are cached after all are summed (a
         // cluster with links in both runs reads its cache before either is stored).
-        let mut packed = vec![[0.0f32; 3]; self.surfaces.len()];
+        let mut packed = vec![[0.0f32; 3]; self.gather.surfaces.len()];
         for ((c, _, acc), &(a, b)) in fresh.iter().zip(&runs) {
             if *c == u32::MAX {
                 continue;
             }
             let k = *c as usize;
-            let h = acc.as_ref().unwrap_or(&self.gather_cache.c_h[k]);
+            let h = acc.as_ref().unwrap_or(&self.gather.cache.c_h[k]);
             let lo = self.clusters.clusters[k].sides.0 as usize;
             for (p, h) in packed[lo..].iter_mut().zip(h) {
                 for c in 0..3 {
@@ -326,19 +144,19 @@ impl Solver {
                 }
             }
             if acc.is_some() {
-                self.gather_cache.fresh_links += (b - a) as usize;
+                self.gather.cache.fresh_links += (b - a) as usize;
             }
         }
         for (c, fp, acc) in fresh {
             if let (Some(acc), true) = (acc, c != u32::MAX) {
                 let k = c as usize;
-                self.gather_cache.c_h[k] = acc;
-                self.gather_cache.c_fp[k] = fp;
-                self.gather_cache.c_gathered[k] = step;
+                self.gather.cache.c_h[k] = acc;
+                self.gather.cache.c_fp[k] = fp;
+                self.gather.cache.c_gathered[k] = step;
             }
         }
         for (k, p) in packed.iter().enumerate() {
-            let e = &mut self.elements.elements[self.surfaces.id(k) as usize].h;
+            let e = &mut self.elements.elements[self.gather.surfaces.id(k) as usize].h;
             for c in 0..3 {
                 e[c] += p[c];
             }
@@ -349,8 +167,12 @@ impl Solver {
     /// order's, then those of refinement's newest links sorted apart ([`Solver::tail`]).
     pub(crate) fn cluster_receiver_runs(&self) -> Vec<(u32, u32)> {
         let n = self.links.len();
-        let mut runs = receiver_runs(&self.links, 0, (self.cluster_links_end as usize).min(n));
-        if let Some(t) = &self.tail {
+        let mut runs = receiver_runs(
+            &self.links,
+            0,
+            (self.order.cluster_links_end as usize).min(n),
+        );
+        if let Some(t) = &self.order.tail {
             let (a, b) = (t.clusters.0 as usize, t.clusters.1 as usize);
             runs.extend(receiver_runs(&self.links, a.min(n), b.min(n)));
         }
@@ -395,18 +217,20 @@ impl Solver {
     /// clusters' side order, so that a cluster's surfaces are one contiguous slice) and
     /// the position of every side in them. O(sides); done at the start of every gather.
     pub(crate) fn refresh_surfaces(&mut self) {
-        let mut surfaces = std::mem::take(&mut self.surfaces);
+        let mut surfaces = std::mem::take(&mut self.gather.surfaces);
         surfaces.clear();
         for &s in &self.clusters.side_order {
             let id = self.side_info[s as usize].root;
             surfaces.push(Surface::of(id, self.elements.get(id), &self.hidden));
         }
-        self.surface_of_side.clear();
-        self.surface_of_side.resize(self.sides.len(), u32::MAX);
+        self.gather.surface_of_side.clear();
+        self.gather
+            .surface_of_side
+            .resize(self.sides.len(), u32::MAX);
         for (k, &s) in self.clusters.side_order.iter().enumerate() {
-            self.surface_of_side[s as usize] = k as u32;
+            self.gather.surface_of_side[s as usize] = k as u32;
         }
-        self.surfaces = surfaces;
+        self.gather.surfaces = surfaces;
     }
 
     /// The packed side roots (as [`Solver::refresh_surfaces`]) with a unit radiosity.
@@ -458,10 +282,10 @@ impl Solver {
     /// After a side's push–pull: its root's new radiosity into the packed surfaces, so
     /// that later transfers of the same sweep read it (Gauss–Seidel).
     pub(crate) fn sync_surface(&mut self, side: usize) {
-        if let Some(&k) = self.surface_of_side.get(side) {
-            if (k as usize) < self.surfaces.len() {
+        if let Some(&k) = self.gather.surface_of_side.get(side) {
+            if (k as usize) < self.gather.surfaces.len() {
                 let b = self.elements.elements[self.side_info[side].root.0 as usize].b;
-                self.surfaces.set_b(k as usize, b);
+                self.gather.surfaces.set_b(k as usize, b);
             }
         }
     }
@@ -630,7 +454,7 @@ impl Solver {
                 }
             }
             Node::Cluster(_) => {
-                self.cluster_transfer_surfaces(l, &self.surfaces, |_, _, d| {
+                self.cluster_transfer_surfaces(l, &self.gather.surfaces, |_, _, d| {
                     for c in 0..3 {
                         h[0][c] += d[c];
                     }
@@ -653,15 +477,16 @@ impl Solver {
             return (u32::MAX, [[0.0; 3]; 3], None);
         };
         let (fp, newest) = self
-            .gather_cache
+            .gather
+            .cache
             .key(run, linear.then_some(&self.link_lin[..]));
         let valid = if same_links {
-            self.gather_cache.element_same_links(r.0, fp)
+            self.gather.cache.element_same_links(r.0, fp)
         } else {
-            self.gather_cache.element_valid(r.0, fp, newest)
+            self.gather.cache.element_valid(r.0, fp, newest)
         };
         if valid {
-            return (r.0, self.gather_cache.e_h[r.0 as usize], None);
+            return (r.0, self.gather.cache.e_h[r.0 as usize], None);
         }
         (r.0, self.gather_run(run, linear), Some(fp))
     }
@@ -684,7 +509,7 @@ impl Solver {
             e.h_lin[1][c] += h[2][c];
         }
         if let Some(fp) = fresh {
-            let cache = &mut self.gather_cache;
+            let cache = &mut self.gather.cache;
             let k = r as usize;
             cache.e_h[k] = h;
             cache.e_fp[k] = fp;

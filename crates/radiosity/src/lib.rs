@@ -59,6 +59,7 @@ pub mod geometry;
 pub mod hull;
 mod input;
 pub mod link;
+mod moved_boxes;
 pub mod oracle;
 mod params;
 mod pushpull;
@@ -66,13 +67,16 @@ pub mod quadrature;
 mod query;
 mod refine;
 mod reinsert;
+mod row_cache;
 mod rows;
 mod run;
 mod selective;
 pub mod shaft;
 mod solution;
 mod solver;
+mod state;
 mod structural;
+mod surfaces;
 #[cfg(test)]
 mod test_scenes;
 pub mod texture;
@@ -82,13 +86,13 @@ pub mod visibility;
 #[cfg(feature = "scene")]
 mod from_scene;
 
-pub use error::{Error, Warning};
+pub use error::{Error, SolutionError, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
 pub use run::{Progress, Stop, Until};
-pub use solution::{SolutionError, SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
+pub use solution::{SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::{EnergyBalance, IterationReport, IterationTimings, Solver, Stats, ROW_SUM_LIMIT};
 pub use texture::{Atlas, Image, TextureSettings, Tile};
 pub use update::{LinkAudit, PairAudit, UpdateReport, UpdateTimings};

@@ -134,7 +134,7 @@ impl Solver {
         if self.settings.basis == crate::Basis::Linear {
             push_pull_linear(
                 &mut self.elements.elements,
-                &self.row_scale,
+                &self.rows.scale,
                 root,
                 [[0.0; 3]; 3],
                 rho,
@@ -145,7 +145,7 @@ impl Solver {
         }
         push_pull(
             &mut self.elements.elements,
-            &self.row_scale,
+            &self.rows.scale,
             root,
             [0.0; 3],
             rho,
@@ -162,7 +162,7 @@ impl Solver {
         self.push_pull_side(side, acc);
         let area = self.elements.elements[root as usize].polygon.area;
         let delta = self.settings.tolerance * self.settings.regather;
-        self.gather_cache.note_side(
+        self.gather.cache.note_side(
             &self.elements.elements,
             &self.clusters.clusters,
             side,
@@ -175,7 +175,7 @@ impl Solver {
 
     /// Sizes the selective-gathering state to the current arenas.
     pub(crate) fn ensure_gather_cache(&mut self) {
-        let mut cache = std::mem::take(&mut self.gather_cache);
+        let mut cache = std::mem::take(&mut self.gather.cache);
         cache.ensure(
             &self.elements.elements,
             || {
@@ -194,7 +194,7 @@ impl Solver {
             },
             || self.cluster_parents(),
         );
-        self.gather_cache = cache;
+        self.gather.cache = cache;
     }
 
     /// Gather and push–pull (Jacobi or Gauss–Seidel, [`Method`]); sets the residual and
@@ -221,14 +221,14 @@ impl Solver {
             e.h_lin = [[0.0; 3]; 2];
         }
         self.ensure_gather_cache();
-        self.gather_cache.fresh_links = 0;
+        self.gather.cache.fresh_links = 0;
         self.gather_lights();
         let mut acc = Acc::default();
         match self.settings.method {
             Method::Jacobi => {
                 self.gather_cluster_receivers();
-                self.gather_element_range(self.cluster_links_end as usize, self.links.len());
-                self.gather_cache.step += 1;
+                self.gather_element_range(self.order.cluster_links_end as usize, self.links.len());
+                self.gather.cache.step += 1;
                 for side in 0..self.sides.len() {
                     self.push_pull_noted(side, &mut acc);
                     self.sync_surface(side);
@@ -236,9 +236,9 @@ impl Solver {
             }
             Method::GaussSeidel => {
                 self.gather_cluster_receivers();
-                self.gather_cache.step += 1;
+                self.gather.cache.step += 1;
                 // By decreasing view importance when set (`Solver::set_view_importance`).
-                let order = std::mem::take(&mut self.sweep_order);
+                let order = std::mem::take(&mut self.view.sweep_order);
                 let n = self.sides.len();
                 let side_at = |k: usize| {
                     if order.len() == n {
@@ -273,26 +273,26 @@ impl Solver {
                         .filter(|&(a, b)| a < b)
                         .collect();
                     self.gather_element_ranges(&block);
-                    self.gather_cache.step += 1;
+                    self.gather.cache.step += 1;
                     for j in start..k {
                         let side = side_at(j);
                         self.push_pull_noted(side, &mut acc);
                         self.sync_surface(side);
                     }
                 }
-                self.sweep_order = order;
+                self.view.sweep_order = order;
             }
         }
         let area: f64 = self.side_info.iter().map(|s| s.area as f64).sum();
         if area > 0.0 {
-            self.gather_cache.mean_b = (acc.total / area) as f32;
+            self.gather.cache.mean_b = (acc.total / area) as f32;
         }
         *residual = if acc.total > 0.0 {
             (acc.delta / acc.total) as f32
         } else {
             0.0
         };
-        self.h_gathered = true;
+        self.gather.h_gathered = true;
         bal.received = acc.received;
         bal.reflected = acc.reflected;
         let mut ratio = 0.0f64;
@@ -378,7 +378,7 @@ impl Solver {
     pub(crate) fn gather_and_push_pull_local(
         &mut self,
         dirty: &[bool],
-        tail: &crate::solver::LinkRanges,
+        tail: &crate::state::LinkRanges,
         moved: Option<Moved<'_>>,
     ) -> (usize, usize, usize) {
         let n = self.sides.len().min(dirty.len());
@@ -388,11 +388,13 @@ impl Solver {
             .and_then(|m| m.deltas)
             .is_some_and(|d| !d.before.is_empty() || !d.new.is_empty());
         let deltas = moved.as_ref().and_then(|m| m.deltas).filter(|_| {
-            self.h_gathered && !exact_first_update() && !crate::delta::gathered_first_update()
+            self.gather.h_gathered
+                && !exact_first_update()
+                && !crate::delta::gathered_first_update()
         });
         if (count == 0 && !(changes && deltas.is_some())) || self.phi <= 0.0 {
             // Links changed and no side gathered them.
-            self.h_gathered &= !changes;
+            self.gather.h_gathered &= !changes;
             return (0, 0, 0);
         }
         // Geometry and radiosity may have changed since the last gather.
@@ -402,7 +404,7 @@ impl Solver {
             let corrected = self.regather_local(dirty, tail, moved.as_ref());
             if moved.is_some() {
                 // The changed links of the sides not gathered are not in their `h`.
-                self.h_gathered = false;
+                self.gather.h_gathered = false;
             }
             return (count, corrected, 0);
         };
@@ -426,7 +428,7 @@ impl Solver {
     fn regather_local(
         &mut self,
         dirty: &[bool],
-        tail: &crate::solver::LinkRanges,
+        tail: &crate::state::LinkRanges,
         moved: Option<&Moved<'_>>,
     ) -> usize {
         let n = self.sides.len().min(dirty.len());
@@ -451,7 +453,7 @@ impl Solver {
         let nc = self.clusters.clusters.len();
         let mut cluster_dirty = vec![false; nc];
         {
-            let parents = self.gather_cache.parents();
+            let parents = self.gather.cache.parents();
             for s in (0..n).filter(|&s| dirty[s]) {
                 let mut p = parents.get(nc + s).copied().unwrap_or(u32::MAX);
                 while p != u32::MAX && !std::mem::replace(&mut cluster_dirty[p as usize], true) {
@@ -459,7 +461,7 @@ impl Solver {
                 }
             }
         }
-        let end = (self.cluster_links_end as usize).min(self.links.len());
+        let end = (self.order.cluster_links_end as usize).min(self.links.len());
         let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
         let runs = crate::gather::receiver_runs(&self.links, 0, end);
         let linear = self.settings.basis == crate::Basis::Linear;
@@ -467,8 +469,8 @@ impl Solver {
         let exact = exact_first_update();
         let parts: Vec<(usize, Deposits)> = {
             use rayon::prelude::*;
-            let surfaces = &self.surfaces;
-            let (cache, clusters) = (&self.gather_cache, &self.clusters.clusters);
+            let surfaces = &self.gather.surfaces;
+            let (cache, clusters) = (&self.gather.cache, &self.clusters.clusters);
             let cluster_dirty = &cluster_dirty;
             // The deposits of a run of links into a dirty cluster, on all its surfaces
             // like the full gather (only the dirty sides' are kept below).
@@ -559,12 +561,12 @@ impl Solver {
         };
         // Summed per packed surface in run order (deterministic), then added to the
         // dirty sides' roots.
-        let mut packed = vec![[0.0f32; 3]; self.surfaces.len()];
+        let mut packed = vec![[0.0f32; 3]; self.gather.surfaces.len()];
         let mut corrected = 0;
         for (lo, part) in &parts {
             let h: &[[f32; 3]] = match part {
                 Deposits::None => continue,
-                Deposits::Cached(k) => &self.gather_cache.c_h[*k],
+                Deposits::Cached(k) => &self.gather.cache.c_h[*k],
                 Deposits::Fresh(h) => h,
                 Deposits::Corrected(h) => {
                     corrected += 1;
@@ -578,7 +580,7 @@ impl Solver {
             }
         }
         for (k, p) in packed.iter().enumerate() {
-            let e = &mut self.elements.elements[self.surfaces.id(k) as usize];
+            let e = &mut self.elements.elements[self.gather.surfaces.id(k) as usize];
             if dirty[e.side as usize] {
                 for c in 0..3 {
                     e.h[c] += p[c];
@@ -590,14 +592,14 @@ impl Solver {
         let ranges: Vec<(usize, usize)> = (0..n)
             .filter(|&s| dirty[s])
             .flat_map(|s| {
-                let (a, b) = self.side_ranges[s];
+                let (a, b) = self.order.side_ranges[s];
                 let (c, d) = tail.sides.get(s).copied().unwrap_or((0, 0));
                 [(a as usize, b as usize), (c as usize, d as usize)]
             })
             .filter(|&(a, b)| a < b)
             .collect();
         self.gather_element_ranges_with(&ranges, moved.is_some());
-        self.gather_cache.step += 1;
+        self.gather.cache.step += 1;
         let mut acc = Acc::default();
         for s in (0..n).filter(|&s| dirty[s]) {
             self.push_pull_noted(s, &mut acc);

@@ -11,6 +11,7 @@ use crate::link::{LightLink, Link, Node};
 use crate::oracle::Action;
 use crate::params::Norm;
 use crate::solver::{Solver, RECHECK_GROWTH};
+use crate::state::Checked;
 
 impl Solver {
     /// Runs the oracle on all links and splits, level by level, until every link is
@@ -30,25 +31,27 @@ impl Solver {
         // more than RECHECK_GROWTH since they were accepted.
         self.refresh_cluster_power();
         let now = self.source_levels();
-        let (el_now, cl_now) = (&now.0, &now.1);
-        let full = self.checked.0.is_empty();
-        let triggered = |n: Node, checked: &(Vec<f32>, Vec<f32>)| {
+        let (el_now, cl_now) = (&now.elements, &now.clusters);
+        let full = self.refine.checked.elements.is_empty();
+        let triggered = |n: Node, checked: &Checked| {
             full || match n {
                 Node::Element(e) => {
                     el_now[e.0 as usize]
-                        > RECHECK_GROWTH * checked.0.get(e.0 as usize).copied().unwrap_or(0.0)
+                        > RECHECK_GROWTH
+                            * checked.elements.get(e.0 as usize).copied().unwrap_or(0.0)
                 }
                 Node::Cluster(c) => {
                     cl_now[c.0 as usize]
-                        > RECHECK_GROWTH * checked.1.get(c.0 as usize).copied().unwrap_or(0.0)
+                        > RECHECK_GROWTH
+                            * checked.clusters.get(c.0 as usize).copied().unwrap_or(0.0)
                 }
             }
         };
         let el_triggered: Vec<bool> = (0..el_now.len())
-            .map(|e| triggered(Node::Element(ElementId(e as u32)), &self.checked))
+            .map(|e| triggered(Node::Element(ElementId(e as u32)), &self.refine.checked))
             .collect();
         let cl_triggered: Vec<bool> = (0..cl_now.len())
-            .map(|c| triggered(Node::Cluster(ClusterId(c as u32)), &self.checked))
+            .map(|c| triggered(Node::Cluster(ClusterId(c as u32)), &self.refine.checked))
             .collect();
         let is_triggered = |n: Node| match n {
             Node::Element(e) => el_triggered[e.0 as usize],
@@ -67,7 +70,7 @@ impl Solver {
         let mut dead = vec![false; self.links.len()];
         while !pending.is_empty() {
             if self.links.len() >= self.settings.max_links {
-                self.budget_hit = true;
+                self.refine.link_limit_hit = true;
                 self.warn(Warning::LinkBudget(self.settings.max_links));
                 break;
             }
@@ -143,7 +146,7 @@ impl Solver {
         let created_from = old_len;
         for (i, _) in dead.iter().enumerate().filter(|(_, &d)| d) {
             self.links[i] = self.links[i].killed();
-            self.dead_links += 1;
+            self.order.dead += 1;
         }
         // Shadow rays only for the cluster links that stay (most created ones are split
         // again within the same call).
@@ -160,11 +163,13 @@ impl Solver {
 
     /// The level of every source for the re-examination rule: an element's radiosity and
     /// a cluster's power `Σ B A` (max channel).
-    fn source_levels(&self) -> (Vec<f32>, Vec<f32>) {
+    fn source_levels(&self) -> Checked {
         let els = &self.elements.elements;
-        let el: Vec<f32> = els.iter().map(|e| e.b[0].max(e.b[1]).max(e.b[2])).collect();
-        let power = &self.cluster_power;
-        (el, power.iter().map(|p| p[0].max(p[1]).max(p[2])).collect())
+        let power = &self.gather.cluster_power;
+        Checked {
+            elements: els.iter().map(|e| e.b[0].max(e.b[1]).max(e.b[2])).collect(),
+            clusters: power.iter().map(|p| p[0].max(p[1]).max(p[2])).collect(),
+        }
     }
 
     /// Every cluster's power `Σ B A` per channel (lm), from its children (children come
@@ -172,7 +177,7 @@ impl Solver {
     /// re-examination rule; made at the start of each fold and refinement.
     pub(crate) fn refresh_cluster_power(&mut self) {
         let els = &self.elements.elements;
-        let mut power = std::mem::take(&mut self.cluster_power);
+        let mut power = std::mem::take(&mut self.gather.cluster_power);
         power.clear();
         power.resize(self.clusters.clusters.len(), [0.0f32; 3]);
         for c in 0..power.len() {
@@ -191,29 +196,32 @@ impl Solver {
             }
             power[c] = p;
         }
-        self.cluster_power = power;
+        self.gather.cluster_power = power;
     }
 
     /// After a refinement: triggered sources were re-examined in full (their level is
     /// now the current one); other sources of accepted links keep the lower of the two.
     fn record_checked(
         &mut self,
-        now: &(Vec<f32>, Vec<f32>),
+        now: &Checked,
         el_triggered: &[bool],
         cl_triggered: &[bool],
         accepted: &[Node],
     ) {
-        let (el, cl) = &mut self.checked;
-        el.resize(now.0.len(), f32::INFINITY);
-        cl.resize(now.1.len(), f32::INFINITY);
+        let Checked {
+            elements: el,
+            clusters: cl,
+        } = &mut self.refine.checked;
+        el.resize(now.elements.len(), f32::INFINITY);
+        cl.resize(now.clusters.len(), f32::INFINITY);
         for (i, t) in el_triggered.iter().enumerate() {
             if *t {
-                el[i] = now.0[i];
+                el[i] = now.elements[i];
             }
         }
         for (i, t) in cl_triggered.iter().enumerate() {
             if *t {
-                cl[i] = now.1[i];
+                cl[i] = now.clusters[i];
             }
         }
         // Elements created by this refinement: their links are new and were examined.
@@ -229,7 +237,7 @@ impl Solver {
                 }
                 Node::Cluster(c) => {
                     let v = &mut cl[c.0 as usize];
-                    *v = v.min(now.1[c.0 as usize]);
+                    *v = v.min(now.clusters[c.0 as usize]);
                 }
             }
         }

@@ -61,7 +61,7 @@ impl Solver {
     /// docs); returns those re-inserted and the links created. No killed link may be left
     /// (their ends are not followed).
     pub(crate) fn reinsert(&mut self, nodes: &[u32]) -> (usize, usize) {
-        debug_assert_eq!(self.dead_links, 0);
+        debug_assert_eq!(self.order.dead, 0);
         let Some(Node::Cluster(root)) = self.clusters.root else {
             return (0, 0);
         };
@@ -87,15 +87,18 @@ impl Solver {
         self.clusters.assign_sides(joined, &mut order);
         self.clusters.side_order = order;
         self.refit_clusters();
-        if !self.checked.1.is_empty() {
-            self.checked.1.resize(self.clusters.clusters.len(), 0.0);
+        if !self.refine.checked.clusters.is_empty() {
+            self.refine
+                .checked
+                .clusters
+                .resize(self.clusters.clusters.len(), 0.0);
         }
-        self.gather_cache.clusters_changed();
-        self.row_cache.forget();
-        self.cluster_power.clear();
-        self.surfaces = Default::default();
-        self.surface_of_side.clear();
-        self.ends.clear();
+        self.gather.cache.clusters_changed();
+        self.rows.cache.forget();
+        self.gather.cluster_power.clear();
+        self.gather.surfaces = Default::default();
+        self.gather.surface_of_side.clear();
+        self.changes.ends.clear();
         // The links through the old ancestors, evaluated again in place.
         through.sort_unstable();
         through.dedup();
@@ -103,8 +106,8 @@ impl Solver {
         let new = self.evaluate_new(new);
         let created = new.len();
         self.links.extend(new);
-        self.links_unsorted = true;
-        self.tail = None;
+        self.order.unsorted = true;
+        self.order.tail = None;
         (out.len(), created)
     }
 
@@ -252,13 +255,13 @@ mod tests {
             s.solve();
             let away = moved(object, 2.5);
             s.update(&away).unwrap();
-            let Some(&c) = s.reinsert_pending.first() else {
+            let Some(&c) = s.changes.reinsert_pending.first() else {
                 continue;
             };
             reinserted += 1;
             let clusters = s.clusters.clusters.len();
             s.iterate();
-            assert!(s.reinsert_pending.is_empty());
+            assert!(s.changes.reinsert_pending.is_empty());
             assert_eq!(s.clusters.clusters.len(), clusters + 1);
             assert_eq!(s.reports().last().unwrap().reinserted.0, 1);
             let Some(Node::Cluster(root)) = s.clusters.root else {
@@ -315,7 +318,12 @@ mod tests {
             }
         }
         s.update(&away).unwrap();
-        assert_eq!(s.reinsert_pending.len(), 2, "{:?}", s.reinsert_pending);
+        assert_eq!(
+            s.changes.reinsert_pending.len(),
+            2,
+            "{:?}",
+            s.changes.reinsert_pending
+        );
         let clusters = s.clusters.clusters.len();
         let r = s.iterate();
         assert_eq!(r.reinserted.0, 2);
@@ -361,7 +369,7 @@ mod tests {
             let last = shifted(&[(k, -0.4, 2.5), (k + 1, 0.0, 2.5)]);
             s.update(&last).unwrap();
             let parents = s.cluster_parents();
-            let pending = s.reinsert_pending.clone();
+            let pending = s.changes.reinsert_pending.clone();
             let inside = |c: u32, of: u32| {
                 let mut p = parents[c as usize];
                 while p != u32::MAX {

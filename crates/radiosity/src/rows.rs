@@ -20,59 +20,6 @@ use crate::link::{Link, Node};
 use crate::selective::mix;
 use crate::solver::Solver;
 
-/// Per-run sums of the cluster links' unit transfers (module docs).
-#[derive(Clone, Debug, Default)]
-pub(crate) struct RowCache {
-    /// Per cluster receiver: fingerprint of its run when last summed (0: none).
-    c_fp: Vec<u64>,
-    /// Per cluster receiver: that run's unit deposits on its surfaces (slice order).
-    c_k: Vec<Vec<f32>>,
-    /// Per element receiver: fingerprint of the cluster-source links of its run.
-    e_fp: Vec<u64>,
-    /// Per element receiver: their unit deposits, summed in link order.
-    e_k: Vec<f32>,
-    /// Per side: its geometry epoch.
-    side_epoch: Vec<u32>,
-    /// Per cluster: its geometry epoch.
-    cluster_epoch: Vec<u32>,
-}
-
-impl RowCache {
-    /// Forgets every cached sum.
-    pub(crate) fn forget(&mut self) {
-        self.c_fp.clear();
-        self.e_fp.clear();
-    }
-
-    /// After the element arena was compacted: `old_ids[i]` is the old id of new element
-    /// `i`; every per-element sum follows its element (the fingerprints name elements by
-    /// their stable ids, [`crate::selective::GatherCache::uid`]).
-    /// Elements created since the last sums have none.
-    pub(crate) fn remap_elements(&mut self, old_ids: &[u32]) {
-        use crate::element::follow_compaction;
-        self.e_fp = follow_compaction(&self.e_fp, old_ids, 0);
-        self.e_k = follow_compaction(&self.e_k, old_ids, 0.0);
-    }
-
-    /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
-    /// so every run with an end among them is summed again.
-    pub(crate) fn moved(&mut self, sides: &[bool], clusters: &[bool]) {
-        self.side_epoch.resize(sides.len(), 0);
-        self.cluster_epoch.resize(clusters.len(), 0);
-        for (e, _) in self.side_epoch.iter_mut().zip(sides).filter(|(_, &m)| m) {
-            *e = e.wrapping_add(1);
-        }
-        for (e, _) in self
-            .cluster_epoch
-            .iter_mut()
-            .zip(clusters)
-            .filter(|(_, &m)| m)
-        {
-            *e = e.wrapping_add(1);
-        }
-    }
-}
-
 impl Solver {
     /// A node's code and geometry epoch, one word for the fingerprints; an element by
     /// its stable id ([`crate::selective::GatherCache::uid`]: the sums survive the
@@ -81,14 +28,15 @@ impl Solver {
         let (epoch, code) = match n {
             Node::Element(e) => {
                 let side = self.elements.get(e).side as usize;
-                let epoch = self.row_cache.side_epoch.get(side).copied().unwrap_or(0);
+                let epoch = self.rows.cache.side_epoch.get(side).copied().unwrap_or(0);
                 (
                     epoch,
-                    self.gather_cache.uid(e.0) & !crate::link::CLUSTER_BIT,
+                    self.gather.cache.uid(e.0) & !crate::link::CLUSTER_BIT,
                 )
             }
             Node::Cluster(c) => (
-                self.row_cache
+                self.rows
+                    .cache
                     .cluster_epoch
                     .get(c.0 as usize)
                     .copied()
@@ -119,8 +67,8 @@ impl Solver {
         self.ensure_gather_cache();
         let n = self.elements.len();
         let nc = self.clusters.clusters.len();
-        let mut cache = std::mem::take(&mut self.row_cache);
-        if self.links_unsorted {
+        let mut cache = std::mem::take(&mut self.rows.cache);
+        if self.order.unsorted {
             // A receiver's links may be in two runs: nothing reused (each run's sums are
             // stored and added at once).
             cache.forget();
@@ -129,16 +77,16 @@ impl Solver {
         cache.c_k.resize(nc, Vec::new());
         cache.e_fp.resize(n, 0);
         cache.e_k.resize(n, 0.0);
-        self.row_cache = cache;
+        self.rows.cache = cache;
         let unit = self.unit_surfaces();
         // Sorted links: the cluster receivers' runs first, then the element receivers'
         // (else every run anywhere).
-        let cle = if self.links_unsorted {
+        let cle = if self.order.unsorted {
             0
         } else {
-            (self.cluster_links_end as usize).min(self.links.len())
+            (self.order.cluster_links_end as usize).min(self.links.len())
         };
-        let cluster_runs: Vec<(u32, u32)> = if self.links_unsorted {
+        let cluster_runs: Vec<(u32, u32)> = if self.order.unsorted {
             crate::gather::receiver_runs(&self.links, 0, self.links.len())
                 .into_iter()
                 .filter(|&(a, _)| matches!(self.links[a as usize].receiver, Node::Cluster(_)))
@@ -173,7 +121,7 @@ impl Solver {
                 (r, &at[a as usize..b as usize])
             })
             .collect();
-        let cache = &self.row_cache;
+        let cache = &self.rows.cache;
         // Per cluster run: its fingerprint and, when it changed, fresh deposits.
         let cluster_sums: Vec<(u32, u64, Option<Vec<f32>>)> = cluster_runs
             .par_iter()
@@ -221,7 +169,7 @@ impl Solver {
             let lo = self.clusters.clusters[c].sides.0 as usize;
             for (j, x) in fresh
                 .as_ref()
-                .unwrap_or(&self.row_cache.c_k[c])
+                .unwrap_or(&self.rows.cache.c_k[c])
                 .iter()
                 .enumerate()
             {
@@ -229,18 +177,18 @@ impl Solver {
             }
         }
         for &(r, _, fresh) in &element_sums {
-            k[r as usize] += fresh.unwrap_or(self.row_cache.e_k[r as usize]);
+            k[r as usize] += fresh.unwrap_or(self.rows.cache.e_k[r as usize]);
         }
         for (c, fp, fresh) in cluster_sums {
             if let Some(acc) = fresh {
-                self.row_cache.c_fp[c as usize] = fp;
-                self.row_cache.c_k[c as usize] = acc;
+                self.rows.cache.c_fp[c as usize] = fp;
+                self.rows.cache.c_k[c as usize] = acc;
             }
         }
         for (r, fp, fresh) in element_sums {
             if let Some(x) = fresh {
-                self.row_cache.e_fp[r as usize] = fp;
-                self.row_cache.e_k[r as usize] = x;
+                self.rows.cache.e_fp[r as usize] = fp;
+                self.rows.cache.e_k[r as usize] = x;
             }
         }
         k
@@ -255,13 +203,13 @@ mod tests {
     /// The cached sums against sums made afresh (bit for bit) and against the uncached
     /// computation (up to the order of the additions).
     fn check(s: &mut Solver, what: &str) -> (usize, usize) {
-        let e_before = s.row_cache.e_fp.clone();
+        let e_before = s.rows.cache.e_fp.clone();
         let cached = s.direct_form_factor_sums_cached();
-        let reused = s.row_cache.c_fp.iter().filter(|&&f| f != 0).count();
-        let e_reused = (s.row_cache.e_fp.iter().zip(&e_before))
+        let reused = s.rows.cache.c_fp.iter().filter(|&&f| f != 0).count();
+        let e_reused = (s.rows.cache.e_fp.iter().zip(&e_before))
             .filter(|&(a, b)| a == b && *a != 0)
             .count();
-        s.row_cache.forget();
+        s.rows.cache.forget();
         let fresh = s.direct_form_factor_sums_cached();
         assert_eq!(cached, fresh, "{what}: reused sums differ from fresh ones");
         let plain = s.direct_form_factor_sums();
@@ -301,7 +249,7 @@ mod tests {
     /// held (created since) have none.
     #[test]
     fn row_sums_follow_a_compaction() {
-        let mut c = super::RowCache {
+        let mut c = crate::row_cache::RowCache {
             e_fp: vec![10, 11, 12, 13],
             e_k: vec![0.5, 1.5, 2.5, 3.5],
             ..Default::default()

@@ -123,9 +123,10 @@ impl Solver {
             if let Some(budget) = until.budget {
                 if p.iterations > 0 && start.elapsed() + last_iteration > budget {
                     // No room for another sweep: the seen surfaces get the latest values.
-                    if !self.importance.is_empty() {
-                        let seen: Vec<bool> = self.importance.iter().map(|&w| w >= 0.5).collect();
-                        let tail = self.tail.clone().unwrap_or_default();
+                    if !self.view.per_side.is_empty() {
+                        let seen: Vec<bool> =
+                            self.view.per_side.iter().map(|&w| w >= 0.5).collect();
+                        let tail = self.order.tail.clone().unwrap_or_default();
                         p.local_sides = self.gather_and_push_pull_local(&seen, &tail, None).0;
                     }
                     break Stop::Budget;

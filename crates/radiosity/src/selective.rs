@@ -462,7 +462,7 @@ mod tests {
         s.links = keep;
         s.sort_links();
         assert_eq!(s.links, expected);
-        for (side, &(a, b)) in s.side_ranges.iter().enumerate() {
+        for (side, &(a, b)) in s.order.side_ranges.iter().enumerate() {
             assert!(s.links[a as usize..b as usize]
                 .iter()
                 .all(|l| key(l, &s).0 == side as u32 + 1));
@@ -516,7 +516,7 @@ mod tests {
         // Every 97th link moved to the end and sorted apart, and some of the cluster
         // receivers'.
         let (mut keep, mut moved) = (Vec::new(), Vec::new());
-        let cluster_links = apart.cluster_links_end as usize;
+        let cluster_links = apart.order.cluster_links_end as usize;
         assert!(cluster_links > 10, "{cluster_links} cluster-receiver links");
         for (i, l) in apart.links.iter().enumerate() {
             if i % 97 == 7 || (i < cluster_links && i % 23 == 3) {
@@ -530,7 +530,10 @@ mod tests {
         apart.sort_links();
         apart.links.extend(moved);
         apart.sort_refined(p);
-        assert!(apart.tail.is_some(), "the moved links are sorted apart");
+        assert!(
+            apart.order.tail.is_some(),
+            "the moved links are sorted apart"
+        );
         assert!(apart.links_in_gather_order());
         // The row sums see both runs.
         let (cached, plain) = (
@@ -560,13 +563,13 @@ mod tests {
         for k in 0..3 {
             apart.iterate();
             merged.iterate();
-            assert!(apart.tail.is_some(), "iteration {k}: still apart");
+            assert!(apart.order.tail.is_some(), "iteration {k}: still apart");
             compare(&apart, &merged, &format!("iteration {k}"));
         }
         // A move merges everything (`sort_appended`), then both solve alike.
         apart.update(&room(0.2)).unwrap();
         merged.update(&room(0.2)).unwrap();
-        assert!(apart.tail.is_none());
+        assert!(apart.order.tail.is_none());
         apart.solve();
         merged.solve();
         compare(&apart, &merged, "after a move");
@@ -594,7 +597,7 @@ mod tests {
                     b.update(&moved).unwrap();
                 }
                 for _ in 0..12 {
-                    b.gather_cache = GatherCache::default();
+                    b.gather.cache = GatherCache::default();
                     let (ra, rb) = (a.iterate(), b.iterate());
                     assert_eq!(bits(&a), bits(&b), "{basis:?}, step {step}");
                     // (Killed links waiting in place count with their receivers' runs.)

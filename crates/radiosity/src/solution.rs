@@ -22,10 +22,9 @@
 
 use std::io::{Read, Write};
 
-use crate::error::Error;
+use crate::error::{Error, SolutionError};
 use crate::input::{Input, PointLight, Side};
 use crate::link::Node;
-use crate::quadrature::GaussLegendre;
 use crate::solver::Solver;
 use crate::visibility::Visibility;
 
@@ -37,70 +36,173 @@ pub const SOLUTION_FORMAT_VERSION: u32 = 13;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
-/// Why a solution file was refused.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SolutionError {
-    /// Reading or writing failed.
-    #[error("I/O error ({kind:?}): {message}")]
-    Io {
-        /// The I/O error kind.
-        kind: std::io::ErrorKind,
-        /// Its message.
-        message: String,
-    },
-    /// The data does not start with [`SOLUTION_MAGIC`].
-    #[error("not a Provis solution file (bad magic number)")]
-    NotASolution,
-    /// Written by another version of the format.
-    #[error("format version {found}, this build reads version {expected}")]
-    Version {
-        /// Version in the file.
-        found: u32,
-        /// Version this build reads and writes.
-        expected: u32,
-    },
-    /// The solution belongs to another scene (or the scene changed since).
-    #[error(
-        "it was computed for another scene (input hash {found:016x}, this scene {expected:016x})"
-    )]
-    ForeignInput {
-        /// Hash in the file.
-        found: u64,
-        /// Hash of the given input.
-        expected: u64,
-    },
-    /// The file ends early.
-    #[error("truncated: {0}")]
-    Truncated(&'static str),
-    /// The payload is damaged or inconsistent.
-    #[error("corrupt: {0}")]
-    Corrupt(String),
+/// The stored state, field by field in the order of the format (postcard writes a struct
+/// as its fields in order, with no names): what [`Solver`] keeps, less what is rebuilt on
+/// load (the BVH and coverage, the quadrature rules, the gather's packed surfaces, the
+/// row sums' cache, the link ends, the view importance). Its order is the format's, not
+/// the solver's layout: a field added, removed or moved here is a new format version.
+macro_rules! stored_fields {
+    ($($(#[$doc:meta])* $field:ident: $ty:ty,)*) => {
+        /// The stored state, borrowed from a solver (for writing).
+        #[derive(serde::Serialize)]
+        struct StoredRef<'a> {
+            $($(#[$doc])* $field: &'a $ty,)*
+        }
+
+        /// The stored state, owned (for reading).
+        #[derive(serde::Deserialize)]
+        struct Stored {
+            $($(#[$doc])* $field: $ty,)*
+        }
+    };
 }
 
-impl From<std::io::Error> for SolutionError {
-    fn from(e: std::io::Error) -> SolutionError {
-        SolutionError::Io {
-            kind: e.kind(),
-            message: e.to_string(),
+stored_fields! {
+    settings: crate::Settings,
+    lights: Vec<PointLight>,
+    sides: Vec<Side>,
+    side_info: Vec<crate::cluster::SideInfo>,
+    side_of_input: Vec<[u32; 2]>,
+    elements: crate::element::ElementSet,
+    clusters: crate::cluster::ClusterTree,
+    links: Vec<crate::link::Link>,
+    link_lin: Vec<[f32; 8]>,
+    light_links: Vec<crate::link::LightLink>,
+    side_ranges: Vec<(u32, u32)>,
+    cluster_links_end: u32,
+    phi: f32,
+    b_ref: f32,
+    min_area: f32,
+    rays: u64,
+    iterations: usize,
+    warnings: Vec<crate::Warning>,
+    reports: Vec<crate::IterationReport>,
+    link_limit_hit: bool,
+    max_depth: u8,
+    row_scale: Vec<f32>,
+    /// [`crate::state::Checked`]: per element, then per cluster.
+    checked: (Vec<f32>, Vec<f32>),
+    settled: bool,
+    iterations_at_change: usize,
+    gather_cache: crate::selective::GatherCache,
+    fold_pending: bool,
+    tail: Option<crate::state::LinkRanges>,
+    links_unsorted: bool,
+    h_gathered: bool,
+    dead_links: usize,
+    deferred_moves: Vec<crate::moved_boxes::MovedBoxes>,
+    removed: Vec<bool>,
+    reinsert_pending: Vec<u32>,
+}
+
+impl Solver {
+    /// Encodes the stored state (postcard).
+    fn encode_state(&self) -> Result<Vec<u8>, postcard::Error> {
+        let checked = (
+            self.refine.checked.elements.clone(),
+            self.refine.checked.clusters.clone(),
+        );
+        postcard::to_stdvec(&StoredRef {
+            settings: &self.settings,
+            lights: &self.lights,
+            sides: &self.sides,
+            side_info: &self.side_info,
+            side_of_input: &self.side_of_input,
+            elements: &self.elements,
+            clusters: &self.clusters,
+            links: &self.links,
+            link_lin: &self.link_lin,
+            light_links: &self.light_links,
+            side_ranges: &self.order.side_ranges,
+            cluster_links_end: &self.order.cluster_links_end,
+            phi: &self.phi,
+            b_ref: &self.b_ref,
+            min_area: &self.min_area,
+            rays: &self.rays,
+            iterations: &self.iterations,
+            warnings: &self.warnings,
+            reports: &self.reports,
+            link_limit_hit: &self.refine.link_limit_hit,
+            max_depth: &self.max_depth,
+            row_scale: &self.rows.scale,
+            checked: &checked,
+            settled: &self.settled,
+            iterations_at_change: &self.iterations_at_change,
+            gather_cache: &self.gather.cache,
+            fold_pending: &self.changes.fold_pending,
+            tail: &self.order.tail,
+            links_unsorted: &self.order.unsorted,
+            h_gathered: &self.gather.h_gathered,
+            dead_links: &self.order.dead,
+            deferred_moves: &self.changes.deferred_moves,
+            removed: &self.removed,
+            reinsert_pending: &self.changes.reinsert_pending,
+        })
+    }
+
+    /// A solver from a decoded state, with the visibility `visibility`; what is not stored
+    /// starts empty (rebuilt on load or by the next iteration).
+    fn from_stored(st: Stored, visibility: Visibility) -> Solver {
+        use crate::state::{
+            Changes, Checked, GatherState, LinkOrder, RefineState, RowGuard, Rules,
+        };
+        Solver {
+            rules: Rules::new(&st.settings),
+            settings: st.settings,
+            lights: st.lights,
+            sides: st.sides,
+            side_info: st.side_info,
+            side_of_input: st.side_of_input,
+            elements: st.elements,
+            clusters: st.clusters,
+            links: st.links,
+            link_lin: st.link_lin,
+            light_links: st.light_links,
+            order: LinkOrder {
+                side_ranges: st.side_ranges,
+                cluster_links_end: st.cluster_links_end,
+                tail: st.tail,
+                unsorted: st.links_unsorted,
+                dead: st.dead_links,
+            },
+            visibility,
+            phi: st.phi,
+            b_ref: st.b_ref,
+            min_area: st.min_area,
+            rays: st.rays,
+            iterations: st.iterations,
+            warnings: st.warnings,
+            reports: st.reports,
+            max_depth: st.max_depth,
+            settled: st.settled,
+            iterations_at_change: st.iterations_at_change,
+            hidden: Vec::new(),
+            removed: st.removed,
+            refine: RefineState {
+                checked: Checked {
+                    elements: st.checked.0,
+                    clusters: st.checked.1,
+                },
+                link_limit_hit: st.link_limit_hit,
+            },
+            rows: RowGuard {
+                scale: st.row_scale,
+                ..RowGuard::default()
+            },
+            gather: GatherState {
+                cache: st.gather_cache,
+                h_gathered: st.h_gathered,
+                ..GatherState::default()
+            },
+            changes: Changes {
+                fold_pending: st.fold_pending,
+                deferred_moves: st.deferred_moves,
+                reinsert_pending: st.reinsert_pending,
+                ends: Vec::new(),
+            },
+            view: Default::default(),
         }
     }
-}
-
-impl From<SolutionError> for Error {
-    fn from(e: SolutionError) -> Error {
-        Error::Solution(e)
-    }
-}
-
-/// Placeholder for the skipped BVH field while deserialising (replaced on load).
-pub(crate) fn unbuilt_visibility() -> Visibility {
-    Visibility::new(&[], &[])
-}
-
-/// Placeholder for the skipped quadrature rules while deserialising (replaced on load).
-pub(crate) fn unbuilt_rule() -> GaussLegendre {
-    GaussLegendre::new(1)
 }
 
 /// FNV-1a, 64 bits (Fowler–Noll–Vo): a stable, dependency-free hash (not cryptographic).
@@ -169,7 +271,8 @@ impl Solver {
     /// layout). A hash of the input it was built from goes into the header so that
     /// [`Solver::read_solution`] refuses the file for another scene.
     pub fn write_solution(&self, w: &mut impl Write) -> Result<(), Error> {
-        let state = postcard::to_stdvec(self)
+        let state = self
+            .encode_state()
             .map_err(|e| SolutionError::Corrupt(format!("cannot encode the state: {e}")))?;
         // Deflate: links of the constant basis carry zero linear coefficients, and ids
         // repeat; this shrinks office.wrl's solution about threefold.
@@ -246,19 +349,16 @@ impl Solver {
                 SolutionError::Corrupt("the state inflates beyond its bound".into()).into(),
             );
         }
-        let mut s: Solver = postcard::from_bytes(&state)
+        let stored: Stored = postcard::from_bytes(&state)
             .map_err(|e| SolutionError::Corrupt(format!("cannot decode the state: {e}")))?;
+        let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
+        let mut s = Solver::from_stored(stored, Visibility::new(&v.prims, &two_sided));
         s.settings
             .check()
             .map_err(|e| SolutionError::Corrupt(format!("stored settings: {e}")))?;
         s.check_consistency(input, &v.sides)
             .map_err(SolutionError::Corrupt)?;
-        let two_sided: Vec<bool> = input.patches.iter().map(|p| p.two_sided).collect();
-        s.visibility = Visibility::new(&v.prims, &two_sided);
         s.hidden = s.find_hidden_sides();
-        s.rule_r = GaussLegendre::new(s.settings.receiver_order);
-        s.rule_s = GaussLegendre::new(s.settings.visibility_order);
-        s.rule_near = GaussLegendre::new(s.settings.near_order);
         Ok(s)
     }
 
@@ -288,6 +388,7 @@ impl Solver {
         }
         let n_clusters = self.clusters.clusters.len();
         if self
+            .changes
             .reinsert_pending
             .iter()
             .any(|&c| c as usize >= n_clusters)
@@ -382,10 +483,14 @@ impl Solver {
             return Err("light link out of range".into());
         }
         let n_links = self.links.len() as u32;
-        if self.side_ranges.len() != n_sides
-            || self.cluster_links_end > n_links
-            || self.side_ranges.iter().any(|&(a, b)| a > b || b > n_links)
-            || self.tail.as_ref().is_some_and(|t| {
+        if self.order.side_ranges.len() != n_sides
+            || self.order.cluster_links_end > n_links
+            || self
+                .order
+                .side_ranges
+                .iter()
+                .any(|&(a, b)| a > b || b > n_links)
+            || self.order.tail.as_ref().is_some_and(|t| {
                 t.clusters.0 > t.clusters.1
                     || t.clusters.1 > n_links
                     || t.sides.len() != n_sides

@@ -13,7 +13,11 @@ use crate::form_factor::{
 use crate::input::{Input, PointLight, Side};
 use crate::link::{LightLink, Link, Node};
 use crate::params::{Basis, Settings};
-use crate::quadrature::{GaussLegendre, PolygonNodes};
+use crate::quadrature::PolygonNodes;
+use crate::state::{
+    Changes, GatherState, LinkOrder, LinkRanges, RefineState, RowGuard, RowScaleAge, Rules,
+    ViewImportance,
+};
 use crate::visibility::Visibility;
 
 /// Power bookkeeping of one iteration, lumens per channel.
@@ -146,8 +150,9 @@ pub struct Stats {
     pub rays: u64,
 }
 
-/// A hierarchical radiosity solution in progress.
-#[derive(serde::Serialize, serde::Deserialize)]
+/// A hierarchical radiosity solution in progress: the model (sides, element quadtrees,
+/// clusters, links, lights, the BVH) and the state each stage of the solver owns
+/// ([`crate::state`]).
 pub struct Solver {
     pub(crate) settings: Settings,
     pub(crate) lights: Vec<PointLight>,
@@ -162,20 +167,10 @@ pub struct Solver {
     /// a new slot, and [`Solver::collect_k_lin`] drops the slots of links gone).
     pub(crate) link_lin: Vec<[f32; 8]>,
     pub(crate) light_links: Vec<LightLink>,
-    /// Per side, the range of its links in `links` (sorted by receiver side); clusters'
-    /// links come first, before `cluster_links_end` (refinement's newest links may be
-    /// sorted apart after them, [`Solver::tail`]).
-    pub(crate) side_ranges: Vec<(u32, u32)>,
-    pub(crate) cluster_links_end: u32,
-    #[serde(skip, default = "crate::solution::unbuilt_visibility")]
+    /// Where the links lie (sorted by receiver).
+    pub(crate) order: LinkOrder,
     pub(crate) visibility: Visibility,
-    #[serde(skip, default = "crate::solution::unbuilt_rule")]
-    pub(crate) rule_r: GaussLegendre,
-    #[serde(skip, default = "crate::solution::unbuilt_rule")]
-    pub(crate) rule_s: GaussLegendre,
-    /// Outer rule for near element pairs.
-    #[serde(skip, default = "crate::solution::unbuilt_rule")]
-    pub(crate) rule_near: GaussLegendre,
+    pub(crate) rules: Rules,
     /// Emitted power Φ (max over channels), lm.
     pub(crate) phi: f32,
     /// Reference radiosity of the radiosity norm: the largest self-emitted exitance, or
@@ -183,100 +178,33 @@ pub struct Solver {
     pub(crate) b_ref: f32,
     pub(crate) min_area: f32,
     pub(crate) rays: u64,
-    iterations: usize,
+    pub(crate) iterations: usize,
     pub(crate) warnings: Vec<Warning>,
-    reports: Vec<IterationReport>,
-    pub(crate) budget_hit: bool,
+    pub(crate) reports: Vec<IterationReport>,
     /// Elements are never split deeper than this.
     pub(crate) max_depth: u8,
-    /// Per element, the factor applied to a leaf's irradiance: `LIMIT/(ρ ΣK)` where its
-    /// reflected row sum exceeds [`ROW_SUM_LIMIT`], else 1 (empty: all 1).
-    pub(crate) row_scale: Vec<f32>,
-    /// Iterations since `row_scale` was last computed from all links, links refined
-    /// since, and the leaves it capped then.
-    #[serde(skip)]
-    pub(crate) row_scale_age: (u32, usize, usize),
-    /// Per element and per cluster: a radiosity (max channel; for a cluster its emitted
-    /// power `Σ B A`) at or below which the oracle accepted every non-stale link from it
-    /// (see `refine`). Empty: unknown, every link is examined. Saved, so that a resumed
-    /// solve examines the same links.
-    pub(crate) checked: (Vec<f32>, Vec<f32>),
     /// The last iteration met the stopping rule and nothing changed since.
-    #[serde(default)]
     pub(crate) settled: bool,
     /// Reports recorded before the last change (the iteration limit of
     /// [`Solver::run`] counts from there).
-    #[serde(default)]
     pub(crate) iterations_at_change: usize,
-    /// View importance per side ([`Solver::set_view_importance`]); empty: none.
-    #[serde(skip)]
-    pub(crate) importance: Vec<f32>,
-    /// Gauss–Seidel order of the sides (by decreasing importance); empty: side order.
-    #[serde(skip)]
-    pub(crate) sweep_order: Vec<u32>,
-    /// The side roots packed for the oriented transfer (`gather::Surfaces`), in the
-    /// clusters' side order; rebuilt at the start of every gather.
-    #[serde(skip)]
-    pub(crate) surfaces: crate::gather::Surfaces,
-    /// Per side, its position in `surfaces`.
-    #[serde(skip)]
-    pub(crate) surface_of_side: Vec<u32>,
-    /// The row sums' cluster parts per receiver run (`rows`).
-    #[serde(skip)]
-    pub(crate) row_cache: crate::rows::RowCache,
-    /// Per cluster, `Σ B A` per channel ([`Solver::refresh_cluster_power`]).
-    #[serde(skip)]
-    pub(crate) cluster_power: Vec<[f32; 3]>,
-    /// Selective gathering: what each receiver last gathered and when each source last
-    /// changed ([`crate::selective`]). Saved, so that a resumed solve reuses the same
-    /// gathers.
-    pub(crate) gather_cache: crate::selective::GatherCache,
-    /// [`Solver::update`] changed links: the next iteration folds the sibling groups of
-    /// the stale links before refining and compacts the elements after.
-    #[serde(default)]
-    pub(crate) fold_pending: bool,
-    /// Refinement's newest links, sorted apart at the end of the links instead of merged
-    /// into the sweep order ([`Solver::sort_refined`]): their ranges (`clusters.0` is
-    /// where they start). The gathers read both runs. (Links an update, a fold or the
-    /// dropping of killed links moved are merged in: sorted apart too, their receivers'
-    /// cached gathers would not survive to the next update, whose first solution
-    /// gathers a tail afresh.)
-    pub(crate) tail: Option<LinkRanges>,
-    /// An update appended links out of order ([`Solver::sort_appended`]): the next
-    /// iteration sorts them in.
-    #[serde(default)]
-    pub(crate) links_unsorted: bool,
-    /// Every element's irradiance `h` is the sum of its links' gathers (after a full
-    /// gather, and kept by an update's first solution by differences, [`crate::delta`]);
-    /// false while links changed since (refinement, an update gathered otherwise).
-    #[serde(default)]
-    pub(crate) h_gathered: bool,
-    /// Links killed in place by an update ([`Link::dead`]), dropped by the next iteration.
-    #[serde(default)]
-    pub(crate) dead_links: usize,
-    /// Per link, its packed ends ([`crate::link::Ends`]), for the scans of an update;
-    /// valid when it is as long as `links`. Rebuilt when a solver that has seen an update
-    /// converges (else by the next update), kept up to date by the update itself,
-    /// cleared by everything else that changes links.
-    #[serde(skip)]
-    pub(crate) ends: Vec<crate::link::Ends>,
-    /// Boxes moved by updates whose links from non-emitting sources the next iteration
-    /// examines ([`crate::update`], step 4).
-    #[serde(default)]
-    pub(crate) deferred_moves: Vec<crate::update::MovedBoxes>,
     /// Per side: hidden under a polygon stacked on it ([`Visibility::hidden`]); such a
     /// side gets no element links (every ray from or to it is blocked). Made from the
     /// visibility, like it not stored.
-    #[serde(skip)]
     pub(crate) hidden: Vec<bool>,
     /// Per side: a tombstone, its object removed by an update ([`crate::structural`]);
     /// empty: none.
-    #[serde(default)]
     pub(crate) removed: Vec<bool>,
-    /// Clusters of moved objects to re-insert in the hierarchy at the start of the next
-    /// iteration ([`crate::reinsert`]).
-    #[serde(default)]
-    pub(crate) reinsert_pending: Vec<u32>,
+    /// The refinement oracle's memory.
+    pub(crate) refine: RefineState,
+    /// The row-sum guard.
+    pub(crate) rows: RowGuard,
+    /// What the gather keeps between iterations.
+    pub(crate) gather: GatherState,
+    /// What updates leave for the next iterations.
+    pub(crate) changes: Changes,
+    /// What the users see.
+    pub(crate) view: ViewImportance,
 }
 
 /// Killed links wait in place until they are more than one in this many links
@@ -416,11 +344,8 @@ impl Solver {
             links: Vec::new(),
             link_lin: Vec::new(),
             light_links: Vec::new(),
-            side_ranges: Vec::new(),
-            cluster_links_end: 0,
-            rule_r: GaussLegendre::new(settings.receiver_order),
-            rule_s: GaussLegendre::new(settings.visibility_order),
-            rule_near: GaussLegendre::new(settings.near_order),
+            order: LinkOrder::default(),
+            rules: Rules::new(&settings),
             phi,
             b_ref,
             min_area: (settings.min_area_fraction * total_area).min(settings.min_area_max),
@@ -428,30 +353,16 @@ impl Solver {
             iterations: 0,
             warnings: v.warnings,
             reports: Vec::new(),
-            budget_hit: false,
             max_depth: 30,
-            row_scale: Vec::new(),
-            row_scale_age: (0, 0, 0),
-            checked: (Vec::new(), Vec::new()),
             settled: false,
             iterations_at_change: 0,
-            importance: Vec::new(),
-            sweep_order: Vec::new(),
-            surfaces: Default::default(),
-            surface_of_side: Vec::new(),
-            row_cache: Default::default(),
-            cluster_power: Vec::new(),
-            gather_cache: Default::default(),
-            fold_pending: false,
-            tail: None,
-            links_unsorted: false,
-            h_gathered: false,
-            dead_links: 0,
-            ends: Vec::new(),
-            deferred_moves: Vec::new(),
             hidden: Vec::new(),
             removed: Vec::new(),
-            reinsert_pending: Vec::new(),
+            refine: RefineState::default(),
+            rows: RowGuard::default(),
+            gather: GatherState::default(),
+            changes: Changes::default(),
+            view: ViewImportance::default(),
         };
         s.hidden = s.find_hidden_sides();
         if phi > 0.0 {
@@ -770,9 +681,9 @@ impl Solver {
                 form_factor_polygon_polygon(
                     &er.polygon,
                     &es.polygon,
-                    &self.rule_r,
-                    &self.rule_s,
-                    Some(&self.rule_near),
+                    &self.rules.receiver,
+                    &self.rules.source,
+                    Some(&self.rules.near),
                     occ,
                 ),
                 [0.0; 8],
@@ -780,9 +691,9 @@ impl Solver {
             Basis::Linear => form_factor_polygon_polygon_linear(
                 &er.polygon,
                 &es.polygon,
-                &self.rule_r,
-                &self.rule_s,
-                Some(&self.rule_near),
+                &self.rules.receiver,
+                &self.rules.source,
+                Some(&self.rules.near),
                 occ,
             ),
         };
@@ -839,7 +750,7 @@ impl Solver {
             let cos = (-n.dot(dir)).max(0.0);
             l.intensity_per_lumen(dir) * cos / d2
         };
-        let nodes = PolygonNodes::new(&e.polygon, &self.rule_r);
+        let nodes = PolygonNodes::new(&e.polygon, &self.rules.receiver);
         let (mut sum, mut sum_unocc, mut lo, mut hi, mut rays) =
             (0.0f64, 0.0f64, f32::INFINITY, 0.0f32, 0u32);
         let mut any_visible = false;
@@ -915,7 +826,7 @@ impl Solver {
     /// keeps the surviving links in order and appends the new ones); `None`: found by a
     /// scan.
     pub(crate) fn sort_links_after(&mut self, sorted: Option<usize>) {
-        self.ends.clear();
+        self.changes.ends.clear();
         let keys = LinkKeys::new(self);
         let key = |l: &Link| keys.key(l);
         let n = self.links.len();
@@ -949,9 +860,9 @@ impl Solver {
                 i = q;
             }
         }
-        (self.cluster_links_end, self.side_ranges) = keys.ranges(&self.links, 0, n);
-        self.links_unsorted = false;
-        self.tail = None;
+        (self.order.cluster_links_end, self.order.side_ranges) = keys.ranges(&self.links, 0, n);
+        self.order.unsorted = false;
+        self.order.tail = None;
     }
 
     /// After refinement appended `links[created_from..]` to sorted links (and to
@@ -962,6 +873,7 @@ impl Solver {
     pub(crate) fn sort_refined(&mut self, created_from: usize) {
         let n = self.links.len();
         let from = self
+            .order
             .tail
             .as_ref()
             .map_or(created_from, |t| t.clusters.0 as usize)
@@ -970,11 +882,11 @@ impl Solver {
             self.sort_links_after(Some(from));
             return;
         }
-        self.ends.clear();
+        self.changes.ends.clear();
         let keys = LinkKeys::new(self);
         self.links[from..].sort_by_key(|l| keys.key(l));
         let (cluster_end, sides) = keys.ranges(&self.links, from, n);
-        self.tail = Some(LinkRanges {
+        self.order.tail = Some(LinkRanges {
             clusters: (from as u32, cluster_end),
             sides,
         });
@@ -983,8 +895,9 @@ impl Solver {
     /// The ranges of side `side`'s links: in the sweep order, then among refinement's
     /// newest ([`Solver::tail`]; empty when none).
     pub(crate) fn side_link_ranges(&self, side: usize) -> [(usize, usize); 2] {
-        let (a, b) = self.side_ranges[side];
+        let (a, b) = self.order.side_ranges[side];
         let (c, d) = self
+            .order
             .tail
             .as_ref()
             .and_then(|t| t.sides.get(side).copied())
@@ -1004,20 +917,25 @@ impl Solver {
     /// everything is sorted instead.
     pub(crate) fn sort_appended(&mut self, p: usize) -> LinkRanges {
         let n = self.links.len();
-        if self.links_unsorted {
+        if self.order.unsorted {
             self.sort_links_after(None);
             return LinkRanges::default();
         }
-        let p = self.tail.take().map_or(p, |t| t.clusters.0 as usize).min(p);
+        let p = self
+            .order
+            .tail
+            .take()
+            .map_or(p, |t| t.clusters.0 as usize)
+            .min(p);
         let keys = LinkKeys::new(self);
         self.links[p..].sort_by_key(|l| keys.key(l));
-        if self.ends.len() == n {
+        if self.changes.ends.len() == n {
             for i in p..n {
-                self.ends[i] = self.links[i].ends();
+                self.changes.ends[i] = self.links[i].ends();
             }
         }
         let (cluster_end, sides) = keys.ranges(&self.links, p, n);
-        self.links_unsorted = p < n || self.dead_links > 0;
+        self.order.unsorted = p < n || self.order.dead > 0;
         LinkRanges {
             clusters: (p as u32, cluster_end),
             sides,
@@ -1027,13 +945,13 @@ impl Solver {
     /// Makes [`Solver::ends`] valid (a parallel pass over the links when it is not).
     pub(crate) fn refresh_ends(&mut self) {
         use rayon::prelude::*;
-        if self.ends.len() != self.links.len() {
+        if self.changes.ends.len() != self.links.len() {
             // With room for the links an update appends (`Solver::update` extends both
             // arrays: without it, a copy of the million ends each time).
             let n = self.links.len();
             let mut ends = Vec::with_capacity(n + n / 16 + 1024);
             ends.par_extend(self.links.par_iter().with_min_len(4096).map(Link::ends));
-            self.ends = ends;
+            self.changes.ends = ends;
         }
     }
 
@@ -1045,9 +963,13 @@ impl Solver {
     pub fn links_in_gather_order(&self) -> bool {
         let keys = LinkKeys::new(self);
         let n = self.links.len();
-        let from = self.tail.as_ref().map_or(n, |t| t.clusters.0 as usize);
+        let from = self
+            .order
+            .tail
+            .as_ref()
+            .map_or(n, |t| t.clusters.0 as usize);
         let sorted = |links: &[Link]| links.windows(2).all(|w| keys.key(&w[0]) <= keys.key(&w[1]));
-        let tail_ok = self.tail.as_ref().is_none_or(|t| {
+        let tail_ok = self.order.tail.as_ref().is_none_or(|t| {
             from <= n && {
                 let (cluster_end, sides) = keys.ranges(&self.links, from, n);
                 t.clusters.1 == cluster_end && t.sides == sides
@@ -1056,15 +978,15 @@ impl Solver {
         sorted(&self.links[..from])
             && sorted(&self.links[from..])
             && tail_ok
-            && !self.links_unsorted
+            && !self.order.unsorted
             && keys.ranges(&self.links, 0, from)
-                == (self.cluster_links_end, self.side_ranges.clone())
+                == (self.order.cluster_links_end, self.order.side_ranges.clone())
     }
 
     /// Drops the links killed in place ([`Link::dead`]: by an update, or split by
     /// refinement), keeping the others' order; returns how many.
     pub(crate) fn drop_dead_links(&mut self) -> usize {
-        let n = std::mem::take(&mut self.dead_links);
+        let n = std::mem::take(&mut self.order.dead);
         if n > 0 {
             self.links.retain(|l| !l.dead);
             self.collect_k_lin();
@@ -1076,7 +998,7 @@ impl Solver {
     pub fn iterate(&mut self) -> IterationReport {
         self.iterations += 1;
         // Folding and refinement change links: consistent again after the gather.
-        self.h_gathered = false;
+        self.gather.h_gathered = false;
         let mut report = IterationReport {
             iteration: self.iterations,
             ..Default::default()
@@ -1092,9 +1014,9 @@ impl Solver {
                     ms
                 }
             };
-            let mut unsorted = std::mem::take(&mut self.links_unsorted);
+            let mut unsorted = std::mem::take(&mut self.order.unsorted);
             report.reevaluated = self.reevaluate_deferred();
-            self.ends.clear();
+            self.changes.ends.clear();
             // Killed links (an update's removals, refinement's splits) are dropped after an
             // update — by the fold's pass over the links when it folds anything, else
             // here — or once they are more than 1/64 of the links; until then they stay
@@ -1102,19 +1024,19 @@ impl Solver {
             // Objects removed by updates leave tombstones (`crate::structural`), dropped
             // once they are a share of the sides — with the killed links first.
             let tombstones = self.tombstones_due();
-            let reinsert = std::mem::take(&mut self.reinsert_pending);
-            let drop = self.dead_links > 0
+            let reinsert = std::mem::take(&mut self.changes.reinsert_pending);
+            let drop = self.order.dead > 0
                 && (tombstones
                     || !reinsert.is_empty()
-                    || self.fold_pending
-                    || self.dead_links * DEAD_LINKS_SHARE > self.links.len());
+                    || self.changes.fold_pending
+                    || self.order.dead * DEAD_LINKS_SHARE > self.links.len());
             unsorted |= drop;
-            let compact = std::mem::take(&mut self.fold_pending);
+            let compact = std::mem::take(&mut self.changes.fold_pending);
             if compact {
                 let stale: Vec<bool> = self.links.iter().map(|l| l.stale).collect();
                 let (folded, _) = self.fold(&stale, &[]);
                 unsorted |= folded > 0;
-                self.row_scale_age.1 += folded;
+                self.rows.age.links_changed += folded;
                 report.folded = folded;
             }
             if drop {
@@ -1154,10 +1076,10 @@ impl Solver {
             report.timings.rows = lap();
             report.energy = self.gather_and_push_pull(&mut report.residual);
             report.timings.gather = lap();
-            report.gathered = self.gather_cache.fresh_links;
+            report.gathered = self.gather.cache.fresh_links;
         }
-        self.ends.clear();
-        report.links = self.links.len() - self.dead_links;
+        self.changes.ends.clear();
+        report.links = self.links.len() - self.order.dead;
         report.elements = self.elements.len();
         report.rays = self.rays;
         self.settled = self.phi <= 0.0 || report.meets_stopping_rule(self.settings.tolerance);
@@ -1306,30 +1228,35 @@ impl Solver {
     /// the links were refined since the last one, or every 8 iterations. In between, new
     /// elements inherit their parent's scale.
     fn update_row_scale(&mut self, refined: usize) -> usize {
-        let (age, changed, clamped) = self.row_scale_age;
-        let changed = changed + refined;
-        let fresh = !self.row_scale.is_empty() && age < 8 && changed * 100 <= self.links.len();
+        let age = self.rows.age;
+        let changed = age.links_changed + refined;
+        let fresh =
+            !self.rows.scale.is_empty() && age.iterations < 8 && changed * 100 <= self.links.len();
         if fresh {
-            for i in self.row_scale.len()..self.elements.len() {
+            for i in self.rows.scale.len()..self.elements.len() {
                 let p = self.elements.elements[i].parent as usize;
-                let inherited = self.row_scale.get(p).copied().unwrap_or(1.0);
-                self.row_scale.push(inherited);
+                let inherited = self.rows.scale.get(p).copied().unwrap_or(1.0);
+                self.rows.scale.push(inherited);
             }
-            self.row_scale_age = (age + 1, changed, clamped);
-            return clamped;
+            self.rows.age = RowScaleAge {
+                iterations: age.iterations + 1,
+                links_changed: changed,
+                capped: age.capped,
+            };
+            return age.capped;
         }
         // The cluster links' part cached per receiver run (`rows`): after an update or a
         // few hundred splits most runs reuse theirs.
         let direct = self.direct_form_factor_sums_cached();
         let sums = self.leaf_sums(direct);
         let (mut n, mut worst) = (0usize, 0.0f32);
-        self.row_scale.clear();
+        self.rows.scale.clear();
         for (k, e) in sums.iter().zip(&self.elements.elements) {
             let rho = self.sides[e.side as usize].rho;
             let rk = k * rho[0].max(rho[1]).max(rho[2]);
             // Only unphysical rows (ΣK above 1 beyond the kernel error) are capped: a
             // sound row with a very high ρ still contracts.
-            self.row_scale.push(if rk > ROW_SUM_LIMIT && *k > 1.01 {
+            self.rows.scale.push(if rk > ROW_SUM_LIMIT && *k > 1.01 {
                 n += 1;
                 worst = worst.max(*k);
                 ROW_SUM_LIMIT / rk
@@ -1343,7 +1270,11 @@ impl Solver {
             self.warnings
                 .push(Warning::RowSumClamped { leaves: n, worst });
         }
-        self.row_scale_age = (0, 0, n);
+        self.rows.age = RowScaleAge {
+            iterations: 0,
+            links_changed: 0,
+            capped: n,
+        };
         n
     }
 
@@ -1359,7 +1290,7 @@ impl Solver {
                 .filter(|e| e.is_leaf())
                 .count(),
             clusters: self.clusters.clusters.len(),
-            links: self.links.len() - self.dead_links,
+            links: self.links.len() - self.order.dead,
             cluster_links: self
                 .links
                 .iter()
@@ -1415,15 +1346,6 @@ impl Solver {
         }
         Some(e.radiosity_at(s, t))
     }
-}
-
-/// Where the links of each receiver lie in a run of links sorted by receiver.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub(crate) struct LinkRanges {
-    /// The links with a cluster receiver, `[start, end)`.
-    pub clusters: (u32, u32),
-    /// Per side, its element receivers' links `[start, end)` (empty: none).
-    pub sides: Vec<(u32, u32)>,
 }
 
 /// The partition point of `links` (sorted: `pred` holds on a prefix) by galloping

@@ -191,7 +191,7 @@ impl Solver {
                 e.0 = shift(e.0);
             }
         }
-        self.ends.clear();
+        self.changes.ends.clear();
         let roots: Vec<Element> = new
             .iter()
             .enumerate()
@@ -214,15 +214,17 @@ impl Solver {
             .chain(std::iter::repeat_n(NONE, k as usize))
             .chain(n as u32..n_el as u32)
             .collect();
-        self.gather_cache
+        self.gather
+            .cache
             .insert_elements(&old_ids, &self.elements.elements);
-        self.row_cache.remap_elements(&old_ids);
+        self.rows.cache.remap_elements(&old_ids);
         use crate::element::follow_compaction;
-        if !self.checked.0.is_empty() {
-            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        if !self.refine.checked.elements.is_empty() {
+            self.refine.checked.elements =
+                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
         }
-        if !self.row_scale.is_empty() {
-            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        if !self.rows.scale.is_empty() {
+            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
         }
         // Sides.
         for (i, s) in new.iter().enumerate() {
@@ -239,26 +241,29 @@ impl Solver {
         if !self.removed.is_empty() {
             self.removed.resize(total, false);
         }
-        self.side_ranges.resize(total, (0, 0));
-        if !self.importance.is_empty() {
-            self.importance.resize(total, 0.0);
+        self.order.side_ranges.resize(total, (0, 0));
+        if !self.view.per_side.is_empty() {
+            self.view.per_side.resize(total, 0.0);
         }
-        if !self.sweep_order.is_empty() {
-            self.sweep_order.extend(n as u32..total as u32);
+        if !self.view.sweep_order.is_empty() {
+            self.view.sweep_order.extend(n as u32..total as u32);
         }
-        for m in &mut self.deferred_moves {
+        for m in &mut self.changes.deferred_moves {
             m.grow_sides(total);
         }
         // Clusters.
         if self.settings.clustering {
             let added: Vec<u32> = (n as u32..total as u32).collect();
             self.clusters.graft(&self.side_info, &added);
-            if !self.checked.1.is_empty() {
-                self.checked.1.resize(self.clusters.clusters.len(), 0.0);
+            if !self.refine.checked.clusters.is_empty() {
+                self.refine
+                    .checked
+                    .clusters
+                    .resize(self.clusters.clusters.len(), 0.0);
             }
         }
-        self.gather_cache.clusters_changed();
-        self.cluster_power.clear();
+        self.gather.cache.clusters_changed();
+        self.gather.cluster_power.clear();
         n
     }
 
@@ -353,7 +358,7 @@ impl Solver {
     /// Are there enough tombstones to drop them ([`TOMBSTONE_SHARE`])?
     pub(crate) fn tombstones_due(&self) -> bool {
         let k = self.removed_count();
-        k > 0 && k * TOMBSTONE_SHARE >= self.sides.len() && self.deferred_moves.is_empty()
+        k > 0 && k * TOMBSTONE_SHARE >= self.sides.len() && self.changes.deferred_moves.is_empty()
     }
 
     /// Drops the tombstones (module docs) and what only they needed: every side, element
@@ -364,7 +369,7 @@ impl Solver {
     /// was added and removed before. Called by [`Solver::iterate`] with no killed
     /// link left; the per-cluster caches start afresh.
     pub(crate) fn drop_tombstones(&mut self) {
-        debug_assert_eq!(self.dead_links, 0);
+        debug_assert_eq!(self.order.dead, 0);
         let n = self.sides.len();
         if self.removed.len() != n {
             return;
@@ -481,32 +486,34 @@ impl Solver {
             v
         };
         self.elements.elements = elements;
-        self.gather_cache.remap_elements(&old_ids);
-        self.gather_cache.clusters_changed();
-        self.row_cache.remap_elements(&old_ids);
-        self.row_cache.forget();
+        self.gather.cache.remap_elements(&old_ids);
+        self.gather.cache.clusters_changed();
+        self.rows.cache.remap_elements(&old_ids);
+        self.rows.cache.forget();
         use crate::element::follow_compaction;
-        if !self.checked.0.is_empty() {
-            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        if !self.refine.checked.elements.is_empty() {
+            self.refine.checked.elements =
+                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
         }
-        if !self.checked.1.is_empty() {
-            self.checked.1 = follow_compaction(&self.checked.1, &old_clusters, 0.0);
+        if !self.refine.checked.clusters.is_empty() {
+            self.refine.checked.clusters =
+                follow_compaction(&self.refine.checked.clusters, &old_clusters, 0.0);
         }
-        if !self.row_scale.is_empty() {
-            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        if !self.rows.scale.is_empty() {
+            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
         }
-        self.cluster_power.clear();
-        self.surfaces = Default::default();
-        self.surface_of_side.clear();
-        self.ends.clear();
+        self.gather.cluster_power.clear();
+        self.gather.surfaces = Default::default();
+        self.gather.surface_of_side.clear();
+        self.changes.ends.clear();
         // Sides and their maps.
         self.hidden = (kept_sides.iter())
             .map(|&s| self.hidden.get(s).copied().unwrap_or(false))
             .collect();
-        if !self.importance.is_empty() {
-            self.importance = kept_sides.iter().map(|&s| self.importance[s]).collect();
+        if !self.view.per_side.is_empty() {
+            self.view.per_side = kept_sides.iter().map(|&s| self.view.per_side[s]).collect();
         }
-        self.sweep_order = (self.sweep_order.iter())
+        self.view.sweep_order = (self.view.sweep_order.iter())
             .filter(|&&s| !self.removed[s as usize])
             .map(|&s| side_new[s as usize])
             .collect();
@@ -525,8 +532,8 @@ impl Solver {
             }
         }
         self.removed.clear();
-        self.side_ranges = vec![(0, 0); m];
-        self.tail = None;
+        self.order.side_ranges = vec![(0, 0); m];
+        self.order.tail = None;
         // The tree, its side order and ranges.
         self.clusters.clusters = clusters;
         self.clusters.children = children;
@@ -536,7 +543,7 @@ impl Solver {
             self.clusters.assign_sides(r, &mut order);
         }
         self.clusters.side_order = order;
-        self.links_unsorted = true;
+        self.order.unsorted = true;
         self.reevaluate_at(&renamed);
     }
 
