@@ -84,7 +84,7 @@ const provis = {
       selected,
       users: [...session.users.values()].map((a) => ({ id: a.id, name: a.name, role: a.role, colour: a.colour })),
       leases: [...session.leases.values()],
-      textures: Object.fromEntries(session.textures),
+      textures: Object.fromEntries(textures.latest),
       meshes: world.meshes.size,
       mismatches: world.mismatches,
     };
@@ -164,12 +164,12 @@ function reloadScene() {
   return reloading;
 }
 
-session.on('welcome', () => {
+session.on('welcome', (msg) => {
   vrmlInfo = readScene(session.vrml || '');
   world.shapeMaterials = vrmlInfo.materials;
   world.buildNodes([...session.objects.values()], vrmlInfo.transforms);
   avatars.sync(session.users, session.user);
-  for (const [name, version] of session.textures) textures.announce(name, version);
+  for (const [name, version] of Object.entries(msg.snapshot.textures)) textures.announce(name, version);
   ui.renderUsers(session);
   ui.renderChat(session.chat, session.users);
   provis.lastChat = session.chat.length ? session.chat[session.chat.length - 1] : null;

@@ -1,7 +1,8 @@
 // The client side of the Provis session protocol, version 1 (docs/protocol.md): one
 // WebSocket, JSON text frames. `Session` keeps the session's state as the protocol defines
 // it (the `welcome` snapshot, then every event in revision order) and turns orders into
-// promises settled by `accepted` or `error`.
+// promises settled by `accepted` or `error`. Texture versions (the snapshot's `textures`,
+// `texture` events) are passed on to listeners, not kept: textures.js keeps the latest.
 
 /** The protocol version this viewer speaks. */
 export const PROTOCOL_VERSION = 1;
@@ -46,7 +47,6 @@ export class Session {
     this.objects = new Map(); // name -> {name, parent, class}
     this.users = new Map(); // id -> avatar {id, name, role, colour, camera, joined_at}
     this.leases = new Map(); // object -> {object, holder, holder_name, expires}
-    this.textures = new Map(); // logical name -> latest version
     this.chat = []; // {from, name, text, at}
     this.connected = false;
     this.listeners = new Map();
@@ -123,7 +123,6 @@ export class Session {
     this.objects = new Map(s.objects.map((o) => [o.name, o]));
     this.users = new Map(s.users.map((a) => [a.id, a]));
     this.leases = new Map(s.leases.map((l) => [l.object, l]));
-    this.textures = new Map(Object.entries(s.textures));
     this.chat = s.chat.slice();
     this.vrml = s.vrml;
     this.emit('welcome', msg);
@@ -194,9 +193,6 @@ export class Session {
         if (b.user === this.user) this.role = b.role;
         break;
       }
-      case 'texture':
-        if ((this.textures.get(b.name) ?? -1) < b.version) this.textures.set(b.name, b.version);
-        break;
       case 'applied':
         this.sceneRevision = b.scene_revision;
         break;

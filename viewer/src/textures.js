@@ -1,7 +1,8 @@
 // Radiosity textures, fetched live: the server announces `texture` events carrying only a
 // logical name and a version (the paper's §3.1.2); the pixels are at
 // /textures/{name}/{version}. One fetch at a time per name; versions announced meanwhile
-// are skipped to the latest.
+// are skipped to the latest. The viewer's one table of the latest version per name is
+// here (`Textures.latest`): the session's snapshot and its `texture` events announce them.
 import { decodeTexture } from './radiosity_material.js';
 
 /** The displayed radiosity textures, by logical name. */
@@ -13,7 +14,8 @@ export class Textures {
   constructor(materialOf, floatLinear) {
     this.materialOf = materialOf;
     this.floatLinear = floatLinear;
-    this.latest = new Map(); // name -> newest version announced
+    /** The newest version announced, by name. */
+    this.latest = new Map();
     this.shown = new Map(); // name -> version displayed
     this.textures = new Map(); // name -> DataTexture
     this.busy = new Set();
@@ -86,5 +88,12 @@ export class Textures {
   /** Versions displayed, by name. */
   versions() {
     return Object.fromEntries(this.shown);
+  }
+
+  /** How many announced textures show their latest version, of how many announced. */
+  progress() {
+    let current = 0;
+    for (const [name, version] of this.latest) if ((this.shown.get(name) ?? -1) >= version) current++;
+    return { current, announced: this.latest.size };
   }
 }

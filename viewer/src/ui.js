@@ -101,9 +101,8 @@ export function renderStatus({ session, lighting, geometryRevision, textures }) 
   byId('status-user').textContent = session.user != null ? `${session.askedName} (user ${session.user} · ${session.role})` : '';
   byId('status-revision').textContent = `revision ${session.revision} · scene ${session.sceneRevision}${geometryRevision >= 0 && geometryRevision !== session.sceneRevision ? ` (shown ${geometryRevision})` : ''}`;
   if (textures) {
-    let current = 0;
-    for (const [name, version] of session.textures) if ((textures.shown.get(name) ?? -1) >= version) current++;
-    byId('status-textures').textContent = `textures ${current}/${session.textures.size}`;
+    const { current, announced } = textures.progress();
+    byId('status-textures').textContent = `textures ${current}/${announced}`;
   }
   const light = byId('status-lighting');
   if (!lighting) {

@@ -1,11 +1,13 @@
 // Unit tests of the viewer's pure parts, run by `node --test viewer/test/` (scripts/e2e.sh):
-// the snapshot VRML reader, the rights check, the texture decoder, the PNG decoder.
+// the snapshot VRML reader, the rights check, the texture decoder and the latest-version
+// table, the PNG decoder.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
 import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
 import { canMove } from '../src/session.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
+import { Textures } from '../src/textures.js';
 import { decodePng } from './png.mjs';
 
 const SNAPSHOT = `#VRML V2.0 utf8
@@ -103,6 +105,37 @@ test('texture decoder: float32 as is or as half floats, float16, and typed error
   const bad = pvtx(1, 1, 1, [0, 0, 0, 0]);
   new DataView(bad).setUint8(0, 0x51);
   assert.throws(() => decodeTexture(bad, true), TextureFormatError);
+});
+
+test('textures: one fetch at a time per name, skipping to the latest announced', async () => {
+  const fetched = [];
+  const saved = globalThis.fetch;
+  globalThis.fetch = async (url) => {
+    fetched.push(url);
+    await new Promise((resolve) => setTimeout(resolve, 5));
+    if (url.startsWith('/textures/missing/')) return { ok: false, status: 404 };
+    return { ok: true, status: 200, arrayBuffer: async () => pvtx(1, 1, 1, [1, 1, 1, 1]) };
+  };
+  try {
+    const t = new Textures(() => undefined, true);
+    const changes = [];
+    t.onChange = (name, version) => changes.push([name, version]);
+    t.announce('wall', 1);
+    t.announce('wall', 2);
+    t.announce('wall', 3);
+    t.announce('wall', 2); // older than the latest: nothing
+    t.announce('missing', 0);
+    assert.deepEqual(Object.fromEntries(t.latest), { wall: 3, missing: 0 });
+    assert.deepEqual(t.progress(), { current: 0, announced: 2 });
+    while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
+    assert.deepEqual(fetched, ['/textures/wall/1', '/textures/missing/0', '/textures/wall/3']);
+    assert.deepEqual(changes, [['wall', 1], ['wall', 3]]);
+    assert.deepEqual(t.versions(), { wall: 3 });
+    assert.deepEqual(t.progress(), { current: 1, announced: 2 });
+    assert.equal(t.failures, 1);
+  } finally {
+    globalThis.fetch = saved;
+  }
 });
 
 function crcTable() {
