@@ -1,6 +1,7 @@
 // Unit tests of the viewer's pure parts, run by `node --test viewer/test/` (scripts/e2e.sh):
 // the snapshot VRML reader, the rights check, the texture decoder and the latest-version
-// table, the PNG decoder.
+// table, picking and the object panel's hint, the drag's orders and lease tints, the status
+// bar's lighting line and the exposure, the PNG decoder.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -8,6 +9,10 @@ import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
 import { canMove } from '../src/session.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
+import { pickTarget, moveHint, screenRect } from '../src/selection.js';
+import { Mover, leaseTints } from '../src/drag.js';
+import { lightingLine, exposureScale, exposureLabel } from '../src/panels.js';
+import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
 const SNAPSHOT = `#VRML V2.0 utf8
@@ -136,6 +141,130 @@ test('textures: one fetch at a time per name, skipping to the latest announced',
   } finally {
     globalThis.fetch = saved;
   }
+});
+
+test('picking: the outermost object first, then one level down per click, the innermost stays', () => {
+  const chain = ['Desk', 'Desk/Top', 'Desk/Top/Shape1'];
+  assert.equal(pickTarget(chain, null, 'Desk/Top/Shape1'), 'Desk');
+  assert.equal(pickTarget(chain, 'Lamp', 'Desk/Top/Shape1'), 'Desk');
+  assert.equal(pickTarget(chain, 'Desk', 'Desk/Top/Shape1'), 'Desk/Top');
+  assert.equal(pickTarget(chain, 'Desk/Top', 'Desk/Top/Shape1'), 'Desk/Top/Shape1');
+  assert.equal(pickTarget(chain, 'Desk/Top/Shape1', 'Desk/Top/Shape1'), 'Desk/Top/Shape1');
+  assert.equal(pickTarget([], null, 'Floor'), 'Floor');
+});
+
+test('object panel: the lease and the hint name who may move it and who holds it', () => {
+  const ana = { holder_name: 'Ana' };
+  assert.deepEqual(moveHint({ role: 'viewer', cls: 'furniture', allowed: false, blocking: null, own: false }), {
+    lease: 'free',
+    blocked: true,
+    hint: 'You joined as a viewer: you can look, not move.',
+  });
+  assert.deepEqual(moveHint({ role: 'participant', cls: 'structure', allowed: false, blocking: ana, own: false }), {
+    lease: 'held by Ana',
+    blocked: true,
+    hint: 'structure is moved by designers; your role is participant.',
+  });
+  assert.deepEqual(moveHint({ role: 'participant', cls: 'luminaire', allowed: true, blocking: ana, own: false }), {
+    lease: 'held by Ana',
+    blocked: true,
+    hint: 'Held by Ana: you cannot move it until they let go.',
+  });
+  assert.deepEqual(moveHint({ role: 'designer', cls: 'furniture', allowed: true, blocking: null, own: true }), {
+    lease: 'held by you',
+    blocked: false,
+    hint: 'Drag the gizmo to move it (T: move, R: rotate).',
+  });
+});
+
+test('screen rectangle of a box seen straight on, and none for an empty box', () => {
+  const camera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0.1, 10);
+  camera.position.set(0, 0, 5);
+  camera.updateMatrixWorld();
+  const box = new THREE.Box3(new THREE.Vector3(-0.5, 0, -0.5), new THREE.Vector3(0.5, 0.5, 0.5));
+  const r = screenRect(box, camera, 200, 100);
+  for (const [k, v] of Object.entries({ x: 50, y: 25, width: 100, height: 25 })) assert.ok(Math.abs(r[k] - v) < 1e-9, `${k} ${r[k]}`);
+  assert.equal(screenRect(new THREE.Box3(), camera, 200, 100), null);
+});
+
+test('lease tints: others\' leases in the holder\'s colour, orange for an unknown holder, none for one\'s own', () => {
+  const leases = [
+    { object: 'Lamp', holder: 1 },
+    { object: 'Desk', holder: 2 },
+    { object: 'Chair', holder: 9 },
+  ];
+  const users = new Map([
+    [1, { colour: '#112233' }],
+    [2, { colour: '#445566' }],
+  ]);
+  assert.deepEqual([...leaseTints(leases, users, 1)], [
+    ['Desk', '#445566'],
+    ['Chair', '#ff8800'],
+  ]);
+});
+
+function fakeSession({ role = 'participant', blocking = null, refuse = null } = {}) {
+  const orders = [];
+  return {
+    orders,
+    role,
+    objects: new Map([['Lamp', { name: 'Lamp', parent: null, class: 'luminaire' }], ['Wall', { name: 'Wall', parent: null, class: 'structure' }]]),
+    blockingLease: () => blocking,
+    order(o) {
+      orders.push(o);
+      if (refuse && o.type === refuse.type) return Promise.reject(refuse.error);
+      return Promise.resolve(orders.length);
+    },
+  };
+}
+
+test('a drag\'s orders: acquire, the final move, release', async () => {
+  const session = fakeSession();
+  const toasts = [];
+  const mover = new Mover(session, (name) => ({ name, translation: [1, 2, 3] }), (t) => toasts.push(t));
+  await mover.begin('Lamp');
+  assert.equal(mover.active, 'Lamp');
+  await mover.end('Lamp');
+  assert.equal(mover.active, null);
+  assert.deepEqual(session.orders, [
+    { type: 'acquire', object: 'Lamp' },
+    { type: 'move', object: 'Lamp', transform: { name: 'Lamp', translation: [1, 2, 3] } },
+    { type: 'release', object: 'Lamp' },
+  ]);
+  assert.deepEqual(toasts, []);
+});
+
+test('a drag refused: held by another, not the role\'s to move, or the acquire refused', async () => {
+  const held = fakeSession({ blocking: { object: 'Lamp', holder_name: 'Ana' } });
+  await assert.rejects(new Mover(held, () => null, () => {}).begin('Lamp'), (e) => e.code === 'leased' && /held by Ana/.test(e.reason));
+  assert.deepEqual(held.orders, []);
+  const viewer = fakeSession({ role: 'viewer' });
+  await assert.rejects(new Mover(viewer, () => null, () => {}).begin('Lamp'), (e) => e.code === 'forbidden');
+  const participant = fakeSession();
+  await assert.rejects(new Mover(participant, () => null, () => {}).begin('Wall'), (e) => e.code === 'forbidden' && /cannot move structure/.test(e.reason));
+  assert.deepEqual([...viewer.orders, ...participant.orders], []);
+  const refused = fakeSession({ refuse: { type: 'acquire', error: new Error('leased') } });
+  const mover = new Mover(refused, () => null, () => {});
+  await assert.rejects(mover.begin('Lamp'), /leased/);
+  assert.equal(mover.active, null);
+});
+
+test('status bar lighting line: state words, error before residual, work done', () => {
+  assert.deepEqual(lightingLine(null), { text: 'lighting: no solution yet', className: '' });
+  assert.deepEqual(
+    lightingLine({ state: 'budget', scene_revision: 4, error: 0.000123, residual: 0.5, pending: 12, iterations: 3, elements: 544, links: 18925, seconds: 1.5 }),
+    { text: 'lighting: best so far, refining… · of scene 4 · error 1.2e-4 · 12 links to refine · 3 iterations · 544 elements · 18925 links · 1.50 s', className: 'budget' },
+  );
+  assert.deepEqual(lightingLine({ state: 'converged', residual: 0.25, pending: 0 }), { text: 'lighting: converged · residual 0.25', className: 'converged' });
+  assert.deepEqual(lightingLine({ state: 'odd', message: 'why' }), { text: 'lighting: odd · why', className: 'odd' });
+});
+
+test('exposure: 2^EV / 250 cd/m², written with its sign', () => {
+  assert.equal(exposureScale(0), 1 / 250);
+  assert.equal(exposureScale(2), 4 / 250);
+  assert.equal(exposureLabel(0), '+0.0 EV');
+  assert.equal(exposureLabel(1.25), '+1.3 EV');
+  assert.equal(exposureLabel(-2), '-2.0 EV');
 });
 
 function crcTable() {

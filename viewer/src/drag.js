@@ -1,0 +1,228 @@
+// Moving objects: the gizmo (TransformControls) on the selected object, the orders of one
+// drag (`acquire` at the start, `move` at most 10 Hz with the lease renewed, `release` at the
+// end), the revert when an order is refused, and the tints of the objects others hold.
+import { TransformControls } from 'three/addons/controls/TransformControls.js';
+import { OrderError, canMove } from './session.js';
+
+const MOVE_INTERVAL_MS = 100; // drag updates at most 10 Hz
+const LEASE_RENEW_MS = 5000; // leases lapse after 10 s: renew well before
+const UNKNOWN_HOLDER_COLOUR = '#ff8800';
+
+/**
+ * The tint of each object leased by someone other than `me`: the holder's colour, or orange
+ * when the holder is not among `users`.
+ * @param {Iterable<{object: string, holder: number}>} leases
+ * @param {Map<number, {colour: string}>} users
+ * @param {number | null} me
+ * @returns {Map<string, string>} object -> colour
+ */
+export function leaseTints(leases, users, me) {
+  const tints = new Map();
+  for (const lease of leases) {
+    if (lease.holder === me) continue;
+    const holder = users.get(lease.holder);
+    tints.set(lease.object, holder ? holder.colour : UNKNOWN_HOLDER_COLOUR);
+  }
+  return tints;
+}
+
+/** Orders for one drag: acquire the lease, move (≤ 10 Hz), release. */
+export class Mover {
+  /**
+   * @param {import('./session.js').Session} session where the orders go
+   * @param {(name: string) => object | null} transformOf an object's current local transform
+   * @param {(text: string) => void} toast tells the user a move was refused
+   */
+  constructor(session, transformOf, toast) {
+    this.session = session;
+    this.transformOf = transformOf;
+    this.toast = toast;
+    this.active = null;
+    this.lastSent = 0;
+    this.lastRenew = 0;
+    this.timer = null;
+    this.failed = false;
+  }
+
+  /** Takes the lease on `name`; rejects (OrderError) when someone else holds one. */
+  async begin(name) {
+    const session = this.session;
+    const blocking = session.blockingLease(name);
+    if (blocking) throw new OrderError('leased', `'${blocking.object}' is held by ${blocking.holder_name}`);
+    const cls = session.objects.get(name)?.class ?? 'furniture';
+    if (!canMove(session.role, cls)) throw new OrderError('forbidden', `a ${session.role} cannot move ${cls}`);
+    this.active = name;
+    this.failed = false;
+    try {
+      await session.order({ type: 'acquire', object: name });
+    } catch (e) {
+      this.active = null;
+      throw e;
+    }
+    this.lastRenew = performance.now();
+  }
+
+  /** Sends the object's current transform, at most every MOVE_INTERVAL_MS. */
+  update(name) {
+    if (this.active !== name || this.failed) return;
+    const now = performance.now();
+    const wait = MOVE_INTERVAL_MS - (now - this.lastSent);
+    if (wait > 0) {
+      if (!this.timer) this.timer = setTimeout(() => {
+        this.timer = null;
+        this.update(name);
+      }, wait);
+      return;
+    }
+    this.send(name).catch((e) => this.fail(e));
+  }
+
+  send(name) {
+    this.lastSent = performance.now();
+    if (this.lastSent - this.lastRenew > LEASE_RENEW_MS) {
+      this.lastRenew = this.lastSent;
+      this.session.order({ type: 'acquire', object: name }).catch((e) => this.fail(e));
+    }
+    return this.session.order({ type: 'move', object: name, transform: this.transformOf(name) }).then(() => {
+      this.lastRenew = performance.now();
+    });
+  }
+
+  fail(e) {
+    this.failed = true;
+    this.toast(`move refused: ${e.reason || e.message}`);
+  }
+
+  /** Sends the final transform and releases the lease. */
+  async end(name) {
+    if (this.timer) {
+      clearTimeout(this.timer);
+      this.timer = null;
+    }
+    if (this.active !== name) return;
+    try {
+      if (!this.failed) await this.send(name);
+    } finally {
+      this.active = null;
+      await this.session.order({ type: 'release', object: name }).catch((e) => console.warn('provis: release', e));
+    }
+  }
+}
+
+/** The gizmo and the moves it makes. */
+export class Drag {
+  /**
+   * @param {object} o
+   * @param {import('three').Camera} o.camera
+   * @param {HTMLElement} o.dom the canvas the gizmo listens on
+   * @param {import('three').Scene} o.scene where the gizmo is drawn
+   * @param {import('./world.js').World} o.world
+   * @param {import('./session.js').Session} o.session
+   * @param {import('./navigation.js').Navigation} o.nav suspended while dragging
+   * @param {(text: string) => void} o.toast
+   * @param {() => string | null} o.selected the selected object, the one the gizmo drags
+   * @param {() => void} o.onMoved after a drag or a move ended (its object's state changed)
+   * @param {() => void} o.onMoving while the gizmo moves its object
+   */
+  constructor({ camera, dom, scene, world, session, nav, toast, selected, onMoved, onMoving }) {
+    this.world = world;
+    this.session = session;
+    this.toast = toast;
+    this.selected = selected;
+    this.onMoved = onMoved;
+    this.gizmo = new TransformControls(camera, dom);
+    this.gizmo.setSize(0.8);
+    scene.add(this.gizmo.getHelper ? this.gizmo.getHelper() : this.gizmo);
+    this.mover = new Mover(session, (name) => world.transformOf(name), toast);
+    this.tinted = new Set();
+
+    let dragStart = null;
+    this.gizmo.addEventListener('dragging-changed', (e) => {
+      nav.suspend(e.value);
+      const name = selected();
+      if (!name) return;
+      const mover = this.mover;
+      if (e.value) {
+        dragStart = world.transformOf(name);
+        mover.begin(name).catch((err) => {
+          toast(`cannot move ${name}: ${err.reason || err.message}`);
+          mover.failed = true;
+          if (dragStart) world.setTransform(name, dragStart);
+        });
+      } else {
+        const start = dragStart;
+        if (mover.failed || mover.active !== name) {
+          if (start) world.setTransform(name, start);
+          mover.active = null;
+        } else {
+          mover.end(name).catch((err) => toast(`move refused: ${err.reason || err.message}`));
+        }
+        onMoved();
+      }
+    });
+    this.gizmo.addEventListener('objectChange', () => {
+      const name = selected();
+      if (!name) return;
+      if (this.mover.failed && dragStart) {
+        world.setTransform(name, dragStart);
+        return;
+      }
+      this.mover.update(name);
+      onMoving();
+    });
+  }
+
+  /** The object being dragged or moved by this user, or null. */
+  get active() {
+    return this.mover.active;
+  }
+
+  /** Whether the pointer is on the gizmo (a handle under it, or dragging). */
+  get engaged() {
+    return !!(this.gizmo.dragging || this.gizmo.axis);
+  }
+
+  /**
+   * Puts the gizmo on `target` (an Object3D), or takes it away (null). Only on a change: a
+   * detach in the middle of a drag would end it.
+   */
+  grip(target) {
+    if (this.gizmo.object === target) return;
+    if (target) this.gizmo.attach(target);
+    else this.gizmo.detach();
+  }
+
+  /** 'translate' or 'rotate'. */
+  setMode(mode) {
+    this.gizmo.setMode(mode);
+  }
+
+  /** Tints the objects others hold a lease on, in the holder's colour. */
+  refreshTints() {
+    for (const name of this.tinted) this.world.tint(name, null);
+    const tints = leaseTints(this.session.leases.values(), this.session.users, this.session.user);
+    for (const [name, colour] of tints) this.world.tint(name, colour);
+    this.tinted = new Set(tints.keys());
+  }
+
+  /**
+   * Moves `name` to `position` (parent frame, metres; `rotation` axis-angle, kept when absent)
+   * through the drag's orders: acquire, move, release. Reverts and rejects when refused.
+   */
+  async moveObject(name, position, rotation) {
+    const world = this.world;
+    const tr = world.transformOf(name);
+    if (!tr) throw new OrderError('unknown-object', `no object '${name}'`);
+    const before = world.transformOf(name);
+    await this.mover.begin(name);
+    try {
+      world.setTransform(name, { ...tr, translation: position, rotation: rotation || tr.rotation });
+      await this.mover.end(name);
+    } catch (e) {
+      world.setTransform(name, before);
+      throw e;
+    }
+    this.onMoved();
+    return world.transformOf(name);
+  }
+}

@@ -1,0 +1,277 @@
+// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure) with the
+// false-colour legend, users and chat, the selected object, the status bar with the lighting
+// status, and toasts. Text from users always goes through textContent.
+import { sharedUniforms, LUX_MIN, LUX_MAX } from './radiosity_material.js';
+
+const REFERENCE_LUMINANCE = 250; // cd/m² that maps to 1 before tone mapping at 0 EV
+
+/** document.getElementById, failing loudly when the page lacks an element. */
+function byId(id) {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`viewer page lacks #${id}`);
+  return el;
+}
+
+function el(tag, cls, text) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (text != null) e.textContent = text;
+  return e;
+}
+
+function safeColour(c) {
+  return /^#[0-9a-fA-F]{6}$/.test(c || '') ? c : '#888888';
+}
+
+/** Shows a message for a few seconds. */
+function showToast(text) {
+  const box = byId('toasts');
+  const t = el('div', null, text);
+  box.appendChild(t);
+  setTimeout(() => t.remove(), 5000);
+}
+
+/** The present users, oneself marked. */
+function renderUsers(session) {
+  const box = byId('users');
+  box.replaceChildren();
+  for (const a of session.users.values()) {
+    const u = el('span', 'user', `${a.name}${a.id === session.user ? ' (you)' : ''} · ${a.role}`);
+    u.style.setProperty('--c', safeColour(a.colour));
+    box.appendChild(u);
+  }
+}
+
+/** The chat log, newest at the bottom. */
+function renderChat(lines, users) {
+  const log = byId('chat-log');
+  log.replaceChildren();
+  for (const line of lines.slice(-100)) {
+    const row = el('div', 'line');
+    const who = el('b', null, `${line.name}: `);
+    const colour = users && users.get(line.from) ? users.get(line.from).colour : null;
+    if (colour) who.style.setProperty('--c', safeColour(colour));
+    row.appendChild(who);
+    row.appendChild(document.createTextNode(line.text));
+    log.appendChild(row);
+  }
+  log.scrollTop = log.scrollHeight;
+}
+
+const docsKnown = new Map(); // url -> Promise<boolean>
+
+/** The object panel for `info` ({name, cls, path, materials, lease, blocked, hint, docs}) or null. */
+function renderObject(info) {
+  byId('object-name').textContent = info ? info.name : 'No selection';
+  byId('object-class').textContent = info ? info.cls : '–';
+  byId('object-path').textContent = info ? info.path : '–';
+  byId('object-material').textContent = info && info.materials.length ? info.materials.join(', ') : '–';
+  const lease = byId('object-lease');
+  lease.textContent = info ? info.lease : '–';
+  lease.className = info && info.lease.startsWith('held by') && info.lease !== 'held by you' ? 'blocked' : '';
+  const hint = byId('object-hint');
+  hint.textContent = info ? info.hint : 'Click an object to select it; click again to select the part under it.';
+  hint.className = info && info.blocked ? 'hint blocked' : 'hint';
+  const docs = byId('object-docs');
+  docs.replaceChildren(document.createTextNode(info ? 'checking…' : '–'));
+  if (!info) return;
+  const url = info.docs;
+  if (!docsKnown.has(url)) {
+    docsKnown.set(url, fetch(url, { method: 'HEAD' }).then((r) => r.ok, () => false));
+  }
+  docsKnown.get(url).then((ok) => {
+    if (byId('object-name').textContent !== info.name) return;
+    if (ok) {
+      const a = el('a', null, 'documentation');
+      a.href = url;
+      a.target = '_blank';
+      a.rel = 'noopener';
+      docs.replaceChildren(a);
+    } else {
+      docs.replaceChildren(document.createTextNode('none'));
+    }
+  });
+}
+
+function fmt(x, digits = 2) {
+  if (x == null || !Number.isFinite(x)) return '–';
+  if (x !== 0 && (Math.abs(x) < 1e-2 || Math.abs(x) >= 1e5)) return x.toExponential(digits - 1);
+  return x.toFixed(digits);
+}
+
+const LIGHTING_WORDS = {
+  converging: 'solving…',
+  converged: 'converged',
+  budget: 'best so far, refining…',
+  'not-converged': 'not converged (iteration limit)',
+  failed: 'failed',
+};
+
+/**
+ * The status bar's lighting line for a `lighting` status (docs/protocol.md), or for none yet:
+ * its text and its class (the state, for the colour).
+ * @returns {{text: string, className: string}}
+ */
+export function lightingLine(lighting) {
+  if (!lighting) return { text: 'lighting: no solution yet', className: '' };
+  const parts = [`lighting: ${LIGHTING_WORDS[lighting.state] || lighting.state}`];
+  if (lighting.scene_revision != null) parts.push(`of scene ${lighting.scene_revision}`);
+  if (lighting.error != null) parts.push(`error ${fmt(lighting.error)}`);
+  else if (lighting.residual != null) parts.push(`residual ${fmt(lighting.residual)}`);
+  if (lighting.pending) parts.push(`${lighting.pending} links to refine`);
+  if (lighting.iterations != null) parts.push(`${lighting.iterations} iterations`);
+  if (lighting.elements != null) parts.push(`${lighting.elements} elements`);
+  if (lighting.links != null) parts.push(`${lighting.links} links`);
+  if (lighting.seconds != null) parts.push(`${fmt(lighting.seconds)} s`);
+  if (lighting.message) parts.push(lighting.message);
+  return { text: parts.join(' · '), className: lighting.state };
+}
+
+/** The status bar: connection, revisions, textures shown, lighting (state, error estimate, work). */
+function renderStatus({ session, lighting, geometryRevision, textures }) {
+  byId('status-connection').textContent = session.connected ? 'connected' : session.user == null ? 'connecting…' : 'disconnected';
+  byId('status-user').textContent = session.user != null ? `${session.askedName} (user ${session.user} · ${session.role})` : '';
+  byId('status-revision').textContent = `revision ${session.revision} · scene ${session.sceneRevision}${geometryRevision >= 0 && geometryRevision !== session.sceneRevision ? ` (shown ${geometryRevision})` : ''}`;
+  const { current, announced } = textures.progress();
+  byId('status-textures').textContent = `textures ${current}/${announced}`;
+  const light = byId('status-lighting');
+  const line = lightingLine(lighting);
+  light.textContent = line.text;
+  light.className = line.className;
+}
+
+/** The false-colour legend (log scale of lux), shown in the lux mode only. */
+function renderLegend(show, luxMin, luxMax) {
+  const box = byId('legend');
+  box.hidden = !show;
+  if (!show || box.childElementCount) return;
+  const wrap = el('div');
+  const bar = el('div', 'bar');
+  bar.style.background = 'linear-gradient(to right, #2020a0, #00c0ff, #00e060, #ffe000, #ff2000)';
+  const ticks = el('div', 'ticks');
+  const lo = Math.log10(luxMin);
+  const hi = Math.log10(luxMax);
+  for (const v of [10, 30, 100, 300, 1000, 3000]) {
+    if (Math.log10(v) < lo - 1e-9 || Math.log10(v) > hi + 1e-9) continue;
+    ticks.appendChild(el('span', null, String(v)));
+  }
+  wrap.appendChild(bar);
+  wrap.appendChild(ticks);
+  box.appendChild(el('span', null, 'lux'));
+  box.appendChild(wrap);
+}
+
+/** Offers to join again after the connection closed. */
+function showReconnect(onClick) {
+  const bar = byId('status');
+  if (bar.querySelector('button.reconnect')) return;
+  const b = el('button', 'reconnect', 'Reconnect');
+  b.addEventListener('click', onClick);
+  bar.prepend(b);
+}
+
+/** The factor the shader's exposure uniform takes for `ev` stops. */
+export function exposureScale(ev) {
+  return Math.pow(2, ev) / REFERENCE_LUMINANCE;
+}
+
+/** How the toolbar writes `ev` stops: "+1.5 EV", "-2.0 EV". */
+export function exposureLabel(ev) {
+  return `${ev >= 0 ? '+' : ''}${ev.toFixed(1)} EV`;
+}
+
+/** The panels' state (the latest lighting status, the toasts shown) and their controls. */
+export class Panels {
+  /**
+   * @param {object} o
+   * @param {import('./session.js').Session} o.session
+   * @param {import('./world.js').World} o.world whose geometry revision the status shows
+   * @param {import('./textures.js').Textures} o.textures whose progress the status shows
+   * @param {(mode: string) => void} o.onNavMode the navigation select changed
+   * @param {(mode: string) => void} o.onGizmoMode the gizmo select changed
+   */
+  constructor({ session, world, textures, onNavMode, onGizmoMode }) {
+    this.session = session;
+    this.world = world;
+    this.textures = textures;
+    /** The latest lighting status, or null. */
+    this.lighting = null;
+    /** Every message toasted, oldest first. */
+    this.errors = [];
+    byId('exposure').addEventListener('input', (e) => this.setExposure(e.target.value));
+    byId('display-mode').addEventListener('change', (e) => this.setDisplayMode(e.target.value));
+    byId('nav-mode').addEventListener('change', (e) => onNavMode(e.target.value));
+    byId('gizmo-mode').addEventListener('change', (e) => onGizmoMode(e.target.value));
+    byId('chat-form').addEventListener('submit', (e) => {
+      e.preventDefault();
+      const input = byId('chat-input');
+      const text = input.value.trim();
+      if (!text) return;
+      session
+        .order({ type: 'chat', text })
+        .then(() => {
+          input.value = '';
+        })
+        .catch((err) => this.toast(`chat refused: ${err.reason || err.message}`));
+    });
+  }
+
+  /** Shows `text` for a few seconds, and keeps it in `errors`. */
+  toast(text) {
+    showToast(text);
+    this.errors.push(text);
+  }
+
+  /** The users list. */
+  showUsers() {
+    renderUsers(this.session);
+  }
+
+  /** The chat log. */
+  showChat() {
+    renderChat(this.session.chat, this.session.users);
+  }
+
+  /** The object panel for `info` ({name, cls, path, materials, lease, blocked, hint, docs}) or null. */
+  showObject(info) {
+    renderObject(info);
+  }
+
+  /** Keeps and shows a lighting status. */
+  setLighting(status) {
+    this.lighting = status;
+    this.showStatus();
+  }
+
+  /** The status bar. */
+  showStatus() {
+    renderStatus({ session: this.session, lighting: this.lighting, geometryRevision: this.world.sceneRevision, textures: this.textures });
+  }
+
+  /** Sets the exposure to `ev` stops (ignored when not a number), slider and label too. */
+  setExposure(ev) {
+    const v = Number(ev);
+    if (!Number.isFinite(v)) return;
+    sharedUniforms.exposure.value = exposureScale(v);
+    byId('exposure').value = String(v);
+    byId('exposure-value').textContent = exposureLabel(v);
+  }
+
+  /** Shows luminance (0) or illuminance in false colour with its legend (1). */
+  setDisplayMode(m) {
+    const mode = Number(m) === 1 ? 1 : 0;
+    sharedUniforms.mode.value = mode;
+    byId('display-mode').value = String(mode);
+    renderLegend(mode === 1, LUX_MIN, LUX_MAX);
+  }
+
+  /** Shows the gizmo mode chosen with a key. */
+  showGizmoMode(mode) {
+    byId('gizmo-mode').value = mode;
+  }
+
+  /** Offers to join again after the connection closed. */
+  offerReconnect() {
+    showReconnect(() => location.reload());
+  }
+}
