@@ -190,6 +190,64 @@ impl UpdateReport {
     }
 }
 
+/// What an update changes, side by side, in the current numbering of the sides (sides
+/// added are appended after the `n_old` current ones by [`Solver::update`]'s step 0).
+pub(crate) struct Change {
+    /// The new input, validated.
+    v: crate::input::Validated,
+    /// Per current side, its side in the new input (`None`: removed).
+    old_to_new: Vec<Option<u32>>,
+    /// The new input's sides no current side takes (objects added, or reshaped into
+    /// other polygons).
+    added: Vec<u32>,
+    /// Sides before the update.
+    n_old: usize,
+    /// The first side added (`n_old` until they are appended).
+    first_added: usize,
+    /// Per current side: removed by this update.
+    removing: Vec<bool>,
+    /// Objects come or go, or the patches were numbered anew: the maps and the BVH
+    /// follow.
+    structural: bool,
+    /// What every side becomes: its new-input side; a tombstone stays as it is.
+    target: Vec<crate::input::Side>,
+    /// Per side: moved (sides added move from nowhere, sides removed to nowhere).
+    moved: Vec<bool>,
+    /// Per side: its reflectance or exitance changed.
+    material: Vec<bool>,
+    /// Per point light (old or new): moved, re-aimed, added or removed.
+    light_moved: Vec<bool>,
+}
+
+impl Change {
+    /// Side `s` is one added by this update.
+    fn is_added(&self, s: usize) -> bool {
+        s >= self.first_added
+    }
+}
+
+/// The boxes of the moved objects ([`Solver::update`]).
+struct MovedBounds {
+    /// Per moved object, its box before, then after.
+    boxes: Vec<Aabb>,
+    /// Per entry of `boxes`, the moved polygons then.
+    parts: Vec<Vec<Polygon>>,
+}
+
+/// What moving the geometry found ([`Solver::update`]).
+struct MovedGeometry {
+    /// Per side: moved, or uncovered (a moved polygon hid it and no longer does).
+    moved: Vec<bool>,
+    /// Per side: uncovered.
+    uncovered: Vec<bool>,
+    /// Per side: its coverage by stacked polygons may have changed.
+    recovered: Vec<bool>,
+    /// Per side: moved or hidden or shown (the geometry of the row sums' transfers).
+    reshaped: Vec<bool>,
+    /// Every side whose own rays may change, sorted.
+    changed_sides: Vec<u32>,
+}
+
 impl Solver {
     /// Brings the solver to `input`, a new version of the input it was built from
     /// (module docs): objects moved, reshaped, re-materialled, added or removed, lights
@@ -213,6 +271,120 @@ impl Solver {
                 ms
             }
         };
+        let (mut ch, mut report) = self.plan_change(input)?;
+        if report.is_empty() && !ch.structural {
+            return Ok(report);
+        }
+        self.append_added(&mut ch);
+        let n = self.sides.len();
+        let (mut by_differences, scan, old_shares) = self.take_old_shares(&mut ch, &report);
+        let bounds = self.moved_bounds(&ch);
+        let moved_boxes = bounds.boxes.clone();
+        let (target, moved, structural) = (&ch.target, &ch.moved, ch.structural);
+        // One rigid motion for every moved polygon (an object moved or turned): the
+        // links inside the moved object keep their coefficients (step 3). (Not when
+        // objects come or go.)
+        let rigid = Rigid::of(
+            (0..n)
+                .filter(|&s| moved[s])
+                .map(|s| (self.sides[s].polygon.verts(), target[s].polygon.verts())),
+        )
+        .filter(|_| !structural);
+
+        self.apply_materials(&ch, input, &report);
+        let MovedGeometry {
+            moved,
+            uncovered,
+            recovered,
+            reshaped,
+            changed_sides,
+        } = self.move_geometry(&ch, input, &moved_boxes, &mut by_differences);
+        let moved_parts = bounds.parts;
+        let light_moved = &ch.light_moved;
+        let material = &ch.material;
+
+        // Links.
+        report.timings.geometry = lap();
+        let has_moved = moved.iter().any(|&m| m);
+        // Sides uncovered were not moved by the motion: the moved nodes are then not
+        // rigid as a whole.
+        let rigid = rigid.filter(|_| !uncovered.iter().any(|&u| u));
+        let (touched, before) = if has_moved {
+            self.relink_moved(
+                &moved,
+                MovedBoxes::new(moved_boxes.clone(), moved_parts, changed_sides),
+                rigid.map(|r| (r, recovered.as_slice())),
+                // Made before the move, for the same moved sides.
+                scan.filter(|_| !uncovered.iter().any(|&u| u)),
+                &mut report,
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        report.timings.links = lap();
+        let (touched_light, dirty_light) =
+            self.update_light_links(&moved, light_moved, &moved_boxes, &mut report);
+        // Shadows that left: fold their refinement, then drop unreached subdivision.
+        report.timings.lights = lap();
+        // Point-light links now; surface links, and the compaction, at the start of the
+        // next iteration (`Solver::iterate`), after the first solution is out: folding is
+        // memory housekeeping, not light. The changed links are the stale ones then.
+        let (_, folded_light) = self.fold(&[], &touched_light);
+        report.links_folded = folded_light;
+        self.changes.fold_pending |= folded_light > 0 || touched.iter().any(|&t| t);
+        report.timings.fold = lap();
+        // Selective gathering: what moved gathers again and counts as changed, and so
+        // does every cluster above it (boxes and surfaces changed).
+        if has_moved {
+            self.ensure_gather_cache();
+            self.gather.cache.step += 1;
+            let nc = self.clusters.clusters.len();
+            for s in (0..n).filter(|&s| moved[s]) {
+                let root = self.side_info[s].root.0;
+                self.gather
+                    .cache
+                    .invalidate_side(&self.elements.elements, nc, s, root);
+            }
+        }
+        // The row-sum guard is recomputed from all links once the changes add up to 1 %
+        // of them (`update_row_scale`); new elements inherit their parent's scale.
+        self.rows.age.links_changed += report.links_removed
+            + report.links_reevaluated
+            + report.links_created
+            + report.links_folded;
+        self.warnings
+            .retain(|w| !matches!(w, Warning::NotConverged { .. } | Warning::LinkBudget(_)));
+        self.refine.link_limit_hit = false;
+        self.settled = false;
+        self.iterations_at_change = self.reports().len();
+
+        self.first_updated_solution(
+            &moved,
+            material,
+            &reshaped,
+            dirty_light,
+            &touched,
+            before,
+            old_shares,
+            by_differences,
+            &mut report,
+        );
+        report.timings.local = lap();
+        // Moved objects that left their place in the hierarchy are re-inserted by the
+        // next iteration (`crate::reinsert`).
+        if has_moved && self.settings.clustering {
+            for c in self.clusters_to_reinsert(&moved) {
+                if !self.changes.reinsert_pending.contains(&c) {
+                    self.changes.reinsert_pending.push(c);
+                }
+            }
+        }
+        Ok(report)
+    }
+
+    /// Step 0: what the new input changes, side by side ([`Change`]), and the report's
+    /// counts of it. Nothing is changed yet.
+    fn plan_change(&self, input: &Input) -> Result<(Change, UpdateReport), Error> {
         let mut v = input.validate()?;
         // Per current side, its side in the new input (`None`: removed); the new input's
         // sides no current side takes (added: objects added, or reshaped into other
@@ -255,7 +427,7 @@ impl Solver {
         let identity = !structural
             && old_to_new.len() == v.sides.len()
             && (old_to_new.iter().enumerate()).all(|(s, j)| *j == Some(s as u32));
-        let mut target: Vec<crate::input::Side> = if identity {
+        let target: Vec<crate::input::Side> = if identity {
             std::mem::take(&mut v.sides)
         } else {
             (0..n_old)
@@ -270,7 +442,7 @@ impl Solver {
         let live_moved = |s: usize, target: &[crate::input::Side]| {
             old_to_new[s].is_some() && self.sides[s].polygon.verts() != target[s].polygon.verts()
         };
-        let mut moved: Vec<bool> = (0..n_old)
+        let moved: Vec<bool> = (0..n_old)
             .map(|s| removing[s] || live_moved(s, &target))
             .collect();
         let material: Vec<bool> = (0..n_old)
@@ -304,9 +476,37 @@ impl Solver {
                         != input.point_lights.get(i).map(|l| l.flux)
             })
             .count();
-        if report.is_empty() && !structural {
-            return Ok(report);
-        }
+        Ok((
+            Change {
+                v,
+                old_to_new,
+                added,
+                n_old,
+                first_added: n_old,
+                removing,
+                structural,
+                target,
+                moved,
+                material,
+                light_moved,
+            },
+            report,
+        ))
+    }
+
+    /// Sides added: appended, with their element roots and clusters (the element ids
+    /// above the old roots move up), before anything reads node ids.
+    fn append_added(&mut self, ch: &mut Change) {
+        let Change {
+            v,
+            added,
+            n_old,
+            target,
+            moved,
+            material,
+            ..
+        } = ch;
+        let n_old = *n_old;
         // Sides added: appended, with their element roots and clusters (the element ids
         // above the old roots move up), before anything reads node ids.
         let first_added = if added.is_empty() {
@@ -320,15 +520,27 @@ impl Solver {
             self.append_sides(&new_sides)
         };
         let n = self.sides.len();
-        let material: Vec<bool> = (0..n).map(|s| s < n_old && material[s]).collect();
-        let is_added = |s: usize| s >= first_added;
+        *material = (0..n).map(|s| s < n_old && material[s]).collect();
+        ch.first_added = first_added;
+    }
+
+    /// The first solution by differences (`crate::delta`) reads the old shares of the
+    /// links with a moved end: taken before anything moves; then the sides removed
+    /// become tombstones. Returns whether the first solution goes by differences, the
+    /// scan of the link ends made for it, and the old shares.
+    fn take_old_shares(
+        &mut self,
+        ch: &mut Change,
+        report: &UpdateReport,
+    ) -> (bool, Option<LinkScan>, crate::delta::OldShares) {
+        let (n_old, moved) = (ch.n_old, &ch.moved);
         // The first solution by differences (`crate::delta`) reads the old shares of the
         // links with a moved end: taken now, before anything moves. (Not when materials
         // change with the motion: emission decides which links change.)
-        let mut by_differences =
+        let by_differences =
             self.gather.h_gathered && (report.material_patches == 0 || !moved.iter().any(|&m| m));
         let (scan, old_shares) = if by_differences && moved.iter().any(|&m| m) {
-            let scan = self.scan_link_ends(&moved);
+            let scan = self.scan_link_ends(moved);
             let old = self.old_shares(&scan);
             (Some(scan), old)
         } else {
@@ -336,14 +548,27 @@ impl Solver {
         };
         // Sides removed become tombstones (`crate::structural`) once their links' old
         // shares are known; their radiosity goes with the next push–pull.
-        for s in (0..n_old).filter(|&s| removing[s]) {
+        for s in (0..n_old).filter(|&s| ch.removing[s]) {
             self.tombstone(s);
-            target[s] = self.sides[s].clone();
+            ch.target[s] = self.sides[s].clone();
         }
 
-        // Bounding boxes of every moved object before and after (a side added has no
-        // before, a side removed no after).
-        let gone = |s: usize| s < n_old && removing[s];
+        (by_differences, scan, old_shares)
+    }
+
+    /// Bounding boxes of every moved object before and after (a side added has no
+    /// before, a side removed no after): per object `(object, before, after)`, the boxes
+    /// two by two, and the moved polygons in each.
+    fn moved_bounds(&self, ch: &Change) -> MovedBounds {
+        let Change {
+            removing,
+            target,
+            moved,
+            ..
+        } = ch;
+        let n = self.sides.len();
+        let is_added = |s: usize| ch.is_added(s);
+        let gone = |s: usize| s < ch.n_old && removing[s];
         let before_box = |s: &Solver, k: usize| {
             if is_added(k) {
                 Aabb::EMPTY
@@ -387,17 +612,16 @@ impl Solver {
             }
         }
 
-        // One rigid motion for every moved polygon (an object moved or turned): the
-        // links inside the moved object keep their coefficients (step 3). (Not when
-        // objects come or go.)
-        let rigid = Rigid::of(
-            (0..n)
-                .filter(|&s| moved[s])
-                .map(|s| (self.sides[s].polygon.verts(), target[s].polygon.verts())),
-        )
-        .filter(|_| !structural);
+        MovedBounds {
+            boxes: moved_boxes,
+            parts: moved_parts,
+        }
+    }
 
-        // Materials, emission and the oracle's references.
+    /// Materials, emission and the oracle's references.
+    fn apply_materials(&mut self, ch: &Change, input: &Input, report: &UpdateReport) {
+        let target = &ch.target;
+        let n = self.sides.len();
         for s in 0..n {
             self.sides[s].rho = target[s].rho;
             self.sides[s].e = target[s].e;
@@ -410,7 +634,31 @@ impl Solver {
             // Receivers' ρ or the threshold changed: the oracle examines every link.
             self.refine.checked.clear();
         }
+    }
 
+    /// Geometry: re-split the moved quadtrees, refit the clusters and the BVH, and find
+    /// the sides whose rays may change. `by_differences` is cleared when a side is hidden
+    /// or shown (its clusters' transfers change).
+    fn move_geometry(
+        &mut self,
+        ch: &Change,
+        input: &Input,
+        moved_boxes: &[Aabb],
+        by_differences: &mut bool,
+    ) -> MovedGeometry {
+        let Change {
+            v,
+            old_to_new,
+            added,
+            removing,
+            target,
+            moved,
+            ..
+        } = ch;
+        let (n_old, structural, first_added) = (ch.n_old, ch.structural, ch.first_added);
+        let n = self.sides.len();
+        let is_added = |s: usize| s >= first_added;
+        let gone = |s: usize| s < n_old && removing[s];
         // Geometry: re-split the moved quadtrees, refit the clusters and the BVH.
         for s in (0..n).filter(|&s| moved[s] && !gone(s) && !is_added(s)) {
             self.sides[s].polygon = target[s].polygon;
@@ -520,7 +768,7 @@ impl Solver {
         // A side hidden or shown changes the transfers of the clusters above it. (Sides
         // added or removed are inside moved nodes: the old shares of their clusters'
         // links were taken.)
-        by_differences &= (0..n).all(|s| hidden[s] == self.hidden[s] || gone(s) || is_added(s));
+        *by_differences &= (0..n).all(|s| hidden[s] == self.hidden[s] || gone(s) || is_added(s));
         self.hidden = hidden;
         let moved: Vec<bool> = (0..n).map(|s| moved[s] || uncovered[s]).collect();
         // Every side whose own rays may change: moved, uncovered, newly hidden, or with a
@@ -530,71 +778,39 @@ impl Solver {
             .map(|s| s as u32)
             .collect();
 
-        // Links.
-        report.timings.geometry = lap();
-        let has_moved = moved.iter().any(|&m| m);
-        // Sides uncovered were not moved by the motion: the moved nodes are then not
-        // rigid as a whole.
-        let rigid = rigid.filter(|_| !uncovered.iter().any(|&u| u));
-        let (touched, before) = if has_moved {
-            self.relink_moved(
-                &moved,
-                MovedBoxes::new(moved_boxes.clone(), moved_parts, changed_sides),
-                rigid.map(|r| (r, recovered.as_slice())),
-                // Made before the move, for the same moved sides.
-                scan.filter(|_| !uncovered.iter().any(|&u| u)),
-                &mut report,
-            )
-        } else {
-            (Vec::new(), Vec::new())
-        };
-        report.timings.links = lap();
-        let (touched_light, dirty_light) =
-            self.update_light_links(&moved, &light_moved, &moved_boxes, &mut report);
-        // Shadows that left: fold their refinement, then drop unreached subdivision.
-        report.timings.lights = lap();
-        // Point-light links now; surface links, and the compaction, at the start of the
-        // next iteration (`Solver::iterate`), after the first solution is out: folding is
-        // memory housekeeping, not light. The changed links are the stale ones then.
-        let (_, folded_light) = self.fold(&[], &touched_light);
-        report.links_folded = folded_light;
-        self.changes.fold_pending |= folded_light > 0 || touched.iter().any(|&t| t);
-        report.timings.fold = lap();
-        // Selective gathering: what moved gathers again and counts as changed, and so
-        // does every cluster above it (boxes and surfaces changed).
-        if has_moved {
-            self.ensure_gather_cache();
-            self.gather.cache.step += 1;
-            let nc = self.clusters.clusters.len();
-            for s in (0..n).filter(|&s| moved[s]) {
-                let root = self.side_info[s].root.0;
-                self.gather
-                    .cache
-                    .invalidate_side(&self.elements.elements, nc, s, root);
-            }
+        MovedGeometry {
+            moved,
+            uncovered,
+            recovered,
+            reshaped,
+            changed_sides,
         }
-        // The row-sum guard is recomputed from all links once the changes add up to 1 %
-        // of them (`update_row_scale`); new elements inherit their parent's scale.
-        self.rows.age.links_changed += report.links_removed
-            + report.links_reevaluated
-            + report.links_created
-            + report.links_folded;
-        self.warnings
-            .retain(|w| !matches!(w, Warning::NotConverged { .. } | Warning::LinkBudget(_)));
-        self.refine.link_limit_hit = false;
-        self.settled = false;
-        self.iterations_at_change = self.reports().len();
+    }
 
-        // The first updated solution: the sides reached by a changed link, the moved ones
-        // and those whose material changed gather again and are pushed and pulled. A
-        // link with a mixed cluster end (static surfaces and moved ones) changed only by
+    /// Step 6, the first updated solution: the sides reached by a changed link, the moved
+    /// ones and those whose material changed gather again and are pushed and pulled.
+    #[allow(clippy::too_many_arguments)]
+    fn first_updated_solution(
+        &mut self,
+        moved: &[bool],
+        material: &[bool],
+        reshaped: &[bool],
+        dirty_light: Vec<u32>,
+        touched: &[bool],
+        before: Vec<Before>,
+        old_shares: crate::delta::OldShares,
+        by_differences: bool,
+        report: &mut UpdateReport,
+    ) {
+        let n = self.sides.len();
+        // A link with a mixed cluster end (static surfaces and moved ones) changed only by
         // the moved surfaces inside that cluster's oriented bound — second order next to
         // the moved object's own links and the shadows it casts; its receivers wait for
         // the next full iteration (else a chair in office3 re-gathers half the scene).
         // Per cluster, once (not per link): mixed (some but not all sides moved), and
         // containing an emitter.
         let node_emits = self.emitting_nodes();
-        let moved_count = self.count_sides(&moved);
+        let moved_count = self.count_sides(moved);
         let cluster_mixed: Vec<bool> = moved_count
             .iter()
             .enumerate()
@@ -662,17 +878,6 @@ impl Solver {
                 deltas: by_differences.then_some(&deltas),
             }),
         );
-        report.timings.local = lap();
-        // Moved objects that left their place in the hierarchy are re-inserted by the
-        // next iteration (`crate::reinsert`).
-        if has_moved && self.settings.clustering {
-            for c in self.clusters_to_reinsert(&moved) {
-                if !self.changes.reinsert_pending.contains(&c) {
-                    self.changes.reinsert_pending.push(c);
-                }
-            }
-        }
-        Ok(report)
     }
 
     /// Emitted power Φ and the reference radiosity, as in [`Solver::new`].
