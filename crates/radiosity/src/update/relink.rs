@@ -25,6 +25,50 @@ enum Fate {
     KeepInside,
 }
 
+/// Per cluster: how many of its sides moved, and how many it has (all moved: inside a
+/// moved node; some: a mixed cluster, an ancestor of a moved node).
+struct MovedIn(Vec<(usize, usize)>);
+
+impl MovedIn {
+    fn count(solver: &Solver, moved: &[bool]) -> MovedIn {
+        MovedIn(
+            solver
+                .count_sides(moved)
+                .iter()
+                .enumerate()
+                .map(|(c, &m)| {
+                    (
+                        m as usize,
+                        solver.clusters.sides_of(ClusterId(c as u32)).len(),
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// Every surface of `n` moved.
+    fn inside(&self, n: Node, els: &crate::element::ElementSet, moved: &[bool]) -> bool {
+        match n {
+            Node::Element(e) => moved[els.get(e).side as usize],
+            Node::Cluster(c) => {
+                let (m, t) = self.0[c.0 as usize];
+                m == t && t > 0
+            }
+        }
+    }
+
+    /// Some but not all surfaces of `n` moved.
+    fn mixed(&self, n: Node) -> bool {
+        match n {
+            Node::Element(_) => false,
+            Node::Cluster(c) => {
+                let (m, t) = self.0[c.0 as usize];
+                m > 0 && m < t
+            }
+        }
+    }
+}
+
 impl Solver {
     /// Steps 3 and 4 of the module docs for the surface and cluster links.
     ///
@@ -40,39 +84,48 @@ impl Solver {
     pub(crate) fn relink_moved(
         &mut self,
         moved: &[bool],
-        mut moves: MovedBoxes,
+        moves: MovedBoxes,
         rigid: Option<(Rigid, &[bool])>,
         scan: Option<LinkScan>,
         report: &mut UpdateReport,
     ) -> (Vec<bool>, Vec<Before>) {
         self.refresh_ends();
-        // Per cluster: how many of its sides moved (all: inside a moved node; some: a
-        // mixed cluster, an ancestor of a moved node).
-        let moved_in: Vec<(usize, usize)> = self
-            .count_sides(moved)
-            .iter()
-            .enumerate()
-            .map(|(c, &m)| {
-                (
-                    m as usize,
-                    self.clusters.sides_of(ClusterId(c as u32)).len(),
-                )
-            })
-            .collect();
-        let inside = |n: Node, els: &crate::element::ElementSet| match n {
-            Node::Element(e) => moved[els.get(e).side as usize],
-            Node::Cluster(c) => {
-                let (m, t) = moved_in[c.0 as usize];
-                m == t && t > 0
-            }
-        };
-        let mixed = |n: Node| match n {
-            Node::Element(_) => false,
-            Node::Cluster(c) => {
-                let (m, t) = moved_in[c.0 as usize];
-                m > 0 && m < t
-            }
-        };
+        let moved_in = MovedIn::count(self, moved);
+        let turned = rigid.is_some_and(|(motion, _)| motion.turns());
+        let is_rigid = rigid.is_some();
+        let marked = self.mark_links(moved, moves, rigid, scan, report);
+        let moved_nodes = self.maximal_moved_nodes(moved, &moved_in);
+        let (mut touched, before, removed_at) =
+            self.reevaluate_and_remove(&marked, &moved_in, turned, report);
+        let new = self.relink_candidates(
+            moved,
+            &moved_in,
+            &moved_nodes,
+            &marked,
+            &removed_at,
+            is_rigid,
+        );
+        let new = self.evaluate_new(new);
+        report.links_created += new.len();
+        // The new links count as changed (the first updated solution gathers them).
+        touched.resize(touched.len() + new.len(), true);
+        self.changes.ends.extend(new.iter().map(Link::ends));
+        self.links.extend(new);
+        (touched, before)
+    }
+
+    /// Per link with something to do (in link order), its fate and whether it is kept
+    /// with a mixed end (an ancestor cluster of a moved node); the moved boxes go to the
+    /// next iteration's re-evaluation (`reevaluate_deferred`) with the rigid motion's
+    /// near polygons.
+    fn mark_links(
+        &mut self,
+        moved: &[bool],
+        mut moves: MovedBoxes,
+        rigid: Option<(Rigid, &[bool])>,
+        scan: Option<LinkScan>,
+        report: &mut UpdateReport,
+    ) -> Vec<(u32, Fate, bool)> {
         // Node boxes, computed once (the scan reads two per link it tests).
         let boxes = self.node_boxes();
         let LinkScan { class, candidates } = match scan {
@@ -104,7 +157,6 @@ impl Solver {
                 near,
             }
         });
-        let turned = rigid.is_some_and(|(motion, _)| motion.turns());
         // Surfaces removed now (`crate::structural`).
         let removal = (0..moved.len()).any(|s| moved[s] && self.is_removed(s));
         let near = Bvh::build_median(moves.rigid.as_ref().map_or(&[][..], |r| &r.near[..]));
@@ -173,8 +225,14 @@ impl Solver {
             .collect();
         report.links_visited += self.links.len();
         self.changes.deferred_moves.push(moves);
+        marked
+    }
 
-        // The maximal moved nodes, top down.
+    /// The maximal moved nodes, top down, sorted (nodes of removed surfaces only are
+    /// not linked again).
+    fn maximal_moved_nodes(&self, moved: &[bool], moved_in: &MovedIn) -> Vec<Node> {
+        let inside = |n: Node, els: &crate::element::ElementSet| moved_in.inside(n, els, moved);
+        let mixed = |n: Node| moved_in.mixed(n);
         let mut moved_nodes = Vec::new();
         let mut stack: Vec<Node> = self.top_nodes();
         while let Some(x) = stack.pop() {
@@ -195,7 +253,20 @@ impl Solver {
         }
         moved_nodes.sort();
 
-        // Re-evaluate in place (in parallel), then remove.
+        moved_nodes
+    }
+
+    /// Re-evaluates the marked links in place (in parallel), then kills the removed
+    /// ones. Returns per link whether it changed, what every link changed in place was
+    /// before (by position), and the positions of the links removed.
+    fn reevaluate_and_remove(
+        &mut self,
+        marked: &[(u32, Fate, bool)],
+        moved_in: &MovedIn,
+        turned: bool,
+        report: &mut UpdateReport,
+    ) -> (Vec<bool>, Vec<Before>, Vec<usize>) {
+        let mixed = |n: Node| moved_in.mixed(n);
         let re: Vec<usize> = marked
             .iter()
             .filter(|m| m.1 == Fate::Reevaluate)
@@ -227,7 +298,6 @@ impl Solver {
                 before.push(old);
             }
         }
-        let parents = self.cluster_parents();
         // Removal is lazy: the links stay where they are, inert, so that the others keep
         // their positions (and their receivers' ranges); the next iteration drops them.
         // Their earlier versions kept, they are killed in parallel over fixed chunks of
@@ -256,7 +326,7 @@ impl Solver {
                     ends[i - lo] = DEAD_ENDS;
                 }
             });
-        for &(i, f, _) in &marked {
+        for &(i, f, _) in marked {
             if f == Fate::KeepInside {
                 report.links_kept_inside += 1;
                 // Turned: a cluster end's box changed shape, the oracle looks again.
@@ -280,9 +350,26 @@ impl Solver {
             merged.extend(removed);
             merged
         };
-        let mut touched = changed;
+        let touched = changed;
         report.links_removed += removed_at.len();
 
+        (touched, before, removed_at)
+    }
+
+    /// Links the moved nodes again (module docs, step 3): the new links, not yet
+    /// evaluated.
+    fn relink_candidates(
+        &self,
+        moved: &[bool],
+        moved_in: &MovedIn,
+        moved_nodes: &[Node],
+        marked: &[(u32, Fate, bool)],
+        removed_at: &[usize],
+        rigid: bool,
+    ) -> Vec<Link> {
+        let inside = |n: Node, els: &crate::element::ElementSet| moved_in.inside(n, els, moved);
+        let mixed = |n: Node| moved_in.mixed(n);
+        let parents = self.cluster_parents();
         // Link the moved nodes again (module docs, step 3). One scan of the links
         // collects, for every moved node, the sources of the links into its ancestor
         // clusters and the receivers of the links out of them.
@@ -300,13 +387,13 @@ impl Solver {
         let mut sources: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
         let mut receivers: Vec<Vec<Node>> = vec![Vec::new(); moved_nodes.len()];
         let mut new = Vec::new();
-        if rigid.is_some() {
+        if rigid {
             // The pairs between two moved nodes are covered by the links kept inside,
             // and by those removed links between a node inside and a mixed one: each of
             // these is replaced by links from (or to) the moved nodes in the mixed end,
             // at the inside end's level (its static part is linked again below).
             for s in &mut sources {
-                s.extend_from_slice(&moved_nodes);
+                s.extend_from_slice(moved_nodes);
             }
             let inside_of = |x: Node| -> Vec<Node> {
                 let mut out = Vec::new();
@@ -320,7 +407,7 @@ impl Solver {
                 }
                 out
             };
-            for &i in &removed_at {
+            for &i in removed_at {
                 // Killed in place, its ends kept.
                 let l = self.links[i];
                 let (r_in, s_in) = (
@@ -357,18 +444,12 @@ impl Solver {
             // As source: receivers (outside every moved node) not yet gathering from an
             // ancestor of `m`.
             let covered = &mut receivers[k];
-            covered.extend_from_slice(&moved_nodes);
+            covered.extend_from_slice(moved_nodes);
             for x in self.uncovered(covered, &parents) {
                 self.push_candidate(&mut new, x, m);
             }
         }
-        let new = self.evaluate_new(new);
-        report.links_created += new.len();
-        // The new links count as changed (the first updated solution gathers them).
-        touched.resize(touched.len() + new.len(), true);
-        self.changes.ends.extend(new.iter().map(Link::ends));
-        self.links.extend(new);
-        (touched, before)
+        new
     }
 
     /// The nodes the hierarchy starts from: the root cluster, or every side root without
