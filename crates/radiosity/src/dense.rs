@@ -97,7 +97,7 @@ pub fn dense_solve(
         .map(|&(e, _)| {
             let mut h = [0.0f32; 3];
             for (li, l) in s.lights.iter().enumerate() {
-                let (k, _, _) = s.light_irradiance_pub(li as u32, e);
+                let (k, ..) = s.light_irradiance(li as u32, e);
                 for c in 0..3 {
                     h[c] += k * l.flux[c];
                 }

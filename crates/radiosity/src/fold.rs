@@ -25,7 +25,6 @@ use rayon::prelude::*;
 use crate::element::{Element, ElementId, NONE};
 use crate::link::{LightLink, Link, Node};
 use crate::oracle::Action;
-use crate::params::Norm;
 use crate::solver::Solver;
 
 /// [`Solver::compact`] drops unreached subdivision once it is at least this fraction of
@@ -78,7 +77,7 @@ enum Pairs {
     /// The links form a few runs sorted by receiver (the sweep order, with an update's
     /// new links sorted apart, [`Solver::sort_appended`]): the start of each run, each
     /// searched by the receiver's key, then along the receiver's links.
-    Runs(Vec<usize>, crate::solver::LinkKeys),
+    Runs(Vec<usize>, crate::sort::LinkKeys),
     /// Out of order: the candidate siblings indexed by their ends.
     Index(PairIndex),
 }
@@ -95,15 +94,6 @@ struct Group {
 }
 
 impl Solver {
-    /// The refinement threshold `ε·Φ` (or `ε·B_ref`) in the oracle's norm.
-    pub(crate) fn threshold(&self) -> f32 {
-        self.settings.accuracy
-            * match self.settings.norm {
-                Norm::Power => self.phi,
-                Norm::Radiosity => self.b_ref,
-            }
-    }
-
     /// Folds the sibling groups of the links flagged in `touched` (indexed like
     /// `self.links`) and of the point-light links flagged in `touched_light`, round after
     /// round up the hierarchy (module docs). Returns the links and light links removed
@@ -129,7 +119,7 @@ impl Solver {
         let half = 0.5 * self.threshold();
         let before = self.links.len();
         // Sorted runs of the links: searched in place (no index to build).
-        let keys = crate::solver::LinkKeys::new(self);
+        let keys = crate::sort::LinkKeys::new(self);
         let mut starts: Vec<usize> = (1..self.links.len())
             .into_par_iter()
             .with_min_len(4096)

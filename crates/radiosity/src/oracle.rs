@@ -1,6 +1,7 @@
 //! The refinement oracle: BF refinement relative to the emitted power, with a minimum
 //! element area (§3.2.2 of the paper, [HSA91], [BW96 §4.2]).
 
+use crate::element::ElementId;
 use crate::link::{Link, Node};
 use crate::params::Norm;
 use crate::solver::Solver;
@@ -35,13 +36,9 @@ impl Solver {
     pub fn link_error(&self, l: &Link) -> f32 {
         match (l.receiver, l.source) {
             (Node::Element(r), Node::Element(s)) => {
-                let er = self.elements.get(r);
-                let bs = self.elements.get(s).b;
-                let rho = self.sides[er.side as usize].rho;
-                let e = (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max)
-                    * l.error.max(l.error_source);
+                let e = self.element_link_error(l, r, s);
                 match self.settings.norm {
-                    Norm::Power => e * er.polygon.area,
+                    Norm::Power => e * self.elements.get(r).polygon.area,
                     Norm::Radiosity => e,
                 }
             }
@@ -68,15 +65,37 @@ impl Solver {
         let (Node::Element(r), Node::Element(s)) = (l.receiver, l.source) else {
             return false;
         };
+        self.element_link_error(l, r, s) <= self.relative_floor(threshold)
+    }
+
+    /// `max_c(ρ_r,c · B_s,c) · ΔK` of the element link `l` from `s` to `r`: the error it
+    /// may cause at its receiver in the radiosity norm, with `ΔK` the larger of its
+    /// receiver-side and source-side estimates (Eq. (13) estimated with the constant
+    /// basis).
+    fn element_link_error(&self, l: &Link, r: ElementId, s: ElementId) -> f32 {
         let er = self.elements.get(r);
         let bs = self.elements.get(s).b;
         let rho = self.sides[er.side as usize].rho;
-        let e = (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max) * l.error.max(l.error_source);
-        let limit = match self.settings.norm {
+        (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max) * l.error.max(l.error_source)
+    }
+
+    /// The error below which an element link is accepted whatever its relative error
+    /// ([`crate::Settings::relative_floor`] times the threshold, in the radiosity norm
+    /// even when the oracle's is the power norm).
+    fn relative_floor(&self, threshold: f32) -> f32 {
+        match self.settings.norm {
             Norm::Power => self.settings.relative_floor * self.settings.accuracy * self.b_ref,
             Norm::Radiosity => self.settings.relative_floor * threshold,
-        };
-        e <= limit
+        }
+    }
+
+    /// The refinement threshold `ε·Φ` (or `ε·B_ref`) in the oracle's norm.
+    pub(crate) fn threshold(&self) -> f32 {
+        self.settings.accuracy
+            * match self.settings.norm {
+                Norm::Power => self.phi,
+                Norm::Radiosity => self.b_ref,
+            }
     }
 
     /// A split the budget may not defer: cluster self-links and cluster links whose ends
@@ -98,16 +117,8 @@ impl Solver {
     pub(crate) fn split_priority(&self, l: &Link, threshold: f32) -> f32 {
         let mut p = self.link_error(l) / threshold.max(f32::MIN_POSITIVE);
         if let (Node::Element(r), Node::Element(s)) = (l.receiver, l.source) {
-            let er = self.elements.get(r);
-            let bs = self.elements.get(s).b;
-            let rho = self.sides[er.side as usize].rho;
-            let e =
-                (0..3).map(|c| rho[c] * bs[c]).fold(0.0, f32::max) * l.error.max(l.error_source);
-            let limit = match self.settings.norm {
-                Norm::Power => self.settings.relative_floor * self.settings.accuracy * self.b_ref,
-                Norm::Radiosity => self.settings.relative_floor * threshold,
-            };
-            p = p.max(e / limit.max(f32::MIN_POSITIVE));
+            let e = self.element_link_error(l, r, s);
+            p = p.max(e / self.relative_floor(threshold).max(f32::MIN_POSITIVE));
         }
         p
     }

@@ -7,7 +7,8 @@ use crate::cluster::ClusterId;
 use crate::element::Element;
 use crate::link::{Link, Node};
 use crate::params::Method;
-use crate::solver::{EnergyBalance, Solver};
+use crate::report::EnergyBalance;
+use crate::solver::Solver;
 
 /// Accumulators of one push–pull pass.
 #[derive(Default)]

@@ -9,9 +9,16 @@ use crate::error::Warning;
 use crate::geometry::Aabb;
 use crate::link::{LightLink, Link, Node};
 use crate::oracle::Action;
-use crate::params::Norm;
-use crate::solver::{Solver, RECHECK_GROWTH};
+use crate::solver::Solver;
 use crate::state::Checked;
+
+/// The oracle looks again at the accepted links of a source once its radiosity (or a
+/// cluster's power) has grown by this factor since they were accepted. A link's error is
+/// proportional to its source's radiosity, so an accepted link stays within this factor of
+/// the threshold; links whose sources did not brighten are not re-examined at every
+/// iteration (issue #3: the tail iterations of office3 re-ran the oracle on all 960k
+/// links to split a few hundred).
+pub const RECHECK_GROWTH: f32 = 1.05;
 
 impl Solver {
     /// Runs the oracle on all links and splits, level by level, until every link is
@@ -19,11 +26,7 @@ impl Solver {
     /// number of links split, the number deferred by the budget, and where the links it
     /// created start (those before keep their order).
     pub(crate) fn refine(&mut self) -> (usize, usize, usize) {
-        let threshold = self.settings.accuracy
-            * match self.settings.norm {
-                Norm::Power => self.phi,
-                Norm::Radiosity => self.b_ref,
-            };
+        let threshold = self.threshold();
         let mut refined = 0usize;
         let mut deferred = 0usize;
         let budget = self.settings.max_splits_per_iteration;

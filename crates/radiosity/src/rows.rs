@@ -16,9 +16,11 @@
 use rayon::prelude::*;
 
 use crate::element::ElementId;
+use crate::error::Warning;
 use crate::link::{Link, Node};
 use crate::selective::mix;
 use crate::solver::Solver;
+use crate::state::RowScaleAge;
 
 impl Solver {
     /// A node's code and geometry epoch, one word for the fingerprints; an element by
@@ -192,6 +194,112 @@ impl Solver {
             }
         }
         k
+    }
+}
+
+/// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
+/// irradiance scaled down to it.
+///
+/// Physically `ΣK ≤ 1` at every point (the hemisphere is seen once), so `ρ ΣK < 1` and
+/// the iteration contracts. Estimated rows exceed that in two ways: visibility measured
+/// with a few shadow rays between elements that are at the minimum area and therefore
+/// never refined — in practice tiny polygons of interpenetrating objects (office3's chair
+/// tubes and their rings: element links alone sum to 1.8) — and the oriented (α)
+/// transfer of cluster links near such geometry, which treats a cluster as a point.
+/// A row with `ρ ΣK > 1` makes the iteration diverge (office3 did, slowly). Capping
+/// every row with `ΣK > 1.01` at `ρ ΣK ≤` this bounds the ∞-norm of the transport
+/// operator below 1 (rows with `ΣK ≤ 1.01` have `ρ ΣK < 1` for `ρ ≤ 0.99`, as the
+/// importers clamp it), so Jacobi
+/// and Gauss–Seidel converge whatever the geometry; rows of sound geometry (`ΣK ≤ 1.01`)
+/// are never touched. Counted in [`IterationReport::clamped`]
+/// and [`Warning::RowSumClamped`].
+pub const ROW_SUM_LIMIT: f32 = 0.98;
+
+impl Solver {
+    /// Per element: for a leaf, the sum of the form factors of the links that reach it
+    /// and its ancestors (`ΣK` of its row of the transport operator; a cluster link
+    /// counts with its oriented transfer of a unit radiosity); 0 for inner elements. Energy conservation needs `ΣK ≤ 1` up to
+    /// the kernel error: a larger value means some area is seen twice (a geometry or
+    /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
+    pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
+        // A cluster link's form factor to each receiving surface is its deposit for a
+        // unit source radiosity.
+        self.leaf_sums(self.direct_form_factor_sums())
+    }
+
+    /// The leaves' row sums from every element's direct sums `k`.
+    pub(crate) fn leaf_sums(&self, mut k: Vec<f32>) -> Vec<f32> {
+        let els = &self.elements.elements;
+        // Parents come before children in the arena: accumulate top-down.
+        for i in 0..els.len() {
+            let p = els[i].parent;
+            if p != crate::element::NONE {
+                k[i] += k[p as usize];
+            }
+        }
+        for (i, e) in els.iter().enumerate() {
+            if !e.is_leaf() {
+                k[i] = 0.0;
+            }
+        }
+        k
+    }
+
+    /// Recomputes `row_scale` after refinement; returns the number of leaves capped.
+    ///
+    /// Row sums depend on the links only (not on radiosity), and a full recomputation
+    /// visits every cluster link's receiving surfaces: it is redone when more than 1 % of
+    /// the links were refined since the last one, or every 8 iterations. In between, new
+    /// elements inherit their parent's scale.
+    pub(crate) fn update_row_scale(&mut self, refined: usize) -> usize {
+        let age = self.rows.age;
+        let changed = age.links_changed + refined;
+        let fresh =
+            !self.rows.scale.is_empty() && age.iterations < 8 && changed * 100 <= self.links.len();
+        if fresh {
+            for i in self.rows.scale.len()..self.elements.len() {
+                let p = self.elements.elements[i].parent as usize;
+                let inherited = self.rows.scale.get(p).copied().unwrap_or(1.0);
+                self.rows.scale.push(inherited);
+            }
+            self.rows.age = RowScaleAge {
+                iterations: age.iterations + 1,
+                links_changed: changed,
+                capped: age.capped,
+            };
+            return age.capped;
+        }
+        // The cluster links' part cached per receiver run (`rows`): after an update or a
+        // few hundred splits most runs reuse theirs.
+        let direct = self.direct_form_factor_sums_cached();
+        let sums = self.leaf_sums(direct);
+        let (mut n, mut worst) = (0usize, 0.0f32);
+        self.rows.scale.clear();
+        for (k, e) in sums.iter().zip(&self.elements.elements) {
+            let rho = self.sides[e.side as usize].rho;
+            let rk = k * rho[0].max(rho[1]).max(rho[2]);
+            // Only unphysical rows (ΣK above 1 beyond the kernel error) are capped: a
+            // sound row with a very high ρ still contracts.
+            self.rows.scale.push(if rk > ROW_SUM_LIMIT && *k > 1.01 {
+                n += 1;
+                worst = worst.max(*k);
+                ROW_SUM_LIMIT / rk
+            } else {
+                1.0
+            });
+        }
+        if n > 0 {
+            self.warnings
+                .retain(|w| !matches!(w, Warning::RowSumClamped { .. }));
+            self.warnings
+                .push(Warning::RowSumClamped { leaves: n, worst });
+        }
+        self.rows.age = RowScaleAge {
+            iterations: 0,
+            links_changed: 0,
+            capped: n,
+        };
+        n
     }
 }
 

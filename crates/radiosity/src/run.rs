@@ -20,7 +20,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::error::Warning;
-use crate::solver::{IterationReport, Solver};
+use crate::report::IterationReport;
+use crate::solver::Solver;
 
 /// When a [`Solver::run`] stops, besides the stopping rule
 /// ([`IterationReport::meets_stopping_rule`] at [`crate::Settings::tolerance`]).
@@ -159,5 +160,13 @@ impl Solver {
     /// ([`IterationReport::meets_stopping_rule`]) and no change came since.
     pub fn is_settled(&self) -> bool {
         self.settled
+    }
+
+    /// True when the last [`Solver::solve`] met its stopping rule.
+    pub fn converged(&self) -> bool {
+        !self
+            .warnings
+            .iter()
+            .any(|w| matches!(w, Warning::NotConverged { .. }))
     }
 }

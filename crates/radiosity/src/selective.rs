@@ -476,7 +476,7 @@ mod tests {
         s.iterate();
         s.drop_dead_links();
         s.sort_links();
-        let keys = crate::solver::LinkKeys::new(&s);
+        let keys = crate::sort::LinkKeys::new(&s);
         let links = &s.links;
         let n = links.len();
         let mut probes = 0;
@@ -486,7 +486,7 @@ mod tests {
                 for t in [t - 1, t, t + 1] {
                     let pred = |l: &crate::link::Link| keys.key(l) <= t;
                     assert_eq!(
-                        crate::solver::gallop_back(&links[..end], pred),
+                        crate::sort::gallop_back(&links[..end], pred),
                         links[..end].partition_point(pred),
                         "end {end}, key {t}"
                     );
