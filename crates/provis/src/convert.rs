@@ -13,7 +13,7 @@ pub enum Format {
     Scene,
     /// The parsed VRML97 file pretty-printed (VRML input only).
     Ast,
-    /// A Radiance scene description for `oconv`/`rtrace` (`scene::export_radiance`).
+    /// A Radiance scene description for `oconv`/`rtrace` (`scene::export::radiance`).
     Radiance,
 }
 
@@ -44,11 +44,11 @@ pub fn run(
     let text = match format {
         Format::Scene => {
             let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
-            scene::export_vrml::to_vrml(&s)
+            scene::export::vrml::to_vrml(&s)
         }
         Format::Radiance => {
             let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
-            scene::export_radiance::to_radiance(&s)
+            scene::export::radiance::to_radiance(&s)
         }
         Format::Ast => {
             if input

@@ -51,7 +51,7 @@ enum Command {
         /// `scene`: what Provis sees (PROTOs expanded, geometry tessellated into planar
         /// polygons, photometric units in a WorldInfo). `ast`: the parsed VRML97 file
         /// pretty-printed, PROTOs and ROUTEs kept (VRML input only). `radiance`: a Radiance
-        /// scene description (units: see `scene::export_radiance`). Default: `radiance` when
+        /// scene description (units: see `scene::export::radiance`). Default: `radiance` when
         /// OUTPUT ends in `.rad`, else `scene`.
         #[arg(long)]
         format: Option<convert::Format>,

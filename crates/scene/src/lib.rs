@@ -3,12 +3,12 @@
 //! Every part of Provis shares this model: a tree of uniquely named [`Object`]s in a flat
 //! arena ([`ObjectId`]), with VRML97 transforms, planar convex polygons (triangles and quads)
 //! in [`Mesh`]es, [`Material`]s with photometric emission, [`Light`]s and [`Viewpoint`]s.
-//! Importers build it from VRML97 ([`vrml`]) and MGF ([`mgf`]); modifications change it
-//! transactionally and report which objects changed.
+//! Importers build it from VRML97 ([`vrml`]) and MGF ([`mgf`]), exporters write it as VRML97
+//! or Radiance ([`export`]); modifications change it transactionally and report which
+//! objects changed.
 
 pub mod error;
-pub mod export_radiance;
-pub mod export_vrml;
+pub mod export;
 pub mod mgf;
 pub mod model;
 pub mod modification_tree;

@@ -41,14 +41,14 @@ pub fn file_stems<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
 }
 
 /// Unique VRML97 identifiers for the names, in order: a name that already is a valid
-/// identifier is kept as is, others are made valid by [`scene::export_vrml::ident`];
+/// identifier is kept as is, others are made valid by [`scene::export::vrml::ident`];
 /// a repeat gets `_2`, `_3`, ….
 pub fn vrml_identifiers<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
     let mut used = BTreeSet::new();
     names
         .into_iter()
         .map(|name| {
-            let base = scene::export_vrml::ident(name);
+            let base = scene::export::vrml::ident(name);
             let mut id = base.clone();
             let mut k = 2;
             while !used.insert(id.clone()) {

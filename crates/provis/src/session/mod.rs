@@ -397,7 +397,7 @@ impl Session {
         Snapshot {
             revision: self.revision,
             scene_revision: self.scene.revision,
-            vrml: scene::export_vrml::to_vrml(&self.scene),
+            vrml: scene::export::vrml::to_vrml(&self.scene),
             objects,
             users: self.users.values().cloned().collect(),
             leases: self.leases.iter().cloned().collect(),

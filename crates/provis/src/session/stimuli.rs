@@ -12,7 +12,7 @@ impl Session {
     pub fn whole_tree(&self) -> Stimulus {
         Stimulus::Shape(ShapeStimulus::WholeTree {
             revision: self.scene().revision,
-            vrml: scene::export_vrml::to_vrml(self.scene()),
+            vrml: scene::export::vrml::to_vrml(self.scene()),
         })
     }
 
