@@ -85,6 +85,32 @@ fn quat(r: [f32; 4]) -> Quat {
     }
 }
 
+/// `transform` with the fields the `Transform` node wrote, or `None` when it wrote none.
+fn transform_patch(node: &XNode, mut t: Transform) -> Option<Transform> {
+    let mut any = false;
+    if written(node, "translation") {
+        t.translation = Vec3::from(node.sfvec3f("translation", [0.0; 3]));
+        any = true;
+    }
+    if written(node, "rotation") {
+        t.rotation = quat(node.sfrotation("rotation", [0.0, 0.0, 1.0, 0.0]));
+        any = true;
+    }
+    if written(node, "scale") {
+        t.scale = Vec3::from(node.sfvec3f("scale", [1.0; 3]));
+        any = true;
+    }
+    if written(node, "scaleOrientation") {
+        t.scale_orientation = quat(node.sfrotation("scaleOrientation", [0.0, 0.0, 1.0, 0.0]));
+        any = true;
+    }
+    if written(node, "center") {
+        t.center = Vec3::from(node.sfvec3f("center", [0.0; 3]));
+        any = true;
+    }
+    any.then_some(t)
+}
+
 impl Context<'_> {
     fn err(&self, node: &XNode, message: String) -> Error {
         let loc = self.world.sources.locate(node.origin);
@@ -94,43 +120,10 @@ impl Context<'_> {
     fn node(&mut self, node: &NodeRef, enclosing: &str) -> Result<(), Error> {
         let name = node.def.as_deref().filter(|_| node.scope.is_none());
         if node.type_name == "WorldInfo" {
-            let remove = node
-                .mfstring("info")
-                .iter()
-                .any(|s| s.trim() == "provis:remove");
-            if !remove {
-                return Ok(());
-            }
-            let Some(name) = name else {
-                return Err(self.err(node, "a provis:remove WorldInfo needs a DEF name".into()));
-            };
-            if self.scene.find(name).is_none() {
-                return Err(self.err(node, format!("cannot remove '{name}': no such object")));
-            }
-            self.out.push(Modification::Remove {
-                object: name.to_string(),
-            });
-            return Ok(());
+            return self.world_info(node, name);
         }
         if node.type_name == "Material" {
-            if let Some(name) = name {
-                if self.scene.materials.iter().any(|m| m.name == name) {
-                    let patch = material_patch(node);
-                    self.out.push(Modification::SetMaterial {
-                        target: name.to_string(),
-                        patch,
-                    });
-                    return Ok(());
-                }
-            }
-            return Err(self.err(
-                node,
-                format!(
-                    "a Material here must be DEF-named after a scene material{}",
-                    name.map(|n| format!(" ('{n}' is not one)"))
-                        .unwrap_or_default()
-                ),
-            ));
+            return self.material(node, name);
         }
         let existing = name.and_then(|n| self.scene.find(n).map(|id| (n, id)));
         let Some((name, id)) = existing else {
@@ -150,33 +143,10 @@ impl Context<'_> {
         match (&object.kind, node.type_name.as_str()) {
             (ObjectKind::Group, "Transform" | "Group" | "Collision" | "Billboard" | "Anchor") => {
                 if node.type_name == "Transform" {
-                    let mut t = object.transform;
-                    let mut any = false;
-                    if written(node, "translation") {
-                        t.translation = Vec3::from(node.sfvec3f("translation", [0.0; 3]));
-                        any = true;
-                    }
-                    if written(node, "rotation") {
-                        t.rotation = quat(node.sfrotation("rotation", [0.0, 0.0, 1.0, 0.0]));
-                        any = true;
-                    }
-                    if written(node, "scale") {
-                        t.scale = Vec3::from(node.sfvec3f("scale", [1.0; 3]));
-                        any = true;
-                    }
-                    if written(node, "scaleOrientation") {
-                        t.scale_orientation =
-                            quat(node.sfrotation("scaleOrientation", [0.0, 0.0, 1.0, 0.0]));
-                        any = true;
-                    }
-                    if written(node, "center") {
-                        t.center = Vec3::from(node.sfvec3f("center", [0.0; 3]));
-                        any = true;
-                    }
-                    if any {
+                    if let Some(transform) = transform_patch(node, object.transform) {
                         self.out.push(Modification::SetTransform {
                             object: name.to_string(),
-                            transform: t,
+                            transform,
                         });
                     }
                 }
@@ -186,53 +156,9 @@ impl Context<'_> {
                 Ok(())
             }
             (ObjectKind::Light(light), "PointLight" | "SpotLight" | "DirectionalLight") => {
-                let same_kind = matches!(
-                    (&light.kind, node.type_name.as_str()),
-                    (LightKind::Point { .. }, "PointLight")
-                        | (LightKind::Spot { .. }, "SpotLight")
-                        | (LightKind::Directional { .. }, "DirectionalLight")
-                );
-                if !same_kind {
-                    return Err(self.err(
-                        node,
-                        format!(
-                            "'{name}' is a {} in the scene, not a {}",
-                            object.source_type, node.type_name
-                        ),
-                    ));
-                }
-                self.out.push(Modification::SetLight {
-                    object: name.to_string(),
-                    patch: light_patch(node),
-                });
-                Ok(())
+                self.light(node, name, object, light)
             }
-            (ObjectKind::Shape(_), "Shape") => {
-                if written(node, "geometry") {
-                    return Err(self.err(
-                        node,
-                        format!(
-                            "replacing the geometry of '{name}' in place is not supported: remove it and add it again"
-                        ),
-                    ));
-                }
-                let material = node.sfnode("appearance").and_then(|a| a.sfnode("material"));
-                if let Some(m) = material {
-                    let target = m
-                        .def
-                        .as_deref()
-                        .filter(|d| self.scene.materials.iter().any(|x| x.name == *d))
-                        .unwrap_or(name);
-                    let patch = material_patch(m);
-                    if !patch.is_empty() {
-                        self.out.push(Modification::SetMaterial {
-                            target: target.to_string(),
-                            patch,
-                        });
-                    }
-                }
-                Ok(())
-            }
+            (ObjectKind::Shape(_), "Shape") => self.shape(node, name),
             _ => Err(self.err(
                 node,
                 format!(
@@ -241,6 +167,109 @@ impl Context<'_> {
                 ),
             )),
         }
+    }
+
+    /// A `WorldInfo` marked `provis:remove` removes the object it is DEF-named after; any
+    /// other `WorldInfo` says nothing.
+    fn world_info(&mut self, node: &NodeRef, name: Option<&str>) -> Result<(), Error> {
+        let remove = node
+            .mfstring("info")
+            .iter()
+            .any(|s| s.trim() == "provis:remove");
+        if !remove {
+            return Ok(());
+        }
+        let Some(name) = name else {
+            return Err(self.err(node, "a provis:remove WorldInfo needs a DEF name".into()));
+        };
+        if self.scene.find(name).is_none() {
+            return Err(self.err(node, format!("cannot remove '{name}': no such object")));
+        }
+        self.out.push(Modification::Remove {
+            object: name.to_string(),
+        });
+        Ok(())
+    }
+
+    /// A top-level `Material` patches the scene material it is DEF-named after.
+    fn material(&mut self, node: &NodeRef, name: Option<&str>) -> Result<(), Error> {
+        if let Some(name) = name {
+            if self.scene.materials.iter().any(|m| m.name == name) {
+                let patch = material_patch(node);
+                self.out.push(Modification::SetMaterial {
+                    target: name.to_string(),
+                    patch,
+                });
+                return Ok(());
+            }
+        }
+        Err(self.err(
+            node,
+            format!(
+                "a Material here must be DEF-named after a scene material{}",
+                name.map(|n| format!(" ('{n}' is not one)"))
+                    .unwrap_or_default()
+            ),
+        ))
+    }
+
+    /// A light node patches the scene light of its name, which must be of the same kind.
+    fn light(
+        &mut self,
+        node: &NodeRef,
+        name: &str,
+        object: &Object,
+        light: &Light,
+    ) -> Result<(), Error> {
+        let same_kind = matches!(
+            (&light.kind, node.type_name.as_str()),
+            (LightKind::Point { .. }, "PointLight")
+                | (LightKind::Spot { .. }, "SpotLight")
+                | (LightKind::Directional { .. }, "DirectionalLight")
+        );
+        if !same_kind {
+            return Err(self.err(
+                node,
+                format!(
+                    "'{name}' is a {} in the scene, not a {}",
+                    object.source_type, node.type_name
+                ),
+            ));
+        }
+        self.out.push(Modification::SetLight {
+            object: name.to_string(),
+            patch: light_patch(node),
+        });
+        Ok(())
+    }
+
+    /// A `Shape` patches the material of the scene shape of its name (its geometry cannot
+    /// be replaced in place).
+    fn shape(&mut self, node: &NodeRef, name: &str) -> Result<(), Error> {
+        if written(node, "geometry") {
+            return Err(self.err(
+                node,
+                format!(
+                    "replacing the geometry of '{name}' in place is not supported: remove it and add it again"
+                ),
+            ));
+        }
+        let material = node.sfnode("appearance").and_then(|a| a.sfnode("material"));
+        if let Some(m) = material {
+            let target = m
+                .def
+                .as_deref()
+                .filter(|d| self.scene.materials.iter().any(|x| x.name == *d))
+                .unwrap_or(name);
+            let patch = material_patch(m);
+            if !patch.is_empty() {
+                self.out.push(Modification::SetMaterial {
+                    target: target.to_string(),
+                    patch,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Imports `node` and its subtree as a scene fragment, in the target scene's units.
