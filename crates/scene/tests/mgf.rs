@@ -141,7 +141,8 @@ fn office_and_hospital_sanity() {
 #[test]
 fn large_scenes_load_fast_enough() {
     let Some(dir) = scenes() else { return };
-    // Generous even in the dev profile; release takes a few tens of milliseconds.
+    // Catches a reader gone quadratic, not a slowdown: generous enough for the dev
+    // profile on a loaded machine.
     for rel in ["office3/office.mgf", "hospital/hosp.mgf"] {
         let t = std::time::Instant::now();
         load_with(&dir.join(rel), &Options::default()).expect("loads");
