@@ -14,7 +14,7 @@ use crate::model::{
 use super::color::Color;
 use super::description::{At, Face, Item, MgfMaterial, Sink};
 use super::faces;
-use super::{Options, Stats, UpAxis};
+use super::options::{Options, Stats, UpAxis};
 
 /// The faces of one shape object being collected.
 struct Run {

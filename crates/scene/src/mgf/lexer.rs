@@ -30,6 +30,17 @@ impl Entity {
     }
 }
 
+/// Parses an MGF number (finite only).
+pub(crate) fn parse_f64(s: &str) -> Option<f64> {
+    let ok = s
+        .bytes()
+        .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'));
+    if !ok {
+        return None;
+    }
+    s.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
 /// Splits `text` into entities, dropping comments and blank lines.
 pub(crate) fn entities(text: &str) -> Vec<Entity> {
     let mut out = Vec::new();

@@ -14,7 +14,7 @@
 
 use glam::{DMat4, DVec3};
 
-use super::lexer::Word;
+use super::lexer::{parse_f64, Word};
 
 /// One transform argument.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,7 +40,7 @@ fn num(words: &[Word], i: usize, what: &str) -> Result<f64, ParseError> {
     let w = words
         .get(i)
         .ok_or_else(|| (i.saturating_sub(1), format!("expected {what}")))?;
-    super::parse_f64(&w.text).ok_or_else(|| (i, format!("expected {what}, found `{}`", w.text)))
+    parse_f64(&w.text).ok_or_else(|| (i, format!("expected {what}, found `{}`", w.text)))
 }
 
 fn int(words: &[Word], i: usize, what: &str) -> Result<i64, ParseError> {

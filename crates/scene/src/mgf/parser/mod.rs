@@ -15,10 +15,10 @@ use crate::error::Error;
 
 use super::color::Color;
 use super::description::{At, Item, MgfMaterial, Sink};
-use super::lexer::{self, Entity, Word};
+use super::lexer::{self, parse_f64, Entity, Word};
 use super::loader::Loader;
+use super::options::{Options, Stats};
 use super::xform::{self, Op};
-use super::{parse_f64, Options, Stats};
 
 /// Limits that keep hostile input (huge arrays, include loops) from running away.
 const MAX_STEPS: u64 = 20_000_000;
