@@ -83,6 +83,10 @@
 //! `builder` turns it into the scene. Files come through a [`Loader`]: the file system
 //! ([`FsLoader`]) for [`load`], [`load_with`], [`load_str`] and [`load_str_with`], any other
 //! source through [`load_from`].
+//!
+//! [`ObjectKind::Group`]: crate::model::ObjectKind::Group
+//! [`Shape`]: crate::model::Shape
+//! [`Shape::two_sided`]: crate::model::Shape::two_sided
 
 mod builder;
 mod color;

@@ -442,6 +442,7 @@ impl Parser<'_> {
     /// instance, or None after popping the frame.
     fn next_instance(&mut self) -> Option<Restart> {
         let Some(mut f) = self.xf.pop() else {
+            // Callers check that a frame is open; without one the shape run still ends.
             self.close_to(self.open_objects);
             return None;
         };
