@@ -262,3 +262,49 @@ fn mgf_up_axis_option() {
     assert_eq!(z["polygons"], y["polygons"]);
     assert!((z["area_m2"].as_f64().unwrap() - y["area_m2"].as_f64().unwrap()).abs() < 1e-4);
 }
+
+/// `serve` checks the engine options as `solve` does, before it starts anything.
+#[test]
+fn serve_validates_the_shared_options() {
+    for (args, what) in [
+        (&["--accuracy=-1"][..], "positive"),
+        (&["--accuracy", "0"], "positive"),
+        (&["--max-iterations", "0"], "at least 1"),
+        (&["--budget", "100"], "50ms, 250ms, 5s, 1.5s"),
+    ] {
+        let mut all = vec!["serve", "--addr", "127.0.0.1:0"];
+        all.extend_from_slice(args);
+        let out = provis(&all);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(args[0].split('=').next().unwrap()), "{e}");
+        assert!(e.contains(what), "{args:?}: {e}");
+    }
+    // The old spelling is gone.
+    let out = provis(&["serve", "--budget-ms", "100"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// Each command's help states its accuracy default and the budget's unit.
+#[test]
+fn help_names_defaults_and_units() {
+    for command in ["solve", "illuminance", "replay", "serve"] {
+        let out = provis(&[command, "--help"]);
+        assert!(out.status.success());
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(help.contains("--accuracy <E>"), "{command}: {help}");
+        assert!(
+            help.contains("the oracle's ε relative to the emitted power:"),
+            "{command}: {help}"
+        );
+        assert!(
+            help.contains("Default: 1e-4; `serve`: 3e-3"),
+            "{command}: {help}"
+        );
+        assert!(help.contains("--max-iterations <N>"), "{command}: {help}");
+        assert!(help.contains("[default: 200]"), "{command}: {help}");
+        assert!(help.contains("--budget <TIME>"), "{command}: {help}");
+    }
+    let serve = provis(&["serve", "--help"]);
+    assert!(String::from_utf8_lossy(&serve.stdout).contains("[default: 100ms]"));
+}

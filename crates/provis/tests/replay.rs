@@ -50,7 +50,7 @@ fn replay_json_reports_every_step() {
         "--accuracy",
         "0.01",
         "--budget",
-        "10000",
+        "10s",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8(out.stdout).unwrap();
@@ -108,6 +108,7 @@ fn replay_json_reports_every_step() {
     let sum = &r["summary"];
     assert_eq!(sum["steps"], 3);
     assert_eq!(sum["within_budget"], 3);
+    assert_eq!(r["budget_ms"], 10000.0, "{r}");
     assert!(sum["first_ms"].as_f64().unwrap() > 0.0, "{sum}");
     assert!(sum["ratio"].as_f64().unwrap() > 0.0, "{sum}");
     assert!(sum["error"].as_f64().unwrap() < 0.02, "{sum}");
@@ -143,6 +144,51 @@ fn replay_table_and_no_reference() {
         assert!(cols[4].parse::<u32>().unwrap() > 10, "{row}");
     }
     assert!(text.contains("medians over 30 steps"), "{text}");
+}
+
+/// A usage error (clap's exit status 2) naming the option and containing `what`.
+fn usage_error(out: &Output, option: &str, what: &str) {
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(out));
+    let e = stderr(out);
+    assert!(
+        e.contains(option) && e.contains(what),
+        "expected {option} and {what:?} in {e:?}"
+    );
+}
+
+#[test]
+fn replay_takes_the_solve_options() {
+    let changes = tmp("limit.json", THREE_STEPS);
+    let c = changes.to_str().unwrap();
+    // The iteration limit of `provis solve`, counted from each change.
+    let out = provis(&[
+        "replay",
+        OFFICE,
+        c,
+        "--json",
+        "--no-reference",
+        "--steps",
+        "1",
+        "--accuracy",
+        "0.01",
+        "--max-iterations",
+        "1",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["initial"]["iterations"], 1, "{r}");
+    assert_eq!(r["initial"]["converged"], false, "{r}");
+    assert!(r["steps"][0]["iterations"].as_u64().unwrap() <= 1, "{r}");
+    // Validated as `solve` validates them; a budget needs its unit.
+    for (option, value, what) in [
+        ("--accuracy", "-1", "positive"),
+        ("--max-iterations", "0", "at least 1"),
+        ("--threads", "0", "at least 1"),
+        ("--budget", "50", "50ms"),
+    ] {
+        let arg = format!("{option}={value}");
+        usage_error(&provis(&["replay", OFFICE, c, &arg]), option, what);
+    }
 }
 
 #[test]

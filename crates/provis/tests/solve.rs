@@ -21,6 +21,17 @@ fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// A usage error (clap's exit status 2, before anything runs) naming `option`, with
+/// `what` in the message.
+fn usage_error(out: &Output, option: &str, what: &str) {
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(out));
+    let e = stderr(out);
+    assert!(
+        e.contains(option) && e.contains(what),
+        "expected {option} and {what:?} in {e:?}"
+    );
+}
+
 /// Fails with exit status 1, a message containing `what`, and no panic.
 fn fails_with(out: &Output, what: &str) {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(out));
@@ -112,10 +123,35 @@ fn solve_json_stats_and_solution_reuse() {
 #[test]
 fn solve_bad_input_is_an_error() {
     fails_with(&provis(&["solve", "no-such-file.wrl"]), "no-such-file.wrl");
-    fails_with(&provis(&["solve", BOX, "--accuracy=-1"]), "--accuracy");
-    fails_with(&provis(&["solve", BOX, "--accuracy", "NaN"]), "--accuracy");
-    fails_with(&provis(&["solve", BOX, "--budget", "0"]), "--budget");
-    fails_with(&provis(&["solve", BOX, "--threads", "0"]), "--threads");
+    // The shared options are checked as they are parsed, the same on every command.
+    for command in ["solve", "illuminance"] {
+        let run = |args: &[&str]| {
+            let mut all = vec![command, BOX, "--points", "points.csv"];
+            if command == "solve" {
+                all.truncate(2);
+            }
+            all.extend_from_slice(args);
+            provis(&all)
+        };
+        usage_error(&run(&["--accuracy=-1"]), "--accuracy", "positive");
+        usage_error(&run(&["--accuracy", "NaN"]), "--accuracy", "positive");
+        usage_error(&run(&["--accuracy", "0"]), "--accuracy", "positive");
+        usage_error(&run(&["--threads", "0"]), "--threads", "at least 1");
+        usage_error(
+            &run(&["--max-iterations", "0"]),
+            "--max-iterations",
+            "at least 1",
+        );
+        // A budget needs its unit; the message shows the accepted forms.
+        for bare in ["0", "5", "1.5"] {
+            usage_error(
+                &run(&["--budget", bare]),
+                "--budget",
+                "50ms, 250ms, 5s, 1.5s",
+            );
+        }
+        usage_error(&run(&["--budget", "0s"]), "--budget", "more than zero");
+    }
     let bad = tmp("bad.wrl");
     std::fs::write(
         &bad,
@@ -182,10 +218,14 @@ fn budget_stops_early_and_threads_do_not_change_the_result() {
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
     // A budget spent by the first iteration: one iteration, not converged.
-    let r = run(&["--budget", "0.000001"]);
+    let r = run(&["--budget", "0.001ms"]);
     assert_eq!(r["iterations"], 1, "{r}");
-    assert_eq!(r["budget_exhausted"], true, "{r}");
+    assert_eq!(r["stop"], "budget", "{r}");
     assert_eq!(r["converged"], false, "{r}");
+    // Converged: the stop says so.
+    let r = run(&["--budget", "1000s", "--accuracy", "1e-2"]);
+    assert_eq!(r["stop"], "converged", "{r}");
+    assert_eq!(r["converged"], true, "{r}");
     // One thread or two: the same solution (the engine reduces in a fixed order).
     let one = run(&["--threads", "1", "--accuracy", "1e-3"]);
     let two = run(&["--threads", "2", "--accuracy", "1e-3"]);
@@ -193,6 +233,41 @@ fn budget_stops_early_and_threads_do_not_change_the_result() {
         assert_eq!(one[k], two[k], "{k}");
     }
     assert_eq!(one["energy_balance"], two["energy_balance"]);
+}
+
+#[test]
+fn the_iteration_limit_is_a_setting() {
+    let out = provis(&["solve", BOX, "--json", "--max-iterations", "2"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["iterations"], 2, "{r}");
+    assert_eq!(r["converged"], false, "{r}");
+    assert_eq!(r["stop"], "iteration-limit", "{r}");
+    // The plain output says so.
+    let out = provis(&["solve", BOX, "--max-iterations", "2"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("converged       no (stopped at the iteration limit (2))"),
+        "{text}"
+    );
+    // illuminance solves with the same limit and warns.
+    let pts = tmp("limit-points.csv");
+    std::fs::write(&pts, "0.5,0.01,0.5,0,1,0\n").unwrap();
+    let out = provis(&[
+        "illuminance",
+        BOX,
+        "--points",
+        pts.to_str().unwrap(),
+        "--max-iterations",
+        "2",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("stopped at the iteration limit (2)"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -226,20 +301,34 @@ fn resume_from_a_saved_solution() {
     let again = provis(&["solve", BOX, "--resume", sol.to_str().unwrap(), "--json"]);
     assert!(again.status.success(), "{}", stderr(&again));
     let b: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
-    // Converged already: one more iteration confirms it. It refines next to nothing —
-    // the stopping rule allows a link whose source crept past the oracle's re-examination
-    // threshold to split in a later iteration (the resumed state itself is the saved one
-    // bit for bit: radiosity's tests/solution.rs).
+    // Converged already: nothing is left to do, and the statistics are the saved ones.
     assert_eq!(b["converged"], true, "{b}");
-    assert_eq!(
-        b["iterations"].as_u64().unwrap(),
-        a["iterations"].as_u64().unwrap() + 1
-    );
-    let near = |k: &str| {
-        let (x, y) = (a[k].as_u64().unwrap(), b[k].as_u64().unwrap());
-        x.abs_diff(y) * 1000 <= x
-    };
-    assert!(near("elements") && near("links"), "{a} vs {b}");
+    assert_eq!(b["stop"], "converged", "{b}");
+    for k in ["elements", "links", "iterations", "rays", "residual"] {
+        assert_eq!(a[k], b[k], "{k}: {a} vs {b}");
+    }
+    // A solve stopped at its iteration limit continues where it stopped (the limit is
+    // the command line's, not the saved one) and ends where an uninterrupted solve ends.
+    let part = tmp("resume-part");
+    let p = part.to_str().unwrap();
+    let cut = provis(&["solve", BOX, "-o", p, "--json", "--max-iterations", "4"]);
+    assert!(cut.status.success(), "{}", stderr(&cut));
+    let c: serde_json::Value = serde_json::from_slice(&cut.stdout).unwrap();
+    assert_eq!(c["stop"], "iteration-limit", "{c}");
+    assert_eq!(c["iterations"], 4, "{c}");
+    let rest = provis(&[
+        "solve",
+        BOX,
+        "--resume",
+        part.join("solution.bin").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(rest.status.success(), "{}", stderr(&rest));
+    let r: serde_json::Value = serde_json::from_slice(&rest.stdout).unwrap();
+    assert_eq!(r["stop"], "converged", "{r}");
+    for k in ["elements", "links", "iterations", "rays", "residual"] {
+        assert_eq!(a[k], r[k], "{k}: {a} vs {r}");
+    }
     // A solution of another scene is refused.
     fails_with(
         &provis(&[

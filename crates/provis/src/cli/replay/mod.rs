@@ -1,6 +1,7 @@
-//! `provis replay SCENE CHANGES [--budget MS] [--json]` (issue #4): applies a scripted
-//! sequence of scene modifications and measures, for every step, the incremental
-//! update of the lighting against a from-scratch solve of the same configuration.
+//! `provis replay SCENE CHANGES [--budget TIME] [--json]` and the options of `provis
+//! solve`: applies a scripted sequence of scene modifications and measures, for every
+//! step, the incremental update of the lighting against a from-scratch solve of the same
+//! configuration.
 //!
 //! A step, in order (docs/replay.md has the same in prose):
 //!
@@ -38,9 +39,38 @@ use anyhow::Context;
 use radiosity::{Input, Solver};
 use serde::Serialize;
 
-use crate::inspect::ReadOptions;
-use crate::solve::{self, BasisArg, SolveOptions};
+use super::options::{Budget, SolveOptions};
+use super::read::{load_scene, ReadOptions};
+use super::solve;
 use engine::{Samples, Update};
+
+/// `provis replay --help`: what a step measures.
+pub const LONG_ABOUT: &str = "\
+Replay a scripted sequence of scene changes and measure the incremental lighting update.
+
+The scene is solved from scratch first. Then, for every step of CHANGES:
+  1. its orders are applied to the scene (as the session applies clients' orders) and the
+     engine input is rebuilt (apply ms, not counted below);
+  2. first update = the incremental update of the previous solution + one iteration
+     (first ms; with --budget TIME, e.g. 50ms, whether it took at most that);
+  3. converged = further iterations until the stopping rule of `provis solve` (conv ms
+     counts from the start of the update, first update included; iter counts them all;
+     --max-iterations counts from the change);
+  4. from scratch (unless --no-reference) = a new solve of the same configuration
+     (scratch ms); ratio = scratch ms / conv ms; error = area-weighted relative L1
+     difference (luminance-weighted channels, 16 samples per polygon side) of the
+     incremental solution from the from-scratch one, after the first update (err first)
+     and converged (error).
+Columns moved/visited/removed/reeval/created: patches and lights changed, links whose
+shaft was tested, removed, re-evaluated, created (0 while updates are warm-started
+rebuilds). A summary of medians follows; --json prints one JSON document instead.
+
+CHANGES is a JSON list of steps. A step is a list of session orders, the JSON of
+docs/protocol.md (move, set-material, set-light, remove, edit; other orders are refused),
+or a generator of N steps of relative moves:
+  {\"object\": \"Chair1\", \"steps\": 30, \"translate\": [0.02, 0, 0], \"rotate_deg\": [0, 3, 0]}
+(\"objects\": [..] moves several together; \"pivot\": [x, y, z] is the centre of rotation in
+the parent frame, default the object's own centre). Examples: examples/replay/*.json.";
 
 /// The arguments of `provis replay`.
 #[derive(clap::Args, Debug)]
@@ -52,9 +82,10 @@ pub struct ReplayArgs {
     /// `{"object": NAME, "steps": N, "translate": [dx,dy,dz], "rotate_deg": [ax,ay,az],
     /// "pivot": [x,y,z]}` of N relative moves (docs/replay.md).
     changes: PathBuf,
-    /// Time budget of a first update, ms: each step reports whether it fitted.
-    #[arg(long, value_name = "MS")]
-    budget: Option<f64>,
+    /// Time budget of a first update, with its unit (`50ms`, `0.1s`): each step reports
+    /// whether it fitted.
+    #[arg(long, value_name = "TIME")]
+    budget: Option<Budget>,
     /// One JSON document (initial solve, steps, summary) instead of the table.
     #[arg(long)]
     json: bool,
@@ -65,15 +96,8 @@ pub struct ReplayArgs {
     /// part on large scenes.
     #[arg(long)]
     no_reference: bool,
-    /// Refinement threshold ε of the oracle (as `provis solve --accuracy`).
-    #[arg(long, value_name = "E")]
-    accuracy: Option<f32>,
-    /// Galerkin basis.
-    #[arg(long, value_enum, default_value_t = BasisArg::Constant)]
-    basis: BasisArg,
-    /// Worker threads (default: one per core).
-    #[arg(long, value_name = "N")]
-    threads: Option<usize>,
+    #[command(flatten)]
+    solve: SolveOptions,
     #[command(flatten)]
     read: ReadOptions,
 }
@@ -175,7 +199,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 fn from_scratch(input: &Input, settings: radiosity::Settings) -> anyhow::Result<(Solver, Scratch)> {
     let t = Instant::now();
     let mut solver = Solver::new(input, settings)?;
-    let o = solve::iterate(&mut solver, None, |_| {});
+    let o = solve::solve(&mut solver, &radiosity::Until::converged(), |_| {});
     let st = solver.stats();
     let s = Scratch {
         ms: ms(t),
@@ -189,21 +213,10 @@ fn from_scratch(input: &Input, settings: radiosity::Settings) -> anyhow::Result<
 
 /// Runs `provis replay`.
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    if let Some(b) = args.budget {
-        anyhow::ensure!(
-            b.is_finite() && b > 0.0,
-            "--budget {b}: must be a positive number of milliseconds"
-        );
-    }
-    let options = SolveOptions {
-        accuracy: args.accuracy,
-        budget: None,
-        basis: args.basis,
-        threads: args.threads,
-    };
-    let settings = solve::settings(&options)?;
-    solve::init_threads(&options)?;
-    let scene = solve::load_scene(&args.scene, &args.read)?;
+    let settings = args.solve.settings();
+    args.solve.init_threads()?;
+    let budget_ms = args.budget.map(|b| b.0.as_secs_f64() * 1e3);
+    let scene = load_scene(&args.scene, &args.read)?;
     let steps = changes::read(&args.changes)?;
     // Every step is applied once before any solve, so a bad name in step 30 is an error
     // now rather than after 29 solves.
@@ -227,7 +240,6 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             args.scene.display()
         )
     })?;
-    let tolerance = solver.settings().tolerance;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if !args.json {
@@ -252,28 +264,21 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         // A new solver (objects added or removed) has no solution before an iteration;
         // an update's own local gather is its first updated solution.
         let mut iterations = 0;
-        let r = update.structural.then(|| {
+        if update.structural {
             iterations += 1;
-            solver.iterate()
-        });
+            solver.iterate();
+        }
         let first_ms = ms(t);
-        // Sampled outside the timings (the rest is timed by `solve::iterate`).
+        // Sampled outside the timings (the rest is timed by `solve::solve`).
         if !args.no_reference {
             first_samples.take(&solver, &next);
         }
-        let no_emitter = solver
-            .warnings()
-            .iter()
-            .any(|w| matches!(w, radiosity::Warning::NoEmitter));
-        let done = |r: &radiosity::IterationReport| r.meets_stopping_rule(tolerance);
-        let (converged, residual, rest_ms) = match r {
-            Some(r) if no_emitter || done(&r) => (true, r.residual, 0.0),
-            _ if no_emitter => (true, 0.0, 0.0),
-            _ => {
-                let o = solve::iterate(&mut solver, None, |_| iterations += 1);
-                (o.converged, o.residual, o.seconds * 1e3)
-            }
-        };
+        // Converged: the engine's loop, which returns at once when the first update
+        // already meets the stopping rule.
+        let rest = solve::solve(&mut solver, &radiosity::Until::converged(), |_| {
+            iterations += 1
+        });
+        let (converged, residual, rest_ms) = (rest.converged, rest.residual, rest.seconds * 1e3);
         let converged_ms = first_ms + rest_ms;
         input = next;
         let st = solver.stats();
@@ -286,7 +291,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             converged_ms,
             iterations,
             converged,
-            within_budget: args.budget.map(|b| first_ms <= b),
+            within_budget: budget_ms.map(|b| first_ms <= b),
             residual,
             links: st.links,
             elements: st.elements,
@@ -324,14 +329,14 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
                 radiosity::Basis::Constant => "constant",
                 radiosity::Basis::Linear => "linear",
             },
-            budget_ms: args.budget,
+            budget_ms,
             initial,
             steps: &reports,
             summary,
         };
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
-        print_summary(&mut out, &summary, args.budget)?;
+        print_summary(&mut out, &summary, budget_ms)?;
     }
     Ok(ExitCode::SUCCESS)
 }

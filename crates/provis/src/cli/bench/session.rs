@@ -1,5 +1,5 @@
 //! `provis bench session`: move-to-texture latency through a real server and real
-//! WebSocket clients in this process (see `bench.rs`).
+//! WebSocket clients in this process (see `bench/mod.rs`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,6 +9,10 @@ use anyhow::{bail, Context};
 use provis::server::client::WsClient;
 use provis::server::{Server, ServerConfig};
 use serde_json::{json, Value};
+
+use crate::cli::options::Budget;
+use crate::cli::read::load;
+use crate::cli::serve;
 
 const WAIT: Duration = Duration::from_secs(60);
 
@@ -38,11 +42,11 @@ pub fn run(
     object: &str,
     moves: usize,
     clients: &[usize],
-    budget_ms: u64,
+    budget: Budget,
     json_out: bool,
 ) -> anyhow::Result<ExitCode> {
-    let path = scene.unwrap_or_else(crate::serve::default_scene);
-    let scene = crate::inspect::load(&path, &Default::default())
+    let path = scene.unwrap_or_else(serve::default_scene);
+    let scene = load(&path, &Default::default())
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("cannot load {}", path.display()))?;
     let Some(id) = scene.find(object) else {
@@ -53,8 +57,8 @@ pub fn run(
         addr: "127.0.0.1:0".parse()?,
         ..ServerConfig::default()
     };
-    config.lighting.budget = Duration::from_millis(budget_ms);
-    crate::serve::runtime()?.block_on(async move {
+    config.lighting.budget = budget.0;
+    serve::runtime()?.block_on(async move {
         let server = Server::start(scene, config).await?;
         let addr = server.local_addr();
         // A waits for the initial solution.
@@ -138,7 +142,7 @@ pub fn run(
                     "{}",
                     json!({
                         "scene": path, "object": object, "moves": moves, "idle_clients": idle,
-                        "budget_ms": budget_ms, "texture_events": versions,
+                        "budget_ms": budget.0.as_millis() as u64, "texture_events": versions,
                         "event_ms": {"p50": ms(&applied, 0.5), "p95": ms(&applied, 0.95)},
                         "texture_ms": {"p50": ms(&textured, 0.5), "p95": ms(&textured, 0.95),
                                        "max": ms(&textured, 1.0)},

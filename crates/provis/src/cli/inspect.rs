@@ -1,42 +1,12 @@
 //! `provis inspect SCENE... [--json]`: a summary per file (DESIGN §5).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use serde::Serialize;
 
-/// How to read scene files, from the command line's options.
-#[derive(clap::Args, Clone, Debug, Default)]
-pub struct ReadOptions {
-    /// Treat unknown VRML node types as errors instead of skipping them with a warning.
-    #[arg(long)]
-    pub strict: bool,
-    /// Which MGF axis is up: `z` (MGF's convention) or `y` (files modelled Y-up).
-    #[arg(long, value_enum, default_value_t = Up::Z)]
-    pub mgf_up: Up,
-}
-
-/// The MGF up axis, as given on the command line.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Up {
-    /// Z up (MGF's convention).
-    #[default]
-    Z,
-    /// Y up.
-    Y,
-}
-
-/// Loads a scene (MGF by extension, VRML97 otherwise).
-pub fn load(path: &Path, read: &ReadOptions) -> Result<scene::Scene, scene::Error> {
-    let mut options = scene::LoadOptions::default();
-    options.vrml.load.strict = read.strict;
-    options.mgf.up = match read.mgf_up {
-        Up::Z => scene::mgf::UpAxis::Z,
-        Up::Y => scene::mgf::UpAxis::Y,
-    };
-    scene::load_with(path, &options)
-}
+use super::read::{load, ReadOptions};
 
 #[derive(Serialize)]
 struct ErrorJson {

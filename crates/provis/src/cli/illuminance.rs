@@ -1,4 +1,5 @@
-//! `provis illuminance SCENE --points FILE [--solution FILE] [--json]` (DESIGN §5):
+//! `provis illuminance SCENE --points FILE [--solution FILE] [--json]` and the options of
+//! `provis solve` (DESIGN §5):
 //! illuminance in lux at points with normals, from a fresh solve or a saved solution.
 //!
 //! Lux is photometric: the engine's three channels are each in lm/m² (DESIGN §4: an
@@ -9,16 +10,16 @@
 //! channels are equal and Y is that value.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Duration;
 
 use anyhow::{bail, Context};
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::inspect::ReadOptions;
-use crate::solve::{self, SolveOptions};
+use super::options::{BudgetOption, SolveOptions};
+use super::read::{load_scene, ReadOptions};
+use super::solve;
 
 /// Rec. 709 luminance weights (DESIGN §4).
 pub const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
@@ -118,42 +119,59 @@ struct Report<'a> {
     stats: Stats<'a>,
 }
 
+/// The arguments of `provis illuminance`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct IlluminanceArgs {
+    /// Scene file (.wrl, .wrl.gz or .mgf).
+    pub scene: PathBuf,
+    /// CSV file of points and normals.
+    #[arg(long, value_name = "FILE")]
+    pub points: PathBuf,
+    /// A solution written by `provis solve -o DIR` (DIR/solution.bin) for this scene,
+    /// used instead of solving.
+    #[arg(long, value_name = "FILE")]
+    pub solution: Option<PathBuf>,
+    #[command(flatten)]
+    pub solve: SolveOptions,
+    #[command(flatten)]
+    pub budget: BudgetOption,
+    /// A JSON object with the points and the solve's statistics.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub read: ReadOptions,
+}
+
 /// Runs `provis illuminance`.
-pub fn run(
-    scene_path: &Path,
-    points_path: &Path,
-    solution: Option<&Path>,
-    options: &SolveOptions,
-    json: bool,
-    read: &ReadOptions,
-) -> anyhow::Result<ExitCode> {
-    let settings = solve::settings(options)?;
+pub fn run(args: &IlluminanceArgs) -> anyhow::Result<ExitCode> {
+    let (scene_path, points_path, json) = (&args.scene, &args.points, args.json);
     let text = std::fs::read_to_string(points_path)
         .with_context(|| format!("cannot read {}", points_path.display()))?;
     let points =
         parse_points(&text).map_err(|e| anyhow::anyhow!("{}:{e}", points_path.display()))?;
-    solve::init_threads(options)?;
-    let scene = solve::load_scene(scene_path, read)?;
+    args.solve.init_threads()?;
+    let scene = load_scene(scene_path, &args.read)?;
     let input = radiosity::from_scene(&scene);
     let mut outcome = None;
-    let solver = match solution {
+    let solver = match &args.solution {
         Some(path) => solve::read_solution(path, scene_path, &input)?,
         None => {
-            let mut s = radiosity::Solver::new(&input, settings).with_context(|| {
-                format!(
-                    "{}: the lighting engine refused the scene or the settings",
-                    scene_path.display()
-                )
-            })?;
+            let mut s = solve::new_solver(&input, args.solve.settings(), scene_path)?;
             let pb = solve::progress(json);
-            let o = solve::iterate(&mut s, options.budget.map(Duration::from_secs_f64), |r| {
+            let until = radiosity::Until {
+                budget: args.budget.budget.map(|b| b.0),
+                max_iterations: None,
+            };
+            let o = solve::solve(&mut s, &until, |r| {
                 pb.set_message(solve::progress_message(r))
             });
             pb.finish_and_clear();
             if !o.converged && !json {
                 eprintln!(
-                    "warning: the solution did not converge (residual {:.2e} after {} iterations)",
-                    o.residual, o.iterations
+                    "warning: the solution did not converge (residual {:.2e} after {} iterations): {}",
+                    o.residual,
+                    o.iterations,
+                    o.why_not_converged()
                 );
             }
             outcome = Some(o);
@@ -189,7 +207,7 @@ pub fn run(
                 })
                 .collect(),
             stats: Stats {
-                solution,
+                solution: args.solution.as_deref(),
                 solve: outcome.as_ref(),
                 elements: st.elements,
                 links: st.links,

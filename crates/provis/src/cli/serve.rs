@@ -1,14 +1,17 @@
-//! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR]` (DESIGN §5): the
-//! collaborative session; the viewer is at http://ADDR/.
+//! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR] [--budget TIME]
+//! [--accuracy E] [--max-iterations N]` (DESIGN §5): the collaborative session; the viewer
+//! is at http://ADDR/.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use anyhow::Context;
+use provis::lighting::LightingConfig;
 use provis::server::{default_viewer_dir, Server, ServerConfig};
 use provis::session::Role;
+
+use super::options::{Budget, EngineOptions};
 
 /// The options of `provis serve`.
 #[derive(clap::Args, Debug)]
@@ -24,14 +27,12 @@ pub struct ServeArgs {
     /// The viewer's folder (default: viewer/ of this repository).
     #[arg(long)]
     pub viewer: Option<PathBuf>,
-    /// Time budget of the lighting entity after a change, ms: the best textures so far are
-    /// published then, and the converged ones when they are ready.
-    #[arg(long, default_value_t = 100)]
-    pub budget_ms: u64,
-    /// Refinement threshold ε of the lighting engine (radiosity::Settings::accuracy):
-    /// larger is coarser and faster.
-    #[arg(long, default_value_t = provis::lighting::LightingConfig::default().settings.accuracy)]
-    pub accuracy: f32,
+    /// Time budget of the lighting entity after a change, with its unit (`100ms`, `1s`): the
+    /// best textures so far are published then, and the converged ones when they are ready.
+    #[arg(long, value_name = "TIME", default_value_t = Budget(LightingConfig::default().budget))]
+    pub budget: Budget,
+    #[command(flatten)]
+    pub engine: EngineOptions,
     /// The highest role a user may ask for (viewer, participant, designer, admin).
     #[arg(long, default_value = "designer")]
     pub max_role: RoleArg,
@@ -84,7 +85,7 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 /// Runs `provis serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let path = args.scene.clone().unwrap_or_else(default_scene);
-    let scene = crate::inspect::load(&path, &Default::default())
+    let scene = super::read::load(&path, &Default::default())
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("cannot load {}", path.display()))?;
     let mut config = ServerConfig {
@@ -94,8 +95,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         max_role: args.max_role.into(),
         ..ServerConfig::default()
     };
-    config.lighting.budget = Duration::from_millis(args.budget_ms);
-    config.lighting.settings.accuracy = args.accuracy;
+    config.lighting.budget = args.budget.0;
+    config.lighting.settings = args.engine.apply(config.lighting.settings);
     if !config.viewer_dir.join("node_modules/three").is_dir() {
         eprintln!(
             "warning: {} has no node_modules/three: run `npm ci` there (scripts/serve.sh does)",

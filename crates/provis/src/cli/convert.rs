@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 
+use super::read::{load_scene, ReadOptions};
+
 /// Output flavour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
@@ -39,15 +41,15 @@ pub fn run(
     input: &Path,
     output: &Path,
     format: Format,
-    read: &crate::inspect::ReadOptions,
+    read: &ReadOptions,
 ) -> anyhow::Result<ExitCode> {
     let text = match format {
         Format::Scene => {
-            let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
+            let s = load_scene(input, read)?;
             scene::export_vrml::to_vrml(&s)
         }
         Format::Radiance => {
-            let s = crate::inspect::load(input, read).map_err(|e| render(&e))?;
+            let s = load_scene(input, read)?;
             scene::export_radiance::to_radiance(&s)
         }
         Format::Ast => {
@@ -77,12 +79,4 @@ pub fn run(
         std::fs::write(output, text).with_context(|| format!("writing {}", output.display()))?;
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn render(e: &scene::Error) -> anyhow::Error {
-    if e.rendered.is_empty() {
-        anyhow::anyhow!("{e}")
-    } else {
-        anyhow::anyhow!("{}", e.rendered.trim_end())
-    }
 }

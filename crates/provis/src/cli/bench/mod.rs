@@ -2,11 +2,17 @@
 //! come with the exact command that produced them. Timings are medians over repeated runs
 //! (this machine is shared and noisy).
 
+mod session;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
+use provis::lighting::LightingConfig;
+
+use super::options::Budget;
+use super::read;
 
 /// Which benchmark.
 #[derive(clap::Subcommand, Debug)]
@@ -41,9 +47,9 @@ pub enum Which {
         /// Idle clients connected besides A and B, one configuration per value.
         #[arg(long, value_delimiter = ',', default_value = "0,20")]
         clients: Vec<usize>,
-        /// Lighting budget, ms (as `provis serve --budget-ms`).
-        #[arg(long, default_value_t = 100)]
-        budget_ms: u64,
+        /// Lighting budget, with its unit (as `provis serve --budget`).
+        #[arg(long, value_name = "TIME", default_value_t = Budget(LightingConfig::default().budget))]
+        budget: Budget,
         /// One JSON object per configuration.
         #[arg(long)]
         json: bool,
@@ -53,19 +59,19 @@ pub enum Which {
 /// Runs a benchmark.
 pub fn run(which: Which) -> anyhow::Result<ExitCode> {
     match which {
-        Which::Load { files, runs, json } => load(&files, runs.max(1), json),
+        Which::Load { files, runs, json } => load_throughput(&files, runs.max(1), json),
         Which::Session {
             scene,
             object,
             moves,
             clients,
-            budget_ms,
+            budget,
             json,
-        } => crate::bench_session::run(scene, &object, moves.max(1), &clients, budget_ms, json),
+        } => session::run(scene, &object, moves.max(1), &clients, budget, json),
     }
 }
 
-fn load(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<ExitCode> {
+fn load_throughput(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<ExitCode> {
     if !json {
         println!(
             "{:<44} {:>10} {:>9} {:>10} {:>9} {:>12}",
@@ -76,15 +82,13 @@ fn load(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<ExitCode> 
         let bytes = std::fs::metadata(f)
             .with_context(|| format!("reading {}", f.display()))?
             .len();
-        let warm =
-            crate::inspect::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let warm = read::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
         let polygons = warm.stats().polygons;
         drop(warm);
         let mut times = Vec::with_capacity(runs);
         for _ in 0..runs {
             let t = Instant::now();
-            let s =
-                crate::inspect::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let s = read::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
             times.push(t.elapsed().as_secs_f64());
             std::hint::black_box(&s);
         }
