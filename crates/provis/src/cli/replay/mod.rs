@@ -278,8 +278,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         let rest = solve::solve(&mut solver, &radiosity::Until::converged(), |_| {
             iterations += 1
         });
-        let (converged, residual, rest_ms) = (rest.converged, rest.residual, rest.seconds * 1e3);
-        let converged_ms = first_ms + rest_ms;
+        let converged_ms = first_ms + rest.seconds * 1e3;
         input = next;
         let st = solver.stats();
 
@@ -290,9 +289,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             first_ms,
             converged_ms,
             iterations,
-            converged,
+            converged: rest.converged,
             within_budget: budget_ms.map(|b| first_ms <= b),
-            residual,
+            residual: rest.residual,
             links: st.links,
             elements: st.elements,
             update,
