@@ -16,7 +16,7 @@ bin=./target/release/provis
 for f in chair lamp door; do
   echo "== office example: $f"
   nice "$bin" replay examples/office.wrl "examples/replay/office-$f.json" \
-    --accuracy "${OFFICE_ACCURACY:-3e-3}" --budget 100 "$@"
+    --accuracy "${OFFICE_ACCURACY:-3e-3}" --budget 100ms "$@"
 done
 office3=../shared/scenes/mgf/office3/office.mgf
 if [ ! -f "$office3" ]; then
@@ -28,8 +28,8 @@ if [ -n "${OFFICE3_ACCURACY:-}" ]; then accuracy=(--accuracy "$OFFICE3_ACCURACY"
 for f in chair lamp drawer; do
   echo "== office3: $f (office3 has no door: its top drawer slides out instead)"
   nice "$bin" replay "$office3" "examples/replay/office3-$f.json" --no-reference \
-    --steps "${OFFICE3_STEPS:-30}" --budget 50 "${accuracy[@]}" "$@"
+    --steps "${OFFICE3_STEPS:-30}" --budget 50ms "${accuracy[@]}" "$@"
   echo "== office3: $f, first step against a from-scratch solve"
   nice "$bin" replay "$office3" "examples/replay/office3-$f.json" \
-    --steps 1 --budget 50 "${accuracy[@]}" "$@"
+    --steps 1 --budget 50ms "${accuracy[@]}" "$@"
 done
