@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::Output;
 
 mod common;
-use common::{provis, repo};
+use common::{provis, repo, usage_error};
 
 fn shared() -> Option<PathBuf> {
     let p = repo().join("../shared");
@@ -266,19 +266,15 @@ fn mgf_up_axis_option() {
 /// `serve` checks the engine options as `solve` does, before it starts anything.
 #[test]
 fn serve_validates_the_shared_options() {
-    for (args, what) in [
-        (&["--accuracy=-1"][..], "positive"),
-        (&["--accuracy", "0"], "positive"),
-        (&["--max-iterations", "0"], "at least 1"),
-        (&["--budget", "100"], "50ms, 250ms, 5s, 1.5s"),
+    for (option, value, what) in [
+        ("--accuracy", "-1", "positive"),
+        ("--accuracy", "0", "positive"),
+        ("--max-iterations", "0", "at least 1"),
+        ("--budget", "100", "50ms, 250ms, 5s, 1.5s"),
     ] {
-        let mut all = vec!["serve", "--addr", "127.0.0.1:0"];
-        all.extend_from_slice(args);
-        let out = provis(&all);
-        let e = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
-        assert!(e.contains(args[0].split('=').next().unwrap()), "{e}");
-        assert!(e.contains(what), "{args:?}: {e}");
+        let arg = format!("{option}={value}");
+        let out = provis(&["serve", "--addr", "127.0.0.1:0", &arg]);
+        usage_error(&out, option, what);
     }
     // The old spelling is gone.
     let out = provis(&["serve", "--budget-ms", "100"]);

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::Output;
 
 mod common;
-use common::provis;
+use common::{provis, usage_error};
 
 const OFFICE: &str = "examples/office.wrl";
 
@@ -144,16 +144,6 @@ fn replay_table_and_no_reference() {
         assert!(cols[4].parse::<u32>().unwrap() > 10, "{row}");
     }
     assert!(text.contains("medians over 30 steps"), "{text}");
-}
-
-/// A usage error (clap's exit status 2) naming the option and containing `what`.
-fn usage_error(out: &Output, option: &str, what: &str) {
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(out));
-    let e = stderr(out);
-    assert!(
-        e.contains(option) && e.contains(what),
-        "expected {option} and {what:?} in {e:?}"
-    );
 }
 
 #[test]

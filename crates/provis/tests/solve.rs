@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::Output;
 
 mod common;
-use common::provis;
+use common::{provis, usage_error};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("provis-solve-{}", std::process::id()));
@@ -19,17 +19,6 @@ fn stderr(out: &Output) -> String {
 
 fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// A usage error (clap's exit status 2, before anything runs) naming `option`, with
-/// `what` in the message.
-fn usage_error(out: &Output, option: &str, what: &str) {
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(out));
-    let e = stderr(out);
-    assert!(
-        e.contains(option) && e.contains(what),
-        "expected {option} and {what:?} in {e:?}"
-    );
 }
 
 /// Fails with exit status 1, a message containing `what`, and no panic.

@@ -17,3 +17,14 @@ pub fn provis(args: &[&str]) -> Output {
         .output()
         .expect("run provis")
 }
+
+/// Asserts a usage error: clap's exit status 2 (nothing ran), a message naming `option`
+/// and containing `what`.
+pub fn usage_error(out: &Output, option: &str, what: &str) {
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains(option) && e.contains(what),
+        "expected {option} and {what:?} in {e:?}"
+    );
+}
