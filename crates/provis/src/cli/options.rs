@@ -105,7 +105,7 @@ pub struct BudgetOption {
 pub struct Budget(pub Duration);
 
 /// What a budget looks like, for the error messages.
-const BUDGET_FORMS: &str = "a number and its unit, ms or s: 50ms, 250ms, 5s, 1.5s";
+const BUDGET_FORMS: &str = "50ms, 250ms, 5s, 1.5s";
 
 impl FromStr for Budget {
     type Err = String;
@@ -117,19 +117,20 @@ impl FromStr for Budget {
         } else if let Some(n) = t.strip_suffix('s') {
             (n, 1e9)
         } else {
-            return Err(format!("`{text}`: give the unit: {BUDGET_FORMS}"));
+            return Err(format!(
+                "a time needs its unit, ms or s, as in {BUDGET_FORMS}"
+            ));
         };
-        let value: f64 = number
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{text}`: expected {BUDGET_FORMS}"))?;
+        let value: f64 = number.trim().parse().map_err(|_| {
+            format!("expected a number and its unit, ms or s, as in {BUDGET_FORMS}")
+        })?;
         if !(value.is_finite() && value > 0.0) {
-            return Err(format!("`{text}`: must be more than zero ({BUDGET_FORMS})"));
+            return Err(format!("must be more than zero, as in {BUDGET_FORMS}"));
         }
         // Rounded to the nanosecond, so that `50ms` is 50 ms exactly.
         let nanos = (value * nanos_per_unit).round();
         if nanos < 1.0 || nanos >= u64::MAX as f64 {
-            return Err(format!("`{text}`: out of range ({BUDGET_FORMS})"));
+            return Err(format!("out of range; times look like {BUDGET_FORMS}"));
         }
         Ok(Budget(Duration::from_nanos(nanos as u64)))
     }
