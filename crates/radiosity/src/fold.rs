@@ -25,7 +25,6 @@ use rayon::prelude::*;
 use crate::element::{Element, ElementId, NONE};
 use crate::link::{LightLink, Link, Node};
 use crate::oracle::Action;
-use crate::params::Norm;
 use crate::solver::Solver;
 
 /// [`Solver::compact`] drops unreached subdivision once it is at least this fraction of
@@ -78,7 +77,7 @@ enum Pairs {
     /// The links form a few runs sorted by receiver (the sweep order, with an update's
     /// new links sorted apart, [`Solver::sort_appended`]): the start of each run, each
     /// searched by the receiver's key, then along the receiver's links.
-    Runs(Vec<usize>, crate::solver::LinkKeys),
+    Runs(Vec<usize>, crate::sort::LinkKeys),
     /// Out of order: the candidate siblings indexed by their ends.
     Index(PairIndex),
 }
@@ -95,15 +94,6 @@ struct Group {
 }
 
 impl Solver {
-    /// The refinement threshold `ε·Φ` (or `ε·B_ref`) in the oracle's norm.
-    pub(crate) fn threshold(&self) -> f32 {
-        self.settings.accuracy
-            * match self.settings.norm {
-                Norm::Power => self.phi,
-                Norm::Radiosity => self.b_ref,
-            }
-    }
-
     /// Folds the sibling groups of the links flagged in `touched` (indexed like
     /// `self.links`) and of the point-light links flagged in `touched_light`, round after
     /// round up the hierarchy (module docs). Returns the links and light links removed
@@ -129,7 +119,7 @@ impl Solver {
         let half = 0.5 * self.threshold();
         let before = self.links.len();
         // Sorted runs of the links: searched in place (no index to build).
-        let keys = crate::solver::LinkKeys::new(self);
+        let keys = crate::sort::LinkKeys::new(self);
         let mut starts: Vec<usize> = (1..self.links.len())
             .into_par_iter()
             .with_min_len(4096)
@@ -196,7 +186,7 @@ impl Solver {
         }
         let mut k = 0;
         // The killed links go in the same pass (`Solver::drop_dead_links`).
-        let killed = std::mem::take(&mut self.dead_links);
+        let killed = std::mem::take(&mut self.order.dead);
         self.links.retain(|l| {
             k += 1;
             !dead[k - 1] && !l.dead
@@ -411,7 +401,7 @@ impl Solver {
     /// (roots first, parents before their contiguous children), once such elements make
     /// up `COMPACT_FRACTION` (1 %) of the arena. Returns the elements removed.
     pub fn compact(&mut self) -> usize {
-        self.ends.clear();
+        self.changes.ends.clear();
         let els = &self.elements.elements;
         let n = els.len();
         // Referenced at or below: mark link ends, then propagate to the ancestors
@@ -492,14 +482,15 @@ impl Solver {
             l.receiver.0 = remap[l.receiver.0 as usize];
         }
         self.elements.elements = out;
-        self.gather_cache.remap_elements(&old_ids);
-        self.row_cache.remap_elements(&old_ids);
+        self.gather.cache.remap_elements(&old_ids);
+        self.rows.cache.remap_elements(&old_ids);
         use crate::element::follow_compaction;
-        if !self.checked.0.is_empty() {
-            self.checked.0 = follow_compaction(&self.checked.0, &old_ids, 0.0);
+        if !self.refine.checked.elements.is_empty() {
+            self.refine.checked.elements =
+                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
         }
-        if !self.row_scale.is_empty() {
-            self.row_scale = follow_compaction(&self.row_scale, &old_ids, 1.0);
+        if !self.rows.scale.is_empty() {
+            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
         }
         removed
     }

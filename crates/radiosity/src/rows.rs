@@ -16,62 +16,11 @@
 use rayon::prelude::*;
 
 use crate::element::ElementId;
+use crate::error::Warning;
 use crate::link::{Link, Node};
 use crate::selective::mix;
 use crate::solver::Solver;
-
-/// Per-run sums of the cluster links' unit transfers (module docs).
-#[derive(Clone, Debug, Default)]
-pub(crate) struct RowCache {
-    /// Per cluster receiver: fingerprint of its run when last summed (0: none).
-    c_fp: Vec<u64>,
-    /// Per cluster receiver: that run's unit deposits on its surfaces (slice order).
-    c_k: Vec<Vec<f32>>,
-    /// Per element receiver: fingerprint of the cluster-source links of its run.
-    e_fp: Vec<u64>,
-    /// Per element receiver: their unit deposits, summed in link order.
-    e_k: Vec<f32>,
-    /// Per side: its geometry epoch.
-    side_epoch: Vec<u32>,
-    /// Per cluster: its geometry epoch.
-    cluster_epoch: Vec<u32>,
-}
-
-impl RowCache {
-    /// Forgets every cached sum.
-    pub(crate) fn forget(&mut self) {
-        self.c_fp.clear();
-        self.e_fp.clear();
-    }
-
-    /// After the element arena was compacted: `old_ids[i]` is the old id of new element
-    /// `i`; every per-element sum follows its element (the fingerprints name elements by
-    /// their stable ids, [`crate::selective::GatherCache::uid`]).
-    /// Elements created since the last sums have none.
-    pub(crate) fn remap_elements(&mut self, old_ids: &[u32]) {
-        use crate::element::follow_compaction;
-        self.e_fp = follow_compaction(&self.e_fp, old_ids, 0);
-        self.e_k = follow_compaction(&self.e_k, old_ids, 0.0);
-    }
-
-    /// The geometry of `sides` and of `clusters` (flags) changed: their epochs move on,
-    /// so every run with an end among them is summed again.
-    pub(crate) fn moved(&mut self, sides: &[bool], clusters: &[bool]) {
-        self.side_epoch.resize(sides.len(), 0);
-        self.cluster_epoch.resize(clusters.len(), 0);
-        for (e, _) in self.side_epoch.iter_mut().zip(sides).filter(|(_, &m)| m) {
-            *e = e.wrapping_add(1);
-        }
-        for (e, _) in self
-            .cluster_epoch
-            .iter_mut()
-            .zip(clusters)
-            .filter(|(_, &m)| m)
-        {
-            *e = e.wrapping_add(1);
-        }
-    }
-}
+use crate::state::RowScaleAge;
 
 impl Solver {
     /// A node's code and geometry epoch, one word for the fingerprints; an element by
@@ -81,14 +30,15 @@ impl Solver {
         let (epoch, code) = match n {
             Node::Element(e) => {
                 let side = self.elements.get(e).side as usize;
-                let epoch = self.row_cache.side_epoch.get(side).copied().unwrap_or(0);
+                let epoch = self.rows.cache.side_epoch.get(side).copied().unwrap_or(0);
                 (
                     epoch,
-                    self.gather_cache.uid(e.0) & !crate::link::CLUSTER_BIT,
+                    self.gather.cache.uid(e.0) & !crate::link::CLUSTER_BIT,
                 )
             }
             Node::Cluster(c) => (
-                self.row_cache
+                self.rows
+                    .cache
                     .cluster_epoch
                     .get(c.0 as usize)
                     .copied()
@@ -119,8 +69,8 @@ impl Solver {
         self.ensure_gather_cache();
         let n = self.elements.len();
         let nc = self.clusters.clusters.len();
-        let mut cache = std::mem::take(&mut self.row_cache);
-        if self.links_unsorted {
+        let mut cache = std::mem::take(&mut self.rows.cache);
+        if self.order.unsorted {
             // A receiver's links may be in two runs: nothing reused (each run's sums are
             // stored and added at once).
             cache.forget();
@@ -129,16 +79,16 @@ impl Solver {
         cache.c_k.resize(nc, Vec::new());
         cache.e_fp.resize(n, 0);
         cache.e_k.resize(n, 0.0);
-        self.row_cache = cache;
+        self.rows.cache = cache;
         let unit = self.unit_surfaces();
         // Sorted links: the cluster receivers' runs first, then the element receivers'
         // (else every run anywhere).
-        let cle = if self.links_unsorted {
+        let cle = if self.order.unsorted {
             0
         } else {
-            (self.cluster_links_end as usize).min(self.links.len())
+            (self.order.cluster_links_end as usize).min(self.links.len())
         };
-        let cluster_runs: Vec<(u32, u32)> = if self.links_unsorted {
+        let cluster_runs: Vec<(u32, u32)> = if self.order.unsorted {
             crate::gather::receiver_runs(&self.links, 0, self.links.len())
                 .into_iter()
                 .filter(|&(a, _)| matches!(self.links[a as usize].receiver, Node::Cluster(_)))
@@ -173,7 +123,7 @@ impl Solver {
                 (r, &at[a as usize..b as usize])
             })
             .collect();
-        let cache = &self.row_cache;
+        let cache = &self.rows.cache;
         // Per cluster run: its fingerprint and, when it changed, fresh deposits.
         let cluster_sums: Vec<(u32, u64, Option<Vec<f32>>)> = cluster_runs
             .par_iter()
@@ -221,7 +171,7 @@ impl Solver {
             let lo = self.clusters.clusters[c].sides.0 as usize;
             for (j, x) in fresh
                 .as_ref()
-                .unwrap_or(&self.row_cache.c_k[c])
+                .unwrap_or(&self.rows.cache.c_k[c])
                 .iter()
                 .enumerate()
             {
@@ -229,21 +179,127 @@ impl Solver {
             }
         }
         for &(r, _, fresh) in &element_sums {
-            k[r as usize] += fresh.unwrap_or(self.row_cache.e_k[r as usize]);
+            k[r as usize] += fresh.unwrap_or(self.rows.cache.e_k[r as usize]);
         }
         for (c, fp, fresh) in cluster_sums {
             if let Some(acc) = fresh {
-                self.row_cache.c_fp[c as usize] = fp;
-                self.row_cache.c_k[c as usize] = acc;
+                self.rows.cache.c_fp[c as usize] = fp;
+                self.rows.cache.c_k[c as usize] = acc;
             }
         }
         for (r, fp, fresh) in element_sums {
             if let Some(x) = fresh {
-                self.row_cache.e_fp[r as usize] = fp;
-                self.row_cache.e_k[r as usize] = x;
+                self.rows.cache.e_fp[r as usize] = fp;
+                self.rows.cache.e_k[r as usize] = x;
             }
         }
         k
+    }
+}
+
+/// Stability guard: a leaf whose reflected row sum `ρ ΣK` exceeds this gets its
+/// irradiance scaled down to it.
+///
+/// Physically `ΣK ≤ 1` at every point (the hemisphere is seen once), so `ρ ΣK < 1` and
+/// the iteration contracts. Estimated rows exceed that in two ways: visibility measured
+/// with a few shadow rays between elements that are at the minimum area and therefore
+/// never refined — in practice tiny polygons of interpenetrating objects (office3's chair
+/// tubes and their rings: element links alone sum to 1.8) — and the oriented (α)
+/// transfer of cluster links near such geometry, which treats a cluster as a point.
+/// A row with `ρ ΣK > 1` makes the iteration diverge (office3 did, slowly). Capping
+/// every row with `ΣK > 1.01` at `ρ ΣK ≤` this bounds the ∞-norm of the transport
+/// operator below 1 (rows with `ΣK ≤ 1.01` have `ρ ΣK < 1` for `ρ ≤ 0.99`, as the
+/// importers clamp it), so Jacobi
+/// and Gauss–Seidel converge whatever the geometry; rows of sound geometry (`ΣK ≤ 1.01`)
+/// are never touched. Counted in [`IterationReport::clamped`]
+/// and [`Warning::RowSumClamped`].
+pub const ROW_SUM_LIMIT: f32 = 0.98;
+
+impl Solver {
+    /// Per element: for a leaf, the sum of the form factors of the links that reach it
+    /// and its ancestors (`ΣK` of its row of the transport operator; a cluster link
+    /// counts with its oriented transfer of a unit radiosity); 0 for inner elements. Energy conservation needs `ΣK ≤ 1` up to
+    /// the kernel error: a larger value means some area is seen twice (a geometry or
+    /// visibility bug) and `ρ ΣK > 1` makes the iteration diverge.
+    pub fn leaf_form_factor_sums(&self) -> Vec<f32> {
+        // A cluster link's form factor to each receiving surface is its deposit for a
+        // unit source radiosity.
+        self.leaf_sums(self.direct_form_factor_sums())
+    }
+
+    /// The leaves' row sums from every element's direct sums `k`.
+    pub(crate) fn leaf_sums(&self, mut k: Vec<f32>) -> Vec<f32> {
+        let els = &self.elements.elements;
+        // Parents come before children in the arena: accumulate top-down.
+        for i in 0..els.len() {
+            let p = els[i].parent;
+            if p != crate::element::NONE {
+                k[i] += k[p as usize];
+            }
+        }
+        for (i, e) in els.iter().enumerate() {
+            if !e.is_leaf() {
+                k[i] = 0.0;
+            }
+        }
+        k
+    }
+
+    /// Recomputes `row_scale` after refinement; returns the number of leaves capped.
+    ///
+    /// Row sums depend on the links only (not on radiosity), and a full recomputation
+    /// visits every cluster link's receiving surfaces: it is redone when more than 1 % of
+    /// the links were refined since the last one, or every 8 iterations. In between, new
+    /// elements inherit their parent's scale.
+    pub(crate) fn update_row_scale(&mut self, refined: usize) -> usize {
+        let age = self.rows.age;
+        let changed = age.links_changed + refined;
+        let fresh =
+            !self.rows.scale.is_empty() && age.iterations < 8 && changed * 100 <= self.links.len();
+        if fresh {
+            for i in self.rows.scale.len()..self.elements.len() {
+                let p = self.elements.elements[i].parent as usize;
+                let inherited = self.rows.scale.get(p).copied().unwrap_or(1.0);
+                self.rows.scale.push(inherited);
+            }
+            self.rows.age = RowScaleAge {
+                iterations: age.iterations + 1,
+                links_changed: changed,
+                capped: age.capped,
+            };
+            return age.capped;
+        }
+        // The cluster links' part cached per receiver run (`rows`): after an update or a
+        // few hundred splits most runs reuse theirs.
+        let direct = self.direct_form_factor_sums_cached();
+        let sums = self.leaf_sums(direct);
+        let (mut n, mut worst) = (0usize, 0.0f32);
+        self.rows.scale.clear();
+        for (k, e) in sums.iter().zip(&self.elements.elements) {
+            let rho = self.sides[e.side as usize].rho;
+            let rk = k * rho[0].max(rho[1]).max(rho[2]);
+            // Only unphysical rows (ΣK above 1 beyond the kernel error) are capped: a
+            // sound row with a very high ρ still contracts.
+            self.rows.scale.push(if rk > ROW_SUM_LIMIT && *k > 1.01 {
+                n += 1;
+                worst = worst.max(*k);
+                ROW_SUM_LIMIT / rk
+            } else {
+                1.0
+            });
+        }
+        if n > 0 {
+            self.warnings
+                .retain(|w| !matches!(w, Warning::RowSumClamped { .. }));
+            self.warnings
+                .push(Warning::RowSumClamped { leaves: n, worst });
+        }
+        self.rows.age = RowScaleAge {
+            iterations: 0,
+            links_changed: 0,
+            capped: n,
+        };
+        n
     }
 }
 
@@ -255,13 +311,13 @@ mod tests {
     /// The cached sums against sums made afresh (bit for bit) and against the uncached
     /// computation (up to the order of the additions).
     fn check(s: &mut Solver, what: &str) -> (usize, usize) {
-        let e_before = s.row_cache.e_fp.clone();
+        let e_before = s.rows.cache.e_fp.clone();
         let cached = s.direct_form_factor_sums_cached();
-        let reused = s.row_cache.c_fp.iter().filter(|&&f| f != 0).count();
-        let e_reused = (s.row_cache.e_fp.iter().zip(&e_before))
+        let reused = s.rows.cache.c_fp.iter().filter(|&&f| f != 0).count();
+        let e_reused = (s.rows.cache.e_fp.iter().zip(&e_before))
             .filter(|&(a, b)| a == b && *a != 0)
             .count();
-        s.row_cache.forget();
+        s.rows.cache.forget();
         let fresh = s.direct_form_factor_sums_cached();
         assert_eq!(cached, fresh, "{what}: reused sums differ from fresh ones");
         let plain = s.direct_form_factor_sums();
@@ -301,7 +357,7 @@ mod tests {
     /// held (created since) have none.
     #[test]
     fn row_sums_follow_a_compaction() {
-        let mut c = super::RowCache {
+        let mut c = crate::row_cache::RowCache {
             e_fp: vec![10, 11, 12, 13],
             e_k: vec![0.5, 1.5, 2.5, 3.5],
             ..Default::default()

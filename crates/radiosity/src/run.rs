@@ -20,7 +20,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::error::Warning;
-use crate::solver::{IterationReport, Solver};
+use crate::report::IterationReport;
+use crate::solver::Solver;
 
 /// When a [`Solver::run`] stops, besides the stopping rule
 /// ([`IterationReport::meets_stopping_rule`] at [`crate::Settings::tolerance`]).
@@ -123,9 +124,10 @@ impl Solver {
             if let Some(budget) = until.budget {
                 if p.iterations > 0 && start.elapsed() + last_iteration > budget {
                     // No room for another sweep: the seen surfaces get the latest values.
-                    if !self.importance.is_empty() {
-                        let seen: Vec<bool> = self.importance.iter().map(|&w| w >= 0.5).collect();
-                        let tail = self.tail.clone().unwrap_or_default();
+                    if !self.view.per_side.is_empty() {
+                        let seen: Vec<bool> =
+                            self.view.per_side.iter().map(|&w| w >= 0.5).collect();
+                        let tail = self.order.tail.clone().unwrap_or_default();
                         p.local_sides = self.gather_and_push_pull_local(&seen, &tail, None).0;
                     }
                     break Stop::Budget;
@@ -158,5 +160,13 @@ impl Solver {
     /// ([`IterationReport::meets_stopping_rule`]) and no change came since.
     pub fn is_settled(&self) -> bool {
         self.settled
+    }
+
+    /// True when the last [`Solver::solve`] met its stopping rule.
+    pub fn converged(&self) -> bool {
+        !self
+            .warnings
+            .iter()
+            .any(|w| matches!(w, Warning::NotConverged { .. }))
     }
 }
