@@ -462,104 +462,7 @@ impl Solver {
                 }
             }
         }
-        let end = (self.order.cluster_links_end as usize).min(self.links.len());
-        let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
-        let runs = crate::gather::receiver_runs(&self.links, 0, end);
-        let linear = self.settings.basis == crate::Basis::Linear;
-        // (Read here: the runs are done on other threads.)
-        let exact = exact_first_update();
-        let parts: Vec<(usize, Deposits)> = {
-            use rayon::prelude::*;
-            let surfaces = &self.gather.surfaces;
-            let (cache, clusters) = (&self.gather.cache, &self.clusters.clusters);
-            let cluster_dirty = &cluster_dirty;
-            // The deposits of a run of links into a dirty cluster, on all its surfaces
-            // like the full gather (only the dirty sides' are kept below).
-            let transfer = |c: ClusterId, run: &[Link]| {
-                let acc = self.cluster_deposits(c, run, surfaces);
-                Deposits::Fresh(
-                    (0..acc[0].len())
-                        .map(|k| [acc[0][k], acc[1][k], acc[2][k]])
-                        .collect(),
-                )
-            };
-            // A cluster run whose links the update changed in place, the cluster's
-            // surfaces unmoved: when the links before the change are those of its cached
-            // deposits, these plus the changed links' new deposits minus their old ones
-            // (with the sources' current radiosity: the difference is second order, as
-            // above; clamped at zero).
-            let corrected = |c: ClusterId, (a, b): (u32, u32), m: &Moved<'_>| {
-                let k = c.0 as usize;
-                let before = m.before;
-                let changed = &before
-                    [before.partition_point(|x| x.0 < a)..before.partition_point(|x| x.0 < b)];
-                if changed.is_empty() || m.clusters[k] || exact {
-                    return None;
-                }
-                let cached = cache.cluster_cached_fp(c.0)?;
-                let run = &self.links[a as usize..b as usize];
-                let lin = |l: &Link| linear.then(|| self.stored_k_lin(l)).flatten();
-                let mut next = changed.iter().peekable();
-                let (old_fp, _) = cache.key_of(run.iter().enumerate().map(|(t, l)| {
-                    match next.next_if(|x| x.0 as usize == a as usize + t) {
-                        Some(x) => (&x.1, x.2.as_ref()),
-                        None => (l, lin(l)),
-                    }
-                }));
-                if old_fp != cached {
-                    return None;
-                }
-                let now = changed.iter().map(|x| &self.links[x.0 as usize]);
-                let new = self.cluster_deposits_of(c, now, surfaces);
-                if new[0].len() != cache.c_h[k].len() {
-                    return None;
-                }
-                let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.1), surfaces);
-                let h = cache.c_h[k].iter().enumerate().map(|(j, h)| {
-                    let d = |ch: usize| (h[ch] + new[ch][j] - old[ch][j]).max(0.0);
-                    [d(0), d(1), d(2)]
-                });
-                Some(Deposits::Corrected(h.collect()))
-            };
-            // The sorted runs, then the update's new links (always gathered afresh).
-            let tail_runs = crate::gather::receiver_runs(&self.links, ta, tb.max(ta));
-            let cached = runs.iter().map(|&r| (r, true));
-            cached
-                .chain(tail_runs.iter().map(|&r| (r, false)))
-                .collect::<Vec<_>>()
-                .par_iter()
-                .map(|&((a, b), may_reuse)| {
-                    let run = &self.links[a as usize..b as usize];
-                    let Node::Cluster(c) = run[0].receiver else {
-                        return (0, Deposits::None);
-                    };
-                    let k = c.0 as usize;
-                    if !cluster_dirty[k] {
-                        return (0, Deposits::None);
-                    }
-                    let lo = clusters[k].sides.0 as usize;
-                    // The deposits of the last gather still hold when the cluster's
-                    // links are the same (`moved`: and none of its surfaces moved; its
-                    // sources' changes are second order, as above), or when neither its
-                    // links nor its sources changed.
-                    let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
-                    let reuse = may_reuse
-                        && match moved {
-                            Some(m) => !m.clusters[k] && cache.cluster_same_links(c.0, fp),
-                            None => cache.cluster_valid(c.0, fp, newest),
-                        };
-                    if reuse {
-                        return (lo, Deposits::Cached(k));
-                    }
-                    if let (true, Some(m)) = (may_reuse, moved) {
-                        if let Some(h) = corrected(c, (a, b), m) {
-                            return (lo, h);
-                        }
-                    }
-                    (lo, transfer(c, run))
-                })
-                .collect()
-        };
+        let parts = self.local_cluster_deposits(&cluster_dirty, tail, moved);
         // Summed per packed surface in run order (deterministic), then added to the
         // dirty sides' roots.
         let mut packed = vec![[0.0f32; 3]; self.gather.surfaces.len()];
@@ -607,5 +510,126 @@ impl Solver {
             self.sync_surface(s);
         }
         corrected
+    }
+
+    /// The deposits of every run of cluster-receiver links into a cluster above a dirty
+    /// side (`cluster_dirty`), in parallel over the runs: cached, corrected by the
+    /// update's changed links, or transferred afresh; with the first packed surface of
+    /// their cluster. The update's new links (`tail`) are always gathered afresh.
+    fn local_cluster_deposits(
+        &self,
+        cluster_dirty: &[bool],
+        tail: &crate::state::LinkRanges,
+        moved: Option<&Moved<'_>>,
+    ) -> Vec<(usize, Deposits)> {
+        let end = (self.order.cluster_links_end as usize).min(self.links.len());
+        let (ta, tb) = (tail.clusters.0 as usize, tail.clusters.1 as usize);
+        let runs = crate::gather::receiver_runs(&self.links, 0, end);
+        let linear = self.settings.basis == crate::Basis::Linear;
+        // (Read here: the runs are done on other threads.)
+        let exact = exact_first_update();
+        {
+            use rayon::prelude::*;
+            let surfaces = &self.gather.surfaces;
+            let (cache, clusters) = (&self.gather.cache, &self.clusters.clusters);
+            // The deposits of a run of links into a dirty cluster, on all its surfaces
+            // like the full gather (only the dirty sides' are kept below).
+            let transfer = |c: ClusterId, run: &[Link]| {
+                let acc = self.cluster_deposits(c, run, surfaces);
+                Deposits::Fresh(
+                    (0..acc[0].len())
+                        .map(|k| [acc[0][k], acc[1][k], acc[2][k]])
+                        .collect(),
+                )
+            };
+            let corrected = |c: ClusterId, ab: (u32, u32), m: &Moved<'_>| {
+                self.corrected_deposits(c, ab, m, exact, linear)
+            };
+            // The sorted runs, then the update's new links (always gathered afresh).
+            let tail_runs = crate::gather::receiver_runs(&self.links, ta, tb.max(ta));
+            let cached = runs.iter().map(|&r| (r, true));
+            cached
+                .chain(tail_runs.iter().map(|&r| (r, false)))
+                .collect::<Vec<_>>()
+                .par_iter()
+                .map(|&((a, b), may_reuse)| {
+                    let run = &self.links[a as usize..b as usize];
+                    let Node::Cluster(c) = run[0].receiver else {
+                        return (0, Deposits::None);
+                    };
+                    let k = c.0 as usize;
+                    if !cluster_dirty[k] {
+                        return (0, Deposits::None);
+                    }
+                    let lo = clusters[k].sides.0 as usize;
+                    // The deposits of the last gather still hold when the cluster's
+                    // links are the same (`moved`: and none of its surfaces moved; its
+                    // sources' changes are second order, as above), or when neither its
+                    // links nor its sources changed.
+                    let (fp, newest) = cache.key(run, linear.then_some(&self.link_lin[..]));
+                    let reuse = may_reuse
+                        && match moved {
+                            Some(m) => !m.clusters[k] && cache.cluster_same_links(c.0, fp),
+                            None => cache.cluster_valid(c.0, fp, newest),
+                        };
+                    if reuse {
+                        return (lo, Deposits::Cached(k));
+                    }
+                    if let (true, Some(m)) = (may_reuse, moved) {
+                        if let Some(h) = corrected(c, (a, b), m) {
+                            return (lo, h);
+                        }
+                    }
+                    (lo, transfer(c, run))
+                })
+                .collect()
+        }
+    }
+
+    /// A cluster run whose links the update changed in place, the cluster's
+    /// surfaces unmoved: when the links before the change are those of its cached
+    /// deposits, these plus the changed links' new deposits minus their old ones
+    /// (with the sources' current radiosity: the difference is second order, as
+    /// above; clamped at zero).
+    fn corrected_deposits(
+        &self,
+        c: ClusterId,
+        (a, b): (u32, u32),
+        m: &Moved<'_>,
+        exact: bool,
+        linear: bool,
+    ) -> Option<Deposits> {
+        let (surfaces, cache) = (&self.gather.surfaces, &self.gather.cache);
+        let k = c.0 as usize;
+        let before = m.before;
+        let changed =
+            &before[before.partition_point(|x| x.0 < a)..before.partition_point(|x| x.0 < b)];
+        if changed.is_empty() || m.clusters[k] || exact {
+            return None;
+        }
+        let cached = cache.cluster_cached_fp(c.0)?;
+        let run = &self.links[a as usize..b as usize];
+        let lin = |l: &Link| linear.then(|| self.stored_k_lin(l)).flatten();
+        let mut next = changed.iter().peekable();
+        let (old_fp, _) = cache.key_of(run.iter().enumerate().map(|(t, l)| {
+            match next.next_if(|x| x.0 as usize == a as usize + t) {
+                Some(x) => (&x.1, x.2.as_ref()),
+                None => (l, lin(l)),
+            }
+        }));
+        if old_fp != cached {
+            return None;
+        }
+        let now = changed.iter().map(|x| &self.links[x.0 as usize]);
+        let new = self.cluster_deposits_of(c, now, surfaces);
+        if new[0].len() != cache.c_h[k].len() {
+            return None;
+        }
+        let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.1), surfaces);
+        let h = cache.c_h[k].iter().enumerate().map(|(j, h)| {
+            let d = |ch: usize| (h[ch] + new[ch][j] - old[ch][j]).max(0.0);
+            [d(0), d(1), d(2)]
+        });
+        Some(Deposits::Corrected(h.collect()))
     }
 }

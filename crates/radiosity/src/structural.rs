@@ -407,47 +407,16 @@ impl Solver {
             .collect();
         // Clusters: without the dead ones; a cluster whose only child is a cluster
         // stands for it.
-        let nc = self.clusters.clusters.len();
-        let mut stands_for: Vec<Option<Node>> = vec![None; nc];
-        let mut cl_new = vec![u32::MAX; nc];
-        let mut clusters = Vec::with_capacity(nc);
-        let mut children = Vec::with_capacity(self.clusters.children.len());
+        let ClusterCompaction {
+            stands_for,
+            cl_new,
+            clusters,
+            children,
+            root,
+        } = self.compact_clusters(&el_new);
         let live_child = |x: Node, stands_for: &[Option<Node>], cl_new: &[u32]| -> Option<Node> {
-            match x {
-                Node::Element(e) => {
-                    let k = el_new[e.0 as usize];
-                    (k != NONE).then_some(Node::Element(crate::element::ElementId(k)))
-                }
-                Node::Cluster(c) => stands_for[c.0 as usize].or_else(|| {
-                    let k = cl_new[c.0 as usize];
-                    (k != u32::MAX).then_some(Node::Cluster(crate::cluster::ClusterId(k)))
-                }),
-            }
+            live_node(x, &el_new, stands_for, cl_new)
         };
-        for c in 0..nc {
-            let kids: Vec<Node> = self
-                .clusters
-                .children_of(crate::cluster::ClusterId(c as u32))
-                .iter()
-                .filter_map(|&x| live_child(x, &stands_for, &cl_new))
-                .collect();
-            match kids.as_slice() {
-                [] => {}
-                [only @ Node::Cluster(_)] => stands_for[c] = Some(*only),
-                _ => {
-                    let mut cl = self.clusters.clusters[c];
-                    let start = children.len() as u32;
-                    children.extend_from_slice(&kids);
-                    cl.children = (start, children.len() as u32);
-                    cl_new[c] = clusters.len() as u32;
-                    clusters.push(cl);
-                }
-            }
-        }
-        let root = self
-            .clusters
-            .root
-            .and_then(|r| live_child(r, &stands_for, &cl_new));
         // Links: a link can still end at a cluster all of whose surfaces went in
         // several updates (each time it was mixed, and kept with a zero transfer): it
         // carries nothing and goes. The others (the update removed those with a removed
@@ -476,36 +445,8 @@ impl Solver {
             l.receiver.0 = el_new[l.receiver.0 as usize];
         }
         // Per-element state follows its element, per-cluster state starts afresh.
-        let old_clusters: Vec<u32> = {
-            let mut v = vec![u32::MAX; clusters.len()];
-            for (c, &k) in cl_new.iter().enumerate() {
-                if k != u32::MAX {
-                    v[k as usize] = c as u32;
-                }
-            }
-            v
-        };
         self.elements.elements = elements;
-        self.gather.cache.remap_elements(&old_ids);
-        self.gather.cache.clusters_changed();
-        self.rows.cache.remap_elements(&old_ids);
-        self.rows.cache.forget();
-        use crate::element::follow_compaction;
-        if !self.refine.checked.elements.is_empty() {
-            self.refine.checked.elements =
-                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
-        }
-        if !self.refine.checked.clusters.is_empty() {
-            self.refine.checked.clusters =
-                follow_compaction(&self.refine.checked.clusters, &old_clusters, 0.0);
-        }
-        if !self.rows.scale.is_empty() {
-            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
-        }
-        self.gather.cluster_power.clear();
-        self.gather.surfaces = Default::default();
-        self.gather.surface_of_side.clear();
-        self.changes.ends.clear();
+        self.follow_element_renumbering(&old_ids, &cl_new, clusters.len());
         // Sides and their maps.
         self.hidden = (kept_sides.iter())
             .map(|&s| self.hidden.get(s).copied().unwrap_or(false))
@@ -547,6 +488,86 @@ impl Solver {
         self.reevaluate_at(&renamed);
     }
 
+    /// The cluster tree without the clusters left with no live surface (`el_new`: the
+    /// elements' new ids, [`NONE`] for removed ones); a cluster left with a single child
+    /// cluster stands for it.
+    fn compact_clusters(&self, el_new: &[u32]) -> ClusterCompaction {
+        let nc = self.clusters.clusters.len();
+        let mut stands_for: Vec<Option<Node>> = vec![None; nc];
+        let mut cl_new = vec![u32::MAX; nc];
+        let mut clusters = Vec::with_capacity(nc);
+        let mut children = Vec::with_capacity(self.clusters.children.len());
+        let live_child = |x: Node, stands_for: &[Option<Node>], cl_new: &[u32]| -> Option<Node> {
+            live_node(x, el_new, stands_for, cl_new)
+        };
+        for c in 0..nc {
+            let kids: Vec<Node> = self
+                .clusters
+                .children_of(crate::cluster::ClusterId(c as u32))
+                .iter()
+                .filter_map(|&x| live_child(x, &stands_for, &cl_new))
+                .collect();
+            match kids.as_slice() {
+                [] => {}
+                [only @ Node::Cluster(_)] => stands_for[c] = Some(*only),
+                _ => {
+                    let mut cl = self.clusters.clusters[c];
+                    let start = children.len() as u32;
+                    children.extend_from_slice(&kids);
+                    cl.children = (start, children.len() as u32);
+                    cl_new[c] = clusters.len() as u32;
+                    clusters.push(cl);
+                }
+            }
+        }
+        let root = self
+            .clusters
+            .root
+            .and_then(|r| live_child(r, &stands_for, &cl_new));
+        ClusterCompaction {
+            stands_for,
+            cl_new,
+            clusters,
+            children,
+            root,
+        }
+    }
+
+    /// After the elements were renumbered (`old_ids[i]`: the old id of element `i`) and
+    /// the clusters (`cl_new`: old → new, `u32::MAX` for gone; `n_clusters` left):
+    /// per-element state follows its element, per-cluster state starts afresh.
+    fn follow_element_renumbering(&mut self, old_ids: &[u32], cl_new: &[u32], n_clusters: usize) {
+        let old_clusters: Vec<u32> = {
+            let mut v = vec![u32::MAX; n_clusters];
+            for (c, &k) in cl_new.iter().enumerate() {
+                if k != u32::MAX {
+                    v[k as usize] = c as u32;
+                }
+            }
+            v
+        };
+        self.gather.cache.remap_elements(old_ids);
+        self.gather.cache.clusters_changed();
+        self.rows.cache.remap_elements(old_ids);
+        self.rows.cache.forget();
+        use crate::element::follow_compaction;
+        if !self.refine.checked.elements.is_empty() {
+            self.refine.checked.elements =
+                follow_compaction(&self.refine.checked.elements, old_ids, 0.0);
+        }
+        if !self.refine.checked.clusters.is_empty() {
+            self.refine.checked.clusters =
+                follow_compaction(&self.refine.checked.clusters, &old_clusters, 0.0);
+        }
+        if !self.rows.scale.is_empty() {
+            self.rows.scale = follow_compaction(&self.rows.scale, old_ids, 1.0);
+        }
+        self.gather.cluster_power.clear();
+        self.gather.surfaces = Default::default();
+        self.gather.surface_of_side.clear();
+        self.changes.ends.clear();
+    }
+
     /// Evaluates the links at `positions` again in place (their ends' surfaces or
     /// representatives changed), stale for the oracle.
     pub(crate) fn reevaluate_at(&mut self, positions: &[usize]) {
@@ -559,5 +580,33 @@ impl Solver {
         for (&i, f) in positions.iter().zip(&fresh) {
             self.store_reevaluated(i, f, true);
         }
+    }
+}
+
+/// The cluster tree after [`Solver::drop_tombstones`] dropped the dead clusters.
+struct ClusterCompaction {
+    /// Per old cluster: the node it gave way to (its only child cluster).
+    stands_for: Vec<Option<Node>>,
+    /// Per old cluster: its new id (`u32::MAX`: gone or given way).
+    cl_new: Vec<u32>,
+    /// The clusters kept, in their old order.
+    clusters: Vec<crate::cluster::Cluster>,
+    /// Their children, renumbered.
+    children: Vec<Node>,
+    /// The new root.
+    root: Option<Node>,
+}
+
+/// `x` after the renumbering of [`Solver::drop_tombstones`] (`None`: gone).
+fn live_node(x: Node, el_new: &[u32], stands_for: &[Option<Node>], cl_new: &[u32]) -> Option<Node> {
+    match x {
+        Node::Element(e) => {
+            let k = el_new[e.0 as usize];
+            (k != NONE).then_some(Node::Element(crate::element::ElementId(k)))
+        }
+        Node::Cluster(c) => stands_for[c.0 as usize].or_else(|| {
+            let k = cl_new[c.0 as usize];
+            (k != u32::MAX).then_some(Node::Cluster(crate::cluster::ClusterId(k)))
+        }),
     }
 }

@@ -143,105 +143,38 @@ fn estimate(
     sn_all.fill(source, source_order);
     let (rn, sn_all) = (&*rn, &*sn_all);
     let sn = (occluded.is_some() || linear.is_some()).then_some(sn_all);
-    let (rtri, stri) = (receiver.is_triangle(), source.is_triangle());
+    let stri = source.is_triangle();
     // Linear basis: source functions at the source nodes, sums of φᵢ(x) F(x) Rⱼ(x).
     if linear.is_some() {
         for (k, st) in sn_all.st[..sn_all.len].iter().enumerate() {
             phi_s[k] = crate::basis::linear_basis(stri, st[0], st[1]);
         }
     }
-    let mut kij = [[0.0f64; 3]; 3];
-    let (mut sum, mut fmin, mut fmax) = (0.0f64, f32::INFINITY, 0.0f32);
-    let mut sum_unoccluded = 0.0f64;
-    let mut unsampled = 0.0f64;
-    let (mut vis_num, mut vis_den) = (0.0f64, 0.0f64);
-    let (mut any_visible, mut any_blocked) = (false, false);
-    let mut rays = 0u32;
-    // F(x) from receiver points x to the source, on the four-lane kernel.
+    let KernelSums {
+        kij,
+        sum,
+        mut fmin,
+        mut fmax,
+        sum_unoccluded,
+        unsampled,
+        vis_num,
+        vis_den,
+        any_visible,
+        any_blocked,
+        rays,
+    } = sample_receiver(
+        receiver,
+        source,
+        rn,
+        sn,
+        phi_s,
+        f_nodes,
+        occluded,
+        linear.is_some(),
+    );
     let to_source = |xs: &[Vec3], out: &mut [f32]| {
         form_factor_point_polygon_many(xs, receiver.normal, source.verts(), source.normal, out)
     };
-    to_source(&rn.p[..rn.len], &mut f_nodes[..rn.len]);
-    for (q, (x, wx)) in rn.iter().enumerate() {
-        let mut f = f_nodes[q];
-        sum_unoccluded += (wx * f) as f64;
-        if let Some(sn) = sn {
-            if f > 0.0 {
-                let (mut num, mut den, mut cnt, mut vis) = (0.0f32, 0.0f32, 0u32, 0u32);
-                let mut num_lin = [0.0f32; 2];
-                for (k, (y, wy)) in sn.iter().enumerate() {
-                    let d = x - y;
-                    let r2 = d.length_squared();
-                    let g = (receiver.normal.dot(-d) * source.normal.dot(d)).max(0.0)
-                        / (r2 * r2 + f32::MIN_POSITIVE);
-                    let w = wy * g;
-                    if w <= 0.0 {
-                        // Behind one of the planes: no ray, it would weigh nothing (and a
-                        // ray that counts as visible would hide that every ray of weight
-                        // was blocked, which drops the link: light lost for good when
-                        // the occluder moves away).
-                        continue;
-                    }
-                    let visible = match occluded {
-                        Some(occ) => {
-                            rays += 1;
-                            cnt += 1;
-                            !occ(y, x)
-                        }
-                        None => true,
-                    };
-                    if visible {
-                        num += w;
-                        vis += 1;
-                        num_lin[0] += w * phi_s[k][1];
-                        num_lin[1] += w * phi_s[k][2];
-                    }
-                    den += w;
-                }
-                if linear.is_some() {
-                    let st = rn.st[q];
-                    let phi_r = crate::basis::linear_basis(rtri, st[0], st[1]);
-                    let r = if den > 0.0 {
-                        [
-                            if occluded.is_some() { num / den } else { 1.0 },
-                            num_lin[0] / den,
-                            num_lin[1] / den,
-                        ]
-                    } else {
-                        [0.5, 0.0, 0.0]
-                    };
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            kij[i][j] += (wx * phi_r[i] * f * r[j]) as f64;
-                        }
-                    }
-                }
-                if occluded.is_none() {
-                    sum += (wx * f) as f64;
-                    fmin = fmin.min(f);
-                    fmax = fmax.max(f);
-                    continue;
-                }
-                let v = if den > 0.0 {
-                    num / den
-                } else {
-                    // No source node faces x although part of the source does (it straddles
-                    // x's horizon): visibility unknown, count it as error so the link is
-                    // refined while it matters.
-                    unsampled += (wx * f) as f64;
-                    0.5
-                };
-                any_visible |= vis > 0;
-                any_blocked |= vis < cnt;
-                vis_num += (wx * f * v) as f64;
-                vis_den += (wx * f) as f64;
-                f *= v;
-            }
-        }
-        sum += (wx * f) as f64;
-        fmin = fmin.min(f);
-        fmax = fmax.max(f);
-    }
     let mut f = (sum / receiver.area as f64) as f32;
     let f_raw = f;
     // Near (touching or adjacent) elements: the outer integrand varies fast near the
@@ -293,30 +226,8 @@ fn estimate(
         fmin = fmin.min(0.0);
         fmax = fmax.max(0.0);
     }
-    // Source side, by reciprocity: the receiver's mean irradiance gets
-    // `k(y) = F(dy → r)/A_r` from each source point; its deviation from uniform,
-    // `(A_s/A_r) max_y |F(dy → r) − A_r F/A_s|`, bounds the error of gathering a source
-    // whose radiosity varies, and says which end to split.
-    let fbar_s = receiver.area * f / source.area;
-    let mut dev_s = 0.0f32;
-    if vmean > 0.0 {
-        let count = sn_all.len + source.verts().len();
-        ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
-        ys[sn_all.len..count].copy_from_slice(source.verts());
-        form_factor_point_polygon_many(
-            &ys[..count],
-            source.normal,
-            receiver.verts(),
-            receiver.normal,
-            &mut f_ys[..count],
-        );
-        for fy in &f_ys[..count] {
-            dev_s = dev_s.max((fy * vmean - fbar_s).abs());
-        }
-    } else {
-        // Every ray blocked: each `F(y)` counts 0, and its deviation is `|F̄|`.
-        dev_s = fbar_s.abs();
-    }
+    // Source side, by reciprocity.
+    let dev_s = source_deviation(receiver, source, sn_all, ys, f_ys, f, vmean);
     let error_source = dev_s * source.area / receiver.area;
     let visibility = if vis_den > 0.0 {
         (vis_num / vis_den) as f32
@@ -357,6 +268,190 @@ fn estimate(
         visibility_uncertainty: vu,
         error: (fmax - f).max(f - fmin).max(0.0) + f * vu + blocked,
         error_source: error_source + f * vu + blocked,
+        rays,
+    }
+}
+
+/// Source side, by reciprocity: the receiver's mean irradiance gets `k(y) = F(dy → r)/A_r`
+/// from each source point `y` (the source nodes `sn` and vertices); its deviation from
+/// uniform, `max_y |F(dy → r) − A_r F/A_s|` (times `A_s/A_r` by the caller), bounds the
+/// error of gathering a source whose radiosity varies, and says which end to split.
+fn source_deviation(
+    receiver: &Polygon,
+    source: &Polygon,
+    sn_all: &PolygonNodes,
+    ys: &mut [Vec3; MAX_NODES + 4],
+    f_ys: &mut [f32; MAX_NODES + 4],
+    f: f32,
+    vmean: f32,
+) -> f32 {
+    let fbar_s = receiver.area * f / source.area;
+    let mut dev_s = 0.0f32;
+    if vmean > 0.0 {
+        let count = sn_all.len + source.verts().len();
+        ys[..sn_all.len].copy_from_slice(&sn_all.p[..sn_all.len]);
+        ys[sn_all.len..count].copy_from_slice(source.verts());
+        form_factor_point_polygon_many(
+            &ys[..count],
+            source.normal,
+            receiver.verts(),
+            receiver.normal,
+            &mut f_ys[..count],
+        );
+        for fy in &f_ys[..count] {
+            dev_s = dev_s.max((fy * vmean - fbar_s).abs());
+        }
+    } else {
+        // Every ray blocked: each `F(y)` counts 0, and its deviation is `|F̄|`.
+        dev_s = fbar_s.abs();
+    }
+    dev_s
+}
+
+/// What one pass over the receiver's nodes sums (`estimate`).
+struct KernelSums {
+    /// Linear basis: `Σ w φᵢ(x) F(x) Rⱼ(x)`.
+    kij: [[f64; 3]; 3],
+    /// `Σ w F(x) V(x)`.
+    sum: f64,
+    /// The smallest `F(x) V(x)` at a node.
+    fmin: f32,
+    /// The largest.
+    fmax: f32,
+    /// `Σ w F(x)`, visibility left out.
+    sum_unoccluded: f64,
+    /// `Σ w F(x)` over nodes that no source node faces (visibility unknown).
+    unsampled: f64,
+    /// Kernel-weighted visible fraction: numerator.
+    vis_num: f64,
+    /// Its denominator.
+    vis_den: f64,
+    /// Some shadow ray got through.
+    any_visible: bool,
+    /// Some shadow ray was blocked.
+    any_blocked: bool,
+    /// Shadow rays cast.
+    rays: u32,
+}
+
+/// `F(x)` from every receiver node `x` to the source (on the four-lane kernel), times
+/// its visibility `V(x)` measured with one shadow ray per source node of `sn` (all
+/// visible without `occluded`), summed with the node weights.
+#[allow(clippy::too_many_arguments)]
+fn sample_receiver(
+    receiver: &Polygon,
+    source: &Polygon,
+    rn: &PolygonNodes,
+    sn: Option<&PolygonNodes>,
+    phi_s: &[[f32; 3]; MAX_NODES],
+    f_nodes: &mut [f32; MAX_NODES],
+    occluded: Option<&dyn Fn(Vec3, Vec3) -> bool>,
+    linear: bool,
+) -> KernelSums {
+    let rtri = receiver.is_triangle();
+    let mut kij = [[0.0f64; 3]; 3];
+    let (mut sum, mut fmin, mut fmax) = (0.0f64, f32::INFINITY, 0.0f32);
+    let mut sum_unoccluded = 0.0f64;
+    let mut unsampled = 0.0f64;
+    let (mut vis_num, mut vis_den) = (0.0f64, 0.0f64);
+    let (mut any_visible, mut any_blocked) = (false, false);
+    let mut rays = 0u32;
+    // F(x) from receiver points x to the source, on the four-lane kernel.
+    let to_source = |xs: &[Vec3], out: &mut [f32]| {
+        form_factor_point_polygon_many(xs, receiver.normal, source.verts(), source.normal, out)
+    };
+    to_source(&rn.p[..rn.len], &mut f_nodes[..rn.len]);
+    for (q, (x, wx)) in rn.iter().enumerate() {
+        let mut f = f_nodes[q];
+        sum_unoccluded += (wx * f) as f64;
+        if let Some(sn) = sn {
+            if f > 0.0 {
+                let (mut num, mut den, mut cnt, mut vis) = (0.0f32, 0.0f32, 0u32, 0u32);
+                let mut num_lin = [0.0f32; 2];
+                for (k, (y, wy)) in sn.iter().enumerate() {
+                    let d = x - y;
+                    let r2 = d.length_squared();
+                    let g = (receiver.normal.dot(-d) * source.normal.dot(d)).max(0.0)
+                        / (r2 * r2 + f32::MIN_POSITIVE);
+                    let w = wy * g;
+                    if w <= 0.0 {
+                        // Behind one of the planes: no ray, it would weigh nothing (and a
+                        // ray that counts as visible would hide that every ray of weight
+                        // was blocked, which drops the link: light lost for good when
+                        // the occluder moves away).
+                        continue;
+                    }
+                    let visible = match occluded {
+                        Some(occ) => {
+                            rays += 1;
+                            cnt += 1;
+                            !occ(y, x)
+                        }
+                        None => true,
+                    };
+                    if visible {
+                        num += w;
+                        vis += 1;
+                        num_lin[0] += w * phi_s[k][1];
+                        num_lin[1] += w * phi_s[k][2];
+                    }
+                    den += w;
+                }
+                if linear {
+                    let st = rn.st[q];
+                    let phi_r = crate::basis::linear_basis(rtri, st[0], st[1]);
+                    let r = if den > 0.0 {
+                        [
+                            if occluded.is_some() { num / den } else { 1.0 },
+                            num_lin[0] / den,
+                            num_lin[1] / den,
+                        ]
+                    } else {
+                        [0.5, 0.0, 0.0]
+                    };
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            kij[i][j] += (wx * phi_r[i] * f * r[j]) as f64;
+                        }
+                    }
+                }
+                if occluded.is_none() {
+                    sum += (wx * f) as f64;
+                    fmin = fmin.min(f);
+                    fmax = fmax.max(f);
+                    continue;
+                }
+                let v = if den > 0.0 {
+                    num / den
+                } else {
+                    // No source node faces x although part of the source does (it straddles
+                    // x's horizon): visibility unknown, count it as error so the link is
+                    // refined while it matters.
+                    unsampled += (wx * f) as f64;
+                    0.5
+                };
+                any_visible |= vis > 0;
+                any_blocked |= vis < cnt;
+                vis_num += (wx * f * v) as f64;
+                vis_den += (wx * f) as f64;
+                f *= v;
+            }
+        }
+        sum += (wx * f) as f64;
+        fmin = fmin.min(f);
+        fmax = fmax.max(f);
+    }
+    KernelSums {
+        kij,
+        sum,
+        fmin,
+        fmax,
+        sum_unoccluded,
+        unsampled,
+        vis_num,
+        vis_den,
+        any_visible,
+        any_blocked,
         rays,
     }
 }

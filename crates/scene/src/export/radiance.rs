@@ -54,7 +54,7 @@ pub fn to_radiance(scene: &Scene) -> String {
     let mut out = String::with_capacity(64 + polygons.len() * 160);
     let _ = writeln!(
         out,
-        "# Written by Provis (scene::export_radiance). Units: our photometric quantities per\n\
+        "# Written by Provis (scene::export::radiance). Units: our photometric quantities per\n\
          # channel (lm/m², cd/m²; no 179 lm/W factor): rtrace -I gives lux per channel."
     );
     let mut used = vec![false; scene.materials.len()];
