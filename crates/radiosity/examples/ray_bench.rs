@@ -1,5 +1,5 @@
-//! Shadow-ray throughput of the BVH on a real scene (issue #3: "the rays per second, so we
-//! know how far we are from the ray-casting limit").
+//! Shadow-ray throughput of the BVH on a real scene: the rays per second, to know how far
+//! the solver is from the ray-casting limit.
 //!
 //! `cargo run --release -p radiosity --example ray_bench -- <scene> [--rays N] [--repeat K] [--brute]`
 //!

@@ -1,4 +1,4 @@
-//! Incremental update timings on a real scene (issue #4): solve, then move one object
+//! Incremental update timings on a real scene: solve, then move one object
 //! step by step; per step the time of `Solver::update`, of the first iteration after it
 //! (the first updated solution), and to convergence, with the update's counts.
 //!

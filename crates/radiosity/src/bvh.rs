@@ -19,9 +19,8 @@ use crate::geometry::{Aabb, Polygon};
 use crate::hull::ConvexHull;
 
 /// Leaves of the binary build hold at most this many primitives. One: tight leaf boxes
-/// cull more rays than the triangle tests they save cost (office3's first iteration
-/// 17.5 s with 4, 14.6 s with 1, single-thread; the four-wide collapse keeps the tree
-/// shallow).
+/// cull more rays than the triangle tests they save cost (measured on office3's first
+/// iteration against leaves of four; the four-wide collapse keeps the tree shallow).
 const MAX_LEAF: usize = 1;
 /// Depth limit of the binary build (its leaves then take what is left).
 const DEPTH: usize = 64;
@@ -178,8 +177,7 @@ impl Bvh {
     }
 
     /// [`Bvh::build`] splitting at the median centroid along the longest axis instead of
-    /// the SAH: O(n log n) instead of O(n log² n) (4.9k polygons: about 1 instead of
-    /// 6 ms), for the short-lived hierarchies of an update's moved and near polygons,
+    /// the SAH: O(n log n) instead of O(n log² n), for the short-lived hierarchies of an update's moved and near polygons,
     /// which answer a few thousand hull and shaft queries rather than millions of rays.
     pub fn build_median(polygons: &[Polygon]) -> Bvh {
         Bvh::build_with(polygons, false)

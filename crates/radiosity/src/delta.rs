@@ -1,4 +1,4 @@
-//! The first updated solution by differences (issue #4; Drettakis & Sillion 1997 §4.3,
+//! The first updated solution by differences (Drettakis & Sillion 1997 §4.3,
 //! "the modified links are gathered"): after an update, the irradiance every receiver
 //! holds from its last gather is corrected by the links the update changed —
 //!

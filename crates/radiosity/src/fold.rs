@@ -436,7 +436,7 @@ impl Solver {
             let p = els[i].parent;
             keep[i] = i < roots || (p != NONE && keep[p as usize] && below[p as usize]);
         }
-        // Compaction rewrites every link (tens of ms on office3's 956k links): it waits
+        // Compaction rewrites every link (a pass over the whole link array): it waits
         // until the unreached elements are at least `COMPACT_FRACTION` of the arena
         // (memory stays within that of what the configuration needs).
         let unreached = keep.iter().filter(|&&k| !k).count();

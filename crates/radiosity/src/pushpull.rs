@@ -349,7 +349,7 @@ fn exact_first_update() -> bool {
 }
 
 impl Solver {
-    /// A local Gauss–Seidel pass over the `dirty` sides only (issue #4, the first
+    /// A local Gauss–Seidel pass over the `dirty` sides only (the first
     /// updated solution after a change): their irradiance is gathered again from every
     /// link that reaches them — element links of their ranges, cluster-receiver links
     /// (depositing on the dirty sides only) and point-light links — with the current

@@ -16,8 +16,8 @@ use crate::state::Checked;
 /// cluster's power) has grown by this factor since they were accepted. A link's error is
 /// proportional to its source's radiosity, so an accepted link stays within this factor of
 /// the threshold; links whose sources did not brighten are not re-examined at every
-/// iteration (issue #3: the tail iterations of office3 re-ran the oracle on all 960k
-/// links to split a few hundred).
+/// iteration (in the tail of a solve, re-running the oracle on every link would split a
+/// few hundred of a million).
 pub const RECHECK_GROWTH: f32 = 1.05;
 
 impl Solver {
@@ -142,8 +142,8 @@ impl Solver {
             pending = (start..self.links.len()).collect();
         }
         // The split links are killed in place (inert, `Link::dead`) rather than removed:
-        // removing ~100 links moves every link after the first of them (office3: ~10 ms
-        // an iteration), so they wait for a pass that moves the links anyway, or until
+        // removing ~100 links moves every link after the first of them (a pass over the
+        // whole link array per iteration), so they wait for a pass that moves the links anyway, or until
         // they are a noticeable part (`Solver::iterate`). They keep their receivers, so
         // the links stay in order; the links created by this call start at `old_len`.
         let created_from = old_len;

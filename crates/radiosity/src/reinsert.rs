@@ -1,4 +1,4 @@
-//! Re-insertion of moved objects in the cluster hierarchy (issue #4, item 3; Drettakis &
+//! Re-insertion of moved objects in the cluster hierarchy (Drettakis &
 //! Sillion 1997 §5: a moving object is taken out of the hierarchy and put back where it
 //! now is). A moved object stays in its cluster subtree while it moves, its ancestors'
 //! boxes refitted around it ([`Solver::update`]); once it has left its parent's other

@@ -1,5 +1,5 @@
 //! Selective gathering: a receiver gathers again only when something it gathers from has
-//! changed enough since it last gathered (issues #3 and #4).
+//! changed enough since it last gathered.
 //!
 //! Gathering is linear in the sources' radiosities, and an interaction's contribution is
 //! `K·B_s` with `K ≥ 0`: if every source of a receiver `r` is within a relative `δ` of the

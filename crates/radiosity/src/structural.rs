@@ -1,4 +1,4 @@
-//! Objects added and removed as updates (issue #4, item 1): the structure of the
+//! Objects added and removed as updates: the structure of the
 //! solver — its sides, element roots and cluster tree — grows and shrinks without a
 //! rebuild, so that [`Solver::update`] treats a removed object as one moved to nowhere
 //! and an added one as one moved from nowhere (Drettakis & Sillion 1997, §5: insertion

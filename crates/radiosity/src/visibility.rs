@@ -271,9 +271,9 @@ impl Visibility {
         }
         // One query of the scene's tree with the moved primitives' joint box, then each
         // static primitive found against a tree of the moved ones alone: a query per
-        // moved primitive met the whole moved object every time (office3's desk lamp,
-        // 736 primitives: 5–6 ms). Grown by the largest round-off: a superset, recomputed
-        // exactly below.
+        // moved primitive met the whole moved object every time (a desk lamp has hundreds
+        // of primitives). Grown by the largest round-off: a superset, recomputed exactly
+        // below.
         self.mark_near(prims, moved, &mut affected);
         // The affected primitives' lists in parallel, then all lists in order.
         let fresh = self.lists_of(prims, two_sided, &affected);

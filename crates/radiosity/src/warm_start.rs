@@ -27,7 +27,7 @@ fn same_polygons(old: &[Side], new: &[Side]) -> Vec<Option<usize>> {
 }
 
 impl Solver {
-    /// Warm start (issue #4): takes the side radiosities of `previous`, an earlier
+    /// Warm start: takes the side radiosities of `previous`, an earlier
     /// solution of the scene, as the initial guess, so that the first gather already
     /// carries the indirect light instead of starting from the emitters alone. When both
     /// have the same sides from the same input polygons (e.g. before an object moved),

@@ -1,4 +1,4 @@
-//! Incremental updates after scene changes (issue #4; the paper's §3.2.2–3.2.3; Drettakis
+//! Incremental updates after scene changes (the paper's §3.2.2–3.2.3; Drettakis
 //! & Sillion 1997, *Interactive update of global illumination using a line-space
 //! hierarchy*; Shaw 1997, *Hierarchical radiosity for dynamic environments*).
 //!
