@@ -200,6 +200,17 @@ pub fn parse_str(
     loader::parse_only(name.as_ref(), text, options)
 }
 
+/// Parses one file's bytes into an AST without expanding it: decoded like a file that
+/// [`load_path`] reads (gunzipped, a UTF-8 BOM stripped, invalid UTF-8 inside comments a
+/// warning, elsewhere an error).
+pub fn parse_bytes(
+    name: impl AsRef<Path>,
+    bytes: &[u8],
+    options: &LoadOptions,
+) -> Result<(SourceMap, ast::Document, Vec<Diagnostic>), LoadError> {
+    loader::parse_bytes_only(name.as_ref(), bytes, options)
+}
+
 /// Reads, parses and expands a world from a file. EXTERNPROTO URLs are resolved relative to
 /// the file's folder.
 pub fn load_path(path: impl AsRef<Path>, options: &LoadOptions) -> Result<World, LoadError> {

@@ -430,12 +430,28 @@ pub(crate) fn parse_only(
     text: &str,
     opts: &LoadOptions,
 ) -> Result<(SourceMap, Document, Vec<Diagnostic>), LoadError> {
-    with_stack(opts.limits.max_depth, || parse_here(path, text, opts))
+    let decoded = if text.len() > opts.limits.max_bytes {
+        Err(DecodeError::TooLarge(opts.limits.max_bytes))
+    } else {
+        Ok(Decoded::from(text.to_string()))
+    };
+    with_stack(opts.limits.max_depth, || parse_here(path, decoded, opts))
+}
+
+/// Parses a file's bytes only (no EXTERNPROTO files, no expansion), decoded as
+/// [`Loader::read`] decodes them (gzip, invalid UTF-8 in comments a warning).
+pub(crate) fn parse_bytes_only(
+    path: &Path,
+    bytes: &[u8],
+    opts: &LoadOptions,
+) -> Result<(SourceMap, Document, Vec<Diagnostic>), LoadError> {
+    let decoded = decode_lenient(bytes, &opts.limits);
+    with_stack(opts.limits.max_depth, || parse_here(path, decoded, opts))
 }
 
 fn parse_here(
     path: &Path,
-    text: &str,
+    decoded: Result<Decoded, DecodeError>,
     opts: &LoadOptions,
 ) -> Result<(SourceMap, Document, Vec<Diagnostic>), LoadError> {
     let mut l = Loader {
@@ -445,12 +461,7 @@ fn parse_here(
         by_path: HashMap::new(),
         warnings: Vec::new(),
     };
-    let r = if text.len() > opts.limits.max_bytes {
-        Err(DecodeError::TooLarge(opts.limits.max_bytes))
-    } else {
-        Ok(Decoded::from(text.to_string()))
-    };
-    match l.add_text(path, r) {
+    match l.add_text(path, decoded) {
         Ok(id) => {
             let doc = l.docs.get_mut(id.0 as usize).and_then(Option::take);
             match doc {

@@ -159,6 +159,13 @@ fn invalid_utf8_in_comments() {
     let w = load_path(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(warnings(&w), [("invalid-utf8-comment", 1, 17)]);
     assert!(w.warnings[0].message.contains("3 comments"));
+    // `parse_bytes` (what `provis convert --format ast` reads with) decodes alike.
+    let bytes = std::fs::read(&path).unwrap();
+    let (_, doc, diags) = vrml97::parse_bytes(&path, &bytes, &LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(diags.len(), 1);
+    assert_eq!(diags[0].code, "invalid-utf8-comment");
+    assert!(!doc.statements.is_empty());
     same_as(
         &w,
         "#VRML V2.0 utf8 \u{fffd}t\u{fffd}\nWorldInfo { title \"ok # \" }\nShape { geometry Box {} }\n",

@@ -65,10 +65,7 @@ pub fn run(
                 strict: read.strict,
                 ..Default::default()
             };
-            let limits = &options.limits;
-            let decoded = vrml97::decode(&bytes, limits)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
-            let (_, doc, _) = vrml97::parse_str(input, &decoded, &options)
+            let (_, doc, _) = vrml97::parse_bytes(input, &bytes, &options)
                 .map_err(|e| anyhow::anyhow!("{}", e.render().trim_end()))?;
             vrml97::write(&doc)
         }
