@@ -37,4 +37,6 @@ echo "== viewer unit tests (node --test)"
 node --test viewer/test/unit.test.mjs
 
 echo "== viewer e2e (Chromium)"
+# The binary just built (a CARGO_TARGET_DIR of the caller's is honoured).
+export PROVIS_BIN="${PROVIS_BIN:-${CARGO_TARGET_DIR:-target}/debug/provis}"
 node viewer/test/e2e.mjs
