@@ -25,7 +25,7 @@ use crate::cluster::ClusterId;
 use crate::link::{Link, Node};
 use crate::selective::Coefficients;
 use crate::solver::Solver;
-use crate::update::{Before, LinkScan, EMITS, INSIDE, MIXED};
+use crate::update::scan::{Before, LinkScan, EMITS, INSIDE, MIXED};
 
 #[cfg(test)]
 thread_local! {

@@ -328,7 +328,7 @@ pub(crate) struct Moved<'a> {
     /// Per cluster: it contains a moved surface.
     pub clusters: &'a [bool],
     /// The links the update changed in place, as they were, by position.
-    pub before: &'a [crate::update::Before],
+    pub before: &'a [crate::update::scan::Before],
     /// The update's changes for a first solution by differences ([`crate::delta`]).
     pub deltas: Option<&'a crate::delta::Deltas>,
 }

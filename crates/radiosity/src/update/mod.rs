@@ -99,7 +99,7 @@ mod deferred;
 mod lights;
 mod relink;
 mod rigid;
-mod scan;
+pub(crate) mod scan;
 #[cfg(test)]
 mod tests;
 
