@@ -30,11 +30,55 @@ use std::time::{Duration, Instant};
 use radiosity::{Atlas, Image, Settings, Solver, TextureSettings};
 use scene::Scene;
 use serde::{Deserialize, Serialize};
-use viper::{Activity, StimulusKind};
-use viper::{Effector, Entity, EntityKind, Envelope, Sensors, ShapeStimulus, Stimulus};
+use viper::{Activity, Entity, EntityKind, Payload, Sensors, StimulusKind};
 
-/// The verb of the [`Stimulus::Order`] that carries a [`LightingStatus`] (its `args`).
-pub const STATUS_VERB: &str = "lighting-status";
+/// The bodies of the stimuli on Provis's bus: the scene as [`ShapeStimulus`], the lighting
+/// entity's [`LightingStatus`] as its report. Nothing sends orders on the bus (users' orders
+/// reach the session over the WebSocket): [`NoOrder`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Payloads {}
+
+impl Payload for Payloads {
+    type Shape = ShapeStimulus;
+    type Order = NoOrder;
+    type Report = LightingStatus;
+}
+
+/// A stimulus on Provis's bus.
+pub type Stimulus = viper::Stimulus<Payloads>;
+/// An envelope on Provis's bus.
+pub type Envelope = viper::Envelope<Payloads>;
+/// An effector on Provis's bus.
+pub type Effector = viper::Effector<Payloads>;
+/// Provis's bus.
+pub type Bus = viper::Bus<Payloads>;
+/// A port onto Provis's bus.
+pub type Port = viper::Port<Payloads>;
+
+/// No order travels on Provis's bus (an empty type: no value exists).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum NoOrder {}
+
+/// A shape stimulus (§3.1.2): the whole VRML97 tree once, then reduced modification trees.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "form", rename_all = "kebab-case")]
+pub enum ShapeStimulus {
+    /// The whole scene, as VRML97 text in which every object is uniquely named.
+    WholeTree {
+        /// Scene revision this tree describes.
+        revision: u64,
+        /// The VRML97 text.
+        vrml: String,
+    },
+    /// A modification tree, as the batch it describes (already validated and applied by
+    /// the session: receivers apply it to their copy and reach `revision`).
+    Modifications {
+        /// Scene revision after the batch.
+        revision: u64,
+        /// The modifications, in order.
+        batch: Vec<scene::Modification>,
+    },
+}
 
 /// How many versions of each texture the store keeps (older ones are 404).
 pub const KEPT_VERSIONS: usize = 4;
@@ -309,13 +353,8 @@ impl LightingEntity {
 
     fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
         self.store.set_status(status.clone());
-        let args = serde_json::to_value(&status).unwrap_or(serde_json::Value::Null);
-        self.status = Some(status);
-        effector.emit(Stimulus::Order {
-            verb: STATUS_VERB.to_string(),
-            target: None,
-            args,
-        });
+        self.status = Some(status.clone());
+        effector.emit(Stimulus::Report(status));
     }
 
     fn fail(&mut self, message: String, effector: &mut Effector) {
@@ -576,7 +615,7 @@ fn changed(a: &Image, b: &Image, threshold: f32) -> bool {
     delta > threshold * peak
 }
 
-impl Entity for LightingEntity {
+impl Entity<Payloads> for LightingEntity {
     fn name(&self) -> &str {
         "eclairagiste"
     }
@@ -647,7 +686,6 @@ impl Entity for LightingEntity {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use viper::Bus;
 
     fn office() -> Scene {
         let path =
@@ -661,14 +699,14 @@ mod tests {
         c
     }
 
-    /// An in-process bus with a probe that senses textures and orders.
-    fn probed_bus() -> (Bus, viper::Port) {
+    /// An in-process bus with a probe that senses textures and reports.
+    fn probed_bus() -> (Bus, Port) {
         let bus = Bus::in_process();
         let port = bus
             .port(
                 "probe",
                 EntityKind::InvisibleService,
-                Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+                Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
             )
             .unwrap();
         (bus, port)
@@ -676,19 +714,15 @@ mod tests {
 
     /// Steps the bus until the entity reports a final state for `revision`; returns the
     /// texture stimuli and statuses seen on the way.
-    fn run(
-        bus: &mut Bus,
-        port: &viper::Port,
-        revision: u64,
-    ) -> (Vec<(String, u64)>, Vec<LightingStatus>) {
+    fn run(bus: &mut Bus, port: &Port, revision: u64) -> (Vec<(String, u64)>, Vec<LightingStatus>) {
         let (mut textures, mut statuses) = (Vec::new(), Vec::new());
         for _ in 0..10_000 {
             bus.step();
             while let Some(e) = port.try_recv() {
                 match &e.stimulus {
                     Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
-                    Stimulus::Order { verb, args, .. } if verb == STATUS_VERB => {
-                        let s: LightingStatus = serde_json::from_value(args.clone()).unwrap();
+                    Stimulus::Report(s) => {
+                        let s = s.clone();
                         let done = s.scene_revision == revision
                             && !matches!(
                                 s.state,

@@ -7,22 +7,26 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use crate::effector::Effector;
-use crate::entity::{Activity, Entity, EntityId, EntityKind};
-use crate::envelope::{Envelope, Timestamp};
+use crate::entity::{Activity, Entity, EntityKind};
+use crate::envelope::{EntityId, Envelope, Timestamp};
 use crate::error::TransportError;
 use crate::sensor::Sensors;
-use crate::stimulus::Stimulus;
+use crate::stimulus::{Payload, Stimulus};
 use crate::transport::{InProcess, Inbox, Registration, Transport};
 
 /// Numbers and publishes one sender's envelopes.
-struct Outbox {
+struct Outbox<P: Payload> {
     id: EntityId,
     sequence: u64,
-    transport: Arc<dyn Transport>,
+    transport: Arc<dyn Transport<P>>,
 }
 
-impl Outbox {
-    fn publish(&mut self, to: Option<EntityId>, stimulus: Stimulus) -> Result<u64, TransportError> {
+impl<P: Payload> Outbox<P> {
+    fn publish(
+        &mut self,
+        to: Option<EntityId>,
+        stimulus: Stimulus<P>,
+    ) -> Result<u64, TransportError> {
         self.sequence += 1;
         let envelope = Envelope {
             from: self.id,
@@ -37,19 +41,19 @@ impl Outbox {
 
     /// Publishes what an entity's behaviour emitted. An addressee that has left is not an
     /// error of the emitting entity: the stimulus is dropped, as over a network.
-    fn flush(&mut self, effector: &mut Effector) {
-        for (to, stimulus) in effector.take() {
-            let _ = self.publish(to, stimulus);
+    fn flush(&mut self, effector: &mut Effector<P>) {
+        for emission in effector.take() {
+            let _ = self.publish(emission.to, emission.stimulus);
         }
     }
 }
 
 /// An entity stepped by the caller.
-struct Stepped {
-    entity: Box<dyn Entity>,
-    inbox: Inbox,
-    outbox: Outbox,
-    effector: Effector,
+struct Stepped<P: Payload> {
+    entity: Box<dyn Entity<P>>,
+    inbox: Inbox<P>,
+    outbox: Outbox<P>,
+    effector: Effector<P>,
 }
 
 /// An entity running on its own thread.
@@ -58,23 +62,24 @@ struct Actor {
     thread: Option<JoinHandle<()>>,
 }
 
-/// The entity/stimulus bus. Dropping it detaches every entity it registered and joins the
-/// actor threads (each finishes the stimulus or idle slice in hand, then stops).
-pub struct Bus {
-    transport: Arc<dyn Transport>,
-    stepped: Vec<Stepped>,
+/// The entity/stimulus bus, for stimuli with payloads `P`. Dropping it detaches every
+/// entity it registered and joins the actor threads (each finishes the stimulus or idle
+/// slice in hand, then stops).
+pub struct Bus<P: Payload> {
+    transport: Arc<dyn Transport<P>>,
+    stepped: Vec<Stepped<P>>,
     actors: Vec<Actor>,
 }
 
-impl Bus {
+impl<P: Payload> Bus<P> {
     /// A bus on a fresh [`InProcess`] transport.
-    pub fn in_process() -> Bus {
+    pub fn in_process() -> Bus<P> {
         Bus::with_transport(Arc::new(InProcess::new()))
     }
 
     /// A bus on the given transport (several buses, in one process or several, may share a
     /// transport: their entities see each other).
-    pub fn with_transport(transport: Arc<dyn Transport>) -> Bus {
+    pub fn with_transport(transport: Arc<dyn Transport<P>>) -> Bus<P> {
         Bus {
             transport,
             stepped: Vec::new(),
@@ -83,7 +88,7 @@ impl Bus {
     }
 
     /// The transport, to attach [`Port`]s from elsewhere.
-    pub fn transport(&self) -> Arc<dyn Transport> {
+    pub fn transport(&self) -> Arc<dyn Transport<P>> {
         self.transport.clone()
     }
 
@@ -92,7 +97,10 @@ impl Bus {
         self.transport.lookup(name)
     }
 
-    fn register(&self, entity: &dyn Entity) -> Result<(EntityId, Inbox, Outbox), TransportError> {
+    fn register(
+        &self,
+        entity: &dyn Entity<P>,
+    ) -> Result<(EntityId, Inbox<P>, Outbox<P>), TransportError> {
         let (id, inbox) = self.transport.attach(Registration {
             name: entity.name().to_string(),
             kind: entity.kind(),
@@ -108,8 +116,8 @@ impl Bus {
 
     /// Registers an entity to be stepped by [`Bus::step`] on the caller's thread, and runs
     /// its [`Entity::on_start`].
-    pub fn add(&mut self, entity: impl Entity + 'static) -> Result<EntityId, TransportError> {
-        let mut entity: Box<dyn Entity> = Box::new(entity);
+    pub fn add(&mut self, entity: impl Entity<P> + 'static) -> Result<EntityId, TransportError> {
+        let mut entity: Box<dyn Entity<P>> = Box::new(entity);
         let (id, inbox, mut outbox) = self.register(entity.as_ref())?;
         let mut effector = Effector::new(id);
         entity.on_start(&mut effector);
@@ -127,7 +135,7 @@ impl Bus {
     /// It is attached when this returns, so stimuli sent from then on reach it.
     pub fn spawn(
         &mut self,
-        entity: impl Entity + Send + 'static,
+        entity: impl Entity<P> + Send + 'static,
     ) -> Result<EntityId, TransportError> {
         let (id, inbox, outbox) = self.register(&entity)?;
         let name = entity.name().to_string();
@@ -155,7 +163,7 @@ impl Bus {
         name: &str,
         kind: EntityKind,
         sensors: Sensors,
-    ) -> Result<Port, TransportError> {
+    ) -> Result<Port<P>, TransportError> {
         Port::attach(
             self.transport.clone(),
             Registration {
@@ -199,7 +207,7 @@ impl Bus {
     }
 }
 
-impl Drop for Bus {
+impl<P: Payload> Drop for Bus<P> {
     fn drop(&mut self) {
         for s in &self.stepped {
             self.transport.detach(s.outbox.id);
@@ -218,7 +226,7 @@ impl Drop for Bus {
 
 /// An actor's life: start, then handle stimuli as they come, pending ones always before
 /// the next idle slice; stop when the mailbox closes.
-fn run_actor(mut entity: impl Entity, inbox: Inbox, mut outbox: Outbox) {
+fn run_actor<P: Payload>(mut entity: impl Entity<P>, inbox: Inbox<P>, mut outbox: Outbox<P>) {
     let mut effector = Effector::new(outbox.id);
     entity.on_start(&mut effector);
     outbox.flush(&mut effector);
@@ -248,19 +256,19 @@ fn run_actor(mut entity: impl Entity, inbox: Inbox, mut outbox: Outbox) {
 /// A way onto the bus for code that is not an entity (a WebSocket connection, a test): it
 /// has an id, a name, sensors, a mailbox, and numbers what it sends like any entity.
 /// Detached when dropped.
-pub struct Port {
+pub struct Port<P: Payload> {
     id: EntityId,
-    inbox: Inbox,
-    outbox: Mutex<Outbox>,
-    transport: Arc<dyn Transport>,
+    inbox: Inbox<P>,
+    outbox: Mutex<Outbox<P>>,
+    transport: Arc<dyn Transport<P>>,
 }
 
-impl Port {
+impl<P: Payload> Port<P> {
     /// Attaches a port to a transport.
     pub fn attach(
-        transport: Arc<dyn Transport>,
+        transport: Arc<dyn Transport<P>>,
         registration: Registration,
-    ) -> Result<Port, TransportError> {
+    ) -> Result<Port<P>, TransportError> {
         let (id, inbox) = transport.attach(registration)?;
         Ok(Port {
             id,
@@ -279,39 +287,39 @@ impl Port {
         self.id
     }
 
-    fn publish(&self, to: Option<EntityId>, stimulus: Stimulus) -> Result<u64, TransportError> {
+    fn publish(&self, to: Option<EntityId>, stimulus: Stimulus<P>) -> Result<u64, TransportError> {
         // Holding the lock while publishing keeps sequence order equal to publish order.
         let mut outbox = self.outbox.lock().unwrap_or_else(|e| e.into_inner());
         outbox.publish(to, stimulus)
     }
 
     /// Sends a stimulus to one entity; returns its sequence number.
-    pub fn send(&self, to: EntityId, stimulus: Stimulus) -> Result<u64, TransportError> {
+    pub fn send(&self, to: EntityId, stimulus: Stimulus<P>) -> Result<u64, TransportError> {
         self.publish(Some(to), stimulus)
     }
 
     /// Broadcasts a stimulus; returns its sequence number.
-    pub fn emit(&self, stimulus: Stimulus) -> Result<u64, TransportError> {
+    pub fn emit(&self, stimulus: Stimulus<P>) -> Result<u64, TransportError> {
         self.publish(None, stimulus)
     }
 
     /// Blocks for the next envelope (`None` once detached).
-    pub fn recv(&self) -> Option<Arc<Envelope>> {
+    pub fn recv(&self) -> Option<Arc<Envelope<P>>> {
         self.inbox.recv()
     }
 
     /// The next envelope if one is waiting.
-    pub fn try_recv(&self) -> Option<Arc<Envelope>> {
+    pub fn try_recv(&self) -> Option<Arc<Envelope<P>>> {
         self.inbox.try_recv().ok()
     }
 
     /// The next envelope, waiting at most `timeout`.
-    pub fn recv_timeout(&self, timeout: Duration) -> Option<Arc<Envelope>> {
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<Arc<Envelope<P>>> {
         self.inbox.recv_timeout(timeout).ok()
     }
 }
 
-impl Drop for Port {
+impl<P: Payload> Drop for Port<P> {
     fn drop(&mut self) {
         self.transport.detach(self.id);
     }

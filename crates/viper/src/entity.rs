@@ -6,17 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::effector::Effector;
 use crate::envelope::Envelope;
 use crate::sensor::Sensors;
-
-/// Address of an entity on a bus. Given out by the [`crate::Transport`] (unique across the
-/// processes a networked transport joins); never reused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-pub struct EntityId(pub u64);
-
-impl std::fmt::Display for EntityId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "entity#{}", self.0)
-    }
-}
+use crate::stimulus::Payload;
 
 /// What an entity is, in the paper's terms (§2: "objets ayant une représentation graphique
 /// visible aussi bien que d'objets invisibles définissant des services", elements with an
@@ -45,9 +35,9 @@ pub enum Activity {
     Busy,
 }
 
-/// An entity's behaviour. The bus calls it from one thread at a time and never
-/// re-entrantly; the entity owns its state.
-pub trait Entity {
+/// An entity's behaviour, on a bus of stimuli with payloads `P`. The bus calls it from one
+/// thread at a time and never re-entrantly; the entity owns its state.
+pub trait Entity<P: Payload> {
     /// A name unique on the bus (`eclairagiste`, `session`, `avatar:ana`, …), by which
     /// others find it ([`crate::Bus::lookup`]).
     fn name(&self) -> &str;
@@ -60,17 +50,17 @@ pub trait Entity {
 
     /// Called once, before any stimulus (the lighting entity computes or loads its initial
     /// solution here, §3.1.2).
-    fn on_start(&mut self, effector: &mut Effector) {
+    fn on_start(&mut self, effector: &mut Effector<P>) {
         let _ = effector;
     }
 
     /// The behaviour: reacts to one perceived stimulus, acting through the effector.
-    fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector);
+    fn on_stimulus(&mut self, envelope: &Envelope<P>, effector: &mut Effector<P>);
 
     /// Called when no stimulus is pending. An autonomous entity does a bounded slice of its
     /// own work here and returns [`Activity::Busy`] while it has more; stimuli that arrive
     /// meanwhile are handled before the next slice (user changes have priority, §3.1.1).
-    fn on_idle(&mut self, effector: &mut Effector) -> Activity {
+    fn on_idle(&mut self, effector: &mut Effector<P>) -> Activity {
         let _ = effector;
         Activity::Wait
     }

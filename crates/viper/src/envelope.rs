@@ -1,9 +1,20 @@
-//! Envelopes: a stimulus with its sender, addressee, sequence and time.
+//! Envelopes: a stimulus with its sender, addressee, sequence and time; and the entity
+//! ids that address them.
 
 use serde::{Deserialize, Serialize};
 
-use crate::entity::EntityId;
-use crate::stimulus::Stimulus;
+use crate::stimulus::{Payload, Stimulus};
+
+/// Address of an entity on a bus. Given out by the [`crate::Transport`] (unique across the
+/// processes a networked transport joins); never reused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct EntityId(pub u64);
+
+impl std::fmt::Display for EntityId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "entity#{}", self.0)
+    }
+}
 
 /// Wall-clock time of emission, microseconds since the Unix epoch. Informational (latency
 /// measurements, logs): ordering is given by [`Envelope::sequence`], never by time.
@@ -22,7 +33,8 @@ impl Timestamp {
 
 /// One stimulus in flight.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Envelope {
+#[serde(bound = "")]
+pub struct Envelope<P: Payload> {
     /// The emitting entity.
     pub from: EntityId,
     /// The addressee; `None` broadcasts to every entity whose sensors accept the kind.
@@ -33,5 +45,5 @@ pub struct Envelope {
     /// When it was emitted.
     pub timestamp: Timestamp,
     /// The stimulus.
-    pub stimulus: Stimulus,
+    pub stimulus: Stimulus<P>,
 }

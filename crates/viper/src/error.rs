@@ -1,6 +1,6 @@
 //! Transport errors.
 
-use crate::entity::EntityId;
+use crate::envelope::EntityId;
 
 /// Why a transport could not register an entity or carry an envelope.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]

@@ -19,30 +19,43 @@
 //! [`Bus::step`]) for deterministic tests. Code outside the entity world (a WebSocket
 //! connection, a test) talks to the bus through a [`Port`].
 //!
+//! viper knows the kinds of stimuli, not what a scene, an order or a report holds: an
+//! application names those bodies in a [`Payload`] and instantiates the bus with it.
+//!
 //! ```
-//! use viper::{Bus, Entity, EntityKind, Envelope, Effector, Sensors, Stimulus, StimulusKind};
+//! use viper::{Bus, Entity, EntityKind, Envelope, Effector, Payload, Sensors, Stimulus,
+//!             StimulusKind};
+//!
+//! /// This application's bodies: scenes as text, orders as verbs, reports as sentences.
+//! #[derive(Clone, Debug, PartialEq)]
+//! enum Chat {}
+//! impl Payload for Chat {
+//!     type Shape = String;
+//!     type Order = String;
+//!     type Report = String;
+//! }
 //!
 //! /// Answers every text with a report.
 //! struct Echo;
-//! impl Entity for Echo {
+//! impl Entity<Chat> for Echo {
 //!     fn name(&self) -> &str { "echo" }
 //!     fn kind(&self) -> EntityKind { EntityKind::InvisibleService }
 //!     fn sensors(&self) -> Sensors { Sensors::of(&[StimulusKind::Text]) }
-//!     fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
+//!     fn on_stimulus(&mut self, envelope: &Envelope<Chat>, effector: &mut Effector<Chat>) {
 //!         if let Stimulus::Text { body, .. } = &envelope.stimulus {
-//!             effector.send(envelope.from, Stimulus::info(format!("heard {body}")));
+//!             effector.send(envelope.from, Stimulus::Report(format!("heard {body}")));
 //!         }
 //!     }
 //! }
 //!
-//! let mut bus = Bus::in_process();
+//! let mut bus = Bus::<Chat>::in_process();
 //! let echo = bus.add(Echo).unwrap();
 //! let port = bus.port("user", EntityKind::Avatar, Sensors::of(&[StimulusKind::Report])).unwrap();
 //! port.send(echo, Stimulus::Text { from: "ana".into(), body: "hello".into() }).unwrap();
 //! bus.run_until_quiet(10);
 //! let reply = port.try_recv().unwrap();
 //! assert_eq!(reply.from, echo);
-//! assert!(matches!(reply.stimulus, Stimulus::Report { .. }));
+//! assert_eq!(reply.stimulus, Stimulus::Report("heard hello".into()));
 //! ```
 
 mod bus;
@@ -55,10 +68,10 @@ mod stimulus;
 mod transport;
 
 pub use bus::{Bus, Port};
-pub use effector::Effector;
-pub use entity::{Activity, Entity, EntityId, EntityKind};
-pub use envelope::{Envelope, Timestamp};
+pub use effector::{Effector, Emission};
+pub use entity::{Activity, Entity, EntityKind};
+pub use envelope::{EntityId, Envelope, Timestamp};
 pub use error::TransportError;
 pub use sensor::Sensors;
-pub use stimulus::{Pose, Presence, Severity, ShapeStimulus, Stimulus, StimulusKind};
+pub use stimulus::{Body, Payload, Pose, Presence, Stimulus, StimulusKind};
 pub use transport::{InProcess, Inbox, Registration, Transport};

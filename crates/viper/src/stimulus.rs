@@ -1,6 +1,9 @@
-//! Stimuli (the paper's §2): the typed information entities exchange. Every stimulus is
-//! serde-serialisable, so a network transport carries it as it is.
+//! Stimuli (the paper's §2): the typed information entities exchange. The kinds are
+//! viper's; the bodies of shape, order and report stimuli are the application's
+//! ([`Payload`]). Every stimulus is serde-serialisable, so a network transport carries it
+//! as it is.
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// The kind of a stimulus: what sensors select on.
@@ -50,37 +53,6 @@ impl StimulusKind {
     }
 }
 
-/// A shape stimulus (§3.1.2): the whole VRML97 tree once, then reduced modification trees.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "form", rename_all = "kebab-case")]
-pub enum ShapeStimulus {
-    /// The whole scene, as VRML97 text in which every object is uniquely named.
-    WholeTree {
-        /// Scene revision this tree describes.
-        revision: u64,
-        /// The VRML97 text.
-        vrml: String,
-    },
-    /// A modification tree, as the batch it describes (already validated and applied by
-    /// the session: receivers apply it to their copy and reach `revision`).
-    Modifications {
-        /// Scene revision after the batch.
-        revision: u64,
-        /// The modifications, in order.
-        batch: Vec<scene::Modification>,
-    },
-}
-
-impl ShapeStimulus {
-    /// The scene revision this stimulus brings its receiver to.
-    pub fn revision(&self) -> u64 {
-        match self {
-            ShapeStimulus::WholeTree { revision, .. }
-            | ShapeStimulus::Modifications { revision, .. } => *revision,
-        }
-    }
-}
-
 /// A position and orientation in world space (metres; unit quaternion `[x, y, z, w]`, the
 /// camera looking down its −Z as in VRML).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -124,34 +96,40 @@ pub struct Presence {
     pub present: bool,
 }
 
-/// How serious a [`Stimulus::Report`] is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Severity {
-    /// For information (progress, convergence).
-    Info,
-    /// A rule is close to breaking, or something was ignored.
-    Warning,
-    /// A rule is broken, or something failed.
-    Error,
+/// What an application carries in the stimuli whose content only it understands: the
+/// shape sensor's input (a scene tree, modifications), orders and reports. viper routes
+/// them by kind and never looks inside. Implemented by a marker type of the application's
+/// (`enum MyPayloads {}` or a unit struct).
+pub trait Payload: Clone + std::fmt::Debug + PartialEq + Send + Sync + 'static {
+    /// The body of a [`Stimulus::Shape`]: the scene, whole or as modifications.
+    type Shape: Body;
+    /// The body of a [`Stimulus::Order`]: a request from one entity to another.
+    type Order: Body;
+    /// The body of a [`Stimulus::Report`]: findings, progress, errors.
+    type Report: Body;
 }
 
-/// A typed stimulus.
+/// What a stimulus body must be: cloneable, comparable, sendable between threads, and
+/// serde-serialisable so a network transport carries it as it is.
+pub trait Body:
+    Clone + std::fmt::Debug + PartialEq + Send + Sync + 'static + Serialize + DeserializeOwned
+{
+}
+
+impl<T> Body for T where
+    T: Clone + std::fmt::Debug + PartialEq + Send + Sync + 'static + Serialize + DeserializeOwned
+{
+}
+
+/// A typed stimulus; `P` gives the bodies of the application's own kinds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", content = "body", rename_all = "kebab-case")]
-pub enum Stimulus {
-    /// Shape: the scene tree or its modifications (the shape sensor's input).
-    Shape(ShapeStimulus),
+#[serde(tag = "kind", content = "body", rename_all = "kebab-case", bound = "")]
+pub enum Stimulus<P: Payload> {
+    /// Shape: the scene tree or its modifications (the shape sensor's input, §3.1.2).
+    Shape(P::Shape),
     /// An order from one entity to another (an avatar to the session, the Constructeur to
-    /// a prototype): a verb, an optional target object, and arguments.
-    Order {
-        /// What to do (`move`, `set-material`, …).
-        verb: String,
-        /// The object it applies to, by name.
-        target: Option<String>,
-        /// Verb-specific arguments.
-        args: serde_json::Value,
-    },
+    /// a prototype).
+    Order(P::Order),
     /// A radiosity texture is ready (the shape effector's output): only its logical name
     /// and version travel; viewers fetch the pixels by name and version (§3.1.2).
     Texture {
@@ -170,32 +148,19 @@ pub enum Stimulus {
     /// Presence and pose of an avatar.
     Presence(Presence),
     /// A report: the Expert's findings, the lighting entity's progress, errors.
-    Report {
-        /// How serious.
-        severity: Severity,
-        /// One sentence.
-        message: String,
-    },
+    Report(P::Report),
 }
 
-impl Stimulus {
+impl<P: Payload> Stimulus<P> {
     /// The kind, for sensors.
     pub fn kind(&self) -> StimulusKind {
         match self {
             Stimulus::Shape(_) => StimulusKind::Shape,
-            Stimulus::Order { .. } => StimulusKind::Order,
+            Stimulus::Order(_) => StimulusKind::Order,
             Stimulus::Texture { .. } => StimulusKind::Texture,
             Stimulus::Text { .. } => StimulusKind::Text,
             Stimulus::Presence(_) => StimulusKind::Presence,
-            Stimulus::Report { .. } => StimulusKind::Report,
-        }
-    }
-
-    /// An informational report.
-    pub fn info(message: impl Into<String>) -> Stimulus {
-        Stimulus::Report {
-            severity: Severity::Info,
-            message: message.into(),
+            Stimulus::Report(_) => StimulusKind::Report,
         }
     }
 }

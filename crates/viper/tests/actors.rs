@@ -5,12 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use viper::{
-    Activity, Bus, Effector, Entity, EntityKind, Envelope, Sensors, ShapeStimulus, Stimulus,
-    StimulusKind,
-};
+use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
-use crate::util::{text, Echo};
+use crate::util::{info, text, Bus, Echo, Effector, Envelope, Shape, Stimulus, Test};
 
 const WAIT: Duration = Duration::from_secs(10);
 
@@ -23,7 +20,7 @@ struct Eclairagiste {
     versions: HashMap<String, u64>,
 }
 
-impl Entity for Eclairagiste {
+impl Entity<Test> for Eclairagiste {
     fn name(&self) -> &str {
         "eclairagiste"
     }
@@ -38,19 +35,13 @@ impl Entity for Eclairagiste {
             return;
         };
         match shape {
-            ShapeStimulus::WholeTree { .. } => {
+            Shape::WholeTree { .. } => {
                 self.dirty = vec!["floor".into()];
             }
-            ShapeStimulus::Modifications { batch, .. } => {
-                for m in batch {
-                    if let scene::Modification::SetTransform { object, .. } = m {
-                        self.dirty.push(object.clone());
-                    }
-                }
-            }
+            Shape::Moved { objects, .. } => self.dirty.extend(objects.iter().cloned()),
         }
         self.passes = 3;
-        effector.emit(Stimulus::info(format!("revision {}", shape.revision())));
+        effector.emit(info(format!("revision {}", shape.revision())));
     }
     fn on_idle(&mut self, effector: &mut Effector) -> Activity {
         if self.passes == 0 {
@@ -95,7 +86,7 @@ fn the_lighting_entity_runs_on_its_own_and_emits_only_texture_names_and_versions
     session
         .send(
             eclairagiste,
-            Stimulus::Shape(ShapeStimulus::WholeTree {
+            Stimulus::Shape(Shape::WholeTree {
                 revision: 0,
                 vrml: "#VRML V2.0 utf8\n".into(),
             }),
@@ -112,14 +103,10 @@ fn the_lighting_entity_runs_on_its_own_and_emits_only_texture_names_and_versions
             }
         );
     }
-    let batch = vec![scene::Modification::SetTransform {
-        object: "chair".into(),
-        transform: scene::Transform::from_translation(glam::Vec3::new(1.0, 0.0, 0.0)),
-    }];
     session
-        .emit(Stimulus::Shape(ShapeStimulus::Modifications {
+        .emit(Stimulus::Shape(Shape::Moved {
             revision: 1,
-            batch,
+            objects: vec!["chair".into()],
         }))
         .unwrap();
     for v in 1..=3 {

@@ -3,11 +3,10 @@
 use std::sync::Arc;
 
 use viper::{
-    Bus, EntityKind, InProcess, Registration, Sensors, Stimulus, StimulusKind, Transport,
-    TransportError,
+    EntityKind, InProcess, Registration, Sensors, StimulusKind, Transport, TransportError,
 };
 
-use crate::util::{text, Recorder};
+use crate::util::{info, text, Bus, Effector, Envelope, Order, Recorder, Shape, Stimulus, Test};
 
 fn texture(name: &str, version: u64) -> Stimulus {
     Stimulus::Texture {
@@ -73,7 +72,7 @@ fn addressed_stimuli_reach_only_their_addressee_and_only_through_its_sensors() {
     // c has no text sensor: it never perceives a text, even addressed to it.
     a.send(c.id(), text("to c")).unwrap();
     assert!(c.try_recv().is_none());
-    a.send(c.id(), Stimulus::info("report")).unwrap();
+    a.send(c.id(), info("report")).unwrap();
     assert_eq!(c.try_recv().unwrap().sequence, 3);
 }
 
@@ -85,7 +84,7 @@ fn stepped_entities_handle_stimuli_when_stepped() {
     let shapes = bus.add(recorder).unwrap();
     let port = bus.port("user", EntityKind::Avatar, Sensors::NONE).unwrap();
     port.emit(text("ignored")).unwrap();
-    port.emit(Stimulus::Shape(viper::ShapeStimulus::WholeTree {
+    port.emit(Stimulus::Shape(Shape::WholeTree {
         revision: 0,
         vrml: "#VRML V2.0 utf8\n".into(),
     }))
@@ -107,7 +106,7 @@ fn stepped_entities_handle_stimuli_when_stepped() {
 /// Counts down in idle slices, reporting each.
 struct Countdown(u32);
 
-impl viper::Entity for Countdown {
+impl viper::Entity<Test> for Countdown {
     fn name(&self) -> &str {
         "countdown"
     }
@@ -117,18 +116,18 @@ impl viper::Entity for Countdown {
     fn sensors(&self) -> Sensors {
         Sensors::of(&[StimulusKind::Order])
     }
-    fn on_start(&mut self, effector: &mut viper::Effector) {
-        effector.emit(Stimulus::info("started"));
+    fn on_start(&mut self, effector: &mut Effector) {
+        effector.emit(info("started"));
     }
-    fn on_stimulus(&mut self, _: &viper::Envelope, _: &mut viper::Effector) {
+    fn on_stimulus(&mut self, _: &Envelope, _: &mut Effector) {
         self.0 += 2;
     }
-    fn on_idle(&mut self, effector: &mut viper::Effector) -> viper::Activity {
+    fn on_idle(&mut self, effector: &mut Effector) -> viper::Activity {
         if self.0 == 0 {
             return viper::Activity::Wait;
         }
         self.0 -= 1;
-        effector.emit(Stimulus::info(self.0.to_string()));
+        effector.emit(info(self.0.to_string()));
         viper::Activity::Busy
     }
 }
@@ -144,27 +143,21 @@ fn stepped_autonomous_entities_work_between_stimuli_until_done() {
         )
         .unwrap();
     let id = bus.add(Countdown(3)).unwrap();
-    assert_eq!(
-        reports.try_recv().unwrap().stimulus,
-        Stimulus::info("started")
-    );
+    assert_eq!(reports.try_recv().unwrap().stimulus, info("started"));
     // A cap stops a busy entity; the rest is done by the next call.
     assert_eq!(bus.run_until_quiet(2), 2);
     assert_eq!(bus.run_until_quiet(10), 1);
-    let order = Stimulus::Order {
+    let order = Stimulus::Order(Order {
         verb: "again".into(),
         target: None,
         args: serde_json::Value::Null,
-    };
+    });
     reports.send(id, order).unwrap();
     assert_eq!(bus.run_until_quiet(10), 3, "one stimulus, two slices");
     let got: Vec<_> = std::iter::from_fn(|| reports.try_recv())
         .map(|e| e.stimulus.clone())
         .collect();
-    let expected: Vec<_> = ["2", "1", "0", "1", "0"]
-        .into_iter()
-        .map(Stimulus::info)
-        .collect();
+    let expected: Vec<_> = ["2", "1", "0", "1", "0"].into_iter().map(info).collect();
     assert_eq!(got, expected);
 }
 
@@ -195,7 +188,7 @@ fn names_are_unique_and_freed_on_detach() {
 
 #[test]
 fn several_buses_share_one_transport() {
-    let transport: Arc<dyn Transport> = Arc::new(InProcess::new());
+    let transport: Arc<dyn Transport<Test>> = Arc::new(InProcess::new());
     let left = Bus::with_transport(transport.clone());
     let right = Bus::with_transport(transport.clone());
     let a = left.port("a", EntityKind::Avatar, Sensors::ALL).unwrap();

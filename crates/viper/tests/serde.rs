@@ -1,90 +1,29 @@
 //! Every stimulus survives a JSON round trip (what a network transport does to it).
 
-use viper::{
-    EntityId, Envelope, Pose, Presence, Severity, ShapeStimulus, Stimulus, StimulusKind, Timestamp,
-};
+use viper::{EntityId, Pose, Presence, StimulusKind, Timestamp};
+
+use crate::util::{info, Envelope, Order, Report, Severity, Shape, Stimulus};
 
 fn every_stimulus() -> Vec<Stimulus> {
-    let mut fragment = scene::Scene::new("fragment");
-    let m = fragment.add_material(scene::Material {
-        name: "oak".into(),
-        ..Default::default()
-    });
-    let mesh = scene::Mesh {
-        positions: vec![
-            glam::Vec3::ZERO,
-            glam::Vec3::X,
-            glam::Vec3::new(1.0, 0.0, -1.0),
-            glam::Vec3::new(0.0, 0.0, -1.0),
-        ],
-        polygons: vec![scene::Polygon::quad(0, 1, 2, 3)],
-    };
-    let root = fragment.root;
-    fragment.insert(
-        root,
-        scene::Object {
-            name: "table".into(),
-            parent: None,
-            children: Vec::new(),
-            transform: scene::Transform::from_translation(glam::Vec3::new(0.5, 0.75, 0.25)),
-            kind: scene::ObjectKind::Shape(scene::Shape {
-                mesh,
-                material: m,
-                two_sided: true,
-            }),
-            source_type: "Shape".into(),
-            defined_at: Some("table.wrl:3:1".into()),
-        },
-    );
-    let batch = vec![
-        scene::Modification::SetTransform {
-            object: "chair".into(),
-            transform: scene::Transform {
-                translation: glam::Vec3::new(1.25, 0.0, -3.5),
-                rotation: glam::Quat::from_rotation_y(0.3),
-                ..Default::default()
-            },
-        },
-        scene::Modification::AddSubtree {
-            parent: "room".into(),
-            subtree: Box::new(fragment),
-        },
-        scene::Modification::Remove {
-            object: "lamp".into(),
-        },
-        scene::Modification::SetMaterial {
-            target: "wall".into(),
-            patch: scene::MaterialPatch {
-                reflectance: Some([0.7, 0.6, 0.5]),
-                ..Default::default()
-            },
-        },
-        scene::Modification::SetLight {
-            object: "spot".into(),
-            patch: scene::LightPatch {
-                on: Some(false),
-                intensity: Some(0.5),
-                direction: Some(glam::Vec3::NEG_Y),
-                ..Default::default()
-            },
-        },
-    ];
     vec![
-        Stimulus::Shape(ShapeStimulus::WholeTree {
+        Stimulus::Shape(Shape::WholeTree {
             revision: 0,
             vrml: "#VRML V2.0 utf8\nDEF floor Shape {}\n".into(),
         }),
-        Stimulus::Shape(ShapeStimulus::Modifications { revision: 7, batch }),
-        Stimulus::Order {
+        Stimulus::Shape(Shape::Moved {
+            revision: 7,
+            objects: vec!["chair".into(), "lamp".into()],
+        }),
+        Stimulus::Order(Order {
             verb: "move".into(),
             target: Some("chair".into()),
             args: serde_json::json!({ "translation": [1.0, 0.0, 2.5] }),
-        },
-        Stimulus::Order {
+        }),
+        Stimulus::Order(Order {
             verb: "release-all".into(),
             target: None,
             args: serde_json::Value::Null,
-        },
+        }),
         Stimulus::Texture {
             name: "floor#0".into(),
             version: 42,
@@ -101,11 +40,11 @@ fn every_stimulus() -> Vec<Stimulus> {
             },
             present: true,
         }),
-        Stimulus::Report {
+        Stimulus::Report(Report {
             severity: Severity::Warning,
             message: "desk illuminance 380 lx < 500 lx (EN 12464-1)".into(),
-        },
-        Stimulus::info("converged"),
+        }),
+        info("converged"),
     ]
 }
 
@@ -142,6 +81,19 @@ fn the_wire_form_names_the_kind() {
     assert_eq!(
         json,
         serde_json::json!({ "kind": "texture", "body": { "name": "floor", "version": 2 } })
+    );
+    // The application's bodies travel as they serialise.
+    let json = serde_json::to_value(Stimulus::Shape(Shape::Moved {
+        revision: 3,
+        objects: vec!["chair".into()],
+    }))
+    .unwrap();
+    assert_eq!(
+        json,
+        serde_json::json!({
+            "kind": "shape",
+            "body": { "form": "moved", "revision": 3, "objects": ["chair"] }
+        })
     );
     for kind in StimulusKind::ALL {
         assert_eq!(

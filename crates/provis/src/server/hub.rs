@@ -6,12 +6,10 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::{Duration, Instant};
 
-use tokio::sync::{mpsc, Notify};
-use viper::{Port, Stimulus};
-
-use crate::lighting::{LightingStatus, STATUS_VERB};
+use crate::lighting::{LightingStatus, Port, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{Event, EventBody, LeaveReason, Millis, Session, UserId};
+use tokio::sync::{mpsc, Notify};
 
 /// Messages queued for one connection before it counts as too slow and is dropped.
 pub(crate) const OUTBOX_CAPACITY: usize = 4096;
@@ -198,15 +196,11 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
                 };
                 match &envelope.stimulus {
                     Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
-                    Stimulus::Order { verb, args, .. } if verb == STATUS_VERB => {
-                        let Ok(status) = serde_json::from_value::<LightingStatus>(args.clone())
-                        else {
-                            continue;
-                        };
+                    Stimulus::Report(status) => {
                         let Some(hub) = hub.upgrade() else {
                             return;
                         };
-                        lock(&hub).lit(std::mem::take(&mut textures), status);
+                        lock(&hub).lit(std::mem::take(&mut textures), status.clone());
                     }
                     _ => {}
                 }

@@ -30,9 +30,9 @@ use axum::Router;
 use scene::Scene;
 use tokio::sync::oneshot;
 use tower_http::services::ServeDir;
-use viper::{Bus, EntityKind, Port, Sensors, StimulusKind};
+use viper::{EntityKind, Sensors, StimulusKind};
 
-use crate::lighting::{LightingConfig, LightingEntity, TextureStore};
+use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 
 pub use http::{
@@ -136,7 +136,7 @@ fn start_bus(
                 let inbox = bus.port(
                     "session-sensor",
                     EntityKind::InvisibleService,
-                    Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+                    Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
                 )?;
                 bus.spawn(LightingEntity::new(scene, lighting, store))?;
                 Ok::<_, viper::TransportError>((out, inbox))

@@ -2,7 +2,9 @@
 //! (§3.1.2: the whole tree once, then modification batches) and what it takes from its
 //! shape effector (texture names and versions).
 
-use viper::{Presence, ShapeStimulus, Stimulus};
+use viper::Presence;
+
+use crate::lighting::{ShapeStimulus, Stimulus};
 
 use super::event::{Event, EventBody};
 use super::{Millis, Session};

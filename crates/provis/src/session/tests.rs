@@ -8,6 +8,7 @@ use scene::{LightPatch, MaterialPatch, Scene, Transform};
 use viper::Pose;
 
 use super::*;
+use crate::lighting::{Bus, Effector, Envelope, Payloads, ShapeStimulus, Stimulus};
 
 const ROOM: &str = r#"#VRML V2.0 utf8
 DEF Room Transform { children [
@@ -1218,7 +1219,7 @@ struct Eclairagiste {
     scene: Option<Scene>,
 }
 
-impl viper::Entity for Eclairagiste {
+impl viper::Entity<Payloads> for Eclairagiste {
     fn name(&self) -> &str {
         "eclairagiste"
     }
@@ -1228,20 +1229,20 @@ impl viper::Entity for Eclairagiste {
     fn sensors(&self) -> viper::Sensors {
         viper::Sensors::of(&[viper::StimulusKind::Shape])
     }
-    fn on_stimulus(&mut self, envelope: &viper::Envelope, effector: &mut viper::Effector) {
+    fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
         match &envelope.stimulus {
-            viper::Stimulus::Shape(viper::ShapeStimulus::WholeTree { vrml, .. }) => {
+            Stimulus::Shape(ShapeStimulus::WholeTree { vrml, .. }) => {
                 let world = vrml97::load_str("tree.wrl", vrml, &Default::default()).unwrap();
                 self.scene =
                     Some(scene::vrml::from_world(&world, None, &Default::default()).unwrap());
             }
-            viper::Stimulus::Shape(viper::ShapeStimulus::Modifications { revision, batch }) => {
+            Stimulus::Shape(ShapeStimulus::Modifications { revision, batch }) => {
                 let scene = self.scene.as_mut().expect("the whole tree came first");
                 let changes = scene.apply(batch).expect("the session sent a valid batch");
                 for id in changes.affected(scene) {
                     if let Some(o) = scene.get(id) {
                         if matches!(o.kind, scene::ObjectKind::Shape(_)) {
-                            effector.emit(viper::Stimulus::Texture {
+                            effector.emit(Stimulus::Texture {
                                 name: format!("{}#0", o.name),
                                 version: *revision,
                             });
@@ -1258,7 +1259,7 @@ impl viper::Entity for Eclairagiste {
 fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
     use std::time::Duration;
     let mut c = cast();
-    let mut bus = viper::Bus::in_process();
+    let mut bus = Bus::in_process();
     bus.spawn(Eclairagiste { scene: None }).unwrap();
     let port = bus
         .port(
@@ -1286,7 +1287,6 @@ fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
         c.s.perceive(&texture.stimulus, t(3)).is_none(),
         "seen already"
     );
-    assert!(c.s.perceive(&viper::Stimulus::info("hi"), t(3)).is_none());
     let chat =
         c.s.submit(c.ana, Order::Chat { text: "ok".into() }, t(4))
             .unwrap();
