@@ -6,7 +6,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::lighting::LightingStatus;
-use crate::session::{Event, Order, RejectCode, Role, Snapshot, UserId};
+use crate::session::{Event, Order, Role, Snapshot, UserId};
+
+pub use crate::session::ErrorCode;
 
 /// The protocol version this build speaks.
 pub const VERSION: u32 = 1;
@@ -94,61 +96,6 @@ pub enum ServerMessage {
         /// The status.
         status: LightingStatus,
     },
-}
-
-/// Every error code a client can see: the protocol's own and the session's
-/// ([`RejectCode`]). Kebab-case on the wire.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ErrorCode {
-    /// Not JSON, or not a message of this protocol (unknown type, missing or unknown
-    /// field, wrong type).
-    Malformed,
-    /// Larger than [`MAX_MESSAGE_BYTES`] (or a session limit).
-    TooLarge,
-    /// The `hello` asks for a version the server does not speak.
-    UnsupportedVersion,
-    /// An order or `bye` before `hello`.
-    NotJoined,
-    /// A second `hello` on one connection.
-    AlreadyJoined,
-    /// The client sends faster than the server allows.
-    RateLimited,
-    /// See [`RejectCode::Forbidden`].
-    Forbidden,
-    /// See [`RejectCode::UnknownUser`].
-    UnknownUser,
-    /// See [`RejectCode::UnknownObject`].
-    UnknownObject,
-    /// See [`RejectCode::UnknownComponent`].
-    UnknownComponent,
-    /// See [`RejectCode::Leased`].
-    Leased,
-    /// See [`RejectCode::NotHolder`].
-    NotHolder,
-    /// See [`RejectCode::TooManyLeases`].
-    TooManyLeases,
-    /// See [`RejectCode::Invalid`].
-    Invalid,
-    /// See [`RejectCode::SessionFull`].
-    SessionFull,
-}
-
-impl From<RejectCode> for ErrorCode {
-    fn from(code: RejectCode) -> ErrorCode {
-        match code {
-            RejectCode::Forbidden => ErrorCode::Forbidden,
-            RejectCode::UnknownUser => ErrorCode::UnknownUser,
-            RejectCode::UnknownObject => ErrorCode::UnknownObject,
-            RejectCode::UnknownComponent => ErrorCode::UnknownComponent,
-            RejectCode::Leased => ErrorCode::Leased,
-            RejectCode::NotHolder => ErrorCode::NotHolder,
-            RejectCode::TooManyLeases => ErrorCode::TooManyLeases,
-            RejectCode::Invalid => ErrorCode::Invalid,
-            RejectCode::TooLarge => ErrorCode::TooLarge,
-            RejectCode::SessionFull => ErrorCode::SessionFull,
-        }
-    }
 }
 
 /// A client message that could not be decoded, as the `error` reply to send.

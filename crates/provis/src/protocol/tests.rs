@@ -79,7 +79,7 @@ fn messages_built_from_a_real_session_round_trip() {
         },
         ServerMessage::Error {
             id: Some(9),
-            code: RejectCode::Leased.into(),
+            code: ErrorCode::Leased,
             reason: "'Chair' is held by Bob".into(),
         },
         ServerMessage::Pong { id: u64::MAX },
@@ -176,22 +176,26 @@ fn bad_input_is_refused_with_a_code_never_a_panic() {
 }
 
 #[test]
-fn session_codes_keep_their_wire_names() {
-    use crate::session::RejectCode as R;
-    for code in [
-        R::Forbidden,
-        R::UnknownUser,
-        R::UnknownObject,
-        R::UnknownComponent,
-        R::Leased,
-        R::NotHolder,
-        R::TooManyLeases,
-        R::Invalid,
-        R::TooLarge,
-        R::SessionFull,
-    ] {
-        let wire = serde_json::to_value(ErrorCode::from(code)).unwrap();
-        assert_eq!(wire, serde_json::Value::String(code.as_str().into()));
-        assert_eq!(serde_json::to_value(code).unwrap(), wire);
+fn error_codes_keep_their_wire_names() {
+    for code in ErrorCode::ALL {
+        assert_eq!(
+            serde_json::to_value(code).unwrap(),
+            serde_json::Value::String(code.as_str().into())
+        );
     }
+    // docs/protocol.md's table lists every code, in order.
+    let doc = include_str!("../../../../docs/protocol.md");
+    let table = doc
+        .split("Error codes:")
+        .nth(1)
+        .expect("the error-code table");
+    let listed: Vec<&str> = table
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    let names: Vec<&str> = ErrorCode::ALL.iter().map(|c| c.as_str()).collect();
+    assert_eq!(listed, names);
 }

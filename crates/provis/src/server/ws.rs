@@ -168,7 +168,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     Flow::Continue
                 }
                 Err(reject) => {
-                    conn.error(None, reject.code.into(), reject.reason);
+                    conn.error(None, reject.code, reject.reason);
                     let _ = conn.tx.try_send(Outgoing::Close);
                     Flow::Close
                 }
@@ -189,7 +189,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                         revision: accepted.revision,
                     });
                 }
-                Err(reject) => conn.error(Some(id), reject.code.into(), reject.reason),
+                Err(reject) => conn.error(Some(id), reject.code, reject.reason),
             }
             Flow::Continue
         }

@@ -31,7 +31,7 @@
 //! - A user who may move an object may lease it ([`Order::Acquire`]); a lease on an object
 //!   also covers its ancestors and descendants (a table and the lamp on it).
 //! - While a lease is live, no other user may change the object, an ancestor or a
-//!   descendant (move, material, light, removal): they get [`RejectCode::Leased`] naming
+//!   descendant (move, material, light, removal): they get [`ErrorCode::Leased`] naming
 //!   the holder; nor add objects under it. Moving without a lease is allowed when nobody
 //!   else holds one. A change of a material by its material name (every shape using it)
 //!   is not blocked by leases: it does not move anything.
@@ -66,7 +66,7 @@ pub use event::{
     Snapshot,
 };
 pub use lease::Lease;
-pub use order::{Order, Reject, RejectCode};
+pub use order::{ErrorCode, Order, Reject};
 pub use user::{Avatar, Right, Role, UserId};
 
 use lease::LeaseTable;
@@ -136,7 +136,7 @@ pub struct Session {
 
 fn forbidden(avatar: &Avatar, what: &str) -> Reject {
     Reject::new(
-        RejectCode::Forbidden,
+        ErrorCode::Forbidden,
         format!(
             "{} is a {} and may not {what}",
             avatar.name,
@@ -151,7 +151,7 @@ fn forbidden(avatar: &Avatar, what: &str) -> Reject {
 }
 
 fn invalid(reason: impl Into<String>) -> Reject {
-    Reject::new(RejectCode::Invalid, reason)
+    Reject::new(ErrorCode::Invalid, reason)
 }
 
 impl Session {
@@ -265,7 +265,7 @@ impl Session {
         }
         if name.chars().count() > self.config.max_name_chars {
             return Err(Reject::new(
-                RejectCode::TooLarge,
+                ErrorCode::TooLarge,
                 format!(
                     "a user name has at most {} characters",
                     self.config.max_name_chars
@@ -274,7 +274,7 @@ impl Session {
         }
         if self.users.len() >= self.config.max_users {
             return Err(Reject::new(
-                RejectCode::SessionFull,
+                ErrorCode::SessionFull,
                 format!("the session has {} users, its maximum", self.users.len()),
             ));
         }
@@ -411,7 +411,7 @@ impl Session {
     pub fn submit(&mut self, user: UserId, order: Order, now: Millis) -> Result<Accepted, Reject> {
         let Some(avatar) = self.users.get(&user).cloned() else {
             return Err(Reject::new(
-                RejectCode::UnknownUser,
+                ErrorCode::UnknownUser,
                 format!("{user} is not in the session"),
             ));
         };
@@ -464,7 +464,7 @@ impl Session {
                     Some(l) if l.holder == user => {}
                     _ => {
                         return Err(Reject::new(
-                            RejectCode::NotHolder,
+                            ErrorCode::NotHolder,
                             format!("{} holds no lease on '{object}'", avatar.name),
                         ))
                     }
@@ -480,7 +480,7 @@ impl Session {
                 }
                 if !self.users.contains_key(&target) {
                     return Err(Reject::new(
-                        RejectCode::UnknownUser,
+                        ErrorCode::UnknownUser,
                         format!("{target} is not in the session"),
                     ));
                 }
@@ -502,7 +502,7 @@ impl Session {
         }
         if text.chars().count() > self.config.max_chat_chars {
             return Err(Reject::new(
-                RejectCode::TooLarge,
+                ErrorCode::TooLarge,
                 format!(
                     "a chat line has at most {} characters",
                     self.config.max_chat_chars
@@ -525,7 +525,7 @@ impl Session {
     fn lookup(&self, name: &str) -> Result<ObjectId, Reject> {
         self.scene.find(name).ok_or_else(|| {
             Reject::new(
-                RejectCode::UnknownObject,
+                ErrorCode::UnknownObject,
                 format!("no object named '{name}'"),
             )
         })
@@ -549,7 +549,7 @@ impl Session {
                 format!(" (through '{}')", l.object)
             };
             return Err(Reject::new(
-                RejectCode::Leased,
+                ErrorCode::Leased,
                 format!("'{name}' is held by {}{detail}", l.holder_name),
             ));
         }
@@ -575,7 +575,7 @@ impl Session {
                     Some(id) => self.check_lease(avatar, id, now),
                     None if self.scene.materials.iter().any(|m| &m.name == target) => Ok(()),
                     None => Err(Reject::new(
-                        RejectCode::UnknownObject,
+                        ErrorCode::UnknownObject,
                         format!("no object or material named '{target}'"),
                     )),
                 }
@@ -713,7 +713,7 @@ impl Session {
             .is_some_and(|l| l.holder == avatar.id);
         if !renewing && self.leases.count(avatar.id) >= self.config.max_leases_per_user {
             return Err(Reject::new(
-                RejectCode::TooManyLeases,
+                ErrorCode::TooManyLeases,
                 format!(
                     "{} already holds {} leases",
                     avatar.name, self.config.max_leases_per_user
@@ -752,7 +752,7 @@ impl Session {
         }
         let Some(t) = self.users.get_mut(&target) else {
             return Err(Reject::new(
-                RejectCode::UnknownUser,
+                ErrorCode::UnknownUser,
                 format!("{target} is not in the session"),
             ));
         };
@@ -790,7 +790,7 @@ impl Session {
     ) -> Result<Modification, Reject> {
         let Some(fragment) = self.library.get(component) else {
             return Err(Reject::new(
-                RejectCode::UnknownComponent,
+                ErrorCode::UnknownComponent,
                 format!("the library has no component '{component}'"),
             ));
         };
@@ -855,7 +855,7 @@ impl Session {
         }
         if tree.len() > self.config.max_tree_bytes {
             return Err(Reject::new(
-                RejectCode::TooLarge,
+                ErrorCode::TooLarge,
                 format!(
                     "a modification tree has at most {} bytes",
                     self.config.max_tree_bytes

@@ -106,10 +106,25 @@ impl Order {
     }
 }
 
-/// Why an order (or a join) was refused. Stable, kebab-case on the wire.
+/// Every error code a client can see: why the session refused an order or a join, and why
+/// the protocol refused a message (docs/protocol.md's table). Stable, kebab-case on the wire.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum RejectCode {
+pub enum ErrorCode {
+    /// Not JSON, or not a message of the protocol (unknown type, missing or unknown field,
+    /// wrong type).
+    Malformed,
+    /// A message larger than the protocol allows, or a text or tree larger than the
+    /// session allows.
+    TooLarge,
+    /// The `hello` asks for a protocol version the server does not speak.
+    UnsupportedVersion,
+    /// An order or `bye` before `hello`.
+    NotJoined,
+    /// A second `hello` on one connection.
+    AlreadyJoined,
+    /// The client sends faster than the server allows.
+    RateLimited,
     /// The user's role does not give the right.
     Forbidden,
     /// The user is not in the session.
@@ -126,26 +141,48 @@ pub enum RejectCode {
     TooManyLeases,
     /// The order is malformed or the scene refused it (nothing changed).
     Invalid,
-    /// A text or tree is larger than allowed.
-    TooLarge,
     /// The session has as many users as allowed.
     SessionFull,
 }
 
-impl RejectCode {
+impl ErrorCode {
+    /// Every code, in docs/protocol.md's order.
+    pub const ALL: [ErrorCode; 15] = [
+        ErrorCode::Malformed,
+        ErrorCode::TooLarge,
+        ErrorCode::UnsupportedVersion,
+        ErrorCode::NotJoined,
+        ErrorCode::AlreadyJoined,
+        ErrorCode::RateLimited,
+        ErrorCode::Forbidden,
+        ErrorCode::UnknownUser,
+        ErrorCode::UnknownObject,
+        ErrorCode::UnknownComponent,
+        ErrorCode::Leased,
+        ErrorCode::NotHolder,
+        ErrorCode::TooManyLeases,
+        ErrorCode::Invalid,
+        ErrorCode::SessionFull,
+    ];
+
     /// The wire name (`forbidden`, `leased`, …).
     pub fn as_str(self) -> &'static str {
         match self {
-            RejectCode::Forbidden => "forbidden",
-            RejectCode::UnknownUser => "unknown-user",
-            RejectCode::UnknownObject => "unknown-object",
-            RejectCode::UnknownComponent => "unknown-component",
-            RejectCode::Leased => "leased",
-            RejectCode::NotHolder => "not-holder",
-            RejectCode::TooManyLeases => "too-many-leases",
-            RejectCode::Invalid => "invalid",
-            RejectCode::TooLarge => "too-large",
-            RejectCode::SessionFull => "session-full",
+            ErrorCode::Malformed => "malformed",
+            ErrorCode::TooLarge => "too-large",
+            ErrorCode::UnsupportedVersion => "unsupported-version",
+            ErrorCode::NotJoined => "not-joined",
+            ErrorCode::AlreadyJoined => "already-joined",
+            ErrorCode::RateLimited => "rate-limited",
+            ErrorCode::Forbidden => "forbidden",
+            ErrorCode::UnknownUser => "unknown-user",
+            ErrorCode::UnknownObject => "unknown-object",
+            ErrorCode::UnknownComponent => "unknown-component",
+            ErrorCode::Leased => "leased",
+            ErrorCode::NotHolder => "not-holder",
+            ErrorCode::TooManyLeases => "too-many-leases",
+            ErrorCode::Invalid => "invalid",
+            ErrorCode::SessionFull => "session-full",
         }
     }
 }
@@ -156,14 +193,14 @@ impl RejectCode {
 #[error("{}: {reason}", code.as_str())]
 pub struct Reject {
     /// Why, for programs.
-    pub code: RejectCode,
+    pub code: ErrorCode,
     /// Why, for people.
     pub reason: String,
 }
 
 impl Reject {
     /// A rejection.
-    pub fn new(code: RejectCode, reason: impl Into<String>) -> Reject {
+    pub fn new(code: ErrorCode, reason: impl Into<String>) -> Reject {
         Reject {
             code,
             reason: reason.into(),

@@ -80,7 +80,7 @@ fn cast() -> Cast {
     }
 }
 
-fn code(r: Result<Accepted, Reject>) -> RejectCode {
+fn code(r: Result<Accepted, Reject>) -> ErrorCode {
     r.expect_err("the order is refused").code
 }
 
@@ -161,7 +161,7 @@ fn objects_are_classified_for_rights() {
     assert_eq!(c.s.class_of("Chair"), Some(ObjectClass::Structure));
     assert_eq!(
         code(c.s.submit(c.ana, mv("Chair", 2.0), t(1))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
 }
 
@@ -192,20 +192,20 @@ fn joining_creates_an_avatar_with_a_unique_name_colour_and_camera() {
     assert_ne!(ana2, ana);
     assert_eq!(
         code_join(s.join("", Role::Viewer, t(7))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     assert_eq!(
         code_join(s.join("a\u{7}b", Role::Viewer, t(7))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     assert_eq!(
         code_join(s.join(&"x".repeat(41), Role::Viewer, t(7))),
-        RejectCode::TooLarge
+        ErrorCode::TooLarge
     );
     assert_eq!(s.revision(), 2, "refused joins change nothing");
 }
 
-fn code_join(r: Result<(UserId, Vec<Event>), Reject>) -> RejectCode {
+fn code_join(r: Result<(UserId, Vec<Event>), Reject>) -> ErrorCode {
     r.expect_err("the join is refused").code
 }
 
@@ -220,7 +220,7 @@ fn a_full_session_refuses_joins() {
     s.join("b", Role::Viewer, t(0)).unwrap();
     assert_eq!(
         code_join(s.join("c", Role::Viewer, t(0))),
-        RejectCode::SessionFull
+        ErrorCode::SessionFull
     );
     s.leave(a, t(1));
     assert!(s.join("c", Role::Viewer, t(2)).is_ok());
@@ -233,11 +233,11 @@ fn viewers_look_and_talk_but_change_nothing() {
     let v = c.viewer;
     assert_eq!(
         code(c.s.submit(v, mv("Chair", 2.0), t(1))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     assert_eq!(
         code(c.s.submit(v, acquire("Chair"), t(1))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     let off = Order::SetLight {
         object: "Bulb".into(),
@@ -246,11 +246,11 @@ fn viewers_look_and_talk_but_change_nothing() {
             ..Default::default()
         },
     };
-    assert_eq!(code(c.s.submit(v, off, t(1))), RejectCode::Forbidden);
+    assert_eq!(code(c.s.submit(v, off, t(1))), ErrorCode::Forbidden);
     let edit = Order::Edit {
         tree: "#VRML V2.0 utf8\nDEF Chair Transform { translation 3 0 0 }\n".into(),
     };
-    assert_eq!(code(c.s.submit(v, edit, t(1))), RejectCode::Forbidden);
+    assert_eq!(code(c.s.submit(v, edit, t(1))), ErrorCode::Forbidden);
     assert_eq!(c.s.scene(), &before);
     let chat = Order::Chat {
         text: "could the lamp go lower?".into(),
@@ -313,13 +313,13 @@ fn participants_rearrange_the_room_designers_change_the_building() {
     };
     assert_eq!(
         code(c.s.submit(c.ana, colour.clone(), t(4))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     assert!(c.s.submit(c.designer, colour, t(4)).is_ok());
     // Structure, materials, assembly: designers.
     assert_eq!(
         code(c.s.submit(c.ana, mv("NorthWall", 0.5), t(5))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     assert!(c.s.submit(c.designer, mv("NorthWall", 0.5), t(5)).is_ok());
     let paint = Order::SetMaterial {
@@ -331,7 +331,7 @@ fn participants_rearrange_the_room_designers_change_the_building() {
     };
     assert_eq!(
         code(c.s.submit(c.ana, paint.clone(), t(6))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     let ok = c.s.submit(c.designer, paint, t(6)).unwrap();
     assert!(
@@ -342,7 +342,7 @@ fn participants_rearrange_the_room_designers_change_the_building() {
     };
     assert_eq!(
         code(c.s.submit(c.ana, remove.clone(), t(7))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     let ok = c.s.submit(c.designer, remove, t(7)).unwrap();
     let EventBody::Applied { changes, .. } = &ok.events[0].body else {
@@ -363,7 +363,7 @@ fn admins_kick_and_change_roles() {
     let kick = Order::Kick { user: c.bob };
     assert_eq!(
         code(c.s.submit(c.designer, kick.clone(), t(1))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     assert!(c.s.submit(c.bob, acquire("Chair"), t(1)).is_ok());
     let ok = c.s.submit(c.admin, kick.clone(), t(2)).unwrap();
@@ -378,15 +378,15 @@ fn admins_kick_and_change_roles() {
     assert!(c.s.avatar(c.bob).is_none());
     assert_eq!(
         code(c.s.submit(c.admin, kick, t(3))),
-        RejectCode::UnknownUser
+        ErrorCode::UnknownUser
     );
     assert_eq!(
         code(c.s.submit(c.bob, mv("Chair", 1.0), t(3))),
-        RejectCode::UnknownUser
+        ErrorCode::UnknownUser
     );
     assert_eq!(
         code(c.s.submit(c.admin, Order::Kick { user: c.admin }, t(3))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     // Promotion and demotion; a demoted user loses the leases they may no longer hold.
     let promote = Order::SetRole {
@@ -430,19 +430,19 @@ fn a_lease_keeps_others_off_the_object_its_ancestors_and_descendants() {
     assert_eq!(lease.holder_name, "Ana");
     assert_eq!(lease.expires, t(10_000));
     let refused = c.s.submit(c.bob, acquire("Table"), t(1)).unwrap_err();
-    assert_eq!(refused.code, RejectCode::Leased);
+    assert_eq!(refused.code, ErrorCode::Leased);
     assert!(refused.reason.contains("Ana"), "{refused}");
     assert_eq!(
         code(c.s.submit(c.bob, acquire("DeskLamp"), t(1))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     assert_eq!(
         code(c.s.submit(c.bob, mv("DeskLamp", 1.0), t(1))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     assert_eq!(
         code(c.s.submit(c.bob, mv("Room", 1.0), t(1))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     let off = Order::SetLight {
         object: "Bulb".into(),
@@ -453,14 +453,14 @@ fn a_lease_keeps_others_off_the_object_its_ancestors_and_descendants() {
     };
     assert_eq!(
         code(c.s.submit(c.bob, off.clone(), t(1))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     let remove = Order::Remove {
         object: "Room".into(),
     };
     assert_eq!(
         code(c.s.submit(c.designer, remove, t(1))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     // The holder may, and others may touch what the lease does not cover.
     assert!(c.s.submit(c.ana, mv("Table", 0.5), t(2)).is_ok());
@@ -473,7 +473,7 @@ fn a_lease_keeps_others_off_the_object_its_ancestors_and_descendants() {
     };
     assert_eq!(
         code(c.s.submit(c.bob, release.clone(), t(3))),
-        RejectCode::NotHolder
+        ErrorCode::NotHolder
     );
     let ok = c.s.submit(c.ana, release.clone(), t(3)).unwrap();
     assert!(matches!(
@@ -483,10 +483,7 @@ fn a_lease_keeps_others_off_the_object_its_ancestors_and_descendants() {
             ..
         }
     ));
-    assert_eq!(
-        code(c.s.submit(c.ana, release, t(3))),
-        RejectCode::NotHolder
-    );
+    assert_eq!(code(c.s.submit(c.ana, release, t(3))), ErrorCode::NotHolder);
     assert!(
         c.s.submit(c.bob, acquire("Table"), t(4)).is_ok(),
         "free again"
@@ -499,13 +496,13 @@ fn leases_lapse_unless_renewed() {
     c.s.submit(c.ana, acquire("Chair"), t(0)).unwrap();
     assert_eq!(
         code(c.s.submit(c.bob, acquire("Chair"), t(9_999))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     // Ana drags at t = 5 s: the lease now runs to 15 s.
     c.s.submit(c.ana, mv("Chair", 1.5), t(5_000)).unwrap();
     assert_eq!(
         code(c.s.submit(c.bob, mv("Chair", 3.0), t(14_999))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     assert!(c.s.tick(t(14_999)).is_empty());
     // Lapsed: it blocks nobody, even before tick announces it.
@@ -521,7 +518,7 @@ fn leases_lapse_unless_renewed() {
     c.s.submit(c.bob, acquire("Chair"), t(29_000)).unwrap();
     assert_eq!(
         code(c.s.submit(c.ana, acquire("Chair"), t(38_999))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
     // Taking over a lapsed lease announces its end first.
     let ok = c.s.submit(c.ana, acquire("Chair"), t(39_000)).unwrap();
@@ -571,7 +568,7 @@ fn leaving_releases_every_lease() {
     assert!(c.s.submit(c.bob, acquire("Chair"), t(2)).is_ok());
     assert_eq!(
         code(c.s.submit(c.ana, mv("Table", 1.0), t(2))),
-        RejectCode::UnknownUser
+        ErrorCode::UnknownUser
     );
 }
 
@@ -587,7 +584,7 @@ fn a_user_holds_a_bounded_number_of_leases() {
     assert!(s.submit(ana, acquire("Chair"), t(1)).is_ok(), "renewal");
     assert_eq!(
         code(s.submit(ana, acquire("Table"), t(1))),
-        RejectCode::TooManyLeases
+        ErrorCode::TooManyLeases
     );
 }
 
@@ -605,15 +602,15 @@ fn invalid_orders_leave_everything_unchanged() {
             ..Default::default()
         },
     };
-    assert_eq!(code(c.s.submit(d, flat, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, flat, t(1))), ErrorCode::Invalid);
     let nan = Order::Move {
         object: "Chair".into(),
         transform: at(f32::NAN, 0.0, 0.0),
     };
-    assert_eq!(code(c.s.submit(d, nan, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, nan, t(1))), ErrorCode::Invalid);
     assert_eq!(
         code(c.s.submit(d, mv("Chiar", 1.0), t(1))),
-        RejectCode::UnknownObject
+        ErrorCode::UnknownObject
     );
     let bad_paint = Order::SetMaterial {
         target: "Oak".into(),
@@ -622,12 +619,12 @@ fn invalid_orders_leave_everything_unchanged() {
             ..Default::default()
         },
     };
-    assert_eq!(code(c.s.submit(d, bad_paint, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, bad_paint, t(1))), ErrorCode::Invalid);
     let nothing = Order::SetMaterial {
         target: "Oak".into(),
         patch: MaterialPatch::default(),
     };
-    assert_eq!(code(c.s.submit(d, nothing, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, nothing, t(1))), ErrorCode::Invalid);
     let unknown = Order::SetMaterial {
         target: "Marble".into(),
         patch: MaterialPatch {
@@ -635,20 +632,17 @@ fn invalid_orders_leave_everything_unchanged() {
             ..Default::default()
         },
     };
-    assert_eq!(
-        code(c.s.submit(d, unknown, t(1))),
-        RejectCode::UnknownObject
-    );
+    assert_eq!(code(c.s.submit(d, unknown, t(1))), ErrorCode::UnknownObject);
     // A modification tree whose second change fails changes nothing (transactional).
     let tree = "#VRML V2.0 utf8\nDEF Chair Transform { translation 5 0 0 }\nDEF Bulb PointLight { intensity 7 }\n";
     assert_eq!(
         code(c.s.submit(d, Order::Edit { tree: tree.into() }, t(1))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     let syntax = Order::Edit {
         tree: "#VRML V2.0 utf8\nDEF Chair Transform { translation 5 0 }\n".into(),
     };
-    assert_eq!(code(c.s.submit(d, syntax, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, syntax, t(1))), ErrorCode::Invalid);
     let inline = Order::Edit {
         tree: "#VRML V2.0 utf8\nInline { url \"/etc/passwd\" }\n".into(),
     };
@@ -657,37 +651,37 @@ fn invalid_orders_leave_everything_unchanged() {
     let big = Order::Edit {
         tree: " ".repeat(c.s.config().max_tree_bytes + 1),
     };
-    assert_eq!(code(c.s.submit(d, big, t(1))), RejectCode::TooLarge);
+    assert_eq!(code(c.s.submit(d, big, t(1))), ErrorCode::TooLarge);
     let empty = Order::Edit {
         tree: "#VRML V2.0 utf8\n".into(),
     };
-    assert_eq!(code(c.s.submit(d, empty, t(1))), RejectCode::Invalid);
+    assert_eq!(code(c.s.submit(d, empty, t(1))), ErrorCode::Invalid);
     assert_eq!(
         code(c.s.submit(d, Order::Chat { text: "  ".into() }, t(1))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     let long = Order::Chat {
         text: "é".repeat(2001),
     };
-    assert_eq!(code(c.s.submit(d, long, t(1))), RejectCode::TooLarge);
+    assert_eq!(code(c.s.submit(d, long, t(1))), ErrorCode::TooLarge);
     let mut pose = Pose::default();
     pose.position[0] = f32::INFINITY;
     assert_eq!(
         code(c.s.submit(d, Order::Camera { pose }, t(1))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     assert_eq!(
         code(c.s.submit(d, acquire("Nope"), t(1))),
-        RejectCode::UnknownObject
+        ErrorCode::UnknownObject
     );
     let root = c.s.scene().get(c.s.scene().root).unwrap().name.clone();
     assert_eq!(
         code(c.s.submit(d, acquire(&root), t(1))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     assert_eq!(
         code(c.s.submit(d, mv(&root, 1.0), t(1))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     assert_eq!(c.s.scene(), &scene);
     assert_eq!(c.s.revision(), revision);
@@ -858,7 +852,7 @@ fn components_come_from_the_library_with_fresh_names() {
     };
     assert_eq!(
         code(c.s.submit(c.ana, add(None), t(1))),
-        RejectCode::Forbidden
+        ErrorCode::Forbidden
     );
     let ok = c.s.submit(c.designer, add(None), t(1)).unwrap();
     let EventBody::Applied { changes, .. } = &ok.events[0].body else {
@@ -880,7 +874,7 @@ fn components_come_from_the_library_with_fresh_names() {
     assert_eq!(c.s.class_of("ReadingLamp"), Some(ObjectClass::Luminaire));
     assert_eq!(
         code(c.s.submit(c.designer, add(Some("Chair")), t(3))),
-        RejectCode::Invalid
+        ErrorCode::Invalid
     );
     let unknown = Order::AddComponent {
         component: "Sofa".into(),
@@ -890,7 +884,7 @@ fn components_come_from_the_library_with_fresh_names() {
     };
     assert_eq!(
         code(c.s.submit(c.designer, unknown, t(3))),
-        RejectCode::UnknownComponent
+        ErrorCode::UnknownComponent
     );
     let nowhere = Order::AddComponent {
         component: "FloorLamp".into(),
@@ -900,7 +894,7 @@ fn components_come_from_the_library_with_fresh_names() {
     };
     assert_eq!(
         code(c.s.submit(c.designer, nowhere, t(3))),
-        RejectCode::UnknownObject
+        ErrorCode::UnknownObject
     );
     // Nothing is added under an object someone else drags.
     c.s.submit(c.ana, acquire("Table"), t(4)).unwrap();
@@ -912,7 +906,7 @@ fn components_come_from_the_library_with_fresh_names() {
     };
     assert_eq!(
         code(c.s.submit(c.designer, under_table, t(4))),
-        RejectCode::Leased
+        ErrorCode::Leased
     );
 }
 
@@ -941,7 +935,7 @@ fn designers_send_modification_trees_checked_change_by_change() {
     let refused =
         c.s.submit(c.designer, Order::Edit { tree: tree.into() }, t(3))
             .unwrap_err();
-    assert_eq!(refused.code, RejectCode::Leased);
+    assert_eq!(refused.code, ErrorCode::Leased);
 }
 
 #[test]
@@ -1194,7 +1188,7 @@ fn random_sessions_keep_their_invariants() {
                 }
                 Err(r) => {
                     refused += 1;
-                    leased += usize::from(r.code == RejectCode::Leased);
+                    leased += usize::from(r.code == ErrorCode::Leased);
                     assert_eq!(s.scene(), &scene_before, "a refusal changes nothing");
                     assert_eq!(s.revision(), revision_before);
                 }
