@@ -65,7 +65,7 @@ fn messages_built_from_a_real_session_round_trip() {
     };
     let accepted = s.submit(ana, order.clone(), Millis(1)).unwrap();
     events.extend(accepted.events.clone());
-    events.extend(s.record_texture("Chair#0", 1, Millis(2)));
+    events.extend(s.record_texture("Chair#0", 1, Some(1), Millis(2)));
     let mut server = vec![
         ServerMessage::Welcome {
             v: VERSION,

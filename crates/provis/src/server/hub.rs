@@ -149,7 +149,7 @@ impl Hub {
         let now = self.now();
         let mut events = Vec::new();
         for (name, version) in textures {
-            events.extend(self.session.record_lit_texture(
+            events.extend(self.session.record_texture(
                 &name,
                 version,
                 Some(status.scene_revision),

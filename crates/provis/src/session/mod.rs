@@ -346,15 +346,11 @@ impl Session {
         self.end_leases(|l| l.expires <= now, ReleaseReason::Expired, now)
     }
 
-    /// Records a new version of a radiosity texture (from the lighting entity). Older or
-    /// equal versions are ignored (`None`).
-    pub fn record_texture(&mut self, name: &str, version: u64, now: Millis) -> Option<Event> {
-        self.record_lit_texture(name, version, None, now)
-    }
-
-    /// [`Session::record_texture`] for a texture of the lighting solution of scene revision
-    /// `scene_revision` (carried by the event, so clients know which change it shows).
-    pub fn record_lit_texture(
+    /// Records a new version of a radiosity texture. `scene_revision`: the scene revision
+    /// of the lighting solution it is part of (carried by the event, so clients know which
+    /// change it shows; `None` for a texture not from the lighting entity). Older or equal
+    /// versions are ignored (`None`).
+    pub fn record_texture(
         &mut self,
         name: &str,
         version: u64,

@@ -1,13 +1,14 @@
 //! The session on the entity/stimulus bus: what it sends the lighting entity's shape sensor
-//! (§3.1.2: the whole tree once, then modification batches) and what it takes from its
-//! shape effector (texture names and versions).
+//! (§3.1.2: the whole tree once, then modification batches) and the users' presence. What
+//! it takes from the lighting entity's shape effector (texture names and versions) it
+//! records with [`Session::record_texture`].
 
 use viper::Presence;
 
 use crate::lighting::{ShapeStimulus, Stimulus};
 
 use super::event::{Event, EventBody};
-use super::{Millis, Session};
+use super::Session;
 
 impl Session {
     /// The whole scene as a shape stimulus, for a shape sensor that starts (or restarts).
@@ -16,15 +17,6 @@ impl Session {
             revision: self.scene().revision,
             vrml: scene::export::vrml::to_vrml(self.scene()),
         })
-    }
-
-    /// Takes a stimulus from another entity. A texture stimulus records the new version
-    /// and returns the event to broadcast; anything else is not for the session (`None`).
-    pub fn perceive(&mut self, stimulus: &Stimulus, now: Millis) -> Option<Event> {
-        match stimulus {
-            Stimulus::Texture { name, version } => self.record_texture(name, *version, now),
-            _ => None,
-        }
     }
 }
 

@@ -730,18 +730,18 @@ fn revisions_strictly_increase_one_per_event() {
     }
     assert_eq!(scene_revisions, [1, 2, 3]);
     assert_eq!(c.s.scene().revision, 3);
-    let texture = c.s.record_texture("Floor#0", 1, t(9)).unwrap();
+    let texture = c.s.record_texture("Floor#0", 1, None, t(9)).unwrap();
     assert_eq!(texture.revision, last + 1);
 }
 
 #[test]
 fn textures_keep_their_latest_version() {
     let mut s = Session::new(room(), SessionConfig::default());
-    assert!(s.record_texture("Floor#0", 2, t(0)).is_some());
-    assert!(s.record_texture("Floor#0", 2, t(1)).is_none());
-    assert!(s.record_texture("Floor#0", 1, t(1)).is_none());
-    assert!(s.record_texture("Floor#0", 3, t(2)).is_some());
-    assert!(s.record_texture("TableTop#0", 1, t(2)).is_some());
+    assert!(s.record_texture("Floor#0", 2, None, t(0)).is_some());
+    assert!(s.record_texture("Floor#0", 2, None, t(1)).is_none());
+    assert!(s.record_texture("Floor#0", 1, None, t(1)).is_none());
+    assert!(s.record_texture("Floor#0", 3, None, t(2)).is_some());
+    assert!(s.record_texture("TableTop#0", 1, None, t(2)).is_some());
     let snap = s.snapshot();
     assert_eq!(snap.textures.get("Floor#0"), Some(&3));
     assert_eq!(snap.textures.len(), 2);
@@ -760,7 +760,7 @@ fn a_late_joiner_gets_the_current_scene_presence_leases_textures_and_chat() {
         t(2),
     )
     .unwrap();
-    c.s.record_texture("Floor#0", 4, t(3));
+    c.s.record_texture("Floor#0", 4, None, t(3));
     c.s.leave(c.viewer, t(4));
     let (late, events) = c.s.join("Liz", Role::Viewer, t(5)).unwrap();
     let snap = c.s.snapshot();
@@ -1269,8 +1269,13 @@ fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
     let texture = port
         .recv_timeout(Duration::from_secs(10))
         .expect("a texture");
+    // The session's sensor records what the effector names (server::hub, on the real
+    // path, adds the scene revision of the lighting status that follows).
+    let Stimulus::Texture { name, version } = &texture.stimulus else {
+        panic!("a texture stimulus: {:?}", texture.stimulus);
+    };
     let event =
-        c.s.perceive(&texture.stimulus, t(2))
+        c.s.record_texture(name, *version, None, t(2))
             .expect("a new version");
     assert!(matches!(
         &event.body,
@@ -1278,7 +1283,7 @@ fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
     ));
     assert_eq!(c.s.snapshot().textures.get("TableTop#0"), Some(&1));
     assert!(
-        c.s.perceive(&texture.stimulus, t(3)).is_none(),
+        c.s.record_texture(name, *version, None, t(3)).is_none(),
         "seen already"
     );
     let chat =
