@@ -368,6 +368,62 @@ mod tests {
         assert_ne!(f16_bits(f32::NAN) & 0x3ff, 0);
     }
 
+    /// The `half` crate encodes every value the hand-written `f16_bits` does, bit for bit:
+    /// a sweep over the f32 bit patterns, and every exponent with the mantissa tails that
+    /// decide rounding (ties to even, just below and above, carries into the exponent),
+    /// which covers half subnormals, underflow to zero, overflow to infinity, ±0 and ±∞.
+    /// NaN: the same quiet NaN for the canonical NaNs; for NaNs with a payload `half`
+    /// keeps the payload's top bits where `f16_bits` dropped them (both are NaN).
+    #[test]
+    fn the_half_crate_encodes_as_f16_bits_did() {
+        let half_bits = |x: f32| half::f16::from_f32(x).to_bits();
+        let mut checked = 0u64;
+        let mut check = |bits: u32| {
+            let x = f32::from_bits(bits);
+            if x.is_nan() {
+                let h = half_bits(x);
+                assert_eq!(h & 0x7c00, 0x7c00, "{bits:#010x}");
+                assert_ne!(h & 0x3ff, 0, "{bits:#010x}");
+                assert_eq!(h & 0x8000, f16_bits(x) & 0x8000, "{bits:#010x}");
+            } else {
+                assert_eq!(half_bits(x), f16_bits(x), "{x:e} ({bits:#010x})");
+            }
+            checked += 1;
+        };
+        for bits in (0..=u32::MAX).step_by(251) {
+            check(bits);
+        }
+        let tails = [
+            0u32, 1, 0x0fff, 0x1000, 0x1001, 0x1fff, 0x2000, 0x2fff, 0x3000, 0x3001,
+        ];
+        let heads = [0u32, 1, 2, 0x155, 0x200, 0x2aa, 0x3fe, 0x3ff];
+        for sign in [0u32, 0x8000_0000] {
+            for exp in 0u32..=255 {
+                for head in heads {
+                    for tail in tails {
+                        check(sign | exp << 23 | head << 13 | tail);
+                    }
+                }
+                // Half subnormals: the rounding point moves with the exponent.
+                if (102..=113).contains(&exp) {
+                    for man in (0..0x80_0000u32).step_by(97) {
+                        check(sign | exp << 23 | man);
+                    }
+                    for shift in 0..24 {
+                        let mid = 1u32 << shift;
+                        for man in [mid - 1, mid, mid + 1, 3 * mid, mid | (mid << 1)] {
+                            check(sign | exp << 23 | (man & 0x7f_ffff));
+                        }
+                    }
+                }
+            }
+        }
+        for x in [f32::NAN, -f32::NAN] {
+            assert_eq!(half_bits(x), f16_bits(x), "{x}");
+        }
+        assert!(checked > 17_000_000, "{checked}");
+    }
+
     #[test]
     fn crc32_of_iend_is_the_png_constant() {
         assert_eq!(crc32(b"IEND"), 0xae42_6082);
