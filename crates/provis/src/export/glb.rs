@@ -7,7 +7,8 @@
 
 use serde_json::{json, Value};
 
-use crate::export::{Export, TONE_MAPPING};
+use crate::export::tone::TONE_MAPPING;
+use crate::export::Export;
 
 const GLB_MAGIC: u32 = 0x4654_6C67; // "glTF"
 const CHUNK_JSON: u32 = 0x4E4F_534A; // "JSON"
@@ -74,6 +75,7 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for f in &faces {
             let base = (pos.len() / 3) as u32;
+            let normal = f.normal().normalize().to_array();
             for j in 0..f.len {
                 let p = f.positions[j].to_array();
                 for c in 0..3 {
@@ -81,7 +83,7 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
                     hi[c] = hi[c].max(p[c]);
                 }
                 pos.extend_from_slice(&p);
-                nor.extend_from_slice(&f.normal.normalize().to_array());
+                nor.extend_from_slice(&normal);
                 uv.extend_from_slice(&f.uv[j]);
             }
             for t in f.triangles() {

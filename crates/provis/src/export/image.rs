@@ -1,68 +1,20 @@
-//! Encoders for radiosity textures: 8-bit sRGB PNG for display (with an exposure) and
-//! lossless float32 OpenEXR for the linear HDR values.
-//!
-//! **Tone mapping** (PNG only; DESIGN §4: "textures in linear HDR with an exposure applied
-//! only for display"): a texel of radiosity `B` (lm/m² per channel) is displayed as
-//! `sRGB(clamp(k · B, 0, 1))`, a linear exposure `k` followed by the sRGB transfer
-//! function (IEC 61966-2-1). The default `k` puts the scene's log-average luminance at
-//! the photographic middle grey, Reinhard et al. 2002's *key value*:
-//! `k = 0.18 / exp(mean ln Y)`, `Y = 0.2126 R + 0.7152 G + 0.0722 B` over the lit texels
-//! (`Y > 0`) of all atlases (Reinhard, Stark, Shirley, Ferwerda, *Photographic tone
-//! reproduction for digital images*, SIGGRAPH 2002, Eq. 1–2). Emitters and hot spots
-//! clip to white; the EXR keeps the true values.
+//! Encoders for radiosity textures: 8-bit sRGB PNG for display (with an exposure, tone
+//! mapped as [`crate::export::tone`] says) and lossless float32 OpenEXR for the linear HDR
+//! values.
 
 use std::io::{Seek, Write};
 
 use anyhow::Context;
 use radiosity::Image;
 
-use crate::export::REC709;
-
-/// Reinhard's key value: the display value of the log-average luminance.
-pub const KEY_VALUE: f32 = 0.18;
-
-/// The default exposure `k` (1 / (lm/m²)) for a set of images: `KEY_VALUE` over the
-/// log-average luminance of their lit texels; 1 when nothing is lit.
-pub fn default_exposure<'a>(images: impl IntoIterator<Item = &'a Image>) -> f32 {
-    let (mut sum, mut n) = (0.0f64, 0u64);
-    for img in images {
-        for t in &img.texels {
-            let y = REC709[0] * t[0] + REC709[1] * t[1] + REC709[2] * t[2];
-            if y > 0.0 && y.is_finite() {
-                sum += (y as f64).ln();
-                n += 1;
-            }
-        }
-    }
-    if n == 0 {
-        return 1.0;
-    }
-    let k = KEY_VALUE as f64 / (sum / n as f64).exp();
-    if k.is_finite() && k > 0.0 {
-        k as f32
-    } else {
-        1.0
-    }
-}
-
-/// The sRGB transfer function (linear [0, 1] → encoded [0, 1]).
-pub fn srgb_encode(x: f32) -> f32 {
-    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
-    if x >= 1.0 {
-        1.0
-    } else if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    }
-}
+use crate::export::tone::display_byte;
 
 /// Encodes `image` as an 8-bit RGB PNG (sRGB chunk) with exposure `k`.
 pub fn write_png(image: &Image, k: f32, w: impl Write) -> anyhow::Result<()> {
     let mut data = Vec::with_capacity(image.texels.len() * 3);
     for t in &image.texels {
         for &c in t {
-            data.push((srgb_encode(k * c) * 255.0 + 0.5) as u8);
+            data.push(display_byte(k * c));
         }
     }
     let mut enc = png::Encoder::new(w, image.width.max(1), image.height.max(1));
@@ -124,26 +76,6 @@ mod tests {
     }
 
     #[test]
-    fn exposure_puts_the_log_average_at_middle_grey() {
-        // Half the texels at 10, half at 1000 lm/m²: log-average 100.
-        let i = img(4, 2, |x, _| if x < 2 { [10.0; 3] } else { [1000.0; 3] });
-        let k = default_exposure([&i]);
-        assert!((k * 100.0 - KEY_VALUE).abs() < 1e-5, "{k}");
-        // Black texels are ignored; an all-black set gets 1.
-        let z = img(2, 2, |_, _| [0.0; 3]);
-        assert!((default_exposure([&i, &z]) - k).abs() < 1e-9);
-        assert_eq!(default_exposure([&z]), 1.0);
-    }
-
-    #[test]
-    fn srgb_curve() {
-        assert_eq!(srgb_encode(0.0), 0.0);
-        assert_eq!(srgb_encode(2.0), 1.0);
-        assert!((srgb_encode(0.18) - 0.4614).abs() < 1e-3);
-        assert_eq!(srgb_encode(f32::NAN), 0.0);
-    }
-
-    #[test]
     fn png_round_trip() {
         let i = img(3, 2, |x, y| [x as f32 * 50.0, y as f32 * 100.0, 25.0]);
         let mut buf = Vec::new();
@@ -156,8 +88,8 @@ mod tests {
         assert_eq!(info.color_type, png::ColorType::Rgb);
         // Texel (2, 1) = (100, 100, 25) × 0.01 → (1, 1, 0.25) → sRGB (255, 255, 137).
         let px = &out[(3 + 2) * 3..(3 + 2) * 3 + 3];
-        assert_eq!(px, &[255, 255, (srgb_encode(0.25) * 255.0 + 0.5) as u8]);
-        assert_eq!(&out[..3], &[0, 0, (srgb_encode(0.25) * 255.0 + 0.5) as u8]);
+        assert_eq!(px, &[255, 255, display_byte(0.25)]);
+        assert_eq!(&out[..3], &[0, 0, display_byte(0.25)]);
     }
 
     #[test]

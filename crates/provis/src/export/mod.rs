@@ -8,20 +8,20 @@
 //! exposure. The engine computes the atlases ([`radiosity::Solver::atlases`]); this
 //! module only encodes them.
 
+mod face;
 pub mod glb;
 pub mod image;
 pub mod names;
+pub mod tone;
 pub mod vrml;
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use glam::Vec3;
-use radiosity::{Atlas, Input, Tile};
+use radiosity::{Atlas, Input};
 use serde::Serialize;
 
-/// Rec. 709 luminance weights (DESIGN §4).
-pub const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
+pub use face::Face;
 
 /// One exported object: its atlas, its real name and its file stem.
 #[derive(Clone, Debug)]
@@ -43,67 +43,14 @@ pub struct Export<'a> {
     pub input: &'a Input,
     /// Objects with surfaces, in object order.
     pub objects: Vec<ExportObject>,
-    /// Display exposure `k`: PNG texel = sRGB(clamp(k · B)) ([`image`]).
+    /// Display exposure `k`: PNG texel = sRGB(clamp(k · B)) ([`tone`]).
     pub exposure: f32,
-}
-
-/// One face to draw: a side of an input polygon in drawing order (counter-clockwise seen
-/// from the side's front), with its atlas coordinates (glTF convention, `v` down rows).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Face {
-    /// World positions; first `len` used.
-    pub positions: [Vec3; 4],
-    /// Texture coordinates of those positions.
-    pub uv: [[f32; 2]; 4],
-    /// 3 or 4.
-    pub len: usize,
-    /// Unit normal of the side.
-    pub normal: Vec3,
-}
-
-impl Face {
-    /// The face of `tile` (`None` if its patch is not in `input` or is degenerate). A back
-    /// side is the input polygon with its vertices reversed, each with its own `uv`.
-    pub fn of(input: &Input, tile: &Tile) -> Option<Face> {
-        let p = input.patches.get(tile.patch as usize)?;
-        let len = p.len as usize;
-        if !(3..=4).contains(&len) {
-            return None;
-        }
-        let mut positions = [Vec3::ZERO; 4];
-        let mut uv = [[0.0f32; 2]; 4];
-        for j in 0..len {
-            let k = if tile.back { len - 1 - j } else { j };
-            positions[j] = p.vertices[k];
-            uv[j] = tile.uv[k];
-        }
-        let normal = radiosity::geometry::Polygon::new(&positions[..len]).normal;
-        if !normal.is_finite() || normal.length_squared() < 0.5 {
-            return None;
-        }
-        Some(Face {
-            positions,
-            uv,
-            len,
-            normal,
-        })
-    }
-
-    /// Triangles as vertex indices into `positions`: one, or two for a quad (fan from
-    /// vertex 0; quads are convex).
-    pub fn triangles(&self) -> &'static [[usize; 3]] {
-        if self.len == 4 {
-            &[[0, 1, 2], [0, 2, 3]]
-        } else {
-            &[[0, 1, 2]]
-        }
-    }
 }
 
 impl<'a> Export<'a> {
     /// Prepares the export of `atlases` (from `solver.atlases`) of a solution of
     /// `input`, built from `scene` by `radiosity::from_scene`. `exposure`: the display
-    /// exposure, or `None` for the default ([`image::default_exposure`]).
+    /// exposure, or `None` for the default ([`tone::default_exposure`]).
     pub fn new(
         scene: &scene::Scene,
         input: &'a Input,
@@ -122,7 +69,7 @@ impl<'a> Export<'a> {
         let stems = names::file_stems(names.iter().map(String::as_str));
         let exposure = exposure
             .filter(|k| k.is_finite() && *k > 0.0)
-            .unwrap_or_else(|| image::default_exposure(atlases.iter().map(|a| &a.image)));
+            .unwrap_or_else(|| tone::default_exposure(atlases.iter().map(|a| &a.image)));
         let objects = atlases
             .into_iter()
             .zip(names.into_iter().zip(stems))
@@ -184,7 +131,7 @@ impl<'a> Export<'a> {
         let json = serde_json::to_string_pretty(&Index {
             unit: "lm/m2 (radiosity B; luminance B/pi cd/m2)",
             exposure: self.exposure,
-            tone_mapping: TONE_MAPPING,
+            tone_mapping: tone::TONE_MAPPING,
             objects: index,
         })?;
         std::fs::write(&index_path, json)
@@ -201,10 +148,6 @@ impl<'a> Export<'a> {
         Ok(written)
     }
 }
-
-/// How PNG texels were made from radiosity (recorded in the outputs).
-pub const TONE_MAPPING: &str =
-    "png = sRGB(clamp(exposure * B, 0, 1)); exposure = 0.18 / log-average luminance of lit texels";
 
 fn create(path: &Path) -> anyhow::Result<std::fs::File> {
     std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))
@@ -231,7 +174,8 @@ struct Index<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use radiosity::{Image, InputPatch};
+    use glam::Vec3;
+    use radiosity::{Image, InputPatch, Tile};
 
     /// A two-sided unit quad (object 0) and a triangle (object 1), with placeholder
     /// constant-colour atlases (the engine's atlases are tested in `radiosity`).
@@ -302,8 +246,8 @@ mod tests {
         let (input, atlases) = fixture();
         let front = Face::of(&input, &atlases[0].tiles[0]).unwrap();
         let back = Face::of(&input, &atlases[0].tiles[1]).unwrap();
-        assert_eq!(front.normal, Vec3::Z);
-        assert_eq!(back.normal, Vec3::NEG_Z);
+        assert_eq!(front.normal(), Vec3::Z);
+        assert_eq!(back.normal(), Vec3::NEG_Z);
         assert_eq!(back.positions[0], input.patches[0].vertices[3]);
         assert_eq!(back.uv[0], atlases[0].tiles[1].uv[3]);
         assert_eq!(front.triangles().len(), 2);

@@ -11,7 +11,8 @@
 use std::fmt::Write;
 
 use crate::export::names::vrml_identifiers;
-use crate::export::{Export, TONE_MAPPING};
+use crate::export::tone::TONE_MAPPING;
+use crate::export::Export;
 
 fn num(x: f32) -> String {
     if x == 0.0 {

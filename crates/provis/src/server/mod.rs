@@ -17,6 +17,8 @@
 pub mod client;
 mod http;
 mod hub;
+mod mesh;
+mod texture;
 mod ws;
 
 use std::net::SocketAddr;
@@ -35,10 +37,8 @@ use viper::{EntityKind, Sensors, StimulusKind};
 use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 
-pub use http::{
-    encode_png, encode_texture, f16_bits, scene_mesh, MeshObject, SceneMesh, TextureFormat,
-    TEXTURE_MAGIC,
-};
+pub use mesh::{scene_mesh, MeshObject, SceneMesh};
+pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
 use hub::Hub;
 
