@@ -92,6 +92,7 @@ mod warm_start;
 #[cfg(feature = "scene")]
 mod from_scene;
 
+pub use anytime::{view_importance, Camera};
 pub use error::{Error, SolutionError, Warning};
 #[cfg(feature = "scene")]
 pub use from_scene::from_scene;

@@ -29,7 +29,7 @@ fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
 
 /// `GET /api/scene`.
 pub(crate) async fn scene(State(app): State<AppState>) -> Response {
-    let (layout, _) = app.store.layout();
+    let layout = app.store.layout();
     let mesh = {
         let hub = lock(&app.hub);
         scene_mesh(hub.session.scene(), &layout)

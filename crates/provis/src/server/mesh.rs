@@ -7,7 +7,7 @@ use scene::Scene;
 use serde::{Deserialize, Serialize};
 
 use crate::export::Face;
-use crate::lighting::Layout;
+use crate::lighting::{Layout, SideKey};
 
 /// One object of `/api/scene`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -73,7 +73,12 @@ pub fn scene_mesh(scene: &Scene, layout: &Layout) -> SceneMesh {
         };
         for &back in sides {
             let uv = sides_uv
-                .and_then(|m| m.get(&(p.index, back)))
+                .and_then(|m| {
+                    m.get(&SideKey {
+                        polygon: p.index,
+                        back,
+                    })
+                })
                 .copied()
                 .unwrap_or_default();
             let Some(face) = Face::side(&p.vertices[..p.len as usize], &uv, back) else {

@@ -1,4 +1,4 @@
-//! `provis serve` (DESIGN §5, issue #5): one authoritative [`Session`] behind HTTP and a
+//! `provis serve` (DESIGN §5): one authoritative [`Session`] behind HTTP and a
 //! WebSocket (axum on tokio), and the lighting entity on a viper bus beside it.
 //!
 //! ```text

@@ -38,7 +38,7 @@ impl Event {
     }
 
     /// The presence stimulus a camera move or a departure means for entities that follow
-    /// the users' views (the lighting entity's view importance, issue #4). `None` for
+    /// the users' views (the lighting entity's view importance). `None` for
     /// other events.
     pub fn presence_stimulus(&self) -> Option<Stimulus> {
         match &self.body {

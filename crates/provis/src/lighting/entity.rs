@@ -1,0 +1,487 @@
+//! The lighting entity itself: its solves, its publications, its sensors (module docs of
+//! [`crate::lighting`]).
+
+use std::collections::{BTreeMap, HashMap};
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use radiosity::{Atlas, Camera, Image, Settings, Solver, Stop, TextureSettings, Until};
+use scene::Scene;
+use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
+
+use super::status::{LightingState, LightingStatus};
+use super::stimulus::{Effector, Envelope, Payloads, ShapeStimulus, Stimulus};
+use super::store::{Layout, SideKey, TextureStore, Version};
+
+/// Half-angle of the view cone of a user's camera for the view importance (a generous
+/// horizontal field of view).
+pub const VIEW_HALF_ANGLE_DEG: f32 = 60.0;
+
+/// How the lighting entity solves.
+#[derive(Clone, Debug)]
+pub struct LightingConfig {
+    /// Time after a change by which the best textures so far are published even if the
+    /// solve has not converged (100 ms by default).
+    pub budget: Duration,
+    /// Engine settings.
+    pub settings: Settings,
+    /// Texture resolution.
+    pub textures: TextureSettings,
+    /// A new version is published when `max |ΔB| > change_threshold × max B` over the
+    /// atlas's texels (or its size changed).
+    pub change_threshold: f32,
+    /// Coarse-to-fine (anytime): first solve at this larger accuracy (the oracle's ε
+    /// relative to emitted power, as [`Settings::accuracy`]) and publish it (state
+    /// `budget`), then solve at `settings.accuracy`. A converged coarse solution is a
+    /// better first answer than a few iterations of the fine one. `None` (or a value not
+    /// above `settings.accuracy`): one solve.
+    pub preview_accuracy: Option<f32>,
+}
+
+impl Default for LightingConfig {
+    fn default() -> Self {
+        LightingConfig {
+            budget: Duration::from_millis(100),
+            // Coarser than the engine's default (1e-4): an interactive session wants its
+            // converged answer in a fraction of a second on the example office.
+            settings: Settings {
+                accuracy: 3e-3,
+                ..Settings::default()
+            },
+            textures: TextureSettings::default(),
+            change_threshold: 5e-3,
+            preview_accuracy: Some(1e-2),
+        }
+    }
+}
+
+/// A solve in progress.
+struct Job {
+    solver: Solver,
+    revision: u64,
+    started: Instant,
+    /// Iterations of this solve (both stages of a coarse-to-fine one).
+    iterations: usize,
+    published: bool,
+    /// The coarse stage of a coarse-to-fine solve.
+    preview: bool,
+}
+
+/// The lighting entity ([`crate::lighting`]).
+pub struct LightingEntity {
+    scene: Scene,
+    config: LightingConfig,
+    store: Arc<TextureStore>,
+    dirty: bool,
+    job: Option<Job>,
+    /// The last solver (finished or interrupted): the warm start of the next solve.
+    previous: Option<Solver>,
+    status: Option<LightingStatus>,
+    /// The users' cameras (from presence stimuli), for the view importance.
+    views: BTreeMap<String, Camera>,
+}
+
+/// The camera of a user's pose for [`radiosity::view_importance`]: looking along its local
+/// −Z (as in VRML97 and three.js), [`VIEW_HALF_ANGLE_DEG`] wide.
+pub fn camera(pose: &viper::Pose) -> Camera {
+    let q = glam::Quat::from_array(pose.orientation).normalize();
+    Camera {
+        position: glam::Vec3::from(pose.position),
+        direction: q * glam::Vec3::NEG_Z,
+        half_angle: VIEW_HALF_ANGLE_DEG.to_radians(),
+    }
+}
+
+impl LightingEntity {
+    /// The entity, starting from `scene` (its initial solution is computed on start,
+    /// R7), publishing into `store`.
+    pub fn new(scene: Scene, config: LightingConfig, store: Arc<TextureStore>) -> Self {
+        LightingEntity {
+            scene,
+            config,
+            store,
+            dirty: true,
+            job: None,
+            previous: None,
+            status: None,
+            views: BTreeMap::new(),
+        }
+    }
+
+    /// The view importance of the current scene's patches (empty: nobody looks).
+    fn importance(&self, input: &radiosity::Input) -> Vec<f32> {
+        if self.views.is_empty() {
+            return Vec::new();
+        }
+        let cameras: Vec<Camera> = self.views.values().copied().collect();
+        radiosity::view_importance(input, &cameras)
+    }
+
+    /// Gives the current solver the view importance of the users' cameras.
+    fn refresh_importance(&mut self) {
+        if self.job.is_none() {
+            return; // The next solve takes the cameras as they are then.
+        }
+        let importance = self.importance(&radiosity::from_scene(&self.scene));
+        if let Some(job) = self.job.as_mut() {
+            job.solver.set_view_importance(&importance);
+        }
+    }
+
+    fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
+        self.store.set_status(status.clone());
+        self.status = Some(status.clone());
+        effector.emit(Stimulus::Report(status));
+    }
+
+    fn fail(&mut self, message: String, effector: &mut Effector) {
+        let status = self.status_now(LightingState::Failed, Some(message));
+        self.emit_status(status, effector);
+    }
+
+    /// The last status (its figures kept; zero before the first one) moved to the current
+    /// scene revision with a new state and message.
+    fn status_now(&self, state: LightingState, message: Option<String>) -> LightingStatus {
+        let mut status = self.status.clone().unwrap_or(LightingStatus {
+            scene_revision: self.scene.revision,
+            state,
+            residual: None,
+            pending: 0,
+            iterations: 0,
+            elements: 0,
+            links: 0,
+            seconds: 0.0,
+            message: None,
+        });
+        status.scene_revision = self.scene.revision;
+        status.state = state;
+        status.message = message;
+        status
+    }
+
+    /// Starts solving the current scene: incrementally when a solver at the configured
+    /// settings exists and the change allows it ([`Solver::update`], whose local gather is
+    /// published at once as the first updated solution), else from scratch, warm-started
+    /// from the last solution.
+    fn start(&mut self, effector: &mut Effector) {
+        self.dirty = false;
+        let input = radiosity::from_scene(&self.scene);
+        let (fine, mut warm) = match self.job.take() {
+            Some(job) if !job.preview => (Some(job.solver), None),
+            Some(job) => (self.previous.take(), Some(job.solver)),
+            None => (self.previous.take(), None),
+        };
+        let fine = match fine {
+            Some(s) if *s.settings() == self.config.settings => Some(s),
+            other => {
+                warm = warm.or(other);
+                None
+            }
+        };
+        if let Some(solver) = fine {
+            match self.update(solver, &input, effector) {
+                // Refused as an update (objects added or removed without clustering):
+                // solve anew, from this solution.
+                Some(solver) => warm = Some(solver),
+                None => return,
+            }
+        }
+        if warm.is_some() {
+            self.previous = warm;
+        }
+        self.solve_anew(&input, effector);
+    }
+
+    /// Updates `solver` to `input` and publishes its first updated solution (or a failed
+    /// status); gives the solver back when the change is not an update's to make.
+    fn update(
+        &mut self,
+        mut solver: Solver,
+        input: &radiosity::Input,
+        effector: &mut Effector,
+    ) -> Option<Solver> {
+        let started = Instant::now();
+        match solver.update(input) {
+            Ok(_) => {
+                let importance = self.importance(input);
+                if !importance.is_empty() {
+                    solver.set_view_importance(&importance);
+                }
+                let report = solver.reports().last().copied().unwrap_or_default();
+                let stats = solver.stats();
+                self.job = Some(Job {
+                    solver,
+                    revision: self.scene.revision,
+                    started,
+                    iterations: 0,
+                    published: true,
+                    preview: false,
+                });
+                self.publish(effector);
+                let status = LightingStatus {
+                    scene_revision: self.scene.revision,
+                    state: LightingState::Budget,
+                    residual: Some(report.residual),
+                    pending: 0,
+                    iterations: 0,
+                    elements: stats.elements,
+                    links: stats.links,
+                    seconds: started.elapsed().as_secs_f64(),
+                    message: None,
+                };
+                self.emit_status(status, effector);
+                None
+            }
+            Err(radiosity::Error::Structural { .. }) => Some(solver),
+            Err(e) => {
+                self.fail(format!("the scene cannot be lit: {e}"), effector);
+                None
+            }
+        }
+    }
+
+    /// A new solve of `input`, coarse first when configured so, warm-started from the
+    /// previous solution.
+    fn solve_anew(&mut self, input: &radiosity::Input, effector: &mut Effector) {
+        let preview = self
+            .config
+            .preview_accuracy
+            .filter(|a| *a > self.config.settings.accuracy);
+        let mut settings = self.config.settings;
+        if let Some(a) = preview {
+            settings.accuracy = a;
+        }
+        let started = Instant::now();
+        match Solver::new(input, settings) {
+            Ok(mut solver) => {
+                // The previous solution is the initial guess (warm start): the first
+                // delivery after a change keeps the indirect light.
+                if let Some(prev) = &self.previous {
+                    solver.warm_start(prev);
+                }
+                let importance = self.importance(input);
+                if !importance.is_empty() {
+                    solver.set_view_importance(&importance);
+                }
+                let status = self.status_now(LightingState::Converging, None);
+                self.emit_status(status, effector);
+                self.job = Some(Job {
+                    solver,
+                    revision: self.scene.revision,
+                    started,
+                    iterations: 0,
+                    published: false,
+                    preview: preview.is_some(),
+                });
+            }
+            Err(e) => self.fail(format!("the scene cannot be lit: {e}"), effector),
+        }
+    }
+
+    /// After the coarse stage: the fine solve of the same scene, timed from the change.
+    fn refine(&mut self, started: Instant, iterations: usize) -> Result<(), radiosity::Error> {
+        let input = radiosity::from_scene(&self.scene);
+        let mut solver = Solver::new(&input, self.config.settings)?;
+        if let Some(coarse) = &self.job {
+            solver.warm_start(&coarse.solver);
+        }
+        let importance = self.importance(&input);
+        if !importance.is_empty() {
+            solver.set_view_importance(&importance);
+        }
+        self.job = Some(Job {
+            solver,
+            revision: self.scene.revision,
+            started,
+            iterations,
+            published: true,
+            preview: false,
+        });
+        Ok(())
+    }
+
+    /// One idle slice: one iteration of [`Solver::run`] (the stimuli that arrived meanwhile
+    /// come first, so the run stops after each iteration); publishes at the budget and when
+    /// the run's stopping rules end the stage.
+    fn step(&mut self, effector: &mut Effector) -> Activity {
+        let Some(job) = self.job.as_mut() else {
+            return Activity::Wait;
+        };
+        let t = Instant::now();
+        let progress = job
+            .solver
+            .run(&Until::converged(), |_, _| ControlFlow::Break(()));
+        let took = t.elapsed();
+        job.iterations += progress.iterations;
+        let report = job.solver.reports().last().copied().unwrap_or_default();
+        let at_limit = progress.stop == Stop::IterationLimit;
+        let finished = progress.converged || at_limit;
+        // Publish now if the next iteration (assumed as long as this one) would end past
+        // the budget: the textures then land within it, not one iteration after it.
+        let over_budget = job.started.elapsed() + took >= self.config.budget;
+        let state = if job.preview || !finished {
+            LightingState::Budget
+        } else if progress.converged {
+            LightingState::Converged
+        } else {
+            LightingState::NotConverged
+        };
+        if finished || (over_budget && !job.published) {
+            job.published = true;
+            let seconds = job.started.elapsed().as_secs_f64();
+            let status =
+                LightingStatus::of_report(job.revision, state, &report, job.iterations, seconds);
+            self.publish(effector);
+            self.emit_status(status, effector);
+        }
+        let Some(job) = self.job.as_ref() else {
+            return Activity::Wait;
+        };
+        if !finished {
+            Activity::Busy
+        } else if job.preview {
+            let (started, iterations) = (job.started, job.iterations);
+            if let Err(e) = self.refine(started, iterations) {
+                self.job = None;
+                self.fail(format!("the scene cannot be lit: {e}"), effector);
+                return Activity::Wait;
+            }
+            Activity::Busy
+        } else {
+            self.previous = self.job.take().map(|j| j.solver);
+            Activity::Wait
+        }
+    }
+
+    /// Computes the atlases, stores the changed ones under new versions and emits their
+    /// names and versions.
+    fn publish(&mut self, effector: &mut Effector) {
+        let Some(job) = self.job.as_ref() else {
+            return;
+        };
+        let atlases = job.solver.atlases(&self.config.textures);
+        let polygons = self.scene.world_polygons();
+        let mut layout = Layout::new();
+        for atlas in atlases {
+            let Some(object) = self.scene.get(scene::ObjectId(atlas.object)) else {
+                continue;
+            };
+            let name = object.name.clone();
+            let sides: &mut HashMap<SideKey, [[f32; 2]; 4]> =
+                layout.entry(name.clone()).or_default();
+            for tile in &atlas.tiles {
+                if let Some(p) = polygons.get(tile.patch as usize) {
+                    let key = SideKey {
+                        polygon: p.index,
+                        back: tile.back,
+                    };
+                    sides.insert(key, tile.uv);
+                }
+            }
+            let Atlas { image, .. } = atlas;
+            let latest = self.store.latest(&name);
+            let changed = match &latest {
+                None => true,
+                Some(old) => changed(&old.image, &image, self.config.change_threshold),
+            };
+            if changed {
+                let version = latest.map_or(1, |old| old.version + 1);
+                let image = Arc::new(image);
+                self.store.insert(&name, Version { version, image });
+                effector.emit(Stimulus::Texture { name, version });
+            }
+        }
+        self.store.set_layout(layout);
+    }
+}
+
+/// `max |a − b| > threshold × max(a, b)` over texels and channels, or different sizes.
+pub(super) fn changed(a: &Image, b: &Image, threshold: f32) -> bool {
+    if a.width != b.width || a.height != b.height {
+        return true;
+    }
+    let mut delta = 0.0f32;
+    let mut peak = 0.0f32;
+    for (x, y) in a.texels.iter().zip(&b.texels) {
+        for c in 0..3 {
+            delta = delta.max((x[c] - y[c]).abs());
+            peak = peak.max(x[c].abs()).max(y[c].abs());
+        }
+    }
+    delta > threshold * peak
+}
+
+impl Entity<Payloads> for LightingEntity {
+    fn name(&self) -> &str {
+        "eclairagiste"
+    }
+
+    fn kind(&self) -> EntityKind {
+        EntityKind::AutonomousObject
+    }
+
+    fn sensors(&self) -> Sensors {
+        Sensors::of(&[StimulusKind::Shape, StimulusKind::Presence])
+    }
+
+    fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
+        match &envelope.stimulus {
+            Stimulus::Presence(p) => {
+                if p.present {
+                    self.views.insert(p.user.clone(), camera(&p.pose));
+                } else {
+                    self.views.remove(&p.user);
+                }
+                self.refresh_importance();
+            }
+            Stimulus::Shape(shape) => self.perceive_shape(shape, effector),
+            _ => {}
+        }
+    }
+
+    fn on_idle(&mut self, effector: &mut Effector) -> Activity {
+        if self.dirty {
+            self.start(effector);
+            return Activity::Busy;
+        }
+        self.step(effector)
+    }
+}
+
+impl LightingEntity {
+    /// The shape sensor: the whole tree replaces the scene, a batch changes it.
+    fn perceive_shape(&mut self, shape: &ShapeStimulus, effector: &mut Effector) {
+        match shape {
+            ShapeStimulus::WholeTree { revision, vrml } => {
+                let mut options = scene::vrml::VrmlOptions::default();
+                options.load.sandboxed = true;
+                let loaded = vrml97::load_str("session.wrl", vrml, &options.load)
+                    .map_err(|e| e.to_string())
+                    .and_then(|world| {
+                        scene::vrml::from_world(&world, None, &options).map_err(|e| e.to_string())
+                    });
+                match loaded {
+                    Ok(mut scene) => {
+                        scene.revision = *revision;
+                        self.scene = scene;
+                        self.dirty = true;
+                    }
+                    Err(e) => self.fail(format!("cannot read the scene: {e}"), effector),
+                }
+            }
+            ShapeStimulus::Modifications { revision, batch } => {
+                if *revision <= self.scene.revision {
+                    return; // Already seen (a whole tree sent after it).
+                }
+                match self.scene.apply(batch) {
+                    Ok(_) => {
+                        self.scene.revision = *revision;
+                        self.dirty = true;
+                    }
+                    Err(e) => self.fail(format!("cannot apply a change: {e}"), effector),
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,332 @@
+//! The lighting entity on a stepped bus: solves, moves, removals and additions, coarse to
+//! fine, change detection, view importance.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+use std::time::Duration;
+
+use radiosity::Image;
+use scene::Scene;
+use viper::{EntityKind, Sensors, StimulusKind};
+
+use super::entity::changed;
+use super::*;
+
+/// The view importance of the users' poses, as the entity computes it.
+fn view_importance(scene: &Scene, views: &BTreeMap<String, viper::Pose>) -> Vec<f32> {
+    let cameras: Vec<radiosity::Camera> = views.values().map(camera).collect();
+    radiosity::view_importance(&radiosity::from_scene(scene), &cameras)
+}
+
+fn office() -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/office.wrl");
+    scene::load(&path).expect("the office example loads")
+}
+
+fn coarse() -> LightingConfig {
+    let mut c = LightingConfig::default();
+    c.settings.accuracy = 1e-2;
+    c
+}
+
+/// An in-process bus with a probe that senses textures and reports.
+fn probed_bus() -> (Bus, Port) {
+    let bus = Bus::in_process();
+    let port = bus
+        .port(
+            "probe",
+            EntityKind::InvisibleService,
+            Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
+        )
+        .unwrap();
+    (bus, port)
+}
+
+/// Steps the bus until the entity reports a final state for `revision`; returns the
+/// texture stimuli and statuses seen on the way.
+fn run(bus: &mut Bus, port: &Port, revision: u64) -> (Vec<(String, u64)>, Vec<LightingStatus>) {
+    let (mut textures, mut statuses) = (Vec::new(), Vec::new());
+    for _ in 0..10_000 {
+        bus.step();
+        while let Some(e) = port.try_recv() {
+            match &e.stimulus {
+                Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
+                Stimulus::Report(s) => {
+                    let s = s.clone();
+                    let done = s.scene_revision == revision
+                        && !matches!(s.state, LightingState::Converging | LightingState::Budget);
+                    statuses.push(s);
+                    if done {
+                        return (textures, statuses);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    panic!("no final status for revision {revision}: {statuses:?}");
+}
+
+#[test]
+fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
+    let scene = office();
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    let lamp = scene.find("DeskLamp").unwrap();
+    let mut transform = scene.get(lamp).unwrap().transform;
+    let mut moved = scene.clone();
+    bus.add(LightingEntity::new(scene, coarse(), store.clone()))
+        .unwrap();
+
+    let (first, statuses) = run(&mut bus, &port, 0);
+    let last = statuses.last().unwrap();
+    assert_eq!(last.state, LightingState::Converged, "{statuses:?}");
+    assert_eq!(statuses[0].state, LightingState::Converging);
+    let objects = moved
+        .world_polygons()
+        .iter()
+        .map(|p| p.object)
+        .collect::<std::collections::BTreeSet<_>>();
+    let named: std::collections::BTreeSet<_> = first.iter().map(|(n, _)| n.clone()).collect();
+    assert_eq!(
+        named.len(),
+        objects.len(),
+        "one texture per object with polygons"
+    );
+    assert_eq!(store.versions().len(), objects.len());
+    let layout = store.layout();
+    let sides: usize = moved
+        .world_polygons()
+        .iter()
+        .map(|p| 1 + p.two_sided as usize)
+        .sum();
+    let laid: usize = layout.values().map(HashMap::len).sum();
+    assert_eq!(laid, sides, "every side has texture coordinates");
+
+    // Move the lamp as the session would: the batch and the revision it leads to.
+    transform.translation.x -= 0.6;
+    let batch = vec![scene::Modification::SetTransform {
+        object: "DeskLamp".into(),
+        transform,
+    }];
+    moved.apply(&batch).unwrap();
+    port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+        revision: moved.revision,
+        batch,
+    }))
+    .unwrap();
+    let before = store.versions();
+    let (bumped, statuses) = run(&mut bus, &port, moved.revision);
+    assert_eq!(statuses.last().unwrap().state, LightingState::Converged);
+    // Incremental: the first status of the move is the update's own first
+    // solution, published before any iteration.
+    let first_of_move = statuses
+        .iter()
+        .find(|s| s.scene_revision == moved.revision)
+        .unwrap();
+    assert_eq!(
+        (first_of_move.state, first_of_move.iterations),
+        (LightingState::Budget, 0),
+        "{statuses:?}"
+    );
+    let after = store.versions();
+    let desk = "Desk1/Top/Shape1";
+    assert!(
+        after[desk] > before[desk],
+        "the desk under the lamp changed"
+    );
+    assert!(bumped.iter().all(|(n, v)| after[n] >= *v && *v > before[n]));
+    let unchanged = after.iter().filter(|(n, v)| before[*n] == **v).count();
+    eprintln!(
+        "{} of {} textures unchanged after the lamp move",
+        unchanged,
+        after.len()
+    );
+    assert!(unchanged > 0, "far objects keep their version");
+    // Versions name what the store holds.
+    for (name, version) in &after {
+        let image = store
+            .get(name, *version)
+            .expect("the announced version is kept");
+        assert!(image
+            .texels
+            .iter()
+            .all(|t| t.iter().all(|x| x.is_finite() && *x >= 0.0)));
+    }
+    assert!(store.get(desk, 999).is_none());
+
+    // A batch that does not apply: a failed status, nothing else changes.
+    let bad = vec![scene::Modification::Remove {
+        object: "NoSuchObject".into(),
+    }];
+    port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+        revision: moved.revision + 1,
+        batch: bad,
+    }))
+    .unwrap();
+    let (none, statuses) = run(&mut bus, &port, moved.revision);
+    assert!(none.is_empty());
+    let s = statuses.last().unwrap();
+    assert_eq!(s.state, LightingState::Failed);
+    assert!(
+        s.message.as_deref().unwrap_or("").contains("cannot apply"),
+        "{s:?}"
+    );
+    assert_eq!(store.versions(), after);
+}
+
+/// Objects removed and added are updates of the entity's solver: the
+/// first status of each change is the update's own first solution, before any
+/// iteration, as for a move; the removed object's shapes leave the texture layout
+/// and the added one's join it.
+#[test]
+fn removals_and_additions_are_updates() {
+    let scene = office();
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    let mut next = scene.clone();
+    bus.add(LightingEntity::new(scene, coarse(), store.clone()))
+        .unwrap();
+    run(&mut bus, &port, 0);
+    let laid = |store: &TextureStore, prefix: &str| {
+        store
+            .layout()
+            .keys()
+            .filter(|k| k.starts_with(prefix))
+            .count()
+    };
+    assert!(laid(&store, "Cabinet") > 0);
+    let crate_tree = "#VRML V2.0 utf8\nDEF Crate Transform { translation 2.0 0.25 2.0 \
+        children [ Shape { appearance Appearance { material Material { diffuseColor \
+        0.5 0.5 0.5 } } geometry Box { size 0.5 0.5 0.5 } } ] }\n";
+    for (what, batch) in [
+        (
+            "removed",
+            vec![scene::Modification::Remove {
+                object: "Cabinet".into(),
+            }],
+        ),
+        (
+            "added",
+            scene::modification_tree::parse(&next, std::path::Path::new("crate.wrl"), crate_tree)
+                .unwrap(),
+        ),
+    ] {
+        next.apply(&batch).unwrap();
+        port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+            revision: next.revision,
+            batch,
+        }))
+        .unwrap();
+        let (_, statuses) = run(&mut bus, &port, next.revision);
+        assert_eq!(
+            statuses.last().unwrap().state,
+            LightingState::Converged,
+            "{what}"
+        );
+        let first = statuses
+            .iter()
+            .find(|s| s.scene_revision == next.revision)
+            .unwrap();
+        assert_eq!(
+            (first.state, first.iterations),
+            (LightingState::Budget, 0),
+            "{what}: {statuses:?}"
+        );
+    }
+    assert_eq!(laid(&store, "Cabinet"), 0);
+    assert!(laid(&store, "Crate") > 0);
+}
+
+#[test]
+fn view_importance_marks_what_a_camera_sees() {
+    let scene = office();
+    let polygons = scene.world_polygons();
+    let none = view_importance(&scene, &BTreeMap::new());
+    assert!(none.iter().all(|&w| w == 0.0));
+    // Standing in the room at eye height, looking down −Z, then turned around.
+    let mut views = BTreeMap::new();
+    let pose = |yaw: f32| viper::Pose {
+        position: [3.0, 1.6, 2.5],
+        orientation: glam::Quat::from_rotation_y(yaw).to_array(),
+    };
+    views.insert("user#1".to_string(), pose(0.0));
+    let ahead = view_importance(&scene, &views);
+    views.insert("user#1".to_string(), pose(std::f32::consts::PI));
+    let behind = view_importance(&scene, &views);
+    assert_eq!(ahead.len(), polygons.len());
+    let count = |w: &[f32]| w.iter().filter(|&&x| x == 1.0).count();
+    assert!(
+        count(&ahead) > 0 && count(&ahead) < polygons.len(),
+        "{}",
+        count(&ahead)
+    );
+    assert!(count(&behind) > 0 && count(&behind) < polygons.len());
+    // What is seen ahead faces the camera and lies in front of it.
+    for (p, w) in polygons.iter().zip(&ahead) {
+        let c = p.vertices[..p.len as usize]
+            .iter()
+            .copied()
+            .sum::<glam::Vec3>()
+            / p.len as f32;
+        if *w == 1.0 {
+            assert!(c.z < 2.5, "in front (−Z): {c}");
+        }
+    }
+    // Two opposite views (cones of ±60°) share no surface: the orientation counts.
+    let both = ahead
+        .iter()
+        .zip(&behind)
+        .filter(|(a, b)| **a == 1.0 && **b == 1.0)
+        .count();
+    assert_eq!(both, 0);
+}
+
+#[test]
+fn coarse_to_fine_publishes_a_coarse_solution_first() {
+    let mut config = coarse();
+    config.preview_accuracy = Some(5e-2);
+    config.budget = Duration::from_secs(3600); // only the stages publish
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    bus.add(LightingEntity::new(office(), config, store.clone()))
+        .unwrap();
+    let (textures, statuses) = run(&mut bus, &port, 0);
+    let states: Vec<LightingState> = statuses.iter().map(|s| s.state).collect();
+    assert_eq!(
+        states,
+        [
+            LightingState::Converging,
+            LightingState::Budget,
+            LightingState::Converged
+        ]
+    );
+    let (coarse, fine) = (&statuses[1], &statuses[2]);
+    assert!(fine.elements > coarse.elements, "{coarse:?} {fine:?}");
+    assert!(fine.iterations > coarse.iterations, "iterations add up");
+    assert!(fine.seconds >= coarse.seconds, "timed from the change");
+    // Every object got a version from the coarse stage; most change again.
+    assert!(textures.iter().any(|(_, v)| *v == 2));
+    assert!(textures.iter().all(|(_, v)| *v <= 2));
+}
+
+#[test]
+fn change_threshold_is_relative_to_the_brightest_texel() {
+    let a = Image {
+        width: 2,
+        height: 1,
+        texels: vec![[100.0; 3], [1.0; 3]],
+    };
+    let mut b = a.clone();
+    b.texels[1][0] = 1.1; // 0.1 lm/m² on a 100 lm/m² atlas: 0.1 %
+    assert!(!changed(&a, &b, 2e-3));
+    b.texels[1][0] = 1.5; // 0.5 %
+    assert!(changed(&a, &b, 2e-3));
+    let c = Image {
+        width: 1,
+        height: 2,
+        texels: a.texels.clone(),
+    };
+    assert!(changed(&a, &c, 2e-3), "a new size is a change");
+    assert!(!changed(&a, &a, 0.0));
+}
