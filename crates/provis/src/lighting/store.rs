@@ -3,7 +3,7 @@
 //! it is also the entity's memory of the latest version and image of each texture — and
 //! the HTTP server reads it (the paper's textures are fetched by name and version).
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, RwLock};
 
 use radiosity::Image;
@@ -79,15 +79,6 @@ impl TextureStore {
     /// The latest version of texture `name`.
     pub fn latest(&self, name: &str) -> Option<Version> {
         self.read().textures.get(name)?.back().cloned()
-    }
-
-    /// The latest version number of every texture.
-    pub fn versions(&self) -> BTreeMap<String, u64> {
-        self.read()
-            .textures
-            .iter()
-            .filter_map(|(n, v)| v.back().map(|v| (n.clone(), v.version)))
-            .collect()
     }
 
     /// Texture coordinates of every side in the latest layout.

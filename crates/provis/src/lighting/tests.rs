@@ -67,6 +67,18 @@ fn run(bus: &mut Bus, port: &Port, revision: u64) -> (Vec<(String, u64)>, Vec<Li
     panic!("no final status for revision {revision}: {statuses:?}");
 }
 
+/// Records the versions the texture stimuli announced, checking that each is the store's
+/// latest.
+fn announce(store: &TextureStore, textures: &[(String, u64)], latest: &mut BTreeMap<String, u64>) {
+    for (name, version) in textures {
+        latest.insert(name.clone(), *version);
+    }
+    for (name, version) in latest.iter() {
+        let stored = store.latest(name).expect("an announced texture is stored");
+        assert_eq!(stored.version, *version, "{name}");
+    }
+}
+
 #[test]
 fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
     let scene = office();
@@ -93,7 +105,9 @@ fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
         objects.len(),
         "one texture per object with polygons"
     );
-    assert_eq!(store.versions().len(), objects.len());
+    let mut latest = BTreeMap::new();
+    announce(&store, &first, &mut latest);
+    assert_eq!(latest.len(), objects.len());
     let layout = store.layout();
     let sides: usize = moved
         .world_polygons()
@@ -115,7 +129,7 @@ fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
         batch,
     }))
     .unwrap();
-    let before = store.versions();
+    let before = latest.clone();
     let (bumped, statuses) = run(&mut bus, &port, moved.revision);
     assert_eq!(statuses.last().unwrap().state, LightingState::Converged);
     // Incremental: the first status of the move is the update's own first
@@ -129,7 +143,8 @@ fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
         (LightingState::Budget, 0),
         "{statuses:?}"
     );
-    let after = store.versions();
+    announce(&store, &bumped, &mut latest);
+    let after = latest.clone();
     let desk = "Desk1/Top/Shape1";
     assert!(
         after[desk] > before[desk],
@@ -172,7 +187,8 @@ fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
         s.message.as_deref().unwrap_or("").contains("cannot apply"),
         "{s:?}"
     );
-    assert_eq!(store.versions(), after);
+    announce(&store, &none, &mut latest);
+    assert_eq!(latest, after);
 }
 
 /// Objects removed and added are updates of the entity's solver: the

@@ -99,7 +99,6 @@ pub struct Server {
     shutdown: Option<oneshot::Sender<()>>,
     task: Option<tokio::task::JoinHandle<()>>,
     bus: Option<BusThread>,
-    store: Arc<TextureStore>,
 }
 
 /// The viper bus lives on a thread of its own (entities are not `Send` futures); dropping
@@ -172,7 +171,7 @@ impl Server {
         hub::spawn_sensor(hub.clone(), inbox);
         let state = AppState {
             hub: hub.clone(),
-            store: store.clone(),
+            store,
             max_role: config.max_role,
             next_connection: Arc::default(),
         };
@@ -218,7 +217,6 @@ impl Server {
             shutdown: Some(shutdown),
             task: Some(task),
             bus: Some(bus),
-            store,
         })
     }
 
@@ -230,11 +228,6 @@ impl Server {
     /// `http://ADDR/`.
     pub fn url(&self) -> String {
         format!("http://{}/", self.addr)
-    }
-
-    /// The textures the lighting entity published.
-    pub fn store(&self) -> &Arc<TextureStore> {
-        &self.store
     }
 
     /// Serves until the process gets Ctrl-C, then stops.
