@@ -130,7 +130,6 @@ impl LightingEntity {
     }
 
     fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
-        self.store.set_status(status.clone());
         self.status = Some(status.clone());
         effector.emit(Stimulus::Report(status));
     }

@@ -26,7 +26,7 @@
 
 //!
 //! Rooms: [`entity`](LightingEntity) (the solves and publications), [`TextureStore`] (the
-//! pixels, the layout, the latest status), [`LightingStatus`] (the report), and the
+//! pixels and the layout), [`LightingStatus`] (the report), and the
 //! stimuli of Provis's bus ([`Payloads`]). Which patches the users' cameras see is the
 //! engine's [`radiosity::view_importance`].
 

@@ -1,14 +1,12 @@
-//! The texture store: every kept version of every atlas the lighting entity produced, the
-//! texture coordinates of the latest layout and the latest status. The entity writes it —
-//! it is also the entity's memory of the latest version and image of each texture — and
-//! the HTTP server reads it (the paper's textures are fetched by name and version).
+//! The texture store: every kept version of every atlas the lighting entity produced and
+//! the texture coordinates of the latest layout. The entity writes it — it is also the
+//! entity's memory of the latest version and image of each texture — and the HTTP server
+//! reads it (the paper's textures are fetched by name and version).
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, RwLock};
 
 use radiosity::Image;
-
-use super::status::LightingStatus;
 
 /// How many versions of each texture the store keeps (older ones are 404).
 pub const KEPT_VERSIONS: usize = 4;
@@ -36,9 +34,9 @@ pub struct Version {
     pub image: Arc<Image>,
 }
 
-/// The textures the lighting entity produced: every kept version of every atlas, the
-/// texture coordinates of the latest layout, and the latest status. Shared between the
-/// entity (writer) and the HTTP server (readers).
+/// The textures the lighting entity produced: every kept version of every atlas and the
+/// texture coordinates of the latest layout. Shared between the entity (writer) and the
+/// HTTP server (readers).
 #[derive(Debug, Default)]
 pub struct TextureStore {
     inner: RwLock<StoreInner>,
@@ -49,7 +47,6 @@ struct StoreInner {
     /// Per texture name, its kept versions, oldest first.
     textures: HashMap<String, VecDeque<Version>>,
     layout: Arc<Layout>,
-    status: Option<LightingStatus>,
 }
 
 impl TextureStore {
@@ -86,11 +83,6 @@ impl TextureStore {
         self.read().layout.clone()
     }
 
-    /// The latest status.
-    pub fn status(&self) -> Option<LightingStatus> {
-        self.read().status.clone()
-    }
-
     /// Keeps a new version of texture `name` (the oldest beyond [`KEPT_VERSIONS`] go).
     pub(super) fn insert(&self, name: &str, version: Version) {
         let mut inner = self.write();
@@ -106,9 +98,5 @@ impl TextureStore {
         if *inner.layout != layout {
             inner.layout = Arc::new(layout);
         }
-    }
-
-    pub(super) fn set_status(&self, status: LightingStatus) {
-        self.write().status = Some(status);
     }
 }

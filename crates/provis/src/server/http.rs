@@ -39,7 +39,9 @@ pub(crate) async fn scene(State(app): State<AppState>) -> Response {
 
 /// `GET /api/lighting`.
 pub(crate) async fn lighting(State(app): State<AppState>) -> Response {
-    json(&app.store.status(), "no-cache")
+    // What the WebSocket clients were told last (the hub's, in event order).
+    let status = lock(&app.hub).lighting().cloned();
+    json(&status, "no-cache")
 }
 
 /// The query of a texture request.
