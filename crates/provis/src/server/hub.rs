@@ -145,10 +145,10 @@ impl Hub {
     }
 
     /// A lighting solution arrived: its textures' new versions, then the status.
-    fn lit(&mut self, textures: Vec<(String, u64)>, status: LightingStatus) {
+    fn lit(&mut self, textures: Vec<NewVersion>, status: LightingStatus) {
         let now = self.now();
         let mut events = Vec::new();
-        for (name, version) in textures {
+        for NewVersion { name, version } in textures {
             events.extend(self.session.record_texture(
                 &name,
                 version,
@@ -165,6 +165,12 @@ impl Hub {
         );
         self.lighting = Some(status);
     }
+}
+
+/// A new version of a texture, as the lighting entity's texture stimulus names it.
+struct NewVersion {
+    name: String,
+    version: u64,
 }
 
 /// Announces lapsed leases.
@@ -195,7 +201,10 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
                     continue;
                 };
                 match &envelope.stimulus {
-                    Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
+                    Stimulus::Texture { name, version } => textures.push(NewVersion {
+                        name: name.clone(),
+                        version: *version,
+                    }),
                     Stimulus::Report(status) => {
                         let Some(hub) = hub.upgrade() else {
                             return;
