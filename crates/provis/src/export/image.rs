@@ -60,20 +60,7 @@ pub fn write_exr(image: &Image, w: impl Write + Seek) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn img(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Image {
-        let mut texels = Vec::new();
-        for y in 0..h {
-            for x in 0..w {
-                texels.push(f(x, y));
-            }
-        }
-        Image {
-            width: w,
-            height: h,
-            texels,
-        }
-    }
+    use crate::export::tone::tests::img;
 
     #[test]
     fn png_round_trip() {

@@ -72,10 +72,11 @@ pub fn display_byte(exposed: f32) -> u8 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn img(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Image {
+    /// A `w` × `h` image with texel `f(x, y)` (for the encoders' tests too).
+    pub(crate) fn img(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Image {
         let mut texels = Vec::new();
         for y in 0..h {
             for x in 0..w {

@@ -79,6 +79,20 @@ fn announce(store: &TextureStore, textures: &[(String, u64)], latest: &mut BTree
     }
 }
 
+/// The first status of `revision` is the update's own first solution, published before
+/// any iteration.
+fn assert_first_is_the_update(statuses: &[LightingStatus], revision: u64, what: &str) {
+    let first = statuses
+        .iter()
+        .find(|s| s.scene_revision == revision)
+        .unwrap();
+    assert_eq!(
+        (first.state, first.iterations),
+        (LightingState::Budget, 0),
+        "{what}: {statuses:?}"
+    );
+}
+
 #[test]
 fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
     let scene = office();
@@ -132,17 +146,8 @@ fn solves_on_start_then_re_solves_a_move_and_bumps_only_changed_atlases() {
     let before = latest.clone();
     let (bumped, statuses) = run(&mut bus, &port, moved.revision);
     assert_eq!(statuses.last().unwrap().state, LightingState::Converged);
-    // Incremental: the first status of the move is the update's own first
-    // solution, published before any iteration.
-    let first_of_move = statuses
-        .iter()
-        .find(|s| s.scene_revision == moved.revision)
-        .unwrap();
-    assert_eq!(
-        (first_of_move.state, first_of_move.iterations),
-        (LightingState::Budget, 0),
-        "{statuses:?}"
-    );
+    // Incremental: the first status of the move is the update's own first solution.
+    assert_first_is_the_update(&statuses, moved.revision, "moved");
     announce(&store, &bumped, &mut latest);
     let after = latest.clone();
     let desk = "Desk1/Top/Shape1";
@@ -240,15 +245,7 @@ fn removals_and_additions_are_updates() {
             LightingState::Converged,
             "{what}"
         );
-        let first = statuses
-            .iter()
-            .find(|s| s.scene_revision == next.revision)
-            .unwrap();
-        assert_eq!(
-            (first.state, first.iterations),
-            (LightingState::Budget, 0),
-            "{what}: {statuses:?}"
-        );
+        assert_first_is_the_update(&statuses, next.revision, what);
     }
     assert_eq!(laid(&store, "Cabinet"), 0);
     assert!(laid(&store, "Crate") > 0);
