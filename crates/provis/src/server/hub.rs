@@ -6,12 +6,10 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::{Duration, Instant};
 
-use tokio::sync::{mpsc, Notify};
-use viper::{Port, Stimulus};
-
-use crate::lighting::{LightingStatus, STATUS_VERB};
+use crate::lighting::{LightingStatus, Port, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{Event, EventBody, LeaveReason, Millis, Session, UserId};
+use tokio::sync::{mpsc, Notify};
 
 /// Messages queued for one connection before it counts as too slow and is dropped.
 pub(crate) const OUTBOX_CAPACITY: usize = 4096;
@@ -147,11 +145,11 @@ impl Hub {
     }
 
     /// A lighting solution arrived: its textures' new versions, then the status.
-    fn lit(&mut self, textures: Vec<(String, u64)>, status: LightingStatus) {
+    fn lit(&mut self, textures: Vec<NewVersion>, status: LightingStatus) {
         let now = self.now();
         let mut events = Vec::new();
-        for (name, version) in textures {
-            events.extend(self.session.record_lit_texture(
+        for NewVersion { name, version } in textures {
+            events.extend(self.session.record_texture(
                 &name,
                 version,
                 Some(status.scene_revision),
@@ -167,6 +165,12 @@ impl Hub {
         );
         self.lighting = Some(status);
     }
+}
+
+/// A new version of a texture, as the lighting entity's texture stimulus names it.
+struct NewVersion {
+    name: String,
+    version: u64,
 }
 
 /// Announces lapsed leases.
@@ -197,16 +201,15 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
                     continue;
                 };
                 match &envelope.stimulus {
-                    Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
-                    Stimulus::Order { verb, args, .. } if verb == STATUS_VERB => {
-                        let Ok(status) = serde_json::from_value::<LightingStatus>(args.clone())
-                        else {
-                            continue;
-                        };
+                    Stimulus::Texture { name, version } => textures.push(NewVersion {
+                        name: name.clone(),
+                        version: *version,
+                    }),
+                    Stimulus::Report(status) => {
                         let Some(hub) = hub.upgrade() else {
                             return;
                         };
-                        lock(&hub).lit(std::mem::take(&mut textures), status);
+                        lock(&hub).lit(std::mem::take(&mut textures), status.clone());
                     }
                     _ => {}
                 }

@@ -1,4 +1,4 @@
-//! `provis serve` (DESIGN §5, issue #5): one authoritative [`Session`] behind HTTP and a
+//! `provis serve` (DESIGN §5): one authoritative [`Session`] behind HTTP and a
 //! WebSocket (axum on tokio), and the lighting entity on a viper bus beside it.
 //!
 //! ```text
@@ -17,6 +17,8 @@
 pub mod client;
 mod http;
 mod hub;
+mod mesh;
+mod texture;
 mod ws;
 
 use std::net::SocketAddr;
@@ -30,15 +32,13 @@ use axum::Router;
 use scene::Scene;
 use tokio::sync::oneshot;
 use tower_http::services::ServeDir;
-use viper::{Bus, EntityKind, Port, Sensors, StimulusKind};
+use viper::{EntityKind, Sensors, StimulusKind};
 
-use crate::lighting::{LightingConfig, LightingEntity, TextureStore};
+use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 
-pub use http::{
-    encode_png, encode_texture, f16_bits, scene_mesh, MeshObject, SceneMesh, TextureFormat,
-    TEXTURE_MAGIC,
-};
+pub use mesh::{scene_mesh, MeshObject, SceneMesh};
+pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
 use hub::Hub;
 
@@ -99,7 +99,6 @@ pub struct Server {
     shutdown: Option<oneshot::Sender<()>>,
     task: Option<tokio::task::JoinHandle<()>>,
     bus: Option<BusThread>,
-    store: Arc<TextureStore>,
 }
 
 /// The viper bus lives on a thread of its own (entities are not `Send` futures); dropping
@@ -136,7 +135,7 @@ fn start_bus(
                 let inbox = bus.port(
                     "session-sensor",
                     EntityKind::InvisibleService,
-                    Sensors::of(&[StimulusKind::Texture, StimulusKind::Order]),
+                    Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
                 )?;
                 bus.spawn(LightingEntity::new(scene, lighting, store))?;
                 Ok::<_, viper::TransportError>((out, inbox))
@@ -172,7 +171,7 @@ impl Server {
         hub::spawn_sensor(hub.clone(), inbox);
         let state = AppState {
             hub: hub.clone(),
-            store: store.clone(),
+            store,
             max_role: config.max_role,
             next_connection: Arc::default(),
         };
@@ -218,7 +217,6 @@ impl Server {
             shutdown: Some(shutdown),
             task: Some(task),
             bus: Some(bus),
-            store,
         })
     }
 
@@ -230,11 +228,6 @@ impl Server {
     /// `http://ADDR/`.
     pub fn url(&self) -> String {
         format!("http://{}/", self.addr)
-    }
-
-    /// The textures the lighting entity published.
-    pub fn store(&self) -> &Arc<TextureStore> {
-        &self.store
     }
 
     /// Serves until the process gets Ctrl-C, then stops.

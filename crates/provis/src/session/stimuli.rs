@@ -1,11 +1,14 @@
 //! The session on the entity/stimulus bus: what it sends the lighting entity's shape sensor
-//! (§3.1.2: the whole tree once, then modification batches) and what it takes from its
-//! shape effector (texture names and versions).
+//! (§3.1.2: the whole tree once, then modification batches) and the users' presence. What
+//! it takes from the lighting entity's shape effector (texture names and versions) it
+//! records with [`Session::record_texture`].
 
-use viper::{Presence, ShapeStimulus, Stimulus};
+use viper::Presence;
+
+use crate::lighting::{ShapeStimulus, Stimulus};
 
 use super::event::{Event, EventBody};
-use super::{Millis, Session};
+use super::Session;
 
 impl Session {
     /// The whole scene as a shape stimulus, for a shape sensor that starts (or restarts).
@@ -14,15 +17,6 @@ impl Session {
             revision: self.scene().revision,
             vrml: scene::export::vrml::to_vrml(self.scene()),
         })
-    }
-
-    /// Takes a stimulus from another entity. A texture stimulus records the new version
-    /// and returns the event to broadcast; anything else is not for the session (`None`).
-    pub fn perceive(&mut self, stimulus: &Stimulus, now: Millis) -> Option<Event> {
-        match stimulus {
-            Stimulus::Texture { name, version } => self.record_texture(name, *version, now),
-            _ => None,
-        }
     }
 }
 
@@ -44,7 +38,7 @@ impl Event {
     }
 
     /// The presence stimulus a camera move or a departure means for entities that follow
-    /// the users' views (the lighting entity's view importance, issue #4). `None` for
+    /// the users' views (the lighting entity's view importance). `None` for
     /// other events.
     pub fn presence_stimulus(&self) -> Option<Stimulus> {
         match &self.body {
