@@ -15,19 +15,12 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use glam::Vec3;
+use provis::export::tone::luminance;
 use serde::Serialize;
 
 use super::options::{BudgetOption, SolveOptions};
 use super::read::{load_scene, ReadOptions};
 use super::solve;
-
-/// Rec. 709 luminance weights (DESIGN §4).
-pub const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
-
-/// Luminance-weighted (photometric) value of an RGB triple of lm/m² values.
-pub fn luminance(rgb: [f32; 3]) -> f32 {
-    REC709[0] * rgb[0] + REC709[1] * rgb[1] + REC709[2] * rgb[2]
-}
 
 /// One query point: position (m) and unit normal.
 #[derive(Clone, Copy, Debug, PartialEq)]

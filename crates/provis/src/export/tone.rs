@@ -28,14 +28,19 @@ pub const KEY_VALUE: f32 = 0.18;
 pub const TONE_MAPPING: &str =
     "png = sRGB(clamp(exposure * B, 0, 1)); exposure = 0.18 / log-average luminance of lit texels";
 
+/// Luminance-weighted (photometric) value of an RGB triple of lm/m² values:
+/// `Y = 0.2126 R + 0.7152 G + 0.0722 B` (Rec. 709, DESIGN §4).
+pub fn luminance(rgb: [f32; 3]) -> f32 {
+    REC709[0] * rgb[0] + REC709[1] * rgb[1] + REC709[2] * rgb[2]
+}
+
 /// The default exposure `k` (1 / (lm/m²)) for a set of images:
 /// `k = KEY_VALUE / exp(mean ln Y)` over their lit texels; 1 when nothing is lit.
 pub fn default_exposure<'a>(images: impl IntoIterator<Item = &'a Image>) -> f32 {
     let (mut sum, mut n) = (0.0f64, 0u64);
     for img in images {
         for t in &img.texels {
-            // Y = 0.2126 R + 0.7152 G + 0.0722 B
-            let y = REC709[0] * t[0] + REC709[1] * t[1] + REC709[2] * t[2];
+            let y = luminance(*t);
             if y > 0.0 && y.is_finite() {
                 sum += (y as f64).ln();
                 n += 1;
