@@ -174,7 +174,11 @@ impl Solver {
                 };
                 let mut h = [[0.0f32; 3]; 3];
                 if let Some(i) = old {
-                    let (at, old, k_lin) = &d.before[i];
+                    let Before {
+                        at,
+                        link: old,
+                        k_lin,
+                    } = &d.before[i];
                     match d.old.get(*at) {
                         Some(Share::Element(share)) => h = *share,
                         _ => {
@@ -213,9 +217,9 @@ impl Solver {
                     .filter_map(|&(_, k)| pairs[k].0.map(|i| &d.before[i]));
                 // Those taken before the move, the others computed now.
                 let (taken, now): (Vec<&Before>, Vec<&Before>) =
-                    olds.partition(|b| d.old.get(b.0).is_some());
+                    olds.partition(|b| d.old.get(b.at).is_some());
                 let old =
-                    self.cluster_deposits_of(c, now.iter().map(|b| &b.1), &self.gather.surfaces);
+                    self.cluster_deposits_of(c, now.iter().map(|b| &b.link), &self.gather.surfaces);
                 let news = group.iter().map(|&(_, k)| pairs[k].1);
                 let new = self.cluster_deposits_of(c, news, &self.gather.surfaces);
                 let lo = self.clusters.clusters[c.0 as usize].sides.0 as usize;
@@ -223,7 +227,7 @@ impl Solver {
                     .map(|j| [0, 1, 2].map(|ch| new[ch][j] - old[ch][j]))
                     .collect();
                 for b in taken {
-                    if let Some(Share::Cluster(share)) = d.old.get(b.0) {
+                    if let Some(Share::Cluster(share)) = d.old.get(b.at) {
                         for (x, s) in change.iter_mut().zip(share) {
                             for ch in 0..3 {
                                 x[ch] -= s[ch];

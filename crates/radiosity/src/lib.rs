@@ -99,7 +99,7 @@ pub use from_scene::from_scene;
 pub use input::{Input, InputPatch, PointLight, Spot};
 pub use params::{Basis, Method, Norm, Settings};
 pub use refine::RECHECK_GROWTH;
-pub use report::{EnergyBalance, IterationReport, IterationTimings, Stats};
+pub use report::{EnergyBalance, IterationReport, IterationTimings, Reinserted, Stats};
 pub use rows::ROW_SUM_LIMIT;
 pub use run::{Progress, Stop, Until};
 pub use solution::{SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};

@@ -603,7 +603,7 @@ impl Solver {
         let k = c.0 as usize;
         let before = m.before;
         let changed =
-            &before[before.partition_point(|x| x.0 < a)..before.partition_point(|x| x.0 < b)];
+            &before[before.partition_point(|x| x.at < a)..before.partition_point(|x| x.at < b)];
         if changed.is_empty() || m.clusters[k] || exact {
             return None;
         }
@@ -612,20 +612,20 @@ impl Solver {
         let lin = |l: &Link| linear.then(|| self.stored_k_lin(l)).flatten();
         let mut next = changed.iter().peekable();
         let (old_fp, _) = cache.key_of(run.iter().enumerate().map(|(t, l)| {
-            match next.next_if(|x| x.0 as usize == a as usize + t) {
-                Some(x) => (&x.1, x.2.as_ref()),
+            match next.next_if(|x| x.at as usize == a as usize + t) {
+                Some(x) => (&x.link, x.k_lin.as_ref()),
                 None => (l, lin(l)),
             }
         }));
         if old_fp != cached {
             return None;
         }
-        let now = changed.iter().map(|x| &self.links[x.0 as usize]);
+        let now = changed.iter().map(|x| &self.links[x.at as usize]);
         let new = self.cluster_deposits_of(c, now, surfaces);
         if new[0].len() != cache.c_h[k].len() {
             return None;
         }
-        let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.1), surfaces);
+        let old = self.cluster_deposits_of(c, changed.iter().map(|x| &x.link), surfaces);
         let h = cache.c_h[k].iter().enumerate().map(|(j, h)| {
             let d = |ch: usize| (h[ch] + new[ch][j] - old[ch][j]).max(0.0);
             [d(0), d(1), d(2)]

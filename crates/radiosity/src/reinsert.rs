@@ -17,6 +17,7 @@
 use crate::cluster::ClusterId;
 use crate::geometry::Aabb;
 use crate::link::{Link, Node};
+use crate::report::Reinserted;
 use crate::solver::Solver;
 
 impl Solver {
@@ -60,10 +61,10 @@ impl Solver {
     /// Re-inserts the clusters `nodes` under one new root beside the old one (module
     /// docs); returns those re-inserted and the links created. No killed link may be left
     /// (their ends are not followed).
-    pub(crate) fn reinsert(&mut self, nodes: &[u32]) -> (usize, usize) {
+    pub(crate) fn reinsert(&mut self, nodes: &[u32]) -> Reinserted {
         debug_assert_eq!(self.order.dead, 0);
         let Some(Node::Cluster(root)) = self.clusters.root else {
-            return (0, 0);
+            return Reinserted::default();
         };
         // Taken out one after the other (each one's share of the links through its
         // ancestors, those the earlier ones were given included), then joined.
@@ -76,7 +77,7 @@ impl Solver {
             }
         }
         if out.is_empty() {
-            return (0, 0);
+            return Reinserted::default();
         }
         // A new root over the old one and them; the side order and every range anew.
         let mut children = vec![Node::Cluster(root)];
@@ -108,7 +109,10 @@ impl Solver {
         self.links.extend(new);
         self.order.unsorted = true;
         self.order.tail = None;
-        (out.len(), created)
+        Reinserted {
+            clusters: out.len(),
+            links: created,
+        }
     }
 
     /// Takes cluster `n` out of its parent (module docs): the links through its strict
@@ -263,7 +267,7 @@ mod tests {
             s.iterate();
             assert!(s.changes.reinsert_pending.is_empty());
             assert_eq!(s.clusters.clusters.len(), clusters + 1);
-            assert_eq!(s.reports().last().unwrap().reinserted.0, 1);
+            assert_eq!(s.reports().last().unwrap().reinserted.clusters, 1);
             let Some(Node::Cluster(root)) = s.clusters.root else {
                 panic!("a root cluster")
             };
@@ -326,8 +330,8 @@ mod tests {
         );
         let clusters = s.clusters.clusters.len();
         let r = s.iterate();
-        assert_eq!(r.reinserted.0, 2);
-        assert!(r.reinserted.1 > 0);
+        assert_eq!(r.reinserted.clusters, 2);
+        assert!(r.reinserted.links > 0);
         assert_eq!(s.clusters.clusters.len(), clusters + 1);
         let pairs = s.audit_pairs();
         assert_eq!((pairs.doubled, pairs.missing), (0, 0), "{pairs:?}");

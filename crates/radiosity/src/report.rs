@@ -50,10 +50,9 @@ pub struct IterationReport {
     /// [`Solver::update`], [`crate::UpdateReport::links_folded`]).
     pub folded: usize,
     /// Moved objects re-inserted in the cluster hierarchy at the start of this iteration
-    /// (they had left their clusters, [`crate::Solver::update`]), and the links that
-    /// took over their share of their old ancestors' links.
+    /// (they had left their clusters, [`crate::Solver::update`]).
     #[serde(default)]
-    pub reinserted: (usize, usize),
+    pub reinserted: Reinserted,
     /// Links gathered afresh; the others' receivers reused their last gather, their
     /// sources having changed by less than [`Settings::regather`] × the tolerance
     /// ([`crate::selective`]). Killed links waiting in place ([`Link::dead`]) count with
@@ -131,4 +130,14 @@ pub struct Stats {
     pub iterations: usize,
     /// Shadow rays cast.
     pub rays: u64,
+}
+
+/// What the re-insertion of moved objects did at the start of an iteration
+/// ([`IterationReport::reinserted`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct Reinserted {
+    /// Clusters of moved objects re-inserted.
+    pub clusters: usize,
+    /// Links that took over their share of their old ancestors' links.
+    pub links: usize,
 }

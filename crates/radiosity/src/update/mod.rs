@@ -858,7 +858,7 @@ impl Solver {
         let keep_before = !self.order.unsorted;
         let created = self.links.len() - report.links_created;
         let deltas = crate::delta::Deltas {
-            now: before.iter().map(|b| self.links[b.0 as usize]).collect(),
+            now: before.iter().map(|b| self.links[b.at as usize]).collect(),
             new: self.links[created..].to_vec(),
             before,
             full,

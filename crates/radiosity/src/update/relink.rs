@@ -287,12 +287,17 @@ impl Solver {
         let before_of = |s: &Solver, i: usize| -> Before {
             let l = s.links[i];
             let k_lin = linear.then(|| s.stored_k_lin(&l).copied()).flatten();
-            (i as u32, l, k_lin)
+            Before {
+                at: i as u32,
+                link: l,
+                k_lin,
+            }
         };
         let mut before = Vec::new();
         for (&i, f) in re.iter().zip(&fresh) {
             let old = before_of(self, i);
-            changed[i] = self.store_reevaluated(i, f, mixed(old.1.receiver) || mixed(old.1.source));
+            changed[i] =
+                self.store_reevaluated(i, f, mixed(old.link.receiver) || mixed(old.link.source));
             report.links_changed += changed[i] as usize;
             if changed[i] {
                 before.push(old);
@@ -342,7 +347,7 @@ impl Solver {
             let mut merged = Vec::with_capacity(before.len() + removed_before.len());
             let mut removed = removed_before.into_iter().peekable();
             for b in before {
-                while let Some(r) = removed.next_if(|r| r.0 < b.0) {
+                while let Some(r) = removed.next_if(|r| r.at < b.at) {
                     merged.push(r);
                 }
                 merged.push(b);

@@ -27,7 +27,15 @@ pub(crate) struct LinkScan {
 /// it with a different result): its position, the link and its linear coefficients
 /// (with the linear basis). The first updated solution corrects a cluster receiver's
 /// cached deposits by these ([`Solver::gather_and_push_pull_local`]).
-pub(crate) type Before = (u32, Link, Option<[f32; 8]>);
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Before {
+    /// Its position in the links.
+    pub at: u32,
+    /// The link as it was.
+    pub link: Link,
+    /// Its linear coefficients then (linear basis).
+    pub k_lin: Option<[f32; 8]>,
+}
 
 impl Solver {
     /// The node classes for the sides flagged `moved` and the links with something to
