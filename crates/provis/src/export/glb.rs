@@ -51,6 +51,49 @@ fn f32_bytes(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
+/// One object's vertex arrays: positions, normals, atlas coordinates, triangle indices,
+/// and the positions' bounds (glTF requires them on `POSITION`).
+struct MeshArrays {
+    pos: Vec<f32>,
+    nor: Vec<f32>,
+    uv: Vec<f32>,
+    idx: Vec<u32>,
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl MeshArrays {
+    fn of(faces: &[super::Face]) -> MeshArrays {
+        let (mut pos, mut nor, mut uv, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for f in faces {
+            let base = (pos.len() / 3) as u32;
+            let normal = f.normal().normalize().to_array();
+            for j in 0..f.len {
+                let p = f.positions[j].to_array();
+                for c in 0..3 {
+                    lo[c] = lo[c].min(p[c]);
+                    hi[c] = hi[c].max(p[c]);
+                }
+                pos.extend_from_slice(&p);
+                nor.extend_from_slice(&normal);
+                uv.extend_from_slice(&f.uv[j]);
+            }
+            for t in f.triangles() {
+                idx.extend(t.iter().map(|&k| base + k as u32));
+            }
+        }
+        MeshArrays {
+            pos,
+            nor,
+            uv,
+            idx,
+            lo,
+            hi,
+        }
+    }
+}
+
 /// Builds the GLB of `export`; `pngs[i]` is the encoded PNG atlas of `export.objects[i]`.
 pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
     anyhow::ensure!(
@@ -71,25 +114,14 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
         if faces.is_empty() {
             continue;
         }
-        let (mut pos, mut nor, mut uv, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for f in &faces {
-            let base = (pos.len() / 3) as u32;
-            let normal = f.normal().normalize().to_array();
-            for j in 0..f.len {
-                let p = f.positions[j].to_array();
-                for c in 0..3 {
-                    lo[c] = lo[c].min(p[c]);
-                    hi[c] = hi[c].max(p[c]);
-                }
-                pos.extend_from_slice(&p);
-                nor.extend_from_slice(&normal);
-                uv.extend_from_slice(&f.uv[j]);
-            }
-            for t in f.triangles() {
-                idx.extend(t.iter().map(|&k| base + k as u32));
-            }
-        }
+        let MeshArrays {
+            pos,
+            nor,
+            uv,
+            idx,
+            lo,
+            hi,
+        } = MeshArrays::of(&faces);
         let n = pos.len() / 3;
         let mut accessor = |bin: &mut Bin,
                             bytes: Vec<u8>,
@@ -197,12 +229,17 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
         gltf["buffers"] = json!([{"byteLength": bin.data.len()}]);
         gltf["extensionsUsed"] = json!(["KHR_materials_unlit"]);
     }
-    let mut js = serde_json::to_vec(&gltf)?;
+    container(serde_json::to_vec(&gltf)?, &bin.data)
+}
+
+/// The GLB container: the header, the JSON chunk (`js`, padded with spaces) and the BIN
+/// chunk (`bin`, already padded), glTF 2.0 §4.4.
+fn container(mut js: Vec<u8>, bin: &[u8]) -> anyhow::Result<Vec<u8>> {
     while js.len() % 4 != 0 {
         js.push(b' ');
     }
-    let with_bin = !bin.data.is_empty();
-    let total = 12 + 8 + js.len() + if with_bin { 8 + bin.data.len() } else { 0 };
+    let with_bin = !bin.is_empty();
+    let total = 12 + 8 + js.len() + if with_bin { 8 + bin.len() } else { 0 };
     let total =
         u32::try_from(total).map_err(|_| anyhow::anyhow!("scene.glb would exceed 4 GiB"))?;
     let mut out = Vec::with_capacity(total as usize);
@@ -213,9 +250,9 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
     out.extend_from_slice(&CHUNK_JSON.to_le_bytes());
     out.extend_from_slice(&js);
     if with_bin {
-        out.extend_from_slice(&(bin.data.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
         out.extend_from_slice(&CHUNK_BIN.to_le_bytes());
-        out.extend_from_slice(&bin.data);
+        out.extend_from_slice(bin);
     }
     Ok(out)
 }
