@@ -60,14 +60,22 @@ impl Solver {
             Node::Element(e) => el_triggered[e.0 as usize],
             Node::Cluster(c) => cl_triggered[c.0 as usize],
         };
-        let mut pending: Vec<usize> = (0..self.links.len())
-            .into_par_iter()
-            .with_min_len(4096)
-            .filter(|&i| {
-                let l = &self.links[i];
-                !l.dead && (l.stale || is_triggered(l.source))
+        // The links to examine, in link order: a scan of the whole link array, by chunks
+        // in parallel with a plain loop in each (the scan is memory bound).
+        const CHUNK: usize = 4096;
+        let mut pending: Vec<usize> = self
+            .links
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(k, chunk)| {
+                let examine = |l: &Link| !l.dead && (l.stale || is_triggered(l.source));
+                (chunk.iter().enumerate())
+                    .filter(|&(_, l)| examine(l))
+                    .map(|(j, _)| k * CHUNK + j)
+                    .collect::<Vec<usize>>()
             })
-            .collect();
+            .collect::<Vec<Vec<usize>>>()
+            .concat();
         let mut accepted_sources: Vec<Node> = Vec::new();
         let old_len = self.links.len();
         let mut dead = vec![false; self.links.len()];
