@@ -483,15 +483,8 @@ impl Solver {
         }
         self.elements.elements = out;
         self.gather.cache.remap_elements(&old_ids);
-        self.rows.cache.remap_elements(&old_ids);
-        use crate::element::follow_compaction;
-        if !self.refine.checked.elements.is_empty() {
-            self.refine.checked.elements =
-                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
-        }
-        if !self.rows.scale.is_empty() {
-            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
-        }
+        self.rows.follow_elements(&old_ids);
+        self.refine.checked.follow_elements(&old_ids);
         removed
     }
 }

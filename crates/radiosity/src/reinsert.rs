@@ -88,12 +88,9 @@ impl Solver {
         self.clusters.assign_sides(joined, &mut order);
         self.clusters.side_order = order;
         self.refit_clusters();
-        if !self.refine.checked.clusters.is_empty() {
-            self.refine
-                .checked
-                .clusters
-                .resize(self.clusters.clusters.len(), 0.0);
-        }
+        self.refine
+            .checked
+            .grow_clusters(self.clusters.clusters.len());
         self.gather.cache.clusters_changed();
         self.rows.cache.forget();
         self.gather.cluster_power.clear();

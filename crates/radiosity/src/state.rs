@@ -4,6 +4,7 @@
 //! `impl Solver` blocks that work on the model and on their own state. What a solution
 //! file keeps of them is listed in `solution` (its format does not follow this layout).
 
+use crate::element::follow_compaction;
 use crate::link::Ends;
 use crate::moved_boxes::MovedBoxes;
 use crate::quadrature::GaussLegendre;
@@ -94,6 +95,21 @@ impl Checked {
         self.elements.clear();
         self.clusters.clear();
     }
+
+    /// The elements were renumbered (`old_ids[i]`: the old id of element `i`, `NONE` for a
+    /// new one, which is examined in full): the per-element levels follow.
+    pub fn follow_elements(&mut self, old_ids: &[u32]) {
+        if !self.elements.is_empty() {
+            self.elements = follow_compaction(&self.elements, old_ids, 0.0);
+        }
+    }
+
+    /// The cluster tree has `n` clusters now (new ones appended): they are examined in full.
+    pub fn grow_clusters(&mut self, n: usize) {
+        if !self.clusters.is_empty() {
+            self.clusters.resize(n, 0.0);
+        }
+    }
 }
 
 /// The row-sum guard ([`crate::ROW_SUM_LIMIT`], `rows`).
@@ -106,6 +122,17 @@ pub(crate) struct RowGuard {
     pub age: RowScaleAge,
     /// The row sums' cluster parts per receiver run.
     pub cache: RowCache,
+}
+
+impl RowGuard {
+    /// The elements were renumbered (`old_ids[i]`: the old id of element `i`, `NONE` for a
+    /// new one, which is not capped): the per-element scales and cached sums follow.
+    pub fn follow_elements(&mut self, old_ids: &[u32]) {
+        self.cache.remap_elements(old_ids);
+        if !self.scale.is_empty() {
+            self.scale = follow_compaction(&self.scale, old_ids, 1.0);
+        }
+    }
 }
 
 /// How much changed since [`RowGuard::scale`] was last computed from all links.

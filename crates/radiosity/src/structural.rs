@@ -217,15 +217,8 @@ impl Solver {
         self.gather
             .cache
             .insert_elements(&old_ids, &self.elements.elements);
-        self.rows.cache.remap_elements(&old_ids);
-        use crate::element::follow_compaction;
-        if !self.refine.checked.elements.is_empty() {
-            self.refine.checked.elements =
-                follow_compaction(&self.refine.checked.elements, &old_ids, 0.0);
-        }
-        if !self.rows.scale.is_empty() {
-            self.rows.scale = follow_compaction(&self.rows.scale, &old_ids, 1.0);
-        }
+        self.rows.follow_elements(&old_ids);
+        self.refine.checked.follow_elements(&old_ids);
         // Sides.
         for (i, s) in new.iter().enumerate() {
             self.side_info.push(SideInfo {
@@ -255,12 +248,9 @@ impl Solver {
         if self.settings.clustering {
             let added: Vec<u32> = (n as u32..total as u32).collect();
             self.clusters.graft(&self.side_info, &added);
-            if !self.refine.checked.clusters.is_empty() {
-                self.refine
-                    .checked
-                    .clusters
-                    .resize(self.clusters.clusters.len(), 0.0);
-            }
+            self.refine
+                .checked
+                .grow_clusters(self.clusters.clusters.len());
         }
         self.gather.cache.clusters_changed();
         self.gather.cluster_power.clear();
@@ -548,19 +538,15 @@ impl Solver {
         };
         self.gather.cache.remap_elements(old_ids);
         self.gather.cache.clusters_changed();
-        self.rows.cache.remap_elements(old_ids);
+        self.rows.follow_elements(old_ids);
         self.rows.cache.forget();
-        use crate::element::follow_compaction;
-        if !self.refine.checked.elements.is_empty() {
-            self.refine.checked.elements =
-                follow_compaction(&self.refine.checked.elements, old_ids, 0.0);
-        }
+        self.refine.checked.follow_elements(old_ids);
         if !self.refine.checked.clusters.is_empty() {
-            self.refine.checked.clusters =
-                follow_compaction(&self.refine.checked.clusters, &old_clusters, 0.0);
-        }
-        if !self.rows.scale.is_empty() {
-            self.rows.scale = follow_compaction(&self.rows.scale, old_ids, 1.0);
+            self.refine.checked.clusters = crate::element::follow_compaction(
+                &self.refine.checked.clusters,
+                &old_clusters,
+                0.0,
+            );
         }
         self.gather.cluster_power.clear();
         self.gather.surfaces = Default::default();
