@@ -125,6 +125,11 @@ enum Checked {
     },
 }
 
+/// The largest vertex coordinate the engine takes, metres (any axis): far beyond a
+/// building, well within single precision's range, so that boxes, shafts and the BVH stay
+/// finite.
+pub const MAX_COORDINATE: f32 = 1.0e6;
+
 /// Checks input polygon `i` (errors for NaN or out-of-range values) and builds it.
 fn check_patch(i: usize, p: &InputPatch) -> Result<Checked, Error> {
     if p.len != 3 && p.len != 4 {
@@ -137,6 +142,12 @@ fn check_patch(i: usize, p: &InputPatch) -> Result<Checked, Error> {
         return Err(Error::Geometry {
             patch: i,
             what: "vertex coordinates must be finite",
+        });
+    }
+    if (p.vertices[..p.len as usize].iter()).any(|v| v.abs().max_element() > MAX_COORDINATE) {
+        return Err(Error::Geometry {
+            patch: i,
+            what: "vertex coordinates must be within ±1e6 m",
         });
     }
     if p.reflectance.iter().any(|r| !(0.0..1.0).contains(r)) {
@@ -226,6 +237,12 @@ impl Input {
                 return Err(Error::Light {
                     light: i,
                     what: "position must be finite",
+                });
+            }
+            if l.position.abs().max_element() > MAX_COORDINATE {
+                return Err(Error::Light {
+                    light: i,
+                    what: "position must be within ±1e6 m",
                 });
             }
             if l.flux.iter().any(|f| !(f.is_finite() && *f >= 0.0)) {

@@ -245,6 +245,40 @@ fn bad_input() {
         Solver::new(&inp, Settings::default()).err(),
         Some(Error::Geometry { patch: 2, .. })
     ));
+    // Coordinates beyond the engine's range (a move to 3e38 m): refused, by the solver and
+    // by an update, which changes nothing; just inside the range, taken.
+    let good = input(&faces, 0.5, |i| if i == 0 { 10.0 } else { 0.0 }, |_| 0);
+    let mut solved = Solver::new(&good, Settings::default()).unwrap();
+    solved.solve();
+    for far in [3e38f32, 1e38, -2.0e6] {
+        let mut inp = good.clone();
+        for v in &mut inp.patches[4].vertices {
+            v.x += far;
+        }
+        let e = Solver::new(&inp, Settings::default()).err();
+        assert!(
+            matches!(e, Some(Error::Geometry { patch: 4, .. })),
+            "{far}: {e:?}"
+        );
+        let before = solved.stats();
+        assert!(solved.update(&inp).is_err(), "{far}");
+        assert_eq!(solved.stats(), before);
+        let mut lit = good.clone();
+        lit.point_lights.push(radiosity::PointLight {
+            position: Vec3::new(far, 0.5, 0.5),
+            flux: [100.0; 3],
+            spot: None,
+        });
+        assert!(matches!(
+            Solver::new(&lit, Settings::default()).err(),
+            Some(Error::Light { light: 0, .. })
+        ));
+    }
+    let mut inp = good.clone();
+    for v in &mut inp.patches[4].vertices {
+        v.x += 0.9 * radiosity::MAX_COORDINATE;
+    }
+    assert!(Solver::new(&inp, Settings::default()).is_ok());
     // Zero-area polygons: warning, skipped, no NaN.
     let mut inp = input(&faces, 0.5, |i| if i == 0 { 10.0 } else { 0.0 }, |_| 0);
     let mut degenerate = inp.patches[3];

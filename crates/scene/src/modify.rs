@@ -489,6 +489,14 @@ fn check_nonneg(field: &str, c: Rgb) -> Result<(), Error> {
     Ok(())
 }
 
+/// The largest translation (and centre) a modification may give an object, metres: a
+/// building site, with room to spare; beyond it single-precision coordinates lose the
+/// millimetres a model needs.
+pub const MAX_TRANSLATION: f32 = 1.0e5;
+
+/// The range of a modification's scale factors (absolute value, per axis).
+pub const SCALE_RANGE: [f32; 2] = [1.0e-4, 1.0e4];
+
 fn check_transform(t: &Transform) -> Result<(), Error> {
     let finite = t.translation.is_finite()
         && t.rotation.is_finite()
@@ -501,6 +509,23 @@ fn check_transform(t: &Transform) -> Result<(), Error> {
     if t.scale.abs().min_element() <= 0.0 {
         return Err(Error::msg(format!(
             "transform scale {:?} must be non-zero on every axis",
+            t.scale.to_array()
+        )));
+    }
+    for (what, v) in [("translation", t.translation), ("center", t.center)] {
+        if v.length() > MAX_TRANSLATION {
+            return Err(Error::msg(format!(
+                "transform {what} {:?} is out of range: at most {MAX_TRANSLATION:e} m from the parent's origin",
+                v.to_array()
+            )));
+        }
+    }
+    let [lo, hi] = SCALE_RANGE;
+    if t.scale.abs().cmplt(glam::Vec3::splat(lo)).any()
+        || t.scale.abs().cmpgt(glam::Vec3::splat(hi)).any()
+    {
+        return Err(Error::msg(format!(
+            "transform scale {:?} is out of range: each factor's size in [{lo:e}, {hi:e}]",
             t.scale.to_array()
         )));
     }

@@ -608,6 +608,19 @@ fn invalid_orders_leave_everything_unchanged() {
         transform: at(f32::NAN, 0.0, 0.0),
     };
     assert_eq!(code(c.s.submit(d, nan, t(1))), ErrorCode::Invalid);
+    // Out of the model's range: a move to 3e38 m, a scale of 1e30 (they used to reach the
+    // engine and `/api/scene`).
+    for far in [mv("Chair", 3e38), mv("Chair", 1e38)] {
+        assert_eq!(code(c.s.submit(d, far, t(1))), ErrorCode::Invalid);
+    }
+    let huge = Order::Move {
+        object: "Chair".into(),
+        transform: Transform {
+            scale: Vec3::splat(1e30),
+            ..Default::default()
+        },
+    };
+    assert_eq!(code(c.s.submit(d, huge, t(1))), ErrorCode::Invalid);
     assert_eq!(
         code(c.s.submit(d, mv("Chiar", 1.0), t(1))),
         ErrorCode::UnknownObject

@@ -372,3 +372,48 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn transforms_out_of_range_are_refused_and_change_nothing() {
+    let mut s = office();
+    let before = format!("{s:?}");
+    let scaled = |k: f32| Transform {
+        scale: Vec3::new(1.0, k, 1.0),
+        ..Transform::IDENTITY
+    };
+    let centred = Transform {
+        center: Vec3::new(0.0, 0.0, 2.0e5),
+        ..Transform::IDENTITY
+    };
+    for (t, what) in [
+        (moved(3e38), "translation"),
+        (moved(1e38), "translation"),
+        (moved(-1.5e5), "translation"),
+        (centred, "center"),
+        (scaled(1e30), "scale"),
+        (scaled(-2e4), "scale"),
+        (scaled(1e-5), "scale"),
+    ] {
+        let err = s
+            .apply(&[Modification::SetTransform {
+                object: "Desk".into(),
+                transform: t,
+            }])
+            .unwrap_err();
+        assert!(err.message.contains(what), "{what}: {}", err.message);
+        assert!(err.message.contains("out of range"), "{}", err.message);
+        assert_eq!(format!("{s:?}"), before, "{what}: nothing changed");
+    }
+    // At the limits: taken.
+    for t in [
+        moved(MAX_TRANSLATION),
+        scaled(SCALE_RANGE[0]),
+        scaled(-SCALE_RANGE[1]),
+    ] {
+        s.apply(&[Modification::SetTransform {
+            object: "Desk".into(),
+            transform: t,
+        }])
+        .unwrap();
+    }
+}
