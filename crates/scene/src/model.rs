@@ -30,6 +30,7 @@ pub fn luminance(c: Rgb) -> f32 {
 /// A VRML97 `Transform` decomposition (ISO/IEC 14772-1 §6.52):
 /// `P' = T · C · R · SR · S · SR⁻¹ · C⁻¹ · P`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Transform {
     /// T.
     pub translation: Vec3,

@@ -20,6 +20,7 @@ use crate::model::*;
 
 /// Fields of a material to change; `None` leaves a field as it is.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MaterialPatch {
     /// Diffuse reflectance ρ, each component in [0, 1).
     pub reflectance: Option<Rgb>,
@@ -45,6 +46,7 @@ impl MaterialPatch {
 /// Fields of a light to change; `None` leaves a field as it is. Geometry fields that do not
 /// apply to the light's kind are an error.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LightPatch {
     /// Switched on or off.
     pub on: Option<bool>,

@@ -56,6 +56,7 @@ impl StimulusKind {
 /// A position and orientation in world space (metres; unit quaternion `[x, y, z, w]`, the
 /// camera looking down its −Z as in VRML).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Pose {
     /// Position.
     pub position: [f32; 3],

@@ -144,6 +144,11 @@ fn bad_input_is_refused_with_a_code_never_a_panic() {
         r#"{"type":"order","id":1,"order":{"type":"move","object":"Chair"}}"#,
         r#"{"type":"order","id":1,"order":{"type":"set-role","user":1,"role":"god"}}"#,
         r#"{"type":"hello","v":1,"name":"Ana"} trailing"#,
+        // Unknown fields inside an order, its transform, patch or camera pose.
+        r#"{"type":"order","id":1,"order":{"type":"remove","object":"Chair","force":true}}"#,
+        r#"{"type":"order","id":1,"order":{"type":"move","object":"Chair","transform":{"translation":[0,0,0],"rotation":[0,0,0,1],"scale":[1,1,1],"scale_orientation":[0,0,0,1],"center":[0,0,0],"skew":1}}}"#,
+        r#"{"type":"order","id":1,"order":{"type":"set-material","target":"Oak","patch":{"reflectance":[0.5,0.5,0.5],"glow":1}}}"#,
+        r#"{"type":"order","id":1,"order":{"type":"set-light","object":"Lamp","patch":{"on":true,"volume":11}}}"#,
         "{\"type\":\"chat\",\"text\":\"\u{0}\"}",
     ];
     for text in malformed {

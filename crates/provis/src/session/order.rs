@@ -8,7 +8,7 @@ use super::user::{Role, UserId};
 
 /// An order from a user's avatar (or their Constructeur) to the session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case")]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Order {
     /// Sets an object's local transform (a drag step, or a one-off placement).
     Move {
