@@ -598,3 +598,44 @@ async fn a_kicked_user_is_disconnected_and_their_leases_end() {
     assert_eq!(admin.recv_type("accepted", SHORT).await.unwrap()["id"], 3);
     server.stop().await;
 }
+
+/// `/docs` serves `DATA/docs/` and nothing outside it: a symbolic link there (to the
+/// system's password file) and `..` are refused with 404.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn docs_never_leave_the_data_folder() {
+    let data = std::env::temp_dir().join(format!("provis-data-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&data);
+    std::fs::create_dir_all(data.join("docs/DeskLamp")).unwrap();
+    std::fs::write(data.join("docs/DeskLamp/manual.md"), "# The desk lamp\n").unwrap();
+    std::fs::write(data.join("outside.txt"), "not a document").unwrap();
+    std::os::unix::fs::symlink("/etc/passwd", data.join("docs/passwd")).unwrap();
+    std::os::unix::fs::symlink(&data, data.join("docs/up")).unwrap();
+    let mut config = config();
+    config.data_dir = Some(data.clone());
+    let server = Server::start(office(), config)
+        .await
+        .expect("server starts");
+    let addr = server.local_addr();
+    let (code, headers, body) = get(addr, "/docs/DeskLamp/manual.md").await;
+    assert_eq!(code, 200);
+    assert_eq!(body, b"# The desk lamp\n");
+    assert!(header(&headers, "content-type").is_some_and(|t| t.starts_with("text/markdown")));
+    for refused in [
+        "/docs/passwd",
+        "/docs/up/outside.txt",
+        "/docs/../outside.txt",
+        "/docs/%2E%2E/outside.txt",
+        "/docs/DeskLamp/..%2F..%2Foutside.txt",
+        "/docs/DeskLamp",
+        "/docs/missing.md",
+    ] {
+        let (code, _, body) = get(addr, refused).await;
+        assert_eq!(code, 404, "{refused}");
+        assert!(
+            !String::from_utf8_lossy(&body).contains("root:"),
+            "{refused}"
+        );
+    }
+    drop(server);
+    std::fs::remove_dir_all(&data).unwrap();
+}

@@ -104,8 +104,3 @@ pub(crate) async fn texture(
     )
         .into_response()
 }
-
-/// 404 for routes with nothing behind them (`/docs/…` without `--data`).
-pub(crate) async fn not_found() -> Response {
-    (StatusCode::NOT_FOUND, "no documentation here").into_response()
-}

@@ -15,6 +15,7 @@
 //! `/api/lighting`, `/textures/{name}/{version}` (immutable), `/docs/{path}`.
 
 pub mod client;
+pub mod docs;
 mod http;
 mod hub;
 mod mesh;
@@ -90,6 +91,8 @@ pub(crate) struct AppState {
     pub store: Arc<TextureStore>,
     pub max_role: Role,
     pub next_connection: Arc<std::sync::atomic::AtomicU64>,
+    /// `DATA/docs` (`--data`), served by [`docs::route`].
+    pub docs_dir: Option<Arc<PathBuf>>,
 }
 
 /// A running server. Dropping it stops it (the listener, every connection, the lighting
@@ -174,17 +177,15 @@ impl Server {
             store,
             max_role: config.max_role,
             next_connection: Arc::default(),
+            docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
         };
-        let mut app = Router::new()
+        let app = Router::new()
             .route("/ws", get(ws::route))
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
             .route("/textures/{*path}", get(http::texture));
-        app = match &config.data_dir {
-            Some(dir) => app.nest_service("/docs", ServeDir::new(dir.join("docs"))),
-            None => app.route("/docs/{*path}", get(http::not_found)),
-        };
         let app = app
+            .route("/docs/{*path}", get(docs::route))
             .fallback_service(ServeDir::new(&config.viewer_dir))
             .with_state(state);
         let listener = tokio::net::TcpListener::bind(config.addr)
