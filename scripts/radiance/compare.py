@@ -3,7 +3,7 @@
 
 For each scene: our solver computes illuminance on an N x N work-plane grid (the
 `illuminance_points` example of crates/radiosity, `--grid N --height H`); the scene is
-converted to Radiance with `provis convert SCENE OUT.rad` (crates/scene/src/export_radiance.rs:
+converted to Radiance with `provis convert SCENE OUT.rad` (crates/scene/src/export/radiance.rs:
 our photometric units per channel, no 179 lm/W factor), compiled with `oconv`, and `rtrace -I`
 computes the illuminance at the same points and normals. Reports the RMS and the maximum of
 the relative difference (ours - Radiance) / Radiance, over points whose Radiance illuminance
