@@ -639,3 +639,69 @@ async fn docs_never_leave_the_data_folder() {
     drop(server);
     std::fs::remove_dir_all(&data).unwrap();
 }
+
+/// The status line of a raw HTTP/1.1 request of `path` with the given extra headers.
+async fn status_of(addr: std::net::SocketAddr, path: &str, headers: &str) -> String {
+    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let request = format!("GET {path} HTTP/1.1\r\n{headers}Connection: close\r\n\r\n");
+    s.write_all(request.as_bytes()).await.unwrap();
+    // The status line comes first (a 101's connection then stays open: read what came).
+    let mut raw = vec![0u8; 4096];
+    let n = tokio::time::timeout(SHORT, s.read(&mut raw))
+        .await
+        .map_or(0, |r| r.unwrap_or(0));
+    let text = String::from_utf8_lossy(&raw[..n]).to_string();
+    text.lines().next().unwrap_or_default().to_string()
+}
+
+/// Another web page cannot join (its `Origin`), nor read the routes through DNS rebinding
+/// (its `Host`): 403; the server's own origin and host, and clients that send no
+/// `Origin`, are served.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn foreign_origins_and_hosts_are_refused() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let port = addr.port();
+    let upgrade = "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n\
+                   Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n";
+    let ws = |host: String, origin: Option<&str>| {
+        let origin = origin
+            .map(|o| format!("Origin: {o}\r\n"))
+            .unwrap_or_default();
+        format!("Host: {host}\r\n{origin}{upgrade}")
+    };
+    let own = format!("http://127.0.0.1:{port}");
+    let local = format!("127.0.0.1:{port}");
+    for (headers, expected) in [
+        (ws(local.clone(), Some(&own)), "101"),
+        (
+            ws(
+                format!("localhost:{port}"),
+                Some(&format!("http://localhost:{port}")),
+            ),
+            "101",
+        ),
+        (ws(local.clone(), None), "101"),
+        (ws(local.clone(), Some("http://evil.example")), "403"),
+        (ws(local.clone(), Some("null")), "403"),
+        (
+            ws(
+                format!("evil.example:{port}"),
+                Some(&format!("http://evil.example:{port}")),
+            ),
+            "403",
+        ),
+    ] {
+        let line = status_of(addr, "/ws", &headers).await;
+        assert!(line.contains(expected), "{headers:?}: {line}");
+    }
+    for (host, expected) in [
+        (local.clone(), "200"),
+        (format!("evil.example:{port}"), "403"),
+    ] {
+        let line = status_of(addr, "/api/lighting", &format!("Host: {host}\r\n")).await;
+        assert!(line.contains(expected), "{host}: {line}");
+    }
+    let line = status_of(addr, "/api/lighting", "").await;
+    assert!(!line.contains("200"), "no Host: {line}");
+}

@@ -36,6 +36,11 @@ pub struct ServeArgs {
     /// The highest role a user may ask for (viewer, participant, designer, admin).
     #[arg(long, default_value = "designer")]
     pub max_role: RoleArg,
+    /// An origin whose pages may use the server besides its own address (repeatable), such
+    /// as `https://provis.example.org` behind a proxy of that name. Requests with another
+    /// `Host` or `Origin` are refused (403): no other web page can join the session.
+    #[arg(long = "allow-origin", value_name = "ORIGIN")]
+    pub allow_origin: Vec<String>,
 }
 
 /// A role on the command line.
@@ -93,6 +98,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         data_dir: args.data,
         viewer_dir: args.viewer.unwrap_or_else(default_viewer_dir),
         max_role: args.max_role.into(),
+        allowed_origins: args.allow_origin,
         ..ServerConfig::default()
     };
     config.lighting.budget = args.budget.0;

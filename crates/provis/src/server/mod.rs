@@ -19,6 +19,7 @@ pub mod docs;
 mod http;
 mod hub;
 mod mesh;
+pub mod origin;
 mod texture;
 mod ws;
 
@@ -59,6 +60,8 @@ pub struct ServerConfig {
     pub session: SessionConfig,
     /// The lighting entity's budget and settings.
     pub lighting: LightingConfig,
+    /// Origins allowed besides the server's own address (`--allow-origin`; [`origin`]).
+    pub allowed_origins: Vec<String>,
 }
 
 impl Default for ServerConfig {
@@ -70,6 +73,7 @@ impl Default for ServerConfig {
             max_role: Role::Designer,
             session: SessionConfig::default(),
             lighting: LightingConfig::default(),
+            allowed_origins: Vec::new(),
         }
     }
 }
@@ -184,14 +188,16 @@ impl Server {
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
             .route("/textures/{*path}", get(http::texture));
-        let app = app
-            .route("/docs/{*path}", get(docs::route))
-            .fallback_service(ServeDir::new(&config.viewer_dir))
-            .with_state(state);
         let listener = tokio::net::TcpListener::bind(config.addr)
             .await
             .with_context(|| format!("cannot listen on {}", config.addr))?;
         let addr = listener.local_addr()?;
+        let allowed = origin::Allowed::new(addr, &config.allowed_origins);
+        let app = app
+            .route("/docs/{*path}", get(docs::route))
+            .fallback_service(ServeDir::new(&config.viewer_dir))
+            .with_state(state)
+            .layer(axum::middleware::from_fn_with_state(allowed, origin::guard));
         let (shutdown, stop) = oneshot::channel::<()>();
         let ticker = hub.clone();
         let task = tokio::spawn(async move {
