@@ -705,3 +705,61 @@ async fn foreign_origins_and_hosts_are_refused() {
     let line = status_of(addr, "/api/lighting", "").await;
     assert!(!line.contains("200"), "no Host: {line}");
 }
+
+/// A flood of orders and of chat lines is cut by the rate limits (`rate-limited` errors,
+/// not silence), the connection stays usable once the client slows down, and the others
+/// are served meanwhile.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn floods_are_rate_limited() {
+    let server = server().await;
+    let addr = server.local_addr();
+    let (mut a, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let (mut b, _) = WsClient::join(addr, "Bob", "viewer").await.unwrap();
+    // 600 moves at once (a drag sends 10 a second).
+    for k in 0..600u64 {
+        let x = 1.0 + 0.001 * k as f32;
+        a.order(k, move_to("Chair1", [x, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]))
+            .await
+            .unwrap();
+    }
+    let (mut accepted, mut limited) = (0, 0);
+    while accepted + limited < 600 {
+        let m = a.recv(WAIT).await.expect("a reply to every order");
+        match m["type"].as_str() {
+            Some("accepted") => accepted += 1,
+            Some("error") if m["code"] == "rate-limited" => limited += 1,
+            Some("error") => panic!("unexpected error {m}"),
+            _ => {}
+        }
+    }
+    assert!(
+        limited > 0 && accepted >= 200,
+        "accepted {accepted}, limited {limited}"
+    );
+    assert!(limited >= 300, "most of the flood is refused: {limited}");
+    // Another user is served meanwhile.
+    still_usable(&mut b, 1).await;
+    // A chat flood: the first lines go through, then `rate-limited`.
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    for k in 0..40u64 {
+        a.order(
+            1000 + k,
+            json!({"type": "chat", "text": format!("line {k}")}),
+        )
+        .await
+        .unwrap();
+    }
+    let (mut said, mut refused) = (0, 0);
+    while said + refused < 40 {
+        let m = a.recv(WAIT).await.expect("a reply to every chat line");
+        match m["type"].as_str() {
+            Some("accepted") => said += 1,
+            Some("error") if m["code"] == "rate-limited" => refused += 1,
+            _ => {}
+        }
+    }
+    assert!((10..=12).contains(&said), "said {said}, refused {refused}");
+    // Slowed down, the connection goes on.
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    still_usable(&mut a, 2).await;
+}

@@ -20,6 +20,7 @@ mod http;
 mod hub;
 mod mesh;
 pub mod origin;
+pub mod rate;
 mod texture;
 mod ws;
 

@@ -4,6 +4,7 @@
 
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
+use std::time::Instant;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
@@ -12,10 +13,11 @@ use futures_util::{SinkExt, StreamExt};
 use tokio::sync::{mpsc, Notify};
 
 use super::hub::{lock, Client, Outgoing, OUTBOX_CAPACITY};
+use super::rate::{self, Limits};
 use super::AppState;
 use crate::protocol::{decode_client, encode_server, ClientMessage, ErrorCode, ServerMessage};
 use crate::protocol::{MAX_MESSAGE_BYTES, VERSION};
-use crate::session::{Role, UserId};
+use crate::session::{Order, Role, UserId};
 
 /// Frames larger than this close the connection (the WebSocket layer's own limit);
 /// messages between [`MAX_MESSAGE_BYTES`] and it get a `too-large` error and the
@@ -35,6 +37,7 @@ struct Connection {
     user: Option<UserId>,
     tx: mpsc::Sender<Outgoing>,
     dropped: Arc<Notify>,
+    limits: Limits,
 }
 
 impl Connection {
@@ -89,6 +92,7 @@ async fn connection(socket: WebSocket, app: AppState) {
         user: None,
         tx,
         dropped: Arc::new(Notify::new()),
+        limits: Limits::new(Instant::now()),
     };
     loop {
         let dropped = conn.dropped.clone();
@@ -132,6 +136,29 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
             };
         }
     };
+    // Rate limits (`rate`): every message, and chat lines apart.
+    let now = Instant::now();
+    let id = match &message {
+        ClientMessage::Order { id, .. } | ClientMessage::Ping { id } => Some(*id),
+        _ => None,
+    };
+    let chat = matches!(
+        &message,
+        ClientMessage::Order {
+            order: Order::Chat { .. },
+            ..
+        }
+    );
+    if !conn.limits.messages.admit(now) || (chat && !conn.limits.chat.admit(now)) {
+        let what = if chat { "chat lines" } else { "messages" };
+        let (burst, rate) = if chat { rate::CHAT } else { rate::MESSAGES };
+        conn.error(
+            id,
+            ErrorCode::RateLimited,
+            format!("too many {what}: at most {burst} at once, then {rate} a second"),
+        );
+        return Flow::Continue;
+    }
     match message {
         ClientMessage::Hello { name, role, .. } => {
             if conn.user.is_some() {
