@@ -44,7 +44,10 @@
 //! # Inline
 //!
 //! Local `url`s (plain paths or `file:` URLs, relative to the including file's folder) are
-//! read with [`vrml97::load_path`] and their nodes put under the `Inline` object. A file
+//! read with [`vrml97::load_path`] and their nodes put under the `Inline` object. They must
+//! lie inside the main scene file's folder: absolute paths and paths leading out of it
+//! (`..`, a symbolic link) give an `inline-outside` warning and are not read, so a scene
+//! file cannot make the server read (and quote in an error) any other file. A file
 //! that includes itself (directly or not) gives an `inline-cycle` warning and is not
 //! followed again; a URL with no readable local file gives `inline-missing`; remote URLs
 //! are not fetched (`inline-missing` too). An inlined file that fails to parse is an error.
@@ -130,6 +133,7 @@ pub fn from_world(
     options: &VrmlOptions,
 ) -> Result<Scene, Error> {
     let mut imp = Importer::new(options);
+    imp.inline_root = base.map(canonical);
     imp.units(world);
     imp.diagnostics(&world.sources, &world.warnings);
     if let Some(main) = world.sources.files().first() {
@@ -199,6 +203,9 @@ struct Importer<'o> {
     /// Geometry node (by address) → its tessellation, shared by every USE.
     meshes: HashMap<usize, (NodeRef, Arc<Tessellation>, bool)>,
     inline_stack: Vec<PathBuf>,
+    /// The folder `Inline` files must lie in: the main file's (canonical); `None`: no
+    /// local file is followed.
+    inline_root: Option<PathBuf>,
     inline_loads: usize,
     objects_made: usize,
     polygons_made: usize,
@@ -276,6 +283,7 @@ impl<'o> Importer<'o> {
             counters: HashMap::new(),
             meshes: HashMap::new(),
             inline_stack: Vec::new(),
+            inline_root: None,
             inline_loads: 0,
             objects_made: 0,
             polygons_made: 0,
@@ -613,6 +621,7 @@ impl<'o> Importer<'o> {
             return Ok(());
         }
         let mut chosen = None;
+        let mut outside = Vec::new();
         for url in urls {
             let url = url.trim();
             let url = url.split('#').next().unwrap_or("");
@@ -626,16 +635,36 @@ impl<'o> Importer<'o> {
                 url
             };
             let p = Path::new(local);
-            let p = match (&ctx.base, p.is_absolute()) {
-                (Some(b), false) => b.join(p),
-                _ => p.to_path_buf(),
+            // Relative to the including file's folder, and inside the main file's.
+            let (Some(base), Some(root), false) = (&ctx.base, &self.inline_root, p.is_absolute())
+            else {
+                outside.push(url);
+                continue;
             };
+            let p = base.join(p);
             if p.is_file() {
+                if !canonical(&p).starts_with(root) {
+                    outside.push(url);
+                    continue;
+                }
                 chosen = Some(p);
                 break;
             }
         }
+        if !outside.is_empty() {
+            self.scene.warn(
+                "inline-outside",
+                format!(
+                    "Inline url {outside:?} not followed: Inline files must be relative paths \
+                     inside the scene file's folder"
+                ),
+                at.clone(),
+            );
+        }
         let Some(path) = chosen else {
+            if !outside.is_empty() {
+                return Ok(());
+            }
             self.scene.warn(
                 "inline-missing",
                 format!("Inline url {urls:?} names no readable local file; nothing is included"),

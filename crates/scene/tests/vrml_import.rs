@@ -254,6 +254,49 @@ fn a_file_inlining_itself_terminates() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `Inline` stays inside the scene file's folder: absolute paths, `file://` URLs to other
+/// places, `..` out of the folder and a symbolic link out of it are not read (an
+/// `inline-outside` warning that quotes nothing of the target); a file in a subfolder is.
+#[test]
+fn inline_files_stay_inside_the_scene_folder() {
+    let dir = temp_dir("confined");
+    let scene_dir = dir.join("project");
+    std::fs::create_dir_all(scene_dir.join("parts")).unwrap();
+    let part = "#VRML V2.0 utf8\nShape { geometry Box {} }\n";
+    std::fs::write(scene_dir.join("parts/box.wrl"), part).unwrap();
+    std::fs::write(dir.join("outside.wrl"), part).unwrap();
+    std::os::unix::fs::symlink(dir.join("outside.wrl"), scene_dir.join("link.wrl")).unwrap();
+    let main = |url: &str| {
+        let text = format!("#VRML V2.0 utf8\nInline {{ url \"{url}\" }}\n");
+        std::fs::write(scene_dir.join("main.wrl"), text).unwrap();
+        load(&scene_dir.join("main.wrl"), &VrmlOptions::default()).unwrap()
+    };
+    let inside = main("parts/box.wrl");
+    assert_eq!(inside.stats().polygons, 6);
+    assert_eq!(inside.warning_count("inline-outside"), 0);
+    let passwd = "/etc/passwd".to_string();
+    let far = format!("{}", dir.join("outside.wrl").display());
+    let file_url = format!("file://{far}");
+    for url in [
+        &passwd,
+        &far,
+        &file_url,
+        &"../outside.wrl".to_string(),
+        &"link.wrl".to_string(),
+    ] {
+        let s = main(url);
+        assert_eq!(s.stats().polygons, 0, "{url}");
+        assert_eq!(s.warning_count("inline-outside"), 1, "{url}");
+        assert_eq!(s.warning_count("inline-missing"), 0, "{url}");
+        let text = format!("{:?}", s.warnings);
+        assert!(
+            !text.contains("root:") && !text.contains("Box"),
+            "{url}: {text}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn proto_instances_qualify_inner_names() {
     let scene = import(
