@@ -80,6 +80,9 @@ pub struct LightingEntity {
     status: Option<LightingStatus>,
     /// The users' cameras (from presence stimuli), for the view importance.
     views: BTreeMap<String, Camera>,
+    /// Tests: panic while solving this revision (the supervision's test).
+    #[cfg(test)]
+    pub(crate) panic_on_revision: Option<u64>,
 }
 
 /// The camera of a user's pose for [`radiosity::view_importance`]: looking along its local
@@ -106,6 +109,46 @@ impl LightingEntity {
             previous: None,
             status: None,
             views: BTreeMap::new(),
+            #[cfg(test)]
+            panic_on_revision: None,
+        }
+    }
+
+    /// Supervision: runs one slice of the entity's work; a panic in it (a bug of the
+    /// engine or of the entity) becomes a `failed` status for the revision being lit, the
+    /// solvers it may have left half-changed are dropped, and the entity goes on: the next
+    /// change is lit from scratch (the other users' session never stops).
+    fn supervised<T>(
+        &mut self,
+        effector: &mut Effector,
+        fallback: T,
+        work: impl FnOnce(&mut Self, &mut Effector) -> T,
+    ) -> T {
+        let revision = self.scene.revision;
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            work(&mut *self, &mut *effector)
+        }));
+        match result {
+            Ok(t) => t,
+            Err(panic) => {
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "a panic".into());
+                self.job = None;
+                self.previous = None;
+                self.dirty = false;
+                let mut status = self.status_now(
+                    LightingState::Failed,
+                    Some(format!(
+                        "the lighting of revision {revision} failed ({what}); the next change is lit anew"
+                    )),
+                );
+                status.scene_revision = revision;
+                self.emit_status(status, effector);
+                fallback
+            }
         }
     }
 
@@ -425,6 +468,19 @@ impl Entity<Payloads> for LightingEntity {
     }
 
     fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
+        self.supervised(effector, (), |me, effector| me.perceive(envelope, effector));
+    }
+
+    fn on_idle(&mut self, effector: &mut Effector) -> Activity {
+        self.supervised(effector, Activity::Wait, |me, effector| {
+            me.idle_slice(effector)
+        })
+    }
+}
+
+impl LightingEntity {
+    /// The sensors' stimuli: cameras and shapes.
+    fn perceive(&mut self, envelope: &Envelope, effector: &mut Effector) {
         match &envelope.stimulus {
             Stimulus::Presence(p) => {
                 if p.present {
@@ -439,16 +495,19 @@ impl Entity<Payloads> for LightingEntity {
         }
     }
 
-    fn on_idle(&mut self, effector: &mut Effector) -> Activity {
+    /// One slice of work: start the solve of a changed scene, or one iteration.
+    fn idle_slice(&mut self, effector: &mut Effector) -> Activity {
         if self.dirty {
             self.start(effector);
             return Activity::Busy;
         }
+        #[cfg(test)]
+        if self.job.is_some() && self.panic_on_revision == Some(self.scene.revision) {
+            panic!("a fault injected by the test");
+        }
         self.step(effector)
     }
-}
 
-impl LightingEntity {
     /// The shape sensor: the whole tree replaces the scene, a batch changes it.
     fn perceive_shape(&mut self, shape: &ShapeStimulus, effector: &mut Effector) {
         match shape {

@@ -343,3 +343,53 @@ fn change_threshold_is_relative_to_the_brightest_texel() {
     assert!(changed(&a, &c, 2e-3), "a new size is a change");
     assert!(!changed(&a, &a, 0.0));
 }
+
+/// Supervision: a panic while lighting a revision becomes a `failed` status for that
+/// revision, the entity (and its thread) lives on, and the next change is lit.
+#[test]
+fn a_panic_fails_its_revision_and_the_next_change_is_lit() {
+    let scene = office();
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    let lamp = scene.find("DeskLamp").unwrap();
+    let mut transform = scene.get(lamp).unwrap().transform;
+    let mut next = scene.clone();
+    let mut entity = LightingEntity::new(scene, coarse(), store.clone());
+    entity.panic_on_revision = Some(1);
+    bus.add(entity).unwrap();
+    run(&mut bus, &port, 0);
+    let mut change = |next: &mut Scene, dx: f32| {
+        transform.translation.x += dx;
+        let batch = vec![scene::Modification::SetTransform {
+            object: "DeskLamp".into(),
+            transform,
+        }];
+        next.apply(&batch).unwrap();
+        port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+            revision: next.revision,
+            batch,
+        }))
+        .unwrap();
+        next.revision
+    };
+    let failing = change(&mut next, -0.3);
+    assert_eq!(failing, 1);
+    let (_, statuses) = run(&mut bus, &port, failing);
+    let last = statuses.last().unwrap();
+    assert_eq!(last.state, LightingState::Failed, "{statuses:?}");
+    assert_eq!(last.scene_revision, failing);
+    assert!(
+        last.message
+            .as_deref()
+            .is_some_and(|m| m.contains("fault injected")),
+        "{last:?}"
+    );
+    let lit = change(&mut next, -0.3);
+    let (textures, statuses) = run(&mut bus, &port, lit);
+    assert_eq!(
+        statuses.last().unwrap().state,
+        LightingState::Converged,
+        "{statuses:?}"
+    );
+    assert!(!textures.is_empty(), "the next change publishes textures");
+}
