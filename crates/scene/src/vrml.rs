@@ -152,6 +152,10 @@ pub fn from_world(
     Ok(imp.finish())
 }
 
+/// How the errors of a world beyond [`VrmlOptions::max_objects`] or
+/// [`VrmlOptions::max_polygons`] begin (so that a caller can tell "too large" apart).
+pub const TOO_LARGE: &str = "the world makes more than";
+
 /// Deepest node nesting followed (across Inline files), to bound the stack.
 const MAX_DEPTH: usize = 600;
 /// Deepest chain of Inline files followed.
@@ -462,7 +466,7 @@ impl<'o> Importer<'o> {
                 node.origin,
                 "too-many-objects",
                 format!(
-                    "the world makes more than {} objects (USE inside USE?); expected a smaller world",
+                    "{TOO_LARGE} {} objects (USE inside USE?); expected a smaller world",
                     self.options.max_objects
                 ),
             ));
@@ -729,7 +733,7 @@ impl<'o> Importer<'o> {
                         node.origin,
                         "too-many-polygons",
                         format!(
-                            "the world makes more than {} polygons (USE of large shapes?); expected a smaller world",
+                            "{TOO_LARGE} {} polygons (USE of large shapes?); expected a smaller world",
                             self.options.max_polygons
                         ),
                     ));

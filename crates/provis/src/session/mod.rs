@@ -101,6 +101,11 @@ pub struct SessionConfig {
     pub max_chat_chars: usize,
     /// Largest modification tree, in bytes.
     pub max_tree_bytes: usize,
+    /// Most objects a modification tree may make (`USE` inside `USE` multiplies a small
+    /// text into millions; a component has hundreds).
+    pub max_tree_objects: usize,
+    /// Most polygons a modification tree may make.
+    pub max_tree_polygons: usize,
     /// Chat lines kept for late joiners.
     pub chat_history: usize,
 }
@@ -114,6 +119,8 @@ impl Default for SessionConfig {
             max_name_chars: 40,
             max_chat_chars: 2000,
             max_tree_bytes: 256 * 1024,
+            max_tree_objects: 20_000,
+            max_tree_polygons: 1_000_000,
             chat_history: 50,
         }
     }
@@ -869,8 +876,16 @@ impl Session {
         // Defence in depth: even past the word check, the reader touches no file.
         let mut options = scene::vrml::VrmlOptions::default();
         options.load.sandboxed = true;
+        options.max_objects = self.config.max_tree_objects;
+        options.max_polygons = self.config.max_tree_polygons;
         scene::modification_tree::parse_with(&self.scene, Path::new("order.wrl"), tree, &options)
-            .map_err(|e| invalid(e.to_string()))
+            .map_err(|e| {
+                if e.message.contains(scene::vrml::TOO_LARGE) {
+                    Reject::new(ErrorCode::TooLarge, e.message)
+                } else {
+                    invalid(e.to_string())
+                }
+            })
     }
 }
 

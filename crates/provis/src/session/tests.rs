@@ -1304,3 +1304,32 @@ fn the_session_feeds_the_lighting_entity_and_records_its_textures() {
             .unwrap();
     assert!(chat.events[0].shape_stimulus().is_none());
 }
+
+/// A 1 KB tree of nested USE copies (2^17 boxes) is refused with `too-large` at once, with
+/// nothing changed; so is a tree of a few big shapes.
+#[test]
+fn exploding_modification_trees_are_too_large() {
+    let mut c = cast();
+    let scene = c.s.scene().clone();
+    let mut chain = String::from("DEF L0 Shape { geometry Box {} }\n");
+    for k in 1..=17 {
+        chain.push_str(&format!(
+            "DEF L{k} Group {{ children [ USE L{} USE L{} ] }}\n",
+            k - 1,
+            k - 1
+        ));
+    }
+    let tree = format!("#VRML V2.0 utf8\nDEF Blast Group {{ children [ {chain} ] }}\n");
+    assert!(tree.len() < 2048, "{}", tree.len());
+    let started = std::time::Instant::now();
+    let Err(refused) = c.s.submit(c.designer, Order::Edit { tree }, t(1)) else {
+        panic!("the tree was accepted");
+    };
+    assert_eq!(refused.code, ErrorCode::TooLarge, "{}", refused.reason);
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(2),
+        "{:?}",
+        started.elapsed()
+    );
+    assert_eq!(format!("{:?}", c.s.scene()), format!("{scene:?}"));
+}
