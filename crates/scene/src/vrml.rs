@@ -111,7 +111,7 @@ impl Default for VrmlOptions {
             load: vrml97::LoadOptions::default(),
             resolution: Resolution::default(),
             max_objects: 5_000_000,
-            max_polygons: 50_000_000,
+            max_polygons: MAX_POLYGONS,
         }
     }
 }
@@ -151,6 +151,12 @@ pub fn from_world(
     }
     Ok(imp.finish())
 }
+
+/// The most polygons a scene file may make by default: fifteen times the largest real
+/// building model at hand (67k polygons), well within what the lighting engine solves on
+/// this machine; a file beyond it (an `IndexedFaceSet` of ten million indices, `USE` of
+/// large shapes) is refused with a clear error instead of taking the machine's memory.
+pub const MAX_POLYGONS: usize = 1_000_000;
 
 /// How the errors of a world beyond [`VrmlOptions::max_objects`] or
 /// [`VrmlOptions::max_polygons`] begin (so that a caller can tell "too large" apart).
@@ -861,15 +867,30 @@ impl<'o> Importer<'o> {
             // §6.23
             "IndexedFaceSet" => {
                 let coords = g.sfnode("coord").map(|c| c.mfvec3f("point")).unwrap_or(&[]);
-                let t = indexed_face_set(coords, g.mfint32("coordIndex"), g.sfbool("ccw", true))
-                    .map_err(|e| {
-                        error_at(
-                            ctx.sources,
-                            g.field_origin("coordIndex"),
-                            "index-out-of-range",
-                            e.to_string(),
-                        )
-                    })?;
+                let index = g.mfint32("coordIndex");
+                // Every face makes at least one polygon: refuse before tessellating what
+                // would exceed the budget (a face set of ten million indices).
+                let faces = index.iter().filter(|&&i| i < 0).count()
+                    + usize::from(index.last().is_some_and(|&i| i >= 0));
+                if self.polygons_made + faces > self.options.max_polygons {
+                    return Err(error_at(
+                        ctx.sources,
+                        g.field_origin("coordIndex"),
+                        "too-many-polygons",
+                        format!(
+                            "{TOO_LARGE} {} polygons ({faces} faces in one IndexedFaceSet); expected a smaller world",
+                            self.options.max_polygons
+                        ),
+                    ));
+                }
+                let t = indexed_face_set(coords, index, g.sfbool("ccw", true)).map_err(|e| {
+                    error_at(
+                        ctx.sources,
+                        g.field_origin("coordIndex"),
+                        "index-out-of-range",
+                        e.to_string(),
+                    )
+                })?;
                 (t, !solid)
             }
             // §6.4

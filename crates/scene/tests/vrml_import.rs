@@ -535,3 +535,27 @@ fn exponential_use_is_stopped_by_the_object_limit() {
     let e = from_world(&world, None, &opts).unwrap_err();
     assert!(e.message.contains("more than 1000 polygons"), "{e}");
 }
+
+/// A scene file whose `IndexedFaceSet` makes more polygons than the default budget
+/// (`scene::vrml::MAX_POLYGONS`) is refused with a clear error, at once and within bounded
+/// memory, instead of reaching the engine.
+#[test]
+fn a_huge_indexed_face_set_is_refused_by_default() {
+    let n = scene::vrml::MAX_POLYGONS + 1;
+    let mut text = String::with_capacity(n * 9 + 200);
+    text.push_str(
+        "#VRML V2.0 utf8\nShape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] } coordIndex [",
+    );
+    for _ in 0..n {
+        text.push_str(" 0 1 2 -1");
+    }
+    text.push_str(" ] } }\n");
+    let opts = VrmlOptions::default();
+    let world = vrml97::load_str("huge.wrl", &text, &opts.load).unwrap();
+    let e = from_world(&world, None, &opts).unwrap_err();
+    assert!(
+        e.message
+            .contains(&format!("more than {} polygons", scene::vrml::MAX_POLYGONS)),
+        "{e}"
+    );
+}

@@ -22,7 +22,7 @@ use super::xform::{self, Op};
 
 /// Limits that keep hostile input (huge arrays, include loops) from running away.
 const MAX_STEPS: u64 = 20_000_000;
-const MAX_POLYGONS: usize = 20_000_000;
+const MAX_POLYGONS: usize = crate::vrml::MAX_POLYGONS;
 const MAX_INCLUDE_DEPTH: usize = 64;
 const MAX_INSTANCES: i64 = 1_000_000;
 const MAX_FILE_BYTES: u64 = 1 << 30;
