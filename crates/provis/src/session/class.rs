@@ -105,12 +105,56 @@ pub(crate) fn is_structure(
         }
         at = o.parent;
     }
+    contains_structure(scene, overrides, id)
+}
+
+/// The class a node gets from itself alone: its override, else structure if its name
+/// names structure (the root excepted), else what it inherits.
+fn decided_here(
+    scene: &Scene,
+    overrides: &BTreeMap<String, ObjectClass>,
+    id: ObjectId,
+    inherited: Option<ObjectClass>,
+) -> Option<ObjectClass> {
+    let o = scene.get(id)?;
+    match overrides.get(&o.name) {
+        Some(&c) => Some(c),
+        None if id != scene.root && names_structure(&o.name) => Some(ObjectClass::Structure),
+        None => inherited,
+    }
+}
+
+/// Does the subtree below `id` (which decides no class itself) hold structure? Then `id`
+/// is structure too: moving a room moves its walls (a class follows what an object
+/// contains, not only its name).
+fn contains_structure(
+    scene: &Scene,
+    overrides: &BTreeMap<String, ObjectClass>,
+    id: ObjectId,
+) -> bool {
+    if id == scene.root {
+        return false;
+    }
+    let mut stack: Vec<(ObjectId, Option<ObjectClass>)> = scene
+        .get(id)
+        .map(|o| o.children.iter().map(|&c| (c, None)).collect())
+        .unwrap_or_default();
+    while let Some((k, inherited)) = stack.pop() {
+        let decided = decided_here(scene, overrides, k, inherited);
+        if decided == Some(ObjectClass::Structure) {
+            return true;
+        }
+        if let Some(o) = scene.get(k) {
+            stack.extend(o.children.iter().map(|&c| (c, decided)));
+        }
+    }
     false
 }
 
 /// The class of object `id`: an explicit class set on it or its nearest ancestor wins;
-/// else structure if its name or an ancestor's (the root excepted) names structure; else
-/// luminaire if its subtree holds a light or an emissive shape; else furniture.
+/// else structure if its name or an ancestor's (the root excepted) names structure, or if
+/// it holds structure (a room of walls and floors); else luminaire if its subtree holds a
+/// light or an emissive shape; else furniture.
 pub fn classify(
     scene: &Scene,
     overrides: &BTreeMap<String, ObjectClass>,
@@ -126,6 +170,9 @@ pub fn classify(
             return ObjectClass::Structure;
         }
         at = o.parent;
+    }
+    if contains_structure(scene, overrides, id) {
+        return ObjectClass::Structure;
     }
     debug_assert!(!is_structure(scene, overrides, id));
     let emits = scene
@@ -164,18 +211,16 @@ pub fn classify_all(
         let Some(o) = scene.get(id) else { continue };
         // The nearest level with an override or a structural name decides, as in
         // `classify`.
-        let decided = match overrides.get(&o.name) {
-            Some(&c) => Some(c),
-            None if id != scene.root && names_structure(&o.name) => Some(ObjectClass::Structure),
-            None => inherited,
-        };
+        let decided = decided_here(scene, overrides, id, inherited);
         order.push((id, decided));
         for &c in o.children.iter().rev() {
             stack.push((c, decided));
         }
     }
-    // Post-order (reverse pre-order): does the subtree emit?
+    // Post-order (reverse pre-order): does the subtree emit, does it hold structure?
+    let decided: HashMap<ObjectId, Option<ObjectClass>> = order.iter().copied().collect();
     let mut emits: HashMap<ObjectId, bool> = HashMap::with_capacity(order.len());
+    let mut holds: HashMap<ObjectId, bool> = HashMap::with_capacity(order.len());
     for &(id, _) in order.iter().rev() {
         let Some(o) = scene.get(id) else { continue };
         let e = emits_itself(scene, &o.kind)
@@ -183,11 +228,18 @@ pub fn classify_all(
                 .iter()
                 .any(|c| emits.get(c).copied().unwrap_or(false));
         emits.insert(id, e);
+        let h = o.children.iter().any(|c| {
+            decided.get(c).copied().flatten() == Some(ObjectClass::Structure)
+                || holds.get(c).copied().unwrap_or(false)
+        });
+        holds.insert(id, h);
     }
     order
         .into_iter()
         .map(|(id, decided)| {
-            let class = decided.unwrap_or(if emits[&id] {
+            let class = decided.unwrap_or(if id != scene.root && holds[&id] {
+                ObjectClass::Structure
+            } else if emits[&id] {
                 ObjectClass::Luminaire
             } else {
                 ObjectClass::Furniture

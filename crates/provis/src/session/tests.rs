@@ -134,6 +134,17 @@ fn objects_are_classified_for_rights() {
         "it carries a lamp"
     );
     assert_eq!(c.s.class_of("nothing"), None);
+    // What an object holds: the room of walls and a floor is structure (a participant who
+    // moved it would move the building), though its name says nothing.
+    assert_eq!(c.s.class_of("Room"), Some(ObjectClass::Structure));
+    assert_eq!(
+        code(c.s.submit(c.ana, mv("Room", 1.0), t(1))),
+        ErrorCode::Forbidden
+    );
+    assert_eq!(
+        code(c.s.submit(c.ana, acquire("Room"), t(1))),
+        ErrorCode::Forbidden
+    );
     // Declared classes win over names, nearest first.
     c.s.set_class("Room", ObjectClass::Furniture);
     c.s.set_class("Floor", ObjectClass::Furniture);
@@ -440,8 +451,14 @@ fn a_lease_keeps_others_off_the_object_its_ancestors_and_descendants() {
         code(c.s.submit(c.bob, mv("DeskLamp", 1.0), t(1))),
         ErrorCode::Leased
     );
+    // The room holds walls and a floor: structure, a participant may not move it at all;
+    // a designer may, but not while a lease inside it is held.
     assert_eq!(
         code(c.s.submit(c.bob, mv("Room", 1.0), t(1))),
+        ErrorCode::Forbidden
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, mv("Room", 1.0), t(1))),
         ErrorCode::Leased
     );
     let off = Order::SetLight {
