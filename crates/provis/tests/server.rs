@@ -763,3 +763,28 @@ async fn floods_are_rate_limited() {
     tokio::time::sleep(Duration::from_millis(1200)).await;
     still_usable(&mut a, 2).await;
 }
+
+/// A socket that connects and never says `hello` is closed after `hello_timeout` (with a
+/// `not-joined` error first); one that joined stays.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn silent_sockets_are_closed() {
+    let mut config = config();
+    config.hello_timeout = Duration::from_millis(300);
+    let server = Server::start(office(), config)
+        .await
+        .expect("server starts");
+    let addr = server.local_addr();
+    let (mut joined, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let mut silent = WsClient::connect(addr).await.unwrap();
+    let m = silent
+        .recv_type("error", SHORT)
+        .await
+        .expect("an error before the close");
+    assert_eq!(m["code"], "not-joined");
+    assert!(
+        silent.closed_within(SHORT).await,
+        "the silent socket is closed"
+    );
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    still_usable(&mut joined, 1).await;
+}

@@ -63,6 +63,9 @@ pub struct ServerConfig {
     pub lighting: LightingConfig,
     /// Origins allowed besides the server's own address (`--allow-origin`; [`origin`]).
     pub allowed_origins: Vec<String>,
+    /// A WebSocket that has not sent `hello` within this time is closed (10 s): sockets
+    /// that connect and stay silent hold no resources for long.
+    pub hello_timeout: Duration,
 }
 
 impl Default for ServerConfig {
@@ -75,6 +78,7 @@ impl Default for ServerConfig {
             session: SessionConfig::default(),
             lighting: LightingConfig::default(),
             allowed_origins: Vec::new(),
+            hello_timeout: Duration::from_secs(10),
         }
     }
 }
@@ -98,6 +102,8 @@ pub(crate) struct AppState {
     pub next_connection: Arc<std::sync::atomic::AtomicU64>,
     /// `DATA/docs` (`--data`), served by [`docs::route`].
     pub docs_dir: Option<Arc<PathBuf>>,
+    /// A connection that has not sent `hello` by then is closed.
+    pub hello_timeout: Duration,
 }
 
 /// A running server. Dropping it stops it (the listener, every connection, the lighting
@@ -181,6 +187,7 @@ impl Server {
             hub: hub.clone(),
             store,
             max_role: config.max_role,
+            hello_timeout: config.hello_timeout,
             next_connection: Arc::default(),
             docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
         };

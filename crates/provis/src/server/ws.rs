@@ -94,11 +94,18 @@ async fn connection(socket: WebSocket, app: AppState) {
         dropped: Arc::new(Notify::new()),
         limits: Limits::new(Instant::now()),
     };
+    let hello_by = tokio::time::Instant::now() + app.hello_timeout;
     loop {
         let dropped = conn.dropped.clone();
+        let joined = conn.user.is_some();
         let frame = tokio::select! {
             frame = stream.next() => frame,
             _ = dropped.notified() => break,
+            // Silent before `hello`: closed, with a reason.
+            _ = tokio::time::sleep_until(hello_by), if !joined => {
+                conn.error(None, ErrorCode::NotJoined, "no hello in time: closing");
+                break;
+            }
         };
         let flow = match frame {
             Some(Ok(Message::Text(text))) => on_text(&app, &mut conn, text.as_str()),
