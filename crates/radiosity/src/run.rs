@@ -115,6 +115,9 @@ impl Solver {
                 break Stop::Converged;
             }
             if self.reports().len() >= max_iterations + self.iterations_at_change {
+                // Once per change, however many runs reach the limit.
+                self.warnings
+                    .retain(|w| !matches!(w, Warning::NotConverged { .. }));
                 self.warnings.push(Warning::NotConverged {
                     iterations: self.reports().len() - self.iterations_at_change,
                     residual: p.residual,

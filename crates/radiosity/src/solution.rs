@@ -80,8 +80,8 @@ stored_fields! {
     link_limit_hit: bool,
     max_depth: u8,
     row_scale: Vec<f32>,
-    /// [`crate::state::Checked`]: per element, then per cluster.
-    checked: (Vec<f32>, Vec<f32>),
+    /// Per element, then per cluster (postcard writes a struct as its fields in order).
+    checked: crate::state::Checked,
     settled: bool,
     iterations_at_change: usize,
     gather_cache: crate::selective::GatherCache,
@@ -98,10 +98,6 @@ stored_fields! {
 impl Solver {
     /// Encodes the stored state (postcard).
     fn encode_state(&self) -> Result<Vec<u8>, postcard::Error> {
-        let checked = (
-            self.refine.checked.elements.clone(),
-            self.refine.checked.clusters.clone(),
-        );
         postcard::to_stdvec(&StoredRef {
             settings: &self.settings,
             lights: &self.lights,
@@ -125,7 +121,7 @@ impl Solver {
             link_limit_hit: &self.refine.link_limit_hit,
             max_depth: &self.max_depth,
             row_scale: &self.rows.scale,
-            checked: &checked,
+            checked: &self.refine.checked,
             settled: &self.settled,
             iterations_at_change: &self.iterations_at_change,
             gather_cache: &self.gather.cache,
@@ -143,9 +139,7 @@ impl Solver {
     /// A solver from a decoded state, with the visibility `visibility`; what is not stored
     /// starts empty (rebuilt on load or by the next iteration).
     fn from_stored(st: Stored, visibility: Visibility) -> Solver {
-        use crate::state::{
-            Changes, Checked, GatherState, LinkOrder, RefineState, RowGuard, Rules,
-        };
+        use crate::state::{Changes, GatherState, LinkOrder, RefineState, RowGuard, Rules};
         Solver {
             rules: Rules::new(&st.settings),
             settings: st.settings,
@@ -179,10 +173,7 @@ impl Solver {
             hidden: Vec::new(),
             removed: st.removed,
             refine: RefineState {
-                checked: Checked {
-                    elements: st.checked.0,
-                    clusters: st.checked.1,
-                },
+                checked: st.checked,
                 link_limit_hit: st.link_limit_hit,
             },
             rows: RowGuard {

@@ -81,7 +81,7 @@ pub(crate) struct RefineState {
 /// power `Σ B A`) at or below which the oracle accepted every non-stale link from it
 /// (`refine`). Empty: unknown, every link is examined. Saved, so that a resumed solve
 /// examines the same links.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Checked {
     /// Per element.
     pub elements: Vec<f32>,

@@ -720,6 +720,19 @@ impl<'o> Importer<'o> {
         result
     }
 
+    /// The error of a world beyond [`VrmlOptions::max_polygons`] (`why`: a likely cause).
+    fn too_many_polygons(&self, ctx: &Ctx<'_>, origin: Origin, why: &str) -> Error {
+        error_at(
+            ctx.sources,
+            origin,
+            "too-many-polygons",
+            format!(
+                "{TOO_LARGE} {} polygons ({why}); expected a smaller world",
+                self.options.max_polygons
+            ),
+        )
+    }
+
     /// `Shape` (§6.41) with `Appearance` (§6.14).
     fn shape(&mut self, ctx: &Ctx<'_>, node: &NodeRef) -> Result<Shape, Error> {
         let material = match node.sfnode("appearance").and_then(|a| a.sfnode("material")) {
@@ -734,15 +747,7 @@ impl<'o> Importer<'o> {
                 let (t, two_sided) = self.geometry(ctx, g)?;
                 self.polygons_made += t.mesh.polygons.len();
                 if self.polygons_made > self.options.max_polygons {
-                    return Err(error_at(
-                        ctx.sources,
-                        node.origin,
-                        "too-many-polygons",
-                        format!(
-                            "{TOO_LARGE} {} polygons (USE of large shapes?); expected a smaller world",
-                            self.options.max_polygons
-                        ),
-                    ));
+                    return Err(self.too_many_polygons(ctx, node.origin, "USE of large shapes?"));
                 }
                 if t.degenerate > 0 {
                     self.scene.warnings.push(Warning {
@@ -873,15 +878,8 @@ impl<'o> Importer<'o> {
                 let faces = index.iter().filter(|&&i| i < 0).count()
                     + usize::from(index.last().is_some_and(|&i| i >= 0));
                 if self.polygons_made + faces > self.options.max_polygons {
-                    return Err(error_at(
-                        ctx.sources,
-                        g.field_origin("coordIndex"),
-                        "too-many-polygons",
-                        format!(
-                            "{TOO_LARGE} {} polygons ({faces} faces in one IndexedFaceSet); expected a smaller world",
-                            self.options.max_polygons
-                        ),
-                    ));
+                    let why = format!("{faces} faces in one IndexedFaceSet");
+                    return Err(self.too_many_polygons(ctx, g.field_origin("coordIndex"), &why));
                 }
                 let t = indexed_face_set(coords, index, g.sfbool("ccw", true)).map_err(|e| {
                     error_at(

@@ -70,7 +70,7 @@ pub(crate) async fn route(
     let Some(root) = app.docs_dir.as_deref() else {
         return not_found();
     };
-    let (root, request) = (root.to_path_buf(), request.clone());
+    let root = root.to_path_buf();
     let found = tokio::task::spawn_blocking(move || {
         let path = resolve(&root, &request)?;
         let body = std::fs::read(&path).ok()?;

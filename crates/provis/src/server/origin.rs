@@ -57,11 +57,12 @@ impl Allowed {
         let Some(host) = host.map(str::to_ascii_lowercase) else {
             return false;
         };
-        self.hosts.iter().any(|h| {
-            *h == host
-                || (!host.contains(':') || host.ends_with(']'))
-                    && (*h == format!("{host}:80") || *h == format!("{host}:443"))
-        })
+        if has_port(&host) {
+            return self.hosts.contains(&host);
+        }
+        [80, 443]
+            .iter()
+            .any(|port| self.hosts.contains(&format!("{host}:{port}")))
     }
 
     /// An `Origin` header the server answers: none (not a browser), or an allowed one
@@ -87,15 +88,19 @@ fn normalize_origin(o: &str) -> Option<String> {
     if rest.is_empty() || rest.contains(['/', '?', '#', '@']) {
         return None;
     }
-    let has_port = match rest.rfind(']') {
-        Some(i) => rest[i..].contains(':'),
-        None => rest.contains(':'),
-    };
-    Some(if has_port {
+    Some(if has_port(rest) {
         format!("{scheme}://{rest}")
     } else {
         format!("{scheme}://{rest}:{default}")
     })
+}
+
+/// Whether `host:port` names its port (an IPv6 address's colons are inside brackets).
+fn has_port(host: &str) -> bool {
+    match host.rfind(']') {
+        Some(i) => host[i..].contains(':'),
+        None => host.contains(':'),
+    }
 }
 
 /// Refuses (403) a request whose `Host` or `Origin` is not allowed (module docs).

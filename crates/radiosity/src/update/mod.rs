@@ -278,8 +278,10 @@ impl Solver {
         self.append_added(&mut ch);
         let n = self.sides.len();
         let (mut by_differences, scan, old_shares) = self.take_old_shares(&mut ch, &report);
-        let bounds = self.moved_bounds(&ch);
-        let moved_boxes = bounds.boxes.clone();
+        let MovedBounds {
+            boxes: moved_boxes,
+            parts: moved_parts,
+        } = self.moved_bounds(&ch);
         let (target, moved, structural) = (&ch.target, &ch.moved, ch.structural);
         // One rigid motion for every moved polygon (an object moved or turned): the
         // links inside the moved object keep their coefficients (step 3). (Not when
@@ -299,7 +301,6 @@ impl Solver {
             reshaped,
             changed_sides,
         } = self.move_geometry(&ch, input, &moved_boxes, &mut by_differences);
-        let moved_parts = bounds.parts;
         let light_moved = &ch.light_moved;
         let material = &ch.material;
 
