@@ -53,6 +53,7 @@ const ACCURACY = process.env.E2E_ACCURACY || '0.01';
 
 const started = Date.now();
 let server = null;
+let dataDir = null;
 let context = null;
 let profile = null;
 const serverLog = [];
@@ -70,7 +71,9 @@ function log(message) {
 function startServer() {
   if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
   return new Promise((resolve, reject) => {
-    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    // A store of its own: the run starts from the scene file, and leaves nothing behind.
+    dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
+    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, '--data', dataDir], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     let found = false;
     const timer = setTimeout(() => {
       if (!found) reject(new TestFailure(`the server printed no URL within 60 s:\n${serverLog.join('')}`));
@@ -443,6 +446,10 @@ async function cleanup(failed) {
         r();
       });
     });
+  }
+  if (dataDir) {
+    fs.rmSync(dataDir, { recursive: true, force: true });
+    dataDir = null;
   }
   if (profile) fs.rmSync(profile, { recursive: true, force: true });
 }

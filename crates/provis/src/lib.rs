@@ -1,7 +1,7 @@
 //! The Provis application as a library: the authoritative collaborative [`session`], the
 //! WebSocket [`protocol`], the [`lighting`] entity (the éclairagiste), the HTTP +
 //! WebSocket [`server`] and the [`export`] of radiosity solutions (textures, glTF,
-//! VRML97). The `provis` binary (`main.rs` and `cli/`) is the command line; the server and its
+//! VRML97), and the durable [`store`] of projects (SQLite). The `provis` binary (`main.rs` and `cli/`) is the command line; the server and its
 //! integration tests build on this library.
 
 pub mod export;
@@ -9,3 +9,4 @@ pub mod lighting;
 pub mod protocol;
 pub mod server;
 pub mod session;
+pub mod store;

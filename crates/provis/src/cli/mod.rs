@@ -11,6 +11,7 @@ mod illuminance;
 mod inspect;
 mod options;
 mod output;
+mod project;
 mod read;
 mod replay;
 mod serve;
@@ -77,6 +78,14 @@ enum Command {
     /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
     /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
     Serve(serve::ServeArgs),
+    /// Write a stored project as a scene file: as it is now (`PROJECT`) or at a past
+    /// revision (`PROJECT@REV`); VRML97, or Radiance when OUT ends in `.rad`.
+    Export(project::ExportArgs),
+    /// The version history of a stored project: its changes, newest first (revision, time,
+    /// author, verb, objects).
+    History(project::HistoryArgs),
+    /// The projects of a data folder's store.
+    Projects(project::ProjectsArgs),
     /// Benchmarks (results belong in BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -114,6 +123,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Illuminance(args) => illuminance::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Serve(args) => serve::run(args),
+        Command::Export(args) => project::export(&args),
+        Command::History(args) => project::history(&args),
+        Command::Projects(args) => project::projects(&args),
         Command::Bench { which } => bench::run(which),
     }
 }

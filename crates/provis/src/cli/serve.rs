@@ -1,6 +1,7 @@
-//! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR] [--budget TIME]
+//! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR] [--project NAME] [--budget TIME]
 //! [--accuracy E] [--max-iterations N]` (DESIGN §5): the collaborative session; the viewer
-//! is at http://ADDR/.
+//! is at http://ADDR/. The project is kept in `DIR/provis.sqlite` (`./provis-data` by
+//! default): imported from SCENE the first time, loaded from the store afterwards.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use provis::lighting::LightingConfig;
-use provis::server::{default_viewer_dir, Server, ServerConfig};
+use provis::server::{default_viewer_dir, Project, Server, ServerConfig};
 use provis::session::Role;
 
 use super::options::{Budget, EngineOptions};
@@ -21,9 +22,17 @@ pub struct ServeArgs {
     /// Address to listen on (port 0: any free port).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
-    /// Data folder: object documentation in DIR/docs/ (served at /docs/).
-    #[arg(long)]
-    pub data: Option<PathBuf>,
+    /// Data folder: the store of projects (DIR/provis.sqlite) and object documentation
+    /// (DIR/docs/, served at /docs/).
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// The project to serve (default: the scene file's name without extension). A project
+    /// the store has is loaded from it, as it was left; otherwise SCENE is imported as it.
+    #[arg(long, value_name = "NAME")]
+    pub project: Option<String>,
+    /// Keep nothing: a session in memory only, lost when the server stops (demos).
+    #[arg(long, conflicts_with = "project")]
+    pub ephemeral: bool,
     /// The viewer's folder (default: viewer/ of this repository).
     #[arg(long)]
     pub viewer: Option<PathBuf>,
@@ -87,15 +96,25 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .context("cannot start the async runtime")
 }
 
+/// What `provis serve` serves.
+enum Start {
+    /// A stored project.
+    Project(Box<Project>),
+    /// A scene in memory (`--ephemeral`).
+    Memory(Box<scene::Scene>),
+}
+
 /// Runs `provis serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let path = args.scene.clone().unwrap_or_else(default_scene);
-    let scene = super::read::load(&path, &Default::default())
-        .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("cannot load {}", path.display()))?;
+    let load = || {
+        super::read::load(&path, &Default::default())
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("cannot load {}", path.display()))
+    };
     let mut config = ServerConfig {
         addr: args.addr,
-        data_dir: args.data,
+        data_dir: Some(args.data.clone()),
         viewer_dir: args.viewer.unwrap_or_else(default_viewer_dir),
         max_role: args.max_role.into(),
         allowed_origins: args.allow_origin,
@@ -109,14 +128,81 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             config.viewer_dir.display()
         );
     }
+    let start = if args.ephemeral {
+        Start::Memory(Box::new(load()?))
+    } else {
+        let name = match &args.project {
+            Some(name) => check_project_name(name)?,
+            None => project_name(&path),
+        };
+        let project = Project::open(&args.data, &name, config.session.chat_history, load)?;
+        if project.imported {
+            eprintln!(
+                "project '{name}': imported {} into {}",
+                path.display(),
+                project.store.path().display()
+            );
+        } else {
+            eprintln!(
+                "project '{name}': loaded from {} at revision {} (the scene file is not read again; --project NAME imports it as another project)",
+                project.store.path().display(),
+                project.revision
+            );
+        }
+        Start::Project(Box::new(project))
+    };
     runtime()?.block_on(async move {
-        let server = Server::start(scene, config).await?;
-        println!(
-            "Provis session on {}: {}  (Ctrl-C stops)",
-            path.display(),
-            server.url()
-        );
+        let (server, what) = match start {
+            Start::Project(project) => {
+                let what = format!("project '{}'", project.name);
+                (Server::start_project(*project, config).await?, what)
+            }
+            Start::Memory(scene) => (
+                Server::start(*scene, config).await?,
+                format!("{} (kept in memory only)", path.display()),
+            ),
+        };
+        println!("Provis session on {what}: {}  (Ctrl-C stops)", server.url());
         server.run_until_ctrl_c().await
     })?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The default project name of a scene file: its name without extension, with characters
+/// other than letters, digits, `-` and `_` made `_`.
+pub fn project_name(path: &std::path::Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if name.is_empty() {
+        "scene".into()
+    } else {
+        name
+    }
+}
+
+/// A project name given on the command line: 1 to 64 letters, digits, `-` or `_` (it goes
+/// into URLs).
+pub fn check_project_name(name: &str) -> anyhow::Result<String> {
+    let ok = !name.is_empty()
+        && name.chars().count() <= 64
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(name.to_string())
+    } else {
+        anyhow::bail!("'{name}' is not a project name: use 1 to 64 letters, digits, '-' or '_'")
+    }
 }

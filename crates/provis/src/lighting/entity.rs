@@ -80,9 +80,24 @@ pub struct LightingEntity {
     status: Option<LightingStatus>,
     /// The users' cameras (from presence stimuli), for the view importance.
     views: BTreeMap<String, Camera>,
+    /// Where converged solutions are kept and the first one is looked for (a durable
+    /// session's store).
+    archive: Option<Box<dyn SolutionArchive>>,
     /// Tests: panic while solving this revision (the supervision's test).
     #[cfg(test)]
     pub(crate) panic_on_revision: Option<u64>,
+}
+
+/// Where the lighting entity keeps its converged solutions, by scene revision (the store
+/// of a durable session): a restart loads the solution of the scene as it is instead of
+/// solving again (the paper's R7, "computes the initial solution or loads it from a
+/// file").
+pub trait SolutionArchive: Send {
+    /// The solution file kept for a scene revision, if any.
+    fn load(&mut self, scene_revision: u64) -> Option<Vec<u8>>;
+    /// Keeps the solution file of a scene revision, solved at `settings`. A failure only
+    /// costs a solve at the next start: it is reported, not fatal.
+    fn save(&mut self, scene_revision: u64, settings: &radiosity::Settings, data: &[u8]);
 }
 
 /// The camera of a user's pose for [`radiosity::view_importance`]: looking along its local
@@ -109,8 +124,45 @@ impl LightingEntity {
             previous: None,
             status: None,
             views: BTreeMap::new(),
+            archive: None,
             #[cfg(test)]
             panic_on_revision: None,
+        }
+    }
+
+    /// The entity keeping its converged solutions in `archive` and starting from the one
+    /// kept for its scene's revision, when there is one solved at its settings.
+    pub fn with_archive(mut self, archive: Box<dyn SolutionArchive>) -> Self {
+        self.archive = Some(archive);
+        self
+    }
+
+    /// The kept solution of the current scene, if the archive has one that reads back for
+    /// this input at the configured settings.
+    fn archived(&mut self, input: &radiosity::Input) -> Option<Solver> {
+        let data = self.archive.as_mut()?.load(self.scene.revision)?;
+        match Solver::read_solution(input, &mut data.as_slice()) {
+            Ok(solver) if *solver.settings() == self.config.settings => Some(solver),
+            Ok(_) => None,
+            Err(e) => {
+                eprintln!(
+                    "provis: the kept lighting of scene revision {} is not usable ({e}): solving",
+                    self.scene.revision
+                );
+                None
+            }
+        }
+    }
+
+    /// Keeps a converged solution in the archive.
+    fn archive_solution(&mut self) {
+        let (Some(archive), Some(job)) = (self.archive.as_mut(), self.job.as_ref()) else {
+            return;
+        };
+        let mut data = Vec::new();
+        match job.solver.write_solution(&mut data) {
+            Ok(()) => archive.save(job.revision, job.solver.settings(), &data),
+            Err(e) => eprintln!("provis: cannot encode the lighting solution: {e}"),
         }
     }
 
@@ -209,6 +261,12 @@ impl LightingEntity {
     fn start(&mut self, effector: &mut Effector) {
         self.dirty = false;
         let input = radiosity::from_scene(&self.scene);
+        if self.job.is_none() && self.previous.is_none() {
+            if let Some(solver) = self.archived(&input) {
+                self.resume(solver, effector);
+                return;
+            }
+        }
         let (fine, mut warm) = match self.job.take() {
             Some(job) if !job.preview => (Some(job.solver), None),
             Some(job) => (self.previous.take(), Some(job.solver)),
@@ -233,6 +291,31 @@ impl LightingEntity {
             self.previous = warm;
         }
         self.solve_anew(&input, effector);
+    }
+
+    /// Publishes a kept solution of the current scene as converged.
+    fn resume(&mut self, solver: Solver, effector: &mut Effector) {
+        let started = Instant::now();
+        let report = solver.reports().last().copied().unwrap_or_default();
+        self.job = Some(Job {
+            solver,
+            revision: self.scene.revision,
+            started,
+            iterations: 0,
+            published: true,
+            preview: false,
+        });
+        self.publish(effector);
+        let mut status = LightingStatus::of_report(
+            self.scene.revision,
+            LightingState::Converged,
+            &report,
+            0,
+            started.elapsed().as_secs_f64(),
+        );
+        status.message = Some("loaded from the store".into());
+        self.emit_status(status, effector);
+        self.previous = self.job.take().map(|j| j.solver);
     }
 
     /// Updates `solver` to `input` and publishes its first updated solution (or a failed
@@ -376,6 +459,9 @@ impl LightingEntity {
                 LightingStatus::of_report(job.revision, state, &report, job.iterations, seconds);
             self.publish(effector);
             self.emit_status(status, effector);
+            if state == LightingState::Converged {
+                self.archive_solution();
+            }
         }
         let Some(job) = self.job.as_ref() else {
             return Activity::Wait;

@@ -38,7 +38,7 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-pub use entity::{camera, LightingConfig, LightingEntity, VIEW_HALF_ANGLE_DEG};
+pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
 pub use status::{LightingState, LightingStatus};
 pub use stimulus::{Bus, Effector, Envelope, NoOrder, Payloads, Port, ShapeStimulus, Stimulus};
 pub use store::{Layout, SideKey, TextureStore, Version, KEPT_VERSIONS};

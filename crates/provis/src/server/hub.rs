@@ -8,7 +8,10 @@ use std::time::{Duration, Instant};
 
 use crate::lighting::{LightingStatus, Port, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
-use crate::session::{Event, EventBody, LeaveReason, Millis, Session, UserId};
+use crate::session::{
+    Accepted, ErrorCode, Event, EventBody, LeaveReason, Millis, Order, Reject, Session, UserId,
+};
+use crate::store::{ProjectId, Store};
 use tokio::sync::{mpsc, Notify};
 
 /// Messages queued for one connection before it counts as too slow and is dropped.
@@ -31,6 +34,16 @@ pub(crate) struct Client {
     pub dropped: Arc<Notify>,
 }
 
+/// The store of a durable session: where its accepted orders go.
+pub(crate) struct Durable {
+    pub store: Store,
+    pub project: ProjectId,
+    pub name: String,
+    /// Set when a failed write could not even be rolled back from the store: the session
+    /// then refuses every order the store would keep.
+    pub broken: Option<String>,
+}
+
 /// The session and its audience.
 pub(crate) struct Hub {
     pub session: Session,
@@ -38,6 +51,7 @@ pub(crate) struct Hub {
     clock: Instant,
     shapes: Port,
     lighting: Option<LightingStatus>,
+    pub durable: Option<Durable>,
 }
 
 /// Locks the hub, even if a handler panicked while holding it (the session's state is
@@ -54,6 +68,68 @@ impl Hub {
             clock,
             shapes,
             lighting: None,
+            durable: None,
+        }
+    }
+
+    /// Takes one order from a joined user: the session checks and applies it; what the
+    /// store keeps is committed to disk; then its events are broadcast (before the caller
+    /// sends `accepted`). When the store fails, the session goes back to what is stored
+    /// and the order is refused (`unavailable`): nothing accepted is ever lost, and nothing
+    /// unstored is ever announced.
+    pub fn order(&mut self, user: UserId, order: Order) -> Result<Accepted, Reject> {
+        if order.is_durable() {
+            if let Some(reason) = self.durable.as_ref().and_then(|d| d.broken.clone()) {
+                return Err(Reject::new(ErrorCode::Unavailable, reason));
+            }
+        }
+        let now = self.now();
+        let accepted = self.session.submit(user, order, now)?;
+        if let Err(reason) = self.persist(&accepted.events) {
+            let events = self.roll_back(now);
+            self.broadcast(&events, None);
+            return Err(Reject::new(
+                ErrorCode::Unavailable,
+                format!("the order could not be stored, so it is not applied: {reason}"),
+            ));
+        }
+        self.broadcast(&accepted.events, None);
+        Ok(accepted)
+    }
+
+    /// Commits the durable events of an accepted order.
+    fn persist(&mut self, events: &[Event]) -> Result<(), String> {
+        let Some(d) = self.durable.as_mut() else {
+            return Ok(());
+        };
+        let session = &self.session;
+        let name = |u: UserId| {
+            session
+                .avatar(u)
+                .map_or_else(|| u.to_string(), |a| a.name.clone())
+        };
+        d.store
+            .record(d.project, events, name, session.scene())
+            .map_err(|e| e.to_string())
+    }
+
+    /// After a failed write: the session's scene and chat go back to the store's.
+    fn roll_back(&mut self, now: Millis) -> Vec<Event> {
+        let Some(d) = self.durable.as_mut() else {
+            return Vec::new();
+        };
+        let chat_history = self.session.config().chat_history;
+        match d.store.load(&d.name, chat_history) {
+            Ok(loaded) => {
+                let chat = loaded.chat.into_iter().map(|c| (c.author, c.text));
+                self.session.restore(loaded.scene, chat, now)
+            }
+            Err(e) => {
+                let reason = format!("the store failed and cannot be read back ({e}): changes are refused until the server restarts");
+                eprintln!("provis serve: {reason}");
+                d.broken = Some(reason);
+                Vec::new()
+            }
         }
     }
 

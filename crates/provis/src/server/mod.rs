@@ -20,6 +20,7 @@ mod http;
 mod hub;
 mod mesh;
 pub mod origin;
+mod project;
 pub mod rate;
 mod texture;
 mod ws;
@@ -43,7 +44,9 @@ use crate::session::{Role, Session, SessionConfig};
 pub use mesh::{scene_mesh, MeshObject, SceneMesh};
 pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
-use hub::Hub;
+use hub::{Durable, Hub};
+pub use project::Project;
+use project::StoreArchive;
 
 /// How a server is set up.
 #[derive(Clone, Debug)]
@@ -137,6 +140,7 @@ fn start_bus(
     scene: Scene,
     lighting: LightingConfig,
     store: Arc<TextureStore>,
+    archive: Option<StoreArchive>,
 ) -> anyhow::Result<(BusThread, Port, Port)> {
     let (stop, stopped) = std::sync::mpsc::channel::<()>();
     let (ready_tx, ready) = std::sync::mpsc::channel();
@@ -151,7 +155,11 @@ fn start_bus(
                     EntityKind::InvisibleService,
                     Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
                 )?;
-                bus.spawn(LightingEntity::new(scene, lighting, store))?;
+                let mut entity = LightingEntity::new(scene, lighting, store);
+                if let Some(archive) = archive {
+                    entity = entity.with_archive(Box::new(archive));
+                }
+                bus.spawn(entity)?;
                 Ok::<_, viper::TransportError>((out, inbox))
             })();
             let _ = ready_tx.send(ports);
@@ -175,13 +183,53 @@ fn start_bus(
 }
 
 impl Server {
-    /// Binds, starts the session, the lighting entity (its initial solution starts at
-    /// once) and the routes. Must be called inside a tokio runtime.
+    /// Binds, starts a session kept in memory only, the lighting entity (its initial
+    /// solution starts at once) and the routes. Must be called inside a tokio runtime.
     pub async fn start(scene: Scene, config: ServerConfig) -> anyhow::Result<Server> {
-        let store = Arc::new(TextureStore::new());
         let session = Session::new(scene.clone(), config.session.clone());
-        let (bus, out, inbox) = start_bus(scene, config.lighting.clone(), store.clone())?;
-        let hub = Arc::new(Mutex::new(Hub::new(session, out, Instant::now())));
+        Server::launch(session, scene, None, config).await
+    }
+
+    /// Starts a durable session on a stored project: every accepted scene change and chat
+    /// line is committed to the store before it is announced, revisions continue after the
+    /// stored ones, and the lighting starts from the solution kept for the scene's
+    /// revision when there is one.
+    pub async fn start_project(project: Project, config: ServerConfig) -> anyhow::Result<Server> {
+        let chat = project
+            .chat
+            .iter()
+            .map(|c| (c.author.clone(), c.text.clone()));
+        let session = Session::resume(
+            project.scene.clone(),
+            config.session.clone(),
+            project.revision,
+            chat,
+        );
+        let archive = StoreArchive {
+            store: crate::store::Store::open_file(project.store.path())?,
+            project: project.id,
+        };
+        let durable = Durable {
+            store: project.store,
+            project: project.id,
+            name: project.name,
+            broken: None,
+        };
+        Server::launch(session, project.scene, Some((durable, archive)), config).await
+    }
+
+    async fn launch(
+        session: Session,
+        scene: Scene,
+        durable: Option<(Durable, StoreArchive)>,
+        config: ServerConfig,
+    ) -> anyhow::Result<Server> {
+        let store = Arc::new(TextureStore::new());
+        let (durable, archive) = durable.unzip();
+        let (bus, out, inbox) = start_bus(scene, config.lighting.clone(), store.clone(), archive)?;
+        let mut hub = Hub::new(session, out, Instant::now());
+        hub.durable = durable;
+        let hub = Arc::new(Mutex::new(hub));
         hub::spawn_sensor(hub.clone(), inbox);
         let state = AppState {
             hub: hub.clone(),

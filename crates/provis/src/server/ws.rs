@@ -214,10 +214,8 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                 return Flow::Continue;
             };
             let mut hub = lock(&app.hub);
-            let now = hub.now();
-            match hub.session.submit(user, order, now) {
+            match hub.order(user, order) {
                 Ok(accepted) => {
-                    hub.broadcast(&accepted.events, None);
                     conn.reply(&ServerMessage::Accepted {
                         id,
                         revision: accepted.revision,

@@ -178,6 +178,52 @@ impl Session {
         }
     }
 
+    /// A session continuing a stored project ([`crate::store::Store::load`]): its scene,
+    /// the last stored revision (the next event is the one after it) and its kept chat
+    /// lines (`(author, text)`, oldest first; their authors were users of an earlier run,
+    /// [`UserId`] 0).
+    pub fn resume(
+        scene: Scene,
+        config: SessionConfig,
+        revision: u64,
+        chat: impl IntoIterator<Item = (String, String)>,
+    ) -> Session {
+        let mut session = Session::new(Scene::new("root"), config);
+        session.revision = revision;
+        session.restore(scene, chat, Millis(0));
+        session
+    }
+
+    /// Goes back to a stored state (the store's, after a failed write): the scene and the
+    /// chat lines are replaced; users stay; leases on objects that are gone end.
+    pub fn restore(
+        &mut self,
+        scene: Scene,
+        chat: impl IntoIterator<Item = (String, String)>,
+        now: Millis,
+    ) -> Vec<Event> {
+        self.scene = scene;
+        self.chat = chat
+            .into_iter()
+            .map(|(name, text)| ChatLine {
+                from: UserId(0),
+                name,
+                text,
+                at: Millis(0),
+            })
+            .collect();
+        while self.chat.len() > self.config.chat_history {
+            self.chat.pop_front();
+        }
+        let gone: Vec<String> = self
+            .leases
+            .iter()
+            .filter(|l| self.scene.find(&l.object).is_none())
+            .map(|l| l.object.clone())
+            .collect();
+        self.end_leases(|l| gone.contains(&l.object), ReleaseReason::Removed, now)
+    }
+
     /// The scene as it is now.
     pub fn scene(&self) -> &Scene {
         &self.scene

@@ -87,6 +87,19 @@ pub enum Order {
 }
 
 impl Order {
+    /// Whether an accepted order of this kind is kept by the store (scene changes and
+    /// chat lines; cameras, leases and moderation are not).
+    pub fn is_durable(&self) -> bool {
+        !matches!(
+            self,
+            Order::Camera { .. }
+                | Order::Acquire { .. }
+                | Order::Release { .. }
+                | Order::Kick { .. }
+                | Order::SetRole { .. }
+        )
+    }
+
     /// A short stable name of the order's type (`move`, `chat`, …).
     pub fn verb(&self) -> &'static str {
         match self {
@@ -143,11 +156,13 @@ pub enum ErrorCode {
     Invalid,
     /// The session has as many users as allowed.
     SessionFull,
+    /// The server could not store the order (its disk failed); nothing changed.
+    Unavailable,
 }
 
 impl ErrorCode {
     /// Every code, in docs/protocol.md's order.
-    pub const ALL: [ErrorCode; 15] = [
+    pub const ALL: [ErrorCode; 16] = [
         ErrorCode::Malformed,
         ErrorCode::TooLarge,
         ErrorCode::UnsupportedVersion,
@@ -163,6 +178,7 @@ impl ErrorCode {
         ErrorCode::TooManyLeases,
         ErrorCode::Invalid,
         ErrorCode::SessionFull,
+        ErrorCode::Unavailable,
     ];
 
     /// The wire name (`forbidden`, `leased`, …).
@@ -183,6 +199,7 @@ impl ErrorCode {
             ErrorCode::TooManyLeases => "too-many-leases",
             ErrorCode::Invalid => "invalid",
             ErrorCode::SessionFull => "session-full",
+            ErrorCode::Unavailable => "unavailable",
         }
     }
 }

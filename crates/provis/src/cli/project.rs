@@ -1,0 +1,180 @@
+//! The stored projects of a data folder (`provis serve --data DIR`):
+//! `provis projects --data DIR`, `provis history --data DIR PROJECT` and
+//! `provis export --data DIR PROJECT[@REV] OUT` (VRML97, or Radiance when OUT ends in
+//! `.rad`). They read the store beside a running server (SQLite's WAL lets them).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use provis::store::Store;
+
+/// `provis export`'s options.
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    /// The data folder holding the store.
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// The project, and optionally a revision: `office` (as it is now) or `office@42` (as
+    /// it was at session revision 42; `provis history` lists them).
+    #[arg(value_name = "PROJECT[@REV]")]
+    pub project: String,
+    /// Output file (`-` for standard output): VRML97, or Radiance when it ends in `.rad`.
+    pub output: PathBuf,
+}
+
+/// `provis history`'s options.
+#[derive(clap::Args, Debug)]
+pub struct HistoryArgs {
+    /// The data folder holding the store.
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// The project.
+    pub project: String,
+    /// At most this many changes, newest first.
+    #[arg(long, default_value_t = 50)]
+    pub limit: usize,
+    /// One JSON object per change, one per line.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `provis projects`'s options.
+#[derive(clap::Args, Debug)]
+pub struct ProjectsArgs {
+    /// The data folder holding the store.
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// One JSON object per project, one per line.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `PROJECT` or `PROJECT@REV`.
+fn split_revision(spec: &str) -> anyhow::Result<(&str, Option<u64>)> {
+    match spec.rsplit_once('@') {
+        None => Ok((spec, None)),
+        Some((name, rev)) => {
+            let rev = rev.parse::<u64>().with_context(|| {
+                format!("'{spec}': the revision after '@' must be a whole number")
+            })?;
+            Ok((name, Some(rev)))
+        }
+    }
+}
+
+/// Opens the store of `dir`, which must exist (these commands never create one).
+fn open(dir: &Path) -> anyhow::Result<Store> {
+    let file = dir.join(provis::store::FILE_NAME);
+    if !file.is_file() {
+        anyhow::bail!(
+            "{} has no store ({}): `provis serve --data {}` makes one",
+            dir.display(),
+            provis::store::FILE_NAME,
+            dir.display()
+        );
+    }
+    Ok(Store::open_file(&file)?)
+}
+
+/// Runs `provis export`.
+pub fn export(args: &ExportArgs) -> anyhow::Result<ExitCode> {
+    let store = open(&args.data)?;
+    let (name, revision) = split_revision(&args.project)?;
+    let scene = match revision {
+        Some(r) => store.scene_at(name, r)?,
+        None => store.load(name, 0)?.scene,
+    };
+    let format = super::convert::Format::resolve(None, &args.output);
+    let text = match format {
+        super::convert::Format::Radiance => scene::export::radiance::to_radiance(&scene),
+        _ => scene::export::vrml::to_vrml(&scene),
+    };
+    if args.output == Path::new("-") {
+        print!("{text}");
+    } else {
+        std::fs::write(&args.output, text)
+            .with_context(|| format!("writing {}", args.output.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Wall-clock milliseconds as `YYYY-MM-DD hh:mm:ss` UTC.
+fn utc(ms: i64) -> String {
+    let secs = ms.div_euclid(1000);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// Runs `provis history`.
+pub fn history(args: &HistoryArgs) -> anyhow::Result<ExitCode> {
+    let store = open(&args.data)?;
+    let changes = store.history(&args.project, args.limit, None)?;
+    for c in &changes {
+        if args.json {
+            println!("{}", serde_json::to_string(c)?);
+        } else {
+            println!(
+                "{:>8}  {} UTC  {:<16} {:<14} {}",
+                c.revision,
+                utc(c.at_ms),
+                c.author,
+                c.verb,
+                c.targets.join(", ")
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `provis projects`.
+pub fn projects(args: &ProjectsArgs) -> anyhow::Result<ExitCode> {
+    let store = open(&args.data)?;
+    for p in store.projects()? {
+        if args.json {
+            println!("{}", serde_json::to_string(&p)?);
+        } else {
+            println!(
+                "{:<24} revision {:>8}  {:>6} changes  imported {} UTC from {}",
+                p.name,
+                p.revision,
+                p.changes,
+                utc(p.created_ms),
+                p.source
+                    .as_deref()
+                    .map_or("?".into(), |s| s.display().to_string())
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn revisions_and_dates_read_and_print() {
+        assert_eq!(split_revision("office").unwrap(), ("office", None));
+        assert_eq!(split_revision("office@42").unwrap(), ("office", Some(42)));
+        assert!(split_revision("office@x").is_err());
+        assert_eq!(utc(0), "1970-01-01 00:00:00");
+        assert_eq!(utc(1_798_113_600_000), "2026-12-24 12:00:00");
+        assert_eq!(utc(951_782_400_000), "2000-02-29 00:00:00");
+    }
+}
