@@ -12,6 +12,7 @@ use super::hub::lock;
 use super::mesh::scene_mesh;
 use super::texture::{encode_png, encode_texture, TextureFormat};
 use super::AppState;
+use crate::store::{Store, StoreError};
 
 fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
     match serde_json::to_vec(value) {
@@ -103,4 +104,84 @@ pub(crate) async fn texture(
         Body::from(body),
     )
         .into_response()
+}
+
+/// The query of `/api/history`.
+#[derive(Debug, Deserialize)]
+pub(crate) struct HistoryQuery {
+    limit: Option<usize>,
+    before: Option<u64>,
+}
+
+fn no_history() -> Response {
+    (
+        StatusCode::NOT_FOUND,
+        "this session keeps no history (it runs without a store: --ephemeral)",
+    )
+        .into_response()
+}
+
+/// The store's file and the project's name, for a read on a connection of its own (off
+/// the session's lock: a past revision takes a replay).
+fn project_of(app: &AppState) -> Option<(std::path::PathBuf, String)> {
+    let hub = lock(&app.hub);
+    hub.durable
+        .as_ref()
+        .map(|d| (d.store.path().to_path_buf(), d.name.clone()))
+}
+
+/// Runs a read of the project's store on a blocking thread.
+async fn read_store<T: Send + 'static>(
+    app: &AppState,
+    read: impl FnOnce(&Store, &str) -> Result<T, StoreError> + Send + 'static,
+) -> Option<Result<T, StoreError>> {
+    let (path, name) = project_of(app)?;
+    let job = tokio::task::spawn_blocking(move || {
+        let store = Store::open_file(&path)?;
+        read(&store, &name)
+    });
+    Some(job.await.unwrap_or_else(|e| {
+        Err(StoreError::Corrupt {
+            path: std::path::PathBuf::new(),
+            what: format!("the read stopped: {e}"),
+        })
+    }))
+}
+
+/// `GET /api/history?limit=N&before=REV`: the project's stored changes, newest first
+/// (at most 500 a page).
+pub(crate) async fn history(
+    State(app): State<AppState>,
+    Query(query): Query<HistoryQuery>,
+) -> Response {
+    let limit = query.limit.unwrap_or(100).min(500);
+    let before = query.before;
+    match read_store(&app, move |s, name| s.history(name, limit, before)).await {
+        None => no_history(),
+        Some(Ok(rows)) => json(&rows, "no-cache"),
+        Some(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+/// `GET /api/revisions/{rev}` (`.wrl` optional): the scene as it was at a past session
+/// revision, as VRML97 (read-only: opening it changes nothing).
+pub(crate) async fn revision(State(app): State<AppState>, Path(rev): Path<String>) -> Response {
+    let Ok(revision) = rev.trim_end_matches(".wrl").parse::<u64>() else {
+        return (StatusCode::NOT_FOUND, "/api/revisions/{revision}.wrl").into_response();
+    };
+    match read_store(&app, move |s, name| s.scene_at(name, revision)).await {
+        None => no_history(),
+        Some(Ok(scene)) => (
+            [
+                (header::CONTENT_TYPE, "model/vrml"),
+                (header::CACHE_CONTROL, "public, max-age=31536000, immutable"),
+            ],
+            scene::export::vrml::to_vrml(&scene),
+        )
+            .into_response(),
+        Some(Err(e @ StoreError::UnknownRevision { .. })) => {
+            (StatusCode::NOT_FOUND, e.to_string()).into_response()
+        }
+        Some(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
 }

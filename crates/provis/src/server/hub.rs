@@ -295,3 +295,112 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
         eprintln!("provis serve: cannot start the session's sensor: {e}");
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lighting::Bus;
+    use crate::session::{Role, SessionConfig};
+    use crate::store::tests::TempDir;
+    use glam::Vec3;
+
+    const ROOM: &str =
+        "#VRML V2.0 utf8\nDEF Chair Transform { children [ Shape { geometry Box { } } ] }\n";
+
+    fn room() -> scene::Scene {
+        let world = vrml97::load_str("room.wrl", ROOM, &Default::default()).expect("parses");
+        scene::vrml::from_world(&world, None, &Default::default()).expect("imports")
+    }
+
+    fn mv(x: f32) -> Order {
+        Order::Move {
+            object: "Chair".into(),
+            transform: scene::Transform::from_translation(Vec3::new(x, 0.0, 0.0)),
+        }
+    }
+
+    fn x_of(scene: &scene::Scene) -> f32 {
+        let id = scene.find("Chair").expect("chair");
+        scene.get(id).expect("object").transform.translation.x
+    }
+
+    /// A full disk: the order is refused with `unavailable`, the session is back to what
+    /// is stored, nothing is broadcast; once there is room again, orders are kept.
+    #[test]
+    fn a_failed_write_rolls_the_session_back_to_the_store() {
+        let dir = TempDir::new("hub-full");
+        let mut store = Store::open(&dir.0).expect("opens");
+        let id = store.create_project("room", &room()).expect("imports");
+        let bus = Bus::in_process();
+        let port = bus
+            .port(
+                "session",
+                viper::EntityKind::InvisibleService,
+                viper::Sensors::of(&[]),
+            )
+            .expect("port");
+        let session = Session::new(room(), SessionConfig::default());
+        let mut hub = Hub::new(session, port, Instant::now());
+        let (ana, _) = hub
+            .session
+            .join("Ana", Role::Designer, hub.now())
+            .expect("joins");
+        let (tx, mut rx) = mpsc::channel(64);
+        hub.register(
+            1,
+            Client {
+                user: ana,
+                tx,
+                dropped: Arc::default(),
+            },
+        );
+        hub.durable = Some(Durable {
+            store,
+            project: id,
+            name: "room".into(),
+            broken: None,
+        });
+        hub.order(ana, mv(1.0)).expect("kept");
+        assert!(rx.try_recv().is_ok(), "the applied event was broadcast");
+        while rx.try_recv().is_ok() {}
+
+        // The disk is full: an edit adding many objects needs pages that are not there.
+        let store = &hub.durable.as_ref().expect("durable").store;
+        store.limit_pages(store.pages());
+        let mut tree = String::from("#VRML V2.0 utf8\n");
+        for k in 0..400 {
+            tree.push_str(&format!(
+                "DEF Box{k} Transform {{ translation {k} 0 0 children [ Shape {{ geometry Box {{ }} }} ] }}\n"
+            ));
+        }
+        let reject = hub.order(ana, Order::Edit { tree }).expect_err("refused");
+        assert_eq!(reject.code, ErrorCode::Unavailable, "{}", reject.reason);
+        assert!(hub.session.scene().find("Box0").is_none(), "rolled back");
+        assert_eq!(x_of(hub.session.scene()), 1.0);
+        assert!(rx.try_recv().is_err(), "nothing unstored was announced");
+        let chat = hub.order(
+            ana,
+            Order::Chat {
+                text: "x".repeat(1900),
+            },
+        );
+        if let Err(r) = &chat {
+            assert_eq!(r.code, ErrorCode::Unavailable);
+            assert!(
+                hub.session.snapshot().chat.is_empty(),
+                "the line is not kept"
+            );
+        }
+
+        // Room again: orders are kept, and a reload shows exactly what was accepted.
+        let store = &hub.durable.as_ref().expect("durable").store;
+        store.limit_pages(1 << 20);
+        hub.order(ana, mv(2.0)).expect("kept again");
+        let d = hub.durable.as_ref().expect("durable");
+        let loaded = d.store.load("room", 50).expect("loads");
+        assert_eq!(x_of(&loaded.scene), 2.0);
+        assert!(loaded.scene.find("Box0").is_none());
+        assert_eq!(&loaded.scene, hub.session.scene());
+        assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
+    }
+}

@@ -12,7 +12,8 @@
 //!
 //! Routes (viewer/SERVER_API.md has the formats): `/` and the viewer's files (including
 //! `viewer/node_modules/`, for the import map), `/ws` (docs/protocol.md), `/api/scene`,
-//! `/api/lighting`, `/textures/{name}/{version}` (immutable), `/docs/{path}`.
+//! `/api/lighting`, `/api/history`, `/api/revisions/{rev}.wrl` (a past revision, VRML97),
+//! `/textures/{name}/{version}` (immutable), `/docs/{path}`.
 
 pub mod client;
 pub mod docs;
@@ -243,6 +244,8 @@ impl Server {
             .route("/ws", get(ws::route))
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
+            .route("/api/history", get(http::history))
+            .route("/api/revisions/{rev}", get(http::revision))
             .route("/textures/{*path}", get(http::texture));
         let listener = tokio::net::TcpListener::bind(config.addr)
             .await

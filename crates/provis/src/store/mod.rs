@@ -23,7 +23,7 @@ mod project;
 mod schema;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -155,6 +155,26 @@ impl Store {
             path: self.path.clone(),
             source,
         }
+    }
+
+    /// Tests: the file may grow to at most `pages` pages (SQLite's `max_page_count`), so
+    /// writes beyond fail as on a full disk.
+    #[cfg(test)]
+    pub(crate) fn limit_pages(&self, pages: u64) {
+        let _: i64 = self
+            .conn
+            .query_row(&format!("PRAGMA max_page_count = {pages}"), [], |r| {
+                r.get(0)
+            })
+            .expect("max_page_count");
+    }
+
+    /// Tests: the file's size in pages.
+    #[cfg(test)]
+    pub(crate) fn pages(&self) -> u64 {
+        self.conn
+            .query_row("PRAGMA page_count", [], |r| r.get::<_, i64>(0))
+            .expect("page_count") as u64
     }
 
     fn corrupt(&self, what: impl Into<String>) -> StoreError {
