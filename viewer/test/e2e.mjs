@@ -19,7 +19,7 @@
 // /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
 // development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
 // viewer/test/output).
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -54,8 +54,8 @@ const ACCURACY = process.env.E2E_ACCURACY || '0.01';
 const started = Date.now();
 let server = null;
 let dataDir = null;
-let context = null;
-let profile = null;
+let browser = null;
+const pages = [];
 const serverLog = [];
 
 class TestFailure extends Error {}
@@ -99,15 +99,36 @@ function startServer() {
   });
 }
 
+/**
+ * A user in a browser of their own (a context: their own cookies). On the server this test
+ * started, they sign in as a real user would: an invitation link made by
+ * `provis user invite --role ROLE`, the form, a name; the session cookie then carries who
+ * they are. Against PROVIS_URL (a server started `--open`), they join by name.
+ */
 async function openUser(base, name, role) {
+  const context = await browser.newContext({ viewport: { width: 1024, height: 700 } });
   const page = await context.newPage();
+  pages.push(page);
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
   page.on('console', (m) => {
     if (m.type() === 'error' && !/favicon|Failed to load resource/.test(m.text())) errors.push(m.text());
   });
   page.userErrors = errors;
-  await page.goto(`${base}/?name=${encodeURIComponent(name)}${role ? `&role=${role}` : ''}`);
+  if (dataDir) {
+    const out = execFileSync(bin, ['user', 'invite', '--role', role || 'participant', '--data', dataDir, '--url', base], { encoding: 'utf8' });
+    const link = out.trim().split('\n').pop();
+    if (!link.startsWith(`${base}/invite/`)) fail(`provis user invite printed no link: ${out}`);
+    await page.goto(link);
+    await page.fill('input[name=name]', name);
+    await Promise.all([page.waitForURL(`${base}/`), page.click('button')]);
+    const cookies = await context.cookies();
+    const session = cookies.find((c) => c.name === 'provis_session');
+    if (!session || !session.httpOnly || session.sameSite !== 'Strict') fail(`${name}'s session cookie is missing or unsafe: ${JSON.stringify(cookies)}`);
+    if (await page.evaluate(() => document.cookie.includes('provis_session'))) fail('the session cookie is readable by scripts');
+  } else {
+    await page.goto(`${base}/?name=${encodeURIComponent(name)}${role ? `&role=${role}` : ''}`);
+  }
   try {
     await page.waitForFunction(() => window.provis && (window.provis.ready || window.provis.failed), null, { timeout: 60000 });
   } catch {
@@ -193,11 +214,9 @@ async function run() {
   if (!fs.existsSync(chromiumPath)) fail(`no Chromium at ${chromiumPath} (apt-get install -y chromium)`);
   const base = process.env.PROVIS_URL ? process.env.PROVIS_URL.replace(/\/$/, '') : await startServer();
   log(`server at ${base}`);
-  profile = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-chromium-'));
-  context = await chromium.launchPersistentContext(profile, {
+  browser = await chromium.launch({
     executablePath: chromiumPath,
     headless: true,
-    viewport: { width: 1024, height: 700 },
     args: [
       '--no-sandbox',
       '--disable-gpu',
@@ -427,13 +446,13 @@ async function run() {
 }
 
 async function cleanup(failed) {
-  if (context && failed) {
+  if (browser && failed) {
     // What each user saw when it failed.
-    for (const [i, page] of context.pages().entries()) {
+    for (const [i, page] of pages.entries()) {
       await page.screenshot({ path: path.join(outDir, `failure-${i}.png`) }).catch(() => {});
     }
   }
-  if (context) await context.close().catch(() => {});
+  if (browser) await browser.close().catch(() => {});
   if (server && server.exitCode === null) {
     server.kill('SIGTERM');
     await new Promise((r) => {
@@ -451,7 +470,6 @@ async function cleanup(failed) {
     fs.rmSync(dataDir, { recursive: true, force: true });
     dataDir = null;
   }
-  if (profile) fs.rmSync(profile, { recursive: true, force: true });
 }
 
 const watchdog = setTimeout(() => {

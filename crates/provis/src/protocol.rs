@@ -30,6 +30,10 @@ pub enum ClientMessage {
         /// The role asked for; the server grants it or less (its policy decides).
         #[serde(default)]
         role: Option<Role>,
+        /// A credential (`provis user add` prints one) when the connection carries no
+        /// session cookie or `Authorization` header.
+        #[serde(default)]
+        token: Option<String>,
     },
     /// An order to the session.
     Order {

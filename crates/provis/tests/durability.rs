@@ -169,9 +169,11 @@ struct Script {
 
 /// Client `i`'s order stream until the connection breaks: moves of its chair, every fourth
 /// order an edit adding two objects, every third a chat line.
-async fn client(addr: SocketAddr, i: usize, cycle: usize, seed: u64) -> Script {
+async fn client(addr: SocketAddr, i: usize, cycle: usize, seed: u64, token: String) -> Script {
     let mut script = Script::default();
-    let Ok((mut c, _)) = WsClient::join(addr, &format!("client{i}"), "designer").await else {
+    let Ok((mut c, _)) =
+        WsClient::join_with_token(addr, &format!("client{i}"), "designer", &token).await
+    else {
         return script;
     };
     let mut rng = Rng(seed | 1);
@@ -282,6 +284,26 @@ async fn accepted_orders_survive_kill_9() {
     let scene = dir.0.join("room.wrl");
     std::fs::write(&scene, ROOM).expect("scene written");
     let data = dir.0.join("data");
+    // One account per client, made by the command line (the token is its last line).
+    let tokens: Vec<String> = (0..CLIENTS)
+        .map(|i| {
+            let out = Command::new(env!("CARGO_BIN_EXE_provis"))
+                .args([
+                    "user",
+                    "add",
+                    &format!("client{i}"),
+                    "--role",
+                    "designer",
+                    "--data",
+                ])
+                .arg(&data)
+                .output()
+                .expect("provis user add");
+            assert!(out.status.success(), "{out:?}");
+            let stdout = String::from_utf8(out.stdout).expect("UTF-8");
+            stdout.lines().last().expect("a token").trim().to_string()
+        })
+        .collect();
 
     // What must be there after the next restart.
     let mut chairs_ok: Vec<BTreeSet<u32>> = vec![BTreeSet::from([0f32.to_bits()]); CLIENTS];
@@ -294,7 +316,7 @@ async fn accepted_orders_survive_kill_9() {
     for cycle in 0..=cycles {
         let (mut child, addr) = start(&scene, &data);
         // Check what the last cycle left.
-        let (check, welcome) = WsClient::join(addr, "checker", "viewer")
+        let (check, welcome) = WsClient::join_with_token(addr, "checker", "viewer", &tokens[0])
             .await
             .expect("the checker joins");
         let (chairs, names) = state(&welcome);
@@ -356,7 +378,7 @@ async fn accepted_orders_survive_kill_9() {
 
         // A stream of orders, killed at a random moment.
         let tasks: Vec<_> = (0..CLIENTS)
-            .map(|i| tokio::spawn(client(addr, i, cycle + 1, rng.next())))
+            .map(|i| tokio::spawn(client(addr, i, cycle + 1, rng.next(), tokens[i].clone())))
             .collect();
         tokio::time::sleep(Duration::from_millis(20 + rng.below(400))).await;
         if cycle % 5 == 4 {

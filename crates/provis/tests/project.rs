@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use provis::server::client::WsClient;
 use provis::server::{Project, Server, ServerConfig};
+use provis::session::Role;
 use serde_json::{json, Value};
 
 const ROOM: &str = r#"#VRML V2.0 utf8
@@ -61,19 +62,30 @@ async fn serve(data: &Path) -> Server {
         .expect("the server starts")
 }
 
-/// A GET over a raw TCP connection (HTTP/1.0: the server closes after the body); the
-/// body.
-async fn http_get(url: &str) -> String {
+/// A request over a raw TCP connection (HTTP/1.0: the server closes after the body),
+/// with extra header lines; the whole response (status line, headers, body).
+async fn http(method: &str, url: &str, headers: &[String], body: &str) -> String {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
     let rest = url.strip_prefix("http://").expect("http URL");
     let (host, path) = rest.split_at(rest.find('/').expect("a path"));
     let mut stream = tokio::net::TcpStream::connect(host)
         .await
         .expect("connects");
-    let request = format!("GET {path} HTTP/1.0\r\nHost: {host}\r\n\r\n");
+    let mut request = format!("{method} {path} HTTP/1.0\r\nHost: {host}\r\n");
+    for h in headers {
+        request.push_str(h);
+        request.push_str("\r\n");
+    }
+    request.push_str(&format!("Content-Length: {}\r\n\r\n{body}", body.len()));
     stream.write_all(request.as_bytes()).await.expect("sent");
     let mut response = String::new();
     stream.read_to_string(&mut response).await.expect("read");
+    response
+}
+
+/// The body of a GET with a Bearer token.
+async fn http_get(url: &str, token: &str) -> String {
+    let response = http("GET", url, &[format!("Authorization: Bearer {token}")], "").await;
     response
         .split_once("\r\n\r\n")
         .map_or(response.clone(), |(_, body)| body.to_string())
@@ -101,11 +113,17 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
     let dir = TempDir::new("restart");
     let data = dir.0.join("data");
 
+    let mut store = provis::store::Store::open(&data).expect("store");
+    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
+    let (_, bob_token) = store.add_user("Bob", Role::Viewer).expect("Bob");
+    drop(store);
+
     // First run: the room is imported, lit, changed, lit again.
     let server = serve(&data).await;
-    let (mut ana, welcome) = WsClient::join(server.local_addr(), "Ana", "designer")
-        .await
-        .expect("joins");
+    let (mut ana, welcome) =
+        WsClient::join_with_token(server.local_addr(), "Ana", "designer", &ana_token)
+            .await
+            .expect("joins");
     assert_eq!(
         welcome["snapshot"]["revision"], 1,
         "a new project starts at 0"
@@ -130,9 +148,10 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
 
     // Second run: the scene, the chat and the lighting come from the store.
     let server = serve(&data).await;
-    let (mut bob, welcome) = WsClient::join(server.local_addr(), "Bob", "viewer")
-        .await
-        .expect("joins");
+    let (mut bob, welcome) =
+        WsClient::join_with_token(server.local_addr(), "Bob", "viewer", &bob_token)
+            .await
+            .expect("joins");
     let snapshot = &welcome["snapshot"];
     assert!(
         snapshot["revision"].as_u64() > chat["revision"].as_u64(),
@@ -147,16 +166,16 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
     assert_eq!(snapshot["chat"][0]["text"], "chair by the window");
     // The history and a past revision over HTTP.
     let base = format!("http://{}", server.local_addr());
-    let rows = http_get(&format!("{base}/api/history")).await;
+    let rows = http_get(&format!("{base}/api/history"), &bob_token).await;
     let rows: Value = serde_json::from_str(&rows).expect("JSON");
     assert_eq!(rows[0]["verb"], "move");
     assert_eq!(rows[0]["revision"], revision);
-    let then = http_get(&format!("{base}/api/revisions/0.wrl")).await;
+    let then = http_get(&format!("{base}/api/revisions/0.wrl"), &bob_token).await;
     assert!(
         then.contains("DEF Chair") && !then.contains("translation 1.5 0 0"),
         "{then}"
     );
-    let missing = http_get(&format!("{base}/api/revisions/99999.wrl")).await;
+    let missing = http_get(&format!("{base}/api/revisions/99999.wrl"), &bob_token).await;
     assert!(missing.contains("has no revision"), "{missing}");
     let status = converged(&mut bob, scene_revision).await;
     assert_eq!(
@@ -226,4 +245,199 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         !dir.0.join("nothing").exists(),
         "reading never creates a store"
     );
+}
+
+/// The status code of a raw response.
+fn status(response: &str) -> u16 {
+    response
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0)
+}
+
+/// Who is who on a server with accounts: credentials on HTTP and on the WebSocket, roles
+/// from the store (asking for more gives no more), invitations used once with a safe
+/// cookie, kicked and removed users kept out.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn only_the_stores_users_come_in_with_their_roles() {
+    let dir = TempDir::new("identity");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    let (_, admin) = store.add_user("Ada", Role::Admin).expect("Ada");
+    let (_, viewer) = store.add_user("Vic", Role::Viewer).expect("Vic");
+    let invitation = store
+        .invite(Role::Participant, Some("room"), 3_600_000)
+        .expect("invite");
+    let server = serve(&data).await;
+    let addr = server.local_addr();
+    let base = format!("http://{addr}");
+
+    // HTTP: 401 without a credential or with a forged one, 200 with a Bearer token.
+    for headers in [
+        vec![],
+        vec![format!("Authorization: Bearer {}", "0".repeat(64))],
+    ] {
+        for route in [
+            "/api/scene",
+            "/api/lighting",
+            "/api/history",
+            "/textures/Floor/1",
+            "/docs/x.html",
+        ] {
+            let r = http("GET", &format!("{base}{route}"), &headers, "").await;
+            assert_eq!(status(&r), 401, "{route} {headers:?}: {r}");
+            assert!(r.contains("WWW-Authenticate") || r.contains("www-authenticate"));
+        }
+    }
+    let r = http(
+        "GET",
+        &format!("{base}/api/scene"),
+        &[format!("Authorization: Bearer {viewer}")],
+        "",
+    )
+    .await;
+    assert_eq!(status(&r), 200, "{r}");
+    // The viewer's own files are public (they hold no project data).
+    assert_eq!(
+        status(&http("GET", &format!("{base}/"), &[], "").await),
+        200
+    );
+
+    // WebSocket: no token, a forged token: `unauthorized`, then closed.
+    for hello in [
+        json!({"type": "hello", "v": 1, "name": "Mallory", "role": "admin"}),
+        json!({"type": "hello", "v": 1, "name": "Mallory", "token": "f".repeat(64)}),
+    ] {
+        let mut c = WsClient::connect(addr).await.expect("connects");
+        c.send_json(&hello).await.expect("sent");
+        let e = c.recv_type("error", WAIT).await.expect("an error");
+        assert_eq!(e["code"], "unauthorized", "{e}");
+        assert!(c.closed_within(Duration::from_secs(5)).await, "closed");
+    }
+    // A viewer asking for admin is a viewer, named by the account.
+    let (mut vic, welcome) = WsClient::join_with_token(addr, "Someone Else", "admin", &viewer)
+        .await
+        .expect("joins");
+    assert_eq!(welcome["role"], "viewer");
+    let me = welcome["user"].clone();
+    let avatar = welcome["snapshot"]["users"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|u| u["id"] == me)
+        .expect("own avatar")
+        .clone();
+    assert_eq!(avatar["name"], "Vic");
+    vic.order(1, move_chair(1.0)).await.expect("sent");
+    let e = vic.recv_type("error", WAIT).await.expect("refused");
+    assert_eq!(e["code"], "forbidden");
+    // An admin may ask for less.
+    let (_ada_low, welcome) = WsClient::join_with_token(addr, "Ada", "participant", &admin)
+        .await
+        .expect("joins");
+    assert_eq!(welcome["role"], "participant");
+
+    // The invitation: a form, then a session cookie (HttpOnly, SameSite=Strict), once.
+    let link = format!("{base}/invite/{}", invitation.token);
+    let form = http("GET", &link, &[], "").await;
+    assert_eq!(status(&form), 200, "{form}");
+    assert!(
+        form.contains("participant") && form.contains("<form"),
+        "{form}"
+    );
+    let signed = http(
+        "POST",
+        &link,
+        &[
+            "Content-Type: application/x-www-form-urlencoded".into(),
+            format!("Origin: {base}"),
+        ],
+        "name=Pat",
+    )
+    .await;
+    assert_eq!(status(&signed), 303, "{signed}");
+    let cookie_line = signed
+        .lines()
+        .find(|l| l.to_ascii_lowercase().starts_with("set-cookie:"))
+        .expect("a cookie");
+    for flag in ["HttpOnly", "SameSite=Strict", "Path=/"] {
+        assert!(cookie_line.contains(flag), "{flag} in {cookie_line}");
+    }
+    let cookie = cookie_line
+        .split_once(':')
+        .unwrap()
+        .1
+        .trim()
+        .split(';')
+        .next()
+        .unwrap()
+        .to_string();
+    assert!(cookie.starts_with("provis_session="));
+    let r = http(
+        "GET",
+        &format!("{base}/api/scene"),
+        &[format!("Cookie: {cookie}")],
+        "",
+    )
+    .await;
+    assert_eq!(status(&r), 200, "the cookie opens the data routes");
+    let again = http(
+        "POST",
+        &link,
+        &["Content-Type: application/x-www-form-urlencoded".into()],
+        "name=Pat2",
+    )
+    .await;
+    assert_eq!(status(&again), 410, "used once: {again}");
+    // The cookie on the WebSocket upgrade: a participant on this project, named Pat.
+    let mut pat = WsClient::connect_with(addr, &[("Cookie", cookie.as_str())])
+        .await
+        .expect("connects");
+    pat.send_json(&json!({"type": "hello", "v": 1, "name": "x"}))
+        .await
+        .expect("sent");
+    let welcome = pat.recv_type("welcome", WAIT).await.expect("welcome");
+    assert_eq!(welcome["role"], "participant");
+    let pat_id = welcome["user"].clone();
+    pat.order(1, move_chair(0.5)).await.expect("sent");
+    let ok = pat.recv_until(WAIT, |m| m["id"] == 1).await.expect("reply");
+    assert_eq!(
+        ok["type"], "accepted",
+        "a participant moves furniture: {ok}"
+    );
+
+    // A kicked account cannot come back (until the server restarts).
+    let (mut ada, _) = WsClient::join_with_token(addr, "Ada", "admin", &admin)
+        .await
+        .expect("joins");
+    ada.order(1, json!({"type": "kick", "user": pat_id}))
+        .await
+        .expect("sent");
+    let ok = ada.recv_until(WAIT, |m| m["id"] == 1).await.expect("reply");
+    assert_eq!(ok["type"], "accepted", "{ok}");
+    assert!(pat.closed_within(Duration::from_secs(5)).await);
+    let mut back = WsClient::connect_with(addr, &[("Cookie", cookie.as_str())])
+        .await
+        .expect("connects");
+    back.send_json(&json!({"type": "hello", "v": 1, "name": "Pat"}))
+        .await
+        .expect("sent");
+    let e = back.recv_type("error", WAIT).await.expect("refused");
+    assert_eq!(e["code"], "forbidden", "{e}");
+
+    // A removed user is out within the cache's 5 s.
+    let mut store = provis::store::Store::open(&data).expect("store");
+    store.remove_user("Vic").expect("removed");
+    tokio::time::sleep(Duration::from_millis(5_200)).await;
+    let r = http(
+        "GET",
+        &format!("{base}/api/scene"),
+        &[format!("Authorization: Bearer {viewer}")],
+        "",
+    )
+    .await;
+    assert_eq!(status(&r), 401, "removed: {r}");
+    drop(vic);
+    server.stop().await;
 }

@@ -16,6 +16,7 @@ mod read;
 mod replay;
 mod serve;
 mod solve;
+mod user;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -86,6 +87,11 @@ enum Command {
     History(project::HistoryArgs),
     /// The projects of a data folder's store.
     Projects(project::ProjectsArgs),
+    /// The accounts of a data folder: add, list, remove, grant, invite.
+    User {
+        #[command(subcommand)]
+        command: user::UserCommand,
+    },
     /// Benchmarks (results belong in BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -126,6 +132,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Export(args) => project::export(&args),
         Command::History(args) => project::history(&args),
         Command::Projects(args) => project::projects(&args),
+        Command::User { command } => user::run(command),
         Command::Bench { which } => bench::run(which),
     }
 }

@@ -30,9 +30,15 @@ pub struct ServeArgs {
     /// the store has is loaded from it, as it was left; otherwise SCENE is imported as it.
     #[arg(long, value_name = "NAME")]
     pub project: Option<String>,
-    /// Keep nothing: a session in memory only, lost when the server stops (demos).
+    /// Keep nothing: a session in memory only, lost when the server stops; anyone may
+    /// join (demos).
     #[arg(long, conflicts_with = "project")]
     pub ephemeral: bool,
+    /// Let anyone who reaches the server join with the role they ask for (capped by
+    /// --max-role), without an account: for a machine of one's own. Without it, only the
+    /// store's users come in (`provis user add`, `provis user invite`).
+    #[arg(long)]
+    pub open: bool,
     /// The viewer's folder (default: viewer/ of this repository).
     #[arg(long)]
     pub viewer: Option<PathBuf>,
@@ -42,7 +48,7 @@ pub struct ServeArgs {
     pub budget: Budget,
     #[command(flatten)]
     pub engine: EngineOptions,
-    /// The highest role a user may ask for (viewer, participant, designer, admin).
+    /// The highest role a user may ask for on an open server (--open, --ephemeral).
     #[arg(long, default_value = "designer")]
     pub max_role: RoleArg,
     /// An origin whose pages may use the server besides its own address (repeatable), such
@@ -98,8 +104,8 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 
 /// What `provis serve` serves.
 enum Start {
-    /// A stored project.
-    Project(Box<Project>),
+    /// A stored project, and the first admin's invitation when it has no users.
+    Project(Box<Project>, Option<provis::store::Invitation>),
     /// A scene in memory (`--ephemeral`).
     Memory(Box<scene::Scene>),
 }
@@ -118,6 +124,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         viewer_dir: args.viewer.unwrap_or_else(default_viewer_dir),
         max_role: args.max_role.into(),
         allowed_origins: args.allow_origin,
+        open: args.open,
         ..ServerConfig::default()
     };
     config.lighting.budget = args.budget.0;
@@ -135,7 +142,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             Some(name) => check_project_name(name)?,
             None => project_name(&path),
         };
-        let project = Project::open(&args.data, &name, config.session.chat_history, load)?;
+        let mut project = Project::open(&args.data, &name, config.session.chat_history, load)?;
         if project.imported {
             eprintln!(
                 "project '{name}': imported {} into {}",
@@ -149,11 +156,19 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
                 project.revision
             );
         }
-        Start::Project(Box::new(project))
+        // The first start with no accounts: a one-time link for the first admin.
+        let first_admin = if !args.open && !project.store.has_users()? {
+            Some(project.store.invite(Role::Admin, None, 24 * 3_600_000)?)
+        } else {
+            None
+        };
+        Start::Project(Box::new(project), first_admin)
     };
     runtime()?.block_on(async move {
+        let mut first_admin = None;
         let (server, what) = match start {
-            Start::Project(project) => {
+            Start::Project(project, admin) => {
+                first_admin = admin;
                 let what = format!("project '{}'", project.name);
                 (Server::start_project(*project, config).await?, what)
             }
@@ -163,6 +178,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             ),
         };
         println!("Provis session on {what}: {}  (Ctrl-C stops)", server.url());
+        if let Some(inv) = first_admin {
+            println!(
+                "No accounts yet: open this one-time link to sign in as the first admin (valid 24 h): {}",
+                super::user::invitation_link(&server.url(), &inv.token)
+            );
+        }
         server.run_until_ctrl_c().await
     })?;
     Ok(ExitCode::SUCCESS)

@@ -102,6 +102,7 @@ fn messages_built_from_a_real_session_round_trip() {
             v: VERSION,
             name: "Ana".into(),
             role: None,
+            token: Some("ab".repeat(32)),
         },
         ClientMessage::Order { id: 1, order },
         ClientMessage::Ping { id: 0 },
@@ -121,7 +122,8 @@ fn hello_without_a_role_is_accepted() {
         ClientMessage::Hello {
             v: 1,
             name: "Ana".into(),
-            role: None
+            role: None,
+            token: None,
         }
     );
 }

@@ -25,6 +25,41 @@ impl WsClient {
         Ok(WsClient { socket })
     }
 
+    /// Connects to `ws://{addr}/ws` with extra request headers (`Cookie`,
+    /// `Authorization`, `Origin`, …).
+    pub async fn connect_with(
+        addr: std::net::SocketAddr,
+        headers: &[(&str, &str)],
+    ) -> anyhow::Result<WsClient> {
+        use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+        use tokio_tungstenite::tungstenite::http::{HeaderName, HeaderValue};
+        let mut request = format!("ws://{addr}/ws").into_client_request()?;
+        for (name, value) in headers {
+            request.headers_mut().insert(
+                HeaderName::from_bytes(name.as_bytes())?,
+                HeaderValue::from_str(value)?,
+            );
+        }
+        let (socket, _) = tokio_tungstenite::connect_async(request)
+            .await
+            .with_context(|| format!("cannot connect to ws://{addr}/ws"))?;
+        Ok(WsClient { socket })
+    }
+
+    /// Connects and joins with a credential (`token` in `hello`): returns the `welcome`.
+    pub async fn join_with_token(
+        addr: std::net::SocketAddr,
+        name: &str,
+        role: &str,
+        token: &str,
+    ) -> anyhow::Result<(WsClient, Value)> {
+        let mut c = WsClient::connect(addr).await?;
+        c.send_json(&serde_json::json!({"type": "hello", "v": 1, "name": name, "role": role, "token": token}))
+            .await?;
+        let welcome = c.recv_type("welcome", Duration::from_secs(10)).await?;
+        Ok((c, welcome))
+    }
+
     /// Connects and joins: sends `hello` and returns the `welcome`.
     pub async fn join(
         addr: std::net::SocketAddr,

@@ -52,6 +52,11 @@ pub(crate) struct Hub {
     shapes: Port,
     lighting: Option<LightingStatus>,
     pub durable: Option<Durable>,
+    /// The account of each present user (servers with accounts).
+    pub accounts: HashMap<UserId, String>,
+    /// Accounts an admin removed from the session: refused until the server restarts
+    /// (`provis user remove` removes them for good).
+    pub banned: std::collections::HashSet<String>,
 }
 
 /// Locks the hub, even if a handler panicked while holding it (the session's state is
@@ -69,6 +74,8 @@ impl Hub {
             shapes,
             lighting: None,
             durable: None,
+            accounts: HashMap::new(),
+            banned: Default::default(),
         }
     }
 
@@ -195,6 +202,9 @@ impl Hub {
                 reason: LeaveReason::Kicked,
             } = &event.body
             {
+                if let Some(account) = self.accounts.get(user) {
+                    self.banned.insert(account.clone());
+                }
                 let gone: Vec<u64> = self
                     .clients
                     .iter()
@@ -214,6 +224,7 @@ impl Hub {
     /// A connection closed: its user leaves (their leases end).
     pub fn disconnect(&mut self, connection: u64) {
         if let Some(user) = self.unregister(connection) {
+            self.accounts.remove(&user);
             let now = self.now();
             let events = self.session.leave(user, now);
             self.broadcast(&events, None);

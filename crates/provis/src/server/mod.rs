@@ -15,6 +15,7 @@
 //! `/api/lighting`, `/api/history`, `/api/revisions/{rev}.wrl` (a past revision, VRML97),
 //! `/textures/{name}/{version}` (immutable), `/docs/{path}`.
 
+mod auth;
 pub mod client;
 pub mod docs;
 mod http;
@@ -70,6 +71,9 @@ pub struct ServerConfig {
     /// A WebSocket that has not sent `hello` within this time is closed (10 s): sockets
     /// that connect and stay silent hold no resources for long.
     pub hello_timeout: Duration,
+    /// A server on a stored project lets anyone in (`--open`), as a server in memory
+    /// does, instead of holders of the store's credentials only ([`auth`]).
+    pub open: bool,
 }
 
 impl Default for ServerConfig {
@@ -83,6 +87,7 @@ impl Default for ServerConfig {
             lighting: LightingConfig::default(),
             allowed_origins: Vec::new(),
             hello_timeout: Duration::from_secs(10),
+            open: false,
         }
     }
 }
@@ -102,7 +107,8 @@ pub fn default_viewer_dir() -> PathBuf {
 pub(crate) struct AppState {
     pub hub: Arc<Mutex<Hub>>,
     pub store: Arc<TextureStore>,
-    pub max_role: Role,
+    /// Who may come in ([`auth`]).
+    pub gate: Arc<auth::Gate>,
     pub next_connection: Arc<std::sync::atomic::AtomicU64>,
     /// `DATA/docs` (`--data`), served by [`docs::route`].
     pub docs_dir: Option<Arc<PathBuf>>,
@@ -188,7 +194,10 @@ impl Server {
     /// solution starts at once) and the routes. Must be called inside a tokio runtime.
     pub async fn start(scene: Scene, config: ServerConfig) -> anyhow::Result<Server> {
         let session = Session::new(scene.clone(), config.session.clone());
-        Server::launch(session, scene, None, config).await
+        let gate = auth::Gate::Open {
+            max_role: config.max_role,
+        };
+        Server::launch(session, scene, None, gate, config).await
     }
 
     /// Starts a durable session on a stored project: every accepted scene change and chat
@@ -210,19 +219,35 @@ impl Server {
             store: crate::store::Store::open_file(project.store.path())?,
             project: project.id,
         };
+        let gate = if config.open {
+            auth::Gate::Open {
+                max_role: config.max_role,
+            }
+        } else {
+            let store = crate::store::Store::open_file(project.store.path())?;
+            auth::Gate::Accounts(Box::new(auth::Accounts::new(store, &project.name)))
+        };
         let durable = Durable {
             store: project.store,
             project: project.id,
             name: project.name,
             broken: None,
         };
-        Server::launch(session, project.scene, Some((durable, archive)), config).await
+        Server::launch(
+            session,
+            project.scene,
+            Some((durable, archive)),
+            gate,
+            config,
+        )
+        .await
     }
 
     async fn launch(
         session: Session,
         scene: Scene,
         durable: Option<(Durable, StoreArchive)>,
+        gate: auth::Gate,
         config: ServerConfig,
     ) -> anyhow::Result<Server> {
         let store = Arc::new(TextureStore::new());
@@ -235,25 +260,34 @@ impl Server {
         let state = AppState {
             hub: hub.clone(),
             store,
-            max_role: config.max_role,
+            gate: Arc::new(gate),
             hello_timeout: config.hello_timeout,
             next_connection: Arc::default(),
             docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
         };
-        let app = Router::new()
-            .route("/ws", get(ws::route))
+        // The data routes need a credential under accounts (auth::require).
+        let data = Router::new()
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
             .route("/api/history", get(http::history))
             .route("/api/revisions/{rev}", get(http::revision))
-            .route("/textures/{*path}", get(http::texture));
+            .route("/textures/{*path}", get(http::texture))
+            .route("/docs/{*path}", get(docs::route))
+            .route_layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                auth::require,
+            ));
+        let app = Router::new()
+            .route("/ws", get(ws::route))
+            .route("/invite/{token}", get(auth::invitation).post(auth::redeem))
+            .route("/signout", axum::routing::post(auth::sign_out))
+            .merge(data);
         let listener = tokio::net::TcpListener::bind(config.addr)
             .await
             .with_context(|| format!("cannot listen on {}", config.addr))?;
         let addr = listener.local_addr()?;
         let allowed = origin::Allowed::new(addr, &config.allowed_origins);
         let app = app
-            .route("/docs/{*path}", get(docs::route))
             .fallback_service(ServeDir::new(&config.viewer_dir))
             .with_state(state)
             .layer(axum::middleware::from_fn_with_state(allowed, origin::guard));

@@ -8,10 +8,12 @@ use std::time::Instant;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
+use axum::http::HeaderMap;
 use axum::response::Response;
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::{mpsc, Notify};
 
+use super::auth::{self, Gate, Identity};
 use super::hub::{lock, Client, Outgoing, OUTBOX_CAPACITY};
 use super::rate::{self, Limits};
 use super::AppState;
@@ -25,10 +27,16 @@ use crate::session::{Order, Role, UserId};
 pub(crate) const MAX_FRAME_BYTES: usize = 4 * MAX_MESSAGE_BYTES;
 
 /// `GET /ws`.
-pub(crate) async fn route(ws: WebSocketUpgrade, State(app): State<AppState>) -> Response {
+pub(crate) async fn route(
+    ws: WebSocketUpgrade,
+    State(app): State<AppState>,
+    headers: HeaderMap,
+) -> Response {
+    // The credential of the upgrade request (cookie or Bearer), checked once here.
+    let identity = auth::identify(&app.gate, &headers);
     ws.max_message_size(MAX_FRAME_BYTES)
         .max_frame_size(MAX_FRAME_BYTES)
-        .on_upgrade(move |socket| connection(socket, app))
+        .on_upgrade(move |socket| connection(socket, app, identity))
 }
 
 /// The reader's state.
@@ -38,6 +46,8 @@ struct Connection {
     tx: mpsc::Sender<Outgoing>,
     dropped: Arc<Notify>,
     limits: Limits,
+    /// Who the upgrade request's credential names (servers with accounts).
+    identity: Option<Identity>,
 }
 
 impl Connection {
@@ -65,7 +75,7 @@ enum Flow {
     Close,
 }
 
-async fn connection(socket: WebSocket, app: AppState) {
+async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>) {
     let (mut sink, mut stream) = socket.split();
     let (tx, mut rx) = mpsc::channel::<Outgoing>(OUTBOX_CAPACITY);
     let writer = tokio::spawn(async move {
@@ -93,6 +103,7 @@ async fn connection(socket: WebSocket, app: AppState) {
         tx,
         dropped: Arc::new(Notify::new()),
         limits: Limits::new(Instant::now()),
+        identity,
     };
     let hello_by = tokio::time::Instant::now() + app.hello_timeout;
     loop {
@@ -167,17 +178,53 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
         return Flow::Continue;
     }
     match message {
-        ClientMessage::Hello { name, role, .. } => {
+        ClientMessage::Hello {
+            name, role, token, ..
+        } => {
             if conn.user.is_some() {
                 conn.error(None, ErrorCode::AlreadyJoined, "this connection has joined");
                 return Flow::Continue;
             }
-            let role = role.unwrap_or(Role::Participant).min(app.max_role);
+            let (name, role, account) = match app.gate.as_ref() {
+                Gate::Open { max_role } => {
+                    (name, role.unwrap_or(Role::Participant).min(*max_role), None)
+                }
+                Gate::Accounts(accounts) => {
+                    let who = conn
+                        .identity
+                        .clone()
+                        .or_else(|| token.as_deref().and_then(|t| accounts.identify(t)));
+                    let Some(who) = who else {
+                        conn.error(
+                            None,
+                            ErrorCode::Unauthorized,
+                            "this server lets in its users only: open your invitation link, or send hello with your token",
+                        );
+                        let _ = conn.tx.try_send(Outgoing::Close);
+                        return Flow::Close;
+                    };
+                    // One may ask for less than one's role, never more.
+                    let role = role.map_or(who.role, |r| r.min(who.role));
+                    (who.name.clone(), role, Some(who.name))
+                }
+            };
             let mut hub = lock(&app.hub);
+            if account.as_ref().is_some_and(|a| hub.banned.contains(a)) {
+                conn.error(
+                    None,
+                    ErrorCode::Forbidden,
+                    "an admin removed you from this session",
+                );
+                let _ = conn.tx.try_send(Outgoing::Close);
+                return Flow::Close;
+            }
             let now = hub.now();
             match hub.session.join(&name, role, now) {
                 Ok((user, events)) => {
                     conn.user = Some(user);
+                    if let Some(account) = account {
+                        hub.accounts.insert(user, account);
+                    }
                     conn.reply(&ServerMessage::Welcome {
                         v: VERSION,
                         user,

@@ -158,11 +158,13 @@ pub enum ErrorCode {
     SessionFull,
     /// The server could not store the order (its disk failed); nothing changed.
     Unavailable,
+    /// No valid credential: the server lets in only its users.
+    Unauthorized,
 }
 
 impl ErrorCode {
     /// Every code, in docs/protocol.md's order.
-    pub const ALL: [ErrorCode; 16] = [
+    pub const ALL: [ErrorCode; 17] = [
         ErrorCode::Malformed,
         ErrorCode::TooLarge,
         ErrorCode::UnsupportedVersion,
@@ -179,6 +181,7 @@ impl ErrorCode {
         ErrorCode::Invalid,
         ErrorCode::SessionFull,
         ErrorCode::Unavailable,
+        ErrorCode::Unauthorized,
     ];
 
     /// The wire name (`forbidden`, `leased`, …).
@@ -200,6 +203,7 @@ impl ErrorCode {
             ErrorCode::Invalid => "invalid",
             ErrorCode::SessionFull => "session-full",
             ErrorCode::Unavailable => "unavailable",
+            ErrorCode::Unauthorized => "unauthorized",
         }
     }
 }

@@ -60,6 +60,21 @@ impl Role {
     /// Every role, least to most privileged.
     pub const ALL: [Role; 4] = [Role::Viewer, Role::Participant, Role::Designer, Role::Admin];
 
+    /// The role's name (`viewer`, `participant`, `designer`, `admin`), as on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Viewer => "viewer",
+            Role::Participant => "participant",
+            Role::Designer => "designer",
+            Role::Admin => "admin",
+        }
+    }
+
+    /// A role from its name.
+    pub fn parse(name: &str) -> Option<Role> {
+        Role::ALL.into_iter().find(|r| r.as_str() == name)
+    }
+
     /// The rights table (documented in [`super`]). Each role has every right of the roles
     /// below it.
     pub fn can(self, right: Right) -> bool {

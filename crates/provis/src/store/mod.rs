@@ -16,9 +16,14 @@
 //! The session stays pure: the server records what [`crate::session::Session::submit`]
 //! accepted ([`Store::record`], one transaction) before it sends `accepted` or broadcasts.
 //!
+//! **Identity** lives in the same file ([`identity`]): users with a role, grants per
+//! project, credentials kept as SHA-256 hashes of 256-bit random tokens (the token itself is
+//! shown once), and one-time invitations.
+//!
 //! Rooms: [`schema`] (the tables and their migrations), [`project`] (import, journal,
-//! snapshots, history, solutions).
+//! snapshots, history, solutions), [`identity`] (users, tokens, invitations).
 
+mod identity;
 mod project;
 mod schema;
 
@@ -30,6 +35,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use rusqlite::Connection;
 
+pub use identity::{token_key, Credential, Invitation, UserInfo, SESSION_DAYS};
 pub use project::{Loaded, ProjectId, ProjectInfo, RevisionInfo, StoredChat};
 
 /// A scene snapshot is written after this many journal entries since the last one.
@@ -81,6 +87,20 @@ pub enum StoreError {
         /// The revision asked for.
         revision: u64,
     },
+    /// No user of that name.
+    #[error("no user named '{0}'")]
+    UnknownUser(String),
+    /// A user of that name exists.
+    #[error("a user named '{0}' exists already")]
+    UserExists(String),
+    /// An invitation that is unknown, used or expired.
+    #[error("this invitation is unknown, used or expired")]
+    BadInvitation,
+    /// A name that cannot be a user's.
+    #[error(
+        "'{0}' is not a user name: 1 to 40 characters, no control characters, not only spaces"
+    )]
+    BadName(String),
     /// A project of that name exists.
     #[error("a project named '{0}' exists already")]
     ProjectExists(String),

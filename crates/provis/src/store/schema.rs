@@ -51,6 +51,38 @@ const MIGRATIONS: &[&str] = &[
         PRIMARY KEY (project, scene_revision)
     );
     ",
+    // 2: identity: users, their grants per project, tokens (hashes only), invitations.
+    "
+    CREATE TABLE users (
+        id          INTEGER PRIMARY KEY,
+        name        TEXT NOT NULL UNIQUE,
+        role        TEXT NOT NULL,          -- the role on projects without a grant
+        created_ms  INTEGER NOT NULL
+    );
+    CREATE TABLE grants (
+        user     INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+        project  TEXT NOT NULL,             -- a project's name
+        role     TEXT NOT NULL,
+        PRIMARY KEY (user, project)
+    );
+    -- Credentials: the SHA-256 of a 256-bit random token, never the token.
+    CREATE TABLE tokens (
+        hash        TEXT PRIMARY KEY,
+        user        INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+        kind        TEXT NOT NULL,          -- 'api' (provis user add) or 'session' (a browser)
+        created_ms  INTEGER NOT NULL,
+        expires_ms  INTEGER                 -- NULL: until the user is removed
+    );
+    CREATE TABLE invitations (
+        hash        TEXT PRIMARY KEY,
+        role        TEXT NOT NULL,
+        project     TEXT,                   -- NULL: every project
+        created_ms  INTEGER NOT NULL,
+        expires_ms  INTEGER NOT NULL,
+        used_ms     INTEGER,
+        user        INTEGER REFERENCES users(id) ON DELETE SET NULL
+    );
+    ",
 ];
 
 /// The schema version this build writes.

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 use scene::{MaterialPatch, Scene, Transform};
 
+use super::identity;
 use super::*;
 use crate::session::{Millis, Order, Role, Session, SessionConfig};
 
@@ -304,4 +305,123 @@ fn the_store_is_in_wal_mode_with_full_sync() {
         .expect("sync");
     assert_eq!(mode, "wal");
     assert_eq!(sync, 2, "FULL");
+}
+
+#[test]
+fn users_tokens_and_grants() {
+    let dir = TempDir::new("users");
+    let mut store = Store::open(&dir.0).expect("opens");
+    assert!(!store.has_users().expect("count"));
+    let (ana, token) = store.add_user("Ana", Role::Designer).expect("added");
+    assert_eq!(token.len(), 64);
+    assert!(token.chars().all(|c| c.is_ascii_hexdigit()));
+    assert!(store.has_users().expect("count"));
+    // Only the hash is kept.
+    let stored: Vec<String> = {
+        let mut q = store.conn.prepare("SELECT hash FROM tokens").expect("q");
+        q.query_map([], |r| r.get(0))
+            .expect("rows")
+            .collect::<rusqlite::Result<_>>()
+            .expect("hashes")
+    };
+    assert_eq!(stored, [identity::token_hash(&token)]);
+    assert_ne!(stored[0], token);
+    let bytes = std::fs::read(store.path()).unwrap_or_default();
+    let wal = std::fs::read(store.path().with_extension("sqlite-wal")).unwrap_or_default();
+    let hay = [bytes, wal].concat();
+    assert!(
+        !hay.windows(token.len()).any(|w| w == token.as_bytes()),
+        "the token is nowhere in the files"
+    );
+
+    let who = store.authenticate(&token).expect("query").expect("known");
+    assert_eq!(who.user, ana);
+    assert_eq!(who.kind, "api");
+    assert!(store
+        .authenticate(&"0".repeat(64))
+        .expect("query")
+        .is_none());
+    let mut forged = token.clone();
+    forged.replace_range(0..1, if &token[0..1] == "a" { "b" } else { "a" });
+    assert!(store.authenticate(&forged).expect("query").is_none());
+
+    store.grant("Ana", "office", Role::Viewer).expect("granted");
+    let ana = store.user("Ana").expect("q").expect("there");
+    assert_eq!(ana.role_on("office"), Role::Viewer);
+    assert_eq!(ana.role_on("house"), Role::Designer);
+    assert!(matches!(
+        store.add_user("Ana", Role::Admin),
+        Err(StoreError::UserExists(_))
+    ));
+    assert!(matches!(
+        store.add_user("  ", Role::Admin),
+        Err(StoreError::BadName(_))
+    ));
+    assert!(matches!(
+        store.add_user("a\u{7}b", Role::Admin),
+        Err(StoreError::BadName(_))
+    ));
+
+    store.remove_user("Ana").expect("removed");
+    assert!(
+        store.authenticate(&token).expect("query").is_none(),
+        "tokens go with the user"
+    );
+    assert!(matches!(
+        store.remove_user("Ana"),
+        Err(StoreError::UnknownUser(_))
+    ));
+}
+
+#[test]
+fn invitations_are_used_once_and_expire() {
+    let dir = TempDir::new("invite");
+    let mut store = Store::open(&dir.0).expect("opens");
+    let inv = store
+        .invite(Role::Participant, Some("office"), 60_000)
+        .expect("made");
+    assert_eq!(
+        store.invitation(&inv.token).expect("q"),
+        Some((Role::Participant, Some("office".into())))
+    );
+    let (bob, session) = store.redeem(&inv.token, "Bob").expect("redeemed");
+    assert_eq!(bob.role_on("office"), Role::Participant);
+    assert_eq!(
+        bob.role_on("house"),
+        Role::Viewer,
+        "an invitation for one project grants only it"
+    );
+    let who = store.authenticate(&session).expect("q").expect("a session");
+    assert_eq!(who.kind, "session");
+    assert!(who.expires_ms.is_some());
+    assert!(
+        matches!(
+            store.redeem(&inv.token, "Carl"),
+            Err(StoreError::BadInvitation)
+        ),
+        "once"
+    );
+    assert!(store.invitation(&inv.token).expect("q").is_none());
+
+    let expired = store.invite(Role::Admin, None, -1).expect("made");
+    assert!(matches!(
+        store.redeem(&expired.token, "Eve"),
+        Err(StoreError::BadInvitation)
+    ));
+    assert!(matches!(
+        store.redeem(&"f".repeat(64), "Eve"),
+        Err(StoreError::BadInvitation)
+    ));
+    let taken = store.invite(Role::Admin, None, 60_000).expect("made");
+    assert!(matches!(
+        store.redeem(&taken.token, "Bob"),
+        Err(StoreError::UserExists(_))
+    ));
+    assert!(
+        store.invitation(&taken.token).expect("q").is_some(),
+        "a refused name does not use it"
+    );
+
+    store.end_session(&session).expect("signed out");
+    assert!(store.authenticate(&session).expect("q").is_none());
 }
