@@ -426,6 +426,30 @@ async fn only_the_stores_users_come_in_with_their_roles() {
     let e = back.recv_type("error", WAIT).await.expect("refused");
     assert_eq!(e["code"], "forbidden", "{e}");
 
+    // An admin restores the imported scene (revision 0) as a new change, kept by the store.
+    ada.order(2, json!({"type": "restore", "revision": 0}))
+        .await
+        .expect("sent");
+    let ok = ada.recv_until(WAIT, |m| m["id"] == 2).await.expect("reply");
+    assert_eq!(ok["type"], "accepted", "{ok}");
+    ada.order(3, json!({"type": "restore", "revision": 99_999}))
+        .await
+        .expect("sent");
+    let e = ada.recv_until(WAIT, |m| m["id"] == 3).await.expect("reply");
+    assert_eq!(e["code"], "invalid", "{e}");
+    let (_, welcome) = WsClient::join_with_token(addr, "Ada", "admin", &admin)
+        .await
+        .expect("joins");
+    let vrml = welcome["snapshot"]["vrml"].as_str().unwrap();
+    assert!(
+        vrml.contains("DEF Chair") && !vrml.contains("translation 0.5 0 0"),
+        "{vrml}"
+    );
+    let history = http_get(&format!("{base}/api/history"), &admin).await;
+    let history: Value = serde_json::from_str(&history).expect("JSON");
+    assert_eq!(history[0]["verb"], "restore");
+    assert_eq!(history[0]["author"], "Ada");
+
     // A removed user is out within the cache's 5 s.
     let mut store = provis::store::Store::open(&data).expect("store");
     store.remove_user("Vic").expect("removed");

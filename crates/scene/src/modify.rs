@@ -674,5 +674,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
+mod inverse;
+
 #[cfg(test)]
 mod tests;

@@ -91,7 +91,24 @@ impl Hub {
             }
         }
         let now = self.now();
-        let accepted = self.session.submit(user, order, now)?;
+        let accepted = match order {
+            Order::Restore { revision } => {
+                let Some(d) = self.durable.as_ref() else {
+                    return Err(Reject::new(
+                        ErrorCode::Invalid,
+                        "restoring a past revision needs a server with a store",
+                    ));
+                };
+                let then = d.store.scene_at(&d.name, revision).map_err(|e| match e {
+                    crate::store::StoreError::UnknownRevision { .. } => {
+                        Reject::new(ErrorCode::Invalid, e.to_string())
+                    }
+                    e => Reject::new(ErrorCode::Unavailable, e.to_string()),
+                })?;
+                self.session.restore_revision(user, then, now)?
+            }
+            order => self.session.submit(user, order, now)?,
+        };
         if let Err(reason) = self.persist(&accepted.events) {
             let events = self.roll_back(now);
             self.broadcast(&events, None);
@@ -113,7 +130,7 @@ impl Hub {
         let name = |u: UserId| {
             session
                 .avatar(u)
-                .map_or_else(|| u.to_string(), |a| a.name.clone())
+                .map_or_else(|| u.to_string(), |a| a.author().to_string())
         };
         d.store
             .record(d.project, events, name, session.scene())

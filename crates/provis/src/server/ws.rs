@@ -219,7 +219,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                 return Flow::Close;
             }
             let now = hub.now();
-            match hub.session.join(&name, role, now) {
+            match hub.session.join_account(&name, role, account.clone(), now) {
                 Ok((user, events)) => {
                     conn.user = Some(user);
                     if let Some(account) = account {

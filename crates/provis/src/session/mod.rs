@@ -139,6 +139,30 @@ pub struct Session {
     chat: VecDeque<ChatLine>,
     library: BTreeMap<String, Scene>,
     classes: BTreeMap<String, ObjectClass>,
+    /// Per user name: their scene changes that undo can invert, newest last.
+    undo: HashMap<String, Vec<Done>>,
+    /// Per user name: their undone changes that redo can apply again, newest last.
+    redo: HashMap<String, Vec<Vec<Modification>>>,
+}
+
+/// A change undo can invert: the batch applied and its inverse (computed before it).
+#[derive(Clone, Debug)]
+struct Done {
+    forward: Vec<Modification>,
+    inverse: Vec<Modification>,
+}
+
+/// Most changes kept per user for undo (and for redo).
+pub const UNDO_DEPTH: usize = 100;
+
+/// How a batch enters the users' undo history.
+enum History {
+    /// A new change: undoable; the user's redo history is cleared.
+    New,
+    /// An undo: its forward batch becomes redoable.
+    Undo(Vec<Modification>),
+    /// A redo: undoable again; the rest of the redo history is kept.
+    Redo,
 }
 
 fn forbidden(avatar: &Avatar, what: &str) -> Reject {
@@ -175,6 +199,8 @@ impl Session {
             chat: VecDeque::new(),
             library: BTreeMap::new(),
             classes: BTreeMap::new(),
+            undo: HashMap::new(),
+            redo: HashMap::new(),
         }
     }
 
@@ -310,6 +336,18 @@ impl Session {
         role: Role,
         now: Millis,
     ) -> Result<(UserId, Vec<Event>), Reject> {
+        self.join_account(name, role, None, now)
+    }
+
+    /// [`Session::join`] for a user of an account (servers with accounts): the account
+    /// names their changes and keeps their undo history across connections.
+    pub fn join_account(
+        &mut self,
+        name: &str,
+        role: Role,
+        account: Option<String>,
+        now: Millis,
+    ) -> Result<(UserId, Vec<Event>), Reject> {
         let name = name.trim();
         if name.is_empty() || name.chars().any(char::is_control) {
             return Err(invalid(
@@ -352,6 +390,7 @@ impl Session {
             colour,
             camera: self.initial_camera(),
             joined_at: now,
+            account,
         };
         self.users.insert(id, avatar.clone());
         let event = self.event(now, EventBody::Joined { avatar });
@@ -468,19 +507,19 @@ impl Session {
         let events = match order {
             Order::Move { object, transform } => {
                 let batch = vec![Modification::SetTransform { object, transform }];
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetMaterial { target, patch } => {
                 let batch = vec![Modification::SetMaterial { target, patch }];
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetLight { object, patch } => {
                 let batch = vec![Modification::SetLight { object, patch }];
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Remove { object } => {
                 let batch = vec![Modification::Remove { object }];
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::AddComponent {
                 component,
@@ -489,11 +528,11 @@ impl Session {
                 transform,
             } => {
                 let batch = vec![self.component(&component, &parent, name, transform)?];
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Edit { tree } => {
                 let batch = self.parse_tree(&avatar, &tree)?;
-                self.apply_batch(&avatar, verb, batch, now)?
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Chat { text } => vec![self.chat(&avatar, text, now)?],
             Order::Camera { pose } => {
@@ -536,6 +575,13 @@ impl Session {
                 self.remove_user(target, LeaveReason::Kicked, now)
             }
             Order::SetRole { user: target, role } => self.set_role(&avatar, target, role, now)?,
+            Order::Undo => self.undo(&avatar, now)?,
+            Order::Redo => self.redo(&avatar, now)?,
+            Order::Restore { .. } => {
+                return Err(invalid(
+                    "restoring a past revision needs a server with a store",
+                ))
+            }
         };
         let revision = events.last().map_or(self.revision, |e| e.revision);
         Ok(Accepted { revision, events })
@@ -664,12 +710,111 @@ impl Session {
         }
     }
 
-    /// Checks, applies and announces a batch of modifications.
+    /// Undoes the user's last change that still applies.
+    fn undo(&mut self, avatar: &Avatar, now: Millis) -> Result<Vec<Event>, Reject> {
+        let mut last = None;
+        while let Some(done) = self.undo.get_mut(avatar.author()).and_then(Vec::pop) {
+            let inverse = done.inverse.clone();
+            match self.apply_batch(
+                avatar,
+                "undo",
+                inverse,
+                History::Undo(done.forward.clone()),
+                now,
+            ) {
+                Ok(events) => return Ok(events),
+                // Someone holds a lease: try again later, the change stays undoable.
+                Err(reject) if reject.code == ErrorCode::Leased => {
+                    self.undo
+                        .entry(avatar.author().to_string())
+                        .or_default()
+                        .push(done);
+                    return Err(reject);
+                }
+                // No longer applicable (or no longer the user's to change): skipped.
+                Err(reject) => last = Some(reject),
+            }
+        }
+        Err(invalid(match last {
+            Some(r) => format!(
+                "nothing left to undo (the last change no longer applies: {})",
+                r.reason
+            ),
+            None => "nothing to undo".to_string(),
+        }))
+    }
+
+    /// Redoes the user's last undone change.
+    fn redo(&mut self, avatar: &Avatar, now: Millis) -> Result<Vec<Event>, Reject> {
+        let mut last = None;
+        while let Some(forward) = self.redo.get_mut(avatar.author()).and_then(Vec::pop) {
+            match self.apply_batch(avatar, "redo", forward.clone(), History::Redo, now) {
+                Ok(events) => return Ok(events),
+                Err(reject) if reject.code == ErrorCode::Leased => {
+                    self.redo
+                        .entry(avatar.author().to_string())
+                        .or_default()
+                        .push(forward);
+                    return Err(reject);
+                }
+                Err(reject) => last = Some(reject),
+            }
+        }
+        Err(invalid(match last {
+            Some(r) => format!(
+                "nothing left to redo (the last undone change no longer applies: {})",
+                r.reason
+            ),
+            None => "nothing to redo".to_string(),
+        }))
+    }
+
+    /// Brings the scene back to `then` (the scene at a past session revision, from the
+    /// store), as one change by `user`: every object under the root is removed and
+    /// `then`'s are added. Designers (the right to add and remove objects); leases are
+    /// respected; undoable like any change.
+    pub fn restore_revision(
+        &mut self,
+        user: UserId,
+        then: Scene,
+        now: Millis,
+    ) -> Result<Accepted, Reject> {
+        let Some(avatar) = self.users.get(&user).cloned() else {
+            return Err(Reject::new(
+                ErrorCode::UnknownUser,
+                format!("{user} is not in the session"),
+            ));
+        };
+        let root = self
+            .scene
+            .get(self.scene.root)
+            .map(|r| (r.name.clone(), r.children.clone()))
+            .unwrap_or_default();
+        let mut batch: Vec<Modification> = root
+            .1
+            .iter()
+            .filter_map(|&c| self.scene.get(c))
+            .map(|o| Modification::Remove {
+                object: o.name.clone(),
+            })
+            .collect();
+        batch.push(Modification::AddSubtree {
+            parent: root.0,
+            subtree: Box::new(then),
+        });
+        let events = self.apply_batch(&avatar, "restore", batch, History::New, now)?;
+        let revision = events.last().map_or(self.revision, |e| e.revision);
+        Ok(Accepted { revision, events })
+    }
+
+    /// Checks, applies and announces a batch of modifications, and records it in the
+    /// user's undo history.
     fn apply_batch(
         &mut self,
         avatar: &Avatar,
         verb: &str,
         batch: Vec<Modification>,
+        history: History,
         now: Millis,
     ) -> Result<Vec<Event>, Reject> {
         if batch.is_empty() {
@@ -678,6 +823,7 @@ impl Session {
         for m in &batch {
             self.check(avatar, m, now)?;
         }
+        let inverse = self.scene.inverse(&batch);
         // Names of what will be removed, while they still exist.
         let mut removed_names: HashMap<ObjectId, String> = HashMap::new();
         for m in &batch {
@@ -695,6 +841,24 @@ impl Session {
             .scene
             .apply(&batch)
             .map_err(|e| invalid(e.to_string()))?;
+        match history {
+            History::New | History::Redo => {
+                if matches!(history, History::New) {
+                    self.redo.remove(avatar.author());
+                }
+                let stack = self.undo.entry(avatar.author().to_string()).or_default();
+                stack.push(Done {
+                    forward: batch.clone(),
+                    inverse,
+                });
+                bounded(stack);
+            }
+            History::Undo(forward) => {
+                let stack = self.redo.entry(avatar.author().to_string()).or_default();
+                stack.push(forward);
+                bounded(stack);
+            }
+        }
         let name = |id: &ObjectId| self.scene.get(*id).map(|o| o.name.clone());
         let summary = ChangeSummary {
             changed: changes.changed.iter().filter_map(name).collect(),
@@ -932,6 +1096,14 @@ impl Session {
                     invalid(e.to_string())
                 }
             })
+    }
+}
+
+/// Drops the oldest entries of an undo or redo history beyond [`UNDO_DEPTH`].
+fn bounded<T>(stack: &mut Vec<T>) {
+    if stack.len() > UNDO_DEPTH {
+        let extra = stack.len() - UNDO_DEPTH;
+        stack.drain(..extra);
     }
 }
 

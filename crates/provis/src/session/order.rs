@@ -84,6 +84,17 @@ pub enum Order {
         /// The new role.
         role: Role,
     },
+    /// Undoes the user's last scene change that still applies (its inverse, as a new
+    /// change); changes that no longer apply (their object was removed since) are skipped.
+    Undo,
+    /// Redoes the user's last undone change (until they make a new one).
+    Redo,
+    /// Brings the scene back to what it was at a past session revision, as one new change
+    /// (designers; needs a server with a store).
+    Restore {
+        /// The session revision (`/api/history` lists them).
+        revision: u64,
+    },
 }
 
 impl Order {
@@ -115,6 +126,9 @@ impl Order {
             Order::Release { .. } => "release",
             Order::Kick { .. } => "kick",
             Order::SetRole { .. } => "set-role",
+            Order::Undo => "undo",
+            Order::Redo => "redo",
+            Order::Restore { .. } => "restore",
         }
     }
 }

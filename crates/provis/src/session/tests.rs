@@ -1350,3 +1350,136 @@ fn exploding_modification_trees_are_too_large() {
     );
     assert_eq!(format!("{:?}", c.s.scene()), format!("{scene:?}"));
 }
+
+#[test]
+fn undo_and_redo_are_per_user_orders() {
+    let mut c = cast();
+    let start = translation(&c.s, "Chair");
+    c.s.submit(c.ana, mv("Chair", 2.0), t(1)).unwrap();
+    c.s.submit(c.bob, mv("Table", 3.0), t(2)).unwrap();
+    c.s.submit(c.ana, mv("Chair", 2.5), t(3)).unwrap();
+    // Ana's undo takes back Ana's last move, not Bob's.
+    let undo = c.s.submit(c.ana, Order::Undo, t(4)).unwrap();
+    assert!(matches!(
+        &undo.events.last().unwrap().body,
+        EventBody::Applied { verb, .. } if verb == "undo"
+    ));
+    assert_eq!(translation(&c.s, "Chair").x, 2.0);
+    assert_eq!(translation(&c.s, "Table").x, 3.0);
+    c.s.submit(c.ana, Order::Undo, t(5)).unwrap();
+    assert_eq!(translation(&c.s, "Chair"), start);
+    assert_eq!(
+        code(c.s.submit(c.ana, Order::Undo, t(6))),
+        ErrorCode::Invalid
+    );
+    // Redo, twice, then nothing more.
+    c.s.submit(c.ana, Order::Redo, t(7)).unwrap();
+    assert_eq!(translation(&c.s, "Chair").x, 2.0);
+    c.s.submit(c.ana, Order::Redo, t(8)).unwrap();
+    assert_eq!(translation(&c.s, "Chair").x, 2.5);
+    assert_eq!(
+        code(c.s.submit(c.ana, Order::Redo, t(9))),
+        ErrorCode::Invalid
+    );
+    // A new change clears the redo history.
+    c.s.submit(c.ana, Order::Undo, t(10)).unwrap();
+    c.s.submit(c.ana, mv("Chair", 4.0), t(11)).unwrap();
+    assert_eq!(
+        code(c.s.submit(c.ana, Order::Redo, t(12))),
+        ErrorCode::Invalid
+    );
+    // Bob's undo is his own.
+    c.s.submit(c.bob, Order::Undo, t(13)).unwrap();
+    assert_eq!(translation(&c.s, "Table").x, 0.0);
+}
+
+#[test]
+fn undo_skips_changes_that_no_longer_apply_and_waits_for_leases() {
+    let mut c = cast();
+    c.s.submit(c.ana, mv("Chair", 2.0), t(1)).unwrap();
+    c.s.submit(c.ana, mv("Table", 1.0), t(2)).unwrap();
+    // Bob holds the table: Ana's undo waits (the change stays undoable).
+    c.s.submit(c.bob, acquire("Table"), t(3)).unwrap();
+    assert_eq!(
+        code(c.s.submit(c.ana, Order::Undo, t(4))),
+        ErrorCode::Leased
+    );
+    c.s.submit(
+        c.bob,
+        Order::Release {
+            object: "Table".into(),
+        },
+        t(5),
+    )
+    .unwrap();
+    // The designer removes the table: Ana's move of it no longer applies; her undo takes
+    // back the chair's move instead.
+    c.s.submit(
+        c.designer,
+        Order::Remove {
+            object: "Table".into(),
+        },
+        t(6),
+    )
+    .unwrap();
+    c.s.submit(c.ana, Order::Undo, t(7)).unwrap();
+    assert_eq!(
+        translation(&c.s, "Chair").x,
+        1.0,
+        "back where the room put it"
+    );
+    // The designer's removal is undone whole: the table, the top and the lamp on it.
+    c.s.submit(c.designer, Order::Undo, t(8)).unwrap();
+    for name in ["Table", "TableTop", "DeskLamp", "Bulb"] {
+        assert!(c.s.scene().find(name).is_some(), "{name} is back");
+    }
+    // A viewer has nothing to undo.
+    assert_eq!(
+        code(c.s.submit(c.viewer, Order::Undo, t(9))),
+        ErrorCode::Invalid
+    );
+}
+
+#[test]
+fn restoring_a_past_scene_is_one_undoable_change() {
+    let mut c = cast();
+    let then = c.s.scene().clone();
+    c.s.submit(c.ana, mv("Chair", 2.0), t(1)).unwrap();
+    c.s.submit(
+        c.designer,
+        Order::Remove {
+            object: "Table".into(),
+        },
+        t(2),
+    )
+    .unwrap();
+    // Participants may not; designers may.
+    assert_eq!(
+        c.s.restore_revision(c.ana, then.clone(), t(3))
+            .unwrap_err()
+            .code,
+        ErrorCode::Forbidden
+    );
+    let ok =
+        c.s.restore_revision(c.designer, then.clone(), t(4))
+            .unwrap();
+    assert!(matches!(
+        &ok.events.last().unwrap().body,
+        EventBody::Applied { verb, .. } if verb == "restore"
+    ));
+    assert_eq!(translation(&c.s, "Chair").x, 1.0);
+    assert!(c.s.scene().find("TableTop").is_some());
+    assert_eq!(
+        c.s.scene().world_polygons().len(),
+        then.world_polygons().len()
+    );
+    // Undone, the scene is as before the restore.
+    c.s.submit(c.designer, Order::Undo, t(5)).unwrap();
+    assert!(c.s.scene().find("Table").is_none());
+    assert_eq!(translation(&c.s, "Chair").x, 2.0);
+    // A pure session has no store to read a revision from.
+    assert_eq!(
+        code(c.s.submit(c.designer, Order::Restore { revision: 1 }, t(6))),
+        ErrorCode::Invalid
+    );
+}

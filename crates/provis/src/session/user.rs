@@ -105,6 +105,17 @@ pub struct Avatar {
     pub camera: Pose,
     /// When they joined.
     pub joined_at: Millis,
+    /// Their account, on a server with accounts (one account may be present twice, as
+    /// `Ana` and `Ana (2)`: their undo history and their changes are the account's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub account: Option<String>,
+}
+
+impl Avatar {
+    /// Whose changes these are: the account, else the display name.
+    pub fn author(&self) -> &str {
+        self.account.as_deref().unwrap_or(&self.name)
+    }
 }
 
 /// Colours of avatars, distinct at a glance; the first one no present user has is given.

@@ -417,3 +417,66 @@ fn transforms_out_of_range_are_refused_and_change_nothing() {
         .unwrap();
     }
 }
+
+/// What an undo must bring back: per live object by name, its parent, transform, and what
+/// it is (a shape's material values and polygons, a light), whatever the ids.
+fn signature(s: &Scene) -> Vec<String> {
+    let mut out: Vec<String> = s
+        .objects()
+        .map(|(_, o)| {
+            let parent = o.parent.and_then(|p| s.get(p)).map(|p| p.name.clone());
+            let kind = match &o.kind {
+                ObjectKind::Shape(shape) => {
+                    let m = s.material(shape.material);
+                    format!(
+                        "shape {:?} {:?} {:?} {} {:?} {:?} {}",
+                        m.reflectance,
+                        m.specular,
+                        m.transmittance,
+                        m.shininess,
+                        m.emissive_color,
+                        m.exitance,
+                        shape.mesh.polygons.len()
+                    )
+                }
+                other => format!("{other:?}"),
+            };
+            format!("{} {parent:?} {:?} {kind}", o.name, o.transform)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+proptest! {
+    /// Applying a batch, then its inverse (computed before), gives back the scene's
+    /// objects as they were; the inverse of a one-modification batch always applies.
+    #[test]
+    fn inverse_batches_undo(batch in prop::collection::vec(arb_modification(), 1..3)) {
+        let mut s = office();
+        let before = signature(&s);
+        let inverse = s.inverse(&batch);
+        if s.apply(&batch).is_ok() {
+            match s.apply(&inverse) {
+                Ok(_) => prop_assert_eq!(signature(&s), before),
+                Err(e) => prop_assert!(batch.len() > 1, "the inverse of {:?} does not apply: {}", batch, e),
+            }
+        }
+    }
+}
+
+#[test]
+fn the_inverse_of_a_removal_brings_the_subtree_back_with_its_materials() {
+    let mut s = office();
+    let before = signature(&s);
+    let batch = vec![Modification::Remove {
+        object: "Desk".into(),
+    }];
+    let inverse = s.inverse(&batch);
+    s.apply(&batch).unwrap();
+    assert!(s.find("DeskTop").is_none());
+    assert!(matches!(&inverse[0], Modification::AddSubtree { parent, .. } if parent == "Room"));
+    s.apply(&inverse).unwrap();
+    assert_eq!(signature(&s), before);
+    s.validate().unwrap();
+}
