@@ -34,6 +34,10 @@ pub enum ClientMessage {
         /// session cookie or `Authorization` header.
         #[serde(default)]
         token: Option<String>,
+        /// A reconnecting client: the server run (`welcome.epoch`) and the last revision it
+        /// applied. The server then sends only the events it missed, when it still has them.
+        #[serde(default)]
+        resume: Option<Resume>,
     },
     /// An order to the session.
     Order {
@@ -51,6 +55,16 @@ pub enum ClientMessage {
     Bye,
 }
 
+/// Where a reconnecting client left off.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resume {
+    /// The server run it was connected to (`welcome.epoch`).
+    pub epoch: String,
+    /// The last revision it applied.
+    pub revision: u64,
+}
+
 /// A message from the server.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
@@ -63,8 +77,16 @@ pub enum ServerMessage {
         user: UserId,
         /// The role granted.
         role: Role,
-        /// Everything up to `snapshot.revision`; events after it follow.
-        snapshot: Box<Snapshot>,
+        /// This run of the server (a new one after a restart): what `resume` names.
+        epoch: String,
+        /// Everything up to `snapshot.revision`; events after it follow. Absent when
+        /// `resumed`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        snapshot: Option<Box<Snapshot>>,
+        /// The `resume` was granted: no snapshot; the events after the client's revision
+        /// follow, its own join last among them.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        resumed: bool,
     },
     /// The client's order `id` was accepted; its events (already sent) end at `revision`.
     Accepted {

@@ -788,3 +788,73 @@ async fn silent_sockets_are_closed() {
     tokio::time::sleep(Duration::from_millis(400)).await;
     still_usable(&mut joined, 1).await;
 }
+
+/// A reconnecting client of the same server run gets only the events it missed (its own
+/// join last), in order and without a gap; one from another run, or claiming a revision
+/// the session has not reached, gets a snapshot.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reconnecting_client_resumes_from_its_revision() {
+    let s = server().await;
+    let addr = s.local_addr();
+    let (a, welcome) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let epoch = welcome["epoch"].as_str().expect("an epoch").to_string();
+    assert_eq!(epoch.len(), 16);
+    let seen = welcome["snapshot"]["revision"].as_u64().unwrap();
+    drop(a); // the connection breaks
+    let (mut b, wb) = WsClient::join(addr, "Bob", "participant").await.unwrap();
+    let ana_there = wb["snapshot"]["users"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|u| u["name"] == "Ana");
+    if ana_there {
+        // The server has not seen the close yet: wait for Ana's departure.
+        b.recv_until(WAIT, |m| m["event"]["body"]["type"] == "left")
+            .await
+            .unwrap();
+    }
+    b.order(1, move_to("Chair1", [0.5, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]))
+        .await
+        .unwrap();
+    b.recv_type("accepted", WAIT).await.unwrap();
+
+    let mut a = WsClient::connect(addr).await.unwrap();
+    a.send_json(&json!({"type": "hello", "v": 1, "name": "Ana",
+        "resume": {"epoch": epoch, "revision": seen}}))
+        .await
+        .unwrap();
+    let welcome = a.recv_type("welcome", WAIT).await.unwrap();
+    assert_eq!(welcome["resumed"], true, "{welcome}");
+    assert!(welcome.get("snapshot").is_none());
+    let me = welcome["user"].clone();
+    let mut next = seen + 1;
+    let mut kinds = Vec::new();
+    loop {
+        let m = a.recv_until(WAIT, |m| m["type"] == "event").await.unwrap();
+        let e = &m["event"];
+        assert_eq!(e["revision"], next, "no gap: {m}");
+        next += 1;
+        kinds.push(e["body"]["type"].as_str().unwrap().to_string());
+        if e["body"]["type"] == "joined" && e["body"]["avatar"]["id"] == me {
+            break;
+        }
+    }
+    for kind in ["left", "joined", "applied"] {
+        assert!(kinds.iter().any(|k| k == kind), "{kind} in {kinds:?}");
+    }
+
+    // Another run's epoch, or a revision from the future: a snapshot.
+    for resume in [
+        json!({"epoch": "0000000000000000", "revision": seen}),
+        json!({"epoch": welcome["epoch"], "revision": 1_000_000}),
+    ] {
+        let mut c = WsClient::connect(addr).await.unwrap();
+        c.send_json(&json!({"type": "hello", "v": 1, "name": "Carl", "resume": resume}))
+            .await
+            .unwrap();
+        let w = c.recv_type("welcome", WAIT).await.unwrap();
+        assert!(w.get("resumed").is_none(), "{w}");
+        assert!(w["snapshot"]["revision"].as_u64().is_some());
+    }
+    s.stop().await;
+}

@@ -71,7 +71,17 @@ fn messages_built_from_a_real_session_round_trip() {
             v: VERSION,
             user: ana,
             role: Role::Participant,
-            snapshot: Box::new(s.snapshot()),
+            epoch: "0123456789abcdef".into(),
+            snapshot: Some(Box::new(s.snapshot())),
+            resumed: false,
+        },
+        ServerMessage::Welcome {
+            v: VERSION,
+            user: ana,
+            role: Role::Participant,
+            epoch: "0123456789abcdef".into(),
+            snapshot: None,
+            resumed: true,
         },
         ServerMessage::Accepted {
             id: 9,
@@ -103,6 +113,10 @@ fn messages_built_from_a_real_session_round_trip() {
             name: "Ana".into(),
             role: None,
             token: Some("ab".repeat(32)),
+            resume: Some(crate::protocol::Resume {
+                epoch: "e".into(),
+                revision: 7,
+            }),
         },
         ClientMessage::Order { id: 1, order },
         ClientMessage::Ping { id: 0 },
@@ -124,6 +138,7 @@ fn hello_without_a_role_is_accepted() {
             name: "Ana".into(),
             role: None,
             token: None,
+            resume: None,
         }
     );
 }

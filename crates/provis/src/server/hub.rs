@@ -57,7 +57,18 @@ pub(crate) struct Hub {
     /// Accounts an admin removed from the session: refused until the server restarts
     /// (`provis user remove` removes them for good).
     pub banned: std::collections::HashSet<String>,
+    /// This run of the server (`welcome.epoch`).
+    pub epoch: String,
+    /// The latest events as sent (revision, text), for reconnecting clients; at most
+    /// [`RECENT_EVENTS`] and [`RECENT_BYTES`].
+    recent: std::collections::VecDeque<(u64, Arc<str>)>,
+    recent_bytes: usize,
 }
+
+/// Most events kept for reconnecting clients.
+pub(crate) const RECENT_EVENTS: usize = 4096;
+/// Most bytes of events kept for reconnecting clients.
+pub(crate) const RECENT_BYTES: usize = 8 << 20;
 
 /// Locks the hub, even if a handler panicked while holding it (the session's state is
 /// changed transactionally, so it is consistent).
@@ -76,6 +87,9 @@ impl Hub {
             durable: None,
             accounts: HashMap::new(),
             banned: Default::default(),
+            epoch: crate::store::new_epoch(),
+            recent: Default::default(),
+            recent_bytes: 0,
         }
     }
 
@@ -179,7 +193,46 @@ impl Hub {
 
     /// Queues a message for every joined connection except `except`.
     pub fn send_all(&mut self, message: &ServerMessage, except: Option<u64>) {
-        let text: Arc<str> = encode_server(message).into();
+        self.send_text(encode_server(message).into(), except);
+    }
+
+    /// Keeps an event's text for reconnecting clients.
+    fn remember(&mut self, revision: u64, text: Arc<str>) {
+        self.recent_bytes += text.len();
+        self.recent.push_back((revision, text));
+        while self.recent.len() > RECENT_EVENTS || self.recent_bytes > RECENT_BYTES {
+            match self.recent.pop_front() {
+                Some((_, t)) => self.recent_bytes -= t.len(),
+                None => break,
+            }
+        }
+    }
+
+    /// The events after `revision` as they were sent, if they are all still kept (a
+    /// client resuming at the current revision missed nothing).
+    pub fn missed_since(&self, revision: u64) -> Option<Vec<Arc<str>>> {
+        let now = self.session.revision();
+        if revision > now {
+            return None;
+        }
+        let after: Vec<Arc<str>> = self
+            .recent
+            .iter()
+            .filter(|(r, _)| *r > revision)
+            .map(|(_, t)| t.clone())
+            .collect();
+        // Every event sent after `revision` must still be kept: the oldest kept one is
+        // at most the next revision (revisions of events never sent, those of a
+        // rolled-back order, leave gaps that hide nothing).
+        match self.recent.front() {
+            Some((oldest, _)) if *oldest <= revision + 1 => Some(after),
+            _ if revision == now => Some(Vec::new()),
+            _ => None,
+        }
+    }
+
+    /// Queues an encoded message for every joined connection except `except`.
+    fn send_text(&mut self, text: Arc<str>, except: Option<u64>) {
         let mut slow = Vec::new();
         for (id, c) in &self.clients {
             if Some(*id) == except {
@@ -201,12 +254,12 @@ impl Hub {
     /// to the shape sensors on the bus, and ends the connections of kicked users.
     pub fn broadcast(&mut self, events: &[Event], except: Option<u64>) {
         for event in events {
-            self.send_all(
-                &ServerMessage::Event {
-                    event: event.clone(),
-                },
-                except,
-            );
+            let text: Arc<str> = encode_server(&ServerMessage::Event {
+                event: event.clone(),
+            })
+            .into();
+            self.remember(event.revision, text.clone());
+            self.send_text(text, except);
             if let Some(shape) = event.shape_stimulus() {
                 // A bus that has stopped only means the server is stopping.
                 let _ = self.shapes.emit(shape);

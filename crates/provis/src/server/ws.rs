@@ -179,7 +179,11 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
     }
     match message {
         ClientMessage::Hello {
-            name, role, token, ..
+            name,
+            role,
+            token,
+            resume,
+            ..
         } => {
             if conn.user.is_some() {
                 conn.error(None, ErrorCode::AlreadyJoined, "this connection has joined");
@@ -225,19 +229,31 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     if let Some(account) = account {
                         hub.accounts.insert(user, account);
                     }
+                    // The others get the join now (and it is kept for resuming clients).
+                    hub.broadcast(&events, Some(conn.id));
+                    // A reconnecting client of this run gets what it missed, when it is
+                    // all still kept; anyone else a snapshot (which holds the join).
+                    let missed = resume
+                        .filter(|r| r.epoch == hub.epoch)
+                        .and_then(|r| hub.missed_since(r.revision))
+                        .filter(|m| m.len() + 64 < OUTBOX_CAPACITY);
+                    let resumed = missed.is_some();
                     conn.reply(&ServerMessage::Welcome {
                         v: VERSION,
                         user,
                         role,
-                        snapshot: Box::new(hub.session.snapshot()),
+                        epoch: hub.epoch.clone(),
+                        snapshot: (!resumed).then(|| Box::new(hub.session.snapshot())),
+                        resumed,
                     });
+                    for text in missed.unwrap_or_default() {
+                        let _ = conn.tx.try_send(Outgoing::Text(text));
+                    }
                     if let Some(status) = hub.lighting() {
                         conn.reply(&ServerMessage::Lighting {
                             status: status.clone(),
                         });
                     }
-                    // The snapshot holds the join; the others get the event.
-                    hub.broadcast(&events, Some(conn.id));
                     hub.register(
                         conn.id,
                         Client {

@@ -75,6 +75,11 @@ pub(crate) fn new_token() -> Result<String, StoreError> {
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
+/// A fresh identifier of a server run (16 hex digits).
+pub fn new_epoch() -> String {
+    new_token().map_or_else(|_| format!("{:016x}", unix_ms()), |t| t[..16].to_string())
+}
+
 /// The stored form of a token: its SHA-256, hexadecimal.
 pub(crate) fn token_hash(token: &str) -> String {
     let digest = Sha256::digest(token.as_bytes());

@@ -35,7 +35,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use rusqlite::Connection;
 
-pub use identity::{token_key, Credential, Invitation, UserInfo, SESSION_DAYS};
+pub use identity::{new_epoch, token_key, Credential, Invitation, UserInfo, SESSION_DAYS};
 pub use project::{Loaded, ProjectId, ProjectInfo, RevisionInfo, StoredChat};
 
 /// A scene snapshot is written after this many journal entries since the last one.
