@@ -858,3 +858,58 @@ async fn a_reconnecting_client_resumes_from_its_revision() {
     }
     s.stop().await;
 }
+
+/// A request whose headers never end is closed at the header-read timeout; connections
+/// beyond the cap per IP address are closed at once, and a freed place is taken again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn slow_headers_and_too_many_connections_are_closed() {
+    let mut c = config();
+    c.connections = provis::server::Limits {
+        header_timeout: Duration::from_secs(1),
+        per_ip: 4,
+    };
+    let s = Server::start(office(), c).await.expect("server starts");
+    let addr = s.local_addr();
+    async fn closed_within(stream: &mut tokio::net::TcpStream, limit: Duration) -> bool {
+        let mut buf = [0u8; 1024];
+        matches!(
+            tokio::time::timeout(limit, stream.read(&mut buf)).await,
+            Ok(Ok(0)) | Ok(Err(_))
+        )
+    }
+    // Headers that never end.
+    let mut slow = tokio::net::TcpStream::connect(addr).await.unwrap();
+    slow.write_all(format!("GET /api/lighting HTTP/1.1\r\nHost: {addr}\r\n").as_bytes())
+        .await
+        .unwrap();
+    let started = std::time::Instant::now();
+    assert!(
+        closed_within(&mut slow, Duration::from_secs(5)).await,
+        "closed"
+    );
+    let took = started.elapsed();
+    assert!(
+        took >= Duration::from_millis(900),
+        "not before the timeout: {took:?}"
+    );
+
+    // Four silent connections take the four places; a fifth is closed at once.
+    let mut held = Vec::new();
+    for _ in 0..4 {
+        held.push(tokio::net::TcpStream::connect(addr).await.unwrap());
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let mut fifth = tokio::net::TcpStream::connect(addr).await.unwrap();
+    assert!(
+        closed_within(&mut fifth, Duration::from_millis(500)).await,
+        "over the cap"
+    );
+    // The held ones time out too (they sent nothing); then a request is served.
+    for h in &mut held {
+        assert!(closed_within(h, Duration::from_secs(5)).await);
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let (status, _, _) = get(addr, "/api/lighting").await;
+    assert_eq!(status, 200);
+    s.stop().await;
+}

@@ -20,6 +20,7 @@ pub mod client;
 pub mod docs;
 mod http;
 mod hub;
+mod listen;
 mod mesh;
 pub mod origin;
 mod project;
@@ -47,6 +48,7 @@ pub use mesh::{scene_mesh, MeshObject, SceneMesh};
 pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
 use hub::{Durable, Hub};
+pub use listen::Limits;
 pub use project::Project;
 use project::StoreArchive;
 
@@ -74,6 +76,8 @@ pub struct ServerConfig {
     /// A server on a stored project lets anyone in (`--open`), as a server in memory
     /// does, instead of holders of the store's credentials only ([`auth`]).
     pub open: bool,
+    /// Header-read timeout and connections per IP address.
+    pub connections: Limits,
 }
 
 impl Default for ServerConfig {
@@ -88,6 +92,7 @@ impl Default for ServerConfig {
             allowed_origins: Vec::new(),
             hello_timeout: Duration::from_secs(10),
             open: false,
+            connections: Limits::default(),
         }
     }
 }
@@ -302,15 +307,12 @@ impl Server {
                     hub::tick(&ticker);
                 }
             });
-            let served = axum::serve(listener, app)
-                .with_graceful_shutdown(async {
-                    let _ = stop.await;
-                })
-                .await;
-            tick.abort();
-            if let Err(e) = served {
-                eprintln!("provis serve: {e}");
+            let limits = config.connections;
+            tokio::select! {
+                _ = listen::serve(listener, app, limits) => {}
+                _ = stop => {}
             }
+            tick.abort();
         });
         Ok(Server {
             addr,

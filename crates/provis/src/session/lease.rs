@@ -19,8 +19,12 @@ pub struct Lease {
     /// The holder's display name (so others see who holds it).
     pub holder_name: String,
     /// When it lapses unless renewed (every accepted change of the object by its holder,
-    /// and every re-acquisition, renews it).
+    /// and every re-acquisition, renews it, up to [`super::SessionConfig::max_lease_hold`]
+    /// after `since`).
     pub expires: Millis,
+    /// When the holder took it (renewals keep it).
+    #[serde(default)]
+    pub since: Millis,
 }
 
 /// The leases of a session, by object name.
@@ -81,10 +85,18 @@ impl LeaseTable {
 
     /// Renews `user`'s lease on `object`, if they hold one that has not lapsed (a lapsed
     /// lease stays lapsed until announced: others may have taken related objects since).
-    pub(crate) fn renew(&mut self, object: &str, user: UserId, now: Millis, expires: Millis) {
+    /// Renews a live lease of `user` to `expires`, but never past `since + max_hold`.
+    pub(crate) fn renew(
+        &mut self,
+        object: &str,
+        user: UserId,
+        now: Millis,
+        expires: Millis,
+        max_hold: u64,
+    ) {
         if let Some(l) = self.leases.get_mut(object) {
             if l.holder == user && l.expires > now {
-                l.expires = expires;
+                l.expires = expires.min(l.since.plus(max_hold));
             }
         }
     }

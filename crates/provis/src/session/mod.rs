@@ -91,6 +91,10 @@ impl Millis {
 pub struct SessionConfig {
     /// How long a lease lives without renewal, ms.
     pub lease_timeout: u64,
+    /// How long one user may hold a lease in a row, renewals included, ms (10 min): then
+    /// it lapses, and its holder may not take it again for `lease_timeout`, so that the
+    /// others get their turn.
+    pub max_lease_hold: u64,
     /// Most users present at once.
     pub max_users: usize,
     /// Most leases one user holds.
@@ -114,6 +118,7 @@ impl Default for SessionConfig {
     fn default() -> Self {
         SessionConfig {
             lease_timeout: 10_000,
+            max_lease_hold: 600_000,
             max_users: 64,
             max_leases_per_user: 16,
             max_name_chars: 40,
@@ -143,6 +148,9 @@ pub struct Session {
     undo: HashMap<String, Vec<Done>>,
     /// Per user name: their undone changes that redo can apply again, newest last.
     redo: HashMap<String, Vec<Vec<Modification>>>,
+    /// Leases that lapsed at their longest hold: (object, holder) → until when the holder
+    /// may not take it again.
+    cooldown: BTreeMap<(String, UserId), Millis>,
 }
 
 /// A change undo can invert: the batch applied and its inverse (computed before it).
@@ -201,6 +209,7 @@ impl Session {
             classes: BTreeMap::new(),
             undo: HashMap::new(),
             redo: HashMap::new(),
+            cooldown: BTreeMap::new(),
         }
     }
 
@@ -435,7 +444,25 @@ impl Session {
 
     /// Announces and removes the leases that lapsed by `now`.
     pub fn tick(&mut self, now: Millis) -> Vec<Event> {
+        self.note_capped(now);
+        self.cooldown.retain(|_, until| *until > now);
         self.end_leases(|l| l.expires <= now, ReleaseReason::Expired, now)
+    }
+
+    /// Leases that lapsed (by `now`) because they reached their longest hold: their
+    /// holders wait `lease_timeout` before taking them again.
+    fn note_capped(&mut self, now: Millis) {
+        let cap = self.config.max_lease_hold;
+        let wait = now.plus(self.config.lease_timeout);
+        let capped: Vec<(String, UserId)> = self
+            .leases
+            .iter()
+            .filter(|l| l.expires <= now && l.expires >= l.since.plus(cap))
+            .map(|l| (l.object.clone(), l.holder))
+            .collect();
+        for key in capped {
+            self.cooldown.insert(key, wait);
+        }
     }
 
     /// Records a new version of a radiosity texture. `scene_revision`: the scene revision
@@ -878,7 +905,8 @@ impl Session {
         // The holder's changes renew their leases.
         let expires = now.plus(self.config.lease_timeout);
         for object in &summary.changed {
-            self.leases.renew(object, avatar.id, now, expires);
+            self.leases
+                .renew(object, avatar.id, now, expires, self.config.max_lease_hold);
         }
         // Leases on removed objects (only the user's own can be there) end.
         let gone: Vec<String> = self
@@ -920,10 +948,26 @@ impl Session {
             return Err(forbidden(avatar, what));
         }
         self.check_lease(avatar, id, now)?;
-        let renewing = self
+        self.note_capped(now);
+        if let Some(until) = self.cooldown.get(&(object.clone(), avatar.id)) {
+            if *until > now {
+                return Err(Reject::new(
+                    ErrorCode::Leased,
+                    format!(
+                        "{} held '{object}' for the longest time allowed ({} s): the others may take it for {} s",
+                        avatar.name,
+                        self.config.max_lease_hold / 1000,
+                        (until.0 - now.0).div_ceil(1000)
+                    ),
+                ));
+            }
+        }
+        let held = self
             .leases
             .get(&object)
-            .is_some_and(|l| l.holder == avatar.id);
+            .filter(|l| l.holder == avatar.id && l.expires > now)
+            .map(|l| l.since);
+        let renewing = held.is_some();
         if !renewing && self.leases.count(avatar.id) >= self.config.max_leases_per_user {
             return Err(Reject::new(
                 ErrorCode::TooManyLeases,
@@ -942,11 +986,15 @@ impl Session {
         {
             events = self.end_leases(|l| l.object == object, ReleaseReason::Expired, now);
         }
+        let since = held.unwrap_or(now);
         let lease = Lease {
             object,
             holder: avatar.id,
             holder_name: avatar.name.clone(),
-            expires: now.plus(self.config.lease_timeout),
+            expires: now
+                .plus(self.config.lease_timeout)
+                .min(since.plus(self.config.max_lease_hold)),
+            since,
         };
         self.leases.insert(lease.clone());
         events.push(self.event(now, EventBody::LeaseAcquired { lease }));

@@ -1483,3 +1483,54 @@ fn restoring_a_past_scene_is_one_undoable_change() {
         ErrorCode::Invalid
     );
 }
+
+#[test]
+fn a_lease_cannot_be_renewed_for_ever() {
+    let mut c = cast();
+    let cap = c.s.config().max_lease_hold;
+    let timeout = c.s.config().lease_timeout;
+    c.s.submit(c.ana, acquire("Chair"), t(0)).unwrap();
+    // Renewed every 5 s (by moves and by re-acquiring) up to the cap.
+    let mut now = 0;
+    while now + 5_000 < cap {
+        now += 5_000;
+        let order = if now % 10_000 == 0 {
+            mv("Chair", now as f32 * 1e-6)
+        } else {
+            acquire("Chair")
+        };
+        c.s.submit(c.ana, order, t(now)).unwrap();
+    }
+    let lease = c.s.leases().find(|l| l.object == "Chair").unwrap().clone();
+    assert_eq!(lease.since, t(0));
+    assert_eq!(lease.expires, t(cap), "no renewal goes past the cap");
+    // Past it: Bob may take it; Ana may not, for a lease timeout.
+    let after = cap + 1;
+    let events = c.s.tick(t(after));
+    assert!(events.iter().any(|e| matches!(
+        e.body,
+        EventBody::LeaseReleased {
+            reason: ReleaseReason::Expired,
+            ..
+        }
+    )));
+    assert_eq!(
+        code(c.s.submit(c.ana, acquire("Chair"), t(after + 1))),
+        ErrorCode::Leased
+    );
+    c.s.submit(c.bob, acquire("Chair"), t(after + 2)).unwrap();
+    c.s.submit(
+        c.bob,
+        Order::Release {
+            object: "Chair".into(),
+        },
+        t(after + 3),
+    )
+    .unwrap();
+    assert_eq!(
+        code(c.s.submit(c.ana, acquire("Chair"), t(after + 4))),
+        ErrorCode::Leased
+    );
+    c.s.submit(c.ana, acquire("Chair"), t(after + timeout + 1))
+        .unwrap();
+}
