@@ -22,6 +22,7 @@
 //! Everything is checked before anything changes: the result is one batch for
 //! [`Scene::apply`], which is itself transactional.
 
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use glam::{Quat, Vec3};
@@ -45,26 +46,92 @@ pub fn parse_with(
     text: &str,
     options: &VrmlOptions,
 ) -> Result<Vec<Modification>, Error> {
+    parse_outline(&Outline::of(scene), name, text, options)
+}
+
+/// What reading a modification tree needs of the scene it patches: its objects' names,
+/// kinds and transforms, its materials' names and its units. Taken in one pass over the
+/// scene, it lets a server read a user's tree (the costly part: parsing, expanding `USE`,
+/// tessellating) without holding its session; the batch is then checked and applied on the
+/// scene as it is by then ([`Scene::apply`] is transactional).
+#[derive(Clone, Debug)]
+pub struct Outline {
+    root: String,
+    objects: HashMap<String, Entry>,
+    materials: HashSet<String>,
+    units: Units,
+}
+
+#[derive(Clone, Debug)]
+struct Entry {
+    kind: Kind,
+    source_type: String,
+    transform: Transform,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Group,
+    Shape,
+    Light(LightKind),
+    Other,
+}
+
+impl Outline {
+    /// The outline of `scene`.
+    pub fn of(scene: &Scene) -> Outline {
+        let objects = scene
+            .objects()
+            .map(|(_, o)| {
+                let kind = match &o.kind {
+                    ObjectKind::Group => Kind::Group,
+                    ObjectKind::Shape(_) => Kind::Shape,
+                    ObjectKind::Light(l) => Kind::Light(l.kind),
+                    ObjectKind::Viewpoint(_) => Kind::Other,
+                };
+                let entry = Entry {
+                    kind,
+                    source_type: o.source_type.clone(),
+                    transform: o.transform,
+                };
+                (o.name.clone(), entry)
+            })
+            .collect();
+        Outline {
+            root: scene
+                .get(scene.root)
+                .map(|o| o.name.clone())
+                .unwrap_or_default(),
+            objects,
+            materials: scene.materials.iter().map(|m| m.name.clone()).collect(),
+            units: scene.units,
+        }
+    }
+}
+
+/// [`parse_with`] against an [`Outline`] of the scene.
+pub fn parse_outline(
+    outline: &Outline,
+    name: &Path,
+    text: &str,
+    options: &VrmlOptions,
+) -> Result<Vec<Modification>, Error> {
     let world = vrml97::load_str(name, text, &options.load)?;
     let mut cx = Context {
-        scene,
+        scene: outline,
         world: &world,
         base: name.parent().map(Path::to_path_buf),
         options,
         out: Vec::new(),
     };
-    let root_name = scene
-        .get(scene.root)
-        .map(|o| o.name.clone())
-        .unwrap_or_default();
     for node in &world.roots {
-        cx.node(node, &root_name)?;
+        cx.node(node, &outline.root)?;
     }
     Ok(cx.out)
 }
 
 struct Context<'a> {
-    scene: &'a Scene,
+    scene: &'a Outline,
     world: &'a vrml97::World,
     base: Option<std::path::PathBuf>,
     options: &'a VrmlOptions,
@@ -125,8 +192,8 @@ impl Context<'_> {
         if node.type_name == "Material" {
             return self.material(node, name);
         }
-        let existing = name.and_then(|n| self.scene.find(n).map(|id| (n, id)));
-        let Some((name, id)) = existing else {
+        let existing = name.and_then(|n| self.scene.objects.get(n).map(|e| (n, e)));
+        let Some((name, object)) = existing else {
             if !is_scene_node(&node.type_name) {
                 return Ok(());
             }
@@ -137,11 +204,8 @@ impl Context<'_> {
             });
             return Ok(());
         };
-        let Some(object) = self.scene.get(id) else {
-            return Ok(());
-        };
-        match (&object.kind, node.type_name.as_str()) {
-            (ObjectKind::Group, "Transform" | "Group" | "Collision" | "Billboard" | "Anchor") => {
+        match (object.kind, node.type_name.as_str()) {
+            (Kind::Group, "Transform" | "Group" | "Collision" | "Billboard" | "Anchor") => {
                 if node.type_name == "Transform" {
                     if let Some(transform) = transform_patch(node, object.transform) {
                         self.out.push(Modification::SetTransform {
@@ -155,10 +219,10 @@ impl Context<'_> {
                 }
                 Ok(())
             }
-            (ObjectKind::Light(light), "PointLight" | "SpotLight" | "DirectionalLight") => {
-                self.light(node, name, object, light)
+            (Kind::Light(light), "PointLight" | "SpotLight" | "DirectionalLight") => {
+                self.light(node, name, &object.source_type, light)
             }
-            (ObjectKind::Shape(_), "Shape") => self.shape(node, name),
+            (Kind::Shape, "Shape") => self.shape(node, name),
             _ => Err(self.err(
                 node,
                 format!(
@@ -182,7 +246,7 @@ impl Context<'_> {
         let Some(name) = name else {
             return Err(self.err(node, "a provis:remove WorldInfo needs a DEF name".into()));
         };
-        if self.scene.find(name).is_none() {
+        if !self.scene.objects.contains_key(name) {
             return Err(self.err(node, format!("cannot remove '{name}': no such object")));
         }
         self.out.push(Modification::Remove {
@@ -194,7 +258,7 @@ impl Context<'_> {
     /// A top-level `Material` patches the scene material it is DEF-named after.
     fn material(&mut self, node: &NodeRef, name: Option<&str>) -> Result<(), Error> {
         if let Some(name) = name {
-            if self.scene.materials.iter().any(|m| m.name == name) {
+            if self.scene.materials.contains(name) {
                 let patch = material_patch(node);
                 self.out.push(Modification::SetMaterial {
                     target: name.to_string(),
@@ -218,11 +282,11 @@ impl Context<'_> {
         &mut self,
         node: &NodeRef,
         name: &str,
-        object: &Object,
-        light: &Light,
+        source_type: &str,
+        light: LightKind,
     ) -> Result<(), Error> {
         let same_kind = matches!(
-            (&light.kind, node.type_name.as_str()),
+            (light, node.type_name.as_str()),
             (LightKind::Point { .. }, "PointLight")
                 | (LightKind::Spot { .. }, "SpotLight")
                 | (LightKind::Directional { .. }, "DirectionalLight")
@@ -231,8 +295,8 @@ impl Context<'_> {
             return Err(self.err(
                 node,
                 format!(
-                    "'{name}' is a {} in the scene, not a {}",
-                    object.source_type, node.type_name
+                    "'{name}' is a {source_type} in the scene, not a {}",
+                    node.type_name
                 ),
             ));
         }
@@ -259,7 +323,7 @@ impl Context<'_> {
             let target = m
                 .def
                 .as_deref()
-                .filter(|d| self.scene.materials.iter().any(|x| x.name == *d))
+                .filter(|d| self.scene.materials.contains(*d))
                 .unwrap_or(name);
             let patch = material_patch(m);
             if !patch.is_empty() {

@@ -99,15 +99,9 @@ impl Hub {
     /// and the order is refused (`unavailable`): nothing accepted is ever lost, and nothing
     /// unstored is ever announced.
     pub fn order(&mut self, user: UserId, order: Order) -> Result<Accepted, Reject> {
-        if order.is_durable() {
-            if let Some(reason) = self.durable.as_ref().and_then(|d| d.broken.clone()) {
-                return Err(Reject::new(ErrorCode::Unavailable, reason));
-            }
-        }
-        let now = self.now();
-        let accepted = match order {
+        self.commit(order.is_durable(), move |hub, now| match order {
             Order::Restore { revision } => {
-                let Some(d) = self.durable.as_ref() else {
+                let Some(d) = hub.durable.as_ref() else {
                     return Err(Reject::new(
                         ErrorCode::Invalid,
                         "restoring a past revision needs a server with a store",
@@ -119,10 +113,38 @@ impl Hub {
                     }
                     e => Reject::new(ErrorCode::Unavailable, e.to_string()),
                 })?;
-                self.session.restore_revision(user, then, now)?
+                hub.session.restore_revision(user, then, now)
             }
-            order => self.session.submit(user, order, now)?,
-        };
+            order => hub.session.submit(user, order, now),
+        })
+    }
+
+    /// Takes the batch a user's modification tree was read into, off the lock
+    /// ([`crate::session::EditContext::parse`]), as an `edit` order (as [`Hub::order`]).
+    pub fn edit(
+        &mut self,
+        user: UserId,
+        batch: Vec<scene::Modification>,
+    ) -> Result<Accepted, Reject> {
+        self.commit(true, move |hub, now| {
+            hub.session.submit_edit(user, batch, now)
+        })
+    }
+
+    /// Runs an order on the session, then stores and broadcasts what it changed (see
+    /// [`Hub::order`]).
+    fn commit(
+        &mut self,
+        durable: bool,
+        run: impl FnOnce(&mut Hub, Millis) -> Result<Accepted, Reject>,
+    ) -> Result<Accepted, Reject> {
+        if durable {
+            if let Some(reason) = self.durable.as_ref().and_then(|d| d.broken.clone()) {
+                return Err(Reject::new(ErrorCode::Unavailable, reason));
+            }
+        }
+        let now = self.now();
+        let accepted = run(self, now)?;
         if let Err(reason) = self.persist(&accepted.events) {
             let events = self.roll_back(now);
             self.broadcast(&events, None);

@@ -73,6 +73,12 @@ impl Connection {
 enum Flow {
     Continue,
     Close,
+    /// An `edit` order: its tree is read off the session's lock, then applied.
+    Edit {
+        id: u64,
+        user: UserId,
+        tree: String,
+    },
 }
 
 async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>) {
@@ -119,7 +125,13 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
             }
         };
         let flow = match frame {
-            Some(Ok(Message::Text(text))) => on_text(&app, &mut conn, text.as_str()),
+            Some(Ok(Message::Text(text))) => match on_text(&app, &mut conn, text.as_str()) {
+                Flow::Edit { id, user, tree } => {
+                    edit(&app, &conn, id, user, tree).await;
+                    Flow::Continue
+                }
+                flow => flow,
+            },
             Some(Ok(Message::Binary(_))) => {
                 conn.error(
                     None,
@@ -139,6 +151,37 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
     let _ = conn.tx.try_send(Outgoing::Close);
     drop(conn);
     let _ = writer.await;
+}
+
+/// An `edit` order: what reading the tree needs is taken under the session's lock, the
+/// tree is read on a blocking thread without it (a costly tree holds nobody else up), and
+/// the batch is applied under the lock on the scene as it is then.
+async fn edit(app: &AppState, conn: &Connection, id: u64, user: UserId, tree: String) {
+    let prepared = lock(&app.hub).session.prepare_edit(user);
+    let cx = match prepared {
+        Ok(cx) => cx,
+        Err(reject) => return conn.error(Some(id), reject.code, reject.reason),
+    };
+    let parsed = tokio::task::spawn_blocking(move || cx.parse(&tree)).await;
+    let batch = match parsed {
+        Ok(Ok(batch)) => batch,
+        Ok(Err(reject)) => return conn.error(Some(id), reject.code, reject.reason),
+        Err(e) => {
+            return conn.error(
+                Some(id),
+                ErrorCode::Invalid,
+                format!("the modification tree could not be read: {e}"),
+            )
+        }
+    };
+    let result = lock(&app.hub).edit(user, batch);
+    match result {
+        Ok(accepted) => conn.reply(&ServerMessage::Accepted {
+            id,
+            revision: accepted.revision,
+        }),
+        Err(reject) => conn.error(Some(id), reject.code, reject.reason),
+    }
 }
 
 fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
@@ -276,6 +319,9 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                 conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
                 return Flow::Continue;
             };
+            if let Order::Edit { tree } = order {
+                return Flow::Edit { id, user, tree };
+            }
             let mut hub = lock(&app.hub);
             match hub.order(user, order) {
                 Ok(accepted) => {

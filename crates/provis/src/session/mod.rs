@@ -558,7 +558,7 @@ impl Session {
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Edit { tree } => {
-                let batch = self.parse_tree(&avatar, &tree)?;
+                let batch = self.prepare_edit(user)?.parse(&tree)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Chat { text } => vec![self.chat(&avatar, text, now)?],
@@ -1108,19 +1108,71 @@ impl Session {
         })
     }
 
-    /// Parses a modification tree. Trees may not read other files (`Inline`,
-    /// `EXTERNPROTO`): the text comes from a user, the files would be the server's.
-    fn parse_tree(&self, avatar: &Avatar, tree: &str) -> Result<Vec<Modification>, Reject> {
+    /// What reading a user's modification tree needs, taken under the session's lock:
+    /// the right to send one is checked here; [`EditContext::parse`] then reads the tree
+    /// without the session, and [`Session::submit_edit`] checks and applies the batch.
+    pub fn prepare_edit(&self, user: UserId) -> Result<EditContext, Reject> {
+        let Some(avatar) = self.users.get(&user) else {
+            return Err(Reject::new(
+                ErrorCode::UnknownUser,
+                format!("{user} is not in the session"),
+            ));
+        };
         if !avatar.role.can(Right::Assemble) {
             return Err(forbidden(avatar, "send modification trees"));
         }
-        if tree.len() > self.config.max_tree_bytes {
+        Ok(EditContext {
+            outline: scene::modification_tree::Outline::of(&self.scene),
+            max_bytes: self.config.max_tree_bytes,
+            max_objects: self.config.max_tree_objects,
+            max_polygons: self.config.max_tree_polygons,
+        })
+    }
+
+    /// Applies the batch a modification tree was read into ([`EditContext::parse`]), as
+    /// an `edit` order of `user`: checked against their rights and the leases on the
+    /// scene as it is now.
+    pub fn submit_edit(
+        &mut self,
+        user: UserId,
+        batch: Vec<Modification>,
+        now: Millis,
+    ) -> Result<Accepted, Reject> {
+        let Some(avatar) = self.users.get(&user).cloned() else {
+            return Err(Reject::new(
+                ErrorCode::UnknownUser,
+                format!("{user} is not in the session"),
+            ));
+        };
+        if !avatar.role.can(Right::Assemble) {
+            return Err(forbidden(&avatar, "send modification trees"));
+        }
+        let events = self.apply_batch(&avatar, "edit", batch, History::New, now)?;
+        let revision = events.last().map_or(self.revision, |e| e.revision);
+        Ok(Accepted { revision, events })
+    }
+}
+
+/// What reading a modification tree needs of a session ([`Session::prepare_edit`]): an
+/// outline of its scene and its budgets. Reading happens without the session, so that a
+/// costly tree holds no other user up.
+#[derive(Clone, Debug)]
+pub struct EditContext {
+    outline: scene::modification_tree::Outline,
+    max_bytes: usize,
+    max_objects: usize,
+    max_polygons: usize,
+}
+
+impl EditContext {
+    /// Reads a modification tree into a batch. Trees may not read other files (`Inline`,
+    /// `EXTERNPROTO`): the text comes from a user, the files would be the server's. Beyond
+    /// the budgets of bytes, objects and polygons: `too-large`.
+    pub fn parse(&self, tree: &str) -> Result<Vec<Modification>, Reject> {
+        if tree.len() > self.max_bytes {
             return Err(Reject::new(
                 ErrorCode::TooLarge,
-                format!(
-                    "a modification tree has at most {} bytes",
-                    self.config.max_tree_bytes
-                ),
+                format!("a modification tree has at most {} bytes", self.max_bytes),
             ));
         }
         let reads_files = tree
@@ -1134,16 +1186,21 @@ impl Session {
         // Defence in depth: even past the word check, the reader touches no file.
         let mut options = scene::vrml::VrmlOptions::default();
         options.load.sandboxed = true;
-        options.max_objects = self.config.max_tree_objects;
-        options.max_polygons = self.config.max_tree_polygons;
-        scene::modification_tree::parse_with(&self.scene, Path::new("order.wrl"), tree, &options)
-            .map_err(|e| {
-                if e.message.contains(scene::vrml::TOO_LARGE) {
-                    Reject::new(ErrorCode::TooLarge, e.message)
-                } else {
-                    invalid(e.to_string())
-                }
-            })
+        options.max_objects = self.max_objects;
+        options.max_polygons = self.max_polygons;
+        scene::modification_tree::parse_outline(
+            &self.outline,
+            Path::new("order.wrl"),
+            tree,
+            &options,
+        )
+        .map_err(|e| {
+            if e.message.contains(scene::vrml::TOO_LARGE) {
+                Reject::new(ErrorCode::TooLarge, e.message)
+            } else {
+                invalid(e.to_string())
+            }
+        })
     }
 }
 

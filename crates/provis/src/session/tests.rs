@@ -1534,3 +1534,40 @@ fn a_lease_cannot_be_renewed_for_ever() {
     c.s.submit(c.ana, acquire("Chair"), t(after + timeout + 1))
         .unwrap();
 }
+
+#[test]
+fn a_tree_read_off_the_session_is_checked_again_when_applied() {
+    let mut c = cast();
+    // Read against the scene as it was…
+    let cx = c.s.prepare_edit(c.designer).unwrap();
+    assert_eq!(
+        c.s.prepare_edit(c.ana).unwrap_err().code,
+        ErrorCode::Forbidden
+    );
+    let tree = "#VRML V2.0 utf8\nDEF Chair Transform { translation 3 0 0 }\nDEF Stool Transform { children [ Shape { geometry Box { } } ] }\n";
+    let batch = cx.parse(tree).unwrap();
+    assert_eq!(batch.len(), 2);
+    // …while the chair is removed meanwhile: the batch no longer applies, and nothing of
+    // it is applied.
+    c.s.submit(
+        c.designer,
+        Order::Remove {
+            object: "Chair".into(),
+        },
+        t(1),
+    )
+    .unwrap();
+    let r =
+        c.s.submit_edit(c.designer, batch.clone(), t(2))
+            .unwrap_err();
+    assert_eq!(r.code, ErrorCode::UnknownObject, "{}", r.reason);
+    assert!(c.s.scene().find("Stool").is_none());
+    // Budgets hold off the session too.
+    let big = format!("#VRML V2.0 utf8\n{}", "DEF X Group { }\n".repeat(20_000));
+    assert_eq!(cx.parse(&big).unwrap_err().code, ErrorCode::TooLarge);
+    // A participant's batch is refused when applied as well.
+    assert_eq!(
+        c.s.submit_edit(c.ana, batch, t(3)).unwrap_err().code,
+        ErrorCode::Forbidden
+    );
+}
