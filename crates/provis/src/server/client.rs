@@ -139,10 +139,15 @@ impl WsClient {
                 return Ok(m);
             }
             let kind = m["type"].as_str().unwrap_or("?");
-            skipped.push(match m["event"]["body"]["type"].as_str() {
-                Some(body) => format!("{kind}/{body}"),
-                None => kind.to_string(),
-            });
+            skipped.push(
+                match (m["event"]["body"]["type"].as_str(), m["code"].as_str()) {
+                    (Some(body), _) => format!("{kind}/{body}"),
+                    (None, Some(code)) => {
+                        format!("{kind} {code}: {}", m["reason"].as_str().unwrap_or(""))
+                    }
+                    (None, None) => kind.to_string(),
+                },
+            );
         }
     }
 

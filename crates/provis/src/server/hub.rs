@@ -182,6 +182,7 @@ impl Hub {
         match d.store.load(&d.name, chat_history) {
             Ok(loaded) => {
                 let chat = loaded.chat.into_iter().map(|c| (c.author, c.text));
+                self.session.set_profiles(loaded.profiles);
                 self.session.restore(loaded.scene, chat, now)
             }
             Err(e) => {

@@ -214,12 +214,13 @@ impl Server {
             .chat
             .iter()
             .map(|c| (c.author.clone(), c.text.clone()));
-        let session = Session::resume(
+        let mut session = Session::resume(
             project.scene.clone(),
             config.session.clone(),
             project.revision,
             chat,
         );
+        session.set_profiles(project.profiles.clone());
         let archive = StoreArchive {
             store: crate::store::Store::open_file(project.store.path())?,
             project: project.id,

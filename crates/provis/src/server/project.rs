@@ -24,6 +24,8 @@ pub struct Project {
     pub revision: u64,
     /// Its newest chat lines.
     pub chat: Vec<StoredChat>,
+    /// Its protection profiles.
+    pub profiles: std::collections::BTreeMap<String, crate::session::Protection>,
     /// Whether it was imported by this call (else loaded).
     pub imported: bool,
 }
@@ -55,6 +57,7 @@ impl Project {
             scene: loaded.scene,
             revision: loaded.revision,
             chat: loaded.chat,
+            profiles: loaded.profiles,
             imported,
         })
     }

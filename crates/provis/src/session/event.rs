@@ -130,6 +130,13 @@ pub enum EventBody {
         /// Why it ended.
         reason: ReleaseReason,
     },
+    /// An object's protection profile was set (or cleared: `null`).
+    Protected {
+        /// The object.
+        object: String,
+        /// Its profile now.
+        profile: Option<super::protection::Protection>,
+    },
     /// A user's role changed.
     RoleChanged {
         /// Who.
@@ -190,4 +197,7 @@ pub struct Snapshot {
     pub textures: BTreeMap<String, u64>,
     /// The last chat lines, oldest first.
     pub chat: Vec<ChatLine>,
+    /// Protection profiles, by object name.
+    #[serde(default)]
+    pub profiles: BTreeMap<String, super::protection::Protection>,
 }

@@ -47,6 +47,7 @@ mod class;
 mod event;
 mod lease;
 mod order;
+mod protection;
 mod stimuli;
 mod user;
 
@@ -67,6 +68,7 @@ pub use event::{
 };
 pub use lease::Lease;
 pub use order::{ErrorCode, Order, Reject};
+pub use protection::{Action, Protection, Rule};
 pub use user::{Avatar, Right, Role, UserId};
 
 use lease::LeaseTable;
@@ -151,6 +153,8 @@ pub struct Session {
     /// Leases that lapsed at their longest hold: (object, holder) → until when the holder
     /// may not take it again.
     cooldown: BTreeMap<(String, UserId), Millis>,
+    /// Protection profiles by object name ([`Protection`]).
+    profiles: BTreeMap<String, Protection>,
 }
 
 /// A change undo can invert: the batch applied and its inverse (computed before it).
@@ -210,6 +214,7 @@ impl Session {
             undo: HashMap::new(),
             redo: HashMap::new(),
             cooldown: BTreeMap::new(),
+            profiles: BTreeMap::new(),
         }
     }
 
@@ -299,6 +304,78 @@ impl Session {
     /// descendants), overriding what its name suggests.
     pub fn set_class(&mut self, object: &str, class: ObjectClass) {
         self.classes.insert(object.to_string(), class);
+    }
+
+    /// Sets the protection profiles (a stored project's, at start).
+    pub fn set_profiles(&mut self, profiles: BTreeMap<String, Protection>) {
+        self.profiles = profiles;
+    }
+
+    /// The protection profiles in force, by object name.
+    pub fn profiles(&self) -> &BTreeMap<String, Protection> {
+        &self.profiles
+    }
+
+    /// Whether `avatar` may do `action` on object `id` under the protection profiles: the
+    /// nearest profile on it or an ancestor that sets a rule for the action decides.
+    fn check_profile(&self, avatar: &Avatar, id: ObjectId, action: Action) -> Result<(), Reject> {
+        let mut at = Some(id);
+        while let Some(cur) = at {
+            let Some(o) = self.scene.get(cur) else { break };
+            if let Some(rule) = self.profiles.get(&o.name).and_then(|p| action.rule(p)) {
+                if rule.allows(avatar) {
+                    return Ok(());
+                }
+                let target = self.scene.get(id).map_or("", |t| t.name.as_str());
+                let whom = match (&rule.role, rule.users.is_empty()) {
+                    (Some(r), true) => format!("{}s and above", r.as_str()),
+                    (Some(r), false) => {
+                        format!("{}s and above, and {}", r.as_str(), rule.users.join(", "))
+                    }
+                    (None, false) => rule.users.join(", "),
+                    (None, true) => "admins".to_string(),
+                };
+                let through = if o.name == target {
+                    String::new()
+                } else {
+                    format!(" (by the profile of '{}')", o.name)
+                };
+                return Err(Reject::new(
+                    ErrorCode::Forbidden,
+                    format!(
+                        "'{target}' is protected: only {whom} may {} it{through}",
+                        action.verb()
+                    ),
+                ));
+            }
+            at = o.parent;
+        }
+        Ok(())
+    }
+
+    /// Sets or clears (`None`) an object's protection profile (admins).
+    fn protect(
+        &mut self,
+        avatar: &Avatar,
+        object: String,
+        profile: Option<Protection>,
+        now: Millis,
+    ) -> Result<Vec<Event>, Reject> {
+        if !avatar.role.can(Right::Moderate) {
+            return Err(forbidden(avatar, "set protection profiles"));
+        }
+        self.lookup(&object)?;
+        match &profile {
+            Some(p) => {
+                self.profiles.insert(object.clone(), p.clone());
+            }
+            None => {
+                self.profiles.remove(&object);
+            }
+        }
+        Ok(vec![
+            self.event(now, EventBody::Protected { object, profile })
+        ])
     }
 
     /// The class of a live object.
@@ -518,6 +595,7 @@ impl Session {
             leases: self.leases.iter().cloned().collect(),
             textures: self.textures.clone(),
             chat: self.chat.iter().cloned().collect(),
+            profiles: self.profiles.clone(),
         }
     }
 
@@ -602,6 +680,7 @@ impl Session {
                 self.remove_user(target, LeaveReason::Kicked, now)
             }
             Order::SetRole { user: target, role } => self.set_role(&avatar, target, role, now)?,
+            Order::Protect { object, profile } => self.protect(&avatar, object, profile, now)?,
             Order::Undo => self.undo(&avatar, now)?,
             Order::Redo => self.redo(&avatar, now)?,
             Order::Restore { .. } => {
@@ -687,6 +766,7 @@ impl Session {
                 if !avatar.role.can(right) {
                     return Err(forbidden(avatar, what));
                 }
+                self.check_profile(avatar, id, Action::Move)?;
                 self.check_lease(avatar, id, now)
             }
             Modification::SetMaterial { target, .. } => {
@@ -694,7 +774,10 @@ impl Session {
                     return Err(forbidden(avatar, "change materials"));
                 }
                 match self.scene.find(target) {
-                    Some(id) => self.check_lease(avatar, id, now),
+                    Some(id) => {
+                        self.check_profile(avatar, id, Action::Modify)?;
+                        self.check_lease(avatar, id, now)
+                    }
                     None if self.scene.materials.iter().any(|m| &m.name == target) => Ok(()),
                     None => Err(Reject::new(
                         ErrorCode::UnknownObject,
@@ -717,6 +800,7 @@ impl Session {
                 if !avatar.role.can(right) {
                     return Err(forbidden(avatar, what));
                 }
+                self.check_profile(avatar, id, Action::Modify)?;
                 self.check_lease(avatar, id, now)
             }
             Modification::Remove { object } => {
@@ -724,6 +808,7 @@ impl Session {
                     return Err(forbidden(avatar, "remove objects"));
                 }
                 let id = self.lookup(object)?;
+                self.check_profile(avatar, id, Action::Remove)?;
                 self.check_lease(avatar, id, now)
             }
             Modification::AddSubtree { parent, .. } => {
@@ -732,6 +817,7 @@ impl Session {
                 }
                 // What is added under a dragged object moves with it: the lease covers it.
                 let id = self.lookup(parent)?;
+                self.check_profile(avatar, id, Action::Modify)?;
                 self.check_lease(avatar, id, now)
             }
         }
@@ -947,6 +1033,7 @@ impl Session {
         if !avatar.role.can(right) {
             return Err(forbidden(avatar, what));
         }
+        self.check_profile(avatar, id, Action::Move)?;
         self.check_lease(avatar, id, now)?;
         self.note_capped(now);
         if let Some(until) = self.cooldown.get(&(object.clone(), avatar.id)) {

@@ -84,6 +84,13 @@ pub enum Order {
         /// The new role.
         role: Role,
     },
+    /// Sets (or clears, with `null`) an object's protection profile (admins; R12).
+    Protect {
+        /// The object.
+        object: String,
+        /// Who may move, modify and remove it and what it holds.
+        profile: Option<super::protection::Protection>,
+    },
     /// Undoes the user's last scene change that still applies (its inverse, as a new
     /// change); changes that no longer apply (their object was removed since) are skipped.
     Undo,
@@ -126,6 +133,7 @@ impl Order {
             Order::Release { .. } => "release",
             Order::Kick { .. } => "kick",
             Order::SetRole { .. } => "set-role",
+            Order::Protect { .. } => "protect",
             Order::Undo => "undo",
             Order::Redo => "redo",
             Order::Restore { .. } => "restore",

@@ -1571,3 +1571,188 @@ fn a_tree_read_off_the_session_is_checked_again_when_applied() {
         ErrorCode::Forbidden
     );
 }
+
+/// The rights matrix: role × order × protection profile. Each cell is one order by one
+/// user on a fresh session, with the profiles set by the admin's `protect` orders; `y` is
+/// accepted, `n` refused as `forbidden`. Columns: Vic (viewer), Ana and Bob
+/// (participants), Dee (designer), Ada (admin).
+#[test]
+fn the_rights_matrix_of_roles_orders_and_protection_profiles() {
+    let light = |patch: LightPatch| Order::SetLight {
+        object: "Bulb".into(),
+        patch,
+    };
+    let orders: Vec<(&str, Order)> = vec![
+        ("move furniture", mv("Chair", 2.0)),
+        ("move structure", mv("NorthWall", 0.5)),
+        ("acquire furniture", acquire("Chair")),
+        ("switch a light", light(LightPatch { intensity: Some(0.2), ..Default::default() })),
+        ("colour a light", light(LightPatch { color: Some([1.0, 0.5, 0.5]), ..Default::default() })),
+        (
+            "change a shape's material",
+            Order::SetMaterial {
+                target: "TableTop".into(),
+                patch: MaterialPatch { reflectance: Some([0.3; 3]), ..Default::default() },
+            },
+        ),
+        ("remove furniture", Order::Remove { object: "Chair".into() }),
+        (
+            "add under the table",
+            Order::Edit {
+                tree: "#VRML V2.0 utf8\nDEF Table Transform { children [ DEF Cup Shape { geometry Box { size 0.1 0.1 0.1 } } ] }\n".into(),
+            },
+        ),
+        ("chat", Order::Chat { text: "bonjour".into() }),
+    ];
+    let rule = |role: Option<Role>, users: &[&str]| Rule {
+        role,
+        users: users.iter().map(|u| u.to_string()).collect(),
+    };
+    type Profiles = Vec<(&'static str, Protection)>;
+    let cases: Vec<(&str, Profiles, [&str; 9])> = vec![
+        (
+            "no profile",
+            vec![],
+            [
+                "nyyyy", "nnnyy", "nyyyy", "nyyyy", "nnnyy", "nnnyy", "nnnyy", "nnnyy", "yyyyy",
+            ],
+        ),
+        (
+            "only Ana moves the chair",
+            vec![(
+                "Chair",
+                Protection {
+                    move_: Some(rule(None, &["Ana"])),
+                    ..Default::default()
+                },
+            )],
+            [
+                "nynny", "nnnyy", "nynny", "nyyyy", "nnnyy", "nnnyy", "nnnyy", "nnnyy", "yyyyy",
+            ],
+        ),
+        (
+            "only admins modify the table and what it holds",
+            vec![(
+                "Table",
+                Protection {
+                    modify: Some(rule(Some(Role::Admin), &[])),
+                    ..Default::default()
+                },
+            )],
+            [
+                "nyyyy", "nnnyy", "nyyyy", "nnnny", "nnnny", "nnnny", "nnnyy", "nnnny", "yyyyy",
+            ],
+        ),
+        (
+            "the room's profile, the chair's own move rule nearer",
+            vec![
+                (
+                    "Room",
+                    Protection {
+                        move_: Some(rule(Some(Role::Participant), &[])),
+                        remove: Some(rule(Some(Role::Designer), &["Bob"])),
+                        ..Default::default()
+                    },
+                ),
+                (
+                    "Chair",
+                    Protection {
+                        move_: Some(rule(None, &["Bob"])),
+                        ..Default::default()
+                    },
+                ),
+            ],
+            // Bob named for removal still lacks a participant's right to remove.
+            [
+                "nnyny", "nnnyy", "nnyny", "nyyyy", "nnnyy", "nnnyy", "nnnyy", "nnnyy", "yyyyy",
+            ],
+        ),
+    ];
+    for (case, profiles, expected) in &cases {
+        for (row, (what, order)) in orders.iter().enumerate() {
+            let want = expected[row].as_bytes();
+            for (col, who) in ["Vic", "Ana", "Bob", "Dee", "Ada"].into_iter().enumerate() {
+                let mut c = cast();
+                for (object, p) in profiles {
+                    let set = Order::Protect {
+                        object: object.to_string(),
+                        profile: Some(p.clone()),
+                    };
+                    c.s.submit(c.admin, set, t(0)).expect("the admin protects");
+                }
+                let user = [c.viewer, c.ana, c.bob, c.designer, c.admin][col];
+                let got = c.s.submit(user, order.clone(), t(1));
+                match want[col] {
+                    b'y' => assert!(got.is_ok(), "{case}: {who} may {what}: {:?}", got.err()),
+                    _ => {
+                        let r = got.expect_err(&format!("{case}: {who} may not {what}"));
+                        assert_eq!(
+                            r.code,
+                            ErrorCode::Forbidden,
+                            "{case}: {who}, {what}: {}",
+                            r.reason
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn only_admins_set_profiles_and_the_snapshot_shows_them() {
+    let mut c = cast();
+    let p = Protection {
+        remove: Some(Rule {
+            role: Some(Role::Admin),
+            users: vec![],
+        }),
+        ..Default::default()
+    };
+    let set = |p: Option<Protection>| Order::Protect {
+        object: "Table".into(),
+        profile: p,
+    };
+    assert_eq!(
+        code(c.s.submit(c.designer, set(Some(p.clone())), t(0))),
+        ErrorCode::Forbidden
+    );
+    assert_eq!(
+        code(c.s.submit(
+            c.admin,
+            Order::Protect {
+                object: "Nope".into(),
+                profile: None
+            },
+            t(0)
+        )),
+        ErrorCode::UnknownObject
+    );
+    let ok = c.s.submit(c.admin, set(Some(p.clone())), t(1)).unwrap();
+    assert!(matches!(&ok.events[0].body, EventBody::Protected { object, .. } if object == "Table"));
+    assert_eq!(c.s.snapshot().profiles.get("Table"), Some(&p));
+    let r =
+        c.s.submit(
+            c.designer,
+            Order::Remove {
+                object: "TableTop".into(),
+            },
+            t(2),
+        )
+        .unwrap_err();
+    assert!(
+        r.reason.contains("by the profile of 'Table'"),
+        "{}",
+        r.reason
+    );
+    c.s.submit(c.admin, set(None), t(3)).unwrap();
+    assert!(c.s.snapshot().profiles.is_empty());
+    c.s.submit(
+        c.designer,
+        Order::Remove {
+            object: "TableTop".into(),
+        },
+        t(4),
+    )
+    .unwrap();
+}

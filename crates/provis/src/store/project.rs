@@ -9,7 +9,9 @@ use scene::{Modification, Scene};
 use serde::Serialize;
 
 use super::{unix_ms, Store, StoreError, KEPT_SOLUTIONS, SNAPSHOT_EVERY};
-use crate::session::{Event, EventBody, UserId};
+use std::collections::BTreeMap;
+
+use crate::session::{Event, EventBody, Protection, UserId};
 
 /// A project's row id.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -73,6 +75,8 @@ pub struct Loaded {
     pub revision: u64,
     /// The newest chat lines, oldest first.
     pub chat: Vec<StoredChat>,
+    /// The protection profiles, by object name.
+    pub profiles: BTreeMap<String, Protection>,
 }
 
 /// The names a modification addresses.
@@ -180,11 +184,13 @@ impl Store {
         let info = self.require(name)?;
         let scene = self.rebuild(&info, u64::MAX)?;
         let chat = self.chat(info.id, chat_lines)?;
+        let profiles = self.profiles(info.id)?;
         Ok(Loaded {
             id: info.id,
             scene,
             revision: info.revision,
             chat,
+            profiles,
         })
     }
 
@@ -257,6 +263,27 @@ impl Store {
         Ok(scene)
     }
 
+    /// The protection profiles of a project.
+    fn profiles(&self, id: ProjectId) -> Result<BTreeMap<String, Protection>, StoreError> {
+        let run = || -> rusqlite::Result<Vec<(String, String)>> {
+            let mut q = self
+                .conn
+                .prepare("SELECT object, profile FROM protections WHERE project = ?1")?;
+            let rows = q.query_map(params![id.0], |r| Ok((r.get(0)?, r.get(1)?)))?;
+            rows.collect()
+        };
+        let mut out = BTreeMap::new();
+        for (object, json) in run().map_err(|e| self.sqlite(e))? {
+            let p = serde_json::from_str(&json).map_err(|e| {
+                self.corrupt(format!(
+                    "the protection profile of '{object}' does not decode: {e}"
+                ))
+            })?;
+            out.insert(object, p);
+        }
+        Ok(out)
+    }
+
     /// The newest `n` chat lines of a project, oldest first.
     fn chat(&self, id: ProjectId, n: usize) -> Result<Vec<StoredChat>, StoreError> {
         let run = || -> rusqlite::Result<Vec<StoredChat>> {
@@ -323,6 +350,23 @@ impl Store {
                     .map_err(sqlite)?;
                     changed = true;
                 }
+                EventBody::Protected { object, profile } => match profile {
+                    Some(p) => {
+                        let json = serde_json::to_string(p).unwrap_or_default();
+                        tx.execute(
+                                "INSERT OR REPLACE INTO protections (project, object, profile) VALUES (?1, ?2, ?3)",
+                                params![project.0, object, json],
+                            )
+                            .map_err(sqlite)?;
+                    }
+                    None => {
+                        tx.execute(
+                            "DELETE FROM protections WHERE project = ?1 AND object = ?2",
+                            params![project.0, object],
+                        )
+                        .map_err(sqlite)?;
+                    }
+                },
                 EventBody::Chat { line } => {
                     tx.execute(
                         "INSERT INTO chat (project, revision, at_ms, author, text) VALUES (?1, ?2, ?3, ?4, ?5)",
@@ -438,7 +482,10 @@ impl Store {
 
 /// Whether the store keeps an event.
 fn durable(e: &Event) -> bool {
-    matches!(e.body, EventBody::Applied { .. } | EventBody::Chat { .. })
+    matches!(
+        e.body,
+        EventBody::Applied { .. } | EventBody::Chat { .. } | EventBody::Protected { .. }
+    )
 }
 
 enum SnapshotError {

@@ -83,6 +83,15 @@ const MIGRATIONS: &[&str] = &[
         user        INTEGER REFERENCES users(id) ON DELETE SET NULL
     );
     ",
+    // 3: protection profiles per object (R12).
+    "
+    CREATE TABLE protections (
+        project   INTEGER NOT NULL REFERENCES projects(id) ON DELETE CASCADE,
+        object    TEXT NOT NULL,
+        profile   TEXT NOT NULL,            -- JSON of session::Protection
+        PRIMARY KEY (project, object)
+    );
+    ",
 ];
 
 /// The schema version this build writes.

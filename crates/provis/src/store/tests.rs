@@ -425,3 +425,26 @@ fn invitations_are_used_once_and_expire() {
     store.end_session(&session).expect("signed out");
     assert!(store.authenticate(&session).expect("q").is_none());
 }
+
+#[test]
+fn protection_profiles_are_kept() {
+    let dir = TempDir::new("profiles");
+    let (mut store, id, mut s, _) = setup(&dir);
+    let (ada, _) = s.join("Ada", Role::Admin, Millis(0)).expect("joins");
+    let profile = crate::session::Protection {
+        move_: Some(crate::session::Rule {
+            role: None,
+            users: vec!["Ana".into()],
+        }),
+        ..Default::default()
+    };
+    let set = |p| Order::Protect {
+        object: "Chair".into(),
+        profile: p,
+    };
+    submit(&mut store, id, &mut s, ada, set(Some(profile.clone())));
+    let loaded = store.load("room", 5).expect("loads");
+    assert_eq!(loaded.profiles.get("Chair"), Some(&profile));
+    submit(&mut store, id, &mut s, ada, set(None));
+    assert!(store.load("room", 5).expect("loads").profiles.is_empty());
+}

@@ -34,7 +34,8 @@ pub enum Which {
     /// moves an object N times, and for each move the time from A's order to user B
     /// receiving the new texture versions (the first lighting publication of that scene
     /// revision) and to the converged textures; p50 and p95, alone and with idle
-    /// clients connected.
+    /// clients connected; the process's RSS and CPU time. The server keeps a temporary
+    /// store (every move committed) unless `--ephemeral`.
     Session {
         /// Scene file (the bundled office by default).
         scene: Option<PathBuf>,
@@ -50,6 +51,10 @@ pub enum Which {
         /// Lighting budget, with its unit (as `provis serve --budget`).
         #[arg(long, value_name = "TIME", default_value_t = Budget(LightingConfig::default().budget))]
         budget: Budget,
+        /// Serve from memory instead of a (temporary) store: without the commits of
+        /// accepted orders, for comparison.
+        #[arg(long)]
+        ephemeral: bool,
         /// One JSON object per configuration.
         #[arg(long)]
         json: bool,
@@ -66,8 +71,17 @@ pub fn run(which: Which) -> anyhow::Result<ExitCode> {
             moves,
             clients,
             budget,
+            ephemeral,
             json,
-        } => session::run(scene, &object, moves.max(1), &clients, budget, json),
+        } => session::run(
+            scene,
+            &object,
+            moves.max(1),
+            &clients,
+            budget,
+            ephemeral,
+            json,
+        ),
     }
 }
 

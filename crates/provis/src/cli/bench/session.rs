@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use provis::server::client::WsClient;
-use provis::server::{Server, ServerConfig};
+use provis::server::{Project, Server, ServerConfig};
 use serde_json::{json, Value};
 
 use crate::cli::options::Budget;
@@ -43,6 +43,7 @@ pub fn run(
     moves: usize,
     clients: &[usize],
     budget: Budget,
+    ephemeral: bool,
     json_out: bool,
 ) -> anyhow::Result<ExitCode> {
     let path = scene.unwrap_or_else(serve::default_scene);
@@ -58,15 +59,28 @@ pub fn run(
         ..ServerConfig::default()
     };
     config.lighting.budget = budget.0;
+    // Room for every client: they all come from 127.0.0.1, and they join without accounts
+    // (the store is a fresh one; what is measured is the session and its commits).
+    let most = clients.iter().sum::<usize>() + 8;
+    config.session.max_users = config.session.max_users.max(most);
+    config.connections.per_ip = config.connections.per_ip.max(most);
+    config.open = true;
+    let data = std::env::temp_dir().join(format!("provis-bench-{}", std::process::id()));
     serve::runtime()?.block_on(async move {
-        let server = Server::start(scene, config).await?;
+        let server = if ephemeral {
+            Server::start(scene, config).await?
+        } else {
+            let _ = std::fs::remove_dir_all(&data);
+            let project = Project::open(&data, "bench", 50, || Ok(scene))?;
+            Server::start_project(project, config).await?
+        };
         let addr = server.local_addr();
         // A waits for the initial solution.
         let (mut a, _) = WsClient::join(addr, "A", "participant").await?;
         a.recv_until(WAIT, |m| is_lit(m, 0, true)).await?;
         if !json_out {
             println!(
-                "{:>8} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+                "{:>8} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}",
                 "clients",
                 "moves",
                 "ev p50",
@@ -74,7 +88,9 @@ pub fn run(
                 "tex p50",
                 "tex p95",
                 "conv p50",
-                "conv p95"
+                "conv p95",
+                "rss MB",
+                "cpu s"
             );
         }
         let mut step = 0u64;
@@ -86,6 +102,7 @@ pub fn run(
                 idlers.push(tokio::spawn(c.drain()));
             }
             let (mut b, _) = WsClient::join(addr, "B", "viewer").await?;
+            let cpu0 = cpu_seconds();
             let (mut applied, mut textured, mut converged) = (Vec::new(), Vec::new(), Vec::new());
             let mut versions = 0usize;
             for _ in 0..moves {
@@ -133,6 +150,8 @@ pub fn run(
                 a.recv_until(WAIT, lit).await?;
                 tokio::time::sleep(Duration::from_millis(50)).await;
             }
+            let cpu = cpu_seconds() - cpu0;
+            let rss = rss_mb();
             for v in [&mut applied, &mut textured, &mut converged] {
                 v.sort_by(f64::total_cmp);
             }
@@ -147,11 +166,12 @@ pub fn run(
                         "texture_ms": {"p50": ms(&textured, 0.5), "p95": ms(&textured, 0.95),
                                        "max": ms(&textured, 1.0)},
                         "converged_ms": {"p50": ms(&converged, 0.5), "p95": ms(&converged, 0.95)},
+                        "store": !ephemeral, "rss_mb": rss, "cpu_s": cpu,
                     })
                 );
             } else {
                 println!(
-                    "{:>8} {:>6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
+                    "{:>8} {:>6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>8.0} {:>7.2}",
                     idle,
                     moves,
                     ms(&applied, 0.5),
@@ -159,7 +179,9 @@ pub fn run(
                     ms(&textured, 0.5),
                     ms(&textured, 0.95),
                     ms(&converged, 0.5),
-                    ms(&converged, 0.95)
+                    ms(&converged, 0.95),
+                    rss,
+                    cpu
                 );
             }
             drop(b);
@@ -171,5 +193,38 @@ pub fn run(
         server.stop().await;
         Ok::<_, anyhow::Error>(())
     })?;
+    let _ = std::fs::remove_dir_all(
+        std::env::temp_dir().join(format!("provis-bench-{}", std::process::id())),
+    );
     Ok(ExitCode::SUCCESS)
+}
+
+/// This process's resident memory, MB (Linux: /proc/self/status; NaN elsewhere). The
+/// clients run in the process too.
+fn rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// This process's CPU time so far (user + system), seconds (Linux: /proc/self/stat, in
+/// clock ticks of 1/100 s; NaN elsewhere).
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // Fields after the command name (which may hold spaces) in parentheses.
+            let rest = s.rsplit_once(')')?.1;
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            let utime: f64 = f.get(11)?.parse().ok()?;
+            let stime: f64 = f.get(12)?.parse().ok()?;
+            Some((utime + stime) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
 }

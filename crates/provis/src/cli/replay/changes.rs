@@ -316,7 +316,8 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Acquire { .. }
         | Order::Release { .. }
         | Order::Kick { .. }
-        | Order::SetRole { .. } => Some("does not change the scene: only move, set-material, set-light, remove and edit orders can be replayed"),
+        | Order::SetRole { .. }
+        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove and edit orders can be replayed"),
         Order::Undo | Order::Redo | Order::Restore { .. } => Some(
             "depends on a session's history: write the changes themselves (move, set-material, set-light, remove, edit)",
         ),
