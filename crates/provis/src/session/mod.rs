@@ -44,6 +44,8 @@
 //! - A user holds at most [`SessionConfig::max_leases_per_user`] leases.
 
 mod class;
+#[doc(hidden)]
+pub mod drive;
 mod event;
 mod lease;
 mod order;

@@ -1756,3 +1756,25 @@ fn only_admins_set_profiles_and_the_snapshot_shows_them() {
     )
     .unwrap();
 }
+
+/// The session fuzz target's driver on random byte strings (`session::drive`): every
+/// order from every role, out-of-range values included, keeps the session's invariants.
+#[test]
+fn random_orders_from_random_roles_keep_the_invariants() {
+    // A small deterministic generator: the same strings on every run.
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    for case in 0..300 {
+        let len = 4 * (1 + case % 60);
+        let bytes: Vec<u8> = (0..len)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 24) as u8
+            })
+            .collect();
+        if let Err(e) = drive::run(&bytes) {
+            panic!("case {case}: {e}\nbytes: {bytes:?}");
+        }
+    }
+}
