@@ -18,7 +18,10 @@ const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
 const params = new URLSearchParams(location.search);
 const userName = (params.get('name') || `Guest ${Math.floor(Math.random() * 900 + 100)}`).slice(0, 40);
-const askedRole = params.get('role') || 'participant';
+// Only a role the URL asks for: a server with accounts grants the account's role unless
+// asked for less (an invited designer asking for nothing stays a designer), an open server
+// grants participant.
+const askedRole = params.get('role') || null;
 
 // --- three.js set-up ---------------------------------------------------------------------
 const container = document.getElementById('view');

@@ -73,7 +73,8 @@ function startServer() {
   return new Promise((resolve, reject) => {
     // A store of its own: the run starts from the scene file, and leaves nothing behind.
     dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
-    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, '--data', dataDir], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    // --viewer: this checkout's viewer, whatever the binary was built from.
+    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, '--data', dataDir, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     let found = false;
     const timer = setTimeout(() => {
       if (!found) reject(new TestFailure(`the server printed no URL within 60 s:\n${serverLog.join('')}`));
