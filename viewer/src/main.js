@@ -4,7 +4,7 @@
 // the parts together: the session's events to the world, the textures, the avatars, the
 // selection (selection.js), the gizmo (drag.js) and the panels (panels.js).
 import * as THREE from 'three';
-import { Session } from './session.js';
+import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
 import { World } from './world.js';
 import { Textures } from './textures.js';
@@ -192,22 +192,31 @@ session.on('welcome', (msg) => {
 
 session.on('applied', (b) => {
   let refetch = false;
+  // In the batch's order: a restore removes objects and adds them back under the same names.
   for (const m of b.batch) {
     const kind = Object.keys(m)[0];
     const body = m[kind];
     if (kind === 'SetTransform') {
       const mine = b.by === session.user && drag.active === body.object;
       if (!mine) world.setTransform(body.object, body.transform);
+    } else if (kind === 'Remove') {
+      world.remove([body.object]);
+    } else if (kind === 'AddSubtree') {
+      // Nodes with their own transforms, so that the meshes of the scene loaded next are
+      // brought into the right frames (and a later move of them moves them right).
+      const added = fragmentObjects(body.parent, body.subtree);
+      for (const o of added) {
+        world.ensureNode(o.name, o.parent, session.objects.get(o.name)?.class, o.transform);
+        world.attach(o.name, o.parent); // parents come first
+      }
+      world.root.updateMatrixWorld(true);
+      refetch = true;
     } else if (kind !== 'SetLight') {
       refetch = true;
     }
   }
   const c = b.changes || {};
-  if (c.removed && c.removed.length) {
-    world.remove(c.removed);
-    for (const n of c.removed) session.objects.delete(n);
-    if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
-  }
+  if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
   if (refetch || (c.added && c.added.length) || (c.materials && c.materials.length)) reloadScene();
   else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
   selection.refresh();

@@ -29,6 +29,33 @@ export function canMove(role, cls) {
   return rank >= ROLES.indexOf('participant');
 }
 
+/**
+ * The objects an `AddSubtree` modification adds, parents first: the children of the
+ * fragment's root (which is not added) under `parent`, with their subtrees. The fragment is
+ * the scene crate's serialised `Scene`: `objects` (slots, null for a free one) with `parent`
+ * and `children` as indices, and `root`.
+ * @param {string} parent
+ * @param {{objects: Array<object | null>, root: number}} subtree
+ * @returns {Array<{name: string, parent: string, transform: object | null}>}
+ */
+export function fragmentObjects(parent, subtree) {
+  const objects = (subtree && subtree.objects) || [];
+  const root = objects[subtree ? subtree.root ?? 0 : 0];
+  const out = [];
+  if (!root) return out;
+  const queue = (root.children || []).map((i) => [i, parent]);
+  const seen = new Set();
+  while (queue.length) {
+    const [i, parentName] = queue.shift();
+    const o = objects[i];
+    if (!o || seen.has(i)) continue;
+    seen.add(i);
+    out.push({ name: o.name, parent: parentName, transform: o.transform || null });
+    for (const c of o.children || []) queue.push([c, o.name]);
+  }
+  return out;
+}
+
 /** The session state and the socket that keeps it. */
 export class Session {
   /**
@@ -49,6 +76,9 @@ export class Session {
     this.leases = new Map(); // object -> {object, holder, holder_name, expires}
     this.chat = []; // {from, name, text, at}
     this.connected = false;
+    // The class of every object seen (the protocol sends none with added objects): a
+    // restored or undone-away object comes back with its old class.
+    this.classes = new Map();
     this.listeners = new Map();
     this.pending = new Map(); // order id -> {resolve, reject}
     this.nextId = 1;
@@ -121,6 +151,7 @@ export class Session {
     this.revision = s.revision;
     this.sceneRevision = s.scene_revision;
     this.objects = new Map(s.objects.map((o) => [o.name, o]));
+    for (const o of s.objects) this.classes.set(o.name, o.class);
     this.users = new Map(s.users.map((a) => [a.id, a]));
     this.leases = new Map(s.leases.map((l) => [l.object, l]));
     this.chat = s.chat.slice();
@@ -195,12 +226,39 @@ export class Session {
       }
       case 'applied':
         this.sceneRevision = b.scene_revision;
+        this.applyObjects(b.batch || []);
         break;
       default:
         break;
     }
     this.emit(b.type, b, event);
     this.emit('event', event);
+  }
+
+  /** Keeps `objects` up to date with a batch's removals and additions, in its order. */
+  applyObjects(batch) {
+    for (const m of batch) {
+      if (m.Remove) {
+        const gone = [...this.objects.keys()].filter((n) => this.isAncestorOrSelf(m.Remove.object, n));
+        for (const n of gone) this.objects.delete(n);
+      } else if (m.AddSubtree) {
+        for (const o of fragmentObjects(m.AddSubtree.parent, m.AddSubtree.subtree)) {
+          const cls = this.classOfNew(o.name, o.parent);
+          this.objects.set(o.name, { name: o.name, parent: o.parent, class: cls });
+          this.classes.set(o.name, cls);
+        }
+      }
+    }
+  }
+
+  /**
+   * The class of an added object, which the protocol does not send: the one it had when
+   * seen before (undo and restore bring objects back under their names), else structure
+   * under structure, else furniture. The server decides anyway; this is for hints.
+   */
+  classOfNew(name, parent) {
+    if (this.classes.has(name)) return this.classes.get(name);
+    return this.objects.get(parent)?.class === 'structure' ? 'structure' : 'furniture';
   }
 
   /** Sends an order; resolves with its revision on `accepted`, rejects with an OrderError. */

@@ -1,12 +1,12 @@
 // Unit tests of the viewer's pure parts, run by `node --test viewer/test/` (scripts/e2e.sh):
 // the snapshot VRML reader, the rights check, the texture decoder and the latest-version
 // table, picking and the object panel's hint, the drag's orders and lease tints, the status
-// bar's lighting line and the exposure, the PNG decoder.
+// bar's lighting line and the exposure, the PNG decoder; the objects of added fragments.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
 import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
-import { canMove } from '../src/session.js';
+import { canMove, Session, fragmentObjects } from '../src/session.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
@@ -333,4 +333,51 @@ test('PNG decoder undoes every filter type', () => {
     }
   }
   assert.throws(() => decodePng(Buffer.from('not a png')), /not a PNG/);
+});
+
+const SNAP = {
+  revision: 10,
+  scene_revision: 2,
+  vrml: '',
+  objects: [
+    { name: 'root', parent: null, class: 'furniture' },
+    { name: 'Room', parent: 'root', class: 'structure' },
+    { name: 'Desk', parent: 'root', class: 'furniture' },
+    { name: 'Lamp', parent: 'Desk', class: 'luminaire' },
+  ],
+  users: [{ id: 1, name: 'Ana', role: 'participant', colour: '#e6194b', camera: null, joined_at: 0 }],
+  leases: [],
+  textures: {},
+  chat: [],
+};
+
+// The subtree of an AddSubtree as the server sends it (a restore, an undone removal).
+const FRAGMENT = {
+  root: 0,
+  objects: [
+    { name: 'root', parent: null, children: [1, 3], transform: null },
+    { name: 'Desk', parent: 0, children: [2], transform: { translation: [1, 0, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] } },
+    { name: 'Lamp', parent: 1, children: [], transform: { translation: [0, 0.75, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] } },
+    { name: 'NewChair', parent: 0, children: [], transform: null },
+    null,
+  ],
+};
+
+test('fragment objects: the root\'s children under the parent, parents first, with their transforms', () => {
+  const o = fragmentObjects('Room', FRAGMENT);
+  assert.deepEqual(o.map((x) => [x.name, x.parent]), [['Desk', 'Room'], ['NewChair', 'Room'], ['Lamp', 'Desk']]);
+  assert.deepEqual(o[2].transform.translation, [0, 0.75, 0]);
+  assert.deepEqual(fragmentObjects('Room', { root: 0, objects: [] }), []);
+});
+
+test('session objects follow a restore: removed subtrees go, added ones come back with their classes', () => {
+  const s = new Session('ws://x/ws', 'Ana', 'designer');
+  s.applyWelcome({ type: 'welcome', user: 1, role: 'designer', snapshot: SNAP });
+  s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'restore', scene_revision: 3, batch: [{ Remove: { object: 'Desk' } }], changes: {} } });
+  assert.deepEqual([...s.objects.keys()], ['root', 'Room']);
+  s.applyEvent({ revision: 12, at: 0, body: { type: 'applied', by: 1, verb: 'undo', scene_revision: 4, batch: [{ AddSubtree: { parent: 'Room', subtree: FRAGMENT } }], changes: {} } });
+  assert.deepEqual(s.objects.get('Lamp'), { name: 'Lamp', parent: 'Desk', class: 'luminaire' });
+  assert.equal(s.objects.get('Desk').parent, 'Room');
+  assert.equal(s.objects.get('NewChair').class, 'structure'); // unknown, under structure
+  assert.equal(s.sceneRevision, 4);
 });
