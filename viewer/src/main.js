@@ -1,8 +1,9 @@
 // The Provis viewer: joins the session (docs/protocol.md), shows the scene with its
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
-// objects (leases and rights honoured), see the others' avatars, and chat. This file wires
-// the parts together: the session's events to the world, the textures, the avatars, the
-// selection (selection.js), the gizmo (drag.js) and the panels (panels.js).
+// objects (leases and rights honoured), see the others' avatars, and chat; it reconnects by
+// itself. This file wires the parts together: the session's events to the world, the
+// textures, the avatars, the selection (selection.js), the gizmo (drag.js), the panels
+// (panels.js) and the reconnection (reconnect.js).
 import * as THREE from 'three';
 import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -13,6 +14,7 @@ import { Navigation, isTyping } from './navigation.js';
 import { Drag } from './drag.js';
 import { Selection, screenRect } from './selection.js';
 import { Panels } from './panels.js';
+import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -55,12 +57,20 @@ const wsUrl = `${location.protocol === 'https:' ? 'wss:' : 'ws:'}//${location.ho
 const session = new Session(wsUrl, userName, askedRole);
 let vrmlInfo = { transforms: new Map(), materials: new Map(), viewpoint: null };
 
+let joinFailure = null; // why the viewer could not join, for good (provis.failed too)
+const reconnector = new Reconnector({ connect: () => session.connect(), onChange: (state) => reconnectChanged(state) });
 const panels = new Panels({
   session,
   world,
   textures,
   onNavMode: (mode) => nav.setMode(mode),
   onGizmoMode: (mode) => drag.setMode(mode),
+  connection: () =>
+    connectionLabel({ connected: session.connected, joined: session.joined, state: reconnector.state, retryAt: reconnector.retryAt, since: reconnector.since, now: Date.now(), failed: joinFailure }),
+  onSignOut: () => {
+    reconnector.stop();
+    session.close();
+  },
 });
 const toast = (text) => panels.toast(text);
 const drag = new Drag({
@@ -103,6 +113,7 @@ const provis = {
       textures: Object.fromEntries(textures.latest),
       meshes: world.meshes.size,
       mismatches: world.mismatches,
+      gaps: session.gaps,
     };
   },
   /** Moves an object's translation (parent frame, metres) through the drag path. */
@@ -127,6 +138,19 @@ const provis = {
   setExposure: (ev) => panels.setExposure(ev),
   setDisplayMode: (m) => panels.setDisplayMode(m),
   sendChat: (text) => session.order({ type: 'chat', text }),
+  /** The reconnection: state, attempts since the drop, drops and reconnections so far, whether the last welcome resumed, the status bar's word, and the revision of this connection's own `joined`. */
+  get reconnect() {
+    return {
+      state: reconnector.state,
+      attempt: reconnector.attempt,
+      drops: reconnector.drops,
+      reconnects: reconnector.reconnects,
+      resumed: session.resumed,
+      label: panels.connection(),
+      joinedRevision: ownJoinRevision,
+      epoch: session.epoch,
+    };
+  },
   select: (name) => selection.select(name),
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
@@ -143,6 +167,7 @@ const provis = {
 };
 window.provis = provis;
 const frameWaiters = [];
+let ownJoinRevision = null;
 
 // --- the scene's geometry ----------------------------------------------------------------
 async function loadScene() {
@@ -177,16 +202,48 @@ function reloadScene() {
   return reloading;
 }
 
+async function loadLighting() {
+  const r = await fetch('/api/lighting', { cache: 'no-store' });
+  if (r.ok) {
+    const status = await r.json();
+    if (status && !panels.lighting) panels.setLighting(status);
+  }
+}
+
 // --- the session's events ----------------------------------------------------------------
+let welcomedBefore = false;
 session.on('welcome', (msg) => {
+  // Every connection is a new avatar, at the server's default pose: send ours again.
+  lastPose = null;
+  if (session.resumed) {
+    // The state stays; the missed events follow as usual.
+    avatars.sync(session.users, session.user);
+    panels.showUsers();
+    panels.showStatus();
+    return;
+  }
+  const again = welcomedBefore;
+  welcomedBefore = true;
   vrmlInfo = readScene(session.vrml || '');
   world.shapeMaterials = vrmlInfo.materials;
+  // A snapshot after a drop replaces the state: objects removed meanwhile go, the rest take
+  // the snapshot's transforms, and the geometry is loaded again.
+  if (again) world.remove([...world.nodes.keys()].filter((n) => !session.objects.has(n)));
   world.buildNodes([...session.objects.values()], vrmlInfo.transforms);
   avatars.sync(session.users, session.user);
-  for (const [name, version] of Object.entries(msg.snapshot.textures)) textures.announce(name, version);
+  const me = session.users.get(session.user);
+  if (me) panels.showSignOut(!!me.account); // a server with accounts names them
+  if (again) textures.resync(msg.snapshot.textures);
+  else for (const [name, version] of Object.entries(msg.snapshot.textures)) textures.announce(name, version);
   panels.showUsers();
   panels.showChat();
   provis.lastChat = session.chat.length ? session.chat[session.chat.length - 1] : null;
+  if (again) {
+    reloadScene(); // the server sends its lighting status right after welcome
+    drag.refreshTints();
+    if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
+    else selection.refresh();
+  }
   panels.showStatus();
 });
 
@@ -229,7 +286,11 @@ textures.onChange = () => {
   panels.showStatus();
 };
 
-session.on('joined', () => {
+session.on('joined', (b, event) => {
+  if (b.avatar.id === session.user) {
+    ownJoinRevision = event.revision;
+    panels.showSignOut(!!b.avatar.account);
+  }
   avatars.sync(session.users, session.user);
   panels.showUsers();
 });
@@ -254,11 +315,48 @@ for (const kind of ['lease-acquired', 'lease-released']) {
 }
 session.on('lighting', (msg) => panels.setLighting(msg.status));
 session.on('event', () => panels.showStatus());
-session.on('close', () => {
+session.on('close', (ev, { welcomed, drop }) => {
   panels.showStatus();
-  toast('disconnected from the session');
-  panels.offerReconnect();
+  // A failed attempt: the reconnector (or start) says why.
+  if (!welcomed) return;
+  if (drop) {
+    reconnector.dropped();
+  } else if (session.kicked) {
+    panels.showNotice('An admin removed you from this session: you can join again once the server restarts.');
+  } else if (!session.leaving) {
+    toast('disconnected from the session');
+  }
 });
+
+// --- reconnection --------------------------------------------------------------------------
+let countdown = null;
+function reconnectChanged(state) {
+  // The status bar counts the seconds down while waiting.
+  if (state === 'waiting' && !countdown) countdown = setInterval(() => panels.showStatus(), 250);
+  if (state !== 'waiting' && countdown) {
+    clearInterval(countdown);
+    countdown = null;
+  }
+  if (state === 'reconnected') {
+    panels.hideReconnect();
+    setTimeout(() => panels.showStatus(), 3100); // "reconnected" becomes "connected"
+  } else if (state === 'gave-up') {
+    toast('cannot reach the session: reconnect when the server is back');
+    panels.offerReconnect(() => reconnector.restart());
+  } else if (state === 'refused') {
+    refused(reconnector.lastError);
+  }
+  panels.showStatus();
+}
+
+/** The viewer cannot join (`hello` refused, or no connection at the start): says why, for good. */
+function refused(e) {
+  const text = refusalMessage(e);
+  panels.showNotice(text); // it stays: no toast
+  panels.errors.push(text);
+  provis.failed = joinFailure = text;
+  panels.showStatus();
+}
 
 // --- keys --------------------------------------------------------------------------------
 window.addEventListener('keydown', (e) => {
@@ -325,15 +423,10 @@ async function start() {
     await session.connect();
     await loadScene();
     placeCamera();
-    const r = await fetch('/api/lighting', { cache: 'no-store' });
-    if (r.ok) {
-      const status = await r.json();
-      if (status && !panels.lighting) panels.setLighting(status);
-    }
+    await loadLighting();
     provis.ready = true;
   } catch (e) {
-    toast(`cannot join: ${e.message}`);
-    provis.failed = e.message;
+    refused(e);
   }
   panels.showStatus();
 }

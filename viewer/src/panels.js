@@ -1,6 +1,7 @@
-// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure) with the
-// false-colour legend, users and chat, the selected object, the status bar with the lighting
-// status, and toasts. Text from users always goes through textContent.
+// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure, sign out)
+// with the false-colour legend, users and chat, the selected object, the
+// status bar with the connection and the lighting status, toasts, and the notice that says
+// why the viewer cannot join. Text from users always goes through textContent.
 import { sharedUniforms, LUX_MIN, LUX_MAX } from './radiosity_material.js';
 
 const REFERENCE_LUMINANCE = 250; // cd/m² that maps to 1 before tone mapping at 0 EV
@@ -128,9 +129,13 @@ export function lightingLine(lighting) {
 }
 
 /** The status bar: connection, revisions, textures shown, lighting (state, error estimate, work). */
-function renderStatus({ session, lighting, geometryRevision, textures }) {
-  byId('status-connection').textContent = session.connected ? 'connected' : session.user == null ? 'connecting…' : 'disconnected';
-  byId('status-user').textContent = session.user != null ? `${session.askedName} (user ${session.user} · ${session.role})` : '';
+function renderStatus({ session, connection, lighting, geometryRevision, textures }) {
+  const conn = byId('status-connection');
+  conn.textContent = connection;
+  conn.className = /^reconnecting/.test(connection) ? 'reconnecting' : /^disconnected/.test(connection) ? 'failed' : '';
+  // The avatar's name: on a server with accounts it is the account's, not the URL's.
+  const name = session.users.get(session.user)?.name ?? session.askedName;
+  byId('status-user').textContent = session.user != null ? `${name} (user ${session.user} · ${session.role})` : '';
   byId('status-revision').textContent = `revision ${session.revision} · scene ${session.sceneRevision}${geometryRevision >= 0 && geometryRevision !== session.sceneRevision ? ` (shown ${geometryRevision})` : ''}`;
   const { current, announced } = textures.progress();
   byId('status-textures').textContent = `textures ${current}/${announced}`;
@@ -161,12 +166,15 @@ function renderLegend(show, luxMin, luxMax) {
   box.appendChild(wrap);
 }
 
-/** Offers to join again after the connection closed. */
+/** Offers to join again (after the automatic attempts gave up). */
 function showReconnect(onClick) {
   const bar = byId('status');
   if (bar.querySelector('button.reconnect')) return;
   const b = el('button', 'reconnect', 'Reconnect');
-  b.addEventListener('click', onClick);
+  b.addEventListener('click', () => {
+    b.remove();
+    onClick();
+  });
   bar.prepend(b);
 }
 
@@ -189,11 +197,14 @@ export class Panels {
    * @param {import('./textures.js').Textures} o.textures whose progress the status shows
    * @param {(mode: string) => void} o.onNavMode the navigation select changed
    * @param {(mode: string) => void} o.onGizmoMode the gizmo select changed
+   * @param {() => string} o.connection the status bar's connection word
+   * @param {() => void} o.onSignOut the sign-out form is being sent (the session should end first)
    */
-  constructor({ session, world, textures, onNavMode, onGizmoMode }) {
+  constructor({ session, world, textures, onNavMode, onGizmoMode, connection, onSignOut }) {
     this.session = session;
     this.world = world;
     this.textures = textures;
+    this.connection = connection;
     /** The latest lighting status, or null. */
     this.lighting = null;
     /** Every message toasted, oldest first. */
@@ -202,6 +213,8 @@ export class Panels {
     byId('display-mode').addEventListener('change', (e) => this.setDisplayMode(e.target.value));
     byId('nav-mode').addEventListener('change', (e) => onNavMode(e.target.value));
     byId('gizmo-mode').addEventListener('change', (e) => onGizmoMode(e.target.value));
+    // A plain form: the server clears the cookie and sends the browser back to `/`.
+    byId('signout-form').addEventListener('submit', () => onSignOut());
     byId('chat-form').addEventListener('submit', (e) => {
       e.preventDefault();
       const input = byId('chat-input');
@@ -245,7 +258,7 @@ export class Panels {
 
   /** The status bar. */
   showStatus() {
-    renderStatus({ session: this.session, lighting: this.lighting, geometryRevision: this.world.sceneRevision, textures: this.textures });
+    renderStatus({ session: this.session, connection: this.connection(), lighting: this.lighting, geometryRevision: this.world.sceneRevision, textures: this.textures });
   }
 
   /** Sets the exposure to `ev` stops (ignored when not a number), slider and label too. */
@@ -270,8 +283,26 @@ export class Panels {
     byId('gizmo-mode').value = mode;
   }
 
-  /** Offers to join again after the connection closed. */
-  offerReconnect() {
-    showReconnect(() => location.reload());
+  /** Offers to join again (`onClick`) when the automatic attempts gave up. */
+  offerReconnect(onClick) {
+    showReconnect(onClick);
+  }
+
+  /** Takes the offer to reconnect away (the connection is back). */
+  hideReconnect() {
+    const b = byId('status').querySelector('button.reconnect');
+    if (b) b.remove();
+  }
+
+  /** Shows the sign-out control (on a server with accounts). */
+  showSignOut(show) {
+    byId('signout-form').hidden = !show;
+  }
+
+  /** A message that stays in the middle of the view (why the viewer cannot join), or none. */
+  showNotice(text) {
+    const box = byId('notice');
+    box.textContent = text || '';
+    box.hidden = !text;
   }
 }

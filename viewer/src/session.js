@@ -3,6 +3,9 @@
 // it (the `welcome` snapshot, then every event in revision order) and turns orders into
 // promises settled by `accepted` or `error`. Texture versions (the snapshot's `textures`,
 // `texture` events) are passed on to listeners, not kept: textures.js keeps the latest.
+// `connect()` again after a drop resumes (the `welcome` epoch and the last revision): the
+// state is kept and the missed events follow, or a snapshot replaces it.
+import { isDrop } from './reconnect.js';
 
 /** The protocol version this viewer speaks. */
 export const PROTOCOL_VERSION = 1;
@@ -76,6 +79,16 @@ export class Session {
     this.leases = new Map(); // object -> {object, holder, holder_name, expires}
     this.chat = []; // {from, name, text, at}
     this.connected = false;
+    this.gaps = 0; // events that did not follow the last revision (lost messages)
+    /** The server run of the last `welcome` (resume asks for it), and whether it resumed. */
+    this.epoch = null;
+    this.resumed = false;
+    /** Welcomed once: later connections resume. */
+    this.joined = false;
+    /** Why the last connection ended or did not start: the user left, was kicked, or a refusal code. */
+    this.leaving = false;
+    this.kicked = false;
+    this.refusal = null;
     // The class of every object seen (the protocol sends none with added objects): a
     // restored or undone-away object comes back with its old class.
     this.classes = new Map();
@@ -85,7 +98,11 @@ export class Session {
     this.ws = null;
   }
 
-  /** Registers `fn` for `kind`: 'welcome', 'event' (every event), an event body type, 'error', 'close'. */
+  /**
+   * Registers `fn` for `kind`: 'welcome', 'event' (every event), an event body type, 'error',
+   * 'close' (with the CloseEvent and `{welcomed, drop}`: whether the connection had joined,
+   * and whether it is a drop to repair rather than a leave, a kick or a refusal).
+   */
   on(kind, fn) {
     if (!this.listeners.has(kind)) this.listeners.set(kind, []);
     this.listeners.get(kind).push(fn);
@@ -101,8 +118,15 @@ export class Session {
     }
   }
 
-  /** Opens the socket and joins; resolves with the welcome message. */
+  /**
+   * Opens the socket and joins (resuming when it joined before); resolves with the welcome
+   * message, rejects with an OrderError when `hello` is refused, an Error when the socket
+   * closes or fails first.
+   */
   connect() {
+    this.leaving = false;
+    this.kicked = false;
+    this.refusal = null;
     return new Promise((resolve, reject) => {
       const ws = new WebSocket(this.url);
       this.ws = ws;
@@ -111,6 +135,7 @@ export class Session {
         this.connected = true;
         const hello = { type: 'hello', v: PROTOCOL_VERSION, name: this.askedName };
         if (this.askedRole) hello.role = this.askedRole;
+        if (this.joined && this.epoch != null) hello.resume = { epoch: this.epoch, revision: this.revision };
         ws.send(JSON.stringify(hello));
       };
       ws.onmessage = (ev) => {
@@ -126,6 +151,7 @@ export class Session {
           this.applyWelcome(msg);
           resolve(msg);
         } else if (!welcomed && msg.type === 'error') {
+          this.refusal = msg.code;
           reject(new OrderError(msg.code, msg.reason));
         } else {
           this.handle(msg);
@@ -136,7 +162,7 @@ export class Session {
         for (const { reject: rej } of this.pending.values()) rej(new OrderError('closed', 'the connection closed'));
         this.pending.clear();
         if (!welcomed) reject(new Error(`the connection closed before welcome (code ${ev.code})`));
-        this.emit('close', ev);
+        this.emit('close', ev, { welcomed, drop: isDrop({ welcomed, leaving: this.leaving, kicked: this.kicked, refusal: this.refusal }) });
       };
       ws.onerror = () => {
         if (!welcomed) reject(new Error(`cannot connect to ${this.url}`));
@@ -145,9 +171,18 @@ export class Session {
   }
 
   applyWelcome(msg) {
-    const s = msg.snapshot;
     this.user = msg.user;
     this.role = msg.role;
+    this.epoch = msg.epoch ?? null;
+    this.joined = true;
+    this.resumed = !!msg.resumed && !msg.snapshot;
+    if (this.resumed) {
+      // The same run kept every event since `revision`: they follow (the old avatar's
+      // `left`, its leases' ends, this connection's `joined` last), the state stays.
+      this.emit('welcome', msg);
+      return;
+    }
+    const s = msg.snapshot;
     this.revision = s.revision;
     this.sceneRevision = s.scene_revision;
     this.objects = new Map(s.objects.map((o) => [o.name, o]));
@@ -192,6 +227,7 @@ export class Session {
 
   applyEvent(event) {
     if (event.revision !== this.revision + 1) {
+      this.gaps++;
       console.warn(`provis: revision gap: had ${this.revision}, got ${event.revision}`);
     }
     this.revision = event.revision;
@@ -202,6 +238,7 @@ export class Session {
         break;
       case 'left':
         this.users.delete(b.user);
+        if (b.user === this.user && b.reason === 'kicked') this.kicked = true;
         break;
       case 'camera': {
         const a = this.users.get(b.user);
@@ -297,8 +334,9 @@ export class Session {
     return false;
   }
 
-  /** Leaves the session. */
+  /** Leaves the session (no reconnection follows). */
   close() {
+    this.leaving = true;
     if (this.ws && this.ws.readyState === WebSocket.OPEN) {
       this.ws.send(JSON.stringify({ type: 'bye' }));
       this.ws.close();

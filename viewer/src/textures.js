@@ -30,6 +30,23 @@ export class Textures {
     if (!this.busy.has(name)) this.pump(name);
   }
 
+  /**
+   * The versions of a new snapshot (a connection that could not resume): they replace the
+   * table, since a restarted server need not continue the old run's numbers; a version
+   * shown that differs is fetched again. The textures shown stay until their replacements
+   * arrive.
+   * @param {Record<string, number>} versions
+   */
+  resync(versions) {
+    const next = new Map(Object.entries(versions));
+    for (const name of [...this.latest.keys()]) if (!next.has(name)) this.latest.delete(name);
+    for (const [name, version] of next) {
+      this.latest.set(name, version);
+      if (this.shown.has(name) && this.shown.get(name) !== version) this.shown.delete(name);
+      if (!this.busy.has(name)) this.pump(name);
+    }
+  }
+
   async pump(name) {
     this.busy.add(name);
     try {

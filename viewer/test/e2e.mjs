@@ -11,7 +11,12 @@
 //      between his screenshots before and after, above a threshold),
 //   5. Bob receives Ana's chat line, typed in her chat panel,
 //   6. Bob walks with W in the walk mode and Ana sees his avatar follow,
-//   7. a viewer-role user cannot move anything.
+//   7. Bob's connection drops (a close he did not ask for) while he is offline; Ana moves the
+//      lamp meanwhile; Bob reconnects by himself, resumed (no snapshot), and shows the lamp
+//      where Ana put it; then a drop that cannot resume (an epoch of another run) rebuilds
+//      his scene from a snapshot,
+//   8. a viewer-role user cannot move anything, then signs out, and the page says that
+//      only invited users come in.
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
 // Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
@@ -37,6 +42,8 @@ const sceneFile = path.join(repo, 'examples', 'office.wrl');
 
 const LAMP = 'DeskLamp';
 const LAMP_TO = [2.6, 0.75, 1.75]; // on Desk1 (top at y = 0.75, x 1.45–2.95, z 1.2–2.0)
+const LAMP_AWAY = [2.2, 0.75, 1.35]; // where Ana puts it while Bob is disconnected
+const LAMP_SNAP = [1.9, 0.75, 1.6]; // … and while his reconnection cannot resume
 const DESK_TOP = 'Desk1/Top';
 // Bob looks down at Desk1 from the side.
 const BOB_EYE = [2.2, 2.3, 3.4];
@@ -113,7 +120,8 @@ async function openUser(base, name, role) {
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
   page.on('console', (m) => {
-    if (m.type() === 'error' && !/favicon|Failed to load resource/.test(m.text())) errors.push(m.text());
+    // ERR_INTERNET_DISCONNECTED: the reconnection attempts while the test keeps Bob offline.
+    if (m.type() === 'error' && !/favicon|Failed to load resource|ERR_INTERNET_DISCONNECTED/.test(m.text())) errors.push(m.text());
   });
   page.userErrors = errors;
   if (dataDir) {
@@ -138,6 +146,16 @@ async function openUser(base, name, role) {
   const failed = await page.evaluate(() => window.provis.failed || null);
   if (failed) fail(`${name}'s viewer could not join: ${failed}`);
   return page;
+}
+
+/**
+ * Checks that `who`'s page had no errors, and closes it: every page renders all the time
+ * (SwiftShader, on the CPU), so one no longer needed only slows the others down.
+ */
+async function closeUser(page, who) {
+  if (page.userErrors.length) fail(`${who}'s page had errors: ${page.userErrors.join(' | ')}`);
+  pages.splice(pages.indexOf(page), 1);
+  await page.context().close();
 }
 
 /** Waits until every texture the session announced is displayed, and the lighting has settled. */
@@ -208,6 +226,18 @@ function grow(r, px) {
 
 function near(a, b, eps) {
   return a && b && a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) <= eps);
+}
+
+/** Waits until `who` shows `name` at the local translation `to`. */
+async function waitForPosition(page, who, name, to, what, timeout = 10000) {
+  try {
+    await page.waitForFunction(([n, p]) => {
+      const q = window.provis.objectPosition(n);
+      return q && q.every((v, i) => Math.abs(v - p[i]) < 1e-4);
+    }, [name, to], { timeout });
+  } catch {
+    fail(`${who} does not show ${name} at ${JSON.stringify(to)} ${what} (shows ${JSON.stringify(await page.evaluate((n) => window.provis.objectPosition(n), name))})`);
+  }
 }
 
 async function run() {
@@ -430,7 +460,67 @@ async function run() {
   }
   log(`Bob walked ${walked.toFixed(2)} m; Ana sees his avatar there`);
 
-  // 7. A viewer cannot move.
+  // 7. Bob's connection drops: a close his viewer did not ask for. He is offline at first, so
+  // his first attempts fail and Ana's move happens while he is away.
+  await bob.selectOption('#nav-mode', 'orbit');
+  const bobOld = await bob.evaluate(() => ({ user: window.provis.state.user, epoch: window.provis.reconnect.epoch }));
+  await bob.evaluate(() => new Promise((resolve) => {
+    const ws = window.provis.session.ws;
+    ws.addEventListener('close', () => resolve());
+    ws.close(4000, 'test');
+  }));
+  await bob.context().setOffline(true);
+  await ana.waitForFunction((id) => !window.provis.state.users.some((u) => u.id === id), bobOld.user, { timeout: 10000 }).catch(() => fail("Ana does not see Bob's dropped connection leave"));
+  await ana.evaluate(([n, to]) => window.provis.moveObject(n, to), [LAMP, LAMP_AWAY]);
+  const awayRevision = await ana.evaluate(() => window.provis.state.revision);
+  await bob.waitForFunction(() => window.provis.reconnect.state === 'waiting' && window.provis.reconnect.attempt >= 1, null, { timeout: 10000 }).catch(async () => {
+    fail(`Bob's viewer made no reconnection attempt while offline (${JSON.stringify(await bob.evaluate(() => window.provis.reconnect))})`);
+  });
+  const waiting = await bob.evaluate(() => ({ label: window.provis.reconnect.label, shown: document.getElementById('status-connection').textContent }));
+  await bob.screenshot({ path: path.join(outDir, 'bob-reconnecting.png') });
+  if (!/^reconnecting in \d+ s…$/.test(waiting.shown)) fail(`Bob's status bar does not count down to the next attempt: '${waiting.shown}'`);
+  await bob.context().setOffline(false);
+  try {
+    await bob.waitForFunction(() => window.provis.reconnect.reconnects === 1 && window.provis.state.connected, null, { timeout: 20000 });
+  } catch {
+    fail(`Bob's viewer did not reconnect by itself (${JSON.stringify(await bob.evaluate(() => window.provis.reconnect))})`);
+  }
+  const back = await bob.evaluate(() => ({ ...window.provis.reconnect, state: window.provis.state, shown: document.getElementById('status-connection').textContent }));
+  if (!back.resumed) fail(`Bob's reconnection got a snapshot instead of resuming: ${JSON.stringify(back).slice(0, 400)}`);
+  if (back.state.user === bobOld.user || back.epoch !== bobOld.epoch) fail(`Bob's reconnection: user ${bobOld.user} → ${back.state.user}, epoch ${bobOld.epoch} → ${back.epoch}`);
+  if (!(back.joinedRevision > awayRevision)) fail(`Bob's new join (revision ${back.joinedRevision}) is not after Ana's move (revision ${awayRevision}): the test did not make him miss it`);
+  if (!/^(re)?connected$/.test(back.shown)) fail(`Bob's status bar says '${back.shown}' once reconnected`);
+  await waitForPosition(bob, 'Bob', LAMP, LAMP_AWAY, 'after resuming (Ana moved it while he was away)');
+  if (back.state.gaps) fail(`Bob's session saw ${back.state.gaps} revision gaps`);
+  if (back.state.users.filter((u) => u.name === 'Bob').length !== 1) fail(`Bob's users list after resuming: ${JSON.stringify(back.state.users)}`);
+  await ana.waitForFunction((id) => window.provis.state.users.filter((u) => u.name === 'Bob').length === 1 && window.provis.avatarPosition(id) !== null, back.state.user, { timeout: 10000 }).catch(async () => {
+    fail(`Ana does not see Bob's new avatar alone (${JSON.stringify(await ana.evaluate(() => window.provis.state.users))})`);
+  });
+  log(`Bob's dropped connection came back by itself after ${back.drops} drop(s): resumed (user ${bobOld.user} → ${back.state.user}, joined at revision ${back.joinedRevision} > Ana's move at ${awayRevision}), lamp at ${JSON.stringify(LAMP_AWAY)}, status '${back.shown}'`);
+
+  // A drop that cannot resume (an epoch of another run, as after a server restart): the
+  // welcome brings a snapshot and Bob's viewer rebuilds from it.
+  const meshesBefore = back.state.meshes;
+  await bob.evaluate(() => {
+    window.provis.session.epoch = 'another-run';
+    window.provis.session.ws.close(4000, 'test');
+  });
+  await ana.evaluate(([n, to]) => window.provis.moveObject(n, to), [LAMP, LAMP_SNAP]);
+  try {
+    await bob.waitForFunction(() => window.provis.reconnect.reconnects === 2 && window.provis.state.connected, null, { timeout: 20000 });
+  } catch {
+    fail(`Bob's viewer did not reconnect after the second drop (${JSON.stringify(await bob.evaluate(() => window.provis.reconnect))})`);
+  }
+  if (await bob.evaluate(() => window.provis.reconnect.resumed)) fail('a resume with a wrong epoch was resumed');
+  await waitForPosition(bob, 'Bob', LAMP, LAMP_SNAP, 'after reconnecting with a snapshot');
+  await bob.waitForFunction(() => window.provis.state.geometryRevision === window.provis.state.sceneRevision, null, { timeout: 10000 }).catch(() => fail("Bob's viewer did not load the scene again after the snapshot"));
+  const rebuilt = await bob.evaluate(() => window.provis.state);
+  if (rebuilt.meshes !== meshesBefore || rebuilt.mismatches) fail(`Bob's rebuilt scene: ${rebuilt.meshes} meshes (had ${meshesBefore}), ${rebuilt.mismatches} misplaced`);
+  await waitForLighting(bob, 'Bob', rebuilt.sceneRevision, 60000);
+  log(`a drop that could not resume: Bob rebuilt from a snapshot (${rebuilt.meshes} meshes, all in place, lit), lamp at ${JSON.stringify(LAMP_SNAP)}`);
+  await closeUser(bob, 'Bob');
+
+  // 8. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');
   const carlRole = await carl.evaluate(() => window.provis.state.role);
   if (carlRole !== 'viewer') fail(`Carl asked for the viewer role and got ${carlRole}`);
@@ -441,9 +531,20 @@ async function run() {
   await carl.screenshot({ path: path.join(outDir, 'carl.png') });
   log('a viewer cannot move (refused by the viewer and by the server)');
 
-  for (const [who, page] of [['Ana', ana], ['Bob', bob], ['Carl', carl]]) {
-    if (page.userErrors.length) fail(`${who}'s page had errors: ${page.userErrors.join(' | ')}`);
+  // Carl signs out: the page comes back without a session, and says how to come in.
+  if (dataDir) {
+    await Promise.all([carl.waitForNavigation(), carl.click('#signout')]);
+    await carl.waitForFunction(() => window.provis && window.provis.failed, null, { timeout: 20000 }).catch(() => fail('after signing out, Carl\'s viewer did not fail to join'));
+    const notice = await carl.evaluate(() => ({ failed: window.provis.failed, text: document.getElementById('notice').textContent, hidden: document.getElementById('notice').hidden }));
+    if (notice.hidden || !/lets in its users only: open your invitation link/.test(notice.text) || notice.failed !== notice.text) fail(`Carl's page after signing out: ${JSON.stringify(notice)}`);
+    if ((await carl.context().cookies()).some((c) => c.name === 'provis_session' && c.value)) fail('the session cookie is still there after signing out');
+    await ana.waitForFunction(() => !window.provis.state.users.some((u) => u.name === 'Carl'), null, { timeout: 10000 }).catch(() => fail('Carl is still among the users after signing out'));
+    await carl.screenshot({ path: path.join(outDir, 'carl-signed-out.png') });
+    log(`Carl signed out; his page says '${notice.text}'`);
   }
+
+  for (const [who, page] of [['Ana', ana], ['Carl', carl]]) await closeUser(page, who);
+
 }
 
 async function cleanup(failed) {

@@ -1,12 +1,14 @@
 // Unit tests of the viewer's pure parts, run by `node --test viewer/test/` (scripts/e2e.sh):
 // the snapshot VRML reader, the rights check, the texture decoder and the latest-version
 // table, picking and the object panel's hint, the drag's orders and lease tints, the status
-// bar's lighting line and the exposure, the PNG decoder; the objects of added fragments.
+// bar's lighting line and the exposure, the PNG decoder; the reconnection (back-off, what is
+// a drop, resume in hello, a resumed or a snapshot welcome), the objects of added fragments.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
 import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
 import { canMove, Session, fragmentObjects } from '../src/session.js';
+import { backoffDelay, isDrop, connectionLabel, Reconnector, refusalMessage, BACKOFF_MAX_MS } from '../src/reconnect.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
@@ -335,6 +337,157 @@ test('PNG decoder undoes every filter type', () => {
   assert.throws(() => decodePng(Buffer.from('not a png')), /not a PNG/);
 });
 
+test('back-off: 0.5 s doubling to 10 s, jitter within ±20 %, capped', () => {
+  const low = () => 0;
+  const mid = () => 0.5;
+  const high = () => 0.999999;
+  assert.deepEqual([0, 1, 2, 3, 4, 5, 9].map((a) => backoffDelay(a, mid)), [500, 1000, 2000, 4000, 8000, 10000, 10000]);
+  assert.equal(backoffDelay(0, low), 400);
+  assert.equal(backoffDelay(0, high), 600);
+  assert.equal(backoffDelay(3, low), 3200);
+  assert.equal(backoffDelay(20, high), BACKOFF_MAX_MS);
+  assert.equal(backoffDelay(20, low), 8000);
+  for (let a = 0; a < 12; a++) {
+    const d = backoffDelay(a);
+    assert.ok(d >= 400 && d <= BACKOFF_MAX_MS, `attempt ${a}: ${d}`);
+  }
+});
+
+test('a drop is any close of a joined connection but a leave, a kick or a final refusal', () => {
+  const base = { welcomed: true, leaving: false, kicked: false, refusal: null };
+  assert.equal(isDrop(base), true);
+  assert.equal(isDrop({ ...base, leaving: true }), false);
+  assert.equal(isDrop({ ...base, kicked: true }), false);
+  assert.equal(isDrop({ ...base, refusal: 'forbidden' }), false);
+  assert.equal(isDrop({ ...base, refusal: 'unauthorized' }), false);
+  assert.equal(isDrop({ ...base, refusal: 'session-full' }), true);
+  assert.equal(isDrop({ ...base, welcomed: false }), false);
+});
+
+test('connection label: countdown, attempt under way, reconnected for 3 s, gave up', () => {
+  const s = { connected: false, joined: true, state: 'waiting', retryAt: 10000, since: 0, now: 6100 };
+  assert.equal(connectionLabel(s), 'reconnecting in 4 s…');
+  assert.equal(connectionLabel({ ...s, now: 9990 }), 'reconnecting in 1 s…');
+  assert.equal(connectionLabel({ ...s, state: 'connecting' }), 'reconnecting…');
+  assert.equal(connectionLabel({ ...s, state: 'reconnected', connected: true, since: 5000 }), 'reconnected');
+  assert.equal(connectionLabel({ ...s, state: 'reconnected', connected: true, since: 0 }), 'connected');
+  assert.equal(connectionLabel({ ...s, state: 'gave-up' }), 'disconnected (gave up reconnecting)');
+  assert.equal(connectionLabel({ ...s, state: 'idle' }), 'disconnected');
+  assert.equal(connectionLabel({ ...s, state: 'idle', joined: false }), 'connecting…');
+  assert.equal(connectionLabel({ ...s, state: 'idle', connected: true }), 'connected');
+  assert.equal(connectionLabel({ ...s, state: 'idle', joined: false, failed: 'This server lets in its users only' }), 'not connected');
+});
+
+/** A Reconnector on a fake clock: `run()` fires the next timer. */
+function fakeReconnector(results, maxAttempts) {
+  let t = 0;
+  const timers = [];
+  const calls = [];
+  const states = [];
+  const r = new Reconnector({
+    connect: () => {
+      calls.push(t);
+      const next = results.shift();
+      return next instanceof Error ? Promise.reject(next) : Promise.resolve(next);
+    },
+    onChange: (s) => states.push(s),
+    schedule: (fn, ms) => {
+      timers.push({ fn, at: t + ms });
+      return timers.length;
+    },
+    cancel: () => {},
+    now: () => t,
+    random: () => 0.5,
+    maxAttempts,
+  });
+  const run = async () => {
+    const timer = timers.shift();
+    assert.ok(timer, 'a timer is set');
+    t = timer.at;
+    await timer.fn();
+  };
+  return { r, run, calls, states, timers };
+}
+
+test('reconnector: backs off between failed attempts, resets after success', async () => {
+  const refusedFull = Object.assign(new Error('session-full: 64 users'), { code: 'session-full' });
+  const { r, run, calls, states, timers } = fakeReconnector([new Error('cannot connect'), refusedFull, { type: 'welcome', resumed: true }]);
+  r.dropped();
+  assert.equal(r.state, 'waiting');
+  assert.equal(r.retryAt, 500);
+  r.dropped(); // a second close while waiting changes nothing
+  assert.equal(timers.length, 1);
+  await run();
+  await run();
+  await run();
+  assert.deepEqual(calls, [500, 1500, 3500]); // waits of 0.5, 1 and 2 s
+  assert.equal(r.state, 'reconnected');
+  assert.equal(r.reconnects, 1);
+  assert.equal(r.attempt, 0);
+  assert.deepEqual(states, ['waiting', 'connecting', 'waiting', 'connecting', 'waiting', 'connecting', 'reconnected']);
+  assert.deepEqual(r.lastWelcome, { type: 'welcome', resumed: true });
+  // The next drop starts from the first wait again.
+  r.dropped();
+  assert.equal(r.retryAt - 3500, 500);
+  assert.equal(r.drops, 2);
+});
+
+test('reconnector: gives up after its attempts, stops on a final refusal, restarts on demand', async () => {
+  const fail = () => new Error('cannot connect');
+  const a = fakeReconnector([fail(), fail(), fail(), { type: 'welcome' }], 3);
+  a.r.dropped();
+  for (let i = 0; i < 3; i++) await a.run();
+  assert.equal(a.r.state, 'gave-up');
+  assert.equal(a.timers.length, 0);
+  await a.r.restart();
+  assert.equal(a.r.state, 'reconnected');
+  assert.equal(a.calls.length, 4);
+
+  const kicked = Object.assign(new Error('forbidden'), { code: 'forbidden' });
+  const b = fakeReconnector([kicked]);
+  b.r.dropped();
+  await b.run();
+  assert.equal(b.r.state, 'refused');
+  assert.equal(b.timers.length, 0);
+  assert.equal(b.r.lastError.code, 'forbidden');
+});
+
+test('refusal messages: the invitation link for unauthorized, the reason otherwise', () => {
+  assert.equal(refusalMessage({ code: 'unauthorized', reason: 'x' }), 'This server lets in its users only: open your invitation link.');
+  assert.equal(refusalMessage({ code: 'forbidden', reason: 'an admin removed you from this session' }), 'You cannot join: an admin removed you from this session.');
+  assert.equal(refusalMessage({ code: 'session-full', reason: '64 users are present' }), 'cannot join: 64 users are present');
+  assert.equal(refusalMessage(new Error('cannot connect to ws://x/ws')), 'cannot join: cannot connect to ws://x/ws');
+});
+
+/** A WebSocket stand-in: records what is sent, lets the test play the server. */
+class FakeSocket {
+  static OPEN = 1;
+  static made = [];
+  constructor(url) {
+    this.url = url;
+    this.sent = [];
+    this.readyState = 0;
+    FakeSocket.made.push(this);
+  }
+  send(text) {
+    this.sent.push(JSON.parse(text));
+  }
+  close() {
+    this.serverClose(1000);
+  }
+  open() {
+    this.readyState = 1;
+    this.onopen();
+  }
+  receive(msg) {
+    this.onmessage({ data: JSON.stringify(msg) });
+  }
+  serverClose(code) {
+    this.readyState = 3;
+    this.onclose({ code });
+  }
+}
+
 const SNAP = {
   revision: 10,
   scene_revision: 2,
@@ -350,6 +503,74 @@ const SNAP = {
   textures: {},
   chat: [],
 };
+
+function ev(revision, body) {
+  return { type: 'event', event: { revision, at: revision, body } };
+}
+
+test('session: a drop rejects pending orders and resumes with the epoch and last revision; a resumed welcome keeps the state', async () => {
+  const saved = globalThis.WebSocket;
+  globalThis.WebSocket = FakeSocket;
+  FakeSocket.made = [];
+  try {
+    const s = new Session('ws://x/ws', 'Ana', 'participant');
+    const closes = [];
+    s.on('close', (e, info) => closes.push(info));
+    const joined = s.connect();
+    const ws = FakeSocket.made[0];
+    ws.open();
+    assert.deepEqual(ws.sent[0], { type: 'hello', v: 1, name: 'Ana', role: 'participant' });
+    ws.receive({ type: 'welcome', v: 1, user: 1, role: 'participant', epoch: 'e1', snapshot: SNAP });
+    await joined;
+    ws.receive(ev(11, { type: 'chat', line: { from: 1, name: 'Ana', text: 'hi', at: 11 } }));
+    const pending = s.order({ type: 'undo' });
+    ws.serverClose(1006);
+    await assert.rejects(pending, (e) => e.code === 'closed');
+    assert.deepEqual(closes, [{ welcomed: true, drop: true }]);
+
+    const again = s.connect();
+    const ws2 = FakeSocket.made[1];
+    ws2.open();
+    assert.deepEqual(ws2.sent[0].resume, { epoch: 'e1', revision: 11 });
+    ws2.receive({ type: 'welcome', v: 1, user: 2, role: 'participant', epoch: 'e1', resumed: true });
+    await again;
+    assert.equal(s.resumed, true);
+    assert.equal(s.user, 2);
+    assert.equal(s.revision, 11);
+    assert.equal(s.chat.length, 1); // kept
+    ws2.receive(ev(12, { type: 'left', user: 1, reason: 'disconnected' }));
+    ws2.receive(ev(13, { type: 'joined', avatar: { id: 2, name: 'Ana', role: 'participant', colour: '#e6194b', camera: null, joined_at: 13 } }));
+    assert.deepEqual([...s.users.keys()], [2]);
+    // A kick is no drop; nor is one's own bye.
+    ws2.receive(ev(14, { type: 'left', user: 2, reason: 'kicked' }));
+    ws2.serverClose(1005);
+    assert.deepEqual(closes[1], { welcomed: true, drop: false });
+
+    const third = s.connect();
+    const ws3 = FakeSocket.made[2];
+    ws3.open();
+    ws3.receive({ type: 'welcome', v: 1, user: 3, role: 'participant', epoch: 'e2', snapshot: { ...SNAP, revision: 3, chat: [] } });
+    await third;
+    assert.equal(s.resumed, false);
+    assert.equal(s.revision, 3);
+    assert.equal(s.chat.length, 0);
+    assert.equal(s.epoch, 'e2');
+    s.close();
+    assert.deepEqual(ws3.sent.at(-1), { type: 'bye' });
+    assert.deepEqual(closes[2], { welcomed: true, drop: false });
+
+    // hello refused: the promise says why, and the close is no drop.
+    const fourth = s.connect();
+    const ws4 = FakeSocket.made[3];
+    ws4.open();
+    ws4.receive({ type: 'error', id: null, code: 'unauthorized', reason: 'this server lets in its users only' });
+    ws4.serverClose(1005);
+    await assert.rejects(fourth, (e) => e.code === 'unauthorized');
+    assert.deepEqual(closes[3], { welcomed: false, drop: false });
+  } finally {
+    globalThis.WebSocket = saved;
+  }
+});
 
 // The subtree of an AddSubtree as the server sends it (a restore, an undone removal).
 const FRAGMENT = {
@@ -372,7 +593,7 @@ test('fragment objects: the root\'s children under the parent, parents first, wi
 
 test('session objects follow a restore: removed subtrees go, added ones come back with their classes', () => {
   const s = new Session('ws://x/ws', 'Ana', 'designer');
-  s.applyWelcome({ type: 'welcome', user: 1, role: 'designer', snapshot: SNAP });
+  s.applyWelcome({ type: 'welcome', user: 1, role: 'designer', epoch: 'e', snapshot: SNAP });
   s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'restore', scene_revision: 3, batch: [{ Remove: { object: 'Desk' } }], changes: {} } });
   assert.deepEqual([...s.objects.keys()], ['root', 'Room']);
   s.applyEvent({ revision: 12, at: 0, body: { type: 'applied', by: 1, verb: 'undo', scene_revision: 4, batch: [{ AddSubtree: { parent: 'Room', subtree: FRAGMENT } }], changes: {} } });
@@ -381,3 +602,26 @@ test('session objects follow a restore: removed subtrees go, added ones come bac
   assert.equal(s.objects.get('NewChair').class, 'structure'); // unknown, under structure
   assert.equal(s.sceneRevision, 4);
 });
+
+test('textures after a snapshot: versions replaced, a different one fetched again even if lower', async () => {
+  const fetched = [];
+  const saved = globalThis.fetch;
+  globalThis.fetch = async (url) => {
+    fetched.push(url);
+    return { ok: true, status: 200, arrayBuffer: async () => pvtx(1, 1, 1, [1, 1, 1, 1]) };
+  };
+  try {
+    const t = new Textures(() => undefined, true);
+    t.announce('wall', 5);
+    t.announce('old', 1);
+    while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
+    t.resync({ wall: 2, lamp: 0 }); // a restarted server counts again
+    while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
+    assert.deepEqual(fetched, ['/textures/wall/5', '/textures/old/1', '/textures/wall/2', '/textures/lamp/0']);
+    assert.deepEqual(Object.fromEntries(t.latest), { wall: 2, lamp: 0 });
+    assert.equal(t.versions().wall, 2);
+  } finally {
+    globalThis.fetch = saved;
+  }
+});
+
