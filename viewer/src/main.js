@@ -1,9 +1,9 @@
 // The Provis viewer: joins the session (docs/protocol.md), shows the scene with its
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
-// objects (leases and rights honoured), see the others' avatars, and chat; it reconnects by
-// itself. This file wires the parts together: the session's events to the world, the
-// textures, the avatars, the selection (selection.js), the gizmo (drag.js), the panels
-// (panels.js) and the reconnection (reconnect.js).
+// objects (leases and rights honoured), see the others' avatars, chat, undo and redo, browse
+// and restore the history. This file wires the parts together: the session's events to the
+// world, the textures, the avatars, the selection (selection.js), the gizmo (drag.js), the
+// panels (panels.js), the history (history.js) and the reconnection (reconnect.js).
 import * as THREE from 'three';
 import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -15,6 +15,7 @@ import { Drag } from './drag.js';
 import { Selection, screenRect } from './selection.js';
 import { Panels } from './panels.js';
 import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
+import { HistoryPanel, undoKeyAction } from './history.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -24,6 +25,7 @@ const userName = (params.get('name') || `Guest ${Math.floor(Math.random() * 900 
 // asked for less (an invited designer asking for nothing stays a designer), an open server
 // grants participant.
 const askedRole = params.get('role') || null;
+const isMac = /Mac|iPhone|iPad/.test(navigator.platform || navigator.userAgent);
 
 // --- three.js set-up ---------------------------------------------------------------------
 const container = document.getElementById('view');
@@ -67,12 +69,16 @@ const panels = new Panels({
   onGizmoMode: (mode) => drag.setMode(mode),
   connection: () =>
     connectionLabel({ connected: session.connected, joined: session.joined, state: reconnector.state, retryAt: reconnector.retryAt, since: reconnector.since, now: Date.now(), failed: joinFailure }),
+  onUndo: () => undoRedo('undo').catch(() => {}),
+  onRedo: () => undoRedo('redo').catch(() => {}),
+  onHistory: (open) => toggleHistory(open),
   onSignOut: () => {
     reconnector.stop();
     session.close();
   },
 });
 const toast = (text) => panels.toast(text);
+const historyPanel = new HistoryPanel({ session, toast, box: document.getElementById('history-panel'), body: document.getElementById('history-body') });
 const drag = new Drag({
   camera,
   dom: renderer.domElement,
@@ -138,6 +144,15 @@ const provis = {
   setExposure: (ev) => panels.setExposure(ev),
   setDisplayMode: (m) => panels.setDisplayMode(m),
   sendChat: (text) => session.order({ type: 'chat', text }),
+  /** The undo and redo orders (the buttons' and keys' path): resolve with the revision, reject with the OrderError (toasted). */
+  undo: () => undoRedo('undo'),
+  redo: () => undoRedo('redo'),
+  /** Opens (true), closes (false) or toggles the history panel; resolves once it loaded. */
+  showHistory: (open) => toggleHistory(open),
+  /** The history panel: open, state ('ok', 'none', 'error'…), message, the rows shown, loads done. */
+  get history() {
+    return { open: historyPanel.open, state: historyPanel.state, message: historyPanel.message, rows: historyPanel.rows.slice(), loads: historyPanel.loads };
+  },
   /** The reconnection: state, attempts since the drop, drops and reconnections so far, whether the last welcome resumed, the status bar's word, and the revision of this connection's own `joined`. */
   get reconnect() {
     return {
@@ -243,6 +258,7 @@ session.on('welcome', (msg) => {
     drag.refreshTints();
     if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
     else selection.refresh();
+    historyPanel.scheduleRefresh();
   }
   panels.showStatus();
 });
@@ -278,6 +294,7 @@ session.on('applied', (b) => {
   else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
   selection.refresh();
   panels.showStatus();
+  historyPanel.scheduleRefresh();
 });
 
 session.on('texture', (b) => textures.announce(b.name, b.version));
@@ -302,6 +319,7 @@ session.on('camera', (b) => avatars.setPose(b.user, b.pose));
 session.on('role-changed', () => {
   panels.showUsers();
   selection.refresh();
+  historyPanel.render();
 });
 session.on('chat', (b) => {
   provis.lastChat = b.line;
@@ -358,9 +376,31 @@ function refused(e) {
   panels.showStatus();
 }
 
+// --- undo, redo, history -------------------------------------------------------------------
+/** Sends `undo` or `redo`; a refusal ("nothing to undo", a lease in the way) is toasted. */
+function undoRedo(type) {
+  return session.order({ type }).catch((e) => {
+    toast(`${type} refused: ${e.reason || e.message}`);
+    throw e;
+  });
+}
+
+function toggleHistory(open) {
+  const done = historyPanel.toggle(open);
+  panels.showHistoryOpen(historyPanel.open);
+  return done;
+}
+
 // --- keys --------------------------------------------------------------------------------
 window.addEventListener('keydown', (e) => {
-  if (isTyping(e)) return;
+  const action = undoKeyAction(e, { mac: isMac, typing: isTyping(e) });
+  if (action) {
+    e.preventDefault();
+    // Not in the middle of a drag: the undo would race the drag's own moves.
+    if (!drag.gizmo.dragging) undoRedo(action).catch(() => {});
+    return;
+  }
+  if (isTyping(e) || e.ctrlKey || e.metaKey || e.altKey) return;
   if (e.code === 'KeyT' || e.code === 'KeyR') {
     const mode = e.code === 'KeyT' ? 'translate' : 'rotate';
     drag.setMode(mode);

@@ -1,5 +1,5 @@
-// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure, sign out)
-// with the false-colour legend, users and chat, the selected object, the
+// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure, undo, redo,
+// history, sign out) with the false-colour legend, users and chat, the selected object, the
 // status bar with the connection and the lighting status, toasts, and the notice that says
 // why the viewer cannot join. Text from users always goes through textContent.
 import { sharedUniforms, LUX_MIN, LUX_MAX } from './radiosity_material.js';
@@ -198,9 +198,12 @@ export class Panels {
    * @param {(mode: string) => void} o.onNavMode the navigation select changed
    * @param {(mode: string) => void} o.onGizmoMode the gizmo select changed
    * @param {() => string} o.connection the status bar's connection word
+   * @param {() => void} o.onUndo the undo button
+   * @param {() => void} o.onRedo the redo button
+   * @param {() => void} o.onHistory the history button
    * @param {() => void} o.onSignOut the sign-out form is being sent (the session should end first)
    */
-  constructor({ session, world, textures, onNavMode, onGizmoMode, connection, onSignOut }) {
+  constructor({ session, world, textures, onNavMode, onGizmoMode, connection, onUndo, onRedo, onHistory, onSignOut }) {
     this.session = session;
     this.world = world;
     this.textures = textures;
@@ -213,6 +216,10 @@ export class Panels {
     byId('display-mode').addEventListener('change', (e) => this.setDisplayMode(e.target.value));
     byId('nav-mode').addEventListener('change', (e) => onNavMode(e.target.value));
     byId('gizmo-mode').addEventListener('change', (e) => onGizmoMode(e.target.value));
+    byId('undo').addEventListener('click', () => onUndo());
+    byId('redo').addEventListener('click', () => onRedo());
+    byId('history-toggle').addEventListener('click', () => onHistory());
+    byId('history-close').addEventListener('click', () => onHistory(false));
     // A plain form: the server clears the cookie and sends the browser back to `/`.
     byId('signout-form').addEventListener('submit', () => onSignOut());
     byId('chat-form').addEventListener('submit', (e) => {
@@ -292,6 +299,12 @@ export class Panels {
   hideReconnect() {
     const b = byId('status').querySelector('button.reconnect');
     if (b) b.remove();
+  }
+
+  /** Whether the history button shows the panel open; the panel goes under the toolbar (which wraps on narrow windows). */
+  showHistoryOpen(open) {
+    byId('history-toggle').setAttribute('aria-pressed', String(open));
+    if (open) byId('history-panel').style.top = `${Math.round(byId('toolbar').getBoundingClientRect().bottom) + 8}px`;
   }
 
   /** Shows the sign-out control (on a server with accounts). */

@@ -10,13 +10,20 @@
 //      lamp at its new place and the lighting change (pixels of the lit desk region differ
 //      between his screenshots before and after, above a threshold),
 //   5. Bob receives Ana's chat line, typed in her chat panel,
-//   6. Bob walks with W in the walk mode and Ana sees his avatar follow,
-//   7. Bob's connection drops (a close he did not ask for) while he is offline; Ana moves the
+//   6. Ana undoes her move with Ctrl+Z (not while typing in the chat) and redoes it with
+//      Ctrl+Shift+Z, both see the lamp go back and forth; Bob's Ctrl+Z with nothing to undo
+//      is refused with a toast; Ana's history panel lists her changes, with her name, and
+//      the scene of a past revision opens,
+//   7. Bob walks with W in the walk mode and Ana sees his avatar follow,
+//   8. Bob's connection drops (a close he did not ask for) while he is offline; Ana moves the
 //      lamp meanwhile; Bob reconnects by himself, resumed (no snapshot), and shows the lamp
 //      where Ana put it; then a drop that cannot resume (an epoch of another run) rebuilds
 //      his scene from a snapshot,
-//   8. a viewer-role user cannot move anything, then signs out, and the page says that
-//      only invited users come in.
+//   9. Dana, a designer, restores a past revision from her history panel: she and Ana show
+//      the lamp back there, the objects in the server's frames,
+//  10. a viewer-role user cannot move anything, then signs out, and the page says that
+//      only invited users come in,
+//  11. on a server without a store (--ephemeral), the history panel says there is none.
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
 // Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
@@ -59,11 +66,11 @@ const MIN_MESHES = Number(process.env.E2E_MIN_MESHES || 10); // the office has d
 const ACCURACY = process.env.E2E_ACCURACY || '0.01';
 
 const started = Date.now();
-let server = null;
 let dataDir = null;
+const servers = []; // every server started
 let browser = null;
 const pages = [];
-const serverLog = [];
+const serverLogs = []; // each server's output
 
 class TestFailure extends Error {}
 
@@ -75,13 +82,18 @@ function log(message) {
   console.log(`e2e [${((Date.now() - started) / 1000).toFixed(1)} s] ${message}`);
 }
 
-function startServer() {
+/** Starts `provis serve` with a store of its own (the default) or in memory (`--ephemeral`); resolves with its URL. */
+function startServer({ ephemeral = false } = {}) {
   if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
   return new Promise((resolve, reject) => {
     // A store of its own: the run starts from the scene file, and leaves nothing behind.
-    dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
+    if (!ephemeral) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
     // --viewer: this checkout's viewer, whatever the binary was built from.
-    server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, '--data', dataDir, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    const store = ephemeral ? ['--ephemeral'] : ['--data', dataDir];
+    const server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    servers.push(server);
+    const serverLog = [];
+    serverLogs.push(serverLog);
     let found = false;
     const timer = setTimeout(() => {
       if (!found) reject(new TestFailure(`the server printed no URL within 60 s:\n${serverLog.join('')}`));
@@ -113,7 +125,7 @@ function startServer() {
  * `provis user invite --role ROLE`, the form, a name; the session cookie then carries who
  * they are. Against PROVIS_URL (a server started `--open`), they join by name.
  */
-async function openUser(base, name, role) {
+async function openUser(base, name, role, invite = dataDir != null) {
   const context = await browser.newContext({ viewport: { width: 1024, height: 700 } });
   const page = await context.newPage();
   pages.push(page);
@@ -124,7 +136,7 @@ async function openUser(base, name, role) {
     if (m.type() === 'error' && !/favicon|Failed to load resource|ERR_INTERNET_DISCONNECTED/.test(m.text())) errors.push(m.text());
   });
   page.userErrors = errors;
-  if (dataDir) {
+  if (invite) {
     const out = execFileSync(bin, ['user', 'invite', '--role', role || 'participant', '--data', dataDir, '--url', base], { encoding: 'utf8' });
     const link = out.trim().split('\n').pop();
     if (!link.startsWith(`${base}/invite/`)) fail(`provis user invite printed no link: ${out}`);
@@ -346,7 +358,8 @@ async function run() {
   await ana.mouse.down();
   for (let k = 1; k <= 5; k++) await ana.mouse.move(grip[0] + (dir[0] / len) * 12 * k, grip[1] + (dir[1] / len) * 12 * k);
   await ana.mouse.up();
-  const xAfter = (await ana.evaluate((n) => window.provis.objectPosition(n), LAMP))[0];
+  const gizmoTo = await ana.evaluate((n) => window.provis.objectPosition(n), LAMP);
+  const xAfter = gizmoTo[0];
   if (!(xAfter > xBefore + 0.01)) fail(`Ana's gizmo drag did not move the lamp along +X (${xBefore} → ${xAfter})`);
   try {
     await bob.waitForFunction(([n, x]) => Math.abs(window.provis.objectPosition(n)[0] - x) < 1e-4, [LAMP, xAfter], { timeout: 10000 });
@@ -431,7 +444,56 @@ async function run() {
   await screenshot(bob, 'bob-lux.png');
   await bob.evaluate(() => window.provis.setDisplayMode(0));
 
-  // 6. Bob walks (the walk mode of the toolbar, W held): Ana sees his avatar follow.
+  // 6. Undo and redo with the keys. Ana's focus is still in the chat input, whose Ctrl+Z is
+  // the text's own: the scene stays.
+  if (!(await ana.evaluate(() => document.activeElement && document.activeElement.id === 'chat-input'))) await ana.focus('#chat-input');
+  await ana.keyboard.press('Control+z');
+  await ana.waitForTimeout(400);
+  if (!near(await ana.evaluate((n) => window.provis.objectPosition(n), LAMP), LAMP_TO, 1e-4)) fail('Ctrl+Z typed in the chat input undid the move');
+  await ana.evaluate(() => document.activeElement && document.activeElement.blur());
+  await ana.keyboard.press('Control+z');
+  await waitForPosition(ana, 'Ana', LAMP, gizmoTo, 'after her Ctrl+Z');
+  await waitForPosition(bob, 'Bob', LAMP, gizmoTo, "after Ana's Ctrl+Z");
+  log(`Ana's Ctrl+Z took the lamp back to ${JSON.stringify(gizmoTo.map((v) => +v.toFixed(3)))} for both`);
+  await ana.keyboard.press('Control+Shift+z');
+  await waitForPosition(ana, 'Ana', LAMP, LAMP_TO, 'after her Ctrl+Shift+Z');
+  await waitForPosition(bob, 'Bob', LAMP, LAMP_TO, "after Ana's Ctrl+Shift+Z");
+  log(`Ana's Ctrl+Shift+Z moved it to ${JSON.stringify(LAMP_TO)} again for both`);
+  // Bob changed nothing: his Ctrl+Z is refused, and the toast gives the server's reason.
+  await bob.evaluate(() => document.activeElement && document.activeElement.blur());
+  await bob.keyboard.press('Control+z');
+  await bob.waitForFunction(() => window.provis.errors.some((t) => /^undo refused: .*nothing to undo/.test(t)), null, { timeout: 10000 }).catch(async () => {
+    fail(`Bob's Ctrl+Z with nothing to undo shows no refusal (toasts: ${JSON.stringify(await bob.evaluate(() => window.provis.errors))})`);
+  });
+  if (!near(await bob.evaluate((n) => window.provis.objectPosition(n), LAMP), LAMP_TO, 1e-4)) fail("Bob's refused undo moved the lamp");
+  log(`Bob's Ctrl+Z is refused: '${(await bob.evaluate(() => window.provis.errors)).filter((t) => /^undo/.test(t)).pop()}'`);
+
+  // The history panel (the toolbar's button) lists the changes, newest first, with names.
+  await ana.click('#history-toggle');
+  await ana.waitForFunction(() => window.provis.history.state === 'ok' && window.provis.history.rows.length >= 4, null, { timeout: 10000 }).catch(async () => {
+    fail(`Ana's history panel did not load (${JSON.stringify(await ana.evaluate(() => window.provis.history)).slice(0, 600)})`);
+  });
+  const rows = await ana.evaluate(() => window.provis.history.rows);
+  const [redoRow, undoRow] = rows;
+  const redoRevision = redoRow.revision;
+  if (redoRow.verb !== 'redo' || undoRow.verb !== 'undo' || redoRow.author !== 'Ana' || undoRow.author !== 'Ana') fail(`the newest history rows are not Ana's redo and undo: ${JSON.stringify(rows.slice(0, 3))}`);
+  if (rows.filter((r) => r.verb === 'undo').length !== 1) fail(`the history has ${rows.filter((r) => r.verb === 'undo').length} undos, not one (the chat's Ctrl+Z must not count): ${JSON.stringify(rows.slice(0, 4))}`);
+  const moveRow = rows.find((r) => r.verb === 'move' && r.author === 'Ana' && r.targets.includes(LAMP));
+  if (!moveRow) fail(`the history lists no move of ${LAMP} by Ana: ${JSON.stringify(rows.slice(0, 6))}`);
+  const panelText = (await ana.textContent('#history-panel')) || '';
+  if (!panelText.includes('Ana') || !panelText.includes(LAMP) || !panelText.includes('move')) fail(`the history panel does not show Ana's move: '${panelText.slice(0, 300)}'`);
+  if (await ana.$('#history-panel button.restore')) fail('a participant is offered restore in the history panel');
+  const opened = await ana.evaluate(async (rev) => {
+    const a = document.querySelector(`#history-panel tr[data-revision="${rev}"] a.open`);
+    if (!a || a.target !== '_blank') return { error: 'no link opening in a new tab' };
+    const r = await fetch(a.href);
+    return { href: a.getAttribute('href'), status: r.status, text: (await r.text()).slice(0, 20) };
+  }, moveRow.revision);
+  if (opened.status !== 200 || !opened.text.startsWith('#VRML V2.0')) fail(`the history's 'open' link of revision ${moveRow.revision} gives no scene: ${JSON.stringify(opened)}`);
+  await ana.screenshot({ path: path.join(outDir, 'ana-history.png') });
+  log(`Ana's history panel lists ${rows.length} changes: ${rows.slice(0, 3).map((r) => `${r.revision} ${r.author} ${r.verb} ${r.targets}`).join('; ')}; 'open' ${opened.href} is VRML`);
+
+  // 7. Bob walks (the walk mode of the toolbar, W held): Ana sees his avatar follow.
   await bob.selectOption('#nav-mode', 'walk');
   const walkFrom = await bob.evaluate(() => window.provis.camera);
   if (walkFrom.mode !== 'walk') fail(`Bob's navigation mode is ${walkFrom.mode}, not walk`);
@@ -460,7 +522,7 @@ async function run() {
   }
   log(`Bob walked ${walked.toFixed(2)} m; Ana sees his avatar there`);
 
-  // 7. Bob's connection drops: a close his viewer did not ask for. He is offline at first, so
+  // 8. Bob's connection drops: a close his viewer did not ask for. He is offline at first, so
   // his first attempts fail and Ana's move happens while he is away.
   await bob.selectOption('#nav-mode', 'orbit');
   const bobOld = await bob.evaluate(() => ({ user: window.provis.state.user, epoch: window.provis.reconnect.epoch }));
@@ -473,12 +535,15 @@ async function run() {
   await ana.waitForFunction((id) => !window.provis.state.users.some((u) => u.id === id), bobOld.user, { timeout: 10000 }).catch(() => fail("Ana does not see Bob's dropped connection leave"));
   await ana.evaluate(([n, to]) => window.provis.moveObject(n, to), [LAMP, LAMP_AWAY]);
   const awayRevision = await ana.evaluate(() => window.provis.state.revision);
-  await bob.waitForFunction(() => window.provis.reconnect.state === 'waiting' && window.provis.reconnect.attempt >= 1, null, { timeout: 10000 }).catch(async () => {
-    fail(`Bob's viewer made no reconnection attempt while offline (${JSON.stringify(await bob.evaluate(() => window.provis.reconnect))})`);
+  // Waiting after a failed attempt, the status bar counting down (checked at one instant:
+  // on a loaded machine the next attempt may start between two looks).
+  await bob.waitForFunction(() => {
+    const r = window.provis.reconnect;
+    return r.state === 'waiting' && r.attempt >= 1 && /^reconnecting in \d+ s…$/.test(document.getElementById('status-connection').textContent);
+  }, null, { timeout: 10000, polling: 50 }).catch(async () => {
+    fail(`Bob's viewer made no reconnection attempt while offline, or its status bar does not count down (${JSON.stringify(await bob.evaluate(() => ({ ...window.provis.reconnect, shown: document.getElementById('status-connection').textContent })))})`);
   });
-  const waiting = await bob.evaluate(() => ({ label: window.provis.reconnect.label, shown: document.getElementById('status-connection').textContent }));
   await bob.screenshot({ path: path.join(outDir, 'bob-reconnecting.png') });
-  if (!/^reconnecting in \d+ s…$/.test(waiting.shown)) fail(`Bob's status bar does not count down to the next attempt: '${waiting.shown}'`);
   await bob.context().setOffline(false);
   try {
     await bob.waitForFunction(() => window.provis.reconnect.reconnects === 1 && window.provis.state.connected, null, { timeout: 20000 });
@@ -496,6 +561,11 @@ async function run() {
   await ana.waitForFunction((id) => window.provis.state.users.filter((u) => u.name === 'Bob').length === 1 && window.provis.avatarPosition(id) !== null, back.state.user, { timeout: 10000 }).catch(async () => {
     fail(`Ana does not see Bob's new avatar alone (${JSON.stringify(await ana.evaluate(() => window.provis.state.users))})`);
   });
+  // Ana's open history panel caught up with the move (an applied event refreshes it).
+  await ana.waitForFunction((n) => {
+    const h = window.provis.history;
+    return h.rows.length && h.rows[0].verb === 'move' && h.rows[0].targets.includes(n);
+  }, LAMP, { timeout: 10000 }).catch(() => fail("Ana's open history panel did not refresh after her move"));
   log(`Bob's dropped connection came back by itself after ${back.drops} drop(s): resumed (user ${bobOld.user} → ${back.state.user}, joined at revision ${back.joinedRevision} > Ana's move at ${awayRevision}), lamp at ${JSON.stringify(LAMP_AWAY)}, status '${back.shown}'`);
 
   // A drop that cannot resume (an epoch of another run, as after a server restart): the
@@ -520,7 +590,31 @@ async function run() {
   log(`a drop that could not resume: Bob rebuilt from a snapshot (${rebuilt.meshes} meshes, all in place, lit), lamp at ${JSON.stringify(LAMP_SNAP)}`);
   await closeUser(bob, 'Bob');
 
-  // 8. A viewer cannot move.
+  // 9. Dana, a designer, restores the revision of Ana's redo from her history panel.
+  const dana = await openUser(base, 'Dana', 'designer');
+  await dana.evaluate(() => window.provis.showHistory(true));
+  const restoreButton = `#history-panel tr[data-revision="${redoRevision}"] button.restore`;
+  await dana.waitForSelector(restoreButton, { timeout: 10000 }).catch(async () => {
+    fail(`Dana's history panel offers no restore of revision ${redoRevision} (${JSON.stringify(await dana.evaluate(() => window.provis.history)).slice(0, 500)})`);
+  });
+  let asked = null;
+  dana.once('dialog', (d) => {
+    asked = d.message();
+    d.accept();
+  });
+  await dana.click(restoreButton);
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
+    await waitForPosition(page, who, LAMP, LAMP_TO, `after Dana restored revision ${redoRevision}`);
+    await page.waitForFunction(() => window.provis.state.geometryRevision === window.provis.state.sceneRevision, null, { timeout: 10000 }).catch(() => fail(`${who}'s viewer did not load the restored scene`));
+    const st = await page.evaluate(() => window.provis.state);
+    if (st.mismatches || st.meshes !== meshesBefore) fail(`${who}'s viewer after the restore: ${st.meshes} meshes (had ${meshesBefore}), ${st.mismatches} placed elsewhere than the server's world matrices`);
+  }
+  if (!asked || !asked.includes(String(redoRevision))) fail(`Dana was not asked to confirm the restore (dialog: ${asked})`);
+  await dana.waitForFunction(() => window.provis.history.rows[0]?.verb === 'restore' && window.provis.history.rows[0]?.author === 'Dana', null, { timeout: 10000 }).catch(() => fail("Dana's history does not show her restore first"));
+  log(`Dana restored revision ${redoRevision} from her history panel: she and Ana show the lamp at ${JSON.stringify(LAMP_TO)}, ${meshesBefore} meshes in the server's frames`);
+  await closeUser(dana, 'Dana');
+
+  // 10. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');
   const carlRole = await carl.evaluate(() => window.provis.state.role);
   if (carlRole !== 'viewer') fail(`Carl asked for the viewer role and got ${carlRole}`);
@@ -545,6 +639,21 @@ async function run() {
 
   for (const [who, page] of [['Ana', ana], ['Carl', carl]]) await closeUser(page, who);
 
+  // 11. A server without a store keeps no history: the panel says so (its /api/history is
+  // 404), and there is no account to sign out of.
+  if (!process.env.PROVIS_URL) {
+    const memory = await startServer({ ephemeral: true });
+    const eve = await openUser(memory, 'Eve', null, false);
+    await eve.click('#history-toggle');
+    await eve.waitForFunction(() => window.provis.history.state === 'none', null, { timeout: 10000 }).catch(async () => {
+      fail(`the history panel of a server without a store: ${JSON.stringify(await eve.evaluate(() => window.provis.history))}`);
+    });
+    const none = (await eve.textContent('#history-body')) || '';
+    if (!/keeps no history/.test(none)) fail(`the history panel of a server without a store says '${none}'`);
+    if (await eve.isVisible('#signout')) fail('a server without accounts offers to sign out');
+    await closeUser(eve, 'Eve');
+    log(`on a server without a store the history panel says '${none}'`);
+  }
 }
 
 async function cleanup(failed) {
@@ -555,7 +664,8 @@ async function cleanup(failed) {
     }
   }
   if (browser) await browser.close().catch(() => {});
-  if (server && server.exitCode === null) {
+  for (const server of servers) {
+    if (server.exitCode !== null) continue;
     server.kill('SIGTERM');
     await new Promise((r) => {
       const t = setTimeout(() => {
@@ -587,7 +697,9 @@ try {
   process.exit(0);
 } catch (e) {
   console.error(`e2e FAILED: ${e instanceof TestFailure ? e.message : e.stack || e}`);
-  if (serverLog.length) console.error(`--- server output (last 4000 chars) ---\n${serverLog.join('').slice(-4000)}`);
+  for (const serverLog of serverLogs) {
+    if (serverLog.length) console.error(`--- server output (last 4000 chars) ---\n${serverLog.join('').slice(-4000)}`);
+  }
   await cleanup(true);
   clearTimeout(watchdog);
   process.exit(1);

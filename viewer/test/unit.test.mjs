@@ -2,13 +2,15 @@
 // the snapshot VRML reader, the rights check, the texture decoder and the latest-version
 // table, picking and the object panel's hint, the drag's orders and lease tints, the status
 // bar's lighting line and the exposure, the PNG decoder; the reconnection (back-off, what is
-// a drop, resume in hello, a resumed or a snapshot welcome), the objects of added fragments.
+// a drop, resume in hello, a resumed or a snapshot welcome), undo keys, history rows, the
+// objects of added fragments.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
 import { readScene, tokenize, axisAngleToQuaternion } from '../src/vrml.js';
 import { canMove, Session, fragmentObjects } from '../src/session.js';
 import { backoffDelay, isDrop, connectionLabel, Reconnector, refusalMessage, BACKOFF_MAX_MS } from '../src/reconnect.js';
+import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/history.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
@@ -625,3 +627,46 @@ test('textures after a snapshot: versions replaced, a different one fetched agai
   }
 });
 
+test('undo keys: Ctrl+Z, Ctrl+Shift+Z and Ctrl+Y (Cmd on macOS), not while typing, not with Alt', () => {
+  const k = (key, mods = {}) => ({ key, code: `Key${key.toUpperCase()}`, ctrlKey: false, metaKey: false, shiftKey: false, altKey: false, ...mods });
+  assert.equal(undoKeyAction(k('z', { ctrlKey: true })), 'undo');
+  assert.equal(undoKeyAction(k('Z', { ctrlKey: true, shiftKey: true })), 'redo');
+  assert.equal(undoKeyAction(k('y', { ctrlKey: true })), 'redo');
+  assert.equal(undoKeyAction(k('z')), null);
+  assert.equal(undoKeyAction(k('z', { ctrlKey: true }), { typing: true }), null);
+  assert.equal(undoKeyAction(k('z', { ctrlKey: true, altKey: true })), null);
+  assert.equal(undoKeyAction(k('z', { metaKey: true })), null); // Cmd is not Ctrl off macOS
+  assert.equal(undoKeyAction(k('z', { metaKey: true }), { mac: true }), 'undo');
+  assert.equal(undoKeyAction(k('z', { metaKey: true, shiftKey: true }), { mac: true }), 'redo');
+  assert.equal(undoKeyAction(k('z', { ctrlKey: true }), { mac: true }), null);
+  // AZERTY: the key typing Z sits at QWERTY's W; a Cyrillic layout types я at KeyZ.
+  assert.equal(undoKeyAction({ key: 'z', code: 'KeyW', ctrlKey: true }), 'undo');
+  assert.equal(undoKeyAction({ key: 'w', code: 'KeyZ', ctrlKey: true }), null);
+  assert.equal(undoKeyAction({ key: 'я', code: 'KeyZ', ctrlKey: true }), 'undo');
+  assert.equal(undoKeyAction(k('s', { ctrlKey: true })), null);
+});
+
+test('history rows: local time (date when not today), author, verb, the first targets', () => {
+  const now = new Date(2026, 11, 24, 18, 0, 0).getTime();
+  const today = new Date(2026, 11, 24, 9, 5, 7).getTime();
+  const before = new Date(2026, 0, 2, 23, 59, 1).getTime();
+  assert.equal(formatTime(today, now), '09:05:07');
+  assert.equal(formatTime(before, now), '2026-01-02 23:59:01');
+  assert.deepEqual(historyRow({ revision: 49, scene_revision: 1, at_ms: today, author: 'Ana', verb: 'move', targets: ['DeskLamp'] }, now), {
+    revision: 49,
+    sceneRevision: 1,
+    time: '09:05:07',
+    author: 'Ana',
+    verb: 'move',
+    targets: 'DeskLamp',
+    allTargets: 'DeskLamp',
+    open: '/api/revisions/49.wrl',
+  });
+  const r = historyRow({ revision: 185, scene_revision: 9, at_ms: before, author: null, verb: 'restore', targets: ['A', 'B', 'C', 'D', 'E'] }, now);
+  assert.equal(r.targets, 'A, B, C +2 more');
+  assert.equal(r.allTargets, 'A, B, C, D, E');
+  assert.equal(r.author, '–');
+  assert.equal(canRestore('participant'), false);
+  assert.equal(canRestore('designer'), true);
+  assert.equal(canRestore('admin'), true);
+});
