@@ -1,10 +1,11 @@
 // The Provis viewer: joins the session (docs/protocol.md), shows the scene with its
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
-// objects (leases and rights honoured), see the others' avatars, and chat. This file wires
-// the parts together: the session's events to the world, the textures, the avatars, the
-// selection (selection.js), the gizmo (drag.js) and the panels (panels.js).
+// objects (leases and rights honoured), see the others' avatars, chat, undo and redo, browse
+// and restore the history. This file wires the parts together: the session's events to the
+// world, the textures, the avatars, the selection (selection.js), the gizmo (drag.js), the
+// panels (panels.js), the history (history.js) and the reconnection (reconnect.js).
 import * as THREE from 'three';
-import { Session } from './session.js';
+import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
 import { World } from './world.js';
 import { Textures } from './textures.js';
@@ -13,12 +14,18 @@ import { Navigation, isTyping } from './navigation.js';
 import { Drag } from './drag.js';
 import { Selection, screenRect } from './selection.js';
 import { Panels } from './panels.js';
+import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
+import { HistoryPanel, undoKeyAction } from './history.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
 const params = new URLSearchParams(location.search);
 const userName = (params.get('name') || `Guest ${Math.floor(Math.random() * 900 + 100)}`).slice(0, 40);
-const askedRole = params.get('role') || 'participant';
+// Only a role the URL asks for: a server with accounts grants the account's role unless
+// asked for less (an invited designer asking for nothing stays a designer), an open server
+// grants participant.
+const askedRole = params.get('role') || null;
+const isMac = /Mac|iPhone|iPad/.test(navigator.platform || navigator.userAgent);
 
 // --- three.js set-up ---------------------------------------------------------------------
 const container = document.getElementById('view');
@@ -52,14 +59,26 @@ const wsUrl = `${location.protocol === 'https:' ? 'wss:' : 'ws:'}//${location.ho
 const session = new Session(wsUrl, userName, askedRole);
 let vrmlInfo = { transforms: new Map(), materials: new Map(), viewpoint: null };
 
+let joinFailure = null; // why the viewer could not join, for good (provis.failed too)
+const reconnector = new Reconnector({ connect: () => session.connect(), onChange: (state) => reconnectChanged(state) });
 const panels = new Panels({
   session,
   world,
   textures,
   onNavMode: (mode) => nav.setMode(mode),
   onGizmoMode: (mode) => drag.setMode(mode),
+  connection: () =>
+    connectionLabel({ connected: session.connected, joined: session.joined, state: reconnector.state, retryAt: reconnector.retryAt, since: reconnector.since, now: Date.now(), failed: joinFailure }),
+  onUndo: () => undoRedo('undo').catch(() => {}),
+  onRedo: () => undoRedo('redo').catch(() => {}),
+  onHistory: (open) => toggleHistory(open),
+  onSignOut: () => {
+    reconnector.stop();
+    session.close();
+  },
 });
 const toast = (text) => panels.toast(text);
+const historyPanel = new HistoryPanel({ session, toast, box: document.getElementById('history-panel'), body: document.getElementById('history-body') });
 const drag = new Drag({
   camera,
   dom: renderer.domElement,
@@ -100,6 +119,7 @@ const provis = {
       textures: Object.fromEntries(textures.latest),
       meshes: world.meshes.size,
       mismatches: world.mismatches,
+      gaps: session.gaps,
     };
   },
   /** Moves an object's translation (parent frame, metres) through the drag path. */
@@ -124,6 +144,28 @@ const provis = {
   setExposure: (ev) => panels.setExposure(ev),
   setDisplayMode: (m) => panels.setDisplayMode(m),
   sendChat: (text) => session.order({ type: 'chat', text }),
+  /** The undo and redo orders (the buttons' and keys' path): resolve with the revision, reject with the OrderError (toasted). */
+  undo: () => undoRedo('undo'),
+  redo: () => undoRedo('redo'),
+  /** Opens (true), closes (false) or toggles the history panel; resolves once it loaded. */
+  showHistory: (open) => toggleHistory(open),
+  /** The history panel: open, state ('ok', 'none', 'error'…), message, the rows shown, loads done. */
+  get history() {
+    return { open: historyPanel.open, state: historyPanel.state, message: historyPanel.message, rows: historyPanel.rows.slice(), loads: historyPanel.loads };
+  },
+  /** The reconnection: state, attempts since the drop, drops and reconnections so far, whether the last welcome resumed, the status bar's word, and the revision of this connection's own `joined`. */
+  get reconnect() {
+    return {
+      state: reconnector.state,
+      attempt: reconnector.attempt,
+      drops: reconnector.drops,
+      reconnects: reconnector.reconnects,
+      resumed: session.resumed,
+      label: panels.connection(),
+      joinedRevision: ownJoinRevision,
+      epoch: session.epoch,
+    };
+  },
   select: (name) => selection.select(name),
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
@@ -140,6 +182,7 @@ const provis = {
 };
 window.provis = provis;
 const frameWaiters = [];
+let ownJoinRevision = null;
 
 // --- the scene's geometry ----------------------------------------------------------------
 async function loadScene() {
@@ -174,41 +217,84 @@ function reloadScene() {
   return reloading;
 }
 
+async function loadLighting() {
+  const r = await fetch('/api/lighting', { cache: 'no-store' });
+  if (r.ok) {
+    const status = await r.json();
+    if (status && !panels.lighting) panels.setLighting(status);
+  }
+}
+
 // --- the session's events ----------------------------------------------------------------
+let welcomedBefore = false;
 session.on('welcome', (msg) => {
+  // Every connection is a new avatar, at the server's default pose: send ours again.
+  lastPose = null;
+  if (session.resumed) {
+    // The state stays; the missed events follow as usual.
+    avatars.sync(session.users, session.user);
+    panels.showUsers();
+    panels.showStatus();
+    return;
+  }
+  const again = welcomedBefore;
+  welcomedBefore = true;
   vrmlInfo = readScene(session.vrml || '');
   world.shapeMaterials = vrmlInfo.materials;
+  // A snapshot after a drop replaces the state: objects removed meanwhile go, the rest take
+  // the snapshot's transforms, and the geometry is loaded again.
+  if (again) world.remove([...world.nodes.keys()].filter((n) => !session.objects.has(n)));
   world.buildNodes([...session.objects.values()], vrmlInfo.transforms);
   avatars.sync(session.users, session.user);
-  for (const [name, version] of Object.entries(msg.snapshot.textures)) textures.announce(name, version);
+  const me = session.users.get(session.user);
+  if (me) panels.showSignOut(!!me.account); // a server with accounts names them
+  if (again) textures.resync(msg.snapshot.textures);
+  else for (const [name, version] of Object.entries(msg.snapshot.textures)) textures.announce(name, version);
   panels.showUsers();
   panels.showChat();
   provis.lastChat = session.chat.length ? session.chat[session.chat.length - 1] : null;
+  if (again) {
+    reloadScene(); // the server sends its lighting status right after welcome
+    drag.refreshTints();
+    if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
+    else selection.refresh();
+    historyPanel.scheduleRefresh();
+  }
   panels.showStatus();
 });
 
 session.on('applied', (b) => {
   let refetch = false;
+  // In the batch's order: a restore removes objects and adds them back under the same names.
   for (const m of b.batch) {
     const kind = Object.keys(m)[0];
     const body = m[kind];
     if (kind === 'SetTransform') {
       const mine = b.by === session.user && drag.active === body.object;
       if (!mine) world.setTransform(body.object, body.transform);
+    } else if (kind === 'Remove') {
+      world.remove([body.object]);
+    } else if (kind === 'AddSubtree') {
+      // Nodes with their own transforms, so that the meshes of the scene loaded next are
+      // brought into the right frames (and a later move of them moves them right).
+      const added = fragmentObjects(body.parent, body.subtree);
+      for (const o of added) {
+        world.ensureNode(o.name, o.parent, session.objects.get(o.name)?.class, o.transform);
+        world.attach(o.name, o.parent); // parents come first
+      }
+      world.root.updateMatrixWorld(true);
+      refetch = true;
     } else if (kind !== 'SetLight') {
       refetch = true;
     }
   }
   const c = b.changes || {};
-  if (c.removed && c.removed.length) {
-    world.remove(c.removed);
-    for (const n of c.removed) session.objects.delete(n);
-    if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
-  }
+  if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
   if (refetch || (c.added && c.added.length) || (c.materials && c.materials.length)) reloadScene();
   else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
   selection.refresh();
   panels.showStatus();
+  historyPanel.scheduleRefresh();
 });
 
 session.on('texture', (b) => textures.announce(b.name, b.version));
@@ -217,7 +303,11 @@ textures.onChange = () => {
   panels.showStatus();
 };
 
-session.on('joined', () => {
+session.on('joined', (b, event) => {
+  if (b.avatar.id === session.user) {
+    ownJoinRevision = event.revision;
+    panels.showSignOut(!!b.avatar.account);
+  }
   avatars.sync(session.users, session.user);
   panels.showUsers();
 });
@@ -229,6 +319,7 @@ session.on('camera', (b) => avatars.setPose(b.user, b.pose));
 session.on('role-changed', () => {
   panels.showUsers();
   selection.refresh();
+  historyPanel.render();
 });
 session.on('chat', (b) => {
   provis.lastChat = b.line;
@@ -242,15 +333,74 @@ for (const kind of ['lease-acquired', 'lease-released']) {
 }
 session.on('lighting', (msg) => panels.setLighting(msg.status));
 session.on('event', () => panels.showStatus());
-session.on('close', () => {
+session.on('close', (ev, { welcomed, drop }) => {
   panels.showStatus();
-  toast('disconnected from the session');
-  panels.offerReconnect();
+  // A failed attempt: the reconnector (or start) says why.
+  if (!welcomed) return;
+  if (drop) {
+    reconnector.dropped();
+  } else if (session.kicked) {
+    panels.showNotice('An admin removed you from this session: you can join again once the server restarts.');
+  } else if (!session.leaving) {
+    toast('disconnected from the session');
+  }
 });
+
+// --- reconnection --------------------------------------------------------------------------
+let countdown = null;
+function reconnectChanged(state) {
+  // The status bar counts the seconds down while waiting.
+  if (state === 'waiting' && !countdown) countdown = setInterval(() => panels.showStatus(), 250);
+  if (state !== 'waiting' && countdown) {
+    clearInterval(countdown);
+    countdown = null;
+  }
+  if (state === 'reconnected') {
+    panels.hideReconnect();
+    setTimeout(() => panels.showStatus(), 3100); // "reconnected" becomes "connected"
+  } else if (state === 'gave-up') {
+    toast('cannot reach the session: reconnect when the server is back');
+    panels.offerReconnect(() => reconnector.restart());
+  } else if (state === 'refused') {
+    refused(reconnector.lastError);
+  }
+  panels.showStatus();
+}
+
+/** The viewer cannot join (`hello` refused, or no connection at the start): says why, for good. */
+function refused(e) {
+  const text = refusalMessage(e);
+  panels.showNotice(text); // it stays: no toast
+  panels.errors.push(text);
+  provis.failed = joinFailure = text;
+  panels.showStatus();
+}
+
+// --- undo, redo, history -------------------------------------------------------------------
+/** Sends `undo` or `redo`; a refusal ("nothing to undo", a lease in the way) is toasted. */
+function undoRedo(type) {
+  return session.order({ type }).catch((e) => {
+    toast(`${type} refused: ${e.reason || e.message}`);
+    throw e;
+  });
+}
+
+function toggleHistory(open) {
+  const done = historyPanel.toggle(open);
+  panels.showHistoryOpen(historyPanel.open);
+  return done;
+}
 
 // --- keys --------------------------------------------------------------------------------
 window.addEventListener('keydown', (e) => {
-  if (isTyping(e)) return;
+  const action = undoKeyAction(e, { mac: isMac, typing: isTyping(e) });
+  if (action) {
+    e.preventDefault();
+    // Not in the middle of a drag: the undo would race the drag's own moves.
+    if (!drag.gizmo.dragging) undoRedo(action).catch(() => {});
+    return;
+  }
+  if (isTyping(e) || e.ctrlKey || e.metaKey || e.altKey) return;
   if (e.code === 'KeyT' || e.code === 'KeyR') {
     const mode = e.code === 'KeyT' ? 'translate' : 'rotate';
     drag.setMode(mode);
@@ -313,15 +463,10 @@ async function start() {
     await session.connect();
     await loadScene();
     placeCamera();
-    const r = await fetch('/api/lighting', { cache: 'no-store' });
-    if (r.ok) {
-      const status = await r.json();
-      if (status && !panels.lighting) panels.setLighting(status);
-    }
+    await loadLighting();
     provis.ready = true;
   } catch (e) {
-    toast(`cannot join: ${e.message}`);
-    provis.failed = e.message;
+    refused(e);
   }
   panels.showStatus();
 }
