@@ -478,7 +478,7 @@ async fn desk_lamp_move_bumps_textures_and_late_joiner_sees_it() {
     assert_eq!(code, 200);
     assert_eq!(
         header(&headers, "cache-control"),
-        Some("public, max-age=31536000, immutable")
+        Some("private, max-age=31536000, immutable")
     );
     assert_eq!(&body[..4], TEXTURE_MAGIC);
     let w = u32::from_le_bytes(body[4..8].try_into().unwrap()) as usize;

@@ -99,7 +99,10 @@ pub(crate) async fn texture(
     (
         [
             (header::CONTENT_TYPE, kind),
-            (header::CACHE_CONTROL, "public, max-age=31536000, immutable"),
+            (
+                header::CACHE_CONTROL,
+                "private, max-age=31536000, immutable",
+            ),
         ],
         Body::from(body),
     )
@@ -174,7 +177,10 @@ pub(crate) async fn revision(State(app): State<AppState>, Path(rev): Path<String
         Some(Ok(scene)) => (
             [
                 (header::CONTENT_TYPE, "model/vrml"),
-                (header::CACHE_CONTROL, "public, max-age=31536000, immutable"),
+                (
+                    header::CACHE_CONTROL,
+                    "private, max-age=31536000, immutable",
+                ),
             ],
             scene::export::vrml::to_vrml(&scene),
         )
