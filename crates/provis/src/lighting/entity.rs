@@ -68,6 +68,20 @@ struct Job {
     preview: bool,
 }
 
+impl Job {
+    /// A fine solve whose solution is already published (a kept one, or an update's first).
+    fn published(solver: Solver, revision: u64, started: Instant) -> Job {
+        Job {
+            solver,
+            revision,
+            started,
+            iterations: 0,
+            published: true,
+            preview: false,
+        }
+    }
+}
+
 /// The lighting entity ([`crate::lighting`]).
 pub struct LightingEntity {
     scene: Scene,
@@ -297,14 +311,7 @@ impl LightingEntity {
     fn resume(&mut self, solver: Solver, effector: &mut Effector) {
         let started = Instant::now();
         let report = solver.reports().last().copied().unwrap_or_default();
-        self.job = Some(Job {
-            solver,
-            revision: self.scene.revision,
-            started,
-            iterations: 0,
-            published: true,
-            preview: false,
-        });
+        self.job = Some(Job::published(solver, self.scene.revision, started));
         self.publish(effector);
         let mut status = LightingStatus::of_report(
             self.scene.revision,
@@ -335,14 +342,7 @@ impl LightingEntity {
                 }
                 let report = solver.reports().last().copied().unwrap_or_default();
                 let stats = solver.stats();
-                self.job = Some(Job {
-                    solver,
-                    revision: self.scene.revision,
-                    started,
-                    iterations: 0,
-                    published: true,
-                    preview: false,
-                });
+                self.job = Some(Job::published(solver, self.scene.revision, started));
                 self.publish(effector);
                 let status = LightingStatus {
                     scene_revision: self.scene.revision,

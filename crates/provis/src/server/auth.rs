@@ -162,6 +162,33 @@ fn page(status: StatusCode, title: &str, body: &str) -> Response {
     (status, [(header::CACHE_CONTROL, "no-store")], Html(html)).into_response()
 }
 
+/// The page of an unknown, used or expired invitation.
+fn invalid_invitation() -> Response {
+    page(
+        StatusCode::GONE,
+        "Invitation not valid",
+        "<p>This invitation is unknown, used or expired: ask for another.</p>",
+    )
+}
+
+/// The page of a server without accounts.
+fn no_invitations() -> Response {
+    page(
+        StatusCode::NOT_FOUND,
+        "No invitations",
+        "<p>This server lets everyone in.</p>",
+    )
+}
+
+/// The page of a store that failed.
+fn failure(e: &StoreError) -> Response {
+    page(
+        StatusCode::INTERNAL_SERVER_ERROR,
+        "Error",
+        &escape(&e.to_string()),
+    )
+}
+
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -179,11 +206,7 @@ fn accounts(app: &AppState) -> Option<&Accounts> {
 /// `GET /invite/{token}`: the sign-in form of a valid invitation.
 pub(crate) async fn invitation(State(app): State<AppState>, Path(token): Path<String>) -> Response {
     let Some(a) = accounts(&app) else {
-        return page(
-            StatusCode::NOT_FOUND,
-            "No invitations",
-            "<p>This server lets everyone in.</p>",
-        );
+        return no_invitations();
     };
     match a.store().invitation(&token) {
         Ok(Some((role, project))) => {
@@ -201,16 +224,8 @@ pub(crate) async fn invitation(State(app): State<AppState>, Path(token): Path<St
                 ),
             )
         }
-        Ok(None) => page(
-            StatusCode::GONE,
-            "Invitation not valid",
-            "<p>This invitation is unknown, used or expired: ask for another.</p>",
-        ),
-        Err(e) => page(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            "Error",
-            &escape(&e.to_string()),
-        ),
+        Ok(None) => invalid_invitation(),
+        Err(e) => failure(&e),
     }
 }
 
@@ -228,11 +243,7 @@ pub(crate) async fn redeem(
     Form(form): Form<SignIn>,
 ) -> Response {
     let Some(a) = accounts(&app) else {
-        return page(
-            StatusCode::NOT_FOUND,
-            "No invitations",
-            "<p>This server lets everyone in.</p>",
-        );
+        return no_invitations();
     };
     let redeemed = a.store().redeem(&token, &form.name);
     match redeemed {
@@ -255,16 +266,8 @@ pub(crate) async fn redeem(
                 escape(&e.to_string())
             ),
         ),
-        Err(StoreError::BadInvitation) => page(
-            StatusCode::GONE,
-            "Invitation not valid",
-            "<p>This invitation is unknown, used or expired: ask for another.</p>",
-        ),
-        Err(e) => page(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            "Error",
-            &escape(&e.to_string()),
-        ),
+        Err(StoreError::BadInvitation) => invalid_invitation(),
+        Err(e) => failure(&e),
     }
 }
 

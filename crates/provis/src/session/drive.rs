@@ -18,7 +18,8 @@ use viper::Pose;
 
 use super::{Millis, Order, Protection, Role, Rule, Session, SessionConfig, UserId};
 
-const ROOM: &str = r#"#VRML V2.0 utf8
+/// The room the driver (and the session's unit tests) work on.
+pub(crate) const ROOM: &str = r#"#VRML V2.0 utf8
 DEF Room Transform { children [
   DEF NorthWall Shape { geometry Box { size 4 2.5 0.1 } }
   DEF Floor Shape { geometry Box { size 4 0.1 4 } }
@@ -31,6 +32,7 @@ DEF Room Transform { children [
   ] }
   DEF Chair Transform { translation 1 0 0 children [ Shape { geometry Box { size 0.4 0.4 0.4 } } ] }
 ] }
+DEF Entrance Viewpoint { position 0 1.6 6 }
 "#;
 
 const NAMES: [&str; 11] = [

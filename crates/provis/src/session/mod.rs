@@ -150,8 +150,9 @@ pub struct Session {
     classes: BTreeMap<String, ObjectClass>,
     /// Per user name: their scene changes that undo can invert, newest last.
     undo: HashMap<String, Vec<Done>>,
-    /// Per user name: their undone changes that redo can apply again, newest last.
-    redo: HashMap<String, Vec<Vec<Modification>>>,
+    /// Per user name: their undone changes, as they were done, that redo can apply
+    /// again, newest last.
+    redo: HashMap<String, Vec<Done>>,
     /// Leases that lapsed at their longest hold: (object, holder) → until when the holder
     /// may not take it again.
     cooldown: BTreeMap<(String, UserId), Millis>,
@@ -173,8 +174,8 @@ pub const UNDO_DEPTH: usize = 100;
 enum History {
     /// A new change: undoable; the user's redo history is cleared.
     New,
-    /// An undo: its forward batch becomes redoable.
-    Undo(Vec<Modification>),
+    /// An undo of this change: it becomes redoable.
+    Undo(Done),
     /// A redo: undoable again; the rest of the redo history is kept.
     Redo,
 }
@@ -683,8 +684,8 @@ impl Session {
             }
             Order::SetRole { user: target, role } => self.set_role(&avatar, target, role, now)?,
             Order::Protect { object, profile } => self.protect(&avatar, object, profile, now)?,
-            Order::Undo => self.undo(&avatar, now)?,
-            Order::Redo => self.redo(&avatar, now)?,
+            Order::Undo => self.step(&avatar, true, now)?,
+            Order::Redo => self.step(&avatar, false, now)?,
             Order::Restore { .. } => {
                 return Err(invalid(
                     "restoring a past revision needs a server with a store",
@@ -825,63 +826,50 @@ impl Session {
         }
     }
 
-    /// Undoes the user's last change that still applies.
-    fn undo(&mut self, avatar: &Avatar, now: Millis) -> Result<Vec<Event>, Reject> {
+    /// Undoes (`undo`) or redoes the user's last change that still applies: one that no
+    /// longer applies (or is no longer the user's to make) is dropped for the one before
+    /// it; one blocked by another user's lease is refused and stays.
+    fn step(&mut self, avatar: &Avatar, undo: bool, now: Millis) -> Result<Vec<Event>, Reject> {
+        let (verb, what) = if undo {
+            ("undo", "change")
+        } else {
+            ("redo", "undone change")
+        };
         let mut last = None;
-        while let Some(done) = self.undo.get_mut(avatar.author()).and_then(Vec::pop) {
-            let inverse = done.inverse.clone();
-            match self.apply_batch(
-                avatar,
-                "undo",
-                inverse,
-                History::Undo(done.forward.clone()),
-                now,
-            ) {
+        while let Some(done) = self.stack(undo).get_mut(avatar.author()).and_then(Vec::pop) {
+            let (batch, history) = if undo {
+                (done.inverse.clone(), History::Undo(done.clone()))
+            } else {
+                (done.forward.clone(), History::Redo)
+            };
+            match self.apply_batch(avatar, verb, batch, history, now) {
                 Ok(events) => return Ok(events),
-                // Someone holds a lease: try again later, the change stays undoable.
                 Err(reject) if reject.code == ErrorCode::Leased => {
-                    self.undo
+                    self.stack(undo)
                         .entry(avatar.author().to_string())
                         .or_default()
                         .push(done);
                     return Err(reject);
                 }
-                // No longer applicable (or no longer the user's to change): skipped.
                 Err(reject) => last = Some(reject),
             }
         }
         Err(invalid(match last {
             Some(r) => format!(
-                "nothing left to undo (the last change no longer applies: {})",
+                "nothing left to {verb} (the last {what} no longer applies: {})",
                 r.reason
             ),
-            None => "nothing to undo".to_string(),
+            None => format!("nothing to {verb}"),
         }))
     }
 
-    /// Redoes the user's last undone change.
-    fn redo(&mut self, avatar: &Avatar, now: Millis) -> Result<Vec<Event>, Reject> {
-        let mut last = None;
-        while let Some(forward) = self.redo.get_mut(avatar.author()).and_then(Vec::pop) {
-            match self.apply_batch(avatar, "redo", forward.clone(), History::Redo, now) {
-                Ok(events) => return Ok(events),
-                Err(reject) if reject.code == ErrorCode::Leased => {
-                    self.redo
-                        .entry(avatar.author().to_string())
-                        .or_default()
-                        .push(forward);
-                    return Err(reject);
-                }
-                Err(reject) => last = Some(reject),
-            }
+    /// The users' undo (`undo`) or redo histories.
+    fn stack(&mut self, undo: bool) -> &mut HashMap<String, Vec<Done>> {
+        if undo {
+            &mut self.undo
+        } else {
+            &mut self.redo
         }
-        Err(invalid(match last {
-            Some(r) => format!(
-                "nothing left to redo (the last undone change no longer applies: {})",
-                r.reason
-            ),
-            None => "nothing to redo".to_string(),
-        }))
     }
 
     /// Brings the scene back to `then` (the scene at a past session revision, from the
@@ -968,9 +956,9 @@ impl Session {
                 });
                 bounded(stack);
             }
-            History::Undo(forward) => {
+            History::Undo(done) => {
                 let stack = self.redo.entry(avatar.author().to_string()).or_default();
-                stack.push(forward);
+                stack.push(done);
                 bounded(stack);
             }
         }

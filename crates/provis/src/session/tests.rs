@@ -10,21 +10,7 @@ use viper::Pose;
 use super::*;
 use crate::lighting::{Bus, Effector, Envelope, Payloads, ShapeStimulus, Stimulus};
 
-const ROOM: &str = r#"#VRML V2.0 utf8
-DEF Room Transform { children [
-  DEF NorthWall Shape { geometry Box { size 4 2.5 0.1 } }
-  DEF Floor Shape { geometry Box { size 4 0.1 4 } }
-  DEF Table Transform { children [
-    DEF TableTop Shape {
-      appearance Appearance { material DEF Oak Material { diffuseColor 0.6 0.4 0.2 } }
-      geometry Box { size 1 0.05 1 }
-    }
-    DEF DeskLamp Transform { translation 0 0.5 0 children [ DEF Bulb PointLight { intensity 0.5 } ] }
-  ] }
-  DEF Chair Transform { translation 1 0 0 children [ Shape { geometry Box { size 0.4 0.4 0.4 } } ] }
-] }
-DEF Entrance Viewpoint { position 0 1.6 6 }
-"#;
+use super::drive::ROOM;
 
 fn room() -> Scene {
     let world =

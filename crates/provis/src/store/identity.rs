@@ -120,25 +120,18 @@ impl Store {
             return Err(StoreError::UserExists(name));
         }
         let token = new_token()?;
-        let path = self.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let tx = self.conn.transaction().map_err(sqlite)?;
-        let now = unix_ms();
-        tx.execute(
-            "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
-            params![name, role.as_str(), now],
-        )
-        .map_err(sqlite)?;
-        let id = tx.last_insert_rowid();
-        tx.execute(
-            "INSERT INTO tokens (hash, user, kind, created_ms, expires_ms) VALUES (?1, ?2, 'api', ?3, NULL)",
-            params![token_hash(&token), id, now],
-        )
-        .map_err(sqlite)?;
-        tx.commit().map_err(sqlite)?;
+        self.write(|tx| {
+            let now = unix_ms();
+            tx.execute(
+                "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
+                params![name, role.as_str(), now],
+            )?;
+            tx.execute(
+                "INSERT INTO tokens (hash, user, kind, created_ms, expires_ms) VALUES (?1, ?2, 'api', ?3, NULL)",
+                params![token_hash(&token), tx.last_insert_rowid(), now],
+            )?;
+            Ok(())
+        })?;
         let user = self.user(&name)?.ok_or(StoreError::UnknownUser(name))?;
         Ok((user, token))
     }
@@ -302,52 +295,42 @@ impl Store {
             return Err(StoreError::UserExists(name));
         }
         let session = new_token()?;
-        let path = self.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let now = unix_ms();
-        let tx = self.conn.transaction().map_err(sqlite)?;
-        // Used at most once, even by two redemptions at the same moment.
-        let claimed = tx
-            .execute(
+        self.write(|tx| {
+            let now = unix_ms();
+            // Used at most once, even by two redemptions at the same moment.
+            let claimed = tx.execute(
                 "UPDATE invitations SET used_ms = ?1 WHERE hash = ?2 AND used_ms IS NULL AND expires_ms > ?1",
                 params![now, token_hash(token)],
-            )
-            .map_err(sqlite)?;
-        if claimed != 1 {
-            return Err(StoreError::BadInvitation);
-        }
-        let base_role = if project.is_some() {
-            Role::Viewer
-        } else {
-            role
-        };
-        tx.execute(
-            "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
-            params![name, base_role.as_str(), now],
-        )
-        .map_err(sqlite)?;
-        let id = tx.last_insert_rowid();
-        if let Some(p) = &project {
+            )?;
+            if claimed != 1 {
+                return Err(StoreError::BadInvitation.into());
+            }
+            let base_role = if project.is_some() {
+                Role::Viewer
+            } else {
+                role
+            };
             tx.execute(
-                "INSERT INTO grants (user, project, role) VALUES (?1, ?2, ?3)",
-                params![id, p, role.as_str()],
-            )
-            .map_err(sqlite)?;
-        }
-        tx.execute(
-            "UPDATE invitations SET user = ?1 WHERE hash = ?2",
-            params![id, token_hash(token)],
-        )
-        .map_err(sqlite)?;
-        tx.execute(
-            "INSERT INTO tokens (hash, user, kind, created_ms, expires_ms) VALUES (?1, ?2, 'session', ?3, ?4)",
-            params![token_hash(&session), id, now, now + SESSION_DAYS * 86_400_000],
-        )
-        .map_err(sqlite)?;
-        tx.commit().map_err(sqlite)?;
+                "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
+                params![name, base_role.as_str(), now],
+            )?;
+            let id = tx.last_insert_rowid();
+            if let Some(p) = &project {
+                tx.execute(
+                    "INSERT INTO grants (user, project, role) VALUES (?1, ?2, ?3)",
+                    params![id, p, role.as_str()],
+                )?;
+            }
+            tx.execute(
+                "UPDATE invitations SET user = ?1 WHERE hash = ?2",
+                params![id, token_hash(token)],
+            )?;
+            tx.execute(
+                "INSERT INTO tokens (hash, user, kind, created_ms, expires_ms) VALUES (?1, ?2, 'session', ?3, ?4)",
+                params![token_hash(&session), id, now, now + SESSION_DAYS * 86_400_000],
+            )?;
+            Ok(())
+        })?;
         let user = self.user(&name)?.ok_or(StoreError::UnknownUser(name))?;
         Ok((user, session))
     }

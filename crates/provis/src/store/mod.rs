@@ -106,6 +106,28 @@ pub enum StoreError {
     ProjectExists(String),
 }
 
+/// Why a write inside [`Store::write`] failed (the path is added on the way out).
+enum Fail {
+    /// SQLite refused.
+    Sqlite(rusqlite::Error),
+    /// A value would not encode or decode.
+    Corrupt(String),
+    /// The store's own refusal.
+    Store(StoreError),
+}
+
+impl From<rusqlite::Error> for Fail {
+    fn from(e: rusqlite::Error) -> Self {
+        Fail::Sqlite(e)
+    }
+}
+
+impl From<StoreError> for Fail {
+    fn from(e: StoreError) -> Self {
+        Fail::Store(e)
+    }
+}
+
 /// The store (see the module documentation). One connection; the server keeps it under
 /// its hub's lock, so writes are serialised.
 pub struct Store {
@@ -195,6 +217,25 @@ impl Store {
         self.conn
             .query_row("PRAGMA page_count", [], |r| r.get::<_, i64>(0))
             .expect("page_count") as u64
+    }
+
+    /// Runs `f` in one transaction, committed when it returns `Ok` and rolled back
+    /// otherwise; SQLite's errors come out with the file's path.
+    fn write<T>(
+        &mut self,
+        f: impl FnOnce(&rusqlite::Transaction<'_>) -> Result<T, Fail>,
+    ) -> Result<T, StoreError> {
+        let result = (|| {
+            let tx = self.conn.transaction()?;
+            let value = f(&tx)?;
+            tx.commit()?;
+            Ok(value)
+        })();
+        result.map_err(|e| match e {
+            Fail::Sqlite(source) => self.sqlite(source),
+            Fail::Corrupt(what) => self.corrupt(what),
+            Fail::Store(e) => e,
+        })
     }
 
     fn corrupt(&self, what: impl Into<String>) -> StoreError {

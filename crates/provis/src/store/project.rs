@@ -8,7 +8,7 @@ use rusqlite::{params, OptionalExtension, Transaction};
 use scene::{Modification, Scene};
 use serde::Serialize;
 
-use super::{unix_ms, Store, StoreError, KEPT_SOLUTIONS, SNAPSHOT_EVERY};
+use super::{unix_ms, Fail, Store, StoreError, KEPT_SOLUTIONS, SNAPSHOT_EVERY};
 use std::collections::BTreeMap;
 
 use crate::session::{Event, EventBody, Protection, UserId};
@@ -122,25 +122,18 @@ impl Store {
         }
         let blob = encode_scene(scene).map_err(|e| self.corrupt(e))?;
         let source = scene.source.as_ref().map(|p| p.display().to_string());
-        let path = self.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let tx = self.conn.transaction().map_err(sqlite)?;
-        tx.execute(
-            "INSERT INTO projects (name, source, created_ms) VALUES (?1, ?2, ?3)",
-            params![name, source, unix_ms()],
-        )
-        .map_err(sqlite)?;
-        let id = ProjectId(tx.last_insert_rowid());
-        tx.execute(
-            "INSERT INTO snapshots (project, revision, scene_revision, scene) VALUES (?1, 0, ?2, ?3)",
-            params![id.0, scene.revision as i64, blob],
-        )
-        .map_err(sqlite)?;
-        tx.commit().map_err(sqlite)?;
-        Ok(id)
+        self.write(|tx| {
+            tx.execute(
+                "INSERT INTO projects (name, source, created_ms) VALUES (?1, ?2, ?3)",
+                params![name, source, unix_ms()],
+            )?;
+            let id = ProjectId(tx.last_insert_rowid());
+            tx.execute(
+                "INSERT INTO snapshots (project, revision, scene_revision, scene) VALUES (?1, 0, ?2, ?3)",
+                params![id.0, scene.revision as i64, blob],
+            )?;
+            Ok(id)
+        })
     }
 
     /// A project by name.
@@ -321,73 +314,62 @@ impl Store {
         if !events.iter().any(durable) {
             return Ok(());
         }
-        let path = self.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let tx = self.conn.transaction().map_err(sqlite)?;
-        let now = unix_ms();
-        let mut changed = false;
-        for e in events {
-            match &e.body {
-                EventBody::Applied {
-                    by,
-                    verb,
-                    scene_revision,
-                    batch,
-                    ..
-                } => {
-                    let json = serde_json::to_string(batch).map_err(|x| StoreError::Corrupt {
-                        path: path.clone(),
-                        what: format!("cannot encode a batch: {x}"),
-                    })?;
-                    tx.execute(
-                        "INSERT INTO changes (project, revision, scene_revision, at_ms, author, verb, batch)
-                         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-                        params![project.0, e.revision as i64, *scene_revision as i64, now, author(*by), verb, json],
-                    )
-                    .map_err(sqlite)?;
-                    changed = true;
-                }
-                EventBody::Protected { object, profile } => match profile {
-                    Some(p) => {
-                        let json = serde_json::to_string(p).unwrap_or_default();
+        self.write(|tx| {
+            let now = unix_ms();
+            let mut changed = false;
+            for e in events {
+                match &e.body {
+                    EventBody::Applied {
+                        by,
+                        verb,
+                        scene_revision,
+                        batch,
+                        ..
+                    } => {
+                        let json = serde_json::to_string(batch)
+                            .map_err(|x| Fail::Corrupt(format!("cannot encode a batch: {x}")))?;
                         tx.execute(
-                                "INSERT OR REPLACE INTO protections (project, object, profile) VALUES (?1, ?2, ?3)",
-                                params![project.0, object, json],
-                            )
-                            .map_err(sqlite)?;
+                            "INSERT INTO changes (project, revision, scene_revision, at_ms, author, verb, batch)
+                             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                            params![project.0, e.revision as i64, *scene_revision as i64, now, author(*by), verb, json],
+                        )?;
+                        changed = true;
                     }
-                    None => {
+                    EventBody::Protected {
+                        object,
+                        profile: Some(p),
+                    } => {
+                        let json = serde_json::to_string(p)
+                            .map_err(|x| Fail::Corrupt(format!("cannot encode a profile: {x}")))?;
+                        tx.execute(
+                            "INSERT OR REPLACE INTO protections (project, object, profile) VALUES (?1, ?2, ?3)",
+                            params![project.0, object, json],
+                        )?;
+                    }
+                    EventBody::Protected {
+                        object,
+                        profile: None,
+                    } => {
                         tx.execute(
                             "DELETE FROM protections WHERE project = ?1 AND object = ?2",
                             params![project.0, object],
-                        )
-                        .map_err(sqlite)?;
+                        )?;
                     }
-                },
-                EventBody::Chat { line } => {
-                    tx.execute(
-                        "INSERT INTO chat (project, revision, at_ms, author, text) VALUES (?1, ?2, ?3, ?4, ?5)",
-                        params![project.0, e.revision as i64, now, line.name, line.text],
-                    )
-                    .map_err(sqlite)?;
+                    EventBody::Chat { line } => {
+                        tx.execute(
+                            "INSERT INTO chat (project, revision, at_ms, author, text) VALUES (?1, ?2, ?3, ?4, ?5)",
+                            params![project.0, e.revision as i64, now, line.name, line.text],
+                        )?;
+                    }
+                    _ => {}
                 }
-                _ => {}
             }
-        }
-        if changed {
-            let revision = events.iter().map(|e| e.revision).max().unwrap_or(0);
-            snapshot_if_due(&tx, project, revision, scene).map_err(|e| match e {
-                SnapshotError::Sqlite(s) => sqlite(s),
-                SnapshotError::Encode(what) => StoreError::Corrupt {
-                    path: path.clone(),
-                    what,
-                },
-            })?;
-        }
-        tx.commit().map_err(sqlite)
+            if changed {
+                let revision = events.iter().map(|e| e.revision).max().unwrap_or(0);
+                snapshot_if_due(tx, project, revision, scene)?;
+            }
+            Ok(())
+        })
     }
 
     /// The version history of a project: its stored changes, newest first, at most
@@ -441,26 +423,20 @@ impl Store {
         settings: &str,
         data: &[u8],
     ) -> Result<(), StoreError> {
-        let path = self.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let tx = self.conn.transaction().map_err(sqlite)?;
-        tx.execute(
-            "INSERT OR REPLACE INTO solutions (project, scene_revision, settings, data)
-             VALUES (?1, ?2, ?3, ?4)",
-            params![project.0, scene_revision as i64, settings, data],
-        )
-        .map_err(sqlite)?;
-        tx.execute(
-            "DELETE FROM solutions WHERE project = ?1 AND scene_revision NOT IN
-               (SELECT scene_revision FROM solutions WHERE project = ?1
-                ORDER BY scene_revision DESC LIMIT ?2)",
-            params![project.0, KEPT_SOLUTIONS as i64],
-        )
-        .map_err(sqlite)?;
-        tx.commit().map_err(sqlite)
+        self.write(|tx| {
+            tx.execute(
+                "INSERT OR REPLACE INTO solutions (project, scene_revision, settings, data)
+                 VALUES (?1, ?2, ?3, ?4)",
+                params![project.0, scene_revision as i64, settings, data],
+            )?;
+            tx.execute(
+                "DELETE FROM solutions WHERE project = ?1 AND scene_revision NOT IN
+                   (SELECT scene_revision FROM solutions WHERE project = ?1
+                    ORDER BY scene_revision DESC LIMIT ?2)",
+                params![project.0, KEPT_SOLUTIONS as i64],
+            )?;
+            Ok(())
+        })
     }
 
     /// The stored lighting solution of a scene revision: (settings JSON, solution file).
@@ -488,17 +464,6 @@ fn durable(e: &Event) -> bool {
     )
 }
 
-enum SnapshotError {
-    Sqlite(rusqlite::Error),
-    Encode(String),
-}
-
-impl From<rusqlite::Error> for SnapshotError {
-    fn from(e: rusqlite::Error) -> Self {
-        SnapshotError::Sqlite(e)
-    }
-}
-
 /// Writes a snapshot of `scene` at `revision` when [`SNAPSHOT_EVERY`] changes have been
 /// journaled since the last one.
 fn snapshot_if_due(
@@ -506,7 +471,7 @@ fn snapshot_if_due(
     project: ProjectId,
     revision: u64,
     scene: &Scene,
-) -> Result<(), SnapshotError> {
+) -> Result<(), Fail> {
     let last: i64 = tx.query_row(
         "SELECT MAX(revision) FROM snapshots WHERE project = ?1",
         params![project.0],
@@ -520,7 +485,7 @@ fn snapshot_if_due(
     if (since as u64) < SNAPSHOT_EVERY {
         return Ok(());
     }
-    let blob = encode_scene(scene).map_err(SnapshotError::Encode)?;
+    let blob = encode_scene(scene).map_err(Fail::Corrupt)?;
     tx.execute(
         "INSERT INTO snapshots (project, revision, scene_revision, scene) VALUES (?1, ?2, ?3, ?4)",
         params![project.0, revision as i64, scene.revision as i64, blob],

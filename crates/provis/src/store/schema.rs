@@ -109,16 +109,11 @@ pub(super) fn migrate(store: &mut Store) -> Result<(), StoreError> {
         )));
     }
     for (k, step) in MIGRATIONS.iter().enumerate().skip(found as usize) {
-        let path = store.path.clone();
-        let sqlite = |source| StoreError::Sqlite {
-            path: path.clone(),
-            source,
-        };
-        let tx = store.conn.transaction().map_err(sqlite)?;
-        tx.execute_batch(step).map_err(sqlite)?;
-        tx.pragma_update(None, "user_version", (k + 1) as i64)
-            .map_err(sqlite)?;
-        tx.commit().map_err(sqlite)?;
+        store.write(|tx| {
+            tx.execute_batch(step)?;
+            tx.pragma_update(None, "user_version", (k + 1) as i64)?;
+            Ok(())
+        })?;
     }
     Ok(())
 }
