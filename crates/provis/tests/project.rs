@@ -212,6 +212,36 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         "{text}"
     );
 
+    // `provis import` adds a project beside the server's; a second import under the same
+    // name is refused and changes nothing.
+    let scene_file = dir.0.join("hall.wrl");
+    std::fs::write(&scene_file, ROOM.replace("DEF Chair", "DEF Sofa")).expect("written");
+    let import = |name: &str| {
+        common::provis(&[
+            "import",
+            "--data",
+            data.to_str().unwrap(),
+            scene_file.to_str().unwrap(),
+            "--project",
+            name,
+        ])
+    };
+    let run = import("hall");
+    assert!(run.status.success(), "{run:?}");
+    assert!(String::from_utf8_lossy(&run.stderr).contains("/p/hall/"));
+    let again = import("room");
+    assert_eq!(again.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&again.stderr).contains("has a project 'room' already"),
+        "{again:?}"
+    );
+    assert_eq!(import("a b").status.code(), Some(1), "not a project name");
+    let projects = common::provis(&["projects", "--data", data.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&projects.stdout);
+    let names: Vec<&str> = text.lines().filter_map(|l| l.split(' ').next()).collect();
+    assert_eq!(names, ["hall", "room"], "{text}");
+    assert!(text.lines().nth(1).unwrap().contains("revision"), "{text}");
+
     // Exports: now, and the import (revision 0); an unknown revision is an error.
     for (spec, x) in [("room", "1.5"), ("room@0", "")] {
         let out = dir.0.join("out.wrl");
@@ -463,5 +493,196 @@ async fn only_the_stores_users_come_in_with_their_roles() {
     .await;
     assert_eq!(status(&r), 401, "removed: {r}");
     drop(vic);
+    server.stop().await;
+}
+
+/// A second project for the store: the room with a sofa instead of the chair.
+fn hall() -> scene::Scene {
+    let text = ROOM.replace("DEF Chair", "DEF Sofa");
+    let world = vrml97::load_str("hall.wrl", &text, &Default::default()).expect("hall");
+    scene::vrml::from_world(&world, None, &Default::default()).expect("hall scene")
+}
+
+fn move_sofa(x: f32) -> Value {
+    let mut order = move_chair(x);
+    order["object"] = json!("Sofa");
+    order
+}
+
+/// Several projects on one server (issue #23): the store's others at `/p/NAME/`, each with
+/// its own session, revisions, lighting and history; an account of one project finds no
+/// other; a restart serves them all again as they were.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_server_serves_every_project_of_its_store() {
+    let dir = TempDir::new("projects");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    store.create_project("hall", &hall()).expect("hall");
+    let (_, ada) = store.add_user("Ada", Role::Admin).expect("Ada");
+    let (_, hal) = store
+        .add_user_on("Hal", Role::Participant, Some("hall"))
+        .expect("Hal");
+    drop(store);
+    let server = serve(&data).await; // the default project: room
+    let addr = server.local_addr();
+    let base = format!("http://{addr}");
+    let get = |path: &str, token: &str| {
+        let url = format!("{base}{path}");
+        let header = format!("Authorization: Bearer {token}");
+        async move { http("GET", &url, &[header], "").await }
+    };
+
+    // The list: every project for Ada, only the hall for Hal, 401 without a credential.
+    let list: Value =
+        serde_json::from_str(&http_get(&format!("{base}/api/projects"), &ada).await).expect("JSON");
+    let names: Vec<&str> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["hall", "room"], "{list}");
+    assert_eq!(list[1]["default"], true);
+    assert_eq!(list[0]["url"], "/p/hall/");
+    let list: Value =
+        serde_json::from_str(&http_get(&format!("{base}/api/projects"), &hal).await).expect("JSON");
+    assert_eq!(list.as_array().unwrap().len(), 1, "{list}");
+    assert_eq!(list[0]["name"], "hall");
+    assert_eq!(list[0]["role"], "participant");
+    assert_eq!(
+        status(&http("GET", &format!("{base}/api/projects"), &[], "").await),
+        401
+    );
+
+    // The viewer's page under the prefix, and the slash it needs.
+    let r = http("GET", &format!("{base}/p/hall"), &[], "").await;
+    assert_eq!(status(&r), 308, "{r}");
+    assert!(r.to_ascii_lowercase().contains("location: /p/hall/"), "{r}");
+    let r = http("GET", &format!("{base}/p/hall/"), &[], "").await;
+    assert_eq!(status(&r), 200, "{r}");
+    assert!(
+        r.contains("<html") || r.contains("<!doctype"),
+        "the viewer's page"
+    );
+
+    // Each project's scene under its prefix; the default one also at the root.
+    let r = get("/p/hall/api/scene", &ada).await;
+    assert_eq!(status(&r), 200, "{r}");
+    assert!(
+        r.contains("Sofa") && !r.contains("Chair"),
+        "the hall's scene"
+    );
+    let r = get("/api/scene", &ada).await;
+    assert!(
+        r.contains("Chair") && !r.contains("Sofa"),
+        "the room's scene"
+    );
+    assert!(get("/p/room/api/scene", &ada).await.contains("Chair"));
+    // Hal has no room; unknown and malformed names are not found either.
+    for path in ["/api/scene", "/p/room/api/scene", "/p/room/api/history"] {
+        assert_eq!(status(&get(path, &hal).await), 404, "{path} for Hal");
+    }
+    for path in [
+        "/p/nope/api/scene",
+        "/p/a%20b/api/scene",
+        "/p/%zz/api/scene",
+    ] {
+        assert_eq!(status(&get(path, &ada).await), 404, "{path}");
+    }
+    assert_eq!(status(&get("/p/hall/api/scene", &hal).await), 200);
+
+    // WebSocket: Hal joins the hall as a participant; the room lets him not in; a project
+    // the server does not have is refused before the upgrade.
+    let hall_ws = format!("ws://{addr}/p/hall/ws");
+    let (mut hal_ws, welcome) = WsClient::join_url(&hall_ws, "Hal", "admin", &hal)
+        .await
+        .expect("Hal joins the hall");
+    assert_eq!(welcome["role"], "participant");
+    let vrml = welcome["snapshot"]["vrml"].as_str().unwrap();
+    assert!(vrml.contains("DEF Sofa") && !vrml.contains("DEF Chair"));
+    let mut out = WsClient::connect(addr).await.expect("connects");
+    out.send_json(&json!({"type": "hello", "v": 1, "name": "Hal", "token": hal}))
+        .await
+        .expect("sent");
+    let e = out.recv_type("error", WAIT).await.expect("refused");
+    assert_eq!(e["code"], "unauthorized", "{e}");
+    assert!(
+        WsClient::connect_url(&format!("ws://{addr}/p/nope/ws"), &[])
+            .await
+            .is_err()
+    );
+
+    // Revisions, sessions and lighting are each project's own.
+    let (mut ada_room, _) = WsClient::join_with_token(addr, "Ada", "admin", &ada)
+        .await
+        .expect("Ada joins the room");
+    ada_room.order(1, move_chair(0.5)).await.expect("sent");
+    let ok = ada_room
+        .recv_until(WAIT, |m| m["id"] == 1)
+        .await
+        .expect("reply");
+    assert_eq!(ok["type"], "accepted", "{ok}");
+    hal_ws.order(1, move_sofa(1.5)).await.expect("sent");
+    let ok = hal_ws
+        .recv_until(WAIT, |m| m["id"] == 1)
+        .await
+        .expect("reply");
+    let moved = ok["revision"].as_u64().expect("a revision");
+    assert_eq!(ok["type"], "accepted", "{ok}");
+    let lit = hal_ws
+        .recv_until(WAIT, |m| {
+            let text = m.to_string();
+            assert!(
+                !text.contains("Chair") && !text.contains("Ada"),
+                "a room event in the hall: {text}"
+            );
+            m["type"] == "lighting"
+                && m["status"]["state"] == "converged"
+                && m["status"]["scene_revision"].as_u64() >= Some(1)
+        })
+        .await
+        .expect("the hall's lighting converges");
+    let lit_revision = lit["status"]["scene_revision"].clone();
+    let lit: Value =
+        serde_json::from_str(&http_get(&format!("{base}/p/hall/api/lighting"), &hal).await)
+            .expect("JSON");
+    assert_eq!(lit["scene_revision"], lit_revision, "{lit}");
+    // Nothing of the hall reached the room's client.
+    while let Ok(m) = ada_room.recv(Duration::from_millis(300)).await {
+        assert!(
+            !m.to_string().contains("Sofa") && !m.to_string().contains("Hal"),
+            "a hall event in the room: {m}"
+        );
+    }
+    let history: Value =
+        serde_json::from_str(&http_get(&format!("{base}/p/hall/api/history"), &ada).await)
+            .expect("JSON");
+    assert_eq!(history.as_array().unwrap().len(), 1, "{history}");
+    assert_eq!(history[0]["author"], "Hal");
+    assert_eq!(history[0]["targets"][0], "Sofa");
+    drop((hal_ws, ada_room, out));
+    server.stop().await;
+
+    // After a restart both are served as they were left.
+    let server = serve(&data).await;
+    let addr = server.local_addr();
+    let (_, welcome) = WsClient::join_url(
+        &format!("ws://{addr}/p/hall/ws"),
+        "Hal",
+        "participant",
+        &hal,
+    )
+    .await
+    .expect("Hal joins again");
+    let vrml = welcome["snapshot"]["vrml"].as_str().unwrap();
+    assert!(
+        vrml.contains("translation 1.5 0 0"),
+        "the sofa where Hal left it: {vrml}"
+    );
+    assert!(
+        welcome["snapshot"]["revision"].as_u64() > Some(moved),
+        "the hall's revisions continue: {}",
+        welcome["snapshot"]["revision"]
+    );
     server.stop().await;
 }

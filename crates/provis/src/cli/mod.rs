@@ -87,6 +87,9 @@ enum Command {
     History(project::HistoryArgs),
     /// The projects of a data folder's store.
     Projects(project::ProjectsArgs),
+    /// Import a scene file as a new project of a data folder's store (a running server
+    /// serves it at /p/NAME/).
+    Import(project::ImportArgs),
     /// The accounts of a data folder: add, list, remove, grant, invite.
     User {
         #[command(subcommand)]
@@ -132,6 +135,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Export(args) => project::export(&args),
         Command::History(args) => project::history(&args),
         Command::Projects(args) => project::projects(&args),
+        Command::Import(args) => project::import(&args),
         Command::User { command } => user::run(command),
         Command::Bench { which } => bench::run(which),
     }

@@ -1,5 +1,6 @@
 //! The stored projects of a data folder (`provis serve --data DIR`):
-//! `provis projects --data DIR`, `provis history --data DIR PROJECT` and
+//! `provis import --data DIR SCENE [--project NAME]`, `provis projects --data DIR`,
+//! `provis history --data DIR PROJECT` and
 //! `provis export --data DIR PROJECT[@REV] OUT` (VRML97, or Radiance when OUT ends in
 //! `.rad`). They read the store beside a running server (SQLite's WAL lets them).
 
@@ -48,6 +49,19 @@ pub struct ProjectsArgs {
     /// One JSON object per project, one per line.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `provis import`'s options.
+#[derive(clap::Args, Debug)]
+pub struct ImportArgs {
+    /// The data folder holding the store (made if absent).
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// The scene file (VRML97 or MGF).
+    pub scene: PathBuf,
+    /// The project's name (default: the scene file's name without extension).
+    #[arg(long, value_name = "NAME")]
+    pub project: Option<String>,
 }
 
 /// `PROJECT` or `PROJECT@REV`.
@@ -161,6 +175,34 @@ pub fn projects(args: &ProjectsArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `provis import`: a new project of the store, served by a running `provis serve
+/// --data DIR` at `/p/NAME/` from the next request on.
+pub fn import(args: &ImportArgs) -> anyhow::Result<ExitCode> {
+    let name = match &args.project {
+        Some(name) => super::serve::check_project_name(name)?,
+        None => super::serve::project_name(&args.scene),
+    };
+    let mut store = Store::open(&args.data)?;
+    if store.project(&name)?.is_some() {
+        anyhow::bail!(
+            "{} has a project '{name}' already: choose another name with --project NAME",
+            args.data.display()
+        );
+    }
+    let scene = super::read::load(&args.scene, &Default::default())
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot load {}", args.scene.display()))?;
+    store
+        .create_project(&name, &scene)
+        .with_context(|| format!("cannot import project '{name}'"))?;
+    eprintln!(
+        "project '{name}': imported {} into {} (served at /p/{name}/)",
+        args.scene.display(),
+        store.path().display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -1,7 +1,8 @@
 //! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR] [--project NAME] [--budget TIME]
 //! [--accuracy E] [--max-iterations N]` (DESIGN §5): the collaborative session; the viewer
 //! is at http://ADDR/. The project is kept in `DIR/provis.sqlite` (`./provis-data` by
-//! default): imported from SCENE the first time, loaded from the store afterwards.
+//! default): imported from SCENE the first time, loaded from the store afterwards. The
+//! store's other projects are served too, each at http://ADDR/p/NAME/.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -104,8 +105,9 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 
 /// What `provis serve` serves.
 enum Start {
-    /// A stored project, and the first admin's invitation when it has no users.
-    Project(Box<Project>, Option<provis::store::Invitation>),
+    /// A stored project, the store's others, and the first admin's invitation when it has
+    /// no users.
+    Project(Box<Project>, Vec<String>, Option<provis::store::Invitation>),
     /// A scene in memory (`--ephemeral`).
     Memory(Box<scene::Scene>),
 }
@@ -162,13 +164,22 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         } else {
             None
         };
-        Start::Project(Box::new(project), first_admin)
+        let others = project
+            .store
+            .projects()?
+            .into_iter()
+            .map(|p| p.name)
+            .filter(|n| *n != name)
+            .collect();
+        Start::Project(Box::new(project), others, first_admin)
     };
     runtime()?.block_on(async move {
         let mut first_admin = None;
+        let mut others = Vec::new();
         let (server, what) = match start {
-            Start::Project(project, admin) => {
+            Start::Project(project, also, admin) => {
                 first_admin = admin;
+                others = also;
                 let what = format!("project '{}'", project.name);
                 (Server::start_project(*project, config).await?, what)
             }
@@ -178,6 +189,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             ),
         };
         println!("Provis session on {what}: {}  (Ctrl-C stops)", server.url());
+        for name in others {
+            println!("  also project '{name}': {}p/{name}/", server.url());
+        }
         if let Some(inv) = first_admin {
             println!(
                 "No accounts yet: open this one-time link to sign in as the first admin (valid 24 h): {}",

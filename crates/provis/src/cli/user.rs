@@ -13,14 +13,18 @@ use super::serve::RoleArg;
 /// `provis user`'s sub-commands.
 #[derive(clap::Subcommand, Debug)]
 pub enum UserCommand {
-    /// Add a user with a role on every project (a grant changes it on one); prints their
-    /// token (for `Authorization: Bearer` and the WebSocket `hello`) as the last line.
+    /// Add a user with a role on every project (a grant changes it on one), or on one
+    /// project only; prints their token (for `Authorization: Bearer` and the WebSocket
+    /// `hello`) as the last line.
     Add {
         /// The user's name (the avatar's).
         name: String,
         /// Their role.
         #[arg(long)]
         role: RoleArg,
+        /// Only on this project: no other project of the store is open to them.
+        #[arg(long)]
+        project: Option<String>,
         #[command(flatten)]
         data: DataArg,
     },
@@ -58,7 +62,7 @@ pub enum UserCommand {
         /// The role it grants.
         #[arg(long)]
         role: RoleArg,
-        /// Only on this project (the viewer role elsewhere); every project when absent.
+        /// Only on this project (no other is open to them); every project when absent.
         #[arg(long)]
         project: Option<String>,
         /// How long it stays valid: `30m`, `12h`, `7d`.
@@ -103,13 +107,20 @@ fn parse_duration_ms(text: &str) -> Result<i64, String> {
 /// Runs `provis user …`.
 pub fn run(command: UserCommand) -> anyhow::Result<ExitCode> {
     match command {
-        UserCommand::Add { name, role, data } => {
+        UserCommand::Add {
+            name,
+            role,
+            project,
+            data,
+        } => {
             let mut store = Store::open(&data.data)?;
-            let (user, token) = store.add_user(&name, Role::from(role))?;
+            let role = Role::from(role);
+            let (user, token) = store.add_user_on(&name, role, project.as_deref())?;
             eprintln!(
-                "added {} ({}); their token follows, shown once:",
+                "added {} ({} on {}); their token follows, shown once:",
                 user.name,
-                user.role.as_str()
+                role.as_str(),
+                project.as_deref().unwrap_or("every project")
             );
             println!("{token}");
         }
@@ -129,7 +140,8 @@ pub fn run(command: UserCommand) -> anyhow::Result<ExitCode> {
                     } else {
                         format!(" ({})", grants.join(", "))
                     };
-                    println!("{:<24} {}{grants}", u.name, u.role.as_str());
+                    let role = u.role.map_or("none", Role::as_str);
+                    println!("{:<24} {role}{grants}", u.name);
                 }
             }
         }

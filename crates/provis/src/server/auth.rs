@@ -6,6 +6,11 @@
 //! for less, never more. `/api/*`, `/textures/*` and `/docs/*` answer 401 without a
 //! credential; the WebSocket answers `hello` with an `unauthorized` error and closes.
 //!
+//! Accounts are the store's, for all its projects: a user's role on project `NAME` is their
+//! grant there, else their role everywhere; an account of some projects only (an invitation
+//! for one project) has no other open to it — those answer 404, as a project the server
+//! does not have.
+//!
 //! A server in memory (no store) or started `--open` lets anyone in with the role asked for,
 //! capped by `--max-role`, as before identity existed.
 
@@ -20,9 +25,10 @@ use axum::response::{Html, IntoResponse, Response};
 use axum::Form;
 use serde::Deserialize;
 
+use super::projects::ProjectName;
 use super::AppState;
 use crate::session::Role;
-use crate::store::{Store, StoreError, SESSION_DAYS};
+use crate::store::{Store, StoreError, UserInfo, SESSION_DAYS};
 
 /// The browser session's cookie.
 pub const COOKIE: &str = "provis_session";
@@ -31,7 +37,7 @@ pub const COOKIE: &str = "provis_session";
 /// user is out within this time).
 const CACHE_TTL: Duration = Duration::from_secs(5);
 
-/// An identified user on this server's project.
+/// An identified user on one project.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Identity {
     /// The account's name.
@@ -54,16 +60,14 @@ pub(crate) enum Gate {
 /// Credentials checked against the store (its own connection), with a short cache.
 pub(crate) struct Accounts {
     store: Mutex<Store>,
-    project: String,
-    cache: Mutex<HashMap<String, (Option<Identity>, Instant)>>,
+    cache: Mutex<HashMap<String, (Option<UserInfo>, Instant)>>,
 }
 
 impl Accounts {
-    /// Credentials of `store` for `project`.
-    pub fn new(store: Store, project: &str) -> Accounts {
+    /// Credentials of `store`.
+    pub fn new(store: Store) -> Accounts {
         Accounts {
             store: Mutex::new(store),
-            project: project.to_string(),
             cache: Mutex::default(),
         }
     }
@@ -72,8 +76,8 @@ impl Accounts {
         self.store.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Who holds `token` on this project, if anyone.
-    pub fn identify(&self, token: &str) -> Option<Identity> {
+    /// Who holds `token`, if anyone.
+    pub fn user(&self, token: &str) -> Option<UserInfo> {
         // Tokens are 64 hex digits: anything else is no token (and costs no query).
         if token.len() != 64 || !token.bytes().all(|b| b.is_ascii_hexdigit()) {
             return None;
@@ -90,10 +94,7 @@ impl Accounts {
             }
         }
         let who = match self.store().authenticate(token) {
-            Ok(found) => found.map(|c| Identity {
-                role: c.user.role_on(&self.project),
-                name: c.user.name,
-            }),
+            Ok(found) => found.map(|c| c.user),
             Err(e) => {
                 eprintln!("provis serve: cannot check a credential: {e}");
                 None
@@ -105,6 +106,15 @@ impl Accounts {
         }
         cache.insert(key, (who.clone(), Instant::now()));
         who
+    }
+
+    /// Who holds `token` and their role on `project`, if it is open to them.
+    pub fn identify(&self, token: &str, project: &str) -> Option<Identity> {
+        let user = self.user(token)?;
+        Some(Identity {
+            role: user.role_on(project)?,
+            name: user.name,
+        })
     }
 }
 
@@ -129,24 +139,43 @@ pub(crate) fn credential(headers: &HeaderMap) -> Option<String> {
         .map(|(_, v)| v.to_string())
 }
 
-/// Who a request is from, under the gate (`None` under an open gate).
-pub(crate) fn identify(gate: &Gate, headers: &HeaderMap) -> Option<Identity> {
+/// Who a request is from on `project`, under the gate (`None` under an open gate, or when
+/// the project is not open to them).
+pub(crate) fn identify(
+    gate: &Gate,
+    headers: &HeaderMap,
+    project: Option<&str>,
+) -> Option<Identity> {
     match gate {
         Gate::Open { .. } => None,
-        Gate::Accounts(a) => credential(headers).and_then(|t| a.identify(&t)),
+        Gate::Accounts(a) => {
+            credential(headers).and_then(|t| project.and_then(|p| a.identify(&t, p)))
+        }
     }
 }
 
-/// Middleware of the data routes: 401 without a valid credential under accounts.
+/// The answer to a request without a valid credential.
+pub(crate) fn unauthorized() -> Response {
+    (
+        StatusCode::UNAUTHORIZED,
+        [(header::WWW_AUTHENTICATE, "Bearer realm=\"provis\"")],
+        "sign in: an invitation link, or Authorization: Bearer TOKEN (provis user add)",
+    )
+        .into_response()
+}
+
+/// Middleware of the data routes: under accounts, 401 without a valid credential, and 404
+/// for a project not open to its holder (as for one the server does not have: the answer
+/// tells nobody which projects exist).
 pub(crate) async fn require(State(app): State<AppState>, request: Request, next: Next) -> Response {
-    if let Gate::Accounts(_) = app.gate.as_ref() {
-        if identify(&app.gate, request.headers()).is_none() {
-            return (
-                StatusCode::UNAUTHORIZED,
-                [(header::WWW_AUTHENTICATE, "Bearer realm=\"provis\"")],
-                "sign in: an invitation link, or Authorization: Bearer TOKEN (provis user add)",
-            )
-                .into_response();
+    if let Gate::Accounts(a) = app.gate.as_ref() {
+        let Some(user) = credential(request.headers()).and_then(|t| a.user(&t)) else {
+            return unauthorized();
+        };
+        let asked = request.extensions().get::<ProjectName>();
+        let project = app.projects.name_of(asked).unwrap_or_default();
+        if user.role_on(project).is_none() {
+            return super::projects::Unavailable::Unknown(project.to_string()).into_response();
         }
     }
     next.run(request).await
@@ -245,14 +274,25 @@ pub(crate) async fn redeem(
     let Some(a) = accounts(&app) else {
         return no_invitations();
     };
-    let redeemed = a.store().redeem(&token, &form.name);
+    let (project, redeemed) = {
+        let mut store = a.store();
+        let project = store.invitation(&token).ok().flatten().and_then(|(_, p)| p);
+        (project, store.redeem(&token, &form.name))
+    };
+    // An invitation for another project than the default one goes to its page.
+    let to = match project {
+        Some(p) if app.projects.default_name() != Some(p.as_str()) => {
+            super::projects::project_path(&p)
+        }
+        _ => "/".to_string(),
+    };
     match redeemed {
         Ok((_, session)) => {
             let cookie = format!(
                 "{COOKIE}={session}; HttpOnly; SameSite=Strict; Path=/; Max-Age={}",
                 SESSION_DAYS * 86_400
             );
-            let mut response = (StatusCode::SEE_OTHER, [(header::LOCATION, "/")]).into_response();
+            let mut response = (StatusCode::SEE_OTHER, [(header::LOCATION, to)]).into_response();
             if let Ok(v) = HeaderValue::from_str(&cookie) {
                 response.headers_mut().insert(header::SET_COOKIE, v);
             }

@@ -31,9 +31,15 @@ impl WsClient {
         addr: std::net::SocketAddr,
         headers: &[(&str, &str)],
     ) -> anyhow::Result<WsClient> {
+        WsClient::connect_url(&format!("ws://{addr}/ws"), headers).await
+    }
+
+    /// Connects to a WebSocket URL (such as `ws://ADDR/p/NAME/ws`, a project of a server
+    /// of several) with extra request headers.
+    pub async fn connect_url(url: &str, headers: &[(&str, &str)]) -> anyhow::Result<WsClient> {
         use tokio_tungstenite::tungstenite::client::IntoClientRequest;
         use tokio_tungstenite::tungstenite::http::{HeaderName, HeaderValue};
-        let mut request = format!("ws://{addr}/ws").into_client_request()?;
+        let mut request = url.into_client_request()?;
         for (name, value) in headers {
             request.headers_mut().insert(
                 HeaderName::from_bytes(name.as_bytes())?,
@@ -42,8 +48,22 @@ impl WsClient {
         }
         let (socket, _) = tokio_tungstenite::connect_async(request)
             .await
-            .with_context(|| format!("cannot connect to ws://{addr}/ws"))?;
+            .with_context(|| format!("cannot connect to {url}"))?;
         Ok(WsClient { socket })
+    }
+
+    /// Connects to a WebSocket URL and joins with a credential: returns the `welcome`.
+    pub async fn join_url(
+        url: &str,
+        name: &str,
+        role: &str,
+        token: &str,
+    ) -> anyhow::Result<(WsClient, Value)> {
+        let mut c = WsClient::connect_url(url, &[]).await?;
+        c.send_json(&serde_json::json!({"type": "hello", "v": 1, "name": name, "role": role, "token": token}))
+            .await?;
+        let welcome = c.recv_type("welcome", Duration::from_secs(30)).await?;
+        Ok((c, welcome))
     }
 
     /// Connects and joins with a credential (`token` in `hello`): returns the `welcome`.

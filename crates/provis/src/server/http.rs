@@ -4,14 +4,17 @@
 
 use axum::body::Body;
 use axum::extract::{Path, Query, State};
-use axum::http::{header, StatusCode};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
+use super::auth::{self, Gate};
 use super::hub::lock;
 use super::mesh::scene_mesh;
+use super::projects::{project_path, Current, Live};
 use super::texture::{encode_png, encode_texture, TextureFormat};
 use super::AppState;
+use crate::session::Role;
 use crate::store::{Store, StoreError};
 
 fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
@@ -29,8 +32,8 @@ fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
 }
 
 /// `GET /api/scene`.
-pub(crate) async fn scene(State(app): State<AppState>) -> Response {
-    let layout = app.store.layout();
+pub(crate) async fn scene(Current(app): Current) -> Response {
+    let layout = app.textures.layout();
     let mesh = {
         let hub = lock(&app.hub);
         scene_mesh(hub.session.scene(), &layout)
@@ -39,7 +42,7 @@ pub(crate) async fn scene(State(app): State<AppState>) -> Response {
 }
 
 /// `GET /api/lighting`.
-pub(crate) async fn lighting(State(app): State<AppState>) -> Response {
+pub(crate) async fn lighting(Current(app): Current) -> Response {
     // What the WebSocket clients were told last (the hub's, in event order).
     let status = lock(&app.hub).lighting().cloned();
     json(&status, "no-cache")
@@ -55,7 +58,7 @@ pub(crate) struct TextureQuery {
 /// (`Desk1/Top/Shape1`): the version is the last segment, the name everything before it,
 /// percent-encoded or not.
 pub(crate) async fn texture(
-    State(app): State<AppState>,
+    Current(app): Current,
     Path(path): Path<String>,
     Query(query): Query<TextureQuery>,
 ) -> Response {
@@ -81,7 +84,7 @@ pub(crate) async fn texture(
                 .into_response()
         }
     };
-    let Some(image) = app.store.get(&name, number) else {
+    let Some(image) = app.textures.get(&name, number) else {
         return (
             StatusCode::NOT_FOUND,
             format!("no texture `{name}` at version {number}"),
@@ -126,7 +129,7 @@ fn no_history() -> Response {
 
 /// The store's file and the project's name, for a read on a connection of its own (off
 /// the session's lock: a past revision takes a replay).
-fn project_of(app: &AppState) -> Option<(std::path::PathBuf, String)> {
+fn project_of(app: &Live) -> Option<(std::path::PathBuf, String)> {
     let hub = lock(&app.hub);
     hub.durable
         .as_ref()
@@ -135,7 +138,7 @@ fn project_of(app: &AppState) -> Option<(std::path::PathBuf, String)> {
 
 /// Runs a read of the project's store on a blocking thread.
 async fn read_store<T: Send + 'static>(
-    app: &AppState,
+    app: &Live,
     read: impl FnOnce(&Store, &str) -> Result<T, StoreError> + Send + 'static,
 ) -> Option<Result<T, StoreError>> {
     let (path, name) = project_of(app)?;
@@ -153,10 +156,7 @@ async fn read_store<T: Send + 'static>(
 
 /// `GET /api/history?limit=N&before=REV`: the project's stored changes, newest first
 /// (at most 500 a page).
-pub(crate) async fn history(
-    State(app): State<AppState>,
-    Query(query): Query<HistoryQuery>,
-) -> Response {
+pub(crate) async fn history(Current(app): Current, Query(query): Query<HistoryQuery>) -> Response {
     let limit = query.limit.unwrap_or(100).min(500);
     let before = query.before;
     match read_store(&app, move |s, name| s.history(name, limit, before)).await {
@@ -168,7 +168,7 @@ pub(crate) async fn history(
 
 /// `GET /api/revisions/{rev}` (`.wrl` optional): the scene as it was at a past session
 /// revision, as VRML97 (read-only: opening it changes nothing).
-pub(crate) async fn revision(State(app): State<AppState>, Path(rev): Path<String>) -> Response {
+pub(crate) async fn revision(Current(app): Current, Path(rev): Path<String>) -> Response {
     let Ok(revision) = rev.trim_end_matches(".wrl").parse::<u64>() else {
         return (StatusCode::NOT_FOUND, "/api/revisions/{revision}.wrl").into_response();
     };
@@ -190,4 +190,62 @@ pub(crate) async fn revision(State(app): State<AppState>, Path(rev): Path<String
         }
         Some(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
     }
+}
+
+/// A project, as `/api/projects` lists it.
+#[derive(Debug, Serialize)]
+pub(crate) struct ProjectEntry {
+    /// Its name.
+    name: String,
+    /// Its page, `/p/NAME/` (the default project's is also `/`).
+    url: String,
+    /// Its last stored revision.
+    revision: u64,
+    /// The requester's role there (under an open gate: the highest one may ask for).
+    role: Role,
+    /// Whether it is the server's default project (the one at `/`).
+    default: bool,
+}
+
+/// `GET /api/projects`: the store's projects open to the requester, by name (404 on a
+/// server in memory; 401 without a credential under accounts).
+pub(crate) async fn projects(State(app): State<AppState>, headers: HeaderMap) -> Response {
+    let user = match app.gate.as_ref() {
+        Gate::Open { max_role } => Err(*max_role),
+        Gate::Accounts(a) => match auth::credential(&headers).and_then(|t| a.user(&t)) {
+            Some(user) => Ok(user),
+            None => return auth::unauthorized(),
+        },
+    };
+    let listed = {
+        let Some(store) = app.projects.catalogue() else {
+            return (
+                StatusCode::NOT_FOUND,
+                "this server has one project, in memory (--ephemeral)",
+            )
+                .into_response();
+        };
+        store.projects()
+    };
+    let listed = match listed {
+        Ok(listed) => listed,
+        Err(e) => return (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    };
+    let entries: Vec<ProjectEntry> = listed
+        .into_iter()
+        .filter_map(|p| {
+            let role = match &user {
+                Err(max_role) => *max_role,
+                Ok(user) => user.role_on(&p.name)?,
+            };
+            Some(ProjectEntry {
+                url: project_path(&p.name),
+                default: app.projects.default_name() == Some(p.name.as_str()),
+                revision: p.revision,
+                role,
+                name: p.name,
+            })
+        })
+        .collect();
+    json(&entries, "no-store")
 }

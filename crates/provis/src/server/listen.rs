@@ -12,8 +12,11 @@ use std::net::IpAddr;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use std::convert::Infallible;
+
 use axum::body::Body;
-use axum::Router;
+use axum::http::Request;
+use axum::response::Response;
 use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
 use hyper_util::server::conn::auto::Builder;
 use tokio::net::TcpListener;
@@ -74,9 +77,16 @@ impl Drop for Slot {
     }
 }
 
-/// Serves `app` on `listener` until this future is dropped (which closes the HTTP
-/// connections it serves).
-pub(crate) async fn serve(listener: TcpListener, app: Router, limits: Limits) {
+/// Serves `app` (the router, with what wraps it) on `listener` until this future is dropped
+/// (which closes the HTTP connections it serves).
+pub(crate) async fn serve<S>(listener: TcpListener, app: S, limits: Limits)
+where
+    S: tower::Service<Request<Body>, Response = Response, Error = Infallible>
+        + Clone
+        + Send
+        + 'static,
+    S::Future: Send + 'static,
+{
     let counts = Arc::new(Counts::default());
     let mut connections = tokio::task::JoinSet::new();
     loop {

@@ -13,7 +13,9 @@
 //! Routes (viewer/SERVER_API.md has the formats): `/` and the viewer's files (including
 //! `viewer/node_modules/`, for the import map), `/ws` (docs/protocol.md), `/api/scene`,
 //! `/api/lighting`, `/api/history`, `/api/revisions/{rev}.wrl` (a past revision, VRML97),
-//! `/textures/{name}/{version}` (immutable), `/docs/{path}`.
+//! `/textures/{name}/{version}` (immutable), `/docs/{path}` — the default project's; the
+//! same under `/p/NAME/` for every project of the store ([`projects`]), and `/api/projects`
+//! (the list), `/invite/{token}`, `/signout`.
 
 mod auth;
 pub mod client;
@@ -24,14 +26,15 @@ mod listen;
 mod mesh;
 pub mod origin;
 mod project;
+mod projects;
 pub mod rate;
 mod texture;
 mod ws;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::sync::Arc;
+use std::time::Duration;
 
 use anyhow::Context;
 use axum::routing::get;
@@ -43,11 +46,11 @@ use viper::{EntityKind, Sensors, StimulusKind};
 
 use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
+use projects::{Live, Projects};
 
 pub use mesh::{scene_mesh, MeshObject, SceneMesh};
 pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
-use hub::{Durable, Hub};
 pub use listen::Limits;
 pub use project::Project;
 use project::StoreArchive;
@@ -110,8 +113,8 @@ pub fn default_viewer_dir() -> PathBuf {
 /// What every route handler shares.
 #[derive(Clone)]
 pub(crate) struct AppState {
-    pub hub: Arc<Mutex<Hub>>,
-    pub store: Arc<TextureStore>,
+    /// The projects, each with its session and lighting ([`projects`]).
+    pub projects: Arc<Projects>,
     /// Who may come in ([`auth`]).
     pub gate: Arc<auth::Gate>,
     pub next_connection: Arc<std::sync::atomic::AtomicU64>,
@@ -127,7 +130,7 @@ pub struct Server {
     addr: SocketAddr,
     shutdown: Option<oneshot::Sender<()>>,
     task: Option<tokio::task::JoinHandle<()>>,
-    bus: Option<BusThread>,
+    projects: Arc<Projects>,
 }
 
 /// The viper bus lives on a thread of its own (entities are not `Send` futures); dropping
@@ -202,70 +205,40 @@ impl Server {
         let gate = auth::Gate::Open {
             max_role: config.max_role,
         };
-        Server::launch(session, scene, None, gate, config).await
+        let live = Live::start(None, session, scene, None, config.lighting.clone())?;
+        Server::launch(Projects::memory(live), gate, config).await
     }
 
-    /// Starts a durable session on a stored project: every accepted scene change and chat
+    /// Starts a durable session on a stored project, and serves the store's other projects
+    /// under `/p/NAME/` (each opened on first use): every accepted scene change and chat
     /// line is committed to the store before it is announced, revisions continue after the
     /// stored ones, and the lighting starts from the solution kept for the scene's
     /// revision when there is one.
     pub async fn start_project(project: Project, config: ServerConfig) -> anyhow::Result<Server> {
-        let chat = project
-            .chat
-            .iter()
-            .map(|c| (c.author.clone(), c.text.clone()));
-        let mut session = Session::resume(
-            project.scene.clone(),
-            config.session.clone(),
-            project.revision,
-            chat,
-        );
-        session.set_profiles(project.profiles.clone());
-        let archive = StoreArchive {
-            store: crate::store::Store::open_file(project.store.path())?,
-            project: project.id,
-        };
+        let path = project.store.path().to_path_buf();
         let gate = if config.open {
             auth::Gate::Open {
                 max_role: config.max_role,
             }
         } else {
-            let store = crate::store::Store::open_file(project.store.path())?;
-            auth::Gate::Accounts(Box::new(auth::Accounts::new(store, &project.name)))
+            auth::Gate::Accounts(Box::new(auth::Accounts::new(
+                crate::store::Store::open_file(&path)?,
+            )))
         };
-        let durable = Durable {
-            store: project.store,
-            project: project.id,
-            name: project.name,
-            broken: None,
-        };
-        Server::launch(
-            session,
-            project.scene,
-            Some((durable, archive)),
-            gate,
-            config,
-        )
-        .await
+        let live = Live::start_project(project, config.session.clone(), config.lighting.clone())?;
+        let projects =
+            Projects::stored(live, path, config.session.clone(), config.lighting.clone())?;
+        Server::launch(projects, gate, config).await
     }
 
     async fn launch(
-        session: Session,
-        scene: Scene,
-        durable: Option<(Durable, StoreArchive)>,
+        projects: Projects,
         gate: auth::Gate,
         config: ServerConfig,
     ) -> anyhow::Result<Server> {
-        let store = Arc::new(TextureStore::new());
-        let (durable, archive) = durable.unzip();
-        let (bus, out, inbox) = start_bus(scene, config.lighting.clone(), store.clone(), archive)?;
-        let mut hub = Hub::new(session, out, Instant::now());
-        hub.durable = durable;
-        let hub = Arc::new(Mutex::new(hub));
-        hub::spawn_sensor(hub.clone(), inbox);
+        let projects = Arc::new(projects);
         let state = AppState {
-            hub: hub.clone(),
-            store,
+            projects: projects.clone(),
             gate: Arc::new(gate),
             hello_timeout: config.hello_timeout,
             next_connection: Arc::default(),
@@ -285,6 +258,7 @@ impl Server {
             ));
         let app = Router::new()
             .route("/ws", get(ws::route))
+            .route("/api/projects", get(http::projects))
             .route("/invite/{token}", get(auth::invitation).post(auth::redeem))
             .route("/signout", axum::routing::post(auth::sign_out))
             .merge(data);
@@ -297,29 +271,21 @@ impl Server {
             .fallback_service(ServeDir::new(&config.viewer_dir))
             .with_state(state)
             .layer(axum::middleware::from_fn_with_state(allowed, origin::guard));
+        // `/p/NAME/…` is rewritten before routing (a layer of the router would run after).
+        let app = tower::Layer::layer(&axum::middleware::from_fn(projects::route_project), app);
         let (shutdown, stop) = oneshot::channel::<()>();
-        let ticker = hub.clone();
         let task = tokio::spawn(async move {
-            // Leases lapse on the session clock: announce them twice a second.
-            let tick = tokio::spawn(async move {
-                let mut every = tokio::time::interval(Duration::from_millis(500));
-                loop {
-                    every.tick().await;
-                    hub::tick(&ticker);
-                }
-            });
             let limits = config.connections;
             tokio::select! {
                 _ = listen::serve(listener, app, limits) => {}
                 _ = stop => {}
             }
-            tick.abort();
         });
         Ok(Server {
             addr,
             shutdown: Some(shutdown),
             task: Some(task),
-            bus: Some(bus),
+            projects,
         })
     }
 
@@ -353,9 +319,9 @@ impl Server {
             t.abort();
             let _ = t.await;
         }
-        if let Some(bus) = self.bus.take() {
-            let _ = tokio::task::spawn_blocking(move || drop(bus)).await;
-        }
+        // The last holder of an open project joins its lighting entity.
+        let open = self.projects.take_all();
+        let _ = tokio::task::spawn_blocking(move || drop(open)).await;
     }
 }
 

@@ -7,18 +7,19 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::State;
+use axum::extract::{Extension, State};
 use axum::http::HeaderMap;
-use axum::response::Response;
+use axum::response::{IntoResponse, Response};
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::{mpsc, Notify};
 
 use super::auth::{self, Gate, Identity};
 use super::hub::{lock, Client, Outgoing, OUTBOX_CAPACITY};
+use super::projects::{Live, ProjectName, Unavailable};
 use super::rate::{self, Limits};
 use super::AppState;
 use crate::protocol::{decode_client, encode_server, ClientMessage, ErrorCode, ServerMessage};
-use crate::protocol::{MAX_MESSAGE_BYTES, VERSION};
+use crate::protocol::{Resume, MAX_MESSAGE_BYTES, VERSION};
 use crate::session::{Order, Role, UserId};
 
 /// Frames larger than this close the connection (the WebSocket layer's own limit);
@@ -26,22 +27,37 @@ use crate::session::{Order, Role, UserId};
 /// connection goes on.
 pub(crate) const MAX_FRAME_BYTES: usize = 4 * MAX_MESSAGE_BYTES;
 
-/// `GET /ws`.
+/// `GET /ws` (and `/p/NAME/ws`). The project is opened at `hello`, once its user is known
+/// to be let in (an upgrade without credentials costs no project an opening).
 pub(crate) async fn route(
     ws: WebSocketUpgrade,
     State(app): State<AppState>,
+    asked: Option<Extension<ProjectName>>,
     headers: HeaderMap,
 ) -> Response {
+    let asked = asked.map(|Extension(p)| p);
+    let project = app.projects.name_of(asked.as_ref()).map(str::to_string);
+    if let Some(p) = &project {
+        if !app.projects.has(p) {
+            return Unavailable::Unknown(p.clone()).into_response();
+        }
+    }
     // The credential of the upgrade request (cookie or Bearer), checked once here.
-    let identity = auth::identify(&app.gate, &headers);
+    let identity = auth::identify(&app.gate, &headers, project.as_deref());
     ws.max_message_size(MAX_FRAME_BYTES)
         .max_frame_size(MAX_FRAME_BYTES)
-        .on_upgrade(move |socket| connection(socket, app, identity))
+        .on_upgrade(move |socket| connection(socket, app, asked, project, identity))
 }
 
 /// The reader's state.
 struct Connection {
     id: u64,
+    /// The project asked for (`None`: the default).
+    asked: Option<ProjectName>,
+    /// Its name (`None` on a server in memory).
+    project: Option<String>,
+    /// The project, once joined.
+    live: Option<Arc<Live>>,
     user: Option<UserId>,
     tx: mpsc::Sender<Outgoing>,
     dropped: Arc<Notify>,
@@ -79,9 +95,26 @@ enum Flow {
         user: UserId,
         tree: String,
     },
+    /// A `hello` let in: the project is opened (if it is not yet), then joined.
+    Join(Box<Join>),
 }
 
-async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>) {
+/// Who joins, once let in.
+#[derive(PartialEq, Eq)]
+struct Join {
+    name: String,
+    role: Role,
+    account: Option<String>,
+    resume: Option<Resume>,
+}
+
+async fn connection(
+    socket: WebSocket,
+    app: AppState,
+    asked: Option<ProjectName>,
+    project: Option<String>,
+    identity: Option<Identity>,
+) {
     let (mut sink, mut stream) = socket.split();
     let (tx, mut rx) = mpsc::channel::<Outgoing>(OUTBOX_CAPACITY);
     let writer = tokio::spawn(async move {
@@ -105,6 +138,9 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
     });
     let mut conn = Connection {
         id: app.next_connection.fetch_add(1, Ordering::Relaxed),
+        asked,
+        project,
+        live: None,
         user: None,
         tx,
         dropped: Arc::new(Notify::new()),
@@ -127,9 +163,21 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
         let flow = match frame {
             Some(Ok(Message::Text(text))) => match on_text(&app, &mut conn, text.as_str()) {
                 Flow::Edit { id, user, tree } => {
-                    edit(&app, &conn, id, user, tree).await;
+                    edit(&conn, id, user, tree).await;
                     Flow::Continue
                 }
+                Flow::Join(join) => match app.projects.get(conn.asked.as_ref()).await {
+                    Ok(live) => self::join(live, &mut conn, *join),
+                    Err(e) => {
+                        let why = match e {
+                            Unavailable::Unknown(name) => format!("no project '{name}' here"),
+                            Unavailable::Failed(why) => why,
+                        };
+                        conn.error(None, ErrorCode::Unavailable, why);
+                        let _ = conn.tx.try_send(Outgoing::Close);
+                        Flow::Close
+                    }
+                },
                 flow => flow,
             },
             Some(Ok(Message::Binary(_))) => {
@@ -147,7 +195,9 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
             break;
         }
     }
-    lock(&app.hub).disconnect(conn.id);
+    if let Some(live) = &conn.live {
+        lock(&live.hub).disconnect(conn.id);
+    }
     let _ = conn.tx.try_send(Outgoing::Close);
     drop(conn);
     let _ = writer.await;
@@ -156,7 +206,10 @@ async fn connection(socket: WebSocket, app: AppState, identity: Option<Identity>
 /// An `edit` order: what reading the tree needs is taken under the session's lock, the
 /// tree is read on a blocking thread without it (a costly tree holds nobody else up), and
 /// the batch is applied under the lock on the scene as it is then.
-async fn edit(app: &AppState, conn: &Connection, id: u64, user: UserId, tree: String) {
+async fn edit(conn: &Connection, id: u64, user: UserId, tree: String) {
+    let Some(app) = conn.live.clone() else {
+        return conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
+    };
     let prepared = lock(&app.hub).session.prepare_edit(user);
     let cx = match prepared {
         Ok(cx) => cx,
@@ -237,10 +290,11 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     (name, role.unwrap_or(Role::Participant).min(*max_role), None)
                 }
                 Gate::Accounts(accounts) => {
+                    let project = conn.project.as_deref().unwrap_or_default();
                     let who = conn
                         .identity
                         .clone()
-                        .or_else(|| token.as_deref().and_then(|t| accounts.identify(t)));
+                        .or_else(|| token.as_deref().and_then(|t| accounts.identify(t, project)));
                     let Some(who) = who else {
                         conn.error(
                             None,
@@ -255,64 +309,12 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     (who.name.clone(), role, Some(who.name))
                 }
             };
-            let mut hub = lock(&app.hub);
-            if account.as_ref().is_some_and(|a| hub.banned.contains(a)) {
-                conn.error(
-                    None,
-                    ErrorCode::Forbidden,
-                    "an admin removed you from this session",
-                );
-                let _ = conn.tx.try_send(Outgoing::Close);
-                return Flow::Close;
-            }
-            let now = hub.now();
-            match hub.session.join_account(&name, role, account.clone(), now) {
-                Ok((user, events)) => {
-                    conn.user = Some(user);
-                    if let Some(account) = account {
-                        hub.accounts.insert(user, account);
-                    }
-                    // The others get the join now (and it is kept for resuming clients).
-                    hub.broadcast(&events, Some(conn.id));
-                    // A reconnecting client of this run gets what it missed, when it is
-                    // all still kept; anyone else a snapshot (which holds the join).
-                    let missed = resume
-                        .filter(|r| r.epoch == hub.epoch)
-                        .and_then(|r| hub.missed_since(r.revision))
-                        .filter(|m| m.len() + 64 < OUTBOX_CAPACITY);
-                    let resumed = missed.is_some();
-                    conn.reply(&ServerMessage::Welcome {
-                        v: VERSION,
-                        user,
-                        role,
-                        epoch: hub.epoch.clone(),
-                        snapshot: (!resumed).then(|| Box::new(hub.session.snapshot())),
-                        resumed,
-                    });
-                    for text in missed.unwrap_or_default() {
-                        let _ = conn.tx.try_send(Outgoing::Text(text));
-                    }
-                    if let Some(status) = hub.lighting() {
-                        conn.reply(&ServerMessage::Lighting {
-                            status: status.clone(),
-                        });
-                    }
-                    hub.register(
-                        conn.id,
-                        Client {
-                            user,
-                            tx: conn.tx.clone(),
-                            dropped: conn.dropped.clone(),
-                        },
-                    );
-                    Flow::Continue
-                }
-                Err(reject) => {
-                    conn.error(None, reject.code, reject.reason);
-                    let _ = conn.tx.try_send(Outgoing::Close);
-                    Flow::Close
-                }
-            }
+            Flow::Join(Box::new(Join {
+                name,
+                role,
+                account,
+                resume,
+            }))
         }
         ClientMessage::Order { id, order } => {
             let Some(user) = conn.user else {
@@ -322,7 +324,11 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
             if let Order::Edit { tree } = order {
                 return Flow::Edit { id, user, tree };
             }
-            let mut hub = lock(&app.hub);
+            let Some(live) = &conn.live else {
+                conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
+                return Flow::Continue;
+            };
+            let mut hub = lock(&live.hub);
             match hub.order(user, order) {
                 Ok(accepted) => {
                     conn.reply(&ServerMessage::Accepted {
@@ -343,6 +349,77 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                 conn.error(None, ErrorCode::NotJoined, "bye before hello");
                 return Flow::Continue;
             }
+            let _ = conn.tx.try_send(Outgoing::Close);
+            Flow::Close
+        }
+    }
+}
+
+/// Joins the project's session once `hello` was let in: the welcome (a snapshot, or what a
+/// reconnecting client missed), the lighting status, then the events as they come.
+fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
+    let Join {
+        name,
+        role,
+        account,
+        resume,
+    } = join;
+    let mut hub = lock(&live.hub);
+    if account.as_ref().is_some_and(|a| hub.banned.contains(a)) {
+        conn.error(
+            None,
+            ErrorCode::Forbidden,
+            "an admin removed you from this session",
+        );
+        let _ = conn.tx.try_send(Outgoing::Close);
+        return Flow::Close;
+    }
+    let now = hub.now();
+    match hub.session.join_account(&name, role, account.clone(), now) {
+        Ok((user, events)) => {
+            conn.user = Some(user);
+            if let Some(account) = account {
+                hub.accounts.insert(user, account);
+            }
+            // The others get the join now (and it is kept for resuming clients).
+            hub.broadcast(&events, Some(conn.id));
+            // A reconnecting client of this run gets what it missed, when it is all still
+            // kept; anyone else a snapshot (which holds the join).
+            let missed = resume
+                .filter(|r| r.epoch == hub.epoch)
+                .and_then(|r| hub.missed_since(r.revision))
+                .filter(|m| m.len() + 64 < OUTBOX_CAPACITY);
+            let resumed = missed.is_some();
+            conn.reply(&ServerMessage::Welcome {
+                v: VERSION,
+                user,
+                role,
+                epoch: hub.epoch.clone(),
+                snapshot: (!resumed).then(|| Box::new(hub.session.snapshot())),
+                resumed,
+            });
+            for text in missed.unwrap_or_default() {
+                let _ = conn.tx.try_send(Outgoing::Text(text));
+            }
+            if let Some(status) = hub.lighting() {
+                conn.reply(&ServerMessage::Lighting {
+                    status: status.clone(),
+                });
+            }
+            hub.register(
+                conn.id,
+                Client {
+                    user,
+                    tx: conn.tx.clone(),
+                    dropped: conn.dropped.clone(),
+                },
+            );
+            drop(hub);
+            conn.live = Some(live);
+            Flow::Continue
+        }
+        Err(reject) => {
+            conn.error(None, reject.code, reject.reason);
             let _ = conn.tx.try_send(Outgoing::Close);
             Flow::Close
         }

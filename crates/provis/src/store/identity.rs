@@ -23,8 +23,9 @@ pub struct UserInfo {
     pub id: i64,
     /// The name (unique; the avatar's name).
     pub name: String,
-    /// The role on projects without a grant.
-    pub role: Role,
+    /// The role on projects without a grant; `None` (`none` in the store) for an account
+    /// of some projects only, which opens no other.
+    pub role: Option<Role>,
     /// Roles granted per project (name, role).
     pub grants: Vec<(String, Role)>,
     /// When the account was made (Unix ms).
@@ -32,12 +33,13 @@ pub struct UserInfo {
 }
 
 impl UserInfo {
-    /// The user's role on a project: its grant there, else their role.
-    pub fn role_on(&self, project: &str) -> Role {
+    /// The user's role on a project: its grant there, else their role; `None`: the
+    /// project is closed to them.
+    pub fn role_on(&self, project: &str) -> Option<Role> {
         self.grants
             .iter()
             .find(|(p, _)| p == project)
-            .map_or(self.role, |(_, r)| *r)
+            .map_or(self.role, |(_, r)| Some(*r))
     }
 }
 
@@ -101,6 +103,20 @@ fn check_name(name: &str) -> Result<String, StoreError> {
     Ok(n.to_string())
 }
 
+/// The text of a user's base role in the store.
+fn base_role_text(role: Option<Role>) -> &'static str {
+    role.map_or("none", Role::as_str)
+}
+
+/// A user's base role read from the store (`none`: no role without a grant).
+fn base_role_of(text: &str) -> rusqlite::Result<Option<Role>> {
+    if text == "none" {
+        Ok(None)
+    } else {
+        role_of(text).map(Some)
+    }
+}
+
 fn role_of(text: &str) -> rusqlite::Result<Role> {
     Role::parse(text).ok_or_else(|| {
         rusqlite::Error::FromSqlConversionFailure(
@@ -112,23 +128,42 @@ fn role_of(text: &str) -> rusqlite::Result<Role> {
 }
 
 impl Store {
-    /// Adds a user with a role; returns their `api` token (shown once: only its hash is
-    /// kept).
+    /// Adds a user with a role on every project; returns their `api` token (shown once:
+    /// only its hash is kept).
     pub fn add_user(&mut self, name: &str, role: Role) -> Result<(UserInfo, String), StoreError> {
+        self.add_user_on(name, role, None)
+    }
+
+    /// Adds a user with a role on every project, or on `project` only (no other project is
+    /// open to them); returns their `api` token.
+    pub fn add_user_on(
+        &mut self,
+        name: &str,
+        role: Role,
+        project: Option<&str>,
+    ) -> Result<(UserInfo, String), StoreError> {
         let name = check_name(name)?;
         if self.user(&name)?.is_some() {
             return Err(StoreError::UserExists(name));
         }
         let token = new_token()?;
+        let base_role = if project.is_some() { None } else { Some(role) };
         self.write(|tx| {
             let now = unix_ms();
             tx.execute(
                 "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
-                params![name, role.as_str(), now],
+                params![name, base_role_text(base_role), now],
             )?;
+            let id = tx.last_insert_rowid();
+            if let Some(p) = project {
+                tx.execute(
+                    "INSERT INTO grants (user, project, role) VALUES (?1, ?2, ?3)",
+                    params![id, p, role.as_str()],
+                )?;
+            }
             tx.execute(
                 "INSERT INTO tokens (hash, user, kind, created_ms, expires_ms) VALUES (?1, ?2, 'api', ?3, NULL)",
-                params![token_hash(&token), tx.last_insert_rowid(), now],
+                params![token_hash(&token), id, now],
             )?;
             Ok(())
         })?;
@@ -178,7 +213,7 @@ impl Store {
                     Ok(UserInfo {
                         id: r.get(0)?,
                         name: r.get(1)?,
-                        role: role_of(&r.get::<_, String>(2)?)?,
+                        role: base_role_of(&r.get::<_, String>(2)?)?,
                         grants: Vec::new(),
                         created_ms: r.get(3)?,
                     })
@@ -285,7 +320,8 @@ impl Store {
     }
 
     /// Redeems an invitation once: a new user `name` with its role (a grant when it is for
-    /// one project, the viewer role elsewhere), and a browser session token for them.
+    /// one project, which is then the only one open to them), and a browser session token
+    /// for them.
     pub fn redeem(&mut self, token: &str, name: &str) -> Result<(UserInfo, String), StoreError> {
         let name = check_name(name)?;
         let Some((role, project)) = self.invitation(token)? else {
@@ -305,14 +341,10 @@ impl Store {
             if claimed != 1 {
                 return Err(StoreError::BadInvitation.into());
             }
-            let base_role = if project.is_some() {
-                Role::Viewer
-            } else {
-                role
-            };
+            let base_role = if project.is_some() { None } else { Some(role) };
             tx.execute(
                 "INSERT INTO users (name, role, created_ms) VALUES (?1, ?2, ?3)",
-                params![name, base_role.as_str(), now],
+                params![name, base_role_text(base_role), now],
             )?;
             let id = tx.last_insert_rowid();
             if let Some(p) = &project {

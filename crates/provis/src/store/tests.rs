@@ -347,8 +347,8 @@ fn users_tokens_and_grants() {
 
     store.grant("Ana", "office", Role::Viewer).expect("granted");
     let ana = store.user("Ana").expect("q").expect("there");
-    assert_eq!(ana.role_on("office"), Role::Viewer);
-    assert_eq!(ana.role_on("house"), Role::Designer);
+    assert_eq!(ana.role_on("office"), Some(Role::Viewer));
+    assert_eq!(ana.role_on("house"), Some(Role::Designer));
     assert!(matches!(
         store.add_user("Ana", Role::Admin),
         Err(StoreError::UserExists(_))
@@ -385,11 +385,11 @@ fn invitations_are_used_once_and_expire() {
         Some((Role::Participant, Some("office".into())))
     );
     let (bob, session) = store.redeem(&inv.token, "Bob").expect("redeemed");
-    assert_eq!(bob.role_on("office"), Role::Participant);
+    assert_eq!(bob.role_on("office"), Some(Role::Participant));
     assert_eq!(
         bob.role_on("house"),
-        Role::Viewer,
-        "an invitation for one project grants only it"
+        None,
+        "an invitation for one project opens only it"
     );
     let who = store.authenticate(&session).expect("q").expect("a session");
     assert_eq!(who.kind, "session");
