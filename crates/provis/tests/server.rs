@@ -789,6 +789,80 @@ async fn silent_sockets_are_closed() {
     still_usable(&mut joined, 1).await;
 }
 
+/// A joined peer from which nothing arrives, not even the pongs to the server's pings (a
+/// laptop closed, a network lost), is closed after `idle_timeout` and leaves the session,
+/// giving its place back; a peer that answers the pings stays however quiet it is.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dead_peers_are_closed() {
+    let mut config = config();
+    config.ping_interval = Duration::from_millis(100);
+    config.idle_timeout = Duration::from_millis(700);
+    let server = Server::start(office(), config)
+        .await
+        .expect("server starts");
+    let addr = server.local_addr();
+    let (mut ana, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
+    let (mut bob, welcome) = WsClient::join(addr, "Bob", "participant").await.unwrap();
+    let bob_id = welcome["user"].clone();
+    // Ana reads, so her client answers the pings; Bob's reads nothing.
+    let started = std::time::Instant::now();
+    let left = ana
+        .recv_until(SHORT, |m| m["event"]["body"]["type"] == "left")
+        .await
+        .expect("Bob leaves");
+    assert_eq!(left["event"]["body"]["user"], bob_id, "{left}");
+    assert!(
+        started.elapsed() >= Duration::from_millis(600),
+        "not before the idle timeout: {:?}",
+        started.elapsed()
+    );
+    assert!(bob.closed_within(SHORT).await, "Bob's socket is closed");
+    // Ana, quiet but answering, is still in after several idle timeouts.
+    let quiet = ana
+        .recv_until(Duration::from_millis(2_000), |_| false)
+        .await;
+    let why = format!("{:#}", quiet.expect_err("nothing is wanted"));
+    assert!(why.contains("no message within"), "still open: {why}");
+    still_usable(&mut ana, 1).await;
+    server.stop().await;
+}
+
+/// A modification tree that takes longer than the session's time budget to read is
+/// refused with `too-large` once the budget is spent, and the connection goes on.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_modification_tree_is_refused_in_time() {
+    let mut config = config();
+    config.session.max_tree_ms = 1;
+    let server = Server::start(office(), config)
+        .await
+        .expect("server starts");
+    let (mut c, _) = WsClient::join(server.local_addr(), "Ana", "designer")
+        .await
+        .unwrap();
+    // 2,000 boxes: well inside the budgets of bytes, objects and polygons, but longer
+    // than a millisecond to read.
+    let mut tree = String::from("#VRML V2.0 utf8\n");
+    for i in 0..2_000 {
+        tree.push_str(&format!(
+            "DEF Crate{i} Transform {{ translation {} 0.25 2 children [ Shape {{ geometry Box {{ size 0.1 0.1 0.1 }} }} ] }}\n",
+            i as f32 * 0.001
+        ));
+    }
+    let started = std::time::Instant::now();
+    c.order(1, json!({"type": "edit", "tree": tree}))
+        .await
+        .unwrap();
+    let e = c.recv_until(SHORT, |m| m["id"] == 1).await.unwrap();
+    assert_eq!(e["code"], "too-large", "{e}");
+    assert!(e["reason"].as_str().unwrap().contains("within 1 ms"), "{e}");
+    assert!(
+        started.elapsed() < Duration::from_secs(1),
+        "refused quickly"
+    );
+    still_usable(&mut c, 2).await;
+    server.stop().await;
+}
+
 /// A reconnecting client of the same server run gets only the events it missed (its own
 /// join last), in order and without a gap; one from another run, or claiming a revision
 /// the session has not reached, gets a snapshot.

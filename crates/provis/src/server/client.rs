@@ -119,8 +119,10 @@ impl WsClient {
 
     /// The next server message, within `timeout`. Errors on close or timeout.
     pub async fn recv(&mut self, timeout: Duration) -> anyhow::Result<Value> {
+        // One deadline for all frames: pings and pongs do not put it off.
+        let deadline = tokio::time::Instant::now() + timeout;
         loop {
-            let frame = tokio::time::timeout(timeout, self.socket.next())
+            let frame = tokio::time::timeout_at(deadline, self.socket.next())
                 .await
                 .map_err(|_| anyhow!("no message within {timeout:?}"))?;
             match frame {

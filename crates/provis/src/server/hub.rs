@@ -22,6 +22,8 @@ pub(crate) const OUTBOX_CAPACITY: usize = 4096;
 pub(crate) enum Outgoing {
     /// A text frame (an encoded server message).
     Text(Arc<str>),
+    /// A WebSocket ping (the keep-alive).
+    Ping,
     /// Close the connection (after an error that ends it, or a kick).
     Close,
 }

@@ -76,6 +76,10 @@ pub struct ServerConfig {
     /// A WebSocket that has not sent `hello` within this time is closed (10 s): sockets
     /// that connect and stay silent hold no resources for long.
     pub hello_timeout: Duration,
+    /// The server pings every WebSocket this often (30 s) ...
+    pub ping_interval: Duration,
+    /// ... and closes one from which nothing, not even the pong, came for this long (90 s).
+    pub idle_timeout: Duration,
     /// A server on a stored project lets anyone in (`--open`), as a server in memory
     /// does, instead of holders of the store's credentials only ([`auth`]).
     pub open: bool,
@@ -94,6 +98,8 @@ impl Default for ServerConfig {
             lighting: LightingConfig::default(),
             allowed_origins: Vec::new(),
             hello_timeout: Duration::from_secs(10),
+            ping_interval: Duration::from_secs(30),
+            idle_timeout: Duration::from_secs(90),
             open: false,
             connections: Limits::default(),
         }
@@ -122,6 +128,10 @@ pub(crate) struct AppState {
     pub docs_dir: Option<Arc<PathBuf>>,
     /// A connection that has not sent `hello` by then is closed.
     pub hello_timeout: Duration,
+    /// The keep-alive pings' period.
+    pub ping_interval: Duration,
+    /// A connection silent this long is closed.
+    pub idle_timeout: Duration,
 }
 
 /// A running server. Dropping it stops it (the listener, every connection, the lighting
@@ -241,6 +251,8 @@ impl Server {
             projects: projects.clone(),
             gate: Arc::new(gate),
             hello_timeout: config.hello_timeout,
+            ping_interval: config.ping_interval,
+            idle_timeout: config.idle_timeout,
             next_connection: Arc::default(),
             docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
         };

@@ -129,6 +129,11 @@ async fn connection(
                         break;
                     }
                 }
+                Outgoing::Ping => {
+                    if sink.send(Message::Ping(Default::default())).await.is_err() {
+                        break;
+                    }
+                }
                 Outgoing::Close => {
                     let _ = sink.send(Message::Close(None)).await;
                     break;
@@ -148,6 +153,14 @@ async fn connection(
         identity,
     };
     let hello_by = tokio::time::Instant::now() + app.hello_timeout;
+    // Pings keep the connection known to be alive (browsers answer them by themselves); a
+    // peer from which nothing arrives for `idle_timeout` is gone (a laptop closed, a
+    // network lost) and gives its place in the session back.
+    let mut pings = tokio::time::interval_at(
+        tokio::time::Instant::now() + app.ping_interval,
+        app.ping_interval,
+    );
+    let mut heard = tokio::time::Instant::now();
     loop {
         let dropped = conn.dropped.clone();
         let joined = conn.user.is_some();
@@ -159,7 +172,15 @@ async fn connection(
                 conn.error(None, ErrorCode::NotJoined, "no hello in time: closing");
                 break;
             }
+            _ = pings.tick() => {
+                if heard.elapsed() >= app.idle_timeout {
+                    break;
+                }
+                let _ = conn.tx.try_send(Outgoing::Ping);
+                continue;
+            }
         };
+        heard = tokio::time::Instant::now();
         let flow = match frame {
             Some(Ok(Message::Text(text))) => match on_text(&app, &mut conn, text.as_str()) {
                 Flow::Edit { id, user, tree } => {
@@ -215,7 +236,13 @@ async fn edit(conn: &Connection, id: u64, user: UserId, tree: String) {
         Ok(cx) => cx,
         Err(reject) => return conn.error(Some(id), reject.code, reject.reason),
     };
-    let parsed = tokio::task::spawn_blocking(move || cx.parse(&tree)).await;
+    // Past its time budget the tree is refused at once; the reading thread ends on its own
+    // (its work is bounded by the budgets of bytes, objects and polygons).
+    let (budget, too_slow) = (cx.time_budget(), cx.too_slow());
+    let reading = tokio::task::spawn_blocking(move || cx.parse(&tree));
+    let Ok(parsed) = tokio::time::timeout(budget, reading).await else {
+        return conn.error(Some(id), too_slow.code, too_slow.reason);
+    };
     let batch = match parsed {
         Ok(Ok(batch)) => batch,
         Ok(Err(reject)) => return conn.error(Some(id), reject.code, reject.reason),

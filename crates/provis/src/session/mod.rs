@@ -114,6 +114,9 @@ pub struct SessionConfig {
     pub max_tree_objects: usize,
     /// Most polygons a modification tree may make.
     pub max_tree_polygons: usize,
+    /// Longest a modification tree may take to read, ms (within the budgets above a tree
+    /// reads in well under this; the server answers `too-large` when it is over).
+    pub max_tree_ms: u64,
     /// Chat lines kept for late joiners.
     pub chat_history: usize,
 }
@@ -130,6 +133,7 @@ impl Default for SessionConfig {
             max_tree_bytes: 256 * 1024,
             max_tree_objects: 20_000,
             max_tree_polygons: 1_000_000,
+            max_tree_ms: 2_000,
             chat_history: 50,
         }
     }
@@ -1203,6 +1207,7 @@ impl Session {
             max_bytes: self.config.max_tree_bytes,
             max_objects: self.config.max_tree_objects,
             max_polygons: self.config.max_tree_polygons,
+            max_ms: self.config.max_tree_ms,
         })
     }
 
@@ -1239,9 +1244,27 @@ pub struct EditContext {
     max_bytes: usize,
     max_objects: usize,
     max_polygons: usize,
+    max_ms: u64,
 }
 
 impl EditContext {
+    /// How long reading the tree may take ([`SessionConfig::max_tree_ms`]): the caller
+    /// that reads it off the session's thread waits no longer.
+    pub fn time_budget(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(self.max_ms)
+    }
+
+    /// The refusal of a tree that took longer than [`EditContext::time_budget`].
+    pub fn too_slow(&self) -> Reject {
+        Reject::new(
+            ErrorCode::TooLarge,
+            format!(
+                "a modification tree must be read within {} ms: split it into smaller ones",
+                self.max_ms
+            ),
+        )
+    }
+
     /// Reads a modification tree into a batch. Trees may not read other files (`Inline`,
     /// `EXTERNPROTO`): the text comes from a user, the files would be the server's. Beyond
     /// the budgets of bytes, objects and polygons: `too-large`.
