@@ -4,15 +4,42 @@
 
 use axum::body::Body;
 use axum::extract::{Path, Query, State};
-use axum::http::{header, StatusCode};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
+use super::auth::{self, Gate};
 use super::hub::lock;
-use super::mesh::scene_mesh;
+use super::mesh::scene_mesh_without;
 use super::texture::{encode_png, encode_texture, TextureFormat};
 use super::AppState;
+use crate::session::{hidden_objects, prune_hidden, Hidden, Viewer};
 use crate::store::{Store, StoreError};
+
+/// Who a request is from, for the `see` rules: the credential's user; under an open gate
+/// (no identity) the role-less view of the server's highest role.
+fn viewer(app: &AppState, headers: &HeaderMap) -> Viewer {
+    match (auth::identify(&app.gate, headers), app.gate.as_ref()) {
+        (Some(who), _) => Viewer {
+            role: who.role,
+            name: Some(who.name),
+        },
+        (None, Gate::Open { max_role }) => Viewer {
+            role: *max_role,
+            name: None,
+        },
+        // (`auth::require` lets no request without a credential through.)
+        (None, Gate::Accounts(_)) => Viewer {
+            role: crate::session::Role::Viewer,
+            name: None,
+        },
+    }
+}
+
+/// What is hidden from the requester now.
+fn hidden_now(app: &AppState, viewer: &Viewer) -> Hidden {
+    lock(&app.hub).session.hidden(viewer)
+}
 
 fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
     match serde_json::to_vec(value) {
@@ -29,11 +56,13 @@ fn json<T: Serialize>(value: &T, cache: &'static str) -> Response {
 }
 
 /// `GET /api/scene`.
-pub(crate) async fn scene(State(app): State<AppState>) -> Response {
+pub(crate) async fn scene(State(app): State<AppState>, headers: HeaderMap) -> Response {
     let layout = app.store.layout();
+    let viewer = viewer(&app, &headers);
     let mesh = {
         let hub = lock(&app.hub);
-        scene_mesh(hub.session.scene(), &layout)
+        let hidden = hub.session.hidden(&viewer);
+        scene_mesh_without(hub.session.scene(), &layout, &hidden)
     };
     json(&mesh, "no-cache")
 }
@@ -58,6 +87,7 @@ pub(crate) async fn texture(
     State(app): State<AppState>,
     Path(path): Path<String>,
     Query(query): Query<TextureQuery>,
+    headers: HeaderMap,
 ) -> Response {
     let Some((name, version)) = path.rsplit_once('/') else {
         return (StatusCode::NOT_FOUND, "/textures/{name}/{version}").into_response();
@@ -81,7 +111,11 @@ pub(crate) async fn texture(
                 .into_response()
         }
     };
-    let Some(image) = app.store.get(&name, number) else {
+    // The texture of an object hidden from the requester is as unknown.
+    let viewer = viewer(&app, &headers);
+    let hidden = lock(&app.hub).session.hides(&viewer, &name);
+    let image = app.store.get(&name, number).filter(|_| !hidden);
+    let Some(image) = image else {
         return (
             StatusCode::NOT_FOUND,
             format!("no texture `{name}` at version {number}"),
@@ -156,31 +190,66 @@ async fn read_store<T: Send + 'static>(
 pub(crate) async fn history(
     State(app): State<AppState>,
     Query(query): Query<HistoryQuery>,
+    headers: HeaderMap,
 ) -> Response {
     let limit = query.limit.unwrap_or(100).min(500);
     let before = query.before;
+    // The rows do not name what is hidden from the requester now.
+    let hidden = hidden_now(&app, &viewer(&app, &headers));
     match read_store(&app, move |s, name| s.history(name, limit, before)).await {
         None => no_history(),
-        Some(Ok(rows)) => json(&rows, "no-cache"),
+        Some(Ok(mut rows)) => {
+            for row in &mut rows {
+                row.targets.retain(|t| !hidden.contains(t));
+            }
+            json(&rows, "no-cache")
+        }
         Some(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
     }
 }
 
 /// `GET /api/revisions/{rev}` (`.wrl` optional): the scene as it was at a past session
 /// revision, as VRML97 (read-only: opening it changes nothing).
-pub(crate) async fn revision(State(app): State<AppState>, Path(rev): Path<String>) -> Response {
+pub(crate) async fn revision(
+    State(app): State<AppState>,
+    Path(rev): Path<String>,
+    headers: HeaderMap,
+) -> Response {
     let Ok(revision) = rev.trim_end_matches(".wrl").parse::<u64>() else {
         return (StatusCode::NOT_FOUND, "/api/revisions/{revision}.wrl").into_response();
     };
-    match read_store(&app, move |s, name| s.scene_at(name, revision)).await {
+    // Without what the profiles in force hide from the requester, in the past scene or
+    // in the current one.
+    let viewer = viewer(&app, &headers);
+    let (profiles, hidden) = {
+        let hub = lock(&app.hub);
+        let see = hub.session.has_see_rules();
+        (
+            see.then(|| hub.session.profiles().clone()),
+            hub.session.hidden(&viewer),
+        )
+    };
+    // What a past revision shows then depends on the profiles in force: not immutable.
+    let cache = if profiles.is_some() {
+        "private, no-cache"
+    } else {
+        "private, max-age=31536000, immutable"
+    };
+    let read = move |s: &Store, name: &str| {
+        let mut scene = s.scene_at(name, revision)?;
+        if let Some(profiles) = profiles {
+            let then = hidden_objects(&scene, &profiles, &viewer);
+            prune_hidden(&mut scene, &then);
+            prune_hidden(&mut scene, &hidden);
+        }
+        Ok(scene)
+    };
+    match read_store(&app, read).await {
         None => no_history(),
         Some(Ok(scene)) => (
             [
                 (header::CONTENT_TYPE, "model/vrml"),
-                (
-                    header::CACHE_CONTROL,
-                    "private, max-age=31536000, immutable",
-                ),
+                (header::CACHE_CONTROL, cache),
             ],
             scene::export::vrml::to_vrml(&scene),
         )

@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use crate::lighting::{LightingStatus, Port, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
-    Accepted, ErrorCode, Event, EventBody, LeaveReason, Millis, Order, Reject, Session, UserId,
+    Accepted, ErrorCode, Event, EventBody, Hidden, LeaveReason, Millis, Order, Reject, Session,
+    UserId, Viewer,
 };
 use crate::store::{ProjectId, Store};
 use tokio::sync::{mpsc, Notify};
@@ -29,6 +30,8 @@ pub(crate) enum Outgoing {
 /// One joined connection.
 pub(crate) struct Client {
     pub user: UserId,
+    /// Who looks through it, for the `see` rules (kept up to date with role changes).
+    pub viewer: Viewer,
     pub tx: mpsc::Sender<Outgoing>,
     /// Wakes the connection's reader when the hub drops it (too slow, kicked).
     pub dropped: Arc<Notify>,
@@ -59,10 +62,29 @@ pub(crate) struct Hub {
     pub banned: std::collections::HashSet<String>,
     /// This run of the server (`welcome.epoch`).
     pub epoch: String,
-    /// The latest events as sent (revision, text), for reconnecting clients; at most
-    /// [`RECENT_EVENTS`] and [`RECENT_BYTES`].
-    recent: std::collections::VecDeque<(u64, Arc<str>)>,
+    /// The latest events as sent, for reconnecting clients; at most [`RECENT_EVENTS`] and
+    /// [`RECENT_BYTES`].
+    recent: std::collections::VecDeque<Sent>,
     recent_bytes: usize,
+    /// Whether the last broadcast filtered by `see` rules; then `views` holds what each
+    /// tracked viewer had hidden after it.
+    filtering: bool,
+    views: HashMap<Viewer, Hidden>,
+    /// Viewers of connections that ended lately, still tracked so that they may resume.
+    departed: std::collections::VecDeque<Viewer>,
+}
+
+/// Viewers of ended connections still tracked (see [`Hub::missed_since`]).
+const DEPARTED: usize = 16;
+
+/// One event as it was sent.
+struct Sent {
+    revision: u64,
+    /// Its text, as everyone got it (when `views` is `None`).
+    text: Arc<str>,
+    /// Under `see` rules: the text each tracked viewer got (shared between viewers who
+    /// got the same).
+    views: Option<HashMap<Viewer, Arc<str>>>,
 }
 
 /// Most events kept for reconnecting clients.
@@ -90,6 +112,9 @@ impl Hub {
             epoch: crate::store::new_epoch(),
             recent: Default::default(),
             recent_bytes: 0,
+            filtering: false,
+            views: HashMap::new(),
+            departed: Default::default(),
         }
     }
 
@@ -206,12 +231,28 @@ impl Hub {
 
     /// Registers a joined connection (after its `welcome` was queued).
     pub fn register(&mut self, connection: u64, client: Client) {
+        if self.filtering && !self.views.contains_key(&client.viewer) {
+            // What its snapshot left out: the next broadcast starts from it.
+            let hidden = self.session.hidden(&client.viewer);
+            self.views.insert(client.viewer.clone(), hidden);
+        }
         self.clients.insert(connection, client);
     }
 
     /// Forgets a connection; returns its user, if it had joined.
     pub fn unregister(&mut self, connection: u64) -> Option<UserId> {
-        self.clients.remove(&connection).map(|c| c.user)
+        let c = self.clients.remove(&connection)?;
+        self.depart(c.viewer);
+        Some(c.user)
+    }
+
+    /// Keeps tracking the viewer of an ended connection for a while (it may resume).
+    fn depart(&mut self, viewer: Viewer) {
+        self.departed.retain(|v| *v != viewer);
+        self.departed.push_back(viewer);
+        while self.departed.len() > DEPARTED {
+            self.departed.pop_front();
+        }
     }
 
     /// Queues a message for every joined connection except `except`.
@@ -219,21 +260,31 @@ impl Hub {
         self.send_text(encode_server(message).into(), except);
     }
 
-    /// Keeps an event's text for reconnecting clients.
-    fn remember(&mut self, revision: u64, text: Arc<str>) {
-        self.recent_bytes += text.len();
-        self.recent.push_back((revision, text));
+    /// Keeps an event as sent for reconnecting clients.
+    fn remember(&mut self, sent: Sent) {
+        let size = |s: &Sent| {
+            s.text.len()
+                + s.views.as_ref().map_or(0, |v| {
+                    v.values()
+                        .filter(|t| !Arc::ptr_eq(t, &s.text))
+                        .map(|t| t.len())
+                        .sum()
+                })
+        };
+        self.recent_bytes += size(&sent);
+        self.recent.push_back(sent);
         while self.recent.len() > RECENT_EVENTS || self.recent_bytes > RECENT_BYTES {
             match self.recent.pop_front() {
-                Some((_, t)) => self.recent_bytes -= t.len(),
+                Some(old) => self.recent_bytes -= size(&old),
                 None => break,
             }
         }
     }
 
-    /// The events after `revision` as they were sent, if they are all still kept (a
-    /// client resuming at the current revision missed nothing).
-    pub fn missed_since(&self, revision: u64) -> Option<Vec<Arc<str>>> {
+    /// The events after `revision` as they were sent to `viewer`, if they are all still
+    /// kept (a client resuming at the current revision missed nothing). Events sent under
+    /// `see` rules while the viewer was not tracked cannot be given: `None` (a snapshot).
+    pub fn missed_since(&self, revision: u64, viewer: &Viewer) -> Option<Vec<Arc<str>>> {
         let now = self.session.revision();
         if revision > now {
             return None;
@@ -241,14 +292,17 @@ impl Hub {
         let after: Vec<Arc<str>> = self
             .recent
             .iter()
-            .filter(|(r, _)| *r > revision)
-            .map(|(_, t)| t.clone())
-            .collect();
+            .filter(|s| s.revision > revision)
+            .map(|s| match &s.views {
+                None => Some(s.text.clone()),
+                Some(views) => views.get(viewer).cloned(),
+            })
+            .collect::<Option<_>>()?;
         // Every event sent after `revision` must still be kept: the oldest kept one is
         // at most the next revision (revisions of events never sent, those of a
         // rolled-back order, leave gaps that hide nothing).
         match self.recent.front() {
-            Some((oldest, _)) if *oldest <= revision + 1 => Some(after),
+            Some(oldest) if oldest.revision <= revision + 1 => Some(after),
             _ if revision == now => Some(Vec::new()),
             _ => None,
         }
@@ -265,24 +319,91 @@ impl Hub {
                 slow.push(*id);
             }
         }
+        self.drop_slow(slow);
+    }
+
+    /// Drops connections whose queue is full (too slow, or gone): their readers end the
+    /// connections and leave.
+    fn drop_slow(&mut self, slow: Vec<u64>) {
         for id in slow {
-            // Too slow (or gone): drop it; its reader ends the connection and leaves.
             if let Some(c) = self.clients.remove(&id) {
                 c.dropped.notify_one();
+                self.depart(c.viewer);
             }
         }
     }
 
     /// Broadcasts events (to every joined connection but `except`), forwards scene changes
     /// to the shape sensors on the bus, and ends the connections of kicked users.
+    ///
+    /// Under `see` rules each connection gets the events as its viewer may see them
+    /// ([`Session::view_event`]), encoded once per distinct pair of what was hidden from
+    /// it before and is after; without any (the common case), each event is encoded once
+    /// for everyone.
     pub fn broadcast(&mut self, events: &[Event], except: Option<u64>) {
+        for event in events {
+            if let EventBody::RoleChanged { user, role } = &event.body {
+                for c in self.clients.values_mut().filter(|c| c.user == *user) {
+                    c.viewer.role = *role;
+                }
+            }
+        }
+        let filtering = self.session.has_see_rules();
+        // What each tracked viewer had hidden (before) and has now (after).
+        let views: Option<HashMap<Viewer, (Hidden, Hidden)>> =
+            (filtering || self.filtering).then(|| {
+                let mut tracked: Vec<Viewer> =
+                    self.clients.values().map(|c| c.viewer.clone()).collect();
+                tracked.extend(self.departed.iter().cloned());
+                tracked.sort();
+                tracked.dedup();
+                tracked
+                    .into_iter()
+                    .map(|v| {
+                        let after = self.session.hidden(&v);
+                        let before = if self.filtering {
+                            self.views.get(&v).cloned().unwrap_or_else(|| after.clone())
+                        } else {
+                            Hidden::default()
+                        };
+                        (v, (before, after))
+                    })
+                    .collect()
+            });
         for event in events {
             let text: Arc<str> = encode_server(&ServerMessage::Event {
                 event: event.clone(),
             })
             .into();
-            self.remember(event.revision, text.clone());
-            self.send_text(text, except);
+            match &views {
+                None => {
+                    self.remember(Sent {
+                        revision: event.revision,
+                        text: text.clone(),
+                        views: None,
+                    });
+                    self.send_text(text, except);
+                }
+                Some(views) => {
+                    let per_viewer = self.view_texts(event, &text, views);
+                    let mut slow = Vec::new();
+                    for (id, c) in &self.clients {
+                        if Some(*id) == except {
+                            continue;
+                        }
+                        let t = per_viewer.get(&c.viewer).unwrap_or(&text).clone();
+                        if c.tx.try_send(Outgoing::Text(t)).is_err() {
+                            slow.push(*id);
+                        }
+                    }
+                    self.drop_slow(slow);
+                    self.remember(Sent {
+                        revision: event.revision,
+                        text,
+                        views: Some(per_viewer),
+                    });
+                }
+            }
             if let Some(shape) = event.shape_stimulus() {
                 // A bus that has stopped only means the server is stopping.
                 let _ = self.shapes.emit(shape);
@@ -312,6 +433,43 @@ impl Hub {
                 }
             }
         }
+        self.filtering = filtering;
+        self.views = match views {
+            Some(views) if filtering => views.into_iter().map(|(v, (_, a))| (v, a)).collect(),
+            _ => HashMap::new(),
+        };
+    }
+
+    /// The text of `event` for each tracked viewer: `text` itself where their view of it
+    /// is the event, else its view encoded once per distinct (before, after).
+    fn view_texts(
+        &self,
+        event: &Event,
+        text: &Arc<str>,
+        views: &HashMap<Viewer, (Hidden, Hidden)>,
+    ) -> HashMap<Viewer, Arc<str>> {
+        let mut encoded: HashMap<&(Hidden, Hidden), Arc<str>> = HashMap::new();
+        views
+            .iter()
+            .map(|(viewer, pair)| {
+                let t = encoded
+                    .entry(pair)
+                    .or_insert_with(|| {
+                        let (before, after) = pair;
+                        if before.is_empty() && after.is_empty() {
+                            return text.clone();
+                        }
+                        let seen = self.session.view_event(event, before, after);
+                        if seen == *event {
+                            text.clone()
+                        } else {
+                            encode_server(&ServerMessage::Event { event: seen }).into()
+                        }
+                    })
+                    .clone();
+                (viewer.clone(), t)
+            })
+            .collect()
     }
 
     /// A connection closed: its user leaves (their leases end).
@@ -454,6 +612,10 @@ mod tests {
             1,
             Client {
                 user: ana,
+                viewer: Viewer {
+                    role: Role::Designer,
+                    name: Some("Ana".into()),
+                },
                 tx,
                 dropped: Arc::default(),
             },

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::export::Face;
 use crate::lighting::{Layout, SideKey};
+use crate::session::Hidden;
 
 /// One object of `/api/scene`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -44,12 +45,21 @@ pub struct SceneMesh {
 /// Triangulates the scene for display: every side of every world polygon, with the
 /// texture coordinates of `layout` (zero where a side has none yet).
 pub fn scene_mesh(scene: &Scene, layout: &Layout) -> SceneMesh {
+    scene_mesh_without(scene, layout, &Hidden::default())
+}
+
+/// [`scene_mesh`] without the objects of `hidden` (those a `see` rule hides from the
+/// requester).
+pub fn scene_mesh_without(scene: &Scene, layout: &Layout, hidden: &Hidden) -> SceneMesh {
     let mut objects: Vec<MeshObject> = Vec::new();
     let mut index: HashMap<u32, usize> = HashMap::new();
     for p in scene.world_polygons() {
         let Some(object) = scene.get(p.object) else {
             continue;
         };
+        if hidden.contains(&object.name) {
+            continue;
+        }
         let slot = *index.entry(p.object.0).or_insert_with(|| {
             objects.push(MeshObject {
                 name: object.name.clone(),

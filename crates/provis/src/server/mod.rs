@@ -44,7 +44,7 @@ use viper::{EntityKind, Sensors, StimulusKind};
 use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 
-pub use mesh::{scene_mesh, MeshObject, SceneMesh};
+pub use mesh::{scene_mesh, scene_mesh_without, MeshObject, SceneMesh};
 pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
 use hub::{Durable, Hub};

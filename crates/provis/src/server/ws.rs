@@ -19,7 +19,7 @@ use super::rate::{self, Limits};
 use super::AppState;
 use crate::protocol::{decode_client, encode_server, ClientMessage, ErrorCode, ServerMessage};
 use crate::protocol::{MAX_MESSAGE_BYTES, VERSION};
-use crate::session::{Order, Role, UserId};
+use crate::session::{Order, Role, UserId, Viewer};
 
 /// Frames larger than this close the connection (the WebSocket layer's own limit);
 /// messages between [`MAX_MESSAGE_BYTES`] and it get a `too-large` error and the
@@ -275,10 +275,18 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     // The others get the join now (and it is kept for resuming clients).
                     hub.broadcast(&events, Some(conn.id));
                     // A reconnecting client of this run gets what it missed, when it is
-                    // all still kept; anyone else a snapshot (which holds the join).
+                    // all still kept; anyone else a snapshot (which holds the join). Both
+                    // as this user may see them (the `see` rules).
+                    let viewer = hub.session.avatar(user).map_or(
+                        Viewer {
+                            role,
+                            name: Some(name),
+                        },
+                        Viewer::of,
+                    );
                     let missed = resume
                         .filter(|r| r.epoch == hub.epoch)
-                        .and_then(|r| hub.missed_since(r.revision))
+                        .and_then(|r| hub.missed_since(r.revision, &viewer))
                         .filter(|m| m.len() + 64 < OUTBOX_CAPACITY);
                     let resumed = missed.is_some();
                     conn.reply(&ServerMessage::Welcome {
@@ -286,7 +294,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                         user,
                         role,
                         epoch: hub.epoch.clone(),
-                        snapshot: (!resumed).then(|| Box::new(hub.session.snapshot())),
+                        snapshot: (!resumed).then(|| Box::new(hub.session.snapshot_for(&viewer))),
                         resumed,
                     });
                     for text in missed.unwrap_or_default() {
@@ -301,6 +309,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                         conn.id,
                         Client {
                             user,
+                            viewer,
                             tx: conn.tx.clone(),
                             dropped: conn.dropped.clone(),
                         },

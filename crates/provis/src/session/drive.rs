@@ -131,6 +131,10 @@ fn order(kind: u8, object: &str, b: u8, users: &[UserId]) -> Order {
                     users: vec!["Ana".into()],
                 }),
                 remove: (b % 5 == 0).then(Rule::default),
+                see: (b % 7 == 0).then(|| Rule {
+                    role: Some(Role::ALL[(b as usize / 7) % 4]),
+                    users: vec!["Bob".into()],
+                }),
                 ..Default::default()
             }),
         },

@@ -155,6 +155,10 @@ pub enum EventBody {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         scene_revision: Option<u64>,
     },
+    /// Something this user may not see happened (a `see` rule hides its object): only the
+    /// revision moves. The session never makes one; the server sends it in place of an
+    /// event about hidden objects only.
+    Hidden,
 }
 
 /// An accepted order: its revision and the events to broadcast (in order; the last is the

@@ -70,7 +70,9 @@ pub use event::{
 };
 pub use lease::Lease;
 pub use order::{ErrorCode, Order, Reject};
-pub use protection::{Action, Protection, Rule};
+pub use protection::{
+    any_see, hidden_objects, prune_hidden, Action, Hidden, Protection, Rule, Viewer,
+};
 pub use user::{Avatar, Right, Role, UserId};
 
 use lease::LeaseTable;
@@ -193,6 +195,14 @@ fn forbidden(avatar: &Avatar, what: &str) -> Reject {
                 Role::Admin => "admin",
             }
         ),
+    )
+}
+
+/// The refusal of an order naming an unknown object (or one hidden from the user).
+fn unknown_object(name: &str) -> Reject {
+    Reject::new(
+        ErrorCode::UnknownObject,
+        format!("no object named '{name}'"),
     )
 }
 
@@ -319,6 +329,39 @@ impl Session {
         &self.profiles
     }
 
+    /// Whether any profile has a `see` rule (when none does, everyone sees everything and
+    /// nothing needs filtering).
+    pub fn has_see_rules(&self) -> bool {
+        protection::any_see(&self.profiles)
+    }
+
+    /// What of the scene is hidden from `viewer` (the `see` rules; empty for admins and
+    /// when no profile has one).
+    pub fn hidden(&self, viewer: &Viewer) -> Hidden {
+        protection::hidden_objects(&self.scene, &self.profiles, viewer)
+    }
+
+    /// Whether the object named `name` is hidden from `viewer` (false for an unknown name).
+    pub fn hides(&self, viewer: &Viewer, name: &str) -> bool {
+        self.scene
+            .find(name)
+            .is_some_and(|id| protection::hides(&self.scene, &self.profiles, viewer, id))
+    }
+
+    /// The object named `name`, unless it is hidden from `avatar` (then it is as unknown).
+    fn find_as(&self, avatar: &Avatar, name: &str) -> Option<ObjectId> {
+        self.scene
+            .find(name)
+            .filter(|&id| !protection::hides(&self.scene, &self.profiles, &Viewer::of(avatar), id))
+    }
+
+    /// [`Session::lookup`] for `avatar`: an object hidden from them is refused exactly as
+    /// an unknown one.
+    fn lookup_as(&self, avatar: &Avatar, name: &str) -> Result<ObjectId, Reject> {
+        self.find_as(avatar, name)
+            .ok_or_else(|| unknown_object(name))
+    }
+
     /// Whether `avatar` may do `action` on object `id` under the protection profiles: the
     /// nearest profile on it or an ancestor that sets a rule for the action decides.
     fn check_profile(&self, avatar: &Avatar, id: ObjectId, action: Action) -> Result<(), Reject> {
@@ -376,9 +419,24 @@ impl Session {
                 self.profiles.remove(&object);
             }
         }
-        Ok(vec![
-            self.event(now, EventBody::Protected { object, profile })
-        ])
+        // Leases on what their holders may no longer see end.
+        let revoked: Vec<String> = self
+            .leases
+            .iter()
+            .filter(|l| {
+                self.users
+                    .get(&l.holder)
+                    .is_some_and(|a| self.hides(&Viewer::of(a), &l.object))
+            })
+            .map(|l| l.object.clone())
+            .collect();
+        let mut events = if revoked.is_empty() {
+            Vec::new()
+        } else {
+            self.end_leases(|l| revoked.contains(&l.object), ReleaseReason::Revoked, now)
+        };
+        events.push(self.event(now, EventBody::Protected { object, profile }));
+        Ok(events)
     }
 
     /// The class of a live object.
@@ -573,10 +631,22 @@ impl Session {
 
     /// Everything a late joiner needs.
     pub fn snapshot(&self) -> Snapshot {
+        self.snapshot_without(&Hidden::default())
+    }
+
+    /// Everything a late joiner needs, as `viewer` may see it: the objects hidden from them
+    /// (and what they hold) are not in the scene, the objects, the leases, the textures
+    /// nor the profiles.
+    pub fn snapshot_for(&self, viewer: &Viewer) -> Snapshot {
+        self.snapshot_without(&self.hidden(viewer))
+    }
+
+    fn snapshot_without(&self, hidden: &Hidden) -> Snapshot {
         let classes = classify_all(&self.scene, &self.classes);
         let objects = self
             .scene
             .objects()
+            .filter(|(_, o)| !hidden.contains(&o.name))
             .map(|(id, o)| ObjectInfo {
                 name: o.name.clone(),
                 parent: o
@@ -589,16 +659,162 @@ impl Session {
                     .unwrap_or_else(|| classify(&self.scene, &self.classes, id)),
             })
             .collect();
+        let vrml = if hidden.is_empty() {
+            scene::export::vrml::to_vrml(&self.scene)
+        } else {
+            let mut shown = self.scene.clone();
+            prune_hidden(&mut shown, hidden);
+            scene::export::vrml::to_vrml(&shown)
+        };
+        let shown = |name: &String| !hidden.contains(name);
         Snapshot {
             revision: self.revision,
             scene_revision: self.scene.revision,
-            vrml: scene::export::vrml::to_vrml(&self.scene),
+            vrml,
             objects,
             users: self.users.values().cloned().collect(),
-            leases: self.leases.iter().cloned().collect(),
-            textures: self.textures.clone(),
+            leases: self
+                .leases
+                .iter()
+                .filter(|l| shown(&l.object))
+                .cloned()
+                .collect(),
+            textures: self
+                .textures
+                .iter()
+                .filter(|(name, _)| shown(name))
+                .map(|(n, v)| (n.clone(), *v))
+                .collect(),
             chat: self.chat.iter().cloned().collect(),
-            profiles: self.profiles.clone(),
+            profiles: self
+                .profiles
+                .iter()
+                .filter(|(name, _)| shown(name))
+                .map(|(n, p)| (n.clone(), p.clone()))
+                .collect(),
+        }
+    }
+
+    /// `event` as a viewer may see it, who saw the scene with `before` hidden and now
+    /// has `after` hidden (the session's state is the one after the event): changes of
+    /// hidden objects are taken out of an `applied` batch and summary (its revision and
+    /// scene revision stay), an event about a hidden object only becomes
+    /// [`EventBody::Hidden`] (the revision still moves), and a `protected` event that
+    /// changes what the viewer sees becomes an `applied` (verb `protect`, by user 0) that
+    /// removes what they may no longer see and adds what they may now see.
+    pub fn view_event(&self, event: &Event, before: &Hidden, after: &Hidden) -> Event {
+        let hidden = |name: &str| before.contains(name) || after.contains(name);
+        let body = match &event.body {
+            EventBody::Applied {
+                by,
+                verb,
+                scene_revision,
+                batch,
+                changes,
+            } => {
+                let batch = batch
+                    .iter()
+                    .filter_map(|m| match m {
+                        Modification::SetTransform { object, .. }
+                        | Modification::SetLight { object, .. }
+                        | Modification::Remove { object } => (!hidden(object)).then(|| m.clone()),
+                        Modification::SetMaterial { target, .. } => {
+                            (!hidden(target)).then(|| m.clone())
+                        }
+                        Modification::AddSubtree { parent, subtree } => {
+                            if hidden(parent) {
+                                return None;
+                            }
+                            let mut subtree = subtree.clone();
+                            prune_hidden(&mut subtree, before);
+                            prune_hidden(&mut subtree, after);
+                            // Nothing left to add: nothing to say.
+                            let empty = subtree
+                                .get(subtree.root)
+                                .is_none_or(|r| r.children.is_empty());
+                            (!empty).then(|| Modification::AddSubtree {
+                                parent: parent.clone(),
+                                subtree,
+                            })
+                        }
+                    })
+                    .collect();
+                let keep = |names: &Vec<String>| -> Vec<String> {
+                    names.iter().filter(|n| !hidden(n)).cloned().collect()
+                };
+                EventBody::Applied {
+                    by: *by,
+                    verb: verb.clone(),
+                    scene_revision: *scene_revision,
+                    batch,
+                    changes: ChangeSummary {
+                        changed: keep(&changes.changed),
+                        added: keep(&changes.added),
+                        removed: keep(&changes.removed),
+                        materials: changes.materials.clone(),
+                    },
+                }
+            }
+            EventBody::Protected { .. } if before != after => self.view_change(before, after),
+            EventBody::Protected { object, .. } if hidden(object) => EventBody::Hidden,
+            EventBody::LeaseAcquired { lease } if hidden(&lease.object) => EventBody::Hidden,
+            // A lease on what the viewer saw until now ends in their sight.
+            EventBody::LeaseReleased { object, .. } if before.contains(object) => EventBody::Hidden,
+            EventBody::Texture { name, .. } if hidden(name) => EventBody::Hidden,
+            body => body.clone(),
+        };
+        Event {
+            revision: event.revision,
+            at: event.at,
+            body,
+        }
+    }
+
+    /// An `applied` body that takes a viewer's copy of the scene from `before` hidden to
+    /// `after` hidden: removes the topmost newly hidden objects, adds the topmost newly
+    /// shown ones (without what stays hidden under them).
+    fn view_change(&self, before: &Hidden, after: &Hidden) -> EventBody {
+        let mut batch = Vec::new();
+        let mut changes = ChangeSummary::default();
+        let parent_of = |id: ObjectId| {
+            self.scene
+                .get(id)
+                .and_then(|o| o.parent)
+                .and_then(|p| self.scene.get(p))
+                .map(|p| p.name.clone())
+        };
+        // Arena order: parents before children.
+        for (id, o) in self.scene.objects() {
+            let name = o.name.as_str();
+            let parent = parent_of(id);
+            if after.contains(name) && !before.contains(name) {
+                changes.removed.push(name.to_string());
+                // Below a newly hidden parent, removed with it.
+                if parent.is_none_or(|p| before.contains(&p) || !after.contains(&p)) {
+                    batch.push(Modification::Remove {
+                        object: name.to_string(),
+                    });
+                }
+            } else if before.contains(name) && !after.contains(name) {
+                changes.added.push(name.to_string());
+                let Some(parent) = parent else { continue };
+                if before.contains(&parent) {
+                    continue; // added with its parent
+                }
+                let mut subtree = self.scene.fragment(id);
+                prune_hidden(&mut subtree, after);
+                batch.push(Modification::AddSubtree {
+                    parent,
+                    subtree: Box::new(subtree),
+                });
+            }
+        }
+        EventBody::Applied {
+            by: UserId(0),
+            verb: "protect".to_string(),
+            scene_revision: self.scene.revision,
+            batch,
+            changes,
         }
     }
 
@@ -727,12 +943,7 @@ impl Session {
     }
 
     fn lookup(&self, name: &str) -> Result<ObjectId, Reject> {
-        self.scene.find(name).ok_or_else(|| {
-            Reject::new(
-                ErrorCode::UnknownObject,
-                format!("no object named '{name}'"),
-            )
-        })
+        self.scene.find(name).ok_or_else(|| unknown_object(name))
     }
 
     /// The right needed to move (or lease) an object.
@@ -764,7 +975,7 @@ impl Session {
     fn check(&self, avatar: &Avatar, m: &Modification, now: Millis) -> Result<(), Reject> {
         match m {
             Modification::SetTransform { object, .. } => {
-                let id = self.lookup(object)?;
+                let id = self.lookup_as(avatar, object)?;
                 let (right, what) = self.move_right(id);
                 if !avatar.role.can(right) {
                     return Err(forbidden(avatar, what));
@@ -776,12 +987,17 @@ impl Session {
                 if !avatar.role.can(Right::EditMaterials) {
                     return Err(forbidden(avatar, "change materials"));
                 }
-                match self.scene.find(target) {
+                match self.find_as(avatar, target) {
                     Some(id) => {
                         self.check_profile(avatar, id, Action::Modify)?;
                         self.check_lease(avatar, id, now)
                     }
-                    None if self.scene.materials.iter().any(|m| &m.name == target) => Ok(()),
+                    // (A hidden object never lends its name to a material change.)
+                    None if self.scene.find(target).is_none()
+                        && self.scene.materials.iter().any(|m| &m.name == target) =>
+                    {
+                        Ok(())
+                    }
                     None => Err(Reject::new(
                         ErrorCode::UnknownObject,
                         format!("no object or material named '{target}'"),
@@ -789,7 +1005,7 @@ impl Session {
                 }
             }
             Modification::SetLight { object, patch } => {
-                let id = self.lookup(object)?;
+                let id = self.lookup_as(avatar, object)?;
                 let switch_only = patch.color.is_none()
                     && patch.location.is_none()
                     && patch.direction.is_none()
@@ -810,7 +1026,7 @@ impl Session {
                 if !avatar.role.can(Right::Assemble) {
                     return Err(forbidden(avatar, "remove objects"));
                 }
-                let id = self.lookup(object)?;
+                let id = self.lookup_as(avatar, object)?;
                 self.check_profile(avatar, id, Action::Remove)?;
                 self.check_lease(avatar, id, now)
             }
@@ -819,7 +1035,7 @@ impl Session {
                     return Err(forbidden(avatar, "add objects"));
                 }
                 // What is added under a dragged object moves with it: the lease covers it.
-                let id = self.lookup(parent)?;
+                let id = self.lookup_as(avatar, parent)?;
                 self.check_profile(avatar, id, Action::Modify)?;
                 self.check_lease(avatar, id, now)
             }
@@ -888,6 +1104,15 @@ impl Session {
                 format!("{user} is not in the session"),
             ));
         };
+        if !self.hidden(&Viewer::of(&avatar)).is_empty() {
+            return Err(Reject::new(
+                ErrorCode::Forbidden,
+                format!(
+                    "{} may not restore a revision: it replaces the whole scene, and some of it is hidden from them",
+                    avatar.name
+                ),
+            ));
+        }
         let root = self
             .scene
             .get(self.scene.root)
@@ -1015,7 +1240,7 @@ impl Session {
         object: String,
         now: Millis,
     ) -> Result<Vec<Event>, Reject> {
-        let id = self.lookup(&object)?;
+        let id = self.lookup_as(avatar, &object)?;
         if id == self.scene.root {
             return Err(invalid("the root cannot be leased"));
         }
@@ -1095,7 +1320,8 @@ impl Session {
             ));
         };
         t.role = role;
-        // Leases the new role may no longer hold end.
+        let viewer = Viewer::of(t);
+        // Leases the new role may no longer hold (or see) end.
         let held: Vec<String> = self
             .leases
             .iter()
@@ -1105,9 +1331,10 @@ impl Session {
         let revoked: Vec<String> = held
             .into_iter()
             .filter(|o| {
-                self.scene
-                    .find(o)
-                    .is_none_or(|id| !role.can(self.move_right(id).0))
+                self.scene.find(o).is_none_or(|id| {
+                    !role.can(self.move_right(id).0)
+                        || protection::hides(&self.scene, &self.profiles, &viewer, id)
+                })
             })
             .collect();
         let mut events =

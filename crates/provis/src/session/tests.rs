@@ -1764,3 +1764,367 @@ fn random_orders_from_random_roles_keep_the_invariants() {
         }
     }
 }
+
+/// Sets `profile` on `object` as the admin; returns the events.
+fn protect(c: &mut Cast, object: &str, profile: Option<Protection>) -> Vec<Event> {
+    let order = Order::Protect {
+        object: object.into(),
+        profile,
+    };
+    c.s.submit(c.admin, order, t(0))
+        .expect("the admin protects")
+        .events
+}
+
+fn see(role: Option<Role>, users: &[&str]) -> Option<Protection> {
+    Some(Protection {
+        see: Some(Rule {
+            role,
+            users: users.iter().map(|u| u.to_string()).collect(),
+        }),
+        ..Default::default()
+    })
+}
+
+fn viewer_of(c: &Cast, user: UserId) -> Viewer {
+    Viewer::of(c.s.avatar(user).expect("present"))
+}
+
+fn hidden_names(c: &Cast, user: UserId) -> Vec<String> {
+    c.s.hidden(&viewer_of(c, user))
+        .names()
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn see_is_inherited_and_a_nearer_rule_cannot_show_what_a_farther_one_hides() {
+    let mut c = cast();
+    let json = r#"{"see": {"users": ["Ana"]}}"#;
+    let p: Protection = serde_json::from_str(json).expect("a see rule parses");
+    assert_eq!(p, see(None, &["Ana"]).unwrap());
+    assert_eq!(serde_json::to_string(&p).unwrap(), json.replace(' ', ""));
+    assert!(!c.s.has_see_rules());
+    protect(&mut c, "Table", see(None, &["Ana"]));
+    // The lamp on the table lets everyone see it: still under the hidden table.
+    protect(&mut c, "DeskLamp", see(Some(Role::Viewer), &[]));
+    protect(&mut c, "Chair", see(Some(Role::Designer), &[]));
+    assert!(c.s.has_see_rules());
+    let table = ["Bulb", "DeskLamp", "Table", "TableTop"];
+    let scene = c.s.scene();
+    let chair: Vec<String> = scene
+        .subtree(scene.find("Chair").unwrap())
+        .into_iter()
+        .map(|k| scene.get(k).unwrap().name.clone())
+        .collect();
+    assert_eq!(chair.len(), 2, "the chair and its shape");
+    let mut all: Vec<String> = table.iter().map(|s| s.to_string()).collect();
+    all.extend(chair.iter().cloned());
+    all.sort();
+    assert_eq!(
+        hidden_names(&c, c.bob),
+        all,
+        "the table's and the chair's subtrees"
+    );
+    assert_eq!(hidden_names(&c, c.viewer), all);
+    let mut chair_only = chair.clone();
+    chair_only.sort();
+    assert_eq!(
+        hidden_names(&c, c.ana),
+        chair_only,
+        "Ana is named for the table"
+    );
+    assert_eq!(
+        hidden_names(&c, c.designer),
+        table,
+        "a designer sees the chair"
+    );
+    assert!(
+        hidden_names(&c, c.admin).is_empty(),
+        "admins see everything"
+    );
+    let bob = viewer_of(&c, c.bob);
+    assert!(c.s.hides(&bob, "Bulb") && !c.s.hides(&bob, "Floor") && !c.s.hides(&bob, "Nope"));
+    // The role-less view (HTTP under an open gate): no name is ever named.
+    let nameless = Viewer {
+        role: Role::Designer,
+        name: None,
+    };
+    assert_eq!(
+        c.s.hidden(&nameless).names().collect::<Vec<_>>(),
+        table,
+        "the designer's role sees the chair, no name sees the table"
+    );
+}
+
+#[test]
+fn the_snapshot_leaves_hidden_objects_out() {
+    let mut c = cast();
+    c.s.submit(c.ana, acquire("Table"), t(0))
+        .expect("Ana leases the table");
+    c.s.record_texture("TableTop", 1, Some(0), t(0));
+    c.s.record_texture("Floor", 1, Some(0), t(0));
+    protect(&mut c, "Table", see(None, &["Ana"]));
+    let bob = c.s.snapshot_for(&viewer_of(&c, c.bob));
+    let names: Vec<&str> = bob.objects.iter().map(|o| o.name.as_str()).collect();
+    for gone in ["Table", "TableTop", "DeskLamp", "Bulb"] {
+        assert!(!names.contains(&gone), "{gone} in {names:?}");
+        assert!(!bob.vrml.contains(gone), "{gone} in Bob's VRML");
+    }
+    assert!(names.contains(&"Chair") && bob.vrml.contains("DEF Chair"));
+    assert!(
+        bob.leases.is_empty(),
+        "Ana's lease on the table is not shown"
+    );
+    assert_eq!(bob.textures.keys().collect::<Vec<_>>(), ["Floor"]);
+    assert!(bob.profiles.is_empty(), "the table's profile names it");
+    assert_eq!(bob.revision, c.s.revision());
+    // Bob's VRML is a scene: it reads back without the table.
+    let world = vrml97::load_str("bob.wrl", &bob.vrml, &Default::default()).expect("parses");
+    let back = scene::vrml::from_world(&world, None, &Default::default()).expect("imports");
+    assert!(back.find("Chair").is_some() && back.find("TableTop").is_none());
+    // Ana and the admin get all of it, as `snapshot` does.
+    for user in [c.ana, c.admin] {
+        let full = c.s.snapshot_for(&viewer_of(&c, user));
+        assert_eq!(full, c.s.snapshot());
+        assert_eq!(full.leases.len(), 1);
+        assert!(full.vrml.contains("DEF TableTop"));
+    }
+}
+
+#[test]
+fn orders_on_hidden_objects_are_refused_as_for_unknown_ones() {
+    let mut c = cast();
+    c.s.submit(c.designer, mv("TableTop", 0.5), t(0))
+        .expect("Dee moves the top");
+    c.s.submit(c.designer, acquire("DeskLamp"), t(0))
+        .expect("Dee leases the lamp");
+    let events = protect(&mut c, "Table", see(None, &["Ana"]));
+    assert!(
+        matches!(&events[0].body, EventBody::LeaseReleased { object, reason: ReleaseReason::Revoked, .. } if object == "DeskLamp"),
+        "Dee's lease on what she may no longer see ends: {events:?}"
+    );
+    let orders = |name: &str| {
+        vec![
+            mv(name, 1.0),
+            acquire(name),
+            Order::Release {
+                object: name.into(),
+            },
+            Order::SetMaterial {
+                target: name.into(),
+                patch: MaterialPatch {
+                    reflectance: Some([0.5, 0.5, 0.5]),
+                    ..Default::default()
+                },
+            },
+            Order::SetLight {
+                object: name.into(),
+                patch: LightPatch {
+                    on: Some(false),
+                    ..Default::default()
+                },
+            },
+            Order::Remove {
+                object: name.into(),
+            },
+        ]
+    };
+    for hidden in ["Table", "TableTop", "DeskLamp", "Bulb"] {
+        for (order, unknown) in orders(hidden).into_iter().zip(orders("Nope")) {
+            let r =
+                c.s.submit(c.designer, order.clone(), t(1))
+                    .expect_err("refused");
+            let u = c.s.submit(c.designer, unknown, t(1)).expect_err("refused");
+            assert_eq!(r.code, u.code, "{order:?}: {}", r.reason);
+            assert_eq!(r.reason, u.reason.replace("Nope", hidden), "{order:?}");
+        }
+    }
+    // A modification tree changing the hidden table is refused: unknown object.
+    let tree = "#VRML V2.0 utf8\nDEF Table Transform { translation 3 0 0 }\n";
+    let r =
+        c.s.submit(c.designer, Order::Edit { tree: tree.into() }, t(1));
+    assert_eq!(code(r), ErrorCode::UnknownObject);
+    // Her change of the top no longer applies: nothing to undo.
+    let r =
+        c.s.submit(c.designer, Order::Undo, t(1))
+            .expect_err("refused");
+    assert_eq!(r.code, ErrorCode::Invalid, "{}", r.reason);
+    // Restoring replaces the whole scene: not for who does not see all of it.
+    let r =
+        c.s.restore_revision(c.designer, room(), t(1))
+            .expect_err("refused");
+    assert_eq!(r.code, ErrorCode::Forbidden);
+    assert!(!r.reason.contains("Table"), "{}", r.reason);
+    // Ana, named, and the admin may.
+    c.s.submit(c.ana, mv("Table", 2.0), t(2))
+        .expect("Ana moves the table");
+    c.s.submit(c.admin, mv("TableTop", 0.0), t(2))
+        .expect("the admin moves the top");
+    assert_eq!(translation(&c.s, "Table").x, 2.0);
+    // Shown again, Dee may move it.
+    protect(&mut c, "Table", None);
+    c.s.submit(c.designer, mv("Table", 3.0), t(3))
+        .expect("visible again");
+}
+
+/// The events of an accepted order as `user` sees them, hidden from them `before`.
+fn seen(c: &Cast, user: UserId, before: &Hidden, events: &[Event]) -> Vec<Event> {
+    let after = c.s.hidden(&viewer_of(c, user));
+    events
+        .iter()
+        .map(|e| c.s.view_event(e, before, &after))
+        .collect()
+}
+
+#[test]
+fn events_about_hidden_objects_are_filtered_and_keep_the_revision() {
+    let mut c = cast();
+    let nothing = Hidden::default();
+    let bob = viewer_of(&c, c.bob);
+    // Hiding the table: Bob's copy loses it (one removal, of the topmost).
+    let events = protect(&mut c, "Table", see(None, &["Ana"]));
+    let hidden = c.s.hidden(&bob);
+    let got = seen(&c, c.bob, &nothing, &events);
+    match &got[0].body {
+        EventBody::Applied {
+            verb,
+            batch,
+            changes,
+            ..
+        } => {
+            assert_eq!(verb, "protect");
+            assert_eq!(
+                batch,
+                &[Modification::Remove {
+                    object: "Table".into()
+                }]
+            );
+            assert_eq!(changes.removed, ["Table", "TableTop", "DeskLamp", "Bulb"]);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(got[0].revision, events[0].revision);
+    // Ana sees the profile as it is.
+    assert_eq!(seen(&c, c.ana, &nothing, &events), events);
+
+    // Ana moves the table and the chair in one edit: Bob gets the chair's move only.
+    c.s.submit(c.ana, acquire("Table"), t(1)).expect("leases");
+    let tree = "#VRML V2.0 utf8\nDEF Table Transform { translation 1 0 0 }\nDEF Chair Transform { translation 2 0 0 }\n";
+    let r =
+        c.s.submit(c.designer, Order::Edit { tree: tree.into() }, t(1));
+    assert_eq!(
+        code(r),
+        ErrorCode::UnknownObject,
+        "Dee does not see the table"
+    );
+    let lease =
+        c.s.submit(c.admin, acquire("Chair"), t(1))
+            .expect("leases")
+            .events;
+    assert_eq!(seen(&c, c.bob, &hidden, &lease), lease, "the chair is seen");
+    let moved =
+        c.s.submit(c.ana, mv("Table", 1.0), t(2))
+            .expect("moves")
+            .events;
+    match &seen(&c, c.bob, &hidden, &moved)[0] {
+        Event {
+            revision,
+            body:
+                EventBody::Applied {
+                    batch,
+                    changes,
+                    scene_revision,
+                    ..
+                },
+            ..
+        } => {
+            assert_eq!(*revision, moved[0].revision, "the revision moves");
+            assert!(batch.is_empty() && changes.changed.is_empty(), "{batch:?}");
+            assert_eq!(*scene_revision, c.s.scene().revision);
+        }
+        other => panic!("{other:?}"),
+    }
+    // The lease on the table and the texture of its top: only the revision.
+    let released =
+        c.s.submit(
+            c.ana,
+            Order::Release {
+                object: "Table".into(),
+            },
+            t(3),
+        )
+        .expect("released")
+        .events;
+    let texture =
+        c.s.record_texture("TableTop", 1, Some(1), t(3))
+            .expect("new");
+    let floor = c.s.record_texture("Floor", 1, Some(1), t(3)).expect("new");
+    let got = seen(
+        &c,
+        c.bob,
+        &hidden,
+        &[released[0].clone(), texture.clone(), floor.clone()],
+    );
+    assert_eq!(got[0].body, EventBody::Hidden);
+    assert_eq!(got[1].body, EventBody::Hidden);
+    assert_eq!(got[2], floor);
+    assert_eq!(
+        serde_json::to_value(&got[0]).unwrap()["body"],
+        serde_json::json!({"type": "hidden"})
+    );
+    assert_eq!(seen(&c, c.ana, &nothing, &[texture.clone()]), [texture]);
+
+    // The admin removes the table and undoes it: Bob hears of neither.
+    let removed =
+        c.s.submit(
+            c.admin,
+            Order::Remove {
+                object: "Table".into(),
+            },
+            t(4),
+        )
+        .expect("removed")
+        .events;
+    let after_removal = c.s.hidden(&bob);
+    assert!(after_removal.is_empty(), "nothing left to hide");
+    match &c.s.view_event(&removed[0], &hidden, &after_removal).body {
+        EventBody::Applied { batch, changes, .. } => {
+            assert!(
+                batch.is_empty() && changes.removed.is_empty(),
+                "{changes:?}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    let back =
+        c.s.submit(c.admin, Order::Undo, t(5))
+            .expect("undone")
+            .events;
+    match &seen(&c, c.bob, &after_removal, &back)[0].body {
+        EventBody::Applied { batch, changes, .. } => {
+            assert!(batch.is_empty(), "the table comes back hidden: {batch:?}");
+            assert!(changes.added.is_empty());
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(c.s.hidden(&bob), hidden);
+
+    // Showing it again: Bob's copy gets the table's subtree, under the room.
+    let events = protect(&mut c, "Table", None);
+    let got = seen(&c, c.bob, &hidden, &events);
+    match &got[0].body {
+        EventBody::Applied { batch, changes, .. } => {
+            let [Modification::AddSubtree { parent, subtree }] = batch.as_slice() else {
+                panic!("{batch:?}");
+            };
+            assert_eq!(parent, "Room");
+            for name in ["Table", "TableTop", "DeskLamp", "Bulb"] {
+                assert!(subtree.find(name).is_some(), "{name}");
+            }
+            assert_eq!(changes.added, ["Table", "TableTop", "DeskLamp", "Bulb"]);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(c.s.hidden(&bob).is_empty());
+}
