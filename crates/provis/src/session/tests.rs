@@ -2073,7 +2073,10 @@ fn events_about_hidden_objects_are_filtered_and_keep_the_revision() {
         serde_json::to_value(&got[0]).unwrap()["body"],
         serde_json::json!({"type": "hidden"})
     );
-    assert_eq!(seen(&c, c.ana, &nothing, &[texture.clone()]), [texture]);
+    assert_eq!(
+        seen(&c, c.ana, &nothing, std::slice::from_ref(&texture)),
+        [texture]
+    );
 
     // The admin removes the table and undoes it: Bob hears of neither.
     let removed =
