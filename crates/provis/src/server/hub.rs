@@ -669,4 +669,109 @@ mod tests {
         assert_eq!(&loaded.scene, hub.session.scene());
         assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
     }
+
+    fn text(rx: &mut mpsc::Receiver<Outgoing>) -> Arc<str> {
+        match rx.try_recv() {
+            Ok(Outgoing::Text(t)) => t,
+            other => panic!("no text: {other:?}"),
+        }
+    }
+
+    /// Without `see` rules an event is encoded once for everyone; with them once per
+    /// distinct view (Bob and Cy, who see the same, share one text), and a resume gives
+    /// each tracked viewer what they were sent.
+    #[test]
+    fn events_are_encoded_once_per_distinct_view() {
+        let bus = Bus::in_process();
+        let port = bus
+            .port(
+                "session",
+                viper::EntityKind::InvisibleService,
+                viper::Sensors::of(&[]),
+            )
+            .expect("port");
+        let mut hub = Hub::new(
+            Session::new(room(), SessionConfig::default()),
+            port,
+            Instant::now(),
+        );
+        let mut rxs = Vec::new();
+        let mut ids = Vec::new();
+        for (k, (name, role)) in [
+            ("Ada", Role::Admin),
+            ("Ana", Role::Designer),
+            ("Bob", Role::Designer),
+            ("Cy", Role::Designer),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (user, _) = hub.session.join(name, role, hub.now()).expect("joins");
+            let (tx, rx) = mpsc::channel(64);
+            let viewer = Viewer::of(hub.session.avatar(user).expect("present"));
+            hub.register(
+                k as u64,
+                Client {
+                    user,
+                    viewer,
+                    tx,
+                    dropped: Arc::default(),
+                },
+            );
+            rxs.push(rx);
+            ids.push(user);
+        }
+        let (ada, ana) = (ids[0], ids[1]);
+        hub.order(ana, mv(1.0)).expect("moves");
+        let first: Vec<Arc<str>> = rxs.iter_mut().map(text).collect();
+        assert!(first.iter().all(|t| Arc::ptr_eq(t, &first[0])), "one text");
+
+        let see = crate::session::Protection {
+            see: Some(crate::session::Rule {
+                role: None,
+                users: vec!["Ana".into()],
+            }),
+            ..Default::default()
+        };
+        let protect = Order::Protect {
+            object: "Chair".into(),
+            profile: Some(see),
+        };
+        let revision = hub.order(ada, protect).expect("protects").revision;
+        let texts: Vec<Arc<str>> = rxs.iter_mut().map(text).collect();
+        assert!(Arc::ptr_eq(&texts[0], &texts[1]), "Ada and Ana: the event");
+        assert!(Arc::ptr_eq(&texts[2], &texts[3]), "Bob and Cy: one text");
+        assert!(texts[0].contains("protected") && texts[2].contains("Remove"));
+
+        let moved = hub.order(ana, mv(2.0)).expect("moves").revision;
+        let texts: Vec<Arc<str>> = rxs.iter_mut().map(text).collect();
+        assert!(Arc::ptr_eq(&texts[0], &texts[1]) && Arc::ptr_eq(&texts[2], &texts[3]));
+        assert!(texts[0].contains("SetTransform") && !texts[2].contains("Chair"));
+
+        let bob = Viewer {
+            role: Role::Designer,
+            name: Some("Bob".into()),
+        };
+        let missed = hub.missed_since(revision - 1, &bob).expect("kept for Bob");
+        assert_eq!(missed.len(), 2);
+        assert!(missed[0].contains("Remove") && Arc::ptr_eq(&missed[1], &texts[2]));
+        let stranger = Viewer {
+            role: Role::Designer,
+            name: Some("Zed".into()),
+        };
+        assert!(
+            hub.missed_since(revision - 1, &stranger).is_none(),
+            "never tracked"
+        );
+        assert!(
+            hub.missed_since(moved, &stranger).is_some(),
+            "nothing missed"
+        );
+        // The move before any see rule was sent alike to all: kept once.
+        let all = hub.missed_since(revision - 2, &bob).expect("kept for Bob");
+        assert_eq!(all.len(), 3);
+        assert!(Arc::ptr_eq(&all[0], &first[0]));
+        let all = hub.missed_since(revision - 2, &stranger);
+        assert!(all.is_none(), "filtered events were not kept for Zed");
+    }
 }

@@ -11,7 +11,7 @@
 //!
 //! | right                                   | viewer | participant | designer | admin |
 //! |-----------------------------------------|:------:|:-----------:|:--------:|:-----:|
-//! | see the scene, textures, presence, chat |   ✓    |      ✓      |    ✓     |   ✓   |
+//! | see the scene (less what `see` rules hide), textures, presence, chat | ✓ | ✓ | ✓ | ✓ |
 //! | chat, move one's camera                 |   ✓    |      ✓      |    ✓     |   ✓   |
 //! | move and lease furniture and luminaires |        |      ✓      |    ✓     |   ✓   |
 //! | switch and dim lights (`on`, `intensity`) |      |      ✓      |    ✓     |   ✓   |
