@@ -48,7 +48,7 @@ use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 use projects::{Live, Projects};
 
-pub use mesh::{scene_mesh, MeshObject, SceneMesh};
+pub use mesh::{scene_mesh, scene_mesh_without, MeshObject, SceneMesh};
 pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
 
 pub use listen::Limits;

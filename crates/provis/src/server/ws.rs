@@ -20,7 +20,7 @@ use super::rate::{self, Limits};
 use super::AppState;
 use crate::protocol::{decode_client, encode_server, ClientMessage, ErrorCode, ServerMessage};
 use crate::protocol::{Resume, MAX_MESSAGE_BYTES, VERSION};
-use crate::session::{Order, Role, UserId};
+use crate::session::{Order, Role, UserId, Viewer};
 
 /// Frames larger than this close the connection (the WebSocket layer's own limit);
 /// messages between [`MAX_MESSAGE_BYTES`] and it get a `too-large` error and the
@@ -411,10 +411,18 @@ fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
             // The others get the join now (and it is kept for resuming clients).
             hub.broadcast(&events, Some(conn.id));
             // A reconnecting client of this run gets what it missed, when it is all still
-            // kept; anyone else a snapshot (which holds the join).
+            // kept; anyone else a snapshot (which holds the join). Both as this user may
+            // see them (the `see` rules).
+            let viewer = hub.session.avatar(user).map_or(
+                Viewer {
+                    role,
+                    name: Some(name),
+                },
+                Viewer::of,
+            );
             let missed = resume
                 .filter(|r| r.epoch == hub.epoch)
-                .and_then(|r| hub.missed_since(r.revision))
+                .and_then(|r| hub.missed_since(r.revision, &viewer))
                 .filter(|m| m.len() + 64 < OUTBOX_CAPACITY);
             let resumed = missed.is_some();
             conn.reply(&ServerMessage::Welcome {
@@ -422,7 +430,7 @@ fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
                 user,
                 role,
                 epoch: hub.epoch.clone(),
-                snapshot: (!resumed).then(|| Box::new(hub.session.snapshot())),
+                snapshot: (!resumed).then(|| Box::new(hub.session.snapshot_for(&viewer))),
                 resumed,
             });
             for text in missed.unwrap_or_default() {
@@ -437,6 +445,7 @@ fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
                 conn.id,
                 Client {
                     user,
+                    viewer,
                     tx: conn.tx.clone(),
                     dropped: conn.dropped.clone(),
                 },
