@@ -59,8 +59,9 @@ export function formatTime(ms, now = Date.now()) {
  * One row of the panel for an `/api/history` entry.
  * @param {{revision: number, scene_revision: number, at_ms: number, author: string | null, verb: string, targets: string[]}} e
  * @param {number} now
+ * @param {string} [base] the project's base path (`/` or `/p/NAME/`, project.js)
  */
-export function historyRow(e, now = Date.now()) {
+export function historyRow(e, now = Date.now(), base = '/') {
   const targets = Array.isArray(e.targets) ? e.targets : [];
   const first = targets.slice(0, TARGETS_SHOWN).join(', ');
   return {
@@ -71,7 +72,7 @@ export function historyRow(e, now = Date.now()) {
     verb: e.verb,
     targets: targets.length > TARGETS_SHOWN ? `${first} +${targets.length - TARGETS_SHOWN} more` : first,
     allTargets: targets.join(', '),
-    open: `/api/revisions/${encodeURIComponent(e.revision)}.wrl`,
+    open: `${base}api/revisions/${encodeURIComponent(e.revision)}.wrl`,
   };
 }
 
@@ -95,9 +96,11 @@ export class HistoryPanel {
    * @param {(text: string) => void} o.toast
    * @param {HTMLElement} o.box the panel
    * @param {HTMLElement} o.body where the rows go
+   * @param {string} [o.base] the project's base path (`/` or `/p/NAME/`, project.js)
    */
-  constructor({ session, toast, box, body }) {
+  constructor({ session, toast, box, body, base = '/' }) {
     this.session = session;
+    this.base = base;
     this.toast = toast;
     this.box = box;
     this.body = body;
@@ -170,7 +173,7 @@ export class HistoryPanel {
 
   /** One request: {state, rows} or {state, message}. */
   async load(before) {
-    const url = `/api/history?limit=${HISTORY_LIMIT}${before != null ? `&before=${encodeURIComponent(before)}` : ''}`;
+    const url = `${this.base}api/history?limit=${HISTORY_LIMIT}${before != null ? `&before=${encodeURIComponent(before)}` : ''}`;
     let response;
     try {
       response = await fetch(url, { cache: 'no-store' });
@@ -188,7 +191,7 @@ export class HistoryPanel {
     }
     if (!Array.isArray(entries)) return { state: 'error', message: 'the history is not a list' };
     const now = Date.now();
-    return { state: 'ok', rows: entries.map((e) => historyRow(e, now)) };
+    return { state: 'ok', rows: entries.map((e) => historyRow(e, now, this.base)) };
   }
 
   /** Asks, then brings the scene back to `revision` (one new, undoable change). */

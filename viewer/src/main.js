@@ -16,6 +16,7 @@ import { Selection, screenRect } from './selection.js';
 import { Panels } from './panels.js';
 import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 import { HistoryPanel, undoKeyAction } from './history.js';
+import { Project } from './project.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -26,6 +27,8 @@ const userName = (params.get('name') || `Guest ${Math.floor(Math.random() * 900 
 // grants participant.
 const askedRole = params.get('role') || null;
 const isMac = /Mac|iPhone|iPad/.test(navigator.platform || navigator.userAgent);
+// The project of this page: `/p/NAME/…` or the default one at `/`; every URL goes under it.
+const project = new Project(location.pathname);
 
 // --- three.js set-up ---------------------------------------------------------------------
 const container = document.getElementById('view');
@@ -46,7 +49,7 @@ scene.add(worldRoot);
 const world = new World(worldRoot);
 const avatars = new Avatars(scene);
 const nav = new Navigation(camera, renderer.domElement);
-const textures = new Textures((name) => world.materials.get(name), floatLinear);
+const textures = new Textures((name) => world.materials.get(name), floatLinear, project.base);
 
 window.addEventListener('resize', () => {
   camera.aspect = window.innerWidth / window.innerHeight;
@@ -55,8 +58,7 @@ window.addEventListener('resize', () => {
 });
 
 // --- the session, the panels, the gizmo and the selection --------------------------------
-const wsUrl = `${location.protocol === 'https:' ? 'wss:' : 'ws:'}//${location.host}/ws`;
-const session = new Session(wsUrl, userName, askedRole);
+const session = new Session(project.wsUrl(location), userName, askedRole);
 let vrmlInfo = { transforms: new Map(), materials: new Map(), viewpoint: null };
 
 let joinFailure = null; // why the viewer could not join, for good (provis.failed too)
@@ -78,7 +80,7 @@ const panels = new Panels({
   },
 });
 const toast = (text) => panels.toast(text);
-const historyPanel = new HistoryPanel({ session, toast, box: document.getElementById('history-panel'), body: document.getElementById('history-body') });
+const historyPanel = new HistoryPanel({ session, toast, box: document.getElementById('history-panel'), body: document.getElementById('history-body'), base: project.base });
 const drag = new Drag({
   camera,
   dom: renderer.domElement,
@@ -91,7 +93,7 @@ const drag = new Drag({
   onMoved: () => selection.refresh(),
   onMoving: () => selection.updateBox(),
 });
-const selection = new Selection({ camera, dom: renderer.domElement, scene, world, session, drag, showObject: (info) => panels.showObject(info) });
+const selection = new Selection({ camera, dom: renderer.domElement, scene, world, session, drag, showObject: (info) => panels.showObject(info), base: project.base });
 
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
@@ -153,6 +155,10 @@ const provis = {
   get history() {
     return { open: historyPanel.open, state: historyPanel.state, message: historyPanel.message, rows: historyPanel.rows.slice(), loads: historyPanel.loads };
   },
+  /** This page's project: base path, name, the listing's state ('ok', 'none', 'error') and entries, whether the switcher shows. */
+  get project() {
+    return { base: project.base, name: project.name, state: project.state, entries: project.entries.slice(), switcher: !document.getElementById('project-switcher').hidden };
+  },
   /** The reconnection: state, attempts since the drop, drops and reconnections so far, whether the last welcome resumed, the status bar's word, and the revision of this connection's own `joined`. */
   get reconnect() {
     return {
@@ -186,8 +192,8 @@ let ownJoinRevision = null;
 
 // --- the scene's geometry ----------------------------------------------------------------
 async function loadScene() {
-  const response = await fetch('/api/scene', { cache: 'no-store' });
-  if (!response.ok) throw new Error(`/api/scene: HTTP ${response.status}`);
+  const response = await fetch(project.url('api/scene'), { cache: 'no-store' });
+  if (!response.ok) throw new Error(`${project.url('api/scene')}: HTTP ${response.status}`);
   const payload = await response.json();
   world.setGeometry(payload);
   textures.applyAll(world.materials.keys());
@@ -218,7 +224,7 @@ function reloadScene() {
 }
 
 async function loadLighting() {
-  const r = await fetch('/api/lighting', { cache: 'no-store' });
+  const r = await fetch(project.url('api/lighting'), { cache: 'no-store' });
   if (r.ok) {
     const status = await r.json();
     if (status && !panels.lighting) panels.setLighting(status);
@@ -455,6 +461,9 @@ function animate(now) {
 }
 
 async function start() {
+  panels.showProject(project);
+  // The switcher, beside the join (a server in memory answers 404: no switcher).
+  project.load().then(() => panels.showProject(project));
   panels.setExposure(params.get('ev') ?? 0);
   panels.setDisplayMode(params.get('display') ?? 0);
   panels.showStatus();

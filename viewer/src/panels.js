@@ -1,8 +1,9 @@
-// The viewer's panels: the toolbar (navigation, gizmo, display mode, exposure, undo, redo,
-// history, sign out) with the false-colour legend, users and chat, the selected object, the
-// status bar with the connection and the lighting status, toasts, and the notice that says
-// why the viewer cannot join. Text from users always goes through textContent.
+// The viewer's panels: the toolbar (the project and its switcher, navigation, gizmo, display
+// mode, exposure, undo, redo, history, sign out) with the false-colour legend, users and
+// chat, the selected object, the status bar with the connection and the lighting status,
+// toasts, and the notice that says why the viewer cannot join. Text from users always goes through textContent.
 import { sharedUniforms, LUX_MIN, LUX_MAX } from './radiosity_material.js';
+import { pageTitle, showSwitcher } from './project.js';
 
 const REFERENCE_LUMINANCE = 250; // cd/m² that maps to 1 before tone mapping at 0 EV
 
@@ -166,6 +167,35 @@ function renderLegend(show, luxMin, luxMax) {
   box.appendChild(wrap);
 }
 
+/**
+ * The project's name in the toolbar and the title, and the switcher: the projects of
+ * `/api/projects`, each a link to its `/p/NAME/`, the shown one marked; hidden when there is
+ * one project or none listed (a server in memory answers 404).
+ * @param {import('./project.js').Project} project
+ */
+function renderProject(project) {
+  byId('project-name').textContent = project.name ?? (project.state === 'idle' ? '…' : 'this project');
+  document.title = pageTitle(project.name);
+  const box = byId('project-switcher');
+  const list = byId('project-list');
+  list.replaceChildren();
+  box.hidden = !showSwitcher(project.entries);
+  if (box.hidden) {
+    box.open = false;
+    return;
+  }
+  for (const entry of project.entries) {
+    const li = el('li', entry.current ? 'current' : null);
+    li.dataset.project = entry.name;
+    const a = el('a', null, entry.name);
+    a.href = entry.href;
+    if (entry.current) a.setAttribute('aria-current', 'page');
+    li.appendChild(a);
+    if (entry.role) li.appendChild(el('span', 'role', entry.role));
+    list.appendChild(li);
+  }
+}
+
 /** Offers to join again (after the automatic attempts gave up). */
 function showReconnect(onClick) {
   const bar = byId('status');
@@ -305,6 +335,11 @@ export class Panels {
   showHistoryOpen(open) {
     byId('history-toggle').setAttribute('aria-pressed', String(open));
     if (open) byId('history-panel').style.top = `${Math.round(byId('toolbar').getBoundingClientRect().bottom) + 8}px`;
+  }
+
+  /** The project's name (toolbar, title) and the project switcher. */
+  showProject(project) {
+    renderProject(project);
   }
 
   /** Shows the sign-out control (on a server with accounts). */

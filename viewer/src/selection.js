@@ -78,8 +78,10 @@ export class Selection {
    * @param {import('./session.js').Session} o.session
    * @param {import('./drag.js').Drag} o.drag whose gizmo goes on the selected object
    * @param {(info: object | null) => void} o.showObject renders the object panel
+   * @param {string} [o.base] the project's base path (`/` or `/p/NAME/`, project.js)
    */
-  constructor({ camera, dom, scene, world, session, drag, showObject }) {
+  constructor({ camera, dom, scene, world, session, drag, showObject, base = '/' }) {
+    this.base = base;
     this.world = world;
     this.session = session;
     this.drag = drag;
@@ -158,7 +160,7 @@ export class Selection {
       path: world.ancestry(name).reverse().join(' › '),
       materials: [...materials],
       ...moveHint({ role: session.role, cls, allowed, blocking, own }),
-      docs: `/docs/${encodeURIComponent(name)}`,
+      docs: `${this.base}docs/${encodeURIComponent(name)}`,
     });
     this.updateBox();
   }

@@ -1,7 +1,7 @@
 // Radiosity textures, fetched live: the server announces `texture` events carrying only a
 // logical name and a version (the paper's §3.1.2); the pixels are at
-// /textures/{name}/{version}. One fetch at a time per name; versions announced meanwhile
-// are skipped to the latest. The viewer's one table of the latest version per name is
+// /textures/{name}/{version} (under the project's base path, project.js). One fetch at a
+// time per name; versions announced meanwhile are skipped to the latest. The viewer's one table of the latest version per name is
 // here (`Textures.latest`): the session's snapshot and its `texture` events announce them.
 import { decodeTexture } from './radiosity_material.js';
 
@@ -10,10 +10,12 @@ export class Textures {
   /**
    * @param {(name: string) => import('three').ShaderMaterial | undefined} materialOf
    * @param {boolean} floatLinear whether float32 textures can be filtered linearly
+   * @param {string} [base] the project's base path (`/` or `/p/NAME/`, project.js)
    */
-  constructor(materialOf, floatLinear) {
+  constructor(materialOf, floatLinear, base = '/') {
     this.materialOf = materialOf;
     this.floatLinear = floatLinear;
+    this.base = base;
     /** The newest version announced, by name. */
     this.latest = new Map();
     this.shown = new Map(); // name -> version displayed
@@ -54,7 +56,7 @@ export class Textures {
         const version = this.latest.get(name);
         let response;
         try {
-          response = await fetch(`/textures/${encodeURIComponent(name)}/${version}`);
+          response = await fetch(`${this.base}textures/${encodeURIComponent(name)}/${version}`);
         } catch (e) {
           this.failures++;
           console.warn(`provis: texture ${name}/${version}: ${e}`);

@@ -3,7 +3,7 @@
 // table, picking and the object panel's hint, the drag's orders and lease tints, the status
 // bar's lighting line and the exposure, the PNG decoder; the reconnection (back-off, what is
 // a drop, resume in hello, a resumed or a snapshot welcome), undo keys, history rows, the
-// objects of added fragments.
+// objects of added fragments; the project's base path and switcher.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -16,6 +16,7 @@ import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
 import { Mover, leaseTints } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel } from '../src/panels.js';
+import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -669,4 +670,90 @@ test('history rows: local time (date when not today), author, verb, the first ta
   assert.equal(canRestore('participant'), false);
   assert.equal(canRestore('designer'), true);
   assert.equal(canRestore('admin'), true);
+});
+
+test('history rows of a project under /p/NAME/ open its own revisions', () => {
+  const r = historyRow({ revision: 7, scene_revision: 2, at_ms: 0, author: 'Ana', verb: 'move', targets: [] }, 0, '/p/box/');
+  assert.equal(r.open, '/p/box/api/revisions/7.wrl');
+});
+
+test('base path: /p/NAME/ when the page is under it, else the root (the default project)', () => {
+  assert.equal(basePath('/'), '/');
+  assert.equal(basePath(''), '/');
+  assert.equal(basePath('/index.html'), '/');
+  assert.equal(basePath('/p/office/'), '/p/office/');
+  assert.equal(basePath('/p/office/index.html'), '/p/office/');
+  assert.equal(basePath('/p/my-box_2/'), '/p/my-box_2/');
+  assert.equal(basePath('/p/office'), '/'); // the server redirects it to /p/office/
+  assert.equal(basePath('/p//'), '/');
+  assert.equal(basePath('/api/p/office/'), '/');
+  assert.equal(projectOf('/p/office/'), 'office');
+  assert.equal(projectOf('/p/caf%C3%A9/'), 'café');
+  assert.equal(projectOf('/p/%E0%A4/'), '%E0%A4'); // undecodable: as it is
+  assert.equal(projectOf('/'), null);
+  assert.equal(joinBase('/', 'api/scene'), '/api/scene');
+  assert.equal(joinBase('/p/box/', 'ws'), '/p/box/ws');
+  assert.equal(joinBase('/p/box/', '/textures/Floor/3'), '/p/box/textures/Floor/3');
+  assert.equal(projectPath('box'), '/p/box/');
+  const p = new Project('/p/box/');
+  assert.equal(p.url('api/lighting'), '/p/box/api/lighting');
+  assert.equal(p.wsUrl({ protocol: 'http:', host: '127.0.0.1:8080' }), 'ws://127.0.0.1:8080/p/box/ws');
+  assert.equal(new Project('/').wsUrl({ protocol: 'https:', host: 'h' }), 'wss://h/ws');
+  assert.equal(pageTitle('box'), 'box · Provis');
+  assert.equal(pageTitle(null), 'Provis');
+});
+
+test('project switcher: entries link to /p/NAME/, the shown one marked; hidden for one project or none', () => {
+  const list = [
+    { name: 'office', revision: 12, role: 'designer' },
+    { name: 'box', revision: 0, role: 'viewer' },
+    { name: 42 },
+    null,
+  ];
+  assert.deepEqual(switcherEntries(list, 'box'), [
+    { name: 'office', href: '/p/office/', role: 'designer', revision: 12, current: false },
+    { name: 'box', href: '/p/box/', role: 'viewer', revision: 0, current: true },
+  ]);
+  // At the root nothing is marked unless the server says which is the default.
+  assert.deepEqual(switcherEntries(list, null).map((e) => e.current), [false, false]);
+  assert.deepEqual(switcherEntries([{ name: 'a' }, { name: 'b', default: true }], null).map((e) => e.current), [false, true]);
+  assert.deepEqual(switcherEntries({ not: 'a list' }, null), []);
+  assert.equal(showSwitcher(switcherEntries(list, null)), true);
+  assert.equal(showSwitcher(switcherEntries([{ name: 'office' }], null)), false);
+  assert.equal(showSwitcher([]), false);
+});
+
+test('project listing: 404 is a server in memory, one project at the root names it, errors keep the switcher hidden', async () => {
+  const answer = (status, body) => async (url) => {
+    assert.equal(url, '/api/projects');
+    return { status, ok: status >= 200 && status < 300, json: async () => body };
+  };
+  const memory = new Project('/');
+  await memory.load(answer(404, null));
+  assert.equal(memory.state, 'none');
+  assert.deepEqual(memory.entries, []);
+  assert.equal(memory.name, null);
+  const single = new Project('/');
+  await single.load(answer(200, [{ name: 'office', revision: 3, role: 'admin' }]));
+  assert.equal(single.state, 'ok');
+  assert.equal(single.name, 'office');
+  assert.equal(single.entries[0].current, true);
+  const two = new Project('/p/box/');
+  await two.load(answer(200, [{ name: 'office' }, { name: 'box' }]));
+  assert.equal(two.name, 'box');
+  assert.deepEqual(two.entries.map((e) => [e.name, e.current]), [['office', false], ['box', true]]);
+  const root = new Project('/');
+  await root.load(answer(200, [{ name: 'office' }, { name: 'box' }]));
+  assert.equal(root.name, null);
+  const broken = new Project('/');
+  await broken.load(answer(500, null));
+  assert.equal(broken.state, 'error');
+  const offline = new Project('/');
+  await offline.load(async () => {
+    throw new Error('offline');
+  });
+  assert.equal(offline.state, 'error');
+  const notJson = new Project('/');
+  await notJson.load(async () => ({ status: 200, ok: true, json: async () => { throw new SyntaxError('x'); } }));
+  assert.equal(notJson.state, 'error');
 });
