@@ -1,8 +1,10 @@
 // Moving objects: the gizmo (TransformControls) on the selected object, the orders of one
 // drag (`acquire` at the start, `move` at most 10 Hz with the lease renewed, `release` at the
-// end), the revert when an order is refused, and the tints of the objects others hold.
+// end), the revert when an order is refused, and the tints of the objects others hold. No
+// drag starts that the role or a protection profile (protection.js) forbids.
 import { TransformControls } from 'three/addons/controls/TransformControls.js';
 import { OrderError, canMove } from './session.js';
+import { sessionVerdict } from './protection.js';
 
 const MOVE_INTERVAL_MS = 100; // drag updates at most 10 Hz
 const LEASE_RENEW_MS = 5000; // leases lapse after 10 s: renew well before
@@ -51,6 +53,9 @@ export class Mover {
     if (blocking) throw new OrderError('leased', `'${blocking.object}' is held by ${blocking.holder_name}`);
     const cls = session.objects.get(name)?.class ?? 'furniture';
     if (!canMove(session.role, cls)) throw new OrderError('forbidden', `a ${session.role} cannot move ${cls}`);
+    // A protection profile the server would enforce (the server decides anyway).
+    const verdict = sessionVerdict(session, name, 'move');
+    if (!verdict.allowed) throw new OrderError('forbidden', verdict.reason);
     this.active = name;
     this.failed = false;
     try {

@@ -1,9 +1,11 @@
 // The Provis viewer: joins the session (docs/protocol.md), shows the scene with its
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
-// objects (leases and rights honoured), see the others' avatars, chat, undo and redo, browse
-// and restore the history. This file wires the parts together: the session's events to the
-// world, the textures, the avatars, the selection (selection.js), the gizmo (drag.js), the
-// panels (panels.js), the history (history.js) and the reconnection (reconnect.js).
+// objects (leases, rights and protection profiles honoured), see the others' avatars, chat,
+// undo and redo, browse and restore the history, switch projects. This file wires the parts
+// together: the session's events to the world, the textures, the avatars, the selection
+// (selection.js), the gizmo (drag.js), the panels (panels.js), the protection section
+// (protection.js), the history (history.js), the reconnection (reconnect.js) and the
+// project's URLs (project.js).
 import * as THREE from 'three';
 import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -17,6 +19,7 @@ import { Panels } from './panels.js';
 import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 import { HistoryPanel, undoKeyAction } from './history.js';
 import { Project } from './project.js';
+import { ProtectionPanel } from './protection.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -93,7 +96,20 @@ const drag = new Drag({
   onMoved: () => selection.refresh(),
   onMoving: () => selection.updateBox(),
 });
-const selection = new Selection({ camera, dom: renderer.domElement, scene, world, session, drag, showObject: (info) => panels.showObject(info), base: project.base });
+const protection = new ProtectionPanel({ session, toast, box: document.getElementById('object-protection') });
+const selection = new Selection({
+  camera,
+  dom: renderer.domElement,
+  scene,
+  world,
+  session,
+  drag,
+  showObject: (info) => {
+    panels.showObject(info);
+    protection.render(info ? info.name : null, info ? info.cls : null);
+  },
+  base: project.base,
+});
 
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
@@ -156,7 +172,7 @@ const provis = {
     return { open: historyPanel.open, state: historyPanel.state, message: historyPanel.message, rows: historyPanel.rows.slice(), loads: historyPanel.loads };
   },
   /** This page's project: base path, name, the listing's state ('ok', 'none', 'error') and entries, whether the switcher shows. */
-  get project() {
+  get projectInfo() {
     return { base: project.base, name: project.name, state: project.state, entries: project.entries.slice(), switcher: !document.getElementById('project-switcher').hidden };
   },
   /** The reconnection: state, attempts since the drop, drops and reconnections so far, whether the last welcome resumed, the status bar's word, and the revision of this connection's own `joined`. */
@@ -173,6 +189,12 @@ const provis = {
     };
   },
   select: (name) => selection.select(name),
+  /** The selected object's protection section: its rows (action, text, source own/inherited/none, from, allowed, why, reason), whether the editor is open. */
+  get protection() {
+    return { object: protection.name, rows: protection.rows.map((r) => ({ ...r })), editing: protection.editing, profiles: Object.fromEntries(session.profiles) };
+  },
+  /** Sets (a profile) or clears (null) an object's protection profile, the editor's path: resolves with the revision, rejects with the OrderError (toasted). */
+  protect: (name, profile) => protection.protect(profile, name),
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
   avatarPosition: (id) => avatars.positionOf(id),
@@ -322,6 +344,7 @@ session.on('left', () => {
   panels.showUsers();
 });
 session.on('camera', (b) => avatars.setPose(b.user, b.pose));
+session.on('protected', () => selection.refresh());
 session.on('role-changed', () => {
   panels.showUsers();
   selection.refresh();

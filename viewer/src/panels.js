@@ -174,7 +174,8 @@ function renderLegend(show, luxMin, luxMax) {
  * @param {import('./project.js').Project} project
  */
 function renderProject(project) {
-  byId('project-name').textContent = project.name ?? (project.state === 'idle' ? '…' : 'this project');
+  // At the root the name is known when the listing says (one project, or one marked default).
+  byId('project-name').textContent = project.name ?? (project.state === 'idle' ? '…' : 'default project');
   document.title = pageTitle(project.name);
   const box = byId('project-switcher');
   const list = byId('project-list');

@@ -3,6 +3,7 @@
 // a box around its bounds, and the object panel.
 import * as THREE from 'three';
 import { canMove } from './session.js';
+import { sessionVerdict } from './protection.js';
 
 const CLICK_SLOP_PX = 4; // a pointer that moved further between down and up dragged
 
@@ -29,12 +30,18 @@ export function pickTarget(candidates, selected, hit) {
  * @param {boolean} o.allowed whether the role may move the class
  * @param {{holder_name: string} | null} o.blocking a lease of someone else's in the way
  * @param {boolean} o.own whether this user holds the object's lease
+ * @param {{allowed: boolean, text: string | null, from: string | null} | null} [o.profile] what
+ *   the protection profiles say of moving it (protection.js `profileVerdict`)
+ * @param {string} [o.name] the object's name (to say whose profile protects it)
  * @returns {{lease: string, blocked: boolean, hint: string}}
  */
-export function moveHint({ role, cls, allowed, blocking, own }) {
+export function moveHint({ role, cls, allowed, blocking, own, profile = null, name = null }) {
   let hint;
+  const protectedBy = profile && !profile.allowed;
   if (!allowed) {
     hint = role === 'viewer' ? 'You joined as a viewer: you can look, not move.' : `${cls} is moved by designers; your role is ${role}.`;
+  } else if (protectedBy) {
+    hint = `Protected: only ${profile.text} may move it${profile.from && profile.from !== name ? ` (the profile of ${profile.from})` : ''}.`;
   } else if (blocking) {
     hint = `Held by ${blocking.holder_name}: you cannot move it until they let go.`;
   } else {
@@ -42,7 +49,7 @@ export function moveHint({ role, cls, allowed, blocking, own }) {
   }
   return {
     lease: blocking ? `held by ${blocking.holder_name}` : own ? 'held by you' : 'free',
-    blocked: !!blocking || !allowed,
+    blocked: !!blocking || !allowed || !!protectedBy,
     hint,
   };
 }
@@ -144,7 +151,8 @@ export class Selection {
     const blocking = session.blockingLease(name);
     const own = [...session.leases.values()].some((l) => l.holder === session.user && l.object === name);
     const allowed = canMove(session.role, cls);
-    this.drag.grip(allowed && !blocking && node ? node.pivot : null);
+    const profile = sessionVerdict(session, name, 'move');
+    this.drag.grip(allowed && profile.allowed && !blocking && node ? node.pivot : null);
     const materials = new Set();
     if (node) {
       node.pivot.traverse((o) => {
@@ -159,7 +167,7 @@ export class Selection {
       cls,
       path: world.ancestry(name).reverse().join(' › '),
       materials: [...materials],
-      ...moveHint({ role: session.role, cls, allowed, blocking, own }),
+      ...moveHint({ role: session.role, cls, allowed, blocking, own, profile, name }),
       docs: `${this.base}docs/${encodeURIComponent(name)}`,
     });
     this.updateBox();

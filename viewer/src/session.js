@@ -78,6 +78,8 @@ export class Session {
     this.users = new Map(); // id -> avatar {id, name, role, colour, camera, joined_at}
     this.leases = new Map(); // object -> {object, holder, holder_name, expires}
     this.chat = []; // {from, name, text, at}
+    /** Protection profiles by object name (protection.js): the snapshot's, then `protected` events. */
+    this.profiles = new Map();
     this.connected = false;
     this.gaps = 0; // events that did not follow the last revision (lost messages)
     /** The server run of the last `welcome` (resume asks for it), and whether it resumed. */
@@ -190,6 +192,7 @@ export class Session {
     this.users = new Map(s.users.map((a) => [a.id, a]));
     this.leases = new Map(s.leases.map((l) => [l.object, l]));
     this.chat = s.chat.slice();
+    this.profiles = new Map(Object.entries(s.profiles || {}));
     this.vrml = s.vrml;
     this.emit('welcome', msg);
   }
@@ -261,6 +264,10 @@ export class Session {
         if (b.user === this.user) this.role = b.role;
         break;
       }
+      case 'protected':
+        if (b.profile) this.profiles.set(b.object, b.profile);
+        else this.profiles.delete(b.object);
+        break;
       case 'applied':
         this.sceneRevision = b.scene_revision;
         this.applyObjects(b.batch || []);

@@ -3,7 +3,8 @@
 // table, picking and the object panel's hint, the drag's orders and lease tints, the status
 // bar's lighting line and the exposure, the PNG decoder; the reconnection (back-off, what is
 // a drop, resume in hello, a resumed or a snapshot welcome), undo keys, history rows, the
-// objects of added fragments; the project's base path and switcher.
+// objects of added fragments; the project's base path and switcher; protection profiles
+// (inheritance, who passes a rule, the panel's rows, the editor's profile).
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -16,6 +17,7 @@ import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
 import { Mover, leaseTints } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel } from '../src/panels.js';
+import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
@@ -180,6 +182,15 @@ test('object panel: the lease and the hint name who may move it and who holds it
     blocked: false,
     hint: 'Drag the gizmo to move it (T: move, R: rotate).',
   });
+  // A protection profile: before the lease, since no lease would help.
+  const byDesk = { allowed: false, text: 'designers and above, and Dana', from: 'Desk1' };
+  assert.deepEqual(moveHint({ role: 'participant', cls: 'luminaire', allowed: true, blocking: ana, own: false, profile: byDesk, name: 'DeskLamp' }), {
+    lease: 'held by Ana',
+    blocked: true,
+    hint: 'Protected: only designers and above, and Dana may move it (the profile of Desk1).',
+  });
+  assert.equal(moveHint({ role: 'participant', cls: 'furniture', allowed: true, blocking: null, own: false, profile: { ...byDesk, from: 'Desk1' }, name: 'Desk1' }).hint, 'Protected: only designers and above, and Dana may move it.');
+  assert.equal(moveHint({ role: 'participant', cls: 'furniture', allowed: true, blocking: null, own: false, profile: { allowed: true, text: 'x', from: 'Desk1' }, name: 'Desk1' }).blocked, false);
 });
 
 test('screen rectangle of a box seen straight on, and none for an empty box', () => {
@@ -208,11 +219,15 @@ test('lease tints: others\' leases in the holder\'s colour, orange for an unknow
   ]);
 });
 
-function fakeSession({ role = 'participant', blocking = null, refuse = null } = {}) {
+function fakeSession({ role = 'participant', blocking = null, refuse = null, profiles = {} } = {}) {
   const orders = [];
   return {
     orders,
     role,
+    user: 1,
+    askedName: 'Bob',
+    users: new Map([[1, { id: 1, name: 'Bob', role }]]),
+    profiles: new Map(Object.entries(profiles)),
     objects: new Map([['Lamp', { name: 'Lamp', parent: null, class: 'luminaire' }], ['Wall', { name: 'Wall', parent: null, class: 'structure' }]]),
     blockingLease: () => blocking,
     order(o) {
@@ -248,6 +263,13 @@ test('a drag refused: held by another, not the role\'s to move, or the acquire r
   const participant = fakeSession();
   await assert.rejects(new Mover(participant, () => null, () => {}).begin('Wall'), (e) => e.code === 'forbidden' && /cannot move structure/.test(e.reason));
   assert.deepEqual([...viewer.orders, ...participant.orders], []);
+  // A protection profile the server would enforce: no acquire is sent.
+  const guarded = fakeSession({ profiles: { Lamp: { move: { role: 'designer' } } } });
+  await assert.rejects(new Mover(guarded, () => null, () => {}).begin('Lamp'), (e) => e.code === 'forbidden' && e.reason === "'Lamp' is protected: only designers and above may move it");
+  assert.deepEqual(guarded.orders, []);
+  const named = fakeSession({ profiles: { Lamp: { move: { role: 'designer', users: ['Bob'] } } } });
+  await new Mover(named, () => null, () => {}).begin('Lamp');
+  assert.deepEqual(named.orders, [{ type: 'acquire', object: 'Lamp' }]);
   const refused = fakeSession({ refuse: { type: 'acquire', error: new Error('leased') } });
   const mover = new Mover(refused, () => null, () => {});
   await assert.rejects(mover.begin('Lamp'), /leased/);
@@ -756,4 +778,154 @@ test('project listing: 404 is a server in memory, one project at the root names 
   const notJson = new Project('/');
   await notJson.load(async () => ({ status: 200, ok: true, json: async () => { throw new SyntaxError('x'); } }));
   assert.equal(notJson.state, 'error');
+});
+
+// The office's tree, as the snapshot's objects give it.
+const TREE = new Map([
+  ['root', null],
+  ['Room', 'root'],
+  ['Desk1', 'Room'],
+  ['DeskLamp', 'Desk1'],
+  ['LampShade', 'DeskLamp'],
+  ['Chair', 'Room'],
+]);
+const parentOf = (n) => TREE.get(n) ?? null;
+
+test('protection: the nearest profile on the object or an ancestor that sets the action decides', () => {
+  const profiles = new Map([
+    ['Room', { move: { role: 'designer' }, remove: { users: ['Dana'] } }],
+    ['Desk1', { move: { role: 'participant', users: ['Carl'] } }],
+    ['DeskLamp', { modify: { role: 'admin' } }],
+  ]);
+  assert.deepEqual(effectiveRule(profiles, parentOf, 'LampShade', 'move'), { rule: { role: 'participant', users: ['Carl'] }, from: 'Desk1' });
+  assert.deepEqual(effectiveRule(profiles, parentOf, 'LampShade', 'modify'), { rule: { role: 'admin' }, from: 'DeskLamp' });
+  assert.deepEqual(effectiveRule(profiles, parentOf, 'LampShade', 'remove'), { rule: { users: ['Dana'] }, from: 'Room' });
+  assert.deepEqual(effectiveRule(profiles, parentOf, 'Chair', 'move'), { rule: { role: 'designer' }, from: 'Room' });
+  assert.equal(effectiveRule(profiles, parentOf, 'Chair', 'modify'), null);
+  assert.equal(effectiveRule(profiles, parentOf, 'root', 'move'), null);
+  assert.equal(effectiveRule(profiles, parentOf, 'Unknown', 'move'), null);
+  // A plain object of profiles (the snapshot's form) works too; a cycle does not hang.
+  assert.deepEqual(effectiveRule({ Room: { move: {} } }, parentOf, 'Desk1', 'move'), { rule: {}, from: 'Room' });
+  assert.equal(effectiveRule(new Map(), (n) => n, 'A', 'move'), null);
+});
+
+test('protection: who passes a rule — admins always, a role and above, the named accounts', () => {
+  const rule = { role: 'designer', users: ['Ana'] };
+  assert.equal(ruleAllows(rule, { role: 'admin', author: 'Zoe' }), true);
+  assert.equal(ruleAllows(rule, { role: 'designer', author: 'Dana' }), true);
+  assert.equal(ruleAllows(rule, { role: 'participant', author: 'Ana' }), true);
+  assert.equal(ruleAllows(rule, { role: 'participant', author: 'Bob' }), false);
+  assert.equal(ruleAllows(rule, { role: 'participant', author: null }), false);
+  assert.equal(ruleAllows({}, { role: 'designer', author: 'Dana' }), false, 'an empty rule: admins only');
+  assert.equal(ruleAllows({}, { role: 'admin', author: 'Zoe' }), true);
+  assert.equal(ruleAllows({ role: 'viewer' }, { role: 'viewer', author: 'Carl' }), true);
+  assert.equal(ruleAllows({ role: 'nonsense' }, { role: 'designer', author: 'Dana' }), false);
+  assert.equal(ruleAllows(null, { role: 'viewer', author: null }), true);
+  // The name a rule matches: the account's (a server with accounts), else the avatar's.
+  assert.equal(authorOf({ name: 'Ana (2)', account: 'Ana' }), 'Ana');
+  assert.equal(authorOf({ name: 'Bob' }), 'Bob');
+  assert.equal(authorOf(null), null);
+  const session = { role: 'participant', user: 3, askedName: 'Guest', users: new Map([[3, { id: 3, name: 'Ana (2)', account: 'Ana' }]]) };
+  assert.deepEqual(localUser(session), { role: 'participant', author: 'Ana' });
+  assert.deepEqual(localUser({ ...session, users: new Map() }), { role: 'participant', author: 'Guest' });
+  assert.equal(describeRule(rule), 'designers and above, and Ana');
+  assert.equal(describeRule({ role: 'participant' }), 'participants and above');
+  assert.equal(describeRule({ users: ['Ana', 'Bob'] }), 'Ana, Bob (and admins)');
+  assert.equal(describeRule({}), 'admins only');
+  assert.equal(describeRule({ role: 'admin' }), 'admins only');
+  assert.equal(describeRule({ role: 'viewer' }), 'everyone');
+});
+
+test('protection: the verdict words a refusal as the server does, naming the profile\'s object', () => {
+  const profiles = new Map([['Desk1', { move: { role: 'designer', users: ['Dana'] } }]]);
+  const bob = { role: 'participant', author: 'Bob' };
+  assert.deepEqual(profileVerdict(profiles, parentOf, 'DeskLamp', 'move', bob), {
+    allowed: false,
+    rule: { role: 'designer', users: ['Dana'] },
+    from: 'Desk1',
+    text: 'designers and above, and Dana',
+    reason: "'DeskLamp' is protected: only designers and above, and Dana may move it (by the profile of 'Desk1')",
+  });
+  assert.equal(profileVerdict(profiles, parentOf, 'Desk1', 'move', bob).reason, "'Desk1' is protected: only designers and above, and Dana may move it");
+  assert.equal(profileVerdict(profiles, parentOf, 'DeskLamp', 'move', { role: 'participant', author: 'Dana' }).allowed, true);
+  assert.deepEqual(profileVerdict(profiles, parentOf, 'Chair', 'move', bob), { allowed: true, rule: null, from: null, text: null, reason: null });
+});
+
+test('protection rows: per action the rule, own or inherited, and a lock where the role or the profile says no', () => {
+  const profiles = new Map([
+    ['Desk1', { move: { role: 'designer' }, remove: { users: ['Bob'] } }],
+    ['DeskLamp', { modify: { role: 'participant' } }],
+  ]);
+  const bob = { role: 'participant', author: 'Bob' };
+  const rows = protectionRows(profiles, parentOf, 'DeskLamp', bob, 'luminaire');
+  assert.deepEqual(rows.map((r) => [r.action, r.text, r.source, r.from, r.allowed, r.why]), [
+    ['move', 'designers and above', 'inherited', 'Desk1', false, 'profile'],
+    ['modify', 'participants and above', 'own', 'DeskLamp', true, null],
+    // Named, but a participant cannot remove anything: a profile never grants more.
+    ['remove', 'Bob (and admins)', 'inherited', 'Desk1', false, 'role'],
+  ]);
+  const dana = protectionRows(profiles, parentOf, 'DeskLamp', { role: 'designer', author: 'Dana' }, 'luminaire');
+  assert.deepEqual(dana.map((r) => r.allowed), [true, true, false]);
+  const zoe = protectionRows(profiles, parentOf, 'DeskLamp', { role: 'admin', author: 'Zoe' }, 'luminaire');
+  assert.deepEqual(zoe.map((r) => r.allowed), [true, true, true]);
+  const chair = protectionRows(profiles, parentOf, 'Chair', bob, 'furniture');
+  assert.deepEqual(chair.map((r) => [r.action, r.text, r.source, r.allowed]), [
+    ['move', 'no profile', 'none', true],
+    ['modify', 'no profile', 'none', false],
+    ['remove', 'no profile', 'none', false],
+  ]);
+  // An action the server adds (`see`) shows when some profile sets it.
+  const seen = protectionRows(new Map([['Room', { see: { role: 'designer' } }]]), parentOf, 'Chair', bob, 'furniture');
+  assert.deepEqual(seen.map((r) => [r.action, r.source, r.allowed]), [
+    ['move', 'none', true],
+    ['modify', 'none', false],
+    ['remove', 'none', false],
+    ['see', 'inherited', false],
+  ]);
+  assert.equal(roleAllows('viewer', 'move', 'furniture'), false);
+  assert.equal(roleAllows('participant', 'move', 'structure'), false);
+  assert.equal(roleAllows('designer', 'move', 'structure'), true);
+  assert.equal(roleAllows('participant', 'modify', 'luminaire'), true);
+  assert.equal(roleAllows('participant', 'modify', 'furniture'), false);
+  assert.equal(roleAllows('viewer', 'see', 'furniture'), true);
+});
+
+test('protection editor: fields from the own profile, and the profile the fields make (null clears)', () => {
+  assert.deepEqual(editorFields(null), {
+    move: { choice: 'inherit', users: '' },
+    modify: { choice: 'inherit', users: '' },
+    remove: { choice: 'inherit', users: '' },
+  });
+  assert.deepEqual(editorFields({ move: { role: 'designer', users: ['Ana', 'Bob'] }, remove: {}, modify: { role: 'admin' } }), {
+    move: { choice: 'designer', users: 'Ana, Bob' },
+    modify: { choice: 'admins', users: '' },
+    remove: { choice: 'admins', users: '' },
+  });
+  assert.deepEqual(parseUsers(' Ana, Bob  Carl,,Ana '), ['Ana', 'Bob', 'Carl']);
+  assert.deepEqual(parseUsers(''), []);
+  const fields = {
+    move: { choice: 'designer', users: 'Dana' },
+    modify: { choice: 'inherit', users: 'ignored' },
+    remove: { choice: 'admins', users: '' },
+  };
+  assert.deepEqual(profileFromFields(fields), { move: { role: 'designer', users: ['Dana'] }, remove: {} });
+  assert.deepEqual(profileFromFields({ move: { choice: 'admins', users: 'Ana' } }), { move: { users: ['Ana'] } });
+  assert.equal(profileFromFields({ move: { choice: 'inherit', users: '' } }), null);
+  // Rules of actions the editor does not know are kept.
+  assert.deepEqual(profileFromFields({ move: { choice: 'inherit', users: '' } }, { see: { role: 'designer' }, move: { role: 'viewer' } }), { see: { role: 'designer' } });
+  // Round trip.
+  const profile = { move: { role: 'participant', users: ['Ana'] }, modify: {} };
+  assert.deepEqual(profileFromFields(editorFields(profile)), profile);
+});
+
+test('session keeps the snapshot\'s profiles and follows protected events', () => {
+  const s = new Session('ws://x/ws', 'Ana', null);
+  s.applyWelcome({ type: 'welcome', v: 1, user: 1, role: 'admin', epoch: 'e', snapshot: { revision: 5, scene_revision: 1, vrml: '', objects: [], users: [], leases: [], textures: {}, chat: [], profiles: { Piano: { move: { users: ['Ana'] } } } } });
+  assert.deepEqual([...s.profiles], [['Piano', { move: { users: ['Ana'] } }]]);
+  s.applyEvent({ revision: 6, at: 0, body: { type: 'protected', object: 'Desk1', profile: { remove: {} } } });
+  s.applyEvent({ revision: 7, at: 0, body: { type: 'protected', object: 'Piano', profile: null } });
+  assert.deepEqual([...s.profiles], [['Desk1', { remove: {} }]]);
+  // A snapshot without profiles (an older server): none.
+  s.applyWelcome({ type: 'welcome', v: 1, user: 1, role: 'admin', epoch: 'f', snapshot: { revision: 1, scene_revision: 0, vrml: '', objects: [], users: [], leases: [], textures: {}, chat: [] } });
+  assert.equal(s.profiles.size, 0);
 });
