@@ -39,9 +39,9 @@ export function projectPath(name) {
 
 /**
  * The switcher's entries for the JSON of `/api/projects`: one per project, in the server's
- * order, with its link and whether it is the one shown (`current`, a name; at the root,
- * null: the default project, which the listing marks `default: true` when the server says
- * which one it is). Entries without a string name are dropped.
+ * order, with its link (the server's `url` when it is a path, else `/p/NAME/`) and whether it
+ * is the one shown (`current` names it; at the root, null: the default project, the one the
+ * listing marks `default: true`). Entries without a string name are dropped.
  * @param {unknown} list
  * @param {string | null} current
  * @returns {Array<{name: string, href: string, role: string | null, revision: number | null, current: boolean}>}
@@ -54,7 +54,7 @@ export function switcherEntries(list, current) {
     const isCurrent = current != null ? p.name === current : p.default === true;
     out.push({
       name: p.name,
-      href: projectPath(p.name),
+      href: typeof p.url === 'string' && p.url.startsWith('/') && !p.url.startsWith('//') ? p.url : projectPath(p.name),
       role: typeof p.role === 'string' ? p.role : null,
       revision: Number.isFinite(p.revision) ? p.revision : null,
       current: isCurrent,

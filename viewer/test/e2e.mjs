@@ -21,13 +21,22 @@
 //      his scene from a snapshot,
 //   9. Dana, a designer, restores a past revision from her history panel: she and Ana show
 //      the lamp back there, the objects in the server's frames,
-//  10. a viewer-role user cannot move anything, then signs out, and the page says that
+//  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
+//      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
+//      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
+//      Ana may move again,
+//  11. a viewer-role user cannot move anything, then signs out, and the page says that
 //      only invited users come in,
-//  11. on a server without a store (--ephemeral), the history panel says there is none.
+//  12. the store's second project (the Cornell box, `box`) opens at /p/box/ (/p/box is
+//      redirected), loads and is lit with every URL under /p/box/, the project switcher
+//      lists both and its link opens /p/office/; an invitation on the box only lands there,
+//  13. on a server without a store (--ephemeral), the history panel says there is none and
+//      there is no project switcher.
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
 // Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
-// --accuracy, default 0.01), CHROMIUM (default
+// --accuracy, default 0.01), E2E_SKIP_PROJECTS (leave out step 12, for a server that serves
+// one project only, before issue #23's change), CHROMIUM (default
 // /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
 // development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
 // viewer/test/output).
@@ -46,6 +55,9 @@ const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
 const outDir = process.env.E2E_OUTPUT || path.join(here, 'output');
 const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 600) * 1000;
 const sceneFile = path.join(repo, 'examples', 'office.wrl');
+const boxFile = path.join(repo, 'examples', 'cornell-box.wrl');
+const OFFICE = 'office'; // the default project: the scene file's name
+const BOX = 'box'; // the second project of the store
 
 const LAMP = 'DeskLamp';
 const LAMP_TO = [2.6, 0.75, 1.75]; // on Desk1 (top at y = 0.75, x 1.45–2.95, z 1.2–2.0)
@@ -82,15 +94,20 @@ function log(message) {
   console.log(`e2e [${((Date.now() - started) / 1000).toFixed(1)} s] ${message}`);
 }
 
-/** Starts `provis serve` with a store of its own (the default) or in memory (`--ephemeral`); resolves with its URL. */
-function startServer({ ephemeral = false } = {}) {
+/**
+ * Starts `provis serve` with a store of its own (the default; made once and shared by every
+ * server of the run) or in memory (`--ephemeral`), on `scene` (the office by default) and
+ * `project` (the scene file's name by default); resolves with its URL.
+ */
+function startServer({ ephemeral = false, scene = sceneFile, project = null } = {}) {
   if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
   return new Promise((resolve, reject) => {
     // A store of its own: the run starts from the scene file, and leaves nothing behind.
-    if (!ephemeral) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
+    if (!ephemeral && !dataDir) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
     // --viewer: this checkout's viewer, whatever the binary was built from.
     const store = ephemeral ? ['--ephemeral'] : ['--data', dataDir];
-    const server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    const named = project ? ['--project', project] : [];
+    const server = spawn(bin, ['serve', scene, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, ...named, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     servers.push(server);
     const serverLog = [];
     serverLogs.push(serverLog);
@@ -105,7 +122,8 @@ function startServer({ ephemeral = false } = {}) {
       if (m) {
         found = true;
         clearTimeout(timer);
-        resolve(`http://127.0.0.1:${m[1]}`);
+        server.url = `http://127.0.0.1:${m[1]}`;
+        resolve(server.url);
       }
     };
     server.stdout.on('data', onData);
@@ -119,13 +137,46 @@ function startServer({ ephemeral = false } = {}) {
   });
 }
 
+/** Stops a server this test started (SIGTERM, then SIGKILL after 3 s). */
+async function stopServer(server) {
+  if (server.exitCode !== null || server.signalCode !== null) return;
+  server.kill('SIGTERM');
+  await new Promise((r) => {
+    const t = setTimeout(() => {
+      server.kill('SIGKILL');
+      r();
+    }, 3000);
+    server.on('exit', () => {
+      clearTimeout(t);
+      r();
+    });
+  });
+}
+
+/**
+ * Puts a second project into the run's store: `provis import` (a binary without it: a server
+ * started on `scene` as `project` imports it, and stops once it listens).
+ */
+async function importProject(project, scene) {
+  if (!dataDir) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
+  try {
+    execFileSync(bin, ['import', '--data', dataDir, scene, '--project', project], { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+  } catch (e) {
+    if (!/unrecognized subcommand/.test(String(e.stderr))) fail(`provis import ${project} failed: ${e.stderr || e.message}`);
+    const url = await startServer({ scene, project });
+    await stopServer(servers.find((s) => s.url === url));
+  }
+  log(`project '${project}' imported from ${path.relative(repo, scene)}`);
+}
+
 /**
  * A user in a browser of their own (a context: their own cookies). On the server this test
  * started, they sign in as a real user would: an invitation link made by
- * `provis user invite --role ROLE`, the form, a name; the session cookie then carries who
- * they are. Against PROVIS_URL (a server started `--open`), they join by name.
+ * `provis user invite --role ROLE` (`--project P`: on that project only, and the sign-in
+ * lands on its `/p/P/`), the form, a name; the session cookie then carries who they are.
+ * Against PROVIS_URL (a server started `--open`), they join by name.
  */
-async function openUser(base, name, role, invite = dataDir != null) {
+async function openUser(base, name, role, invite = dataDir != null, { project = null } = {}) {
   const context = await browser.newContext({ viewport: { width: 1024, height: 700 } });
   const page = await context.newPage();
   pages.push(page);
@@ -137,12 +188,14 @@ async function openUser(base, name, role, invite = dataDir != null) {
   });
   page.userErrors = errors;
   if (invite) {
-    const out = execFileSync(bin, ['user', 'invite', '--role', role || 'participant', '--data', dataDir, '--url', base], { encoding: 'utf8' });
+    const only = project ? ['--project', project] : [];
+    const out = execFileSync(bin, ['user', 'invite', '--role', role || 'participant', ...only, '--data', dataDir, '--url', base], { encoding: 'utf8' });
     const link = out.trim().split('\n').pop();
     if (!link.startsWith(`${base}/invite/`)) fail(`provis user invite printed no link: ${out}`);
     await page.goto(link);
     await page.fill('input[name=name]', name);
-    await Promise.all([page.waitForURL(`${base}/`), page.click('button')]);
+    const landing = project ? `${base}/p/${project}/` : `${base}/`;
+    await Promise.all([page.waitForURL(landing).catch(() => fail(`${name}'s sign-in did not land on ${landing} (at ${page.url()})`)), page.click('button')]);
     const cookies = await context.cookies();
     const session = cookies.find((c) => c.name === 'provis_session');
     if (!session || !session.httpOnly || session.sameSite !== 'Strict') fail(`${name}'s session cookie is missing or unsafe: ${JSON.stringify(cookies)}`);
@@ -150,14 +203,19 @@ async function openUser(base, name, role, invite = dataDir != null) {
   } else {
     await page.goto(`${base}/?name=${encodeURIComponent(name)}${role ? `&role=${role}` : ''}`);
   }
+  await waitReady(page, name);
+  return page;
+}
+
+/** Waits until `name`'s viewer joined and loaded its scene (after a navigation too). */
+async function waitReady(page, name) {
   try {
     await page.waitForFunction(() => window.provis && (window.provis.ready || window.provis.failed), null, { timeout: 60000 });
   } catch {
-    fail(`${name}'s viewer did not get ready in 60 s (page errors: ${errors.join(' | ') || 'none'})`);
+    fail(`${name}'s viewer did not get ready in 60 s at ${page.url()} (page errors: ${page.userErrors.join(' | ') || 'none'})`);
   }
   const failed = await page.evaluate(() => window.provis.failed || null);
-  if (failed) fail(`${name}'s viewer could not join: ${failed}`);
-  return page;
+  if (failed) fail(`${name}'s viewer could not join at ${page.url()}: ${failed}`);
 }
 
 /**
@@ -255,6 +313,8 @@ async function waitForPosition(page, who, name, to, what, timeout = 10000) {
 async function run() {
   fs.mkdirSync(outDir, { recursive: true });
   if (!fs.existsSync(chromiumPath)) fail(`no Chromium at ${chromiumPath} (apt-get install -y chromium)`);
+  // The store holds a second project before the server starts (it serves every project of its store).
+  if (!process.env.PROVIS_URL) await importProject(BOX, boxFile);
   const base = process.env.PROVIS_URL ? process.env.PROVIS_URL.replace(/\/$/, '') : await startServer();
   log(`server at ${base}`);
   browser = await chromium.launch({
@@ -614,7 +674,87 @@ async function run() {
   log(`Dana restored revision ${redoRevision} from her history panel: she and Ana show the lamp at ${JSON.stringify(LAMP_TO)}, ${meshesBefore} meshes in the server's frames`);
   await closeUser(dana, 'Dana');
 
-  // 10. A viewer cannot move.
+  // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's
+  // editor (only designers, and Dana, may move it and what it holds). Ana, a participant,
+  // sees the rule on its shade, inherited from the lamp, with a lock, and on the lamp its own;
+  // her viewer offers no gizmo and refuses the move, and so does the server. Olga clears it:
+  // Ana may move again.
+  const SHADE = 'LampShade'; // a part of the lamp
+  const olga = await openUser(base, 'Olga', 'admin');
+  if ((await olga.evaluate(() => window.provis.state.role)) !== 'admin') fail(`Olga was invited as an admin and is a ${await olga.evaluate(() => window.provis.state.role)}`);
+  await olga.evaluate((n) => window.provis.select(n), LAMP);
+  await olga.click('#object-protection button.protection-edit');
+  await olga.selectOption('#object-protection select[name="move-choice"]', 'designer');
+  await olga.fill('#object-protection input[name="move-users"]', 'Dana');
+  await olga.screenshot({ path: path.join(outDir, 'olga-protect.png') });
+  await olga.click('#object-protection button.protection-save');
+  await ana.waitForFunction((n) => window.provis.protection.profiles[n], LAMP, { timeout: 10000 }).catch(async () => {
+    fail(`Ana did not get the profile Olga set on the lamp (Olga's toasts: ${JSON.stringify(await olga.evaluate(() => window.provis.errors))})`);
+  });
+  const lampProfile = await ana.evaluate((n) => window.provis.protection.profiles[n], LAMP);
+  if (JSON.stringify(lampProfile) !== JSON.stringify({ move: { role: 'designer', users: ['Dana'] } })) fail(`the profile Olga's editor set on the lamp: ${JSON.stringify(lampProfile)}`);
+  await olga.waitForFunction(() => {
+    const r = window.provis.protection.rows.find((x) => x.action === 'move');
+    return r && r.source === 'own' && r.allowed && !window.provis.protection.editing;
+  }, null, { timeout: 10000 }).catch(async () => fail(`Olga's panel does not show the lamp's own rule open to her: ${JSON.stringify(await olga.evaluate(() => window.provis.protection))}`));
+  const panelOf = (page) => page.evaluate(() => {
+    const tr = document.querySelector('#object-protection tr[data-action="move"]');
+    return {
+      shown: !document.getElementById('object-protection').hidden,
+      text: tr ? [...tr.querySelectorAll('td, span')].filter((e) => !e.children.length).map((e) => e.textContent).join(' · ') : null,
+      locked: !!tr && tr.classList.contains('locked') && !!tr.querySelector('td.lock svg'),
+      hint: document.getElementById('object-hint').textContent,
+      edit: !document.querySelector('#object-protection button.protection-edit').hidden,
+      gizmo: window.provis.gizmo.object,
+    };
+  });
+  const moveRowIs = (page, want) => page.waitForFunction((w) => {
+    const r = window.provis.protection.rows.find((x) => x.action === 'move');
+    return r && window.provis.protection.object === w.object && r.source === w.source && r.from === w.from && r.allowed === w.allowed;
+  }, want, { timeout: 10000 }).catch(async () => fail(`Ana's protection section is not ${JSON.stringify(want)}: ${JSON.stringify(await page.evaluate(() => window.provis.protection))}`));
+  await ana.evaluate((n) => window.provis.select(n), SHADE);
+  await moveRowIs(ana, { object: SHADE, source: 'inherited', from: LAMP, allowed: false });
+  const onShade = await panelOf(ana);
+  if (!onShade.shown || !onShade.locked || !/designers and above, and Dana/.test(onShade.text) || !onShade.text.includes(`from ${LAMP}`)) fail(`Ana's protection section for the shade: ${JSON.stringify(onShade)}`);
+  if (onShade.hint !== `Protected: only designers and above, and Dana may move it (the profile of ${LAMP}).`) fail(`Ana's hint for the protected shade: '${onShade.hint}'`);
+  if (onShade.gizmo !== null) fail(`Ana's viewer offers a gizmo on the protected shade (on ${onShade.gizmo})`);
+  if (onShade.edit) fail('a participant is offered the protection editor');
+  await ana.evaluate((n) => window.provis.select(n), LAMP);
+  await moveRowIs(ana, { object: LAMP, source: 'own', from: LAMP, allowed: false });
+  const onLamp = await panelOf(ana);
+  if (!onLamp.locked || !onLamp.text.includes('own profile') || onLamp.gizmo !== null) fail(`Ana's protection section for the lamp: ${JSON.stringify(onLamp)}`);
+  const localRefusal = await ana.evaluate((n) => window.provis.moveObject(n, [2, 0.75, 1.5]).then(() => null, (e) => ({ code: e.code, reason: e.reason })), LAMP);
+  if (!localRefusal || localRefusal.code !== 'forbidden' || !localRefusal.reason.includes(`'${LAMP}' is protected`)) fail(`Ana's viewer did not refuse the protected move: ${JSON.stringify(localRefusal)}`);
+  // The server refuses it too: the lamp's own profile, and through it its shade's.
+  const serverRefusals = await ana.evaluate(([lamp, shade]) => {
+    const p = window.provis;
+    const t = p.world.transformOf(lamp);
+    const refusal = (e) => ({ code: e.code, reason: e.reason });
+    return Promise.all([
+      p.session.order({ type: 'acquire', object: lamp }).then(() => null, refusal),
+      p.session.order({ type: 'move', object: lamp, transform: { ...t, translation: [2, 0.75, 1.5] } }).then(() => null, refusal),
+      p.session.order({ type: 'acquire', object: shade }).then(() => null, refusal),
+    ]);
+  }, [LAMP, SHADE]);
+  if (serverRefusals.some((r) => !r || r.code !== 'forbidden' || !/protected/.test(r.reason)) || !serverRefusals[2].reason.includes(LAMP)) fail(`the server did not refuse Ana's protected acquire and move: ${JSON.stringify(serverRefusals)}`);
+  await waitForPosition(olga, 'Olga', LAMP, LAMP_TO, "after Ana's refused moves");
+  const anaProtect = await ana.evaluate((n) => window.provis.protect(n, null).then(() => null, (e) => e.code), LAMP);
+  if (anaProtect !== 'forbidden') fail(`a participant's protect order was not refused (got ${anaProtect})`);
+  if (!(await ana.evaluate(() => window.provis.errors.some((t) => /^protect refused: /.test(t))))) fail("Ana's refused protect order shows no toast");
+  await ana.screenshot({ path: path.join(outDir, 'ana-protected.png') });
+  log(`Olga protected the lamp from her editor; Ana sees '${onShade.text}' on the shade, no gizmo, hint '${onShade.hint}'; her viewer and the server refuse the move ('${serverRefusals[2].reason}')`);
+  await olga.click('#object-protection button.protection-edit');
+  await olga.click('#object-protection button.protection-clear');
+  await ana.waitForFunction((n) => {
+    const p = window.provis;
+    const r = p.protection.rows.find((x) => x.action === 'move');
+    return !p.protection.profiles[n] && r && r.source === 'none' && r.allowed && p.gizmo.object === n;
+  }, LAMP, { timeout: 10000 }).catch(async () => fail(`Ana's panel after Olga cleared the profile: ${JSON.stringify(await ana.evaluate(() => ({ ...window.provis.protection, gizmo: window.provis.gizmo.object })))}`));
+  await ana.evaluate(() => window.provis.select(null));
+  log('Olga cleared the profile: Ana sees no rule on the lamp and gets the gizmo back');
+  await closeUser(olga, 'Olga');
+
+  // 11. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');
   const carlRole = await carl.evaluate(() => window.provis.state.role);
   if (carlRole !== 'viewer') fail(`Carl asked for the viewer role and got ${carlRole}`);
@@ -639,8 +779,68 @@ async function run() {
 
   for (const [who, page] of [['Ana', ana], ['Carl', carl]]) await closeUser(page, who);
 
-  // 11. A server without a store keeps no history: the panel says so (its /api/history is
-  // 404), and there is no account to sign out of.
+  // 12. Several projects per server (issue #23): the store holds a second project, the
+  // Cornell box. Fay (invited on every project) lands on the default project at the root,
+  // where the switcher lists both; /p/box is redirected to /p/box/, whose scene loads and is
+  // lit with every URL of the page under /p/box/; the switcher's office link opens
+  // /p/office/. Gus, invited on the box only, lands on /p/box/.
+  if (!process.env.PROVIS_URL && !process.env.E2E_SKIP_PROJECTS) {
+    const fay = await openUser(base, 'Fay', 'participant');
+    await fay.waitForFunction(() => window.provis.projectInfo.state !== 'idle', null, { timeout: 10000 }).catch(() => fail("Fay's viewer never got /api/projects"));
+    const atRoot = await fay.evaluate(() => window.provis.projectInfo);
+    const rootNames = atRoot.entries.map((e) => e.name);
+    if (atRoot.state !== 'ok' || atRoot.base !== '/' || !atRoot.switcher || !rootNames.includes(OFFICE) || !rootNames.includes(BOX)) fail(`Fay's project switcher at the root: ${JSON.stringify(atRoot)}`);
+    const requests = [];
+    fay.on('request', (r) => requests.push(r.url()));
+    fay.on('websocket', (ws) => requests.push(ws.url()));
+    await fay.goto(`${base}/p/${BOX}`);
+    if (fay.url() !== `${base}/p/${BOX}/`) fail(`/p/${BOX} was not redirected to /p/${BOX}/ (at ${fay.url()})`);
+    await waitReady(fay, 'Fay');
+    await fay.evaluate(() => window.provis.select('TallBlock'));
+    const inBox = await fay.evaluate(() => ({
+      state: window.provis.state,
+      project: window.provis.projectInfo,
+      title: document.title,
+      shown: document.getElementById('project-name').textContent,
+      ws: window.provis.session.url,
+      nodes: ['Box', 'TallBlock', 'DeskLamp'].map((n) => window.provis.world.nodes.has(n)),
+    }));
+    if (inBox.project.base !== `/p/${BOX}/` || inBox.project.name !== BOX || inBox.shown !== BOX || inBox.title !== `${BOX} · Provis`) fail(`Fay's page at /p/${BOX}/ does not name its project: ${JSON.stringify({ project: inBox.project, shown: inBox.shown, title: inBox.title })}`);
+    if (!inBox.ws.endsWith(`/p/${BOX}/ws`)) fail(`Fay's WebSocket at /p/${BOX}/ is ${inBox.ws}`);
+    if (JSON.stringify(inBox.nodes) !== '[true,true,false]' || inBox.state.meshes < 3 || inBox.state.mismatches) fail(`Fay's scene at /p/${BOX}/ is not the box: ${JSON.stringify({ nodes: inBox.nodes, meshes: inBox.state.meshes, mismatches: inBox.state.mismatches })}`);
+    const boxLit = await waitForLighting(fay, 'Fay', 0, 240000);
+    const boxTextures = Object.keys(await fay.evaluate(() => window.provis.textureVersions)).length;
+    if (!boxTextures) fail(`Fay's box shows no radiosity texture (lighting ${JSON.stringify(boxLit)})`);
+    await fay.evaluate(() => window.provis.showHistory(true));
+    await fay.waitForFunction(() => window.provis.history.state === 'ok', null, { timeout: 10000 }).catch(async () => fail(`the box's history panel: ${JSON.stringify(await fay.evaluate(() => window.provis.history))}`));
+    const boxSwitcher = await fay.evaluate(() => window.provis.projectInfo);
+    const current = boxSwitcher.entries.filter((e) => e.current).map((e) => e.name);
+    if (!boxSwitcher.switcher || JSON.stringify(current) !== JSON.stringify([BOX]) || !boxSwitcher.entries.some((e) => e.name === OFFICE && e.href === `/p/${OFFICE}/`)) fail(`Fay's project switcher at /p/${BOX}/: ${JSON.stringify(boxSwitcher)}`);
+    await screenshot(fay, 'fay-box.png');
+    // Every URL of the project went under /p/box/ (the listing and the viewer's files are the root's).
+    const paths = requests.map((u) => new URL(u).pathname);
+    const stray = paths.filter((p) => /^\/(ws|api\/(scene|lighting|history|revisions)|textures|docs)(\/|$)/.test(p));
+    if (stray.length) fail(`Fay's page at /p/${BOX}/ fetched the default project's URLs: ${JSON.stringify(stray.slice(0, 10))}`);
+    for (const want of ['ws', 'api/scene', 'api/lighting', 'api/history', 'textures/', 'docs/TallBlock']) {
+      if (!paths.some((p) => p.startsWith(`/p/${BOX}/${want}`))) fail(`Fay's page at /p/${BOX}/ never asked for /p/${BOX}/${want} (asked ${JSON.stringify([...new Set(paths)].slice(0, 30))})`);
+    }
+    log(`Fay opened /p/${BOX}/: ${inBox.state.meshes} meshes lit (${boxLit.state}, ${boxTextures} textures), every project URL under /p/${BOX}/, the switcher lists ${boxSwitcher.entries.map((e) => `${e.name}${e.current ? '*' : ''} (${e.role})`).join(', ')}`);
+    await fay.click('#project-switcher summary');
+    await Promise.all([fay.waitForURL(`${base}/p/${OFFICE}/`, { timeout: 20000 }).catch(() => fail(`the switcher's ${OFFICE} link did not open /p/${OFFICE}/ (at ${fay.url()})`)), fay.click(`#project-list li[data-project="${OFFICE}"] a`)]);
+    await waitReady(fay, 'Fay');
+    const inOffice = await fay.evaluate((n) => ({ lamp: window.provis.world.nodes.has(n), name: window.provis.projectInfo.name, at: window.provis.objectPosition(n) }), LAMP);
+    if (!inOffice.lamp || inOffice.name !== OFFICE || !near(inOffice.at, LAMP_TO, 1e-4)) fail(`Fay's page at /p/${OFFICE}/ is not the default project as it is: ${JSON.stringify(inOffice)}`);
+    log(`the switcher's link opened /p/${OFFICE}/: the default project, the lamp where Dana restored it`);
+    await closeUser(fay, 'Fay');
+    const gus = await openUser(base, 'Gus', 'participant', true, { project: BOX });
+    const gusProject = await gus.evaluate(() => ({ ...window.provis.projectInfo, role: window.provis.state.role, box: window.provis.world.nodes.has('TallBlock') }));
+    if (gusProject.base !== `/p/${BOX}/` || !gusProject.box || gusProject.role !== 'participant') fail(`Gus, invited on ${BOX} only: ${JSON.stringify(gusProject)}`);
+    log(`Gus, invited on ${BOX} only, landed on /p/${BOX}/ as a ${gusProject.role}`);
+    await closeUser(gus, 'Gus');
+  }
+
+  // 13. A server without a store keeps no history: the panel says so (its /api/history is
+  // 404), lists no projects (no switcher), and there is no account to sign out of.
   if (!process.env.PROVIS_URL) {
     const memory = await startServer({ ephemeral: true });
     const eve = await openUser(memory, 'Eve', null, false);
@@ -651,6 +851,9 @@ async function run() {
     const none = (await eve.textContent('#history-body')) || '';
     if (!/keeps no history/.test(none)) fail(`the history panel of a server without a store says '${none}'`);
     if (await eve.isVisible('#signout')) fail('a server without accounts offers to sign out');
+    await eve.waitForFunction(() => window.provis.projectInfo.state !== 'idle', null, { timeout: 10000 }).catch(() => fail("Eve's viewer never got an answer from /api/projects"));
+    const eveProject = await eve.evaluate(() => window.provis.projectInfo);
+    if (!process.env.E2E_SKIP_PROJECTS && (eveProject.state !== 'none' || eveProject.switcher)) fail(`the project switcher of a server without a store: ${JSON.stringify(eveProject)}`);
     await closeUser(eve, 'Eve');
     log(`on a server without a store the history panel says '${none}'`);
   }
@@ -664,20 +867,7 @@ async function cleanup(failed) {
     }
   }
   if (browser) await browser.close().catch(() => {});
-  for (const server of servers) {
-    if (server.exitCode !== null) continue;
-    server.kill('SIGTERM');
-    await new Promise((r) => {
-      const t = setTimeout(() => {
-        server.kill('SIGKILL');
-        r();
-      }, 3000);
-      server.on('exit', () => {
-        clearTimeout(t);
-        r();
-      });
-    });
-  }
+  for (const server of servers) await stopServer(server);
   if (dataDir) {
     fs.rmSync(dataDir, { recursive: true, force: true });
     dataDir = null;

@@ -740,6 +740,8 @@ test('project switcher: entries link to /p/NAME/, the shown one marked; hidden f
   assert.deepEqual(switcherEntries(list, null).map((e) => e.current), [false, false]);
   assert.deepEqual(switcherEntries([{ name: 'a' }, { name: 'b', default: true }], null).map((e) => e.current), [false, true]);
   assert.deepEqual(switcherEntries({ not: 'a list' }, null), []);
+  // The server's own link when it is a path on this origin.
+  assert.deepEqual(switcherEntries([{ name: 'a', url: '/p/a/' }, { name: 'b', url: 'https://evil.example/' }, { name: 'c', url: '//evil.example/' }], null).map((e) => e.href), ['/p/a/', '/p/b/', '/p/c/']);
   assert.equal(showSwitcher(switcherEntries(list, null)), true);
   assert.equal(showSwitcher(switcherEntries([{ name: 'office' }], null)), false);
   assert.equal(showSwitcher([]), false);
