@@ -35,8 +35,7 @@
 // Exit status 0 when all hold; otherwise 1 with a message saying which failed.
 //
 // Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
-// --accuracy, default 0.01), E2E_SKIP_PROJECTS (leave out step 12, for a server that serves
-// one project only, before issue #23's change), CHROMIUM (default
+// --accuracy, default 0.01), CHROMIUM (default
 // /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
 // development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
 // viewer/test/output).
@@ -95,19 +94,17 @@ function log(message) {
 }
 
 /**
- * Starts `provis serve` with a store of its own (the default; made once and shared by every
- * server of the run) or in memory (`--ephemeral`), on `scene` (the office by default) and
- * `project` (the scene file's name by default); resolves with its URL.
+ * Starts `provis serve` on the office with the run's store (made once; the second project is
+ * imported into it first) or in memory (`--ephemeral`); resolves with its URL.
  */
-function startServer({ ephemeral = false, scene = sceneFile, project = null } = {}) {
+function startServer({ ephemeral = false } = {}) {
   if (!fs.existsSync(bin)) fail(`no provis binary at ${bin} (build it: cargo build -p provis)`);
   return new Promise((resolve, reject) => {
     // A store of its own: the run starts from the scene file, and leaves nothing behind.
     if (!ephemeral && !dataDir) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
     // --viewer: this checkout's viewer, whatever the binary was built from.
     const store = ephemeral ? ['--ephemeral'] : ['--data', dataDir];
-    const named = project ? ['--project', project] : [];
-    const server = spawn(bin, ['serve', scene, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, ...named, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    const server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     servers.push(server);
     const serverLog = [];
     serverLogs.push(serverLog);
@@ -122,8 +119,7 @@ function startServer({ ephemeral = false, scene = sceneFile, project = null } = 
       if (m) {
         found = true;
         clearTimeout(timer);
-        server.url = `http://127.0.0.1:${m[1]}`;
-        resolve(server.url);
+        resolve(`http://127.0.0.1:${m[1]}`);
       }
     };
     server.stdout.on('data', onData);
@@ -153,18 +149,13 @@ async function stopServer(server) {
   });
 }
 
-/**
- * Puts a second project into the run's store: `provis import` (a binary without it: a server
- * started on `scene` as `project` imports it, and stops once it listens).
- */
-async function importProject(project, scene) {
+/** Puts a second project into the run's store (`provis import`; the server serves it at /p/NAME/). */
+function importProject(project, scene) {
   if (!dataDir) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
   try {
     execFileSync(bin, ['import', '--data', dataDir, scene, '--project', project], { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
   } catch (e) {
-    if (!/unrecognized subcommand/.test(String(e.stderr))) fail(`provis import ${project} failed: ${e.stderr || e.message}`);
-    const url = await startServer({ scene, project });
-    await stopServer(servers.find((s) => s.url === url));
+    fail(`provis import ${project} failed: ${e.stderr || e.message}`);
   }
   log(`project '${project}' imported from ${path.relative(repo, scene)}`);
 }
@@ -314,7 +305,7 @@ async function run() {
   fs.mkdirSync(outDir, { recursive: true });
   if (!fs.existsSync(chromiumPath)) fail(`no Chromium at ${chromiumPath} (apt-get install -y chromium)`);
   // The store holds a second project before the server starts (it serves every project of its store).
-  if (!process.env.PROVIS_URL) await importProject(BOX, boxFile);
+  if (!process.env.PROVIS_URL) importProject(BOX, boxFile);
   const base = process.env.PROVIS_URL ? process.env.PROVIS_URL.replace(/\/$/, '') : await startServer();
   log(`server at ${base}`);
   browser = await chromium.launch({
@@ -784,12 +775,15 @@ async function run() {
   // where the switcher lists both; /p/box is redirected to /p/box/, whose scene loads and is
   // lit with every URL of the page under /p/box/; the switcher's office link opens
   // /p/office/. Gus, invited on the box only, lands on /p/box/.
-  if (!process.env.PROVIS_URL && !process.env.E2E_SKIP_PROJECTS) {
+  if (!process.env.PROVIS_URL) {
     const fay = await openUser(base, 'Fay', 'participant');
     await fay.waitForFunction(() => window.provis.projectInfo.state !== 'idle', null, { timeout: 10000 }).catch(() => fail("Fay's viewer never got /api/projects"));
     const atRoot = await fay.evaluate(() => window.provis.projectInfo);
     const rootNames = atRoot.entries.map((e) => e.name);
     if (atRoot.state !== 'ok' || atRoot.base !== '/' || !atRoot.switcher || !rootNames.includes(OFFICE) || !rootNames.includes(BOX)) fail(`Fay's project switcher at the root: ${JSON.stringify(atRoot)}`);
+    // The listing marks the default project: the root names it.
+    const rootShown = await fay.evaluate(() => ({ shown: document.getElementById('project-name').textContent, title: document.title }));
+    if (atRoot.name !== OFFICE || rootShown.shown !== OFFICE || rootShown.title !== `${OFFICE} · Provis`) fail(`Fay's page at the root does not name the default project: ${JSON.stringify({ ...rootShown, atRoot })}`);
     const requests = [];
     fay.on('request', (r) => requests.push(r.url()));
     fay.on('websocket', (ws) => requests.push(ws.url()));
@@ -833,8 +827,11 @@ async function run() {
     log(`the switcher's link opened /p/${OFFICE}/: the default project, the lamp where Dana restored it`);
     await closeUser(fay, 'Fay');
     const gus = await openUser(base, 'Gus', 'participant', true, { project: BOX });
+    await gus.waitForFunction(() => window.provis.projectInfo.state !== 'idle', null, { timeout: 10000 }).catch(() => fail("Gus's viewer never got /api/projects"));
     const gusProject = await gus.evaluate(() => ({ ...window.provis.projectInfo, role: window.provis.state.role, box: window.provis.world.nodes.has('TallBlock') }));
     if (gusProject.base !== `/p/${BOX}/` || !gusProject.box || gusProject.role !== 'participant') fail(`Gus, invited on ${BOX} only: ${JSON.stringify(gusProject)}`);
+    // No other project is open to him: one project listed, no switcher.
+    if (JSON.stringify(gusProject.entries.map((e) => e.name)) !== JSON.stringify([BOX]) || gusProject.switcher) fail(`Gus's project listing (${BOX} only): ${JSON.stringify(gusProject)}`);
     log(`Gus, invited on ${BOX} only, landed on /p/${BOX}/ as a ${gusProject.role}`);
     await closeUser(gus, 'Gus');
   }
@@ -853,7 +850,7 @@ async function run() {
     if (await eve.isVisible('#signout')) fail('a server without accounts offers to sign out');
     await eve.waitForFunction(() => window.provis.projectInfo.state !== 'idle', null, { timeout: 10000 }).catch(() => fail("Eve's viewer never got an answer from /api/projects"));
     const eveProject = await eve.evaluate(() => window.provis.projectInfo);
-    if (!process.env.E2E_SKIP_PROJECTS && (eveProject.state !== 'none' || eveProject.switcher)) fail(`the project switcher of a server without a store: ${JSON.stringify(eveProject)}`);
+    if (eveProject.state !== 'none' || eveProject.switcher) fail(`the project switcher of a server without a store: ${JSON.stringify(eveProject)}`);
     await closeUser(eve, 'Eve');
     log(`on a server without a store the history panel says '${none}'`);
   }
