@@ -686,3 +686,61 @@ async fn one_server_serves_every_project_of_its_store() {
     );
     server.stop().await;
 }
+
+/// `provis serve --data DIR` without a scene serves the store's project (here its only
+/// one, not the bundled example), and names the others with their URLs.
+#[test]
+fn serve_without_a_scene_serves_the_stores_projects() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let dir = TempDir::new("noscene");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    store.create_project("hall", &hall()).expect("hall");
+    store.create_project("annex", &hall()).expect("annex");
+    drop(store);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_provis"))
+        .args([
+            "serve",
+            "--addr",
+            "127.0.0.1:0",
+            "--accuracy",
+            "0.5",
+            "--open",
+        ])
+        .arg("--data")
+        .arg(&data)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("provis serve starts");
+    let stdout = child.stdout.take().expect("stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let first = rx.recv_timeout(Duration::from_secs(60));
+    let second = rx.recv_timeout(Duration::from_secs(10));
+    let _ = child.kill();
+    let _ = child.wait();
+    let first = first.expect("the server says where it is");
+    assert!(
+        first.starts_with("Provis session on project 'annex': http://127.0.0.1:"),
+        "{first}"
+    );
+    let second = second.expect("the other project");
+    assert!(
+        second.contains("also project 'hall'") && second.contains("/p/hall/"),
+        "{second}"
+    );
+    let store = provis::store::Store::open(&data).expect("store");
+    let names: Vec<String> = store
+        .projects()
+        .expect("projects")
+        .into_iter()
+        .map(|p| p.name)
+        .collect();
+    assert_eq!(names, ["annex", "hall"], "the example was not imported");
+}

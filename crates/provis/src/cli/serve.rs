@@ -18,7 +18,9 @@ use super::options::{Budget, EngineOptions};
 /// The options of `provis serve`.
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
-    /// Scene file (VRML97 or MGF); the bundled office example by default.
+    /// Scene file (VRML97 or MGF), imported as a project the first time. Without it: the
+    /// store's `office` project or else its first one; an empty store imports the bundled
+    /// office example.
     pub scene: Option<PathBuf>,
     /// Address to listen on (port 0: any free port).
     #[arg(long, default_value = "127.0.0.1:8080")]
@@ -140,9 +142,23 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let start = if args.ephemeral {
         Start::Memory(Box::new(load()?))
     } else {
-        let name = match &args.project {
-            Some(name) => check_project_name(name)?,
-            None => project_name(&path),
+        let name = match (&args.project, &args.scene) {
+            (Some(name), _) => check_project_name(name)?,
+            (None, Some(scene)) => project_name(scene),
+            // No scene named: the bundled example's project when the store has it, else
+            // the store's first; an empty store imports the example.
+            (None, None) => {
+                let stored: Vec<String> = provis::store::Store::open(&args.data)?
+                    .projects()?
+                    .into_iter()
+                    .map(|p| p.name)
+                    .collect();
+                let example = project_name(&path);
+                match stored.first() {
+                    Some(first) if !stored.contains(&example) => first.clone(),
+                    _ => example,
+                }
+            }
         };
         let mut project = Project::open(&args.data, &name, config.session.chat_history, load)?;
         if project.imported {
