@@ -1,7 +1,9 @@
 // Protection profiles (the paper's R12; docs/protocol.md, "order", `protect`): per object, and
 // inherited down the tree, who may move it, modify it (materials, lights, what is added under
-// it) and remove it. The welcome snapshot's `profiles` (object name → profile) and the
-// `protected` event keep `Session.profiles`; for each action the nearest profile on the object
+// it) and remove it, and who may see it (`see`: the server leaves the object out of what the
+// others get, and removes it from their copy when a rule comes to hide it: main.js ends
+// their selection and drag of it). The welcome snapshot's `profiles` (object name → profile)
+// and the `protected` event keep `Session.profiles`; for each action the nearest profile on the object
 // or an ancestor that sets a rule decides: users of at least the rule's `role`, and the
 // `users` it names (account names), may; admins pass every rule. A profile never grants more
 // than the role's rights. The server stays the authority: the viewer only shows the rules,
@@ -13,10 +15,15 @@
 // through textContent.
 import { ROLES } from './session.js';
 
-/** The actions a profile governs and the editor sets, in the order shown. */
+/** The actions a profile governs, always shown, in the order shown. */
 export const ACTIONS = ['move', 'modify', 'remove'];
-/** Actions shown only when some profile sets them (the server may add them, e.g. `see`). */
+/**
+ * Actions shown only when some profile sets them: `see` (who sees the object; one who may
+ * not never has it, so the row only ever tells whom it is kept to).
+ */
 export const OPTIONAL_ACTIONS = ['see'];
+/** The actions the admin editor sets, in its order. */
+export const EDITOR_ACTIONS = ACTIONS.concat(OPTIONAL_ACTIONS);
 
 const MAX_DEPTH = 10000; // a guard against a cycle in a broken object table
 
@@ -160,7 +167,7 @@ export const EDITOR_CHOICES = ['inherit', 'viewer', 'participant', 'designer', '
  */
 export function editorFields(profile) {
   const fields = {};
-  for (const action of ACTIONS) {
+  for (const action of EDITOR_ACTIONS) {
     const rule = profile ? profile[action] : null;
     if (!rule) {
       fields[action] = { choice: 'inherit', users: '' };
@@ -175,15 +182,16 @@ export function editorFields(profile) {
 /**
  * The profile the editor's fields make, for the `protect` order: a rule per action not left to
  * inherit (`{role}` and/or `{users}`; `{}` is admins only), the rules of actions the editor
- * does not know (`previous`'s `see`, say) kept; null when nothing is left (clears the profile).
+ * does not know (in `previous`, from a newer server) kept; null when nothing is left (clears
+ * the profile).
  * @param {Record<string, {choice: string, users: string}>} fields
  * @param {object | null} [previous] the object's profile now
  * @returns {object | null}
  */
 export function profileFromFields(fields, previous = null) {
   const profile = {};
-  if (previous) for (const [k, v] of Object.entries(previous)) if (!ACTIONS.includes(k) && v != null) profile[k] = v;
-  for (const action of ACTIONS) {
+  if (previous) for (const [k, v] of Object.entries(previous)) if (!EDITOR_ACTIONS.includes(k) && v != null) profile[k] = v;
+  for (const action of EDITOR_ACTIONS) {
     const f = fields[action];
     if (!f || f.choice === 'inherit') continue;
     const rule = {};
@@ -320,10 +328,11 @@ export class ProtectionPanel {
     this.form.replaceChildren();
     if (!this.editing) return;
     const fields = editorFields(this.session.profiles.get(this.name));
-    for (const action of ACTIONS) {
+    for (const action of EDITOR_ACTIONS) {
       const row = el('div', 'protection-field');
       row.dataset.action = action;
       row.appendChild(el('span', 'action', action));
+      if (action === 'see') row.title = 'who sees it and what it holds: the others lose it from their scene (admins see everything)';
       const select = el('select');
       select.name = `${action}-choice`;
       for (const c of EDITOR_CHOICES) {
@@ -358,7 +367,7 @@ export class ProtectionPanel {
   /** The editor's fields as they are. */
   fields() {
     const fields = {};
-    for (const action of ACTIONS) {
+    for (const action of EDITOR_ACTIONS) {
       fields[action] = {
         choice: this.form.querySelector(`select[name="${action}-choice"]`)?.value ?? 'inherit',
         users: this.form.querySelector(`input[name="${action}-users"]`)?.value ?? '',

@@ -897,11 +897,13 @@ test('protection editor: fields from the own profile, and the profile the fields
     move: { choice: 'inherit', users: '' },
     modify: { choice: 'inherit', users: '' },
     remove: { choice: 'inherit', users: '' },
+    see: { choice: 'inherit', users: '' },
   });
   assert.deepEqual(editorFields({ move: { role: 'designer', users: ['Ana', 'Bob'] }, remove: {}, modify: { role: 'admin' } }), {
     move: { choice: 'designer', users: 'Ana, Bob' },
     modify: { choice: 'admins', users: '' },
     remove: { choice: 'admins', users: '' },
+    see: { choice: 'inherit', users: '' },
   });
   assert.deepEqual(parseUsers(' Ana, Bob  Carl,,Ana '), ['Ana', 'Bob', 'Carl']);
   assert.deepEqual(parseUsers(''), []);
@@ -913,11 +915,31 @@ test('protection editor: fields from the own profile, and the profile the fields
   assert.deepEqual(profileFromFields(fields), { move: { role: 'designer', users: ['Dana'] }, remove: {} });
   assert.deepEqual(profileFromFields({ move: { choice: 'admins', users: 'Ana' } }), { move: { users: ['Ana'] } });
   assert.equal(profileFromFields({ move: { choice: 'inherit', users: '' } }), null);
-  // Rules of actions the editor does not know are kept.
-  assert.deepEqual(profileFromFields({ move: { choice: 'inherit', users: '' } }, { see: { role: 'designer' }, move: { role: 'viewer' } }), { see: { role: 'designer' } });
+  // Rules of actions the editor does not know (a newer server's) are kept; those it sets are its fields'.
+  assert.deepEqual(profileFromFields({ move: { choice: 'inherit', users: '' } }, { lend: { role: 'designer' }, move: { role: 'viewer' } }), { lend: { role: 'designer' } });
   // Round trip.
   const profile = { move: { role: 'participant', users: ['Ana'] }, modify: {} };
   assert.deepEqual(profileFromFields(editorFields(profile)), profile);
+});
+
+test('protection editor: the see rule, a role and named users like the others', () => {
+  // Kept to Olga (and admins): no role, her name.
+  assert.deepEqual(editorFields({ see: { users: ['Olga'] } }).see, { choice: 'admins', users: 'Olga' });
+  assert.deepEqual(editorFields({ see: { role: 'designer', users: ['Ana'] } }).see, { choice: 'designer', users: 'Ana' });
+  assert.deepEqual(editorFields({ see: { role: 'viewer' } }).see, { choice: 'viewer', users: '' });
+  const blank = editorFields(null);
+  assert.deepEqual(profileFromFields({ ...blank, see: { choice: 'admins', users: 'Olga' } }), { see: { users: ['Olga'] } });
+  assert.deepEqual(profileFromFields({ ...blank, see: { choice: 'designer', users: 'Ana, Bob' } }), { see: { role: 'designer', users: ['Ana', 'Bob'] } });
+  assert.deepEqual(profileFromFields({ ...blank, see: { choice: 'admins', users: '' } }), { see: {} }, 'admins only');
+  // With the other rules; set to inherit, the see rule goes (the rest stays, or the profile clears).
+  const both = { move: { role: 'designer' }, see: { users: ['Olga'] } };
+  const fields = editorFields(both);
+  assert.deepEqual(profileFromFields(fields, both), both);
+  assert.deepEqual(profileFromFields({ ...fields, see: { choice: 'inherit', users: 'Olga' } }, both), { move: { role: 'designer' } });
+  assert.equal(profileFromFields({ ...blank, see: { choice: 'inherit', users: '' } }, { see: { users: ['Olga'] } }), null);
+  // The panel shows it, kept to whom it names (one left out never has the object).
+  const rows = protectionRows(new Map([['DeskLamp', { see: { users: ['Olga'] } }]]), parentOf, 'LampShade', { role: 'admin', author: 'Olga' }, 'furniture');
+  assert.deepEqual(rows.find((r) => r.action === 'see'), { action: 'see', text: 'Olga (and admins)', source: 'inherited', from: 'DeskLamp', allowed: true, why: null, reason: null });
 });
 
 test('session keeps the snapshot\'s profiles and follows protected events', () => {
