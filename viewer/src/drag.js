@@ -1,7 +1,8 @@
 // Moving objects: the gizmo (TransformControls) on the selected object, the orders of one
 // drag (`acquire` at the start, `move` at most 10 Hz with the lease renewed, `release` at the
 // end), the revert when an order is refused, and the tints of the objects others hold. No
-// drag starts that the role or a protection profile (protection.js) forbids.
+// drag starts that the role or a protection profile (protection.js) forbids. A drag whose
+// object goes (removed, or hidden from this user by a `see` rule) ends there, without orders.
 import { TransformControls } from 'three/addons/controls/TransformControls.js';
 import { OrderError, canMove } from './session.js';
 import { sessionVerdict } from './protection.js';
@@ -94,8 +95,25 @@ export class Mover {
   }
 
   fail(e) {
+    if (this.failed) return; // one toast per drag
     this.failed = true;
     this.toast(`move refused: ${e.reason || e.message}`);
+  }
+
+  /**
+   * Ends the drag of an object that went (removed, or hidden from this user): no more
+   * orders, not even `release` (the server ended the lease with the object; on a hidden one
+   * it would be refused as unknown). Returns the object, or null when there was no drag.
+   */
+  abandon() {
+    if (this.timer) {
+      clearTimeout(this.timer);
+      this.timer = null;
+    }
+    const name = this.active;
+    this.active = null;
+    this.failed = true;
+    return name;
   }
 
   /** Sends the final transform and releases the lease. */
@@ -142,14 +160,18 @@ export class Drag {
     this.tinted = new Set();
 
     let dragStart = null;
+    /** The object of the gizmo's drag under way (the one it began on), or null. */
+    this.dragging = null;
     this.gizmo.addEventListener('dragging-changed', (e) => {
       nav.suspend(e.value);
-      const name = selected();
+      const name = e.value ? selected() : this.dragging;
+      this.dragging = e.value ? name : null;
       if (!name) return;
       const mover = this.mover;
       if (e.value) {
         dragStart = world.transformOf(name);
         mover.begin(name).catch((err) => {
+          if (!world.nodes.has(name)) return; // it went meanwhile (forgetGone)
           toast(`cannot move ${name}: ${err.reason || err.message}`);
           mover.failed = true;
           if (dragStart) world.setTransform(name, dragStart);
@@ -180,6 +202,24 @@ export class Drag {
   /** The object being dragged or moved by this user, or null. */
   get active() {
     return this.mover.active;
+  }
+
+  /**
+   * After objects went from the world (an `applied` removal: removed, or hidden from this
+   * user): a drag or a move of one of them ends at once, the gizmo lets go (the pointer's
+   * later moves and release do nothing), and no order follows. Returns the object whose drag
+   * ended, or null.
+   */
+  forgetGone() {
+    const name = this.mover.active ?? this.dragging;
+    if (!name || this.world.nodes.has(name)) return null;
+    this.mover.abandon();
+    const held = this.gizmo.object?.userData?.node;
+    if (held && !this.world.nodes.has(held.name)) this.gizmo.detach();
+    // Ends the gizmo's drag as a pointer release would ('dragging-changed' follows).
+    if (this.gizmo.dragging) this.gizmo.pointerUp(null);
+    this.dragging = null;
+    return name;
   }
 
   /** Whether the pointer is on the gizmo (a handle under it, or dragging). */

@@ -138,6 +138,7 @@ const provis = {
       meshes: world.meshes.size,
       mismatches: world.mismatches,
       gaps: session.gaps,
+      hidden: session.hiddenEvents,
     };
   },
   /** Moves an object's translation (parent frame, metres) through the drag path. */
@@ -198,14 +199,14 @@ const provis = {
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
   avatarPosition: (id) => avatars.positionOf(id),
-  /** One's own camera pose {position, orientation} and navigation mode. */
+  /** One's own camera pose {position, orientation}, navigation mode, and whether a drag suspends the navigation. */
   get camera() {
-    return { position: camera.position.toArray(), orientation: camera.quaternion.toArray(), mode: nav.mode };
+    return { position: camera.position.toArray(), orientation: camera.quaternion.toArray(), mode: nav.mode, suspended: !!nav.suspended };
   },
-  /** The gizmo: the object it is on, the handle under the pointer, whether it drags. */
+  /** The gizmo: the object it is on, the handle under the pointer, whether it drags, and the object whose move is under way (its orders). */
   get gizmo() {
     const gizmo = drag.gizmo;
-    return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode };
+    return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode, moving: drag.active };
   },
 };
 window.provis = provis;
@@ -219,6 +220,7 @@ async function loadScene() {
   const payload = await response.json();
   world.setGeometry(payload);
   textures.applyAll(world.materials.keys());
+  drag.refreshTints(); // on the new meshes
   selection.refresh();
   // Geometry older than the transforms already applied from events would be brought into
   // the wrong local frames: fetch again.
@@ -271,7 +273,10 @@ session.on('welcome', (msg) => {
   world.shapeMaterials = vrmlInfo.materials;
   // A snapshot after a drop replaces the state: objects removed meanwhile go, the rest take
   // the snapshot's transforms, and the geometry is loaded again.
-  if (again) world.remove([...world.nodes.keys()].filter((n) => !session.objects.has(n)));
+  if (again) {
+    world.remove([...world.nodes.keys()].filter((n) => !session.objects.has(n)));
+    drag.forgetGone();
+  }
   world.buildNodes([...session.objects.values()], vrmlInfo.transforms);
   avatars.sync(session.users, session.user);
   const me = session.users.get(session.user);
@@ -293,6 +298,7 @@ session.on('welcome', (msg) => {
 
 session.on('applied', (b) => {
   let refetch = false;
+  let removed = false;
   // In the batch's order: a restore removes objects and adds them back under the same names.
   for (const m of b.batch) {
     const kind = Object.keys(m)[0];
@@ -302,6 +308,7 @@ session.on('applied', (b) => {
       if (!mine) world.setTransform(body.object, body.transform);
     } else if (kind === 'Remove') {
       world.remove([body.object]);
+      removed = true;
     } else if (kind === 'AddSubtree') {
       // Nodes with their own transforms, so that the meshes of the scene loaded next are
       // brought into the right frames (and a later move of them moves them right).
@@ -317,7 +324,14 @@ session.on('applied', (b) => {
     }
   }
   const c = b.changes || {};
+  // What went (removed, or hidden from this user by a `see` rule: verb `protect`) is no
+  // longer selected, and a drag of it ends there, its orders with it.
   if (selection.selected && !world.nodes.has(selection.selected)) selection.select(null);
+  if (removed) {
+    const ended = drag.forgetGone();
+    if (ended) toast(`${ended} ${b.verb === 'protect' ? 'is no longer shown to you' : 'was removed'}: your move of it ended`);
+    drag.refreshTints(); // its leases went with it (session.js)
+  }
   if (refetch || (c.added && c.added.length) || (c.materials && c.materials.length)) reloadScene();
   else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
   selection.refresh();
@@ -326,6 +340,8 @@ session.on('applied', (b) => {
 });
 
 session.on('texture', (b) => textures.announce(b.name, b.version));
+// `hidden`: something this user may not see happened; nothing to show (the status bar's
+// revision moves, by the 'event' listener below).
 textures.onChange = () => {
   provis.textureVersions = textures.versions();
   panels.showStatus();

@@ -5,6 +5,11 @@
 // `texture` events) are passed on to listeners, not kept: textures.js keeps the latest.
 // `connect()` again after a drop resumes (the `welcome` epoch and the last revision): the
 // state is kept and the missed events follow, or a snapshot replaces it.
+//
+// Under `see` rules (docs/protocol.md) the server shows this user only what they may see: an
+// event only about a hidden object comes as `hidden` (nothing to apply, the revision moves),
+// and an object that comes to be hidden is removed by an `applied` (verb `protect`), its
+// leases with it (their end would come as `hidden`).
 import { isDrop } from './reconnect.js';
 
 /** The protocol version this viewer speaks. */
@@ -82,6 +87,7 @@ export class Session {
     this.profiles = new Map();
     this.connected = false;
     this.gaps = 0; // events that did not follow the last revision (lost messages)
+    this.hiddenEvents = 0; // `hidden` events: something this user may not see happened
     /** The server run of the last `welcome` (resume asks for it), and whether it resumed. */
     this.epoch = null;
     this.resumed = false;
@@ -272,6 +278,9 @@ export class Session {
         this.sceneRevision = b.scene_revision;
         this.applyObjects(b.batch || []);
         break;
+      case 'hidden':
+        this.hiddenEvents++;
+        break;
       default:
         break;
     }
@@ -279,11 +288,16 @@ export class Session {
     this.emit('event', event);
   }
 
-  /** Keeps `objects` up to date with a batch's removals and additions, in its order. */
+  /**
+   * Keeps `objects` up to date with a batch's removals and additions, in its order. A removed
+   * object's leases go with it: the server ends them, and when the object was hidden from
+   * this user rather than removed, that end reaches them as a `hidden` event.
+   */
   applyObjects(batch) {
     for (const m of batch) {
       if (m.Remove) {
         const gone = [...this.objects.keys()].filter((n) => this.isAncestorOrSelf(m.Remove.object, n));
+        for (const n of gone) this.leases.delete(n);
         for (const n of gone) this.objects.delete(n);
       } else if (m.AddSubtree) {
         for (const o of fragmentObjects(m.AddSubtree.parent, m.AddSubtree.subtree)) {

@@ -105,7 +105,10 @@ export class World {
     };
   }
 
-  /** Removes objects (and their subtrees' nodes and meshes). */
+  /**
+   * Removes objects (and their subtrees' nodes and meshes). Their materials stay (by texture
+   * name: an object that comes back shows its texture at once), untinted.
+   */
   remove(names) {
     for (const name of names) {
       const node = this.nodes.get(name);
@@ -116,6 +119,7 @@ export class World {
         if (o.isMesh) {
           this.meshes.delete(o.userData.object);
           o.geometry.dispose();
+          o.material.uniforms?.highlight?.value.set(0x000000);
         }
       });
     }

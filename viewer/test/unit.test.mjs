@@ -4,7 +4,8 @@
 // bar's lighting line and the exposure, the PNG decoder; the reconnection (back-off, what is
 // a drop, resume in hello, a resumed or a snapshot welcome), undo keys, history rows, the
 // objects of added fragments; the project's base path and switcher; protection profiles
-// (inheritance, who passes a rule, the panel's rows, the editor's profile).
+// (inheritance, who passes a rule, the panel's rows, the editor's profile, the see rule); the session
+// under see rules (hidden events, an object hidden and shown again) and a drag whose object went.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -952,4 +953,70 @@ test('session keeps the snapshot\'s profiles and follows protected events', () =
   // A snapshot without profiles (an older server): none.
   s.applyWelcome({ type: 'welcome', v: 1, user: 1, role: 'admin', epoch: 'f', snapshot: { revision: 1, scene_revision: 0, vrml: '', objects: [], users: [], leases: [], textures: {}, chat: [] } });
   assert.equal(s.profiles.size, 0);
+});
+
+test('session under see rules: a hidden event moves the revision only; an object hidden by protect goes with its leases, and comes back', () => {
+  const s = new Session('ws://x/ws', 'Ana', null);
+  const objects = [
+    { name: 'Room', parent: null, class: 'structure' },
+    { name: 'DeskLamp', parent: 'Room', class: 'luminaire' },
+    { name: 'LampShade', parent: 'DeskLamp', class: 'luminaire' },
+    { name: 'Chair', parent: 'Room', class: 'furniture' },
+  ];
+  const leases = [
+    { object: 'LampShade', holder: 2, holder_name: 'Bob', expires: 10000, since: 0 },
+    { object: 'DeskLamp', holder: 1, holder_name: 'Ana', expires: 10000, since: 0 },
+    { object: 'Chair', holder: 2, holder_name: 'Bob', expires: 10000, since: 0 },
+  ];
+  s.applyWelcome({ type: 'welcome', v: 1, user: 1, role: 'participant', epoch: 'e', snapshot: { revision: 10, scene_revision: 2, vrml: '', objects, users: [], leases, textures: {}, chat: [], profiles: {} } });
+  const seen = [];
+  s.on('hidden', (b, event) => seen.push(event.revision));
+  s.applyEvent({ revision: 11, at: 5, body: { type: 'hidden' } });
+  assert.equal(s.revision, 11);
+  assert.equal(s.gaps, 0);
+  assert.equal(s.hiddenEvents, 1);
+  assert.deepEqual(seen, [11]);
+  assert.equal(s.objects.size, 4);
+  assert.equal(s.leases.size, 3);
+  // Olga keeps the lamp to herself: the lamp and its shade go, with their leases (their ends come as hidden).
+  s.applyEvent({ revision: 12, at: 6, body: { type: 'applied', by: 0, verb: 'protect', scene_revision: 2, batch: [{ Remove: { object: 'DeskLamp' } }], changes: { changed: [], added: [], removed: ['DeskLamp', 'LampShade'], materials: [] } } });
+  assert.deepEqual([...s.objects.keys()], ['Room', 'Chair']);
+  assert.deepEqual([...s.leases.keys()], ['Chair']);
+  assert.equal(s.blockingLease('DeskLamp'), null);
+  s.applyEvent({ revision: 13, at: 7, body: { type: 'hidden' } });
+  // An applied with nothing left to show (a move of the hidden lamp).
+  s.applyEvent({ revision: 14, at: 8, body: { type: 'applied', by: 3, verb: 'move', scene_revision: 3, batch: [], changes: { changed: [], added: [], removed: [], materials: [] } } });
+  assert.equal(s.sceneRevision, 3);
+  assert.equal(s.hiddenEvents, 2);
+  // Shown again: added under its parent, with the class it had.
+  const subtree = { root: 0, objects: [{ name: '', parent: null, children: [1] }, { name: 'DeskLamp', parent: 0, children: [2], transform: null }, { name: 'LampShade', parent: 1, children: [], transform: null }], materials: [] };
+  s.applyEvent({ revision: 15, at: 9, body: { type: 'applied', by: 0, verb: 'protect', scene_revision: 3, batch: [{ AddSubtree: { parent: 'Room', subtree } }], changes: { changed: [], added: ['DeskLamp', 'LampShade'], removed: [], materials: [] } } });
+  assert.deepEqual(s.objects.get('LampShade'), { name: 'LampShade', parent: 'DeskLamp', class: 'luminaire' });
+  assert.equal(s.objects.get('DeskLamp').class, 'luminaire');
+  assert.equal(s.revision, 15);
+  assert.equal(s.gaps, 0);
+});
+
+test('a drag whose object went ends without orders, not even release', async () => {
+  const session = fakeSession();
+  const toasts = [];
+  const mover = new Mover(session, (name) => ({ name }), (t) => toasts.push(t));
+  await mover.begin('Lamp');
+  mover.lastSent = performance.now(); // a move just went: the next one waits
+  mover.update('Lamp');
+  assert.ok(mover.timer, 'a move is due');
+  assert.equal(mover.abandon(), 'Lamp');
+  assert.equal(mover.active, null);
+  assert.equal(mover.timer, null);
+  mover.update('Lamp');
+  await mover.end('Lamp');
+  await new Promise((r) => setTimeout(r, 150));
+  assert.deepEqual(session.orders, [{ type: 'acquire', object: 'Lamp' }]);
+  // A refusal of a move already under way is not toasted again and again.
+  mover.fail(new Error('unknown-object'));
+  assert.deepEqual(toasts, []);
+  assert.equal(mover.abandon(), null, 'nothing under way');
+  // The next drag starts afresh.
+  await mover.begin('Lamp');
+  assert.equal(mover.failed, false);
 });
