@@ -267,6 +267,8 @@ export class Drag {
       world.setTransform(name, before);
       throw e;
     }
+    // It went meanwhile (removed, or hidden from this user): the move ended with it.
+    if (!world.nodes.has(name)) throw new OrderError('unknown-object', `'${name}' is gone`);
     this.onMoved();
     return world.transformOf(name);
   }
