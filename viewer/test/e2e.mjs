@@ -24,7 +24,11 @@
 //  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
 //      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
 //      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
-//      Ana may move again,
+//      Ana may move again; then, while Ana drags the lamp with the gizmo, Olga keeps it to
+//      herself (see: Olga) with the editor: Ana's viewer loses it (no node, no mesh, no
+//      lease; her selection and drag end), her /api/scene lacks it, her order on it is
+//      'unknown-object', Olga's moves of it reach her as `hidden` events with no revision
+//      gap, and Olga still has it; Olga clears the rule and Ana gets the lamp back,
 //  11. a viewer-role user cannot move anything, then signs out, and the page says that
 //      only invited users come in,
 //  12. the store's second project (the Cornell box, `box`) opens at /p/box/ (/p/box is
@@ -289,6 +293,25 @@ function near(a, b, eps) {
   return a && b && a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) <= eps);
 }
 
+/**
+ * Puts `who`'s pointer on the X handle of the gizmo on `name` (searched along the object's X
+ * axis on screen); resolves with where it is and a 12-pixel step along that axis.
+ */
+async function xHandle(page, who, name) {
+  const [o, ox] = await page.evaluate((n) => {
+    const p = window.provis.pivotPosition(n);
+    return [window.provis.project(p), window.provis.project([p[0] + 0.3, p[1], p[2]])];
+  }, name);
+  const dir = [ox[0] - o[0], ox[1] - o[1]];
+  const len = Math.hypot(dir[0], dir[1]);
+  for (let t = 8; t <= 160; t += 4) {
+    const at = [o[0] + (dir[0] / len) * t, o[1] + (dir[1] / len) * t];
+    await page.mouse.move(at[0], at[1]);
+    if ((await page.evaluate(() => window.provis.gizmo.axis)) === 'X') return { grip: at, step: [(dir[0] / len) * 12, (dir[1] / len) * 12] };
+  }
+  fail(`${who}'s pointer found no X handle on the gizmo along ${name}'s X axis`);
+}
+
 /** Waits until `who` shows `name` at the local translation `to`. */
 async function waitForPosition(page, who, name, to, what, timeout = 10000) {
   try {
@@ -393,21 +416,9 @@ async function run() {
   const gizmoOn = await ana.evaluate(() => window.provis.gizmo.object);
   if (gizmoOn !== LAMP) fail(`Ana selected the lamp but the gizmo is on ${gizmoOn}`);
   const xBefore = (await ana.evaluate((n) => window.provis.objectPosition(n), LAMP))[0];
-  const [o, ox] = await ana.evaluate((n) => {
-    const p = window.provis.pivotPosition(n);
-    return [window.provis.project(p), window.provis.project([p[0] + 0.3, p[1], p[2]])];
-  }, LAMP);
-  const dir = [ox[0] - o[0], ox[1] - o[1]];
-  const len = Math.hypot(dir[0], dir[1]);
-  let grip = null;
-  for (let t = 8; t <= 160 && !grip; t += 4) {
-    const at = [o[0] + (dir[0] / len) * t, o[1] + (dir[1] / len) * t];
-    await ana.mouse.move(at[0], at[1]);
-    if ((await ana.evaluate(() => window.provis.gizmo.axis)) === 'X') grip = at;
-  }
-  if (!grip) fail("Ana's pointer found no X handle on the gizmo along the lamp's X axis");
+  const { grip, step } = await xHandle(ana, 'Ana', LAMP);
   await ana.mouse.down();
-  for (let k = 1; k <= 5; k++) await ana.mouse.move(grip[0] + (dir[0] / len) * 12 * k, grip[1] + (dir[1] / len) * 12 * k);
+  for (let k = 1; k <= 5; k++) await ana.mouse.move(grip[0] + step[0] * k, grip[1] + step[1] * k);
   await ana.mouse.up();
   const gizmoTo = await ana.evaluate((n) => window.provis.objectPosition(n), LAMP);
   const xAfter = gizmoTo[0];
@@ -743,6 +754,108 @@ async function run() {
   }, LAMP, { timeout: 10000 }).catch(async () => fail(`Ana's panel after Olga cleared the profile: ${JSON.stringify(await ana.evaluate(() => ({ ...window.provis.protection, gizmo: window.provis.gizmo.object })))}`));
   await ana.evaluate(() => window.provis.select(null));
   log('Olga cleared the profile: Ana sees no rule on the lamp and gets the gizmo back');
+
+  // 10b. The see rule: while Ana drags the lamp with the gizmo, Olga keeps it to herself
+  // with her editor (see: Olga, and admins). Ana's viewer loses it (nodes, meshes, lease, her
+  // selection and drag, which end without a word to the server), her /api/scene lacks it,
+  // her orders on it are refused as on an unknown object, and what Olga does to it reaches
+  // her as `hidden` events; Olga still has it. Olga clears the rule: Ana gets it back.
+  const lampParts = await olga.evaluate((n) => [...window.provis.world.meshes.keys()].filter((m) => window.provis.world.ancestry(m).includes(n)), LAMP);
+  if (!lampParts.length) fail(`Olga's lamp has no meshes of its own: ${JSON.stringify(lampParts)}`);
+  const anaSees = await ana.evaluate(() => window.provis.state);
+  const lampClass = await ana.evaluate((n) => window.provis.session.objects.get(n).class, LAMP);
+  await ana.evaluate((n) => window.provis.select(n), LAMP);
+  await ana.waitForFunction((n) => window.provis.gizmo.object === n, LAMP, { timeout: 10000 }).catch(() => fail('Ana selected the lamp again and got no gizmo'));
+  await ana.evaluate(() => window.provis.frame());
+  const { grip: anaGrip, step: anaStep } = await xHandle(ana, 'Ana', LAMP);
+  await ana.mouse.down();
+  for (let k = 1; k <= 3; k++) await ana.mouse.move(anaGrip[0] + anaStep[0] * k, anaGrip[1] + anaStep[1] * k);
+  await ana.waitForFunction((n) => {
+    const p = window.provis;
+    const l = p.session.leases.get(n);
+    return p.gizmo.dragging && p.gizmo.moving === n && l && l.holder === p.session.user;
+  }, LAMP, { timeout: 10000 }).catch(async () => fail(`Ana's gizmo drag of the lamp did not take its lease: ${JSON.stringify(await ana.evaluate(() => ({ gizmo: window.provis.gizmo, leases: window.provis.state.leases })))}`));
+  log(`Ana drags the lamp with the gizmo (her lease on it), ${anaSees.meshes} meshes`);
+  await olga.evaluate((n) => window.provis.select(n), LAMP);
+  await olga.click('#object-protection button.protection-edit');
+  const seeField = () => olga.evaluate(() => ({ choice: document.querySelector('#object-protection select[name="see-choice"]')?.value, users: document.querySelector('#object-protection input[name="see-users"]')?.value }));
+  const seeBlank = await seeField();
+  if (seeBlank.choice !== 'inherit' || seeBlank.users !== '') fail(`Olga's editor on the unprotected lamp: see ${JSON.stringify(seeBlank)}`);
+  await olga.selectOption('#object-protection select[name="see-choice"]', 'admins');
+  await olga.fill('#object-protection input[name="see-users"]', 'Olga');
+  await olga.click('#object-protection button.protection-save');
+  await olga.waitForFunction((n) => JSON.stringify(window.provis.protection.profiles[n]) === JSON.stringify({ see: { users: ['Olga'] } }), LAMP, { timeout: 10000 }).catch(async () => {
+    fail(`the see rule Olga's editor set: ${JSON.stringify(await olga.evaluate(() => ({ profiles: window.provis.protection.profiles, toasts: window.provis.errors })))}`);
+  });
+  await ana.waitForFunction(([n, parts]) => {
+    const p = window.provis;
+    const w = p.world;
+    return !w.nodes.has(n) && parts.every((m) => !w.meshes.has(m) && !w.nodes.has(m)) && !p.session.objects.has(n) && !p.session.leases.has(n) && p.state.selected === null && p.gizmo.object === null && !p.gizmo.dragging && p.gizmo.moving === null && !p.camera.suspended;
+  }, [LAMP, lampParts], { timeout: 10000 }).catch(async () => {
+    fail(`Ana's viewer did not lose the lamp Olga keeps to herself, or her drag of it goes on: ${JSON.stringify(await ana.evaluate((n) => ({ node: window.provis.world.nodes.has(n), object: window.provis.session.objects.has(n), selected: window.provis.state.selected, gizmo: window.provis.gizmo, camera: window.provis.camera, leases: window.provis.state.leases }), LAMP))}`);
+  });
+  log("Olga's see rule reached Ana: the lamp and her drag of it are gone");
+  // The rest of her drag (the pointer still down) does nothing.
+  const anaRevision = await ana.evaluate(() => window.provis.state.revision);
+  for (let k = 4; k <= 6; k++) await ana.mouse.move(anaGrip[0] + anaStep[0] * k, anaGrip[1] + anaStep[1] * k);
+  await ana.mouse.up();
+  const anaHid = await ana.evaluate(() => ({ state: window.provis.state, gizmo: window.provis.gizmo, toasts: window.provis.errors }));
+  if (anaHid.state.meshes !== anaSees.meshes - lampParts.length || anaHid.state.selected !== null || anaHid.gizmo.dragging || anaHid.gizmo.moving !== null) fail(`Ana's viewer after the lamp was hidden from her: ${JSON.stringify({ meshes: anaHid.state.meshes, had: anaSees.meshes, lampParts, selected: anaHid.state.selected, gizmo: anaHid.gizmo })}`);
+  if (!anaHid.toasts.some((t) => t === `${LAMP} is no longer shown to you: your move of it ended`)) fail(`Ana was not told her drag of the hidden lamp ended: ${JSON.stringify(anaHid.toasts.slice(-5))}`);
+  const sceneNames = (page) => page.evaluate(async () => {
+    const r = await fetch(`${window.provis.projectInfo.base}api/scene`, { cache: 'no-store' });
+    return (await r.json()).objects.map((o) => o.name);
+  });
+  const anaScene = await sceneNames(ana);
+  if (anaScene.some((n) => lampParts.includes(n)) || anaScene.length < anaHid.state.meshes) fail(`Ana's /api/scene under Olga's see rule: ${JSON.stringify(anaScene)}`);
+  const anaHidden = await ana.evaluate(async (n) => {
+    window.provis.select(n);
+    const selected = window.provis.state.selected;
+    const order = await window.provis.session.order({ type: 'acquire', object: n }).then(() => null, (e) => e.code);
+    return { selected, order };
+  }, LAMP);
+  if (anaHidden.selected !== null || anaHidden.order !== 'unknown-object') fail(`Ana could select or order the hidden lamp: ${JSON.stringify(anaHidden)}`);
+  // Olga still has it, and sees her own rule on it.
+  const olgaSees = await olga.evaluate(([n, parts]) => ({
+    node: window.provis.world.nodes.has(n),
+    meshes: parts.filter((m) => window.provis.world.meshes.has(m)).length,
+    see: window.provis.protection.rows.find((r) => r.action === 'see'),
+  }), [LAMP, lampParts]);
+  if (!olgaSees.node || olgaSees.meshes !== lampParts.length || !olgaSees.see || olgaSees.see.source !== 'own' || !olgaSees.see.allowed || olgaSees.see.text !== 'Olga (and admins)') fail(`Olga's view of the lamp she keeps to herself: ${JSON.stringify(olgaSees)}`);
+  const olgaScene = await sceneNames(olga);
+  if (!lampParts.every((n) => olgaScene.includes(n))) fail(`Olga's /api/scene lacks the lamp: ${JSON.stringify(olgaScene)}`);
+  // Ana's drag may have moved it: Olga puts it back (what her acquire, move and release do
+  // to the hidden lamp reaches Ana as hidden events and an empty change, revisions in a row).
+  await olga.waitForFunction((n) => !window.provis.session.leases.has(n), LAMP, { timeout: 10000 }).catch(() => fail("Ana's lease on the lamp she may no longer see did not end"));
+  await olga.evaluate(([n, to]) => window.provis.moveObject(n, to), [LAMP, LAMP_TO]);
+  const olgaRevision = await olga.evaluate(() => window.provis.state.revision);
+  await ana.waitForFunction((rev) => window.provis.state.revision >= rev, olgaRevision, { timeout: 10000 }).catch(() => fail(`Ana's viewer did not follow the revisions to ${olgaRevision}`));
+  const anaFollowed = await ana.evaluate(() => window.provis.state);
+  if (anaFollowed.gaps || !(anaFollowed.hidden >= anaHid.state.hidden + 2) || anaFollowed.meshes !== anaHid.state.meshes) fail(`Ana's viewer while Olga moved the hidden lamp: ${JSON.stringify({ gaps: anaFollowed.gaps, hidden: [anaHid.state.hidden, anaFollowed.hidden], meshes: anaFollowed.meshes, revision: [anaRevision, anaFollowed.revision] })}`);
+  await ana.screenshot({ path: path.join(outDir, 'ana-lamp-hidden.png') });
+  log(`Olga kept the lamp to herself from her editor while Ana dragged it: Ana's viewer lost its ${lampParts.length} meshes, her drag and selection ended, her /api/scene lacks it, her acquire is 'unknown-object'; Olga's moves reached her as ${anaFollowed.hidden - anaHid.state.hidden} hidden events`);
+  await olga.click('#object-protection button.protection-edit');
+  const seeSet = await seeField();
+  if (seeSet.choice !== 'admins' || seeSet.users !== 'Olga') fail(`Olga's editor on the lamp she keeps to herself: see ${JSON.stringify(seeSet)}`);
+  await olga.selectOption('#object-protection select[name="see-choice"]', 'inherit');
+  await olga.click('#object-protection button.protection-save');
+  await ana.waitForFunction(([n, parts, to, cls]) => {
+    const p = window.provis;
+    const s = p.state;
+    const at = p.objectPosition(n);
+    return parts.every((m) => p.world.meshes.has(m)) && p.session.objects.get(n)?.class === cls && s.geometryRevision === s.sceneRevision && at && at.every((v, i) => Math.abs(v - to[i]) < 1e-4);
+  }, [LAMP, lampParts, LAMP_TO, lampClass], { timeout: 20000 }).catch(async () => {
+    fail(`Ana did not get the lamp back when Olga cleared the see rule: ${JSON.stringify(await ana.evaluate(([n, parts]) => ({ meshes: parts.filter((m) => window.provis.world.meshes.has(m)), object: window.provis.session.objects.get(n), at: window.provis.objectPosition(n), state: window.provis.state }), [LAMP, lampParts]))}`);
+  });
+  const anaBack = await ana.evaluate(() => window.provis.state);
+  if (anaBack.meshes !== anaSees.meshes || anaBack.mismatches || anaBack.gaps) fail(`Ana's scene with the lamp back: ${anaBack.meshes} meshes (had ${anaSees.meshes}), ${anaBack.mismatches} misplaced, ${anaBack.gaps} revision gaps`);
+  if (await olga.evaluate((n) => window.provis.protection.profiles[n] ?? null, LAMP)) fail("Olga's editor set to inherit did not clear the lamp's profile");
+  const anaSceneBack = await sceneNames(ana);
+  if (!lampParts.every((n) => anaSceneBack.includes(n))) fail(`Ana's /api/scene lacks the lamp shown again: ${JSON.stringify(anaSceneBack)}`);
+  await ana.evaluate((n) => window.provis.select(n), LAMP);
+  await ana.waitForFunction((n) => window.provis.gizmo.object === n, LAMP, { timeout: 10000 }).catch(() => fail('Ana gets no gizmo on the lamp shown again'));
+  await ana.evaluate(() => window.provis.select(null));
+  log(`Olga cleared the see rule: Ana has the lamp back (${lampParts.length} meshes, at ${JSON.stringify(LAMP_TO)}, ${anaBack.meshes} in all) and may move it`);
   await closeUser(olga, 'Olga');
 
   // 11. A viewer cannot move.
