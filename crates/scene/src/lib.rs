@@ -7,6 +7,7 @@
 //! or Radiance ([`export`]); modifications change it transactionally and report which
 //! objects changed.
 
+pub mod class;
 pub mod error;
 pub mod export;
 pub mod mgf;

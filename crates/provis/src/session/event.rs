@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use viper::Pose;
 
-use super::class::ObjectClass;
+use scene::class::ObjectClass;
 use super::lease::Lease;
 use super::user::{Avatar, Role, UserId};
 use super::Millis;

@@ -43,7 +43,6 @@
 //!   when the object is removed; each end is an [`EventBody::LeaseReleased`].
 //! - A user holds at most [`SessionConfig::max_leases_per_user`] leases.
 
-mod class;
 #[doc(hidden)]
 pub mod drive;
 mod event;
@@ -63,7 +62,7 @@ use scene::{Modification, ObjectId, ObjectKind, Scene};
 use serde::{Deserialize, Serialize};
 use viper::Pose;
 
-pub use class::{classify, classify_all, ObjectClass};
+pub use scene::class::{classify, classify_all, ObjectClass};
 pub use event::{
     Accepted, ChangeSummary, ChatLine, Event, EventBody, LeaveReason, ObjectInfo, ReleaseReason,
     Snapshot,
@@ -952,7 +951,7 @@ impl Session {
 
     /// The right needed to move (or lease) an object.
     fn move_right(&self, id: ObjectId) -> (Right, &'static str) {
-        if class::is_structure(&self.scene, &self.classes, id) {
+        if scene::class::is_structure(&self.scene, &self.classes, id) {
             (Right::EditStructure, "move structure")
         } else {
             (Right::MoveFurniture, "move furniture")

@@ -1,8 +1,10 @@
-//! What kind of object something is, for access rights: structure, furniture, luminaire.
+//! What kind of object something is: structure, furniture, luminaire. The session's access
+//! rights decide who may move an object by its class; the Expert checks furniture and
+//! luminaires against the structure (collision, support, floor load).
 
 use std::collections::{BTreeMap, HashMap};
 
-use scene::{ObjectId, ObjectKind, Scene};
+use crate::model::{ObjectId, ObjectKind, Scene};
 use serde::{Deserialize, Serialize};
 
 /// The class of an object, which decides who may move it.
@@ -81,7 +83,8 @@ fn words(name: &str) -> Vec<String> {
     out
 }
 
-fn names_structure(name: &str) -> bool {
+/// True when one of the words of `name` names structure (`NorthWall`, `mur_est`, `Floor`).
+pub fn names_structure(name: &str) -> bool {
     words(name)
         .iter()
         .any(|w| STRUCTURE_WORDS.contains(&w.as_str()))
@@ -89,7 +92,7 @@ fn names_structure(name: &str) -> bool {
 
 /// True when object `id` is [`ObjectClass::Structure`] (the part of [`classify`] that
 /// rights need; it never walks the subtree, so it costs the object's depth).
-pub(crate) fn is_structure(
+pub fn is_structure(
     scene: &Scene,
     overrides: &BTreeMap<String, ObjectClass>,
     id: ObjectId,
