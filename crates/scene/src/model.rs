@@ -281,6 +281,58 @@ pub enum ObjectKind {
     Viewpoint(Viewpoint),
 }
 
+/// What a component instance declares about itself (DESIGN §5, `docs/components.md`): the
+/// `provis:` keys of a `WorldInfo` among a DEF-named `Transform`'s children. Every value is
+/// optional: a key left out is unknown (the library's value, when there is one, applies).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Component {
+    /// `provis:component=ID`: the library component this is an instance of.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<String>,
+    /// `provis:mass-kg=M`: mass in kilograms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f32>,
+    /// `provis:power-w=P`: electrical power in watts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power_w: Option<f32>,
+    /// `provis:flux-lm=F`: rated luminous flux in lumens (a luminaire's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flux_lm: Option<f32>,
+    /// `provis:photometry=FILE`: a measured distribution (IES LM-63 or EULUMDAT), as written
+    /// (relative to the scene file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photometry: Option<String>,
+}
+
+impl Component {
+    /// True when no key is set.
+    pub fn is_empty(&self) -> bool {
+        *self == Component::default()
+    }
+
+    /// The `info` strings that declare this component, in a fixed order.
+    pub fn info_strings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(id) = &self.id {
+            out.push(format!("provis:component={id}"));
+        }
+        for (key, v) in [
+            ("mass-kg", self.mass_kg),
+            ("power-w", self.power_w),
+            ("flux-lm", self.flux_lm),
+        ] {
+            if let Some(v) = v {
+                out.push(format!("provis:{key}={v}"));
+            }
+        }
+        if let Some(p) = &self.photometry {
+            out.push(format!("provis:photometry={p}"));
+        }
+        out
+    }
+}
+
 /// One uniquely named object in the tree.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Object {
@@ -298,6 +350,10 @@ pub struct Object {
     pub source_type: String,
     /// `file:line:column` where it was defined, if it came from a file.
     pub defined_at: Option<String>,
+    /// Component data (mass, power, …) when this object is a component instance: a group
+    /// (VRML `Transform`) whose children hold a `WorldInfo` with `provis:component=…` keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component: Option<Component>,
 }
 
 impl Object {
@@ -316,12 +372,19 @@ impl Object {
             kind,
             source_type: source_type.into(),
             defined_at: None,
+            component: None,
         }
     }
 
     /// The same object with local transform `t`.
     pub fn with_transform(mut self, t: Transform) -> Object {
         self.transform = t;
+        self
+    }
+
+    /// The same object with component data `c` (see [`Component`]).
+    pub fn with_component(mut self, c: Component) -> Object {
+        self.component = Some(c);
         self
     }
 

@@ -146,7 +146,7 @@ impl ChangeSet {
 /// One entry of the undo log.
 enum Undo {
     /// The slot held this before (an object that existed before the batch).
-    Slot(ObjectId, Option<Object>),
+    Slot(ObjectId, Option<Box<Object>>),
     /// The name mapped to this before.
     Name(String, Option<ObjectId>),
     /// The material held this before.
@@ -207,7 +207,7 @@ impl Scene {
     fn rollback(&mut self, journal: Journal) {
         for undo in journal.log.into_iter().rev() {
             match undo {
-                Undo::Slot(id, old) => self.objects[id.0 as usize] = old,
+                Undo::Slot(id, old) => self.objects[id.0 as usize] = old.map(|o| *o),
                 Undo::Name(name, old) => match old {
                     Some(id) => {
                         self.names.insert(name, id);
@@ -230,9 +230,10 @@ impl Scene {
     /// truncation removes them).
     fn save_slot(&self, id: ObjectId, journal: &mut Journal) {
         if (id.0 as usize) < journal.objects_len {
-            journal
-                .log
-                .push(Undo::Slot(id, self.objects[id.0 as usize].clone()));
+            journal.log.push(Undo::Slot(
+                id,
+                self.objects[id.0 as usize].clone().map(Box::new),
+            ));
         }
     }
 

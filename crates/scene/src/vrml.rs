@@ -52,6 +52,14 @@
 //! followed again; a URL with no readable local file gives `inline-missing`; remote URLs
 //! are not fetched (`inline-missing` too). An inlined file that fails to parse is an error.
 //!
+//! # Components (DESIGN §5, `docs/components.md`)
+//!
+//! A `Transform` with a `WorldInfo { info [ "provis:component=ID" "provis:mass-kg=M"
+//! "provis:power-w=P" ] }` among its children is a component instance: the keys
+//! ([`COMPONENT_KEYS`]: also `flux-lm` and `photometry`) become its object's
+//! [`Object::component`]. A bad value is left out with a `bad-setting` warning at its
+//! `info` field; component keys anywhere else give `misplaced-setting`.
+//!
 //! # Materials and units (DESIGN §4)
 //!
 //! `WorldInfo { info [ "provis:emission-scale=S" "provis:light-flux-scale=F"
@@ -86,6 +94,9 @@ use crate::tessellate::{
     self, elevation_grid, extrusion, indexed_face_set, primitives, ExtrusionParams, Resolution,
     Tessellation,
 };
+
+/// The `WorldInfo` keys of a component instance (see [`Component`], `docs/components.md`).
+pub const COMPONENT_KEYS: &[&str] = &["component", "mass-kg", "power-w", "flux-lm", "photometry"];
 
 /// Highest reflectance kept; larger `diffuseColor` components are clamped to this.
 pub const MAX_REFLECTANCE: f32 = 0.99;
@@ -305,30 +316,34 @@ impl<'o> Importer<'o> {
     }
 
     /// Reads the `provis:` settings of every `WorldInfo` in the main file (DESIGN §4).
+    /// Component keys ([`COMPONENT_KEYS`]) are read by [`Importer::component`] where they
+    /// belong, among a `Transform`'s children; elsewhere they are a `misplaced-setting`.
     fn units(&mut self, world: &vrml97::World) {
         let mut seen = HashSet::new();
-        let mut stack: Vec<&NodeRef> = world.roots.iter().collect();
-        while let Some(n) = stack.pop() {
+        // (node, is it one of a Transform's children?)
+        let mut stack: Vec<(&NodeRef, bool)> = world.roots.iter().map(|n| (n, false)).collect();
+        while let Some((n, in_transform)) = stack.pop() {
             if !seen.insert(Arc::as_ptr(n) as usize) {
                 continue;
             }
             if n.type_name == "WorldInfo" {
                 let at = locate(&world.sources, n.field_origin("info"));
                 for info in n.mfstring("info") {
-                    self.unit_setting(info.trim(), at.clone());
+                    self.unit_setting(info.trim(), in_transform, at.clone());
                 }
             }
             for f in &n.fields {
+                let children = n.type_name == "Transform" && f.name == "children";
                 match &f.value {
-                    FieldValue::SFNode(Some(c)) => stack.push(c),
-                    FieldValue::MFNode(v) => stack.extend(v.iter()),
+                    FieldValue::SFNode(Some(c)) => stack.push((c, children)),
+                    FieldValue::MFNode(v) => stack.extend(v.iter().map(|c| (c, children))),
                     _ => {}
                 }
             }
         }
     }
 
-    fn unit_setting(&mut self, info: &str, at: Option<String>) {
+    fn unit_setting(&mut self, info: &str, in_transform: bool, at: Option<String>) {
         let Some(setting) = info.strip_prefix("provis:") else {
             return;
         };
@@ -337,10 +352,20 @@ impl<'o> Importer<'o> {
             "emission-scale" => &mut self.scene.units.emission_scale,
             "light-flux-scale" => &mut self.scene.units.light_flux_scale,
             "directional-illuminance" => &mut self.scene.units.directional_illuminance,
+            k if COMPONENT_KEYS.contains(&k) => {
+                if !in_transform {
+                    self.scene.warn(
+                        "misplaced-setting",
+                        format!("WorldInfo setting 'provis:{k}' describes a component: expected it among the children of a DEF-named Transform; ignored"),
+                        at,
+                    );
+                }
+                return;
+            }
             other => {
                 self.scene.warn(
                     "unknown-setting",
-                    format!("WorldInfo setting 'provis:{other}' is unknown; expected emission-scale, light-flux-scale or directional-illuminance"),
+                    format!("WorldInfo setting 'provis:{other}' is unknown; expected emission-scale, light-flux-scale, directional-illuminance or, inside a Transform, {}", COMPONENT_KEYS.join(", ")),
                     at,
                 );
                 return;
@@ -356,6 +381,65 @@ impl<'o> Importer<'o> {
                 at,
             ),
         }
+    }
+
+    /// The component data of a `Transform` (see [`Component`]): the component keys of the
+    /// `WorldInfo` nodes among its `children`. A value that does not parse (a number that
+    /// is negative, not finite or not a number; an empty id or file) is left out with a
+    /// `bad-setting` warning at the `info` field. `None` when no key is set.
+    fn component(&mut self, ctx: &Ctx<'_>, children: &[NodeRef]) -> Option<Component> {
+        let mut c = Component::default();
+        for w in children.iter().filter(|n| n.type_name == "WorldInfo") {
+            let at = locate(ctx.sources, w.field_origin("info"));
+            for info in w.mfstring("info") {
+                let info = info.trim();
+                let Some((key, value)) =
+                    info.strip_prefix("provis:").and_then(|s| s.split_once('='))
+                else {
+                    continue;
+                };
+                let (key, value) = (key.trim(), value.trim());
+                let number = |v: &str| v.parse::<f32>().ok().filter(|x| x.is_finite() && *x >= 0.0);
+                let ok = match key {
+                    "component" if !value.is_empty() => {
+                        c.id = Some(value.to_string());
+                        true
+                    }
+                    "photometry" if !value.is_empty() => {
+                        c.photometry = Some(value.to_string());
+                        true
+                    }
+                    "mass-kg" | "power-w" | "flux-lm" => match number(value) {
+                        Some(x) => {
+                            *match key {
+                                "mass-kg" => &mut c.mass_kg,
+                                "power-w" => &mut c.power_w,
+                                _ => &mut c.flux_lm,
+                            } = Some(x);
+                            true
+                        }
+                        None => false,
+                    },
+                    "component" | "photometry" => false,
+                    _ => continue,
+                };
+                if !ok {
+                    let expected = match key {
+                        "component" => "a component id",
+                        "photometry" => "a file name",
+                        _ => "a non-negative number",
+                    };
+                    self.scene.warn(
+                        "bad-setting",
+                        format!(
+                            "WorldInfo setting '{info}': expected {expected} after '='; ignored"
+                        ),
+                        at.clone(),
+                    );
+                }
+            }
+        }
+        (!c.is_empty()).then_some(c)
     }
 
     /// Carries the reader's warnings over.
@@ -521,6 +605,10 @@ impl<'o> Importer<'o> {
                     center: vec3(node.sfvec3f("center", [0.0; 3])),
                 };
                 let id = self.add_object(ctx, parent, node, ObjectKind::Group, t)?;
+                let component = self.component(ctx, node.mfnode("children"));
+                if let Some(o) = self.scene.get_mut(id) {
+                    o.component = component;
+                }
                 self.children(&child_ctx, id, node.mfnode("children"))?;
                 id
             }

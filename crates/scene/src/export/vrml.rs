@@ -2,7 +2,8 @@
 //! `Shape` with an `IndexedFaceSet` per shape object, materials DEF-named once and USEd
 //! after, lights and viewpoints as their VRML nodes, and a `WorldInfo` carrying the
 //! photometric scales (DESIGN §4) so that reading the file back gives the same exitances,
-//! fluxes and illuminances.
+//! fluxes and illuminances. A component instance's keys ([`Component`]) are written back as
+//! a `WorldInfo` among its `Transform`'s children.
 //!
 //! Scales are chosen so that every authored value stays in VRML's ranges (colours and
 //! intensities ≤ 1): MGF emitters of 1000 lm/m² or more get a larger emission scale.
@@ -108,6 +109,12 @@ impl Writer<'_> {
             self.transform_fields(t, depth + 1);
             self.indent(depth + 1);
             self.out.push_str("children [\n");
+            if let Some(c) = o.component.as_ref().filter(|c| !c.is_empty()) {
+                // The component keys, read back by the importer (docs/components.md).
+                let info: Vec<String> = c.info_strings().iter().map(|i| string(i)).collect();
+                self.indent(depth + 2);
+                let _ = writeln!(self.out, "WorldInfo {{ info [ {} ] }}", info.join(" "));
+            }
         }
         let inner_depth = if matches!(o.kind, ObjectKind::Group) || wrap {
             depth + 2

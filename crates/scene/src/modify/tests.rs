@@ -18,6 +18,7 @@ fn office() -> Scene {
         kind: ObjectKind::Group,
         source_type: "Transform".into(),
         defined_at: None,
+        component: None,
     };
     let quad = Mesh {
         positions: vec![
@@ -329,6 +330,7 @@ fn arb_modification() -> impl Strategy<Value = Modification> {
                     }),
                     source_type: "Shape".into(),
                     defined_at: None,
+                    component: None,
                 },
             );
             Modification::AddSubtree {

@@ -470,3 +470,101 @@ fn ignored_nodes_make_no_objects() {
     assert_eq!(scene.objects().count(), 1);
     assert_eq!(scene.get(scene.root).unwrap().name, "world");
 }
+
+/// Reads VRML97 text as a file named `room.wrl` (through the real parser).
+fn parse(text: &str) -> Scene {
+    let world = vrml97::load_str("room.wrl", text, &Default::default()).unwrap();
+    from_world(&world, None, &Default::default()).unwrap()
+}
+
+#[test]
+fn component_keys_describe_their_transform() {
+    let s = parse(
+        "#VRML V2.0 utf8\n\
+         DEF Lamp Transform { children [\n\
+           WorldInfo { info [ \"provis:component=desk-lamp\" \"provis:mass-kg=2.5\" \"provis:power-w=300\" \"provis:flux-lm=800\" \"provis:photometry=lamp.ies\" ] }\n\
+           Shape { geometry Box {} }\n\
+         ] }\n\
+         DEF Plain Transform { children Shape { geometry Box {} } }",
+    );
+    let lamp = s.get(s.find("Lamp").unwrap()).unwrap();
+    assert_eq!(
+        lamp.component,
+        Some(Component {
+            id: Some("desk-lamp".into()),
+            mass_kg: Some(2.5),
+            power_w: Some(300.0),
+            flux_lm: Some(800.0),
+            photometry: Some("lamp.ies".into()),
+        })
+    );
+    assert_eq!(s.get(s.find("Plain").unwrap()).unwrap().component, None);
+    assert!(
+        s.warnings.iter().all(|w| w.code == "no-material"),
+        "component keys are known settings: {:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn bad_component_values_warn_where_they_are() {
+    let s = parse(
+        "#VRML V2.0 utf8\n\
+         DEF Safe Transform { children [\n\
+           WorldInfo { info [ \"provis:mass-kg=-3\" \"provis:power-w=lots\" \"provis:component=\" \"provis:mass-kg=400\" ] }\n\
+         ] }\n\
+         WorldInfo { info [ \"provis:power-w=10\" ] }",
+    );
+    let safe = s.get(s.find("Safe").unwrap()).unwrap();
+    // The bad values are left out, the good one kept.
+    assert_eq!(
+        safe.component,
+        Some(Component {
+            mass_kg: Some(400.0),
+            ..Component::default()
+        })
+    );
+    let bad: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.code == "bad-setting")
+        .collect();
+    assert_eq!(bad.len(), 3, "{:?}", s.warnings);
+    assert!(
+        bad[0].message.contains("provis:mass-kg=-3"),
+        "{}",
+        bad[0].message
+    );
+    assert!(bad[1].message.contains("non-negative number"));
+    assert!(bad[2].message.contains("component id"));
+    // file:line:column of the info field.
+    assert_eq!(bad[0].location.as_deref(), Some("room.wrl:3:13"));
+    let misplaced: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.code == "misplaced-setting")
+        .collect();
+    assert_eq!(misplaced.len(), 1, "{:?}", s.warnings);
+    assert_eq!(misplaced[0].location.as_deref(), Some("room.wrl:5:13"));
+    assert_eq!(s.warning_count("unknown-setting"), 0);
+}
+
+#[test]
+fn components_survive_export_and_reimport() {
+    let text = "#VRML V2.0 utf8\n\
+         DEF Desk Transform { translation 1 0 2 children [\n\
+           WorldInfo { info [ \"provis:component=desk-1600\" \"provis:mass-kg=30\" \"provis:power-w=0.5\" ] }\n\
+           DEF Top Shape { geometry Box { size 1.6 0.03 0.8 } }\n\
+         ] }";
+    let s = parse(text);
+    let written = crate::export::vrml::to_vrml(&s);
+    let again = parse(&written);
+    let desk = |s: &Scene| s.get(s.find("Desk").unwrap()).unwrap().component.clone();
+    assert_eq!(desk(&s), desk(&again));
+    assert_eq!(desk(&again).unwrap().mass_kg, Some(30.0));
+    assert!(
+        again.warnings.iter().all(|w| w.code == "no-material"),
+        "{:?}",
+        again.warnings
+    );
+}
