@@ -6,6 +6,7 @@
 //! out-of-range value) exit 2.
 
 mod bench;
+mod check;
 mod convert;
 mod illuminance;
 mod inspect;
@@ -76,6 +77,10 @@ enum Command {
     /// configuration (time ratio, area-weighted relative L1 error). See docs/replay.md.
     #[command(long_about = replay::LONG_ABOUT)]
     Replay(replay::ReplayArgs),
+    /// The Expert offline: check a scene against the rules (power budget, floor load,
+    /// collision, support; see docs/expert.md). Exits 3 when a finding is an error, 1 when
+    /// the scene or the rules cannot be read.
+    Check(check::CheckArgs),
     /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
     /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
     Serve(serve::ServeArgs),
@@ -131,6 +136,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Solve(args) => solve::run(&args),
         Command::Illuminance(args) => illuminance::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Check(args) => check::run(&args),
         Command::Serve(args) => serve::run(args),
         Command::Export(args) => project::export(&args),
         Command::History(args) => project::history(&args),

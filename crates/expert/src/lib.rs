@@ -1,0 +1,101 @@
+//! # expert — the Expert's rules (DESIGN R11, paper §2.3)
+//!
+//! The Expert checks a prototype against the rules of the trade. This crate is its core: a
+//! pure function of a [`scene::Scene`] and [`Rules`] to a [`Report`] — no files, sockets
+//! or users — cheap enough to run on every revision of a session.
+//!
+//! | rule id | what | value, limit |
+//! |---|---|---|
+//! | `power-budget` | total electrical power of the components, project-wide and per room | W |
+//! | `floor-load` | mass over footprint of each component standing on a floor | kg/m² |
+//! | `collision` | interpenetration between objects deeper than a tolerance | mm |
+//! | `support` | furniture or luminaire touching nothing and nested in nothing | mm (clearance) |
+//!
+//! Each rule's equations and thresholds are documented in its module ([`power_budget`],
+//! [`floor_load`], [`collision`], [`support`]); the geometry they share (items, convex
+//! pieces, contacts through `parry3d`) in the `model` module; the rules file in
+//! `docs/expert.md`.
+//!
+//! ```
+//! let text = "#VRML V2.0 utf8\n\
+//!     DEF Floor Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0, 0 0 4, 4 0 4, 4 0 0 ] } coordIndex [ 0 1 2 3 ] } }\n\
+//!     DEF Lamp Transform { translation 1 1 1 children [\n\
+//!       WorldInfo { info [ \"provis:power-w=300\" ] }\n\
+//!       Shape { geometry Box { size 0.2 0.2 0.2 } } ] }";
+//! let world = vrml97::load_str("room.wrl", text, &Default::default()).unwrap();
+//! let scene = scene::vrml::from_world(&world, None, &Default::default()).unwrap();
+//! let rules = expert::Rules::from_toml("[power-budget]\nlimit_w = 200").unwrap();
+//! let report = expert::check(&scene, &rules);
+//! let rules_found: Vec<&str> = report.findings.iter().map(|f| f.rule.as_str()).collect();
+//! assert_eq!(rules_found, ["power-budget", "support"]); // 300 W > 200 W; the lamp floats
+//! assert_eq!(report.passed, ["floor-load", "collision"]);
+//! ```
+
+pub mod collision;
+pub mod floor_load;
+mod model;
+pub mod power_budget;
+pub mod report;
+pub mod rules;
+pub mod support;
+
+#[cfg(test)]
+mod tests;
+
+use std::collections::BTreeMap;
+
+pub use report::{Finding, Report, Severity, Skipped};
+pub use rules::{Rules, RulesError};
+use scene::class::ObjectClass;
+use scene::Scene;
+
+/// The rule ids, in the order they run and report.
+pub const RULE_IDS: &[&str] = &["power-budget", "floor-load", "collision", "support"];
+
+/// Checks `scene` against `rules`, classing objects by [`scene::class`] without overrides.
+pub fn check(scene: &Scene, rules: &Rules) -> Report {
+    check_with_classes(scene, &BTreeMap::new(), rules)
+}
+
+/// [`check`] with the session's class overrides (object name → class), as
+/// [`scene::class::classify_all`] takes them.
+pub fn check_with_classes(
+    scene: &Scene,
+    overrides: &BTreeMap<String, ObjectClass>,
+    rules: &Rules,
+) -> Report {
+    let gap = (rules.support.gap_mm / 1000.0) as f32;
+    let depth = (rules.collision.depth_mm / 1000.0) as f32;
+    // Contacts are searched within the wider of the two tolerances.
+    let model = model::Model::build(scene, overrides, gap.max(0.0));
+    let mut report = Report::default();
+    let mut outcome = |id: &str, result: Result<Vec<Finding>, String>| match result {
+        Ok(f) if f.is_empty() => report.passed.push(id.to_string()),
+        Ok(f) => report.findings.extend(f),
+        Err(reason) => report.skipped.push(Skipped {
+            rule: id.to_string(),
+            reason,
+        }),
+    };
+    outcome(
+        "power-budget",
+        power_budget::check(scene, &rules.power_budget),
+    );
+    outcome("floor-load", floor_load::check(&model, &rules.floor_load));
+    outcome(
+        "collision",
+        collision::check(&model, &rules.collision, depth),
+    );
+    outcome("support", support::check(&model, &rules.support));
+    report
+}
+
+/// Formats a number for a message: at most `digits` decimals, trailing zeros dropped.
+pub(crate) fn fmt(x: f64, digits: usize) -> String {
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}

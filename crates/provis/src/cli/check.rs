@@ -1,0 +1,113 @@
+//! `provis check SCENE [--rules FILE] [--json]`: the Expert offline (DESIGN §5,
+//! `docs/expert.md`). Exit status: 0 when no finding is an error (warnings allowed), 3 when
+//! one is, 1 when the scene or the rules cannot be read (the error names file:line:column),
+//! 2 for usage errors (clap's).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+
+use super::read::{load_scene, ReadOptions};
+
+/// Exit status when a finding has severity `error`.
+pub const EXIT_FINDINGS: u8 = 3;
+
+/// The arguments of `provis check`.
+#[derive(clap::Args, Debug)]
+pub struct CheckArgs {
+    /// Scene file (VRML97 .wrl/.wrl.gz or MGF .mgf).
+    pub scene: PathBuf,
+    /// Rules file (TOML; see docs/expert.md). Default: every rule with its default
+    /// settings (the power budget is not run without a limit).
+    #[arg(long, value_name = "FILE")]
+    pub rules: Option<PathBuf>,
+    /// Print `{"findings": [...], "passed": [...], "skipped": [...]}` instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub read: ReadOptions,
+}
+
+/// Runs `check`.
+pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
+    let rules = match &args.rules {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read the rules file {}", path.display()))?;
+            expert::Rules::from_toml(&text).map_err(|e| match e.location {
+                Some((line, column)) => {
+                    anyhow::anyhow!("{}:{line}:{column}: {}", path.display(), e.message)
+                }
+                None => anyhow::anyhow!("{}: {}", path.display(), e.message),
+            })?
+        }
+        None => expert::Rules::default(),
+    };
+    let scene = load_scene(&args.scene, &args.read)?;
+    if let Err(e) = rules.validate_against(&scene) {
+        let file = args
+            .rules
+            .as_ref()
+            .map_or(String::new(), |p| format!("{}: ", p.display()));
+        anyhow::bail!("{file}{}", e.message);
+    }
+    let report = expert::check(&scene, &rules);
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&report)?)?;
+    } else {
+        print_table(&mut out, &args.scene, &report)?;
+    }
+    Ok(if report.has_errors() {
+        ExitCode::from(EXIT_FINDINGS)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn print_table(
+    out: &mut impl Write,
+    scene: &std::path::Path,
+    r: &expert::Report,
+) -> std::io::Result<()> {
+    writeln!(out, "{}", scene.display())?;
+    if r.findings.is_empty() {
+        writeln!(out, "  no findings")?;
+    } else {
+        writeln!(
+            out,
+            "  {:<8} {:<13} {:>10} {:>10} {:<6} {}",
+            "severity", "rule", "value", "limit", "unit", "objects: message"
+        )?;
+        for f in &r.findings {
+            writeln!(
+                out,
+                "  {:<8} {:<13} {:>10.1} {:>10.1} {:<6} {}: {}",
+                f.severity.as_str(),
+                f.rule,
+                f.value,
+                f.limit,
+                f.unit,
+                f.objects.join(", "),
+                f.message
+            )?;
+        }
+    }
+    writeln!(out, "  passed: {}", list(r.passed.iter().map(String::as_str)))?;
+    for s in &r.skipped {
+        writeln!(out, "  not run: {} ({})", s.rule, s.reason)?;
+    }
+    Ok(())
+}
+
+fn list<'a>(items: impl Iterator<Item = &'a str>) -> String {
+    let v: Vec<&str> = items.collect();
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(", ")
+    }
+}
