@@ -79,8 +79,8 @@ fn print_table(
     } else {
         writeln!(
             out,
-            "  {:<8} {:<13} {:>10} {:>10} {:<6} {}",
-            "severity", "rule", "value", "limit", "unit", "objects: message"
+            "  {:<8} {:<13} {:>10} {:>10} {:<6} objects: message",
+            "severity", "rule", "value", "limit", "unit"
         )?;
         for f in &r.findings {
             writeln!(
@@ -96,7 +96,11 @@ fn print_table(
             )?;
         }
     }
-    writeln!(out, "  passed: {}", list(r.passed.iter().map(String::as_str)))?;
+    writeln!(
+        out,
+        "  passed: {}",
+        list(r.passed.iter().map(String::as_str))
+    )?;
     for s in &r.skipped {
         writeln!(out, "  not run: {} ({})", s.rule, s.reason)?;
     }

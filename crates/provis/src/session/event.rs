@@ -5,10 +5,10 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use viper::Pose;
 
-use scene::class::ObjectClass;
 use super::lease::Lease;
 use super::user::{Avatar, Role, UserId};
 use super::Millis;
+use scene::class::ObjectClass;
 
 /// One change of the session's state, to broadcast to every user. Revisions are strictly
 /// increasing, one per event: a [`Snapshot`] at revision `r` plus the events after `r` is

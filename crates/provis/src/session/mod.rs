@@ -62,7 +62,6 @@ use scene::{Modification, ObjectId, ObjectKind, Scene};
 use serde::{Deserialize, Serialize};
 use viper::Pose;
 
-pub use scene::class::{classify, classify_all, ObjectClass};
 pub use event::{
     Accepted, ChangeSummary, ChatLine, Event, EventBody, LeaveReason, ObjectInfo, ReleaseReason,
     Snapshot,
@@ -72,6 +71,7 @@ pub use order::{ErrorCode, Order, Reject};
 pub use protection::{
     any_see, hidden_objects, prune_hidden, Action, Hidden, Protection, Rule, Viewer,
 };
+pub use scene::class::{classify, classify_all, ObjectClass};
 pub use user::{Avatar, Right, Role, UserId};
 
 use lease::LeaseTable;

@@ -1,0 +1,190 @@
+//! `provis check` end to end (DESIGN §5, docs/expert.md): the room of known violations,
+//! the office example (nothing found: furniture standing on the floor is contact, not
+//! collision), a changed office, bad rules files, the exit statuses.
+
+use std::path::PathBuf;
+
+mod common;
+use common::{provis, repo};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("provis-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!(
+            "bad JSON {text:?}: {e}; stderr {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+fn finding<'a>(report: &'a serde_json::Value, rule: &str) -> Vec<&'a serde_json::Value> {
+    report["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["rule"] == rule)
+        .collect()
+}
+
+fn close(v: &serde_json::Value, expected: f64, tolerance: f64) -> bool {
+    (v.as_f64().unwrap() - expected).abs() <= tolerance
+}
+
+#[test]
+fn the_check_room_breaks_each_rule_once() {
+    let out = provis(&[
+        "check",
+        "examples/check-room.wrl",
+        "--rules",
+        "examples/check-room.toml",
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "error findings exit 3: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out);
+    assert_eq!(r["findings"].as_array().unwrap().len(), 4, "{r:#}");
+    assert_eq!(r["passed"], serde_json::json!([]));
+
+    let p = finding(&r, "power-budget");
+    assert_eq!(p.len(), 1, "the room's own 400 W budget holds: {r:#}");
+    assert_eq!(p[0]["severity"], "error");
+    assert_eq!(
+        p[0]["objects"],
+        serde_json::json!(["DeskLamp", "CeilingLight"])
+    );
+    assert_eq!(
+        (p[0]["value"].as_f64(), p[0]["limit"].as_f64()),
+        (Some(340.0), Some(200.0))
+    );
+    assert_eq!(p[0]["unit"], "W");
+
+    let f = finding(&r, "floor-load");
+    assert_eq!(
+        f.len(),
+        1,
+        "the desk (36 kg/m²) and cabinet (200 kg/m²) are within 500"
+    );
+    assert_eq!(f[0]["objects"], serde_json::json!(["Safe", "Floor"]));
+    assert!(close(&f[0]["value"], 1600.0, 0.1), "{}", f[0]);
+    assert_eq!(f[0]["limit"], 500.0);
+    assert_eq!(f[0]["unit"], "kg/m²");
+
+    let c = finding(&r, "collision");
+    assert_eq!(
+        c.len(),
+        1,
+        "desk legs on the floor, lamp on the desk: contact only"
+    );
+    assert_eq!(c[0]["objects"], serde_json::json!(["Cabinet", "EastWall"]));
+    assert!(close(&c[0]["value"], 50.0, 0.5), "{}", c[0]);
+    assert_eq!(c[0]["limit"], 5.0);
+    assert_eq!(c[0]["unit"], "mm");
+
+    let s = finding(&r, "support");
+    assert_eq!(
+        s.len(),
+        1,
+        "the lamp on the desk and the ceiling light are supported"
+    );
+    assert_eq!(s[0]["objects"], serde_json::json!(["Chair"]));
+    assert_eq!(s[0]["severity"], "warning");
+    assert!(close(&s[0]["value"], 300.0, 0.5), "{}", s[0]);
+
+    // The table says the same.
+    let out = provis(&[
+        "check",
+        "examples/check-room.wrl",
+        "--rules",
+        "examples/check-room.toml",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    let table = String::from_utf8_lossy(&out.stdout);
+    for text in [
+        "power-budget",
+        "Safe, Floor",
+        "Cabinet is sunk 50 mm into EastWall",
+        "Chair touches nothing",
+    ] {
+        assert!(table.contains(text), "{text:?} in {table}");
+    }
+}
+
+#[test]
+fn the_office_passes() {
+    let out = provis(&["check", "examples/office.wrl", "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let r = json(&out);
+    assert_eq!(r["findings"], serde_json::json!([]), "{r:#}");
+    assert_eq!(
+        r["passed"],
+        serde_json::json!(["floor-load", "collision", "support"])
+    );
+    assert_eq!(r["skipped"][0]["rule"], "power-budget", "no budget given");
+}
+
+#[test]
+fn a_desk_sunk_into_the_office_floor_collides_and_its_lamp_floats() {
+    let office = std::fs::read_to_string(repo().join("examples/office.wrl")).unwrap();
+    let changed = office.replace(
+        "DEF Desk1 Desk { position 2.2 0 1.6 }",
+        "DEF Desk1 Desk { position 2.2 -0.05 1.6 }",
+    );
+    assert_ne!(changed, office);
+    let path = tmp("office-sunk.wrl");
+    std::fs::write(&path, changed).unwrap();
+    let out = provis(&["check", path.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    let r = json(&out);
+    let c = finding(&r, "collision");
+    assert_eq!(c.len(), 1, "{r:#}");
+    assert_eq!(c[0]["objects"], serde_json::json!(["Desk1", "Floor"]));
+    assert!(close(&c[0]["value"], 50.0, 0.5), "{}", c[0]);
+    let s = finding(&r, "support");
+    assert_eq!(s.len(), 1, "{r:#}");
+    assert_eq!(s[0]["objects"], serde_json::json!(["DeskLamp"]));
+    assert!(close(&s[0]["value"], 50.0, 0.5), "{}", s[0]);
+}
+
+#[test]
+fn bad_rules_exit_1_with_file_line_and_column() {
+    let rules = tmp("bad.toml");
+    std::fs::write(&rules, "[collision]\ndepth_mm = 5\ndepth = 3\n").unwrap();
+    let out = provis(&[
+        "check",
+        "examples/check-room.wrl",
+        "--rules",
+        rules.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml:3:1"), "{err}");
+    assert!(err.contains("depth"), "{err}");
+    assert!(out.stdout.is_empty());
+
+    std::fs::write(
+        &rules,
+        "[[power-budget.room]]\nobject = \"Attic\"\nlimit_w = 10\n",
+    )
+    .unwrap();
+    let out = provis(&[
+        "check",
+        "examples/check-room.wrl",
+        "--rules",
+        rules.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("Attic"));
+
+    let out = provis(&["check", "examples/no-such.wrl"]);
+    assert_eq!(out.status.code(), Some(1));
+}
