@@ -30,6 +30,20 @@ pub enum Which {
         #[arg(long)]
         json: bool,
     },
+    /// The Expert's time per revision: `expert::check` with default rules (plus a
+    /// project power budget, so every rule runs) on each file's scene, median of `--runs`
+    /// runs after one warm-up; items, pieces and findings counted.
+    Expert {
+        /// Scene files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Timed runs per file.
+        #[arg(long, default_value_t = 21)]
+        runs: usize,
+        /// One JSON object per file.
+        #[arg(long)]
+        json: bool,
+    },
     /// Session latency: a real server on 127.0.0.1 and real WebSocket clients; user A
     /// moves an object N times, and for each move the time from A's order to user B
     /// receiving the new texture versions (the first lighting publication of that scene
@@ -65,6 +79,7 @@ pub enum Which {
 pub fn run(which: Which) -> anyhow::Result<ExitCode> {
     match which {
         Which::Load { files, runs, json } => load_throughput(&files, runs.max(1), json),
+        Which::Expert { files, runs, json } => expert_time(&files, runs.max(1), json),
         Which::Session {
             scene,
             object,
@@ -129,6 +144,50 @@ fn load_throughput(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result
                 median * 1e3,
                 mbps,
                 pps
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn expert_time(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<ExitCode> {
+    let mut rules = expert::Rules::default();
+    rules.power_budget.limit_w = Some(1e9);
+    if !json {
+        println!(
+            "{:<44} {:>9} {:>9} {:>10} {:>10}",
+            "file", "polygons", "findings", "median ms", "max ms"
+        );
+    }
+    for f in files {
+        let scene = read::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let polygons = scene.stats().polygons;
+        let findings = expert::check(&scene, &rules).findings.len();
+        let mut times = Vec::with_capacity(runs);
+        for _ in 0..runs {
+            let t = Instant::now();
+            std::hint::black_box(expert::check(&scene, &rules));
+            times.push(t.elapsed().as_secs_f64());
+        }
+        times.sort_by(f64::total_cmp);
+        let median = times[times.len() / 2];
+        if json {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "file": f, "polygons": polygons, "findings": findings, "runs": runs,
+                    "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],
+                })
+            );
+        } else {
+            let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
+            println!(
+                "{:<44} {:>9} {:>9} {:>10.3} {:>10.3}",
+                name.unwrap_or_default(),
+                polygons,
+                findings,
+                median * 1e3,
+                times[times.len() - 1] * 1e3
             );
         }
     }
