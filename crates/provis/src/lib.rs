@@ -5,6 +5,7 @@
 //! integration tests build on this library.
 
 pub mod export;
+pub mod library;
 pub mod lighting;
 pub mod protocol;
 pub mod server;

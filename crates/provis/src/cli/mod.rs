@@ -10,6 +10,7 @@ mod check;
 mod convert;
 mod illuminance;
 mod inspect;
+mod library;
 mod options;
 mod output;
 mod project;
@@ -81,6 +82,12 @@ enum Command {
     /// collision, support; see docs/expert.md). Exits 3 when a finding is an error, 1 when
     /// the scene or the rules cannot be read.
     Check(check::CheckArgs),
+    /// The component library: list (and validate) a folder of components (see
+    /// library/README.md).
+    Library {
+        #[command(subcommand)]
+        command: library::LibraryCommand,
+    },
     /// The collaborative session server: the viewer at http://ADDR/, the WebSocket
     /// protocol of docs/protocol.md at /ws, the lighting entity solving in the background.
     Serve(serve::ServeArgs),
@@ -137,6 +144,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Illuminance(args) => illuminance::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Check(args) => check::run(&args),
+        Command::Library { command } => library::run(&command),
         Command::Serve(args) => serve::run(args),
         Command::Export(args) => project::export(&args),
         Command::History(args) => project::history(&args),

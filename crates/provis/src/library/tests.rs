@@ -1,0 +1,232 @@
+//! The library reader on the bundled library and on bad manifests (issue #24).
+
+use std::path::{Path, PathBuf};
+
+use super::*;
+
+fn bundled() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../library")
+}
+
+/// A scratch copy of the bundled `desk-1600` whose manifest is `manifest`.
+fn desk_with(manifest: &str) -> (PathBuf, Result<Component, Error>) {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let root = std::env::temp_dir().join(format!("provis-library-{}-{k}", std::process::id()));
+    let dir = root.join("desk-1600");
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["desk-1600.wrl", "README.md"] {
+        std::fs::copy(bundled().join("desk-1600").join(f), dir.join(f)).unwrap();
+    }
+    std::fs::write(dir.join(MANIFEST), manifest).unwrap();
+    let result = read_component(&dir);
+    (dir, result)
+}
+
+const GOOD: &str = r#"id = "desk-1600"
+name = "Desk"
+documentation = "README.md"
+model = "desk-1600.wrl"
+mass_kg = 32
+[anchors.base]
+position = [0, 0, 0]
+links = [{ kind = "fixed" }]
+"#;
+
+#[test]
+fn the_bundled_library_is_valid() {
+    let lib = read_dir(&bundled()).unwrap();
+    assert!(lib.errors.is_empty(), "{:#?}", lib.errors);
+    assert!(lib.components.len() >= 12, "{}", lib.components.len());
+    for want in [
+        "desk-1600",
+        "office-chair",
+        "shelf-800",
+        "cabinet-1000",
+        "partition-1600",
+        "door-900",
+        "window-1200",
+        "drawer-unit",
+        "desk-lamp",
+        "ceiling-panel-600",
+        "pendant-luminaire",
+        "floor-lamp",
+    ] {
+        assert!(lib.get(want).is_some(), "{want} missing");
+    }
+    for c in &lib.components {
+        assert!(c.lods >= 2, "{}: {} LOD levels", c.id, c.lods);
+        assert!(c.mass_kg > 0.0 && c.mass_kg < 200.0, "{}", c.id);
+        assert!(c.documentation.is_file() && c.model.is_file(), "{}", c.id);
+        assert!(!c.anchors.is_empty(), "{}", c.id);
+        for a in &c.anchors {
+            assert!(!a.links.is_empty(), "{}.{}", c.id, a.name);
+            for l in &a.links {
+                match l.kind {
+                    LinkKind::Fixed => assert!(l.axis.is_none() && l.limits.is_none()),
+                    LinkKind::Hinge | LinkKind::Slider => {
+                        let axis = l.axis.unwrap();
+                        let n = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
+                        assert!((n - 1.0).abs() < 1e-9, "{}.{} axis {axis:?}", c.id, a.name);
+                        let [lo, hi] = l.limits.unwrap();
+                        assert!(lo <= hi, "{}.{}", c.id, a.name);
+                    }
+                }
+            }
+        }
+        let doc = std::fs::read_to_string(&c.documentation).unwrap();
+        assert!(doc.contains("kg"), "{}: the page gives the mass", c.id);
+    }
+    let luminaires = [
+        "desk-lamp",
+        "ceiling-panel-600",
+        "pendant-luminaire",
+        "floor-lamp",
+    ];
+    for id in luminaires {
+        let c = lib.get(id).unwrap();
+        assert!(c.flux_lm.unwrap() > 100.0, "{id}");
+        assert!(c.power_w > 0.0, "{id}");
+        // LED luminaires: 60–160 lm/W
+        let efficacy = c.flux_lm.unwrap() / c.power_w;
+        assert!((60.0..=160.0).contains(&efficacy), "{id}: {efficacy} lm/W");
+    }
+    for c in lib
+        .components
+        .iter()
+        .filter(|c| !luminaires.contains(&c.id.as_str()))
+    {
+        assert!(c.flux_lm.is_none(), "{}", c.id);
+    }
+    // the mechanisms the issue names
+    let door = lib.get("door-900").unwrap();
+    let hinge = door.anchors.iter().find(|a| a.name == "hinge").unwrap();
+    assert_eq!(hinge.links[0].kind, LinkKind::Hinge);
+    assert_eq!(hinge.links[0].axis, Some([0.0, 1.0, 0.0]));
+    let drawers = lib.get("drawer-unit").unwrap();
+    assert!(
+        drawers
+            .anchors
+            .iter()
+            .filter(|a| a.links.iter().any(|l| l.kind == LinkKind::Slider))
+            .count()
+            >= 3
+    );
+    let desk = lib.get("desk-1600").unwrap();
+    let top = desk.anchors.iter().find(|a| a.name == "top").unwrap();
+    assert_eq!(top.position, [0.0, 0.75, 0.0]);
+    assert!(desk.protection.as_ref().unwrap().remove.is_some());
+}
+
+#[test]
+fn a_good_manifest_reads() {
+    let (_, c) = desk_with(GOOD);
+    let c = c.unwrap();
+    assert_eq!(c.id, "desk-1600");
+    assert_eq!(c.power_w, 0.0);
+    assert_eq!(c.lods, 2);
+    assert_eq!(c.anchors[0].orientation, [0.0, 1.0, 0.0, 0.0]);
+}
+
+#[test]
+fn an_unknown_key_is_refused_at_its_line_and_column() {
+    let (dir, e) = desk_with(&GOOD.replace("mass_kg = 32", "mass_kg = 32\nweight = 3"));
+    let e = e.unwrap_err();
+    assert_eq!(e.file, dir.join(MANIFEST));
+    assert_eq!(e.location, Some((6, 1)), "{e}");
+    assert!(e.message.contains("weight"), "{e}");
+    assert!(e.to_string().contains("component.toml:6:1: "), "{e}");
+    // in an anchor too
+    let (_, e) = desk_with(&GOOD.replace(
+        "position = [0, 0, 0]",
+        "position = [0, 0, 0]\nnormal = [0, 1, 0]",
+    ));
+    let e = e.unwrap_err();
+    assert_eq!(e.location.map(|l| l.0), Some(8), "{e}");
+    assert!(e.message.contains("normal"), "{e}");
+}
+
+#[test]
+fn a_missing_model_is_refused() {
+    let (_, e) = desk_with(&GOOD.replace("model = \"desk-1600.wrl\"", "model = \"desk.wrl\""));
+    let e = e.unwrap_err();
+    assert_eq!(e.location, Some((4, 9)), "{e}");
+    assert!(e.message.contains("does not exist"), "{e}");
+    let (_, e) = desk_with(&GOOD.replace(
+        "model = \"desk-1600.wrl\"",
+        "model = \"../desk-1600/desk-1600.wrl\"",
+    ));
+    assert!(e
+        .unwrap_err()
+        .message
+        .contains("inside the component's folder"));
+}
+
+#[test]
+fn bad_anchors_are_refused() {
+    let cases = [
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = []",
+            "at least one link",
+        ),
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = [{ kind = \"hinge\", limits = [0, 90] }]",
+            "needs an axis",
+        ),
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = [{ kind = \"hinge\", axis = [0, 0, 0], limits = [0, 90] }]",
+            "not a direction",
+        ),
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = [{ kind = \"slider\", axis = [0, 0, 1], limits = [0.4, 0] }]",
+            "min ≤ max",
+        ),
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = [{ kind = \"fixed\", axis = [0, 1, 0] }]",
+            "takes no axis",
+        ),
+        (
+            "links = [{ kind = \"fixed\" }]",
+            "links = [{ kind = \"glued\" }]",
+            "glued",
+        ),
+        ("[anchors.base]", "[anchors.Base]", "anchor name"),
+        ("position = [0, 0, 0]", "position = [0, 0]", ""),
+    ];
+    for (from, to, message) in cases {
+        let (_, e) = desk_with(&GOOD.replace(from, to));
+        let e = e.expect_err(to);
+        assert!(e.location.is_some(), "{to}: {e}");
+        assert!(e.message.contains(message), "{to}: {e}");
+    }
+}
+
+#[test]
+fn values_must_agree_with_the_model() {
+    let (_, e) = desk_with(&GOOD.replace("mass_kg = 32", "mass_kg = 30"));
+    let e = e.unwrap_err();
+    assert_eq!(e.location, Some((5, 11)), "{e}");
+    assert!(e.message.contains("says 32"), "{e}");
+    let (_, e) = desk_with(&GOOD.replace("mass_kg = 32", "mass_kg = 32\nflux_lm = 500"));
+    assert!(e.unwrap_err().message.contains("flux_lm"));
+    let (_, e) = desk_with(&GOOD.replace("mass_kg = 32", "mass_kg = -1"));
+    assert!(e.unwrap_err().message.contains("non-negative"));
+    let (_, e) = desk_with(&GOOD.replace("id = \"desk-1600\"", "id = \"desk\""));
+    assert!(e.unwrap_err().message.contains("folder"));
+}
+
+#[test]
+fn a_folder_lists_good_components_beside_bad_ones() {
+    let (dir, _) = desk_with(GOOD);
+    let root = dir.parent().unwrap();
+    std::fs::create_dir_all(root.join("empty")).unwrap();
+    let lib = read_dir(root).unwrap();
+    assert_eq!(lib.components.len(), 1);
+    assert_eq!(lib.errors.len(), 1);
+    assert!(lib.errors[0].message.contains("cannot read the manifest"));
+}
