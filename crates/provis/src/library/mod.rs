@@ -348,12 +348,10 @@ fn check_model(
     if let Some(w) = scene.warnings.first() {
         return Err(Error::new(
             model,
-            None,
+            line_column_of(w.location.as_deref()),
             format!(
-                "{}: {} ({}); a library model must load without warnings",
-                w.location.as_deref().unwrap_or("?"),
-                w.message,
-                w.code
+                "{} ({}); a library model must load without warnings",
+                w.message, w.code
             ),
         ));
     }
@@ -374,7 +372,7 @@ fn check_model(
     if object.parent != Some(scene.root) {
         return Err(Error::new(
             model,
-            None,
+            line_column_of(object.defined_at.as_deref()),
             format!(
                 "the component instance {} is not at the file's top level",
                 object.name
@@ -428,8 +426,11 @@ fn check_model(
     if lods < 2 {
         return Err(Error::new(
             model,
-            None,
-            format!("the model needs an LOD of at least two levels (found {lods})"),
+            line_column_of(object.defined_at.as_deref()),
+            format!(
+                "the component instance {} needs an LOD of at least two levels (found {lods})",
+                object.name
+            ),
         ));
     }
     let lumens: f64 = subtree
@@ -461,4 +462,13 @@ fn check_model(
         _ => {}
     }
     Ok(lods)
+}
+
+/// The line and column at the end of a scene reader's `file:line:column`.
+fn line_column_of(location: Option<&str>) -> Option<(usize, usize)> {
+    let mut parts = location?.rsplitn(3, ':');
+    let column = parts.next()?.parse().ok()?;
+    let line = parts.next()?.parse().ok()?;
+    parts.next()?;
+    Some((line, column))
 }

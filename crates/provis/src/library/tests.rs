@@ -230,3 +230,142 @@ fn a_folder_lists_good_components_beside_bad_ones() {
     assert_eq!(lib.errors.len(), 1);
     assert!(lib.errors[0].message.contains("cannot read the manifest"));
 }
+
+/// The bounding box of the active polygons of `scene`.
+fn bounds(scene: &scene::Scene) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in scene.world_polygons() {
+        for v in &p.vertices[..p.len as usize] {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+#[test]
+fn the_bundled_models_are_consistent_with_their_manifests() {
+    let lib = read_dir(&bundled()).unwrap();
+    for c in &lib.components {
+        let mut scene = scene::load(&c.model).unwrap();
+        // realistic reflectances: nothing blacker than soot or whiter than fresh paint
+        for m in &scene.materials {
+            for r in m.reflectance {
+                assert!(
+                    (0.05..=0.85).contains(&r),
+                    "{}: material {} ρ = {r}",
+                    c.id,
+                    m.name
+                );
+            }
+        }
+        let (lo, hi) = bounds(&scene);
+        for a in &c.anchors {
+            let y = a.position[1] as f32;
+            match a.name.as_str() {
+                // stands on its base: the lowest point of the detailed model
+                "base" => assert!(
+                    (y - lo[1]).abs() < 1e-3 && lo[1].abs() < 1e-3,
+                    "{} base {lo:?}",
+                    c.id
+                ),
+                // carries things on its highest point
+                "top" => assert!(
+                    (y - hi[1]).abs() < 1e-3,
+                    "{} top at {y}, model to {}",
+                    c.id,
+                    hi[1]
+                ),
+                // hangs from its highest point
+                "ceiling" => assert!(
+                    y.abs() < 1e-3 && hi[1].abs() < 1e-3,
+                    "{} ceiling {hi:?}",
+                    c.id
+                ),
+                "wall-back" => assert!(
+                    (a.position[2] as f32 - lo[2]).abs() < 1e-3,
+                    "{} back {lo:?}",
+                    c.id
+                ),
+                _ => {}
+            }
+            for k in 0..3 {
+                let p = a.position[k] as f32;
+                assert!(
+                    p >= lo[k] - 0.2 && p <= hi[k] + 0.2,
+                    "{}.{} outside the model",
+                    c.id,
+                    a.name
+                );
+            }
+        }
+        // the box-like level stands in for the detailed one: the same box within 5 cm
+        let (_, lod) = scene
+            .objects()
+            .find(|(_, o)| o.source_type == "LOD")
+            .unwrap();
+        let levels = lod.children.clone();
+        scene.set_active(levels[0], false);
+        scene.set_active(*levels.last().unwrap(), true);
+        let (clo, chi) = bounds(&scene);
+        for k in 0..3 {
+            assert!(
+                (clo[k] - lo[k]).abs() <= 0.05 && (chi[k] - hi[k]).abs() <= 0.05,
+                "{}: level 0 {lo:?}–{hi:?}, coarse {clo:?}–{chi:?}",
+                c.id
+            );
+        }
+        // the coarse level has fewer polygons
+        let coarse = scene.world_polygons().len();
+        scene.set_active(levels[0], true);
+        scene.set_active(*levels.last().unwrap(), false);
+        assert!(coarse < scene.world_polygons().len(), "{}", c.id);
+    }
+}
+
+#[test]
+fn the_library_room_instances_are_library_components() {
+    let lib = read_dir(&bundled()).unwrap();
+    let room = scene::load(&bundled().join("../examples/library-room.wrl")).unwrap();
+    assert!(room.warnings.is_empty(), "{:?}", room.warnings);
+    let mut n = 0;
+    for (_, o) in room.objects() {
+        let Some(k) = &o.component else { continue };
+        let c = lib.get(k.id.as_deref().unwrap()).unwrap();
+        // the scene keeps f32, the manifest f64
+        assert_eq!(k.mass_kg, Some(c.mass_kg as f32), "{}", o.name);
+        assert_eq!(k.power_w, Some(c.power_w as f32), "{}", o.name);
+        assert_eq!(k.flux_lm, c.flux_lm.map(|f| f as f32), "{}", o.name);
+        n += 1;
+    }
+    assert_eq!(n, 10);
+}
+
+#[test]
+fn a_model_without_lod_is_refused_at_its_instance() {
+    let (dir, _) = desk_with(GOOD);
+    let model = dir.join("desk-1600.wrl");
+    let text = std::fs::read_to_string(&model).unwrap();
+    // keep the box-like level only: no LOD left
+    let start = text.find("    LOD {").unwrap();
+    let flat = format!(
+        "{}    Shape {{ appearance Appearance {{ material Material {{ diffuseColor 0.5 0.4 0.3 }} }} geometry Box {{ size 1.6 0.75 0.8 }} }}\n  ]\n}}\n",
+        &text[..start]
+    );
+    std::fs::write(&model, flat).unwrap();
+    let e = read_component(&dir).unwrap_err();
+    assert_eq!(e.file, model);
+    assert_eq!(e.location, Some((6, 1)), "{e}");
+    assert!(
+        e.message.contains("LOD of at least two levels (found 0)"),
+        "{e}"
+    );
+    // an unknown node: the reader's warning, at its place
+    std::fs::write(&model, text.replace("    LOD {", "    Blob { }\n    LOD {")).unwrap();
+    let e = read_component(&dir).unwrap_err();
+    assert_eq!(e.location.map(|l| l.0), Some(9), "{e}");
+    assert!(e.message.contains("without warnings"), "{e}");
+}
