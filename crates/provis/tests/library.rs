@@ -1,8 +1,8 @@
 //! `provis library list` end to end (DESIGN §5, library/README.md, issue #24): the bundled
 //! library as JSON, a folder with a bad component beside a good one (exit 1, the good one
-//! still listed), and `provis check` of examples/library-room.wrl, the components placed in
-//! an office (no collision: legs on the floor, the lamp on the desk, the luminaires on the
-//! ceiling are contact).
+//! still listed), and `provis check` of examples/library-room.wrl, the twelve components
+//! placed in an office (no collision: legs on the floor, the lamp on the desk, the
+//! luminaires on the ceiling are contact).
 
 use std::path::PathBuf;
 

@@ -341,7 +341,7 @@ fn the_library_room_instances_are_library_components() {
         assert_eq!(k.flux_lm, c.flux_lm.map(|f| f as f32), "{}", o.name);
         n += 1;
     }
-    assert_eq!(n, 10);
+    assert_eq!(n, 12);
 }
 
 #[test]
