@@ -146,6 +146,11 @@ function renderStatus({ session, connection, lighting, geometryRevision, texture
   light.className = line.className;
 }
 
+/** Whether the false-colour legend shows in display mode `mode` (0 luminance, 1 lux): in the lux mode only. */
+export function legendShown(mode) {
+  return Number(mode) === 1;
+}
+
 /** The false-colour legend (log scale of lux), shown in the lux mode only. */
 function renderLegend(show, luxMin, luxMax) {
   const box = byId('legend');
@@ -313,7 +318,7 @@ export class Panels {
     const mode = Number(m) === 1 ? 1 : 0;
     sharedUniforms.mode.value = mode;
     byId('display-mode').value = String(mode);
-    renderLegend(mode === 1, LUX_MIN, LUX_MAX);
+    renderLegend(legendShown(mode), LUX_MIN, LUX_MAX);
   }
 
   /** Shows the gizmo mode chosen with a key. */
