@@ -112,3 +112,39 @@ export class Avatars {
     return av ? av.head.position.toArray() : null;
   }
 }
+
+/** Rotates the vector `v` by the unit quaternion `q` [x, y, z, w]. */
+function rotate(q, v) {
+  const [qx, qy, qz, qw] = q;
+  const [vx, vy, vz] = v;
+  // t = 2 q × v; v' = v + w t + q × t
+  const tx = 2 * (qy * vz - qz * vy);
+  const ty = 2 * (qz * vx - qx * vz);
+  const tz = 2 * (qx * vy - qy * vx);
+  return [vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz), vz + qw * tz + (qx * ty - qy * tx)];
+}
+
+/**
+ * Where a newcomer's camera starts so that it is not inside another's avatar: `start`
+ * [x, y, z] as is when every pose of `others` ({position, orientation}) is at least
+ * `minDistance` away, otherwise moved sideways by `step` metres along the right vector of
+ * the pose it is too near (its camera's +X, kept horizontal), again until clear (at most
+ * `maxSteps` times). Pure: the viewer applies it before its first camera pose is sent.
+ */
+export function clearStart(start, others, { minDistance = 1, step = 1.2, maxSteps = 20 } = {}) {
+  const p = [...start];
+  const poses = others.filter((o) => o && Array.isArray(o.position) && o.position.length === 3);
+  for (let i = 0; i < maxSteps; i++) {
+    const near = poses.find((o) => Math.hypot(p[0] - o.position[0], p[1] - o.position[1], p[2] - o.position[2]) < minDistance);
+    if (!near) return p;
+    let r = Array.isArray(near.orientation) && near.orientation.length === 4 ? rotate(near.orientation, [1, 0, 0]) : [1, 0, 0];
+    let len = Math.hypot(r[0], r[2]);
+    if (!(len > 1e-6)) {
+      r = [1, 0, 0];
+      len = 1;
+    }
+    p[0] += (r[0] / len) * step;
+    p[2] += (r[2] / len) * step;
+  }
+  return p;
+}

@@ -9,9 +9,9 @@
 import * as THREE from 'three';
 import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
-import { World } from './world.js';
+import { World, frameBounds } from './world.js';
 import { Textures } from './textures.js';
-import { Avatars } from './avatars.js';
+import { Avatars, clearStart } from './avatars.js';
 import { Navigation, isTyping } from './navigation.js';
 import { Drag } from './drag.js';
 import { Selection, screenRect } from './selection.js';
@@ -458,8 +458,9 @@ window.addEventListener('keydown', (e) => {
 // --- own camera pose, ≤ 10 Hz ------------------------------------------------------------
 let lastPose = null;
 let lastPoseAt = 0;
+let placed = false; // no pose before the start is placed (beside the others' avatars)
 function sendPose(now) {
-  if (!session.connected || session.user == null || now - lastPoseAt < POSE_INTERVAL_MS) return;
+  if (!placed || !session.connected || session.user == null || now - lastPoseAt < POSE_INTERVAL_MS) return;
   const p = camera.position;
   const q = camera.quaternion;
   const pose = { position: [p.x, p.y, p.z], orientation: [q.x, q.y, q.z, q.w] };
@@ -470,6 +471,7 @@ function sendPose(now) {
 }
 
 // --- start -------------------------------------------------------------------------------
+/** The first Viewpoint, or a view framed from the scene's bounds (world.js frameBounds). */
 function placeCamera() {
   const vp = vrmlInfo.viewpoint;
   if (vp) {
@@ -482,9 +484,17 @@ function placeCamera() {
   }
   const box = world.bounds();
   if (box.isEmpty()) return;
-  const c = box.getCenter(new THREE.Vector3());
-  const r = box.getSize(new THREE.Vector3()).length();
-  nav.lookAt([c.x + r * 0.4, c.y + r * 0.3, c.z + r * 0.6], c.toArray());
+  const { position, target } = frameBounds(box.min.toArray(), box.max.toArray());
+  nav.lookAt(position, target);
+}
+
+/** Moves the start beside, not inside, the others' avatars (avatars.js clearStart). */
+function placeBesideOthers() {
+  const others = [...session.users.values()].filter((a) => a.id !== session.user && a.camera).map((a) => a.camera);
+  const p = clearStart(camera.position.toArray(), others);
+  if (p.every((v, i) => v === camera.position.getComponent(i))) return;
+  camera.position.fromArray(p);
+  nav.setMode(nav.mode); // the orbit's target follows
 }
 
 let lastTime = performance.now();
@@ -511,6 +521,8 @@ async function start() {
     await session.connect();
     await loadScene();
     placeCamera();
+    placeBesideOthers();
+    placed = true;
     await loadLighting();
     provis.ready = true;
   } catch (e) {

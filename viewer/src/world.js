@@ -232,3 +232,28 @@ function fill(values, n, dflt) {
   if (Array.isArray(values) && values.length === 3 * n) return values;
   return new Array(3 * n).fill(dflt);
 }
+
+/**
+ * The starting camera of a scene without a Viewpoint, from its bounds `min`, `max` ([x, y, z],
+ * Y up): {position, target}. A room (at least 2 m high and 2 m across) is seen from inside,
+ * at eye height (1.6 m above its floor, or 60 % of its height when lower), a tenth of its
+ * length in from one end of its longest horizontal extent, looking across it to the other
+ * end, so that it does not open facing an outside wall. Anything smaller is seen from
+ * outside, from above and to the side, as a whole.
+ */
+export function frameBounds(min, max) {
+  const size = [max[0] - min[0], max[1] - min[1], max[2] - min[2]];
+  const centre = [(min[0] + max[0]) / 2, (min[1] + max[1]) / 2, (min[2] + max[2]) / 2];
+  const long = size[0] >= size[2] ? 0 : 2; // the longest horizontal axis
+  if (size[1] >= 2 && size[long] >= 2) {
+    const eye = min[1] + Math.min(1.6, 0.6 * size[1]);
+    const inset = Math.max(0.1 * size[long], Math.min(0.3, size[long] / 4));
+    const position = [centre[0], eye, centre[2]];
+    const target = [centre[0], eye - 0.25, centre[2]];
+    position[long] = min[long] + inset;
+    target[long] = max[long] - inset;
+    return { position, target };
+  }
+  const r = Math.hypot(size[0], size[1], size[2]) || 1;
+  return { position: [centre[0] + r * 0.4, centre[1] + r * 0.3, centre[2] + r * 0.6], target: centre };
+}
