@@ -1,7 +1,8 @@
 // End-to-end test of the viewer with the real server in a real browser (issue #5):
 // starts `provis serve examples/office.wrl`, opens two pages in Debian's Chromium (WebGL on
 // SwiftShader) as users Ana and Bob, and checks that
-//   1. both join and show the office with its radiosity textures,
+//   1. both join and show the office with its radiosity textures; Bob, second, starts beside
+//      Ana's avatar, not inside it,
 //   2. Bob sees Ana's avatar,
 //   3. Bob selects the lamp by a click, and a lease Ana holds blocks him (his move is
 //      refused, his object panel names her),
@@ -9,7 +10,8 @@
 //      it through the test hook (the same acquire/move/release orders), and Bob sees the
 //      lamp at its new place and the lighting change (pixels of the lit desk region differ
 //      between his screenshots before and after, above a threshold),
-//   5. Bob receives Ana's chat line, typed in her chat panel,
+//   5. Bob receives Ana's chat line, typed in her chat panel; a 200-character unbroken line
+//      wraps inside his chat panel; his lux legend shows in the lux view only,
 //   6. Ana undoes her move with Ctrl+Z (not while typing in the chat) and redoes it with
 //      Ctrl+Shift+Z, both see the lamp go back and forth; Bob's Ctrl+Z with nothing to undo
 //      is refused with a toast; Ana's history panel lists her changes, with her name, and
@@ -359,6 +361,23 @@ async function run() {
   for (const name of [LAMP, DESK_TOP]) {
     if (!(await bob.evaluate((n) => window.provis.world.nodes.has(n), name))) fail(`Bob's scene has no object '${name}'`);
   }
+  // 1a. Bob, who came second, starts beside Ana's avatar, not inside it (both open at the
+  // office's Entrance viewpoint), and his first pose sent is that start.
+  try {
+    await bob.waitForFunction((id) => window.provis.avatarPosition(id) !== null, anaState.user, { timeout: 10000 });
+    await ana.waitForFunction((id) => window.provis.avatarPosition(id) !== null, bobState.user, { timeout: 10000 });
+  } catch {
+    fail("Ana's and Bob's viewers do not show each other's avatars after they joined");
+  }
+  const starts = {
+    anaCamera: (await ana.evaluate(() => window.provis.camera.position)),
+    bobCamera: (await bob.evaluate(() => window.provis.camera.position)),
+    anaSeenByBob: await bob.evaluate((id) => window.provis.avatarPosition(id), anaState.user),
+    bobSeenByAna: await ana.evaluate((id) => window.provis.avatarPosition(id), bobState.user),
+  };
+  const apart = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+  if (apart(starts.bobCamera, starts.anaSeenByBob) < 1 || apart(starts.anaCamera, starts.bobSeenByAna) < 1) fail(`Bob started inside Ana's avatar: ${JSON.stringify(starts)}`);
+  log(`Bob starts ${apart(starts.bobCamera, starts.anaCamera).toFixed(2)} m beside Ana`);
   const initial = await waitForLighting(bob, 'Bob', 0, 240000);
   log(`Bob shows the initial lighting (${initial.state}, ${initial.elements} elements, ${initial.links} links, ${initial.seconds} s)`);
 
@@ -499,12 +518,36 @@ async function run() {
   if (line.name !== 'Ana') fail(`the chat line is from '${line.name}', not Ana`);
   if (!((await bob.textContent('#chat-log')) || '').includes(CHAT)) fail("Bob's chat panel does not show Ana's line");
   log(`Bob received "${line.text}" from ${line.name}`);
+  // 5a. A 200-character unbroken line wraps inside Bob's chat panel (the hook: Ana's focus
+  // stays in her chat input for 6).
+  const panelWidth = await bob.evaluate(() => document.getElementById('chat-panel').getBoundingClientRect().width);
+  const LONG = 'x'.repeat(200);
+  await ana.evaluate((text) => window.provis.sendChat(text), LONG);
+  await bob.waitForFunction((text) => window.provis.lastChat && window.provis.lastChat.text === text && document.getElementById('chat-log').textContent.includes(text), LONG, { timeout: 10000 }).catch(() => fail("Bob did not receive Ana's long chat line"));
+  const wrap = await bob.evaluate(() => {
+    const panel = document.getElementById('chat-panel').getBoundingClientRect();
+    const log = document.getElementById('chat-log');
+    const row = log.lastElementChild.getBoundingClientRect();
+    return { panel: panel.width, panelRight: panel.right, rowRight: row.right, rowWidth: row.width, rowHeight: row.height, scroll: log.scrollWidth, client: log.clientWidth };
+  });
+  if (Math.abs(wrap.panel - panelWidth) > 0.5 || wrap.rowRight > wrap.panelRight + 0.5 || wrap.scroll > wrap.client) fail(`a 200-character chat line overflows Bob's chat panel (${panelWidth} px wide before): ${JSON.stringify(wrap)}`);
+  if (!(wrap.rowHeight > 30)) fail(`the 200-character chat line does not wrap in Bob's panel: ${JSON.stringify(wrap)}`);
+  log(`a 200-character chat line wraps in Bob's ${wrap.panel} px chat panel (${Math.round(wrap.rowHeight)} px high)`);
   // For people: Ana's view (Bob's avatar in it) and Bob's in false colour.
   await ana.evaluate(() => window.provis.frame());
   await ana.screenshot({ path: path.join(outDir, 'ana.png') });
-  await bob.evaluate(() => window.provis.setDisplayMode(1));
+  // 5b. The lux legend shows in the lux view only (the toolbar's select), and hides again.
+  if (await bob.isVisible('#legend')) fail("Bob's lux legend shows in the luminance view");
+  await bob.selectOption('#display-mode', '1');
+  await bob.waitForSelector('#legend', { state: 'visible', timeout: 5000 }).catch(() => fail("Bob's lux legend does not show in the lux view"));
   await screenshot(bob, 'bob-lux.png');
-  await bob.evaluate(() => window.provis.setDisplayMode(0));
+  await bob.selectOption('#display-mode', '0');
+  await bob.waitForSelector('#legend', { state: 'hidden', timeout: 5000 }).catch(() => fail("Bob's lux legend stays when he leaves the lux view"));
+  await bob.selectOption('#display-mode', '1');
+  await bob.waitForSelector('#legend', { state: 'visible', timeout: 5000 }).catch(() => fail("Bob's lux legend does not show again in the lux view"));
+  await bob.selectOption('#display-mode', '0');
+  await bob.waitForSelector('#legend', { state: 'hidden', timeout: 5000 }).catch(() => fail("Bob's lux legend stays when he leaves the lux view again"));
+  log('the lux legend shows in the lux view and hides when Bob leaves it');
 
   // 6. Undo and redo with the keys. Ana's focus is still in the chat input, whose Ctrl+Z is
   // the text's own: the scene stays.

@@ -5,7 +5,8 @@
 // a drop, resume in hello, a resumed or a snapshot welcome), undo keys, history rows, the
 // objects of added fragments; the project's base path and switcher; protection profiles
 // (inheritance, who passes a rule, the panel's rows, the editor's profile, the see rule); the session
-// under see rules (hidden events, an object hidden and shown again) and a drag whose object went.
+// under see rules (hidden events, an object hidden and shown again) and a drag whose object went;
+// the legend's visibility, a newcomer's start beside the others, the framing from bounds.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -17,7 +18,9 @@ import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js'
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
 import { Mover, leaseTints } from '../src/drag.js';
-import { lightingLine, exposureScale, exposureLabel } from '../src/panels.js';
+import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
+import { clearStart } from '../src/avatars.js';
+import { frameBounds } from '../src/world.js';
 import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
 import * as THREE from 'three';
@@ -1019,4 +1022,67 @@ test('a drag whose object went ends without orders, not even release', async () 
   // The next drag starts afresh.
   await mover.begin('Lamp');
   assert.equal(mover.failed, false);
+});
+
+test('the lux legend shows in the lux mode only, and hides again when leaving it', () => {
+  assert.equal(legendShown(1), true);
+  assert.equal(legendShown('1'), true);
+  assert.equal(legendShown(0), false);
+  assert.equal(legendShown('0'), false);
+  assert.equal(legendShown(undefined), false);
+});
+
+test('a newcomer starts beside, not inside, the others', () => {
+  const far = (p, others) => others.every((o) => Math.hypot(...p.map((v, i) => v - o.position[i])) >= 1);
+  // Nobody near: the start stays.
+  assert.deepEqual(clearStart([0, 1.6, 0], [{ position: [5, 1.6, 0], orientation: [0, 0, 0, 1] }]), [0, 1.6, 0]);
+  assert.deepEqual(clearStart([0, 1.6, 0], []), [0, 1.6, 0]);
+  // At the same pose as someone looking down −Z: 1.2 m along their right (+X), same height.
+  const p = clearStart([0, 1.6, 0], [{ position: [0, 1.6, 0], orientation: [0, 0, 0, 1] }]);
+  assert.ok(Math.abs(p[0] - 1.2) < 1e-9 && p[1] === 1.6 && Math.abs(p[2]) < 1e-9, `got ${p}`);
+  // Someone turned 90° left (looking down −X): their right is −Z.
+  const s = Math.SQRT1_2;
+  const q = clearStart([1, 1.6, 1], [{ position: [1, 1.6, 1.2], orientation: [0, s, 0, s] }]);
+  assert.ok(Math.abs(q[0] - 1) < 1e-9 && Math.abs(q[2] - (1 - 1.2)) < 1e-9, `got ${q}`);
+  // Two in a row along the right: stepped until clear of both.
+  const row = [
+    { position: [0, 1.6, 0], orientation: [0, 0, 0, 1] },
+    { position: [1.2, 1.6, 0], orientation: [0, 0, 0, 1] },
+  ];
+  const r = clearStart([0, 1.6, 0], row);
+  assert.ok(far(r, row), `got ${r}`);
+  assert.ok(Math.abs(r[0] - 2.4) < 1e-9, `got ${r}`);
+  // A pose looking straight down (right still horizontal) and one without an orientation.
+  const down = clearStart([0, 1.6, 0], [{ position: [0, 1.6, 0], orientation: [-s, 0, 0, s] }]);
+  assert.ok(far(down, [{ position: [0, 1.6, 0] }]), `got ${down}`);
+  const bare = clearStart([0, 1.6, 0], [{ position: [0.2, 1.6, 0] }]);
+  assert.ok(far(bare, [{ position: [0.2, 1.6, 0] }]), `got ${bare}`);
+  // Poses without a position are ignored; the input is not changed.
+  const start = [0, 1.6, 0];
+  assert.deepEqual(clearStart(start, [null, { orientation: [0, 0, 0, 1] }]), [0, 1.6, 0]);
+  clearStart(start, row);
+  assert.deepEqual(start, [0, 1.6, 0]);
+});
+
+test('a scene without a Viewpoint is framed from inside its room, across its longest extent', () => {
+  // A room 8 m along X, 5 m along Z, 3 m high: eye height 1.6 m, near the −X end, looking to +X.
+  const a = frameBounds([0, 0, 0], [8, 3, 5]);
+  assert.deepEqual(a.position.map((v) => +v.toFixed(6)), [0.8, 1.6, 2.5]);
+  assert.equal(a.target[0], 7.2);
+  assert.equal(a.target[2], 2.5);
+  assert.ok(a.target[1] < a.position[1] && a.target[1] > 1, `target ${a.target}`);
+  // Inside the bounds.
+  for (const p of [a.position, a.target]) for (let i = 0; i < 3; i++) assert.ok(p[i] > [0, 0, 0][i] && p[i] < [8, 3, 5][i]);
+  // Longest along Z, the floor not at 0: across Z, 1.6 m above the floor.
+  const b = frameBounds([-2, 1, -10], [2, 4, 10]);
+  assert.equal(b.position[0], 0);
+  assert.ok(Math.abs(b.position[1] - 2.6) < 1e-9);
+  assert.ok(Math.abs(b.position[2] - -8) < 1e-9 && Math.abs(b.target[2] - 8) < 1e-9, `got ${JSON.stringify(b)}`);
+  // A low room: eye at 60 % of its height.
+  const c = frameBounds([0, 0, 0], [6, 2, 4]);
+  assert.ok(Math.abs(c.position[1] - 1.2) < 1e-9);
+  // A small object: seen from outside, looking at its centre.
+  const d = frameBounds([0, 0, 0], [1, 0.5, 1]);
+  assert.deepEqual(d.target, [0.5, 0.25, 0.5]);
+  assert.ok(d.position[0] > 1 && d.position[1] > 0.5 && d.position[2] > 1, `got ${d.position}`);
 });
