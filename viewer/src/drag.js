@@ -3,6 +3,7 @@
 // end), the revert when an order is refused, and the tints of the objects others hold. No
 // drag starts that the role or a protection profile (protection.js) forbids. A drag whose
 // object goes (removed, or hidden from this user by a `see` rule) ends there, without orders.
+import { Vector3 } from 'three';
 import { TransformControls } from 'three/addons/controls/TransformControls.js';
 import { OrderError, canMove } from './session.js';
 import { sessionVerdict } from './protection.js';
@@ -19,6 +20,29 @@ const UNKNOWN_HOLDER_COLOUR = '#ff8800';
  * @param {number | null} me
  * @returns {Map<string, string>} object -> colour
  */
+export const GIZMO_SIZE = 0.8; // TransformControls' size, away from the viewport's edges
+export const GIZMO_MIN_SIZE = 0.3;
+// The reach of TransformControls' handles (arrow tips at ~0.6 handle units, the rotation
+// rings at 0.5) on screen, per unit of size, as a fraction of the viewport's height: a handle
+// unit is distance · 1.9 · tan(fov/2) · size / 4 in the world, the viewport 2 · distance ·
+// tan(fov/2) high.
+const GIZMO_REACH = (0.6 * 1.9) / 8;
+
+/**
+ * The gizmo's size so that its handles stay on screen: GIZMO_SIZE when the pivot (CSS pixels
+ * [x, y], `inFront` of the camera) is far enough from every edge of the `width` × `height`
+ * viewport, smaller as it nears an edge (handles reaching just to it), never below
+ * GIZMO_MIN_SIZE (a pivot at or beyond an edge, or behind the camera).
+ */
+export function gizmoSize(point, width, height, inFront = true) {
+  if (!inFront || !point || !(width > 0) || !(height > 0)) return GIZMO_MIN_SIZE;
+  const [x, y] = point;
+  const margin = Math.min(x, y, width - x, height - y);
+  if (!(margin > 0)) return GIZMO_MIN_SIZE;
+  const reach = GIZMO_REACH * height; // per unit of size, in pixels
+  return Math.min(GIZMO_SIZE, Math.max(GIZMO_MIN_SIZE, margin / reach));
+}
+
 export function leaseTints(leases, users, me) {
   const tints = new Map();
   for (const lease of leases) {
@@ -154,7 +178,8 @@ export class Drag {
     this.selected = selected;
     this.onMoved = onMoved;
     this.gizmo = new TransformControls(camera, dom);
-    this.gizmo.setSize(0.8);
+    this.camera = camera;
+    this.gizmo.setSize(GIZMO_SIZE);
     scene.add(this.gizmo.getHelper ? this.gizmo.getHelper() : this.gizmo);
     this.mover = new Mover(session, (name) => world.transformOf(name), toast);
     this.tinted = new Set();
@@ -235,6 +260,21 @@ export class Drag {
     if (this.gizmo.object === target) return;
     if (target) this.gizmo.attach(target);
     else this.gizmo.detach();
+  }
+
+  /**
+   * Keeps the gizmo's handles on the `width` × `height` (CSS pixels) viewport: smaller when its
+   * object's pivot nears an edge (gizmoSize); not while it drags (the handle under the pointer
+   * stays put). Called every frame.
+   */
+  fitGizmo(width, height) {
+    const o = this.gizmo.object;
+    if (!o || this.gizmo.dragging) return;
+    const p = o.getWorldPosition(new Vector3());
+    const inFront = p.clone().applyMatrix4(this.camera.matrixWorldInverse).z < 0;
+    p.project(this.camera);
+    const size = gizmoSize([((p.x + 1) / 2) * width, ((1 - p.y) / 2) * height], width, height, inFront);
+    if (Math.abs(size - this.gizmo.size) > 0.01) this.gizmo.setSize(size);
   }
 
   /** 'translate' or 'rotate'. */

@@ -156,6 +156,7 @@ const provis = {
   screenRect: (name) => screenRect(world.boundsOf(name), camera, window.innerWidth, window.innerHeight),
   /** The CSS-pixel position of a world point. */
   project: (p) => {
+    camera.updateMatrixWorld(); // a pose just set (setCamera) counts
     const v = new THREE.Vector3().fromArray(p).project(camera);
     return [((v.x + 1) / 2) * window.innerWidth, ((1 - v.y) / 2) * window.innerHeight];
   },
@@ -206,7 +207,7 @@ const provis = {
   /** The gizmo: the object it is on, the handle under the pointer, whether it drags, and the object whose move is under way (its orders). */
   get gizmo() {
     const gizmo = drag.gizmo;
-    return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode, moving: drag.active };
+    return { object: gizmo.object ? gizmo.object.name : null, axis: gizmo.axis, dragging: gizmo.dragging, mode: gizmo.mode, size: gizmo.size, moving: drag.active };
   },
 };
 window.provis = provis;
@@ -504,6 +505,7 @@ function animate(now) {
   lastTime = now;
   nav.update(dt);
   sendPose(now);
+  drag.fitGizmo(window.innerWidth, window.innerHeight);
   renderer.render(scene, camera);
   provis.frames++;
   while (frameWaiters.length) frameWaiters.shift()();

@@ -30,7 +30,8 @@
 //      herself (see: Olga) with the editor: Ana's viewer loses it (no node, no mesh, no
 //      lease; her selection and drag end), her /api/scene lacks it, her order on it is
 //      'unknown-object', Olga's moves of it reach her as `hidden` events with no revision
-//      gap, and Olga still has it; Olga clears the rule and Ana gets the lamp back,
+//      gap, and Olga still has it; Olga clears the rule and Ana gets the lamp back;
+//      Ana's gizmo shrinks with the lamp near the edge of her view, and grows back,
 //  11. a viewer-role user cannot move anything, then signs out, and the page says that
 //      only invited users come in,
 //  12. the store's second project (the Cornell box, `box`) opens at /p/box/ (/p/box is
@@ -900,6 +901,39 @@ async function run() {
   await ana.evaluate(() => window.provis.select(null));
   log(`Olga cleared the see rule: Ana has the lamp back (${lampParts.length} meshes, at ${JSON.stringify(LAMP_TO)}, ${anaBack.meshes} in all) and may move it`);
   await closeUser(olga, 'Olga');
+
+  // 10a. The gizmo stays on screen: with the lamp's pivot ~50 px from the right edge of Ana's
+  // view, the gizmo shrinks (its handles reach the edge, not beyond), and grows back when the
+  // lamp is in the middle again.
+  await ana.evaluate((n) => window.provis.select(n), LAMP);
+  await ana.waitForFunction((n) => window.provis.gizmo.object === n, LAMP, { timeout: 10000 }).catch(() => fail('Ana gets no gizmo on the lamp'));
+  const edge = await ana.evaluate(async ([n, eye]) => {
+    const p = window.provis;
+    const pivot = p.pivotPosition(n);
+    // Turn the view left (the target moves left of the lamp) until the lamp nears the right edge.
+    const dir = [pivot[0] - eye[0], 0, pivot[2] - eye[2]];
+    const left = [dir[2], 0, -dir[0]];
+    const len = Math.hypot(left[0], left[2]);
+    for (let k = 0; k < 400; k++) {
+      const t = (k * 0.01) / len;
+      p.setCamera(eye, [pivot[0] + left[0] * t, pivot[1], pivot[2] + left[2] * t]);
+      const [x] = p.project(pivot);
+      if (x > window.innerWidth - 50) {
+        await p.frame();
+        await p.frame();
+        return { x: p.project(pivot)[0], width: window.innerWidth, height: window.innerHeight };
+      }
+    }
+    return null;
+  }, [LAMP, ANA_EYE]);
+  if (!edge || edge.x >= edge.width) fail(`Ana's view cannot put the lamp near its right edge: ${JSON.stringify(edge)}`);
+  const expected = (edge.width - edge.x) / (((0.6 * 1.9) / 8) * edge.height);
+  await ana.waitForFunction((s) => Math.abs(window.provis.gizmo.size - s) < 0.02, Math.max(0.3, Math.min(0.8, expected)), { timeout: 10000 }).catch(async () => fail(`Ana's gizmo did not shrink near the edge (size ${await ana.evaluate(() => window.provis.gizmo.size)}, expected ${expected.toFixed(3)}, pivot at x ${edge.x.toFixed(1)} of ${edge.width})`));
+  const shrunk = await ana.evaluate(() => window.provis.gizmo.size);
+  await ana.evaluate(([eye, n]) => window.provis.setCamera(eye, window.provis.pivotPosition(n)), [ANA_EYE, LAMP]);
+  await ana.waitForFunction(() => Math.abs(window.provis.gizmo.size - 0.8) < 1e-9, null, { timeout: 10000 }).catch(() => fail("Ana's gizmo did not grow back with the lamp in the middle"));
+  await ana.evaluate(() => window.provis.select(null));
+  log(`Ana's gizmo shrank to ${shrunk.toFixed(2)} with the lamp ${Math.round(edge.width - edge.x)} px from the edge, and grew back to 0.8`);
 
   // 11. A viewer cannot move.
   const carl = await openUser(base, 'Carl', 'viewer');

@@ -6,7 +6,8 @@
 // objects of added fragments; the project's base path and switcher; protection profiles
 // (inheritance, who passes a rule, the panel's rows, the editor's profile, the see rule); the session
 // under see rules (hidden events, an object hidden and shown again) and a drag whose object went;
-// the legend's visibility, a newcomer's start beside the others, the framing from bounds.
+// the legend's visibility, a newcomer's start beside the others, the framing from bounds, the
+// gizmo's size near the viewport's edges.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -17,7 +18,7 @@ import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/histor
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect } from '../src/selection.js';
-import { Mover, leaseTints } from '../src/drag.js';
+import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
 import { clearStart } from '../src/avatars.js';
 import { frameBounds } from '../src/world.js';
@@ -1085,4 +1086,26 @@ test('a scene without a Viewpoint is framed from inside its room, across its lon
   const d = frameBounds([0, 0, 0], [1, 0.5, 1]);
   assert.deepEqual(d.target, [0.5, 0.25, 0.5]);
   assert.ok(d.position[0] > 1 && d.position[1] > 0.5 && d.position[2] > 1, `got ${d.position}`);
+});
+
+test("the gizmo shrinks near the viewport's edges so that its handles stay on screen", () => {
+  const reach = ((0.6 * 1.9) / 8) * 700; // pixels per unit of size, 700 px high
+  // In the middle: the full size.
+  assert.equal(gizmoSize([512, 350], 1024, 700), GIZMO_SIZE);
+  // Near the right edge: handles reaching just to it.
+  const s = gizmoSize([1024 - 40, 350], 1024, 700);
+  assert.ok(s < GIZMO_SIZE && s >= GIZMO_MIN_SIZE, `size ${s}`);
+  assert.ok(Math.abs(s * reach - 40) < 1e-9 || s === GIZMO_MIN_SIZE, `size ${s}`);
+  const t = gizmoSize([60, 350], 1024, 700);
+  assert.ok(Math.abs(t * reach - 60) < 1e-9, `size ${t}`);
+  // Nearer the top edge than any other: the top decides.
+  assert.ok(Math.abs(gizmoSize([512, 50], 1024, 700) * reach - 50) < 1e-9);
+  // Smaller as it nears the edge, never below the minimum.
+  assert.ok(gizmoSize([1024 - 20, 350], 1024, 700) <= s);
+  assert.equal(gizmoSize([1024 - 1, 350], 1024, 700), GIZMO_MIN_SIZE);
+  // On, beyond the edge, or behind the camera: the minimum.
+  for (const p of [[1024, 350], [1100, 350], [-5, 10], [512, 800]]) assert.equal(gizmoSize(p, 1024, 700), GIZMO_MIN_SIZE);
+  assert.equal(gizmoSize([512, 350], 1024, 700, false), GIZMO_MIN_SIZE);
+  assert.equal(gizmoSize(null, 1024, 700), GIZMO_MIN_SIZE);
+  assert.equal(gizmoSize([512, 350], 0, 0), GIZMO_MIN_SIZE);
 });
