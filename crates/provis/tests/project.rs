@@ -3,8 +3,9 @@
 //! past revisions and exports of `provis history`, `provis projects` and `provis export`.
 
 mod common;
+use common::TempDir;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
@@ -23,23 +24,6 @@ DEF Chair Transform { children [ Shape { geometry Box { size 0.4 0.4 0.4 } } ] }
 "#;
 
 const WAIT: Duration = Duration::from_secs(120);
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let dir = std::env::temp_dir().join(format!("provis-project-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn room() -> anyhow::Result<scene::Scene> {
     let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
@@ -110,7 +94,7 @@ async fn converged(c: &mut WsClient, revision: u64) -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
-    let dir = TempDir::new("restart");
+    let dir = TempDir::new("project-restart");
     let data = dir.0.join("data");
 
     let mut store = provis::store::Store::open(&data).expect("store");
@@ -291,7 +275,7 @@ fn status(response: &str) -> u16 {
 /// cookie, kicked and removed users kept out.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn only_the_stores_users_come_in_with_their_roles() {
-    let dir = TempDir::new("identity");
+    let dir = TempDir::new("project-identity");
     let data = dir.0.join("data");
     let mut store = provis::store::Store::open(&data).expect("store");
     let (_, admin) = store.add_user("Ada", Role::Admin).expect("Ada");
@@ -514,7 +498,7 @@ fn move_sofa(x: f32) -> Value {
 /// other; a restart serves them all again as they were.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn one_server_serves_every_project_of_its_store() {
-    let dir = TempDir::new("projects");
+    let dir = TempDir::new("project-projects");
     let data = dir.0.join("data");
     let mut store = provis::store::Store::open(&data).expect("store");
     store.create_project("hall", &hall()).expect("hall");
@@ -693,7 +677,7 @@ async fn one_server_serves_every_project_of_its_store() {
 fn serve_without_a_scene_serves_the_stores_projects() {
     use std::io::{BufRead, BufReader};
     use std::process::Stdio;
-    let dir = TempDir::new("noscene");
+    let dir = TempDir::new("project-noscene");
     let data = dir.0.join("data");
     let mut store = provis::store::Store::open(&data).expect("store");
     store.create_project("hall", &hall()).expect("hall");

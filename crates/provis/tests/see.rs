@@ -3,9 +3,10 @@
 //! `/api/scene`, his events, his history, his past revisions nor his textures, and his
 //! orders on it are refused as on an unknown object; Ana, named, and the admin see all.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
+mod common;
+use common::TempDir;
 use provis::server::client::WsClient;
 use provis::server::{Project, Server, ServerConfig};
 use provis::session::Role;
@@ -20,23 +21,6 @@ DEF Chair Transform { children [ DEF Seat Shape { geometry Box { size 0.4 0.4 0.
 "#;
 
 const WAIT: Duration = Duration::from_secs(120);
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let dir = std::env::temp_dir().join(format!("provis-see-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn room() -> anyhow::Result<scene::Scene> {
     let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
@@ -131,7 +115,7 @@ fn mesh_names(body: &str) -> Vec<String> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn what_a_see_rule_hides_from_bob_he_never_gets() {
-    let dir = TempDir::new("bob");
+    let dir = TempDir::new("see-bob");
     let data = dir.0.join("data");
     let mut store = provis::store::Store::open(&data).expect("store");
     let (_, ada_token) = store.add_user("Ada", Role::Admin).expect("Ada");

@@ -28,3 +28,22 @@ pub fn usage_error(out: &Output, option: &str, what: &str) {
         "expected {option} and {what:?} in {e:?}"
     );
 }
+
+/// A folder under the system's temporary folder, made empty, removed at the end.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    /// `provis-{tag}-{pid}` (the pid keeps test binaries running at once apart).
+    pub fn new(tag: &str) -> TempDir {
+        let dir = std::env::temp_dir().join(format!("provis-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        TempDir(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
