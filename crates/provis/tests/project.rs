@@ -108,9 +108,14 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         WsClient::join_with_token(server.local_addr(), "Ana", "designer", &ana_token)
             .await
             .expect("joins");
+    // The scene starts at revision 0 (the session revision may have moved already, by the
+    // lighting entity's textures if it converged before Ana came in).
+    let snapshot = &welcome["snapshot"];
+    assert_eq!(snapshot["scene_revision"], 0, "a new project starts at 0");
     assert_eq!(
-        welcome["snapshot"]["revision"], 1,
-        "a new project starts at 0"
+        snapshot["users"].as_array().map(Vec::len),
+        Some(1),
+        "{snapshot}"
     );
     let first = converged(&mut ana, 0).await;
     assert_ne!(first["status"]["message"], "loaded from the store");
