@@ -3,7 +3,7 @@
 //! past revisions and exports of `provis history`, `provis projects` and `provis export`.
 
 mod common;
-use common::TempDir;
+use common::{http, status, TempDir};
 
 use std::path::Path;
 use std::process::Command;
@@ -44,27 +44,6 @@ async fn serve(data: &Path) -> Server {
     Server::start_project(project, config())
         .await
         .expect("the server starts")
-}
-
-/// A request over a raw TCP connection (HTTP/1.0: the server closes after the body),
-/// with extra header lines; the whole response (status line, headers, body).
-async fn http(method: &str, url: &str, headers: &[String], body: &str) -> String {
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let rest = url.strip_prefix("http://").expect("http URL");
-    let (host, path) = rest.split_at(rest.find('/').expect("a path"));
-    let mut stream = tokio::net::TcpStream::connect(host)
-        .await
-        .expect("connects");
-    let mut request = format!("{method} {path} HTTP/1.0\r\nHost: {host}\r\n");
-    for h in headers {
-        request.push_str(h);
-        request.push_str("\r\n");
-    }
-    request.push_str(&format!("Content-Length: {}\r\n\r\n{body}", body.len()));
-    stream.write_all(request.as_bytes()).await.expect("sent");
-    let mut response = String::new();
-    stream.read_to_string(&mut response).await.expect("read");
-    response
 }
 
 /// The body of a GET with a Bearer token.
@@ -264,15 +243,6 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         !dir.0.join("nothing").exists(),
         "reading never creates a store"
     );
-}
-
-/// The status code of a raw response.
-fn status(response: &str) -> u16 {
-    response
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0)
 }
 
 /// Who is who on a server with accounts: credentials on HTTP and on the WebSocket, roles

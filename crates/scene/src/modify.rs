@@ -539,11 +539,17 @@ fn check_transform(t: &Transform) -> Result<(), Error> {
     Ok(())
 }
 
+/// The largest light `intensity` a change may set. VRML97 bounds it to [0, 1], but a
+/// scene file's intensity is read as it is (flux = `intensity` × `light-flux-scale`,
+/// 1000 lm by default, DESIGN §4), so a 3500 lm luminaire of the library is 3.5; a change
+/// may set what a file may hold, up to 1 Mlm at the default scale.
+pub const MAX_INTENSITY: f32 = 1000.0;
+
 fn check_light(l: &Light) -> Result<(), Error> {
     check_nonneg("light color", l.color)?;
-    if !(0.0..=1.0).contains(&l.intensity) {
+    if !(0.0..=MAX_INTENSITY).contains(&l.intensity) {
         return Err(Error::msg(format!(
-            "light intensity {} is out of range: expected [0, 1]",
+            "light intensity {} is out of range: expected [0, {MAX_INTENSITY}]",
             l.intensity
         )));
     }

@@ -23,19 +23,10 @@ pub enum LibraryCommand {
     },
 }
 
-/// The default library folder.
-fn default_dir() -> PathBuf {
-    let here = PathBuf::from("library");
-    if here.join("README.md").is_file() {
-        return here;
-    }
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../library"))
-}
-
 /// Runs `library`.
 pub fn run(command: &LibraryCommand) -> anyhow::Result<ExitCode> {
     let LibraryCommand::List { dir, json } = command;
-    let dir = dir.clone().unwrap_or_else(default_dir);
+    let dir = dir.clone().unwrap_or_else(library::default_dir);
     let lib = library::read_dir(&dir)?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

@@ -42,6 +42,12 @@ pub struct ServeArgs {
     /// store's users come in (`provis user add`, `provis user invite`).
     #[arg(long)]
     pub open: bool,
+    /// The component library every project's `add-component` instantiates, listed at
+    /// /api/library and documented at /docs/component/ID/ (default: as `provis library
+    /// list`: ./library, else the repository's). Invalid components are reported and left
+    /// out.
+    #[arg(long, value_name = "DIR")]
+    pub library: Option<PathBuf>,
     /// The viewer's folder (default: viewer/ of this repository).
     #[arg(long)]
     pub viewer: Option<PathBuf>,
@@ -131,6 +137,16 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         open: args.open,
         ..ServerConfig::default()
     };
+    let library_dir = args
+        .library
+        .clone()
+        .unwrap_or_else(provis::library::default_dir);
+    let stock = provis::library::Stock::load(&library_dir)
+        .with_context(|| format!("cannot read the library {}", library_dir.display()))?;
+    for e in &stock.library.errors {
+        eprintln!("warning: the library's component is left out: {e}");
+    }
+    config.library = Some(std::sync::Arc::new(stock));
     config.lighting.budget = args.budget.0;
     config.lighting.settings = args.engine.apply(config.lighting.settings);
     if !config.viewer_dir.join("node_modules/three").is_dir() {

@@ -18,6 +18,7 @@
 //! read with — and must load without a warning.
 
 mod manifest;
+mod stock;
 
 #[cfg(test)]
 mod tests;
@@ -28,6 +29,7 @@ use serde::Serialize;
 
 use manifest::{is_slug, line_column, ManifestToml};
 pub use manifest::{Link, LinkKind};
+pub use stock::Stock;
 
 use crate::session::Protection;
 
@@ -126,6 +128,17 @@ impl Library {
     pub fn get(&self, id: &str) -> Option<&Component> {
         self.components.iter().find(|c| c.id == id)
     }
+}
+
+/// The library folder used when none is named (`provis library list`, `provis serve`):
+/// `library/` in the current folder when it has a README, else the repository's
+/// `library/` (where this binary was built from).
+pub fn default_dir() -> PathBuf {
+    let here = PathBuf::from("library");
+    if here.join("README.md").is_file() {
+        return here;
+    }
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../library"))
 }
 
 /// Reads every sub-folder of `dir` (but those whose name begins with `.`) as a component.

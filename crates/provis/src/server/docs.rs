@@ -42,7 +42,7 @@ pub fn resolve(root: &Path, request: &str) -> Option<PathBuf> {
 }
 
 /// The content type of a documentation file, by its extension.
-fn content_type(path: &Path) -> &'static str {
+pub(crate) fn content_type(path: &Path) -> &'static str {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -22,6 +22,7 @@ pub mod client;
 pub mod docs;
 mod http;
 mod hub;
+pub mod library;
 mod listen;
 mod mesh;
 pub mod origin;
@@ -44,6 +45,7 @@ use tokio::sync::oneshot;
 use tower_http::services::ServeDir;
 use viper::{EntityKind, Sensors, StimulusKind};
 
+use crate::library::Stock;
 use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 use projects::{Live, Projects};
@@ -85,6 +87,9 @@ pub struct ServerConfig {
     pub open: bool,
     /// Header-read timeout and connections per IP address.
     pub connections: Limits,
+    /// The component library (`--library`): what `add-component` instantiates in every
+    /// project, listed at `/api/library`, documented at `/docs/component/ID/`.
+    pub library: Option<Arc<Stock>>,
 }
 
 impl Default for ServerConfig {
@@ -102,6 +107,7 @@ impl Default for ServerConfig {
             idle_timeout: Duration::from_secs(90),
             open: false,
             connections: Limits::default(),
+            library: None,
         }
     }
 }
@@ -128,6 +134,8 @@ pub(crate) struct AppState {
     pub docs_dir: Option<Arc<PathBuf>>,
     /// A connection that has not sent `hello` by then is closed.
     pub hello_timeout: Duration,
+    /// The component library (`/api/library`, `/docs/component/ID/`).
+    pub library: Option<Arc<Stock>>,
     /// The keep-alive pings' period.
     pub ping_interval: Duration,
     /// A connection silent this long is closed.
@@ -215,7 +223,14 @@ impl Server {
         let gate = auth::Gate::Open {
             max_role: config.max_role,
         };
-        let live = Live::start(None, session, scene, None, config.lighting.clone())?;
+        let live = Live::start(
+            None,
+            session,
+            scene,
+            None,
+            config.lighting.clone(),
+            config.library.as_deref(),
+        )?;
         Server::launch(Projects::memory(live), gate, config).await
     }
 
@@ -235,9 +250,19 @@ impl Server {
                 crate::store::Store::open_file(&path)?,
             )))
         };
-        let live = Live::start_project(project, config.session.clone(), config.lighting.clone())?;
-        let projects =
-            Projects::stored(live, path, config.session.clone(), config.lighting.clone())?;
+        let live = Live::start_project(
+            project,
+            config.session.clone(),
+            config.lighting.clone(),
+            config.library.as_deref(),
+        )?;
+        let projects = Projects::stored(
+            live,
+            path,
+            config.session.clone(),
+            config.lighting.clone(),
+            config.library.clone(),
+        )?;
         Server::launch(projects, gate, config).await
     }
 
@@ -255,6 +280,7 @@ impl Server {
             idle_timeout: config.idle_timeout,
             next_connection: Arc::default(),
             docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
+            library: config.library.clone(),
         };
         // The data routes need a credential under accounts (auth::require).
         let data = Router::new()
@@ -263,6 +289,10 @@ impl Server {
             .route("/api/history", get(http::history))
             .route("/api/revisions/{rev}", get(http::revision))
             .route("/textures/{*path}", get(http::texture))
+            .route("/api/library", get(library::list))
+            .route("/docs/component/{id}", get(library::redirect))
+            .route("/docs/component/{id}/", get(library::route))
+            .route("/docs/component/{id}/{*file}", get(library::route))
             .route("/docs/{*path}", get(docs::route))
             .route_layer(axum::middleware::from_fn_with_state(
                 state.clone(),

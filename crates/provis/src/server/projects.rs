@@ -32,6 +32,7 @@ use tokio::sync::OnceCell;
 use super::hub::{self, Durable, Hub};
 use super::project::{Project, StoreArchive};
 use super::{start_bus, AppState, BusThread};
+use crate::library::Stock;
 use crate::lighting::{LightingConfig, TextureStore};
 use crate::session::{Session, SessionConfig};
 use crate::store::Store;
@@ -62,7 +63,12 @@ impl Live {
         scene: Scene,
         durable: Option<(Durable, StoreArchive)>,
         lighting: LightingConfig,
+        library: Option<&Stock>,
     ) -> anyhow::Result<Live> {
+        let mut session = session;
+        if let Some(library) = library {
+            library.stock(&mut session);
+        }
         let textures = Arc::new(TextureStore::new());
         let (durable, archive) = durable.unzip();
         let (bus, out, inbox) = start_bus(scene, lighting, textures.clone(), archive)?;
@@ -94,6 +100,7 @@ impl Live {
         project: Project,
         session_config: SessionConfig,
         lighting: LightingConfig,
+        library: Option<&Stock>,
     ) -> anyhow::Result<Live> {
         let chat = project
             .chat
@@ -122,6 +129,7 @@ impl Live {
             project.scene,
             Some((durable, archive)),
             lighting,
+            library,
         )
     }
 }
@@ -171,6 +179,7 @@ struct Source {
     catalogue: Mutex<Store>,
     session: SessionConfig,
     lighting: LightingConfig,
+    library: Option<Arc<Stock>>,
 }
 
 /// The server's projects: the default one, open from the start, and the store's others,
@@ -200,6 +209,7 @@ impl Projects {
         path: PathBuf,
         session: SessionConfig,
         lighting: LightingConfig,
+        library: Option<Arc<Stock>>,
     ) -> anyhow::Result<Projects> {
         let catalogue = Mutex::new(Store::open_file(&path)?);
         let name = live.name.clone();
@@ -216,6 +226,7 @@ impl Projects {
                 catalogue,
                 session,
                 lighting,
+                library,
             }),
             open: Mutex::new(open),
         })
@@ -286,11 +297,14 @@ impl Projects {
                 .map_err(|e| Unavailable::Failed(format!("opening '{name}' stopped: {e}")))?
                 .map_err(|e| Unavailable::Failed(format!("cannot open project '{name}': {e:#}")))?;
                 eprintln!("project '{name}': opened at revision {}", project.revision);
-                Live::start_project(project, source.session.clone(), source.lighting.clone())
-                    .map(Arc::new)
-                    .map_err(|e| {
-                        Unavailable::Failed(format!("cannot start project '{name}': {e:#}"))
-                    })
+                Live::start_project(
+                    project,
+                    source.session.clone(),
+                    source.lighting.clone(),
+                    source.library.as_deref(),
+                )
+                .map(Arc::new)
+                .map_err(|e| Unavailable::Failed(format!("cannot start project '{name}': {e:#}")))
             })
             .await?;
         Ok(live.clone())

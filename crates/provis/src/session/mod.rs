@@ -152,6 +152,8 @@ pub struct Session {
     textures: BTreeMap<String, u64>,
     chat: VecDeque<ChatLine>,
     library: BTreeMap<String, Scene>,
+    /// The protection profile each new instance of a library component gets.
+    component_profiles: BTreeMap<String, Protection>,
     classes: BTreeMap<String, ObjectClass>,
     /// Per user name: their scene changes that undo can invert, newest last.
     undo: HashMap<String, Vec<Done>>,
@@ -226,6 +228,7 @@ impl Session {
             textures: BTreeMap::new(),
             chat: VecDeque::new(),
             library: BTreeMap::new(),
+            component_profiles: BTreeMap::new(),
             classes: BTreeMap::new(),
             undo: HashMap::new(),
             redo: HashMap::new(),
@@ -314,6 +317,18 @@ impl Session {
     /// children [`Order::AddComponent`] instantiates.
     pub fn add_component(&mut self, name: &str, fragment: Scene) {
         self.library.insert(name.to_string(), fragment);
+    }
+
+    /// Sets the protection profile every new instance of component `name` gets (the
+    /// library manifest's `[protection]`): [`Order::AddComponent`] sets it on the new group
+    /// in the same change, as a `protect` order would.
+    pub fn set_component_profile(&mut self, name: &str, profile: Protection) {
+        self.component_profiles.insert(name.to_string(), profile);
+    }
+
+    /// The ids of the components [`Order::AddComponent`] can instantiate, sorted.
+    pub fn component_names(&self) -> impl Iterator<Item = &str> {
+        self.library.keys().map(String::as_str)
     }
 
     /// Declares the class of an object (and, unless they are declared too, of its
@@ -854,8 +869,28 @@ impl Session {
                 name,
                 transform,
             } => {
-                let batch = vec![self.component(&component, &parent, name, transform)?];
-                self.apply_batch(&avatar, verb, batch, History::New, now)?
+                let added = self.component(&component, &parent, name, transform)?;
+                let group = match &added {
+                    Modification::AddSubtree { subtree, .. } => subtree
+                        .get(subtree.root)
+                        .and_then(|r| r.children.first())
+                        .and_then(|&g| subtree.get(g))
+                        .map(|g| g.name.clone()),
+                    _ => None,
+                };
+                let mut events = self.apply_batch(&avatar, verb, vec![added], History::New, now)?;
+                let profile = self.component_profiles.get(&component).cloned();
+                if let (Some(object), Some(profile)) = (group, profile) {
+                    self.profiles.insert(object.clone(), profile.clone());
+                    events.push(self.event(
+                        now,
+                        EventBody::Protected {
+                            object,
+                            profile: Some(profile),
+                        },
+                    ));
+                }
+                events
             }
             Order::Edit { tree } => {
                 let batch = self.prepare_edit(user)?.parse(&tree)?;

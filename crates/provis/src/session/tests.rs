@@ -650,7 +650,7 @@ fn invalid_orders_leave_everything_unchanged() {
     };
     assert_eq!(code(c.s.submit(d, unknown, t(1))), ErrorCode::UnknownObject);
     // A modification tree whose second change fails changes nothing (transactional).
-    let tree = "#VRML V2.0 utf8\nDEF Chair Transform { translation 5 0 0 }\nDEF Bulb PointLight { intensity 7 }\n";
+    let tree = "#VRML V2.0 utf8\nDEF Chair Transform { translation 5 0 0 }\nDEF Bulb PointLight { intensity 7000 }\n";
     assert_eq!(
         code(c.s.submit(d, Order::Edit { tree: tree.into() }, t(1))),
         ErrorCode::Invalid

@@ -225,7 +225,7 @@ fn invalid_values_are_rejected() {
         Modification::SetLight {
             object: "Lamp".into(),
             patch: LightPatch {
-                intensity: Some(2.0),
+                intensity: Some(2.0e3),
                 ..Default::default()
             },
         },
@@ -306,7 +306,7 @@ fn arb_modification() -> impl Strategy<Value = Modification> {
                 ..Default::default()
             },
         }),
-        (names.clone(), 0.0f32..1.5).prop_map(|(n, i)| Modification::SetLight {
+        (names.clone(), 0.0f32..1.5e3).prop_map(|(n, i)| Modification::SetLight {
             object: n.into(),
             patch: LightPatch {
                 intensity: Some(i),
