@@ -180,6 +180,10 @@ pub struct ObjectInfo {
     pub parent: Option<String>,
     /// For access rights.
     pub class: ObjectClass,
+    /// The library component it is an instance of (`provis:component=ID`; its page is
+    /// `/docs/component/ID/`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component: Option<String>,
 }
 
 /// Everything a late joiner needs: the scene, textures, presence, leases, recent chat.

@@ -675,6 +675,7 @@ impl Session {
                     .get(&id)
                     .copied()
                     .unwrap_or_else(|| classify(&self.scene, &self.classes, id)),
+                component: o.component.as_ref().and_then(|c| c.id.clone()),
             })
             .collect();
         let vrml = if hidden.is_empty() {
