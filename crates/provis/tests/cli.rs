@@ -261,6 +261,20 @@ fn mgf_up_axis_option() {
     assert!((f(z, "min", 2) + 0.5488).abs() < 1e-3, "{z}");
     assert_eq!(z["polygons"], y["polygons"]);
     assert!((z["area_m2"].as_f64().unwrap() - y["area_m2"].as_f64().unwrap()).abs() < 1e-4);
+
+    // `import` (and `serve`, which imports the same way) take the axis too: the project
+    // exported stands upright.
+    let dir = common::TempDir::new("mgf-up-import");
+    let data = dir.0.join("data");
+    let d = data.to_str().unwrap();
+    let import = provis(&["import", "--data", d, c, "--mgf-up", "y"]);
+    assert!(import.status.success(), "{import:?}");
+    let out = dir.0.join("cornell.wrl");
+    let export = provis(&["export", "--data", d, "cornell", out.to_str().unwrap()]);
+    assert!(export.status.success(), "{export:?}");
+    let stored = &json_lines(&provis(&["inspect", out.to_str().unwrap(), "--json"]))[0];
+    assert!((f(stored, "max", 1) - 0.5488).abs() < 1e-3, "{stored}");
+    assert!(f(stored, "min", 2).abs() < 1e-3, "{stored}");
 }
 
 /// `serve` checks the engine options as `solve` does, before it starts anything.

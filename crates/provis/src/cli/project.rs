@@ -62,6 +62,8 @@ pub struct ImportArgs {
     /// The project's name (default: the scene file's name without extension).
     #[arg(long, value_name = "NAME")]
     pub project: Option<String>,
+    #[command(flatten)]
+    pub read: super::read::ReadOptions,
 }
 
 /// `PROJECT` or `PROJECT@REV`.
@@ -192,8 +194,7 @@ pub fn import(args: &ImportArgs) -> anyhow::Result<ExitCode> {
             args.data.display()
         );
     }
-    let scene = super::read::load(&args.scene, &Default::default())
-        .map_err(|e| anyhow::anyhow!("{e}"))
+    let scene = super::read::load_scene(&args.scene, &args.read)
         .with_context(|| format!("cannot load {}", args.scene.display()))?;
     store
         .create_project(&name, &scene)

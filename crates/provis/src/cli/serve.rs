@@ -57,6 +57,10 @@ pub struct ServeArgs {
     pub budget: Budget,
     #[command(flatten)]
     pub engine: EngineOptions,
+    /// How SCENE is read when it is imported (`--mgf-up y` for an MGF file modelled Y-up,
+    /// as `provis solve` takes it; a stored project keeps the axis it was imported with).
+    #[command(flatten)]
+    pub read: super::read::ReadOptions,
     /// The highest role a user may ask for on an open server (--open, --ephemeral).
     #[arg(long, default_value = "designer")]
     pub max_role: RoleArg,
@@ -124,8 +128,7 @@ enum Start {
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let path = args.scene.clone().unwrap_or_else(default_scene);
     let load = || {
-        super::read::load(&path, &Default::default())
-            .map_err(|e| anyhow::anyhow!("{e}"))
+        super::read::load_scene(&path, &args.read)
             .with_context(|| format!("cannot load {}", path.display()))
     };
     let mut config = ServerConfig {
