@@ -37,6 +37,10 @@ pub struct LightingConfig {
     /// better first answer than a few iterations of the fine one. `None` (or a value not
     /// above `settings.accuracy`): one solve.
     pub preview_accuracy: Option<f32>,
+    /// A solve that goes on between its publications reports its progress (its
+    /// iterations, elements and residual so far; no new textures) this often (0.5 s), so
+    /// that a user watching a big scene solve sees it move.
+    pub progress: Duration,
 }
 
 impl Default for LightingConfig {
@@ -52,6 +56,7 @@ impl Default for LightingConfig {
             textures: TextureSettings::default(),
             change_threshold: 5e-3,
             preview_accuracy: Some(1e-2),
+            progress: Duration::from_millis(500),
         }
     }
 }
@@ -92,6 +97,9 @@ pub struct LightingEntity {
     /// The last solver (finished or interrupted): the warm start of the next solve.
     previous: Option<Solver>,
     status: Option<LightingStatus>,
+    /// When the last status was emitted (a long solve reports its progress every
+    /// [`LightingConfig::progress`]).
+    status_at: Instant,
     /// The users' cameras (from presence stimuli), for the view importance.
     views: BTreeMap<String, Camera>,
     /// Where converged solutions are kept and the first one is looked for (a durable
@@ -137,6 +145,7 @@ impl LightingEntity {
             job: None,
             previous: None,
             status: None,
+            status_at: Instant::now(),
             views: BTreeMap::new(),
             archive: None,
             #[cfg(test)]
@@ -239,6 +248,7 @@ impl LightingEntity {
     }
 
     fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
+        self.status_at = Instant::now();
         self.status = Some(status.clone());
         effector.emit(Stimulus::Report(status));
     }
@@ -462,6 +472,17 @@ impl LightingEntity {
             if state == LightingState::Converged {
                 self.archive_solution();
             }
+        } else if self.status_at.elapsed() >= self.config.progress {
+            // Progress: this solve's figures so far, textures unchanged.
+            let state = if job.published {
+                LightingState::Budget
+            } else {
+                LightingState::Converging
+            };
+            let seconds = job.started.elapsed().as_secs_f64();
+            let status =
+                LightingStatus::of_report(job.revision, state, &report, job.iterations, seconds);
+            self.emit_status(status, effector);
         }
         let Some(job) = self.job.as_ref() else {
             return Activity::Wait;

@@ -8,7 +8,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LightingState {
-    /// A solve of `scene_revision` is under way; the figures are the previous solution's.
+    /// A solve of `scene_revision` is under way; the figures are the previous solution's
+    /// when it starts, then, every [`super::LightingConfig::progress`] of a long solve, this
+    /// solve's so far.
     Converging,
     /// The solution of `scene_revision` met the solver's stopping rule.
     Converged,

@@ -300,6 +300,7 @@ fn coarse_to_fine_publishes_a_coarse_solution_first() {
     let mut config = coarse();
     config.preview_accuracy = Some(5e-2);
     config.budget = Duration::from_secs(3600); // only the stages publish
+    config.progress = Duration::from_secs(3600); // and report
     let store = Arc::new(TextureStore::new());
     let (mut bus, port) = probed_bus();
     bus.add(LightingEntity::new(office(), config, store.clone()))
@@ -321,6 +322,34 @@ fn coarse_to_fine_publishes_a_coarse_solution_first() {
     // Every object got a version from the coarse stage; most change again.
     assert!(textures.iter().any(|(_, v)| *v == 2));
     assert!(textures.iter().all(|(_, v)| *v <= 2));
+}
+
+#[test]
+fn a_long_solve_reports_its_progress_between_publications() {
+    let mut config = coarse();
+    config.preview_accuracy = None;
+    config.budget = Duration::from_secs(3600); // only the end publishes
+    config.progress = Duration::ZERO; // a progress status after every iteration
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    bus.add(LightingEntity::new(office(), config, store.clone()))
+        .unwrap();
+    let (textures, statuses) = run(&mut bus, &port, 0);
+    let (last, progress) = statuses.split_last().unwrap();
+    assert_eq!(last.state, LightingState::Converged, "{statuses:?}");
+    // The start, then one progress status per iteration but the last, its figures this
+    // solve's: iterations counting up, elements and time growing.
+    assert_eq!(progress[0].iterations, 0, "{statuses:?}");
+    let progress = &progress[1..];
+    assert_eq!(progress.len(), last.iterations - 1, "{statuses:?}");
+    for (k, s) in progress.iter().enumerate() {
+        assert_eq!(s.state, LightingState::Converging, "{s:?}");
+        assert_eq!(s.iterations, k + 1, "{s:?}");
+        assert!(s.elements > 0 && s.residual.is_some(), "{s:?}");
+        assert!(s.elements <= last.elements && s.seconds <= last.seconds);
+    }
+    // Textures come with the end only: one version of each.
+    assert!(!textures.is_empty() && textures.iter().all(|(_, v)| *v == 1));
 }
 
 #[test]
