@@ -10,9 +10,12 @@
 //! | `floor-load` | mass over footprint of each component standing on a floor | kg/m² |
 //! | `collision` | interpenetration between objects deeper than a tolerance | mm |
 //! | `support` | furniture or luminaire touching nothing and nested in nothing | mm (clearance) |
+//! | `task-illuminance` | maintained illuminance of each task area (EN 12464-1 grid) | lx |
+//! | `uniformity` | E_min / Ē of each task area | — |
 //!
 //! Each rule's equations and thresholds are documented in its module ([`power_budget`],
-//! [`floor_load`], [`collision`], [`support`]); the geometry they share (items, convex
+//! [`floor_load`], [`collision`], [`support`], [`task_area`]); the lighting rules need the
+//! illuminance at points, which the caller gives ([`check_lit`], [`Illuminance`]); the geometry they share (items, convex
 //! pieces, contacts through `parry3d`) in the `model` module; the rules file in
 //! `docs/expert.md`.
 //!
@@ -38,6 +41,7 @@ pub mod power_budget;
 pub mod report;
 pub mod rules;
 pub mod support;
+pub mod task_area;
 
 #[cfg(test)]
 mod tests;
@@ -48,6 +52,7 @@ pub use report::{Finding, Report, Severity, Skipped};
 pub use rules::{Rules, RulesError};
 use scene::class::ObjectClass;
 use scene::Scene;
+pub use task_area::Illuminance;
 
 /// The rule ids, in the order they run and report.
 pub const RULE_IDS: &[&str] = &["power-budget", "floor-load", "collision", "support"];
@@ -87,6 +92,42 @@ pub fn check_with_classes(
         collision::check(&model, &rules.collision, depth),
     );
     outcome("support", support::check(&model, &rules.support));
+    report
+}
+
+/// [`check_with_classes`], then the lighting rules (`task-illuminance`, `uniformity`) when
+/// `rules` name task areas: measured with `light`, or reported as not run without it (a
+/// caller with no lighting solution). Without task areas they are not mentioned.
+pub fn check_lit(
+    scene: &Scene,
+    overrides: &BTreeMap<String, ObjectClass>,
+    rules: &Rules,
+    light: Option<&dyn Illuminance>,
+) -> Report {
+    let mut report = check_with_classes(scene, overrides, rules);
+    if rules.task_area.is_empty() {
+        return report;
+    }
+    let (illuminance, uniformity) = match light {
+        Some(light) => task_area::check(scene, &rules.task_area, &rules.lighting, light),
+        None => {
+            let why = || Err("needs the lighting solution".to_string());
+            (why(), why())
+        }
+    };
+    for (id, result) in [
+        ("task-illuminance", illuminance),
+        ("uniformity", uniformity),
+    ] {
+        match result {
+            Ok(f) if f.is_empty() => report.passed.push(id.to_string()),
+            Ok(f) => report.findings.extend(f),
+            Err(reason) => report.skipped.push(Skipped {
+                rule: id.to_string(),
+                reason,
+            }),
+        }
+    }
     report
 }
 

@@ -142,7 +142,7 @@ pub(crate) fn check(scene: &Scene, rules: &PowerBudget) -> Result<Vec<Finding>, 
 
 impl Rules {
     /// Checks that the objects the rules name exist in `scene` (rooms of
-    /// `[[power-budget.room]]`); [`crate::check`] ignores those that do not.
+    /// `[[power-budget.room]]`, task areas); [`crate::check`] ignores those that do not.
     pub fn validate_against(&self, scene: &Scene) -> Result<(), RulesError> {
         for r in &self.power_budget.room {
             if scene.find(&r.object).is_none() {
@@ -151,6 +151,17 @@ impl Rules {
                     message: format!(
                         "[[power-budget.room]] object = \"{}\": no object of that name in the scene",
                         r.object
+                    ),
+                });
+            }
+        }
+        for a in &self.task_area {
+            if scene.find(&a.object).is_none() {
+                return Err(RulesError {
+                    location: None,
+                    message: format!(
+                        "[[task-area]] object = \"{}\": no object of that name in the scene",
+                        a.object
                     ),
                 });
             }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::report::Severity;
+use crate::task_area::{Lighting, TaskArea};
 
 /// The settings of every rule.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -19,6 +20,12 @@ pub struct Rules {
     pub collision: Collision,
     /// `[support]`.
     pub support: Support,
+    /// `[lighting]`: the maintenance factor of the lighting rules.
+    pub lighting: Lighting,
+    /// `[[task-area]]`: the areas the lighting rules measure (none by default: the rules
+    /// are then not run).
+    #[serde(rename = "task-area")]
+    pub task_area: Vec<TaskArea>,
 }
 
 /// `[power-budget]`: total electrical power against a budget.
@@ -160,6 +167,10 @@ impl Rules {
         for r in &self.power_budget.room {
             limits.push(("power-budget.room.limit_w", r.limit_w));
         }
+        for a in &self.task_area {
+            limits.push(("task-area.height_m", a.height_m));
+            limits.push(("task-area.border_m", a.border_m));
+        }
         for (key, v) in limits {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(RulesError {
@@ -167,6 +178,28 @@ impl Rules {
                     message: format!("{key} = {v}: expected a non-negative number"),
                 });
             }
+        }
+        let within = |key: &str, v: f64, lo_open: bool, hi: f64| {
+            let above = if lo_open { v > 0.0 } else { v >= 0.0 };
+            if v.is_finite() && above && v <= hi {
+                Ok(())
+            } else {
+                let lo = if lo_open { "(0" } else { "[0" };
+                Err(RulesError {
+                    location: None,
+                    message: format!("{key} = {v}: expected a number in {lo}, {hi}]"),
+                })
+            }
+        };
+        within(
+            "lighting.maintenance_factor",
+            self.lighting.maintenance_factor,
+            true,
+            1.0,
+        )?;
+        for a in &self.task_area {
+            within("task-area.em_lux", a.em_lux, true, 1e5)?;
+            within("task-area.u0", a.u0, false, 1.0)?;
         }
         Ok(())
     }

@@ -188,3 +188,131 @@ fn bad_rules_exit_1_with_file_line_and_column() {
     let out = provis(&["check", "examples/no-such.wrl"]);
     assert_eq!(out.status.code(), Some(1));
 }
+
+/// `task-illuminance` and `uniformity` on the radiosity solution against the closed form:
+/// a black 1.6 m × 0.8 m desk top 2 m under an isotropic 10,000 lm point light (nothing
+/// reflects, so the illuminance is the direct E = I h / r³, I = Φ / 4π), measured on the
+/// EN 12464-1 grid of 10 × 5 cell centres (docs/expert.md).
+#[test]
+fn task_areas_are_measured_on_the_solved_lighting_as_the_closed_form_says() {
+    let scene = tmp("task-desk.wrl");
+    std::fs::write(
+        &scene,
+        "#VRML V2.0 utf8\n\
+         DEF Desk Transform { translation 0 0.725 0 children [\n\
+           Shape { appearance Appearance { material Material { diffuseColor 0 0 0 } }\n\
+                   geometry Box { size 1.6 0.05 0.8 } } ] }\n\
+         DEF Lamp Transform { translation 0 2.75 0 children [ PointLight { intensity 10 } ] }\n",
+    )
+    .unwrap();
+    let rules = tmp("task-desk.toml");
+    std::fs::write(
+        &rules,
+        "[support]\nenabled = false\n\
+         [[task-area]]\nobject = \"Desk\"\nem_lux = 10000\nu0 = 1.0\n",
+    )
+    .unwrap();
+    let out = provis(&[
+        "check",
+        scene.to_str().unwrap(),
+        "--rules",
+        rules.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out);
+
+    let intensity = 10_000.0 / (4.0 * std::f64::consts::PI);
+    let h = 2.75 - 0.751;
+    let mut lux = Vec::new();
+    for j in 0..5 {
+        for i in 0..10 {
+            let (x, z) = (
+                -0.8 + (i as f64 + 0.5) * 0.16,
+                -0.4 + (j as f64 + 0.5) * 0.16,
+            );
+            let r2: f64 = x * x + z * z + h * h;
+            lux.push(intensity * h / r2.powf(1.5));
+        }
+    }
+    let mean = lux.iter().sum::<f64>() / lux.len() as f64;
+    let min = lux.iter().copied().fold(f64::INFINITY, f64::min);
+
+    let e = finding(&r, "task-illuminance");
+    assert_eq!(e.len(), 1, "{r:#}");
+    assert_eq!(e[0]["objects"], serde_json::json!(["Desk"]));
+    assert_eq!(e[0]["unit"], "lx");
+    assert!(
+        close(&e[0]["value"], 0.8 * mean, 1e-4 * mean),
+        "{} vs 0.8 × {mean}",
+        e[0]["value"]
+    );
+    assert!(
+        e[0]["message"].as_str().unwrap().contains("10 × 5 grid"),
+        "{r:#}"
+    );
+    let u = finding(&r, "uniformity");
+    assert_eq!(u.len(), 1, "{r:#}");
+    assert!(
+        close(&u[0]["value"], min / mean, 1e-4),
+        "{} vs {}",
+        u[0]["value"],
+        min / mean
+    );
+
+    // Limits the desk meets pass both rules (exit 0).
+    std::fs::write(
+        &rules,
+        format!(
+            "[support]\nenabled = false\n[lighting]\nmaintenance_factor = 0.9\n\
+             [[task-area]]\nobject = \"Desk\"\nem_lux = {}\nu0 = {}\n",
+            (0.9 * mean * 0.98).round(),
+            min / mean * 0.98
+        ),
+    )
+    .unwrap();
+    let out = provis(&[
+        "check",
+        scene.to_str().unwrap(),
+        "--rules",
+        rules.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let r = json(&out);
+    let passed: Vec<&str> = r["passed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    assert!(
+        passed.contains(&"task-illuminance") && passed.contains(&"uniformity"),
+        "{r:#}"
+    );
+
+    // An area naming no object is an error of the rules file (exit 1).
+    std::fs::write(
+        &rules,
+        "[[task-area]]\nobject = \"Nowhere\"\nem_lux = 500\n",
+    )
+    .unwrap();
+    let out = provis(&[
+        "check",
+        scene.to_str().unwrap(),
+        "--rules",
+        rules.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("Nowhere"));
+}

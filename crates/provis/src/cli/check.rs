@@ -1,5 +1,6 @@
 //! `provis check SCENE [--rules FILE] [--json]`: the Expert offline (DESIGN §5,
-//! `docs/expert.md`). Exit status: 0 when no finding is an error (warnings allowed), 3 when
+//! `docs/expert.md`). When the rules name task areas, the scene's lighting is solved first
+//! (the options of `provis solve`) and the lighting rules measure its illuminance. Exit status: 0 when no finding is an error (warnings allowed), 3 when
 //! one is, 1 when the scene or the rules cannot be read (the error names file:line:column),
 //! 2 for usage errors (clap's).
 
@@ -9,7 +10,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
+use super::options::SolveOptions;
 use super::read::{load_scene, ReadOptions};
+use super::solve;
 
 /// Exit status when a finding has severity `error`.
 pub const EXIT_FINDINGS: u8 = 3;
@@ -28,6 +31,50 @@ pub struct CheckArgs {
     pub json: bool,
     #[command(flatten)]
     pub read: ReadOptions,
+    /// How the lighting is solved when a lighting rule needs it.
+    #[command(flatten)]
+    pub solve: SolveOptions,
+}
+
+/// The lighting rules' illuminance from a radiosity solution: lux as the Rec. 709
+/// luminance of the three channels (DESIGN §4), as `provis illuminance` gives it.
+struct Solved(radiosity::Solver);
+
+impl expert::Illuminance for Solved {
+    fn lux(&self, points: &[(glam::Vec3, glam::Vec3)]) -> Vec<f64> {
+        self.0
+            .illuminance_many(points)
+            .into_iter()
+            .map(|c| f64::from(provis::export::tone::luminance(c)))
+            .collect()
+    }
+}
+
+/// Solves the scene's lighting to convergence (the progress on stderr when it is a
+/// terminal).
+fn solve_lighting(
+    scene: &scene::Scene,
+    options: &SolveOptions,
+    path: &std::path::Path,
+    quiet: bool,
+) -> anyhow::Result<Solved> {
+    options.init_threads()?;
+    let input = radiosity::from_scene(scene);
+    let mut solver = solve::new_solver(&input, options.settings(), path)?;
+    let pb = solve::progress(quiet);
+    let o = solve::solve(&mut solver, &radiosity::Until::converged(), |r| {
+        pb.set_message(solve::progress_message(r))
+    });
+    pb.finish_and_clear();
+    if !o.converged {
+        eprintln!(
+            "warning: the lighting did not converge (residual {:.2e} after {} iterations): {}",
+            o.residual,
+            o.iterations,
+            o.why_not_converged()
+        );
+    }
+    Ok(Solved(solver))
 }
 
 /// Runs `check`.
@@ -53,7 +100,13 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             .map_or(String::new(), |p| format!("{}: ", p.display()));
         anyhow::bail!("{file}{}", e.message);
     }
-    let report = expert::check(&scene, &rules);
+    let lit = if rules.task_area.is_empty() {
+        None
+    } else {
+        Some(solve_lighting(&scene, &args.solve, &args.scene, args.json)?)
+    };
+    let light = lit.as_ref().map(|l| l as &dyn expert::Illuminance);
+    let report = expert::check_lit(&scene, &Default::default(), &rules, light);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if args.json {
