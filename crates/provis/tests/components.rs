@@ -8,7 +8,6 @@
 mod common;
 use common::{body, header, http, repo, status, TempDir};
 
-use std::sync::Arc;
 use std::time::Duration;
 
 use provis::library::Stock;
@@ -34,7 +33,7 @@ async fn serve(library: &std::path::Path) -> Server {
     let stock = Stock::load(library).expect("the library reads");
     let mut config = ServerConfig {
         addr: "127.0.0.1:0".parse().unwrap(),
-        library: Some(Arc::new(stock)),
+        library: Some(stock),
         ..ServerConfig::default()
     };
     config.lighting.settings.accuracy = 0.2;
@@ -232,5 +231,161 @@ async fn a_components_page_shows_raw_html_as_text_and_serves_no_link_out_of_its_
     .await;
     assert_eq!(status(&passwd), 404, "{passwd}");
     assert!(!passwd.contains("root:"));
+    server.stop().await;
+}
+
+/// A user's component uploaded over HTTP: validated as the bundled ones are (the error
+/// names the uploaded file, line and column; nothing is kept of a refused upload), kept in
+/// the data folder, placed at once in the running project, still there after a restart;
+/// a taken id, a path in a file name and a participant are refused.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_uploaded_component_is_validated_kept_and_placed_at_once() {
+    let dir = TempDir::new("components-upload");
+    let kept = dir.0.join("library");
+    let start = |max_role: provis::session::Role| {
+        let kept = kept.clone();
+        async move {
+            let stock = Stock::load_all(&repo().join("library"), std::slice::from_ref(&kept))
+                .expect("the library reads");
+            let mut config = ServerConfig {
+                addr: "127.0.0.1:0".parse().unwrap(),
+                library: Some(stock),
+                library_uploads: Some(kept),
+                max_role,
+                ..ServerConfig::default()
+            };
+            config.lighting.settings.accuracy = 0.2;
+            Server::start(room(), config)
+                .await
+                .expect("the server starts")
+        }
+    };
+    let lamp = repo().join("library/desk-lamp");
+    let manifest = std::fs::read_to_string(lamp.join("component.toml"))
+        .unwrap()
+        .replace("id = \"desk-lamp\"", "id = \"my-lamp\"")
+        .replace("model = \"desk-lamp.wrl\"", "model = \"my-lamp.wrl\"");
+    let model = std::fs::read_to_string(lamp.join("desk-lamp.wrl"))
+        .unwrap()
+        .replace("provis:component=desk-lamp", "provis:component=my-lamp");
+    let upload = |manifest: &str, files: &[(&str, &str)]| {
+        let mut all = serde_json::Map::new();
+        all.insert("component.toml".into(), json!(manifest));
+        all.insert("my-lamp.wrl".into(), json!(model));
+        all.insert(
+            "README.md".into(),
+            json!("# My lamp\n\n![photo](photo.png)\n"),
+        );
+        for (name, content) in files {
+            all.insert((*name).into(), json!(content));
+        }
+        json!({"id": "my-lamp", "files": all}).to_string()
+    };
+    let post = |base: String, body: String| async move {
+        http(
+            "POST",
+            &format!("{base}/api/library"),
+            &["Content-Type: application/json".to_string()],
+            &body,
+        )
+        .await
+    };
+
+    let server = start(provis::session::Role::Designer).await;
+    let base = format!("http://{}", server.local_addr());
+    let (mut ana, _) = WsClient::join(server.local_addr(), "Ana", "designer")
+        .await
+        .unwrap();
+
+    // A misspelt key: refused at its line and column, nothing kept.
+    let bad = post(
+        base.clone(),
+        upload(&format!("{manifest}\ncolour = 1\n"), &[]),
+    )
+    .await;
+    assert_eq!(status(&bad), 422, "{bad}");
+    let error: Value = serde_json::from_str(body(&bad)).unwrap();
+    assert_eq!(error["file"], "component.toml", "{bad}");
+    let line = manifest.lines().count() + 2;
+    assert!(
+        error["error"]
+            .as_str()
+            .unwrap()
+            .starts_with(&format!("component.toml:{line}:1:")),
+        "{bad}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&kept)
+        .map(|d| d.filter_map(Result::ok).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "nothing kept: {left:?}");
+    for (name, why) in [("../evil.md", "file name"), (".hidden", "file name")] {
+        let r = post(base.clone(), upload(&manifest, &[(name, "x")])).await;
+        assert_eq!(status(&r), 422, "{name}: {r}");
+        assert!(body(&r).contains(why), "{r}");
+    }
+    let not_json = post(base.clone(), "{\"id\": 3}".to_string()).await;
+    assert_eq!(status(&not_json), 400, "{not_json}");
+
+    // A good one, with a binary file.
+    let ok = post(
+        base.clone(),
+        upload(&manifest, &[("photo.png", "base64:iVBORw0KGgo=")]),
+    )
+    .await;
+    assert_eq!(status(&ok), 201, "{ok}");
+    let entry: Value = serde_json::from_str(body(&ok)).unwrap();
+    assert_eq!(entry["id"], "my-lamp");
+    assert_eq!(entry["documentation"], "docs/component/my-lamp/");
+    assert!(kept.join("my-lamp/component.toml").is_file());
+    let listing = http("GET", &format!("{base}/api/library"), &[], "").await;
+    assert!(body(&listing).contains("\"id\":\"my-lamp\""), "{listing}");
+    let photo = http(
+        "GET",
+        &format!("{base}/docs/component/my-lamp/photo.png"),
+        &[],
+        "",
+    )
+    .await;
+    assert_eq!(status(&photo), 200);
+    assert_eq!(header(&photo, "content-type"), Some("image/png"));
+    assert_eq!(
+        header(&photo, "content-length"),
+        Some("8"),
+        "the 8 bytes decoded"
+    );
+    assert_eq!(
+        std::fs::read(kept.join("my-lamp/photo.png")).unwrap(),
+        b"\x89PNG\r\n\x1a\n"
+    );
+    ana.order(1, place("my-lamp", 1.0)).await.unwrap();
+    let placed = ana
+        .recv_until(WAIT, |m| m["type"] == "accepted" || m["type"] == "error")
+        .await
+        .unwrap();
+    assert_eq!(
+        placed["type"], "accepted",
+        "placed in the open project: {placed}"
+    );
+    let again = post(base.clone(), upload(&manifest, &[])).await;
+    assert_eq!(status(&again), 409, "{again}");
+    assert!(body(&again).contains("already"));
+    let bundled = post(
+        base.clone(),
+        upload(&manifest, &[]).replace("\"id\":\"my-lamp\"", "\"id\":\"desk-lamp\""),
+    )
+    .await;
+    assert_eq!(status(&bundled), 409, "a bundled id is taken: {bundled}");
+    drop(ana);
+    server.stop().await;
+
+    // After a restart it is still offered; a participant may not upload.
+    let server = start(provis::session::Role::Participant).await;
+    let base = format!("http://{}", server.local_addr());
+    let listing = http("GET", &format!("{base}/api/library"), &[], "").await;
+    assert!(body(&listing).contains("\"id\":\"my-lamp\""), "{listing}");
+    let other = upload(&manifest, &[]).replace("my-lamp", "your-lamp");
+    let forbidden = post(base.clone(), other).await;
+    assert_eq!(status(&forbidden), 403, "{forbidden}");
+    assert!(!kept.join("your-lamp").exists());
     server.stop().await;
 }

@@ -144,12 +144,15 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         .library
         .clone()
         .unwrap_or_else(provis::library::default_dir);
-    let stock = provis::library::Stock::load(&library_dir)
+    // Users' uploads are kept in DATA/library and offered beside the library's.
+    let uploads = (!args.ephemeral).then(|| args.data.join("library"));
+    let stock = provis::library::Stock::load_all(&library_dir, uploads.as_slice())
         .with_context(|| format!("cannot read the library {}", library_dir.display()))?;
     for e in &stock.library.errors {
         eprintln!("warning: the library's component is left out: {e}");
     }
-    config.library = Some(std::sync::Arc::new(stock));
+    config.library = Some(stock);
+    config.library_uploads = uploads;
     config.lighting.budget = args.budget.0;
     config.lighting.settings = args.engine.apply(config.lighting.settings);
     if !config.viewer_dir.join("node_modules/three").is_dir() {

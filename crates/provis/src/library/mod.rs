@@ -130,6 +130,12 @@ impl Library {
     }
 }
 
+/// Whether `id` may be a component's id (and its folder's name): lower-case letters,
+/// digits and hyphens.
+pub fn is_id(id: &str) -> bool {
+    is_slug(id)
+}
+
 /// The library folder used when none is named (`provis library list`, `provis serve`):
 /// `library/` in the current folder when it has a README, else the repository's
 /// `library/` (where this binary was built from).

@@ -50,6 +50,65 @@ impl Stock {
         })
     }
 
+    /// [`Stock::load`] of `dir`, then the components of each folder of `more` that exists
+    /// (a user's own, beside the bundled ones); a component whose id an earlier folder has
+    /// joins the errors.
+    pub fn load_all(dir: &Path, more: &[PathBuf]) -> Result<Stock, Error> {
+        let mut stock = Stock::load(dir)?;
+        for extra in more.iter().filter(|d| d.is_dir()) {
+            let other = Stock::load(extra)?;
+            stock.library.errors.extend(other.library.errors);
+            for c in other.library.components {
+                let model = other.models.get(&c.id).cloned();
+                if let Err(e) = stock.insert(c, model) {
+                    stock.library.errors.push(e);
+                }
+            }
+        }
+        Ok(stock)
+    }
+
+    /// Adds a validated component with its model; refused when the id is taken.
+    fn insert(&mut self, c: Component, model: Option<Scene>) -> Result<(), Error> {
+        if self.get(&c.id).is_some() {
+            return Err(Error::new(
+                c.model.parent().unwrap_or(&c.model),
+                None,
+                format!("a component '{}' is in the library already", c.id),
+            ));
+        }
+        let Some(model) = model else {
+            return Err(Error::new(&c.model, None, "the model is not loaded"));
+        };
+        self.models.insert(c.id.clone(), model);
+        let at = self
+            .library
+            .components
+            .partition_point(|other| other.id < c.id);
+        self.library.components.insert(at, c);
+        Ok(())
+    }
+
+    /// Reads the component in `folder` (validated as every library's are) and adds it;
+    /// the component on success. Nothing changes on an error.
+    pub fn add_folder(&mut self, folder: &Path) -> Result<&Component, Error> {
+        let c = super::read_component(folder)?;
+        let model = scene::load(&c.model).map_err(|e| Error::new(&c.model, None, e.to_string()))?;
+        let id = c.id.clone();
+        self.insert(c, Some(model))?;
+        Ok(self.get(&id).expect("just added"))
+    }
+
+    /// Puts component `id` (and its profile) in `session`'s library.
+    pub fn stock_one(&self, id: &str, session: &mut Session) {
+        if let (Some(c), Some(model)) = (self.get(id), self.models.get(id)) {
+            session.add_component(&c.id, model.clone());
+            if let Some(p) = &c.protection {
+                session.set_component_profile(&c.id, p.clone());
+            }
+        }
+    }
+
     /// The component of id `id`.
     pub fn get(&self, id: &str) -> Option<&Component> {
         self.library.get(id)
@@ -59,12 +118,7 @@ impl Stock {
     /// profile an instance gets when it is added.
     pub fn stock(&self, session: &mut Session) {
         for c in &self.library.components {
-            if let Some(model) = self.models.get(&c.id) {
-                session.add_component(&c.id, model.clone());
-                if let Some(p) = &c.protection {
-                    session.set_component_profile(&c.id, p.clone());
-                }
-            }
+            self.stock_one(&c.id, session);
         }
     }
 

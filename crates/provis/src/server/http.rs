@@ -19,7 +19,7 @@ use crate::store::{Store, StoreError};
 
 /// Who a request is from, for the `see` rules of project `live`: the credential's user;
 /// under an open gate (no identity) the role-less view of the server's highest role.
-fn viewer(app: &AppState, live: &Live, headers: &HeaderMap) -> Viewer {
+pub(crate) fn viewer(app: &AppState, live: &Live, headers: &HeaderMap) -> Viewer {
     match (
         auth::identify(&app.gate, headers, live.name.as_deref()),
         app.gate.as_ref(),

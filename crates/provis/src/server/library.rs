@@ -1,23 +1,56 @@
 //! The component library over HTTP: `GET /api/library` lists what `add-component` can
-//! instantiate; `GET /docs/component/ID/` is a component's documentation page (its
-//! Markdown rendered safely), `GET /docs/component/ID/FILE` a file of its folder (images,
-//! PDFs, the model), confined like `/docs/` ([`super::docs::resolve`]).
+//! instantiate; `POST /api/library` adds a user's component (designers; validated as the
+//! bundled ones are, kept in `DATA/library/`, offered to every project at once);
+//! `GET /docs/component/ID/` is a component's documentation page (its Markdown rendered
+//! safely), `GET /docs/component/ID/FILE` a file of its folder (images, PDFs, the model),
+//! confined like `/docs/` ([`super::docs::resolve`]).
 //!
 //! Safe rendering: the page is the manifest's Markdown with raw HTML shown as text (a
 //! component from an upload or a shared folder must not run script in a user's viewer),
 //! links and images only to relative URLs (the component's own files), `http(s):` and
 //! `mailto:`; the response carries a Content-Security-Policy that allows no script at all.
 
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, RwLock, RwLockReadGuard};
+
 use axum::extract::{Path as UrlPath, State};
-use axum::http::{header, StatusCode};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
+use base64::Engine as _;
 use pulldown_cmark::{CowStr, Event, Options, Parser, Tag};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::docs::{content_type, resolve};
-use super::AppState;
+use super::projects::Current;
+use super::{AppState, ServerConfig};
 use crate::library::{Anchor, Component, Stock};
-use crate::session::Protection;
+use crate::session::{Protection, Right};
+
+/// The server's library, shared by every project and the routes: what it was started
+/// with, and the components users upload.
+pub(crate) struct Shelf {
+    stock: RwLock<Stock>,
+    /// Where uploads are kept (`None`: refused).
+    uploads: Option<PathBuf>,
+}
+
+impl Shelf {
+    /// The library of `config` (`None` when it has none).
+    pub fn new(config: &ServerConfig) -> Option<Arc<Shelf>> {
+        config.library.clone().map(|stock| {
+            Arc::new(Shelf {
+                stock: RwLock::new(stock),
+                uploads: config.library_uploads.clone(),
+            })
+        })
+    }
+
+    /// The components now.
+    pub fn read(&self) -> RwLockReadGuard<'_, Stock> {
+        self.stock.read().unwrap_or_else(|e| e.into_inner())
+    }
+}
 
 /// One component as `/api/library` lists it (no server paths: files are URLs relative to
 /// the project's base).
@@ -77,17 +110,21 @@ fn listed(c: &Component) -> Listed<'_> {
 
 /// `GET /api/library` (an empty list on a server without a library).
 pub(crate) async fn list(State(app): State<AppState>) -> Response {
-    let listing = match app.library.as_deref() {
-        Some(stock) => Listing {
-            components: stock.library.components.iter().map(listed).collect(),
-            invalid: stock.library.errors.len(),
-        },
-        None => Listing {
-            components: Vec::new(),
-            invalid: 0,
-        },
+    let body = {
+        let stock = app.library.as_deref().map(Shelf::read);
+        let listing = match stock.as_deref() {
+            Some(stock) => Listing {
+                components: stock.library.components.iter().map(listed).collect(),
+                invalid: stock.library.errors.len(),
+            },
+            None => Listing {
+                components: Vec::new(),
+                invalid: 0,
+            },
+        };
+        serde_json::to_vec(&listing)
     };
-    match serde_json::to_vec(&listing) {
+    match body {
         Ok(body) => (
             [
                 (header::CONTENT_TYPE, "application/json"),
@@ -224,10 +261,10 @@ pub(crate) async fn route(
             _ => {}
         }
     }
-    let (Some(id), Some(stock)) = (id, app.library.clone()) else {
+    let (Some(id), Some(shelf)) = (id, app.library.clone()) else {
         return not_found();
     };
-    let found = tokio::task::spawn_blocking(move || serve(&stock, &id, file.as_deref()))
+    let found = tokio::task::spawn_blocking(move || serve(&shelf.read(), &id, file.as_deref()))
         .await
         .ok()
         .flatten();
@@ -273,6 +310,198 @@ fn serve(stock: &Stock, id: &str, file: Option<&str>) -> Option<Response> {
                 )
                     .into_response(),
             )
+        }
+    }
+}
+
+/// `POST /api/library`'s body: the component's id and its files by name (text as it is;
+/// binary files as `base64:` followed by their Base64).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Upload {
+    id: String,
+    files: BTreeMap<String, String>,
+}
+
+/// The largest upload body, bytes (16 MiB: a model with its textures and a PDF).
+pub const MAX_UPLOAD_BYTES: usize = 16 << 20;
+
+/// The most files an upload may hold.
+pub const MAX_UPLOAD_FILES: usize = 32;
+
+/// A refused upload: its status and why (the component reader's `file:line:column` with
+/// the file named as uploaded).
+fn refused(status: StatusCode, file: Option<&str>, error: impl std::fmt::Display) -> Response {
+    let body = serde_json::json!({ "error": error.to_string(), "file": file });
+    (
+        status,
+        [(header::CONTENT_TYPE, "application/json")],
+        body.to_string(),
+    )
+        .into_response()
+}
+
+/// `POST /api/library` (designers and admins of the project the request is for): writes
+/// the files into a folder of their own beside `DATA/library/`, validates them as every
+/// library component is (`library/README.md`: the manifest, the model read with the
+/// limits of scene files and without a warning, the documentation), then moves the folder
+/// to `DATA/library/ID/` and offers the component to every open project (projects opened
+/// later read it at their start). 201 with the listing entry; 422 with the error when
+/// the component is invalid; 409 when the id is taken; 403 without the right; 404 when
+/// the server keeps no uploads (no `--data`). Nothing is kept of a refused upload.
+pub(crate) async fn upload(
+    State(app): State<AppState>,
+    Current(live): Current,
+    headers: HeaderMap,
+    body: axum::body::Bytes,
+) -> Response {
+    let Some(shelf) = app.library.clone() else {
+        return refused(StatusCode::NOT_FOUND, None, "this server has no library");
+    };
+    let Some(uploads) = shelf.uploads.clone() else {
+        return refused(
+            StatusCode::NOT_FOUND,
+            None,
+            "this server keeps no uploads (start it with --data)",
+        );
+    };
+    let viewer = super::http::viewer(&app, &live, &headers);
+    if !viewer.role.can(Right::Assemble) {
+        return refused(
+            StatusCode::FORBIDDEN,
+            None,
+            format!(
+                "a {} may not add components to the library (designers and admins may)",
+                viewer.role.as_str()
+            ),
+        );
+    }
+    let upload: Upload = match serde_json::from_slice(&body) {
+        Ok(u) => u,
+        Err(e) => return refused(StatusCode::BAD_REQUEST, None, format!("not an upload: {e}")),
+    };
+    let result = tokio::task::spawn_blocking(move || add_upload(&shelf, &uploads, upload)).await;
+    let (id, listing) = match result {
+        Ok(Ok(done)) => done,
+        Ok(Err(response)) => return response,
+        Err(e) => return refused(StatusCode::INTERNAL_SERVER_ERROR, None, e),
+    };
+    // Every open project offers it now.
+    if let Some(shelf) = app.library.as_deref() {
+        let stock = shelf.read();
+        for live in app.projects.open_now() {
+            stock.stock_one(&id, &mut super::hub::lock(&live.hub).session);
+        }
+    }
+    eprintln!("library: component '{id}' added by upload");
+    (
+        StatusCode::CREATED,
+        [(header::CONTENT_TYPE, "application/json")],
+        listing,
+    )
+        .into_response()
+}
+
+/// Writes, validates and adds an upload; its id and its listing entry, or the refusal.
+fn add_upload(shelf: &Shelf, uploads: &Path, upload: Upload) -> Result<(String, String), Response> {
+    let bad = |file: Option<&str>, e: String| refused(StatusCode::UNPROCESSABLE_ENTITY, file, e);
+    let id = upload.id;
+    if !crate::library::is_id(&id) {
+        return Err(bad(
+            None,
+            format!("id {id:?}: expected lower-case letters, digits and hyphens"),
+        ));
+    }
+    if upload.files.len() > MAX_UPLOAD_FILES {
+        return Err(bad(
+            None,
+            format!("{} files: at most {MAX_UPLOAD_FILES}", upload.files.len()),
+        ));
+    }
+    for name in upload.files.keys() {
+        let plain = !name.is_empty()
+            && !name.starts_with('.')
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+        if !plain {
+            return Err(bad(
+                Some(name),
+                format!("file name {name:?}: letters, digits, '-', '_' and '.' only, not first"),
+            ));
+        }
+    }
+    if shelf.read().get(&id).is_some() {
+        return Err(refused(
+            StatusCode::CONFLICT,
+            None,
+            format!("the library has a component '{id}' already"),
+        ));
+    }
+    let nonce = {
+        let mut b = [0u8; 8];
+        getrandom::fill(&mut b).map_err(|e| refused(StatusCode::INTERNAL_SERVER_ERROR, None, e))?;
+        b.iter().map(|x| format!("{x:02x}")).collect::<String>()
+    };
+    let staging = uploads.join(format!(".upload-{nonce}"));
+    let folder = staging.join(&id);
+    let cleanup = |r: Response| {
+        let _ = std::fs::remove_dir_all(&staging);
+        r
+    };
+    std::fs::create_dir_all(&folder)
+        .map_err(|e| refused(StatusCode::INTERNAL_SERVER_ERROR, None, e))?;
+    for (name, content) in &upload.files {
+        let bytes = match content.strip_prefix("base64:") {
+            Some(b64) => base64::engine::general_purpose::STANDARD
+                .decode(b64.trim())
+                .map_err(|e| cleanup(bad(Some(name), format!("not Base64: {e}"))))?,
+            None => content.clone().into_bytes(),
+        };
+        std::fs::write(folder.join(name), bytes)
+            .map_err(|e| cleanup(refused(StatusCode::INTERNAL_SERVER_ERROR, Some(name), e)))?;
+    }
+    // Validated in its staging folder; the error names the file as it was uploaded.
+    let shown = |e: &crate::library::Error| {
+        let name = e
+            .file
+            .strip_prefix(&folder)
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|_| id.clone());
+        let at = e
+            .location
+            .map(|(l, c)| format!(":{l}:{c}"))
+            .unwrap_or_default();
+        (name.clone(), format!("{name}{at}: {}", e.message))
+    };
+    let mut stock = shelf.stock.write().unwrap_or_else(|e| e.into_inner());
+    let mut trial = Stock::default();
+    if let Err(e) = trial.add_folder(&folder) {
+        let (file, message) = shown(&e);
+        return Err(cleanup(bad(Some(&file), message)));
+    }
+    let dest = uploads.join(&id);
+    if dest.exists() || stock.get(&id).is_some() {
+        return Err(cleanup(refused(
+            StatusCode::CONFLICT,
+            None,
+            format!("the library has a component '{id}' already"),
+        )));
+    }
+    std::fs::rename(&folder, &dest)
+        .map_err(|e| cleanup(refused(StatusCode::INTERNAL_SERVER_ERROR, None, e)))?;
+    let _ = std::fs::remove_dir_all(&staging);
+    // Read again where it stays (its paths are the kept folder's).
+    match stock.add_folder(&dest) {
+        Ok(c) => {
+            let listing = serde_json::to_string(&listed(c))
+                .map_err(|e| refused(StatusCode::INTERNAL_SERVER_ERROR, None, e))?;
+            Ok((id, listing))
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&dest);
+            let (file, message) = shown(&e);
+            Err(bad(Some(&file), message))
         }
     }
 }

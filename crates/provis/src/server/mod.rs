@@ -89,7 +89,10 @@ pub struct ServerConfig {
     pub connections: Limits,
     /// The component library (`--library`): what `add-component` instantiates in every
     /// project, listed at `/api/library`, documented at `/docs/component/ID/`.
-    pub library: Option<Arc<Stock>>,
+    pub library: Option<Stock>,
+    /// Where `POST /api/library` puts the components users upload (`DATA/library`;
+    /// `None`: uploads are refused).
+    pub library_uploads: Option<PathBuf>,
 }
 
 impl Default for ServerConfig {
@@ -108,6 +111,7 @@ impl Default for ServerConfig {
             open: false,
             connections: Limits::default(),
             library: None,
+            library_uploads: None,
         }
     }
 }
@@ -134,8 +138,8 @@ pub(crate) struct AppState {
     pub docs_dir: Option<Arc<PathBuf>>,
     /// A connection that has not sent `hello` by then is closed.
     pub hello_timeout: Duration,
-    /// The component library (`/api/library`, `/docs/component/ID/`).
-    pub library: Option<Arc<Stock>>,
+    /// The component library (`/api/library`, `/docs/component/ID/`, uploads).
+    pub library: Option<Arc<library::Shelf>>,
     /// The keep-alive pings' period.
     pub ping_interval: Duration,
     /// A connection silent this long is closed.
@@ -223,15 +227,16 @@ impl Server {
         let gate = auth::Gate::Open {
             max_role: config.max_role,
         };
+        let shelf = library::Shelf::new(&config);
         let live = Live::start(
             None,
             session,
             scene,
             None,
             config.lighting.clone(),
-            config.library.as_deref(),
+            shelf.as_deref(),
         )?;
-        Server::launch(Projects::memory(live), gate, config).await
+        Server::launch(Projects::memory(live), gate, config, shelf).await
     }
 
     /// Starts a durable session on a stored project, and serves the store's other projects
@@ -250,26 +255,28 @@ impl Server {
                 crate::store::Store::open_file(&path)?,
             )))
         };
+        let shelf = library::Shelf::new(&config);
         let live = Live::start_project(
             project,
             config.session.clone(),
             config.lighting.clone(),
-            config.library.as_deref(),
+            shelf.as_deref(),
         )?;
         let projects = Projects::stored(
             live,
             path,
             config.session.clone(),
             config.lighting.clone(),
-            config.library.clone(),
+            shelf.clone(),
         )?;
-        Server::launch(projects, gate, config).await
+        Server::launch(projects, gate, config, shelf).await
     }
 
     async fn launch(
         projects: Projects,
         gate: auth::Gate,
         config: ServerConfig,
+        library: Option<Arc<library::Shelf>>,
     ) -> anyhow::Result<Server> {
         let projects = Arc::new(projects);
         let state = AppState {
@@ -280,7 +287,7 @@ impl Server {
             idle_timeout: config.idle_timeout,
             next_connection: Arc::default(),
             docs_dir: config.data_dir.as_ref().map(|d| Arc::new(d.join("docs"))),
-            library: config.library.clone(),
+            library,
         };
         // The data routes need a credential under accounts (auth::require).
         let data = Router::new()
@@ -289,7 +296,12 @@ impl Server {
             .route("/api/history", get(http::history))
             .route("/api/revisions/{rev}", get(http::revision))
             .route("/textures/{*path}", get(http::texture))
-            .route("/api/library", get(library::list))
+            .route(
+                "/api/library",
+                get(library::list).post(library::upload).layer(
+                    axum::extract::DefaultBodyLimit::max(library::MAX_UPLOAD_BYTES),
+                ),
+            )
             .route("/docs/component/{id}", get(library::redirect))
             .route("/docs/component/{id}/", get(library::route))
             .route("/docs/component/{id}/{*file}", get(library::route))

@@ -30,9 +30,9 @@ use scene::Scene;
 use tokio::sync::OnceCell;
 
 use super::hub::{self, Durable, Hub};
+use super::library::Shelf;
 use super::project::{Project, StoreArchive};
 use super::{start_bus, AppState, BusThread};
-use crate::library::Stock;
 use crate::lighting::{LightingConfig, TextureStore};
 use crate::session::{Session, SessionConfig};
 use crate::store::Store;
@@ -63,11 +63,11 @@ impl Live {
         scene: Scene,
         durable: Option<(Durable, StoreArchive)>,
         lighting: LightingConfig,
-        library: Option<&Stock>,
+        library: Option<&Shelf>,
     ) -> anyhow::Result<Live> {
         let mut session = session;
         if let Some(library) = library {
-            library.stock(&mut session);
+            library.read().stock(&mut session);
         }
         let textures = Arc::new(TextureStore::new());
         let (durable, archive) = durable.unzip();
@@ -100,7 +100,7 @@ impl Live {
         project: Project,
         session_config: SessionConfig,
         lighting: LightingConfig,
-        library: Option<&Stock>,
+        library: Option<&Shelf>,
     ) -> anyhow::Result<Live> {
         let chat = project
             .chat
@@ -179,7 +179,7 @@ struct Source {
     catalogue: Mutex<Store>,
     session: SessionConfig,
     lighting: LightingConfig,
-    library: Option<Arc<Stock>>,
+    library: Option<Arc<Shelf>>,
 }
 
 /// The server's projects: the default one, open from the start, and the store's others,
@@ -209,7 +209,7 @@ impl Projects {
         path: PathBuf,
         session: SessionConfig,
         lighting: LightingConfig,
-        library: Option<Arc<Stock>>,
+        library: Option<Arc<Shelf>>,
     ) -> anyhow::Result<Projects> {
         let catalogue = Mutex::new(Store::open_file(&path)?);
         let name = live.name.clone();
@@ -308,6 +308,20 @@ impl Projects {
             })
             .await?;
         Ok(live.clone())
+    }
+
+    /// Every open project, the default first.
+    pub fn open_now(&self) -> Vec<Arc<Live>> {
+        let mut all = vec![self.default.clone()];
+        all.extend(
+            self.open
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .values()
+                .filter_map(|cell| cell.get().cloned())
+                .filter(|l| !Arc::ptr_eq(l, &self.default)),
+        );
+        all
     }
 
     /// Every open project (for stopping).
