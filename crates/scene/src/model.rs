@@ -333,6 +333,178 @@ impl Component {
     }
 }
 
+/// The kind of a mechanical link between an object and its parent (`provis:joint=…`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum JointKind {
+    /// Rigid: the object moves with its parent and by itself not at all.
+    Fixed,
+    /// A revolute joint: a rotation about an axis, `value` in degrees.
+    Hinge,
+    /// A prismatic joint: a translation along an axis, `value` in metres.
+    Slider,
+}
+
+impl JointKind {
+    /// The key's value: `fixed`, `hinge`, `slider`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointKind::Fixed => "fixed",
+            JointKind::Hinge => "hinge",
+            JointKind::Slider => "slider",
+        }
+    }
+
+    /// The unit of a value: `°` for a hinge, `m` for a slider (and a fixed joint).
+    pub fn unit(self) -> &'static str {
+        match self {
+            JointKind::Hinge => "°",
+            _ => "m",
+        }
+    }
+}
+
+/// The widest hinge limits, degrees (a full turn either way).
+pub const HINGE_RANGE: f32 = 360.0;
+
+/// The widest slider limits, metres.
+pub const SLIDER_RANGE: f32 = 10.0;
+
+/// The mechanical link of an object (its moving part) to its parent (what it is linked
+/// to): the `provis:joint…` keys of a `WorldInfo` among a DEF-named `Transform`'s children
+/// (`docs/components.md`).
+///
+/// The object's transform is its rest pose moved by the joint's motion at `value`, the
+/// motion acting in the parent's frame: `parent_from_local = M(value) · rest`. For a hinge,
+/// `M(θ)` is the rotation by θ degrees (right-handed) about `axis` through the pivot, the
+/// point `translation + center` of the object's VRML `Transform` (its origin when `center`
+/// is zero: a door leaf whose origin is on its hinge line turns about it). Since the pivot
+/// is left in place, moving a hinge from `v₀` to `v₁` multiplies the transform's `rotation`
+/// on the left by the rotation of `v₁ − v₀` about `axis`. For a slider, `M(s)` is the
+/// translation by `s · axis` metres: `translation` gains `(v₁ − v₀) · axis`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joint {
+    /// Fixed, hinge or slider.
+    pub kind: JointKind,
+    /// The hinge's or slider's axis, a unit vector in the parent's frame (unused, +Y, for
+    /// a fixed joint).
+    pub axis: Vec3,
+    /// `[min, max]` of `value`: degrees for a hinge, metres for a slider (`[0, 0]` fixed).
+    pub limits: [f32; 2],
+    /// The current value, within `limits` (0 for a fixed joint).
+    pub value: f32,
+    /// The parent's anchor the joint is at (a library manifest's anchor name), if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<String>,
+    /// The object's own anchor the joint is at, if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub child_anchor: Option<String>,
+}
+
+impl Joint {
+    /// A fixed joint.
+    pub fn fixed() -> Joint {
+        Joint {
+            kind: JointKind::Fixed,
+            axis: Vec3::Y,
+            limits: [0.0, 0.0],
+            value: 0.0,
+            anchor: None,
+            child_anchor: None,
+        }
+    }
+
+    /// Checks the joint's fields against its kind (a unit finite axis; finite limits
+    /// `min ≤ max` within ±[`HINGE_RANGE`] degrees or ±[`SLIDER_RANGE`] metres; the value
+    /// within them; a fixed joint has value 0) and normalises the axis. The error is one
+    /// sentence.
+    pub fn validate(&mut self) -> Result<(), String> {
+        let kind = self.kind.as_str();
+        if self.kind == JointKind::Fixed {
+            if self.value != 0.0 {
+                return Err(format!("a fixed joint has no value (got {})", self.value));
+            }
+            self.axis = Vec3::Y;
+            self.limits = [0.0, 0.0];
+            return Ok(());
+        }
+        let length = self.axis.length();
+        if !(length.is_finite() && length > 1e-6) {
+            return Err(format!(
+                "the {kind}'s axis {:?} is not a direction",
+                self.axis.to_array()
+            ));
+        }
+        self.axis /= length;
+        let [min, max] = self.limits;
+        let bound = match self.kind {
+            JointKind::Hinge => HINGE_RANGE,
+            _ => SLIDER_RANGE,
+        };
+        let unit = self.kind.unit();
+        if !(min.is_finite() && max.is_finite() && min <= max && min >= -bound && max <= bound) {
+            return Err(format!(
+                "the {kind}'s limits [{min}, {max}] must be min ≤ max within ±{bound} {unit}"
+            ));
+        }
+        self.check_value(self.value)
+    }
+
+    /// Whether `value` is within the limits (the error says them).
+    pub fn check_value(&self, value: f32) -> Result<(), String> {
+        let [min, max] = self.limits;
+        if !(value.is_finite() && value >= min && value <= max) {
+            let unit = self.kind.unit();
+            return Err(match self.kind {
+                JointKind::Fixed => format!("a fixed joint does not move (asked for {value})"),
+                kind => format!(
+                    "{value} {unit} is beyond the {}'s limits [{min}, {max}] {unit}",
+                    kind.as_str()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The transform `transform` (the object's at this joint's `value`) becomes when the
+    /// value is `to` (see [`Joint`] for the convention).
+    pub fn moved(&self, transform: &Transform, to: f32) -> Transform {
+        let delta = to - self.value;
+        let mut t = *transform;
+        match self.kind {
+            JointKind::Fixed => {}
+            JointKind::Hinge => {
+                let turn = Quat::from_axis_angle(self.axis, delta.to_radians());
+                t.rotation = (turn * t.rotation).normalize();
+            }
+            JointKind::Slider => t.translation += self.axis * delta,
+        }
+        t
+    }
+
+    /// The `info` strings that declare this joint, in a fixed order.
+    pub fn info_strings(&self) -> Vec<String> {
+        let mut out = vec![format!("provis:joint={}", self.kind.as_str())];
+        if self.kind != JointKind::Fixed {
+            let [x, y, z] = self.axis.to_array();
+            out.push(format!("provis:joint-axis={x} {y} {z}"));
+            out.push(format!(
+                "provis:joint-limits={} {}",
+                self.limits[0], self.limits[1]
+            ));
+            out.push(format!("provis:joint-value={}", self.value));
+        }
+        if let Some(a) = &self.anchor {
+            out.push(format!("provis:joint-anchor={a}"));
+        }
+        if let Some(a) = &self.child_anchor {
+            out.push(format!("provis:joint-child-anchor={a}"));
+        }
+        out
+    }
+}
+
 /// One uniquely named object in the tree.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Object {
@@ -354,6 +526,10 @@ pub struct Object {
     /// (VRML `Transform`) whose children hold a `WorldInfo` with `provis:component=…` keys.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub component: Option<Component>,
+    /// The mechanical link to the parent when this object is a moving part (a group, VRML
+    /// `Transform`, with `provis:joint=…` keys; see [`Joint`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<Joint>,
 }
 
 impl Object {
@@ -373,6 +549,7 @@ impl Object {
             source_type: source_type.into(),
             defined_at: None,
             component: None,
+            joint: None,
         }
     }
 
@@ -385,6 +562,12 @@ impl Object {
     /// The same object with component data `c` (see [`Component`]).
     pub fn with_component(mut self, c: Component) -> Object {
         self.component = Some(c);
+        self
+    }
+
+    /// The same object with joint `j` (see [`Joint`]).
+    pub fn with_joint(mut self, j: Joint) -> Object {
+        self.joint = Some(j);
         self
     }
 

@@ -104,6 +104,26 @@ pub enum Modification {
         /// What to change.
         patch: LightPatch,
     },
+    /// Moves a named object, with its subtree, under another parent (as its last child)
+    /// with a new local transform: a mechanical link made or undone. The new parent may not
+    /// be the object or one of its descendants. The object is reported changed (a move).
+    Reparent {
+        /// The object's name.
+        object: String,
+        /// The new parent's name.
+        parent: String,
+        /// The object's new `parent_from_local` transform.
+        transform: Transform,
+    },
+    /// Sets (or clears, with `None`) the joint of a named group object (see [`Joint`]): the
+    /// joint's data only; the transform that goes with a new value is a `SetTransform`
+    /// (see [`Joint::moved`]). Not a change of geometry: nothing is reported changed.
+    SetJoint {
+        /// The object's name.
+        object: String,
+        /// The joint, validated (and its axis normalised) when applied.
+        joint: Option<Joint>,
+    },
 }
 
 /// What an applied batch changed.
@@ -330,6 +350,64 @@ impl Scene {
                     o.kind = ObjectKind::Light(light);
                 }
                 changes.changed.insert(id);
+            }
+            Modification::Reparent {
+                object,
+                parent,
+                transform,
+            } => {
+                let id = self.lookup(object)?;
+                let new_parent = self.lookup(parent)?;
+                if id == self.root {
+                    return Err(Error::msg("the root object cannot be re-parented"));
+                }
+                if self.subtree(id).contains(&new_parent) {
+                    return Err(Error::msg(format!(
+                        "cannot put '{object}' under '{parent}': '{parent}' is '{object}' or inside it"
+                    )));
+                }
+                check_transform(transform)?;
+                let old_parent = self.get(id).and_then(|o| o.parent);
+                if let Some(old) = old_parent {
+                    self.save_slot(old, journal);
+                    if let Some(p) = self.get_mut(old) {
+                        p.children.retain(|&c| c != id);
+                    }
+                }
+                self.save_slot(new_parent, journal);
+                if let Some(p) = self.get_mut(new_parent) {
+                    p.children.push(id);
+                }
+                self.save_slot(id, journal);
+                if let Some(o) = self.get_mut(id) {
+                    o.parent = Some(new_parent);
+                    o.transform = *transform;
+                }
+                changes.changed.insert(id);
+            }
+            Modification::SetJoint { object, joint } => {
+                let id = self.lookup(object)?;
+                if id == self.root {
+                    return Err(Error::msg("the root object has no parent to be linked to"));
+                }
+                let joint = match joint {
+                    Some(j) => {
+                        if !matches!(self.get(id).map(|o| &o.kind), Some(ObjectKind::Group)) {
+                            return Err(Error::msg(format!(
+                                "'{object}' is not a group: only a group (a Transform) takes a joint"
+                            )));
+                        }
+                        let mut j = j.clone();
+                        j.validate()
+                            .map_err(|e| Error::msg(format!("joint of '{object}': {e}")))?;
+                        Some(j)
+                    }
+                    None => None,
+                };
+                self.save_slot(id, journal);
+                if let Some(o) = self.get_mut(id) {
+                    o.joint = joint;
+                }
             }
         }
         Ok(())

@@ -60,6 +60,15 @@
 //! [`Object::component`]. A bad value is left out with a `bad-setting` warning at its
 //! `info` field; component keys anywhere else give `misplaced-setting`.
 //!
+//! The joint keys ([`JOINT_KEYS`]: `provis:joint=fixed|hinge|slider`, `joint-axis=x y z`,
+//! `joint-limits=min max`, `joint-value=v`, `joint-anchor=NAME`, `joint-child-anchor=NAME`)
+//! among a `Transform`'s children make it a moving part linked to its parent: its object's
+//! [`Object::joint`] (the motion convention is [`Joint`]'s). The axis is normalised; a
+//! joint-value left out is 0 (or the limit nearest to it). A key that does not parse, a
+//! hinge or slider without an axis or limits, limits out of range or joint keys without
+//! `provis:joint` give `bad-setting` at the `info` field and no joint; a value beyond the
+//! limits gives `bad-setting` and the default value. Elsewhere: `misplaced-setting`.
+//!
 //! # Materials and units (DESIGN §4)
 //!
 //! `WorldInfo { info [ "provis:emission-scale=S" "provis:light-flux-scale=F"
@@ -97,6 +106,16 @@ use crate::tessellate::{
 
 /// The `WorldInfo` keys of a component instance (see [`Component`], `docs/components.md`).
 pub const COMPONENT_KEYS: &[&str] = &["component", "mass-kg", "power-w", "flux-lm", "photometry"];
+
+/// The `WorldInfo` keys of a moving part's joint (see [`Joint`], `docs/components.md`).
+pub const JOINT_KEYS: &[&str] = &[
+    "joint",
+    "joint-axis",
+    "joint-limits",
+    "joint-value",
+    "joint-anchor",
+    "joint-child-anchor",
+];
 
 /// Highest reflectance kept; larger `diffuseColor` components are clamped to this.
 pub const MAX_REFLECTANCE: f32 = 0.99;
@@ -352,11 +371,16 @@ impl<'o> Importer<'o> {
             "emission-scale" => &mut self.scene.units.emission_scale,
             "light-flux-scale" => &mut self.scene.units.light_flux_scale,
             "directional-illuminance" => &mut self.scene.units.directional_illuminance,
-            k if COMPONENT_KEYS.contains(&k) => {
+            k if COMPONENT_KEYS.contains(&k) || JOINT_KEYS.contains(&k) => {
                 if !in_transform {
+                    let what = if JOINT_KEYS.contains(&k) {
+                        "a moving part's joint"
+                    } else {
+                        "a component"
+                    };
                     self.scene.warn(
                         "misplaced-setting",
-                        format!("WorldInfo setting 'provis:{k}' describes a component: expected it among the children of a DEF-named Transform; ignored"),
+                        format!("WorldInfo setting 'provis:{k}' describes {what}: expected it among the children of a DEF-named Transform; ignored"),
                         at,
                     );
                 }
@@ -365,7 +389,7 @@ impl<'o> Importer<'o> {
             other => {
                 self.scene.warn(
                     "unknown-setting",
-                    format!("WorldInfo setting 'provis:{other}' is unknown; expected emission-scale, light-flux-scale, directional-illuminance or, inside a Transform, {}", COMPONENT_KEYS.join(", ")),
+                    format!("WorldInfo setting 'provis:{other}' is unknown; expected emission-scale, light-flux-scale, directional-illuminance or, inside a Transform, {} or {}", COMPONENT_KEYS.join(", "), JOINT_KEYS.join(", ")),
                     at,
                 );
                 return;
@@ -440,6 +464,142 @@ impl<'o> Importer<'o> {
             }
         }
         (!c.is_empty()).then_some(c)
+    }
+
+    /// The joint of a `Transform` (see [`Joint`] and the module documentation): the joint
+    /// keys of the `WorldInfo` nodes among its `children`. `None` when no joint key is set
+    /// or the joint is refused (with a `bad-setting` warning).
+    fn joint(&mut self, ctx: &Ctx<'_>, children: &[NodeRef]) -> Option<Joint> {
+        let mut kind = None;
+        let mut axis = None;
+        let mut limits = None;
+        let mut value = None;
+        let mut anchor = None;
+        let mut child_anchor = None;
+        let mut any = false;
+        let mut at = None;
+        for w in children.iter().filter(|n| n.type_name == "WorldInfo") {
+            let here = locate(ctx.sources, w.field_origin("info"));
+            for info in w.mfstring("info") {
+                let info = info.trim();
+                let Some((key, v)) = info.strip_prefix("provis:").and_then(|s| s.split_once('='))
+                else {
+                    continue;
+                };
+                let (key, v) = (key.trim(), v.trim());
+                if !JOINT_KEYS.contains(&key) {
+                    continue;
+                }
+                any = true;
+                at = here.clone();
+                let numbers: Option<Vec<f32>> = v
+                    .split_whitespace()
+                    .map(|x| x.parse::<f32>().ok().filter(|x| x.is_finite()))
+                    .collect();
+                let numbers = |n: usize| numbers.clone().filter(|v| v.len() == n);
+                let ok = match key {
+                    "joint" => {
+                        kind = match v {
+                            "fixed" => Some(JointKind::Fixed),
+                            "hinge" => Some(JointKind::Hinge),
+                            "slider" => Some(JointKind::Slider),
+                            _ => None,
+                        };
+                        kind.is_some()
+                    }
+                    "joint-axis" => {
+                        axis = numbers(3).map(|v| Vec3::new(v[0], v[1], v[2]));
+                        axis.is_some()
+                    }
+                    "joint-limits" => {
+                        limits = numbers(2).map(|v| [v[0], v[1]]);
+                        limits.is_some()
+                    }
+                    "joint-value" => {
+                        value = numbers(1).map(|v| v[0]);
+                        value.is_some()
+                    }
+                    _ if v.is_empty() => false,
+                    "joint-anchor" => {
+                        anchor = Some(v.to_string());
+                        true
+                    }
+                    _ => {
+                        child_anchor = Some(v.to_string());
+                        true
+                    }
+                };
+                if !ok {
+                    let expected = match key {
+                        "joint" => "fixed, hinge or slider",
+                        "joint-axis" => "three numbers (x y z)",
+                        "joint-limits" => "two numbers (min max)",
+                        "joint-value" => "a number",
+                        _ => "an anchor name",
+                    };
+                    self.scene.warn(
+                        "bad-setting",
+                        format!("WorldInfo setting '{info}': expected {expected} after '='; the joint is ignored"),
+                        here.clone(),
+                    );
+                    return None;
+                }
+            }
+        }
+        if !any {
+            return None;
+        }
+        let refuse = |scene: &mut Scene, message: String| {
+            scene.warn("bad-setting", message, at.clone());
+            None
+        };
+        let Some(kind) = kind else {
+            return refuse(
+                &mut self.scene,
+                "joint keys without 'provis:joint=fixed|hinge|slider'; the joint is ignored".into(),
+            );
+        };
+        let mut joint = Joint {
+            kind,
+            child_anchor,
+            anchor,
+            ..Joint::fixed()
+        };
+        if kind != JointKind::Fixed {
+            let (Some(a), Some(l)) = (axis, limits) else {
+                return refuse(
+                    &mut self.scene,
+                    format!(
+                        "a {} joint needs 'provis:joint-axis=x y z' and 'provis:joint-limits=min max'; the joint is ignored",
+                        kind.as_str()
+                    ),
+                );
+            };
+            joint.axis = a;
+            joint.limits = l;
+            joint.value = 0.0f32.clamp(l[0], l[1].max(l[0]));
+        } else if axis.is_some() || limits.is_some() || value.is_some_and(|v| v != 0.0) {
+            return refuse(
+                &mut self.scene,
+                "a fixed joint takes no joint-axis, joint-limits or joint-value; the joint is ignored".into(),
+            );
+        }
+        if let Err(e) = joint.validate() {
+            return refuse(&mut self.scene, format!("{e}; the joint is ignored"));
+        }
+        if let Some(v) = value {
+            match joint.check_value(v) {
+                Ok(()) => joint.value = v,
+                Err(e) => {
+                    self.scene.warn(
+                        "bad-setting",
+                        format!("joint-value: {e}; the joint is at {} instead", joint.value),
+                        at.clone(),
+                    );
+                }
+            }
+        }
+        Some(joint)
     }
 
     /// Carries the reader's warnings over.
@@ -606,8 +766,10 @@ impl<'o> Importer<'o> {
                 };
                 let id = self.add_object(ctx, parent, node, ObjectKind::Group, t)?;
                 let component = self.component(ctx, node.mfnode("children"));
+                let joint = self.joint(ctx, node.mfnode("children"));
                 if let Some(o) = self.scene.get_mut(id) {
                     o.component = component;
+                    o.joint = joint;
                 }
                 self.children(&child_ctx, id, node.mfnode("children"))?;
                 id

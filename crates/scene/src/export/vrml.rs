@@ -3,7 +3,8 @@
 //! after, lights and viewpoints as their VRML nodes, and a `WorldInfo` carrying the
 //! photometric scales (DESIGN §4) so that reading the file back gives the same exitances,
 //! fluxes and illuminances. A component instance's keys ([`Component`]) are written back as
-//! a `WorldInfo` among its `Transform`'s children.
+//! a `WorldInfo` among its `Transform`'s children, and so is a moving part's joint
+//! ([`Joint`]). The nesting of the objects is the nesting of the `Transform`s.
 //!
 //! Scales are chosen so that every authored value stays in VRML's ranges (colours and
 //! intensities ≤ 1): MGF emitters of 1000 lm/m² or more get a larger emission scale.
@@ -112,6 +113,12 @@ impl Writer<'_> {
             if let Some(c) = o.component.as_ref().filter(|c| !c.is_empty()) {
                 // The component keys, read back by the importer (docs/components.md).
                 let info: Vec<String> = c.info_strings().iter().map(|i| string(i)).collect();
+                self.indent(depth + 2);
+                let _ = writeln!(self.out, "WorldInfo {{ info [ {} ] }}", info.join(" "));
+            }
+            if let Some(j) = o.joint.as_ref().filter(|_| o.kind == ObjectKind::Group) {
+                // The joint keys, read back by the importer (docs/components.md).
+                let info: Vec<String> = j.info_strings().iter().map(|i| string(i)).collect();
                 self.indent(depth + 2);
                 let _ = writeln!(self.out, "WorldInfo {{ info [ {} ] }}", info.join(" "));
             }

@@ -8,6 +8,8 @@
 //! | `SetLight` | `SetLight` with the old switch, intensity, colour and the geometry of its kind |
 //! | `Remove` | `AddSubtree` of a copy of the removed subtree under its old parent (names kept; it comes back as the parent's last child) |
 //! | `AddSubtree` | `Remove` of each added top object |
+//! | `Reparent` | `Reparent` under the old parent with the old transform (it comes back as the parent's last child) |
+//! | `SetJoint` | `SetJoint` to the old joint (or none) |
 //!
 //! The inverses come in reverse order. Whether an inverse still applies later (the object
 //! may have been removed since) is for [`Scene::apply`], which is transactional, to say.
@@ -106,6 +108,27 @@ impl Scene {
                         parent: parent.name.clone(),
                         subtree: Box::new(self.fragment(id)),
                     });
+                }
+                Modification::Reparent { object, .. } => {
+                    let Some(o) = self.find(object).and_then(|id| self.get(id)) else {
+                        continue;
+                    };
+                    let Some(parent) = o.parent.and_then(|p| self.get(p)) else {
+                        continue;
+                    };
+                    out.push(Modification::Reparent {
+                        object: object.clone(),
+                        parent: parent.name.clone(),
+                        transform: o.transform,
+                    });
+                }
+                Modification::SetJoint { object, .. } => {
+                    if let Some(o) = self.find(object).and_then(|id| self.get(id)) {
+                        out.push(Modification::SetJoint {
+                            object: object.clone(),
+                            joint: o.joint.clone(),
+                        });
+                    }
                 }
                 Modification::AddSubtree { subtree, .. } => {
                     // Removed in the reverse of the order they were added.

@@ -19,6 +19,7 @@ fn office() -> Scene {
         source_type: "Transform".into(),
         defined_at: None,
         component: None,
+        joint: None,
     };
     let quad = Mesh {
         positions: vec![
@@ -313,6 +314,34 @@ fn arb_modification() -> impl Strategy<Value = Modification> {
                 ..Default::default()
             },
         }),
+        (names.clone(), names.clone(), -2.0f32..2.0).prop_map(|(o, p, x)| {
+            Modification::Reparent {
+                object: o.into(),
+                parent: p.into(),
+                transform: Transform::from_translation(Vec3::new(x, 0.5, 0.0)),
+            }
+        }),
+        (names.clone(), 0usize..4, -100.0f32..100.0).prop_map(|(o, k, v)| {
+            let joint = match k {
+                0 => None,
+                1 => Some(Joint::fixed()),
+                kind => Some(Joint {
+                    kind: if kind == 2 {
+                        JointKind::Hinge
+                    } else {
+                        JointKind::Slider
+                    },
+                    axis: Vec3::new(0.0, 2.0, 0.0),
+                    limits: [-90.0, 90.0],
+                    value: v,
+                    ..Joint::fixed()
+                }),
+            };
+            Modification::SetJoint {
+                object: o.into(),
+                joint,
+            }
+        }),
         (names, prop::sample::select(vec!["Chair", "Extra", "Desk"])).prop_map(|(p, child)| {
             let mut frag = Scene::new("f");
             let m = frag.add_material(Material::default());
@@ -331,6 +360,7 @@ fn arb_modification() -> impl Strategy<Value = Modification> {
                     source_type: "Shape".into(),
                     defined_at: None,
                     component: None,
+                    joint: None,
                 },
             );
             Modification::AddSubtree {
@@ -443,7 +473,10 @@ fn signature(s: &Scene) -> Vec<String> {
                 }
                 other => format!("{other:?}"),
             };
-            format!("{} {parent:?} {:?} {kind}", o.name, o.transform)
+            format!(
+                "{} {parent:?} {:?} {kind} {:?}",
+                o.name, o.transform, o.joint
+            )
         })
         .collect();
     out.sort();
