@@ -40,6 +40,10 @@ pub(super) struct AnchorToml {
     #[serde(default = "identity")]
     pub orientation: [f64; 4],
     pub links: Vec<Link>,
+    /// The model's DEF-named Transform that moves at this anchor (a component's own
+    /// mechanism: a door leaf, a drawer).
+    #[serde(default)]
+    pub part: Option<Spanned<String>>,
 }
 
 fn identity() -> [f64; 4] {

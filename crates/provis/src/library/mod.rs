@@ -79,6 +79,10 @@ pub struct Anchor {
     pub orientation: [f64; 4],
     /// What links it accepts (at least one).
     pub links: Vec<Link>,
+    /// The model's DEF-named `Transform` that moves at this anchor, when the anchor is
+    /// one of the component's own mechanisms (its joint keys agree with the link).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub part: Option<String>,
 }
 
 /// Why a component cannot be used: the file, the place in it when known, the reason.
@@ -249,6 +253,7 @@ pub fn read_component(folder: &Path) -> Result<Component, Error> {
     }
 
     let mut anchors = Vec::new();
+    let mut parts = Vec::new();
     for (name, anchor) in std::mem::take(&mut m.anchors) {
         let start = anchor.span().start;
         let a = anchor.into_inner();
@@ -283,11 +288,15 @@ pub fn read_component(folder: &Path) -> Result<Component, Error> {
         for link in &mut links {
             link.validate().map_err(&bad)?;
         }
+        if let Some(part) = &a.part {
+            parts.push((anchors.len(), part.span().start));
+        }
         anchors.push(Anchor {
             name,
             position: a.position,
             orientation: [x / axis_length, y / axis_length, z / axis_length, angle],
             links,
+            part: a.part.map(|p| p.into_inner()),
         });
     }
     if anchors.is_empty() {
@@ -297,7 +306,7 @@ pub fn read_component(folder: &Path) -> Result<Component, Error> {
         ));
     }
 
-    let lods = check_model(
+    let (lods, scene, root) = check_model(
         &model,
         &m,
         &|key: &str| {
@@ -311,6 +320,9 @@ pub fn read_component(folder: &Path) -> Result<Component, Error> {
         },
         &path,
     )?;
+    for (k, offset) in parts {
+        check_part(&scene, root, &anchors[k]).map_err(|e| err(offset, e))?;
+    }
 
     Ok(Component {
         id,
@@ -330,13 +342,14 @@ pub fn read_component(folder: &Path) -> Result<Component, Error> {
 
 /// Loads the model with the scene reader and checks it against the manifest: one component
 /// instance whose keys agree, an `LOD` of at least two levels, and for a luminaire rated in
-/// lumens lights whose flux is the rating (±1 %). Returns the number of LOD levels.
+/// lumens lights whose flux is the rating (±1 %). Returns the number of LOD levels, the
+/// model and its instance.
 fn check_model(
     model: &Path,
     m: &ManifestToml,
     key_at: &dyn Fn(&str) -> Option<(usize, usize)>,
     manifest: &Path,
-) -> Result<usize, Error> {
+) -> Result<(usize, scene::Scene, scene::ObjectId), Error> {
     let scene = scene::load(model).map_err(|e| {
         let message = if e.rendered.is_empty() {
             e.to_string()
@@ -461,7 +474,84 @@ fn check_model(
         }
         _ => {}
     }
-    Ok(lods)
+    let root = *root;
+    Ok((lods, scene, root))
+}
+
+/// Checks an anchor's `part` against the model: a group of that name inside the instance
+/// `root`, whose joint keys give a link the anchor accepts — same kind, the same axis (in
+/// the component's frame, within 10⁻³), the same limits (within 10⁻³) — and whose pivot
+/// (`translation + center`, in the component's frame) is the anchor's position (within
+/// 1 mm).
+fn check_part(scene: &scene::Scene, root: scene::ObjectId, anchor: &Anchor) -> Result<(), String> {
+    let Some(part) = anchor.part.as_deref() else {
+        return Ok(());
+    };
+    let at = format!("anchor {}: part = {part:?}", anchor.name);
+    let id = scene
+        .find(part)
+        .filter(|id| scene.subtree(root).contains(id))
+        .ok_or_else(|| format!("{at}: the model has no object of that name in its instance"))?;
+    let o = scene
+        .get(id)
+        .ok_or_else(|| format!("{at}: no such object"))?;
+    let Some(joint) = &o.joint else {
+        return Err(format!(
+            "{at}: the model's {part} has no joint (provis:joint=… in a WorldInfo among its children)"
+        ));
+    };
+    let kind = match joint.kind {
+        scene::JointKind::Fixed => LinkKind::Fixed,
+        scene::JointKind::Hinge => LinkKind::Hinge,
+        scene::JointKind::Slider => LinkKind::Slider,
+    };
+    let Some(link) = anchor.links.iter().find(|l| l.kind == kind) else {
+        return Err(format!(
+            "{at}: the model's {part} is a {} joint, which the anchor does not accept",
+            joint.kind.as_str()
+        ));
+    };
+    // From the part's parent to the component's frame.
+    let component_from_root = scene.world_transform(root).inverse();
+    let component_from_parent = o.parent.map_or(glam::Mat4::IDENTITY, |p| {
+        component_from_root * scene.world_transform(p)
+    });
+    let axis = component_from_parent
+        .transform_vector3(joint.axis)
+        .normalize();
+    let [x, y, z, angle] = anchor.orientation;
+    let frame = glam::DQuat::from_axis_angle(glam::DVec3::new(x, y, z), angle);
+    let link_axis = link
+        .axis
+        .map(|a| (frame * glam::DVec3::from(a)).as_vec3())
+        .unwrap_or(axis);
+    if !axis.abs_diff_eq(link_axis, 1e-3) {
+        return Err(format!(
+            "{at}: the model's joint axis is {:?} in the component's frame, the link's {:?}",
+            axis.to_array(),
+            link_axis.to_array()
+        ));
+    }
+    let limits = link.limits.unwrap_or([0.0, 0.0]);
+    if (joint.limits[0] as f64 - limits[0]).abs() > 1e-3
+        || (joint.limits[1] as f64 - limits[1]).abs() > 1e-3
+    {
+        return Err(format!(
+            "{at}: the model's joint limits are {:?}, the link's {limits:?}",
+            joint.limits
+        ));
+    }
+    let pivot =
+        component_from_parent.transform_point3(o.transform.translation + o.transform.center);
+    let position = glam::DVec3::from(anchor.position).as_vec3();
+    if !pivot.abs_diff_eq(position, 1e-3) {
+        return Err(format!(
+            "{at}: the model's {part} turns or slides at {:?}, the anchor is at {:?}",
+            pivot.to_array(),
+            anchor.position
+        ));
+    }
+    Ok(())
 }
 
 /// The line and column at the end of a scene reader's `file:line:column`.

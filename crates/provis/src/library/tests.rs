@@ -369,3 +369,54 @@ fn a_model_without_lod_is_refused_at_its_instance() {
     assert_eq!(e.location.map(|l| l.0), Some(9), "{e}");
     assert!(e.message.contains("without warnings"), "{e}");
 }
+
+/// A scratch copy of the bundled `door-900` whose manifest's hinge anchor is `hinge` (the
+/// table's body) and the read's result.
+fn door_with(hinge: &str) -> Result<Component, Error> {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let root = std::env::temp_dir().join(format!("provis-door-{}-{k}", std::process::id()));
+    let dir = root.join("door-900");
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["door-900.wrl", "README.md"] {
+        std::fs::copy(bundled().join("door-900").join(f), dir.join(f)).unwrap();
+    }
+    let manifest = format!(
+        "id = \"door-900\"\nname = \"Door\"\ndocumentation = \"README.md\"\nmodel = \"door-900.wrl\"\nmass_kg = 35\n[anchors.hinge]\n{hinge}\n"
+    );
+    std::fs::write(dir.join(MANIFEST), manifest).unwrap();
+    let result = read_component(&dir);
+    let _ = std::fs::remove_dir_all(&root);
+    result
+}
+
+#[test]
+fn a_moving_part_agrees_with_its_anchor() {
+    let door = read_component(&bundled().join("door-900")).unwrap();
+    let hinge = door.anchors.iter().find(|a| a.name == "hinge").unwrap();
+    assert_eq!(hinge.part.as_deref(), Some("DoorLeaf"));
+    let good = "part = \"DoorLeaf\"\nposition = [-0.44, 0.008, 0]\nlinks = [{ kind = \"hinge\", axis = [0, 1, 0], limits = [0, 90] }]";
+    door_with(good).unwrap();
+    for (hinge, expected) in [
+        (good.replace("DoorLeaf", "Nope"), "no object of that name"),
+        (good.replace("DoorLeaf", "Door900"), "has no joint"),
+        (
+            good.replace("[0, 90]", "[0, 100]"),
+            "joint limits are [0.0, 90.0]",
+        ),
+        (
+            good.replace("axis = [0, 1, 0]", "axis = [1, 0, 0]"),
+            "joint axis",
+        ),
+        (good.replace("-0.44", "-0.40"), "turns or slides at"),
+        (
+            good.replace("\"hinge\", axis = [0, 1, 0], limits = [0, 90]", "\"fixed\""),
+            "does not accept",
+        ),
+    ] {
+        let e = door_with(&hinge).unwrap_err();
+        assert!(e.message.contains(expected), "{expected}: {}", e.message);
+        assert!(e.file.ends_with(MANIFEST), "{e}");
+        assert_eq!(e.location, Some((7, 8)), "at the part key: {e}");
+    }
+}

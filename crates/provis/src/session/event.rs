@@ -172,7 +172,7 @@ pub struct Accepted {
 }
 
 /// One object of the scene, for the viewer's outline.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObjectInfo {
     /// Unique name.
     pub name: String,
@@ -180,6 +180,11 @@ pub struct ObjectInfo {
     pub parent: Option<String>,
     /// For access rights.
     pub class: ObjectClass,
+    /// Its mechanical link to its parent, when it is a moving part or attached (kind,
+    /// axis in the parent's frame, limits, value, anchors): what a viewer drives with
+    /// `set-joint`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<scene::Joint>,
 }
 
 /// Everything a late joiner needs: the scene, textures, presence, leases, recent chat.

@@ -46,12 +46,15 @@
 #[doc(hidden)]
 pub mod drive;
 mod event;
+mod joints;
 mod lease;
 mod order;
 mod protection;
 mod stimuli;
 mod user;
 
+#[cfg(test)]
+mod joint_tests;
 #[cfg(test)]
 mod tests;
 
@@ -163,6 +166,8 @@ pub struct Session {
     cooldown: BTreeMap<(String, UserId), Millis>,
     /// Protection profiles by object name ([`Protection`]).
     profiles: BTreeMap<String, Protection>,
+    /// The anchors of library components, by component id ([`Session::add_anchors`]).
+    anchors: BTreeMap<String, Vec<crate::library::Anchor>>,
 }
 
 /// A change undo can invert: the batch applied and its inverse (computed before it).
@@ -231,6 +236,7 @@ impl Session {
             redo: HashMap::new(),
             cooldown: BTreeMap::new(),
             profiles: BTreeMap::new(),
+            anchors: BTreeMap::new(),
         }
     }
 
@@ -660,6 +666,7 @@ impl Session {
                     .get(&id)
                     .copied()
                     .unwrap_or_else(|| classify(&self.scene, &self.classes, id)),
+                joint: o.joint.clone(),
             })
             .collect();
         let vrml = if hidden.is_empty() {
@@ -720,7 +727,11 @@ impl Session {
                     .filter_map(|m| match m {
                         Modification::SetTransform { object, .. }
                         | Modification::SetLight { object, .. }
+                        | Modification::SetJoint { object, .. }
                         | Modification::Remove { object } => (!hidden(object)).then(|| m.clone()),
+                        Modification::Reparent { object, parent, .. } => {
+                            (!hidden(object) && !hidden(parent)).then(|| m.clone())
+                        }
                         Modification::SetMaterial { target, .. } => {
                             (!hidden(target)).then(|| m.clone())
                         }
@@ -833,7 +844,28 @@ impl Session {
         let verb = order.verb();
         let events = match order {
             Order::Move { object, transform } => {
+                self.check_free_to_move(&object)?;
                 let batch = vec![Modification::SetTransform { object, transform }];
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
+            Order::Attach {
+                object,
+                to,
+                anchor,
+                child_anchor,
+                kind,
+                value,
+            } => {
+                let batch =
+                    self.attach(&avatar, &object, &to, anchor, child_anchor, kind, value)?;
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
+            Order::Detach { object } => {
+                let batch = self.detach(&avatar, &object)?;
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
+            Order::SetJoint { object, value } => {
+                let batch = self.set_joint(&avatar, &object, value)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetMaterial { target, patch } => {
@@ -1031,6 +1063,30 @@ impl Session {
                 }
                 let id = self.lookup_as(avatar, object)?;
                 self.check_profile(avatar, id, Action::Remove)?;
+                self.check_lease(avatar, id, now)
+            }
+            Modification::Reparent { object, parent, .. } => {
+                // A link made or undone moves the object; what it goes under must allow a
+                // move too (its profile and leases), as must what it leaves (the lease on
+                // an ancestor covers it).
+                let id = self.lookup_as(avatar, object)?;
+                let to = self.lookup_as(avatar, parent)?;
+                let (right, what) = self.move_right(id);
+                if !avatar.role.can(right) {
+                    return Err(forbidden(avatar, what));
+                }
+                self.check_profile(avatar, id, Action::Move)?;
+                self.check_profile(avatar, to, Action::Move)?;
+                self.check_lease(avatar, id, now)?;
+                self.check_lease(avatar, to, now)
+            }
+            Modification::SetJoint { object, .. } => {
+                let id = self.lookup_as(avatar, object)?;
+                let (right, what) = self.move_right(id);
+                if !avatar.role.can(right) {
+                    return Err(forbidden(avatar, what));
+                }
+                self.check_profile(avatar, id, Action::Move)?;
                 self.check_lease(avatar, id, now)
             }
             Modification::AddSubtree { parent, .. } => {

@@ -1,6 +1,6 @@
 //! Orders users send to the session, and why one is refused.
 
-use scene::{LightPatch, MaterialPatch, Transform};
+use scene::{JointKind, LightPatch, MaterialPatch, Transform};
 use serde::{Deserialize, Serialize};
 use viper::Pose;
 
@@ -16,6 +16,42 @@ pub enum Order {
         object: String,
         /// Its new `parent_from_local` transform.
         transform: Transform,
+    },
+    /// Links `object` (the child, a group) to `to` (the parent): re-parents it under `to`
+    /// at the pose that makes the child's anchor frame coincide with the parent's anchor
+    /// frame, with a joint of a kind the parent's anchor accepts (`docs/protocol.md`).
+    /// Without `anchor`, the object keeps its world pose and the joint is fixed.
+    Attach {
+        /// The child.
+        object: String,
+        /// The parent.
+        to: String,
+        /// The parent's anchor (its component's manifest's).
+        #[serde(default)]
+        anchor: Option<String>,
+        /// The child's anchor (default: its `base`, when it has one; else its origin).
+        #[serde(default)]
+        child_anchor: Option<String>,
+        /// The joint's kind (default: the first link the parent's anchor accepts).
+        #[serde(default)]
+        kind: Option<JointKind>,
+        /// The joint's starting value (default: 0, or the limit nearest to it).
+        #[serde(default)]
+        value: Option<f32>,
+    },
+    /// Undoes a link: the object goes under the nearest ancestor that is not (inside) a
+    /// component instance, keeping its world pose; its joint is removed.
+    Detach {
+        /// The child.
+        object: String,
+    },
+    /// Drives a hinge (degrees) or a slider (metres) to `value`, within its limits (beyond
+    /// them: `invalid`, nothing clamped).
+    SetJoint {
+        /// The moving part.
+        object: String,
+        /// The new value.
+        value: f32,
     },
     /// Changes a material, by material name or by shape-object name.
     SetMaterial {
@@ -122,6 +158,9 @@ impl Order {
     pub fn verb(&self) -> &'static str {
         match self {
             Order::Move { .. } => "move",
+            Order::Attach { .. } => "attach",
+            Order::Detach { .. } => "detach",
+            Order::SetJoint { .. } => "set-joint",
             Order::SetMaterial { .. } => "set-material",
             Order::SetLight { .. } => "set-light",
             Order::AddComponent { .. } => "add-component",

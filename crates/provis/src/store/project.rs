@@ -84,7 +84,9 @@ fn target(m: &Modification) -> String {
     match m {
         Modification::SetTransform { object, .. }
         | Modification::Remove { object }
-        | Modification::SetLight { object, .. } => object.clone(),
+        | Modification::SetLight { object, .. }
+        | Modification::Reparent { object, .. }
+        | Modification::SetJoint { object, .. } => object.clone(),
         Modification::SetMaterial { target, .. } => target.clone(),
         Modification::AddSubtree { subtree, .. } => subtree
             .get(subtree.root)
