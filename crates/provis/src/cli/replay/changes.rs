@@ -307,7 +307,12 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::SetMaterial { .. }
         | Order::SetLight { .. }
         | Order::Remove { .. }
-        | Order::Edit { .. } => None,
+        | Order::Edit { .. }
+        | Order::Detach { .. }
+        | Order::SetJoint { .. } => None,
+        // (Anchors come from the library, which replay does not load: an attach at an
+        // anchor is refused when applied; one without keeps the world pose.)
+        Order::Attach { .. } => None,
         Order::AddComponent { .. } => Some(
             "needs the session's component library, which replay does not load (add objects with an `edit` order, a modification tree)",
         ),
