@@ -129,6 +129,18 @@ async fn the_bundled_library_is_placed_listed_and_documented() {
             .expect("a reply");
         assert_eq!(reply["type"], "accepted", "{id}: {reply}");
     }
+    // The manifests' anchors reach the session: the lamp goes on the desk's top.
+    ana.order(
+        6,
+        json!({"type": "attach", "object": "desk-lamp", "to": "desk-1600", "anchor": "top"}),
+    )
+    .await
+    .unwrap();
+    let attached = ana
+        .recv_until(WAIT, |m| m["type"] == "accepted" || m["type"] == "error")
+        .await
+        .expect("a reply");
+    assert_eq!(attached["type"], "accepted", "{attached}");
     ana.order(5, place("no-such-thing", 0.0)).await.unwrap();
     let unknown = ana.recv_type("error", WAIT).await.expect("refused");
     assert_eq!(unknown["code"], "unknown-component", "{unknown}");

@@ -99,10 +99,12 @@ impl Stock {
         Ok(self.get(&id).expect("just added"))
     }
 
-    /// Puts component `id` (and its profile) in `session`'s library.
+    /// Puts component `id` (its model, its anchors for `attach`, its profile) in
+    /// `session`'s library.
     pub fn stock_one(&self, id: &str, session: &mut Session) {
         if let (Some(c), Some(model)) = (self.get(id), self.models.get(id)) {
             session.add_component(&c.id, model.clone());
+            session.add_anchors(&c.id, c.anchors.clone());
             if let Some(p) = &c.protection {
                 session.set_component_profile(&c.id, p.clone());
             }
