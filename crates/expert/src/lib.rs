@@ -10,11 +10,12 @@
 //! | `floor-load` | mass over footprint of each component standing on a floor | kg/m² |
 //! | `collision` | interpenetration between objects deeper than a tolerance | mm |
 //! | `support` | furniture or luminaire touching nothing and nested in nothing | mm (clearance) |
+//! | `clearance` | a door's or sash's swing, and the space in front of a door, free of furniture | ° reached, mm |
 //! | `task-illuminance` | maintained illuminance of each task area (EN 12464-1 grid) | lx |
 //! | `uniformity` | E_min / Ē of each task area | — |
 //!
 //! Each rule's equations and thresholds are documented in its module ([`power_budget`],
-//! [`floor_load`], [`collision`], [`support`], [`task_area`]); the lighting rules need the
+//! [`floor_load`], [`collision`], [`support`], [`clearance`], [`task_area`]); the lighting rules need the
 //! illuminance at points, which the caller gives ([`check_lit`], [`Illuminance`]); the geometry they share (items, convex
 //! pieces, contacts through `parry3d`) in the `model` module; the rules file in
 //! `docs/expert.md`.
@@ -34,6 +35,7 @@
 //! assert_eq!(report.passed, ["floor-load", "collision"]);
 //! ```
 
+pub mod clearance;
 pub mod collision;
 pub mod floor_load;
 mod model;
@@ -55,7 +57,13 @@ use scene::Scene;
 pub use task_area::Illuminance;
 
 /// The rule ids, in the order they run and report.
-pub const RULE_IDS: &[&str] = &["power-budget", "floor-load", "collision", "support"];
+pub const RULE_IDS: &[&str] = &[
+    "power-budget",
+    "floor-load",
+    "collision",
+    "support",
+    "clearance",
+];
 
 /// Checks `scene` against `rules`, classing objects by [`scene::class`] without overrides.
 pub fn check(scene: &Scene, rules: &Rules) -> Report {
@@ -92,6 +100,10 @@ pub fn check_with_classes(
         collision::check(&model, &rules.collision, depth),
     );
     outcome("support", support::check(&model, &rules.support));
+    outcome(
+        "clearance",
+        clearance::check(scene, overrides, &rules.clearance),
+    );
     report
 }
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::clearance::Clearance;
 use crate::report::Severity;
 use crate::task_area::{Lighting, TaskArea};
 
@@ -20,6 +21,8 @@ pub struct Rules {
     pub collision: Collision,
     /// `[support]`.
     pub support: Support,
+    /// `[clearance]`: door swings and the space in front of doors.
+    pub clearance: Clearance,
     /// `[lighting]`: the maintenance factor of the lighting rules.
     pub lighting: Lighting,
     /// `[[task-area]]`: the areas the lighting rules measure (none by default: the rules
@@ -160,6 +163,8 @@ impl Rules {
             ("floor-load.limit_kg_m2", self.floor_load.limit_kg_m2),
             ("collision.depth_mm", self.collision.depth_mm),
             ("support.gap_mm", self.support.gap_mm),
+            ("clearance.front_m", self.clearance.front_m),
+            ("clearance.tolerance_mm", self.clearance.tolerance_mm),
         ];
         if let Some(l) = self.power_budget.limit_w {
             limits.push(("power-budget.limit_w", l));

@@ -204,7 +204,7 @@ fn power_budget_project_wide() {
     );
     // Without a budget the rule is not run.
     let r = check(&s, &Rules::default());
-    assert_eq!(r.skipped.len(), 1);
+    assert_eq!(r.skipped.len(), 2, "and clearance: no door");
     assert_eq!(r.skipped[0].rule, "power-budget");
     assert!(!r.passed.contains(&"power-budget".to_string()));
 }
@@ -347,7 +347,7 @@ fn rules_default_when_absent_and_refuse_unknown_keys() {
             .iter()
             .map(|s| s.rule.as_str())
             .collect::<Vec<_>>(),
-        ["power-budget", "support"]
+        ["power-budget", "support", "clearance"]
     );
 }
 
