@@ -1,13 +1,15 @@
 // The Provis viewer: joins the session (docs/protocol.md), shows the scene with its
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
 // objects (leases, rights and protection profiles honoured), see the others' avatars, chat,
-// undo and redo, browse and restore the history, switch projects. This file wires the parts
-// together: the session's events to the world, the textures, the avatars, the selection
-// (selection.js), the gizmo (drag.js), the panels (panels.js), the protection section
-// (protection.js), the history (history.js), the reconnection (reconnect.js) and the
-// project's URLs (project.js).
+// undo and redo, browse and restore the history, switch projects, place components from the
+// library and type commands (the Constructeur). This file wires the parts together: the
+// session's events to the world, the textures, the avatars, the selection (selection.js), the
+// gizmo (drag.js), the panels (panels.js), the protection section (protection.js), the
+// history (history.js), the reconnection (reconnect.js), the project's URLs (project.js), the
+// library panel (library.js), the placements and moves (constructeur.js) and the command line
+// (commandline.js).
 import * as THREE from 'three';
-import { Session, fragmentObjects } from './session.js';
+import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
 import { World, frameBounds } from './world.js';
 import { Textures } from './textures.js';
@@ -20,6 +22,9 @@ import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 import { HistoryPanel, undoKeyAction } from './history.js';
 import { Project } from './project.js';
 import { ProtectionPanel } from './protection.js';
+import { LibraryPanel, componentOf } from './library.js';
+import { Constructeur, PlacementFields } from './constructeur.js';
+import { CommandLine } from './commandline.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -107,9 +112,118 @@ const selection = new Selection({
   showObject: (info) => {
     panels.showObject(info);
     protection.render(info ? info.name : null, info ? info.cls : null);
+    placementFields.show(info ? info.name : null, !!info && !info.blocked);
   },
   base: project.base,
+  claimClick: (ndc) => constructeur.click(ndc),
 });
+
+// --- the Constructeur: the library panel, placements, typed values, the command line -------
+const library = new LibraryPanel({
+  session,
+  box: document.getElementById('library-panel'),
+  base: project.base,
+  toast,
+  onPlace: (id) => constructeur.arm(id),
+});
+const placeHint = document.getElementById('place-hint');
+const constructeur = new Constructeur({
+  camera,
+  dom: renderer.domElement,
+  world,
+  session,
+  drag,
+  toast,
+  component: (id) => library.component(id),
+  onArmed: (id) => {
+    placeHint.hidden = !id;
+    placeHint.textContent = id ? `Click a floor or a desk top to place ${id} (Esc cancels).` : '';
+  },
+});
+const placementFields = new PlacementFields({ form: document.getElementById('object-place'), constructeur, toast });
+const commandLine = new CommandLine({
+  box: document.getElementById('command-bar'),
+  context: () => ({
+    objects: [...session.objects.keys()],
+    components: library.components.map((c) => c.id),
+    anchors: (name) => anchorsOf(name),
+  }),
+  run: (command) => runCommand(command),
+});
+
+/**
+ * The anchor names of `name` when it is a component instance (it, or its only child, carries
+ * `component`: the instance's group holds the model), else null.
+ */
+function anchorsOf(name) {
+  const id = componentOf(session.objects, name);
+  const entry = id ? library.component(id) : null;
+  return entry && Array.isArray(entry.anchors) ? entry.anchors.map((a) => a.name) : null;
+}
+
+/**
+ * Sends an order a server may not know (set-joint, attach): its refusal as malformed comes
+ * without the order's id, so the first such error while it is pending rejects it too.
+ */
+function orderOrMalformed(order) {
+  return new Promise((resolve, reject) => {
+    const onError = (msg) => {
+      if (msg.id != null) return;
+      session.off('error', onError);
+      reject(new OrderError(msg.code, msg.reason));
+    };
+    session.on('error', onError);
+    session.order(order).then(
+      (r) => {
+        session.off('error', onError);
+        resolve(r);
+      },
+      (e) => {
+        session.off('error', onError);
+        reject(e);
+      },
+    );
+  });
+}
+
+/** Runs a parsed command line (commandline.js): an order, or a placement or move to resolve. */
+async function runCommand(command) {
+  if (command.order) {
+    const o = command.order;
+    if (o.type === 'undo' || o.type === 'redo') return undoRedo(o.type);
+    try {
+      return await (o.type === 'set-joint' || o.type === 'attach' ? orderOrMalformed(o) : session.order(o));
+    } catch (e) {
+      toast(`${o.type} refused: ${e.reason || e.message}`);
+      throw e;
+    }
+  }
+  switch (command.action) {
+    case 'place':
+      if (!library.components.length) await library.load();
+      return constructeur.placeOn(command.component, command.on, command.x, command.z);
+    case 'move-by':
+      return constructeur.moveBy(command.object, command.delta);
+    case 'move-to':
+      return constructeur.moveTo(command.object, command.to);
+    case 'rotate':
+      return constructeur.rotateBy(command.object, command.degrees);
+    default:
+      throw new OrderError('invalid', `unknown command ${JSON.stringify(command)}`);
+  }
+}
+
+function toggleLibrary(open) {
+  const done = library.toggle(open);
+  document.getElementById('library-toggle').setAttribute('aria-pressed', String(library.open));
+  if (library.open) {
+    toggleHistory(false);
+    document.getElementById('library-panel').style.top = `${Math.round(document.getElementById('toolbar').getBoundingClientRect().bottom) + 8}px`;
+  }
+  return done;
+}
+document.getElementById('library-toggle').addEventListener('click', () => toggleLibrary());
+document.getElementById('library-panel').querySelector('.close').addEventListener('click', () => toggleLibrary(false));
 
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
@@ -197,6 +311,29 @@ const provis = {
   },
   /** Sets (a profile) or clears (null) an object's protection profile, the editor's path: resolves with the revision, rejects with the OrderError (toasted). */
   protect: (name, profile) => protection.protect(profile, name),
+  /** Opens (true), closes (false) or toggles the library panel; resolves once it loaded. */
+  showLibrary: (open) => toggleLibrary(open),
+  /** The library panel: open, state ('ok', 'error'…), the rows shown, the component whose documentation shows, whether this user may place, and why not. */
+  get library() {
+    return {
+      open: library.open,
+      state: library.state,
+      rows: library.rows.map((r) => ({ ...r })),
+      docsOf: library.docsOf,
+      canPlace: !!document.getElementById('library-panel').querySelector('button.place'),
+      why: document.getElementById('library-panel').querySelector('.library-why').textContent,
+    };
+  },
+  /** The placement: the component armed for the next click (or null), and the last placement ({component, parent, at, yaw, transform, revision} or {refused}). */
+  get placement() {
+    return { armed: constructeur.armed, last: constructeur.last };
+  },
+  /** Runs a command line (the bar's Enter): resolves with {line, ok, message}. */
+  command: (line) => commandLine.submit(line),
+  /** The command line: whether it is open, its hint, the lines run. */
+  get commandLine() {
+    return { open: commandLine.open, hint: commandLine.hint.textContent, log: commandLine.log.map((e) => ({ ...e })) };
+  },
   /** Resolves after the next rendered frame. */
   frame: () => new Promise((resolve) => frameWaiters.push(resolve)),
   avatarPosition: (id) => avatars.positionOf(id),
@@ -366,6 +503,7 @@ session.on('role-changed', () => {
   panels.showUsers();
   selection.refresh();
   historyPanel.render();
+  if (library.open) library.render();
 });
 session.on('chat', (b) => {
   provis.lastChat = b.line;
@@ -434,6 +572,7 @@ function undoRedo(type) {
 function toggleHistory(open) {
   const done = historyPanel.toggle(open);
   panels.showHistoryOpen(historyPanel.open);
+  if (historyPanel.open && library.open) toggleLibrary(false); // they take the same place
   return done;
 }
 
@@ -451,8 +590,12 @@ window.addEventListener('keydown', (e) => {
     const mode = e.code === 'KeyT' ? 'translate' : 'rotate';
     drag.setMode(mode);
     panels.showGizmoMode(mode);
+  } else if (e.key === '/') {
+    e.preventDefault();
+    commandLine.show();
   } else if (e.code === 'Escape') {
-    selection.select(null);
+    if (constructeur.armed) constructeur.cancel();
+    else selection.select(null);
   }
 });
 
@@ -521,6 +664,7 @@ async function start() {
   requestAnimationFrame(animate);
   try {
     await session.connect();
+    library.load(); // for the command line's ids and completion, beside the scene
     await loadScene();
     placeCamera();
     placeBesideOthers();

@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { canMove } from './session.js';
 import { sessionVerdict } from './protection.js';
+import { componentOf } from './library.js';
 
 const CLICK_SLOP_PX = 4; // a pointer that moved further between down and up dragged
 
@@ -54,6 +55,14 @@ export function moveHint({ role, cls, allowed, blocking, own, profile = null, na
   };
 }
 
+/**
+ * The documentation URL of object `name` under `base`: its library component's page
+ * (`docs/component/ID/`) for an instance, else the project's `docs/NAME`.
+ */
+export function objectDocs(base, name, component) {
+  return component ? `${base}docs/component/${encodeURIComponent(component)}/` : `${base}docs/${encodeURIComponent(name)}`;
+}
+
 /** The CSS-pixel rectangle {x, y, width, height} that `box` projects to, or null when empty. */
 export function screenRect(box, camera, width, height) {
   if (box.isEmpty()) return null;
@@ -86,8 +95,10 @@ export class Selection {
    * @param {import('./drag.js').Drag} o.drag whose gizmo goes on the selected object
    * @param {(info: object | null) => void} o.showObject renders the object panel
    * @param {string} [o.base] the project's base path (`/` or `/p/NAME/`, project.js)
+   * @param {(ndc: number[]) => boolean} [o.claimClick] a click at `ndc` (normalised device
+   *   coordinates) is someone else's (a placement armed): true, and it selects nothing
    */
-  constructor({ camera, dom, scene, world, session, drag, showObject, base = '/' }) {
+  constructor({ camera, dom, scene, world, session, drag, showObject, base = '/', claimClick = () => false }) {
     this.base = base;
     this.world = world;
     this.session = session;
@@ -111,6 +122,7 @@ export class Selection {
       if (moved > CLICK_SLOP_PX || drag.engaged) return;
       const rect = dom.getBoundingClientRect();
       const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
+      if (claimClick([ndc.x, ndc.y])) return;
       raycaster.setFromCamera(ndc, camera);
       const hits = raycaster.intersectObjects([...world.meshes.values()], false);
       if (!hits.length) {
@@ -168,7 +180,7 @@ export class Selection {
       path: world.ancestry(name).reverse().join(' › '),
       materials: [...materials],
       ...moveHint({ role: session.role, cls, allowed, blocking, own, profile, name }),
-      docs: `${this.base}docs/${encodeURIComponent(name)}`,
+      docs: objectDocs(this.base, name, componentOf(session.objects, name)),
     });
     this.updateBox();
   }

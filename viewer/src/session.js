@@ -116,8 +116,14 @@ export class Session {
     this.listeners.get(kind).push(fn);
   }
 
+  /** Unregisters `fn` for `kind` (registered with `on`). */
+  off(kind, fn) {
+    const list = this.listeners.get(kind);
+    if (list && list.includes(fn)) list.splice(list.indexOf(fn), 1);
+  }
+
   emit(kind, ...args) {
-    for (const fn of this.listeners.get(kind) || []) {
+    for (const fn of [...(this.listeners.get(kind) || [])]) {
       try {
         fn(...args);
       } catch (e) {

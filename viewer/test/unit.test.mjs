@@ -7,7 +7,9 @@
 // (inheritance, who passes a rule, the panel's rows, the editor's profile, the see rule); the session
 // under see rules (hidden events, an object hidden and shown again) and a drag whose object went;
 // the legend's visibility, a newcomer's start beside the others, the framing from bounds, the
-// gizmo's size near the viewport's edges.
+// gizmo's size near the viewport's edges; the Constructeur: the library panel's rows and who may
+// place, the surface test, the snapping, the parent rule, the transforms in the parent's frame,
+// the wall test, the typed values, and the command line's grammar and completion.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -17,7 +19,25 @@ import { backoffDelay, isDrop, connectionLabel, Reconnector, refusalMessage, BAC
 import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/history.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
-import { pickTarget, moveHint, screenRect } from '../src/selection.js';
+import { pickTarget, moveHint, screenRect, objectDocs } from '../src/selection.js';
+import { canAssemble, placeRefusal, quantity, libraryRows, componentOf } from '../src/library.js';
+import {
+  isStandable,
+  snapDegrees,
+  cameraYaw,
+  placementParent,
+  placementTransform,
+  movedTransform,
+  yawOf,
+  footprintBox,
+  isWallBox,
+  boxesOverlap,
+  wallInTheWay,
+  fieldValues,
+  readFields,
+  DEFAULT_FOOTPRINT,
+} from '../src/constructeur.js';
+import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
 import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
 import { clearStart } from '../src/avatars.js';
@@ -1108,4 +1128,292 @@ test("the gizmo shrinks near the viewport's edges so that its handles stay on sc
   assert.equal(gizmoSize([512, 350], 1024, 700, false), GIZMO_MIN_SIZE);
   assert.equal(gizmoSize(null, 1024, 700), GIZMO_MIN_SIZE);
   assert.equal(gizmoSize([512, 350], 0, 0), GIZMO_MIN_SIZE);
+});
+
+// --- the Constructeur ----------------------------------------------------------------------
+
+const LIBRARY = [
+  { id: 'floor-lamp', name: 'LED uplighter floor lamp, 3500 lm', mass_kg: 6, power_w: 30, flux_lm: 3500, documentation: 'docs/component/floor-lamp/' },
+  { id: 'desk-lamp', name: 'LED desk lamp 500 lm', mass_kg: 1.8, power_w: 6, flux_lm: 500, documentation: 'docs/component/desk-lamp/' },
+  { id: 'desk-1600', name: 'Office desk 1600 × 800', mass_kg: 32, power_w: 0, documentation: 'docs/component/desk-1600/' },
+  { id: 'pendant', name: 'Pendant', mass_kg: 2.8, power_w: 22, photometry: 'docs/component/pendant/p.ies', documentation: 'https://elsewhere.example/' },
+  { name: 'no id' },
+  null,
+];
+
+test('the library panel lists the components matching every word of the search, with their figures', () => {
+  assert.deepEqual(
+    libraryRows(LIBRARY, '', '/').map((r) => r.id),
+    ['floor-lamp', 'desk-lamp', 'desk-1600', 'pendant'],
+  );
+  const lamps = libraryRows(LIBRARY, 'LAMP', '/p/office/');
+  assert.deepEqual(lamps.map((r) => r.id), ['floor-lamp', 'desk-lamp']);
+  assert.deepEqual(lamps[0], { id: 'floor-lamp', name: 'LED uplighter floor lamp, 3500 lm', mass: '6 kg', power: '30 W', flux: '3500 lm', docs: '/p/office/docs/component/floor-lamp/' });
+  // By name words, in any order; by part of the id.
+  assert.deepEqual(libraryRows(LIBRARY, 'lm uplighter', '/').map((r) => r.id), ['floor-lamp']);
+  assert.deepEqual(libraryRows(LIBRARY, '1600', '/').map((r) => r.id), ['desk-1600']);
+  assert.deepEqual(libraryRows(LIBRARY, 'sofa', '/'), []);
+  const desk = libraryRows(LIBRARY, 'desk-1600', '/')[0];
+  assert.equal(desk.flux, '–');
+  const pendant = libraryRows(LIBRARY, 'pendant', '/')[0];
+  assert.equal(pendant.flux, 'photometry');
+  assert.equal(pendant.docs, null, 'an absolute documentation URL is not framed');
+  assert.equal(quantity(1.8, 'kg'), '1.8 kg');
+  assert.equal(quantity(2.345, 'kg'), '2.35 kg');
+  assert.equal(quantity(null, 'W'), '–');
+  assert.equal(quantity(NaN, 'W'), '–');
+  assert.deepEqual(libraryRows({ components: [] }, '', '/'), []);
+});
+
+test('designers and admins may place components; the others are told why not', () => {
+  assert.equal(canAssemble('designer'), true);
+  assert.equal(canAssemble('admin'), true);
+  assert.equal(canAssemble('participant'), false);
+  assert.equal(canAssemble('viewer'), false);
+  assert.equal(canAssemble(null), false);
+  assert.equal(placeRefusal('designer'), null);
+  assert.match(placeRefusal('viewer'), /viewer/);
+  assert.match(placeRefusal('participant'), /designers; your role is participant/);
+});
+
+test("an instance's documentation is its component's page, found on it or on its only child", () => {
+  const objects = new Map(
+    [
+      { name: 'world', parent: null },
+      { name: 'floor-lamp', parent: 'world' },
+      { name: 'FloorLamp', parent: 'floor-lamp', component: 'floor-lamp' },
+      { name: 'FloorLamp/LOD1', parent: 'FloorLamp' },
+      { name: 'Desk1', parent: 'world' },
+      { name: 'Desk1/Top', parent: 'Desk1' },
+      { name: 'Desk1/Legs', parent: 'Desk1' },
+    ].map((o) => [o.name, o]),
+  );
+  assert.equal(componentOf(objects, 'floor-lamp'), 'floor-lamp');
+  assert.equal(componentOf(objects, 'FloorLamp'), 'floor-lamp');
+  assert.equal(componentOf(objects, 'FloorLamp/LOD1'), null);
+  assert.equal(componentOf(objects, 'Desk1'), null, 'two children, neither an instance');
+  assert.equal(componentOf(objects, 'nothing'), null);
+  assert.equal(objectDocs('/p/office/', 'floor-lamp', 'floor-lamp'), '/p/office/docs/component/floor-lamp/');
+  assert.equal(objectDocs('/', 'Desk1', null), '/docs/Desk1');
+});
+
+test('a component stands on a surface facing up (within 45°), not on walls or ceilings', () => {
+  assert.equal(isStandable([0, 1, 0]), true);
+  const tilt = (deg) => [Math.sin((deg * Math.PI) / 180), Math.cos((deg * Math.PI) / 180), 0];
+  assert.equal(isStandable(tilt(30)), true);
+  assert.equal(isStandable(tilt(44)), true);
+  assert.equal(isStandable(tilt(46)), false);
+  assert.equal(isStandable([1, 0, 0]), false, 'a wall');
+  assert.equal(isStandable([0, -1, 0]), false, 'a ceiling');
+  assert.equal(isStandable([0, NaN, 0]), false);
+  assert.equal(isStandable(null), false);
+});
+
+test("rotations snap to 15°, and a placement takes the camera's yaw", () => {
+  assert.equal(snapDegrees(7.4), 0);
+  assert.equal(snapDegrees(7.6), 15);
+  assert.equal(snapDegrees(-7.6), -15);
+  assert.equal(snapDegrees(172), 165);
+  assert.equal(snapDegrees(-173), 180);
+  assert.equal(snapDegrees(361), 0);
+  assert.equal(snapDegrees(-359), 0);
+  assert.equal(snapDegrees(44, 45), 45);
+  assert.ok(Object.is(snapDegrees(-3), 0), 'no −0');
+  assert.equal(cameraYaw([0, 0, -1]), 0);
+  assert.ok(Object.is(cameraYaw([0, -0.5, -1]), 0));
+  assert.ok(Math.abs(cameraYaw([-1, 0, 0]) - 90) < 1e-9);
+  assert.ok(Math.abs(cameraYaw([1, -1, 0]) + 90) < 1e-9);
+  assert.ok(Math.abs(Math.abs(cameraYaw([0, 0, 1])) - 180) < 1e-9);
+  assert.equal(cameraYaw([0, -1, 0]), 0, 'looking straight down');
+  // The yaw of a node turned by R_Y(θ) is θ, and the camera looking along R_Y(θ)·(−Z) has yaw θ.
+  for (const deg of [0, 15, 90, -45, 135]) {
+    const q = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), (deg * Math.PI) / 180);
+    assert.ok(Math.abs(yawOf(q.toArray()) - deg) < 1e-9, `yaw of ${deg}°`);
+    const f = new THREE.Vector3(0, 0, -1).applyQuaternion(q);
+    assert.ok(Math.abs(cameraYaw(f.toArray()) - deg) < 1e-9, `camera yaw ${deg}°`);
+  }
+});
+
+test('the parent of a placement: the furniture holding the surface, or the root for a room', () => {
+  const classes = { world: 'luminaire', Room: 'structure', Floor: 'structure', Desk1: 'furniture', 'Desk1/Top': 'furniture', 'Desk1/Top/Shape1': 'furniture', Rug: 'furniture' };
+  const shapes = new Set(['Floor', 'Desk1/Top/Shape1', 'Rug']);
+  const parent = (ancestry) => placementParent(ancestry, (n) => classes[n], (n) => shapes.has(n));
+  assert.equal(parent(['Floor', 'Room', 'world']), 'world', 'a floor of the room: the root');
+  assert.equal(parent(['Desk1/Top/Shape1', 'Desk1/Top', 'Desk1', 'world']), 'Desk1', 'a desk top: the desk');
+  assert.equal(parent(['Rug', 'world']), 'world', 'a shape right under the root cannot hold anything');
+  assert.equal(parent(['world']), 'world');
+  assert.equal(parent([]), null);
+});
+
+function composeLocal(tr) {
+  return new THREE.Matrix4().compose(new THREE.Vector3().fromArray(tr.translation), new THREE.Quaternion().fromArray(tr.rotation), new THREE.Vector3().fromArray(tr.scale));
+}
+
+test("a placement's transform is in the parent's frame: parentWorld⁻¹ · world", () => {
+  const identity = new THREE.Matrix4().toArray();
+  const onFloor = placementTransform([1, 0, 3], 0, identity);
+  assert.deepEqual(onFloor, { translation: [1, 0, 3], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] });
+  // Under a desk at (2.2, 0, 1.6) turned 180°: the world point comes back through the desk.
+  const desk = new THREE.Matrix4().compose(new THREE.Vector3(2.2, 0, 1.6), new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), Math.PI), new THREE.Vector3(1, 1, 1));
+  const at = [2.5, 0.75, 1.4];
+  const tr = placementTransform(at, 30, desk.toArray());
+  assert.ok(Math.abs(tr.translation[0] - -0.3) < 1e-9 && Math.abs(tr.translation[1] - 0.75) < 1e-9 && Math.abs(tr.translation[2] - 0.2) < 1e-9, JSON.stringify(tr.translation));
+  const world = desk.clone().multiply(composeLocal(tr));
+  const p = new THREE.Vector3().setFromMatrixPosition(world);
+  assert.ok(p.distanceTo(new THREE.Vector3(...at)) < 1e-9);
+  const q = new THREE.Quaternion().setFromRotationMatrix(world);
+  assert.ok(Math.abs(yawOf(q.toArray()) - 30) < 1e-6, `world yaw ${yawOf(q.toArray())}`);
+  for (const v of [...tr.translation, ...tr.rotation]) assert.ok(Number.isFinite(v));
+  assert.ok(Math.abs(Math.hypot(...tr.rotation) - 1) < 1e-12);
+});
+
+test('a move by a world offset or to a world point, and a turn about world +Y, in the parent frame', () => {
+  const parent = new THREE.Matrix4().compose(new THREE.Vector3(1, 0, 0), new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), Math.PI / 2), new THREE.Vector3(1, 1, 1));
+  const current = { translation: [0.5, 0, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0.1, 0, 0] };
+  // The pivot (translation + centre = local (0.6, 0, 0)) is at world (1, 0, −0.6).
+  const pivot = new THREE.Vector3(0.6, 0, 0).applyMatrix4(parent);
+  assert.ok(pivot.distanceTo(new THREE.Vector3(1, 0, -0.6)) < 1e-12);
+  const moved = movedTransform(current, [pivot.x + 0.5, pivot.y, pivot.z], 0, parent.toArray());
+  // World +X is the parent's +Z (turned 90° about Y): the translation moves along local Z.
+  assert.ok(near(moved.translation, [0.5, 0, 0.5], 1e-9), JSON.stringify(moved.translation));
+  assert.deepEqual(moved.rotation, [0, 0, 0, 1], 'no turn: the rotation stays');
+  const turned = movedTransform(current, pivot.toArray(), 90, parent.toArray());
+  assert.ok(near(turned.translation, [0.5, 0, 0], 1e-9), 'a turn about the pivot keeps it in place');
+  const worldQ = new THREE.Quaternion().setFromRotationMatrix(parent).multiply(new THREE.Quaternion().fromArray(turned.rotation));
+  assert.ok(Math.abs(yawOf(worldQ.toArray()) - 180) < 1e-6 || Math.abs(yawOf(worldQ.toArray()) + 180) < 1e-6, `world yaw ${yawOf(worldQ.toArray())}`);
+});
+
+function near(a, b, eps) {
+  return a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) <= eps);
+}
+
+test("a footprint cutting a wall's box is refused; one beside it is not", () => {
+  const foot = footprintBox([1, 0, 3]);
+  assert.deepEqual(foot, { min: [0.7, 0.01, 2.7], max: [1.3, 1, 3.3] });
+  // Turned 90°, a 1.6 × 0.8 desk's footprint is 0.8 across X and 1.6 across Z.
+  const turned = footprintBox([2, 0.75, 2], [1.6, 0.8], 90, 0.5);
+  assert.ok(near(turned.min, [1.6, 0.76, 1.2], 1e-9) && near(turned.max, [2.4, 1.25, 2.8], 1e-9), JSON.stringify(turned));
+  assert.deepEqual(DEFAULT_FOOTPRINT, [0.6, 0.6]);
+  const westWall = { min: [0, 0, 0], max: [0, 3, 5] };
+  const floor = { min: [0, 0, 0], max: [6, 0, 5] };
+  const doorLeaf = { min: [0.02, 0, 3.8], max: [0.06, 2.1, 4.7] };
+  const deskTop = { min: [1.4, 0.72, 1.2], max: [3, 0.75, 2] };
+  const leg = { min: [1.4, 0, 1.2], max: [1.45, 0.72, 1.25] };
+  assert.equal(isWallBox(westWall), true);
+  assert.equal(isWallBox(doorLeaf), true);
+  assert.equal(isWallBox(floor), false);
+  assert.equal(isWallBox(deskTop), false);
+  assert.equal(isWallBox(leg), false, 'thin but low');
+  const walls = [{ name: 'WestWall', box: westWall }, { name: 'DoorLeaf', box: doorLeaf }];
+  assert.equal(wallInTheWay(footprintBox([0.2, 0, 2]), walls)?.name, 'WestWall');
+  assert.equal(wallInTheWay(footprintBox([0.35, 0, 4]), walls)?.name, 'DoorLeaf');
+  assert.equal(wallInTheWay(footprintBox([0.31, 0, 2]), walls), null, 'beside the wall');
+  assert.equal(wallInTheWay(footprintBox([1, 0, 3]), walls), null);
+  // Touching is not overlapping; the floor under a footprint is not in its way.
+  assert.equal(boxesOverlap({ min: [0, 0, 0], max: [1, 1, 1] }, { min: [1, 0, 0], max: [2, 1, 1] }), false);
+  assert.equal(boxesOverlap(footprintBox([1, 0, 3]), floor), false);
+});
+
+test("the object panel's typed values: world position and rotation about Y, read back strictly", () => {
+  assert.deepEqual(fieldValues([1.5, 1e-9, -3.25], 29.96), { x: '1.500', y: '0.000', z: '-3.250', yaw: '30.0' });
+  assert.deepEqual(fieldValues([-0.0001, 0, 0], -0.01), { x: '0.000', y: '0.000', z: '0.000', yaw: '0.0' });
+  assert.deepEqual(readFields({ x: '1.5', y: ' 0 ', z: '-3,25', yaw: '90' }), { to: [1.5, 0, -3.25], yaw: 90 });
+  assert.deepEqual(readFields({ x: '1e-1', y: '.5', z: '+2', yaw: '-45.5' }), { to: [0.1, 0.5, 2], yaw: -45.5 });
+  assert.match(readFields({ x: 'abc', y: '0', z: '0', yaw: '0' }).error, /x is not a number: 'abc'/);
+  assert.match(readFields({ x: '1', y: '', z: '0', yaw: '0' }).error, /y is not a number/);
+  assert.match(readFields({ x: '1', y: '0', z: '1e999', yaw: '0' }).error, /z is not a number/);
+  assert.match(readFields({ x: '1', y: '0', z: '0', yaw: '90°' }).error, /rotation is not a number/);
+});
+
+const CTX = {
+  objects: ['world', 'Room', 'Floor', 'Desk1', 'Desk1/Top', 'Chair1', 'Chair2', 'Door', 'floor-lamp', 'DeskLamp'],
+  components: ['floor-lamp', 'desk-lamp', 'desk-1600'],
+  anchors: (name) => ({ 'floor-lamp': ['base', 'socket'], Desk1: ['base', 'top'] })[name] ?? null,
+};
+
+test('the command line: every verb parses to an order or a placement/move to resolve', () => {
+  const ok = (line) => {
+    const r = parseCommand(line, CTX);
+    assert.equal(r.ok, true, `${line}: ${r.error}`);
+    return r.command;
+  };
+  assert.deepEqual(ok('place desk-1600 on Floor at 2 0 1.5'), { action: 'place', component: 'desk-1600', on: 'Floor', x: 2, z: 1.5 });
+  assert.deepEqual(ok('  PLACE floor-lamp ON Desk1 AT 2.2 9 -1.6e0 '), { action: 'place', component: 'floor-lamp', on: 'Desk1', x: 2.2, z: -1.6 });
+  assert.deepEqual(ok('move Chair1 by 0.5 0 0'), { action: 'move-by', object: 'Chair1', delta: [0.5, 0, 0] });
+  assert.deepEqual(ok('move Chair1 to 1 0 -2.5'), { action: 'move-to', object: 'Chair1', to: [1, 0, -2.5] });
+  assert.deepEqual(ok('rotate Chair2 -90'), { action: 'rotate', object: 'Chair2', degrees: -90 });
+  assert.deepEqual(ok('delete DeskLamp'), { order: { type: 'remove', object: 'DeskLamp' } });
+  assert.deepEqual(ok('undo'), { order: { type: 'undo' } });
+  assert.deepEqual(ok('redo'), { order: { type: 'redo' } });
+  assert.deepEqual(ok('open Door 90'), { order: { type: 'set-joint', object: 'Door', value: 90 } });
+  assert.deepEqual(ok('attach floor-lamp.base to Desk1.top'), { order: { type: 'attach', object: 'floor-lamp', to: 'Desk1', anchor: 'top', child_anchor: 'base' } });
+  // Objects without known anchors (not instances) take any anchor: the server decides.
+  assert.deepEqual(ok('attach DeskLamp.base to Desk1/Top.top'), { order: { type: 'attach', object: 'DeskLamp', to: 'Desk1/Top', anchor: 'top', child_anchor: 'base' } });
+  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach']);
+});
+
+test('the command line: bad numbers, unknown names and wrong shapes are errors, not orders', () => {
+  const err = (line) => {
+    const r = parseCommand(line, CTX);
+    assert.equal(r.ok, false, `${line} parsed: ${JSON.stringify(r.command)}`);
+    return r.error;
+  };
+  assert.match(err(''), /type a command/);
+  assert.match(err('fly Chair1'), /unknown command 'fly'/);
+  assert.match(err('move Chair1 by 0.5 x 0'), /not a number: 'x'/);
+  assert.match(err('move Chair1 by 0.5 0'), /usage: move NAME by DX DY DZ/);
+  assert.match(err('move Chair1 towards 1 2 3'), /usage: move/);
+  assert.match(err('move Chair9 by 1 0 0'), /no object 'Chair9'/);
+  assert.match(err('move Chair1 to 1 0 1e999'), /not a number: '1e999'/);
+  assert.match(err('move Chair1 to 1 0 0x10'), /not a number/);
+  assert.match(err('move Chair1 to 1 0 NaN'), /not a number/);
+  assert.match(err('move Chair1 to 1 0 Infinity'), /not a number/);
+  assert.match(err('rotate Chair1 ninety'), /not a number: 'ninety'/);
+  assert.match(err('rotate Chair1'), /usage: rotate NAME DEG/);
+  assert.match(err('place sofa on Floor at 1 0 1'), /no component 'sofa'/);
+  assert.match(err('place floor-lamp on Lawn at 1 0 1'), /no object 'Lawn'/);
+  assert.match(err('place floor-lamp at Floor on 1 0 1'), /usage: place ID on OBJECT at X Y Z/);
+  assert.match(err('place floor-lamp on Floor at 1 0'), /usage: place/);
+  assert.match(err('delete'), /usage: delete NAME/);
+  assert.match(err('delete Ghost'), /no object 'Ghost'/);
+  assert.match(err('undo twice'), /usage: undo/);
+  assert.match(err('open Door wide'), /not a number: 'wide'/);
+  assert.match(err('open Gate 90'), /no object 'Gate'/);
+  assert.match(err('attach floor-lamp to Desk1.top'), /CHILD.ANCHOR must be OBJECT.ANCHOR/);
+  assert.match(err('attach floor-lamp.base to Desk1.'), /PARENT.ANCHOR must be OBJECT.ANCHOR/);
+  assert.match(err('attach floor-lamp.foot to Desk1.top'), /floor-lamp has no anchor 'foot' \(anchors: base, socket\)/);
+  assert.match(err('attach floor-lamp.base to Desk1.side'), /Desk1 has no anchor 'side'/);
+  assert.match(err('attach Ghost.base to Desk1.top'), /no object 'Ghost'/);
+  assert.match(err('attach floor-lamp.base onto Desk1.top'), /usage: attach/);
+  assert.match(err('attach floor-lamp.base to floor-lamp.socket'), /cannot be attached to itself/);
+  assert.equal(parseNumber('-1.5e-3'), -0.0015);
+  assert.equal(parseNumber('1.'), 1);
+  assert.equal(parseNumber(''), null);
+  assert.equal(parseNumber('1_000'), null);
+});
+
+test('the command line completes verbs, component ids, object names, keywords and anchors', () => {
+  const c = (line) => completeCommand(line, CTX);
+  assert.deepEqual(c('pl'), { line: 'place ', options: ['place'] });
+  assert.deepEqual(c('re'), { line: 'redo ', options: ['redo'] });
+  assert.deepEqual(c('r').options, ['redo', 'rotate']);
+  assert.equal(c('r').line, 'r', 'ambiguous: the common prefix only');
+  assert.deepEqual(c('place d'), { line: 'place desk-', options: ['desk-1600', 'desk-lamp'] });
+  assert.deepEqual(c('place floor'), { line: 'place floor-lamp ', options: ['floor-lamp'] });
+  assert.deepEqual(c('place floor-lamp o'), { line: 'place floor-lamp on ', options: ['on'] });
+  assert.deepEqual(c('place floor-lamp on Fl'), { line: 'place floor-lamp on Floor ', options: ['Floor'] });
+  assert.deepEqual(c('place floor-lamp on Floor '), { line: 'place floor-lamp on Floor at ', options: ['at'] });
+  assert.deepEqual(c('move Ch'), { line: 'move Chair', options: ['Chair1', 'Chair2'] });
+  assert.deepEqual(c('move Chair1 '), { line: 'move Chair1 ', options: ['by', 'to'] });
+  assert.deepEqual(c('move Chair1 b'), { line: 'move Chair1 by ', options: ['by'] });
+  assert.deepEqual(c('move Chair1 by 0.'), { line: 'move Chair1 by 0.', options: [] }, 'numbers are not completed');
+  assert.deepEqual(c('delete Desk'), { line: 'delete Desk', options: ['Desk1', 'Desk1/Top', 'DeskLamp'] });
+  assert.deepEqual(c('open D'), { line: 'open D', options: ['Desk1', 'Desk1/Top', 'DeskLamp', 'Door'] });
+  assert.deepEqual(c('attach floor'), { line: 'attach floor-lamp.', options: ['floor-lamp'] }, 'an object goes on with its anchor');
+  assert.deepEqual(c('attach floor-lamp.'), { line: 'attach floor-lamp.', options: ['base', 'socket'] });
+  assert.deepEqual(c('attach floor-lamp.s'), { line: 'attach floor-lamp.socket ', options: ['socket'] });
+  assert.deepEqual(c('attach floor-lamp.socket t'), { line: 'attach floor-lamp.socket to ', options: ['to'] });
+  assert.deepEqual(c('attach floor-lamp.socket to Desk1.t'), { line: 'attach floor-lamp.socket to Desk1.top ', options: ['top'] });
+  assert.deepEqual(c('zz'), { line: 'zz', options: [] });
+  assert.deepEqual(c('').options, [...VERBS].sort());
 });
