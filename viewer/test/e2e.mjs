@@ -23,6 +23,11 @@
 //      his scene from a snapshot,
 //   9. Dana, a designer, restores a past revision from her history panel: she and Ana show
 //      the lamp back there, the objects in the server's frames,
+//  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
+//      documentation (its page in the panel's frame, titled with its name), places the floor
+//      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
+//      moves it with the command line (`/move floor-lamp by 0.5 0 0`: Ana sees it 0.5 m
+//      further) and undoes both there; a viewer's library panel has no place action,
 //  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
 //      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
 //      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
@@ -325,6 +330,105 @@ async function waitForPosition(page, who, name, to, what, timeout = 10000) {
   } catch {
     fail(`${who} does not show ${name} at ${JSON.stringify(to)} ${what} (shows ${JSON.stringify(await page.evaluate((n) => window.provis.objectPosition(n), name))})`);
   }
+}
+
+/**
+ * 9a. The Constructeur (one step, self-contained: it leaves the scene as it found it). Dana, a
+ * designer, opens the library panel and searches "lamp"; the floor lamp's documentation loads
+ * in the panel's frame; she places the floor lamp by a click on the floor, and she and Ana see
+ * the new `floor-lamp` standing on the floor (its origin and its lowest point at the floor's
+ * top, ±2 cm); her command line's `move floor-lamp by 0.5 0 0` moves it 0.5 m along X for
+ * Ana too; two `undo` lines take both back. A viewer's library panel offers no place action,
+ * and says why.
+ */
+async function constructeurStep(base, dana, ana) {
+  const FLOOR_LAMP = 'floor-lamp';
+  const FLOOR_SPOT = [1.0, 0, 3.0]; // the office's floor (y = 0), clear of furniture and walls
+  await dana.click('#library-toggle');
+  await dana.waitForFunction(() => window.provis.library.state === 'ok', null, { timeout: 10000 }).catch(async () => fail(`Dana's library panel did not load: ${JSON.stringify(await dana.evaluate(() => window.provis.library))}`));
+  await dana.fill('#library-panel input[type=search]', 'lamp');
+  const found = await dana.evaluate(() => window.provis.library);
+  const ids = found.rows.map((r) => r.id);
+  if (!ids.includes(FLOOR_LAMP) || !found.rows.every((r) => /lamp/i.test(`${r.id} ${r.name}`)) || ids.includes('desk-1600')) fail(`Dana's library search for "lamp": ${JSON.stringify(ids)}`);
+  const row = found.rows.find((r) => r.id === FLOOR_LAMP);
+  if (row.mass !== '6 kg' || row.power !== '30 W' || row.flux !== '3500 lm') fail(`the floor lamp's row: ${JSON.stringify(row)}`);
+  if (!found.canPlace) fail(`Dana, a designer, has no place action: ${found.why}`);
+  // Its documentation, in the panel's frame.
+  await dana.click(`#library-panel tr[data-component="${FLOOR_LAMP}"] button.doc`);
+  const frame = await (await dana.waitForSelector('#library-panel .library-docs:not([hidden]) iframe', { timeout: 10000 })).contentFrame();
+  await dana.waitForFunction(() => window.provis.library.docsOf === 'floor-lamp', null, { timeout: 10000 });
+  await frame.waitForLoadState('load');
+  await frame.waitForFunction(() => document.title && document.title.length > 0, null, { timeout: 10000 }).catch(() => fail(`the floor lamp's documentation did not load in the frame (at ${frame.url()})`));
+  const docTitle = await frame.title();
+  if (docTitle !== row.name || !frame.url().endsWith(`/docs/component/${FLOOR_LAMP}/`)) fail(`the floor lamp's documentation frame: '${docTitle}' at ${frame.url()}`);
+  await screenshot(dana, 'dana-library.png');
+  log(`Dana's library: "lamp" finds ${ids.join(', ')}; the floor lamp's page '${docTitle}' loads in the panel`);
+
+  // Place it by a click on the floor, seen from above.
+  await dana.evaluate(([eye, at]) => window.provis.setCamera(eye, at), [[1.0, 2.2, 4.6], FLOOR_SPOT]);
+  await dana.evaluate(() => window.provis.frame());
+  await dana.click(`#library-panel tr[data-component="${FLOOR_LAMP}"] button.place`);
+  if ((await dana.evaluate(() => window.provis.placement.armed)) !== FLOOR_LAMP) fail("Dana's place action armed no placement");
+  const spot = await dana.evaluate((p) => window.provis.project(p), FLOOR_SPOT);
+  await dana.mouse.click(spot[0], spot[1]);
+  await dana.waitForFunction(() => window.provis.placement.last, null, { timeout: 15000 }).catch(() => fail("Dana's click on the floor placed nothing"));
+  const placed = await dana.evaluate(() => window.provis.placement.last);
+  if (placed.refused) fail(`Dana's placement on the floor was refused: ${placed.refused}`);
+  if (placed.surface !== 'Floor' || placed.parent !== 'world' || !near(placed.at, FLOOR_SPOT, 0.05)) fail(`Dana's placement: ${JSON.stringify(placed)}`);
+  const standing = {};
+  for (const [who, page] of [['Dana', dana], ['Ana', ana]]) {
+    await page.waitForFunction((n) => window.provis.world.nodes.has(n) && !window.provis.world.boundsOf(n).isEmpty(), FLOOR_LAMP, { timeout: 20000 }).catch(() => fail(`${who} does not see the placed ${FLOOR_LAMP}`));
+    const at = await page.evaluate((n) => {
+      const b = window.provis.world.boundsOf(n);
+      return { pivot: window.provis.pivotPosition(n), bottom: b.min.y, top: b.max.y };
+    }, FLOOR_LAMP);
+    if (Math.abs(at.pivot[1] - FLOOR_SPOT[1]) > 0.02 || Math.abs(at.bottom - FLOOR_SPOT[1]) > 0.02 || Math.abs(at.pivot[0] - FLOOR_SPOT[0]) > 0.05 || Math.abs(at.pivot[2] - FLOOR_SPOT[2]) > 0.05) fail(`${who} sees ${FLOOR_LAMP} off the floor: ${JSON.stringify(at)}`);
+    standing[who] = at;
+  }
+  log(`Dana placed ${FLOOR_LAMP} by a click on the floor: both see it at ${JSON.stringify(standing.Ana.pivot.map((v) => +v.toFixed(3)))}, from y ${standing.Ana.bottom.toFixed(3)} to ${standing.Ana.top.toFixed(2)}`);
+
+  // The command line: `/`, a move by 0.5 m along X, Enter.
+  await dana.mouse.move(spot[0], spot[1] - 200); // off the lamp: the keys go to the page
+  await dana.keyboard.press('/');
+  await dana.waitForFunction(() => window.provis.commandLine.open && document.activeElement?.id === 'command-input', null, { timeout: 5000 }).catch(() => fail("Dana's '/' did not open the command line"));
+  await dana.keyboard.type(`move ${FLOOR_LAMP} by 0.5 0 0`);
+  await dana.keyboard.press('Enter');
+  await dana.waitForFunction(() => window.provis.commandLine.log.length > 0, null, { timeout: 15000 }).catch(() => fail("Dana's command line ran nothing"));
+  const ran = await dana.evaluate(() => window.provis.commandLine.log.at(-1));
+  if (!ran.ok) fail(`Dana's command '${ran.line}' failed: ${ran.message}`);
+  const movedTo = [standing.Ana.pivot[0] + 0.5, standing.Ana.pivot[1], standing.Ana.pivot[2]];
+  await ana.waitForFunction(([n, p]) => {
+    const q = window.provis.pivotPosition(n);
+    return q && q.every((v, i) => Math.abs(v - p[i]) < 1e-3);
+  }, [FLOOR_LAMP, movedTo], { timeout: 10000 }).catch(async () => fail(`Ana does not see ${FLOOR_LAMP} 0.5 m further (at ${JSON.stringify(await ana.evaluate((n) => window.provis.pivotPosition(n), FLOOR_LAMP))}, expected ${JSON.stringify(movedTo)})`));
+  await screenshot(dana, 'dana-placed.png');
+  log(`Dana's command line moved ${FLOOR_LAMP} by 0.5 m: Ana sees it at ${JSON.stringify(movedTo.map((v) => +v.toFixed(3)))}`);
+
+  // Two undos on the command line take the move and the placement back.
+  for (const line of ['undo', 'undo']) {
+    const n = await dana.evaluate(() => window.provis.commandLine.log.length);
+    await dana.keyboard.type(line);
+    await dana.keyboard.press('Enter');
+    await dana.waitForFunction((k) => window.provis.commandLine.log.length > k, n, { timeout: 15000 });
+    const r = await dana.evaluate(() => window.provis.commandLine.log.at(-1));
+    if (!r.ok) fail(`Dana's '${line}' failed: ${r.message}`);
+  }
+  for (const [who, page] of [['Dana', dana], ['Ana', ana]]) {
+    await page.waitForFunction((n) => !window.provis.world.nodes.has(n), FLOOR_LAMP, { timeout: 10000 }).catch(() => fail(`${who} still sees ${FLOOR_LAMP} after Dana's two undos`));
+  }
+  await dana.keyboard.press('Escape');
+  if (await dana.evaluate(() => window.provis.commandLine.open)) fail("Esc did not close Dana's command line");
+  await dana.evaluate(() => window.provis.showLibrary(false));
+  log(`Dana's command line undid the move and the placement: ${FLOOR_LAMP} is gone for both`);
+
+  // A viewer's panel lists the components, with no place action, and says why.
+  const vic = await openUser(base, 'Vic', 'viewer');
+  await vic.evaluate(() => window.provis.showLibrary(true));
+  await vic.waitForFunction(() => window.provis.library.state === 'ok' && window.provis.library.rows.length > 0, null, { timeout: 10000 }).catch(() => fail("Vic's library panel did not load"));
+  const vicLibrary = await vic.evaluate(() => ({ ...window.provis.library, places: document.querySelectorAll('#library-panel button.place').length, docs: document.querySelectorAll('#library-panel button.doc').length }));
+  if (vicLibrary.canPlace || vicLibrary.places || !vicLibrary.docs || !/viewer/.test(vicLibrary.why)) fail(`a viewer's library panel: ${JSON.stringify({ canPlace: vicLibrary.canPlace, places: vicLibrary.places, docs: vicLibrary.docs, why: vicLibrary.why })}`);
+  log(`a viewer's library panel lists ${vicLibrary.rows.length} components with no place action: '${vicLibrary.why}'`);
+  await closeUser(vic, 'Vic');
 }
 
 async function run() {
@@ -718,6 +822,7 @@ async function run() {
   if (!asked || !asked.includes(String(redoRevision))) fail(`Dana was not asked to confirm the restore (dialog: ${asked})`);
   await dana.waitForFunction(() => window.provis.history.rows[0]?.verb === 'restore' && window.provis.history.rows[0]?.author === 'Dana', null, { timeout: 10000 }).catch(() => fail("Dana's history does not show her restore first"));
   log(`Dana restored revision ${redoRevision} from her history panel: she and Ana show the lamp at ${JSON.stringify(LAMP_TO)}, ${meshesBefore} meshes in the server's frames`);
+  await constructeurStep(base, dana, ana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's
