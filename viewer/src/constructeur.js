@@ -121,6 +121,7 @@ export function yawOf(q) {
   const z = new THREE.Vector3(0, 0, 1).applyQuaternion(new THREE.Quaternion().fromArray(q));
   if (Math.hypot(z.x, z.z) < 1e-9) return 0;
   const deg = THREE.MathUtils.radToDeg(Math.atan2(z.x, z.z));
+  if (deg <= -180 + 1e-9) return 180; // in (−180, 180]
   return Math.abs(deg) < 1e-9 ? 0 : deg;
 }
 

@@ -25,6 +25,7 @@ import { ProtectionPanel } from './protection.js';
 import { LibraryPanel, componentOf } from './library.js';
 import { Constructeur, PlacementFields } from './constructeur.js';
 import { CommandLine } from './commandline.js';
+import { Outliner } from './outliner.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -113,6 +114,7 @@ const selection = new Selection({
     panels.showObject(info);
     protection.render(info ? info.name : null, info ? info.cls : null);
     placementFields.show(info ? info.name : null, !!info && !info.blocked);
+    outliner.setSelected(info ? info.name : null);
   },
   base: project.base,
   claimClick: (ndc) => constructeur.click(ndc),
@@ -213,11 +215,27 @@ async function runCommand(command) {
   }
 }
 
+const outliner = new Outliner({ session, box: document.getElementById('outliner-panel'), onSelect: (name) => selection.select(name) });
+
+/** Opens (true), closes (false) or toggles the outliner; the history and the library panels take its place. */
+function toggleOutliner(open) {
+  outliner.toggle(open);
+  document.getElementById('outliner-toggle').setAttribute('aria-pressed', String(outliner.open));
+  if (outliner.open) {
+    toggleHistory(false);
+    if (library.open) toggleLibrary(false);
+    document.getElementById('outliner-panel').style.top = `${Math.round(document.getElementById('toolbar').getBoundingClientRect().bottom) + 8}px`;
+  }
+}
+document.getElementById('outliner-toggle').addEventListener('click', () => toggleOutliner());
+document.getElementById('outliner-panel').querySelector('.close').addEventListener('click', () => toggleOutliner(false));
+
 function toggleLibrary(open) {
   const done = library.toggle(open);
   document.getElementById('library-toggle').setAttribute('aria-pressed', String(library.open));
   if (library.open) {
     toggleHistory(false);
+    if (outliner.open) toggleOutliner(false);
     document.getElementById('library-panel').style.top = `${Math.round(document.getElementById('toolbar').getBoundingClientRect().bottom) + 8}px`;
   }
   return done;
@@ -328,6 +346,12 @@ const provis = {
   get placement() {
     return { armed: constructeur.armed, last: constructeur.last };
   },
+  /** Opens (true), closes (false) or toggles the outliner. */
+  showOutliner: (open) => toggleOutliner(open),
+  /** The outliner: open, the search, the rows drawn (name, depth, cls, children, open, match, selected) and how many more there are. */
+  get outliner() {
+    return { open: outliner.open, query: outliner.query, rows: outliner.rows.map((r) => ({ ...r })), more: outliner.more };
+  },
   /** Runs a command line (the bar's Enter): resolves with {line, ok, message}. */
   command: (line) => commandLine.submit(line),
   /** The command line: whether it is open, its hint, the lines run. */
@@ -398,6 +422,7 @@ let welcomedBefore = false;
 session.on('welcome', (msg) => {
   // Every connection is a new avatar, at the server's default pose: send ours again.
   lastPose = null;
+  outliner.scheduleRender();
   if (session.resumed) {
     // The state stays; the missed events follow as usual.
     avatars.sync(session.users, session.user);
@@ -475,6 +500,7 @@ session.on('applied', (b) => {
   selection.refresh();
   panels.showStatus();
   historyPanel.scheduleRefresh();
+  outliner.scheduleRender();
 });
 
 session.on('texture', (b) => textures.announce(b.name, b.version));
@@ -572,7 +598,9 @@ function undoRedo(type) {
 function toggleHistory(open) {
   const done = historyPanel.toggle(open);
   panels.showHistoryOpen(historyPanel.open);
-  if (historyPanel.open && library.open) toggleLibrary(false); // they take the same place
+  // They take the same place.
+  if (historyPanel.open && library.open) toggleLibrary(false);
+  if (historyPanel.open && outliner.open) toggleOutliner(false);
   return done;
 }
 

@@ -27,7 +27,8 @@
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
 //      moves it with the command line (`/move floor-lamp by 0.5 0 0`: Ana sees it 0.5 m
-//      further) and undoes both there; a viewer's library panel has no place action,
+//      further), selects it from the outliner (its panel links its component's page) and
+//      undoes both on the command line; a viewer's library panel has no place action,
 //  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
 //      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
 //      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
@@ -403,6 +404,20 @@ async function constructeurStep(base, dana, ana) {
   }, [FLOOR_LAMP, movedTo], { timeout: 10000 }).catch(async () => fail(`Ana does not see ${FLOOR_LAMP} 0.5 m further (at ${JSON.stringify(await ana.evaluate((n) => window.provis.pivotPosition(n), FLOOR_LAMP))}, expected ${JSON.stringify(movedTo)})`));
   await screenshot(dana, 'dana-placed.png');
   log(`Dana's command line moved ${FLOOR_LAMP} by 0.5 m: Ana sees it at ${JSON.stringify(movedTo.map((v) => +v.toFixed(3)))}`);
+
+  // The outliner finds it by name; a click on its row selects it in the view, whose object
+  // panel links its component's page and shows its world position in the typed values.
+  await dana.evaluate(() => window.provis.showOutliner(true));
+  await dana.fill('#outliner-panel input[type=search]', FLOOR_LAMP);
+  await dana.click(`#outliner-panel .row[data-object="${FLOOR_LAMP}"]`);
+  await dana.waitForFunction((n) => window.provis.state.selected === n && window.provis.outliner.rows.some((r) => r.name === n && r.selected), FLOOR_LAMP, { timeout: 5000 }).catch(async () => fail(`Dana's outliner row did not select ${FLOOR_LAMP}: ${JSON.stringify(await dana.evaluate(() => ({ selected: window.provis.state.selected, rows: window.provis.outliner.rows })))}`));
+  await dana.waitForSelector('#object-docs a', { timeout: 5000 }).catch(() => fail(`no documentation link in Dana's object panel for ${FLOOR_LAMP}`));
+  const panel = await dana.evaluate(() => ({ docs: document.querySelector('#object-docs a').getAttribute('href'), x: document.querySelector('#object-place input[name=x]').value }));
+  if (!panel.docs.endsWith(`docs/component/${FLOOR_LAMP}/`) || Number(panel.x) !== +movedTo[0].toFixed(3)) fail(`Dana's object panel for ${FLOOR_LAMP}: ${JSON.stringify(panel)}`);
+  await dana.evaluate(() => window.provis.showOutliner(false));
+  await dana.evaluate(() => window.provis.select(null));
+  await dana.focus('#command-input');
+  log(`Dana's outliner selected ${FLOOR_LAMP}: its panel links ${panel.docs} and shows x ${panel.x}`);
 
   // Two undos on the command line take the move and the placement back.
   for (const line of ['undo', 'undo']) {

@@ -9,7 +9,7 @@
 // the legend's visibility, a newcomer's start beside the others, the framing from bounds, the
 // gizmo's size near the viewport's edges; the Constructeur: the library panel's rows and who may
 // place, the surface test, the snapping, the parent rule, the transforms in the parent's frame,
-// the wall test, the typed values, and the command line's grammar and completion.
+// the wall test, the typed values, the command line's grammar and completion, the outliner's rows.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -38,6 +38,7 @@ import {
   DEFAULT_FOOTPRINT,
 } from '../src/constructeur.js';
 import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
+import { outlineRows, ancestorsOf } from '../src/outliner.js';
 import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
 import { clearStart } from '../src/avatars.js';
@@ -1225,6 +1226,8 @@ test("rotations snap to 15°, and a placement takes the camera's yaw", () => {
   assert.ok(Math.abs(cameraYaw([1, -1, 0]) + 90) < 1e-9);
   assert.ok(Math.abs(Math.abs(cameraYaw([0, 0, 1])) - 180) < 1e-9);
   assert.equal(cameraYaw([0, -1, 0]), 0, 'looking straight down');
+  assert.equal(yawOf([0, 1, 0, 0]), 180, 'half a turn is 180, not −180');
+  assert.equal(yawOf([0, 0, 0, 1]), 0);
   // The yaw of a node turned by R_Y(θ) is θ, and the camera looking along R_Y(θ)·(−Z) has yaw θ.
   for (const deg of [0, 15, 90, -45, 135]) {
     const q = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), (deg * Math.PI) / 180);
@@ -1416,4 +1419,40 @@ test('the command line completes verbs, component ids, object names, keywords an
   assert.deepEqual(c('attach floor-lamp.socket to Desk1.t'), { line: 'attach floor-lamp.socket to Desk1.top ', options: ['top'] });
   assert.deepEqual(c('zz'), { line: 'zz', options: [] });
   assert.deepEqual(c('').options, [...VERBS].sort());
+});
+
+test("the outliner: the object tree without the root, opened by hand, searched with the matches' ancestors", () => {
+  const objects = [
+    { name: 'world', parent: null, class: 'luminaire' },
+    { name: 'Room', parent: 'world', class: 'structure' },
+    { name: 'Floor', parent: 'Room', class: 'structure' },
+    { name: 'NorthWall', parent: 'Room', class: 'structure' },
+    { name: 'Desk1', parent: 'world', class: 'furniture' },
+    { name: 'Desk1/Top', parent: 'Desk1', class: 'furniture' },
+    { name: 'Desk1/Top/Shape1', parent: 'Desk1/Top', class: 'furniture' },
+    { name: 'DeskLamp', parent: 'world', class: 'luminaire' },
+  ];
+  const names = (r) => r.rows.map((x) => `${'  '.repeat(x.depth)}${x.name}${x.children ? (x.open ? '-' : '+') : ''}`);
+  assert.deepEqual(names(outlineRows(objects)), ['Room+', 'Desk1+', 'DeskLamp']);
+  const open = outlineRows(objects, { expanded: new Set(['Desk1', 'Desk1/Top']), selected: 'Desk1/Top/Shape1' });
+  assert.deepEqual(names(open), ['Room+', 'Desk1-', '  Desk1/Top-', '    Desk1/Top/Shape1', 'DeskLamp']);
+  assert.deepEqual(open.rows.filter((r) => r.selected).map((r) => r.name), ['Desk1/Top/Shape1']);
+  assert.equal(open.rows[0].cls, 'structure');
+  // A search shows the matches and their ancestors, open; the matches are marked.
+  const found = outlineRows(objects, { query: 'top' });
+  assert.deepEqual(names(found), ['Desk1-', '  Desk1/Top-', '    Desk1/Top/Shape1']);
+  assert.deepEqual(found.rows.map((r) => r.match), [false, true, true]);
+  assert.deepEqual(names(outlineRows(objects, { query: 'WALL' })), ['Room-', '  NorthWall']);
+  assert.deepEqual(outlineRows(objects, { query: 'sofa' }).rows, []);
+  // A big scene: at most `limit` rows, the rest counted.
+  const many = [{ name: 'world', parent: null }, ...Array.from({ length: 50 }, (_, i) => ({ name: `Chair${i}`, parent: 'world' }))];
+  const capped = outlineRows(many, { limit: 10 });
+  assert.equal(capped.rows.length, 10);
+  assert.equal(capped.more, 40);
+  // An object whose parent is unknown is a root of its own (its children at depth 0).
+  assert.deepEqual(names(outlineRows([{ name: 'Orphan', parent: 'Gone' }, { name: 'Child', parent: 'Orphan' }])), ['Child']);
+  const byName = new Map(objects.map((o) => [o.name, o]));
+  assert.deepEqual(ancestorsOf(byName, 'Desk1/Top/Shape1'), ['Desk1/Top', 'Desk1', 'world']);
+  assert.deepEqual(ancestorsOf(byName, 'world'), []);
+  assert.deepEqual(ancestorsOf(byName, 'nothing'), []);
 });
