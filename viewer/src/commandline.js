@@ -117,21 +117,16 @@ export function parseCommand(line, ctx) {
       if (n.error) return fail(n.error);
       return { ok: true, command: how === 'by' ? { action: 'move-by', object: args[0], delta: n.values } : { action: 'move-to', object: args[0], to: n.values } };
     }
-    case 'rotate': {
-      if (args.length !== 2) return fail(usage);
-      const e = object(args[0]);
-      if (e) return fail(e);
-      const n = numbers(args.slice(1), 'DEG');
-      if (n.error) return fail(n.error);
-      return { ok: true, command: { action: 'rotate', object: args[0], degrees: n.values[0] } };
-    }
+    case 'rotate':
     case 'open': {
+      // NAME DEG
       if (args.length !== 2) return fail(usage);
       const e = object(args[0]);
       if (e) return fail(e);
       const n = numbers(args.slice(1), 'DEG');
       if (n.error) return fail(n.error);
-      return { ok: true, command: { order: { type: 'set-joint', object: args[0], value: n.values[0] } } };
+      const [name, deg] = [args[0], n.values[0]];
+      return { ok: true, command: v === 'rotate' ? { action: 'rotate', object: name, degrees: deg } : { order: { type: 'set-joint', object: name, value: deg } } };
     }
     case 'attach': {
       if (args.length !== 3 || args[1].toLowerCase() !== 'to') return fail(usage);

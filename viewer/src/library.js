@@ -6,6 +6,7 @@
 // admins; disabled for the others, with the reason). Text from the server always goes through
 // textContent.
 import { ROLES } from './session.js';
+import { el } from './panels.js';
 
 /** Whether `role` may add components (the rights table: assemble, designers and admins). */
 export function canAssemble(role) {
@@ -77,13 +78,6 @@ export function componentOf(objects, name) {
     only = c;
   }
   return only && typeof only.component === 'string' ? only.component : null;
-}
-
-function el(tag, cls, text) {
-  const e = document.createElement(tag);
-  if (cls) e.className = cls;
-  if (text != null) e.textContent = text;
-  return e;
 }
 
 /** The library panel: the listing, the search, the documentation frame and the place actions. */

@@ -1,14 +1,16 @@
 // The outliner: the scene's object tree (the session's objects, by parent) with a search box;
 // a click on a row selects the object in the view, and the object selected in the view is the
 // highlighted row (its ancestors opened, scrolled to). Names go through textContent.
+import { el } from './panels.js';
 
 /** At most this many rows are drawn (a big scene has thousands of objects). */
 export const OUTLINE_LIMIT = 400;
 
 /**
  * The outliner's rows, depth first in the session's order, the root left out (its children
- * are depth 0). Without a query, a node's children show when it is in `expanded`; with one (case-insensitive, part of the name), the rows are the
- * matching objects and their ancestors, all open. At most `limit` rows; `more` counts the rest.
+ * are depth 0). Without a query, a node's children show when it is in `expanded`; with one
+ * (case-insensitive, part of the name), the rows are the matching objects and their
+ * ancestors, all open. At most `limit` rows; `more` counts the rest.
  * @param {Iterable<{name: string, parent: string | null, class?: string}>} objects
  * @param {{query?: string, expanded?: Set<string>, selected?: string | null, limit?: number}} [o]
  * @returns {{rows: Array<{name: string, depth: number, cls: string | null, children: number, open: boolean, match: boolean, selected: boolean}>, more: number}}
@@ -71,13 +73,6 @@ export function ancestorsOf(objects, name) {
     n = objects.get(n)?.parent ?? null;
   }
   return out;
-}
-
-function el(tag, cls, text) {
-  const e = document.createElement(tag);
-  if (cls) e.className = cls;
-  if (text != null) e.textContent = text;
-  return e;
 }
 
 /** The outliner panel. */

@@ -14,7 +14,8 @@ function byId(id) {
   return el;
 }
 
-function el(tag, cls, text) {
+/** A new element `tag` of class `cls` holding `text` (as text, never HTML). */
+export function el(tag, cls, text) {
   const e = document.createElement(tag);
   if (cls) e.className = cls;
   if (text != null) e.textContent = text;
