@@ -41,10 +41,11 @@ export function canMove(role, cls) {
  * The objects an `AddSubtree` modification adds, parents first: the children of the
  * fragment's root (which is not added) under `parent`, with their subtrees. The fragment is
  * the scene crate's serialised `Scene`: `objects` (slots, null for a free one) with `parent`
- * and `children` as indices, and `root`.
+ * and `children` as indices, and `root`; a library instance's model root has `component`
+ * (`{id, …}`), kept as its id.
  * @param {string} parent
  * @param {{objects: Array<object | null>, root: number}} subtree
- * @returns {Array<{name: string, parent: string, transform: object | null}>}
+ * @returns {Array<{name: string, parent: string, transform: object | null, component: string | null}>}
  */
 export function fragmentObjects(parent, subtree) {
   const objects = (subtree && subtree.objects) || [];
@@ -58,7 +59,9 @@ export function fragmentObjects(parent, subtree) {
     const o = objects[i];
     if (!o || seen.has(i)) continue;
     seen.add(i);
-    out.push({ name: o.name, parent: parentName, transform: o.transform || null });
+    // A library component's instance: its model's root names it (`component.id`).
+    const component = typeof o.component === 'string' ? o.component : typeof o.component?.id === 'string' ? o.component.id : null;
+    out.push({ name: o.name, parent: parentName, transform: o.transform || null, component });
     for (const c of o.children || []) queue.push([c, o.name]);
   }
   return out;
@@ -308,7 +311,9 @@ export class Session {
       } else if (m.AddSubtree) {
         for (const o of fragmentObjects(m.AddSubtree.parent, m.AddSubtree.subtree)) {
           const cls = this.classOfNew(o.name, o.parent);
-          this.objects.set(o.name, { name: o.name, parent: o.parent, class: cls });
+          const entry = { name: o.name, parent: o.parent, class: cls };
+          if (o.component) entry.component = o.component; // as the snapshot names it
+          this.objects.set(o.name, entry);
           this.classes.set(o.name, cls);
         }
       }

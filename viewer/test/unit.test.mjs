@@ -629,7 +629,7 @@ const FRAGMENT = {
   objects: [
     { name: 'root', parent: null, children: [1, 3], transform: null },
     { name: 'Desk', parent: 0, children: [2], transform: { translation: [1, 0, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] } },
-    { name: 'Lamp', parent: 1, children: [], transform: { translation: [0, 0.75, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] } },
+    { name: 'Lamp', parent: 1, children: [], transform: { translation: [0, 0.75, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] }, component: { id: 'desk-lamp', mass_kg: 1.8 } },
     { name: 'NewChair', parent: 0, children: [], transform: null },
     null,
   ],
@@ -639,6 +639,7 @@ test('fragment objects: the root\'s children under the parent, parents first, wi
   const o = fragmentObjects('Room', FRAGMENT);
   assert.deepEqual(o.map((x) => [x.name, x.parent]), [['Desk', 'Room'], ['NewChair', 'Room'], ['Lamp', 'Desk']]);
   assert.deepEqual(o[2].transform.translation, [0, 0.75, 0]);
+  assert.deepEqual(o.map((x) => x.component), [null, null, 'desk-lamp'], "an instance's model root names its component");
   assert.deepEqual(fragmentObjects('Room', { root: 0, objects: [] }), []);
 });
 
@@ -648,7 +649,7 @@ test('session objects follow a restore: removed subtrees go, added ones come bac
   s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'restore', scene_revision: 3, batch: [{ Remove: { object: 'Desk' } }], changes: {} } });
   assert.deepEqual([...s.objects.keys()], ['root', 'Room']);
   s.applyEvent({ revision: 12, at: 0, body: { type: 'applied', by: 1, verb: 'undo', scene_revision: 4, batch: [{ AddSubtree: { parent: 'Room', subtree: FRAGMENT } }], changes: {} } });
-  assert.deepEqual(s.objects.get('Lamp'), { name: 'Lamp', parent: 'Desk', class: 'luminaire' });
+  assert.deepEqual(s.objects.get('Lamp'), { name: 'Lamp', parent: 'Desk', class: 'luminaire', component: 'desk-lamp' });
   assert.equal(s.objects.get('Desk').parent, 'Room');
   assert.equal(s.objects.get('NewChair').class, 'structure'); // unknown, under structure
   assert.equal(s.sceneRevision, 4);
