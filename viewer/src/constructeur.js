@@ -11,6 +11,26 @@ import { OrderError } from './session.js';
 
 /** A surface one may stand a component on: its normal within 45° of +Y (n·Y > 0.7). */
 export const STAND_MIN_NY = 0.7;
+/**
+ * How component `entry` (of `/api/library`) is mounted: 'ceiling' when it has an anchor named
+ * `ceiling` (its origin is its back on the ceiling, library/README.md), else 'floor' (its origin
+ * is its footprint's centre on what carries it).
+ */
+export function mountOf(entry) {
+  const anchors = entry && Array.isArray(entry.anchors) ? entry.anchors : [];
+  return anchors.some((a) => a && a.name === 'ceiling') ? 'ceiling' : 'floor';
+}
+
+/**
+ * Whether a surface of world normal `n` takes a component mounted `mount`: a floor-mounted one
+ * stands on a surface facing up (isStandable), a ceiling-mounted one hangs from a surface
+ * facing down within 45° (n·Y < −0.7).
+ */
+export function surfaceFits(n, mount) {
+  if (mount === 'ceiling') return Array.isArray(n) && Number.isFinite(n[1]) && n[1] < -STAND_MIN_NY;
+  return isStandable(n);
+}
+
 /** Rotations snap to this many degrees. */
 export const SNAP_DEG = 15;
 /** The footprint assumed for a component with no instance in the scene yet: 0.6 m × 0.6 m. */
@@ -128,15 +148,17 @@ export function yawOf(q) {
 /**
  * The world box ({min, max}: [x, y, z]) a component's footprint takes when placed at `at`:
  * `footprint` ([width, depth] m, turned by `yawDeg`) centred there, from just above the surface
- * (1 cm, so that the floor itself is no obstacle) to `height` above it.
+ * (1 cm, so that the floor itself is no obstacle) to `height` above it — or, hung from a
+ * ceiling (`below`), from 1 cm to `height` below it.
  */
-export function footprintBox(at, footprint = DEFAULT_FOOTPRINT, yawDeg = 0, height = FOOTPRINT_HEIGHT) {
+export function footprintBox(at, footprint = DEFAULT_FOOTPRINT, yawDeg = 0, height = FOOTPRINT_HEIGHT, below = false) {
   const a = THREE.MathUtils.degToRad(yawDeg);
   const c = Math.abs(Math.cos(a));
   const s = Math.abs(Math.sin(a));
   const hx = (footprint[0] * c + footprint[1] * s) / 2;
   const hz = (footprint[0] * s + footprint[1] * c) / 2;
-  return { min: [at[0] - hx, at[1] + 0.01, at[2] - hz], max: [at[0] + hx, at[1] + height, at[2] + hz] };
+  const [y0, y1] = below ? [at[1] - height, at[1] - 0.01] : [at[1] + 0.01, at[1] + height];
+  return { min: [at[0] - hx, y0, at[2] - hz], max: [at[0] + hx, y1, at[2] + hz] };
 }
 
 /** Whether the world box `b` ({min, max}) is a wall's: thin across X or Z, and tall. */
@@ -270,10 +292,11 @@ export class Constructeur {
    */
   async placeOnHit(id, hit) {
     const n = this.hitNormal(hit);
-    if (!isStandable(n)) return this.refuse('not a surface to stand on');
+    const mount = mountOf(this.component(id));
+    if (!surfaceFits(n, mount)) return this.refuse(mount === 'ceiling' ? 'not a ceiling to hang from' : 'not a surface to stand on');
     const at = hit.point.toArray();
     const yaw = this.snappedYaw();
-    const foot = footprintBox(at, this.footprintOf(id), yaw);
+    const foot = footprintBox(at, this.footprintOf(id), yaw, FOOTPRINT_HEIGHT, mount === 'ceiling');
     const wall = wallInTheWay(foot, this.walls());
     if (wall) return this.refuse(`${id} would stand in ${wall.name}: place it further from the wall`);
     const world = this.world;
@@ -301,7 +324,8 @@ export class Constructeur {
 
   /**
    * Places component `id` on `object`'s top surface under world (x, z): a vertical ray down
-   * onto that object's meshes (the command line's `place ID on OBJECT at X Y Z`).
+   * onto that object's meshes (the command line's `place ID on OBJECT at X Y Z`); a
+   * ceiling-mounted component on its surface facing down above (x, z), by a ray up.
    */
   placeOn(id, object, x, z) {
     const world = this.world;
@@ -313,9 +337,11 @@ export class Constructeur {
     });
     const bounds = world.boundsOf(object);
     if (!meshes.length || bounds.isEmpty()) return this.refuse(`${object} has no surface to stand on`);
-    this.raycaster.set(new THREE.Vector3(x, bounds.max.y + 1, z), new THREE.Vector3(0, -1, 0));
-    const hits = this.raycaster.intersectObjects(meshes, false).filter((h) => isStandable(this.hitNormal(h)));
-    if (!hits.length) return this.refuse(`no top surface of ${object} under x ${x}, z ${z}`);
+    const mount = mountOf(this.component(id));
+    const up = mount === 'ceiling';
+    this.raycaster.set(new THREE.Vector3(x, up ? bounds.min.y - 1 : bounds.max.y + 1, z), new THREE.Vector3(0, up ? 1 : -1, 0));
+    const hits = this.raycaster.intersectObjects(meshes, false).filter((h) => surfaceFits(this.hitNormal(h), mount));
+    if (!hits.length) return this.refuse(up ? `no surface of ${object} facing down above x ${x}, z ${z}` : `no top surface of ${object} under x ${x}, z ${z}`);
     return this.placeOnHit(id, hits[0]);
   }
 

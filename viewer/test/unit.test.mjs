@@ -36,6 +36,8 @@ import {
   fieldValues,
   readFields,
   DEFAULT_FOOTPRINT,
+  mountOf,
+  surfaceFits,
 } from '../src/constructeur.js';
 import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
 import { outlineRows, ancestorsOf } from '../src/outliner.js';
@@ -1209,6 +1211,17 @@ test('a component stands on a surface facing up (within 45°), not on walls or c
   assert.equal(isStandable([0, -1, 0]), false, 'a ceiling');
   assert.equal(isStandable([0, NaN, 0]), false);
   assert.equal(isStandable(null), false);
+  // A ceiling luminaire (an anchor named `ceiling`) hangs from a surface facing down.
+  const panel = { id: 'ceiling-panel-600', anchors: [{ name: 'ceiling' }, { name: 'socket' }] };
+  assert.equal(mountOf(panel), 'ceiling');
+  assert.equal(mountOf({ id: 'floor-lamp', anchors: [{ name: 'base' }] }), 'floor');
+  assert.equal(mountOf(null), 'floor');
+  assert.equal(surfaceFits([0, -1, 0], 'ceiling'), true);
+  assert.equal(surfaceFits([0, 1, 0], 'ceiling'), false);
+  assert.equal(surfaceFits(tilt(180 - 30), 'ceiling'), true);
+  assert.equal(surfaceFits(tilt(90), 'ceiling'), false);
+  assert.equal(surfaceFits([0, 1, 0], 'floor'), true);
+  assert.equal(surfaceFits([0, -1, 0], 'floor'), false);
 });
 
 test("rotations snap to 15°, and a placement takes the camera's yaw", () => {
@@ -1298,6 +1311,8 @@ test("a footprint cutting a wall's box is refused; one beside it is not", () => 
   const turned = footprintBox([2, 0.75, 2], [1.6, 0.8], 90, 0.5);
   assert.ok(near(turned.min, [1.6, 0.76, 1.2], 1e-9) && near(turned.max, [2.4, 1.25, 2.8], 1e-9), JSON.stringify(turned));
   assert.deepEqual(DEFAULT_FOOTPRINT, [0.6, 0.6]);
+  const hung = footprintBox([1, 3, 3], [0.6, 0.6], 0, 0.5, true);
+  assert.ok(near(hung.min, [0.7, 2.5, 2.7], 1e-9) && near(hung.max, [1.3, 2.99, 3.3], 1e-9), JSON.stringify(hung));
   const westWall = { min: [0, 0, 0], max: [0, 3, 5] };
   const floor = { min: [0, 0, 0], max: [6, 0, 5] };
   const doorLeaf = { min: [0.02, 0, 3.8], max: [0.06, 2.1, 4.7] };
