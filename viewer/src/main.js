@@ -482,7 +482,14 @@ session.on('applied', (b) => {
       }
       world.root.updateMatrixWorld(true);
       refetch = true;
-    } else if (kind !== 'SetLight') {
+    } else if (kind === 'Reparent') {
+      // attach / detach: the node moves under its new parent with its new local transform
+      // (its world pose is what the server computed), no reload.
+      world.attach(body.object, body.parent);
+      world.setTransform(body.object, body.transform);
+      world.root.updateMatrixWorld(true);
+    } else if (kind !== 'SetLight' && kind !== 'SetJoint') {
+      // (A SetJoint is data: the motion comes as the SetTransform beside it.)
       refetch = true;
     }
   }

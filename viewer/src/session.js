@@ -298,7 +298,8 @@ export class Session {
   }
 
   /**
-   * Keeps `objects` up to date with a batch's removals and additions, in its order. A removed
+   * Keeps `objects` up to date with a batch's removals, additions, re-parentings and joints,
+   * in its order. A removed
    * object's leases go with it: the server ends them, and when the object was hidden from
    * this user rather than removed, that end reaches them as a `hidden` event.
    */
@@ -315,6 +316,17 @@ export class Session {
           if (o.component) entry.component = o.component; // as the snapshot names it
           this.objects.set(o.name, entry);
           this.classes.set(o.name, cls);
+        }
+      } else if (m.Reparent) {
+        // attach / detach: the object (with its subtree) goes under another parent.
+        const o = this.objects.get(m.Reparent.object);
+        if (o) o.parent = m.Reparent.parent;
+      } else if (m.SetJoint) {
+        // The joint the object panel and the command line drive (`set-joint`).
+        const o = this.objects.get(m.SetJoint.object);
+        if (o) {
+          if (m.SetJoint.joint) o.joint = m.SetJoint.joint;
+          else delete o.joint;
         }
       }
     }

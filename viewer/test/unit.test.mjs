@@ -657,6 +657,22 @@ test('session objects follow a restore: removed subtrees go, added ones come bac
   assert.equal(s.sceneRevision, 4);
 });
 
+test('session objects follow attach, set-joint and detach: the parent moves, the joint is kept', () => {
+  const s = new Session('ws://x/ws', 'Ana', 'designer');
+  s.applyWelcome({ type: 'welcome', user: 1, role: 'designer', epoch: 'e', snapshot: SNAP });
+  const hinge = { kind: 'hinge', axis: [1, 0, 0], limits: [-45, 45], value: 0, anchor: 'top' };
+  const tr = { translation: [0, 0.75, 0], rotation: [0, 0, 0, 1], scale: [1, 1, 1], scale_orientation: [0, 0, 0, 1], center: [0, 0, 0] };
+  s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'attach', scene_revision: 3, batch: [{ Reparent: { object: 'Desk', parent: 'root', transform: tr } }, { SetJoint: { object: 'Desk', joint: hinge } }], changes: {} } });
+  assert.equal(s.objects.get('Desk').parent, 'root');
+  assert.deepEqual(s.objects.get('Desk').joint, hinge);
+  s.applyEvent({ revision: 12, at: 0, body: { type: 'applied', by: 1, verb: 'set-joint', scene_revision: 4, batch: [{ SetTransform: { object: 'Desk', transform: tr } }, { SetJoint: { object: 'Desk', joint: { ...hinge, value: 30 } } }], changes: {} } });
+  assert.equal(s.objects.get('Desk').joint.value, 30);
+  s.applyEvent({ revision: 13, at: 0, body: { type: 'applied', by: 1, verb: 'detach', scene_revision: 5, batch: [{ Reparent: { object: 'Desk', parent: 'Room', transform: tr } }, { SetJoint: { object: 'Desk', joint: null } }], changes: {} } });
+  assert.equal(s.objects.get('Desk').parent, 'Room');
+  assert.equal(s.objects.get('Desk').joint, undefined);
+  assert.equal(s.sceneRevision, 5);
+});
+
 test('textures after a snapshot: versions replaced, a different one fetched again even if lower', async () => {
   const fetched = [];
   const saved = globalThis.fetch;
