@@ -4,14 +4,12 @@
 //! the door's angle and the nesting are still there.
 
 mod common;
-use common::TempDir;
 
 use std::path::Path;
 use std::time::Duration;
 
 use provis::server::client::WsClient;
 use provis::server::{Project, Server, ServerConfig};
-use provis::session::Role;
 use serde_json::{json, Value};
 
 const ROOM: &str = r#"#VRML V2.0 utf8
@@ -69,12 +67,8 @@ async fn applied(c: &mut WsClient) -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn attach_and_set_joint_over_the_wire_and_after_a_restart() {
-    let dir = TempDir::new("joints-wire");
-    let data = dir.0.join("data");
-    let mut store = provis::store::Store::open(&data).expect("store");
-    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
-    let (_, bob_token) = store.add_user("Bob", Role::Viewer).expect("Bob");
-    drop(store);
+    let accounts = common::AnaAndBob::new("joints-wire");
+    let (data, ana_token, bob_token) = (&accounts.data, &accounts.ana, &accounts.bob);
 
     let server = serve(&data).await;
     let addr = server.local_addr();

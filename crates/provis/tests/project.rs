@@ -94,13 +94,9 @@ async fn converged(c: &mut WsClient, revision: u64) -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
-    let dir = TempDir::new("project-restart");
-    let data = dir.0.join("data");
-
-    let mut store = provis::store::Store::open(&data).expect("store");
-    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
-    let (_, bob_token) = store.add_user("Bob", Role::Viewer).expect("Bob");
-    drop(store);
+    let accounts = common::AnaAndBob::new("project-restart");
+    let (dir, data) = (&accounts.dir, &accounts.data);
+    let (ana_token, bob_token) = (&accounts.ana, &accounts.bob);
 
     // First run: the room is imported, lit, changed, lit again.
     let server = serve(&data).await;

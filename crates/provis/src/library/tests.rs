@@ -10,13 +10,19 @@ fn bundled() -> PathBuf {
 
 /// A scratch copy of the bundled `desk-1600` whose manifest is `manifest`.
 fn desk_with(manifest: &str) -> (PathBuf, Result<Component, Error>) {
+    scratch("desk-1600", manifest)
+}
+
+/// A scratch copy of the bundled component `id` (its model `ID.wrl` and page) whose
+/// manifest is `manifest`: its folder and the read's result.
+fn scratch(id: &str, manifest: &str) -> (PathBuf, Result<Component, Error>) {
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let root = std::env::temp_dir().join(format!("provis-library-{}-{k}", std::process::id()));
-    let dir = root.join("desk-1600");
+    let dir = root.join(id);
     std::fs::create_dir_all(&dir).unwrap();
-    for f in ["desk-1600.wrl", "README.md"] {
-        std::fs::copy(bundled().join("desk-1600").join(f), dir.join(f)).unwrap();
+    for f in [format!("{id}.wrl"), "README.md".to_string()] {
+        std::fs::copy(bundled().join(id).join(&f), dir.join(&f)).unwrap();
     }
     std::fs::write(dir.join(MANIFEST), manifest).unwrap();
     let result = read_component(&dir);
@@ -371,23 +377,12 @@ fn a_model_without_lod_is_refused_at_its_instance() {
 }
 
 /// A scratch copy of the bundled `door-900` whose manifest's hinge anchor is `hinge` (the
-/// table's body) and the read's result.
+/// table's body): the read's result.
 fn door_with(hinge: &str) -> Result<Component, Error> {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let root = std::env::temp_dir().join(format!("provis-door-{}-{k}", std::process::id()));
-    let dir = root.join("door-900");
-    std::fs::create_dir_all(&dir).unwrap();
-    for f in ["door-900.wrl", "README.md"] {
-        std::fs::copy(bundled().join("door-900").join(f), dir.join(f)).unwrap();
-    }
     let manifest = format!(
         "id = \"door-900\"\nname = \"Door\"\ndocumentation = \"README.md\"\nmodel = \"door-900.wrl\"\nmass_kg = 35\n[anchors.hinge]\n{hinge}\n"
     );
-    std::fs::write(dir.join(MANIFEST), manifest).unwrap();
-    let result = read_component(&dir);
-    let _ = std::fs::remove_dir_all(&root);
-    result
+    scratch("door-900", &manifest).1
 }
 
 #[test]

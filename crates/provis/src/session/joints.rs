@@ -167,17 +167,7 @@ impl Session {
                     "'{object}''s pose under '{to}' is not a VRML transform (a shear)"
                 ))
             })?;
-            return Ok(vec![
-                Modification::Reparent {
-                    object: object.to_string(),
-                    parent: to.to_string(),
-                    transform,
-                },
-                Modification::SetJoint {
-                    object: object.to_string(),
-                    joint: Some(Joint::fixed()),
-                },
-            ]);
+            return Ok(relink(object, to, transform, Some(Joint::fixed())));
         };
         let (instance, a) = self.anchor(parent, &anchor_name, false)?;
         // The child's anchor: the one named, else its `base` when it has one, else its
@@ -250,17 +240,7 @@ impl Session {
         };
         let transform = at_zero.moved(&rest, target);
         joint.value = target;
-        Ok(vec![
-            Modification::Reparent {
-                object: object.to_string(),
-                parent: to.to_string(),
-                transform,
-            },
-            Modification::SetJoint {
-                object: object.to_string(),
-                joint: Some(joint),
-            },
-        ])
+        Ok(relink(object, to, transform, Some(joint)))
     }
 
     /// The batch of a `detach` order: the object goes under the nearest ancestor that is
@@ -302,17 +282,7 @@ impl Session {
                 "'{object}''s world pose is not a VRML transform (a shear)"
             ))
         })?;
-        Ok(vec![
-            Modification::Reparent {
-                object: object.to_string(),
-                parent: self.name_of(target),
-                transform,
-            },
-            Modification::SetJoint {
-                object: object.to_string(),
-                joint: None,
-            },
-        ])
+        Ok(relink(object, &self.name_of(target), transform, None))
     }
 
     /// The batch of a `set-joint` order: the object's transform moved to `value` by its
@@ -376,6 +346,26 @@ impl Session {
             _ => Ok(()),
         }
     }
+}
+
+/// The batch that puts `object` under `parent` at `transform` with `joint`.
+fn relink(
+    object: &str,
+    parent: &str,
+    transform: Transform,
+    joint: Option<Joint>,
+) -> Vec<Modification> {
+    vec![
+        Modification::Reparent {
+            object: object.to_string(),
+            parent: parent.to_string(),
+            transform,
+        },
+        Modification::SetJoint {
+            object: object.to_string(),
+            joint,
+        },
+    ]
 }
 
 fn same_kind(l: LinkKind, k: JointKind) -> bool {

@@ -1006,17 +1006,23 @@ impl Session {
         Ok(())
     }
 
+    /// Whether `avatar` may move object `id`: the role's right, the profiles, the leases.
+    fn check_move(&self, avatar: &Avatar, id: ObjectId, now: Millis) -> Result<(), Reject> {
+        let (right, what) = self.move_right(id);
+        if !avatar.role.can(right) {
+            return Err(forbidden(avatar, what));
+        }
+        self.check_profile(avatar, id, Action::Move)?;
+        self.check_lease(avatar, id, now)
+    }
+
     /// Checks one modification against the user's rights and the leases.
     fn check(&self, avatar: &Avatar, m: &Modification, now: Millis) -> Result<(), Reject> {
         match m {
-            Modification::SetTransform { object, .. } => {
+            // A joint's data goes with the part's pose: a move.
+            Modification::SetTransform { object, .. } | Modification::SetJoint { object, .. } => {
                 let id = self.lookup_as(avatar, object)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
-                self.check_lease(avatar, id, now)
+                self.check_move(avatar, id, now)
             }
             Modification::SetMaterial { target, .. } => {
                 if !avatar.role.can(Right::EditMaterials) {
@@ -1071,23 +1077,9 @@ impl Session {
                 // an ancestor covers it).
                 let id = self.lookup_as(avatar, object)?;
                 let to = self.lookup_as(avatar, parent)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
+                self.check_move(avatar, id, now)?;
                 self.check_profile(avatar, to, Action::Move)?;
-                self.check_lease(avatar, id, now)?;
                 self.check_lease(avatar, to, now)
-            }
-            Modification::SetJoint { object, .. } => {
-                let id = self.lookup_as(avatar, object)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
-                self.check_lease(avatar, id, now)
             }
             Modification::AddSubtree { parent, .. } => {
                 if !avatar.role.can(Right::Assemble) {

@@ -47,3 +47,33 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// A project folder with a store holding two accounts: Ana, a designer, and Bob, a viewer.
+pub struct AnaAndBob {
+    /// The folder (removed at the end).
+    pub dir: TempDir,
+    /// The server's data folder in it.
+    pub data: PathBuf,
+    /// Ana's token.
+    pub ana: String,
+    /// Bob's token.
+    pub bob: String,
+}
+
+impl AnaAndBob {
+    /// A new folder `provis-{tag}-{pid}` with its store.
+    pub fn new(tag: &str) -> AnaAndBob {
+        let dir = TempDir::new(tag);
+        let data = dir.0.join("data");
+        let mut store = provis::store::Store::open(&data).expect("store");
+        let mut token = |name: &str, role| store.add_user(name, role).expect("an account").1;
+        let ana = token("Ana", provis::session::Role::Designer);
+        let bob = token("Bob", provis::session::Role::Viewer);
+        AnaAndBob {
+            dir,
+            data,
+            ana,
+            bob,
+        }
+    }
+}
