@@ -83,15 +83,54 @@ fn check_glb_names(scene: &str, dir: &Path) {
     let glb = std::fs::read(dir.join("scene.glb")).unwrap();
     let (json, bin) = provis::export::glb::parse(&glb).expect("a GLB");
     let (mut orig, _) = shapes(&repo().join(scene));
-    let mut nodes: Vec<String> = json["nodes"]
-        .as_array()
-        .unwrap()
+    let all = json["nodes"].as_array().unwrap();
+    let mut nodes: Vec<String> = all
         .iter()
+        .filter(|n| n.get("mesh").is_some())
         .map(|n| n["name"].as_str().unwrap().to_owned())
         .collect();
     nodes.sort();
     orig.sort();
-    assert_eq!(nodes, orig, "node names = object names");
+    assert_eq!(nodes, orig, "mesh node names = object names");
+    // The nodes nest as the scene's objects: each node's parent node is its object's
+    // parent (top-level nodes are the root's children).
+    let s = scene::load(&repo().join(scene)).unwrap();
+    let mut parent: Vec<Option<usize>> = vec![None; all.len()];
+    for (k, n) in all.iter().enumerate() {
+        for c in n["children"].as_array().into_iter().flatten() {
+            let c = c.as_u64().unwrap() as usize;
+            assert!(parent[c].is_none(), "node {c} has one parent");
+            parent[c] = Some(k);
+        }
+    }
+    let top: Vec<usize> = json["scenes"][0]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_u64().unwrap() as usize)
+        .collect();
+    let mut nested = 0;
+    for (k, n) in all.iter().enumerate() {
+        let object = s
+            .get(scene::ObjectId(
+                n["extras"]["provis"]["object"].as_u64().unwrap() as u32,
+            ))
+            .unwrap();
+        let scene_parent = object.parent.filter(|&p| p != s.root);
+        match parent[k] {
+            Some(p) => {
+                nested += 1;
+                let p = all[p]["extras"]["provis"]["object"].as_u64().unwrap() as u32;
+                assert_eq!(scene_parent, Some(scene::ObjectId(p)), "{}", object.name);
+            }
+            None => {
+                assert!(top.contains(&k), "{}: a top-level node", object.name);
+                assert_eq!(scene_parent, None, "{}", object.name);
+            }
+        }
+    }
+    assert_eq!(top.len() + nested, all.len(), "every node once");
+    assert!(nested > 0, "{scene}: its shapes are nested in Transforms");
     assert!(bin.len() > 1000);
     assert_eq!(json["extensionsUsed"][0], "KHR_materials_unlit");
     let k = json["asset"]["extras"]["provis"]["exposure"]

@@ -68,7 +68,11 @@ async fn applied(c: &mut WsClient) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn attach_and_set_joint_over_the_wire_and_after_a_restart() {
     let accounts = common::AnaAndBob::new("joints-wire");
-    let (data, ana_token, bob_token) = (&accounts.data, &accounts.ana, &accounts.bob);
+    let (data, ana_token, bob_token) = (
+        accounts.data.clone(),
+        accounts.ana.clone(),
+        accounts.bob.clone(),
+    );
 
     let server = serve(&data).await;
     let addr = server.local_addr();

@@ -95,8 +95,8 @@ async fn converged(c: &mut WsClient, revision: u64) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
     let accounts = common::AnaAndBob::new("project-restart");
-    let (dir, data) = (&accounts.dir, &accounts.data);
-    let (ana_token, bob_token) = (&accounts.ana, &accounts.bob);
+    let (dir, data) = (&accounts.dir, accounts.data.clone());
+    let (ana_token, bob_token) = (accounts.ana.clone(), accounts.bob.clone());
 
     // First run: the room is imported, lit, changed, lit again.
     let server = serve(&data).await;

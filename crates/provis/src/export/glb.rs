@@ -3,7 +3,9 @@
 //! object's name), one mesh with POSITION, NORMAL, TEXCOORD_0 (atlas coordinates) and
 //! indices, one material with `baseColorTexture` = the object's PNG atlas (embedded in
 //! the BIN chunk) and `KHR_materials_unlit` (the light is baked). Positions are world
-//! coordinates (metres, +Y up, as glTF); nodes carry no transform.
+//! coordinates (metres, +Y up, as glTF); nodes carry no transform. The nodes nest as the
+//! scene's objects do: the groups above the exported objects are nodes without a mesh
+//! (`extras.provis.object` their object), so a lamp attached to a desk is the desk's child.
 
 use serde_json::{json, Value};
 
@@ -109,6 +111,9 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
         "radiosity_per_display_unit": 1.0 / export.exposure,
         "tone_mapping": TONE_MAPPING,
     });
+    // Object → its node; each node's parent object.
+    let mut node_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut parent_of = Vec::new();
     for (o, png) in export.objects.iter().zip(pngs) {
         let faces = export.faces(o);
         if faces.is_empty() {
@@ -199,11 +204,34 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
                 "mode": 4,
             }],
         }));
+        node_of.insert(o.object, nodes.len());
+        parent_of.push(o.parent);
         nodes.push(json!({
             "name": o.name,
             "mesh": meshes.len() - 1,
             "extras": {"provis": {"object": o.object, "texture": format!("textures/{}.png", o.stem)}},
         }));
+    }
+    // The scene's nesting: group nodes, then each node under its parent's.
+    for g in &export.groups {
+        node_of.insert(g.object, nodes.len());
+        parent_of.push(g.parent);
+        nodes.push(json!({"name": g.name, "extras": {"provis": {"object": g.object}}}));
+    }
+    let mut top = Vec::new();
+    for (n, parent) in parent_of.iter().enumerate() {
+        match parent.and_then(|p| node_of.get(&p)) {
+            Some(&p) => {
+                let children = &mut nodes[p]["children"];
+                if children.is_null() {
+                    *children = json!([]);
+                }
+                if let Some(c) = children.as_array_mut() {
+                    c.push(json!(n));
+                }
+            }
+            None => top.push(n),
+        }
     }
     while bin.data.len() % 4 != 0 {
         bin.data.push(0);
@@ -215,7 +243,7 @@ pub fn build(export: &Export<'_>, pngs: &[Vec<u8>]) -> anyhow::Result<Vec<u8>> {
             "extras": {"provis": provis},
         },
         "scene": 0,
-        "scenes": [{"name": "Provis radiosity solution", "nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "scenes": [{"name": "Provis radiosity solution", "nodes": top}],
         "nodes": nodes,
     });
     if !meshes.is_empty() {

@@ -23,17 +23,40 @@ use serde::Serialize;
 
 pub use face::Face;
 
+/// The parent of object `id` (`None` when it is the root's child, or not in the scene).
+fn parent_of(scene: &scene::Scene, id: u32) -> Option<u32> {
+    scene
+        .get(scene::ObjectId(id))
+        .and_then(|o| o.parent)
+        .filter(|&p| p != scene.root)
+        .map(|p| p.0)
+}
+
 /// One exported object: its atlas, its real name and its file stem.
 #[derive(Clone, Debug)]
 pub struct ExportObject {
     /// The scene object (`ObjectId.0`, `InputPatch::object`).
     pub object: u32,
+    /// Its parent in the scene (`ObjectId.0`; `None` under the root).
+    pub parent: Option<u32>,
     /// The scene object's name.
     pub name: String,
     /// File-safe, unique stem of its texture files.
     pub stem: String,
     /// Its radiosity atlas.
     pub atlas: Atlas,
+}
+
+/// A scene object above exported objects that is not exported itself (a group, a
+/// `Transform`): it keeps the scene's nesting in the glTF node tree.
+#[derive(Clone, Debug)]
+pub struct ExportGroup {
+    /// The scene object (`ObjectId.0`).
+    pub object: u32,
+    /// Its name.
+    pub name: String,
+    /// Its parent in the scene (`None` under the root).
+    pub parent: Option<u32>,
 }
 
 /// Everything the encoders need.
@@ -43,6 +66,8 @@ pub struct Export<'a> {
     pub input: &'a Input,
     /// Objects with surfaces, in object order.
     pub objects: Vec<ExportObject>,
+    /// The objects above them that are not exported (but the root), by object id.
+    pub groups: Vec<ExportGroup>,
     /// Display exposure `k`: PNG texel = sRGB(clamp(k · B)) ([`tone`]).
     pub exposure: f32,
 }
@@ -75,14 +100,39 @@ impl<'a> Export<'a> {
             .zip(names.into_iter().zip(stems))
             .map(|(atlas, (name, stem))| ExportObject {
                 object: atlas.object,
+                parent: parent_of(scene, atlas.object),
                 name,
                 stem,
                 atlas,
             })
-            .collect();
+            .collect::<Vec<_>>();
+        let exported: std::collections::BTreeSet<u32> = objects.iter().map(|o| o.object).collect();
+        let mut groups = std::collections::BTreeMap::new();
+        for o in &objects {
+            let mut at = o.parent;
+            while let Some(id) = at.filter(|id| !exported.contains(id)) {
+                if groups.contains_key(&id) {
+                    break;
+                }
+                let parent = parent_of(scene, id);
+                let name = scene
+                    .get(scene::ObjectId(id))
+                    .map_or_else(|| format!("object{id}"), |g| g.name.clone());
+                groups.insert(
+                    id,
+                    ExportGroup {
+                        object: id,
+                        name,
+                        parent,
+                    },
+                );
+                at = parent;
+            }
+        }
         Export {
             input,
             objects,
+            groups: groups.into_values().collect(),
             exposure,
         }
     }
