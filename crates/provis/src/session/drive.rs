@@ -71,7 +71,7 @@ fn value(b: u8) -> f32 {
 fn order(kind: u8, object: &str, b: u8, users: &[UserId]) -> Order {
     let v = value(b);
     let o = object.to_string();
-    match kind % 17 {
+    match kind % 20 {
         0 | 1 => Order::Move {
             object: o,
             transform: Transform {
@@ -141,7 +141,20 @@ fn order(kind: u8, object: &str, b: u8, users: &[UserId]) -> Order {
         15 => Order::Edit {
             tree: TREES[b as usize % TREES.len()].to_string(),
         },
-        _ => Order::Restore { revision: b as u64 },
+        16 => Order::Restore { revision: b as u64 },
+        17 => Order::Attach {
+            object: o,
+            to: NAMES[b as usize % NAMES.len()].to_string(),
+            anchor: (b % 4 == 0).then(|| "top".to_string()),
+            child_anchor: None,
+            kind: (b % 3 == 0).then_some(scene::JointKind::Fixed),
+            value: (b % 5 == 0).then_some(v),
+        },
+        18 => Order::Detach { object: o },
+        _ => Order::SetJoint {
+            object: o,
+            value: v * 20.0,
+        },
     }
 }
 

@@ -435,3 +435,34 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
     ));
     assert_eq!(r.code, ErrorCode::Leased, "{}", r.reason);
 }
+
+#[test]
+fn the_links_are_written_as_nested_transforms_and_read_back_identical() {
+    let mut c = cast();
+    c.s.submit(c.ana, attach("Lamp1", "Desk1", Some("top")), t(1))
+        .unwrap();
+    c.s.submit(c.dee, set_joint("LampArm", -30.0), t(2))
+        .unwrap();
+    c.s.submit(c.dee, set_joint("DoorLeaf", 45.0), t(3))
+        .unwrap();
+    let text = scene::export::vrml::to_vrml(c.s.scene());
+    let world = vrml97::load_str("saved.wrl", &text, &Default::default()).unwrap();
+    let back = scene::vrml::from_world(&world, None, &Default::default()).unwrap();
+    assert!(back.warnings.is_empty(), "{:?}", back.warnings);
+    for name in ["Lamp1", "LampArm", "LampHead", "DoorLeaf", "Drawer1"]
+        .into_iter()
+        .filter(|n| c.s.scene().find(n).is_some())
+    {
+        let ours = c.s.scene().get(c.s.scene().find(name).unwrap()).unwrap();
+        let theirs = back.get(back.find(name).unwrap()).unwrap();
+        assert_eq!(theirs.joint, ours.joint, "{name}");
+        let parent = |s: &Scene, o: &scene::Object| s.get(o.parent.unwrap()).unwrap().name.clone();
+        assert_eq!(parent(&back, theirs), parent(c.s.scene(), ours), "{name}");
+        let (a, b) = (
+            back.world_transform(back.find(name).unwrap()),
+            c.s.scene().world_transform(c.s.scene().find(name).unwrap()),
+        );
+        assert!(a.abs_diff_eq(b, 1e-5), "{name}");
+    }
+    assert_eq!(joint(&c.s, "LampArm").unwrap().value, -30.0);
+}

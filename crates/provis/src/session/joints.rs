@@ -326,10 +326,10 @@ impl Session {
 
     /// Refuses a plain `move` of a hinge's or slider's moving part: it moves by
     /// `set-joint` only (a part fixed to its parent may be moved on it).
-    pub(super) fn check_free_to_move(&self, object: &str) -> Result<(), Reject> {
+    pub(super) fn check_free_to_move(&self, avatar: &Avatar, object: &str) -> Result<(), Reject> {
+        // (An object hidden from the user is refused later, as an unknown one.)
         let joint = self
-            .scene
-            .find(object)
+            .find_as(avatar, object)
             .and_then(|id| self.scene.get(id))
             .and_then(|o| o.joint.as_ref());
         match joint {

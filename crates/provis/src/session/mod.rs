@@ -844,7 +844,7 @@ impl Session {
         let verb = order.verb();
         let events = match order {
             Order::Move { object, transform } => {
-                self.check_free_to_move(&object)?;
+                self.check_free_to_move(&avatar, &object)?;
                 let batch = vec![Modification::SetTransform { object, transform }];
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
