@@ -434,6 +434,20 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
         t(6),
     ));
     assert_eq!(r.code, ErrorCode::Leased, "{}", r.reason);
+    // A lease on something else in the room does not block putting the lamp in it.
+    let release = Order::Release {
+        object: "Desk1".into(),
+    };
+    c.s.submit(c.dee, release, t(7)).unwrap();
+    let chair = Order::Acquire {
+        object: "Chair".into(),
+    };
+    c.s.submit(c.dee, chair, t(7)).unwrap();
+    let detach = Order::Detach {
+        object: "Lamp1".into(),
+    };
+    c.s.submit(c.ana, detach, t(8)).unwrap();
+    assert_eq!(parent(&c.s, "Lamp1"), "Room");
 }
 
 #[test]

@@ -69,6 +69,24 @@ impl LeaseTable {
         })
     }
 
+    /// A live lease of another user than `user` on `id` or an ancestor of it (not on a
+    /// descendant): what blocks putting something under `id`.
+    pub(crate) fn conflict_above(
+        &self,
+        scene: &Scene,
+        id: ObjectId,
+        user: UserId,
+        now: Millis,
+    ) -> Option<&Lease> {
+        self.leases.values().find(|l| {
+            l.holder != user
+                && l.expires > now
+                && scene
+                    .find(&l.object)
+                    .is_some_and(|held| is_ancestor_or_self(scene, held, id))
+        })
+    }
+
     /// The lease on exactly this object.
     pub(crate) fn get(&self, object: &str) -> Option<&Lease> {
         self.leases.get(object)

@@ -991,7 +991,12 @@ impl Session {
     }
 
     fn check_lease(&self, avatar: &Avatar, id: ObjectId, now: Millis) -> Result<(), Reject> {
-        if let Some(l) = self.leases.conflict(&self.scene, id, avatar.id, now) {
+        self.lease_refusal(id, self.leases.conflict(&self.scene, id, avatar.id, now))
+    }
+
+    /// The refusal of a change of `id` blocked by `conflict`, another user's lease.
+    fn lease_refusal(&self, id: ObjectId, conflict: Option<&Lease>) -> Result<(), Reject> {
+        if let Some(l) = conflict {
             let name = self.scene.get(id).map_or("", |o| o.name.as_str());
             let detail = if l.object == name {
                 String::new()
@@ -1079,7 +1084,10 @@ impl Session {
                 let to = self.lookup_as(avatar, parent)?;
                 self.check_move(avatar, id, now)?;
                 self.check_profile(avatar, to, Action::Move)?;
-                self.check_lease(avatar, to, now)
+                // Another user dragging the new parent (or what carries it) blocks; their
+                // lease on something else under it does not.
+                let above = self.leases.conflict_above(&self.scene, to, avatar.id, now);
+                self.lease_refusal(to, above)
             }
             Modification::AddSubtree { parent, .. } => {
                 if !avatar.role.can(Right::Assemble) {
