@@ -322,7 +322,7 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Release { .. }
         | Order::Kick { .. }
         | Order::SetRole { .. }
-        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove and edit orders can be replayed"),
+        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove, edit, attach, detach and set-joint orders can be replayed"),
         Order::Undo | Order::Redo | Order::Restore { .. } => Some(
             "depends on a session's history: write the changes themselves (move, set-material, set-light, remove, edit)",
         ),
