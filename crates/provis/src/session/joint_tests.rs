@@ -480,3 +480,63 @@ fn the_links_are_written_as_nested_transforms_and_read_back_identical() {
     }
     assert_eq!(joint(&c.s, "LampArm").unwrap().value, -30.0);
 }
+
+#[test]
+fn a_link_into_or_out_of_what_a_viewer_may_not_see_removes_or_adds_the_object_for_them() {
+    let mut c = cast();
+    let designers = Protection {
+        see: Some(protection::Rule {
+            role: Some(Role::Designer),
+            users: Vec::new(),
+        }),
+        ..Protection::default()
+    };
+    let protect = Order::Protect {
+        object: "Desk1".into(),
+        profile: Some(designers),
+    };
+    c.s.submit(c.ada, protect, t(1)).unwrap();
+    let vic = Viewer::of(c.s.avatar(c.vic).unwrap());
+    let batch_seen = |c: &mut Cast, order: Order| {
+        let before = c.s.hidden(&vic);
+        let accepted = c.s.submit(c.dee, order, t(2)).unwrap();
+        let after = c.s.hidden(&vic);
+        let seen =
+            c.s.view_event(accepted.events.last().unwrap(), &before, &after);
+        match seen.body {
+            EventBody::Applied { batch, changes, .. } => (batch, changes),
+            other => panic!("{other:?}"),
+        }
+    };
+    // Into the hidden desk: gone for Vic.
+    let (batch, changes) = batch_seen(&mut c, attach("Lamp1", "Desk1", Some("top")));
+    assert_eq!(
+        batch,
+        vec![Modification::Remove {
+            object: "Lamp1".into()
+        }]
+    );
+    assert!(changes.changed.is_empty(), "{changes:?}");
+    assert_eq!(changes.removed, vec!["Lamp1".to_string()]);
+    // Out of it: back, where it is now, without a joint.
+    let (batch, changes) = batch_seen(
+        &mut c,
+        Order::Detach {
+            object: "Lamp1".into(),
+        },
+    );
+    let [Modification::AddSubtree { parent, subtree }] = batch.as_slice() else {
+        panic!("{batch:?}")
+    };
+    assert_eq!(parent, "Room");
+    let lamp = subtree.get(subtree.find("Lamp1").unwrap()).unwrap();
+    assert_eq!(lamp.joint, None);
+    let now = c.s.scene().get(c.s.scene().find("Lamp1").unwrap()).unwrap();
+    assert_eq!(lamp.transform, now.transform);
+    assert!(subtree.find("LampArm").is_some(), "with what it holds");
+    assert!(
+        changes.added.contains(&"Lamp1".to_string())
+            && changes.added.contains(&"LampArm".to_string()),
+        "{changes:?}"
+    );
+}

@@ -722,15 +722,33 @@ impl Session {
                 batch,
                 changes,
             } => {
-                let batch = batch
+                let event_batch = batch;
+                let batch: Vec<Option<Modification>> = batch
                     .iter()
-                    .filter_map(|m| match m {
+                    .map(|m| match m {
                         Modification::SetTransform { object, .. }
                         | Modification::SetLight { object, .. }
                         | Modification::SetJoint { object, .. }
                         | Modification::Remove { object } => (!hidden(object)).then(|| m.clone()),
+                        // Moved out of the viewer's sight (under what is hidden from
+                        // them): it goes; into it: it comes, as it is now.
                         Modification::Reparent { object, parent, .. } => {
-                            (!hidden(object) && !hidden(parent)).then(|| m.clone())
+                            match (before.contains(object), after.contains(object)) {
+                                (false, false) => Some(m.clone()),
+                                (false, true) => Some(Modification::Remove {
+                                    object: object.clone(),
+                                }),
+                                (true, false) => {
+                                    let id = self.scene.find(object)?;
+                                    let mut subtree = self.scene.fragment(id);
+                                    prune_hidden(&mut subtree, after);
+                                    Some(Modification::AddSubtree {
+                                        parent: parent.clone(),
+                                        subtree: Box::new(subtree),
+                                    })
+                                }
+                                (true, true) => None,
+                            }
                         }
                         Modification::SetMaterial { target, .. } => {
                             (!hidden(target)).then(|| m.clone())
@@ -756,17 +774,38 @@ impl Session {
                 let keep = |names: &Vec<String>| -> Vec<String> {
                     names.iter().filter(|n| !hidden(n)).cloned().collect()
                 };
+                let mut changes = ChangeSummary {
+                    changed: keep(&changes.changed),
+                    added: keep(&changes.added),
+                    removed: keep(&changes.removed),
+                    materials: changes.materials.clone(),
+                };
+                // What a re-parenting took out of the viewer's sight or brought into it.
+                for (m, seen) in event_batch.iter().zip(&batch) {
+                    match (m, seen) {
+                        (Modification::Reparent { .. }, Some(Modification::Remove { object })) => {
+                            changes.removed.push(object.clone());
+                        }
+                        (
+                            Modification::Reparent { .. },
+                            Some(Modification::AddSubtree { subtree, .. }),
+                        ) => {
+                            changes.added.extend(
+                                subtree
+                                    .objects()
+                                    .filter(|(id, _)| *id != subtree.root)
+                                    .map(|(_, o)| o.name.clone()),
+                            );
+                        }
+                        _ => {}
+                    }
+                }
                 EventBody::Applied {
                     by: *by,
                     verb: verb.clone(),
                     scene_revision: *scene_revision,
-                    batch,
-                    changes: ChangeSummary {
-                        changed: keep(&changes.changed),
-                        added: keep(&changes.added),
-                        removed: keep(&changes.removed),
-                        materials: changes.materials.clone(),
-                    },
+                    batch: batch.into_iter().flatten().collect(),
+                    changes,
                 }
             }
             EventBody::Protected { .. } if before != after => self.view_change(before, after),
