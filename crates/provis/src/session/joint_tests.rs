@@ -121,6 +121,23 @@ fn joint(s: &Session, object: &str) -> Option<scene::Joint> {
     s.scene().get(id).unwrap().joint.clone()
 }
 
+/// A rule for designers and above.
+fn designers_only() -> protection::Rule {
+    protection::Rule {
+        role: Some(Role::Designer),
+        users: Vec::new(),
+    }
+}
+
+/// The admin gives Desk1 `profile`.
+fn protect_desk(c: &mut Cast, profile: Protection, now: Millis) {
+    let protect = Order::Protect {
+        object: "Desk1".into(),
+        profile: Some(profile),
+    };
+    c.s.submit(c.ada, protect, now).unwrap();
+}
+
 fn refusal(r: Result<Accepted, Reject>) -> Reject {
     r.expect_err("the order is refused")
 }
@@ -395,17 +412,10 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
         .unwrap();
     // Only designers may move the desk: Ana may not attach to it, nor attach it.
     let designers = Protection {
-        move_: Some(protection::Rule {
-            role: Some(Role::Designer),
-            users: Vec::new(),
-        }),
+        move_: Some(designers_only()),
         ..Protection::default()
     };
-    let protect = Order::Protect {
-        object: "Desk1".into(),
-        profile: Some(designers),
-    };
-    c.s.submit(c.ada, protect, t(2)).unwrap();
+    protect_desk(&mut c, designers, t(2));
     for order in [
         attach("Lamp1", "Desk1", Some("top")),
         attach("Desk1", "Lamp1", None),
@@ -485,17 +495,10 @@ fn the_links_are_written_as_nested_transforms_and_read_back_identical() {
 fn a_link_into_or_out_of_what_a_viewer_may_not_see_removes_or_adds_the_object_for_them() {
     let mut c = cast();
     let designers = Protection {
-        see: Some(protection::Rule {
-            role: Some(Role::Designer),
-            users: Vec::new(),
-        }),
+        see: Some(designers_only()),
         ..Protection::default()
     };
-    let protect = Order::Protect {
-        object: "Desk1".into(),
-        profile: Some(designers),
-    };
-    c.s.submit(c.ada, protect, t(1)).unwrap();
+    protect_desk(&mut c, designers, t(1));
     let vic = Viewer::of(c.s.avatar(c.vic).unwrap());
     let batch_seen = |c: &mut Cast, order: Order| {
         let before = c.s.hidden(&vic);

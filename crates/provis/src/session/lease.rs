@@ -34,7 +34,7 @@ pub(crate) struct LeaseTable {
 }
 
 /// True when `a` is `b` or one of its ancestors.
-fn is_ancestor_or_self(scene: &Scene, a: ObjectId, b: ObjectId) -> bool {
+pub(crate) fn is_ancestor_or_self(scene: &Scene, a: ObjectId, b: ObjectId) -> bool {
     let mut at = Some(b);
     while let Some(cur) = at {
         if cur == a {
@@ -60,30 +60,21 @@ impl LeaseTable {
         user: UserId,
         now: Millis,
     ) -> Option<&Lease> {
-        self.leases.values().find(|l| {
-            l.holder != user
-                && l.expires > now
-                && scene.find(&l.object).is_some_and(|held| {
-                    is_ancestor_or_self(scene, held, id) || is_ancestor_or_self(scene, id, held)
-                })
+        self.conflict_where(scene, user, now, |held| {
+            is_ancestor_or_self(scene, held, id) || is_ancestor_or_self(scene, id, held)
         })
     }
 
-    /// A live lease of another user than `user` on `id` or an ancestor of it (not on a
-    /// descendant): what blocks putting something under `id`.
-    pub(crate) fn conflict_above(
+    /// A live lease of another user than `user` on an object `blocks` says yes to.
+    pub(crate) fn conflict_where(
         &self,
         scene: &Scene,
-        id: ObjectId,
         user: UserId,
         now: Millis,
+        blocks: impl Fn(ObjectId) -> bool,
     ) -> Option<&Lease> {
         self.leases.values().find(|l| {
-            l.holder != user
-                && l.expires > now
-                && scene
-                    .find(&l.object)
-                    .is_some_and(|held| is_ancestor_or_self(scene, held, id))
+            l.holder != user && l.expires > now && scene.find(&l.object).is_some_and(&blocks)
         })
     }
 

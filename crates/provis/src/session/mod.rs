@@ -1125,7 +1125,11 @@ impl Session {
                 self.check_profile(avatar, to, Action::Move)?;
                 // Another user dragging the new parent (or what carries it) blocks; their
                 // lease on something else under it does not.
-                let above = self.leases.conflict_above(&self.scene, to, avatar.id, now);
+                let above = self
+                    .leases
+                    .conflict_where(&self.scene, avatar.id, now, |held| {
+                        lease::is_ancestor_or_self(&self.scene, held, to)
+                    });
                 self.lease_refusal(to, above)
             }
             Modification::AddSubtree { parent, .. } => {
