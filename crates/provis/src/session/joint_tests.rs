@@ -543,3 +543,38 @@ fn a_link_into_or_out_of_what_a_viewer_may_not_see_removes_or_adds_the_object_fo
         "{changes:?}"
     );
 }
+
+#[test]
+fn an_attached_object_keeps_its_scale_and_turns_to_the_anchor_frame() {
+    let mut c = cast();
+    // A lamp twice as large, turned a quarter about Y, on a desk turned a quarter too.
+    let big = Transform {
+        scale: Vec3::splat(2.0),
+        rotation: glam::Quat::from_rotation_y(1.0),
+        ..at(0.0, 0.0, 3.0)
+    };
+    let mv = |object: &str, transform| Order::Move {
+        object: object.into(),
+        transform,
+    };
+    c.s.submit(c.ana, mv("Lamp1", big), t(1)).unwrap();
+    let desk = Transform {
+        rotation: glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
+        ..at(2.0, 0.0, 1.0)
+    };
+    c.s.submit(c.ana, mv("Desk1", desk), t(1)).unwrap();
+    c.s.submit(c.ana, attach("Lamp1", "Desk1", Some("top")), t(2))
+        .unwrap();
+    let id = c.s.scene().find("Lamp1").unwrap();
+    let o = c.s.scene().get(id).unwrap();
+    assert!(
+        o.transform.scale.abs_diff_eq(Vec3::splat(2.0), 1e-5),
+        "{:?}",
+        o.transform
+    );
+    let base = world(&c.s, "Lamp1", Vec3::ZERO);
+    assert!(base.abs_diff_eq(Vec3::new(2.0, 0.75, 1.0), 1e-5), "{base}");
+    // The frames coincide: the lamp's +X is the desk's +X (world −Z), twice as long.
+    let x = world(&c.s, "Lamp1", Vec3::X) - base;
+    assert!(x.abs_diff_eq(Vec3::new(0.0, 0.0, -2.0), 1e-5), "{x}");
+}

@@ -5,11 +5,13 @@
 //!
 //! Anchors come from the library manifest of each instance's `provis:component`
 //! ([`Session::add_anchors`]). Attaching `object` to `to` at anchors makes the child's
-//! anchor frame coincide with the parent's: the object's new transform `T` under `to`
-//! solves `W(to) · T · C = W(instance) · A`, with `A` the parent's anchor frame in its
-//! instance's frame and `C` the child's in the object's. That pose is the joint's value 0;
-//! the joint's pivot (the `Transform`'s `center`) is put on the child's anchor, so a hinge
-//! turns about the anchors' common origin (the motion convention is [`scene::Joint`]'s).
+//! anchor frame coincide with the parent's: with `W` world transforms, `A` the parent's
+//! anchor frame in its instance's frame and `C` the child's in its own, the rigid motion
+//! `D = rigid(W(parent instance) · A) · rigid(W(child instance) · C)⁻¹` (scales left out:
+//! the child keeps its own) takes the child there, and its new transform under `to` is
+//! `T = W(to)⁻¹ · D · W(object)`. That pose is the joint's value 0; the joint's pivot (the
+//! `Transform`'s `center`) is put on the child's anchor, so a hinge turns about the
+//! anchors' common origin (the motion convention is [`scene::Joint`]'s).
 
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use scene::{Joint, JointKind, Modification, ObjectId, Transform};
@@ -164,7 +166,7 @@ impl Session {
             let matrix = world_parent.inverse() * self.scene.world_transform(id);
             let transform = transform_for(matrix, o.transform.center).ok_or_else(|| {
                 invalid(format!(
-                    "'{object}''s pose under '{to}' is not a VRML transform (a shear)"
+                    "the pose of '{object}' under '{to}' is not a VRML transform (a shear)"
                 ))
             })?;
             return Ok(relink(object, to, transform, Some(Joint::fixed())));
@@ -178,7 +180,9 @@ impl Session {
         };
         let child_name = child.map(|(_, c)| c.name.clone());
         let link: &Link = match kind {
-            None => &a.links[0],
+            None => a.links.first().ok_or_else(|| {
+                invalid(format!("anchor '{to}.{anchor_name}' accepts no link"))
+            })?,
             Some(k) => a.links.iter().find(|l| same_kind(l.kind, k)).ok_or_else(|| {
                 let accepts: Vec<&str> = a.links.iter().map(|l| kind_name(l.kind)).collect();
                 invalid(format!(
@@ -189,22 +193,31 @@ impl Session {
                 ))
             })?,
         };
-        // Frames, in double precision: the parent's anchor in `to`'s frame, the child's in
-        // the object's.
-        let parent_from_instance =
-            world_parent.as_dmat4().inverse() * self.scene.world_transform(instance).as_dmat4();
-        let parent_from_anchor = parent_from_instance * frame(a);
-        let world_object = self.scene.world_transform(id).as_dmat4();
-        let object_from_child = child.map_or(DMat4::IDENTITY, |(inst, c)| {
-            world_object.inverse() * self.scene.world_transform(inst).as_dmat4() * frame(c)
-        });
-        let rest = (parent_from_anchor * object_from_child.inverse()).as_mat4();
-        let pivot = object_from_child.w_axis.truncate().as_vec3();
+        // In double precision: the rigid motion D that takes the child's anchor frame onto
+        // the parent's (scales left out, so the child keeps its own), the child's new pose
+        // under `to`, `T = W(to)⁻¹ · D · W(object)`, and the pivot on the child's anchor.
+        let rigid = |m: DMat4| {
+            let (_, r, t) = m.to_scale_rotation_translation();
+            DMat4::from_rotation_translation(r.normalize(), t)
+        };
+        let dmat = |id: ObjectId| self.scene.world_transform(id).as_dmat4();
+        let world_anchor = dmat(instance) * frame(a);
+        let world_object = dmat(id);
+        let world_child = child.map_or(world_object, |(inst, c)| dmat(inst) * frame(c));
+        let motion = rigid(world_anchor) * rigid(world_child).inverse();
+        let parent_inverse = world_parent.as_dmat4().inverse();
+        let rest = (parent_inverse * motion * world_object).as_mat4();
+        let pivot = world_object
+            .inverse()
+            .transform_point3(world_child.w_axis.truncate())
+            .as_vec3();
         let rest = transform_for(rest, pivot).ok_or_else(|| {
             invalid(format!(
-                "'{object}''s pose at '{to}.{anchor_name}' is not a VRML transform (a shear)"
+                "the pose of '{object}' at '{to}.{anchor_name}' is not a VRML transform (a shear)"
             ))
         })?;
+        // The axis, given in the parent's anchor frame, in `to`'s frame.
+        let parent_from_anchor = parent_inverse * world_anchor;
         let mut joint = match link.kind {
             LinkKind::Fixed => Joint::fixed(),
             LinkKind::Hinge | LinkKind::Slider => {
@@ -279,7 +292,7 @@ impl Session {
         let matrix = self.scene.world_transform(target).inverse() * self.scene.world_transform(id);
         let transform = transform_for(matrix, o.transform.center).ok_or_else(|| {
             invalid(format!(
-                "'{object}''s world pose is not a VRML transform (a shear)"
+                "'the world pose of '{object}' is not a VRML transform (a shear)"
             ))
         })?;
         Ok(relink(object, &self.name_of(target), transform, None))
