@@ -397,6 +397,12 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
     for order in [
         attach("Lamp1", "Desk1", Some("top")),
         set_joint("DoorLeaf", 10.0),
+        // Rights come before validity.
+        attach("Lamp1", "Lamp1", None),
+        set_joint("DoorLeaf", 1000.0),
+        Order::Detach {
+            object: "Lamp1".into(),
+        },
     ] {
         assert_eq!(
             refusal(c.s.submit(c.vic, order, t(1))).code,

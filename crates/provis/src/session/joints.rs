@@ -16,7 +16,7 @@
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use scene::{Joint, JointKind, Modification, ObjectId, Transform};
 
-use super::{invalid, Avatar, ErrorCode, Reject, Session};
+use super::{invalid, Avatar, ErrorCode, Millis, Reject, Session};
 use crate::library::{Anchor, Link, LinkKind};
 
 /// How far (metres, or unit-free for rotations) a pose computed for a link may be from the
@@ -121,9 +121,12 @@ impl Session {
         child_anchor: Option<String>,
         kind: Option<JointKind>,
         value: Option<f32>,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
         let parent = self.lookup_as(avatar, to)?;
+        // Rights before validity, as for a move.
+        self.check_move(avatar, id, now)?;
         if id == self.scene.root {
             return Err(invalid("the root cannot be attached to anything"));
         }
@@ -263,8 +266,10 @@ impl Session {
         &self,
         avatar: &Avatar,
         object: &str,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
+        self.check_move(avatar, id, now)?;
         let Some(o) = self.scene.get(id) else {
             return Err(super::unknown_object(object));
         };
@@ -306,8 +311,10 @@ impl Session {
         avatar: &Avatar,
         object: &str,
         value: f32,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
+        self.check_move(avatar, id, now)?;
         let Some(o) = self.scene.get(id) else {
             return Err(super::unknown_object(object));
         };

@@ -895,16 +895,24 @@ impl Session {
                 kind,
                 value,
             } => {
-                let batch =
-                    self.attach(&avatar, &object, &to, anchor, child_anchor, kind, value)?;
+                let batch = self.attach(
+                    &avatar,
+                    &object,
+                    &to,
+                    anchor,
+                    child_anchor,
+                    kind,
+                    value,
+                    now,
+                )?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Detach { object } => {
-                let batch = self.detach(&avatar, &object)?;
+                let batch = self.detach(&avatar, &object, now)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetJoint { object, value } => {
-                let batch = self.set_joint(&avatar, &object, value)?;
+                let batch = self.set_joint(&avatar, &object, value, now)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetMaterial { target, patch } => {
