@@ -121,6 +121,23 @@ fn joint(s: &Session, object: &str) -> Option<scene::Joint> {
     s.scene().get(id).unwrap().joint.clone()
 }
 
+/// A rule for designers and above.
+fn designers_only() -> protection::Rule {
+    protection::Rule {
+        role: Some(Role::Designer),
+        users: Vec::new(),
+    }
+}
+
+/// The admin gives Desk1 `profile`.
+fn protect_desk(c: &mut Cast, profile: Protection, now: Millis) {
+    let protect = Order::Protect {
+        object: "Desk1".into(),
+        profile: Some(profile),
+    };
+    c.s.submit(c.ada, protect, now).unwrap();
+}
+
 fn refusal(r: Result<Accepted, Reject>) -> Reject {
     r.expect_err("the order is refused")
 }
@@ -380,6 +397,12 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
     for order in [
         attach("Lamp1", "Desk1", Some("top")),
         set_joint("DoorLeaf", 10.0),
+        // Rights come before validity.
+        attach("Lamp1", "Lamp1", None),
+        set_joint("DoorLeaf", 1000.0),
+        Order::Detach {
+            object: "Lamp1".into(),
+        },
     ] {
         assert_eq!(
             refusal(c.s.submit(c.vic, order, t(1))).code,
@@ -395,17 +418,10 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
         .unwrap();
     // Only designers may move the desk: Ana may not attach to it, nor attach it.
     let designers = Protection {
-        move_: Some(protection::Rule {
-            role: Some(Role::Designer),
-            users: Vec::new(),
-        }),
+        move_: Some(designers_only()),
         ..Protection::default()
     };
-    let protect = Order::Protect {
-        object: "Desk1".into(),
-        profile: Some(designers),
-    };
-    c.s.submit(c.ada, protect, t(2)).unwrap();
+    protect_desk(&mut c, designers, t(2));
     for order in [
         attach("Lamp1", "Desk1", Some("top")),
         attach("Desk1", "Lamp1", None),
@@ -434,4 +450,137 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
         t(6),
     ));
     assert_eq!(r.code, ErrorCode::Leased, "{}", r.reason);
+    // A lease on something else in the room does not block putting the lamp in it.
+    let release = Order::Release {
+        object: "Desk1".into(),
+    };
+    c.s.submit(c.dee, release, t(7)).unwrap();
+    let chair = Order::Acquire {
+        object: "Chair".into(),
+    };
+    c.s.submit(c.dee, chair, t(7)).unwrap();
+    let detach = Order::Detach {
+        object: "Lamp1".into(),
+    };
+    c.s.submit(c.ana, detach, t(8)).unwrap();
+    assert_eq!(parent(&c.s, "Lamp1"), "Room");
+}
+
+#[test]
+fn the_links_are_written_as_nested_transforms_and_read_back_identical() {
+    let mut c = cast();
+    c.s.submit(c.ana, attach("Lamp1", "Desk1", Some("top")), t(1))
+        .unwrap();
+    c.s.submit(c.dee, set_joint("LampArm", -30.0), t(2))
+        .unwrap();
+    c.s.submit(c.dee, set_joint("DoorLeaf", 45.0), t(3))
+        .unwrap();
+    let text = scene::export::vrml::to_vrml(c.s.scene());
+    let world = vrml97::load_str("saved.wrl", &text, &Default::default()).unwrap();
+    let back = scene::vrml::from_world(&world, None, &Default::default()).unwrap();
+    assert!(back.warnings.is_empty(), "{:?}", back.warnings);
+    for name in ["Lamp1", "LampArm", "LampHead", "DoorLeaf", "Drawer1"]
+        .into_iter()
+        .filter(|n| c.s.scene().find(n).is_some())
+    {
+        let ours = c.s.scene().get(c.s.scene().find(name).unwrap()).unwrap();
+        let theirs = back.get(back.find(name).unwrap()).unwrap();
+        assert_eq!(theirs.joint, ours.joint, "{name}");
+        let parent = |s: &Scene, o: &scene::Object| s.get(o.parent.unwrap()).unwrap().name.clone();
+        assert_eq!(parent(&back, theirs), parent(c.s.scene(), ours), "{name}");
+        let (a, b) = (
+            back.world_transform(back.find(name).unwrap()),
+            c.s.scene().world_transform(c.s.scene().find(name).unwrap()),
+        );
+        assert!(a.abs_diff_eq(b, 1e-5), "{name}");
+    }
+    assert_eq!(joint(&c.s, "LampArm").unwrap().value, -30.0);
+}
+
+#[test]
+fn a_link_into_or_out_of_what_a_viewer_may_not_see_removes_or_adds_the_object_for_them() {
+    let mut c = cast();
+    let designers = Protection {
+        see: Some(designers_only()),
+        ..Protection::default()
+    };
+    protect_desk(&mut c, designers, t(1));
+    let vic = Viewer::of(c.s.avatar(c.vic).unwrap());
+    let batch_seen = |c: &mut Cast, order: Order| {
+        let before = c.s.hidden(&vic);
+        let accepted = c.s.submit(c.dee, order, t(2)).unwrap();
+        let after = c.s.hidden(&vic);
+        let seen =
+            c.s.view_event(accepted.events.last().unwrap(), &before, &after);
+        match seen.body {
+            EventBody::Applied { batch, changes, .. } => (batch, changes),
+            other => panic!("{other:?}"),
+        }
+    };
+    // Into the hidden desk: gone for Vic.
+    let (batch, changes) = batch_seen(&mut c, attach("Lamp1", "Desk1", Some("top")));
+    assert_eq!(
+        batch,
+        vec![Modification::Remove {
+            object: "Lamp1".into()
+        }]
+    );
+    assert!(changes.changed.is_empty(), "{changes:?}");
+    assert_eq!(changes.removed, vec!["Lamp1".to_string()]);
+    // Out of it: back, where it is now, without a joint.
+    let (batch, changes) = batch_seen(
+        &mut c,
+        Order::Detach {
+            object: "Lamp1".into(),
+        },
+    );
+    let [Modification::AddSubtree { parent, subtree }] = batch.as_slice() else {
+        panic!("{batch:?}")
+    };
+    assert_eq!(parent, "Room");
+    let lamp = subtree.get(subtree.find("Lamp1").unwrap()).unwrap();
+    assert_eq!(lamp.joint, None);
+    let now = c.s.scene().get(c.s.scene().find("Lamp1").unwrap()).unwrap();
+    assert_eq!(lamp.transform, now.transform);
+    assert!(subtree.find("LampArm").is_some(), "with what it holds");
+    assert!(
+        changes.added.contains(&"Lamp1".to_string())
+            && changes.added.contains(&"LampArm".to_string()),
+        "{changes:?}"
+    );
+}
+
+#[test]
+fn an_attached_object_keeps_its_scale_and_turns_to_the_anchor_frame() {
+    let mut c = cast();
+    // A lamp twice as large, turned a quarter about Y, on a desk turned a quarter too.
+    let big = Transform {
+        scale: Vec3::splat(2.0),
+        rotation: glam::Quat::from_rotation_y(1.0),
+        ..at(0.0, 0.0, 3.0)
+    };
+    let mv = |object: &str, transform| Order::Move {
+        object: object.into(),
+        transform,
+    };
+    c.s.submit(c.ana, mv("Lamp1", big), t(1)).unwrap();
+    let desk = Transform {
+        rotation: glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
+        ..at(2.0, 0.0, 1.0)
+    };
+    c.s.submit(c.ana, mv("Desk1", desk), t(1)).unwrap();
+    c.s.submit(c.ana, attach("Lamp1", "Desk1", Some("top")), t(2))
+        .unwrap();
+    let id = c.s.scene().find("Lamp1").unwrap();
+    let o = c.s.scene().get(id).unwrap();
+    assert!(
+        o.transform.scale.abs_diff_eq(Vec3::splat(2.0), 1e-5),
+        "{:?}",
+        o.transform
+    );
+    let base = world(&c.s, "Lamp1", Vec3::ZERO);
+    assert!(base.abs_diff_eq(Vec3::new(2.0, 0.75, 1.0), 1e-5), "{base}");
+    // The frames coincide: the lamp's +X is the desk's +X (world −Z), twice as long.
+    let x = world(&c.s, "Lamp1", Vec3::X) - base;
+    assert!(x.abs_diff_eq(Vec3::new(0.0, 0.0, -2.0), 1e-5), "{x}");
 }

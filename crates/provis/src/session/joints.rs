@@ -5,16 +5,18 @@
 //!
 //! Anchors come from the library manifest of each instance's `provis:component`
 //! ([`Session::add_anchors`]). Attaching `object` to `to` at anchors makes the child's
-//! anchor frame coincide with the parent's: the object's new transform `T` under `to`
-//! solves `W(to) · T · C = W(instance) · A`, with `A` the parent's anchor frame in its
-//! instance's frame and `C` the child's in the object's. That pose is the joint's value 0;
-//! the joint's pivot (the `Transform`'s `center`) is put on the child's anchor, so a hinge
-//! turns about the anchors' common origin (the motion convention is [`scene::Joint`]'s).
+//! anchor frame coincide with the parent's: with `W` world transforms, `A` the parent's
+//! anchor frame in its instance's frame and `C` the child's in its own, the rigid motion
+//! `D = rigid(W(parent instance) · A) · rigid(W(child instance) · C)⁻¹` (scales left out:
+//! the child keeps its own) takes the child there, and its new transform under `to` is
+//! `T = W(to)⁻¹ · D · W(object)`. That pose is the joint's value 0; the joint's pivot (the
+//! `Transform`'s `center`) is put on the child's anchor, so a hinge turns about the
+//! anchors' common origin (the motion convention is [`scene::Joint`]'s).
 
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use scene::{Joint, JointKind, Modification, ObjectId, Transform};
 
-use super::{invalid, Avatar, ErrorCode, Reject, Session};
+use super::{invalid, Avatar, ErrorCode, Millis, Reject, Session};
 use crate::library::{Anchor, Link, LinkKind};
 
 /// How far (metres, or unit-free for rotations) a pose computed for a link may be from the
@@ -119,9 +121,12 @@ impl Session {
         child_anchor: Option<String>,
         kind: Option<JointKind>,
         value: Option<f32>,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
         let parent = self.lookup_as(avatar, to)?;
+        // Rights before validity, as for a move.
+        self.check_move(avatar, id, now)?;
         if id == self.scene.root {
             return Err(invalid("the root cannot be attached to anything"));
         }
@@ -164,20 +169,10 @@ impl Session {
             let matrix = world_parent.inverse() * self.scene.world_transform(id);
             let transform = transform_for(matrix, o.transform.center).ok_or_else(|| {
                 invalid(format!(
-                    "'{object}''s pose under '{to}' is not a VRML transform (a shear)"
+                    "the pose of '{object}' under '{to}' is not a VRML transform (a shear)"
                 ))
             })?;
-            return Ok(vec![
-                Modification::Reparent {
-                    object: object.to_string(),
-                    parent: to.to_string(),
-                    transform,
-                },
-                Modification::SetJoint {
-                    object: object.to_string(),
-                    joint: Some(Joint::fixed()),
-                },
-            ]);
+            return Ok(relink(object, to, transform, Some(Joint::fixed())));
         };
         let (instance, a) = self.anchor(parent, &anchor_name, false)?;
         // The child's anchor: the one named, else its `base` when it has one, else its
@@ -188,7 +183,9 @@ impl Session {
         };
         let child_name = child.map(|(_, c)| c.name.clone());
         let link: &Link = match kind {
-            None => &a.links[0],
+            None => a.links.first().ok_or_else(|| {
+                invalid(format!("anchor '{to}.{anchor_name}' accepts no link"))
+            })?,
             Some(k) => a.links.iter().find(|l| same_kind(l.kind, k)).ok_or_else(|| {
                 let accepts: Vec<&str> = a.links.iter().map(|l| kind_name(l.kind)).collect();
                 invalid(format!(
@@ -199,22 +196,31 @@ impl Session {
                 ))
             })?,
         };
-        // Frames, in double precision: the parent's anchor in `to`'s frame, the child's in
-        // the object's.
-        let parent_from_instance =
-            world_parent.as_dmat4().inverse() * self.scene.world_transform(instance).as_dmat4();
-        let parent_from_anchor = parent_from_instance * frame(a);
-        let world_object = self.scene.world_transform(id).as_dmat4();
-        let object_from_child = child.map_or(DMat4::IDENTITY, |(inst, c)| {
-            world_object.inverse() * self.scene.world_transform(inst).as_dmat4() * frame(c)
-        });
-        let rest = (parent_from_anchor * object_from_child.inverse()).as_mat4();
-        let pivot = object_from_child.w_axis.truncate().as_vec3();
+        // In double precision: the rigid motion D that takes the child's anchor frame onto
+        // the parent's (scales left out, so the child keeps its own), the child's new pose
+        // under `to`, `T = W(to)⁻¹ · D · W(object)`, and the pivot on the child's anchor.
+        let rigid = |m: DMat4| {
+            let (_, r, t) = m.to_scale_rotation_translation();
+            DMat4::from_rotation_translation(r.normalize(), t)
+        };
+        let dmat = |id: ObjectId| self.scene.world_transform(id).as_dmat4();
+        let world_anchor = dmat(instance) * frame(a);
+        let world_object = dmat(id);
+        let world_child = child.map_or(world_object, |(inst, c)| dmat(inst) * frame(c));
+        let motion = rigid(world_anchor) * rigid(world_child).inverse();
+        let parent_inverse = world_parent.as_dmat4().inverse();
+        let rest = (parent_inverse * motion * world_object).as_mat4();
+        let pivot = world_object
+            .inverse()
+            .transform_point3(world_child.w_axis.truncate())
+            .as_vec3();
         let rest = transform_for(rest, pivot).ok_or_else(|| {
             invalid(format!(
-                "'{object}''s pose at '{to}.{anchor_name}' is not a VRML transform (a shear)"
+                "the pose of '{object}' at '{to}.{anchor_name}' is not a VRML transform (a shear)"
             ))
         })?;
+        // The axis, given in the parent's anchor frame, in `to`'s frame.
+        let parent_from_anchor = parent_inverse * world_anchor;
         let mut joint = match link.kind {
             LinkKind::Fixed => Joint::fixed(),
             LinkKind::Hinge | LinkKind::Slider => {
@@ -250,17 +256,7 @@ impl Session {
         };
         let transform = at_zero.moved(&rest, target);
         joint.value = target;
-        Ok(vec![
-            Modification::Reparent {
-                object: object.to_string(),
-                parent: to.to_string(),
-                transform,
-            },
-            Modification::SetJoint {
-                object: object.to_string(),
-                joint: Some(joint),
-            },
-        ])
+        Ok(relink(object, to, transform, Some(joint)))
     }
 
     /// The batch of a `detach` order: the object goes under the nearest ancestor that is
@@ -270,8 +266,10 @@ impl Session {
         &self,
         avatar: &Avatar,
         object: &str,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
+        self.check_move(avatar, id, now)?;
         let Some(o) = self.scene.get(id) else {
             return Err(super::unknown_object(object));
         };
@@ -299,20 +297,10 @@ impl Session {
         let matrix = self.scene.world_transform(target).inverse() * self.scene.world_transform(id);
         let transform = transform_for(matrix, o.transform.center).ok_or_else(|| {
             invalid(format!(
-                "'{object}''s world pose is not a VRML transform (a shear)"
+                "'the world pose of '{object}' is not a VRML transform (a shear)"
             ))
         })?;
-        Ok(vec![
-            Modification::Reparent {
-                object: object.to_string(),
-                parent: self.name_of(target),
-                transform,
-            },
-            Modification::SetJoint {
-                object: object.to_string(),
-                joint: None,
-            },
-        ])
+        Ok(relink(object, &self.name_of(target), transform, None))
     }
 
     /// The batch of a `set-joint` order: the object's transform moved to `value` by its
@@ -323,8 +311,10 @@ impl Session {
         avatar: &Avatar,
         object: &str,
         value: f32,
+        now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
         let id = self.lookup_as(avatar, object)?;
+        self.check_move(avatar, id, now)?;
         let Some(o) = self.scene.get(id) else {
             return Err(super::unknown_object(object));
         };
@@ -356,10 +346,10 @@ impl Session {
 
     /// Refuses a plain `move` of a hinge's or slider's moving part: it moves by
     /// `set-joint` only (a part fixed to its parent may be moved on it).
-    pub(super) fn check_free_to_move(&self, object: &str) -> Result<(), Reject> {
+    pub(super) fn check_free_to_move(&self, avatar: &Avatar, object: &str) -> Result<(), Reject> {
+        // (An object hidden from the user is refused later, as an unknown one.)
         let joint = self
-            .scene
-            .find(object)
+            .find_as(avatar, object)
             .and_then(|id| self.scene.get(id))
             .and_then(|o| o.joint.as_ref());
         match joint {
@@ -376,6 +366,26 @@ impl Session {
             _ => Ok(()),
         }
     }
+}
+
+/// The batch that puts `object` under `parent` at `transform` with `joint`.
+fn relink(
+    object: &str,
+    parent: &str,
+    transform: Transform,
+    joint: Option<Joint>,
+) -> Vec<Modification> {
+    vec![
+        Modification::Reparent {
+            object: object.to_string(),
+            parent: parent.to_string(),
+            transform,
+        },
+        Modification::SetJoint {
+            object: object.to_string(),
+            joint,
+        },
+    ]
 }
 
 fn same_kind(l: LinkKind, k: JointKind) -> bool {

@@ -738,15 +738,33 @@ impl Session {
                 batch,
                 changes,
             } => {
-                let batch = batch
+                let event_batch = batch;
+                let batch: Vec<Option<Modification>> = batch
                     .iter()
-                    .filter_map(|m| match m {
+                    .map(|m| match m {
                         Modification::SetTransform { object, .. }
                         | Modification::SetLight { object, .. }
                         | Modification::SetJoint { object, .. }
                         | Modification::Remove { object } => (!hidden(object)).then(|| m.clone()),
+                        // Moved out of the viewer's sight (under what is hidden from
+                        // them): it goes; into it: it comes, as it is now.
                         Modification::Reparent { object, parent, .. } => {
-                            (!hidden(object) && !hidden(parent)).then(|| m.clone())
+                            match (before.contains(object), after.contains(object)) {
+                                (false, false) => Some(m.clone()),
+                                (false, true) => Some(Modification::Remove {
+                                    object: object.clone(),
+                                }),
+                                (true, false) => {
+                                    let id = self.scene.find(object)?;
+                                    let mut subtree = self.scene.fragment(id);
+                                    prune_hidden(&mut subtree, after);
+                                    Some(Modification::AddSubtree {
+                                        parent: parent.clone(),
+                                        subtree: Box::new(subtree),
+                                    })
+                                }
+                                (true, true) => None,
+                            }
                         }
                         Modification::SetMaterial { target, .. } => {
                             (!hidden(target)).then(|| m.clone())
@@ -772,17 +790,38 @@ impl Session {
                 let keep = |names: &Vec<String>| -> Vec<String> {
                     names.iter().filter(|n| !hidden(n)).cloned().collect()
                 };
+                let mut changes = ChangeSummary {
+                    changed: keep(&changes.changed),
+                    added: keep(&changes.added),
+                    removed: keep(&changes.removed),
+                    materials: changes.materials.clone(),
+                };
+                // What a re-parenting took out of the viewer's sight or brought into it.
+                for (m, seen) in event_batch.iter().zip(&batch) {
+                    match (m, seen) {
+                        (Modification::Reparent { .. }, Some(Modification::Remove { object })) => {
+                            changes.removed.push(object.clone());
+                        }
+                        (
+                            Modification::Reparent { .. },
+                            Some(Modification::AddSubtree { subtree, .. }),
+                        ) => {
+                            changes.added.extend(
+                                subtree
+                                    .objects()
+                                    .filter(|(id, _)| *id != subtree.root)
+                                    .map(|(_, o)| o.name.clone()),
+                            );
+                        }
+                        _ => {}
+                    }
+                }
                 EventBody::Applied {
                     by: *by,
                     verb: verb.clone(),
                     scene_revision: *scene_revision,
-                    batch,
-                    changes: ChangeSummary {
-                        changed: keep(&changes.changed),
-                        added: keep(&changes.added),
-                        removed: keep(&changes.removed),
-                        materials: changes.materials.clone(),
-                    },
+                    batch: batch.into_iter().flatten().collect(),
+                    changes,
                 }
             }
             EventBody::Protected { .. } if before != after => self.view_change(before, after),
@@ -860,7 +899,7 @@ impl Session {
         let verb = order.verb();
         let events = match order {
             Order::Move { object, transform } => {
-                self.check_free_to_move(&object)?;
+                self.check_free_to_move(&avatar, &object)?;
                 let batch = vec![Modification::SetTransform { object, transform }];
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
@@ -872,16 +911,24 @@ impl Session {
                 kind,
                 value,
             } => {
-                let batch =
-                    self.attach(&avatar, &object, &to, anchor, child_anchor, kind, value)?;
+                let batch = self.attach(
+                    &avatar,
+                    &object,
+                    &to,
+                    anchor,
+                    child_anchor,
+                    kind,
+                    value,
+                    now,
+                )?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::Detach { object } => {
-                let batch = self.detach(&avatar, &object)?;
+                let batch = self.detach(&avatar, &object, now)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetJoint { object, value } => {
-                let batch = self.set_joint(&avatar, &object, value)?;
+                let batch = self.set_joint(&avatar, &object, value, now)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
             Order::SetMaterial { target, patch } => {
@@ -1027,7 +1074,12 @@ impl Session {
     }
 
     fn check_lease(&self, avatar: &Avatar, id: ObjectId, now: Millis) -> Result<(), Reject> {
-        if let Some(l) = self.leases.conflict(&self.scene, id, avatar.id, now) {
+        self.lease_refusal(id, self.leases.conflict(&self.scene, id, avatar.id, now))
+    }
+
+    /// The refusal of a change of `id` blocked by `conflict`, another user's lease.
+    fn lease_refusal(&self, id: ObjectId, conflict: Option<&Lease>) -> Result<(), Reject> {
+        if let Some(l) = conflict {
             let name = self.scene.get(id).map_or("", |o| o.name.as_str());
             let detail = if l.object == name {
                 String::new()
@@ -1042,17 +1094,23 @@ impl Session {
         Ok(())
     }
 
+    /// Whether `avatar` may move object `id`: the role's right, the profiles, the leases.
+    fn check_move(&self, avatar: &Avatar, id: ObjectId, now: Millis) -> Result<(), Reject> {
+        let (right, what) = self.move_right(id);
+        if !avatar.role.can(right) {
+            return Err(forbidden(avatar, what));
+        }
+        self.check_profile(avatar, id, Action::Move)?;
+        self.check_lease(avatar, id, now)
+    }
+
     /// Checks one modification against the user's rights and the leases.
     fn check(&self, avatar: &Avatar, m: &Modification, now: Millis) -> Result<(), Reject> {
         match m {
-            Modification::SetTransform { object, .. } => {
+            // A joint's data goes with the part's pose: a move.
+            Modification::SetTransform { object, .. } | Modification::SetJoint { object, .. } => {
                 let id = self.lookup_as(avatar, object)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
-                self.check_lease(avatar, id, now)
+                self.check_move(avatar, id, now)
             }
             Modification::SetMaterial { target, .. } => {
                 if !avatar.role.can(Right::EditMaterials) {
@@ -1107,23 +1165,16 @@ impl Session {
                 // an ancestor covers it).
                 let id = self.lookup_as(avatar, object)?;
                 let to = self.lookup_as(avatar, parent)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
+                self.check_move(avatar, id, now)?;
                 self.check_profile(avatar, to, Action::Move)?;
-                self.check_lease(avatar, id, now)?;
-                self.check_lease(avatar, to, now)
-            }
-            Modification::SetJoint { object, .. } => {
-                let id = self.lookup_as(avatar, object)?;
-                let (right, what) = self.move_right(id);
-                if !avatar.role.can(right) {
-                    return Err(forbidden(avatar, what));
-                }
-                self.check_profile(avatar, id, Action::Move)?;
-                self.check_lease(avatar, id, now)
+                // Another user dragging the new parent (or what carries it) blocks; their
+                // lease on something else under it does not.
+                let above = self
+                    .leases
+                    .conflict_where(&self.scene, avatar.id, now, |held| {
+                        lease::is_ancestor_or_self(&self.scene, held, to)
+                    });
+                self.lease_refusal(to, above)
             }
             Modification::AddSubtree { parent, .. } => {
                 if !avatar.role.can(Right::Assemble) {
