@@ -1,9 +1,11 @@
 //! The Provis application as a library: the authoritative collaborative [`session`], the
-//! WebSocket [`protocol`], the [`lighting`] entity (the éclairagiste), the HTTP +
+//! WebSocket [`protocol`], the [`lighting`] entity (the éclairagiste), the Expert entity
+//! ([`expert_entity`]), the HTTP +
 //! WebSocket [`server`] and the [`export`] of radiosity solutions (textures, glTF,
 //! VRML97), and the durable [`store`] of projects (SQLite). The `provis` binary (`main.rs` and `cli/`) is the command line; the server and its
 //! integration tests build on this library.
 
+pub mod expert_entity;
 pub mod export;
 pub mod library;
 pub mod lighting;

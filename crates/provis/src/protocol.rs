@@ -122,6 +122,14 @@ pub enum ServerMessage {
         /// The status.
         status: LightingStatus,
     },
+    /// The Expert's report on a scene revision (the JSON of `provis check --json`), as
+    /// this client may see it: after every check, and right after `welcome`. Not an event.
+    Expert {
+        /// The scene revision it was computed for.
+        scene_revision: u64,
+        /// Findings, passed rules, skipped rules.
+        report: expert::Report,
+    },
 }
 
 /// A client message that could not be decoded, as the `error` reply to send.

@@ -30,21 +30,25 @@ pub struct CheckArgs {
     pub read: ReadOptions,
 }
 
+/// Reads a rules file (TOML, docs/expert.md); `None`: the defaults. Errors name the
+/// file, line and column.
+pub fn read_rules(path: Option<&std::path::Path>) -> anyhow::Result<expert::Rules> {
+    let Some(path) = path else {
+        return Ok(expert::Rules::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the rules file {}", path.display()))?;
+    expert::Rules::from_toml(&text).map_err(|e| match e.location {
+        Some((line, column)) => {
+            anyhow::anyhow!("{}:{line}:{column}: {}", path.display(), e.message)
+        }
+        None => anyhow::anyhow!("{}: {}", path.display(), e.message),
+    })
+}
+
 /// Runs `check`.
 pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
-    let rules = match &args.rules {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read the rules file {}", path.display()))?;
-            expert::Rules::from_toml(&text).map_err(|e| match e.location {
-                Some((line, column)) => {
-                    anyhow::anyhow!("{}:{line}:{column}: {}", path.display(), e.message)
-                }
-                None => anyhow::anyhow!("{}: {}", path.display(), e.message),
-            })?
-        }
-        None => expert::Rules::default(),
-    };
+    let rules = read_rules(args.rules.as_deref())?;
     let scene = load_scene(&args.scene, &args.read)?;
     if let Err(e) = rules.validate_against(&scene) {
         let file = args

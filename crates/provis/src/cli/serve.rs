@@ -1,5 +1,5 @@
 //! `provis serve [SCENE] [--addr 127.0.0.1:8080] [--data DIR] [--project NAME] [--budget TIME]
-//! [--accuracy E] [--max-iterations N]` (DESIGN §5): the collaborative session; the viewer
+//! [--accuracy E] [--max-iterations N] [--rules FILE]` (DESIGN §5): the collaborative session; the viewer
 //! is at http://ADDR/. The project is kept in `DIR/provis.sqlite` (`./provis-data` by
 //! default): imported from SCENE the first time, loaded from the store afterwards. The
 //! store's other projects are served too, each at http://ADDR/p/NAME/.
@@ -51,6 +51,10 @@ pub struct ServeArgs {
     pub budget: Budget,
     #[command(flatten)]
     pub engine: EngineOptions,
+    /// The Expert's rules (TOML, as `provis check --rules`; docs/expert.md), for every
+    /// project served. Default: every rule's defaults (no power budget).
+    #[arg(long, value_name = "FILE")]
+    pub rules: Option<PathBuf>,
     /// The highest role a user may ask for on an open server (--open, --ephemeral).
     #[arg(long, default_value = "designer")]
     pub max_role: RoleArg,
@@ -133,6 +137,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     };
     config.lighting.budget = args.budget.0;
     config.lighting.settings = args.engine.apply(config.lighting.settings);
+    config.expert.rules = super::check::read_rules(args.rules.as_deref())?;
     if !config.viewer_dir.join("node_modules/three").is_dir() {
         eprintln!(
             "warning: {} has no node_modules/three: run `npm ci` there (scripts/serve.sh does)",
@@ -189,6 +194,18 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             .collect();
         Start::Project(Box::new(project), others, first_admin)
     };
+    // A room budget must name an object of the scene served first.
+    let scene = match &start {
+        Start::Project(project, ..) => &project.scene,
+        Start::Memory(scene) => scene,
+    };
+    if let Err(e) = config.expert.rules.validate_against(scene) {
+        let file = args
+            .rules
+            .as_ref()
+            .map_or(String::new(), |p| format!("{}: ", p.display()));
+        anyhow::bail!("{file}{}", e.message);
+    }
     runtime()?.block_on(async move {
         let mut first_admin = None;
         let mut others = Vec::new();

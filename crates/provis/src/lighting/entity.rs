@@ -11,7 +11,7 @@ use scene::Scene;
 use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
 use super::status::{LightingState, LightingStatus};
-use super::stimulus::{Effector, Envelope, Payloads, ShapeStimulus, Stimulus};
+use super::stimulus::{Effector, Envelope, Payloads, Report, ShapeStimulus, Stimulus};
 use super::store::{Layout, SideKey, TextureStore, Version};
 
 /// Half-angle of the view cone of a user's camera for the view importance (a generous
@@ -240,7 +240,7 @@ impl LightingEntity {
 
     fn emit_status(&mut self, status: LightingStatus, effector: &mut Effector) {
         self.status = Some(status.clone());
-        effector.emit(Stimulus::Report(status));
+        effector.emit(Stimulus::Report(Report::Lighting(status)));
     }
 
     fn fail(&mut self, message: String, effector: &mut Effector) {
@@ -596,36 +596,9 @@ impl LightingEntity {
 
     /// The shape sensor: the whole tree replaces the scene, a batch changes it.
     fn perceive_shape(&mut self, shape: &ShapeStimulus, effector: &mut Effector) {
-        match shape {
-            ShapeStimulus::WholeTree { revision, vrml } => {
-                let mut options = scene::vrml::VrmlOptions::default();
-                options.load.sandboxed = true;
-                let loaded = vrml97::load_str("session.wrl", vrml, &options.load)
-                    .map_err(|e| e.to_string())
-                    .and_then(|world| {
-                        scene::vrml::from_world(&world, None, &options).map_err(|e| e.to_string())
-                    });
-                match loaded {
-                    Ok(mut scene) => {
-                        scene.revision = *revision;
-                        self.scene = scene;
-                        self.dirty = true;
-                    }
-                    Err(e) => self.fail(format!("cannot read the scene: {e}"), effector),
-                }
-            }
-            ShapeStimulus::Modifications { revision, batch } => {
-                if *revision <= self.scene.revision {
-                    return; // Already seen (a whole tree sent after it).
-                }
-                match self.scene.apply(batch) {
-                    Ok(_) => {
-                        self.scene.revision = *revision;
-                        self.dirty = true;
-                    }
-                    Err(e) => self.fail(format!("cannot apply a change: {e}"), effector),
-                }
-            }
+        match shape.apply_to(&mut self.scene) {
+            Ok(changed) => self.dirty |= changed,
+            Err(e) => self.fail(e, effector),
         }
     }
 }

@@ -1,22 +1,34 @@
 //! The stimuli on Provis's bus: viper's kinds with Provis's bodies — the scene as
-//! [`ShapeStimulus`] (the lighting entity's shape sensor, §3.1.2) and the lighting entity's
-//! [`LightingStatus`] as its report.
+//! [`ShapeStimulus`] (the shape sensors of the lighting entity and the Expert, §3.1.2) and
+//! the entities' reports ([`Report`]: the lighting entity's [`LightingStatus`], the
+//! Expert's [`ExpertReport`]).
 
 use serde::{Deserialize, Serialize};
 use viper::Payload;
 
 use super::status::LightingStatus;
+use crate::expert_entity::ExpertReport;
 
-/// The bodies of the stimuli on Provis's bus: the scene as [`ShapeStimulus`], the lighting
-/// entity's [`LightingStatus`] as its report. Nothing sends orders on the bus (users' orders
-/// reach the session over the WebSocket): [`NoOrder`].
+/// The bodies of the stimuli on Provis's bus: the scene as [`ShapeStimulus`], the
+/// entities' [`Report`]s. Nothing sends orders on the bus (users' orders reach the session
+/// over the WebSocket): [`NoOrder`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Payloads {}
 
 impl Payload for Payloads {
     type Shape = ShapeStimulus;
     type Order = NoOrder;
-    type Report = LightingStatus;
+    type Report = Report;
+}
+
+/// A report stimulus on Provis's bus: which entity says what.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "from", rename_all = "kebab-case")]
+pub enum Report {
+    /// The lighting entity's status.
+    Lighting(LightingStatus),
+    /// The Expert's report on one scene revision.
+    Expert(ExpertReport),
 }
 
 /// A stimulus on Provis's bus.
@@ -53,4 +65,36 @@ pub enum ShapeStimulus {
         /// The modifications, in order.
         batch: Vec<scene::Modification>,
     },
+}
+
+impl ShapeStimulus {
+    /// Brings an entity's copy of the scene to this stimulus: a whole tree replaces it
+    /// (read sandboxed, as the session wrote it), a batch newer than the copy is applied to
+    /// it. `Ok(false)`: nothing to do (a batch already seen). On an error the copy is as
+    /// it was.
+    pub fn apply_to(&self, scene: &mut scene::Scene) -> Result<bool, String> {
+        match self {
+            ShapeStimulus::WholeTree { revision, vrml } => {
+                let mut options = scene::vrml::VrmlOptions::default();
+                options.load.sandboxed = true;
+                let world = vrml97::load_str("session.wrl", vrml, &options.load)
+                    .map_err(|e| format!("cannot read the scene: {e}"))?;
+                let mut loaded = scene::vrml::from_world(&world, None, &options)
+                    .map_err(|e| format!("cannot read the scene: {e}"))?;
+                loaded.revision = *revision;
+                *scene = loaded;
+                Ok(true)
+            }
+            ShapeStimulus::Modifications { revision, batch } => {
+                if *revision <= scene.revision {
+                    return Ok(false); // Already seen (a whole tree sent after it).
+                }
+                scene
+                    .apply(batch)
+                    .map_err(|e| format!("cannot apply a change: {e}"))?;
+                scene.revision = *revision;
+                Ok(true)
+            }
+        }
+    }
 }

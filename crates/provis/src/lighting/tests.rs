@@ -51,7 +51,7 @@ fn run(bus: &mut Bus, port: &Port, revision: u64) -> (Vec<(String, u64)>, Vec<Li
         while let Some(e) = port.try_recv() {
             match &e.stimulus {
                 Stimulus::Texture { name, version } => textures.push((name.clone(), *version)),
-                Stimulus::Report(s) => {
+                Stimulus::Report(Report::Lighting(s)) => {
                     let s = s.clone();
                     let done = s.scene_revision == revision
                         && !matches!(s.state, LightingState::Converging | LightingState::Budget);

@@ -14,6 +14,7 @@ use super::mesh::scene_mesh_without;
 use super::projects::{project_path, Current, Live};
 use super::texture::{encode_png, encode_texture, TextureFormat};
 use super::AppState;
+use crate::expert_entity::ExpertReport;
 use crate::session::{hidden_objects, prune_hidden, Hidden, Role, Viewer};
 use crate::store::{Store, StoreError};
 
@@ -80,6 +81,58 @@ pub(crate) async fn lighting(Current(app): Current) -> Response {
     // What the WebSocket clients were told last (the hub's, in event order).
     let status = lock(&app.hub).lighting().cloned();
     json(&status, "no-cache")
+}
+
+/// The query of `GET /api/expert`.
+#[derive(Debug, Deserialize)]
+pub(crate) struct ExpertQuery {
+    /// A scene revision whose kept report is asked for (default: the latest report).
+    revision: Option<u64>,
+}
+
+/// `GET /api/expert` (`?revision=N`): the Expert's latest report, or the one kept for
+/// scene revision N (a stored project's), as the requester may see it; `null` before the
+/// first check, 404 for a revision with no report.
+pub(crate) async fn expert(
+    State(state): State<AppState>,
+    Current(app): Current,
+    Query(query): Query<ExpertQuery>,
+    headers: HeaderMap,
+) -> Response {
+    let viewer = viewer(&state, &app, &headers);
+    let hub = lock(&app.hub);
+    let Some(revision) = query.revision else {
+        return json(&hub.expert_for(&viewer), "no-cache");
+    };
+    let kept = match (&hub.expert, hub.durable.as_ref()) {
+        (Some(latest), _) if latest.scene_revision == revision => Ok(Some(latest.clone())),
+        (_, Some(d)) => d
+            .store
+            .expert_report(d.project, Some(revision))
+            .map_err(|e| e.to_string())
+            .and_then(|found| {
+                found
+                    .map(|(scene_revision, text)| {
+                        serde_json::from_str(&text)
+                            .map(|report| ExpertReport {
+                                scene_revision,
+                                report,
+                            })
+                            .map_err(|e| format!("the kept report does not read back: {e}"))
+                    })
+                    .transpose()
+            }),
+        (_, None) => Ok(None),
+    };
+    match kept {
+        Ok(Some(report)) => json(&hub.filter_expert(&report, &viewer), "no-cache"),
+        Ok(None) => (
+            StatusCode::NOT_FOUND,
+            format!("no report of the Expert on scene revision {revision}"),
+        )
+            .into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
+    }
 }
 
 /// The query of a texture request.

@@ -6,7 +6,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::{Duration, Instant};
 
-use crate::lighting::{LightingStatus, Port, Stimulus};
+use crate::expert_entity::{for_viewer, ExpertReport};
+use crate::lighting::{LightingStatus, Port, Report, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
     Accepted, ErrorCode, Event, EventBody, Hidden, LeaveReason, Millis, Order, Reject, Session,
@@ -56,6 +57,8 @@ pub(crate) struct Hub {
     clock: Instant,
     shapes: Port,
     lighting: Option<LightingStatus>,
+    /// The Expert's latest report, as computed (every viewer gets it [`for_viewer`]).
+    pub expert: Option<ExpertReport>,
     pub durable: Option<Durable>,
     /// The account of each present user (servers with accounts).
     pub accounts: HashMap<UserId, String>,
@@ -108,6 +111,7 @@ impl Hub {
             clock,
             shapes,
             lighting: None,
+            expert: None,
             durable: None,
             accounts: HashMap::new(),
             banned: Default::default(),
@@ -229,6 +233,21 @@ impl Hub {
     /// The latest lighting status.
     pub fn lighting(&self) -> Option<&LightingStatus> {
         self.lighting.as_ref()
+    }
+
+    /// The Expert's latest report as `viewer` may see it.
+    pub fn expert_for(&self, viewer: &Viewer) -> Option<ExpertReport> {
+        let report = self.expert.as_ref()?;
+        Some(self.filter_expert(report, viewer))
+    }
+
+    /// `report` as `viewer` may see it (itself when no `see` rule is in force).
+    pub fn filter_expert(&self, report: &ExpertReport, viewer: &Viewer) -> ExpertReport {
+        if self.session.has_see_rules() {
+            for_viewer(report, &self.session.hidden(viewer))
+        } else {
+            report.clone()
+        }
     }
 
     /// Registers a joined connection (after its `welcome` was queued).
@@ -507,6 +526,49 @@ impl Hub {
     }
 }
 
+impl Hub {
+    /// The Expert checked a revision: its report is kept in the store (a failure to keep
+    /// it is reported, not fatal: it is computed again at the next start) and sent to
+    /// every joined connection as each may see it.
+    fn checked(&mut self, report: ExpertReport) {
+        if let Some(d) = self.durable.as_mut() {
+            let kept = serde_json::to_string(&report.report)
+                .map_err(|e| e.to_string())
+                .and_then(|json| {
+                    d.store
+                        .save_expert_report(d.project, report.scene_revision, &json)
+                        .map_err(|e| e.to_string())
+                });
+            if let Err(e) = kept {
+                eprintln!("provis serve: cannot keep the Expert's report: {e}");
+            }
+        }
+        let message = |r: ExpertReport| {
+            Arc::<str>::from(encode_server(&ServerMessage::Expert {
+                scene_revision: r.scene_revision,
+                report: r.report,
+            }))
+        };
+        if self.session.has_see_rules() {
+            let mut texts: HashMap<Viewer, Arc<str>> = HashMap::new();
+            let mut slow = Vec::new();
+            for (id, c) in &self.clients {
+                let text = texts
+                    .entry(c.viewer.clone())
+                    .or_insert_with(|| message(self.filter_expert(&report, &c.viewer)))
+                    .clone();
+                if c.tx.try_send(Outgoing::Text(text)).is_err() {
+                    slow.push(*id);
+                }
+            }
+            self.drop_slow(slow);
+        } else {
+            self.send_text(message(report.clone()), None);
+        }
+        self.expert = Some(report);
+    }
+}
+
 /// A new version of a texture, as the lighting entity's texture stimulus names it.
 struct NewVersion {
     name: String,
@@ -524,9 +586,9 @@ pub(crate) fn tick(hub: &Mutex<Hub>) {
 }
 
 /// The session's shape-effector side: a thread that takes the lighting entity's texture
-/// and status stimuli from the bus. Texture stimuli are held until the status that
-/// follows them (same sender, so in order) says which scene revision they light. Ends
-/// when the hub is gone.
+/// and status stimuli and the Expert's reports from the bus. Texture stimuli are held
+/// until the status that follows them (same sender, so in order) says which scene
+/// revision they light. Ends when the hub is gone.
 pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
     let hub: Weak<Mutex<Hub>> = Arc::downgrade(&hub);
     let spawned = std::thread::Builder::new()
@@ -545,11 +607,16 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
                         name: name.clone(),
                         version: *version,
                     }),
-                    Stimulus::Report(status) => {
+                    Stimulus::Report(report) => {
                         let Some(hub) = hub.upgrade() else {
                             return;
                         };
-                        lock(&hub).lit(std::mem::take(&mut textures), status.clone());
+                        match report {
+                            Report::Lighting(status) => {
+                                lock(&hub).lit(std::mem::take(&mut textures), status.clone())
+                            }
+                            Report::Expert(report) => lock(&hub).checked(report.clone()),
+                        }
                     }
                     _ => {}
                 }

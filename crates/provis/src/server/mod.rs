@@ -5,14 +5,14 @@
 //!  browser ──ws──▶ connection task ──order──▶ Hub (Session) ──events──▶ every connection
 //!                                                │ shape stimuli (bus)
 //!                                                ▼
-//!                                   LightingEntity (own thread, Solver)
-//!                                                │ texture stimuli: name + version
+//!                       LightingEntity (own thread, Solver)   ExpertEntity (own thread)
+//!                                                │ texture stimuli: name + version, reports
 //!  browser ◀──http /textures/{name}/{version}── TextureStore ◀── pixels
 //! ```
 //!
 //! Routes (viewer/SERVER_API.md has the formats): `/` and the viewer's files (including
 //! `viewer/node_modules/`, for the import map), `/ws` (docs/protocol.md), `/api/scene`,
-//! `/api/lighting`, `/api/history`, `/api/revisions/{rev}.wrl` (a past revision, VRML97),
+//! `/api/lighting`, `/api/expert`, `/api/history`, `/api/revisions/{rev}.wrl` (a past revision, VRML97),
 //! `/textures/{name}/{version}` (immutable), `/docs/{path}` — the default project's; the
 //! same under `/p/NAME/` for every project of the store ([`projects`]), and `/api/projects`
 //! (the list), `/invite/{token}`, `/signout`.
@@ -44,6 +44,7 @@ use tokio::sync::oneshot;
 use tower_http::services::ServeDir;
 use viper::{EntityKind, Sensors, StimulusKind};
 
+use crate::expert_entity::{ExpertConfig, ExpertEntity};
 use crate::lighting::{Bus, LightingConfig, LightingEntity, Port, TextureStore};
 use crate::session::{Role, Session, SessionConfig};
 use projects::{Live, Projects};
@@ -71,6 +72,8 @@ pub struct ServerConfig {
     pub session: SessionConfig,
     /// The lighting entity's budget and settings.
     pub lighting: LightingConfig,
+    /// The Expert entity's rules (`--rules`) and pace, for every project served.
+    pub expert: ExpertConfig,
     /// Origins allowed besides the server's own address (`--allow-origin`; [`origin`]).
     pub allowed_origins: Vec<String>,
     /// A WebSocket that has not sent `hello` within this time is closed (10 s): sockets
@@ -96,12 +99,22 @@ impl Default for ServerConfig {
             max_role: Role::Designer,
             session: SessionConfig::default(),
             lighting: LightingConfig::default(),
+            expert: ExpertConfig::default(),
             allowed_origins: Vec::new(),
             hello_timeout: Duration::from_secs(10),
             ping_interval: Duration::from_secs(30),
             idle_timeout: Duration::from_secs(90),
             open: false,
             connections: Limits::default(),
+        }
+    }
+}
+
+impl ServerConfig {
+    fn entities(&self) -> Entities {
+        Entities {
+            lighting: self.lighting.clone(),
+            expert: self.expert.clone(),
         }
     }
 }
@@ -159,11 +172,18 @@ impl Drop for BusThread {
     }
 }
 
-/// Starts the bus thread with the lighting entity; returns the session's two ports (one to
-/// send shape stimuli, one to receive texture and status stimuli).
+/// The entities of a project's bus besides the session: how they are set up.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Entities {
+    pub lighting: LightingConfig,
+    pub expert: ExpertConfig,
+}
+
+/// Starts the bus thread with the lighting entity and the Expert; returns the session's
+/// two ports (one to send shape stimuli, one to receive texture and report stimuli).
 fn start_bus(
     scene: Scene,
-    lighting: LightingConfig,
+    entities: Entities,
     store: Arc<TextureStore>,
     archive: Option<StoreArchive>,
 ) -> anyhow::Result<(BusThread, Port, Port)> {
@@ -180,7 +200,8 @@ fn start_bus(
                     EntityKind::InvisibleService,
                     Sensors::of(&[StimulusKind::Texture, StimulusKind::Report]),
                 )?;
-                let mut entity = LightingEntity::new(scene, lighting, store);
+                bus.spawn(ExpertEntity::new(scene.clone(), entities.expert))?;
+                let mut entity = LightingEntity::new(scene, entities.lighting, store);
                 if let Some(archive) = archive {
                     entity = entity.with_archive(Box::new(archive));
                 }
@@ -188,7 +209,7 @@ fn start_bus(
                 Ok::<_, viper::TransportError>((out, inbox))
             })();
             let _ = ready_tx.send(ports);
-            // Park until the server stops; dropping the bus joins the lighting entity.
+            // Park until the server stops; dropping the bus joins the entities.
             let _ = stopped.recv();
             drop(bus);
         })
@@ -215,7 +236,7 @@ impl Server {
         let gate = auth::Gate::Open {
             max_role: config.max_role,
         };
-        let live = Live::start(None, session, scene, None, config.lighting.clone())?;
+        let live = Live::start(None, session, scene, None, config.entities())?;
         Server::launch(Projects::memory(live), gate, config).await
     }
 
@@ -235,9 +256,8 @@ impl Server {
                 crate::store::Store::open_file(&path)?,
             )))
         };
-        let live = Live::start_project(project, config.session.clone(), config.lighting.clone())?;
-        let projects =
-            Projects::stored(live, path, config.session.clone(), config.lighting.clone())?;
+        let live = Live::start_project(project, config.session.clone(), config.entities())?;
+        let projects = Projects::stored(live, path, config.session.clone(), config.entities())?;
         Server::launch(projects, gate, config).await
     }
 
@@ -260,6 +280,7 @@ impl Server {
         let data = Router::new()
             .route("/api/scene", get(http::scene))
             .route("/api/lighting", get(http::lighting))
+            .route("/api/expert", get(http::expert))
             .route("/api/history", get(http::history))
             .route("/api/revisions/{rev}", get(http::revision))
             .route("/textures/{*path}", get(http::texture))

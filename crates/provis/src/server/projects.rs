@@ -13,8 +13,9 @@
 //! A project is opened — read from the store, its session and lighting entity started — the
 //! first time someone allowed in asks for it, once even when several ask at the same moment,
 //! and stays open until the server stops. Each open project is what a one-project server
-//! was: a [`Hub`] with its session, its texture store and its lighting entity on a bus of its
-//! own, so a change in one project never waits on another's lock or lighting.
+//! was: a [`Hub`] with its session, its texture store, its lighting entity and its Expert
+//! on a bus of its own, so a change in one project never waits on another's lock or
+//! lighting.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -31,8 +32,9 @@ use tokio::sync::OnceCell;
 
 use super::hub::{self, Durable, Hub};
 use super::project::{Project, StoreArchive};
-use super::{start_bus, AppState, BusThread};
-use crate::lighting::{LightingConfig, TextureStore};
+use super::{start_bus, AppState, BusThread, Entities};
+use crate::expert_entity::ExpertReport;
+use crate::lighting::TextureStore;
 use crate::session::{Session, SessionConfig};
 use crate::store::Store;
 
@@ -61,13 +63,23 @@ impl Live {
         session: Session,
         scene: Scene,
         durable: Option<(Durable, StoreArchive)>,
-        lighting: LightingConfig,
+        entities: Entities,
     ) -> anyhow::Result<Live> {
         let textures = Arc::new(TextureStore::new());
         let (durable, archive) = durable.unzip();
-        let (bus, out, inbox) = start_bus(scene, lighting, textures.clone(), archive)?;
+        let (bus, out, inbox) = start_bus(scene, entities, textures.clone(), archive)?;
         let mut hub = Hub::new(session, out, Instant::now());
         hub.durable = durable;
+        // The report kept for the scene as it is, until the Expert's first check.
+        hub.expert = hub.durable.as_ref().and_then(|d| {
+            let revision = hub.session.scene().revision;
+            let (_, json) = d.store.expert_report(d.project, Some(revision)).ok()??;
+            let report = serde_json::from_str(&json).ok()?;
+            Some(ExpertReport {
+                scene_revision: revision,
+                report,
+            })
+        });
         let hub = Arc::new(Mutex::new(hub));
         hub::spawn_sensor(hub.clone(), inbox);
         // Leases lapse on the session clock: announce them twice a second.
@@ -93,7 +105,7 @@ impl Live {
     pub fn start_project(
         project: Project,
         session_config: SessionConfig,
-        lighting: LightingConfig,
+        entities: Entities,
     ) -> anyhow::Result<Live> {
         let chat = project
             .chat
@@ -121,7 +133,7 @@ impl Live {
             session,
             project.scene,
             Some((durable, archive)),
-            lighting,
+            entities,
         )
     }
 }
@@ -170,7 +182,7 @@ struct Source {
     /// A connection for looking projects up.
     catalogue: Mutex<Store>,
     session: SessionConfig,
-    lighting: LightingConfig,
+    entities: Entities,
 }
 
 /// The server's projects: the default one, open from the start, and the store's others,
@@ -199,7 +211,7 @@ impl Projects {
         live: Live,
         path: PathBuf,
         session: SessionConfig,
-        lighting: LightingConfig,
+        entities: Entities,
     ) -> anyhow::Result<Projects> {
         let catalogue = Mutex::new(Store::open_file(&path)?);
         let name = live.name.clone();
@@ -215,7 +227,7 @@ impl Projects {
                 path,
                 catalogue,
                 session,
-                lighting,
+                entities,
             }),
             open: Mutex::new(open),
         })
@@ -286,7 +298,7 @@ impl Projects {
                 .map_err(|e| Unavailable::Failed(format!("opening '{name}' stopped: {e}")))?
                 .map_err(|e| Unavailable::Failed(format!("cannot open project '{name}': {e:#}")))?;
                 eprintln!("project '{name}': opened at revision {}", project.revision);
-                Live::start_project(project, source.session.clone(), source.lighting.clone())
+                Live::start_project(project, source.session.clone(), source.entities.clone())
                     .map(Arc::new)
                     .map_err(|e| {
                         Unavailable::Failed(format!("cannot start project '{name}': {e:#}"))

@@ -383,7 +383,8 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
 }
 
 /// Joins the project's session once `hello` was let in: the welcome (a snapshot, or what a
-/// reconnecting client missed), the lighting status, then the events as they come.
+/// reconnecting client missed), the lighting status, the Expert's report, then the events
+/// as they come.
 fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
     let Join {
         name,
@@ -439,6 +440,12 @@ fn join(live: Arc<Live>, conn: &mut Connection, join: Join) -> Flow {
             if let Some(status) = hub.lighting() {
                 conn.reply(&ServerMessage::Lighting {
                     status: status.clone(),
+                });
+            }
+            if let Some(r) = hub.expert_for(&viewer) {
+                conn.reply(&ServerMessage::Expert {
+                    scene_revision: r.scene_revision,
+                    report: r.report,
                 });
             }
             hub.register(

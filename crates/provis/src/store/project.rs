@@ -454,6 +454,49 @@ impl Store {
             .optional()
             .map_err(|e| self.sqlite(e))
     }
+    /// Keeps the Expert's report (the JSON of an [`expert::Report`]) on a scene revision,
+    /// replacing one kept for it before.
+    pub fn save_expert_report(
+        &mut self,
+        project: ProjectId,
+        scene_revision: u64,
+        report: &str,
+    ) -> Result<(), StoreError> {
+        self.write(|tx| {
+            tx.execute(
+                "INSERT OR REPLACE INTO expert_reports (project, scene_revision, report)
+                 VALUES (?1, ?2, ?3)",
+                params![project.0, scene_revision as i64, report],
+            )?;
+            Ok(())
+        })
+    }
+
+    /// The Expert's report kept on a scene revision (`None`: the newest kept), with the
+    /// revision: (scene revision, report JSON).
+    pub fn expert_report(
+        &self,
+        project: ProjectId,
+        scene_revision: Option<u64>,
+    ) -> Result<Option<(u64, String)>, StoreError> {
+        let row = |r: &rusqlite::Row<'_>| Ok((r.get::<_, i64>(0)? as u64, r.get(1)?));
+        match scene_revision {
+            Some(rev) => self.conn.query_row(
+                "SELECT scene_revision, report FROM expert_reports
+                 WHERE project = ?1 AND scene_revision = ?2",
+                params![project.0, rev as i64],
+                row,
+            ),
+            None => self.conn.query_row(
+                "SELECT scene_revision, report FROM expert_reports WHERE project = ?1
+                 ORDER BY scene_revision DESC LIMIT 1",
+                params![project.0],
+                row,
+            ),
+        }
+        .optional()
+        .map_err(|e| self.sqlite(e))
+    }
 }
 
 /// Whether the store keeps an event.

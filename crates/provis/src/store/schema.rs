@@ -92,6 +92,15 @@ const MIGRATIONS: &[&str] = &[
         PRIMARY KEY (project, object)
     );
     ",
+    // 4: the Expert's reports per scene revision.
+    "
+    CREATE TABLE expert_reports (
+        project         INTEGER NOT NULL REFERENCES projects(id) ON DELETE CASCADE,
+        scene_revision  INTEGER NOT NULL,
+        report          TEXT NOT NULL,      -- JSON of expert_entity::ExpertReport's report
+        PRIMARY KEY (project, scene_revision)
+    );
+    ",
 ];
 
 /// The schema version this build writes.

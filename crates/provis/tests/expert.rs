@@ -1,0 +1,280 @@
+//! The Expert as a live entity on a real server with a store and accounts, and real
+//! WebSocket clients: a change that breaks a rule reaches both users as an `expert` message
+//! at the change's scene revision, the fix as passed; a burst of moves is checked a few
+//! times, the last time at the last revision; what a `see` rule hides from Ben is not in
+//! his reports (WebSocket and `/api/expert`); after a restart `/api/expert` gives the kept
+//! reports.
+
+use std::time::Duration;
+
+mod common;
+use common::TempDir;
+use provis::server::client::WsClient;
+use provis::server::{Project, Server, ServerConfig};
+use provis::session::Role;
+use serde_json::{json, Value};
+
+/// A floor, and a 100 W lamp standing on it.
+const ROOM: &str = r#"#VRML V2.0 utf8
+DEF Floor Shape { geometry IndexedFaceSet { coord Coordinate { point [ -3 0 -3, -3 0 3, 3 0 3, 3 0 -3 ] } coordIndex [ 0 1 2 3 ] } }
+DEF Lamp Transform { translation 0 0.1 0 children [
+  WorldInfo { info [ "provis:power-w=100" ] }
+  Shape { geometry Box { size 0.2 0.2 0.2 } } ] }
+"#;
+
+/// A 300 W heater floating 1 m above the floor.
+const HEATER: &str = r#"#VRML V2.0 utf8
+DEF Heater Transform { translation 1 1 1 children [
+  WorldInfo { info [ "provis:power-w=300" ] }
+  Shape { geometry Box { size 0.4 0.4 0.4 } } ] }
+"#;
+
+const WAIT: Duration = Duration::from_secs(120);
+
+fn room() -> anyhow::Result<scene::Scene> {
+    let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
+    Ok(scene::vrml::from_world(&world, None, &Default::default())?)
+}
+
+fn config() -> ServerConfig {
+    let mut config = ServerConfig {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        ..ServerConfig::default()
+    };
+    config.lighting.settings.accuracy = 0.5;
+    config.expert.rules = expert::Rules::from_toml("[power-budget]\nlimit_w = 200").unwrap();
+    config
+}
+
+async fn serve(data: &std::path::Path) -> Server {
+    let project = Project::open(data, "room", 50, room).expect("the project opens");
+    Server::start_project(project, config())
+        .await
+        .expect("the server starts")
+}
+
+/// A GET over a raw TCP connection (HTTP/1.0) with a Bearer token: (status, body).
+async fn get(url: &str, token: &str) -> (u16, String) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let rest = url.strip_prefix("http://").expect("http URL");
+    let (host, path) = rest.split_at(rest.find('/').expect("a path"));
+    let mut stream = tokio::net::TcpStream::connect(host)
+        .await
+        .expect("connects");
+    let request =
+        format!("GET {path} HTTP/1.0\r\nHost: {host}\r\nAuthorization: Bearer {token}\r\n\r\n");
+    stream.write_all(request.as_bytes()).await.expect("sent");
+    let mut response = Vec::new();
+    stream.read_to_end(&mut response).await.expect("read");
+    let response = String::from_utf8_lossy(&response).to_string();
+    let status = response
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = response
+        .split_once("\r\n\r\n")
+        .map_or(String::new(), |(_, b)| b.to_string());
+    (status, body)
+}
+
+fn move_to(object: &str, x: f32) -> Value {
+    json!({"type": "move", "object": object, "transform": {
+        "translation": [x, 0.1, 0], "rotation": [0, 0, 0, 1], "scale": [1, 1, 1],
+        "scale_orientation": [0, 0, 0, 1], "center": [0, 0, 0]}})
+}
+
+/// Sends an order and waits for its own `applied` event: its scene revision.
+async fn applied(c: &mut WsClient, id: u64, order: Value) -> u64 {
+    c.order(id, order.clone()).await.expect("sent");
+    let mut scene_revision = None;
+    loop {
+        let m = c.recv(WAIT).await.expect("a reply");
+        if m["type"] == "event" && m["event"]["body"]["type"] == "applied" {
+            scene_revision = m["event"]["body"]["scene_revision"].as_u64();
+        }
+        if m["id"] == id {
+            assert_eq!(m["type"], "accepted", "{order}: {m}");
+            return scene_revision.expect("the order's applied event came first");
+        }
+    }
+}
+
+/// The `expert` message of scene revision `revision` (and how many came before it).
+async fn report_at(c: &mut WsClient, revision: u64) -> (Value, usize) {
+    let mut before = 0;
+    loop {
+        let m = c
+            .recv_until(WAIT, |m| m["type"] == "expert")
+            .await
+            .unwrap_or_else(|e| panic!("no report of scene revision {revision}: {e:#}"));
+        let at = m["scene_revision"].as_u64().expect("scene_revision");
+        assert!(at <= revision, "a report of {at} past {revision}: {m}");
+        if at == revision {
+            return (m, before);
+        }
+        before += 1;
+    }
+}
+
+fn findings<'a>(m: &'a Value, rule: &str) -> Vec<&'a Value> {
+    m["report"]["findings"]
+        .as_array()
+        .expect("findings")
+        .iter()
+        .filter(|f| f["rule"] == rule)
+        .collect()
+}
+
+fn passed(m: &Value, rule: &str) -> bool {
+    m["report"]["passed"]
+        .as_array()
+        .expect("passed")
+        .iter()
+        .any(|r| r == rule)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_expert_reports_each_revision_to_every_user_as_each_may_see_it() {
+    let dir = TempDir::new("expert-live");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    let (_, ada_token) = store.add_user("Ada", Role::Admin).expect("Ada");
+    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
+    let (_, ben_token) = store.add_user("Ben", Role::Designer).expect("Ben");
+    drop(store);
+    let server = serve(&data).await;
+    let addr = server.local_addr();
+    let base = format!("http://{addr}");
+
+    let (mut ana, welcome) = WsClient::join_with_token(addr, "Ana", "designer", &ana_token)
+        .await
+        .expect("Ana joins");
+    let (mut ben, _) = WsClient::join_with_token(addr, "Ben", "designer", &ben_token)
+        .await
+        .expect("Ben joins");
+    let start = welcome["snapshot"]["scene_revision"].as_u64().expect("rev");
+    for c in [&mut ana, &mut ben] {
+        let (m, _) = report_at(c, start).await;
+        assert!(passed(&m, "power-budget"), "100 W of 200 W: {m}");
+        assert!(
+            m["report"]["findings"].as_array().unwrap().is_empty(),
+            "{m}"
+        );
+    }
+
+    // Ana adds a 300 W heater: 400 W of 200 W, and it floats.
+    let broke = applied(&mut ana, 1, json!({"type": "edit", "tree": HEATER})).await;
+    for c in [&mut ana, &mut ben] {
+        let (m, _) = report_at(c, broke).await;
+        let power = findings(&m, "power-budget");
+        assert_eq!(power.len(), 1, "{m}");
+        assert_eq!(power[0]["value"], 400.0);
+        assert_eq!(power[0]["limit"], 200.0);
+        assert_eq!(power[0]["unit"], "W");
+        assert_eq!(power[0]["severity"], "error");
+        assert_eq!(power[0]["objects"], json!(["Heater", "Lamp"]));
+        assert_eq!(findings(&m, "support")[0]["objects"], json!(["Heater"]));
+    }
+
+    // The fix: the heater removed.
+    let fixed = applied(&mut ana, 2, json!({"type": "remove", "object": "Heater"})).await;
+    for c in [&mut ana, &mut ben] {
+        let (m, _) = report_at(c, fixed).await;
+        assert!(passed(&m, "power-budget") && passed(&m, "support"), "{m}");
+    }
+    let (status, body) = get(&format!("{base}/api/expert"), &ben_token).await;
+    assert_eq!(status, 200, "{body}");
+    let latest: Value = serde_json::from_str(&body).expect("JSON");
+    assert_eq!(latest["scene_revision"], fixed);
+
+    // A burst of moves, sent without waiting: a few checks, the last one on the last
+    // revision.
+    const MOVES: u64 = 20;
+    for k in 0..MOVES {
+        ana.order(100 + k, move_to("Lamp", 0.05 * k as f32))
+            .await
+            .expect("sent");
+    }
+    let mut last = fixed;
+    loop {
+        let m = ana.recv(WAIT).await.expect("replies");
+        if m["type"] == "event" && m["event"]["body"]["type"] == "applied" {
+            last = m["event"]["body"]["scene_revision"].as_u64().unwrap();
+        }
+        if m["id"] == 100 + MOVES - 1 {
+            assert_eq!(m["type"], "accepted", "{m}");
+            break;
+        }
+    }
+    assert_eq!(last, fixed + MOVES);
+    let (_, checks) = report_at(&mut ben, last).await;
+    assert!(
+        checks < (MOVES / 2) as usize,
+        "{checks} checks before the last of {MOVES} moves"
+    );
+
+    // Ada hides the heater (added again) from all but Ana.
+    let (mut ada, _) = WsClient::join_with_token(addr, "Ada", "admin", &ada_token)
+        .await
+        .expect("Ada joins");
+    let again = applied(&mut ana, 3, json!({"type": "edit", "tree": HEATER})).await;
+    let protect = json!({"type": "protect", "object": "Heater",
+        "profile": {"see": {"users": ["Ana"]}}});
+    ada.order(1, protect).await.expect("sent");
+    ada.recv_until(WAIT, |m| m["id"] == 1 && m["type"] == "accepted")
+        .await
+        .expect("protected");
+    let moved = applied(&mut ana, 4, move_to("Lamp", 0.5)).await;
+    assert!(moved > again);
+    let (m, _) = report_at(&mut ana, moved).await;
+    assert_eq!(
+        findings(&m, "power-budget")[0]["objects"],
+        json!(["Heater", "Lamp"])
+    );
+    assert_eq!(findings(&m, "support").len(), 1);
+    let (m, _) = report_at(&mut ben, moved).await;
+    let power = findings(&m, "power-budget");
+    assert_eq!(power[0]["objects"], json!(["Lamp"]), "{m}");
+    assert_eq!(power[0]["value"], 400.0);
+    assert!(findings(&m, "support").is_empty(), "the heater's own: {m}");
+    assert!(!m.to_string().contains("Heater"), "{m}");
+    let (_, body) = get(&format!("{base}/api/expert"), &ben_token).await;
+    assert!(body.contains("Lamp") && !body.contains("Heater"), "{body}");
+    let (_, body) = get(&format!("{base}/api/expert"), &ana_token).await;
+    assert!(body.contains("Heater"), "{body}");
+    // A newcomer under Ben's name gets his view after the welcome.
+    drop(ben);
+    let (mut ben, _) = WsClient::join_with_token(addr, "Ben", "designer", &ben_token)
+        .await
+        .expect("Ben joins again");
+    let m = ben.recv_type("expert", WAIT).await.expect("a report");
+    assert!(!m.to_string().contains("Heater"), "{m}");
+
+    // After a restart: the reports kept with their revisions.
+    drop((ana, ben, ada));
+    server.stop().await;
+    let server = serve(&data).await;
+    let base = format!("http://{}", server.local_addr());
+    let (status, body) = get(&format!("{base}/api/expert?revision={broke}"), &ana_token).await;
+    assert_eq!(status, 200, "{body}");
+    let kept: Value = serde_json::from_str(&body).expect("JSON");
+    assert_eq!(kept["scene_revision"], broke);
+    assert_eq!(findings(&kept, "power-budget")[0]["value"], 400.0);
+    let (status, body) = get(&format!("{base}/api/expert?revision={fixed}"), &ana_token).await;
+    assert_eq!(status, 200, "{body}");
+    assert!(passed(
+        &serde_json::from_str(&body).unwrap(),
+        "power-budget"
+    ));
+    let (status, _) = get(&format!("{base}/api/expert?revision=999999"), &ana_token).await;
+    assert_eq!(status, 404);
+    let (status, body) = get(&format!("{base}/api/expert"), &ben_token).await;
+    assert_eq!(status, 200);
+    let latest: Value = serde_json::from_str(&body).expect("JSON");
+    assert_eq!(latest["scene_revision"], moved, "{body}");
+    assert!(!body.contains("Heater"), "{body}");
+    let (status, _) = get(&format!("{base}/api/expert"), "not-a-token").await;
+    assert_eq!(status, 401);
+    server.stop().await;
+}
