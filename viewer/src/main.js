@@ -4,8 +4,8 @@
 // undo and redo, browse and restore the history, switch projects. This file wires the parts
 // together: the session's events to the world, the textures, the avatars, the selection
 // (selection.js), the gizmo (drag.js), the panels (panels.js), the protection section
-// (protection.js), the history (history.js), the reconnection (reconnect.js) and the
-// project's URLs (project.js).
+// (protection.js), the history (history.js), the reconnection (reconnect.js), the
+// project's URLs (project.js) and the Expert's report (expert.js).
 import * as THREE from 'three';
 import { Session, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -20,6 +20,7 @@ import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 import { HistoryPanel, undoKeyAction } from './history.js';
 import { Project } from './project.js';
 import { ProtectionPanel } from './protection.js';
+import { ExpertPanel, focusView } from './expert.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -111,6 +112,26 @@ const selection = new Selection({
   base: project.base,
 });
 
+const expertPanel = new ExpertPanel({
+  scene,
+  world,
+  box: document.getElementById('expert-panel'),
+  focus: (names) => focusObjects(names),
+});
+expertPanel.render();
+
+/** Selects the first of `names` and frames them all (a click on an Expert finding). */
+function focusObjects(names) {
+  const known = names.filter((n) => world.nodes.has(n));
+  if (!known.length) return;
+  selection.select(known[0]);
+  const box = new THREE.Box3();
+  for (const n of known) box.union(world.boundsOf(n));
+  if (box.isEmpty()) return;
+  const { position, target } = focusView(box.min.toArray(), box.max.toArray(), camera.position.toArray(), camera.fov);
+  nav.lookAt(position, target);
+}
+
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
   ready: false,
@@ -191,6 +212,15 @@ const provis = {
     };
   },
   select: (name) => selection.select(name),
+  /** The Expert panel: the report's scene revision, its rows (expert.js expertRows), the outlined objects (name → severity), reports received. */
+  get expert() {
+    return {
+      sceneRevision: expertPanel.latest ? expertPanel.latest.scene_revision : null,
+      rows: expertPanel.rows.map((r) => ({ ...r, findings: r.findings.map((f) => ({ ...f })) })),
+      outlined: Object.fromEntries(expertPanel.outlined),
+      received: expertPanel.received,
+    };
+  },
   /** The selected object's protection section: its rows (action, text, source own/inherited/none, from, allowed, why, reason), whether the editor is open. */
   get protection() {
     return { object: protection.name, rows: protection.rows.map((r) => ({ ...r })), editing: protection.editing, profiles: Object.fromEntries(session.profiles) };
@@ -378,6 +408,7 @@ for (const kind of ['lease-acquired', 'lease-released']) {
   });
 }
 session.on('lighting', (msg) => panels.setLighting(msg.status));
+session.on('expert', (msg) => expertPanel.setReport(msg));
 session.on('event', () => panels.showStatus());
 session.on('close', (ev, { welcomed, drop }) => {
   panels.showStatus();
@@ -506,6 +537,7 @@ function animate(now) {
   nav.update(dt);
   sendPose(now);
   drag.fitGizmo(window.innerWidth, window.innerHeight);
+  if (expertPanel.hasFindings()) expertPanel.refreshOutlines(); // objects move, meshes load
   renderer.render(scene, camera);
   provis.frames++;
   while (frameWaiters.length) frameWaiters.shift()();

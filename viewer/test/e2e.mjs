@@ -22,7 +22,10 @@
 //      where Ana put it; then a drop that cannot resume (an epoch of another run) rebuilds
 //      his scene from a snapshot,
 //   9. Dana, a designer, restores a past revision from her history panel: she and Ana show
-//      the lamp back there, the objects in the server's frames,
+//      the lamp back there, the objects in the server's frames; the Expert (a 150 W budget,
+//      --rules) passes in both panels, Dana adds a 300 W heater and both panels turn the
+//      power rule red (300 W of 150 W, the heater outlined), Ana's click on the finding
+//      selects and frames the heater, Dana removes it and the rule passes again,
 //  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
 //      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
 //      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
@@ -82,6 +85,15 @@ const MIN_MESHES = Number(process.env.E2E_MIN_MESHES || 10); // the office has d
 // The lighting engine's ε: 0.01 (coarser than the default 0.003) keeps the debug build's
 // solves to seconds and gives one converged stage per change (viewer/SERVER_API.md).
 const ACCURACY = process.env.E2E_ACCURACY || '0.01';
+// The Expert's rules of the run (`provis serve --rules`): the office draws nothing, so a
+// 150 W budget passes until a 300 W heater comes (on the floor, clear of everything).
+const RULES = 'power-budget.limit_w = 150\n';
+const HEATER = 'Heater';
+const HEATER_TREE = `#VRML V2.0 utf8
+DEF Heater Transform { translation 3.0 0.2 4.5 children [
+  WorldInfo { info [ "provis:power-w=300" ] }
+  Shape { appearance Appearance { material Material { diffuseColor 0.8 0.3 0.2 } } geometry Box { size 0.6 0.4 0.2 } } ] }
+`;
 
 const started = Date.now();
 let dataDir = null;
@@ -111,7 +123,9 @@ function startServer({ ephemeral = false } = {}) {
     if (!ephemeral && !dataDir) dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-'));
     // --viewer: this checkout's viewer, whatever the binary was built from.
     const store = ephemeral ? ['--ephemeral'] : ['--data', dataDir];
-    const server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
+    const rules = path.join(fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-rules-')), 'rules.toml');
+    fs.writeFileSync(rules, RULES);
+    const server = spawn(bin, ['serve', sceneFile, '--addr', '127.0.0.1:0', '--accuracy', ACCURACY, ...store, '--rules', rules, '--viewer', path.join(repo, 'viewer')], { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
     servers.push(server);
     const serverLog = [];
     serverLogs.push(serverLog);
@@ -718,6 +732,55 @@ async function run() {
   if (!asked || !asked.includes(String(redoRevision))) fail(`Dana was not asked to confirm the restore (dialog: ${asked})`);
   await dana.waitForFunction(() => window.provis.history.rows[0]?.verb === 'restore' && window.provis.history.rows[0]?.author === 'Dana', null, { timeout: 10000 }).catch(() => fail("Dana's history does not show her restore first"));
   log(`Dana restored revision ${redoRevision} from her history panel: she and Ana show the lamp at ${JSON.stringify(LAMP_TO)}, ${meshesBefore} meshes in the server's frames`);
+
+  // 9b. The Expert: the power budget passes in both panels; Dana adds a 300 W heater and both
+  // panels turn the power rule red, naming the heater, outlined in 3D; Ana's click on the
+  // finding selects it and frames it; Dana removes it and the rule passes again.
+  const powerRow = (page) => page.evaluate(() => {
+    const e = window.provis.expert;
+    const row = e.rows.find((r) => r.rule === 'power-budget') || null;
+    const li = document.querySelector('#expert-panel li[data-rule="power-budget"]');
+    return { sceneRevision: e.sceneRevision, row, outlined: e.outlined, dom: li ? { className: li.className, text: li.textContent } : null };
+  });
+  const waitPower = async (page, who, state, minScene, what) => {
+    await page
+      .waitForFunction(([st, min]) => {
+        const e = window.provis.expert;
+        const row = e.rows.find((r) => r.rule === 'power-budget');
+        return e.sceneRevision != null && e.sceneRevision >= min && row && row.state === st;
+      }, [state, minScene], { timeout: 20000 })
+      .catch(async () => fail(`${who}'s Expert panel does not show the power rule ${state} ${what}: ${JSON.stringify(await powerRow(page)).slice(0, 600)}`));
+    return powerRow(page);
+  };
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) await waitPower(page, who, 'pass', 0, 'before the heater');
+  await dana.evaluate((tree) => window.provis.session.order({ type: 'edit', tree }), HEATER_TREE);
+  const heaterScene = await dana.evaluate(() => window.provis.state.sceneRevision);
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
+    const seen = await waitPower(page, who, 'fail', heaterScene, 'after the heater came');
+    const finding = seen.row.findings[0];
+    if (seen.row.text !== 'power-budget: 300 W of 150 W' || finding.objects[0] !== HEATER || finding.severity !== 'error') fail(`${who}'s power row: ${JSON.stringify(seen.row)}`);
+    if (!seen.dom || !/\bfail\b/.test(seen.dom.className) || !seen.dom.text.includes('300 W of 150 W')) fail(`${who}'s panel does not show the power rule red: ${JSON.stringify(seen.dom)}`);
+    await page.waitForFunction((h) => window.provis.expert.outlined[h] === 'error', HEATER, { timeout: 10000 }).catch(() => fail(`${who}'s viewer does not outline the heater`));
+  }
+  await ana.click('#expert-panel li[data-rule="power-budget"] button.finding');
+  await ana.waitForFunction((h) => window.provis.state.selected === h, HEATER, { timeout: 5000 }).catch(() => fail("Ana's click on the power finding did not select the heater"));
+  const framed = await ana.evaluate((h) => {
+    const c = window.provis.worldCentre(h);
+    return { centre: c, screen: window.provis.project(c), eye: window.provis.camera.position, width: window.innerWidth, height: window.innerHeight };
+  }, HEATER);
+  const away = Math.hypot(...framed.eye.map((v, i) => v - framed.centre[i]));
+  const [sx, sy] = framed.screen;
+  if (!(sx > 0 && sx < framed.width && sy > 0 && sy < framed.height) || away > 4) fail(`Ana's click did not frame the heater: ${JSON.stringify(framed)}`);
+  await screenshot(ana, 'ana-expert.png');
+  log(`both panels turned the power rule red at scene revision ${heaterScene} (300 W of 150 W, the heater outlined); Ana's click selected it and framed it from ${away.toFixed(2)} m`);
+  await dana.evaluate((h) => window.provis.session.order({ type: 'remove', object: h }), HEATER);
+  const removedScene = await dana.evaluate(() => window.provis.state.sceneRevision);
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
+    const seen = await waitPower(page, who, 'pass', removedScene, 'after the heater went');
+    if (Object.keys(seen.outlined).length) fail(`${who}'s viewer still outlines ${JSON.stringify(seen.outlined)}`);
+  }
+  await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
+  log('Dana removed the heater: the power rule passes again in both panels');
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's

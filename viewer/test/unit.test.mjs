@@ -7,7 +7,7 @@
 // (inheritance, who passes a rule, the panel's rows, the editor's profile, the see rule); the session
 // under see rules (hidden events, an object hidden and shown again) and a drag whose object went;
 // the legend's visibility, a newcomer's start beside the others, the framing from bounds, the
-// gizmo's size near the viewport's edges.
+// gizmo's size near the viewport's edges; the Expert panel's rows, outlines and focus.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -24,6 +24,7 @@ import { clearStart } from '../src/avatars.js';
 import { frameBounds } from '../src/world.js';
 import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
+import { expertRows, findingFigures, fmtNumber, offendingObjects, focusView } from '../src/expert.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -1108,4 +1109,69 @@ test("the gizmo shrinks near the viewport's edges so that its handles stay on sc
   assert.equal(gizmoSize([512, 350], 1024, 700, false), GIZMO_MIN_SIZE);
   assert.equal(gizmoSize(null, 1024, 700), GIZMO_MIN_SIZE);
   assert.equal(gizmoSize([512, 350], 0, 0), GIZMO_MIN_SIZE);
+});
+
+const EXPERT_REPORT = {
+  findings: [
+    { rule: 'power-budget', severity: 'error', objects: ['Heater', 'Lamp'], value: 400, limit: 200, unit: 'W', message: 'the total electrical power is 400 W, over the budget of 200 W (Heater 300 W, Lamp 100 W)' },
+    { rule: 'support', severity: 'warning', objects: ['Heater'], value: 812.4, limit: 5, unit: 'mm', message: 'Heater touches nothing and hangs from nothing: it floats, 812 mm from anything' },
+    { rule: 'collision', severity: 'error', objects: ['Cabinet', 'EastWall'], value: 50, limit: 5, unit: 'mm', message: 'Cabinet is sunk 50 mm into EastWall (more than 5 mm)' },
+    { rule: 'collision', severity: 'error', objects: ['Desk1', 'Desk2'], value: 12.25, limit: 5, unit: 'mm', message: 'Desk1 and Desk2 interpenetrate by 12 mm (more than 5 mm)' },
+  ],
+  passed: ['floor-load'],
+  skipped: [{ rule: 'clearance', reason: 'disabled' }],
+};
+
+test('Expert panel: a row per rule in the Expert\'s order, values against limits, errors over warnings', () => {
+  assert.equal(fmtNumber(156), '156');
+  assert.equal(fmtNumber(12.25), '12.3');
+  assert.equal(fmtNumber(0.04), '0');
+  assert.equal(fmtNumber(null), '–');
+  assert.equal(findingFigures({ rule: 'power-budget', value: 156, limit: 150, unit: 'W' }), '156 W of 150 W');
+  assert.equal(findingFigures({ rule: 'floor-load', value: 1600, limit: 306, unit: 'kg/m²' }), '1600 kg/m² of 306 kg/m²');
+  assert.equal(findingFigures({ rule: 'collision', value: 50, limit: 5, unit: 'mm' }), '50 mm (limit 5 mm)');
+  const rows = expertRows(EXPERT_REPORT);
+  assert.deepEqual(rows.map((r) => [r.rule, r.state]), [
+    ['power-budget', 'fail'],
+    ['floor-load', 'pass'],
+    ['collision', 'fail'],
+    ['support', 'warn'],
+    ['clearance', 'skipped'],
+  ]);
+  assert.equal(rows[0].text, 'power-budget: 400 W of 200 W');
+  assert.deepEqual(rows[0].findings[0].objects, ['Heater', 'Lamp']);
+  assert.equal(rows[1].text, 'floor-load: passed');
+  assert.equal(rows[2].text, 'collision: 50 mm (limit 5 mm) (+1 more)');
+  assert.equal(rows[2].findings.length, 2);
+  assert.equal(rows[4].text, 'clearance: not run (disabled)');
+  assert.deepEqual(expertRows(null), []);
+  assert.deepEqual(expertRows({ findings: [], passed: ['support'] }).map((r) => r.state), ['pass']);
+});
+
+test('Expert outlines: every offending object this viewer has, an error wins over a warning', () => {
+  const known = new Map([['Heater', {}], ['Lamp', {}], ['Cabinet', {}], ['Desk1', {}]]);
+  const out = offendingObjects(EXPERT_REPORT, known);
+  assert.deepEqual(Object.fromEntries(out), { Heater: 'error', Lamp: 'error', Cabinet: 'error', Desk1: 'error' });
+  const warnings = offendingObjects({ findings: [EXPERT_REPORT.findings[1]] }, known);
+  assert.deepEqual(Object.fromEntries(warnings), { Heater: 'warning' });
+  assert.equal(offendingObjects(null, known).size, 0);
+  assert.equal(offendingObjects(EXPERT_REPORT, new Map()).size, 0, 'names it does not have are not outlined');
+});
+
+test('Expert focus: the camera looks at the box\'s centre from the same side, far enough to see it whole', () => {
+  const min = [1, 0, 1];
+  const max = [2, 1, 2];
+  const { position, target } = focusView(min, max, [10, 1.5, 1.5], 55);
+  assert.deepEqual(target, [1.5, 0.5, 1.5]);
+  const d = Math.hypot(...position.map((p, i) => p - target[i]));
+  const radius = Math.hypot(1, 1, 1) / 2;
+  assert.ok(radius / d <= Math.sin(THREE.MathUtils.degToRad(55) / 2), 'the box fits the field of view');
+  assert.ok(d >= 1);
+  assert.ok(position[0] > target[0] && Math.abs(position[2] - target[2]) < 1e-9, 'seen from where the camera was');
+  // From the centre itself: a default direction, never NaN.
+  const inside = focusView(min, max, [1.5, 0.5, 1.5], 55);
+  assert.ok(inside.position.every(Number.isFinite));
+  // A tiny object: at least 1 m away.
+  const small = focusView([0, 0, 0], [0.01, 0.01, 0.01], [5, 0, 0], 55);
+  assert.ok(Math.abs(Math.hypot(...small.position.map((p, i) => p - small.target[i])) - 1) < 1e-9);
 });
