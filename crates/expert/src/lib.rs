@@ -11,6 +11,10 @@
 //! | `collision` | interpenetration between objects deeper than a tolerance | mm |
 //! | `support` | furniture or luminaire touching nothing and nested in nothing | mm (clearance) |
 //!
+//! A session checks successive revisions with a [`Checker`], which keeps the geometry of
+//! its last check and, when a revision only moved objects, recomputes the contacts of the
+//! items that moved only (same report).
+//!
 //! Each rule's equations and thresholds are documented in its module ([`power_budget`],
 //! [`floor_load`], [`collision`], [`support`]); the geometry they share (items, convex
 //! pieces, contacts through `parry3d`) in the `model` module; the rules file in
@@ -64,10 +68,61 @@ pub fn check_with_classes(
     overrides: &BTreeMap<String, ObjectClass>,
     rules: &Rules,
 ) -> Report {
-    let gap = (rules.support.gap_mm / 1000.0) as f32;
+    let model = model::Model::build(scene, overrides, contact_tolerance(rules));
+    report_of(scene, &model, rules)
+}
+
+/// The contact tolerance g of the model: the support's gap, m (penetrations of any depth
+/// are found within it).
+fn contact_tolerance(rules: &Rules) -> f32 {
+    ((rules.support.gap_mm / 1000.0) as f32).max(0.0)
+}
+
+/// The Expert of a session: checks successive revisions of one scene, keeping the geometry
+/// of its last check, so that a revision that only moved objects costs the pieces and
+/// contacts of the items that moved instead of the whole scene. Its report is the one
+/// [`check_with_classes`] gives (the same model is reached); anything else than moves (an
+/// object added or removed, a class changed) is checked from scratch.
+#[derive(Default)]
+pub struct Checker {
+    model: Option<model::Model>,
+}
+
+impl Checker {
+    /// A checker with nothing kept.
+    pub fn new() -> Checker {
+        Checker::default()
+    }
+
+    /// Checks `scene` as [`check_with_classes`] does.
+    pub fn check(
+        &mut self,
+        scene: &Scene,
+        overrides: &BTreeMap<String, ObjectClass>,
+        rules: &Rules,
+    ) -> Report {
+        let g = contact_tolerance(rules);
+        let kept = match self.model.as_mut() {
+            Some(m) => m.update(scene, overrides, g),
+            None => false,
+        };
+        if !kept {
+            self.model = Some(model::Model::build(scene, overrides, g));
+        }
+        match &self.model {
+            Some(model) => report_of(scene, model, rules),
+            None => unreachable!("a model was just made"),
+        }
+    }
+
+    /// Drops the kept geometry: the next check builds it anew.
+    pub fn forget(&mut self) {
+        self.model = None;
+    }
+}
+
+fn report_of(scene: &Scene, model: &model::Model, rules: &Rules) -> Report {
     let depth = (rules.collision.depth_mm / 1000.0) as f32;
-    // Contacts are searched within the wider of the two tolerances.
-    let model = model::Model::build(scene, overrides, gap.max(0.0));
     let mut report = Report::default();
     let mut outcome = |id: &str, result: Result<Vec<Finding>, String>| match result {
         Ok(f) if f.is_empty() => report.passed.push(id.to_string()),
@@ -81,12 +136,12 @@ pub fn check_with_classes(
         "power-budget",
         power_budget::check(scene, &rules.power_budget),
     );
-    outcome("floor-load", floor_load::check(&model, &rules.floor_load));
+    outcome("floor-load", floor_load::check(model, &rules.floor_load));
     outcome(
         "collision",
-        collision::check(&model, &rules.collision, depth),
+        collision::check(model, &rules.collision, depth),
     );
-    outcome("support", support::check(&model, &rules.support));
+    outcome("support", support::check(model, &rules.support));
     report
 }
 

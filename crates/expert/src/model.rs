@@ -32,8 +32,9 @@
 //! are an item and an item nested in it (a component attached to another).
 
 use std::collections::{BTreeMap, HashMap};
+use std::ops::Range;
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use parry3d::math::Pose;
 use parry3d::query;
 use parry3d::shape::{ConvexPolyhedron, Shape, Triangle};
@@ -90,6 +91,10 @@ pub(crate) struct Model {
     pub touches: BTreeMap<(usize, usize), Touch>,
     /// Contact tolerance g, m.
     pub gap: f32,
+    /// The active shapes with surfaces, in the scene's depth-first order.
+    pub shapes: Vec<ShapeRecord>,
+    /// The classes the items were made with.
+    pub classes: HashMap<ObjectId, ObjectClass>,
 }
 
 fn is_generated(name: &str) -> bool {
@@ -163,6 +168,71 @@ fn is_closed_convex(faces: &[(Vec3, f32, Vec3)], points: &[Vec3]) -> bool {
     sum.length() <= 1e-3 * area
 }
 
+/// One active shape of the scene as the model took it: its object, item, world transform
+/// and the range of its pieces in [`Model::pieces`].
+pub(crate) struct ShapeRecord {
+    pub id: ObjectId,
+    pub item: usize,
+    pub world: Mat4,
+    pub pieces: Range<usize>,
+}
+
+/// A shape's contribution: the vertices its polygons use (world), and its pieces.
+struct ShapeGeometry {
+    used: Vec<Vec3>,
+    pieces: Vec<(Box<dyn Shape>, Vec3, Vec3)>,
+}
+
+/// Cuts one shape, placed by `world`, into pieces (see the module docs).
+fn shape_geometry(shape: &scene::Shape, world: Mat4) -> ShapeGeometry {
+    let points: Vec<Vec3> = shape
+        .mesh
+        .positions
+        .iter()
+        .map(|&p| world.transform_point3(p))
+        .collect();
+    let mirrored = world.determinant() < 0.0;
+    let mut faces = Vec::new();
+    let mut triangles = Vec::new();
+    for p in &shape.mesh.polygons {
+        let mut v: Vec<Vec3> = p.vertices().iter().map(|&i| points[i as usize]).collect();
+        if mirrored {
+            v.reverse();
+        }
+        let (n, a) = scene::newell(v.iter().copied());
+        if a > 0.0 {
+            faces.push((n, a, v[0]));
+            for t in 1..v.len() - 1 {
+                triangles.push([v[0], v[t], v[t + 1]]);
+            }
+        }
+    }
+    let used: Vec<Vec3> = {
+        let mut u = vec![false; points.len()];
+        for p in &shape.mesh.polygons {
+            for &i in p.vertices() {
+                u[i as usize] = true;
+            }
+        }
+        points
+            .iter()
+            .zip(u)
+            .filter_map(|(p, u)| u.then_some(*p))
+            .collect()
+    };
+    let hull = is_closed_convex(&faces, &used)
+        .then(|| ConvexPolyhedron::from_convex_hull(&used))
+        .flatten();
+    let pieces = match hull {
+        Some(h) => vec![piece_of(Box::new(h), &used)],
+        None => triangles
+            .into_iter()
+            .map(|t| piece_of(Box::new(Triangle::new(t[0], t[1], t[2])), &t))
+            .collect(),
+    };
+    ShapeGeometry { used, pieces }
+}
+
 impl Model {
     /// Cuts `scene` into items and pieces and finds their contacts within `gap` metres.
     pub fn build(scene: &Scene, overrides: &BTreeMap<String, ObjectClass>, gap: f32) -> Model {
@@ -170,6 +240,7 @@ impl Model {
         let mut items: Vec<Item> = Vec::new();
         let mut index: HashMap<ObjectId, usize> = HashMap::new();
         let mut pieces = Vec::new();
+        let mut shapes = Vec::new();
         scene.for_each_shape(|id, shape, world| {
             if shape.mesh.polygons.is_empty() {
                 return;
@@ -192,58 +263,28 @@ impl Model {
                 });
                 items.len() - 1
             });
-            let points: Vec<Vec3> = shape
-                .mesh
-                .positions
-                .iter()
-                .map(|&p| world.transform_point3(p))
-                .collect();
-            let mirrored = world.determinant() < 0.0;
-            let mut faces = Vec::new();
-            let mut triangles = Vec::new();
-            for p in &shape.mesh.polygons {
-                let mut v: Vec<Vec3> = p.vertices().iter().map(|&i| points[i as usize]).collect();
-                if mirrored {
-                    v.reverse();
-                }
-                let (n, a) = scene::newell(v.iter().copied());
-                if a > 0.0 {
-                    faces.push((n, a, v[0]));
-                    for t in 1..v.len() - 1 {
-                        triangles.push([v[0], v[t], v[t + 1]]);
-                    }
-                }
-            }
-            let used: Vec<Vec3> = {
-                let mut u = vec![false; points.len()];
-                for p in &shape.mesh.polygons {
-                    for &i in p.vertices() {
-                        u[i as usize] = true;
-                    }
-                }
-                points
-                    .iter()
-                    .zip(u)
-                    .filter_map(|(p, u)| u.then_some(*p))
-                    .collect()
-            };
+            let geometry = shape_geometry(shape, world);
             let item = &mut items[k];
-            for p in &used {
+            for p in &geometry.used {
                 item.min = item.min.min(*p);
                 item.max = item.max.max(*p);
             }
-            item.vertices.extend_from_slice(&used);
-            let hull = is_closed_convex(&faces, &used)
-                .then(|| ConvexPolyhedron::from_convex_hull(&used))
-                .flatten();
-            match hull {
-                Some(h) => pieces.push(piece(k, Box::new(h), &used)),
-                None => {
-                    for t in triangles {
-                        pieces.push(piece(k, Box::new(Triangle::new(t[0], t[1], t[2])), &t));
-                    }
-                }
+            item.vertices.extend_from_slice(&geometry.used);
+            let first = pieces.len();
+            for (shape, min, max) in geometry.pieces {
+                pieces.push(Piece {
+                    item: k,
+                    shape,
+                    min,
+                    max,
+                });
             }
+            shapes.push(ShapeRecord {
+                id,
+                item: k,
+                world,
+                pieces: first..pieces.len(),
+            });
         });
         for item in &mut items {
             let mut at = scene.get(item.object).and_then(|o| o.parent);
@@ -259,9 +300,114 @@ impl Model {
             pieces,
             touches: BTreeMap::new(),
             gap,
+            shapes,
+            classes,
         };
         model.touches = model.contacts();
         model
+    }
+
+    /// Brings the model of an earlier revision of `scene` to this one, when only the
+    /// placement of shapes changed (moves): the same active shapes in the same order with
+    /// the same classes. The items of the moved shapes get their pieces, bounds and
+    /// vertices again, and only the piece pairs involving them are queried; the result is
+    /// the model [`Model::build`] makes. `false` (the model untouched) when anything else
+    /// changed: then build anew.
+    pub fn update(
+        &mut self,
+        scene: &Scene,
+        overrides: &BTreeMap<String, ObjectClass>,
+        gap: f32,
+    ) -> bool {
+        if gap != self.gap {
+            return false;
+        }
+        let mut now: Vec<(ObjectId, Mat4)> = Vec::with_capacity(self.shapes.len());
+        scene.for_each_shape(|id, shape, world| {
+            if !shape.mesh.polygons.is_empty() {
+                now.push((id, world));
+            }
+        });
+        if now.len() != self.shapes.len()
+            || now.iter().zip(&self.shapes).any(|((id, _), r)| *id != r.id)
+            || classify_all(scene, overrides) != self.classes
+        {
+            return false;
+        }
+        let mut moved = vec![false; self.items.len()];
+        for ((_, world), r) in now.iter().zip(&self.shapes) {
+            if *world != r.world {
+                moved[r.item] = true;
+            }
+        }
+        if !moved.contains(&true) {
+            return true;
+        }
+        // The pieces again, in the order a build makes them: new ones for the shapes of
+        // moved items, the kept ones for the others.
+        let mut old: Vec<Option<Piece>> = std::mem::take(&mut self.pieces)
+            .into_iter()
+            .map(Some)
+            .collect();
+        for (k, item) in self.items.iter_mut().enumerate() {
+            if moved[k] {
+                item.min = Vec3::splat(f32::INFINITY);
+                item.max = Vec3::splat(f32::NEG_INFINITY);
+                item.vertices.clear();
+            }
+        }
+        let mut pieces = Vec::with_capacity(old.len());
+        for (r, (_, world)) in self.shapes.iter_mut().zip(&now) {
+            let first = pieces.len();
+            if moved[r.item] {
+                let Some(scene::ObjectKind::Shape(shape)) = scene.get(r.id).map(|o| &o.kind) else {
+                    unreachable!("a shape's id is a shape");
+                };
+                let geometry = shape_geometry(shape, *world);
+                let item = &mut self.items[r.item];
+                for p in &geometry.used {
+                    item.min = item.min.min(*p);
+                    item.max = item.max.max(*p);
+                }
+                item.vertices.extend_from_slice(&geometry.used);
+                for (shape, min, max) in geometry.pieces {
+                    pieces.push(Piece {
+                        item: r.item,
+                        shape,
+                        min,
+                        max,
+                    });
+                }
+                r.world = *world;
+            } else {
+                pieces.extend(old[r.pieces.clone()].iter_mut().filter_map(Option::take));
+            }
+            r.pieces = first..pieces.len();
+        }
+        self.pieces = pieces;
+        self.touches.retain(|&(a, b), _| !moved[a] && !moved[b]);
+        let changed: Vec<usize> = (0..self.pieces.len())
+            .filter(|&i| moved[self.pieces[i].item])
+            .collect();
+        let mut touches = std::mem::take(&mut self.touches);
+        for &c in &changed {
+            for j in 0..self.pieces.len() {
+                // Each pair once: a pair of two moved pieces from its first one.
+                if j == c || (moved[self.pieces[j].item] && j < c) {
+                    continue;
+                }
+                // In the build's sweep order: by min x, then index.
+                let key = |i: usize| (self.pieces[i].min.x, i);
+                let (p, q) = if key(c).0.total_cmp(&key(j).0).then(c.cmp(&j)).is_lt() {
+                    (c, j)
+                } else {
+                    (j, c)
+                };
+                self.pair(p, q, &mut touches);
+            }
+        }
+        self.touches = touches;
+        true
     }
 
     /// Is one of `a`, `b` nested in the other?
@@ -275,50 +421,58 @@ impl Model {
         let mut order: Vec<usize> = (0..self.pieces.len()).collect();
         order.sort_by(|&a, &b| self.pieces[a].min.x.total_cmp(&self.pieces[b].min.x));
         let mut touches: BTreeMap<(usize, usize), Touch> = BTreeMap::new();
-        let pose = Pose::IDENTITY;
         for (n, &i) in order.iter().enumerate() {
             let p = &self.pieces[i];
             for &j in &order[n + 1..] {
-                let q = &self.pieces[j];
-                if q.min.x > p.max.x + g {
+                if self.pieces[j].min.x > p.max.x + g {
                     break;
                 }
-                let (a, b) = (p.item, q.item);
-                if a == b
-                    || (self.items[a].is_structure() && self.items[b].is_structure())
-                    || self.nested(a, b)
-                {
-                    continue;
-                }
-                if q.min.y > p.max.y + g
-                    || p.min.y > q.max.y + g
-                    || q.min.z > p.max.z + g
-                    || p.min.z > q.max.z + g
-                {
-                    continue;
-                }
-                let Ok(Some(c)) = query::contact(&pose, &*p.shape, &pose, &*q.shape, g) else {
-                    continue;
-                };
-                let on = |x: &Piece, y: &Piece| {
-                    y.max.y <= x.min.y + g && x.min.y <= self.items[x.item].min.y + g
-                };
-                let (key, x_on_y, y_on_x) = if a < b {
-                    ((a, b), on(p, q), on(q, p))
-                } else {
-                    ((b, a), on(q, p), on(p, q))
-                };
-                let t = touches.entry(key).or_insert(Touch {
-                    dist: f32::INFINITY,
-                    a_on_b: false,
-                    b_on_a: false,
-                });
-                t.dist = t.dist.min(c.dist);
-                t.a_on_b |= x_on_y;
-                t.b_on_a |= y_on_x;
+                self.pair(i, j, &mut touches);
             }
         }
         touches
+    }
+
+    /// Pieces `i` and `j` (`i` first in the sweep order): their contact, when their boxes
+    /// (grown by g) overlap and their items may touch, merged into `touches`.
+    fn pair(&self, i: usize, j: usize, touches: &mut BTreeMap<(usize, usize), Touch>) {
+        let g = self.gap;
+        let (p, q) = (&self.pieces[i], &self.pieces[j]);
+        let (a, b) = (p.item, q.item);
+        // The boxes first: most pairs overlapping on x are apart on y or z.
+        if a == b
+            || q.min.x > p.max.x + g
+            || p.min.x > q.max.x + g
+            || q.min.y > p.max.y + g
+            || p.min.y > q.max.y + g
+            || q.min.z > p.max.z + g
+            || p.min.z > q.max.z + g
+        {
+            return;
+        }
+        if (self.items[a].is_structure() && self.items[b].is_structure()) || self.nested(a, b) {
+            return;
+        }
+        let pose = Pose::IDENTITY;
+        let Ok(Some(c)) = query::contact(&pose, &*p.shape, &pose, &*q.shape, g) else {
+            return;
+        };
+        let on = |x: &Piece, y: &Piece| {
+            y.max.y <= x.min.y + g && x.min.y <= self.items[x.item].min.y + g
+        };
+        let (key, x_on_y, y_on_x) = if a < b {
+            ((a, b), on(p, q), on(q, p))
+        } else {
+            ((b, a), on(q, p), on(p, q))
+        };
+        let t = touches.entry(key).or_insert(Touch {
+            dist: f32::INFINITY,
+            a_on_b: false,
+            b_on_a: false,
+        });
+        t.dist = t.dist.min(c.dist);
+        t.a_on_b |= x_on_y;
+        t.b_on_a |= y_on_x;
     }
 
     /// The contacts of item `k`: (other item, touch, does `k` rest on it).
@@ -335,16 +489,27 @@ impl Model {
     }
 
     /// Distance from item `k` to the nearest piece of another item (not nested in it),
-    /// m; infinite when there is none.
+    /// m; infinite when there is none. The pieces are taken nearest box first, and those
+    /// whose boxes are farther than the best distance so far are not queried (the distance
+    /// between boxes bounds the pieces' from below).
     pub fn clearance(&self, k: usize) -> f32 {
         let pose = Pose::IDENTITY;
         let mut best = f32::INFINITY;
         for p in self.pieces.iter().filter(|p| p.item == k) {
-            for q in self
+            let mut near: Vec<(f32, &Piece)> = self
                 .pieces
                 .iter()
                 .filter(|q| q.item != k && !self.nested(k, q.item))
-            {
+                .map(|q| {
+                    let gap = (p.min - q.max).max(q.min - p.max).max(Vec3::ZERO);
+                    (gap.length(), q)
+                })
+                .collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (lower, q) in near {
+                if lower > best {
+                    break;
+                }
                 if let Ok(d) = query::distance(&pose, &*p.shape, &pose, &*q.shape) {
                     best = best.min(d);
                 }
@@ -359,16 +524,11 @@ impl Model {
     }
 }
 
-fn piece(item: usize, shape: Box<dyn Shape>, points: &[Vec3]) -> Piece {
+fn piece_of(shape: Box<dyn Shape>, points: &[Vec3]) -> (Box<dyn Shape>, Vec3, Vec3) {
     let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for p in points {
         min = min.min(*p);
         max = max.max(*p);
     }
-    Piece {
-        item,
-        shape,
-        min,
-        max,
-    }
+    (shape, min, max)
 }

@@ -364,3 +364,129 @@ fn the_report_serialises_as_the_command_line_promises() {
     assert_eq!(f["severity"], "warning");
     assert_eq!(v["passed"], serde_json::json!(["floor-load", "collision"]));
 }
+
+/// The check room of the examples (every rule broken once) and the office.
+fn example(name: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let world = vrml97::load_str(name, &text, &Default::default()).unwrap();
+    scene::vrml::from_world(&world, None, &Default::default()).unwrap()
+}
+
+/// A small deterministic generator (xorshift64*).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+
+    /// Uniform in [-1, 1).
+    fn signed(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+    }
+}
+
+/// Property: after any sequence of moves (of furniture, of parts of it, of structure; small
+/// ones into and out of contact, large ones across the room), the checker that keeps its
+/// geometry reports exactly what a check from scratch reports, and it did keep it.
+#[test]
+fn a_checker_after_random_moves_reports_what_a_full_check_does() {
+    let rules = Rules::from_toml("[power-budget]\nlimit_w = 200").unwrap();
+    for (file, seed) in [
+        ("check-room.wrl", 7u64),
+        ("office.wrl", 11),
+        ("check-room.wrl", 29),
+    ] {
+        let mut s = example(file);
+        let names: Vec<String> = s
+            .objects()
+            .filter(|(id, o)| {
+                *id != s.root
+                    && !o.name.contains('/')
+                    && o.source_type == "Transform"
+                    && matches!(o.kind, scene::ObjectKind::Group)
+            })
+            .map(|(_, o)| o.name.clone())
+            .collect();
+        assert!(names.len() > 4, "{file}: {names:?}");
+        let mut checker = Checker::new();
+        assert_eq!(
+            checker.check(&s, &BTreeMap::new(), &rules),
+            check(&s, &rules)
+        );
+        let mut rng = Rng(seed);
+        let mut findings_seen = 0;
+        for step in 0..40 {
+            let name = &names[(rng.next() % names.len() as u64) as usize];
+            let id = s.find(name).unwrap();
+            let mut t = s.get(id).unwrap().transform;
+            let reach = if rng.next() % 3 == 0 { 1.0 } else { 0.03 };
+            t.translation += glam::Vec3::new(rng.signed(), rng.signed(), rng.signed()) * reach;
+            if rng.next() % 4 == 0 {
+                t.rotation = glam::Quat::from_rotation_y(rng.signed() * 3.0) * t.rotation;
+            }
+            s.apply(&[scene::Modification::SetTransform {
+                object: name.clone(),
+                transform: t,
+            }])
+            .unwrap();
+            let m = checker.model.as_mut().unwrap();
+            assert!(
+                m.update(&s, &BTreeMap::new(), 0.005),
+                "{file} step {step}: kept"
+            );
+            let full = check(&s, &rules);
+            let kept = checker.check(&s, &BTreeMap::new(), &rules);
+            assert_eq!(kept, full, "{file} step {step}: moved {name} to {t:?}");
+            findings_seen += full.findings.len();
+        }
+        assert!(findings_seen > 0, "{file}: the moves broke some rule");
+    }
+}
+
+/// Adding or removing an object is not a move: the checker builds anew (and still agrees).
+#[test]
+fn a_checker_builds_anew_when_objects_come_or_go() {
+    let rules = Rules::default();
+    let mut s = room(DESK);
+    let mut checker = Checker::new();
+    checker.check(&s, &BTreeMap::new(), &rules);
+    let text = format!(
+        "#VRML V2.0 utf8\n{}",
+        cube(
+            "Lamp",
+            [5.0, 1.0, 1.0],
+            [0.2, 0.2, 0.2],
+            "\"provis:power-w=60\""
+        )
+    );
+    let world = vrml97::load_str("lamp.wrl", &text, &Default::default()).unwrap();
+    let fragment = scene::vrml::from_world(&world, None, &Default::default()).unwrap();
+    s.apply(&[scene::Modification::AddSubtree {
+        parent: s.get(s.root).unwrap().name.clone(),
+        subtree: Box::new(fragment),
+    }])
+    .unwrap();
+    let r = built_anew(&mut checker, &s, &rules);
+    assert_eq!(r.of_rule("support").next().unwrap().objects, ["Lamp"]);
+    s.apply(&[scene::Modification::Remove {
+        object: "Lamp".into(),
+    }])
+    .unwrap();
+    built_anew(&mut checker, &s, &rules);
+}
+
+/// Checks `s` with `checker`, which cannot reuse its model: the report of a full check.
+fn built_anew(checker: &mut Checker, s: &Scene, rules: &Rules) -> Report {
+    let kept = checker.model.as_mut().unwrap();
+    assert!(!kept.update(s, &BTreeMap::new(), 0.005), "not a move");
+    let r = checker.check(s, &BTreeMap::new(), rules);
+    assert_eq!(r, check(s, rules));
+    r
+}

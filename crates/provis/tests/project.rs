@@ -26,17 +26,11 @@ DEF Chair Transform { children [ Shape { geometry Box { size 0.4 0.4 0.4 } } ] }
 const WAIT: Duration = Duration::from_secs(120);
 
 fn room() -> anyhow::Result<scene::Scene> {
-    let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
-    Ok(scene::vrml::from_world(&world, None, &Default::default())?)
+    common::scene_of(ROOM)
 }
 
 fn config() -> ServerConfig {
-    let mut config = ServerConfig {
-        addr: "127.0.0.1:0".parse().unwrap(),
-        ..ServerConfig::default()
-    };
-    config.lighting.settings.accuracy = 0.2;
-    config
+    common::local_config(0.2)
 }
 
 async fn serve(data: &Path) -> Server {

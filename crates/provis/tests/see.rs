@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 mod common;
-use common::TempDir;
+use common::{get_with_token as get, TempDir};
 use provis::server::client::WsClient;
 use provis::server::{Project, Server, ServerConfig};
 use provis::session::Role;
@@ -25,31 +25,6 @@ const WAIT: Duration = Duration::from_secs(120);
 fn room() -> anyhow::Result<scene::Scene> {
     let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
     Ok(scene::vrml::from_world(&world, None, &Default::default())?)
-}
-
-/// A GET over a raw TCP connection (HTTP/1.0) with a Bearer token: (status, body).
-async fn get(url: &str, token: &str) -> (u16, String) {
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let rest = url.strip_prefix("http://").expect("http URL");
-    let (host, path) = rest.split_at(rest.find('/').expect("a path"));
-    let mut stream = tokio::net::TcpStream::connect(host)
-        .await
-        .expect("connects");
-    let request =
-        format!("GET {path} HTTP/1.0\r\nHost: {host}\r\nAuthorization: Bearer {token}\r\n\r\n");
-    stream.write_all(request.as_bytes()).await.expect("sent");
-    let mut response = Vec::new();
-    stream.read_to_end(&mut response).await.expect("read");
-    let response = String::from_utf8_lossy(&response).to_string();
-    let status = response
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    let body = response
-        .split_once("\r\n\r\n")
-        .map_or(String::new(), |(_, b)| b.to_string());
-    (status, body)
 }
 
 fn move_to(object: &str, x: f32) -> Value {

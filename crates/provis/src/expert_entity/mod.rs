@@ -1,6 +1,6 @@
 //! The Expert as an entity of the session (the paper's §2.3, DESIGN R11): an invisible
 //! service on the viper bus that checks every new scene revision against the project's
-//! rules ([`expert::check_with_classes`]) and publishes its [`ExpertReport`] as a report
+//! rules and publishes its [`ExpertReport`] as a report
 //! stimulus, which the server sends to every user as the `expert` message
 //! (docs/protocol.md) — filtered by what each may see ([`for_viewer`]) — and keeps in the
 //! store with the revision it was computed for.
@@ -17,6 +17,9 @@
 //! before the next check (the bus drains the mailbox before an idle slice), and two checks
 //! are at least [`ExpertConfig::interval`] apart, so a drag (≈30 moves/s) is checked a few
 //! times a second, always on the latest revision, and its last revision is always checked.
+//! A revision that only moved objects is checked by an [`expert::Checker`], which keeps
+//! the geometry of the last check and recomputes only the contacts of the items that moved
+//! (the report of [`expert::check_with_classes`], at a fraction of its cost).
 
 mod filter;
 
@@ -72,6 +75,8 @@ pub struct ExpertEntity {
     dirty: bool,
     /// When the last check started.
     last: Option<Instant>,
+    /// The geometry of the last check.
+    checker: expert::Checker,
 }
 
 impl ExpertEntity {
@@ -83,6 +88,7 @@ impl ExpertEntity {
             classes: BTreeMap::new(),
             dirty: true,
             last: None,
+            checker: expert::Checker::new(),
         }
     }
 
@@ -94,11 +100,16 @@ impl ExpertEntity {
     }
 
     /// Checks the current scene; a panic in a rule (a bug) becomes a report whose every
-    /// rule is skipped with the reason, and the entity goes on.
-    fn check(&self) -> ExpertReport {
-        let run = || expert::check_with_classes(&self.scene, &self.classes, &self.config.rules);
-        let report =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|_| {
+    /// rule is skipped with the reason, the kept geometry is dropped, and the entity goes
+    /// on.
+    fn check(&mut self) -> ExpertReport {
+        let (scene, classes, rules) = (&self.scene, &self.classes, &self.config.rules);
+        let checker = &mut self.checker;
+        let run = || checker.check(scene, classes, rules);
+        let report = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
+            Ok(report) => report,
+            Err(_) => {
+                self.checker.forget();
                 expert::Report {
                     skipped: expert::RULE_IDS
                         .iter()
@@ -110,7 +121,8 @@ impl ExpertEntity {
                         .collect(),
                     ..Default::default()
                 }
-            });
+            }
+        };
         ExpertReport {
             scene_revision: self.scene.revision,
             report,

@@ -47,3 +47,45 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// A scene from VRML97 text (named `room.wrl`).
+pub fn scene_of(text: &str) -> anyhow::Result<scene::Scene> {
+    let world = vrml97::load_str("room.wrl", text, &Default::default())?;
+    Ok(scene::vrml::from_world(&world, None, &Default::default())?)
+}
+
+/// A server on any free port of 127.0.0.1 whose lighting solves at `accuracy` (coarse:
+/// fast).
+pub fn local_config(accuracy: f32) -> provis::server::ServerConfig {
+    let mut config = provis::server::ServerConfig {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        ..Default::default()
+    };
+    config.lighting.settings.accuracy = accuracy;
+    config
+}
+
+/// A GET over a raw TCP connection (HTTP/1.0) with a Bearer token: (status, body).
+pub async fn get_with_token(url: &str, token: &str) -> (u16, String) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let rest = url.strip_prefix("http://").expect("http URL");
+    let (host, path) = rest.split_at(rest.find('/').expect("a path"));
+    let mut stream = tokio::net::TcpStream::connect(host)
+        .await
+        .expect("connects");
+    let request =
+        format!("GET {path} HTTP/1.0\r\nHost: {host}\r\nAuthorization: Bearer {token}\r\n\r\n");
+    stream.write_all(request.as_bytes()).await.expect("sent");
+    let mut response = Vec::new();
+    stream.read_to_end(&mut response).await.expect("read");
+    let response = String::from_utf8_lossy(&response).to_string();
+    let status = response
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = response
+        .split_once("\r\n\r\n")
+        .map_or(String::new(), |(_, b)| b.to_string());
+    (status, body)
+}

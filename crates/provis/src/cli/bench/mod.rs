@@ -32,7 +32,9 @@ pub enum Which {
     },
     /// The Expert's time per revision: `expert::check` with default rules (plus a
     /// project power budget, so every rule runs) on each file's scene, median of `--runs`
-    /// runs after one warm-up; items, pieces and findings counted.
+    /// runs after one warm-up; items, pieces and findings counted. With `--moved NAME`:
+    /// the session's checker (`expert::Checker`, which keeps its geometry) on successive
+    /// revisions that each move that one object by 1 cm, the check of one moved object.
     Expert {
         /// Scene files.
         #[arg(required = true)]
@@ -40,6 +42,9 @@ pub enum Which {
         /// Timed runs per file.
         #[arg(long, default_value_t = 21)]
         runs: usize,
+        /// Time revisions that move this object (a DEF name) instead of whole checks.
+        #[arg(long, value_name = "NAME")]
+        moved: Option<String>,
         /// One JSON object per file.
         #[arg(long)]
         json: bool,
@@ -79,7 +84,12 @@ pub enum Which {
 pub fn run(which: Which) -> anyhow::Result<ExitCode> {
     match which {
         Which::Load { files, runs, json } => load_throughput(&files, runs.max(1), json),
-        Which::Expert { files, runs, json } => expert_time(&files, runs.max(1), json),
+        Which::Expert {
+            files,
+            runs,
+            moved,
+            json,
+        } => expert_time(&files, runs.max(1), moved.as_deref(), json),
         Which::Session {
             scene,
             object,
@@ -150,7 +160,12 @@ fn load_throughput(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result
     Ok(ExitCode::SUCCESS)
 }
 
-fn expert_time(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<ExitCode> {
+fn expert_time(
+    files: &[PathBuf],
+    runs: usize,
+    moved: Option<&str>,
+    json: bool,
+) -> anyhow::Result<ExitCode> {
     let mut rules = expert::Rules::default();
     rules.power_budget.limit_w = Some(1e9);
     if !json {
@@ -160,14 +175,38 @@ fn expert_time(files: &[PathBuf], runs: usize, json: bool) -> anyhow::Result<Exi
         );
     }
     for f in files {
-        let scene = read::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut scene = read::load(f, &Default::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
         let polygons = scene.stats().polygons;
         let findings = expert::check(&scene, &rules).findings.len();
         let mut times = Vec::with_capacity(runs);
-        for _ in 0..runs {
-            let t = Instant::now();
-            std::hint::black_box(expert::check(&scene, &rules));
-            times.push(t.elapsed().as_secs_f64());
+        match moved {
+            None => {
+                for _ in 0..runs {
+                    let t = Instant::now();
+                    std::hint::black_box(expert::check(&scene, &rules));
+                    times.push(t.elapsed().as_secs_f64());
+                }
+            }
+            Some(name) => {
+                let id = scene
+                    .find(name)
+                    .with_context(|| format!("{}: no object '{name}' to move", f.display()))?;
+                let start = scene.get(id).map(|o| o.transform).unwrap_or_default();
+                let mut checker = expert::Checker::new();
+                let none = Default::default();
+                checker.check(&scene, &none, &rules);
+                for k in 0..runs {
+                    let mut to = start;
+                    to.translation.x += if k % 2 == 0 { 0.01 } else { -0.01 };
+                    scene.apply(&[scene::Modification::SetTransform {
+                        object: name.to_string(),
+                        transform: to,
+                    }])?;
+                    let t = Instant::now();
+                    std::hint::black_box(checker.check(&scene, &none, &rules));
+                    times.push(t.elapsed().as_secs_f64());
+                }
+            }
         }
         times.sort_by(f64::total_cmp);
         let median = times[times.len() / 2];
