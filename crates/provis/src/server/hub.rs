@@ -527,22 +527,9 @@ impl Hub {
 }
 
 impl Hub {
-    /// The Expert checked a revision: its report is kept in the store (a failure to keep
-    /// it is reported, not fatal: it is computed again at the next start) and sent to
-    /// every joined connection as each may see it.
+    /// The Expert checked a revision (its report already kept, [`ReportShelf`]): it is sent
+    /// to every joined connection as each may see it.
     fn checked(&mut self, report: ExpertReport) {
-        if let Some(d) = self.durable.as_mut() {
-            let kept = serde_json::to_string(&report.report)
-                .map_err(|e| e.to_string())
-                .and_then(|json| {
-                    d.store
-                        .save_expert_report(d.project, report.scene_revision, &json)
-                        .map_err(|e| e.to_string())
-                });
-            if let Err(e) = kept {
-                eprintln!("provis serve: cannot keep the Expert's report: {e}");
-            }
-        }
         let message = |r: ExpertReport| {
             Arc::<str>::from(encode_server(&ServerMessage::Expert {
                 scene_revision: r.scene_revision,
@@ -569,6 +556,30 @@ impl Hub {
     }
 }
 
+/// Where the session's sensor keeps the Expert's reports: a store connection of its own
+/// (the hub's stays free for orders), the project's row.
+pub(crate) struct ReportShelf {
+    pub store: Store,
+    pub project: ProjectId,
+}
+
+impl ReportShelf {
+    /// Keeps a report with its scene revision; a failure is reported, not fatal (the
+    /// report is computed again at the next start).
+    fn keep(&mut self, report: &ExpertReport) {
+        let kept = serde_json::to_string(&report.report)
+            .map_err(|e| e.to_string())
+            .and_then(|json| {
+                self.store
+                    .save_expert_report(self.project, report.scene_revision, &json)
+                    .map_err(|e| e.to_string())
+            });
+        if let Err(e) = kept {
+            eprintln!("provis serve: cannot keep the Expert's report: {e}");
+        }
+    }
+}
+
 /// A new version of a texture, as the lighting entity's texture stimulus names it.
 struct NewVersion {
     name: String,
@@ -588,8 +599,9 @@ pub(crate) fn tick(hub: &Mutex<Hub>) {
 /// The session's shape-effector side: a thread that takes the lighting entity's texture
 /// and status stimuli and the Expert's reports from the bus. Texture stimuli are held
 /// until the status that follows them (same sender, so in order) says which scene
-/// revision they light. Ends when the hub is gone.
-pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
+/// revision they light; a report is kept on `shelf` (a stored project's), off the hub's
+/// lock, before it is sent. Ends when the hub is gone.
+pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<ReportShelf>) {
     let hub: Weak<Mutex<Hub>> = Arc::downgrade(&hub);
     let spawned = std::thread::Builder::new()
         .name("session-sensor".into())
@@ -615,7 +627,12 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port) {
                             Report::Lighting(status) => {
                                 lock(&hub).lit(std::mem::take(&mut textures), status.clone())
                             }
-                            Report::Expert(report) => lock(&hub).checked(report.clone()),
+                            Report::Expert(report) => {
+                                if let Some(shelf) = shelf.as_mut() {
+                                    shelf.keep(report);
+                                }
+                                lock(&hub).checked(report.clone())
+                            }
                         }
                     }
                     _ => {}

@@ -69,6 +69,14 @@ impl Live {
         let (durable, archive) = durable.unzip();
         let (bus, out, inbox) = start_bus(scene, entities, textures.clone(), archive)?;
         let mut hub = Hub::new(session, out, Instant::now());
+        // The Expert's reports are kept through a connection of their own.
+        let shelf = match &durable {
+            Some(d) => Some(hub::ReportShelf {
+                store: Store::open_file(d.store.path())?,
+                project: d.project,
+            }),
+            None => None,
+        };
         hub.durable = durable;
         // The report kept for the scene as it is, until the Expert's first check.
         hub.expert = hub.durable.as_ref().and_then(|d| {
@@ -81,7 +89,7 @@ impl Live {
             })
         });
         let hub = Arc::new(Mutex::new(hub));
-        hub::spawn_sensor(hub.clone(), inbox);
+        hub::spawn_sensor(hub.clone(), inbox, shelf);
         // Leases lapse on the session clock: announce them twice a second.
         let ticker = Arc::downgrade(&hub);
         let tick = tokio::spawn(async move {
