@@ -2,12 +2,12 @@
 // radiosity textures (viewer/SERVER_API.md), lets the user walk or orbit, select and drag
 // objects (leases, rights and protection profiles honoured), see the others' avatars, chat,
 // undo and redo, browse and restore the history, switch projects, place components from the
-// library and type commands (the Constructeur). This file wires the parts together: the
-// session's events to the world, the textures, the avatars, the selection (selection.js), the
-// gizmo (drag.js), the panels (panels.js), the protection section (protection.js), the
-// history (history.js), the reconnection (reconnect.js), the project's URLs (project.js), the
-// library panel (library.js), the placements and moves (constructeur.js) and the command line
-// (commandline.js).
+// library and type commands (the Constructeur), read the Expert's report. This file wires the
+// parts together: the session's events to the world, the textures, the avatars, the selection
+// (selection.js), the gizmo (drag.js), the panels (panels.js), the protection section
+// (protection.js), the history (history.js), the reconnection (reconnect.js), the project's
+// URLs (project.js), the library panel (library.js), the placements and moves
+// (constructeur.js), the command line (commandline.js) and the Expert's report (expert.js).
 import * as THREE from 'three';
 import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -26,6 +26,7 @@ import { LibraryPanel, componentOf } from './library.js';
 import { Constructeur, PlacementFields } from './constructeur.js';
 import { CommandLine } from './commandline.js';
 import { Outliner } from './outliner.js';
+import { ExpertPanel, focusView } from './expert.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -243,6 +244,26 @@ function toggleLibrary(open) {
 document.getElementById('library-toggle').addEventListener('click', () => toggleLibrary());
 document.getElementById('library-panel').querySelector('.close').addEventListener('click', () => toggleLibrary(false));
 
+const expertPanel = new ExpertPanel({
+  scene,
+  world,
+  box: document.getElementById('expert-panel'),
+  focus: (names) => focusObjects(names),
+});
+expertPanel.render();
+
+/** Selects the first of `names` and frames them all (a click on an Expert finding). */
+function focusObjects(names) {
+  const known = names.filter((n) => world.nodes.has(n));
+  if (!known.length) return;
+  selection.select(known[0]);
+  const box = new THREE.Box3();
+  for (const n of known) box.union(world.boundsOf(n));
+  if (box.isEmpty()) return;
+  const { position, target } = focusView(box.min.toArray(), box.max.toArray(), camera.position.toArray(), camera.fov);
+  nav.lookAt(position, target);
+}
+
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
   ready: false,
@@ -323,6 +344,15 @@ const provis = {
     };
   },
   select: (name) => selection.select(name),
+  /** The Expert panel: the report's scene revision, its rows (expert.js expertRows), the outlined objects (name → severity), reports received. */
+  get expert() {
+    return {
+      sceneRevision: expertPanel.latest ? expertPanel.latest.scene_revision : null,
+      rows: expertPanel.rows.map((r) => ({ ...r, findings: r.findings.map((f) => ({ ...f })) })),
+      outlined: Object.fromEntries(expertPanel.outlined),
+      received: expertPanel.received,
+    };
+  },
   /** The selected object's protection section: its rows (action, text, source own/inherited/none, from, allowed, why, reason), whether the editor is open. */
   get protection() {
     return { object: protection.name, rows: protection.rows.map((r) => ({ ...r })), editing: protection.editing, profiles: Object.fromEntries(session.profiles) };
@@ -549,6 +579,7 @@ for (const kind of ['lease-acquired', 'lease-released']) {
   });
 }
 session.on('lighting', (msg) => panels.setLighting(msg.status));
+session.on('expert', (msg) => expertPanel.setReport(msg));
 session.on('event', () => panels.showStatus());
 session.on('close', (ev, { welcomed, drop }) => {
   panels.showStatus();
@@ -684,6 +715,7 @@ function animate(now) {
   nav.update(dt);
   sendPose(now);
   drag.fitGizmo(window.innerWidth, window.innerHeight);
+  if (expertPanel.hasFindings()) expertPanel.refreshOutlines(); // objects move, meshes load
   renderer.render(scene, camera);
   provis.frames++;
   while (frameWaiters.length) frameWaiters.shift()();

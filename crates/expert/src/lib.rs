@@ -14,6 +14,10 @@
 //! | `task-illuminance` | maintained illuminance of each task area (EN 12464-1 grid) | lx |
 //! | `uniformity` | E_min / Ē of each task area | — |
 //!
+//! A session checks successive revisions with a [`Checker`], which keeps the geometry of
+//! its last check and, when a revision only moved objects, recomputes the contacts of the
+//! items that moved only (same report).
+//!
 //! Each rule's equations and thresholds are documented in its module ([`power_budget`],
 //! [`floor_load`], [`collision`], [`support`], [`clearance`], [`task_area`]); the lighting rules need the
 //! illuminance at points, which the caller gives ([`check_lit`], [`Illuminance`]); the geometry they share (items, convex
@@ -77,39 +81,101 @@ pub fn check_with_classes(
     overrides: &BTreeMap<String, ObjectClass>,
     rules: &Rules,
 ) -> Report {
-    let gap = (rules.support.gap_mm / 1000.0) as f32;
+    let model = model::Model::build(scene, overrides, contact_tolerance(rules));
+    report_of(scene, overrides, &model, rules)
+}
+
+/// The contact tolerance g of the model: the support's gap, m (penetrations of any depth
+/// are found within it).
+fn contact_tolerance(rules: &Rules) -> f32 {
+    ((rules.support.gap_mm / 1000.0) as f32).max(0.0)
+}
+
+/// The Expert of a session: checks successive revisions of one scene, keeping the geometry
+/// of its last check, so that a revision that only moved objects costs the pieces and
+/// contacts of the items that moved instead of the whole scene. Its report is the one
+/// [`check_with_classes`] gives (the same model is reached); anything else than moves (an
+/// object added or removed, a class changed) is checked from scratch.
+#[derive(Default)]
+pub struct Checker {
+    model: Option<model::Model>,
+}
+
+impl Checker {
+    /// A checker with nothing kept.
+    pub fn new() -> Checker {
+        Checker::default()
+    }
+
+    /// Checks `scene` as [`check_with_classes`] does.
+    pub fn check(
+        &mut self,
+        scene: &Scene,
+        overrides: &BTreeMap<String, ObjectClass>,
+        rules: &Rules,
+    ) -> Report {
+        let g = contact_tolerance(rules);
+        let kept = match self.model.as_mut() {
+            Some(m) => m.update(scene, overrides, g),
+            None => false,
+        };
+        if !kept {
+            self.model = Some(model::Model::build(scene, overrides, g));
+        }
+        match &self.model {
+            Some(model) => report_of(scene, overrides, model, rules),
+            None => unreachable!("a model was just made"),
+        }
+    }
+
+    /// Drops the kept geometry: the next check builds it anew.
+    pub fn forget(&mut self) {
+        self.model = None;
+    }
+}
+
+fn report_of(
+    scene: &Scene,
+    overrides: &BTreeMap<String, ObjectClass>,
+    model: &model::Model,
+    rules: &Rules,
+) -> Report {
     let depth = (rules.collision.depth_mm / 1000.0) as f32;
-    // Contacts are searched within the wider of the two tolerances.
-    let model = model::Model::build(scene, overrides, gap.max(0.0));
     let mut report = Report::default();
-    let mut outcome = |id: &str, result: Result<Vec<Finding>, String>| match result {
-        Ok(f) if f.is_empty() => report.passed.push(id.to_string()),
-        Ok(f) => report.findings.extend(f),
-        Err(reason) => report.skipped.push(Skipped {
-            rule: id.to_string(),
-            reason,
-        }),
-    };
+    let mut outcome = |id: &str, result: Result<Vec<Finding>, String>| report.record(id, result);
     outcome(
         "power-budget",
         power_budget::check(scene, &rules.power_budget),
     );
-    outcome("floor-load", floor_load::check(&model, &rules.floor_load));
+    outcome("floor-load", floor_load::check(model, &rules.floor_load));
     outcome(
         "collision",
-        collision::check(&model, &rules.collision, depth),
+        collision::check(model, &rules.collision, depth),
     );
-    outcome("support", support::check(&model, &rules.support));
+    outcome("support", support::check(model, &rules.support));
     outcome(
         "clearance",
         clearance::check(scene, overrides, &rules.clearance),
     );
+    // The lighting rules need a solution, which only [`check_lit`]'s caller has.
+    if !rules.task_area.is_empty() {
+        for id in LIGHTING_RULES {
+            report.record(id, Err(NEEDS_LIGHTING.to_string()));
+        }
+    }
     report
 }
 
-/// [`check_with_classes`], then the lighting rules (`task-illuminance`, `uniformity`) when
-/// `rules` name task areas: measured with `light`, or reported as not run without it (a
-/// caller with no lighting solution). Without task areas they are not mentioned.
+/// The rules [`check_lit`] measures on a lighting solution.
+const LIGHTING_RULES: [&str; 2] = ["task-illuminance", "uniformity"];
+
+/// Why the lighting rules are not run without a solution.
+const NEEDS_LIGHTING: &str = "needs the lighting solution (provis check solves it)";
+
+/// [`check_with_classes`] with the lighting rules (`task-illuminance`, `uniformity`)
+/// measured with `light` when `rules` name task areas. Without a light (and in
+/// [`check_with_classes`], [`Checker`]) they are reported as not run; without task areas
+/// they are not mentioned.
 pub fn check_lit(
     scene: &Scene,
     overrides: &BTreeMap<String, ObjectClass>,
@@ -117,29 +183,16 @@ pub fn check_lit(
     light: Option<&dyn Illuminance>,
 ) -> Report {
     let mut report = check_with_classes(scene, overrides, rules);
-    if rules.task_area.is_empty() {
+    let Some(light) = light.filter(|_| !rules.task_area.is_empty()) else {
         return report;
-    }
-    let (illuminance, uniformity) = match light {
-        Some(light) => task_area::check(scene, &rules.task_area, &rules.lighting, light),
-        None => {
-            let why = || Err("needs the lighting solution".to_string());
-            (why(), why())
-        }
     };
-    for (id, result) in [
-        ("task-illuminance", illuminance),
-        ("uniformity", uniformity),
-    ] {
-        match result {
-            Ok(f) if f.is_empty() => report.passed.push(id.to_string()),
-            Ok(f) => report.findings.extend(f),
-            Err(reason) => report.skipped.push(Skipped {
-                rule: id.to_string(),
-                reason,
-            }),
-        }
-    }
+    report
+        .skipped
+        .retain(|s| !LIGHTING_RULES.contains(&s.rule.as_str()));
+    let (illuminance, uniformity) =
+        task_area::check(scene, &rules.task_area, &rules.lighting, light);
+    report.record(LIGHTING_RULES[0], illuminance);
+    report.record(LIGHTING_RULES[1], uniformity);
     report
 }
 

@@ -71,6 +71,19 @@ impl Report {
         self.findings.iter().any(|f| f.severity == Severity::Error)
     }
 
+    /// Records what rule `id` gave: its findings, a pass when it found nothing, or why it
+    /// was not run.
+    pub fn record(&mut self, id: &str, result: Result<Vec<Finding>, String>) {
+        match result {
+            Ok(f) if f.is_empty() => self.passed.push(id.to_string()),
+            Ok(f) => self.findings.extend(f),
+            Err(reason) => self.skipped.push(Skipped {
+                rule: id.to_string(),
+                reason,
+            }),
+        }
+    }
+
     /// The findings of rule `id`.
     pub fn of_rule<'a>(&'a self, id: &'a str) -> impl Iterator<Item = &'a Finding> + 'a {
         self.findings.iter().filter(move |f| f.rule == id)

@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 mod common;
-use common::TempDir;
+use common::{get_with_token as get, TempDir};
 use provis::server::client::WsClient;
 use provis::server::{Project, Server, ServerConfig};
 use provis::session::Role;
@@ -25,15 +25,6 @@ const WAIT: Duration = Duration::from_secs(120);
 fn room() -> anyhow::Result<scene::Scene> {
     let world = vrml97::load_str("room.wrl", ROOM, &Default::default())?;
     Ok(scene::vrml::from_world(&world, None, &Default::default())?)
-}
-
-/// A GET with a Bearer token: (status, body).
-async fn get(url: &str, token: &str) -> (u16, String) {
-    let response = common::http("GET", url, &[format!("Authorization: Bearer {token}")], "").await;
-    (
-        common::status(&response),
-        common::body(&response).to_string(),
-    )
 }
 
 fn move_to(object: &str, x: f32) -> Value {

@@ -13,8 +13,9 @@
 //! A project is opened — read from the store, its session and lighting entity started — the
 //! first time someone allowed in asks for it, once even when several ask at the same moment,
 //! and stays open until the server stops. Each open project is what a one-project server
-//! was: a [`Hub`] with its session, its texture store and its lighting entity on a bus of its
-//! own, so a change in one project never waits on another's lock or lighting.
+//! was: a [`Hub`] with its session, its texture store, its lighting entity and its Expert
+//! on a bus of its own, so a change in one project never waits on another's lock or
+//! lighting.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -32,8 +33,9 @@ use tokio::sync::OnceCell;
 use super::hub::{self, Durable, Hub};
 use super::library::Shelf;
 use super::project::{Project, StoreArchive};
-use super::{start_bus, AppState, BusThread};
-use crate::lighting::{LightingConfig, TextureStore};
+use super::{start_bus, AppState, BusThread, Entities};
+use crate::expert_entity::ExpertReport;
+use crate::lighting::TextureStore;
 use crate::session::{Session, SessionConfig};
 use crate::store::Store;
 
@@ -62,7 +64,7 @@ impl Live {
         session: Session,
         scene: Scene,
         durable: Option<(Durable, StoreArchive)>,
-        lighting: LightingConfig,
+        entities: Entities,
         library: Option<&Shelf>,
     ) -> anyhow::Result<Live> {
         let mut session = session;
@@ -71,11 +73,29 @@ impl Live {
         }
         let textures = Arc::new(TextureStore::new());
         let (durable, archive) = durable.unzip();
-        let (bus, out, inbox) = start_bus(scene, lighting, textures.clone(), archive)?;
+        let (bus, out, inbox) = start_bus(scene, entities, textures.clone(), archive)?;
         let mut hub = Hub::new(session, out, Instant::now());
+        // The Expert's reports are kept through a connection of their own.
+        let shelf = match &durable {
+            Some(d) => Some(hub::ReportShelf {
+                store: Store::open_file(d.store.path())?,
+                project: d.project,
+            }),
+            None => None,
+        };
         hub.durable = durable;
+        // The report kept for the scene as it is, until the Expert's first check.
+        hub.expert = hub.durable.as_ref().and_then(|d| {
+            let revision = hub.session.scene().revision;
+            let (_, json) = d.store.expert_report(d.project, Some(revision)).ok()??;
+            let report = serde_json::from_str(&json).ok()?;
+            Some(ExpertReport {
+                scene_revision: revision,
+                report,
+            })
+        });
         let hub = Arc::new(Mutex::new(hub));
-        hub::spawn_sensor(hub.clone(), inbox);
+        hub::spawn_sensor(hub.clone(), inbox, shelf);
         // Leases lapse on the session clock: announce them twice a second.
         let ticker = Arc::downgrade(&hub);
         let tick = tokio::spawn(async move {
@@ -99,7 +119,7 @@ impl Live {
     pub fn start_project(
         project: Project,
         session_config: SessionConfig,
-        lighting: LightingConfig,
+        entities: Entities,
         library: Option<&Shelf>,
     ) -> anyhow::Result<Live> {
         let chat = project
@@ -128,7 +148,7 @@ impl Live {
             session,
             project.scene,
             Some((durable, archive)),
-            lighting,
+            entities,
             library,
         )
     }
@@ -178,7 +198,7 @@ struct Source {
     /// A connection for looking projects up.
     catalogue: Mutex<Store>,
     session: SessionConfig,
-    lighting: LightingConfig,
+    entities: Entities,
     library: Option<Arc<Shelf>>,
 }
 
@@ -208,7 +228,7 @@ impl Projects {
         live: Live,
         path: PathBuf,
         session: SessionConfig,
-        lighting: LightingConfig,
+        entities: Entities,
         library: Option<Arc<Shelf>>,
     ) -> anyhow::Result<Projects> {
         let catalogue = Mutex::new(Store::open_file(&path)?);
@@ -225,7 +245,7 @@ impl Projects {
                 path,
                 catalogue,
                 session,
-                lighting,
+                entities,
                 library,
             }),
             open: Mutex::new(open),
@@ -300,7 +320,7 @@ impl Projects {
                 Live::start_project(
                     project,
                     source.session.clone(),
-                    source.lighting.clone(),
+                    source.entities.clone(),
                     source.library.as_deref(),
                 )
                 .map(Arc::new)

@@ -48,6 +48,23 @@ impl Drop for TempDir {
     }
 }
 
+/// A scene from VRML97 text (named `room.wrl`).
+pub fn scene_of(text: &str) -> anyhow::Result<scene::Scene> {
+    let world = vrml97::load_str("room.wrl", text, &Default::default())?;
+    Ok(scene::vrml::from_world(&world, None, &Default::default())?)
+}
+
+/// A server on any free port of 127.0.0.1 whose lighting solves at `accuracy` (coarse:
+/// fast).
+pub fn local_config(accuracy: f32) -> provis::server::ServerConfig {
+    let mut config = provis::server::ServerConfig {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        ..Default::default()
+    };
+    config.lighting.settings.accuracy = accuracy;
+    config
+}
+
 /// A request over a raw TCP connection (HTTP/1.0: the server closes after the body), with
 /// extra header lines; the whole response (status line, headers, body).
 pub async fn http(method: &str, url: &str, headers: &[String], body: &str) -> String {
@@ -120,4 +137,10 @@ impl AnaAndBob {
             bob,
         }
     }
+}
+
+/// A GET with a Bearer token: (status, body).
+pub async fn get_with_token(url: &str, token: &str) -> (u16, String) {
+    let response = http("GET", url, &[format!("Authorization: Bearer {token}")], "").await;
+    (status(&response), body(&response).to_string())
 }
