@@ -9,10 +9,11 @@
 //   undo | redo
 //   open NAME DEG                    a joint's value (set-joint)
 //   attach CHILD.ANCHOR to PARENT.ANCHOR
+//   detach NAME                      its link removed, under the room (detach)
 // `parseCommand` is pure: a line and what the scene holds in, a command or an error out.
 
 /** The verbs, in the order completion offers them. */
-export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach'];
+export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach'];
 
 const USAGE = {
   place: 'place ID on OBJECT at X Y Z',
@@ -23,6 +24,7 @@ const USAGE = {
   redo: 'redo',
   open: 'open NAME DEG',
   attach: 'attach CHILD.ANCHOR to PARENT.ANCHOR',
+  detach: 'detach NAME',
 };
 
 const NUMBER = /^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$/;
@@ -92,11 +94,13 @@ export function parseCommand(line, ctx) {
     case 'redo':
       if (args.length) return fail(usage);
       return { ok: true, command: { order: { type: v } } };
-    case 'delete': {
+    case 'delete':
+    case 'detach': {
       if (args.length !== 1) return fail(usage);
       const e = object(args[0]);
       if (e) return fail(e);
-      return { ok: true, command: { order: { type: 'remove', object: args[0] } } };
+      const type = v === 'delete' ? 'remove' : 'detach';
+      return { ok: true, command: { order: { type, object: args[0] } } };
     }
     case 'place': {
       if (args.length !== 7 || args[1].toLowerCase() !== 'on' || args[3].toLowerCase() !== 'at') return fail(usage);
@@ -175,6 +179,7 @@ function candidates(before, word, ctx) {
       return { words: i === 1 ? objects : i === 2 ? ['by', 'to'] : [] };
     case 'rotate':
     case 'delete':
+    case 'detach':
     case 'open':
       return { words: i === 1 ? objects : [] };
     case 'attach':

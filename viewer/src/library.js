@@ -71,13 +71,15 @@ export function componentOf(objects, name) {
   const o = objects.get(name);
   if (!o) return null;
   if (typeof o.component === 'string') return o.component;
+  // The group an add-component made holds the model's instance, and maybe what was put on
+  // it since (a lamp placed on a desk): the one child that is an instance.
   let only = null;
   for (const c of objects.values()) {
-    if (c.parent !== name) continue;
+    if (c.parent !== name || typeof c.component !== 'string') continue;
     if (only) return null;
     only = c;
   }
-  return only && typeof only.component === 'string' ? only.component : null;
+  return only ? only.component : null;
 }
 
 /** The library panel: the listing, the search, the documentation frame and the place actions. */

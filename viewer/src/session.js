@@ -42,10 +42,10 @@ export function canMove(role, cls) {
  * fragment's root (which is not added) under `parent`, with their subtrees. The fragment is
  * the scene crate's serialised `Scene`: `objects` (slots, null for a free one) with `parent`
  * and `children` as indices, and `root`; a library instance's model root has `component`
- * (`{id, …}`), kept as its id.
+ * (`{id, …}`), kept as its id; a moving part has its `joint`.
  * @param {string} parent
  * @param {{objects: Array<object | null>, root: number}} subtree
- * @returns {Array<{name: string, parent: string, transform: object | null, component: string | null}>}
+ * @returns {Array<{name: string, parent: string, transform: object | null, component: string | null, joint: object | null}>}
  */
 export function fragmentObjects(parent, subtree) {
   const objects = (subtree && subtree.objects) || [];
@@ -61,7 +61,9 @@ export function fragmentObjects(parent, subtree) {
     seen.add(i);
     // A library component's instance: its model's root names it (`component.id`).
     const component = typeof o.component === 'string' ? o.component : typeof o.component?.id === 'string' ? o.component.id : null;
-    out.push({ name: o.name, parent: parentName, transform: o.transform || null, component });
+    // A moving part (a door leaf) or an attached object: its joint, as the snapshot gives it.
+    const joint = o.joint && typeof o.joint === 'object' ? o.joint : null;
+    out.push({ name: o.name, parent: parentName, transform: o.transform || null, component, joint });
     for (const c of o.children || []) queue.push([c, o.name]);
   }
   return out;
@@ -314,6 +316,7 @@ export class Session {
           const cls = this.classOfNew(o.name, o.parent);
           const entry = { name: o.name, parent: o.parent, class: cls };
           if (o.component) entry.component = o.component; // as the snapshot names it
+          if (o.joint) entry.joint = o.joint;
           this.objects.set(o.name, entry);
           this.classes.set(o.name, cls);
         }

@@ -26,6 +26,11 @@
 //      --rules) passes in both panels, Dana adds a 300 W heater and both panels turn the
 //      power rule red (300 W of 150 W, the heater outlined), Ana's click on the finding
 //      selects and frames the heater, Dana removes it and the rule passes again,
+//  9c. mechanisms: Dana places a desk and a desk lamp with her command line; Ana, a
+//      participant, may not place but attaches the lamp's base to the desk's top (it lands
+//      on the anchor); Dana moves the desk and Ana sees the lamp follow; Dana places a door
+//      set and opens its leaf 90° (Ana sees it turned; Ana may not open the building's door;
+//      120° is past the hinge's limit); a viewer can do none of these edits; all undone,
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -458,6 +463,105 @@ async function constructeurStep(base, dana, ana) {
   if (vicLibrary.canPlace || vicLibrary.places || !vicLibrary.docs || !/viewer/.test(vicLibrary.why)) fail(`a viewer's library panel: ${JSON.stringify({ canPlace: vicLibrary.canPlace, places: vicLibrary.places, docs: vicLibrary.docs, why: vicLibrary.why })}`);
   log(`a viewer's library panel lists ${vicLibrary.rows.length} components with no place action: '${vicLibrary.why}'`);
   await closeUser(vic, 'Vic');
+}
+
+/**
+ * 9c. Mechanisms (issue #24's two users): Dana places a desk and a desk lamp from the library
+ * with her command line; Ana, a participant, may not place but attaches the lamp's base to
+ * the desk's top (the lamp lands on the anchor); Dana moves the desk and Ana sees the lamp
+ * follow; Dana places a door set and opens its leaf 90° (Ana sees it turned; a participant
+ * may not open the building's door, and 120° is past the hinge's limit); a viewer can do
+ * none of these edits; everything is undone.
+ */
+async function mechanismStep(base, dana, ana) {
+  const DESK = 'desk-1600';
+  const DESK_LAMP = 'desk-lamp';
+  const DOOR = 'door-900';
+  const DESK_AT = [1.2, 0, 3.3];
+  const cmd = async (page, who, line, ok = true) => {
+    const r = await page.evaluate((l) => window.provis.command(l), line);
+    if (Boolean(r.ok) !== ok) fail(`${who}'s '/${line}' ${ok ? 'failed' : 'was not refused'}: ${r.message}`);
+    return r;
+  };
+  const near3 = (a, b, tol) => a && b && a.every((v, i) => Math.abs(v - b[i]) <= tol);
+  const waitPivot = async (page, who, name, at, tol, what) => {
+    await page
+      .waitForFunction(([n, p, t]) => {
+        const q = window.provis.pivotPosition(n);
+        return q && q.every((v, i) => Math.abs(v - p[i]) <= t);
+      }, [name, at, tol], { timeout: 15000 })
+      .catch(async () => fail(`${who} does not see ${name} ${what}: at ${JSON.stringify(await page.evaluate((n) => window.provis.pivotPosition(n), name))}, expected ${JSON.stringify(at)}`));
+  };
+
+  await cmd(dana, 'Dana', `place ${DESK} on Floor at ${DESK_AT.join(' ')}`);
+  await waitPivot(ana, 'Ana', DESK, DESK_AT, 0.02, 'on the floor');
+  // (Its meshes come with the scene Dana's viewer loads next: the lamp's ray needs them.)
+  await dana.waitForFunction((n) => window.provis.world.nodes.has(n) && !window.provis.world.boundsOf(n).isEmpty(), DESK, { timeout: 20000 }).catch(() => fail(`Dana's viewer has no meshes of ${DESK}`));
+  await cmd(dana, 'Dana', `place ${DESK_LAMP} on ${DESK} at ${DESK_AT.join(' ')}`);
+  await cmd(ana, 'Ana', `place floor-lamp on Floor at 4 0 1`, false); // placing is assembling
+  // Ana attaches the lamp's base to the desk's top: it lands on the anchor (0.75 m up).
+  await cmd(ana, 'Ana', `attach ${DESK_LAMP}.base to ${DESK}.top`);
+  const onTop = [DESK_AT[0], 0.75, DESK_AT[2]];
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) await waitPivot(page, who, DESK_LAMP, onTop, 0.01, "on the desk's top");
+  const joint = await dana.evaluate((n) => window.provis.session.objects.get(n)?.joint ?? null, DESK_LAMP);
+  if (!joint || joint.kind !== 'fixed' || joint.anchor !== 'top') fail(`the lamp's link in Dana's viewer: ${JSON.stringify(joint)}`);
+  log(`Ana attached ${DESK_LAMP} to ${DESK}'s top: both see it at ${JSON.stringify(onTop)} (${joint.kind} link)`);
+  // Dana moves the desk: the lamp follows.
+  await cmd(dana, 'Dana', `move ${DESK} by 0.5 0 0`);
+  const followed = [onTop[0] + 0.5, onTop[1], onTop[2]];
+  await waitPivot(ana, 'Ana', DESK_LAMP, followed, 1e-3, 'follow the desk');
+  log(`Dana moved ${DESK} by 0.5 m: Ana sees the lamp follow to ${JSON.stringify(followed)}`);
+
+  // The door set: its leaf opens 90°, no further; a participant may not open it.
+  await cmd(dana, 'Dana', `place ${DOOR} on Floor at 4.3 0 3.6`);
+  await ana.waitForFunction((d) => window.provis.world.nodes.has(d), DOOR, { timeout: 15000 }).catch(() => fail(`Ana does not see ${DOOR}`));
+  const leaf = await dana.evaluate((d) => {
+    const s = window.provis.session;
+    const under = (n) => {
+      for (let o = s.objects.get(n); o; o = s.objects.get(o.parent)) if (o.name === d) return true;
+      return false;
+    };
+    return [...s.objects.values()].find((o) => o.joint?.kind === 'hinge' && under(o.name))?.name ?? null;
+  }, DOOR);
+  if (!leaf) fail(`no hinged leaf under ${DOOR} in Dana's viewer`);
+  const refusedAna = await cmd(ana, 'Ana', `open ${leaf} 90`, false);
+  await cmd(dana, 'Dana', `open ${leaf} 90`);
+  // Ana sees it turned: the leaf's X axis across the door set's.
+  await ana
+    .waitForFunction(([l, d]) => {
+      const w = window.provis.world;
+      const o = window.provis.session.objects.get(l);
+      const a = w.nodes.get(l)?.pivot.matrixWorld.elements;
+      const b = w.nodes.get(d)?.pivot.matrixWorld.elements;
+      if (!o || o.joint?.value !== 90 || !a || !b) return false;
+      const ax = [a[0], a[1], a[2]];
+      const bx = [b[0], b[1], b[2]];
+      const dot = (ax[0] * bx[0] + ax[1] * bx[1] + ax[2] * bx[2]) / Math.hypot(...ax) / Math.hypot(...bx);
+      return Math.abs(dot) < 0.02;
+    }, [leaf, DOOR], { timeout: 15000 })
+    .catch(async () => fail(`Ana does not see ${leaf} open at 90°: ${JSON.stringify(await ana.evaluate((l) => window.provis.session.objects.get(l), leaf))}`));
+  const past = await cmd(dana, 'Dana', `open ${leaf} 120`, false);
+  if (!/90/.test(past.message)) fail(`the refusal past the hinge names no limit: ${past.message}`);
+  await screenshot(ana, 'ana-mechanisms.png');
+  log(`Dana opened ${leaf} 90° (Ana sees it turned; Ana's own try: '${refusedAna.message}'); 120° refused: '${past.message}'`);
+
+  // A viewer can do none of these edits.
+  const val = await openUser(base, 'Val', 'viewer');
+  await val.waitForFunction((d) => window.provis.world.nodes.has(d), DESK, { timeout: 20000 }).catch(() => fail(`Val does not see ${DESK}`));
+  for (const line of [`open ${leaf} 45`, `detach ${DESK_LAMP}`, `attach ${DESK_LAMP} to ${DOOR}`, `move ${DESK} by 1 0 0`, `place ${DESK} on Floor at 4 0 1`]) {
+    const r = await val.evaluate((l) => window.provis.command(l), line);
+    if (r.ok) fail(`Val, a viewer, did '/${line}'`);
+  }
+  log('Val, a viewer, can open, attach, detach, move and place nothing');
+  await closeUser(val, 'Val');
+
+  // Undone: Ana's link, then Dana's door, opening, move and placements.
+  await cmd(ana, 'Ana', 'undo');
+  for (let k = 0; k < 5; k++) await cmd(dana, 'Dana', 'undo');
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
+    await page.waitForFunction(([a, b]) => !window.provis.world.nodes.has(a) && !window.provis.world.nodes.has(b), [DESK, DOOR], { timeout: 15000 }).catch(() => fail(`${who} still sees the desk or the door after the undos`));
+  }
+  log('the link, the door, the move and the placements are undone for both');
 }
 
 async function run() {
@@ -901,6 +1005,7 @@ async function run() {
   }
   await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
   log('Dana removed the heater: the power rule passes again in both panels');
+  await mechanismStep(base, dana, ana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's

@@ -674,6 +674,30 @@ test('session objects follow attach, set-joint and detach: the parent moves, the
   assert.equal(s.sceneRevision, 5);
 });
 
+test('an added door set keeps its leaf\'s hinge in the session objects', () => {
+  const hinge = { kind: 'hinge', axis: [0, 1, 0], limits: [0, 90], value: 0, anchor: 'hinge' };
+  const subtree = {
+    root: 0,
+    objects: [
+      { name: 'component', parent: null, children: [1] },
+      { name: 'door-900', parent: 0, children: [2] },
+      { name: 'Door900', parent: 1, children: [3], component: { id: 'door-900' } },
+      { name: 'DoorLeaf', parent: 2, children: [], joint: hinge },
+    ],
+  };
+  const added = fragmentObjects('world', subtree);
+  assert.deepEqual(added.map((o) => [o.name, o.parent, o.component, o.joint]), [
+    ['door-900', 'world', null, null],
+    ['Door900', 'door-900', 'door-900', null],
+    ['DoorLeaf', 'Door900', null, hinge],
+  ]);
+  const s = new Session('ws://x/ws', 'Ana', 'designer');
+  s.applyWelcome({ type: 'welcome', user: 1, role: 'designer', epoch: 'e', snapshot: SNAP });
+  s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'add-component', scene_revision: 3, batch: [{ AddSubtree: { parent: 'root', subtree } }], changes: {} } });
+  assert.deepEqual(s.objects.get('DoorLeaf').joint, hinge);
+  assert.equal(s.objects.get('Door900').joint, undefined);
+});
+
 test('textures after a snapshot: versions replaced, a different one fetched again even if lower', async () => {
   const fetched = [];
   const saved = globalThis.fetch;
@@ -1213,6 +1237,13 @@ test("an instance's documentation is its component's page, found on it or on its
   assert.equal(componentOf(objects, 'FloorLamp'), 'floor-lamp');
   assert.equal(componentOf(objects, 'FloorLamp/LOD1'), null);
   assert.equal(componentOf(objects, 'Desk1'), null, 'two children, neither an instance');
+  // A desk's group with a lamp's group put in it: still the desk.
+  objects.set('desk-1600', { name: 'desk-1600', parent: 'world' });
+  objects.set('Desk1600', { name: 'Desk1600', parent: 'desk-1600', component: 'desk-1600' });
+  objects.set('desk-lamp', { name: 'desk-lamp', parent: 'desk-1600' });
+  objects.set('DeskLamp', { name: 'DeskLamp', parent: 'desk-lamp', component: 'desk-lamp' });
+  assert.equal(componentOf(objects, 'desk-1600'), 'desk-1600');
+  assert.equal(componentOf(objects, 'desk-lamp'), 'desk-lamp');
   assert.equal(componentOf(objects, 'nothing'), null);
   assert.equal(objectDocs('/p/office/', 'floor-lamp', 'floor-lamp'), '/p/office/docs/component/floor-lamp/');
   assert.equal(objectDocs('/', 'Desk1', null), '/docs/Desk1');
@@ -1385,7 +1416,8 @@ test('the command line: every verb parses to an order or a placement/move to res
   assert.deepEqual(ok('attach floor-lamp.base to Desk1.top'), { order: { type: 'attach', object: 'floor-lamp', to: 'Desk1', anchor: 'top', child_anchor: 'base' } });
   // Objects without known anchors (not instances) take any anchor: the server decides.
   assert.deepEqual(ok('attach DeskLamp.base to Desk1/Top.top'), { order: { type: 'attach', object: 'DeskLamp', to: 'Desk1/Top', anchor: 'top', child_anchor: 'base' } });
-  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach']);
+  assert.deepEqual(ok('detach floor-lamp'), { order: { type: 'detach', object: 'floor-lamp' } });
+  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach']);
 });
 
 test('the command line: bad numbers, unknown names and wrong shapes are errors, not orders', () => {

@@ -138,6 +138,15 @@ pub fn check(
         }
         false
     };
+    // Building parts: structure that is not part of a piece of furniture (a cabinet's
+    // door is the cabinet's).
+    let building = |id: ObjectId| class(id) == ObjectClass::Structure && !inside_movable(id);
+    let hinged = scene.objects().any(|(id, o)| {
+        o.joint.as_ref().is_some_and(|j| j.kind == JointKind::Hinge) && building(id)
+    });
+    if !hinged {
+        return Err("no hinged door or window".into());
+    }
     // Topmost furniture: movable, with no movable ancestor.
     let mut obstacles = Vec::new();
     for (id, o) in scene.objects() {
@@ -153,15 +162,6 @@ pub fn check(
                 hull,
             });
         }
-    }
-    // Building parts: structure that is not part of a piece of furniture (a cabinet's
-    // door is the cabinet's).
-    let building = |id: ObjectId| class(id) == ObjectClass::Structure && !inside_movable(id);
-    let hinged = scene.objects().any(|(id, o)| {
-        o.joint.as_ref().is_some_and(|j| j.kind == JointKind::Hinge) && building(id)
-    });
-    if !hinged {
-        return Err("no hinged door or window".into());
     }
     let tolerance = (rules.tolerance_mm / 1000.0) as f32;
     let mut findings = Vec::new();

@@ -206,26 +206,26 @@ fn task_areas_are_measured_on_the_solved_lighting_as_the_closed_form_says() {
     )
     .unwrap();
     let rules = tmp("task-desk.toml");
-    std::fs::write(
-        &rules,
+    // `provis check --json` of the desk under the rules `text`: (exit status, report).
+    let check = |text: &str| {
+        std::fs::write(&rules, text).unwrap();
+        let out = provis(&[
+            "check",
+            scene.to_str().unwrap(),
+            "--rules",
+            rules.to_str().unwrap(),
+            "--json",
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        let report = (out.status.code() != Some(1)).then(|| json(&out));
+        (out.status.code(), report, stderr)
+    };
+    let (code, r, stderr) = check(
         "[support]\nenabled = false\n\
          [[task-area]]\nobject = \"Desk\"\nem_lux = 10000\nu0 = 1.0\n",
-    )
-    .unwrap();
-    let out = provis(&[
-        "check",
-        scene.to_str().unwrap(),
-        "--rules",
-        rules.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
     );
-    let r = json(&out);
+    assert_eq!(code, Some(3), "{stderr}");
+    let r = r.unwrap();
 
     let intensity = 10_000.0 / (4.0 * std::f64::consts::PI);
     let h = 2.75 - 0.751;
@@ -266,30 +266,14 @@ fn task_areas_are_measured_on_the_solved_lighting_as_the_closed_form_says() {
     );
 
     // Limits the desk meets pass both rules (exit 0).
-    std::fs::write(
-        &rules,
-        format!(
-            "[support]\nenabled = false\n[lighting]\nmaintenance_factor = 0.9\n\
-             [[task-area]]\nobject = \"Desk\"\nem_lux = {}\nu0 = {}\n",
-            (0.9 * mean * 0.98).round(),
-            min / mean * 0.98
-        ),
-    )
-    .unwrap();
-    let out = provis(&[
-        "check",
-        scene.to_str().unwrap(),
-        "--rules",
-        rules.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let r = json(&out);
+    let (code, r, stderr) = check(&format!(
+        "[support]\nenabled = false\n[lighting]\nmaintenance_factor = 0.9\n\
+         [[task-area]]\nobject = \"Desk\"\nem_lux = {}\nu0 = {}\n",
+        (0.9 * mean * 0.98).round(),
+        min / mean * 0.98
+    ));
+    assert_eq!(code, Some(0), "{stderr}");
+    let r = r.unwrap();
     let passed: Vec<&str> = r["passed"]
         .as_array()
         .unwrap()
@@ -302,17 +286,7 @@ fn task_areas_are_measured_on_the_solved_lighting_as_the_closed_form_says() {
     );
 
     // An area naming no object is an error of the rules file (exit 1).
-    std::fs::write(
-        &rules,
-        "[[task-area]]\nobject = \"Nowhere\"\nem_lux = 500\n",
-    )
-    .unwrap();
-    let out = provis(&[
-        "check",
-        scene.to_str().unwrap(),
-        "--rules",
-        rules.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("Nowhere"));
+    let (code, _, stderr) = check("[[task-area]]\nobject = \"Nowhere\"\nem_lux = 500\n");
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("Nowhere"), "{stderr}");
 }

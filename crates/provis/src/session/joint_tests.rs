@@ -201,6 +201,26 @@ fn the_lamp_attached_to_the_desk_top_stands_on_it_and_follows_the_desk() {
 }
 
 #[test]
+fn a_lamp_placed_in_the_desks_group_first_is_attached_to_the_desks_top() {
+    // The viewer places a lamp on a desk top under the desk's group (add-component): the
+    // group then holds the desk's instance and the lamp's group, and still stands for the
+    // desk.
+    let mut c = cast();
+    let add = Order::AddComponent {
+        component: "desk-lamp".into(),
+        parent: "Desk1".into(),
+        name: Some("Lamp2".into()),
+        transform: at(0.3, 0.75, 0.1),
+    };
+    c.s.submit(c.dee, add, t(1)).unwrap();
+    c.s.submit(c.ana, attach("Lamp2", "Desk1", Some("top")), t(2))
+        .unwrap();
+    assert_eq!(parent(&c.s, "Lamp2"), "Desk1");
+    let base = world(&c.s, "Lamp2", Vec3::ZERO);
+    assert!(base.abs_diff_eq(Vec3::new(2.0, 0.75, 1.0), 1e-5), "{base}");
+}
+
+#[test]
 fn undo_of_attach_restores_the_old_parent_and_pose_and_detach_keeps_the_world_pose() {
     let mut c = cast();
     let before =

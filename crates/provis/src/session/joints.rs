@@ -37,23 +37,25 @@ impl Session {
     }
 
     /// The component instance `id` stands for, with its component id: itself when it is
-    /// one, else its child when it has only one (besides what is attached to it) and that
-    /// one is an instance (the group an `add-component` order makes around the instance).
+    /// one, else its one child that is an instance (the group an `add-component` order makes
+    /// around the instance, whatever else was put in it since).
     fn own_instance(&self, id: ObjectId) -> Option<(ObjectId, String)> {
         let o = self.scene.get(id)?;
         if let Some(c) = o.component.as_ref().and_then(|c| c.id.clone()) {
             return Some((id, c));
         }
-        // (What is attached to the group does not count.)
-        let mut own = o
-            .children
-            .iter()
-            .filter(|&&c| self.scene.get(c).is_some_and(|x| x.joint.is_none()));
-        let (Some(&only), None) = (own.next(), own.next()) else {
+        // The one child that is an instance; what is attached to the group, or was put in
+        // it since (a lamp placed on the desk, an instance only inside its own group), does
+        // not count.
+        let mut own = o.children.iter().filter_map(|&c| {
+            let x = self.scene.get(c)?;
+            let id = x.component.as_ref()?.id.clone()?;
+            x.joint.is_none().then_some((c, id))
+        });
+        let (Some(only), None) = (own.next(), own.next()) else {
             return None;
         };
-        let c = self.scene.get(only)?.component.as_ref()?.id.clone()?;
-        Some((only, c))
+        Some(only)
     }
 
     /// The component instance `id` stands for ([`Session::own_instance`]) or, failing
