@@ -29,7 +29,7 @@
 //  9c. mechanisms: Dana places a desk and a desk lamp with her command line; Ana, a
 //      participant, may not place but attaches the lamp's base to the desk's top (it lands
 //      on the anchor); Dana moves the desk and Ana sees the lamp follow; Dana places a door
-//      set and opens its leaf 90° (Ana sees it turned; Ana may not open the building's door;
+//      set and Ana opens its leaf 90° (Dana sees it turned; Ana may not move the door set;
 //      120° is past the hinge's limit); a viewer can do none of these edits; all undone,
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
@@ -469,9 +469,9 @@ async function constructeurStep(base, dana, ana) {
  * 9c. Mechanisms (issue #24's two users): Dana places a desk and a desk lamp from the library
  * with her command line; Ana, a participant, may not place but attaches the lamp's base to
  * the desk's top (the lamp lands on the anchor); Dana moves the desk and Ana sees the lamp
- * follow; Dana places a door set and opens its leaf 90° (Ana sees it turned; a participant
- * may not open the building's door, and 120° is past the hinge's limit); a viewer can do
- * none of these edits; everything is undone.
+ * follow; Dana places a door set and Ana opens its leaf 90° (a participant operates the
+ * building's door, though she may not move the door set; Dana sees it turned; 120° is past
+ * the hinge's limit); a viewer can do none of these edits; everything is undone.
  */
 async function mechanismStep(base, dana, ana) {
   const DESK = 'desk-1600';
@@ -524,10 +524,11 @@ async function mechanismStep(base, dana, ana) {
     return [...s.objects.values()].find((o) => o.joint?.kind === 'hinge' && under(o.name))?.name ?? null;
   }, DOOR);
   if (!leaf) fail(`no hinged leaf under ${DOOR} in Dana's viewer`);
-  const refusedAna = await cmd(ana, 'Ana', `open ${leaf} 90`, false);
-  await cmd(dana, 'Dana', `open ${leaf} 90`);
-  // Ana sees it turned: the leaf's X axis across the door set's.
-  await ana
+  // Ana, a participant, may not move the door set (structure) but opens its leaf.
+  const refusedAna = await cmd(ana, 'Ana', `move ${DOOR} by 0.2 0 0`, false);
+  await cmd(ana, 'Ana', `open ${leaf} 90`);
+  // Dana sees it turned: the leaf's X axis across the door set's.
+  await dana
     .waitForFunction(([l, d]) => {
       const w = window.provis.world;
       const o = window.provis.session.objects.get(l);
@@ -539,11 +540,11 @@ async function mechanismStep(base, dana, ana) {
       const dot = (ax[0] * bx[0] + ax[1] * bx[1] + ax[2] * bx[2]) / Math.hypot(...ax) / Math.hypot(...bx);
       return Math.abs(dot) < 0.02;
     }, [leaf, DOOR], { timeout: 15000 })
-    .catch(async () => fail(`Ana does not see ${leaf} open at 90°: ${JSON.stringify(await ana.evaluate((l) => window.provis.session.objects.get(l), leaf))}`));
-  const past = await cmd(dana, 'Dana', `open ${leaf} 120`, false);
+    .catch(async () => fail(`Dana does not see ${leaf} open at 90°: ${JSON.stringify(await dana.evaluate((l) => window.provis.session.objects.get(l), leaf))}`));
+  const past = await cmd(ana, 'Ana', `open ${leaf} 120`, false);
   if (!/90/.test(past.message)) fail(`the refusal past the hinge names no limit: ${past.message}`);
-  await screenshot(ana, 'ana-mechanisms.png');
-  log(`Dana opened ${leaf} 90° (Ana sees it turned; Ana's own try: '${refusedAna.message}'); 120° refused: '${past.message}'`);
+  await screenshot(dana, 'dana-mechanisms.png');
+  log(`Ana opened ${leaf} 90° and Dana sees it turned; 120° refused: '${past.message}'; moving the door set: '${refusedAna.message}'`);
 
   // A viewer can do none of these edits.
   const val = await openUser(base, 'Val', 'viewer');
@@ -555,9 +556,9 @@ async function mechanismStep(base, dana, ana) {
   log('Val, a viewer, can open, attach, detach, move and place nothing');
   await closeUser(val, 'Val');
 
-  // Undone: Ana's link, then Dana's door, opening, move and placements.
-  await cmd(ana, 'Ana', 'undo');
-  for (let k = 0; k < 5; k++) await cmd(dana, 'Dana', 'undo');
+  // Undone: Ana's opening and link, then Dana's door, move and placements.
+  for (let k = 0; k < 2; k++) await cmd(ana, 'Ana', 'undo');
+  for (let k = 0; k < 4; k++) await cmd(dana, 'Dana', 'undo');
   for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
     await page.waitForFunction(([a, b]) => !window.provis.world.nodes.has(a) && !window.provis.world.nodes.has(b), [DESK, DOOR], { timeout: 15000 }).catch(() => fail(`${who} still sees the desk or the door after the undos`));
   }

@@ -429,10 +429,23 @@ fn a_viewer_may_do_none_and_protection_applies_to_both_objects() {
             ErrorCode::Forbidden
         );
     }
-    // A participant opens no door (structure), a designer does.
+    // A participant operates the building's door (a mechanism, bounded by its hinge) but
+    // may not move the door set itself (structure), nor undo into a plain move.
+    c.s.submit(c.ana, set_joint("DoorLeaf", 10.0), t(1))
+        .unwrap();
+    let door_move = Order::Move {
+        object: "Door1".into(),
+        transform: at(-1.0, 0.0, -3.0),
+    };
     assert_eq!(
-        refusal(c.s.submit(c.ana, set_joint("DoorLeaf", 10.0), t(1))).code,
+        refusal(c.s.submit(c.ana, door_move, t(1))).code,
         ErrorCode::Forbidden
+    );
+    c.s.submit(c.ana, Order::Undo, t(1)).unwrap();
+    assert_eq!(
+        joint(&c.s, "DoorLeaf").unwrap().value,
+        0.0,
+        "her opening undone"
     );
     c.s.submit(c.dee, set_joint("DoorLeaf", 10.0), t(1))
         .unwrap();

@@ -1066,6 +1066,17 @@ impl Session {
 
     /// The right needed to move (or lease) an object.
     fn move_right(&self, id: ObjectId) -> (Right, &'static str) {
+        // A moving part — a door leaf, a drawer, a lamp's arm — is operated, not moved: its
+        // hinge or slider bounds it (a plain move of it is refused: `set-joint` drives it),
+        // so whoever may move furniture may open a door, the building's too.
+        let mechanism = self
+            .scene
+            .get(id)
+            .and_then(|o| o.joint.as_ref())
+            .is_some_and(|j| matches!(j.kind, scene::JointKind::Hinge | scene::JointKind::Slider));
+        if mechanism {
+            return (Right::MoveFurniture, "operate mechanisms");
+        }
         if scene::class::is_structure(&self.scene, &self.classes, id) {
             (Right::EditStructure, "move structure")
         } else {
