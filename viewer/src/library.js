@@ -82,6 +82,41 @@ export function componentOf(objects, name) {
   return only ? only.component : null;
 }
 
+/** Extensions of files sent as text in an upload (the rest goes as Base64). */
+const TEXT_FILES = /\.(toml|wrl|md|txt|ies|ldt|json|csv)$/i;
+
+/** Base64 of bytes (in chunks: `String.fromCharCode` takes a bounded argument list). */
+function base64(bytes) {
+  let s = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(s);
+}
+
+/**
+ * The body of `POST api/library` for the files of one component folder chosen in the
+ * browser (viewer/SERVER_API.md): `{id, files}`, the id being the folder's name, text files
+ * as they are and the others as `base64:…`; or `{error}` when the choice is not one
+ * component folder (files of several folders, a sub-folder, no manifest).
+ * @param {Array<{path: string, bytes: Uint8Array}>} entries each file's path relative to the
+ *   chosen folder's parent (`webkitRelativePath`: `my-lamp/component.toml`)
+ */
+export function uploadBody(entries) {
+  if (!entries.length) return { error: 'choose a component folder' };
+  let id = null;
+  const files = {};
+  for (const { path, bytes } of entries) {
+    const parts = path.split('/').filter((p) => p);
+    if (parts.length === 1) return { error: `${path}: choose the component's folder, not single files` };
+    if (parts.length > 2) return { error: `${path}: a component folder holds files only, no sub-folder` };
+    if (id != null && parts[0] !== id) return { error: `${path}: files of one folder only (${id})` };
+    id = parts[0];
+    const name = parts[1];
+    files[name] = TEXT_FILES.test(name) ? new TextDecoder().decode(bytes) : `base64:${base64(bytes)}`;
+  }
+  if (!('component.toml' in files)) return { error: `${id}/ has no component.toml` };
+  return { id, files };
+}
+
 /** The library panel: the listing, the search, the documentation frame and the place actions. */
 export class LibraryPanel {
   /**
@@ -117,6 +152,52 @@ export class LibraryPanel {
       this.render();
     });
     box.querySelector('.docs-close').addEventListener('click', () => this.showDocs(null));
+    /** What the last upload said. */
+    this.uploadMessage = '';
+    const chooser = box.querySelector('.library-upload input[type=file]');
+    if (chooser) {
+      chooser.addEventListener('change', () => {
+        this.upload([...chooser.files]).finally(() => {
+          chooser.value = '';
+        });
+      });
+    }
+  }
+
+  /**
+   * Uploads a component folder chosen in the browser (designers): its files as
+   * `uploadBody` makes them; on success the listing is loaded again.
+   * @param {File[]} chosen
+   */
+  async upload(chosen) {
+    const status = this.box.querySelector('.upload-status');
+    const say = (text, bad = false) => {
+      this.uploadMessage = text;
+      if (status) {
+        status.textContent = text;
+        status.className = bad ? 'upload-status hint blocked' : 'upload-status hint';
+      }
+    };
+    const entries = await Promise.all(
+      chosen.map(async (f) => ({ path: f.webkitRelativePath || f.name, bytes: new Uint8Array(await f.arrayBuffer()) })),
+    );
+    const body = uploadBody(entries);
+    if (body.error) return say(body.error, true);
+    say(`uploading ${body.id}…`);
+    try {
+      const r = await fetch(`${this.base}api/library`, {
+        method: 'POST',
+        headers: { 'Content-Type': 'application/json' },
+        body: JSON.stringify(body),
+      });
+      const answer = await r.json().catch(() => ({}));
+      if (r.status !== 201) return say(`${body.id} refused: ${answer.error || `HTTP ${r.status}`}`, true);
+      say(`${body.id} added to the library`);
+      this.toast(`${body.id} added to the library`);
+      await this.load();
+    } catch (e) {
+      say(`${body.id}: ${e.message}`, true);
+    }
   }
 
   /** Opens (true), closes (false) or toggles the panel; resolves once the listing loaded. */
@@ -183,6 +264,8 @@ export class LibraryPanel {
     }
     this.rows = libraryRows(this.components, this.query, this.base);
     const refusal = placeRefusal(this.session.role);
+    const adds = this.box.querySelector('.library-upload');
+    if (adds) adds.hidden = Boolean(refusal);
     const why = this.box.querySelector('.library-why');
     why.textContent = refusal || 'Place: then click a floor or a desk top in the view (Esc cancels).';
     why.className = refusal ? 'library-why hint blocked' : 'library-why hint';

@@ -361,7 +361,7 @@ const provis = {
   protect: (name, profile) => protection.protect(profile, name),
   /** Opens (true), closes (false) or toggles the library panel; resolves once it loaded. */
   showLibrary: (open) => toggleLibrary(open),
-  /** The library panel: open, state ('ok', 'error'…), the rows shown, the component whose documentation shows, whether this user may place, and why not. */
+  /** The library panel: open, state ('ok', 'error'…), the rows shown, the component whose documentation shows, whether this user may place, and why not; the components listed; what the last upload said. */
   get library() {
     return {
       open: library.open,
@@ -370,6 +370,8 @@ const provis = {
       docsOf: library.docsOf,
       canPlace: !!document.getElementById('library-panel').querySelector('button.place'),
       why: document.getElementById('library-panel').querySelector('.library-why').textContent,
+      components: library.components.map((c) => ({ id: c.id, name: c.name })),
+      uploadMessage: library.uploadMessage,
     };
   },
   /** The placement: the component armed for the next click (or null), and the last placement ({component, parent, at, yaw, transform, revision} or {refused}). */

@@ -36,7 +36,9 @@
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
 //      moves it with the command line (`/move floor-lamp by 0.5 0 0`: Ana sees it 0.5 m
 //      further), selects it from the outliner (its panel links its component's page) and
-//      undoes both on the command line; a viewer's library panel has no place action,
+//      undoes both on the command line; she adds a component folder of her own from the panel
+//      (a copy of the desk lamp as e2e-lamp: the listing shows it); a viewer's library panel
+//      has no place action,
 //  10. Olga, an admin, protects the lamp with the object panel's editor (move: designers and
 //      Dana); Ana sees the rule on its shade, inherited, and on the lamp, locked, gets no
 //      gizmo, and her move is refused by her viewer and by the server; Olga clears it and
@@ -454,6 +456,20 @@ async function constructeurStep(base, dana, ana) {
   if (await dana.evaluate(() => window.provis.commandLine.open)) fail("Esc did not close Dana's command line");
   await dana.evaluate(() => window.provis.showLibrary(false));
   log(`Dana's command line undid the move and the placement: ${FLOOR_LAMP} is gone for both`);
+
+  // A component folder of her own, added from the panel (POST api/library): a copy of the
+  // desk lamp under another id; the listing shows it at once.
+  const own = path.join(fs.mkdtempSync(path.join(os.tmpdir(), 'provis-e2e-upload-')), 'e2e-lamp');
+  fs.mkdirSync(own);
+  const lampDir = path.join(repo, 'library', 'desk-lamp');
+  fs.writeFileSync(path.join(own, 'component.toml'), fs.readFileSync(path.join(lampDir, 'component.toml'), 'utf8').replace('id = "desk-lamp"', 'id = "e2e-lamp"').replace('model = "desk-lamp.wrl"', 'model = "e2e-lamp.wrl"'));
+  fs.writeFileSync(path.join(own, 'e2e-lamp.wrl'), fs.readFileSync(path.join(lampDir, 'desk-lamp.wrl'), 'utf8').replace('provis:component=desk-lamp', 'provis:component=e2e-lamp'));
+  fs.copyFileSync(path.join(lampDir, 'README.md'), path.join(own, 'README.md'));
+  await dana.evaluate(() => window.provis.showLibrary(true));
+  await dana.setInputFiles('#library-panel .library-upload input[type=file]', own);
+  await dana.waitForFunction(() => window.provis.library.state === 'ok' && window.provis.library.components.some((c) => c.id === 'e2e-lamp'), null, { timeout: 20000 }).catch(async () => fail(`Dana's upload of e2e-lamp did not reach the listing: ${await dana.evaluate(() => window.provis.library.uploadMessage)}`));
+  await dana.evaluate(() => window.provis.showLibrary(false));
+  log(`Dana added a component folder of her own from the panel: '${await dana.evaluate(() => window.provis.library.uploadMessage)}'`);
 
   // A viewer's panel lists the components, with no place action, and says why.
   const vic = await openUser(base, 'Vic', 'viewer');

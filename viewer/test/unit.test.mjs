@@ -20,7 +20,7 @@ import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/histor
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures } from '../src/textures.js';
 import { pickTarget, moveHint, screenRect, objectDocs } from '../src/selection.js';
-import { canAssemble, placeRefusal, quantity, libraryRows, componentOf } from '../src/library.js';
+import { canAssemble, placeRefusal, quantity, libraryRows, componentOf, uploadBody } from '../src/library.js';
 import {
   isStandable,
   snapDegrees,
@@ -696,6 +696,24 @@ test('an added door set keeps its leaf\'s hinge in the session objects', () => {
   s.applyEvent({ revision: 11, at: 0, body: { type: 'applied', by: 1, verb: 'add-component', scene_revision: 3, batch: [{ AddSubtree: { parent: 'root', subtree } }], changes: {} } });
   assert.deepEqual(s.objects.get('DoorLeaf').joint, hinge);
   assert.equal(s.objects.get('Door900').joint, undefined);
+});
+
+test('an upload is one component folder: text files as text, the others in Base64', () => {
+  const enc = (t) => new TextEncoder().encode(t);
+  const body = uploadBody([
+    { path: 'my-lamp/component.toml', bytes: enc('id = "my-lamp"\n') },
+    { path: 'my-lamp/my-lamp.wrl', bytes: enc('#VRML V2.0 utf8\n') },
+    { path: 'my-lamp/photo.png', bytes: new Uint8Array([0x89, 0x50, 0x4e, 0x47]) },
+  ]);
+  assert.deepEqual(body, {
+    id: 'my-lamp',
+    files: { 'component.toml': 'id = "my-lamp"\n', 'my-lamp.wrl': '#VRML V2.0 utf8\n', 'photo.png': 'base64:iVBORw==' },
+  });
+  assert.match(uploadBody([]).error, /choose a component folder/);
+  assert.match(uploadBody([{ path: 'component.toml', bytes: enc('') }]).error, /not single files/);
+  assert.match(uploadBody([{ path: 'a/img/x.png', bytes: enc('') }]).error, /no sub-folder/);
+  assert.match(uploadBody([{ path: 'a/component.toml', bytes: enc('') }, { path: 'b/README.md', bytes: enc('') }]).error, /one folder only/);
+  assert.match(uploadBody([{ path: 'a/README.md', bytes: enc('') }]).error, /no component.toml/);
 });
 
 test('textures after a snapshot: versions replaced, a different one fetched again even if lower', async () => {

@@ -201,6 +201,39 @@ fn the_lamp_attached_to_the_desk_top_stands_on_it_and_follows_the_desk() {
 }
 
 #[test]
+fn a_door_sets_profile_protects_the_set_not_its_opening_and_a_leafs_own_locks_it() {
+    let mut c = cast();
+    let designers = || Protection {
+        move_: Some(designers_only()),
+        ..Protection::default()
+    };
+    // The library's door-900 profile: only designers move the set.
+    let protect = |object: &str| Order::Protect {
+        object: object.into(),
+        profile: Some(designers()),
+    };
+    c.s.submit(c.ada, protect("Door1"), t(1)).unwrap();
+    let door_move = Order::Move {
+        object: "Door1".into(),
+        transform: at(-1.0, 0.0, -3.0),
+    };
+    assert_eq!(
+        refusal(c.s.submit(c.ana, door_move, t(2))).code,
+        ErrorCode::Forbidden
+    );
+    // Ana (participant) still opens the door: operating it moves nothing of the set.
+    c.s.submit(c.ana, set_joint("DoorLeaf", 45.0), t(3))
+        .unwrap();
+    assert_eq!(joint(&c.s, "DoorLeaf").unwrap().value, 45.0);
+    // A rule on the leaf itself locks it.
+    c.s.submit(c.ada, protect("DoorLeaf"), t(4)).unwrap();
+    let r = refusal(c.s.submit(c.ana, set_joint("DoorLeaf", 0.0), t(5)));
+    assert_eq!(r.code, ErrorCode::Forbidden, "{}", r.reason);
+    assert!(r.reason.contains("protected"), "{}", r.reason);
+    c.s.submit(c.dee, set_joint("DoorLeaf", 0.0), t(6)).unwrap();
+}
+
+#[test]
 fn a_lamp_placed_in_the_desks_group_first_is_attached_to_the_desks_top() {
     // The viewer places a lamp on a desk top under the desk's group (add-component): the
     // group then holds the desk's instance and the lamp's group, and still stands for the

@@ -418,9 +418,23 @@ impl Session {
                     ),
                 ));
             }
+            // Operating a mechanism moves nothing above it: only the part's own `move` rule
+            // governs it (a door set's profile protects the set; protect the leaf to lock
+            // the door).
+            if action == Action::Move && cur == id && self.is_mechanism(id) {
+                break;
+            }
             at = o.parent;
         }
         Ok(())
+    }
+
+    /// Whether `id` is a moving part: a hinge or slider links it to its parent.
+    fn is_mechanism(&self, id: ObjectId) -> bool {
+        self.scene
+            .get(id)
+            .and_then(|o| o.joint.as_ref())
+            .is_some_and(|j| matches!(j.kind, scene::JointKind::Hinge | scene::JointKind::Slider))
     }
 
     /// Sets or clears (`None`) an object's protection profile (admins).
@@ -1069,12 +1083,7 @@ impl Session {
         // A moving part — a door leaf, a drawer, a lamp's arm — is operated, not moved: its
         // hinge or slider bounds it (a plain move of it is refused: `set-joint` drives it),
         // so whoever may move furniture may open a door, the building's too.
-        let mechanism = self
-            .scene
-            .get(id)
-            .and_then(|o| o.joint.as_ref())
-            .is_some_and(|j| matches!(j.kind, scene::JointKind::Hinge | scene::JointKind::Slider));
-        if mechanism {
+        if self.is_mechanism(id) {
             return (Right::MoveFurniture, "operate mechanisms");
         }
         if scene::class::is_structure(&self.scene, &self.classes, id) {
