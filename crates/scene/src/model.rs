@@ -362,6 +362,14 @@ impl JointKind {
             _ => "m",
         }
     }
+
+    /// The unit as written after a number: `°` close up (`90°`), `m` after a space (`0.45 m`).
+    fn after_number(self) -> &'static str {
+        match self {
+            JointKind::Hinge => "°",
+            _ => " m",
+        }
+    }
 }
 
 /// The widest hinge limits, degrees (a full turn either way).
@@ -442,10 +450,10 @@ impl Joint {
             JointKind::Hinge => HINGE_RANGE,
             _ => SLIDER_RANGE,
         };
-        let unit = self.kind.unit();
+        let unit = self.kind.after_number();
         if !(min.is_finite() && max.is_finite() && min <= max && min >= -bound && max <= bound) {
             return Err(format!(
-                "the {kind}'s limits [{min}, {max}] must be min ≤ max within ±{bound} {unit}"
+                "the {kind}'s limits [{min}, {max}] must be min ≤ max within ±{bound}{unit}"
             ));
         }
         self.check_value(self.value)
@@ -455,11 +463,11 @@ impl Joint {
     pub fn check_value(&self, value: f32) -> Result<(), String> {
         let [min, max] = self.limits;
         if !(value.is_finite() && value >= min && value <= max) {
-            let unit = self.kind.unit();
+            let unit = self.kind.after_number();
             return Err(match self.kind {
                 JointKind::Fixed => format!("a fixed joint does not move (asked for {value})"),
                 kind => format!(
-                    "{value} {unit} is beyond the {}'s limits [{min}, {max}] {unit}",
+                    "{value}{unit} is beyond the {}'s limits [{min}, {max}]{unit}",
                     kind.as_str()
                 ),
             });
