@@ -8,19 +8,11 @@ mod common;
 use common::{provis, repo};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("provis-check-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::scratch("check", name)
 }
 
 fn json(out: &std::process::Output) -> serde_json::Value {
-    let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
-        panic!(
-            "bad JSON {text:?}: {e}; stderr {}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    })
+    common::stdout_json(out)
 }
 
 fn finding<'a>(report: &'a serde_json::Value, rule: &str) -> Vec<&'a serde_json::Value> {

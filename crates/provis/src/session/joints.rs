@@ -270,11 +270,7 @@ impl Session {
         object: &str,
         now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
-        let id = self.lookup_as(avatar, object)?;
-        self.check_move(avatar, id, now)?;
-        let Some(o) = self.scene.get(id) else {
-            return Err(super::unknown_object(object));
-        };
+        let (id, o) = self.movable(avatar, object, now)?;
         if o.joint.is_none() {
             return Err(invalid(format!("'{object}' is not attached to anything")));
         }
@@ -305,6 +301,23 @@ impl Session {
         Ok(relink(object, &self.name_of(target), transform, None))
     }
 
+    /// The object named `object` as `avatar` sees it, once they may move it (rights before
+    /// validity, as for a move).
+    fn movable(
+        &self,
+        avatar: &Avatar,
+        object: &str,
+        now: Millis,
+    ) -> Result<(ObjectId, &scene::Object), Reject> {
+        let id = self.lookup_as(avatar, object)?;
+        self.check_move(avatar, id, now)?;
+        let o = self
+            .scene
+            .get(id)
+            .ok_or_else(|| super::unknown_object(object))?;
+        Ok((id, o))
+    }
+
     /// The batch of a `set-joint` order: the object's transform moved to `value` by its
     /// joint's motion, and the joint's new value. Refused beyond the limits (nothing is
     /// clamped) and for a fixed joint.
@@ -315,11 +328,7 @@ impl Session {
         value: f32,
         now: Millis,
     ) -> Result<Vec<Modification>, Reject> {
-        let id = self.lookup_as(avatar, object)?;
-        self.check_move(avatar, id, now)?;
-        let Some(o) = self.scene.get(id) else {
-            return Err(super::unknown_object(object));
-        };
+        let (_, o) = self.movable(avatar, object, now)?;
         let Some(joint) = &o.joint else {
             return Err(invalid(format!("'{object}' has no joint: attach it first")));
         };

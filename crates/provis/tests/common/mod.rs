@@ -144,3 +144,22 @@ pub async fn get_with_token(url: &str, token: &str) -> (u16, String) {
     let response = http("GET", url, &[format!("Authorization: Bearer {token}")], "").await;
     (status(&response), body(&response).to_string())
 }
+
+/// `name` in the folder `provis-{tag}-{pid}` of the system's temporary folder (made if
+/// absent; kept: tests of one binary share it).
+pub fn scratch(tag: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("provis-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The JSON a command printed on stdout (the test fails with stdout and stderr otherwise).
+pub fn stdout_json(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!(
+            "bad JSON {text:?}: {e}; stderr {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
