@@ -168,6 +168,32 @@ async fn the_bundled_library_is_placed_listed_and_documented() {
     .await;
     assert_eq!(status(&model), 200);
     assert!(body(&model).starts_with("#VRML V2.0"));
+    // The model for the viewer's thumbnails and preview: the desk's triangles in its own
+    // frame, 1.6 m wide, standing on y = 0.
+    let desk = http(
+        "GET",
+        &format!("{base}/api/library/desk-1600/scene"),
+        &[],
+        "",
+    )
+    .await;
+    assert_eq!(status(&desk), 200, "{desk}");
+    let desk: Value = serde_json::from_str(body(&desk)).expect("JSON");
+    let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    for o in desk["objects"].as_array().expect("objects") {
+        for (i, x) in o["positions"].as_array().unwrap().iter().enumerate() {
+            let x = x.as_f64().unwrap();
+            lo[i % 3] = lo[i % 3].min(x);
+            hi[i % 3] = hi[i % 3].max(x);
+        }
+    }
+    assert!((hi[0] - lo[0] - 1.6).abs() < 0.02, "{lo:?} {hi:?}");
+    assert!(
+        lo[1].abs() < 0.01 && hi[1] > 0.6 && hi[1] < 0.8,
+        "{lo:?} {hi:?}"
+    );
+    let none = http("GET", &format!("{base}/api/library/no-such/scene"), &[], "").await;
+    assert_eq!(status(&none), 404, "{none}");
     for refused in [
         "/docs/component/door-900/../desk-1600/component.toml",
         "/docs/component/door-900/%2e%2e/desk-1600/component.toml",

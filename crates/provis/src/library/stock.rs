@@ -111,6 +111,11 @@ impl Stock {
         }
     }
 
+    /// The model of component `id` (its instance under the fragment's root).
+    pub fn model(&self, id: &str) -> Option<&Scene> {
+        self.models.get(id)
+    }
+
     /// The component of id `id`.
     pub fn get(&self, id: &str) -> Option<&Component> {
         self.library.get(id)

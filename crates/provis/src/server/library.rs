@@ -137,6 +137,33 @@ pub(crate) async fn list(State(app): State<AppState>) -> Response {
     }
 }
 
+/// `GET /api/library/{id}/scene`: component `id`'s model triangulated as `/api/scene`
+/// is (its own frame, metres, no lighting yet), for the viewer's thumbnails and its
+/// placement preview; 404 for an id the library does not have.
+pub(crate) async fn model(State(app): State<AppState>, UrlPath(id): UrlPath<String>) -> Response {
+    let mesh = app.library.as_deref().and_then(|shelf| {
+        let stock = shelf.read();
+        stock
+            .model(&id)
+            .map(|m| super::mesh::scene_mesh(m, &Default::default()))
+    });
+    let Some(mesh) = mesh else {
+        return not_found();
+    };
+    match serde_json::to_vec(&mesh) {
+        Ok(body) => (
+            [
+                (header::CONTENT_TYPE, "application/json"),
+                // A component's model never changes under its id (an upload takes a new id).
+                (header::CACHE_CONTROL, "max-age=3600"),
+            ],
+            body,
+        )
+            .into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
 /// Whether a link or image target may stay in a rendered page: a relative URL (no
 /// scheme), `http:`, `https:` or `mailto:`. Anything else (`javascript:`, `data:`,
 /// `file:`, …) is dropped.

@@ -324,6 +324,7 @@ impl Server {
                     axum::extract::DefaultBodyLimit::max(library::MAX_UPLOAD_BYTES),
                 ),
             )
+            .route("/api/library/{id}/scene", get(library::model))
             .route("/docs/component/{id}", get(library::redirect))
             .route("/docs/component/{id}/", get(library::route))
             .route("/docs/component/{id}/{*file}", get(library::route))
