@@ -6,20 +6,30 @@
 //! δ > `depth_mm`. Touching (δ ≈ 0: desk legs on the floor, a lamp on a desk, a panel on
 //! the ceiling) and shallow overlaps up to the tolerance are contact, not collision. An
 //! object sunk into a wall, floor or ceiling is a collision with that structure item.
+//! Two parts of one `[[assembly]]` are never a collision.
 
+use crate::assembly::{self, Assembly};
 use crate::fmt;
 use crate::model::Model;
 use crate::report::Finding;
 use crate::rules::Collision;
 
 /// Runs the rule; `Err(reason)` when it is not run. `depth` is `depth_mm` in metres.
-pub(crate) fn check(model: &Model, rules: &Collision, depth: f32) -> Result<Vec<Finding>, String> {
+pub(crate) fn check(
+    model: &Model,
+    rules: &Collision,
+    assemblies: &[Assembly],
+    depth: f32,
+) -> Result<Vec<Finding>, String> {
     if !rules.enabled {
         return Err("disabled".into());
     }
+    let part_of: Vec<Option<usize>> = (0..model.items.len())
+        .map(|k| assembly::of(assemblies, model.name(k)))
+        .collect();
     let mut out = Vec::new();
     for (&(a, b), t) in &model.touches {
-        if t.dist >= -depth {
+        if t.dist >= -depth || part_of[a].is_some_and(|x| part_of[b] == Some(x)) {
             continue;
         }
         // Furniture first, structure second.

@@ -39,6 +39,7 @@
 //! assert_eq!(report.passed, ["floor-load", "collision"]);
 //! ```
 
+pub mod assembly;
 pub mod clearance;
 pub mod collision;
 pub mod floor_load;
@@ -150,9 +151,12 @@ fn report_of(
     outcome("floor-load", floor_load::check(model, &rules.floor_load));
     outcome(
         "collision",
-        collision::check(model, &rules.collision, depth),
+        collision::check(model, &rules.collision, &rules.assembly, depth),
     );
-    outcome("support", support::check(model, &rules.support));
+    outcome(
+        "support",
+        support::check(model, &rules.support, &rules.assembly),
+    );
     outcome(
         "clearance",
         clearance::check(scene, overrides, &rules.clearance),

@@ -488,18 +488,20 @@ impl Model {
         })
     }
 
-    /// Distance from item `k` to the nearest piece of another item (not nested in it),
-    /// m; infinite when there is none. The pieces are taken nearest box first, and those
-    /// whose boxes are farther than the best distance so far are not queried (the distance
-    /// between boxes bounds the pieces' from below).
-    pub fn clearance(&self, k: usize) -> f32 {
+    /// Distance from the items `ks` (one item, or an assembly's parts) to the nearest piece
+    /// of an item not among them (nor nested in one of them), m; infinite when there is
+    /// none. The pieces are taken nearest box first, and those whose boxes are farther than
+    /// the best distance so far are not queried (the distance between boxes bounds the
+    /// pieces' from below).
+    pub fn clearance_of(&self, ks: &[usize]) -> f32 {
         let pose = Pose::IDENTITY;
         let mut best = f32::INFINITY;
-        for p in self.pieces.iter().filter(|p| p.item == k) {
+        let outside = |q: usize| !ks.contains(&q) && !ks.iter().any(|&k| self.nested(k, q));
+        for p in self.pieces.iter().filter(|p| ks.contains(&p.item)) {
             let mut near: Vec<(f32, &Piece)> = self
                 .pieces
                 .iter()
-                .filter(|q| q.item != k && !self.nested(k, q.item))
+                .filter(|q| outside(q.item))
                 .map(|q| {
                     let gap = (p.min - q.max).max(q.min - p.max).max(Vec3::ZERO);
                     (gap.length(), q)

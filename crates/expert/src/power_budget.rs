@@ -142,7 +142,8 @@ pub(crate) fn check(scene: &Scene, rules: &PowerBudget) -> Result<Vec<Finding>, 
 
 impl Rules {
     /// Checks that the objects the rules name exist in `scene` (rooms of
-    /// `[[power-budget.room]]`, task areas); [`crate::check`] ignores those that do not.
+    /// `[[power-budget.room]]`, task areas, the patterns of `[[assembly]]`); [`crate::check`]
+    /// ignores those that do not.
     pub fn validate_against(&self, scene: &Scene) -> Result<(), RulesError> {
         for r in &self.power_budget.room {
             if scene.find(&r.object).is_none() {
@@ -166,6 +167,6 @@ impl Rules {
                 });
             }
         }
-        Ok(())
+        crate::assembly::validate_against(&self.assembly, scene)
     }
 }

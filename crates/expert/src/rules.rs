@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::assembly::Assembly;
 use crate::clearance::Clearance;
 use crate::report::Severity;
 use crate::task_area::{Lighting, TaskArea};
@@ -29,6 +30,9 @@ pub struct Rules {
     /// are then not run).
     #[serde(rename = "task-area")]
     pub task_area: Vec<TaskArea>,
+    /// `[[assembly]]`: parts that make one object though the file does not group them
+    /// (never a collision between two of them).
+    pub assembly: Vec<Assembly>,
 }
 
 /// `[power-budget]`: total electrical power against a budget.
@@ -206,6 +210,7 @@ impl Rules {
             within("task-area.em_lux", a.em_lux, true, 1e5)?;
             within("task-area.u0", a.u0, false, 1.0)?;
         }
+        crate::assembly::validate(&self.assembly)?;
         Ok(())
     }
 }

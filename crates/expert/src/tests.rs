@@ -135,6 +135,63 @@ fn overlaps_within_the_tolerance_are_contact() {
 }
 
 #[test]
+fn parts_of_one_assembly_neither_collide_nor_float_apart() {
+    // A top resting 20 mm into a pedestal, a shelf held up by the top only, and a crate
+    // overlapping the pedestal by 30 mm: three collisions without an assembly.
+    let pedestal = cube("deskbot", [1.0, 0.36, 1.5], [0.4, 0.72, 0.6], "");
+    let top = cube("desktop", [1.3, 0.73, 1.5], [1.2, 0.06, 0.7], "");
+    let shelf = cube("deskshelf", [1.6, 0.80, 1.5], [0.6, 0.1, 0.3], "");
+    let crate_ = cube("Crate", [0.58, 0.25, 1.5], [0.5, 0.5, 0.5], "");
+    let s = room(&format!("{pedestal}{top}{shelf}{crate_}"));
+    let pairs = |r: &Report| -> Vec<Vec<String>> {
+        findings(r, "collision")
+            .iter()
+            .map(|f| f.objects.clone())
+            .collect()
+    };
+    let alone = check(&s, &Rules::default());
+    assert_eq!(pairs(&alone).len(), 3, "{:#?}", alone.findings);
+    let r = check(
+        &s,
+        &rules("[[assembly]]\nname = \"desk\"\nobjects = [\"desk*\"]"),
+    );
+    // Only the crate in the pedestal is left, and nothing floats.
+    assert_eq!(pairs(&r), [["deskbot", "Crate"]], "{:#?}", r.findings);
+    assert!(findings(&r, "support").is_empty(), "{:#?}", r.findings);
+    // A pattern naming nothing is refused against the scene, with the pattern named.
+    let typo = rules("[[assembly]]\nname = \"desk\"\nobjects = [\"dsk*\"]");
+    let e = typo.validate_against(&s).unwrap_err();
+    assert!(
+        e.message.contains("\"dsk*\" matches no object"),
+        "{}",
+        e.message
+    );
+    // The assembly is one object: lifted 300 mm, it floats as one finding naming its
+    // parts, though its parts touch each other.
+    let lifted = room(&format!(
+        "{}{}{}",
+        cube("deskbot", [1.0, 0.66, 1.5], [0.4, 0.72, 0.6], ""),
+        cube("desktop", [1.3, 1.03, 1.5], [1.2, 0.06, 0.7], ""),
+        cube("deskshelf", [1.6, 1.10, 1.5], [0.6, 0.1, 0.3], ""),
+    ));
+    let r = check(
+        &lifted,
+        &rules("[[assembly]]\nname = \"desk\"\nobjects = [\"desk*\"]"),
+    );
+    let floating = findings(&r, "support");
+    assert_eq!(floating.len(), 1, "{:#?}", r.findings);
+    assert_eq!(floating[0].objects, ["deskbot", "desktop", "deskshelf"]);
+    assert!(
+        (floating[0].value - 300.0).abs() < 1.0,
+        "{}",
+        floating[0].value
+    );
+    assert!(floating[0].message.starts_with("desk touches nothing"));
+    let empty = Rules::from_toml("[[assembly]]\nname = \"desk\"\nobjects = []").unwrap_err();
+    assert!(empty.message.contains("at least one"), "{}", empty.message);
+}
+
+#[test]
 fn attached_components_do_not_collide_with_their_parent() {
     // A lamp nested in the desk (as a joint is written), its base 1 cm into the top.
     let desk = DESK.replace(

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 mod common;
-use common::{provis, repo};
+use common::{provis, repo, shared};
 
 fn tmp(name: &str) -> PathBuf {
     common::scratch("check", name)
@@ -122,6 +122,45 @@ fn the_office_passes() {
         serde_json::json!(["floor-load", "collision", "support"])
     );
     assert_eq!(r["skipped"][0]["rule"], "power-budget", "no budget given");
+}
+
+#[test]
+fn office3s_parts_assembled_by_the_rules_do_not_collide() {
+    // RenderPark's office3 (../shared/scenes/mgf/office3) models each piece of furniture as
+    // sibling objects whose parts overlap where they join.
+    let Some(shared) = shared() else { return };
+    let office3 = shared.join("scenes/mgf/office3/office.mgf");
+    let scene = office3.to_str().unwrap();
+    let out = provis(&["check", scene, "--json"]);
+    let alone = json(&out);
+    let pairs = finding(&alone, "collision");
+    assert!(pairs.len() > 40, "{alone:#}");
+    assert!(pairs
+        .iter()
+        .any(|f| f["objects"] == serde_json::json!(["chair2.arm", "chair2.arm.cap.right"])));
+    let out = provis(&[
+        "check",
+        scene,
+        "--rules",
+        "examples/office3-rules.toml",
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out);
+    assert!(finding(&r, "collision").is_empty(), "{r:#}");
+    assert!(r["passed"]
+        .as_array()
+        .unwrap()
+        .contains(&"collision".into()));
+    // What is left is the file's own: a lamp 20 mm below anything, hanging from nothing.
+    let floating = finding(&r, "support");
+    assert_eq!(floating.len(), 1, "{r:#}");
+    assert_eq!(floating[0]["objects"], serde_json::json!(["lamp_2"]));
 }
 
 #[test]

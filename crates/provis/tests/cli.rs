@@ -4,17 +4,7 @@ use std::path::PathBuf;
 use std::process::Output;
 
 mod common;
-use common::{provis, repo, usage_error};
-
-fn shared() -> Option<PathBuf> {
-    let p = repo().join("../shared");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipped: ../shared not found beside the repository");
-        None
-    }
-}
+use common::{provis, repo, shared, usage_error};
 
 fn json_lines(out: &Output) -> Vec<serde_json::Value> {
     String::from_utf8_lossy(&out.stdout)

@@ -9,6 +9,18 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// `../shared/` beside the repository (third-party scenes: RenderPark's MGF, the VRML
+/// corpus), or `None`, saying on stderr that the test is skipped, when it is absent.
+pub fn shared() -> Option<PathBuf> {
+    let p = repo().join("../shared");
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("skipped: ../shared not found beside the repository");
+        None
+    }
+}
+
 /// Runs the real `provis` binary with `args` from the repository root.
 pub fn provis(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_provis"))
