@@ -104,11 +104,13 @@ export class ExpertPanel {
    * @param {import('./world.js').World} o.world
    * @param {HTMLElement} o.box the panel
    * @param {(names: string[]) => void} o.focus selects and frames a finding's objects
+   * @param {() => void} [o.onRules] opens the rules pane (a "Rules…" button in the head)
    */
-  constructor({ scene, world, box, focus }) {
+  constructor({ scene, world, box, focus, onRules }) {
     this.world = world;
     this.box = box;
     this.focus = focus;
+    this.onRules = onRules;
     /** The latest `expert` message ({scene_revision, report}), or null. */
     this.latest = null;
     /** The rows shown (expertRows). */
@@ -176,6 +178,15 @@ export class ExpertPanel {
       : 'Expert · no report yet';
     head.className = `head ${fails ? 'fail' : warns ? 'warn' : 'pass'}`;
     box.appendChild(head);
+    if (this.onRules) {
+      const rules = document.createElement('button');
+      rules.type = 'button';
+      rules.id = 'expert-rules';
+      rules.textContent = 'Rules…';
+      rules.title = "The project's Expert rules";
+      rules.addEventListener('click', () => this.onRules());
+      head.appendChild(rules);
+    }
     const list = document.createElement('ul');
     for (const r of this.rows) {
       const li = document.createElement('li');

@@ -27,6 +27,7 @@ import { Constructeur, PlacementFields } from './constructeur.js';
 import { CommandLine } from './commandline.js';
 import { Outliner } from './outliner.js';
 import { ExpertPanel, focusView } from './expert.js';
+import { RulesPane } from './rules.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -244,11 +245,13 @@ function toggleLibrary(open) {
 document.getElementById('library-toggle').addEventListener('click', () => toggleLibrary());
 document.getElementById('library-panel').querySelector('.close').addEventListener('click', () => toggleLibrary(false));
 
+const rulesPane = new RulesPane({ box: document.getElementById('rules-pane'), base: project.base, role: () => session.role, toast });
 const expertPanel = new ExpertPanel({
   scene,
   world,
   box: document.getElementById('expert-panel'),
   focus: (names) => focusObjects(names),
+  onRules: () => (rulesPane.isOpen ? rulesPane.close() : rulesPane.open()),
 });
 expertPanel.render();
 

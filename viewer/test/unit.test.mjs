@@ -48,6 +48,7 @@ import { frameBounds } from '../src/world.js';
 import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
 import { expertRows, findingFigures, fmtNumber, offendingObjects, focusView } from '../src/expert.js';
+import { canSetRules, rulesSource, offsetOf } from '../src/rules.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -1603,4 +1604,20 @@ test('Expert focus: the camera looks at the box\'s centre from the same side, fa
   // A tiny object: at least 1 m away.
   const small = focusView([0, 0, 0], [0.01, 0.01, 0.01], [5, 0, 0], 55);
   assert.ok(Math.abs(Math.hypot(...small.position.map((p, i) => p - small.target[i])) - 1) < 1e-9);
+});
+
+test('rules pane: who may set them, where they come from, where an error points', () => {
+  assert.deepEqual(['viewer', 'participant', 'designer', 'admin'].map(canSetRules), [false, false, true, true]);
+  assert.equal(rulesSource({ source: 'server', toml: '' }), "The server's rules: every rule's defaults (no power budget).");
+  assert.equal(rulesSource({ source: 'server', toml: '[power-budget]\nlimit_w = 200\n' }), "The server's rules (provis serve --rules).");
+  assert.equal(
+    rulesSource({ source: 'project', toml: 'x', version: 3, author: 'Ana', at_ms: Date.UTC(2026, 11, 25, 2, 30) }),
+    "The project's own rules, version 3, set by Ana on 2026-12-25 02:30 UTC.",
+  );
+  const text = '[power-budget]\nlimit_x = 5\n';
+  assert.equal(offsetOf(text, 1, 1), 0);
+  assert.equal(offsetOf(text, 2, 1), 15);
+  assert.equal(text.slice(offsetOf(text, 2, 7)), 'x = 5\n');
+  assert.equal(offsetOf(text, 2, 99), 26, 'clamped to the line');
+  assert.equal(offsetOf(text, 9, 1), text.length, 'clamped to the text');
 });

@@ -248,3 +248,138 @@ async fn the_expert_reports_each_revision_to_every_user_as_each_may_see_it() {
     assert_eq!(status, 401);
     server.stop().await;
 }
+
+/// A `PUT`/`DELETE` of `/api/rules` with a Bearer token: (status, JSON body).
+async fn rules_request(method: &str, url: &str, token: &str, body: &str) -> (u16, Value) {
+    let response = common::http(
+        method,
+        url,
+        &[format!("Authorization: Bearer {token}")],
+        body,
+    )
+    .await;
+    let json = serde_json::from_str(common::body(&response)).unwrap_or(Value::Null);
+    (common::status(&response), json)
+}
+
+/// The next `expert` message (whatever its revision).
+async fn next_report(c: &mut WsClient) -> Value {
+    c.recv_until(WAIT, |m| m["type"] == "expert")
+        .await
+        .expect("an expert message")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_projects_own_rules_are_set_live_kept_and_survive_a_restart() {
+    let dir = TempDir::new("expert-rules");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
+    let (_, pia_token) = store.add_user("Pia", Role::Participant).expect("Pia");
+    drop(store);
+    let serve_with_text = || async {
+        let project = Project::open(&data, "room", 50, room).expect("the project opens");
+        let mut config = config();
+        config.expert.text = "[power-budget]\nlimit_w = 200\n".into();
+        Server::start_project(project, config)
+            .await
+            .expect("the server starts")
+    };
+    let server = serve_with_text().await;
+    let addr = server.local_addr();
+    let url = format!("http://{addr}/api/rules");
+
+    let (mut ana, welcome) = WsClient::join_with_token(addr, "Ana", "designer", &ana_token)
+        .await
+        .expect("Ana joins");
+    let start = welcome["snapshot"]["scene_revision"].as_u64().expect("rev");
+    let (m, _) = report_at(&mut ana, start).await;
+    assert!(
+        passed(&m, "power-budget"),
+        "100 W of the server's 200 W: {m}"
+    );
+
+    // The server's rules are in force, shown to anyone who sees the project.
+    let (code, body) = get(&url, &pia_token).await;
+    assert_eq!(code, 200, "{body}");
+    let shown: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(shown["source"], "server");
+    assert_eq!(shown["toml"], "[power-budget]\nlimit_w = 200\n");
+
+    // A participant may not set them.
+    let (code, refusal) =
+        rules_request("PUT", &url, &pia_token, "[power-budget]\nlimit_w = 1").await;
+    assert_eq!(code, 403, "{refusal}");
+    assert!(refusal["error"].as_str().unwrap().contains("participant"));
+
+    // Ana sets the project's own: 50 W. The Expert checks the revision as it is at once.
+    let tight = "# the client's budget\n[power-budget]\nlimit_w = 50\n";
+    let (code, set) = rules_request("PUT", &url, &ana_token, tight).await;
+    assert_eq!(code, 200, "{set}");
+    assert_eq!(set["source"], "project");
+    assert_eq!(set["version"], 1);
+    assert_eq!(set["author"], "Ana");
+    assert_eq!(set["toml"], tight);
+    let m = next_report(&mut ana).await;
+    assert_eq!(m["scene_revision"].as_u64(), Some(start), "{m}");
+    let power = findings(&m, "power-budget");
+    assert_eq!(power.len(), 1, "{m}");
+    assert_eq!(power[0]["limit"], 50.0);
+
+    // Rules that cannot be used are refused with their line and column, and nothing
+    // changes; so are rules naming an object the scene lacks.
+    let (code, bad) = rules_request("PUT", &url, &ana_token, "[power-budget]\nlimit_x = 5\n").await;
+    assert_eq!(code, 422, "{bad}");
+    assert!(
+        bad["error"].as_str().unwrap().starts_with("rules.toml:2:"),
+        "{bad}"
+    );
+    assert_eq!(bad["line"], 2);
+    let absent = "[[task-area]]\nobject = \"Nothing\"\nem_lux = 500\n";
+    let (code, bad) = rules_request("PUT", &url, &ana_token, absent).await;
+    assert_eq!(code, 422, "{bad}");
+    assert!(bad["error"].as_str().unwrap().contains("Nothing"), "{bad}");
+    let (_, body) = get(&url, &ana_token).await;
+    let shown: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(shown["version"], 1, "{shown}");
+
+    // A restart keeps them: the first report is checked with 50 W.
+    drop(ana);
+    server.stop().await;
+    let server = serve_with_text().await;
+    let addr = server.local_addr();
+    let url = format!("http://{addr}/api/rules");
+    let (_, body) = get(&url, &ana_token).await;
+    let shown: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(
+        (shown["source"].as_str(), shown["version"].as_u64()),
+        (Some("project"), Some(1))
+    );
+    assert_eq!(shown["toml"], tight);
+    let (mut ana, welcome) = WsClient::join_with_token(addr, "Ana", "designer", &ana_token)
+        .await
+        .expect("Ana joins again");
+    let at = welcome["snapshot"]["scene_revision"].as_u64().expect("rev");
+    let report = loop {
+        // The kept report comes first, then the check of the restarted Expert.
+        let m = next_report(&mut ana).await;
+        if m["scene_revision"].as_u64() == Some(at) && !findings(&m, "power-budget").is_empty() {
+            break m;
+        }
+    };
+    assert_eq!(findings(&report, "power-budget")[0]["limit"], 50.0);
+
+    // Back to the server's rules: 100 W of 200 W passes again.
+    let (code, back) = rules_request("DELETE", &url, &ana_token, "").await;
+    assert_eq!(code, 200, "{back}");
+    assert_eq!(back["source"], "server");
+    let report = loop {
+        let m = next_report(&mut ana).await;
+        if passed(&m, "power-budget") {
+            break m;
+        }
+    };
+    assert!(findings(&report, "power-budget").is_empty(), "{report}");
+    drop(ana);
+    server.stop().await;
+}

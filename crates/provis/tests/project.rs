@@ -194,11 +194,51 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         "{again:?}"
     );
     assert_eq!(import("a b").status.code(), Some(1), "not a project name");
+    // `--rules`: the project's own Expert rules, checked against the scene first.
+    let rules_file = dir.0.join("hall-rules.toml");
+    let import_with = |name: &str, rules: &str| {
+        std::fs::write(&rules_file, rules).expect("written");
+        common::provis(&[
+            "import",
+            "--data",
+            data.to_str().unwrap(),
+            scene_file.to_str().unwrap(),
+            "--project",
+            name,
+            "--rules",
+            rules_file.to_str().unwrap(),
+        ])
+    };
+    let refused = import_with(
+        "lobby",
+        "[[power-budget.room]]\nobject = \"Chair\"\nlimit_w = 1\n",
+    );
+    assert_eq!(refused.status.code(), Some(1), "{refused:?}");
+    let why = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        why.contains("hall-rules.toml") && why.contains("\"Chair\""),
+        "{why}"
+    );
+    let refused = import_with("lobby", "[power-budget]\nlimit = 1\n");
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("hall-rules.toml:2:"),
+        "{refused:?}"
+    );
+    let kept = "[power-budget]\nlimit_w = 150\n";
+    let run = import_with("lobby", kept);
+    assert!(run.status.success(), "{run:?}");
+    {
+        let store = provis::store::Store::open(&data).expect("store");
+        let lobby = store.project("lobby").expect("reads").expect("imported").id;
+        let rules = store.rules(lobby).expect("reads").expect("kept");
+        assert_eq!((rules.version, rules.toml.as_str()), (1, kept));
+        assert_eq!(rules.author, "provis import");
+    }
     let projects = common::provis(&["projects", "--data", data.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&projects.stdout);
     let names: Vec<&str> = text.lines().filter_map(|l| l.split(' ').next()).collect();
-    assert_eq!(names, ["hall", "room"], "{text}");
-    assert!(text.lines().nth(1).unwrap().contains("revision"), "{text}");
+    assert_eq!(names, ["hall", "lobby", "room"], "{text}");
+    assert!(text.lines().nth(2).unwrap().contains("revision"), "{text}");
 
     // Exports: now, and the import (revision 0); an unknown revision is an error.
     for (spec, x) in [("room", "1.5"), ("room@0", "")] {

@@ -80,17 +80,23 @@ fn solve_lighting(
 /// Reads a rules file (TOML, docs/expert.md); `None`: the defaults. Errors name the
 /// file, line and column.
 pub fn read_rules(path: Option<&std::path::Path>) -> anyhow::Result<expert::Rules> {
+    Ok(read_rules_text(path)?.0)
+}
+
+/// [`read_rules`] with the file's text (empty without a file).
+pub fn read_rules_text(path: Option<&std::path::Path>) -> anyhow::Result<(expert::Rules, String)> {
     let Some(path) = path else {
-        return Ok(expert::Rules::default());
+        return Ok((expert::Rules::default(), String::new()));
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the rules file {}", path.display()))?;
-    expert::Rules::from_toml(&text).map_err(|e| match e.location {
+    let rules = expert::Rules::from_toml(&text).map_err(|e| match e.location {
         Some((line, column)) => {
             anyhow::anyhow!("{}:{line}:{column}: {}", path.display(), e.message)
         }
         None => anyhow::anyhow!("{}: {}", path.display(), e.message),
-    })
+    })?;
+    Ok((rules, text))
 }
 
 /// Runs `check`.

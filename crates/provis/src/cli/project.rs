@@ -62,6 +62,10 @@ pub struct ImportArgs {
     /// The project's name (default: the scene file's name without extension).
     #[arg(long, value_name = "NAME")]
     pub project: Option<String>,
+    /// The project's own Expert rules (TOML, docs/expert.md), in force instead of the
+    /// server's `--rules`; `PUT /api/rules` changes them later.
+    #[arg(long, value_name = "FILE")]
+    pub rules: Option<PathBuf>,
     #[command(flatten)]
     pub read: super::read::ReadOptions,
 }
@@ -196,9 +200,26 @@ pub fn import(args: &ImportArgs) -> anyhow::Result<ExitCode> {
     }
     let scene = super::read::load_scene(&args.scene, &args.read)
         .with_context(|| format!("cannot load {}", args.scene.display()))?;
-    store
+    // The rules are checked against the scene before anything is written.
+    let rules = match &args.rules {
+        Some(path) => {
+            let (rules, text) = super::check::read_rules_text(Some(path))?;
+            if let Err(e) = rules.validate_against(&scene) {
+                anyhow::bail!("{}: {}", path.display(), e.message);
+            }
+            Some(text)
+        }
+        None => None,
+    };
+    let id = store
         .create_project(&name, &scene)
         .with_context(|| format!("cannot import project '{name}'"))?;
+    if let Some(text) = rules {
+        let at = provis::store::unix_ms() as u64;
+        store
+            .set_rules(id, at, "provis import", Some(&text))
+            .with_context(|| format!("cannot keep the rules of project '{name}'"))?;
+    }
     eprintln!(
         "project '{name}': imported {} into {} (served at /p/{name}/)",
         args.scene.display(),

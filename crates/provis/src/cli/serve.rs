@@ -62,7 +62,8 @@ pub struct ServeArgs {
     #[command(flatten)]
     pub read: super::read::ReadOptions,
     /// The Expert's rules (TOML, as `provis check --rules`; docs/expert.md), for every
-    /// project served. Default: every rule's defaults (no power budget).
+    /// project served that has no rules of its own (`provis import --rules`,
+    /// `PUT /api/rules`). Default: every rule's defaults (no power budget).
     #[arg(long, value_name = "FILE")]
     pub rules: Option<PathBuf>,
     /// The highest role a user may ask for on an open server (--open, --ephemeral).
@@ -159,7 +160,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     config.library_uploads = uploads;
     config.lighting.budget = args.budget.0;
     config.lighting.settings = args.engine.apply(config.lighting.settings);
-    config.expert.rules = super::check::read_rules(args.rules.as_deref())?;
+    (config.expert.rules, config.expert.text) =
+        super::check::read_rules_text(args.rules.as_deref())?;
     if !config.viewer_dir.join("node_modules/three").is_dir() {
         eprintln!(
             "warning: {} has no node_modules/three: run `npm ci` there (scripts/serve.sh does)",

@@ -31,15 +31,18 @@ use scene::Scene;
 use serde::{Deserialize, Serialize};
 use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
-use crate::lighting::{Effector, Envelope, Payloads, Report, Stimulus};
+use crate::lighting::{BusOrder, Effector, Envelope, Payloads, Report, Stimulus};
 
 pub use filter::for_viewer;
 
 /// How the Expert entity checks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExpertConfig {
-    /// The project's rules (`provis serve --rules FILE`; default: every rule's defaults).
+    /// The rules (`provis serve --rules FILE`, or the project's own; default: every
+    /// rule's defaults).
     pub rules: expert::Rules,
+    /// The rules' TOML text, as `GET /api/rules` shows it (empty: the defaults).
+    pub text: String,
     /// Least time between the starts of two checks (200 ms): changes arriving meanwhile
     /// are checked together, on their latest revision.
     pub interval: Duration,
@@ -49,6 +52,7 @@ impl Default for ExpertConfig {
     fn default() -> Self {
         ExpertConfig {
             rules: expert::Rules::default(),
+            text: String::new(),
             interval: Duration::from_millis(200),
         }
     }
@@ -140,16 +144,25 @@ impl Entity<Payloads> for ExpertEntity {
     }
 
     fn sensors(&self) -> Sensors {
-        Sensors::of(&[StimulusKind::Shape])
+        Sensors::of(&[StimulusKind::Shape, StimulusKind::Order])
     }
 
     fn on_stimulus(&mut self, envelope: &Envelope, _effector: &mut Effector) {
-        if let Stimulus::Shape(shape) = &envelope.stimulus {
-            match shape.apply_to(&mut self.scene) {
+        match &envelope.stimulus {
+            Stimulus::Shape(shape) => match shape.apply_to(&mut self.scene) {
                 Ok(changed) => self.dirty |= changed,
                 // The copy stays as it was; the next whole tree brings it back in step.
                 Err(e) => eprintln!("provis: the Expert {e}"),
+            },
+            Stimulus::Order(BusOrder::ExpertRules { rules }) => {
+                self.config.rules = (**rules).clone();
+                // The contact tolerance may have changed: the geometry is made anew, and
+                // the revision is checked at once.
+                self.checker.forget();
+                self.dirty = true;
+                self.last = None;
             }
+            _ => {}
         }
     }
 

@@ -24,6 +24,7 @@ fn room() -> Scene {
 fn config() -> ExpertConfig {
     ExpertConfig {
         rules: expert::Rules::from_toml("[power-budget]\nlimit_w = 200").expect("rules"),
+        text: "[power-budget]\nlimit_w = 200".into(),
         interval: Duration::ZERO,
     }
 }
@@ -115,4 +116,34 @@ fn a_change_that_does_not_apply_is_not_checked() {
     }))
     .expect("sent");
     assert!(reports(&mut bus, &port).is_empty());
+}
+
+/// New rules are checked at once on the revision as it is, and kept for the next ones.
+#[test]
+fn new_rules_are_checked_at_once_and_kept() {
+    let (mut bus, port) = bus();
+    let first = reports(&mut bus, &port);
+    assert_eq!(
+        first[0].report.of_rule("power-budget").count(),
+        1,
+        "300 W over 200"
+    );
+    let roomy = expert::Rules::from_toml("[power-budget]\nlimit_w = 400").expect("rules");
+    port.emit(Stimulus::Order(BusOrder::ExpertRules {
+        rules: Box::new(roomy.clone()),
+    }))
+    .expect("sent");
+    let again = reports(&mut bus, &port);
+    assert_eq!(again.len(), 1, "{again:?}");
+    assert_eq!(
+        again[0].scene_revision,
+        room().revision,
+        "the same revision"
+    );
+    assert_eq!(again[0].report, expert::check(&room(), &roomy));
+    assert!(again[0].report.passed.contains(&"power-budget".to_string()));
+    // The next revision is checked with them too.
+    port.emit(moved(room().revision + 1, 2.0)).expect("sent");
+    let next = reports(&mut bus, &port);
+    assert!(next[0].report.passed.contains(&"power-budget".to_string()));
 }

@@ -41,6 +41,6 @@ mod tests;
 pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
 pub use status::{LightingState, LightingStatus};
 pub use stimulus::{
-    Bus, Effector, Envelope, NoOrder, Payloads, Port, Report, ShapeStimulus, Stimulus,
+    Bus, BusOrder, Effector, Envelope, Payloads, Port, Report, ShapeStimulus, Stimulus,
 };
 pub use store::{Layout, SideKey, TextureStore, Version, KEPT_VERSIONS};

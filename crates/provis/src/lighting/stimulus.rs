@@ -10,14 +10,14 @@ use super::status::LightingStatus;
 use crate::expert_entity::ExpertReport;
 
 /// The bodies of the stimuli on Provis's bus: the scene as [`ShapeStimulus`], the
-/// entities' [`Report`]s. Nothing sends orders on the bus (users' orders reach the session
-/// over the WebSocket): [`NoOrder`].
+/// session's [`BusOrder`]s to its entities, the entities' [`Report`]s. (Users' orders reach
+/// the session over the WebSocket, not the bus.)
 #[derive(Clone, Debug, PartialEq)]
 pub enum Payloads {}
 
 impl Payload for Payloads {
     type Shape = ShapeStimulus;
-    type Order = NoOrder;
+    type Order = BusOrder;
     type Report = Report;
 }
 
@@ -42,9 +42,17 @@ pub type Bus = viper::Bus<Payloads>;
 /// A port onto Provis's bus.
 pub type Port = viper::Port<Payloads>;
 
-/// No order travels on Provis's bus (an empty type: no value exists).
+/// What the session asks of its entities on the bus.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum NoOrder {}
+#[serde(tag = "order", rename_all = "kebab-case")]
+pub enum BusOrder {
+    /// The Expert checks with these rules from now on (the project's rules changed:
+    /// `PUT /api/rules`), at once on the current revision.
+    ExpertRules {
+        /// The rules.
+        rules: Box<expert::Rules>,
+    },
+}
 
 /// A shape stimulus (§3.1.2): the whole VRML97 tree once, then reduced modification trees.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

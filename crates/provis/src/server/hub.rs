@@ -6,8 +6,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::{Duration, Instant};
 
+use super::rules::RulesInForce;
 use crate::expert_entity::{for_viewer, ExpertReport};
-use crate::lighting::{LightingStatus, Port, Report, Stimulus};
+use crate::lighting::{BusOrder, LightingStatus, Port, Report, Stimulus};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
     Accepted, ErrorCode, Event, EventBody, Hidden, LeaveReason, Millis, Order, Reject, Session,
@@ -59,6 +60,10 @@ pub(crate) struct Hub {
     lighting: Option<LightingStatus>,
     /// The Expert's latest report, as computed (every viewer gets it [`for_viewer`]).
     pub expert: Option<ExpertReport>,
+    /// The rules the project's Expert checks with (`/api/rules`).
+    pub rules: RulesInForce,
+    /// The server's rules (`provis serve --rules`), what `DELETE /api/rules` goes back to.
+    pub server_rules: RulesInForce,
     pub durable: Option<Durable>,
     /// The account of each present user (servers with accounts).
     pub accounts: HashMap<UserId, String>,
@@ -112,6 +117,8 @@ impl Hub {
             shapes,
             lighting: None,
             expert: None,
+            rules: RulesInForce::default(),
+            server_rules: RulesInForce::default(),
             durable: None,
             accounts: HashMap::new(),
             banned: Default::default(),
@@ -122,6 +129,16 @@ impl Hub {
             views: HashMap::new(),
             departed: Default::default(),
         }
+    }
+
+    /// Puts `rules` in force: the Expert is told on the bus and checks the current
+    /// revision with them at once.
+    pub fn set_rules(&mut self, rules: RulesInForce) {
+        // A bus that has stopped only means the server is stopping.
+        let _ = self.shapes.emit(Stimulus::Order(BusOrder::ExpertRules {
+            rules: Box::new(rules.rules.clone()),
+        }));
+        self.rules = rules;
     }
 
     /// Takes one order from a joined user: the session checks and applies it; what the

@@ -29,6 +29,7 @@ pub mod origin;
 mod project;
 mod projects;
 pub mod rate;
+mod rules;
 mod texture;
 mod ws;
 
@@ -256,6 +257,7 @@ impl Server {
             None,
             config.entities(),
             shelf.as_deref(),
+            None,
         )?;
         Server::launch(Projects::memory(live), gate, config, shelf).await
     }
@@ -316,6 +318,10 @@ impl Server {
             .route("/api/lighting", get(http::lighting))
             .route("/api/expert", get(http::expert))
             .route("/api/history", get(http::history))
+            .route(
+                "/api/rules",
+                get(rules::get).put(rules::put).delete(rules::delete),
+            )
             .route("/api/revisions/{rev}", get(http::revision))
             .route("/textures/{*path}", get(http::texture))
             .route(

@@ -28,6 +28,8 @@ pub struct Project {
     pub profiles: std::collections::BTreeMap<String, crate::session::Protection>,
     /// Whether it was imported by this call (else loaded).
     pub imported: bool,
+    /// Its own Expert rules, when it has them.
+    pub rules: Option<crate::store::StoredRules>,
 }
 
 impl Project {
@@ -50,6 +52,9 @@ impl Project {
         let loaded = store
             .load(name, chat_lines)
             .with_context(|| format!("cannot load project '{name}'"))?;
+        let rules = store
+            .rules(loaded.id)
+            .with_context(|| format!("cannot load the rules of project '{name}'"))?;
         Ok(Project {
             store,
             id: loaded.id,
@@ -59,6 +64,7 @@ impl Project {
             chat: loaded.chat,
             profiles: loaded.profiles,
             imported,
+            rules,
         })
     }
 }

@@ -33,6 +33,7 @@ use tokio::sync::OnceCell;
 use super::hub::{self, Durable, Hub};
 use super::library::Shelf;
 use super::project::{Project, StoreArchive};
+use super::rules::{RulesInForce, Version};
 use super::{start_bus, AppState, BusThread, Entities};
 use crate::expert_entity::ExpertReport;
 use crate::lighting::TextureStore;
@@ -59,6 +60,9 @@ pub(crate) struct Live {
 impl Live {
     /// Starts a project's lighting entity (its initial solution, or the kept one, at
     /// once), its hub and the lease clock. Must be called inside a tokio runtime.
+    ///
+    /// The Expert checks with `own` (the project's rules) when given, else with the
+    /// server's (`entities.expert`).
     pub fn start(
         name: Option<String>,
         session: Session,
@@ -66,6 +70,7 @@ impl Live {
         durable: Option<(Durable, StoreArchive)>,
         entities: Entities,
         library: Option<&Shelf>,
+        own: Option<RulesInForce>,
     ) -> anyhow::Result<Live> {
         let mut session = session;
         if let Some(library) = library {
@@ -73,8 +78,18 @@ impl Live {
         }
         let textures = Arc::new(TextureStore::new());
         let (durable, archive) = durable.unzip();
+        let server_rules = RulesInForce {
+            rules: entities.expert.rules.clone(),
+            text: entities.expert.text.clone(),
+            version: None,
+        };
+        let rules = own.unwrap_or_else(|| server_rules.clone());
+        let mut entities = entities;
+        entities.expert.rules = rules.rules.clone();
         let (bus, out, inbox) = start_bus(scene, entities, textures.clone(), archive)?;
         let mut hub = Hub::new(session, out, Instant::now());
+        hub.rules = rules;
+        hub.server_rules = server_rules;
         // The Expert's reports are kept through a connection of their own.
         let shelf = match &durable {
             Some(d) => Some(hub::ReportShelf {
@@ -143,6 +158,28 @@ impl Live {
             name: project.name.clone(),
             broken: None,
         };
+        // The project's own rules (validated when they were set; a file a newer Provis
+        // wrote may not parse here: then the server's, said on stderr).
+        let own = project.rules.and_then(|stored| {
+            match expert::Rules::from_toml(&stored.toml) {
+                Ok(rules) => Some(RulesInForce {
+                    rules,
+                    text: stored.toml,
+                    version: Some(Version {
+                        version: stored.version,
+                        at_ms: stored.at_ms,
+                        author: stored.author,
+                    }),
+                }),
+                Err(e) => {
+                    eprintln!(
+                        "provis serve: project '{}': its rules version {} cannot be used ({e}); the server's rules are in force",
+                        project.name, stored.version
+                    );
+                    None
+                }
+            }
+        });
         Live::start(
             Some(project.name),
             session,
@@ -150,6 +187,7 @@ impl Live {
             Some((durable, archive)),
             entities,
             library,
+            own,
         )
     }
 }

@@ -52,6 +52,8 @@ pub enum Right {
     EditLights,
     /// Add components from the library, remove objects, send modification trees.
     Assemble,
+    /// Set the project's Expert rules (`PUT /api/rules`).
+    SetRules,
     /// Remove users from the session and change their roles.
     Moderate,
 }
@@ -81,9 +83,11 @@ impl Role {
         let least = match right {
             Right::Chat | Right::Navigate => Role::Viewer,
             Right::MoveFurniture | Right::SwitchLights => Role::Participant,
-            Right::EditStructure | Right::EditMaterials | Right::EditLights | Right::Assemble => {
-                Role::Designer
-            }
+            Right::EditStructure
+            | Right::EditMaterials
+            | Right::EditLights
+            | Right::Assemble
+            | Right::SetRules => Role::Designer,
             Right::Moderate => Role::Admin,
         };
         self >= least

@@ -36,7 +36,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use rusqlite::Connection;
 
 pub use identity::{new_epoch, token_key, Credential, Invitation, UserInfo, SESSION_DAYS};
-pub use project::{Loaded, ProjectId, ProjectInfo, RevisionInfo, StoredChat};
+pub use project::{Loaded, ProjectId, ProjectInfo, RevisionInfo, StoredChat, StoredRules};
 
 /// A scene snapshot is written after this many journal entries since the last one.
 pub const SNAPSHOT_EVERY: u64 = 100;
@@ -226,7 +226,12 @@ impl Store {
         f: impl FnOnce(&rusqlite::Transaction<'_>) -> Result<T, Fail>,
     ) -> Result<T, StoreError> {
         let result = (|| {
-            let tx = self.conn.transaction()?;
+            // IMMEDIATE: the write lock is taken at BEGIN (waiting out the busy timeout), so
+            // a transaction that reads before it writes cannot fail on upgrading its read
+            // snapshot after another connection wrote (SQLITE_BUSY_SNAPSHOT in WAL mode).
+            let tx = self
+                .conn
+                .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
             let value = f(&tx)?;
             tx.commit()?;
             Ok(value)

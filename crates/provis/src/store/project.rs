@@ -499,6 +499,76 @@ impl Store {
         .optional()
         .map_err(|e| self.sqlite(e))
     }
+
+    /// Keeps a new version of the project's Expert rules (TOML text, as the rules file of
+    /// docs/expert.md), or `None` to go back to the server's rules; the version number.
+    pub fn set_rules(
+        &mut self,
+        project: ProjectId,
+        at_ms: u64,
+        author: &str,
+        toml: Option<&str>,
+    ) -> Result<u64, StoreError> {
+        let mut version = 0;
+        self.write(|tx| {
+            let last: i64 = tx.query_row(
+                "SELECT COALESCE(MAX(version), 0) FROM rules WHERE project = ?1",
+                params![project.0],
+                |r| r.get(0),
+            )?;
+            version = last as u64 + 1;
+            tx.execute(
+                "INSERT INTO rules (project, version, at_ms, author, toml)
+                 VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![project.0, version as i64, at_ms as i64, author, toml],
+            )?;
+            Ok(())
+        })?;
+        Ok(version)
+    }
+
+    /// The project's rules in force: the newest version, when it is not a return to the
+    /// server's rules.
+    pub fn rules(&self, project: ProjectId) -> Result<Option<StoredRules>, StoreError> {
+        let newest = self
+            .conn
+            .query_row(
+                "SELECT version, at_ms, author, toml FROM rules WHERE project = ?1
+                 ORDER BY version DESC LIMIT 1",
+                params![project.0],
+                |r| {
+                    Ok((
+                        r.get::<_, i64>(0)? as u64,
+                        r.get::<_, i64>(1)? as u64,
+                        r.get::<_, String>(2)?,
+                        r.get::<_, Option<String>>(3)?,
+                    ))
+                },
+            )
+            .optional()
+            .map_err(|e| self.sqlite(e))?;
+        Ok(newest.and_then(|(version, at_ms, author, toml)| {
+            toml.map(|toml| StoredRules {
+                version,
+                at_ms,
+                author,
+                toml,
+            })
+        }))
+    }
+}
+
+/// A project's Expert rules as the store keeps them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StoredRules {
+    /// Its version (1, 2, … per project).
+    pub version: u64,
+    /// When it was set, Unix ms.
+    pub at_ms: u64,
+    /// Who set it.
+    pub author: String,
+    /// The rules file's text (docs/expert.md).
+    pub toml: String,
 }
 
 /// Whether the store keeps an event.

@@ -101,6 +101,17 @@ const MIGRATIONS: &[&str] = &[
         PRIMARY KEY (project, scene_revision)
     );
     ",
+    // 5: the Expert's rules per project, every version kept (the newest is in force).
+    "
+    CREATE TABLE rules (
+        project  INTEGER NOT NULL REFERENCES projects(id) ON DELETE CASCADE,
+        version  INTEGER NOT NULL,          -- 1, 2, … per project
+        at_ms    INTEGER NOT NULL,
+        author   TEXT NOT NULL,
+        toml     TEXT,                      -- NULL: back to the server's rules
+        PRIMARY KEY (project, version)
+    );
+    ",
 ];
 
 /// The schema version this build writes.
