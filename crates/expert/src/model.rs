@@ -95,6 +95,20 @@ pub(crate) struct Model {
     pub shapes: Vec<ShapeRecord>,
     /// The classes the items were made with.
     pub classes: HashMap<ObjectId, ObjectClass>,
+    /// The objects with component data the items were made with ([`instances`]).
+    pub instances: Vec<ObjectId>,
+}
+
+/// The objects of `scene` that carry component data, in id order: what decides the items
+/// besides the shapes and the classes.
+fn instances(scene: &Scene) -> Vec<ObjectId> {
+    let mut out: Vec<ObjectId> = scene
+        .objects()
+        .filter(|(_, o)| o.component.is_some())
+        .map(|(id, _)| id)
+        .collect();
+    out.sort_by_key(|id| id.0);
+    out
 }
 
 fn is_generated(name: &str) -> bool {
@@ -302,14 +316,15 @@ impl Model {
             gap,
             shapes,
             classes,
+            instances: instances(scene),
         };
         model.touches = model.contacts();
         model
     }
 
     /// Brings the model of an earlier revision of `scene` to this one, when only the
-    /// placement of shapes changed (moves): the same active shapes in the same order with
-    /// the same classes. The items of the moved shapes get their pieces, bounds and
+    /// placement of shapes changed (moves) or the figures of components (`SetComponent`):
+    /// the same active shapes in the same order with the same classes and instances. The items of the moved shapes get their pieces, bounds and
     /// vertices again, and only the piece pairs involving them are queried; the result is
     /// the model [`Model::build`] makes. `false` (the model untouched) when anything else
     /// changed: then build anew.
@@ -331,8 +346,13 @@ impl Model {
         if now.len() != self.shapes.len()
             || now.iter().zip(&self.shapes).any(|((id, _), r)| *id != r.id)
             || classify_all(scene, overrides) != self.classes
+            || instances(scene) != self.instances
         {
             return false;
+        }
+        // The same instances: their figures may have changed (`SetComponent`).
+        for item in &mut self.items {
+            item.component = scene.get(item.object).and_then(|o| o.component.clone());
         }
         let mut moved = vec![false; self.items.len()];
         for ((_, world), r) in now.iter().zip(&self.shapes) {

@@ -547,3 +547,52 @@ fn built_anew(checker: &mut Checker, s: &Scene, rules: &Rules) -> Report {
     assert_eq!(r, check(s, rules));
     r
 }
+
+#[test]
+fn a_checker_follows_new_figures_of_a_component() {
+    // A 400 kg safe on 0.25 m² (1600 kg/m² of 2000), then declared 600 kg (2400 kg/m²):
+    // the kept model must read the new mass, as a check from scratch does.
+    let safe = cube(
+        "Safe",
+        [0.5, 0.35, 0.5],
+        [0.5, 0.7, 0.5],
+        "\"provis:mass-kg=400\"",
+    );
+    let mut s = room(&safe);
+    let rules = rules("[floor-load]\nlimit_kg_m2 = 2000");
+    let mut checker = Checker::new();
+    assert!(checker
+        .check(&s, &BTreeMap::new(), &rules)
+        .passed
+        .contains(&"floor-load".to_string()));
+    let mut heavier = s
+        .get(s.find("Safe").unwrap())
+        .unwrap()
+        .component
+        .clone()
+        .unwrap();
+    heavier.mass_kg = Some(600.0);
+    s.apply(&[scene::Modification::SetComponent {
+        object: "Safe".into(),
+        component: heavier,
+    }])
+    .unwrap();
+    let kept = checker.check(&s, &BTreeMap::new(), &rules);
+    assert_eq!(kept, check(&s, &rules));
+    let f = findings(&kept, "floor-load");
+    assert_eq!(f.len(), 1, "{:#?}", kept.findings);
+    assert!((f[0].value - 2400.0).abs() < 0.1, "{}", f[0].value);
+    // Figures on a plain box make it an instance: the items change, the model is made anew.
+    let mut s = room(&cube("Crate", [2.0, 0.25, 1.5], [0.5, 0.5, 0.5], ""));
+    checker.check(&s, &BTreeMap::new(), &rules);
+    s.apply(&[scene::Modification::SetComponent {
+        object: "Crate".into(),
+        component: scene::Component {
+            mass_kg: Some(900.0),
+            ..Default::default()
+        },
+    }])
+    .unwrap();
+    let r = built_anew(&mut checker, &s, &rules);
+    assert_eq!(findings(&r, "floor-load")[0].objects, ["Crate", "Floor"]);
+}

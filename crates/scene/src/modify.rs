@@ -124,6 +124,16 @@ pub enum Modification {
         /// The joint, validated (and its axis normalised) when applied.
         joint: Option<Joint>,
     },
+    /// Sets the component data of a named group object (the `provis:` keys of
+    /// [`Component`]: library id, mass, power, flux, photometry), what the Expert reads:
+    /// an empty one clears it. Masses, powers and fluxes must be finite and non-negative,
+    /// as in a scene file. Not a change of geometry or light: nothing is reported changed.
+    SetComponent {
+        /// The object's name.
+        object: String,
+        /// The component data, whole.
+        component: Component,
+    },
 }
 
 /// What an applied batch changed.
@@ -407,6 +417,35 @@ impl Scene {
                 self.save_slot(id, journal);
                 if let Some(o) = self.get_mut(id) {
                     o.joint = joint;
+                }
+            }
+            Modification::SetComponent { object, component } => {
+                let id = self.lookup(object)?;
+                if !matches!(self.get(id).map(|o| &o.kind), Some(ObjectKind::Group)) {
+                    return Err(Error::msg(format!(
+                        "'{object}' is not a group: only a group (a Transform) carries component data"
+                    )));
+                }
+                for (key, v) in [
+                    ("mass-kg", component.mass_kg),
+                    ("power-w", component.power_w),
+                    ("flux-lm", component.flux_lm),
+                ] {
+                    if let Some(v) = v.filter(|v| !(v.is_finite() && *v >= 0.0)) {
+                        return Err(Error::msg(format!(
+                            "{key} of '{object}' = {v}: expected a non-negative number"
+                        )));
+                    }
+                }
+                let empty = |s: &Option<String>| s.as_deref().is_some_and(|s| s.trim().is_empty());
+                if empty(&component.id) || empty(&component.photometry) {
+                    return Err(Error::msg(format!(
+                        "component data of '{object}': an id or a photometry file may not be empty"
+                    )));
+                }
+                self.save_slot(id, journal);
+                if let Some(o) = self.get_mut(id) {
+                    o.component = (!component.is_empty()).then(|| component.clone());
                 }
             }
         }

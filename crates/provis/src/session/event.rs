@@ -184,6 +184,15 @@ pub struct ObjectInfo {
     /// `/docs/component/ID/`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub component: Option<String>,
+    /// Its declared mass, kg (`provis:mass-kg`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f32>,
+    /// Its declared electrical power, W (`provis:power-w`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power_w: Option<f32>,
+    /// Its declared luminous flux, lm (`provis:flux-lm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flux_lm: Option<f32>,
     /// Its mechanical link to its parent, when it is a moving part or attached (kind,
     /// axis in the parent's frame, limits, value, anchors): what a viewer drives with
     /// `set-joint`.

@@ -696,6 +696,9 @@ impl Session {
                     .copied()
                     .unwrap_or_else(|| classify(&self.scene, &self.classes, id)),
                 component: o.component.as_ref().and_then(|c| c.id.clone()),
+                mass_kg: o.component.as_ref().and_then(|c| c.mass_kg),
+                power_w: o.component.as_ref().and_then(|c| c.power_w),
+                flux_lm: o.component.as_ref().and_then(|c| c.flux_lm),
                 joint: o.joint.clone(),
             })
             .collect();
@@ -759,6 +762,7 @@ impl Session {
                         Modification::SetTransform { object, .. }
                         | Modification::SetLight { object, .. }
                         | Modification::SetJoint { object, .. }
+                        | Modification::SetComponent { object, .. }
                         | Modification::Remove { object } => (!hidden(object)).then(|| m.clone()),
                         // Moved out of the viewer's sight (under what is hidden from
                         // them): it goes; into it: it comes, as it is now.
@@ -945,6 +949,15 @@ impl Session {
                 let batch = self.set_joint(&avatar, &object, value, now)?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
+            Order::SetComponent {
+                object,
+                mass_kg,
+                power_w,
+                flux_lm,
+            } => {
+                let batch = self.set_component(&avatar, object, [mass_kg, power_w, flux_lm])?;
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
             Order::SetMaterial { target, patch } => {
                 let batch = vec![Modification::SetMaterial { target, patch }];
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
@@ -1124,6 +1137,38 @@ impl Session {
         self.check_lease(avatar, id, now)
     }
 
+    /// The batch of a `set-component` order: `object`'s component data with the figures
+    /// given (mass kg, power W, flux lm; `None`: unchanged) put in.
+    fn set_component(
+        &self,
+        avatar: &Avatar,
+        object: String,
+        figures: [Option<f32>; 3],
+    ) -> Result<Vec<Modification>, Reject> {
+        let id = self.lookup_as(avatar, &object)?;
+        if figures.iter().all(Option::is_none) {
+            return Err(invalid(
+                "set-component changes nothing: give mass_kg, power_w or flux_lm",
+            ));
+        }
+        let mut component = self
+            .scene
+            .get(id)
+            .and_then(|o| o.component.clone())
+            .unwrap_or_default();
+        let [mass, power, flux] = figures;
+        for (slot, value) in [
+            (&mut component.mass_kg, mass),
+            (&mut component.power_w, power),
+            (&mut component.flux_lm, flux),
+        ] {
+            if value.is_some() {
+                *slot = value;
+            }
+        }
+        Ok(vec![Modification::SetComponent { object, component }])
+    }
+
     /// Checks one modification against the user's rights and the leases.
     fn check(&self, avatar: &Avatar, m: &Modification, now: Millis) -> Result<(), Reject> {
         match m {
@@ -1168,6 +1213,14 @@ impl Session {
                 if !avatar.role.can(right) {
                     return Err(forbidden(avatar, what));
                 }
+                self.check_profile(avatar, id, Action::Modify)?;
+                self.check_lease(avatar, id, now)
+            }
+            Modification::SetComponent { object, .. } => {
+                if !avatar.role.can(Right::Assemble) {
+                    return Err(forbidden(avatar, "change components' figures"));
+                }
+                let id = self.lookup_as(avatar, object)?;
                 self.check_profile(avatar, id, Action::Modify)?;
                 self.check_lease(avatar, id, now)
             }

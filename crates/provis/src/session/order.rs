@@ -53,6 +53,22 @@ pub enum Order {
         /// The new value.
         value: f32,
     },
+    /// Changes the declared figures of a component instance (or of any group: they make it
+    /// one): the keys given replace its `provis:` values, the others stay. At least one;
+    /// each finite and non-negative. What the Expert's power, load and lighting rules read.
+    SetComponent {
+        /// The object (a group).
+        object: String,
+        /// Mass, kg.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass_kg: Option<f32>,
+        /// Electrical power, W.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        power_w: Option<f32>,
+        /// Rated luminous flux, lm.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        flux_lm: Option<f32>,
+    },
     /// Changes a material, by material name or by shape-object name.
     SetMaterial {
         /// Material or shape-object name.
@@ -161,6 +177,7 @@ impl Order {
             Order::Attach { .. } => "attach",
             Order::Detach { .. } => "detach",
             Order::SetJoint { .. } => "set-joint",
+            Order::SetComponent { .. } => "set-component",
             Order::SetMaterial { .. } => "set-material",
             Order::SetLight { .. } => "set-light",
             Order::AddComponent { .. } => "add-component",

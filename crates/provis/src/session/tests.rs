@@ -86,6 +86,7 @@ fn the_rights_table_is_monotone() {
         Right::EditMaterials,
         Right::EditLights,
         Right::Assemble,
+        Right::SetRules,
         Right::Moderate,
     ];
     for pair in Role::ALL.windows(2) {
@@ -922,6 +923,83 @@ fn components_come_from_the_library_with_fresh_names() {
     };
     assert_eq!(
         code(c.s.submit(c.designer, under_table, t(4))),
+        ErrorCode::Leased
+    );
+}
+
+#[test]
+fn a_designer_changes_a_components_figures_and_undoes_it() {
+    let mut c = cast();
+    let set = |power: Option<f32>, mass: Option<f32>| Order::SetComponent {
+        object: "DeskLamp".into(),
+        mass_kg: mass,
+        power_w: power,
+        flux_lm: None,
+    };
+    let component = |s: &Session| {
+        let id = s.scene().find("DeskLamp").unwrap();
+        s.scene().get(id).unwrap().component.clone()
+    };
+    // Choosing a component's figures is a designer's: participants and viewers may not.
+    assert_eq!(
+        code(c.s.submit(c.ana, set(Some(300.0), None), t(1))),
+        ErrorCode::Forbidden
+    );
+    assert_eq!(
+        code(c.s.submit(c.viewer, set(Some(300.0), None), t(1))),
+        ErrorCode::Forbidden
+    );
+    let ok =
+        c.s.submit(c.designer, set(Some(300.0), None), t(1))
+            .unwrap();
+    let EventBody::Applied { verb, batch, .. } = &ok.events[0].body else {
+        panic!("{:?}", ok.events)
+    };
+    assert_eq!(verb, "set-component");
+    assert!(matches!(&batch[0], Modification::SetComponent { object, .. } if object == "DeskLamp"));
+    assert_eq!(component(&c.s).and_then(|k| k.power_w), Some(300.0));
+    // The keys given replace, the others stay.
+    c.s.submit(c.designer, set(None, Some(2.5)), t(2)).unwrap();
+    let now = component(&c.s).unwrap();
+    assert_eq!((now.power_w, now.mass_kg), (Some(300.0), Some(2.5)));
+    // Nothing to change, bad numbers, an unknown object, a shape: refused, nothing changes.
+    assert_eq!(
+        code(c.s.submit(c.designer, set(None, None), t(3))),
+        ErrorCode::Invalid
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, set(Some(-5.0), None), t(3))),
+        ErrorCode::Invalid
+    );
+    let shape = Order::SetComponent {
+        object: "TableTop".into(),
+        mass_kg: Some(1.0),
+        power_w: None,
+        flux_lm: None,
+    };
+    assert_eq!(
+        code(c.s.submit(c.designer, shape, t(3))),
+        ErrorCode::Invalid
+    );
+    let nowhere = Order::SetComponent {
+        object: "Attic".into(),
+        mass_kg: Some(1.0),
+        power_w: None,
+        flux_lm: None,
+    };
+    assert_eq!(
+        code(c.s.submit(c.designer, nowhere, t(3))),
+        ErrorCode::UnknownObject
+    );
+    assert_eq!(component(&c.s), Some(now));
+    // Undone twice: the lamp has no figures again.
+    c.s.submit(c.designer, Order::Undo, t(4)).unwrap();
+    c.s.submit(c.designer, Order::Undo, t(5)).unwrap();
+    assert_eq!(component(&c.s), None);
+    // Another user's lease on the lamp blocks the change.
+    c.s.submit(c.ana, acquire("DeskLamp"), t(6)).unwrap();
+    assert_eq!(
+        code(c.s.submit(c.designer, set(Some(10.0), None), t(6))),
         ErrorCode::Leased
     );
 }

@@ -86,7 +86,8 @@ fn target(m: &Modification) -> String {
         | Modification::Remove { object }
         | Modification::SetLight { object, .. }
         | Modification::Reparent { object, .. }
-        | Modification::SetJoint { object, .. } => object.clone(),
+        | Modification::SetJoint { object, .. }
+        | Modification::SetComponent { object, .. } => object.clone(),
         Modification::SetMaterial { target, .. } => target.clone(),
         Modification::AddSubtree { subtree, .. } => subtree
             .get(subtree.root)

@@ -10,6 +10,7 @@
 //! | `AddSubtree` | `Remove` of each added top object |
 //! | `Reparent` | `Reparent` under the old parent with the old transform (it comes back as the parent's last child) |
 //! | `SetJoint` | `SetJoint` to the old joint (or none) |
+//! | `SetComponent` | `SetComponent` to the old component data (or none) |
 //!
 //! The inverses come in reverse order. Whether an inverse still applies later (the object
 //! may have been removed since) is for [`Scene::apply`], which is transactional, to say.
@@ -127,6 +128,14 @@ impl Scene {
                         out.push(Modification::SetJoint {
                             object: object.clone(),
                             joint: o.joint.clone(),
+                        });
+                    }
+                }
+                Modification::SetComponent { object, .. } => {
+                    if let Some(o) = self.find(object).and_then(|id| self.get(id)) {
+                        out.push(Modification::SetComponent {
+                            object: object.clone(),
+                            component: o.component.clone().unwrap_or_default(),
                         });
                     }
                 }

@@ -262,6 +262,67 @@ fn invalid_values_are_rejected() {
 }
 
 #[test]
+fn component_data_is_set_whole_refused_when_bad_and_undone() {
+    let mut s = office();
+    let desk = s.find("Desk").unwrap();
+    let lamp_power = Component {
+        id: Some("desk-1600".into()),
+        mass_kg: Some(31.5),
+        power_w: Some(0.0),
+        ..Default::default()
+    };
+    let set = vec![Modification::SetComponent {
+        object: "Desk".into(),
+        component: lamp_power.clone(),
+    }];
+    let undo = s.inverse(&set);
+    let cs = s.apply(&set).unwrap();
+    assert!(cs.changed.is_empty(), "not a change of geometry: {cs:?}");
+    assert_eq!(s.get(desk).unwrap().component.as_ref(), Some(&lamp_power));
+    // Bad values and non-groups are refused whole.
+    let before = format!("{s:?}");
+    for (object, component, says) in [
+        (
+            "Desk",
+            Component {
+                power_w: Some(-1.0),
+                ..Default::default()
+            },
+            "power-w of 'Desk' = -1",
+        ),
+        (
+            "Desk",
+            Component {
+                mass_kg: Some(f32::NAN),
+                ..Default::default()
+            },
+            "mass-kg",
+        ),
+        (
+            "Desk",
+            Component {
+                id: Some(" ".into()),
+                ..Default::default()
+            },
+            "may not be empty",
+        ),
+        ("Nowhere", Component::default(), "Nowhere"),
+    ] {
+        let e = s
+            .apply(&[Modification::SetComponent {
+                object: object.into(),
+                component,
+            }])
+            .unwrap_err();
+        assert!(e.to_string().contains(says), "{e}");
+    }
+    assert_eq!(format!("{s:?}"), before);
+    // The inverse brings the old data back (none: cleared).
+    s.apply(&undo).unwrap();
+    assert_eq!(s.get(desk).unwrap().component, None);
+}
+
+#[test]
 fn dimming_a_light_updates_its_flux() {
     let mut s = office();
     let lamp = s.find("Lamp").unwrap();
@@ -341,6 +402,14 @@ fn arb_modification() -> impl Strategy<Value = Modification> {
                 object: o.into(),
                 joint,
             }
+        }),
+        (names.clone(), -10.0f32..500.0).prop_map(|(o, w)| Modification::SetComponent {
+            object: o.into(),
+            component: Component {
+                power_w: Some(w),
+                mass_kg: (w > 250.0).then_some(12.0),
+                ..Default::default()
+            },
         }),
         (names, prop::sample::select(vec!["Chair", "Extra", "Desk"])).prop_map(|(p, child)| {
             let mut frag = Scene::new("f");

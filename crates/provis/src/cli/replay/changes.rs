@@ -309,7 +309,8 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Remove { .. }
         | Order::Edit { .. }
         | Order::Detach { .. }
-        | Order::SetJoint { .. } => None,
+        | Order::SetJoint { .. }
+        | Order::SetComponent { .. } => None,
         // (Anchors come from the library, which replay does not load: an attach at an
         // anchor is refused when applied; one without keeps the world pose.)
         Order::Attach { .. } => None,
@@ -322,7 +323,7 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Release { .. }
         | Order::Kick { .. }
         | Order::SetRole { .. }
-        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove, edit, attach, detach and set-joint orders can be replayed"),
+        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove, edit, attach, detach, set-joint and set-component orders can be replayed"),
         Order::Undo | Order::Redo | Order::Restore { .. } => Some(
             "depends on a session's history: write the changes themselves (move, set-material, set-light, remove, edit)",
         ),
