@@ -10,10 +10,14 @@
 //   open NAME DEG                    a joint's value (set-joint)
 //   attach CHILD.ANCHOR to PARENT.ANCHOR
 //   detach NAME                      its link removed, under the room (detach)
+//   set NAME power|mass|flux VALUE   a component's declared W, kg or lm (set-component)
 // `parseCommand` is pure: a line and what the scene holds in, a command or an error out.
 
 /** The verbs, in the order completion offers them. */
-export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach'];
+export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set'];
+
+/** The figures `set` changes: the word → the `set-component` field (and its unit). */
+export const FIGURES = { power: ['power_w', 'W'], mass: ['mass_kg', 'kg'], flux: ['flux_lm', 'lm'] };
 
 const USAGE = {
   place: 'place ID on OBJECT at X Y Z',
@@ -25,6 +29,7 @@ const USAGE = {
   open: 'open NAME DEG',
   attach: 'attach CHILD.ANCHOR to PARENT.ANCHOR',
   detach: 'detach NAME',
+  set: 'set NAME power|mass|flux VALUE',
 };
 
 const NUMBER = /^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$/;
@@ -132,6 +137,16 @@ export function parseCommand(line, ctx) {
       const [name, deg] = [args[0], n.values[0]];
       return { ok: true, command: v === 'rotate' ? { action: 'rotate', object: name, degrees: deg } : { order: { type: 'set-joint', object: name, value: deg } } };
     }
+    case 'set': {
+      if (args.length !== 3) return fail(usage);
+      const e = object(args[0]);
+      if (e) return fail(e);
+      const figure = FIGURES[args[1].toLowerCase()];
+      if (!figure) return fail(`'${args[1]}' is not a figure (power, mass, flux)`);
+      const value = parseNumber(args[2]);
+      if (value == null || value < 0) return fail(`not a non-negative number: '${args[2]}' (${figure[1]})`);
+      return { ok: true, command: { order: { type: 'set-component', object: args[0], [figure[0]]: value } } };
+    }
     case 'attach': {
       if (args.length !== 3 || args[1].toLowerCase() !== 'to') return fail(usage);
       const child = anchorRef(args[0], objects, ctx.anchors, 'CHILD.ANCHOR');
@@ -182,6 +197,8 @@ function candidates(before, word, ctx) {
     case 'detach':
     case 'open':
       return { words: i === 1 ? objects : [] };
+    case 'set':
+      return { words: i === 1 ? objects : i === 2 ? Object.keys(FIGURES) : [] };
     case 'attach':
       if (i === 2) return { words: ['to'] };
       return i === 1 || i === 3 ? anchorWords() : { words: [] };

@@ -28,6 +28,7 @@ import { CommandLine } from './commandline.js';
 import { Outliner } from './outliner.js';
 import { ExpertPanel, focusView } from './expert.js';
 import { RulesPane } from './rules.js';
+import { FiguresForm, FIGURE_FIELDS } from './figures.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -116,6 +117,8 @@ const selection = new Selection({
     panels.showObject(info);
     protection.render(info ? info.name : null, info ? info.cls : null);
     placementFields.show(info ? info.name : null, !!info && !info.blocked);
+    const entry = info ? session.objects.get(info.name) : null;
+    figuresForm.show(info ? info.name : null, !!entry && (entry.component || FIGURE_FIELDS.some(([k]) => Number.isFinite(entry[k]))));
     outliner.setSelected(info ? info.name : null);
   },
   base: project.base,
@@ -145,6 +148,7 @@ const constructeur = new Constructeur({
   },
 });
 const placementFields = new PlacementFields({ form: document.getElementById('object-place'), constructeur, toast });
+const figuresForm = new FiguresForm({ form: document.getElementById('object-figures'), session, toast });
 const commandLine = new CommandLine({
   box: document.getElementById('command-bar'),
   context: () => ({
@@ -523,8 +527,9 @@ session.on('applied', (b) => {
       world.attach(body.object, body.parent);
       world.setTransform(body.object, body.transform);
       world.root.updateMatrixWorld(true);
-    } else if (kind !== 'SetLight' && kind !== 'SetJoint') {
-      // (A SetJoint is data: the motion comes as the SetTransform beside it.)
+    } else if (kind !== 'SetLight' && kind !== 'SetJoint' && kind !== 'SetComponent') {
+      // (A SetJoint is data: the motion comes as the SetTransform beside it; a
+      // SetComponent is figures, kept in session.objects.)
       refetch = true;
     }
   }

@@ -324,6 +324,18 @@ export class Session {
         // attach / detach: the object (with its subtree) goes under another parent.
         const o = this.objects.get(m.Reparent.object);
         if (o) o.parent = m.Reparent.parent;
+      } else if (m.SetComponent) {
+        // The figures the object panel shows (`set-component`).
+        const o = this.objects.get(m.SetComponent.object);
+        if (o) {
+          const c = m.SetComponent.component || {};
+          for (const key of ['mass_kg', 'power_w', 'flux_lm']) {
+            if (Number.isFinite(c[key])) o[key] = c[key];
+            else delete o[key];
+          }
+          if (c.id) o.component = c.id;
+          else delete o.component;
+        }
       } else if (m.SetJoint) {
         // The joint the object panel and the command line drive (`set-joint`).
         const o = this.objects.get(m.SetJoint.object);

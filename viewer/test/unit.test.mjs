@@ -49,6 +49,7 @@ import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, pr
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
 import { expertRows, findingFigures, fmtNumber, offendingObjects, focusView } from '../src/expert.js';
 import { canSetRules, rulesSource, offsetOf } from '../src/rules.js';
+import { figureValues, figuresOrder } from '../src/figures.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -1436,7 +1437,10 @@ test('the command line: every verb parses to an order or a placement/move to res
   // Objects without known anchors (not instances) take any anchor: the server decides.
   assert.deepEqual(ok('attach DeskLamp.base to Desk1/Top.top'), { order: { type: 'attach', object: 'DeskLamp', to: 'Desk1/Top', anchor: 'top', child_anchor: 'base' } });
   assert.deepEqual(ok('detach floor-lamp'), { order: { type: 'detach', object: 'floor-lamp' } });
-  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach']);
+  assert.deepEqual(ok('set DeskLamp power 300'), { order: { type: 'set-component', object: 'DeskLamp', power_w: 300 } });
+  assert.deepEqual(ok('set Desk1 MASS 31.5'), { order: { type: 'set-component', object: 'Desk1', mass_kg: 31.5 } });
+  assert.deepEqual(ok('set floor-lamp flux 3500'), { order: { type: 'set-component', object: 'floor-lamp', flux_lm: 3500 } });
+  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set']);
 });
 
 test('the command line: bad numbers, unknown names and wrong shapes are errors, not orders', () => {
@@ -1466,6 +1470,10 @@ test('the command line: bad numbers, unknown names and wrong shapes are errors, 
   assert.match(err('undo twice'), /usage: undo/);
   assert.match(err('open Door wide'), /not a number: 'wide'/);
   assert.match(err('open Gate 90'), /no object 'Gate'/);
+  assert.match(err('set DeskLamp power -5'), /not a non-negative number: '-5' \(W\)/);
+  assert.match(err('set DeskLamp colour 5'), /'colour' is not a figure/);
+  assert.match(err('set DeskLamp power'), /usage: set NAME power\|mass\|flux VALUE/);
+  assert.match(err('set Lampe power 5'), /no object 'Lampe'/);
   assert.match(err('attach floor-lamp to Desk1.top'), /CHILD.ANCHOR must be OBJECT.ANCHOR/);
   assert.match(err('attach floor-lamp.base to Desk1.'), /PARENT.ANCHOR must be OBJECT.ANCHOR/);
   assert.match(err('attach floor-lamp.foot to Desk1.top'), /floor-lamp has no anchor 'foot' \(anchors: base, socket\)/);
@@ -1620,4 +1628,16 @@ test('rules pane: who may set them, where they come from, where an error points'
   assert.equal(text.slice(offsetOf(text, 2, 7)), 'x = 5\n');
   assert.equal(offsetOf(text, 2, 99), 26, 'clamped to the line');
   assert.equal(offsetOf(text, 9, 1), text.length, 'clamped to the text');
+});
+
+test('figures: the fields of an entry, and the set-component order of what changed', () => {
+  const lamp = { name: 'DeskLamp', component: 'desk-lamp', power_w: 60, mass_kg: 2.5 };
+  assert.deepEqual(figureValues(lamp), { power_w: '60', mass_kg: '2.5', flux_lm: '' });
+  assert.deepEqual(figureValues(null), { power_w: '', mass_kg: '', flux_lm: '' });
+  assert.deepEqual(figuresOrder('DeskLamp', lamp, { power_w: '300', mass_kg: '2.5', flux_lm: '' }), { order: { type: 'set-component', object: 'DeskLamp', power_w: 300 } });
+  assert.deepEqual(figuresOrder('DeskLamp', lamp, { power_w: '60', mass_kg: '2,75', flux_lm: '800' }), { order: { type: 'set-component', object: 'DeskLamp', mass_kg: 2.75, flux_lm: 800 } });
+  assert.deepEqual(figuresOrder('DeskLamp', lamp, { power_w: '60', mass_kg: '2.5', flux_lm: '' }), { none: true });
+  assert.match(figuresOrder('DeskLamp', lamp, { power_w: '-1', mass_kg: '', flux_lm: '' }).error, /power is not a non-negative number: '-1' \(W\)/);
+  assert.match(figuresOrder('DeskLamp', lamp, { power_w: '1e999', mass_kg: '', flux_lm: '' }).error, /power/);
+  assert.match(figuresOrder('DeskLamp', lamp, { power_w: '60', mass_kg: 'heavy', flux_lm: '' }).error, /mass is not/);
 });

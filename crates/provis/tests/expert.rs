@@ -383,3 +383,49 @@ async fn a_projects_own_rules_are_set_live_kept_and_survive_a_restart() {
     drop(ana);
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lamps_new_power_turns_the_budget_red_and_its_undo_back() {
+    let dir = TempDir::new("expert-figures");
+    let data = dir.0.join("data");
+    let mut store = provis::store::Store::open(&data).expect("store");
+    let (_, ana_token) = store.add_user("Ana", Role::Designer).expect("Ana");
+    let (_, pia_token) = store.add_user("Pia", Role::Participant).expect("Pia");
+    drop(store);
+    let server = serve(&data).await;
+    let addr = server.local_addr();
+    let (mut ana, welcome) = WsClient::join_with_token(addr, "Ana", "designer", &ana_token)
+        .await
+        .expect("Ana joins");
+    let lamp = welcome["snapshot"]["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["name"] == "Lamp")
+        .expect("the lamp")
+        .clone();
+    assert_eq!(
+        lamp["power_w"], 100.0,
+        "the snapshot carries the figures: {lamp}"
+    );
+    let (mut pia, _) = WsClient::join_with_token(addr, "Pia", "participant", &pia_token)
+        .await
+        .expect("Pia joins");
+    let power = |w: f32| json!({"type": "set-component", "object": "Lamp", "power_w": w});
+    pia.order(1, power(300.0)).await.expect("sent");
+    let refused = pia.recv_type("error", WAIT).await.expect("refused");
+    assert_eq!(refused["code"], "forbidden", "{refused}");
+    let red = applied(&mut ana, 2, power(300.0)).await;
+    let (m, _) = report_at(&mut pia, red).await;
+    let over = findings(&m, "power-budget");
+    assert_eq!(over.len(), 1, "{m}");
+    assert_eq!(
+        (over[0]["value"].as_f64(), over[0]["limit"].as_f64()),
+        (Some(300.0), Some(200.0))
+    );
+    let back = applied(&mut ana, 3, json!({"type": "undo"})).await;
+    let (m, _) = report_at(&mut pia, back).await;
+    assert!(passed(&m, "power-budget"), "{m}");
+    drop((ana, pia));
+    server.stop().await;
+}
