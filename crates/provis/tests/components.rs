@@ -156,6 +156,12 @@ async fn the_bundled_library_is_placed_listed_and_documented() {
         .contains("default-src 'none'"));
     assert!(body(&page).contains("<title>Interior door set"), "{page}");
     assert!(body(&page).contains("<h1>"), "{page}");
+    // R12: the page leads to the viewer opened on the component (the project's base is
+    // three levels up from `docs/component/ID/`).
+    assert!(
+        body(&page).contains("<a href=\"../../../#component=door-900\" target=\"_top\">"),
+        "{page}"
+    );
     let redirect = http("GET", &format!("{base}/docs/component/door-900"), &[], "").await;
     assert_eq!(status(&redirect), 308, "{redirect}");
     assert_eq!(header(&redirect, "location"), Some("door-900/"));

@@ -240,7 +240,8 @@ fn page(c: &Component, markdown: &str) -> String {
     format!(
         "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
          <title>{name}</title><style>{STYLE}</style></head><body>\
-         <p class=\"facts\"><code>{id}</code> · {mass} kg · {power} W{light} · anchors: {anchors}</p>\
+         <p class=\"facts\"><code>{id}</code> · {mass} kg · {power} W{light} · anchors: {anchors} · \
+         <a href=\"../../../#component={id}\" target=\"_top\">open in the viewer</a></p>\
          {body}</body></html>\n",
         name = escape(&c.name),
         id = escape(&c.id),
