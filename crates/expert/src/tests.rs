@@ -432,21 +432,9 @@ fn example(name: &str) -> Scene {
     scene::vrml::from_world(&world, None, &Default::default()).unwrap()
 }
 
-/// A small deterministic generator (xorshift64*).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    /// Uniform in [-1, 1).
-    fn signed(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-    }
+/// Uniform in [-1, 1).
+fn signed(rng: &mut fastrand::Rng) -> f32 {
+    rng.f32() * 2.0 - 1.0
 }
 
 /// Property: after any sequence of moves (of furniture, of parts of it, of structure; small
@@ -477,16 +465,17 @@ fn a_checker_after_random_moves_reports_what_a_full_check_does() {
             checker.check(&s, &BTreeMap::new(), &rules),
             check(&s, &rules)
         );
-        let mut rng = Rng(seed);
+        let mut rng = fastrand::Rng::with_seed(seed);
         let mut findings_seen = 0;
         for step in 0..40 {
-            let name = &names[(rng.next() % names.len() as u64) as usize];
+            let name = &names[rng.usize(..names.len())];
             let id = s.find(name).unwrap();
             let mut t = s.get(id).unwrap().transform;
-            let reach = if rng.next() % 3 == 0 { 1.0 } else { 0.03 };
-            t.translation += glam::Vec3::new(rng.signed(), rng.signed(), rng.signed()) * reach;
-            if rng.next() % 4 == 0 {
-                t.rotation = glam::Quat::from_rotation_y(rng.signed() * 3.0) * t.rotation;
+            let reach = if rng.u32(..3) == 0 { 1.0 } else { 0.03 };
+            t.translation +=
+                glam::Vec3::new(signed(&mut rng), signed(&mut rng), signed(&mut rng)) * reach;
+            if rng.u32(..4) == 0 {
+                t.rotation = glam::Quat::from_rotation_y(signed(&mut rng) * 3.0) * t.rotation;
             }
             s.apply(&[scene::Modification::SetTransform {
                 object: name.clone(),

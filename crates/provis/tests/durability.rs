@@ -31,23 +31,6 @@ DEF Chair2 Transform { children [ Shape { geometry Box { size 0.4 0.4 0.4 } } ] 
 
 const CLIENTS: usize = 3;
 
-/// A small deterministic generator (xorshift64*), seeded per run and printed, so a failure
-/// can be replayed with `PROVIS_KILL_SEED`.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
-
 /// A data folder under the system's temporary folder, removed at the end.
 struct TempDir(PathBuf);
 
@@ -99,7 +82,7 @@ fn start(scene: &Path, data: &Path) -> (Child, SocketAddr) {
 /// copied with the WAL torn at a random byte after its last commit (the tail a power cut
 /// may lose: synchronous=FULL made the rest durable),
 /// and the copy must open and load: SQLite recovers the last whole transaction.
-fn torn_copy(pid: u32, data: &Path, copy: &Path, rng: &mut Rng, cycle: usize, seed: u64) {
+fn torn_copy(pid: u32, data: &Path, copy: &Path, rng: &mut fastrand::Rng, cycle: usize, seed: u64) {
     let signal = |sig: &str| {
         let ok = Command::new("kill")
             .args([sig, &pid.to_string()])
@@ -117,7 +100,7 @@ fn torn_copy(pid: u32, data: &Path, copy: &Path, rng: &mut Rng, cycle: usize, se
     // What fsync made durable ends with the last commit frame; a power cut loses at most
     // what follows it.
     let durable = last_commit_end(&wal);
-    let cut = durable + rng.below((wal.len() - durable) as u64 + 1) as usize;
+    let cut = durable + rng.usize(..=wal.len() - durable);
     std::fs::write(copy.join(format!("{file}-wal")), &wal[..cut]).expect("torn WAL");
     let store = provis::store::Store::open(copy)
         .unwrap_or_else(|e| panic!("cycle {cycle}: a torn copy does not open: {e} [seed {seed}]"));
@@ -176,7 +159,7 @@ async fn client(addr: SocketAddr, i: usize, cycle: usize, seed: u64, token: Stri
     else {
         return script;
     };
-    let mut rng = Rng(seed | 1);
+    let mut rng = fastrand::Rng::with_seed(seed);
     for k in 1u64.. {
         let (order, what) = match k % 4 {
             0 => {
@@ -193,7 +176,7 @@ async fn client(addr: SocketAddr, i: usize, cycle: usize, seed: u64, token: Stri
                 None,
             ),
             _ => {
-                let x = (cycle as f64) + (k as f64) * 1e-3 + (rng.below(1000) as f64) * 1e-7;
+                let x = (cycle as f64) + (k as f64) * 1e-3 + (rng.u64(..1000) as f64) * 1e-7;
                 let x = (x * 1e6).round() / 1e6;
                 script.pending_x = Some(x);
                 (
@@ -277,7 +260,7 @@ async fn accepted_orders_survive_kill_9() {
                 .map_or(7, |d| d.as_nanos() as u64)
         });
     eprintln!("kill -9 test: {cycles} cycles, PROVIS_KILL_SEED={seed}");
-    let mut rng = Rng(seed | 1);
+    let mut rng = fastrand::Rng::with_seed(seed);
     let dir = TempDir(std::env::temp_dir().join(format!("provis-kill-{}", std::process::id())));
     let _ = std::fs::remove_dir_all(&dir.0);
     std::fs::create_dir_all(&dir.0).expect("temp dir");
@@ -378,9 +361,9 @@ async fn accepted_orders_survive_kill_9() {
 
         // A stream of orders, killed at a random moment.
         let tasks: Vec<_> = (0..CLIENTS)
-            .map(|i| tokio::spawn(client(addr, i, cycle + 1, rng.next(), tokens[i].clone())))
+            .map(|i| tokio::spawn(client(addr, i, cycle + 1, rng.u64(..), tokens[i].clone())))
             .collect();
-        tokio::time::sleep(Duration::from_millis(20 + rng.below(400))).await;
+        tokio::time::sleep(Duration::from_millis(20 + rng.u64(..400))).await;
         if cycle % 5 == 4 {
             torn_copy(
                 child.id(),

@@ -61,19 +61,7 @@ fn solve_lighting(
     options.init_threads()?;
     let input = radiosity::from_scene(scene);
     let mut solver = solve::new_solver(&input, options.settings(), path)?;
-    let pb = solve::progress(quiet);
-    let o = solve::solve(&mut solver, &radiosity::Until::converged(), |r| {
-        pb.set_message(solve::progress_message(r))
-    });
-    pb.finish_and_clear();
-    if !o.converged {
-        eprintln!(
-            "warning: the lighting did not converge (residual {:.2e} after {} iterations): {}",
-            o.residual,
-            o.iterations,
-            o.why_not_converged()
-        );
-    }
+    solve::solve_showing(&mut solver, &radiosity::Until::converged(), quiet, true);
     Ok(Solved(solver))
 }
 

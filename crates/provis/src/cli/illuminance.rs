@@ -150,24 +150,11 @@ pub fn run(args: &IlluminanceArgs) -> anyhow::Result<ExitCode> {
         Some(path) => solve::read_solution(path, scene_path, &input)?,
         None => {
             let mut s = solve::new_solver(&input, args.solve.settings(), scene_path)?;
-            let pb = solve::progress(json);
             let until = radiosity::Until {
                 budget: args.budget.budget.map(|b| b.0),
                 max_iterations: None,
             };
-            let o = solve::solve(&mut s, &until, |r| {
-                pb.set_message(solve::progress_message(r))
-            });
-            pb.finish_and_clear();
-            if !o.converged && !json {
-                eprintln!(
-                    "warning: the solution did not converge (residual {:.2e} after {} iterations): {}",
-                    o.residual,
-                    o.iterations,
-                    o.why_not_converged()
-                );
-            }
-            outcome = Some(o);
+            outcome = Some(solve::solve_showing(&mut s, &until, json, !json));
             s
         }
     };

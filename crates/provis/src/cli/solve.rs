@@ -88,6 +88,29 @@ pub fn solve(
     }
 }
 
+/// [`solve`] as the commands that need a solution on the way show it: a progress bar on
+/// standard error (unless `hide_bar`), then, when `warn`, a warning there if it did not
+/// converge (its residual, its iterations and why).
+pub fn solve_showing(
+    solver: &mut radiosity::Solver,
+    until: &radiosity::Until,
+    hide_bar: bool,
+    warn: bool,
+) -> Outcome {
+    let pb = progress(hide_bar);
+    let o = solve(solver, until, |r| pb.set_message(progress_message(r)));
+    pb.finish_and_clear();
+    if warn && !o.converged {
+        eprintln!(
+            "warning: the solution did not converge (residual {:.2e} after {} iterations): {}",
+            o.residual,
+            o.iterations,
+            o.why_not_converged()
+        );
+    }
+    o
+}
+
 /// A progress bar on standard error (hidden when it is not a terminal or `hidden`).
 pub fn progress(hidden: bool) -> indicatif::ProgressBar {
     if hidden || !std::io::stderr().is_terminal() {

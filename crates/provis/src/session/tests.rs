@@ -1066,26 +1066,6 @@ fn orders_and_events_are_serialisable() {
     );
 }
 
-/// xorshift64*: a deterministic generator for the random-session test.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-
-    fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
-        &items[self.below(items.len() as u64) as usize]
-    }
-}
-
 fn related(s: &Scene, a: &str, b: &str) -> bool {
     let (Some(a), Some(b)) = (s.find(a), s.find(b)) else {
         return false;
@@ -1152,7 +1132,7 @@ fn random_sessions_keep_their_invariants() {
     let roles = Role::ALL;
     let (mut acquired, mut leased, mut expired) = (0, 0, 0);
     for seed in 1..=12u64 {
-        let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng = fastrand::Rng::with_seed(seed);
         let config = SessionConfig {
             lease_timeout: 800,
             max_users: 5,
@@ -1176,34 +1156,34 @@ fn random_sessions_keep_their_invariants() {
         let mut now = 0u64;
         let (mut accepted, mut refused) = (0, 0);
         for _ in 0..300 {
-            now += rng.below(150);
+            now += rng.u64(..150);
             let at_ = Millis(now);
             let scene_before = s.scene().clone();
             let revision_before = s.revision();
-            let dice = rng.below(100);
+            let dice = rng.u64(..100);
             let result: Result<Vec<Event>, Reject> = if users.is_empty() || dice < 6 {
-                let role = *rng.pick(&roles);
-                let name = *rng.pick(&["Ana", "Bob", "Cy", "Dee"]);
+                let role = roles[rng.usize(..roles.len())];
+                let name = ["Ana", "Bob", "Cy", "Dee"][rng.usize(..4)];
                 s.join(name, role, at_).map(|(id, events)| {
                     users.push(id);
                     events
                 })
             } else if dice < 9 {
-                let k = rng.below(users.len() as u64) as usize;
+                let k = rng.usize(..users.len());
                 let id = users.swap_remove(k);
                 Ok(s.leave(id, at_))
             } else if dice < 14 {
                 Ok(s.tick(at_))
             } else {
                 // Sometimes a user who has left (or been kicked).
-                let user = if rng.below(20) == 0 {
-                    UserId(rng.below(40))
+                let user = if rng.u64(..20) == 0 {
+                    UserId(rng.u64(..40))
                 } else {
-                    *rng.pick(&users)
+                    users[rng.usize(..users.len())]
                 };
-                let object = rng.pick(&objects).to_string();
-                let x = rng.below(5) as f32 - 2.0;
-                let order = match rng.below(14) {
+                let object = objects[rng.usize(..objects.len())].to_string();
+                let x = rng.u64(..5) as f32 - 2.0;
+                let order = match rng.u64(..14) {
                     0..=3 => mv(&object, x),
                     4 | 5 => acquire(&object),
                     6 => Order::Release { object },
@@ -1214,7 +1194,7 @@ fn random_sessions_keep_their_invariants() {
                     9 => Order::SetLight {
                         object,
                         patch: LightPatch {
-                            on: Some(rng.below(2) == 0),
+                            on: Some(rng.bool()),
                             ..Default::default()
                         },
                     },
@@ -1232,7 +1212,7 @@ fn random_sessions_keep_their_invariants() {
                         transform: Transform::IDENTITY,
                     },
                     12 => {
-                        if rng.below(4) == 0 {
+                        if rng.u64(..4) == 0 {
                             Order::Remove { object }
                         } else {
                             Order::Edit {
@@ -1243,11 +1223,11 @@ fn random_sessions_keep_their_invariants() {
                         }
                     }
                     _ => {
-                        let target = *rng.pick(&users);
-                        if rng.below(2) == 0 {
+                        let target = users[rng.usize(..users.len())];
+                        if rng.bool() {
                             Order::SetRole {
                                 user: target,
-                                role: *rng.pick(&roles),
+                                role: roles[rng.usize(..roles.len())],
                             }
                         } else {
                             Order::Kick { user: target }
