@@ -11,10 +11,13 @@
 //   attach CHILD.ANCHOR to PARENT.ANCHOR
 //   detach NAME                      its link removed, under the room (detach)
 //   set NAME power|mass|flux VALUE   a component's declared W, kg or lm (set-component)
+//   duplicate NAME [by DX DY DZ]     a copy beside it (default 0.5 m along +X)
+//   group NAME... as NEW             siblings gathered under a new group NEW
+//   ungroup NAME                     a plain group dissolved, its parts where they are
 // `parseCommand` is pure: a line and what the scene holds in, a command or an error out.
 
 /** The verbs, in the order completion offers them. */
-export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set'];
+export const VERBS = ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set', 'duplicate', 'group', 'ungroup'];
 
 /** The figures `set` changes: the word → the `set-component` field (and its unit). */
 export const FIGURES = { power: ['power_w', 'W'], mass: ['mass_kg', 'kg'], flux: ['flux_lm', 'lm'] };
@@ -30,6 +33,9 @@ const USAGE = {
   attach: 'attach CHILD.ANCHOR to PARENT.ANCHOR',
   detach: 'detach NAME',
   set: 'set NAME power|mass|flux VALUE',
+  duplicate: 'duplicate NAME [by DX DY DZ]',
+  group: 'group NAME... as NEW',
+  ungroup: 'ungroup NAME',
 };
 
 const NUMBER = /^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$/;
@@ -75,9 +81,10 @@ function anchorRef(text, objects, anchors, role) {
 /**
  * Parses one command line. Returns `{ok: true, command}` or `{ok: false, error}`, the error a
  * sentence for the user. A command is either a session order ready to send (`{order}`: delete,
- * undo, redo, open, attach) or an action for the Constructeur to resolve against the view:
- * `{action: 'place', component, on, x, z}`, `{action: 'move-by', object, delta}`,
- * `{action: 'move-to', object, to}`, `{action: 'rotate', object, degrees}`.
+ * undo, redo, open, attach, detach, set, group, ungroup) or an action for the Constructeur to
+ * resolve against the view: `{action: 'place', component, on, x, z}`, `{action: 'move-by',
+ * object, delta}`, `{action: 'move-to', object, to}`, `{action: 'rotate', object, degrees}`,
+ * `{action: 'duplicate', object, delta}`.
  * @param {string} line
  * @param {CommandContext} ctx
  */
@@ -100,12 +107,37 @@ export function parseCommand(line, ctx) {
       if (args.length) return fail(usage);
       return { ok: true, command: { order: { type: v } } };
     case 'delete':
-    case 'detach': {
+    case 'detach':
+    case 'ungroup': {
       if (args.length !== 1) return fail(usage);
       const e = object(args[0]);
       if (e) return fail(e);
-      const type = v === 'delete' ? 'remove' : 'detach';
+      const type = v === 'delete' ? 'remove' : v;
       return { ok: true, command: { order: { type, object: args[0] } } };
+    }
+    case 'duplicate': {
+      if (args.length !== 1 && (args.length !== 5 || args[1].toLowerCase() !== 'by')) return fail(usage);
+      const e = object(args[0]);
+      if (e) return fail(e);
+      let delta = [0.5, 0, 0];
+      if (args.length === 5) {
+        const n = numbers(args.slice(2), 'DX DY DZ');
+        if (n.error) return fail(n.error);
+        delta = n.values;
+      }
+      return { ok: true, command: { action: 'duplicate', object: args[0], delta } };
+    }
+    case 'group': {
+      const as = args.findIndex((a) => a.toLowerCase() === 'as');
+      if (as < 1 || as !== args.length - 2) return fail(usage);
+      const names = args.slice(0, as);
+      for (const n of names) {
+        const e = object(n);
+        if (e) return fail(e);
+      }
+      const name = args[as + 1];
+      if (objects.has(name)) return fail(`an object named '${name}' exists already`);
+      return { ok: true, command: { order: { type: 'group', objects: names, name } } };
     }
     case 'place': {
       if (args.length !== 7 || args[1].toLowerCase() !== 'on' || args[3].toLowerCase() !== 'at') return fail(usage);
@@ -195,8 +227,13 @@ function candidates(before, word, ctx) {
     case 'rotate':
     case 'delete':
     case 'detach':
+    case 'ungroup':
     case 'open':
       return { words: i === 1 ? objects : [] };
+    case 'duplicate':
+      return { words: i === 1 ? objects : i === 2 ? ['by'] : [] };
+    case 'group':
+      return { words: before.some((w, k) => k > 0 && w.toLowerCase() === 'as') ? [] : i > 1 ? [...objects, 'as'] : objects };
     case 'set':
       return { words: i === 1 ? objects : i === 2 ? Object.keys(FIGURES) : [] };
     case 'attach':

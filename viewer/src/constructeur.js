@@ -397,6 +397,25 @@ export class Constructeur {
     return this.moveTo(name, p, deg);
   }
 
+  /**
+   * Duplicates `name` with its subtree (`duplicate`), the copy's pivot `delta` ([dx, dy, dz]
+   * world metres; default 0.5 m along +X) from the original's, same orientation: one order,
+   * one undo. Resolves with the accepted reply; a refusal is toasted and rejects.
+   */
+  async duplicate(name, delta = [0.5, 0, 0]) {
+    const current = this.world.transformOf(name);
+    const p = this.pivotOf(name);
+    if (!current || !p) return this.refuse(`no object '${name}'`);
+    const to = [p[0] + delta[0], p[1] + delta[1], p[2] + delta[2]];
+    const { translation, rotation } = movedTransform(current, to, 0, this.parentFrame(name));
+    try {
+      return await this.session.order({ type: 'duplicate', object: name, transform: { ...current, translation, rotation } });
+    } catch (e) {
+      this.toast(`cannot duplicate ${name}: ${e.reason || e.message}`);
+      throw e;
+    }
+  }
+
   /** Sets `name`'s pivot at world `to` and its world yaw to `yawDeg` (the object panel's fields). */
   setPlacement(name, to, yawDeg) {
     const yaw = this.yawOf(name);

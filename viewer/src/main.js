@@ -216,6 +216,8 @@ async function runCommand(command) {
       return constructeur.moveTo(command.object, command.to);
     case 'rotate':
       return constructeur.rotateBy(command.object, command.degrees);
+    case 'duplicate':
+      return constructeur.duplicate(command.object, command.delta);
     default:
       throw new OrderError('invalid', `unknown command ${JSON.stringify(command)}`);
   }
@@ -659,6 +661,12 @@ window.addEventListener('keydown', (e) => {
     e.preventDefault();
     // Not in the middle of a drag: the undo would race the drag's own moves.
     if (!drag.gizmo.dragging) undoRedo(action).catch(() => {});
+    return;
+  }
+  // Ctrl+D (⌘D): duplicate the selected object beside it.
+  if (e.code === 'KeyD' && (isMac ? e.metaKey : e.ctrlKey) && !e.altKey && !e.shiftKey && !isTyping(e)) {
+    e.preventDefault();
+    if (selection.selected && !drag.gizmo.dragging) constructeur.duplicate(selection.selected).catch(() => {});
     return;
   }
   if (isTyping(e) || e.ctrlKey || e.metaKey || e.altKey) return;

@@ -1440,7 +1440,11 @@ test('the command line: every verb parses to an order or a placement/move to res
   assert.deepEqual(ok('set DeskLamp power 300'), { order: { type: 'set-component', object: 'DeskLamp', power_w: 300 } });
   assert.deepEqual(ok('set Desk1 MASS 31.5'), { order: { type: 'set-component', object: 'Desk1', mass_kg: 31.5 } });
   assert.deepEqual(ok('set floor-lamp flux 3500'), { order: { type: 'set-component', object: 'floor-lamp', flux_lm: 3500 } });
-  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set']);
+  assert.deepEqual(ok('duplicate Chair1'), { action: 'duplicate', object: 'Chair1', delta: [0.5, 0, 0] });
+  assert.deepEqual(ok('duplicate Chair1 by 0 0 -1.2'), { action: 'duplicate', object: 'Chair1', delta: [0, 0, -1.2] });
+  assert.deepEqual(ok('group Chair1 Chair2 as Chairs'), { order: { type: 'group', objects: ['Chair1', 'Chair2'], name: 'Chairs' } });
+  assert.deepEqual(ok('ungroup Desk1'), { order: { type: 'ungroup', object: 'Desk1' } });
+  assert.deepEqual(VERBS, ['place', 'move', 'rotate', 'delete', 'undo', 'redo', 'open', 'attach', 'detach', 'set', 'duplicate', 'group', 'ungroup']);
 });
 
 test('the command line: bad numbers, unknown names and wrong shapes are errors, not orders', () => {
@@ -1474,6 +1478,13 @@ test('the command line: bad numbers, unknown names and wrong shapes are errors, 
   assert.match(err('set DeskLamp colour 5'), /'colour' is not a figure/);
   assert.match(err('set DeskLamp power'), /usage: set NAME power\|mass\|flux VALUE/);
   assert.match(err('set Lampe power 5'), /no object 'Lampe'/);
+  assert.match(err('duplicate Chair1 by 1 0'), /usage: duplicate NAME \[by DX DY DZ\]/);
+  assert.match(err('duplicate Chair9'), /no object 'Chair9'/);
+  assert.match(err('group Chair1 Chair2'), /usage: group NAME\.\.\. as NEW/);
+  assert.match(err('group as Chairs'), /usage: group/);
+  assert.match(err('group Chair1 Sofa as Chairs'), /no object 'Sofa'/);
+  assert.match(err('group Chair1 Chair2 as Door'), /'Door' exists already/);
+  assert.match(err('ungroup'), /usage: ungroup NAME/);
   assert.match(err('attach floor-lamp to Desk1.top'), /CHILD.ANCHOR must be OBJECT.ANCHOR/);
   assert.match(err('attach floor-lamp.base to Desk1.'), /PARENT.ANCHOR must be OBJECT.ANCHOR/);
   assert.match(err('attach floor-lamp.foot to Desk1.top'), /floor-lamp has no anchor 'foot' \(anchors: base, socket\)/);

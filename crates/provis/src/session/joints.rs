@@ -108,7 +108,7 @@ impl Session {
         }
     }
 
-    fn name_of(&self, id: ObjectId) -> String {
+    pub(super) fn name_of(&self, id: ObjectId) -> String {
         self.scene.get(id).map_or(String::new(), |o| o.name.clone())
     }
 

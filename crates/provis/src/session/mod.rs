@@ -44,6 +44,7 @@
 //! - A user holds at most [`SessionConfig::max_leases_per_user`] leases.
 
 #[doc(hidden)]
+mod assembly;
 pub mod drive;
 mod event;
 mod joints;
@@ -958,6 +959,34 @@ impl Session {
                 let batch = self.set_component(&avatar, object, [mass_kg, power_w, flux_lm])?;
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
             }
+            Order::Duplicate {
+                object,
+                name,
+                transform,
+            } => {
+                let (batch, copy) = self.duplicate(&avatar, &object, name, transform)?;
+                let mut events = self.apply_batch(&avatar, verb, batch, History::New, now)?;
+                // The copy is protected as the original is.
+                if let Some(profile) = self.profiles.get(&object).cloned() {
+                    self.profiles.insert(copy.clone(), profile.clone());
+                    events.push(self.event(
+                        now,
+                        EventBody::Protected {
+                            object: copy,
+                            profile: Some(profile),
+                        },
+                    ));
+                }
+                events
+            }
+            Order::Group { objects, name } => {
+                let batch = self.group(&avatar, &objects, &name)?;
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
+            Order::Ungroup { object } => {
+                let batch = self.ungroup(&avatar, &object)?;
+                self.apply_batch(&avatar, verb, batch, History::New, now)?
+            }
             Order::SetMaterial { target, patch } => {
                 let batch = vec![Modification::SetMaterial { target, patch }];
                 self.apply_batch(&avatar, verb, batch, History::New, now)?
@@ -1170,7 +1199,14 @@ impl Session {
     }
 
     /// Checks one modification against the user's rights and the leases.
-    fn check(&self, avatar: &Avatar, m: &Modification, now: Millis) -> Result<(), Reject> {
+    /// `adding`: the names of the objects the batch adds before `m`.
+    fn check(
+        &self,
+        avatar: &Avatar,
+        m: &Modification,
+        adding: &HashSet<String>,
+        now: Millis,
+    ) -> Result<(), Reject> {
         match m {
             // A joint's data goes with the part's pose: a move.
             Modification::SetTransform { object, .. } | Modification::SetJoint { object, .. } => {
@@ -1237,6 +1273,11 @@ impl Session {
                 // move too (its profile and leases), as must what it leaves (the lease on
                 // an ancestor covers it).
                 let id = self.lookup_as(avatar, object)?;
+                if adding.contains(parent) {
+                    // Under an object this batch adds (checked as an addition): no
+                    // profile or lease of its own yet.
+                    return self.check_move(avatar, id, now);
+                }
                 let to = self.lookup_as(avatar, parent)?;
                 self.check_move(avatar, id, now)?;
                 self.check_profile(avatar, to, Action::Move)?;
@@ -1367,8 +1408,19 @@ impl Session {
         if batch.is_empty() {
             return Err(invalid("the order changes nothing"));
         }
+        // Objects added earlier in the batch may receive others (a `group`: the new group,
+        // then the objects moved under it).
+        let mut adding: HashSet<String> = HashSet::new();
         for m in &batch {
-            self.check(avatar, m, now)?;
+            self.check(avatar, m, &adding, now)?;
+            if let Modification::AddSubtree { subtree, .. } = m {
+                adding.extend(
+                    subtree
+                        .objects()
+                        .filter(|(id, _)| *id != subtree.root)
+                        .map(|(_, o)| o.name.clone()),
+                );
+            }
         }
         let inverse = self.scene.inverse(&batch);
         // Names of what will be removed, while they still exist.
@@ -1605,19 +1657,52 @@ impl Session {
         let Some(group) = group else {
             return Err(invalid("cannot build the component's group"));
         };
-        let Some(froot) = fragment.get(fragment.root) else {
+        if fragment.get(fragment.root).is_none() {
             return Err(invalid(format!("component '{component}' has no root")));
+        }
+        self.copy_renamed(fragment, &mut out, group, None, &mut taken)?;
+        Ok(Modification::AddSubtree {
+            parent: parent.to_string(),
+            subtree: Box::new(out),
+        })
+    }
+
+    /// Copies the children of `fragment`'s root, with their subtrees, under `under` in
+    /// `out`, every copy named afresh (unused in the scene and in `taken`; the first
+    /// top-level copy `first` when given, already checked free): the ids of the top-level
+    /// copies. Inactive levels stay inactive; materials are `out`'s by index (copied first).
+    pub(crate) fn copy_renamed(
+        &self,
+        fragment: &Scene,
+        out: &mut Scene,
+        under: ObjectId,
+        first: Option<String>,
+        taken: &mut HashSet<String>,
+    ) -> Result<Vec<ObjectId>, Reject> {
+        let Some(froot) = fragment.get(fragment.root) else {
+            return Ok(Vec::new());
         };
+        let mut first = first;
+        let mut tops = Vec::new();
         let mut stack: Vec<(ObjectId, ObjectId)> =
-            froot.children.iter().rev().map(|&c| (c, group)).collect();
+            froot.children.iter().rev().map(|&c| (c, under)).collect();
         while let Some((fid, new_parent)) = stack.pop() {
             let Some(o) = fragment.get(fid) else { continue };
             let mut copy = o.clone();
-            copy.name = fresh(&o.name, &self.scene, &mut taken);
+            copy.name = match (new_parent == under, first.take()) {
+                (true, Some(name)) => name,
+                (_, unused) => {
+                    first = unused;
+                    fresh(&o.name, &self.scene, taken)
+                }
+            };
             copy.children.clear();
             let Some(id) = out.insert(new_parent, copy) else {
                 return Err(invalid(format!("cannot copy '{}'", o.name)));
             };
+            if new_parent == under {
+                tops.push(id);
+            }
             if fragment.inactive.contains(&fid) {
                 out.set_active(id, false);
             }
@@ -1625,10 +1710,7 @@ impl Session {
                 stack.push((c, id));
             }
         }
-        Ok(Modification::AddSubtree {
-            parent: parent.to_string(),
-            subtree: Box::new(out),
-        })
+        Ok(tops)
     }
 
     /// What reading a user's modification tree needs, taken under the session's lock:

@@ -69,6 +69,32 @@ pub enum Order {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         flux_lm: Option<f32>,
     },
+    /// Copies an object with its subtree as a new sibling (fresh names: `Chair_2`, …;
+    /// the top one `name` when given), at `transform` (default: the original's), with the
+    /// original's protection profile.
+    Duplicate {
+        /// The object copied.
+        object: String,
+        /// The copy's name (default: the original's made unique).
+        #[serde(default)]
+        name: Option<String>,
+        /// The copy's transform in the parent's frame (default: the original's).
+        #[serde(default)]
+        transform: Option<Transform>,
+    },
+    /// Gathers sibling objects under a new group `name` (their world poses kept).
+    Group {
+        /// The objects, all children of one parent.
+        objects: Vec<String>,
+        /// The new group's name.
+        name: String,
+    },
+    /// Dissolves a plain group: its children go under its parent, their world poses
+    /// kept, and it is removed.
+    Ungroup {
+        /// The group.
+        object: String,
+    },
     /// Changes a material, by material name or by shape-object name.
     SetMaterial {
         /// Material or shape-object name.
@@ -178,6 +204,9 @@ impl Order {
             Order::Detach { .. } => "detach",
             Order::SetJoint { .. } => "set-joint",
             Order::SetComponent { .. } => "set-component",
+            Order::Duplicate { .. } => "duplicate",
+            Order::Group { .. } => "group",
+            Order::Ungroup { .. } => "ungroup",
             Order::SetMaterial { .. } => "set-material",
             Order::SetLight { .. } => "set-light",
             Order::AddComponent { .. } => "add-component",

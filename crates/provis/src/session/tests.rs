@@ -1004,6 +1004,159 @@ fn a_designer_changes_a_components_figures_and_undoes_it() {
     );
 }
 
+fn parent_of(s: &Session, name: &str) -> String {
+    let id = s.scene().find(name).unwrap();
+    let p = s.scene().get(id).unwrap().parent.unwrap();
+    s.scene().get(p).unwrap().name.clone()
+}
+
+fn world_of(s: &Session, name: &str) -> glam::Mat4 {
+    s.scene().world_transform(s.scene().find(name).unwrap())
+}
+
+#[test]
+fn duplicate_copies_a_subtree_with_fresh_names_and_undo_removes_it() {
+    let mut c = cast();
+    let dup = |object: &str, name: Option<&str>| Order::Duplicate {
+        object: object.into(),
+        name: name.map(String::from),
+        transform: Some(at(-1.0, 0.0, 0.5)),
+    };
+    assert_eq!(
+        code(c.s.submit(c.ana, dup("Chair", None), t(1))),
+        ErrorCode::Forbidden
+    );
+    let ok = c.s.submit(c.designer, dup("Table", None), t(1)).unwrap();
+    let EventBody::Applied { verb, changes, .. } = &ok.events[0].body else {
+        panic!("{:?}", ok.events)
+    };
+    assert_eq!(verb, "duplicate");
+    assert_eq!(
+        changes.added,
+        ["Table_2", "TableTop_2", "DeskLamp_2", "Bulb_2"]
+    );
+    assert_eq!(parent_of(&c.s, "Table_2"), "Room");
+    assert_eq!(translation(&c.s, "Table_2"), Vec3::new(-1.0, 0.0, 0.5));
+    assert_eq!(translation(&c.s, "Table"), Vec3::ZERO, "the original stays");
+    // The copy's material is the original's (a copy of it), its light a light.
+    let lamp = c.s.scene().find("Bulb_2").unwrap();
+    assert!(matches!(
+        c.s.scene().get(lamp).unwrap().kind,
+        scene::ObjectKind::Light(_)
+    ));
+    // A name of one's own, if free and valid.
+    c.s.submit(c.designer, dup("Chair", Some("Stool")), t(2))
+        .unwrap();
+    assert_eq!(parent_of(&c.s, "Stool"), "Room");
+    for bad in ["Chair", "two words", ""] {
+        assert_eq!(
+            code(c.s.submit(c.designer, dup("Chair", Some(bad)), t(3))),
+            ErrorCode::Invalid,
+            "{bad:?}"
+        );
+    }
+    assert_eq!(
+        code(c.s.submit(c.designer, dup("Attic", None), t(3))),
+        ErrorCode::UnknownObject
+    );
+    c.s.submit(c.designer, Order::Undo, t(4)).unwrap();
+    c.s.submit(c.designer, Order::Undo, t(5)).unwrap();
+    assert!(c.s.scene().find("Stool").is_none() && c.s.scene().find("Table_2").is_none());
+    assert!(c.s.scene().find("Bulb_2").is_none());
+}
+
+#[test]
+fn group_and_ungroup_keep_every_world_pose_and_undo_exactly() {
+    let mut c = cast();
+    c.s.submit(c.designer, mv("Table", 0.7), t(1)).unwrap();
+    let before: Vec<glam::Mat4> = ["Chair", "Table", "TableTop", "Bulb"]
+        .iter()
+        .map(|n| world_of(&c.s, n))
+        .collect();
+    let group = |objects: &[&str], name: &str| Order::Group {
+        objects: objects.iter().map(|s| s.to_string()).collect(),
+        name: name.into(),
+    };
+    assert_eq!(
+        code(c.s.submit(c.ana, group(&["Chair", "Table"], "Set"), t(2))),
+        ErrorCode::Forbidden
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, group(&["Chair", "TableTop"], "Set"), t(2))),
+        ErrorCode::Invalid,
+        "not siblings"
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, group(&["Chair", "Chair"], "Set"), t(2))),
+        ErrorCode::Invalid
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, group(&["Chair"], "Table"), t(2))),
+        ErrorCode::Invalid,
+        "name taken"
+    );
+    assert_eq!(
+        code(c.s.submit(c.designer, group(&[], "Set"), t(2))),
+        ErrorCode::Invalid
+    );
+    c.s.submit(c.designer, group(&["Chair", "Table"], "Set"), t(3))
+        .unwrap();
+    assert_eq!(
+        (parent_of(&c.s, "Chair"), parent_of(&c.s, "Table")),
+        ("Set".into(), "Set".into())
+    );
+    assert_eq!(parent_of(&c.s, "Set"), "Room");
+    let check = |s: &Session| {
+        for (n, m) in ["Chair", "Table", "TableTop", "Bulb"].iter().zip(&before) {
+            assert!(world_of(s, n).abs_diff_eq(*m, 1e-5), "{n} moved");
+        }
+    };
+    check(&c.s);
+    // The group moves its parts; ungrouped, they stay where the group took them.
+    c.s.submit(c.designer, mv("Set", 1.0), t(4)).unwrap();
+    let moved = world_of(&c.s, "TableTop");
+    c.s.submit(
+        c.designer,
+        Order::Ungroup {
+            object: "Set".into(),
+        },
+        t(5),
+    )
+    .unwrap();
+    assert!(c.s.scene().find("Set").is_none());
+    assert_eq!(parent_of(&c.s, "Table"), "Room");
+    assert!(world_of(&c.s, "TableTop").abs_diff_eq(moved, 1e-5));
+    // Undo: the group again, then where it was, then no group: as at the start.
+    for k in 6..9 {
+        c.s.submit(c.designer, Order::Undo, t(k)).unwrap();
+    }
+    assert!(c.s.scene().find("Set").is_none());
+    assert_eq!(parent_of(&c.s, "Chair"), "Room");
+    check(&c.s);
+    // What is more than a plain group is refused.
+    let ungroup = |object: &str| Order::Ungroup {
+        object: object.into(),
+    };
+    assert_eq!(
+        code(c.s.submit(c.designer, ungroup("TableTop"), t(9))),
+        ErrorCode::Invalid,
+        "a shape"
+    );
+    let figures = Order::SetComponent {
+        object: "Table".into(),
+        mass_kg: Some(20.0),
+        power_w: None,
+        flux_lm: None,
+    };
+    c.s.submit(c.designer, figures, t(9)).unwrap();
+    let r = c.s.submit(c.designer, ungroup("Table"), t(10)).unwrap_err();
+    assert!(r.reason.contains("component instance"), "{}", r.reason);
+    assert_eq!(
+        code(c.s.submit(c.ana, ungroup("Chair"), t(10))),
+        ErrorCode::Forbidden
+    );
+}
+
 #[test]
 fn designers_send_modification_trees_checked_change_by_change() {
     let mut c = cast();

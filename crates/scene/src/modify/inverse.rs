@@ -15,7 +15,7 @@
 //! The inverses come in reverse order. Whether an inverse still applies later (the object
 //! may have been removed since) is for [`Scene::apply`], which is transactional, to say.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use super::{LightPatch, MaterialPatch, Modification};
 use crate::model::*;
@@ -26,7 +26,7 @@ impl Scene {
     /// batch itself would be refused).
     pub fn inverse(&self, batch: &[Modification]) -> Vec<Modification> {
         let mut out = Vec::with_capacity(batch.len());
-        for m in batch.iter().rev() {
+        for (k, m) in batch.iter().enumerate().rev() {
             match m {
                 Modification::SetTransform { object, .. } => {
                     if let Some(o) = self.find(object).and_then(|id| self.get(id)) {
@@ -105,9 +105,18 @@ impl Scene {
                     else {
                         continue;
                     };
+                    // What the batch moved elsewhere before removing this (an ungroup:
+                    // its children go to its parent first) is not in it when it goes.
+                    let left: HashSet<ObjectId> = batch[..k]
+                        .iter()
+                        .filter_map(|m| match m {
+                            Modification::Reparent { object, .. } => self.find(object),
+                            _ => None,
+                        })
+                        .collect();
                     out.push(Modification::AddSubtree {
                         parent: parent.name.clone(),
-                        subtree: Box::new(self.fragment(id)),
+                        subtree: Box::new(self.fragment_without(id, &left)),
                     });
                 }
                 Modification::Reparent { object, .. } => {
@@ -162,6 +171,11 @@ impl Scene {
     /// A copy of the subtree of `id` as a scene fragment: a root holding the copy of `id`
     /// (names, transforms, inactive subtrees kept) and the materials its shapes use.
     pub fn fragment(&self, id: ObjectId) -> Scene {
+        self.fragment_without(id, &HashSet::new())
+    }
+
+    /// [`Scene::fragment`] without the subtrees of the objects in `left` (other than `id`).
+    pub fn fragment_without(&self, id: ObjectId, left: &HashSet<ObjectId>) -> Scene {
         let mut out = Scene::new("fragment");
         out.units = self.units;
         let mut materials: HashMap<MaterialId, MaterialId> = HashMap::new();
@@ -182,7 +196,9 @@ impl Scene {
                 out.set_active(new, false);
             }
             for &c in o.children.iter().rev() {
-                stack.push((c, new));
+                if !left.contains(&c) {
+                    stack.push((c, new));
+                }
             }
         }
         out

@@ -323,6 +323,36 @@ fn component_data_is_set_whole_refused_when_bad_and_undone() {
 }
 
 #[test]
+fn the_inverse_of_moving_children_out_then_removing_their_group_brings_the_group_back_empty() {
+    // An ungroup: the desk's top goes to the room, then the desk goes.
+    let mut s = office();
+    let batch = vec![
+        Modification::Reparent {
+            object: "DeskTop".into(),
+            parent: "Room".into(),
+            transform: Transform::IDENTITY,
+        },
+        Modification::Remove {
+            object: "Desk".into(),
+        },
+    ];
+    let undo = s.inverse(&batch);
+    s.apply(&batch).unwrap();
+    assert!(s.find("Desk").is_none() && s.find("DeskTop").is_some());
+    // The desk comes back without a second DeskTop, which goes back under it.
+    s.apply(&undo).unwrap();
+    let desk = s.find("Desk").unwrap();
+    let top = s.find("DeskTop").unwrap();
+    assert_eq!(s.get(top).unwrap().parent, Some(desk));
+    assert_eq!(
+        s.objects()
+            .filter(|(_, o)| o.name.starts_with("DeskTop"))
+            .count(),
+        1
+    );
+}
+
+#[test]
 fn dimming_a_light_updates_its_flux() {
     let mut s = office();
     let lamp = s.find("Lamp").unwrap();

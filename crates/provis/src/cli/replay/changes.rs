@@ -310,7 +310,10 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Edit { .. }
         | Order::Detach { .. }
         | Order::SetJoint { .. }
-        | Order::SetComponent { .. } => None,
+        | Order::SetComponent { .. }
+        | Order::Duplicate { .. }
+        | Order::Group { .. }
+        | Order::Ungroup { .. } => None,
         // (Anchors come from the library, which replay does not load: an attach at an
         // anchor is refused when applied; one without keeps the world pose.)
         Order::Attach { .. } => None,
@@ -323,7 +326,7 @@ fn refused(order: &Order) -> Option<&'static str> {
         | Order::Release { .. }
         | Order::Kick { .. }
         | Order::SetRole { .. }
-        | Order::Protect { .. } => Some("does not change the scene: only move, set-material, set-light, remove, edit, attach, detach, set-joint and set-component orders can be replayed"),
+        | Order::Protect { .. } => Some("does not change the scene: only scene changes (move, set-material, set-light, remove, edit, attach, detach, set-joint, set-component, duplicate, group, ungroup) can be replayed"),
         Order::Undo | Order::Redo | Order::Restore { .. } => Some(
             "depends on a session's history: write the changes themselves (move, set-material, set-light, remove, edit)",
         ),
