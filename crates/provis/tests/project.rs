@@ -234,6 +234,43 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         assert_eq!((rules.version, rules.toml.as_str()), (1, kept));
         assert_eq!(rules.author, "provis import");
     }
+    // `provis check --project` checks the stored scene with the project's own rules: the
+    // power budget runs (no limit, no run, by default).
+    let check = |project: &str| {
+        common::provis(&[
+            "check",
+            "--project",
+            project,
+            "--data",
+            data.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let run = check("lobby");
+    // (The room's box stands half in the floor: a collision, exit 3.)
+    assert_eq!(run.status.code(), Some(3), "{run:?}");
+    let report = common::stdout_json(&run);
+    assert_eq!(
+        report["findings"][0]["objects"],
+        json!(["Sofa", "Floor"]),
+        "{report}"
+    );
+    assert!(
+        report["passed"]
+            .as_array()
+            .unwrap()
+            .contains(&json!("power-budget")),
+        "{report}"
+    );
+    let run = check("hall");
+    let report = common::stdout_json(&run);
+    assert_eq!(report["skipped"][0]["rule"], "power-budget", "{report}");
+    let run = check("nowhere");
+    assert_eq!(run.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&run.stderr).contains("no project 'nowhere'"),
+        "{run:?}"
+    );
     let projects = common::provis(&["projects", "--data", data.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&projects.stdout);
     let names: Vec<&str> = text.lines().filter_map(|l| l.split(' ').next()).collect();

@@ -1,5 +1,6 @@
-//! `provis check SCENE [--rules FILE] [--json]`: the Expert offline (DESIGN §5,
-//! `docs/expert.md`). When the rules name task areas, the scene's lighting is solved first
+//! `provis check SCENE [--rules FILE] [--json]`, or `provis check --project NAME[@REV]
+//! [--data DIR]` for a stored project (with its own rules unless `--rules` is given): the
+//! Expert offline (DESIGN §5, `docs/expert.md`). When the rules name task areas, the scene's lighting is solved first
 //! (the options of `provis solve`) and the lighting rules measure its illuminance. Exit status: 0 when no finding is an error (warnings allowed), 3 when
 //! one is, 1 when the scene or the rules cannot be read (the error names file:line:column),
 //! 2 for usage errors (clap's).
@@ -21,9 +22,17 @@ pub const EXIT_FINDINGS: u8 = 3;
 #[derive(clap::Args, Debug)]
 pub struct CheckArgs {
     /// Scene file (VRML97 .wrl/.wrl.gz or MGF .mgf).
-    pub scene: PathBuf,
-    /// Rules file (TOML; see docs/expert.md). Default: every rule with its default
-    /// settings (the power budget is not run without a limit).
+    #[arg(required_unless_present = "project", conflicts_with = "project")]
+    pub scene: Option<PathBuf>,
+    /// A stored project instead of a file: as it is now, or `NAME@REV` as it was at
+    /// session revision REV (`provis history` lists them).
+    #[arg(long, value_name = "NAME[@REV]")]
+    pub project: Option<String>,
+    /// The data folder holding the store (with `--project`).
+    #[arg(long, value_name = "DIR", default_value = "provis-data")]
+    pub data: PathBuf,
+    /// Rules file (TOML; see docs/expert.md). Default: a stored project's own rules, else
+    /// every rule with its default settings (the power budget is not run without a limit).
     #[arg(long, value_name = "FILE")]
     pub rules: Option<PathBuf>,
     /// Print `{"findings": [...], "passed": [...], "skipped": [...]}` instead of a table.
@@ -89,8 +98,15 @@ pub fn read_rules_text(path: Option<&std::path::Path>) -> anyhow::Result<(expert
 
 /// Runs `check`.
 pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
-    let rules = read_rules(args.rules.as_deref())?;
-    let scene = load_scene(&args.scene, &args.read)?;
+    let (scene, rules, source, label) = match (&args.scene, &args.project) {
+        (Some(path), _) => {
+            let rules = read_rules(args.rules.as_deref())?;
+            let label = path.display().to_string();
+            (load_scene(path, &args.read)?, rules, path.clone(), label)
+        }
+        (None, Some(spec)) => stored(args, spec)?,
+        (None, None) => anyhow::bail!("give a SCENE file or --project NAME"),
+    };
     if let Err(e) = rules.validate_against(&scene) {
         let file = args
             .rules
@@ -101,7 +117,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     let lit = if rules.task_area.is_empty() {
         None
     } else {
-        Some(solve_lighting(&scene, &args.solve, &args.scene, args.json)?)
+        Some(solve_lighting(&scene, &args.solve, &source, args.json)?)
     };
     let light = lit.as_ref().map(|l| l as &dyn expert::Illuminance);
     let report = expert::check_lit(&scene, &Default::default(), &rules, light);
@@ -110,7 +126,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
-        print_table(&mut out, &args.scene, &report)?;
+        print_table(&mut out, &label, &report)?;
     }
     Ok(if report.has_errors() {
         ExitCode::from(EXIT_FINDINGS)
@@ -119,12 +135,39 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-fn print_table(
-    out: &mut impl Write,
-    scene: &std::path::Path,
-    r: &expert::Report,
-) -> std::io::Result<()> {
-    writeln!(out, "{}", scene.display())?;
+/// A scene to check: the scene, its rules, the file its textures are read beside, the
+/// name the table shows.
+type Checked = (scene::Scene, expert::Rules, PathBuf, String);
+
+/// The scene of stored project `spec` (`NAME` or `NAME@REV`), the rules it is checked
+/// with (`--rules`, else its own, else the defaults), where it was imported from.
+fn stored(args: &CheckArgs, spec: &str) -> anyhow::Result<Checked> {
+    let store = super::project::open(&args.data)?;
+    let (name, revision) = super::project::split_revision(spec)?;
+    let Some(info) = store.project(name)? else {
+        anyhow::bail!("{} has no project '{name}'", args.data.display());
+    };
+    let scene = match revision {
+        Some(r) => store.scene_at(name, r)?,
+        None => store.load(name, 0)?.scene,
+    };
+    let rules = match (&args.rules, store.rules(info.id)?) {
+        (Some(path), _) => read_rules(Some(path))?,
+        (None, Some(own)) => expert::Rules::from_toml(&own.toml).map_err(|e| {
+            anyhow::anyhow!("project '{name}': its rules version {}: {e}", own.version)
+        })?,
+        (None, None) => expert::Rules::default(),
+    };
+    // Textures and photometry are read beside the file the project was imported from.
+    let source = info
+        .source
+        .clone()
+        .unwrap_or_else(|| args.data.join(provis::store::FILE_NAME));
+    Ok((scene, rules, source, format!("project {spec}")))
+}
+
+fn print_table(out: &mut impl Write, label: &str, r: &expert::Report) -> std::io::Result<()> {
+    writeln!(out, "{label}")?;
     if r.findings.is_empty() {
         writeln!(out, "  no findings")?;
     } else {

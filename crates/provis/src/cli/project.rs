@@ -71,7 +71,7 @@ pub struct ImportArgs {
 }
 
 /// `PROJECT` or `PROJECT@REV`.
-fn split_revision(spec: &str) -> anyhow::Result<(&str, Option<u64>)> {
+pub(super) fn split_revision(spec: &str) -> anyhow::Result<(&str, Option<u64>)> {
     match spec.rsplit_once('@') {
         None => Ok((spec, None)),
         Some((name, rev)) => {
@@ -84,7 +84,7 @@ fn split_revision(spec: &str) -> anyhow::Result<(&str, Option<u64>)> {
 }
 
 /// Opens the store of `dir`, which must exist (these commands never create one).
-fn open(dir: &Path) -> anyhow::Result<Store> {
+pub(super) fn open(dir: &Path) -> anyhow::Result<Store> {
     let file = dir.join(provis::store::FILE_NAME);
     if !file.is_file() {
         anyhow::bail!(
