@@ -156,6 +156,13 @@ export class Mover {
   }
 }
 
+/** The snapping of the toolbar's choice `step` (m; 0 or not a number: none): {translation, rotation} for TransformControls (metres, radians, or null). */
+export function snapSettings(step) {
+  const v = Number(step);
+  if (!Number.isFinite(v) || v <= 0) return { translation: null, rotation: null };
+  return { translation: v, rotation: (15 * Math.PI) / 180 };
+}
+
 /** The gizmo and the moves it makes. */
 export class Drag {
   /**
@@ -280,6 +287,14 @@ export class Drag {
   /** 'translate' or 'rotate'. */
   setMode(mode) {
     this.gizmo.setMode(mode);
+  }
+
+  /** The gizmo's snapping: a grid of `step` metres for moves and 15° for turns (0: free). */
+  setSnap(step) {
+    const s = snapSettings(step);
+    this.gizmo.setTranslationSnap(s.translation);
+    this.gizmo.setRotationSnap(s.rotation);
+    this.snap = s;
   }
 
   /** Tints the objects others hold a lease on, in the holder's colour. */

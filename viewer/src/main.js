@@ -148,6 +148,7 @@ const constructeur = new Constructeur({
   },
 });
 const placementFields = new PlacementFields({ form: document.getElementById('object-place'), constructeur, toast });
+document.getElementById('snap').addEventListener('change', (e) => drag.setSnap(e.target.value));
 const figuresForm = new FiguresForm({ form: document.getElementById('object-figures'), session, toast });
 const commandLine = new CommandLine({
   box: document.getElementById('command-bar'),

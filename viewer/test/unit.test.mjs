@@ -41,7 +41,7 @@ import {
 } from '../src/constructeur.js';
 import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
 import { outlineRows, ancestorsOf } from '../src/outliner.js';
-import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE } from '../src/drag.js';
+import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE, snapSettings } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
 import { clearStart } from '../src/avatars.js';
 import { frameBounds } from '../src/world.js';
@@ -1651,4 +1651,10 @@ test('figures: the fields of an entry, and the set-component order of what chang
   assert.match(figuresOrder('DeskLamp', lamp, { power_w: '-1', mass_kg: '', flux_lm: '' }).error, /power is not a non-negative number: '-1' \(W\)/);
   assert.match(figuresOrder('DeskLamp', lamp, { power_w: '1e999', mass_kg: '', flux_lm: '' }).error, /power/);
   assert.match(figuresOrder('DeskLamp', lamp, { power_w: '60', mass_kg: 'heavy', flux_lm: '' }).error, /mass is not/);
+});
+
+test('gizmo snapping: a grid step and 15° turns, or none', () => {
+  assert.deepEqual(snapSettings('0.1'), { translation: 0.1, rotation: Math.PI / 12 });
+  assert.deepEqual(snapSettings(0.5), { translation: 0.5, rotation: Math.PI / 12 });
+  for (const off of ['0', 0, '', 'x', -1, null, undefined]) assert.deepEqual(snapSettings(off), { translation: null, rotation: null }, String(off));
 });
