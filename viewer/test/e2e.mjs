@@ -31,6 +31,10 @@
 //      on the anchor); Dana moves the desk and Ana sees the lamp follow; Dana places a door
 //      set and Ana opens its leaf 90° (Dana sees it turned; Ana may not move the door set;
 //      120° is past the hinge's limit); a viewer can do none of these edits; all undone,
+//  9d. the project's rules and figures: Dana gives the lamp 60 W (`/set`), saves a 50 W
+//      budget in the rules pane (Ana reads it only) and both power rules turn red; rules
+//      with a misspelt key are refused with their line; 40 W typed in the object panel
+//      pass; back to the server's rules; `/duplicate` makes a copy Ana sees; all undone,
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -581,6 +585,78 @@ async function mechanismStep(base, dana, ana) {
   log('the link, the door, the move and the placements are undone for both');
 }
 
+/**
+ * 9d. The project's rules and a component's figures: Dana gives the desk lamp 60 W with her
+ * command line; both see the figure in the snapshot's objects; Ana, a participant, reads the
+ * rules pane but cannot edit it; Dana saves a 50 W budget there and both panels turn the
+ * power rule red (60 W of 50 W); rules that do not parse are refused with their line and the
+ * budget stays; Dana types 40 W in the object panel and the rule passes; "Use the server's"
+ * brings the 150 W back; Dana duplicates the lamp beside itself (Ana sees the copy); all is
+ * undone.
+ */
+async function rulesStep(dana, ana) {
+  const cmd = async (page, who, line, ok = true) => {
+    const r = await page.evaluate((l) => window.provis.command(l), line);
+    if (Boolean(r.ok) !== ok) fail(`${who}'s '/${line}' ${ok ? 'failed' : 'was not refused'}: ${r.message}`);
+    return r;
+  };
+  const power = (page) => page.evaluate(() => window.provis.expert.rows.find((r) => r.rule === 'power-budget') || null);
+  const waitPower = async (page, who, want, what) => {
+    await page
+      .waitForFunction((w) => {
+        const row = window.provis.expert.rows.find((r) => r.rule === 'power-budget');
+        return row && (w === 'pass' ? row.state === 'pass' : row.state === 'fail' && row.text === w);
+      }, want, { timeout: 20000 })
+      .catch(async () => fail(`${who}'s power rule is not '${want}' ${what}: ${JSON.stringify(await power(page))}`));
+  };
+  await cmd(dana, 'Dana', `set ${LAMP} power 60`);
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) {
+    await page.waitForFunction((n) => window.provis.session.objects.get(n)?.power_w === 60, LAMP, { timeout: 10000 }).catch(() => fail(`${who}'s viewer does not know the lamp's 60 W`));
+  }
+  // Ana reads the rules: the server's, and she may not edit them.
+  await ana.click('#expert-rules');
+  await ana.waitForFunction(() => /limit_w = 150/.test(document.getElementById('rules-text').value), null, { timeout: 10000 }).catch(async () => fail(`Ana's rules pane: ${await ana.evaluate(() => document.getElementById('rules-pane').textContent)}`));
+  const anaPane = await ana.evaluate(() => ({ readOnly: document.getElementById('rules-text').readOnly, save: !document.getElementById('rules-save').hidden, source: document.querySelector('#rules-pane .source').textContent }));
+  if (!anaPane.readOnly || anaPane.save || !/server's rules/.test(anaPane.source)) fail(`a participant's rules pane: ${JSON.stringify(anaPane)}`);
+  // Dana saves a 50 W budget: 60 W of 50 W for both.
+  await dana.click('#expert-rules');
+  await dana.waitForFunction(() => /limit_w = 150/.test(document.getElementById('rules-text').value), null, { timeout: 10000 }).catch(() => fail("Dana's rules pane shows no rules"));
+  await dana.fill('#rules-text', '[power-budget]\nlimit_w = 50\n');
+  await dana.click('#rules-save');
+  await dana.waitForFunction(() => /project's own rules, version \d+, set by Dana/.test(document.querySelector('#rules-pane .source').textContent), null, { timeout: 10000 }).catch(async () => fail(`Dana's saved rules: ${await dana.evaluate(() => document.getElementById('rules-pane').textContent)}`));
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) await waitPower(page, who, 'power-budget: 60 W of 50 W', 'under the 50 W rules');
+  // A misspelt key is refused where it is; the 50 W stay.
+  await dana.fill('#rules-text', '[power-budget]\nlimit = 10\n');
+  await dana.click('#rules-save');
+  await dana.waitForFunction(() => /^rules\.toml:2:/.test(document.getElementById('rules-error').textContent), null, { timeout: 10000 }).catch(async () => fail(`Dana's refused rules: '${await dana.textContent('#rules-error')}'`));
+  await waitPower(dana, 'Dana', 'power-budget: 60 W of 50 W', 'after refused rules');
+  log(`Dana's 50 W rules turned the power rule red for both (60 W of 50 W); Ana reads them only; bad rules: '${await dana.textContent('#rules-error')}'`);
+  // Dana types 40 W in the object panel: the rule passes.
+  await dana.evaluate((n) => window.provis.select(n), LAMP);
+  await dana.waitForSelector('#object-figures:not([hidden])', { timeout: 5000 }).catch(() => fail("Dana's object panel shows no figures for the lamp"));
+  await dana.fill('#object-figures input[name="power_w"]', '40');
+  await dana.press('#object-figures input[name="power_w"]', 'Enter');
+  for (const [who, page] of [['Ana', ana], ['Dana', dana]]) await waitPower(page, who, 'pass', 'at 40 W of 50 W');
+  // Back to the server's rules, and a copy of the lamp beside it.
+  await dana.click('#rules-server');
+  await dana.waitForFunction(() => /server's rules/.test(document.querySelector('#rules-pane .source').textContent), null, { timeout: 10000 }).catch(() => fail("Dana's pane did not go back to the server's rules"));
+  await cmd(dana, 'Dana', `duplicate ${LAMP} by 0.3 0 0`);
+  const copy = `${LAMP}_2`;
+  const at = await dana.evaluate((n) => window.provis.pivotPosition(n), LAMP);
+  await ana
+    .waitForFunction(([c, p]) => {
+      const q = window.provis.pivotPosition(c);
+      return q && Math.abs(q[0] - p[0] - 0.3) < 0.01 && Math.abs(q[1] - p[1]) < 0.01 && Math.abs(q[2] - p[2]) < 0.01;
+    }, [copy, at], { timeout: 15000 })
+    .catch(async () => fail(`Ana does not see ${copy} 0.3 m from the lamp: ${JSON.stringify(await ana.evaluate((c) => window.provis.pivotPosition(c), copy))}`));
+  log(`40 W typed in Dana's object panel passes the rule; back to the server's rules; Ana sees Dana's ${copy} 0.3 m beside the lamp`);
+  for (let k = 0; k < 3; k++) await cmd(dana, 'Dana', 'undo');
+  await ana.waitForFunction(([c, n]) => !window.provis.world.nodes.has(c) && window.provis.session.objects.get(n)?.power_w === undefined, [copy, LAMP], { timeout: 15000 }).catch(() => fail('the copy or the figures are still there after the undos'));
+  await dana.click('#expert-rules');
+  await ana.click('#expert-rules');
+  log('the copy and the figures are undone');
+}
+
 async function run() {
   fs.mkdirSync(outDir, { recursive: true });
   if (!fs.existsSync(chromiumPath)) fail(`no Chromium at ${chromiumPath} (apt-get install -y chromium)`);
@@ -1023,6 +1099,7 @@ async function run() {
   await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
   log('Dana removed the heater: the power rule passes again in both panels');
   await mechanismStep(base, dana, ana);
+  await rulesStep(dana, ana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's
