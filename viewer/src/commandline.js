@@ -1,7 +1,8 @@
 // The Constructeur's command line: `/` opens a one-line input at the bottom of the view, Esc
 // closes it, Enter runs the line, Tab completes verbs, object names and component ids. The
 // grammar (viewer/README.md):
-//   place ID on OBJECT at X Y Z      ID on OBJECT's top surface under world (X, Z); Y ignored
+//   place ID on OBJECT at X Y Z      ID on OBJECT's top surface under world (X, Z) (Y ignored);
+//                                    a door or a window in a wall: its frame's centre at Y
 //   move NAME by DX DY DZ            by a world offset (metres)
 //   move NAME to X Y Z               its pivot to a world point
 //   rotate NAME DEG                  by DEG degrees about world +Y
@@ -146,7 +147,7 @@ export function parseCommand(line, ctx) {
       if (e) return fail(e);
       const n = numbers(args.slice(4), 'X Y Z');
       if (n.error) return fail(n.error);
-      return { ok: true, command: { action: 'place', component: args[0], on: args[2], x: n.values[0], z: n.values[2] } };
+      return { ok: true, command: { action: 'place', component: args[0], on: args[2], x: n.values[0], y: n.values[1], z: n.values[2] } };
     }
     case 'move': {
       if (args.length !== 5) return fail(usage);

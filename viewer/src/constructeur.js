@@ -2,7 +2,8 @@
 // library panel is placed ON the surface under the next click in the view (a floor, a desk
 // top): the surface must face up, the instance's origin (its footprint centre, +Y up) goes at
 // the hit point, turned to the camera's yaw snapped to 15°, under the parent the hit decides,
-// and never where its footprint would cut a wall. The command line's place, move and rotate
+// and never where its footprint would cut a wall or another piece of furniture; a door set
+// or a window (an anchor `wall`) is set in the wall clicked, facing the clicker. The command line's place, move and rotate
 // come here too (resolved against the 3D view into `add-component` and `move` orders). The
 // pure parts (the surface test, the snapping, the parent rule, the transform in the parent's
 // frame, the wall test) are exported for the unit tests.
@@ -18,7 +19,37 @@ export const STAND_MIN_NY = 0.7;
  */
 export function mountOf(entry) {
   const anchors = entry && Array.isArray(entry.anchors) ? entry.anchors : [];
-  return anchors.some((a) => a && a.name === 'ceiling') ? 'ceiling' : 'floor';
+  if (anchors.some((a) => a && a.name === 'ceiling')) return 'ceiling';
+  if (anchors.some((a) => a && a.name === 'wall')) return 'wall';
+  return 'floor';
+}
+
+/** A wall to set a component in: its normal within 17° of horizontal (|n·Y| < 0.3). */
+export const WALL_MAX_NY = 0.3;
+
+/**
+ * Where a wall-mounted component (a door set, a window: an anchor named `wall`, the frame's
+ * centre in the wall's mid-plane, library/README.md) goes for a click at world `point` on a
+ * wall face of world normal `n` whose box is `wallBox` ({min, max}): its `wall` anchor (local
+ * `wallAnchor`, [x, y, z]) at the point pushed half the wall's thickness into the wall, the
+ * component's +Z along the face's normal (towards the clicker), its yaw snapped to 15°; one
+ * that stands (an anchor `base`: a door set) comes down to the wall's foot.
+ * @returns {{at: number[], yaw: number}}
+ */
+export function wallPlacement(point, n, wallBox, wallAnchor = [0, 0, 0], stands = false) {
+  const h = Math.hypot(n[0], n[2]) || 1;
+  const nx = n[0] / h;
+  const nz = n[2] / h;
+  const yaw = snapDegrees(THREE.MathUtils.radToDeg(Math.atan2(nx, nz)));
+  // The wall's thickness across its face: its box's extent along the normal.
+  const thickness = Math.abs(nx) * (wallBox.max[0] - wallBox.min[0]) + Math.abs(nz) * (wallBox.max[2] - wallBox.min[2]);
+  const mid = [point[0] - (nx * thickness) / 2, point[1], point[2] - (nz * thickness) / 2];
+  // The anchor's offset turned by the yaw, taken off so that the anchor lands on `mid`.
+  const a = THREE.MathUtils.degToRad(yaw);
+  const ox = wallAnchor[0] * Math.cos(a) + wallAnchor[2] * Math.sin(a);
+  const oz = -wallAnchor[0] * Math.sin(a) + wallAnchor[2] * Math.cos(a);
+  const y = stands ? wallBox.min[1] : mid[1] - wallAnchor[1];
+  return { at: clean([mid[0] - ox, y, mid[2] - oz]), yaw };
 }
 
 /**
@@ -28,6 +59,7 @@ export function mountOf(entry) {
  */
 export function surfaceFits(n, mount) {
   if (mount === 'ceiling') return Array.isArray(n) && Number.isFinite(n[1]) && n[1] < -STAND_MIN_NY;
+  if (mount === 'wall') return Array.isArray(n) && Number.isFinite(n[1]) && Math.abs(n[1]) < WALL_MAX_NY;
   return isStandable(n);
 }
 
@@ -180,6 +212,16 @@ export function wallInTheWay(foot, walls) {
   return walls.find((w) => boxesOverlap(foot, w.box)) || null;
 }
 
+/**
+ * The first of `things` ({name, box, under}: the meshes of the furniture and luminaires in the
+ * scene, each with the name of the object it belongs to and the names above it) the footprint
+ * box `foot` overlaps, leaving out those under an object of `carriers` (what the component is
+ * placed on, up to the outermost object under the root), or null.
+ */
+export function thingInTheWay(foot, things, carriers = new Set()) {
+  return things.find((t) => !(t.under || [t.name]).some((n) => carriers.has(n)) && boxesOverlap(foot, t.box)) || null;
+}
+
 function toBox(b3) {
   return { min: b3.min.toArray(), max: b3.max.toArray() };
 }
@@ -272,6 +314,24 @@ export class Constructeur {
     return out;
   }
 
+  /**
+   * The meshes of the furniture and luminaires in the scene as {name, box, under}: each
+   * mesh's world box, named by the outermost object under the root it belongs to, with its
+   * ancestry (mesh boxes, not objects': a lamp may go under a table's top, between its legs,
+   * only if it is lower than the top).
+   */
+  things() {
+    const out = [];
+    for (const [name, mesh] of this.world.meshes) {
+      const cls = this.session.objects.get(name)?.class ?? this.world.nodes.get(name)?.cls;
+      if (cls === 'structure') continue;
+      const under = this.world.ancestry(name);
+      const owner = under.length >= 2 ? under[under.length - 2] : name;
+      out.push({ name: owner, box: toBox(new THREE.Box3().setFromObject(mesh)), under: under.slice(0, -1) });
+    }
+    return out;
+  }
+
   /** Refuses a placement: a toast, and the reason kept. */
   refuse(reason) {
     this.last = { refused: reason };
@@ -292,15 +352,33 @@ export class Constructeur {
    */
   async placeOnHit(id, hit) {
     const n = this.hitNormal(hit);
-    const mount = mountOf(this.component(id));
-    if (!surfaceFits(n, mount)) return this.refuse(mount === 'ceiling' ? 'not a ceiling to hang from' : 'not a surface to stand on');
-    const at = hit.point.toArray();
-    const yaw = this.snappedYaw();
-    const foot = footprintBox(at, this.footprintOf(id), yaw, FOOTPRINT_HEIGHT, mount === 'ceiling');
-    const wall = wallInTheWay(foot, this.walls());
-    if (wall) return this.refuse(`${id} would stand in ${wall.name}: place it further from the wall`);
+    const entry = this.component(id);
+    const stands = !!entry && Array.isArray(entry.anchors) && entry.anchors.some((a) => a.name === 'base');
+    let mount = mountOf(entry);
+    // A door set also stands free on a floor (its base), as a floor component does.
+    if (mount === 'wall' && stands && isStandable(n)) mount = 'floor';
     const world = this.world;
     const surface = hit.object.userData.object;
+    if (!surfaceFits(n, mount)) {
+      return this.refuse(mount === 'ceiling' ? 'not a ceiling to hang from' : mount === 'wall' ? 'not a wall to set it in' : 'not a surface to stand on');
+    }
+    let at = hit.point.toArray();
+    let yaw = this.snappedYaw();
+    if (mount === 'wall') {
+      // Set in the wall: no wall or furniture test (what its swing meets is the Expert's).
+      const wall = this.walls().find((w) => w.name === surface);
+      if (!wall) return this.refuse(`${surface} is not a wall: ${id} is set in a wall`);
+      const anchor = entry.anchors.find((a) => a.name === 'wall');
+      const placed = wallPlacement(at, n, wall.box, anchor.position, stands);
+      at = placed.at;
+      yaw = placed.yaw;
+    } else {
+      const foot = footprintBox(at, this.footprintOf(id), yaw, FOOTPRINT_HEIGHT, mount === 'ceiling');
+      const wall = wallInTheWay(foot, this.walls());
+      if (wall) return this.refuse(`${id} would stand in ${wall.name}: place it further from the wall`);
+      const thing = thingInTheWay(foot, this.things(), new Set(world.ancestry(surface).slice(0, -1)));
+      if (thing) return this.refuse(`${id} would collide with ${thing.name}: place it in a free spot`);
+    }
     const parent = placementParent(
       world.ancestry(surface),
       (name) => this.session.objects.get(name)?.class ?? world.nodes.get(name)?.cls,
@@ -327,7 +405,7 @@ export class Constructeur {
    * onto that object's meshes (the command line's `place ID on OBJECT at X Y Z`); a
    * ceiling-mounted component on its surface facing down above (x, z), by a ray up.
    */
-  placeOn(id, object, x, z) {
+  placeOn(id, object, x, z, y = null) {
     const world = this.world;
     const node = world.nodes.get(object);
     if (!node) return this.refuse(`no object '${object}'`);
@@ -337,13 +415,37 @@ export class Constructeur {
     });
     const bounds = world.boundsOf(object);
     if (!meshes.length || bounds.isEmpty()) return this.refuse(`${object} has no surface to stand on`);
-    const mount = mountOf(this.component(id));
+    let mount = mountOf(this.component(id));
+    if (mount === 'wall') {
+      if (this.walls().some((w) => w.name === object || world.ancestry(w.name).includes(object))) return this.placeInWall(id, object, meshes, bounds, x, y, z);
+      mount = 'floor'; // a door set standing on a floor (placeOnHit refuses what cannot stand)
+    }
     const up = mount === 'ceiling';
     this.raycaster.set(new THREE.Vector3(x, up ? bounds.min.y - 1 : bounds.max.y + 1, z), new THREE.Vector3(0, up ? 1 : -1, 0));
     const hits = this.raycaster.intersectObjects(meshes, false).filter((h) => surfaceFits(this.hitNormal(h), mount));
     if (!hits.length) return this.refuse(up ? `no surface of ${object} facing down above x ${x}, z ${z}` : `no top surface of ${object} under x ${x}, z ${z}`);
     return this.placeOnHit(id, hits[0]);
   }
+
+  /**
+   * The command line's `place ID on WALL at X Y Z` for a wall-mounted component: a horizontal
+   * ray at height Y (default: the wall's mid-height) from the (X, Z) side of the wall onto its
+   * face; the component's `wall` anchor goes there (a door set comes down to the floor).
+   */
+  placeInWall(id, wall, meshes, bounds, x, yAt, z) {
+    const box = toBox(bounds);
+    const alongX = box.max[0] - box.min[0] <= box.max[2] - box.min[2]; // thin across X
+    const y = Number.isFinite(yAt) ? yAt : (box.min[1] + box.max[1]) / 2;
+    const centre = alongX ? (box.min[0] + box.max[0]) / 2 : (box.min[2] + box.max[2]) / 2;
+    const side = (alongX ? x : z) >= centre ? 1 : -1;
+    const from = alongX ? new THREE.Vector3(centre + side * 5, y, z) : new THREE.Vector3(x, y, centre + side * 5);
+    const dir = alongX ? new THREE.Vector3(-side, 0, 0) : new THREE.Vector3(0, 0, -side);
+    this.raycaster.set(from, dir);
+    const hits = this.raycaster.intersectObjects(meshes, false);
+    if (!hits.length) return this.refuse(`no face of ${wall} at x ${x}, z ${z}`);
+    return this.placeOnHit(id, hits[0]);
+  }
+
 
   /** The world matrix (16 numbers) of `name`'s parent frame. */
   parentFrame(name) {

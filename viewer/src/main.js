@@ -210,7 +210,7 @@ async function runCommand(command) {
   switch (command.action) {
     case 'place':
       if (!library.components.length) await library.load();
-      return constructeur.placeOn(command.component, command.on, command.x, command.z);
+      return constructeur.placeOn(command.component, command.on, command.x, command.z, command.y);
     case 'move-by':
       return constructeur.moveBy(command.object, command.delta);
     case 'move-to':

@@ -34,7 +34,8 @@
 //  9d. the project's rules and figures: Dana gives the lamp 60 W (`/set`), saves a 50 W
 //      budget in the rules pane (Ana reads it only) and both power rules turn red; rules
 //      with a misspelt key are refused with their line; 40 W typed in the object panel
-//      pass; back to the server's rules; `/duplicate` makes a copy Ana sees; all undone,
+//      pass; back to the server's rules; `/duplicate` makes a copy Ana sees; a door set
+//      goes in the south wall, a lamp under a desk is refused; all undone,
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -533,7 +534,7 @@ async function mechanismStep(base, dana, ana) {
   log(`Dana moved ${DESK} by 0.5 m: Ana sees the lamp follow to ${JSON.stringify(followed)}`);
 
   // The door set: its leaf opens 90°, no further; a participant may not open it.
-  await cmd(dana, 'Dana', `place ${DOOR} on Floor at 4.3 0 3.6`);
+  await cmd(dana, 'Dana', `place ${DOOR} on Floor at 3.2 0 4.3`);
   await ana.waitForFunction((d) => window.provis.world.nodes.has(d), DOOR, { timeout: 15000 }).catch(() => fail(`Ana does not see ${DOOR}`));
   const leaf = await dana.evaluate((d) => {
     const s = window.provis.session;
@@ -650,7 +651,17 @@ async function rulesStep(dana, ana) {
     }, [copy, at], { timeout: 15000 })
     .catch(async () => fail(`Ana does not see ${copy} 0.3 m from the lamp: ${JSON.stringify(await ana.evaluate((c) => window.provis.pivotPosition(c), copy))}`));
   log(`40 W typed in Dana's object panel passes the rule; back to the server's rules; Ana sees Dana's ${copy} 0.3 m beside the lamp`);
-  for (let k = 0; k < 3; k++) await cmd(dana, 'Dana', 'undo');
+  // A door set goes in the south wall (z = 0, facing the room): its frame in the wall's
+  // plane, standing on the floor, its +Z towards the room. A desk lamp may not stand
+  // inside the desk it would collide with.
+  const placed = await cmd(dana, 'Dana', 'place door-900 on SouthWall at 3 1 0');
+  const door = await dana.evaluate(() => window.provis.placement.last?.transform ?? null);
+  if (!door || Math.abs(door.translation[0] - 3) > 0.01 || Math.abs(door.translation[1]) > 0.01 || Math.abs(door.translation[2]) > 0.01 || Math.abs(door.rotation[1]) > 1e-6) fail(`the door set in the south wall: ${JSON.stringify(door)} (${placed.message})`);
+  await ana.waitForFunction(() => [...window.provis.session.objects.values()].some((o) => o.component === 'door-900'), null, { timeout: 15000 }).catch(() => fail('Ana does not see the door set in the wall'));
+  const blocked = await cmd(dana, 'Dana', 'place desk-lamp on Floor at 2.2 0 1.6', false);
+  if (!/collide with/.test(blocked.message)) fail(`a lamp under the desk was refused for another reason: ${blocked.message}`);
+  log(`Dana set a door in SouthWall at [3, 0, 0] facing the room; a lamp under Desk1 is refused: '${blocked.message}'`);
+  for (let k = 0; k < 4; k++) await cmd(dana, 'Dana', 'undo');
   await ana.waitForFunction(([c, n]) => !window.provis.world.nodes.has(c) && window.provis.session.objects.get(n)?.power_w === undefined, [copy, LAMP], { timeout: 15000 }).catch(() => fail('the copy or the figures are still there after the undos'));
   await dana.click('#expert-rules');
   await ana.click('#expert-rules');

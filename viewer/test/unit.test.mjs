@@ -38,6 +38,8 @@ import {
   DEFAULT_FOOTPRINT,
   mountOf,
   surfaceFits,
+  wallPlacement,
+  thingInTheWay,
 } from '../src/constructeur.js';
 import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
 import { outlineRows, ancestorsOf } from '../src/outliner.js';
@@ -1424,8 +1426,8 @@ test('the command line: every verb parses to an order or a placement/move to res
     assert.equal(r.ok, true, `${line}: ${r.error}`);
     return r.command;
   };
-  assert.deepEqual(ok('place desk-1600 on Floor at 2 0 1.5'), { action: 'place', component: 'desk-1600', on: 'Floor', x: 2, z: 1.5 });
-  assert.deepEqual(ok('  PLACE floor-lamp ON Desk1 AT 2.2 9 -1.6e0 '), { action: 'place', component: 'floor-lamp', on: 'Desk1', x: 2.2, z: -1.6 });
+  assert.deepEqual(ok('place desk-1600 on Floor at 2 0 1.5'), { action: 'place', component: 'desk-1600', on: 'Floor', x: 2, y: 0, z: 1.5 });
+  assert.deepEqual(ok('  PLACE floor-lamp ON Desk1 AT 2.2 9 -1.6e0 '), { action: 'place', component: 'floor-lamp', on: 'Desk1', x: 2.2, y: 9, z: -1.6 });
   assert.deepEqual(ok('move Chair1 by 0.5 0 0'), { action: 'move-by', object: 'Chair1', delta: [0.5, 0, 0] });
   assert.deepEqual(ok('move Chair1 to 1 0 -2.5'), { action: 'move-to', object: 'Chair1', to: [1, 0, -2.5] });
   assert.deepEqual(ok('rotate Chair2 -90'), { action: 'rotate', object: 'Chair2', degrees: -90 });
@@ -1657,4 +1659,37 @@ test('gizmo snapping: a grid step and 15° turns, or none', () => {
   assert.deepEqual(snapSettings('0.1'), { translation: 0.1, rotation: Math.PI / 12 });
   assert.deepEqual(snapSettings(0.5), { translation: 0.5, rotation: Math.PI / 12 });
   for (const off of ['0', 0, '', 'x', -1, null, undefined]) assert.deepEqual(snapSettings(off), { translation: null, rotation: null }, String(off));
+});
+
+test('doors and windows are set in walls: facing the clicker, in the mid-plane, a door down to the floor', () => {
+  const door = { id: 'door-900', anchors: [{ name: 'base', position: [0, 0, 0] }, { name: 'wall', position: [0, 1.045, 0] }, { name: 'hinge' }] };
+  assert.equal(mountOf(door), 'wall');
+  assert.equal(surfaceFits([1, 0, 0], 'wall'), true);
+  assert.equal(surfaceFits([0, 1, 0], 'wall'), false);
+  assert.equal(surfaceFits([0.2, 0.98, 0], 'wall'), false);
+  // The east wall of a room: x ∈ [3.95, 4.05], a face at x = 3.95 facing −X (into the room).
+  const wall = { min: [3.95, 0, 0], max: [4.05, 2.5, 4] };
+  const p = wallPlacement([3.95, 1.2, 1.5], [-1, 0, 0], wall, [0, 1.045, 0], true);
+  assert.equal(p.yaw, -90, 'its +Z towards the room (−X)');
+  assert.deepEqual(p.at.map((v) => Math.round(v * 1000) / 1000), [4, 0, 1.5], 'in the mid-plane, on the floor');
+  // A window (no base): its `wall` anchor, 0.7 m above its origin, where it was clicked.
+  const w = wallPlacement([2, 1.6, 0.05], [0, 0, 1], { min: [0, 0, -0.05], max: [4, 2.5, 0.05] }, [0, 0.7, 0], false);
+  assert.equal(w.yaw, 0);
+  assert.deepEqual(w.at.map((v) => Math.round(v * 1000) / 1000), [2, 0.9, 0]);
+  // A wall with an anchor off the axis: the offset turns with the yaw.
+  const off = wallPlacement([3.95, 1, 1], [-1, 0, 0], wall, [0.2, 0, 0], false);
+  assert.deepEqual(off.at.map((v) => Math.round(v * 1000) / 1000), [4, 1, 0.8], 'the anchor, 0.2 m along the turned +X (world +Z), lands on the click');
+});
+
+test('a placement collides with furniture in the way, not with what carries it', () => {
+  const top = { name: 'Desk1', box: { min: [1, 0.72, 1], max: [2.6, 0.75, 1.8] }, under: ['Desk1/Top', 'Desk1'] };
+  const leg = { name: 'Desk1', box: { min: [1, 0, 1], max: [1.05, 0.72, 1.05] }, under: ['Desk1/Leg', 'Desk1'] };
+  const chair = { name: 'Chair1', box: { min: [3, 0, 1], max: [3.5, 0.9, 1.5] }, under: ['Chair1/Seat', 'Chair1'] };
+  const things = [top, leg, chair];
+  const onDesk = footprintBox([1.5, 0.75, 1.4], [0.3, 0.3]);
+  assert.equal(thingInTheWay(onDesk, things, new Set(['Desk1/Top', 'Desk1'])), null, 'a lamp on the desk');
+  assert.equal(thingInTheWay(footprintBox([1.5, 0, 1.4]), things, new Set(['Floor', 'Room'])).name, 'Desk1', 'under the desk top');
+  assert.equal(thingInTheWay(footprintBox([1.5, 0, 1.4], [0.3, 0.3], 0, 0.5), things, new Set(['Floor'])), null, 'a low box between the legs');
+  assert.equal(thingInTheWay(footprintBox([3.3, 0, 1.3]), things, new Set(['Floor'])).name, 'Chair1');
+  assert.equal(thingInTheWay(footprintBox([5, 0, 5]), things, new Set(['Floor'])), null, 'a free spot');
 });
