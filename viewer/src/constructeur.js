@@ -196,8 +196,14 @@ export class Constructeur {
    * @param {(text: string) => void} o.toast
    * @param {(id: string) => object | null} o.component the library's entry for a component id
    * @param {(armed: string | null) => void} [o.onArmed] a placement was armed (its component) or ended
+   * @param {(id: string) => {min: number[], max: number[]} | null} [o.modelBounds] a component
+   *   model's bounds in its own frame, when loaded (models.js)
+   * @param {(name: string) => boolean} [o.pickable] whether a mesh's object may be a target
+   *   (not hidden or locked in this view)
    */
-  constructor({ camera, dom, world, session, drag, toast, component, onArmed = () => {} }) {
+  constructor({ camera, dom, world, session, drag, toast, component, onArmed = () => {}, modelBounds = () => null, pickable = () => true }) {
+    this.modelBounds = modelBounds;
+    this.pickable = pickable;
     this.camera = camera;
     this.dom = dom;
     this.world = world;
@@ -233,7 +239,7 @@ export class Constructeur {
     if (!this.armed) return false;
     const id = this.armed;
     this.raycaster.setFromCamera(new THREE.Vector2(ndc[0], ndc[1]), this.camera);
-    const hits = this.raycaster.intersectObjects([...this.world.meshes.values()], false);
+    const hits = this.raycaster.intersectObjects(this.targets(), false);
     if (!hits.length) {
       this.refuse('nothing under the pointer to stand on');
       return true;
@@ -242,14 +248,24 @@ export class Constructeur {
     return true;
   }
 
+  /** The meshes a pointer may place on: drawn, and not locked in this view. */
+  targets() {
+    return this.world.pickMeshes(this.pickable);
+  }
+
   /** The world normal of a ray hit. */
   hitNormal(hit) {
     const n = hit.face.normal.clone().applyNormalMatrix(new THREE.Matrix3().getNormalMatrix(hit.object.matrixWorld)).normalize();
     return n.toArray();
   }
 
-  /** The footprint [width, depth] of component `id`: an instance's bounds in the scene, else the default. */
+  /**
+   * The footprint [width, depth] of component `id`: its model's bounds (once loaded for a
+   * preview or a thumbnail), else an instance's bounds in the scene, else the default.
+   */
   footprintOf(id) {
+    const model = this.modelBounds(id);
+    if (model) return [model.max[0] - model.min[0], model.max[2] - model.min[2]];
     for (const o of this.session.objects.values()) {
       if (o.component !== id) continue;
       const b = this.world.boundsOf(o.name);
@@ -287,18 +303,20 @@ export class Constructeur {
   }
 
   /**
-   * Places component `id` on the surface of a ray hit (three.js intersection): the surface
-   * test, the parent rule, the wall test, then `add-component`. Resolves with the revision.
+   * Where component `id` would go on the surface of a ray hit (three.js intersection), sending
+   * nothing: the surface test, the wall test, the parent rule and the transform in the
+   * parent's frame — `{at, yaw, surface, parent, transform}` — or `{refused: reason}`. The
+   * click's placement and the library's drag preview both ask it.
    */
-  async placeOnHit(id, hit) {
+  judge(id, hit) {
     const n = this.hitNormal(hit);
     const mount = mountOf(this.component(id));
-    if (!surfaceFits(n, mount)) return this.refuse(mount === 'ceiling' ? 'not a ceiling to hang from' : 'not a surface to stand on');
     const at = hit.point.toArray();
     const yaw = this.snappedYaw();
+    if (!surfaceFits(n, mount)) return { refused: mount === 'ceiling' ? 'not a ceiling to hang from' : 'not a surface to stand on', at, yaw };
     const foot = footprintBox(at, this.footprintOf(id), yaw, FOOTPRINT_HEIGHT, mount === 'ceiling');
     const wall = wallInTheWay(foot, this.walls());
-    if (wall) return this.refuse(`${id} would stand in ${wall.name}: place it further from the wall`);
+    if (wall) return { refused: `${id} would stand in ${wall.name}: place it further from the wall`, at, yaw };
     const world = this.world;
     const surface = hit.object.userData.object;
     const parent = placementParent(
@@ -307,9 +325,20 @@ export class Constructeur {
       (name) => world.meshes.has(name),
     );
     const parentNode = world.nodes.get(parent);
-    if (!parentNode) return this.refuse(`no object to hold ${id}`);
+    if (!parentNode) return { refused: `no object to hold ${id}`, at, yaw };
     parentNode.inner.updateMatrixWorld(true);
     const transform = placementTransform(at, yaw, parentNode.inner.matrixWorld.toArray());
+    return { at, yaw, surface, parent, transform };
+  }
+
+  /**
+   * Places component `id` on the surface of a ray hit (three.js intersection): where `judge`
+   * says, then `add-component`. Resolves with the revision.
+   */
+  async placeOnHit(id, hit) {
+    const j = this.judge(id, hit);
+    if (j.refused) return this.refuse(j.refused);
+    const { at, yaw, surface, parent, transform } = j;
     this.arm(null);
     try {
       const revision = await this.session.order({ type: 'add-component', component: id, parent, name: null, transform });

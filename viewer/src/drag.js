@@ -69,10 +69,15 @@ export class Mover {
     this.lastRenew = 0;
     this.timer = null;
     this.failed = false;
+    /** What a refusal's toast calls one step ("move refused: …"). */
+    this.verb = 'move';
   }
 
-  /** Takes the lease on `name`; rejects (OrderError) when someone else holds one. */
-  async begin(name) {
+  /**
+   * Refuses (throws an OrderError) a drag of `name` the viewer already knows the server would
+   * refuse: a lease of someone else's, the role's rights, a protection profile.
+   */
+  check(name) {
     const session = this.session;
     const blocking = session.blockingLease(name);
     if (blocking) throw new OrderError('leased', `'${blocking.object}' is held by ${blocking.holder_name}`);
@@ -81,6 +86,17 @@ export class Mover {
     // A protection profile the server would enforce (the server decides anyway).
     const verdict = sessionVerdict(session, name, 'move');
     if (!verdict.allowed) throw new OrderError('forbidden', verdict.reason);
+  }
+
+  /** The order one step of the drag sends: a `move` to the object's current transform. */
+  order(name) {
+    return { type: 'move', object: name, transform: this.transformOf(name) };
+  }
+
+  /** Takes the lease on `name`; rejects (OrderError) when someone else holds one. */
+  async begin(name) {
+    const session = this.session;
+    this.check(name);
     this.active = name;
     this.failed = false;
     try {
@@ -113,7 +129,7 @@ export class Mover {
       this.lastRenew = this.lastSent;
       this.session.order({ type: 'acquire', object: name }).catch((e) => this.fail(e));
     }
-    return this.session.order({ type: 'move', object: name, transform: this.transformOf(name) }).then(() => {
+    return this.session.order(this.order(name)).then(() => {
       this.lastRenew = performance.now();
     });
   }
@@ -121,7 +137,7 @@ export class Mover {
   fail(e) {
     if (this.failed) return; // one toast per drag
     this.failed = true;
-    this.toast(`move refused: ${e.reason || e.message}`);
+    this.toast(`${this.verb} refused: ${e.reason || e.message}`);
   }
 
   /**
@@ -170,8 +186,16 @@ export class Drag {
    * @param {() => string | null} o.selected the selected object, the one the gizmo drags
    * @param {() => void} o.onMoved after a drag or a move ended (its object's state changed)
    * @param {() => void} o.onMoving while the gizmo moves its object
+   * @param {(name: string) => {offset: number[]} | null} [o.snap] the anchor snap of an object
+   *   the gizmo moves (anchors.js): its position moves by `offset` (world)
+   * @param {(name: string, snap: object | null, released: boolean) => void} [o.onSnap] the
+   *   snap changed while dragging, or the drag ended (`released`) with it
    */
-  constructor({ camera, dom, scene, world, session, nav, toast, selected, onMoved, onMoving }) {
+  constructor({ camera, dom, scene, world, session, nav, toast, selected, onMoved, onMoving, snap = () => null, onSnap = () => {} }) {
+    this.snap = snap;
+    this.onSnap = onSnap;
+    /** The anchor snap in force in the drag under way, or null. */
+    this.snapped = null;
     this.world = world;
     this.session = session;
     this.toast = toast;
@@ -203,6 +227,9 @@ export class Drag {
         });
       } else {
         const start = dragStart;
+        const snapped = this.snapped;
+        this.snapped = null;
+        this.onSnap(name, mover.failed ? null : snapped, true);
         if (mover.failed || mover.active !== name) {
           if (start) world.setTransform(name, start);
           mover.active = null;
@@ -219,9 +246,26 @@ export class Drag {
         world.setTransform(name, dragStart);
         return;
       }
+      if (this.gizmo.mode === 'translate' && this.gizmo.dragging) this.applySnap(name);
       this.mover.update(name);
       onMoving();
     });
+  }
+
+  /** Moves the dragged `name` so that its anchor meets the nearest compatible one (`snap`). */
+  applySnap(name) {
+    const node = this.world.nodes.get(name);
+    node?.pivot.updateMatrixWorld(true); // where the gizmo just put it: its anchors follow
+    const s = node ? this.snap(name) : null;
+    if (s) {
+      const pivot = node.pivot;
+      const to = pivot.getWorldPosition(new Vector3()).add(new Vector3().fromArray(s.offset));
+      pivot.position.copy(pivot.parent ? pivot.parent.worldToLocal(to) : to);
+      pivot.updateMatrixWorld(true);
+    }
+    const was = this.snapped;
+    this.snapped = s;
+    if ((was && was.object) !== (s && s.object) || (was && was.anchor + was.to) !== (s && s.anchor + s.to)) this.onSnap(name, s, false);
   }
 
   /** The object being dragged or moved by this user, or null. */

@@ -126,8 +126,13 @@ export class LibraryPanel {
    * @param {string} o.base the project's base path
    * @param {(id: string) => void} o.onPlace "place" was chosen for component `id`
    * @param {(text: string) => void} o.toast
+   * @param {(id: string, e: PointerEvent) => void} [o.onDragStart] a press on component `id`'s
+   *   row (not on a button), for those who may place: a drag into the view may follow
+   * @param {import('./thumbnails.js').Thumbnails | null} [o.thumbnails] each row's image
    */
-  constructor({ session, box, base, onPlace, toast }) {
+  constructor({ session, box, base, onPlace, toast, onDragStart = () => {}, thumbnails = null }) {
+    this.onDragStart = onDragStart;
+    this.thumbnails = thumbnails;
     this.session = session;
     this.box = box;
     this.base = base;
@@ -267,7 +272,7 @@ export class LibraryPanel {
     const adds = this.box.querySelector('.library-upload');
     if (adds) adds.hidden = Boolean(refusal);
     const why = this.box.querySelector('.library-why');
-    why.textContent = refusal || 'Place: then click a floor or a desk top in the view (Esc cancels).';
+    why.textContent = refusal || 'Drag a row into the view, or "place" then click a floor or a desk top (Esc cancels).';
     why.className = refusal ? 'library-why hint blocked' : 'library-why hint';
     if (!this.rows.length) {
       list.appendChild(el('p', 'hint', this.components.length ? 'No component matches.' : 'The library is empty.'));
@@ -277,6 +282,27 @@ export class LibraryPanel {
     for (const row of this.rows) {
       const tr = el('tr');
       tr.dataset.component = row.id;
+      if (!refusal) {
+        tr.className = 'draggable';
+        tr.title = `Drag ${row.id} into the view to place it`;
+        tr.addEventListener('pointerdown', (e) => {
+          if (e.button !== 0 || e.target.closest('button, a, input')) return;
+          e.preventDefault(); // no text selection while dragging
+          this.onDragStart(row.id, e);
+        });
+      }
+      const thumb = el('td', 'thumb');
+      if (this.thumbnails) {
+        const img = el('img');
+        img.alt = '';
+        img.width = img.height = 48;
+        img.draggable = false;
+        const url = this.thumbnails.cached(row.id);
+        if (url) img.src = url;
+        else this.thumbnails.get(row.id).then((u) => (img.src = u), () => img.classList.add('none'));
+        thumb.appendChild(img);
+      }
+      tr.appendChild(thumb);
       const name = el('td', 'name');
       name.appendChild(el('b', null, row.name));
       name.appendChild(el('span', 'id', row.id));

@@ -6,8 +6,11 @@
 // parts together: the session's events to the world, the textures, the avatars, the selection
 // (selection.js), the gizmo (drag.js), the panels (panels.js), the protection section
 // (protection.js), the history (history.js), the reconnection (reconnect.js), the project's
-// URLs (project.js), the library panel (library.js), the placements and moves
-// (constructeur.js), the command line (commandline.js) and the Expert's report (expert.js).
+// URLs and links (project.js), the library panel (library.js) with its thumbnails
+// (thumbnails.js) and drag-and-drop (dragdrop.js, models.js), the placements and moves
+// (constructeur.js), the mechanisms driven by dragging (mechanism.js), anchor snapping
+// (anchors.js), what this view hides and locks (viewstate.js), the command line
+// (commandline.js) and the Expert's report (expert.js).
 import * as THREE from 'three';
 import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -20,13 +23,19 @@ import { Selection, screenRect } from './selection.js';
 import { Panels } from './panels.js';
 import { Reconnector, connectionLabel, refusalMessage } from './reconnect.js';
 import { HistoryPanel, undoKeyAction } from './history.js';
-import { Project } from './project.js';
+import { Project, parseLink, objectLink } from './project.js';
 import { ProtectionPanel } from './protection.js';
 import { LibraryPanel, componentOf } from './library.js';
 import { Constructeur, PlacementFields } from './constructeur.js';
 import { CommandLine } from './commandline.js';
 import { Outliner } from './outliner.js';
 import { ExpertPanel, focusView } from './expert.js';
+import { MechanismDrag } from './mechanism.js';
+import { ComponentModels } from './models.js';
+import { LibraryDrop } from './dragdrop.js';
+import { Thumbnails } from './thumbnails.js';
+import { ViewState, viewStateKey } from './viewstate.js';
+import { AnchorSnapper } from './anchors.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -67,6 +76,15 @@ window.addEventListener('resize', () => {
   renderer.setSize(window.innerWidth, window.innerHeight);
 });
 
+// What this viewer hides and locks (the outliner's eye and padlock; local, viewstate.js).
+const viewState = new ViewState(window.localStorage ?? null, viewStateKey(project.base));
+/** Whether object `name`'s meshes may be picked in this view (neither hidden nor locked). */
+const pickable = (name) => viewState.pickable(world.ancestry(name));
+/** Draws the meshes of what this view hides no more, and hides the others. */
+function applyViewState() {
+  for (const [name, mesh] of world.meshes) mesh.visible = viewState.shown(world.ancestry(name));
+}
+
 // --- the session, the panels, the gizmo and the selection --------------------------------
 const session = new Session(project.wsUrl(location), userName, askedRole);
 let vrmlInfo = { transforms: new Map(), materials: new Map(), viewpoint: null };
@@ -102,7 +120,39 @@ const drag = new Drag({
   selected: () => selection.selected,
   onMoved: () => selection.refresh(),
   onMoving: () => selection.updateBox(),
+  snap: (name) => anchorSnapper.snap(name),
+  onSnap: (name, snap, released) => anchorSnapped(name, snap, released),
 });
+// Anchor-to-anchor snapping in the gizmo's drags (anchors.js).
+const anchorSnapper = new AnchorSnapper(world, session, (id) => library.component(id));
+/** The last snap offered for an `attach` after a release: {object, to, anchor, child_anchor, kind}, or null. */
+let attachOffer = null;
+
+/** The status line follows a drag's snap; after the release it offers to `attach` the two anchors. */
+function anchorSnapped(name, snap, released) {
+  if (!released) {
+    statusHint(snap ? `${name}.${snap.anchor} snaps to ${snap.object}.${snap.to} (${snap.kind})` : null);
+    return;
+  }
+  if (!snap) {
+    statusHint(null);
+    return;
+  }
+  const order = { type: 'attach', object: name, to: snap.object, anchor: snap.to, child_anchor: snap.anchor, kind: snap.kind };
+  attachOffer = order;
+  statusHint(`${name}.${snap.anchor} is on ${snap.object}.${snap.to}.`, {
+    label: `attach (${snap.kind})`,
+    run: () =>
+      orderOrMalformed(order).then(
+        () => {
+          attachOffer = null;
+          statusHint(null);
+          toast(`${name}.${snap.anchor} attached to ${snap.object}.${snap.to}`);
+        },
+        (e) => toast(`attach refused: ${e.reason || e.message}`),
+      ),
+  });
+}
 const protection = new ProtectionPanel({ session, toast, box: document.getElementById('object-protection') });
 const selection = new Selection({
   camera,
@@ -116,18 +166,24 @@ const selection = new Selection({
     protection.render(info ? info.name : null, info ? info.cls : null);
     placementFields.show(info ? info.name : null, !!info && !info.blocked);
     outliner.setSelected(info ? info.name : null);
+    showObjectLink(info ? info.name : null);
   },
   base: project.base,
   claimClick: (ndc) => constructeur.click(ndc),
+  pickable,
 });
 
 // --- the Constructeur: the library panel, placements, typed values, the command line -------
+// The components' models: the drag's ghost, the footprint, the thumbnails (models.js).
+const models = new ComponentModels(project.base);
 const library = new LibraryPanel({
   session,
   box: document.getElementById('library-panel'),
   base: project.base,
   toast,
   onPlace: (id) => constructeur.arm(id),
+  onDragStart: (id, e) => libraryDrop.begin(id, e),
+  thumbnails: new Thumbnails(models),
 });
 const placeHint = document.getElementById('place-hint');
 const constructeur = new Constructeur({
@@ -138,11 +194,61 @@ const constructeur = new Constructeur({
   drag,
   toast,
   component: (id) => library.component(id),
-  onArmed: (id) => {
-    placeHint.hidden = !id;
-    placeHint.textContent = id ? `Click a floor or a desk top to place ${id} (Esc cancels).` : '';
-  },
+  modelBounds: (id) => models.boundsOf(id),
+  pickable,
+  onArmed: (id) => statusHint(id ? `Click a floor or a desk top to place ${id} (Esc cancels).` : null),
 });
+
+/**
+ * The gestures' status line (a placement armed, a mechanism driven, an anchor snapped):
+ * `text`, or hidden (null); `action` ({label, run}) adds a button, and a dismiss.
+ */
+function statusHint(text, action = null) {
+  placeHint.hidden = !text;
+  placeHint.replaceChildren(document.createTextNode(text || ''));
+  if (!text || !action) {
+    attachOffer = null;
+    return;
+  }
+  const go = document.createElement('button');
+  go.type = 'button';
+  go.className = 'hint-action';
+  go.textContent = action.label;
+  go.addEventListener('click', () => action.run());
+  const no = document.createElement('button');
+  no.type = 'button';
+  no.className = 'hint-dismiss';
+  no.textContent = '×';
+  no.title = 'Dismiss';
+  no.addEventListener('click', () => statusHint(null));
+  placeHint.append(' ', go, ' ', no);
+}
+
+// A drag on a hinged or sliding part drives its joint (mechanism.js).
+const mechanism = new MechanismDrag({
+  camera,
+  dom: renderer.domElement,
+  world,
+  session,
+  nav,
+  toast,
+  busy: () => drag.engaged || !!constructeur.armed,
+  pickable,
+  hint: (text) => statusHint(text ?? (constructeur.armed ? `Click a floor or a desk top to place ${constructeur.armed} (Esc cancels).` : null)),
+});
+// A library row dragged into the view, with its ghost (dragdrop.js).
+const libraryDrop = new LibraryDrop({ camera, dom: renderer.domElement, scene, world, constructeur, models, hint: (text) => statusHint(text) });
+// Esc ends the drag before anything else takes the key (the search box may have the focus).
+window.addEventListener(
+  'keydown',
+  (e) => {
+    if (e.key === 'Escape' && libraryDrop.cancel()) {
+      e.preventDefault();
+      e.stopImmediatePropagation();
+    }
+  },
+  { capture: true },
+);
 const placementFields = new PlacementFields({ form: document.getElementById('object-place'), constructeur, toast });
 const commandLine = new CommandLine({
   box: document.getElementById('command-bar'),
@@ -216,7 +322,17 @@ async function runCommand(command) {
   }
 }
 
-const outliner = new Outliner({ session, box: document.getElementById('outliner-panel'), onSelect: (name) => selection.select(name) });
+const outliner = new Outliner({
+  session,
+  box: document.getElementById('outliner-panel'),
+  onSelect: (name) => selection.select(name),
+  view: viewState,
+  onView: () => {
+    applyViewState();
+    // What may no longer be picked is no longer selected.
+    if (selection.selected && !pickable(selection.selected)) selection.select(null);
+  },
+});
 
 /** Opens (true), closes (false) or toggles the outliner; the history and the library panels take its place. */
 function toggleOutliner(open) {
@@ -263,6 +379,63 @@ function focusObjects(names) {
   const { position, target } = focusView(box.min.toArray(), box.max.toArray(), camera.position.toArray(), camera.fov);
   nav.lookAt(position, target);
 }
+
+// --- links to a prototype (R12): #object=NAME, #component=ID -------------------------------
+/** The object panel's "link": the URL that opens this viewer on `name`, shown and copied on demand. */
+function showObjectLink(name) {
+  const box = document.getElementById('object-link');
+  if (!name) {
+    box.replaceChildren(document.createTextNode('–'));
+    return;
+  }
+  const url = objectLink(location.origin, project.base, name);
+  const button = document.createElement('button');
+  button.type = 'button';
+  button.className = 'link';
+  button.textContent = 'link';
+  button.title = 'Copy the link that opens the viewer on this object';
+  const shown = document.createElement('input');
+  shown.readOnly = true;
+  shown.className = 'object-url';
+  shown.value = url;
+  shown.hidden = true;
+  button.addEventListener('click', () => {
+    shown.hidden = false;
+    shown.select();
+    const copied = navigator.clipboard?.writeText(url);
+    if (copied) copied.then(() => toast(`link copied: ${url}`), () => toast(`copy the link: ${url}`));
+    else toast(`copy the link: ${url}`);
+  });
+  box.replaceChildren(button, shown);
+}
+
+/**
+ * Opens what the address's fragment names: `#object=NAME` selects NAME and frames it (as a
+ * click on an Expert finding does), `#component=ID` opens the library panel on ID's page.
+ * Resolves with what it did ({object} / {component}), or null.
+ */
+async function openLink(hash = location.hash) {
+  const link = parseLink(hash);
+  if (!link) return null;
+  if (link.object) {
+    if (!world.nodes.has(link.object)) {
+      toast(`no object '${link.object}' in this project`);
+      return null;
+    }
+    focusObjects([link.object]);
+    return link;
+  }
+  await toggleLibrary(true);
+  if (!library.component(link.component)) {
+    toast(`no component '${link.component}' in the library`);
+    return null;
+  }
+  library.showDocs(link.component);
+  return link;
+}
+window.addEventListener('hashchange', () => {
+  if (provis.ready) openLink().then((l) => (provis.linked = l), () => {});
+});
 
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
@@ -366,7 +539,7 @@ const provis = {
     return {
       open: library.open,
       state: library.state,
-      rows: library.rows.map((r) => ({ ...r })),
+      rows: library.rows.map((r) => ({ ...r, thumb: document.querySelector(`#library-panel tr[data-component="${CSS.escape(r.id)}"] td.thumb img`)?.getAttribute('src') ?? null })),
       docsOf: library.docsOf,
       canPlace: !!document.getElementById('library-panel').querySelector('button.place'),
       why: document.getElementById('library-panel').querySelector('.library-why').textContent,
@@ -378,9 +551,49 @@ const provis = {
   get placement() {
     return { armed: constructeur.armed, last: constructeur.last };
   },
+  /** The mechanism drive under way ({name, kind, value, limit, refused…}) or null; the last one's outcome; the set-joint orders of drives accepted so far; the status line. */
+  get mechanism() {
+    const s = mechanism.state;
+    return { active: s ? { name: s.name, kind: s.kind, value: s.value, limit: s.limit, refused: s.refused } : null, last: mechanism.last ? { ...mechanism.last } : null, accepted: mechanism.mover.accepted, hint: placeHint.hidden ? null : placeHint.textContent };
+  },
+  /** The library row's drag into the view: under way ({id, started, over, at, yaw, refused, surface}) or null, the ghost (visible, colour), the last drop. */
+  get libraryDrop() {
+    const s = libraryDrop.state;
+    const j = s?.judged;
+    return {
+      active: s ? { id: s.id, started: s.started, over: s.over, at: j?.at ?? null, yaw: j?.yaw ?? null, refused: j?.refused ?? null, surface: j?.surface ?? null } : null,
+      ghost: { visible: libraryDrop.ghost.visible, colour: libraryDrop.material.color.getHex(), position: libraryDrop.ghost.position.toArray() },
+      last: libraryDrop.last ? { id: libraryDrop.last.id, at: libraryDrop.last.at ?? null, cancelled: !!libraryDrop.last.cancelled } : null,
+    };
+  },
+  /** The object whose mesh is under CSS pixel [x, y] of the view (the first hit), or null. */
+  pickAt: ([x, y]) => {
+    camera.updateMatrixWorld();
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(new THREE.Vector2((x / window.innerWidth) * 2 - 1, -(y / window.innerHeight) * 2 + 1), camera);
+    const hit = ray.intersectObjects(world.pickMeshes(), false)[0];
+    return hit ? hit.object.userData.object : null;
+  },
   /** Opens (true), closes (false) or toggles the outliner. */
   showOutliner: (open) => toggleOutliner(open),
-  /** The outliner: open, the search, the rows drawn (name, depth, cls, children, open, match, selected) and how many more there are. */
+  /** The gizmo drag's anchor snap in force ({anchor, object, to, kind, distance, offset}) or null, and the attach offered after the release (its order) or null. */
+  get snap() {
+    return { snapped: drag.snapped ? { ...drag.snapped } : null, offer: attachOffer ? { ...attachOffer } : null };
+  },
+  /** What this view hides and locks (names), and whether an object's meshes are drawn and pickable. */
+  get view() {
+    return { hidden: [...viewState.hidden], locked: [...viewState.locked] };
+  },
+  /** Whether `name`'s meshes (those of its subtree) are drawn: [drawn, not drawn] counts. */
+  meshesShown: (name) => {
+    const out = [0, 0];
+    world.nodes.get(name)?.pivot.traverse((o) => {
+      if (o.isMesh) out[o.visible ? 0 : 1]++;
+    });
+    return out;
+  },
+  pickable: (name) => pickable(name),
+  /** The outliner: open, the search, the rows drawn (name, depth, cls, children, open, match, selected, hidden, locked) and how many more there are. */
   get outliner() {
     return { open: outliner.open, query: outliner.query, rows: outliner.rows.map((r) => ({ ...r })), more: outliner.more };
   },
@@ -413,6 +626,7 @@ async function loadScene() {
   if (!response.ok) throw new Error(`${project.url('api/scene')}: HTTP ${response.status}`);
   const payload = await response.json();
   world.setGeometry(payload);
+  applyViewState();
   textures.applyAll(world.materials.keys());
   drag.refreshTints(); // on the new meshes
   selection.refresh();
@@ -536,6 +750,7 @@ session.on('applied', (b) => {
   }
   if (refetch || (c.added && c.added.length) || (c.materials && c.materials.length)) reloadScene();
   else if (world.sceneRevision >= 0) world.sceneRevision = b.scene_revision; // moved in place
+  applyViewState(); // a node re-parented may come under (or out of) a hidden one
   selection.refresh();
   panels.showStatus();
   historyPanel.scheduleRefresh();
@@ -739,6 +954,7 @@ async function start() {
     placeBesideOthers();
     placed = true;
     await loadLighting();
+    provis.linked = await openLink().catch(() => null);
     provis.ready = true;
   } catch (e) {
     refused(e);

@@ -82,8 +82,12 @@ export class Outliner {
    * @param {import('./session.js').Session} o.session whose objects it lists
    * @param {HTMLElement} o.box the panel (a search input, a `.outline-list`)
    * @param {(name: string) => void} o.onSelect a row was clicked
+   * @param {import('./viewstate.js').ViewState | null} [o.view] what this view hides and locks (the rows' eye and padlock)
+   * @param {(kind: string, name: string) => void} [o.onView] an eye ('hidden') or a padlock ('locked') was toggled
    */
-  constructor({ session, box, onSelect }) {
+  constructor({ session, box, onSelect, view = null, onView = () => {} }) {
+    this.view = view;
+    this.onView = onView;
     this.session = session;
     this.box = box;
     this.onSelect = onSelect;
@@ -132,6 +136,11 @@ export class Outliner {
   render(reveal = false) {
     if (!this.open) return;
     const { rows, more } = outlineRows(this.session.objects.values(), { query: this.query, expanded: this.expanded, selected: this.selected });
+    const view = this.view;
+    for (const row of rows) {
+      row.hidden = !!view && view.hidden.has(row.name);
+      row.locked = !!view && view.locked.has(row.name);
+    }
     this.rows = rows;
     this.more = more;
     const list = this.list;
@@ -153,6 +162,25 @@ export class Outliner {
       li.appendChild(twisty);
       li.appendChild(el('span', 'label', row.name));
       if (row.cls) li.appendChild(el('span', 'cls', row.cls));
+      if (view) {
+        for (const [kind, on, off, what] of [
+          ['hidden', '◌', '👁', 'Show or hide it and what it holds, in this view only'],
+          ['locked', '🔒', '🔓', 'Lock or unlock it and what it holds for picking, in this view only'],
+        ]) {
+          const set = row[kind];
+          const b = el('button', `toggle ${kind}${set ? ' on' : ''}`, set ? on : off);
+          b.type = 'button';
+          b.title = what;
+          b.setAttribute('aria-pressed', String(set));
+          b.addEventListener('click', (e) => {
+            e.stopPropagation();
+            view.toggle(kind, row.name);
+            this.onView(kind, row.name);
+            this.render();
+          });
+          li.appendChild(b);
+        }
+      }
       li.addEventListener('click', () => this.onSelect(row.name));
       list.appendChild(li);
       if (row.selected) selectedRow = li;

@@ -130,3 +130,27 @@ export class Project {
     return this.entries;
   }
 }
+
+/**
+ * What a page's address fragment asks to open (a prototype's link, R12): `#object=NAME` →
+ * `{object: NAME}`, `#component=ID` → `{component: ID}` (percent-decoded), else null.
+ */
+export function parseLink(hash) {
+  const m = /^#?(object|component)=(.+)$/.exec(String(hash || ''));
+  if (!m) return null;
+  let value = m[2];
+  try {
+    value = decodeURIComponent(value);
+  } catch {
+    // kept as written
+  }
+  return value ? { [m[1]]: value } : null;
+}
+
+/**
+ * The link that opens the viewer of project `base` (at `origin`) on object `name`:
+ * `ORIGIN/p/NAME/#object=Desk1` (`ORIGIN/#object=…` for the default project at the root).
+ */
+export function objectLink(origin, base, name) {
+  return `${origin}${base}#object=${encodeURIComponent(name)}`;
+}

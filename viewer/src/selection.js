@@ -5,6 +5,7 @@ import * as THREE from 'three';
 import { canMove } from './session.js';
 import { sessionVerdict } from './protection.js';
 import { componentOf } from './library.js';
+import { DRIVEN } from './mechanism.js';
 
 const CLICK_SLOP_PX = 4; // a pointer that moved further between down and up dragged
 
@@ -97,8 +98,10 @@ export class Selection {
    * @param {string} [o.base] the project's base path (`/` or `/p/NAME/`, project.js)
    * @param {(ndc: number[]) => boolean} [o.claimClick] a click at `ndc` (normalised device
    *   coordinates) is someone else's (a placement armed): true, and it selects nothing
+   * @param {(name: string) => boolean} [o.pickable] whether a mesh's object may be picked (not
+   *   hidden or locked in this view): the others let the click through
    */
-  constructor({ camera, dom, scene, world, session, drag, showObject, base = '/', claimClick = () => false }) {
+  constructor({ camera, dom, scene, world, session, drag, showObject, base = '/', claimClick = () => false, pickable = () => true }) {
     this.base = base;
     this.world = world;
     this.session = session;
@@ -124,7 +127,7 @@ export class Selection {
       const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
       if (claimClick([ndc.x, ndc.y])) return;
       raycaster.setFromCamera(ndc, camera);
-      const hits = raycaster.intersectObjects([...world.meshes.values()], false);
+      const hits = raycaster.intersectObjects(world.pickMeshes(pickable), false);
       if (!hits.length) {
         this.select(null);
         return;
@@ -164,7 +167,10 @@ export class Selection {
     const own = [...session.leases.values()].some((l) => l.holder === session.user && l.object === name);
     const allowed = canMove(session.role, cls);
     const profile = sessionVerdict(session, name, 'move');
-    this.drag.grip(allowed && profile.allowed && !blocking && node ? node.pivot : null);
+    // A hinged or sliding part is operated (dragged on itself: mechanism.js), not moved.
+    const joint = session.objects.get(name)?.joint;
+    const operated = !!joint && DRIVEN.has(joint.kind);
+    this.drag.grip(allowed && profile.allowed && !blocking && node && !operated ? node.pivot : null);
     const materials = new Set();
     if (node) {
       node.pivot.traverse((o) => {
@@ -180,6 +186,7 @@ export class Selection {
       path: world.ancestry(name).reverse().join(' › '),
       materials: [...materials],
       ...moveHint({ role: session.role, cls, allowed, blocking, own, profile, name }),
+      ...(operated ? { hint: `Drag it to operate its ${joint.kind} (${joint.limits[0]} to ${joint.limits[1]} ${joint.kind === 'hinge' ? '°' : 'm'}).` } : {}),
       docs: objectDocs(this.base, name, componentOf(session.objects, name)),
     });
     this.updateBox();

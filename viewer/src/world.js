@@ -186,6 +186,15 @@ export class World {
     this.root.updateMatrixWorld(true);
   }
 
+  /**
+   * The meshes a pointer may hit: drawn (not hidden in this view) and whose object passes
+   * `pickable` (not locked in this view).
+   * @param {(name: string) => boolean} [pickable]
+   */
+  pickMeshes(pickable = () => true) {
+    return [...this.meshes.values()].filter((m) => m.visible && pickable(m.userData.object));
+  }
+
   /** The names from `name` up to the root, `name` first. */
   ancestry(name) {
     const out = [];

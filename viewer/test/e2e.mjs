@@ -30,7 +30,13 @@
 //      participant, may not place but attaches the lamp's base to the desk's top (it lands
 //      on the anchor); Dana moves the desk and Ana sees the lamp follow; Dana places a door
 //      set and Ana opens its leaf 90° (Dana sees it turned; Ana may not move the door set;
-//      120° is past the hinge's limit); a viewer can do none of these edits; all undone,
+//      120° is past the hinge's limit; first Ana drags the leaf with the mouse: Dana sees it
+//      turn, and a drag past 90° stops at 90°, 9d); a viewer can do none of these edits; all
+//      undone; a desk's link (#object=) opens a third page on it selected, #component= opens
+//      the library on a page (9f); the library's rows have thumbnails and a row dragged into
+//      the view shows a ghost (red over a wall) and is placed where dropped (9e); the
+//      outliner's eye and padlock hide and lock an object in one view only (9g); the gizmo's
+//      drag snaps a lamp's base onto a desk's top and offers to attach them (9h),
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -513,6 +519,7 @@ async function mechanismStep(base, dana, ana) {
   await waitPivot(ana, 'Ana', DESK, DESK_AT, 0.02, 'on the floor');
   // (Its meshes come with the scene Dana's viewer loads next: the lamp's ray needs them.)
   await dana.waitForFunction((n) => window.provis.world.nodes.has(n) && !window.provis.world.boundsOf(n).isEmpty(), DESK, { timeout: 20000 }).catch(() => fail(`Dana's viewer has no meshes of ${DESK}`));
+  await linkStep(base, dana, DESK);
   await cmd(dana, 'Dana', `place ${DESK_LAMP} on ${DESK} at ${DESK_AT.join(' ')}`);
   await cmd(ana, 'Ana', `place floor-lamp on Floor at 4 0 1`, false); // placing is assembling
   // Ana attaches the lamp's base to the desk's top: it lands on the anchor (0.75 m up).
@@ -542,6 +549,7 @@ async function mechanismStep(base, dana, ana) {
   if (!leaf) fail(`no hinged leaf under ${DOOR} in Dana's viewer`);
   // Ana, a participant, may not move the door set (structure) but opens its leaf.
   const refusedAna = await cmd(ana, 'Ana', `move ${DOOR} by 0.2 0 0`, false);
+  await driveStep(dana, ana, leaf);
   await cmd(ana, 'Ana', `open ${leaf} 90`);
   // Dana sees it turned: the leaf's X axis across the door set's.
   await dana
@@ -569,7 +577,22 @@ async function mechanismStep(base, dana, ana) {
     const r = await val.evaluate((l) => window.provis.command(l), line);
     if (r.ok) fail(`Val, a viewer, did '/${line}'`);
   }
-  log('Val, a viewer, can open, attach, detach, move and place nothing');
+  // Nor drive the leaf by dragging it: the server's refusal is shown, the leaf stays.
+  await val.waitForFunction((l) => window.provis.world.nodes.has(l) && !window.provis.world.boundsOf(l).isEmpty(), leaf, { timeout: 20000 }).catch(() => fail(`Val has no meshes of ${leaf}`));
+  const valAim = await aimAtLeaf(val, 'Val', leaf);
+  const before = await dana.evaluate((l) => window.provis.session.objects.get(l).joint.value, leaf);
+  await val.mouse.move(valAim.grab[0], valAim.grab[1]);
+  await val.mouse.down();
+  for (const deg of [-20, -40]) {
+    const [x, y] = await val.evaluate((p) => window.provis.project(p), valAim.turned(deg));
+    await val.mouse.move(x, y);
+  }
+  await val.mouse.up();
+  await val.waitForFunction(() => window.provis.mechanism.last?.refused, null, { timeout: 10000 }).catch(async () => fail(`Val's drag of ${leaf} was not refused: ${JSON.stringify(await val.evaluate(() => window.provis.mechanism))}`));
+  const valDrive = await val.evaluate(() => window.provis.mechanism);
+  if (!/viewer|cannot|may not/i.test(valDrive.last.refused) || !valDrive.hint?.includes(valDrive.last.refused) || valDrive.accepted !== 0) fail(`Val's refused drive: ${JSON.stringify(valDrive)}`);
+  if ((await dana.evaluate((l) => window.provis.session.objects.get(l).joint.value, leaf)) !== before) fail(`Val's refused drag moved ${leaf}`);
+  log(`Val, a viewer, can open, attach, detach, move and place nothing; her drag on ${leaf} is refused: '${valDrive.last.refused}'`);
   await closeUser(val, 'Val');
 
   // Undone: Ana's opening and link, then Dana's door, move and placements.
@@ -579,6 +602,320 @@ async function mechanismStep(base, dana, ana) {
     await page.waitForFunction(([a, b]) => !window.provis.world.nodes.has(a) && !window.provis.world.nodes.has(b), [DESK, DOOR], { timeout: 15000 }).catch(() => fail(`${who} still sees the desk or the door after the undos`));
   }
   log('the link, the door, the move and the placements are undone for both');
+}
+
+/**
+ * Puts `who`'s camera above and in front of the door leaf `leaf` (whichever side shows its
+ * face under the middle of the view): resolves with the pixel of the leaf's centre and the
+ * world point that centre goes to when the leaf turns θ degrees about its (vertical) hinge.
+ */
+async function aimAtLeaf(page, who, leaf) {
+  const g = await page.evaluate((l) => {
+    const node = window.provis.world.nodes.get(l);
+    node.pivot.updateMatrixWorld(true);
+    const e = node.pivot.matrixWorld.elements;
+    const axis = window.provis.session.objects.get(l).joint.axis; // (0, 1, 0): the door stands upright
+    return { pivot: window.provis.pivotPosition(l), centre: window.provis.worldCentre(l), normal: [e[8], e[9], e[10]], axis };
+  }, leaf);
+  if (Math.abs(g.axis[1]) < 0.99) fail(`the leaf's hinge is not vertical: ${JSON.stringify(g.axis)}`);
+  const turned = (deg) => {
+    const a = (deg * Math.PI) / 180;
+    const x = g.centre[0] - g.pivot[0];
+    const z = g.centre[2] - g.pivot[2];
+    const s = Math.sign(g.axis[1]);
+    return [g.pivot[0] + x * Math.cos(a) + s * z * Math.sin(a), g.centre[1], g.pivot[2] - s * x * Math.sin(a) + z * Math.cos(a)];
+  };
+  const seen = [];
+  for (const side of [1, -1]) {
+    const eye = [g.centre[0] + side * 2.2 * g.normal[0], g.centre[1] + 1.6, g.centre[2] + side * 2.2 * g.normal[2]];
+    await page.evaluate(([p, t]) => window.provis.setCamera(p, t), [eye, g.centre]);
+    await page.evaluate(() => window.provis.frame());
+    const at = await page.evaluate((p) => window.provis.project(p), g.centre);
+    const { element, picked } = await page.evaluate(([x, y]) => {
+      const e = document.elementFromPoint(x, y);
+      return { element: e ? `${e.tagName}#${e.id}.${e.className}` : null, picked: e?.tagName === 'CANVAS' ? window.provis.pickAt([x, y]) : null };
+    }, at);
+    seen.push({ side, at, element, picked });
+    if (picked && (await page.evaluate(([o, l]) => window.provis.world.ancestry(o).includes(l), [picked, leaf]))) return { grab: at, turned };
+  }
+  fail(`${who}'s view shows the leaf ${leaf} from neither side of the door: ${JSON.stringify(seen)}`);
+}
+
+/**
+ * 9d. Driving a mechanism by dragging its moving part: Ana (a participant) drags the door
+ * set's leaf with the mouse, around its hinge on her screen; Dana sees the leaf's angle change
+ * while Ana drags, and a drag past 90° stops at 90° (Ana's status line says it is the limit).
+ * Ana's set-joint orders are then undone, the leaf closed again for both.
+ */
+async function driveStep(dana, ana, leaf) {
+  await ana.evaluate(() => window.provis.select(null));
+  // Her history panel (open since step 6) would cover the middle of her view.
+  const historyOpen = await ana.evaluate(() => window.provis.history.open);
+  await ana.evaluate(() => window.provis.showHistory(false));
+  const saved = await ana.evaluate(() => window.provis.camera);
+  const { grab, turned } = await aimAtLeaf(ana, 'Ana', leaf);
+  const screenAt = (deg) => ana.evaluate((p) => window.provis.project(p), turned(deg));
+  await ana.mouse.move(grab[0], grab[1]);
+  await ana.mouse.down();
+  for (const deg of [10, 20, 30, 40, 45]) {
+    const [x, y] = await screenAt(deg);
+    await ana.mouse.move(x, y);
+  }
+  const mid = await ana.evaluate(([x, y]) => ({ ...window.provis.mechanism, under: document.elementFromPoint(x, y)?.tagName, picked: window.provis.pickAt([x, y]), gizmo: window.provis.gizmo, armed: window.provis.placement.armed }), grab);
+  if (!mid.active || mid.active.name !== leaf || mid.active.refused || Math.abs(mid.active.value - 45) > 5) fail(`Ana's drag on ${leaf} does not drive its hinge to ~45°: ${JSON.stringify(mid)}`);
+  await dana
+    .waitForFunction((l) => {
+      const v = window.provis.session.objects.get(l)?.joint?.value;
+      return v > 20 && v < 70;
+    }, leaf, { timeout: 10000 })
+    .catch(async () => fail(`Dana does not see ${leaf} turning while Ana drags it: ${JSON.stringify(await dana.evaluate((l) => window.provis.session.objects.get(l)?.joint, leaf))}`));
+  const seenMid = await dana.evaluate((l) => window.provis.session.objects.get(l).joint.value, leaf);
+  for (const deg of [60, 75, 90, 105, 120, 135]) {
+    const [x, y] = await screenAt(deg);
+    await ana.mouse.move(x, y);
+  }
+  const past = await ana.evaluate(() => window.provis.mechanism);
+  if (!past.active || past.active.value !== 90 || past.active.limit !== 'max' || !/limit/.test(past.hint || '')) fail(`Ana's drag past 90° does not stop at the limit: ${JSON.stringify(past)}`);
+  await ana.mouse.up();
+  await dana.waitForFunction((l) => window.provis.session.objects.get(l)?.joint?.value === 90, leaf, { timeout: 10000 }).catch(async () => fail(`Dana does not see ${leaf} stopped at 90°: ${JSON.stringify(await dana.evaluate((l) => window.provis.session.objects.get(l)?.joint, leaf))}`));
+  await ana.waitForFunction(() => window.provis.mechanism.last?.accepted != null && !window.provis.state.leases.some((l) => l.holder === window.provis.state.user), null, { timeout: 10000 }).catch(async () => fail(`Ana's drive did not end (released): ${JSON.stringify(await ana.evaluate(() => window.provis.mechanism))}`));
+  const { accepted } = await ana.evaluate(() => window.provis.mechanism);
+  await screenshot(dana, 'dana-driven.png');
+  log(`Ana dragged ${leaf} about its hinge: Dana saw it at ${seenMid}° on the way and stopped at 90° ('${past.hint}'); ${accepted} set-joint orders`);
+  for (let k = 0; k < accepted; k++) {
+    const r = await ana.evaluate(() => window.provis.command('undo'));
+    if (!r.ok) fail(`Ana's undo ${k + 1} of ${accepted} of her drive: ${r.message}`);
+  }
+  await dana.waitForFunction((l) => window.provis.session.objects.get(l)?.joint?.value === 0, leaf, { timeout: 10000 }).catch(() => fail(`Dana does not see ${leaf} closed again after Ana's undos`));
+  await ana.evaluate((c) => {
+    const [x, y, z, w] = c.orientation;
+    // The camera looks along −Z turned by its orientation.
+    const f = [-(2 * (x * z + w * y)), -(2 * (y * z - w * x)), -(1 - 2 * (x * x + y * y))];
+    window.provis.setCamera(c.position, c.position.map((v, i) => v + 2 * f[i]));
+  }, saved);
+  if (historyOpen) await ana.evaluate(() => window.provis.showHistory(true));
+}
+
+/**
+ * 9f. A prototype's link (R12): Dana's object panel gives the link of the placed desk
+ * (`…/#object=desk-1600`, under the project's base); a third page, Lea's, opened at it has the
+ * desk selected and framed; a change of the fragment to `#component=desk-lamp` opens her
+ * library panel on the desk lamp's page, and one to `#object=Desk1` selects Desk1.
+ */
+async function linkStep(base, dana, desk) {
+  await dana.evaluate((d) => window.provis.select(d), desk);
+  await dana.click('#object-link button.link');
+  const url = await dana.evaluate(() => document.querySelector('#object-link input.object-url').value);
+  const shown = await dana.evaluate(() => !document.querySelector('#object-link input.object-url').hidden);
+  const expected = `${base}/#object=${desk}`;
+  if (url !== expected || !shown) fail(`Dana's link to ${desk}: '${url}' (shown: ${shown}), expected '${expected}'`);
+  await dana.evaluate(() => window.provis.select(null));
+  const lea = await openUser(base, 'Lea', 'participant');
+  await lea.goto(url); // the same page with a fragment: a hashchange
+  await lea.reload(); // and a page opened at it
+  await waitReady(lea, 'Lea');
+  const opened = await lea.evaluate((d) => ({ selected: window.provis.state.selected, linked: window.provis.linked, at: window.provis.project(window.provis.worldCentre(d)), eye: window.provis.camera.position, centre: window.provis.worldCentre(d), w: window.innerWidth, h: window.innerHeight }), desk);
+  const away = Math.hypot(...opened.eye.map((v, i) => v - opened.centre[i]));
+  if (opened.selected !== desk || opened.linked?.object !== desk) fail(`Lea's page opened at ${url} has not ${desk} selected: ${JSON.stringify(opened)}`);
+  if (!(opened.at[0] > 0 && opened.at[0] < opened.w && opened.at[1] > 0 && opened.at[1] < opened.h) || away > 5) fail(`Lea's page opened at ${url} does not frame ${desk}: ${JSON.stringify(opened)}`);
+  await lea.evaluate(() => (location.hash = '#component=desk-lamp'));
+  await lea.waitForFunction(() => window.provis.library.open && window.provis.library.docsOf === 'desk-lamp', null, { timeout: 10000 }).catch(async () => fail(`Lea's #component=desk-lamp did not open the library on its page: ${JSON.stringify(await lea.evaluate(() => ({ open: window.provis.library.open, docsOf: window.provis.library.docsOf })))}`));
+  await lea.evaluate(() => (location.hash = '#object=Desk1'));
+  await lea.waitForFunction(() => window.provis.state.selected === 'Desk1', null, { timeout: 10000 }).catch(() => fail("Lea's #object=Desk1 did not select Desk1"));
+  log(`Dana's link ${url} opens Lea's viewer with ${desk} selected and framed (${away.toFixed(2)} m); #component=desk-lamp opens its page, #object=Desk1 selects Desk1`);
+  await closeUser(lea, 'Lea');
+}
+
+/**
+ * 9h. Anchor-to-anchor snapping in the gizmo's drag: Dana places a desk and, 0.3 m off its
+ * centre, a desk lamp on it; she drags the lamp with the gizmo's X handle (the mouse) towards
+ * the centre: within 0.1 m of the desk's `top` anchor the lamp's `base` snaps onto it (its
+ * position held there, the status line naming both); after the release the status line offers
+ * `attach`, whose button links them (Ana sees the fixed link and the lamp on the anchor).
+ * Undone.
+ */
+async function anchorSnapStep(dana, ana) {
+  const DESK = 'desk-1600';
+  const LAMP = 'desk-lamp';
+  const AT = [1.2, 0, 3.3]; // the desk's top anchor is 0.75 m above
+  const cmd = async (line) => {
+    const r = await dana.evaluate((l) => window.provis.command(l), line);
+    if (!r.ok) fail(`Dana's '/${line}' failed: ${r.message}`);
+  };
+  await cmd(`place ${DESK} on Floor at ${AT.join(' ')}`);
+  await dana.waitForFunction((n) => window.provis.world.nodes.has(n) && !window.provis.world.boundsOf(n).isEmpty(), DESK, { timeout: 20000 }).catch(() => fail(`Dana's viewer has no meshes of ${DESK}`));
+  await cmd(`place ${LAMP} on ${DESK} at ${AT[0] + 0.3} 0 ${AT[2]}`);
+  await dana.waitForFunction((n) => window.provis.world.nodes.has(n) && !window.provis.world.boundsOf(n).isEmpty(), LAMP, { timeout: 20000 }).catch(() => fail(`Dana's viewer has no meshes of ${LAMP}`));
+  await dana.evaluate(([eye, at]) => window.provis.setCamera(eye, at), [[AT[0] + 0.1, 1.9, AT[2] + 1.3], [AT[0] + 0.1, 0.75, AT[2]]]);
+  await dana.evaluate((n) => window.provis.select(n), LAMP);
+  await dana.evaluate(() => window.provis.frame());
+  const { grip } = await xHandle(dana, 'Dana', LAMP);
+  // Screen pixels per metre along world X at the lamp.
+  const [o, ox] = await dana.evaluate((n) => {
+    const p = window.provis.pivotPosition(n);
+    return [window.provis.project(p), window.provis.project([p[0] + 1, p[1], p[2]])];
+  }, LAMP);
+  const perM = [ox[0] - o[0], ox[1] - o[1]];
+  await dana.mouse.down();
+  let snapped = null;
+  for (let k = 1; k <= 12 && !snapped; k++) {
+    const d = -0.03 * k; // towards the desk's centre, 3 cm a step
+    await dana.mouse.move(grip[0] + perM[0] * d, grip[1] + perM[1] * d);
+    const s = await dana.evaluate((n) => ({ snap: window.provis.snap.snapped, pivot: window.provis.pivotPosition(n), hint: window.provis.mechanism.hint }), LAMP);
+    if (s.snap) snapped = { ...s, k };
+  }
+  const top = [AT[0], 0.75, AT[2]];
+  if (!snapped || snapped.snap.anchor !== 'base' || snapped.snap.object !== DESK || snapped.snap.to !== 'top' || !near(snapped.pivot, top, 1e-3) || !/snaps to desk-1600\.top/.test(snapped.hint || '')) fail(`Dana's drag of ${LAMP} did not snap onto ${DESK}.top: ${JSON.stringify(snapped)}`);
+  if (snapped.k * 0.03 < 0.3 - 0.1 - 0.031) fail(`the lamp snapped ${(0.3 - snapped.k * 0.03).toFixed(2)} m away from the anchor`);
+  await dana.mouse.up();
+  await dana.waitForSelector('#place-hint button.hint-action', { timeout: 5000 }).catch(() => fail("Dana's status line offers no attach after the snap"));
+  const offer = await dana.evaluate(() => window.provis.snap.offer);
+  if (!offer || offer.object !== LAMP || offer.to !== DESK || offer.anchor !== 'top' || offer.child_anchor !== 'base') fail(`Dana's attach offer: ${JSON.stringify(offer)}`);
+  await dana.click('#place-hint button.hint-action');
+  await ana
+    .waitForFunction(([n, p]) => {
+      const j = window.provis.session.objects.get(n)?.joint;
+      const q = window.provis.pivotPosition(n);
+      return j && j.kind === 'fixed' && j.anchor === 'top' && q && q.every((v, i) => Math.abs(v - p[i]) < 1e-3);
+    }, [LAMP, top], { timeout: 15000 })
+    .catch(async () => fail(`Ana does not see ${LAMP} attached on ${DESK}.top: ${JSON.stringify(await ana.evaluate((n) => [window.provis.session.objects.get(n), window.provis.pivotPosition(n)], LAMP))}`));
+  log(`Dana's gizmo drag snapped ${LAMP}.base onto ${DESK}.top ${(0.3 - snapped.k * 0.03).toFixed(2)} m before it ('${snapped.hint}'); her status line's attach linked them, and Ana sees the fixed link`);
+  await dana.evaluate(() => window.provis.select(null));
+  for (let k = 0; k < 60 && (await dana.evaluate((n) => window.provis.world.nodes.has(n), DESK)); k++) {
+    const r = await dana.evaluate(() => window.provis.command('undo'));
+    if (!r.ok) fail(`Dana's undo ${k + 1}: ${r.message}`);
+    await dana.waitForTimeout(200);
+  }
+  await ana.waitForFunction((n) => !window.provis.world.nodes.has(n), DESK, { timeout: 15000 }).catch(() => fail(`Ana still sees ${DESK} after Dana's undos`));
+}
+
+/**
+ * 9g. The outliner's eye and padlock, local to one viewer: Dana hides Desk1 (its meshes are
+ * no longer drawn, a click where it was does not select it) while Ana still sees it; shown
+ * again and locked, it is drawn but not picked; both are kept in her browser's storage for the
+ * project, and undone.
+ */
+async function viewStateStep(dana, ana) {
+  const DESK = 'Desk1';
+  await dana.evaluate(() => window.provis.showOutliner(true));
+  await dana.fill('#outliner-panel input[type=search]', DESK);
+  const row = `#outliner-panel .row[data-object="${DESK}"]`;
+  await dana.click(`${row} button.toggle.hidden`);
+  const hidden = await dana.evaluate((d) => ({ shown: window.provis.meshesShown(d), pickable: window.provis.pickable(d), view: window.provis.view, row: window.provis.outliner.rows.find((r) => r.name === d), stored: localStorage.getItem('provis.view:/') }), DESK);
+  if (hidden.shown[0] !== 0 || hidden.shown[1] < 1 || hidden.pickable || !hidden.row?.hidden || !hidden.view.hidden.includes(DESK) || !JSON.parse(hidden.stored || '{}').hidden?.includes(DESK)) fail(`Dana's eye on ${DESK} did not hide it: ${JSON.stringify(hidden)}`);
+  const anaSees = await ana.evaluate((d) => window.provis.meshesShown(d), DESK);
+  if (anaSees[1] !== 0 || anaSees[0] < 1) fail(`Dana's hiding of ${DESK} reached Ana: ${JSON.stringify(anaSees)}`);
+  // A click where the desk's top is selects something else (or nothing), not the desk.
+  await dana.evaluate(() => window.provis.showOutliner(false));
+  await dana.evaluate(([eye, at]) => window.provis.setCamera(eye, at), [[2.2, 2.3, 3.4], [2.2, 0.75, 1.6]]);
+  await dana.evaluate(() => window.provis.frame());
+  const at = await dana.evaluate(() => window.provis.project([2.2, 0.75, 1.6]));
+  const target = await dana.evaluate(([x, y]) => ({ element: document.elementFromPoint(x, y)?.tagName, under: window.provis.pickAt([x, y]) }), at);
+  if (target.element !== 'CANVAS') fail(`the desk's top is under a panel in Dana's view: ${JSON.stringify(target)}`);
+  await dana.mouse.click(at[0], at[1]);
+  await dana.waitForTimeout(300);
+  const picked = await dana.evaluate(() => window.provis.state.selected);
+  if (picked === DESK) fail(`Dana's click selected ${DESK}, hidden in her view`);
+  // Shown again and locked: drawn, not picked.
+  await dana.evaluate(() => window.provis.showOutliner(true));
+  await dana.click(`${row} button.toggle.hidden`);
+  await dana.click(`${row} button.toggle.locked`);
+  const locked = await dana.evaluate((d) => ({ shown: window.provis.meshesShown(d), pickable: window.provis.pickable(d), view: window.provis.view }), DESK);
+  if (locked.shown[1] !== 0 || locked.pickable || !locked.view.locked.includes(DESK) || locked.view.hidden.length) fail(`Dana's padlock on ${DESK}: ${JSON.stringify(locked)}`);
+  await dana.evaluate(() => window.provis.showOutliner(false));
+  await dana.evaluate(() => window.provis.select(null));
+  await dana.mouse.click(at[0], at[1]);
+  await dana.waitForTimeout(300);
+  const pickedLocked = await dana.evaluate(() => window.provis.state.selected);
+  if (pickedLocked === DESK) fail(`Dana's click selected ${DESK}, locked in her view`);
+  await dana.evaluate(() => window.provis.showOutliner(true));
+  await dana.click(`${row} button.toggle.locked`);
+  const back = await dana.evaluate((d) => ({ pickable: window.provis.pickable(d), view: window.provis.view, stored: localStorage.getItem('provis.view:/') }), DESK);
+  if (!back.pickable || back.view.locked.length || back.view.hidden.length) fail(`Dana's view state after unlocking: ${JSON.stringify(back)}`);
+  await dana.fill('#outliner-panel input[type=search]', '');
+  await dana.evaluate(() => window.provis.showOutliner(false));
+  await dana.evaluate(() => window.provis.select(null));
+  log(`Dana's eye hid ${DESK} in her view only (${hidden.shown[1]} meshes not drawn, not picked: her click selected ${picked ?? 'nothing'}); her padlock kept it drawn but not picked (${pickedLocked ?? 'nothing'}); stored as ${hidden.stored}`);
+}
+
+/**
+ * 9e. The library panel's thumbnails and its drag-and-drop: Dana's rows each show an image of
+ * the component (rendered in her browser, not one flat colour); she drags the office chair's
+ * row into the view (the mouse): its ghost follows the surface under the pointer, red over a
+ * wall, and the drop on the floor places the chair where it was let go (within 1 cm) for Ana
+ * too; Esc cancels another drag; the placement is undone.
+ */
+async function libraryDropStep(dana, ana) {
+  const CHAIR = 'office-chair';
+  const SPOT = [1.0, 0, 3.0]; // the office's floor, clear of furniture and walls
+  await dana.evaluate(() => window.provis.showLibrary(true));
+  await dana.fill('#library-panel input[type=search]', ''); // every component
+  await dana.waitForFunction(() => window.provis.library.state === 'ok' && window.provis.library.rows.length >= 12, null, { timeout: 10000 }).catch(async () => fail(`Dana's library lists ${await dana.evaluate(() => window.provis.library.rows.length)} components`));
+  await dana
+    .waitForFunction(() => window.provis.library.rows.every((r) => r.thumb && r.thumb.startsWith('data:image/png;base64,')), null, { timeout: 30000 })
+    .catch(async () => fail(`Dana's library rows have no thumbnails: ${JSON.stringify(await dana.evaluate(() => window.provis.library.rows.map((r) => [r.id, (r.thumb || '').slice(0, 30)])))}`));
+  const thumbs = await dana.evaluate(() => window.provis.library.rows.map((r) => [r.id, r.thumb]));
+  for (const [id, url] of thumbs) {
+    const png = decodePng(Buffer.from(url.split(',')[1], 'base64'));
+    const colours = new Set();
+    for (let i = 0; i < png.rgba.length; i += 4) colours.add((png.rgba[i] << 16) | (png.rgba[i + 1] << 8) | png.rgba[i + 2]);
+    if (colours.size < 4) fail(`${id}'s thumbnail is ${colours.size === 1 ? 'one colour' : `${colours.size} colours`} (${png.width}×${png.height})`);
+  }
+  log(`Dana's library shows a thumbnail on each of its ${thumbs.length} rows, rendered in her browser`);
+
+  // The chair's row, dragged into the view: inside the room, looking at the floor spot.
+  await dana.fill('#library-panel input[type=search]', 'chair');
+  await dana.evaluate(([eye, at]) => window.provis.setCamera(eye, at), [[1.0, 1.6, 4.7], SPOT]);
+  await dana.evaluate(() => window.provis.frame());
+  const box = await (await dana.$(`#library-panel tr[data-component="${CHAIR}"] td.name`)).boundingBox();
+  const press = async () => {
+    await dana.mouse.move(box.x + 10, box.y + 10);
+    await dana.mouse.down();
+    await dana.mouse.move(box.x + 30, box.y + 12, { steps: 3 });
+  };
+  await press();
+  // Over a wall (the far one, at the top of her view): the ghost is red.
+  let red = null;
+  for (let y = 60; y < 400 && !red; y += 20) {
+    await dana.mouse.move(600, y);
+    const st = await dana.evaluate(() => window.provis.libraryDrop);
+    if (st.active?.refused) red = st;
+  }
+  if (!red || !red.ghost.visible || red.ghost.colour !== 0xff3b30) fail(`Dana's ghost is not red over a wall: ${JSON.stringify(red)}`);
+  const spot = await dana.evaluate((p) => window.provis.project(p), SPOT);
+  await dana.mouse.move(spot[0], spot[1], { steps: 5 });
+  const over = await dana.evaluate(() => window.provis.libraryDrop);
+  if (!over.active?.started || over.active.refused || over.active.surface !== 'Floor' || !over.ghost.visible || over.ghost.colour !== 0x4da3ff || !near(over.ghost.position, SPOT, 0.01)) fail(`Dana's ghost over the floor: ${JSON.stringify(over)}`);
+  await screenshot(dana, 'dana-drag-ghost.png');
+  await dana.mouse.up();
+  await dana.waitForFunction(() => window.provis.placement.last, null, { timeout: 10000 });
+  const placed = await dana.evaluate(() => window.provis.placement.last);
+  if (placed.refused || placed.component !== CHAIR || !near(placed.at, SPOT, 0.01)) fail(`Dana's drop placed: ${JSON.stringify(placed)}`);
+  for (const [who, page] of [['Dana', dana], ['Ana', ana]]) {
+    await page
+      .waitForFunction(([n, p]) => {
+        const q = window.provis.pivotPosition(n);
+        return q && q.every((v, i) => Math.abs(v - p[i]) <= 0.01);
+      }, [CHAIR, SPOT], { timeout: 15000 })
+      .catch(async () => fail(`${who} does not see ${CHAIR} where Dana dropped it: ${JSON.stringify(await page.evaluate((n) => window.provis.pivotPosition(n), CHAIR))}`));
+  }
+  log(`Dana dragged ${CHAIR} from the library (ghost red over the wall: '${red.active.refused}') and dropped it at ${JSON.stringify(placed.at.map((v) => +v.toFixed(3)))}: both see it there`);
+  // Esc cancels a drag: nothing placed.
+  const revision = await dana.evaluate(() => window.provis.state.revision);
+  await press();
+  await dana.mouse.move(spot[0] + 40, spot[1], { steps: 3 });
+  await dana.keyboard.press('Escape');
+  await dana.mouse.up();
+  const after = await dana.evaluate(() => ({ drop: window.provis.libraryDrop, revision: window.provis.state.revision }));
+  if (after.drop.active || !after.drop.last?.cancelled || after.drop.ghost.visible) fail(`Esc did not cancel Dana's drag: ${JSON.stringify(after)}`);
+  await dana.waitForTimeout(500);
+  if ((await dana.evaluate(() => window.provis.state.revision)) !== revision) fail('a cancelled drag changed the scene');
+  const r = await dana.evaluate(() => window.provis.command('undo'));
+  if (!r.ok) fail(`Dana's undo of the drop: ${r.message}`);
+  for (const [who, page] of [['Dana', dana], ['Ana', ana]]) await page.waitForFunction((n) => !window.provis.world.nodes.has(n), CHAIR, { timeout: 10000 }).catch(() => fail(`${who} still sees ${CHAIR} after Dana's undo`));
+  await dana.fill('#library-panel input[type=search]', '');
+  await dana.evaluate(() => window.provis.showLibrary(false));
+  log('Esc cancelled a second drag (nothing placed); the drop is undone');
 }
 
 async function run() {
@@ -1023,6 +1360,9 @@ async function run() {
   await ana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [ANA_EYE, BOB_TARGET]);
   log('Dana removed the heater: the power rule passes again in both panels');
   await mechanismStep(base, dana, ana);
+  await libraryDropStep(dana, ana);
+  await viewStateStep(dana, ana);
+  await anchorSnapStep(dana, ana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's

@@ -46,8 +46,14 @@ import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/
 import { clearStart } from '../src/avatars.js';
 import { frameBounds } from '../src/world.js';
 import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
-import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project } from '../src/project.js';
+import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project, parseLink, objectLink } from '../src/project.js';
 import { expertRows, findingFigures, fmtNumber, offendingObjects, focusView } from '../src/expert.js';
+import { payloadBounds, payloadGeometry } from '../src/models.js';
+import { ViewState, viewStateKey, readViewState, writeViewState, underAny } from '../src/viewstate.js';
+import { thumbnailView } from '../src/thumbnails.js';
+import { anchorSnap, linkKinds } from '../src/anchors.js';
+import { dragStarted, ghostColour, GHOST_OK, GHOST_REFUSED } from '../src/dragdrop.js';
+import { movingPart, rayHingeAngle, raySliderTravel, angleStep, clampJoint, roundJoint, driveHint, JointMover } from '../src/mechanism.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -1603,4 +1609,198 @@ test('Expert focus: the camera looks at the box\'s centre from the same side, fa
   // A tiny object: at least 1 m away.
   const small = focusView([0, 0, 0], [0.01, 0.01, 0.01], [5, 0, 0], 55);
   assert.ok(Math.abs(Math.hypot(...small.position.map((p, i) => p - small.target[i])) - 1) < 1e-9);
+});
+
+test('a drag on a moving part: the first hinge or slider up the ancestry drives, not a fixed link', () => {
+  const joints = { Leaf: { kind: 'hinge', limits: [0, 90] }, Lamp: { kind: 'fixed' }, Drawer: { kind: 'slider', limits: [0, 0.4] } };
+  const jointOf = (n) => joints[n];
+  assert.equal(movingPart(['Handle', 'Leaf', 'Door', 'world'], jointOf), 'Leaf');
+  assert.equal(movingPart(['Shade', 'Lamp', 'Desk', 'world'], jointOf), null);
+  assert.equal(movingPart(['Front', 'Drawer', 'Unit'], jointOf), 'Drawer');
+  assert.equal(movingPart([], jointOf), null);
+});
+
+test('ray → hinge angle: counter-clockwise about the axis, on the plane through the grab point', () => {
+  const close = (a, b, eps = 1e-9) => assert.ok(Math.abs(a - b) < eps, `${a} ≠ ${b}`);
+  // A vertical hinge at the origin; rays straight down.
+  const down = [0, -1, 0];
+  close(rayHingeAngle([1, 5, 0], down, [0, 0, 0], [0, 1, 0]), 0);
+  // +X turned +90° about +Y is −Z (the door leaf's opening).
+  close(rayHingeAngle([0, 5, -1], down, [0, 0, 0], [0, 1, 0]), 90);
+  close(rayHingeAngle([-1, 5, 0], down, [0, 0, 0], [0, 1, 0]), 180);
+  close(rayHingeAngle([0, 5, 1], down, [0, 0, 0], [0, 1, 0]), -90);
+  // An oblique ray meets the plane through the grab point (y = 1), not the hinge's (y = 0).
+  close(rayHingeAngle([0, 3, 1], [0, -2, -2].map((v) => v / Math.hypot(2, 2)), [0, 0, 0], [0, 1, 0], [0.5, 1, 0]), 90);
+  // The axis reversed turns the other way.
+  close(rayHingeAngle([0, 5, -1], down, [0, 0, 0], [0, -1, 0]), -90);
+  // Along the plane, behind the eye, on the axis: no angle.
+  assert.equal(rayHingeAngle([1, 0, 0], [1, 0, 0], [0, 0, 0], [0, 1, 0]), null);
+  assert.equal(rayHingeAngle([1, 5, 0], [0, 1, 0], [0, 0, 0], [0, 1, 0]), null);
+  assert.equal(rayHingeAngle([0, 5, 0], down, [0, 0, 0], [0, 1, 0]), null);
+  // Turns add up across ±180° (unwrapped by angleStep).
+  close(angleStep(170, -170), 20);
+  close(angleStep(-170, 170), -20);
+  close(angleStep(10, 30), 20);
+  close(angleStep(0, 180), 180);
+});
+
+test('ray → slider travel: the closest point of the axis line to the ray', () => {
+  const close = (a, b, eps = 1e-9) => assert.ok(Math.abs(a - b) < eps, `${a} ≠ ${b}`);
+  // A drawer sliding along +Z from (0, 0.5, 0); rays straight down at z = 0.3.
+  close(raySliderTravel([0, 2, 0.3], [0, -1, 0], [0, 0.5, 0], [0, 0, 1]), 0.3);
+  close(raySliderTravel([0.7, 2, -0.2], [0, -1, 0], [0, 0.5, 0], [0, 0, 1]), -0.2);
+  // Not normalised: the same answer.
+  close(raySliderTravel([0, 2, 0.3], [0, -3, 0], [0, 0.5, 0], [0, 0, 2]), 0.3);
+  // An oblique ray crossing the line at z = 0.25.
+  close(raySliderTravel([0, 1.5, -0.75], [0, -1, 1], [0, 0.5, 0], [0, 0, 1]), 0.25);
+  // A ray along the line: none.
+  assert.equal(raySliderTravel([0, 0.5, -3], [0, 0, 1], [0, 0.5, 0], [0, 0, 1]), null);
+});
+
+test("a drive's value stops at the joint's limits, rounded as sent, and the status line says so", () => {
+  assert.deepEqual(clampJoint(45, [0, 90]), { value: 45, limit: null });
+  assert.deepEqual(clampJoint(130, [0, 90]), { value: 90, limit: 'max' });
+  assert.deepEqual(clampJoint(90, [0, 90]), { value: 90, limit: 'max' });
+  assert.deepEqual(clampJoint(-5, [0, 90]), { value: 0, limit: 'min' });
+  assert.deepEqual(clampJoint(0.55, [0, 0.4]), { value: 0.4, limit: 'max' });
+  assert.equal(roundJoint(44.96, 'hinge'), 45);
+  assert.equal(roundJoint(0.12345, 'slider'), 0.123);
+  assert.ok(Object.is(roundJoint(-0.01, 'hinge'), 0));
+  assert.equal(driveHint('DoorLeaf', 'hinge', 45, [0, 90], null), 'DoorLeaf 45° (hinge 0–90°)');
+  assert.equal(driveHint('DoorLeaf', 'hinge', 90, [0, 90], 'max'), 'DoorLeaf 90°: its upper limit (hinge 0–90°)');
+  assert.equal(driveHint('Drawer', 'slider', 0, [0, 0.4], 'min'), 'Drawer 0.000 m: its lower limit (slider 0–0.4 m)');
+});
+
+test("a drive's orders: acquire, set-joint (the value asked for, never twice), release; the server refuses, not the viewer", async () => {
+  const session = fakeSession({ role: 'viewer' });
+  session.objects.set('Leaf', { name: 'Leaf', class: 'structure', joint: { kind: 'hinge', value: 0, limits: [0, 90] } });
+  let value = 0;
+  const mover = new JointMover(session, () => value, () => {});
+  await mover.begin('Leaf'); // a viewer: no check of the viewer's own, the acquire goes
+  value = 30;
+  await mover.send('Leaf');
+  await mover.send('Leaf'); // the same value: nothing
+  value = 60;
+  await mover.end('Leaf');
+  assert.deepEqual(session.orders, [
+    { type: 'acquire', object: 'Leaf' },
+    { type: 'set-joint', object: 'Leaf', value: 30 },
+    { type: 'set-joint', object: 'Leaf', value: 60 },
+    { type: 'release', object: 'Leaf' },
+  ]);
+  assert.equal(mover.accepted, 2);
+  const refused = fakeSession({ refuse: { type: 'acquire', error: new Error('a viewer cannot operate mechanisms') } });
+  refused.objects.set('Leaf', { name: 'Leaf', joint: { kind: 'hinge', value: 0, limits: [0, 90] } });
+  await assert.rejects(new JointMover(refused, () => 10, () => {}).begin('Leaf'), /cannot operate/);
+});
+
+test("a component's model: its bounds and one geometry of its objects, the reflectance as colour", () => {
+  const payload = {
+    scene_revision: 0,
+    objects: [
+      { name: 'Top', positions: [-0.8, 0.72, -0.4, 0.8, 0.72, -0.4, 0.8, 0.75, 0.4], normals: [0, 1, 0, 0, 1, 0, 0, 1, 0], uvs: [0, 0, 0, 0, 0, 0], reflectance: [0.5, 0.4, 0.3, 0.5, 0.4, 0.3, 0.5, 0.4, 0.3] },
+      { name: 'Leg', positions: [-0.75, 0, -0.35, -0.7, 0, -0.35, -0.7, 0.72, -0.35], normals: [0, 0, 1, 0, 0, 1, 0, 0, 1], uvs: [0, 0, 0, 0, 0, 0] },
+      { name: 'Bad', positions: [9, 9, 9, 9, 9, 9, 9, 9, 9], normals: [0, 1, 0] },
+    ],
+  };
+  const b = payloadBounds({ objects: payload.objects.slice(0, 2) });
+  assert.deepEqual(b, { min: [-0.8, 0, -0.4], max: [0.8, 0.75, 0.4] });
+  assert.equal(payloadBounds({ objects: [] }), null);
+  assert.equal(payloadBounds(null), null);
+  const g = payloadGeometry(payload);
+  assert.equal(g.attributes.position.count, 6); // the inconsistent object left out
+  assert.deepEqual([...g.attributes.color.array.slice(0, 3)].map((v) => +v.toFixed(3)), [0.5, 0.4, 0.3]);
+  assert.deepEqual([...g.attributes.color.array.slice(9, 12)].map((v) => +v.toFixed(3)), [0.7, 0.7, 0.7]);
+});
+
+test('a library row drags past 4 px; its ghost is red where the placement is refused', () => {
+  assert.equal(dragStarted([100, 100], [103, 102]), false);
+  assert.equal(dragStarted([100, 100], [105, 100]), true);
+  assert.equal(ghostColour({ at: [0, 0, 0], yaw: 0, parent: 'world' }), GHOST_OK);
+  assert.equal(ghostColour({ refused: 'not a surface to stand on' }), GHOST_REFUSED);
+  assert.equal(ghostColour(null), GHOST_OK);
+});
+
+test("a prototype's link: #object=NAME and #component=ID, under the project's base path", () => {
+  assert.deepEqual(parseLink('#object=Desk1'), { object: 'Desk1' });
+  assert.deepEqual(parseLink('#component=desk-lamp'), { component: 'desk-lamp' });
+  assert.deepEqual(parseLink('#object=Caf%C3%A9%20table'), { object: 'Café table' });
+  assert.deepEqual(parseLink('object=Desk1'), { object: 'Desk1' });
+  assert.deepEqual(parseLink('#object=%E0%A4'), { object: '%E0%A4' }); // not decodable: as written
+  for (const h of ['', '#', '#object=', '#camera=1', '#objects=Desk1', null]) assert.equal(parseLink(h), null, String(h));
+  assert.equal(objectLink('http://127.0.0.1:8080', '/p/house/', 'Desk1'), 'http://127.0.0.1:8080/p/house/#object=Desk1');
+  assert.equal(objectLink('http://h', '/', 'Café table'), 'http://h/#object=Caf%C3%A9%20table');
+  assert.deepEqual(parseLink(new URL(objectLink('http://h', '/p/x/', 'a/b c')).hash), { object: 'a/b c' });
+});
+
+test('the view state: hidden and locked names per project, kept in storage, covering subtrees', () => {
+  const store = new Map();
+  const storage = { getItem: (k) => store.get(k) ?? null, setItem: (k, v) => store.set(k, String(v)) };
+  assert.equal(viewStateKey('/p/house/'), 'provis.view:/p/house/');
+  const v = new ViewState(storage, viewStateKey('/p/house/'));
+  assert.deepEqual([v.hidden.size, v.locked.size], [0, 0]);
+  assert.equal(v.toggle('hidden', 'Desk1'), true);
+  assert.equal(v.toggle('locked', 'Room'), true);
+  assert.equal(store.get('provis.view:/p/house/'), '{"hidden":["Desk1"],"locked":["Room"]}');
+  // A subtree goes with its root: the desk's top is hidden, the room's lamp unpickable.
+  assert.equal(v.shown(['Desk1/Top', 'Desk1', 'world']), false);
+  assert.equal(v.pickable(['Desk1/Top', 'Desk1', 'world']), false);
+  assert.equal(v.shown(['Lamp', 'Room', 'world']), true);
+  assert.equal(v.pickable(['Lamp', 'Room', 'world']), false);
+  assert.equal(v.pickable(['Chair', 'world']), true);
+  // Kept: another page of the same project reads it; another project does not.
+  const again = new ViewState(storage, viewStateKey('/p/house/'));
+  assert.deepEqual([[...again.hidden], [...again.locked]], [['Desk1'], ['Room']]);
+  assert.equal(new ViewState(storage, viewStateKey('/')).hidden.size, 0);
+  assert.equal(again.toggle('hidden', 'Desk1'), false);
+  assert.equal(new ViewState(storage, viewStateKey('/p/house/')).hidden.size, 0);
+  // Garbage or a refusing storage: an empty state, toggles still hold for the page.
+  assert.deepEqual(readViewState('{"hidden": [1, "", "A"], "locked": "B"}'), { hidden: new Set(['A']), locked: new Set() });
+  assert.deepEqual(readViewState('not json'), { hidden: new Set(), locked: new Set() });
+  const refusing = { getItem: () => { throw new Error('denied'); }, setItem: () => { throw new Error('denied'); } };
+  const r = new ViewState(refusing, 'k');
+  assert.equal(r.toggle('hidden', 'A'), true);
+  assert.equal(r.shown(['A']), false);
+  assert.equal(underAny(['a', 'b'], new Set()), false);
+  assert.equal(writeViewState({ hidden: new Set(['b', 'a']), locked: new Set() }), '{"hidden":["a","b"],"locked":[]}');
+});
+
+test("a thumbnail's camera: a 3/4 view from above the model's +Z side, its bounding sphere in view", () => {
+  const b = { min: [-0.8, 0, -0.4], max: [0.8, 0.75, 0.4] };
+  const v = thumbnailView(b, 30);
+  assert.deepEqual(v.target, [0, 0.375, 0]);
+  const d = v.position.map((p, i) => p - v.target[i]);
+  const dist = Math.hypot(...d);
+  const radius = Math.hypot(1.6, 0.75, 0.8) / 2;
+  assert.ok(Math.abs(dist - (1.05 * radius) / Math.sin(THREE.MathUtils.degToRad(15))) < 1e-9);
+  assert.ok(d[0] > 0 && d[1] > 0 && d[2] > 0, 'from above, on the +X +Z side');
+  assert.ok(v.near > 0 && v.near < dist - radius && v.far > dist + radius);
+});
+
+test('anchor snapping: the closest pair within 0.1 m whose links share a kind, and the offset that joins them', () => {
+  const k = (...kinds) => new Set(kinds);
+  const lamp = [
+    { name: 'base', position: [1.03, 0.76, 2.0], kinds: k('fixed') },
+    { name: 'socket', position: [1.1, 0.8, 2.0], kinds: k('power') },
+  ];
+  const others = [
+    { object: 'Desk1', name: 'top', position: [1.0, 0.75, 2.0], kinds: k('fixed') },
+    { object: 'Desk2', name: 'top', position: [1.05, 0.75, 2.0], kinds: k('fixed') },
+    { object: 'Door', name: 'hinge', position: [1.1, 0.8, 2.0], kinds: k('hinge') }, // on the socket, but no common kind
+  ];
+  const s = anchorSnap(lamp, others);
+  assert.equal(s.anchor, 'base');
+  assert.equal(s.object, 'Desk2'); // 0.022 m away; Desk1's top is 0.032 m
+  assert.equal(s.to, 'top');
+  assert.equal(s.kind, 'fixed');
+  assert.deepEqual(s.offset.map((v) => +v.toFixed(6)), [0.02, -0.01, 0]);
+  assert.ok(Math.abs(s.distance - Math.hypot(0.02, 0.01)) < 1e-9);
+  // Beyond 0.1 m, or nothing compatible: no snap.
+  assert.equal(anchorSnap([{ name: 'base', position: [0, 0, 0], kinds: k('fixed') }], [{ object: 'D', name: 'top', position: [0.11, 0, 0], kinds: k('fixed') }]), null);
+  assert.equal(anchorSnap([{ name: 'base', position: [0, 0, 0], kinds: k('fixed') }], [{ object: 'D', name: 'hinge', position: [0.01, 0, 0], kinds: k('hinge', 'slider') }]), null);
+  assert.equal(anchorSnap([], others), null);
+  // A link accepted among several kinds.
+  assert.equal(anchorSnap([{ name: 'side', position: [0, 0, 0], kinds: k('hinge', 'fixed') }], [{ object: 'P', name: 'side', position: [0, 0.05, 0], kinds: k('fixed') }]).kind, 'fixed');
+  assert.deepEqual([...linkKinds({ links: [{ kind: 'fixed' }, { kind: 'hinge', axis: [0, 1, 0] }, null] })], ['fixed', 'hinge']);
+  assert.equal(linkKinds({}).size, 0);
 });
