@@ -9,6 +9,7 @@
 // geometry (ray → hinge angle, ray → slider travel, the clamp) is exported for the unit tests.
 import * as THREE from 'three';
 import { Mover } from './drag.js';
+import { dragStarted } from './dragdrop.js';
 
 /** The joint kinds a drag drives. */
 export const DRIVEN = new Set(['hinge', 'slider']);
@@ -212,7 +213,7 @@ export class MechanismDrag {
     return s.kind === 'hinge' ? rayHingeAngle(o, d, s.pivot, s.axis, s.grab) : raySliderTravel(o, d, s.pivot, s.axis);
   }
 
-  /** A pointer down: on a moving part, the drive begins (acquire). */
+  /** A pointer down: on a moving part, a drive may begin (the camera stays still). */
   start(e) {
     this.ray(e);
     const hit = this.raycaster.intersectObjects(this.world.pickMeshes(this.pickable), false)[0];
@@ -235,8 +236,17 @@ export class MechanismDrag {
     }
     this.state.p0 = p0;
     this.state.prev = p0;
+    this.state.from = [e.clientX, e.clientY];
+    this.state.begun = false; // no orders for a click: they begin once the pointer moves
     this.nav.suspend(true);
-    this.hint(driveHint(name, joint.kind, this.state.value, joint.limits, null));
+  }
+
+  /** The drive proper, once the pointer moved: the lease, then the values. */
+  beginOrders() {
+    const s = this.state;
+    const name = s.name;
+    s.begun = true;
+    this.hint(driveHint(name, s.kind, s.value, s.limits, null));
     this.mover.begin(name).then(() => {
       // Set-joint orders once the lease is ours (none before a refusal of it).
       const now = this.state;
@@ -261,6 +271,10 @@ export class MechanismDrag {
   drive(e) {
     const s = this.state;
     if (!s || s.refused) return;
+    if (!s.begun) {
+      if (!dragStarted(s.from, [e.clientX, e.clientY])) return;
+      this.beginOrders();
+    }
     const p = this.param(e);
     if (p == null) return;
     let raw;
@@ -283,6 +297,10 @@ export class MechanismDrag {
     const s = this.state;
     if (!s) return;
     this.nav.suspend(false);
+    if (!s.begun) {
+      this.state = null; // a click: the selection's
+      return;
+    }
     const mover = this.mover;
     const done = mover.active === s.name ? mover.end(s.name) : Promise.resolve();
     this.last = { object: s.name, kind: s.kind, value: s.value, limit: s.limit, refused: s.refused, accepted: null };

@@ -9,7 +9,9 @@
 // the legend's visibility, a newcomer's start beside the others, the framing from bounds, the
 // gizmo's size near the viewport's edges; the Constructeur: the library panel's rows and who may
 // place, the surface test, the snapping, the parent rule, the transforms in the parent's frame,
-// the wall test, the typed values, the command line's grammar and completion, the outliner's rows; the Expert panel's rows, outlines and focus.
+// the wall test, the typed values, the command line's grammar and completion, the outliner's rows; the Expert panel's rows, outlines and focus;
+// driving a mechanism (ray → hinge angle, ray → slider travel, the clamp, the drive's orders), a component model's bounds and
+// geometry, the library drag's slop and ghost colour, the thumbnail's camera, prototype links, the view state, anchor snapping.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
