@@ -129,13 +129,16 @@ const anchorSnapper = new AnchorSnapper(world, session, (id) => library.componen
 let attachOffer = null;
 
 /** The status line follows a drag's snap; after the release it offers to `attach` the two anchors. */
+let snapShown = false; // the status line shows a snap (its own to clear)
 function anchorSnapped(name, snap, released) {
-  if (!released) {
-    statusHint(snap ? `${name}.${snap.anchor} snaps to ${snap.object}.${snap.to} (${snap.kind})` : null);
+  if (!snap) {
+    if (snapShown) statusHint(null);
+    snapShown = false;
     return;
   }
-  if (!snap) {
-    statusHint(null);
+  snapShown = true;
+  if (!released) {
+    statusHint(`${name}.${snap.anchor} snaps to ${snap.object}.${snap.to} (${snap.kind})`);
     return;
   }
   const order = { type: 'attach', object: name, to: snap.object, anchor: snap.to, child_anchor: snap.anchor, kind: snap.kind };

@@ -40,13 +40,14 @@ import {
   DEFAULT_FOOTPRINT,
   mountOf,
   surfaceFits,
+  Constructeur,
 } from '../src/constructeur.js';
 import { parseCommand, completeCommand, parseNumber, VERBS } from '../src/commandline.js';
 import { outlineRows, ancestorsOf } from '../src/outliner.js';
 import { Mover, leaseTints, gizmoSize, GIZMO_SIZE, GIZMO_MIN_SIZE } from '../src/drag.js';
 import { lightingLine, exposureScale, exposureLabel, legendShown } from '../src/panels.js';
 import { clearStart } from '../src/avatars.js';
-import { frameBounds } from '../src/world.js';
+import { frameBounds, World } from '../src/world.js';
 import { effectiveRule, ruleAllows, describeRule, roleAllows, profileVerdict, protectionRows, parseUsers, editorFields, profileFromFields, authorOf, localUser } from '../src/protection.js';
 import { basePath, projectOf, joinBase, projectPath, switcherEntries, showSwitcher, pageTitle, Project, parseLink, objectLink } from '../src/project.js';
 import { expertRows, findingFigures, fmtNumber, offendingObjects, focusView } from '../src/expert.js';
@@ -1805,4 +1806,54 @@ test('anchor snapping: the closest pair within 0.1 m whose links share a kind, a
   assert.equal(anchorSnap([{ name: 'side', position: [0, 0, 0], kinds: k('hinge', 'fixed') }], [{ object: 'P', name: 'side', position: [0, 0.05, 0], kinds: k('fixed') }]).kind, 'fixed');
   assert.deepEqual([...linkKinds({ links: [{ kind: 'fixed' }, { kind: 'hinge', axis: [0, 1, 0] }, null] })], ['fixed', 'hinge']);
   assert.equal(linkKinds({}).size, 0);
+});
+
+test("the drag's verdict: the same judge as a click, the footprint from the model's bounds once loaded", () => {
+  // A floor (y = 0, facing up) and a wall 0.1 m thick at x = 2, both structure, in a room.
+  const quad = (a, b, c, d, n) => ({ positions: [...a, ...b, ...c, ...a, ...c, ...d], normals: Array(6).fill(n).flat(), uvs: Array(12).fill(0) });
+  const box = (min, max) => {
+    const [x0, y0, z0] = min;
+    const [x1, y1, z1] = max;
+    const faces = [
+      quad([x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1], [1, 0, 0]),
+      quad([x0, y0, z1], [x0, y1, z1], [x0, y1, z0], [x0, y0, z0], [-1, 0, 0]),
+      quad([x0, y1, z0], [x0, y1, z1], [x1, y1, z1], [x1, y1, z0], [0, 1, 0]),
+    ];
+    return { positions: faces.flatMap((f) => f.positions), normals: faces.flatMap((f) => f.normals), uvs: faces.flatMap((f) => f.uvs) };
+  };
+  const floor = quad([-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3], [0, 1, 0]);
+  const objects = [
+    { name: 'world', parent: null, class: 'furniture' },
+    { name: 'Room', parent: 'world', class: 'structure' },
+    { name: 'Floor', parent: 'Room', class: 'structure' },
+    { name: 'Wall', parent: 'Room', class: 'structure' },
+  ];
+  const world = new World(new THREE.Group());
+  world.buildNodes(objects, new Map());
+  world.setGeometry({ scene_revision: 0, objects: [{ name: 'Floor', ...floor }, { name: 'Wall', ...box([2, 0, -3], [2.1, 2.5, 3]) }] });
+  const session = { objects: new Map(objects.map((o) => [o.name, o])) };
+  const camera = new THREE.PerspectiveCamera(55, 1, 0.05, 100);
+  camera.position.set(1.5, 3, 0.001);
+  camera.lookAt(1.5, 0, 0);
+  camera.updateMatrixWorld();
+  let bounds = null;
+  const c = new Constructeur({ camera, dom: {}, world, session, drag: null, toast: () => {}, component: () => ({ id: 'desk', anchors: [] }), modelBounds: () => bounds });
+  const ray = new THREE.Raycaster(new THREE.Vector3(1.5, 3, 0), new THREE.Vector3(0, -1, 0));
+  const hit = ray.intersectObjects(c.targets(), false)[0];
+  assert.equal(hit.object.userData.object, 'Floor');
+  // The default footprint (0.6 m) at x = 1.5 stays clear of the wall at x = 2.
+  const ok = c.judge('desk', hit);
+  assert.equal(ok.refused, undefined);
+  assert.equal(ok.parent, 'world');
+  assert.deepEqual(ok.at.map((v) => +v.toFixed(6)), [1.5, 0, 0]);
+  // A 1.6 m wide model reaches into it: refused, and the verdict keeps where it would be.
+  bounds = { min: [-0.8, 0, -0.4], max: [0.8, 0.75, 0.4] };
+  const no = c.judge('desk', hit);
+  assert.match(no.refused, /would stand in Wall/);
+  assert.deepEqual(no.at.map((v) => +v.toFixed(6)), [1.5, 0, 0]);
+  // A wall's face is no surface to stand on; a locked floor is no target.
+  const side = new THREE.Raycaster(new THREE.Vector3(0, 1, 0), new THREE.Vector3(1, 0, 0)).intersectObjects(c.targets(), false)[0];
+  assert.equal(c.judge('desk', side).refused, 'not a surface to stand on');
+  const locked = new Constructeur({ camera, dom: {}, world, session, drag: null, toast: () => {}, component: () => null, pickable: (n) => n !== 'Floor' });
+  assert.deepEqual(locked.targets().map((m) => m.userData.object), ['Wall']);
 });
