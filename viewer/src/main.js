@@ -557,7 +557,7 @@ const provis = {
   /** The mechanism drive under way ({name, kind, value, limit, refused…}) or null; the last one's outcome; the set-joint orders of drives accepted so far; the status line. */
   get mechanism() {
     const s = mechanism.state;
-    return { active: s ? { name: s.name, kind: s.kind, value: s.value, limit: s.limit, refused: s.refused } : null, last: mechanism.last ? { ...mechanism.last } : null, accepted: mechanism.mover.accepted, hint: placeHint.hidden ? null : placeHint.textContent };
+    return { active: s ? { name: s.name, kind: s.kind, value: s.value, limit: s.limit, refused: s.refused, grab: s.grab, axis: s.axis } : null, last: mechanism.last ? { ...mechanism.last } : null, accepted: mechanism.mover.accepted, hint: placeHint.hidden ? null : placeHint.textContent };
   },
   /** The library row's drag into the view: under way ({id, started, over, at, yaw, refused, surface}) or null, the ghost (visible, colour), the last drop. */
   get libraryDrop() {

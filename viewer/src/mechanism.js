@@ -2,8 +2,8 @@
 // a hinge or a slider joint (a door leaf, a drawer, a lamp's arm) drives the joint instead of
 // moving the part. For a hinge, the pointer's ray meets the plane normal to the hinge axis
 // through the point grabbed, and the angle it turns about the axis line since the drag began
-// is added to the joint's value; for a slider, the ray's closest point on the slider's axis
-// line gives the travel. The value is clamped to the joint's limits here (the server refuses
+// is added to the joint's value; for a slider, the ray's closest point on the line along the
+// slider's axis through the point grabbed gives the travel. The value is clamped to the joint's limits here (the server refuses
 // beyond them), and sent as `set-joint` orders through the gizmo's throttled orders (acquire,
 // set-joint at most 10 Hz, release). The server's answer moves the part, for everyone. The
 // geometry (ray → hinge angle, ray → slider travel, the clamp) is exported for the unit tests.
@@ -210,7 +210,9 @@ export class MechanismDrag {
     const r = this.ray(e);
     const o = r.origin.toArray();
     const d = r.direction.toArray();
-    return s.kind === 'hinge' ? rayHingeAngle(o, d, s.pivot, s.axis, s.grab) : raySliderTravel(o, d, s.pivot, s.axis);
+    // The grabbed point follows the pointer: about the hinge line, or along the slider's
+    // axis through it.
+    return s.kind === 'hinge' ? rayHingeAngle(o, d, s.pivot, s.axis, s.grab) : raySliderTravel(o, d, s.grab, s.axis);
   }
 
   /** A pointer down: on a moving part, a drive may begin (the camera stays still). */

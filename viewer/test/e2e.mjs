@@ -36,7 +36,8 @@
 //      the library on a page (9f); the library's rows have thumbnails and a row dragged into
 //      the view shows a ghost (red over a wall) and is placed where dropped (9e); the
 //      outliner's eye and padlock hide and lock an object in one view only (9g); the gizmo's
-//      drag snaps a lamp's base onto a desk's top and offers to attach them (9h),
+//      drag snaps a lamp's base onto a desk's top and offers to attach them (9h); a drawer
+//      pulled out by the mouse slides, and stops at its limit (9i),
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -687,12 +688,7 @@ async function driveStep(dana, ana, leaf) {
     if (!r.ok) fail(`Ana's undo ${k + 1} of ${accepted} of her drive: ${r.message}`);
   }
   await dana.waitForFunction((l) => window.provis.session.objects.get(l)?.joint?.value === 0, leaf, { timeout: 10000 }).catch(() => fail(`Dana does not see ${leaf} closed again after Ana's undos`));
-  await ana.evaluate((c) => {
-    const [x, y, z, w] = c.orientation;
-    // The camera looks along −Z turned by its orientation.
-    const f = [-(2 * (x * z + w * y)), -(2 * (y * z - w * x)), -(1 - 2 * (x * x + y * y))];
-    window.provis.setCamera(c.position, c.position.map((v, i) => v + 2 * f[i]));
-  }, saved);
+  await restoreCamera(ana, saved);
   if (historyOpen) await ana.evaluate(() => window.provis.showHistory(true));
 }
 
@@ -724,6 +720,81 @@ async function linkStep(base, dana, desk) {
   await lea.waitForFunction(() => window.provis.state.selected === 'Desk1', null, { timeout: 10000 }).catch(() => fail("Lea's #object=Desk1 did not select Desk1"));
   log(`Dana's link ${url} opens Lea's viewer with ${desk} selected and framed (${away.toFixed(2)} m); #component=desk-lamp opens its page, #object=Desk1 selects Desk1`);
   await closeUser(lea, 'Lea');
+}
+
+/**
+ * 9i. A slider driven by dragging: Dana places a mobile pedestal; Ana pulls its top drawer out
+ * by its front with the mouse (the point grabbed following the pointer along the drawer's
+ * axis): Dana sees it 0.2 m out on the way, and a pull past 0.45 m stops there (the limit).
+ * Undone.
+ */
+async function sliderStep(dana, ana) {
+  const UNIT = 'drawer-unit';
+  const AT = [1.0, 0, 3.0];
+  const r = await dana.evaluate(() => window.provis.command('place drawer-unit on Floor at 1.0 0 3.0'));
+  if (!r.ok) fail(`Dana's placement of the pedestal: ${r.message}`);
+  await ana.waitForFunction((u) => window.provis.world.nodes.has(u) && !window.provis.world.boundsOf(u).isEmpty() && [...window.provis.session.objects.values()].some((o) => o.joint?.kind === 'slider'), UNIT, { timeout: 20000 }).catch(() => fail(`Ana does not see the pedestal's drawers`));
+  // The top drawer: the slider whose pivot is highest.
+  const d = await ana.evaluate((u) => {
+    const s = window.provis.session;
+    const w = window.provis.world;
+    const drawers = [...s.objects.values()].filter((o) => o.joint?.kind === 'slider' && w.ancestry(o.name).includes(u));
+    drawers.sort((a, b) => window.provis.pivotPosition(b.name)[1] - window.provis.pivotPosition(a.name)[1]);
+    const top = drawers[0];
+    const b = w.boundsOf(top.name);
+    const e = w.nodes.get(u).pivot.matrixWorld.elements;
+    return { name: top.name, front: [e[8], e[9], e[10]], side: [e[0], e[1], e[2]], centre: [(b.min.x + b.max.x) / 2, (b.min.y + b.max.y) / 2, (b.min.z + b.max.z) / 2], size: [b.max.x - b.min.x, b.max.y - b.min.y, b.max.z - b.min.z] };
+  }, UNIT);
+  // In front of the pedestal, above and to one side; the press on the drawer's front face.
+  const depth = Math.abs(d.size[0] * d.front[0]) + Math.abs(d.size[2] * d.front[2]);
+  const face = d.centre.map((c, i) => c + (d.front[i] * depth) / 2);
+  const eye = face.map((c, i) => c + 1.4 * d.front[i] + 0.8 * d.side[i] + (i === 1 ? 0.9 : 0));
+  const saved = await ana.evaluate(() => ({ camera: window.provis.camera, history: window.provis.history.open }));
+  await ana.evaluate(() => window.provis.showHistory(false)); // it would cover the middle of her view
+  await ana.evaluate(([p, t]) => window.provis.setCamera(p, t), [eye, face]);
+  await ana.evaluate(() => window.provis.select(null));
+  await ana.evaluate(() => window.provis.frame());
+  const press = await ana.evaluate((p) => window.provis.project(p), face);
+  const under = await ana.evaluate(([x, y]) => ({ element: document.elementFromPoint(x, y)?.tagName, picked: window.provis.pickAt([x, y]) }), press);
+  if (under.element !== 'CANVAS' || !(await ana.evaluate(([o, n]) => o && window.provis.world.ancestry(o).includes(n), [under.picked, d.name]))) fail(`Ana's pointer is not on ${d.name}'s front: ${JSON.stringify(under)}`);
+  await ana.mouse.move(press[0], press[1]);
+  await ana.mouse.down();
+  const grab = (await ana.evaluate(() => window.provis.mechanism.active))?.grab;
+  if (!grab) fail(`Ana's press on ${d.name} began no drive`);
+  const pull = async (m) => {
+    const [x, y] = await ana.evaluate((p) => window.provis.project(p), grab.map((g, i) => g + m * d.front[i]));
+    await ana.mouse.move(x, y);
+  };
+  for (const m of [0.05, 0.1, 0.15, 0.2]) await pull(m);
+  const mid = await ana.evaluate(() => window.provis.mechanism.active);
+  if (!mid || mid.kind !== 'slider' || Math.abs(mid.value - 0.2) > 0.01) fail(`Ana's pull of ${d.name} does not drive its slider to 0.2 m: ${JSON.stringify(mid)}`);
+  await dana.waitForFunction((n) => Math.abs((window.provis.session.objects.get(n)?.joint?.value ?? 0) - 0.2) < 0.011, d.name, { timeout: 10000 }).catch(async () => fail(`Dana does not see ${d.name} 0.2 m out: ${JSON.stringify(await dana.evaluate((n) => window.provis.session.objects.get(n)?.joint, d.name))}`));
+  for (const m of [0.3, 0.4, 0.5, 0.6]) await pull(m);
+  const past = await ana.evaluate(() => window.provis.mechanism);
+  if (past.active?.value !== 0.45 || past.active.limit !== 'max') fail(`Ana's pull past 0.45 m does not stop at the limit: ${JSON.stringify(past)}`);
+  await ana.mouse.up();
+  await dana.waitForFunction((n) => window.provis.session.objects.get(n)?.joint?.value === 0.45, d.name, { timeout: 10000 }).catch(() => fail(`Dana does not see ${d.name} out at its limit, 0.45 m`));
+  await ana.waitForFunction(() => window.provis.mechanism.last?.accepted != null && !window.provis.state.leases.some((l) => l.holder === window.provis.state.user), null, { timeout: 10000 });
+  log(`Ana pulled ${d.name} out by its front: Dana saw it 0.2 m out, and at 0.45 m, its limit ('${past.hint}')`);
+  for (let k = 0; k < 60 && (await dana.evaluate((u) => window.provis.world.nodes.has(u), UNIT)); k++) {
+    const page = (await ana.evaluate((n) => window.provis.session.objects.get(n)?.joint?.value ?? 0, d.name)) !== 0 ? ana : dana;
+    const u = await page.evaluate(() => window.provis.command('undo'));
+    if (!u.ok) fail(`an undo after the pull: ${u.message}`);
+    await page.waitForTimeout(200);
+  }
+  await ana.waitForFunction((u) => !window.provis.world.nodes.has(u), UNIT, { timeout: 15000 }).catch(() => fail('Ana still sees the pedestal after the undos'));
+  await restoreCamera(ana, saved.camera);
+  if (saved.history) await ana.evaluate(() => window.provis.showHistory(true));
+}
+
+/** Puts `page`'s camera back where `c` (a `provis.camera`) says. */
+async function restoreCamera(page, c) {
+  await page.evaluate((cam) => {
+    const [x, y, z, w] = cam.orientation;
+    // The camera looks along −Z turned by its orientation.
+    const f = [-(2 * (x * z + w * y)), -(2 * (y * z - w * x)), -(1 - 2 * (x * x + y * y))];
+    window.provis.setCamera(cam.position, cam.position.map((v, i) => v + 2 * f[i]));
+  }, c);
 }
 
 /**
@@ -1363,6 +1434,7 @@ async function run() {
   await libraryDropStep(dana, ana);
   await viewStateStep(dana, ana);
   await anchorSnapStep(dana, ana);
+  await sliderStep(dana, ana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's
