@@ -238,8 +238,14 @@ export class Constructeur {
    * @param {(text: string) => void} o.toast
    * @param {(id: string) => object | null} o.component the library's entry for a component id
    * @param {(armed: string | null) => void} [o.onArmed] a placement was armed (its component) or ended
+   * @param {(id: string) => {min: number[], max: number[]} | null} [o.modelBounds] a component
+   *   model's bounds in its own frame, when loaded (models.js)
+   * @param {(name: string) => boolean} [o.pickable] whether a mesh's object may be a target
+   *   (not hidden or locked in this view)
    */
-  constructor({ camera, dom, world, session, drag, toast, component, onArmed = () => {} }) {
+  constructor({ camera, dom, world, session, drag, toast, component, onArmed = () => {}, modelBounds = () => null, pickable = () => true }) {
+    this.modelBounds = modelBounds;
+    this.pickable = pickable;
     this.camera = camera;
     this.dom = dom;
     this.world = world;
@@ -275,7 +281,7 @@ export class Constructeur {
     if (!this.armed) return false;
     const id = this.armed;
     this.raycaster.setFromCamera(new THREE.Vector2(ndc[0], ndc[1]), this.camera);
-    const hits = this.raycaster.intersectObjects([...this.world.meshes.values()], false);
+    const hits = this.raycaster.intersectObjects(this.targets(), false);
     if (!hits.length) {
       this.refuse('nothing under the pointer to stand on');
       return true;
@@ -284,14 +290,24 @@ export class Constructeur {
     return true;
   }
 
+  /** The meshes a pointer may place on: drawn, and not locked in this view. */
+  targets() {
+    return this.world.pickMeshes(this.pickable);
+  }
+
   /** The world normal of a ray hit. */
   hitNormal(hit) {
     const n = hit.face.normal.clone().applyNormalMatrix(new THREE.Matrix3().getNormalMatrix(hit.object.matrixWorld)).normalize();
     return n.toArray();
   }
 
-  /** The footprint [width, depth] of component `id`: an instance's bounds in the scene, else the default. */
+  /**
+   * The footprint [width, depth] of component `id`: its model's bounds (once loaded for a
+   * preview or a thumbnail), else an instance's bounds in the scene, else the default.
+   */
   footprintOf(id) {
+    const model = this.modelBounds(id);
+    if (model) return [model.max[0] - model.min[0], model.max[2] - model.min[2]];
     for (const o of this.session.objects.values()) {
       if (o.component !== id) continue;
       const b = this.world.boundsOf(o.name);
@@ -347,10 +363,13 @@ export class Constructeur {
   }
 
   /**
-   * Places component `id` on the surface of a ray hit (three.js intersection): the surface
-   * test, the parent rule, the wall test, then `add-component`. Resolves with the revision.
+   * Where component `id` would go on the surface of a ray hit (three.js intersection), sending
+   * nothing: the surface test, the wall and furniture tests (or, for a door set or a window
+   * clicked on a wall, its place in the wall), the parent rule and the transform in the
+   * parent's frame — `{at, yaw, surface, parent, transform}` — or `{refused: reason}`. The
+   * click's placement and the library's drag preview both ask it.
    */
-  async placeOnHit(id, hit) {
+  judge(id, hit) {
     const n = this.hitNormal(hit);
     const entry = this.component(id);
     const stands = !!entry && Array.isArray(entry.anchors) && entry.anchors.some((a) => a.name === 'base');
@@ -359,25 +378,23 @@ export class Constructeur {
     if (mount === 'wall' && stands && isStandable(n)) mount = 'floor';
     const world = this.world;
     const surface = hit.object.userData.object;
-    if (!surfaceFits(n, mount)) {
-      return this.refuse(mount === 'ceiling' ? 'not a ceiling to hang from' : mount === 'wall' ? 'not a wall to set it in' : 'not a surface to stand on');
-    }
     let at = hit.point.toArray();
     let yaw = this.snappedYaw();
+    if (!surfaceFits(n, mount)) {
+      return { refused: mount === 'ceiling' ? 'not a ceiling to hang from' : mount === 'wall' ? 'not a wall to set it in' : 'not a surface to stand on', at, yaw };
+    }
     if (mount === 'wall') {
       // Set in the wall: no wall or furniture test (what its swing meets is the Expert's).
       const wall = this.walls().find((w) => w.name === surface);
-      if (!wall) return this.refuse(`${surface} is not a wall: ${id} is set in a wall`);
+      if (!wall) return { refused: `${surface} is not a wall: ${id} is set in a wall`, at, yaw };
       const anchor = entry.anchors.find((a) => a.name === 'wall');
-      const placed = wallPlacement(at, n, wall.box, anchor.position, stands);
-      at = placed.at;
-      yaw = placed.yaw;
+      ({ at, yaw } = wallPlacement(at, n, wall.box, anchor.position, stands));
     } else {
       const foot = footprintBox(at, this.footprintOf(id), yaw, FOOTPRINT_HEIGHT, mount === 'ceiling');
       const wall = wallInTheWay(foot, this.walls());
-      if (wall) return this.refuse(`${id} would stand in ${wall.name}: place it further from the wall`);
+      if (wall) return { refused: `${id} would stand in ${wall.name}: place it further from the wall`, at, yaw };
       const thing = thingInTheWay(foot, this.things(), new Set(world.ancestry(surface).slice(0, -1)));
-      if (thing) return this.refuse(`${id} would collide with ${thing.name}: place it in a free spot`);
+      if (thing) return { refused: `${id} would collide with ${thing.name}: place it in a free spot`, at, yaw };
     }
     const parent = placementParent(
       world.ancestry(surface),
@@ -385,9 +402,20 @@ export class Constructeur {
       (name) => world.meshes.has(name),
     );
     const parentNode = world.nodes.get(parent);
-    if (!parentNode) return this.refuse(`no object to hold ${id}`);
+    if (!parentNode) return { refused: `no object to hold ${id}`, at, yaw };
     parentNode.inner.updateMatrixWorld(true);
     const transform = placementTransform(at, yaw, parentNode.inner.matrixWorld.toArray());
+    return { at, yaw, surface, parent, transform };
+  }
+
+  /**
+   * Places component `id` on the surface of a ray hit (three.js intersection): where `judge`
+   * says, then `add-component`. Resolves with the revision.
+   */
+  async placeOnHit(id, hit) {
+    const j = this.judge(id, hit);
+    if (j.refused) return this.refuse(j.refused);
+    const { at, yaw, surface, parent, transform } = j;
     this.arm(null);
     try {
       const revision = await this.session.order({ type: 'add-component', component: id, parent, name: null, transform });
