@@ -734,7 +734,7 @@ async function aimAtLeaf(page, who, leaf) {
  * 9d. Driving a mechanism by dragging its moving part: Ana (a participant) drags the door
  * set's leaf with the mouse, around its hinge on her screen; Dana sees the leaf's angle change
  * while Ana drags, and a drag past 90° stops at 90° (Ana's status line says it is the limit).
- * Ana's set-joint orders are then undone, the leaf closed again for both.
+ * Ana's drag is then undone by one undo (one gesture), the leaf closed again for both.
  */
 async function driveStep(dana, ana, leaf) {
   await ana.evaluate(() => window.provis.select(null));
@@ -771,11 +771,10 @@ async function driveStep(dana, ana, leaf) {
   const { accepted } = await ana.evaluate(() => window.provis.mechanism);
   await screenshot(dana, 'dana-driven.png');
   log(`Ana dragged ${leaf} about its hinge: Dana saw it at ${seenMid}° on the way and stopped at 90° ('${past.hint}'); ${accepted} set-joint orders`);
-  for (let k = 0; k < accepted; k++) {
-    const r = await ana.evaluate(() => window.provis.command('undo'));
-    if (!r.ok) fail(`Ana's undo ${k + 1} of ${accepted} of her drive: ${r.message}`);
-  }
-  await dana.waitForFunction((l) => window.provis.session.objects.get(l)?.joint?.value === 0, leaf, { timeout: 10000 }).catch(() => fail(`Dana does not see ${leaf} closed again after Ana's undos`));
+  // The drag is one gesture (one lease): one undo closes the leaf again.
+  const r = await ana.evaluate(() => window.provis.command('undo'));
+  if (!r.ok) fail(`Ana's undo of her drive: ${r.message}`);
+  await dana.waitForFunction((l) => window.provis.session.objects.get(l)?.joint?.value === 0, leaf, { timeout: 10000 }).catch(async () => fail(`Dana does not see ${leaf} closed again after Ana's one undo of ${accepted} set-joint orders: ${JSON.stringify(await dana.evaluate((l) => window.provis.session.objects.get(l)?.joint, leaf))}`));
   await restoreCamera(ana, saved);
   if (historyOpen) await ana.evaluate(() => window.provis.showHistory(true));
 }

@@ -178,6 +178,10 @@ pub struct Session {
 struct Done {
     forward: Vec<Modification>,
     inverse: Vec<Modification>,
+    /// The gesture it belongs to: a drag (moves, or a mechanism's `set-joint`s, of one
+    /// object under one lease: its name, verb and the lease's start). The changes of one
+    /// gesture are one undo step.
+    gesture: Option<(String, String, Millis)>,
 }
 
 /// Most changes kept per user for undo (and for redo).
@@ -1395,6 +1399,25 @@ impl Session {
         Ok(Accepted { revision, events })
     }
 
+    /// The gesture a change of `verb` made of `batch` belongs to: a `move` or a
+    /// `set-joint` of one object that `avatar` holds the lease of (a drag: acquire, the
+    /// changes, release), named by the object, the verb and the lease's start.
+    fn gesture(
+        &self,
+        avatar: &Avatar,
+        verb: &str,
+        batch: &[Modification],
+    ) -> Option<(String, String, Millis)> {
+        if verb != "move" && verb != "set-joint" {
+            return None;
+        }
+        let Some(Modification::SetTransform { object, .. }) = batch.first() else {
+            return None;
+        };
+        let lease = self.leases.get(object)?;
+        (lease.holder == avatar.id).then(|| (object.clone(), verb.to_string(), lease.since))
+    }
+
     /// Checks, applies and announces a batch of modifications, and records it in the
     /// user's undo history.
     fn apply_batch(
@@ -1445,12 +1468,28 @@ impl Session {
                 if matches!(history, History::New) {
                     self.redo.remove(avatar.author());
                 }
+                let gesture = self.gesture(avatar, verb, &batch);
                 let stack = self.undo.entry(avatar.author().to_string()).or_default();
-                stack.push(Done {
-                    forward: batch.clone(),
-                    inverse,
-                });
-                bounded(stack);
+                match stack.last_mut() {
+                    // The same drag goes on: its undo goes back to where it began (the
+                    // first change's inverse), its redo to where it is now (these
+                    // changes set absolute poses and values).
+                    Some(last)
+                        if matches!(history, History::New)
+                            && gesture.is_some()
+                            && last.gesture == gesture =>
+                    {
+                        last.forward = batch.clone();
+                    }
+                    _ => {
+                        stack.push(Done {
+                            forward: batch.clone(),
+                            inverse,
+                            gesture,
+                        });
+                        bounded(stack);
+                    }
+                }
             }
             History::Undo(done) => {
                 let stack = self.redo.entry(avatar.author().to_string()).or_default();

@@ -1004,6 +1004,53 @@ fn a_designer_changes_a_components_figures_and_undoes_it() {
     );
 }
 
+#[test]
+fn a_drag_is_one_undo_step() {
+    let mut c = cast();
+    let start = translation(&c.s, "Chair");
+    let release = || Order::Release {
+        object: "Chair".into(),
+    };
+    // One drag: acquire, three moves, release.
+    c.s.submit(c.ana, acquire("Chair"), t(1)).unwrap();
+    for (k, x) in [1.5f32, 2.0, 2.5].into_iter().enumerate() {
+        c.s.submit(c.ana, mv("Chair", x), t(2 + k as u64)).unwrap();
+    }
+    c.s.submit(c.ana, release(), t(5)).unwrap();
+    // A second drag, and a move without a lease: each its own step.
+    c.s.submit(c.ana, acquire("Chair"), t(6)).unwrap();
+    c.s.submit(c.ana, mv("Chair", 3.0), t(7)).unwrap();
+    c.s.submit(c.ana, mv("Chair", 3.5), t(8)).unwrap();
+    c.s.submit(c.ana, release(), t(9)).unwrap();
+    c.s.submit(c.ana, mv("Chair", -1.0), t(10)).unwrap();
+    c.s.submit(c.ana, Order::Undo, t(11)).unwrap();
+    assert_eq!(translation(&c.s, "Chair").x, 3.5, "the lone move undone");
+    c.s.submit(c.ana, Order::Undo, t(12)).unwrap();
+    assert_eq!(
+        translation(&c.s, "Chair").x,
+        2.5,
+        "the second drag undone whole"
+    );
+    c.s.submit(c.ana, Order::Undo, t(13)).unwrap();
+    assert_eq!(
+        translation(&c.s, "Chair"),
+        start,
+        "the first drag undone whole"
+    );
+    c.s.submit(c.ana, Order::Redo, t(14)).unwrap();
+    assert_eq!(
+        translation(&c.s, "Chair").x,
+        2.5,
+        "redone to where the drag ended"
+    );
+    // Another user's drag of another object is theirs: Ana's undo takes back her own.
+    c.s.submit(c.bob, acquire("Table"), t(15)).unwrap();
+    c.s.submit(c.bob, mv("Table", 1.0), t(16)).unwrap();
+    c.s.submit(c.ana, Order::Undo, t(17)).unwrap();
+    assert_eq!(translation(&c.s, "Chair"), start);
+    assert_eq!(translation(&c.s, "Table").x, 1.0);
+}
+
 fn parent_of(s: &Session, name: &str) -> String {
     let id = s.scene().find(name).unwrap();
     let p = s.scene().get(id).unwrap().parent.unwrap();
