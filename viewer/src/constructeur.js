@@ -8,6 +8,7 @@
 // pure parts (the surface test, the snapping, the parent rule, the transform in the parent's
 // frame, the wall test) are exported for the unit tests.
 import * as THREE from 'three';
+import { bindForm } from './form.js';
 import { OrderError } from './session.js';
 
 /** A surface one may stand a component on: its normal within 45° of +Y (n·Y > 0.7). */
@@ -590,17 +591,7 @@ export class PlacementFields {
     this.toast = toast;
     /** The object shown, or null. */
     this.name = null;
-    form.addEventListener('submit', (e) => {
-      e.preventDefault();
-      this.submit().catch(() => {});
-    });
-    // Esc in a field gives the object's values back.
-    form.addEventListener('keydown', (e) => {
-      if (e.key === 'Escape') {
-        e.stopPropagation();
-        this.fill(true);
-      }
-    });
+    bindForm(form, () => this.submit(), () => this.fill(true));
   }
 
   /** Shows the fields for `name` (null hides them); `movable`: whether this user may move it. */

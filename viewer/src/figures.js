@@ -4,6 +4,7 @@
 // `set-component` order with the fields that changed (the Expert's power, load and lighting
 // rules follow); the others read them. Shown for groups only (the figures belong to a
 // component instance, a DEF-named Transform).
+import { bindForm } from './form.js';
 import { canAssemble } from './library.js';
 
 /** The fields: `set-component` key, label, unit. */
@@ -59,16 +60,7 @@ export class FiguresForm {
     this.toast = toast;
     /** The object shown, or null. */
     this.name = null;
-    form.addEventListener('submit', (e) => {
-      e.preventDefault();
-      this.submit().catch(() => {});
-    });
-    form.addEventListener('keydown', (e) => {
-      if (e.key === 'Escape') {
-        e.stopPropagation();
-        this.fill(true);
-      }
-    });
+    bindForm(form, () => this.submit(), () => this.fill(true));
   }
 
   /** Shows the figures of `name` (null, or an object that is not a group: hidden). */

@@ -174,16 +174,24 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
     // name is refused and changes nothing.
     let scene_file = dir.0.join("hall.wrl");
     std::fs::write(&scene_file, ROOM.replace("DEF Chair", "DEF Sofa")).expect("written");
-    let import = |name: &str| {
-        common::provis(&[
+    let rules_file = dir.0.join("hall-rules.toml");
+    // `rules`: the project's own Expert rules (`--rules`), checked against the scene first.
+    let import_with = |name: &str, rules: Option<&str>| {
+        let mut args = vec![
             "import",
             "--data",
             data.to_str().unwrap(),
             scene_file.to_str().unwrap(),
             "--project",
             name,
-        ])
+        ];
+        if let Some(rules) = rules {
+            std::fs::write(&rules_file, rules).expect("written");
+            args.extend(["--rules", rules_file.to_str().unwrap()]);
+        }
+        common::provis(&args)
     };
+    let import = |name: &str| import_with(name, None);
     let run = import("hall");
     assert!(run.status.success(), "{run:?}");
     assert!(String::from_utf8_lossy(&run.stderr).contains("/p/hall/"));
@@ -194,38 +202,21 @@ async fn a_restart_loads_the_kept_lighting_and_the_history_is_there() {
         "{again:?}"
     );
     assert_eq!(import("a b").status.code(), Some(1), "not a project name");
-    // `--rules`: the project's own Expert rules, checked against the scene first.
-    let rules_file = dir.0.join("hall-rules.toml");
-    let import_with = |name: &str, rules: &str| {
-        std::fs::write(&rules_file, rules).expect("written");
-        common::provis(&[
-            "import",
-            "--data",
-            data.to_str().unwrap(),
-            scene_file.to_str().unwrap(),
-            "--project",
-            name,
-            "--rules",
-            rules_file.to_str().unwrap(),
-        ])
-    };
-    let refused = import_with(
-        "lobby",
-        "[[power-budget.room]]\nobject = \"Chair\"\nlimit_w = 1\n",
-    );
+    let chair = "[[power-budget.room]]\nobject = \"Chair\"\nlimit_w = 1\n";
+    let refused = import_with("lobby", Some(chair));
     assert_eq!(refused.status.code(), Some(1), "{refused:?}");
     let why = String::from_utf8_lossy(&refused.stderr);
     assert!(
         why.contains("hall-rules.toml") && why.contains("\"Chair\""),
         "{why}"
     );
-    let refused = import_with("lobby", "[power-budget]\nlimit = 1\n");
+    let refused = import_with("lobby", Some("[power-budget]\nlimit = 1\n"));
     assert!(
         String::from_utf8_lossy(&refused.stderr).contains("hall-rules.toml:2:"),
         "{refused:?}"
     );
     let kept = "[power-budget]\nlimit_w = 150\n";
-    let run = import_with("lobby", kept);
+    let run = import_with("lobby", Some(kept));
     assert!(run.status.success(), "{run:?}");
     {
         let store = provis::store::Store::open(&data).expect("store");
