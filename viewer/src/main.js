@@ -212,6 +212,8 @@ const constructeur = new Constructeur({
  */
 function statusHint(text, action = null) {
   placeHint.hidden = !text;
+  // Below the toolbar, however many rows it wraps to.
+  if (text) placeHint.style.top = `${Math.round(document.getElementById('toolbar').getBoundingClientRect().bottom) + 8}px`;
   placeHint.replaceChildren(document.createTextNode(text || ''));
   if (!text || !action) {
     attachOffer = null;
