@@ -24,8 +24,10 @@ export function fmtNumber(x, digits = 1) {
  * geometric rules (a depth or a clearance against a tolerance).
  */
 export function findingFigures(f) {
-  const v = `${fmtNumber(f.value)} ${f.unit}`;
-  const l = `${fmtNumber(f.limit)} ${f.unit}`;
+  // Degrees close up to the number (30°), other units after a space (50 mm).
+  const sep = f.unit === '°' ? '' : ' ';
+  const v = `${fmtNumber(f.value)}${sep}${f.unit}`;
+  const l = `${fmtNumber(f.limit)}${sep}${f.unit}`;
   return f.rule === 'power-budget' || f.rule === 'floor-load' ? `${v} of ${l}` : `${v} (limit ${l})`;
 }
 

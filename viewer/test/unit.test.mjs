@@ -1590,6 +1590,7 @@ test('Expert panel: a row per rule in the Expert\'s order, values against limits
   assert.equal(findingFigures({ rule: 'power-budget', value: 156, limit: 150, unit: 'W' }), '156 W of 150 W');
   assert.equal(findingFigures({ rule: 'floor-load', value: 1600, limit: 306, unit: 'kg/m²' }), '1600 kg/m² of 306 kg/m²');
   assert.equal(findingFigures({ rule: 'collision', value: 50, limit: 5, unit: 'mm' }), '50 mm (limit 5 mm)');
+  assert.equal(findingFigures({ rule: 'clearance', value: 30, limit: 90, unit: '°' }), '30° (limit 90°)');
   const rows = expertRows(EXPERT_REPORT);
   assert.deepEqual(rows.map((r) => [r.rule, r.state]), [
     ['power-budget', 'fail'],
