@@ -319,34 +319,42 @@ export class Constructeur {
     return DEFAULT_FOOTPRINT;
   }
 
-  /** The walls (structure meshes with a wall's box) as {name, box}. */
-  walls() {
-    const out = [];
-    for (const [name, mesh] of this.world.meshes) {
-      const cls = this.session.objects.get(name)?.class ?? this.world.nodes.get(name)?.cls;
-      if (cls !== 'structure') continue;
-      const box = toBox(new THREE.Box3().setFromObject(mesh));
-      if (isWallBox(box)) out.push({ name, box });
-    }
-    return out;
-  }
-
   /**
-   * The meshes of the furniture and luminaires in the scene as {name, box, under}: each
-   * mesh's world box, named by the outermost object under the root it belongs to, with its
-   * ancestry (mesh boxes, not objects': a lamp may go under a table's top, between its legs,
-   * only if it is lower than the top).
+   * What a placement must not cut, from one pass over the meshes: `walls`, the structure
+   * meshes with a wall's box, as {name, box}; `things`, the meshes of the furniture and
+   * luminaires as {name, box, under} — each mesh's world box, named by the outermost object
+   * under the root it belongs to, with its ancestry (mesh boxes, not objects': a lamp may go
+   * under a table's top, between its legs, only if it is lower than the top). Kept while the
+   * scene revision and the meshes stay the same: a drop's preview asks at every pointer move.
    */
-  things() {
-    const out = [];
+  obstacles() {
+    const key = `${this.session.sceneRevision}/${this.world.meshes.size}`;
+    if (this.obstacleCache?.key === key) return this.obstacleCache;
+    const walls = [];
+    const things = [];
     for (const [name, mesh] of this.world.meshes) {
       const cls = this.session.objects.get(name)?.class ?? this.world.nodes.get(name)?.cls;
-      if (cls === 'structure') continue;
+      const box = toBox(new THREE.Box3().setFromObject(mesh));
+      if (cls === 'structure') {
+        if (isWallBox(box)) walls.push({ name, box });
+        continue;
+      }
       const under = this.world.ancestry(name);
       const owner = under.length >= 2 ? under[under.length - 2] : name;
-      out.push({ name: owner, box: toBox(new THREE.Box3().setFromObject(mesh)), under: under.slice(0, -1) });
+      things.push({ name: owner, box, under: under.slice(0, -1) });
     }
-    return out;
+    this.obstacleCache = { key, walls, things };
+    return this.obstacleCache;
+  }
+
+  /** The walls (structure meshes with a wall's box) as {name, box}. */
+  walls() {
+    return this.obstacles().walls;
+  }
+
+  /** The meshes of the furniture and luminaires as {name, box, under} (see `obstacles`). */
+  things() {
+    return this.obstacles().things;
   }
 
   /** Refuses a placement: a toast, and the reason kept. */

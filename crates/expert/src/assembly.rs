@@ -12,6 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::Model;
 use crate::rules::RulesError;
 use scene::Scene;
 
@@ -60,8 +61,15 @@ pub fn matches(pattern: &str, name: &str) -> bool {
 }
 
 /// The index of the first assembly of `assemblies` that `name` is a part of.
-pub(crate) fn of(assemblies: &[Assembly], name: &str) -> Option<usize> {
+fn of(assemblies: &[Assembly], name: &str) -> Option<usize> {
     assemblies.iter().position(|a| a.contains(name))
+}
+
+/// The assembly each item of `model` is a part of, by item index.
+pub(crate) fn parts(model: &Model, assemblies: &[Assembly]) -> Vec<Option<usize>> {
+    (0..model.items.len())
+        .map(|k| of(assemblies, model.name(k)))
+        .collect()
 }
 
 /// Checks the assemblies' own shape: a name, at least one non-empty pattern.

@@ -24,9 +24,7 @@ pub(crate) fn check(
     if !rules.enabled {
         return Err("disabled".into());
     }
-    let part_of: Vec<Option<usize>> = (0..model.items.len())
-        .map(|k| assembly::of(assemblies, model.name(k)))
-        .collect();
+    let part_of = assembly::parts(model, assemblies);
     let mut out = Vec::new();
     for (&(a, b), t) in &model.touches {
         if t.dist >= -depth || part_of[a].is_some_and(|x| part_of[b] == Some(x)) {

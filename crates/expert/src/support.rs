@@ -25,9 +25,7 @@ pub(crate) fn check(
     if !rules.enabled {
         return Err("disabled".into());
     }
-    let part_of: Vec<Option<usize>> = (0..model.items.len())
-        .map(|k| assembly::of(assemblies, model.name(k)))
-        .collect();
+    let part_of = assembly::parts(model, assemblies);
     let mut out = Vec::new();
     for (k, item) in model.items.iter().enumerate() {
         if item.is_structure() || !item.ancestors.is_empty() || part_of[k].is_some() {

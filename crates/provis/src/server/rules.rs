@@ -166,7 +166,7 @@ async fn set(
     let hub_arc = live.hub.clone();
     let done = tokio::task::spawn_blocking(move || {
         let mut hub = lock(&hub_arc);
-        let next = match (parsed, text) {
+        let mut next = match (parsed, text) {
             (Some(rules), Some(text)) => {
                 if let Err(e) = rules.validate_against(hub.session.scene()) {
                     return Err(refused(
@@ -187,7 +187,6 @@ async fn set(
             }
             _ => hub.server_rules.clone(),
         };
-        let mut next = next;
         // Kept before it is in force: a rules change is never lost to a restart.
         if let Some(d) = hub.durable.as_mut() {
             let at = next.version.as_ref().map_or(0, |v| v.at_ms);
