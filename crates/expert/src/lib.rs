@@ -48,6 +48,7 @@ pub mod power_budget;
 pub mod report;
 pub mod rules;
 pub mod support;
+pub mod surfaces;
 pub mod task_area;
 
 #[cfg(test)]

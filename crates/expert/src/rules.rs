@@ -179,6 +179,11 @@ impl Rules {
         for a in &self.task_area {
             limits.push(("task-area.height_m", a.height_m));
             limits.push(("task-area.border_m", a.border_m));
+            limits.push(("task-area.surrounding_m", a.surrounding_m));
+            limits.push(("task-area.ez_lux", a.ez_lux));
+            if let Some(h) = a.cylindrical_m {
+                limits.push(("task-area.cylindrical_m", h));
+            }
         }
         for (key, v) in limits {
             if !(v.is_finite() && v >= 0.0) {

@@ -32,6 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::fmt;
 use crate::report::{Finding, Severity};
+use crate::surfaces::{self, Kind, Summary};
 
 /// The lighting the rules measure: horizontal illuminance in lux (photometric) at points
 /// with their unit normals, in the points' order. `provis check` implements it with the
@@ -80,6 +81,24 @@ pub struct TaskArea {
     /// room's floor).
     #[serde(default)]
     pub border_m: f64,
+    /// The immediate surrounding: a band this wide around the area, on its plane, m
+    /// (default 0: none; EN 12464-1 asks for at least 0.5 m). Its required Ē_m follows
+    /// from the area's (EN 12464-1:2011 Table 1, [`crate::surfaces::surrounding_lux`]), its U₀ is 0.40.
+    #[serde(default)]
+    pub surrounding_m: f64,
+    /// The cylindrical illuminance Ē_z is measured over the area's grid this high above
+    /// its top surface, m (1.2 for people seated, 1.6 standing, over a floor). Default:
+    /// not measured.
+    #[serde(default)]
+    pub cylindrical_m: Option<f64>,
+    /// Required maintained cylindrical illuminance Ē_m,z, lx (EN 12464-1:2021's tables:
+    /// 150 lx where visual communication matters, offices among them); its U₀ is 0.10.
+    #[serde(default = "default_ez_lux")]
+    pub ez_lux: f64,
+}
+
+fn default_ez_lux() -> f64 {
+    150.0
 }
 
 fn default_u0() -> f64 {
@@ -93,6 +112,40 @@ pub struct Grid {
     pub counts: (usize, usize),
     /// The world points (1 mm above the plane), row by row.
     pub points: Vec<Vec3>,
+    /// Each point's cell (column along `plane.u`, row along `plane.v`).
+    pub cells: Vec<(u32, u32)>,
+    /// The rectangle the cells tile.
+    pub plane: Plane,
+}
+
+/// A horizontal rectangle in the world: `origin` a corner, `u` and `v` its unit sides
+/// (horizontal, `v` = `u` turned a quarter), `size` their lengths in metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    /// The corner (at the points' height).
+    pub origin: Vec3,
+    /// The first side's direction.
+    pub u: Vec3,
+    /// The second side's direction.
+    pub v: Vec3,
+    /// The sides' lengths, m.
+    pub size: (f64, f64),
+}
+
+impl Plane {
+    /// The world point at plane coordinates (a, b), metres along `u` and `v`.
+    pub fn at(&self, a: f64, b: f64) -> Vec3 {
+        self.origin + self.u * a as f32 + self.v * b as f32
+    }
+
+    /// This rectangle grown by `d` metres on every side.
+    pub fn grown(&self, d: f64) -> Plane {
+        Plane {
+            origin: self.at(-d, -d),
+            size: (self.size.0 + 2.0 * d, self.size.1 + 2.0 * d),
+            ..*self
+        }
+    }
 }
 
 /// The number of points along sides `a` and `b` (m) of EN 12464-1's grid (module docs).
@@ -240,27 +293,73 @@ pub fn grid(scene: &Scene, area: &TaskArea) -> Result<Grid, String> {
             fmt(border, 2)
         ));
     }
-    let counts = grid_counts(a, b);
     let on_top = area.height_m == 0.0;
     let y = top.height + area.height_m as f32 + 0.001;
-    let mut points = Vec::with_capacity(counts.0 * counts.1);
-    for j in 0..counts.1 {
-        for i in 0..counts.0 {
-            let q = Vec2::new(
-                (border + (i as f64 + 0.5) * a / counts.0 as f64) as f32,
-                (border + (j as f64 + 0.5) * b / counts.1 as f64) as f32,
-            ) + top.corner;
-            if on_top && !top.outlines.iter().any(|o| inside(o, q)) {
-                continue;
-            }
-            let xz = top.u * q.x + top.v * q.y;
-            points.push(Vec3::new(xz.x, y, xz.y));
-        }
-    }
-    if points.is_empty() {
+    let corner = top.corner + Vec2::splat(border as f32);
+    let world = |q: Vec2| {
+        let xz = top.u * q.x + top.v * q.y;
+        Vec3::new(xz.x, y, xz.y)
+    };
+    let plane = Plane {
+        origin: world(corner),
+        u: Vec3::new(top.u.x, 0.0, top.u.y),
+        v: Vec3::new(top.v.x, 0.0, top.v.y),
+        size: (a, b),
+    };
+    let grid = lay(plane, |a, b| {
+        let q = corner + Vec2::new(a as f32, b as f32);
+        !on_top || top.outlines.iter().any(|o| inside(o, q))
+    });
+    if grid.points.is_empty() {
         return Err(format!("no grid point falls on '{}'", area.object));
     }
-    Ok(Grid { counts, points })
+    Ok(grid)
+}
+
+/// EN 12464-1's grid over `plane` (cell centres, [`grid_counts`]), keeping the points at
+/// plane coordinates (a, b) where `keep(a, b)`.
+pub fn lay(plane: Plane, keep: impl Fn(f64, f64) -> bool) -> Grid {
+    let (a, b) = plane.size;
+    let counts = grid_counts(a, b);
+    let (mut points, mut cells) = (Vec::new(), Vec::new());
+    for j in 0..counts.1 {
+        for i in 0..counts.0 {
+            let (s, t) = (
+                (i as f64 + 0.5) * a / counts.0 as f64,
+                (j as f64 + 0.5) * b / counts.1 as f64,
+            );
+            if keep(s, t) {
+                points.push(plane.at(s, t));
+                cells.push((i as u32, j as u32));
+            }
+        }
+    }
+    Grid {
+        counts,
+        points,
+        cells,
+        plane,
+    }
+}
+
+/// The maintenance factor to apply to the lighting's illuminance, with how a message
+/// names it. Components that declare their own (`provis:maintenance-factor`) have it
+/// applied by the lighting already (their flux is maintained): the rules' factor is then
+/// not applied again, and the factor is 1.
+pub fn maintenance_factor(scene: &Scene, lighting: &Lighting) -> (f64, String) {
+    let declared = scene.objects().any(|(_, o)| {
+        o.component
+            .as_ref()
+            .is_some_and(|c| c.maintenance_factor.is_some())
+    });
+    if declared {
+        (1.0, "the luminaires' own maintenance factors".to_string())
+    } else {
+        (
+            lighting.maintenance_factor,
+            format!("MF {}", fmt(lighting.maintenance_factor, 2)),
+        )
+    }
 }
 
 /// The findings of both rules over every task area: (`task-illuminance`, `uniformity`),
@@ -276,71 +375,64 @@ pub fn check(
         let none = || Err("no [[task-area]] is given".to_string());
         return (none(), none());
     }
-    // Components that declare their maintenance factor have it applied by the lighting
-    // already (their flux is maintained): the rules' factor is then not applied again.
-    let declared = scene.objects().any(|(_, o)| {
-        o.component
-            .as_ref()
-            .is_some_and(|c| c.maintenance_factor.is_some())
-    });
-    let (mf, mf_text) = if declared {
-        (1.0, "the luminaires' own maintenance factors".to_string())
-    } else {
-        (
-            lighting.maintenance_factor,
-            format!("MF {}", fmt(lighting.maintenance_factor, 2)),
-        )
-    };
+    let (mf, mf_text) = maintenance_factor(scene, lighting);
     let (mut low, mut uneven) = (Vec::new(), Vec::new());
     for area in areas {
-        let grid = match grid(scene, area) {
-            Ok(g) => g,
+        let surfaces = match surfaces::of_area(scene, area) {
+            Ok(s) => s,
             Err(e) => return (Err(e.clone()), Err(e)),
         };
-        let queries: Vec<(Vec3, Vec3)> = grid.points.iter().map(|&p| (p, Vec3::Y)).collect();
-        let lux = light.lux(&queries);
-        let mean = lux.iter().sum::<f64>() / lux.len() as f64;
-        let min = lux.iter().copied().fold(f64::INFINITY, f64::min);
-        let maintained = mf * mean;
-        let u0 = if mean > 0.0 { min / mean } else { 0.0 };
-        let grid_text = format!(
-            "{} points of a {} × {} grid",
-            grid.points.len(),
-            grid.counts.0,
-            grid.counts.1
-        );
-        if maintained < area.em_lux {
-            low.push(Finding {
-                rule: "task-illuminance".into(),
-                severity: lighting.severity,
-                objects: vec![area.object.clone()],
-                value: maintained,
-                limit: area.em_lux,
-                unit: "lx".into(),
-                message: format!(
-                    "maintained illuminance Ē_m = {} lx ({mf_text} × Ē {} lx over {grid_text}) below the required {} lx",
-                    fmt(maintained, 0),
-                    fmt(mean, 0),
-                    fmt(area.em_lux, 0)
-                ),
-            });
-        }
-        if u0 < area.u0 {
-            uneven.push(Finding {
-                rule: "uniformity".into(),
-                severity: lighting.severity,
-                objects: vec![area.object.clone()],
-                value: u0,
-                limit: area.u0,
-                unit: String::new(),
-                message: format!(
-                    "uniformity U₀ = E_min / Ē = {} / {} lx = {} below the required {} ({grid_text})",
-                    fmt(min, 0),
-                    fmt(mean, 0),
-                    fmt(u0, 2),
-                    fmt(area.u0, 2)
-                ),
-            });
+        for surface in &surfaces {
+            let lux = surfaces::measure(surface, light);
+            let Summary { mean, min, u0, .. } = Summary::of(&lux);
+            let maintained = mf * mean;
+            let grid = &surface.grid;
+            let where_ = match surface.kind {
+                Kind::Task => String::new(),
+                Kind::Surrounding => " in the surrounding".to_string(),
+                // The quantity says it already.
+                Kind::Cylindrical => String::new(),
+            };
+            let grid_text = format!(
+                "{} points of a {} × {} grid",
+                grid.points.len(),
+                grid.counts.0,
+                grid.counts.1
+            );
+            if maintained < surface.em_lux {
+                low.push(Finding {
+                    rule: "task-illuminance".into(),
+                    severity: lighting.severity,
+                    objects: vec![area.object.clone()],
+                    value: maintained,
+                    limit: surface.em_lux,
+                    unit: "lx".into(),
+                    message: format!(
+                        "{} = {} lx{where_} ({mf_text} × Ē {} lx over {grid_text}) below the required {} lx",
+                        surface.kind.quantity(),
+                        fmt(maintained, 0),
+                        fmt(mean, 0),
+                        fmt(surface.em_lux, 0)
+                    ),
+                });
+            }
+            if u0 < surface.u0 {
+                uneven.push(Finding {
+                    rule: "uniformity".into(),
+                    severity: lighting.severity,
+                    objects: vec![area.object.clone()],
+                    value: u0,
+                    limit: surface.u0,
+                    unit: String::new(),
+                    message: format!(
+                        "uniformity U₀ = E_min / Ē = {} / {} lx = {}{where_} below the required {} ({grid_text})",
+                        fmt(min, 0),
+                        fmt(mean, 0),
+                        fmt(u0, 2),
+                        fmt(surface.u0, 2)
+                    ),
+                });
+            }
         }
     }
     (Ok(low), Ok(uneven))
@@ -362,6 +454,9 @@ mod tests {
             u0,
             height_m: 0.0,
             border_m: 0.0,
+            surrounding_m: 0.0,
+            cylindrical_m: None,
+            ez_lux: 150.0,
         }
     }
 
