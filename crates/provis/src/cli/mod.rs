@@ -16,6 +16,7 @@ mod output;
 mod project;
 mod read;
 mod replay;
+mod report;
 mod serve;
 mod solve;
 mod user;
@@ -82,6 +83,11 @@ enum Command {
     /// collision, support; see docs/expert.md). Exits 3 when a finding is an error, 1 when
     /// the scene or the rules cannot be read.
     Check(check::CheckArgs),
+    /// The lighting report: the rules' task areas measured as calculation surfaces (Ē_m,
+    /// E_min, E_max, U₀ against EN 12464-1, false-colour plans with isolines), the
+    /// luminaire schedule, the Expert's findings and the method, written to DIR as
+    /// report.json, report.html and (with Chromium) report.pdf. See docs/report.md.
+    Report(report::ReportArgs),
     /// The component library: list (and validate) a folder of components (see
     /// library/README.md).
     Library {
@@ -144,6 +150,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Illuminance(args) => illuminance::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Check(args) => check::run(&args),
+        Command::Report(args) => report::run(&args),
         Command::Library { command } => library::run(&command),
         Command::Serve(args) => serve::run(args),
         Command::Export(args) => project::export(&args),
