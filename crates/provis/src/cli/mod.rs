@@ -15,6 +15,7 @@ mod options;
 mod output;
 mod project;
 mod read;
+mod render;
 mod replay;
 mod report;
 mod serve;
@@ -88,6 +89,10 @@ enum Command {
     /// luminaire schedule, the Expert's findings and the method, written to DIR as
     /// report.json, report.html and (with Chromium) report.pdf. See docs/report.md.
     Report(report::ReportArgs),
+    /// A picture of the solved lighting from a camera: each pixel the luminance of the
+    /// surface it sees (the illuminance gathered there, or its element's radiosity), as a
+    /// Radiance .hdr (cd/m²) or a tone-mapped .png. See docs/render.md.
+    Render(render::RenderArgs),
     /// The component library: list (and validate) a folder of components (see
     /// library/README.md).
     Library {
@@ -151,6 +156,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(args) => replay::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Render(args) => render::run(&args),
         Command::Library { command } => library::run(&command),
         Command::Serve(args) => serve::run(args),
         Command::Export(args) => project::export(&args),

@@ -1,0 +1,207 @@
+//! `provis render` end to end (docs/render.md): every pixel of a grey floor under a point
+//! light against L = ρ I cos θ / (π d²), a luminous panel seen straight on at L = M / π,
+//! the PNG, the scene's viewpoints, and the errors.
+
+use std::path::PathBuf;
+
+use glam::Vec3;
+
+mod common;
+use common::provis;
+
+/// A 4 m × 4 m floor of reflectance 0.5 at y = 0 and a 1000 lm point light 2 m above its
+/// centre: the floor cannot see itself, so its light is the point's alone.
+const FLOOR: &str = "#VRML V2.0 utf8\n\
+    DEF Top Viewpoint { position 0 3 3 orientation 1 0 0 -0.785398 fieldOfView 0.8 description \"From above\" }\n\
+    DEF Floor Shape { appearance Appearance { material Material { diffuseColor 0.5 0.5 0.5 } }\n\
+      geometry IndexedFaceSet { coord Coordinate { point [ -2 0 2, 2 0 2, 2 0 -2, -2 0 -2 ] }\n\
+        coordIndex [ 0 1 2 3 -1 ] } }\n\
+    DEF Lamp PointLight { location 0 2 0 intensity 1 }\n";
+
+/// A black luminous 0.5 m × 0.5 m panel (emissiveColor 1) in the plane x = 1.5, facing −X.
+const PANEL: &str = "#VRML V2.0 utf8\n\
+    DEF Panel Shape { appearance Appearance { material Material { diffuseColor 0 0 0 emissiveColor 1 1 1 } }\n\
+      geometry IndexedFaceSet { coord Coordinate { point [ 1.5 1 -0.25, 1.5 1 0.25, 1.5 1.5 0.25, 1.5 1.5 -0.25 ] }\n\
+        coordIndex [ 0 1 2 3 -1 ] } }\n";
+
+fn scene_file(tag: &str, text: &str) -> PathBuf {
+    let path = common::scratch("render", &format!("{tag}.wrl"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn read_hdr(path: &PathBuf) -> radiosity::Image {
+    provis::render::hdr::read(std::fs::File::open(path).expect("the picture is written"))
+        .expect("a Radiance picture")
+}
+
+fn luminance(c: [f32; 3]) -> f64 {
+    f64::from(provis::export::tone::luminance(c))
+}
+
+#[test]
+fn every_floor_pixel_has_the_closed_form_luminance() {
+    let scene = scene_file("floor", FLOOR);
+    let out = common::scratch("render", "floor.hdr");
+    let camera = provis::render::Camera {
+        eye: Vec3::new(0.0, 3.0, 3.0),
+        target: Vec3::new(0.0, 0.0, 0.0),
+        fov_deg: 50.0,
+        width: 48,
+        height: 36,
+    };
+    let run = provis(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--camera",
+        "0,3,3,0,0,0,50",
+        "--size",
+        "48x36",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let header = std::fs::read(&out).unwrap();
+    let header = String::from_utf8_lossy(&header[..200]);
+    assert!(header.contains(&camera.radiance_view()), "{header}");
+    let img = read_hdr(&out);
+    assert_eq!((img.width, img.height), (48, 36));
+    let intensity = 1000.0 / (4.0 * std::f64::consts::PI);
+    let light = Vec3::new(0.0, 2.0, 0.0);
+    let mut floor = 0;
+    for j in 0..36 {
+        for i in 0..48 {
+            let d = camera.ray(i, j);
+            let got = luminance(img.get(i, j));
+            if d.y >= 0.0 {
+                continue;
+            }
+            let t = -camera.eye.y / d.y;
+            let x = camera.eye + d * t;
+            if x.x.abs() > 1.98 || x.z.abs() > 1.98 {
+                continue; // off the floor or on its edge
+            }
+            let to = light - x;
+            let cos = f64::from(to.normalize().y);
+            let want =
+                0.5 * intensity * cos / f64::from(to.length_squared()) / std::f64::consts::PI;
+            // RGBE keeps 8 bits of mantissa: within 0.8 %.
+            assert!(
+                (got / want - 1.0).abs() < 0.008,
+                "pixel ({i}, {j}) on the floor at {x}: {got} cd/m² vs {want}"
+            );
+            floor += 1;
+        }
+    }
+    assert!(floor > 800, "{floor} floor pixels checked");
+}
+
+#[test]
+fn a_luminous_panel_seen_straight_on_is_m_over_pi_in_both_shadings() {
+    let scene = scene_file("panel", PANEL);
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let s = common::scene_of(&text).unwrap();
+    let id = s.find("Panel").unwrap();
+    let scene::ObjectKind::Shape(shape) = &s.get(id).unwrap().kind else {
+        panic!("the panel is a shape")
+    };
+    let m = luminance(s.material(shape.material).exitance);
+    assert!(m > 0.0);
+    for shading in ["gather", "elements"] {
+        let out = common::scratch("render", &format!("panel-{shading}.hdr"));
+        // From (0, 1.25, 0) looking +X at the lit face of the panel: it fills the middle.
+        let run = provis(&[
+            "render",
+            scene.to_str().unwrap(),
+            "--camera",
+            "0,1.25,0,1.5,1.25,0,10",
+            "--size",
+            "16x16",
+            "--shading",
+            shading,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            run.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let img = read_hdr(&out);
+        let got = luminance(img.get(8, 8));
+        let want = m / std::f64::consts::PI;
+        assert!(
+            (got / want - 1.0).abs() < 0.008,
+            "{shading}: {got} vs {want}"
+        );
+    }
+}
+
+#[test]
+fn a_png_from_the_scenes_viewpoint() {
+    let scene = scene_file("png", FLOOR);
+    let out = common::scratch("render", "top.png");
+    let run = provis(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--viewpoint",
+        "From above",
+        "--size",
+        "32x24",
+        "--shading",
+        "elements",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (32, 24));
+    // Looking down at the lit floor: the middle is neither black nor all white.
+    let mid = ((12 * 32 + 16) * 3) as usize;
+    assert!(buf[mid] > 20 && buf[mid] < 250, "{}", buf[mid]);
+}
+
+#[test]
+fn bad_cameras_and_pictures_are_refused() {
+    let scene = scene_file("bad", FLOOR);
+    let s = scene.to_str().unwrap();
+    let err = |args: &[&str]| {
+        let mut all = vec!["render", s];
+        all.extend_from_slice(args);
+        let out = provis(&all);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let e = err(&["--camera", "0,1,2", "-o", "/tmp/x.hdr"]);
+    assert!(e.contains("3 numbers"), "{e}");
+    let e = err(&["--camera", "0,1,2,0,5,2", "-o", "/tmp/x.hdr"]);
+    assert!(e.contains("straight up"), "{e}");
+    let e = err(&["--camera", "0,1,2,0,1,0", "-o", "/tmp/x.tiff"]);
+    assert!(e.contains(".hdr") && e.contains(".png"), "{e}");
+    let e = err(&[
+        "--camera",
+        "0,1,2,0,1,0",
+        "--size",
+        "0x10",
+        "-o",
+        "/tmp/x.hdr",
+    ]);
+    assert!(e.contains("1 to 8192"), "{e}");
+    let e = err(&["--viewpoint", "Nowhere", "-o", "/tmp/x.hdr"]);
+    assert!(e.contains("Nowhere"), "{e}");
+}
