@@ -198,7 +198,8 @@ fn every_surface_matches_the_closed_form_and_the_page_shows_it() {
 
     // The page: a plan per surface with its isolines and legend, the tables.
     let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
-    assert_eq!(html.matches("<svg").count(), 4);
+    assert_eq!(html.matches("<svg").count(), 4, "no viewpoint: no view");
+    assert_eq!(r["views"], serde_json::json!([]));
     assert!(
         html.matches("class=\"isoline\"").count() >= 4,
         "isolines drawn"
@@ -291,6 +292,8 @@ fn the_library_room_reports_its_surfaces_and_luminaires() {
         "--no-pdf",
         "--accuracy",
         "1e-2",
+        "--view-size",
+        "40x30",
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
@@ -330,6 +333,20 @@ fn the_library_room_reports_its_surfaces_and_luminaires() {
             "pendant-luminaire"
         ]
     );
+    // Its one viewpoint, rendered in false colour, in the folder and in the page.
+    let views = r["views"].as_array().unwrap();
+    assert_eq!(views.len(), 1);
+    assert_eq!(views[0]["name"], "Entrance");
+    assert_eq!(
+        (views[0]["width"].as_u64(), views[0]["height"].as_u64()),
+        (Some(40), Some(30))
+    );
+    let png = std::fs::read(out_dir.join(views[0]["file"].as_str().unwrap())).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    assert!(f(&views[0]["mean_cd_m2"]) > 1.0);
+    assert!(f(&views[0]["scale_max_cd_m2"]) >= f(&views[0]["mean_cd_m2"]));
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    assert!(html.contains("Views in false colour") && html.contains("data:image/png;base64,"));
     // 32 + 6 + 30 + 22 W.
     assert_eq!(f(&r["luminaires"]["power_w"]), 90.0);
     assert!(f(&r["luminaires"]["power_density_w_m2"]) > 0.0);

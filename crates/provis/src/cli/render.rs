@@ -73,17 +73,13 @@ fn size(size: &str) -> anyhow::Result<(u32, u32)> {
 fn viewpoint_camera(
     scene: &scene::Scene,
     name: Option<&str>,
-    (w, h): (u32, u32),
+    size: (u32, u32),
 ) -> anyhow::Result<provis::render::Camera> {
-    let found = scene.objects().find_map(|(id, o)| match &o.kind {
-        scene::ObjectKind::Viewpoint(v)
-            if name.is_none_or(|n| o.name == n || v.description == n) =>
-        {
-            Some((id, v.clone()))
-        }
-        _ => None,
-    });
-    let Some((id, v)) = found else {
+    let views = provis::render::viewpoints(scene, size);
+    let found = views
+        .iter()
+        .find(|v| name.is_none_or(|n| v.name == n || v.description == n));
+    let Some(v) = found else {
         match name {
             Some(n) => {
                 bail!("--viewpoint {n}: the scene has no Viewpoint of that name or description")
@@ -91,29 +87,10 @@ fn viewpoint_camera(
             None => bail!("the scene has no Viewpoint: give --camera x,y,z,tx,ty,tz[,fov]"),
         }
     };
-    let world = scene.world_transform(id);
-    let eye = world.transform_point3(v.position);
-    let dir = (world.transform_vector3(v.orientation * Vec3::NEG_Z)).normalize();
-    // VRML's fieldOfView is the angle of the picture's smaller side.
-    let fov = if w >= h {
-        v.field_of_view
-    } else {
-        2.0 * ((v.field_of_view / 2.0).tan() * h as f32 / w as f32).atan()
-    };
-    let c = provis::render::Camera {
-        eye,
-        target: eye + dir,
-        fov_deg: fov.to_degrees(),
-        width: w,
-        height: h,
-    };
-    c.validate().map_err(|e| {
-        anyhow::anyhow!(
-            "viewpoint '{}': {e}",
-            scene.get(id).map_or("", |o| o.name.as_str())
-        )
-    })?;
-    Ok(c)
+    v.camera
+        .validate()
+        .map_err(|e| anyhow::anyhow!("viewpoint '{}': {e}", v.name))?;
+    Ok(v.camera)
 }
 
 /// The camera of `--camera` and `--size`.

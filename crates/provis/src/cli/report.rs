@@ -33,6 +33,10 @@ pub struct ReportArgs {
     /// Do not print the PDF even when Chromium is installed.
     #[arg(long)]
     pub no_pdf: bool,
+    /// The size of the views (each `Viewpoint` of the scene rendered in false colour),
+    /// pixels; `0x0` for none.
+    #[arg(long, value_name = "WxH", default_value = "480x360")]
+    pub view_size: String,
     #[command(flatten)]
     pub read: ReadOptions,
     /// How the lighting is solved.
@@ -56,6 +60,7 @@ impl expert::Illuminance for Solved<'_> {
 
 /// Runs `report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
+    let view_at = view_size(&args.view_size)?;
     let rules = read_rules(args.rules.as_deref())?;
     let scene = load_scene(&args.scene, &args.read)?;
     if let Err(e) = rules.validate_against(&scene) {
@@ -96,8 +101,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
             .into(),
     };
     let name = args.scene.display().to_string();
-    let report =
-        provis::report::build(&scene, &name, &rules, &Solved(&solver), method).map_err(|e| {
+    let mut report = provis::report::build(&scene, &name, &rules, &Solved(&solver), method)
+        .map_err(|e| {
             anyhow::anyhow!(
                 "{}: {e}",
                 args.rules
@@ -105,10 +110,21 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
                     .map_or(name.clone(), |p| p.display().to_string())
             )
         })?;
+    let mut images = Vec::new();
+    if let Some(size) = view_at {
+        for (view, png) in provis::report::views::render_views(&scene, &solver, size) {
+            write(&args.out.join(&view.file), &png)?;
+            report.views.push(view);
+            images.push(png);
+        }
+    }
     let json = args.out.join("report.json");
     let html = args.out.join("report.html");
     write(&json, serde_json::to_string_pretty(&report)?.as_bytes())?;
-    write(&html, provis::report::html::page(&report).as_bytes())?;
+    write(
+        &html,
+        provis::report::html::page(&report, &images).as_bytes(),
+    )?;
     println!("wrote {}", json.display());
     println!("wrote {}", html.display());
     if !args.no_pdf {
@@ -140,6 +156,20 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--view-size`: `None` for `0x0`.
+fn view_size(spec: &str) -> anyhow::Result<Option<(u32, u32)>> {
+    let size: Option<(u32, u32)> = spec
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
+    match size {
+        Some((0, 0)) => Ok(None),
+        Some((w, h)) if (1..=4096).contains(&w) && (1..=4096).contains(&h) => Ok(Some((w, h))),
+        _ => anyhow::bail!(
+            "--view-size {spec}: give WIDTHxHEIGHT (1 to 4096 each), or 0x0 for no views"
+        ),
+    }
 }
 
 fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {

@@ -120,6 +120,55 @@ impl Camera {
     }
 }
 
+/// A `Viewpoint` of a scene as a camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneView {
+    /// Its object's name (the DEF name).
+    pub name: String,
+    /// Its `description`.
+    pub description: String,
+    /// The camera.
+    pub camera: Camera,
+}
+
+/// The scene's active viewpoints, in the scene's order, as cameras of `w × h` pixels:
+/// the position and direction in world coordinates, VRML's `fieldOfView` as the angle of
+/// the picture's smaller side (ISO/IEC 14772-1 §6.53). The up vector is +Y, whatever the
+/// viewpoint's roll.
+pub fn viewpoints(scene: &Scene, (w, h): (u32, u32)) -> Vec<SceneView> {
+    let mut out = Vec::new();
+    for (id, o) in scene.objects() {
+        let scene::ObjectKind::Viewpoint(v) = &o.kind else {
+            continue;
+        };
+        if !scene.is_active(id) {
+            continue;
+        }
+        let world = scene.world_transform(id);
+        let eye = world.transform_point3(v.position);
+        let dir = world
+            .transform_vector3(v.orientation * Vec3::NEG_Z)
+            .normalize();
+        let fov = if w >= h {
+            v.field_of_view
+        } else {
+            2.0 * ((v.field_of_view / 2.0).tan() * h as f32 / w as f32).atan()
+        };
+        out.push(SceneView {
+            name: o.name.clone(),
+            description: v.description.clone(),
+            camera: Camera {
+                eye,
+                target: eye + dir,
+                fov_deg: fov.to_degrees(),
+                width: w,
+                height: h,
+            },
+        });
+    }
+    out
+}
+
 /// Where a pixel's luminance comes from (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shading {

@@ -10,8 +10,8 @@ use std::fmt::Write;
 use super::plot::{self, false_colour, hex};
 use super::{Report, SurfaceResult};
 
-/// The page of `report`.
-pub fn page(report: &Report) -> String {
+/// The page of `report`, with `images[k]` the PNG of `report.views[k]` (embedded).
+pub fn page(report: &Report, images: &[Vec<u8>]) -> String {
     let mut h = String::with_capacity(64 * 1024);
     let title = format!("Lighting report — {}", esc(&report.scene));
     let _ = write!(
@@ -26,6 +26,7 @@ pub fn page(report: &Report) -> String {
     for (k, s) in report.surfaces.iter().enumerate() {
         surface(&mut h, k, s);
     }
+    views(&mut h, report, images);
     luminaires(&mut h, report);
     findings(&mut h, report);
     method(&mut h, report);
@@ -301,6 +302,11 @@ fn extent(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// The legend under a plan: the scale from 0 to `hi` lux, its round ticks and the
 /// isoline levels.
 fn legend(h: &mut String, k: usize, y: f64, hi: f64, levels: &[f64]) {
+    legend_in(h, k, y, hi, levels, "lx");
+}
+
+/// [`legend`] in `unit`.
+fn legend_in(h: &mut String, k: usize, y: f64, hi: f64, levels: &[f64], unit: &str) {
     let (x0, w, bar) = (MARGIN, PLAN_W - 2.0 * MARGIN - 40.0, 12.0);
     let _ = write!(h, "<defs><linearGradient id=\"fc{k}\">");
     for n in 0..=12 {
@@ -342,7 +348,7 @@ fn legend(h: &mut String, k: usize, y: f64, hi: f64, levels: &[f64]) {
     }
     let _ = write!(
         h,
-        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\">lx</text>",
+        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\">{unit}</text>",
         x0 + w + 8.0,
         y + 6.0 + bar * 0.8
     );
@@ -356,6 +362,51 @@ fn tick(t: f64, step: f64) -> String {
         (-step.log10().floor()) as usize
     };
     format!("{t:.digits$}")
+}
+
+fn views(h: &mut String, r: &Report, images: &[Vec<u8>]) {
+    use base64::Engine;
+    if r.views.is_empty() {
+        return;
+    }
+    h.push_str("<section id=\"views\"><h2>Views in false colour</h2>\n");
+    for (k, (v, png)) in r.views.iter().zip(images).enumerate() {
+        let title = if v.description.is_empty() {
+            v.name.clone()
+        } else {
+            format!("{} ({})", v.description, v.name)
+        };
+        let _ = write!(
+            h,
+            "<h3>{}</h3><img alt=\"{} in false colour\" width=\"{}\" height=\"{}\" \
+             src=\"data:image/png;base64,{}\">",
+            esc(&title),
+            esc(&v.name),
+            v.width,
+            v.height,
+            base64::engine::general_purpose::STANDARD.encode(png)
+        );
+        let _ = write!(
+            h,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLAN_W:.0}\" height=\"{LEGEND_H:.0}\">"
+        );
+        legend_in(h, 100 + k, 0.0, v.scale_max_cd_m2, &[], "cd/m²");
+        let _ = writeln!(
+            h,
+            "</svg><p class=\"note\">Luminance of the surfaces seen (their illuminance gathered \
+             at each pixel's point, L = (ρE + M)/π), {} × {} pixels from ({:.2}, {:.2}, {:.2}); mean \
+             {:.1} cd/m², largest {:.0} cd/m² (the scale clips above {} cd/m²).</p>",
+            v.width,
+            v.height,
+            v.eye[0],
+            v.eye[1],
+            v.eye[2],
+            v.mean_cd_m2,
+            v.max_cd_m2,
+            tick(v.scale_max_cd_m2, plot::nice_step(v.scale_max_cd_m2, 5))
+        );
+    }
+    h.push_str("</section>\n");
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {

@@ -4,11 +4,13 @@
 //! ([`Report`], written as `report.json`) and as a page ([`html::page`], `report.html`).
 //!
 //! Rooms: this file (the data and how it is measured), [`schedule`] (the luminaires),
-//! [`plot`] (false colour, isolines), [`html`] (the page).
+//! [`plot`] (false colour, isolines), [`views`] (the viewpoints in false colour), [`html`]
+//! (the page).
 
 pub mod html;
 pub mod plot;
 pub mod schedule;
+pub mod views;
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -20,6 +22,7 @@ use scene::Scene;
 use serde::Serialize;
 
 pub use schedule::{LuminaireType, Schedule};
+pub use views::View;
 
 /// How the lighting was computed, for the report's method section.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -150,6 +153,9 @@ pub struct Report {
     pub maintenance: String,
     /// The calculation surfaces, in the rules' order.
     pub surfaces: Vec<SurfaceResult>,
+    /// The scene's viewpoints rendered with their luminance in false colour (filled by
+    /// the caller, who has the solver: [`views::render_views`]).
+    pub views: Vec<View>,
     /// The luminaires.
     pub luminaires: Schedule,
     /// The method.
@@ -284,6 +290,7 @@ pub fn build(
         maintenance_factor: mf,
         maintenance,
         surfaces: out,
+        views: Vec::new(),
         luminaires,
         method,
         expert,
