@@ -46,6 +46,17 @@ pub enum ClientMessage {
         /// The order.
         order: Order,
     },
+    /// What is the illuminance at `point` on a surface facing `normal`, and the luminance of
+    /// that surface, in the live lighting solution? Answered by `illuminance` (or `error`
+    /// with this `id`). Changes nothing, so it is not an order and has no revision.
+    Illuminance {
+        /// The client's correlation number, echoed in the answer.
+        id: u64,
+        /// The point, world metres.
+        point: [f64; 3],
+        /// The normal of the surface there, towards the side lit (any length but zero).
+        normal: [f64; 3],
+    },
     /// Liveness check; answered by `pong`.
     Ping {
         /// Echoed.
@@ -111,6 +122,23 @@ pub enum ServerMessage {
         /// Why, for people.
         reason: String,
     },
+    /// The answer to `illuminance`: the lighting at the point, from the lighting entity's
+    /// solution of `scene_revision` (final gather, [`crate::lighting::query`]).
+    Illuminance {
+        /// The query's correlation number.
+        id: u64,
+        /// The scene revision of the solution that answered.
+        scene_revision: u64,
+        /// Illuminance, lux (the Rec. 709 luminance of `rgb`).
+        lux: f32,
+        /// Illuminance per channel, lm/m².
+        rgb: [f32; 3],
+        /// Luminance of the surface at the point, cd/m² (`(ρ E + M) / π`); `null` when the
+        /// point is on no surface facing the normal.
+        luminance: Option<f32>,
+        /// The Rec. 709 luminance of that surface's reflectance ρ; `null` likewise.
+        reflectance: Option<f32>,
+    },
     /// The answer to `ping`.
     Pong {
         /// Echoed.
@@ -141,6 +169,20 @@ pub struct DecodeError {
     pub code: ErrorCode,
     /// One sentence (serde's message, with line and column, for malformed JSON).
     pub reason: String,
+}
+
+impl ServerMessage {
+    /// The `illuminance` answer of query `id` ([`crate::lighting::PointLighting`]).
+    pub fn illuminance(id: u64, lit: &crate::lighting::PointLighting) -> ServerMessage {
+        ServerMessage::Illuminance {
+            id,
+            scene_revision: lit.scene_revision,
+            lux: lit.lux,
+            rgb: lit.rgb,
+            luminance: lit.luminance,
+            reflectance: lit.reflectance,
+        }
+    }
 }
 
 impl DecodeError {

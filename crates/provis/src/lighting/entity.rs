@@ -11,7 +11,8 @@ use scene::Scene;
 use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
 use super::status::{LightingState, LightingStatus};
-use super::stimulus::{Effector, Envelope, Payloads, Report, ShapeStimulus, Stimulus};
+use super::query::{self, IlluminanceAnswer, IlluminanceQuery, PointLighting};
+use super::stimulus::{BusOrder, Effector, Envelope, Payloads, Report, ShapeStimulus, Stimulus};
 use super::store::{Layout, SideKey, TextureStore, Version};
 
 /// Half-angle of the view cone of a user's camera for the view importance (a generous
@@ -571,7 +572,11 @@ impl Entity<Payloads> for LightingEntity {
     }
 
     fn sensors(&self) -> Sensors {
-        Sensors::of(&[StimulusKind::Shape, StimulusKind::Presence])
+        Sensors::of(&[
+            StimulusKind::Shape,
+            StimulusKind::Presence,
+            StimulusKind::Order,
+        ])
     }
 
     fn on_stimulus(&mut self, envelope: &Envelope, effector: &mut Effector) {
@@ -598,8 +603,54 @@ impl LightingEntity {
                 self.refresh_importance();
             }
             Stimulus::Shape(shape) => self.perceive_shape(shape, effector),
+            Stimulus::Order(BusOrder::Illuminance(q)) => {
+                let result = self.point_lighting(q, effector);
+                let answer = IlluminanceAnswer {
+                    query: q.query,
+                    result,
+                };
+                effector.emit(Stimulus::Report(Report::Illuminance(answer)));
+            }
             _ => {}
         }
+    }
+
+    /// The lighting at a queried point ([`super::query`]), from the solver of the scene as
+    /// it is: a change still waiting starts its solve first (as the next idle slice would),
+    /// so the point is lit with the geometry the asker sees.
+    fn point_lighting(
+        &mut self,
+        q: &IlluminanceQuery,
+        effector: &mut Effector,
+    ) -> Result<PointLighting, String> {
+        if self.dirty {
+            self.start(effector);
+        }
+        // A scene that cannot be lit keeps no solver of its own (a previous one lit
+        // another geometry).
+        let failed = self.status.as_ref().filter(|s| {
+            s.state == LightingState::Failed && s.scene_revision == self.scene.revision
+        });
+        let solver = match (&self.job, &self.previous, failed) {
+            (Some(job), _, _) => &job.solver,
+            (None, _, Some(status)) => {
+                return Err(status
+                    .message
+                    .clone()
+                    .unwrap_or_else(|| "the scene cannot be lit".into()))
+            }
+            (None, Some(solver), None) => solver,
+            (None, None, None) => return Err("no lighting solution yet".into()),
+        };
+        let (x, n) = (glam::Vec3::from(q.point), glam::Vec3::from(q.normal));
+        let surface = query::surface_at(&self.scene, x, n);
+        Ok(query::point_lighting(
+            solver,
+            self.scene.revision,
+            x,
+            n,
+            surface,
+        ))
     }
 
     /// One slice of work: start the solve of a changed scene, or one iteration.

@@ -27,10 +27,12 @@
 //!
 //! Rooms: [`entity`](LightingEntity) (the solves and publications), [`TextureStore`] (the
 //! pixels and the layout), [`LightingStatus`] (the report), and the
-//! stimuli of Provis's bus ([`Payloads`]). Which patches the users' cameras see is the
+//! stimuli of Provis's bus ([`Payloads`]), the point queries of the live solution
+//! ([`query`]: lux and cd/m² where a user clicks). Which patches the users' cameras see is the
 //! engine's [`radiosity::view_importance`].
 
 mod entity;
+pub mod query;
 mod status;
 mod stimulus;
 mod store;
@@ -38,6 +40,7 @@ mod store;
 #[cfg(test)]
 mod tests;
 
+pub use query::{IlluminanceAnswer, IlluminanceQuery, PointLighting};
 pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
 pub use status::{LightingState, LightingStatus};
 pub use stimulus::{

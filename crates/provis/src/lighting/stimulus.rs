@@ -1,11 +1,12 @@
 //! The stimuli on Provis's bus: viper's kinds with Provis's bodies — the scene as
 //! [`ShapeStimulus`] (the shape sensors of the lighting entity and the Expert, §3.1.2) and
-//! the entities' reports ([`Report`]: the lighting entity's [`LightingStatus`], the
-//! Expert's [`ExpertReport`]).
+//! the entities' reports ([`Report`]: the lighting entity's [`LightingStatus`] and answers
+//! to point queries, the Expert's [`ExpertReport`]).
 
 use serde::{Deserialize, Serialize};
 use viper::Payload;
 
+use super::query::{IlluminanceAnswer, IlluminanceQuery};
 use super::status::LightingStatus;
 use crate::expert_entity::ExpertReport;
 
@@ -29,6 +30,8 @@ pub enum Report {
     Lighting(LightingStatus),
     /// The Expert's report on one scene revision.
     Expert(ExpertReport),
+    /// The lighting entity's answer to an [`BusOrder::Illuminance`] query.
+    Illuminance(IlluminanceAnswer),
 }
 
 /// A stimulus on Provis's bus.
@@ -52,6 +55,9 @@ pub enum BusOrder {
         /// The rules.
         rules: Box<expert::Rules>,
     },
+    /// The lighting entity computes the illuminance and luminance at a point of the live
+    /// solution and answers with [`Report::Illuminance`] ([`super::query`]).
+    Illuminance(IlluminanceQuery),
 }
 
 /// A shape stimulus (§3.1.2): the whole VRML97 tree once, then reduced modification trees.
