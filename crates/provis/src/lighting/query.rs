@@ -34,7 +34,7 @@ pub struct IlluminanceQuery {
 }
 
 /// The lighting at one point ([`IlluminanceAnswer::result`]).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointLighting {
     /// The scene revision of the solution that answered.
     pub scene_revision: u64,
@@ -47,6 +47,20 @@ pub struct PointLighting {
     pub luminance: Option<f32>,
     /// The Rec. 709 luminance of that surface's reflectance ρ; `None` likewise.
     pub reflectance: Option<f32>,
+    /// The name of the shape object of that surface (so that a server hides what a `see`
+    /// rule hides from the asker); `None` likewise.
+    pub object: Option<String>,
+}
+
+impl PointLighting {
+    /// The answer without the surface: the illuminance only (for an asker from whom the
+    /// surface's object is hidden, as if the point were on none).
+    pub fn without_surface(mut self) -> PointLighting {
+        self.luminance = None;
+        self.reflectance = None;
+        self.object = None;
+        self
+    }
 }
 
 /// The lighting entity's answer to an [`IlluminanceQuery`].
@@ -85,8 +99,10 @@ impl IlluminanceQuery {
 }
 
 /// The side of a scene polygon a query lies on: its reflectance and exitance.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceAt {
+    /// The name of the shape object the polygon belongs to.
+    pub object: String,
     /// Diffuse reflectance ρ, linear RGB.
     pub reflectance: [f32; 3],
     /// Self-emitted exitance `M`, lm/m² per channel.
@@ -97,8 +113,9 @@ pub struct SurfaceAt {
 /// [`ON_SURFACE_M`]) among those containing its projection, seen from the side `n` points
 /// to (its front, or the back of a two-sided polygon).
 pub fn surface_at(scene: &scene::Scene, x: Vec3, n: Vec3) -> Option<SurfaceAt> {
-    let mut best: Option<(f32, scene::MaterialId)> = None;
-    for p in scene.world_polygons() {
+    let polygons = scene.world_polygons();
+    let mut best: Option<(f32, &scene::WorldPolygon)> = None;
+    for p in &polygons {
         let facing = p.normal.dot(n);
         if !(facing > 0.0 || (p.two_sided && facing < 0.0)) {
             continue;
@@ -108,12 +125,15 @@ pub fn surface_at(scene: &scene::Scene, x: Vec3, n: Vec3) -> Option<SurfaceAt> {
             continue;
         }
         if contains(&p.vertices[..p.len as usize], p.normal, x) {
-            best = Some((d, p.material));
+            best = Some((d, p));
         }
     }
-    best.map(|(_, m)| {
-        let m = scene.material(m);
+    best.map(|(_, p)| {
+        let m = scene.material(p.material);
         SurfaceAt {
+            object: scene
+                .get(p.object)
+                .map_or_else(String::new, |o| o.name.clone()),
             reflectance: m.reflectance,
             exitance: m.exitance,
         }
@@ -142,7 +162,7 @@ pub fn point_lighting(
     surface: Option<SurfaceAt>,
 ) -> PointLighting {
     let rgb = solver.illuminance(x, n);
-    let lum = surface.map(|s| {
+    let lum = surface.as_ref().map(|s| {
         let b = [0, 1, 2].map(|c| s.reflectance[c] * rgb[c] + s.exitance[c]);
         luminance(b) / std::f32::consts::PI
     });
@@ -151,7 +171,8 @@ pub fn point_lighting(
         lux: luminance(rgb),
         rgb,
         luminance: lum,
-        reflectance: surface.map(|s| luminance(s.reflectance)),
+        reflectance: surface.as_ref().map(|s| luminance(s.reflectance)),
+        object: surface.map(|s| s.object),
     }
 }
 
@@ -192,6 +213,7 @@ mod tests {
         let on = surface_at(&scene, Vec3::new(0.3, 0.0, -0.2), Vec3::Y).expect("on the floor");
         assert_eq!(on.reflectance, [0.5; 3]);
         assert_eq!(on.exitance, [0.0; 3]);
+        assert_eq!(on.object, scene.get(scene.world_polygons()[0].object).expect("shape").name);
         // Within the tolerance of the plane, on an edge.
         assert!(surface_at(&scene, Vec3::new(1.0, 0.0005, 0.0), Vec3::Y).is_some());
         // Above the floor, beside it, or from below a one-sided floor: no surface.

@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use super::rules::RulesInForce;
 use crate::expert_entity::{for_viewer, ExpertReport};
-use crate::lighting::{BusOrder, LightingStatus, Port, Report, Stimulus};
+use crate::lighting::{
+    BusOrder, IlluminanceAnswer, IlluminanceQuery, LightingStatus, Port, Report, Stimulus,
+};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
     Accepted, ErrorCode, Event, EventBody, Hidden, LeaveReason, Millis, Order, Reject, Session,
@@ -19,6 +21,15 @@ use tokio::sync::{mpsc, Notify};
 
 /// Messages queued for one connection before it counts as too slow and is dropped.
 pub(crate) const OUTBOX_CAPACITY: usize = 4096;
+
+/// Illuminance queries one connection may have waiting for the lighting's answers; one
+/// more is refused (`rate-limited`) until an answer comes.
+pub(crate) const QUERIES_WAITING: usize = 16;
+
+/// How long an illuminance query waits for the lighting entity's answer before its asker
+/// gets an `unavailable` error instead (the entity answers between two iterations of a
+/// solve, so a slow one answers late, and a fault while answering never does).
+pub(crate) const QUERY_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// What a connection's writer sends.
 #[derive(Debug)]
@@ -82,6 +93,19 @@ pub(crate) struct Hub {
     views: HashMap<Viewer, Hidden>,
     /// Viewers of connections that ended lately, still tracked so that they may resume.
     departed: std::collections::VecDeque<Viewer>,
+    /// The illuminance queries on the bus waiting for their answers, by query number.
+    queries: HashMap<u64, Query>,
+    /// The number of the next illuminance query on the bus.
+    next_query: u64,
+}
+
+/// An illuminance query on the bus: whose, and when it was asked.
+struct Query {
+    /// The asking connection.
+    connection: u64,
+    /// The asker's correlation number.
+    id: u64,
+    asked: Instant,
 }
 
 /// Viewers of ended connections still tracked (see [`Hub::missed_since`]).
@@ -128,6 +152,8 @@ impl Hub {
             filtering: false,
             views: HashMap::new(),
             departed: Default::default(),
+            queries: HashMap::new(),
+            next_query: 0,
         }
     }
 
@@ -277,8 +303,9 @@ impl Hub {
         self.clients.insert(connection, client);
     }
 
-    /// Forgets a connection; returns its user, if it had joined.
+    /// Forgets a connection (and its queries); returns its user, if it had joined.
     pub fn unregister(&mut self, connection: u64) -> Option<UserId> {
+        self.queries.retain(|_, q| q.connection != connection);
         let c = self.clients.remove(&connection)?;
         self.depart(c.viewer);
         Some(c.user)
@@ -358,6 +385,19 @@ impl Hub {
             }
         }
         self.drop_slow(slow);
+    }
+
+    /// Queues an encoded message for one joined connection (dropped when it is too slow).
+    fn send_to(&mut self, connection: u64, message: &ServerMessage) {
+        let Some(c) = self.clients.get(&connection) else {
+            return;
+        };
+        if c.tx
+            .try_send(Outgoing::Text(encode_server(message).into()))
+            .is_err()
+        {
+            self.drop_slow(vec![connection]);
+        }
     }
 
     /// Drops connections whose queue is full (too slow, or gone): their readers end the
@@ -544,6 +584,108 @@ impl Hub {
 }
 
 impl Hub {
+    /// Asks the lighting entity for the illuminance at `point` facing `normal` for the
+    /// joined `connection`'s query `id` (any role: it changes nothing). The answer goes to
+    /// that connection only ([`Hub::answered`]). Refused: a query the protocol does not
+    /// allow (`invalid`), too many waiting (`rate-limited`), no lighting (`unavailable`).
+    pub fn ask_illuminance(
+        &mut self,
+        connection: u64,
+        id: u64,
+        point: [f64; 3],
+        normal: [f64; 3],
+    ) -> Result<(), Reject> {
+        if !self.clients.contains_key(&connection) {
+            return Err(Reject::new(ErrorCode::NotJoined, "send hello first"));
+        }
+        let waiting = self
+            .queries
+            .values()
+            .filter(|q| q.connection == connection)
+            .count();
+        if waiting >= QUERIES_WAITING {
+            return Err(Reject::new(
+                ErrorCode::RateLimited,
+                format!(
+                    "{QUERIES_WAITING} illuminance queries are waiting for their answers: ask again once one came"
+                ),
+            ));
+        }
+        let query = IlluminanceQuery::checked(self.next_query, point, normal)
+            .map_err(|reason| Reject::new(ErrorCode::Invalid, reason))?;
+        self.shapes
+            .emit(Stimulus::Order(BusOrder::Illuminance(query)))
+            .map_err(|e| {
+                Reject::new(
+                    ErrorCode::Unavailable,
+                    format!("the lighting is not running: {e}"),
+                )
+            })?;
+        self.next_query += 1;
+        self.queries.insert(
+            query.query,
+            Query {
+                connection,
+                id,
+                asked: Instant::now(),
+            },
+        );
+        Ok(())
+    }
+
+    /// The lighting entity answered an illuminance query: the answer goes to its asker
+    /// only, still connected, as it may see it (the luminance of a surface a `see` rule
+    /// hides from it is left out, as on no surface); no lighting becomes an `unavailable`
+    /// error naming the query. An answer nobody waits for (its asker left) is dropped.
+    fn answered(&mut self, answer: IlluminanceAnswer) {
+        let Some(query) = self.queries.remove(&answer.query) else {
+            return;
+        };
+        let message = match answer.result {
+            Ok(mut lit) => {
+                if let (Some(object), Some(client)) =
+                    (lit.object.as_deref(), self.clients.get(&query.connection))
+                {
+                    if self.session.has_see_rules()
+                        && self.session.hidden(&client.viewer).contains(object)
+                    {
+                        lit = lit.without_surface();
+                    }
+                }
+                ServerMessage::illuminance(query.id, &lit)
+            }
+            Err(reason) => ServerMessage::Error {
+                id: Some(query.id),
+                code: ErrorCode::Unavailable,
+                reason: format!("no illuminance: {reason}"),
+            },
+        };
+        self.send_to(query.connection, &message);
+    }
+
+    /// Queries waiting longer than [`QUERY_TIMEOUT`] get an `unavailable` error.
+    fn expire_queries(&mut self) {
+        let late: Vec<u64> = self
+            .queries
+            .iter()
+            .filter(|(_, q)| q.asked.elapsed() >= QUERY_TIMEOUT)
+            .map(|(n, _)| *n)
+            .collect();
+        for n in late {
+            if let Some(q) = self.queries.remove(&n) {
+                let message = ServerMessage::Error {
+                    id: Some(q.id),
+                    code: ErrorCode::Unavailable,
+                    reason: format!(
+                        "the lighting did not answer within {} s: ask again",
+                        QUERY_TIMEOUT.as_secs()
+                    ),
+                };
+                self.send_to(q.connection, &message);
+            }
+        }
+    }
+
     /// The Expert checked a revision (its report already kept, [`ReportShelf`]): it is sent
     /// to every joined connection as each may see it.
     fn checked(&mut self, report: ExpertReport) {
@@ -611,13 +753,16 @@ pub(crate) fn tick(hub: &Mutex<Hub>) {
     if !events.is_empty() {
         hub.broadcast(&events, None);
     }
+    if !hub.queries.is_empty() {
+        hub.expire_queries();
+    }
 }
 
 /// The session's shape-effector side: a thread that takes the lighting entity's texture
-/// and status stimuli and the Expert's reports from the bus. Texture stimuli are held
-/// until the status that follows them (same sender, so in order) says which scene
-/// revision they light; a report is kept on `shelf` (a stored project's), off the hub's
-/// lock, before it is sent. Ends when the hub is gone.
+/// and status stimuli, its answers to illuminance queries and the Expert's reports from
+/// the bus. Texture stimuli are held until the status that follows them (same sender, so
+/// in order) says which scene revision they light; a report is kept on `shelf` (a stored
+/// project's), off the hub's lock, before it is sent. Ends when the hub is gone.
 pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<ReportShelf>) {
     let hub: Weak<Mutex<Hub>> = Arc::downgrade(&hub);
     let spawned = std::thread::Builder::new()
@@ -650,6 +795,7 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<R
                                 }
                                 lock(&hub).checked(report.clone())
                             }
+                            Report::Illuminance(answer) => lock(&hub).answered(answer.clone()),
                         }
                     }
                     _ => {}

@@ -280,7 +280,9 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
     // Rate limits (`rate`): every message, and chat lines apart.
     let now = Instant::now();
     let id = match &message {
-        ClientMessage::Order { id, .. } | ClientMessage::Ping { id } => Some(*id),
+        ClientMessage::Order { id, .. }
+        | ClientMessage::Illuminance { id, .. }
+        | ClientMessage::Ping { id } => Some(*id),
         _ => None,
     };
     let chat = matches!(
@@ -364,6 +366,19 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                     });
                 }
                 Err(reject) => conn.error(Some(id), reject.code, reject.reason),
+            }
+            Flow::Continue
+        }
+        ClientMessage::Illuminance { id, point, normal } => {
+            // Every role may read the lighting: it changes nothing. The answer comes from
+            // the lighting entity, through the hub, to this connection only.
+            let Some(live) = conn.live.as_ref().filter(|_| conn.user.is_some()) else {
+                conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
+                return Flow::Continue;
+            };
+            let asked = lock(&live.hub).ask_illuminance(conn.id, id, point, normal);
+            if let Err(reject) = asked {
+                conn.error(Some(id), reject.code, reject.reason);
             }
             Flow::Continue
         }
