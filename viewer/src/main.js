@@ -10,7 +10,7 @@
 // (thumbnails.js) and drag-and-drop (dragdrop.js, models.js), the placements and moves
 // (constructeur.js), the mechanisms driven by dragging (mechanism.js), anchor snapping
 // (anchors.js), what this view hides and locks (viewstate.js), the command line
-// (commandline.js) and the Expert's report (expert.js).
+// (commandline.js), the Expert's report (expert.js) and the Lux tool's readouts (lux.js).
 import * as THREE from 'three';
 import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -38,6 +38,7 @@ import { LibraryDrop } from './dragdrop.js';
 import { Thumbnails } from './thumbnails.js';
 import { ViewState, viewStateKey } from './viewstate.js';
 import { AnchorSnapper } from './anchors.js';
+import { LuxTool } from './lux.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -176,7 +177,8 @@ const selection = new Selection({
     showObjectLink(info ? info.name : null);
   },
   base: project.base,
-  claimClick: (ndc) => constructeur.click(ndc),
+  // An armed placement first, then the Lux tool: neither selects.
+  claimClick: (ndc) => constructeur.click(ndc) || luxTool.click(ndc),
   pickable,
 });
 
@@ -243,8 +245,26 @@ const mechanism = new MechanismDrag({
   toast,
   busy: () => drag.engaged || !!constructeur.armed,
   pickable,
-  hint: (text) => statusHint(text ?? (constructeur.armed ? `Click a floor or a desk top to place ${constructeur.armed} (Esc cancels).` : null)),
+  hint: (text) => statusHint(text ?? (constructeur.armed ? `Click a floor or a desk top to place ${constructeur.armed} (Esc cancels).` : luxTool.active ? LUX_HINT : null)),
 });
+// The Lux tool: a click reads the lighting of the surface under it (lux.js).
+const LUX_HINT = 'Lux: click a surface to read its lux and cd/m² (L or Esc ends).';
+const luxTool = new LuxTool({
+  camera,
+  world,
+  session,
+  layer: document.getElementById('lux-labels'),
+  toast,
+  pickable,
+  onToggle: (on) => {
+    document.getElementById('lux-toggle').setAttribute('aria-pressed', String(on));
+    document.body.classList.toggle('lux-mode', on);
+    if (on) statusHint(LUX_HINT);
+    else if (!placeHint.hidden && placeHint.textContent === LUX_HINT) statusHint(null);
+  },
+});
+document.getElementById('lux-toggle').addEventListener('click', () => luxTool.toggle());
+session.on('lighting', (msg) => luxTool.relight(msg.status));
 // A library row dragged into the view, with its ghost (dragdrop.js).
 const libraryDrop = new LibraryDrop({ camera, dom: renderer.domElement, scene, world, constructeur, models, hint: (text) => statusHint(text) });
 // Esc ends the drag before anything else takes the key (the search box may have the focus).
@@ -591,6 +611,14 @@ const provis = {
   },
   /** Opens (true), closes (false) or toggles the outliner. */
   showOutliner: (open) => toggleOutliner(open),
+  /** Turns the Lux tool on (true), off (false, its labels cleared) or over; returns whether it is on. */
+  toggleLux: (on) => luxTool.toggle(on),
+  /** The Lux tool: whether it is on, and its markers (point, normal, object, text, shown, at: CSS pixels, pending, asked, error, answer). */
+  get lux() {
+    return luxTool.state;
+  },
+  /** Asks the server for the lighting at a point facing a normal (the tool's path without a label): the `illuminance` answer. */
+  illuminance: (point, normal) => session.illuminance(point, normal),
   /** The gizmo drag's anchor snap in force ({anchor, object, to, kind, distance, offset}) or null, and the attach offered after the release (its order) or null. */
   get snap() {
     return { snapped: drag.snapped ? { ...drag.snapped } : null, offer: attachOffer ? { ...attachOffer } : null };
@@ -898,8 +926,11 @@ window.addEventListener('keydown', (e) => {
   } else if (e.key === '/') {
     e.preventDefault();
     commandLine.show();
+  } else if (e.code === 'KeyL') {
+    luxTool.toggle();
   } else if (e.code === 'Escape') {
     if (constructeur.armed) constructeur.cancel();
+    else if (luxTool.active || luxTool.markers.length) luxTool.toggle(false);
     else selection.select(null);
   }
 });
@@ -954,6 +985,7 @@ function animate(now) {
   nav.update(dt);
   sendPose(now);
   drag.fitGizmo(window.innerWidth, window.innerHeight);
+  luxTool.update(window.innerWidth, window.innerHeight);
   if (expertPanel.hasFindings()) expertPanel.refreshOutlines(); // objects move, meshes load
   renderer.render(scene, camera);
   provis.frames++;

@@ -238,6 +238,16 @@ export class Session {
         this.emit('error', msg);
         break;
       }
+      case 'illuminance': {
+        // The answer to `illuminance` (docs/protocol.md): settles the query's promise.
+        const p = this.pending.get(msg.id);
+        if (p) {
+          this.pending.delete(msg.id);
+          p.resolve(msg);
+        }
+        this.emit('illuminance', msg);
+        break;
+      }
       case 'pong':
         break;
       default:
@@ -366,6 +376,40 @@ export class Session {
     return new Promise((resolve, reject) => {
       this.pending.set(id, { resolve, reject });
       this.ws.send(JSON.stringify({ type: 'order', id, order }));
+    });
+  }
+
+  /**
+   * Asks for the lighting at `point` (world metres) on a surface facing `normal`: resolves
+   * with the `illuminance` answer ({id, scene_revision, lux, rgb, luminance, reflectance}),
+   * rejects with an OrderError (`invalid`, `unavailable`…). A server that does not know the
+   * message answers `malformed` without an id: the first such error while it waits rejects it.
+   */
+  illuminance(point, normal) {
+    if (!this.ws || this.ws.readyState !== WebSocket.OPEN) {
+      return Promise.reject(new OrderError('closed', 'not connected'));
+    }
+    const id = this.nextId++;
+    return new Promise((resolve, reject) => {
+      const unknown = (msg) => {
+        if (msg.id != null || msg.code !== 'malformed' || !this.pending.has(id)) return;
+        this.pending.delete(id);
+        done();
+        reject(new OrderError(msg.code, msg.reason));
+      };
+      const done = () => this.off('error', unknown);
+      this.on('error', unknown);
+      this.pending.set(id, {
+        resolve: (v) => {
+          done();
+          resolve(v);
+        },
+        reject: (e) => {
+          done();
+          reject(e);
+        },
+      });
+      this.ws.send(JSON.stringify({ type: 'illuminance', id, point: point.slice(0, 3), normal: normal.slice(0, 3) }));
     });
   }
 

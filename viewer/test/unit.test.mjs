@@ -11,7 +11,8 @@
 // place, the surface test, the snapping, the parent rule, the transforms in the parent's frame,
 // the wall test, the typed values, the command line's grammar and completion, the outliner's rows; the Expert panel's rows, outlines and focus;
 // driving a mechanism (ray → hinge angle, ray → slider travel, the clamp, the drive's orders), a component model's bounds and
-// geometry, the library drag's slop and ghost colour, the thumbnail's camera, prototype links, the view state, anchor snapping.
+// geometry, the library drag's slop and ghost colour, the thumbnail's camera, prototype links, the view state, anchor snapping;
+// the Lux tool (its labels' figures, the normal towards the eye, the query and its answer, labels kept, cleared and asked again).
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -61,6 +62,7 @@ import { thumbnailView } from '../src/thumbnails.js';
 import { anchorSnap, linkKinds } from '../src/anchors.js';
 import { dragStarted, ghostColour, GHOST_OK, GHOST_REFUSED } from '../src/dragdrop.js';
 import { movingPart, rayHingeAngle, raySliderTravel, angleStep, clampJoint, roundJoint, driveHint, JointMover } from '../src/mechanism.js';
+import { LuxTool, luxLabel, formatFigure, facingNormal, staleAfter, MAX_MARKERS } from '../src/lux.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -1946,4 +1948,139 @@ test("the drag's verdict: the same judge as a click, the footprint from the mode
   assert.equal(c.judge('desk', side).refused, 'not a surface to stand on');
   const locked = new Constructeur({ camera, dom: {}, world, session, drag: null, toast: () => {}, component: () => null, pickable: (n) => n !== 'Floor' });
   assert.deepEqual(locked.targets().map((m) => m.userData.object), ['Wall']);
+});
+
+test("the Lux tool's labels: lux and cd/m², whole from 10, one decimal from 1, two digits below", () => {
+  assert.equal(luxLabel({ lux: 412.4, luminance: 38.2 }), '412 lx · 38 cd/m²');
+  assert.equal(luxLabel({ lux: 412.6, luminance: null }), '413 lx');
+  assert.equal(luxLabel({ lux: 3.14, luminance: 0.2861 }), '3.1 lx · 0.29 cd/m²');
+  assert.deepEqual([9.96, 9.94, 1, 0.0423, 0, -12.4, NaN, null].map(formatFigure), ['10', '9.9', '1.0', '0.042', '0', '-12', '–', '–']);
+});
+
+test('the Lux tool asks with the normal turned towards the eye', () => {
+  assert.deepEqual(facingNormal([0, 1, 0], [0, -1, 0]), [0, 1, 0]); // seen from above
+  assert.deepEqual(facingNormal([0, 1, 0], [0.3, 0.9, 0]), [-0, -1, -0]); // from below: its other side
+  assert.deepEqual(facingNormal([1, 0, 0], [0, -1, 0]), [1, 0, 0]); // grazing: as it is
+  // A marker is asked again after a final solution of a later scene only.
+  assert.equal(staleAfter(3, { state: 'converged', scene_revision: 4 }), true);
+  assert.equal(staleAfter(3, { state: 'not-converged', scene_revision: 4 }), true);
+  assert.equal(staleAfter(3, { state: 'budget', scene_revision: 4 }), false);
+  assert.equal(staleAfter(3, { state: 'converged', scene_revision: 3 }), false);
+  assert.equal(staleAfter(null, { state: 'converged', scene_revision: 4 }), false);
+});
+
+test('session: illuminance queries are settled by their answer or their error, and by an old server\'s malformed', async () => {
+  const saved = globalThis.WebSocket;
+  globalThis.WebSocket = FakeSocket;
+  FakeSocket.made = [];
+  try {
+    const s = new Session('ws://x/ws', 'Vic', 'viewer');
+    const joined = s.connect();
+    const ws = FakeSocket.made[0];
+    ws.open();
+    ws.receive({ type: 'welcome', v: 1, user: 1, role: 'viewer', epoch: 'e1', snapshot: SNAP });
+    await joined;
+    const asked = s.illuminance([3.2, 0, 2.5, 9], [0, 1, 0]);
+    const q = ws.sent.at(-1);
+    assert.deepEqual(q, { type: 'illuminance', id: q.id, point: [3.2, 0, 2.5], normal: [0, 1, 0] });
+    // Another answer (not this id) settles nothing.
+    ws.receive({ type: 'illuminance', id: q.id + 100, scene_revision: 2, lux: 1, rgb: [1, 1, 1], luminance: null, reflectance: null });
+    const answer = { type: 'illuminance', id: q.id, scene_revision: 2, lux: 412.5, rgb: [430, 409, 390], luminance: 39.4, reflectance: 0.3 };
+    ws.receive(answer);
+    assert.deepEqual(await asked, answer);
+    const bad = s.illuminance([0, 0, 0], [0, 0, 0]);
+    ws.receive({ type: 'error', id: ws.sent.at(-1).id, code: 'invalid', reason: 'the normal is zero: give the unit normal of the surface' });
+    await assert.rejects(bad, (e) => e.code === 'invalid' && /normal is zero/.test(e.reason));
+    const old = s.illuminance([0, 0, 0], [0, 1, 0]);
+    ws.receive({ type: 'error', id: null, code: 'malformed', reason: 'not a message of the Provis protocol: unknown variant `illuminance`' });
+    await assert.rejects(old, (e) => e.code === 'malformed');
+    assert.equal(s.pending.size, 0);
+    assert.equal(s.listeners.get('error').length, 0, 'no listener left behind');
+    // Not connected: refused at once.
+    ws.serverClose(1006);
+    await assert.rejects(s.illuminance([0, 0, 0], [0, 1, 0]), (e) => e.code === 'closed');
+  } finally {
+    globalThis.WebSocket = saved;
+  }
+});
+
+test('the Lux tool: a click on the floor asks for its lighting and pins the answer there; off or Esc clears', async () => {
+  const quad = (a, b, c, d, n) => ({ positions: [...a, ...b, ...c, ...a, ...c, ...d], normals: Array(6).fill(n).flat(), uvs: Array(12).fill(0) });
+  const objects = [
+    { name: 'world', parent: null, class: 'furniture' },
+    { name: 'Floor', parent: 'world', class: 'structure' },
+  ];
+  const world = new World(new THREE.Group());
+  world.buildNodes(objects, new Map());
+  world.setGeometry({ scene_revision: 0, objects: [{ name: 'Floor', ...quad([-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3], [0, 1, 0]) }] });
+  const camera = new THREE.PerspectiveCamera(55, 1, 0.05, 100);
+  camera.position.set(1, 1, 3);
+  camera.lookAt(1, 0, 0.5);
+  camera.updateMatrixWorld();
+  // The server's side: answers by the queue, or refuses.
+  const asked = [];
+  let reply = (point) => Promise.resolve({ id: asked.length, scene_revision: 4, lux: 400 + point[0], rgb: [0, 0, 0], luminance: 38.2, reflectance: 0.28 });
+  const session = {
+    illuminance: (point, normal) => {
+      asked.push({ point, normal });
+      return reply(point);
+    },
+  };
+  const made = [];
+  const label = () => {
+    const e = { className: '', textContent: '', title: '', hidden: false, style: {}, removed: false, remove: () => (e.removed = true) };
+    made.push(e);
+    return e;
+  };
+  const toasts = [];
+  const toggled = [];
+  const tool = new LuxTool({ camera, world, session, layer: { appendChild: () => {} }, toast: (t) => toasts.push(t), makeLabel: label, onToggle: (on) => toggled.push(on) });
+  // Off: the click is the selection's.
+  assert.equal(tool.click([0, 0]), false);
+  assert.equal(asked.length, 0);
+  assert.equal(tool.toggle(), true);
+  // The middle of the view looks at (1, 0, 0.5).
+  assert.equal(tool.click([0, 0]), true);
+  assert.equal(asked.length, 1);
+  assert.deepEqual(asked[0].point.map((v) => +v.toFixed(6)), [1, 0, 0.5]);
+  assert.deepEqual(asked[0].normal.map((v) => +v.toFixed(6)), [0, 1, 0]);
+  assert.equal(tool.markers[0].text, '… lx');
+  await Promise.resolve();
+  await Promise.resolve();
+  assert.equal(tool.state.markers[0].text, '401 lx · 38 cd/m²');
+  assert.equal(made[0].textContent, '401 lx · 38 cd/m²');
+  assert.equal(tool.state.markers[0].object, 'Floor');
+  // Its label sits at the point's projection: the middle of a 800 × 600 view.
+  tool.update(800, 600);
+  assert.deepEqual(tool.state.markers[0].at.map(Math.round), [400, 300]);
+  assert.equal(tool.state.markers[0].shown, true);
+  // Above the horizon: nothing to hit, nothing asked, a toast.
+  assert.equal(tool.click([0, 0.99]), true);
+  assert.equal(asked.length, 1);
+  assert.match(toasts.at(-1), /no surface/);
+  // A refusal shows on its label and in a toast.
+  reply = () => Promise.reject(Object.assign(new Error('x'), { code: 'unavailable', reason: 'no illuminance: no lighting solution yet' }));
+  const refused = await tool.pin([0, 0, 0], [0, 1, 0]);
+  assert.equal(refused.text, '? lx');
+  assert.match(refused.error, /no lighting solution yet/);
+  assert.match(toasts.at(-1), /no lighting solution yet/);
+  // A final solution of a later scene: the answered marker is asked again, the refused one not.
+  reply = (point) => Promise.resolve({ id: 9, scene_revision: 5, lux: 500 + point[0], rgb: [0, 0, 0], luminance: null, reflectance: null });
+  tool.relight({ state: 'budget', scene_revision: 5 });
+  assert.equal(asked.length, 2);
+  tool.relight({ state: 'converged', scene_revision: 5 });
+  assert.equal(asked.length, 3);
+  await Promise.resolve();
+  await Promise.resolve();
+  assert.equal(tool.state.markers[0].text, '501 lx');
+  assert.equal(tool.state.markers[0].asked, 2);
+  // Several stay, up to MAX_MARKERS: the oldest goes first.
+  for (let k = 0; k < MAX_MARKERS; k++) tool.pin([k, 0, 0], [0, 1, 0]);
+  assert.equal(tool.markers.length, MAX_MARKERS);
+  assert.equal(made[0].removed && made[1].removed, true);
+  // Off: every label goes.
+  assert.equal(tool.toggle(), false);
+  assert.equal(tool.markers.length, 0);
+  assert.ok(made.every((e) => e.removed));
+  assert.deepEqual(toggled, [true, false]);
 });
