@@ -11,7 +11,8 @@
 //      lamp at its new place and the lighting change (pixels of the lit desk region differ
 //      between his screenshots before and after, above a threshold),
 //   5. Bob receives Ana's chat line, typed in her chat panel; a 200-character unbroken line
-//      wraps inside his chat panel; his lux legend shows in the lux view only,
+//      wraps inside his chat panel; his lux legend shows in the lux view only; his Lux tool
+//      (key L) pins the server's lux and cd/m² where he clicks the floor, and Esc clears it,
 //   6. Ana undoes her move with Ctrl+Z (not while typing in the chat) and redoes it with
 //      Ctrl+Shift+Z, both see the lamp go back and forth; Bob's Ctrl+Z with nothing to undo
 //      is refused with a toast; Ana's history panel lists her changes, with her name, and
@@ -102,6 +103,10 @@ const DESK_TOP = 'Desk1/Top';
 const BOB_EYE = [2.2, 2.3, 3.4];
 const BOB_TARGET = [2.2, 0.75, 1.6];
 const ANA_EYE = [1.2, 1.7, 2.7];
+// The Lux tool's spot: the office's carpet between the ceiling panels, clear of desks and
+// chairs, seen from above it.
+const LUX_SPOT = [3.3, 0, 2.5];
+const LUX_EYE = [3.3, 1.8, 4.2];
 // Mean absolute luma difference (0–255) over the lit region, outside the lamp's own
 // footprint, that counts as "the lighting changed".
 const MIN_MEAN_DIFFERENCE = 0.5;
@@ -1299,6 +1304,51 @@ async function run() {
   await bob.selectOption('#display-mode', '0');
   await bob.waitForSelector('#legend', { state: 'hidden', timeout: 5000 }).catch(() => fail("Bob's lux legend stays when he leaves the lux view again"));
   log('the lux legend shows in the lux view and hides when Bob leaves it');
+
+  // 5c. The Lux tool: Bob turns it on with L and clicks the office's floor; a label pins the
+  // server's figures at the point (its illuminance, and the carpet's luminance); the click
+  // selects nothing; Esc clears the label and ends the tool, the toolbar's button turns it on.
+  await bob.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [LUX_EYE, LUX_SPOT]);
+  await bob.evaluate(() => document.activeElement && document.activeElement.blur());
+  await bob.keyboard.press('l');
+  if (!(await bob.evaluate(() => window.provis.lux.active))) fail("Bob's L did not turn the Lux tool on");
+  if ((await bob.getAttribute('#lux-toggle', 'aria-pressed')) !== 'true') fail("the toolbar's Lux button does not show the tool on");
+  await bob.evaluate(() => window.provis.frame());
+  const spotAt = await bob.evaluate((p) => window.provis.project(p), LUX_SPOT);
+  await bob.mouse.click(spotAt[0], spotAt[1]);
+  await bob.waitForFunction(() => {
+    const m = window.provis.lux.markers;
+    return m.length === 1 && !m[0].pending;
+  }, null, { timeout: 30000 }).catch(async () => fail(`Bob's click on the floor in lux mode got no answer: ${JSON.stringify(await bob.evaluate(() => window.provis.lux))}`));
+  await bob.evaluate(() => window.provis.frame());
+  const luxMarker = (await bob.evaluate(() => window.provis.lux)).markers[0];
+  if (luxMarker.error) fail(`the server refused Bob's lux query: ${luxMarker.error}`);
+  if (!(Math.abs(luxMarker.point[1]) < 0.01 && near([luxMarker.point[0], luxMarker.point[2]], [LUX_SPOT[0], LUX_SPOT[2]], 0.05))) fail(`Bob's lux click hit ${JSON.stringify(luxMarker.point)}, not the floor at ${JSON.stringify(LUX_SPOT)}`);
+  if (!(luxMarker.normal[1] > 0.999) || luxMarker.object !== 'Floor') fail(`Bob's lux query was not on the floor facing up: ${JSON.stringify(luxMarker)}`);
+  if (await bob.evaluate(() => window.provis.state.selected)) fail('a click of the Lux tool selected something');
+  const labelText = (await bob.textContent('#lux-labels .lux-label')) || '';
+  const labelBox = await bob.evaluate(() => document.querySelector('#lux-labels .lux-label').getBoundingClientRect().toJSON());
+  // The label stands just above the point clicked.
+  if (!(Math.abs(labelBox.x + labelBox.width / 2 - spotAt[0]) < 3 && labelBox.bottom < spotAt[1] && labelBox.bottom > spotAt[1] - 20)) fail(`Bob's lux label is not at the point clicked (${JSON.stringify(spotAt)}): ${JSON.stringify(labelBox)}`);
+  // The server's answer at the same point, asked again: the label gives it.
+  const luxAnswer = await bob.evaluate(([p, n]) => window.provis.illuminance(p, n), [luxMarker.point, luxMarker.normal]);
+  const figures = /^(\d+) lx · ([\d.]+) cd\/m²$/.exec(labelText);
+  if (!figures) fail(`Bob's lux label reads '${labelText}', not 'N lx · L cd/m²'`);
+  const [shownLux, shownLuminance] = [Number(figures[1]), Number(figures[2])];
+  if (!(luxAnswer.lux > 50 && luxAnswer.lux < 3000)) fail(`an implausible illuminance on the office's floor: ${JSON.stringify(luxAnswer)}`);
+  if (shownLux !== Math.round(luxAnswer.lux) || Math.abs(shownLuminance - luxAnswer.luminance) > 0.051 * Math.max(1, luxAnswer.luminance)) fail(`Bob's lux label '${labelText}' is not the server's answer ${JSON.stringify(luxAnswer)}`);
+  // The carpet is Lambertian: L = ρE/π (its ρ is 0.28 under the white panels).
+  const lambert = (luxAnswer.reflectance * luxAnswer.lux) / Math.PI;
+  if (!(Math.abs(luxAnswer.luminance - lambert) < 0.02 * lambert)) fail(`the floor's luminance ${luxAnswer.luminance} cd/m² is not ρE/π = ${lambert.toFixed(2)}`);
+  await screenshot(bob, 'bob-lux-label.png');
+  await bob.keyboard.press('Escape');
+  await bob.waitForFunction(() => !window.provis.lux.active && document.querySelectorAll('#lux-labels .lux-label').length === 0, null, { timeout: 5000 }).catch(() => fail("Bob's Esc did not clear the lux label and end the tool"));
+  await bob.click('#lux-toggle');
+  if (!(await bob.evaluate(() => window.provis.lux.active))) fail("the toolbar's Lux button did not turn the tool on");
+  await bob.click('#lux-toggle');
+  if (await bob.evaluate(() => window.provis.lux.active)) fail("the toolbar's Lux button did not turn the tool off");
+  await bob.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [BOB_EYE, BOB_TARGET]);
+  log(`Bob's Lux tool reads '${labelText}' on the floor at ${luxMarker.point.map((v) => v.toFixed(2)).join(' ')} (the server: ${luxAnswer.lux.toFixed(1)} lx, ${luxAnswer.luminance.toFixed(2)} cd/m², ρ ${luxAnswer.reflectance.toFixed(3)}); Esc clears it`);
 
   // 6. Undo and redo with the keys. Ana's focus is still in the chat input, whose Ctrl+Z is
   // the text's own: the scene stays.
