@@ -642,16 +642,15 @@ impl Hub {
             return;
         };
         let message = match answer.result {
-            Ok(mut lit) => {
-                if let (Some(object), Some(client)) =
-                    (lit.object.as_deref(), self.clients.get(&query.connection))
-                {
-                    if self.session.has_see_rules()
-                        && self.session.hidden(&client.viewer).contains(object)
-                    {
-                        lit = lit.without_surface();
+            Ok(lit) => {
+                let hidden = match (&lit.object, self.clients.get(&query.connection)) {
+                    (Some(object), Some(client)) => {
+                        self.session.has_see_rules()
+                            && self.session.hidden(&client.viewer).contains(object)
                     }
-                }
+                    _ => false,
+                };
+                let lit = if hidden { lit.without_surface() } else { lit };
                 ServerMessage::illuminance(query.id, &lit)
             }
             Err(reason) => ServerMessage::Error {
@@ -917,6 +916,117 @@ mod tests {
         assert!(loaded.scene.find("Box0").is_none());
         assert_eq!(&loaded.scene, hub.session.scene());
         assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
+    }
+
+    /// Illuminance queries on a bus where nobody answers: checked, capped per connection,
+    /// expired with an `unavailable` error to their asker only, forgotten with their
+    /// connection; an answer goes to its asker, an `Err` as an error naming the query.
+    #[test]
+    fn illuminance_queries_are_routed_capped_and_expired() {
+        let bus = Bus::in_process();
+        let port = bus
+            .port(
+                "session",
+                viper::EntityKind::InvisibleService,
+                viper::Sensors::of(&[]),
+            )
+            .expect("port");
+        let mut hub = Hub::new(
+            Session::new(room(), SessionConfig::default()),
+            port,
+            Instant::now(),
+        );
+        let mut rxs = Vec::new();
+        for (k, name) in ["Ana", "Bob"].into_iter().enumerate() {
+            let (user, _) = hub
+                .session
+                .join(name, Role::Viewer, hub.now())
+                .expect("joins");
+            let (tx, rx) = mpsc::channel(64);
+            let viewer = Viewer::of(hub.session.avatar(user).expect("present"));
+            hub.register(
+                k as u64,
+                Client {
+                    user,
+                    viewer,
+                    tx,
+                    dropped: Arc::default(),
+                },
+            );
+            rxs.push(rx);
+        }
+        let up = [0.0, 1.0, 0.0];
+        let reject = hub
+            .ask_illuminance(0, 1, [0.0; 3], [0.0; 3])
+            .expect_err("a zero normal");
+        assert_eq!(reject.code, ErrorCode::Invalid);
+        let reject = hub
+            .ask_illuminance(7, 1, [0.0; 3], up)
+            .expect_err("no such connection");
+        assert_eq!(reject.code, ErrorCode::NotJoined);
+        for id in 0..QUERIES_WAITING as u64 {
+            hub.ask_illuminance(0, id, [0.0; 3], up).expect("asked");
+        }
+        let reject = hub
+            .ask_illuminance(0, 99, [0.0; 3], up)
+            .expect_err("too many waiting");
+        assert_eq!(reject.code, ErrorCode::RateLimited);
+        // Bob's own query is not held up by Ana's.
+        hub.ask_illuminance(1, 5, [1.0, 0.0, 0.0], up).expect("asked");
+        let bobs = *hub
+            .queries
+            .iter()
+            .find(|(_, q)| q.connection == 1)
+            .expect("Bob's")
+            .0;
+
+        // Answers go to their askers only.
+        let lit = crate::lighting::PointLighting {
+            scene_revision: 0,
+            lux: 412.5,
+            rgb: [412.5; 3],
+            luminance: Some(39.375),
+            reflectance: Some(0.3),
+            object: Some("Chair".into()),
+        };
+        hub.answered(IlluminanceAnswer {
+            query: bobs,
+            result: Ok(lit),
+        });
+        let answer: serde_json::Value =
+            serde_json::from_str(&text(&mut rxs[1])).expect("JSON");
+        assert_eq!(answer["type"], "illuminance");
+        assert_eq!((answer["id"].as_u64(), answer["lux"].as_f64()), (Some(5), Some(412.5)));
+        assert!(rxs[0].try_recv().is_err(), "not to Ana");
+        let anas = *hub.queries.keys().min().expect("Ana's");
+        hub.answered(IlluminanceAnswer {
+            query: anas,
+            result: Err("no lighting solution yet".into()),
+        });
+        let error: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        assert_eq!(error["type"], "error");
+        assert_eq!((error["id"].as_u64(), error["code"].as_str()), (Some(0), Some("unavailable")));
+        // Answered once: a second answer is dropped.
+        hub.answered(IlluminanceAnswer {
+            query: anas,
+            result: Err("again".into()),
+        });
+        assert!(rxs[0].try_recv().is_err());
+
+        // Past the timeout: an error to Ana for one of hers, none for the others yet.
+        let late = *hub.queries.keys().max().expect("one left");
+        let q = hub.queries.get_mut(&late).expect("kept");
+        q.asked = q.asked.checked_sub(QUERY_TIMEOUT).expect("a clock past a minute");
+        hub.expire_queries();
+        let expired: serde_json::Value =
+            serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        assert_eq!(expired["code"], "unavailable");
+        assert!(expired["reason"].as_str().unwrap().contains("did not answer"));
+        assert!(rxs[0].try_recv().is_err());
+        assert_eq!(hub.queries.len(), QUERIES_WAITING - 2);
+        // Ana goes: her queries with her.
+        hub.unregister(0);
+        assert!(hub.queries.is_empty());
     }
 
     fn text(rx: &mut mpsc::Receiver<Outgoing>) -> Arc<str> {
