@@ -239,11 +239,12 @@ pub enum ErrorCode {
     TooLarge,
     /// The `hello` asks for a protocol version the server does not speak.
     UnsupportedVersion,
-    /// An order or `bye` before `hello`.
+    /// An order, an illuminance query or `bye` before `hello`.
     NotJoined,
     /// A second `hello` on one connection.
     AlreadyJoined,
-    /// The client sends faster than the server allows.
+    /// The client sends faster than the server allows (or has too many illuminance
+    /// queries waiting).
     RateLimited,
     /// The user's role does not give the right.
     Forbidden,
@@ -263,7 +264,8 @@ pub enum ErrorCode {
     Invalid,
     /// The session has as many users as allowed.
     SessionFull,
-    /// The server could not store the order (its disk failed); nothing changed.
+    /// The server could not store the order (its disk failed); nothing changed. Or no
+    /// lighting answers an illuminance query (none yet, the scene cannot be lit, too late).
     Unavailable,
     /// No valid credential: the server lets in only its users.
     Unauthorized,
