@@ -73,7 +73,10 @@ fn cli_lux(point: [f64; 3]) -> f64 {
     let points = scratch("lux", "points.csv");
     std::fs::write(
         &points,
-        format!("x,y,z,nx,ny,nz\n{},{},{},0,1,0\n", point[0], point[1], point[2]),
+        format!(
+            "x,y,z,nx,ny,nz\n{},{},{},0,1,0\n",
+            point[0], point[1], point[2]
+        ),
     )
     .expect("points written");
     let accuracy = ACCURACY.to_string();
@@ -113,7 +116,10 @@ async fn a_point_under_the_lights_gets_its_lux_and_luminance_to_the_asker_only()
     assert!(lux > 50.0 && lux < 5000.0, "{lit}");
     let rgb: Vec<f64> = lit["rgb"].as_array().unwrap().iter().map(number).collect();
     let y = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
-    assert!((y - lux).abs() <= 1e-3 * lux, "lux is the Rec. 709 luminance of {rgb:?}");
+    assert!(
+        (y - lux).abs() <= 1e-3 * lux,
+        "lux is the Rec. 709 luminance of {rgb:?}"
+    );
     // The carpet: ρ = (0.30, 0.28, 0.26), and L = ρE/π under the panels' white light.
     let rho = number(&lit["reflectance"]);
     assert!((rho - 0.2829).abs() < 1e-3, "{lit}");
@@ -173,17 +179,26 @@ async fn bad_queries_get_typed_errors_and_the_connection_goes_on() {
         .await
         .unwrap();
     let e = stranger.recv_type("error", SHORT).await.unwrap();
-    assert_eq!((e["id"].clone(), e["code"].clone()), (json!(3), json!("not-joined")));
+    assert_eq!(
+        (e["id"].clone(), e["code"].clone()),
+        (json!(3), json!("not-joined"))
+    );
 
     let (mut ana, _) = WsClient::join(addr, "Ana", "participant").await.unwrap();
     let zero = ask(&mut ana, 10, FLOOR, [0.0, 0.0, 0.0]).await;
-    assert_eq!((zero["type"].clone(), zero["code"].clone()), (json!("error"), json!("invalid")));
+    assert_eq!(
+        (zero["type"].clone(), zero["code"].clone()),
+        (json!("error"), json!("invalid"))
+    );
     assert!(
         zero["reason"].as_str().unwrap().contains("normal is zero"),
         "{zero}"
     );
     let far = ask(&mut ana, 11, [2e6, 0.0, 0.0], UP).await;
-    assert_eq!((far["type"].clone(), far["code"].clone()), (json!("error"), json!("invalid")));
+    assert_eq!(
+        (far["type"].clone(), far["code"].clone()),
+        (json!("error"), json!("invalid"))
+    );
     assert!(far["reason"].as_str().unwrap().contains("beyond"), "{far}");
 
     // Not a query of the protocol: malformed (no id can be read from it).
@@ -221,7 +236,10 @@ async fn a_surface_hidden_by_a_see_rule_keeps_its_luminance_to_itself() {
     let before = ask(&mut bob, 1, DESK, UP).await;
     assert_eq!(before["type"], "illuminance", "{before}");
     // The desk top: ρ = (0.62, 0.46, 0.30).
-    assert!((number(&before["reflectance"]) - 0.4825).abs() < 1e-3, "{before}");
+    assert!(
+        (number(&before["reflectance"]) - 0.4825).abs() < 1e-3,
+        "{before}"
+    );
     assert!(number(&before["luminance"]) > 0.0, "{before}");
 
     let protect = json!({"type": "protect", "object": "Desk1",
@@ -240,6 +258,9 @@ async fn a_surface_hidden_by_a_see_rule_keeps_its_luminance_to_itself() {
     assert_eq!(hidden["reflectance"], Value::Null, "{hidden}");
     assert!(number(&hidden["lux"]) > 0.0, "{hidden}");
     let seen = ask(&mut ada, 3, DESK, UP).await;
-    assert!((number(&seen["reflectance"]) - 0.4825).abs() < 1e-3, "{seen}");
+    assert!(
+        (number(&seen["reflectance"]) - 0.4825).abs() < 1e-3,
+        "{seen}"
+    );
     server.stop().await;
 }

@@ -10,8 +10,8 @@ use radiosity::{Atlas, Camera, Image, Settings, Solver, Stop, TextureSettings, U
 use scene::Scene;
 use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
-use super::status::{LightingState, LightingStatus};
 use super::query::{self, IlluminanceAnswer, IlluminanceQuery, PointLighting};
+use super::status::{LightingState, LightingStatus};
 use super::stimulus::{BusOrder, Effector, Envelope, Payloads, Report, ShapeStimulus, Stimulus};
 use super::store::{Layout, SideKey, TextureStore, Version};
 

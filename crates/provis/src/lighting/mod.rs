@@ -40,8 +40,8 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-pub use query::{IlluminanceAnswer, IlluminanceQuery, PointLighting};
 pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
+pub use query::{IlluminanceAnswer, IlluminanceQuery, PointLighting};
 pub use status::{LightingState, LightingStatus};
 pub use stimulus::{
     Bus, BusOrder, Effector, Envelope, Payloads, Port, Report, ShapeStimulus, Stimulus,

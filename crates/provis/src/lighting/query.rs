@@ -194,7 +194,10 @@ mod tests {
     #[test]
     fn queries_are_checked_and_their_normal_made_unit() {
         let q = IlluminanceQuery::checked(7, [1.0, 2.0, 3.0], [0.0, 2.0, 0.0]).expect("valid");
-        assert_eq!((q.query, q.point, q.normal), (7, [1.0, 2.0, 3.0], [0.0, 1.0, 0.0]));
+        assert_eq!(
+            (q.query, q.point, q.normal),
+            (7, [1.0, 2.0, 3.0], [0.0, 1.0, 0.0])
+        );
         let e = IlluminanceQuery::checked(1, [0.0; 3], [0.0; 3]).unwrap_err();
         assert!(e.contains("normal is zero"), "{e}");
         let e = IlluminanceQuery::checked(1, [f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]).unwrap_err();
@@ -213,7 +216,13 @@ mod tests {
         let on = surface_at(&scene, Vec3::new(0.3, 0.0, -0.2), Vec3::Y).expect("on the floor");
         assert_eq!(on.reflectance, [0.5; 3]);
         assert_eq!(on.exitance, [0.0; 3]);
-        assert_eq!(on.object, scene.get(scene.world_polygons()[0].object).expect("shape").name);
+        assert_eq!(
+            on.object,
+            scene
+                .get(scene.world_polygons()[0].object)
+                .expect("shape")
+                .name
+        );
         // Within the tolerance of the plane, on an edge.
         assert!(surface_at(&scene, Vec3::new(1.0, 0.0005, 0.0), Vec3::Y).is_some());
         // Above the floor, beside it, or from below a one-sided floor: no surface.

@@ -972,7 +972,8 @@ mod tests {
             .expect_err("too many waiting");
         assert_eq!(reject.code, ErrorCode::RateLimited);
         // Bob's own query is not held up by Ana's.
-        hub.ask_illuminance(1, 5, [1.0, 0.0, 0.0], up).expect("asked");
+        hub.ask_illuminance(1, 5, [1.0, 0.0, 0.0], up)
+            .expect("asked");
         let bobs = *hub
             .queries
             .iter()
@@ -993,10 +994,12 @@ mod tests {
             query: bobs,
             result: Ok(lit),
         });
-        let answer: serde_json::Value =
-            serde_json::from_str(&text(&mut rxs[1])).expect("JSON");
+        let answer: serde_json::Value = serde_json::from_str(&text(&mut rxs[1])).expect("JSON");
         assert_eq!(answer["type"], "illuminance");
-        assert_eq!((answer["id"].as_u64(), answer["lux"].as_f64()), (Some(5), Some(412.5)));
+        assert_eq!(
+            (answer["id"].as_u64(), answer["lux"].as_f64()),
+            (Some(5), Some(412.5))
+        );
         assert!(rxs[0].try_recv().is_err(), "not to Ana");
         let anas = *hub.queries.keys().min().expect("Ana's");
         hub.answered(IlluminanceAnswer {
@@ -1005,7 +1008,10 @@ mod tests {
         });
         let error: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
         assert_eq!(error["type"], "error");
-        assert_eq!((error["id"].as_u64(), error["code"].as_str()), (Some(0), Some("unavailable")));
+        assert_eq!(
+            (error["id"].as_u64(), error["code"].as_str()),
+            (Some(0), Some("unavailable"))
+        );
         // Answered once: a second answer is dropped.
         hub.answered(IlluminanceAnswer {
             query: anas,
@@ -1016,12 +1022,17 @@ mod tests {
         // Past the timeout: an error to Ana for one of hers, none for the others yet.
         let late = *hub.queries.keys().max().expect("one left");
         let q = hub.queries.get_mut(&late).expect("kept");
-        q.asked = q.asked.checked_sub(QUERY_TIMEOUT).expect("a clock past a minute");
+        q.asked = q
+            .asked
+            .checked_sub(QUERY_TIMEOUT)
+            .expect("a clock past a minute");
         hub.expire_queries();
-        let expired: serde_json::Value =
-            serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        let expired: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
         assert_eq!(expired["code"], "unavailable");
-        assert!(expired["reason"].as_str().unwrap().contains("did not answer"));
+        assert!(expired["reason"]
+            .as_str()
+            .unwrap()
+            .contains("did not answer"));
         assert!(rxs[0].try_recv().is_err());
         assert_eq!(hub.queries.len(), QUERIES_WAITING - 2);
         // Ana goes: her queries with her.
