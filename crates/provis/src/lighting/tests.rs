@@ -1,5 +1,5 @@
 //! The lighting entity on a stepped bus: solves, moves, removals and additions, coarse to
-//! fine, change detection, view importance.
+//! fine, change detection, view importance, point queries.
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -421,4 +421,90 @@ fn a_panic_fails_its_revision_and_the_next_change_is_lit() {
         "{statuses:?}"
     );
     assert!(!textures.is_empty(), "the next change publishes textures");
+}
+
+/// The answer to an illuminance query `n` at `point` facing up, stepping the bus until it
+/// comes.
+fn ask(bus: &mut Bus, port: &Port, n: u64, point: [f64; 3]) -> IlluminanceAnswer {
+    let q = IlluminanceQuery::checked(n, point, [0.0, 1.0, 0.0]).expect("a valid query");
+    port.emit(Stimulus::Order(BusOrder::Illuminance(q)))
+        .unwrap();
+    for _ in 0..10_000 {
+        bus.step();
+        while let Some(e) = port.try_recv() {
+            if let Stimulus::Report(Report::Illuminance(a)) = &e.stimulus {
+                if a.query == n {
+                    return a.clone();
+                }
+            }
+        }
+    }
+    panic!("no answer to query {n}");
+}
+
+/// Illuminance queries on the bus: answered from the live solution as a fresh solve of the
+/// same scene answers, from the changed scene when a change waits, and with the reason when
+/// the scene's lighting failed.
+#[test]
+fn point_queries_are_answered_from_the_live_solution() {
+    let scene = office();
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    let lamp = scene.find("DeskLamp").unwrap();
+    let mut transform = scene.get(lamp).unwrap().transform;
+    let mut next = scene.clone();
+    let mut entity = LightingEntity::new(scene.clone(), coarse(), store);
+    entity.panic_on_revision = Some(2);
+    bus.add(entity).unwrap();
+    run(&mut bus, &port, 0);
+
+    // On the carpet, between the ceiling panels.
+    let floor = [3.2, 0.0, 2.5];
+    let answer = ask(&mut bus, &port, 1, floor);
+    let lit = answer.result.expect("the office is lit");
+    assert_eq!(lit.scene_revision, 0);
+    assert_eq!(lit.object.as_deref(), Some("Floor"));
+    let mut fresh = radiosity::Solver::new(&radiosity::from_scene(&scene), coarse().settings)
+        .expect("a solver");
+    fresh.run(&radiosity::Until::converged(), |_, _| {
+        std::ops::ControlFlow::Continue(())
+    });
+    let (x, n) = (glam::Vec3::new(3.2, 0.0, 2.5), glam::Vec3::Y);
+    let expected = query::point_lighting(&fresh, 0, x, n, query::surface_at(&scene, x, n));
+    assert!(
+        (lit.lux - expected.lux).abs() <= 0.01 * expected.lux,
+        "{lit:?} against {expected:?}"
+    );
+    let l = lit.luminance.expect("on the carpet");
+    assert!(
+        (l - expected.luminance.unwrap()).abs() <= 0.01 * l,
+        "{lit:?}"
+    );
+
+    // A change waiting: the query lights the changed scene.
+    let mut change = |next: &mut Scene, dx: f32| {
+        transform.translation.x += dx;
+        let batch = vec![scene::Modification::SetTransform {
+            object: "DeskLamp".into(),
+            transform,
+        }];
+        next.apply(&batch).unwrap();
+        port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+            revision: next.revision,
+            batch,
+        }))
+        .unwrap();
+        next.revision
+    };
+    let moved = change(&mut next, 0.4);
+    let answer = ask(&mut bus, &port, 2, floor);
+    assert_eq!(answer.result.expect("lit").scene_revision, moved);
+    run(&mut bus, &port, moved);
+
+    // The lighting of the next revision fails: the query says why.
+    let failing = change(&mut next, 0.2);
+    run(&mut bus, &port, failing);
+    let answer = ask(&mut bus, &port, 3, floor);
+    let reason = answer.result.expect_err("no lighting");
+    assert!(reason.contains("fault injected"), "{reason}");
 }
