@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use super::rules::RulesInForce;
 use crate::expert_entity::{for_viewer, ExpertReport};
-use crate::lighting::{BusOrder, LightingStatus, Port, Report, Stimulus};
+use crate::lighting::{
+    BusOrder, IlluminanceAnswer, IlluminanceQuery, LightingStatus, Port, Report, Stimulus,
+};
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
     Accepted, ErrorCode, Event, EventBody, Hidden, LeaveReason, Millis, Order, Reject, Session,
@@ -19,6 +21,15 @@ use tokio::sync::{mpsc, Notify};
 
 /// Messages queued for one connection before it counts as too slow and is dropped.
 pub(crate) const OUTBOX_CAPACITY: usize = 4096;
+
+/// Illuminance queries one connection may have waiting for the lighting's answers; one
+/// more is refused (`rate-limited`) until an answer comes.
+pub(crate) const QUERIES_WAITING: usize = 16;
+
+/// How long an illuminance query waits for the lighting entity's answer before its asker
+/// gets an `unavailable` error instead (the entity answers between two iterations of a
+/// solve, so a slow one answers late, and a fault while answering never does).
+pub(crate) const QUERY_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// What a connection's writer sends.
 #[derive(Debug)]
@@ -82,6 +93,19 @@ pub(crate) struct Hub {
     views: HashMap<Viewer, Hidden>,
     /// Viewers of connections that ended lately, still tracked so that they may resume.
     departed: std::collections::VecDeque<Viewer>,
+    /// The illuminance queries on the bus waiting for their answers, by query number.
+    queries: HashMap<u64, Query>,
+    /// The number of the next illuminance query on the bus.
+    next_query: u64,
+}
+
+/// An illuminance query on the bus: whose, and when it was asked.
+struct Query {
+    /// The asking connection.
+    connection: u64,
+    /// The asker's correlation number.
+    id: u64,
+    asked: Instant,
 }
 
 /// Viewers of ended connections still tracked (see [`Hub::missed_since`]).
@@ -128,6 +152,8 @@ impl Hub {
             filtering: false,
             views: HashMap::new(),
             departed: Default::default(),
+            queries: HashMap::new(),
+            next_query: 0,
         }
     }
 
@@ -277,8 +303,9 @@ impl Hub {
         self.clients.insert(connection, client);
     }
 
-    /// Forgets a connection; returns its user, if it had joined.
+    /// Forgets a connection (and its queries); returns its user, if it had joined.
     pub fn unregister(&mut self, connection: u64) -> Option<UserId> {
+        self.queries.retain(|_, q| q.connection != connection);
         let c = self.clients.remove(&connection)?;
         self.depart(c.viewer);
         Some(c.user)
@@ -358,6 +385,19 @@ impl Hub {
             }
         }
         self.drop_slow(slow);
+    }
+
+    /// Queues an encoded message for one joined connection (dropped when it is too slow).
+    fn send_to(&mut self, connection: u64, message: &ServerMessage) {
+        let Some(c) = self.clients.get(&connection) else {
+            return;
+        };
+        if c.tx
+            .try_send(Outgoing::Text(encode_server(message).into()))
+            .is_err()
+        {
+            self.drop_slow(vec![connection]);
+        }
     }
 
     /// Drops connections whose queue is full (too slow, or gone): their readers end the
@@ -544,6 +584,107 @@ impl Hub {
 }
 
 impl Hub {
+    /// Asks the lighting entity for the illuminance at `point` facing `normal` for the
+    /// joined `connection`'s query `id` (any role: it changes nothing). The answer goes to
+    /// that connection only ([`Hub::answered`]). Refused: a query the protocol does not
+    /// allow (`invalid`), too many waiting (`rate-limited`), no lighting (`unavailable`).
+    pub fn ask_illuminance(
+        &mut self,
+        connection: u64,
+        id: u64,
+        point: [f64; 3],
+        normal: [f64; 3],
+    ) -> Result<(), Reject> {
+        if !self.clients.contains_key(&connection) {
+            return Err(Reject::new(ErrorCode::NotJoined, "send hello first"));
+        }
+        let waiting = self
+            .queries
+            .values()
+            .filter(|q| q.connection == connection)
+            .count();
+        if waiting >= QUERIES_WAITING {
+            return Err(Reject::new(
+                ErrorCode::RateLimited,
+                format!(
+                    "{QUERIES_WAITING} illuminance queries are waiting for their answers: ask again once one came"
+                ),
+            ));
+        }
+        let query = IlluminanceQuery::checked(self.next_query, point, normal)
+            .map_err(|reason| Reject::new(ErrorCode::Invalid, reason))?;
+        self.shapes
+            .emit(Stimulus::Order(BusOrder::Illuminance(query)))
+            .map_err(|e| {
+                Reject::new(
+                    ErrorCode::Unavailable,
+                    format!("the lighting is not running: {e}"),
+                )
+            })?;
+        self.next_query += 1;
+        self.queries.insert(
+            query.query,
+            Query {
+                connection,
+                id,
+                asked: Instant::now(),
+            },
+        );
+        Ok(())
+    }
+
+    /// The lighting entity answered an illuminance query: the answer goes to its asker
+    /// only, still connected, as it may see it (the luminance of a surface a `see` rule
+    /// hides from it is left out, as on no surface); no lighting becomes an `unavailable`
+    /// error naming the query. An answer nobody waits for (its asker left) is dropped.
+    fn answered(&mut self, answer: IlluminanceAnswer) {
+        let Some(query) = self.queries.remove(&answer.query) else {
+            return;
+        };
+        let message = match answer.result {
+            Ok(lit) => {
+                let hidden = match (&lit.object, self.clients.get(&query.connection)) {
+                    (Some(object), Some(client)) => {
+                        self.session.has_see_rules()
+                            && self.session.hidden(&client.viewer).contains(object)
+                    }
+                    _ => false,
+                };
+                let lit = if hidden { lit.without_surface() } else { lit };
+                ServerMessage::illuminance(query.id, &lit)
+            }
+            Err(reason) => ServerMessage::Error {
+                id: Some(query.id),
+                code: ErrorCode::Unavailable,
+                reason: format!("no illuminance: {reason}"),
+            },
+        };
+        self.send_to(query.connection, &message);
+    }
+
+    /// Queries waiting longer than [`QUERY_TIMEOUT`] get an `unavailable` error.
+    fn expire_queries(&mut self) {
+        let late: Vec<u64> = self
+            .queries
+            .iter()
+            .filter(|(_, q)| q.asked.elapsed() >= QUERY_TIMEOUT)
+            .map(|(n, _)| *n)
+            .collect();
+        for n in late {
+            if let Some(q) = self.queries.remove(&n) {
+                let message = ServerMessage::Error {
+                    id: Some(q.id),
+                    code: ErrorCode::Unavailable,
+                    reason: format!(
+                        "the lighting did not answer within {} s: ask again",
+                        QUERY_TIMEOUT.as_secs()
+                    ),
+                };
+                self.send_to(q.connection, &message);
+            }
+        }
+    }
+
     /// The Expert checked a revision (its report already kept, [`ReportShelf`]): it is sent
     /// to every joined connection as each may see it.
     fn checked(&mut self, report: ExpertReport) {
@@ -611,13 +752,16 @@ pub(crate) fn tick(hub: &Mutex<Hub>) {
     if !events.is_empty() {
         hub.broadcast(&events, None);
     }
+    if !hub.queries.is_empty() {
+        hub.expire_queries();
+    }
 }
 
 /// The session's shape-effector side: a thread that takes the lighting entity's texture
-/// and status stimuli and the Expert's reports from the bus. Texture stimuli are held
-/// until the status that follows them (same sender, so in order) says which scene
-/// revision they light; a report is kept on `shelf` (a stored project's), off the hub's
-/// lock, before it is sent. Ends when the hub is gone.
+/// and status stimuli, its answers to illuminance queries and the Expert's reports from
+/// the bus. Texture stimuli are held until the status that follows them (same sender, so
+/// in order) says which scene revision they light; a report is kept on `shelf` (a stored
+/// project's), off the hub's lock, before it is sent. Ends when the hub is gone.
 pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<ReportShelf>) {
     let hub: Weak<Mutex<Hub>> = Arc::downgrade(&hub);
     let spawned = std::thread::Builder::new()
@@ -650,6 +794,7 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<R
                                 }
                                 lock(&hub).checked(report.clone())
                             }
+                            Report::Illuminance(answer) => lock(&hub).answered(answer.clone()),
                         }
                     }
                     _ => {}
@@ -771,6 +916,128 @@ mod tests {
         assert!(loaded.scene.find("Box0").is_none());
         assert_eq!(&loaded.scene, hub.session.scene());
         assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
+    }
+
+    /// Illuminance queries on a bus where nobody answers: checked, capped per connection,
+    /// expired with an `unavailable` error to their asker only, forgotten with their
+    /// connection; an answer goes to its asker, an `Err` as an error naming the query.
+    #[test]
+    fn illuminance_queries_are_routed_capped_and_expired() {
+        let bus = Bus::in_process();
+        let port = bus
+            .port(
+                "session",
+                viper::EntityKind::InvisibleService,
+                viper::Sensors::of(&[]),
+            )
+            .expect("port");
+        let mut hub = Hub::new(
+            Session::new(room(), SessionConfig::default()),
+            port,
+            Instant::now(),
+        );
+        let mut rxs = Vec::new();
+        for (k, name) in ["Ana", "Bob"].into_iter().enumerate() {
+            let (user, _) = hub
+                .session
+                .join(name, Role::Viewer, hub.now())
+                .expect("joins");
+            let (tx, rx) = mpsc::channel(64);
+            let viewer = Viewer::of(hub.session.avatar(user).expect("present"));
+            hub.register(
+                k as u64,
+                Client {
+                    user,
+                    viewer,
+                    tx,
+                    dropped: Arc::default(),
+                },
+            );
+            rxs.push(rx);
+        }
+        let up = [0.0, 1.0, 0.0];
+        let reject = hub
+            .ask_illuminance(0, 1, [0.0; 3], [0.0; 3])
+            .expect_err("a zero normal");
+        assert_eq!(reject.code, ErrorCode::Invalid);
+        let reject = hub
+            .ask_illuminance(7, 1, [0.0; 3], up)
+            .expect_err("no such connection");
+        assert_eq!(reject.code, ErrorCode::NotJoined);
+        for id in 0..QUERIES_WAITING as u64 {
+            hub.ask_illuminance(0, id, [0.0; 3], up).expect("asked");
+        }
+        let reject = hub
+            .ask_illuminance(0, 99, [0.0; 3], up)
+            .expect_err("too many waiting");
+        assert_eq!(reject.code, ErrorCode::RateLimited);
+        // Bob's own query is not held up by Ana's.
+        hub.ask_illuminance(1, 5, [1.0, 0.0, 0.0], up)
+            .expect("asked");
+        let bobs = *hub
+            .queries
+            .iter()
+            .find(|(_, q)| q.connection == 1)
+            .expect("Bob's")
+            .0;
+
+        // Answers go to their askers only.
+        let lit = crate::lighting::PointLighting {
+            scene_revision: 0,
+            lux: 412.5,
+            rgb: [412.5; 3],
+            luminance: Some(39.375),
+            reflectance: Some(0.3),
+            object: Some("Chair".into()),
+        };
+        hub.answered(IlluminanceAnswer {
+            query: bobs,
+            result: Ok(lit),
+        });
+        let answer: serde_json::Value = serde_json::from_str(&text(&mut rxs[1])).expect("JSON");
+        assert_eq!(answer["type"], "illuminance");
+        assert_eq!(
+            (answer["id"].as_u64(), answer["lux"].as_f64()),
+            (Some(5), Some(412.5))
+        );
+        assert!(rxs[0].try_recv().is_err(), "not to Ana");
+        let anas = *hub.queries.keys().min().expect("Ana's");
+        hub.answered(IlluminanceAnswer {
+            query: anas,
+            result: Err("no lighting solution yet".into()),
+        });
+        let error: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        assert_eq!(error["type"], "error");
+        assert_eq!(
+            (error["id"].as_u64(), error["code"].as_str()),
+            (Some(0), Some("unavailable"))
+        );
+        // Answered once: a second answer is dropped.
+        hub.answered(IlluminanceAnswer {
+            query: anas,
+            result: Err("again".into()),
+        });
+        assert!(rxs[0].try_recv().is_err());
+
+        // Past the timeout: an error to Ana for one of hers, none for the others yet.
+        let late = *hub.queries.keys().max().expect("one left");
+        let q = hub.queries.get_mut(&late).expect("kept");
+        q.asked = q
+            .asked
+            .checked_sub(QUERY_TIMEOUT)
+            .expect("a clock past a minute");
+        hub.expire_queries();
+        let expired: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        assert_eq!(expired["code"], "unavailable");
+        assert!(expired["reason"]
+            .as_str()
+            .unwrap()
+            .contains("did not answer"));
+        assert!(rxs[0].try_recv().is_err());
+        assert_eq!(hub.queries.len(), QUERIES_WAITING - 2);
+        // Ana goes: her queries with her.
+        hub.unregister(0);
+        assert!(hub.queries.is_empty());
     }
 
     fn text(rx: &mut mpsc::Receiver<Outgoing>) -> Arc<str> {
