@@ -205,3 +205,54 @@ fn bad_cameras_and_pictures_are_refused() {
     let e = err(&["--viewpoint", "Nowhere", "-o", "/tmp/x.hdr"]);
     assert!(e.contains("Nowhere"), "{e}");
 }
+
+/// A ray out of a scene under a uniform sky of E_h sees L = E_h / π; below the horizon,
+/// nothing.
+#[test]
+fn rays_out_of_the_scene_see_the_sky() {
+    let scene = scene_file(
+        "sky",
+        "#VRML V2.0 utf8\n\
+         WorldInfo { info [ \"provis:sky=uniform\" \"provis:sky-horizontal-illuminance=10000\" ] }\n\
+         Shape { appearance Appearance { material Material { diffuseColor 0.5 0.5 0.5 } }\n\
+           geometry IndexedFaceSet { coord Coordinate { point [ -1 0 1, 1 0 1, 1 0 -1, -1 0 -1 ] }\n\
+             coordIndex [ 0 1 2 3 -1 ] } }\n",
+    );
+    let out = common::scratch("render", "sky.hdr");
+    // Looking up at 45° from 1 m above the small floor: the top half sees the sky.
+    let run = provis(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--camera",
+        "0,1,5,0,6,0,20",
+        "--size",
+        "8x8",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let img = read_hdr(&out);
+    let want = 10_000.0 / std::f64::consts::PI;
+    for i in 0..8 {
+        let got = luminance(img.get(i, 0));
+        assert!((got / want - 1.0).abs() < 0.008, "{got} vs {want}");
+    }
+    // Looking down past the floor's edge, below the horizon: black.
+    let run = provis(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--camera",
+        "0,1,5,0,-4,10,10",
+        "--size",
+        "4x4",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(0));
+    assert!(read_hdr(&out).texels.iter().all(|t| *t == [0.0; 3]));
+}

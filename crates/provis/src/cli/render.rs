@@ -200,7 +200,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
     std::io::Write::flush(&mut w)?;
     let seen = picture.hit.iter().filter(|&&h| h).count();
     println!(
-        "wrote {} ({} × {} pixels, {} on surfaces, {:.2} s)",
+        "wrote {} ({} × {} pixels, {} on surfaces or the sky, {:.2} s)",
         args.out.display(),
         camera.width,
         camera.height,

@@ -1,6 +1,7 @@
 //! Pictures of a lighting solution (`provis render`, docs/render.md): a pinhole camera's
 //! ray per pixel centre, the first surface it meets ([`trace`]), and that surface's
-//! luminance towards the camera.
+//! luminance towards the camera; a ray that leaves the scene sees the sky's luminance in
+//! its direction when the scene has one (`provis:sky`), else black.
 //!
 //! Every surface is Lambertian, so its luminance in any direction is its radiosity over π:
 //!
@@ -178,11 +179,11 @@ pub enum Shading {
     Elements,
 }
 
-/// A rendered picture: luminance per channel, cd/m², and which pixels saw a surface.
+/// A rendered picture: luminance per channel, cd/m², and which pixels saw something.
 pub struct Picture {
     /// The pixels, row 0 at the top.
     pub image: Image,
-    /// For each pixel, whether its ray met a surface (the others are black).
+    /// For each pixel, whether its ray met a surface or the sky (the others are black).
     pub hit: Vec<bool>,
 }
 
@@ -196,12 +197,17 @@ pub fn render(
 ) -> Picture {
     let polygons = scene.world_polygons();
     let tracer = Tracer::new(&polygons);
+    // A ray out of the scene sees the sky, if there is one (docs/daylight.md).
+    let sky = scene.sky.as_ref().and_then(|s| s.sky().ok());
     let (w, h) = (camera.width, camera.height);
     let pixels: Vec<Option<[f32; 3]>> = (0..w * h)
         .into_par_iter()
         .map(|k| {
             let dir = camera.ray(k % w, k / w);
-            let hit = tracer.first_hit(camera.eye, dir)?;
+            let Some(hit) = tracer.first_hit(camera.eye, dir) else {
+                let l = sky.as_ref()?.luminance(dir.as_dvec3().to_array()) as f32;
+                return Some([l; 3]);
+            };
             let p = &polygons[hit.polygon as usize];
             let front = p.normal.dot(dir) < 0.0;
             if !front && !p.two_sided {
