@@ -122,6 +122,12 @@ def radiance(provis, bindir, libdir, scene, rows, args, work):
     env = dict(os.environ, RAYPATH=".:" + libdir)
     with open(octree, "wb") as f:
         subprocess.run([os.path.join(bindir, "oconv"), rad], check=True, stdout=f, env=env)
+    return rtrace_lux(bindir, env, octree, [r[:6] for r in rows], args)
+
+
+def rtrace_lux(bindir, env, octree, points, args):
+    """Lux (Rec. 709 weights of rtrace -I's channels) at `points` (x, y, z, nx, ny, nz)
+    in `octree`, with pure Monte Carlo ambient sampling (`-aa 0`), and the command."""
     cmd = [
         os.path.join(bindir, "rtrace"),
         "-h", "-I+", "-w",
@@ -131,16 +137,24 @@ def radiance(provis, bindir, libdir, scene, rows, args, work):
         "-n", str(args.jobs),
         octree,
     ]
-    points = "".join("%r %r %r %r %r %r\n" % r[:6] for r in rows)
-    out = subprocess.run(cmd, input=points, check=True, capture_output=True, text=True, env=env)
+    text = "".join("%r %r %r %r %r %r\n" % tuple(p) for p in points)
+    out = subprocess.run(cmd, input=text, check=True, capture_output=True, text=True, env=env)
     lux = []
     for line in out.stdout.splitlines():
         v = [float(t) for t in line.split()]
         if len(v) >= 3:
             lux.append(sum(c * w for c, w in zip(v[:3], REC709)))
-    if len(lux) != len(rows):
-        raise RuntimeError("rtrace returned %d values for %d points" % (len(lux), len(rows)))
+    if len(lux) != len(points):
+        raise RuntimeError("rtrace returned %d values for %d points" % (len(lux), len(points)))
     return lux, " ".join(cmd[:-1])
+
+
+def provis_bin(release):
+    """The `provis` binary, built first (debug, or release)."""
+    profile = ["--release"] if release else []
+    subprocess.run(["cargo", "build", "--quiet", "-p", "provis"] + profile, cwd=ROOT, check=True)
+    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+    return os.path.join(target, "release" if release else "debug", "provis")
 
 
 def compare(rows, ref):

@@ -29,14 +29,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from compare import REC709, ROOT, compare, ours_provis, radiance_bin  # noqa: E402
-
-
-def provis_bin(release):
-    profile = ["--release"] if release else []
-    subprocess.run(["cargo", "build", "--quiet", "-p", "provis"] + profile, cwd=ROOT, check=True)
-    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-    return os.path.join(target, "release" if release else "debug", "provis")
+from compare import ROOT, compare, ours_provis, provis_bin, radiance_bin, rtrace_lux  # noqa: E402
 
 
 def sky_of(scene):
@@ -66,28 +59,9 @@ def radiance(provis, bindir, libdir, scene, rows, eh, args, work):
     octree = whole + ".oct"
     with open(octree, "wb") as f:
         subprocess.run([os.path.join(bindir, "oconv"), whole], check=True, stdout=f, env=dict(env, PATH=bindir + os.pathsep + env.get("PATH", "")))
-    cmd = [
-        os.path.join(bindir, "rtrace"),
-        "-h", "-I+", "-w",
-        "-ab", str(args.ab), "-aa", "0", "-ad", str(args.ad), "-as", "0",
-        "-lw", str(args.lw), "-lr", "-" + str(4 * args.ab),
-        "-dj", "0", "-ds", "0.02", "-dt", "0", "-dc", "1", "-dr", "3",
-        "-n", str(args.jobs),
-        octree,
-    ]
     # (x, y, z) -> (x, -z, y), as xform -rx 90 turns the geometry.
-    points = "".join(
-        "%r %r %r %r %r %r\n" % (r[0], -r[2], r[1], r[3], -r[5], r[4]) for r in rows
-    )
-    out = subprocess.run(cmd, input=points, check=True, capture_output=True, text=True, env=env)
-    lux = []
-    for line in out.stdout.splitlines():
-        v = [float(t) for t in line.split()]
-        if len(v) >= 3:
-            lux.append(sum(c * w for c, w in zip(v[:3], REC709)))
-    if len(lux) != len(rows):
-        raise RuntimeError("rtrace returned %d values for %d points" % (len(lux), len(rows)))
-    return lux, " ".join(cmd[:-1])
+    points = [(r[0], -r[2], r[1], r[3], -r[5], r[4]) for r in rows]
+    return rtrace_lux(bindir, env, octree, points, args)
 
 
 def main():

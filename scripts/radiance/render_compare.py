@@ -36,19 +36,12 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from compare import REC709, ROOT, radiance_bin  # noqa: E402
+from compare import REC709, ROOT, provis_bin, radiance_bin  # noqa: E402
 
 DEFAULT_SCENES = [
     "examples/cornell-box.wrl@0.278,0.273,-0.8,0.278,0.273,0.3,40",
     "examples/office.wrl@viewpoint=Entrance",
 ]
-
-
-def provis_bin(release):
-    profile = ["--release"] if release else []
-    subprocess.run(["cargo", "build", "--quiet", "-p", "provis"] + profile, cwd=ROOT, check=True)
-    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-    return os.path.join(target, "release" if release else "debug", "provis")
 
 
 def read_hdr(path):

@@ -5,6 +5,7 @@
 //! VRML97), the durable [`store`] of projects (SQLite), the lighting [`report`], and pictures of a solution ([`render`]). The `provis` binary (`main.rs` and `cli/`) is the command line; the server and its
 //! integration tests build on this library.
 
+pub mod clock;
 pub mod expert_entity;
 pub mod export;
 pub mod library;

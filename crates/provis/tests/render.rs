@@ -2,7 +2,7 @@
 //! light against L = ρ I cos θ / (π d²), a luminous panel seen straight on at L = M / π,
 //! the PNG, the scene's viewpoints, and the errors.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
@@ -30,7 +30,21 @@ fn scene_file(tag: &str, text: &str) -> PathBuf {
     path
 }
 
-fn read_hdr(path: &PathBuf) -> radiosity::Image {
+/// Runs `provis render SCENE ARGS… -o OUT` and expects success.
+fn render(scene: &Path, args: &[&str], out: &Path) {
+    let mut all = vec!["render", scene.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["-o", out.to_str().unwrap()]);
+    let run = provis(&all);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+fn read_hdr(path: &Path) -> radiosity::Image {
     provis::render::hdr::read(std::fs::File::open(path).expect("the picture is written"))
         .expect("a Radiance picture")
 }
@@ -50,21 +64,10 @@ fn every_floor_pixel_has_the_closed_form_luminance() {
         width: 48,
         height: 36,
     };
-    let run = provis(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--camera",
-        "0,3,3,0,0,0,50",
-        "--size",
-        "48x36",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    render(
+        &scene,
+        &["--camera", "0,3,3,0,0,0,50", "--size", "48x36"],
+        &out,
     );
     let header = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&header[..200]);
@@ -115,23 +118,17 @@ fn a_luminous_panel_seen_straight_on_is_m_over_pi_in_both_shadings() {
     for shading in ["gather", "elements"] {
         let out = common::scratch("render", &format!("panel-{shading}.hdr"));
         // From (0, 1.25, 0) looking +X at the lit face of the panel: it fills the middle.
-        let run = provis(&[
-            "render",
-            scene.to_str().unwrap(),
-            "--camera",
-            "0,1.25,0,1.5,1.25,0,10",
-            "--size",
-            "16x16",
-            "--shading",
-            shading,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        assert_eq!(
-            run.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
+        render(
+            &scene,
+            &[
+                "--camera",
+                "0,1.25,0,1.5,1.25,0,10",
+                "--size",
+                "16x16",
+                "--shading",
+                shading,
+            ],
+            &out,
         );
         let img = read_hdr(&out);
         let got = luminance(img.get(8, 8));
@@ -147,23 +144,17 @@ fn a_luminous_panel_seen_straight_on_is_m_over_pi_in_both_shadings() {
 fn a_png_from_the_scenes_viewpoint() {
     let scene = scene_file("png", FLOOR);
     let out = common::scratch("render", "top.png");
-    let run = provis(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--viewpoint",
-        "From above",
-        "--size",
-        "32x24",
-        "--shading",
-        "elements",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    render(
+        &scene,
+        &[
+            "--viewpoint",
+            "From above",
+            "--size",
+            "32x24",
+            "--shading",
+            "elements",
+        ],
+        &out,
     );
     let bytes = std::fs::read(&out).unwrap();
     let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
@@ -220,21 +211,10 @@ fn rays_out_of_the_scene_see_the_sky() {
     );
     let out = common::scratch("render", "sky.hdr");
     // Looking up at 45° from 1 m above the small floor: the top half sees the sky.
-    let run = provis(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--camera",
-        "0,1,5,0,6,0,20",
-        "--size",
-        "8x8",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    render(
+        &scene,
+        &["--camera", "0,1,5,0,6,0,20", "--size", "8x8"],
+        &out,
     );
     let img = read_hdr(&out);
     let want = 10_000.0 / std::f64::consts::PI;
@@ -243,16 +223,10 @@ fn rays_out_of_the_scene_see_the_sky() {
         assert!((got / want - 1.0).abs() < 0.008, "{got} vs {want}");
     }
     // Looking down past the floor's edge, below the horizon: black.
-    let run = provis(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--camera",
-        "0,1,5,0,-4,10,10",
-        "--size",
-        "4x4",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(0));
+    render(
+        &scene,
+        &["--camera", "0,1,5,0,-4,10,10", "--size", "4x4"],
+        &out,
+    );
     assert!(read_hdr(&out).texels.iter().all(|t| *t == [0.0; 3]));
 }

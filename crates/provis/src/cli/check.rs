@@ -46,8 +46,9 @@ pub struct CheckArgs {
 }
 
 /// The lighting rules' illuminance from a radiosity solution: lux as the Rec. 709
-/// luminance of the three channels (DESIGN §4), as `provis illuminance` gives it.
-struct Solved(radiosity::Solver);
+/// luminance of the three channels of the final gather (DESIGN §4,
+/// `Solver::illuminance_many`), as `provis illuminance` gives it.
+pub struct Solved(pub radiosity::Solver);
 
 impl expert::Illuminance for Solved {
     fn lux(&self, points: &[(glam::Vec3, glam::Vec3)]) -> Vec<f64> {

@@ -119,28 +119,6 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Wall-clock milliseconds as `YYYY-MM-DD hh:mm:ss` UTC.
-fn utc(ms: i64) -> String {
-    let secs = ms.div_euclid(1000);
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil from days (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
 /// Runs `provis history`.
 pub fn history(args: &HistoryArgs) -> anyhow::Result<ExitCode> {
     let store = open(&args.data)?;
@@ -152,7 +130,7 @@ pub fn history(args: &HistoryArgs) -> anyhow::Result<ExitCode> {
             println!(
                 "{:>8}  {} UTC  {:<16} {:<14} {}",
                 c.revision,
-                utc(c.at_ms),
+                provis::clock::utc(c.at_ms),
                 c.author,
                 c.verb,
                 c.targets.join(", ")
@@ -174,7 +152,7 @@ pub fn projects(args: &ProjectsArgs) -> anyhow::Result<ExitCode> {
                 p.name,
                 p.revision,
                 p.changes,
-                utc(p.created_ms),
+                provis::clock::utc(p.created_ms),
                 p.source
                     .as_deref()
                     .map_or("?".into(), |s| s.display().to_string())
@@ -237,8 +215,6 @@ mod tests {
         assert_eq!(split_revision("office").unwrap(), ("office", None));
         assert_eq!(split_revision("office@42").unwrap(), ("office", Some(42)));
         assert!(split_revision("office@x").is_err());
-        assert_eq!(utc(0), "1970-01-01 00:00:00");
-        assert_eq!(utc(1_798_113_600_000), "2026-12-24 12:00:00");
-        assert_eq!(utc(951_782_400_000), "2000-02-29 00:00:00");
+        assert_eq!(provis::clock::utc(1_798_113_600_000), "2026-12-24 12:00:00");
     }
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 
-use super::check::read_rules;
+use super::check::{read_rules, Solved};
 use super::options::SolveOptions;
 use super::read::{load_scene, ReadOptions};
 use super::solve;
@@ -42,20 +42,6 @@ pub struct ReportArgs {
     /// How the lighting is solved.
     #[command(flatten)]
     pub solve: SolveOptions,
-}
-
-/// The lighting the report measures: lux as the Rec. 709 luminance of the final gather's
-/// three channels (`Solver::illuminance_many`, DESIGN §4).
-struct Solved<'a>(&'a radiosity::Solver);
-
-impl expert::Illuminance for Solved<'_> {
-    fn lux(&self, points: &[(glam::Vec3, glam::Vec3)]) -> Vec<f64> {
-        self.0
-            .illuminance_many(points)
-            .into_iter()
-            .map(|c| f64::from(provis::export::tone::luminance(c)))
-            .collect()
-    }
 }
 
 /// Runs `report`.
@@ -100,19 +86,20 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
                  resolved per point), the interreflected light from the hierarchical solution"
             .into(),
     };
+    // Measured through the same lux as `provis check`'s.
+    let lit = Solved(solver);
     let name = args.scene.display().to_string();
-    let mut report = provis::report::build(&scene, &name, &rules, &Solved(&solver), method)
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "{}: {e}",
-                args.rules
-                    .as_ref()
-                    .map_or(name.clone(), |p| p.display().to_string())
-            )
-        })?;
+    let mut report = provis::report::build(&scene, &name, &rules, &lit, method).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {e}",
+            args.rules
+                .as_ref()
+                .map_or(name.clone(), |p| p.display().to_string())
+        )
+    })?;
     let mut images = Vec::new();
     if let Some(size) = view_at {
-        for (view, png) in provis::report::views::render_views(&scene, &solver, size) {
+        for (view, png) in provis::report::views::render_views(&scene, &lit.0, size) {
             write(&args.out.join(&view.file), &png)?;
             report.views.push(view);
             images.push(png);
