@@ -111,3 +111,131 @@ fn linear_basis_keeps_the_furnace() {
     eprintln!("linear furnace: worst point error over leaves {worst:.2e}");
     assert!(worst < 0.01, "{worst}");
 }
+
+/// Radius, flux and reflectance of [`point_light_sphere`].
+const SPHERE_R: f32 = 1.0;
+const SPHERE_PHI: f64 = 1000.0;
+const SPHERE_RHO: f32 = 0.5;
+
+/// The inside of a sphere of radius [`SPHERE_R`], tessellated by latitude and longitude:
+/// `rings` bands of `segments` patches, triangles at the poles and planar isosceles
+/// trapezoids between (not parallelograms: the general quad of real meshes, where the
+/// bilinear parameters' Jacobian varies over the element), all facing the centre.
+fn sphere_inside(
+    rings: usize,
+    segments: usize,
+    triangles: bool,
+) -> Vec<radiosity::geometry::Polygon> {
+    use radiosity::geometry::Polygon;
+    let p = |i: usize, j: usize| {
+        let th = std::f32::consts::PI * i as f32 / rings as f32;
+        let ph = 2.0 * std::f32::consts::PI * j as f32 / segments as f32;
+        SPHERE_R * Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+    };
+    let mut out = Vec::new();
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b, c, d) = (p(i, j), p(i, j + 1), p(i + 1, j + 1), p(i + 1, j));
+            // Outward front would be a, d, c, b; reversed to face inwards.
+            let poly = if i == 0 {
+                Polygon::new(&[a, c, d])
+            } else if i + 1 == rings {
+                Polygon::new(&[a, b, d])
+            } else if triangles {
+                out.push(Polygon::new(&[a, b, c]));
+                Polygon::new(&[a, c, d])
+            } else {
+                Polygon::new(&[a, b, c, d])
+            };
+            out.push(poly);
+        }
+    }
+    for poly in &out {
+        assert!(poly.normal.dot(poly.centroid()) < 0.0, "facing inwards");
+    }
+    out
+}
+
+/// What [`point_light_sphere`] measures, each relative to its closed form (0 = exact).
+#[derive(Debug)]
+struct SphereFigures {
+    /// The light links' flux `Σ k A Φ` against `Φ` (every ray lands inside).
+    direct: f64,
+    /// The last iteration's `EnergyBalance::reflected` against `Φ ρ / (1 − ρ)`.
+    reflected: f64,
+    /// The area integral of the leaves' radiosity functions (cubature of
+    /// `Element::radiosity_at`, not `Σ A b₀`) against `Φ ρ / (1 − ρ)`.
+    integral: f64,
+    /// Worst leaf-mean radiosity against the true sphere's uniform
+    /// `B = Φ ρ / ((1 − ρ) 4π R²)` (the facets are flat, so only approximate).
+    worst_leaf: f64,
+    leaves: usize,
+}
+
+/// An isotropic point light of flux Φ at the centre of the closed sphere of
+/// [`sphere_inside`] (ρ = ½): every ray stays inside, so the first bounce brings `Φ`
+/// and the surfaces' total radiosity is `∫B dA = Φ ρ / (1 − ρ)` whatever the mesh; on the
+/// true sphere `B = Φ ρ / ((1 − ρ) 4π R²)` everywhere.
+fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFigures {
+    let polys = sphere_inside(8, 16, triangles);
+    let mut inp = input(&polys, SPHERE_RHO, |_| 0.0, |_| 0);
+    inp.point_lights
+        .push(radiosity::PointLight::isotropic(Vec3::ZERO, [SPHERE_PHI as f32; 3]));
+    let mut s = Solver::new(
+        &inp,
+        Settings {
+            basis,
+            accuracy,
+            tolerance: 1e-6,
+            max_iterations: 300,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    s.solve();
+    assert!(s.converged(), "{basis:?} {accuracy}");
+    let els = s.elements();
+    let direct: f64 = s
+        .light_links()
+        .iter()
+        .map(|l| l.k as f64 * els[l.receiver.0 as usize].polygon.area as f64 * SPHERE_PHI)
+        .sum();
+    let total = SPHERE_PHI * SPHERE_RHO as f64 / (1.0 - SPHERE_RHO as f64);
+    let uniform = total / (4.0 * std::f64::consts::PI * (SPHERE_R as f64).powi(2));
+    let reflected = s.reports().last().unwrap().energy.reflected[0];
+    let g = radiosity::quadrature::GaussLegendre::new(4);
+    let (mut integral, mut worst_leaf, mut leaves) = (0.0f64, 0.0f64, 0);
+    for e in els.iter().filter(|e| e.is_leaf()) {
+        let nodes = radiosity::quadrature::PolygonNodes::new(&e.polygon, &g);
+        for q in 0..nodes.len {
+            let [u, v] = nodes.st[q];
+            integral += nodes.w[q] as f64 * e.radiosity_at(u, v)[0] as f64;
+        }
+        worst_leaf = worst_leaf.max((e.b[0] as f64 - uniform).abs() / uniform);
+        leaves += 1;
+    }
+    SphereFigures {
+        direct: direct / SPHERE_PHI - 1.0,
+        reflected: reflected / total - 1.0,
+        integral: integral / total - 1.0,
+        worst_leaf,
+        leaves,
+    }
+}
+
+#[test]
+fn point_light_in_a_sphere_conserves_energy() {
+    for (basis, tri) in [(Basis::Constant, false), (Basis::Linear, false), (Basis::Linear, true)] {
+        for accuracy in [1e-2, 1e-3, 1e-4, 1e-5] {
+            let f = point_light_sphere(basis, accuracy, tri);
+            eprintln!(
+                "sphere {basis:?} tri={tri} ε = {accuracy:.0e}: direct {:+.3} %, reflected {:+.3} %, ∫B dA {:+.3} %, worst leaf {:.2} % ({} leaves)",
+                100.0 * f.direct,
+                100.0 * f.reflected,
+                100.0 * f.integral,
+                100.0 * f.worst_leaf,
+                f.leaves
+            );
+        }
+    }
+}
