@@ -59,7 +59,8 @@ impl Element {
     /// Radiosity at the element's own parameters `(s, t)` (its mean with the constant
     /// basis).
     pub fn radiosity_at(&self, s: f32, t: f32) -> [f32; 3] {
-        let phi = crate::basis::linear_basis(self.polygon.is_triangle(), s, t);
+        let m = crate::basis::mean_offsets(&self.polygon);
+        let phi = crate::basis::element_basis(self.polygon.is_triangle(), m, s, t);
         let mut b = self.b;
         for j in 0..2 {
             for c in 0..3 {
@@ -114,8 +115,10 @@ impl ElementSet {
         let first = self.elements.len() as u32;
         let p = crate::basis::push_matrices(e.polygon.is_triangle());
         let coeffs = e.coefficients();
+        let mp = crate::basis::mean_offsets(&e.polygon);
         for (k, polygon) in e.polygon.split().into_iter().enumerate() {
-            let b = crate::basis::push(&p[k], &coeffs);
+            let mc = crate::basis::mean_offsets(&polygon);
+            let b = crate::basis::push_element(&p[k], mp, mc, &coeffs);
             self.elements.push(Element {
                 polygon,
                 side: e.side,

@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use crate::element::ElementId;
+use crate::geometry::Polygon;
 use crate::input::{DistantLight, Source};
 use crate::link::LightLink;
 use crate::params::Basis;
@@ -59,6 +60,7 @@ impl Solver {
             (0.0f64, 0.0f64, f32::INFINITY, 0.0f32, 0u32);
         let mut any_visible = false;
         let linear = self.settings.basis == Basis::Linear;
+        let m = crate::basis::mean_offsets(&e.polygon);
         let mut lin = [0.0f64; 2];
         for (q, (x, w)) in nodes.iter().enumerate() {
             let mut irr = unoccluded(x);
@@ -76,7 +78,7 @@ impl Solver {
             }
             sum += (w * irr) as f64;
             if linear {
-                project_linear(&mut lin, e.polygon.is_triangle(), nodes.st[q], w * irr);
+                project_linear(&mut lin, &e.polygon, m, nodes.st[q], w * irr);
             }
             lo = lo.min(irr);
             hi = hi.max(irr);
@@ -128,6 +130,7 @@ impl Solver {
         }
         let nodes = PolygonNodes::new(&e.polygon, &self.rules.receiver);
         let linear = self.settings.basis == Basis::Linear;
+        let m = crate::basis::mean_offsets(&e.polygon);
         let (mut sum, mut lin, mut rays, mut seen, mut hidden) =
             (0.0f64, [0.0f64; 2], 0u32, 0u32, 0u32);
         for (q, (x, w)) in nodes.iter().enumerate() {
@@ -142,7 +145,7 @@ impl Solver {
             seen += 1;
             sum += (w * cos) as f64;
             if linear {
-                project_linear(&mut lin, e.polygon.is_triangle(), nodes.st[q], w * cos);
+                project_linear(&mut lin, &e.polygon, m, nodes.st[q], w * cos);
             }
         }
         let area = e.polygon.area as f64;
@@ -167,9 +170,11 @@ impl Solver {
 }
 
 /// Adds a weighted node value `wv` (at the node's parameters `st`) projected on the
-/// linear basis functions φ₁, φ₂ to `lin`.
-fn project_linear(lin: &mut [f64; 2], triangle: bool, st: [f32; 2], wv: f32) {
-    let phi = crate::basis::linear_basis(triangle, st[0], st[1]);
+/// element's linear functions `φ̃₁, φ̃₂` (means `m`, [`crate::basis::element_basis`]) to
+/// `lin`: `(1/A) ∫ E φ̃ᵢ dA`. On the reference `φᵢ` a tapered quad's projection carried
+/// `⟨E⟩⟨φᵢ⟩` of power beside the mean `k = (1/A) ∫ E dA` (issue 25).
+fn project_linear(lin: &mut [f64; 2], poly: &Polygon, m: [f32; 2], st: [f32; 2], wv: f32) {
+    let phi = crate::basis::element_basis(poly.is_triangle(), m, st[0], st[1]);
     lin[0] += (wv * phi[1]) as f64;
     lin[1] += (wv * phi[2]) as f64;
 }

@@ -69,10 +69,12 @@ fn push_pull(
 /// pushed with the exact two-scale filters `P_c`, `B = E + ρ s H` applies per coefficient
 /// at the leaves (`E` is constant: it only enters `b₀`), and radiosity is pulled with
 /// `b_p = Σ_c (A_c/A_p) P_cᵀ b_c`.
+#[allow(clippy::too_many_arguments)]
 fn push_pull_linear(
     el: &mut [Element],
     row_scale: &[f32],
     id: u32,
+    m: [f32; 2],
     down: [[f32; 3]; 3],
     rho: [f32; 3],
     e: [f32; 3],
@@ -107,16 +109,19 @@ fn push_pull_linear(
         }
         b
     } else {
+        // On the elements' own functions (means `m`, [`crate::basis::element_basis`]), so
+        // that a quad's taper moves no power between b₀ and b₁, b₂: Σ A_c h₀_c = A_p h₀_p.
         let p = crate::basis::push_matrices(n.polygon.is_triangle());
-        let mut b = [[0.0f32; 3]; 3];
+        let mut z = [[0.0f32; 3]; 3];
         let inv = 1.0 / n.polygon.area;
         for (k, c) in n.children().enumerate() {
-            let child_down = crate::basis::push(&p[k], &irr);
-            let cb = push_pull_linear(el, row_scale, c, child_down, rho, e, acc);
+            let mc = crate::basis::mean_offsets(&el[c as usize].polygon);
+            let child_down = crate::basis::push_element(&p[k], m, mc, &irr);
+            let cb = push_pull_linear(el, row_scale, c, mc, child_down, rho, e, acc);
             let w = el[c as usize].polygon.area * inv;
-            crate::basis::pull_add(&p[k], &cb, w, &mut b);
+            crate::basis::pull_add_element(&p[k], mc, &cb, w, &mut z);
         }
-        b
+        crate::basis::pull_finish(m, &z)
     };
     let node = &mut el[id as usize];
     node.b = b[0];
@@ -133,10 +138,12 @@ impl Solver {
         let (rho, e) = (s.rho, s.e);
         let root = self.side_info[side].root.0;
         if self.settings.basis == crate::Basis::Linear {
+            let m = crate::basis::mean_offsets(&self.elements.elements[root as usize].polygon);
             push_pull_linear(
                 &mut self.elements.elements,
                 &self.rows.scale,
                 root,
+                m,
                 [[0.0; 3]; 3],
                 rho,
                 e,

@@ -179,8 +179,10 @@ struct SphereFigures {
 fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFigures {
     let polys = sphere_inside(8, 16, triangles);
     let mut inp = input(&polys, SPHERE_RHO, |_| 0.0, |_| 0);
-    inp.point_lights
-        .push(radiosity::PointLight::isotropic(Vec3::ZERO, [SPHERE_PHI as f32; 3]));
+    inp.point_lights.push(radiosity::PointLight::isotropic(
+        Vec3::ZERO,
+        [SPHERE_PHI as f32; 3],
+    ));
     let mut s = Solver::new(
         &inp,
         Settings {
@@ -225,7 +227,11 @@ fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFig
 
 #[test]
 fn point_light_in_a_sphere_conserves_energy() {
-    for (basis, tri) in [(Basis::Constant, false), (Basis::Linear, false), (Basis::Linear, true)] {
+    for (basis, tri) in [
+        (Basis::Constant, false),
+        (Basis::Linear, false),
+        (Basis::Linear, true),
+    ] {
         for accuracy in [1e-2, 1e-3, 1e-4, 1e-5] {
             let f = point_light_sphere(basis, accuracy, tri);
             eprintln!(

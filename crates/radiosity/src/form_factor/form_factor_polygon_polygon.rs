@@ -146,8 +146,9 @@ fn estimate(
     let stri = source.is_triangle();
     // Linear basis: source functions at the source nodes, sums of φᵢ(x) F(x) Rⱼ(x).
     if linear.is_some() {
+        let ms = crate::basis::mean_offsets(source);
         for (k, st) in sn_all.st[..sn_all.len].iter().enumerate() {
-            phi_s[k] = crate::basis::linear_basis(stri, st[0], st[1]);
+            phi_s[k] = crate::basis::element_basis(stri, ms, st[0], st[1]);
         }
     }
     let KernelSums {
@@ -349,6 +350,11 @@ fn sample_receiver(
     linear: bool,
 ) -> KernelSums {
     let rtri = receiver.is_triangle();
+    let mr = if linear {
+        crate::basis::mean_offsets(receiver)
+    } else {
+        [0.0; 2]
+    };
     let mut kij = [[0.0f64; 3]; 3];
     let (mut sum, mut fmin, mut fmax) = (0.0f64, f32::INFINITY, 0.0f32);
     let mut sum_unoccluded = 0.0f64;
@@ -399,7 +405,7 @@ fn sample_receiver(
                 }
                 if linear {
                     let st = rn.st[q];
-                    let phi_r = crate::basis::linear_basis(rtri, st[0], st[1]);
+                    let phi_r = crate::basis::element_basis(rtri, mr, st[0], st[1]);
                     let r = if den > 0.0 {
                         [
                             if occluded.is_some() { num / den } else { 1.0 },
