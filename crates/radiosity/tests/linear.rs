@@ -121,11 +121,7 @@ const SPHERE_RHO: f32 = 0.5;
 /// `rings` bands of `segments` patches, triangles at the poles and planar isosceles
 /// trapezoids between (not parallelograms: the general quad of real meshes, where the
 /// bilinear parameters' Jacobian varies over the element), all facing the centre.
-fn sphere_inside(
-    rings: usize,
-    segments: usize,
-    triangles: bool,
-) -> Vec<radiosity::geometry::Polygon> {
+fn sphere_inside(rings: usize, segments: usize) -> Vec<radiosity::geometry::Polygon> {
     use radiosity::geometry::Polygon;
     let p = |i: usize, j: usize| {
         let th = std::f32::consts::PI * i as f32 / rings as f32;
@@ -141,9 +137,6 @@ fn sphere_inside(
                 Polygon::new(&[a, c, d])
             } else if i + 1 == rings {
                 Polygon::new(&[a, b, d])
-            } else if triangles {
-                out.push(Polygon::new(&[a, b, c]));
-                Polygon::new(&[a, c, d])
             } else {
                 Polygon::new(&[a, b, c, d])
             };
@@ -176,8 +169,8 @@ struct SphereFigures {
 /// [`sphere_inside`] (ρ = ½): every ray stays inside, so the first bounce brings `Φ`
 /// and the surfaces' total radiosity is `∫B dA = Φ ρ / (1 − ρ)` whatever the mesh; on the
 /// true sphere `B = Φ ρ / ((1 − ρ) 4π R²)` everywhere.
-fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFigures {
-    let polys = sphere_inside(8, 16, triangles);
+fn point_light_sphere(basis: Basis, accuracy: f32, clustering: bool) -> SphereFigures {
+    let polys = sphere_inside(8, 16);
     let mut inp = input(&polys, SPHERE_RHO, |_| 0.0, |_| 0);
     inp.point_lights.push(radiosity::PointLight::isotropic(
         Vec3::ZERO,
@@ -188,6 +181,7 @@ fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFig
         Settings {
             basis,
             accuracy,
+            clustering,
             tolerance: 1e-6,
             max_iterations: 300,
             ..Settings::default()
@@ -225,22 +219,47 @@ fn point_light_sphere(basis: Basis, accuracy: f32, triangles: bool) -> SphereFig
     }
 }
 
+/// Issue 25: the linear basis created energy around point lights. On this sphere,
+/// unclustered, it reflected +1.60 / +2.17 / +0.98 / +0.45 % too much at ε = 1e-2 … 1e-5
+/// (the leaves' `∫B dA`: +2.22 / +2.38 / +1.19 / +0.67 %), against ≤ 0.001 % with the
+/// constant basis; on the same sphere cut into triangles only it was exact. The
+/// trapezoids' reference functions `φ₁, φ₂` did not have mean zero over the element (the
+/// bilinear parameters' Jacobian varies), so the linear coefficients carried power that
+/// `b₀` did not know of (`radiosity::basis::mean_offsets`).
+///
+/// Without clustering both bases are within 2e-5 at every accuracy. With it, cluster
+/// links (α transfer, [SILL95]) move power by their own model error, the same for both
+/// bases, accepted by the oracle as within ε: +2.2 % at ε = 1e-2 and 1e-3, −0.3 % at
+/// 1e-4, 0.000 % at 1e-5 (the excess is exactly the cluster links' transfer of a unit
+/// radiosity against the exact form factors of their surfaces). So: unclustered, every
+/// figure within 0.1 % at every accuracy; clustered, the linear basis within 0.02 % of
+/// the constant basis at every accuracy and both within 0.1 % at 1e-5.
 #[test]
 fn point_light_in_a_sphere_conserves_energy() {
-    for (basis, tri) in [
-        (Basis::Constant, false),
-        (Basis::Linear, false),
-        (Basis::Linear, true),
-    ] {
+    for clustering in [false, true] {
         for accuracy in [1e-2, 1e-3, 1e-4, 1e-5] {
-            let f = point_light_sphere(basis, accuracy, tri);
-            eprintln!(
-                "sphere {basis:?} tri={tri} ε = {accuracy:.0e}: direct {:+.3} %, reflected {:+.3} %, ∫B dA {:+.3} %, worst leaf {:.2} % ({} leaves)",
-                100.0 * f.direct,
-                100.0 * f.reflected,
-                100.0 * f.integral,
-                100.0 * f.worst_leaf,
-                f.leaves
+            let c = point_light_sphere(Basis::Constant, accuracy, clustering);
+            let l = point_light_sphere(Basis::Linear, accuracy, clustering);
+            for (basis, f) in [("constant", &c), ("linear", &l)] {
+                eprintln!(
+                    "sphere, clustering {clustering}, {basis}, ε = {accuracy:.0e}: direct {:+.4} %, reflected {:+.4} %, ∫B dA {:+.4} %, worst leaf {:.2} % ({} leaves)",
+                    100.0 * f.direct,
+                    100.0 * f.reflected,
+                    100.0 * f.integral,
+                    100.0 * f.worst_leaf,
+                    f.leaves
+                );
+                assert!(f.direct.abs() < 1e-3, "{basis} {accuracy}: {f:?}");
+                // The elements' functions integrate to what the balance counts.
+                assert!((f.integral - f.reflected).abs() < 1e-4, "{basis}: {f:?}");
+                if !clustering || accuracy <= 1e-5 {
+                    assert!(f.reflected.abs() < 1e-3, "{basis} {accuracy}: {f:?}");
+                    assert!(f.integral.abs() < 1e-3, "{basis} {accuracy}: {f:?}");
+                }
+            }
+            assert!(
+                (l.reflected - c.reflected).abs() < 2e-4,
+                "ε = {accuracy}, clustering {clustering}: linear {l:?} vs constant {c:?}"
             );
         }
     }
