@@ -78,7 +78,7 @@ pub fn mean_offsets(poly: &crate::geometry::Polygon) -> [f32; 2] {
     let alpha = n.dot(a.cross(d));
     let beta = n.dot(d.cross(b));
     let area = j0 + 0.5 * (alpha + beta);
-    if !(area.abs() > 0.0) {
+    if area == 0.0 || !area.is_finite() {
         return [0.0; 2];
     }
     let k = 1.0 / (2.0 * SQRT3 * area);
