@@ -31,8 +31,10 @@ use crate::visibility::Visibility;
 /// First bytes of a solution file.
 pub const SOLUTION_MAGIC: [u8; 8] = *b"PROVISOL";
 
-/// Version of the solution format; bumped whenever the stored state changes shape.
-pub const SOLUTION_FORMAT_VERSION: u32 = 14;
+/// Version of the solution format; bumped whenever the stored state changes shape or
+/// meaning (15: the linear coefficients are of the mean-free basis φ̃ᵢ = φᵢ − ⟨φᵢ⟩, so an
+/// older file's would be read against other functions on tapered quads).
+pub const SOLUTION_FORMAT_VERSION: u32 = 15;
 
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
