@@ -167,6 +167,41 @@ fn a_png_from_the_scenes_viewpoint() {
     assert!(buf[mid] > 20 && buf[mid] < 250, "{}", buf[mid]);
 }
 
+/// `--false-colour MAX`: the report's ramp from 0 to MAX, a pixel's colour from its
+/// luminance (the floor's middle, under the light, against the closed form).
+#[test]
+fn false_colour_follows_the_scale() {
+    let scene = scene_file("false", FLOOR);
+    let out = common::scratch("render", "false.png");
+    render(
+        &scene,
+        &[
+            "--camera",
+            "0,3,0.001,0,0,0,10",
+            "--size",
+            "9x9",
+            "--false-colour",
+            "5",
+        ],
+        &out,
+    );
+    let decoder = png::Decoder::new(std::io::Cursor::new(std::fs::read(&out).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    // Straight under the light: L = ρ I / (π h²) = 0.5 · (1000 / 4π) / (4π).
+    let l = 0.5 * (1000.0 / (4.0 * std::f64::consts::PI)) / (4.0 * std::f64::consts::PI);
+    let want = provis::report::plot::false_colour(l / 5.0);
+    let mid = (4 * 9 + 4) * 3;
+    for c in 0..3 {
+        assert!(
+            (i32::from(buf[mid + c]) - i32::from(want[c])).abs() <= 2,
+            "{:?} vs {want:?}",
+            &buf[mid..mid + 3]
+        );
+    }
+}
+
 #[test]
 fn bad_cameras_and_pictures_are_refused() {
     let scene = scene_file("bad", FLOOR);
@@ -193,6 +228,24 @@ fn bad_cameras_and_pictures_are_refused() {
         "/tmp/x.hdr",
     ]);
     assert!(e.contains("1 to 8192"), "{e}");
+    let e = err(&[
+        "--camera",
+        "0,1,2,0,1,0",
+        "--false-colour",
+        "auto",
+        "-o",
+        "/tmp/x.hdr",
+    ]);
+    assert!(e.contains(".png"), "{e}");
+    let e = err(&[
+        "--camera",
+        "0,1,2,0,1,0",
+        "--false-colour",
+        "0",
+        "-o",
+        "/tmp/x.png",
+    ]);
+    assert!(e.contains("--false-colour"), "{e}");
     let e = err(&["--viewpoint", "Nowhere", "-o", "/tmp/x.hdr"]);
     assert!(e.contains("Nowhere"), "{e}");
 }

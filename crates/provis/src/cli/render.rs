@@ -47,6 +47,10 @@ pub struct RenderArgs {
     /// the picture's log-average luminance, as the textures.
     #[arg(long, value_name = "K")]
     pub exposure: Option<f32>,
+    /// A PNG in false colour of the luminance instead (the report's ramp, docs/report.md):
+    /// from 0 to MAX cd/m², or `auto` for a round value above the 99th percentile.
+    #[arg(long, value_name = "MAX|auto", conflicts_with = "exposure")]
+    pub false_colour: Option<String>,
     /// A solution written by `provis solve -o DIR` (DIR/solution.bin) for this scene,
     /// used instead of solving.
     #[arg(long, value_name = "FILE")]
@@ -140,6 +144,17 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
             args.out.display()
         ),
     };
+    let false_colour = match args.false_colour.as_deref() {
+        None => None,
+        Some("auto") => Some(None),
+        Some(v) => match v.parse::<f64>() {
+            Ok(m) if m.is_finite() && m > 0.0 => Some(Some(m)),
+            _ => bail!("--false-colour {v}: give the scale's top in cd/m² or auto"),
+        },
+    };
+    if false_colour.is_some() && hdr {
+        bail!("--false-colour makes a PNG: name the picture .png");
+    }
     if let Some(k) = args.exposure {
         if !(k.is_finite() && k > 0.0) {
             bail!("--exposure {k}: give a positive number");
@@ -181,6 +196,21 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
             "pixels: luminance per channel, cd/m2 (Rec. 709 weights for Y)".to_string(),
         ];
         provis::render::hdr::write(&picture.image, &comment, &mut w)?;
+    } else if let Some(top) = false_colour {
+        let lum: Vec<f64> = picture
+            .image
+            .texels
+            .iter()
+            .zip(&picture.hit)
+            .filter(|(_, &h)| h)
+            .map(|(t, _)| f64::from(provis::export::tone::luminance(*t)))
+            .collect();
+        let top = top.unwrap_or_else(|| provis::report::views::scale_of(&lum));
+        std::io::Write::write_all(
+            &mut w,
+            &provis::report::views::false_colour_png(&picture, top),
+        )?;
+        println!("false colour: 0 to {top} cd/m²");
     } else {
         // The textures' exposure applies to radiosity B = π L.
         let b = radiosity::Image {
