@@ -57,6 +57,13 @@ pub enum ClientMessage {
         /// The normal of the surface there, towards the side lit (any length but zero).
         normal: [f64; 3],
     },
+    /// What are the calculation surfaces of the project's task areas (its rules'
+    /// `[[task-area]]`s) in the live lighting: their grids, values and isolines? Answered
+    /// by `surfaces` (or `error` with this `id`). Changes nothing.
+    Surfaces {
+        /// The client's correlation number, echoed in the answer.
+        id: u64,
+    },
     /// Liveness check; answered by `pong`.
     Ping {
         /// Echoed.
@@ -138,6 +145,17 @@ pub enum ServerMessage {
         luminance: Option<f32>,
         /// The Rec. 709 luminance of that surface's reflectance ρ; `null` likewise.
         reflectance: Option<f32>,
+    },
+    /// The answer to `surfaces`: the calculation surfaces of the project's rules measured
+    /// on the lighting entity's solution of `scene_revision` ([`crate::lighting::grids`]);
+    /// empty when the rules name no task area.
+    Surfaces {
+        /// The query's correlation number.
+        id: u64,
+        /// The scene revision of the solution measured.
+        scene_revision: u64,
+        /// The surfaces, in the rules' order.
+        surfaces: Vec<crate::lighting::GridSurface>,
     },
     /// The answer to `ping`.
     Pong {

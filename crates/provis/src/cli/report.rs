@@ -44,20 +44,6 @@ pub struct ReportArgs {
     pub solve: SolveOptions,
 }
 
-/// The lighting the report measures: lux as the Rec. 709 luminance of the final gather's
-/// three channels (`Solver::illuminance_many`, DESIGN §4).
-struct Solved<'a>(&'a radiosity::Solver);
-
-impl expert::Illuminance for Solved<'_> {
-    fn lux(&self, points: &[(glam::Vec3, glam::Vec3)]) -> Vec<f64> {
-        self.0
-            .illuminance_many(points)
-            .into_iter()
-            .map(|c| f64::from(provis::export::tone::luminance(c)))
-            .collect()
-    }
-}
-
 /// Runs `report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
     let view_at = view_size(&args.view_size)?;
@@ -101,15 +87,21 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
             .into(),
     };
     let name = args.scene.display().to_string();
-    let mut report = provis::report::build(&scene, &name, &rules, &Solved(&solver), method)
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "{}: {e}",
-                args.rules
-                    .as_ref()
-                    .map_or(name.clone(), |p| p.display().to_string())
-            )
-        })?;
+    let mut report = provis::report::build(
+        &scene,
+        &name,
+        &rules,
+        &provis::report::Solved(&solver),
+        method,
+    )
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {e}",
+            args.rules
+                .as_ref()
+                .map_or(name.clone(), |p| p.display().to_string())
+        )
+    })?;
     let mut images = Vec::new();
     if let Some(size) = view_at {
         for (view, png) in provis::report::views::render_views(&scene, &solver, size) {

@@ -10,6 +10,7 @@ use radiosity::{Atlas, Camera, Image, Settings, Solver, Stop, TextureSettings, U
 use scene::Scene;
 use viper::{Activity, Entity, EntityKind, Sensors, StimulusKind};
 
+use super::grids::{self, SurfacesAnswer, SurfacesError, SurfacesQuery};
 use super::query::{self, IlluminanceAnswer, IlluminanceQuery, PointLighting};
 use super::status::{LightingState, LightingStatus};
 use super::stimulus::{BusOrder, Effector, Envelope, Payloads, Report, ShapeStimulus, Stimulus};
@@ -611,37 +612,56 @@ impl LightingEntity {
                 };
                 effector.emit(Stimulus::Report(Report::Illuminance(answer)));
             }
+            Stimulus::Order(BusOrder::Surfaces(q)) => {
+                let result = self.surfaces(q, effector);
+                let answer = SurfacesAnswer {
+                    query: q.query,
+                    result,
+                };
+                effector.emit(Stimulus::Report(Report::Surfaces(answer)));
+            }
             _ => {}
         }
     }
 
-    /// The lighting at a queried point ([`super::query`]), from the solver of the scene as
-    /// it is: a change still waiting starts its solve first (as the next idle slice would),
-    /// so the point is lit with the geometry the asker sees.
-    fn point_lighting(
-        &mut self,
-        q: &IlluminanceQuery,
-        effector: &mut Effector,
-    ) -> Result<PointLighting, String> {
+    /// The solver of the scene as it is, for a query: a change still waiting starts its
+    /// solve first (as the next idle slice would), so that the query is answered with the
+    /// geometry the asker sees. The error says why there is none.
+    fn live_solver(&mut self, effector: &mut Effector) -> Result<&Solver, String> {
         if self.dirty {
             self.start(effector);
         }
+        self.solver()
+    }
+
+    /// The solver of the scene as it is (a solve in progress or the last one), or why
+    /// there is none.
+    fn solver(&self) -> Result<&Solver, String> {
         // A scene that cannot be lit keeps no solver of its own (a previous one lit
         // another geometry).
         let failed = self.status.as_ref().filter(|s| {
             s.state == LightingState::Failed && s.scene_revision == self.scene.revision
         });
-        let solver = match (&self.job, &self.previous, failed) {
-            (Some(job), _, _) => &job.solver,
-            (None, _, Some(status)) => {
-                return Err(status
-                    .message
-                    .clone()
-                    .unwrap_or_else(|| "the scene cannot be lit".into()))
-            }
-            (None, Some(solver), None) => solver,
-            (None, None, None) => return Err("no lighting solution yet".into()),
-        };
+        match (&self.job, &self.previous, failed) {
+            (Some(job), _, _) => Ok(&job.solver),
+            (None, _, Some(status)) => Err(status
+                .message
+                .clone()
+                .unwrap_or_else(|| "the scene cannot be lit".into())),
+            (None, Some(solver), None) => Ok(solver),
+            (None, None, None) => Err("no lighting solution yet".into()),
+        }
+    }
+
+    /// The lighting at a queried point ([`super::query`]), from the solver of the scene as
+    /// it is ([`Self::live_solver`]).
+    fn point_lighting(
+        &mut self,
+        q: &IlluminanceQuery,
+        effector: &mut Effector,
+    ) -> Result<PointLighting, String> {
+        self.live_solver(effector)?;
+        let solver = self.solver()?;
         let (x, n) = (glam::Vec3::from(q.point), glam::Vec3::from(q.normal));
         let surface = query::surface_at(&self.scene, x, n);
         Ok(query::point_lighting(
@@ -651,6 +671,19 @@ impl LightingEntity {
             n,
             surface,
         ))
+    }
+
+    /// The calculation surfaces of the query's rules measured on the solver of the scene
+    /// as it is ([`super::grids`], [`Self::live_solver`]).
+    fn surfaces(
+        &mut self,
+        q: &SurfacesQuery,
+        effector: &mut Effector,
+    ) -> Result<grids::Surfaces, SurfacesError> {
+        self.live_solver(effector)
+            .map_err(SurfacesError::Unavailable)?;
+        let solver = self.solver().map_err(SurfacesError::Unavailable)?;
+        grids::measure(&self.scene, &q.rules, solver)
     }
 
     /// One slice of work: start the solve of a changed scene, or one iteration.

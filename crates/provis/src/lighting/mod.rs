@@ -28,10 +28,12 @@
 //! Rooms: [`entity`](LightingEntity) (the solves and publications), [`TextureStore`] (the
 //! pixels and the layout), [`LightingStatus`] (the report), and the
 //! stimuli of Provis's bus ([`Payloads`]), the point queries of the live solution
-//! ([`query`]: lux and cd/m² where a user clicks). Which patches the users' cameras see is the
+//! ([`query`]: lux and cd/m² where a user clicks) and its calculation grids ([`grids`]: the
+//! task areas' surfaces as `provis report` measures them). Which patches the users' cameras see is the
 //! engine's [`radiosity::view_importance`].
 
 mod entity;
+pub mod grids;
 pub mod query;
 mod status;
 mod stimulus;
@@ -41,6 +43,7 @@ mod store;
 mod tests;
 
 pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
+pub use grids::{GridSurface, Surfaces, SurfacesAnswer, SurfacesError, SurfacesQuery};
 pub use query::{IlluminanceAnswer, IlluminanceQuery, PointLighting};
 pub use status::{LightingState, LightingStatus};
 pub use stimulus::{

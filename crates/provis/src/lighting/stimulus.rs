@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use viper::Payload;
 
+use super::grids::{SurfacesAnswer, SurfacesQuery};
 use super::query::{IlluminanceAnswer, IlluminanceQuery};
 use super::status::LightingStatus;
 use crate::expert_entity::ExpertReport;
@@ -32,6 +33,8 @@ pub enum Report {
     Expert(ExpertReport),
     /// The lighting entity's answer to an [`BusOrder::Illuminance`] query.
     Illuminance(IlluminanceAnswer),
+    /// The lighting entity's answer to a [`BusOrder::Surfaces`] query.
+    Surfaces(SurfacesAnswer),
 }
 
 /// A stimulus on Provis's bus.
@@ -58,6 +61,9 @@ pub enum BusOrder {
     /// The lighting entity computes the illuminance and luminance at a point of the live
     /// solution and answers with [`Report::Illuminance`] ([`super::query`]).
     Illuminance(IlluminanceQuery),
+    /// The lighting entity measures the calculation surfaces of the rules' task areas on
+    /// the live solution and answers with [`Report::Surfaces`] ([`super::grids`]).
+    Surfaces(SurfacesQuery),
 }
 
 /// A shape stimulus (§3.1.2): the whole VRML97 tree once, then reduced modification trees.

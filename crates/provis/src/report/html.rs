@@ -188,8 +188,7 @@ fn plan(h: &mut String, k: usize, s: &SurfaceResult) {
     let screen = |(x, z): (f64, f64)| (MARGIN + (x - x0) * scale, MARGIN + (z - z0) * scale);
     let at_plane = |a: f64, b: f64| screen(world(a, b));
 
-    let top = plot::nice_step(s.emax_lux.max(1e-9), 5);
-    let hi = (s.emax_lux / top).ceil().max(1.0) * top;
+    let hi = plot::scale_max(s.emax_lux);
     let _ = write!(
         h,
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.0}\" height=\"{:.0}\" \
@@ -237,7 +236,7 @@ fn plan(h: &mut String, k: usize, s: &SurfaceResult) {
     }
     // The isolines, through the cell centres.
     let values: HashMap<(u32, u32), f64> = s.points.iter().map(|p| ((p.i, p.j), p.lux)).collect();
-    let levels = plot::levels(s.emin_lux, s.emax_lux, 4);
+    let levels = plot::levels(s.emin_lux, s.emax_lux, plot::ISOLINE_LEVELS);
     for &level in &levels {
         let segs = plot::isoline(
             g.counts[0],

@@ -197,25 +197,44 @@ impl Illuminance for Remembered<'_> {
     }
 }
 
-/// Measures the calculation surfaces of `rules`' task areas in `light` and checks the
-/// scene with the Expert. `scene_name` and `method` are reported as given. An error
-/// names a task area whose grid cannot be laid.
-pub fn build(
+/// The calculation surfaces of a scene's task areas, measured ([`measure`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Measured {
+    /// The maintenance factor applied to the computed illuminance.
+    pub maintenance_factor: f64,
+    /// Where it comes from, in words.
+    pub maintenance: String,
+    /// The surfaces, in the rules' order.
+    pub surfaces: Vec<SurfaceResult>,
+}
+
+/// The lighting of a solver as the report measures it: lux as the Rec. 709 luminance of
+/// the final gather's three channels ([`radiosity::Solver::illuminance_many`], DESIGN §4).
+pub struct Solved<'a>(pub &'a radiosity::Solver);
+
+impl Illuminance for Solved<'_> {
+    fn lux(&self, points: &[(Vec3, Vec3)]) -> Vec<f64> {
+        self.0
+            .illuminance_many(points)
+            .into_iter()
+            .map(|c| f64::from(crate::export::tone::luminance(c)))
+            .collect()
+    }
+}
+
+/// Measures the calculation surfaces of `rules`' task areas in `light`: each point's
+/// maintained illuminance (the rules' maintenance factor applied), Ē_m, E_min, E_max and
+/// U₀ against the requirement. An error names a task area whose grid cannot be laid.
+pub fn measure(
     scene: &Scene,
-    scene_name: &str,
     rules: &expert::Rules,
     light: &dyn Illuminance,
-    method: Method,
-) -> Result<Report, String> {
-    let light = Remembered {
-        light,
-        seen: RefCell::new(HashMap::new()),
-    };
+) -> Result<Measured, String> {
     let (mf, maintenance) = expert::task_area::maintenance_factor(scene, &rules.lighting);
     let mut out = Vec::new();
     for area in &rules.task_area {
         for s in surfaces::of_area(scene, area)? {
-            let values: Vec<f64> = surfaces::measure(&s, &light);
+            let values: Vec<f64> = surfaces::measure(&s, light);
             let new = Summary::of(&values);
             let kept = Summary::of(&values.iter().map(|v| mf * v).collect::<Vec<_>>());
             let g = &s.grid;
@@ -276,7 +295,30 @@ pub fn build(
             });
         }
     }
-    let planes: Vec<(f64, f64)> = out
+    Ok(Measured {
+        maintenance_factor: mf,
+        maintenance,
+        surfaces: out,
+    })
+}
+
+/// Measures the calculation surfaces of `rules`' task areas in `light` ([`measure`]) and
+/// checks the scene with the Expert. `scene_name` and `method` are reported as given. An
+/// error names a task area whose grid cannot be laid.
+pub fn build(
+    scene: &Scene,
+    scene_name: &str,
+    rules: &expert::Rules,
+    light: &dyn Illuminance,
+    method: Method,
+) -> Result<Report, String> {
+    let light = Remembered {
+        light,
+        seen: RefCell::new(HashMap::new()),
+    };
+    let measured = measure(scene, rules, &light)?;
+    let planes: Vec<(f64, f64)> = measured
+        .surfaces
         .iter()
         .filter(|s| s.working_plane)
         .map(|s| (s.area_m2, s.em_lux))
@@ -287,9 +329,9 @@ pub fn build(
         scene: scene_name.to_string(),
         date: utc_now(),
         program: format!("Provis {}", env!("CARGO_PKG_VERSION")),
-        maintenance_factor: mf,
-        maintenance,
-        surfaces: out,
+        maintenance_factor: measured.maintenance_factor,
+        maintenance: measured.maintenance,
+        surfaces: measured.surfaces,
         views: Vec::new(),
         luminaires,
         method,

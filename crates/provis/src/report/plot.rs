@@ -7,6 +7,15 @@
 //! interpolation `t = (level − v₀) / (v₁ − v₀)`. The two saddle cases (opposite corners
 //! above) are resolved by the square's mean, as the asymptotic decider's simplest form.
 
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::SurfaceResult;
+
+/// About how many isolines a surface's plan draws ([`levels`]).
+pub const ISOLINE_LEVELS: usize = 4;
+
 /// A colour, 8-bit sRGB.
 pub type Rgb8 = [u8; 3];
 
@@ -140,6 +149,58 @@ pub fn isoline(
     out
 }
 
+/// The top of a surface's false-colour scale for values up to `max`: the next multiple of
+/// a round step ([`nice_step`] for 5 intervals) at or above it, at least one step (the
+/// scale runs from 0).
+pub fn scale_max(max: f64) -> f64 {
+    let top = nice_step(max.max(1e-9), 5);
+    (max / top).ceil().max(1.0) * top
+}
+
+/// An isoline of a surface in the world: its level and its segments.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Isoline {
+    /// The level, lx.
+    pub lux: f64,
+    /// The segments, each `[x0, y0, z0, x1, y1, z1]` in world metres at the points' height.
+    pub segments: Vec<[f32; 6]>,
+}
+
+/// The isolines of a measured surface at its round [`levels`] between E_min and E_max,
+/// through the cells' centres (where its points are), in world coordinates.
+pub fn surface_isolines(s: &SurfaceResult) -> Vec<Isoline> {
+    let g = &s.grid;
+    let values: HashMap<(u32, u32), f64> = s.points.iter().map(|p| ((p.i, p.j), p.lux)).collect();
+    let [o, u, v] = [g.origin, g.u, g.v];
+    let [sa, sb] = g.spacing_m;
+    // Grid coordinates (column, row; a cell's centre at its indices) → world.
+    let world = |(i, j): (f64, f64)| {
+        let (a, b) = ((i + 0.5) * sa, (j + 0.5) * sb);
+        [0, 1, 2].map(|c| (f64::from(o[c]) + f64::from(u[c]) * a + f64::from(v[c]) * b) as f32)
+    };
+    levels(s.emin_lux, s.emax_lux, ISOLINE_LEVELS)
+        .into_iter()
+        .filter_map(|level| {
+            let segments: Vec<[f32; 6]> = isoline(
+                g.counts[0],
+                g.counts[1],
+                |i, j| values.get(&(i as u32, j as u32)).copied(),
+                level,
+            )
+            .into_iter()
+            .map(|[p, q]| {
+                let (p, q) = (world(p), world(q));
+                [p[0], p[1], p[2], q[0], q[1], q[2]]
+            })
+            .collect();
+            (!segments.is_empty()).then_some(Isoline {
+                lux: level,
+                segments,
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,6 +275,84 @@ mod tests {
             .collect();
         for e in &ends {
             assert_eq!(ends.iter().filter(|f| *f == e).count(), 2, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn the_scale_tops_at_a_round_value_above_the_maximum() {
+        assert_eq!(scale_max(430.0), 500.0);
+        assert_eq!(scale_max(500.0), 500.0);
+        assert_eq!(scale_max(612.0), 700.0);
+        assert_eq!(scale_max(0.0), scale_max(1e-9));
+        assert!(scale_max(0.0) > 0.0);
+    }
+
+    #[test]
+    fn a_surface_s_isolines_are_in_the_world_through_its_cell_centres() {
+        use crate::report::{GridInfo, Point, Required, SurfaceResult};
+        use expert::surfaces::Kind;
+        // A 4 × 2 grid of 0.5 m cells from (1, 0.8, 2) along +x then +z, lux = 100 i.
+        let points: Vec<Point> = (0..2u32)
+            .flat_map(|j| {
+                (0..4u32).map(move |i| Point {
+                    x: 1.25 + 0.5 * i as f32,
+                    y: 0.8,
+                    z: 2.25 + 0.5 * j as f32,
+                    i,
+                    j,
+                    lux: 100.0 * f64::from(i),
+                })
+            })
+            .collect();
+        let s = SurfaceResult {
+            name: "Desk".into(),
+            object: "Desk".into(),
+            kind: Kind::Task,
+            quantity: String::new(),
+            em_lux: 150.0,
+            emin_lux: 0.0,
+            emax_lux: 300.0,
+            u0: 0.0,
+            mean_new_lux: 150.0,
+            required: Required {
+                em_lux: 500.0,
+                u0: 0.6,
+            },
+            em_pass: false,
+            u0_pass: false,
+            grid: GridInfo {
+                counts: [4, 2],
+                origin: [1.0, 0.8, 2.0],
+                u: [1.0, 0.0, 0.0],
+                v: [0.0, 0.0, 1.0],
+                size_m: [2.0, 1.0],
+                spacing_m: [0.5, 0.5],
+                height_m: 0.8,
+                hole: None,
+            },
+            points,
+            working_plane: true,
+            area_m2: 2.0,
+        };
+        let lines = surface_isolines(&s);
+        assert_eq!(
+            lines.iter().map(|l| l.lux).collect::<Vec<_>>(),
+            levels(0.0, 300.0, ISOLINE_LEVELS)
+        );
+        for l in &lines {
+            assert_eq!(l.segments.len(), 1, "one square row");
+            let seg = l.segments[0];
+            // Level L crosses at column L / 100, so x = 1.25 + 0.5 L / 100; from row 0's
+            // centre to row 1's.
+            let x = 1.25 + 0.5 * l.lux as f32 / 100.0;
+            assert!(
+                (seg[0] - x).abs() < 1e-5 && (seg[3] - x).abs() < 1e-5,
+                "{seg:?}"
+            );
+            assert_eq!((seg[1], seg[4]), (0.8, 0.8));
+            let mut z = [seg[2], seg[5]];
+            z.sort_by(f32::total_cmp);
+            assert_eq!(z, [2.25, 2.75]);
         }
     }
 

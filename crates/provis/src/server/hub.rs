@@ -10,6 +10,7 @@ use super::rules::RulesInForce;
 use crate::expert_entity::{for_viewer, ExpertReport};
 use crate::lighting::{
     BusOrder, IlluminanceAnswer, IlluminanceQuery, LightingStatus, Port, Report, Stimulus,
+    SurfacesAnswer, SurfacesError, SurfacesQuery,
 };
 use crate::protocol::{encode_server, ServerMessage};
 use crate::session::{
@@ -595,22 +596,7 @@ impl Hub {
         point: [f64; 3],
         normal: [f64; 3],
     ) -> Result<(), Reject> {
-        if !self.clients.contains_key(&connection) {
-            return Err(Reject::new(ErrorCode::NotJoined, "send hello first"));
-        }
-        let waiting = self
-            .queries
-            .values()
-            .filter(|q| q.connection == connection)
-            .count();
-        if waiting >= QUERIES_WAITING {
-            return Err(Reject::new(
-                ErrorCode::RateLimited,
-                format!(
-                    "{QUERIES_WAITING} illuminance queries are waiting for their answers: ask again once one came"
-                ),
-            ));
-        }
+        self.may_ask(connection)?;
         let query = IlluminanceQuery::checked(self.next_query, point, normal)
             .map_err(|reason| Reject::new(ErrorCode::Invalid, reason))?;
         self.shapes
@@ -631,6 +617,105 @@ impl Hub {
             },
         );
         Ok(())
+    }
+
+    /// Whether the joined `connection` may ask the lighting one more query (illuminance or
+    /// surfaces): fewer than [`QUERIES_WAITING`] of its queries wait for their answers.
+    fn may_ask(&self, connection: u64) -> Result<(), Reject> {
+        if !self.clients.contains_key(&connection) {
+            return Err(Reject::new(ErrorCode::NotJoined, "send hello first"));
+        }
+        let waiting = self
+            .queries
+            .values()
+            .filter(|q| q.connection == connection)
+            .count();
+        if waiting >= QUERIES_WAITING {
+            return Err(Reject::new(
+                ErrorCode::RateLimited,
+                format!(
+                    "{QUERIES_WAITING} queries of the lighting are waiting for their answers: ask again once one came"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Asks the lighting entity for the calculation surfaces of the project's rules in
+    /// force for the joined `connection`'s query `id` (any role: it changes nothing). The
+    /// answer goes to that connection only ([`Hub::surfaces_answered`]); rules that name no
+    /// task area are answered at once with no surface. Refused: too many waiting
+    /// (`rate-limited`), no lighting (`unavailable`).
+    pub fn ask_surfaces(&mut self, connection: u64, id: u64) -> Result<(), Reject> {
+        self.may_ask(connection)?;
+        if self.rules.rules.task_area.is_empty() {
+            let message = ServerMessage::Surfaces {
+                id,
+                scene_revision: self.session.revision(),
+                surfaces: Vec::new(),
+            };
+            self.send_to(connection, &message);
+            return Ok(());
+        }
+        let query = SurfacesQuery {
+            query: self.next_query,
+            rules: Box::new(self.rules.rules.clone()),
+        };
+        self.shapes
+            .emit(Stimulus::Order(BusOrder::Surfaces(query)))
+            .map_err(|e| {
+                Reject::new(
+                    ErrorCode::Unavailable,
+                    format!("the lighting is not running: {e}"),
+                )
+            })?;
+        self.queries.insert(
+            self.next_query,
+            Query {
+                connection,
+                id,
+                asked: Instant::now(),
+            },
+        );
+        self.next_query += 1;
+        Ok(())
+    }
+
+    /// The lighting entity answered a surfaces query: the answer goes to its asker only,
+    /// still connected, without the surfaces of task areas a `see` rule hides from it; no
+    /// lighting becomes an `unavailable` error, a task area whose grid cannot be laid an
+    /// `invalid` one, naming the query. An answer nobody waits for is dropped.
+    fn surfaces_answered(&mut self, answer: SurfacesAnswer) {
+        let Some(query) = self.queries.remove(&answer.query) else {
+            return;
+        };
+        let message = match answer.result {
+            Ok(mut measured) => {
+                if let (true, Some(client)) = (
+                    self.session.has_see_rules(),
+                    self.clients.get(&query.connection),
+                ) {
+                    let hidden = self.session.hidden(&client.viewer);
+                    measured.surfaces.retain(|s| !hidden.contains(&s.object));
+                }
+                ServerMessage::Surfaces {
+                    id: query.id,
+                    scene_revision: measured.scene_revision,
+                    surfaces: measured.surfaces,
+                }
+            }
+            Err(SurfacesError::Unavailable(reason)) => ServerMessage::Error {
+                id: Some(query.id),
+                code: ErrorCode::Unavailable,
+                reason: format!("no calculation surfaces: {reason}"),
+            },
+            Err(SurfacesError::Invalid(reason)) => ServerMessage::Error {
+                id: Some(query.id),
+                code: ErrorCode::Invalid,
+                reason: format!("no calculation surfaces: {reason}"),
+            },
+        };
+        self.send_to(query.connection, &message);
     }
 
     /// The lighting entity answered an illuminance query: the answer goes to its asker
@@ -795,6 +880,9 @@ pub(crate) fn spawn_sensor(hub: Arc<Mutex<Hub>>, port: Port, mut shelf: Option<R
                                 lock(&hub).checked(report.clone())
                             }
                             Report::Illuminance(answer) => lock(&hub).answered(answer.clone()),
+                            Report::Surfaces(answer) => {
+                                lock(&hub).surfaces_answered(answer.clone())
+                            }
                         }
                     }
                     _ => {}

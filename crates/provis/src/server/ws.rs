@@ -282,6 +282,7 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
     let id = match &message {
         ClientMessage::Order { id, .. }
         | ClientMessage::Illuminance { id, .. }
+        | ClientMessage::Surfaces { id }
         | ClientMessage::Ping { id } => Some(*id),
         _ => None,
     };
@@ -377,6 +378,18 @@ fn on_text(app: &AppState, conn: &mut Connection, text: &str) -> Flow {
                 return Flow::Continue;
             };
             let asked = lock(&live.hub).ask_illuminance(conn.id, id, point, normal);
+            if let Err(reject) = asked {
+                conn.error(Some(id), reject.code, reject.reason);
+            }
+            Flow::Continue
+        }
+        ClientMessage::Surfaces { id } => {
+            // Every role may read the lighting, as for illuminance queries.
+            let Some(live) = conn.live.as_ref().filter(|_| conn.user.is_some()) else {
+                conn.error(Some(id), ErrorCode::NotJoined, "send hello first");
+                return Flow::Continue;
+            };
+            let asked = lock(&live.hub).ask_surfaces(conn.id, id);
             if let Err(reject) = asked {
                 conn.error(Some(id), reject.code, reject.reason);
             }
