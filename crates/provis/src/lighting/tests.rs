@@ -1,5 +1,5 @@
 //! The lighting entity on a stepped bus: solves, moves, removals and additions, coarse to
-//! fine, change detection, view importance, point queries.
+//! fine, change detection, view importance, point and surfaces queries.
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -507,4 +507,95 @@ fn point_queries_are_answered_from_the_live_solution() {
     let answer = ask(&mut bus, &port, 3, floor);
     let reason = answer.result.expect_err("no lighting");
     assert!(reason.contains("fault injected"), "{reason}");
+}
+
+/// The answer to a surfaces query `n` with `rules`, stepping the bus until it comes.
+fn ask_surfaces(bus: &mut Bus, port: &Port, n: u64, rules: &expert::Rules) -> SurfacesAnswer {
+    let q = SurfacesQuery {
+        query: n,
+        rules: Box::new(rules.clone()),
+    };
+    port.emit(Stimulus::Order(BusOrder::Surfaces(q))).unwrap();
+    for _ in 0..10_000 {
+        bus.step();
+        while let Some(e) = port.try_recv() {
+            if let Stimulus::Report(Report::Surfaces(a)) = &e.stimulus {
+                if a.query == n {
+                    return a.clone();
+                }
+            }
+        }
+    }
+    panic!("no answer to query {n}");
+}
+
+/// Surfaces queries on the bus: measured on the live solution as the report measures them
+/// on a fresh solve of the same scene; a task area whose object is gone is invalid, a
+/// scene whose lighting failed unavailable, with the reason.
+#[test]
+fn surfaces_queries_are_measured_on_the_live_solution() {
+    let scene = office();
+    let store = Arc::new(TextureStore::new());
+    let (mut bus, port) = probed_bus();
+    let rules = expert::Rules::from_toml(
+        "[lighting]\nmaintenance_factor = 0.8\n\
+         [[task-area]]\nobject = \"Desk2\"\nem_lux = 500\nu0 = 0.6\ncylindrical_m = 1.2\n",
+    )
+    .expect("rules");
+    let mut entity = LightingEntity::new(scene.clone(), coarse(), store);
+    entity.panic_on_revision = Some(1);
+    bus.add(entity).unwrap();
+    run(&mut bus, &port, 0);
+
+    let answer = ask_surfaces(&mut bus, &port, 1, &rules);
+    let measured = answer.result.expect("the office is lit");
+    assert_eq!(measured.scene_revision, 0);
+    let names: Vec<&str> = measured.surfaces.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["Desk2", "Desk2 cylindrical"]);
+    let mut fresh = radiosity::Solver::new(&radiosity::from_scene(&scene), coarse().settings)
+        .expect("a solver");
+    fresh.run(&radiosity::Until::converged(), |_, _| {
+        std::ops::ControlFlow::Continue(())
+    });
+    let expected =
+        crate::report::measure(&scene, &rules, &crate::report::Solved(&fresh)).expect("measured");
+    for (s, r) in measured.surfaces.iter().zip(&expected.surfaces) {
+        assert_eq!(s.points.len(), r.points.len());
+        assert_eq!(s.grid.counts, r.grid.counts);
+        for (p, q) in s.points.iter().zip(&r.points) {
+            assert_eq!((p.i, p.j), (q.i, q.j));
+            assert!(
+                (p.lux - q.lux).abs() <= 0.01 * q.lux.max(10.0),
+                "{}: {p:?} against {q:?}",
+                s.name
+            );
+        }
+        assert!((s.em_lux - r.em_lux).abs() <= 0.01 * r.em_lux, "{}", s.name);
+        for line in &s.isolines {
+            assert!(line.lux > s.emin_lux && line.lux < s.emax_lux, "{line:?}");
+            assert!(!line.segments.is_empty());
+        }
+    }
+    assert!(!measured.surfaces[0].isolines.is_empty());
+
+    // The scene changes (Desk2 removed) and its lighting fails: unavailable, with why.
+    let batch = vec![scene::Modification::Remove {
+        object: "Desk2".into(),
+    }];
+    let mut next = scene.clone();
+    next.apply(&batch).unwrap();
+    port.emit(Stimulus::Shape(ShapeStimulus::Modifications {
+        revision: next.revision,
+        batch,
+    }))
+    .unwrap();
+    let failing = next.revision;
+    run(&mut bus, &port, failing);
+    let answer = ask_surfaces(&mut bus, &port, 2, &rules);
+    match answer.result {
+        Err(SurfacesError::Unavailable(reason)) => {
+            assert!(reason.contains("fault injected"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
 }

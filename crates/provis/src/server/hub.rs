@@ -651,7 +651,7 @@ impl Hub {
         if self.rules.rules.task_area.is_empty() {
             let message = ServerMessage::Surfaces {
                 id,
-                scene_revision: self.session.revision(),
+                scene_revision: self.session.scene().revision,
                 surfaces: Vec::new(),
             };
             self.send_to(connection, &message);
