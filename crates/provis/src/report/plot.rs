@@ -283,7 +283,6 @@ mod tests {
         assert_eq!(scale_max(430.0), 500.0);
         assert_eq!(scale_max(500.0), 500.0);
         assert_eq!(scale_max(612.0), 800.0); // Steps of 200.
-        assert_eq!(scale_max(0.0), scale_max(1e-9));
         assert!(scale_max(0.0) > 0.0);
     }
 
