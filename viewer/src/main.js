@@ -10,7 +10,8 @@
 // (thumbnails.js) and drag-and-drop (dragdrop.js, models.js), the placements and moves
 // (constructeur.js), the mechanisms driven by dragging (mechanism.js), anchor snapping
 // (anchors.js), what this view hides and locks (viewstate.js), the command line
-// (commandline.js), the Expert's report (expert.js) and the Lux tool's readouts (lux.js).
+// (commandline.js), the Expert's report (expert.js), the Lux tool's readouts (lux.js) and the
+// calculation grids (grids.js).
 import * as THREE from 'three';
 import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
@@ -39,6 +40,8 @@ import { Thumbnails } from './thumbnails.js';
 import { ViewState, viewStateKey } from './viewstate.js';
 import { AnchorSnapper } from './anchors.js';
 import { LuxTool } from './lux.js';
+import { GridsView, luminanceScaleMax } from './grids.js';
+import { MODE_FALSE_COLOUR_LUMINANCE, sharedUniforms } from './radiosity_material.js';
 
 const POSE_INTERVAL_MS = 100; // camera poses at most 10 Hz
 
@@ -265,6 +268,52 @@ const luxTool = new LuxTool({
 });
 document.getElementById('lux-toggle').addEventListener('click', () => luxTool.toggle());
 session.on('lighting', (msg) => luxTool.relight(msg.status));
+// The calculation grids (grids.js): the task areas' grids drawn in the scene, the panel.
+const gridsView = new GridsView({
+  camera,
+  parent: scene,
+  session,
+  layer: document.getElementById('grid-labels'),
+  panel: document.getElementById('grids-panel'),
+  toast,
+  onToggle: (on) => document.getElementById('grids-toggle').setAttribute('aria-pressed', String(on)),
+});
+document.getElementById('grids-toggle').addEventListener('click', () => gridsView.toggle());
+document.querySelector('#grids-panel .close').addEventListener('click', () => gridsView.toggle(false));
+session.on('lighting', (msg) => gridsView.relight(msg.status));
+renderer.domElement.addEventListener('pointermove', (e) => {
+  if (!gridsView.active) return;
+  const r = renderer.domElement.getBoundingClientRect();
+  gridsView.pointer([((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1]);
+});
+renderer.domElement.addEventListener('pointerleave', () => gridsView.pointer(null));
+// The "False colour" display (key F): the luminance in cd/m² on the report's ramp, its scale
+// topped at a round value above the textures' 99th percentile (grids.js), and back.
+let displayBeforeFalseColour = 0;
+function rescaleLuminance() {
+  panels.setLuminanceScale(luminanceScaleMax(textures.luminances()));
+}
+function toggleFalseColour(on = sharedUniforms.mode.value !== MODE_FALSE_COLOUR_LUMINANCE) {
+  const now = sharedUniforms.mode.value === MODE_FALSE_COLOUR_LUMINANCE;
+  if (on && !now) {
+    displayBeforeFalseColour = sharedUniforms.mode.value;
+    rescaleLuminance();
+    panels.setDisplayMode(MODE_FALSE_COLOUR_LUMINANCE);
+  } else if (!on && now) {
+    panels.setDisplayMode(displayBeforeFalseColour === MODE_FALSE_COLOUR_LUMINANCE ? 0 : displayBeforeFalseColour);
+  }
+  showFalseColour();
+  return on;
+}
+function showFalseColour() {
+  document.getElementById('false-colour-toggle').setAttribute('aria-pressed', String(sharedUniforms.mode.value === MODE_FALSE_COLOUR_LUMINANCE));
+}
+document.getElementById('false-colour-toggle').addEventListener('click', () => toggleFalseColour());
+document.getElementById('display-mode').addEventListener('change', () => {
+  if (sharedUniforms.mode.value === MODE_FALSE_COLOUR_LUMINANCE) rescaleLuminance();
+  showFalseColour();
+});
+let rescaleTimer = null;
 // A library row dragged into the view, with its ghost (dragdrop.js).
 const libraryDrop = new LibraryDrop({ camera, dom: renderer.domElement, scene, world, constructeur, models, hint: (text) => statusHint(text) });
 // Esc ends the drag before anything else takes the key (the search box may have the focus).
@@ -617,6 +666,23 @@ const provis = {
   get lux() {
     return luxTool.state;
   },
+  /** Turns the calculation grids on (true), off (false) or over; resolves with whether they are on, once their answer is drawn. */
+  toggleGrids: async (on) => {
+    const active = gridsView.toggle(on);
+    if (gridsView.pending) await gridsView.pending;
+    return active;
+  },
+  /** The calculation grids: whether on, the answer's scene revision, per surface its cells, triangles, isoline segments, scale and panel rows. */
+  get grids() {
+    return gridsView.state;
+  },
+  /** Turns the luminance false colour (cd/m²) on (true), off (false) or over; returns whether it is on. */
+  toggleFalseColour: (on) => toggleFalseColour(on),
+  /** The display: its mode (0 luminance, 1 lux in false colour, 2 cd/m² in false colour) and the luminance scale's top. */
+  get display() {
+    const legend = document.getElementById('legend');
+    return { mode: sharedUniforms.mode.value, lumMax: sharedUniforms.lumMax.value, legend: legend.hidden ? null : legend.textContent };
+  },
   /** Asks the server for the lighting at a point facing a normal (the tool's path without a label): the `illuminance` answer. */
   illuminance: (point, normal) => session.illuminance(point, normal),
   /** The gizmo drag's anchor snap in force ({anchor, object, to, kind, distance, offset}) or null, and the attach offered after the release (its order) or null. */
@@ -807,6 +873,13 @@ session.on('texture', (b) => textures.announce(b.name, b.version));
 textures.onChange = () => {
   provis.textureVersions = textures.versions();
   panels.showStatus();
+  // New lighting: the luminance scale follows (at most twice a second).
+  if (sharedUniforms.mode.value === MODE_FALSE_COLOUR_LUMINANCE && !rescaleTimer) {
+    rescaleTimer = setTimeout(() => {
+      rescaleTimer = null;
+      rescaleLuminance();
+    }, 500);
+  }
 };
 
 session.on('joined', (b, event) => {
@@ -928,6 +1001,10 @@ window.addEventListener('keydown', (e) => {
     commandLine.show();
   } else if (e.code === 'KeyL') {
     luxTool.toggle();
+  } else if (e.code === 'KeyG') {
+    gridsView.toggle();
+  } else if (e.code === 'KeyF') {
+    toggleFalseColour();
   } else if (e.code === 'Escape') {
     if (constructeur.armed) constructeur.cancel();
     else if (luxTool.active || luxTool.markers.length) luxTool.toggle(false);
@@ -986,6 +1063,7 @@ function animate(now) {
   sendPose(now);
   drag.fitGizmo(window.innerWidth, window.innerHeight);
   luxTool.update(window.innerWidth, window.innerHeight);
+  gridsView.update(window.innerWidth, window.innerHeight);
   if (expertPanel.hasFindings()) expertPanel.refreshOutlines(); // objects move, meshes load
   renderer.render(scene, camera);
   provis.frames++;

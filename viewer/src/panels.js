@@ -2,7 +2,8 @@
 // mode, exposure, undo, redo, history, sign out) with the false-colour legend, users and
 // chat, the selected object, the status bar with the connection and the lighting status,
 // toasts, and the notice that says why the viewer cannot join. Text from users always goes through textContent.
-import { sharedUniforms, LUX_MIN, LUX_MAX } from './radiosity_material.js';
+import { sharedUniforms, LUX_MIN, LUX_MAX, MODE_FALSE_COLOUR_LUMINANCE } from './radiosity_material.js';
+import { legendElement } from './grids.js';
 import { pageTitle, showSwitcher } from './project.js';
 
 const REFERENCE_LUMINANCE = 250; // cd/m² that maps to 1 before tone mapping at 0 EV
@@ -147,16 +148,29 @@ function renderStatus({ session, connection, lighting, geometryRevision, texture
   light.className = line.className;
 }
 
-/** Whether the false-colour legend shows in display mode `mode` (0 luminance, 1 lux): in the lux mode only. */
+/**
+ * Whether the false-colour legend shows in display mode `mode` (0 luminance, 1 lux in false
+ * colour, 2 luminance in false colour): in the false-colour modes only.
+ */
 export function legendShown(mode) {
-  return Number(mode) === 1;
+  return Number(mode) === 1 || Number(mode) === 2;
 }
 
-/** The false-colour legend (log scale of lux), shown in the lux mode only. */
-function renderLegend(show, luxMin, luxMax) {
+/**
+ * The false-colour legend: of lux on a log scale (mode 1), or of cd/m² from 0 to `lumMax` on
+ * the report's ramp (mode 2); hidden otherwise.
+ */
+function renderLegend(mode, luxMin, luxMax, lumMax) {
   const box = byId('legend');
-  box.hidden = !show;
-  if (!show || box.childElementCount) return;
+  box.hidden = !legendShown(mode);
+  const key = mode === MODE_FALSE_COLOUR_LUMINANCE ? `cd:${lumMax}` : 'lux';
+  if (box.hidden || box.dataset.key === key) return;
+  box.textContent = '';
+  box.dataset.key = key;
+  if (mode === MODE_FALSE_COLOUR_LUMINANCE) {
+    box.appendChild(legendElement(lumMax, 'cd/m²'));
+    return;
+  }
   const wrap = el('div');
   const bar = el('div', 'bar');
   bar.style.background = 'linear-gradient(to right, #2020a0, #00c0ff, #00e060, #ffe000, #ff2000)';
@@ -314,12 +328,23 @@ export class Panels {
     byId('exposure-value').textContent = exposureLabel(v);
   }
 
-  /** Shows luminance (0) or illuminance in false colour with its legend (1). */
+  /**
+   * Shows luminance (0), illuminance in false colour (1) or luminance in false colour (2),
+   * the last two with their legend. Returns the mode shown.
+   */
   setDisplayMode(m) {
-    const mode = Number(m) === 1 ? 1 : 0;
+    const mode = [0, 1, 2].includes(Number(m)) ? Number(m) : 0;
     sharedUniforms.mode.value = mode;
     byId('display-mode').value = String(mode);
-    renderLegend(legendShown(mode), LUX_MIN, LUX_MAX);
+    renderLegend(mode, LUX_MIN, LUX_MAX, sharedUniforms.lumMax.value);
+    return mode;
+  }
+
+  /** The top of the luminance false colour's scale, cd/m² (its legend follows). */
+  setLuminanceScale(max) {
+    if (!(Number.isFinite(max) && max > 0)) return;
+    sharedUniforms.lumMax.value = max;
+    renderLegend(sharedUniforms.mode.value, LUX_MIN, LUX_MAX, max);
   }
 
   /** Shows the gizmo mode chosen with a key. */

@@ -1,11 +1,16 @@
 // Display of radiosity textures: a three.js ShaderMaterial that reads the linear HDR atlas
 // (radiosity B in lm/m² per channel), and shows either the luminance the eye would see,
-// tone-mapped with an exposure, or the illuminance in lux in false colour.
+// tone-mapped with an exposure, the illuminance in lux in false colour (log scale), or the
+// luminance in cd/m² in false colour (the "False colour" display, key F): the texel's linear
+// radiosity B over π, its Rec. 709 luminance on the report's ramp (grids.js `RAMP`, from
+// crates/provis/src/report/plot.rs) from 0 to `lumMax`.
 import * as THREE from 'three';
+import { RAMP } from './grids.js';
 
 /** Display modes. */
 export const MODE_TONE_MAPPED = 0;
 export const MODE_FALSE_COLOUR_LUX = 1;
+export const MODE_FALSE_COLOUR_LUMINANCE = 2;
 
 /** The false-colour scale: log10 of lux from `LUX_MIN` to `LUX_MAX`. */
 export const LUX_MIN = 10;
@@ -18,7 +23,22 @@ export const sharedUniforms = {
   mode: { value: MODE_TONE_MAPPED },
   luxMin: { value: Math.log10(LUX_MIN) },
   luxMax: { value: Math.log10(LUX_MAX) },
+  // The top of the luminance scale, cd/m² (grids.js `luminanceScaleMax` of the textures).
+  lumMax: { value: 100 },
 };
+
+/** The ramp's stops as GLSL: `const vec3 RAMP[7] = vec3[7](…)` in [0, 1] sRGB. */
+const rampGlsl = `const int RAMP_N = ${RAMP.length};
+vec3 rampStop(int i) {
+${RAMP.map((c, i) => `  if (i == ${i}) return vec3(${c.map((v) => (v / 255).toFixed(6)).join(', ')});`).join('\n')}
+  return vec3(0.0);
+}
+// The report's false colour of t in [0, 1] (clamped), sRGB, linear between the stops.
+vec3 rampColour(float t) {
+  float x = clamp(t, 0.0, 1.0) * float(RAMP_N - 1);
+  int i = int(min(floor(x), float(RAMP_N - 2)));
+  return mix(rampStop(i), rampStop(i + 1), x - float(i));
+}`;
 
 const vertexShader = /* glsl */ `
 attribute vec3 reflectance;
@@ -47,6 +67,7 @@ uniform float exposure;
 uniform int mode;
 uniform float luxMin;
 uniform float luxMax;
+uniform float lumMax;
 uniform vec3 highlight;
 varying vec2 vUv;
 varying vec3 vReflectance;
@@ -71,6 +92,7 @@ vec3 falseColour(float t) {
     1.0 - smoothstep(0.25, 0.5, t));
   return c * (0.35 + 0.65 * smoothstep(0.0, 0.08, t)) ;
 }
+${rampGlsl}
 void main() {
   vec3 B;
   if (hasMap) {
@@ -90,6 +112,9 @@ void main() {
       float t = (log(E) / log(10.0) - luxMin) / (luxMax - luxMin);
       colour = srgb(falseColour(t));
     }
+  } else if (mode == 2) {
+    // Luminance L = B / π of the Lambertian surface (cd/m²), on the report's ramp.
+    colour = hasMap ? rampColour(dot(max(B, vec3(0.0)), REC709) / PI / lumMax) : vec3(0.25);
   } else {
     colour = srgb(aces(B / PI * exposure));
   }
@@ -109,6 +134,7 @@ export function createRadiosityMaterial() {
       mode: sharedUniforms.mode,
       luxMin: sharedUniforms.luxMin,
       luxMax: sharedUniforms.luxMax,
+      lumMax: sharedUniforms.lumMax,
     },
     vertexShader,
     fragmentShader,

@@ -238,14 +238,15 @@ export class Session {
         this.emit('error', msg);
         break;
       }
-      case 'illuminance': {
-        // The answer to `illuminance` (docs/protocol.md): settles the query's promise.
+      case 'illuminance':
+      case 'surfaces': {
+        // The answer to `illuminance` or `surfaces` (docs/protocol.md): settles its promise.
         const p = this.pending.get(msg.id);
         if (p) {
           this.pending.delete(msg.id);
           p.resolve(msg);
         }
-        this.emit('illuminance', msg);
+        this.emit(msg.type, msg);
         break;
       }
       case 'pong':
@@ -386,6 +387,25 @@ export class Session {
    * message answers `malformed` without an id: the first such error while it waits rejects it.
    */
   illuminance(point, normal) {
+    return this.query({ type: 'illuminance', point: point.slice(0, 3), normal: normal.slice(0, 3) });
+  }
+
+  /**
+   * Asks for the calculation surfaces of the project's rules in the live lighting: resolves
+   * with the `surfaces` answer ({id, scene_revision, surfaces: [{name, kind, em_lux, …, grid,
+   * points, isolines}]}, docs/protocol.md), rejects with an OrderError (`unavailable`,
+   * `invalid`…), as `illuminance`.
+   */
+  surfaces() {
+    return this.query({ type: 'surfaces' });
+  }
+
+  /**
+   * Sends a query of the lighting (`message` without its id) and waits for the answer naming
+   * its id (or its error; or the first `malformed` error without an id, from a server that
+   * does not know the message).
+   */
+  query(message) {
     if (!this.ws || this.ws.readyState !== WebSocket.OPEN) {
       return Promise.reject(new OrderError('closed', 'not connected'));
     }
@@ -409,7 +429,7 @@ export class Session {
           reject(e);
         },
       });
-      this.ws.send(JSON.stringify({ type: 'illuminance', id, point: point.slice(0, 3), normal: normal.slice(0, 3) }));
+      this.ws.send(JSON.stringify({ ...message, id }));
     });
   }
 

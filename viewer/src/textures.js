@@ -3,6 +3,7 @@
 // /textures/{name}/{version} (under the project's base path, project.js). One fetch at a
 // time per name; versions announced meanwhile are skipped to the latest. The viewer's one table of the latest version per name is
 // here (`Textures.latest`): the session's snapshot and its `texture` events announce them.
+import { DataUtils } from 'three';
 import { decodeTexture } from './radiosity_material.js';
 
 /** The displayed radiosity textures, by logical name. */
@@ -102,6 +103,27 @@ export class Textures {
 
   applyAll(names) {
     for (const name of names) this.apply(name);
+  }
+
+  /**
+   * The luminances (cd/m²: the Rec. 709 luminance of the radiosity B over π) of the texels
+   * shown, about `limit` of them evenly taken over every atlas (float32 or half-float data).
+   * @returns {Float32Array}
+   */
+  luminances(limit = 200000) {
+    let total = 0;
+    for (const tex of this.textures.values()) total += tex.image.width * tex.image.height;
+    const stride = Math.max(1, Math.ceil(total / limit));
+    const out = [];
+    for (const tex of this.textures.values()) {
+      const d = tex.image.data;
+      const half = d instanceof Uint16Array;
+      const at = (k) => (half ? DataUtils.fromHalfFloat(d[k]) : d[k]);
+      for (let i = 0; i < d.length / 4; i += stride) {
+        out.push((0.2126 * at(4 * i) + 0.7152 * at(4 * i + 1) + 0.0722 * at(4 * i + 2)) / Math.PI);
+      }
+    }
+    return Float32Array.from(out);
   }
 
   /** Versions displayed, by name. */

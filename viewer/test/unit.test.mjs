@@ -12,7 +12,9 @@
 // the wall test, the typed values, the command line's grammar and completion, the outliner's rows; the Expert panel's rows, outlines and focus;
 // driving a mechanism (ray → hinge angle, ray → slider travel, the clamp, the drive's orders), a component model's bounds and
 // geometry, the library drag's slop and ghost colour, the thumbnail's camera, prototype links, the view state, anchor snapping;
-// the Lux tool (its labels' figures, the normal towards the eye, the query and its answer, labels kept, cleared and asked again).
+// the Lux tool (its labels' figures, the normal towards the eye, the query and its answer, labels kept, cleared and asked again);
+// the calculation grids (the report's ramp and round scale, legend ticks, the cells' label layout, the cells' quads, the outlines,
+// the luminance scale over the texels) and the surfaces query.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import zlib from 'node:zlib';
@@ -63,6 +65,7 @@ import { anchorSnap, linkKinds } from '../src/anchors.js';
 import { dragStarted, ghostColour, GHOST_OK, GHOST_REFUSED } from '../src/dragdrop.js';
 import { movingPart, rayHingeAngle, raySliderTravel, angleStep, clampJoint, roundJoint, driveHint, JointMover } from '../src/mechanism.js';
 import { LuxTool, luxLabel, formatFigure, facingNormal, staleAfter, MAX_MARKERS } from '../src/lux.js';
+import { RAMP, falseColour, hex, niceStep, scaleMax, legendTicks, labelLayout, LABEL_MIN_PX, darkText, cellQuads, outlineSegments, verdict, luminanceScaleMax, LIFT_M } from '../src/grids.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -2083,4 +2086,106 @@ test('the Lux tool: a click on the floor asks for its lighting and pins the answ
   assert.equal(tool.markers.length, 0);
   assert.ok(made.every((e) => e.removed));
   assert.deepEqual(toggled, [true, false]);
+});
+
+test('grids: the false-colour ramp is the report\'s (report/plot.rs), its scale tops at a round value', () => {
+  assert.deepEqual(falseColour(0), RAMP[0]);
+  assert.deepEqual(falseColour(1), RAMP[6]);
+  assert.deepEqual(falseColour(-3), RAMP[0]);
+  assert.deepEqual(falseColour(NaN), RAMP[0]);
+  assert.deepEqual(falseColour(0.5), RAMP[3]);
+  // Halfway between the second and third stops, rounded half up as Rust's `round`.
+  assert.deepEqual(falseColour(0.25), [37, 141, 209]);
+  assert.equal(hex([255, 0, 16]), '#ff0010');
+  assert.equal(niceStep(430, 5), 100);
+  assert.equal(niceStep(0.9, 5), 0.2);
+  assert.equal(niceStep(0, 5), 1);
+  assert.equal(scaleMax(430), 500);
+  assert.equal(scaleMax(500), 500);
+  assert.equal(scaleMax(612), 800); // steps of 200
+  assert.ok(scaleMax(0) > 0);
+  assert.equal(verdict(true), 'meets');
+  assert.equal(verdict(false), 'fails');
+});
+
+test('grids: legend ticks are the round steps from 0 to the top, with the decimals the step needs', () => {
+  assert.deepEqual(legendTicks(500).map((t) => [t.text, t.t]), [['0', 0], ['100', 0.2], ['200', 0.4], ['300', 0.6], ['400', 0.8], ['500', 1]]);
+  assert.deepEqual(legendTicks(800).map((t) => t.text), ['0', '200', '400', '600', '800']);
+  assert.deepEqual(legendTicks(1).map((t) => t.text), ['0', '0.2', '0.4', '0.6', '0.8', '1.0']);
+  assert.deepEqual(legendTicks(0.05).map((t) => t.text), ['0', '0.01', '0.02', '0.03', '0.04', '0.05']);
+  assert.deepEqual(legendTicks(0), []);
+  assert.deepEqual(legendTicks(NaN), []);
+});
+
+test('grids: a cell shows its value from LABEL_MIN_PX on screen, in a font a third of it (10 to 14 px); text dark on light colours', () => {
+  assert.deepEqual(labelLayout(LABEL_MIN_PX - 1), { show: false, fontPx: 10 });
+  assert.deepEqual(labelLayout(LABEL_MIN_PX), { show: true, fontPx: 10 });
+  assert.deepEqual(labelLayout(40), { show: true, fontPx: 12 });
+  assert.deepEqual(labelLayout(400), { show: true, fontPx: 14 });
+  assert.equal(labelLayout(NaN).show, false);
+  assert.equal(darkText(RAMP[0]), false, 'white on dark blue');
+  assert.equal(darkText(RAMP[4]), true, 'black on yellow');
+});
+
+test('grids: a surface\'s cells are quads 2 mm above its plane in its own false colour; outlines go round rectangles', () => {
+  // A 2 × 1 m grid of 2 × 1 cells from (1, 0.75, 2) along +x and +z; one cell measured (a
+  // surrounding's band leaves cells out).
+  const surface = {
+    name: 'Desk', kind: 'task', emax_lux: 430, emin_lux: 200, em_lux: 315,
+    grid: { counts: [2, 1], origin: [1, 0.75, 2], u: [1, 0, 0], v: [0, 0, 1], size_m: [2, 1], spacing_m: [1, 1], hole: null },
+    points: [{ i: 1, j: 0, x: 2.5, y: 0.751, z: 2.5, lux: 250 }],
+    isolines: [],
+  };
+  const q = cellQuads(surface);
+  assert.equal(q.cells, 1);
+  assert.equal(q.hi, 500);
+  assert.deepEqual(Array.from(q.indices), [0, 1, 2, 0, 2, 3]);
+  const corners = [];
+  for (let k = 0; k < 4; k++) corners.push(Array.from(q.positions.slice(3 * k, 3 * k + 3)).map((v) => +v.toFixed(4)));
+  const y = +(0.75 + LIFT_M).toFixed(4);
+  assert.deepEqual(corners, [[2, y, 2], [3, y, 2], [3, y, 3], [2, y, 3]]);
+  // 250 of 500: the ramp's middle, as linear vertex colours of its sRGB.
+  const c = new THREE.Color().fromArray(q.colours, 0).getRGB(new THREE.Color(), THREE.SRGBColorSpace);
+  assert.deepEqual([c.r, c.g, c.b].map((v) => Math.round(v * 255)), RAMP[3]);
+  const o = outlineSegments(surface.grid, [0, 0, 2, 1], 0);
+  assert.equal(o.length, 24);
+  assert.deepEqual(o.slice(0, 6), [1, 0.75, 2, 3, 0.75, 2]);
+  assert.deepEqual(o.slice(18), [1, 0.75, 3, 1, 0.75, 2]);
+});
+
+test('grids: the luminance scale tops at a round value above the 99th percentile of the texels', () => {
+  // 1000 texels of 0 to 99.9 cd/m² and a few luminaires at 5000: the luminaires do not count.
+  const values = Array.from({ length: 1000 }, (_, k) => k / 10).concat([5000, 5000, 5000, NaN, -1, 0]);
+  assert.equal(luminanceScaleMax(values), 100);
+  assert.equal(luminanceScaleMax([0.27, 0.42]), 0.3); // the lower of two: index ⌊0.99⌋
+  assert.equal(scaleMax(0.3), 0.3);
+  assert.equal(luminanceScaleMax([]), 1);
+  assert.equal(luminanceScaleMax([0, NaN]), 1);
+});
+
+test('session: the surfaces query is settled by its answer or its error', async () => {
+  const saved = globalThis.WebSocket;
+  globalThis.WebSocket = FakeSocket;
+  FakeSocket.made = [];
+  try {
+    const s = new Session('ws://x/ws', 'Vic', 'viewer');
+    const joined = s.connect();
+    const ws = FakeSocket.made[0];
+    ws.open();
+    ws.receive({ type: 'welcome', v: 1, user: 1, role: 'viewer', epoch: 'e1', snapshot: SNAP });
+    await joined;
+    const asked = s.surfaces();
+    const q = ws.sent.at(-1);
+    assert.deepEqual(q, { type: 'surfaces', id: q.id });
+    const answer = { type: 'surfaces', id: q.id, scene_revision: 3, surfaces: [] };
+    ws.receive(answer);
+    assert.deepEqual(await asked, answer);
+    const gone = s.surfaces();
+    ws.receive({ type: 'error', id: ws.sent.at(-1).id, code: 'invalid', reason: 'no calculation surfaces: no object named Desk1' });
+    await assert.rejects(gone, (e) => e.code === 'invalid' && /Desk1/.test(e.reason));
+    assert.equal(s.pending.size, 0);
+    assert.equal(s.listeners.get('error').length, 0, 'no listener left behind');
+  } finally {
+    globalThis.WebSocket = saved;
+  }
 });
