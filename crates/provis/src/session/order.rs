@@ -239,12 +239,12 @@ pub enum ErrorCode {
     TooLarge,
     /// The `hello` asks for a protocol version the server does not speak.
     UnsupportedVersion,
-    /// An order, an illuminance query or `bye` before `hello`.
+    /// An order, a lighting query (illuminance, surfaces) or `bye` before `hello`.
     NotJoined,
     /// A second `hello` on one connection.
     AlreadyJoined,
-    /// The client sends faster than the server allows (or has too many illuminance
-    /// queries waiting).
+    /// The client sends faster than the server allows (or has too many lighting queries
+    /// waiting).
     RateLimited,
     /// The user's role does not give the right.
     Forbidden,
@@ -260,12 +260,14 @@ pub enum ErrorCode {
     NotHolder,
     /// The user holds as many leases as allowed.
     TooManyLeases,
-    /// The order is malformed or the scene refused it (nothing changed).
+    /// The order is malformed or the scene refused it (nothing changed); or a lighting
+    /// query the scene cannot answer (a point off it, a task area whose grid cannot be
+    /// laid).
     Invalid,
     /// The session has as many users as allowed.
     SessionFull,
     /// The server could not store the order (its disk failed); nothing changed. Or no
-    /// lighting answers an illuminance query (none yet, the scene cannot be lit, too late).
+    /// lighting answers a lighting query (none yet, the scene cannot be lit, too late).
     Unavailable,
     /// No valid credential: the server lets in only its users.
     Unauthorized,
