@@ -676,6 +676,8 @@ const provis = {
   get grids() {
     return gridsView.state;
   },
+  /** Asks the server for the calculation surfaces of the project's rules (the Grids' path): the `surfaces` answer. */
+  surfaces: () => session.surfaces(),
   /** Turns the luminance false colour (cd/m²) on (true), off (false) or over; returns whether it is on. */
   toggleFalseColour: (on) => toggleFalseColour(on),
   /** The display: its mode (0 luminance, 1 lux in false colour, 2 cd/m² in false colour) and the luminance scale's top. */

@@ -44,6 +44,10 @@
 //      with a misspelt key are refused with their line; 40 W typed in the object panel
 //      pass; back to the server's rules; `/duplicate` makes a copy Ana sees; a door set
 //      goes in the south wall, a lamp under a desk is refused; all undone,
+//  9k. calculation grids and false colour: with project rules naming Desk1 a task area, Dana's
+//      G draws its grid and its surrounding's in the scene (a mesh of one quad per point,
+//      isolines, the values in the cells) and the panel gives the server's Ē_m; her F shows
+//      the luminance in cd/m² in false colour with its legend, and both go off again,
 //  9a. the Constructeur: Dana opens the library panel, searches "lamp", opens the floor lamp's
 //      documentation (its page in the panel's frame, titled with its name), places the floor
 //      lamp by a click on the floor (she and Ana see `floor-lamp` standing on it, ±2 cm),
@@ -697,6 +701,87 @@ async function rulesStep(dana, ana) {
   await dana.click('#expert-rules');
   await ana.click('#expert-rules');
   log('the copy and the figures are undone');
+}
+
+// The task area of the grids' step: Desk1 (its top 1.6 m × 0.8 m at y = 0.75), with a 0.5 m
+// surrounding, added to the run's rules; a camera above the desk, in front of it.
+const GRID_RULES = '[lighting]\nmaintenance_factor = 0.8\n[[task-area]]\nobject = "Desk1"\nem_lux = 500\nu0 = 0.6\nsurrounding_m = 0.5\n';
+const GRID_EYE = [2.2, 2.4, 2.7];
+const GRID_TARGET = [2.2, 0.75, 1.6];
+
+/**
+ * 9k. Calculation grids and false colour: Dana's project rules name Desk1 (the run's budget
+ * kept); her G asks the server for the surfaces and draws Desk1's 10 × 5 grid and its
+ * surrounding's band in the scene, one quad (two triangles) per point, with the isolines and
+ * the values in the cells; the panel's Ē_m is the server's; F turns the lit model's
+ * luminance into false colour with its legend in cd/m² (and the pixels change); F and G turn
+ * both off, and the project goes back to the server's rules.
+ */
+async function gridsStep(dana) {
+  const rules = (method, text) =>
+    dana.evaluate(async ([m, t]) => {
+      const r = await fetch(`${window.provis.projectInfo.base}api/rules`, { method: m, headers: { 'Content-Type': 'application/toml' }, body: m === 'PUT' ? t : undefined });
+      return { status: r.status, body: await r.text() };
+    }, [method, text]);
+  const put = await rules('PUT', RULES + GRID_RULES);
+  if (put.status !== 200) fail(`Dana's rules with a task area were refused: ${put.status} ${put.body}`);
+  await dana.evaluate(([eye, target]) => window.provis.setCamera(eye, target), [GRID_EYE, GRID_TARGET]);
+  await dana.evaluate(() => document.activeElement && document.activeElement.blur());
+  const before = await screenshot(dana, 'dana-before-grids.png');
+  await dana.keyboard.press('g');
+  await dana
+    .waitForFunction(() => {
+      const g = window.provis.grids;
+      return g.active && !g.pending && g.surfaces.length === 2;
+    }, null, { timeout: 60000 })
+    .catch(async () => fail(`Dana's G drew no grids: ${JSON.stringify(await dana.evaluate(() => window.provis.grids))}`));
+  if ((await dana.getAttribute('#grids-toggle', 'aria-pressed')) !== 'true') fail("the toolbar's Grids button does not show the grids on");
+  await dana.evaluate(() => window.provis.frame());
+  const grids = await dana.evaluate(() => window.provis.grids);
+  const answer = await dana.evaluate(() => window.provis.surfaces());
+  if (answer.type !== 'surfaces' || answer.surfaces.length !== 2) fail(`the server's surfaces: ${JSON.stringify(answer).slice(0, 400)}`);
+  const [desk, band] = grids.surfaces;
+  if (desk.name !== 'Desk1' || band.name !== 'Desk1 surrounding') fail(`the grids drawn: ${JSON.stringify(grids.surfaces.map((s) => s.name))}`);
+  if (desk.cells !== 50 || desk.triangles !== 100) fail(`Desk1's grid mesh has ${desk.cells} cells and ${desk.triangles} triangles, not 10 × 5 and 100`);
+  for (const [k, s] of grids.surfaces.entries()) {
+    const server = answer.surfaces[k];
+    if (s.cells !== server.points.length || s.triangles !== 2 * server.points.length) fail(`${s.name}: ${s.cells} cells drawn of the server's ${server.points.length} points`);
+    // The panel's Ē_m is the server's, as the panel rounds it.
+    const em = s.panel && s.panel.em ? Number(s.panel.em[1].replace(/ lx$/, '')) : NaN;
+    if (!(Math.abs(em - server.em_lux) <= 0.5)) fail(`${s.name}: the panel's Ē_m '${s.panel && s.panel.em}' is not the server's ${server.em_lux} lx`);
+    const verdict = server.em_pass ? 'meets' : 'fails';
+    if (s.panel.em[3] !== verdict) fail(`${s.name}: the panel says '${s.panel.em[3]}' of Ē_m ${server.em_lux} lx against ${server.required.em_lux}`);
+    const iso = server.isolines.reduce((n, l) => n + l.segments.length, 0);
+    if (s.isolineSegments !== iso) fail(`${s.name}: ${s.isolineSegments} isoline segments drawn of the server's ${iso}`);
+  }
+  if (!(desk.isolineSegments > 0)) fail("Desk1's grid has no isolines");
+  if (!(grids.labelsShown > 0)) fail('no value shows in the cells seen from above the desk');
+  const labels = await dana.evaluate(() => [...document.querySelectorAll('#grid-labels .grid-label')].filter((e) => !e.hidden).length);
+  if (labels !== grids.labelsShown) fail(`${labels} cell labels show, the grids say ${grids.labelsShown}`);
+  const withGrids = await screenshot(dana, 'dana-grids.png');
+  const view = { x: 0, y: 60, width: withGrids.width, height: withGrids.height - 120 };
+  const gridChange = meanDifference(before, withGrids, view, []);
+  if (!(gridChange > MIN_MEAN_DIFFERENCE)) fail(`Dana's view hardly changed with the grids (${gridChange.toFixed(2)})`);
+  const panelText = await dana.textContent('#grids-panel');
+  log(`Dana's G drew Desk1's grid (${desk.cells} cells, ${desk.isolineSegments} isoline segments, ${grids.labelsShown} values shown) and its surrounding's (${band.cells} cells); her panel: ${panelText.replace(/\s+/g, ' ').slice(0, 160)}`);
+
+  // F: the luminance in false colour with its legend in cd/m².
+  await dana.keyboard.press('f');
+  const display = await dana.evaluate(() => window.provis.display);
+  if (display.mode !== 2 || !display.legend || !/cd\/m²/.test(display.legend) || !(display.lumMax > 0)) fail(`Dana's F did not show the luminance in false colour with its legend: ${JSON.stringify(display)}`);
+  if ((await dana.getAttribute('#false-colour-toggle', 'aria-pressed')) !== 'true') fail("the toolbar's False colour button does not show it on");
+  await dana.waitForSelector('#legend', { state: 'visible', timeout: 5000 }).catch(() => fail("Dana's luminance legend does not show"));
+  const falseColour = await screenshot(dana, 'dana-false-colour.png');
+  const shaderChange = meanDifference(withGrids, falseColour, view, []);
+  if (!(shaderChange > MIN_MEAN_DIFFERENCE)) fail(`Dana's view hardly changed in false colour (${shaderChange.toFixed(2)})`);
+  log(`Dana's F shows the luminance in false colour, 0 to ${display.lumMax} cd/m² (legend '${display.legend}'; the view changed by ${shaderChange.toFixed(1)})`);
+  await dana.keyboard.press('f');
+  await dana.keyboard.press('g');
+  const off = await dana.evaluate(() => ({ display: window.provis.display, grids: window.provis.grids.active, panel: document.getElementById('grids-panel').hidden }));
+  if (off.display.mode !== 0 || off.display.legend !== null || off.grids || !off.panel) fail(`F and G did not turn both off: ${JSON.stringify(off)}`);
+  const back = await rules('DELETE');
+  if (back.status !== 200) fail(`back to the server's rules: ${back.status} ${back.body}`);
+  log("F and G turned both off; the project is back on the server's rules");
 }
 
 /**
@@ -1574,6 +1659,7 @@ async function run() {
   await anchorSnapStep(dana, ana);
   await sliderStep(dana, ana);
   await rulesStep(dana, ana);
+  await gridsStep(dana);
   await closeUser(dana, 'Dana');
 
   // 10. Protection profiles (R12): Olga, an admin, protects the lamp with her object panel's

@@ -23,13 +23,13 @@ use tokio::sync::{mpsc, Notify};
 /// Messages queued for one connection before it counts as too slow and is dropped.
 pub(crate) const OUTBOX_CAPACITY: usize = 4096;
 
-/// Illuminance queries one connection may have waiting for the lighting's answers; one
-/// more is refused (`rate-limited`) until an answer comes.
+/// Lighting queries (illuminance, surfaces) one connection may have waiting for the
+/// lighting's answers; one more is refused (`rate-limited`) until an answer comes.
 pub(crate) const QUERIES_WAITING: usize = 16;
 
-/// How long an illuminance query waits for the lighting entity's answer before its asker
-/// gets an `unavailable` error instead (the entity answers between two iterations of a
-/// solve, so a slow one answers late, and a fault while answering never does).
+/// How long a lighting query waits for the lighting entity's answer before its asker gets
+/// an `unavailable` error instead (the entity answers between two iterations of a solve,
+/// so a slow one answers late, and a fault while answering never does).
 pub(crate) const QUERY_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// What a connection's writer sends.
@@ -94,13 +94,14 @@ pub(crate) struct Hub {
     views: HashMap<Viewer, Hidden>,
     /// Viewers of connections that ended lately, still tracked so that they may resume.
     departed: std::collections::VecDeque<Viewer>,
-    /// The illuminance queries on the bus waiting for their answers, by query number.
+    /// The lighting queries (illuminance, surfaces) on the bus waiting for their answers, by
+    /// query number.
     queries: HashMap<u64, Query>,
-    /// The number of the next illuminance query on the bus.
+    /// The number of the next lighting query on the bus.
     next_query: u64,
 }
 
-/// An illuminance query on the bus: whose, and when it was asked.
+/// A lighting query on the bus: whose, and when it was asked.
 struct Query {
     /// The asking connection.
     connection: u64,
@@ -843,7 +844,7 @@ pub(crate) fn tick(hub: &Mutex<Hub>) {
 }
 
 /// The session's shape-effector side: a thread that takes the lighting entity's texture
-/// and status stimuli, its answers to illuminance queries and the Expert's reports from
+/// and status stimuli, its answers to lighting queries and the Expert's reports from
 /// the bus. Texture stimuli are held until the status that follows them (same sender, so
 /// in order) says which scene revision they light; a report is kept on `shelf` (a stored
 /// project's), off the hub's lock, before it is sent. Ends when the hub is gone.
@@ -1004,6 +1005,149 @@ mod tests {
         assert!(loaded.scene.find("Box0").is_none());
         assert_eq!(&loaded.scene, hub.session.scene());
         assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
+    }
+
+    /// Surfaces queries: rules without task areas answered at once with none; with task
+    /// areas sent on the bus with the rules in force, capped with the illuminance queries;
+    /// the answer to its asker only; each refusal with its code.
+    #[test]
+    fn surfaces_queries_are_answered_capped_and_refused_with_their_codes() {
+        let bus = Bus::in_process();
+        let port = bus
+            .port(
+                "session",
+                viper::EntityKind::InvisibleService,
+                viper::Sensors::of(&[]),
+            )
+            .expect("port");
+        let mut hub = Hub::new(
+            Session::new(room(), SessionConfig::default()),
+            port,
+            Instant::now(),
+        );
+        let mut rxs = Vec::new();
+        for (k, name) in ["Ana", "Bob"].into_iter().enumerate() {
+            let (user, _) = hub
+                .session
+                .join(name, Role::Viewer, hub.now())
+                .expect("joins");
+            let (tx, rx) = mpsc::channel(64);
+            let viewer = Viewer::of(hub.session.avatar(user).expect("present"));
+            hub.register(
+                k as u64,
+                Client {
+                    user,
+                    viewer,
+                    tx,
+                    dropped: Arc::default(),
+                },
+            );
+            rxs.push(rx);
+        }
+        let reject = hub.ask_surfaces(7, 1).expect_err("no such connection");
+        assert_eq!(reject.code, ErrorCode::NotJoined);
+        // No task area: none, at once, nothing waiting.
+        hub.ask_surfaces(0, 3).expect("answered");
+        let none: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+        assert_eq!(
+            none,
+            serde_json::json!({"type": "surfaces", "id": 3, "scene_revision": 0, "surfaces": []})
+        );
+        assert!(hub.queries.is_empty());
+
+        hub.rules.rules =
+            expert::Rules::from_toml("[[task-area]]\nobject = \"Chair\"\nem_lux = 300\n")
+                .expect("rules");
+        for id in 0..QUERIES_WAITING as u64 - 1 {
+            hub.ask_surfaces(0, id).expect("asked");
+        }
+        hub.ask_illuminance(0, 50, [0.0; 3], [0.0, 1.0, 0.0])
+            .expect("asked");
+        let reject = hub.ask_surfaces(0, 99).expect_err("too many waiting");
+        assert_eq!(reject.code, ErrorCode::RateLimited);
+        hub.ask_surfaces(1, 4).expect("Bob's own");
+        let bobs = *hub
+            .queries
+            .iter()
+            .find(|(_, q)| q.connection == 1)
+            .expect("Bob's")
+            .0;
+        let surface = |object: &str| crate::lighting::GridSurface {
+            name: object.into(),
+            object: object.into(),
+            kind: "task".into(),
+            quantity: String::new(),
+            em_lux: 320.0,
+            emin_lux: 250.0,
+            emax_lux: 400.0,
+            u0: 0.78,
+            required: crate::lighting::grids::Requirement {
+                em_lux: 300.0,
+                u0: 0.4,
+            },
+            em_pass: true,
+            u0_pass: true,
+            grid: crate::lighting::grids::Grid {
+                counts: [1, 1],
+                origin: [0.0; 3],
+                u: [1.0, 0.0, 0.0],
+                v: [0.0, 0.0, 1.0],
+                size_m: [0.5, 0.5],
+                spacing_m: [0.5, 0.5],
+                hole: None,
+            },
+            points: Vec::new(),
+            isolines: Vec::new(),
+        };
+        hub.surfaces_answered(SurfacesAnswer {
+            query: bobs,
+            result: Ok(crate::lighting::Surfaces {
+                scene_revision: 0,
+                surfaces: vec![surface("Chair")],
+            }),
+        });
+        let answer: serde_json::Value = serde_json::from_str(&text(&mut rxs[1])).expect("JSON");
+        assert_eq!(
+            (answer["type"].as_str(), answer["id"].as_u64()),
+            (Some("surfaces"), Some(4))
+        );
+        assert_eq!(answer["surfaces"][0]["em_lux"], 320.0);
+        assert!(rxs[0].try_recv().is_err(), "not to Ana");
+
+        // Refusals: no lighting, a grid that cannot be laid.
+        let mut anas: Vec<u64> = hub
+            .queries
+            .iter()
+            .filter(|(_, q)| q.connection == 0)
+            .map(|(n, _)| *n)
+            .collect();
+        anas.sort_unstable();
+        for (n, error, code) in [
+            (
+                anas[0],
+                SurfacesError::Unavailable("no lighting solution yet".into()),
+                "unavailable",
+            ),
+            (
+                anas[1],
+                SurfacesError::Invalid("no object named Chair".into()),
+                "invalid",
+            ),
+        ] {
+            hub.surfaces_answered(SurfacesAnswer {
+                query: n,
+                result: Err(error),
+            });
+            let e: serde_json::Value = serde_json::from_str(&text(&mut rxs[0])).expect("JSON");
+            assert_eq!(
+                (e["type"].as_str(), e["code"].as_str()),
+                (Some("error"), Some(code))
+            );
+            assert!(e["reason"]
+                .as_str()
+                .unwrap()
+                .starts_with("no calculation surfaces: "));
+        }
     }
 
     /// Illuminance queries on a bus where nobody answers: checked, capped per connection,
