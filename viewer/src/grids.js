@@ -229,10 +229,11 @@ export class GridsView {
         if (this.active) this.toast(`Grids: ${this.error}`);
       },
     );
-    this.pending = asked.finally(() => {
-      if (this.pending === asked) this.pending = null;
+    const settled = asked.finally(() => {
+      if (this.pending === settled) this.pending = null;
     });
-    return asked;
+    this.pending = settled;
+    return settled;
   }
 
   /** A lighting status arrived: the surfaces of an older scene are asked again once it is final. */

@@ -291,7 +291,14 @@ renderer.domElement.addEventListener('pointerleave', () => gridsView.pointer(nul
 // topped at a round value above the textures' 99th percentile (grids.js), and back.
 let displayBeforeFalseColour = 0;
 function rescaleLuminance() {
-  panels.setLuminanceScale(luminanceScaleMax(textures.luminances()));
+  // The luminaires' own surfaces (those that emit) are left out: their atlases may be many
+  // texels for little area, and a scale up to their luminance would leave the room dark blue.
+  const emitting = new Set();
+  for (const mesh of world.meshes.values()) {
+    const m = mesh.geometry.getAttribute('exitance');
+    if (m && m.array.some((v) => v > 0)) emitting.add(mesh.userData.texture);
+  }
+  panels.setLuminanceScale(luminanceScaleMax(textures.luminances(200000, (name) => emitting.has(name))));
 }
 function toggleFalseColour(on = sharedUniforms.mode.value !== MODE_FALSE_COLOUR_LUMINANCE) {
   const now = sharedUniforms.mode.value === MODE_FALSE_COLOUR_LUMINANCE;

@@ -107,15 +107,19 @@ export class Textures {
 
   /**
    * The luminances (cd/m²: the Rec. 709 luminance of the radiosity B over π) of the texels
-   * shown, about `limit` of them evenly taken over every atlas (float32 or half-float data).
+   * shown, about `limit` of them evenly taken over every atlas (float32 or half-float data),
+   * but those of the names `skip` leaves out.
+   * @param {number} [limit]
+   * @param {(name: string) => boolean} [skip]
    * @returns {Float32Array}
    */
-  luminances(limit = 200000) {
+  luminances(limit = 200000, skip = () => false) {
+    const kept = [...this.textures].filter(([name]) => !skip(name)).map(([, tex]) => tex);
     let total = 0;
-    for (const tex of this.textures.values()) total += tex.image.width * tex.image.height;
+    for (const tex of kept) total += tex.image.width * tex.image.height;
     const stride = Math.max(1, Math.ceil(total / limit));
     const out = [];
-    for (const tex of this.textures.values()) {
+    for (const tex of kept) {
       const d = tex.image.data;
       const half = d instanceof Uint16Array;
       const at = (k) => (half ? DataUtils.fromHalfFloat(d[k]) : d[k]);

@@ -760,7 +760,7 @@ async function gridsStep(dana) {
   if (labels !== grids.labelsShown) fail(`${labels} cell labels show, the grids say ${grids.labelsShown}`);
   const withGrids = await screenshot(dana, 'dana-grids.png');
   const view = { x: 0, y: 60, width: withGrids.width, height: withGrids.height - 120 };
-  const gridChange = meanDifference(before, withGrids, view, []);
+  const gridChange = meanDifference(before, withGrids, view, []).mean;
   if (!(gridChange > MIN_MEAN_DIFFERENCE)) fail(`Dana's view hardly changed with the grids (${gridChange.toFixed(2)})`);
   const panelText = await dana.textContent('#grids-panel');
   log(`Dana's G drew Desk1's grid (${desk.cells} cells, ${desk.isolineSegments} isoline segments, ${grids.labelsShown} values shown) and its surrounding's (${band.cells} cells); her panel: ${panelText.replace(/\s+/g, ' ').slice(0, 160)}`);
@@ -772,7 +772,7 @@ async function gridsStep(dana) {
   if ((await dana.getAttribute('#false-colour-toggle', 'aria-pressed')) !== 'true') fail("the toolbar's False colour button does not show it on");
   await dana.waitForSelector('#legend', { state: 'visible', timeout: 5000 }).catch(() => fail("Dana's luminance legend does not show"));
   const falseColour = await screenshot(dana, 'dana-false-colour.png');
-  const shaderChange = meanDifference(withGrids, falseColour, view, []);
+  const shaderChange = meanDifference(withGrids, falseColour, view, []).mean;
   if (!(shaderChange > MIN_MEAN_DIFFERENCE)) fail(`Dana's view hardly changed in false colour (${shaderChange.toFixed(2)})`);
   log(`Dana's F shows the luminance in false colour, 0 to ${display.lumMax} cd/m² (legend '${display.legend}'; the view changed by ${shaderChange.toFixed(1)})`);
   await dana.keyboard.press('f');

@@ -1,8 +1,8 @@
 //! Calculation grids of the live lighting (issue 25) on a real server: a WebSocket client
 //! asks for the calculation surfaces of the project's rules with `surfaces`, the lighting
 //! entity measures them on its solver and the hub answers that client only; the values are
-//! those `provis report` gives with the same rules, there are none without rules, and the
-//! errors are typed.
+//! those `provis report` gives with the same rules, there are none without rules, the errors
+//! are typed, and a task area hidden by a `see` rule keeps its grids to those who see it.
 
 use std::time::Duration;
 
@@ -287,5 +287,39 @@ async fn bad_queries_and_a_task_area_gone_get_typed_errors() {
     // The connection goes on.
     let seen = until_pong(&mut bob, 8).await;
     assert!(seen.iter().all(|m| m["type"] != "error"), "{seen:?}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_task_area_hidden_by_a_see_rule_keeps_its_grids_to_those_who_see_it() {
+    let mut config = local_config(ACCURACY);
+    config.max_role = provis::session::Role::Admin;
+    config.expert.rules = expert::Rules::from_toml(RULES).expect("the rules parse");
+    config.expert.text = RULES.into();
+    let server = Server::start(office(), config)
+        .await
+        .expect("server starts");
+    let addr = server.local_addr();
+    let (mut ada, _) = WsClient::join(addr, "Ada", "admin").await.unwrap();
+    let (mut bob, _) = WsClient::join(addr, "Bob", "designer").await.unwrap();
+    converged(&mut bob).await;
+    let before = ask(&mut bob, 1).await;
+    assert_eq!(before["surfaces"].as_array().unwrap().len(), 2, "{before}");
+
+    let protect = json!({"type": "protect", "object": "Desk1",
+        "profile": {"see": {"users": ["Ada"]}}});
+    ada.order(1, protect).await.unwrap();
+    let accepted = ada
+        .recv_until(SHORT, |m| m["id"] == 1 && m["type"] != "surfaces")
+        .await
+        .unwrap();
+    assert_eq!(accepted["type"], "accepted", "{accepted}");
+
+    // Bob no longer sees Desk1: none of its surfaces; Ada, who does, gets them.
+    let hidden = ask(&mut bob, 2).await;
+    assert_eq!(hidden["type"], "surfaces", "{hidden}");
+    assert_eq!(hidden["surfaces"], json!([]), "{hidden}");
+    let seen = ask(&mut ada, 3).await;
+    assert_eq!(seen["surfaces"].as_array().unwrap().len(), 2, "{seen}");
     server.stop().await;
 }
