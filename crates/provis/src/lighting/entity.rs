@@ -624,14 +624,12 @@ impl LightingEntity {
         }
     }
 
-    /// The solver of the scene as it is, for a query: a change still waiting starts its
-    /// solve first (as the next idle slice would), so that the query is answered with the
-    /// geometry the asker sees. The error says why there is none.
-    fn live_solver(&mut self, effector: &mut Effector) -> Result<&Solver, String> {
+    /// Before a query: a change still waiting starts its solve first (as the next idle
+    /// slice would), so that the query is answered with the geometry the asker sees.
+    fn catch_up(&mut self, effector: &mut Effector) {
         if self.dirty {
             self.start(effector);
         }
-        self.solver()
     }
 
     /// The solver of the scene as it is (a solve in progress or the last one), or why
@@ -654,13 +652,13 @@ impl LightingEntity {
     }
 
     /// The lighting at a queried point ([`super::query`]), from the solver of the scene as
-    /// it is ([`Self::live_solver`]).
+    /// it is ([`Self::catch_up`]).
     fn point_lighting(
         &mut self,
         q: &IlluminanceQuery,
         effector: &mut Effector,
     ) -> Result<PointLighting, String> {
-        self.live_solver(effector)?;
+        self.catch_up(effector);
         let solver = self.solver()?;
         let (x, n) = (glam::Vec3::from(q.point), glam::Vec3::from(q.normal));
         let surface = query::surface_at(&self.scene, x, n);
@@ -674,14 +672,13 @@ impl LightingEntity {
     }
 
     /// The calculation surfaces of the query's rules measured on the solver of the scene
-    /// as it is ([`super::grids`], [`Self::live_solver`]).
+    /// as it is ([`super::grids`], [`Self::catch_up`]).
     fn surfaces(
         &mut self,
         q: &SurfacesQuery,
         effector: &mut Effector,
     ) -> Result<grids::Surfaces, SurfacesError> {
-        self.live_solver(effector)
-            .map_err(SurfacesError::Unavailable)?;
+        self.catch_up(effector);
         let solver = self.solver().map_err(SurfacesError::Unavailable)?;
         grids::measure(&self.scene, &q.rules, solver)
     }
