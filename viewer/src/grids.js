@@ -6,7 +6,8 @@
 // each cell's value as a label when the cells are large enough on screen (else on hover), the
 // isolines the server computed, and the task area's outline; the panel lists each surface's
 // Ē_m, E_min and U₀ against the requirement with its colour legend. The surfaces are asked
-// again after each final lighting of a newer scene.
+// again after each final lighting of a newer scene, and after an Expert report of the
+// revision shown (a check again with new rules).
 //
 // The false-colour ramp and its round scale are those of crates/provis/src/report/plot.rs,
 // so that the viewer's colours are the report's; the luminance view (the "False colour"
@@ -164,6 +165,17 @@ export function luminanceScaleMax(values) {
   return scaleMax(p99);
 }
 
+/**
+ * Whether grids answered for scene revision `answered` should be asked again after an Expert
+ * report of `reported`: a report of the very revision they measured is a check again with
+ * other rules (`PUT /api/rules`: no event says so), whose task areas may differ.
+ * @param {number | null} answered
+ * @param {number | null | undefined} reported
+ */
+export function recheckAfterReport(answered, reported) {
+  return answered != null && reported != null && reported === answered;
+}
+
 /** The drawing and the panel of the calculation grids. */
 export class GridsView {
   /**
@@ -239,6 +251,11 @@ export class GridsView {
   /** A lighting status arrived: the surfaces of an older scene are asked again once it is final. */
   relight(status) {
     if (this.active && !this.pending && this.answer && staleAfter(this.answer.scene_revision, status)) this.ask();
+  }
+
+  /** An Expert report of `sceneRevision` arrived: the rules may have changed ([`recheckAfterReport`]). */
+  reported(sceneRevision) {
+    if (this.active && !this.pending && this.answer && recheckAfterReport(this.answer.scene_revision, sceneRevision)) this.ask();
   }
 
   /** Removes the meshes and labels. */

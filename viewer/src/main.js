@@ -281,6 +281,7 @@ const gridsView = new GridsView({
 document.getElementById('grids-toggle').addEventListener('click', () => gridsView.toggle());
 document.querySelector('#grids-panel .close').addEventListener('click', () => gridsView.toggle(false));
 session.on('lighting', (msg) => gridsView.relight(msg.status));
+session.on('expert', (msg) => gridsView.reported(msg.scene_revision));
 renderer.domElement.addEventListener('pointermove', (e) => {
   if (!gridsView.active) return;
   const r = renderer.domElement.getBoundingClientRect();

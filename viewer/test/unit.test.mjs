@@ -65,7 +65,7 @@ import { anchorSnap, linkKinds } from '../src/anchors.js';
 import { dragStarted, ghostColour, GHOST_OK, GHOST_REFUSED } from '../src/dragdrop.js';
 import { movingPart, rayHingeAngle, raySliderTravel, angleStep, clampJoint, roundJoint, driveHint, JointMover } from '../src/mechanism.js';
 import { LuxTool, luxLabel, formatFigure, facingNormal, staleAfter, MAX_MARKERS } from '../src/lux.js';
-import { RAMP, falseColour, hex, niceStep, scaleMax, legendTicks, labelLayout, LABEL_MIN_PX, darkText, cellQuads, outlineSegments, verdict, luminanceScaleMax, LIFT_M } from '../src/grids.js';
+import { RAMP, falseColour, hex, niceStep, scaleMax, legendTicks, labelLayout, LABEL_MIN_PX, darkText, cellQuads, outlineSegments, verdict, luminanceScaleMax, LIFT_M, recheckAfterReport } from '../src/grids.js';
 import * as THREE from 'three';
 import { decodePng } from './png.mjs';
 
@@ -2161,6 +2161,13 @@ test('grids: the luminance scale tops at a round value above the 99th percentile
   assert.equal(scaleMax(0.3), 0.3);
   assert.equal(luminanceScaleMax([]), 1);
   assert.equal(luminanceScaleMax([0, NaN]), 1);
+});
+
+test('grids: asked again after an Expert report of the revision they measured (new rules), not of another', () => {
+  assert.equal(recheckAfterReport(4, 4), true);
+  assert.equal(recheckAfterReport(4, 5), false);
+  assert.equal(recheckAfterReport(null, 4), false);
+  assert.equal(recheckAfterReport(4, undefined), false);
 });
 
 test('session: the surfaces query is settled by its answer or its error', async () => {
