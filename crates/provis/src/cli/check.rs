@@ -45,21 +45,6 @@ pub struct CheckArgs {
     pub solve: SolveOptions,
 }
 
-/// The lighting rules' illuminance from a radiosity solution: lux as the Rec. 709
-/// luminance of the three channels of the final gather (DESIGN §4,
-/// `Solver::illuminance_many`), as `provis illuminance` gives it.
-pub struct Solved(pub radiosity::Solver);
-
-impl expert::Illuminance for Solved {
-    fn lux(&self, points: &[(glam::Vec3, glam::Vec3)]) -> Vec<f64> {
-        self.0
-            .illuminance_many(points)
-            .into_iter()
-            .map(|c| f64::from(provis::export::tone::luminance(c)))
-            .collect()
-    }
-}
-
 /// Solves the scene's lighting to convergence (the progress on stderr when it is a
 /// terminal).
 fn solve_lighting(
@@ -67,12 +52,12 @@ fn solve_lighting(
     options: &SolveOptions,
     path: &std::path::Path,
     quiet: bool,
-) -> anyhow::Result<Solved> {
+) -> anyhow::Result<radiosity::Solver> {
     options.init_threads()?;
     let input = radiosity::from_scene(scene);
     let mut solver = solve::new_solver(&input, options.settings(), path)?;
     solve::solve_showing(&mut solver, &radiosity::Until::converged(), quiet, true);
-    Ok(Solved(solver))
+    Ok(solver)
 }
 
 /// Reads a rules file (TOML, docs/expert.md); `None`: the defaults. Errors name the
@@ -120,7 +105,9 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     } else {
         Some(solve_lighting(&scene, &args.solve, &source, args.json)?)
     };
-    let light = lit.as_ref().map(|l| l as &dyn expert::Illuminance);
+    // The lux of the report's surfaces (the final gather, Rec. 709).
+    let solved = lit.as_ref().map(provis::report::Solved);
+    let light = solved.as_ref().map(|l| l as &dyn expert::Illuminance);
     let report = expert::check_lit(&scene, &Default::default(), &rules, light);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

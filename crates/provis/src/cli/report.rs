@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 
-use super::check::{read_rules, Solved};
+use super::check::read_rules;
 use super::options::SolveOptions;
 use super::read::{load_scene, ReadOptions};
 use super::solve;
@@ -86,10 +86,15 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
                  resolved per point), the interreflected light from the hierarchical solution"
             .into(),
     };
-    // Measured through the same lux as `provis check`'s.
-    let lit = Solved(solver);
     let name = args.scene.display().to_string();
-    let mut report = provis::report::build(&scene, &name, &rules, &lit, method).map_err(|e| {
+    let mut report = provis::report::build(
+        &scene,
+        &name,
+        &rules,
+        &provis::report::Solved(&solver),
+        method,
+    )
+    .map_err(|e| {
         anyhow::anyhow!(
             "{}: {e}",
             args.rules
@@ -99,7 +104,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
     })?;
     let mut images = Vec::new();
     if let Some(size) = view_at {
-        for (view, png) in provis::report::views::render_views(&scene, &lit.0, size) {
+        for (view, png) in provis::report::views::render_views(&scene, &solver, size) {
             write(&args.out.join(&view.file), &png)?;
             report.views.push(view);
             images.push(png);
