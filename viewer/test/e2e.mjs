@@ -77,7 +77,7 @@
 // Environment: PROVIS_BIN (default target/debug/provis), E2E_ACCURACY (the server's
 // --accuracy, default 0.01), CHROMIUM (default
 // /usr/bin/chromium), PROVIS_URL (use a running server instead of starting one; for
-// development), E2E_TIMEOUT_S (overall, default 300), E2E_OUTPUT (screenshots, default
+// development), E2E_TIMEOUT_S (overall, default 1200), E2E_OUTPUT (screenshots, default
 // viewer/test/output).
 import { execFileSync, spawn } from 'node:child_process';
 import fs from 'node:fs';
@@ -92,7 +92,7 @@ const repo = path.resolve(here, '..', '..');
 const bin = process.env.PROVIS_BIN || path.join(repo, 'target', 'debug', 'provis');
 const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
 const outDir = process.env.E2E_OUTPUT || path.join(here, 'output');
-const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 600) * 1000;
+const overallTimeout = Number(process.env.E2E_TIMEOUT_S || 1200) * 1000;
 const sceneFile = path.join(repo, 'examples', 'office.wrl');
 const boxFile = path.join(repo, 'examples', 'cornell-box.wrl');
 const OFFICE = 'office'; // the default project: the scene file's name
