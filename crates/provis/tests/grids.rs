@@ -36,34 +36,22 @@ async fn converged(c: &mut WsClient) {
 
 /// Asks for the surfaces; the answer or error naming `id`.
 async fn ask(c: &mut WsClient, id: u64) -> Value {
-    c.send_json(&json!({"type": "surfaces", "id": id}))
-        .await
-        .expect("sent");
-    c.recv_until(WAIT, |m| {
-        (m["type"] == "surfaces" || m["type"] == "error") && m["id"] == id
-    })
+    common::answer(
+        c,
+        json!({"type": "surfaces", "id": id}),
+        "surfaces",
+        id,
+        WAIT,
+    )
     .await
-    .unwrap_or_else(|e| panic!("no answer to query {id}: {e:#}"))
 }
 
 /// Everything `c` receives until the pong of a ping `id`.
 async fn until_pong(c: &mut WsClient, id: u64) -> Vec<Value> {
-    c.send_json(&json!({"type": "ping", "id": id}))
-        .await
-        .expect("sent");
-    let mut seen = Vec::new();
-    loop {
-        let m = c.recv(SHORT).await.expect("a message before the pong");
-        if m["type"] == "pong" && m["id"] == id {
-            return seen;
-        }
-        seen.push(m);
-    }
+    common::until_pong(c, id, SHORT).await
 }
 
-fn number(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
-}
+use common::number;
 
 /// `PUT /api/rules` on an open server: the status.
 async fn put_rules(addr: std::net::SocketAddr, text: &str) -> u16 {

@@ -39,34 +39,22 @@ async fn converged(c: &mut WsClient) {
 
 /// Asks for the lighting at `point` facing `normal`; the answer or error naming `id`.
 async fn ask(c: &mut WsClient, id: u64, point: [f64; 3], normal: [f64; 3]) -> Value {
-    c.send_json(&json!({"type": "illuminance", "id": id, "point": point, "normal": normal}))
-        .await
-        .expect("sent");
-    c.recv_until(WAIT, |m| {
-        (m["type"] == "illuminance" || m["type"] == "error") && m["id"] == id
-    })
+    common::answer(
+        c,
+        json!({"type": "illuminance", "id": id, "point": point, "normal": normal}),
+        "illuminance",
+        id,
+        WAIT,
+    )
     .await
-    .unwrap_or_else(|e| panic!("no answer to query {id}: {e:#}"))
 }
 
 /// Everything `c` receives until the pong of a ping `id`.
 async fn until_pong(c: &mut WsClient, id: u64) -> Vec<Value> {
-    c.send_json(&json!({"type": "ping", "id": id}))
-        .await
-        .expect("sent");
-    let mut seen = Vec::new();
-    loop {
-        let m = c.recv(SHORT).await.expect("a message before the pong");
-        if m["type"] == "pong" && m["id"] == id {
-            return seen;
-        }
-        seen.push(m);
-    }
+    common::until_pong(c, id, SHORT).await
 }
 
-fn number(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
-}
+use common::number;
 
 /// `provis illuminance` on the office at `point` facing up, at the server's accuracy.
 fn cli_lux(point: [f64; 3]) -> f64 {

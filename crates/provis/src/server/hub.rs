@@ -1007,11 +1007,9 @@ mod tests {
         assert_eq!(loaded.chat.len(), usize::from(chat.is_ok()));
     }
 
-    /// Surfaces queries: rules without task areas answered at once with none; with task
-    /// areas sent on the bus with the rules in force, capped with the illuminance queries;
-    /// the answer to its asker only; each refusal with its code.
-    #[test]
-    fn surfaces_queries_are_answered_capped_and_refused_with_their_codes() {
+    /// A hub on an in-process bus where nobody answers, with Ana and Bob joined as viewers
+    /// on connections 0 and 1: the bus, the hub and their connections' receivers.
+    fn two_viewers() -> (Bus, Hub, Vec<mpsc::Receiver<Outgoing>>) {
         let bus = Bus::in_process();
         let port = bus
             .port(
@@ -1044,6 +1042,15 @@ mod tests {
             );
             rxs.push(rx);
         }
+        (bus, hub, rxs)
+    }
+
+    /// Surfaces queries: rules without task areas answered at once with none; with task
+    /// areas sent on the bus with the rules in force, capped with the illuminance queries;
+    /// the answer to its asker only; each refusal with its code.
+    #[test]
+    fn surfaces_queries_are_answered_capped_and_refused_with_their_codes() {
+        let (_bus, mut hub, mut rxs) = two_viewers();
         let reject = hub.ask_surfaces(7, 1).expect_err("no such connection");
         assert_eq!(reject.code, ErrorCode::NotJoined);
         // No task area: none, at once, nothing waiting.
@@ -1155,38 +1162,7 @@ mod tests {
     /// connection; an answer goes to its asker, an `Err` as an error naming the query.
     #[test]
     fn illuminance_queries_are_routed_capped_and_expired() {
-        let bus = Bus::in_process();
-        let port = bus
-            .port(
-                "session",
-                viper::EntityKind::InvisibleService,
-                viper::Sensors::of(&[]),
-            )
-            .expect("port");
-        let mut hub = Hub::new(
-            Session::new(room(), SessionConfig::default()),
-            port,
-            Instant::now(),
-        );
-        let mut rxs = Vec::new();
-        for (k, name) in ["Ana", "Bob"].into_iter().enumerate() {
-            let (user, _) = hub
-                .session
-                .join(name, Role::Viewer, hub.now())
-                .expect("joins");
-            let (tx, rx) = mpsc::channel(64);
-            let viewer = Viewer::of(hub.session.avatar(user).expect("present"));
-            hub.register(
-                k as u64,
-                Client {
-                    user,
-                    viewer,
-                    tx,
-                    dropped: Arc::default(),
-                },
-            );
-            rxs.push(rx);
-        }
+        let (_bus, mut hub, mut rxs) = two_viewers();
         let up = [0.0, 1.0, 0.0];
         let reject = hub
             .ask_illuminance(0, 1, [0.0; 3], [0.0; 3])

@@ -175,3 +175,44 @@ pub fn stdout_json(out: &Output) -> serde_json::Value {
         )
     })
 }
+
+/// The answer of a query sent as `message`: the first message of type `kind`, or an
+/// `error`, naming `id` (within `wait`).
+pub async fn answer(
+    c: &mut provis::server::client::WsClient,
+    message: serde_json::Value,
+    kind: &str,
+    id: u64,
+    wait: std::time::Duration,
+) -> serde_json::Value {
+    c.send_json(&message).await.expect("sent");
+    c.recv_until(wait, |m| {
+        (m["type"] == kind || m["type"] == "error") && m["id"] == id
+    })
+    .await
+    .unwrap_or_else(|e| panic!("no answer to query {id}: {e:#}"))
+}
+
+/// Everything `c` receives until the pong of a ping `id` (each message within `wait`).
+pub async fn until_pong(
+    c: &mut provis::server::client::WsClient,
+    id: u64,
+    wait: std::time::Duration,
+) -> Vec<serde_json::Value> {
+    c.send_json(&serde_json::json!({"type": "ping", "id": id}))
+        .await
+        .expect("sent");
+    let mut seen = Vec::new();
+    loop {
+        let m = c.recv(wait).await.expect("a message before the pong");
+        if m["type"] == "pong" && m["id"] == id {
+            return seen;
+        }
+        seen.push(m);
+    }
+}
+
+/// A JSON number (the test fails naming the value otherwise).
+pub fn number(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
