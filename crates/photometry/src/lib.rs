@@ -18,7 +18,7 @@ pub mod ldt;
 pub mod luminaire;
 
 pub use distribution::{Distribution, Symmetry, System};
-pub use luminaire::{cct_to_rgb, read, Luminaire};
+pub use luminaire::{cct_to_rgb, read, Luminaire, Opening};
 
 /// A photometric file that cannot be read: where and why.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, thiserror::Error)]

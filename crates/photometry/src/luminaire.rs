@@ -24,6 +24,107 @@ pub struct Luminaire {
     pub watts: f64,
     /// Correlated colour temperature, K, when the file names one.
     pub cct_k: Option<f64>,
+    /// The luminous opening the file gives (a point when it gives none).
+    #[serde(default)]
+    pub opening: Opening,
+}
+
+/// A luminaire's luminous opening, in its photometric frame: horizontal, through the
+/// photometric centre, its length along C = 0°–180°, its width along C = 90°–270°
+/// (LM-63-2002 §5.10 and EULUMDAT lines 16–17 alike). Light leaves it with the measured
+/// distribution at every point, `I(γ, C) dA / A`: far away the same as from its centre,
+/// near it softer and with penumbrae.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Opening {
+    /// No size given: a point.
+    #[default]
+    Point,
+    /// A rectangle, metres.
+    Rectangle {
+        /// Along C = 0°–180°.
+        length_m: f64,
+        /// Along C = 90°–270°.
+        width_m: f64,
+    },
+    /// A disc, metres.
+    Disc {
+        /// Its diameter.
+        diameter_m: f64,
+    },
+}
+
+impl Opening {
+    /// From IES LM-63's `width length` (metres; both negative: round, of that diameter;
+    /// LM-63-2019's other signed shapes are taken as their bounding rectangles).
+    pub fn from_ies(width_m: f64, length_m: f64) -> Opening {
+        let (w, l) = (width_m, length_m);
+        if !(w.is_finite() && l.is_finite()) || (w == 0.0 && l == 0.0) {
+            Opening::Point
+        } else if w < 0.0 && l < 0.0 {
+            Opening::Disc {
+                diameter_m: w.abs().max(l.abs()),
+            }
+        } else if w.abs() > 0.0 && l.abs() > 0.0 {
+            Opening::Rectangle {
+                length_m: l.abs(),
+                width_m: w.abs(),
+            }
+        } else {
+            Opening::Point
+        }
+    }
+
+    /// From EULUMDAT's luminous area, lines 16–17: a length (or diameter) and a width
+    /// (metres; a width of 0 is round).
+    pub fn from_ldt(length_m: f64, width_m: f64) -> Opening {
+        if !(length_m.is_finite() && width_m.is_finite()) || length_m <= 0.0 {
+            Opening::Point
+        } else if width_m <= 0.0 {
+            Opening::Disc {
+                diameter_m: length_m,
+            }
+        } else {
+            Opening::Rectangle { length_m, width_m }
+        }
+    }
+
+    /// Points that stand for the opening, with equal shares of its light, in the
+    /// photometric frame's horizontal plane: `(x, z)` offsets, metres, `x` along C = 0°
+    /// (local +X), `z` along local +Z (C = 270°). A `k × k'` grid of cell centres with
+    /// cells at most `spacing_m` across (at most `max_per_side` a side; a disc keeps the
+    /// grid points inside it). The centre alone for a point.
+    pub fn sample_points(&self, spacing_m: f64, max_per_side: usize) -> Vec<[f64; 2]> {
+        let per = |d: f64| ((d / spacing_m).ceil() as usize).clamp(1, max_per_side.max(1));
+        let grid = |lx: f64, lz: f64| {
+            let (nx, nz) = (per(lx), per(lz));
+            let mut out = Vec::with_capacity(nx * nz);
+            for j in 0..nz {
+                for i in 0..nx {
+                    out.push([
+                        ((i as f64 + 0.5) / nx as f64 - 0.5) * lx,
+                        ((j as f64 + 0.5) / nz as f64 - 0.5) * lz,
+                    ]);
+                }
+            }
+            out
+        };
+        match *self {
+            Opening::Point => vec![[0.0, 0.0]],
+            Opening::Rectangle { length_m, width_m } => grid(length_m, width_m),
+            Opening::Disc { diameter_m } => {
+                let r = 0.5 * diameter_m;
+                let inside: Vec<[f64; 2]> = grid(diameter_m, diameter_m)
+                    .into_iter()
+                    .filter(|p| p[0] * p[0] + p[1] * p[1] <= r * r)
+                    .collect();
+                if inside.is_empty() {
+                    vec![[0.0, 0.0]]
+                } else {
+                    inside
+                }
+            }
+        }
+    }
 }
 
 /// The flux integration's resolution (`n` of [`Distribution::flux`]: 0.5° cells).
@@ -55,6 +156,7 @@ impl Luminaire {
             lamp_flux_lm: f.lumens_per_lamp.map(|l| l * f.lamps as f64),
             watts: f.input_watts,
             cct_k,
+            opening: Opening::from_ies(f.opening_m[0], f.opening_m[1]),
             distribution: Arc::new(f.distribution),
         }
     }
@@ -68,6 +170,7 @@ impl Luminaire {
             lamp_flux_lm: Some(f.lamps.iter().map(|l| l.flux_lm).sum()),
             watts: f.lamps.iter().map(|l| l.watts).sum(),
             cct_k: f.lamps.iter().find_map(|l| kelvin(&l.colour)),
+            opening: Opening::from_ldt(f.luminous_area_m[0], f.luminous_area_m[1]),
             distribution: Arc::new(f.distribution),
         }
     }

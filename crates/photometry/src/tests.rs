@@ -2,7 +2,7 @@
 //! over the lower hemisphere: Φ = πI₀), symmetries by mirroring, errors with their places,
 //! and RenderPark's `examp1.ies` (from ../shared/, skipped when absent).
 
-use crate::{ies, ldt, Symmetry, System};
+use crate::{ies, ldt, Opening, Symmetry, System};
 
 /// An IES file of type C with the given horizontal angles and one value per plane and
 /// vertical angle (`value(c, gamma)`).
@@ -404,6 +404,14 @@ fn either_format_reads_as_one_luminaire() {
         assert!((l.flux_lm / pi_i0 - 1.0).abs() < 2e-3, "{}", l.flux_lm);
     }
     assert!((from_ies.efficacy().unwrap() - from_ies.flux_lm / 20.0).abs() < 1e-12);
+    // The IES opening "width 0.1 length 0.2" (metres): length along C 0°.
+    assert_eq!(
+        from_ies.opening,
+        Opening::Rectangle {
+            length_m: 0.2,
+            width_m: 0.1
+        }
+    );
     // A file read as the wrong format says where it stopped.
     let e = crate::read("down.ldt", &ies).unwrap_err();
     assert_eq!(e.file, "down.ldt");
@@ -439,4 +447,46 @@ fn colour_temperatures_are_found_in_the_files_words() {
     assert_eq!(crate::luminaire::kelvin("LED 2x18W 4000 K"), Some(4000.0));
     assert_eq!(crate::luminaire::kelvin("ww"), None);
     assert_eq!(crate::luminaire::kelvin("840"), None);
+}
+
+#[test]
+fn luminous_openings_are_read_and_sampled_evenly() {
+    // IES: both negative is round; zero is a point; a rectangle keeps length along C 0°.
+    assert_eq!(
+        Opening::from_ies(-0.35, -0.35),
+        Opening::Disc { diameter_m: 0.35 }
+    );
+    assert_eq!(Opening::from_ies(0.0, 0.0), Opening::Point);
+    assert_eq!(
+        Opening::from_ies(0.06, 0.12),
+        Opening::Rectangle {
+            length_m: 0.12,
+            width_m: 0.06
+        }
+    );
+    // EULUMDAT: a width of 0 is round.
+    assert_eq!(
+        Opening::from_ldt(0.3, 0.0),
+        Opening::Disc { diameter_m: 0.3 }
+    );
+    assert_eq!(Opening::from_ldt(0.0, 0.0), Opening::Point);
+    // Samples: cell centres at most `spacing` apart, centred, capped per side.
+    let panel = Opening::Rectangle {
+        length_m: 0.6,
+        width_m: 0.3,
+    };
+    let p = panel.sample_points(0.15, 4);
+    assert_eq!(p.len(), 4 * 2);
+    let mean = p.iter().fold([0.0; 2], |m, q| [m[0] + q[0], m[1] + q[1]]);
+    assert!(
+        mean[0].abs() < 1e-12 && mean[1].abs() < 1e-12,
+        "centred: {mean:?}"
+    );
+    assert!(p.iter().all(|q| q[0].abs() < 0.3 && q[1].abs() < 0.15));
+    assert_eq!(panel.sample_points(0.01, 4).len(), 16, "at most 4 a side");
+    assert_eq!(Opening::Point.sample_points(0.15, 4), vec![[0.0, 0.0]]);
+    // A disc keeps the grid's points inside it (all nine of 3 × 3 over 0.35 m).
+    let disc = Opening::Disc { diameter_m: 0.35 }.sample_points(0.15, 4);
+    assert_eq!(disc.len(), 9);
+    assert!(disc.iter().all(|q| q[0].hypot(q[1]) <= 0.175));
 }

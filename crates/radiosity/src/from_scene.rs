@@ -8,8 +8,9 @@ use crate::input::{DistantLight, Input, InputPatch, Measured, PointLight, SkyPat
 
 /// Builds the engine input from a scene: every world polygon with its material's
 /// reflectance and exitance (DESIGN §4); every measured luminaire (a component whose
-/// photometry was read, [`scene::Object::luminaire`]) as a point source at its origin with
-/// its distribution turned as the component is, flux `Φ × MF × colour`; and every point
+/// photometry was read, [`scene::Object::luminaire`]) as a point source at its origin — or
+/// points spread over its luminous opening — with its distribution turned as the component
+/// is, flux `Φ × MF × colour`; and every point
 /// and spot light that is on and not inside a measured luminaire (which overrides them),
 /// with flux `luminous_flux × color × MF` per channel. MF is the maintenance factor of the
 /// nearest enclosing component that declares one (`provis:maintenance-factor`), else 1.
@@ -43,7 +44,7 @@ pub fn from_scene(scene: &scene::Scene) -> Input {
         point_lights.extend(
             luminaires
                 .iter()
-                .filter_map(|&id| measured_light(scene, id, &spans)),
+                .flat_map(|&id| measured_light(scene, id, &spans)),
         );
     }
     for (id, o) in scene.objects() {
@@ -128,17 +129,31 @@ fn object_spans(polygons: &[scene::WorldPolygon]) -> HashMap<u32, (u32, u32, u32
     spans
 }
 
+/// The largest spacing, metres, of the points standing for a luminous opening: each is
+/// then a point source from 5 × this on (the photometric "five-times rule"), 0.75 m.
+pub const OPENING_SPACING_M: f64 = 0.15;
+
+/// The most points along one side of a luminous opening (at most 4 × 4 per luminaire).
+pub const OPENING_MAX_PER_SIDE: usize = 4;
+
 /// The measured luminaire of component `id`: at its origin, its photometric frame turned
 /// with it (the world transform's rotation; scale does not change a distribution), its
-/// body the input patches of its subtree. `None` when it is switched off: its subtree
-/// has light nodes and none is on.
+/// body the input patches of its subtree. A luminaire whose file gives a luminous opening
+/// ([`photometry::Opening`]) is that many point sources spread over it
+/// ([`OPENING_SPACING_M`] apart at most), each with the distribution and an equal share
+/// of the flux: `I(γ, C) dA / A` from every part of the opening. None when it is switched
+/// off: its subtree has light nodes and none is on.
 fn measured_light(
     scene: &scene::Scene,
     id: scene::ObjectId,
     spans: &HashMap<u32, (u32, u32, u32)>,
-) -> Option<PointLight> {
-    let o = scene.get(id)?;
-    let l = o.luminaire.as_ref()?;
+) -> Vec<PointLight> {
+    let Some(o) = scene.get(id) else {
+        return Vec::new();
+    };
+    let Some(l) = o.luminaire.as_ref() else {
+        return Vec::new();
+    };
     let subtree = scene.subtree(id);
     let lights: Vec<bool> = (subtree.iter())
         .filter_map(|&i| match scene.get(i).map(|o| &o.kind) {
@@ -147,10 +162,10 @@ fn measured_light(
         })
         .collect();
     if !lights.is_empty() && !lights.iter().any(|&on| on) {
-        return None;
+        return Vec::new();
     }
     let world = scene.world_transform(id);
-    let (_, rotation, position) = world.to_scale_rotation_translation();
+    let (_, rotation, _) = world.to_scale_rotation_translation();
     let mf = maintenance_factor(scene, id);
     let colour = l.cct_k.map_or([1.0; 3], photometry::cct_to_rgb);
     let flux = colour.map(|c| (l.flux_lm * mf as f64 * c) as f32);
@@ -164,17 +179,24 @@ fn measured_light(
     } else {
         (0, 0)
     };
-    Some(PointLight {
-        position,
-        flux,
-        spot: None,
-        measured: Some(Measured {
-            world_to_local: rotation.inverse().normalize(),
-            distribution: l.distribution.clone(),
-            distribution_flux: l.flux_lm,
-            body,
-        }),
-    })
+    let points = l
+        .opening
+        .sample_points(OPENING_SPACING_M, OPENING_MAX_PER_SIDE);
+    let share = 1.0 / points.len() as f32;
+    points
+        .iter()
+        .map(|&[x, z]| PointLight {
+            position: world.transform_point3(Vec3::new(x as f32, 0.0, z as f32)),
+            flux: flux.map(|f| f * share),
+            spot: None,
+            measured: Some(Measured {
+                world_to_local: rotation.inverse().normalize(),
+                distribution: l.distribution.clone(),
+                distribution_flux: l.flux_lm,
+                body,
+            }),
+        })
+        .collect()
 }
 
 /// The rings of sky patches, zenith first: 15° of zenith angle each, with this many

@@ -140,8 +140,25 @@ fn office3_converges() {
 }
 
 /// An IES file (type C, absolute photometry) of the distribution
-/// `I = 1000 (1 + ½ sin C sin γ) cos γ` cd up to γ = 60° (every 15° of C, 5° of γ).
+/// `I = 1000 (1 + ½ sin C sin γ) cos γ` cd up to γ = 60° (every 15° of C, 5° of γ), its
+/// luminous opening a point.
 fn test_ies() -> String {
+    ies_of(
+        |c, g| {
+            if g > 60.0 {
+                0.0
+            } else {
+                let (cr, gr) = (f64::to_radians(c), f64::to_radians(g));
+                1000.0 * (1.0 + 0.5 * cr.sin() * gr.sin()) * gr.cos()
+            }
+        },
+        "0 0",
+    )
+}
+
+/// An IES file (type C, absolute photometry, every 15° of C and 5° of γ) of the
+/// distribution `i(C, γ)` cd, with the luminous opening `opening` ("width length", m).
+fn ies_of(i: impl Fn(f64, f64) -> f64, opening: &str) -> String {
     let planes: Vec<f64> = (0..24).map(|k| k as f64 * 15.0).collect();
     let angles: Vec<f64> = (0..=36).map(|k| k as f64 * 5.0).collect();
     let join = |v: &[f64]| {
@@ -151,24 +168,14 @@ fn test_ies() -> String {
             .join(" ")
     };
     let mut out = format!(
-        "IESNA:LM-63-2002\n[TEST] provis\n[LUMCAT] TEST-1\nTILT=NONE\n1 -1 1 {} {} 1 2 0.2 0.2 0\n1 1 25\n{}\n{}\n",
+        "IESNA:LM-63-2002\n[TEST] provis\n[LUMCAT] TEST-1\nTILT=NONE\n1 -1 1 {} {} 1 2 {opening} 0\n1 1 25\n{}\n{}\n",
         angles.len(),
         planes.len(),
         join(&angles),
         join(&planes)
     );
     for &c in &planes {
-        let row: Vec<f64> = angles
-            .iter()
-            .map(|&g| {
-                if g > 60.0 {
-                    0.0
-                } else {
-                    let (cr, gr) = (f64::to_radians(c), f64::to_radians(g));
-                    1000.0 * (1.0 + 0.5 * cr.sin() * gr.sin()) * gr.cos()
-                }
-            })
-            .collect();
+        let row: Vec<f64> = angles.iter().map(|&g| i(c, g)).collect();
         out += &join(&row);
         out += "\n";
     }
@@ -243,6 +250,72 @@ fn a_scenes_measured_luminaire_stands_where_its_transform_puts_it() {
         (e(0.0, -2.0) - at_c0).abs() < 1e-3 * at_c0,
         "C 0° (local +X) towards world −Z"
     );
+}
+
+/// A luminaire's luminous opening lights as an area: a Lambertian panel (`I = I₀ cos γ`,
+/// 3600 lm) of 0.57 × 0.57 m over a black floor gives, right under it, the closed form of
+/// a uniform Lambertian rectangle, `E = M F(point → rectangle)` with `M = Φ / A` [Howell's
+/// catalogue, C-11: a point under a corner, four corners summed] — within 2 % at 0.5 m and
+/// 1 % at 1 m, where the point source at its centre is 43 % and 11 % over.
+#[test]
+fn a_luminous_opening_lights_as_an_area() {
+    let side = 0.57f64;
+    let i0 = 3600.0 / std::f64::consts::PI;
+    let ies = ies_of(
+        |_, g| {
+            if g >= 90.0 {
+                0.0
+            } else {
+                i0 * f64::to_radians(g).cos()
+            }
+        },
+        &format!("{side} {side}"),
+    );
+    let dir = std::env::temp_dir().join(format!("provis-opening-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("panel.ies"), ies).unwrap();
+    let e_at = |h: f64| {
+        let wrl = dir.join(format!("room-{h}.wrl"));
+        std::fs::write(
+            &wrl,
+            format!(
+                "#VRML V2.0 utf8\n\
+                 Shape {{ appearance Appearance {{ material Material {{ diffuseColor 0 0 0 }} }}\n\
+                   geometry IndexedFaceSet {{ coord Coordinate {{ point [ -10 0 -10, -10 0 10, 10 0 10, 10 0 -10 ] }} coordIndex [ 0 1 2 3 -1 ] }} }}\n\
+                 DEF Panel Transform {{ translation 0 {h} 0 children [ WorldInfo {{ info [ \"provis:photometry=panel.ies\" ] }} ] }}\n"
+            ),
+        )
+        .unwrap();
+        let scene = scene::load(&wrl).unwrap();
+        let input = from_scene(&scene);
+        assert_eq!(input.point_lights.len(), 16, "4 × 4 points over 0.57 m");
+        let flux: f32 = input.point_lights.iter().map(|l| l.flux[1]).sum();
+        assert!((flux as f64 - 3600.0).abs() < 0.01 * 3600.0, "{flux} lm");
+        let mut s = Solver::new(&input, Settings::default()).unwrap();
+        s.solve();
+        s.illuminance(glam::Vec3::ZERO, glam::Vec3::Y)[1] as f64
+    };
+    // Under the corner of an X × Y rectangle at distance d: F = (1/2π) [A/√(1+A²)
+    // atan(B/√(1+A²)) + B/√(1+B²) atan(A/√(1+B²))], A = X/d, B = Y/d.
+    let corner = |x: f64, y: f64, d: f64| {
+        let (a, b) = (x / d, y / d);
+        let (ra, rb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+        (a / ra * (b / ra).atan() + b / rb * (a / rb).atan()) / (2.0 * std::f64::consts::PI)
+    };
+    for (h, tol) in [(0.5, 0.02), (1.0, 0.01)] {
+        let exact = 3600.0 / (side * side) * 4.0 * corner(side / 2.0, side / 2.0, h);
+        let point = i0 / (h * h);
+        assert!(
+            point > 1.1 * exact,
+            "the test tells a point from an area at {h} m"
+        );
+        let got = e_at(h);
+        assert!(
+            (got - exact).abs() <= tol * exact,
+            "{h} m: {got} lx vs the area's {exact} lx (a point: {point})"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
