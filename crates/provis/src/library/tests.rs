@@ -339,8 +339,17 @@ fn the_library_room_instances_are_library_components() {
     assert!(room.warnings.is_empty(), "{:?}", room.warnings);
     let mut n = 0;
     for (_, o) in room.objects() {
-        let Some(k) = &o.component else { continue };
-        let c = lib.get(k.id.as_deref().unwrap()).unwrap();
+        // (a luminaire's photometric centre carries component data without an id)
+        let Some((k, id)) = o
+            .component
+            .as_ref()
+            .and_then(|k| Some((k, k.id.as_deref()?)))
+        else {
+            continue;
+        };
+        let c = lib
+            .get(id)
+            .unwrap_or_else(|| panic!("{}: {id} is no library component", o.name));
         // the scene keeps f32, the manifest f64
         assert_eq!(k.mass_kg, Some(c.mass_kg as f32), "{}", o.name);
         assert_eq!(k.power_w, Some(c.power_w as f32), "{}", o.name);
@@ -348,6 +357,25 @@ fn the_library_room_instances_are_library_components() {
         n += 1;
     }
     assert_eq!(n, 12);
+    // The four luminaires carry their component's photometry (the files of library/,
+    // named from examples/), each measured file's flux the manifest's within 1 %.
+    let lit: Vec<_> = room
+        .objects()
+        .filter_map(|(id, o)| o.luminaire.as_ref().map(|l| (id, o, l)))
+        .collect();
+    assert_eq!(lit.len(), 4, "measured luminaires in the library room");
+    for (id, o, l) in lit {
+        let owner = room
+            .ancestors(id)
+            .find_map(|a| room.get(a).and_then(|a| a.component.as_ref()?.flux_lm))
+            .unwrap_or_else(|| panic!("{} is inside no luminaire component", o.name));
+        let f = l.flux_lm;
+        assert!(
+            (f - owner as f64).abs() <= 0.01 * owner as f64,
+            "{}: measured {f} lm, the component says {owner} lm",
+            o.name
+        );
+    }
 }
 
 #[test]
