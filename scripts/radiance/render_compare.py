@@ -152,7 +152,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", action="append", help="SCENE@CAMERA (repeatable)")
     ap.add_argument("--size", default="64x64", help="WxH (default 64x64)")
-    ap.add_argument("--shading", default="gather", choices=["gather", "elements"])
+    ap.add_argument("--shading", default="gather", choices=["gather", "textures", "elements"])
+    ap.add_argument("--texel-gather", action="store_true", help="with --shading textures: the final gather at texels")
     ap.add_argument("--ab", type=int, default=6)
     ap.add_argument("--ad", type=int, default=512)
     ap.add_argument("--as", dest="as_", type=int, default=128)
@@ -174,11 +175,13 @@ def main():
         for spec in args.scene or DEFAULT_SCENES:
             scene, _, cam = spec.partition("@")
             path = os.path.join(ROOT, scene) if not os.path.isabs(scene) else scene
-            ours_hdr = os.path.join(work, os.path.basename(scene) + ".%s.hdr" % args.shading)
+            label = args.shading + ("+gather" if args.texel_gather else "")
+            ours_hdr = os.path.join(work, os.path.basename(scene) + ".%s.hdr" % label)
             camera = ["--viewpoint", cam[len("viewpoint="):]] if cam.startswith("viewpoint=") else ["--camera", cam]
             subprocess.run(
                 [provis, "render", path] + camera
-                + ["--size", args.size, "--shading", args.shading, "-o", ours_hdr],
+                + ["--size", args.size, "--shading", args.shading, "-o", ours_hdr]
+                + (["--texel-gather"] if args.texel_gather else []),
                 check=True,
             )
             w, h, header, ours = read_hdr(ours_hdr)
@@ -193,7 +196,7 @@ def main():
                 "95th percentile %.2f %%, mean signed %+.2f %%; off edges (%d pixels) median "
                 "%.2f %%, 95th %.2f %%; mean luminance ours %.2f, Radiance %.2f cd/m2 -> %s"
                 % (
-                    scene, args.shading, w, h, len(every), 100 * med, 100 * p95,
+                    scene, label, w, h, len(every), 100 * med, 100 * p95,
                     100 * statistics.mean(signed), len(inner), 100 * statistics.median(inner),
                     100 * percentile(inner, 0.95), statistics.mean(ours), statistics.mean(ref),
                     "ok" if ok else "OVER (limits %.0f %%, %.0f %%)" % (100 * args.median, 100 * args.p95),

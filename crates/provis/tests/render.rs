@@ -55,8 +55,25 @@ fn luminance(c: [f32; 3]) -> f64 {
 
 #[test]
 fn every_floor_pixel_has_the_closed_form_luminance() {
+    // RGBE keeps 8 bits of mantissa: within 0.8 %.
+    floor_against_the_closed_form("floor.hdr", &[], 0.008);
+}
+
+/// The textures of the final gather at texels, sampled bilinearly: the direct light of
+/// the point source is exact at each texel, so only the interpolation between texels
+/// (16 per metre on a floor the solver did not refine) is left: within 3 %.
+#[test]
+fn the_texel_gather_textures_have_the_closed_form_luminance() {
+    floor_against_the_closed_form(
+        "floor-texels.hdr",
+        &["--shading", "textures", "--texel-gather"],
+        0.03,
+    );
+}
+
+fn floor_against_the_closed_form(name: &str, shading: &[&str], tolerance: f64) {
     let scene = scene_file("floor", FLOOR);
-    let out = common::scratch("render", "floor.hdr");
+    let out = common::scratch("render", name);
     let camera = provis::render::Camera {
         eye: Vec3::new(0.0, 3.0, 3.0),
         target: Vec3::new(0.0, 0.0, 0.0),
@@ -64,11 +81,9 @@ fn every_floor_pixel_has_the_closed_form_luminance() {
         width: 48,
         height: 36,
     };
-    render(
-        &scene,
-        &["--camera", "0,3,3,0,0,0,50", "--size", "48x36"],
-        &out,
-    );
+    let mut args = vec!["--camera", "0,3,3,0,0,0,50", "--size", "48x36"];
+    args.extend_from_slice(shading);
+    render(&scene, &args, &out);
     let header = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&header[..200]);
     assert!(header.contains(&camera.radiance_view()), "{header}");
@@ -93,10 +108,9 @@ fn every_floor_pixel_has_the_closed_form_luminance() {
             let cos = f64::from(to.normalize().y);
             let want =
                 0.5 * intensity * cos / f64::from(to.length_squared()) / std::f64::consts::PI;
-            // RGBE keeps 8 bits of mantissa: within 0.8 %.
             assert!(
-                (got / want - 1.0).abs() < 0.008,
-                "pixel ({i}, {j}) on the floor at {x}: {got} cd/m² vs {want}"
+                (got / want - 1.0).abs() < tolerance,
+                "{shading:?}: pixel ({i}, {j}) on the floor at {x}: {got} cd/m² vs {want}"
             );
             floor += 1;
         }
@@ -115,7 +129,7 @@ fn a_luminous_panel_seen_straight_on_is_m_over_pi_in_both_shadings() {
     };
     let m = luminance(s.material(shape.material).exitance);
     assert!(m > 0.0);
-    for shading in ["gather", "elements"] {
+    for shading in ["gather", "textures", "elements"] {
         let out = common::scratch("render", &format!("panel-{shading}.hdr"));
         // From (0, 1.25, 0) looking +X at the lit face of the panel: it fills the middle.
         render(
@@ -246,6 +260,14 @@ fn bad_cameras_and_pictures_are_refused() {
         "/tmp/x.png",
     ]);
     assert!(e.contains("--false-colour"), "{e}");
+    let e = err(&[
+        "--camera",
+        "0,1,2,0,1,0",
+        "--texel-gather",
+        "-o",
+        "/tmp/x.hdr",
+    ]);
+    assert!(e.contains("--shading textures"), "{e}");
     let e = err(&["--viewpoint", "Nowhere", "-o", "/tmp/x.hdr"]);
     assert!(e.contains("Nowhere"), "{e}");
 }

@@ -39,16 +39,47 @@ pub const MAX_DEPTH: u32 = 9;
 /// From this depth on, a piece whose 3 × 3 shadow rays all agree is not split further.
 pub const SURE_DEPTH: u32 = 2;
 
+/// How finely an emitter is split for the visibility of its light at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Subdivision {
+    /// The smallest piece, as a fraction of the emitter's unoccluded form factor.
+    pub piece: f64,
+    /// The most splits in four.
+    pub max_depth: u32,
+}
+
+impl Subdivision {
+    /// For the points a designer reads ([`PIECE`], [`MAX_DEPTH`]).
+    pub const POINTS: Subdivision = Subdivision {
+        piece: PIECE,
+        max_depth: MAX_DEPTH,
+    };
+
+    /// For texels (the final gather of textures, [`crate::texel_gather`]): pieces of 1 %
+    /// of the emitter, 5 splits — a texel's shadow edge within about a per cent.
+    pub const TEXELS: Subdivision = Subdivision {
+        piece: 1e-2,
+        max_depth: 5,
+    };
+}
+
 impl Solver {
     /// The self-emitted light of side `side` reaching `x` (normal `n`), lux per channel.
-    pub(crate) fn direct_from_emitter(&self, x: Vec3, n: Vec3, side: usize) -> [f32; 3] {
+    pub(crate) fn direct_from_emitter(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        side: usize,
+        how: Subdivision,
+    ) -> [f32; 3] {
         let s = &self.sides[side];
         let f0 = unoccluded(x, n, &s.polygon);
         if f0 <= 0.0 {
             return [0.0; 3];
         }
         let f = if self.settings.shadows {
-            self.visible_form_factor(x, n, &s.polygon, Toward::Surface(s.input), f0, f0, 0)
+            let toward = Toward::Surface(s.input);
+            self.visible_form_factor(x, n, &s.polygon, toward, (f0, f0), 0, how)
         } else {
             f0
         };
@@ -59,7 +90,13 @@ impl Solver {
     /// `L F_vis(x → patch)` with `π L F` the illuminance of a uniform patch; the patch is
     /// the polygon whose corners lie along its corner directions from `x`, beyond the
     /// scene (so that it subtends from `x` exactly the patch's solid angle).
-    pub(crate) fn direct_from_sky(&self, x: Vec3, n: Vec3, patch: &SkyPatch) -> [f32; 3] {
+    pub(crate) fn direct_from_sky(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        patch: &SkyPatch,
+        how: Subdivision,
+    ) -> [f32; 3] {
         let reach = 2.0 * self.visibility.escape(x).map_or(1.0, |(_, r)| r);
         let mut v = [Vec3::ZERO; 4];
         for (d, c) in v.iter_mut().zip(&patch.corners[..patch.len as usize]) {
@@ -76,7 +113,7 @@ impl Solver {
             return [0.0; 3];
         }
         let f = if self.settings.shadows {
-            self.visible_form_factor(x, n, &p, Toward::Sky, f0, f0, 0)
+            self.visible_form_factor(x, n, &p, Toward::Sky, (f0, f0), 0, how)
         } else {
             f0
         };
@@ -86,8 +123,8 @@ impl Solver {
             .map(|l| (std::f64::consts::PI * l as f64 * f) as f32)
     }
 
-    /// `F_vis(x → p)` by adaptive subdivision (module docs); `f` is `p`'s unoccluded form
-    /// factor, `total` the whole emitter's.
+    /// `F_vis(x → p)` by adaptive subdivision (module docs, down to `how`); `f` is `p`'s
+    /// unoccluded form factor, `total` the whole emitter's.
     #[allow(clippy::too_many_arguments, reason = "one recursion's state")]
     fn visible_form_factor(
         &self,
@@ -95,9 +132,9 @@ impl Solver {
         n: Vec3,
         p: &Polygon,
         toward: Toward,
-        f: f64,
-        total: f64,
+        (f, total): (f64, f64),
         depth: u32,
+        how: Subdivision,
     ) -> f64 {
         if f <= 0.0 {
             return 0.0;
@@ -138,14 +175,14 @@ impl Solver {
             && p.verts()
                 .iter()
                 .all(|&v| blocked(v + (c - v) * 1e-3) == (seen == 0.0));
-        if depth >= MAX_DEPTH || f <= PIECE * total || (depth >= SURE_DEPTH && agree) {
+        if depth >= how.max_depth || f <= how.piece * total || (depth >= SURE_DEPTH && agree) {
             return f * fraction;
         }
         p.split()
             .iter()
             .map(|c| {
                 let fc = unoccluded(x, n, c);
-                self.visible_form_factor(x, n, c, toward, fc, total, depth + 1)
+                self.visible_form_factor(x, n, c, toward, (fc, total), depth + 1, how)
             })
             .sum()
     }

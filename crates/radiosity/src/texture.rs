@@ -4,8 +4,14 @@
 //! With the linear basis a cell takes the mean of its element's linear function over
 //! it (its value at the cell's centroid).
 //!
+//! With [`TextureSettings::smooth`] (the default, for display) a cell takes instead the
+//! smooth reconstruction of the level's elements at its centre ([`crate::smooth`]:
+//! corners averaged between neighbours that agree, interpolated inside each element,
+//! sharp jumps kept), so the image shows no blocks; without it, the exact means below.
+//!
 //! Each side gets an image whose size follows its extent (`texels_per_metre`, rounded to
-//! a power of two per direction, at most `max_size`). Level `k` of its pyramid samples
+//! a power of two per direction, at most `max_size`) and its elements (more texels where
+//! they are finer, up to `detail_texels_per_metre`). Level `k` of its pyramid samples
 //! the element quadtree at depth `k`: a texel is the area-weighted mean of the depth-`k`
 //! cells it covers, a cell being the depth-`k` element there or, below a leaf, the
 //! leaf's part of it. This is exactly the paper's construction — *push* (a level
@@ -25,6 +31,7 @@
 //! for display (exposure, sRGB) is the caller's business.
 
 use crate::element::Element;
+use crate::smooth::SmoothField;
 use crate::solver::Solver;
 
 /// Resolution of radiosity textures.
@@ -34,6 +41,28 @@ pub struct TextureSettings {
     pub texels_per_metre: f32,
     /// Largest image side, texels (a power of two is best).
     pub max_size: u32,
+    /// The most texels per metre a side gets where its elements are finer than
+    /// `texels_per_metre` ([`Solver`]'s refinement following the light's gradient).
+    #[serde(default = "detail_default")]
+    pub detail_texels_per_metre: f32,
+    /// Texels from the smooth reconstruction of the elements ([`crate::smooth`]) rather
+    /// than from their exact means (constant blocks, or the linear basis's discontinuous
+    /// ramps).
+    #[serde(default = "yes")]
+    pub smooth: bool,
+    /// The final gather at texels ([`crate::texel_gather`]): the direct light computed at
+    /// the texels of the elements a shadow edge crosses, added as detail. Costs a point
+    /// query per such texel; off by default.
+    #[serde(default)]
+    pub gather: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn detail_default() -> f32 {
+    TextureSettings::default().detail_texels_per_metre
 }
 
 impl Default for TextureSettings {
@@ -41,6 +70,9 @@ impl Default for TextureSettings {
         TextureSettings {
             texels_per_metre: 16.0,
             max_size: 256,
+            detail_texels_per_metre: 32.0,
+            smooth: true,
+            gather: false,
         }
     }
 }
@@ -154,32 +186,99 @@ fn radiosity_at_depth(
 }
 
 impl Solver {
-    /// Finest image size of a side.
-    fn texture_size(&self, side: usize, ts: &TextureSettings) -> (u32, u32) {
-        let p = &self.elements.elements[self.side_info[side].root.0 as usize].polygon;
-        let tpm = ts.texels_per_metre;
+    /// The smooth reconstruction of the radiosity (lm/m² per channel) at parameters
+    /// `(s, t)` of a side of an input polygon ([`crate::smooth`]; what the textures show
+    /// with [`TextureSettings::smooth`]). `None` for an unknown side. Each call builds the
+    /// corner values it needs afresh: for many points of one side, textures are cheaper.
+    pub fn smooth_radiosity_at(
+        &self,
+        patch: usize,
+        back: bool,
+        s: f32,
+        t: f32,
+    ) -> Option<[f32; 3]> {
+        let side = self.side(patch, back)?.0 as usize;
+        let root = self.side_info[side].root.0;
+        let mut field = SmoothField::new(&self.elements.elements, root, u32::MAX);
+        Some(field.at(s, t))
+    }
+
+    /// Finest image size of a side: `texels_per_metre` along each parameter direction, or
+    /// more where the side's elements are finer — as many texels as its deepest leaf has
+    /// cells across (`2^depth`), up to `detail_texels_per_metre` — rounded to powers of
+    /// two, at most `max_size`. The solver refines where the light varies (its oracle
+    /// bounds each link's error), so the density follows the gradient: a wall lit evenly
+    /// keeps the base density, the patch under a lamp or along a shadow gets its detail.
+    /// With the final gather (`marks`, [`crate::texel_gather`]), a side a shadow edge
+    /// crosses gets `detail_texels_per_metre` all over: the gather draws the edge, not
+    /// the elements.
+    fn texture_size(
+        &self,
+        side: usize,
+        ts: &TextureSettings,
+        marks: Option<&[bool]>,
+    ) -> (u32, u32) {
+        let root = self.side_info[side].root.0;
+        let p = &self.elements.elements[root as usize].polygon;
+        let shadowed = marks.is_some_and(|m| m.get(root as usize).copied().unwrap_or(false));
+        let cells = if shadowed {
+            f32::INFINITY
+        } else {
+            (1u64 << self.deepest_leaf(root).min(31)) as f32
+        };
         let v = &p.vertices;
+        let detail = ts.detail_texels_per_metre.max(ts.texels_per_metre);
+        let density = |extent: f32| {
+            let base = extent * ts.texels_per_metre;
+            pow2_near(base.max(cells.min(extent * detail)), ts.max_size)
+        };
         if p.is_triangle() {
-            let n = pow2_near((2.0 * p.area).sqrt() * tpm, ts.max_size);
+            let n = density((2.0 * p.area).sqrt());
             (n, n)
         } else {
             let ls = 0.5 * ((v[1] - v[0]).length() + (v[2] - v[3]).length());
             let lt = 0.5 * ((v[3] - v[0]).length() + (v[2] - v[1]).length());
-            (
-                pow2_near(ls * tpm, ts.max_size),
-                pow2_near(lt * tpm, ts.max_size),
-            )
+            (density(ls), density(lt))
         }
     }
 
+    /// Depth of the deepest leaf below element `root`, relative to it.
+    fn deepest_leaf(&self, root: u32) -> u32 {
+        let el = &self.elements.elements;
+        let base = el[root as usize].depth as u32;
+        let mut deepest = base;
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            let e = &el[id as usize];
+            if e.is_leaf() {
+                deepest = deepest.max(e.depth as u32);
+            } else {
+                stack.extend(e.children());
+            }
+        }
+        deepest - base
+    }
+
     /// Level `w × h` (powers of two) of a side's pyramid.
-    fn texture_level(&self, side: usize, w: u32, h: u32) -> Image {
+    fn texture_level(
+        &self,
+        side: usize,
+        w: u32,
+        h: u32,
+        smooth: bool,
+        gather: Option<&[[f32; 3]]>,
+    ) -> Image {
         let root = self.side_info[side].root.0;
         let el = &self.elements.elements;
         let poly = el[root as usize].polygon;
         let depth = w.max(h).trailing_zeros();
         let n = 1u32 << depth; // depth-k cells per parameter direction
         let mut img = Image::new(w, h);
+        let mut field = smooth.then(|| SmoothField::new(el, root, depth));
+        let mut value = |s: f32, t: f32| match field.as_mut() {
+            Some(f) => f.at(s, t),
+            None => radiosity_at_depth(el, root, s, t, depth),
+        };
         if poly.is_triangle() {
             // Depth-k sub-triangles: square cell (i, j) holds the corner triangle (centroid
             // at (i+⅓, j+⅓)/n) and, off the diagonal, the inverted one ((i+⅔, j+⅔)/n).
@@ -192,9 +291,9 @@ impl Solver {
                     } else {
                         (i, j)
                     };
-                    let c = |a: f32, b: f32| {
+                    let mut c = |a: f32, b: f32| {
                         let (s, t) = ((i as f32 + a) / nf, (j as f32 + b) / nf);
-                        radiosity_at_depth(el, root, s, t, depth)
+                        value(s, t)
                     };
                     let lower = c(1.0 / 3.0, 1.0 / 3.0);
                     let v = if i + j + 1 < n {
@@ -221,7 +320,7 @@ impl Solver {
                             let s = ((x * cx + a) as f32 + 0.5) / nf;
                             let t = ((y * cy + b) as f32 + 0.5) / nf;
                             let wgt = poly.jacobian(s, t) as f64;
-                            let v = radiosity_at_depth(el, root, s, t, depth);
+                            let v = value(s, t);
                             for k in 0..3 {
                                 sum[k] += wgt * v[k] as f64;
                             }
@@ -231,6 +330,29 @@ impl Solver {
                     let inv = if area > 0.0 { 1.0 / area } else { 0.0 };
                     img.set(x, y, sum.map(|v| (v * inv) as f32));
                 }
+            }
+        }
+        if let Some(indirect) = gather {
+            // The final gather at the texels' centres ([`crate::texel_gather`]).
+            let nf = n as f32;
+            let centres: Vec<(f32, f32)> = (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| {
+                    if poly.is_triangle() {
+                        let (i, j) = if x + y > n - 1 {
+                            (n - 1 - y, n - 1 - x)
+                        } else {
+                            (x, y)
+                        };
+                        ((i as f32 + 1.0 / 3.0) / nf, (j as f32 + 1.0 / 3.0) / nf)
+                    } else {
+                        ((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32)
+                    }
+                })
+                .collect();
+            let b = self.gathered_radiosity(side, (root, depth), &centres, indirect);
+            for (t, b) in img.texels.iter_mut().zip(b) {
+                *t = b.map(|x| x.max(0.0));
             }
         }
         img
@@ -247,13 +369,21 @@ impl Solver {
         ts: &TextureSettings,
     ) -> Option<Vec<Image>> {
         let side = self.side(patch, back)?.0 as usize;
-        let (w, h) = self.texture_size(side, ts);
+        let marks = ts.gather.then(|| self.penumbra_marks());
+        let indirect = ts.gather.then(|| self.indirect_irradiance());
+        let (w, h) = self.texture_size(side, ts, marks.as_deref());
         let levels = w.max(h).trailing_zeros();
         Some(
             (0..=levels)
                 .map(|k| {
                     let shift = levels - k;
-                    self.texture_level(side, (w >> shift).max(1), (h >> shift).max(1))
+                    self.texture_level(
+                        side,
+                        (w >> shift).max(1),
+                        (h >> shift).max(1),
+                        ts.smooth,
+                        indirect.as_deref(),
+                    )
                 })
                 .collect(),
         )
@@ -271,18 +401,28 @@ impl Solver {
         for i in self.side_order_of_input() {
             by_object.entry(self.sides[i].object).or_default().push(i);
         }
+        let marks = ts.gather.then(|| self.penumbra_marks());
+        let indirect = ts.gather.then(|| self.indirect_irradiance());
+        let gather = marks.as_deref().zip(indirect.as_deref());
         by_object
             .into_iter()
-            .map(|(object, sides)| self.atlas(object, &sides, ts))
+            .map(|(object, sides)| self.atlas(object, &sides, ts, gather))
             .collect()
     }
 
-    fn atlas(&self, object: u32, sides: &[usize], ts: &TextureSettings) -> Atlas {
+    fn atlas(
+        &self,
+        object: u32,
+        sides: &[usize],
+        ts: &TextureSettings,
+        gather: Option<(&[bool], &[[f32; 3]])>,
+    ) -> Atlas {
+        use rayon::prelude::*;
         let images: Vec<Image> = sides
-            .iter()
+            .par_iter()
             .map(|&s| {
-                let (w, h) = self.texture_size(s, ts);
-                self.texture_level(s, w, h)
+                let (w, h) = self.texture_size(s, ts, gather.map(|g| g.0));
+                self.texture_level(s, w, h, ts.smooth, gather.map(|g| g.1))
             })
             .collect();
         // Shelf packing.

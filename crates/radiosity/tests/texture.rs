@@ -75,7 +75,11 @@ fn mean(img: &radiosity::Image, triangle: bool, c: usize) -> f64 {
 #[test]
 fn every_level_is_a_valid_image() {
     let s = solved();
-    let ts = TextureSettings::default();
+    let ts = TextureSettings {
+        smooth: false,
+        detail_texels_per_metre: 16.0,
+        ..TextureSettings::default()
+    };
     for (patch, triangle) in [(0usize, false), (1, true)] {
         let b = s.patch_radiosity(patch, false).unwrap()[0] as f64;
         assert!(b > 1.0, "patch {patch} is lit: {b}");
@@ -116,6 +120,9 @@ fn finest_level_follows_the_elements() {
     let ts = TextureSettings {
         texels_per_metre: 4.0,
         max_size: 256,
+        detail_texels_per_metre: 4.0,
+        smooth: false,
+        gather: false,
     };
     let pyr = s.radiosity_pyramid(0, false, &ts).unwrap();
     let f = pyr.last().unwrap();
@@ -139,6 +146,76 @@ fn finest_level_follows_the_elements() {
                 "texel ({x},{y}): {got} vs {want}"
             );
         }
+    }
+}
+
+/// The smooth reconstruction (the default): no blocks — adjacent texels differ far less
+/// than the elements' exact means do at their edges —, the side's mean kept within 2 %,
+/// every texel within the range of the leaves' values, and the same as
+/// `Solver::smooth_radiosity_at` at the texel's centre.
+#[test]
+fn smooth_textures_have_no_blocks_and_keep_the_mean() {
+    let s = solved();
+    let smooth = TextureSettings::default();
+    assert!(smooth.smooth);
+    let blocky = TextureSettings {
+        smooth: false,
+        ..smooth
+    };
+    let b = s.patch_radiosity(0, false).unwrap()[0] as f64;
+    let fs = s
+        .radiosity_pyramid(0, false, &smooth)
+        .unwrap()
+        .pop()
+        .unwrap();
+    let fb = s
+        .radiosity_pyramid(0, false, &blocky)
+        .unwrap()
+        .pop()
+        .unwrap();
+    let m = mean(&fs, false, 0);
+    assert!((m - b).abs() <= 2e-2 * b, "mean {m} vs B {b}");
+    // The largest step between horizontally adjacent texels, relative to the mean.
+    let step = |f: &radiosity::Image| {
+        let mut worst = 0.0f32;
+        for y in 0..f.height {
+            for x in 1..f.width {
+                worst = worst.max((f.get(x, y)[0] - f.get(x - 1, y)[0]).abs());
+            }
+        }
+        worst as f64 / b
+    };
+    let (ss, sb) = (step(&fs), step(&fb));
+    assert!(sb > 0.05, "the blocky texture has steps: {sb}");
+    assert!(ss < 0.6 * sb, "smooth steps {ss} vs blocky {sb}");
+    let (lo, hi) = fb.texels.iter().fold((f32::MAX, 0.0f32), |(lo, hi), t| {
+        (lo.min(t[0]), hi.max(t[0]))
+    });
+    for (k, t) in fs.texels.iter().enumerate() {
+        assert!(
+            t[0] >= 0.95 * lo && t[0] <= 1.05 * hi,
+            "texel {k}: {t:?} outside {lo}..{hi}"
+        );
+    }
+    // A texture fine enough to cut the quadtree below its deepest leaf samples the
+    // field itself.
+    let fine = TextureSettings {
+        texels_per_metre: 512.0,
+        max_size: 1024,
+        ..TextureSettings::default()
+    };
+    let ff = s.radiosity_pyramid(0, false, &fine).unwrap().pop().unwrap();
+    assert_eq!((ff.width, ff.height), (1024, 512));
+    for &(x, y) in &[(0u32, 0u32), (100, 30), (517, 259), (1023, 511)] {
+        let (u, v) = (
+            (x as f32 + 0.5) / ff.width as f32,
+            (y as f32 + 0.5) / ff.height as f32,
+        );
+        let at = s.smooth_radiosity_at(0, false, u, v).unwrap()[0];
+        assert!(
+            (at - ff.get(x, y)[0]).abs() <= 1e-4 * at.max(1.0),
+            "({x},{y})"
+        );
     }
 }
 
@@ -199,4 +276,91 @@ fn atlases_pack_every_side_once() {
     }
     // Deterministic layout.
     assert_eq!(s.atlases(&ts), atlases);
+}
+
+/// The final gather at texels against the exact texel radiosity: a 2 × 2 m floor (ρ 0.5)
+/// under a 20 cm emitter 1 m up, half in the shadow of a black square 0.5 m up whose edge
+/// passes under the emitter's centre (a penumbra 20 cm wide across the floor's middle).
+/// Nothing else reflects, so every texel's radiosity is exactly `ρ E_d(x)`, the direct
+/// illuminance at its centre (`Solver::direct_illuminance`). A coarse solution (ε 0.05)
+/// leaves big elements across the penumbra: its smooth textures are far off there; with
+/// the gather the texels follow the exact light.
+#[test]
+fn the_texel_gather_draws_the_shadow_the_elements_miss() {
+    let floor = rect(
+        Vec3::ZERO,
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    );
+    let lamp = rect(
+        Vec3::new(0.9, 0.9, 1.0),
+        Vec3::new(0.0, 0.2, 0.0),
+        Vec3::new(0.2, 0.0, 0.0),
+    );
+    let blocker = rect(
+        Vec3::new(0.2, 0.2, 0.5),
+        Vec3::new(0.0, 1.6, 0.0),
+        Vec3::new(0.8, 0.0, 0.0),
+    );
+    let input = Input {
+        patches: vec![
+            patch(&floor, 0.5, 0.0, 0),
+            patch(&lamp, 0.0, 5000.0, 1),
+            patch(&blocker, 0.0, 0.0, 2),
+        ],
+        point_lights: vec![],
+        distant_lights: vec![],
+    };
+    let mut s = Solver::new(
+        &input,
+        Settings {
+            accuracy: 0.05,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    s.solve();
+    // |relative error| of every lit floor texel: median, 95th percentile.
+    let errors = |ts: &TextureSettings| {
+        let atlases = s.atlases(ts);
+        let a = atlases.iter().find(|a| a.object == 0).unwrap();
+        let t = a.tiles.iter().find(|t| t.patch == 0).unwrap();
+        let mut rel = Vec::new();
+        for y in 0..t.height {
+            for x in 0..t.width {
+                let (u, v) = (
+                    (x as f32 + 0.5) / t.width as f32,
+                    (y as f32 + 0.5) / t.height as f32,
+                );
+                let p = floor.point(u, v) + Vec3::Z * 1e-3;
+                let exact = 0.5 * s.direct_illuminance(p, Vec3::Z)[0];
+                if exact > 5.0 {
+                    let got = a.image.get(t.x + x, t.y + y)[0];
+                    rel.push(((got - exact) / exact).abs());
+                }
+            }
+        }
+        rel.sort_by(f32::total_cmp);
+        (rel[rel.len() / 2], rel[rel.len() * 95 / 100], t.width)
+    };
+    let smooth = TextureSettings::default();
+    let gather = TextureSettings {
+        gather: true,
+        ..smooth
+    };
+    let (sm, sp, sw) = errors(&smooth);
+    let (gm, gp, gw) = errors(&gather);
+    eprintln!(
+        "smooth ({sw} texels across): median {sm}, p95 {sp}; gather ({gw}): median {gm}, p95 {gp}"
+    );
+    assert_eq!(
+        gw,
+        (2.0 * TextureSettings::default().detail_texels_per_metre) as u32,
+        "a shadowed side gets the detail density"
+    );
+    assert!(gm < 0.01 && gp < 0.02, "gather: median {gm}, p95 {gp}");
+    assert!(
+        sp > 2.0 * gp,
+        "the smooth textures alone miss the penumbra: p95 {sp} vs {gp}"
+    );
 }

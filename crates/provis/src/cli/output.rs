@@ -20,6 +20,15 @@ pub struct ExportOptions {
     /// (default: 0.18 / the log-average luminance).
     #[arg(long, value_name = "K")]
     pub exposure: Option<f32>,
+    /// Textures of the elements' exact means (constant blocks) instead of their smooth
+    /// reconstruction (corners averaged between neighbours, sharp jumps kept).
+    #[arg(long)]
+    pub blocky: bool,
+    /// The final gather at texels: every texel's direct light computed at the texel, the
+    /// solution's reflected light smoothly reconstructed; finer texels on the sides a
+    /// shadow edge crosses (docs/textures.md).
+    #[arg(long, conflicts_with = "blocky")]
+    pub texel_gather: bool,
 }
 
 impl ExportOptions {
@@ -65,6 +74,9 @@ pub fn write_outputs(
     let atlases = solver.atlases(&radiosity::TextureSettings {
         texels_per_metre: options.texels_per_metre,
         max_size: options.max_texture_size,
+        smooth: !options.blocky,
+        gather: options.texel_gather,
+        ..radiosity::TextureSettings::default()
     });
     let export = provis::export::Export::new(scene, input, atlases, options.exposure);
     written.extend(export.write_all(dir)?);

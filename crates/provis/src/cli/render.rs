@@ -19,7 +19,10 @@ pub enum ShadingArg {
     /// The illuminance gathered at the point seen (direct light exact, with its shadows).
     #[default]
     Gather,
-    /// The radiosity of the element under the point (what the textures hold).
+    /// The smooth reconstruction of the elements' radiosity at the point (what the
+    /// viewer's textures show).
+    Textures,
+    /// The radiosity of the element under the point (its exact mean: blocks).
     Elements,
 }
 
@@ -43,6 +46,10 @@ pub struct RenderArgs {
     /// Where pixels take their luminance from.
     #[arg(long, value_enum, default_value_t = ShadingArg::Gather)]
     pub shading: ShadingArg,
+    /// With `--shading textures`: the textures with the final gather at texels (every
+    /// texel's direct light computed at the texel, docs/textures.md).
+    #[arg(long)]
+    pub texel_gather: bool,
     /// Exposure k of a PNG (display = sRGB(clamp(k · L · π))); default: the key value over
     /// the picture's log-average luminance, as the textures.
     #[arg(long, value_name = "K")]
@@ -179,8 +186,15 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
             s
         }
     };
+    if args.texel_gather && args.shading != ShadingArg::Textures {
+        anyhow::bail!("--texel-gather goes with --shading textures (the pixels of the other shadings are not textures)");
+    }
     let shading = match args.shading {
         ShadingArg::Gather => provis::render::Shading::Gather,
+        ShadingArg::Textures => provis::render::Shading::Textures(radiosity::TextureSettings {
+            gather: args.texel_gather,
+            ..radiosity::TextureSettings::default()
+        }),
         ShadingArg::Elements => provis::render::Shading::Elements,
     };
     let start = std::time::Instant::now();

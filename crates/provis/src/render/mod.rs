@@ -15,9 +15,13 @@
 //!   `radiosity::Solver::illuminance`: every emitter's direct light exact with its shadows,
 //!   the reflected light from the hierarchical solution), `ρ` and `M` of its material — the
 //!   accurate picture, to compare with Radiance;
+//! - [`Shading::Textures`]: the radiosity textures (`radiosity::Solver::atlases`: the
+//!   smooth reconstruction of the elements' `B`, and with `gather` the direct light's
+//!   detail gathered at the texels of shadowed elements, docs/textures.md), filtered
+//!   bilinearly at the point: what the viewer shows;
 //! - [`Shading::Elements`]: `B` of the element under the point (its mean with the constant
 //!   basis, its linear function with the linear basis: `radiosity::Solver::radiosity_at`),
-//!   what the radiosity textures hold and the viewer shows.
+//!   the solution as it is, blocks and all.
 //!
 //! The camera (Radiance's `-vtv` perspective view): eye `e`, target `c`, up +Y, a vertical
 //! full angle `fov_v`, the horizontal one `fov_h = 2 atan(tan(fov_v / 2) · w / h)`; the ray
@@ -171,12 +175,31 @@ pub fn viewpoints(scene: &Scene, (w, h): (u32, u32)) -> Vec<SceneView> {
 }
 
 /// Where a pixel's luminance comes from (module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shading {
     /// The illuminance gathered at the point.
     Gather,
+    /// The radiosity textures made with these settings, sampled bilinearly at the point
+    /// as a GPU samples them.
+    Textures(radiosity::TextureSettings),
     /// The radiosity of the element under the point.
     Elements,
+}
+
+/// The texture of `tile` in `atlas` at the side's parameters `(s, t)`, filtered
+/// bilinearly between texel centres (clamped to the tile: the gutter replicates its
+/// border), as the viewer's GPU samples it.
+fn sample(atlas: &radiosity::Atlas, tile: &radiosity::Tile, s: f32, t: f32) -> [f32; 3] {
+    let fx = (s * tile.width as f32 - 0.5).clamp(0.0, (tile.width - 1) as f32);
+    let fy = (t * tile.height as f32 - 0.5).clamp(0.0, (tile.height - 1) as f32);
+    let (x0, y0) = (fx.floor() as u32, fy.floor() as u32);
+    let (x1, y1) = ((x0 + 1).min(tile.width - 1), (y0 + 1).min(tile.height - 1));
+    let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+    let at = |x: u32, y: u32| atlas.image.get(tile.x + x, tile.y + y);
+    let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
+    [0, 1, 2].map(|k| {
+        (1.0 - ay) * ((1.0 - ax) * a[k] + ax * b[k]) + ay * ((1.0 - ax) * c[k] + ax * d[k])
+    })
 }
 
 /// A rendered picture: luminance per channel, cd/m², and which pixels saw something.
@@ -200,6 +223,19 @@ pub fn render(
     // A ray out of the scene sees the sky, if there is one (docs/daylight.md).
     let sky = scene.sky.as_ref().and_then(|s| s.sky().ok());
     let (w, h) = (camera.width, camera.height);
+    // With textures: every side's tile, by (input polygon, back face).
+    let atlases = match shading {
+        Shading::Textures(ts) => solver.atlases(&ts),
+        _ => Vec::new(),
+    };
+    let tiles: std::collections::HashMap<(u32, bool), (usize, usize)> = (atlases.iter())
+        .enumerate()
+        .flat_map(|(a, atlas)| {
+            (atlas.tiles.iter())
+                .enumerate()
+                .map(move |(k, t)| ((t.patch, t.back), (a, k)))
+        })
+        .collect();
     let pixels: Vec<Option<[f32; 3]>> = (0..w * h)
         .into_par_iter()
         .map(|k| {
@@ -220,6 +256,13 @@ pub fn render(
                     let n = if front { p.normal } else { -p.normal };
                     let e = solver.illuminance(hit.point + n * LIFT, n);
                     [0, 1, 2].map(|c| material.reflectance[c] * e[c] + material.exitance[c])
+                }
+                Shading::Textures(_) => {
+                    let (s, t) = trace::parameters(&p.vertices[..p.len as usize], hit.point);
+                    let tile = tiles.get(&(hit.polygon, !front));
+                    tile.map_or([0.0; 3], |&(a, k)| {
+                        sample(&atlases[a], &atlases[a].tiles[k], s, t)
+                    })
                 }
                 Shading::Elements => {
                     let (s, t) = trace::parameters(&p.vertices[..p.len as usize], hit.point);
