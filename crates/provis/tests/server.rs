@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use provis::server::client::WsClient;
-use provis::server::{Server, ServerConfig, TEXTURE_MAGIC};
+use provis::server::{Server, ServerConfig, DELTA_MAGIC, TEXTURE_MAGIC};
 use serde_json::{json, Value};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
@@ -497,6 +497,62 @@ async fn desk_lamp_move_bumps_textures_and_late_joiner_sees_it() {
     let (code, _, half) = get(addr, &format!("/textures/{desk}/{desk_version}?format=f16")).await;
     assert_eq!(code, 200);
     assert_eq!(half.len(), 16 + w * h * 8);
+    // RGB9E5, and the delta from the version before: applied to that version's texels it
+    // gives this one's (the whole atlas when the delta would not be smaller).
+    let (code, _, packed) = get(
+        addr,
+        &format!("/textures/{desk}/{desk_version}?format=rgb9e5"),
+    )
+    .await;
+    assert_eq!((code, packed.len()), (200, 16 + w * h * 4));
+    let since = desk_version - 1;
+    let (code, _, mut before) = get(addr, &format!("/textures/{desk}/{since}?format=rgb9e5")).await;
+    assert_eq!(code, 200);
+    let (code, _, delta) = get(
+        addr,
+        &format!("/textures/{desk}/{desk_version}?format=rgb9e5&since={since}"),
+    )
+    .await;
+    assert_eq!(code, 200);
+    let u32_at = |b: &[u8], o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap()) as usize;
+    if &delta[..4] == DELTA_MAGIC {
+        assert_eq!(
+            [u32_at(&delta, 4), u32_at(&delta, 8), u32_at(&delta, 12)],
+            [w, h, 3]
+        );
+        assert_eq!(u64::from_le_bytes(delta[16..24].try_into().unwrap()), since);
+        let mut at = 40;
+        for _ in 0..u32_at(&delta, 32) {
+            let [x, y, rw, rh] = [0, 4, 8, 12].map(|o| u32_at(&delta, at + o));
+            at += 16;
+            for row in y..y + rh {
+                let to = 16 + 4 * (row * w + x);
+                before[to..to + 4 * rw].copy_from_slice(&delta[at..at + 4 * rw]);
+                at += 4 * rw;
+            }
+        }
+        assert_eq!(at, delta.len());
+        assert_eq!(
+            before, packed,
+            "the delta brings version {since} to {desk_version}"
+        );
+    } else {
+        assert_eq!(delta, packed);
+    }
+    for bad in ["since=x", &format!("since={desk_version}"), "since=-1"] {
+        let (code, _, body) = get(addr, &format!("/textures/{desk}/{desk_version}?{bad}")).await;
+        assert_eq!(code, 400, "{bad}: {}", String::from_utf8_lossy(&body));
+        assert!(String::from_utf8_lossy(&body).contains("since"));
+    }
+    assert_eq!(
+        get(
+            addr,
+            &format!("/textures/{desk}/{desk_version}.png?since=1")
+        )
+        .await
+        .0,
+        400
+    );
     let (code, headers, png) = get(addr, &format!("/textures/{desk}/{desk_version}.png")).await;
     assert_eq!(code, 200);
     assert_eq!(header(&headers, "content-type"), Some("image/png"));

@@ -12,7 +12,7 @@ use super::auth::{self, Gate};
 use super::hub::lock;
 use super::mesh::scene_mesh_without;
 use super::projects::{project_path, Current, Live};
-use super::texture::{encode_png, encode_texture, TextureFormat};
+use super::texture::{encode_png, encode_texture, encode_texture_delta, TextureFormat};
 use super::AppState;
 use crate::expert_entity::ExpertReport;
 use crate::session::{hidden_objects, prune_hidden, Hidden, Role, Viewer};
@@ -139,11 +139,20 @@ pub(crate) async fn expert(
 #[derive(Debug, Deserialize)]
 pub(crate) struct TextureQuery {
     format: Option<String>,
+    /// An older version the client shows: answer with the delta from it.
+    since: Option<String>,
+}
+
+fn bad_request(message: String) -> Response {
+    (StatusCode::BAD_REQUEST, message).into_response()
 }
 
 /// `GET /textures/{name}/{version}` (and `{version}.png`). Object names may hold `/`
 /// (`Desk1/Top/Shape1`): the version is the last segment, the name everything before it,
-/// percent-encoded or not.
+/// percent-encoded or not. `?format=f32|f16|rgb9e5` chooses the texels' encoding;
+/// `?since=N` (N older than the version) asks for the delta from version N (`PVTD`), the
+/// whole atlas (`PVTX`) when N is no longer kept, differs in size or the delta would not be
+/// smaller.
 pub(crate) async fn texture(
     State(state): State<AppState>,
     Current(app): Current,
@@ -165,13 +174,31 @@ pub(crate) async fn texture(
     let format = match query.format.as_deref() {
         None | Some("f32") => TextureFormat::RgbaF32,
         Some("f16") => TextureFormat::RgbaF16,
+        Some("rgb9e5") => TextureFormat::Rgb9e5,
         Some(other) => {
-            return (
-                StatusCode::BAD_REQUEST,
-                format!("unknown texture format `{other}` (f32 or f16)"),
-            )
-                .into_response()
+            return bad_request(format!(
+                "unknown texture format `{other}` (f32, f16 or rgb9e5)"
+            ))
         }
+    };
+    let since = match query.since.as_deref() {
+        None => None,
+        Some(_) if png => {
+            return bad_request("`since` is for the binary atlas, not its PNG".into())
+        }
+        Some(s) => match s.parse::<u64>() {
+            Ok(since) if since < number => Some(since),
+            Ok(since) => {
+                return bad_request(format!(
+                    "`since` ({since}) must be older than the version asked ({number})"
+                ))
+            }
+            Err(_) => {
+                return bad_request(format!(
+                    "`since` must be a texture version (a whole number), not `{s}`"
+                ))
+            }
+        },
     };
     // The texture of an object hidden from the requester is as unknown.
     let viewer = viewer(&state, &app, &headers);
@@ -190,7 +217,12 @@ pub(crate) async fn texture(
             Err(e) => return (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
         }
     } else {
-        (encode_texture(&image, format), "application/octet-stream")
+        let old = since.and_then(|v| app.textures.get(&name, v).map(|image| (v, image)));
+        let delta = old.and_then(|(v, old)| encode_texture_delta(&old, &image, v, number, format));
+        (
+            delta.unwrap_or_else(|| encode_texture(&image, format)),
+            "application/octet-stream",
+        )
     };
     (
         [

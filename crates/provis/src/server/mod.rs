@@ -53,7 +53,10 @@ use crate::session::{Role, Session, SessionConfig};
 use projects::{Live, Projects};
 
 pub use mesh::{scene_mesh, scene_mesh_without, MeshObject, SceneMesh};
-pub use texture::{encode_png, encode_texture, TextureFormat, TEXTURE_MAGIC};
+pub use texture::{
+    changed_rects, encode_png, encode_texture, encode_texture_delta, rgb9e5, rgb9e5_value, Rect,
+    TextureFormat, DELTA_BLOCK, DELTA_MAGIC, RGB9E5_MAX, TEXTURE_MAGIC,
+};
 
 pub use listen::Limits;
 pub use project::Project;
