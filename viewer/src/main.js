@@ -16,7 +16,7 @@ import * as THREE from 'three';
 import { Session, OrderError, fragmentObjects } from './session.js';
 import { readScene } from './vrml.js';
 import { World, frameBounds } from './world.js';
-import { Textures } from './textures.js';
+import { Textures, workerLoader } from './textures.js';
 import { Avatars, clearStart } from './avatars.js';
 import { Navigation, isTyping } from './navigation.js';
 import { Drag } from './drag.js';
@@ -74,7 +74,9 @@ scene.add(worldRoot);
 const world = new World(worldRoot);
 const avatars = new Avatars(scene);
 const nav = new Navigation(camera, renderer.domElement);
-const textures = new Textures((name) => world.materials.get(name), floatLinear, project.base);
+// `?textures=f16|f32` asks another format than RGB9E5 (for comparisons: viewer/test/bench-live.mjs).
+const textureFormat = ['f16', 'f32'].includes(params.get('textures')) ? params.get('textures') : 'rgb9e5';
+const textures = new Textures((name) => world.materials.get(name), floatLinear, project.base, { renderer, load: workerLoader(), format: textureFormat });
 
 window.addEventListener('resize', () => {
   camera.aspect = window.innerWidth / window.innerHeight;
@@ -529,8 +531,23 @@ window.addEventListener('hashchange', () => {
   if (provis.ready) openLink().then((l) => (provis.linked = l), () => {});
 });
 
+/**
+ * The live image's timeline (viewer/test/bench-live.mjs), epoch milliseconds
+ * (`performance.timeOrigin + performance.now()`, comparable between pages of one machine):
+ * `events`, the `texture` events received; `lighting`, the lighting statuses; `shown`, the
+ * frames that first drew a texture version (after its upload); `uploads`, the frames that
+ * uploaded texels (how many, and the milliseconds `Textures.flush` took); `textures`, the
+ * texture table's figures (bytes fetched, deltas, texels uploaded). The last 4000 of each.
+ */
+const live = { events: [], lighting: [], shown: [], uploads: [], textures: textures.stats, drawn: [] };
+function liveLog(list, entry) {
+  list.push({ ...entry, at: performance.timeOrigin + performance.now() });
+  if (list.length > 4000) list.splice(0, list.length - 4000);
+}
+
 /** The test hook (viewer/test/e2e.mjs) and a console handle. */
 const provis = {
+  live,
   ready: false,
   session,
   world,
@@ -877,10 +894,15 @@ session.on('applied', (b) => {
   outliner.scheduleRender();
 });
 
-session.on('texture', (b) => textures.announce(b.name, b.version));
+session.on('texture', (b) => {
+  liveLog(live.events, { name: b.name, version: b.version, sceneRevision: b.scene_revision });
+  textures.announce(b.name, b.version);
+});
+session.on('lighting', (msg) => liveLog(live.lighting, { state: msg.status.state, sceneRevision: msg.status.scene_revision }));
 // `hidden`: something this user may not see happened; nothing to show (the status bar's
 // revision moves, by the 'event' listener below).
-textures.onChange = () => {
+textures.onChange = (name, version) => {
+  live.drawn.push({ name, version });
   provis.textureVersions = textures.versions();
   panels.showStatus();
   // New lighting: the luminance scale follows (at most twice a second).
@@ -1075,8 +1097,14 @@ function animate(now) {
   luxTool.update(window.innerWidth, window.innerHeight);
   gridsView.update(window.innerWidth, window.innerHeight);
   if (expertPanel.hasFindings()) expertPanel.refreshOutlines(); // objects move, meshes load
+  const flushStart = performance.now();
+  const uploaded = textures.flush(); // the texture uploads waiting, a budget of texels a frame
+  const renderStart = performance.now();
   renderer.render(scene, camera);
+  if (uploaded) liveLog(live.uploads, { texels: uploaded, ms: renderStart - flushStart, renderMs: performance.now() - renderStart });
   provis.frames++;
+  // The live image's timeline: the versions uploaded since the last frame are shown now.
+  for (const d of live.drawn.splice(0)) liveLog(live.shown, d);
   while (frameWaiters.length) frameWaiters.shift()();
 }
 

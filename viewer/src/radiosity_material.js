@@ -6,6 +6,7 @@
 // crates/provis/src/report/plot.rs) from 0 to `lumMax`.
 import * as THREE from 'three';
 import { RAMP } from './grids.js';
+import { parseTexture, TextureFormatError, FORMAT_F32, FORMAT_RGB9E5 } from './texture_codec.js';
 
 /** Display modes. */
 export const MODE_TONE_MAPPED = 0;
@@ -143,53 +144,39 @@ export function createRadiosityMaterial() {
   return material;
 }
 
-/** Error in a texture payload (bad magic, truncated, unknown format). */
-export class TextureFormatError extends Error {}
+export { TextureFormatError };
 
 /**
- * Decodes a `/textures/{name}/{version}` payload (viewer/SERVER_API.md: `PVTX`, width,
- * height, format 1 = RGBA float32 or 2 = RGBA float16, little-endian) into a DataTexture.
- * Float32 data is converted to half floats when float32 linear filtering is unavailable.
+ * A DataTexture of a parsed whole atlas (texture_codec.js `parseTexture`): RGB9E5 as
+ * three.js's `RGBFormat` + `UnsignedInt5999Type` (WebGL2's filterable `RGB9_E5`), RGBA
+ * float32 or half floats otherwise; linear filtering, no mipmaps, no flip. Its
+ * `userData.format` is the wire format.
+ * @param {{width: number, height: number, format: number, data: ArrayBufferView}} p
  */
-export function decodeTexture(buffer, floatLinear) {
-  if (buffer.byteLength < 16) throw new TextureFormatError('texture shorter than its header');
-  const h = new DataView(buffer);
-  const magic = String.fromCharCode(h.getUint8(0), h.getUint8(1), h.getUint8(2), h.getUint8(3));
-  if (magic !== 'PVTX') throw new TextureFormatError(`bad texture magic '${magic}'`);
-  const width = h.getUint32(4, true);
-  const height = h.getUint32(8, true);
-  const format = h.getUint32(12, true);
-  const count = width * height * 4;
-  if (width === 0 || height === 0 || width > 16384 || height > 16384) {
-    throw new TextureFormatError(`bad texture size ${width}×${height}`);
-  }
-  let data;
-  let type;
-  if (format === 1) {
-    if (buffer.byteLength < 16 + count * 4) throw new TextureFormatError('truncated float32 texture');
-    const f32 = new Float32Array(buffer, 16, count);
-    if (floatLinear) {
-      data = f32;
-      type = THREE.FloatType;
-    } else {
-      data = new Uint16Array(count);
-      for (let i = 0; i < count; i++) data[i] = THREE.DataUtils.toHalfFloat(Math.min(f32[i], 65504));
-      type = THREE.HalfFloatType;
-    }
-  } else if (format === 2) {
-    if (buffer.byteLength < 16 + count * 2) throw new TextureFormatError('truncated float16 texture');
-    data = new Uint16Array(buffer, 16, count);
-    type = THREE.HalfFloatType;
-  } else {
-    throw new TextureFormatError(`unknown texture format ${format}`);
-  }
-  const tex = new THREE.DataTexture(data, width, height, THREE.RGBAFormat, type);
+export function makeTexture({ width, height, format, data }) {
+  const tex =
+    format === FORMAT_RGB9E5
+      ? new THREE.DataTexture(data, width, height, THREE.RGBFormat, THREE.UnsignedInt5999Type)
+      : new THREE.DataTexture(data, width, height, THREE.RGBAFormat, format === FORMAT_F32 ? THREE.FloatType : THREE.HalfFloatType);
   tex.colorSpace = THREE.NoColorSpace;
   tex.magFilter = THREE.LinearFilter;
   tex.minFilter = THREE.LinearFilter;
   tex.generateMipmaps = false;
   tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;
   tex.flipY = false;
+  tex.userData.format = format;
   tex.needsUpdate = true;
   return tex;
+}
+
+/**
+ * Decodes a whole `/textures/{name}/{version}` payload (viewer/SERVER_API.md: `PVTX`,
+ * width, height, format 1 = RGBA float32, 2 = RGBA float16 or 3 = RGB9E5, little-endian)
+ * into a DataTexture. Float32 data is converted to half floats when float32 linear
+ * filtering is unavailable.
+ */
+export function decodeTexture(buffer, floatLinear) {
+  const parsed = parseTexture(buffer, { halfFloats: !floatLinear });
+  if (parsed.kind !== 'full') throw new TextureFormatError('a delta is not a whole texture');
+  return makeTexture(parsed);
 }

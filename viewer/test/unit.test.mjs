@@ -23,7 +23,8 @@ import { canMove, Session, fragmentObjects } from '../src/session.js';
 import { backoffDelay, isDrop, connectionLabel, Reconnector, refusalMessage, BACKOFF_MAX_MS } from '../src/reconnect.js';
 import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/history.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
-import { Textures } from '../src/textures.js';
+import { Textures, bands } from '../src/textures.js';
+import { parseTexture, applyRects, rgb9e5Value, toHalf, FORMAT_RGB9E5 } from '../src/texture_codec.js';
 import { pickTarget, moveHint, screenRect, objectDocs } from '../src/selection.js';
 import { canAssemble, placeRefusal, quantity, libraryRows, componentOf, uploadBody } from '../src/library.js';
 import {
@@ -166,6 +167,128 @@ test('texture decoder: float32 as is or as half floats, float16, and typed error
   assert.throws(() => decodeTexture(bad, true), TextureFormatError);
 });
 
+/** A `PVTD` delta (viewer/SERVER_API.md): rects [{x, y, width, height, values}], u32 texels (RGB9E5). */
+function pvtd(width, height, since, version, rects) {
+  const size = 40 + rects.reduce((n, r) => n + 16 + 4 * r.width * r.height, 0);
+  const buf = new ArrayBuffer(size);
+  const h = new DataView(buf);
+  'PVTD'.split('').forEach((c, i) => h.setUint8(i, c.charCodeAt(0)));
+  [width, height, FORMAT_RGB9E5].forEach((v, i) => h.setUint32(4 + 4 * i, v, true));
+  h.setBigUint64(16, BigInt(since), true);
+  h.setBigUint64(24, BigInt(version), true);
+  h.setUint32(32, rects.length, true);
+  let at = 40;
+  for (const r of rects) {
+    [r.x, r.y, r.width, r.height].forEach((v, i) => h.setUint32(at + 4 * i, v, true));
+    at += 16;
+    r.values.forEach((v, i) => h.setUint32(at + 4 * i, v, true));
+    at += 4 * r.values.length;
+  }
+  return buf;
+}
+
+/** A whole RGB9E5 atlas of u32 texels. */
+function pvtx9(width, height, values) {
+  const buf = new ArrayBuffer(16 + 4 * width * height);
+  const h = new DataView(buf);
+  'PVTX'.split('').forEach((c, i) => h.setUint8(i, c.charCodeAt(0)));
+  [width, height, FORMAT_RGB9E5].forEach((v, i) => h.setUint32(4 + 4 * i, v, true));
+  values.forEach((v, i) => h.setUint32(16 + 4 * i, v, true));
+  return buf;
+}
+
+test('texture codec: RGB9E5 values (as the server encodes them), half floats, atlases and deltas', () => {
+  // crates/provis/src/server/texture.rs: 1.0 is mantissa 256, exponent 16.
+  const one = (256 | (16 << 27)) >>> 0;
+  assert.deepEqual(rgb9e5Value(one), [1, 0, 0]);
+  assert.deepEqual(rgb9e5Value(0), [0, 0, 0]);
+  assert.deepEqual(rgb9e5Value(511 | (511 << 9) | (511 << 18) | (31 << 27)), [65408, 65408, 65408]);
+  // 2 = 256 · 2^(17 − 24) in green, 0.5 = 64 · 2^(17 − 24) in blue.
+  assert.deepEqual(rgb9e5Value((256 << 9) | (64 << 18) | (17 << 27)), [0, 2, 0.5]);
+  assert.deepEqual([1, 2, 0.5, 65504, 1e6, 0, -2, 1 / 3].map(toHalf), [0x3c00, 0x4000, 0x3800, 0x7bff, 0x7bff, 0, 0xc000, 0x3555]);
+  const full = parseTexture(pvtx9(2, 1, [one, 7]));
+  assert.equal(full.kind, 'full');
+  assert.equal(full.format, FORMAT_RGB9E5);
+  assert.ok(full.data instanceof Uint32Array);
+  assert.deepEqual([...full.data], [one, 7]);
+  const d = parseTexture(pvtd(4, 3, 5, 7, [{ x: 1, y: 1, width: 2, height: 2, values: [1, 2, 3, 4] }, { x: 0, y: 0, width: 1, height: 1, values: [9] }]));
+  assert.equal(d.kind, 'delta');
+  assert.deepEqual([d.width, d.height, d.since, d.version, d.rects.length], [4, 3, 5, 7, 2]);
+  assert.deepEqual([...d.rects[0].data], [1, 2, 3, 4]);
+  const target = new Uint32Array(12);
+  applyRects(target, 4, d.rects, 1);
+  assert.deepEqual([...target], [9, 0, 0, 0, 0, 1, 2, 0, 0, 3, 4, 0]);
+  // RGBA elements: a 1 × 1 rectangle of four values at (1, 0) of a 2-wide atlas.
+  const rgba = new Float32Array(8);
+  applyRects(rgba, 2, [{ x: 1, y: 0, width: 1, height: 1, data: Float32Array.of(1, 2, 3, 4) }], 4);
+  assert.deepEqual([...rgba], [0, 0, 0, 0, 1, 2, 3, 4]);
+  // Rectangles outside the atlas, truncated deltas: typed errors, no texels written.
+  assert.throws(() => parseTexture(pvtd(4, 3, 5, 7, [{ x: 3, y: 0, width: 2, height: 1, values: [1, 2] }])), TextureFormatError);
+  assert.throws(() => parseTexture(pvtd(4, 3, 5, 7, [{ x: 0, y: 0, width: 2, height: 2, values: [1, 2, 3, 4] }]).slice(0, 60)), TextureFormatError);
+  assert.throws(() => parseTexture(pvtd(4, 3, 5, 7, []).slice(0, 30)), TextureFormatError);
+  assert.throws(() => parseTexture(pvtx9(2, 2, [1, 2, 3, 4]).slice(0, 28)), TextureFormatError);
+  const tex = decodeTexture(pvtx9(2, 1, [one, 7]), true);
+  assert.equal(tex.userData.format, FORMAT_RGB9E5);
+  assert.throws(() => decodeTexture(pvtd(4, 3, 5, 7, []), true), TextureFormatError);
+});
+
+test('texture uploads: bands within the budget, deltas as sub-rectangles, a version shown once all of it is up', async () => {
+  assert.deepEqual(bands([2, 3, 10, 5], 25), [[2, 3, 10, 2], [2, 5, 10, 2], [2, 7, 10, 1]]);
+  assert.deepEqual(bands([0, 0, 100, 2], 10), [[0, 0, 100, 1], [0, 1, 100, 1]]);
+  const calls = [];
+  const renderer = {
+    initTexture: (t) => calls.push(['init', t.image.width, t.image.height]),
+    copyTextureToTexture: (src, dst, box, at) => {
+      assert.equal(src.image.data, dst.image.data, 'the staging texture shares the texels');
+      calls.push(['copy', box.min.x, box.min.y, box.max.x - box.min.x, box.max.y - box.min.y, at.x, at.y]);
+    },
+  };
+  const answers = new Map([
+    ['/textures/wall/1?format=rgb9e5', pvtx9(32, 32, new Array(32 * 32).fill(1))],
+    ['/textures/wall/2?format=rgb9e5&since=1', pvtd(32, 32, 1, 2, [{ x: 16, y: 0, width: 16, height: 16, values: new Array(256).fill(5) }])],
+    // A delta from another version than the one held: fetched again whole.
+    ['/textures/wall/3?format=rgb9e5&since=2', pvtd(32, 32, 1, 3, [{ x: 0, y: 0, width: 1, height: 1, values: [9] }])],
+    ['/textures/wall/3?format=rgb9e5', pvtx9(32, 32, new Array(32 * 32).fill(3))],
+  ]);
+  const urls = [];
+  const load = async (url) => {
+    urls.push(url);
+    return { status: 200, parsed: parseTexture(answers.get(url).slice(0)) };
+  };
+  const t = new Textures(() => undefined, true, '/', { renderer, load, budget: 128 });
+  const changes = [];
+  t.onChange = (name, version) => changes.push([name, version]);
+  const settle = async () => {
+    while (t.busy.size) await new Promise((r) => setTimeout(r, 1));
+  };
+  t.announce('wall', 1);
+  await settle();
+  assert.deepEqual(changes, [], 'not shown before it is uploaded');
+  assert.equal(t.flush(), 32 * 32, 'a new atlas goes up whole, whatever the budget');
+  assert.deepEqual(calls.splice(0), [['init', 32, 32]]);
+  assert.deepEqual(changes.splice(0), [['wall', 1]]);
+  t.announce('wall', 2);
+  await settle();
+  assert.equal(t.textures.get('wall').image.data[16], 5, 'the delta is in the texels');
+  assert.equal(t.textures.get('wall').image.data[15], 1);
+  // 16 × 16 in bands of 8 rows (128 texels): two frames.
+  assert.equal(t.flush(), 128);
+  assert.deepEqual(changes, []);
+  assert.equal(t.flush(), 128);
+  assert.equal(t.flush(), 0);
+  assert.deepEqual(calls.splice(0), [['copy', 16, 0, 16, 8, 16, 0], ['copy', 16, 8, 16, 8, 16, 8]]);
+  assert.deepEqual(changes.splice(0), [['wall', 2]]);
+  t.announce('wall', 3);
+  await settle();
+  assert.deepEqual(urls.slice(-2), ['/textures/wall/3?format=rgb9e5&since=2', '/textures/wall/3?format=rgb9e5']);
+  while (t.flush());
+  assert.equal(t.textures.get('wall').image.data[0], 3);
+  assert.equal(calls.filter((c) => c[0] === 'copy').length, 8, 'the whole, same size, in bands of 4 rows');
+  assert.deepEqual(changes.splice(0), [['wall', 3]]);
+  assert.deepEqual(t.versions(), { wall: 3 });
+  assert.equal(t.failures, 1);
+});
+
 test('textures: one fetch at a time per name, skipping to the latest announced', async () => {
   const fetched = [];
   const saved = globalThis.fetch;
@@ -187,7 +310,7 @@ test('textures: one fetch at a time per name, skipping to the latest announced',
     assert.deepEqual(Object.fromEntries(t.latest), { wall: 3, missing: 0 });
     assert.deepEqual(t.progress(), { current: 0, announced: 2 });
     while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
-    assert.deepEqual(fetched, ['/textures/wall/1', '/textures/missing/0', '/textures/wall/3']);
+    assert.deepEqual(fetched, ['/textures/wall/1?format=rgb9e5', '/textures/missing/0?format=rgb9e5', '/textures/wall/3?format=rgb9e5&since=1']);
     assert.deepEqual(changes, [['wall', 1], ['wall', 3]]);
     assert.deepEqual(t.versions(), { wall: 3 });
     assert.deepEqual(t.progress(), { current: 1, announced: 2 });
@@ -748,7 +871,7 @@ test('textures after a snapshot: versions replaced, a different one fetched agai
     while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
     t.resync({ wall: 2, lamp: 0 }); // a restarted server counts again
     while (t.busy.size) await new Promise((resolve) => setTimeout(resolve, 5));
-    assert.deepEqual(fetched, ['/textures/wall/5', '/textures/old/1', '/textures/wall/2', '/textures/lamp/0']);
+    assert.deepEqual(fetched, ['/textures/wall/5?format=rgb9e5', '/textures/old/1?format=rgb9e5', '/textures/wall/2?format=rgb9e5', '/textures/lamp/0?format=rgb9e5']);
     assert.deepEqual(Object.fromEntries(t.latest), { wall: 2, lamp: 0 });
     assert.equal(t.versions().wall, 2);
   } finally {
