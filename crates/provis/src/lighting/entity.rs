@@ -537,7 +537,13 @@ impl LightingEntity {
                 Some(old) => changed(&old.image, &image, self.config.change_threshold),
             };
             if changed {
-                let version = latest.map_or(1, |old| old.version + 1);
+                let version = latest.as_ref().map_or(1, |old| old.version + 1);
+                // The blocks that did not change keep the texels published before: a delta
+                // (`?since=`) then holds only the blocks that did.
+                let image = match &latest {
+                    Some(old) => settle_blocks(&old.image, image, self.config.change_threshold),
+                    None => image,
+                };
                 let image = Arc::new(image);
                 self.store.insert(&name, Version { version, image });
                 effector.emit(Stimulus::Texture { name, version });
@@ -545,6 +551,49 @@ impl LightingEntity {
         }
         self.store.set_layout(layout);
     }
+}
+
+/// The side of the square blocks of a published atlas that [`settle_blocks`] keeps or
+/// replaces, texels (the blocks of the texture deltas, `server::DELTA_BLOCK`).
+pub const PUBLISH_BLOCK: u32 = 16;
+
+/// `new`, but each [`PUBLISH_BLOCK`]-square block in which no texel changed by more than
+/// `threshold × max(old, new)` (the atlas-wide measure of [`changed`]) keeps `old`'s
+/// texels. A published texel is thus never further than that from the solution's, and the
+/// blocks a client must fetch again are those that did change. `new` as it is when the
+/// sizes differ.
+pub fn settle_blocks(old: &Image, mut new: Image, threshold: f32) -> Image {
+    if old.width != new.width || old.height != new.height {
+        return new;
+    }
+    let peak = old
+        .texels
+        .iter()
+        .chain(&new.texels)
+        .flat_map(|t| t.iter().map(|x| x.abs()))
+        .fold(0.0f32, f32::max);
+    let limit = threshold * peak;
+    let (w, h) = (new.width as usize, new.height as usize);
+    let block = PUBLISH_BLOCK as usize;
+    for by in (0..h).step_by(block) {
+        for bx in (0..w).step_by(block) {
+            let rows = by..(by + block).min(h);
+            let cols = bx..(bx + block).min(w);
+            let moved = rows.clone().any(|y| {
+                cols.clone().any(|x| {
+                    let (a, b) = (old.texels[y * w + x], new.texels[y * w + x]);
+                    (0..3).any(|c| (a[c] - b[c]).abs() > limit)
+                })
+            });
+            if !moved {
+                for y in rows {
+                    new.texels[y * w + cols.start..y * w + cols.end]
+                        .copy_from_slice(&old.texels[y * w + cols.start..y * w + cols.end]);
+                }
+            }
+        }
+    }
+    new
 }
 
 /// `max |a − b| > threshold × max(a, b)` over texels and channels, or different sizes.

@@ -42,7 +42,10 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-pub use entity::{camera, LightingConfig, LightingEntity, SolutionArchive, VIEW_HALF_ANGLE_DEG};
+pub use entity::{
+    camera, settle_blocks, LightingConfig, LightingEntity, SolutionArchive, PUBLISH_BLOCK,
+    VIEW_HALF_ANGLE_DEG,
+};
 pub use grids::{GridSurface, Surfaces, SurfacesAnswer, SurfacesError, SurfacesQuery};
 pub use query::{IlluminanceAnswer, IlluminanceQuery, PointLighting};
 pub use status::{LightingState, LightingStatus};

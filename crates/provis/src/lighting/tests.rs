@@ -9,7 +9,7 @@ use radiosity::Image;
 use scene::Scene;
 use viper::{EntityKind, Sensors, StimulusKind};
 
-use super::entity::changed;
+use super::entity::{changed, settle_blocks};
 use super::*;
 
 /// The view importance of the users' poses, as the entity computes it.
@@ -371,6 +371,45 @@ fn change_threshold_is_relative_to_the_brightest_texel() {
     };
     assert!(changed(&a, &c, 2e-3), "a new size is a change");
     assert!(!changed(&a, &a, 0.0));
+}
+
+#[test]
+fn settled_blocks_keep_what_did_not_change_beyond_the_threshold() {
+    // 40 × 20: blocks of 16 × 16, cut at the border; 100 lm/m² at its brightest.
+    let old = Image {
+        width: 40,
+        height: 20,
+        texels: (0..800)
+            .map(|i| [1.0 + (i % 7) as f32, 2.0, 100.0])
+            .collect(),
+    };
+    let mut new = old.clone();
+    // Everywhere a little (0.2 % of the peak), one texel of the block at (16, 0) a lot
+    // (1 %), and one of the cut block at (32, 16) too.
+    for t in &mut new.texels {
+        t[0] += 0.2;
+    }
+    new.texels[5 * 40 + 20][1] += 1.0;
+    new.texels[18 * 40 + 33][1] += 1.0;
+    let settled = settle_blocks(&old, new.clone(), 5e-3);
+    for y in 0..20 {
+        for x in 0..40 {
+            let moved = ((16..32).contains(&x) && y < 16) || (x >= 32 && y >= 16);
+            let from = if moved { &new } else { &old };
+            assert_eq!(
+                settled.texels[y * 40 + x],
+                from.texels[y * 40 + x],
+                "({x}, {y})"
+            );
+        }
+    }
+    // Other sizes: the new image as it is.
+    let wide = Image {
+        width: 800,
+        height: 1,
+        texels: new.texels.clone(),
+    };
+    assert_eq!(settle_blocks(&old, wide.clone(), 5e-3), wide);
 }
 
 /// Supervision: a panic while lighting a revision becomes a `failed` status for that
