@@ -74,9 +74,15 @@ scene.add(worldRoot);
 const world = new World(worldRoot);
 const avatars = new Avatars(scene);
 const nav = new Navigation(camera, renderer.domElement);
-// `?textures=f16|f32` asks another format than RGB9E5 (for comparisons: viewer/test/bench-live.mjs).
+// `?textures=f16|f32` asks another format than RGB9E5, `?upload=rgb9e5` uploads RGB9E5 as it
+// comes rather than as half floats (for comparisons: viewer/test/bench-live.mjs).
 const textureFormat = ['f16', 'f32'].includes(params.get('textures')) ? params.get('textures') : 'rgb9e5';
-const textures = new Textures((name) => world.materials.get(name), floatLinear, project.base, { renderer, load: workerLoader(), format: textureFormat });
+const textures = new Textures((name) => world.materials.get(name), floatLinear, project.base, {
+  renderer,
+  load: workerLoader(),
+  format: textureFormat,
+  halfFloats: params.get('upload') !== 'rgb9e5',
+});
 
 window.addEventListener('resize', () => {
   camera.aspect = window.innerWidth / window.innerHeight;

@@ -69,12 +69,44 @@ export function rgb9e5Value(packed) {
   return [(packed & 0x1ff) * scale, ((packed >>> 9) & 0x1ff) * scale, ((packed >>> 18) & 0x1ff) * scale];
 }
 
+/** The binary16 bits of every RGB9E5 channel value, by `exponent × 512 + mantissa` (exact:
+ * 9 mantissa bits fit in 10, and 2⁻²⁴ … 65408 in binary16's range). */
+let halfOfRgb9e5 = null;
+function halfTable() {
+  if (halfOfRgb9e5) return halfOfRgb9e5;
+  halfOfRgb9e5 = new Uint16Array(32 * 512);
+  for (let e = 0; e < 32; e++) {
+    for (let m = 1; m < 512; m++) {
+      const bits = 32 - Math.clz32(m); // 1 … 9
+      const exp = bits + e - 10; // binary16's biased exponent of m · 2^(e − 24)
+      halfOfRgb9e5[e * 512 + m] = exp >= 1 ? (exp << 10) | ((m << (11 - bits)) & 0x3ff) : m << e;
+    }
+  }
+  return halfOfRgb9e5;
+}
+
+/** RGB9E5 texels as RGBA binary16 (A = 1), exactly. */
+export function rgb9e5ToHalf(packed) {
+  const table = halfTable();
+  const out = new Uint16Array(packed.length * 4);
+  for (let i = 0; i < packed.length; i++) {
+    const p = packed[i];
+    const row = (p >>> 27) * 512;
+    out[4 * i] = table[row + (p & 0x1ff)];
+    out[4 * i + 1] = table[row + ((p >>> 9) & 0x1ff)];
+    out[4 * i + 2] = table[row + ((p >>> 18) & 0x1ff)];
+    out[4 * i + 3] = 0x3c00;
+  }
+  return out;
+}
+
 /**
  * Parses a `/textures/…` answer. A whole atlas: `{kind: 'full', width, height, format,
  * data}`; a delta: `{kind: 'delta', width, height, format, since, version, rects: [{x, y,
  * width, height, data}]}`, `data` typed arrays over `buffer` (Float32Array, Uint16Array or
- * Uint32Array by format). With `halfFloats`, float32 texels are converted to half floats
- * (format 2 then), for a GPU that cannot filter float32.
+ * Uint32Array by format). With `halfFloats`, float32 and RGB9E5 texels are converted to
+ * RGBA half floats (format 2 then): for a GPU that cannot filter float32, or one that
+ * uploads RGB9E5 slowly (SwiftShader).
  * @param {ArrayBuffer} buffer
  * @param {{halfFloats?: boolean}} [options]
  */
@@ -90,8 +122,11 @@ export function parseTexture(buffer, { halfFloats = false } = {}) {
     throw new TextureFormatError(`bad texture size ${width}×${height}`);
   }
   if (!BYTES[format]) throw new TextureFormatError(`unknown texture format ${format}`);
-  const convert = (t) => (halfFloats && format === FORMAT_F32 ? Uint16Array.from(t, toHalf) : t);
-  const outFormat = halfFloats && format === FORMAT_F32 ? FORMAT_F16 : format;
+  const convert = (t) => {
+    if (!halfFloats || format === FORMAT_F16) return t;
+    return format === FORMAT_F32 ? Uint16Array.from(t, toHalf) : rgb9e5ToHalf(t);
+  };
+  const outFormat = halfFloats ? FORMAT_F16 : format;
   if (magic === 'PVTX') {
     if (buffer.byteLength < 16 + width * height * BYTES[format]) throw new TextureFormatError('truncated texture');
     return { kind: 'full', width, height, format: outFormat, data: convert(texels(buffer, 16, width * height, format)) };

@@ -1,7 +1,8 @@
 // Radiosity textures, fetched live: the server announces `texture` events carrying only a
 // logical name and a version (the paper's §3.1.2); the pixels are at
 // /textures/{name}/{version} (under the project's base path, project.js), in RGB9E5 (4
-// bytes a texel, uploaded as they come: no conversion). One fetch at a time per name;
+// bytes a texel; the loader converts them exactly to RGBA half floats for the upload, or
+// they go up as they come: `halfFloats`). One fetch at a time per name;
 // versions announced meanwhile are skipped to the latest. A texture held already is brought
 // up to date by a delta (`?since=`: only the 16 × 16 blocks that changed), written into
 // its texels and uploaded as sub-rectangles. The fetch and the parse run in a module worker
@@ -97,8 +98,10 @@ export class Textures {
    *   the fetch and parse (`fetchTexture`, `workerLoader()`)
    * @param {string} [o.format] the `?format=` asked: `rgb9e5` (default), `f16`, `f32`
    * @param {number} [o.budget] texels uploaded per `flush`
+   * @param {boolean} [o.halfFloats] upload RGBA half floats (converted in the loader) rather
+   *   than the format fetched; always for float32 without float32 linear filtering
    */
-  constructor(materialOf, floatLinear, base = '/', { renderer = null, load = fetchTexture, format = 'rgb9e5', budget = UPLOAD_BUDGET } = {}) {
+  constructor(materialOf, floatLinear, base = '/', { renderer = null, load = fetchTexture, format = 'rgb9e5', budget = UPLOAD_BUDGET, halfFloats = false } = {}) {
     this.materialOf = materialOf;
     this.floatLinear = floatLinear;
     this.base = base;
@@ -106,6 +109,7 @@ export class Textures {
     this.load = load;
     this.format = format;
     this.budget = budget;
+    this.halfFloats = halfFloats || (!floatLinear && format === 'f32');
     /** The newest version announced, by name. */
     this.latest = new Map();
     this.shown = new Map(); // name -> version displayed (all of it uploaded)
@@ -157,7 +161,7 @@ export class Textures {
         const since = this.held.get(name)?.version;
         const query = `?format=${this.format}${since != null && since < version ? `&since=${since}` : ''}`;
         const url = `${this.base}textures/${encodeURIComponent(name)}/${version}${query}`;
-        const r = await this.load(url, !this.floatLinear);
+        const r = await this.load(url, this.halfFloats);
         this.stats.bytes += r.bytes ?? 0;
         if (r.status === 200 && r.parsed) {
           if (!this.take(name, version, r.parsed)) {

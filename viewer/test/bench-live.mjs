@@ -106,12 +106,12 @@ function startServer() {
 
 /** Observers on B's page before its scripts run: long tasks and resources, kept. */
 function instrument() {
-  window.__bench = { longtasks: [], resources: [], frames: [] };
+  window.__bench = { longtasks: [], resources: [], loaf: [] };
   // Long animation frames (Chromium): what a long frame spent its time on, by script.
   try {
     new PerformanceObserver((l) => {
       for (const e of l.getEntries()) {
-        window.__bench.frames.push({
+        window.__bench.loaf.push({
           at: performance.timeOrigin + e.startTime,
           duration: e.duration,
           render: e.renderStart ? e.startTime + e.duration - e.renderStart : 0,
@@ -199,7 +199,7 @@ function figures(t, t0, revision) {
   const bytes = (re) => t.resources.filter((r) => r.at >= t0 && r.at <= end && re.test(r.name)).reduce((s, r) => s + r.bytes, 0);
   const uploads = (t.uploads || []).filter((u) => u.at >= t0 && u.at <= end);
   // The longest long animation frame of the window and where its time went.
-  const frame = t.frames.filter((l) => l.at + l.duration >= t0 && l.at <= end).sort((a, b) => b.duration - a.duration)[0];
+  const frame = t.loaf.filter((l) => l.at + l.duration >= t0 && l.at <= end).sort((a, b) => b.duration - a.duration)[0];
   const why = frame ? `${frame.duration.toFixed(0)} ms: render ${frame.render.toFixed(0)}; ${frame.scripts.sort((a, b) => b.duration - a.duration).slice(0, 3).map((x) => `${x.what} ${x.duration.toFixed(0)}`).join(', ')}` : '';
   return {
     server,

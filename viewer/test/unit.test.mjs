@@ -24,7 +24,8 @@ import { backoffDelay, isDrop, connectionLabel, Reconnector, refusalMessage, BAC
 import { undoKeyAction, formatTime, historyRow, canRestore } from '../src/history.js';
 import { decodeTexture, TextureFormatError } from '../src/radiosity_material.js';
 import { Textures, bands } from '../src/textures.js';
-import { parseTexture, applyRects, rgb9e5Value, toHalf, FORMAT_RGB9E5 } from '../src/texture_codec.js';
+import { parseTexture, applyRects, rgb9e5Value, rgb9e5ToHalf, toHalf, FORMAT_RGB9E5, FORMAT_F16 } from '../src/texture_codec.js';
+import { DataUtils } from 'three';
 import { pickTarget, moveHint, screenRect, objectDocs } from '../src/selection.js';
 import { canAssemble, placeRefusal, quantity, libraryRows, componentOf, uploadBody } from '../src/library.js';
 import {
@@ -227,6 +228,19 @@ test('texture codec: RGB9E5 values (as the server encodes them), half floats, at
   assert.throws(() => parseTexture(pvtd(4, 3, 5, 7, [{ x: 0, y: 0, width: 2, height: 2, values: [1, 2, 3, 4] }]).slice(0, 60)), TextureFormatError);
   assert.throws(() => parseTexture(pvtd(4, 3, 5, 7, []).slice(0, 30)), TextureFormatError);
   assert.throws(() => parseTexture(pvtx9(2, 2, [1, 2, 3, 4]).slice(0, 28)), TextureFormatError);
+  // RGB9E5 → binary16, exactly, over every exponent and mantissa.
+  for (let e = 0; e < 32; e++) {
+    for (const m of [0, 1, 2, 3, 255, 256, 257, 300, 511]) {
+      const packed = (m | ((m >> 1) << 9) | (((m * 3) & 0x1ff) << 18) | (e << 27)) >>> 0;
+      const h = rgb9e5ToHalf(Uint32Array.of(packed));
+      const want = rgb9e5Value(packed);
+      assert.deepEqual([0, 1, 2].map((c) => DataUtils.fromHalfFloat(h[c])), want, `e ${e} m ${m}`);
+      assert.equal(h[3], 0x3c00);
+    }
+  }
+  const halves = parseTexture(pvtd(4, 3, 5, 7, [{ x: 1, y: 1, width: 1, height: 1, values: [one] }]), { halfFloats: true });
+  assert.equal(halves.format, FORMAT_F16);
+  assert.deepEqual([...halves.rects[0].data], [0x3c00, 0, 0, 0x3c00]);
   const tex = decodeTexture(pvtx9(2, 1, [one, 7]), true);
   assert.equal(tex.userData.format, FORMAT_RGB9E5);
   assert.throws(() => decodeTexture(pvtd(4, 3, 5, 7, []), true), TextureFormatError);
