@@ -1,7 +1,11 @@
 //! Solves a scene (MGF or VRML97) and prints one line per iteration, then a summary.
 //!
 //! `cargo run --release -p radiosity --example solve_mgf -- <scene> [max_iterations]
-//! [max_splits_per_iteration] [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet]`
+//! [max_splits_per_iteration] [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet] [--textures N]`
+//!
+//! `--textures N` then times the radiosity textures of the solution (`Solver::atlases`, the
+//! packed atlases the viewer and the exports get) N times each as blocks, smooth (the default) and with the final gather at texels,
+//! and prints the medians and the texel counts.
 //!
 //! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
 //! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
@@ -11,10 +15,10 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use radiosity::{from_scene, Basis, Settings, Solver, Warning};
+use radiosity::{from_scene, Basis, Settings, Solver, TextureSettings, Warning};
 
 const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [max_splits_per_iteration] \
-                     [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet]";
+                     [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet] [--textures N]";
 
 /// Command-line options of this example.
 struct Options {
@@ -22,6 +26,7 @@ struct Options {
     settings: Settings,
     threads: Option<usize>,
     quiet: bool,
+    textures: usize,
 }
 
 fn parse() -> Result<Options, String> {
@@ -30,6 +35,7 @@ fn parse() -> Result<Options, String> {
     let mut positional = 0;
     let mut threads = None;
     let mut quiet = false;
+    let mut textures = 0;
     let mut args = std::env::args().skip(1);
     fn value<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
         let v = v.ok_or_else(|| format!("{flag} needs a value"))?;
@@ -49,6 +55,7 @@ fn parse() -> Result<Options, String> {
             "--tolerance" => settings.tolerance = value("--tolerance", args.next())?,
             "--regather" => settings.regather = value("--regather", args.next())?,
             "--quiet" => quiet = true,
+            "--textures" => textures = value("--textures", args.next())?,
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}")),
             _ => {
                 match positional {
@@ -69,6 +76,7 @@ fn parse() -> Result<Options, String> {
         settings,
         threads,
         quiet,
+        textures,
     })
 }
 
@@ -161,5 +169,44 @@ fn main() -> ExitCode {
         rayon::current_num_threads(),
         o.settings.basis
     );
+    if o.textures > 0 {
+        time_textures(&s, o.textures);
+    }
     ExitCode::SUCCESS
+}
+
+/// Times `Solver::atlases` `runs` times in each mode and prints the medians.
+fn time_textures(s: &Solver, runs: usize) {
+    let blocks = TextureSettings {
+        smooth: false,
+        ..TextureSettings::default()
+    };
+    let gather = TextureSettings {
+        gather: true,
+        ..TextureSettings::default()
+    };
+    for (name, ts) in [
+        ("blocks", blocks),
+        ("smooth", TextureSettings::default()),
+        ("gather", gather),
+    ] {
+        let mut times = Vec::with_capacity(runs);
+        let mut texels = 0;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let atlases = s.atlases(&ts);
+            times.push(t.elapsed().as_secs_f64());
+            texels = atlases
+                .iter()
+                .map(|a| a.image.width as usize * a.image.height as usize)
+                .sum::<usize>();
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "textures {name}: median {:.1} ms of {runs} (min {:.1}, max {:.1}), {texels} texels in the atlases",
+            1e3 * times[runs / 2],
+            1e3 * times[0],
+            1e3 * times[runs - 1],
+        );
+    }
 }
