@@ -18,4 +18,12 @@ pub enum TransportError {
     /// The transport is closed or broken (network transports: connection lost).
     #[error("transport closed: {0}")]
     Closed(String),
+    /// A network transport cannot reach its server now (disconnected, reconnecting, or not
+    /// answering in time); the operation may succeed later.
+    #[error("transport unreachable: {0}")]
+    Unreachable(String),
+    /// This envelope cannot be carried (it does not encode, or it is too large for the
+    /// transport).
+    #[error("cannot carry this envelope: {0}")]
+    Unsendable(String),
 }

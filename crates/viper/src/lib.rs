@@ -67,6 +67,9 @@ mod sensor;
 mod stimulus;
 mod transport;
 
+#[cfg(feature = "nats")]
+pub mod nats;
+
 pub use bus::{Bus, Port};
 pub use effector::{Effector, Emission};
 pub use entity::{Activity, Entity, EntityKind};
