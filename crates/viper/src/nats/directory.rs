@@ -83,31 +83,47 @@ fn unreachable(what: &str, e: impl std::fmt::Display) -> TransportError {
 
 /// Opens the project's directory bucket, creating it on first use (file storage, one
 /// value per key).
+///
+/// The bucket's stream is created here, as the key-value convention lays it out (stream
+/// `KV_<bucket>` on `$KV.<bucket>.>`, one message per subject, roll-ups allowed, deletes
+/// denied, direct gets), rather than with `create_key_value`: async-nats reads the account
+/// info there with fields that nats-server 2.9 (Debian's) does not send.
 pub(crate) async fn open(
     jetstream: &async_nats::jetstream::Context,
     project: &str,
 ) -> Result<kv::Store, String> {
+    use async_nats::jetstream::stream;
     let bucket = subject::directory_bucket(project);
     if let Ok(store) = jetstream.get_key_value(bucket.clone()).await {
         return Ok(store);
     }
     let created = jetstream
-        .create_key_value(kv::Config {
-            bucket: bucket.clone(),
-            description: format!("viper entity directory of project {project}"),
-            history: 1,
-            storage: async_nats::jetstream::stream::StorageType::File,
+        .create_stream(stream::Config {
+            name: format!("KV_{bucket}"),
+            description: Some(format!("viper entity directory of project {project}")),
+            subjects: vec![format!("$KV.{bucket}.>")],
+            max_messages_per_subject: 1,
+            max_messages: -1,
+            max_bytes: -1,
+            max_consumers: -1,
+            storage: stream::StorageType::File,
+            num_replicas: 1,
+            discard: stream::DiscardPolicy::New,
+            allow_rollup: true,
+            deny_delete: true,
+            deny_purge: false,
+            allow_direct: true,
             ..Default::default()
         })
         .await;
-    match created {
-        Ok(store) => Ok(store),
-        // Another process may have created it meanwhile.
-        Err(e) => jetstream
-            .get_key_value(bucket.clone())
-            .await
-            .map_err(|_| format!("cannot open or create the key-value bucket {bucket}: {e}")),
-    }
+    // Another process may have created it meanwhile: open it either way.
+    jetstream
+        .get_key_value(bucket.clone())
+        .await
+        .map_err(|open| match created {
+            Err(create) => format!("cannot create the key-value bucket {bucket}: {create}"),
+            Ok(_) => format!("cannot open the key-value bucket {bucket}: {open}"),
+        })
 }
 
 /// A new id, unique on the server.
@@ -166,7 +182,10 @@ pub(crate) async fn release_eventually(store: kv::Store, name: String, revision:
 }
 
 /// The entity of this name, if one holds it.
-pub(crate) async fn lookup(store: &kv::Store, name: &str) -> Result<Option<Record>, TransportError> {
+pub(crate) async fn lookup(
+    store: &kv::Store,
+    name: &str,
+) -> Result<Option<Record>, TransportError> {
     let value = store
         .get(subject::name_key(name))
         .await

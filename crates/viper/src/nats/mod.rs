@@ -167,6 +167,8 @@ struct Counters {
     slow_consumer: AtomicU64,
     failed_writes: AtomicU64,
     disconnects: AtomicU64,
+    /// Set while disconnected: the client's errors then are its reconnection attempts.
+    away: std::sync::atomic::AtomicBool,
 }
 
 impl Counters {
@@ -175,13 +177,15 @@ impl Counters {
         match event {
             Event::Disconnected => {
                 self.disconnects.fetch_add(1, Ordering::Relaxed);
+                self.away.store(true, Ordering::Relaxed);
                 eprintln!("viper: nats: disconnected from the server; reconnecting");
             }
             Event::Connected => {
-                if self.disconnects.load(Ordering::Relaxed) > 0 {
+                if self.away.swap(false, Ordering::Relaxed) {
                     eprintln!("viper: nats: reconnected");
                 }
             }
+            Event::ClientError(_) if self.away.load(Ordering::Relaxed) => {}
             Event::SlowConsumer(sid) => {
                 self.slow_consumer.fetch_add(1, Ordering::Relaxed);
                 eprintln!("viper: nats: subscription {sid} is full: the client dropped a message");
@@ -250,7 +254,10 @@ async fn write(
     while let Some(out) = queue.recv().await {
         if let Err(e) = client.publish(out.subject.clone(), out.payload).await {
             counters.failed_writes.fetch_add(1, Ordering::Relaxed);
-            eprintln!("viper: nats: could not write an envelope to {}: {e}", out.subject);
+            eprintln!(
+                "viper: nats: could not write an envelope to {}: {e}",
+                out.subject
+            );
         }
     }
 }
@@ -303,11 +310,15 @@ impl Nats {
         let connected = wait(&handle, options.operation_timeout * 2, async move {
             let client = async_nats::connect_with_options(address.as_str(), connect_options)
                 .await
-                .map_err(|e| ConnectError::Unreachable(format!("cannot connect to {address}: {e}")))?;
+                .map_err(|e| {
+                    ConnectError::Unreachable(format!("cannot connect to {address}: {e}"))
+                })?;
             let jetstream = async_nats::jetstream::new(client.clone());
             let store = directory::open(&jetstream, &bucket_project)
                 .await
-                .map_err(|e| ConnectError::JetStream(format!("{e} (is JetStream on? nats-server -js)")))?;
+                .map_err(|e| {
+                    ConnectError::JetStream(format!("{e} (is JetStream on? nats-server -js)"))
+                })?;
             Ok::<_, ConnectError>((client, store))
         });
         let (client, store) = connected.unwrap_or_else(|| {
@@ -407,6 +418,15 @@ impl Nats {
             task,
         } = local;
         let _ = stop.send(());
+        if !self.is_connected() {
+            // Nothing to wait for: free the name once the server is back.
+            self.handle.spawn(directory::release_eventually(
+                self.store.clone(),
+                name,
+                revision,
+            ));
+            return;
+        }
         let (store, key) = (self.store.clone(), name.clone());
         let released = wait(&self.handle, self.options.operation_timeout, async move {
             // The receiving task unsubscribes, then drops the inbox's sender.
@@ -415,8 +435,11 @@ impl Nats {
         });
         if released != Some(true) {
             eprintln!("viper: nats: cannot free the name '{name}' now; retrying in the background");
-            self.handle
-                .spawn(directory::release_eventually(self.store.clone(), name, revision));
+            self.handle.spawn(directory::release_eventually(
+                self.store.clone(),
+                name,
+                revision,
+            ));
         }
     }
 }
@@ -425,7 +448,11 @@ impl<P: Payload> Transport<P> for Nats {
     fn attach(&self, registration: Registration) -> Result<(EntityId, Inbox<P>), TransportError> {
         let (tx, inbox) = Inbox::channel();
         let (stop, stopped) = oneshot::channel();
-        let (client, store, project) = (self.client.clone(), self.store.clone(), self.project.clone());
+        let (client, store, project) = (
+            self.client.clone(),
+            self.store.clone(),
+            self.project.clone(),
+        );
         let counters = self.counters.clone();
         let name = registration.name.clone();
         let (id, revision, task) = self.wait("attach", async move {
@@ -538,7 +565,10 @@ impl<P: Payload> Transport<P> for Nats {
 
     fn lookup(&self, name: &str) -> Option<EntityId> {
         let (store, key) = (self.store.clone(), name.to_string());
-        match self.wait("lookup", async move { directory::lookup(&store, &key).await }) {
+        match self.wait(
+            "lookup",
+            async move { directory::lookup(&store, &key).await },
+        ) {
             Ok(record) => record.map(|r| r.id),
             Err(e) => {
                 eprintln!("viper: nats: lookup of '{name}' failed: {e}");
@@ -557,8 +587,7 @@ impl Drop for Nats {
         // Let the writer pass on what was published, then stop the background tasks on
         // the runtime (their subscriptions unsubscribe there) and the runtime itself.
         let deadline = Instant::now() + Duration::from_secs(2);
-        while self.outgoing.capacity() < self.outgoing.max_capacity() && Instant::now() < deadline
-        {
+        while self.outgoing.capacity() < self.outgoing.max_capacity() && Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(1));
         }
         let client = self.client.clone();

@@ -116,7 +116,12 @@ pub(crate) async fn run<P: Payload>(
         let batch = tokio::select! {
             biased;
             _ = &mut stop => break,
-            batch = std::future::poll_fn(|cx| poll_batch(&mut subscriptions, cx)) => batch,
+            // Unconstrained: tokio's cooperative budget would make a channel that holds
+            // messages answer `Pending` after a hundred or so polls, and an "empty" pass
+            // would not be one.
+            batch = tokio::task::unconstrained(std::future::poll_fn(|cx| {
+                poll_batch(&mut subscriptions, cx)
+            })) => batch,
         };
         let Some(batch) = batch else { break };
         let mut envelopes = Vec::with_capacity(batch.len());
@@ -128,7 +133,9 @@ pub(crate) async fn run<P: Payload>(
                     }
                 }
                 Err(e) => {
-                    counters.malformed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    counters
+                        .malformed
+                        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     eprintln!(
                         "viper: nats: dropped a malformed envelope on {} ({} bytes): {e}",
                         message.subject,
@@ -142,7 +149,9 @@ pub(crate) async fn run<P: Payload>(
             if inbox.send(Arc::new(envelope)).is_err() {
                 break 'receiving;
             }
-            counters.delivered.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            counters
+                .delivered
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
     }
     for mut subscription in subscriptions {
