@@ -198,26 +198,22 @@ pub(crate) async fn lookup(
 /// restart.
 pub(crate) async fn watch(store: kv::Store, departures: Arc<Departures>) {
     loop {
-        match store.watch_with_history(">").await {
-            Ok(mut entries) => {
-                while let Some(entry) = entries.next().await {
-                    let Ok(entry) = entry else { break };
-                    let Some(name) = subject::key_name(&entry.key) else {
-                        continue;
-                    };
-                    match entry.operation {
-                        Operation::Put => match serde_json::from_slice::<Record>(&entry.value) {
-                            Ok(record) => departures.seen(name, record.id),
-                            Err(e) => eprintln!(
-                                "viper: nats: ignored a malformed directory entry {}: {e}",
-                                entry.key
-                            ),
-                        },
-                        Operation::Delete | Operation::Purge => departures.removed(&name),
-                    }
+        if let Ok(mut entries) = store.watch_with_history(">").await {
+            while let Some(Ok(entry)) = entries.next().await {
+                let Some(name) = subject::key_name(&entry.key) else {
+                    continue;
+                };
+                match entry.operation {
+                    Operation::Put => match serde_json::from_slice::<Record>(&entry.value) {
+                        Ok(record) => departures.seen(name, record.id),
+                        Err(e) => eprintln!(
+                            "viper: nats: ignored a malformed directory entry {}: {e}",
+                            entry.key
+                        ),
+                    },
+                    Operation::Delete | Operation::Purge => departures.removed(&name),
                 }
             }
-            Err(_) => {}
         }
         tokio::time::sleep(Duration::from_millis(250)).await;
     }
