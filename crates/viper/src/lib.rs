@@ -9,8 +9,9 @@
 //! The [`Bus`] registers entities and routes envelopes through a [`Transport`]: by kind
 //! (broadcasts reach every entity whose sensors accept the kind, except the sender) and by
 //! address (an addressed envelope reaches only its addressee). [`InProcess`] is the
-//! embedded transport, on `std::sync::mpsc` channels; a networked one (NATS) implements
-//! the same trait, and no entity changes.
+//! embedded transport, on `std::sync::mpsc` channels; `nats::Nats` (feature `nats`)
+//! carries the same envelopes between processes through a NATS server, and no entity
+//! changes.
 //!
 //! An entity runs either as an actor on its own thread ([`Bus::spawn`]: it owns its state,
 //! handles stimuli as they come, and — for autonomous entities such as the lighting entity

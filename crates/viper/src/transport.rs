@@ -1,6 +1,7 @@
 //! Transports: how envelopes travel between entities. [`InProcess`] is the embedded
-//! default; a networked transport (NATS: one subject per stimulus kind for broadcasts,
-//! one per entity for addressed envelopes) implements the same trait.
+//! default; the networked one (`crate::nats`, feature `nats`: one subject per project and
+//! stimulus kind for broadcasts, one per entity for addressed envelopes) implements the
+//! same trait.
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
@@ -66,7 +67,9 @@ impl<P: Payload> Inbox<P> {
 ///   except its sender; an addressed envelope reaches only its addressee, and only if the
 ///   addressee's sensors accept the kind;
 /// - every receiver sees one sender's envelopes in the order they were published;
-/// - nothing published to a live receiver is lost.
+/// - nothing published to a live receiver is lost (a network transport: while connected;
+///   what is in flight when its connection breaks may be lost, and it then refuses to
+///   publish with [`TransportError::Unreachable`] rather than block).
 pub trait Transport<P: Payload>: Send + Sync {
     /// Registers an entity and gives it an id and a mailbox.
     fn attach(&self, registration: Registration) -> Result<(EntityId, Inbox<P>), TransportError>;

@@ -286,6 +286,32 @@ impl BlockOnFree for tokio::runtime::Handle {
     }
 }
 
+/// A blocking call from a task on the transport's own runtime is refused, not a deadlock.
+#[test]
+fn calls_from_the_transports_own_runtime_are_refused() {
+    let Some(server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    let nats = connect(&server, "p");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let inner = nats.clone();
+    nats.runtime().spawn(async move {
+        let on: &dyn Transport<Test> = &*inner;
+        let _ = tx.send(on.attach(viper::Registration {
+            name: "inside".into(),
+            kind: viper::EntityKind::Avatar,
+            sensors: Sensors::ALL,
+        }));
+    });
+    let answer = rx
+        .recv_timeout(Duration::from_secs(2))
+        .expect("an answer, at once");
+    assert!(
+        matches!(answer, Err(TransportError::Closed(_))),
+        "{answer:?}"
+    );
+}
+
 #[test]
 fn projects_are_isolated() {
     let Some(server) = NatsServer::start_or_skip() else {

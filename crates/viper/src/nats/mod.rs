@@ -85,14 +85,19 @@
 //! task per attached entity. The [`Transport`] methods may be called from any thread,
 //! inside another tokio runtime too (they hand their work to the transport's runtime and
 //! wait on a plain channel; `attach`, `detach` and `lookup` wait for a round trip to the
-//! server, `publish` does not).
+//! server, `publish` does not) — but not from a task on the transport's own runtime
+//! ([`Nats::runtime`]), where waiting would block the thread that must answer: there they
+//! fail with [`TransportError::Closed`].
 //!
 //! ## Not (yet) here
 //!
 //! - Request/reply helpers: an entity answers by sending to `envelope.from`, which works
 //!   unchanged over NATS; a `request` with a timeout would need a correlation field in
 //!   [`crate::Envelope`] (the request's sequence), which is a format change of its own.
-//! - A crashed process's names stay claimed (no lease on directory entries yet).
+//! - A crashed process's names stay claimed (no lease on directory entries yet); so does a
+//!   name whose claim reached the server just as `attach` timed out.
+//! - [`Transport::lookup`] returns an `Option`: while the server is unreachable it is
+//!   `None` (and logged), as for an unknown name.
 //!
 //! [`Transport`]: crate::Transport
 //! [`Transport::lookup`]: crate::Transport::lookup
@@ -123,6 +128,9 @@ use crate::error::TransportError;
 use crate::stimulus::Payload;
 use crate::transport::{Inbox, Registration, Transport};
 use directory::{Departures, Record};
+
+/// The name of the transport's runtime thread.
+const RUNTIME_THREAD: &str = "viper-nats";
 
 /// Why [`Nats::connect`] failed.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
@@ -288,7 +296,7 @@ impl Nats {
         }
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
-            .thread_name("viper-nats")
+            .thread_name(RUNTIME_THREAD)
             .enable_all()
             .build()
             .map_err(|e| ConnectError::Runtime(e.to_string()))?;
@@ -396,6 +404,13 @@ impl Nats {
         if !self.is_connected() {
             return Err(TransportError::Unreachable(format!(
                 "{what}: not connected to the NATS server"
+            )));
+        }
+        if std::thread::current().name() == Some(RUNTIME_THREAD) {
+            // Waiting here would block the very thread that must answer.
+            return Err(TransportError::Closed(format!(
+                "{what}: called from a task on a NATS transport's runtime; call it from \
+                 another thread (or spawn_blocking)"
             )));
         }
         let timeout = self.options.operation_timeout;
