@@ -606,9 +606,12 @@ impl Drop for Nats {
             std::thread::sleep(Duration::from_millis(1));
         }
         let client = self.client.clone();
+        let connected = self.is_connected();
         let background = std::mem::take(&mut self.background);
         let _ = wait(&self.handle, Duration::from_secs(2), async move {
-            let _ = client.flush().await;
+            if connected {
+                let _ = client.flush().await;
+            }
             for task in background {
                 task.abort();
                 let _ = task.await;
