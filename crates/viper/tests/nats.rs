@@ -286,6 +286,24 @@ impl BlockOnFree for tokio::runtime::Handle {
     }
 }
 
+/// An envelope over the server's `max_payload` (1 MB by default) is refused, not sent.
+#[test]
+fn an_envelope_over_max_payload_is_unsendable() {
+    let Some((_server, w, ..)) = world() else {
+        return;
+    };
+    let a = port(&w.left, "a", Sensors::NONE);
+    let b = port(&w.right, "b", Sensors::ALL);
+    let big = "x".repeat(1 << 20);
+    assert!(matches!(
+        a.emit(text(&big)),
+        Err(TransportError::Unsendable(_))
+    ));
+    let fits = "x".repeat(1 << 19);
+    a.emit(text(&fits)).unwrap();
+    assert_eq!(next(&b, "half a megabyte").stimulus, text(&fits));
+}
+
 /// A blocking call from a task on the transport's own runtime is refused, not a deadlock.
 #[test]
 fn calls_from_the_transports_own_runtime_are_refused() {

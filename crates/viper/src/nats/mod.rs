@@ -26,9 +26,10 @@
 //! An envelope is encoded once, as JSON (`serde_json`), and the same bytes are published to
 //! however many receivers. JSON rather than a compact binary format (`postcard`,
 //! `bincode`) because the application's bodies use serde features that those formats cannot
-//! read back — Provis's stimuli are internally tagged enums (`#[serde(tag = …)]`) and carry
-//! `serde_json::Value`s, which need a self-describing format — and because the traffic stays
-//! readable with `nats sub 'provis.<project>.>'`. The big stimuli are VRML text anyway.
+//! read back — Provis's bodies are internally tagged enums (`#[serde(tag = …)]`), and
+//! bodies may hold `serde_json::Value`s (the tests' orders do); both need a self-describing
+//! format — and because the traffic stays readable with `nats sub 'provis.<project>.>'`.
+//! The big stimuli are VRML text anyway.
 //! A message that does not decode as an envelope is counted ([`NatsStats::malformed`]),
 //! logged and dropped; it never panics the receiver.
 //!
