@@ -153,7 +153,8 @@ def main():
     ap.add_argument("--scene", action="append", help="SCENE@CAMERA (repeatable)")
     ap.add_argument("--size", default="64x64", help="WxH (default 64x64)")
     ap.add_argument("--shading", default="gather", choices=["gather", "textures", "elements"])
-    ap.add_argument("--texel-gather", action="store_true", help="with --shading textures: the final gather at texels")
+    ap.add_argument("--texel-gather", nargs="?", const="full", choices=["full", "direct"],
+                    help="with --shading textures: the final gather at texels (full: direct and reflected light, the default; direct: the direct light only)")
     ap.add_argument("--ab", type=int, default=6)
     ap.add_argument("--ad", type=int, default=512)
     ap.add_argument("--as", dest="as_", type=int, default=128)
@@ -175,13 +176,13 @@ def main():
         for spec in args.scene or DEFAULT_SCENES:
             scene, _, cam = spec.partition("@")
             path = os.path.join(ROOT, scene) if not os.path.isabs(scene) else scene
-            label = args.shading + ("+gather" if args.texel_gather else "")
+            label = args.shading + (f"+gather-{args.texel_gather}" if args.texel_gather else "")
             ours_hdr = os.path.join(work, os.path.basename(scene) + ".%s.hdr" % label)
             camera = ["--viewpoint", cam[len("viewpoint="):]] if cam.startswith("viewpoint=") else ["--camera", cam]
             subprocess.run(
                 [provis, "render", path] + camera
                 + ["--size", args.size, "--shading", args.shading, "-o", ours_hdr]
-                + (["--texel-gather"] if args.texel_gather else []),
+                + (["--texel-gather", args.texel_gather] if args.texel_gather else []),
                 check=True,
             )
             w, h, header, ours = read_hdr(ours_hdr)

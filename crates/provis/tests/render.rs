@@ -69,6 +69,11 @@ fn the_texel_gather_textures_have_the_closed_form_luminance() {
         &["--shading", "textures", "--texel-gather"],
         0.03,
     );
+    floor_against_the_closed_form(
+        "floor-texels-direct.hdr",
+        &["--shading", "textures", "--texel-gather", "direct"],
+        0.03,
+    );
 }
 
 fn floor_against_the_closed_form(name: &str, shading: &[&str], tolerance: f64) {

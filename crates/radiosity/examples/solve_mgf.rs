@@ -4,8 +4,9 @@
 //! [max_splits_per_iteration] [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet] [--textures N]`
 //!
 //! `--textures N` then times the radiosity textures of the solution (`Solver::atlases`, the
-//! packed atlases the viewer and the exports get) N times each as blocks, smooth (the default) and with the final gather at texels,
-//! and prints the medians and the texel counts.
+//! packed atlases the viewer and the exports get) N times each as blocks, smooth (the
+//! default) and with the final gather at texels (direct, full), and prints the medians and
+//! the texel counts.
 //!
 //! `--threads N` sizes rayon's global pool (default: rayon's, i.e. `RAYON_NUM_THREADS` or
 //! the number of CPUs). The summary line ends with `key=value` pairs (seconds, iterations,
@@ -15,7 +16,7 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use radiosity::{from_scene, Basis, Settings, Solver, TextureSettings, Warning};
+use radiosity::{from_scene, Basis, Settings, Solver, TexelGather, TextureSettings, Warning};
 
 const USAGE: &str = "usage: solve_mgf <scene> [max_iterations] [max_splits_per_iteration] \
                      [--threads N] [--basis constant|linear] [--accuracy E] [--tolerance T] [--regather R] [--quiet] [--textures N]";
@@ -181,14 +182,19 @@ fn time_textures(s: &Solver, runs: usize) {
         smooth: false,
         ..TextureSettings::default()
     };
-    let gather = TextureSettings {
-        gather: true,
+    let direct = TextureSettings {
+        gather: TexelGather::Direct,
+        ..TextureSettings::default()
+    };
+    let full = TextureSettings {
+        gather: TexelGather::Full,
         ..TextureSettings::default()
     };
     for (name, ts) in [
         ("blocks", blocks),
         ("smooth", TextureSettings::default()),
-        ("gather", gather),
+        ("gather direct", direct),
+        ("gather full", full),
     ] {
         let mut times = Vec::with_capacity(runs);
         let mut texels = 0;

@@ -112,5 +112,5 @@ pub use run::{Progress, Stop, Until};
 pub use smooth::SHARP_RATIO;
 pub use solution::{SOLUTION_FORMAT_VERSION, SOLUTION_MAGIC};
 pub use solver::Solver;
-pub use texture::{Atlas, Image, TextureSettings, Tile};
+pub use texture::{Atlas, Image, TexelGather, TextureSettings, Tile};
 pub use update::{LinkAudit, PairAudit, UpdateReport, UpdateTimings};

@@ -261,35 +261,42 @@ impl Solver {
     /// The gathered radiosity at a side's texture samples (module docs): at every sample
     /// `(s, t)` of the side (its parameters), `M + ρ (E_d + Ĩ)`, `E_d` gathered at the
     /// sample (in parallel), `Ĩ` the smooth reconstruction over the side's quadtree cut
-    /// at `depth` below `root` of the elements' `indirect` irradiance.
+    /// at `depth` below `root` of the elements' `indirect` irradiance — or, with
+    /// `indirect` `None` ([`crate::TexelGather::Full`]), the reflected irradiance gathered
+    /// at the sample too ([`Solver::reflected_illuminance`]).
     pub(crate) fn gathered_radiosity(
         &self,
         side: usize,
         (root, depth): (u32, u32),
         samples: &[(f32, f32)],
-        indirect: &[[f32; 3]],
+        indirect: Option<&[[f32; 3]]>,
     ) -> Vec<[f32; 3]> {
         let (rho, m) = (self.sides[side].rho, self.sides[side].e);
         let poly = self.sides[side].polygon;
         let lift = poly.normal * LIFT;
-        let direct: Vec<[f32; 3]> = if rho.iter().any(|&r| r > 0.0) {
+        let gathered: Vec<[f32; 3]> = if rho.iter().any(|&r| r > 0.0) {
             samples
                 .par_iter()
                 .with_min_len(16)
                 .map(|&(s, t)| {
                     let x = poly.point(s, t) + lift;
-                    self.direct_illuminance_with(x, poly.normal, Subdivision::TEXELS)
+                    let d = self.direct_illuminance_with(x, poly.normal, Subdivision::TEXELS);
+                    if indirect.is_some() {
+                        return d;
+                    }
+                    let r = self.reflected_illuminance(x, poly.normal);
+                    [0, 1, 2].map(|c| d[c] + r[c])
                 })
                 .collect()
         } else {
             vec![[0.0; 3]; samples.len()]
         };
-        let mut smooth = SmoothField::of(&self.elements.elements, root, depth, indirect);
+        let mut smooth = indirect.map(|i| SmoothField::of(&self.elements.elements, root, depth, i));
         samples
             .iter()
-            .zip(&direct)
+            .zip(&gathered)
             .map(|(&(s, t), e)| {
-                let i = smooth.at(s, t);
+                let i = smooth.as_mut().map_or([0.0; 3], |f| f.at(s, t));
                 [0, 1, 2].map(|c| m[c] + rho[c] * (e[c] + i[c]))
             })
             .collect()

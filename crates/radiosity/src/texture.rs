@@ -50,11 +50,38 @@ pub struct TextureSettings {
     /// ramps).
     #[serde(default = "yes")]
     pub smooth: bool,
-    /// The final gather at texels ([`crate::texel_gather`]): the direct light computed at
-    /// the texels of the elements a shadow edge crosses, added as detail. Costs a point
-    /// query per such texel; off by default.
+    /// The final gather at texels ([`crate::texel_gather`]): the light computed at every
+    /// texel rather than read from the elements. Costs a point query per texel; off by
+    /// default.
     #[serde(default)]
-    pub gather: bool,
+    pub gather: TexelGather,
+}
+
+/// How much of a texel's light the final gather at texels computes at the texel
+/// ([`crate::texel_gather`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TexelGather {
+    /// None: the texels are the elements' radiosity (smooth or blocks).
+    #[default]
+    Off,
+    /// The direct light, exact at the texel; the reflected light the smooth
+    /// reconstruction of what the elements received.
+    Direct,
+    /// The direct light and the reflected light, both gathered at the texel (the
+    /// reflected light from the elements' radiosity, [`Solver::reflected_illuminance`]):
+    /// what `provis render --shading gather` computes at a pixel, at every texel.
+    Full,
+}
+
+/// What the final gather at texels needs from the whole solution, computed once per
+/// call of [`Solver::atlases`] or [`Solver::radiosity_pyramid`].
+pub(crate) struct GatherInput {
+    /// [`Solver::penumbra_marks`].
+    marks: Vec<bool>,
+    /// [`Solver::indirect_irradiance`] with [`TexelGather::Direct`]; `None` with
+    /// [`TexelGather::Full`] (the reflected light is gathered at each texel).
+    indirect: Option<Vec<[f32; 3]>>,
 }
 
 fn yes() -> bool {
@@ -72,7 +99,7 @@ impl Default for TextureSettings {
             max_size: 256,
             detail_texels_per_metre: 32.0,
             smooth: true,
-            gather: false,
+            gather: TexelGather::Off,
         }
     }
 }
@@ -266,7 +293,7 @@ impl Solver {
         w: u32,
         h: u32,
         smooth: bool,
-        gather: Option<&[[f32; 3]]>,
+        gather: Option<&GatherInput>,
     ) -> Image {
         let root = self.side_info[side].root.0;
         let el = &self.elements.elements;
@@ -332,7 +359,7 @@ impl Solver {
                 }
             }
         }
-        if let Some(indirect) = gather {
+        if let Some(gather) = gather {
             // The final gather at the texels' centres ([`crate::texel_gather`]).
             let nf = n as f32;
             let centres: Vec<(f32, f32)> = (0..h)
@@ -350,6 +377,7 @@ impl Solver {
                     }
                 })
                 .collect();
+            let indirect = gather.indirect.as_deref();
             let b = self.gathered_radiosity(side, (root, depth), &centres, indirect);
             for (t, b) in img.texels.iter_mut().zip(b) {
                 *t = b.map(|x| x.max(0.0));
@@ -369,9 +397,8 @@ impl Solver {
         ts: &TextureSettings,
     ) -> Option<Vec<Image>> {
         let side = self.side(patch, back)?.0 as usize;
-        let marks = ts.gather.then(|| self.penumbra_marks());
-        let indirect = ts.gather.then(|| self.indirect_irradiance());
-        let (w, h) = self.texture_size(side, ts, marks.as_deref());
+        let gather = self.gather_input(ts.gather);
+        let (w, h) = self.texture_size(side, ts, gather.as_ref().map(|g| &g.marks[..]));
         let levels = w.max(h).trailing_zeros();
         Some(
             (0..=levels)
@@ -382,7 +409,7 @@ impl Solver {
                         (w >> shift).max(1),
                         (h >> shift).max(1),
                         ts.smooth,
-                        indirect.as_deref(),
+                        gather.as_ref(),
                     )
                 })
                 .collect(),
@@ -401,13 +428,18 @@ impl Solver {
         for i in self.side_order_of_input() {
             by_object.entry(self.sides[i].object).or_default().push(i);
         }
-        let marks = ts.gather.then(|| self.penumbra_marks());
-        let indirect = ts.gather.then(|| self.indirect_irradiance());
-        let gather = marks.as_deref().zip(indirect.as_deref());
+        let gather = self.gather_input(ts.gather);
         by_object
             .into_iter()
-            .map(|(object, sides)| self.atlas(object, &sides, ts, gather))
+            .map(|(object, sides)| self.atlas(object, &sides, ts, gather.as_ref()))
             .collect()
+    }
+
+    fn gather_input(&self, how: TexelGather) -> Option<GatherInput> {
+        (how != TexelGather::Off).then(|| GatherInput {
+            marks: self.penumbra_marks(),
+            indirect: (how == TexelGather::Direct).then(|| self.indirect_irradiance()),
+        })
     }
 
     fn atlas(
@@ -415,14 +447,14 @@ impl Solver {
         object: u32,
         sides: &[usize],
         ts: &TextureSettings,
-        gather: Option<(&[bool], &[[f32; 3]])>,
+        gather: Option<&GatherInput>,
     ) -> Atlas {
         use rayon::prelude::*;
         let images: Vec<Image> = sides
             .par_iter()
             .map(|&s| {
-                let (w, h) = self.texture_size(s, ts, gather.map(|g| g.0));
-                self.texture_level(s, w, h, ts.smooth, gather.map(|g| g.1))
+                let (w, h) = self.texture_size(s, ts, gather.map(|g| &g.marks[..]));
+                self.texture_level(s, w, h, ts.smooth, gather)
             })
             .collect();
         // Shelf packing.

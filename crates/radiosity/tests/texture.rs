@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 use radiosity::geometry::Polygon;
-use radiosity::{Input, InputPatch, Settings, Solver, TextureSettings};
+use radiosity::{Input, InputPatch, Settings, Solver, TexelGather, TextureSettings};
 
 use crate::util::{patch, rect};
 
@@ -122,7 +122,7 @@ fn finest_level_follows_the_elements() {
         max_size: 256,
         detail_texels_per_metre: 4.0,
         smooth: false,
-        gather: false,
+        gather: TexelGather::Off,
     };
     let pyr = s.radiosity_pyramid(0, false, &ts).unwrap();
     let f = pyr.last().unwrap();
@@ -344,23 +344,96 @@ fn the_texel_gather_draws_the_shadow_the_elements_miss() {
         (rel[rel.len() / 2], rel[rel.len() * 95 / 100], t.width)
     };
     let smooth = TextureSettings::default();
-    let gather = TextureSettings {
-        gather: true,
-        ..smooth
-    };
     let (sm, sp, sw) = errors(&smooth);
-    let (gm, gp, gw) = errors(&gather);
+    eprintln!("smooth ({sw} texels across): median {sm}, p95 {sp}");
+    // (nothing reflects onto the floor: both gathers have the exact answer)
+    for how in [TexelGather::Direct, TexelGather::Full] {
+        let gather = TextureSettings {
+            gather: how,
+            ..smooth
+        };
+        let (gm, gp, gw) = errors(&gather);
+        eprintln!("{how:?} ({gw}): median {gm}, p95 {gp}");
+        assert_eq!(
+            gw,
+            (2.0 * TextureSettings::default().detail_texels_per_metre) as u32,
+            "a shadowed side gets the detail density"
+        );
+        assert!(gm < 0.01 && gp < 0.02, "{how:?}: median {gm}, p95 {gp}");
+        assert!(
+            sp > 2.0 * gp,
+            "the smooth textures alone miss the penumbra: p95 {sp} vs {how:?} {gp}"
+        );
+    }
+}
+
+/// With [`TexelGather::Full`] a texel is what the final gather computes at its centre,
+/// the reflected light included: a floor beside a bright wall (ρ = 0.8; 8–26 % of the
+/// floor's light comes from it) against `M + ρ E(x)` of
+/// [`Solver::illuminance`] at the texels' centres.
+#[test]
+fn the_full_texel_gather_is_the_point_gather_at_each_texel() {
+    let floor = rect(
+        Vec3::ZERO,
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    );
+    let wall = rect(
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 2.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    );
+    let lamp = rect(
+        Vec3::new(1.4, 0.9, 1.0),
+        Vec3::new(0.0, 0.2, 0.0),
+        Vec3::new(0.2, 0.0, 0.0),
+    );
+    let input = Input {
+        patches: vec![
+            patch(&floor, 0.5, 0.0, 0),
+            patch(&wall, 0.8, 0.0, 1),
+            patch(&lamp, 0.0, 5000.0, 2),
+        ],
+        point_lights: vec![],
+        distant_lights: vec![],
+    };
+    let mut s = Solver::new(&input, Settings::default()).unwrap();
+    s.solve();
+    let ts = TextureSettings {
+        gather: TexelGather::Full,
+        ..TextureSettings::default()
+    };
+    let atlases = s.atlases(&ts);
+    let a = atlases.iter().find(|a| a.object == 0).unwrap();
+    let t = a.tiles.iter().find(|t| t.patch == 0).unwrap();
+    let (mut rel, mut share) = (Vec::new(), Vec::new());
+    for y in 0..t.height {
+        for x in 0..t.width {
+            let (u, v) = (
+                (x as f32 + 0.5) / t.width as f32,
+                (y as f32 + 0.5) / t.height as f32,
+            );
+            let p = floor.point(u, v) + Vec3::Z * 1e-3;
+            let want = 0.5 * s.illuminance(p, Vec3::Z)[0];
+            let got = a.image.get(t.x + x, t.y + y)[0];
+            rel.push(((got - want) / want).abs());
+            share.push(s.reflected_illuminance(p, Vec3::Z)[0] / s.illuminance(p, Vec3::Z)[0]);
+        }
+    }
+    rel.sort_by(f32::total_cmp);
+    share.sort_by(f32::total_cmp);
+    let (median, p95) = (rel[rel.len() / 2], rel[rel.len() * 95 / 100]);
     eprintln!(
-        "smooth ({sw} texels across): median {sm}, p95 {sp}; gather ({gw}): median {gm}, p95 {gp}"
+        "{} texels: median {median}, p95 {p95}; reflected share from {} to {}",
+        rel.len(),
+        share[0],
+        share[share.len() - 1]
     );
-    assert_eq!(
-        gw,
-        (2.0 * TextureSettings::default().detail_texels_per_metre) as u32,
-        "a shadowed side gets the detail density"
-    );
-    assert!(gm < 0.01 && gp < 0.02, "gather: median {gm}, p95 {gp}");
+    let typical = share[share.len() / 2];
     assert!(
-        sp > 2.0 * gp,
-        "the smooth textures alone miss the penumbra: p95 {sp} vs {gp}"
+        typical > 0.05,
+        "the wall reflects a good part of the floor's light: median share {typical}"
     );
+    // (the texels' direct light subdivides the emitter more coarsely than the points')
+    assert!(median < 0.002 && p95 < 0.01, "median {median}, p95 {p95}");
 }

@@ -24,11 +24,30 @@ pub struct ExportOptions {
     /// reconstruction (corners averaged between neighbours, sharp jumps kept).
     #[arg(long)]
     pub blocky: bool,
-    /// The final gather at texels: every texel's direct light computed at the texel, the
-    /// solution's reflected light smoothly reconstructed; finer texels on the sides a
-    /// shadow edge crosses (docs/textures.md).
-    #[arg(long, conflicts_with = "blocky")]
-    pub texel_gather: bool,
+    /// The final gather at texels: every texel's direct and reflected light computed at
+    /// the texel, finer texels on the sides a shadow edge crosses (docs/textures.md);
+    /// `--texel-gather direct` gathers only the direct light (faster), the reflected light
+    /// from the smooth reconstruction of the elements.
+    #[arg(long, value_enum, value_name = "WHAT", num_args = 0..=1, default_missing_value = "full", conflicts_with = "blocky")]
+    pub texel_gather: Option<TexelGatherArg>,
+}
+
+/// What `--texel-gather` computes at the texels (`radiosity::TexelGather`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TexelGatherArg {
+    /// The direct and the reflected light.
+    Full,
+    /// The direct light only.
+    Direct,
+}
+
+impl From<TexelGatherArg> for radiosity::TexelGather {
+    fn from(a: TexelGatherArg) -> radiosity::TexelGather {
+        match a {
+            TexelGatherArg::Full => radiosity::TexelGather::Full,
+            TexelGatherArg::Direct => radiosity::TexelGather::Direct,
+        }
+    }
 }
 
 impl ExportOptions {
@@ -75,7 +94,9 @@ pub fn write_outputs(
         texels_per_metre: options.texels_per_metre,
         max_size: options.max_texture_size,
         smooth: !options.blocky,
-        gather: options.texel_gather,
+        gather: options
+            .texel_gather
+            .map_or(radiosity::TexelGather::Off, Into::into),
         ..radiosity::TextureSettings::default()
     });
     let export = provis::export::Export::new(scene, input, atlases, options.exposure);

@@ -48,8 +48,10 @@ pub struct RenderArgs {
     pub shading: ShadingArg,
     /// With `--shading textures`: the textures with the final gather at texels (every
     /// texel's direct light computed at the texel, docs/textures.md).
-    #[arg(long)]
-    pub texel_gather: bool,
+    /// `--texel-gather direct`: the direct light only, the reflected light from the
+    /// elements' smooth reconstruction.
+    #[arg(long, value_enum, value_name = "WHAT", num_args = 0..=1, default_missing_value = "full")]
+    pub texel_gather: Option<super::output::TexelGatherArg>,
     /// Exposure k of a PNG (display = sRGB(clamp(k · L · π))); default: the key value over
     /// the picture's log-average luminance, as the textures.
     #[arg(long, value_name = "K")]
@@ -186,13 +188,15 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
             s
         }
     };
-    if args.texel_gather && args.shading != ShadingArg::Textures {
+    if args.texel_gather.is_some() && args.shading != ShadingArg::Textures {
         anyhow::bail!("--texel-gather goes with --shading textures (the pixels of the other shadings are not textures)");
     }
     let shading = match args.shading {
         ShadingArg::Gather => provis::render::Shading::Gather,
         ShadingArg::Textures => provis::render::Shading::Textures(radiosity::TextureSettings {
-            gather: args.texel_gather,
+            gather: args
+                .texel_gather
+                .map_or(radiosity::TexelGather::Off, Into::into),
             ..radiosity::TextureSettings::default()
         }),
         ShadingArg::Elements => provis::render::Shading::Elements,
