@@ -7,9 +7,12 @@
 //! - `contract`: the transport contract as properties over two transports, on `InProcess`.
 //! - `nats` (feature `nats`): the same properties over two NATS connections to a real
 //!   `nats-server`, and a server restart, an unreachable server, malformed messages.
+//! - `lease` (feature `nats`): project leases in JetStream KV against a real `nats-server`.
 
 mod actors;
 mod contract;
+#[cfg(feature = "nats")]
+mod lease;
 #[cfg(feature = "nats")]
 mod nats;
 mod routing;

@@ -104,6 +104,7 @@
 //! [`Transport::lookup`]: crate::Transport::lookup
 
 mod directory;
+pub mod lease;
 mod options;
 mod receiver;
 pub mod subject;

@@ -1,0 +1,431 @@
+//! Project leases in JetStream KV (`viper::nats::lease`, feature `nats`) against a real
+//! `nats-server`: exclusion among concurrent contenders, renewal, lapse and take-over with
+//! a larger fencing token, loss, release, a server restart, malformed values. Each test
+//! starts its own server; without `nats-server` they print `skipped: nats-server not found`
+//! and pass, except under `CI=true`. Short ttls, and polls with deadlines instead of sleeps.
+
+use std::future::Future;
+use std::time::{Duration, Instant};
+
+use viper::nats::lease::{LeaseError, Leases, DEFAULT_BUCKET};
+use viper::nats::testing::NatsServer;
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime")
+}
+
+/// Runs a test body on a fresh runtime against a fresh server, or skips.
+fn with_server<F, Fut>(body: F)
+where
+    F: FnOnce(NatsServer) -> Fut,
+    Fut: Future<Output = ()>,
+{
+    let Some(server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    runtime().block_on(body(server));
+}
+
+async fn client(server: &NatsServer) -> async_nats::Client {
+    async_nats::ConnectOptions::new()
+        .max_reconnects(None)
+        .reconnect_delay_callback(|_| Duration::from_millis(50))
+        .connect(server.url())
+        .await
+        .expect("connect")
+}
+
+async fn leases(server: &NatsServer, ttl: Duration) -> Leases {
+    Leases::open(&client(server).await, ttl)
+        .await
+        .expect("open")
+        .with_timeout(Duration::from_secs(2))
+}
+
+/// Polls `probe` every 20 ms until it returns `Some`, at most `within`.
+async fn until<T, Fut: Future<Output = Option<T>>>(
+    what: &str,
+    within: Duration,
+    mut probe: impl FnMut() -> Fut,
+) -> T {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(value) = probe().await {
+            return value;
+        }
+        assert!(Instant::now() < deadline, "{what}: not within {within:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// Eight contenders, each with its own connection (as eight processes), race for each of
+/// five projects: exactly one wins each, the others are told who holds it.
+#[test]
+fn exactly_one_of_eight_concurrent_contenders_wins() {
+    with_server(|server| async move {
+        let mut contenders = Vec::new();
+        for _ in 0..8 {
+            contenders.push(leases(&server, Duration::from_secs(10)).await);
+        }
+        for project in ["p0", "p1", "p2", "p3", "p4"] {
+            let barrier = std::sync::Arc::new(tokio::sync::Barrier::new(8));
+            let tasks: Vec<_> = contenders
+                .iter()
+                .enumerate()
+                .map(|(i, leases)| {
+                    let (leases, barrier) = (leases.clone(), barrier.clone());
+                    tokio::spawn(async move {
+                        barrier.wait().await;
+                        leases.acquire(project, &format!("worker-{i}")).await
+                    })
+                })
+                .collect();
+            let mut won = Vec::new();
+            let mut held = Vec::new();
+            for task in tasks {
+                match task.await.unwrap() {
+                    Ok(lease) => won.push(lease),
+                    Err(LeaseError::Held { by, token, .. }) => held.push((by, token)),
+                    Err(e) => panic!("{project}: {e}"),
+                }
+            }
+            assert_eq!(won.len(), 1, "{project}: {won:?}");
+            let winner = &won[0];
+            assert_eq!(held.len(), 7);
+            for (by, token) in held {
+                assert_eq!((by.as_str(), token), (winner.holder(), winner.token()));
+            }
+            let current = contenders[0].current(project).await.unwrap().unwrap();
+            assert_eq!(current.holder, winner.holder());
+            assert_eq!(current.token, winner.token());
+        }
+    });
+}
+
+/// A kept lease outlives many ttls; meanwhile nobody else gets it, and its token stays.
+#[test]
+fn renewal_keeps_the_lease() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(400);
+        let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
+        let lease = a.acquire("office3", "a").await.unwrap();
+        let (token, first) = (lease.token(), lease.revision());
+        let keeper = lease.keep_alive();
+        let until = Instant::now() + ttl * 5;
+        while Instant::now() < until {
+            match b.acquire("office3", "b").await {
+                Err(LeaseError::Held { by, token: t, .. }) => {
+                    assert_eq!((by.as_str(), t), ("a", token))
+                }
+                other => panic!("{other:?}"),
+            }
+            assert!(keeper.is_held());
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        assert_eq!(keeper.token(), token);
+        assert!(keeper.revision().unwrap() > first, "renewed");
+        assert!(keeper.loss().is_none());
+        keeper.release().await.unwrap();
+    });
+}
+
+/// Manual renewal too: `renew` moves the revision, keeps the token, and restarts the ttl.
+#[test]
+fn renew_restarts_the_ttl() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(500);
+        let a = leases(&server, ttl).await;
+        let mut lease = a.acquire("p", "a").await.unwrap();
+        for _ in 0..4 {
+            tokio::time::sleep(ttl / 3).await;
+            let before = lease.revision();
+            lease.renew().await.unwrap();
+            assert!(lease.revision() > before);
+            assert!(lease.valid_for() > ttl / 2, "{:?}", lease.valid_for());
+        }
+        assert_eq!(a.current("p").await.unwrap().unwrap().token, lease.token());
+    });
+}
+
+/// A holder that stops renewing (dropped without release, its connection closed: as after
+/// `kill -9`) lapses after the ttl, and exactly one of four waiting contenders takes the
+/// project, with a larger fencing token.
+#[test]
+fn a_holder_that_stops_renewing_lapses_and_exactly_one_other_takes_over() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(500);
+        let dead = {
+            let a = leases(&server, ttl).await;
+            let acquired = Instant::now();
+            let lease = a.acquire("office3", "dead").await.unwrap();
+            (lease.token(), acquired)
+        }; // the lease and its connection are gone, unreleased
+        let (dead_token, acquired) = dead;
+        let mut contenders = Vec::new();
+        for i in 0..4 {
+            let leases = leases(&server, ttl).await;
+            contenders.push(tokio::spawn(async move {
+                let deadline = Instant::now() + Duration::from_secs(10);
+                loop {
+                    match leases.acquire("office3", &format!("c{i}")).await {
+                        Ok(lease) => return Ok(lease),
+                        Err(LeaseError::Held { by, token, .. }) if by == "dead" => {
+                            assert_eq!(token, dead_token);
+                        }
+                        Err(e @ LeaseError::Held { .. }) => return Err(e),
+                        Err(e) => panic!("{e}"),
+                    }
+                    assert!(Instant::now() < deadline, "the lease never lapsed");
+                    tokio::time::sleep(Duration::from_millis(20)).await;
+                }
+            }));
+        }
+        let mut won = Vec::new();
+        let mut lost = Vec::new();
+        for task in contenders {
+            match task.await.unwrap() {
+                Ok(lease) => won.push(lease),
+                Err(LeaseError::Held { by, token, .. }) => lost.push((by, token)),
+                Err(e) => panic!("{e}"),
+            }
+        }
+        let lapsed_after = acquired.elapsed();
+        assert_eq!(won.len(), 1, "{won:?}");
+        let winner = &won[0];
+        assert!(winner.token() > dead_token);
+        assert!(lapsed_after >= ttl, "lapsed after {lapsed_after:?} < ttl");
+        eprintln!("a ttl of {ttl:?}: taken over {lapsed_after:?} after the acquisition");
+        for (by, token) in lost {
+            assert_eq!((by.as_str(), token), (winner.holder(), winner.token()));
+        }
+    });
+}
+
+/// `renew` by a holder whose lease was taken over is `Lost`; so is `release`.
+#[test]
+fn renew_after_a_take_over_is_lost() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(300);
+        let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
+        let mut stale = a.acquire("p", "a").await.unwrap();
+        let fresh = until("b takes over", Duration::from_secs(10), || async {
+            b.acquire("p", "b").await.ok()
+        })
+        .await;
+        assert!(fresh.token() > stale.token());
+        match stale.renew().await {
+            Err(LeaseError::Lost { token, reason, .. }) => {
+                assert_eq!(token, stale.token());
+                assert!(reason.contains("b holds it"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            stale.release().await,
+            Err(LeaseError::Lost { .. })
+        ));
+        // The new holder is untouched.
+        assert_eq!(b.current("p").await.unwrap().unwrap().holder, "b");
+    });
+}
+
+/// A lapse (nobody took it) is `Lost` too: the holder cannot tell and must stop.
+#[test]
+fn renew_after_a_lapse_is_lost() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(300);
+        let a = leases(&server, ttl).await;
+        let mut lease = a.acquire("p", "a").await.unwrap();
+        until("it lapses", Duration::from_secs(10), || async {
+            a.current("p").await.unwrap().is_none().then_some(())
+        })
+        .await;
+        assert!(lease.valid_for().is_zero());
+        assert!(matches!(lease.renew().await, Err(LeaseError::Lost { .. })));
+    });
+}
+
+/// A keeper whose lease is overwritten by someone else reports it lost within a ttl.
+#[test]
+fn a_keeper_reports_a_loss() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(450);
+        let nats = client(&server).await;
+        let a = Leases::open(&nats, ttl).await.unwrap();
+        let keeper = a.acquire("p", "a").await.unwrap().keep_alive();
+        let store = async_nats::jetstream::new(nats)
+            .get_key_value(DEFAULT_BUCKET)
+            .await
+            .unwrap();
+        store
+            .put("p", br#"{"holder":"intruder"}"#.to_vec().into())
+            .await
+            .unwrap();
+        let noticed = Instant::now();
+        let loss = tokio::time::timeout(ttl * 2, keeper.lost())
+            .await
+            .expect("noticed within two ttls");
+        assert!(matches!(loss, LeaseError::Lost { .. }), "{loss}");
+        assert!(!keeper.is_held());
+        eprintln!("loss noticed after {:?}", noticed.elapsed());
+        assert!(matches!(
+            keeper.release().await,
+            Err(LeaseError::Lost { .. })
+        ));
+    });
+}
+
+/// A released lease is free at once (no waiting for the ttl), with a larger token.
+#[test]
+fn release_frees_at_once() {
+    with_server(|server| async move {
+        let ttl = Duration::from_secs(30);
+        let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
+        let first = a.acquire("p", "a").await.unwrap();
+        let token = first.token();
+        assert!(matches!(
+            b.acquire("p", "b").await,
+            Err(LeaseError::Held { .. })
+        ));
+        first.release().await.unwrap();
+        assert_eq!(a.current("p").await.unwrap(), None);
+        let second = b.acquire("p", "b").await.unwrap();
+        assert!(second.token() > token);
+        // Through a keeper as well.
+        let keeper = second.keep_alive();
+        let token = keeper.token();
+        keeper.release().await.unwrap();
+        let third = a.acquire("p", "a").await.unwrap();
+        assert!(third.token() > token);
+    });
+}
+
+/// The leases are on disk: after a server restart (shorter than the ttl) the holder still
+/// holds, others are still refused, renewals go on; tokens keep growing.
+#[test]
+fn a_server_restart_keeps_the_lease() {
+    let Some(mut server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    runtime().block_on(async move {
+        let ttl = Duration::from_secs(6);
+        let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
+        let keeper = a.acquire("office3", "a").await.unwrap().keep_alive();
+        let token = keeper.token();
+        // The runtime's workers go on (the keeper fails to renew meanwhile).
+        server.restart().expect("restart");
+        let info = until(
+            "the bucket answers again",
+            Duration::from_secs(10),
+            || async { b.current("office3").await.ok() },
+        )
+        .await
+        .expect("the lease survived");
+        assert_eq!((info.holder.as_str(), info.token), ("a", token));
+        assert!(matches!(
+            b.acquire("office3", "b").await,
+            Err(LeaseError::Held { .. })
+        ));
+        let renewed = keeper.revision().unwrap();
+        until(
+            "renewed after the restart",
+            Duration::from_secs(10),
+            || async { (keeper.revision() > Some(renewed)).then_some(()) },
+        )
+        .await;
+        assert!(keeper.is_held());
+        keeper.release().await.unwrap();
+        let next = b.acquire("office3", "b").await.unwrap();
+        assert!(next.token() > token);
+    });
+}
+
+/// What is in a key but is not a lease is a typed error, never a panic, and lapses.
+#[test]
+fn malformed_values_are_typed_errors() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(400);
+        let nats = client(&server).await;
+        let a = Leases::open(&nats, ttl).await.unwrap();
+        let store = async_nats::jetstream::new(nats)
+            .get_key_value(DEFAULT_BUCKET)
+            .await
+            .unwrap();
+        for (project, raw) in [
+            ("a", &b"not json"[..]),
+            ("b", br#"{"holder":""}"#),
+            ("c", br#"{"holder":7}"#),
+            ("d", br#"{"holder":"x","token":999999}"#),
+            ("e", b""),
+        ] {
+            let revision = store.put(project, raw.to_vec().into()).await.unwrap();
+            match a.acquire(project, "me").await {
+                Err(LeaseError::Malformed {
+                    project: p,
+                    revision: r,
+                    ..
+                }) => {
+                    assert_eq!((p.as_str(), r), (project, revision));
+                }
+                other => panic!("{project}: {other:?}"),
+            }
+            assert!(matches!(
+                a.current(project).await,
+                Err(LeaseError::Malformed { .. })
+            ));
+        }
+        // Like any lease, they lapse.
+        until(
+            "the malformed value lapses",
+            Duration::from_secs(10),
+            || async { a.acquire("a", "me").await.ok() },
+        )
+        .await;
+    });
+}
+
+/// Bad names and ttls, and a bucket opened with another ttl than it has.
+#[test]
+fn invalid_arguments_and_ttl_mismatch() {
+    with_server(|server| async move {
+        let nats = client(&server).await;
+        let a = Leases::open(&nats, Duration::from_secs(1)).await.unwrap();
+        assert!(matches!(
+            Leases::open(&nats, Duration::from_secs(2)).await,
+            Err(LeaseError::TtlMismatch { .. })
+        ));
+        assert!(matches!(
+            Leases::open_bucket(&nats, "other", Duration::from_millis(10)).await,
+            Err(LeaseError::InvalidTtl(_))
+        ));
+        assert!(matches!(
+            Leases::open_bucket(&nats, "a.b", Duration::from_secs(1)).await,
+            Err(LeaseError::InvalidName(_))
+        ));
+        let other = Leases::open_bucket(&nats, "other", Duration::from_secs(2))
+            .await
+            .unwrap();
+        assert_eq!(
+            (other.bucket(), other.ttl()),
+            ("other", Duration::from_secs(2))
+        );
+        for (project, holder) in [
+            ("a.b", "me"),
+            ("", "me"),
+            ("p", ""),
+            ("p", &*"x".repeat(257)),
+        ] {
+            assert!(
+                matches!(
+                    a.acquire(project, holder).await,
+                    Err(LeaseError::InvalidName(_))
+                ),
+                "{project:?} {holder:?}"
+            );
+        }
+    });
+}
