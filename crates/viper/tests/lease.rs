@@ -429,3 +429,143 @@ fn invalid_arguments_and_ttl_mismatch() {
         }
     });
 }
+
+/// Not a test by itself: the holder process of
+/// [`a_holder_process_killed_with_sigkill_loses_its_lease`], which runs this test binary again
+/// with `VIPER_LEASE_CHILD_URL` set. Without it, it does nothing.
+#[test]
+fn child_process_holding_a_lease() {
+    let Ok(url) = std::env::var("VIPER_LEASE_CHILD_URL") else {
+        return;
+    };
+    let ttl = Duration::from_millis(
+        std::env::var("VIPER_LEASE_CHILD_TTL_MS")
+            .ok()
+            .and_then(|ms| ms.parse().ok())
+            .unwrap_or(500),
+    );
+    runtime().block_on(async move {
+        let nats = async_nats::connect(url).await.expect("connect");
+        let leases = Leases::open(&nats, ttl).await.expect("open");
+        let keeper = leases
+            .acquire("office3", "child")
+            .await
+            .expect("acquire")
+            .keep_alive();
+        println!("lease-child token {}", keeper.token());
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+        // Work until killed.
+        let loss = keeper.lost().await;
+        panic!("the child lost its lease: {loss}");
+    });
+}
+
+/// A holder in another process, renewing, keeps the lease; killed with SIGKILL (no release,
+/// no goodbye), its lease lapses within a ttl of its last renewal and a contender here takes
+/// the project with a larger token.
+#[test]
+fn a_holder_process_killed_with_sigkill_loses_its_lease() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(600);
+        let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "lease::child_process_holding_a_lease",
+                "--nocapture",
+                "--test-threads",
+                "1",
+            ])
+            .env("VIPER_LEASE_CHILD_URL", server.url())
+            .env("VIPER_LEASE_CHILD_TTL_MS", ttl.as_millis().to_string())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn the holder process");
+        let stdout = child.stdout.take().unwrap();
+        let mut child = KillOnDrop(child);
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(stdout)
+                .lines()
+                .map_while(Result::ok)
+            {
+                // (After the harness's `test … ... ` on the same line.)
+                if let Some((_, token)) = line.split_once("lease-child token ") {
+                    let _ = tx.send(token.trim().parse::<u64>().unwrap());
+                }
+            }
+        });
+        let token = tokio::task::spawn_blocking(move || rx.recv_timeout(Duration::from_secs(30)))
+            .await
+            .unwrap()
+            .expect("the holder process acquired the lease");
+        let b = leases(&server, ttl).await;
+        // It renews from its own process: still held after three ttls.
+        let until_time = Instant::now() + ttl * 3;
+        while Instant::now() < until_time {
+            match b.acquire("office3", "b").await {
+                Err(LeaseError::Held { by, token: t, .. }) => {
+                    assert_eq!((by.as_str(), t), ("child", token));
+                }
+                other => panic!("{other:?}"),
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        assert!(b.current("office3").await.unwrap().unwrap().revision > token);
+        child.0.kill().expect("SIGKILL");
+        let killed = Instant::now();
+        let _ = child.0.wait();
+        let taken = until("b takes over", Duration::from_secs(10), || async {
+            b.acquire("office3", "b").await.ok()
+        })
+        .await;
+        let after = killed.elapsed();
+        assert!(taken.token() > token);
+        assert!(after <= ttl + Duration::from_secs(1), "{after:?}");
+        eprintln!("holder killed: taken over {after:?} later (ttl {ttl:?})");
+    });
+}
+
+/// A child process, killed (SIGKILL) when dropped, so that a failing test leaves none behind.
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Tokens keep growing across a server restart even when every lease had lapsed and the
+/// bucket's stream was empty.
+#[test]
+fn tokens_grow_across_a_restart_of_an_empty_bucket() {
+    let Some(mut server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    runtime().block_on(async move {
+        let ttl = Duration::from_millis(300);
+        let nats = client(&server).await;
+        let a = Leases::open(&nats, ttl).await.unwrap();
+        let lease = a.acquire("p", "a").await.unwrap();
+        let token = lease.token();
+        lease.release().await.unwrap();
+        let jetstream = async_nats::jetstream::new(nats);
+        until("the stream is empty", Duration::from_secs(10), || async {
+            let mut stream = jetstream.get_stream("KV_provis_leases").await.ok()?;
+            let info = stream.info().await.ok()?;
+            (info.state.messages == 0).then_some(())
+        })
+        .await;
+        server.restart().expect("restart");
+        let next = until(
+            "acquired after the restart",
+            Duration::from_secs(10),
+            || async { a.acquire("p", "a").await.ok() },
+        )
+        .await;
+        assert!(next.token() > token + 1, "{} after {token}", next.token());
+    });
+}
