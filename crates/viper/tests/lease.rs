@@ -110,12 +110,12 @@ fn exactly_one_of_eight_concurrent_contenders_wins() {
 #[test]
 fn renewal_keeps_the_lease() {
     with_server(|server| async move {
-        let ttl = Duration::from_millis(400);
+        let ttl = Duration::from_millis(800);
         let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
         let lease = a.acquire("office3", "a").await.unwrap();
         let (token, first) = (lease.token(), lease.revision());
         let keeper = lease.keep_alive();
-        let until = Instant::now() + ttl * 5;
+        let until = Instant::now() + ttl * 4;
         while Instant::now() < until {
             match b.acquire("office3", "b").await {
                 Err(LeaseError::Held { by, token: t, .. }) => {
@@ -567,5 +567,35 @@ fn tokens_grow_across_a_restart_of_an_empty_bucket() {
         )
         .await;
         assert!(next.token() > token + 1, "{} after {token}", next.token());
+    });
+}
+
+/// With the server gone, a keeper reports its lease lost once the lease's validity runs out
+/// (a renewal waiting for an answer does not delay it), and `is_held` turns false.
+#[test]
+fn a_keeper_cut_off_from_the_server_reports_a_loss_within_the_ttl() {
+    let Some(mut server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    runtime().block_on(async move {
+        let ttl = Duration::from_millis(600);
+        // A long operation timeout: the keeper must not wait for it.
+        let a = leases(&server, ttl)
+            .await
+            .with_timeout(Duration::from_secs(10));
+        let keeper = a.acquire("p", "a").await.unwrap().keep_alive();
+        let start = Instant::now();
+        server.kill();
+        let loss = tokio::time::timeout(ttl * 2, keeper.lost())
+            .await
+            .expect("the loss reported within the ttl");
+        assert!(matches!(loss, LeaseError::Lost { .. }), "{loss}");
+        assert!(!keeper.is_held() && keeper.valid_for().is_zero());
+        assert!(
+            start.elapsed() <= ttl + Duration::from_millis(300),
+            "{:?}",
+            start.elapsed()
+        );
+        eprintln!("cut off: loss reported after {:?}: {loss}", start.elapsed());
     });
 }

@@ -764,6 +764,16 @@ impl Keeper {
         }
     }
 
+    /// How much longer the lease certainly holds without another renewal (see
+    /// [`Lease::valid_for`]); zero once lost. Guard an effect that takes time with a margin:
+    /// `keeper.valid_for() > expected_duration`.
+    pub fn valid_for(&self) -> Duration {
+        match &*self.status.borrow() {
+            Status::Held { renewed, .. } => self.ttl.saturating_sub(renewed.elapsed()),
+            Status::Lost(_) => Duration::ZERO,
+        }
+    }
+
     /// Why the lease was lost, once it was.
     pub fn loss(&self) -> Option<LeaseError> {
         match &*self.status.borrow() {
@@ -830,7 +840,7 @@ impl Drop for Keeper {
 
 /// The keeper's task: renews every ttl/3, again after ttl/10 when an attempt failed without
 /// an answer, and gives up — reporting `Lost` — when the lease was lost or its local
-/// validity ran out. Returns the lease when stopped while still held.
+/// validity ran out (an attempt still waiting for the server then is abandoned). Returns the lease when stopped while still held.
 async fn renew_in_background(
     mut lease: Lease,
     status: watch::Sender<Status>,
@@ -843,7 +853,15 @@ async fn renew_in_background(
             _ = tokio::time::sleep(pause) => {}
             _ = &mut stopped => return Some(lease),
         }
-        match lease.renew().await {
+        // An attempt may wait for the server (a publish while disconnected waits for its
+        // acknowledgement); it may not outlast the lease's validity.
+        let attempt = match tokio::time::timeout(lease.valid_for(), lease.renew()).await {
+            Ok(result) => result,
+            Err(_) => Err(LeaseError::Unreachable(
+                "no answer from the server before the lease's validity ran out".into(),
+            )),
+        };
+        match attempt {
             Ok(()) => {
                 pause = ttl / 3;
                 let _ = status.send(Status::Held {

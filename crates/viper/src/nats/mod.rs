@@ -21,6 +21,10 @@
 //! cluster to come (work queues, leases, the object store of solutions) take their own
 //! names under the same prefixes on the same JetStream-enabled server.
 //!
+//! Project leases — one worker per project at a time, renewed while it works, lapsing when
+//! it is killed — are in [`lease`]: a deployment-wide bucket (`provis_leases`), since workers
+//! take projects across projects.
+//!
 //! ## Encoding
 //!
 //! An envelope is encoded once, as JSON (`serde_json`), and the same bytes are published to
