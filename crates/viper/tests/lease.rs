@@ -7,7 +7,7 @@
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use viper::nats::lease::{LeaseError, Leases, DEFAULT_BUCKET};
+use viper::nats::lease::{Fence, LeaseError, Leases, DEFAULT_BUCKET};
 use viper::nats::testing::NatsServer;
 
 fn runtime() -> tokio::runtime::Runtime {
@@ -360,6 +360,8 @@ fn malformed_values_are_typed_errors() {
             ("b", br#"{"holder":""}"#),
             ("c", br#"{"holder":7}"#),
             ("d", br#"{"holder":"x","token":999999}"#),
+            ("f", br#"{"holder":"x","token":0}"#),
+            ("g", br#"["holder"]"#),
             ("e", b""),
         ] {
             let revision = store.put(project, raw.to_vec().into()).await.unwrap();
@@ -598,4 +600,41 @@ fn a_keeper_cut_off_from_the_server_reports_a_loss_within_the_ttl() {
         );
         eprintln!("cut off: loss reported after {:?}: {loss}", start.elapsed());
     });
+}
+
+/// The synchronous way, as a worker built on the [`viper::nats::Nats`] transport would: the
+/// futures run on the transport's runtime from a plain thread, the keeper too. A stale
+/// holder's token is refused by a [`Fence`].
+#[test]
+fn leases_from_a_plain_thread_on_a_nats_transports_runtime() {
+    let Some(server) = NatsServer::start_or_skip() else {
+        return;
+    };
+    let nats = viper::nats::Nats::connect(&server.url(), "office3").expect("connect");
+    let rt = nats.runtime();
+    let ttl = Duration::from_millis(400);
+    let leases = rt.block_on(Leases::open(nats.client(), ttl)).unwrap();
+    let old = rt.block_on(leases.acquire("office3", "old")).unwrap();
+    let old_token = old.token();
+    drop(old); // stops renewing
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let keeper = loop {
+        match rt.block_on(leases.acquire("office3", "new")) {
+            Ok(lease) => break lease.keep_alive_on(rt),
+            Err(LeaseError::Held { .. }) => {}
+            Err(e) => panic!("{e}"),
+        }
+        assert!(Instant::now() < deadline, "never lapsed");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut fence = Fence::new();
+    assert!(fence.admit("office3", old_token), "nothing newer seen yet");
+    assert!(fence.admit("office3", keeper.token()));
+    assert!(fence.admit("office3", keeper.token()), "the holder again");
+    assert!(!fence.admit("office3", old_token), "the stale holder");
+    assert!(fence.admit("other", 1), "per project");
+    assert_eq!(fence.highest("office3"), Some(keeper.token()));
+    std::thread::sleep(ttl * 2);
+    assert!(keeper.is_held());
+    rt.block_on(keeper.release()).unwrap();
 }

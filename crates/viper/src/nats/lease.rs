@@ -5,6 +5,9 @@
 //! lapsing by itself when the holder stops renewing (it was killed, `kill -9`, or cut off),
 //! so that another worker can take the project over.
 //!
+//! From a plain thread with a [`super::Nats`] transport, run the futures on its runtime:
+//! `nats.runtime().block_on(leases.acquire(..))`, and `lease.keep_alive_on(nats.runtime())`.
+//!
 //! ```no_run
 //! # async fn demo(client: async_nats::Client) -> Result<(), viper::nats::lease::LeaseError> {
 //! use std::time::Duration;
@@ -66,7 +69,8 @@
 //! holder of the project. A worker attaches it to what it publishes or stores; whoever
 //! receives it keeps the largest token seen per project and refuses smaller ones, so a
 //! stale worker's late writes (one that was paused, cut off, or had lost its lease without
-//! noticing yet) are recognised. [`Leases::current`] tells the current holder and token.
+//! noticing yet) are recognised ([`Fence`] does that bookkeeping). [`Leases::current`] tells
+//! the current holder and token.
 //!
 //! ## What is guaranteed
 //!
@@ -101,6 +105,7 @@
 //!   apart. Use e.g. `light@host:pid`.
 //! - Deleting and creating the bucket again starts tokens from 1.
 
+use std::collections::HashMap;
 use std::time::{Duration, Instant, SystemTime};
 
 use async_nats::jetstream::kv::{self, Operation, UpdateErrorKind};
@@ -413,15 +418,21 @@ impl Leases {
             revision: entry.revision,
             reason,
         };
-        let value: Value =
+        // An object, as written (serde would also read a struct from an array).
+        let json: serde_json::Value =
             serde_json::from_slice(&entry.value).map_err(|e| malformed(e.to_string()))?;
+        if !json.is_object() {
+            return Err(malformed("not a JSON object".into()));
+        }
+        let value: Value = serde_json::from_value(json).map_err(|e| malformed(e.to_string()))?;
         if value.holder.is_empty() {
             return Err(malformed("an empty holder".into()));
         }
         let token = value.token.unwrap_or(entry.revision);
-        if token > entry.revision {
+        if token == 0 || token > entry.revision {
             return Err(malformed(format!(
-                "token {token} is after the entry's revision"
+                "token {token} is not a revision at or before the entry's ({})",
+                entry.revision
             )));
         }
         let written = entry.created.unix_timestamp_nanos();
@@ -883,5 +894,44 @@ async fn renew_in_background(
                 pause = (ttl / 10).min(lease.valid_for());
             }
         }
+    }
+}
+
+/// The receiving side of fencing tokens: remembers the largest token seen per project and
+/// refuses effects carrying a smaller one (a stale holder's late writes). Whoever applies
+/// workers' effects (the session server storing a solution, a store of texture versions)
+/// keeps one, fed from what it applies — and, better, from [`Leases::current`] when a
+/// worker announces itself, so that even the first late write of an old holder is refused.
+#[derive(Clone, Debug, Default)]
+pub struct Fence {
+    highest: HashMap<String, u64>,
+}
+
+impl Fence {
+    /// A fence that has seen nothing.
+    pub fn new() -> Fence {
+        Fence::default()
+    }
+
+    /// True when an effect on `project` under `token` may be applied: `token` is at least
+    /// the largest seen for the project (the current holder's, again and again), which it
+    /// then becomes. False for a smaller token: a holder that has been superseded.
+    pub fn admit(&mut self, project: &str, token: u64) -> bool {
+        match self.highest.get_mut(project) {
+            Some(highest) if token < *highest => false,
+            Some(highest) => {
+                *highest = token;
+                true
+            }
+            None => {
+                self.highest.insert(project.to_string(), token);
+                true
+            }
+        }
+    }
+
+    /// The largest token seen for `project`.
+    pub fn highest(&self, project: &str) -> Option<u64> {
+        self.highest.get(project).copied()
     }
 }
