@@ -638,3 +638,32 @@ fn leases_from_a_plain_thread_on_a_nats_transports_runtime() {
     assert!(keeper.is_held());
     rt.block_on(keeper.release()).unwrap();
 }
+
+/// A standby contender waiting for a dead holder's lease gets it soon after the ttl, and one
+/// that gives up is told who holds it.
+#[test]
+fn acquire_waiting_takes_a_lapsed_lease_or_says_who_holds_it() {
+    with_server(|server| async move {
+        let ttl = Duration::from_millis(400);
+        let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
+        let start = Instant::now();
+        let dead = a.acquire("p", "dead").await.unwrap();
+        let dead_token = dead.token();
+        drop(dead);
+        let lease = b
+            .acquire_waiting("p", "standby", Duration::from_secs(10))
+            .await
+            .unwrap();
+        let after = start.elapsed();
+        assert!(lease.token() > dead_token);
+        assert!(after >= ttl && after < ttl * 3, "{after:?}");
+        let keeper = lease.keep_alive();
+        let started = Instant::now();
+        match a.acquire_waiting("p", "late", ttl * 2).await {
+            Err(LeaseError::Held { by, .. }) => assert_eq!(by, "standby"),
+            other => panic!("{other:?}"),
+        }
+        assert!(started.elapsed() >= ttl * 2);
+        assert!(keeper.is_held());
+    });
+}

@@ -48,6 +48,8 @@
 //!   holder's last write, so nobody else can have held the project in between.
 //! - **release** deletes expecting the holder's last revision (a delete marker): the next
 //!   `acquire` succeeds at once, without waiting for the ttl.
+//! - A lapse is a removal, which a key-value watch does not see: a standby contender polls
+//!   ([`Leases::acquire_waiting`]).
 //!
 //! The alternative, a timestamp in the value compared with "now", needs one clock for
 //! everybody: the contender's clock against the holder's (skew: a fast contender takes a
@@ -399,6 +401,31 @@ impl Leases {
         Err(LeaseError::Unreachable(format!(
             "the lease of {project} kept changing while acquiring it"
         )))
+    }
+
+    /// As [`Leases::acquire`], but while the lease is held, tries again — soon after it
+    /// would lapse by the [`LeaseError::Held::expires_in`] estimate, at least every ttl/4 —
+    /// for at most `within`; then the last `Held`. This is how a standby worker takes over a
+    /// project whose holder died: a lapse is a removal by the server's `max_age`, which a
+    /// key-value watch does not see (only writes and deletes are messages), so it is polled.
+    pub async fn acquire_waiting(
+        &self,
+        project: &str,
+        holder: &str,
+        within: Duration,
+    ) -> Result<Lease, LeaseError> {
+        let deadline = Instant::now() + within;
+        loop {
+            match self.acquire(project, holder).await {
+                Err(LeaseError::Held { expires_in, .. }) if Instant::now() < deadline => {
+                    let pause = expires_in
+                        .clamp(Duration::from_millis(10), self.ttl / 4)
+                        .min(deadline.saturating_duration_since(Instant::now()));
+                    tokio::time::sleep(pause).await;
+                }
+                other => return other,
+            }
+        }
     }
 
     /// Who holds the lease of `project` now, if anyone.
