@@ -7,7 +7,7 @@
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use viper::nats::lease::{Fence, LeaseError, Leases, DEFAULT_BUCKET};
+use viper::nats::lease::{Fence, Lease, LeaseError, Leases, DEFAULT_BUCKET};
 use viper::nats::testing::NatsServer;
 
 fn runtime() -> tokio::runtime::Runtime {
@@ -63,7 +63,8 @@ async fn until<T, Fut: Future<Output = Option<T>>>(
 }
 
 /// Eight contenders, each with its own connection (as eight processes), race for each of
-/// five projects: exactly one wins each, the others are told who holds it.
+/// three projects, then for each again once released: exactly one wins each race, the
+/// others are told who holds it, and tokens grow.
 #[test]
 fn exactly_one_of_eight_concurrent_contenders_wins() {
     with_server(|server| async move {
@@ -71,7 +72,15 @@ fn exactly_one_of_eight_concurrent_contenders_wins() {
         for _ in 0..8 {
             contenders.push(leases(&server, Duration::from_secs(10)).await);
         }
-        for project in ["p0", "p1", "p2", "p3", "p4"] {
+        // Fresh keys, then the same keys again after a release (a race on the delete
+        // marker's revision).
+        let mut tokens = Vec::new();
+        let mut winners = Vec::new();
+        for project in ["p0", "p1", "p2", "p0", "p1", "p2"] {
+            if let Some(i) = winners.iter().position(|l: &Lease| l.project() == project) {
+                let lease = winners.swap_remove(i);
+                lease.release().await.unwrap();
+            }
             let barrier = std::sync::Arc::new(tokio::sync::Barrier::new(8));
             let tasks: Vec<_> = contenders
                 .iter()
@@ -94,7 +103,7 @@ fn exactly_one_of_eight_concurrent_contenders_wins() {
                 }
             }
             assert_eq!(won.len(), 1, "{project}: {won:?}");
-            let winner = &won[0];
+            let winner = won.pop().unwrap();
             assert_eq!(held.len(), 7);
             for (by, token) in held {
                 assert_eq!((by.as_str(), token), (winner.holder(), winner.token()));
@@ -102,7 +111,10 @@ fn exactly_one_of_eight_concurrent_contenders_wins() {
             let current = contenders[0].current(project).await.unwrap().unwrap();
             assert_eq!(current.holder, winner.holder());
             assert_eq!(current.token, winner.token());
+            tokens.push(winner.token());
+            winners.push(winner);
         }
+        assert!(tokens.windows(2).all(|w| w[0] < w[1]), "{tokens:?}");
     });
 }
 

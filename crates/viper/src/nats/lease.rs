@@ -86,8 +86,8 @@
 //!   validity, as lost.
 //! - Tokens increase across holders of a project, across server restarts (the stream and its
 //!   sequence are on disk), as long as the bucket is not deleted.
-//! - Nothing waits forever: every call waits at most [`Leases::timeout`], then is
-//!   [`LeaseError::Unreachable`]; a value that is not a lease is [`LeaseError::Malformed`],
+//! - Nothing waits forever: every call (`acquire`, `current`, `renew`, `release`) takes at
+//!   most [`Leases::timeout`] in all, then is [`LeaseError::Unreachable`]; a value that is not a lease is [`LeaseError::Malformed`],
 //!   never a panic (it lapses after the ttl like any lease).
 //!
 //! ## What is not guaranteed
@@ -121,8 +121,8 @@ use super::subject;
 /// The bucket of a deployment's leases unless named otherwise: `provis_leases`.
 pub const DEFAULT_BUCKET: &str = "provis_leases";
 
-/// The shortest lease ttl accepted (nats-server refuses shorter `max_age`s, and renewing
-/// at ttl/3 must leave room for a round trip).
+/// The shortest lease ttl accepted: renewing at ttl/3 must leave room for round trips to
+/// the server (a few milliseconds on a LAN; more under load).
 pub const MIN_TTL: Duration = Duration::from_millis(100);
 
 /// The longest holder name accepted, in bytes.
@@ -357,6 +357,15 @@ impl Leases {
     /// held and has not lapsed, the others get [`LeaseError::Held`]. A lapsed or released
     /// lease is taken at once, with a larger token than every earlier one.
     pub async fn acquire(&self, project: &str, holder: &str) -> Result<Lease, LeaseError> {
+        bounded(
+            self.timeout,
+            &format!("acquiring the lease of {project}"),
+            self.try_acquire(project, holder),
+        )
+        .await
+    }
+
+    async fn try_acquire(&self, project: &str, holder: &str) -> Result<Lease, LeaseError> {
         check_project(project)?;
         if holder.is_empty() || holder.len() > MAX_HOLDER_LEN {
             return Err(LeaseError::InvalidName(format!(
@@ -475,6 +484,21 @@ impl Leases {
             expires_in: self.ttl.saturating_sub(Duration::from_nanos(age)),
         })
     }
+}
+
+/// `future`, failing with [`LeaseError::Unreachable`] when it takes longer than `timeout`.
+async fn bounded<T>(
+    timeout: Duration,
+    what: &str,
+    future: impl std::future::Future<Output = Result<T, LeaseError>>,
+) -> Result<T, LeaseError> {
+    tokio::time::timeout(timeout, future)
+        .await
+        .unwrap_or_else(|_| {
+            Err(LeaseError::Unreachable(format!(
+                "{what}: no answer within {timeout:?}"
+            )))
+        })
 }
 
 fn check_project(project: &str) -> Result<(), LeaseError> {
@@ -658,6 +682,14 @@ impl Lease {
     /// [`LeaseError::Unreachable`] when the server did not answer: the lease may still hold
     /// ([`Lease::valid_for`]); try again.
     pub async fn renew(&mut self) -> Result<(), LeaseError> {
+        let (timeout, what) = (
+            self.leases.timeout,
+            format!("renewing the lease of {}", self.project),
+        );
+        bounded(timeout, &what, self.try_renew()).await
+    }
+
+    async fn try_renew(&mut self) -> Result<(), LeaseError> {
         let sent = Instant::now();
         match self
             .leases
@@ -694,6 +726,11 @@ impl Lease {
     /// [`LeaseError::Lost`] when it was not this holder's any more anyway.
     pub async fn release(mut self) -> Result<(), LeaseError> {
         let what = format!("releasing the lease of {}", self.project);
+        let timeout = self.leases.timeout;
+        bounded(timeout, &what, self.try_release(&what)).await
+    }
+
+    async fn try_release(&mut self, what: &str) -> Result<(), LeaseError> {
         for _ in 0..2 {
             let deleted = tokio::time::timeout(
                 self.leases.timeout,
@@ -707,7 +744,7 @@ impl Lease {
                 Ok(Err(e)) if e.kind() == UpdateErrorKind::WrongLastRevision => {
                     self.revision = self.reconcile().await?;
                 }
-                Ok(Err(e)) => return Err(unreachable(&what, e)),
+                Ok(Err(e)) => return Err(unreachable(what, e)),
                 Err(_) => {
                     return Err(LeaseError::Unreachable(format!(
                         "{what}: no answer within {:?}",
