@@ -679,3 +679,29 @@ fn acquire_waiting_takes_a_lapsed_lease_or_says_who_holds_it() {
         assert!(keeper.is_held());
     });
 }
+
+/// A renewal that reached the server but whose answer was lost leaves the holder with a
+/// stale revision; its next renewal sees its own value (holder and token) and goes on,
+/// rather than reporting a false loss. (The lost answer is simulated by writing that value
+/// behind the lease's back.)
+#[test]
+fn a_renewal_whose_answer_was_lost_is_recognised_as_ours() {
+    with_server(|server| async move {
+        let ttl = Duration::from_secs(5);
+        let nats = client(&server).await;
+        let a = Leases::open(&nats, ttl).await.unwrap();
+        let mut lease = a.acquire("p", "a").await.unwrap();
+        let store = async_nats::jetstream::new(nats)
+            .get_key_value(DEFAULT_BUCKET)
+            .await
+            .unwrap();
+        let ours = format!(r#"{{"holder":"a","token":{}}}"#, lease.token());
+        let landed = store.put("p", ours.into_bytes().into()).await.unwrap();
+        lease.renew().await.unwrap();
+        assert!(lease.revision() > landed);
+        // The same value under another token is someone else's.
+        let other = format!(r#"{{"holder":"a","token":{landed}}}"#);
+        store.put("p", other.into_bytes().into()).await.unwrap();
+        assert!(matches!(lease.renew().await, Err(LeaseError::Lost { .. })));
+    });
+}
