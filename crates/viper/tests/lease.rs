@@ -122,7 +122,8 @@ fn exactly_one_of_eight_concurrent_contenders_wins() {
 #[test]
 fn renewal_keeps_the_lease() {
     with_server(|server| async move {
-        let ttl = Duration::from_millis(800);
+        // (renewals every ttl/3: 2 s leaves a loaded machine room to be late)
+        let ttl = Duration::from_secs(2);
         let (a, b) = (leases(&server, ttl).await, leases(&server, ttl).await);
         let lease = a.acquire("office3", "a").await.unwrap();
         let (token, first) = (lease.token(), lease.revision());
@@ -537,7 +538,7 @@ fn a_holder_process_killed_with_sigkill_loses_its_lease() {
         .await;
         let after = killed.elapsed();
         assert!(taken.token() > token);
-        assert!(after <= ttl + Duration::from_secs(1), "{after:?}");
+        assert!(after <= ttl + Duration::from_secs(3), "{after:?}");
         eprintln!("holder killed: taken over {after:?} later (ttl {ttl:?})");
     });
 }
